@@ -1,0 +1,232 @@
+"""numba kernels of the risk model (Eqs. 3-11). Private: call them through camplan.core.risk.
+
+Layout of the inputs, chosen so that the innermost loop runs over contiguous
+memory and vectorises:
+
+- ``xr`` (nx,), ``yr`` (ny,): raster cell centres; ``nx`` may be padded to a
+  multiple of :data:`PAD` with copies of the last x and zero weight;
+- ``PT`` (ny, nx): the robot distribution, *transposed*, C-contiguous;
+- ``cx``, ``cy`` (n,): camera positions; ``A``, ``B`` (n,): d = A u_R + B per
+  camera (see :meth:`camplan.core.model.Model.coefficients`); ``dA``, ``dB``:
+  their derivatives with respect to the camera height.
+
+Squared horizontal distances separate into an x part and a y part, so each
+camera costs one add and one compare per raster point. They are held in
+float32 (relative error below 1e-7, far under a millimetre anywhere in a
+hall), which doubles the SIMD width of the hot loop; everything after the
+square root, and every sum, is float64. When every camera hangs at the same
+height, d is the same increasing function of u_R for all of them, so the
+nearest camera decides min_i d_i (Eq. 10) and one square root per point
+suffices.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+#: The one place where the kernels' compiler flags are set. nogil: the GUI calls
+#: these from a worker thread; cache: the second start does not compile again.
+FLAGS = {"cache": True, "nogil": True, "fastmath": True, "error_model": "numpy",
+         "boundscheck": False}
+#: Raster rows are padded to a multiple of this many points (one unrolled SIMD block).
+PAD = 16
+
+
+@njit(**FLAGS)
+def _squares(xr, yr, cx, cy):
+    n = cx.size
+    dx2 = np.empty((n, xr.size), np.float32)
+    dy2 = np.empty((n, yr.size), np.float32)
+    for c in range(n):
+        for i in range(xr.size):
+            t = xr[i] - cx[c]
+            dx2[c, i] = t * t
+        for j in range(yr.size):
+            t = yr[j] - cy[c]
+            dy2[c, j] = t * t
+    return dx2, dy2
+
+
+@njit(**FLAGS)
+def _same_height(A, B):
+    for c in range(1, A.size):
+        if A[c] != A[0] or B[c] != B[0]:
+            return False
+    return True
+
+
+@njit(**FLAGS)
+def _nearest_row(dx2, dy2, j, m):
+    """m[i] = min over cameras of the squared distance to raster point (i, j)."""
+    n, nx = dx2.shape
+    d0 = dy2[0, j]
+    r0 = dx2[0]
+    for i in range(nx):
+        m[i] = r0[i] + d0
+    for c in range(1, n):
+        dc = dy2[c, j]
+        rc = dx2[c]
+        for i in range(nx):
+            s = rc[i] + dc
+            m[i] = s if s < m[i] else m[i]
+
+
+@njit(**FLAGS)
+def _nearest_row_arg(dx2, dy2, j, m, am):
+    """As :func:`_nearest_row`, and am[i] = the nearest camera."""
+    n, nx = dx2.shape
+    d0 = dy2[0, j]
+    r0 = dx2[0]
+    for i in range(nx):
+        m[i] = r0[i] + d0
+        am[i] = 0
+    for c in range(1, n):
+        dc = dy2[c, j]
+        rc = dx2[c]
+        for i in range(nx):
+            s = rc[i] + dc
+            if s < m[i]:
+                m[i] = s
+                am[i] = c
+
+
+@njit(**FLAGS)
+def _best_row(dx2, dy2, j, A, B, dmin, umin, am):
+    """Cameras at different heights: dmin[i] = min_c d_c (unclamped), u of that camera, and c."""
+    n, nx = dx2.shape
+    for i in range(nx):
+        u = np.sqrt(np.float64(dx2[0, i] + dy2[0, j]))
+        dmin[i] = A[0] * u + B[0]
+        umin[i] = u
+        am[i] = 0
+    for c in range(1, n):
+        dc = dy2[c, j]
+        a = A[c]
+        b = B[c]
+        for i in range(nx):
+            u = np.sqrt(np.float64(dx2[c, i] + dc))
+            d = a * u + b
+            if d < dmin[i]:
+                dmin[i] = d
+                umin[i] = u
+                am[i] = c
+
+
+@njit(**FLAGS)
+def _d_row(dx2, dy2, j, A, B, same, m, d, u, am):
+    """Per point of row j: d = min_i d_i (unclamped), u of the best camera, and that camera."""
+    if same:
+        _nearest_row_arg(dx2, dy2, j, m, am)
+        a = A[0]
+        b = B[0]
+        for i in range(d.size):
+            ui = np.sqrt(np.float64(m[i]))
+            u[i] = ui
+            d[i] = a * ui + b
+    else:
+        _best_row(dx2, dy2, j, A, B, d, u, am)
+
+
+@njit(**FLAGS)
+def risk_value(xr, yr, PT, cx, cy, A, B):
+    """E''' = sum_p P(p) max(0, min_i d_i(p))  (Eq. 11)."""
+    dx2, dy2 = _squares(xr, yr, cx, cy)
+    nx = xr.size
+    total = 0.0
+    if _same_height(A, B):
+        a = A[0]
+        b = B[0]
+        m = np.empty(nx, np.float32)
+        for j in range(yr.size):
+            _nearest_row(dx2, dy2, j, m)
+            pj = PT[j]
+            row = 0.0
+            for i in range(nx):
+                d = a * np.sqrt(np.float64(m[i])) + b
+                d = d if d > 0.0 else 0.0
+                row += d * pj[i]
+            total += row
+    else:
+        d = np.empty(nx)
+        u = np.empty(nx)
+        am = np.empty(nx, np.int64)
+        for j in range(yr.size):
+            _best_row(dx2, dy2, j, A, B, d, u, am)
+            pj = PT[j]
+            row = 0.0
+            for i in range(nx):
+                di = d[i] if d[i] > 0.0 else 0.0
+                row += di * pj[i]
+            total += row
+    return total
+
+
+@njit(**FLAGS)
+def risk_value_grad(xr, yr, PT, cx, cy, A, B, dA, dB):
+    """E''' and its gradient with respect to every camera's x, y and z.
+
+    Only raster points whose best camera is i and whose d is positive
+    contribute to camera i's gradient. Per row, each camera's sums are taken
+    with a mask over the whole row (vectorises) rather than by scattering.
+    """
+    dx2, dy2 = _squares(xr, yr, cx, cy)
+    n = cx.size
+    nx = xr.size
+    # Per camera c, over the points it is best for and where d > 0 (weight w = P):
+    # S_k = sum w / u, S_kx = sum w x / u, S_ky = sum w y / u (the gradient of u is
+    # (c - p) / u), S_wu = sum w u, S_w = sum w (for dd/dz = dA u + dB).
+    S_k = np.zeros(n)
+    S_kx = np.zeros(n)
+    S_ky = np.zeros(n)
+    S_wu = np.zeros(n)
+    S_w = np.zeros(n)
+    m = np.empty(nx, np.float32)
+    d = np.empty(nx)
+    u = np.empty(nx)
+    am = np.empty(nx, np.int64)
+    same = _same_height(A, B)
+    total = 0.0
+    for j in range(yr.size):
+        _d_row(dx2, dy2, j, A, B, same, m, d, u, am)
+        pj = PT[j]
+        y = yr[j]
+        for i in range(nx):
+            di = d[i]
+            if di > 0.0:
+                wi = pj[i]
+                total += wi * di
+                c = am[i]
+                ui = u[i]
+                if ui > 0.0:
+                    ki = wi / ui
+                    S_k[c] += ki
+                    S_kx[c] += ki * xr[i]
+                    S_ky[c] += ki * y
+                S_wu[c] += wi * ui
+                S_w[c] += wi
+    gx = A * (cx * S_k - S_kx)
+    gy = A * (cy * S_k - S_ky)
+    gz = dA * S_wu + dB * S_w
+    return total, gx, gy, gz
+
+
+@njit(**FLAGS)
+def risk_map(xr, yr, cx, cy, A, B):
+    """Per raster point: max(0, min_i d_i) and the index of the best camera, shape (ny, nx)."""
+    dx2, dy2 = _squares(xr, yr, cx, cy)
+    nx = xr.size
+    ny = yr.size
+    out = np.empty((ny, nx))
+    best = np.empty((ny, nx), np.int64)
+    m = np.empty(nx, np.float32)
+    d = np.empty(nx)
+    u = np.empty(nx)
+    am = np.empty(nx, np.int64)
+    same = _same_height(A, B)
+    for j in range(ny):
+        _d_row(dx2, dy2, j, A, B, same, m, d, u, am)
+        for i in range(nx):
+            out[j, i] = d[i] if d[i] > 0.0 else 0.0
+            best[j, i] = am[i]
+    return out, best

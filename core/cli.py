@@ -1,0 +1,341 @@
+"""The ``camplan`` command line.
+
+Bad input exits with status 2 and one line on stderr naming what is wrong;
+progress goes to stderr; ``--json`` prints exactly one JSON document on stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+
+import numpy as np
+
+from camplan.core import __version__
+from camplan.core.distribution import Distribution
+from camplan.core.errors import CamplanError, ParameterError
+from camplan.core.field import PRESETS
+from camplan.core.layout import Layout
+from camplan.core.scenario import Scenario
+from camplan.core.solver import DEFAULT_RESTARTS, Progress, solve, sweep_steps
+
+EXIT_BAD_INPUT = 2
+
+
+class UsageError(CamplanError):
+    """Command-line input that argparse accepted but that makes no sense."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, status 2, like every other bad input
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+
+
+# -- argument parsing helpers ---------------------------------------------------------------
+def _floats(text: str, name: str, counts: tuple[int, ...]) -> list[float]:
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        raise UsageError(f"{name} {text!r}: expected {' or '.join(map(str, counts))} "
+                         "comma-separated numbers") from None
+    if len(vals) not in counts or not all(math.isfinite(v) for v in vals):
+        raise UsageError(f"{name} {text!r}: expected {' or '.join(map(str, counts))} "
+                         "comma-separated finite numbers")
+    return vals
+
+
+def parse_counts(text: str) -> list[int]:
+    """'2-9' -> [2, ..., 9]; '2,4,6' -> [2, 4, 6]; '5' -> [5]."""
+    out: list[int] = []
+    try:
+        for part in text.split(","):
+            if "-" in part.strip()[1:]:
+                lo, hi = part.split("-", 1)
+                lo_i, hi_i = int(lo), int(hi)
+                if hi_i < lo_i:
+                    raise ValueError
+                out.extend(range(lo_i, hi_i + 1))
+            else:
+                out.append(int(part))
+    except ValueError:
+        raise UsageError(f"--cameras {text!r}: expected a count, a range like 2-9 or a list "
+                         "like 2,4,6") from None
+    return out
+
+
+def _settings(pairs: list[str]) -> dict:
+    out = {}
+    for pair in pairs or []:
+        if "=" not in pair:
+            raise UsageError(f"--set {pair!r}: expected NAME=VALUE")
+        k, v = pair.split("=", 1)
+        k = k.strip().replace("-", "_")
+        try:
+            out[k] = float(v)
+        except ValueError:
+            if v.strip().lower() in ("true", "false"):
+                out[k] = v.strip().lower() == "true"
+            else:
+                raise UsageError(f"--set {pair!r}: {v!r} is not a number") from None
+    return out
+
+
+def _add_scenario_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("field and model")
+    g.add_argument("--preset", default="f180-2006", choices=sorted(PRESETS),
+                   help="field preset (default f180-2006, the paper's field)")
+    g.add_argument("--height", type=float, metavar="MM",
+                   help="camera height z_C in mm (default 4000)")
+    g.add_argument("--grid-step", type=float, metavar="MM",
+                   help="raster step in mm (default 50)")
+    g.add_argument("--distribution", metavar="FILE.npz",
+                   help="robot distribution (default uniform); its raster is used")
+    g.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
+                   help="override a field dimension or model parameter, e.g. length=5000, "
+                        "r_R=90, z_R=150, r_B=21.5 (repeatable)")
+
+
+def _scenario(args, stderr) -> Scenario:
+    overrides = _settings(args.set)
+    if args.height is not None:
+        overrides["camera_height"] = args.height
+    dist = Distribution.load(args.distribution) if args.distribution else None
+    kwargs = {}
+    if args.grid_step is not None:
+        if dist is not None and abs(args.grid_step - dist.raster.step) > 1e-9:
+            stderr.write(f"camplan: warning: --grid-step {args.grid_step:g} ignored: the "
+                         f"distribution's raster step is {dist.raster.step:g} mm\n")
+        else:
+            kwargs["grid_step"] = args.grid_step
+    return Scenario.from_preset(args.preset, distribution=dist, **kwargs, **overrides)
+
+
+def _fixed(args) -> list[list[float]]:
+    return [_floats(f, "--fix", (2, 3)) for f in args.fix or []]
+
+
+# -- output ---------------------------------------------------------------------------------
+def _layout_text(layout: Layout) -> str:
+    lines = [f"E''' = {layout.value:.4f} mm  ({len(layout.ids)} cameras, "
+             f"{layout.scenario.field.name}, distribution {layout.scenario.distribution.source})",
+             f"{'camera':>6} {'x_mm':>9} {'y_mm':>9} {'z_mm':>8}  fixed"]
+    for cid, c, f in zip(layout.ids, layout.cameras, layout.fixed):
+        lines.append(f"{cid:>6} {c[0]:9.1f} {c[1]:9.1f} {c[2]:8.1f}  {'yes' if f else ''}")
+    for w in layout.extra.get("warnings", []):
+        lines.append(f"warning: {w}")
+    return "\n".join(lines) + "\n"
+
+
+class _ProgressPrinter:
+    """Progress on stderr: one refreshed line on a terminal, one line per restart otherwise."""
+
+    def __init__(self, stream, quiet: bool, label: str = ""):
+        self.stream = stream
+        self.quiet = quiet
+        self.tty = hasattr(stream, "isatty") and stream.isatty()
+        self.last = 0.0
+        self.label = label
+        self.restart = -1
+
+    def __call__(self, p: Progress, prefix: str = "") -> None:
+        if self.quiet:
+            return
+        text = (f"{prefix}restart {p.restart + 1}/{p.restarts}  iteration {p.iteration:4d}  "
+                f"E''' {p.value:.4f}  best {p.best_value:.4f} mm")
+        if self.tty:
+            now = time.monotonic()
+            if now - self.last > 0.1:
+                self.stream.write("\r" + text + "\033[K")
+                self.stream.flush()
+                self.last = now
+        elif p.restart != self.restart and self.restart >= 0:
+            self.stream.write(f"{prefix}restart {self.restart + 1} done, best so far "
+                              f"{p.best_value:.4f} mm\n")
+        self.restart = p.restart
+
+    def done(self, text: str) -> None:
+        if self.quiet:
+            return
+        if self.tty:
+            self.stream.write("\r\033[K")
+        self.stream.write(text + "\n")
+        self.stream.flush()
+
+
+def _drive(gen, on_progress):
+    """Run a solver generator; Ctrl-C ends it early with the best result so far."""
+    try:
+        while True:
+            p = next(gen)
+            on_progress(p)
+    except StopIteration as stop:
+        return stop.value, False
+    except KeyboardInterrupt:
+        return None, True
+
+
+# -- commands -------------------------------------------------------------------------------
+def cmd_optimize(args, out, err) -> int:
+    sc = _scenario(args, err)
+    fixed = _fixed(args)
+    if args.cameras < len(fixed):
+        raise UsageError(f"--cameras {args.cameras}: fewer than the {len(fixed)} --fix cameras")
+    printer = _ProgressPrinter(err, args.quiet or False)
+    import threading
+
+    cancel = threading.Event()
+    gen = solve(sc, args.cameras, seed=args.seed, restarts=args.restarts, fixed=fixed,
+                cancel=cancel)
+    last: list = [None]
+
+    def on_progress(p):
+        last[0] = p
+        printer(p)
+
+    result, interrupted = _drive(gen, on_progress)
+    if interrupted:
+        # Keep the best layout found so far: let the generator return it.
+        cancel.set()
+        try:
+            while True:
+                next(gen)
+        except StopIteration as stop:
+            result = stop.value
+    solver = result.solver_dict()
+    layout = Layout(sc, result.cameras, result.fixed, value=result.value, solver=solver)
+    printer.done(f"{result.restarts} restart(s), {result.iterations} iterations in "
+                 f"{result.elapsed_s:.2f} s" + ("; interrupted, best so far kept"
+                                                if result.cancelled else ""))
+    _write_outputs(layout, args, out)
+    return 130 if interrupted else 0
+
+
+def _write_outputs(layout: Layout, args, out) -> None:
+    if getattr(args, "out", None):
+        layout.save(args.out)
+    if getattr(args, "csv", None):
+        layout.save_csv(args.csv)
+    if args.json:
+        out.write(layout.to_json())
+    else:
+        out.write(_layout_text(layout))
+
+
+def cmd_evaluate(args, out, err) -> int:
+    dist = Distribution.load(args.distribution) if args.distribution else None
+    layout = Layout.load(args.layout, distribution=dist)
+    for w in layout.extra.get("warnings", []):
+        err.write(f"camplan: warning: {w}\n")
+    if args.json:
+        out.write(layout.to_json())
+    else:
+        out.write(_layout_text(layout))
+    return 0
+
+
+def cmd_sweep(args, out, err) -> int:
+    sc = _scenario(args, err)
+    ns = parse_counts(args.cameras)
+    fixed = _fixed(args)
+    printer = _ProgressPrinter(err, args.quiet or False)
+    gen = sweep_steps(sc, ns, seed=args.seed, restarts=args.restarts, fixed=fixed)
+    table, interrupted = _drive(gen, lambda sp: printer(sp.progress, prefix=f"N={sp.n}: "))
+    if interrupted:
+        raise UsageError("sweep interrupted before it finished; nothing written")
+    doc = table.to_dict()
+    doc.update({"preset": sc.field.name, "distribution": sc.distribution.describe(),
+                "seed": args.seed, "restarts": args.restarts})
+    printer.done(f"swept N = {ns[0]}..{ns[-1]}")
+    if args.out:
+        from camplan.core._io import atomic_write_text
+
+        atomic_write_text(args.out, json.dumps(doc, indent=2) + "\n")
+    if args.json:
+        out.write(json.dumps(doc, indent=2, allow_nan=False) + "\n")
+    else:
+        out.write(f"{'N':>3} {'E_mm':>9} {'time_s':>7}\n")
+        for r in table.rows:
+            out.write(f"{r.n:>3} {r.value:9.4f} {r.result.elapsed_s:7.2f}\n")
+        if np.isfinite(table.a):
+            out.write(f"fit: E''' = {table.a:.4f} exp(-{table.b:.4f} N)\n")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="camplan", description="Plan where to hang the overhead vision cameras of "
+                "a RoboCup SSL field so that robots hide the ball as rarely as possible "
+                "(minimum-risk layout, Narita, Murakami, Naruse).")
+    p.add_argument("--version", action="version", version=f"camplan {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    o = sub.add_parser("optimize", help="optimise a camera layout",
+                       description="Minimise E''' over the camera positions (Fletcher-Reeves "
+                       "conjugate gradient from several random starts).")
+    _add_scenario_args(o)
+    o.add_argument("--cameras", type=int, required=True, metavar="N",
+                   help="number of cameras, fixed ones included")
+    o.add_argument("--seed", type=int, default=0, help="seed of the random starts (default 0)")
+    o.add_argument("--restarts", type=int, default=DEFAULT_RESTARTS,
+                   help=f"random starts, the best is kept (default {DEFAULT_RESTARTS})")
+    o.add_argument("--fix", action="append", metavar="x,y[,z]",
+                   help="a camera that must stay where it is (mm; repeatable)")
+    o.add_argument("--out", metavar="layout.json", help="write the layout JSON")
+    o.add_argument("--csv", metavar="layout.csv", help="write the crew's coordinate sheet")
+    o.add_argument("--json", action="store_true", help="print the layout as JSON on stdout")
+    o.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    o.set_defaults(func=cmd_optimize)
+
+    e = sub.add_parser("evaluate", help="score a saved layout",
+                       description="Recompute E''' of a layout file.")
+    e.add_argument("layout", metavar="LAYOUT.json")
+    e.add_argument("--distribution", metavar="FILE.npz",
+                   help="score on this robot distribution (default: uniform)")
+    e.add_argument("--json", action="store_true", help="print the layout as JSON on stdout")
+    e.set_defaults(func=cmd_evaluate)
+
+    s = sub.add_parser("sweep", help="optimise for a range of camera counts and fit a exp(-b N)",
+                       description="Solve for every N and fit E''' = a exp(-b N) by least "
+                       "squares (the paper's Fig. 12).")
+    _add_scenario_args(s)
+    s.add_argument("--cameras", required=True, metavar="RANGE",
+                   help="camera counts: 2-9, or 2,4,6")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--restarts", type=int, default=DEFAULT_RESTARTS)
+    s.add_argument("--fix", action="append", metavar="x,y[,z]",
+                   help="a camera fixed in every N (repeatable)")
+    s.add_argument("--out", metavar="sweep.json", help="write the table as JSON")
+    s.add_argument("--json", action="store_true", help="print the table as JSON on stdout")
+    s.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    s.set_defaults(func=cmd_sweep)
+    return p
+
+
+def main(argv=None, stdout=None, stderr=None) -> int:
+    """Entry point of ``camplan``; returns the exit status."""
+    out = stdout or sys.stdout
+    err = stderr or sys.stderr
+    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:
+        return int(e.code or 0)
+    if not getattr(args, "func", None):
+        parser.print_help(out)
+        return 0
+    try:
+        return args.func(args, out, err)
+    except CamplanError as e:
+        err.write(f"camplan: error: {e}\n")
+        return EXIT_BAD_INPUT
+    except OSError as e:  # a path we were told to write or read
+        err.write(f"camplan: error: {e.filename or ''}: {e.strerror or e}\n")
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

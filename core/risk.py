@@ -1,0 +1,44 @@
+"""The risk of a layout: E''' (Eq. 11), its gradient and the per-point risk map."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from camplan.core import _kernels
+from camplan.core.scenario import Scenario
+
+
+def _coefficients(sc: Scenario, c: np.ndarray):
+    A, B, dA = sc.model.coefficients(c[:, 2])
+    return A, B, dA, dA * sc.model.r_R
+
+
+def evaluate(sc: Scenario, cameras) -> float:
+    """E''' in mm of ``cameras`` ((N, 2) or (N, 3) array, mm) in scenario ``sc``."""
+    c = sc.cameras_array(cameras)
+    A, B, _, _ = _coefficients(sc, c)
+    return float(_kernels.risk_value(sc._xr, sc._yr, sc._PT, np.ascontiguousarray(c[:, 0]),
+                                     np.ascontiguousarray(c[:, 1]), A, B))
+
+
+def value_and_gradient(sc: Scenario, cameras) -> tuple[float, np.ndarray]:
+    """E''' and dE'''/d(x, y, z) of every camera, shape (N, 3)."""
+    c = sc.cameras_array(cameras)
+    A, B, dA, dB = _coefficients(sc, c)
+    v, gx, gy, gz = _kernels.risk_value_grad(
+        sc._xr, sc._yr, sc._PT, np.ascontiguousarray(c[:, 0]), np.ascontiguousarray(c[:, 1]),
+        A, B, dA, dB)
+    return float(v), np.column_stack([gx, gy, gz])
+
+
+def risk_map(sc: Scenario, cameras) -> tuple[np.ndarray, np.ndarray]:
+    """Per raster point max(0, min_i d_i) in mm and the index of the best camera.
+
+    Both have shape (nx, ny), like the distribution's ``p``.
+    """
+    c = sc.cameras_array(cameras)
+    A, B, _, _ = _coefficients(sc, c)
+    d, best = _kernels.risk_map(sc._xr, sc._yr, np.ascontiguousarray(c[:, 0]),
+                                np.ascontiguousarray(c[:, 1]), A, B)
+    n = sc._nx
+    return d[:, :n].T.copy(), best[:, :n].T.copy()

@@ -1,0 +1,472 @@
+"""Fletcher-Reeves conjugate gradient over camera positions, with multi-start (Sect. 4.2).
+
+The solver is a plain generator, :func:`solve`, that yields a :class:`Progress`
+record after every iteration and returns a :class:`Result`; every yield is a
+progress report, a partial result and a cancellation point. :func:`optimize`
+runs it to the end. :func:`sweep` solves for a range of camera counts and fits
+E''' = a exp(-b N) (Fig. 12).
+
+Stopping rule ("repeat while E''' decreases"): a restart ends when the
+relative decrease of E''' over an iteration stays below ``rtol`` (default
+1e-6) for three iterations in a row, when the projected gradient vanishes, when
+a line search along steepest descent finds no decrease, or after ``max_iter``
+iterations.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Generator, Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from camplan.core import _kernels
+from camplan.core.errors import ParameterError
+from camplan.core.model import MAX_CAMERAS
+from camplan.core.scenario import Scenario
+
+DEFAULT_RESTARTS = 16
+DEFAULT_RTOL = 1e-6
+DEFAULT_MAX_ITER = 500
+
+
+@dataclass(frozen=True)
+class Progress:
+    """One solver iteration, as reported to whoever drives :func:`solve`."""
+
+    restart: int  # 0-based index of the current restart
+    restarts: int
+    iteration: int  # iteration within the restart
+    value: float  # E''' of the current cameras (mm)
+    best_value: float  # best E''' over all restarts so far
+    cameras: np.ndarray  # (N, 3) current cameras
+    best_cameras: np.ndarray  # (N, 3) best cameras so far
+    evaluations: int  # objective evaluations so far, all restarts
+
+
+@dataclass
+class Result:
+    """The best layout found and how it was found."""
+
+    cameras: np.ndarray  # (N, 3) mm
+    value: float  # E''' (mm)
+    fixed: np.ndarray  # (N,) bool
+    seed: int
+    restarts: int  # restarts completed
+    iterations: int  # iterations over all restarts
+    evaluations: int
+    elapsed_s: float
+    history: list = field(default_factory=list)  # (restart, iteration, value) per iteration
+    restart_values: list = field(default_factory=list)  # final E''' of every restart
+    cancelled: bool = False
+
+    def solver_dict(self) -> dict:
+        return {"name": "fletcher-reeves", "seed": self.seed, "restarts": self.restarts,
+                "iterations": self.iterations, "evaluations": self.evaluations,
+                "elapsed_s": round(self.elapsed_s, 4), "cancelled": self.cancelled}
+
+
+class _Objective:
+    """E''' and its gradient as a function of the free cameras' (x, y), flattened."""
+
+    def __init__(self, sc: Scenario, cameras: np.ndarray, free: np.ndarray):
+        self.sc = sc
+        self.cameras = cameras.copy()
+        self.free = free
+        self.A, self.B, dA = sc.model.coefficients(cameras[:, 2])
+        self.dA = dA
+        self.dB = dA * sc.model.r_R
+        self.evaluations = 0
+
+    def full(self, v: np.ndarray) -> np.ndarray:
+        c = self.cameras.copy()
+        c[self.free, :2] = v.reshape(-1, 2)
+        return c
+
+    def __call__(self, v: np.ndarray) -> tuple[float, np.ndarray]:
+        self.evaluations += 1
+        c = self.full(v)
+        sc = self.sc
+        f, gx, gy, _ = _kernels.risk_value_grad(
+            sc._xr, sc._yr, sc._PT, np.ascontiguousarray(c[:, 0]),
+            np.ascontiguousarray(c[:, 1]), self.A, self.B, self.dA, self.dB)
+        g = np.column_stack([gx, gy])[self.free].ravel()
+        return f, g
+
+
+def _max_step(v, p, lo, hi) -> float:
+    """Largest alpha with lo <= v + alpha p <= hi."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        up = np.where(p > 0, (hi - v) / p, np.inf)
+        down = np.where(p < 0, (lo - v) / p, np.inf)
+    return float(max(0.0, min(up.min(initial=np.inf), down.min(initial=np.inf))))
+
+
+def _projected(g, v, lo, hi):
+    """Gradient with the components that would push a variable through its bound zeroed."""
+    pg = g.copy()
+    pg[(v <= lo) & (g > 0)] = 0.0
+    pg[(v >= hi) & (g < 0)] = 0.0
+    return pg
+
+
+def _line_search(fun, v, p, f0, g0, alpha1, amax, c1=1e-4, c2=0.1, max_evals=25):
+    """Strong-Wolfe line search (Nocedal & Wright, Algs. 3.5/3.6) on alpha in (0, amax].
+
+    Returns (alpha, f, g); alpha = 0 when no point with sufficient decrease was found.
+    c2 < 1/2 keeps Fletcher-Reeves directions descending.
+    """
+    dphi0 = float(g0 @ p)
+    evals = 0
+
+    def phi(a):
+        f, g = fun(v + a * p)
+        return f, g, float(g @ p)
+
+    def zoom(lo, hi, f_lo, g_lo, dphi_lo, f_hi):
+        nonlocal evals
+        best = (lo, f_lo, g_lo)
+        while evals < max_evals:
+            span = hi - lo
+            # Quadratic through f_lo, dphi_lo and f_hi, kept away from the ends.
+            denom = 2.0 * (f_hi - f_lo - dphi_lo * span)
+            a = lo - dphi_lo * span * span / denom if denom != 0 else lo + 0.5 * span
+            a_min, a_max = sorted((lo + 0.1 * span, hi - 0.1 * span))
+            if not (a_min <= a <= a_max):
+                a = lo + 0.5 * span
+            f, g, dphi = phi(a)
+            evals += 1
+            if f > f0 + c1 * a * dphi0 or f >= f_lo:
+                hi, f_hi = a, f
+            else:
+                best = (a, f, g)
+                if abs(dphi) <= -c2 * dphi0:
+                    return best
+                if dphi * (hi - lo) >= 0:
+                    hi, f_hi = lo, f_lo
+                lo, f_lo, g_lo, dphi_lo = a, f, g, dphi
+            if abs(hi - lo) <= 1e-12 * max(1.0, abs(lo)):
+                break
+        return best
+
+    a_prev, f_prev, g_prev, dphi_prev = 0.0, f0, g0, dphi0
+    a = min(alpha1, amax)
+    while evals < max_evals and a > 0:
+        f, g, dphi = phi(a)
+        evals += 1
+        if f > f0 + c1 * a * dphi0 or (a_prev > 0 and f >= f_prev):
+            return zoom(a_prev, a, f_prev, g_prev, dphi_prev, f)
+        if abs(dphi) <= -c2 * dphi0:
+            return a, f, g
+        if dphi >= 0:
+            return zoom(a, a_prev, f, g, dphi, f_prev)
+        if a >= amax:
+            return a, f, g  # sufficient decrease up to the bound of the search range
+        a_prev, f_prev, g_prev, dphi_prev = a, f, g, dphi
+        a = min(2.0 * a, amax)
+    return (a_prev, f_prev, g_prev)
+
+
+def _fletcher_reeves(fun, v, lo, hi, rtol, max_iter, initial_move):
+    """One descent from ``v``. Yields (iteration, f, v) per iteration; returns (f, v, iterations)."""
+    f, g = fun(v)
+    pg = _projected(g, v, lo, hi)
+    p = -pg
+    small = 0
+    alpha_prev = None
+    slope_prev = None
+    it = 0
+    steepest = True
+    while it < max_iter:
+        slope = float(pg @ p)
+        if not slope < 0:  # not a descent direction: restart along steepest descent
+            p = -pg
+            slope = -float(pg @ pg)
+            steepest = True
+            if slope == 0:
+                break
+        amax = _max_step(v, p, lo, hi)
+        if amax <= 0:
+            if steepest:
+                break
+            p = -pg
+            steepest = True
+            continue
+        if alpha_prev is None:
+            alpha1 = initial_move / max(float(np.abs(p).max()), 1e-300)
+        else:
+            alpha1 = alpha_prev * slope_prev / slope  # N&W (3.60)
+        alpha, f_new, g_new = _line_search(fun, v, p, f, g, alpha1, amax)
+        if alpha <= 0:
+            if steepest:
+                break
+            p = -pg  # the CG direction failed; try steepest descent once
+            steepest = True
+            continue
+        v = np.clip(v + alpha * p, lo, hi)
+        it += 1
+        decrease = f - f_new
+        f, g = f_new, g_new
+        yield it, f, v
+        small = small + 1 if decrease <= rtol * max(abs(f), 1e-12) else 0
+        if small >= 3:
+            break
+        pg_new = _projected(g, v, lo, hi)
+        gg_old = float(pg @ pg)
+        gg_new = float(pg_new @ pg_new)
+        beta = gg_new / gg_old if gg_old > 0 else 0.0  # Fletcher-Reeves
+        # Restart on a new active bound, and (Powell) when successive gradients are far
+        # from orthogonal, where FR is known to jam.
+        if alpha >= amax or abs(float(pg_new @ pg)) >= 0.2 * gg_new:
+            beta = 0.0
+        p = -pg_new + beta * p
+        p[(v <= lo) & (p < 0)] = 0.0
+        p[(v >= hi) & (p > 0)] = 0.0
+        steepest = beta == 0.0
+        pg = pg_new
+        alpha_prev, slope_prev = alpha, slope
+    return f, v, it
+
+
+def _check_counts(n_cameras, restarts, seed):
+    if isinstance(n_cameras, bool) or not isinstance(n_cameras, (int, np.integer)):
+        raise ParameterError("n_cameras", f"must be a whole number, got {n_cameras!r}")
+    if not 1 <= n_cameras <= MAX_CAMERAS:
+        raise ParameterError("n_cameras", f"must be between 1 and {MAX_CAMERAS}, got {n_cameras}")
+    if isinstance(restarts, bool) or not isinstance(restarts, (int, np.integer)) or not (
+        1 <= restarts <= 100_000
+    ):
+        raise ParameterError("restarts", f"must be a whole number from 1 to 100000, got {restarts!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ParameterError("seed", f"must be a non-negative whole number, got {seed!r}")
+
+
+def solve(sc: Scenario, n_cameras: int, *, seed: int = 0, restarts: int = DEFAULT_RESTARTS,
+          fixed=None, rtol: float = DEFAULT_RTOL, max_iter: int = DEFAULT_MAX_ITER,
+          cancel: threading.Event | None = None) -> Generator[Progress, None, Result]:
+    """Minimise E''' over the positions of ``n_cameras`` cameras; a generator.
+
+    Parameters
+    ----------
+    sc : Scenario
+    n_cameras : int
+        Total number of cameras, fixed ones included.
+    seed : int
+        Seed of the pseudo-random starts; the same seed gives the same layout.
+    restarts : int
+        Number of random starts; the best result is kept.
+    fixed : array (K, 2) or (K, 3), optional
+        Cameras that are never moved. They count towards ``n_cameras``.
+    rtol, max_iter
+        Stopping rule, see the module docstring.
+    cancel : threading.Event, optional
+        When set, the solver stops at its next iteration and returns the best so far.
+
+    Yields
+    ------
+    Progress
+        After every iteration.
+
+    Returns
+    -------
+    Result
+        Via ``StopIteration.value``; :func:`optimize` unwraps it.
+    """
+    _check_counts(n_cameras, restarts, seed)
+    rtol = float(rtol)
+    if not rtol >= 0 or not math.isfinite(rtol):
+        raise ParameterError("rtol", f"must be a non-negative number, got {rtol!r}")
+    fixed_c = (np.empty((0, 3)) if fixed is None or len(fixed) == 0
+               else sc.cameras_array(fixed, "fixed"))
+    if fixed_c.shape[0] > n_cameras:
+        raise ParameterError("fixed", f"{fixed_c.shape[0]} fixed cameras but only {n_cameras} "
+                             "in all")
+    # Inputs are checked above, when solve() is called, not at the first next().
+    return _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, int(max_iter), cancel)
+
+
+def _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cancel):
+    k = fixed_c.shape[0]
+    t0 = time.perf_counter()
+    sr = sc.search_range
+    n_free = n_cameras - k
+    lo = np.tile(sr.lower, n_free)
+    hi = np.tile(sr.upper, n_free)
+    base = np.vstack([fixed_c, np.column_stack(
+        [np.zeros((n_free, 2)), np.full(n_free, sc.model.camera_height)])])
+    free = np.arange(n_cameras) >= k
+    fun = _Objective(sc, base, free)
+    # A camera's first move in a restart: a tenth of the search range's shorter side.
+    initial_move = 0.1 * max(min(sr.xmax - sr.xmin, sr.ymax - sr.ymin), 1.0)
+
+    best_v = None
+    best_f = math.inf
+    history: list = []
+    restart_values: list = []
+    iterations = 0
+    cancelled = False
+    done = 0
+    for r in range(restarts if n_free else 1):
+        if cancel is not None and cancel.is_set():
+            cancelled = True
+            break
+        rng = np.random.default_rng([seed, r])
+        v0 = rng.uniform(lo, hi) if n_free else np.empty(0)
+        if n_free:
+            gen = _fletcher_reeves(fun, v0, lo, hi, rtol, max_iter, initial_move)
+            try:
+                while True:
+                    it, f, v = next(gen)
+                    iterations += 1
+                    history.append((r, it, f))
+                    if f < best_f:
+                        best_f, best_v = f, v.copy()
+                    yield Progress(r, restarts, it, f, best_f, fun.full(v), fun.full(best_v),
+                                   fun.evaluations)
+                    if cancel is not None and cancel.is_set():
+                        cancelled = True
+                        break
+            except StopIteration as stop:
+                f, v, _ = stop.value
+            else:
+                gen.close()
+            if cancelled:
+                if best_v is None:
+                    best_f, best_v = fun(v0)[0], v0.copy()
+                break
+        else:
+            v = v0
+            f = fun(v)[0]
+        restart_values.append(float(f))
+        done += 1
+        if f < best_f or best_v is None:
+            best_f, best_v = f, v.copy()
+    cameras = _canonical_order(fun.full(best_v), k)
+    return Result(cameras=cameras, value=float(best_f), fixed=~free,
+                  seed=int(seed), restarts=done, iterations=iterations,
+                  evaluations=fun.evaluations, elapsed_s=time.perf_counter() - t0,
+                  history=history, restart_values=restart_values, cancelled=cancelled)
+
+
+def _canonical_order(cameras: np.ndarray, n_fixed: int) -> np.ndarray:
+    """Fixed cameras first as given, then the free ones by x, then y (as SSL-Vision numbers)."""
+    free = cameras[n_fixed:]
+    order = np.lexsort((free[:, 1], free[:, 0]))
+    return np.vstack([cameras[:n_fixed], free[order]])
+
+
+def run(gen: Generator[Progress, None, Result], on_progress=None) -> Result:
+    """Drive a solver generator to its end, calling ``on_progress(progress)`` for each record."""
+    while True:
+        try:
+            p = next(gen)
+        except StopIteration as stop:
+            return stop.value
+        if on_progress is not None:
+            on_progress(p)
+
+
+def optimize(sc: Scenario, n_cameras: int, *, seed: int = 0, restarts: int = DEFAULT_RESTARTS,
+             fixed=None, on_progress=None, **kwargs) -> Result:
+    """Best layout of ``n_cameras`` cameras for scenario ``sc``; see :func:`solve`."""
+    return run(solve(sc, n_cameras, seed=seed, restarts=restarts, fixed=fixed, **kwargs),
+               on_progress)
+
+
+def fit_exponential(ns: Iterable[int], values: Iterable[float]) -> tuple[float, float]:
+    """Least-squares fit of E = a exp(-b N) to the values themselves (Gauss-Newton).
+
+    Started from the straight-line fit of log E. Applied to the paper's Table 2 this
+    gives a = 16.01 (the paper's a) and b = 0.355 (the paper prints 0.38).
+    """
+    n = np.asarray(list(ns), dtype=np.float64)
+    e = np.asarray(list(values), dtype=np.float64)
+    if n.size < 2 or n.size != e.size:
+        raise ParameterError("sweep", "the fit needs at least two camera counts")
+    if np.any(e <= 0) or not np.all(np.isfinite(e)):
+        raise ParameterError("sweep", "the fit needs positive finite E''' values")
+    slope, intercept = np.polyfit(n, np.log(e), 1)
+    a, b = math.exp(intercept), -slope
+    for _ in range(100):
+        ex = np.exp(-b * n)
+        r = e - a * ex
+        J = np.column_stack([ex, -a * n * ex])
+        step, *_ = np.linalg.lstsq(J, r, rcond=None)
+        a, b = a + step[0], b + step[1]
+        if np.all(np.abs(step) <= 1e-12 * (1 + np.abs([a, b]))):
+            break
+    return float(a), float(b)
+
+
+@dataclass
+class SweepRow:
+    n: int
+    result: Result
+
+    @property
+    def value(self) -> float:
+        return self.result.value
+
+
+@dataclass
+class SweepTable:
+    rows: list
+    a: float
+    b: float
+    cancelled: bool = False
+
+    def to_dict(self) -> dict:
+        return {
+            "rows": [{"n": r.n, "value": r.value, "unit": "mm", "elapsed_s": r.result.elapsed_s,
+                      "cameras": r.result.cameras.round(3).tolist()} for r in self.rows],
+            "fit": {"a": self.a, "b": self.b, "model": "E''' = a exp(-b N)"},
+            "cancelled": self.cancelled,
+        }
+
+
+@dataclass(frozen=True)
+class SweepProgress:
+    n: int
+    index: int  # position of n in the sweep
+    count: int
+    progress: Progress
+
+
+def sweep_steps(sc: Scenario, ns: Iterable[int], *, seed: int = 0,
+                restarts: int = DEFAULT_RESTARTS, fixed=None,
+                cancel: threading.Event | None = None,
+                **kwargs) -> Generator[SweepProgress, None, SweepTable]:
+    """Solve for every camera count in ``ns``; a generator like :func:`solve`."""
+    ns = [int(n) for n in ns]
+    if not ns:
+        raise ParameterError("cameras", "the sweep needs at least one camera count")
+    rows = []
+    cancelled = False
+    for idx, n in enumerate(ns):
+        gen = solve(sc, n, seed=seed, restarts=restarts, fixed=fixed, cancel=cancel, **kwargs)
+        while True:
+            try:
+                p = next(gen)
+            except StopIteration as stop:
+                result = stop.value
+                break
+            yield SweepProgress(n, idx, len(ns), p)
+        rows.append(SweepRow(n, result))
+        if result.cancelled:
+            cancelled = True
+            break
+    a = b = math.nan
+    ok = [r for r in rows if r.value > 0]
+    if len(ok) >= 2:
+        a, b = fit_exponential([r.n for r in ok], [r.value for r in ok])
+    return SweepTable(rows, a, b, cancelled)
+
+
+def sweep(sc: Scenario, ns: Iterable[int], *, seed: int = 0, restarts: int = DEFAULT_RESTARTS,
+          fixed=None, on_progress=None, **kwargs) -> SweepTable:
+    """Solve for every N in ``ns`` and fit E''' = a exp(-b N); see :func:`sweep_steps`."""
+    return run(sweep_steps(sc, ns, seed=seed, restarts=restarts, fixed=fixed, **kwargs),
+               on_progress)
