@@ -10,7 +10,19 @@ from camplan.core.scenario import Scenario, SearchRange
 __version__ = "0.1.0"
 
 __all__ = [
-    "PRESETS", "CamplanError", "CamplanWarning", "Distribution", "Field", "FileFormatError",
-    "Model", "ParameterError", "Raster", "Scenario", "SearchRange", "__version__", "evaluate",
-    "risk_map", "value_and_gradient",
+    "PRESETS",
+    "CamplanError",
+    "CamplanWarning",
+    "Distribution",
+    "Field",
+    "FileFormatError",
+    "Model",
+    "ParameterError",
+    "Raster",
+    "Scenario",
+    "SearchRange",
+    "__version__",
+    "evaluate",
+    "risk_map",
+    "value_and_gradient",
 ]

@@ -27,8 +27,13 @@ from numba import njit
 
 #: The one place where the kernels' compiler flags are set. nogil: the GUI calls
 #: these from a worker thread; cache: the second start does not compile again.
-FLAGS = {"cache": True, "nogil": True, "fastmath": True, "error_model": "numpy",
-         "boundscheck": False}
+FLAGS = {
+    "cache": True,
+    "nogil": True,
+    "fastmath": True,
+    "error_model": "numpy",
+    "boundscheck": False,
+}
 #: Raster rows are padded to a multiple of this many points (one unrolled SIMD block).
 PAD = 16
 

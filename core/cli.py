@@ -7,16 +7,16 @@ progress goes to stderr; ``--json`` prints exactly one JSON document on stdout.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
 import time
 
 import numpy as np
-
 from camplan.core import __version__
 from camplan.core.distribution import Distribution
-from camplan.core.errors import CamplanError, ParameterError
+from camplan.core.errors import CamplanError
 from camplan.core.field import PRESETS
 from camplan.core.layout import Layout
 from camplan.core.scenario import Scenario
@@ -40,11 +40,14 @@ def _floats(text: str, name: str, counts: tuple[int, ...]) -> list[float]:
     try:
         vals = [float(p) for p in parts]
     except ValueError:
-        raise UsageError(f"{name} {text!r}: expected {' or '.join(map(str, counts))} "
-                         "comma-separated numbers") from None
+        raise UsageError(
+            f"{name} {text!r}: expected {' or '.join(map(str, counts))} comma-separated numbers"
+        ) from None
     if len(vals) not in counts or not all(math.isfinite(v) for v in vals):
-        raise UsageError(f"{name} {text!r}: expected {' or '.join(map(str, counts))} "
-                         "comma-separated finite numbers")
+        raise UsageError(
+            f"{name} {text!r}: expected {' or '.join(map(str, counts))} "
+            "comma-separated finite numbers"
+        )
     return vals
 
 
@@ -62,8 +65,9 @@ def parse_counts(text: str) -> list[int]:
             else:
                 out.append(int(part))
     except ValueError:
-        raise UsageError(f"--cameras {text!r}: expected a count, a range like 2-9 or a list "
-                         "like 2,4,6") from None
+        raise UsageError(
+            f"--cameras {text!r}: expected a count, a range like 2-9 or a list like 2,4,6"
+        ) from None
     return out
 
 
@@ -86,17 +90,29 @@ def _settings(pairs: list[str]) -> dict:
 
 def _add_scenario_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("field and model")
-    g.add_argument("--preset", default="f180-2006", choices=sorted(PRESETS),
-                   help="field preset (default f180-2006, the paper's field)")
-    g.add_argument("--height", type=float, metavar="MM",
-                   help="camera height z_C in mm (default 4000)")
-    g.add_argument("--grid-step", type=float, metavar="MM",
-                   help="raster step in mm (default 50)")
-    g.add_argument("--distribution", metavar="FILE.npz",
-                   help="robot distribution (default uniform); its raster is used")
-    g.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
-                   help="override a field dimension or model parameter, e.g. length=5000, "
-                        "r_R=90, z_R=150, r_B=21.5 (repeatable)")
+    g.add_argument(
+        "--preset",
+        default="f180-2006",
+        choices=sorted(PRESETS),
+        help="field preset (default f180-2006, the paper's field)",
+    )
+    g.add_argument(
+        "--height", type=float, metavar="MM", help="camera height z_C in mm (default 4000)"
+    )
+    g.add_argument("--grid-step", type=float, metavar="MM", help="raster step in mm (default 50)")
+    g.add_argument(
+        "--distribution",
+        metavar="FILE.npz",
+        help="robot distribution (default uniform); its raster is used",
+    )
+    g.add_argument(
+        "--set",
+        action="append",
+        metavar="NAME=VALUE",
+        default=[],
+        help="override a field dimension or model parameter, e.g. length=5000, "
+        "r_R=90, z_R=150, r_B=21.5 (repeatable)",
+    )
 
 
 def _scenario(args, stderr) -> Scenario:
@@ -107,8 +123,10 @@ def _scenario(args, stderr) -> Scenario:
     kwargs = {}
     if args.grid_step is not None:
         if dist is not None and abs(args.grid_step - dist.raster.step) > 1e-9:
-            stderr.write(f"camplan: warning: --grid-step {args.grid_step:g} ignored: the "
-                         f"distribution's raster step is {dist.raster.step:g} mm\n")
+            stderr.write(
+                f"camplan: warning: --grid-step {args.grid_step:g} ignored: the "
+                f"distribution's raster step is {dist.raster.step:g} mm\n"
+            )
         else:
             kwargs["grid_step"] = args.grid_step
     return Scenario.from_preset(args.preset, distribution=dist, **kwargs, **overrides)
@@ -120,9 +138,11 @@ def _fixed(args) -> list[list[float]]:
 
 # -- output ---------------------------------------------------------------------------------
 def _layout_text(layout: Layout) -> str:
-    lines = [f"E''' = {layout.value:.4f} mm  ({len(layout.ids)} cameras, "
-             f"{layout.scenario.field.name}, distribution {layout.scenario.distribution.source})",
-             f"{'camera':>6} {'x_mm':>9} {'y_mm':>9} {'z_mm':>8}  fixed"]
+    lines = [
+        f"E''' = {layout.value:.4f} mm  ({len(layout.ids)} cameras, "
+        f"{layout.scenario.field.name}, distribution {layout.scenario.distribution.source})",
+        f"{'camera':>6} {'x_mm':>9} {'y_mm':>9} {'z_mm':>8}  fixed",
+    ]
     for cid, c, f in zip(layout.ids, layout.cameras, layout.fixed):
         lines.append(f"{cid:>6} {c[0]:9.1f} {c[1]:9.1f} {c[2]:8.1f}  {'yes' if f else ''}")
     for w in layout.extra.get("warnings", []):
@@ -144,8 +164,10 @@ class _ProgressPrinter:
     def __call__(self, p: Progress, prefix: str = "") -> None:
         if self.quiet:
             return
-        text = (f"{prefix}restart {p.restart + 1}/{p.restarts}  iteration {p.iteration:4d}  "
-                f"E''' {p.value:.4f}  best {p.best_value:.4f} mm")
+        text = (
+            f"{prefix}restart {p.restart + 1}/{p.restarts}  iteration {p.iteration:4d}  "
+            f"E''' {p.value:.4f}  best {p.best_value:.4f} mm"
+        )
         if self.tty:
             now = time.monotonic()
             if now - self.last > 0.1:
@@ -153,8 +175,9 @@ class _ProgressPrinter:
                 self.stream.flush()
                 self.last = now
         elif p.restart != self.restart and self.restart >= 0:
-            self.stream.write(f"{prefix}restart {self.restart + 1} done, best so far "
-                              f"{p.best_value:.4f} mm\n")
+            self.stream.write(
+                f"{prefix}restart {self.restart + 1} done, best so far {p.best_value:.4f} mm\n"
+            )
         self.restart = p.restart
 
     def done(self, text: str) -> None:
@@ -188,8 +211,9 @@ def cmd_optimize(args, out, err) -> int:
     import threading
 
     cancel = threading.Event()
-    gen = solve(sc, args.cameras, seed=args.seed, restarts=args.restarts, fixed=fixed,
-                cancel=cancel)
+    gen = solve(
+        sc, args.cameras, seed=args.seed, restarts=args.restarts, fixed=fixed, cancel=cancel
+    )
     last: list = [None]
 
     def on_progress(p):
@@ -207,9 +231,11 @@ def cmd_optimize(args, out, err) -> int:
             result = stop.value
     solver = result.solver_dict()
     layout = Layout(sc, result.cameras, result.fixed, value=result.value, solver=solver)
-    printer.done(f"{result.restarts} restart(s), {result.iterations} iterations in "
-                 f"{result.elapsed_s:.2f} s" + ("; interrupted, best so far kept"
-                                                if result.cancelled else ""))
+    printer.done(
+        f"{result.restarts} restart(s), {result.iterations} iterations in "
+        f"{result.elapsed_s:.2f} s"
+        + ("; interrupted, best so far kept" if result.cancelled else "")
+    )
     _write_outputs(layout, args, out)
     return 130 if interrupted else 0
 
@@ -247,8 +273,14 @@ def cmd_sweep(args, out, err) -> int:
     if interrupted:
         raise UsageError("sweep interrupted before it finished; nothing written")
     doc = table.to_dict()
-    doc.update({"preset": sc.field.name, "distribution": sc.distribution.describe(),
-                "seed": args.seed, "restarts": args.restarts})
+    doc.update(
+        {
+            "preset": sc.field.name,
+            "distribution": sc.distribution.describe(),
+            "seed": args.seed,
+            "restarts": args.restarts,
+        }
+    )
     printer.done(f"swept N = {ns[0]}..{ns[-1]}")
     if args.out:
         from camplan.core._io import atomic_write_text
@@ -266,47 +298,73 @@ def cmd_sweep(args, out, err) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="camplan", description="Plan where to hang the overhead vision cameras of "
-                "a RoboCup SSL field so that robots hide the ball as rarely as possible "
-                "(minimum-risk layout, Narita, Murakami, Naruse).")
+    p = _Parser(
+        prog="camplan",
+        description="Plan where to hang the overhead vision cameras of "
+        "a RoboCup SSL field so that robots hide the ball as rarely as possible "
+        "(minimum-risk layout, Narita, Murakami, Naruse).",
+    )
     p.add_argument("--version", action="version", version=f"camplan {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
-    o = sub.add_parser("optimize", help="optimise a camera layout",
-                       description="Minimise E''' over the camera positions (Fletcher-Reeves "
-                       "conjugate gradient from several random starts).")
+    o = sub.add_parser(
+        "optimize",
+        help="optimise a camera layout",
+        description="Minimise E''' over the camera positions (Fletcher-Reeves "
+        "conjugate gradient from several random starts).",
+    )
     _add_scenario_args(o)
-    o.add_argument("--cameras", type=int, required=True, metavar="N",
-                   help="number of cameras, fixed ones included")
+    o.add_argument(
+        "--cameras",
+        type=int,
+        required=True,
+        metavar="N",
+        help="number of cameras, fixed ones included",
+    )
     o.add_argument("--seed", type=int, default=0, help="seed of the random starts (default 0)")
-    o.add_argument("--restarts", type=int, default=DEFAULT_RESTARTS,
-                   help=f"random starts, the best is kept (default {DEFAULT_RESTARTS})")
-    o.add_argument("--fix", action="append", metavar="x,y[,z]",
-                   help="a camera that must stay where it is (mm; repeatable)")
+    o.add_argument(
+        "--restarts",
+        type=int,
+        default=DEFAULT_RESTARTS,
+        help=f"random starts, the best is kept (default {DEFAULT_RESTARTS})",
+    )
+    o.add_argument(
+        "--fix",
+        action="append",
+        metavar="x,y[,z]",
+        help="a camera that must stay where it is (mm; repeatable)",
+    )
     o.add_argument("--out", metavar="layout.json", help="write the layout JSON")
     o.add_argument("--csv", metavar="layout.csv", help="write the crew's coordinate sheet")
     o.add_argument("--json", action="store_true", help="print the layout as JSON on stdout")
     o.add_argument("--quiet", action="store_true", help="no progress on stderr")
     o.set_defaults(func=cmd_optimize)
 
-    e = sub.add_parser("evaluate", help="score a saved layout",
-                       description="Recompute E''' of a layout file.")
+    e = sub.add_parser(
+        "evaluate", help="score a saved layout", description="Recompute E''' of a layout file."
+    )
     e.add_argument("layout", metavar="LAYOUT.json")
-    e.add_argument("--distribution", metavar="FILE.npz",
-                   help="score on this robot distribution (default: uniform)")
+    e.add_argument(
+        "--distribution",
+        metavar="FILE.npz",
+        help="score on this robot distribution (default: uniform)",
+    )
     e.add_argument("--json", action="store_true", help="print the layout as JSON on stdout")
     e.set_defaults(func=cmd_evaluate)
 
-    s = sub.add_parser("sweep", help="optimise for a range of camera counts and fit a exp(-b N)",
-                       description="Solve for every N and fit E''' = a exp(-b N) by least "
-                       "squares (the paper's Fig. 12).")
+    s = sub.add_parser(
+        "sweep",
+        help="optimise for a range of camera counts and fit a exp(-b N)",
+        description="Solve for every N and fit E''' = a exp(-b N) by least "
+        "squares (the paper's Fig. 12).",
+    )
     _add_scenario_args(s)
-    s.add_argument("--cameras", required=True, metavar="RANGE",
-                   help="camera counts: 2-9, or 2,4,6")
+    s.add_argument("--cameras", required=True, metavar="RANGE", help="camera counts: 2-9, or 2,4,6")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--restarts", type=int, default=DEFAULT_RESTARTS)
-    s.add_argument("--fix", action="append", metavar="x,y[,z]",
-                   help="a camera fixed in every N (repeatable)")
+    s.add_argument(
+        "--fix", action="append", metavar="x,y[,z]", help="a camera fixed in every N (repeatable)"
+    )
     s.add_argument("--out", metavar="sweep.json", help="write the table as JSON")
     s.add_argument("--json", action="store_true", help="print the table as JSON on stdout")
     s.add_argument("--quiet", action="store_true", help="no progress on stderr")
@@ -321,7 +379,8 @@ def main(argv=None, stdout=None, stderr=None) -> int:
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
-        args = parser.parse_args(argv)
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            args = parser.parse_args(argv)
     except SystemExit as e:
         return int(e.code or 0)
     if not getattr(args, "func", None):

@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-
 from camplan.core._io import atomic_write_bytes
 from camplan.core.errors import FileFormatError, ParameterError
 from camplan.core.model import Raster
@@ -109,8 +108,12 @@ class Distribution:
         meta = dict(self.meta)
         meta.setdefault("source", self.source)
         np.savez_compressed(
-            buf, x_mm=self.x_mm, y_mm=self.y_mm, p=self.p,
-            counts=np.asarray(counts, dtype=np.float64), meta=np.array(json.dumps(meta)),
+            buf,
+            x_mm=self.x_mm,
+            y_mm=self.y_mm,
+            p=self.p,
+            counts=np.asarray(counts, dtype=np.float64),
+            meta=np.array(json.dumps(meta)),
         )
         atomic_write_bytes(path, buf.getvalue())
 
@@ -138,8 +141,9 @@ class Distribution:
                 raise FileFormatError(path, "key 'meta' is not a JSON object")
         try:
             counts = data.get("counts")
-            dist = cls(data["x_mm"], data["y_mm"], data["p"], counts=counts,
-                       source=str(path), meta=meta)
+            dist = cls(
+                data["x_mm"], data["y_mm"], data["p"], counts=counts, source=str(path), meta=meta
+            )
             dist.raster  # noqa: B018 - validates that the axes are a regular raster
         except ParameterError as e:
             raise FileFormatError(path, str(e)) from None

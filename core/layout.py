@@ -24,7 +24,6 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
-
 from camplan.core._io import atomic_write_text
 from camplan.core.distribution import Distribution
 from camplan.core.errors import CamplanError, FileFormatError
@@ -53,8 +52,11 @@ class Layout:
     def __post_init__(self):
         self.cameras = self.scenario.cameras_array(self.cameras)
         n = self.cameras.shape[0]
-        self.fixed = (np.zeros(n, bool) if self.fixed is None
-                      else np.asarray(self.fixed, dtype=bool).reshape(n))
+        self.fixed = (
+            np.zeros(n, bool)
+            if self.fixed is None
+            else np.asarray(self.fixed, dtype=bool).reshape(n)
+        )
         self.ids = list(range(1, n + 1)) if self.ids is None else [int(i) for i in self.ids]
         if len(self.ids) != n or len(set(self.ids)) != n:
             raise CamplanError("cameras: ids must be unique, one per camera")
@@ -64,8 +66,16 @@ class Layout:
     def rescored(self, scenario: Scenario | None = None) -> Layout:
         """The same cameras scored (again) in ``scenario`` (default: its own)."""
         sc = scenario or self.scenario
-        return Layout(sc, self.cameras, self.fixed, self.ids, None, self.solver, self.created,
-                      dict(self.extra))
+        return Layout(
+            sc,
+            self.cameras,
+            self.fixed,
+            self.ids,
+            None,
+            self.solver,
+            self.created,
+            dict(self.extra),
+        )
 
     # -- JSON -------------------------------------------------------------------------------
     def to_dict(self) -> dict:
@@ -125,13 +135,15 @@ class Layout:
         try:
             data = json.loads(text)
         except json.JSONDecodeError as e:
-            raise FileFormatError(path, f"not JSON: {e.msg} at line {e.lineno}, column "
-                                        f"{e.colno}") from None
+            raise FileFormatError(
+                path, f"not JSON: {e.msg} at line {e.lineno}, column {e.colno}"
+            ) from None
         return cls.from_dict(data, distribution=distribution, where=str(path))
 
     @classmethod
-    def from_dict(cls, data, distribution: Distribution | None = None,
-                  where: str = "layout") -> Layout:
+    def from_dict(
+        cls, data, distribution: Distribution | None = None, where: str = "layout"
+    ) -> Layout:
         r = _Reader(where)
         if not isinstance(data, dict):
             r.fail("", "the top level must be a JSON object")
@@ -139,8 +151,10 @@ class Layout:
             r.fail("format", f"must be {FORMAT!r}, got {data.get('format')!r}")
         version = data.get("version")
         if version != VERSION:
-            r.fail("version", f"version {version!r} is not supported (this camplan reads "
-                              f"version {VERSION})")
+            r.fail(
+                "version",
+                f"version {version!r} is not supported (this camplan reads version {VERSION})",
+            )
         fd = r.obj(data, "field")
         try:
             fld = Field.from_dict(fd)
@@ -148,15 +162,18 @@ class Layout:
             r.fail("field", str(e))
         md = r.obj(data, "model")
         try:
-            model = Model(**{k: r.num(md, k, "model") for k in ("r_R", "z_R", "r_B",
-                                                                   "camera_height")})
+            model = Model(
+                **{k: r.num(md, k, "model") for k in ("r_R", "z_R", "r_B", "camera_height")}
+            )
             area = r.obj(md, "area", "model")
-            raster = Raster(*(r.num(area, k, "model.area") for k in ("xmin", "xmax", "ymin",
-                                                                      "ymax")),
-                            step=r.num(md, "grid_step", "model"))
+            raster = Raster(
+                *(r.num(area, k, "model.area") for k in ("xmin", "xmax", "ymin", "ymax")),
+                step=r.num(md, "grid_step", "model"),
+            )
             srd = r.obj(md, "search_range", "model")
-            sr = SearchRange(*(r.num(srd, k, "model.search_range")
-                               for k in ("xmin", "xmax", "ymin", "ymax")))
+            sr = SearchRange(
+                *(r.num(srd, k, "model.search_range") for k in ("xmin", "xmax", "ymin", "ymax"))
+            )
         except CamplanError as e:
             if isinstance(e, FileFormatError):
                 raise
@@ -169,7 +186,8 @@ class Layout:
                 warnings.append(
                     f"the layout was scored on distribution {source!r} "
                     f"(sha256 {str(dd.get('sha256'))[:12]}...), which was not given: "
-                    "scored on a uniform distribution instead")
+                    "scored on a uniform distribution instead"
+                )
             sc = Scenario(fld, model, raster, None, sr)
         else:
             try:
@@ -199,14 +217,25 @@ class Layout:
         solver = data.get("solver")
         if solver is not None and not isinstance(solver, dict):
             r.fail("solver", "must be an object or null")
-        known = {"format", "version", "camplan_version", "created", "field", "model",
-                 "distribution", "cameras", "objective", "solver"}
+        known = {
+            "format",
+            "version",
+            "camplan_version",
+            "created",
+            "field",
+            "model",
+            "distribution",
+            "cameras",
+            "objective",
+            "solver",
+        }
         extra = {k: v for k, v in data.items() if k not in known}
         if warnings:
             extra["warnings"] = warnings
         try:
-            return cls(sc, np.array(xyz), np.array(fixed), ids, None, solver,
-                       data.get("created"), extra)
+            return cls(
+                sc, np.array(xyz), np.array(fixed), ids, None, solver, data.get("created"), extra
+            )
         except CamplanError as e:
             r.fail("cameras", str(e))
 

@@ -6,7 +6,6 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-
 from camplan.core.errors import ParameterError
 
 #: Largest raster the core accepts (points). ssl-div-a at 10 mm is 1.3 million.
@@ -73,9 +72,7 @@ class Model:
 def check_camera_height(name: str, z: float, model: Model) -> None:
     # Eq. 6 divides by z_C - z_R: a camera at or below the robot's top sees nothing.
     if z <= model.z_R:
-        raise ParameterError(
-            name, f"{z:g} mm is not above the robot height z_R = {model.z_R:g} mm"
-        )
+        raise ParameterError(name, f"{z:g} mm is not above the robot height z_R = {model.z_R:g} mm")
 
 
 @dataclass(frozen=True)
@@ -136,8 +133,13 @@ class Raster:
         return self._axis(self.ymin, self.ymax, self.ny)
 
     def to_dict(self) -> dict:
-        return {"xmin": self.xmin, "xmax": self.xmax, "ymin": self.ymin, "ymax": self.ymax,
-                "step": self.step}
+        return {
+            "xmin": self.xmin,
+            "xmax": self.xmax,
+            "ymin": self.ymin,
+            "ymax": self.ymax,
+            "step": self.step,
+        }
 
     @classmethod
     def from_axes(cls, x: np.ndarray, y: np.ndarray, where: str = "grid") -> Raster:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-
 from camplan.core import _kernels
 from camplan.core.scenario import Scenario
 
@@ -17,8 +16,17 @@ def evaluate(sc: Scenario, cameras) -> float:
     """E''' in mm of ``cameras`` ((N, 2) or (N, 3) array, mm) in scenario ``sc``."""
     c = sc.cameras_array(cameras)
     A, B, _, _ = _coefficients(sc, c)
-    return float(_kernels.risk_value(sc._xr, sc._yr, sc._PT, np.ascontiguousarray(c[:, 0]),
-                                     np.ascontiguousarray(c[:, 1]), A, B))
+    return float(
+        _kernels.risk_value(
+            sc._xr,
+            sc._yr,
+            sc._PT,
+            np.ascontiguousarray(c[:, 0]),
+            np.ascontiguousarray(c[:, 1]),
+            A,
+            B,
+        )
+    )
 
 
 def value_and_gradient(sc: Scenario, cameras) -> tuple[float, np.ndarray]:
@@ -26,8 +34,16 @@ def value_and_gradient(sc: Scenario, cameras) -> tuple[float, np.ndarray]:
     c = sc.cameras_array(cameras)
     A, B, dA, dB = _coefficients(sc, c)
     v, gx, gy, gz = _kernels.risk_value_grad(
-        sc._xr, sc._yr, sc._PT, np.ascontiguousarray(c[:, 0]), np.ascontiguousarray(c[:, 1]),
-        A, B, dA, dB)
+        sc._xr,
+        sc._yr,
+        sc._PT,
+        np.ascontiguousarray(c[:, 0]),
+        np.ascontiguousarray(c[:, 1]),
+        A,
+        B,
+        dA,
+        dB,
+    )
     return float(v), np.column_stack([gx, gy, gz])
 
 
@@ -38,7 +54,8 @@ def risk_map(sc: Scenario, cameras) -> tuple[np.ndarray, np.ndarray]:
     """
     c = sc.cameras_array(cameras)
     A, B, _, _ = _coefficients(sc, c)
-    d, best = _kernels.risk_map(sc._xr, sc._yr, np.ascontiguousarray(c[:, 0]),
-                                np.ascontiguousarray(c[:, 1]), A, B)
+    d, best = _kernels.risk_map(
+        sc._xr, sc._yr, np.ascontiguousarray(c[:, 0]), np.ascontiguousarray(c[:, 1]), A, B
+    )
     n = sc._nx
     return d[:, :n].T.copy(), best[:, :n].T.copy()

@@ -6,9 +6,8 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
-
-from camplan.core.distribution import Distribution
 from camplan.core._kernels import PAD
+from camplan.core.distribution import Distribution
 from camplan.core.errors import ParameterError
 from camplan.core.field import Field, preset
 from camplan.core.model import MAX_CAMERAS, Model, Raster, check_camera_height, check_number
@@ -29,8 +28,9 @@ class SearchRange:
     def __post_init__(self):
         for name in ("xmin", "xmax", "ymin", "ymax"):
             object.__setattr__(
-                self, name, check_number(f"search_range.{name}", getattr(self, name),
-                                         positive=False)
+                self,
+                name,
+                check_number(f"search_range.{name}", getattr(self, name), positive=False),
             )
         if self.xmax < self.xmin or self.ymax < self.ymin:
             raise ParameterError("search_range", "must have xmin <= xmax and ymin <= ymax")
@@ -54,9 +54,14 @@ class Scenario:
     The distribution defines the raster: a distribution on another raster is rejected.
     """
 
-    def __init__(self, field: Field, model: Model, raster: Raster,
-                 distribution: Distribution | None = None,
-                 search_range: SearchRange | None = None):
+    def __init__(
+        self,
+        field: Field,
+        model: Model,
+        raster: Raster,
+        distribution: Distribution | None = None,
+        search_range: SearchRange | None = None,
+    ):
         self.field = field
         self.model = model
         self.raster = raster
@@ -85,9 +90,16 @@ class Scenario:
         self._PT[:, : x.size] = distribution.p.T
 
     @classmethod
-    def from_preset(cls, name: str = "f180-2006", *, grid_step: float = 50.0,
-                    area=None, search_range=None, distribution: Distribution | None = None,
-                    **overrides) -> Scenario:
+    def from_preset(
+        cls,
+        name: str = "f180-2006",
+        *,
+        grid_step: float = 50.0,
+        area=None,
+        search_range=None,
+        distribution: Distribution | None = None,
+        **overrides,
+    ) -> Scenario:
         """A scenario for field preset ``name``.
 
         Parameters
@@ -108,8 +120,9 @@ class Scenario:
         """
         unknown = set(overrides) - _FIELD_KEYS - _MODEL_KEYS
         if unknown:
-            raise ParameterError(sorted(unknown)[0], "is neither a field dimension nor a "
-                                 "model parameter")
+            raise ParameterError(
+                sorted(unknown)[0], "is neither a field dimension nor a model parameter"
+            )
         field = preset(name, **{k: v for k, v in overrides.items() if k in _FIELD_KEYS})
         model = Model(**{k: v for k, v in overrides.items() if k in _MODEL_KEYS})
         if distribution is not None:
@@ -122,13 +135,19 @@ class Scenario:
         sr = None if search_range is None else SearchRange(*search_range)
         return cls(field, model, raster, distribution, sr)
 
-    def replace(self, *, field=None, model=None, raster=None, distribution=None,
-                search_range=None) -> Scenario:
+    def replace(
+        self, *, field=None, model=None, raster=None, distribution=None, search_range=None
+    ) -> Scenario:
         raster = raster or (distribution.raster if distribution is not None else self.raster)
         if distribution is None and raster == self.raster:
             distribution = self.distribution
-        return Scenario(field or self.field, model or self.model, raster, distribution,
-                        search_range or (self.search_range if raster == self.raster else None))
+        return Scenario(
+            field or self.field,
+            model or self.model,
+            raster,
+            distribution,
+            search_range or (self.search_range if raster == self.raster else None),
+        )
 
     def with_distribution(self, distribution: Distribution) -> Scenario:
         """The same scenario on ``distribution`` (and its raster)."""
@@ -136,8 +155,10 @@ class Scenario:
 
     def cameras_array(self, cameras, where: str = "cameras") -> np.ndarray:
         """Validate cameras given as (N, 2) or (N, 3) mm; return (N, 3) with default heights."""
-        if isinstance(cameras, (list, tuple)) and cameras and all(
-            isinstance(r, (list, tuple)) for r in cameras
+        if (
+            isinstance(cameras, (list, tuple))
+            and cameras
+            and all(isinstance(r, (list, tuple)) for r in cameras)
         ):
             lengths = {len(r) for r in cameras}
             if not lengths <= {2, 3}:
@@ -168,7 +189,11 @@ class Scenario:
     def to_dict(self) -> dict:
         return {
             "field": self.field.to_dict(),
-            "model": {**self.model.to_dict(), "grid_step": self.raster.step,
-                      "area": self.raster.to_dict(), "search_range": self.search_range.to_dict()},
+            "model": {
+                **self.model.to_dict(),
+                "grid_step": self.raster.step,
+                "area": self.raster.to_dict(),
+                "search_range": self.search_range.to_dict(),
+            },
             "distribution": self.distribution.describe(),
         }

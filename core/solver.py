@@ -22,7 +22,6 @@ from collections.abc import Generator, Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
-
 from camplan.core import _kernels
 from camplan.core.errors import ParameterError
 from camplan.core.model import MAX_CAMERAS
@@ -64,9 +63,15 @@ class Result:
     cancelled: bool = False
 
     def solver_dict(self) -> dict:
-        return {"name": "fletcher-reeves", "seed": self.seed, "restarts": self.restarts,
-                "iterations": self.iterations, "evaluations": self.evaluations,
-                "elapsed_s": round(self.elapsed_s, 4), "cancelled": self.cancelled}
+        return {
+            "name": "fletcher-reeves",
+            "seed": self.seed,
+            "restarts": self.restarts,
+            "iterations": self.iterations,
+            "evaluations": self.evaluations,
+            "elapsed_s": round(self.elapsed_s, 4),
+            "cancelled": self.cancelled,
+        }
 
 
 class _Objective:
@@ -91,8 +96,16 @@ class _Objective:
         c = self.full(v)
         sc = self.sc
         f, gx, gy, _ = _kernels.risk_value_grad(
-            sc._xr, sc._yr, sc._PT, np.ascontiguousarray(c[:, 0]),
-            np.ascontiguousarray(c[:, 1]), self.A, self.B, self.dA, self.dB)
+            sc._xr,
+            sc._yr,
+            sc._PT,
+            np.ascontiguousarray(c[:, 0]),
+            np.ascontiguousarray(c[:, 1]),
+            self.A,
+            self.B,
+            self.dA,
+            self.dB,
+        )
         g = np.column_stack([gx, gy])[self.free].ravel()
         return f, g
 
@@ -171,7 +184,10 @@ def _line_search(fun, v, p, f0, g0, alpha1, amax, c1=1e-4, c2=0.1, max_evals=25)
 
 
 def _fletcher_reeves(fun, v, lo, hi, rtol, max_iter, initial_move):
-    """One descent from ``v``. Yields (iteration, f, v) per iteration; returns (f, v, iterations)."""
+    """One descent from ``v``.
+
+    Yields (iteration, f, v) per iteration; returns (f, v, iterations).
+    """
     f, g = fun(v)
     pg = _projected(g, v, lo, hi)
     p = -pg
@@ -236,17 +252,29 @@ def _check_counts(n_cameras, restarts, seed):
         raise ParameterError("n_cameras", f"must be a whole number, got {n_cameras!r}")
     if not 1 <= n_cameras <= MAX_CAMERAS:
         raise ParameterError("n_cameras", f"must be between 1 and {MAX_CAMERAS}, got {n_cameras}")
-    if isinstance(restarts, bool) or not isinstance(restarts, (int, np.integer)) or not (
-        1 <= restarts <= 100_000
+    if (
+        isinstance(restarts, bool)
+        or not isinstance(restarts, (int, np.integer))
+        or not (1 <= restarts <= 100_000)
     ):
-        raise ParameterError("restarts", f"must be a whole number from 1 to 100000, got {restarts!r}")
+        raise ParameterError(
+            "restarts", f"must be a whole number from 1 to 100000, got {restarts!r}"
+        )
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ParameterError("seed", f"must be a non-negative whole number, got {seed!r}")
 
 
-def solve(sc: Scenario, n_cameras: int, *, seed: int = 0, restarts: int = DEFAULT_RESTARTS,
-          fixed=None, rtol: float = DEFAULT_RTOL, max_iter: int = DEFAULT_MAX_ITER,
-          cancel: threading.Event | None = None) -> Generator[Progress, None, Result]:
+def solve(
+    sc: Scenario,
+    n_cameras: int,
+    *,
+    seed: int = 0,
+    restarts: int = DEFAULT_RESTARTS,
+    fixed=None,
+    rtol: float = DEFAULT_RTOL,
+    max_iter: int = DEFAULT_MAX_ITER,
+    cancel: threading.Event | None = None,
+) -> Generator[Progress, None, Result]:
     """Minimise E''' over the positions of ``n_cameras`` cameras; a generator.
 
     Parameters
@@ -279,11 +307,13 @@ def solve(sc: Scenario, n_cameras: int, *, seed: int = 0, restarts: int = DEFAUL
     rtol = float(rtol)
     if not rtol >= 0 or not math.isfinite(rtol):
         raise ParameterError("rtol", f"must be a non-negative number, got {rtol!r}")
-    fixed_c = (np.empty((0, 3)) if fixed is None or len(fixed) == 0
-               else sc.cameras_array(fixed, "fixed"))
+    fixed_c = (
+        np.empty((0, 3)) if fixed is None or len(fixed) == 0 else sc.cameras_array(fixed, "fixed")
+    )
     if fixed_c.shape[0] > n_cameras:
-        raise ParameterError("fixed", f"{fixed_c.shape[0]} fixed cameras but only {n_cameras} "
-                             "in all")
+        raise ParameterError(
+            "fixed", f"{fixed_c.shape[0]} fixed cameras but only {n_cameras} in all"
+        )
     # Inputs are checked above, when solve() is called, not at the first next().
     return _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, int(max_iter), cancel)
 
@@ -295,8 +325,9 @@ def _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cancel):
     n_free = n_cameras - k
     lo = np.tile(sr.lower, n_free)
     hi = np.tile(sr.upper, n_free)
-    base = np.vstack([fixed_c, np.column_stack(
-        [np.zeros((n_free, 2)), np.full(n_free, sc.model.camera_height)])])
+    base = np.vstack(
+        [fixed_c, np.column_stack([np.zeros((n_free, 2)), np.full(n_free, sc.model.camera_height)])]
+    )
     free = np.arange(n_cameras) >= k
     fun = _Objective(sc, base, free)
     # A camera's first move in a restart: a tenth of the search range's shorter side.
@@ -324,8 +355,9 @@ def _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cancel):
                     history.append((r, it, f))
                     if f < best_f:
                         best_f, best_v = f, v.copy()
-                    yield Progress(r, restarts, it, f, best_f, fun.full(v), fun.full(best_v),
-                                   fun.evaluations)
+                    yield Progress(
+                        r, restarts, it, f, best_f, fun.full(v), fun.full(best_v), fun.evaluations
+                    )
                     if cancel is not None and cancel.is_set():
                         cancelled = True
                         break
@@ -345,10 +377,19 @@ def _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cancel):
         if f < best_f or best_v is None:
             best_f, best_v = f, v.copy()
     cameras = _canonical_order(fun.full(best_v), k)
-    return Result(cameras=cameras, value=float(best_f), fixed=~free,
-                  seed=int(seed), restarts=done, iterations=iterations,
-                  evaluations=fun.evaluations, elapsed_s=time.perf_counter() - t0,
-                  history=history, restart_values=restart_values, cancelled=cancelled)
+    return Result(
+        cameras=cameras,
+        value=float(best_f),
+        fixed=~free,
+        seed=int(seed),
+        restarts=done,
+        iterations=iterations,
+        evaluations=fun.evaluations,
+        elapsed_s=time.perf_counter() - t0,
+        history=history,
+        restart_values=restart_values,
+        cancelled=cancelled,
+    )
 
 
 def _canonical_order(cameras: np.ndarray, n_fixed: int) -> np.ndarray:
@@ -369,11 +410,20 @@ def run(gen: Generator[Progress, None, Result], on_progress=None) -> Result:
             on_progress(p)
 
 
-def optimize(sc: Scenario, n_cameras: int, *, seed: int = 0, restarts: int = DEFAULT_RESTARTS,
-             fixed=None, on_progress=None, **kwargs) -> Result:
+def optimize(
+    sc: Scenario,
+    n_cameras: int,
+    *,
+    seed: int = 0,
+    restarts: int = DEFAULT_RESTARTS,
+    fixed=None,
+    on_progress=None,
+    **kwargs,
+) -> Result:
     """Best layout of ``n_cameras`` cameras for scenario ``sc``; see :func:`solve`."""
-    return run(solve(sc, n_cameras, seed=seed, restarts=restarts, fixed=fixed, **kwargs),
-               on_progress)
+    return run(
+        solve(sc, n_cameras, seed=seed, restarts=restarts, fixed=fixed, **kwargs), on_progress
+    )
 
 
 def fit_exponential(ns: Iterable[int], values: Iterable[float]) -> tuple[float, float]:
@@ -420,8 +470,16 @@ class SweepTable:
 
     def to_dict(self) -> dict:
         return {
-            "rows": [{"n": r.n, "value": r.value, "unit": "mm", "elapsed_s": r.result.elapsed_s,
-                      "cameras": r.result.cameras.round(3).tolist()} for r in self.rows],
+            "rows": [
+                {
+                    "n": r.n,
+                    "value": r.value,
+                    "unit": "mm",
+                    "elapsed_s": r.result.elapsed_s,
+                    "cameras": r.result.cameras.round(3).tolist(),
+                }
+                for r in self.rows
+            ],
             "fit": {"a": self.a, "b": self.b, "model": "E''' = a exp(-b N)"},
             "cancelled": self.cancelled,
         }
@@ -435,10 +493,16 @@ class SweepProgress:
     progress: Progress
 
 
-def sweep_steps(sc: Scenario, ns: Iterable[int], *, seed: int = 0,
-                restarts: int = DEFAULT_RESTARTS, fixed=None,
-                cancel: threading.Event | None = None,
-                **kwargs) -> Generator[SweepProgress, None, SweepTable]:
+def sweep_steps(
+    sc: Scenario,
+    ns: Iterable[int],
+    *,
+    seed: int = 0,
+    restarts: int = DEFAULT_RESTARTS,
+    fixed=None,
+    cancel: threading.Event | None = None,
+    **kwargs,
+) -> Generator[SweepProgress, None, SweepTable]:
     """Solve for every camera count in ``ns``; a generator like :func:`solve`."""
     ns = [int(n) for n in ns]
     if not ns:
@@ -465,8 +529,17 @@ def sweep_steps(sc: Scenario, ns: Iterable[int], *, seed: int = 0,
     return SweepTable(rows, a, b, cancelled)
 
 
-def sweep(sc: Scenario, ns: Iterable[int], *, seed: int = 0, restarts: int = DEFAULT_RESTARTS,
-          fixed=None, on_progress=None, **kwargs) -> SweepTable:
+def sweep(
+    sc: Scenario,
+    ns: Iterable[int],
+    *,
+    seed: int = 0,
+    restarts: int = DEFAULT_RESTARTS,
+    fixed=None,
+    on_progress=None,
+    **kwargs,
+) -> SweepTable:
     """Solve for every N in ``ns`` and fit E''' = a exp(-b N); see :func:`sweep_steps`."""
-    return run(sweep_steps(sc, ns, seed=seed, restarts=restarts, fixed=fixed, **kwargs),
-               on_progress)
+    return run(
+        sweep_steps(sc, ns, seed=seed, restarts=restarts, fixed=fixed, **kwargs), on_progress
+    )

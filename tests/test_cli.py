@@ -1,0 +1,109 @@
+import io
+import json
+import subprocess
+import sys
+
+import pytest
+from camplan.core.cli import main, parse_counts
+
+
+def run(*argv):
+    out, err = io.StringIO(), io.StringIO()
+    code = main(list(argv), stdout=out, stderr=err)
+    return code, out.getvalue(), err.getvalue()
+
+
+def test_optimize_json_and_files(tmp_path):
+    code, out, err = run(
+        "optimize",
+        "--preset",
+        "f180-2006",
+        "--cameras",
+        "3",
+        "--grid-step",
+        "100",
+        "--restarts",
+        "2",
+        "--out",
+        str(tmp_path / "l.json"),
+        "--csv",
+        str(tmp_path / "l.csv"),
+        "--json",
+    )
+    assert code == 0, err
+    doc = json.loads(out)
+    assert len(doc["cameras"]) == 3 and doc["objective"]["value"] > 0
+    assert json.loads((tmp_path / "l.json").read_text())["cameras"] == doc["cameras"]
+    assert (tmp_path / "l.csv").read_text().startswith("camera,x_mm,y_mm,z_mm\n")
+    assert "restart" in err  # progress goes to stderr
+
+    code, out2, err2 = run("evaluate", str(tmp_path / "l.json"), "--json")
+    assert code == 0, err2
+    assert json.loads(out2)["objective"]["value"] == pytest.approx(doc["objective"]["value"])
+
+
+def test_fix_counts_towards_cameras_and_all_fixed_just_scores():
+    code, out, err = run(
+        "optimize",
+        "--cameras",
+        "2",
+        "--grid-step",
+        "100",
+        "--fix",
+        "0,0",
+        "--fix",
+        "1000,0,5000",
+        "--json",
+    )
+    assert code == 0, err
+    cams = json.loads(out)["cameras"]
+    assert [(c["x"], c["y"], c["z"], c["fixed"]) for c in cams] == [
+        (0, 0, 4000, True),
+        (1000, 0, 5000, True),
+    ]
+    assert json.loads(out)["solver"]["iterations"] == 0
+
+
+def test_sweep_json():
+    code, out, err = run(
+        "sweep", "--cameras", "2-4", "--grid-step", "100", "--restarts", "2", "--json"
+    )
+    assert code == 0, err
+    doc = json.loads(out)
+    assert [r["n"] for r in doc["rows"]] == [2, 3, 4]
+    assert doc["fit"]["a"] > 0 and doc["fit"]["b"] > 0
+
+
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["optimize", "--cameras", "0"], "n_cameras"),
+        (["optimize", "--cameras", "2", "--height", "100"], "camera_height"),
+        (["optimize", "--cameras", "2", "--grid-step", "-5"], "grid_step"),
+        (["optimize", "--cameras", "2", "--fix", "1,x"], "--fix"),
+        (["optimize", "--cameras", "1", "--fix", "0,0", "--fix", "1,1"], "--fix"),
+        (["optimize", "--cameras", "2", "--distribution", "/nonexistent.npz"], "no such file"),
+        (["optimize", "--cameras", "2", "--set", "length=abc"], "--set"),
+        (["evaluate", "/nonexistent.json"], "no such file"),
+        (["sweep", "--cameras", "9-2"], "--cameras"),
+        (["optimize", "--cameras", "two"], "invalid int"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(argv, words):
+    code, out, err = run(*argv)
+    assert code == 2
+    assert words in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_parse_counts():
+    assert parse_counts("2-9") == list(range(2, 10))
+    assert parse_counts("2,4,6") == [2, 4, 6]
+    assert parse_counts("5") == [5]
+
+
+def test_console_script_runs():
+    p = subprocess.run(
+        [sys.executable, "-m", "camplan.core.cli", "--version"], capture_output=True, text=True
+    )
+    assert p.returncode == 0 and p.stdout.startswith("camplan ")

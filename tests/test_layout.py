@@ -1,0 +1,100 @@
+import csv
+import json
+
+import numpy as np
+import pytest
+from camplan.core import Distribution, FileFormatError, Scenario, evaluate
+from camplan.core.layout import Layout
+from camplan.core.solver import optimize
+
+
+@pytest.fixture(scope="module")
+def layout():
+    sc = Scenario.from_preset("f180-2006", grid_step=100)
+    r = optimize(sc, 4, seed=0, restarts=2, fixed=[[0, 0, 4500]])
+    return Layout(sc, r.cameras, r.fixed, value=r.value, solver=r.solver_dict())
+
+
+def test_json_has_the_documented_keys(layout):
+    d = json.loads(layout.to_json())
+    assert d["format"] == "camplan-layout" and d["version"] == 1
+    assert d["objective"]["name"] == "E'''" and d["objective"]["unit"] == "mm"
+    assert d["objective"]["value"] == pytest.approx(layout.value)
+    assert d["cameras"][0] == {"id": 1, "x": 0.0, "y": 0.0, "z": 4500.0, "fixed": True}
+    assert {"name", "seed", "restarts", "iterations", "elapsed_s"} <= set(d["solver"])
+    assert d["distribution"]["source"] == "uniform" and len(d["distribution"]["sha256"]) == 64
+    assert d["field"]["length"] == 4900 and d["model"]["grid_step"] == 100
+    assert "camplan_version" in d and "created" in d
+
+
+def test_save_and_load_round_trip(tmp_path, layout):
+    path = tmp_path / "l.json"
+    layout.save(path)
+    back = Layout.load(path)
+    np.testing.assert_allclose(back.cameras, layout.cameras, atol=1e-3)
+    assert back.fixed.tolist() == layout.fixed.tolist() and back.ids == layout.ids
+    assert back.value == pytest.approx(layout.value, rel=1e-6)
+    assert back.scenario.raster == layout.scenario.raster
+    assert back.scenario.field == layout.scenario.field
+
+
+def test_csv_for_the_crew(tmp_path, layout):
+    path = tmp_path / "l.csv"
+    layout.save_csv(path)
+    with path.open() as fh:
+        rows = list(csv.reader(fh))
+    assert rows[0] == ["camera", "x_mm", "y_mm", "z_mm"]
+    assert len(rows) == 5 and rows[1] == ["1", "0.0", "0.0", "4500.0"]
+
+
+@pytest.mark.parametrize(
+    "mutate, key",
+    [
+        (lambda d: d.pop("cameras"), "cameras"),
+        (lambda d: d["cameras"][1].update(x="far"), "cameras[1].x"),
+        (lambda d: d["cameras"][0].update(fixed="yes"), "cameras[0].fixed"),
+        (lambda d: d["model"].pop("r_R"), "model.r_R"),
+        (lambda d: d["model"]["area"].update(xmin=None), "model.area.xmin"),
+        (lambda d: d.update(version=7), "version"),
+        (lambda d: d.update(format="other"), "format"),
+        (lambda d: d["field"].pop("width"), "field"),
+    ],
+)
+def test_malformed_file_names_the_key(tmp_path, layout, mutate, key):
+    d = json.loads(layout.to_json())
+    mutate(d)
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(d))
+    with pytest.raises(FileFormatError) as e:
+        Layout.load(path)
+    assert f"'{key}'" in str(e.value) and str(path) in str(e.value)
+
+
+def test_not_json_names_line(tmp_path):
+    path = tmp_path / "x.json"
+    path.write_text('{\n  "format": \n')
+    with pytest.raises(FileFormatError, match="line 3"):
+        Layout.load(path)
+
+
+def test_atomic_save_keeps_old_file_on_failure(tmp_path, layout, monkeypatch):
+    path = tmp_path / "l.json"
+    layout.save(path)
+    before = path.read_text()
+    monkeypatch.setattr(Layout, "to_dict", lambda self: {"x": float("nan")})
+    with pytest.raises(ValueError):
+        layout.save(path)
+    assert path.read_text() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["l.json"]
+
+
+def test_layout_scored_on_a_given_distribution(tmp_path, layout):
+    sc = layout.scenario
+    p = np.zeros(sc.raster.shape)
+    p[:10] = 1.0
+    dist = Distribution(sc.raster.x, sc.raster.y, p, source="left end")
+    path = tmp_path / "l.json"
+    layout.save(path)
+    back = Layout.load(path, distribution=dist)
+    assert back.value == pytest.approx(evaluate(sc.with_distribution(dist), layout.cameras))
+    assert back.value != pytest.approx(layout.value)

@@ -1,0 +1,123 @@
+import threading
+
+import numpy as np
+import pytest
+from camplan.core import ParameterError, Scenario, evaluate, value_and_gradient
+from camplan.core.solver import Progress, fit_exponential, optimize, solve, sweep
+
+PAPER_TABLE_2 = [7.809, 5.558, 4.026, 2.668, 1.813, 1.263, 0.951, 0.636]
+
+
+@pytest.fixture(scope="module")
+def sc():
+    return Scenario.from_preset("f180-2006", grid_step=100)
+
+
+def test_same_seed_same_layout(sc):
+    a = optimize(sc, 4, seed=3, restarts=3)
+    b = optimize(sc, 4, seed=3, restarts=3)
+    assert np.array_equal(a.cameras, b.cameras) and a.value == b.value
+    c = optimize(sc, 4, seed=4, restarts=3)
+    assert not np.array_equal(a.cameras, c.cameras)
+
+
+def test_result_is_a_local_minimum_inside_the_range(sc):
+    r = optimize(sc, 5, seed=0, restarts=4)
+    assert r.value == pytest.approx(evaluate(sc, r.cameras), rel=1e-12)
+    sr = sc.search_range
+    assert np.all(r.cameras[:, 0] >= sr.xmin) and np.all(r.cameras[:, 0] <= sr.xmax)
+    assert np.all(r.cameras[:, 1] >= sr.ymin) and np.all(r.cameras[:, 1] <= sr.ymax)
+    _, g = value_and_gradient(sc, r.cameras)
+    _, g0 = value_and_gradient(sc, np.random.default_rng(0).uniform(-1500, 1500, (5, 2)))
+    assert np.abs(g[:, :2]).max() < 1e-2 * np.abs(g0[:, :2]).max()
+    # Every random start ends no better than the kept best, and the history never goes up
+    # within a restart.
+    assert min(r.restart_values) == pytest.approx(r.value)
+    for k in range(r.restarts):
+        vals = [v for (rs, _, v) in r.history if rs == k]
+        assert all(b <= a + 1e-12 for a, b in zip(vals, vals[1:]))
+
+
+def test_more_restarts_never_worse(sc):
+    a = optimize(sc, 6, seed=1, restarts=2)
+    b = optimize(sc, 6, seed=1, restarts=6)
+    assert b.value <= a.value
+    assert b.restart_values[:2] == a.restart_values
+
+
+def test_fixed_cameras_never_move(sc):
+    fixed = [[0.0, 0.0, 4000.0], [1000.0, 500.0, 5000.0]]
+    r = optimize(sc, 4, seed=0, restarts=2, fixed=fixed)
+    assert r.cameras[:2].tolist() == fixed
+    assert r.fixed.tolist() == [True, True, False, False]
+    for p in solve(sc, 4, seed=0, restarts=1, fixed=fixed):
+        assert p.cameras[:2].tolist() == fixed
+    only = optimize(sc, 2, fixed=fixed)
+    assert only.cameras.tolist() == fixed and only.value == pytest.approx(evaluate(sc, fixed))
+
+
+def test_search_range_is_honoured():
+    sc = Scenario.from_preset("f180-2006", grid_step=100, search_range=(0, 500, -200, 200))
+    r = optimize(sc, 3, seed=0, restarts=2)
+    assert np.all((r.cameras[:, 0] >= 0) & (r.cameras[:, 0] <= 500))
+    assert np.all(np.abs(r.cameras[:, 1]) <= 200)
+    assert np.any(r.cameras[:, 0] == 500)  # the field lies mostly outside: cameras pushed out
+
+
+def test_progress_records_and_generator_return(sc):
+    gen = solve(sc, 3, seed=0, restarts=2)
+    seen = []
+    try:
+        while True:
+            seen.append(next(gen))
+    except StopIteration as stop:
+        result = stop.value
+    assert seen and all(isinstance(p, Progress) for p in seen)
+    assert {p.restart for p in seen} == {0, 1}
+    assert all(b.best_value <= a.best_value for a, b in zip(seen, seen[1:]))
+    assert seen[-1].best_value == pytest.approx(result.value)
+    assert result.iterations == len(seen) == len(result.history)
+
+
+def test_cancel_returns_best_so_far(sc):
+    cancel = threading.Event()
+    gen = solve(sc, 5, seed=0, restarts=50, cancel=cancel)
+    seen = []
+    try:
+        while True:
+            p = next(gen)
+            seen.append(p)
+            if len(seen) == 12:
+                cancel.set()
+    except StopIteration as stop:
+        result = stop.value
+    assert result.cancelled and len(seen) == 12
+    assert result.value == pytest.approx(seen[-1].best_value)
+    assert result.value == pytest.approx(evaluate(sc, result.cameras))
+
+
+def test_bad_solver_arguments(sc):
+    with pytest.raises(ParameterError, match="n_cameras"):
+        solve(sc, 0)
+    with pytest.raises(ParameterError, match="restarts"):
+        solve(sc, 2, restarts=0)
+    with pytest.raises(ParameterError, match="fixed"):
+        solve(sc, 1, fixed=[[0, 0], [1, 1]])
+
+
+def test_fit_reproduces_the_papers_a():
+    a, b = fit_exponential(range(2, 10), PAPER_TABLE_2)
+    assert a == pytest.approx(16.01, abs=0.01)  # Fig. 12: a = 16.01
+    assert b == pytest.approx(0.355, abs=0.001)  # the paper prints 0.38
+    a2, b2 = fit_exponential([1, 2, 3], [3 * np.exp(-0.5), 3 * np.exp(-1), 3 * np.exp(-1.5)])
+    assert (a2, b2) == (pytest.approx(3), pytest.approx(0.5))
+
+
+def test_sweep_falls_with_n(sc):
+    t = sweep(sc, range(2, 6), seed=0, restarts=3)
+    values = [r.value for r in t.rows]
+    assert [r.n for r in t.rows] == [2, 3, 4, 5]
+    assert all(b < a for a, b in zip(values, values[1:]))
+    assert t.b > 0 and t.a > values[0]
+    d = t.to_dict()
+    assert d["fit"]["a"] == t.a and len(d["rows"]) == 4
