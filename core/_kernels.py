@@ -11,10 +11,10 @@ memory and vectorises:
   their derivatives with respect to the camera height.
 
 Squared horizontal distances separate into an x part and a y part, so each
-camera costs one add and one compare per raster point. They are held in
-float32 (relative error below 1e-7, far under a millimetre anywhere in a
-hall), which doubles the SIMD width of the hot loop; everything after the
-square root, and every sum, is float64. When every camera hangs at the same
+camera costs one add and one compare per raster point. They and their square
+roots are held in float32 (relative error below 1e-7: d is off by less than
+1e-4 mm anywhere in a hall), which doubles the SIMD width of the hot loops;
+d itself and every sum are float64. When every camera hangs at the same
 height, d is the same increasing function of u_R for all of them, so the
 nearest camera decides min_i d_i (Eq. 10) and one square root per point
 suffices.
@@ -126,7 +126,7 @@ def _d_row(dx2, dy2, j, A, B, same, m, d, u, am):
         a = A[0]
         b = B[0]
         for i in range(d.size):
-            ui = np.sqrt(np.float64(m[i]))
+            ui = np.float64(np.sqrt(m[i]))
             u[i] = ui
             d[i] = a * ui + b
     else:
@@ -148,7 +148,7 @@ def risk_value(xr, yr, PT, cx, cy, A, B):
             pj = PT[j]
             row = 0.0
             for i in range(nx):
-                d = a * np.sqrt(np.float64(m[i])) + b
+                d = a * np.float64(np.sqrt(m[i])) + b
                 d = d if d > 0.0 else 0.0
                 row += d * pj[i]
             total += row

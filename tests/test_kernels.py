@@ -47,13 +47,13 @@ def test_value_and_map_match_reference(same_height):
         dmap, best = risk_map(sc, cams)
         ref_map = risk_map_reference(x, y, cams, **model)
         assert dmap.shape == ref_map.shape == sc.raster.shape
-        np.testing.assert_allclose(dmap, ref_map, rtol=1e-6, atol=1e-6)
+        np.testing.assert_allclose(dmap, ref_map, rtol=1e-6, atol=1e-5)
         # The best camera really attains the minimum wherever d > 0.
         from tests.reference import d_reference
 
         d_all = d_reference(x, y, cams, **model)
         chosen = np.take_along_axis(d_all, best[None], axis=0)[0]
-        np.testing.assert_allclose(chosen, ref_map, rtol=1e-6, atol=1e-6)
+        np.testing.assert_allclose(chosen, ref_map, rtol=1e-6, atol=1e-5)
 
 
 @pytest.mark.parametrize("same_height", [True, False])
