@@ -14,6 +14,7 @@ import sys
 import time
 
 import numpy as np
+
 from camplan.core import __version__
 from camplan.core.distribution import Distribution
 from camplan.core.errors import CamplanError

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
 from camplan.core._io import atomic_write_bytes
 from camplan.core.errors import FileFormatError, ParameterError
 from camplan.core.model import Raster

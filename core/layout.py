@@ -24,6 +24,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
+
 from camplan.core._io import atomic_write_text
 from camplan.core.distribution import Distribution
 from camplan.core.errors import CamplanError, FileFormatError

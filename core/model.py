@@ -6,6 +6,7 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+
 from camplan.core.errors import ParameterError
 
 #: Largest raster the core accepts (points). ssl-div-a at 10 mm is 1.3 million.

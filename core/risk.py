@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+
 from camplan.core import _kernels
 from camplan.core.scenario import Scenario
 

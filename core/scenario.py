@@ -6,6 +6,7 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
+
 from camplan.core._kernels import PAD
 from camplan.core.distribution import Distribution
 from camplan.core.errors import ParameterError

@@ -22,6 +22,7 @@ from collections.abc import Generator, Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from camplan.core import _kernels
 from camplan.core.errors import ParameterError
 from camplan.core.model import MAX_CAMERAS

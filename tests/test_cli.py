@@ -4,6 +4,7 @@ import subprocess
 import sys
 
 import pytest
+
 from camplan.core.cli import main, parse_counts
 
 

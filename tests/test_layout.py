@@ -3,6 +3,7 @@ import json
 
 import numpy as np
 import pytest
+
 from camplan.core import Distribution, FileFormatError, Scenario, evaluate
 from camplan.core.layout import Layout
 from camplan.core.solver import optimize

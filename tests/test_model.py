@@ -2,6 +2,7 @@ import math
 
 import numpy as np
 import pytest
+
 from camplan.core import Distribution, ParameterError, Scenario
 from camplan.core.field import PRESETS, preset
 from camplan.core.model import Model, Raster

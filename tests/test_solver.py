@@ -2,6 +2,7 @@ import threading
 
 import numpy as np
 import pytest
+
 from camplan.core import ParameterError, Scenario, evaluate, value_and_gradient
 from camplan.core.solver import Progress, fit_exponential, optimize, solve, sweep
 
