@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from camplan.core import __version__
-from camplan.core.distribution import Distribution
+from camplan.core.distribution import Distribution, grid_csv
 from camplan.core.errors import CamplanError
 from camplan.core.field import PRESETS
 from camplan.core.layout import Layout
@@ -254,13 +254,169 @@ def _write_outputs(layout: Layout, args, out) -> None:
 
 def cmd_evaluate(args, out, err) -> int:
     dist = Distribution.load(args.distribution) if args.distribution else None
-    layout = Layout.load(args.layout, distribution=dist)
+    if args.cameras_from_log:
+        if args.layout:
+            raise UsageError("give either LAYOUT.json or --cameras-from-log, not both")
+        layout = _layout_from_log(args, dist, err)
+    elif not args.layout:
+        raise UsageError("evaluate needs LAYOUT.json or --cameras-from-log LOG")
+    else:
+        layout = Layout.load(args.layout, distribution=dist)
     for w in layout.extra.get("warnings", []):
         err.write(f"camplan: warning: {w}\n")
     if args.json:
         out.write(layout.to_json())
     else:
         out.write(_layout_text(layout))
+    return 0
+
+
+def _layout_from_log(args, dist, err) -> Layout:
+    """The venue's own cameras, from the calibration packets of a log."""
+    from camplan.core import occupancy
+
+    log = args.cameras_from_log
+    found = occupancy.scan_geometry(log)
+    if not found.calibrations:
+        raise UsageError(
+            f"{log}: the log has no camera calibration with "
+            "derived_camera_world_tx/ty/tz: no cameras to score"
+        )
+    log_field = occupancy.field_from_geometry(found.field_size)
+    if args.preset:
+        sc = Scenario.from_preset(args.preset, distribution=dist)
+        if log_field is not None:
+            for d in occupancy.compare_fields(found.field_size, sc.field):
+                err.write(f"camplan: warning: {log}: {d}\n")
+    elif log_field is not None:
+        from camplan.core.model import Model, Raster
+
+        raster = dist.raster if dist is not None else Raster(*log_field.area)
+        sc = Scenario(log_field, Model(), raster, dist)
+    else:
+        sc = Scenario.from_preset("f180-2006", distribution=dist)
+        err.write(f"camplan: warning: {log}: no field geometry in the log; using f180-2006\n")
+    ids = sorted(found.calibrations)
+    cams = [found.calibrations[i] for i in ids]
+    for cid, (_, _, z) in zip(ids, cams):
+        if not z > sc.model.z_R:
+            raise UsageError(
+                f"{log}: camera {cid} has derived_camera_world_tz = {z:g} mm, "
+                f"not above the robots (z_R = {sc.model.z_R:g} mm)"
+            )
+    for w in found.warnings:
+        err.write(f"camplan: warning: {w}\n")
+    return Layout(sc, np.array(cams, dtype=float), ids=ids, extra={"cameras_from_log": str(log)})
+
+
+def _read_with_progress(gen, err, quiet):
+    """Drive a reading generator, drawing a progress bar on stderr; returns its result."""
+    tty = hasattr(err, "isatty") and err.isatty()
+    last = 0.0
+    shown = None
+    while True:
+        try:
+            p = next(gen)
+        except StopIteration as stop:
+            if tty and not quiet:
+                err.write("\r\033[K")
+            return stop.value
+        if quiet:
+            continue
+        frac = p.bytes_read / p.total_bytes if p.total_bytes else 1.0
+        if tty:
+            now = time.monotonic()
+            if now - last > 0.1:
+                bar = "#" * int(30 * frac)
+                err.write(
+                    f"\r[{bar:<30}] {100 * frac:5.1f} %  {p.path} ({p.index + 1}/"
+                    f"{p.files}, {p.messages} messages)\033[K"
+                )
+                err.flush()
+                last = now
+        elif frac >= 1.0 and shown != p.path:
+            err.write(f"read {p.path}: {p.messages} messages\n")
+            shown = p.path
+
+
+def cmd_logs_info(args, out, err) -> int:
+    from camplan.core import occupancy
+
+    summaries = []
+    for i, path in enumerate(args.logs):
+        occ = _read_with_progress(
+            occupancy.read_log_steps(path, None, index=i, files=len(args.logs)), err, args.quiet
+        )
+        summaries.append(occ.summary.to_dict())
+    doc = occupancy.combine_summaries(summaries)
+    if args.json:
+        out.write(json.dumps(doc, indent=2) + "\n")
+    else:
+        out.write(occupancy.summary_text(doc))
+    return 0
+
+
+def cmd_distribution(args, out, err) -> int:
+    from camplan.core import occupancy
+    from camplan.core.png import write_heatmap
+
+    opts = occupancy.OccupancyOptions(
+        team=args.team,
+        mirror=args.mirror,
+        source=args.source,
+        running_only=not args.all_time,
+        rate_hz=args.rate,
+    )
+    kwargs = {} if args.grid_step is None else {"grid_step": args.grid_step}
+    if args.preset == "from-log":
+        found = occupancy.scan_geometry(args.logs[0])
+        fld = occupancy.field_from_geometry(found.field_size)
+        if fld is None:
+            raise UsageError(
+                f"{args.logs[0]}: --preset from-log, but the log has no field geometry"
+            )
+        from camplan.core.model import Raster
+
+        raster = Raster(*fld.area, step=kwargs.get("grid_step", 50.0))
+    else:
+        sc = Scenario.from_preset(args.preset, **kwargs, **_settings(args.set))
+        raster = sc.raster
+        fld = sc.field
+    result = _read_with_progress(
+        occupancy.distribution_steps(args.logs, raster, opts, sigma_mm=args.sigma), err, args.quiet
+    )
+    if args.preset != "from-log":
+        diffs = occupancy.compare_fields(result.field_size, fld)
+        if diffs:
+            result.warnings.append(
+                f"the log's field differs from preset {args.preset}: " + "; ".join(diffs)
+            )
+    dist = result.distribution
+    dist.meta["warnings"] = result.warnings
+    dist.meta["field"] = fld.to_dict()
+    dist.save(args.out)
+    if args.png:
+        write_heatmap(args.png, dist.p)
+    if args.csv:
+        from camplan.core._io import atomic_write_text
+
+        atomic_write_text(args.csv, grid_csv(dist))
+    for w in result.warnings:
+        err.write(f"camplan: warning: {w}\n")
+    doc = {
+        "out": args.out,
+        "shape": list(dist.p.shape),
+        "sha256": dist.sha256,
+        "samples": int(dist.counts.sum()),
+        **{k: dist.meta[k] for k in ("sources", "team", "options", "warnings")},
+    }
+    if args.json:
+        out.write(json.dumps(doc, indent=2) + "\n")
+    else:
+        out.write(
+            f"wrote {args.out}: {dist.p.shape[0]} x {dist.p.shape[1]} raster, "
+            f"{int(dist.counts.sum())} robot samples from {len(args.logs)} input(s)\n"
+        )
     return 0
 
 
@@ -342,9 +498,22 @@ def build_parser() -> argparse.ArgumentParser:
     o.set_defaults(func=cmd_optimize)
 
     e = sub.add_parser(
-        "evaluate", help="score a saved layout", description="Recompute E''' of a layout file."
+        "evaluate",
+        help="score a saved layout or a venue's cameras",
+        description="Recompute E''' of a layout file, or of the cameras "
+        "that a log's calibration packets describe.",
     )
-    e.add_argument("layout", metavar="LAYOUT.json")
+    e.add_argument("layout", metavar="LAYOUT.json", nargs="?")
+    e.add_argument(
+        "--cameras-from-log",
+        metavar="LOG",
+        help="score the venue's cameras (derived_camera_world_tx/ty/tz) of LOG",
+    )
+    e.add_argument(
+        "--preset",
+        choices=sorted(PRESETS),
+        help="with --cameras-from-log: the field (default: the log's geometry)",
+    )
     e.add_argument(
         "--distribution",
         metavar="FILE.npz",
@@ -370,6 +539,83 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="print the table as JSON on stdout")
     s.add_argument("--quiet", action="store_true", help="no progress on stderr")
     s.set_defaults(func=cmd_sweep)
+
+    lg = sub.add_parser("logs", help="inspect SSL game logs")
+    lsub = lg.add_subparsers(
+        dest="logs_command", metavar="COMMAND", parser_class=_Parser, required=True
+    )
+    li = lsub.add_parser(
+        "info",
+        help="what a log holds: messages, teams, cameras, damage",
+        description="Summarise SSL logs (.log or .log.gz): duration, messages "
+        "by type, cameras, team names with colours and sides, warnings.",
+    )
+    li.add_argument("logs", nargs="+", metavar="LOG")
+    li.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+    li.add_argument("--quiet", action="store_true", help="no progress bar")
+    li.set_defaults(func=cmd_logs_info)
+
+    d = sub.add_parser(
+        "distribution",
+        help="build the robot distribution from game logs",
+        description="Sample robot positions from logs (or CSV positions "
+        "x_mm,y_mm[,weight], or saved grids) into a distribution file.",
+    )
+    d.add_argument("logs", nargs="+", metavar="LOG")
+    d.add_argument(
+        "--team",
+        default="all",
+        help="yellow, blue, all (default) or a team name from the referee messages",
+    )
+    d.add_argument(
+        "--mirror",
+        action="store_true",
+        help="rotate by 180 degrees whenever a robot's team defends positive x",
+    )
+    d.add_argument(
+        "--source",
+        default="auto",
+        choices=["auto", "vision", "tracker"],
+        help="robot positions from vision or tracker packets (auto: tracker when present)",
+    )
+    d.add_argument(
+        "--all-time", action="store_true", help="count all time, not only running game time"
+    )
+    d.add_argument(
+        "--rate",
+        type=float,
+        default=10.0,
+        metavar="HZ",
+        help="sampling rate on the log's clock (default 10)",
+    )
+    d.add_argument(
+        "--preset",
+        default="f180-2006",
+        choices=sorted(PRESETS) + ["from-log"],
+        help="field whose raster the distribution lies on (default f180-2006; "
+        "from-log: the log's geometry)",
+    )
+    d.add_argument("--grid-step", type=float, metavar="MM", help="raster step (default 50)")
+    d.add_argument(
+        "--set",
+        action="append",
+        metavar="NAME=VALUE",
+        default=[],
+        help="override a field dimension (repeatable)",
+    )
+    d.add_argument(
+        "--sigma",
+        type=float,
+        default=0.0,
+        metavar="MM",
+        help="Gaussian smoothing, sigma in mm (default none)",
+    )
+    d.add_argument("--out", required=True, metavar="dist.npz", help="distribution file")
+    d.add_argument("--png", metavar="dist.png", help="also write a heatmap picture")
+    d.add_argument("--csv", metavar="grid.csv", help="also write the grid as CSV")
+    d.add_argument("--json", action="store_true", help="print a JSON report on stdout")
+    d.add_argument("--quiet", action="store_true", help="no progress bar")
+    d.set_defaults(func=cmd_distribution)
     return p
 
 

@@ -149,3 +149,13 @@ class Distribution:
         except ParameterError as e:
             raise FileFormatError(path, str(e)) from None
         return dist
+
+
+def grid_csv(dist: Distribution) -> str:
+    """The grid as CSV, one row per cell: ``x_mm,y_mm,p,count``."""
+    counts = dist.counts if dist.counts is not None else np.zeros_like(dist.p)
+    lines = ["x_mm,y_mm,p,count"]
+    for i, x in enumerate(dist.x_mm):
+        for j, y in enumerate(dist.y_mm):
+            lines.append(f"{x:g},{y:g},{dist.p[i, j]:.9g},{counts[i, j]:g}")
+    return "\n".join(lines) + "\n"

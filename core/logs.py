@@ -1,0 +1,362 @@
+"""Streaming reader of SSL game logs (``.log`` and ``.log.gz``).
+
+Format (all integers big-endian): the 12 bytes ``SSL_LOG_FILE``, an int32
+version (1), then messages to the end of the file, each an int64 receiver
+timestamp (ns since the Unix epoch), an int32 message type, an int32 payload
+size and the payload. gzip is recognised by its magic bytes, not the name.
+
+Memory stays flat: one message is held at a time, and payloads camplan does
+not read (blank, index) are skipped in chunks.
+
+Damage never ends in a traceback. A file that cannot be a log (empty, wrong
+magic, unknown version) raises :class:`LogError`. Damage further in -- a
+truncated message, a size field larger than what is left or absurdly large,
+an impossible header, gzip damage -- ends reading at that byte offset with a
+warning naming it (``LogReader.warnings``); what was read before stays usable.
+An undecodable payload is skipped and counted.
+"""
+
+from __future__ import annotations
+
+import gzip
+import hashlib
+import io
+import os
+import struct
+import zlib
+from collections import Counter
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+from google.protobuf.message import DecodeError
+
+from camplan.core.errors import CamplanWarning, FileFormatError
+from camplan.resources import ssl_referee_pb2, ssl_tracker_pb2, ssl_vision_pb2
+
+MAGIC = b"SSL_LOG_FILE"
+SUPPORTED_VERSIONS = (1,)
+GZIP_MAGIC = b"\x1f\x8b"
+_HEADER = struct.Struct(">qii")
+
+#: Message types (ssl-go-tools numbering).
+BLANK, UNKNOWN, VISION_2010, REFEREE, VISION_2014, TRACKER, INDEX = range(7)
+TYPE_NAMES = {
+    BLANK: "blank",
+    UNKNOWN: "unknown",
+    VISION_2010: "vision-2010",
+    REFEREE: "referee",
+    VISION_2014: "vision-2014",
+    TRACKER: "tracker",
+    INDEX: "index",
+}
+#: Largest payload read into memory; a real message is a few kB. Larger ones are damage.
+MAX_PAYLOAD = 64 << 20
+#: Message types above this are taken as garbage, not as a newer type to skip.
+MAX_PLAUSIBLE_TYPE = 1 << 16
+#: This many undecodable payloads in a row mean the reader has lost the framing.
+MAX_UNDECODABLE_RUN = 50
+
+
+class LogError(FileFormatError):
+    """The file cannot be an SSL log at all (empty, wrong magic or version, unreadable)."""
+
+
+class LogWarning(CamplanWarning):
+    """Part of a log could not be read; the message names the byte offset."""
+
+
+@dataclass(frozen=True, slots=True)
+class LogMessage:
+    timestamp_ns: int
+    type: int
+    offset: int  # byte offset of the message header (in the decompressed stream)
+    payload: bytes
+
+
+class _HashingRaw(io.RawIOBase):
+    """A raw file that feeds every byte read into a sha256 and counts them."""
+
+    def __init__(self, fh):
+        self.fh = fh
+        self.sha = hashlib.sha256()
+        self.pos = 0
+
+    def readable(self):
+        return True
+
+    def readinto(self, b):
+        n = self.fh.readinto(b)
+        if n:
+            self.sha.update(memoryview(b)[:n])
+            self.pos += n
+        return n
+
+    def close(self):
+        self.fh.close()
+        super().close()
+
+
+class LogReader:
+    """Reads one log file as a stream of :class:`LogMessage`.
+
+    Attributes after (or during) :meth:`messages`: ``by_type`` (complete messages
+    read per type), ``warnings`` (strings naming byte offsets), ``undecodable``
+    (per type), ``bytes_read`` and ``total_bytes`` (of the file on disk, for progress).
+    """
+
+    def __init__(self, path):
+        self.path = Path(path)
+        try:
+            self.total_bytes = os.path.getsize(self.path)
+            raw = open(self.path, "rb", buffering=0)  # noqa: SIM115 - closed in close()
+        except FileNotFoundError:
+            raise LogError(self.path, "no such file") from None
+        except OSError as e:
+            raise LogError(self.path, f"cannot be opened ({e.strerror})") from None
+        self._raw = _HashingRaw(raw)
+        self._buffered = io.BufferedReader(self._raw, 1 << 20)
+        head = self._buffered.peek(2)[:2]
+        self.compressed = head == GZIP_MAGIC
+        if self.compressed:
+            self._gz = gzip.GzipFile(fileobj=self._buffered, mode="rb")
+            self._stream = io.BufferedReader(self._gz, 1 << 20)
+        else:
+            self._gz = None
+            self._stream = self._buffered
+        self.by_type: Counter = Counter()
+        self.undecodable: Counter = Counter()
+        self.unknown_types: Counter = Counter()
+        self.warnings: list[str] = []
+        self.offset = 0  # in the (decompressed) stream
+        self.version = None
+        self._finished = False
+        self._check_header()
+
+    # -- low level ---------------------------------------------------------------------------
+    def _read(self, n: int) -> bytes:
+        """Up to n bytes; gzip damage becomes a warning and ends the stream."""
+        try:
+            return self._stream.read(n)
+        except (EOFError, zlib.error, gzip.BadGzipFile, OSError) as e:
+            if isinstance(e, EOFError):
+                what = "the compressed stream ends early (gzip file truncated)"
+            else:
+                what = f"gzip data is damaged ({e})"
+            raise _Damage(
+                f"{what} at byte offset {self.offset} of the decompressed stream "
+                f"(about byte {self._raw.pos} of the file)"
+            ) from None
+
+    def _where(self) -> str:
+        return f"byte offset {self.offset}" + (
+            " of the decompressed stream" if self.compressed else ""
+        )
+
+    def _check_header(self) -> None:
+        try:
+            head = self._read(16)
+        except _Damage as e:
+            self.close()
+            raise LogError(self.path, f"not a readable log: {e}") from None
+        if not head:
+            self.close()
+            raise LogError(self.path, "empty file: not an SSL log")
+        if head[:12] != MAGIC[: len(head[:12])] or len(head) < 12:
+            self.close()
+            raise LogError(
+                self.path,
+                f"not an SSL log: starts with {head[:12]!r}, expected {MAGIC!r} at byte offset 0",
+            )
+        if len(head) < 16:
+            self.close()
+            raise LogError(self.path, "truncated in the file header (byte offset 12): no version")
+        (self.version,) = struct.unpack(">i", head[12:16])
+        if self.version not in SUPPORTED_VERSIONS:
+            self.close()
+            raise LogError(
+                self.path,
+                f"log format version {self.version} at byte offset 12 "
+                f"is not supported (supported: {SUPPORTED_VERSIONS})",
+            )
+        self.offset = 16
+
+    def _skip(self, n: int) -> int:
+        left = n
+        while left:
+            chunk = self._read(min(left, 1 << 20))
+            if not chunk:
+                break
+            left -= len(chunk)
+        return n - left
+
+    @property
+    def bytes_read(self) -> int:
+        """Bytes of the file on disk consumed so far (compressed bytes for .gz)."""
+        return self._raw.pos
+
+    # -- messages ----------------------------------------------------------------------------
+    def messages(self) -> Iterator[LogMessage]:
+        """Every complete message, in file order, until the end or the first damage."""
+        unpack = _HEADER.unpack
+        try:
+            while True:
+                start = self.offset
+                head = self._read(16)
+                if not head:
+                    break
+                if len(head) < 16:
+                    self._warn(
+                        f"truncated message header at {self._where()} ({len(head)} of 16 bytes)"
+                    )
+                    break
+                ts, mtype, size = unpack(head)
+                if mtype < 0 or mtype > MAX_PLAUSIBLE_TYPE or size < 0 or ts < 0:
+                    self._warn(
+                        f"garbage at {self._where()}: impossible message header "
+                        f"(timestamp {ts}, type {mtype}, size {size}); reading stopped"
+                    )
+                    break
+                if size > MAX_PAYLOAD or (
+                    not self.compressed and start + 16 + size > self.total_bytes
+                ):
+                    left = None if self.compressed else self.total_bytes - start - 16
+                    self._warn(
+                        f"message at {self._where()} claims {size} payload bytes"
+                        + (
+                            f" but only {left} are left"
+                            if left is not None
+                            else f", more than the limit of {MAX_PAYLOAD}"
+                        )
+                        + "; reading stopped"
+                    )
+                    break
+                self.offset = start + 16
+                if mtype in (BLANK, INDEX):
+                    got = self._skip(size)
+                    payload = b""
+                else:
+                    payload = self._read(size)
+                    got = len(payload)
+                self.offset += got
+                if got < size:
+                    self._warn(
+                        f"message at byte offset {start}"
+                        + (" of the decompressed stream" if self.compressed else "")
+                        + f" truncated: {got} of {size} payload bytes"
+                    )
+                    break
+                self.by_type[mtype] += 1
+                if mtype > INDEX:
+                    self.unknown_types[mtype] += 1
+                yield LogMessage(ts, mtype, start, payload)
+        except _Damage as e:
+            self._warn(str(e))
+        self._finished = True
+
+    def _warn(self, text: str) -> None:
+        self.warnings.append(f"{self.path}: {text}")
+
+    def sha256(self) -> str:
+        """sha256 of the whole file on disk (reads what is left unread)."""
+        while self._raw.readinto(bytearray(1 << 20)):
+            pass
+        return self._raw.sha.hexdigest()
+
+    def close(self) -> None:
+        try:
+            self._raw.close()
+        except OSError:
+            pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class _Damage(Exception):
+    pass
+
+
+# -- decoding ---------------------------------------------------------------------------------
+_VISION = ssl_vision_pb2.SSL_WrapperPacket.FromString
+_REFEREE = ssl_referee_pb2.Referee.FromString
+_TRACKER = ssl_tracker_pb2.TrackerWrapperPacket.FromString
+_DECODERS = {
+    UNKNOWN: _VISION,
+    VISION_2010: _VISION,
+    VISION_2014: _VISION,
+    REFEREE: _REFEREE,
+    TRACKER: _TRACKER,
+}
+
+
+def decode(msg: LogMessage):
+    """The protobuf message of ``msg``, or None for a type camplan does not decode.
+
+    Raises DecodeError for an undecodable payload.
+    """
+    fn = _DECODERS.get(msg.type)
+    return None if fn is None else fn(msg.payload)
+
+
+def decoded_messages(reader: LogReader):
+    """(message, decoded) for every message camplan reads; undecodable ones are counted.
+
+    Type 1 (unknown) is tried as a vision packet and silently dropped when it is not one.
+    """
+    run = 0
+    first_bad = None
+    for msg in reader.messages():
+        fn = _DECODERS.get(msg.type)
+        if fn is None:
+            continue
+        try:
+            pkt = fn(msg.payload)
+        except DecodeError:
+            reader.undecodable[msg.type] += 1
+            if msg.type == UNKNOWN:
+                continue
+            if first_bad is None:
+                first_bad = msg.offset
+            run += 1
+            if run >= MAX_UNDECODABLE_RUN:
+                reader._warn(
+                    f"{run} undecodable payloads in a row up to byte offset "
+                    f"{msg.offset}: the rest is taken as garbage; reading stopped"
+                )
+                break
+            continue
+        run = 0
+        yield msg, pkt
+    bad = sum(n for t, n in reader.undecodable.items() if t != UNKNOWN)
+    if bad:
+        reader._warn(f"{bad} undecodable payload(s) skipped (first at byte offset {first_bad})")
+
+
+class LogWriter:
+    """Writes an SSL log (used by tests, and by anyone who wants to cut or make a log)."""
+
+    def __init__(self, path, compress: bool = False, version: int = 1):
+        self.path = Path(path)
+        self._fh = (
+            gzip.open(self.path, "wb", compresslevel=1) if compress else open(self.path, "wb")
+        )  # noqa: SIM115 - closed in close()
+        self._fh.write(MAGIC + struct.pack(">i", version))
+
+    def write(self, timestamp_ns: int, mtype: int, payload) -> None:
+        if not isinstance(payload, (bytes, bytearray)):
+            payload = payload.SerializeToString()
+        self._fh.write(_HEADER.pack(int(timestamp_ns), int(mtype), len(payload)))
+        self._fh.write(payload)
+
+    def close(self) -> None:
+        self._fh.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Regenerates resources/*_pb2.py from resources/*.proto with a pinned generator.
+# The generated modules are committed; run this only after changing a .proto file.
+set -euo pipefail
+cd "$(dirname "$0")"
+venv=$(mktemp -d)
+python3 -m venv "$venv"
+"$venv/bin/pip" install -q "grpcio-tools==1.86.0"
+"$venv/bin/python" -m grpc_tools.protoc -I . --python_out=. ssl_vision.proto ssl_referee.proto \
+  ssl_tracker.proto
+rm -rf "$venv"
+echo "regenerated: $(ls ./*_pb2.py | tr '\n' ' ')"
