@@ -118,12 +118,14 @@ class LogReader:
         self._buffered = io.BufferedReader(self._raw, 1 << 20)
         head = self._buffered.peek(2)[:2]
         self.compressed = head == GZIP_MAGIC
-        if self.compressed:
-            self._gz = gzip.GzipFile(fileobj=self._buffered, mode="rb")
-            self._stream = io.BufferedReader(self._gz, 1 << 20)
-        else:
-            self._gz = None
-            self._stream = self._buffered
+        # gzip is read in chunks (read1) into our own buffer, so that damage further on
+        # never takes with it the data decompressed before it.
+        self._gz = gzip.GzipFile(fileobj=self._buffered, mode="rb") if self.compressed else None
+        self._stream = self._buffered
+        self._gzbuf = b""
+        self._gzpos = 0
+        self._gzdamage = None
+        self._gzeof = False
         self.by_type: Counter = Counter()
         self.undecodable: Counter = Counter()
         self.unknown_types: Counter = Counter()
@@ -135,18 +137,33 @@ class LogReader:
 
     # -- low level ---------------------------------------------------------------------------
     def _read(self, n: int) -> bytes:
-        """Up to n bytes; gzip damage becomes a warning and ends the stream."""
-        try:
+        """Up to n bytes; gzip damage becomes :class:`_Damage` once the good data is used up."""
+        if self._gz is None:
             return self._stream.read(n)
-        except (EOFError, zlib.error, gzip.BadGzipFile, OSError) as e:
-            if isinstance(e, EOFError):
-                what = "the compressed stream ends early (gzip file truncated)"
-            else:
-                what = f"gzip data is damaged ({e})"
+        while len(self._gzbuf) - self._gzpos < n and not self._gzeof:
+            try:
+                chunk = self._gz.read1(1 << 16)
+            except (EOFError, zlib.error, gzip.BadGzipFile, OSError) as e:
+                if isinstance(e, EOFError):
+                    what = "the compressed stream ends early (gzip file truncated)"
+                else:
+                    what = f"gzip data is damaged ({e})"
+                self._gzdamage = what
+                self._gzeof = True
+                break
+            if not chunk:
+                self._gzeof = True
+                break
+            self._gzbuf = self._gzbuf[self._gzpos :] + chunk
+            self._gzpos = 0
+        out = self._gzbuf[self._gzpos : self._gzpos + n]
+        self._gzpos += len(out)
+        if len(out) < n and self._gzdamage:
             raise _Damage(
-                f"{what} at byte offset {self.offset} of the decompressed stream "
-                f"(about byte {self._raw.pos} of the file)"
-            ) from None
+                f"{self._gzdamage} at byte offset {self.offset + len(out)} of the "
+                f"decompressed stream (about byte {self._raw.pos} of the file)"
+            )
+        return out
 
     def _where(self) -> str:
         return f"byte offset {self.offset}" + (

@@ -293,6 +293,7 @@ def _read(reader, raster, opts, index, files, every):
     next_t = None
     first_t = last_t = None
     running_ticks = 0
+    pre_referee_ticks = 0
     ticks = 0
     n = 0
     path = str(reader.path)
@@ -308,12 +309,18 @@ def _read(reader, raster, opts, index, files, every):
                 return colour
         return None
 
+    def count_ticks(k):
+        # Ticks before the first referee message have no game state: they count as
+        # running only if the log turns out to have no referee messages at all.
+        nonlocal running_ticks, ticks, pre_referee_ticks
+        ticks += k
+        if not state.seen:
+            pre_referee_ticks += k
+        elif state.running():
+            running_ticks += k
+
     def tick(t):
-        nonlocal running_ticks, ticks
-        ticks += 1
-        run = state.running() if state.seen else True
-        if run:
-            running_ticks += 1
+        count_ticks(1)
         colour = team_colour_now()
         vision.sample(t, stale_ns, state, opts, colour, state.seen)
         tracker.sample(t, stale_ns, state, opts, colour, state.seen)
@@ -366,9 +373,7 @@ def _read(reader, raster, opts, index, files, every):
             while next_t <= ts:
                 if newest is not None and next_t > newest + stale_ns:
                     skipped = (ts - next_t) // period_ns + 1
-                    run = state.running() if state.seen else True
-                    ticks += skipped
-                    running_ticks += skipped if run else 0
+                    count_ticks(skipped)
                     next_t += skipped * period_ns
                     break
                 tick(next_t)
@@ -441,6 +446,8 @@ def _read(reader, raster, opts, index, files, every):
     summary.first_timestamp_ns = first_t
     summary.last_timestamp_ns = last_t
     summary.duration_s = (last_t - first_t) / 1e9 if first_t is not None else 0.0
+    if not state.seen:
+        running_ticks += pre_referee_ticks
     summary.running_s = running_ticks * period_s
     summary.referee = state.seen
     summary.cameras = [

@@ -32,8 +32,10 @@ REFEREE_TIMELINE = [
     (4.0, 4, 2, "Alpha", "Beta", False),  # NORMAL_START
 ]
 RUNNING_COMMANDS = {2, 3, 8, 9, 10, 11}
-CAMERAS = {0: {"rate": 60.0, "start": 0.001, "xmax": 500.0, "pos": (-1225.0, 0.0, 4000.0)},
-           1: {"rate": 40.0, "start": 0.007, "xmin": -500.0, "pos": (1225.0, 0.0, 4000.0)}}
+CAMERAS = {
+    0: {"rate": 60.0, "start": 0.001, "xmax": 500.0, "pos": (-1225.0, 0.0, 4000.0)},
+    1: {"rate": 40.0, "start": 0.007, "xmin": -500.0, "pos": (1225.0, 0.0, 4000.0)},
+}
 
 
 @dataclass
@@ -112,8 +114,9 @@ class SimGame:
         if self.tracker:
             for t in np.arange(0.004, self.duration_s, 0.02):
                 t = float(t)
-                pkt = ssl_tracker_pb2.TrackerWrapperPacket(uuid="sim-tracker",
-                                                           source_name="simulated")
+                pkt = ssl_tracker_pb2.TrackerWrapperPacket(
+                    uuid="sim-tracker", source_name="simulated"
+                )
                 fr = pkt.tracked_frame
                 fr.timestamp = T0 / 1e9 + t
                 for colour in (YELLOW, BLUE):
@@ -125,8 +128,9 @@ class SimGame:
                         r.robot_id.id = rid
                         r.robot_id.team_color = 1 if colour == YELLOW else 2
                         r.pos.x, r.pos.y = x / 1000.0, y / 1000.0
-                        self.tracked.append((t, colour, rid, float(r.pos.x) * 1000.0,
-                                             float(r.pos.y) * 1000.0))
+                        self.tracked.append(
+                            (t, colour, rid, float(r.pos.x) * 1000.0, float(r.pos.y) * 1000.0)
+                        )
                 out.append((t, TRACKER, pkt))
         out.sort(key=lambda m: m[0])
         return out
@@ -140,8 +144,9 @@ class SimGame:
             c = pkt.geometry.calib.add()
             c.camera_id = cid
             c.focal_length = 500.0
-            c.derived_camera_world_tx, c.derived_camera_world_ty, c.derived_camera_world_tz = (
-                cam["pos"])
+            c.derived_camera_world_tx, c.derived_camera_world_ty, c.derived_camera_world_tz = cam[
+                "pos"
+            ]
             c.pixel_image_width, c.pixel_image_height = 780, 580
         return pkt
 
@@ -166,8 +171,16 @@ class SimGame:
         return path
 
     # -- the truth ---------------------------------------------------------------------------
-    def expected_counts(self, raster, team="all", mirror=False, running_only=True,
-                        source="vision", rate_hz=10.0, staleness_s=0.5):
+    def expected_counts(
+        self,
+        raster,
+        team="all",
+        mirror=False,
+        running_only=True,
+        source="vision",
+        rate_hz=10.0,
+        staleness_s=0.5,
+    ):
         """Counts per raster cell, computed straight from what was written.
 
         A plain restatement of the sampling rule: at every sample time s (from the first
@@ -179,8 +192,10 @@ class SimGame:
         ns = [T0 + int(round(t * 1e9)) for t, _, _ in msgs]
         t_first, t_last = min(ns), max(ns)
         ref = [(T0 + int(round(t * 1e9)), t) for t, mt, _ in msgs if mt == REFEREE]
-        events = [(T0 + int(round(e[0] * 1e9)),) + tuple(e[1:5])
-                  for e in (self.detections if source == "vision" else self.tracked)]
+        events = [
+            (T0 + int(round(e[0] * 1e9)),) + tuple(e[1:5])
+            for e in (self.detections if source == "vision" else self.tracked)
+        ]
         period = int(round(1e9 / rate_hz))
         stale = int(round(staleness_s * 1e9))
         counts = np.zeros(raster.shape)

@@ -1,0 +1,139 @@
+import json
+
+import numpy as np
+import pytest
+
+from camplan.core import Distribution, Scenario, evaluate
+from tests.simgame import SimGame
+from tests.test_cli import run
+
+
+@pytest.fixture(scope="module")
+def sim(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cli_logs")
+    return SimGame().write(d / "sim.log"), d
+
+
+def test_logs_info_json(sim):
+    log, _ = sim
+    code, out, err = run("logs", "info", str(log), "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["messages"] == {"total": 886, "by_type": {"3": 55, "4": 556, "5": 275}}
+    assert doc["warnings"] == []
+    assert {t["name"] for t in doc["teams"]} == {"Alpha", "Beta"}
+    assert doc["duration_s"] == pytest.approx(5.484, abs=0.01)
+    assert [c["id"] for c in doc["cameras"]] == [0, 1]
+
+
+def test_logs_info_damaged_and_not_a_log(sim):
+    log, d = sim
+    data = log.read_bytes()
+    cut = d / "cut.log"
+    cut.write_bytes(data[: len(data) // 2])
+    code, out, err = run("logs", "info", str(cut), "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert 0 < doc["messages"]["total"] < 886
+    assert len(doc["warnings"]) == 1 and "byte offset" in doc["warnings"][0]
+    junk = d / "junk.log"
+    junk.write_bytes(b"this is not a log at all")
+    code, out, err = run("logs", "info", str(junk))
+    assert code == 2 and "not an SSL log" in err and "Traceback" not in err
+    empty = d / "empty.log"
+    empty.write_bytes(b"")
+    assert run("logs", "info", str(empty))[0] == 2
+
+
+def test_distribution_command(sim):
+    log, d = sim
+    out_npz, png, csv = d / "dist.npz", d / "dist.png", d / "grid.csv"
+    code, out, err = run(
+        "distribution",
+        str(log),
+        "--team",
+        "Beta",
+        "--mirror",
+        "--source",
+        "vision",
+        "--out",
+        str(out_npz),
+        "--png",
+        str(png),
+        "--csv",
+        str(csv),
+        "--json",
+        "--quiet",
+    )
+    assert code == 0, err
+    doc = json.loads(out)
+    truth = SimGame().expected_counts(
+        Scenario.from_preset("f180-2006").raster, source="vision", team="Beta", mirror=True
+    )
+    assert doc["samples"] == truth.sum()
+    dist = Distribution.load(out_npz)
+    np.testing.assert_array_equal(dist.counts, truth)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert csv.read_text().splitlines()[0] == "x_mm,y_mm,p,count"
+    code, out, err = run(
+        "optimize",
+        "--cameras",
+        "2",
+        "--restarts",
+        "2",
+        "--distribution",
+        str(out_npz),
+        "--json",
+        "--quiet",
+    )
+    assert code == 0, err
+    assert json.loads(out)["distribution"]["sha256"] == dist.sha256
+
+
+def test_distribution_options(sim):
+    log, d = sim
+    code, out, err = run(
+        "distribution",
+        str(log),
+        "--all-time",
+        "--rate",
+        "20",
+        "--grid-step",
+        "100",
+        "--sigma",
+        "50",
+        "--out",
+        str(d / "d2.npz"),
+        "--quiet",
+    )
+    assert code == 0, err
+    dist = Distribution.load(d / "d2.npz")
+    assert dist.p.shape == (56, 41)
+    assert dist.meta["options"]["rate_hz"] == 20 and not dist.meta["options"]["running_only"]
+    code, out, err = run(
+        "distribution", str(log), "--preset", "ssl-div-b", "--out", str(d / "d3.npz"), "--quiet"
+    )
+    assert code == 0 and "differs from preset ssl-div-b" in err
+    code, out, err = run(
+        "distribution", str(log), "--preset", "from-log", "--out", str(d / "d4.npz"), "--quiet"
+    )
+    assert code == 0 and Distribution.load(d / "d4.npz").p.shape == (111, 81)
+    code, out, err = run("distribution", str(log), "--rate", "-1", "--out", str(d / "x.npz"))
+    assert code == 2 and "rate_hz" in err
+
+
+def test_evaluate_cameras_from_log(sim):
+    log, d = sim
+    code, out, err = run("evaluate", "--cameras-from-log", str(log), "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert [(c["id"], c["x"], c["y"], c["z"]) for c in doc["cameras"]] == [
+        (0, -1225.0, 0.0, 4000.0),
+        (1, 1225.0, 0.0, 4000.0),
+    ]
+    sc = Scenario.from_preset("f180-2006")
+    assert doc["objective"]["value"] == pytest.approx(
+        evaluate(sc, [[-1225, 0, 4000], [1225, 0, 4000]]), rel=1e-9
+    )
+    code, out, err = run("evaluate")
+    assert code == 2 and "LAYOUT.json or --cameras-from-log" in err
