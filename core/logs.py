@@ -26,8 +26,8 @@ import struct
 import zlib
 from collections import Counter
 from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 from google.protobuf.message import DecodeError
 
@@ -66,8 +66,7 @@ class LogWarning(CamplanWarning):
     """Part of a log could not be read; the message names the byte offset."""
 
 
-@dataclass(frozen=True, slots=True)
-class LogMessage:
+class LogMessage(NamedTuple):
     timestamp_ns: int
     type: int
     offset: int  # byte offset of the message header (in the decompressed stream)
@@ -115,17 +114,18 @@ class LogReader:
         except OSError as e:
             raise LogError(self.path, f"cannot be opened ({e.strerror})") from None
         self._raw = _HashingRaw(raw)
-        self._buffered = io.BufferedReader(self._raw, 1 << 20)
+        self._buffered = io.BufferedReader(self._raw, 1 << 16)
         head = self._buffered.peek(2)[:2]
         self.compressed = head == GZIP_MAGIC
-        # gzip is read in chunks (read1) into our own buffer, so that damage further on
-        # never takes with it the data decompressed before it.
+        # Both kinds are read in chunks into our own buffer (for gzip with read1), so that
+        # damage further on never takes with it the data read before it.
         self._gz = gzip.GzipFile(fileobj=self._buffered, mode="rb") if self.compressed else None
-        self._stream = self._buffered
-        self._gzbuf = b""
-        self._gzpos = 0
-        self._gzdamage = None
-        self._gzeof = False
+        self._chunk = self._gz.read1 if self._gz is not None else self._buffered.read1
+        self._chunk_size = 1 << 18
+        self._buf = b""
+        self._pos = 0
+        self._damage = None
+        self._eof = False
         self.by_type: Counter = Counter()
         self.undecodable: Counter = Counter()
         self.unknown_types: Counter = Counter()
@@ -136,46 +136,50 @@ class LogReader:
         self._check_header()
 
     # -- low level ---------------------------------------------------------------------------
-    def _read(self, n: int) -> bytes:
-        """Up to n bytes; gzip damage becomes :class:`_Damage` once the good data is used up."""
-        if self._gz is None:
-            return self._stream.read(n)
-        while len(self._gzbuf) - self._gzpos < n and not self._gzeof:
+    def _fill(self, n: int) -> bool:
+        """Make n bytes available at self._pos; False at the end of the data (or damage)."""
+        have = len(self._buf) - self._pos
+        if have >= n:
+            return True
+        parts = [self._buf[self._pos :]]
+        while have < n and not self._eof:
             try:
-                chunk = self._gz.read1(1 << 16)
+                chunk = self._chunk(max(self._chunk_size, n - have))
             except (EOFError, zlib.error, gzip.BadGzipFile, OSError) as e:
                 if isinstance(e, EOFError):
-                    what = "the compressed stream ends early (gzip file truncated)"
+                    self._damage = "the compressed stream ends early (gzip file truncated)"
                 else:
-                    what = f"gzip data is damaged ({e})"
-                self._gzdamage = what
-                self._gzeof = True
+                    self._damage = f"gzip data is damaged ({e})"
+                self._eof = True
                 break
             if not chunk:
-                self._gzeof = True
+                self._eof = True
                 break
-            self._gzbuf = self._gzbuf[self._gzpos :] + chunk
-            self._gzpos = 0
-        out = self._gzbuf[self._gzpos : self._gzpos + n]
-        self._gzpos += len(out)
-        if len(out) < n and self._gzdamage:
-            raise _Damage(
-                f"{self._gzdamage} at byte offset {self.offset + len(out)} of the "
-                f"decompressed stream (about byte {self._raw.pos} of the file)"
-            )
-        return out
+            parts.append(chunk)
+            have += len(chunk)
+        self.offset += self._pos
+        self._buf = b"".join(parts)  # one copy, however many chunks it took
+        self._pos = 0
+        return have >= n
 
-    def _where(self) -> str:
-        return f"byte offset {self.offset}" + (
-            " of the decompressed stream" if self.compressed else ""
+    def _damage_text(self, at: int) -> str:
+        return (
+            f"{self._damage} at byte offset {at} of the decompressed stream "
+            f"(about byte {self._raw.pos} of the file)"
         )
 
+    def _read(self, n: int) -> bytes:
+        """Up to n bytes from the stream (used for the file header)."""
+        self._fill(n)
+        out = self._buf[self._pos : self._pos + n]
+        self._pos += len(out)
+        return out
+
     def _check_header(self) -> None:
-        try:
-            head = self._read(16)
-        except _Damage as e:
+        head = self._read(16)
+        if self._damage and len(head) < 16:
             self.close()
-            raise LogError(self.path, f"not a readable log: {e}") from None
+            raise LogError(self.path, f"not a readable log: {self._damage_text(len(head))}")
         if not head:
             self.close()
             raise LogError(self.path, "empty file: not an SSL log")
@@ -196,16 +200,6 @@ class LogReader:
                 f"log format version {self.version} at byte offset 12 "
                 f"is not supported (supported: {SUPPORTED_VERSIONS})",
             )
-        self.offset = 16
-
-    def _skip(self, n: int) -> int:
-        left = n
-        while left:
-            chunk = self._read(min(left, 1 << 20))
-            if not chunk:
-                break
-            left -= len(chunk)
-        return n - left
 
     @property
     def bytes_read(self) -> int:
@@ -215,61 +209,97 @@ class LogReader:
     # -- messages ----------------------------------------------------------------------------
     def messages(self) -> Iterator[LogMessage]:
         """Every complete message, in file order, until the end or the first damage."""
-        unpack = _HEADER.unpack
-        try:
-            while True:
-                start = self.offset
-                head = self._read(16)
-                if not head:
-                    break
-                if len(head) < 16:
+        for frame in self.frames():
+            yield LogMessage(*frame)
+
+    def frames(self) -> Iterator[tuple]:
+        """As :meth:`messages`, as plain (timestamp_ns, type, offset, payload) tuples (faster).
+
+        ``self.offset`` is the stream offset of ``self._buf[0]``; a message starts at
+        ``self.offset + self._pos``.
+        """
+        unpack_from = _HEADER.unpack_from
+        by_type = self.by_type
+        where = " of the decompressed stream" if self.compressed else ""
+        while True:
+            if len(self._buf) - self._pos < 16 and not self._fill(16):
+                left = len(self._buf) - self._pos
+                at = self.offset + self._pos
+                if self._damage:
+                    self._warn(self._damage_text(at + left))
+                elif left:
                     self._warn(
-                        f"truncated message header at {self._where()} ({len(head)} of 16 bytes)"
+                        f"truncated message header at byte offset {at}{where} ({left} of 16 bytes)"
                     )
+                break
+            pos = self._pos
+            start = self.offset + pos
+            ts, mtype, size = unpack_from(self._buf, pos)
+            if mtype < 0 or mtype > MAX_PLAUSIBLE_TYPE or size < 0 or ts < 0:
+                self._warn(
+                    f"garbage at byte offset {start}{where}: impossible message "
+                    f"header (timestamp {ts}, type {mtype}, size {size}); reading "
+                    "stopped"
+                )
+                break
+            if not self.compressed and start + 16 + size > self.total_bytes:
+                self._warn(
+                    f"message at byte offset {start} claims {size} payload bytes but "
+                    f"only {self.total_bytes - start - 16} are left; reading stopped"
+                )
+                break
+            if mtype in (BLANK, INDEX):
+                if not self._skip_payload(start, size, where):
                     break
-                ts, mtype, size = unpack(head)
-                if mtype < 0 or mtype > MAX_PLAUSIBLE_TYPE or size < 0 or ts < 0:
-                    self._warn(
-                        f"garbage at {self._where()}: impossible message header "
-                        f"(timestamp {ts}, type {mtype}, size {size}); reading stopped"
-                    )
-                    break
-                if size > MAX_PAYLOAD or (
-                    not self.compressed and start + 16 + size > self.total_bytes
-                ):
-                    left = None if self.compressed else self.total_bytes - start - 16
-                    self._warn(
-                        f"message at {self._where()} claims {size} payload bytes"
-                        + (
-                            f" but only {left} are left"
-                            if left is not None
-                            else f", more than the limit of {MAX_PAYLOAD}"
+                by_type[mtype] += 1
+                continue
+            if size > MAX_PAYLOAD:
+                self._warn(
+                    f"message at byte offset {start}{where} claims {size} payload "
+                    f"bytes, more than the limit of {MAX_PAYLOAD}; reading stopped"
+                )
+                break
+            end = pos + 16 + size
+            if end > len(self._buf):
+                if not self._fill(16 + size):
+                    got = len(self._buf) - self._pos - 16
+                    if self._damage:
+                        self._warn(self._damage_text(self.offset + len(self._buf)))
+                    else:
+                        self._warn(
+                            f"message at byte offset {start}{where} truncated: "
+                            f"{got} of {size} payload bytes"
                         )
-                        + "; reading stopped"
-                    )
                     break
-                self.offset = start + 16
-                if mtype in (BLANK, INDEX):
-                    got = self._skip(size)
-                    payload = b""
-                else:
-                    payload = self._read(size)
-                    got = len(payload)
-                self.offset += got
-                if got < size:
-                    self._warn(
-                        f"message at byte offset {start}"
-                        + (" of the decompressed stream" if self.compressed else "")
-                        + f" truncated: {got} of {size} payload bytes"
-                    )
-                    break
-                self.by_type[mtype] += 1
-                if mtype > INDEX:
-                    self.unknown_types[mtype] += 1
-                yield LogMessage(ts, mtype, start, payload)
-        except _Damage as e:
-            self._warn(str(e))
+                pos = self._pos
+                end = pos + 16 + size
+            payload = self._buf[pos + 16 : end]
+            self._pos = end
+            by_type[mtype] += 1
+            if mtype > INDEX:
+                self.unknown_types[mtype] += 1
+            yield ts, mtype, start, payload
         self._finished = True
+
+    def _skip_payload(self, start: int, size: int, where: str) -> bool:
+        """Consume a payload camplan does not read without holding it in memory."""
+        self._pos += 16
+        left = size
+        while left:
+            avail = len(self._buf) - self._pos
+            if avail == 0 and not self._fill(1):
+                if self._damage:
+                    self._warn(self._damage_text(self.offset + self._pos))
+                else:
+                    self._warn(
+                        f"message at byte offset {start}{where} truncated: "
+                        f"{size - left} of {size} payload bytes"
+                    )
+                return False
+            take = min(left, len(self._buf) - self._pos)
+            self._pos += take
+            left -= take
+        return True
 
     def _warn(self, text: str) -> None:
         self.warnings.append(f"{self.path}: {text}")
@@ -291,10 +321,6 @@ class LogReader:
 
     def __exit__(self, *exc):
         self.close()
-
-
-class _Damage(Exception):
-    pass
 
 
 # -- decoding ---------------------------------------------------------------------------------
@@ -320,34 +346,36 @@ def decode(msg: LogMessage):
 
 
 def decoded_messages(reader: LogReader):
-    """(message, decoded) for every message camplan reads; undecodable ones are counted.
+    """(timestamp_ns, type, offset, decoded) for every message camplan reads.
 
-    Type 1 (unknown) is tried as a vision packet and silently dropped when it is not one.
+    Undecodable payloads are counted and skipped; type 1 (unknown) is tried as a vision
+    packet and silently dropped when it is not one.
     """
     run = 0
     first_bad = None
-    for msg in reader.messages():
-        fn = _DECODERS.get(msg.type)
+    decoders = _DECODERS
+    for ts, mtype, offset, payload in reader.frames():
+        fn = decoders.get(mtype)
         if fn is None:
             continue
         try:
-            pkt = fn(msg.payload)
+            pkt = fn(payload)
         except DecodeError:
-            reader.undecodable[msg.type] += 1
-            if msg.type == UNKNOWN:
+            reader.undecodable[mtype] += 1
+            if mtype == UNKNOWN:
                 continue
             if first_bad is None:
-                first_bad = msg.offset
+                first_bad = offset
             run += 1
             if run >= MAX_UNDECODABLE_RUN:
                 reader._warn(
                     f"{run} undecodable payloads in a row up to byte offset "
-                    f"{msg.offset}: the rest is taken as garbage; reading stopped"
+                    f"{offset}: the rest is taken as garbage; reading stopped"
                 )
                 break
             continue
         run = 0
-        yield msg, pkt
+        yield ts, mtype, offset, pkt
     bad = sum(n for t, n in reader.undecodable.items() if t != UNKNOWN)
     if bad:
         reader._warn(f"{bad} undecodable payload(s) skipped (first at byte offset {first_bad})")

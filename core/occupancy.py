@@ -160,6 +160,19 @@ class _Grid:
             return True
         return False
 
+    def add_many(self, points: list, flip: bool) -> int:
+        """Count every (x, y) in ``points`` (rotated 180 deg with ``flip``); how many fit."""
+        if self.raster is None:
+            return len(points)
+        p = np.array(points)
+        if flip:
+            p = -p
+        i = np.floor((p[:, 0] - self.x0) * self.inv + 0.5).astype(np.int64)
+        j = np.floor((p[:, 1] - self.y0) * self.inv + 0.5).astype(np.int64)
+        ok = (i >= 0) & (i < self.nx) & (j >= 0) & (j < self.ny)
+        np.add.at(self.counts, (i[ok], j[ok]), 1.0)
+        return int(ok.sum())
+
 
 class _Sampler:
     """Latest position of every robot from one source, and the counts taken from it."""
@@ -210,13 +223,10 @@ class _Sampler:
                     stats["side unknown, not mirrored"] += n
                 else:
                     flip = side
-            for x, y in fresh:
-                if flip:
-                    x, y = -x, -y
-                if grid.add(x, y):
-                    stats["counted"] += 1
-                else:
-                    stats["outside the raster area"] += 1
+            inside = grid.add_many(fresh, flip)
+            stats["counted"] += inside
+            if inside < n:
+                stats["outside the raster area"] += n - inside
 
 
 @dataclass
@@ -352,9 +362,8 @@ def _read(reader, raster, opts, index, files, every):
                 )
                 rec[key] += 1
 
-    for msg, pkt in decoded_messages(reader):
+    for ts, mtype, _, pkt in decoded_messages(reader):
         n += 1
-        ts = msg.timestamp_ns
         if first_t is None:
             first_t = ts
             next_t = ts
@@ -378,7 +387,6 @@ def _read(reader, raster, opts, index, files, every):
                     break
                 tick(next_t)
                 next_t += period_ns
-        mtype = msg.type
         if mtype == REFEREE:
             state.update(pkt)
         elif mtype == TRACKER:
@@ -761,10 +769,10 @@ def scan_geometry(path, max_messages: int = 200_000) -> GeometryScan:
     calib: dict = {}
     with LogReader(path) as reader:
         since = None
-        for n, (msg, pkt) in enumerate(decoded_messages(reader)):
+        for n, (_, mtype, _, pkt) in enumerate(decoded_messages(reader)):
             if n >= max_messages:
                 break
-            if msg.type in (REFEREE, TRACKER) or not pkt.HasField("geometry"):
+            if mtype in (REFEREE, TRACKER) or not pkt.HasField("geometry"):
                 if since is not None and n - since > 2000:
                     break
                 continue

@@ -108,8 +108,8 @@ def test_types_skipped_counted_and_tried(tmp_path):
     )
     reader = LogReader(path)
     decoded = list(decoded_messages(reader))
-    assert [m.type for m, _ in decoded] == [4, 1, 2]
-    assert [p.detection.camera_id for _, p in decoded] == [0, 2, 3]
+    assert [m[1] for m in decoded] == [4, 1, 2]
+    assert [m[3].detection.camera_id for m in decoded] == [0, 2, 3]
     assert dict(reader.by_type) == {0: 1, 4: 2, 1: 2, 9: 1, 2: 1, 6: 1}
     assert dict(reader.unknown_types) == {9: 1}
     assert reader.undecodable[4] == 1 and reader.undecodable[1] == 1
