@@ -39,8 +39,13 @@ def one_minute():
     out = []
     for k in range(60 * 60):  # 60 Hz frames
         t = k / 60.0
-        xy = np.stack([5500 * np.sin(speed[:, 0] * t + phase[:, 0]),
-                       4000 * np.sin(speed[:, 1] * t + phase[:, 1])], axis=1)
+        xy = np.stack(
+            [
+                5500 * np.sin(speed[:, 0] * t + phase[:, 0]),
+                4000 * np.sin(speed[:, 1] * t + phase[:, 1]),
+            ],
+            axis=1,
+        )
         for cid, sx, sy in cams:
             pkt = ssl_vision_pb2.SSL_WrapperPacket()
             det = pkt.detection
@@ -60,8 +65,12 @@ def one_minute():
             b.pixel_x, b.pixel_y = 300.0, 200.0
             out.append((T0 + int(t * 1e9) + cid * 1000, VISION_2014, pkt.SerializeToString()))
         if k % 6 == 0:
-            ref = ssl_referee_pb2.Referee(packet_timestamp=int(T0 / 1000 + t * 1e6), stage=1,
-                                          command=2 if t > 1 else 1, command_counter=3)
+            ref = ssl_referee_pb2.Referee(
+                packet_timestamp=int(T0 / 1000 + t * 1e6),
+                stage=1,
+                command=2 if t > 1 else 1,
+                command_counter=3,
+            )
             ref.yellow.name, ref.blue.name = "Simulated Yellow", "Simulated Blue"
             ref.blue_team_on_positive_half = True
             out.append((T0 + int(t * 1e9) + 500, REFEREE, ref.SerializeToString()))
@@ -118,27 +127,45 @@ def main():
         path = Path(args.keep) if args.keep else Path(tmp) / "bench.log"
         t = time.perf_counter()
         size, n = write_log(path, args.mb)
-        print(f"simulated log: {size / 1e6:.1f} MB, {n} messages "
-              f"(written in {time.perf_counter() - t:.1f} s)")
-        base = subprocess.run([sys.executable, "-c", "import resource, camplan.core.occupancy;"
-                               "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss/1024)"],
-                              capture_output=True, text=True, check=True)
-        print(f"resident memory of a process that has only imported camplan: "
-              f"{float(base.stdout):.0f} MB")
+        print(
+            f"simulated log: {size / 1e6:.1f} MB, {n} messages "
+            f"(written in {time.perf_counter() - t:.1f} s)"
+        )
+        base = subprocess.run(
+            [
+                sys.executable,
+                "-c",
+                "import resource, camplan.core.occupancy;"
+                "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss/1024)",
+            ],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        print(
+            f"resident memory of a process that has only imported camplan: "
+            f"{float(base.stdout):.0f} MB"
+        )
         for mode in ("info", "distribution"):
             runs = []
             for _ in range(args.repeat):
-                p = subprocess.run([sys.executable, "-c", CHILD, mode, str(path)],
-                                   capture_output=True, text=True, check=True,
-                                   env=dict(os.environ))
+                p = subprocess.run(
+                    [sys.executable, "-c", CHILD, mode, str(path)],
+                    capture_output=True,
+                    text=True,
+                    check=True,
+                    env=dict(os.environ),
+                )
                 runs.append(json.loads(p.stdout))
             secs = sorted(r["s"] for r in runs)
             med = secs[len(secs) // 2]
             rss = max(r["rss_mb"] for r in runs)
-            print(f"{mode:>12}: median {med:.2f} s over {args.repeat} runs -> "
-                  f"{size / 1e6 / med:.1f} MB/s, {runs[0]['messages'] / med:,.0f} messages/s; "
-                  f"peak RSS {rss:.0f} MB"
-                  + (f"; {runs[0]['counted']} robot samples" if mode == "distribution" else ""))
+            print(
+                f"{mode:>12}: median {med:.2f} s over {args.repeat} runs -> "
+                f"{size / 1e6 / med:.1f} MB/s, {runs[0]['messages'] / med:,.0f} messages/s; "
+                f"peak RSS {rss:.0f} MB"
+                + (f"; {runs[0]['counted']} robot samples" if mode == "distribution" else "")
+            )
 
 
 if __name__ == "__main__":

@@ -464,6 +464,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"camplan {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
+    g = sub.add_parser(
+        "gui",
+        help="open the window (also what plain `camplan` does)",
+        description="Open camplan's window. With --screenshot, render it offscreen as it "
+        "would appear and write a PNG instead.",
+    )
+    g.add_argument("--screenshot", metavar="PATH", help="write a PNG of the window and exit")
+    g.add_argument("--layout", metavar="FILE", help="open this layout JSON")
+    g.add_argument("--distribution", metavar="FILE", help="use this distribution (.npz)")
+    g.add_argument("--preset", choices=sorted(PRESETS), help="start on this field preset")
+    g.add_argument(
+        "--optimize",
+        type=int,
+        metavar="N",
+        help="with --screenshot: optimise N cameras before the picture",
+    )
+    g.add_argument(
+        "--size",
+        default="1500x950",
+        metavar="WxH",
+        help="window size for --screenshot (default 1500x950)",
+    )
+    g.set_defaults(func=None, gui=True)
+
     o = sub.add_parser(
         "optimize",
         help="optimise a camera layout",
@@ -619,17 +643,36 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv=None, stdout=None, stderr=None) -> int:
-    """Entry point of ``camplan``; returns the exit status."""
+def main(argv=None, stdout=None, stderr=None, gui=None) -> int:
+    """Entry point of ``camplan``; returns the exit status.
+
+    ``gui`` runs the window: a callable taking the parsed ``gui`` arguments. The core
+    never imports the window itself; ``camplan.gui.launch`` passes it in. Without it,
+    ``camplan`` alone prints the help.
+    """
     out = stdout or sys.stdout
     err = stderr or sys.stderr
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
+    if not argv and gui is not None:
+        argv = ["gui"]
     try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             args = parser.parse_args(argv)
     except SystemExit as e:
         return int(e.code or 0)
+    if getattr(args, "gui", False):
+        if gui is None:
+            err.write(
+                "camplan: error: the window is started by the `camplan` command "
+                "(camplan.gui.launch)\n"
+            )
+            return EXIT_BAD_INPUT
+        try:
+            return gui(args)
+        except CamplanError as e:
+            err.write(f"camplan: error: {e}\n")
+            return EXIT_BAD_INPUT
     if not getattr(args, "func", None):
         parser.print_help(out)
         return 0

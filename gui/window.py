@@ -1,0 +1,658 @@
+"""camplan's main window: the field view in the middle, panels around it."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from PySide6.QtCore import QSettings, Qt
+from PySide6.QtGui import QAction, QKeySequence
+from PySide6.QtWidgets import (
+    QComboBox,
+    QDockWidget,
+    QFileDialog,
+    QHBoxLayout,
+    QLabel,
+    QMainWindow,
+    QMessageBox,
+    QTabWidget,
+    QVBoxLayout,
+    QWidget,
+)
+
+from camplan.core import Distribution, __version__
+from camplan.core.errors import CamplanError
+from camplan.core.layout import Layout
+from camplan.core.occupancy import OccupancyOptions, distribution_steps, read_log_steps
+from camplan.core.solver import solve, sweep_steps
+from camplan.gui.crew_sheet import export_crew_sheet
+from camplan.gui.document import Document
+from camplan.gui.field_view import FieldView
+from camplan.gui.panels import (
+    CamerasPanel,
+    DistributionPanel,
+    FieldPanel,
+    ModelPanel,
+    OptimisePanel,
+    SweepPanel,
+)
+from camplan.gui.worker import Worker
+
+LAYERS = ("Robot distribution P_R", "Risk map min_i d_i (mm)")
+MAX_RECENT = 8
+
+
+class MainWindow(QMainWindow):
+    def __init__(self, settings: QSettings | None = None):
+        super().__init__()
+        self.settings = settings or QSettings("camplan", "camplan")
+        self.doc = Document(self)
+        self.worker: Worker | None = None
+        self.job = None
+        self.last_error: str | None = None
+        self.log_paths: list = []
+        self._preview = None
+        self.setWindowTitle("camplan")
+
+        # centre: a strip with the layer choice and E''', then the field
+        centre = QWidget()
+        v = QVBoxLayout(centre)
+        v.setContentsMargins(4, 4, 4, 4)
+        strip = QHBoxLayout()
+        strip.addWidget(QLabel("Show"))
+        self.layer = QComboBox()
+        self.layer.addItems(LAYERS)
+        strip.addWidget(self.layer)
+        strip.addStretch(1)
+        self.value_label = QLabel()
+        self.value_label.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+        f = self.value_label.font()
+        f.setPointSizeF(f.pointSizeF() * 1.3)
+        f.setBold(True)
+        self.value_label.setFont(f)
+        strip.addWidget(self.value_label)
+        v.addLayout(strip)
+        self.view = FieldView()
+        v.addWidget(self.view, 1)
+        self.setCentralWidget(centre)
+
+        # panels
+        self.optimise = OptimisePanel()
+        self.distribution = DistributionPanel(self.doc)
+        self.field_panel = FieldPanel(self.doc)
+        self.model_panel = ModelPanel(self.doc)
+        self.cameras = CamerasPanel(self.doc)
+        self.sweep = SweepPanel()
+        tabs = QTabWidget()
+        tabs.addTab(self.optimise, "Optimise")
+        tabs.addTab(self.distribution, "Distribution")
+        tabs.addTab(self.field_panel, "Field")
+        tabs.addTab(self.model_panel, "Model")
+        self.side_tabs = tabs
+        right = QDockWidget("Plan", self)
+        right.setObjectName("plan")
+        right.setWidget(tabs)
+        right.setFeatures(
+            QDockWidget.DockWidgetFeature.DockWidgetMovable
+            | QDockWidget.DockWidgetFeature.DockWidgetFloatable
+        )
+        self.addDockWidget(Qt.DockWidgetArea.RightDockWidgetArea, right)
+        bottom_tabs = QTabWidget()
+        bottom_tabs.addTab(self.cameras, "Cameras")
+        bottom_tabs.addTab(self.sweep, "Camera count")
+        self.bottom_tabs = bottom_tabs
+        bottom = QDockWidget("Cameras", self)
+        bottom.setObjectName("cameras")
+        bottom.setWidget(bottom_tabs)
+        bottom.setFeatures(right.features())
+        self.addDockWidget(Qt.DockWidgetArea.BottomDockWidgetArea, bottom)
+        self.resizeDocks([right], [430], Qt.Orientation.Horizontal)
+        self.resizeDocks([bottom], [230], Qt.Orientation.Vertical)
+
+        self.status_pos = QLabel()
+        self.statusBar().addPermanentWidget(self.status_pos)
+        self._make_menus()
+        self._connect()
+        self._restore_settings()
+        self.on_scenario_changed()
+        self.on_cameras_changed()
+
+    # -- wiring ------------------------------------------------------------------------------
+    def _make_menus(self) -> None:
+        m = self.menuBar().addMenu("&File")
+
+        def act(menu, text, slot, key=None):
+            a = QAction(text, self)
+            if key is not None:
+                a.setShortcut(key)
+            a.triggered.connect(slot)
+            menu.addAction(a)
+            return a
+
+        act(m, "&New", self.new_plan, QKeySequence.StandardKey.New)
+        act(m, "&Open layout…", self.open_layout_dialog, QKeySequence.StandardKey.Open)
+        self.recent_menu = m.addMenu("Open &recent")
+        m.addSeparator()
+        act(m, "&Save layout", self.save_layout, QKeySequence.StandardKey.Save)
+        act(m, "Save layout &as…", self.save_layout_as, QKeySequence.StandardKey.SaveAs)
+        act(m, "Export &CSV for the crew…", self.export_csv_dialog)
+        act(m, "Export crew &sheet (PNG or PDF)…", self.export_sheet_dialog)
+        act(m, "Export field &view as PNG…", self.export_view_dialog)
+        m.addSeparator()
+        act(m, "&Quit", self.close, QKeySequence.StandardKey.Quit)
+        e = self.menuBar().addMenu("&Edit")
+        undo = self.doc.undo_stack.createUndoAction(self, "&Undo")
+        undo.setShortcut(QKeySequence.StandardKey.Undo)
+        redo = self.doc.undo_stack.createRedoAction(self, "&Redo")
+        redo.setShortcut(QKeySequence.StandardKey.Redo)
+        e.addAction(undo)
+        e.addAction(redo)
+        h = self.menuBar().addMenu("&Help")
+        act(h, "&About camplan", self.about)
+
+    def _connect(self) -> None:
+        d = self.doc
+        d.sigScenarioChanged.connect(self.on_scenario_changed)
+        d.sigCamerasChanged.connect(self.on_cameras_changed)
+        d.sigValueChanged.connect(self.on_value_changed)
+        self.layer.currentIndexChanged.connect(self.refresh_layer)
+        self.view.sigCameraDragged.connect(self.on_drag)
+        self.view.sigCameraDropped.connect(self.on_drop)
+        self.view.sigHover.connect(self.on_hover)
+        self.optimise.sigOptimise.connect(self.start_optimise)
+        self.optimise.sigCancel.connect(self.cancel_job)
+        self.sweep.sigRun.connect(self.start_sweep)
+        self.sweep.sigCancel.connect(self.cancel_job)
+        self.sweep.sigApply.connect(self.apply_sweep_n)
+        self.distribution.sigUniform.connect(lambda: self.doc.set_distribution(None))
+        self.distribution.sigLoadLogs.connect(self.choose_logs_dialog)
+        self.distribution.sigLoadGrid.connect(self.load_grid_dialog)
+        self.distribution.sigBuild.connect(self.build_distribution)
+        self.distribution.sigCancel.connect(self.cancel_job)
+        for p in (self.field_panel, self.model_panel, self.cameras):
+            p.sigError.connect(self.show_error)
+
+    # -- observing the document --------------------------------------------------------------
+    def on_scenario_changed(self) -> None:
+        self.view.setField(self.doc.scenario.field)
+        self.refresh_layer()
+
+    def on_cameras_changed(self) -> None:
+        d = self.doc
+        self.view.setCameras(d.cameras, d.fixed, d.ids)
+        self.refresh_layer()
+
+    def on_value_changed(self, value: float) -> None:
+        self.show_value(value)
+
+    def show_value(self, value: float, note: str = "") -> None:
+        n = len(self.doc.cameras)
+        text = "E''' = –" if not math.isfinite(value) else f"E''' = {value:.4f} mm"
+        self.value_label.setText(f"{text}   ({n} cameras{note})")
+
+    def refresh_layer(self, *_args, cams=None) -> None:
+        sc = self.doc.scenario
+        if self.layer.currentIndex() == 0:
+            # Relative to uniform, so that 1 means "as often as anywhere on average".
+            rel = sc.distribution.p * sc.distribution.p.size
+            self.view.setLayer(
+                rel, sc.raster, "P_R relative to uniform", vmax=max(2.0, float(rel.max()))
+            )
+        else:
+            self.view.setLayer(self.doc.risk(cams), sc.raster, "min_i d_i (mm)")
+
+    # -- dragging and hovering ---------------------------------------------------------------
+    def on_drag(self, index: int, x: float, y: float) -> None:
+        cams = self.doc.cameras.copy()
+        cams[index, :2] = (x, y)
+        self._preview = cams
+        self.show_value(self.doc.preview(index, x, y), ", dragging")
+        if self.layer.currentIndex() == 1:
+            self.refresh_layer(cams=cams)
+
+    def on_drop(self, index: int, x: float, y: float) -> None:
+        self._preview = None
+        self.doc.move_camera(index, x, y)
+
+    def on_hover(self, x: float, y: float) -> None:
+        sc = self.doc.scenario
+        r = sc.raster
+        i = int(round((x - r.x[0]) / r.step))
+        j = int(round((y - r.y[0]) / r.step))
+        text = f"x {x:7.0f}  y {y:7.0f} mm"
+        if 0 <= i < r.nx and 0 <= j < r.ny:
+            p = sc.distribution.p[i, j]
+            d = self.doc.risk(self._preview)[i, j] if len(self.doc.cameras) else 0.0
+            text += f"   P_R {p:.2e}   min_i d_i {d:.1f} mm"
+        self.status_pos.setText(text)
+        self.view.setToolTip(text)
+
+    # -- jobs in the worker ------------------------------------------------------------------
+    def _start(self, job: str, make, on_progress, on_done) -> bool:
+        if self.worker is not None:
+            self.show_error("another job is running; cancel it first")
+            return False
+        self.job = job
+        w = Worker(make, parent=self)
+        w.sigProgress.connect(on_progress)
+        w.sigDone.connect(on_done)
+        w.sigFailed.connect(self._job_failed)
+        w.finished.connect(self._job_ended)
+        self.worker = w
+        for panel in (self.optimise, self.sweep, self.distribution):
+            panel.busy(True)
+        w.start()
+        return True
+
+    def _job_failed(self, message: str) -> None:
+        self.show_error(message)
+
+    def _job_ended(self) -> None:
+        w = self.worker
+        self.worker = None
+        self.job = None
+        for panel in (self.optimise, self.sweep, self.distribution):
+            panel.busy(False)
+        if w is not None:
+            w.deleteLater()
+
+    def cancel_job(self) -> None:
+        if self.worker is not None:
+            self.worker.cancel()
+            self.statusBar().showMessage("Cancelling: the best result so far is kept", 3000)
+
+    def start_optimise(self) -> None:
+        d = self.doc
+        n = self.optimise.n.value()
+        fixed = d.cameras[d.fixed] if len(d.cameras) else np.empty((0, 3))
+        if len(fixed) > n:
+            self.show_error(f"{len(fixed)} cameras are fixed, more than the {n} asked for")
+            return
+        sc = d.scenario
+        seed, restarts = self.optimise.seed.value(), self.optimise.restarts.value()
+        self.optimise.reset_plot()
+        self.optimise.best.setText("Best E''': –")
+
+        def make(cancel):
+            gen = solve(sc, n, seed=seed, restarts=restarts, fixed=fixed, cancel=cancel)
+            return _with_history(gen)
+
+        self._save_params()
+        self._start("optimise", make, self._optimise_progress, self._optimise_done)
+
+    def _optimise_progress(self, item) -> None:
+        p, values, best = item
+        k = min(len(values), len(best))
+        self.optimise.set_points(values[:k], best[:k])
+        self.optimise.progress.setValue(
+            int(1000 * (p.restart + min(p.iteration, 60) / 60) / p.restarts)
+        )
+        self.optimise.best.setText(
+            f"Best E''': {p.best_value:.4f} mm   (restart "
+            f"{p.restart + 1} of {p.restarts}, iteration {p.iteration})"
+        )
+        n_fixed = int(self.doc.fixed.sum()) if len(self.doc.fixed) else 0
+        flags = np.arange(len(p.best_cameras)) < n_fixed
+        self.view.setCameras(p.best_cameras, flags, list(range(1, len(p.best_cameras) + 1)))
+        self.show_value(p.best_value, ", optimising")
+
+    def _optimise_done(self, result) -> None:
+        self.optimise.progress.setValue(1000)
+        note = " (cancelled: best so far)" if result.cancelled else ""
+        self.optimise.best.setText(
+            f"Best E''': {result.value:.4f} mm{note}   "
+            f"{result.restarts} restarts, {result.iterations} "
+            f"iterations, {result.elapsed_s:.2f} s"
+        )
+        self.doc.solver_info = result.solver_dict()
+        self.doc.apply(result.cameras, result.fixed, text="Apply optimised layout")
+        self.last_result = result
+
+    def start_sweep(self) -> None:
+        a, b = self.sweep.n_from.value(), self.sweep.n_to.value()
+        if b < a:
+            self.show_error("Camera count: 'to N' is smaller than 'from N'")
+            return
+        sc = self.doc.scenario
+        restarts, seed = self.sweep.restarts.value(), self.optimise.seed.value()
+        ns = list(range(a, b + 1))
+
+        def make(cancel):
+            return sweep_steps(sc, ns, seed=seed, restarts=restarts, cancel=cancel)
+
+        self._start("sweep", make, self._sweep_progress, self._sweep_done)
+
+    def _sweep_progress(self, sp) -> None:
+        p = sp.progress
+        self.sweep.progress.setValue(
+            int(1000 * (sp.index + (p.restart + 1) / p.restarts) / sp.count)
+        )
+
+    def _sweep_done(self, table) -> None:
+        self.sweep.progress.setValue(1000)
+        self.sweep.show_table(table)
+
+    def apply_sweep_n(self, n: int) -> None:
+        table = self.sweep.table
+        row = next((r for r in table.rows if r.n == n), None) if table else None
+        if row is None:
+            self.show_error(f"the sweep has no result for N = {n}")
+            return
+        self.optimise.n.setValue(n)
+        self.doc.solver_info = row.result.solver_dict()
+        self.doc.apply(row.result.cameras, row.result.fixed, text=f"Apply sweep N = {n}")
+
+    # -- distributions -----------------------------------------------------------------------
+    def choose_logs_dialog(self) -> None:
+        paths, _ = QFileDialog.getOpenFileNames(
+            self, "Game logs", self._folder("logs"), "SSL logs (*.log *.log.gz *.gz);;All (*)"
+        )
+        if paths:
+            self._remember_folder("logs", paths[0])
+            self.scan_logs(paths)
+
+    def scan_logs(self, paths: list) -> None:
+        """Read what the logs hold (teams, duration, damage) before building from them."""
+        self.log_paths = list(paths)
+        self.distribution.files.setText("\n".join(Path(p).name for p in paths))
+        self.distribution.summary.setPlainText("Reading…")
+
+        def make(cancel):
+            return _scan(paths, cancel)
+
+        self._start("scan", make, self._load_progress, self._scan_done)
+
+    def _load_progress(self, p) -> None:
+        frac = (p.index + (p.bytes_read / p.total_bytes if p.total_bytes else 1)) / p.files
+        self.distribution.progress.setValue(int(1000 * frac))
+
+    def _scan_done(self, summaries) -> None:
+        self.distribution.progress.setValue(1000)
+        names = []
+        lines = []
+        for s in summaries:
+            if isinstance(s, str):
+                lines.append(s)
+                continue
+            lines.append(
+                f"{Path(s.path).name}: {s.duration_s:.1f} s, running "
+                f"{s.running_s:.1f} s, {s.messages['total']} messages"
+            )
+            for t in s.teams:
+                if t["name"] not in names:
+                    names.append(t["name"])
+                lines.append(
+                    f"  {t['name']}: yellow {t['yellow_s']:.0f} s, blue {t['blue_s']:.0f} s"
+                )
+            lines.extend(f"  warning: {w}" for w in s.warnings)
+        self.distribution.set_teams(names)
+        self.distribution.summary.setPlainText("\n".join(lines))
+        self.distribution.build.setEnabled(bool(self.log_paths))
+
+    def build_distribution(self) -> None:
+        if not self.log_paths:
+            return
+        o = self.distribution.options()
+        try:
+            opts = OccupancyOptions(**o)
+        except CamplanError as e:
+            self.show_error(str(e))
+            return
+        raster = self.doc.scenario.raster
+        sigma = self.distribution.sigma.value()
+        paths = list(self.log_paths)
+
+        def make(cancel):
+            return distribution_steps(paths, raster, opts, sigma_mm=sigma, cancel=cancel)
+
+        self._start("distribution", make, self._load_progress, self._distribution_done)
+
+    def _distribution_done(self, result) -> None:
+        self.distribution.progress.setValue(1000)
+        self.doc.set_distribution(result.distribution)
+        text = self.distribution.summary.toPlainText()
+        counted = int(result.distribution.counts.sum())
+        extra = [f"Built: {counted} robot samples."] + [f"warning: {w}" for w in result.warnings]
+        self.distribution.summary.setPlainText(text + "\n\n" + "\n".join(extra))
+        self.layer.setCurrentIndex(0)
+
+    def load_grid_dialog(self) -> None:
+        path, _ = QFileDialog.getOpenFileName(
+            self,
+            "Distribution",
+            self._folder("distribution"),
+            "Distributions (*.npz *.csv);;All (*)",
+        )
+        if path:
+            self._remember_folder("distribution", path)
+            self.load_distribution_file(path)
+
+    def load_distribution_file(self, path: str) -> bool:
+        try:
+            if path.lower().endswith(".csv"):
+                from camplan.core.solver import run
+
+                result = run(distribution_steps([path], self.doc.scenario.raster))
+                dist = result.distribution
+            else:
+                dist = Distribution.load(path)
+            self.doc.set_distribution(dist)
+        except CamplanError as e:
+            self.show_error(str(e))
+            return False
+        return True
+
+    # -- files -------------------------------------------------------------------------------
+    def new_plan(self) -> None:
+        from camplan.gui.app import default_layout
+
+        self.doc.open_layout(default_layout())
+        self.doc.path = None
+        self._title()
+
+    def open_layout_dialog(self) -> None:
+        path, _ = QFileDialog.getOpenFileName(
+            self, "Open layout", self._folder("layout"), "Layouts (*.json);;All (*)"
+        )
+        if path:
+            self.open_layout_file(path)
+
+    def open_layout_file(self, path: str) -> bool:
+        try:
+            layout = Layout.load(path)
+        except CamplanError as e:
+            self.show_error(str(e))  # the current work is untouched
+            return False
+        self._remember_folder("layout", path)
+        self.doc.open_layout(layout, path)
+        self.optimise.n.setValue(len(layout.cameras))
+        self._add_recent(path)
+        self._title()
+        for w in layout.extra.get("warnings", []):
+            self.statusBar().showMessage(w, 8000)
+        return True
+
+    def save_layout(self) -> bool:
+        if not self.doc.path:
+            return self.save_layout_as()
+        return self.save_layout_to(self.doc.path)
+
+    def save_layout_as(self) -> bool:
+        path, _ = QFileDialog.getSaveFileName(
+            self, "Save layout", self._folder("layout"), "Layouts (*.json)"
+        )
+        return bool(path) and self.save_layout_to(path)
+
+    def save_layout_to(self, path: str) -> bool:
+        try:
+            self.doc.layout().save(path)
+        except (CamplanError, OSError) as e:
+            self.show_error(f"{path}: could not save ({e})")
+            return False
+        self.doc.path = path
+        self._remember_folder("layout", path)
+        self._add_recent(path)
+        self._title()
+        self.statusBar().showMessage(f"Saved {path}", 4000)
+        return True
+
+    def export_csv_dialog(self) -> None:
+        path, _ = QFileDialog.getSaveFileName(
+            self, "Export CSV", self._folder("export"), "CSV (*.csv)"
+        )
+        if path:
+            self._export(lambda: self.doc.layout().save_csv(path), path)
+
+    def export_sheet_dialog(self) -> None:
+        path, _ = QFileDialog.getSaveFileName(
+            self, "Export crew sheet", self._folder("export"), "PDF (*.pdf);;PNG (*.png)"
+        )
+        if path:
+            self._export(lambda: self.export_sheet(path), path)
+
+    def export_sheet(self, path: str) -> None:
+        title = f"camplan: {len(self.doc.cameras)} cameras over {self.doc.scenario.field.name}"
+        export_crew_sheet(self.doc.layout(), path, title)
+
+    def export_view_dialog(self) -> None:
+        path, _ = QFileDialog.getSaveFileName(
+            self, "Export field view", self._folder("export"), "PNG (*.png)"
+        )
+        if path:
+            self._export(lambda: self.export_view(path), path)
+
+    def export_view(self, path: str) -> None:
+        tmp = Path(path).with_name(f".{Path(path).name}.tmp")
+        if not self.view.grab().save(str(tmp), "PNG"):
+            raise CamplanError(f"{path}: could not write the picture")
+        tmp.replace(path)
+
+    def _export(self, fn, path) -> None:
+        try:
+            fn()
+        except (CamplanError, OSError) as e:
+            self.show_error(f"{path}: {e}")
+            return
+        self._remember_folder("export", path)
+        self.statusBar().showMessage(f"Wrote {path}", 4000)
+
+    def show_error(self, message: str) -> None:
+        self.last_error = message
+        box = QMessageBox(
+            QMessageBox.Icon.Warning,
+            "camplan",
+            message.splitlines()[0] if len(message) < 400 else message[:400],
+            parent=self,
+        )
+        if "\n" in message:
+            box.setDetailedText(message)
+        box.setAttribute(Qt.WidgetAttribute.WA_DeleteOnClose)
+        box.open()
+        self.statusBar().showMessage(message.splitlines()[-1] if message else "", 8000)
+
+    def about(self) -> None:
+        QMessageBox.about(
+            self,
+            "camplan",
+            f"camplan {__version__}\nMinimum-risk camera "
+            "layouts for RoboCup SSL venues (Narita, Murakami, Naruse).",
+        )
+
+    def _title(self) -> None:
+        name = Path(self.doc.path).name if self.doc.path else "untitled"
+        self.setWindowTitle(f"camplan – {name}")
+
+    # -- settings ----------------------------------------------------------------------------
+    def _folder(self, kind: str) -> str:
+        return str(self.settings.value(f"folders/{kind}", str(Path.home())))
+
+    def _remember_folder(self, kind: str, path: str) -> None:
+        self.settings.setValue(f"folders/{kind}", str(Path(path).parent))
+
+    def recent_files(self) -> list:
+        v = self.settings.value("recent", [])
+        return [v] if isinstance(v, str) else list(v or [])
+
+    def _add_recent(self, path: str) -> None:
+        path = str(Path(path).resolve())
+        recent = [p for p in self.recent_files() if p != path]
+        self.settings.setValue("recent", [path, *recent][:MAX_RECENT])
+        self._fill_recent()
+
+    def _fill_recent(self) -> None:
+        self.recent_menu.clear()
+        for p in self.recent_files():
+            a = self.recent_menu.addAction(p)
+            a.triggered.connect(lambda _=False, p=p: self.open_layout_file(p))
+        self.recent_menu.setEnabled(bool(self.recent_files()))
+
+    def _save_params(self) -> None:
+        s = self.settings
+        s.setValue("params/cameras", self.optimise.n.value())
+        s.setValue("params/restarts", self.optimise.restarts.value())
+        s.setValue("params/seed", self.optimise.seed.value())
+
+    def _restore_settings(self) -> None:
+        s = self.settings
+        geo = s.value("window/geometry")
+        if geo is not None:
+            self.restoreGeometry(geo)
+        state = s.value("window/state")
+        if state is not None:
+            self.restoreState(state)
+        for key, widget in (
+            ("cameras", self.optimise.n),
+            ("restarts", self.optimise.restarts),
+            ("seed", self.optimise.seed),
+        ):
+            v = s.value(f"params/{key}")
+            if v is not None:
+                try:
+                    widget.setValue(int(v))
+                except (TypeError, ValueError):
+                    pass
+        self._fill_recent()
+
+    def closeEvent(self, event) -> None:
+        if self.worker is not None:
+            w = self.worker
+            w.stop_and_wait()
+            self.worker = None
+        s = self.settings
+        s.setValue("window/geometry", self.saveGeometry())
+        s.setValue("window/state", self.saveState())
+        self._save_params()
+        s.sync()
+        super().closeEvent(event)
+
+
+def _with_history(gen):
+    """Wrap a solver generator: yield (progress, all values so far, all best so far).
+
+    The worker forwards only the latest record to the window, so the records carry the
+    whole history (lists that only grow; the window reads a prefix of them).
+    """
+    values, best = [], []
+    while True:
+        try:
+            p = next(gen)
+        except StopIteration as stop:
+            return stop.value
+        values.append(p.value)
+        best.append(p.best_value)
+        yield p, values, best
+
+
+def _scan(paths, cancel):
+    out = []
+    for i, p in enumerate(paths):
+        if cancel.is_set():
+            break
+        try:
+            occ = yield from read_log_steps(p, None, index=i, files=len(paths))
+        except CamplanError as e:
+            out.append(f"{Path(p).name}: {e}")
+            continue
+        out.append(occ.summary)
+    return out
