@@ -58,6 +58,8 @@ def make_window(args=None, settings=None):
         if layout is not None:
             win.doc.open_layout(layout)
             win.doc.path = None
+    if getattr(args, "layer", None) == "risk":
+        win.layer.setCurrentIndex(1)
     win.doc.undo_stack.clear()
     win._title()
     return win

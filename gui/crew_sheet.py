@@ -65,16 +65,17 @@ def paint_sheet(painter: QPainter, page: QRectF, layout, title: str) -> None:
     sub = (
         f"Field {f.name}: {f.length:g} x {f.width:g} mm playing area, "
         f"{f.area[1] - f.area[0]:g} x {f.area[3] - f.area[2]:g} mm with margins.   "
-        f"E''' = {layout.value:.4f} mm (robot distribution: {sc.distribution.source}).   "
-        f"Printed {datetime.now().strftime('%Y-%m-%d %H:%M')} by camplan."
+        f"E''' = {layout.value:.4f} mm (robot distribution: {sc.distribution.source}).\n"
+        f"Printed {datetime.now().strftime('%Y-%m-%d %H:%M')} by camplan. Grid lines every "
+        "1000 mm."
     )
     painter.drawText(
-        QRectF(page.left() + m, page.top() + m + 34 * u, page.width() - 2 * m, 24 * u),
-        Qt.AlignmentFlag.AlignLeft,
+        QRectF(page.left() + m, page.top() + m + 32 * u, page.width() - 2 * m, 44 * u),
+        Qt.AlignmentFlag.AlignLeft | Qt.TextFlag.TextWordWrap,
         sub,
     )
     # plan on the left two thirds, table on the right
-    top = page.top() + m + 70 * u
+    top = page.top() + m + 84 * u
     plan = QRectF(page.left() + m, top, page.width() * 0.64 - m, page.bottom() - top - m)
     xmin, xmax, ymin, ymax = f.area
     scale = min(plan.width() / (xmax - xmin), plan.height() / (ymax - ymin))
@@ -87,6 +88,11 @@ def paint_sheet(painter: QPainter, page: QRectF, layout, title: str) -> None:
     painter.setPen(QPen(QColor(120, 120, 120), max(1.0, 1.0 * u), Qt.PenStyle.DashLine))
     painter.setBrush(QColor(232, 242, 232))
     painter.drawRect(QRectF(to_page(xmin, ymax), to_page(xmax, ymin)))
+    painter.setPen(QPen(QColor(200, 215, 200), max(1.0, 0.8 * u)))
+    for gx in range(math.ceil(xmin / 1000), math.floor(xmax / 1000) + 1):
+        painter.drawLine(to_page(gx * 1000, ymin), to_page(gx * 1000, ymax))
+    for gy in range(math.ceil(ymin / 1000), math.floor(ymax / 1000) + 1):
+        painter.drawLine(to_page(xmin, gy * 1000), to_page(xmax, gy * 1000))
     painter.setPen(QPen(QColor(30, 90, 40), max(1.0, 2.0 * u)))
     for line in _field_paths(f):
         for a, b in zip(line, line[1:]):
