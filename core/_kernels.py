@@ -235,3 +235,173 @@ def risk_map(xr, yr, cx, cy, A, B):
             out[j, i] = d[i] if d[i] > 0.0 else 0.0
             best[j, i] = am[i]
     return out, best
+
+
+# -- cameras with limited views ------------------------------------------------------------
+# Per camera c: its position (cx, cy, cz), world axes U[c] (image width), V[c] (image
+# height), AX[c] (optical axis), tangents of the half angles TU[c], TV[c], and whether it
+# has a lens at all (LIM[c]; a camera without one sees everything, as in the paper).
+# A raster point p is seen by camera c when the point (x, y, h) lies inside its view, and
+# a camera counts in min_i d_i (Eq. 10) only at points it sees. A point no camera sees is
+# a coverage hole; in the solver's objective a required point (REQ) seen by fewer than
+# k cameras costs hole per missing camera plus lam * g_c(p) of the nearest cameras that
+# do not see it, where g_c is how far outside camera c's view p lies (for a straight-down
+# camera, the distance in mm on the plane z = h beyond the footprint's nearer edge line),
+# so that the gradient pulls the nearest camera over the hole.
+# OUTSIDE is g for a point behind a camera (it can never see it; no gradient).
+OUTSIDE = 1.0e6
+
+
+@njit(**FLAGS)
+def _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
+    """(g, s, xu, xv, depth): outside-distance and image coordinates of (x, y, h) in camera c."""
+    if not LIM[c]:
+        return 0.0, 0.0, 0.0, 0.0, 1.0
+    wx = x - cx[c]
+    wy = y - cy[c]
+    wz = h - cz[c]
+    depth = wx * AX[c, 0] + wy * AX[c, 1] + wz * AX[c, 2]
+    if depth <= 0.0:
+        return OUTSIDE, 2.0, 0.0, 0.0, depth
+    xu = (wx * U[c, 0] + wy * U[c, 1] + wz * U[c, 2]) / depth
+    xv = (wx * V[c, 0] + wy * V[c, 1] + wz * V[c, 2]) / depth
+    s = max(abs(xu) / TU[c], abs(xv) / TV[c])
+    if s <= 1.0:
+        return 0.0, s, xu, xv, depth
+    return (s - 1.0) * (cz[c] - h) * min(TU[c], TV[c]), s, xu, xv, depth
+
+
+@njit(**FLAGS)
+def risk_fov_value_grad(
+    xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM, h, k_req, hole, lam, want_grad
+):
+    """E''' with limited views, the penalised objective and its gradient by x, y, z.
+
+    A point of the required area (REQ) seen by m < k_req cameras costs, on top of its
+    risk, (k_req - m) * hole + lam * (the k_req - m smallest g of the cameras that do not
+    see it). Returns (E, objective, gx, gy, gz, short_mass): E is Eq. 11 over the points
+    some camera sees; short_mass is the probability of required points seen by fewer than
+    k_req cameras. The gradient is that of the objective.
+    """
+    n = cx.size
+    gx = np.zeros(n)
+    gy = np.zeros(n)
+    gz = np.zeros(n)
+    risk = 0.0
+    penalty = 0.0
+    short = 0.0
+    kmax = 8
+    gs = np.empty(kmax)
+    gi = np.empty(kmax, np.int64)
+    for j in range(yr.size):
+        y = yr[j]
+        for i in range(xr.size):
+            w = PT[j, i]
+            if w == 0.0:
+                continue
+            x = xr[i]
+            best = np.inf
+            bc = -1
+            bu = 0.0
+            m = 0
+            ng = 0  # how many of the smallest outside-distances are kept in gs
+            need = k_req if REQ[j, i] else 0
+            for c in range(n):
+                g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+                if g == 0.0:
+                    m += 1
+                    dx = x - cx[c]
+                    dy = y - cy[c]
+                    u = np.sqrt(dx * dx + dy * dy)
+                    d = A[c] * u + B[c]
+                    d = d if d > 0.0 else 0.0
+                    if d < best:
+                        best = d
+                        bc = c
+                        bu = u
+                elif need > 0:
+                    # keep the need smallest g (insertion into a short sorted list)
+                    if ng < need:
+                        ng += 1
+                    elif g >= gs[ng - 1]:
+                        continue
+                    q = ng - 1
+                    while q > 0 and gs[q - 1] > g:
+                        gs[q] = gs[q - 1]
+                        gi[q] = gi[q - 1]
+                        q -= 1
+                    gs[q] = g
+                    gi[q] = c
+            if bc >= 0:
+                risk += w * best
+                if want_grad and best > 0.0:
+                    c = bc
+                    if bu > 0.0:
+                        kk = w * A[c] / bu
+                        gx[c] += kk * (cx[c] - x)
+                        gy[c] += kk * (cy[c] - y)
+                    gz[c] += w * (dA[c] * bu + dB[c])
+            if m >= need:
+                continue
+            short += w
+            missing = need - m
+            penalty += w * hole * missing
+            for q in range(min(missing, ng)):
+                g = gs[q]
+                penalty += w * lam * min(g, OUTSIDE)
+                if not want_grad or g >= OUTSIDE:
+                    continue
+                c = gi[q]
+                g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+                tmin = min(TU[c], TV[c])
+                # ds/dC through the image coordinate deciding s; dxu/dC = (-u + xu a) / depth
+                if abs(xu) / TU[c] >= abs(xv) / TV[c]:
+                    sg = (1.0 if xu > 0 else -1.0) / TU[c]
+                    e0 = (-U[c, 0] + xu * AX[c, 0]) / depth
+                    e1 = (-U[c, 1] + xu * AX[c, 1]) / depth
+                    e2 = (-U[c, 2] + xu * AX[c, 2]) / depth
+                else:
+                    sg = (1.0 if xv > 0 else -1.0) / TV[c]
+                    e0 = (-V[c, 0] + xv * AX[c, 0]) / depth
+                    e1 = (-V[c, 1] + xv * AX[c, 1]) / depth
+                    e2 = (-V[c, 2] + xv * AX[c, 2]) / depth
+                f = w * lam * tmin
+                hz = cz[c] - h
+                gx[c] += f * hz * sg * e0
+                gy[c] += f * hz * sg * e1
+                gz[c] += f * (hz * sg * e2 + (s - 1.0))
+    return risk, risk + penalty, gx, gy, gz, short
+
+
+@njit(**FLAGS)
+def view_maps(xr, yr, cx, cy, cz, U, V, AX, TU, TV, LIM, h, PIX):
+    """Per raster point (ny, nx): how many cameras see it, and the best mm per pixel.
+
+    PIX[c] is the angle of one pixel (tan units) of camera c, the larger of width and
+    height; the size on the plane z = h of a pixel looking along w is |w|^2 / |w_z| * PIX
+    (it grows with range and with obliqueness). NaN where no camera with a lens sees it.
+    """
+    n = cx.size
+    count = np.zeros((yr.size, xr.size), np.int64)
+    mmpx = np.full((yr.size, xr.size), np.nan)
+    for j in range(yr.size):
+        y = yr[j]
+        for i in range(xr.size):
+            x = xr[i]
+            k = 0
+            best = np.inf
+            for c in range(n):
+                g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+                if g == 0.0:
+                    k += 1
+                    if LIM[c]:
+                        wx = x - cx[c]
+                        wy = y - cy[c]
+                        wz = h - cz[c]
+                        size = (wx * wx + wy * wy + wz * wz) / abs(wz) * PIX[c]
+                        if size < best:
+                            best = size
+            count[j, i] = k
+            if best < np.inf:
+                mmpx[j, i] = best
+    return count, mmpx

@@ -486,8 +486,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="WxH",
         help="window size for --screenshot (default 1500x950)",
     )
-    g.add_argument("--layer", choices=["distribution", "risk"], default="distribution",
-                   help="what the field view shows first (default distribution)")
+    g.add_argument(
+        "--layer",
+        choices=["distribution", "risk"],
+        default="distribution",
+        help="what the field view shows first (default distribution)",
+    )
     g.set_defaults(func=None, gui=True)
 
     o = sub.add_parser(

@@ -5,9 +5,17 @@ JSON, ``"format": "camplan-layout", "version": 1``::
     {"format", "version", "camplan_version", "created",
      "field": {...}, "model": {r_R, z_R, r_B, camera_height, grid_step, area, search_range},
      "distribution": {"source", "sha256", "shape"},
-     "cameras": [{"id", "x", "y", "z", "fixed"}, ...],      # mm
-     "objective": {"name": "E'''", "value", "unit": "mm"},
-     "solver": {"name", "seed", "restarts", "iterations", "elapsed_s", ...} or null}
+     "cameras": [{"id", "x", "y", "z", "fixed",              # mm
+                  "lens": {"hfov_deg", "vfov_deg", "resolution": [w, h]} or null,
+                  "orientation": {"pitch", "yaw", "roll"}}, ...],   # degrees
+     "objective": {"name": "E'''", "value", "unit": "mm", "with_hole_penalty"},
+     "solver": {"name", "seed", "restarts", "iterations", "elapsed_s", ...} or null,
+     "constraints": {"trusses", "regions", "forbidden", "min_spacing", "snap",
+                     "height_range"},
+     "coverage": {"k", "share", "holes": [[x, y], ...], "hole_count"},
+     "pixels": {"worst_mm_per_px", "min_ball_px", "threshold_px", "below_threshold"}}
+
+A camera with "lens": null sees the whole raster area (the paper's assumption).
 
 CSV: header ``camera,x_mm,y_mm,z_mm``, one row per camera.
 All writes are atomic.
@@ -49,6 +57,9 @@ class Layout:
     solver: dict | None = None
     created: str | None = None
     extra: dict = field(default_factory=dict)
+    optics: list | None = None  # per camera Optic (lens or None, orientation)
+    constraints: object | None = None  # camplan.core.constraints.Constraints
+    coverage_k: int = 1
 
     def __post_init__(self):
         self.cameras = self.scenario.cameras_array(self.cameras)
@@ -61,8 +72,19 @@ class Layout:
         self.ids = list(range(1, n + 1)) if self.ids is None else [int(i) for i in self.ids]
         if len(self.ids) != n or len(set(self.ids)) != n:
             raise CamplanError("cameras: ids must be unique, one per camera")
+        from camplan.core.constraints import Constraints
+        from camplan.core.views import optics_list, view_report
+
+        self.optics = optics_list(self.optics, n)
+        if self.constraints is None:
+            self.constraints = Constraints()
+        self.report = view_report(self.scenario, self.cameras, self.optics, self.coverage_k)
         if self.value is None:
-            self.value = evaluate(self.scenario, self.cameras)
+            self.value = (
+                self.report.value
+                if any(o.limited for o in self.optics)
+                else evaluate(self.scenario, self.cameras)
+            )
 
     def rescored(self, scenario: Scenario | None = None) -> Layout:
         """The same cameras scored (again) in ``scenario`` (default: its own)."""
@@ -76,6 +98,9 @@ class Layout:
             self.solver,
             self.created,
             dict(self.extra),
+            self.optics,
+            self.constraints,
+            self.coverage_k,
         )
 
     # -- JSON -------------------------------------------------------------------------------
@@ -93,11 +118,27 @@ class Layout:
             "model": d["model"],
             "distribution": d["distribution"],
             "cameras": [
-                {"id": cid, "x": _r(c[0]), "y": _r(c[1]), "z": _r(c[2]), "fixed": bool(f)}
-                for cid, c, f in zip(self.ids, self.cameras, self.fixed)
+                {
+                    "id": cid,
+                    "x": _r(c[0]),
+                    "y": _r(c[1]),
+                    "z": _r(c[2]),
+                    "fixed": bool(f),
+                    "lens": None if o.lens is None else o.lens.to_dict(),
+                    "orientation": o.orientation.to_dict(),
+                }
+                for cid, c, f, o in zip(self.ids, self.cameras, self.fixed, self.optics)
             ],
-            "objective": {"name": "E'''", "value": self.value, "unit": "mm"},
+            "objective": {
+                "name": "E'''",
+                "value": self.value,
+                "unit": "mm",
+                "with_hole_penalty": self.report.objective,
+            },
             "solver": self.solver,
+            "constraints": self.constraints.to_dict(),
+            "coverage": self.report.coverage_dict(),
+            "pixels": self.report.pixels_dict(),
             **self.extra,
         }
 
@@ -198,11 +239,25 @@ class Layout:
         cams = data.get("cameras")
         if not isinstance(cams, list) or not cams:
             r.fail("cameras", "must be a non-empty list")
-        xyz, fixed, ids = [], [], []
+        from camplan.core.camera import DOWN, Lens, Orientation
+        from camplan.core.constraints import Constraints
+        from camplan.core.views import Optic
+
+        xyz, fixed, ids, optics = [], [], [], []
         for i, c in enumerate(cams):
             key = f"cameras[{i}]"
             if not isinstance(c, dict):
                 r.fail(key, "must be an object")
+            try:
+                lens = None if c.get("lens") is None else Lens.from_dict(c["lens"], f"{key}.lens")
+                ori = (
+                    DOWN
+                    if c.get("orientation") is None
+                    else Orientation.from_dict(c["orientation"], f"{key}.orientation")
+                )
+            except CamplanError as e:
+                r.fail(f"{key}.lens", str(e))
+            optics.append(Optic(lens, ori))
             xyz.append([r.num(c, k, key) for k in ("x", "y", "z")])
             f = c.get("fixed", False)
             if not isinstance(f, bool):
@@ -229,13 +284,34 @@ class Layout:
             "cameras",
             "objective",
             "solver",
+            "constraints",
+            "coverage",
+            "pixels",
         }
+        try:
+            cons = Constraints.from_dict(data.get("constraints"))
+        except CamplanError as e:
+            r.fail("constraints", str(e))
+        cov = data.get("coverage") or {}
+        k = cov.get("k", 1) if isinstance(cov, dict) else 1
+        if isinstance(k, bool) or not isinstance(k, int) or not 1 <= k <= 8:
+            r.fail("coverage.k", f"must be a whole number from 1 to 8, got {k!r}")
         extra = {k: v for k, v in data.items() if k not in known}
         if warnings:
             extra["warnings"] = warnings
         try:
             return cls(
-                sc, np.array(xyz), np.array(fixed), ids, None, solver, data.get("created"), extra
+                sc,
+                np.array(xyz),
+                np.array(fixed),
+                ids,
+                None,
+                solver,
+                data.get("created"),
+                extra,
+                optics,
+                cons,
+                k,
             )
         except CamplanError as e:
             r.fail("cameras", str(e))

@@ -25,7 +25,7 @@ import numpy as np
 
 from camplan.core import _kernels
 from camplan.core.errors import ParameterError
-from camplan.core.model import MAX_CAMERAS
+from camplan.core.model import MAX_CAMERAS, check_camera_height
 from camplan.core.scenario import Scenario
 
 DEFAULT_RESTARTS = 16
@@ -62,6 +62,12 @@ class Result:
     history: list = field(default_factory=list)  # (restart, iteration, value) per iteration
     restart_values: list = field(default_factory=list)  # final E''' of every restart
     cancelled: bool = False
+    objective: float | None = None  # with the coverage-hole penalty, when cameras have lenses
+    active: list = field(default_factory=list)  # constraints that bind, in words
+    violations: list = field(default_factory=list)  # constraints not met (should be empty)
+    truss_of: list | None = None  # truss index of every camera, or None
+    snapped: dict | None = None
+    optics: list | None = None  # per camera (lens, orientation), when given
 
     def solver_dict(self) -> dict:
         return {
@@ -184,7 +190,7 @@ def _line_search(fun, v, p, f0, g0, alpha1, amax, c1=1e-4, c2=0.1, max_evals=25)
     return (a_prev, f_prev, g_prev)
 
 
-def _fletcher_reeves(fun, v, lo, hi, rtol, max_iter, initial_move):
+def _fletcher_reeves(fun, v, lo, hi, rtol, max_iter, initial_move, project=None):
     """One descent from ``v``.
 
     Yields (iteration, f, v) per iteration; returns (f, v, iterations).
@@ -224,6 +230,9 @@ def _fletcher_reeves(fun, v, lo, hi, rtol, max_iter, initial_move):
             steepest = True
             continue
         v = np.clip(v + alpha * p, lo, hi)
+        if project is not None:
+            v = project(v)
+            f_new, g_new = fun(v)
         it += 1
         decrease = f - f_new
         f, g = f_new, g_new
@@ -275,6 +284,11 @@ def solve(
     rtol: float = DEFAULT_RTOL,
     max_iter: int = DEFAULT_MAX_ITER,
     cancel: threading.Event | None = None,
+    lens=None,
+    optics=None,
+    coverage: int = 1,
+    constraints=None,
+    coverage_area=None,
 ) -> Generator[Progress, None, Result]:
     """Minimise E''' over the positions of ``n_cameras`` cameras; a generator.
 
@@ -293,6 +307,18 @@ def solve(
         Stopping rule, see the module docstring.
     cancel : threading.Event, optional
         When set, the solver stops at its next iteration and returns the best so far.
+    lens : Lens, optional
+        The lens of every camera (straight down); cameras then count only where they see
+        (see :mod:`camplan.core.views`). Without it, the paper's model.
+    optics : list of Optic, optional
+        Per camera (fixed ones first) lens and orientation; overrides ``lens``.
+    coverage : int
+        Required overlap k: required points seen by fewer than k cameras are penalised.
+    constraints : Constraints, optional
+        Trusses, regions, forbidden zones, spacing, snapping, height range
+        (see :mod:`camplan.core.constraints`).
+    coverage_area : (xmin, xmax, ymin, ymax), optional
+        Where coverage is required; default the playing area.
 
     Yields
     ------
@@ -315,8 +341,41 @@ def solve(
         raise ParameterError(
             "fixed", f"{fixed_c.shape[0]} fixed cameras but only {n_cameras} in all"
         )
+    from camplan.core.constraints import Constraints
+    from camplan.core.views import Optic, optics_list
+
+    if optics is None and lens is not None:
+        optics = Optic(lens)
+    opt = optics_list(optics, n_cameras)
+    cons = constraints if constraints is not None else Constraints()
+    if (
+        isinstance(coverage, bool)
+        or not isinstance(coverage, (int, np.integer))
+        or not (1 <= coverage <= 8)
+    ):
+        raise ParameterError("coverage", f"k must be a whole number from 1 to 8, got {coverage!r}")
+    if cons.height_range:
+        check_camera_height("height-range", cons.height_range[0], sc.model)
+    for t in cons.trusses:
+        if t.z is not None:
+            check_camera_height("truss z", t.z, sc.model)
     # Inputs are checked above, when solve() is called, not at the first next().
-    return _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, int(max_iter), cancel)
+    if cons.empty and not any(o.limited for o in opt):
+        return _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, int(max_iter), cancel)
+    return _solve_general(
+        sc,
+        n_cameras,
+        seed,
+        restarts,
+        fixed_c,
+        rtol,
+        int(max_iter),
+        cancel,
+        opt,
+        int(coverage),
+        cons,
+        coverage_area,
+    )
 
 
 def _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cancel):
@@ -390,6 +449,200 @@ def _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cancel):
         history=history,
         restart_values=restart_values,
         cancelled=cancelled,
+    )
+
+
+class _GeneralObjective:
+    """The objective over a :class:`Parametrisation`: plain E''' or E''' with real views."""
+
+    def __init__(self, sc, param, view):
+        self.sc = sc
+        self.param = param
+        self.view = view
+        self.evaluations = 0
+
+    def full(self, v):
+        return self.param.cameras(v)
+
+    def __call__(self, v):
+        self.evaluations += 1
+        cams = self.param.cameras(v)
+        sc = self.sc
+        if self.view is not None:
+            _, f, gx, gy, gz, _ = self.view(cams)
+        else:
+            A, B, dA = sc.model.coefficients(cams[:, 2])
+            f, gx, gy, gz = _kernels.risk_value_grad(
+                sc._xr,
+                sc._yr,
+                sc._PT,
+                np.ascontiguousarray(cams[:, 0]),
+                np.ascontiguousarray(cams[:, 1]),
+                A,
+                B,
+                dA,
+                dA * sc.model.r_R,
+            )
+        return float(f), self.param.gradient(np.column_stack([gx, gy, gz]))
+
+
+def _assignment(rng, cons, n_free):
+    """Which truss each free camera hangs on: every truss once while cameras last, the
+    rest at random weighted by truss length."""
+    L = len(cons.trusses)
+    if not L:
+        return None
+    w = np.array([max(t.length, 1e-9) for t in cons.trusses])
+    first = list(rng.permutation(L))[:n_free]
+    rest = list(rng.choice(L, size=max(0, n_free - L), p=w / w.sum()))
+    out = [int(a) for a in first + rest]
+    rng.shuffle(out)
+    return out
+
+
+def _solve_general(
+    sc,
+    n_cameras,
+    seed,
+    restarts,
+    fixed_c,
+    rtol,
+    max_iter,
+    cancel,
+    optics,
+    coverage,
+    constraints,
+    coverage_area,
+):
+    from camplan.core.constraints import Parametrisation
+    from camplan.core.views import ViewObjective, any_limited, view_report
+
+    k = fixed_c.shape[0]
+    t0 = time.perf_counter()
+    sr = sc.search_range
+    n_free = n_cameras - k
+    zdef = sc.model.camera_height
+    if constraints.height_range:
+        zdef = float(np.clip(zdef, *constraints.height_range))
+    base = np.vstack([fixed_c, np.column_stack([np.zeros((n_free, 2)), np.full(n_free, zdef)])])
+    free = np.arange(n_cameras) >= k
+    view = ViewObjective(sc, optics, coverage, coverage_area) if any_limited(optics) else None
+    initial_move = 0.1 * max(min(sr.xmax - sr.xmin, sr.ymax - sr.ymin), 1.0)
+    best = None  # (f, v, param)
+    history, restart_values = [], []
+    iterations = evaluations = done = 0
+    cancelled = False
+    for r in range(restarts if n_free else 1):
+        if cancel is not None and cancel.is_set():
+            cancelled = True
+            break
+        rng = np.random.default_rng([seed, r])
+        param = Parametrisation(base, free, constraints, sr, _assignment(rng, constraints, n_free))
+        fun = _GeneralObjective(sc, param, view)
+        v0 = param.random(rng) if n_free else np.empty(0)
+        f, v = fun(v0)[0], v0
+        if n_free:
+            # The size of a first step: trusses are parametrised on [0, 1].
+            move = initial_move if not constraints.trusses else 0.1
+            gen = _fletcher_reeves(
+                fun,
+                v0,
+                param.lo,
+                param.hi,
+                rtol,
+                max_iter,
+                move,
+                project=param.project if constraints.projects else None,
+            )
+            try:
+                while True:
+                    it, f, v = next(gen)
+                    iterations += 1
+                    history.append((r, it, f))
+                    if best is None or f < best[0]:
+                        best = (f, v.copy(), param)
+                    yield Progress(
+                        r,
+                        restarts,
+                        it,
+                        f,
+                        best[0],
+                        param.cameras(v),
+                        best[2].cameras(best[1]),
+                        evaluations + fun.evaluations,
+                    )
+                    if cancel is not None and cancel.is_set():
+                        cancelled = True
+                        break
+            except StopIteration as stop:
+                f, v, _ = stop.value
+            else:
+                gen.close()
+        evaluations += fun.evaluations
+        if cancelled:
+            if best is None:
+                best = (f, v.copy(), param)
+            break
+        restart_values.append(float(f))
+        done += 1
+        if best is None or f < best[0]:
+            best = (f, v.copy(), param)
+    f_best, v_best, param = best
+    cams = param.cameras(v_best)
+    active = param.active(v_best)
+    snapped = None
+    if constraints.snap > 0:
+        before = f_best
+        cams = param.snap(cams)
+        snapped = {"grid_mm": constraints.snap, "objective_before": float(before)}
+        active = param.active(param.variables(cams))
+    rep = view_report(sc, cams, optics, coverage, coverage_area)
+    order = _order(cams, k)
+    cams = cams[order]
+    truss_of = [param.truss_of[i] for i in order]
+    remap = {int(old): new for new, old in enumerate(order)}
+    active = [_renumber(a, remap) for a in active]
+    violations = constraints.violations(cams, truss_of)
+    if snapped is not None:
+        snapped["objective_after"] = float(rep.objective)
+    return Result(
+        cameras=cams,
+        value=float(rep.value),
+        fixed=~free,
+        seed=int(seed),
+        restarts=done,
+        iterations=iterations,
+        evaluations=evaluations,
+        elapsed_s=time.perf_counter() - t0,
+        history=history,
+        restart_values=restart_values,
+        cancelled=cancelled,
+        objective=float(rep.objective),
+        active=active,
+        violations=violations,
+        truss_of=truss_of,
+        snapped=snapped,
+        optics=[optics[i] for i in order],
+    )
+
+
+def _order(cameras, n_fixed):
+    """Indices: fixed cameras first as given, then the free ones by x, then y."""
+    free = np.arange(n_fixed, len(cameras))
+    o = np.lexsort((cameras[free, 1], cameras[free, 0]))
+    return np.concatenate([np.arange(n_fixed), free[o]]).astype(int)
+
+
+def _renumber(text, remap):
+    import re
+
+    return re.sub(
+        r"camera(s?) (\d+)(?: and (\d+))?",
+        lambda m: (
+            f"camera{m.group(1)} {remap[int(m.group(2)) - 1] + 1}"
+            + (f" and {remap[int(m.group(3)) - 1] + 1}" if m.group(3) else "")
+        ),
+        text,
     )
 
 

@@ -21,7 +21,18 @@ def test_json_has_the_documented_keys(layout):
     assert d["format"] == "camplan-layout" and d["version"] == 1
     assert d["objective"]["name"] == "E'''" and d["objective"]["unit"] == "mm"
     assert d["objective"]["value"] == pytest.approx(layout.value)
-    assert d["cameras"][0] == {"id": 1, "x": 0.0, "y": 0.0, "z": 4500.0, "fixed": True}
+    assert d["cameras"][0] == {
+        "id": 1,
+        "x": 0.0,
+        "y": 0.0,
+        "z": 4500.0,
+        "fixed": True,
+        "lens": None,
+        "orientation": {"pitch": 0.0, "yaw": 0.0, "roll": 0.0},
+    }
+    assert d["coverage"]["share"] == 1.0 and d["coverage"]["k"] == 1
+    assert d["pixels"]["worst_mm_per_px"] is None
+    assert d["constraints"]["trusses"] == []
     assert {"name", "seed", "restarts", "iterations", "elapsed_s"} <= set(d["solver"])
     assert d["distribution"]["source"] == "uniform" and len(d["distribution"]["sha256"]) == 64
     assert d["field"]["length"] == 4900 and d["model"]["grid_step"] == 100

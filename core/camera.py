@@ -1,0 +1,237 @@
+"""Real cameras: lens, orientation, what they see on the floor, and pixel density.
+
+A camera looks straight down by default. Its orientation is given as pitch, roll
+and yaw in degrees, applied in that order to the straight-down camera:
+
+- pitch tilts the optical axis toward the image's width direction (+x at yaw 0),
+- roll tilts it toward the image's height direction (+y at yaw 0),
+- yaw turns the camera about the vertical (counter-clockwise seen from above).
+
+At yaw 0 the horizontal field of view and the image width run along the field's
+x axis. A lens is given as horizontal and vertical field of view, or as focal
+length and sensor size (mm), with an image resolution in pixels. A camera with
+no lens keeps the paper's assumption: it sees the whole raster area.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from importlib import resources
+
+import numpy as np
+
+from camplan.core.errors import CamplanError, ParameterError
+
+
+@dataclass(frozen=True)
+class Lens:
+    """Field of view (degrees, full angles) and image size (pixels)."""
+
+    hfov_deg: float
+    vfov_deg: float
+    resolution: tuple[int, int] = (1920, 1200)
+    name: str = ""
+
+    def __post_init__(self):
+        for attr in ("hfov_deg", "vfov_deg"):
+            v = getattr(self, attr)
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, (int, float))
+                or not (math.isfinite(v) and 0 < v < 179)
+            ):
+                raise ParameterError(attr, f"must be an angle between 0 and 179 degrees, got {v!r}")
+        w, h = self.resolution
+        for name, v in (("resolution width", w), ("resolution height", h)):
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 1 <= v <= 100_000:
+                raise ParameterError(name, f"must be a whole number of pixels, got {v!r}")
+        object.__setattr__(self, "resolution", (int(w), int(h)))
+
+    @classmethod
+    def from_focal(
+        cls,
+        focal_mm: float,
+        sensor_w_mm: float,
+        sensor_h_mm: float,
+        resolution=(1920, 1200),
+        name: str = "",
+    ) -> Lens:
+        """Lens from focal length and sensor size: fov = 2 atan(sensor / (2 f))."""
+        for n, v in (
+            ("focal_mm", focal_mm),
+            ("sensor_w_mm", sensor_w_mm),
+            ("sensor_h_mm", sensor_h_mm),
+        ):
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ParameterError(n, f"must be a positive number of mm, got {v!r}")
+        return cls(
+            math.degrees(2 * math.atan(sensor_w_mm / (2 * focal_mm))),
+            math.degrees(2 * math.atan(sensor_h_mm / (2 * focal_mm))),
+            tuple(resolution),
+            name,
+        )
+
+    @property
+    def tan_half(self) -> tuple[float, float]:
+        return (
+            math.tan(math.radians(self.hfov_deg) / 2),
+            math.tan(math.radians(self.vfov_deg) / 2),
+        )
+
+    def to_dict(self) -> dict:
+        d = {
+            "hfov_deg": round(self.hfov_deg, 4),
+            "vfov_deg": round(self.vfov_deg, 4),
+            "resolution": list(self.resolution),
+        }
+        if self.name:
+            d["name"] = self.name
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict, where: str = "lens") -> Lens:
+        try:
+            res = d.get("resolution", [1920, 1200])
+            return cls(
+                float(d["hfov_deg"]),
+                float(d["vfov_deg"]),
+                (int(res[0]), int(res[1])),
+                str(d.get("name", "")),
+            )
+        except (KeyError, TypeError, ValueError, IndexError) as e:
+            raise ParameterError(
+                where, f"needs hfov_deg, vfov_deg and resolution [w, h] ({e})"
+            ) from None
+
+
+@dataclass(frozen=True)
+class Orientation:
+    pitch: float = 0.0
+    yaw: float = 0.0
+    roll: float = 0.0
+
+    def __post_init__(self):
+        for attr in ("pitch", "yaw", "roll"):
+            v = getattr(self, attr)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ParameterError(attr, f"must be a finite angle in degrees, got {v!r}")
+        if abs(self.pitch) >= 89 or abs(self.roll) >= 89:
+            raise ParameterError("orientation", "pitch and roll must stay below 89 degrees")
+
+    @property
+    def is_down(self) -> bool:
+        return self.pitch == 0 and self.roll == 0
+
+    def axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World directions of the image width u, image height v and the optical axis a."""
+        p, r, y = (math.radians(v) for v in (self.pitch, self.roll, self.yaw))
+        a = np.array([math.sin(p), 0.0, -math.cos(p)])
+        u = np.array([math.cos(p), 0.0, math.sin(p)])
+        v = np.array([0.0, 1.0, 0.0])
+        a, v = a * math.cos(r) + v * math.sin(r), v * math.cos(r) - a * math.sin(r)
+        cz, sz = math.cos(y), math.sin(y)
+        rot = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])
+        return rot @ u, rot @ v, rot @ a
+
+    def to_dict(self) -> dict:
+        return {"pitch": self.pitch, "yaw": self.yaw, "roll": self.roll}
+
+    @classmethod
+    def from_dict(cls, d: dict, where: str = "orientation") -> Orientation:
+        try:
+            return cls(
+                float(d.get("pitch", 0.0)), float(d.get("yaw", 0.0)), float(d.get("roll", 0.0))
+            )
+        except (TypeError, ValueError, AttributeError) as e:
+            raise ParameterError(where, f"needs pitch, yaw, roll in degrees ({e})") from None
+
+
+DOWN = Orientation()
+
+
+def footprint(
+    position,
+    lens: Lens,
+    orientation: Orientation = DOWN,
+    height: float = 0.0,
+    max_range: float = 1e6,
+) -> np.ndarray:
+    """Corners (4, 2) of what the camera sees on the plane z = ``height``, counter-clockwise.
+
+    Each corner is where the ray through an image corner meets the plane. A corner ray
+    that does not reach the plane (tilted above the horizon) is cut at ``max_range``.
+    """
+    c = np.asarray(position, dtype=float)
+    if c[2] <= height:
+        raise ParameterError("z", f"camera at {c[2]:g} mm is not above the plane z = {height:g}")
+    u, v, a = orientation.axes()
+    tu, tv = lens.tan_half
+    out = []
+    for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+        d = a + su * tu * u + sv * tv * v
+        if d[2] < -1e-12:
+            t = (height - c[2]) / d[2]
+            p = c + t * d
+        else:
+            horiz = d[:2] / max(np.linalg.norm(d[:2]), 1e-12)
+            p = np.array([c[0] + horiz[0] * max_range, c[1] + horiz[1] * max_range])
+        out.append(p[:2])
+    pts = np.array(out)
+    # counter-clockwise in the field's x-y plane
+    area = 0.5 * np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1])
+    return pts if area > 0 else pts[::-1]
+
+
+def sees(
+    position, lens: Lens | None, orientation: Orientation, points: np.ndarray, height: float
+) -> np.ndarray:
+    """Whether the camera sees each (x, y) of ``points`` (M, 2) at z = ``height``."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    if lens is None:
+        return np.ones(len(pts), bool)
+    c = np.asarray(position, dtype=float)
+    u, v, a = orientation.axes()
+    w = np.column_stack([pts - c[:2], np.full(len(pts), height - c[2])])
+    depth = w @ a
+    tu, tv = lens.tan_half
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xu = (w @ u) / depth
+        xv = (w @ v) / depth
+    return (depth > 0) & (np.abs(xu) <= tu) & (np.abs(xv) <= tv)
+
+
+# -- the catalogue ----------------------------------------------------------------------------
+def catalogue() -> dict[str, Lens]:
+    """The camera/lens pairs of ``resources/cameras.json`` by name (editable there)."""
+    ref = resources.files("camplan.resources") / "cameras.json"
+    try:
+        data = json.loads(ref.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as e:
+        raise CamplanError(f"resources/cameras.json: cannot be read ({e})") from None
+    out = {}
+    for i, entry in enumerate(data.get("cameras", [])):
+        where = f"resources/cameras.json: cameras[{i}]"
+        try:
+            name = entry["name"]
+            res = tuple(entry.get("resolution", (1920, 1200)))
+            if "hfov_deg" in entry:
+                lens = Lens(entry["hfov_deg"], entry["vfov_deg"], res, name)
+            else:
+                lens = Lens.from_focal(
+                    entry["focal_mm"], entry["sensor_mm"][0], entry["sensor_mm"][1], res, name
+                )
+        except (KeyError, TypeError, IndexError, ParameterError) as e:
+            raise CamplanError(f"{where}: {e}") from None
+        out[name] = lens
+    return out
+
+
+def lens_by_name(name: str) -> Lens:
+    cat = catalogue()
+    if name not in cat:
+        raise ParameterError(
+            "camera", f"{name!r} is not in the catalogue; choose one of: " + ", ".join(cat)
+        )
+    return cat[name]

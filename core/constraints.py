@@ -1,0 +1,465 @@
+"""Where cameras may hang: truss lines, allowed regions, forbidden zones, spacing, snapping.
+
+The solver honours every constraint. A camera on a truss line is parametrised by its
+position t in [0, 1] along the line (and hangs at the truss height when it has one);
+other cameras move in (x, y), are projected into the nearest allowed region and out of
+forbidden zones after every step, and are pushed apart to the minimum spacing. Heights
+move within ``height_range`` when one is given. After solving, positions can be snapped
+to a mounting grid and the layout scored again.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from camplan.core.errors import ParameterError
+
+
+def _finite(name, vals, n):
+    try:
+        v = [float(x) for x in vals]
+    except (TypeError, ValueError):
+        raise ParameterError(name, f"expected {n} numbers, got {vals!r}") from None
+    if len(v) not in (n if isinstance(n, tuple) else (n,)) or not all(map(math.isfinite, v)):
+        raise ParameterError(name, f"expected {n} finite numbers, got {vals!r}")
+    return v
+
+
+@dataclass(frozen=True)
+class Truss:
+    """A straight line (mm) on which a camera can slide; ``z`` its height, if fixed."""
+
+    x1: float
+    y1: float
+    x2: float
+    y2: float
+    z: float | None = None
+
+    @classmethod
+    def parse(cls, values) -> Truss:
+        v = _finite("truss", values, (4, 5))
+        return cls(*v)
+
+    @property
+    def start(self):
+        return np.array([self.x1, self.y1])
+
+    @property
+    def vector(self):
+        return np.array([self.x2 - self.x1, self.y2 - self.y1])
+
+    @property
+    def length(self) -> float:
+        return float(np.hypot(*self.vector))
+
+    def at(self, t: float) -> np.ndarray:
+        return self.start + t * self.vector
+
+    def param(self, xy) -> float:
+        """t of the point of the line nearest to ``xy``, clipped to [0, 1]."""
+        d = self.vector
+        L2 = float(d @ d)
+        return 0.0 if L2 == 0 else float(np.clip((np.asarray(xy) - self.start) @ d / L2, 0, 1))
+
+    def to_dict(self) -> dict:
+        d = {"x1": self.x1, "y1": self.y1, "x2": self.x2, "y2": self.y2}
+        if self.z is not None:
+            d["z"] = self.z
+        return d
+
+
+@dataclass(frozen=True)
+class Zone:
+    """A convex polygon (counter-clockwise (M, 2) vertices, mm); rectangles from 4 numbers."""
+
+    vertices: tuple
+
+    @classmethod
+    def rect(cls, xmin, ymin, xmax, ymax) -> Zone:
+        if not (xmax > xmin and ymax > ymin):
+            raise ParameterError("region", "needs xmin < xmax and ymin < ymax")
+        return cls(((xmin, ymin), (xmax, ymin), (xmax, ymax), (xmin, ymax)))
+
+    @classmethod
+    def parse(cls, values) -> Zone:
+        v = _finite("region", values, 4)
+        return cls.rect(*v)
+
+    @classmethod
+    def from_dict(cls, d, where="region") -> Zone:
+        if isinstance(d, dict) and "polygon" in d:
+            pts = [tuple(_finite(where, p, 2)) for p in d["polygon"]]
+            if len(pts) < 3:
+                raise ParameterError(where, "a polygon needs at least 3 corners")
+            poly = np.array(pts)
+            area = 0.5 * np.sum(
+                poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1]
+            )
+            if area < 0:
+                pts = pts[::-1]
+            return cls(tuple(pts))
+        if isinstance(d, dict):
+            return cls.rect(
+                *_finite(where, [d.get(k) for k in ("xmin", "ymin", "xmax", "ymax")], 4)
+            )
+        return cls.parse(d)
+
+    @property
+    def poly(self) -> np.ndarray:
+        return np.asarray(self.vertices, dtype=float)
+
+    def contains(self, p, tol=1e-9) -> bool:
+        P = self.poly
+        e = np.roll(P, -1, axis=0) - P
+        r = np.asarray(p) - P
+        return bool(np.all(e[:, 0] * r[:, 1] - e[:, 1] * r[:, 0] >= -tol * np.hypot(*e.T)))
+
+    def nearest_on_boundary(self, p) -> np.ndarray:
+        P = self.poly
+        best, bd = None, math.inf
+        for a, b in zip(P, np.roll(P, -1, axis=0)):
+            ab = b - a
+            t = np.clip((np.asarray(p) - a) @ ab / max(ab @ ab, 1e-12), 0, 1)
+            q = a + t * ab
+            dist = float(np.hypot(*(q - p)))
+            if dist < bd:
+                best, bd = q, dist
+        return best
+
+    def to_dict(self) -> dict:
+        P = self.poly
+        if len(P) == 4 and P[0, 1] == P[1, 1] and P[1, 0] == P[2, 0] and P[2, 1] == P[3, 1]:
+            return {
+                "xmin": float(P[:, 0].min()),
+                "ymin": float(P[:, 1].min()),
+                "xmax": float(P[:, 0].max()),
+                "ymax": float(P[:, 1].max()),
+            }
+        return {"polygon": P.tolist()}
+
+
+@dataclass
+class Constraints:
+    trusses: list = field(default_factory=list)
+    regions: list = field(default_factory=list)  # allowed (union)
+    forbidden: list = field(default_factory=list)
+    min_spacing: float = 0.0
+    snap: float = 0.0
+    height_range: tuple | None = None
+
+    def __post_init__(self):
+        for name in ("min_spacing", "snap"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 <= v <= 100_000):
+                raise ParameterError(name.replace("_", "-"), f"must be >= 0 mm, got {v!r}")
+        if self.height_range is not None:
+            lo, hi = (float(v) for v in self.height_range)
+            if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
+                raise ParameterError("height-range", f"needs 0 < MIN <= MAX, got {lo}, {hi}")
+            self.height_range = (lo, hi)
+
+    @property
+    def empty(self) -> bool:
+        return not (
+            self.trusses
+            or self.regions
+            or self.forbidden
+            or self.min_spacing
+            or self.snap
+            or self.height_range
+        )
+
+    @property
+    def projects(self) -> bool:
+        return bool(self.regions or self.forbidden or self.min_spacing)
+
+    def to_dict(self) -> dict:
+        return {
+            "trusses": [t.to_dict() for t in self.trusses],
+            "regions": [r.to_dict() for r in self.regions],
+            "forbidden": [r.to_dict() for r in self.forbidden],
+            "min_spacing": self.min_spacing,
+            "snap": self.snap,
+            "height_range": list(self.height_range) if self.height_range else None,
+        }
+
+    @classmethod
+    def from_dict(cls, d, where="constraints") -> Constraints:
+        if d is None:
+            return cls()
+        if not isinstance(d, dict):
+            raise ParameterError(where, "must be an object")
+        try:
+            trusses = [
+                Truss(
+                    *_finite(f"{where}.trusses[{i}]", [t[k] for k in ("x1", "y1", "x2", "y2")], 4),
+                    None if t.get("z") is None else float(t["z"]),
+                )
+                for i, t in enumerate(d.get("trusses") or [])
+            ]
+        except (KeyError, TypeError) as e:
+            raise ParameterError(f"{where}.trusses", f"each needs x1, y1, x2, y2 ({e})") from None
+        regions = [
+            Zone.from_dict(r, f"{where}.regions[{i}]") for i, r in enumerate(d.get("regions") or [])
+        ]
+        forbidden = [
+            Zone.from_dict(r, f"{where}.forbidden[{i}]")
+            for i, r in enumerate(d.get("forbidden") or [])
+        ]
+        hr = d.get("height_range")
+        return cls(
+            trusses,
+            regions,
+            forbidden,
+            float(d.get("min_spacing") or 0.0),
+            float(d.get("snap") or 0.0),
+            tuple(hr) if hr else None,
+        )
+
+    # -- projections -------------------------------------------------------------------------
+    def project_point(self, p: np.ndarray) -> np.ndarray:
+        """Into the nearest allowed region, then out of forbidden zones (a few rounds)."""
+        q = np.asarray(p, dtype=float).copy()
+        for _ in range(4):
+            moved = False
+            if self.regions and not any(r.contains(q) for r in self.regions):
+                cands = [r.nearest_on_boundary(q) for r in self.regions]
+                q = min(cands, key=lambda c: float(np.hypot(*(c - q))))
+                moved = True
+            for z in self.forbidden:
+                if z.contains(q, tol=-1e-9):
+                    b = z.nearest_on_boundary(q)
+                    d = b - q
+                    n = float(np.hypot(*d))
+                    q = b + (d / n if n > 0 else np.array([1.0, 0.0])) * 1e-3
+                    moved = True
+            if not moved:
+                break
+        return q
+
+    def spread(self, xy: np.ndarray, movable: np.ndarray, rounds: int = 20) -> np.ndarray:
+        """Push cameras apart to at least ``min_spacing`` (fixed ones do not move)."""
+        s = self.min_spacing
+        if s <= 0 or len(xy) < 2:
+            return xy
+        xy = xy.copy()
+        for _ in range(rounds):
+            ok = True
+            for i in range(len(xy)):
+                for j in range(i + 1, len(xy)):
+                    d = xy[j] - xy[i]
+                    dist = float(np.hypot(*d))
+                    if dist >= s - 1e-6:
+                        continue
+                    ok = False
+                    n = d / dist if dist > 0 else np.array([1.0, 0.0])
+                    push = s - dist + 1e-6
+                    mi, mj = movable[i], movable[j]
+                    if mi and mj:
+                        xy[i] -= n * push / 2
+                        xy[j] += n * push / 2
+                    elif mj:
+                        xy[j] += n * push
+                    elif mi:
+                        xy[i] -= n * push
+            if ok:
+                break
+        return xy
+
+    def violations(self, cams: np.ndarray, truss_of: list | None = None, tol=1.0) -> list:
+        out = []
+        for i, c in enumerate(cams):
+            p = c[:2]
+            if truss_of and truss_of[i] is not None:
+                t = self.trusses[truss_of[i]]
+                q = t.at(t.param(p))
+                if np.hypot(*(q - p)) > tol:
+                    out.append(
+                        f"camera {i + 1} is {np.hypot(*(q - p)):.0f} mm off truss {truss_of[i] + 1}"
+                    )
+            if self.regions and not any(r.contains(p, tol=tol) for r in self.regions):
+                out.append(f"camera {i + 1} lies outside every allowed region")
+            for k, z in enumerate(self.forbidden):
+                if z.contains(p, tol=-tol):
+                    out.append(f"camera {i + 1} lies in forbidden zone {k + 1}")
+        if self.min_spacing:
+            for i in range(len(cams)):
+                for j in range(i + 1, len(cams)):
+                    d = float(np.hypot(*(cams[i, :2] - cams[j, :2])))
+                    if d < self.min_spacing - tol:
+                        out.append(
+                            f"cameras {i + 1} and {j + 1} are {d:.0f} mm apart, less than "
+                            f"{self.min_spacing:g}"
+                        )
+        return out
+
+
+class Parametrisation:
+    """Maps the solver's variables to camera positions, with bounds and projections.
+
+    Free camera k has variables (x, y) or, on truss a_k, (t); plus z when heights move.
+    """
+
+    def __init__(
+        self,
+        base: np.ndarray,
+        free: np.ndarray,
+        cons: Constraints,
+        search_range,
+        assignment: list | None = None,
+    ):
+        self.base = base.copy()
+        self.free_idx = np.flatnonzero(free)
+        self.cons = cons
+        self.truss_of = [None] * len(base)
+        if cons.trusses:
+            if assignment is None:
+                assignment = [k % len(cons.trusses) for k in range(len(self.free_idx))]
+            for k, i in enumerate(self.free_idx):
+                self.truss_of[i] = assignment[k]
+        lo, hi, self.slots = [], [], []
+        zr = cons.height_range
+        for i in self.free_idx:
+            a = self.truss_of[i]
+            if a is not None:
+                self.slots.append((i, "t"))
+                lo.append(0.0)
+                hi.append(1.0)
+                tz = cons.trusses[a].z
+                if tz is not None:
+                    self.base[i, 2] = tz
+                elif zr:
+                    self.slots.append((i, "z"))
+                    lo.append(zr[0])
+                    hi.append(zr[1])
+            else:
+                self.slots.append((i, "x"))
+                lo.append(search_range.xmin)
+                hi.append(search_range.xmax)
+                self.slots.append((i, "y"))
+                lo.append(search_range.ymin)
+                hi.append(search_range.ymax)
+                if zr:
+                    self.slots.append((i, "z"))
+                    lo.append(zr[0])
+                    hi.append(zr[1])
+        self.lo = np.array(lo)
+        self.hi = np.array(hi)
+        self.movable = np.zeros(len(base), bool)
+        self.movable[self.free_idx] = True
+
+    @property
+    def size(self) -> int:
+        return len(self.slots)
+
+    def cameras(self, v: np.ndarray) -> np.ndarray:
+        c = self.base.copy()
+        for (i, kind), val in zip(self.slots, v):
+            if kind == "t":
+                c[i, :2] = self.cons.trusses[self.truss_of[i]].at(val)
+            elif kind == "x":
+                c[i, 0] = val
+            elif kind == "y":
+                c[i, 1] = val
+            else:
+                c[i, 2] = val
+        return c
+
+    def variables(self, cams: np.ndarray) -> np.ndarray:
+        v = []
+        for i, kind in self.slots:
+            if kind == "t":
+                v.append(self.cons.trusses[self.truss_of[i]].param(cams[i, :2]))
+            else:
+                v.append(cams[i, "xyz".index(kind)])
+        return np.clip(np.array(v), self.lo, self.hi)
+
+    def gradient(self, g_xyz: np.ndarray) -> np.ndarray:
+        out = []
+        for i, kind in self.slots:
+            if kind == "t":
+                out.append(float(g_xyz[i, :2] @ self.cons.trusses[self.truss_of[i]].vector))
+            else:
+                out.append(g_xyz[i, "xyz".index(kind)])
+        return np.array(out)
+
+    def random(self, rng) -> np.ndarray:
+        v = rng.uniform(self.lo, self.hi)
+        return self.project(v)
+
+    def project(self, v: np.ndarray) -> np.ndarray:
+        """Variables whose cameras satisfy the region, zone and spacing constraints."""
+        v = np.clip(v, self.lo, self.hi)
+        if not self.cons.projects:
+            return v
+        cams = self.cameras(v)
+        xy = cams[:, :2].copy()
+        for _ in range(3):
+            for i in self.free_idx:
+                if self.truss_of[i] is None:
+                    xy[i] = self.cons.project_point(xy[i])
+            xy = self.cons.spread(xy, self.movable)
+            for i in self.free_idx:
+                a = self.truss_of[i]
+                if a is not None:
+                    t = self.cons.trusses[a]
+                    xy[i] = t.at(t.param(xy[i]))
+        cams[:, :2] = xy
+        return self.variables(cams)
+
+    def active(self, v: np.ndarray, tol: float = 1e-6) -> list:
+        """Human-readable constraints that bind at ``v``."""
+        out = []
+        cams = self.cameras(v)
+        for (i, kind), val, lo, hi in zip(self.slots, v, self.lo, self.hi):
+            if kind == "t" and (val <= tol or val >= 1 - tol):
+                out.append(
+                    f"camera {i + 1} at the {'start' if val <= tol else 'end'} of truss "
+                    f"{self.truss_of[i] + 1}"
+                )
+            elif kind == "z" and (val <= lo + tol or val >= hi - tol):
+                out.append(
+                    f"camera {i + 1} at the {'lowest' if val <= lo + tol else 'highest'} "
+                    f"height ({val:.0f} mm)"
+                )
+            elif kind in "xy" and (val <= lo + tol or val >= hi - tol):
+                out.append(f"camera {i + 1} on the edge of the search range ({kind})")
+        for i in self.free_idx:
+            if self.truss_of[i] is not None:
+                continue
+            p = cams[i, :2]
+            for k, r in enumerate(self.cons.regions):
+                if r.contains(p, tol=1.0) and np.hypot(*(r.nearest_on_boundary(p) - p)) < 1.0:
+                    out.append(f"camera {i + 1} on the boundary of allowed region {k + 1}")
+            for k, z in enumerate(self.cons.forbidden):
+                if np.hypot(*(z.nearest_on_boundary(p) - p)) < 1.0:
+                    out.append(f"camera {i + 1} on the edge of forbidden zone {k + 1}")
+        s = self.cons.min_spacing
+        if s:
+            for a in range(len(cams)):
+                for b in range(a + 1, len(cams)):
+                    if np.hypot(*(cams[a, :2] - cams[b, :2])) < s + 1.0:
+                        out.append(f"cameras {a + 1} and {b + 1} at the minimum spacing")
+        return out
+
+    def snap(self, cams: np.ndarray) -> np.ndarray:
+        """Round free cameras to the mounting grid (along the truss for truss cameras)."""
+        g = self.cons.snap
+        if g <= 0:
+            return cams
+        out = cams.copy()
+        for i in self.free_idx:
+            a = self.truss_of[i]
+            if a is not None:
+                t = self.cons.trusses[a]
+                L = t.length
+                if L > 0:
+                    s = round(t.param(out[i, :2]) * L / g) * g
+                    out[i, :2] = t.at(min(max(s / L, 0.0), 1.0))
+            else:
+                out[i, :2] = np.round(out[i, :2] / g) * g
+        v = self.variables(out)
+        return self.cameras(self.project(v)) if self.cons.projects else out

@@ -1,0 +1,266 @@
+"""What a set of real cameras sees: risk with limited views, coverage, pixel density.
+
+Inputs are the cameras (N, 3) and their optics: a list of (Lens or None, Orientation)
+per camera. A camera with no lens sees the whole raster area (the paper's assumption),
+so every earlier layout means what it meant.
+
+Coverage is judged on the plane of the ball's centre (z = r_B). A raster point is a
+coverage hole when fewer than k cameras see it; holes count inside the required area
+(default: the playing area). In the solver's objective every missing camera at a
+required point costs ``hole_mm`` (default 1000 mm, far above any occlusion length d on
+a field) plus ``lam`` (default 1) times how far in mm the point lies outside the view
+of the nearest camera that misses it, which gives the gradient that closes the hole.
+E''' itself is reported over the points that are seen.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from camplan.core import _kernels
+from camplan.core.camera import DOWN, Lens, Orientation
+from camplan.core.errors import ParameterError
+from camplan.core.scenario import Scenario
+
+HOLE_MM = 1000.0
+LAMBDA = 1.0
+MIN_BALL_PX = 6.0
+
+
+@dataclass(frozen=True)
+class Optic:
+    lens: Lens | None = None
+    orientation: Orientation = DOWN
+
+    @property
+    def limited(self) -> bool:
+        return self.lens is not None or not self.orientation.is_down
+
+
+def optics_list(optics, n: int) -> list[Optic]:
+    """Normalise ``optics`` (None, one Optic/Lens for all, or a list) to n Optic."""
+    if optics is None:
+        return [Optic()] * n
+    if isinstance(optics, Lens):
+        return [Optic(optics)] * n
+    if isinstance(optics, Optic):
+        return [optics] * n
+    out = [
+        o if isinstance(o, Optic) else Optic(o) if isinstance(o, Lens) or o is None else Optic(*o)
+        for o in optics
+    ]
+    if len(out) != n:
+        raise ParameterError("optics", f"{len(out)} optics for {n} cameras")
+    return out
+
+
+def any_limited(optics: list[Optic]) -> bool:
+    return any(o.lens is not None for o in optics)
+
+
+def kernel_arrays(optics: list[Optic]):
+    n = len(optics)
+    U = np.zeros((n, 3))
+    V = np.zeros((n, 3))
+    AX = np.zeros((n, 3))
+    TU = np.ones(n)
+    TV = np.ones(n)
+    LIM = np.zeros(n, np.bool_)
+    PIX = np.full(n, np.nan)
+    for c, o in enumerate(optics):
+        U[c], V[c], AX[c] = o.orientation.axes()
+        if o.lens is not None:
+            TU[c], TV[c] = o.lens.tan_half
+            LIM[c] = True
+            w, h = o.lens.resolution
+            PIX[c] = max(2 * TU[c] / w, 2 * TV[c] / h)
+    return U, V, AX, TU, TV, LIM, PIX
+
+
+def required_mask(sc: Scenario, area=None) -> np.ndarray:
+    """(nx, ny) bool: raster points where coverage is required (default the playing area)."""
+    xmin, xmax, ymin, ymax = sc.field.playing_area if area is None else area
+    X, Y = np.meshgrid(sc.raster.x, sc.raster.y, indexing="ij")
+    tol = sc.raster.step * 1e-6
+    return (X >= xmin - tol) & (X <= xmax + tol) & (Y >= ymin - tol) & (Y <= ymax + tol)
+
+
+class ViewObjective:
+    """Kernel inputs for E''' with limited views, prepared once per solve."""
+
+    def __init__(
+        self,
+        sc: Scenario,
+        optics: list[Optic],
+        k: int = 1,
+        area=None,
+        hole_mm: float = HOLE_MM,
+        lam: float = LAMBDA,
+    ):
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= k <= 8:
+            raise ParameterError("coverage", f"k must be a whole number from 1 to 8, got {k!r}")
+        self.sc = sc
+        self.k = int(k)
+        self.h = sc.model.r_B
+        self.hole = float(hole_mm)
+        self.lam = float(lam)
+        self.arrays = kernel_arrays(optics)
+        req = required_mask(sc, area)
+        pad = sc._xr.size - sc._nx
+        self.REQ = np.ascontiguousarray(np.pad(req.T, ((0, 0), (0, pad))))
+        self.req = req
+
+    def __call__(self, cams: np.ndarray, want_grad: bool = True):
+        U, V, AX, TU, TV, LIM, _ = self.arrays
+        sc = self.sc
+        A, B, dA = sc.model.coefficients(cams[:, 2])
+        return _kernels.risk_fov_value_grad(
+            sc._xr,
+            sc._yr,
+            sc._PT,
+            self.REQ,
+            np.ascontiguousarray(cams[:, 0]),
+            np.ascontiguousarray(cams[:, 1]),
+            np.ascontiguousarray(cams[:, 2]),
+            A,
+            B,
+            dA,
+            dA * sc.model.r_R,
+            U,
+            V,
+            AX,
+            TU,
+            TV,
+            LIM,
+            self.h,
+            self.k,
+            self.hole,
+            self.lam,
+            want_grad,
+        )
+
+
+@dataclass
+class ViewReport:
+    """Coverage and pixels of a layout with real cameras."""
+
+    value: float  # E''' over the seen points (mm)
+    objective: float  # with the hole penalty (mm)
+    k: int
+    share: float  # fraction of the playing area's raster points seen by >= k cameras
+    counts: np.ndarray  # (nx, ny) cameras seeing each point
+    holes: np.ndarray  # (M, 2) raster points of the required area seen by < k cameras
+    short_mass: float  # probability mass of those points
+    mm_per_px: np.ndarray  # (nx, ny) best camera's mm per pixel (NaN: no lens sees it)
+    worst_mm_per_px: float | None
+    min_ball_px: float | None
+    ball_px_threshold: float = MIN_BALL_PX
+
+    def coverage_dict(self, max_holes: int = 500) -> dict:
+        return {
+            "k": self.k,
+            "share": round(self.share, 6),
+            "hole_count": int(len(self.holes)),
+            "holes": [[round(float(x), 1), round(float(y), 1)] for x, y in self.holes[:max_holes]],
+            "holes_listed": int(min(len(self.holes), max_holes)),
+        }
+
+    def pixels_dict(self) -> dict:
+        d = {
+            "worst_mm_per_px": None
+            if self.worst_mm_per_px is None
+            else round(self.worst_mm_per_px, 3),
+            "min_ball_px": None if self.min_ball_px is None else round(self.min_ball_px, 2),
+            "threshold_px": self.ball_px_threshold,
+        }
+        d["below_threshold"] = (
+            self.min_ball_px is not None and self.min_ball_px < self.ball_px_threshold
+        )
+        return d
+
+
+def view_report(
+    sc: Scenario, cameras, optics, k: int = 1, area=None, ball_px_threshold: float = MIN_BALL_PX
+) -> ViewReport:
+    """E''', coverage at overlap k and pixel density of ``cameras`` with ``optics``."""
+    cams = sc.cameras_array(cameras)
+    opt = optics_list(optics, len(cams))
+    obj = ViewObjective(sc, opt, k, area)
+    risk, total, *_rest, short = obj(cams, want_grad=False)
+    U, V, AX, TU, TV, LIM, PIX = obj.arrays
+    count, mmpx = _kernels.view_maps(
+        sc._xr,
+        sc._yr,
+        np.ascontiguousarray(cams[:, 0]),
+        np.ascontiguousarray(cams[:, 1]),
+        np.ascontiguousarray(cams[:, 2]),
+        U,
+        V,
+        AX,
+        TU,
+        TV,
+        LIM,
+        obj.h,
+        PIX,
+    )
+    n = sc._nx
+    count = count[:, :n].T.copy()
+    mmpx = mmpx[:, :n].T.copy()
+    play = required_mask(sc, None)
+    share = float(np.mean(count[play] >= k)) if play.any() else 1.0
+    req = obj.req
+    X, Y = np.meshgrid(sc.raster.x, sc.raster.y, indexing="ij")
+    hole_mask = req & (count < k)
+    holes = np.column_stack([X[hole_mask], Y[hole_mask]])
+    seen_play = play & np.isfinite(mmpx)
+    worst = float(np.max(mmpx[seen_play])) if seen_play.any() else None
+    ball = 2 * sc.model.r_B / worst if worst else None
+    return ViewReport(
+        float(risk),
+        float(total),
+        int(k),
+        share,
+        count,
+        holes,
+        float(short),
+        mmpx,
+        worst,
+        ball,
+        ball_px_threshold,
+    )
+
+
+def min_fov_tiling(width: float, depth: float, n: int, height: float, plane: float = 0.0):
+    """Tilings of a width x depth area by n straight-down cameras and the fov each needs.
+
+    For every factorisation n = cols x rows, each camera sits above the centre of its
+    tile; the fields of view that just cover the tile from ``height`` down to the plane
+    z = ``plane`` are 2 atan(tile / 2 / (height - plane)). Returned sorted by the larger
+    of the two angles, smallest first.
+    """
+    if height <= plane:
+        raise ParameterError("height", f"{height:g} mm is not above the plane z = {plane:g}")
+    out = []
+    for cols in range(1, n + 1):
+        if n % cols:
+            continue
+        rows = n // cols
+        tw, td = width / cols, depth / rows
+        hf = np.degrees(2 * np.arctan(tw / 2 / (height - plane)))
+        vf = np.degrees(2 * np.arctan(td / 2 / (height - plane)))
+        xs = -width / 2 + tw * (np.arange(cols) + 0.5)
+        ys = -depth / 2 + td * (np.arange(rows) + 0.5)
+        centres = [[float(x), float(y)] for y in ys for x in xs]
+        out.append(
+            {
+                "cols": cols,
+                "rows": rows,
+                "hfov_deg": float(hf),
+                "vfov_deg": float(vf),
+                "cameras": centres,
+            }
+        )
+    out.sort(key=lambda t: (max(t["hfov_deg"], t["vfov_deg"]), t["hfov_deg"]))
+    return out
