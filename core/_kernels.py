@@ -303,18 +303,25 @@ def risk_fov_value_grad(
             best = np.inf
             bc = -1
             bu = 0.0
+            any_d = np.inf  # min d over all cameras, seeing or not
+            ac = -1
+            au = 0.0
             m = 0
             ng = 0  # how many of the smallest outside-distances are kept in gs
             need = k_req if REQ[j, i] else 0
             for c in range(n):
                 g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+                dx = x - cx[c]
+                dy = y - cy[c]
+                u = np.sqrt(dx * dx + dy * dy)
+                d = A[c] * u + B[c]
+                d = d if d > 0.0 else 0.0
+                if d < any_d:
+                    any_d = d
+                    ac = c
+                    au = u
                 if g == 0.0:
                     m += 1
-                    dx = x - cx[c]
-                    dy = y - cy[c]
-                    u = np.sqrt(dx * dx + dy * dy)
-                    d = A[c] * u + B[c]
-                    d = d if d > 0.0 else 0.0
                     if d < best:
                         best = d
                         bc = c
@@ -332,15 +339,20 @@ def risk_fov_value_grad(
                         q -= 1
                     gs[q] = g
                     gi[q] = c
-            if bc >= 0:
+            if bc < 0 and not REQ[j, i]:
+                # Unseen but not required (a margin): scored as in the paper, by the best
+                # camera as if it saw the point, so that not seeing it earns nothing.
+                best, bc, bu = any_d, ac, au
                 risk += w * best
-                if want_grad and best > 0.0:
-                    c = bc
-                    if bu > 0.0:
-                        kk = w * A[c] / bu
-                        gx[c] += kk * (cx[c] - x)
-                        gy[c] += kk * (cy[c] - y)
-                    gz[c] += w * (dA[c] * bu + dB[c])
+            elif bc >= 0:
+                risk += w * best
+            if bc >= 0 and want_grad and best > 0.0:
+                c = bc
+                if bu > 0.0:
+                    kk = w * A[c] / bu
+                    gx[c] += kk * (cx[c] - x)
+                    gy[c] += kk * (cy[c] - y)
+                gz[c] += w * (dA[c] * bu + dB[c])
             if m >= need:
                 continue
             short += w
@@ -377,9 +389,12 @@ def risk_fov_value_grad(
 def view_maps(xr, yr, cx, cy, cz, U, V, AX, TU, TV, LIM, h, PIX):
     """Per raster point (ny, nx): how many cameras see it, and the best mm per pixel.
 
-    PIX[c] is the angle of one pixel (tan units) of camera c, the larger of width and
-    height; the size on the plane z = h of a pixel looking along w is |w|^2 / |w_z| * PIX
-    (it grows with range and with obliqueness). NaN where no camera with a lens sees it.
+    PIX[c] is 1 / focal length in pixels of camera c (the coarser of width and height).
+    A pinhole camera sees a floor patch dA at range r under the solid angle
+    dA cos(theta) / r^2, and an image patch at angle phi off its axis spans
+    dA_img cos(phi)^3 / f^2, so one pixel covers sqrt(cos(phi)^3 / cos(theta)) r / f mm
+    (the geometric mean of its two sides; constant, (z - h) / f, for a straight-down
+    camera). NaN where no camera with a lens sees the point.
     """
     n = cx.size
     count = np.zeros((yr.size, xr.size), np.int64)
@@ -398,7 +413,10 @@ def view_maps(xr, yr, cx, cy, cz, U, V, AX, TU, TV, LIM, h, PIX):
                         wx = x - cx[c]
                         wy = y - cy[c]
                         wz = h - cz[c]
-                        size = (wx * wx + wy * wy + wz * wz) / abs(wz) * PIX[c]
+                        r = np.sqrt(wx * wx + wy * wy + wz * wz)
+                        cos_phi = depth / r  # ray against the optical axis
+                        cos_theta = abs(wz) / r  # ray against the floor's normal
+                        size = r * PIX[c] * np.sqrt(cos_phi**3 / cos_theta)
                         if size < best:
                             best = size
             count[j, i] = k

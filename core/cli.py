@@ -146,9 +146,70 @@ def _layout_text(layout: Layout) -> str:
     ]
     for cid, c, f in zip(layout.ids, layout.cameras, layout.fixed):
         lines.append(f"{cid:>6} {c[0]:9.1f} {c[1]:9.1f} {c[2]:8.1f}  {'yes' if f else ''}")
+    rep = layout.report
+    if any(o.lens is not None for o in layout.optics):
+        cov = rep.coverage_dict()
+        lines.append(
+            f"coverage: {100 * cov['share']:.1f} % of the playing area seen by at "
+            f"least {cov['k']} camera(s); {cov['hole_count']} raster points short"
+        )
+        px = rep.pixels_dict()
+        if px["worst_mm_per_px"] is not None:
+            flag = "  BELOW THE THRESHOLD" if px["below_threshold"] else ""
+            lines.append(
+                f"pixels: worst {px['worst_mm_per_px']:.2f} mm/px, the ball is at least "
+                f"{px['min_ball_px']:.1f} px across (threshold "
+                f"{px['threshold_px']:g} px){flag}"
+            )
+    for a in (layout.solver or {}).get("active_constraints", []):
+        lines.append(f"active: {a}")
+    for v in (layout.solver or {}).get("violations", []):
+        lines.append(f"NOT MET: {v}")
+    if (layout.solver or {}).get("snapped"):
+        sn = layout.solver["snapped"]
+        lines.append(
+            f"snapped to a {sn['grid_mm']:g} mm grid: objective "
+            f"{sn['objective_before']:.4f} -> {sn['objective_after']:.4f} mm"
+        )
     for w in layout.extra.get("warnings", []):
         lines.append(f"warning: {w}")
     return "\n".join(lines) + "\n"
+
+
+def _optics_and_constraints(args, sc):
+    """Lens, orientation and mounting constraints from the optimize options."""
+    from camplan.core.camera import Lens, Orientation, lens_by_name
+    from camplan.core.constraints import Constraints, Truss, Zone
+    from camplan.core.views import Optic
+
+    lens = None
+    if args.camera and (args.fov or args.resolution):
+        raise UsageError("give either --camera NAME or --fov H,V [--resolution W,H]")
+    if args.camera:
+        lens = lens_by_name(args.camera)
+    elif args.fov:
+        h, v = _floats(args.fov, "--fov", (2,))
+        res = (1920, 1200)
+        if args.resolution:
+            w_, h_ = _floats(args.resolution, "--resolution", (2,))
+            res = (int(w_), int(h_))
+        lens = Lens(h, v, res)
+    elif args.resolution:
+        raise UsageError("--resolution needs --fov")
+    ori = Orientation()
+    if args.orientation:
+        ori = Orientation(*_floats(args.orientation, "--orientation", (3,)))
+    cons = Constraints(
+        trusses=[Truss.parse(_floats(t, "--truss", (4, 5))) for t in args.truss or []],
+        regions=[Zone.parse(_floats(r, "--region", (4,))) for r in args.region or []],
+        forbidden=[Zone.parse(_floats(r, "--forbid", (4,))) for r in args.forbid or []],
+        min_spacing=args.min_spacing or 0.0,
+        snap=args.snap or 0.0,
+        height_range=tuple(_floats(args.height_range, "--height-range", (2,)))
+        if args.height_range
+        else None,
+    )
+    return Optic(lens, ori), cons
 
 
 class _ProgressPrinter:
@@ -212,8 +273,17 @@ def cmd_optimize(args, out, err) -> int:
     import threading
 
     cancel = threading.Event()
+    optic, cons = _optics_and_constraints(args, sc)
     gen = solve(
-        sc, args.cameras, seed=args.seed, restarts=args.restarts, fixed=fixed, cancel=cancel
+        sc,
+        args.cameras,
+        seed=args.seed,
+        restarts=args.restarts,
+        fixed=fixed,
+        cancel=cancel,
+        optics=[optic] * args.cameras,
+        coverage=args.coverage,
+        constraints=cons,
     )
     last: list = [None]
 
@@ -231,7 +301,20 @@ def cmd_optimize(args, out, err) -> int:
         except StopIteration as stop:
             result = stop.value
     solver = result.solver_dict()
-    layout = Layout(sc, result.cameras, result.fixed, value=result.value, solver=solver)
+    if result.active or result.violations or result.snapped:
+        solver.update(
+            active_constraints=result.active, violations=result.violations, snapped=result.snapped
+        )
+    layout = Layout(
+        sc,
+        result.cameras,
+        result.fixed,
+        value=result.value,
+        solver=solver,
+        optics=result.optics or [optic] * args.cameras,
+        constraints=cons,
+        coverage_k=args.coverage,
+    )
     printer.done(
         f"{result.restarts} restart(s), {result.iterations} iterations in "
         f"{result.elapsed_s:.2f} s"
@@ -420,6 +503,59 @@ def cmd_distribution(args, out, err) -> int:
     return 0
 
 
+def cmd_cover(args, out, err) -> int:
+    from camplan.core.views import min_fov_tiling
+
+    sc = Scenario.from_preset(args.preset, **_settings(args.set))
+    xmin, xmax, ymin, ymax = sc.raster.xmin, sc.raster.xmax, sc.raster.ymin, sc.raster.ymax
+    if args.cameras < 1:
+        raise UsageError("--cameras must be at least 1")
+    height = args.height
+    if height is None or not height > sc.model.r_B:
+        raise UsageError(f"--height must be above the ball (r_B = {sc.model.r_B:g} mm)")
+    tilings = min_fov_tiling(xmax - xmin, ymax - ymin, args.cameras, height, sc.model.r_B)
+    best = tilings[0]
+    doc = {
+        "preset": sc.field.name,
+        "cameras": args.cameras,
+        "height_mm": height,
+        "area_mm": [xmin, xmax, ymin, ymax],
+        "plane_mm": sc.model.r_B,
+        "hfov_deg": round(best["hfov_deg"], 3),
+        "vfov_deg": round(best["vfov_deg"], 3),
+        "tiling": [best["cols"], best["rows"]],
+        "positions": [
+            [round(x + (xmin + xmax) / 2, 1), round(y + (ymin + ymax) / 2, 1)]
+            for x, y in best["cameras"]
+        ],
+        "tilings": [
+            {
+                "cols": t["cols"],
+                "rows": t["rows"],
+                "hfov_deg": round(t["hfov_deg"], 3),
+                "vfov_deg": round(t["vfov_deg"], 3),
+            }
+            for t in tilings
+        ],
+    }
+    if args.json:
+        out.write(json.dumps(doc, indent=2) + "\n")
+    else:
+        out.write(
+            f"{args.cameras} straight-down camera(s) at {height:g} mm cover the "
+            f"{xmax - xmin:g} x {ymax - ymin:g} mm raster area of {sc.field.name} "
+            f"(at ball height) with at least\n  hfov {best['hfov_deg']:.2f} deg x vfov "
+            f"{best['vfov_deg']:.2f} deg, tiled {best['cols']} x {best['rows']} "
+            "(x by y); yaw 90 deg swaps the two angles\n"
+        )
+        for t in tilings[1:]:
+            out.write(
+                f"  or tiled {t['cols']} x {t['rows']}: {t['hfov_deg']:.2f} x "
+                f"{t['vfov_deg']:.2f} deg\n"
+            )
+    return 0
+
+
 def cmd_sweep(args, out, err) -> int:
     sc = _scenario(args, err)
     ns = parse_counts(args.cameras)
@@ -521,6 +657,58 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="x,y[,z]",
         help="a camera that must stay where it is (mm; repeatable)",
     )
+    c = o.add_argument_group("real cameras and where they may hang")
+    c.add_argument(
+        "--camera",
+        metavar="NAME",
+        help="a camera/lens pair of the catalogue (resources/cameras.json) for every camera",
+    )
+    c.add_argument("--fov", metavar="H,V", help="lens field of view in degrees (full angles)")
+    c.add_argument("--resolution", metavar="W,H", help="image size in pixels (with --fov)")
+    c.add_argument(
+        "--orientation",
+        metavar="PITCH,YAW,ROLL",
+        help="orientation of the optimised cameras in degrees (default 0,0,0: "
+        "straight down, image width along x)",
+    )
+    c.add_argument(
+        "--coverage",
+        type=int,
+        default=1,
+        metavar="K",
+        help="required overlap: every point of the playing area seen by K cameras (default 1)",
+    )
+    c.add_argument(
+        "--height-range",
+        metavar="MIN,MAX",
+        help="let the solver choose camera heights in this range (mm)",
+    )
+    c.add_argument(
+        "--truss",
+        action="append",
+        metavar="x1,y1,x2,y2[,z]",
+        help="a truss line cameras may slide on (repeatable; all free cameras hang "
+        "on trusses when any is given)",
+    )
+    c.add_argument(
+        "--region",
+        action="append",
+        metavar="xmin,ymin,xmax,ymax",
+        help="a rectangle cameras may hang in (repeatable: their union)",
+    )
+    c.add_argument(
+        "--forbid",
+        action="append",
+        metavar="xmin,ymin,xmax,ymax",
+        help="a rectangle where no camera may hang (repeatable)",
+    )
+    c.add_argument("--min-spacing", type=float, metavar="MM", help="least distance between cameras")
+    c.add_argument(
+        "--snap",
+        type=float,
+        metavar="MM",
+        help="snap the result to a mounting grid and score it again",
+    )
     o.add_argument("--out", metavar="layout.json", help="write the layout JSON")
     o.add_argument("--csv", metavar="layout.csv", help="write the crew's coordinate sheet")
     o.add_argument("--json", action="store_true", help="print the layout as JSON on stdout")
@@ -569,6 +757,26 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="print the table as JSON on stdout")
     s.add_argument("--quiet", action="store_true", help="no progress on stderr")
     s.set_defaults(func=cmd_sweep)
+
+    cv = sub.add_parser(
+        "cover",
+        help="smallest field of view with which N straight-down cameras cover the field",
+        description="For N straight-down cameras at a height, the smallest horizontal and "
+        "vertical field of view that covers the raster area (playing area plus margins) at "
+        "ball height, over every tiling of the area into N equal rectangles.",
+    )
+    cv.add_argument("--preset", default="f180-2006", choices=sorted(PRESETS))
+    cv.add_argument("--cameras", type=int, required=True, metavar="N")
+    cv.add_argument("--height", type=float, required=True, metavar="MM")
+    cv.add_argument(
+        "--set",
+        action="append",
+        metavar="NAME=VALUE",
+        default=[],
+        help="override a field dimension or model parameter",
+    )
+    cv.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+    cv.set_defaults(func=cmd_cover)
 
     lg = sub.add_parser("logs", help="inspect SSL game logs")
     lsub = lg.add_subparsers(

@@ -10,7 +10,9 @@ coverage hole when fewer than k cameras see it; holes count inside the required 
 required point costs ``hole_mm`` (default 1000 mm, far above any occlusion length d on
 a field) plus ``lam`` (default 1) times how far in mm the point lies outside the view
 of the nearest camera that misses it, which gives the gradient that closes the hole.
-E''' itself is reported over the points that are seen.
+E''' itself is reported over the points that are seen; points outside the required
+area that no camera sees are scored by the nearest camera as in the paper, so that a
+layout gains nothing by not seeing the margins.
 """
 
 from __future__ import annotations
