@@ -10,6 +10,7 @@ import argparse
 import contextlib
 import json
 import math
+import re
 import sys
 import time
 
@@ -31,6 +32,11 @@ class UsageError(CamplanError):
 
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # Values like "-2000,1000,2000,1000" (--truss, --fix) are numbers, not options.
+        self._negative_number_matcher = re.compile(r"^-\.?\d[\d.eE+,-]*$")
+
     def error(self, message):  # one line, status 2, like every other bad input
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
 

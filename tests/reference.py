@@ -38,3 +38,47 @@ def gradient_fd(x, y, P, cameras, h=1e-3, **model):
                 2 * h
             )
     return g
+
+
+def axes_reference(pitch, yaw, roll):
+    """Camera axes (u width, v height, a optical) from the documented rotations, by matrices:
+    pitch about the image-height axis (tilting the view toward +u), then roll about the
+    tilted image-width axis (toward +v), then yaw about the vertical."""
+    p, r, y = np.radians([pitch, roll, yaw])
+
+    def rot(axis, t):
+        axis = np.asarray(axis, float) / np.linalg.norm(axis)
+        K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+        return np.eye(3) + np.sin(t) * K + (1 - np.cos(t)) * K @ K  # Rodrigues
+
+    u, v, a = np.array([1.0, 0, 0]), np.array([0, 1.0, 0]), np.array([0, 0, -1.0])
+    R1 = rot(v, -p)  # about +v by -p moves a = -z toward +u
+    u, a = R1 @ u, R1 @ a
+    R2 = rot(u, r)  # about the tilted u by +r moves a toward +v
+    v, a = R2 @ v, R2 @ a
+    R3 = rot([0, 0, 1.0], y)
+    return R3 @ u, R3 @ v, R3 @ a
+
+
+def seen_reference(x, y, cam, lens_tan, axes, h):
+    """(nx, ny) bool: does the camera see the raster points at height h (pinhole model)."""
+    X, Y = np.meshgrid(x, y, indexing="ij")
+    u, v, a = axes
+    W = np.stack([X - cam[0], Y - cam[1], np.full_like(X, h - cam[2])], axis=-1)
+    depth = W @ a
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xu = (W @ u) / depth
+        xv = (W @ v) / depth
+    return (depth > 0) & (np.abs(xu) <= lens_tan[0]) & (np.abs(xv) <= lens_tan[1])
+
+
+def E_views_reference(x, y, P, cameras, seen, required, r_R=90.0, z_R=150.0, r_B=21.5):
+    """E''' with limited views: min d over the cameras that see a point; an unseen point
+    outside the required area scored by the nearest camera; unseen required points: 0
+    here (they carry the hole penalty instead). Returns (E, mass of unseen required)."""
+    d = d_reference(x, y, cameras, r_R, z_R, r_B)  # (N, nx, ny)
+    seen = np.asarray(seen)  # (N, nx, ny)
+    d_seen = np.where(seen, d, np.inf).min(axis=0)
+    any_seen = seen.any(axis=0)
+    risk = np.where(any_seen, d_seen, np.where(required, 0.0, d.min(axis=0)))
+    return float((risk * P).sum()), float(P[required & ~any_seen].sum())

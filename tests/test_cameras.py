@@ -1,0 +1,358 @@
+"""Real cameras: footprints, coverage, pixels, limited-view risk, constraints."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from camplan.core import Distribution, ParameterError, Scenario
+from camplan.core.camera import Lens, Orientation, catalogue, footprint, lens_by_name, sees
+from camplan.core.constraints import Constraints, Truss, Zone
+from camplan.core.layout import Layout
+from camplan.core.model import Raster
+from camplan.core.solver import optimize
+from camplan.core.views import (
+    Optic,
+    ViewObjective,
+    min_fov_tiling,
+    required_mask,
+    view_report,
+)
+from tests.reference import E_views_reference, axes_reference, seen_reference
+from tests.test_cli import run
+
+
+def test_downward_footprint_by_hand():
+    lens = Lens(90.0, 60.0)
+    fp = footprint([100.0, -50.0, 4000.0], lens, height=0.0)
+    hx, hy = 4000 * math.tan(math.radians(45)), 4000 * math.tan(math.radians(30))
+    np.testing.assert_allclose(
+        fp,
+        [[100 - hx, -50 - hy], [100 + hx, -50 - hy], [100 + hx, -50 + hy], [100 - hx, -50 + hy]],
+        atol=1e-9,
+    )
+    # at robot-top height the footprint is smaller by (z - z_R) / z
+    fp2 = footprint([0, 0, 4000.0], lens, height=150.0)
+    assert fp2[1, 0] == pytest.approx(3850 * math.tan(math.radians(45)))
+    # yaw 90: the width of the image runs along y
+    fp3 = footprint([0, 0, 4000.0], lens, Orientation(yaw=90), height=0.0)
+    assert np.ptp(fp3[:, 1]) == pytest.approx(2 * hx) and np.ptp(fp3[:, 0]) == pytest.approx(2 * hy)
+
+
+def test_focal_length_and_catalogue():
+    lens = Lens.from_focal(4.0, 7.18, 5.32, (1280, 1024))
+    assert lens.hfov_deg == pytest.approx(2 * math.degrees(math.atan(7.18 / 8)))
+    cat = catalogue()
+    assert "1/1.8in-1280x1024-f4" in cat
+    assert cat["1/1.8in-1280x1024-f4"].hfov_deg == pytest.approx(lens.hfov_deg)
+    with pytest.raises(ParameterError, match="catalogue"):
+        lens_by_name("no such camera")
+    with pytest.raises(ParameterError, match="hfov_deg"):
+        Lens(0, 50)
+
+
+@pytest.mark.parametrize("pitch, yaw, roll", [(20, 0, 0), (0, 0, -15), (25, 30, 10), (-10, 135, 5)])
+def test_tilted_footprint_matches_a_direct_projection(pitch, yaw, roll):
+    lens = Lens(70.0, 50.0)
+    ori = Orientation(pitch, yaw, roll)
+    for got, want in zip(ori.axes(), axes_reference(pitch, yaw, roll)):
+        np.testing.assert_allclose(got, want, atol=1e-12)
+    cam = np.array([300.0, -200.0, 4000.0])
+    fp = footprint(cam, lens, ori, height=21.5)
+    # Each corner is the intersection of an image-corner ray with the plane.
+    u, v, a = axes_reference(pitch, yaw, roll)
+    tu, tv = lens.tan_half
+    corners = []
+    for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+        d = a + su * tu * u + sv * tv * v
+        corners.append((cam + (21.5 - cam[2]) / d[2] * d)[:2])
+    got = {tuple(np.round(p, 6)) for p in fp}
+    assert got == {tuple(np.round(p, 6)) for p in corners}
+    # The polygon and the visibility test agree on points around it.
+    rng = np.random.default_rng(1)
+    pts = rng.uniform(fp.min(0) - 500, fp.max(0) + 500, (2000, 2))
+    inside = np.array([_in_convex(fp, p) for p in pts])
+    np.testing.assert_array_equal(sees(cam, lens, ori, pts, 21.5), inside)
+    if pitch and not roll and not yaw:
+        # along the tilt the near and far edges are at (z - h) tan(pitch -+ hfov / 2)
+        assert fp[:, 0].min() == pytest.approx(
+            cam[0] + (cam[2] - 21.5) * math.tan(math.radians(pitch - 35))
+        )
+        assert fp[:, 0].max() == pytest.approx(
+            cam[0] + (cam[2] - 21.5) * math.tan(math.radians(pitch + 35))
+        )
+
+
+def _in_convex(poly, p):
+    e = np.roll(poly, -1, axis=0) - poly
+    r = p - poly
+    return bool(np.all(e[:, 0] * r[:, 1] - e[:, 1] * r[:, 0] >= 0))
+
+
+def test_coverage_of_a_tiling():
+    sc = Scenario.from_preset("f180-2006", grid_step=50, camera_height=4000)
+    r = sc.raster
+    t = min_fov_tiling(r.xmax - r.xmin, r.ymax - r.ymin, 4, 4000.0, sc.model.r_B)
+    best = next(x for x in t if (x["cols"], x["rows"]) == (2, 2))
+    cams = [[x, y, 4000.0] for x, y in best["cameras"]]
+    just = Lens(best["hfov_deg"] + 0.01, best["vfov_deg"] + 0.01, (1280, 1024))
+    rep = view_report(sc, cams, just)
+    assert rep.share == 1.0 and len(rep.holes) == 0
+    assert np.all(rep.counts[required_mask(sc)] >= 1)
+    # seams are seen twice only where footprints overlap: with the exact fov, nowhere much
+    rep2 = view_report(sc, cams, just, k=2)
+    assert rep2.share < 0.1
+    narrow = Lens(best["hfov_deg"] - 2, best["vfov_deg"] - 2, (1280, 1024))
+    rep3 = view_report(sc, cams, narrow)
+    assert rep3.share < 1.0 and len(rep3.holes) > 0
+    # the holes lie along the seams x = 0 and y = 0 (and the outer edges)
+    hx, hy = rep3.holes[:, 0], rep3.holes[:, 1]
+    assert np.all(
+        (np.abs(hx) < 200) | (np.abs(hy) < 200) | (np.abs(hx) > 2300) | (np.abs(hy) > 1500)
+    )
+
+
+def _case(rng):
+    raster = Raster(-1500, 1500, -1000, 1000, 100)
+    p = rng.random(raster.shape)
+    sc = Scenario.from_preset(
+        "f180-2006", distribution=Distribution(raster.x, raster.y, p, source="r")
+    )
+    n = 3
+    cams = np.column_stack(
+        [rng.uniform(-1500, 1500, n), rng.uniform(-1000, 1000, n), rng.uniform(2500, 4500, n)]
+    )
+    optics = [
+        Optic(
+            Lens(rng.uniform(30, 70), rng.uniform(25, 60), (800, 600)),
+            Orientation(rng.uniform(-15, 15), rng.uniform(0, 360), rng.uniform(-15, 15)),
+        )
+        for _ in range(n)
+    ]
+    return sc, cams, optics
+
+
+def test_limited_view_kernel_against_reference():
+    rng = np.random.default_rng(5)
+    for _ in range(8):
+        sc, cams, optics = _case(rng)
+        x, y = sc.raster.x, sc.raster.y
+        seen = np.array(
+            [
+                seen_reference(
+                    x,
+                    y,
+                    c,
+                    o.lens.tan_half,
+                    axes_reference(o.orientation.pitch, o.orientation.yaw, o.orientation.roll),
+                    sc.model.r_B,
+                )
+                for c, o in zip(cams, optics)
+            ]
+        )
+        req = required_mask(sc, (-1000, 1000, -600, 600))
+        ref, short = E_views_reference(x, y, sc.distribution.p, cams, seen, req)
+        obj = ViewObjective(sc, optics, 1, (-1000, 1000, -600, 600))
+        risk, total, *_, mass = obj(cams, want_grad=False)
+        assert risk == pytest.approx(ref, rel=1e-9, abs=1e-12)
+        assert mass == pytest.approx(short, abs=1e-12)
+        assert total >= risk + 1000 * short - 1e-9
+        rep = view_report(sc, cams, optics, area=(-1000, 1000, -600, 600))
+        np.testing.assert_array_equal(rep.counts, seen.sum(axis=0))
+
+
+def test_limited_view_gradient_against_finite_differences():
+    rng = np.random.default_rng(8)
+    checked = 0
+    for _ in range(10):
+        sc, cams, optics = _case(rng)
+        obj = ViewObjective(sc, optics, 1, None)
+        _, f, gx, gy, gz, _ = obj(cams)
+        g = np.column_stack([gx, gy, gz])
+        h = 1e-3
+        fd = np.zeros_like(cams)
+        for i in range(len(cams)):
+            for k in range(3):
+                cp, cm = cams.copy(), cams.copy()
+                cp[i, k] += h
+                cm[i, k] -= h
+                fd[i, k] = (obj(cp, False)[1] - obj(cm, False)[1]) / (2 * h)
+        # A point that crosses a view's edge within h makes the objective jump: skip
+        # those rare cases, compare the rest.
+        if np.all(np.abs(fd) < 1e3):
+            np.testing.assert_allclose(g, fd, rtol=2e-3, atol=1e-6 * max(1, np.abs(fd).max()))
+            checked += 1
+    assert checked >= 5
+
+
+def test_constrained_solve_ends_on_trusses_and_in_regions():
+    sc = Scenario.from_preset("f180-2006", grid_step=100)
+    trusses = [Truss(-2000, 1200, 2000, 1200), Truss(-2000, -1200, 2000, -1200, 5000)]
+    r = optimize(sc, 4, restarts=3, constraints=Constraints(trusses=trusses))
+    assert r.violations == []
+    for c, a in zip(r.cameras, r.truss_of):
+        t = trusses[a]
+        q = t.at(t.param(c[:2]))
+        assert np.hypot(*(q - c[:2])) < 1e-6
+        if t.z is not None:
+            assert c[2] == 5000
+    region = Zone.rect(-2500, -1800, 0, 1800)
+    forbid = Zone.rect(-1500, -400, -700, 400)
+    cons = Constraints(regions=[region], forbidden=[forbid], min_spacing=900, snap=100)
+    r = optimize(sc, 3, restarts=3, constraints=cons)
+    assert r.violations == []
+    for c in r.cameras:
+        assert region.contains(c[:2], tol=1e-6) and not forbid.contains(c[:2], tol=-1e-6)
+        assert c[0] % 100 == 0 and c[1] % 100 == 0  # snapped to the mounting grid
+    d = np.hypot(*(r.cameras[:, None, :2] - r.cameras[None, :, :2]).transpose(2, 0, 1))
+    assert d[np.triu_indices(3, 1)].min() >= 900 - 1e-6
+    assert any("region" in a for a in r.active)  # half the field is out of reach
+    assert r.snapped["grid_mm"] == 100
+
+
+def test_heights_move_within_their_range_and_cost_pixels():
+    sc = Scenario.from_preset("f180-2006", grid_step=100)
+    lens = Lens(80, 64, (1280, 1024))
+    low = optimize(sc, 4, lens=lens, restarts=2, constraints=Constraints(height_range=(2500, 3000)))
+    high = optimize(
+        sc, 4, lens=lens, restarts=2, constraints=Constraints(height_range=(5000, 7000))
+    )
+    assert np.all((low.cameras[:, 2] >= 2500) & (low.cameras[:, 2] <= 3000))
+    assert np.all((high.cameras[:, 2] >= 5000) & (high.cameras[:, 2] <= 7000))
+    # higher: shorter shadows, coarser pixels
+    rl = view_report(sc, low.cameras, lens)
+    rh = view_report(sc, high.cameras, lens)
+    assert rh.value < rl.value and rh.worst_mm_per_px > rl.worst_mm_per_px
+    assert rh.share == 1.0
+
+
+def test_pixels_of_a_straight_down_camera_by_hand():
+    sc = Scenario.from_preset("f180-2006", grid_step=100)
+    lens = Lens(90, 60, (1000, 500))
+    rep = view_report(sc, [[0, 0, 4000]], lens)
+    # straight down, a pinhole camera's pixel is (z - h) / f everywhere it sees
+    f_px = min(1000 / (2 * math.tan(math.radians(45))), 500 / (2 * math.tan(math.radians(30))))
+    assert rep.worst_mm_per_px == pytest.approx((4000 - 21.5) / f_px, rel=1e-9)
+    assert rep.min_ball_px == pytest.approx(43 / rep.worst_mm_per_px)
+    assert rep.pixels_dict()["below_threshold"] == (rep.min_ball_px < 6)
+
+
+def test_division_fields_report(tmp_path):
+    # Division A with 2 cameras and Division B with 1, from 6 m.
+    code, out, err = run(
+        "cover", "--preset", "ssl-div-a", "--cameras", "2", "--height", "6000", "--json"
+    )
+    a = json.loads(out)
+    want = 2 * math.degrees(math.atan(6600 / 2 / (6000 - 21.5)))
+    assert a["hfov_deg"] == pytest.approx(want, abs=1e-3) and a["tiling"] == [2, 1]
+    code, out, err = run(
+        "cover", "--preset", "ssl-div-b", "--cameras", "1", "--height", "6000", "--json"
+    )
+    b = json.loads(out)
+    assert b["hfov_deg"] == pytest.approx(
+        2 * math.degrees(math.atan(4800 / (6000 - 21.5))), abs=1e-3
+    )
+    # a catalogue lens wide enough (turned 90 degrees for Division A): full coverage
+    code, out, err = run(
+        "optimize",
+        "--preset",
+        "ssl-div-a",
+        "--cameras",
+        "2",
+        "--height",
+        "6000",
+        "--grid-step",
+        "200",
+        "--camera",
+        "1/1.8in-1280x1024-f4",
+        "--orientation",
+        "0,90,0",
+        "--restarts",
+        "3",
+        "--json",
+        "--quiet",
+    )
+    doc = json.loads(out)
+    assert doc["coverage"]["share"] == 1.0 and doc["coverage"]["hole_count"] == 0
+    assert doc["cameras"][0]["lens"]["resolution"] == [1280, 1024]
+    assert doc["cameras"][0]["orientation"]["yaw"] == 90
+    assert doc["pixels"]["min_ball_px"] < 6 and doc["pixels"]["below_threshold"]
+    # a lens too narrow: the holes are stated
+    code, out, err = run(
+        "optimize",
+        "--preset",
+        "ssl-div-b",
+        "--cameras",
+        "1",
+        "--height",
+        "6000",
+        "--grid-step",
+        "200",
+        "--camera",
+        "2/3in-2448x2048-f6",
+        "--restarts",
+        "2",
+        "--quiet",
+    )
+    assert code == 0 and "coverage:" in out
+    share = float(out.split("coverage: ")[1].split(" %")[0])
+    assert share < 100 and "raster points short" in out
+
+
+def test_layout_file_keeps_lenses_and_constraints(tmp_path):
+    sc = Scenario.from_preset("f180-2006", grid_step=100)
+    lens = Lens(70, 55, (780, 580))
+    cons = Constraints(trusses=[Truss(-2000, 0, 2000, 0, 4500)], min_spacing=500)
+    r = optimize(sc, 2, lens=lens, restarts=2, constraints=cons)
+    lay = Layout(sc, r.cameras, r.fixed, optics=r.optics, constraints=cons, solver=r.solver_dict())
+    path = tmp_path / "l.json"
+    lay.save(path)
+    d = json.loads(path.read_text())
+    assert d["cameras"][0]["lens"] == {"hfov_deg": 70.0, "vfov_deg": 55.0, "resolution": [780, 580]}
+    assert d["constraints"]["trusses"] == [
+        {"x1": -2000.0, "y1": 0.0, "x2": 2000.0, "y2": 0.0, "z": 4500.0}
+    ]
+    assert set(d["coverage"]) >= {"k", "share", "holes"}
+    assert set(d["pixels"]) >= {"worst_mm_per_px", "min_ball_px"}
+    back = Layout.load(path)
+    assert back.optics[0].lens.hfov_deg == 70 and back.constraints.min_spacing == 500
+    assert back.value == pytest.approx(lay.value)
+    code, out, err = run("evaluate", str(path), "--json")
+    assert json.loads(out)["coverage"]["share"] == d["coverage"]["share"]
+
+
+def test_cli_constraints_and_bad_input():
+    code, out, err = run(
+        "optimize",
+        "--cameras",
+        "2",
+        "--grid-step",
+        "100",
+        "--restarts",
+        "2",
+        "--truss",
+        "-2000,1000,2000,1000",
+        "--region",
+        "-2500,-1800,2500,1800",
+        "--min-spacing",
+        "800",
+        "--snap",
+        "50",
+        "--json",
+        "--quiet",
+    )
+    assert code == 0, err
+    doc = json.loads(out)
+    assert all(c["y"] == 1000 for c in doc["cameras"])
+    assert doc["constraints"]["min_spacing"] == 800
+    for argv, words in [
+        (["--truss", "1,2,3"], "--truss"),
+        (["--fov", "60"], "--fov"),
+        (["--camera", "nope"], "catalogue"),
+        (["--coverage", "0", "--fov", "60,50"], "coverage"),
+        (["--height-range", "100,5000"], "height-range"),
+        (["--region", "5,5,1,1"], "region"),
+    ]:
+        code, out, err = run("optimize", "--cameras", "2", "--grid-step", "200", *argv)
+        assert code == 2 and words in err, (argv, err)
