@@ -423,3 +423,27 @@ def view_maps(xr, yr, cx, cy, cz, U, V, AX, TU, TV, LIM, h, PIX):
             if best < np.inf:
                 mmpx[j, i] = best
     return count, mmpx
+
+
+@njit(**FLAGS)
+def risk_fov_map(xr, yr, cx, cy, cz, A, B, U, V, AX, TU, TV, LIM, h):
+    """Per raster point (ny, nx): min of max(0, d) over the cameras that see it; NaN if none."""
+    n = cx.size
+    out = np.full((yr.size, xr.size), np.nan)
+    for j in range(yr.size):
+        y = yr[j]
+        for i in range(xr.size):
+            x = xr[i]
+            best = np.inf
+            for c in range(n):
+                g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+                if g == 0.0:
+                    dx = x - cx[c]
+                    dy = y - cy[c]
+                    d = A[c] * np.sqrt(dx * dx + dy * dy) + B[c]
+                    d = d if d > 0.0 else 0.0
+                    if d < best:
+                        best = d
+            if best < np.inf:
+                out[j, i] = best
+    return out

@@ -266,3 +266,28 @@ def min_fov_tiling(width: float, depth: float, n: int, height: float, plane: flo
         )
     out.sort(key=lambda t: (max(t["hfov_deg"], t["vfov_deg"]), t["hfov_deg"]))
     return out
+
+
+def risk_map_views(sc: Scenario, cameras, optics) -> np.ndarray:
+    """(nx, ny): min_i d_i over the cameras that see each point; NaN where none does."""
+    cams = sc.cameras_array(cameras)
+    opt = optics_list(optics, len(cams))
+    U, V, AX, TU, TV, LIM, _ = kernel_arrays(opt)
+    A, B, _ = sc.model.coefficients(cams[:, 2])
+    m = _kernels.risk_fov_map(
+        sc._xr,
+        sc._yr,
+        np.ascontiguousarray(cams[:, 0]),
+        np.ascontiguousarray(cams[:, 1]),
+        np.ascontiguousarray(cams[:, 2]),
+        A,
+        B,
+        U,
+        V,
+        AX,
+        TU,
+        TV,
+        LIM,
+        sc.model.r_B,
+    )
+    return m[:, : sc._nx].T.copy()

@@ -10,14 +10,15 @@ from PySide6.QtCore import QObject, Signal
 from PySide6.QtGui import QUndoCommand, QUndoStack
 
 from camplan.core import Distribution, Scenario, risk_map
+from camplan.core.constraints import Constraints
 from camplan.core.field import Field
 from camplan.core.layout import Layout
 from camplan.core.model import Model, Raster
-from camplan.core.risk import evaluate
+from camplan.core.views import Optic, risk_map_views, view_report
 
 
 class _CamerasCommand(QUndoCommand):
-    """Replace the cameras (positions, fixed flags, ids) as one undoable step."""
+    """Replace the cameras (positions, fixed flags, ids, optics) as one undoable step."""
 
     def __init__(self, doc, before, after, text):
         super().__init__(text)
@@ -30,18 +31,32 @@ class _CamerasCommand(QUndoCommand):
         self.doc._set_cameras(*self.before)
 
 
+class _ConstraintsCommand(QUndoCommand):
+    def __init__(self, doc, before, after, text):
+        super().__init__(text)
+        self.doc, self.before, self.after = doc, before, after
+
+    def redo(self):
+        self.doc._set_constraints(self.after)
+
+    def undo(self):
+        self.doc._set_constraints(self.before)
+
+
 class Document(QObject):
-    """Field, model, raster, distribution and cameras, and what follows from them.
+    """Field, model, raster, distribution, cameras with their optics, and constraints.
 
     Signals
     -------
     sigScenarioChanged : the field, model, raster or distribution changed.
-    sigCamerasChanged : the cameras changed (positions, count, fixed flags).
+    sigCamerasChanged : the cameras changed (positions, count, fixed flags, optics).
+    sigConstraintsChanged : the mounting constraints or the coverage requirement changed.
     sigValueChanged(float) : E''' of the current cameras, recomputed.
     """
 
     sigScenarioChanged = Signal()
     sigCamerasChanged = Signal()
+    sigConstraintsChanged = Signal()
     sigValueChanged = Signal(float)
 
     def __init__(self, parent=None):
@@ -52,7 +67,11 @@ class Document(QObject):
         self.cameras = np.empty((0, 3))
         self.fixed = np.zeros(0, bool)
         self.ids: list = []
+        self.optics: list = []
+        self.constraints = Constraints()
+        self.coverage_k = 1
         self.value = float("nan")
+        self.report = None
         self.solver_info: dict | None = None
         self.path: str | None = None  # layout file last saved or opened
 
@@ -80,12 +99,11 @@ class Document(QObject):
             raster = Raster(*sc.field.area, step=grid_step)
             dist = None
         old_h = sc.model.camera_height
-        new = Scenario(sc.field, model, raster, dist)
-        self.scenario = new
+        self.scenario = Scenario(sc.field, model, raster, dist)
         if model.camera_height != old_h and len(self.cameras):
             cams = self.cameras.copy()
             cams[~self.fixed, 2] = model.camera_height
-            self._set_cameras(cams, self.fixed, self.ids, emit_scenario=True)
+            self._set_cameras(cams, self.fixed, self.ids, self.optics, emit_scenario=True)
         else:
             self.sigScenarioChanged.emit()
             self._rescore()
@@ -98,25 +116,28 @@ class Document(QObject):
             self.set_scenario(Scenario(sc.field, sc.model, dist.raster, dist))
 
     # -- cameras -----------------------------------------------------------------------------
-    def _set_cameras(self, cams, fixed, ids, emit_scenario=False) -> None:
+    def _set_cameras(self, cams, fixed, ids, optics, emit_scenario=False) -> None:
         self.cameras = np.array(cams, dtype=float).reshape(-1, 3)
         self.fixed = np.array(fixed, dtype=bool).reshape(-1)
         self.ids = list(ids)
+        self.optics = list(optics) if optics is not None else [Optic()] * len(self.cameras)
         if emit_scenario:
             self.sigScenarioChanged.emit()
         self.sigCamerasChanged.emit()
         self._rescore()
 
     def _state(self):
-        return (self.cameras.copy(), self.fixed.copy(), list(self.ids))
+        return (self.cameras.copy(), self.fixed.copy(), list(self.ids), list(self.optics))
 
-    def apply(self, cams, fixed=None, ids=None, text="Change cameras") -> None:
+    def apply(self, cams, fixed=None, ids=None, text="Change cameras", optics=None) -> None:
         """Replace the cameras as one undoable step."""
         cams = self.scenario.cameras_array(cams)
         n = len(cams)
         fixed = np.zeros(n, bool) if fixed is None else np.asarray(fixed, bool)
         ids = list(range(1, n + 1)) if ids is None else list(ids)
-        self.undo_stack.push(_CamerasCommand(self, self._state(), (cams, fixed, ids), text))
+        if optics is None:
+            optics = (self.optics + [self.optics[-1] if self.optics else Optic()] * n)[:n]
+        self.undo_stack.push(_CamerasCommand(self, self._state(), (cams, fixed, ids, optics), text))
 
     def move_camera(
         self, index: int, x: float, y: float, z: float | None = None, text: str = "Move camera"
@@ -125,36 +146,65 @@ class Document(QObject):
         cams[index, 0], cams[index, 1] = x, y
         if z is not None:
             cams[index, 2] = z
-        self.undo_stack.push(
-            _CamerasCommand(self, self._state(), (cams, self.fixed.copy(), list(self.ids)), text)
-        )
+        after = (cams, self.fixed.copy(), list(self.ids), list(self.optics))
+        self.undo_stack.push(_CamerasCommand(self, self._state(), after, text))
 
     def set_fixed(self, index: int, fixed: bool) -> None:
         f = self.fixed.copy()
         f[index] = fixed
+        after = (self.cameras.copy(), f, list(self.ids), list(self.optics))
         self.undo_stack.push(
-            _CamerasCommand(
-                self,
-                self._state(),
-                (self.cameras.copy(), f, list(self.ids)),
-                "Fix camera" if fixed else "Free camera",
-            )
+            _CamerasCommand(self, self._state(), after, "Fix camera" if fixed else "Free camera")
         )
 
+    def set_optics(self, optic: Optic, indices=None, text="Set lens") -> None:
+        """Give cameras (default: all) this lens and orientation, as one undoable step."""
+        optics = list(self.optics)
+        for i in range(len(optics)) if indices is None else indices:
+            optics[i] = optic
+        after = (self.cameras.copy(), self.fixed.copy(), list(self.ids), optics)
+        self.undo_stack.push(_CamerasCommand(self, self._state(), after, text))
+
+    # -- constraints -------------------------------------------------------------------------
+    def _set_constraints(self, state) -> None:
+        self.constraints, self.coverage_k = state
+        self.sigConstraintsChanged.emit()
+        self._rescore()
+
+    def set_constraints(
+        self, cons: Constraints, k: int | None = None, text: str = "Change constraints"
+    ) -> None:
+        after = (cons, self.coverage_k if k is None else int(k))
+        self.undo_stack.push(
+            _ConstraintsCommand(self, (self.constraints, self.coverage_k), after, text)
+        )
+
+    # -- values ------------------------------------------------------------------------------
     def preview(self, index: int, x: float, y: float) -> float:
         """E''' with camera ``index`` at (x, y), without changing the document (for drags)."""
         cams = self.cameras.copy()
         cams[index, 0], cams[index, 1] = x, y
-        return evaluate(self.scenario, cams)
+        return view_report(self.scenario, cams, self.optics, self.coverage_k).value
 
     def _rescore(self) -> None:
-        self.value = evaluate(self.scenario, self.cameras) if len(self.cameras) else float("nan")
+        if len(self.cameras):
+            self.report = view_report(self.scenario, self.cameras, self.optics, self.coverage_k)
+            self.value = self.report.value
+        else:
+            self.report = None
+            self.value = float("nan")
         self.sigValueChanged.emit(self.value)
 
+    def has_lenses(self) -> bool:
+        return any(o.lens is not None for o in self.optics)
+
     def risk(self, cams=None):
+        """The risk map for display: with lenses, NaN where no camera sees the point."""
         cams = self.cameras if cams is None else cams
         if not len(cams):
             return np.zeros(self.scenario.raster.shape)
+        if self.has_lenses():
+            return risk_map_views(self.scenario, cams, self.optics)
         return risk_map(self.scenario, cams)[0]
 
     # -- files -------------------------------------------------------------------------------
@@ -166,17 +216,20 @@ class Document(QObject):
             self.ids,
             value=self.value,
             solver=self.solver_info,
+            optics=self.optics,
+            constraints=self.constraints,
+            coverage_k=self.coverage_k,
         )
 
     def open_layout(self, layout: Layout, path: str | None = None) -> None:
-        """Restore field, model and cameras from a layout (one undoable step for cameras)."""
+        """Restore field, model, cameras and constraints from a layout."""
         self.scenario = layout.scenario
         self.preset = layout.scenario.field.name
         self.solver_info = layout.solver
         self.path = path
+        self.constraints = layout.constraints
+        self.coverage_k = layout.coverage_k
         self.sigScenarioChanged.emit()
-        self.undo_stack.push(
-            _CamerasCommand(
-                self, self._state(), (layout.cameras, layout.fixed, layout.ids), "Open layout"
-            )
-        )
+        self.sigConstraintsChanged.emit()
+        after = (layout.cameras, layout.fixed, layout.ids, list(layout.optics))
+        self.undo_stack.push(_CamerasCommand(self, self._state(), after, "Open layout"))

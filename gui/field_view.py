@@ -161,6 +161,7 @@ class FieldView(pg.PlotWidget):
     sigCameraDragged = Signal(int, float, float)
     sigCameraDropped = Signal(int, float, float)
     sigHover = Signal(float, float)
+    sigClicked = Signal(float, float)  # a left click on the field (mm), for placing shapes
 
     def __init__(self, parent=None):
         super().__init__(parent, background=QColor(28, 31, 36))
@@ -187,13 +188,14 @@ class FieldView(pg.PlotWidget):
         self.colorbar.axis.enableAutoSIPrefix(False)
         self.field_item: FieldItem | None = None
         self.markers: list[CameraMarker] = []
-        self.overlays: list = []
         self._drag = None
         self._drag_timer = QTimer(self)
         self._drag_timer.setSingleShot(True)
         self._drag_timer.setInterval(33)  # about 30 updates per second while dragging
         self._drag_timer.timeout.connect(self._emit_drag)
         self.scene().sigMouseMoved.connect(self._mouse_moved)
+        self.scene().sigMouseClicked.connect(self._mouse_clicked)
+        self.overlays = Overlays(self)
 
     # -- layers ------------------------------------------------------------------------------
     def setField(self, field: Field) -> None:
@@ -210,9 +212,14 @@ class FieldView(pg.PlotWidget):
     def setLayer(self, grid: np.ndarray, raster, label: str, vmax: float | None = None):
         """Show ``grid`` (nx, ny) on ``raster`` with a colour bar labelled ``label``."""
         g = np.asarray(grid, dtype=float)
-        top = float(np.nanmax(g)) if vmax is None else vmax
+        finite = np.isfinite(g)
+        top = (float(g[finite].max()) if finite.any() else 1.0) if vmax is None else vmax
         if not top > 0:
             top = 1.0
+        if not finite.all():
+            # Points no camera sees have no value: shown in the worst colour.
+            g = np.where(finite, g, top)
+            label += " (unseen: top colour)"
         self.image.setImage(g, autoLevels=False, levels=(0.0, top))
         s = raster.step
         self.image.setRect(
@@ -254,9 +261,110 @@ class FieldView(pg.PlotWidget):
         if self._drag is not None:
             self.sigCameraDragged.emit(*self._drag)
 
+    def _mouse_clicked(self, ev) -> None:
+        if ev.button() != Qt.MouseButton.LeftButton:
+            return
+        pos = ev.scenePos()
+        if self.plotItem.sceneBoundingRect().contains(pos):
+            p = self.plotItem.vb.mapSceneToView(pos)
+            self.sigClicked.emit(p.x(), p.y())
+
     def _mouse_moved(self, pos) -> None:
         vb = self.plotItem.vb
         if self.plotItem.sceneBoundingRect().contains(pos):
             p = vb.mapSceneToView(pos)
             if math.isfinite(p.x()) and math.isfinite(p.y()):
                 self.sigHover.emit(p.x(), p.y())
+
+
+class Overlays:
+    """Footprints, coverage holes and mounting constraints drawn on a :class:`FieldView`."""
+
+    def __init__(self, view: FieldView):
+        self.view = view
+        self.items: dict[str, list] = {
+            "footprints": [],
+            "holes": [],
+            "constraints": [],
+            "pending": [],
+        }
+
+    def _clear(self, key):
+        for it in self.items[key]:
+            self.view.removeItem(it)
+        self.items[key] = []
+
+    def _add(self, key, item, z):
+        item.setZValue(z)
+        self.view.addItem(item)
+        self.items[key].append(item)
+
+    def setFootprints(self, polygons_floor: list, polygons_top: list) -> None:
+        """Camera footprints on the floor (solid) and at robot-top height (dashed)."""
+        self._clear("footprints")
+        for polys, style in (
+            (polygons_floor, Qt.PenStyle.SolidLine),
+            (polygons_top, Qt.PenStyle.DashLine),
+        ):
+            for poly in polys:
+                if poly is None:
+                    continue
+                p = np.vstack([poly, poly[:1]])
+                pen = pg.mkPen(QColor(255, 200, 60, 220), width=1.5, style=style)
+                self._add("footprints", pg.PlotCurveItem(p[:, 0], p[:, 1], pen=pen), 5)
+
+    def setHoles(self, holes: np.ndarray) -> None:
+        self._clear("holes")
+        if holes is not None and len(holes):
+            sp = pg.ScatterPlotItem(
+                holes[:, 0],
+                holes[:, 1],
+                symbol="x",
+                size=6,
+                pen=pg.mkPen(QColor(255, 60, 60), width=1.5),
+                brush=None,
+            )
+            sp.setToolTip(f"{len(holes)} raster points seen by too few cameras")
+            self._add("holes", sp, 6)
+
+    def setConstraints(self, cons) -> None:
+        self._clear("constraints")
+        for k, t in enumerate(cons.trusses):
+            c = pg.PlotCurveItem(
+                [t.x1, t.x2], [t.y1, t.y2], pen=pg.mkPen(QColor(250, 220, 90), width=5)
+            )
+            c.setToolTip(f"truss {k + 1}" + (f" at {t.z:g} mm" if t.z is not None else ""))
+            self._add("constraints", c, 4)
+        for kind, zones, colour in (
+            ("allowed region", cons.regions, QColor(90, 230, 120)),
+            ("forbidden zone", cons.forbidden, QColor(240, 70, 70)),
+        ):
+            for k, z in enumerate(zones):
+                poly = np.vstack([z.poly, z.poly[:1]])
+                pen = pg.mkPen(colour, width=2, style=Qt.PenStyle.DashLine)
+                fill = QColor(colour)
+                fill.setAlpha(50 if kind == "forbidden zone" else 0)
+                c = pg.PlotCurveItem(poly[:, 0], poly[:, 1], pen=pen, fillLevel=None)
+                c.setToolTip(f"{kind} {k + 1}")
+                self._add("constraints", c, 4)
+                if fill.alpha():
+                    from PySide6.QtGui import QPolygonF
+                    from PySide6.QtWidgets import QGraphicsPolygonItem
+
+                    item = QGraphicsPolygonItem(QPolygonF([QPointF(*p) for p in z.poly]))
+                    item.setBrush(QBrush(fill))
+                    item.setPen(QPen(Qt.PenStyle.NoPen))
+                    self._add("constraints", item, 3)
+
+    def setPending(self, point) -> None:
+        """The first click of a line or rectangle being placed with the mouse."""
+        self._clear("pending")
+        if point is not None:
+            sp = pg.ScatterPlotItem(
+                [point[0]],
+                [point[1]],
+                symbol="+",
+                size=14,
+                pen=pg.mkPen(QColor(255, 255, 255), width=2),
+            )
+            self._add("pending", sp, 7)

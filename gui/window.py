@@ -34,12 +34,18 @@ from camplan.gui.panels import (
     DistributionPanel,
     FieldPanel,
     ModelPanel,
+    MountPanel,
     OptimisePanel,
     SweepPanel,
 )
 from camplan.gui.worker import Worker
 
-LAYERS = ("Robot distribution P_R", "Risk map min_i d_i (mm)")
+LAYERS = (
+    "Robot distribution P_R",
+    "Risk map min_i d_i (mm)",
+    "Coverage: cameras seeing each point",
+    "Pixel size (mm per pixel)",
+)
 MAX_RECENT = 8
 
 
@@ -82,10 +88,13 @@ class MainWindow(QMainWindow):
         self.distribution = DistributionPanel(self.doc)
         self.field_panel = FieldPanel(self.doc)
         self.model_panel = ModelPanel(self.doc)
+        self.mount = MountPanel(self.doc)
+        self._placing = None
         self.cameras = CamerasPanel(self.doc)
         self.sweep = SweepPanel()
         tabs = QTabWidget()
         tabs.addTab(self.optimise, "Optimise")
+        tabs.addTab(self.mount, "Lenses && mounting")
         tabs.addTab(self.distribution, "Distribution")
         tabs.addTab(self.field_panel, "Field")
         tabs.addTab(self.model_panel, "Model")
@@ -170,8 +179,12 @@ class MainWindow(QMainWindow):
         self.distribution.sigLoadGrid.connect(self.load_grid_dialog)
         self.distribution.sigBuild.connect(self.build_distribution)
         self.distribution.sigCancel.connect(self.cancel_job)
-        for p in (self.field_panel, self.model_panel, self.cameras):
+        for p in (self.field_panel, self.model_panel, self.cameras, self.mount):
             p.sigError.connect(self.show_error)
+        d.sigConstraintsChanged.connect(self.on_constraints_changed)
+        self.mount.sigApplyOptics.connect(lambda o: self.doc.set_optics(o, text="Set lens"))
+        self.mount.sigPlace.connect(self.start_placing)
+        self.view.sigClicked.connect(self.on_field_clicked)
 
     # -- observing the document --------------------------------------------------------------
     def on_scenario_changed(self) -> None:
@@ -181,7 +194,60 @@ class MainWindow(QMainWindow):
     def on_cameras_changed(self) -> None:
         d = self.doc
         self.view.setCameras(d.cameras, d.fixed, d.ids)
+        self.refresh_views()
         self.refresh_layer()
+
+    def on_constraints_changed(self) -> None:
+        self.view.overlays.setConstraints(self.doc.constraints)
+        self.refresh_views()
+
+    def refresh_views(self, cams=None) -> None:
+        """Footprints (floor and robot-top height) and coverage holes."""
+        from camplan.core.camera import footprint
+
+        d = self.doc
+        cams = d.cameras if cams is None else cams
+        floor, top = [], []
+        for c, o in zip(cams, d.optics):
+            if o.lens is None:
+                continue
+            try:
+                floor.append(
+                    footprint(c, o.lens, o.orientation, d.scenario.model.r_B, max_range=30_000)
+                )
+                top.append(
+                    footprint(c, o.lens, o.orientation, d.scenario.model.z_R, max_range=30_000)
+                )
+            except CamplanError:
+                continue
+        self.view.overlays.setFootprints(floor, top)
+        holes = d.report.holes if (d.report is not None and d.has_lenses()) else None
+        self.view.overlays.setHoles(holes)
+
+    # -- placing constraints with the mouse --------------------------------------------------
+    def start_placing(self, kind: str) -> None:
+        self._placing = (kind, None)
+        self.statusBar().showMessage(f"Click the first point of the {kind} on the field", 8000)
+
+    def on_field_clicked(self, x: float, y: float) -> None:
+        if self._placing is None:
+            return
+        kind, first = self._placing
+        if first is None:
+            self._placing = (kind, (x, y))
+            self.view.overlays.setPending((x, y))
+            self.statusBar().showMessage(f"Click the second point of the {kind}", 8000)
+            return
+        self._placing = None
+        self.view.overlays.setPending(None)
+        (x1, y1) = first
+        step = 10.0  # placed shapes snap to whole centimetres
+        r = [round(v / step) * step for v in (x1, y1, x, y)]
+        if kind == "truss":
+            values = r
+        else:
+            values = [min(r[0], r[2]), min(r[1], r[3]), max(r[0], r[2]), max(r[1], r[3])]
+        self.mount.add_shape(kind, values)
 
     def on_value_changed(self, value: float) -> None:
         self.show_value(value)
@@ -193,7 +259,29 @@ class MainWindow(QMainWindow):
 
     def refresh_layer(self, *_args, cams=None) -> None:
         sc = self.doc.scenario
-        if self.layer.currentIndex() == 0:
+        idx = self.layer.currentIndex()
+        if idx >= 2:
+            from camplan.core.views import view_report
+
+            d = self.doc
+            rep = (
+                (d.report if cams is None else view_report(sc, cams, d.optics, d.coverage_k))
+                if len(d.cameras)
+                else None
+            )
+            if rep is None:
+                self.view.setLayer(np.zeros(sc.raster.shape), sc.raster, "")
+            elif idx == 2:
+                self.view.setLayer(
+                    rep.counts.astype(float),
+                    sc.raster,
+                    "cameras seeing",
+                    vmax=max(2.0, float(rep.counts.max())),
+                )
+            else:
+                self.view.setLayer(rep.mm_per_px, sc.raster, "mm per pixel")
+            return
+        if idx == 0:
             # Relative to uniform, so that 1 means "as often as anywhere on average".
             rel = sc.distribution.p * sc.distribution.p.size
             self.view.setLayer(
@@ -208,8 +296,10 @@ class MainWindow(QMainWindow):
         cams[index, :2] = (x, y)
         self._preview = cams
         self.show_value(self.doc.preview(index, x, y), ", dragging")
-        if self.layer.currentIndex() == 1:
+        if self.layer.currentIndex() >= 1:
             self.refresh_layer(cams=cams)
+        if self.doc.has_lenses():
+            self.refresh_views(cams)
 
     def on_drop(self, index: int, x: float, y: float) -> None:
         self._preview = None
@@ -271,14 +361,33 @@ class MainWindow(QMainWindow):
             return
         sc = d.scenario
         seed, restarts = self.optimise.seed.value(), self.optimise.restarts.value()
+        try:
+            optic = self.mount.optic()
+        except CamplanError as e:
+            self.show_error(str(e))
+            return
+        fixed_optics = [o for o, f in zip(d.optics, d.fixed) if f]
+        optics = fixed_optics + [optic] * (n - len(fixed_optics))
+        cons, k = d.constraints, d.coverage_k
         self.optimise.reset_plot()
         self.optimise.best.setText("Best E''': –")
 
         def make(cancel):
-            gen = solve(sc, n, seed=seed, restarts=restarts, fixed=fixed, cancel=cancel)
+            gen = solve(
+                sc,
+                n,
+                seed=seed,
+                restarts=restarts,
+                fixed=fixed,
+                cancel=cancel,
+                optics=optics,
+                coverage=k,
+                constraints=cons,
+            )
             return _with_history(gen)
 
         self._save_params()
+        self._optics_for_run = optics
         self._start("optimise", make, self._optimise_progress, self._optimise_done)
 
     def _optimise_progress(self, item) -> None:
@@ -305,8 +414,24 @@ class MainWindow(QMainWindow):
             f"{result.restarts} restarts, {result.iterations} "
             f"iterations, {result.elapsed_s:.2f} s"
         )
-        self.doc.solver_info = result.solver_dict()
-        self.doc.apply(result.cameras, result.fixed, text="Apply optimised layout")
+        info = result.solver_dict()
+        if result.active or result.violations or result.snapped:
+            info.update(
+                active_constraints=result.active,
+                violations=result.violations,
+                snapped=result.snapped,
+            )
+            if result.active:
+                self.optimise.best.setText(
+                    self.optimise.best.text() + "\nActive: " + "; ".join(result.active[:4])
+                )
+        self.doc.solver_info = info
+        self.doc.apply(
+            result.cameras,
+            result.fixed,
+            text="Apply optimised layout",
+            optics=result.optics or self._optics_for_run,
+        )
         self.last_result = result
 
     def start_sweep(self) -> None:

@@ -229,3 +229,45 @@ def test_screenshot_and_exports_are_real_pictures(tmp_path, win):
         ).reshape(img.height(), img.width(), 4)[..., :3]
         assert arr.std() > 20, f"{path.name} looks blank"
         assert len(np.unique(arr.reshape(-1, 3)[::97], axis=0)) > 20
+
+
+def test_lenses_and_mounting_in_the_window(qtbot, win):
+    from camplan.core.views import view_report
+
+    m = win.mount
+    m.lens.setCurrentText("1/1.8in-1280x1024-f4")
+    m._apply_lens()
+    d = win.doc
+    assert all(o.lens is not None and o.lens.resolution == (1280, 1024) for o in d.optics)
+    rep = view_report(d.scenario, d.cameras, d.optics)
+    assert d.value == pytest.approx(rep.value)
+    assert "playing area seen" in m.info.text()
+    assert len(win.view.overlays.items["footprints"]) == 2 * len(d.cameras)
+    assert "1/1.8in" in win.cameras.table.item(0, 5).text()
+    # a truss typed in, a forbidden zone placed with two clicks
+    m.kind.setCurrentIndex(0)
+    m.values.setText("-2000,1000,2000,1000")
+    m._add_typed()
+    m.kind.setCurrentIndex(2)
+    win.start_placing("forbidden")
+    win.on_field_clicked(-300.0, -2000.0)
+    win.on_field_clicked(300.0, 2000.0)
+    c = d.constraints
+    assert len(c.trusses) == 1 and len(c.forbidden) == 1
+    assert c.forbidden[0].poly[:, 0].min() == -300 and m.list.count() == 2
+    assert len(win.view.overlays.items["constraints"]) >= 3
+    d.undo_stack.undo()
+    assert len(d.constraints.forbidden) == 0
+    d.undo_stack.redo()
+    # optimise on the truss through the worker
+    win.optimise.n.setValue(2)
+    win.optimise.restarts.setValue(2)
+    run_job(qtbot, win, win.start_optimise)
+    assert np.allclose(d.cameras[:, 1], 1000.0)
+    assert all(o.lens is not None for o in d.optics)
+    for layer in (2, 3):
+        win.layer.setCurrentIndex(layer)
+    path = win.settings.fileName() + ".layout.json"
+    assert win.save_layout_to(path)
+    back = Layout.load(path)
+    assert len(back.constraints.trusses) == 1 and back.optics[0].lens is not None
