@@ -159,6 +159,13 @@ def _layout_text(layout: Layout) -> str:
             f"coverage: {100 * cov['share']:.1f} % of the playing area seen by at "
             f"least {cov['k']} camera(s); {cov['hole_count']} raster points short"
         )
+        if cov["hole_extent"]:
+            x0, x1, y0, y1 = cov["hole_extent"]
+            lines.append(
+                f"holes: {cov['hole_count']} raster points of the playing area are seen by "
+                f"fewer than {cov['k']} camera(s), within x {x0:g}..{x1:g} and y {y0:g}..{y1:g} "
+                "mm (all listed in the layout's coverage.holes)"
+            )
         px = rep.pixels_dict()
         if px["worst_mm_per_px"] is not None:
             flag = "  BELOW THE THRESHOLD" if px["below_threshold"] else ""

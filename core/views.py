@@ -167,6 +167,14 @@ class ViewReport:
             "hole_count": int(len(self.holes)),
             "holes": [[round(float(x), 1), round(float(y), 1)] for x, y in self.holes[:max_holes]],
             "holes_listed": int(min(len(self.holes), max_holes)),
+            "hole_extent": None
+            if not len(self.holes)
+            else [
+                float(self.holes[:, 0].min()),
+                float(self.holes[:, 0].max()),
+                float(self.holes[:, 1].min()),
+                float(self.holes[:, 1].max()),
+            ],
         }
 
     def pixels_dict(self) -> dict:
