@@ -164,7 +164,7 @@ def _layout_text(layout: Layout) -> str:
             lines.append(
                 f"holes: {cov['hole_count']} raster points of the playing area are seen by "
                 f"fewer than {cov['k']} camera(s), within x {x0:g}..{x1:g} and y {y0:g}..{y1:g} "
-                "mm (all listed in the layout's coverage.holes)"
+                "mm (listed in the layout's coverage.holes)"
             )
         px = rep.pixels_dict()
         if px["worst_mm_per_px"] is not None:

@@ -160,7 +160,7 @@ class ViewReport:
     min_ball_px: float | None
     ball_px_threshold: float = MIN_BALL_PX
 
-    def coverage_dict(self, max_holes: int = 500) -> dict:
+    def coverage_dict(self, max_holes: int = 20_000) -> dict:
         return {
             "k": self.k,
             "share": round(self.share, 6),
