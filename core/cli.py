@@ -609,6 +609,11 @@ def build_parser() -> argparse.ArgumentParser:
         description="Plan where to hang the overhead vision cameras of "
         "a RoboCup SSL field so that robots hide the ball as rarely as possible "
         "(minimum-risk layout, Narita, Murakami, Naruse).",
+        epilog="Without a command, camplan opens its window. Lengths are in mm, angles in "
+        "degrees, coordinates in the SSL-Vision convention (origin at the field centre, x "
+        "along the length). Exit status: 0 done, 2 bad input (one line on stderr), 130 "
+        "interrupted (optimize keeps the best layout so far). `camplan COMMAND --help` "
+        "describes each command.",
     )
     p.add_argument("--version", action="version", version=f"camplan {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
@@ -761,8 +766,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_scenario_args(s)
     s.add_argument("--cameras", required=True, metavar="RANGE", help="camera counts: 2-9, or 2,4,6")
-    s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--restarts", type=int, default=DEFAULT_RESTARTS)
+    s.add_argument("--seed", type=int, default=0, help="seed of the random starts (default 0)")
+    s.add_argument(
+        "--restarts",
+        type=int,
+        default=DEFAULT_RESTARTS,
+        help=f"random starts per N (default {DEFAULT_RESTARTS})",
+    )
     s.add_argument(
         "--fix", action="append", metavar="x,y[,z]", help="a camera fixed in every N (repeatable)"
     )
@@ -778,9 +788,18 @@ def build_parser() -> argparse.ArgumentParser:
         "vertical field of view that covers the raster area (playing area plus margins) at "
         "ball height, over every tiling of the area into N equal rectangles.",
     )
-    cv.add_argument("--preset", default="f180-2006", choices=sorted(PRESETS))
-    cv.add_argument("--cameras", type=int, required=True, metavar="N")
-    cv.add_argument("--height", type=float, required=True, metavar="MM")
+    cv.add_argument(
+        "--preset",
+        default="f180-2006",
+        choices=sorted(PRESETS),
+        help="field preset (default f180-2006)",
+    )
+    cv.add_argument(
+        "--cameras", type=int, required=True, metavar="N", help="number of straight-down cameras"
+    )
+    cv.add_argument(
+        "--height", type=float, required=True, metavar="MM", help="camera height above the floor"
+    )
     cv.add_argument(
         "--set",
         action="append",
@@ -791,7 +810,9 @@ def build_parser() -> argparse.ArgumentParser:
     cv.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     cv.set_defaults(func=cmd_cover)
 
-    lg = sub.add_parser("logs", help="inspect SSL game logs")
+    lg = sub.add_parser(
+        "logs", help="inspect SSL game logs", description="Inspect SSL game logs (.log or .log.gz)."
+    )
     lsub = lg.add_subparsers(
         dest="logs_command", metavar="COMMAND", parser_class=_Parser, required=True
     )

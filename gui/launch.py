@@ -6,7 +6,21 @@ machine without a display; Qt is loaded only when the window is asked for.
 
 from __future__ import annotations
 
+import os
 import sys
+from pathlib import Path
+
+
+def _frozen_numba_cache() -> None:
+    """In the packaged app, numba's cache goes to a writable user folder, not the bundle."""
+    if getattr(sys, "frozen", False) and "NUMBA_CACHE_DIR" not in os.environ:
+        base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+        folder = Path(base) / "camplan" / "numba"
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            os.environ["NUMBA_CACHE_DIR"] = str(folder)
+        except OSError:
+            pass  # numba then compiles every start, which still works
 
 
 def run_window(args) -> int:
@@ -16,6 +30,7 @@ def run_window(args) -> int:
 
 
 def main(argv=None) -> int:
+    _frozen_numba_cache()
     from camplan.core.cli import main as cli_main
 
     return cli_main(argv, gui=run_window)

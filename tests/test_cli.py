@@ -108,3 +108,37 @@ def test_console_script_runs():
         [sys.executable, "-m", "camplan.core.cli", "--version"], capture_output=True, text=True
     )
     assert p.returncode == 0 and p.stdout.startswith("camplan ")
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        [],
+        ["optimize"],
+        ["evaluate"],
+        ["sweep"],
+        ["cover"],
+        ["logs"],
+        ["logs", "info"],
+        ["distribution"],
+        ["gui"],
+    ],
+)
+def test_every_help_is_complete(argv):
+    import argparse
+
+    from camplan.core.cli import build_parser
+
+    code, out, err = run(*argv, "--help")
+    assert code == 0 and out.startswith("usage: camplan")
+    # every option and every command of that parser carries a help text
+    parser = build_parser()
+    for name in argv:
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        parser = sub.choices[name]
+    assert parser.description or not argv
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            assert all(c.help for c in action._choices_actions)
+        elif action.option_strings:
+            assert action.help, f"{argv}: no help for {action.option_strings}"
