@@ -23,7 +23,7 @@ suffices.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 #: The one place where the kernels' compiler flags are set. nogil: the GUI calls
 #: these from a worker thread; cache: the second start does not compile again.
@@ -447,3 +447,70 @@ def risk_fov_map(xr, yr, cx, cy, cz, A, B, U, V, AX, TU, TV, LIM, h):
             if best < np.inf:
                 out[j, i] = best
     return out
+
+
+# -- replay ----------------------------------------------------------------------------------
+#: Flags for the kernels that split their work over threads (prange over sample times).
+PARALLEL_FLAGS = {**FLAGS, "parallel": True}
+
+
+@njit(**FLAGS)
+def _blocked(cx, cy, cz, bx, by, top, robots, nrob, s, r_R):
+    """Does the segment camera -> ball top (bx, by, top) meet a robot of sample s?
+
+    Robots are vertical cylinders of radius r_R from the floor to their height; sample s
+    has nrob[s] of them in robots[s, :nrob[s]] (no NaN sentinels: fastmath assumes none).
+    """
+    ex = bx - cx
+    ey = by - cy
+    ee = ex * ex + ey * ey
+    for k in range(nrob[s]):
+        rx = robots[s, k, 0]
+        ry = robots[s, k, 1]
+        h = robots[s, k, 2]
+        if h <= top:
+            continue  # a robot lower than the ball's top cannot hide it
+        # the segment is at or below the robot's top for t >= t_h
+        t_h = (cz - h) / (cz - top)
+        if t_h > 1.0:
+            continue
+        if t_h < 0.0:
+            t_h = 0.0
+        dx = cx - rx
+        dy = cy - ry
+        # nearest approach of the horizontal projection on [t_h, 1]
+        t = -(dx * ex + dy * ey) / ee if ee > 0.0 else 1.0
+        if t < t_h:
+            t = t_h
+        elif t > 1.0:
+            t = 1.0
+        qx = dx + t * ex
+        qy = dy + t * ey
+        if qx * qx + qy * qy <= r_R * r_R:
+            return True
+    return False
+
+
+@njit(**PARALLEL_FLAGS)
+def replay_seen(cx, cy, cz, U, V, AX, TU, TV, LIM, ball, ok, robots, nrob, r_R, r_B, out):
+    """out[s, c] = camera c sees the ball at sample s: in its view, and no robot in the way.
+
+    ``ball`` (S, 2), ``ok`` (S,) whether the ball's position is known, ``robots``
+    (S, R, 3) x, y, height, of which the first ``nrob[s]`` are used.
+    """
+    S = ball.shape[0]
+    n = cx.size
+    top = 2.0 * r_B
+    for s in prange(S):
+        for c in range(n):
+            out[s, c] = False
+        if not ok[s]:
+            continue
+        bx = ball[s, 0]
+        by = ball[s, 1]
+        for c in range(n):
+            g, sv, xu, xv, depth = _view(bx, by, r_B, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+            if g != 0.0:
+                continue
+            if not _blocked(cx[c], cy[c], cz[c], bx, by, top, robots, nrob, s, r_R):
+                out[s, c] = True

@@ -164,7 +164,8 @@ class _Grid:
         """Count every (x, y) in ``points`` (rotated 180 deg with ``flip``); how many fit."""
         if self.raster is None:
             return len(points)
-        p = np.array(points)
+        p = np.array(points, dtype=float)
+        p = p[np.isfinite(p).all(axis=1)]  # damaged packets can carry NaN or inf
         if flip:
             p = -p
         i = np.floor((p[:, 0] - self.x0) * self.inv + 0.5).astype(np.int64)
@@ -186,6 +187,9 @@ class _Sampler:
         self.pending_stats = Counter()
         self.stats = Counter()
         self.packets = 0
+        # for replays only: robot heights (colour, id) -> mm, and the latest ball (t, x, y)
+        self.heights = ({}, {})
+        self.ball = None
 
     def finish(self, referee_seen: bool) -> None:
         if referee_seen:
@@ -274,21 +278,24 @@ def read_log_steps(
     index: int = 0,
     files: int = 1,
     every: int = 4096,
+    collect=None,
 ) -> Generator[LoadProgress, None, LogOccupancy]:
     """Read one log; yields :class:`LoadProgress` every ``every`` messages.
 
     With ``raster=None`` nothing is counted (the summary only, as for ``logs info``).
+    ``collect(t_ns, running, vision, tracker)``, if given, is called at every sample time
+    with the two samplers (their latest robots, heights and ball), for replays.
     Raises :class:`camplan.core.logs.LogError` if the file cannot be a log.
     """
     reader = LogReader(path)
     try:
-        result = yield from _read(reader, raster, opts, index, files, every)
+        result = yield from _read(reader, raster, opts, index, files, every, collect)
     finally:
         reader.close()
     return result
 
 
-def _read(reader, raster, opts, index, files, every):
+def _read(reader, raster, opts, index, files, every, collect=None):
     period_ns = int(round(1e9 / opts.rate_hz))
     stale_ns = int(round(opts.staleness_s * 1e9))
     vision = _Sampler(raster)
@@ -331,6 +338,8 @@ def _read(reader, raster, opts, index, files, every):
 
     def tick(t):
         count_ticks(1)
+        if collect is not None:
+            collect(t, state.running() if state.seen else None, vision, tracker)
         colour = team_colour_now()
         vision.sample(t, stale_ns, state, opts, colour, state.seen)
         tracker.sample(t, stale_ns, state, opts, colour, state.seen)
@@ -408,6 +417,9 @@ def _read(reader, raster, opts, index, files, every):
                     lat[YELLOW][rid.id] = (ts, r.pos.x * 1000.0, r.pos.y * 1000.0)
                 elif c == 2:
                     lat[BLUE][rid.id] = (ts, r.pos.x * 1000.0, r.pos.y * 1000.0)
+            if collect is not None and len(frame.balls):
+                b = frame.balls[0]
+                tracker.ball = (ts, b.pos.x * 1000.0, b.pos.y * 1000.0)
         else:
             if pkt.HasField("detection"):
                 det = pkt.detection
@@ -418,6 +430,17 @@ def _read(reader, raster, opts, index, files, every):
                     ly[r.robot_id] = (ts, r.x, r.y)
                 for r in det.robots_blue:
                     lb[r.robot_id] = (ts, r.x, r.y)
+                if collect is not None:
+                    hy, hb = vision.heights
+                    for r in det.robots_yellow:
+                        if r.HasField("height") and r.height > 0:
+                            hy[r.robot_id] = r.height
+                    for r in det.robots_blue:
+                        if r.HasField("height") and r.height > 0:
+                            hb[r.robot_id] = r.height
+                    if len(det.balls):
+                        b = max(det.balls, key=lambda b: b.confidence)
+                        vision.ball = (ts, b.x, b.y)
             if pkt.HasField("geometry"):
                 geo = pkt.geometry
                 if geo.HasField("field"):

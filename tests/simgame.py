@@ -48,6 +48,7 @@ class SimGame:
     # truth: every detection written, (t_s, colour, id, x, y, camera)
     detections: list = field(default_factory=list)
     tracked: list = field(default_factory=list)  # (t_s, colour, id, x, y)
+    balls: list = field(default_factory=list)  # every ball detection, (t_s, x, y, camera)
 
     @staticmethod
     def position(colour: int, rid: int, t: float) -> tuple[float, float]:
@@ -56,6 +57,18 @@ class SimGame:
         x = -1500.0 + 600.0 * rid + 100.0 * k
         y = -300.0 + 200.0 * rid + 50.0 * k
         return (x, y) if colour == YELLOW else (-x, -y - 100.0)
+
+    def ball(self, t: float) -> tuple[float, float]:
+        """The ball touches a robot (the robot changes every second) on its side away
+        from the field's centre, where a camera near the centre may not see it."""
+        k = max(0, math.floor(t - 0.05))
+        colour, rid = [(YELLOW, 0), (BLUE, 1), (YELLOW, 2), (BLUE, 0), (YELLOW, 1), (BLUE, 2)][
+            k % 6
+        ]
+        if not self.present(colour, rid, t):
+            colour, rid = YELLOW, 1
+        x, y = self.position(colour, rid, t)
+        return x + (-115.0 if x < 0 else 115.0), y
 
     @staticmethod
     def present(colour: int, rid: int, t: float) -> bool:
@@ -74,7 +87,7 @@ class SimGame:
     def messages(self):
         """(t_s, type, protobuf message) in time order."""
         rng = np.random.default_rng(self.seed)
-        self.detections, self.tracked = [], []
+        self.detections, self.tracked, self.balls = [], [], []
         out = []
         # geometry first, at t = 0, then every second
         for t in np.arange(0.0, self.duration_s, 1.0):
@@ -108,8 +121,11 @@ class SimGame:
                         r.pixel_x = r.pixel_y = 100.0
                         r.height = 150.0
                         self.detections.append((t, colour, rid, float(r.x), float(r.y), cid))
-                b = det.balls.add()
-                b.x, b.y, b.confidence = 0.0, 0.0, 1.0
+                bx, by = self.ball(t)
+                if cam.get("xmin", -math.inf) <= bx <= cam.get("xmax", math.inf):
+                    b = det.balls.add()
+                    b.x, b.y, b.confidence = bx, by, 1.0
+                    self.balls.append((t, float(b.x), float(b.y), cid))
                 out.append((t, VISION_2014, pkt))
         if self.tracker:
             for t in np.arange(0.004, self.duration_s, 0.02):
@@ -131,6 +147,9 @@ class SimGame:
                         self.tracked.append(
                             (t, colour, rid, float(r.pos.x) * 1000.0, float(r.pos.y) * 1000.0)
                         )
+                bx, by = self.ball(t)
+                tb = fr.balls.add()
+                tb.pos.x, tb.pos.y, tb.pos.z = bx / 1000.0, by / 1000.0, 0.0
                 out.append((t, TRACKER, pkt))
         out.sort(key=lambda m: m[0])
         return out

@@ -1,0 +1,221 @@
+"""Replay logged games against a layout: how much running game time was the ball lost?
+
+E''' is the paper's surrogate (one robot at a time, the worst alignment, the best
+camera). A replay answers directly: at every sample time of a logged game (sampled as
+for distributions, on the log's clock), is the ball visible to some camera? A camera
+sees the ball when the ball lies in its view and the straight segment from the
+camera's optical centre to the top of the ball (z = 2 r_B) meets no robot (a vertical
+cylinder of radius r_R and the robot's height when the log gives it, else z_R). The
+ball is lost when no camera sees it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from camplan.core import _kernels
+from camplan.core.errors import CamplanError, ParameterError
+from camplan.core.occupancy import BLUE, YELLOW, LoadProgress, OccupancyOptions, read_log_steps
+from camplan.core.scenario import Scenario
+from camplan.core.views import kernel_arrays, optics_list
+
+
+@dataclass
+class ReplayData:
+    """Sample times of one or more logs with the ball and every robot at each."""
+
+    t_s: np.ndarray  # (S,) seconds since the log's first message (each log starts at 0)
+    log: np.ndarray  # (S,) index of the log the sample comes from
+    running: np.ndarray  # (S,) bool: running game time (all True without referee data)
+    ball: np.ndarray  # (S, 2) mm
+    ball_ok: np.ndarray  # (S,) bool: the ball was seen within the staleness window
+    robots: np.ndarray  # (S, R, 3) x, y, height mm; rows past nrob[s] are empty (NaN)
+    nrob: np.ndarray  # (S,) robots at each sample
+    period_s: float
+    sources: list = field(default_factory=list)  # per log: "vision" or "tracker"
+    paths: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)
+
+    @property
+    def samples(self) -> int:
+        return int(self.t_s.size)
+
+
+class _Collector:
+    def __init__(self, stale_ns, z_R):
+        self.stale = stale_ns
+        self.z_R = z_R
+        self.rows = {"vision": [], "tracker": []}
+
+    def __call__(self, t, running, vision, tracker):
+        for name, smp in (("vision", vision), ("tracker", tracker)):
+            b = smp.ball
+            ok = b is not None and t - b[0] <= self.stale
+            robots = []
+            for colour in (YELLOW, BLUE):
+                hs = smp.heights[colour]
+                for rid, (ts, x, y) in smp.latest[colour].items():
+                    if t - ts <= self.stale:
+                        robots.append((x, y, hs.get(rid, self.z_R)))
+            self.rows[name].append(
+                (t, running, (b[1], b[2]) if ok else (np.nan, np.nan), ok, robots)
+            )
+
+
+def replay_steps(
+    paths, opts: OccupancyOptions = OccupancyOptions(), z_R: float = 150.0, cancel=None
+) -> Generator[LoadProgress, None, ReplayData]:
+    """Read the logs into sample times with the ball and the robots; a generator."""
+    paths = [Path(p) for p in paths]
+    if not paths:
+        raise ParameterError("logs", "no logs given")
+    all_rows, logs, sources, warnings = [], [], [], []
+    period_s = 1.0 / opts.rate_hz
+    for i, p in enumerate(paths):
+        col = _Collector(int(round(opts.staleness_s * 1e9)), z_R)
+        gen = read_log_steps(p, None, opts, i, len(paths), collect=col)
+        try:
+            while True:
+                yield next(gen)
+                if cancel is not None and cancel.is_set():
+                    gen.close()
+                    warnings.append(f"{p}: cancelled while reading: left out")
+                    break
+        except StopIteration as stop:
+            occ = stop.value
+        else:
+            break
+        used = opts.source
+        if used == "auto":
+            used = "tracker" if any(r[3] for r in col.rows["tracker"]) else "vision"
+        rows = col.rows[used]
+        warnings.extend(occ.summary.warnings)
+        if not occ.summary.referee:
+            warnings.append(f"{p}: no referee messages: every sample counts as running time")
+        if rows:
+            t0 = rows[0][0]
+            all_rows.extend((r[0] - t0, i) + r[1:] for r in rows)
+        logs.append(str(p))
+        sources.append(used)
+    if not all_rows:
+        raise CamplanError("no sample times were read from " + ", ".join(map(str, paths)))
+    S = len(all_rows)
+    R = max(1, max(len(r[5]) for r in all_rows))
+    robots = np.full((S, R, 3), np.nan)
+    nrob = np.zeros(S, np.int64)
+    for s, r in enumerate(all_rows):
+        if r[5]:
+            robots[s, : len(r[5])] = r[5]
+            nrob[s] = len(r[5])
+    return ReplayData(
+        t_s=np.array([r[0] / 1e9 for r in all_rows]),
+        log=np.array([r[1] for r in all_rows]),
+        running=np.array([True if r[2] is None else bool(r[2]) for r in all_rows]),
+        ball=np.array([r[3] for r in all_rows], dtype=float),
+        ball_ok=np.array([r[4] for r in all_rows], dtype=bool),
+        robots=robots,
+        nrob=nrob,
+        period_s=period_s,
+        sources=sources,
+        paths=logs,
+        warnings=warnings,
+    )
+
+
+def seen_matrix(sc: Scenario, cameras, optics, data: ReplayData) -> np.ndarray:
+    """(S, N) bool: which camera sees the ball at each sample."""
+    cams = sc.cameras_array(cameras)
+    opt = optics_list(optics, len(cams))
+    U, V, AX, TU, TV, LIM, _ = kernel_arrays(opt)
+    out = np.zeros((data.samples, len(cams)), np.bool_)
+    _kernels.replay_seen(
+        np.ascontiguousarray(cams[:, 0]),
+        np.ascontiguousarray(cams[:, 1]),
+        np.ascontiguousarray(cams[:, 2]),
+        U,
+        V,
+        AX,
+        TU,
+        TV,
+        LIM,
+        np.ascontiguousarray(data.ball),
+        data.ball_ok,
+        np.ascontiguousarray(data.robots),
+        data.nrob,
+        sc.model.r_R,
+        sc.model.r_B,
+        out,
+    )
+    return out
+
+
+@dataclass
+class ReplayResult:
+    name: str
+    lost_share: float  # of the running samples with a known ball
+    lost_samples: int
+    counted_samples: int
+    lost_intervals: int
+    longest_lost_s: float
+    camera_shares: list  # per camera: share of counted samples in which it saw the ball
+    ids: list
+    loss_map: np.ndarray  # (nx, ny) lost samples per raster cell of the ball's position
+
+    def to_dict(self) -> dict:
+        return {
+            "name": self.name,
+            "lost_share": self.lost_share,
+            "lost_samples": self.lost_samples,
+            "counted_samples": self.counted_samples,
+            "lost_intervals": self.lost_intervals,
+            "longest_lost_s": self.longest_lost_s,
+            "cameras": [
+                {"id": i, "share": round(float(s), 6)} for i, s in zip(self.ids, self.camera_shares)
+            ],
+        }
+
+
+def replay(
+    sc: Scenario, cameras, optics, data: ReplayData, name: str = "layout", ids=None
+) -> ReplayResult:
+    """Replay ``data`` against ``cameras``: lost share, intervals, map, camera shares."""
+    seen = seen_matrix(sc, cameras, optics, data)
+    n = seen.shape[1]
+    counted = data.running & data.ball_ok
+    lost = counted & ~seen.any(axis=1)
+    k = int(counted.sum())
+    # a lost interval: consecutive lost samples of one log
+    runs = longest = cur = 0
+    for s in range(data.samples):
+        if lost[s] and cur and lost[s - 1] and data.log[s] == data.log[s - 1]:
+            cur += 1
+        elif lost[s]:
+            runs += 1
+            cur = 1
+        else:
+            cur = 0
+        longest = max(longest, cur)
+    r = sc.raster
+    loss = np.zeros(r.shape)
+    if lost.any():
+        b = data.ball[lost]
+        i = np.floor((b[:, 0] - r.x[0]) / r.step + 0.5).astype(int)
+        j = np.floor((b[:, 1] - r.y[0]) / r.step + 0.5).astype(int)
+        okm = (i >= 0) & (i < r.nx) & (j >= 0) & (j < r.ny)
+        np.add.at(loss, (i[okm], j[okm]), 1.0)
+    shares = seen[counted].mean(axis=0) if k else np.zeros(n)
+    return ReplayResult(
+        name,
+        float(lost.sum() / k) if k else 0.0,
+        int(lost.sum()),
+        k,
+        runs,
+        longest * data.period_s,
+        list(shares),
+        list(ids) if ids is not None else list(range(1, n + 1)),
+        loss,
+    )
