@@ -313,7 +313,29 @@ def cmd_optimize(args, out, err) -> int:
                 next(gen)
         except StopIteration as stop:
             result = stop.value
+    if args.replay_log:
+        from camplan.core.replay import rank_and_polish
+
+        data = _replay_data(args.replay_log, args, err, sc.model.z_R)
+        choice = rank_and_polish(sc, result, data, [optic] * args.cameras, cons)
+        printer.done(
+            f"replay: lost share {100 * choice.before['lost_share']:.2f} % for the "
+            f"best E''', {100 * choice.lost_share:.2f} % after ranking "
+            f"{len(choice.ranked)} restart layouts and polishing "
+            f"({choice.polish['evaluations']} replays)"
+        )
+        result.cameras = choice.cameras
+        result.value = choice.value
+        replay_info = {
+            "logs": [str(p) for p in args.replay_log],
+            "lost_share": choice.lost_share,
+            "before": choice.before,
+            "ranked": choice.ranked,
+            "polish": choice.polish,
+        }
     solver = result.solver_dict()
+    if args.replay_log:
+        solver["replay"] = replay_info
     if result.active or result.violations or result.snapped:
         solver.update(
             active_constraints=result.active, violations=result.violations, snapped=result.snapped
@@ -513,6 +535,88 @@ def cmd_distribution(args, out, err) -> int:
             f"wrote {args.out}: {dist.p.shape[0]} x {dist.p.shape[1]} raster, "
             f"{int(dist.counts.sum())} robot samples from {len(args.logs)} input(s)\n"
         )
+    return 0
+
+
+def _replay_data(logs, args, err, z_R):
+    from camplan.core.occupancy import OccupancyOptions
+    from camplan.core.replay import replay_steps
+
+    opts = OccupancyOptions(
+        source=getattr(args, "source", "auto"),
+        running_only=not getattr(args, "all_time", False),
+        rate_hz=getattr(args, "rate", 10.0),
+    )
+    data = _read_with_progress(
+        replay_steps(logs, opts, z_R=z_R), err, getattr(args, "quiet", False)
+    )
+    for w in data.warnings:
+        err.write(f"camplan: warning: {w}\n")
+    return data
+
+
+def cmd_replay(args, out, err) -> int:
+    from camplan.core import occupancy
+    from camplan.core.replay import replay, venue_optics
+
+    if not args.layouts and not args.venue:
+        raise UsageError("replay needs LAYOUT.json files, or --venue")
+    layouts = [(str(p), Layout.load(p)) for p in args.layouts]
+    sc = layouts[0][1].scenario if layouts else Scenario.from_preset(args.preset or "f180-2006")
+    data = _replay_data(args.log, args, err, sc.model.z_R)
+    entries = [
+        (name, lay.scenario, lay.cameras, lay.optics, lay.ids, lay.value) for name, lay in layouts
+    ]
+    if args.venue:
+        scan = occupancy.scan_geometry(args.log[0])
+        if not scan.calibrations:
+            raise UsageError(f"{args.log[0]}: --venue, but the log has no camera calibration")
+        ids = sorted(scan.calibrations)
+        lenses = venue_optics(scan)
+        from camplan.core.views import Optic
+
+        optics = [lenses.get(i, Optic()) for i in ids]
+        cams = np.array([scan.calibrations[i] for i in ids], dtype=float)
+        vlay = Layout(sc, cams, ids=ids, optics=optics)
+        entries.append((f"venue cameras of {args.log[0]}", sc, cams, optics, ids, vlay.value))
+    rows = []
+    for name, lsc, cams, optics, ids, value in entries:
+        r = replay(lsc, cams, optics, data, name=name, ids=ids)
+        d = r.to_dict()
+        d["objective"] = {"name": "E'''", "value": value, "unit": "mm"}
+        rows.append((d, r))
+    doc = {
+        "layouts": [d for d, _ in rows],
+        "logs": data.paths,
+        "sources": data.sources,
+        "samples": data.samples,
+        "period_s": data.period_s,
+        "counted_samples": rows[0][1].counted_samples if rows else 0,
+        "warnings": data.warnings,
+    }
+    if args.png and rows:
+        from camplan.core.png import write_heatmap
+
+        write_heatmap(args.png, rows[0][1].loss_map)
+    if args.json:
+        out.write(json.dumps(doc, indent=2) + "\n")
+    else:
+        out.write(
+            f"{data.samples} sample times ({data.period_s:g} s apart) from "
+            f"{len(data.paths)} log(s); {doc['counted_samples']} in running time with "
+            "the ball's position known\n"
+        )
+        for d, _ in rows:
+            out.write(
+                f"{d['name']}: ball lost {100 * d['lost_share']:.2f} % of the time, "
+                f"{d['lost_intervals']} interval(s), longest {d['longest_lost_s']:.1f} s; "
+                f"E''' {d['objective']['value']:.4f} mm\n"
+            )
+            out.write(
+                "  sightings per camera: "
+                + ", ".join(f"{c['id']}: {100 * c['share']:.0f} %" for c in d["cameras"])
+                + "\n"
+            )
     return 0
 
 
@@ -727,6 +831,14 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="MM",
         help="snap the result to a mounting grid and score it again",
     )
+    o.add_argument(
+        "--replay-log",
+        action="append",
+        metavar="LOG",
+        help="second objective: rank the restart layouts by how often the ball "
+        "would have been lost in this logged game, and polish the best "
+        "(repeatable)",
+    )
     o.add_argument("--out", metavar="layout.json", help="write the layout JSON")
     o.add_argument("--csv", metavar="layout.csv", help="write the crew's coordinate sheet")
     o.add_argument("--json", action="store_true", help="print the layout as JSON on stdout")
@@ -809,6 +921,49 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cv.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     cv.set_defaults(func=cmd_cover)
+
+    rp = sub.add_parser(
+        "replay",
+        help="replay logged games against layouts: how often was the ball lost?",
+        description="At every sample time of the logs, is the ball visible to some camera "
+        "(in its view, and no robot on the straight line from the camera to the top of the "
+        "ball)? Reports, per layout, the lost share of running game time, the lost "
+        "intervals and each camera's share of sightings.",
+    )
+    rp.add_argument("layouts", nargs="*", metavar="LAYOUT.json", help="layouts to compare")
+    rp.add_argument(
+        "--log", action="append", required=True, metavar="LOG", help="a logged game (repeatable)"
+    )
+    rp.add_argument(
+        "--venue",
+        action="store_true",
+        help="also replay the venue's own cameras, read from the first log's calibration",
+    )
+    rp.add_argument(
+        "--preset",
+        choices=sorted(PRESETS),
+        help="field for --venue without layouts (default f180-2006)",
+    )
+    rp.add_argument(
+        "--source",
+        default="auto",
+        choices=["auto", "vision", "tracker"],
+        help="ball and robots from vision or tracker packets (auto: tracker)",
+    )
+    rp.add_argument(
+        "--all-time", action="store_true", help="count all time, not only running game time"
+    )
+    rp.add_argument(
+        "--rate",
+        type=float,
+        default=10.0,
+        metavar="HZ",
+        help="sampling rate on the log's clock (default 10)",
+    )
+    rp.add_argument("--png", metavar="PATH", help="write the first layout's loss map")
+    rp.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+    rp.add_argument("--quiet", action="store_true", help="no progress bar")
+    rp.set_defaults(func=cmd_replay)
 
     lg = sub.add_parser(
         "logs", help="inspect SSL game logs", description="Inspect SSL game logs (.log or .log.gz)."

@@ -778,8 +778,9 @@ def compare_fields(geo, chosen: Field) -> list:
 @dataclass
 class GeometryScan:
     field_size: object | None
-    calibrations: dict
+    calibrations: dict  # camera id -> (x, y, z) mm
     warnings: list
+    intrinsics: dict = field(default_factory=dict)  # camera id -> (focal px, width, height)
 
 
 def scan_geometry(path, max_messages: int = 200_000) -> GeometryScan:
@@ -790,6 +791,7 @@ def scan_geometry(path, max_messages: int = 200_000) -> GeometryScan:
     """
     field_size = None
     calib: dict = {}
+    intr: dict = {}
     with LogReader(path) as reader:
         since = None
         for n, (_, mtype, _, pkt) in enumerate(decoded_messages(reader)):
@@ -809,9 +811,10 @@ def scan_geometry(path, max_messages: int = 200_000) -> GeometryScan:
                         c.derived_camera_world_ty,
                         c.derived_camera_world_tz,
                     )
+                    intr[c.camera_id] = (c.focal_length, c.pixel_image_width, c.pixel_image_height)
             since = n if since is None else since
         warnings = list(reader.warnings)
-    return GeometryScan(field_size, calib, warnings)
+    return GeometryScan(field_size, calib, warnings, intr)
 
 
 def combine_summaries(summaries: list) -> dict:

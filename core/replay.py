@@ -98,7 +98,10 @@ def replay_steps(
             warnings.append(f"{p}: no referee messages: every sample counts as running time")
         if rows:
             t0 = rows[0][0]
-            all_rows.extend((r[0] - t0, i) + r[1:] for r in rows)
+            # Before the first referee message there is no game state: not running time
+            # in a log that has referee messages, running time in one that has none.
+            pre = not occ.summary.referee
+            all_rows.extend((r[0] - t0, i, pre if r[1] is None else r[1]) + r[2:] for r in rows)
         logs.append(str(p))
         sources.append(used)
     if not all_rows:
@@ -219,3 +222,126 @@ def replay(
         list(ids) if ids is not None else list(range(1, n + 1)),
         loss,
     )
+
+
+# -- the replayed lost share as a second objective --------------------------------------------
+@dataclass
+class ReplayChoice:
+    cameras: np.ndarray
+    value: float  # E''' of the chosen layout
+    lost_share: float
+    before: dict  # the gradient solver's best by E''': {"value", "lost_share"}
+    ranked: list  # per restart candidate: {"restart", "value", "lost_share"}
+    polish: dict  # {"evaluations", "lost_share_before", "lost_share_after"}
+
+
+def rank_and_polish(
+    sc: Scenario,
+    result,
+    data: ReplayData,
+    optics=None,
+    constraints=None,
+    max_evals: int = 300,
+    step_mm: float = 200.0,
+    min_step_mm: float = 10.0,
+) -> ReplayChoice:
+    """Rank the solver's restart candidates by replayed lost share (then E'''), and polish
+    the best with a derivative-free compass search on the lost share.
+
+    The lost share is piecewise constant in the camera positions, so a gradient does not
+    exist; the compass search tries +-step on every free coordinate (in the solver's own
+    variables, so trusses, regions and spacing still hold), keeps any move that lowers
+    (lost share, E'''), and halves the step when none does.
+    """
+    from camplan.core.constraints import Constraints, Parametrisation
+    from camplan.core.views import view_report
+
+    cons = constraints if constraints is not None else Constraints()
+    n = len(result.cameras)
+    opt = optics_list(result.optics if result.optics is not None else optics, n)
+
+    def score(cams):
+        r = replay(sc, cams, opt, data)
+        return r.lost_share, view_report(sc, cams, opt).objective
+
+    ranked = []
+    for k, (f, cams, truss_of) in enumerate(
+        result.candidates or [(result.value, result.cameras, None)]
+    ):
+        ls, _ = score(cams)
+        ranked.append(
+            {
+                "restart": k,
+                "value": float(f),
+                "lost_share": ls,
+                "cameras": cams,
+                "truss_of": truss_of,
+            }
+        )
+    ranked.sort(key=lambda c: (c["lost_share"], c["value"]))
+    best = ranked[0]
+    base = best["cameras"].copy()
+    free = ~np.asarray(result.fixed, bool) if len(result.fixed) == n else np.ones(n, bool)
+    assignment = None
+    if best["truss_of"] is not None and cons.trusses:
+        assignment = [best["truss_of"][i] for i in np.flatnonzero(free)]
+    param = Parametrisation(base, free, cons, sc.search_range, assignment)
+    v = param.variables(base)
+    cur = score(param.cameras(v))
+    start = cur
+    scale = np.array(
+        [
+            1.0 / max(cons.trusses[param.truss_of[i]].length, 1.0) if kind == "t" else 1.0
+            for i, kind in param.slots
+        ]
+    )
+    step = step_mm
+    evals = 0
+    while step >= min_step_mm and evals < max_evals:
+        improved = False
+        for q in range(len(v)):
+            for sign in (1.0, -1.0):
+                trial = v.copy()
+                trial[q] += sign * step * scale[q]
+                trial = param.project(trial)
+                s = score(param.cameras(trial))
+                evals += 1
+                if s < cur:
+                    v, cur, improved = trial, s, True
+                    break
+            if evals >= max_evals:
+                break
+        if not improved:
+            step /= 2
+    cams = param.cameras(v)
+    e = view_report(sc, cams, opt).value
+    return ReplayChoice(
+        cameras=cams,
+        value=float(e),
+        lost_share=float(cur[0]),
+        before={"value": float(result.value), "lost_share": score(result.cameras)[0]},
+        ranked=[{k: c[k] for k in ("restart", "value", "lost_share")} for c in ranked],
+        polish={
+            "evaluations": evals,
+            "lost_share_before": float(start[0]),
+            "lost_share_after": float(cur[0]),
+        },
+    )
+
+
+def venue_optics(scan) -> dict:
+    """Lenses of the venue's cameras from their calibration (focal length, image size)."""
+    from camplan.core.camera import Lens
+    from camplan.core.views import Optic
+
+    out = {}
+    for cid, (f, w, h) in getattr(scan, "intrinsics", {}).items():
+        if f and w and h:
+            out[cid] = Optic(
+                Lens(
+                    float(np.degrees(2 * np.arctan(w / 2 / f))),
+                    float(np.degrees(2 * np.arctan(h / 2 / f))),
+                    (int(w), int(h)),
+                )
+            )
+    return out

@@ -68,6 +68,8 @@ class Result:
     truss_of: list | None = None  # truss index of every camera, or None
     snapped: dict | None = None
     optics: list | None = None  # per camera (lens, orientation), when given
+    # every restart's final layout: (objective, cameras (N, 3), truss index per camera)
+    candidates: list = field(default_factory=list)
 
     def solver_dict(self) -> dict:
         return {
@@ -397,6 +399,7 @@ def _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cancel):
     best_f = math.inf
     history: list = []
     restart_values: list = []
+    candidates: list = []
     iterations = 0
     cancelled = False
     done = 0
@@ -433,6 +436,7 @@ def _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cancel):
             v = v0
             f = fun(v)[0]
         restart_values.append(float(f))
+        candidates.append((float(f), _canonical_order(fun.full(v), k), None))
         done += 1
         if f < best_f or best_v is None:
             best_f, best_v = f, v.copy()
@@ -448,6 +452,7 @@ def _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cancel):
         elapsed_s=time.perf_counter() - t0,
         history=history,
         restart_values=restart_values,
+        candidates=candidates,
         cancelled=cancelled,
     )
 
@@ -529,7 +534,7 @@ def _solve_general(
     view = ViewObjective(sc, optics, coverage, coverage_area) if any_limited(optics) else None
     initial_move = 0.1 * max(min(sr.xmax - sr.xmin, sr.ymax - sr.ymin), 1.0)
     best = None  # (f, v, param)
-    history, restart_values = [], []
+    history, restart_values, candidates = [], [], []
     iterations = evaluations = done = 0
     cancelled = False
     for r in range(restarts if n_free else 1):
@@ -584,6 +589,7 @@ def _solve_general(
                 best = (f, v.copy(), param)
             break
         restart_values.append(float(f))
+        candidates.append((float(f), param.cameras(v), list(param.truss_of)))
         done += 1
         if best is None or f < best[0]:
             best = (f, v.copy(), param)
@@ -616,6 +622,7 @@ def _solve_general(
         elapsed_s=time.perf_counter() - t0,
         history=history,
         restart_values=restart_values,
+        candidates=candidates,
         cancelled=cancelled,
         objective=float(rep.objective),
         active=active,

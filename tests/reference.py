@@ -82,3 +82,29 @@ def E_views_reference(x, y, P, cameras, seen, required, r_R=90.0, z_R=150.0, r_B
     any_seen = seen.any(axis=0)
     risk = np.where(any_seen, d_seen, np.where(required, 0.0, d.min(axis=0)))
     return float((risk * P).sum()), float(P[required & ~any_seen].sum())
+
+
+def replay_seen_reference(cams, in_view, ball, ok, robots, nrob, r_R, r_B, steps=4000):
+    """(S, N) bool by sampling the camera-to-ball-top segment densely: a point of the
+    segment inside a robot's cylinder (horizontal distance <= r_R, height <= the robot's)
+    blocks it. ``in_view`` (S, N): whether the ball lies in each camera's view."""
+    S, N = in_view.shape
+    out = np.zeros((S, N), bool)
+    t = np.linspace(0.0, 1.0, steps)
+    for s in range(S):
+        if not ok[s]:
+            continue
+        top = np.array([ball[s, 0], ball[s, 1], 2 * r_B])
+        for c in range(N):
+            if not in_view[s, c]:
+                continue
+            P = cams[c][None, :] + t[:, None] * (top - cams[c])[None, :]
+            blocked = False
+            for k in range(nrob[s]):
+                rx, ry, h = robots[s, k]
+                d2 = (P[:, 0] - rx) ** 2 + (P[:, 1] - ry) ** 2
+                if np.any((d2 <= r_R**2) & (P[:, 2] <= h)):
+                    blocked = True
+                    break
+            out[s, c] = not blocked
+    return out
