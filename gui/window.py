@@ -36,6 +36,7 @@ from camplan.gui.panels import (
     ModelPanel,
     MountPanel,
     OptimisePanel,
+    ReplayPanel,
     SweepPanel,
 )
 from camplan.gui.worker import Worker
@@ -45,6 +46,7 @@ LAYERS = (
     "Risk map min_i d_i (mm)",
     "Coverage: cameras seeing each point",
     "Pixel size (mm per pixel)",
+    "Replay: where the ball was lost",
 )
 MAX_RECENT = 8
 
@@ -92,6 +94,9 @@ class MainWindow(QMainWindow):
         self._placing = None
         self.cameras = CamerasPanel(self.doc)
         self.sweep = SweepPanel()
+        self.replay_panel = ReplayPanel()
+        self.replay_logs: list = []
+        self.loss_map = None
         tabs = QTabWidget()
         tabs.addTab(self.optimise, "Optimise")
         tabs.addTab(self.mount, "Lenses && mounting")
@@ -110,6 +115,7 @@ class MainWindow(QMainWindow):
         bottom_tabs = QTabWidget()
         bottom_tabs.addTab(self.cameras, "Cameras")
         bottom_tabs.addTab(self.sweep, "Camera count")
+        bottom_tabs.addTab(self.replay_panel, "Replay")
         self.bottom_tabs = bottom_tabs
         bottom = QDockWidget("Cameras", self)
         bottom.setObjectName("cameras")
@@ -179,6 +185,9 @@ class MainWindow(QMainWindow):
         self.distribution.sigLoadGrid.connect(self.load_grid_dialog)
         self.distribution.sigBuild.connect(self.build_distribution)
         self.distribution.sigCancel.connect(self.cancel_job)
+        self.replay_panel.sigChoose.connect(self.choose_replay_logs_dialog)
+        self.replay_panel.sigRun.connect(self.start_replay)
+        self.replay_panel.sigCancel.connect(self.cancel_job)
         for p in (self.field_panel, self.model_panel, self.cameras, self.mount):
             p.sigError.connect(self.show_error)
         d.sigConstraintsChanged.connect(self.on_constraints_changed)
@@ -260,6 +269,14 @@ class MainWindow(QMainWindow):
     def refresh_layer(self, *_args, cams=None) -> None:
         sc = self.doc.scenario
         idx = self.layer.currentIndex()
+        if idx == 4:
+            grid = self.loss_map if self.loss_map is not None else np.zeros(sc.raster.shape)
+            if grid.shape != sc.raster.shape:
+                grid = np.zeros(sc.raster.shape)
+            self.view.setLayer(
+                grid, sc.raster, "lost samples (replay)", vmax=max(1.0, float(grid.max()))
+            )
+            return
         if idx >= 2:
             from camplan.core.views import view_report
 
@@ -330,7 +347,7 @@ class MainWindow(QMainWindow):
         w.sigFailed.connect(self._job_failed)
         w.finished.connect(self._job_ended)
         self.worker = w
-        for panel in (self.optimise, self.sweep, self.distribution):
+        for panel in (self.optimise, self.sweep, self.distribution, self.replay_panel):
             panel.busy(True)
         w.start()
         return True
@@ -342,7 +359,7 @@ class MainWindow(QMainWindow):
         w = self.worker
         self.worker = None
         self.job = None
-        for panel in (self.optimise, self.sweep, self.distribution):
+        for panel in (self.optimise, self.sweep, self.distribution, self.replay_panel):
             panel.busy(False)
         if w is not None:
             w.deleteLater()
@@ -467,6 +484,45 @@ class MainWindow(QMainWindow):
         self.optimise.n.setValue(n)
         self.doc.solver_info = row.result.solver_dict()
         self.doc.apply(row.result.cameras, row.result.fixed, text=f"Apply sweep N = {n}")
+
+    # -- replay ------------------------------------------------------------------------------
+    def choose_replay_logs_dialog(self) -> None:
+        paths, _ = QFileDialog.getOpenFileNames(
+            self, "Logs to replay", self._folder("logs"), "SSL logs (*.log *.log.gz *.gz);;All (*)"
+        )
+        if paths:
+            self._remember_folder("logs", paths[0])
+            self.set_replay_logs(paths)
+
+    def set_replay_logs(self, paths: list) -> None:
+        self.replay_logs = list(paths)
+        self.replay_panel.files.setText("\n".join(Path(p).name for p in paths))
+        self.replay_panel.run.setEnabled(bool(paths) and self.worker is None)
+
+    def start_replay(self) -> None:
+        if not self.replay_logs:
+            return
+        d = self.doc
+        sc, cams, optics, ids = d.scenario, d.cameras.copy(), list(d.optics), list(d.ids)
+        value = d.value
+        logs, venue = list(self.replay_logs), self.replay_panel.venue.isChecked()
+
+        def make(cancel):
+            return _replay_job(sc, cams, optics, ids, value, logs, venue, cancel)
+
+        self._start("replay", make, self._replay_progress, self._replay_done)
+
+    def _replay_progress(self, p) -> None:
+        frac = (p.index + (p.bytes_read / p.total_bytes if p.total_bytes else 1)) / p.files
+        self.replay_panel.progress.setValue(int(1000 * frac))
+
+    def _replay_done(self, results) -> None:
+        self.replay_panel.progress.setValue(1000)
+        self.replay_panel.show_results(results)
+        if results:
+            self.loss_map = results[0][0].loss_map
+            self.layer.setCurrentIndex(4)
+            self.refresh_layer()
 
     # -- distributions -----------------------------------------------------------------------
     def choose_logs_dialog(self) -> None:
@@ -767,6 +823,26 @@ def _with_history(gen):
         values.append(p.value)
         best.append(p.best_value)
         yield p, values, best
+
+
+def _replay_job(sc, cams, optics, ids, value, logs, venue, cancel):
+    """Worker job: read the logs, replay the layout (and the venue's cameras)."""
+    from camplan.core import occupancy
+    from camplan.core.replay import replay, replay_steps, venue_optics
+    from camplan.core.views import Optic, view_report
+
+    data = yield from replay_steps(logs, z_R=sc.model.z_R, cancel=cancel)
+    out = [(replay(sc, cams, optics, data, name="this layout", ids=ids), value)]
+    if venue:
+        scan = occupancy.scan_geometry(logs[0])
+        if scan.calibrations:
+            vids = sorted(scan.calibrations)
+            lenses = venue_optics(scan)
+            vopt = [lenses.get(i, Optic()) for i in vids]
+            vc = np.array([scan.calibrations[i] for i in vids], dtype=float)
+            e = view_report(sc, vc, vopt).value
+            out.append((replay(sc, vc, vopt, data, name="venue cameras (log)", ids=vids), e))
+    return out
 
 
 def _scan(paths, cancel):

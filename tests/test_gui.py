@@ -271,3 +271,19 @@ def test_lenses_and_mounting_in_the_window(qtbot, win):
     assert win.save_layout_to(path)
     back = Layout.load(path)
     assert len(back.constraints.trusses) == 1 and back.optics[0].lens is not None
+
+
+def test_replay_panel(qtbot, tmp_path, win):
+    from camplan.core.replay import replay, replay_steps
+    from camplan.core.solver import run
+
+    log = SimGame().write(tmp_path / "game.log")
+    win.set_replay_logs([str(log)])
+    run_job(qtbot, win, win.start_replay)
+    res = win.replay_panel.results
+    assert [r.name for r, _ in res] == ["this layout", "venue cameras (log)"]
+    want = replay(win.doc.scenario, win.doc.cameras, win.doc.optics, run(replay_steps([log])))
+    assert res[0][0].lost_share == pytest.approx(want.lost_share)
+    assert win.replay_panel.table.rowCount() == 2
+    assert "%" in win.replay_panel.table.item(0, 1).text()
+    assert win.layer.currentIndex() == 4 and win.loss_map is not None
