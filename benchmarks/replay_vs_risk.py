@@ -44,6 +44,7 @@ def simulate(path: Path, minutes: float, seed: int = 0) -> None:
     dt = 0.02
     steps = int(minutes * 60 / dt)
     owner, next_pass, pass_from, pass_t = 0, 2.0, None, 0.0
+    ball = np.zeros(2)
     with LogWriter(path) as w:
         for k in range(steps):
             t = k * dt
@@ -83,8 +84,6 @@ def simulate(path: Path, minutes: float, seed: int = 0) -> None:
                 ref.yellow.name, ref.blue.name = "Sim Yellow", "Sim Blue"
                 ref.blue_team_on_positive_half = t < minutes * 30
                 w.write(T0 + int(t * 1e9) + 1000, REFEREE, ref)
-            if k == 0:
-                ball = at_feet
 
 
 def spearman(a, b) -> float:
