@@ -557,7 +557,7 @@ def _replay_data(logs, args, err, z_R):
 
 def cmd_replay(args, out, err) -> int:
     from camplan.core import occupancy
-    from camplan.core.replay import replay, venue_optics
+    from camplan.core.replay import replay, venue_cameras
 
     if not args.layouts and not args.venue:
         raise UsageError("replay needs LAYOUT.json files, or --venue")
@@ -571,12 +571,7 @@ def cmd_replay(args, out, err) -> int:
         scan = occupancy.scan_geometry(args.log[0])
         if not scan.calibrations:
             raise UsageError(f"{args.log[0]}: --venue, but the log has no camera calibration")
-        ids = sorted(scan.calibrations)
-        lenses = venue_optics(scan)
-        from camplan.core.views import Optic
-
-        optics = [lenses.get(i, Optic()) for i in ids]
-        cams = np.array([scan.calibrations[i] for i in ids], dtype=float)
+        ids, cams, optics = venue_cameras(scan)
         vlay = Layout(sc, cams, ids=ids, optics=optics)
         entries.append((f"venue cameras of {args.log[0]}", sc, cams, optics, ids, vlay.value))
     rows = []

@@ -442,16 +442,7 @@ def _read(reader, raster, opts, index, files, every, collect=None):
                         b = max(det.balls, key=lambda b: b.confidence)
                         vision.ball = (ts, b.x, b.y)
             if pkt.HasField("geometry"):
-                geo = pkt.geometry
-                if geo.HasField("field"):
-                    field_size = geo.field
-                for c in geo.calib:
-                    if c.HasField("derived_camera_world_tx"):
-                        calib[c.camera_id] = (
-                            c.derived_camera_world_tx,
-                            c.derived_camera_world_ty,
-                            c.derived_camera_world_tz,
-                        )
+                field_size = _geometry(pkt.geometry, calib, {}) or field_size
         if n % every == 0:
             yield LoadProgress(path, index, files, reader.bytes_read, reader.total_bytes, n)
     vision.finish(state.seen)
@@ -775,6 +766,19 @@ def compare_fields(geo, chosen: Field) -> list:
     return out
 
 
+def _geometry(geo, calib: dict, intr: dict):
+    """Take the camera positions (and intrinsics) of a geometry packet; its field size."""
+    for c in geo.calib:
+        if c.HasField("derived_camera_world_tx"):
+            calib[c.camera_id] = (
+                c.derived_camera_world_tx,
+                c.derived_camera_world_ty,
+                c.derived_camera_world_tz,
+            )
+            intr[c.camera_id] = (c.focal_length, c.pixel_image_width, c.pixel_image_height)
+    return geo.field if geo.HasField("field") else None
+
+
 @dataclass
 class GeometryScan:
     field_size: object | None
@@ -801,17 +805,7 @@ def scan_geometry(path, max_messages: int = 200_000) -> GeometryScan:
                 if since is not None and n - since > 2000:
                     break
                 continue
-            geo = pkt.geometry
-            if geo.HasField("field"):
-                field_size = geo.field
-            for c in geo.calib:
-                if c.HasField("derived_camera_world_tx"):
-                    calib[c.camera_id] = (
-                        c.derived_camera_world_tx,
-                        c.derived_camera_world_ty,
-                        c.derived_camera_world_tz,
-                    )
-                    intr[c.camera_id] = (c.focal_length, c.pixel_image_width, c.pixel_image_height)
+            field_size = _geometry(pkt.geometry, calib, intr) or field_size
             since = n if since is None else since
         warnings = list(reader.warnings)
     return GeometryScan(field_size, calib, warnings, intr)

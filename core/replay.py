@@ -21,7 +21,7 @@ from camplan.core import _kernels
 from camplan.core.errors import CamplanError, ParameterError
 from camplan.core.occupancy import BLUE, YELLOW, LoadProgress, OccupancyOptions, read_log_steps
 from camplan.core.scenario import Scenario
-from camplan.core.views import kernel_arrays, optics_list
+from camplan.core.views import camera_inputs, optics_list
 
 
 @dataclass
@@ -131,14 +131,10 @@ def replay_steps(
 
 def seen_matrix(sc: Scenario, cameras, optics, data: ReplayData) -> np.ndarray:
     """(S, N) bool: which camera sees the ball at each sample."""
-    cams = sc.cameras_array(cameras)
-    opt = optics_list(optics, len(cams))
-    U, V, AX, TU, TV, LIM, _ = kernel_arrays(opt)
+    cams, _, cols, (U, V, AX, TU, TV, LIM, _) = camera_inputs(sc, cameras, optics)
     out = np.zeros((data.samples, len(cams)), np.bool_)
     _kernels.replay_seen(
-        np.ascontiguousarray(cams[:, 0]),
-        np.ascontiguousarray(cams[:, 1]),
-        np.ascontiguousarray(cams[:, 2]),
+        *cols,
         U,
         V,
         AX,
@@ -327,6 +323,16 @@ def rank_and_polish(
             "lost_share_after": float(cur[0]),
         },
     )
+
+
+def venue_cameras(scan):
+    """The venue's cameras from a log's calibration: (ids, cameras (N, 3), optics)."""
+    from camplan.core.views import Optic
+
+    ids = sorted(scan.calibrations)
+    lenses = venue_optics(scan)
+    cams = np.array([scan.calibrations[i] for i in ids], dtype=float)
+    return ids, cams, [lenses.get(i, Optic()) for i in ids]
 
 
 def venue_optics(scan) -> dict:

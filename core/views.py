@@ -81,6 +81,14 @@ def kernel_arrays(optics: list[Optic]):
     return U, V, AX, TU, TV, LIM, PIX
 
 
+def camera_inputs(sc: Scenario, cameras, optics):
+    """Validated cameras (N, 3), their x, y, z columns (contiguous) and the optics arrays."""
+    cams = sc.cameras_array(cameras)
+    opt = optics_list(optics, len(cams))
+    cols = tuple(np.ascontiguousarray(cams[:, k]) for k in range(3))
+    return cams, opt, cols, kernel_arrays(opt)
+
+
 def required_mask(sc: Scenario, area=None) -> np.ndarray:
     """(nx, ny) bool: raster points where coverage is required (default the playing area)."""
     xmin, xmax, ymin, ymax = sc.field.playing_area if area is None else area
@@ -203,9 +211,7 @@ def view_report(
     count, mmpx = _kernels.view_maps(
         sc._xr,
         sc._yr,
-        np.ascontiguousarray(cams[:, 0]),
-        np.ascontiguousarray(cams[:, 1]),
-        np.ascontiguousarray(cams[:, 2]),
+        *(np.ascontiguousarray(cams[:, k]) for k in range(3)),
         U,
         V,
         AX,
@@ -278,16 +284,12 @@ def min_fov_tiling(width: float, depth: float, n: int, height: float, plane: flo
 
 def risk_map_views(sc: Scenario, cameras, optics) -> np.ndarray:
     """(nx, ny): min_i d_i over the cameras that see each point; NaN where none does."""
-    cams = sc.cameras_array(cameras)
-    opt = optics_list(optics, len(cams))
-    U, V, AX, TU, TV, LIM, _ = kernel_arrays(opt)
+    cams, _, cols, (U, V, AX, TU, TV, LIM, _) = camera_inputs(sc, cameras, optics)
     A, B, _ = sc.model.coefficients(cams[:, 2])
     m = _kernels.risk_fov_map(
         sc._xr,
         sc._yr,
-        np.ascontiguousarray(cams[:, 0]),
-        np.ascontiguousarray(cams[:, 1]),
-        np.ascontiguousarray(cams[:, 2]),
+        *cols,
         A,
         B,
         U,

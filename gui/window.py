@@ -828,18 +828,15 @@ def _with_history(gen):
 def _replay_job(sc, cams, optics, ids, value, logs, venue, cancel):
     """Worker job: read the logs, replay the layout (and the venue's cameras)."""
     from camplan.core import occupancy
-    from camplan.core.replay import replay, replay_steps, venue_optics
-    from camplan.core.views import Optic, view_report
+    from camplan.core.replay import replay, replay_steps, venue_cameras
+    from camplan.core.views import view_report
 
     data = yield from replay_steps(logs, z_R=sc.model.z_R, cancel=cancel)
     out = [(replay(sc, cams, optics, data, name="this layout", ids=ids), value)]
     if venue:
         scan = occupancy.scan_geometry(logs[0])
         if scan.calibrations:
-            vids = sorted(scan.calibrations)
-            lenses = venue_optics(scan)
-            vopt = [lenses.get(i, Optic()) for i in vids]
-            vc = np.array([scan.calibrations[i] for i in vids], dtype=float)
+            vids, vc, vopt = venue_cameras(scan)
             e = view_report(sc, vc, vopt).value
             out.append((replay(sc, vc, vopt, data, name="venue cameras (log)", ids=vids), e))
     return out
