@@ -122,3 +122,18 @@ def test_sweep_falls_with_n(sc):
     assert t.b > 0 and t.a > values[0]
     d = t.to_dict()
     assert d["fit"]["a"] == t.a and len(d["rows"]) == 4
+
+
+def test_the_documented_python_api():
+    # README and the issue: these calls keep working.
+    from camplan.core import Scenario, evaluate, optimize, sweep
+
+    sc = Scenario.from_preset("f180-2006", grid_step=100)
+    cameras = np.array([[-1000.0, 0.0], [1000.0, 0.0]])
+    value = evaluate(sc, cameras)
+    assert value > 0 and evaluate(sc, np.column_stack([cameras, [4000, 4000]])) == value
+    result = optimize(sc, n_cameras=3, seed=0)
+    assert result.cameras.shape == (3, 3) and result.value < value
+    assert result.history and result.elapsed_s > 0
+    table = sweep(sc, range(2, 4), seed=0)
+    assert [r.n for r in table.rows] == [2, 3] and table.a > 0 and table.b > 0
