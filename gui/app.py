@@ -68,8 +68,19 @@ def make_window(args=None, settings=None):
 def run(args) -> int:
     """``camplan`` / ``camplan gui``: open the window (or write a screenshot and exit)."""
     screenshot = getattr(args, "screenshot", None)
-    if screenshot and not os.environ.get("QT_QPA_PLATFORM") and not os.environ.get("DISPLAY"):
+    headless = not (
+        os.environ.get("QT_QPA_PLATFORM")
+        or os.environ.get("DISPLAY")
+        or os.environ.get("WAYLAND_DISPLAY")
+    )
+    if headless and screenshot:
         os.environ["QT_QPA_PLATFORM"] = "offscreen"
+    elif headless and sys.platform.startswith("linux"):
+        raise CamplanError(
+            "no display to open the window on (neither DISPLAY nor "
+            "WAYLAND_DISPLAY is set); use `camplan gui --screenshot PATH`, or "
+            "the command-line tools (`camplan --help`)"
+        )
     size = _parse_size(getattr(args, "size", "1500x950") or "1500x950")
     from PySide6.QtCore import QSettings
     from PySide6.QtWidgets import QApplication
