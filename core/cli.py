@@ -927,7 +927,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rp.add_argument("layouts", nargs="*", metavar="LAYOUT.json", help="layouts to compare")
     rp.add_argument(
-        "--log", action="append", required=True, metavar="LOG", help="a logged game (repeatable)"
+        "--log",
+        action="extend",
+        nargs="+",
+        required=True,
+        metavar="LOG",
+        help="logged games: --log a.log b.log, or --log a.log --log b.log",
     )
     rp.add_argument(
         "--venue",

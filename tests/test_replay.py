@@ -174,3 +174,15 @@ def test_second_objective_ranks_and_polishes(sim):
     assert code == 0, err
     info = json.loads(out)["solver"]["replay"]
     assert info["lost_share"] <= info["before"]["lost_share"]
+
+
+def test_replay_takes_several_logs_after_one_flag(tmp_path, sim):
+    lay = tmp_path / "l.json"
+    assert cli("optimize", "--cameras", "1", "--fix", "0,0", "--out", str(lay), "--quiet")[0] == 0
+    one = json.loads(cli("replay", str(lay), "--log", str(sim), "--json", "--quiet")[1])
+    code, out, err = cli("replay", str(lay), "--log", str(sim), str(sim), "--json", "--quiet")
+    assert code == 0, err
+    two = json.loads(out)
+    assert len(two["logs"]) == 2 and two["counted_samples"] == 2 * one["counted_samples"]
+    assert two["layouts"][0]["lost_share"] == pytest.approx(one["layouts"][0]["lost_share"])
+    assert two["layouts"][0]["lost_intervals"] == 2 * one["layouts"][0]["lost_intervals"]
