@@ -518,10 +518,6 @@ def _read(reader, raster, opts, index, files, every, collect=None):
     return LogOccupancy(counts, summary, calib, field_size, period_s)
 
 
-def message_type_names() -> dict:
-    return dict(TYPE_NAMES)
-
-
 # -- several logs into one distribution --------------------------------------------------------
 @dataclass
 class OccupancyResult:

@@ -28,7 +28,7 @@ from PySide6.QtWidgets import (
 )
 
 from camplan.core.errors import CamplanError
-from camplan.core.field import PRESETS, Field
+from camplan.core.field import PRESETS
 from camplan.core.model import MAX_CAMERAS, Model
 
 
@@ -530,10 +530,6 @@ class SweepPanel(QWidget):
     def busy(self, on: bool) -> None:
         self.run.setEnabled(not on)
         self.cancel.setEnabled(on)
-
-
-def field_values(field: Field) -> dict:
-    return {k: getattr(field, k) for k, _ in FieldPanel.DIMENSIONS}
 
 
 class MountPanel(QWidget):
