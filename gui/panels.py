@@ -536,6 +536,7 @@ class MountPanel(QWidget):
     """Lens and orientation of the cameras, coverage, heights and where cameras may hang."""
 
     sigApplyOptics = Signal(object)  # an Optic for every camera
+    sigApplySelected = Signal(object)  # an Optic for the cameras selected in the table
     sigPlace = Signal(str)  # "truss", "region", "forbidden": place the next one by clicking
     sigError = Signal(str)
 
@@ -581,7 +582,12 @@ class MountPanel(QWidget):
             row.addWidget(w)
         form.addRow("Pitch, yaw, roll", row)
         self.apply_lens = QPushButton("Apply to every camera")
-        form.addRow(self.apply_lens)
+        self.apply_selected = QPushButton("Apply to the selected cameras")
+        self.apply_selected.setToolTip("The cameras selected in the Cameras table")
+        row = QHBoxLayout()
+        row.addWidget(self.apply_lens)
+        row.addWidget(self.apply_selected)
+        form.addRow(row)
         lay.addWidget(lens_box)
 
         cov = QGroupBox("Coverage and heights")
@@ -633,6 +639,7 @@ class MountPanel(QWidget):
 
         self.lens.currentIndexChanged.connect(self._lens_chosen)
         self.apply_lens.clicked.connect(self._apply_lens)
+        self.apply_selected.clicked.connect(lambda: self._apply_lens(selected=True))
         self.add.clicked.connect(self._add_typed)
         self.remove.clicked.connect(self._remove)
         self.place.clicked.connect(lambda: self.sigPlace.emit(self.kind.currentData()))
@@ -673,11 +680,13 @@ class MountPanel(QWidget):
             self.res_w.setValue(lens.resolution[0])
             self.res_h.setValue(lens.resolution[1])
 
-    def _apply_lens(self):
+    def _apply_lens(self, selected: bool = False):
         try:
-            self.sigApplyOptics.emit(self.optic())
+            optic = self.optic()
         except CamplanError as e:
             self.sigError.emit(str(e))
+            return
+        (self.sigApplySelected if selected else self.sigApplyOptics).emit(optic)
 
     def current_constraints(self, **changes):
         from camplan.core.constraints import Constraints

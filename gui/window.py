@@ -192,6 +192,7 @@ class MainWindow(QMainWindow):
             p.sigError.connect(self.show_error)
         d.sigConstraintsChanged.connect(self.on_constraints_changed)
         self.mount.sigApplyOptics.connect(lambda o: self.doc.set_optics(o, text="Set lens"))
+        self.mount.sigApplySelected.connect(self.apply_optics_to_selected)
         self.mount.sigPlace.connect(self.start_placing)
         self.view.sigClicked.connect(self.on_field_clicked)
 
@@ -232,6 +233,13 @@ class MainWindow(QMainWindow):
         self.view.overlays.setFootprints(floor, top)
         holes = d.report.holes if (d.report is not None and d.has_lenses()) else None
         self.view.overlays.setHoles(holes)
+
+    def apply_optics_to_selected(self, optic) -> None:
+        rows = sorted({i.row() for i in self.cameras.table.selectedIndexes()})
+        if not rows:
+            self.show_error("select cameras in the Cameras table first")
+            return
+        self.doc.set_optics(optic, rows, text="Set lens of selected cameras")
 
     # -- placing constraints with the mouse --------------------------------------------------
     def start_placing(self, kind: str) -> None:

@@ -244,6 +244,18 @@ def test_lenses_and_mounting_in_the_window(qtbot, win):
     assert "playing area seen" in m.info.text()
     assert len(win.view.overlays.items["footprints"]) == 2 * len(d.cameras)
     assert "1/1.8in" in win.cameras.table.item(0, 5).text()
+    # one camera gets another lens, turned 90 degrees
+    m.lens.setCurrentText("2/3in-2448x2048-f6")
+    m.yaw.setValue(90)
+    win.cameras.table.selectRow(1)
+    m._apply_lens(selected=True)
+    assert d.optics[1].lens.resolution == (2448, 2048) and d.optics[1].orientation.yaw == 90
+    assert d.optics[0].lens.resolution == (1280, 1024)
+    assert "p/y/r 0/90/0" in win.cameras.table.item(1, 5).text()
+    d.undo_stack.undo()
+    assert d.optics[1].lens.resolution == (1280, 1024)
+    m.yaw.setValue(0)
+    m.lens.setCurrentText("1/1.8in-1280x1024-f4")
     # a truss typed in, a forbidden zone placed with two clicks
     m.kind.setCurrentIndex(0)
     m.values.setText("-2000,1000,2000,1000")
