@@ -72,6 +72,7 @@ class Document(QObject):
         self.coverage_k = 1
         self.value = float("nan")
         self.report = None
+        self._risk = None  # (key, risk map) of the current cameras, scenario and optics
         self.solver_info: dict | None = None
         self.path: str | None = None  # layout file last saved or opened
 
@@ -200,12 +201,20 @@ class Document(QObject):
 
     def risk(self, cams=None):
         """The risk map for display: with lenses, NaN where no camera sees the point."""
-        cams = self.cameras if cams is None else cams
+        current = cams is None
+        key = (id(self.scenario), self.cameras.tobytes(), tuple(self.optics)) if current else None
+        if current and self._risk is not None and self._risk[0] == key:
+            return self._risk[1]
+        cams = self.cameras if current else cams
         if not len(cams):
-            return np.zeros(self.scenario.raster.shape)
-        if self.has_lenses():
-            return risk_map_views(self.scenario, cams, self.optics)
-        return risk_map(self.scenario, cams)[0]
+            out = np.zeros(self.scenario.raster.shape)
+        elif self.has_lenses():
+            out = risk_map_views(self.scenario, cams, self.optics)
+        else:
+            out = risk_map(self.scenario, cams)[0]
+        if current:  # the hover read-out asks for it on every mouse move
+            self._risk = (key, out)
+        return out
 
     # -- files -------------------------------------------------------------------------------
     def layout(self) -> Layout:
