@@ -26,6 +26,7 @@ import numpy as np
 from camplan.core import _kernels
 from camplan.core.errors import ParameterError
 from camplan.core.model import MAX_CAMERAS, check_camera_height
+from camplan.core.risk import _value_and_gradient
 from camplan.core.scenario import Scenario
 
 DEFAULT_RESTARTS = 16
@@ -472,23 +473,12 @@ class _GeneralObjective:
     def __call__(self, v):
         self.evaluations += 1
         cams = self.param.cameras(v)
-        sc = self.sc
         if self.view is not None:
             _, f, gx, gy, gz, _ = self.view(cams)
+            g = np.column_stack([gx, gy, gz])
         else:
-            A, B, dA = sc.model.coefficients(cams[:, 2])
-            f, gx, gy, gz = _kernels.risk_value_grad(
-                sc._xr,
-                sc._yr,
-                sc._PT,
-                np.ascontiguousarray(cams[:, 0]),
-                np.ascontiguousarray(cams[:, 1]),
-                A,
-                B,
-                dA,
-                dA * sc.model.r_R,
-            )
-        return float(f), self.param.gradient(np.column_stack([gx, gy, gz]))
+            f, g = _value_and_gradient(self.sc, cams)
+        return float(f), self.param.gradient(g)
 
 
 def _assignment(rng, cons, n_free):
