@@ -82,8 +82,8 @@ class Lens:
 
     def to_dict(self) -> dict:
         d = {
-            "hfov_deg": round(self.hfov_deg, 4),
-            "vfov_deg": round(self.vfov_deg, 4),
+            "hfov_deg": float(self.hfov_deg),
+            "vfov_deg": float(self.vfov_deg),
             "resolution": list(self.resolution),
         }
         if self.name:

@@ -176,6 +176,50 @@ class Constraints:
     def projects(self) -> bool:
         return bool(self.regions or self.forbidden or self.min_spacing)
 
+    # -- the allowed pieces of the trusses ---------------------------------------------------
+    def truss_pieces(self, k: int) -> list[tuple[float, float]]:
+        """Intervals of t in [0, 1] along truss ``k`` where a camera may hang.
+
+        The truss minus the forbidden zones, and inside the union of the allowed regions
+        when there are any. A piece shorter than 1 mm is dropped.
+        """
+        t = self.trusses[k]
+        pieces = [(0.0, 1.0)]
+        if self.regions:
+            pieces = _intersect(pieces, _union([_clip(t, r) for r in self.regions]))
+        for z in self.forbidden:
+            pieces = _subtract(pieces, _clip(t, z))
+        L = t.length
+        return [(a, b) for a, b in pieces if L == 0 or (b - a) * L >= 1.0]
+
+    def pieces(self) -> list[tuple[int, float, float]]:
+        """Every allowed piece of every truss: (truss index, t0, t1)."""
+        return [(k, a, b) for k in range(len(self.trusses)) for a, b in self.truss_pieces(k)]
+
+    def check_feasible(self) -> None:
+        """Raise ParameterError when the trusses leave no place to hang a camera."""
+        if self.trusses and not self.pieces():
+            raise ParameterError(
+                "constraints",
+                "every truss lies entirely in forbidden zones or outside the allowed regions: "
+                "no camera can hang anywhere",
+            )
+
+    def nearest_allowed(self, p) -> np.ndarray:
+        """The allowed mounting point nearest to ``p`` (x, y): on a truss piece when there
+        are trusses, else in a region and out of the forbidden zones."""
+        p = np.asarray(p, dtype=float)
+        if not self.trusses:
+            return self.project_point(p)
+        best, bd = p, math.inf
+        for k, a, b in self.pieces():
+            t = self.trusses[k]
+            q = t.at(float(np.clip(t.param(p), a, b)))
+            d = float(np.hypot(*(q - p)))
+            if d < bd:
+                best, bd = q, d
+        return best
+
     def to_dict(self) -> dict:
         return {
             "trusses": [t.to_dict() for t in self.trusses],
@@ -269,10 +313,26 @@ class Constraints:
                 break
         return xy
 
-    def violations(self, cams: np.ndarray, truss_of: list | None = None, tol=1.0) -> list:
+    def violations(
+        self, cams: np.ndarray, truss_of: list | None = None, tol=1.0, free=None
+    ) -> list:
+        """The constraints that ``cams`` break, in words (empty: every one holds).
+
+        ``truss_of`` gives the truss of each camera when known; otherwise every camera
+        marked in ``free`` (default: all) must hang on some truss when there are trusses.
+        Fixed cameras (``free`` False) are where the venue has them and are not judged.
+        """
         out = []
+        n = len(cams)
+        free = np.ones(n, bool) if free is None else np.asarray(free, bool)
         for i, c in enumerate(cams):
             p = c[:2]
+            if not free[i]:
+                continue
+            if self.trusses and not (truss_of and truss_of[i] is not None):
+                d = min(float(np.hypot(*(t.at(t.param(p)) - p))) for t in self.trusses)
+                if d > tol:
+                    out.append(f"camera {i + 1} is {d:.0f} mm off the nearest truss")
             if truss_of and truss_of[i] is not None:
                 t = self.trusses[truss_of[i]]
                 q = t.at(t.param(p))
@@ -288,6 +348,8 @@ class Constraints:
         if self.min_spacing:
             for i in range(len(cams)):
                 for j in range(i + 1, len(cams)):
+                    if not (free[i] or free[j]):
+                        continue
                     d = float(np.hypot(*(cams[i, :2] - cams[j, :2])))
                     if d < self.min_spacing - tol:
                         out.append(
@@ -315,19 +377,30 @@ class Parametrisation:
         self.free_idx = np.flatnonzero(free)
         self.cons = cons
         self.truss_of = [None] * len(base)
+        self.piece_of: list = [None] * len(base)
         if cons.trusses:
+            pieces = cons.pieces()
+            if not pieces:
+                cons.check_feasible()
             if assignment is None:
-                assignment = [k % len(cons.trusses) for k in range(len(self.free_idx))]
+                assignment = [pieces[k % len(pieces)] for k in range(len(self.free_idx))]
             for k, i in enumerate(self.free_idx):
-                self.truss_of[i] = assignment[k]
+                a = assignment[k]
+                if not isinstance(a, tuple):  # a truss index: the piece nearest the camera
+                    own = [pc for pc in pieces if pc[0] == a] or pieces
+                    t = cons.trusses[own[0][0]]
+                    u = t.param(self.base[i, :2])
+                    a = min(own, key=lambda pc: max(pc[1] - u, 0.0, u - pc[2]))
+                self.truss_of[i] = int(a[0])
+                self.piece_of[i] = (float(a[1]), float(a[2]))
         lo, hi, self.slots = [], [], []
         zr = cons.height_range
         for i in self.free_idx:
             a = self.truss_of[i]
             if a is not None:
                 self.slots.append((i, "t"))
-                lo.append(0.0)
-                hi.append(1.0)
+                lo.append(self.piece_of[i][0])
+                hi.append(self.piece_of[i][1])
                 tz = cons.trusses[a].z
                 if tz is not None:
                     self.base[i, 2] = tz
@@ -415,10 +488,14 @@ class Parametrisation:
         out = []
         cams = self.cameras(v)
         for (i, kind), val, lo, hi in zip(self.slots, v, self.lo, self.hi):
-            if kind == "t" and (val <= tol or val >= 1 - tol):
+            if kind == "t" and (val <= lo + tol or val >= hi - tol):
+                end = "start" if val <= lo + tol else "end"
+                whole = (val <= tol) or (val >= 1 - tol)
                 out.append(
-                    f"camera {i + 1} at the {'start' if val <= tol else 'end'} of truss "
-                    f"{self.truss_of[i] + 1}"
+                    f"camera {i + 1} at the {end} of truss {self.truss_of[i] + 1}"
+                    if whole
+                    else f"camera {i + 1} at the {end} of an allowed piece of truss "
+                    f"{self.truss_of[i] + 1} (next to a forbidden zone or region edge)"
                 )
             elif kind == "z" and (val <= lo + tol or val >= hi - tol):
                 out.append(
@@ -458,8 +535,77 @@ class Parametrisation:
                 L = t.length
                 if L > 0:
                     s = round(t.param(out[i, :2]) * L / g) * g
-                    out[i, :2] = t.at(min(max(s / L, 0.0), 1.0))
+                    a, b = self.piece_of[i]
+                    # Stay on the allowed piece: round inwards at its ends.
+                    u = s / L
+                    if u < a:
+                        u = math.ceil(a * L / g) * g / L
+                    if u > b:
+                        u = math.floor(b * L / g) * g / L
+                    out[i, :2] = t.at(min(max(u, a), b))
             else:
                 out[i, :2] = np.round(out[i, :2] / g) * g
         v = self.variables(out)
         return self.cameras(self.project(v)) if self.cons.projects else out
+
+
+# -- intervals of a truss's parameter t --------------------------------------------------------
+def _clip(truss: Truss, zone: Zone) -> tuple[float, float] | None:
+    """The interval of t in [0, 1] for which the truss lies inside the convex ``zone``
+    (Cyrus-Beck clipping), or None."""
+    S, D = truss.start, truss.vector
+    P = zone.poly
+    lo, hi = 0.0, 1.0
+    for a, b in zip(P, np.roll(P, -1, axis=0)):
+        e = b - a
+        # inside: cross(e, S + t D - a) >= 0
+        c0 = e[0] * (S[1] - a[1]) - e[1] * (S[0] - a[0])
+        c1 = e[0] * D[1] - e[1] * D[0]
+        if abs(c1) < 1e-12:
+            if c0 < 0:
+                return None
+            continue
+        t = -c0 / c1
+        if c1 > 0:
+            lo = max(lo, t)
+        else:
+            hi = min(hi, t)
+        if lo > hi:
+            return None
+    return (lo, hi)
+
+
+def _union(ivs) -> list[tuple[float, float]]:
+    out: list = []
+    for a, b in sorted(iv for iv in ivs if iv is not None):
+        if out and a <= out[-1][1]:
+            out[-1] = (out[-1][0], max(out[-1][1], b))
+        else:
+            out.append((a, b))
+    return out
+
+
+def _intersect(pieces, others) -> list[tuple[float, float]]:
+    out = []
+    for a, b in pieces:
+        for c, d in others:
+            lo, hi = max(a, c), min(b, d)
+            if lo < hi:
+                out.append((lo, hi))
+    return out
+
+
+def _subtract(pieces, iv) -> list[tuple[float, float]]:
+    if iv is None:
+        return pieces
+    c, d = iv
+    out = []
+    for a, b in pieces:
+        if d <= a or c >= b:
+            out.append((a, b))
+            continue
+        if a < c:
+            out.append((a, c))
+        if d < b:
+            out.append((d, b))
+    return out

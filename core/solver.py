@@ -362,6 +362,7 @@ def solve(
     for t in cons.trusses:
         if t.z is not None:
             check_camera_height("truss z", t.z, sc.model)
+    cons.check_feasible()
     # Inputs are checked above, when solve() is called, not at the first next().
     if cons.empty and not any(o.limited for o in opt):
         return _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, int(max_iter), cancel)
@@ -482,15 +483,21 @@ class _GeneralObjective:
 
 
 def _assignment(rng, cons, n_free):
-    """Which truss each free camera hangs on: every truss once while cameras last, the
-    rest at random weighted by truss length."""
-    L = len(cons.trusses)
-    if not L:
+    """Which allowed truss piece each free camera hangs on: every piece once while cameras
+    last, the rest at random weighted by piece length.
+
+    A truss cut by a forbidden zone has a piece on each side of it; a camera stays on its
+    piece during a descent (its t is bounded by the piece's ends), so it never enters the
+    zone, and the restarts try the different pieces.
+    """
+    if not cons.trusses:
         return None
-    w = np.array([max(t.length, 1e-9) for t in cons.trusses])
+    pieces = cons.pieces()
+    L = len(pieces)
+    w = np.array([max((b - a) * cons.trusses[k].length, 1e-9) for k, a, b in pieces])
     first = list(rng.permutation(L))[:n_free]
     rest = list(rng.choice(L, size=max(0, n_free - L), p=w / w.sum()))
-    out = [int(a) for a in first + rest]
+    out = [pieces[int(a)] for a in first + rest]
     rng.shuffle(out)
     return out
 
@@ -598,7 +605,7 @@ def _solve_general(
     truss_of = [param.truss_of[i] for i in order]
     remap = {int(old): new for new, old in enumerate(order)}
     active = [_renumber(a, remap) for a in active]
-    violations = constraints.violations(cams, truss_of)
+    violations = constraints.violations(cams, truss_of, free=free[order])
     if snapped is not None:
         snapped["objective_after"] = float(rep.objective)
     return Result(

@@ -18,7 +18,7 @@ def layout():
 
 def test_json_has_the_documented_keys(layout):
     d = json.loads(layout.to_json())
-    assert d["format"] == "camplan-layout" and d["version"] == 1
+    assert d["format"] == "camplan-layout" and d["version"] == 2
     assert d["objective"]["name"] == "E'''" and d["objective"]["unit"] == "mm"
     assert d["objective"]["value"] == pytest.approx(layout.value)
     assert d["cameras"][0] == {
@@ -93,7 +93,7 @@ def test_atomic_save_keeps_old_file_on_failure(tmp_path, layout, monkeypatch):
     path = tmp_path / "l.json"
     layout.save(path)
     before = path.read_text()
-    monkeypatch.setattr(Layout, "to_dict", lambda self: {"x": float("nan")})
+    monkeypatch.setattr(Layout, "to_dict", lambda self, path=None: {"x": float("nan")})
     with pytest.raises(ValueError):
         layout.save(path)
     assert path.read_text() == before

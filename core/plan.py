@@ -1,0 +1,501 @@
+"""The plan: the whole problem a user sets up, as one value.
+
+A :class:`Plan` holds the field, model and raster (a :class:`Scenario`), the robot
+distribution and the file it came from, the cameras with their lenses, orientations and
+fixed flags, the mounting constraints, the coverage requirement and the solver options.
+The command line parses flags into one, the window edits one through undoable commands,
+and the layout file (``"format": "camplan-layout", "version": 2``) is its serialisation
+plus the figures it scored (see :mod:`camplan.core.layout`).
+
+The distribution is referenced by path and sha256. The path is stored relative to the
+plan file when the distribution lies beside or below it, else absolute. Reading a plan
+loads its distribution; when the file is missing or holds another grid,
+:class:`DistributionMissing` says which file, unless the caller says what to use instead
+(``distribution=`` or ``uniform=True``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from camplan.core.camera import DOWN, Lens, Orientation
+from camplan.core.constraints import Constraints
+from camplan.core.distribution import Distribution
+from camplan.core.errors import CamplanError, FileFormatError, ParameterError
+from camplan.core.field import Field
+from camplan.core.model import MAX_CAMERAS, Model, Raster
+from camplan.core.scenario import Scenario, SearchRange
+from camplan.core.views import Optic, optics_list
+
+FORMAT = "camplan-layout"
+VERSION = 2
+READABLE_VERSIONS = (1, 2)
+DEFAULT_RESTARTS = 16
+
+
+class DistributionMissing(FileFormatError):
+    """A plan names a distribution file that is missing or holds another grid.
+
+    Attributes
+    ----------
+    plan_path : str
+        The plan file.
+    dist_path : str or None
+        The distribution file the plan names (absolute), or None when it was never saved.
+    reason : str
+        What is wrong ("no such file", "its sha256 differs", ...).
+    """
+
+    def __init__(self, plan_path, dist_path, reason: str):
+        self.plan_path = str(plan_path)
+        self.dist_path = None if dist_path is None else str(dist_path)
+        self.reason = reason
+        what = self.dist_path or "(never saved)"
+        super().__init__(
+            plan_path,
+            f"distribution {what}: {reason}; give --distribution FILE or --uniform to say "
+            "what to score on instead",
+        )
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """How the plan is solved: the seed of the random starts and their number."""
+
+    seed: int = 0
+    restarts: int = DEFAULT_RESTARTS
+
+    def __post_init__(self):
+        for name, lo, hi in (("seed", 0, 2**63 - 1), ("restarts", 1, 100_000)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
+                raise ParameterError(name, f"must be a whole number from {lo} to {hi}, got {v!r}")
+            object.__setattr__(self, name, int(v))
+
+    def to_dict(self) -> dict:
+        return {"seed": self.seed, "restarts": self.restarts}
+
+    @classmethod
+    def from_dict(cls, d, where: str = "options") -> SolverOptions:
+        if d is None:
+            return cls()
+        if not isinstance(d, dict):
+            raise ParameterError(where, "must be an object")
+        return cls(d.get("seed", 0), d.get("restarts", DEFAULT_RESTARTS))
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """Everything needed to solve, score and hang a camera layout.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        Field, model, raster, search range and the robot distribution.
+    cameras : ndarray (N, 3)
+        Camera positions (mm); N may be 0 (a plan not solved yet).
+    fixed : ndarray (N,) bool
+        Cameras the solver never moves.
+    ids : tuple of int
+    optics : tuple of Optic
+        Lens and orientation per camera.
+    constraints : Constraints
+    coverage_k : int
+        Required overlap: every point of the playing area seen by k cameras.
+    options : SolverOptions
+    distribution_file : str or None
+        Absolute path of the ``.npz`` the distribution was read from or saved to; None
+        for a uniform distribution or one not saved yet.
+    """
+
+    scenario: Scenario
+    cameras: np.ndarray = field(default_factory=lambda: np.empty((0, 3)))
+    fixed: np.ndarray | None = None
+    ids: tuple | None = None
+    optics: tuple | None = None
+    constraints: Constraints = field(default_factory=Constraints)
+    coverage_k: int = 1
+    options: SolverOptions = field(default_factory=SolverOptions)
+    distribution_file: str | None = None
+
+    def __post_init__(self):
+        cams = np.asarray(self.cameras, dtype=float)
+        if cams.size == 0:
+            cams = np.empty((0, 3))
+        else:
+            cams = self.scenario.cameras_array(cams)
+        cams.setflags(write=False)
+        n = len(cams)
+        fixed = (
+            np.zeros(n, bool) if self.fixed is None else np.asarray(self.fixed, bool).reshape(-1)
+        )
+        if len(fixed) != n:
+            raise ParameterError("fixed", f"{len(fixed)} fixed flags for {n} cameras")
+        fixed = fixed.copy()
+        fixed.setflags(write=False)
+        ids = tuple(range(1, n + 1)) if self.ids is None else tuple(int(i) for i in self.ids)
+        if len(ids) != n or len(set(ids)) != n:
+            raise ParameterError("cameras", "ids must be unique, one per camera")
+        optics = tuple(optics_list(None if self.optics is None else list(self.optics), n))
+        k = self.coverage_k
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= k <= 8:
+            raise ParameterError("coverage", f"k must be a whole number from 1 to 8, got {k!r}")
+        if not isinstance(self.constraints, Constraints):
+            raise ParameterError("constraints", "must be a Constraints value")
+        df = self.distribution_file
+        if df is not None:
+            df = str(Path(df).absolute())
+        if self.scenario.distribution.source == "uniform":
+            df = None
+        for name, value in (
+            ("cameras", cams),
+            ("fixed", fixed),
+            ("ids", ids),
+            ("optics", optics),
+            ("coverage_k", int(k)),
+            ("distribution_file", df),
+        ):
+            object.__setattr__(self, name, value)
+
+    # -- changing a plan (a plan is a value: every change makes a new one) ------------------
+    def replace(self, **changes) -> Plan:
+        """A new plan with ``changes`` (any attribute); the rest is kept."""
+        if "cameras" in changes and "fixed" not in changes:
+            n = len(np.asarray(changes["cameras"]).reshape(-1, 3))
+            if n != len(self.cameras):
+                changes.setdefault("fixed", None)
+                changes.setdefault("ids", None)
+                changes.setdefault("optics", self.optics_for(n))
+        return dataclasses.replace(self, **changes)
+
+    def with_scenario(self, scenario: Scenario, distribution_file: str | None = None) -> Plan:
+        """The same cameras and constraints in ``scenario``.
+
+        The distribution file is kept while the distribution is the same grid.
+        """
+        df = distribution_file
+        if df is None and scenario.distribution.sha256 == self.scenario.distribution.sha256:
+            df = self.distribution_file
+        return self.replace(scenario=scenario, distribution_file=df)
+
+    def optics_for(self, n: int) -> tuple:
+        """Optics for ``n`` cameras: the plan's own in order, then for added cameras the
+        lens the plan's cameras share (or, when they differ, the most common one)."""
+        own = list(self.optics[:n])
+        if len(own) < n:
+            own += [self.shared_optic()] * (n - len(own))
+        return tuple(own)
+
+    def shared_optic(self) -> Optic:
+        """The optic of the plan's free cameras: the one they share, else the most common."""
+        free = [o for o, f in zip(self.optics, self.fixed) if not f] or list(self.optics)
+        if not free:
+            return Optic()
+        return Counter(free).most_common(1)[0][0]
+
+    @property
+    def n_cameras(self) -> int:
+        return len(self.cameras)
+
+    @property
+    def has_lenses(self) -> bool:
+        return any(o.lens is not None for o in self.optics)
+
+    @property
+    def distribution(self) -> Distribution:
+        return self.scenario.distribution
+
+    # -- file ---------------------------------------------------------------------------------
+    def to_dict(self, path=None) -> dict:
+        """The problem part of the plan file; ``path`` is where the file will be written
+        (the distribution's path is stored relative to it when it lies beside or below)."""
+        sc = self.scenario
+        d = sc.to_dict()
+        dist = dict(d["distribution"])
+        dist["path"] = _relative(self.distribution_file, path)
+        return {
+            "format": FORMAT,
+            "version": VERSION,
+            "field": d["field"],
+            "model": d["model"],
+            "distribution": dist,
+            "cameras": [
+                {
+                    "id": cid,
+                    "x": _r(c[0]),
+                    "y": _r(c[1]),
+                    "z": _r(c[2]),
+                    "fixed": bool(f),
+                    "lens": None if o.lens is None else o.lens.to_dict(),
+                    "orientation": o.orientation.to_dict(),
+                }
+                for cid, c, f, o in zip(self.ids, self.cameras, self.fixed, self.optics)
+            ],
+            "constraints": self.constraints.to_dict(),
+            "coverage": {"k": self.coverage_k},
+            "options": self.options.to_dict(),
+        }
+
+    @classmethod
+    def from_dict(
+        cls,
+        data,
+        *,
+        where: str = "plan",
+        base_dir=None,
+        distribution: Distribution | None = None,
+        uniform: bool = False,
+        warnings: list | None = None,
+    ) -> Plan:
+        """Read a plan (version 1 or 2); a bad key raises FileFormatError naming it.
+
+        ``distribution`` or ``uniform`` replace the distribution the file names.
+        ``warnings`` (a list) receives what was read but not trusted.
+        """
+        r = _Reader(where)
+        warnings = [] if warnings is None else warnings
+        if not isinstance(data, dict):
+            r.fail("", "the top level must be a JSON object")
+        if data.get("format") != FORMAT:
+            r.fail("format", f"must be {FORMAT!r}, got {data.get('format')!r}")
+        version = data.get("version")
+        if isinstance(version, bool) or version not in READABLE_VERSIONS:
+            r.fail(
+                "version",
+                f"version {version!r} is not supported (this camplan reads versions "
+                f"{', '.join(map(str, READABLE_VERSIONS))})",
+            )
+        fd = r.obj(data, "field")
+        try:
+            fld = Field.from_dict(fd)
+        except (CamplanError, TypeError) as e:
+            r.fail("field", str(e))
+        md = r.obj(data, "model")
+        try:
+            model = Model(
+                **{k: r.num(md, k, "model") for k in ("r_R", "z_R", "r_B", "camera_height")}
+            )
+            area = r.obj(md, "area", "model")
+            raster = Raster(
+                *(r.num(area, k, "model.area") for k in ("xmin", "xmax", "ymin", "ymax")),
+                step=r.num(md, "grid_step", "model"),
+            )
+            srd = r.obj(md, "search_range", "model")
+            sr = SearchRange(
+                *(r.num(srd, k, "model.search_range") for k in ("xmin", "xmax", "ymin", "ymax"))
+            )
+        except FileFormatError:
+            raise
+        except CamplanError as e:
+            r.fail("model", str(e))
+        dd = r.obj(data, "distribution")
+        dist, dist_file = _read_distribution(
+            dd, version, where, base_dir, distribution, uniform, warnings
+        )
+        try:
+            sc = Scenario(fld, model, raster if dist is None else dist.raster, dist, sr)
+        except CamplanError as e:
+            r.fail("distribution", str(e))
+        cams = data.get("cameras")
+        if not isinstance(cams, list) or not cams:
+            r.fail("cameras", "must be a non-empty list")
+        if len(cams) > MAX_CAMERAS:
+            r.fail("cameras", f"{len(cams)} cameras, more than the limit of {MAX_CAMERAS}")
+        xyz, fixed, ids, optics = [], [], [], []
+        for i, c in enumerate(cams):
+            key = f"cameras[{i}]"
+            if not isinstance(c, dict):
+                r.fail(key, "must be an object")
+            try:
+                lens = None if c.get("lens") is None else _lens(c["lens"], f"{key}.lens")
+                ori = (
+                    DOWN
+                    if c.get("orientation") is None
+                    else Orientation.from_dict(c["orientation"], f"{key}.orientation")
+                )
+            except CamplanError as e:
+                r.fail(f"{key}.lens", str(e))
+            optics.append(Optic(lens, ori))
+            xyz.append([r.num(c, k, key) for k in ("x", "y", "z")])
+            f = c.get("fixed", False)
+            if not isinstance(f, bool):
+                r.fail(f"{key}.fixed", f"must be true or false, got {f!r}")
+            fixed.append(f)
+            cid = c.get("id", i + 1)
+            if isinstance(cid, bool) or not isinstance(cid, int) or not 0 <= cid < 10**9:
+                r.fail(f"{key}.id", f"must be a whole number, got {cid!r}")
+            ids.append(cid)
+        try:
+            cons = Constraints.from_dict(data.get("constraints"))
+        except CamplanError as e:
+            r.fail("constraints", str(e))
+        except (TypeError, ValueError) as e:
+            r.fail("constraints", f"malformed ({e})")
+        cov = data.get("coverage") or {}
+        k = cov.get("k", 1) if isinstance(cov, dict) else 1
+        if isinstance(k, bool) or not isinstance(k, int) or not 1 <= k <= 8:
+            r.fail("coverage.k", f"must be a whole number from 1 to 8, got {k!r}")
+        opts_d = data.get("options")
+        if opts_d is None and isinstance(data.get("solver"), dict):
+            # Version 1 kept only what the last run used.
+            s = data["solver"]
+            opts_d = {k: s[k] for k in ("seed", "restarts") if k in s}
+        try:
+            options = SolverOptions.from_dict(opts_d)
+        except CamplanError as e:
+            r.fail("options", str(e))
+        try:
+            return cls(
+                sc,
+                np.array(xyz),
+                np.array(fixed),
+                ids,
+                optics,
+                cons,
+                k,
+                options,
+                dist_file,
+            )
+        except CamplanError as e:
+            r.fail("cameras", str(e))
+
+
+def read_json(path) -> dict:
+    """A plan or layout file's JSON, with errors that name the file, line and column."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise FileFormatError(path, "no such file") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise FileFormatError(path, f"cannot be read ({e})") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as e:
+        raise FileFormatError(
+            path, f"not JSON: {e.msg} at line {e.lineno}, column {e.colno}"
+        ) from None
+    except RecursionError:
+        raise FileFormatError(path, "not JSON this program reads: nested too deeply") from None
+
+
+def _lens(d, where):
+    if not isinstance(d, dict):
+        raise ParameterError(where, f"must be an object, got {d!r}")
+    return Lens.from_dict(d, where)
+
+
+def _read_distribution(dd, version, where, base_dir, distribution, uniform, warnings):
+    """(Distribution or None for uniform, its absolute file or None)."""
+    if distribution is not None:
+        return distribution, (
+            None if distribution.source == "uniform" else _existing(distribution.source)
+        )
+    source = dd.get("source")
+    if uniform or source == "uniform":
+        return None, None
+    sha = dd.get("sha256")
+    rel = dd.get("path") if version >= 2 else None
+    if version < 2:
+        # Version 1 stored only the distribution's source: use it when it is still
+        # there with the same grid, else score on a uniform distribution and say so.
+        cand = _resolve(source, base_dir) if isinstance(source, str) else None
+        if cand is not None and cand.is_file():
+            try:
+                d = Distribution.load(cand)
+                if d.sha256 == sha:
+                    return d, str(cand)
+            except CamplanError:
+                pass
+        warnings.append(
+            f"the layout was scored on distribution {source!r} "
+            f"(sha256 {str(sha)[:12]}...), which was not given: "
+            "scored on a uniform distribution instead"
+        )
+        return None, None
+    if rel is None:
+        raise DistributionMissing(where, None, f"{source!r} was not saved with the plan")
+    if not isinstance(rel, str):
+        raise FileFormatError(where, f"key 'distribution.path': must be a string, got {rel!r}")
+    p = _resolve(rel, base_dir)
+    if not p.is_file():
+        raise DistributionMissing(where, p, "no such file")
+    try:
+        d = Distribution.load(p)
+    except FileFormatError as e:
+        raise DistributionMissing(where, p, f"cannot be read ({e})") from None
+    if sha is not None and d.sha256 != sha:
+        raise DistributionMissing(
+            where, p, "it holds another grid than the plan was made with (its sha256 differs)"
+        )
+    return d, str(p)
+
+
+def _resolve(rel: str, base_dir) -> Path:
+    p = Path(rel)
+    if not p.is_absolute() and base_dir is not None:
+        p = Path(base_dir) / p
+    return p.absolute()
+
+
+def _existing(source: str) -> str | None:
+    p = Path(source)
+    return str(p.absolute()) if p.is_file() else None
+
+
+def _relative(dist_file: str | None, plan_path) -> str | None:
+    """``dist_file`` relative to the plan's folder when it lies beside or below it."""
+    if dist_file is None:
+        return None
+    if plan_path is None:
+        return dist_file
+    base = Path(os.path.abspath(Path(plan_path).parent))
+    target = Path(os.path.abspath(dist_file))
+    try:
+        return target.relative_to(base).as_posix()
+    except ValueError:
+        return str(target)
+
+
+def _r(v: float) -> float:
+    return round(float(v), 3)
+
+
+class _Reader:
+    """Small helpers that turn a bad key into a FileFormatError naming it."""
+
+    def __init__(self, where: str):
+        self.where = where
+
+    def fail(self, key: str, message: str):
+        raise FileFormatError(self.where, f"key {key!r}: {message}" if key else message)
+
+    def obj(self, d: dict, key: str, parent: str = "") -> dict:
+        full = f"{parent}.{key}" if parent else key
+        v = d.get(key)
+        if not isinstance(v, dict):
+            self.fail(full, "missing" if v is None else "must be an object")
+        return v
+
+    def num(self, d: dict, key: str, parent: str = "") -> float:
+        full = f"{parent}.{key}" if parent else key
+        if key not in d:
+            self.fail(full, "missing")
+        v = d[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            self.fail(full, f"must be a finite number, got {v!r}")
+        try:
+            f = float(v)
+        except OverflowError:
+            self.fail(full, "is too large")
+        if not math.isfinite(f):
+            self.fail(full, f"must be a finite number, got {v!r}")
+        return f
