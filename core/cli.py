@@ -22,7 +22,7 @@ from camplan.core.errors import CamplanError
 from camplan.core.field import PRESETS
 from camplan.core.layout import Layout
 from camplan.core.scenario import Scenario
-from camplan.core.solver import DEFAULT_RESTARTS, Progress, solve, sweep_steps
+from camplan.core.solver import DEFAULT_RESTARTS, Progress
 
 EXIT_BAD_INPUT = 2
 
@@ -96,10 +96,17 @@ def _settings(pairs: list[str]) -> dict:
 
 
 def _add_scenario_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--plan",
+        metavar="PLAN.json",
+        help="solve this plan (a layout file): its field, model, distribution, cameras "
+        "with their lenses, constraints and solver options; every other option given "
+        "overrides the plan's value",
+    )
     g = p.add_argument_group("field and model")
     g.add_argument(
         "--preset",
-        default="f180-2006",
+        default=None,
         choices=sorted(PRESETS),
         help="field preset (default f180-2006, the paper's field)",
     )
@@ -110,7 +117,12 @@ def _add_scenario_args(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--distribution",
         metavar="FILE.npz",
-        help="robot distribution (default uniform); its raster is used",
+        help="robot distribution (default uniform, or the plan's); its raster is used",
+    )
+    g.add_argument(
+        "--uniform",
+        action="store_true",
+        help="a uniform robot distribution (instead of the plan's)",
     )
     g.add_argument(
         "--set",
@@ -122,21 +134,66 @@ def _add_scenario_args(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _scenario(args, stderr) -> Scenario:
-    overrides = _settings(args.set)
-    if args.height is not None:
-        overrides["camera_height"] = args.height
+def _plan(args, err, with_mounting: bool = True):
+    """The plan the options describe: ``--plan``'s, with every option given applied.
+
+    Returns (plan, the optic for cameras the solver adds, or None for the plan's own).
+    """
+    from camplan.core import usecases
+    from camplan.core.plan import Plan
+    from camplan.core.views import Optic
+
+    if args.uniform and args.distribution:
+        raise UsageError("give either --distribution FILE or --uniform, not both")
     dist = Distribution.load(args.distribution) if args.distribution else None
-    kwargs = {}
-    if args.grid_step is not None:
-        if dist is not None and abs(args.grid_step - dist.raster.step) > 1e-9:
-            stderr.write(
-                f"camplan: warning: --grid-step {args.grid_step:g} ignored: the "
-                f"distribution's raster step is {dist.raster.step:g} mm\n"
-            )
-        else:
-            kwargs["grid_step"] = args.grid_step
-    return Scenario.from_preset(args.preset, distribution=dist, **kwargs, **overrides)
+    base = None
+    if args.plan:
+        lay = Layout.load(args.plan, distribution=dist, uniform=args.uniform)
+        for w in lay.extra.get("warnings", []):
+            err.write(f"camplan: warning: {w}\n")
+        base = lay.plan
+    settings = _settings(args.set)
+    if args.height is not None:
+        settings["camera_height"] = args.height
+    grid_step = args.grid_step
+    if grid_step is not None and dist is not None and abs(grid_step - dist.raster.step) > 1e-9:
+        err.write(
+            f"camplan: warning: --grid-step {grid_step:g} ignored: the "
+            f"distribution's raster step is {dist.raster.step:g} mm\n"
+        )
+        grid_step = None
+    kw: dict = {}
+    if base is None:
+        base = Plan(Scenario.from_preset(args.preset or "f180-2006", grid_step=grid_step or 50.0))
+        grid_step = None
+    elif args.preset:
+        kw["preset"] = args.preset
+    if dist is not None:
+        kw.update(distribution=dist, distribution_file=args.distribution)
+    elif args.uniform:
+        kw["distribution"] = None
+    new_optic = None
+    if with_mounting:
+        lens, orientation = _lens_and_orientation(args)
+        if lens is not usecases.KEEP:
+            kw["lens"] = lens
+        if orientation is not None:
+            kw["orientation"] = orientation
+        kw.update(_constraint_changes(args))
+        if lens is not usecases.KEEP or orientation is not None:
+            shared = base.shared_optic() if base.n_cameras else Optic()
+            new_optic = usecases.optic_with(shared, lens, orientation)
+    if args.fix is not None:
+        kw["fixed_cameras"] = _fixed(args)
+    plan = usecases.revise(
+        base,
+        settings=settings,
+        grid_step=grid_step,
+        seed=args.seed,
+        restarts=args.restarts,
+        **kw,
+    )
+    return plan, new_optic
 
 
 def _fixed(args) -> list[list[float]]:
@@ -189,13 +246,12 @@ def _layout_text(layout: Layout) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _optics_and_constraints(args, sc):
-    """Lens, orientation and mounting constraints from the optimize options."""
+def _lens_and_orientation(args):
+    """The lens (KEEP when no lens option is given) and orientation (None) the options name."""
     from camplan.core.camera import Lens, Orientation, lens_by_name
-    from camplan.core.constraints import Constraints, Truss, Zone
-    from camplan.core.views import Optic
+    from camplan.core.usecases import KEEP
 
-    lens = None
+    lens = KEEP
     if args.camera and (args.fov or args.resolution):
         raise UsageError("give either --camera NAME or --fov H,V [--resolution W,H]")
     if args.camera:
@@ -209,20 +265,32 @@ def _optics_and_constraints(args, sc):
         lens = Lens(h, v, res)
     elif args.resolution:
         raise UsageError("--resolution needs --fov")
-    ori = Orientation()
+    ori = None
     if args.orientation:
         ori = Orientation(*_floats(args.orientation, "--orientation", (3,)))
-    cons = Constraints(
-        trusses=[Truss.parse(_floats(t, "--truss", (4, 5))) for t in args.truss or []],
-        regions=[Zone.parse(_floats(r, "--region", (4,))) for r in args.region or []],
-        forbidden=[Zone.parse(_floats(r, "--forbid", (4,))) for r in args.forbid or []],
-        min_spacing=args.min_spacing or 0.0,
-        snap=args.snap or 0.0,
-        height_range=tuple(_floats(args.height_range, "--height-range", (2,)))
-        if args.height_range
-        else None,
-    )
-    return Optic(lens, ori), cons
+    return lens, ori
+
+
+def _constraint_changes(args) -> dict:
+    """The mounting options given, as changes to the plan's constraints."""
+    from camplan.core.constraints import Truss, Zone
+
+    out: dict = {}
+    if args.truss is not None:
+        out["trusses"] = [Truss.parse(_floats(t, "--truss", (4, 5))) for t in args.truss]
+    if args.region is not None:
+        out["regions"] = [Zone.parse(_floats(r, "--region", (4,))) for r in args.region]
+    if args.forbid is not None:
+        out["forbidden"] = [Zone.parse(_floats(r, "--forbid", (4,))) for r in args.forbid]
+    if args.min_spacing is not None:
+        out["min_spacing"] = args.min_spacing
+    if args.snap is not None:
+        out["snap"] = args.snap
+    if args.height_range is not None:
+        out["height_range"] = tuple(_floats(args.height_range, "--height-range", (2,)))
+    if args.coverage is not None:
+        out["coverage"] = args.coverage
+    return out
 
 
 class _ProgressPrinter:
@@ -278,33 +346,21 @@ def _drive(gen, on_progress):
 
 # -- commands -------------------------------------------------------------------------------
 def cmd_optimize(args, out, err) -> int:
-    sc = _scenario(args, err)
-    fixed = _fixed(args)
-    if args.cameras < len(fixed):
-        raise UsageError(f"--cameras {args.cameras}: fewer than the {len(fixed)} --fix cameras")
-    printer = _ProgressPrinter(err, args.quiet or False)
     import threading
 
+    from camplan.core import usecases
+
+    plan, new_optic = _plan(args, err)
+    n = args.cameras if args.cameras is not None else plan.n_cameras
+    if args.cameras is None and not n:
+        raise UsageError("optimize needs --cameras N (or a --plan that has cameras)")
+    n_fixed = int(plan.fixed.sum())
+    if n < n_fixed:
+        raise UsageError(f"--cameras {n}: fewer than the {n_fixed} --fix or plan fixed cameras")
+    printer = _ProgressPrinter(err, args.quiet or False)
     cancel = threading.Event()
-    optic, cons = _optics_and_constraints(args, sc)
-    gen = solve(
-        sc,
-        args.cameras,
-        seed=args.seed,
-        restarts=args.restarts,
-        fixed=fixed,
-        cancel=cancel,
-        optics=[optic] * args.cameras,
-        coverage=args.coverage,
-        constraints=cons,
-    )
-    last: list = [None]
-
-    def on_progress(p):
-        last[0] = p
-        printer(p)
-
-    result, interrupted = _drive(gen, on_progress)
+    gen = usecases.solve_steps(plan, n, new_optic=new_optic, cancel=cancel)
+    solved, interrupted = _drive(gen, printer)
     if interrupted:
         # Keep the best layout found so far: let the generator return it.
         cancel.set()
@@ -312,49 +368,43 @@ def cmd_optimize(args, out, err) -> int:
             while True:
                 next(gen)
         except StopIteration as stop:
-            result = stop.value
+            solved = stop.value
+    result, layout = solved.result, solved.layout
     if args.replay_log:
         from camplan.core.replay import rank_and_polish
 
+        sc = plan.scenario
         data = _replay_data(args.replay_log, args, err, sc.model.z_R)
-        choice = rank_and_polish(sc, result, data, [optic] * args.cameras, cons)
+        choice = rank_and_polish(sc, result, data, layout.optics, plan.constraints)
         printer.done(
             f"replay: lost share {100 * choice.before['lost_share']:.2f} % for the "
             f"best E''', {100 * choice.lost_share:.2f} % after ranking "
             f"{len(choice.ranked)} restart layouts and polishing "
             f"({choice.polish['evaluations']} replays)"
         )
-        result.cameras = choice.cameras
-        result.value = choice.value
-        replay_info = {
+        solver = dict(layout.solver or {})
+        solver["replay"] = {
             "logs": [str(p) for p in args.replay_log],
             "lost_share": choice.lost_share,
             "before": choice.before,
             "ranked": choice.ranked,
             "polish": choice.polish,
         }
-    solver = result.solver_dict()
-    if args.replay_log:
-        solver["replay"] = replay_info
-    if result.active or result.violations or result.snapped:
-        solver.update(
-            active_constraints=result.active, violations=result.violations, snapped=result.snapped
+        layout = Layout.of(
+            layout.plan.replace(cameras=choice.cameras), value=choice.value, solver=solver
         )
-    layout = Layout(
-        sc,
-        result.cameras,
-        result.fixed,
-        value=result.value,
-        solver=solver,
-        optics=result.optics or [optic] * args.cameras,
-        constraints=cons,
-        coverage_k=args.coverage,
-    )
     printer.done(
         f"{result.restarts} restart(s), {result.iterations} iterations in "
         f"{result.elapsed_s:.2f} s"
         + ("; interrupted, best so far kept" if result.cancelled else "")
     )
+    if not layout.feasible and not args.allow_violations:
+        out.write(_layout_text(layout))
+        raise UsageError(
+            f"the result breaks {len(layout.violations)} mounting constraint(s) "
+            f"({layout.violations[0]}); nothing written (--allow-violations writes it, "
+            'marked "feasible": false)'
+        )
     _write_outputs(layout, args, out)
     return 130 if interrupted else 0
 
@@ -379,7 +429,9 @@ def cmd_evaluate(args, out, err) -> int:
     elif not args.layout:
         raise UsageError("evaluate needs LAYOUT.json or --cameras-from-log LOG")
     else:
-        layout = Layout.load(args.layout, distribution=dist)
+        if args.uniform and dist is not None:
+            raise UsageError("give either --distribution FILE or --uniform, not both")
+        layout = Layout.load(args.layout, distribution=dist, uniform=args.uniform)
     for w in layout.extra.get("warnings", []):
         err.write(f"camplan: warning: {w}\n")
     if args.json:
@@ -561,7 +613,7 @@ def cmd_replay(args, out, err) -> int:
 
     if not args.layouts and not args.venue:
         raise UsageError("replay needs LAYOUT.json files, or --venue")
-    layouts = [(str(p), Layout.load(p)) for p in args.layouts]
+    layouts = [(str(p), Layout.load(p, uniform=args.uniform)) for p in args.layouts]
     sc = layouts[0][1].scenario if layouts else Scenario.from_preset(args.preset or "f180-2006")
     data = _replay_data(args.log, args, err, sc.model.z_R)
     entries = [
@@ -669,21 +721,25 @@ def cmd_cover(args, out, err) -> int:
 
 
 def cmd_sweep(args, out, err) -> int:
-    sc = _scenario(args, err)
+    from camplan.core import usecases
+
+    plan, new_optic = _plan(args, err)
+    if not args.cameras:
+        raise UsageError("sweep needs --cameras RANGE, e.g. 2-9")
     ns = parse_counts(args.cameras)
-    fixed = _fixed(args)
     printer = _ProgressPrinter(err, args.quiet or False)
-    gen = sweep_steps(sc, ns, seed=args.seed, restarts=args.restarts, fixed=fixed)
-    table, interrupted = _drive(gen, lambda sp: printer(sp.progress, prefix=f"N={sp.n}: "))
+    gen = usecases.sweep_steps(plan, ns, new_optic=new_optic)
+    swept, interrupted = _drive(gen, lambda sp: printer(sp.progress, prefix=f"N={sp.n}: "))
     if interrupted:
         raise UsageError("sweep interrupted before it finished; nothing written")
+    table = swept.table
     doc = table.to_dict()
     doc.update(
         {
-            "preset": sc.field.name,
-            "distribution": sc.distribution.describe(),
-            "seed": args.seed,
-            "restarts": args.restarts,
+            "preset": plan.scenario.field.name,
+            "distribution": plan.scenario.distribution.describe(),
+            "seed": swept.options.seed,
+            "restarts": swept.options.restarts,
         }
     )
     printer.done(f"swept N = {ns[0]}..{ns[-1]}")
@@ -700,6 +756,94 @@ def cmd_sweep(args, out, err) -> int:
         if np.isfinite(table.a):
             out.write(f"fit: E''' = {table.a:.4f} exp(-{table.b:.4f} N)\n")
     return 0
+
+
+def _add_solve_args(p: argparse.ArgumentParser, sweep: bool = False) -> None:
+    """The options of optimize and sweep: counts, solver, cameras and mounting."""
+    if sweep:
+        p.add_argument("--cameras", metavar="RANGE", help="camera counts: 2-9, or 2,4,6")
+    else:
+        p.add_argument(
+            "--cameras",
+            type=int,
+            metavar="N",
+            help="number of cameras, fixed ones included (default: the plan's)",
+        )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="seed of the random starts (default 0, or the plan's)",
+    )
+    p.add_argument(
+        "--restarts",
+        type=int,
+        default=None,
+        help=f"random starts, the best is kept (default {DEFAULT_RESTARTS}, or the plan's)",
+    )
+    p.add_argument(
+        "--fix",
+        action="append",
+        metavar="x,y[,z]",
+        help="a camera that must stay where it is (mm; repeatable)",
+    )
+    c = p.add_argument_group("real cameras and where they may hang")
+    c.add_argument(
+        "--camera",
+        metavar="NAME",
+        help="a camera/lens pair of the catalogue (resources/cameras.json) for every camera",
+    )
+    c.add_argument("--fov", metavar="H,V", help="lens field of view in degrees (full angles)")
+    c.add_argument("--resolution", metavar="W,H", help="image size in pixels (with --fov)")
+    c.add_argument(
+        "--orientation",
+        metavar="PITCH,YAW,ROLL",
+        help="orientation of the optimised cameras in degrees (default 0,0,0: "
+        "straight down, image width along x)",
+    )
+    c.add_argument(
+        "--coverage",
+        type=int,
+        default=None,
+        metavar="K",
+        help="required overlap: every point of the playing area seen by K cameras (default 1)",
+    )
+    c.add_argument(
+        "--height-range",
+        metavar="MIN,MAX",
+        help="let the solver choose camera heights in this range (mm)",
+    )
+    c.add_argument(
+        "--truss",
+        action="append",
+        metavar="x1,y1,x2,y2[,z]",
+        help="a truss line cameras may slide on (repeatable; all free cameras hang "
+        "on trusses when any is given)",
+    )
+    c.add_argument(
+        "--region",
+        action="append",
+        metavar="xmin,ymin,xmax,ymax",
+        help="a rectangle cameras may hang in (repeatable: their union)",
+    )
+    c.add_argument(
+        "--forbid",
+        action="append",
+        metavar="xmin,ymin,xmax,ymax",
+        help="a rectangle where no camera may hang (repeatable)",
+    )
+    c.add_argument("--min-spacing", type=float, metavar="MM", help="least distance between cameras")
+    c.add_argument(
+        "--snap",
+        type=float,
+        metavar="MM",
+        help="snap the result to a mounting grid and score it again",
+    )
+    p.add_argument(
+        "--allow-violations",
+        action="store_true",
+        help='write a result that breaks a mounting constraint (marked "feasible": false)',
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -754,78 +898,7 @@ def build_parser() -> argparse.ArgumentParser:
         "conjugate gradient from several random starts).",
     )
     _add_scenario_args(o)
-    o.add_argument(
-        "--cameras",
-        type=int,
-        required=True,
-        metavar="N",
-        help="number of cameras, fixed ones included",
-    )
-    o.add_argument("--seed", type=int, default=0, help="seed of the random starts (default 0)")
-    o.add_argument(
-        "--restarts",
-        type=int,
-        default=DEFAULT_RESTARTS,
-        help=f"random starts, the best is kept (default {DEFAULT_RESTARTS})",
-    )
-    o.add_argument(
-        "--fix",
-        action="append",
-        metavar="x,y[,z]",
-        help="a camera that must stay where it is (mm; repeatable)",
-    )
-    c = o.add_argument_group("real cameras and where they may hang")
-    c.add_argument(
-        "--camera",
-        metavar="NAME",
-        help="a camera/lens pair of the catalogue (resources/cameras.json) for every camera",
-    )
-    c.add_argument("--fov", metavar="H,V", help="lens field of view in degrees (full angles)")
-    c.add_argument("--resolution", metavar="W,H", help="image size in pixels (with --fov)")
-    c.add_argument(
-        "--orientation",
-        metavar="PITCH,YAW,ROLL",
-        help="orientation of the optimised cameras in degrees (default 0,0,0: "
-        "straight down, image width along x)",
-    )
-    c.add_argument(
-        "--coverage",
-        type=int,
-        default=1,
-        metavar="K",
-        help="required overlap: every point of the playing area seen by K cameras (default 1)",
-    )
-    c.add_argument(
-        "--height-range",
-        metavar="MIN,MAX",
-        help="let the solver choose camera heights in this range (mm)",
-    )
-    c.add_argument(
-        "--truss",
-        action="append",
-        metavar="x1,y1,x2,y2[,z]",
-        help="a truss line cameras may slide on (repeatable; all free cameras hang "
-        "on trusses when any is given)",
-    )
-    c.add_argument(
-        "--region",
-        action="append",
-        metavar="xmin,ymin,xmax,ymax",
-        help="a rectangle cameras may hang in (repeatable: their union)",
-    )
-    c.add_argument(
-        "--forbid",
-        action="append",
-        metavar="xmin,ymin,xmax,ymax",
-        help="a rectangle where no camera may hang (repeatable)",
-    )
-    c.add_argument("--min-spacing", type=float, metavar="MM", help="least distance between cameras")
-    c.add_argument(
-        "--snap",
-        type=float,
-        metavar="MM",
-        help="snap the result to a mounting grid and score it again",
-    )
+    _add_solve_args(o)
     o.add_argument(
         "--replay-log",
         action="append",
@@ -860,7 +933,12 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument(
         "--distribution",
         metavar="FILE.npz",
-        help="score on this robot distribution (default: uniform)",
+        help="score on this robot distribution (default: the plan's)",
+    )
+    e.add_argument(
+        "--uniform",
+        action="store_true",
+        help="score on a uniform distribution instead of the plan's",
     )
     e.add_argument("--json", action="store_true", help="print the layout as JSON on stdout")
     e.set_defaults(func=cmd_evaluate)
@@ -872,17 +950,7 @@ def build_parser() -> argparse.ArgumentParser:
         "squares (the paper's Fig. 12).",
     )
     _add_scenario_args(s)
-    s.add_argument("--cameras", required=True, metavar="RANGE", help="camera counts: 2-9, or 2,4,6")
-    s.add_argument("--seed", type=int, default=0, help="seed of the random starts (default 0)")
-    s.add_argument(
-        "--restarts",
-        type=int,
-        default=DEFAULT_RESTARTS,
-        help=f"random starts per N (default {DEFAULT_RESTARTS})",
-    )
-    s.add_argument(
-        "--fix", action="append", metavar="x,y[,z]", help="a camera fixed in every N (repeatable)"
-    )
+    _add_solve_args(s, sweep=True)
     s.add_argument("--out", metavar="sweep.json", help="write the table as JSON")
     s.add_argument("--json", action="store_true", help="print the table as JSON on stdout")
     s.add_argument("--quiet", action="store_true", help="no progress on stderr")
@@ -959,6 +1027,11 @@ def build_parser() -> argparse.ArgumentParser:
         default=10.0,
         metavar="HZ",
         help="sampling rate on the log's clock (default 10)",
+    )
+    rp.add_argument(
+        "--uniform",
+        action="store_true",
+        help="score the plans on a uniform distribution (their own is then not needed)",
     )
     rp.add_argument("--png", metavar="PATH", help="write the first layout's loss map")
     rp.add_argument("--json", action="store_true", help="print one JSON document on stdout")

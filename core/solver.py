@@ -759,15 +759,22 @@ def sweep_steps(
     restarts: int = DEFAULT_RESTARTS,
     fixed=None,
     cancel: threading.Event | None = None,
+    optics_for=None,
     **kwargs,
 ) -> Generator[SweepProgress, None, SweepTable]:
-    """Solve for every camera count in ``ns``; a generator like :func:`solve`."""
+    """Solve for every camera count in ``ns``; a generator like :func:`solve`.
+
+    ``optics_for(n)``, when given, returns the optics of the n cameras of each count;
+    the other keywords are passed to :func:`solve`.
+    """
     ns = [int(n) for n in ns]
     if not ns:
         raise ParameterError("cameras", "the sweep needs at least one camera count")
     rows = []
     cancelled = False
     for idx, n in enumerate(ns):
+        if optics_for is not None:
+            kwargs["optics"] = optics_for(n)
         gen = solve(sc, n, seed=seed, restarts=restarts, fixed=fixed, cancel=cancel, **kwargs)
         while True:
             try:

@@ -170,3 +170,95 @@ def test_plan_optics_for_added_cameras():
     assert plan.shared_optic() == a
     assert plan.optics_for(5) == (a, b, a, a, a)
     assert Plan(sc).optics_for(2) == (Optic(), Optic())
+
+
+# -- the command line on plans ------------------------------------------------------------------
+def run(*argv):
+    import io
+
+    from camplan.core.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    code = main([str(a) for a in argv], stdout=out, stderr=err)
+    return code, out.getvalue(), err.getvalue()
+
+
+DIV_A = [
+    "--preset", "ssl-div-a", "--height", "6000", "--camera", LENS, "--orientation", "0,90,0",
+    "--truss=-6000,-3000,6000,-3000", "--truss=-6000,3000,6000,3000",
+    "--forbid=-4000,-5000,-2000,5000", "--grid-step", "200", "--restarts", "4", "--quiet",
+]  # fmt: skip
+
+
+def _on_truss_outside_zone(doc):
+    for c in doc["cameras"]:
+        assert abs(abs(c["y"]) - 3000) < 1e-3
+        assert not (-4000 + 1 < c["x"] < -2000 - 1)
+        assert c["lens"]["name"] == LENS and c["orientation"]["yaw"] == 90.0
+
+
+def test_optimize_plan_solves_the_files_problem_again(tmp_path):
+    a = tmp_path / "a.json"
+    code, _, err = run("optimize", "--cameras", 4, *DIV_A, "--out", a)
+    assert code == 0, err
+    da = json.loads(a.read_text())
+    assert da["feasible"] and da["violations"] == [] and da["options"]["restarts"] == 4
+    _on_truss_outside_zone(da)
+    code, out, err = run("optimize", "--plan", a, "--quiet", "--json")
+    assert code == 0, err
+    db = json.loads(out)
+    assert db["objective"]["value"] == pytest.approx(da["objective"]["value"], rel=1e-9)
+    assert db["constraints"] == da["constraints"]
+    _on_truss_outside_zone(db)
+    # Overrides: fewer cameras, another seed; the lens and trusses stay.
+    code, out, err = run("optimize", "--plan", a, "--cameras", 3, "--seed", 5, "--quiet", "--json")
+    assert code == 0, err
+    dc = json.loads(out)
+    assert len(dc["cameras"]) == 3 and dc["options"]["seed"] == 5
+    _on_truss_outside_zone(dc)
+    # The sweep takes the plan too: every row on the trusses.
+    code, out, err = run("sweep", "--plan", a, "--cameras", "2-3", "--quiet", "--json")
+    assert code == 0, err
+    for row in json.loads(out)["rows"]:
+        for x, y, _z in row["cameras"]:
+            assert abs(abs(y) - 3000) < 1e-3 and not (-3999 < x < -2001)
+
+
+def test_plan_with_a_distribution_round_trip_and_missing_file(tmp_path):
+    sc = Scenario.from_preset("f180-2006", grid_step=100)
+    p = np.ones(sc.raster.shape)
+    p[:15] = 8.0
+    Distribution(sc.raster.x, sc.raster.y, p, source="made").save(tmp_path / "D.npz")
+    plan = tmp_path / "p.json"
+    code, _, err = run(
+        "optimize", "--cameras", 3, "--distribution", tmp_path / "D.npz", "--restarts", 2,
+        "--quiet", "--out", plan,
+    )  # fmt: skip
+    assert code == 0, err
+    value = json.loads(plan.read_text())["objective"]["value"]
+    assert json.loads(plan.read_text())["distribution"]["path"] == "D.npz"
+    code, out, err = run("evaluate", plan, "--json")
+    assert code == 0 and err == ""
+    assert json.loads(out)["objective"]["value"] == pytest.approx(value, rel=1e-6)
+    (tmp_path / "D.npz").unlink()
+    for argv in (("evaluate", plan), ("optimize", "--plan", plan), ("replay", plan, "--log", plan)):
+        code, out, err = run(*argv)
+        assert code == 2 and "D.npz" in err and "no such file" in err and "Traceback" not in err
+    code, out, err = run("evaluate", plan, "--uniform", "--json")
+    assert code == 0 and json.loads(out)["distribution"]["source"] == "uniform"
+
+
+def test_a_result_that_breaks_a_constraint_is_not_written(tmp_path):
+    out_path = tmp_path / "x.json"
+    # Two cameras on a 400 mm truss cannot be 2000 mm apart.
+    argv = [
+        "optimize", "--cameras", 2, "--grid-step", 200, "--restarts", 1, "--quiet",
+        "--truss=-200,0,200,0", "--min-spacing", 2000, "--out", out_path,
+    ]  # fmt: skip
+    code, out, err = run(*argv)
+    assert code == 2 and "breaks" in err and "NOT MET" in out
+    assert not out_path.exists()
+    code, out, err = run(*argv, "--allow-violations")
+    assert code == 0
+    d = json.loads(out_path.read_text())
+    assert d["feasible"] is False and d["violations"]

@@ -1,0 +1,406 @@
+"""The use cases, as functions of a plan: solve, sweep, score, replay, build a distribution.
+
+Both front ends call these and nothing else of the engine for these tasks: the command
+line parses flags into a :class:`~camplan.core.plan.Plan` and the window edits one, so the
+same plan gives the same answer wherever it is asked. Long work is a generator, like
+:func:`camplan.core.solver.solve`: each yield is a progress record, a partial result and a
+cancellation point (through the ``threading.Event`` given as ``cancel``).
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Generator, Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from camplan.core.errors import ParameterError
+from camplan.core.field import Field
+from camplan.core.layout import Layout
+from camplan.core.model import MAX_CAMERAS
+from camplan.core.plan import Plan, SolverOptions
+from camplan.core.scenario import Scenario
+from camplan.core.solver import Progress, Result, SweepProgress, SweepTable
+from camplan.core.solver import solve as _solve
+from camplan.core.solver import sweep_steps as _sweep_steps
+from camplan.core.views import Optic
+
+
+@dataclass
+class Solved:
+    """A solve's outcome: the solver's record and the plan's new layout, scored."""
+
+    result: Result
+    layout: Layout
+
+    @property
+    def plan(self) -> Plan:
+        return self.layout.plan
+
+    @property
+    def feasible(self) -> bool:
+        return self.layout.feasible
+
+
+def _problem(plan: Plan, n_cameras: int | None, new_optic: Optic | None):
+    """The solver's inputs for ``plan``: count, fixed cameras, per-camera optics."""
+    n = plan.n_cameras if n_cameras is None else n_cameras
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= MAX_CAMERAS:
+        raise ParameterError("n_cameras", f"must be between 1 and {MAX_CAMERAS}, got {n!r}")
+    n = int(n)
+    fixed = plan.fixed
+    n_fixed = int(fixed.sum())
+    if n_fixed > n:
+        raise ParameterError("cameras", f"{n_fixed} cameras are fixed, more than the {n} asked for")
+    fixed_cams = plan.cameras[fixed]
+    fixed_optics = [o for o, f in zip(plan.optics, fixed) if f]
+    free_optics = [o for o, f in zip(plan.optics, fixed) if not f]
+    extra = new_optic if new_optic is not None else plan.shared_optic()
+    free_optics = (free_optics + [extra] * n)[: n - n_fixed]
+    fixed_ids = [i for i, f in zip(plan.ids, fixed) if f]
+    return n, fixed_cams, fixed_optics + free_optics, fixed_ids
+
+
+def _ids(fixed_ids: list, n: int) -> list:
+    """Fixed cameras keep their ids; the others get the smallest free ones, in order."""
+    used = set(fixed_ids)
+    out = list(fixed_ids)
+    k = 1
+    while len(out) < n:
+        if k not in used:
+            out.append(k)
+        k += 1
+    return out
+
+
+def solver_info(result: Result) -> dict:
+    """What the layout file records of a solve (``solver`` key)."""
+    info = result.solver_dict()
+    if result.active or result.violations or result.snapped:
+        info.update(
+            active_constraints=result.active,
+            violations=result.violations,
+            snapped=result.snapped,
+        )
+    return info
+
+
+def _solved_layout(plan: Plan, result: Result, optics, fixed_ids, options, info) -> Layout:
+    n = len(result.cameras)
+    new = plan.replace(
+        cameras=result.cameras,
+        fixed=result.fixed,
+        ids=_ids(fixed_ids, n),
+        optics=tuple(result.optics or optics),
+        options=options,
+    )
+    return Layout.of(new, value=result.value, solver=info)
+
+
+def solve_steps(
+    plan: Plan,
+    n_cameras: int | None = None,
+    *,
+    seed: int | None = None,
+    restarts: int | None = None,
+    new_optic: Optic | None = None,
+    cancel: threading.Event | None = None,
+) -> Generator[Progress, None, Solved]:
+    """Optimise ``plan``'s free cameras; a generator of solver progress returning
+    :class:`Solved`.
+
+    ``n_cameras`` (default the plan's count) includes the fixed cameras. Every camera
+    keeps the lens and orientation it has in the plan; added cameras get ``new_optic``,
+    or the one the plan's free cameras share (see :meth:`Plan.shared_optic`). The seed
+    and the number of restarts default to the plan's options. Cancelling returns the best
+    layout so far.
+    """
+    n, fixed_cams, optics, fixed_ids = _problem(plan, n_cameras, new_optic)
+    options = SolverOptions(
+        plan.options.seed if seed is None else seed,
+        plan.options.restarts if restarts is None else restarts,
+    )
+    gen = _solve(
+        plan.scenario,
+        n,
+        seed=options.seed,
+        restarts=options.restarts,
+        fixed=fixed_cams,
+        cancel=cancel,
+        optics=optics,
+        coverage=plan.coverage_k,
+        constraints=plan.constraints,
+    )
+    result = yield from gen
+    return Solved(
+        result, _solved_layout(plan, result, optics, fixed_ids, options, solver_info(result))
+    )
+
+
+def solve(plan: Plan, n_cameras: int | None = None, **kwargs) -> Solved:
+    """:func:`solve_steps` run to its end."""
+    from camplan.core.solver import run
+
+    return run(solve_steps(plan, n_cameras, **kwargs))
+
+
+@dataclass
+class Swept:
+    """A sweep's outcome: the table and the plan it was made for (to apply a row)."""
+
+    table: SweepTable
+    plan: Plan
+    options: SolverOptions
+    new_optic: Optic | None = None
+
+    def layout(self, n: int) -> Layout:
+        """The layout of the row with ``n`` cameras, in the plan (lenses, constraints)."""
+        row = next((r for r in self.table.rows if r.n == n), None)
+        if row is None:
+            raise ParameterError("cameras", f"the sweep has no result for N = {n}")
+        _, _, optics, fixed_ids = _problem(self.plan, n, self.new_optic)
+        return _solved_layout(
+            self.plan, row.result, optics, fixed_ids, self.options, solver_info(row.result)
+        )
+
+
+def sweep_steps(
+    plan: Plan,
+    ns: Iterable[int],
+    *,
+    seed: int | None = None,
+    restarts: int | None = None,
+    new_optic: Optic | None = None,
+    cancel: threading.Event | None = None,
+) -> Generator[SweepProgress, None, Swept]:
+    """Solve ``plan`` for every camera count in ``ns`` (with its lenses, constraints,
+    coverage and fixed cameras) and fit E''' = a exp(-b N)."""
+    ns = [int(n) for n in ns]
+    if not ns:
+        raise ParameterError("cameras", "the sweep needs at least one camera count")
+    _, fixed_cams, _, _ = _problem(plan, max(ns), new_optic)
+    n_fixed = len(fixed_cams)
+    if min(ns) < max(n_fixed, 1):
+        raise ParameterError(
+            "cameras", f"N = {min(ns)} is fewer than the {n_fixed} fixed cameras of the plan"
+        )
+    options = SolverOptions(
+        plan.options.seed if seed is None else seed,
+        plan.options.restarts if restarts is None else restarts,
+    )
+    # One optic per camera slot: the largest N's list; a smaller N uses its prefix.
+    _, _, optics, _ = _problem(plan, max(ns), new_optic)
+
+    def per_n(n):
+        return optics[:n]
+
+    table = yield from _sweep_steps(
+        plan.scenario,
+        ns,
+        seed=options.seed,
+        restarts=options.restarts,
+        fixed=fixed_cams,
+        cancel=cancel,
+        optics_for=per_n,
+        coverage=plan.coverage_k,
+        constraints=plan.constraints,
+    )
+    return Swept(table, plan, options, new_optic)
+
+
+def score(plan: Plan, solver: dict | None = None) -> Layout:
+    """``plan``'s cameras scored: E''', the objective with the hole penalty, coverage,
+    holes, pixels and the constraints they break (``layout.violations``)."""
+    return Layout.of(plan, solver=solver)
+
+
+def replay(plan: Plan, data, name: str = "this layout"):
+    """Replay the logged games in ``data`` against ``plan``'s cameras (see
+    :func:`camplan.core.replay.replay`)."""
+    from camplan.core.replay import replay as _replay
+
+    return _replay(plan.scenario, plan.cameras, list(plan.optics), data, name=name, ids=plan.ids)
+
+
+def distribution_steps(
+    paths: list,
+    plan: Plan,
+    options=None,
+    *,
+    sigma_mm: float = 0.0,
+    field: Field | None = None,
+    cancel: threading.Event | None = None,
+):
+    """Build a robot distribution from logs (or CSV positions, or saved grids) on
+    ``plan``'s raster; a generator of reading progress returning the occupancy result.
+
+    The logs' field geometry is compared with ``field`` (default the plan's) and every
+    difference is added to ``result.warnings``; the distribution's ``meta`` records
+    the warnings and the field.
+    """
+    from camplan.core import occupancy
+
+    fld = field or plan.scenario.field
+    result = yield from occupancy.distribution_steps(
+        paths, plan.scenario.raster, options, sigma_mm=sigma_mm, cancel=cancel
+    )
+    diffs = occupancy.compare_fields(result.field_size, fld)
+    if diffs:
+        result.warnings.append(f"the log's field differs from {fld.name}: " + "; ".join(diffs))
+    result.distribution.meta["warnings"] = result.warnings
+    result.distribution.meta["field"] = fld.to_dict()
+    return result
+
+
+def with_distribution(plan: Plan, distribution, distribution_file: str | None = None) -> Plan:
+    """``plan`` on ``distribution`` (None: uniform), with the file it lies in if saved."""
+    sc = plan.scenario
+    new = Scenario(
+        sc.field,
+        sc.model,
+        sc.raster if distribution is None else distribution.raster,
+        distribution,
+        sc.search_range if distribution is None or distribution.raster == sc.raster else None,
+    )
+    return plan.replace(scenario=new, distribution_file=distribution_file)
+
+
+class _Keep:
+    """Marks a keyword of :func:`revise` that was not given (None can be a value)."""
+
+    def __repr__(self) -> str:
+        return "KEEP"
+
+
+KEEP = _Keep()
+
+
+def optic_with(base: Optic, lens=KEEP, orientation=None) -> Optic:
+    """``base`` with its lens and/or orientation replaced."""
+    return Optic(base.lens if lens is KEEP else lens, orientation or base.orientation)
+
+
+def revise(
+    plan: Plan | None = None,
+    *,
+    preset: str | None = None,
+    field: Field | None = None,
+    settings: dict | None = None,
+    grid_step: float | None = None,
+    distribution=KEEP,
+    distribution_file: str | None = None,
+    fixed_cameras=None,
+    lens=KEEP,
+    orientation=None,
+    coverage: int | None = None,
+    trusses=None,
+    regions=None,
+    forbidden=None,
+    min_spacing: float | None = None,
+    snap: float | None = None,
+    height_range=KEEP,
+    seed: int | None = None,
+    restarts: int | None = None,
+) -> Plan:
+    """A plan with the given parts changed; every other part is ``plan``'s (default: the
+    f180-2006 plan with no cameras). The one place a plan is built from a user's choices.
+
+    ``settings`` holds field dimensions and model parameters by name (``length``,
+    ``r_R``, ``camera_height``...). A change of camera height moves every camera that is
+    not fixed to it. ``distribution`` None means uniform. ``fixed_cameras`` (K, 2 or 3)
+    replace the plan's fixed cameras. ``lens`` (None: no lens) and ``orientation`` apply
+    to every camera that is not fixed and to the new fixed ones. The constraint keywords
+    replace the plan's value of each. A raster change (field, step) with a non-uniform
+    distribution on the old raster is an error: say which distribution to use.
+    """
+    import dataclasses as dc
+
+    from camplan.core.constraints import Constraints
+    from camplan.core.field import preset as field_preset
+    from camplan.core.model import Model, Raster
+    from camplan.core.scenario import _FIELD_KEYS, _MODEL_KEYS
+
+    base = plan if plan is not None else Plan(Scenario.from_preset("f180-2006"))
+    sc = base.scenario
+    settings = dict(settings or {})
+    unknown = set(settings) - _FIELD_KEYS - _MODEL_KEYS
+    if unknown:
+        raise ParameterError(
+            sorted(unknown)[0], "is neither a field dimension nor a model parameter"
+        )
+    fset = {k: v for k, v in settings.items() if k in _FIELD_KEYS}
+    mset = {k: v for k, v in settings.items() if k in _MODEL_KEYS}
+    fld = field if field is not None else field_preset(preset) if preset else sc.field
+    if fset:
+        fld = fld.replace(**fset)
+    model = Model(**{**sc.model.to_dict(), **mset}) if mset else sc.model
+    dist_given = distribution is not KEEP
+    if dist_given and distribution is not None:
+        raster = distribution.raster
+    else:
+        step = sc.raster.step if grid_step is None else grid_step
+        raster = (
+            sc.raster
+            if fld.area == sc.field.area and step == sc.raster.step
+            else Raster(*fld.area, step=step)
+        )
+    if dist_given:
+        dist = distribution
+        dist_file = distribution_file if distribution is not None else None
+    else:
+        dist = None if sc.distribution.source == "uniform" else sc.distribution
+        dist_file = base.distribution_file
+        if dist is not None and dist.raster != raster:
+            raise ParameterError(
+                "distribution",
+                f"{dist.source!r} lies on the {sc.raster.nx} x {sc.raster.ny} raster of the "
+                f"plan; the new field or step needs another one (choose a distribution or "
+                "uniform)",
+            )
+    new_sc = Scenario(fld, model, raster, dist, sc.search_range if raster == sc.raster else None)
+
+    cams = np.array(base.cameras, dtype=float).reshape(-1, 3)
+    fixed = np.array(base.fixed, bool)
+    ids = list(base.ids)
+    optics = list(base.optics)
+    if model.camera_height != sc.model.camera_height and len(cams):
+        cams[~fixed, 2] = model.camera_height
+    if fixed_cameras is not None:
+        fc = (
+            new_sc.cameras_array(fixed_cameras, "fixed") if len(fixed_cameras) else np.empty((0, 3))
+        )
+        fo = optic_with(base.shared_optic(), lens, orientation)
+        keep = ~fixed
+        cams = np.vstack([fc, cams[keep]]) if len(fc) else cams[keep]
+        optics = [fo] * len(fc) + [o for o, k in zip(optics, keep) if k]
+        free_ids = [i for i, k in zip(ids, keep) if k]
+        ids = _ids([], len(fc) + len(free_ids))
+        fixed = np.arange(len(cams)) < len(fc)
+    elif lens is not KEEP or orientation is not None:
+        optics = [o if f else optic_with(o, lens, orientation) for o, f in zip(optics, fixed)]
+    c = base.constraints
+    cons = Constraints(
+        trusses=list(c.trusses) if trusses is None else list(trusses),
+        regions=list(c.regions) if regions is None else list(regions),
+        forbidden=list(c.forbidden) if forbidden is None else list(forbidden),
+        min_spacing=c.min_spacing if min_spacing is None else min_spacing,
+        snap=c.snap if snap is None else snap,
+        height_range=c.height_range if height_range is KEEP else height_range,
+    )
+    options = SolverOptions(
+        base.options.seed if seed is None else seed,
+        base.options.restarts if restarts is None else restarts,
+    )
+    return dc.replace(
+        base,
+        scenario=new_sc,
+        cameras=cams,
+        fixed=fixed,
+        ids=ids,
+        optics=tuple(optics),
+        constraints=cons,
+        coverage_k=base.coverage_k if coverage is None else coverage,
+        options=options,
+        distribution_file=dist_file,
+    )
