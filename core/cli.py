@@ -875,7 +875,19 @@ def build_parser() -> argparse.ArgumentParser:
         "--optimize",
         type=int,
         metavar="N",
-        help="with --screenshot: optimise N cameras before the picture",
+        help="with --save or --screenshot: optimise N cameras in the window first "
+        "(through its Optimise button's handler and worker)",
+    )
+    g.add_argument("--seed", type=int, help="with --optimize or --sweep: the solver's seed")
+    g.add_argument("--restarts", type=int, help="with --optimize or --sweep: random starts")
+    g.add_argument(
+        "--sweep", metavar="A-B", help="with --save: run the camera-count sweep in the window"
+    )
+    g.add_argument("--apply", type=int, metavar="N", help="with --sweep: apply the layout of N")
+    g.add_argument(
+        "--save",
+        metavar="OUT.json",
+        help="run headless: do what --optimize/--sweep say, then write what File > Save writes",
     )
     g.add_argument(
         "--size",

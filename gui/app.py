@@ -48,19 +48,26 @@ def make_window(args=None, settings=None):
     if layout_path:
         layout = Layout.load(layout_path, distribution=dist)
         win.doc.open_layout(layout, layout_path)
-        win.optimise.n.setValue(len(layout.cameras))
+        win.show_plan_options()
+        win._add_recent(layout_path)
     else:
         layout = default_layout()
         if preset or dist is not None:
             sc = Scenario.from_preset(preset or "f180-2006", distribution=dist)
             layout = layout.rescored(sc) if preset in (None, "f180-2006") else None
-            win.doc.set_scenario(sc, preset or "f180-2006")
+            if layout is None:
+                from camplan.core.plan import Plan
+
+                win.doc.reset(Plan(sc))
         if layout is not None:
             win.doc.open_layout(layout)
-            win.doc.path = None
+        if dist_path:
+            win.doc.mark_distribution_saved(dist_path)
+        win.doc.path = None
     if getattr(args, "layer", None) == "risk":
         win.layer.setCurrentIndex(1)
     win.doc.undo_stack.clear()
+    win.doc.undo_stack.setClean()
     win._title()
     return win
 
@@ -68,12 +75,16 @@ def make_window(args=None, settings=None):
 def run(args) -> int:
     """``camplan`` / ``camplan gui``: open the window (or write a screenshot and exit)."""
     screenshot = getattr(args, "screenshot", None)
+    headless_run = bool(getattr(args, "save", None))
+    for flag in ("optimize", "sweep", "apply", "seed", "restarts"):
+        if getattr(args, flag, None) is not None and not (screenshot or headless_run):
+            raise CamplanError(f"--{flag} needs --save OUT.json or --screenshot PNG")
     headless = not (
         os.environ.get("QT_QPA_PLATFORM")
         or os.environ.get("DISPLAY")
         or os.environ.get("WAYLAND_DISPLAY")
     )
-    if headless and screenshot:
+    if headless and (screenshot or headless_run):
         os.environ["QT_QPA_PLATFORM"] = "offscreen"
     elif headless and sys.platform.startswith("linux"):
         raise CamplanError(
@@ -97,22 +108,91 @@ def run(args) -> int:
                 app.setWindowIcon(QIcon(str(p)))
     except OSError:
         pass
-    if screenshot:
-        # A screenshot must not depend on, nor change, the user's saved window state.
+    if screenshot or headless_run:
+        # A headless run must not depend on, nor change, the user's saved window state.
+        import shutil
         import tempfile
 
+        from camplan.gui.window import ScriptedPrompts
+
         tmp = tempfile.mkdtemp(prefix="camplan-shot-")
-        settings = QSettings(os.path.join(tmp, "settings.ini"), QSettings.Format.IniFormat)
-        win = make_window(args, settings)
-        return write_screenshot(win, screenshot, size, getattr(args, "optimize", None))
+        try:
+            settings = QSettings(os.path.join(tmp, "settings.ini"), QSettings.Format.IniFormat)
+            win = make_window(args, settings)
+            win.prompts = ScriptedPrompts(discard="discard", save_distribution=False)
+            return run_headless(win, args, size)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
     win = make_window(args)
     win.show()
     return app.exec()
 
 
+def _wait_for_job(win) -> None:
+    from PySide6.QtCore import QEventLoop, QTimer
+
+    if win.worker is None:
+        return
+    loop = QEventLoop()
+    win.worker.finished.connect(loop.quit)
+    QTimer.singleShot(600_000, loop.quit)
+    loop.exec()
+    # The worker's done signal is queued: let the window take the result.
+    from PySide6.QtWidgets import QApplication
+
+    for _ in range(5):
+        QApplication.processEvents()
+
+
+def run_headless(win, args, size=(1500, 950)) -> int:
+    """``camplan gui --layout IN [--optimize N] [--seed S] [--restarts R]
+    [--sweep A-B --apply N] --save OUT [--screenshot PNG]``: the same handlers the
+    buttons use (the worker included), then what File > Save writes."""
+    from PySide6.QtWidgets import QApplication
+
+    from camplan.core.cli import parse_counts
+
+    win.resize(*size)
+    win.show()
+    QApplication.processEvents()
+    if getattr(args, "seed", None) is not None:
+        win.optimise.seed.setValue(args.seed)
+    if getattr(args, "restarts", None) is not None:
+        win.optimise.restarts.setValue(args.restarts)
+        win.sweep.restarts.setValue(args.restarts)
+    if getattr(args, "optimize", None):
+        win.optimise.n.setValue(args.optimize)
+        win.start_optimise()
+        _wait_for_job(win)
+        if win.last_error and win.worker is None and not hasattr(win, "last_solved"):
+            raise CamplanError(win.last_error)
+    sweep = getattr(args, "sweep", None)
+    if sweep:
+        ns = parse_counts(sweep)
+        win.sweep.n_from.setValue(min(ns))
+        win.sweep.n_to.setValue(max(ns))
+        win.start_sweep()
+        _wait_for_job(win)
+        if getattr(win, "swept", None) is None:
+            raise CamplanError(win.last_error or "the sweep did not finish")
+        if getattr(args, "apply", None) is not None:
+            win.apply_sweep_n(args.apply)
+    elif getattr(args, "apply", None) is not None:
+        raise CamplanError("--apply N needs --sweep A-B")
+    code = 0
+    if getattr(args, "save", None):
+        win.last_error = None
+        if not win.save_layout_to(args.save):
+            raise CamplanError(win.last_error or f"{args.save}: could not save")
+    if getattr(args, "screenshot", None):
+        code = write_screenshot(win, args.screenshot, size, None)
+    else:
+        win.close()
+    return code
+
+
 def write_screenshot(win, path: str, size=(1500, 950), optimize_n=None) -> int:
     """Render ``win`` as it would appear and save it as PNG; optionally optimise first."""
-    from PySide6.QtCore import QEventLoop, QTimer
     from PySide6.QtWidgets import QApplication
 
     win.resize(*size)
@@ -120,17 +200,15 @@ def write_screenshot(win, path: str, size=(1500, 950), optimize_n=None) -> int:
     QApplication.processEvents()
     if optimize_n:
         win.optimise.n.setValue(optimize_n)
-        loop = QEventLoop()
         win.start_optimise()
-        if win.worker is not None:
-            win.worker.finished.connect(loop.quit)
-            QTimer.singleShot(120_000, loop.quit)
-            loop.exec()
+        _wait_for_job(win)
     for _ in range(3):
         QApplication.processEvents()
     img = win.grab()
-    ok = img.save(path, "PNG")
+    tmp = f"{path}.tmp.png"
+    ok = img.save(tmp, "PNG")
     win.close()
     if not ok:
         raise CamplanError(f"{path}: could not write the screenshot")
+    os.replace(tmp, path)
     return 0

@@ -1,6 +1,11 @@
-"""The window's model: the scenario being planned and its cameras, with undo.
+"""The window's model: the plan being made, with undo.
 
-Widgets observe this object's signals; it never calls into widgets.
+The document is a :class:`~camplan.core.plan.Plan` plus the undo stack. Every change
+(field, model, height, raster, lens, orientation, constraints, coverage, distribution,
+cameras) replaces the plan as one undoable command, and every derived picture (the
+score with coverage, holes and pixels, and the risk map) is recomputed *before* the
+change is announced, so an observer never sees half a state. Widgets observe this
+object's signals; it never calls into widgets.
 """
 
 from __future__ import annotations
@@ -9,42 +14,32 @@ import numpy as np
 from PySide6.QtCore import QObject, Signal
 from PySide6.QtGui import QUndoCommand, QUndoStack
 
-from camplan.core import Distribution, Scenario, risk_map
+from camplan.core import Distribution, Scenario, usecases
 from camplan.core.constraints import Constraints
+from camplan.core.errors import ParameterError
 from camplan.core.field import Field
 from camplan.core.layout import Layout
-from camplan.core.model import Model, Raster
+from camplan.core.model import Model
+from camplan.core.plan import Plan
 from camplan.core.views import Optic, risk_map_views, view_report
 
 
-class _CamerasCommand(QUndoCommand):
-    """Replace the cameras (positions, fixed flags, ids, optics) as one undoable step."""
+class _PlanCommand(QUndoCommand):
+    """Replace the plan (and the record of the solve that made it) as one undoable step."""
 
     def __init__(self, doc, before, after, text):
         super().__init__(text)
         self.doc, self.before, self.after = doc, before, after
 
     def redo(self):
-        self.doc._set_cameras(*self.after)
+        self.doc._set_state(*self.after)
 
     def undo(self):
-        self.doc._set_cameras(*self.before)
-
-
-class _ConstraintsCommand(QUndoCommand):
-    def __init__(self, doc, before, after, text):
-        super().__init__(text)
-        self.doc, self.before, self.after = doc, before, after
-
-    def redo(self):
-        self.doc._set_constraints(self.after)
-
-    def undo(self):
-        self.doc._set_constraints(self.before)
+        self.doc._set_state(*self.before)
 
 
 class Document(QObject):
-    """Field, model, raster, distribution, cameras with their optics, and constraints.
+    """The plan, its score, and the undo stack.
 
     Signals
     -------
@@ -52,84 +47,139 @@ class Document(QObject):
     sigCamerasChanged : the cameras changed (positions, count, fixed flags, optics).
     sigConstraintsChanged : the mounting constraints or the coverage requirement changed.
     sigValueChanged(float) : E''' of the current cameras, recomputed.
+    sigPlanChanged : anything in the plan changed (after the signals above).
     """
 
     sigScenarioChanged = Signal()
     sigCamerasChanged = Signal()
     sigConstraintsChanged = Signal()
     sigValueChanged = Signal(float)
+    sigPlanChanged = Signal()
 
     def __init__(self, parent=None):
         super().__init__(parent)
         self.undo_stack = QUndoStack(self)
-        self.preset = "f180-2006"
-        self.scenario = Scenario.from_preset(self.preset)
-        self.cameras = np.empty((0, 3))
-        self.fixed = np.zeros(0, bool)
-        self.ids: list = []
-        self.optics: list = []
-        self.constraints = Constraints()
-        self.coverage_k = 1
+        self.plan = Plan(Scenario.from_preset("f180-2006"))
+        self.solver_info: dict | None = None
+        self.layout_obj: Layout | None = None
         self.value = float("nan")
         self.report = None
-        self._risk = None  # (key, risk map) of the current cameras, scenario and optics
-        self.solver_info: dict | None = None
+        self._risk = None  # (key, risk map) of the current plan
         self.path: str | None = None  # layout file last saved or opened
+        self.note: str = ""  # what the last change did besides what was asked
 
-    # -- scenario ----------------------------------------------------------------------------
+    # -- the plan's parts, read through ------------------------------------------------------
+    @property
+    def scenario(self) -> Scenario:
+        return self.plan.scenario
+
+    @property
+    def cameras(self) -> np.ndarray:
+        return self.plan.cameras
+
+    @property
+    def fixed(self) -> np.ndarray:
+        return self.plan.fixed
+
+    @property
+    def ids(self) -> list:
+        return list(self.plan.ids)
+
+    @property
+    def optics(self) -> list:
+        return list(self.plan.optics)
+
+    @property
+    def constraints(self) -> Constraints:
+        return self.plan.constraints
+
+    @property
+    def coverage_k(self) -> int:
+        return self.plan.coverage_k
+
+    @property
+    def preset(self) -> str:
+        return self.plan.scenario.field.name
+
+    @property
+    def violations(self) -> list:
+        return [] if self.layout_obj is None else list(self.layout_obj.violations)
+
+    def violating_cameras(self) -> list:
+        """Indices of the cameras named in the violations."""
+        import re
+
+        out = set()
+        for v in self.violations:
+            for m in re.finditer(r"cameras? (\d+)(?: and (\d+))?", v):
+                out.update(int(g) - 1 for g in m.groups() if g)
+        return sorted(out)
+
+    def is_dirty(self) -> bool:
+        return not self.undo_stack.isClean()
+
+    # -- changing the plan -------------------------------------------------------------------
+    def _set_state(self, plan: Plan, solver_info) -> None:
+        old = self.plan
+        self.plan = plan
+        self.solver_info = solver_info
+        self._rescore()  # derived pictures first: observers see a whole state
+        if old.scenario is not plan.scenario:
+            self.sigScenarioChanged.emit()
+        if old.constraints is not plan.constraints or old.coverage_k != plan.coverage_k:
+            self.sigConstraintsChanged.emit()
+        self.sigCamerasChanged.emit()
+        self.sigValueChanged.emit(self.value)
+        self.sigPlanChanged.emit()
+
+    def push(self, plan: Plan, text: str, solver_info=None, keep_solver: bool = False) -> None:
+        """Make ``plan`` the document's plan as one undoable step named ``text``."""
+        info = self.solver_info if keep_solver else solver_info
+        self.undo_stack.push(_PlanCommand(self, (self.plan, self.solver_info), (plan, info), text))
+
+    def reset(self, plan: Plan, path: str | None = None, solver_info=None) -> None:
+        """Start afresh on ``plan`` (New, Open): the undo stack is emptied and clean."""
+        self.undo_stack.clear()
+        self.path = path
+        self._set_state(plan, solver_info)
+        self.undo_stack.setClean()
+
     def set_scenario(self, scenario: Scenario, preset: str | None = None) -> None:
-        self.scenario = scenario
-        if preset:
-            self.preset = preset
-        self.sigScenarioChanged.emit()
-        self._rescore()
+        self.push(self.plan.with_scenario(scenario), "Change field and model")
 
     def set_field(self, field: Field, preset: str | None = None) -> None:
-        sc = self.scenario
-        raster = Raster(*field.area, step=sc.raster.step)
-        dist = sc.distribution if sc.distribution.source != "uniform" else None
-        if dist is not None and dist.raster != raster:
-            dist = None  # a loaded distribution lies on the old raster: back to uniform
-        self.set_scenario(Scenario(field, sc.model, raster, dist), preset)
+        """Another field; a distribution on the old raster falls back to uniform (noted)."""
+        self.note = ""
+        try:
+            plan = usecases.revise(self.plan, field=field)
+        except ParameterError:
+            plan = usecases.revise(self.plan, field=field, distribution=None)
+            self.note = "the distribution lay on the old field's raster: back to uniform"
+        self.push(plan, f"Field {field.name}")
 
     def set_model(self, model: Model, grid_step: float | None = None) -> None:
-        sc = self.scenario
-        raster = sc.raster
-        dist = sc.distribution if sc.distribution.source != "uniform" else None
-        if grid_step is not None and grid_step != raster.step:
-            raster = Raster(*sc.field.area, step=grid_step)
-            dist = None
-        old_h = sc.model.camera_height
-        self.scenario = Scenario(sc.field, model, raster, dist)
-        if model.camera_height != old_h and len(self.cameras):
-            cams = self.cameras.copy()
-            cams[~self.fixed, 2] = model.camera_height
-            self._set_cameras(cams, self.fixed, self.ids, self.optics, emit_scenario=True)
-        else:
-            self.sigScenarioChanged.emit()
-            self._rescore()
+        """Model parameters (the camera height moves every camera not fixed) and step."""
+        self.note = ""
+        settings = model.to_dict()
+        try:
+            plan = usecases.revise(self.plan, settings=settings, grid_step=grid_step)
+        except ParameterError:
+            plan = usecases.revise(
+                self.plan, settings=settings, grid_step=grid_step, distribution=None
+            )
+            self.note = "the distribution lay on the old raster: back to uniform"
+        self.push(plan, "Change model")
 
-    def set_distribution(self, dist: Distribution | None) -> None:
-        sc = self.scenario
-        if dist is None:
-            self.set_scenario(Scenario(sc.field, sc.model, sc.raster, None))
-        else:
-            self.set_scenario(Scenario(sc.field, sc.model, dist.raster, dist))
+    def set_distribution(self, dist: Distribution | None, path: str | None = None) -> None:
+        """Score on ``dist`` (None: uniform), read from or saved to ``path`` if any."""
+        plan = usecases.with_distribution(self.plan, dist, path)
+        self.push(plan, "Uniform distribution" if dist is None else "Set distribution")
+
+    def mark_distribution_saved(self, path: str) -> None:
+        """The plan's distribution now lies in ``path`` (not a change of the problem)."""
+        self.plan = self.plan.replace(distribution_file=path)
 
     # -- cameras -----------------------------------------------------------------------------
-    def _set_cameras(self, cams, fixed, ids, optics, emit_scenario=False) -> None:
-        self.cameras = np.array(cams, dtype=float).reshape(-1, 3)
-        self.fixed = np.array(fixed, dtype=bool).reshape(-1)
-        self.ids = list(ids)
-        self.optics = list(optics) if optics is not None else [Optic()] * len(self.cameras)
-        if emit_scenario:
-            self.sigScenarioChanged.emit()
-        self.sigCamerasChanged.emit()
-        self._rescore()
-
-    def _state(self):
-        return (self.cameras.copy(), self.fixed.copy(), list(self.ids), list(self.optics))
-
     def apply(self, cams, fixed=None, ids=None, text="Change cameras", optics=None) -> None:
         """Replace the cameras as one undoable step."""
         cams = self.scenario.cameras_array(cams)
@@ -137,8 +187,13 @@ class Document(QObject):
         fixed = np.zeros(n, bool) if fixed is None else np.asarray(fixed, bool)
         ids = list(range(1, n + 1)) if ids is None else list(ids)
         if optics is None:
-            optics = (self.optics + [self.optics[-1] if self.optics else Optic()] * n)[:n]
-        self.undo_stack.push(_CamerasCommand(self, self._state(), (cams, fixed, ids, optics), text))
+            optics = self.plan.optics_for(n)
+        plan = self.plan.replace(cameras=cams, fixed=fixed, ids=ids, optics=tuple(optics))
+        self.push(plan, text)
+
+    def apply_layout(self, layout: Layout, text: str) -> None:
+        """A solved layout of this plan (optimise, sweep) as one undoable step."""
+        self.push(layout.plan, text, solver_info=layout.solver)
 
     def move_camera(
         self, index: int, x: float, y: float, z: float | None = None, text: str = "Move camera"
@@ -147,38 +202,36 @@ class Document(QObject):
         cams[index, 0], cams[index, 1] = x, y
         if z is not None:
             cams[index, 2] = z
-        after = (cams, self.fixed.copy(), list(self.ids), list(self.optics))
-        self.undo_stack.push(_CamerasCommand(self, self._state(), after, text))
+        self.push(self.plan.replace(cameras=cams), text)
 
     def set_fixed(self, index: int, fixed: bool) -> None:
         f = self.fixed.copy()
         f[index] = fixed
-        after = (self.cameras.copy(), f, list(self.ids), list(self.optics))
-        self.undo_stack.push(
-            _CamerasCommand(self, self._state(), after, "Fix camera" if fixed else "Free camera")
-        )
+        self.push(self.plan.replace(fixed=f), "Fix camera" if fixed else "Free camera")
 
     def set_optics(self, optic: Optic, indices=None, text="Set lens") -> None:
         """Give cameras (default: all) this lens and orientation, as one undoable step."""
         optics = list(self.optics)
         for i in range(len(optics)) if indices is None else indices:
             optics[i] = optic
-        after = (self.cameras.copy(), self.fixed.copy(), list(self.ids), optics)
-        self.undo_stack.push(_CamerasCommand(self, self._state(), after, text))
+        self.push(self.plan.replace(optics=tuple(optics)), text)
 
     # -- constraints -------------------------------------------------------------------------
-    def _set_constraints(self, state) -> None:
-        self.constraints, self.coverage_k = state
-        self.sigConstraintsChanged.emit()
-        self._rescore()
-
     def set_constraints(
         self, cons: Constraints, k: int | None = None, text: str = "Change constraints"
     ) -> None:
-        after = (cons, self.coverage_k if k is None else int(k))
-        self.undo_stack.push(
-            _ConstraintsCommand(self, (self.constraints, self.coverage_k), after, text)
+        plan = self.plan.replace(
+            constraints=cons, coverage_k=self.coverage_k if k is None else int(k)
         )
+        self.push(plan, text)
+
+    def allowed_position(self, index: int, x: float, y: float) -> tuple[float, float]:
+        """Where camera ``index`` may hang nearest to (x, y): on an allowed piece of a truss,
+        in a region and out of the forbidden zones (fixed cameras go where they are put)."""
+        if self.fixed[index] or self.constraints.empty:
+            return x, y
+        q = self.constraints.nearest_allowed([x, y])
+        return float(q[0]), float(q[1])
 
     # -- values ------------------------------------------------------------------------------
     def preview(self, index: int, x: float, y: float) -> float:
@@ -188,57 +241,39 @@ class Document(QObject):
         return view_report(self.scenario, cams, self.optics, self.coverage_k).value
 
     def _rescore(self) -> None:
+        self._risk = None
         if len(self.cameras):
-            self.report = view_report(self.scenario, self.cameras, self.optics, self.coverage_k)
-            self.value = self.report.value
+            self.layout_obj = usecases.score(self.plan, self.solver_info)
+            self.report = self.layout_obj.report
+            self.value = self.layout_obj.value
         else:
+            self.layout_obj = None
             self.report = None
             self.value = float("nan")
-        self.sigValueChanged.emit(self.value)
 
     def has_lenses(self) -> bool:
-        return any(o.lens is not None for o in self.optics)
+        return self.plan.has_lenses
 
     def risk(self, cams=None):
         """The risk map for display: with lenses, NaN where no camera sees the point."""
         current = cams is None
-        key = (id(self.scenario), self.cameras.tobytes(), tuple(self.optics)) if current else None
-        if current and self._risk is not None and self._risk[0] == key:
-            return self._risk[1]
+        if current and self._risk is not None:
+            return self._risk
         cams = self.cameras if current else cams
         if not len(cams):
             out = np.zeros(self.scenario.raster.shape)
-        elif self.has_lenses():
-            out = risk_map_views(self.scenario, cams, self.optics)
         else:
-            out = risk_map(self.scenario, cams)[0]
+            out = risk_map_views(self.scenario, cams, self.optics)
         if current:  # the hover read-out asks for it on every mouse move
-            self._risk = (key, out)
+            self._risk = out
         return out
 
     # -- files -------------------------------------------------------------------------------
     def layout(self) -> Layout:
-        return Layout(
-            self.scenario,
-            self.cameras,
-            self.fixed,
-            self.ids,
-            value=self.value,
-            solver=self.solver_info,
-            optics=self.optics,
-            constraints=self.constraints,
-            coverage_k=self.coverage_k,
-        )
+        if self.layout_obj is None:
+            raise ParameterError("cameras", "the plan has no cameras yet")
+        return self.layout_obj
 
     def open_layout(self, layout: Layout, path: str | None = None) -> None:
-        """Restore field, model, cameras and constraints from a layout."""
-        self.scenario = layout.scenario
-        self.preset = layout.scenario.field.name
-        self.solver_info = layout.solver
-        self.path = path
-        self.constraints = layout.constraints
-        self.coverage_k = layout.coverage_k
-        self.sigScenarioChanged.emit()
-        self.sigConstraintsChanged.emit()
-        after = (layout.cameras, layout.fixed, layout.ids, list(layout.optics))
-        self.undo_stack.push(_CamerasCommand(self, self._state(), after, "Open layout"))
+        """Start on the plan of ``layout`` (undo does not reach back past it)."""
+        self.reset(layout.plan, path, layout.solver)

@@ -100,6 +100,7 @@ class CameraMarker(pg.GraphicsObject):
         self.fixed = fixed
         self.view = view
         self.hover = False
+        self.bad = False  # breaks a mounting constraint: drawn red
         self.setFlag(QGraphicsItem.GraphicsItemFlag.ItemIgnoresTransformations)
         self.setAcceptHoverEvents(True)
         self.setZValue(20)
@@ -117,7 +118,10 @@ class CameraMarker(pg.GraphicsObject):
         painter.setRenderHint(QPainter.RenderHint.Antialiasing)
         r = self.RADIUS
         colour = FIXED if self.fixed else CAMERA
-        painter.setPen(QPen(QColor(255, 255, 255) if self.hover else QColor(20, 20, 20), 2))
+        if self.bad:
+            colour = QColor(215, 25, 28)
+        edge = QColor(255, 255, 255) if self.hover else QColor(20, 20, 20)
+        painter.setPen(QPen(QColor(255, 230, 0) if self.bad else edge, 4 if self.bad else 2))
         painter.setBrush(QBrush(colour))
         if self.fixed:
             painter.drawRect(QRectF(-r + 1, -r + 1, 2 * r - 2, 2 * r - 2))
@@ -246,6 +250,19 @@ class FieldView(pg.PlotWidget):
                 f"camera {cid}: x {c[0]:.0f}, y {c[1]:.0f}, z {c[2]:.0f} mm"
                 + (" (fixed)" if f else " (drag to move)")
             )
+
+    def moveMarker(self, index: int, x: float, y: float) -> None:
+        """Put marker ``index`` at (x, y) (a drag kept on the allowed mounting places)."""
+        if 0 <= index < len(self.markers):
+            self.markers[index].setPos(QPointF(float(x), float(y)))
+
+    def setViolations(self, indices) -> None:
+        """Draw the markers of cameras that break a mounting constraint in red."""
+        bad = set(indices)
+        for i, m in enumerate(self.markers):
+            if m.bad != (i in bad):
+                m.bad = i in bad
+                m.update()
 
     def markerDragged(self, index: int, x: float, y: float, finished: bool) -> None:
         if finished:

@@ -668,6 +668,36 @@ class MountPanel(QWidget):
             ori,
         )
 
+    def show_optic(self, optic) -> None:
+        """Show ``optic`` (the lens and orientation of the selected cameras, or of the
+        plan's cameras); the plan changes only when Apply is pressed."""
+        if optic is None:
+            return
+        widgets = (self.lens, self.hfov, self.vfov, self.res_w, self.res_h)
+        for w in (*widgets, self.pitch, self.yaw, self.roll):
+            w.blockSignals(True)
+        lens = optic.lens
+        if lens is None:
+            self.lens.setCurrentIndex(0)
+        elif lens.name in self.catalogue and self.catalogue[lens.name] == lens:
+            self.lens.setCurrentText(lens.name)
+        else:
+            self.lens.setCurrentText("custom")
+        if lens is not None:
+            self.hfov.setValue(lens.hfov_deg)
+            self.vfov.setValue(lens.vfov_deg)
+            self.res_w.setValue(lens.resolution[0])
+            self.res_h.setValue(lens.resolution[1])
+        o = optic.orientation
+        self.pitch.setValue(o.pitch)
+        self.yaw.setValue(o.yaw)
+        self.roll.setValue(o.roll)
+        for w in (*widgets, self.pitch, self.yaw, self.roll):
+            w.blockSignals(False)
+        custom = self.lens.currentText() == "custom"
+        for w in (self.hfov, self.vfov, self.res_w, self.res_h):
+            w.setEnabled(custom)
+
     def _lens_chosen(self, *_):
         name = self.lens.currentText()
         custom = name == "custom"

@@ -21,11 +21,10 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from camplan.core import Distribution, __version__
+from camplan.core import Distribution, __version__, usecases
 from camplan.core.errors import CamplanError
 from camplan.core.layout import Layout
-from camplan.core.occupancy import OccupancyOptions, distribution_steps, read_log_steps
-from camplan.core.solver import solve, sweep_steps
+from camplan.core.occupancy import OccupancyOptions, read_log_steps
 from camplan.gui.crew_sheet import export_crew_sheet
 from camplan.gui.document import Document
 from camplan.gui.field_view import FieldView
@@ -62,6 +61,10 @@ class MainWindow(QMainWindow):
         self.log_paths: list = []
         self._preview = None
         self.setWindowTitle("camplan")
+        # Answers to the questions the window asks (unsaved changes, a missing distribution);
+        # None: ask with dialogs. Scripts and tests give an object with discard(),
+        # distribution(error) and save_distribution(path).
+        self.prompts = None
 
         # centre: a strip with the layer choice and E''', then the field
         centre = QWidget()
@@ -150,6 +153,7 @@ class MainWindow(QMainWindow):
         self.recent_menu = m.addMenu("Open &recent")
         m.addSeparator()
         act(m, "&Save layout", self.save_layout, QKeySequence.StandardKey.Save)
+        act(m, "Save &distribution…", self.save_distribution_dialog)
         act(m, "Save layout &as…", self.save_layout_as, QKeySequence.StandardKey.SaveAs)
         act(m, "Export &CSV for the crew…", self.export_csv_dialog)
         act(m, "Export crew &sheet (PNG or PDF)…", self.export_sheet_dialog)
@@ -171,6 +175,8 @@ class MainWindow(QMainWindow):
         d.sigScenarioChanged.connect(self.on_scenario_changed)
         d.sigCamerasChanged.connect(self.on_cameras_changed)
         d.sigValueChanged.connect(self.on_value_changed)
+        d.sigPlanChanged.connect(self._title)
+        d.undo_stack.cleanChanged.connect(self._title)
         self.layer.currentIndexChanged.connect(self.refresh_layer)
         self.view.sigCameraDragged.connect(self.on_drag)
         self.view.sigCameraDropped.connect(self.on_drop)
@@ -194,6 +200,8 @@ class MainWindow(QMainWindow):
         self.mount.sigApplyOptics.connect(lambda o: self.doc.set_optics(o, text="Set lens"))
         self.mount.sigApplySelected.connect(self.apply_optics_to_selected)
         self.mount.sigPlace.connect(self.start_placing)
+        self.cameras.table.itemSelectionChanged.connect(self.show_selected_optic)
+        d.sigCamerasChanged.connect(self.show_selected_optic)
         self.view.sigClicked.connect(self.on_field_clicked)
 
     # -- observing the document --------------------------------------------------------------
@@ -204,6 +212,7 @@ class MainWindow(QMainWindow):
     def on_cameras_changed(self) -> None:
         d = self.doc
         self.view.setCameras(d.cameras, d.fixed, d.ids)
+        self.view.setViolations(d.violating_cameras())
         self.refresh_views()
         self.refresh_layer()
 
@@ -233,6 +242,15 @@ class MainWindow(QMainWindow):
         self.view.overlays.setFootprints(floor, top)
         holes = d.report.holes if (d.report is not None and d.has_lenses()) else None
         self.view.overlays.setHoles(holes)
+
+    def show_selected_optic(self) -> None:
+        """The lens panel shows the lens of the first selected camera (else of the plan's
+        cameras)."""
+        d = self.doc
+        rows = sorted({i.row() for i in self.cameras.table.selectedIndexes()})
+        rows = [r for r in rows if r < len(d.optics)]
+        optic = d.optics[rows[0]] if rows else (d.plan.shared_optic() if len(d.optics) else None)
+        self.mount.show_optic(optic)
 
     def apply_optics_to_selected(self, optic) -> None:
         rows = sorted({i.row() for i in self.cameras.table.selectedIndexes()})
@@ -317,9 +335,12 @@ class MainWindow(QMainWindow):
 
     # -- dragging and hovering ---------------------------------------------------------------
     def on_drag(self, index: int, x: float, y: float) -> None:
+        # The camera slides along its allowed mounting places (truss pieces, regions).
+        x, y = self.doc.allowed_position(index, x, y)
         cams = self.doc.cameras.copy()
         cams[index, :2] = (x, y)
         self._preview = cams
+        self.view.moveMarker(index, x, y)
         self.show_value(self.doc.preview(index, x, y), ", dragging")
         if self.layer.currentIndex() >= 1:
             self.refresh_layer(cams=cams)
@@ -328,6 +349,7 @@ class MainWindow(QMainWindow):
 
     def on_drop(self, index: int, x: float, y: float) -> None:
         self._preview = None
+        x, y = self.doc.allowed_position(index, x, y)
         self.doc.move_camera(index, x, y)
 
     def on_hover(self, x: float, y: float) -> None:
@@ -378,41 +400,23 @@ class MainWindow(QMainWindow):
             self.statusBar().showMessage("Cancelling: the best result so far is kept", 3000)
 
     def start_optimise(self) -> None:
+        """Optimise the document's plan (its lenses, constraints, coverage, fixed cameras)."""
         d = self.doc
         n = self.optimise.n.value()
-        fixed = d.cameras[d.fixed] if len(d.cameras) else np.empty((0, 3))
-        if len(fixed) > n:
-            self.show_error(f"{len(fixed)} cameras are fixed, more than the {n} asked for")
+        n_fixed = int(d.fixed.sum()) if len(d.fixed) else 0
+        if n_fixed > n:
+            self.show_error(f"{n_fixed} cameras are fixed, more than the {n} asked for")
             return
-        sc = d.scenario
+        plan = d.plan
         seed, restarts = self.optimise.seed.value(), self.optimise.restarts.value()
-        try:
-            optic = self.mount.optic()
-        except CamplanError as e:
-            self.show_error(str(e))
-            return
-        fixed_optics = [o for o, f in zip(d.optics, d.fixed) if f]
-        optics = fixed_optics + [optic] * (n - len(fixed_optics))
-        cons, k = d.constraints, d.coverage_k
         self.optimise.reset_plot()
         self.optimise.best.setText("Best E''': –")
 
         def make(cancel):
-            gen = solve(
-                sc,
-                n,
-                seed=seed,
-                restarts=restarts,
-                fixed=fixed,
-                cancel=cancel,
-                optics=optics,
-                coverage=k,
-                constraints=cons,
-            )
+            gen = usecases.solve_steps(plan, n, seed=seed, restarts=restarts, cancel=cancel)
             return _with_history(gen)
 
         self._save_params()
-        self._optics_for_run = optics
         self._start("optimise", make, self._optimise_progress, self._optimise_done)
 
     def _optimise_progress(self, item) -> None:
@@ -431,7 +435,8 @@ class MainWindow(QMainWindow):
         self.view.setCameras(p.best_cameras, flags, list(range(1, len(p.best_cameras) + 1)))
         self.show_value(p.best_value, ", optimising")
 
-    def _optimise_done(self, result) -> None:
+    def _optimise_done(self, solved) -> None:
+        result = solved.result
         self.optimise.progress.setValue(1000)
         note = " (cancelled: best so far)" if result.cancelled else ""
         self.optimise.best.setText(
@@ -439,37 +444,35 @@ class MainWindow(QMainWindow):
             f"{result.restarts} restarts, {result.iterations} "
             f"iterations, {result.elapsed_s:.2f} s"
         )
-        info = result.solver_dict()
-        if result.active or result.violations or result.snapped:
-            info.update(
-                active_constraints=result.active,
-                violations=result.violations,
-                snapped=result.snapped,
+        if result.active:
+            self.optimise.best.setText(
+                self.optimise.best.text() + "\nActive: " + "; ".join(result.active[:4])
             )
-            if result.active:
-                self.optimise.best.setText(
-                    self.optimise.best.text() + "\nActive: " + "; ".join(result.active[:4])
-                )
-        self.doc.solver_info = info
-        self.doc.apply(
-            result.cameras,
-            result.fixed,
-            text="Apply optimised layout",
-            optics=result.optics or self._optics_for_run,
-        )
+        if not solved.feasible:
+            self.optimise.best.setText(
+                self.optimise.best.text() + "\nNOT MET: " + "; ".join(solved.layout.violations[:4])
+            )
+        self.doc.apply_layout(solved.layout, "Apply optimised layout")
         self.last_result = result
+        self.last_solved = solved
+        if not solved.feasible:
+            self.show_error(
+                "The optimised layout breaks a mounting constraint (drawn in red): "
+                + "; ".join(solved.layout.violations)
+            )
 
     def start_sweep(self) -> None:
+        """Solve the document's plan for a range of camera counts."""
         a, b = self.sweep.n_from.value(), self.sweep.n_to.value()
         if b < a:
             self.show_error("Camera count: 'to N' is smaller than 'from N'")
             return
-        sc = self.doc.scenario
+        plan = self.doc.plan
         restarts, seed = self.sweep.restarts.value(), self.optimise.seed.value()
         ns = list(range(a, b + 1))
 
         def make(cancel):
-            return sweep_steps(sc, ns, seed=seed, restarts=restarts, cancel=cancel)
+            return usecases.sweep_steps(plan, ns, seed=seed, restarts=restarts, cancel=cancel)
 
         self._start("sweep", make, self._sweep_progress, self._sweep_done)
 
@@ -479,19 +482,22 @@ class MainWindow(QMainWindow):
             int(1000 * (sp.index + (p.restart + 1) / p.restarts) / sp.count)
         )
 
-    def _sweep_done(self, table) -> None:
+    def _sweep_done(self, swept) -> None:
         self.sweep.progress.setValue(1000)
-        self.sweep.show_table(table)
+        self.swept = swept
+        self.sweep.show_table(swept.table)
 
     def apply_sweep_n(self, n: int) -> None:
-        table = self.sweep.table
-        row = next((r for r in table.rows if r.n == n), None) if table else None
-        if row is None:
-            self.show_error(f"the sweep has no result for N = {n}")
+        swept = getattr(self, "swept", None)
+        try:
+            if swept is None:
+                raise CamplanError("run the sweep first")
+            layout = swept.layout(n)
+        except CamplanError as e:
+            self.show_error(str(e))
             return
         self.optimise.n.setValue(n)
-        self.doc.solver_info = row.result.solver_dict()
-        self.doc.apply(row.result.cameras, row.result.fixed, text=f"Apply sweep N = {n}")
+        self.doc.apply_layout(layout, f"Apply sweep N = {n}")
 
     # -- replay ------------------------------------------------------------------------------
     def choose_replay_logs_dialog(self) -> None:
@@ -588,12 +594,12 @@ class MainWindow(QMainWindow):
         except CamplanError as e:
             self.show_error(str(e))
             return
-        raster = self.doc.scenario.raster
+        plan = self.doc.plan
         sigma = self.distribution.sigma.value()
         paths = list(self.log_paths)
 
         def make(cancel):
-            return distribution_steps(paths, raster, opts, sigma_mm=sigma, cancel=cancel)
+            return usecases.distribution_steps(paths, plan, opts, sigma_mm=sigma, cancel=cancel)
 
         self._start("distribution", make, self._load_progress, self._distribution_done)
 
@@ -604,6 +610,9 @@ class MainWindow(QMainWindow):
         counted = int(result.distribution.counts.sum())
         extra = [f"Built: {counted} robot samples."] + [f"warning: {w}" for w in result.warnings]
         self.distribution.summary.setPlainText(text + "\n\n" + "\n".join(extra))
+        if result.warnings:
+            self.statusBar().showMessage("; ".join(result.warnings), 10000)
+        self.last_distribution_warnings = list(result.warnings)
         self.layer.setCurrentIndex(0)
 
     def load_grid_dialog(self) -> None:
@@ -622,45 +631,134 @@ class MainWindow(QMainWindow):
             if path.lower().endswith(".csv"):
                 from camplan.core.solver import run
 
-                result = run(distribution_steps([path], self.doc.scenario.raster))
-                dist = result.distribution
+                result = run(usecases.distribution_steps([path], self.doc.plan))
+                self.doc.set_distribution(result.distribution)
             else:
-                dist = Distribution.load(path)
-            self.doc.set_distribution(dist)
+                self.doc.set_distribution(Distribution.load(path), path)
         except CamplanError as e:
             self.show_error(str(e))
             return False
         return True
 
+    def save_distribution_dialog(self) -> bool:
+        if self.doc.scenario.distribution.source == "uniform":
+            self.show_error("the plan's distribution is uniform: there is no grid to save")
+            return False
+        path, _ = QFileDialog.getSaveFileName(
+            self, "Save distribution", self._folder("distribution"), "Distributions (*.npz)"
+        )
+        return bool(path) and self.save_distribution_to(path)
+
+    def save_distribution_to(self, path: str) -> bool:
+        """Write the plan's distribution grid; the plan then refers to that file."""
+        try:
+            self.doc.scenario.distribution.save(path)
+        except (CamplanError, OSError) as e:
+            self.show_error(f"{path}: could not save ({e})")
+            return False
+        self.doc.mark_distribution_saved(path)
+        self._remember_folder("distribution", path)
+        self.statusBar().showMessage(f"Saved {path}", 4000)
+        return True
+
     # -- files -------------------------------------------------------------------------------
+    def confirm_discard(self) -> bool:
+        """True when the current plan may be replaced: saved, or the user says so."""
+        if not self.doc.is_dirty():
+            return True
+        if self.prompts is not None:
+            choice = self.prompts.discard()
+            return self.save_layout() if choice == "save" else choice == "discard"
+        answer = QMessageBox.question(
+            self,
+            "camplan",
+            "The plan has unsaved changes. Save them first?",
+            QMessageBox.StandardButton.Save
+            | QMessageBox.StandardButton.Discard
+            | QMessageBox.StandardButton.Cancel,
+            QMessageBox.StandardButton.Save,
+        )
+        if answer == QMessageBox.StandardButton.Save:
+            return self.save_layout()
+        return answer == QMessageBox.StandardButton.Discard
+
     def new_plan(self) -> None:
         from camplan.gui.app import default_layout
 
+        if not self.confirm_discard():
+            return
         self.doc.open_layout(default_layout())
         self.doc.path = None
         self._title()
 
     def open_layout_dialog(self) -> None:
+        if not self.confirm_discard():
+            return
         path, _ = QFileDialog.getOpenFileName(
             self, "Open layout", self._folder("layout"), "Layouts (*.json);;All (*)"
         )
         if path:
             self.open_layout_file(path)
 
+    def ask_distribution(self, error) -> tuple[str, str | None]:
+        """A plan's distribution is missing: ("file", path), ("uniform", None) or
+        ("cancel", None)."""
+        if self.prompts is not None:
+            return self.prompts.distribution(error)
+        box = QMessageBox(QMessageBox.Icon.Warning, "camplan", str(error), parent=self)
+        choose = box.addButton("Choose the file…", QMessageBox.ButtonRole.AcceptRole)
+        uniform = box.addButton("Use a uniform distribution", QMessageBox.ButtonRole.ActionRole)
+        box.addButton(QMessageBox.StandardButton.Cancel)
+        box.exec()
+        if box.clickedButton() is choose:
+            path, _ = QFileDialog.getOpenFileName(
+                self, "Distribution", self._folder("distribution"), "Distributions (*.npz)"
+            )
+            return ("file", path) if path else ("cancel", None)
+        if box.clickedButton() is uniform:
+            return ("uniform", None)
+        return ("cancel", None)
+
     def open_layout_file(self, path: str) -> bool:
-        try:
-            layout = Layout.load(path)
-        except CamplanError as e:
-            self.show_error(str(e))  # the current work is untouched
-            return False
+        from camplan.core.plan import DistributionMissing
+
+        dist, uniform = None, False
+        while True:
+            try:
+                layout = Layout.load(path, distribution=dist, uniform=uniform)
+                break
+            except DistributionMissing as e:
+                kind, dpath = self.ask_distribution(e)
+                if kind == "cancel":
+                    return False
+                uniform = kind == "uniform"
+                if dpath:
+                    try:
+                        dist = Distribution.load(dpath)
+                    except CamplanError as e2:
+                        self.show_error(str(e2))
+                        return False
+            except CamplanError as e:
+                self.show_error(str(e))  # the current work is untouched
+                return False
+            except (RecursionError, MemoryError, ValueError) as e:
+                self.show_error(f"{path}: cannot be read ({type(e).__name__})")
+                return False
         self._remember_folder("layout", path)
         self.doc.open_layout(layout, path)
-        self.optimise.n.setValue(len(layout.cameras))
+        self.show_plan_options()
         self._add_recent(path)
         self._title()
         for w in layout.extra.get("warnings", []):
             self.statusBar().showMessage(w, 8000)
         return True
+
+    def show_plan_options(self) -> None:
+        """The Optimise panel takes the plan's camera count, seed and restarts."""
+        plan = self.doc.plan
+        self.optimise.n.setValue(max(1, plan.n_cameras))
+        self.optimise.seed.setValue(plan.options.seed)
+        self.optimise.restarts.setValue(plan.options.restarts)
 
     def save_layout(self) -> bool:
         if not self.doc.path:
@@ -673,17 +771,46 @@ class MainWindow(QMainWindow):
         )
         return bool(path) and self.save_layout_to(path)
 
+    def ask_save_distribution(self, suggested: str) -> bool:
+        """The distribution was built here and is in no file: save it beside the plan?"""
+        if self.prompts is not None:
+            return self.prompts.save_distribution(suggested)
+        answer = QMessageBox.question(
+            self,
+            "camplan",
+            "The plan's robot distribution was built in this window and is not saved. "
+            f"Save it beside the plan as {Path(suggested).name}? (Without it the plan "
+            "cannot be scored again.)",
+            QMessageBox.StandardButton.Yes | QMessageBox.StandardButton.No,
+            QMessageBox.StandardButton.Yes,
+        )
+        return answer == QMessageBox.StandardButton.Yes
+
     def save_layout_to(self, path: str) -> bool:
+        d = self.doc
+        if d.scenario.distribution.source != "uniform" and d.plan.distribution_file is None:
+            beside = str(Path(path).with_suffix("")) + ".distribution.npz"
+            if d.scenario.distribution.meta.get("asked_to_save") is None:
+                d.scenario.distribution.meta["asked_to_save"] = True  # asked once
+                if self.ask_save_distribution(beside) and not self.save_distribution_to(beside):
+                    return False
         try:
-            self.doc.layout().save(path)
-        except (CamplanError, OSError) as e:
+            layout = d.layout()
+            if not layout.feasible:
+                self.statusBar().showMessage(
+                    "Saved with constraints not met: " + "; ".join(layout.violations), 8000
+                )
+            layout.save(path)
+        except (CamplanError, OSError, ValueError) as e:
             self.show_error(f"{path}: could not save ({e})")
             return False
-        self.doc.path = path
+        d.path = path
+        d.undo_stack.setClean()
         self._remember_folder("layout", path)
         self._add_recent(path)
         self._title()
-        self.statusBar().showMessage(f"Saved {path}", 4000)
+        if layout.feasible:
+            self.statusBar().showMessage(f"Saved {path}", 4000)
         return True
 
     def export_csv_dialog(self) -> None:
@@ -748,9 +875,10 @@ class MainWindow(QMainWindow):
             "layouts for RoboCup SSL venues (Narita, Murakami, Naruse).",
         )
 
-    def _title(self) -> None:
+    def _title(self, *_args) -> None:
         name = Path(self.doc.path).name if self.doc.path else "untitled"
-        self.setWindowTitle(f"camplan – {name}")
+        mark = "*" if self.doc.is_dirty() else ""
+        self.setWindowTitle(f"camplan – {name}{mark}")
 
     # -- settings ----------------------------------------------------------------------------
     def _folder(self, kind: str) -> str:
@@ -804,6 +932,9 @@ class MainWindow(QMainWindow):
         self._fill_recent()
 
     def closeEvent(self, event) -> None:
+        if not self.confirm_discard():
+            event.ignore()
+            return
         if self.worker is not None:
             w = self.worker
             w.stop_and_wait()
@@ -862,3 +993,31 @@ def _scan(paths, cancel):
             continue
         out.append(occ.summary)
     return out
+
+
+class ScriptedPrompts:
+    """Answers the window's questions without dialogs (headless runs, tests); records them.
+
+    ``discard``: "save", "discard" or "cancel"; ``distribution``: ("file", path),
+    ("uniform", None) or ("cancel", None); ``save_distribution``: True or False.
+    """
+
+    def __init__(self, discard="discard", distribution=("cancel", None), save_distribution=True):
+        self.answers = {
+            "discard": discard,
+            "distribution": distribution,
+            "save_distribution": save_distribution,
+        }
+        self.asked: list = []
+
+    def discard(self):
+        self.asked.append(("discard", None))
+        return self.answers["discard"]
+
+    def distribution(self, error):
+        self.asked.append(("distribution", str(error)))
+        return self.answers["distribution"]
+
+    def save_distribution(self, path):
+        self.asked.append(("save_distribution", path))
+        return self.answers["save_distribution"]

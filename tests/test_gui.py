@@ -8,6 +8,7 @@ from PySide6.QtCore import QSettings, Qt
 
 from camplan.core import Scenario, evaluate
 from camplan.core.layout import Layout
+from camplan.gui.window import ScriptedPrompts
 from tests.simgame import SimGame
 
 
@@ -21,6 +22,7 @@ def win(qtbot, settings):
     from camplan.gui.app import make_window
 
     w = make_window(None, settings)
+    w.prompts = ScriptedPrompts()
     qtbot.addWidget(w)
     w.resize(1300, 850)
     w.show()
@@ -245,9 +247,12 @@ def test_lenses_and_mounting_in_the_window(qtbot, win):
     assert len(win.view.overlays.items["footprints"]) == 2 * len(d.cameras)
     assert "1/1.8in" in win.cameras.table.item(0, 5).text()
     # one camera gets another lens, turned 90 degrees
+    # (selecting a camera shows its lens; the panel changes the plan only when applied)
+    win.cameras.table.selectRow(1)
+    assert m.lens.currentText() == "1/1.8in-1280x1024-f4"
     m.lens.setCurrentText("2/3in-2448x2048-f6")
     m.yaw.setValue(90)
-    win.cameras.table.selectRow(1)
+    assert d.optics[1].lens.resolution == (1280, 1024)
     m._apply_lens(selected=True)
     assert d.optics[1].lens.resolution == (2448, 2048) and d.optics[1].orientation.yaw == 90
     assert d.optics[0].lens.resolution == (1280, 1024)
