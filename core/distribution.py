@@ -35,7 +35,9 @@ def normalise(p, where: str = "distribution") -> np.ndarray:
     total = p.sum()
     if not total > 0:
         raise ParameterError(where, "sums to zero: no robot position has any weight")
-    return p / total
+    # A grid that already sums to 1 is kept bit for bit, so that saving and reading it
+    # again gives the same sha256 (a plan refers to its distribution by that).
+    return p if abs(total - 1.0) <= 1e-12 else p / total
 
 
 def grid_sha256(p: np.ndarray) -> str:

@@ -178,6 +178,8 @@ class Document(QObject):
     def mark_distribution_saved(self, path: str) -> None:
         """The plan's distribution now lies in ``path`` (not a change of the problem)."""
         self.plan = self.plan.replace(distribution_file=path)
+        if self.layout_obj is not None:  # the same problem and score, now with its file
+            self.layout_obj.plan = self.plan
 
     # -- cameras -----------------------------------------------------------------------------
     def apply(self, cams, fixed=None, ids=None, text="Change cameras", optics=None) -> None:

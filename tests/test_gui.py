@@ -304,3 +304,206 @@ def test_replay_panel(qtbot, tmp_path, win):
     assert win.replay_panel.table.rowCount() == 2
     assert "%" in win.replay_panel.table.item(0, 1).text()
     assert win.layer.currentIndex() == 4 and win.loss_map is not None
+
+
+# -- issue 10: the window solves exactly the plan it shows ---------------------------------------
+DIV_A_ARGS = [
+    "--preset", "ssl-div-a", "--height", "6000", "--camera", "1/1.8in-1280x1024-f4",
+    "--orientation", "0,90,0", "--truss=-6000,-3000,6000,-3000", "--truss=-6000,3000,6000,3000",
+    "--forbid=-4000,-5000,-2000,5000", "--grid-step", "200", "--restarts", "3", "--quiet",
+]  # fmt: skip
+
+
+@pytest.fixture
+def div_a_plan(tmp_path):
+    from camplan.core.cli import main
+
+    path = tmp_path / "plan.json"
+    assert main(["optimize", "--cameras", "4", *DIV_A_ARGS, "--out", str(path)]) == 0
+    return path
+
+
+def _feasible_on_trusses(doc):
+    zone = doc.constraints.forbidden[0]
+    for c, o in zip(doc.cameras, doc.optics):
+        assert abs(abs(c[1]) - 3000) < 1e-6 and not zone.contains(c[:2], tol=-1.0)
+        assert o.lens.name == "1/1.8in-1280x1024-f4" and o.orientation.yaw == 90
+    assert doc.violations == []
+
+
+def test_open_then_optimise_keeps_lenses_and_constraints(qtbot, win, div_a_plan):
+    from camplan.core import usecases
+    from camplan.core.layout import Layout
+
+    assert win.open_layout_file(str(div_a_plan))
+    d = win.doc
+    # The lens panel shows the plan's lens, not "none".
+    assert win.mount.lens.currentText() == "1/1.8in-1280x1024-f4"
+    assert win.mount.yaw.value() == 90
+    # A lens picked but never applied is not used.
+    win.mount.lens.setCurrentIndex(0)
+    win.optimise.n.setValue(4)
+    win.optimise.seed.setValue(1)
+    run_job(qtbot, win, win.start_optimise)
+    _feasible_on_trusses(d)
+    core = usecases.solve(Layout.load(div_a_plan).plan, 4, seed=1, restarts=3)
+    assert d.value == pytest.approx(core.layout.value, rel=1e-9)
+    np.testing.assert_allclose(d.cameras, core.layout.cameras)
+    assert d.report.objective == pytest.approx(core.layout.report.objective, rel=1e-9)
+
+
+def test_sweep_and_apply_keep_the_plan(qtbot, win, div_a_plan):
+    from camplan.core import usecases
+    from camplan.core.layout import Layout
+
+    assert win.open_layout_file(str(div_a_plan))
+    win.sweep.n_from.setValue(2)
+    win.sweep.n_to.setValue(3)
+    win.sweep.restarts.setValue(2)
+    run_job(qtbot, win, win.start_sweep)
+    win.apply_sweep_n(3)
+    d = win.doc
+    assert len(d.cameras) == 3
+    _feasible_on_trusses(d)
+    from camplan.core.solver import run
+
+    core = run(usecases.sweep_steps(Layout.load(div_a_plan).plan, [2, 3], restarts=2))
+    assert d.value == pytest.approx(core.layout(3).value, rel=1e-9)
+    d.undo_stack.undo()
+    assert len(d.cameras) == 4
+
+
+def test_drag_slides_along_the_allowed_truss_piece(qtbot, win, div_a_plan):
+    assert win.open_layout_file(str(div_a_plan))
+    d = win.doc
+    i = int(np.argmin(d.cameras[:, 0]))  # a camera on the left piece
+    y = d.cameras[i, 1]
+    win.on_drag(i, -3000.0, y + 700)  # into the forbidden strip, off the truss
+    assert win._preview[i, :2] == pytest.approx([-4000.0, y])
+    win.on_drop(i, -3000.0, y + 700)
+    assert d.cameras[i, :2] == pytest.approx([-4000.0, y]) and d.violations == []
+    # A camera placed into the zone by typing is flagged and drawn red.
+    d.move_camera(i, -3000.0, y, text="Edit camera")
+    assert d.violations and i in d.violating_cameras()
+    assert win.view.markers[i].bad
+    d.undo_stack.undo()
+    assert not d.violations and not win.view.markers[i].bad
+
+
+def test_derived_pictures_are_fresh_when_a_change_is_announced(qtbot, win):
+    from camplan.core.views import view_report
+
+    d = win.doc
+    win.mount.lens.setCurrentText("1/1.8in-1280x1024-f4")
+    win.mount._apply_lens()
+    seen = []
+
+    def check():
+        rep = view_report(d.scenario, d.cameras, d.optics, d.coverage_k)
+        seen.append((d.report.share, rep.share, len(d.report.holes), len(rep.holes)))
+
+    d.sigCamerasChanged.connect(check)
+    d.sigScenarioChanged.connect(check)
+    win.model_panel.height.setValue(1500)
+    win.model_panel._apply()
+    assert seen and all(a == b and h == k for a, b, h, k in seen)
+    assert np.all(d.cameras[~d.fixed, 2] == 1500)
+    # The holes drawn are the report's.
+    assert len(win.view.overlays.items.get("holes", [])) >= (1 if len(d.report.holes) else 0)
+
+
+def test_undo_covers_the_plan_and_unsaved_changes_are_marked(qtbot, win, tmp_path):
+    d = win.doc
+    cams = d.cameras.copy()
+    d.move_camera(0, 100.0, 100.0)
+    assert win.windowTitle().endswith("*")
+    win.field_panel.preset.setCurrentText("ssl-div-b")
+    assert d.scenario.field.name == "ssl-div-b"
+    d.undo_stack.undo()  # undoes the preset, not the camera move
+    assert d.scenario.field.name == "f180-2006" and d.cameras[0, 0] == 100.0
+    win.model_panel.r_R.setValue(80)
+    win.model_panel._apply()
+    assert d.scenario.model.r_R == 80
+    d.undo_stack.undo()
+    assert d.scenario.model.r_R == 90
+    # New asks first; "cancel" keeps the plan.
+    win.prompts.answers["discard"] = "cancel"
+    win.new_plan()
+    assert d.cameras[0, 0] == 100.0 and ("discard", None) in win.prompts.asked
+    assert win.save_layout_to(str(tmp_path / "p.json"))
+    assert not win.windowTitle().endswith("*") and "p.json" in win.windowTitle()
+    # Opening a plan empties the undo stack: undo never mixes two plans.
+    assert win.open_layout_file(str(tmp_path / "p.json"))
+    assert not d.undo_stack.canUndo()
+    d.undo_stack.undo()
+    assert d.cameras[0, 0] == 100.0
+    np.testing.assert_allclose(d.cameras[1:], cams[1:], atol=1e-3)
+
+
+def test_distribution_round_trip_through_the_window(qtbot, win, tmp_path):
+    from camplan.core import Distribution
+    from camplan.core.cli import main
+
+    sc = Scenario.from_preset("f180-2006", grid_step=100)
+    p = np.ones(sc.raster.shape)
+    p[:12] = 9.0
+    Distribution(sc.raster.x, sc.raster.y, p, source="made").save(tmp_path / "D.npz")
+    plan = tmp_path / "p.json"
+    argv = ["optimize", "--cameras", "3", "--distribution", str(tmp_path / "D.npz")]
+    assert main([*argv, "--restarts", "2", "--quiet", "--out", str(plan)]) == 0
+    value = json.loads(plan.read_text())["objective"]["value"]
+    assert win.open_layout_file(str(plan))
+    assert win.doc.value == pytest.approx(value, rel=1e-6)
+    out = tmp_path / "sub" / "q.json"
+    out.parent.mkdir()
+    assert win.save_layout_to(str(out))
+    assert win.open_layout_file(str(out))
+    assert win.doc.value == pytest.approx(value, rel=1e-6)
+    assert Layout.load(out).value == pytest.approx(value, rel=1e-6)
+    # Gone: the window asks; "uniform" scores on a uniform distribution.
+    (tmp_path / "D.npz").unlink()
+    win.prompts.answers["distribution"] = ("cancel", None)
+    assert not win.open_layout_file(str(out))
+    win.prompts.answers["distribution"] = ("uniform", None)
+    assert win.open_layout_file(str(out))
+    assert win.doc.scenario.distribution.source == "uniform"
+
+
+def test_a_built_distribution_is_saved_beside_the_plan(qtbot, win, tmp_path):
+    from camplan.core import Distribution
+
+    sc = win.doc.scenario
+    p = np.ones(sc.raster.shape)
+    p[:5] = 4.0
+    win.doc.set_distribution(Distribution(sc.raster.x, sc.raster.y, p, source="built from logs"))
+    value = win.doc.value
+    assert win.save_layout_to(str(tmp_path / "p.json"))
+    assert ("save_distribution", str(tmp_path / "p.distribution.npz")) in win.prompts.asked
+    assert (tmp_path / "p.distribution.npz").is_file()
+    back = Layout.load(tmp_path / "p.json")
+    assert back.value == pytest.approx(value, rel=1e-6)
+    assert json.loads((tmp_path / "p.json").read_text())["distribution"]["path"] == (
+        "p.distribution.npz"
+    )
+
+
+def test_headless_window_run_equals_the_command_line(tmp_path, div_a_plan):
+    import subprocess
+    import sys
+
+    from camplan.core.cli import main
+
+    code = main(["optimize", "--plan", str(div_a_plan), "--seed", "2", "--quiet", "--out",
+                 str(tmp_path / "cli.json")])  # fmt: skip
+    assert code == 0
+    r = subprocess.run(
+        [sys.executable, "-m", "camplan.gui.launch", "gui", "--layout", str(div_a_plan),
+         "--optimize", "4", "--seed", "2", "--save", str(tmp_path / "gui.json")],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    a = json.loads((tmp_path / "cli.json").read_text())
+    b = json.loads((tmp_path / "gui.json").read_text())
+    assert b["objective"]["value"] == pytest.approx(a["objective"]["value"], rel=1e-3)
+    assert b["feasible"] and b["constraints"] == a["constraints"]
+    assert [c["lens"] for c in b["cameras"]] == [c["lens"] for c in a["cameras"]]
