@@ -24,6 +24,7 @@ import numpy as np
 from camplan.core import _kernels
 from camplan.core.camera import DOWN, Lens, Orientation
 from camplan.core.errors import ParameterError
+from camplan.core.risk import risk_map
 from camplan.core.scenario import Scenario
 
 HOLE_MM = 1000.0
@@ -283,8 +284,14 @@ def min_fov_tiling(width: float, depth: float, n: int, height: float, plane: flo
 
 
 def risk_map_views(sc: Scenario, cameras, optics) -> np.ndarray:
-    """(nx, ny): min_i d_i over the cameras that see each point; NaN where none does."""
-    cams, _, cols, (U, V, AX, TU, TV, LIM, _) = camera_inputs(sc, cameras, optics)
+    """(nx, ny): min_i d_i over the cameras that see each point; NaN where none does.
+
+    The one risk map for any optics: with no limited view it is the paper's map
+    (:func:`camplan.core.risk.risk_map`), computed by its faster kernel.
+    """
+    cams, opt, cols, (U, V, AX, TU, TV, LIM, _) = camera_inputs(sc, cameras, optics)
+    if not any(o.limited for o in opt):
+        return risk_map(sc, cams)[0]
     A, B, _ = sc.model.coefficients(cams[:, 2])
     m = _kernels.risk_fov_map(
         sc._xr,
