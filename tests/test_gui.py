@@ -507,3 +507,16 @@ def test_headless_window_run_equals_the_command_line(tmp_path, div_a_plan):
     assert b["objective"]["value"] == pytest.approx(a["objective"]["value"], rel=1e-3)
     assert b["feasible"] and b["constraints"] == a["constraints"]
     assert [c["lens"] for c in b["cameras"]] == [c["lens"] for c in a["cameras"]]
+
+
+def test_a_log_on_another_field_warns_in_the_window(qtbot, win, tmp_path):
+    """Issue 10: the CLI warned, the window did not."""
+    from camplan.core.field import PRESETS
+
+    log = SimGame().write(tmp_path / "game.log")  # its geometry is the f180-2006 field
+    win.doc.set_field(PRESETS["ssl-div-b"], "ssl-div-b")
+    run_job(qtbot, win, lambda: win.scan_logs([str(log)]))
+    run_job(qtbot, win, win.build_distribution)
+    assert any("differs from ssl-div-b" in w for w in win.last_distribution_warnings)
+    assert "differs from ssl-div-b" in win.distribution.summary.toPlainText()
+    assert win.doc.scenario.distribution.meta["field"]["name"] == "ssl-div-b"
