@@ -37,7 +37,7 @@ from camplan.core._io import atomic_write_text
 from camplan.core.constraints import Constraints
 from camplan.core.distribution import Distribution
 from camplan.core.errors import CamplanError, FileFormatError
-from camplan.core.plan import FORMAT, VERSION, Plan, SolverOptions, read_json
+from camplan.core.plan import FORMAT, VERSION, Plan, PlanParts, SolverOptions, read_json
 from camplan.core.risk import evaluate
 from camplan.core.scenario import Scenario
 from camplan.core.views import optics_list, view_report
@@ -64,7 +64,7 @@ _KNOWN_KEYS = {
 }
 
 
-class Layout:
+class Layout(PlanParts):
     """A plan's cameras scored: the objective, coverage, pixels, and how they were found.
 
     ``Layout(scenario, cameras, ...)`` builds the plan from its parts (the form scripts
@@ -132,35 +132,6 @@ class Layout:
             created=created,
             plan=plan,
         )
-
-    # The plan's parts, read through.
-    @property
-    def scenario(self) -> Scenario:
-        return self.plan.scenario
-
-    @property
-    def cameras(self):
-        return self.plan.cameras
-
-    @property
-    def fixed(self):
-        return self.plan.fixed
-
-    @property
-    def ids(self) -> list:
-        return list(self.plan.ids)
-
-    @property
-    def optics(self) -> list:
-        return list(self.plan.optics)
-
-    @property
-    def constraints(self) -> Constraints:
-        return self.plan.constraints
-
-    @property
-    def coverage_k(self) -> int:
-        return self.plan.coverage_k
 
     @property
     def feasible(self) -> bool:

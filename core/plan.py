@@ -92,6 +92,41 @@ class SolverOptions:
         return cls(d.get("seed", 0), d.get("restarts", DEFAULT_RESTARTS))
 
 
+class PlanParts:
+    """Read-through properties of a ``plan`` attribute, for the objects that hold a plan
+    (a scored :class:`~camplan.core.layout.Layout`, the window's document)."""
+
+    plan: Plan
+
+    @property
+    def scenario(self) -> Scenario:
+        return self.plan.scenario
+
+    @property
+    def cameras(self) -> np.ndarray:
+        return self.plan.cameras
+
+    @property
+    def fixed(self) -> np.ndarray:
+        return self.plan.fixed
+
+    @property
+    def ids(self) -> list:
+        return list(self.plan.ids)
+
+    @property
+    def optics(self) -> list:
+        return list(self.plan.optics)
+
+    @property
+    def constraints(self) -> Constraints:
+        return self.plan.constraints
+
+    @property
+    def coverage_k(self) -> int:
+        return self.plan.coverage_k
+
+
 @dataclass(frozen=True, eq=False)
 class Plan:
     """Everything needed to solve, score and hang a camera layout.

@@ -62,6 +62,14 @@ def _problem(plan: Plan, n_cameras: int | None, new_optic: Optic | None):
     return n, fixed_cams, fixed_optics + free_optics, fixed_ids
 
 
+def _options(plan: Plan, seed, restarts) -> SolverOptions:
+    """The plan's solver options with the seed and restart count given (None: keep)."""
+    o = plan.options
+    return SolverOptions(
+        o.seed if seed is None else seed, o.restarts if restarts is None else restarts
+    )
+
+
 def _ids(fixed_ids: list, n: int) -> list:
     """Fixed cameras keep their ids; the others get the smallest free ones, in order."""
     used = set(fixed_ids)
@@ -117,10 +125,7 @@ def solve_steps(
     layout so far.
     """
     n, fixed_cams, optics, fixed_ids = _problem(plan, n_cameras, new_optic)
-    options = SolverOptions(
-        plan.options.seed if seed is None else seed,
-        plan.options.restarts if restarts is None else restarts,
-    )
+    options = _options(plan, seed, restarts)
     gen = _solve(
         plan.scenario,
         n,
@@ -185,10 +190,7 @@ def sweep_steps(
         raise ParameterError(
             "cameras", f"N = {min(ns)} is fewer than the {n_fixed} fixed cameras of the plan"
         )
-    options = SolverOptions(
-        plan.options.seed if seed is None else seed,
-        plan.options.restarts if restarts is None else restarts,
-    )
+    options = _options(plan, seed, restarts)
     # One optic per camera slot: the largest N's list; a smaller N uses its prefix.
     _, _, optics, _ = _problem(plan, max(ns), new_optic)
 
@@ -388,10 +390,7 @@ def revise(
         snap=c.snap if snap is None else snap,
         height_range=c.height_range if height_range is KEEP else height_range,
     )
-    options = SolverOptions(
-        base.options.seed if seed is None else seed,
-        base.options.restarts if restarts is None else restarts,
-    )
+    options = _options(base, seed, restarts)
     return dc.replace(
         base,
         scenario=new_sc,

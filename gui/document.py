@@ -20,7 +20,7 @@ from camplan.core.errors import ParameterError
 from camplan.core.field import Field
 from camplan.core.layout import Layout
 from camplan.core.model import Model
-from camplan.core.plan import Plan
+from camplan.core.plan import Plan, PlanParts
 from camplan.core.views import Optic, risk_map_views, view_report
 
 
@@ -38,7 +38,7 @@ class _PlanCommand(QUndoCommand):
         self.doc._set_state(*self.before)
 
 
-class Document(QObject):
+class Document(PlanParts, QObject):
     """The plan, its score, and the undo stack.
 
     Signals
@@ -67,35 +67,6 @@ class Document(QObject):
         self._risk = None  # (key, risk map) of the current plan
         self.path: str | None = None  # layout file last saved or opened
         self.note: str = ""  # what the last change did besides what was asked
-
-    # -- the plan's parts, read through ------------------------------------------------------
-    @property
-    def scenario(self) -> Scenario:
-        return self.plan.scenario
-
-    @property
-    def cameras(self) -> np.ndarray:
-        return self.plan.cameras
-
-    @property
-    def fixed(self) -> np.ndarray:
-        return self.plan.fixed
-
-    @property
-    def ids(self) -> list:
-        return list(self.plan.ids)
-
-    @property
-    def optics(self) -> list:
-        return list(self.plan.optics)
-
-    @property
-    def constraints(self) -> Constraints:
-        return self.plan.constraints
-
-    @property
-    def coverage_k(self) -> int:
-        return self.plan.coverage_k
 
     @property
     def preset(self) -> str:
