@@ -9,8 +9,7 @@ The calls users script batch studies with::
     table = sweep(sc, range(2, 10), seed=0)
 """
 
-__version__ = "0.1.0"
-
+from camplan.core._version import __version__  # noqa: E402
 from camplan.core.camera import Lens, Orientation  # noqa: E402
 from camplan.core.constraints import Constraints, Truss, Zone  # noqa: E402
 from camplan.core.distribution import Distribution  # noqa: E402

@@ -22,12 +22,14 @@ suffices.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numba import njit, prange
 
 #: The one place where the kernels' compiler flags are set. nogil: the GUI calls
 #: these from a worker thread; cache: the second start does not compile again.
-FLAGS = {
+FLAGS: dict[str, Any] = {
     "cache": True,
     "nogil": True,
     "fastmath": True,

@@ -175,7 +175,7 @@ def footprint(
             t = (height - c[2]) / d[2]
             p = c + t * d
         else:
-            horiz = d[:2] / max(np.linalg.norm(d[:2]), 1e-12)
+            horiz = d[:2] / max(float(np.linalg.norm(d[:2])), 1e-12)
             p = np.array([c[0] + horiz[0] * max_range, c[1] + horiz[1] * max_range])
         out.append(p[:2])
     pts = np.array(out)

@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from camplan.core import __version__
+from camplan.core._version import __version__
 from camplan.core.distribution import Distribution, grid_csv
 from camplan.core.errors import CamplanError
 from camplan.core.field import PRESETS
@@ -235,8 +235,8 @@ def _layout_text(layout: Layout) -> str:
         lines.append(f"active: {a}")
     for v in (layout.solver or {}).get("violations", []):
         lines.append(f"NOT MET: {v}")
-    if (layout.solver or {}).get("snapped"):
-        sn = layout.solver["snapped"]
+    sn = (layout.solver or {}).get("snapped")
+    if sn:
         lines.append(
             f"snapped to a {sn['grid_mm']:g} mm grid: objective "
             f"{sn['objective_before']:.4f} -> {sn['objective_after']:.4f} mm"

@@ -119,7 +119,7 @@ class Zone:
 
     def nearest_on_boundary(self, p) -> np.ndarray:
         P = self.poly
-        best, bd = None, math.inf
+        best, bd = P[0].copy(), math.inf
         for a, b in zip(P, np.roll(P, -1, axis=0)):
             ab = b - a
             t = np.clip((np.asarray(p) - a) @ ab / max(ab @ ab, 1e-12), 0, 1)
@@ -238,9 +238,9 @@ class Constraints:
             raise ParameterError(where, "must be an object")
         try:
             trusses = [
-                Truss(
-                    *_finite(f"{where}.trusses[{i}]", [t[k] for k in ("x1", "y1", "x2", "y2")], 4),
-                    None if t.get("z") is None else float(t["z"]),
+                Truss.parse(
+                    _finite(f"{where}.trusses[{i}]", [t[k] for k in ("x1", "y1", "x2", "y2")], 4)
+                    + ([] if t.get("z") is None else [float(t["z"])])
                 )
                 for i, t in enumerate(d.get("trusses") or [])
             ]
@@ -376,7 +376,7 @@ class Parametrisation:
         self.base = base.copy()
         self.free_idx = np.flatnonzero(free)
         self.cons = cons
-        self.truss_of = [None] * len(base)
+        self.truss_of: list[int | None] = [None] * len(base)
         self.piece_of: list = [None] * len(base)
         if cons.trusses:
             pieces = cons.pieces()
@@ -428,11 +428,21 @@ class Parametrisation:
     def size(self) -> int:
         return len(self.slots)
 
+    def truss_index(self, i) -> int:
+        """The truss camera ``i`` hangs on (only for cameras on a truss)."""
+        a = self.truss_of[i]
+        if a is None:
+            raise ValueError(f"camera {i + 1} hangs on no truss")
+        return a
+
+    def truss(self, i) -> Truss:
+        return self.cons.trusses[self.truss_index(i)]
+
     def cameras(self, v: np.ndarray) -> np.ndarray:
         c = self.base.copy()
         for (i, kind), val in zip(self.slots, v):
             if kind == "t":
-                c[i, :2] = self.cons.trusses[self.truss_of[i]].at(val)
+                c[i, :2] = self.truss(i).at(val)
             elif kind == "x":
                 c[i, 0] = val
             elif kind == "y":
@@ -445,7 +455,7 @@ class Parametrisation:
         v = []
         for i, kind in self.slots:
             if kind == "t":
-                v.append(self.cons.trusses[self.truss_of[i]].param(cams[i, :2]))
+                v.append(self.truss(i).param(cams[i, :2]))
             else:
                 v.append(cams[i, "xyz".index(kind)])
         return np.clip(np.array(v), self.lo, self.hi)
@@ -454,7 +464,7 @@ class Parametrisation:
         out = []
         for i, kind in self.slots:
             if kind == "t":
-                out.append(float(g_xyz[i, :2] @ self.cons.trusses[self.truss_of[i]].vector))
+                out.append(float(g_xyz[i, :2] @ self.truss(i).vector))
             else:
                 out.append(g_xyz[i, "xyz".index(kind)])
         return np.array(out)
@@ -492,10 +502,10 @@ class Parametrisation:
                 end = "start" if val <= lo + tol else "end"
                 whole = (val <= tol) or (val >= 1 - tol)
                 out.append(
-                    f"camera {i + 1} at the {end} of truss {self.truss_of[i] + 1}"
+                    f"camera {i + 1} at the {end} of truss {self.truss_index(i) + 1}"
                     if whole
                     else f"camera {i + 1} at the {end} of an allowed piece of truss "
-                    f"{self.truss_of[i] + 1} (next to a forbidden zone or region edge)"
+                    f"{self.truss_index(i) + 1} (next to a forbidden zone or region edge)"
                 )
             elif kind == "z" and (val <= lo + tol or val >= hi - tol):
                 out.append(

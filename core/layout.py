@@ -34,6 +34,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from camplan.core._io import atomic_write_text
+from camplan.core._version import __version__
 from camplan.core.constraints import Constraints
 from camplan.core.distribution import Distribution
 from camplan.core.errors import CamplanError, FileFormatError
@@ -147,7 +148,6 @@ class Layout(PlanParts):
     def to_dict(self, path=None) -> dict:
         """The file's contents; ``path`` is where it is written (the distribution's path
         is stored relative to it when it lies beside or below)."""
-        from camplan.core import __version__
 
         d = self.plan.to_dict(path)
         out = {

@@ -23,6 +23,7 @@ import os
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -153,9 +154,11 @@ class Plan:
 
     scenario: Scenario
     cameras: np.ndarray = field(default_factory=lambda: np.empty((0, 3)))
-    fixed: np.ndarray | None = None
-    ids: tuple | None = None
-    optics: tuple | None = None
+    # Given as None (the defaults) or any sequence; once built, fixed is an (N,) bool
+    # array, ids a tuple of int and optics a tuple of Optic.
+    fixed: Any = None
+    ids: Any = None
+    optics: Any = None
     constraints: Constraints = field(default_factory=Constraints)
     coverage_k: int = 1
     options: SolverOptions = field(default_factory=SolverOptions)
@@ -319,10 +322,10 @@ class Plan:
                 **{k: r.num(md, k, "model") for k in ("r_R", "z_R", "r_B", "camera_height")}
             )
             area = r.obj(md, "area", "model")
-            raster = Raster(
-                *(r.num(area, k, "model.area") for k in ("xmin", "xmax", "ymin", "ymax")),
-                step=r.num(md, "grid_step", "model"),
+            xmin, xmax, ymin, ymax = (
+                r.num(area, k, "model.area") for k in ("xmin", "xmax", "ymin", "ymax")
             )
+            raster = Raster(xmin, xmax, ymin, ymax, step=r.num(md, "grid_step", "model"))
             srd = r.obj(md, "search_range", "model")
             sr = SearchRange(
                 *(r.num(srd, k, "model.search_range") for k in ("xmin", "xmax", "ymin", "ymax"))
@@ -392,8 +395,8 @@ class Plan:
                 sc,
                 np.array(xyz),
                 np.array(fixed),
-                ids,
-                optics,
+                tuple(ids),
+                tuple(optics),
                 cons,
                 k,
                 options,
@@ -510,7 +513,7 @@ class _Reader:
     def __init__(self, where: str):
         self.where = where
 
-    def fail(self, key: str, message: str):
+    def fail(self, key: str, message: str) -> NoReturn:
         raise FileFormatError(self.where, f"key {key!r}: {message}" if key else message)
 
     def obj(self, d: dict, key: str, parent: str = "") -> dict:

@@ -18,10 +18,12 @@ from pathlib import Path
 import numpy as np
 
 from camplan.core import _kernels
+from camplan.core.camera import Lens
+from camplan.core.constraints import Constraints, Parametrisation
 from camplan.core.errors import CamplanError, ParameterError
 from camplan.core.occupancy import BLUE, YELLOW, LoadProgress, OccupancyOptions, read_log_steps
 from camplan.core.scenario import Scenario
-from camplan.core.views import camera_inputs, optics_list
+from camplan.core.views import Optic, camera_inputs, optics_list, view_report
 
 
 @dataclass
@@ -73,7 +75,10 @@ def replay_steps(
     paths = [Path(p) for p in paths]
     if not paths:
         raise ParameterError("logs", "no logs given")
-    all_rows, logs, sources, warnings = [], [], [], []
+    all_rows: list = []
+    logs: list = []
+    sources: list = []
+    warnings: list = []
     period_s = 1.0 / opts.rate_hz
     for i, p in enumerate(paths):
         col = _Collector(int(round(opts.staleness_s * 1e9)), z_R)
@@ -249,8 +254,6 @@ def rank_and_polish(
     variables, so trusses, regions and spacing still hold), keeps any move that lowers
     (lost share, E'''), and halves the step when none does.
     """
-    from camplan.core.constraints import Constraints, Parametrisation
-    from camplan.core.views import view_report
 
     cons = constraints if constraints is not None else Constraints()
     n = len(result.cameras)
@@ -286,10 +289,7 @@ def rank_and_polish(
     cur = score(param.cameras(v))
     start = cur
     scale = np.array(
-        [
-            1.0 / max(cons.trusses[param.truss_of[i]].length, 1.0) if kind == "t" else 1.0
-            for i, kind in param.slots
-        ]
+        [1.0 / max(param.truss(i).length, 1.0) if kind == "t" else 1.0 for i, kind in param.slots]
     )
     step = step_mm
     evals = 0
@@ -327,7 +327,6 @@ def rank_and_polish(
 
 def venue_cameras(scan):
     """The venue's cameras from a log's calibration: (ids, cameras (N, 3), optics)."""
-    from camplan.core.views import Optic
 
     ids = sorted(scan.calibrations)
     lenses = venue_optics(scan)
@@ -337,8 +336,6 @@ def venue_cameras(scan):
 
 def venue_optics(scan) -> dict:
     """Lenses of the venue's cameras from their calibration (focal length, image size)."""
-    from camplan.core.camera import Lens
-    from camplan.core.views import Optic
 
     out = {}
     for cid, (f, w, h) in getattr(scan, "intrinsics", {}).items():

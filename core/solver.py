@@ -20,14 +20,17 @@ import threading
 import time
 from collections.abc import Generator, Iterable
 from dataclasses import dataclass, field
+from typing import Any, TypeVar
 
 import numpy as np
 
 from camplan.core import _kernels
+from camplan.core.constraints import Constraints, Parametrisation
 from camplan.core.errors import ParameterError
 from camplan.core.model import MAX_CAMERAS, check_camera_height
 from camplan.core.risk import _value_and_gradient
 from camplan.core.scenario import Scenario
+from camplan.core.views import Optic, ViewObjective, any_limited, optics_list, view_report
 
 DEFAULT_RESTARTS = 16
 DEFAULT_RTOL = 1e-6
@@ -344,8 +347,6 @@ def solve(
         raise ParameterError(
             "fixed", f"{fixed_c.shape[0]} fixed cameras but only {n_cameras} in all"
         )
-    from camplan.core.constraints import Constraints
-    from camplan.core.views import Optic, optics_list
 
     if optics is None and lens is not None:
         optics = Optic(lens)
@@ -516,8 +517,6 @@ def _solve_general(
     constraints,
     coverage_area,
 ):
-    from camplan.core.constraints import Parametrisation
-    from camplan.core.views import ViewObjective, any_limited, view_report
 
     k = fixed_c.shape[0]
     t0 = time.perf_counter()
@@ -657,7 +656,10 @@ def _canonical_order(cameras: np.ndarray, n_fixed: int) -> np.ndarray:
     return np.vstack([cameras[:n_fixed], free[order]])
 
 
-def run(gen: Generator[Progress, None, Result], on_progress=None) -> Result:
+_R = TypeVar("_R")
+
+
+def run(gen: Generator[Any, None, _R], on_progress=None) -> _R:
     """Drive a solver generator to its end, calling ``on_progress(progress)`` for each record."""
     while True:
         try:

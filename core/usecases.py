@@ -15,13 +15,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from camplan.core import occupancy
+from camplan.core.constraints import Constraints
 from camplan.core.errors import ParameterError
 from camplan.core.field import Field
+from camplan.core.field import preset as field_preset
 from camplan.core.layout import Layout
-from camplan.core.model import MAX_CAMERAS
+from camplan.core.model import MAX_CAMERAS, Model, Raster
 from camplan.core.plan import Plan, SolverOptions
-from camplan.core.scenario import Scenario
-from camplan.core.solver import Progress, Result, SweepProgress, SweepTable
+from camplan.core.replay import replay as _replay
+from camplan.core.scenario import _FIELD_KEYS, _MODEL_KEYS, Scenario
+from camplan.core.solver import Progress, Result, SweepProgress, SweepTable, run
 from camplan.core.solver import solve as _solve
 from camplan.core.solver import sweep_steps as _sweep_steps
 from camplan.core.views import Optic
@@ -145,7 +149,6 @@ def solve_steps(
 
 def solve(plan: Plan, n_cameras: int | None = None, **kwargs) -> Solved:
     """:func:`solve_steps` run to its end."""
-    from camplan.core.solver import run
 
     return run(solve_steps(plan, n_cameras, **kwargs))
 
@@ -220,7 +223,6 @@ def score(plan: Plan, solver: dict | None = None) -> Layout:
 def replay(plan: Plan, data, name: str = "this layout"):
     """Replay the logged games in ``data`` against ``plan``'s cameras (see
     :func:`camplan.core.replay.replay`)."""
-    from camplan.core.replay import replay as _replay
 
     return _replay(plan.scenario, plan.cameras, list(plan.optics), data, name=name, ids=plan.ids)
 
@@ -241,7 +243,6 @@ def distribution_steps(
     difference is added to ``result.warnings``; the distribution's ``meta`` records
     the warnings and the field.
     """
-    from camplan.core import occupancy
 
     fld = field or plan.scenario.field
     result = yield from occupancy.distribution_steps(
@@ -318,11 +319,6 @@ def revise(
     """
     import dataclasses as dc
 
-    from camplan.core.constraints import Constraints
-    from camplan.core.field import preset as field_preset
-    from camplan.core.model import Model, Raster
-    from camplan.core.scenario import _FIELD_KEYS, _MODEL_KEYS
-
     base = plan if plan is not None else Plan(Scenario.from_preset("f180-2006"))
     sc = base.scenario
     settings = dict(settings or {})
@@ -396,7 +392,7 @@ def revise(
         scenario=new_sc,
         cameras=cams,
         fixed=fixed,
-        ids=ids,
+        ids=tuple(ids),
         optics=tuple(optics),
         constraints=cons,
         coverage_k=base.coverage_k if coverage is None else coverage,

@@ -18,6 +18,7 @@ layout gains nothing by not seeing the margins.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -259,7 +260,7 @@ def min_fov_tiling(width: float, depth: float, n: int, height: float, plane: flo
     """
     if height <= plane:
         raise ParameterError("height", f"{height:g} mm is not above the plane z = {plane:g}")
-    out = []
+    out: list[dict[str, Any]] = []
     for cols in range(1, n + 1):
         if n % cols:
             continue
