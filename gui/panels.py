@@ -27,6 +27,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from camplan.core.cli.reports import coverage_lines
 from camplan.core.errors import CamplanError
 from camplan.core.field import PRESETS
 from camplan.core.model import MAX_CAMERAS, Model
@@ -828,19 +829,7 @@ class MountPanel(QWidget):
         if rep is None or not self.doc.has_lenses():
             self.info.setText("Cameras without a lens see the whole field (the paper's model).")
             return
-        cov = rep.coverage_dict()
-        px = rep.pixels_dict()
-        text = (
-            f"{100 * cov['share']:.1f} % of the playing area seen by at least {cov['k']} "
-            f"camera(s); {cov['hole_count']} raster points short."
-        )
-        if px["worst_mm_per_px"] is not None:
-            text += (
-                f"\nWorst pixel {px['worst_mm_per_px']:.1f} mm: the ball is at least "
-                f"{px['min_ball_px']:.1f} px across"
-                + (" (below 6 px!)" if px["below_threshold"] else "")
-                + "."
-            )
+        text = "\n".join(coverage_lines(rep))
         self.info.setText(text)
 
 

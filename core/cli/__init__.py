@@ -1,0 +1,62 @@
+"""The ``camplan`` command line.
+
+Bad input exits with status 2 and one line on stderr naming what is wrong;
+progress goes to stderr; ``--json`` prints exactly one JSON document on stdout.
+The package: :mod:`.parser` (the options), :mod:`.args` (options to a plan),
+:mod:`.commands` (one function per command, over :mod:`camplan.core.usecases`) and
+:mod:`.reports` (what is printed).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+
+from camplan.core.cli.args import EXIT_BAD_INPUT, UsageError, parse_counts
+from camplan.core.cli.parser import build_parser
+from camplan.core.errors import CamplanError
+
+__all__ = ["EXIT_BAD_INPUT", "UsageError", "build_parser", "main", "parse_counts"]
+
+
+def main(argv=None, stdout=None, stderr=None, gui=None) -> int:
+    """Entry point of ``camplan``; returns the exit status.
+
+    ``gui`` runs the window: a callable taking the parsed ``gui`` arguments. The core
+    never imports the window itself; ``camplan.gui.launch`` passes it in. Without it,
+    ``camplan`` alone prints the help.
+    """
+    out = stdout or sys.stdout
+    err = stderr or sys.stderr
+    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if not argv and gui is not None:
+        argv = ["gui"]
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            args = parser.parse_args(argv)
+    except SystemExit as e:
+        return int(e.code or 0)
+    if getattr(args, "gui", False):
+        if gui is None:
+            err.write(
+                "camplan: error: the window is started by the `camplan` command "
+                "(camplan.gui.launch)\n"
+            )
+            return EXIT_BAD_INPUT
+        try:
+            return gui(args)
+        except CamplanError as e:
+            err.write(f"camplan: error: {e}\n")
+            return EXIT_BAD_INPUT
+    if not getattr(args, "func", None):
+        parser.print_help(out)
+        return 0
+    try:
+        return args.func(args, out, err)
+    except CamplanError as e:
+        err.write(f"camplan: error: {e}\n")
+        return EXIT_BAD_INPUT
+    except OSError as e:  # a path we were told to write or read
+        err.write(f"camplan: error: {e.filename or ''}: {e.strerror or e}\n")
+        return EXIT_BAD_INPUT

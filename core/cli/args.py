@@ -1,0 +1,184 @@
+"""From command-line options to a plan: the parsing helpers and the one function that
+turns the options of ``optimize`` and ``sweep`` into a :class:`~camplan.core.plan.Plan`
+(through :func:`camplan.core.usecases.revise`)."""
+
+from __future__ import annotations
+
+import math
+
+from camplan.core import usecases
+from camplan.core.distribution import Distribution
+from camplan.core.errors import CamplanError
+from camplan.core.layout import Layout
+from camplan.core.plan import Plan
+from camplan.core.scenario import Scenario
+from camplan.core.views import Optic
+
+EXIT_BAD_INPUT = 2
+
+
+class UsageError(CamplanError):
+    """Command-line input that argparse accepted but that makes no sense."""
+
+
+def floats(text: str, name: str, counts: tuple[int, ...]) -> list[float]:
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        raise UsageError(
+            f"{name} {text!r}: expected {' or '.join(map(str, counts))} comma-separated numbers"
+        ) from None
+    if len(vals) not in counts or not all(math.isfinite(v) for v in vals):
+        raise UsageError(
+            f"{name} {text!r}: expected {' or '.join(map(str, counts))} "
+            "comma-separated finite numbers"
+        )
+    return vals
+
+
+def parse_counts(text: str) -> list[int]:
+    """'2-9' -> [2, ..., 9]; '2,4,6' -> [2, 4, 6]; '5' -> [5]."""
+    out: list[int] = []
+    try:
+        for part in text.split(","):
+            if "-" in part.strip()[1:]:
+                lo, hi = part.split("-", 1)
+                lo_i, hi_i = int(lo), int(hi)
+                if hi_i < lo_i:
+                    raise ValueError
+                out.extend(range(lo_i, hi_i + 1))
+            else:
+                out.append(int(part))
+    except ValueError:
+        raise UsageError(
+            f"--cameras {text!r}: expected a count, a range like 2-9 or a list like 2,4,6"
+        ) from None
+    return out
+
+
+def parse_settings(pairs: list[str]) -> dict:
+    out = {}
+    for pair in pairs or []:
+        if "=" not in pair:
+            raise UsageError(f"--set {pair!r}: expected NAME=VALUE")
+        k, v = pair.split("=", 1)
+        k = k.strip().replace("-", "_")
+        try:
+            out[k] = float(v)
+        except ValueError:
+            if v.strip().lower() in ("true", "false"):
+                out[k] = v.strip().lower() == "true"
+            else:
+                raise UsageError(f"--set {pair!r}: {v!r} is not a number") from None
+    return out
+
+
+def plan_from_args(args, err, with_mounting: bool = True):
+    """The plan the options describe: ``--plan``'s, with every option given applied.
+
+    Returns (plan, the optic for cameras the solver adds, or None for the plan's own).
+    """
+
+    if args.uniform and args.distribution:
+        raise UsageError("give either --distribution FILE or --uniform, not both")
+    dist = Distribution.load(args.distribution) if args.distribution else None
+    base = None
+    if args.plan:
+        lay = Layout.load(args.plan, distribution=dist, uniform=args.uniform)
+        for w in lay.extra.get("warnings", []):
+            err.write(f"camplan: warning: {w}\n")
+        base = lay.plan
+    settings = parse_settings(args.set)
+    if args.height is not None:
+        settings["camera_height"] = args.height
+    grid_step = args.grid_step
+    if grid_step is not None and dist is not None and abs(grid_step - dist.raster.step) > 1e-9:
+        err.write(
+            f"camplan: warning: --grid-step {grid_step:g} ignored: the "
+            f"distribution's raster step is {dist.raster.step:g} mm\n"
+        )
+        grid_step = None
+    kw: dict = {}
+    if base is None:
+        base = Plan(Scenario.from_preset(args.preset or "f180-2006", grid_step=grid_step or 50.0))
+        grid_step = None
+    elif args.preset:
+        kw["preset"] = args.preset
+    if dist is not None:
+        kw.update(distribution=dist, distribution_file=args.distribution)
+    elif args.uniform:
+        kw["distribution"] = None
+    new_optic = None
+    if with_mounting:
+        lens, orientation = lens_and_orientation(args)
+        if lens is not usecases.KEEP:
+            kw["lens"] = lens
+        if orientation is not None:
+            kw["orientation"] = orientation
+        kw.update(constraint_changes(args))
+        if lens is not usecases.KEEP or orientation is not None:
+            shared = base.shared_optic() if base.n_cameras else Optic()
+            new_optic = usecases.optic_with(shared, lens, orientation)
+    if args.fix is not None:
+        kw["fixed_cameras"] = fixed_cameras(args)
+    plan = usecases.revise(
+        base,
+        settings=settings,
+        grid_step=grid_step,
+        seed=args.seed,
+        restarts=args.restarts,
+        **kw,
+    )
+    return plan, new_optic
+
+
+def fixed_cameras(args) -> list[list[float]]:
+    return [floats(f, "--fix", (2, 3)) for f in args.fix or []]
+
+
+def lens_and_orientation(args):
+    """The lens (KEEP when no lens option is given) and orientation (None) the options name."""
+    from camplan.core.camera import Lens, Orientation, lens_by_name
+    from camplan.core.usecases import KEEP
+
+    lens = KEEP
+    if args.camera and (args.fov or args.resolution):
+        raise UsageError("give either --camera NAME or --fov H,V [--resolution W,H]")
+    if args.camera:
+        lens = lens_by_name(args.camera)
+    elif args.fov:
+        h, v = floats(args.fov, "--fov", (2,))
+        res = (1920, 1200)
+        if args.resolution:
+            w_, h_ = floats(args.resolution, "--resolution", (2,))
+            res = (int(w_), int(h_))
+        lens = Lens(h, v, res)
+    elif args.resolution:
+        raise UsageError("--resolution needs --fov")
+    ori = None
+    if args.orientation:
+        ori = Orientation(*floats(args.orientation, "--orientation", (3,)))
+    return lens, ori
+
+
+def constraint_changes(args) -> dict:
+    """The mounting options given, as changes to the plan's constraints."""
+    from camplan.core.constraints import Truss, Zone
+
+    out: dict = {}
+    if args.truss is not None:
+        out["trusses"] = [Truss.parse(floats(t, "--truss", (4, 5))) for t in args.truss]
+    if args.region is not None:
+        out["regions"] = [Zone.parse(floats(r, "--region", (4,))) for r in args.region]
+    if args.forbid is not None:
+        out["forbidden"] = [Zone.parse(floats(r, "--forbid", (4,))) for r in args.forbid]
+    if args.min_spacing is not None:
+        out["min_spacing"] = args.min_spacing
+    if args.snap is not None:
+        out["snap"] = args.snap
+    if args.height_range is not None:
+        out["height_range"] = tuple(floats(args.height_range, "--height-range", (2,)))
+    if args.coverage is not None:
+        out["coverage"] = args.coverage
+    return out

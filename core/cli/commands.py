@@ -1,0 +1,410 @@
+"""The commands of ``camplan``: each takes the parsed options and the output streams and
+returns the exit status. They parse options into a plan and call the use cases."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+
+from camplan.core.cli.args import (
+    UsageError,
+    parse_counts,
+    parse_settings,
+    plan_from_args,
+)
+from camplan.core.cli.reports import (
+    ProgressPrinter,
+    cover_text,
+    distribution_text,
+    layout_text,
+    replay_text,
+    sweep_text,
+)
+from camplan.core.distribution import Distribution, grid_csv
+from camplan.core.layout import Layout
+from camplan.core.scenario import Scenario
+
+
+def _drive(gen, on_progress):
+    """Run a solver generator; Ctrl-C ends it early with the best result so far."""
+    try:
+        while True:
+            p = next(gen)
+            on_progress(p)
+    except StopIteration as stop:
+        return stop.value, False
+    except KeyboardInterrupt:
+        return None, True
+
+
+# -- commands -------------------------------------------------------------------------------
+def cmd_optimize(args, out, err) -> int:
+    import threading
+
+    from camplan.core import usecases
+
+    plan, new_optic = plan_from_args(args, err)
+    n = args.cameras if args.cameras is not None else plan.n_cameras
+    if args.cameras is None and not n:
+        raise UsageError("optimize needs --cameras N (or a --plan that has cameras)")
+    n_fixed = int(plan.fixed.sum())
+    if n < n_fixed:
+        raise UsageError(f"--cameras {n}: fewer than the {n_fixed} --fix or plan fixed cameras")
+    printer = ProgressPrinter(err, args.quiet or False)
+    cancel = threading.Event()
+    gen = usecases.solve_steps(plan, n, new_optic=new_optic, cancel=cancel)
+    solved, interrupted = _drive(gen, printer)
+    if interrupted:
+        # Keep the best layout found so far: let the generator return it.
+        cancel.set()
+        try:
+            while True:
+                next(gen)
+        except StopIteration as stop:
+            solved = stop.value
+    result, layout = solved.result, solved.layout
+    if args.replay_log:
+        from camplan.core.replay import rank_and_polish
+
+        sc = plan.scenario
+        data = _replay_data(args.replay_log, args, err, sc.model.z_R)
+        choice = rank_and_polish(sc, result, data, layout.optics, plan.constraints)
+        printer.done(
+            f"replay: lost share {100 * choice.before['lost_share']:.2f} % for the "
+            f"best E''', {100 * choice.lost_share:.2f} % after ranking "
+            f"{len(choice.ranked)} restart layouts and polishing "
+            f"({choice.polish['evaluations']} replays)"
+        )
+        solver = dict(layout.solver or {})
+        solver["replay"] = {
+            "logs": [str(p) for p in args.replay_log],
+            "lost_share": choice.lost_share,
+            "before": choice.before,
+            "ranked": choice.ranked,
+            "polish": choice.polish,
+        }
+        layout = Layout.of(
+            layout.plan.replace(cameras=choice.cameras), value=choice.value, solver=solver
+        )
+    printer.done(
+        f"{result.restarts} restart(s), {result.iterations} iterations in "
+        f"{result.elapsed_s:.2f} s"
+        + ("; interrupted, best so far kept" if result.cancelled else "")
+    )
+    if not layout.feasible and not args.allow_violations:
+        out.write(layout_text(layout))
+        raise UsageError(
+            f"the result breaks {len(layout.violations)} mounting constraint(s) "
+            f"({layout.violations[0]}); nothing written (--allow-violations writes it, "
+            'marked "feasible": false)'
+        )
+    _write_outputs(layout, args, out)
+    return 130 if interrupted else 0
+
+
+def _write_outputs(layout: Layout, args, out) -> None:
+    if getattr(args, "out", None):
+        layout.save(args.out)
+    if getattr(args, "csv", None):
+        layout.save_csv(args.csv)
+    if args.json:
+        out.write(layout.to_json())
+    else:
+        out.write(layout_text(layout))
+
+
+def cmd_evaluate(args, out, err) -> int:
+    dist = Distribution.load(args.distribution) if args.distribution else None
+    if args.cameras_from_log:
+        if args.layout:
+            raise UsageError("give either LAYOUT.json or --cameras-from-log, not both")
+        layout = _layout_from_log(args, dist, err)
+    elif not args.layout:
+        raise UsageError("evaluate needs LAYOUT.json or --cameras-from-log LOG")
+    else:
+        if args.uniform and dist is not None:
+            raise UsageError("give either --distribution FILE or --uniform, not both")
+        layout = Layout.load(args.layout, distribution=dist, uniform=args.uniform)
+    for w in layout.extra.get("warnings", []):
+        err.write(f"camplan: warning: {w}\n")
+    if args.json:
+        out.write(layout.to_json())
+    else:
+        out.write(layout_text(layout))
+    return 0
+
+
+def _layout_from_log(args, dist, err) -> Layout:
+    """The venue's own cameras, from the calibration packets of a log."""
+    from camplan.core import occupancy
+
+    log = args.cameras_from_log
+    found = occupancy.scan_geometry(log)
+    if not found.calibrations:
+        raise UsageError(
+            f"{log}: the log has no camera calibration with "
+            "derived_camera_world_tx/ty/tz: no cameras to score"
+        )
+    log_field = occupancy.field_from_geometry(found.field_size)
+    if args.preset:
+        sc = Scenario.from_preset(args.preset, distribution=dist)
+        if log_field is not None:
+            for d in occupancy.compare_fields(found.field_size, sc.field):
+                err.write(f"camplan: warning: {log}: {d}\n")
+    elif log_field is not None:
+        from camplan.core.model import Model, Raster
+
+        raster = dist.raster if dist is not None else Raster(*log_field.area)
+        sc = Scenario(log_field, Model(), raster, dist)
+    else:
+        sc = Scenario.from_preset("f180-2006", distribution=dist)
+        err.write(f"camplan: warning: {log}: no field geometry in the log; using f180-2006\n")
+    ids = sorted(found.calibrations)
+    cams = [found.calibrations[i] for i in ids]
+    for cid, (_, _, z) in zip(ids, cams):
+        if not z > sc.model.z_R:
+            raise UsageError(
+                f"{log}: camera {cid} has derived_camera_world_tz = {z:g} mm, "
+                f"not above the robots (z_R = {sc.model.z_R:g} mm)"
+            )
+    for w in found.warnings:
+        err.write(f"camplan: warning: {w}\n")
+    return Layout(sc, np.array(cams, dtype=float), ids=ids, extra={"cameras_from_log": str(log)})
+
+
+def _read_with_progress(gen, err, quiet):
+    """Drive a reading generator, drawing a progress bar on stderr; returns its result."""
+    tty = hasattr(err, "isatty") and err.isatty()
+    last = 0.0
+    shown = None
+    while True:
+        try:
+            p = next(gen)
+        except StopIteration as stop:
+            if tty and not quiet:
+                err.write("\r\033[K")
+            return stop.value
+        if quiet:
+            continue
+        frac = p.bytes_read / p.total_bytes if p.total_bytes else 1.0
+        if tty:
+            now = time.monotonic()
+            if now - last > 0.1:
+                bar = "#" * int(30 * frac)
+                err.write(
+                    f"\r[{bar:<30}] {100 * frac:5.1f} %  {p.path} ({p.index + 1}/"
+                    f"{p.files}, {p.messages} messages)\033[K"
+                )
+                err.flush()
+                last = now
+        elif frac >= 1.0 and shown != p.path:
+            err.write(f"read {p.path}: {p.messages} messages\n")
+            shown = p.path
+
+
+def cmd_logs_info(args, out, err) -> int:
+    from camplan.core import occupancy
+
+    summaries = []
+    for i, path in enumerate(args.logs):
+        occ = _read_with_progress(
+            occupancy.read_log_steps(path, None, index=i, files=len(args.logs)), err, args.quiet
+        )
+        summaries.append(occ.summary.to_dict())
+    doc = occupancy.combine_summaries(summaries)
+    if args.json:
+        out.write(json.dumps(doc, indent=2) + "\n")
+    else:
+        out.write(occupancy.summary_text(doc))
+    return 0
+
+
+def cmd_distribution(args, out, err) -> int:
+    from camplan.core import occupancy
+    from camplan.core.png import write_heatmap
+
+    opts = occupancy.OccupancyOptions(
+        team=args.team,
+        mirror=args.mirror,
+        source=args.source,
+        running_only=not args.all_time,
+        rate_hz=args.rate,
+    )
+    kwargs = {} if args.grid_step is None else {"grid_step": args.grid_step}
+    if args.preset == "from-log":
+        found = occupancy.scan_geometry(args.logs[0])
+        fld = occupancy.field_from_geometry(found.field_size)
+        if fld is None:
+            raise UsageError(
+                f"{args.logs[0]}: --preset from-log, but the log has no field geometry"
+            )
+        from camplan.core.model import Raster
+
+        raster = Raster(*fld.area, step=kwargs.get("grid_step", 50.0))
+    else:
+        sc = Scenario.from_preset(args.preset, **kwargs, **parse_settings(args.set))
+        raster = sc.raster
+        fld = sc.field
+    result = _read_with_progress(
+        occupancy.distribution_steps(args.logs, raster, opts, sigma_mm=args.sigma), err, args.quiet
+    )
+    if args.preset != "from-log":
+        diffs = occupancy.compare_fields(result.field_size, fld)
+        if diffs:
+            result.warnings.append(
+                f"the log's field differs from preset {args.preset}: " + "; ".join(diffs)
+            )
+    dist = result.distribution
+    dist.meta["warnings"] = result.warnings
+    dist.meta["field"] = fld.to_dict()
+    dist.save(args.out)
+    if args.png:
+        write_heatmap(args.png, dist.p)
+    if args.csv:
+        from camplan.core._io import atomic_write_text
+
+        atomic_write_text(args.csv, grid_csv(dist))
+    for w in result.warnings:
+        err.write(f"camplan: warning: {w}\n")
+    doc = {
+        "out": args.out,
+        "shape": list(dist.p.shape),
+        "sha256": dist.sha256,
+        "samples": int(dist.counts.sum()),
+        **{k: dist.meta[k] for k in ("sources", "team", "options", "warnings")},
+    }
+    out.write(
+        json.dumps(doc, indent=2) + "\n" if args.json else distribution_text(doc, len(args.logs))
+    )
+    return 0
+
+
+def _replay_data(logs, args, err, z_R):
+    from camplan.core.occupancy import OccupancyOptions
+    from camplan.core.replay import replay_steps
+
+    opts = OccupancyOptions(
+        source=getattr(args, "source", "auto"),
+        running_only=not getattr(args, "all_time", False),
+        rate_hz=getattr(args, "rate", 10.0),
+    )
+    data = _read_with_progress(
+        replay_steps(logs, opts, z_R=z_R), err, getattr(args, "quiet", False)
+    )
+    for w in data.warnings:
+        err.write(f"camplan: warning: {w}\n")
+    return data
+
+
+def cmd_replay(args, out, err) -> int:
+    from camplan.core import occupancy
+    from camplan.core.replay import replay, venue_cameras
+
+    if not args.layouts and not args.venue:
+        raise UsageError("replay needs LAYOUT.json files, or --venue")
+    layouts = [(str(p), Layout.load(p, uniform=args.uniform)) for p in args.layouts]
+    sc = layouts[0][1].scenario if layouts else Scenario.from_preset(args.preset or "f180-2006")
+    data = _replay_data(args.log, args, err, sc.model.z_R)
+    entries = [
+        (name, lay.scenario, lay.cameras, lay.optics, lay.ids, lay.value) for name, lay in layouts
+    ]
+    if args.venue:
+        scan = occupancy.scan_geometry(args.log[0])
+        if not scan.calibrations:
+            raise UsageError(f"{args.log[0]}: --venue, but the log has no camera calibration")
+        ids, cams, optics = venue_cameras(scan)
+        vlay = Layout(sc, cams, ids=ids, optics=optics)
+        entries.append((f"venue cameras of {args.log[0]}", sc, cams, optics, ids, vlay.value))
+    rows = []
+    for name, lsc, cams, optics, ids, value in entries:
+        r = replay(lsc, cams, optics, data, name=name, ids=ids)
+        d = r.to_dict()
+        d["objective"] = {"name": "E'''", "value": value, "unit": "mm"}
+        rows.append((d, r))
+    doc = {
+        "layouts": [d for d, _ in rows],
+        "logs": data.paths,
+        "sources": data.sources,
+        "samples": data.samples,
+        "period_s": data.period_s,
+        "counted_samples": rows[0][1].counted_samples if rows else 0,
+        "warnings": data.warnings,
+    }
+    if args.png and rows:
+        from camplan.core.png import write_heatmap
+
+        write_heatmap(args.png, rows[0][1].loss_map)
+    out.write(json.dumps(doc, indent=2) + "\n" if args.json else replay_text(doc))
+    return 0
+
+
+def cmd_cover(args, out, err) -> int:
+    from camplan.core.views import min_fov_tiling
+
+    sc = Scenario.from_preset(args.preset, **parse_settings(args.set))
+    xmin, xmax, ymin, ymax = sc.raster.xmin, sc.raster.xmax, sc.raster.ymin, sc.raster.ymax
+    if args.cameras < 1:
+        raise UsageError("--cameras must be at least 1")
+    height = args.height
+    if height is None or not height > sc.model.r_B:
+        raise UsageError(f"--height must be above the ball (r_B = {sc.model.r_B:g} mm)")
+    tilings = min_fov_tiling(xmax - xmin, ymax - ymin, args.cameras, height, sc.model.r_B)
+    best = tilings[0]
+    doc = {
+        "preset": sc.field.name,
+        "cameras": args.cameras,
+        "height_mm": height,
+        "area_mm": [xmin, xmax, ymin, ymax],
+        "plane_mm": sc.model.r_B,
+        "hfov_deg": round(best["hfov_deg"], 3),
+        "vfov_deg": round(best["vfov_deg"], 3),
+        "tiling": [best["cols"], best["rows"]],
+        "positions": [
+            [round(x + (xmin + xmax) / 2, 1), round(y + (ymin + ymax) / 2, 1)]
+            for x, y in best["cameras"]
+        ],
+        "tilings": [
+            {
+                "cols": t["cols"],
+                "rows": t["rows"],
+                "hfov_deg": round(t["hfov_deg"], 3),
+                "vfov_deg": round(t["vfov_deg"], 3),
+            }
+            for t in tilings
+        ],
+    }
+    out.write(json.dumps(doc, indent=2) + "\n" if args.json else cover_text(doc))
+    return 0
+
+
+def cmd_sweep(args, out, err) -> int:
+    from camplan.core import usecases
+
+    plan, new_optic = plan_from_args(args, err)
+    if not args.cameras:
+        raise UsageError("sweep needs --cameras RANGE, e.g. 2-9")
+    ns = parse_counts(args.cameras)
+    printer = ProgressPrinter(err, args.quiet or False)
+    gen = usecases.sweep_steps(plan, ns, new_optic=new_optic)
+    swept, interrupted = _drive(gen, lambda sp: printer(sp.progress, prefix=f"N={sp.n}: "))
+    if interrupted:
+        raise UsageError("sweep interrupted before it finished; nothing written")
+    table = swept.table
+    doc = table.to_dict()
+    doc.update(
+        {
+            "preset": plan.scenario.field.name,
+            "distribution": plan.scenario.distribution.describe(),
+            "seed": swept.options.seed,
+            "restarts": swept.options.restarts,
+        }
+    )
+    printer.done(f"swept N = {ns[0]}..{ns[-1]}")
+    if args.out:
+        from camplan.core._io import atomic_write_text
+
+        atomic_write_text(args.out, json.dumps(doc, indent=2) + "\n")
+    out.write(json.dumps(doc, indent=2, allow_nan=False) + "\n" if args.json else sweep_text(table))
+    return 0

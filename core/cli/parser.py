@@ -1,0 +1,442 @@
+"""The argument parser of ``camplan`` and its commands."""
+
+from __future__ import annotations
+
+import argparse
+import re
+
+from camplan.core._version import __version__
+from camplan.core.cli.args import EXIT_BAD_INPUT
+from camplan.core.cli.commands import (
+    cmd_cover,
+    cmd_distribution,
+    cmd_evaluate,
+    cmd_logs_info,
+    cmd_optimize,
+    cmd_replay,
+    cmd_sweep,
+)
+from camplan.core.field import PRESETS
+from camplan.core.solver import DEFAULT_RESTARTS
+
+
+class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # Values like "-2000,1000,2000,1000" (--truss, --fix) are numbers, not options.
+        self._negative_number_matcher = re.compile(r"^-\.?\d[\d.eE+,-]*$")
+
+    def error(self, message):  # one line, status 2, like every other bad input
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+
+
+def add_scenario_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--plan",
+        metavar="PLAN.json",
+        help="solve this plan (a layout file): its field, model, distribution, cameras "
+        "with their lenses, constraints and solver options; every other option given "
+        "overrides the plan's value",
+    )
+    g = p.add_argument_group("field and model")
+    g.add_argument(
+        "--preset",
+        default=None,
+        choices=sorted(PRESETS),
+        help="field preset (default f180-2006, the paper's field)",
+    )
+    g.add_argument(
+        "--height", type=float, metavar="MM", help="camera height z_C in mm (default 4000)"
+    )
+    g.add_argument("--grid-step", type=float, metavar="MM", help="raster step in mm (default 50)")
+    g.add_argument(
+        "--distribution",
+        metavar="FILE.npz",
+        help="robot distribution (default uniform, or the plan's); its raster is used",
+    )
+    g.add_argument(
+        "--uniform",
+        action="store_true",
+        help="a uniform robot distribution (instead of the plan's)",
+    )
+    g.add_argument(
+        "--set",
+        action="append",
+        metavar="NAME=VALUE",
+        default=[],
+        help="override a field dimension or model parameter, e.g. length=5000, "
+        "r_R=90, z_R=150, r_B=21.5 (repeatable)",
+    )
+
+
+def add_solve_args(p: argparse.ArgumentParser, sweep: bool = False) -> None:
+    """The options of optimize and sweep: counts, solver, cameras and mounting."""
+    if sweep:
+        p.add_argument("--cameras", metavar="RANGE", help="camera counts: 2-9, or 2,4,6")
+    else:
+        p.add_argument(
+            "--cameras",
+            type=int,
+            metavar="N",
+            help="number of cameras, fixed ones included (default: the plan's)",
+        )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="seed of the random starts (default 0, or the plan's)",
+    )
+    p.add_argument(
+        "--restarts",
+        type=int,
+        default=None,
+        help=f"random starts, the best is kept (default {DEFAULT_RESTARTS}, or the plan's)",
+    )
+    p.add_argument(
+        "--fix",
+        action="append",
+        metavar="x,y[,z]",
+        help="a camera that must stay where it is (mm; repeatable)",
+    )
+    c = p.add_argument_group("real cameras and where they may hang")
+    c.add_argument(
+        "--camera",
+        metavar="NAME",
+        help="a camera/lens pair of the catalogue (resources/cameras.json) for every camera",
+    )
+    c.add_argument("--fov", metavar="H,V", help="lens field of view in degrees (full angles)")
+    c.add_argument("--resolution", metavar="W,H", help="image size in pixels (with --fov)")
+    c.add_argument(
+        "--orientation",
+        metavar="PITCH,YAW,ROLL",
+        help="orientation of the optimised cameras in degrees (default 0,0,0: "
+        "straight down, image width along x)",
+    )
+    c.add_argument(
+        "--coverage",
+        type=int,
+        default=None,
+        metavar="K",
+        help="required overlap: every point of the playing area seen by K cameras (default 1)",
+    )
+    c.add_argument(
+        "--height-range",
+        metavar="MIN,MAX",
+        help="let the solver choose camera heights in this range (mm)",
+    )
+    c.add_argument(
+        "--truss",
+        action="append",
+        metavar="x1,y1,x2,y2[,z]",
+        help="a truss line cameras may slide on (repeatable; all free cameras hang "
+        "on trusses when any is given)",
+    )
+    c.add_argument(
+        "--region",
+        action="append",
+        metavar="xmin,ymin,xmax,ymax",
+        help="a rectangle cameras may hang in (repeatable: their union)",
+    )
+    c.add_argument(
+        "--forbid",
+        action="append",
+        metavar="xmin,ymin,xmax,ymax",
+        help="a rectangle where no camera may hang (repeatable)",
+    )
+    c.add_argument("--min-spacing", type=float, metavar="MM", help="least distance between cameras")
+    c.add_argument(
+        "--snap",
+        type=float,
+        metavar="MM",
+        help="snap the result to a mounting grid and score it again",
+    )
+    p.add_argument(
+        "--allow-violations",
+        action="store_true",
+        help='write a result that breaks a mounting constraint (marked "feasible": false)',
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog="camplan",
+        description="Plan where to hang the overhead vision cameras of "
+        "a RoboCup SSL field so that robots hide the ball as rarely as possible "
+        "(minimum-risk layout, Narita, Murakami, Naruse).",
+        epilog="Without a command, camplan opens its window. Lengths are in mm, angles in "
+        "degrees, coordinates in the SSL-Vision convention (origin at the field centre, x "
+        "along the length). Exit status: 0 done, 2 bad input (one line on stderr), 130 "
+        "interrupted (optimize keeps the best layout so far). `camplan COMMAND --help` "
+        "describes each command.",
+    )
+    p.add_argument("--version", action="version", version=f"camplan {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    g = sub.add_parser(
+        "gui",
+        help="open the window (also what plain `camplan` does)",
+        description="Open camplan's window. With --screenshot, render it offscreen as it "
+        "would appear and write a PNG instead.",
+    )
+    g.add_argument("--screenshot", metavar="PATH", help="write a PNG of the window and exit")
+    g.add_argument("--layout", metavar="FILE", help="open this layout JSON")
+    g.add_argument("--distribution", metavar="FILE", help="use this distribution (.npz)")
+    g.add_argument("--preset", choices=sorted(PRESETS), help="start on this field preset")
+    g.add_argument(
+        "--optimize",
+        type=int,
+        metavar="N",
+        help="with --save or --screenshot: optimise N cameras in the window first "
+        "(through its Optimise button's handler and worker)",
+    )
+    g.add_argument("--seed", type=int, help="with --optimize or --sweep: the solver's seed")
+    g.add_argument("--restarts", type=int, help="with --optimize or --sweep: random starts")
+    g.add_argument(
+        "--sweep", metavar="A-B", help="with --save: run the camera-count sweep in the window"
+    )
+    g.add_argument("--apply", type=int, metavar="N", help="with --sweep: apply the layout of N")
+    g.add_argument(
+        "--save",
+        metavar="OUT.json",
+        help="run headless: do what --optimize/--sweep say, then write what File > Save writes",
+    )
+    g.add_argument(
+        "--size",
+        default="1500x950",
+        metavar="WxH",
+        help="window size for --screenshot (default 1500x950)",
+    )
+    g.add_argument(
+        "--layer",
+        choices=["distribution", "risk"],
+        default="distribution",
+        help="what the field view shows first (default distribution)",
+    )
+    g.set_defaults(func=None, gui=True)
+
+    o = sub.add_parser(
+        "optimize",
+        help="optimise a camera layout",
+        description="Minimise E''' over the camera positions (Fletcher-Reeves "
+        "conjugate gradient from several random starts).",
+    )
+    add_scenario_args(o)
+    add_solve_args(o)
+    o.add_argument(
+        "--replay-log",
+        action="append",
+        metavar="LOG",
+        help="second objective: rank the restart layouts by how often the ball "
+        "would have been lost in this logged game, and polish the best "
+        "(repeatable)",
+    )
+    o.add_argument("--out", metavar="layout.json", help="write the layout JSON")
+    o.add_argument("--csv", metavar="layout.csv", help="write the crew's coordinate sheet")
+    o.add_argument("--json", action="store_true", help="print the layout as JSON on stdout")
+    o.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    o.set_defaults(func=cmd_optimize)
+
+    e = sub.add_parser(
+        "evaluate",
+        help="score a saved layout or a venue's cameras",
+        description="Recompute E''' of a layout file, or of the cameras "
+        "that a log's calibration packets describe.",
+    )
+    e.add_argument("layout", metavar="LAYOUT.json", nargs="?")
+    e.add_argument(
+        "--cameras-from-log",
+        metavar="LOG",
+        help="score the venue's cameras (derived_camera_world_tx/ty/tz) of LOG",
+    )
+    e.add_argument(
+        "--preset",
+        choices=sorted(PRESETS),
+        help="with --cameras-from-log: the field (default: the log's geometry)",
+    )
+    e.add_argument(
+        "--distribution",
+        metavar="FILE.npz",
+        help="score on this robot distribution (default: the plan's)",
+    )
+    e.add_argument(
+        "--uniform",
+        action="store_true",
+        help="score on a uniform distribution instead of the plan's",
+    )
+    e.add_argument("--json", action="store_true", help="print the layout as JSON on stdout")
+    e.set_defaults(func=cmd_evaluate)
+
+    s = sub.add_parser(
+        "sweep",
+        help="optimise for a range of camera counts and fit a exp(-b N)",
+        description="Solve for every N and fit E''' = a exp(-b N) by least "
+        "squares (the paper's Fig. 12).",
+    )
+    add_scenario_args(s)
+    add_solve_args(s, sweep=True)
+    s.add_argument("--out", metavar="sweep.json", help="write the table as JSON")
+    s.add_argument("--json", action="store_true", help="print the table as JSON on stdout")
+    s.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    s.set_defaults(func=cmd_sweep)
+
+    cv = sub.add_parser(
+        "cover",
+        help="smallest field of view with which N straight-down cameras cover the field",
+        description="For N straight-down cameras at a height, the smallest horizontal and "
+        "vertical field of view that covers the raster area (playing area plus margins) at "
+        "ball height, over every tiling of the area into N equal rectangles.",
+    )
+    cv.add_argument(
+        "--preset",
+        default="f180-2006",
+        choices=sorted(PRESETS),
+        help="field preset (default f180-2006)",
+    )
+    cv.add_argument(
+        "--cameras", type=int, required=True, metavar="N", help="number of straight-down cameras"
+    )
+    cv.add_argument(
+        "--height", type=float, required=True, metavar="MM", help="camera height above the floor"
+    )
+    cv.add_argument(
+        "--set",
+        action="append",
+        metavar="NAME=VALUE",
+        default=[],
+        help="override a field dimension or model parameter",
+    )
+    cv.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+    cv.set_defaults(func=cmd_cover)
+
+    rp = sub.add_parser(
+        "replay",
+        help="replay logged games against layouts: how often was the ball lost?",
+        description="At every sample time of the logs, is the ball visible to some camera "
+        "(in its view, and no robot on the straight line from the camera to the top of the "
+        "ball)? Reports, per layout, the lost share of running game time, the lost "
+        "intervals and each camera's share of sightings.",
+    )
+    rp.add_argument("layouts", nargs="*", metavar="LAYOUT.json", help="layouts to compare")
+    rp.add_argument(
+        "--log",
+        action="extend",
+        nargs="+",
+        required=True,
+        metavar="LOG",
+        help="logged games: --log a.log b.log, or --log a.log --log b.log",
+    )
+    rp.add_argument(
+        "--venue",
+        action="store_true",
+        help="also replay the venue's own cameras, read from the first log's calibration",
+    )
+    rp.add_argument(
+        "--preset",
+        choices=sorted(PRESETS),
+        help="field for --venue without layouts (default f180-2006)",
+    )
+    rp.add_argument(
+        "--source",
+        default="auto",
+        choices=["auto", "vision", "tracker"],
+        help="ball and robots from vision or tracker packets (auto: tracker)",
+    )
+    rp.add_argument(
+        "--all-time", action="store_true", help="count all time, not only running game time"
+    )
+    rp.add_argument(
+        "--rate",
+        type=float,
+        default=10.0,
+        metavar="HZ",
+        help="sampling rate on the log's clock (default 10)",
+    )
+    rp.add_argument(
+        "--uniform",
+        action="store_true",
+        help="score the plans on a uniform distribution (their own is then not needed)",
+    )
+    rp.add_argument("--png", metavar="PATH", help="write the first layout's loss map")
+    rp.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+    rp.add_argument("--quiet", action="store_true", help="no progress bar")
+    rp.set_defaults(func=cmd_replay)
+
+    lg = sub.add_parser(
+        "logs", help="inspect SSL game logs", description="Inspect SSL game logs (.log or .log.gz)."
+    )
+    lsub = lg.add_subparsers(
+        dest="logs_command", metavar="COMMAND", parser_class=_Parser, required=True
+    )
+    li = lsub.add_parser(
+        "info",
+        help="what a log holds: messages, teams, cameras, damage",
+        description="Summarise SSL logs (.log or .log.gz): duration, messages "
+        "by type, cameras, team names with colours and sides, warnings.",
+    )
+    li.add_argument("logs", nargs="+", metavar="LOG")
+    li.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+    li.add_argument("--quiet", action="store_true", help="no progress bar")
+    li.set_defaults(func=cmd_logs_info)
+
+    d = sub.add_parser(
+        "distribution",
+        help="build the robot distribution from game logs",
+        description="Sample robot positions from logs (or CSV positions "
+        "x_mm,y_mm[,weight], or saved grids) into a distribution file.",
+    )
+    d.add_argument("logs", nargs="+", metavar="LOG")
+    d.add_argument(
+        "--team",
+        default="all",
+        help="yellow, blue, all (default) or a team name from the referee messages",
+    )
+    d.add_argument(
+        "--mirror",
+        action="store_true",
+        help="rotate by 180 degrees whenever a robot's team defends positive x",
+    )
+    d.add_argument(
+        "--source",
+        default="auto",
+        choices=["auto", "vision", "tracker"],
+        help="robot positions from vision or tracker packets (auto: tracker when present)",
+    )
+    d.add_argument(
+        "--all-time", action="store_true", help="count all time, not only running game time"
+    )
+    d.add_argument(
+        "--rate",
+        type=float,
+        default=10.0,
+        metavar="HZ",
+        help="sampling rate on the log's clock (default 10)",
+    )
+    d.add_argument(
+        "--preset",
+        default="f180-2006",
+        choices=sorted(PRESETS) + ["from-log"],
+        help="field whose raster the distribution lies on (default f180-2006; "
+        "from-log: the log's geometry)",
+    )
+    d.add_argument("--grid-step", type=float, metavar="MM", help="raster step (default 50)")
+    d.add_argument(
+        "--set",
+        action="append",
+        metavar="NAME=VALUE",
+        default=[],
+        help="override a field dimension (repeatable)",
+    )
+    d.add_argument(
+        "--sigma",
+        type=float,
+        default=0.0,
+        metavar="MM",
+        help="Gaussian smoothing, sigma in mm (default none)",
+    )
+    d.add_argument("--out", required=True, metavar="dist.npz", help="distribution file")
+    d.add_argument("--png", metavar="dist.png", help="also write a heatmap picture")
+    d.add_argument("--csv", metavar="grid.csv", help="also write the grid as CSV")
+    d.add_argument("--json", action="store_true", help="print a JSON report on stdout")
+    d.add_argument("--quiet", action="store_true", help="no progress bar")
+    d.set_defaults(func=cmd_distribution)
+    return p

@@ -1,0 +1,158 @@
+"""What camplan prints: the layout, replay, sweep, cover and distribution reports and the
+solver's progress (the window shows the same words where it shows the same figures)."""
+
+from __future__ import annotations
+
+import math
+import time
+
+from camplan.core.layout import Layout
+from camplan.core.solver import Progress
+
+
+def coverage_lines(rep) -> list[str]:
+    """Coverage, holes and pixel size of a layout with real cameras (a ViewReport), in
+    words: the command line's report and the window's lens panel both say it so."""
+    cov = rep.coverage_dict()
+    lines = [
+        f"coverage: {100 * cov['share']:.1f} % of the playing area seen by at "
+        f"least {cov['k']} camera(s); {cov['hole_count']} raster points short"
+    ]
+    if cov["hole_extent"]:
+        x0, x1, y0, y1 = cov["hole_extent"]
+        lines.append(
+            f"holes: {cov['hole_count']} raster points of the playing area are seen by "
+            f"fewer than {cov['k']} camera(s), within x {x0:g}..{x1:g} and y {y0:g}..{y1:g} "
+            "mm (listed in the layout's coverage.holes)"
+        )
+    px = rep.pixels_dict()
+    if px["worst_mm_per_px"] is not None:
+        flag = "  BELOW THE THRESHOLD" if px["below_threshold"] else ""
+        lines.append(
+            f"pixels: worst {px['worst_mm_per_px']:.2f} mm/px, the ball is at least "
+            f"{px['min_ball_px']:.1f} px across (threshold "
+            f"{px['threshold_px']:g} px){flag}"
+        )
+    return lines
+
+
+def layout_text(layout: Layout) -> str:
+    """The layout report: the objective, the cameras, coverage and pixels, constraints."""
+    lines = [
+        f"E''' = {layout.value:.4f} mm  ({len(layout.ids)} cameras, "
+        f"{layout.scenario.field.name}, distribution {layout.scenario.distribution.source})",
+        f"{'camera':>6} {'x_mm':>9} {'y_mm':>9} {'z_mm':>8}  fixed",
+    ]
+    for cid, c, f in zip(layout.ids, layout.cameras, layout.fixed):
+        lines.append(f"{cid:>6} {c[0]:9.1f} {c[1]:9.1f} {c[2]:8.1f}  {'yes' if f else ''}")
+    if any(o.lens is not None for o in layout.optics):
+        lines.extend(coverage_lines(layout.report))
+    for a in (layout.solver or {}).get("active_constraints", []):
+        lines.append(f"active: {a}")
+    for v in layout.violations:
+        lines.append(f"NOT MET: {v}")
+    sn = (layout.solver or {}).get("snapped")
+    if sn:
+        lines.append(
+            f"snapped to a {sn['grid_mm']:g} mm grid: objective "
+            f"{sn['objective_before']:.4f} -> {sn['objective_after']:.4f} mm"
+        )
+    for w in layout.extra.get("warnings", []):
+        lines.append(f"warning: {w}")
+    return "\n".join(lines) + "\n"
+
+
+class ProgressPrinter:
+    """Progress on stderr: one refreshed line on a terminal, one line per restart otherwise."""
+
+    def __init__(self, stream, quiet: bool, label: str = ""):
+        self.stream = stream
+        self.quiet = quiet
+        self.tty = hasattr(stream, "isatty") and stream.isatty()
+        self.last = 0.0
+        self.label = label
+        self.restart = -1
+
+    def __call__(self, p: Progress, prefix: str = "") -> None:
+        if self.quiet:
+            return
+        text = (
+            f"{prefix}restart {p.restart + 1}/{p.restarts}  iteration {p.iteration:4d}  "
+            f"E''' {p.value:.4f}  best {p.best_value:.4f} mm"
+        )
+        if self.tty:
+            now = time.monotonic()
+            if now - self.last > 0.1:
+                self.stream.write("\r" + text + "\033[K")
+                self.stream.flush()
+                self.last = now
+        elif p.restart != self.restart and self.restart >= 0:
+            self.stream.write(
+                f"{prefix}restart {self.restart + 1} done, best so far {p.best_value:.4f} mm\n"
+            )
+        self.restart = p.restart
+
+    def done(self, text: str) -> None:
+        if self.quiet:
+            return
+        if self.tty:
+            self.stream.write("\r\033[K")
+        self.stream.write(text + "\n")
+        self.stream.flush()
+
+
+def replay_text(doc: dict) -> str:
+    """The replay report: sample times, then per layout the lost share and sightings."""
+    lines = [
+        f"{doc['samples']} sample times ({doc['period_s']:g} s apart) from "
+        f"{len(doc['logs'])} log(s); {doc['counted_samples']} in running time with "
+        "the ball's position known"
+    ]
+    for d in doc["layouts"]:
+        lines.append(
+            f"{d['name']}: ball lost {100 * d['lost_share']:.2f} % of the time, "
+            f"{d['lost_intervals']} interval(s), longest {d['longest_lost_s']:.1f} s; "
+            f"E''' {d['objective']['value']:.4f} mm"
+        )
+        lines.append(
+            "  sightings per camera: "
+            + ", ".join(f"{c['id']}: {100 * c['share']:.0f} %" for c in d["cameras"])
+        )
+    return "\n".join(lines) + "\n"
+
+
+def cover_text(doc: dict) -> str:
+    """The smallest fields of view of N straight-down cameras, best tiling first."""
+    xmin, xmax, ymin, ymax = doc["area_mm"]
+    first, *rest = doc["tilings"]
+    lines = [
+        f"{doc['cameras']} straight-down camera(s) at {doc['height_mm']:g} mm cover the "
+        f"{xmax - xmin:g} x {ymax - ymin:g} mm raster area of {doc['preset']} "
+        f"(at ball height) with at least\n  hfov {first['hfov_deg']:.2f} deg x vfov "
+        f"{first['vfov_deg']:.2f} deg, tiled {first['cols']} x {first['rows']} "
+        "(x by y); yaw 90 deg swaps the two angles"
+    ]
+    for t in rest:
+        lines.append(
+            f"  or tiled {t['cols']} x {t['rows']}: {t['hfov_deg']:.2f} x {t['vfov_deg']:.2f} deg"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def sweep_text(table) -> str:
+    """E''' and time per camera count, and the fit a exp(-b N)."""
+    lines = [f"{'N':>3} {'E_mm':>9} {'time_s':>7}"]
+    for r in table.rows:
+        lines.append(f"{r.n:>3} {r.value:9.4f} {r.result.elapsed_s:7.2f}")
+    if math.isfinite(table.a):
+        lines.append(f"fit: E''' = {table.a:.4f} exp(-{table.b:.4f} N)")
+    return "\n".join(lines) + "\n"
+
+
+def distribution_text(doc: dict, inputs: int) -> str:
+    """One line: what the distribution file holds."""
+    nx, ny = doc["shape"]
+    return (
+        f"wrote {doc['out']}: {nx} x {ny} raster, {doc['samples']} robot samples "
+        f"from {inputs} input(s)\n"
+    )
