@@ -1,0 +1,320 @@
+"""The Lenses & mounting panel: lens and orientation, coverage, heights, where cameras may hang."""
+
+from __future__ import annotations
+
+from PySide6.QtCore import Signal
+from PySide6.QtWidgets import (
+    QCheckBox,
+    QComboBox,
+    QFormLayout,
+    QGroupBox,
+    QHBoxLayout,
+    QLabel,
+    QPushButton,
+    QVBoxLayout,
+    QWidget,
+)
+
+from camplan.core.cli.reports import coverage_lines
+from camplan.core.errors import CamplanError
+from camplan.gui.panels._widgets import ispin, spin
+
+
+class MountPanel(QWidget):
+    """Lens and orientation of the cameras, coverage, heights and where cameras may hang."""
+
+    sigApplyOptics = Signal(object)  # an Optic for every camera
+    sigApplySelected = Signal(object)  # an Optic for the cameras selected in the table
+    sigPlace = Signal(str)  # "truss", "region", "forbidden": place the next one by clicking
+    sigError = Signal(str)
+
+    KINDS = [
+        ("truss", "Truss line x1,y1,x2,y2[,z]"),
+        ("region", "Allowed region xmin,ymin,xmax,ymax"),
+        ("forbidden", "Forbidden zone xmin,ymin,xmax,ymax"),
+    ]
+
+    def __init__(self, doc, parent=None):
+        from PySide6.QtWidgets import QLineEdit, QListWidget
+
+        from camplan.core.camera import catalogue
+
+        super().__init__(parent)
+        self.doc = doc
+        lay = QVBoxLayout(self)
+        lens_box = QGroupBox("Lens and orientation")
+        form = QFormLayout(lens_box)
+        self.catalogue = catalogue()
+        self.lens = QComboBox()
+        self.lens.addItem("none: sees the whole field (the paper)")
+        self.lens.addItems(list(self.catalogue))
+        self.lens.addItem("custom")
+        form.addRow("Camera", self.lens)
+        self.hfov = spin(1, 178, 80, 1, 1, " deg")
+        self.vfov = spin(1, 178, 60, 1, 1, " deg")
+        self.res_w = ispin(1, 100_000, 1920)
+        self.res_h = ispin(1, 100_000, 1200)
+        row = QHBoxLayout()
+        row.addWidget(self.hfov)
+        row.addWidget(self.vfov)
+        form.addRow("FOV h, v", row)
+        row = QHBoxLayout()
+        row.addWidget(self.res_w)
+        row.addWidget(self.res_h)
+        form.addRow("Pixels w, h", row)
+        self.pitch = spin(-88, 88, 0, 1, 1, " deg")
+        self.yaw = spin(-360, 360, 0, 5, 1, " deg")
+        self.roll = spin(-88, 88, 0, 1, 1, " deg")
+        row = QHBoxLayout()
+        for w in (self.pitch, self.yaw, self.roll):
+            row.addWidget(w)
+        form.addRow("Pitch, yaw, roll", row)
+        self.apply_lens = QPushButton("Apply to every camera")
+        self.apply_selected = QPushButton("Apply to the selected cameras")
+        self.apply_selected.setToolTip("The cameras selected in the Cameras table")
+        row = QHBoxLayout()
+        row.addWidget(self.apply_lens)
+        row.addWidget(self.apply_selected)
+        form.addRow(row)
+        lay.addWidget(lens_box)
+
+        cov = QGroupBox("Coverage and heights")
+        cform = QFormLayout(cov)
+        self.k = ispin(1, 8, 1, "Every point of the playing area must be seen by k cameras")
+        cform.addRow("Required overlap k", self.k)
+        self.heights = QCheckBox("Optimise heights within")
+        self.zmin = spin(200, 30_000, 3500, 100)
+        self.zmax = spin(200, 30_000, 6000, 100)
+        row = QHBoxLayout()
+        row.addWidget(self.zmin)
+        row.addWidget(self.zmax)
+        cform.addRow(self.heights, row)
+        self.info = QLabel()
+        self.info.setWordWrap(True)
+        cform.addRow(self.info)
+        lay.addWidget(cov)
+
+        mount = QGroupBox("Where cameras may hang")
+        mlay = QVBoxLayout(mount)
+        self.list = QListWidget()
+        self.list.setMinimumHeight(70)
+        mlay.addWidget(self.list)
+        row = QHBoxLayout()
+        self.kind = QComboBox()
+        for key, label in self.KINDS:
+            self.kind.addItem(label, key)
+        self.values = QLineEdit()
+        self.values.setPlaceholderText("numbers in mm, comma-separated")
+        self.add = QPushButton("Add")
+        row.addWidget(self.kind)
+        row.addWidget(self.values, 1)
+        row.addWidget(self.add)
+        mlay.addLayout(row)
+        row = QHBoxLayout()
+        self.place = QPushButton("Place with the mouse (2 clicks)")
+        self.remove = QPushButton("Remove selected")
+        row.addWidget(self.place)
+        row.addWidget(self.remove)
+        mlay.addLayout(row)
+        sform = QFormLayout()
+        self.spacing = spin(0, 20_000, 0, 100, tip="Least distance between cameras (0: none)")
+        self.snap = spin(0, 5_000, 0, 50, tip="Mounting grid the result snaps to (0: none)")
+        sform.addRow("Minimum spacing", self.spacing)
+        sform.addRow("Snap to grid", self.snap)
+        mlay.addLayout(sform)
+        lay.addWidget(mount)
+        lay.addStretch(1)
+
+        self.lens.currentIndexChanged.connect(self._lens_chosen)
+        self.apply_lens.clicked.connect(self._apply_lens)
+        self.apply_selected.clicked.connect(lambda: self._apply_lens(selected=True))
+        self.add.clicked.connect(self._add_typed)
+        self.remove.clicked.connect(self._remove)
+        self.place.clicked.connect(lambda: self.sigPlace.emit(self.kind.currentData()))
+        self.k.valueChanged.connect(self._apply_constraints)
+        self.heights.toggled.connect(self._apply_constraints)
+        for w in (self.zmin, self.zmax, self.spacing, self.snap):
+            w.editingFinished.connect(self._apply_constraints)
+        doc.sigConstraintsChanged.connect(self.refresh)
+        doc.sigValueChanged.connect(self.refresh_info)
+        self._lens_chosen()
+        self.refresh()
+
+    def optic(self):
+        from camplan.core.camera import Lens, Orientation
+        from camplan.core.views import Optic
+
+        ori = Orientation(self.pitch.value(), self.yaw.value(), self.roll.value())
+        i = self.lens.currentIndex()
+        if i == 0:
+            return Optic(None, ori)
+        name = self.lens.currentText()
+        if name in self.catalogue:
+            return Optic(self.catalogue[name], ori)
+        return Optic(
+            Lens(self.hfov.value(), self.vfov.value(), (self.res_w.value(), self.res_h.value())),
+            ori,
+        )
+
+    def show_optic(self, optic) -> None:
+        """Show ``optic`` (the lens and orientation of the selected cameras, or of the
+        plan's cameras); the plan changes only when Apply is pressed."""
+        if optic is None:
+            return
+        widgets = (self.lens, self.hfov, self.vfov, self.res_w, self.res_h)
+        for w in (*widgets, self.pitch, self.yaw, self.roll):
+            w.blockSignals(True)
+        lens = optic.lens
+        if lens is None:
+            self.lens.setCurrentIndex(0)
+        elif lens.name in self.catalogue and self.catalogue[lens.name] == lens:
+            self.lens.setCurrentText(lens.name)
+        else:
+            self.lens.setCurrentText("custom")
+        if lens is not None:
+            self.hfov.setValue(lens.hfov_deg)
+            self.vfov.setValue(lens.vfov_deg)
+            self.res_w.setValue(lens.resolution[0])
+            self.res_h.setValue(lens.resolution[1])
+        o = optic.orientation
+        self.pitch.setValue(o.pitch)
+        self.yaw.setValue(o.yaw)
+        self.roll.setValue(o.roll)
+        for w in (*widgets, self.pitch, self.yaw, self.roll):
+            w.blockSignals(False)
+        custom = self.lens.currentText() == "custom"
+        for w in (self.hfov, self.vfov, self.res_w, self.res_h):
+            w.setEnabled(custom)
+
+    def _lens_chosen(self, *_):
+        name = self.lens.currentText()
+        custom = name == "custom"
+        for w in (self.hfov, self.vfov, self.res_w, self.res_h):
+            w.setEnabled(custom)
+        if name in self.catalogue:
+            lens = self.catalogue[name]
+            self.hfov.setValue(lens.hfov_deg)
+            self.vfov.setValue(lens.vfov_deg)
+            self.res_w.setValue(lens.resolution[0])
+            self.res_h.setValue(lens.resolution[1])
+
+    def _apply_lens(self, selected: bool = False):
+        try:
+            optic = self.optic()
+        except CamplanError as e:
+            self.sigError.emit(str(e))
+            return
+        (self.sigApplySelected if selected else self.sigApplyOptics).emit(optic)
+
+    def current_constraints(self, **changes):
+        from camplan.core.constraints import Constraints
+
+        c = self.doc.constraints
+        values = {
+            "trusses": list(c.trusses),
+            "regions": list(c.regions),
+            "forbidden": list(c.forbidden),
+            "min_spacing": self.spacing.value(),
+            "snap": self.snap.value(),
+            "height_range": (self.zmin.value(), self.zmax.value())
+            if self.heights.isChecked()
+            else None,
+        }
+        values.update(changes)
+        return Constraints(**values)
+
+    def _apply_constraints(self, *_):
+        try:
+            cons = self.current_constraints()
+        except CamplanError as e:
+            self.sigError.emit(str(e))
+            self.refresh()
+            return
+        if (
+            cons.to_dict() != self.doc.constraints.to_dict()
+            or self.k.value() != self.doc.coverage_k
+        ):
+            self.doc.set_constraints(cons, self.k.value())
+
+    def add_shape(self, kind: str, values) -> None:
+        from camplan.core.constraints import Truss, Zone
+
+        c = self.doc.constraints
+        try:
+            if kind == "truss":
+                cons = self.current_constraints(trusses=[*c.trusses, Truss.parse(values)])
+            elif kind == "region":
+                cons = self.current_constraints(regions=[*c.regions, Zone.parse(values)])
+            else:
+                cons = self.current_constraints(forbidden=[*c.forbidden, Zone.parse(values)])
+        except CamplanError as e:
+            self.sigError.emit(str(e))
+            return
+        self.doc.set_constraints(cons, self.k.value(), text=f"Add {kind}")
+
+    def _add_typed(self):
+        text = self.values.text().strip()
+        try:
+            vals = [float(v) for v in text.split(",")]
+        except ValueError:
+            self.sigError.emit(f"{text!r}: expected comma-separated numbers in mm")
+            return
+        self.add_shape(self.kind.currentData(), vals)
+        self.values.clear()
+
+    def _remove(self):
+        row = self.list.currentRow()
+        if row < 0:
+            return
+        kind, idx = self._rows[row]
+        c = self.doc.constraints
+        lists = {
+            "truss": list(c.trusses),
+            "region": list(c.regions),
+            "forbidden": list(c.forbidden),
+        }
+        lists[kind].pop(idx)
+        cons = self.current_constraints(
+            trusses=lists["truss"], regions=lists["region"], forbidden=lists["forbidden"]
+        )
+        self.doc.set_constraints(cons, text=f"Remove {kind}")
+
+    def refresh(self):
+        c = self.doc.constraints
+        for w in (self.k, self.heights, self.zmin, self.zmax, self.spacing, self.snap):
+            w.blockSignals(True)
+        self.k.setValue(self.doc.coverage_k)
+        self.heights.setChecked(c.height_range is not None)
+        if c.height_range:
+            self.zmin.setValue(c.height_range[0])
+            self.zmax.setValue(c.height_range[1])
+        self.spacing.setValue(c.min_spacing)
+        self.snap.setValue(c.snap)
+        for w in (self.k, self.heights, self.zmin, self.zmax, self.spacing, self.snap):
+            w.blockSignals(False)
+        self.list.clear()
+        self._rows = []
+        for k, t in enumerate(c.trusses):
+            self.list.addItem(
+                f"truss {k + 1}: ({t.x1:g}, {t.y1:g}) to ({t.x2:g}, {t.y2:g})"
+                + (f" at {t.z:g} mm" if t.z is not None else "")
+            )
+            self._rows.append(("truss", k))
+        for kind, zones in (("region", c.regions), ("forbidden", c.forbidden)):
+            for k, z in enumerate(zones):
+                p = z.poly
+                self.list.addItem(
+                    f"{'allowed region' if kind == 'region' else 'forbidden zone'} "
+                    f"{k + 1}: x {p[:, 0].min():g}..{p[:, 0].max():g}, "
+                    f"y {p[:, 1].min():g}..{p[:, 1].max():g}"
+                )
+                self._rows.append((kind, k))
+        self.refresh_info()
+
+    def refresh_info(self, *_):
+        rep = self.doc.report
+        if rep is None or not self.doc.has_lenses():
+            self.info.setText("Cameras without a lens see the whole field (the paper's model).")
+            return
+        text = "\n".join(coverage_lines(rep))
+        self.info.setText(text)

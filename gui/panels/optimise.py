@@ -1,0 +1,81 @@
+"""The Optimise panel: camera count, restarts, seed, progress and the convergence plot."""
+
+from __future__ import annotations
+
+import numpy as np
+import pyqtgraph as pg
+from PySide6.QtCore import Qt, Signal
+from PySide6.QtWidgets import (
+    QFormLayout,
+    QHBoxLayout,
+    QLabel,
+    QProgressBar,
+    QPushButton,
+    QVBoxLayout,
+    QWidget,
+)
+
+from camplan.core.model import MAX_CAMERAS
+from camplan.gui.panels._widgets import ispin
+
+
+class OptimisePanel(QWidget):
+    """Number of cameras, restarts, seed; run, cancel, progress, convergence plot."""
+
+    sigOptimise = Signal()
+    sigCancel = Signal()
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        lay = QVBoxLayout(self)
+        form = QFormLayout()
+        self.n = ispin(1, MAX_CAMERAS, 9, "Number of cameras, fixed ones included")
+        self.restarts = ispin(1, 10_000, 16, "Random starts; the best result is kept")
+        self.seed = ispin(0, 2**31 - 1, 0, "Seed of the random starts (same seed, same layout)")
+        form.addRow("Cameras", self.n)
+        form.addRow("Restarts", self.restarts)
+        form.addRow("Seed", self.seed)
+        lay.addLayout(form)
+        row = QHBoxLayout()
+        self.run = QPushButton("Optimise")
+        self.run.setDefault(True)
+        self.cancel = QPushButton("Cancel")
+        self.cancel.setEnabled(False)
+        row.addWidget(self.run)
+        row.addWidget(self.cancel)
+        lay.addLayout(row)
+        self.progress = QProgressBar()
+        self.progress.setRange(0, 1000)
+        self.progress.setValue(0)
+        lay.addWidget(self.progress)
+        self.best = QLabel("Best E''': –")
+        self.best.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+        lay.addWidget(self.best)
+        self.plot = pg.PlotWidget(background=None)
+        self.plot.setLabel("bottom", "iteration (all restarts)")
+        self.plot.setLabel("left", "E'''", units="mm")
+        self.plot.getAxis("left").enableAutoSIPrefix(False)
+        self.plot.setMinimumHeight(180)
+        self.plot.addLegend(offset=(-10, 10))
+        self.curve = self.plot.plot([], [], pen=pg.mkPen((120, 170, 230), width=1), name="current")
+        self.best_curve = self.plot.plot(
+            [], [], pen=pg.mkPen((235, 90, 40), width=2), name="best so far"
+        )
+        lay.addWidget(self.plot, 1)
+        self.run.clicked.connect(self.sigOptimise)
+        self.cancel.clicked.connect(self.sigCancel)
+        self.reset_plot()
+
+    def reset_plot(self) -> None:
+        self.curve.setData([], [])
+        self.best_curve.setData([], [])
+
+    def set_points(self, values: list, best: list) -> None:
+        """E''' of every iteration so far (all restarts in a row) and the best so far."""
+        x = np.arange(len(values))
+        self.curve.setData(x, values)
+        self.best_curve.setData(x, best)
+
+    def busy(self, on: bool) -> None:
+        self.run.setEnabled(not on)
+        self.cancel.setEnabled(on)

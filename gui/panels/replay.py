@@ -1,0 +1,85 @@
+"""The Replay panel: logs to replay, venue cameras, results."""
+
+from __future__ import annotations
+
+from PySide6.QtCore import Signal
+from PySide6.QtWidgets import (
+    QAbstractItemView,
+    QCheckBox,
+    QHBoxLayout,
+    QHeaderView,
+    QLabel,
+    QProgressBar,
+    QPushButton,
+    QTableWidget,
+    QTableWidgetItem,
+    QVBoxLayout,
+    QWidget,
+)
+
+
+class ReplayPanel(QWidget):
+    """Replay logged games against the current layout (and the venue's own cameras)."""
+
+    sigChoose = Signal()
+    sigRun = Signal()
+    sigCancel = Signal()
+
+    COLS = ["layout", "ball lost", "intervals", "longest", "E''' (mm)"]
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        lay = QHBoxLayout(self)
+        left = QVBoxLayout()
+        self.files = QLabel("no logs chosen")
+        self.files.setWordWrap(True)
+        left.addWidget(self.files)
+        self.choose = QPushButton("Choose logs…")
+        self.venue = QCheckBox("Also the venue's cameras from the log")
+        self.venue.setChecked(True)
+        row = QHBoxLayout()
+        self.run = QPushButton("Replay")
+        self.run.setEnabled(False)
+        self.cancel = QPushButton("Cancel")
+        self.cancel.setEnabled(False)
+        row.addWidget(self.run)
+        row.addWidget(self.cancel)
+        self.progress = QProgressBar()
+        self.progress.setRange(0, 1000)
+        self.progress.setValue(0)
+        for w in (self.choose, self.venue):
+            left.addWidget(w)
+        left.addLayout(row)
+        left.addWidget(self.progress)
+        left.addStretch(1)
+        lay.addLayout(left)
+        self.table = QTableWidget(0, len(self.COLS))
+        self.table.setHorizontalHeaderLabels(self.COLS)
+        self.table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeMode.Stretch)
+        self.table.verticalHeader().setVisible(False)
+        self.table.setEditTriggers(QAbstractItemView.EditTrigger.NoEditTriggers)
+        lay.addWidget(self.table, 2)
+        self.choose.clicked.connect(self.sigChoose)
+        self.run.clicked.connect(self.sigRun)
+        self.cancel.clicked.connect(self.sigCancel)
+        self.results = []
+
+    def show_results(self, results: list) -> None:
+        """``results``: (ReplayResult, E''') per layout."""
+        self.results = results
+        self.table.setRowCount(len(results))
+        for i, (r, e) in enumerate(results):
+            vals = [
+                r.name,
+                f"{100 * r.lost_share:.2f} % of {r.counted_samples} samples",
+                str(r.lost_intervals),
+                f"{r.longest_lost_s:.1f} s",
+                f"{e:.4f}",
+            ]
+            for k, v in enumerate(vals):
+                self.table.setItem(i, k, QTableWidgetItem(v))
+
+    def busy(self, on: bool) -> None:
+        self.cancel.setEnabled(on)
+        self.choose.setEnabled(not on)
+        self.run.setEnabled(not on and self.files.text() != "no logs chosen")

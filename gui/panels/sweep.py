@@ -1,0 +1,96 @@
+"""The Camera count panel: E''' against N, the fit a exp(-b N), applying a chosen N."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pyqtgraph as pg
+from PySide6.QtCore import Qt, Signal
+from PySide6.QtWidgets import (
+    QFormLayout,
+    QHBoxLayout,
+    QLabel,
+    QProgressBar,
+    QPushButton,
+    QVBoxLayout,
+    QWidget,
+)
+
+from camplan.core.model import MAX_CAMERAS
+from camplan.gui.panels._widgets import ispin
+
+
+class SweepPanel(QWidget):
+    """E''' against the number of cameras, the fit a exp(-b N), and applying a chosen N."""
+
+    sigRun = Signal()
+    sigCancel = Signal()
+    sigApply = Signal(int)
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        lay = QHBoxLayout(self)
+        left = QVBoxLayout()
+        form = QFormLayout()
+        self.n_from = ispin(1, MAX_CAMERAS, 2)
+        self.n_to = ispin(1, MAX_CAMERAS, 9)
+        self.restarts = ispin(1, 10_000, 16)
+        form.addRow("From N", self.n_from)
+        form.addRow("To N", self.n_to)
+        form.addRow("Restarts", self.restarts)
+        left.addLayout(form)
+        row = QHBoxLayout()
+        self.run = QPushButton("Run sweep")
+        self.cancel = QPushButton("Cancel")
+        self.cancel.setEnabled(False)
+        row.addWidget(self.run)
+        row.addWidget(self.cancel)
+        left.addLayout(row)
+        self.progress = QProgressBar()
+        self.progress.setRange(0, 1000)
+        self.progress.setValue(0)
+        left.addWidget(self.progress)
+        self.fit = QLabel("fit: –")
+        self.fit.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+        left.addWidget(self.fit)
+        arow = QHBoxLayout()
+        self.apply_n = ispin(1, MAX_CAMERAS, 9)
+        self.apply = QPushButton("Apply this N")
+        self.apply.setEnabled(False)
+        arow.addWidget(self.apply_n)
+        arow.addWidget(self.apply)
+        left.addLayout(arow)
+        left.addStretch(1)
+        lay.addLayout(left)
+        self.plot = pg.PlotWidget(background=None)
+        self.plot.setLabel("bottom", "number of cameras N")
+        self.plot.setLabel("left", "E'''", units="mm")
+        self.plot.getAxis("left").enableAutoSIPrefix(False)
+        self.points = self.plot.plot([], [], pen=None, symbol="o", symbolBrush=(235, 90, 40))
+        self.fit_curve = self.plot.plot([], [], pen=pg.mkPen((120, 170, 230), width=2))
+        lay.addWidget(self.plot, 1)
+        self.table = None
+        self.run.clicked.connect(self.sigRun)
+        self.cancel.clicked.connect(self.sigCancel)
+        self.apply.clicked.connect(lambda: self.sigApply.emit(self.apply_n.value()))
+
+    def show_table(self, table) -> None:
+        self.table = table
+        ns = [r.n for r in table.rows]
+        vs = [r.value for r in table.rows]
+        self.points.setData(ns, vs)
+        if ns and math.isfinite(table.a):
+            x = np.linspace(min(ns), max(ns), 100)
+            self.fit_curve.setData(x, table.a * np.exp(-table.b * x))
+            self.fit.setText(f"fit: E''' = {table.a:.3f} exp(-{table.b:.3f} N) mm")
+        else:
+            self.fit_curve.setData([], [])
+            self.fit.setText("fit: needs two or more N with E''' > 0")
+        self.apply.setEnabled(bool(ns))
+        if ns:
+            self.apply_n.setRange(min(ns), max(ns))
+
+    def busy(self, on: bool) -> None:
+        self.run.setEnabled(not on)
+        self.cancel.setEnabled(on)
