@@ -23,7 +23,9 @@ from camplan.core.field import preset as field_preset
 from camplan.core.layout import Layout
 from camplan.core.model import MAX_CAMERAS, Model, Raster
 from camplan.core.plan import Plan, SolverOptions
+from camplan.core.replay import ReplayData, venue_cameras
 from camplan.core.replay import replay as _replay
+from camplan.core.replay import replay_steps as _replay_read
 from camplan.core.scenario import _FIELD_KEYS, _MODEL_KEYS, Scenario
 from camplan.core.solver import Progress, Result, SweepProgress, SweepTable, run
 from camplan.core.solver import solve as _solve
@@ -399,3 +401,62 @@ def revise(
         options=options,
         distribution_file=dist_file,
     )
+
+
+@dataclass
+class Replayed:
+    """A replay's outcome: the logs' samples and, per layout, its replay and objective."""
+
+    data: ReplayData
+    rows: list  # (name, ReplayResult, E''' in mm)
+    venue_missing: bool = False  # venue cameras asked for, but the log has no calibration
+
+    def to_dict(self) -> dict:
+        """The replay report (``camplan replay --json``)."""
+        layouts = []
+        for _name, r, value in self.rows:
+            d = r.to_dict()
+            d["objective"] = {"name": "E'''", "value": value, "unit": "mm"}
+            layouts.append(d)
+        data = self.data
+        return {
+            "layouts": layouts,
+            "logs": data.paths,
+            "sources": data.sources,
+            "samples": data.samples,
+            "period_s": data.period_s,
+            "counted_samples": self.rows[0][1].counted_samples if self.rows else 0,
+            "warnings": data.warnings,
+        }
+
+
+def replay_steps(
+    plans: list,
+    logs: list,
+    options=None,
+    *,
+    venue: bool = False,
+    venue_scenario: Scenario | None = None,
+    cancel: threading.Event | None = None,
+):
+    """Replay the logged games against every ``(name, plan)`` in ``plans`` (and, with
+    ``venue``, the venue's own cameras from the first log's calibration, scored in
+    ``venue_scenario`` or the first plan's); a generator of reading progress returning
+    :class:`Replayed`."""
+
+    sc = plans[0][1].scenario if plans else venue_scenario or Scenario.from_preset("f180-2006")
+    data = yield from _replay_read(
+        logs, options or occupancy.OccupancyOptions(), z_R=sc.model.z_R, cancel=cancel
+    )
+    rows = [(name, replay(plan, data, name=name), score(plan).value) for name, plan in plans]
+    missing = False
+    if venue:
+        scan = occupancy.scan_geometry(logs[0])
+        if scan.calibrations:
+            ids, cams, optics = venue_cameras(scan)
+            vplan = Plan(sc, cams, ids=ids, optics=tuple(optics))
+            name = f"venue cameras of {logs[0]}"
+            rows.append((name, replay(vplan, data, name=name), score(vplan).value))
+        else:
+            missing = True
+    return Replayed(data, rows, missing)

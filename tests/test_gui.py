@@ -298,7 +298,8 @@ def test_replay_panel(qtbot, tmp_path, win):
     win.set_replay_logs([str(log)])
     run_job(qtbot, win, win.start_replay)
     res = win.replay_panel.results
-    assert [r.name for r, _ in res] == ["this layout", "venue cameras (log)"]
+    # The window replays through the same use case as `camplan replay`: same names.
+    assert [r.name for r, _ in res] == ["this layout", f"venue cameras of {log}"]
     want = replay(win.doc.scenario, win.doc.cameras, win.doc.optics, run(replay_steps([log])))
     assert res[0][0].lost_share == pytest.approx(want.lost_share)
     assert win.replay_panel.table.rowCount() == 2

@@ -299,43 +299,25 @@ def _replay_data(logs, args, err, z_R):
 
 
 def cmd_replay(args, out, err) -> int:
-    from camplan.core import occupancy
-    from camplan.core.replay import replay, venue_cameras
+    from camplan.core import usecases
+    from camplan.core.occupancy import OccupancyOptions
 
     if not args.layouts and not args.venue:
         raise UsageError("replay needs LAYOUT.json files, or --venue")
-    layouts = [(str(p), Layout.load(p, uniform=args.uniform)) for p in args.layouts]
-    sc = layouts[0][1].scenario if layouts else Scenario.from_preset(args.preset or "f180-2006")
-    data = _replay_data(args.log, args, err, sc.model.z_R)
-    entries = [
-        (name, lay.scenario, lay.cameras, lay.optics, lay.ids, lay.value) for name, lay in layouts
-    ]
-    if args.venue:
-        scan = occupancy.scan_geometry(args.log[0])
-        if not scan.calibrations:
-            raise UsageError(f"{args.log[0]}: --venue, but the log has no camera calibration")
-        ids, cams, optics = venue_cameras(scan)
-        vlay = Layout(sc, cams, ids=ids, optics=optics)
-        entries.append((f"venue cameras of {args.log[0]}", sc, cams, optics, ids, vlay.value))
-    rows = []
-    for name, lsc, cams, optics, ids, value in entries:
-        r = replay(lsc, cams, optics, data, name=name, ids=ids)
-        d = r.to_dict()
-        d["objective"] = {"name": "E'''", "value": value, "unit": "mm"}
-        rows.append((d, r))
-    doc = {
-        "layouts": [d for d, _ in rows],
-        "logs": data.paths,
-        "sources": data.sources,
-        "samples": data.samples,
-        "period_s": data.period_s,
-        "counted_samples": rows[0][1].counted_samples if rows else 0,
-        "warnings": data.warnings,
-    }
-    if args.png and rows:
+    plans = [(str(p), Layout.load(p, uniform=args.uniform).plan) for p in args.layouts]
+    opts = OccupancyOptions(source=args.source, running_only=not args.all_time, rate_hz=args.rate)
+    venue_sc = None if plans else Scenario.from_preset(args.preset or "f180-2006")
+    run = usecases.replay_steps(plans, args.log, opts, venue=args.venue, venue_scenario=venue_sc)
+    replayed = _read_with_progress(run, err, args.quiet)
+    if replayed.venue_missing:
+        raise UsageError(f"{args.log[0]}: --venue, but the log has no camera calibration")
+    for w in replayed.data.warnings:
+        err.write(f"camplan: warning: {w}\n")
+    doc = replayed.to_dict()
+    if args.png and replayed.rows:
         from camplan.core.png import write_heatmap
 
-        write_heatmap(args.png, rows[0][1].loss_map)
+        write_heatmap(args.png, replayed.rows[0][1].loss_map)
     out.write(json.dumps(doc, indent=2) + "\n" if args.json else replay_text(doc))
     return 0
 

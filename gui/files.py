@@ -1,0 +1,293 @@
+"""The window's files: new, open, save (with the distribution), exports, recent files and
+settings, and the questions asked before discarding work."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from PySide6.QtWidgets import (
+    QFileDialog,
+    QMessageBox,
+)
+
+from camplan.core import Distribution
+from camplan.core.errors import CamplanError
+from camplan.core.layout import Layout
+from camplan.gui.crew_sheet import export_crew_sheet
+
+MAX_RECENT = 8
+
+
+class FilesMixin:
+    """File handling (a part of the main window)."""
+
+    # -- files -------------------------------------------------------------------------------
+    def confirm_discard(self) -> bool:
+        """True when the current plan may be replaced: saved, or the user says so."""
+        if not self.doc.is_dirty():
+            return True
+        if self.prompts is not None:
+            choice = self.prompts.discard()
+            return self.save_layout() if choice == "save" else choice == "discard"
+        answer = QMessageBox.question(
+            self,
+            "camplan",
+            "The plan has unsaved changes. Save them first?",
+            QMessageBox.StandardButton.Save
+            | QMessageBox.StandardButton.Discard
+            | QMessageBox.StandardButton.Cancel,
+            QMessageBox.StandardButton.Save,
+        )
+        if answer == QMessageBox.StandardButton.Save:
+            return self.save_layout()
+        return answer == QMessageBox.StandardButton.Discard
+
+    def new_plan(self) -> None:
+        from camplan.gui.app import default_layout
+
+        if not self.confirm_discard():
+            return
+        self.doc.open_layout(default_layout())
+        self.doc.path = None
+        self._title()
+
+    def open_layout_dialog(self) -> None:
+        if not self.confirm_discard():
+            return
+        path, _ = QFileDialog.getOpenFileName(
+            self, "Open layout", self._folder("layout"), "Layouts (*.json);;All (*)"
+        )
+        if path:
+            self.open_layout_file(path)
+
+    def ask_distribution(self, error) -> tuple[str, str | None]:
+        """A plan's distribution is missing: ("file", path), ("uniform", None) or
+        ("cancel", None)."""
+        if self.prompts is not None:
+            return self.prompts.distribution(error)
+        box = QMessageBox(QMessageBox.Icon.Warning, "camplan", str(error), parent=self)
+        choose = box.addButton("Choose the file…", QMessageBox.ButtonRole.AcceptRole)
+        uniform = box.addButton("Use a uniform distribution", QMessageBox.ButtonRole.ActionRole)
+        box.addButton(QMessageBox.StandardButton.Cancel)
+        box.exec()
+        if box.clickedButton() is choose:
+            path, _ = QFileDialog.getOpenFileName(
+                self, "Distribution", self._folder("distribution"), "Distributions (*.npz)"
+            )
+            return ("file", path) if path else ("cancel", None)
+        if box.clickedButton() is uniform:
+            return ("uniform", None)
+        return ("cancel", None)
+
+    def open_layout_file(self, path: str) -> bool:
+        from camplan.core.plan import DistributionMissing
+
+        dist, uniform = None, False
+        while True:
+            try:
+                layout = Layout.load(path, distribution=dist, uniform=uniform)
+                break
+            except DistributionMissing as e:
+                kind, dpath = self.ask_distribution(e)
+                if kind == "cancel":
+                    return False
+                uniform = kind == "uniform"
+                if dpath:
+                    try:
+                        dist = Distribution.load(dpath)
+                    except CamplanError as e2:
+                        self.show_error(str(e2))
+                        return False
+            except CamplanError as e:
+                self.show_error(str(e))  # the current work is untouched
+                return False
+            except (RecursionError, MemoryError, ValueError) as e:
+                self.show_error(f"{path}: cannot be read ({type(e).__name__})")
+                return False
+        self._remember_folder("layout", path)
+        self.doc.open_layout(layout, path)
+        self.show_plan_options()
+        self._add_recent(path)
+        self._title()
+        for w in layout.extra.get("warnings", []):
+            self.statusBar().showMessage(w, 8000)
+        return True
+
+    def show_plan_options(self) -> None:
+        """The Optimise panel takes the plan's camera count, seed and restarts."""
+        plan = self.doc.plan
+        self.optimise.n.setValue(max(1, plan.n_cameras))
+        self.optimise.seed.setValue(plan.options.seed)
+        self.optimise.restarts.setValue(plan.options.restarts)
+
+    def save_layout(self) -> bool:
+        if not self.doc.path:
+            return self.save_layout_as()
+        return self.save_layout_to(self.doc.path)
+
+    def save_layout_as(self) -> bool:
+        path, _ = QFileDialog.getSaveFileName(
+            self, "Save layout", self._folder("layout"), "Layouts (*.json)"
+        )
+        return bool(path) and self.save_layout_to(path)
+
+    def ask_save_distribution(self, suggested: str) -> bool:
+        """The distribution was built here and is in no file: save it beside the plan?"""
+        if self.prompts is not None:
+            return self.prompts.save_distribution(suggested)
+        answer = QMessageBox.question(
+            self,
+            "camplan",
+            "The plan's robot distribution was built in this window and is not saved. "
+            f"Save it beside the plan as {Path(suggested).name}? (Without it the plan "
+            "cannot be scored again.)",
+            QMessageBox.StandardButton.Yes | QMessageBox.StandardButton.No,
+            QMessageBox.StandardButton.Yes,
+        )
+        return answer == QMessageBox.StandardButton.Yes
+
+    def save_layout_to(self, path: str) -> bool:
+        d = self.doc
+        if d.scenario.distribution.source != "uniform" and d.plan.distribution_file is None:
+            beside = str(Path(path).with_suffix("")) + ".distribution.npz"
+            if d.scenario.distribution.meta.get("asked_to_save") is None:
+                d.scenario.distribution.meta["asked_to_save"] = True  # asked once
+                if self.ask_save_distribution(beside) and not self.save_distribution_to(beside):
+                    return False
+        try:
+            layout = d.layout()
+            if not layout.feasible:
+                self.statusBar().showMessage(
+                    "Saved with constraints not met: " + "; ".join(layout.violations), 8000
+                )
+            layout.save(path)
+        except (CamplanError, OSError, ValueError) as e:
+            self.show_error(f"{path}: could not save ({e})")
+            return False
+        d.path = path
+        d.undo_stack.setClean()
+        self._remember_folder("layout", path)
+        self._add_recent(path)
+        self._title()
+        if layout.feasible:
+            self.statusBar().showMessage(f"Saved {path}", 4000)
+        return True
+
+    def export_csv_dialog(self) -> None:
+        path, _ = QFileDialog.getSaveFileName(
+            self, "Export CSV", self._folder("export"), "CSV (*.csv)"
+        )
+        if path:
+            self._export(lambda: self.doc.layout().save_csv(path), path)
+
+    def export_sheet_dialog(self) -> None:
+        path, _ = QFileDialog.getSaveFileName(
+            self, "Export crew sheet", self._folder("export"), "PDF (*.pdf);;PNG (*.png)"
+        )
+        if path:
+            self._export(lambda: self.export_sheet(path), path)
+
+    def export_sheet(self, path: str) -> None:
+        title = f"camplan: {len(self.doc.cameras)} cameras over {self.doc.scenario.field.name}"
+        export_crew_sheet(self.doc.layout(), path, title)
+
+    def export_view_dialog(self) -> None:
+        path, _ = QFileDialog.getSaveFileName(
+            self, "Export field view", self._folder("export"), "PNG (*.png)"
+        )
+        if path:
+            self._export(lambda: self.export_view(path), path)
+
+    def export_view(self, path: str) -> None:
+        tmp = Path(path).with_name(f".{Path(path).name}.tmp")
+        if not self.view.grab().save(str(tmp), "PNG"):
+            raise CamplanError(f"{path}: could not write the picture")
+        tmp.replace(path)
+
+    def _export(self, fn, path) -> None:
+        try:
+            fn()
+        except (CamplanError, OSError) as e:
+            self.show_error(f"{path}: {e}")
+            return
+        self._remember_folder("export", path)
+        self.statusBar().showMessage(f"Wrote {path}", 4000)
+
+    # -- settings ----------------------------------------------------------------------------
+    def _folder(self, kind: str) -> str:
+        return str(self.settings.value(f"folders/{kind}", str(Path.home())))
+
+    def _remember_folder(self, kind: str, path: str) -> None:
+        self.settings.setValue(f"folders/{kind}", str(Path(path).parent))
+
+    def recent_files(self) -> list:
+        v = self.settings.value("recent", [])
+        return [v] if isinstance(v, str) else list(v or [])
+
+    def _add_recent(self, path: str) -> None:
+        path = str(Path(path).resolve())
+        recent = [p for p in self.recent_files() if p != path]
+        self.settings.setValue("recent", [path, *recent][:MAX_RECENT])
+        self._fill_recent()
+
+    def _fill_recent(self) -> None:
+        self.recent_menu.clear()
+        for p in self.recent_files():
+            a = self.recent_menu.addAction(p)
+            a.triggered.connect(lambda _=False, p=p: self.open_layout_file(p))
+        self.recent_menu.setEnabled(bool(self.recent_files()))
+
+    def _save_params(self) -> None:
+        s = self.settings
+        s.setValue("params/cameras", self.optimise.n.value())
+        s.setValue("params/restarts", self.optimise.restarts.value())
+        s.setValue("params/seed", self.optimise.seed.value())
+
+    def _restore_settings(self) -> None:
+        s = self.settings
+        geo = s.value("window/geometry")
+        if geo is not None:
+            self.restoreGeometry(geo)
+        state = s.value("window/state")
+        if state is not None:
+            self.restoreState(state)
+        for key, widget in (
+            ("cameras", self.optimise.n),
+            ("restarts", self.optimise.restarts),
+            ("seed", self.optimise.seed),
+        ):
+            v = s.value(f"params/{key}")
+            if v is not None:
+                try:
+                    widget.setValue(int(v))
+                except (TypeError, ValueError):
+                    pass
+        self._fill_recent()
+
+
+class ScriptedPrompts:
+    """Answers the window's questions without dialogs (headless runs, tests); records them.
+
+    ``discard``: "save", "discard" or "cancel"; ``distribution``: ("file", path),
+    ("uniform", None) or ("cancel", None); ``save_distribution``: True or False.
+    """
+
+    def __init__(self, discard="discard", distribution=("cancel", None), save_distribution=True):
+        self.answers = {
+            "discard": discard,
+            "distribution": distribution,
+            "save_distribution": save_distribution,
+        }
+        self.asked: list = []
+
+    def discard(self):
+        self.asked.append(("discard", None))
+        return self.answers["discard"]
+
+    def distribution(self, error):
+        self.asked.append(("distribution", str(error)))
+        return self.answers["distribution"]
+
+    def save_distribution(self, path):
+        self.asked.append(("save_distribution", path))
+        return self.answers["save_distribution"]

@@ -1,0 +1,348 @@
+"""The window's long jobs in the worker: optimise, sweep, replay, reading logs and building
+distributions. Every job is a use case of :mod:`camplan.core.usecases` on the document's
+plan, run by :class:`~camplan.gui.worker.Worker`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from PySide6.QtWidgets import (
+    QFileDialog,
+)
+
+from camplan.core import Distribution, usecases
+from camplan.core.errors import CamplanError
+from camplan.core.occupancy import OccupancyOptions, read_log_steps
+from camplan.gui.worker import Worker
+
+
+class JobsMixin:
+    """Starting, following and finishing jobs (a part of the main window)."""
+
+    # -- jobs in the worker ------------------------------------------------------------------
+    def _start(self, job: str, make, on_progress, on_done) -> bool:
+        if self.worker is not None:
+            self.show_error("another job is running; cancel it first")
+            return False
+        self.job = job
+        w = Worker(make, parent=self)
+        w.sigProgress.connect(on_progress)
+        w.sigDone.connect(on_done)
+        w.sigFailed.connect(self._job_failed)
+        w.finished.connect(self._job_ended)
+        self.worker = w
+        for panel in (self.optimise, self.sweep, self.distribution, self.replay_panel):
+            panel.busy(True)
+        w.start()
+        return True
+
+    def _job_failed(self, message: str) -> None:
+        self.show_error(message)
+
+    def _job_ended(self) -> None:
+        w = self.worker
+        self.worker = None
+        self.job = None
+        for panel in (self.optimise, self.sweep, self.distribution, self.replay_panel):
+            panel.busy(False)
+        if w is not None:
+            w.deleteLater()
+
+    def cancel_job(self) -> None:
+        if self.worker is not None:
+            self.worker.cancel()
+            self.statusBar().showMessage("Cancelling: the best result so far is kept", 3000)
+
+    def start_optimise(self) -> None:
+        """Optimise the document's plan (its lenses, constraints, coverage, fixed cameras)."""
+        d = self.doc
+        n = self.optimise.n.value()
+        n_fixed = int(d.fixed.sum()) if len(d.fixed) else 0
+        if n_fixed > n:
+            self.show_error(f"{n_fixed} cameras are fixed, more than the {n} asked for")
+            return
+        plan = d.plan
+        seed, restarts = self.optimise.seed.value(), self.optimise.restarts.value()
+        self.optimise.reset_plot()
+        self.optimise.best.setText("Best E''': –")
+
+        def make(cancel):
+            gen = usecases.solve_steps(plan, n, seed=seed, restarts=restarts, cancel=cancel)
+            return _with_history(gen)
+
+        self._save_params()
+        self._start("optimise", make, self._optimise_progress, self._optimise_done)
+
+    def _optimise_progress(self, item) -> None:
+        p, values, best = item
+        k = min(len(values), len(best))
+        self.optimise.set_points(values[:k], best[:k])
+        self.optimise.progress.setValue(
+            int(1000 * (p.restart + min(p.iteration, 60) / 60) / p.restarts)
+        )
+        self.optimise.best.setText(
+            f"Best E''': {p.best_value:.4f} mm   (restart "
+            f"{p.restart + 1} of {p.restarts}, iteration {p.iteration})"
+        )
+        n_fixed = int(self.doc.fixed.sum()) if len(self.doc.fixed) else 0
+        flags = np.arange(len(p.best_cameras)) < n_fixed
+        self.view.setCameras(p.best_cameras, flags, list(range(1, len(p.best_cameras) + 1)))
+        self.show_value(p.best_value, ", optimising")
+
+    def _optimise_done(self, solved) -> None:
+        result = solved.result
+        self.optimise.progress.setValue(1000)
+        note = " (cancelled: best so far)" if result.cancelled else ""
+        self.optimise.best.setText(
+            f"Best E''': {result.value:.4f} mm{note}   "
+            f"{result.restarts} restarts, {result.iterations} "
+            f"iterations, {result.elapsed_s:.2f} s"
+        )
+        if result.active:
+            self.optimise.best.setText(
+                self.optimise.best.text() + "\nActive: " + "; ".join(result.active[:4])
+            )
+        if not solved.feasible:
+            self.optimise.best.setText(
+                self.optimise.best.text() + "\nNOT MET: " + "; ".join(solved.layout.violations[:4])
+            )
+        self.doc.apply_layout(solved.layout, "Apply optimised layout")
+        self.last_result = result
+        self.last_solved = solved
+        if not solved.feasible:
+            self.show_error(
+                "The optimised layout breaks a mounting constraint (drawn in red): "
+                + "; ".join(solved.layout.violations)
+            )
+
+    def start_sweep(self) -> None:
+        """Solve the document's plan for a range of camera counts."""
+        a, b = self.sweep.n_from.value(), self.sweep.n_to.value()
+        if b < a:
+            self.show_error("Camera count: 'to N' is smaller than 'from N'")
+            return
+        plan = self.doc.plan
+        restarts, seed = self.sweep.restarts.value(), self.optimise.seed.value()
+        ns = list(range(a, b + 1))
+
+        def make(cancel):
+            return usecases.sweep_steps(plan, ns, seed=seed, restarts=restarts, cancel=cancel)
+
+        self._start("sweep", make, self._sweep_progress, self._sweep_done)
+
+    def _sweep_progress(self, sp) -> None:
+        p = sp.progress
+        self.sweep.progress.setValue(
+            int(1000 * (sp.index + (p.restart + 1) / p.restarts) / sp.count)
+        )
+
+    def _sweep_done(self, swept) -> None:
+        self.sweep.progress.setValue(1000)
+        self.swept = swept
+        self.sweep.show_table(swept.table)
+
+    def apply_sweep_n(self, n: int) -> None:
+        swept = getattr(self, "swept", None)
+        try:
+            if swept is None:
+                raise CamplanError("run the sweep first")
+            layout = swept.layout(n)
+        except CamplanError as e:
+            self.show_error(str(e))
+            return
+        self.optimise.n.setValue(n)
+        self.doc.apply_layout(layout, f"Apply sweep N = {n}")
+
+    # -- replay ------------------------------------------------------------------------------
+    def choose_replay_logs_dialog(self) -> None:
+        paths, _ = QFileDialog.getOpenFileNames(
+            self, "Logs to replay", self._folder("logs"), "SSL logs (*.log *.log.gz *.gz);;All (*)"
+        )
+        if paths:
+            self._remember_folder("logs", paths[0])
+            self.set_replay_logs(paths)
+
+    def set_replay_logs(self, paths: list) -> None:
+        self.replay_logs = list(paths)
+        self.replay_panel.files.setText("\n".join(Path(p).name for p in paths))
+        self.replay_panel.run.setEnabled(bool(paths) and self.worker is None)
+
+    def start_replay(self) -> None:
+        if not self.replay_logs:
+            return
+        plans = [("this layout", self.doc.plan)]
+        logs, venue = list(self.replay_logs), self.replay_panel.venue.isChecked()
+
+        def make(cancel):
+            return usecases.replay_steps(plans, logs, venue=venue, cancel=cancel)
+
+        self._start("replay", make, self._replay_progress, self._replay_done)
+
+    def _replay_progress(self, p) -> None:
+        frac = (p.index + (p.bytes_read / p.total_bytes if p.total_bytes else 1)) / p.files
+        self.replay_panel.progress.setValue(int(1000 * frac))
+
+    def _replay_done(self, replayed) -> None:
+        results = [(r, value) for _name, r, value in replayed.rows]
+        self.last_replay = replayed
+        self.replay_panel.progress.setValue(1000)
+        self.replay_panel.show_results(results)
+        if results:
+            self.loss_map = results[0][0].loss_map
+            self.layer.setCurrentIndex(4)
+            self.refresh_layer()
+
+    # -- distributions -----------------------------------------------------------------------
+    def choose_logs_dialog(self) -> None:
+        paths, _ = QFileDialog.getOpenFileNames(
+            self, "Game logs", self._folder("logs"), "SSL logs (*.log *.log.gz *.gz);;All (*)"
+        )
+        if paths:
+            self._remember_folder("logs", paths[0])
+            self.scan_logs(paths)
+
+    def scan_logs(self, paths: list) -> None:
+        """Read what the logs hold (teams, duration, damage) before building from them."""
+        self.log_paths = list(paths)
+        self.distribution.files.setText("\n".join(Path(p).name for p in paths))
+        self.distribution.summary.setPlainText("Reading…")
+
+        def make(cancel):
+            return _scan(paths, cancel)
+
+        self._start("scan", make, self._load_progress, self._scan_done)
+
+    def _load_progress(self, p) -> None:
+        frac = (p.index + (p.bytes_read / p.total_bytes if p.total_bytes else 1)) / p.files
+        self.distribution.progress.setValue(int(1000 * frac))
+
+    def _scan_done(self, summaries) -> None:
+        self.distribution.progress.setValue(1000)
+        names = []
+        lines = []
+        for s in summaries:
+            if isinstance(s, str):
+                lines.append(s)
+                continue
+            lines.append(
+                f"{Path(s.path).name}: {s.duration_s:.1f} s, running "
+                f"{s.running_s:.1f} s, {s.messages['total']} messages"
+            )
+            for t in s.teams:
+                if t["name"] not in names:
+                    names.append(t["name"])
+                lines.append(
+                    f"  {t['name']}: yellow {t['yellow_s']:.0f} s, blue {t['blue_s']:.0f} s"
+                )
+            lines.extend(f"  warning: {w}" for w in s.warnings)
+        self.distribution.set_teams(names)
+        self.distribution.summary.setPlainText("\n".join(lines))
+        self.distribution.build.setEnabled(bool(self.log_paths))
+
+    def build_distribution(self) -> None:
+        if not self.log_paths:
+            return
+        o = self.distribution.options()
+        try:
+            opts = OccupancyOptions(**o)
+        except CamplanError as e:
+            self.show_error(str(e))
+            return
+        plan = self.doc.plan
+        sigma = self.distribution.sigma.value()
+        paths = list(self.log_paths)
+
+        def make(cancel):
+            return usecases.distribution_steps(paths, plan, opts, sigma_mm=sigma, cancel=cancel)
+
+        self._start("distribution", make, self._load_progress, self._distribution_done)
+
+    def _distribution_done(self, result) -> None:
+        self.distribution.progress.setValue(1000)
+        self.doc.set_distribution(result.distribution)
+        text = self.distribution.summary.toPlainText()
+        counted = int(result.distribution.counts.sum())
+        extra = [f"Built: {counted} robot samples."] + [f"warning: {w}" for w in result.warnings]
+        self.distribution.summary.setPlainText(text + "\n\n" + "\n".join(extra))
+        if result.warnings:
+            self.statusBar().showMessage("; ".join(result.warnings), 10000)
+        self.last_distribution_warnings = list(result.warnings)
+        self.layer.setCurrentIndex(0)
+
+    def load_grid_dialog(self) -> None:
+        path, _ = QFileDialog.getOpenFileName(
+            self,
+            "Distribution",
+            self._folder("distribution"),
+            "Distributions (*.npz *.csv);;All (*)",
+        )
+        if path:
+            self._remember_folder("distribution", path)
+            self.load_distribution_file(path)
+
+    def load_distribution_file(self, path: str) -> bool:
+        try:
+            if path.lower().endswith(".csv"):
+                from camplan.core.solver import run
+
+                result = run(usecases.distribution_steps([path], self.doc.plan))
+                self.doc.set_distribution(result.distribution)
+            else:
+                self.doc.set_distribution(Distribution.load(path), path)
+        except CamplanError as e:
+            self.show_error(str(e))
+            return False
+        return True
+
+    def save_distribution_dialog(self) -> bool:
+        if self.doc.scenario.distribution.source == "uniform":
+            self.show_error("the plan's distribution is uniform: there is no grid to save")
+            return False
+        path, _ = QFileDialog.getSaveFileName(
+            self, "Save distribution", self._folder("distribution"), "Distributions (*.npz)"
+        )
+        return bool(path) and self.save_distribution_to(path)
+
+    def save_distribution_to(self, path: str) -> bool:
+        """Write the plan's distribution grid; the plan then refers to that file."""
+        try:
+            self.doc.scenario.distribution.save(path)
+        except (CamplanError, OSError) as e:
+            self.show_error(f"{path}: could not save ({e})")
+            return False
+        self.doc.mark_distribution_saved(path)
+        self._remember_folder("distribution", path)
+        self.statusBar().showMessage(f"Saved {path}", 4000)
+        return True
+
+
+def _with_history(gen):
+    """Wrap a solver generator: yield (progress, all values so far, all best so far).
+
+    The worker forwards only the latest record to the window, so the records carry the
+    whole history (lists that only grow; the window reads a prefix of them).
+    """
+    values, best = [], []
+    while True:
+        try:
+            p = next(gen)
+        except StopIteration as stop:
+            return stop.value
+        values.append(p.value)
+        best.append(p.best_value)
+        yield p, values, best
+
+
+def _scan(paths, cancel):
+    out = []
+    for i, p in enumerate(paths):
+        if cancel.is_set():
+            break
+        try:
+            occ = yield from read_log_steps(p, None, index=i, files=len(paths))
+        except CamplanError as e:
+            out.append(f"{Path(p).name}: {e}")
+            continue
+        out.append(occ.summary)
+    return out
