@@ -21,7 +21,8 @@ from camplan.core import _kernels
 from camplan.core.camera import Lens
 from camplan.core.constraints import Constraints, Parametrisation
 from camplan.core.errors import CamplanError, ParameterError
-from camplan.core.occupancy import BLUE, YELLOW, LoadProgress, OccupancyOptions, read_log_steps
+from camplan.core.referee import BLUE, YELLOW
+from camplan.core.sampling import LoadProgress, OccupancyOptions, read_log_steps
 from camplan.core.scenario import Scenario
 from camplan.core.views import Optic, camera_inputs, optics_list, view_report
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from camplan.core import occupancy
+from camplan.core import occupancy, sampling
 from camplan.core.constraints import Constraints
 from camplan.core.errors import ParameterError
 from camplan.core.field import Field
@@ -30,6 +30,7 @@ from camplan.core.scenario import _FIELD_KEYS, _MODEL_KEYS, Scenario
 from camplan.core.solver import Progress, Result, SweepProgress, SweepTable, run
 from camplan.core.solver import solve as _solve
 from camplan.core.solver import sweep_steps as _sweep_steps
+from camplan.core.venue import compare_fields, scan_geometry
 from camplan.core.views import Optic
 
 
@@ -250,7 +251,7 @@ def distribution_steps(
     result = yield from occupancy.distribution_steps(
         paths, plan.scenario.raster, options, sigma_mm=sigma_mm, cancel=cancel
     )
-    diffs = occupancy.compare_fields(result.field_size, fld)
+    diffs = compare_fields(result.field_size, fld)
     if diffs:
         result.warnings.append(f"the log's field differs from {fld.name}: " + "; ".join(diffs))
     result.distribution.meta["warnings"] = result.warnings
@@ -446,12 +447,12 @@ def replay_steps(
 
     sc = plans[0][1].scenario if plans else venue_scenario or Scenario.from_preset("f180-2006")
     data = yield from _replay_read(
-        logs, options or occupancy.OccupancyOptions(), z_R=sc.model.z_R, cancel=cancel
+        logs, options or sampling.OccupancyOptions(), z_R=sc.model.z_R, cancel=cancel
     )
     rows = [(name, replay(plan, data, name=name), score(plan).value) for name, plan in plans]
     missing = False
     if venue:
-        scan = occupancy.scan_geometry(logs[0])
+        scan = scan_geometry(logs[0])
         if scan.calibrations:
             ids, cams, optics = venue_cameras(scan)
             vplan = Plan(sc, cams, ids=ids, optics=tuple(optics))

@@ -13,7 +13,7 @@ from PySide6.QtWidgets import (
 
 from camplan.core import Distribution, usecases
 from camplan.core.errors import CamplanError
-from camplan.core.occupancy import OccupancyOptions, read_log_steps
+from camplan.core.sampling import OccupancyOptions, read_log_steps
 from camplan.gui.worker import Worker
 
 

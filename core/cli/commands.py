@@ -19,6 +19,7 @@ from camplan.core.cli.reports import (
     cover_text,
     distribution_text,
     layout_text,
+    logs_text,
     replay_text,
     sweep_text,
 )
@@ -138,20 +139,20 @@ def cmd_evaluate(args, out, err) -> int:
 
 def _layout_from_log(args, dist, err) -> Layout:
     """The venue's own cameras, from the calibration packets of a log."""
-    from camplan.core import occupancy
+    from camplan.core import venue
 
     log = args.cameras_from_log
-    found = occupancy.scan_geometry(log)
+    found = venue.scan_geometry(log)
     if not found.calibrations:
         raise UsageError(
             f"{log}: the log has no camera calibration with "
             "derived_camera_world_tx/ty/tz: no cameras to score"
         )
-    log_field = occupancy.field_from_geometry(found.field_size)
+    log_field = venue.field_from_geometry(found.field_size)
     if args.preset:
         sc = Scenario.from_preset(args.preset, distribution=dist)
         if log_field is not None:
-            for d in occupancy.compare_fields(found.field_size, sc.field):
+            for d in venue.compare_fields(found.field_size, sc.field):
                 err.write(f"camplan: warning: {log}: {d}\n")
     elif log_field is not None:
         from camplan.core.model import Model, Raster
@@ -205,27 +206,27 @@ def _read_with_progress(gen, err, quiet):
 
 
 def cmd_logs_info(args, out, err) -> int:
-    from camplan.core import occupancy
+    from camplan.core import sampling
 
     summaries = []
     for i, path in enumerate(args.logs):
         occ = _read_with_progress(
-            occupancy.read_log_steps(path, None, index=i, files=len(args.logs)), err, args.quiet
+            sampling.read_log_steps(path, None, index=i, files=len(args.logs)), err, args.quiet
         )
         summaries.append(occ.summary.to_dict())
-    doc = occupancy.combine_summaries(summaries)
+    doc = sampling.combine_summaries(summaries)
     if args.json:
         out.write(json.dumps(doc, indent=2) + "\n")
     else:
-        out.write(occupancy.summary_text(doc))
+        out.write(logs_text(doc))
     return 0
 
 
 def cmd_distribution(args, out, err) -> int:
-    from camplan.core import occupancy
+    from camplan.core import occupancy, sampling, venue
     from camplan.core.png import write_heatmap
 
-    opts = occupancy.OccupancyOptions(
+    opts = sampling.OccupancyOptions(
         team=args.team,
         mirror=args.mirror,
         source=args.source,
@@ -234,15 +235,16 @@ def cmd_distribution(args, out, err) -> int:
     )
     kwargs = {} if args.grid_step is None else {"grid_step": args.grid_step}
     if args.preset == "from-log":
-        found = occupancy.scan_geometry(args.logs[0])
-        fld = occupancy.field_from_geometry(found.field_size)
+        found = venue.scan_geometry(args.logs[0])
+        fld = venue.field_from_geometry(found.field_size)
         if fld is None:
             raise UsageError(
                 f"{args.logs[0]}: --preset from-log, but the log has no field geometry"
             )
         from camplan.core.model import Raster
 
-        raster = Raster(*fld.area, step=kwargs.get("grid_step", 50.0))
+        xmin, xmax, ymin, ymax = fld.area
+        raster = Raster(xmin, xmax, ymin, ymax, step=kwargs.get("grid_step", 50.0))
     else:
         sc = Scenario.from_preset(args.preset, **kwargs, **parse_settings(args.set))
         raster = sc.raster
@@ -251,7 +253,7 @@ def cmd_distribution(args, out, err) -> int:
         occupancy.distribution_steps(args.logs, raster, opts, sigma_mm=args.sigma), err, args.quiet
     )
     if args.preset != "from-log":
-        diffs = occupancy.compare_fields(result.field_size, fld)
+        diffs = venue.compare_fields(result.field_size, fld)
         if diffs:
             result.warnings.append(
                 f"the log's field differs from preset {args.preset}: " + "; ".join(diffs)
@@ -282,8 +284,8 @@ def cmd_distribution(args, out, err) -> int:
 
 
 def _replay_data(logs, args, err, z_R):
-    from camplan.core.occupancy import OccupancyOptions
     from camplan.core.replay import replay_steps
+    from camplan.core.sampling import OccupancyOptions
 
     opts = OccupancyOptions(
         source=getattr(args, "source", "auto"),
@@ -300,7 +302,7 @@ def _replay_data(logs, args, err, z_R):
 
 def cmd_replay(args, out, err) -> int:
     from camplan.core import usecases
-    from camplan.core.occupancy import OccupancyOptions
+    from camplan.core.sampling import OccupancyOptions
 
     if not args.layouts and not args.venue:
         raise UsageError("replay needs LAYOUT.json files, or --venue")

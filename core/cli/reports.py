@@ -7,6 +7,7 @@ import math
 import time
 
 from camplan.core.layout import Layout
+from camplan.core.logs import TYPE_NAMES
 from camplan.core.solver import Progress
 
 
@@ -156,3 +157,49 @@ def distribution_text(doc: dict, inputs: int) -> str:
         f"wrote {doc['out']}: {nx} x {ny} raster, {doc['samples']} robot samples "
         f"from {inputs} input(s)\n"
     )
+
+
+def logs_text(doc: dict) -> str:
+    """What `camplan logs info` prints: per log its size, duration, messages, teams, damage."""
+    lines = []
+    for s in doc["files"]:
+        kind = "gzip" if s["compressed"] else "uncompressed"
+        lines.append(f"{s['path']} ({kind}, {s['bytes']} bytes, sha256 {s['sha256'][:12]}...)")
+        lines.append(
+            f"  duration {s['duration_s']:.1f} s, running game time "
+            f"{s['running_s']:.1f} s" + ("" if s["referee"] else " (no referee messages)")
+        )
+        types = ", ".join(
+            f"{TYPE_NAMES.get(int(k), 'type ' + k)} {v}"
+            for k, v in s["messages"]["by_type"].items()
+        )
+        lines.append(f"  messages {s['messages']['total']}: {types or 'none'}")
+        if s["undecodable"]:
+            lines.append(
+                "  undecodable: "
+                + ", ".join(
+                    f"{TYPE_NAMES.get(int(k), 'type ' + k)} {v}"
+                    for k, v in s["undecodable"].items()
+                )
+            )
+        for c in s["cameras"]:
+            pos = c.get("position_mm")
+            lines.append(
+                f"  camera {c['id']}: {c['frames']} frames"
+                + (f", at x {pos[0]:g}, y {pos[1]:g}, z {pos[2]:g} mm" if pos else "")
+            )
+        for t in s["teams"]:
+            lines.append(
+                f"  team {t['name']}: yellow {t['yellow_s']:.1f} s, blue "
+                f"{t['blue_s']:.1f} s; defends -x {t['negative_half_s']:.1f} s, +x "
+                f"{t['positive_half_s']:.1f} s, side unknown {t['unknown_half_s']:.1f} s"
+            )
+        if s["field_geometry"]:
+            g = s["field_geometry"]
+            lines.append(
+                f"  field {g.get('field_length')} x {g.get('field_width')} mm, "
+                f"boundary {g.get('boundary_width')} mm"
+            )
+    for w in doc["warnings"]:
+        lines.append(f"warning: {w}")
+    return "\n".join(lines) + "\n"

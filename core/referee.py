@@ -1,0 +1,62 @@
+"""The referee's state during a logged game: command, stage, team names per colour and
+the side each team defends (``blue_team_on_positive_half``; absent means unknown, never
+false). Only running time counts by default (NORMAL_START, FORCE_START or a free kick
+until STOP, HALT, a timeout or a break)."""
+
+from __future__ import annotations
+
+YELLOW, BLUE = 0, 1
+COLOUR_NAMES = ("yellow", "blue")
+
+# Referee commands (ssl.md): running from NORMAL_START, FORCE_START or a free kick ...
+_RUNNING_COMMANDS = {2, 3, 8, 9, 10, 11}
+# ... and stages during which the game can run (halves and the shoot-out).
+_PLAYING_STAGES = {1, 4, 7, 10, 12}
+STAGE_NAMES = [
+    "NORMAL_FIRST_HALF_PRE",
+    "NORMAL_FIRST_HALF",
+    "NORMAL_HALF_TIME",
+    "NORMAL_SECOND_HALF_PRE",
+    "NORMAL_SECOND_HALF",
+    "EXTRA_TIME_BREAK",
+    "EXTRA_FIRST_HALF_PRE",
+    "EXTRA_FIRST_HALF",
+    "EXTRA_HALF_TIME",
+    "EXTRA_SECOND_HALF_PRE",
+    "EXTRA_SECOND_HALF",
+    "PENALTY_SHOOTOUT_BREAK",
+    "PENALTY_SHOOTOUT",
+    "POST_GAME",
+]
+
+
+class GameState:
+    def __init__(self):
+        self.seen = False
+        self.command = None
+        self.stage = None
+        self.names = [None, None]  # yellow, blue
+        self.blue_positive = None  # None: unknown
+
+    def update(self, ref) -> None:
+        self.seen = True
+        if ref.HasField("command"):
+            self.command = ref.command
+        if ref.HasField("stage"):
+            self.stage = ref.stage
+        if ref.HasField("yellow") and ref.yellow.HasField("name"):
+            self.names[YELLOW] = ref.yellow.name
+        if ref.HasField("blue") and ref.blue.HasField("name"):
+            self.names[BLUE] = ref.blue.name
+        if ref.HasField("blue_team_on_positive_half"):
+            self.blue_positive = ref.blue_team_on_positive_half
+
+    def running(self) -> bool:
+        if self.command not in _RUNNING_COMMANDS:
+            return False
+        return self.stage is None or self.stage in _PLAYING_STAGES
+
+    def defends_positive(self, colour: int):
+        if self.blue_positive is None:
+            return None
+        return self.blue_positive if colour == BLUE else not self.blue_positive
