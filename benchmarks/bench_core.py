@@ -95,9 +95,11 @@ def main():
     A, B, _ = sc.model.coefficients(np.full(9, sc.model.camera_height))
     xr, yr, P = sc.raster.x, sc.raster.y, sc.distribution.p
     ref = numpy_risk(xr, yr, P, cx, cy, A[0], B[0])
-    got = _kernels.risk_value(sc._xr, sc._yr, sc._PT, cx, cy, A, B)
+    got = _kernels.risk_value(sc.kernel.xr, sc.kernel.yr, sc.kernel.PT, cx, cy, A, B)
     assert abs(got - ref) <= 1e-6 * ref, (got, ref)
-    t_kernel = median_call(lambda: _kernels.risk_value(sc._xr, sc._yr, sc._PT, cx, cy, A, B), 2000)
+    t_kernel = median_call(
+        lambda: _kernels.risk_value(sc.kernel.xr, sc.kernel.yr, sc.kernel.PT, cx, cy, A, B), 2000
+    )
     t_api = median_call(lambda: evaluate(sc, cams), 2000)
     t_numpy = median_call(lambda: numpy_risk(xr, yr, P, cx, cy, A[0], B[0]), 50)
     zc = np.full(9, sc.model.camera_height)

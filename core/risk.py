@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from camplan.core import _kernels
+from camplan.core._convention import columns, from_kernel
 from camplan.core.scenario import Scenario
 
 
@@ -19,11 +20,10 @@ def evaluate(sc: Scenario, cameras) -> float:
     A, B, _, _ = _coefficients(sc, c)
     return float(
         _kernels.risk_value(
-            sc._xr,
-            sc._yr,
-            sc._PT,
-            np.ascontiguousarray(c[:, 0]),
-            np.ascontiguousarray(c[:, 1]),
+            sc.kernel.xr,
+            sc.kernel.yr,
+            sc.kernel.PT,
+            *columns(c)[:2],
             A,
             B,
         )
@@ -39,11 +39,10 @@ def _value_and_gradient(sc: Scenario, c: np.ndarray) -> tuple[float, np.ndarray]
     """As :func:`value_and_gradient` for cameras already checked, (N, 3) (solver loops)."""
     A, B, dA, dB = _coefficients(sc, c)
     v, gx, gy, gz = _kernels.risk_value_grad(
-        sc._xr,
-        sc._yr,
-        sc._PT,
-        np.ascontiguousarray(c[:, 0]),
-        np.ascontiguousarray(c[:, 1]),
+        sc.kernel.xr,
+        sc.kernel.yr,
+        sc.kernel.PT,
+        *columns(c)[:2],
         A,
         B,
         dA,
@@ -59,8 +58,5 @@ def risk_map(sc: Scenario, cameras) -> tuple[np.ndarray, np.ndarray]:
     """
     c = sc.cameras_array(cameras)
     A, B, _, _ = _coefficients(sc, c)
-    d, best = _kernels.risk_map(
-        sc._xr, sc._yr, np.ascontiguousarray(c[:, 0]), np.ascontiguousarray(c[:, 1]), A, B
-    )
-    n = sc._nx
-    return d[:, :n].T.copy(), best[:, :n].T.copy()
+    d, best = _kernels.risk_map(sc.kernel.xr, sc.kernel.yr, *columns(c)[:2], A, B)
+    return from_kernel(d, sc.kernel.nx), from_kernel(best, sc.kernel.nx)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from camplan.core._kernels import PAD
+from camplan.core._convention import raster_inputs
 from camplan.core.distribution import Distribution
 from camplan.core.errors import ParameterError
 from camplan.core.field import Field, preset
@@ -81,14 +81,8 @@ class Scenario:
         if search_range is None:
             search_range = SearchRange(raster.xmin, raster.xmax, raster.ymin, raster.ymax)
         self.search_range = search_range
-        # Kernel inputs, computed once: see camplan.core._kernels for the layout.
-        x = raster.x
-        pad = -x.size % PAD
-        self._nx = x.size
-        self._xr = np.concatenate([x, np.full(pad, x[-1])])
-        self._yr = np.ascontiguousarray(raster.y)
-        self._PT = np.zeros((raster.ny, x.size + pad))
-        self._PT[:, : x.size] = distribution.p.T
+        # Kernel inputs, computed once: see camplan.core._convention.
+        self.kernel = raster_inputs(raster.x, raster.y, distribution.p)
 
     @classmethod
     def from_preset(

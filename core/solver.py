@@ -25,6 +25,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from camplan.core import _kernels
+from camplan.core._convention import columns
 from camplan.core.constraints import Constraints, Parametrisation
 from camplan.core.errors import ParameterError
 from camplan.core.model import MAX_CAMERAS, check_camera_height
@@ -109,11 +110,10 @@ class _Objective:
         c = self.full(v)
         sc = self.sc
         f, gx, gy, _ = _kernels.risk_value_grad(
-            sc._xr,
-            sc._yr,
-            sc._PT,
-            np.ascontiguousarray(c[:, 0]),
-            np.ascontiguousarray(c[:, 1]),
+            sc.kernel.xr,
+            sc.kernel.yr,
+            sc.kernel.PT,
+            *columns(c)[:2],
             self.A,
             self.B,
             self.dA,

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from camplan.core import _kernels
+from camplan.core._convention import columns, from_kernel, optics_arrays, to_kernel
 from camplan.core.camera import DOWN, Lens, Orientation
 from camplan.core.errors import ParameterError
 from camplan.core.risk import risk_map
@@ -65,30 +66,15 @@ def any_limited(optics: list[Optic]) -> bool:
 
 
 def kernel_arrays(optics: list[Optic]):
-    n = len(optics)
-    U = np.zeros((n, 3))
-    V = np.zeros((n, 3))
-    AX = np.zeros((n, 3))
-    TU = np.ones(n)
-    TV = np.ones(n)
-    LIM = np.zeros(n, np.bool_)
-    PIX = np.full(n, np.nan)
-    for c, o in enumerate(optics):
-        U[c], V[c], AX[c] = o.orientation.axes()
-        if o.lens is not None:
-            TU[c], TV[c] = o.lens.tan_half
-            LIM[c] = True
-            w, h = o.lens.resolution
-            PIX[c] = max(2 * TU[c] / w, 2 * TV[c] / h)
-    return U, V, AX, TU, TV, LIM, PIX
+    """The optics as the kernels take them (see :func:`camplan.core._convention.optics_arrays`)."""
+    return optics_arrays(optics)
 
 
 def camera_inputs(sc: Scenario, cameras, optics):
     """Validated cameras (N, 3), their x, y, z columns (contiguous) and the optics arrays."""
     cams = sc.cameras_array(cameras)
     opt = optics_list(optics, len(cams))
-    cols = tuple(np.ascontiguousarray(cams[:, k]) for k in range(3))
-    return cams, opt, cols, kernel_arrays(opt)
+    return cams, opt, columns(cams), optics_arrays(opt)
 
 
 def required_mask(sc: Scenario, area=None) -> np.ndarray:
@@ -120,8 +106,7 @@ class ViewObjective:
         self.lam = float(lam)
         self.arrays = kernel_arrays(optics)
         req = required_mask(sc, area)
-        pad = sc._xr.size - sc._nx
-        self.REQ = np.ascontiguousarray(np.pad(req.T, ((0, 0), (0, pad))))
+        self.REQ = to_kernel(req, sc.kernel.pad)
         self.req = req
 
     def __call__(self, cams: np.ndarray, want_grad: bool = True):
@@ -129,13 +114,11 @@ class ViewObjective:
         sc = self.sc
         A, B, dA = sc.model.coefficients(cams[:, 2])
         return _kernels.risk_fov_value_grad(
-            sc._xr,
-            sc._yr,
-            sc._PT,
+            sc.kernel.xr,
+            sc.kernel.yr,
+            sc.kernel.PT,
             self.REQ,
-            np.ascontiguousarray(cams[:, 0]),
-            np.ascontiguousarray(cams[:, 1]),
-            np.ascontiguousarray(cams[:, 2]),
+            *columns(cams),
             A,
             B,
             dA,
@@ -211,9 +194,9 @@ def view_report(
     risk, total, *_rest, short = obj(cams, want_grad=False)
     U, V, AX, TU, TV, LIM, PIX = obj.arrays
     count, mmpx = _kernels.view_maps(
-        sc._xr,
-        sc._yr,
-        *(np.ascontiguousarray(cams[:, k]) for k in range(3)),
+        sc.kernel.xr,
+        sc.kernel.yr,
+        *columns(cams),
         U,
         V,
         AX,
@@ -223,9 +206,8 @@ def view_report(
         obj.h,
         PIX,
     )
-    n = sc._nx
-    count = count[:, :n].T.copy()
-    mmpx = mmpx[:, :n].T.copy()
+    count = from_kernel(count, sc.kernel.nx)
+    mmpx = from_kernel(mmpx, sc.kernel.nx)
     play = required_mask(sc, None)
     share = float(np.mean(count[play] >= k)) if play.any() else 1.0
     req = obj.req
@@ -295,8 +277,8 @@ def risk_map_views(sc: Scenario, cameras, optics) -> np.ndarray:
         return risk_map(sc, cams)[0]
     A, B, _ = sc.model.coefficients(cams[:, 2])
     m = _kernels.risk_fov_map(
-        sc._xr,
-        sc._yr,
+        sc.kernel.xr,
+        sc.kernel.yr,
         *cols,
         A,
         B,
@@ -308,4 +290,4 @@ def risk_map_views(sc: Scenario, cameras, optics) -> np.ndarray:
         LIM,
         sc.model.r_B,
     )
-    return m[:, : sc._nx].T.copy()
+    return from_kernel(m, sc.kernel.nx)
