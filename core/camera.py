@@ -23,6 +23,7 @@ from importlib import resources
 import numpy as np
 
 from camplan.core.errors import CamplanError, ParameterError
+from camplan.core.validate import number, whole
 
 
 @dataclass(frozen=True)
@@ -37,17 +38,20 @@ class Lens:
     def __post_init__(self):
         for attr in ("hfov_deg", "vfov_deg"):
             v = getattr(self, attr)
-            if (
-                isinstance(v, bool)
-                or not isinstance(v, (int, float))
-                or not (math.isfinite(v) and 0 < v < 179)
-            ):
-                raise ParameterError(attr, f"must be an angle between 0 and 179 degrees, got {v!r}")
-        w, h = self.resolution
-        for name, v in (("resolution width", w), ("resolution height", h)):
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 1 <= v <= 100_000:
-                raise ParameterError(name, f"must be a whole number of pixels, got {v!r}")
-        object.__setattr__(self, "resolution", (int(w), int(h)))
+            angle = "an angle between 0 and 179 degrees"
+            v = number(attr, v, what=angle)
+            if not 0 < v < 179:
+                raise ParameterError(attr, f"must be {angle}, got {v!r}")
+            object.__setattr__(self, attr, v)
+        try:
+            w, h = self.resolution
+        except (TypeError, ValueError):
+            raise ParameterError(
+                "resolution", f"must be [width, height], got {self.resolution!r}"
+            ) from None
+        w = whole("resolution width", w, 1, 100_000)
+        h = whole("resolution height", h, 1, 100_000)
+        object.__setattr__(self, "resolution", (w, h))
 
     @classmethod
     def from_focal(
@@ -114,9 +118,8 @@ class Orientation:
 
     def __post_init__(self):
         for attr in ("pitch", "yaw", "roll"):
-            v = getattr(self, attr)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ParameterError(attr, f"must be a finite angle in degrees, got {v!r}")
+            v = number(attr, getattr(self, attr), what="a finite angle in degrees")
+            object.__setattr__(self, attr, v)
         if abs(self.pitch) >= 89 or abs(self.roll) >= 89:
             raise ParameterError("orientation", "pitch and roll must stay below 89 degrees")
 

@@ -16,16 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from camplan.core.errors import ParameterError
-
-
-def _finite(name, vals, n):
-    try:
-        v = [float(x) for x in vals]
-    except (TypeError, ValueError):
-        raise ParameterError(name, f"expected {n} numbers, got {vals!r}") from None
-    if len(v) not in (n if isinstance(n, tuple) else (n,)) or not all(map(math.isfinite, v)):
-        raise ParameterError(name, f"expected {n} finite numbers, got {vals!r}")
-    return v
+from camplan.core.validate import number, numbers
 
 
 @dataclass(frozen=True)
@@ -40,7 +31,7 @@ class Truss:
 
     @classmethod
     def parse(cls, values) -> Truss:
-        v = _finite("truss", values, (4, 5))
+        v = numbers("truss", values, (4, 5))
         return cls(*v)
 
     @property
@@ -85,13 +76,13 @@ class Zone:
 
     @classmethod
     def parse(cls, values) -> Zone:
-        v = _finite("region", values, 4)
+        v = numbers("region", values, 4)
         return cls.rect(*v)
 
     @classmethod
     def from_dict(cls, d, where="region") -> Zone:
         if isinstance(d, dict) and "polygon" in d:
-            pts = [tuple(_finite(where, p, 2)) for p in d["polygon"]]
+            pts = [tuple(numbers(where, p, 2)) for p in d["polygon"]]
             if len(pts) < 3:
                 raise ParameterError(where, "a polygon needs at least 3 corners")
             poly = np.array(pts)
@@ -103,7 +94,7 @@ class Zone:
             return cls(tuple(pts))
         if isinstance(d, dict):
             return cls.rect(
-                *_finite(where, [d.get(k) for k in ("xmin", "ymin", "xmax", "ymax")], 4)
+                *numbers(where, [d.get(k) for k in ("xmin", "ymin", "xmax", "ymax")], 4)
             )
         return cls.parse(d)
 
@@ -152,9 +143,8 @@ class Constraints:
 
     def __post_init__(self):
         for name in ("min_spacing", "snap"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 <= v <= 100_000):
-                raise ParameterError(name.replace("_", "-"), f"must be >= 0 mm, got {v!r}")
+            v = number(name.replace("_", "-"), getattr(self, name), low=0.0, high=100_000.0)
+            object.__setattr__(self, name, v)
         if self.height_range is not None:
             lo, hi = (float(v) for v in self.height_range)
             if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
@@ -239,7 +229,7 @@ class Constraints:
         try:
             trusses = [
                 Truss.parse(
-                    _finite(f"{where}.trusses[{i}]", [t[k] for k in ("x1", "y1", "x2", "y2")], 4)
+                    numbers(f"{where}.trusses[{i}]", [t[k] for k in ("x1", "y1", "x2", "y2")], 4)
                     + ([] if t.get("z") is None else [float(t["z"])])
                 )
                 for i, t in enumerate(d.get("trusses") or [])

@@ -7,10 +7,10 @@ length, y along its width, millimetres.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 
 from camplan.core.errors import ParameterError
+from camplan.core.validate import number
 
 
 @dataclass(frozen=True)
@@ -42,9 +42,7 @@ class Field:
         for f in dataclasses.fields(self):
             if f.name in ("name", "defense_rounded"):
                 continue
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ParameterError(f.name, f"must be a finite number, got {v!r}")
+            v = number(f.name, getattr(self, f.name), what="a finite number")
             positive = f.name not in ("margin_touch", "margin_goal")
             if (v <= 0 if positive else v < 0) or v > 200_000:
                 kind = "positive" if positive else "non-negative"

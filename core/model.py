@@ -8,32 +8,18 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from camplan.core.errors import ParameterError
+from camplan.core.validate import MAX_LENGTH_MM, number
 
 #: Largest raster the core accepts (points). ssl-div-a at 10 mm is 1.3 million.
 MAX_RASTER_POINTS = 4_000_000
 #: Largest number of cameras in one layout.
 MAX_CAMERAS = 64
-#: Largest length the core accepts anywhere (mm): nothing in a sports hall is 200 m.
-MAX_LENGTH_MM = 200_000.0
 
 
 def check_number(name: str, value, *, positive=True, low=None, high=MAX_LENGTH_MM) -> float:
-    """Return ``value`` as float, or raise :class:`ParameterError` naming ``name``."""
-    if isinstance(value, bool):
-        raise ParameterError(name, f"must be a number, got {value!r}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(name, f"must be a number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ParameterError(name, f"must be finite, got {value!r}")
-    if positive and v <= 0:
-        raise ParameterError(name, f"must be positive, got {value!r}")
-    if low is not None and v < low:
-        raise ParameterError(name, f"must be at least {low}, got {value!r}")
-    if high is not None and v > high:
-        raise ParameterError(name, f"must be at most {high:g}, got {value!r}")
-    return v
+    """Return ``value`` as float, or raise :class:`ParameterError` naming ``name``
+    (a length in mm: positive and at most MAX_LENGTH_MM unless told otherwise)."""
+    return number(name, value, positive=positive, low=low, high=high)
 
 
 @dataclass(frozen=True)

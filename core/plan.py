@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import os
 from collections import Counter
 from dataclasses import dataclass, field
@@ -34,6 +33,7 @@ from camplan.core.errors import CamplanError, FileFormatError, ParameterError
 from camplan.core.field import Field
 from camplan.core.model import MAX_CAMERAS, Model, Raster
 from camplan.core.scenario import Scenario, SearchRange
+from camplan.core.validate import MAX_RESTARTS, MAX_SEED, coverage_k, number, whole
 from camplan.core.views import Optic, optics_list
 
 FORMAT = "camplan-layout"
@@ -75,11 +75,8 @@ class SolverOptions:
     restarts: int = DEFAULT_RESTARTS
 
     def __post_init__(self):
-        for name, lo, hi in (("seed", 0, 2**63 - 1), ("restarts", 1, 100_000)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
-                raise ParameterError(name, f"must be a whole number from {lo} to {hi}, got {v!r}")
-            object.__setattr__(self, name, int(v))
+        for name, lo, hi in (("seed", 0, MAX_SEED), ("restarts", 1, MAX_RESTARTS)):
+            object.__setattr__(self, name, whole(name, getattr(self, name), lo, hi))
 
     def to_dict(self) -> dict:
         return {"seed": self.seed, "restarts": self.restarts}
@@ -183,9 +180,7 @@ class Plan:
         if len(ids) != n or len(set(ids)) != n:
             raise ParameterError("cameras", "ids must be unique, one per camera")
         optics = tuple(optics_list(None if self.optics is None else list(self.optics), n))
-        k = self.coverage_k
-        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= k <= 8:
-            raise ParameterError("coverage", f"k must be a whole number from 1 to 8, got {k!r}")
+        k = coverage_k(self.coverage_k)
         if not isinstance(self.constraints, Constraints):
             raise ParameterError("constraints", "must be a Constraints value")
         df = self.distribution_file
@@ -379,8 +374,10 @@ class Plan:
             r.fail("constraints", f"malformed ({e})")
         cov = data.get("coverage") or {}
         k = cov.get("k", 1) if isinstance(cov, dict) else 1
-        if isinstance(k, bool) or not isinstance(k, int) or not 1 <= k <= 8:
-            r.fail("coverage.k", f"must be a whole number from 1 to 8, got {k!r}")
+        try:
+            k = coverage_k(k)
+        except ParameterError as e:
+            r.fail("coverage.k", str(e))
         opts_d = data.get("options")
         if opts_d is None and isinstance(data.get("solver"), dict):
             # Version 1 kept only what the last run used.
@@ -527,13 +524,7 @@ class _Reader:
         full = f"{parent}.{key}" if parent else key
         if key not in d:
             self.fail(full, "missing")
-        v = d[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            self.fail(full, f"must be a finite number, got {v!r}")
         try:
-            f = float(v)
-        except OverflowError:
-            self.fail(full, "is too large")
-        if not math.isfinite(f):
-            self.fail(full, f"must be a finite number, got {v!r}")
-        return f
+            return number(full, d[key], what="a finite number")
+        except ParameterError as e:
+            self.fail(full, str(e).split(": ", 1)[1])

@@ -32,6 +32,7 @@ from camplan.core.logs import (
 )
 from camplan.core.model import Raster
 from camplan.core.referee import BLUE, COLOUR_NAMES, STAGE_NAMES, YELLOW, GameState  # noqa: F401
+from camplan.core.validate import number
 from camplan.core.venue import geometry_of
 
 SOURCES = ("auto", "vision", "tracker")
@@ -56,13 +57,7 @@ class OccupancyOptions:
         if not isinstance(self.team, str) or not self.team.strip():
             raise ParameterError("team", "must be yellow, blue, all or a team name")
         for name, hi in (("rate_hz", 1000.0), ("staleness_s", 60.0)):
-            v = getattr(self, name)
-            if (
-                isinstance(v, bool)
-                or not isinstance(v, (int, float))
-                or not (math.isfinite(v) and 0 < v <= hi)
-            ):
-                raise ParameterError(name, f"must be a positive number up to {hi:g}, got {v!r}")
+            number(name, getattr(self, name), positive=True, high=hi)
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -31,6 +31,7 @@ from camplan.core.errors import ParameterError
 from camplan.core.model import MAX_CAMERAS, check_camera_height
 from camplan.core.risk import _value_and_gradient
 from camplan.core.scenario import Scenario
+from camplan.core.validate import MAX_RESTARTS, MAX_SEED, coverage_k, whole
 from camplan.core.views import Optic, ViewObjective, any_limited, optics_list, view_report
 
 DEFAULT_RESTARTS = 16
@@ -264,20 +265,9 @@ def _fletcher_reeves(fun, v, lo, hi, rtol, max_iter, initial_move, project=None)
 
 
 def _check_counts(n_cameras, restarts, seed):
-    if isinstance(n_cameras, bool) or not isinstance(n_cameras, (int, np.integer)):
-        raise ParameterError("n_cameras", f"must be a whole number, got {n_cameras!r}")
-    if not 1 <= n_cameras <= MAX_CAMERAS:
-        raise ParameterError("n_cameras", f"must be between 1 and {MAX_CAMERAS}, got {n_cameras}")
-    if (
-        isinstance(restarts, bool)
-        or not isinstance(restarts, (int, np.integer))
-        or not (1 <= restarts <= 100_000)
-    ):
-        raise ParameterError(
-            "restarts", f"must be a whole number from 1 to 100000, got {restarts!r}"
-        )
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ParameterError("seed", f"must be a non-negative whole number, got {seed!r}")
+    whole("n_cameras", n_cameras, 1, MAX_CAMERAS)
+    whole("restarts", restarts, 1, MAX_RESTARTS)
+    whole("seed", seed, 0, MAX_SEED)
 
 
 def solve(
@@ -352,12 +342,7 @@ def solve(
         optics = Optic(lens)
     opt = optics_list(optics, n_cameras)
     cons = constraints if constraints is not None else Constraints()
-    if (
-        isinstance(coverage, bool)
-        or not isinstance(coverage, (int, np.integer))
-        or not (1 <= coverage <= 8)
-    ):
-        raise ParameterError("coverage", f"k must be a whole number from 1 to 8, got {coverage!r}")
+    coverage_k(coverage)
     if cons.height_range:
         check_camera_height("height-range", cons.height_range[0], sc.model)
     for t in cons.trusses:

@@ -30,6 +30,7 @@ from camplan.core.scenario import _FIELD_KEYS, _MODEL_KEYS, Scenario
 from camplan.core.solver import Progress, Result, SweepProgress, SweepTable, run
 from camplan.core.solver import solve as _solve
 from camplan.core.solver import sweep_steps as _sweep_steps
+from camplan.core.validate import whole
 from camplan.core.venue import compare_fields, scan_geometry
 from camplan.core.views import Optic
 
@@ -53,9 +54,7 @@ class Solved:
 def _problem(plan: Plan, n_cameras: int | None, new_optic: Optic | None):
     """The solver's inputs for ``plan``: count, fixed cameras, per-camera optics."""
     n = plan.n_cameras if n_cameras is None else n_cameras
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= MAX_CAMERAS:
-        raise ParameterError("n_cameras", f"must be between 1 and {MAX_CAMERAS}, got {n!r}")
-    n = int(n)
+    n = whole("n_cameras", n, 1, MAX_CAMERAS)
     fixed = plan.fixed
     n_fixed = int(fixed.sum())
     if n_fixed > n:

@@ -28,6 +28,7 @@ from camplan.core.camera import DOWN, Lens, Orientation
 from camplan.core.errors import ParameterError
 from camplan.core.risk import risk_map
 from camplan.core.scenario import Scenario
+from camplan.core.validate import coverage_k
 
 HOLE_MM = 1000.0
 LAMBDA = 1.0
@@ -97,10 +98,8 @@ class ViewObjective:
         hole_mm: float = HOLE_MM,
         lam: float = LAMBDA,
     ):
-        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= k <= 8:
-            raise ParameterError("coverage", f"k must be a whole number from 1 to 8, got {k!r}")
         self.sc = sc
-        self.k = int(k)
+        self.k = coverage_k(k)
         self.h = sc.model.r_B
         self.hole = float(hole_mm)
         self.lam = float(lam)

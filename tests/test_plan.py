@@ -262,3 +262,29 @@ def test_a_result_that_breaks_a_constraint_is_not_written(tmp_path):
     assert code == 0
     d = json.loads(out_path.read_text())
     assert d["feasible"] is False and d["violations"]
+
+
+def test_one_set_of_validators_names_the_parameter():
+    from camplan.core.camera import Lens
+    from camplan.core.errors import ParameterError
+    from camplan.core.field import PRESETS
+    from camplan.core.validate import coverage_k, number, numbers, whole
+
+    cases = [
+        (lambda: Lens("60", 40), "hfov_deg"),  # a string is not an angle
+        (lambda: Lens(60, 40, (1920.5, 1200)), "resolution width"),
+        (lambda: Orientation(True, 0, 0), "pitch"),
+        (lambda: SolverOptions(seed=-1), "seed"),
+        (lambda: SolverOptions(restarts=0), "restarts"),
+        (lambda: Constraints(min_spacing=float("nan")), "min-spacing"),
+        (lambda: PRESETS["ssl-div-b"].replace(width="9000"), "width"),
+        (lambda: coverage_k(9), "coverage"),
+        (lambda: whole("n", 2.0, 1, 3), "n"),
+        (lambda: number("x", 1e400), "x"),
+        (lambda: numbers("truss", [1, 2, "z"], 4), "truss"),
+    ]
+    for make, name in cases:
+        with pytest.raises(ParameterError) as e:
+            make()
+        assert e.value.name == name, (name, str(e.value))
+    assert number("x", np.float32(2.5)) == 2.5 and whole("n", np.int64(3), 1, 3) == 3
