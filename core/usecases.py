@@ -358,7 +358,13 @@ def revise(
                 f"plan; the new field or step needs another one (choose a distribution or "
                 "uniform)",
             )
-    new_sc = Scenario(fld, model, raster, dist, sc.search_range if raster == sc.raster else None)
+    same_dist = dist is sc.distribution or (dist is None and sc.distribution.source == "uniform")
+    if fld == sc.field and model == sc.model and raster == sc.raster and same_dist:
+        new_sc = sc  # unchanged: observers need not redraw the field
+    else:
+        new_sc = Scenario(
+            fld, model, raster, dist, sc.search_range if raster == sc.raster else None
+        )
 
     cams = np.array(base.cameras, dtype=float).reshape(-1, 3)
     fixed = np.array(base.fixed, bool)

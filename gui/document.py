@@ -16,7 +16,7 @@ from PySide6.QtGui import QUndoCommand, QUndoStack
 
 from camplan.core import Distribution, Scenario, usecases
 from camplan.core.constraints import Constraints
-from camplan.core.errors import ParameterError
+from camplan.core.errors import CamplanError, ParameterError
 from camplan.core.field import Field
 from camplan.core.layout import Layout
 from camplan.core.model import Model
@@ -48,6 +48,7 @@ class Document(PlanParts, QObject):
     sigConstraintsChanged : the mounting constraints or the coverage requirement changed.
     sigValueChanged(float) : E''' of the current cameras, recomputed.
     sigPlanChanged : anything in the plan changed (after the signals above).
+    sigError(str) : a change was refused (the message says why); the plan is unchanged.
     """
 
     sigScenarioChanged = Signal()
@@ -55,6 +56,7 @@ class Document(PlanParts, QObject):
     sigConstraintsChanged = Signal()
     sigValueChanged = Signal(float)
     sigPlanChanged = Signal()
+    sigError = Signal(str)
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -190,13 +192,25 @@ class Document(PlanParts, QObject):
         self.push(self.plan.replace(optics=tuple(optics)), text)
 
     # -- constraints -------------------------------------------------------------------------
-    def set_constraints(
-        self, cons: Constraints, k: int | None = None, text: str = "Change constraints"
-    ) -> None:
-        plan = self.plan.replace(
-            constraints=cons, coverage_k=self.coverage_k if k is None else int(k)
-        )
+    def revise(self, text: str, **changes) -> bool:
+        """Change parts of the plan through :func:`camplan.core.usecases.revise`, as one
+        undoable step; nothing when nothing changes. A bad value is reported on
+        ``sigError`` and changes nothing (returns False)."""
+        try:
+            plan = usecases.revise(self.plan, **changes)
+        except CamplanError as e:
+            self.sigError.emit(str(e))
+            return False
+        if (
+            plan.constraints.to_dict() == self.plan.constraints.to_dict()
+            and plan.coverage_k == self.plan.coverage_k
+            and plan.scenario is self.plan.scenario
+            and np.array_equal(plan.cameras, self.plan.cameras)
+            and plan.optics == self.plan.optics
+        ):
+            return True
         self.push(plan, text)
+        return True
 
     def allowed_position(self, index: int, x: float, y: float) -> tuple[float, float]:
         """Where camera ``index`` may hang nearest to (x, y): on an allowed piece of a truss,

@@ -184,7 +184,7 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.replay_panel.sigChoose.connect(self.choose_replay_logs_dialog)
         self.replay_panel.sigRun.connect(self.start_replay)
         self.replay_panel.sigCancel.connect(self.cancel_job)
-        for p in (self.field_panel, self.model_panel, self.cameras, self.mount):
+        for p in (self.field_panel, self.model_panel, self.cameras, self.mount, self.doc):
             p.sigError.connect(self.show_error)
         d.sigConstraintsChanged.connect(self.on_constraints_changed)
         self.mount.sigApplyOptics.connect(lambda o: self.doc.set_optics(o, text="Set lens"))

@@ -521,3 +521,46 @@ def test_a_log_on_another_field_warns_in_the_window(qtbot, win, tmp_path):
     assert any("differs from ssl-div-b" in w for w in win.last_distribution_warnings)
     assert "differs from ssl-div-b" in win.distribution.summary.toPlainText()
     assert win.doc.scenario.distribution.meta["field"]["name"] == "ssl-div-b"
+
+
+def test_quit_asks_before_discarding(qtbot, win):
+    win.doc.move_camera(0, 123.0, 45.0)
+    win.prompts.answers["discard"] = "cancel"
+    assert not win.close()  # the close is refused: the plan stays
+    assert win.isVisible() and win.doc.cameras[0, 0] == 123.0
+    win.prompts.answers["discard"] = "discard"
+    assert win.close()
+
+
+def test_mounting_edits_go_through_revise_and_undo(qtbot, win):
+    d = win.doc
+    m = win.mount
+    m.spacing.setValue(800)
+    m._apply_constraints()
+    assert d.constraints.min_spacing == 800
+    m.k.setValue(2)
+    assert d.coverage_k == 2
+    scenario = d.scenario
+    m.add_shape("forbidden", [-100, -100, 100, 100])
+    assert len(d.constraints.forbidden) == 1 and d.scenario is scenario  # no field redraw
+    d.undo_stack.undo()
+    d.undo_stack.undo()
+    assert d.coverage_k == 1 and not d.constraints.forbidden and d.constraints.min_spacing == 800
+
+
+def test_headless_sweep_and_apply(tmp_path, div_a_plan):
+    import subprocess
+    import sys
+
+    out = tmp_path / "swept.json"
+    r = subprocess.run(
+        [sys.executable, "-m", "camplan.gui.launch", "gui", "--layout", str(div_a_plan),
+         "--sweep", "2-3", "--apply", "3", "--restarts", "2", "--save", str(out)],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    d = json.loads(out.read_text())
+    assert len(d["cameras"]) == 3 and d["feasible"]
+    for c in d["cameras"]:
+        assert abs(abs(c["y"]) - 3000) < 1e-3 and not (-3999 < c["x"] < -2001)
+        assert c["lens"]["name"] == "1/1.8in-1280x1024-f4" and c["orientation"]["yaw"] == 90

@@ -206,35 +206,23 @@ class MountPanel(QWidget):
             return
         (self.sigApplySelected if selected else self.sigApplyOptics).emit(optic)
 
-    def current_constraints(self, **changes):
-        from camplan.core.constraints import Constraints
-
-        c = self.doc.constraints
+    def current_changes(self, **changes) -> dict:
+        """The panel's spacing, snap, heights and coverage as changes to the plan (for
+        :func:`camplan.core.usecases.revise`), with ``changes`` on top."""
         values = {
-            "trusses": list(c.trusses),
-            "regions": list(c.regions),
-            "forbidden": list(c.forbidden),
             "min_spacing": self.spacing.value(),
             "snap": self.snap.value(),
             "height_range": (self.zmin.value(), self.zmax.value())
             if self.heights.isChecked()
             else None,
+            "coverage": self.k.value(),
         }
         values.update(changes)
-        return Constraints(**values)
+        return values
 
     def _apply_constraints(self, *_):
-        try:
-            cons = self.current_constraints()
-        except CamplanError as e:
-            self.sigError.emit(str(e))
+        if not self.doc.revise("Change constraints", **self.current_changes()):
             self.refresh()
-            return
-        if (
-            cons.to_dict() != self.doc.constraints.to_dict()
-            or self.k.value() != self.doc.coverage_k
-        ):
-            self.doc.set_constraints(cons, self.k.value())
 
     def add_shape(self, kind: str, values) -> None:
         from camplan.core.constraints import Truss, Zone
@@ -242,15 +230,15 @@ class MountPanel(QWidget):
         c = self.doc.constraints
         try:
             if kind == "truss":
-                cons = self.current_constraints(trusses=[*c.trusses, Truss.parse(values)])
+                change = {"trusses": [*c.trusses, Truss.parse(values)]}
             elif kind == "region":
-                cons = self.current_constraints(regions=[*c.regions, Zone.parse(values)])
+                change = {"regions": [*c.regions, Zone.parse(values)]}
             else:
-                cons = self.current_constraints(forbidden=[*c.forbidden, Zone.parse(values)])
+                change = {"forbidden": [*c.forbidden, Zone.parse(values)]}
         except CamplanError as e:
             self.sigError.emit(str(e))
             return
-        self.doc.set_constraints(cons, self.k.value(), text=f"Add {kind}")
+        self.doc.revise(f"Add {kind}", **self.current_changes(**change))
 
     def _add_typed(self):
         text = self.values.text().strip()
@@ -274,10 +262,12 @@ class MountPanel(QWidget):
             "forbidden": list(c.forbidden),
         }
         lists[kind].pop(idx)
-        cons = self.current_constraints(
-            trusses=lists["truss"], regions=lists["region"], forbidden=lists["forbidden"]
+        self.doc.revise(
+            f"Remove {kind}",
+            trusses=lists["truss"],
+            regions=lists["region"],
+            forbidden=lists["forbidden"],
         )
-        self.doc.set_constraints(cons, text=f"Remove {kind}")
 
     def refresh(self):
         c = self.doc.constraints
