@@ -15,7 +15,6 @@ from PySide6.QtCore import QObject, Signal
 from PySide6.QtGui import QUndoCommand, QUndoStack
 
 from camplan.core import Distribution, Scenario, usecases
-from camplan.core.constraints import Constraints
 from camplan.core.errors import CamplanError, ParameterError
 from camplan.core.field import Field
 from camplan.core.layout import Layout

@@ -257,7 +257,17 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
     def show_value(self, value: float, note: str = "") -> None:
         n = len(self.doc.cameras)
         text = "E''' = –" if not math.isfinite(value) else f"E''' = {value:.4f} mm"
+        bad = self.doc.violations
+        if bad:
+            more = f" (+{len(bad) - 1} more)" if len(bad) > 1 else ""
+            text += f"   NOT MET: {bad[0]}{more}"
         self.value_label.setText(f"{text}   ({n} cameras{note})")
+        self.value_label.setStyleSheet("color: rgb(215, 25, 28);" if bad else "")
+        self.value_label.setToolTip(
+            "E''': the paper's risk, the sum over raster points of the occlusion length "
+            "min_i d_i weighted by the robot distribution (mm)"
+            + ("\nConstraints not met:\n" + "\n".join(bad) if bad else "")
+        )
 
     # -- dragging and hovering ---------------------------------------------------------------
     def on_drag(self, index: int, x: float, y: float) -> None:

@@ -387,6 +387,7 @@ def test_drag_slides_along_the_allowed_truss_piece(qtbot, win, div_a_plan):
     d.move_camera(i, -3000.0, y, text="Edit camera")
     assert d.violations and i in d.violating_cameras()
     assert win.view.markers[i].bad
+    assert "NOT MET: camera" in win.value_label.text()
     d.undo_stack.undo()
     assert not d.violations and not win.view.markers[i].bad
 
