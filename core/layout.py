@@ -21,14 +21,14 @@ is the plan's file, ``"format": "camplan-layout", "version": 2``::
 Version 1 files (no ``path``, no ``options``) are still read. A camera with
 "lens": null sees the whole raster area (the paper's assumption).
 
-CSV: header ``camera,x_mm,y_mm,z_mm``, one row per camera.
+CSV: header ``camera,x_mm,y_mm,z_mm,lens,hfov_deg,vfov_deg,width_px,height_px,pitch_deg,
+yaw_deg,roll_deg,aim_x_mm,aim_y_mm`` (the lens columns empty for a camera without one),
+one row per camera.
 All writes are atomic.
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 from datetime import datetime, timezone
 from pathlib import Path
@@ -36,6 +36,7 @@ from pathlib import Path
 from camplan.core._io import atomic_write_text
 from camplan.core._version import __version__
 from camplan.core.constraints import Constraints
+from camplan.core.crew import crew_csv
 from camplan.core.distribution import Distribution
 from camplan.core.errors import CamplanError, FileFormatError
 from camplan.core.plan import FORMAT, VERSION, Plan, PlanParts, SolverOptions, read_json
@@ -178,12 +179,8 @@ class Layout(PlanParts):
         atomic_write_text(path, self.to_json(path))
 
     def to_csv(self) -> str:
-        buf = io.StringIO()
-        w = csv.writer(buf, lineterminator="\n")
-        w.writerow(["camera", "x_mm", "y_mm", "z_mm"])
-        for cid, c in zip(self.ids, self.cameras):
-            w.writerow([cid, f"{c[0]:.1f}", f"{c[1]:.1f}", f"{c[2]:.1f}"])
-        return buf.getvalue()
+        """The crew's CSV (see :func:`camplan.core.crew.crew_csv`)."""
+        return crew_csv(self)
 
     def save_csv(self, path) -> None:
         atomic_write_text(path, self.to_csv())

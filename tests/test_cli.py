@@ -35,7 +35,7 @@ def test_optimize_json_and_files(tmp_path):
     doc = json.loads(out)
     assert len(doc["cameras"]) == 3 and doc["objective"]["value"] > 0
     assert json.loads((tmp_path / "l.json").read_text())["cameras"] == doc["cameras"]
-    assert (tmp_path / "l.csv").read_text().startswith("camera,x_mm,y_mm,z_mm\n")
+    assert (tmp_path / "l.csv").read_text().startswith("camera,x_mm,y_mm,z_mm,lens,")
     assert "restart" in err  # progress goes to stderr
 
     code, out2, err2 = run("evaluate", str(tmp_path / "l.json"), "--json")

@@ -55,8 +55,10 @@ def test_csv_for_the_crew(tmp_path, layout):
     layout.save_csv(path)
     with path.open() as fh:
         rows = list(csv.reader(fh))
-    assert rows[0] == ["camera", "x_mm", "y_mm", "z_mm"]
-    assert len(rows) == 5 and rows[1] == ["1", "0.0", "0.0", "4500.0"]
+    assert rows[0][:4] == ["camera", "x_mm", "y_mm", "z_mm"]  # the first four, as ever
+    assert len(rows) == 5 and rows[1][:4] == ["1", "0.0", "0.0", "4500.0"]
+    # no lens: the lens columns are empty; straight down: the aim point is below the camera
+    assert rows[1][4:9] == [""] * 5 and rows[1][9:] == ["0", "0", "0", "0.0", "0.0"]
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,210 @@
+"""What the crew hangs: per camera the numbers and words a crew on a ladder needs.
+
+For every camera of a layout: its position (z is the height of the lens' optical centre
+above the floor), its lens, its pitch, yaw and roll in words ("tilted 12 deg toward +y"),
+its aim point (where the optical axis meets the floor), the truss it hangs on with the
+distance along it from the truss's first end, and its offsets from the field lines a crew
+can measure from (halfway line, goal lines, touch lines). The CSV and the crew sheet
+(:mod:`camplan.gui.crew_sheet`) are both made from these records.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from camplan.core._version import __version__
+from camplan.core.views import Optic
+
+if TYPE_CHECKING:  # the layout calls into this module for its CSV
+    from camplan.core.layout import Layout
+
+CSV_COLUMNS = [
+    "camera",
+    "x_mm",
+    "y_mm",
+    "z_mm",
+    "lens",
+    "hfov_deg",
+    "vfov_deg",
+    "width_px",
+    "height_px",
+    "pitch_deg",
+    "yaw_deg",
+    "roll_deg",
+    "aim_x_mm",
+    "aim_y_mm",
+]
+
+
+@dataclass(frozen=True)
+class CameraSheet:
+    """One camera as the crew hangs it."""
+
+    id: int
+    x: float
+    y: float
+    z: float  # height of the lens' optical centre above the floor (mm)
+    fixed: bool
+    optic: Optic
+    aim: tuple[float, float] | None  # where the optical axis meets the floor; None: never
+    truss: int | None  # 1-based index of the truss it hangs on
+    along_mm: float | None  # distance along that truss from its first end (x1, y1)
+    pose_words: str
+    lines_words: str
+
+    @property
+    def lens_words(self) -> str:
+        lens = self.optic.lens
+        if lens is None:
+            return "no lens given (sees the whole field)"
+        name = lens.name or "custom lens"
+        w, h = lens.resolution
+        return f"{name}: {lens.hfov_deg:.1f} x {lens.vfov_deg:.1f} deg, {w} x {h} px"
+
+    def csv_row(self) -> list:
+        lens, o = self.optic.lens, self.optic.orientation
+        row = [self.id, f"{self.x:.1f}", f"{self.y:.1f}", f"{self.z:.1f}"]
+        if lens is None:
+            row += [""] * 5
+        else:
+            row += [
+                lens.name,
+                f"{lens.hfov_deg:.3f}",
+                f"{lens.vfov_deg:.3f}",
+                lens.resolution[0],
+                lens.resolution[1],
+            ]
+        row += [f"{o.pitch:g}", f"{o.yaw:g}", f"{o.roll:g}"]
+        row += ["", ""] if self.aim is None else [f"{self.aim[0]:.1f}", f"{self.aim[1]:.1f}"]
+        return row
+
+
+def aim_point(position, optic: Optic) -> tuple[float, float] | None:
+    """Where the optical axis of a camera at ``position`` (x, y, z) meets the floor z = 0."""
+    c = np.asarray(position, dtype=float)
+    _, _, a = optic.orientation.axes()
+    if a[2] >= -1e-9:
+        return None  # looks at or above the horizon
+    t = -c[2] / a[2]
+    return (float(c[0] + t * a[0]), float(c[1] + t * a[1]))
+
+
+def _direction(dx: float, dy: float) -> str:
+    """A horizontal direction in the field's words: +x, -y, or a bearing."""
+    ang = math.degrees(math.atan2(dy, dx)) % 360
+    for name, at in (("+x", 0), ("+y", 90), ("-x", 180), ("-y", 270), ("+x", 360)):
+        if abs(ang - at) < 0.5:
+            return name
+    return f"bearing {ang:.0f} deg (counter-clockwise from +x)"
+
+
+def pose_words(optic: Optic) -> str:
+    """Pitch, yaw and roll as a crew would say them."""
+    o = optic.orientation
+    _, _, a = o.axes()
+    u, _, _ = o.axes()
+    tilt = math.degrees(math.acos(max(-1.0, min(1.0, -a[2]))))
+    if tilt < 0.05:
+        words = "looking straight down"
+    else:
+        words = f"tilted {tilt:.1f} deg toward {_direction(a[0], a[1])}"
+    width = _direction(u[0], u[1])
+    words += f"; image width along {width}"
+    if abs(o.yaw) > 1e-9:
+        words += f" (turned {o.yaw:g} deg counter-clockwise seen from above)"
+    return words
+
+
+def lines_words(x: float, y: float, field) -> str:
+    """Offsets of (x, y) from the halfway line, the nearer goal line and touch line."""
+    hx, hy = field.length / 2, field.width / 2
+    side = "+x" if x >= 0 else "-x"
+    parts = [f"{abs(x):.0f} mm from the halfway line x = 0 toward the goal at {side}"]
+    gx = hx if x >= 0 else -hx
+    d = abs(x) - hx
+    where = "behind" if d > 0 else "in front of"
+    parts.append(f"{abs(d):.0f} mm {where} the goal line x = {gx:+.0f}")
+    ty = hy if y >= 0 else -hy
+    d = abs(y) - hy
+    where = "outside" if d > 0 else "inside"
+    parts.append(f"{abs(d):.0f} mm {where} the touch line y = {ty:+.0f}")
+    return "; ".join(parts)
+
+
+def camera_sheets(layout: Layout, tol_mm: float = 1.0) -> list[CameraSheet]:
+    """The crew's record of every camera of ``layout``."""
+    field = layout.scenario.field
+    trusses = layout.constraints.trusses
+    out = []
+    for cid, c, f, o in zip(layout.ids, layout.cameras, layout.fixed, layout.optics):
+        truss = along = None
+        best = math.inf
+        for k, t in enumerate(trusses):
+            q = t.at(t.param(c[:2]))
+            d = float(np.hypot(*(q - c[:2])))
+            if d <= tol_mm and d < best:
+                best, truss, along = d, k + 1, t.param(c[:2]) * t.length
+        out.append(
+            CameraSheet(
+                id=int(cid),
+                x=float(c[0]),
+                y=float(c[1]),
+                z=float(c[2]),
+                fixed=bool(f),
+                optic=o,
+                aim=aim_point(c, o),
+                truss=truss,
+                along_mm=None if along is None else float(along),
+                pose_words=pose_words(o),
+                lines_words=lines_words(float(c[0]), float(c[1]), field),
+            )
+        )
+    return out
+
+
+def summary_lines(layout: Layout, when: datetime | None = None) -> list[str]:
+    """The sheet's summary: field, coverage, pixels, E''', distribution, version, date."""
+    f = layout.scenario.field
+    rep = layout.report
+    cov = rep.coverage_dict()
+    px = rep.pixels_dict()
+    when = when or datetime.now(timezone.utc)
+    lines = [
+        f"Field {f.name}: playing area {f.length:g} x {f.width:g} mm (x by y), "
+        f"{f.area[1] - f.area[0]:g} x {f.area[3] - f.area[2]:g} mm with the margins",
+        f"Coverage: {100 * cov['share']:.1f} % of the playing area seen by at least "
+        f"{cov['k']} camera(s) ({cov['hole_count']} raster points short)",
+    ]
+    if px["worst_mm_per_px"] is not None:
+        flag = " - below the 6 px the vision needs" if px["below_threshold"] else ""
+        lines.append(
+            f"Pixels: worst {px['worst_mm_per_px']:.2f} mm per pixel on the floor; the ball is "
+            f"at least {px['min_ball_px']:.1f} px across{flag}"
+        )
+    else:
+        lines.append("Pixels: no lens given, so no pixel size")
+    lines.append(
+        f"E''' = {layout.value:.4f} mm (with the hole penalty {rep.objective:.4f} mm); "
+        f"robot distribution: {layout.scenario.distribution.source}"
+    )
+    if layout.violations:
+        lines.append("NOT MET: " + "; ".join(layout.violations))
+    lines.append(f"camplan {__version__}, {when.strftime('%Y-%m-%d %H:%M')} UTC")
+    return lines
+
+
+def crew_csv(layout: Layout) -> str:
+    """The crew's CSV: ``camera,x_mm,y_mm,z_mm`` then lens, pose and aim point columns."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(CSV_COLUMNS)
+    for s in camera_sheets(layout):
+        w.writerow(s.csv_row())
+    return buf.getvalue()
