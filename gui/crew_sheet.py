@@ -1,15 +1,47 @@
-"""The crew sheet: the plan with numbered cameras and the coordinate table, PNG or PDF."""
+"""The crew sheet: what goes up the ladder, as PDF (vector, text selectable) or PNG pages.
+
+Page 1 holds the title, the summary (field, coverage, pixels, E''', distribution, version
+and date), the plan drawing with its legend, and the first camera records; cameras that do
+not fit continue on the next pages. The numbers and words come from
+:mod:`camplan.core.crew`; this module only draws them.
+"""
 
 from __future__ import annotations
 
 import math
-from datetime import datetime
+import os
 from pathlib import Path
 
-from PySide6.QtCore import QMarginsF, QPointF, QRectF, Qt
-from PySide6.QtGui import QColor, QFont, QImage, QPageLayout, QPageSize, QPainter, QPdfWriter, QPen
+from PySide6.QtCore import QLineF, QMarginsF, QPointF, QRectF, Qt
+from PySide6.QtGui import (
+    QBrush,
+    QColor,
+    QFont,
+    QFontMetricsF,
+    QImage,
+    QPageLayout,
+    QPageSize,
+    QPainter,
+    QPdfWriter,
+    QPen,
+    QPolygonF,
+)
 
+from camplan.core.camera import footprint
+from camplan.core.crew import camera_sheets, summary_lines
 from camplan.core.errors import CamplanError
+
+# Colours (and each overlay also has its own line style, so that it reads in grey too).
+INK = QColor(0, 0, 0)
+FIELD = QColor(30, 90, 40)
+GRID = QColor(205, 215, 205)
+CAMERA = QColor(235, 90, 40)
+FIXED = QColor(120, 120, 130)
+FOOT = QColor(40, 90, 200)
+TRUSS = QColor(139, 90, 43)
+REGION = QColor(20, 140, 60)
+FORBID = QColor(200, 20, 30)
+PNG_SIZE = (1754, 1240)  # A4 landscape at 150 dpi
 
 
 def _field_paths(field):
@@ -41,149 +73,474 @@ def _field_paths(field):
     return lines
 
 
-def paint_sheet(painter: QPainter, page: QRectF, layout, title: str) -> None:
-    """Draw the sheet into ``page`` (device units)."""
+def _nice_step(span_mm: float, target: int = 8) -> float:
+    """A tick step of 1, 2 or 5 times a power of ten giving about ``target`` ticks."""
+    raw = span_mm / max(target, 1)
+    p = 10 ** math.floor(math.log10(raw))
+    return next(k * p for k in (1, 2, 5, 10) if k * p >= raw)
+
+
+class _Sheet:
+    """Drawing helpers in device units; ``u`` is a thousandth of the page width."""
+
+    def __init__(self, painter: QPainter, page: QRectF):
+        self.p = painter
+        self.page = page
+        self.u = page.width() / 1000.0
+        self.m = 28 * self.u
+        painter.setRenderHint(QPainter.RenderHint.Antialiasing)
+
+    def font(self, size: float, bold: bool = False) -> QFont:
+        f = QFont("DejaVu Sans")
+        f.setPixelSize(max(1, int(size * self.u)))
+        f.setBold(bold)
+        self.p.setFont(f)
+        return f
+
+    def pen(self, colour, width=1.0, style=Qt.PenStyle.SolidLine) -> None:
+        self.p.setPen(QPen(colour, max(1.0, width * self.u), style))
+
+    def text(self, rect: QRectF, text: str, flags=None) -> float:
+        """Draw wrapped text in ``rect``; returns the height it took."""
+        flags = (
+            flags
+            if flags is not None
+            else (Qt.AlignmentFlag.AlignLeft | Qt.AlignmentFlag.AlignTop | Qt.TextFlag.TextWordWrap)
+        )
+        used = QFontMetricsF(self.p.font()).boundingRect(rect, int(flags), text)
+        self.p.drawText(rect, int(flags), text)
+        return used.height()
+
+    def height_of(self, width: float, text: str) -> float:
+        flags = Qt.AlignmentFlag.AlignLeft | Qt.TextFlag.TextWordWrap
+        return (
+            QFontMetricsF(self.p.font())
+            .boundingRect(QRectF(0, 0, width, 1e6), int(flags), text)
+            .height()
+        )
+
+
+def _card_lines(s) -> list[tuple[str, bool]]:
+    o = s.optic.orientation
+    lines = [
+        (
+            f"Camera {s.id}{' (fixed)' if s.fixed else ''}: x {s.x:.0f}, y {s.y:.0f}, "
+            f"z {s.z:.0f} mm",
+            True,
+        ),
+        (f"Lens: {s.lens_words}", False),
+        (
+            f"Pose: {s.pose_words} (pitch {o.pitch:g}, yaw {o.yaw:g}, roll {o.roll:g} deg)",
+            False,
+        ),
+        (
+            "Aim point (optical axis on the floor): "
+            + (
+                "none, the axis misses the floor"
+                if s.aim is None
+                else f"x {s.aim[0]:.0f}, y {s.aim[1]:.0f} mm"
+            ),
+            False,
+        ),  # fmt: skip
+        (
+            "Not on a truss"
+            if s.truss is None
+            else f"On truss {s.truss}, {s.along_mm:.0f} mm from its first end",
+            False,
+        ),
+        (f"From the lines: {s.lines_words}", False),
+    ]
+    return lines
+
+
+def _draw_plan(sh: _Sheet, box: QRectF, layout, records) -> None:
+    p, u = sh.p, sh.u
     sc = layout.scenario
     f = sc.field
-    u = page.width() / 1000.0  # one thousandth of the page width
-    painter.setRenderHint(QPainter.RenderHint.Antialiasing)
-    painter.fillRect(page, QColor(255, 255, 255))
-    font = QFont("DejaVu Sans")
-    font.setPixelSize(max(1, int(22 * u)))
-    font.setBold(True)
-    painter.setFont(font)
-    painter.setPen(QColor(0, 0, 0))
-    m = 30 * u
-    painter.drawText(
-        QRectF(page.left() + m, page.top() + m, page.width() - 2 * m, 40 * u),
-        Qt.AlignmentFlag.AlignLeft,
-        title,
-    )
-    font.setBold(False)
-    font.setPixelSize(max(1, int(12 * u)))
-    painter.setFont(font)
-    sub = (
-        f"Field {f.name}: {f.length:g} x {f.width:g} mm playing area, "
-        f"{f.area[1] - f.area[0]:g} x {f.area[3] - f.area[2]:g} mm with margins.   "
-        f"E''' = {layout.value:.4f} mm (robot distribution: {sc.distribution.source}).\n"
-        f"Printed {datetime.now().strftime('%Y-%m-%d %H:%M')} by camplan. Grid lines every "
-        "1000 mm."
-    )
-    painter.drawText(
-        QRectF(page.left() + m, page.top() + m + 32 * u, page.width() - 2 * m, 44 * u),
-        Qt.AlignmentFlag.AlignLeft | Qt.TextFlag.TextWordWrap,
-        sub,
-    )
-    # plan on the left two thirds, table on the right
-    top = page.top() + m + 84 * u
-    plan = QRectF(page.left() + m, top, page.width() * 0.64 - m, page.bottom() - top - m)
     xmin, xmax, ymin, ymax = f.area
-    scale = min(plan.width() / (xmax - xmin), plan.height() / (ymax - ymin))
-    ox = plan.left() + (plan.width() - (xmax - xmin) * scale) / 2
-    oy = plan.top() + (plan.height() - (ymax - ymin) * scale) / 2
+    inner = box.adjusted(44 * u, 6 * u, -6 * u, -30 * u)  # room for tick labels
+    scale = min(inner.width() / (xmax - xmin), inner.height() / (ymax - ymin))
+    ox = inner.left() + (inner.width() - (xmax - xmin) * scale) / 2
+    oy = inner.top() + (inner.height() - (ymax - ymin) * scale) / 2
 
     def to_page(x, y):  # +y up on paper, as on the screen
         return QPointF(ox + (x - xmin) * scale, oy + (ymax - y) * scale)
 
-    painter.setPen(QPen(QColor(120, 120, 120), max(1.0, 1.0 * u), Qt.PenStyle.DashLine))
-    painter.setBrush(QColor(232, 242, 232))
-    painter.drawRect(QRectF(to_page(xmin, ymax), to_page(xmax, ymin)))
-    painter.setPen(QPen(QColor(200, 215, 200), max(1.0, 0.8 * u)))
-    for gx in range(math.ceil(xmin / 1000), math.floor(xmax / 1000) + 1):
-        painter.drawLine(to_page(gx * 1000, ymin), to_page(gx * 1000, ymax))
-    for gy in range(math.ceil(ymin / 1000), math.floor(ymax / 1000) + 1):
-        painter.drawLine(to_page(xmin, gy * 1000), to_page(xmax, gy * 1000))
-    painter.setPen(QPen(QColor(30, 90, 40), max(1.0, 2.0 * u)))
+    # floor, grid, labelled ticks
+    sh.pen(QColor(120, 120, 120), 1.0, Qt.PenStyle.DashLine)
+    p.setBrush(QColor(236, 244, 236))
+    p.drawRect(QRectF(to_page(xmin, ymax), to_page(xmax, ymin)))
+    step = _nice_step(max(xmax - xmin, ymax - ymin), 10)
+    sh.font(8.5)
+    for k in range(math.ceil(xmin / step), math.floor(xmax / step) + 1):
+        x = k * step
+        sh.pen(GRID, 0.8)
+        p.drawLine(to_page(x, ymin), to_page(x, ymax))
+        sh.pen(INK, 0.8)
+        a = to_page(x, ymin)
+        p.drawLine(a, a + QPointF(0, 5 * u))
+        p.drawText(
+            QRectF(a.x() - 40 * u, a.y() + 6 * u, 80 * u, 14 * u),
+            int(Qt.AlignmentFlag.AlignHCenter),
+            f"{x:.0f}",
+        )
+    for k in range(math.ceil(ymin / step), math.floor(ymax / step) + 1):
+        y = k * step
+        sh.pen(GRID, 0.8)
+        p.drawLine(to_page(xmin, y), to_page(xmax, y))
+        sh.pen(INK, 0.8)
+        a = to_page(xmin, y)
+        p.drawLine(a, a - QPointF(5 * u, 0))
+        p.drawText(
+            QRectF(a.x() - 46 * u, a.y() - 7 * u, 40 * u, 14 * u),
+            int(Qt.AlignmentFlag.AlignRight | Qt.AlignmentFlag.AlignVCenter),
+            f"{y:.0f}",
+        )
+    b = to_page(xmax, ymin)
+    p.drawText(QRectF(b.x() - 120 * u, b.y() + 18 * u, 120 * u, 12 * u),
+               int(Qt.AlignmentFlag.AlignRight), "x (mm)")  # fmt: skip
+    t = to_page(xmin, ymax)
+    p.drawText(QRectF(t.x() - 46 * u, t.y() - 14 * u, 60 * u, 12 * u),
+               int(Qt.AlignmentFlag.AlignLeft), "y (mm)")  # fmt: skip
+    # field markings and the goals by name
+    sh.pen(FIELD, 2.0)
+    p.setBrush(Qt.BrushStyle.NoBrush)
     for line in _field_paths(f):
-        for a, b in zip(line, line[1:]):
-            painter.drawLine(to_page(*a), to_page(*b))
-    # axes hint
-    painter.setPen(QColor(60, 60, 60))
-    painter.drawText(to_page(xmax, ymin) + QPointF(-120 * u, 18 * u), "+x →")
-    painter.drawText(to_page(xmin, ymax) + QPointF(4 * u, -6 * u), "↑ +y   origin: field centre")
-    r = 14 * u
-    bold = QFont(font)
-    bold.setBold(True)
-    for cid, c, fixed in zip(layout.ids, layout.cameras, layout.fixed):
-        p = to_page(c[0], c[1])
-        painter.setPen(QPen(QColor(0, 0, 0), max(1.0, 1.5 * u)))
-        painter.setBrush(QColor(120, 120, 130) if fixed else QColor(235, 90, 40))
-        if fixed:
-            painter.drawRect(QRectF(p.x() - r, p.y() - r, 2 * r, 2 * r))
-        else:
-            painter.drawEllipse(p, r, r)
-        painter.setFont(bold)
-        painter.setPen(QColor(255, 255, 255))
-        painter.drawText(
-            QRectF(p.x() - r, p.y() - r, 2 * r, 2 * r), Qt.AlignmentFlag.AlignCenter, str(cid)
-        )
-    # table
-    painter.setFont(font)
-    tx = page.width() * 0.66
-    cols = [("camera", 0.0), ("x mm", 0.22), ("y mm", 0.44), ("z mm", 0.66), ("", 0.86)]
-    tw = page.right() - m - tx
-    row_h = 22 * u
-    y = top
-    painter.setPen(QColor(0, 0, 0))
-    painter.setFont(bold)
-    for name, at in cols:
-        painter.drawText(
-            QRectF(tx + at * tw, y, 0.22 * tw, row_h), Qt.AlignmentFlag.AlignLeft, name
-        )
-    painter.setFont(font)
-    y += row_h
-    painter.drawLine(QPointF(tx, y - 4 * u), QPointF(tx + tw, y - 4 * u))
-    for k, (cid, c, fixed) in enumerate(zip(layout.ids, layout.cameras, layout.fixed)):
-        if y + row_h > page.bottom() - m:
-            painter.drawText(
-                QRectF(tx, y, tw, row_h),
-                Qt.AlignmentFlag.AlignLeft,
-                f"... {len(layout.ids) - k} more in the CSV",
-            )
-            break
-        if k % 2:
-            painter.fillRect(QRectF(tx, y - 2 * u, tw, row_h), QColor(242, 242, 242))
-        vals = [str(cid), f"{c[0]:.0f}", f"{c[1]:.0f}", f"{c[2]:.0f}", "fixed" if fixed else ""]
-        for (_, at), v in zip(cols, vals):
-            painter.drawText(
-                QRectF(tx + at * tw, y, 0.2 * tw, row_h), Qt.AlignmentFlag.AlignLeft, v
-            )
-        y += row_h
-    y += row_h
-    painter.setPen(QColor(80, 80, 80))
-    note = (
-        "Coordinates: SSL-Vision convention, origin at the field centre, x along the "
-        "length, y along the width, z above the floor; millimetres."
+        p.drawPolyline(QPolygonF([to_page(*q) for q in line]))
+    sh.font(9, bold=True)
+    sh.pen(FIELD)
+    for s in (-1, 1):
+        g = to_page(s * (f.length / 2 + f.goal_depth), f.goal_width / 2 + 150)
+        rect = QRectF(g.x() - 70 * u, g.y() - 14 * u, 140 * u, 13 * u)
+        p.drawText(rect, int(Qt.AlignmentFlag.AlignHCenter), f"goal at {'+x' if s > 0 else '-x'}")
+    # constraints
+    cons = layout.constraints
+    sh.font(8.5)
+    for k, z in enumerate(cons.regions):
+        sh.pen(REGION, 1.6, Qt.PenStyle.DashLine)
+        p.setBrush(Qt.BrushStyle.NoBrush)
+        poly = QPolygonF([to_page(*q) for q in z.poly])
+        p.drawPolygon(poly)
+        p.drawText(poly.boundingRect().topLeft() + QPointF(3 * u, 11 * u), f"allowed {k + 1}")
+    for k, z in enumerate(cons.forbidden):
+        sh.pen(FORBID, 1.6)
+        p.setBrush(QBrush(FORBID, Qt.BrushStyle.BDiagPattern))
+        poly = QPolygonF([to_page(*q) for q in z.poly])
+        p.drawPolygon(poly)
+        p.drawText(poly.boundingRect().topLeft() + QPointF(3 * u, 11 * u), f"forbidden {k + 1}")
+    for k, t in enumerate(cons.trusses):
+        sh.pen(TRUSS, 4.0)
+        a, e = to_page(t.x1, t.y1), to_page(t.x2, t.y2)
+        p.drawLine(a, e)
+        p.setBrush(TRUSS)
+        p.drawEllipse(a, 4 * u, 4 * u)  # its first end
+        sh.pen(TRUSS)
+        p.drawText(a + QPointF(6 * u, -5 * u), f"truss {k + 1}")
+    # footprints on the floor, aim points (clipped to the drawn area)
+    p.save()
+    p.setClipRect(QRectF(to_page(xmin, ymax), to_page(xmax, ymin)))
+    p.setBrush(Qt.BrushStyle.NoBrush)
+    for s in records:
+        if s.optic.lens is None:
+            continue
+        try:
+            fp = footprint((s.x, s.y, s.z), s.optic.lens, s.optic.orientation, 0.0, 30_000)
+        except CamplanError:
+            continue
+        sh.pen(FOOT, 1.3, Qt.PenStyle.DashDotLine)
+        p.drawPolygon(QPolygonF([to_page(*q) for q in fp]))
+    for s in records:
+        if s.aim is None:
+            continue
+        c, a = to_page(s.x, s.y), to_page(*s.aim)
+        sh.pen(FOOT, 1.0)
+        if QLineF(c, a).length() > 2 * u:
+            p.drawLine(c, a)
+        r = 5 * u
+        sh.pen(FOOT, 1.8)
+        p.drawLine(a + QPointF(-r, -r), a + QPointF(r, r))
+        p.drawLine(a + QPointF(-r, r), a + QPointF(r, -r))
+    p.restore()
+    # origin and axis arrows
+    o = to_page(0, 0)
+    arrow = min(1000.0, (xmax - xmin) / 8)
+    sh.pen(INK, 1.6)
+    for dx, dy, label in ((arrow, 0, "+x"), (0, arrow, "+y")):
+        tip = to_page(dx, dy)
+        p.drawLine(o, tip)
+        d = QLineF(tip, o).unitVector()
+        back = QPointF(d.dx(), d.dy()) * 9 * u
+        side = QPointF(-d.dy(), d.dx()) * 4 * u
+        p.setBrush(INK)
+        p.drawPolygon(QPolygonF([tip, tip + back + side, tip + back - side]))
+        sh.font(9, bold=True)
+        p.drawText(tip + QPointF(4 * u, -4 * u), label)
+    p.setBrush(Qt.BrushStyle.NoBrush)
+    p.drawEllipse(o, 5 * u, 5 * u)
+    sh.font(8.5)
+    p.drawText(o + QPointF(6 * u, 14 * u), "origin (0, 0)")
+    # scale bar
+    bar = _nice_step(xmax - xmin, 6)
+    b0 = to_page(xmax, ymin) + QPointF(-bar * scale, 34 * u)
+    sh.pen(INK, 2.0)
+    p.drawLine(b0, b0 + QPointF(bar * scale, 0))
+    for q in (b0, b0 + QPointF(bar * scale, 0)):
+        p.drawLine(q + QPointF(0, -4 * u), q + QPointF(0, 4 * u))
+    sh.font(8.5)
+    p.drawText(
+        QRectF(b0.x() - 130 * u, b0.y() - 7 * u, 125 * u, 14 * u),
+        int(Qt.AlignmentFlag.AlignRight | Qt.AlignmentFlag.AlignVCenter),
+        f"scale: {bar:.0f} mm",
     )
-    painter.drawText(QRectF(tx, y, tw, 4 * row_h), Qt.TextFlag.TextWordWrap, note)
+    # cameras
+    r = 11 * u
+    for s in records:
+        c = to_page(s.x, s.y)
+        sh.pen(INK, 1.5)
+        p.setBrush(FIXED if s.fixed else CAMERA)
+        if s.fixed:
+            p.drawRect(QRectF(c.x() - r, c.y() - r, 2 * r, 2 * r))
+        else:
+            p.drawEllipse(c, r, r)
+        sh.font(10, bold=True)
+        p.setPen(QColor(255, 255, 255))
+        p.drawText(QRectF(c.x() - r, c.y() - r, 2 * r, 2 * r),
+                   int(Qt.AlignmentFlag.AlignCenter), str(s.id))  # fmt: skip
 
 
-def export_crew_sheet(layout, path, title: str = "Camera layout") -> None:
-    """Write the crew sheet as PDF (by the .pdf suffix) or PNG, A4 landscape."""
+def _draw_legend(sh: _Sheet, box: QRectF) -> None:
+    p, u = sh.p, sh.u
+    entries = [
+        ("camera (number: the table)", "camera"),
+        ("fixed camera", "fixed"),
+        ("aim point: the optical axis on the floor", "aim"),
+        ("what a camera sees on the floor", "foot"),
+        ("truss (dot: its first end)", "truss"),
+        ("allowed region", "region"),
+        ("forbidden zone", "forbid"),
+        ("field lines", "field"),
+    ]
+    sh.font(8.5)
+    cols = 3
+    w = box.width() / cols
+    for i, (label, kind) in enumerate(entries):
+        x = box.left() + (i % cols) * w
+        y = box.top() + (i // cols) * 18 * u
+        g = QRectF(x, y + 2 * u, 22 * u, 11 * u)
+        mid = QPointF(g.center())
+        p.setBrush(Qt.BrushStyle.NoBrush)
+        if kind in ("camera", "fixed"):
+            sh.pen(INK, 1.2)
+            p.setBrush(CAMERA if kind == "camera" else FIXED)
+            if kind == "camera":
+                p.drawEllipse(mid, 5.5 * u, 5.5 * u)
+            else:
+                p.drawRect(QRectF(mid.x() - 5.5 * u, mid.y() - 5.5 * u, 11 * u, 11 * u))
+        elif kind == "aim":
+            sh.pen(FOOT, 1.8)
+            r = 5 * u
+            p.drawLine(mid + QPointF(-r, -r), mid + QPointF(r, r))
+            p.drawLine(mid + QPointF(-r, r), mid + QPointF(r, -r))
+        elif kind == "foot":
+            sh.pen(FOOT, 1.3, Qt.PenStyle.DashDotLine)
+            p.drawRect(g)
+        elif kind == "truss":
+            sh.pen(TRUSS, 4.0)
+            p.drawLine(g.topLeft() + QPointF(0, 5 * u), g.topRight() + QPointF(0, 5 * u))
+            p.setBrush(TRUSS)
+            p.drawEllipse(g.topLeft() + QPointF(0, 5 * u), 3.5 * u, 3.5 * u)
+        elif kind == "region":
+            sh.pen(REGION, 1.6, Qt.PenStyle.DashLine)
+            p.drawRect(g)
+        elif kind == "forbid":
+            sh.pen(FORBID, 1.6)
+            p.setBrush(QBrush(FORBID, Qt.BrushStyle.BDiagPattern))
+            p.drawRect(g)
+        else:
+            sh.pen(FIELD, 2.0)
+            p.drawLine(g.topLeft() + QPointF(0, 5 * u), g.topRight() + QPointF(0, 5 * u))
+        sh.pen(INK)
+        p.drawText(QPointF(x + 28 * u, y + 11 * u), label)
+
+
+def _page_header(sh: _Sheet, title: str, page_no: int, pages: int) -> float:
+    sh.font(20, bold=True)
+    sh.pen(INK)
+    r = QRectF(sh.page.left() + sh.m, sh.page.top() + sh.m, sh.page.width() - 2 * sh.m, 30 * sh.u)
+    sh.p.drawText(r, int(Qt.AlignmentFlag.AlignLeft), title)
+    sh.font(9)
+    sh.p.drawText(r, int(Qt.AlignmentFlag.AlignRight), f"page {page_no} of {pages}")
+    return r.bottom() + 4 * sh.u
+
+
+def _cards_height(sh: _Sheet, width: float, s) -> float:
+    h = 0.0
+    for text, bold in _card_lines(s):
+        sh.font(9.5, bold)
+        h += sh.height_of(width, text) + 1.5 * sh.u
+    return h + 8 * sh.u
+
+
+_NOTE = (
+    "x, y: SSL-Vision coordinates, origin at the field centre (marked on the plan), x "
+    "along the length toward the goal at +x, y along the width; z: height of the lens' "
+    "optical centre above the floor. Millimetres and degrees."
+)
+
+
+def _columns(sh: _Sheet, first: bool) -> list[tuple[float, float]]:
+    page = sh.page
+    if first:
+        return [(page.width() * 0.62, page.right() - sh.m)]
+    half = (page.width() - 2 * sh.m - 20 * sh.u) / 2
+    return [
+        (page.left() + sh.m, page.left() + sh.m + half),
+        (page.left() + sh.m + half + 20 * sh.u, page.right() - sh.m),
+    ]
+
+
+def _place_cards(sh: _Sheet, records) -> list[list]:
+    """Where each camera record goes: per page a list of (record, x0, x1, y)."""
+    top = sh.page.top() + sh.m + 40 * sh.u
+    bottom = sh.page.bottom() - sh.m
+    sh.font(8.5)
+    cols = _columns(sh, True)
+    y0 = top + sh.height_of(cols[0][1] - cols[0][0], _NOTE) + 6 * sh.u
+    pages: list[list] = [[]]
+    col, y = 0, y0
+    for s in records:
+        x0, x1 = cols[col]
+        h = _cards_height(sh, x1 - x0, s)
+        if pages[-1] and y + h > bottom:
+            if col + 1 < len(cols):
+                col += 1
+            else:  # a new page with two columns
+                pages.append([])
+                cols, col, y0 = _columns(sh, False), 0, top
+            y = y0
+            x0, x1 = cols[col]
+        pages[-1].append((s, x0, x1, y))
+        y += h
+    return pages
+
+
+def paint_pages(painter: QPainter, page: QRectF, layout, title: str, new_page) -> int:
+    """Draw every page; ``new_page()`` starts the next one. Returns the number of pages."""
+    sh = _Sheet(painter, page)
+    records = camera_sheets(layout)
+    pages = _place_cards(sh, records)
+    for n, cards in enumerate(pages, start=1):
+        if n > 1:
+            new_page()
+        painter.fillRect(page, QColor(255, 255, 255))
+        y = _page_header(sh, title, n, len(pages))
+        if n == 1:
+            sh.font(9.5)
+            sh.pen(INK)
+            left_w = page.width() * 0.60 - sh.m
+            y += sh.text(QRectF(page.left() + sh.m, y, left_w, 200 * sh.u),
+                         "\n".join(summary_lines(layout))) + 8 * sh.u  # fmt: skip
+            legend_h = 58 * sh.u
+            plan = QRectF(page.left() + sh.m, y, left_w, page.bottom() - sh.m - legend_h - y)
+            _draw_plan(sh, plan, layout, records)
+            _draw_legend(sh, QRectF(plan.left(), plan.bottom() + 6 * sh.u, left_w, legend_h))
+            sh.font(8.5)
+            sh.pen(INK)
+            ((x0, x1),) = _columns(sh, True)
+            sh.text(QRectF(x0, page.top() + sh.m + 40 * sh.u, x1 - x0, 80 * sh.u), _NOTE)
+        for s, x0, x1, yc in cards:
+            sh.pen(QColor(200, 200, 200), 0.8)
+            painter.drawLine(QPointF(x0, yc), QPointF(x1, yc))
+            yc += 4 * sh.u
+            for text, bold in _card_lines(s):
+                sh.font(9.5, bold)
+                sh.pen(INK)
+                yc += sh.text(QRectF(x0, yc, x1 - x0, 200 * sh.u), text) + 1.5 * sh.u
+    return len(pages)
+
+
+def export_crew_sheet(layout, path, title: str = "Camera layout") -> list:
+    """Write the crew sheet, A4 landscape: a PDF (by the .pdf suffix) with one page per
+    page, or PNG files (``name.png``, then ``name-2.png``, ...). Returns the files written.
+
+    Every file is written to a temporary file and renamed.
+    """
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp")
-    if path.suffix.lower() == ".pdf":
-        writer = QPdfWriter(str(tmp))
-        writer.setResolution(150)
-        writer.setPageLayout(
-            QPageLayout(
-                QPageSize(QPageSize.PageSizeId.A4),
-                QPageLayout.Orientation.Landscape,
-                QMarginsF(0, 0, 0, 0),
+    written = []
+    try:
+        if path.suffix.lower() == ".pdf":
+            writer = QPdfWriter(str(tmp))
+            writer.setResolution(150)
+            writer.setTitle(title)
+            writer.setCreator("camplan")
+            writer.setPageLayout(
+                QPageLayout(
+                    QPageSize(QPageSize.PageSizeId.A4),
+                    QPageLayout.Orientation.Landscape,
+                    QMarginsF(0, 0, 0, 0),
+                )
             )
-        )
-        painter = QPainter(writer)
-        try:
-            paint_sheet(painter, QRectF(0, 0, writer.width(), writer.height()), layout, title)
-        finally:
-            painter.end()
-    else:
-        img = QImage(1754, 1240, QImage.Format.Format_RGB32)  # A4 landscape at 150 dpi
-        painter = QPainter(img)
-        try:
-            paint_sheet(painter, QRectF(0, 0, img.width(), img.height()), layout, title)
-        finally:
-            painter.end()
-        if not img.save(str(tmp), "PNG"):
-            raise CamplanError(f"{path}: the picture could not be written")
-    tmp.replace(path)
+            painter = QPainter(writer)
+            try:
+                rect = QRectF(0, 0, writer.width(), writer.height())
+                paint_pages(painter, rect, layout, title, writer.newPage)
+            finally:
+                painter.end()
+            os.replace(tmp, path)
+            written.append(path)
+        else:
+            images = []
+
+            def new_image():
+                img = QImage(*PNG_SIZE, QImage.Format.Format_RGB32)
+                images.append(img)
+                return img
+
+            img = new_image()
+            painter = QPainter(img)
+            try:
+
+                def next_page():
+                    painter.end()
+                    painter.begin(new_image())
+
+                paint_pages(painter, QRectF(0, 0, *PNG_SIZE), layout, title, next_page)
+            finally:
+                painter.end()
+            for k, im in enumerate(images, start=1):
+                target = path if k == 1 else path.with_name(f"{path.stem}-{k}{path.suffix}")
+                t = target.with_name(f".{target.name}.tmp")
+                if not im.save(str(t), "PNG"):
+                    raise CamplanError(f"{target}: the picture could not be written")
+                os.replace(t, target)
+                written.append(target)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return written
+
+
+def run_sheet(args) -> int:
+    """``camplan sheet PLAN.json --out FILE.pdf|FILE.png``: draw the plan's crew sheet."""
+    os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")  # a sheet needs no display
+    from PySide6.QtWidgets import QApplication
+
+    from camplan.core import Distribution
+    from camplan.core.layout import Layout
+
+    if args.uniform and args.distribution:
+        raise CamplanError("give either --distribution FILE or --uniform, not both")
+    out = str(args.out)
+    if Path(out).suffix.lower() not in (".pdf", ".png"):
+        raise CamplanError(f"--out {out}: the sheet is written as .pdf or .png")
+    dist = Distribution.load(args.distribution) if args.distribution else None
+    layout = Layout.load(args.plan, distribution=dist, uniform=args.uniform)
+    _app = QApplication.instance() or QApplication(["camplan"])
+    title = args.title or (
+        f"camplan: {len(layout.cameras)} cameras over {layout.scenario.field.name}"
+    )
+    files = export_crew_sheet(layout, out, title)
+    for f in files:
+        print(f"wrote {f}")
+    return 0

@@ -24,6 +24,11 @@ def _frozen_numba_cache() -> None:
 
 
 def run_window(args) -> int:
+    """The commands that need Qt: the window (``camplan gui``) and the crew sheet."""
+    if getattr(args, "front_end", None) == "sheet":
+        from camplan.gui.crew_sheet import run_sheet
+
+        return run_sheet(args)
     from camplan.gui.app import run
 
     return run(args)

@@ -214,6 +214,22 @@ def build_parser() -> argparse.ArgumentParser:
     )
     g.set_defaults(func=None, gui=True)
 
+    sh = sub.add_parser(
+        "sheet",
+        help="the crew sheet of a plan: PDF (vector, selectable text) or PNG",
+        description="Draw what the crew hangs: per camera its position (z: the lens' optical "
+        "centre above the floor), lens, pitch/yaw/roll in words, aim point, truss and distance "
+        "along it, offsets from the field lines; the plan with the field, goals, origin, axes, "
+        "scale, trusses, zones, footprints and aim points; the coverage and pixel summary. "
+        "Cameras that do not fit continue on the next pages (PNG: FILE-2.png, ...).",
+    )
+    sh.add_argument("plan", metavar="PLAN.json", help="a plan (layout) file")
+    sh.add_argument("--out", required=True, metavar="FILE.pdf|FILE.png", help="the sheet")
+    sh.add_argument("--distribution", metavar="FILE.npz", help="score on this distribution")
+    sh.add_argument("--uniform", action="store_true", help="score on a uniform distribution")
+    sh.add_argument("--title", help="the sheet's title (default: cameras and field)")
+    sh.set_defaults(func=None, gui=True, front_end="sheet")
+
     o = sub.add_parser(
         "optimize",
         help="optimise a camera layout",

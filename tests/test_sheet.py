@@ -1,0 +1,97 @@
+"""The crew sheet as a crew reads it: the PDF's text and the CSV's columns."""
+
+import math
+import re
+import subprocess
+import sys
+import unicodedata
+
+import pytest
+from PySide6.QtGui import QImage
+
+from camplan.core import Scenario
+from camplan.core.camera import Orientation, lens_by_name
+from camplan.core.constraints import Constraints, Truss, Zone
+from camplan.core.crew import camera_sheets
+from camplan.core.layout import Layout
+from camplan.core.views import Optic
+from camplan.gui.crew_sheet import export_crew_sheet
+
+LENS = lens_by_name("2/3in-2448x2048-f6")
+
+
+def pdf_text(path) -> list[str]:
+    from pypdf import PdfReader
+
+    out = []
+    for page in PdfReader(str(path)).pages:
+        t = unicodedata.normalize("NFKC", page.extract_text())
+        out.append(re.sub(r"\s+", " ", t))
+    return out
+
+
+def tilted_layout(n=2):
+    sc = Scenario.from_preset("ssl-div-a", grid_step=200)
+    cons = Constraints(
+        trusses=[Truss(-6000, 0, 6000, 0, 6000)], forbidden=[Zone.rect(-500, -800, 500, 800)]
+    )
+    xs = [-6000 + 12000 * (k + 0.5) / n for k in range(n)]
+    cams = [[x, 0.0, 6000.0] for x in xs]
+    optics = [Optic(LENS, Orientation(12 if k % 2 else -12, 90, 0)) for k in range(n)]
+    return Layout(sc, cams, optics=optics, constraints=cons)
+
+
+def test_pdf_text_holds_what_the_crew_needs(qapp, tmp_path):
+    lay = tilted_layout(2)
+    path = tmp_path / "sheet.pdf"
+    assert export_crew_sheet(lay, path, "Division A") == [path]
+    (text,) = pdf_text(path)
+    for s in camera_sheets(lay):
+        assert f"Camera {s.id}: x {s.x:.0f}, y {s.y:.0f}, z {s.z:.0f} mm" in text
+        # the aim point is z tan(pitch) from the camera, along the tilt (+y at yaw 90)
+        pitch = s.optic.orientation.pitch
+        aim_y = s.y + s.z * math.tan(math.radians(pitch))
+        assert f"Aim point (optical axis on the floor): x {s.x:.0f}, y {aim_y:.0f} mm" in text
+        assert f"tilted {abs(pitch):.1f} deg toward {'+y' if pitch > 0 else '-y'}" in text
+        assert f"On truss 1, {s.x + 6000:.0f} mm from its first end" in text
+    assert "2/3in-2448x2048-f6: 70.3 x 61.0 deg, 2448 x 2048 px" in text
+    assert "height of the lens' optical centre above the floor" in text
+    for words in ("goal at -x", "goal at +x", "origin (0, 0)", "+x", "+y", "scale:",
+                  "truss 1", "forbidden 1", "forbidden zone", "aim point", "x (mm)",
+                  "Coverage:", "% of the playing area seen by at least 1 camera",
+                  "Pixels: worst", "E''' =", "robot distribution: uniform", "camplan 0.1.0",
+                  "3000 mm from the halfway line x = 0 toward the goal at -x"):  # fmt: skip
+        assert words in text, words
+    assert "6000" in text and "-4000" in text  # labelled ticks
+
+
+def test_more_cameras_than_fit_continue_on_the_next_pages(qapp, tmp_path):
+    lay = tilted_layout(16)
+    pages = pdf_text(export_crew_sheet(lay, tmp_path / "many.pdf")[0])
+    assert len(pages) >= 2 and "page 1 of" in pages[0] and f"page 2 of {len(pages)}" in pages[1]
+    joined = " ".join(pages)
+    for cid in lay.ids:
+        assert joined.count(f"Camera {cid}: x ") == 1, cid
+    files = export_crew_sheet(lay, tmp_path / "many.png")
+    assert len(files) == len(pages) and files[1].name == "many-2.png"
+    img = QImage(str(files[0]))
+    assert (img.width(), img.height()) == (1754, 1240)
+
+
+def test_camplan_sheet_command(tmp_path):
+    plan = tmp_path / "plan.json"
+    tilted_layout(2).save(plan)
+    cmd = [sys.executable, "-m", "camplan.gui.launch", "sheet", str(plan)]
+    r = subprocess.run([*cmd, "--out", str(tmp_path / "s.pdf")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "s.pdf").read_bytes()[:5] == b"%PDF-"
+    r = subprocess.run([*cmd, "--out", str(tmp_path / "s.txt")], capture_output=True, text=True)
+    assert r.returncode == 2 and "pdf or .png" in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "s.txt").exists()
+
+
+@pytest.fixture
+def qapp():
+    from PySide6.QtWidgets import QApplication
+
+    return QApplication.instance() or QApplication(["camplan-test"])
