@@ -9,9 +9,11 @@ cancellation point (through the ``threading.Event`` given as ``cancel``).
 
 from __future__ import annotations
 
+import json
 import threading
 from collections.abc import Generator, Iterable
 from dataclasses import dataclass
+from importlib import resources
 
 import numpy as np
 
@@ -466,3 +468,37 @@ def replay_steps(
         else:
             missing = True
     return Replayed(data, rows, missing)
+
+
+# -- templates ------------------------------------------------------------------------------------
+def templates() -> list[dict]:
+    """The plans a new plan can start from (``resources/templates``): key, name, description."""
+    out = []
+    folder = resources.files("camplan.resources") / "templates"
+    for ref in folder.iterdir():
+        if not ref.name.endswith(".json"):
+            continue
+        meta = json.loads(ref.read_text(encoding="utf-8")).get("template", {})
+        out.append(
+            {
+                "key": ref.name[: -len(".json")],
+                "name": meta.get("name", ref.name),
+                "description": meta.get("description", ""),
+                "order": meta.get("order", 99),
+            }
+        )
+    return sorted(out, key=lambda t: (t["order"], t["name"]))
+
+
+def from_template(key: str) -> Layout:
+    """The layout of template ``key`` (see :func:`templates`)."""
+    keys = [t["key"] for t in templates()]
+    if key not in keys:
+        raise ParameterError(
+            "template", f"unknown template {key!r}; choose one of {', '.join(keys)}"
+        )
+    ref = resources.files("camplan.resources") / "templates" / f"{key}.json"
+    with resources.as_file(ref) as path:
+        layout = Layout.load(path)
+    layout.extra.pop("template", None)
+    return layout

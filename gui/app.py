@@ -34,9 +34,16 @@ def _parse_size(text: str) -> tuple[int, int]:
     return w, h
 
 
+DEFAULT_TEMPLATE = "ssl-div-a"
+
+
 def make_window(args=None, settings=None):
-    """The main window, set up from the ``camplan gui`` arguments."""
-    from camplan.core import Distribution, Scenario
+    """The main window, set up from the ``camplan gui`` arguments.
+
+    Without a layout it opens the plan last saved or opened (when it can still be read),
+    else the Division A template (a fresh machine).
+    """
+    from camplan.core import Distribution, Scenario, usecases
     from camplan.core.layout import Layout
     from camplan.gui.window import MainWindow
 
@@ -50,20 +57,24 @@ def make_window(args=None, settings=None):
         win.doc.open_layout(layout, layout_path)
         win.show_plan_options()
         win._add_recent(layout_path)
-    else:
+    elif preset or dist is not None:
         layout = default_layout()
-        if preset or dist is not None:
-            sc = Scenario.from_preset(preset or "f180-2006", distribution=dist)
-            layout = layout.rescored(sc) if preset in (None, "f180-2006") else None
-            if layout is None:
-                from camplan.core.plan import Plan
+        sc = Scenario.from_preset(preset or "f180-2006", distribution=dist)
+        if preset in (None, "f180-2006"):
+            win.doc.open_layout(layout.rescored(sc))
+        else:
+            from camplan.core.plan import Plan
 
-                win.doc.reset(Plan(sc))
-        if layout is not None:
-            win.doc.open_layout(layout)
+            win.doc.reset(Plan(sc))
         if dist_path:
             win.doc.mark_distribution_saved(dist_path)
         win.doc.path = None
+    else:
+        last = win.last_plan()
+        if not (last and win.open_layout_file(last, quiet=True)):
+            win.doc.open_layout(usecases.from_template(DEFAULT_TEMPLATE))
+            win.doc.path = None
+            win.show_plan_options(count_only=True)
     if getattr(args, "layer", None) == "risk":
         win.layer.setCurrentIndex(1)
     win.doc.undo_stack.clear()

@@ -10,7 +10,7 @@ from PySide6.QtWidgets import (
     QMessageBox,
 )
 
-from camplan.core import Distribution
+from camplan.core import Distribution, usecases
 from camplan.core.errors import CamplanError
 from camplan.core.layout import Layout
 from camplan.gui.crew_sheet import export_crew_sheet
@@ -43,13 +43,30 @@ class FilesMixin:
         return answer == QMessageBox.StandardButton.Discard
 
     def new_plan(self) -> None:
-        from camplan.gui.app import default_layout
+        """File > New: the default template (SSL Division A)."""
+        from camplan.gui.app import DEFAULT_TEMPLATE
 
+        self.new_from_template(DEFAULT_TEMPLATE)
+
+    def new_from_template(self, key: str) -> bool:
+        """File > New from template: start an unsaved plan from ``key``."""
         if not self.confirm_discard():
-            return
-        self.doc.open_layout(default_layout())
+            return False
+        try:
+            layout = usecases.from_template(key)
+        except CamplanError as e:
+            self.show_error(str(e))
+            return False
+        self.doc.open_layout(layout)
         self.doc.path = None
+        self.show_plan_options(count_only=True)
         self._title()
+        return True
+
+    def last_plan(self) -> str | None:
+        """The plan file last opened or saved, if it is still there."""
+        v = self.settings.value("plan/last")
+        return str(v) if v and Path(str(v)).is_file() else None
 
     def open_layout_dialog(self) -> None:
         if not self.confirm_discard():
@@ -79,7 +96,9 @@ class FilesMixin:
             return ("uniform", None)
         return ("cancel", None)
 
-    def open_layout_file(self, path: str) -> bool:
+    def open_layout_file(self, path: str, quiet: bool = False) -> bool:
+        """Open a plan; a file that cannot be read gets a message (``quiet``: none, for
+        start-up) and the current plan is untouched."""
         from camplan.core.plan import DistributionMissing
 
         dist, uniform = None, False
@@ -88,6 +107,9 @@ class FilesMixin:
                 layout = Layout.load(path, distribution=dist, uniform=uniform)
                 break
             except DistributionMissing as e:
+                if quiet:
+                    self.last_error = str(e)
+                    return False
                 kind, dpath = self.ask_distribution(e)
                 if kind == "cancel":
                     return False
@@ -99,24 +121,33 @@ class FilesMixin:
                         self.show_error(str(e2))
                         return False
             except CamplanError as e:
-                self.show_error(str(e))  # the current work is untouched
+                if quiet:
+                    self.last_error = str(e)
+                else:
+                    self.show_error(str(e))  # the current work is untouched
                 return False
             except (RecursionError, MemoryError, ValueError) as e:
-                self.show_error(f"{path}: cannot be read ({type(e).__name__})")
+                self.last_error = f"{path}: cannot be read ({type(e).__name__})"
+                if not quiet:
+                    self.show_error(self.last_error)
                 return False
         self._remember_folder("layout", path)
         self.doc.open_layout(layout, path)
         self.show_plan_options()
         self._add_recent(path)
+        self.settings.setValue("plan/last", str(Path(path).resolve()))
         self._title()
         for w in layout.extra.get("warnings", []):
             self.statusBar().showMessage(w, 8000)
         return True
 
-    def show_plan_options(self) -> None:
-        """The Optimise panel takes the plan's camera count, seed and restarts."""
+    def show_plan_options(self, count_only: bool = False) -> None:
+        """The Optimise panel takes the plan's camera count, seed and restarts (a template
+        gives only its count: the user's own solver settings stay)."""
         plan = self.doc.plan
         self.optimise.n.setValue(max(1, plan.n_cameras))
+        if count_only:
+            return
         self.optimise.seed.setValue(plan.options.seed)
         self.optimise.restarts.setValue(plan.options.restarts)
 
@@ -166,6 +197,7 @@ class FilesMixin:
             return False
         d.path = path
         d.undo_stack.setClean()
+        self.settings.setValue("plan/last", str(Path(path).resolve()))
         self._remember_folder("layout", path)
         self._add_recent(path)
         self._title()

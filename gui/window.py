@@ -19,7 +19,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from camplan.core import __version__
+from camplan.core import __version__, usecases
 from camplan.gui.document import Document
 from camplan.gui.field_view import FieldView
 from camplan.gui.files import FilesMixin, ScriptedPrompts  # noqa: F401 (ScriptedPrompts: public)
@@ -140,6 +140,12 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
 
         act(m, "&New", self.new_plan, QKeySequence.StandardKey.New)
         act(m, "&Open layout…", self.open_layout_dialog, QKeySequence.StandardKey.Open)
+        self.template_menu = m.addMenu("New from &template")
+        self.template_menu.setToolTipsVisible(True)
+        for t in usecases.templates():
+            a = self.template_menu.addAction(t["name"])
+            a.setToolTip(t["description"])
+            a.triggered.connect(lambda _=False, k=t["key"]: self.new_from_template(k))
         self.recent_menu = m.addMenu("Open &recent")
         m.addSeparator()
         act(m, "&Save layout", self.save_layout, QKeySequence.StandardKey.Save)

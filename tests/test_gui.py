@@ -23,6 +23,8 @@ def win(qtbot, settings):
 
     w = make_window(None, settings)
     w.prompts = ScriptedPrompts()
+    # These tests were written on the paper's case (fast: no lenses, 50 mm raster).
+    assert w.new_from_template("paper-f180-2006")
     qtbot.addWidget(w)
     w.resize(1300, 850)
     w.show()
@@ -36,6 +38,33 @@ def run_job(qtbot, win, start, timeout=60_000):
     start()
     assert win.worker is not None, win.last_error
     qtbot.waitUntil(lambda: win.worker is None, timeout=timeout)
+
+
+def test_a_fresh_window_opens_on_division_a_then_on_the_last_plan(qtbot, settings, tmp_path):
+    from camplan.core import usecases
+    from camplan.gui.app import make_window
+
+    w = make_window(None, settings)
+    qtbot.addWidget(w)
+    d = w.doc
+    assert d.scenario.field.name == "ssl-div-a" and len(d.cameras) == 2
+    assert all(o.lens.name == "BFS-U3-51S5C-C-f5" for o in d.optics)
+    assert d.value == pytest.approx(usecases.from_template("ssl-div-a").value)
+    assert d.report.share == 1.0 and not d.is_dirty()
+    names = [a.text() for a in w.template_menu.actions()]
+    assert names == [
+        "SSL Division A: 2 cameras at 6 m",
+        "SSL Division B: 1 camera at 6 m",
+        "Paper: F180 2006, 9 cameras at 4 m",
+    ]
+    w.template_menu.actions()[1].trigger()
+    assert d.scenario.field.name == "ssl-div-b" and len(d.cameras) == 1
+    assert w.save_layout_to(str(tmp_path / "b.json"))
+    w.close()
+    again = make_window(None, settings)
+    qtbot.addWidget(again)
+    assert again.doc.path == str(tmp_path / "b.json")
+    assert again.doc.scenario.field.name == "ssl-div-b"
 
 
 def test_window_opens_on_a_ready_plan(win):

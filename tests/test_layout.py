@@ -112,3 +112,21 @@ def test_layout_scored_on_a_given_distribution(tmp_path, layout):
     back = Layout.load(path, distribution=dist)
     assert back.value == pytest.approx(evaluate(sc.with_distribution(dist), layout.cameras))
     assert back.value != pytest.approx(layout.value)
+
+
+def test_saved_files_keep_the_mode_or_follow_the_umask(tmp_path, layout):
+    import os
+    import stat
+
+    new = tmp_path / "new.json"
+    old_mask = os.umask(0o022)
+    try:
+        layout.save(new)
+    finally:
+        os.umask(old_mask)
+    assert stat.S_IMODE(new.stat().st_mode) == 0o644
+    kept = tmp_path / "kept.json"
+    kept.write_text("{}")
+    kept.chmod(0o640)
+    layout.save(kept)
+    assert stat.S_IMODE(kept.stat().st_mode) == 0o640 and kept.read_text() != "{}"
