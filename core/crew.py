@@ -93,7 +93,7 @@ def aim_point(position, optic: Optic) -> tuple[float, float] | None:
     if a[2] >= -1e-9:
         return None  # looks at or above the horizon
     t = -c[2] / a[2]
-    return (float(c[0] + t * a[0]), float(c[1] + t * a[1]))
+    return (float(c[0] + t * a[0]) + 0.0, float(c[1] + t * a[1]) + 0.0)  # no "-0"
 
 
 def _direction(dx: float, dy: float) -> str:
@@ -154,9 +154,9 @@ def camera_sheets(layout: Layout, tol_mm: float = 1.0) -> list[CameraSheet]:
         out.append(
             CameraSheet(
                 id=int(cid),
-                x=float(c[0]),
-                y=float(c[1]),
-                z=float(c[2]),
+                x=float(c[0]) + 0.0,  # + 0.0: no "-0" on the sheet
+                y=float(c[1]) + 0.0,
+                z=float(c[2]) + 0.0,
                 fixed=bool(f),
                 optic=o,
                 aim=aim_point(c, o),

@@ -501,7 +501,7 @@ def _relative(dist_file: str | None, plan_path) -> str | None:
 
 
 def _r(v: float) -> float:
-    return round(float(v), 3)
+    return round(float(v), 3) + 0.0  # + 0.0: no "-0.0" in the file
 
 
 class _Reader:

@@ -10,10 +10,12 @@ from PySide6.QtGui import QAction, QKeySequence
 from PySide6.QtWidgets import (
     QComboBox,
     QDockWidget,
+    QFrame,
     QHBoxLayout,
     QLabel,
     QMainWindow,
     QMessageBox,
+    QScrollArea,
     QTabWidget,
     QVBoxLayout,
     QWidget,
@@ -91,11 +93,12 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.replay_logs: list = []
         self.loss_map = None
         tabs = QTabWidget()
-        tabs.addTab(self.optimise, "Optimise")
-        tabs.addTab(self.mount, "Lenses && mounting")
-        tabs.addTab(self.distribution, "Distribution")
-        tabs.addTab(self.field_panel, "Field")
-        tabs.addTab(self.model_panel, "Model")
+        # Every panel scrolls, so that the window fits a 1280 x 720 screen.
+        tabs.addTab(_scrolling(self.optimise), "Optimise")
+        tabs.addTab(_scrolling(self.mount), "Lenses && mounting")
+        tabs.addTab(_scrolling(self.distribution), "Distribution")
+        tabs.addTab(_scrolling(self.field_panel), "Field")
+        tabs.addTab(_scrolling(self.model_panel), "Model")
         self.side_tabs = tabs
         right = QDockWidget("Plan", self)
         right.setObjectName("plan")
@@ -106,9 +109,9 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         )
         self.addDockWidget(Qt.DockWidgetArea.RightDockWidgetArea, right)
         bottom_tabs = QTabWidget()
-        bottom_tabs.addTab(self.cameras, "Cameras")
-        bottom_tabs.addTab(self.sweep, "Camera count")
-        bottom_tabs.addTab(self.replay_panel, "Replay")
+        bottom_tabs.addTab(_scrolling(self.cameras), "Cameras")
+        bottom_tabs.addTab(_scrolling(self.sweep), "Camera count")
+        bottom_tabs.addTab(_scrolling(self.replay_panel), "Replay")
         self.bottom_tabs = bottom_tabs
         bottom = QDockWidget("Cameras", self)
         bottom.setObjectName("cameras")
@@ -116,7 +119,8 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         bottom.setFeatures(right.features())
         self.addDockWidget(Qt.DockWidgetArea.BottomDockWidgetArea, bottom)
         self.resizeDocks([right], [430], Qt.Orientation.Horizontal)
-        self.resizeDocks([bottom], [230], Qt.Orientation.Vertical)
+        self.resizeDocks([bottom], [200], Qt.Orientation.Vertical)
+        self.view.setMinimumSize(320, 240)
 
         self.status_pos = QLabel()
         self.statusBar().addPermanentWidget(self.status_pos)
@@ -348,3 +352,13 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self._save_params()
         s.sync()
         super().closeEvent(event)
+
+
+def _scrolling(panel: QWidget) -> QScrollArea:
+    """``panel`` in a scroll area: it keeps its size and scrolls when the window is small."""
+    area = QScrollArea()
+    area.setWidget(panel)
+    area.setWidgetResizable(True)
+    area.setFrameShape(QFrame.Shape.NoFrame)
+    area.setMinimumHeight(80)
+    return area

@@ -45,7 +45,8 @@ def layout_text(layout: Layout) -> str:
         f"{'camera':>6} {'x_mm':>9} {'y_mm':>9} {'z_mm':>8}  fixed",
     ]
     for cid, c, f in zip(layout.ids, layout.cameras, layout.fixed):
-        lines.append(f"{cid:>6} {c[0]:9.1f} {c[1]:9.1f} {c[2]:8.1f}  {'yes' if f else ''}")
+        x, y, z = (float(v) + 0.0 for v in c)  # + 0.0: no "-0.0"
+        lines.append(f"{cid:>6} {x:9.1f} {y:9.1f} {z:8.1f}  {'yes' if f else ''}")
     if any(o.lens is not None for o in layout.optics):
         lines.extend(coverage_lines(layout.report))
     for a in (layout.solver or {}).get("active_constraints", []):

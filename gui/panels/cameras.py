@@ -63,7 +63,7 @@ class CamerasPanel(QWidget):
             item.setFlags(item.flags() & ~Qt.ItemFlag.ItemIsEditable)
             self.table.setItem(i, 0, item)
             for k in range(3):
-                self.table.setItem(i, k + 1, QTableWidgetItem(f"{c[k]:.1f}"))
+                self.table.setItem(i, k + 1, QTableWidgetItem(f"{c[k] + 0.0:.1f}"))
             chk = QTableWidgetItem()
             chk.setFlags(
                 (chk.flags() | Qt.ItemFlag.ItemIsUserCheckable) & ~Qt.ItemFlag.ItemIsEditable

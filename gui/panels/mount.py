@@ -106,10 +106,11 @@ class MountPanel(QWidget):
         self.values = QLineEdit()
         self.values.setPlaceholderText("numbers in mm, comma-separated")
         self.add = QPushButton("Add")
-        row.addWidget(self.kind)
-        row.addWidget(self.values, 1)
+        row.addWidget(self.kind, 1)
         row.addWidget(self.add)
         mlay.addLayout(row)
+        self.values.setMinimumWidth(260)  # room for "-6000,-3000,6000,-3000,5500"
+        mlay.addWidget(self.values)
         row = QHBoxLayout()
         self.place = QPushButton("Place with the mouse (2 clicks)")
         self.remove = QPushButton("Remove selected")
