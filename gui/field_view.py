@@ -190,6 +190,7 @@ class FieldView(pg.PlotWidget):
         )
         self.colorbar.setImageItem(self.image, insert_in=self.plotItem)
         self.colorbar.axis.enableAutoSIPrefix(False)
+        self.isocurve = None
         self.field_item: FieldItem | None = None
         self.markers: list[CameraMarker] = []
         self._drag = None
@@ -213,24 +214,61 @@ class FieldView(pg.PlotWidget):
         pad = 0.04 * (xmax - xmin)
         self.setRange(xRange=(xmin - pad, xmax + pad), yRange=(ymin - pad, ymax + pad), padding=0)
 
-    def setLayer(self, grid: np.ndarray, raster, label: str, vmax: float | None = None):
-        """Show ``grid`` (nx, ny) on ``raster`` with a colour bar labelled ``label``."""
+    def setLayer(
+        self,
+        grid: np.ndarray,
+        raster,
+        label: str,
+        vmax: float | None = None,
+        vmin: float = 0.0,
+        discrete: int | None = None,
+        ticks: list | None = None,
+        isoline: float | None = None,
+    ) -> tuple[float, float]:
+        """Show ``grid`` (nx, ny) on ``raster`` with a colour bar labelled ``label``.
+
+        ``discrete`` = N: the whole numbers 0..N each in their own colour, with integer
+        ticks. ``ticks``: (value, text) pairs for the colour bar. ``isoline``: a white
+        line where the grid crosses this value. Returns the levels used (vmin, vmax).
+        """
         g = np.asarray(grid, dtype=float)
         finite = np.isfinite(g)
-        top = (float(g[finite].max()) if finite.any() else 1.0) if vmax is None else vmax
-        if not top > 0:
-            top = 1.0
+        if discrete is not None:
+            vmin, top = -0.5, discrete + 0.5
+        else:
+            top = (float(g[finite].max()) if finite.any() else 1.0) if vmax is None else vmax
+            if not top > vmin:
+                top = vmin + 1.0
         if not finite.all():
             # Points no camera sees have no value: shown in the worst colour.
             g = np.where(finite, g, top)
             label += " (unseen: top colour)"
-        self.image.setImage(g, autoLevels=False, levels=(0.0, top))
+        cmap = pg.colormap.get("viridis")
+        if discrete is not None:
+            cols = cmap.getLookupTable(0.0, 1.0, discrete + 1, alpha=False)
+            pos = np.repeat(np.arange(discrete + 2) / (discrete + 1), 2)[1:-1]
+            cmap = pg.ColorMap(pos, np.repeat(cols, 2, axis=0))
+            ticks = [(k, str(k)) for k in range(discrete + 1)]
+        self.colorbar.setColorMap(cmap)
+        self.image.setImage(g, autoLevels=False, levels=(vmin, top))
         s = raster.step
-        self.image.setRect(
-            QRectF(raster.x[0] - s / 2, raster.y[0] - s / 2, g.shape[0] * s, g.shape[1] * s)
-        )
-        self.colorbar.setLevels((0.0, top))
+        rect = QRectF(raster.x[0] - s / 2, raster.y[0] - s / 2, g.shape[0] * s, g.shape[1] * s)
+        self.image.setRect(rect)
+        self.colorbar.setLevels((vmin, top))
         self.colorbar.axis.setLabel(label)
+        self.colorbar.axis.setTicks(None if ticks is None else [ticks])
+        if self.isocurve is not None:
+            scene = self.isocurve.scene()
+            if scene is not None:
+                scene.removeItem(self.isocurve)
+            self.isocurve = None
+        if isoline is not None and finite.any():
+            iso = pg.IsocurveItem(data=np.where(finite, g, top), level=isoline,
+                                  pen=pg.mkPen(QColor(255, 255, 255), width=2))  # fmt: skip
+            iso.setParentItem(self.image)
+            iso.setZValue(-19)
+            self.isocurve = iso
+        return vmin, top
 
     # -- cameras -----------------------------------------------------------------------------
     def setCameras(self, cameras: np.ndarray, fixed: np.ndarray, ids: list) -> None:
@@ -263,6 +301,7 @@ class FieldView(pg.PlotWidget):
             if m.bad != (i in bad):
                 m.bad = i in bad
                 m.update()
+        self.overlays._update_legend()
 
     def markerDragged(self, index: int, x: float, y: float, finished: bool) -> None:
         if finished:
@@ -294,8 +333,18 @@ class FieldView(pg.PlotWidget):
                 self.sigHover.emit(p.x(), p.y())
 
 
+FOOT_COLOUR = QColor(90, 210, 255)
+TRUSS_COLOUR = QColor(235, 150, 50)
+HOLE_COLOUR = QColor(255, 60, 60)
+REGION_COLOUR = QColor(90, 230, 120)
+FORBID_COLOUR = QColor(240, 70, 70)
+VENUE_COLOUR = QColor(200, 200, 210)
+
+
 class Overlays:
-    """Footprints, coverage holes and mounting constraints drawn on a :class:`FieldView`."""
+    """Footprints, coverage holes, mounting constraints and venue cameras drawn on a
+    :class:`FieldView`, with a legend of what is shown. Each kind has its own colour and
+    its own line style or symbol, so that none is told apart by colour alone."""
 
     def __init__(self, view: FieldView):
         self.view = view
@@ -304,7 +353,83 @@ class Overlays:
             "holes": [],
             "constraints": [],
             "pending": [],
+            "venue": [],
         }
+        self.legend = pg.LegendItem(offset=(8, 8), labelTextColor=QColor(235, 235, 235))
+        self.legend.setParentItem(view.plotItem.vb)
+        self.legend.setBrush(pg.mkBrush(QColor(20, 22, 26, 200)))
+        self.shown: list = []  # the legend's entries, in order
+
+    def _update_legend(self) -> None:
+        def curve(pen, brush=None):
+            return pg.PlotDataItem(
+                [0, 1], [0, 0], pen=pen, fillLevel=0 if brush else None, fillBrush=brush
+            )
+
+        def points(symbol, pen, brush=None, size=9):
+            return pg.ScatterPlotItem(
+                [0], [0], symbol=symbol, pen=pen, brush=brush or pg.mkBrush(None), size=size
+            )
+
+        entries = []
+        it = self.items
+        if it["footprints"]:
+            entries.append(("seen on the floor", curve(pg.mkPen(FOOT_COLOUR, width=2))))
+            entries.append(
+                (
+                    "seen at robot-top height",
+                    curve(pg.mkPen(FOOT_COLOUR, width=2, style=Qt.PenStyle.DashLine)),
+                )
+            )
+        if it["holes"]:
+            entries.append(("coverage hole", points("x", pg.mkPen(HOLE_COLOUR, width=2))))
+        kinds = {getattr(c, "kind", None) for c in it["constraints"]}
+        if "truss" in kinds:
+            entries.append(("truss (dot: first end)", curve(pg.mkPen(TRUSS_COLOUR, width=5))))
+        if "allowed region" in kinds:
+            entries.append(
+                (
+                    "allowed region",
+                    curve(pg.mkPen(REGION_COLOUR, width=2, style=Qt.PenStyle.DashLine)),
+                )
+            )
+        if "forbidden zone" in kinds:
+            entries.append(
+                (
+                    "forbidden zone (hatched)",
+                    curve(
+                        pg.mkPen(FORBID_COLOUR, width=2),
+                        QBrush(FORBID_COLOUR, Qt.BrushStyle.BDiagPattern),
+                    ),
+                )
+            )
+        if it["venue"]:
+            venue = points("t", pg.mkPen(QColor(20, 20, 20)), pg.mkBrush(VENUE_COLOUR), 12)
+            entries.append(("venue camera (log)", venue))
+        if any(getattr(m, "bad", False) for m in self.view.markers):
+            entries.append(
+                (
+                    "camera breaking a constraint",
+                    points("o", pg.mkPen(QColor(255, 230, 0), width=3), pg.mkBrush(215, 25, 28)),
+                )
+            )
+        self.legend.clear()
+        for name, sample in entries:
+            self.legend.addItem(sample, name)
+        self.legend.setVisible(bool(entries))
+        self.shown = [name for name, _ in entries]
+
+    def setVenueCameras(self, cameras) -> None:
+        """The venue's own cameras (replayed with the layout), as grey triangles."""
+        self._clear("venue")
+        if cameras is not None and len(cameras):
+            c = np.asarray(cameras, dtype=float)
+            sp = pg.ScatterPlotItem(c[:, 0], c[:, 1], symbol="t", size=16,
+                                    pen=pg.mkPen(QColor(20, 20, 20)),
+                                    brush=pg.mkBrush(VENUE_COLOUR))  # fmt: skip
+            sp.setToolTip("the venue's own cameras, from the log's calibration")
+            self._add("venue", sp, 8)
+        self._update_legend()
 
     def _clear(self, key):
         for it in self.items[key]:
@@ -327,8 +452,9 @@ class Overlays:
                 if poly is None:
                     continue
                 p = np.vstack([poly, poly[:1]])
-                pen = pg.mkPen(QColor(255, 200, 60, 220), width=1.5, style=style)
+                pen = pg.mkPen(FOOT_COLOUR, width=1.5, style=style)
                 self._add("footprints", pg.PlotCurveItem(p[:, 0], p[:, 1], pen=pen), 5)
+        self._update_legend()
 
     def setHoles(self, holes: np.ndarray) -> None:
         self._clear("holes")
@@ -338,40 +464,49 @@ class Overlays:
                 holes[:, 1],
                 symbol="x",
                 size=6,
-                pen=pg.mkPen(QColor(255, 60, 60), width=1.5),
+                pen=pg.mkPen(HOLE_COLOUR, width=1.5),
                 brush=None,
             )
             sp.setToolTip(f"{len(holes)} raster points seen by too few cameras")
             self._add("holes", sp, 6)
+        self._update_legend()
 
     def setConstraints(self, cons) -> None:
+        from PySide6.QtGui import QPolygonF
+        from PySide6.QtWidgets import QGraphicsEllipseItem, QGraphicsPolygonItem
+
         self._clear("constraints")
         for k, t in enumerate(cons.trusses):
-            c = pg.PlotCurveItem(
-                [t.x1, t.x2], [t.y1, t.y2], pen=pg.mkPen(QColor(250, 220, 90), width=5)
-            )
+            c = pg.PlotCurveItem([t.x1, t.x2], [t.y1, t.y2], pen=pg.mkPen(TRUSS_COLOUR, width=5))
+            c.kind = "truss"
             c.setToolTip(f"truss {k + 1}" + (f" at {t.z:g} mm" if t.z is not None else ""))
             self._add("constraints", c, 4)
+            r = 90.0
+            dot = QGraphicsEllipseItem(t.x1 - r, t.y1 - r, 2 * r, 2 * r)
+            dot.setBrush(QBrush(TRUSS_COLOUR))
+            dot.setPen(QPen(Qt.PenStyle.NoPen))
+            dot.kind = "truss"
+            self._add("constraints", dot, 4)
         for kind, zones, colour in (
-            ("allowed region", cons.regions, QColor(90, 230, 120)),
-            ("forbidden zone", cons.forbidden, QColor(240, 70, 70)),
+            ("allowed region", cons.regions, REGION_COLOUR),
+            ("forbidden zone", cons.forbidden, FORBID_COLOUR),
         ):
+            forbidden = kind == "forbidden zone"
             for k, z in enumerate(zones):
                 poly = np.vstack([z.poly, z.poly[:1]])
-                pen = pg.mkPen(colour, width=2, style=Qt.PenStyle.DashLine)
-                fill = QColor(colour)
-                fill.setAlpha(50 if kind == "forbidden zone" else 0)
-                c = pg.PlotCurveItem(poly[:, 0], poly[:, 1], pen=pen, fillLevel=None)
+                style = Qt.PenStyle.SolidLine if forbidden else Qt.PenStyle.DashLine
+                pen = pg.mkPen(colour, width=2, style=style)
+                c = pg.PlotCurveItem(poly[:, 0], poly[:, 1], pen=pen)
+                c.kind = kind
                 c.setToolTip(f"{kind} {k + 1}")
                 self._add("constraints", c, 4)
-                if fill.alpha():
-                    from PySide6.QtGui import QPolygonF
-                    from PySide6.QtWidgets import QGraphicsPolygonItem
-
+                if forbidden:
                     item = QGraphicsPolygonItem(QPolygonF([QPointF(*p) for p in z.poly]))
-                    item.setBrush(QBrush(fill))
+                    item.setBrush(QBrush(colour, Qt.BrushStyle.BDiagPattern))
                     item.setPen(QPen(Qt.PenStyle.NoPen))
+                    item.kind = kind
                     self._add("constraints", item, 3)
+        self._update_legend()
 
     def setPending(self, point) -> None:
         """The first click of a line or rectangle being placed with the mouse."""

@@ -6,6 +6,10 @@ from __future__ import annotations
 import numpy as np
 
 from camplan.core.errors import CamplanError
+from camplan.core.views import view_report
+
+LOG_FLOOR = -2  # the distribution layer shows 1/100 of uniform and below in one colour
+LOSS_CELL_MM = 250.0  # the replay's loss map is summed over cells about this size
 
 LAYERS = (
     "Robot distribution P_R",
@@ -43,42 +47,85 @@ class LayersMixin:
         self.view.overlays.setHoles(holes)
 
     def refresh_layer(self, *_args, cams=None) -> None:
+        """Draw the chosen layer; ``cams``: the cameras being dragged (the colour bar then
+        keeps the range it had, so that colours compare during the drag)."""
         sc = self.doc.scenario
+        d = self.doc
         idx = self.layer.currentIndex()
+        keep = self._layer_levels.get(idx) if cams is not None else None
         if idx == 4:
-            grid = self.loss_map if self.loss_map is not None else np.zeros(sc.raster.shape)
-            if grid.shape != sc.raster.shape:
-                grid = np.zeros(sc.raster.shape)
-            self.view.setLayer(
-                grid, sc.raster, "lost samples (replay)", vmax=max(1.0, float(grid.max()))
+            grid, cell = self.loss_grid()
+            levels = self.view.setLayer(
+                grid,
+                sc.raster,
+                f"lost samples per {cell:.0f} x {cell:.0f} mm cell (replay)",
+                vmax=max(1.0, float(grid.max())),
             )
-            return
-        if idx >= 2:
-            from camplan.core.views import view_report
-
-            d = self.doc
+        elif idx >= 2:
             rep = (
                 (d.report if cams is None else view_report(sc, cams, d.optics, d.coverage_k))
                 if len(d.cameras)
                 else None
             )
             if rep is None:
-                self.view.setLayer(np.zeros(sc.raster.shape), sc.raster, "")
+                levels = self.view.setLayer(np.zeros(sc.raster.shape), sc.raster, "")
             elif idx == 2:
-                self.view.setLayer(
+                levels = self.view.setLayer(
                     rep.counts.astype(float),
                     sc.raster,
-                    "cameras seeing",
-                    vmax=max(2.0, float(rep.counts.max())),
+                    f"cameras seeing each point (k = {d.coverage_k} required)",
+                    discrete=max(len(d.cameras), 1),
                 )
             else:
-                self.view.setLayer(rep.mm_per_px, sc.raster, "mm per pixel")
-            return
-        if idx == 0:
-            # Relative to uniform, so that 1 means "as often as anywhere on average".
+                threshold = 2 * sc.model.r_B / rep.ball_px_threshold
+                seen = rep.mm_per_px[np.isfinite(rep.mm_per_px)]
+                top = max(1.25 * threshold, float(seen.max()) if seen.size else 0.0)
+                px = f"{rep.ball_px_threshold:g} px ball"
+                levels = self.view.setLayer(
+                    rep.mm_per_px,
+                    sc.raster,
+                    f"mm per pixel (white line, tick: {threshold:.1f} mm/px = {px})",
+                    vmax=keep[1] if keep else top,
+                    ticks=[(threshold, "")]
+                    + [
+                        (float(v), f"{v:g}")
+                        for v in range(0, int(top) + 1, 2)
+                        if abs(v - threshold) > 0.12 * top
+                    ],
+                    isoline=threshold,
+                )
+        elif idx == 0:
+            # log10 of P_R relative to uniform: 0 means "as often as anywhere on average"
             rel = sc.distribution.p * sc.distribution.p.size
-            self.view.setLayer(
-                rel, sc.raster, "P_R relative to uniform", vmax=max(2.0, float(rel.max()))
+            logrel = np.log10(np.maximum(rel, 10.0**LOG_FLOOR))
+            top = keep[1] if keep else max(1.0, float(logrel.max()))
+            ticks = [(float(v), f"{10.0**v:g}x") for v in range(LOG_FLOOR, int(top) + 1)]
+            levels = self.view.setLayer(
+                logrel,
+                sc.raster,
+                f"P_R relative to uniform (log scale; below {10.0**LOG_FLOOR:g}x: bottom colour)",
+                vmin=float(LOG_FLOOR),
+                vmax=top,
+                ticks=ticks,
             )
         else:
-            self.view.setLayer(self.doc.risk(cams), sc.raster, "min_i d_i (mm)")
+            levels = self.view.setLayer(
+                self.doc.risk(cams), sc.raster, "min_i d_i (mm)", vmax=keep[1] if keep else None
+            )
+        if cams is None:
+            self._layer_levels[idx] = levels
+
+    def loss_grid(self) -> tuple[np.ndarray, float]:
+        """The replay's loss map summed over cells of about 250 mm (readable at any
+        raster step), spread back onto the raster for display; and the cell size."""
+        sc = self.doc.scenario
+        grid = self.loss_map
+        if grid is None or grid.shape != sc.raster.shape:
+            return np.zeros(sc.raster.shape), sc.raster.step
+        f = max(1, int(round(LOSS_CELL_MM / sc.raster.step)))
+        nx, ny = grid.shape
+        px, py = -nx % f, -ny % f
+        g = np.pad(grid, ((0, px), (0, py)))
+        cells = g.reshape(g.shape[0] // f, f, g.shape[1] // f, f).sum(axis=(1, 3))
+        full = np.kron(cells, np.ones((f, f)))[:nx, :ny]
+        return full, f * sc.raster.step

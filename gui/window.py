@@ -92,6 +92,7 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.replay_panel = ReplayPanel()
         self.replay_logs: list = []
         self.loss_map = None
+        self._layer_levels: dict = {}  # layer index -> colour bar levels (kept while dragging)
         tabs = QTabWidget()
         # Every panel scrolls, so that the window fits a 1280 x 720 screen.
         tabs.addTab(_scrolling(self.optimise), "Optimise")
