@@ -418,6 +418,7 @@ class Replayed:
     data: ReplayData
     rows: list  # (name, ReplayResult, E''' in mm)
     venue_missing: bool = False  # venue cameras asked for, but the log has no calibration
+    venue_cameras: np.ndarray | None = None  # (N, 3) the venue's cameras, when replayed
 
     def to_dict(self) -> dict:
         """The replay report (``camplan replay --json``)."""
@@ -458,16 +459,18 @@ def replay_steps(
     )
     rows = [(name, replay(plan, data, name=name), score(plan).value) for name, plan in plans]
     missing = False
+    vcams = None
     if venue:
         scan = scan_geometry(logs[0])
         if scan.calibrations:
             ids, cams, optics = venue_cameras(scan)
             vplan = Plan(sc, cams, ids=ids, optics=tuple(optics))
+            vcams = vplan.cameras
             name = f"venue cameras of {logs[0]}"
             rows.append((name, replay(vplan, data, name=name), score(vplan).value))
         else:
             missing = True
-    return Replayed(data, rows, missing)
+    return Replayed(data, rows, missing, vcams)
 
 
 # -- templates ------------------------------------------------------------------------------------

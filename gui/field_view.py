@@ -101,6 +101,7 @@ class CameraMarker(pg.GraphicsObject):
         self.view = view
         self.hover = False
         self.bad = False  # breaks a mounting constraint: drawn red
+        self.selected = False  # selected (here or in the table): a white ring
         self.setFlag(QGraphicsItem.GraphicsItemFlag.ItemIgnoresTransformations)
         self.setAcceptHoverEvents(True)
         self.setZValue(20)
@@ -122,6 +123,13 @@ class CameraMarker(pg.GraphicsObject):
             colour = QColor(215, 25, 28)
         edge = QColor(255, 255, 255) if self.hover else QColor(20, 20, 20)
         painter.setPen(QPen(QColor(255, 230, 0) if self.bad else edge, 4 if self.bad else 2))
+        if self.selected:
+            ring = QPen(QColor(255, 255, 255), 2, Qt.PenStyle.DashLine)
+            painter.save()
+            painter.setPen(ring)
+            painter.setBrush(Qt.BrushStyle.NoBrush)
+            painter.drawEllipse(QPointF(0, 0), r + 5, r + 5)
+            painter.restore()
         painter.setBrush(QBrush(colour))
         if self.fixed:
             painter.drawRect(QRectF(-r + 1, -r + 1, 2 * r - 2, 2 * r - 2))
@@ -141,6 +149,11 @@ class CameraMarker(pg.GraphicsObject):
         if not ev.isExit() and not self.fixed:
             ev.acceptDrags(Qt.MouseButton.LeftButton)
         self.update()
+
+    def mouseClickEvent(self, ev):
+        if ev.button() == Qt.MouseButton.LeftButton:
+            ev.accept()
+            self.view.sigCameraClicked.emit(self.index)
 
     def mouseDragEvent(self, ev):
         if self.fixed or ev.button() != Qt.MouseButton.LeftButton:
@@ -166,6 +179,7 @@ class FieldView(pg.PlotWidget):
     sigCameraDropped = Signal(int, float, float)
     sigHover = Signal(float, float)
     sigClicked = Signal(float, float)  # a left click on the field (mm), for placing shapes
+    sigCameraClicked = Signal(int)  # a marker was clicked: select that camera
 
     def __init__(self, parent=None):
         super().__init__(parent, background=QColor(28, 31, 36))
@@ -293,6 +307,19 @@ class FieldView(pg.PlotWidget):
         """Put marker ``index`` at (x, y) (a drag kept on the allowed mounting places)."""
         if 0 <= index < len(self.markers):
             self.markers[index].setPos(QPointF(float(x), float(y)))
+
+    def setSelected(self, indices) -> None:
+        """Ring the markers of the selected cameras."""
+        sel = set(indices)
+        for i, m in enumerate(self.markers):
+            if m.selected != (i in sel):
+                m.selected = i in sel
+                m.update()
+
+    def fitField(self) -> None:
+        """Show the whole raster area again (after zooming or panning)."""
+        if self.field_item is not None:
+            self.setField(self.field_item._field)
 
     def setViolations(self, indices) -> None:
         """Draw the markers of cameras that break a mounting constraint in red."""

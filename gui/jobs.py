@@ -185,12 +185,25 @@ class JobsMixin:
 
     def _replay_done(self, replayed) -> None:
         results = [(r, value) for _name, r, value in replayed.rows]
-        self.last_replay = replayed
         self.replay_panel.progress.setValue(1000)
         self.replay_panel.show_results(results)
+        self.view.overlays.setVenueCameras(replayed.venue_cameras)
+        self.last_replay = replayed
         if results:
             self.loss_map = results[0][0].loss_map
             self.layer.setCurrentIndex(4)
+            self.refresh_layer()
+
+    def clear_replay(self) -> None:
+        """The layout changed: the replay's figures were for the old one."""
+        if self.last_replay is None and self.loss_map is None:
+            return
+        self.last_replay = None
+        self.loss_map = None
+        self.replay_panel.show_results([])
+        self.replay_panel.note.setText("The layout changed: replay again for its figures.")
+        self.view.overlays.setVenueCameras(None)
+        if self.layer.currentIndex() == 4:
             self.refresh_layer()
 
     # -- distributions -----------------------------------------------------------------------

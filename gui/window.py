@@ -92,6 +92,7 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.replay_panel = ReplayPanel()
         self.replay_logs: list = []
         self.loss_map = None
+        self.last_replay = None
         self._layer_levels: dict = {}  # layer index -> colour bar levels (kept while dragging)
         tabs = QTabWidget()
         # Every panel scrolls, so that the window fits a 1280 x 720 screen.
@@ -168,6 +169,17 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         redo.setShortcut(QKeySequence.StandardKey.Redo)
         e.addAction(undo)
         e.addAction(redo)
+        pm = self.menuBar().addMenu("&Plan")
+        self.act_optimise = act(pm, "&Optimise", self.start_optimise, QKeySequence("Ctrl+R"))
+        self.act_cancel = act(pm, "&Cancel the running job", self.cancel_job, QKeySequence("Esc"))
+        self.act_delete = act(
+            pm,
+            "&Delete the selected cameras",
+            self.cameras._remove,
+            QKeySequence.StandardKey.Delete,
+        )
+        self.act_fit = act(pm, "&Fit the field in view", self.view.fitField, QKeySequence("Ctrl+0"))
+        self.act_cancel.setShortcutContext(Qt.ShortcutContext.WindowShortcut)
         h = self.menuBar().addMenu("&Help")
         act(h, "&About camplan", self.about)
 
@@ -202,6 +214,11 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.mount.sigApplySelected.connect(self.apply_optics_to_selected)
         self.mount.sigPlace.connect(self.start_placing)
         self.cameras.table.itemSelectionChanged.connect(self.show_selected_optic)
+        self.cameras.table.itemSelectionChanged.connect(
+            lambda: self.view.setSelected(self.cameras.selected_rows())
+        )
+        self.view.sigCameraClicked.connect(lambda i: self.cameras.select_rows([i]))
+        d.sigCamerasChanged.connect(self.clear_replay)
         d.sigCamerasChanged.connect(self.show_selected_optic)
         self.view.sigClicked.connect(self.on_field_clicked)
 

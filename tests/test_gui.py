@@ -594,3 +594,104 @@ def test_headless_sweep_and_apply(tmp_path, div_a_plan):
     for c in d["cameras"]:
         assert abs(abs(c["y"]) - 3000) < 1e-3 and not (-3999 < c["x"] < -2001)
         assert c["lens"]["name"] == "1/1.8in-1280x1024-f4" and c["orientation"]["yaw"] == 90
+
+
+# -- issue 12: the window as an organiser uses it ------------------------------------------------
+def test_window_fits_1280_by_720(qtbot, win):
+    hint = win.minimumSizeHint()
+    assert hint.width() <= 1280 and hint.height() <= 720
+    win.resize(1280, 720)
+    qtbot.wait(10)
+    assert win.height() <= 720 and win.width() <= 1280
+
+
+def test_layers_scales_and_legend(qtbot, win):
+    from camplan.core import Distribution
+
+    d = win.doc
+    sc = d.scenario
+    p = np.ones(sc.raster.shape)
+    p[:10] = 50.0
+    d.set_distribution(Distribution(sc.raster.x, sc.raster.y, p, source="made"))
+    win.layer.setCurrentIndex(0)
+    lo, hi = win.view.image.levels
+    rel = d.scenario.distribution.p * p.size
+    assert lo == -2 and hi == pytest.approx(max(1.0, np.log10(rel.max())))
+    np.testing.assert_allclose(win.view.image.image, np.log10(np.maximum(rel, 0.01)))
+    # the colour bar keeps its range while a camera is dragged
+    win.layer.setCurrentIndex(1)
+    before = tuple(win.view.image.levels)
+    win.on_drag(0, 0.0, 0.0)
+    assert tuple(win.view.image.levels) == before
+    win.on_drop(0, 0.0, 0.0)
+    # coverage: whole numbers in their own colours
+    win.mount.lens.setCurrentText("1/1.8in-1280x1024-f4")
+    win.mount._apply_lens()
+    win.layer.setCurrentIndex(2)
+    n = len(d.cameras)
+    assert tuple(win.view.image.levels) == (-0.5, n + 0.5)
+    assert [t for t, _ in win.view.colorbar.axis._tickLevels[0]] == list(range(n + 1))
+    # pixels: the 6 px ball is a line
+    win.layer.setCurrentIndex(3)
+    assert win.view.isocurve is not None
+    assert win.view.isocurve.level == pytest.approx(2 * d.scenario.model.r_B / 6)
+    # the legend names what is drawn
+    win.mount.add_shape("truss", [-2000, 1000, 2000, 1000])
+    win.mount.add_shape("forbidden", [-300, -300, 300, 300])
+    shown = win.view.overlays.shown
+    for name in ("seen on the floor", "truss (dot: first end)", "forbidden zone (hatched)"):
+        assert name in shown
+
+
+def test_loss_map_is_summed_over_cells(win):
+    d = win.doc
+    grid = np.zeros(d.scenario.raster.shape)
+    grid[10, 10] = 3
+    grid[11, 12] = 2
+    win.loss_map = grid
+    full, cell = win.loss_grid()
+    assert cell == 250.0 and full.max() == 5.0  # both in one 250 mm cell
+    assert full.sum() == 5.0 * (250 / d.scenario.raster.step) ** 2
+
+
+def test_selection_shortcuts_and_camera_height(qtbot, win):
+    d = win.doc
+    win.view.sigCameraClicked.emit(2)
+    assert win.cameras.selected_rows() == [2] and win.view.markers[2].selected
+    win.cameras.table.selectRow(4)
+    assert win.view.markers[4].selected and not win.view.markers[2].selected
+    keys = {a.shortcut().toString() for a in (win.act_optimise, win.act_cancel, win.act_fit)}
+    assert keys == {"Ctrl+R", "Esc", "Ctrl+0"}
+    assert not win.act_delete.shortcut().isEmpty()
+    n = len(d.cameras)
+    win.act_delete.trigger()
+    assert len(d.cameras) == n - 1
+    d.undo_stack.undo()
+    win.cameras.height.setValue(4500)
+    win.cameras._height_edited()
+    assert np.all(d.cameras[:, 2] == 4500) and d.scenario.model.camera_height == 4500
+    assert win.model_panel.height.value() == 4500
+    d.undo_stack.undo()
+    assert np.all(d.cameras[:, 2] == 4000) and win.cameras.height.value() == 4000
+
+
+def test_replay_results_cleared_venue_drawn_shares_shown(qtbot, tmp_path, win):
+    log = SimGame().write(tmp_path / "game.log")
+    win.set_replay_logs([str(log)])
+    run_job(qtbot, win, win.start_replay)
+    assert win.replay_panel.table.rowCount() == 2
+    assert "%" in win.replay_panel.table.item(0, 5).text()  # sightings per camera
+    assert win.view.overlays.items["venue"] and "venue camera (log)" in win.view.overlays.shown
+    win.doc.move_camera(0, 10.0, 10.0)
+    assert win.replay_panel.table.rowCount() == 0 and win.loss_map is None
+    assert not win.view.overlays.items["venue"]
+    assert "replay again" in win.replay_panel.note.text()
+
+
+def test_sweep_axis_shows_whole_counts(qtbot, win):
+    win.sweep.n_from.setValue(2)
+    win.sweep.n_to.setValue(4)
+    win.sweep.restarts.setValue(1)
+    run_job(qtbot, win, win.start_sweep)
+    ticks = win.sweep.plot.getAxis("bottom")._tickLevels
+    assert [t for t, _ in ticks[0]] == [2, 3, 4]

@@ -10,6 +10,7 @@ from PySide6.QtWidgets import (
     QAbstractItemView,
     QHBoxLayout,
     QHeaderView,
+    QLabel,
     QPushButton,
     QTableWidget,
     QTableWidgetItem,
@@ -19,6 +20,7 @@ from PySide6.QtWidgets import (
 
 from camplan.core.errors import CamplanError
 from camplan.core.model import MAX_CAMERAS
+from camplan.gui.panels._widgets import spin
 
 
 class CamerasPanel(QWidget):
@@ -39,17 +41,48 @@ class CamerasPanel(QWidget):
         lay.addWidget(self.table)
         row = QHBoxLayout()
         self.add = QPushButton("Add camera")
-        self.remove = QPushButton("Remove selected")
+        self.remove = QPushButton("Remove selected (Del)")
         row.addWidget(self.add)
         row.addWidget(self.remove)
         row.addStretch(1)
+        row.addWidget(QLabel("Camera height"))
+        self.height = spin(
+            200, 30_000, 4000, 100, 0, tip="Height z_C of every camera that is not fixed "
+            "(the lens' optical centre above the floor); also in the Model tab"
+        )  # fmt: skip
+        self.height.editingFinished.connect(self._height_edited)
+        row.addWidget(self.height)
         lay.addLayout(row)
         self._updating = False
         self.table.itemChanged.connect(self._edited)
         self.add.clicked.connect(self._add)
         self.remove.clicked.connect(self._remove)
         doc.sigCamerasChanged.connect(self.refresh)
+        doc.sigScenarioChanged.connect(self._show_height)
         self.refresh()
+        self._show_height()
+
+    def _show_height(self) -> None:
+        self.height.blockSignals(True)
+        self.height.setValue(self.doc.scenario.model.camera_height)
+        self.height.blockSignals(False)
+
+    def _height_edited(self) -> None:
+        h = self.height.value()
+        if h != self.doc.scenario.model.camera_height:
+            self.doc.revise("Camera height", settings={"camera_height": h})
+
+    def selected_rows(self) -> list:
+        return sorted({i.row() for i in self.table.selectedIndexes()})
+
+    def select_rows(self, rows) -> None:
+        """Select these cameras' rows (a click on a marker)."""
+        self.table.clearSelection()
+        mode = self.table.selectionMode()
+        self.table.setSelectionMode(QAbstractItemView.SelectionMode.MultiSelection)
+        for r in rows:
+            self.table.selectRow(r)
+        self.table.setSelectionMode(mode)
 
     def refresh(self, cameras=None) -> None:
         doc = self.doc

@@ -25,7 +25,7 @@ class ReplayPanel(QWidget):
     sigRun = Signal()
     sigCancel = Signal()
 
-    COLS = ["layout", "ball lost", "intervals", "longest", "E''' (mm)"]
+    COLS = ["layout", "ball lost", "intervals", "longest", "E''' (mm)", "sightings per camera"]
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -51,6 +51,9 @@ class ReplayPanel(QWidget):
             left.addWidget(w)
         left.addLayout(row)
         left.addWidget(self.progress)
+        self.note = QLabel("")
+        self.note.setWordWrap(True)
+        left.addWidget(self.note)
         left.addStretch(1)
         lay.addLayout(left)
         self.table = QTableWidget(0, len(self.COLS))
@@ -67,14 +70,19 @@ class ReplayPanel(QWidget):
     def show_results(self, results: list) -> None:
         """``results``: (ReplayResult, E''') per layout."""
         self.results = results
+        self.note.setText("")
         self.table.setRowCount(len(results))
         for i, (r, e) in enumerate(results):
+            shares = ", ".join(
+                f"{c['id']}: {100 * c['share']:.0f} %" for c in r.to_dict()["cameras"]
+            )
             vals = [
                 r.name,
                 f"{100 * r.lost_share:.2f} % of {r.counted_samples} samples",
                 str(r.lost_intervals),
                 f"{r.longest_lost_s:.1f} s",
                 f"{e:.4f}",
+                shares,
             ]
             for k, v in enumerate(vals):
                 self.table.setItem(i, k, QTableWidgetItem(v))

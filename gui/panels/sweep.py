@@ -80,6 +80,8 @@ class SweepPanel(QWidget):
         ns = [r.n for r in table.rows]
         vs = [r.value for r in table.rows]
         self.points.setData(ns, vs)
+        # whole camera counts on the axis
+        self.plot.getAxis("bottom").setTicks([[(n, str(n)) for n in ns]] if ns else None)
         if ns and math.isfinite(table.a):
             x = np.linspace(min(ns), max(ns), 100)
             self.fit_curve.setData(x, table.a * np.exp(-table.b * x))
