@@ -382,7 +382,10 @@ class Overlays:
             "pending": [],
             "venue": [],
         }
-        self.legend = pg.LegendItem(offset=(8, 8), labelTextColor=QColor(235, 235, 235))
+        # Bottom left: cameras seldom hang over the corner of the margins.
+        self.legend = pg.LegendItem(
+            offset=(8, -8), labelTextColor=QColor(235, 235, 235), labelTextSize="8pt"
+        )
         self.legend.setParentItem(view.plotItem.vb)
         self.legend.setBrush(pg.mkBrush(QColor(20, 22, 26, 200)))
         self.shown: list = []  # the legend's entries, in order
