@@ -42,6 +42,11 @@ w, h = struct.unpack(">II", data[16:24])
 assert w >= 800 and h >= 500 and len(data) > 20000, (w, h, len(data))
 print(f"screenshot {w} x {h}, {len(data)} bytes")
 PY
+echo "== smoke test: a fresh window on the Division A template, and the crew sheet"
+QT_QPA_PLATFORM=offscreen HOME="$smoke" "$app" gui --screenshot "$smoke/fresh.png"
+[ -s "$smoke/fresh.png" ]
+"$app" sheet "$smoke/layout.json" --out "$smoke/sheet.pdf"
+head -c 5 "$smoke/sheet.pdf" | grep -q '%PDF-' || { echo "build.sh: no PDF sheet" >&2; exit 1; }
 n=$(find "$smoke/cache/camplan/numba" -name '*.nbi' 2>/dev/null | wc -l)
 [ "$n" -gt 0 ] || { echo "build.sh: numba wrote no cache to the user folder" >&2; exit 1; }
 echo "numba cache in the user folder: $n index files"

@@ -8,7 +8,7 @@ here = os.path.dirname(os.path.abspath(SPEC))  # noqa: F821 - PyInstaller provid
 root = os.path.dirname(here)
 
 datas = collect_data_files("camplan.resources", includes=["*.json", "*.proto", "*.png",
-                                                          "*.desktop"])
+                                                          "*.desktop", "templates/*.json"])
 hiddenimports = (
     collect_submodules("camplan.core")
     + collect_submodules("camplan.gui")
