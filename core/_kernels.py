@@ -274,6 +274,82 @@ def _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
 
 
 @njit(**FLAGS)
+def _sees(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
+    """Whether camera c sees (x, y, h): the exact test of :func:`_view`, value only."""
+    if not LIM[c]:
+        return True
+    wx = x - cx[c]
+    wy = y - cy[c]
+    wz = h - cz[c]
+    depth = wx * AX[c, 0] + wy * AX[c, 1] + wz * AX[c, 2]
+    if depth <= 0.0:
+        return False
+    xu = (wx * U[c, 0] + wy * U[c, 1] + wz * U[c, 2]) / depth
+    xv = (wx * V[c, 0] + wy * V[c, 1] + wz * V[c, 2]) / depth
+    return max(abs(xu) / TU[c], abs(xv) / TV[c]) <= 1.0
+
+
+@njit(**FLAGS)
+def _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
+    """First and last index i < nx of the raster row at ``y`` that camera c sees.
+
+    On the plane z = h a camera's view is convex (the intersection of five half-planes:
+    in front of it, and within the four edges of its image), so on one row it is an
+    interval of x. The interval is found from the half-planes, then its two ends are
+    settled with the exact per-point test, so that the result is the point test's to
+    the last bit. Returns (lo, hi) with hi < lo when the camera sees none of the row.
+    """
+    if not LIM[c]:
+        return 0, nx - 1
+    lo_x = -np.inf
+    hi_x = np.inf
+    by = y - cy[c]
+    bz = h - cz[c]
+    a0 = AX[c, 0]
+    ka = -cx[c] * a0 + by * AX[c, 1] + bz * AX[c, 2]
+    # alpha x + beta <= 0 for each half-plane; depth > 0 is -a0 x - ka < 0
+    for q in range(5):
+        if q == 0:
+            alpha, beta = -a0, -ka
+        else:
+            e = U if q <= 2 else V
+            t = TU[c] if q <= 2 else TV[c]
+            sgn = 1.0 if q % 2 == 1 else -1.0
+            e0 = e[c, 0]
+            ke = -cx[c] * e0 + by * e[c, 1] + bz * e[c, 2]
+            alpha = sgn * e0 - t * a0
+            beta = sgn * ke - t * ka
+        # A half-plane parallel to the row (alpha 0) holds or fails for the whole row;
+        # "fails" only when it clearly does: the point test settles the close cases.
+        scale = abs(beta) + abs(alpha) * (abs(xr[0]) + abs(xr[nx - 1])) + 1.0
+        if alpha > 0.0:
+            hi_x = min(hi_x, -beta / alpha)
+        elif alpha < 0.0:
+            lo_x = max(lo_x, -beta / alpha)
+        elif beta > 1e-9 * scale:
+            return 1, 0
+    x0 = xr[0]
+    step = xr[1] - xr[0] if nx > 1 else 1.0
+    # One raster step of slack on each side; the exact test below trims it.
+    f_lo = (lo_x - x0) / step - 1.0
+    f_hi = (hi_x - x0) / step + 1.0
+    if not f_lo <= f_hi:
+        return 1, 0
+    lo = 0 if f_lo < 0.0 else (nx if f_lo > nx else int(np.ceil(f_lo)))
+    hi = nx - 1 if f_hi > nx - 1 else (-1 if f_hi < 0.0 else int(np.floor(f_hi)))
+    # settle the ends with the exact test (rounding can move an end by a point)
+    while lo > 0 and _sees(xr[lo - 1], y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
+        lo -= 1
+    while lo <= hi and not _sees(xr[lo], y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
+        lo += 1
+    while hi < nx - 1 and _sees(xr[hi + 1], y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
+        hi += 1
+    while hi >= lo and not _sees(xr[hi], y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
+        hi -= 1
+    return lo, hi
+
+
+@njit(**FLAGS)
 def risk_fov_value_grad(
     xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM, h, k_req, hole, lam, want_grad
 ):
@@ -284,8 +360,14 @@ def risk_fov_value_grad(
     see it). Returns (E, objective, gx, gy, gz, short_mass): E is Eq. 11 over the points
     some camera sees; short_mass is the probability of required points seen by fewer than
     k_req cameras. The gradient is that of the objective.
+
+    Each row is done camera by camera over the x interval the camera sees
+    (:func:`_row_span`), a loop without branches that vectorises; the per-point work
+    that remains (gradient, the unseen margins, the hole penalty) is per point, not per
+    camera-point pair, except at the points short of coverage.
     """
     n = cx.size
+    nx = xr.size
     gx = np.zeros(n)
     gy = np.zeros(n)
     gz = np.zeros(n)
@@ -295,70 +377,86 @@ def risk_fov_value_grad(
     kmax = 8
     gs = np.empty(kmax)
     gi = np.empty(kmax, np.int64)
+    best = np.empty(nx)
+    bu = np.empty(nx)
+    bc = np.empty(nx, np.int64)
+    m = np.empty(nx, np.int64)
     for j in range(yr.size):
         y = yr[j]
-        for i in range(xr.size):
+        best[:] = np.inf
+        bc[:] = -1
+        m[:] = 0
+        for c in range(n):
+            lo, hi = _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+            dy = y - cy[c]
+            dy2 = dy * dy
+            a = A[c]
+            b = B[c]
+            xc = cx[c]
+            for i in range(lo, hi + 1):
+                dx = xr[i] - xc
+                u = np.sqrt(dx * dx + dy2)
+                d = a * u + b
+                d = d if d > 0.0 else 0.0
+                m[i] += 1
+                if d < best[i]:
+                    best[i] = d
+                    bc[i] = c
+                    bu[i] = u
+        for i in range(nx):
             w = PT[j, i]
             if w == 0.0:
                 continue
             x = xr[i]
-            best = np.inf
-            bc = -1
-            bu = 0.0
-            any_d = np.inf  # min d over all cameras, seeing or not
-            ac = -1
-            au = 0.0
-            m = 0
-            ng = 0  # how many of the smallest outside-distances are kept in gs
             need = k_req if REQ[j, i] else 0
-            for c in range(n):
-                g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
-                dx = x - cx[c]
-                dy = y - cy[c]
-                u = np.sqrt(dx * dx + dy * dy)
-                d = A[c] * u + B[c]
-                d = d if d > 0.0 else 0.0
-                if d < any_d:
-                    any_d = d
-                    ac = c
-                    au = u
-                if g == 0.0:
-                    m += 1
-                    if d < best:
-                        best = d
-                        bc = c
-                        bu = u
-                elif need > 0:
-                    # keep the need smallest g (insertion into a short sorted list)
-                    if ng < need:
-                        ng += 1
-                    elif g >= gs[ng - 1]:
-                        continue
-                    q = ng - 1
-                    while q > 0 and gs[q - 1] > g:
-                        gs[q] = gs[q - 1]
-                        gi[q] = gi[q - 1]
-                        q -= 1
-                    gs[q] = g
-                    gi[q] = c
-            if bc < 0 and not REQ[j, i]:
+            c = bc[i]
+            if c >= 0:
+                d = best[i]
+                u = bu[i]
+            elif need == 0:
                 # Unseen but not required (a margin): scored as in the paper, by the best
                 # camera as if it saw the point, so that not seeing it earns nothing.
-                best, bc, bu = any_d, ac, au
-                risk += w * best
-            elif bc >= 0:
-                risk += w * best
-            if bc >= 0 and want_grad and best > 0.0:
-                c = bc
-                if bu > 0.0:
-                    kk = w * A[c] / bu
-                    gx[c] += kk * (cx[c] - x)
-                    gy[c] += kk * (cy[c] - y)
-                gz[c] += w * (dA[c] * bu + dB[c])
-            if m >= need:
+                d = np.inf
+                for q in range(n):
+                    dx = x - cx[q]
+                    dy = y - cy[q]
+                    uq = np.sqrt(dx * dx + dy * dy)
+                    dq = A[q] * uq + B[q]
+                    dq = dq if dq > 0.0 else 0.0
+                    if dq < d:
+                        d = dq
+                        c = q
+                        u = uq
+            if c >= 0:
+                risk += w * d
+                if want_grad and d > 0.0:
+                    if u > 0.0:
+                        kk = w * A[c] / u
+                        gx[c] += kk * (cx[c] - x)
+                        gy[c] += kk * (cy[c] - y)
+                    gz[c] += w * (dA[c] * u + dB[c])
+            if m[i] >= need:
                 continue
+            # Short of coverage: the need smallest outside-distances of the cameras that
+            # do not see the point (a short sorted list).
+            ng = 0
+            for q in range(n):
+                g, s, xu, xv, depth = _view(x, y, h, q, cx, cy, cz, U, V, AX, TU, TV, LIM)
+                if g == 0.0:
+                    continue
+                if ng < need:
+                    ng += 1
+                elif g >= gs[ng - 1]:
+                    continue
+                p = ng - 1
+                while p > 0 and gs[p - 1] > g:
+                    gs[p] = gs[p - 1]
+                    gi[p] = gi[p - 1]
+                    p -= 1
+                gs[p] = g
+                gi[p] = q
             short += w
-            missing = need - m
+            missing = need - m[i]
             penalty += w * hole * missing
             for q in range(min(missing, ng)):
                 g = gs[q]

@@ -2,6 +2,8 @@
 
 import numpy as np
 
+from camplan.core import _kernels
+
 
 def d_reference(x, y, cameras, r_R=90.0, z_R=150.0, r_B=21.5):
     """d_i for every camera and raster point, shape (N, nx, ny), per Eqs. 3-8."""
@@ -108,3 +110,125 @@ def replay_seen_reference(cams, in_view, ball, ok, robots, nrob, r_R, r_B, steps
                     break
             out[s, c] = not blocked
     return out
+
+
+# -- the limited-view objective, point by point ------------------------------------------------
+# The point test itself is the kernels' (compiled): at a view's edge its last bit decides,
+# and Python's arithmetic may round the other way.
+_view = _kernels._view
+OUTSIDE = _kernels.OUTSIDE
+
+
+def fov_objective_reference(
+    xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM, h, k_req, hole, lam, want_grad
+):
+    """The limited-view objective point by point and camera by camera (plain Python; the
+    transcription the numba kernel had before it was split by rows): E''' with limited
+    views, the penalised objective and its gradient by x, y, z.
+
+    A point of the required area (REQ) seen by m < k_req cameras costs, on top of its
+    risk, (k_req - m) * hole + lam * (the k_req - m smallest g of the cameras that do not
+    see it). Returns (E, objective, gx, gy, gz, short_mass): E is Eq. 11 over the points
+    some camera sees; short_mass is the probability of required points seen by fewer than
+    k_req cameras. The gradient is that of the objective.
+    """
+    n = cx.size
+    gx = np.zeros(n)
+    gy = np.zeros(n)
+    gz = np.zeros(n)
+    risk = 0.0
+    penalty = 0.0
+    short = 0.0
+    kmax = 8
+    gs = np.empty(kmax)
+    gi = np.empty(kmax, np.int64)
+    for j in range(yr.size):
+        y = yr[j]
+        for i in range(xr.size):
+            w = PT[j, i]
+            if w == 0.0:
+                continue
+            x = xr[i]
+            best = np.inf
+            bc = -1
+            bu = 0.0
+            any_d = np.inf  # min d over all cameras, seeing or not
+            ac = -1
+            au = 0.0
+            m = 0
+            ng = 0  # how many of the smallest outside-distances are kept in gs
+            need = k_req if REQ[j, i] else 0
+            for c in range(n):
+                g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+                dx = x - cx[c]
+                dy = y - cy[c]
+                u = np.sqrt(dx * dx + dy * dy)
+                d = A[c] * u + B[c]
+                d = d if d > 0.0 else 0.0
+                if d < any_d:
+                    any_d = d
+                    ac = c
+                    au = u
+                if g == 0.0:
+                    m += 1
+                    if d < best:
+                        best = d
+                        bc = c
+                        bu = u
+                elif need > 0:
+                    # keep the need smallest g (insertion into a short sorted list)
+                    if ng < need:
+                        ng += 1
+                    elif g >= gs[ng - 1]:
+                        continue
+                    q = ng - 1
+                    while q > 0 and gs[q - 1] > g:
+                        gs[q] = gs[q - 1]
+                        gi[q] = gi[q - 1]
+                        q -= 1
+                    gs[q] = g
+                    gi[q] = c
+            if bc < 0 and not REQ[j, i]:
+                # Unseen but not required (a margin): scored as in the paper, by the best
+                # camera as if it saw the point, so that not seeing it earns nothing.
+                best, bc, bu = any_d, ac, au
+                risk += w * best
+            elif bc >= 0:
+                risk += w * best
+            if bc >= 0 and want_grad and best > 0.0:
+                c = bc
+                if bu > 0.0:
+                    kk = w * A[c] / bu
+                    gx[c] += kk * (cx[c] - x)
+                    gy[c] += kk * (cy[c] - y)
+                gz[c] += w * (dA[c] * bu + dB[c])
+            if m >= need:
+                continue
+            short += w
+            missing = need - m
+            penalty += w * hole * missing
+            for q in range(min(missing, ng)):
+                g = gs[q]
+                penalty += w * lam * min(g, OUTSIDE)
+                if not want_grad or g >= OUTSIDE:
+                    continue
+                c = gi[q]
+                g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+                tmin = min(TU[c], TV[c])
+                # ds/dC through the image coordinate deciding s; dxu/dC = (-u + xu a) / depth
+                if abs(xu) / TU[c] >= abs(xv) / TV[c]:
+                    sg = (1.0 if xu > 0 else -1.0) / TU[c]
+                    e0 = (-U[c, 0] + xu * AX[c, 0]) / depth
+                    e1 = (-U[c, 1] + xu * AX[c, 1]) / depth
+                    e2 = (-U[c, 2] + xu * AX[c, 2]) / depth
+                else:
+                    sg = (1.0 if xv > 0 else -1.0) / TV[c]
+                    e0 = (-V[c, 0] + xv * AX[c, 0]) / depth
+                    e1 = (-V[c, 1] + xv * AX[c, 1]) / depth
+                    e2 = (-V[c, 2] + xv * AX[c, 2]) / depth
+                f = w * lam * tmin
+                hz = cz[c] - h
+                gx[c] += f * hz * sg * e0
+                gy[c] += f * hz * sg * e1
+                gz[c] += f * (hz * sg * e2 + (s - 1.0))
+    return risk, risk + penalty, gx, gy, gz, short

@@ -356,3 +356,36 @@ def test_cli_constraints_and_bad_input():
     ]:
         code, out, err = run("optimize", "--cameras", "2", "--grid-step", "200", *argv)
         assert code == 2 and words in err, (argv, err)
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])
+def test_row_split_kernel_equals_the_point_by_point_transcription(k):
+    """The limited-view kernel works row by row over the x interval each camera sees; it
+    must give what the point-by-point, camera-by-camera transcription gives: value,
+    objective, gradient and short mass, on random cameras (tilted, turned, some without
+    a lens, uneven heights) and on a tiling whose view edges fall on raster points."""
+    from tests.reference import fov_objective_reference
+
+    rng = np.random.default_rng(40 + k)
+    cases = [_case(rng) for _ in range(6)]
+    sc, cams, optics = _case(rng)
+    optics[1] = Optic()  # a camera without a lens sees everything
+    cases.append((sc, cams, optics))
+    # view edges exactly on raster points: straight down, 2 x 1 tiling of the area
+    sc = Scenario.from_preset("f180-2006", grid_step=50)
+    xmin, xmax, ymin, ymax = sc.raster.xmin, sc.raster.xmax, sc.raster.ymin, sc.raster.ymax
+    t = min_fov_tiling(xmax - xmin, ymax - ymin, 2, 4000.0, sc.model.r_B)[0]
+    lens = Lens(t["hfov_deg"], t["vfov_deg"], (1280, 1024))
+    cams = np.array([[x, y, 4000.0] for x, y in t["cameras"]])
+    cases.append((sc, cams, [Optic(lens)] * len(cams)))
+    for sc, cams, optics in cases:
+        obj = ViewObjective(sc, optics, k)
+        U, V, AX, TU, TV, LIM, _ = obj.arrays
+        A, B, dA = sc.model.coefficients(cams[:, 2])
+        args = (sc.kernel.xr, sc.kernel.yr, sc.kernel.PT, obj.REQ, *(np.ascontiguousarray(
+            cams[:, q]) for q in range(3)), A, B, dA, dA * sc.model.r_R, U, V, AX, TU, TV, LIM,
+            obj.h, obj.k, obj.hole, obj.lam, True)  # fmt: skip
+        want = fov_objective_reference(*args)
+        got = obj(cams)
+        for a, b in zip(got, want):
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-9)
