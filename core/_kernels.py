@@ -32,7 +32,9 @@ from numba import njit, prange
 FLAGS: dict[str, Any] = {
     "cache": True,
     "nogil": True,
-    "fastmath": True,
+    # fastmath without "nnan" and "ninf": the kernels use inf sentinels and NaN fills, which
+    # those two would let the compiler assume away.
+    "fastmath": {"nsz", "arcp", "contract", "afn", "reassoc"},
     "error_model": "numpy",
     "boundscheck": False,
 }
@@ -274,6 +276,21 @@ def _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
 
 
 @njit(**FLAGS)
+def _outside(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV):
+    """g of :func:`_view` for a camera with a lens that does not see (x, y, h)."""
+    wx = x - cx[c]
+    wy = y - cy[c]
+    wz = h - cz[c]
+    depth = wx * AX[c, 0] + wy * AX[c, 1] + wz * AX[c, 2]
+    if depth <= 0.0:
+        return OUTSIDE
+    xu = (wx * U[c, 0] + wy * U[c, 1] + wz * U[c, 2]) / depth
+    xv = (wx * V[c, 0] + wy * V[c, 1] + wz * V[c, 2]) / depth
+    s = max(abs(xu) / TU[c], abs(xv) / TV[c])
+    return (s - 1.0) * (cz[c] - h) * min(TU[c], TV[c])
+
+
+@njit(**FLAGS)
 def _sees(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
     """Whether camera c sees (x, y, h): the exact test of :func:`_view`, value only."""
     if not LIM[c]:
@@ -381,6 +398,8 @@ def risk_fov_value_grad(
     bu = np.empty(nx)
     bc = np.empty(nx, np.int64)
     m = np.empty(nx, np.int64)
+    slo = np.empty(n, np.int64)
+    shi = np.empty(n, np.int64)
     for j in range(yr.size):
         y = yr[j]
         best[:] = np.inf
@@ -388,6 +407,8 @@ def risk_fov_value_grad(
         m[:] = 0
         for c in range(n):
             lo, hi = _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+            slo[c] = lo
+            shi[c] = hi
             dy = y - cy[c]
             dy2 = dy * dy
             a = A[c]
@@ -441,9 +462,9 @@ def risk_fov_value_grad(
             # do not see the point (a short sorted list).
             ng = 0
             for q in range(n):
-                g, s, xu, xv, depth = _view(x, y, h, q, cx, cy, cz, U, V, AX, TU, TV, LIM)
-                if g == 0.0:
-                    continue
+                if slo[q] <= i <= shi[q]:
+                    continue  # camera q sees the point
+                g = _outside(x, y, h, q, cx, cy, cz, U, V, AX, TU, TV)
                 if ng < need:
                     ng += 1
                 elif g >= gs[ng - 1]:
@@ -494,58 +515,68 @@ def view_maps(xr, yr, cx, cy, cz, U, V, AX, TU, TV, LIM, h, PIX):
     dA cos(theta) / r^2, and an image patch at angle phi off its axis spans
     dA_img cos(phi)^3 / f^2, so one pixel covers sqrt(cos(phi)^3 / cos(theta)) r / f mm
     (the geometric mean of its two sides; constant, (z - h) / f, for a straight-down
-    camera). NaN where no camera with a lens sees the point.
+    camera). NaN where no camera with a lens sees the point. Row by row over the x
+    interval each camera sees (:func:`_row_span`).
     """
     n = cx.size
-    count = np.zeros((yr.size, xr.size), np.int64)
-    mmpx = np.full((yr.size, xr.size), np.nan)
+    nx = xr.size
+    count = np.zeros((yr.size, nx), np.int64)
+    mmpx = np.full((yr.size, nx), np.nan)
+    best = np.empty(nx)
     for j in range(yr.size):
         y = yr[j]
-        for i in range(xr.size):
-            x = xr[i]
-            k = 0
-            best = np.inf
-            for c in range(n):
-                g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
-                if g == 0.0:
-                    k += 1
-                    if LIM[c]:
-                        wx = x - cx[c]
-                        wy = y - cy[c]
-                        wz = h - cz[c]
-                        r = np.sqrt(wx * wx + wy * wy + wz * wz)
-                        cos_phi = depth / r  # ray against the optical axis
-                        cos_theta = abs(wz) / r  # ray against the floor's normal
-                        size = r * PIX[c] * np.sqrt(cos_phi**3 / cos_theta)
-                        if size < best:
-                            best = size
-            count[j, i] = k
-            if best < np.inf:
-                mmpx[j, i] = best
+        best[:] = np.inf
+        for c in range(n):
+            lo, hi = _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+            for i in range(lo, hi + 1):
+                count[j, i] += 1
+            if not LIM[c]:
+                continue
+            wy = y - cy[c]
+            wz = h - cz[c]
+            a0, a1, a2 = AX[c, 0], AX[c, 1], AX[c, 2]
+            pix = PIX[c] / np.sqrt(abs(wz))
+            for i in range(lo, hi + 1):
+                wx = xr[i] - cx[c]
+                depth = wx * a0 + wy * a1 + wz * a2
+                # r sqrt(cos_phi^3 / cos_theta), cos_phi = depth / r, cos_theta = |wz| / r,
+                # is sqrt(depth^3 / |wz|)
+                size = pix * depth * np.sqrt(depth)
+                if size < best[i]:
+                    best[i] = size
+        for i in range(nx):
+            if best[i] < np.inf:
+                mmpx[j, i] = best[i]
     return count, mmpx
 
 
 @njit(**FLAGS)
 def risk_fov_map(xr, yr, cx, cy, cz, A, B, U, V, AX, TU, TV, LIM, h):
-    """Per raster point (ny, nx): min of max(0, d) over the cameras that see it; NaN if none."""
+    """Per raster point (ny, nx): min of max(0, d) over the cameras that see it; NaN if none.
+    Row by row over the x interval each camera sees (:func:`_row_span`)."""
     n = cx.size
-    out = np.full((yr.size, xr.size), np.nan)
+    nx = xr.size
+    out = np.full((yr.size, nx), np.nan)
+    best = np.empty(nx)
     for j in range(yr.size):
         y = yr[j]
-        for i in range(xr.size):
-            x = xr[i]
-            best = np.inf
-            for c in range(n):
-                g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
-                if g == 0.0:
-                    dx = x - cx[c]
-                    dy = y - cy[c]
-                    d = A[c] * np.sqrt(dx * dx + dy * dy) + B[c]
-                    d = d if d > 0.0 else 0.0
-                    if d < best:
-                        best = d
-            if best < np.inf:
-                out[j, i] = best
+        best[:] = np.inf
+        for c in range(n):
+            lo, hi = _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+            dy = y - cy[c]
+            dy2 = dy * dy
+            a = A[c]
+            b = B[c]
+            xc = cx[c]
+            for i in range(lo, hi + 1):
+                dx = xr[i] - xc
+                d = a * np.sqrt(dx * dx + dy2) + b
+                d = d if d > 0.0 else 0.0
+                if d < best[i]:
+                    best[i] = d
+        for i in range(nx):
+            if best[i] < np.inf:
+                out[j, i] = best[i]
     return out
 
 

@@ -232,3 +232,65 @@ def fov_objective_reference(
                 gy[c] += f * hz * sg * e1
                 gz[c] += f * (hz * sg * e2 + (s - 1.0))
     return risk, risk + penalty, gx, gy, gz, short
+
+
+def view_maps_reference(xr, yr, cx, cy, cz, U, V, AX, TU, TV, LIM, h, PIX):
+    """Per raster point (ny, nx): how many cameras see it, and the best mm per pixel.
+
+    PIX[c] is 1 / focal length in pixels of camera c (the coarser of width and height).
+    A pinhole camera sees a floor patch dA at range r under the solid angle
+    dA cos(theta) / r^2, and an image patch at angle phi off its axis spans
+    dA_img cos(phi)^3 / f^2, so one pixel covers sqrt(cos(phi)^3 / cos(theta)) r / f mm
+    (the geometric mean of its two sides; constant, (z - h) / f, for a straight-down
+    camera). NaN where no camera with a lens sees the point.
+    """
+    n = cx.size
+    count = np.zeros((yr.size, xr.size), np.int64)
+    mmpx = np.full((yr.size, xr.size), np.nan)
+    for j in range(yr.size):
+        y = yr[j]
+        for i in range(xr.size):
+            x = xr[i]
+            k = 0
+            best = np.inf
+            for c in range(n):
+                g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+                if g == 0.0:
+                    k += 1
+                    if LIM[c]:
+                        wx = x - cx[c]
+                        wy = y - cy[c]
+                        wz = h - cz[c]
+                        r = np.sqrt(wx * wx + wy * wy + wz * wz)
+                        cos_phi = depth / r  # ray against the optical axis
+                        cos_theta = abs(wz) / r  # ray against the floor's normal
+                        size = r * PIX[c] * np.sqrt(cos_phi**3 / cos_theta)
+                        if size < best:
+                            best = size
+            count[j, i] = k
+            if best < np.inf:
+                mmpx[j, i] = best
+    return count, mmpx
+
+
+def risk_fov_map_reference(xr, yr, cx, cy, cz, A, B, U, V, AX, TU, TV, LIM, h):
+    """Per raster point (ny, nx): min of max(0, d) over the cameras that see it; NaN if none."""
+    n = cx.size
+    out = np.full((yr.size, xr.size), np.nan)
+    for j in range(yr.size):
+        y = yr[j]
+        for i in range(xr.size):
+            x = xr[i]
+            best = np.inf
+            for c in range(n):
+                g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+                if g == 0.0:
+                    dx = x - cx[c]
+                    dy = y - cy[c]
+                    d = A[c] * np.sqrt(dx * dx + dy * dy) + B[c]
+                    d = d if d > 0.0 else 0.0
+                    if d < best:
+                        best = d
+            if best < np.inf:
+                out[j, i] = best
+    return out

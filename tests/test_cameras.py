@@ -15,8 +15,10 @@ from camplan.core.solver import optimize
 from camplan.core.views import (
     Optic,
     ViewObjective,
+    kernel_arrays,
     min_fov_tiling,
     required_mask,
+    risk_map_views,
     view_report,
 )
 from tests.reference import E_views_reference, axes_reference, seen_reference
@@ -389,3 +391,59 @@ def test_row_split_kernel_equals_the_point_by_point_transcription(k):
         got = obj(cams)
         for a, b in zip(got, want):
             np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-9)
+
+
+def test_view_maps_and_risk_map_equal_the_point_by_point_transcriptions():
+    from tests.reference import risk_fov_map_reference, view_maps_reference
+
+    rng = np.random.default_rng(77)
+    cases = [_case(rng) for _ in range(5)]
+    sc, cams, optics = _case(rng)
+    optics[0] = Optic()
+    cases.append((sc, cams, optics))
+    for sc, cams, optics in cases:
+        U, V, AX, TU, TV, LIM, PIX = kernel_arrays(optics)
+        cols = [np.ascontiguousarray(cams[:, q]) for q in range(3)]
+        k, h = sc.kernel, sc.model.r_B
+        count, mmpx = view_maps_reference(k.xr, k.yr, *cols, U, V, AX, TU, TV, LIM, h, PIX)
+        rep = view_report(sc, cams, optics)
+        nx = k.nx
+        np.testing.assert_array_equal(rep.counts, count[:, :nx].T)
+        np.testing.assert_allclose(rep.mm_per_px, mmpx[:, :nx].T, rtol=1e-12, equal_nan=True)
+        A, B, _ = sc.model.coefficients(cams[:, 2])
+        ref = risk_fov_map_reference(k.xr, k.yr, *cols, A, B, U, V, AX, TU, TV, LIM, h)
+        np.testing.assert_allclose(
+            risk_map_views(sc, cams, optics), ref[:, :nx].T, rtol=1e-12, equal_nan=True
+        )
+
+
+@pytest.mark.parametrize("pitch, yaw, roll", [(0, 0, 0), (20, 30, 0), (-25, 200, 10), (5, 0, 30)])
+def test_pixel_size_of_a_tilted_camera_by_projecting_one_pixel(pitch, yaw, roll):
+    """mm per pixel at a floor point: the square root of the floor area that one pixel
+    around that point's image covers, found by intersecting its corner rays with the
+    floor (an independent construction)."""
+    sc = Scenario.from_preset("f180-2006", grid_step=100)
+    lens = Lens(60.0, 45.0, (1600, 1200))
+    o = Orientation(pitch, yaw, roll)
+    cam = np.array([[200.0, -300.0, 4000.0]])
+    rep = view_report(sc, cam, [Optic(lens, o)])
+    u, v, a = axes_reference(pitch, yaw, roll)
+    tu, tv = lens.tan_half
+    pix = max(2 * tu / 1600, 2 * tv / 1200)
+    h = sc.model.r_B
+    X, Y = np.meshgrid(sc.raster.x, sc.raster.y, indexing="ij")
+    seen = np.isfinite(rep.mm_per_px)
+    assert seen.sum() > 50
+    idx = np.argwhere(seen)
+    for i, j in idx[:: max(1, len(idx) // 25)]:
+        w = np.array([X[i, j], Y[i, j], h]) - cam[0]
+        depth = w @ a
+        xu, xv = (w @ u) / depth, (w @ v) / depth
+        corners = []
+        for du, dv in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+            ray = a + (xu + du * pix / 2) * u + (xv + dv * pix / 2) * v
+            t = (h - cam[0, 2]) / ray[2]
+            corners.append((cam[0] + t * ray)[:2])
+        P = np.array(corners)
+        area = 0.5 * abs(np.sum(P[:, 0] * np.roll(P[:, 1], -1) - np.roll(P[:, 0], -1) * P[:, 1]))
+        assert rep.mm_per_px[i, j] == pytest.approx(np.sqrt(area), rel=2e-3)
