@@ -42,6 +42,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cameras", type=int, default=4)
     ap.add_argument("--repeat", type=int, default=30)
+    ap.add_argument("--seeds", type=int, default=3, help="seeds per solve (default 3)")
+    ap.add_argument("--no-solve", action="store_true", help="only the kernels")
     args = ap.parse_args()
     n = args.cameras
     sc = Scenario.from_preset("ssl-div-a", camera_height=6000)
@@ -69,6 +71,18 @@ def main() -> None:
     t_paper = median_s(paper, args.repeat)
     print(f"paper kernel (value + gradient):     {1e9 * t_paper / pairs:7.2f} ns per pair")
     rows = []
+    # a layout that covers the field (as near the optimum) and random ones (as at a start)
+    f5 = [Optic(lens_by_name("BFS-U3-51S5C-C-f5"))] * 4
+    cover = np.array(
+        [[-3300, -2400, 6000], [3300, -2400, 6000], [-3300, 2400, 6000], [3300, 2400, 6000.0]]
+    )
+    obj4 = ViewObjective(sc, f5, 1)
+    t = median_s(lambda: obj4(cover), args.repeat)
+    share = view_report(sc, cover, f5).share
+    pairs4 = 4 * sc.raster.nx * sc.raster.ny
+    rows.append(
+        (f"limited view, 4 covering cameras ({100 * share:.0f} % seen)", t * pairs / pairs4)
+    )
     for name, ori in (
         ("straight down", Orientation()),
         ("yaw 90", Orientation(0, 90, 0)),
@@ -84,8 +98,58 @@ def main() -> None:
             t_rmap = median_s(lambda o=optics: risk_map_views(sc, cams, o), args.repeat)
             rows.append(("limited-view risk map", t_rmap))
     for name, t in rows:
+        label = name if "covering" in name else f"{name} (random cameras, holes)"
+        print(f"{label + ':':62s}{1e9 * t / pairs:6.2f} ns per pair, {t / t_paper:5.1f}x")
+    if not args.no_solve:
+        solves(args.seeds)
+
+
+def _solve(argv_plan, seed):
+    from camplan.core import usecases
+    from camplan.core.cli.args import plan_from_args
+    from camplan.core.cli.parser import build_parser
+
+    args = build_parser().parse_args(["optimize", *argv_plan, "--seed", str(seed)])
+    plan, new_optic = plan_from_args(args, None)
+    t0 = time.perf_counter()
+    solved = usecases.solve(plan, args.cameras, new_optic=new_optic)
+    return time.perf_counter() - t0, solved.layout.report.objective
+
+
+def solves(seeds: int) -> None:
+    """The solves of the issue: the real cases against the lensless ones, in one process."""
+    div_a = ["--preset", "ssl-div-a", "--height", "6000"]
+    lens4 = ["--camera", "2/3in-2448x2048-f6", "--orientation", "0,90,0"]
+    real8 = [
+        "--fov", "70,55", "--resolution", "1920,1200", "--coverage", "2",
+        "--height-range", "3500,6000",
+        "--truss=-6000,-2500,6000,-2500,5000", "--truss=-6000,2500,6000,2500,5000",
+    ]  # fmt: skip
+    cases = [
+        ("4 cameras, no lens", [*div_a, "--cameras", "4"]),
+        ("4 cameras, 2/3in-2448x2048-f6, yaw 90", [*div_a, "--cameras", "4", *lens4]),
+        ("8 cameras, no lens", [*div_a, "--cameras", "8"]),
+        ("8 cameras, fov 70x55, k 2, heights 3.5-6 m, trusses at 5 m",
+         [*div_a, "--cameras", "8", *real8]),
+    ]  # fmt: skip
+    print(f"\nsolves (ssl-div-a, 50 mm raster, 16 restarts; seeds 0-{seeds - 1}; medians):")
+    out = {}
+    for name, argv in cases:
+        runs = [_solve(argv, seed) for seed in range(seeds)]
+        med = statistics.median(t for t, _ in runs)
+        objs = [f for _, f in runs]
+        out[name] = (med, objs)
+        print(f"  {name:58s} {med:6.2f} s; objective " + ", ".join(f"{f:.3f}" for f in objs))
+    for real, plain, target in (
+        (cases[1][0], cases[0][0], 3.0),
+        (cases[3][0], cases[2][0], 6.0),
+    ):
+        r = out[real][0] / out[plain][0]
+        objs = out[real][1]
+        spread = 100 * (max(objs) / min(objs) - 1)
         print(
-            f"{name + ':':37s}{1e9 * t / pairs:7.2f} ns per pair, {t / t_paper:5.1f}x the paper's"
+            f"  {real}: {r:.2f}x the lensless solve (target at most {target:g}x); "
+            f"worst seed {spread:.2f} % above the best seed"
         )
 
 

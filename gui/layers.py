@@ -109,8 +109,11 @@ class LayersMixin:
                 ticks=ticks,
             )
         else:
+            grid = self.doc.risk(cams)
+            if cams is not None:
+                self._preview_risk = grid  # the hover read-out reads it, never recomputes
             levels = self.view.setLayer(
-                self.doc.risk(cams), sc.raster, "min_i d_i (mm)", vmax=keep[1] if keep else None
+                grid, sc.raster, "min_i d_i (mm)", vmax=keep[1] if keep else None
             )
         if cams is None:
             self._layer_levels[idx] = levels

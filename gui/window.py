@@ -52,6 +52,7 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.last_error: str | None = None
         self.log_paths: list = []
         self._preview = None
+        self._preview_risk = None
         self.setWindowTitle("camplan")
         # Answers to the questions the window asks (unsaved changes, a missing distribution);
         # None: ask with dialogs. Scripts and tests give an object with discard(),
@@ -313,6 +314,7 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
 
     def on_drop(self, index: int, x: float, y: float) -> None:
         self._preview = None
+        self._preview_risk = None
         x, y = self.doc.allowed_position(index, x, y)
         self.doc.move_camera(index, x, y)
 
@@ -324,8 +326,17 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         text = f"x {x:7.0f}  y {y:7.0f} mm"
         if 0 <= i < r.nx and 0 <= j < r.ny:
             p = sc.distribution.p[i, j]
-            d = self.doc.risk(self._preview)[i, j] if len(self.doc.cameras) else 0.0
-            text += f"   P_R {p:.2e}   min_i d_i {d:.1f} mm"
+            # Never a map computed for the hover: the current layout's is cached, and while
+            # dragging the one the risk layer drew is used (else the layout's, marked).
+            note = ""
+            if not len(self.doc.cameras):
+                d = 0.0
+            elif self._preview is not None and self._preview_risk is not None:
+                d = self._preview_risk[i, j]
+            else:
+                d = self.doc.risk()[i, j]
+                note = " (before the drag)" if self._preview is not None else ""
+            text += f"   P_R {p:.2e}   min_i d_i {d:.1f} mm{note}"
         self.status_pos.setText(text)
         self.view.setToolTip(text)
 

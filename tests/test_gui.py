@@ -695,3 +695,24 @@ def test_sweep_axis_shows_whole_counts(qtbot, win):
     run_job(qtbot, win, win.start_sweep)
     ticks = win.sweep.plot.getAxis("bottom")._tickLevels
     assert [t for t, _ in ticks[0]] == [2, 3, 4]
+
+
+def test_hover_never_recomputes_a_map(qtbot, win, monkeypatch):
+    import camplan.gui.document as document
+
+    calls = []
+    real = document.risk_map_views
+    monkeypatch.setattr(document, "risk_map_views", lambda *a: calls.append(1) or real(*a))
+    win.layer.setCurrentIndex(1)
+    win.on_drag(1, 100.0, 200.0)
+    n = len(calls)
+    for k in range(10):
+        win.on_hover(-1000.0 + 100 * k, 300.0)
+    assert len(calls) == n and "min_i d_i" in win.status_pos.text()
+    win.on_drop(1, 100.0, 200.0)
+    win.layer.setCurrentIndex(0)
+    win.on_hover(0.0, 0.0)
+    n = len(calls)
+    for k in range(10):
+        win.on_hover(-1000.0 + 100 * k, 300.0)
+    assert len(calls) == n
