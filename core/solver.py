@@ -488,6 +488,44 @@ def _assignment(rng, cons, n_free):
     return out
 
 
+def _tiled_start(rng, sc, n: int) -> np.ndarray:
+    """(n, 2) positions: the centres of a cols x rows tiling of the raster area whose
+    tiles are closest to square, jittered by up to 15 % of a tile, in random order."""
+    xmin, xmax, ymin, ymax = sc.raster.xmin, sc.raster.xmax, sc.raster.ymin, sc.raster.ymax
+    w, h = xmax - xmin, ymax - ymin
+    best = None
+    for cols in range(1, n + 1):
+        rows = -(-n // cols)
+        score = abs(math.log((w / cols) / (h / rows))) + 0.25 * (cols * rows - n)
+        if best is None or score < best[0]:
+            best = (score, cols, rows)
+    _, cols, rows = best
+    tw, th = w / cols, h / rows
+    centres = np.array(
+        [[xmin + tw * (i + 0.5), ymin + th * (j + 0.5)] for j in range(rows) for i in range(cols)]
+    )
+    pick = rng.permutation(len(centres))[:n]
+    jitter = rng.uniform(-0.15, 0.15, (n, 2)) * [tw, th]
+    return centres[pick] + jitter
+
+
+def _nearest_pieces(cons, xy):
+    """For trusses: the allowed piece nearest to each start position (else None)."""
+    if not cons.trusses:
+        return None
+    out = []
+    for p in xy:
+        best = None
+        for k, a, b in cons.pieces():
+            t = cons.trusses[k]
+            q = t.at(float(np.clip(t.param(p), a, b)))
+            d = float(np.hypot(*(q - p)))
+            if best is None or d < best[0]:
+                best = (d, (k, a, b))
+        out.append(best[1])
+    return out
+
+
 def _solve_general(
     sc,
     n_cameras,
@@ -523,9 +561,20 @@ def _solve_general(
             cancelled = True
             break
         rng = np.random.default_rng([seed, r])
-        param = Parametrisation(base, free, constraints, sr, _assignment(rng, constraints, n_free))
+        if view is not None and n_free and r % 2 == 1:
+            # Every other restart starts from a jittered tiling of the field, so that some
+            # starts already see everything: with real lenses, uniform random starts
+            # often begin (and end) in a basin with holes.
+            xy = _tiled_start(rng, sc, n_free)
+            param = Parametrisation(base, free, constraints, sr, _nearest_pieces(constraints, xy))
+            start = param.base.copy()
+            start[free, :2] = xy
+            v0 = param.project(param.variables(start))
+        else:
+            assignment = _assignment(rng, constraints, n_free)
+            param = Parametrisation(base, free, constraints, sr, assignment)
+            v0 = param.random(rng) if n_free else np.empty(0)
         fun = _GeneralObjective(sc, param, view)
-        v0 = param.random(rng) if n_free else np.empty(0)
         f, v = fun(v0)[0], v0
         if n_free:
             # The size of a first step: trusses are parametrised on [0, 1].

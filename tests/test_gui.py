@@ -96,8 +96,10 @@ def test_cancel_keeps_the_best_so_far(qtbot, win):
     win.optimise.restarts.setValue(5000)
     win.start_optimise()
     w = win.worker
-    with qtbot.waitSignal(w.sigProgress, timeout=30_000):
-        pass
+    restarts_seen = []
+    w.sigProgress.connect(lambda item: restarts_seen.append(item[0].restart))
+    # cancel once the solver is past its first restart, so that one has completed
+    qtbot.waitUntil(lambda: bool(restarts_seen) and restarts_seen[-1] >= 1, timeout=30_000)
     t0 = time.perf_counter()
     with qtbot.waitSignal(w.finished, timeout=5_000):
         win.cancel_job()
