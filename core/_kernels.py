@@ -38,6 +38,10 @@ FLAGS: dict[str, Any] = {
     "error_model": "numpy",
     "boundscheck": False,
 }
+#: The point test of a view (and what is computed alongside it) is compiled without
+#: fastmath: it must give the same bit wherever it is used (a point exactly on a view's
+#: edge), and fastmath lets each caller fuse and reorder it differently.
+EXACT_FLAGS: dict[str, Any] = {**FLAGS, "fastmath": False}
 #: Raster rows are padded to a multiple of this many points (one unrolled SIMD block).
 PAD = 16
 
@@ -256,7 +260,7 @@ def risk_map(xr, yr, cx, cy, A, B):
 OUTSIDE = 1.0e6
 
 
-@njit(**FLAGS)
+@njit(**EXACT_FLAGS)
 def _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
     """(g, s, xu, xv, depth): outside-distance and image coordinates of (x, y, h) in camera c."""
     if not LIM[c]:
@@ -275,35 +279,36 @@ def _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
     return (s - 1.0) * (cz[c] - h) * min(TU[c], TV[c]), s, xu, xv, depth
 
 
-@njit(**FLAGS)
-def _outside(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV):
-    """g of :func:`_view` for a camera with a lens that does not see (x, y, h)."""
+@njit(**EXACT_FLAGS)
+def _image_s(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV):
+    """s of :func:`_view` (the larger image coordinate over its half field of view; the
+    camera sees the point when s <= 1) for a camera with a lens; inf behind it."""
     wx = x - cx[c]
     wy = y - cy[c]
     wz = h - cz[c]
     depth = wx * AX[c, 0] + wy * AX[c, 1] + wz * AX[c, 2]
     if depth <= 0.0:
-        return OUTSIDE
+        return np.inf
     xu = (wx * U[c, 0] + wy * U[c, 1] + wz * U[c, 2]) / depth
     xv = (wx * V[c, 0] + wy * V[c, 1] + wz * V[c, 2]) / depth
-    s = max(abs(xu) / TU[c], abs(xv) / TV[c])
+    return max(abs(xu) / TU[c], abs(xv) / TV[c])
+
+
+@njit(**EXACT_FLAGS)
+def _outside(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV):
+    """g of :func:`_view` for a camera with a lens that does not see (x, y, h)."""
+    s = _image_s(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV)
+    if s == np.inf:
+        return OUTSIDE
     return (s - 1.0) * (cz[c] - h) * min(TU[c], TV[c])
 
 
-@njit(**FLAGS)
+@njit(**EXACT_FLAGS)
 def _sees(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
     """Whether camera c sees (x, y, h): the exact test of :func:`_view`, value only."""
     if not LIM[c]:
         return True
-    wx = x - cx[c]
-    wy = y - cy[c]
-    wz = h - cz[c]
-    depth = wx * AX[c, 0] + wy * AX[c, 1] + wz * AX[c, 2]
-    if depth <= 0.0:
-        return False
-    xu = (wx * U[c, 0] + wy * U[c, 1] + wz * U[c, 2]) / depth
-    xv = (wx * V[c, 0] + wy * V[c, 1] + wz * V[c, 2]) / depth
-    return max(abs(xu) / TU[c], abs(xv) / TV[c]) <= 1.0
+    return _image_s(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV) <= 1.0
 
 
 @njit(**FLAGS)
