@@ -493,13 +493,13 @@ def _tiled_start(rng, sc, n: int) -> np.ndarray:
     tiles are closest to square, jittered by up to 15 % of a tile, in random order."""
     xmin, xmax, ymin, ymax = sc.raster.xmin, sc.raster.xmax, sc.raster.ymin, sc.raster.ymax
     w, h = xmax - xmin, ymax - ymin
-    best = None
-    for cols in range(1, n + 1):
+
+    def score(cols: int) -> float:
         rows = -(-n // cols)
-        score = abs(math.log((w / cols) / (h / rows))) + 0.25 * (cols * rows - n)
-        if best is None or score < best[0]:
-            best = (score, cols, rows)
-    _, cols, rows = best
+        return abs(math.log((w / cols) / (h / rows))) + 0.25 * (cols * rows - n)
+
+    cols = min(range(1, n + 1), key=score)
+    rows = -(-n // cols)
     tw, th = w / cols, h / rows
     centres = np.array(
         [[xmin + tw * (i + 0.5), ymin + th * (j + 0.5)] for j in range(rows) for i in range(cols)]
