@@ -22,6 +22,7 @@ suffices.
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 import numpy as np
@@ -42,6 +43,12 @@ FLAGS: dict[str, Any] = {
 #: fastmath: it must give the same bit wherever it is used (a point exactly on a view's
 #: edge), and fastmath lets each caller fuse and reorder it differently.
 EXACT_FLAGS: dict[str, Any] = {**FLAGS, "fastmath": False}
+#: Flags for the kernels that split their work over threads (prange over rows or samples).
+PARALLEL_FLAGS: dict[str, Any] = {**FLAGS, "parallel": True}
+#: Held around every call of a parallel kernel: the window's thread and the worker may both
+#: call one, and numba's fallback threading layer (workqueue, where neither TBB nor OpenMP
+#: is there) must not be entered twice at once. The calls are milliseconds long.
+PARALLEL_LOCK = threading.Lock()
 #: Raster rows are padded to a multiple of this many points (one unrolled SIMD block).
 PAD = 16
 
@@ -372,6 +379,130 @@ def _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
 
 
 @njit(**FLAGS)
+def _fov_row(j, xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM, h, k_req,
+             hole, lam, want_grad, gx, gy, gz):  # fmt: skip
+    """Row j of :func:`risk_fov_value_grad`: returns (risk, penalty, short) of the row and
+    adds the row's gradient to gx, gy, gz."""
+    n = cx.size
+    nx = xr.size
+    risk = 0.0
+    penalty = 0.0
+    short = 0.0
+    kmax = 8
+    gs = np.empty(kmax)
+    gi = np.empty(kmax, np.int64)
+    best = np.empty(nx)
+    bu = np.empty(nx)
+    bc = np.empty(nx, np.int64)
+    m = np.empty(nx, np.int64)
+    slo = np.empty(n, np.int64)
+    shi = np.empty(n, np.int64)
+    y = yr[j]
+    best[:] = np.inf
+    bc[:] = -1
+    m[:] = 0
+    for c in range(n):
+        lo, hi = _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+        slo[c] = lo
+        shi[c] = hi
+        dy = y - cy[c]
+        dy2 = dy * dy
+        a = A[c]
+        b = B[c]
+        xc = cx[c]
+        for i in range(lo, hi + 1):
+            dx = xr[i] - xc
+            u = np.sqrt(dx * dx + dy2)
+            d = a * u + b
+            d = d if d > 0.0 else 0.0
+            m[i] += 1
+            if d < best[i]:
+                best[i] = d
+                bc[i] = c
+                bu[i] = u
+    for i in range(nx):
+        w = PT[j, i]
+        if w == 0.0:
+            continue
+        x = xr[i]
+        need = k_req if REQ[j, i] else 0
+        c = bc[i]
+        if c >= 0:
+            d = best[i]
+            u = bu[i]
+        elif need == 0:
+            # Unseen but not required (a margin): scored as in the paper, by the best
+            # camera as if it saw the point, so that not seeing it earns nothing.
+            d = np.inf
+            for q in range(n):
+                dx = x - cx[q]
+                dy = y - cy[q]
+                uq = np.sqrt(dx * dx + dy * dy)
+                dq = A[q] * uq + B[q]
+                dq = dq if dq > 0.0 else 0.0
+                if dq < d:
+                    d = dq
+                    c = q
+                    u = uq
+        if c >= 0:
+            risk += w * d
+            if want_grad and d > 0.0:
+                if u > 0.0:
+                    kk = w * A[c] / u
+                    gx[c] += kk * (cx[c] - x)
+                    gy[c] += kk * (cy[c] - y)
+                gz[c] += w * (dA[c] * u + dB[c])
+        if m[i] >= need:
+            continue
+        # Short of coverage: the need smallest outside-distances of the cameras that
+        # do not see the point (a short sorted list).
+        ng = 0
+        for q in range(n):
+            if slo[q] <= i <= shi[q]:
+                continue  # camera q sees the point
+            g = _outside(x, y, h, q, cx, cy, cz, U, V, AX, TU, TV)
+            if ng < need:
+                ng += 1
+            elif g >= gs[ng - 1]:
+                continue
+            p = ng - 1
+            while p > 0 and gs[p - 1] > g:
+                gs[p] = gs[p - 1]
+                gi[p] = gi[p - 1]
+                p -= 1
+            gs[p] = g
+            gi[p] = q
+        short += w
+        missing = need - m[i]
+        penalty += w * hole * missing
+        for q in range(min(missing, ng)):
+            g = gs[q]
+            penalty += w * lam * min(g, OUTSIDE)
+            if not want_grad or g >= OUTSIDE:
+                continue
+            c = gi[q]
+            g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+            tmin = min(TU[c], TV[c])
+            # ds/dC through the image coordinate deciding s; dxu/dC = (-u + xu a) / depth
+            if abs(xu) / TU[c] >= abs(xv) / TV[c]:
+                sg = (1.0 if xu > 0 else -1.0) / TU[c]
+                e0 = (-U[c, 0] + xu * AX[c, 0]) / depth
+                e1 = (-U[c, 1] + xu * AX[c, 1]) / depth
+                e2 = (-U[c, 2] + xu * AX[c, 2]) / depth
+            else:
+                sg = (1.0 if xv > 0 else -1.0) / TV[c]
+                e0 = (-V[c, 0] + xv * AX[c, 0]) / depth
+                e1 = (-V[c, 1] + xv * AX[c, 1]) / depth
+                e2 = (-V[c, 2] + xv * AX[c, 2]) / depth
+            f = w * lam * tmin
+            hz = cz[c] - h
+            gx[c] += f * hz * sg * e0
+            gy[c] += f * hz * sg * e1
+            gz[c] += f * (hz * sg * e2 + (s - 1.0))
+    return risk, penalty, short
+
+
+@njit(**PARALLEL_FLAGS)
 def risk_fov_value_grad(
     xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM, h, k_req, hole, lam, want_grad
 ):
@@ -389,129 +520,36 @@ def risk_fov_value_grad(
     camera-point pair, except at the points short of coverage.
     """
     n = cx.size
-    nx = xr.size
-    gx = np.zeros(n)
-    gy = np.zeros(n)
-    gz = np.zeros(n)
+    ny = yr.size
+    R = np.zeros(ny)
+    P = np.zeros(ny)
+    S = np.zeros(ny)
+    GX = np.zeros((ny, n))
+    GY = np.zeros((ny, n))
+    GZ = np.zeros((ny, n))
+    for j in prange(ny):  # rows on every core; each writes only its own row of R, P, S, G
+        R[j], P[j], S[j] = _fov_row(j, xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX,
+                                    TU, TV, LIM, h, k_req, hole, lam, want_grad, GX[j],
+                                    GY[j], GZ[j])  # fmt: skip
+    # Sums in a fixed order: the same result whatever the number of threads.
     risk = 0.0
     penalty = 0.0
     short = 0.0
-    kmax = 8
-    gs = np.empty(kmax)
-    gi = np.empty(kmax, np.int64)
-    best = np.empty(nx)
-    bu = np.empty(nx)
-    bc = np.empty(nx, np.int64)
-    m = np.empty(nx, np.int64)
-    slo = np.empty(n, np.int64)
-    shi = np.empty(n, np.int64)
-    for j in range(yr.size):
-        y = yr[j]
-        best[:] = np.inf
-        bc[:] = -1
-        m[:] = 0
+    gx = np.zeros(n)
+    gy = np.zeros(n)
+    gz = np.zeros(n)
+    for j in range(ny):
+        risk += R[j]
+        penalty += P[j]
+        short += S[j]
         for c in range(n):
-            lo, hi = _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
-            slo[c] = lo
-            shi[c] = hi
-            dy = y - cy[c]
-            dy2 = dy * dy
-            a = A[c]
-            b = B[c]
-            xc = cx[c]
-            for i in range(lo, hi + 1):
-                dx = xr[i] - xc
-                u = np.sqrt(dx * dx + dy2)
-                d = a * u + b
-                d = d if d > 0.0 else 0.0
-                m[i] += 1
-                if d < best[i]:
-                    best[i] = d
-                    bc[i] = c
-                    bu[i] = u
-        for i in range(nx):
-            w = PT[j, i]
-            if w == 0.0:
-                continue
-            x = xr[i]
-            need = k_req if REQ[j, i] else 0
-            c = bc[i]
-            if c >= 0:
-                d = best[i]
-                u = bu[i]
-            elif need == 0:
-                # Unseen but not required (a margin): scored as in the paper, by the best
-                # camera as if it saw the point, so that not seeing it earns nothing.
-                d = np.inf
-                for q in range(n):
-                    dx = x - cx[q]
-                    dy = y - cy[q]
-                    uq = np.sqrt(dx * dx + dy * dy)
-                    dq = A[q] * uq + B[q]
-                    dq = dq if dq > 0.0 else 0.0
-                    if dq < d:
-                        d = dq
-                        c = q
-                        u = uq
-            if c >= 0:
-                risk += w * d
-                if want_grad and d > 0.0:
-                    if u > 0.0:
-                        kk = w * A[c] / u
-                        gx[c] += kk * (cx[c] - x)
-                        gy[c] += kk * (cy[c] - y)
-                    gz[c] += w * (dA[c] * u + dB[c])
-            if m[i] >= need:
-                continue
-            # Short of coverage: the need smallest outside-distances of the cameras that
-            # do not see the point (a short sorted list).
-            ng = 0
-            for q in range(n):
-                if slo[q] <= i <= shi[q]:
-                    continue  # camera q sees the point
-                g = _outside(x, y, h, q, cx, cy, cz, U, V, AX, TU, TV)
-                if ng < need:
-                    ng += 1
-                elif g >= gs[ng - 1]:
-                    continue
-                p = ng - 1
-                while p > 0 and gs[p - 1] > g:
-                    gs[p] = gs[p - 1]
-                    gi[p] = gi[p - 1]
-                    p -= 1
-                gs[p] = g
-                gi[p] = q
-            short += w
-            missing = need - m[i]
-            penalty += w * hole * missing
-            for q in range(min(missing, ng)):
-                g = gs[q]
-                penalty += w * lam * min(g, OUTSIDE)
-                if not want_grad or g >= OUTSIDE:
-                    continue
-                c = gi[q]
-                g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
-                tmin = min(TU[c], TV[c])
-                # ds/dC through the image coordinate deciding s; dxu/dC = (-u + xu a) / depth
-                if abs(xu) / TU[c] >= abs(xv) / TV[c]:
-                    sg = (1.0 if xu > 0 else -1.0) / TU[c]
-                    e0 = (-U[c, 0] + xu * AX[c, 0]) / depth
-                    e1 = (-U[c, 1] + xu * AX[c, 1]) / depth
-                    e2 = (-U[c, 2] + xu * AX[c, 2]) / depth
-                else:
-                    sg = (1.0 if xv > 0 else -1.0) / TV[c]
-                    e0 = (-V[c, 0] + xv * AX[c, 0]) / depth
-                    e1 = (-V[c, 1] + xv * AX[c, 1]) / depth
-                    e2 = (-V[c, 2] + xv * AX[c, 2]) / depth
-                f = w * lam * tmin
-                hz = cz[c] - h
-                gx[c] += f * hz * sg * e0
-                gy[c] += f * hz * sg * e1
-                gz[c] += f * (hz * sg * e2 + (s - 1.0))
+            gx[c] += GX[j, c]
+            gy[c] += GY[j, c]
+            gz[c] += GZ[j, c]
     return risk, risk + penalty, gx, gy, gz, short
 
 
-@njit(**FLAGS)
+@njit(**PARALLEL_FLAGS)
 def view_maps(xr, yr, cx, cy, cz, U, V, AX, TU, TV, LIM, h, PIX):
     """Per raster point (ny, nx): how many cameras see it, and the best mm per pixel.
 
@@ -527,10 +565,9 @@ def view_maps(xr, yr, cx, cy, cz, U, V, AX, TU, TV, LIM, h, PIX):
     nx = xr.size
     count = np.zeros((yr.size, nx), np.int64)
     mmpx = np.full((yr.size, nx), np.nan)
-    best = np.empty(nx)
-    for j in range(yr.size):
+    for j in prange(yr.size):  # rows on every core, each writing only its own row
         y = yr[j]
-        best[:] = np.inf
+        best = np.full(nx, np.inf)
         for c in range(n):
             lo, hi = _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
             for i in range(lo, hi + 1):
@@ -555,17 +592,16 @@ def view_maps(xr, yr, cx, cy, cz, U, V, AX, TU, TV, LIM, h, PIX):
     return count, mmpx
 
 
-@njit(**FLAGS)
+@njit(**PARALLEL_FLAGS)
 def risk_fov_map(xr, yr, cx, cy, cz, A, B, U, V, AX, TU, TV, LIM, h):
     """Per raster point (ny, nx): min of max(0, d) over the cameras that see it; NaN if none.
     Row by row over the x interval each camera sees (:func:`_row_span`)."""
     n = cx.size
     nx = xr.size
     out = np.full((yr.size, nx), np.nan)
-    best = np.empty(nx)
-    for j in range(yr.size):
+    for j in prange(yr.size):  # rows on every core, each writing only its own row
         y = yr[j]
-        best[:] = np.inf
+        best = np.full(nx, np.inf)
         for c in range(n):
             lo, hi = _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
             dy = y - cy[c]
@@ -586,8 +622,6 @@ def risk_fov_map(xr, yr, cx, cy, cz, A, B, U, V, AX, TU, TV, LIM, h):
 
 
 # -- replay ----------------------------------------------------------------------------------
-#: Flags for the kernels that split their work over threads (prange over sample times).
-PARALLEL_FLAGS = {**FLAGS, "parallel": True}
 
 
 @njit(**FLAGS)

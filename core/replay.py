@@ -139,22 +139,23 @@ def seen_matrix(sc: Scenario, cameras, optics, data: ReplayData) -> np.ndarray:
     """(S, N) bool: which camera sees the ball at each sample."""
     cams, _, cols, (U, V, AX, TU, TV, LIM, _) = camera_inputs(sc, cameras, optics)
     out = np.zeros((data.samples, len(cams)), np.bool_)
-    _kernels.replay_seen(
-        *cols,
-        U,
-        V,
-        AX,
-        TU,
-        TV,
-        LIM,
-        np.ascontiguousarray(data.ball),
-        data.ball_ok,
-        np.ascontiguousarray(data.robots),
-        data.nrob,
-        sc.model.r_R,
-        sc.model.r_B,
-        out,
-    )
+    with _kernels.PARALLEL_LOCK:
+        _kernels.replay_seen(
+            *cols,
+            U,
+            V,
+            AX,
+            TU,
+            TV,
+            LIM,
+            np.ascontiguousarray(data.ball),
+            data.ball_ok,
+            np.ascontiguousarray(data.robots),
+            data.nrob,
+            sc.model.r_R,
+            sc.model.r_B,
+            out,
+        )
     return out
 
 

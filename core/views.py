@@ -112,28 +112,29 @@ class ViewObjective:
         U, V, AX, TU, TV, LIM, _ = self.arrays
         sc = self.sc
         A, B, dA = sc.model.coefficients(cams[:, 2])
-        return _kernels.risk_fov_value_grad(
-            sc.kernel.xr,
-            sc.kernel.yr,
-            sc.kernel.PT,
-            self.REQ,
-            *columns(cams),
-            A,
-            B,
-            dA,
-            dA * sc.model.r_R,
-            U,
-            V,
-            AX,
-            TU,
-            TV,
-            LIM,
-            self.h,
-            self.k,
-            self.hole,
-            self.lam,
-            want_grad,
-        )
+        with _kernels.PARALLEL_LOCK:
+            return _kernels.risk_fov_value_grad(
+                sc.kernel.xr,
+                sc.kernel.yr,
+                sc.kernel.PT,
+                self.REQ,
+                *columns(cams),
+                A,
+                B,
+                dA,
+                dA * sc.model.r_R,
+                U,
+                V,
+                AX,
+                TU,
+                TV,
+                LIM,
+                self.h,
+                self.k,
+                self.hole,
+                self.lam,
+                want_grad,
+            )
 
 
 @dataclass
@@ -192,19 +193,20 @@ def view_report(
     obj = ViewObjective(sc, opt, k, area)
     risk, total, *_rest, short = obj(cams, want_grad=False)
     U, V, AX, TU, TV, LIM, PIX = obj.arrays
-    count, mmpx = _kernels.view_maps(
-        sc.kernel.xr,
-        sc.kernel.yr,
-        *columns(cams),
-        U,
-        V,
-        AX,
-        TU,
-        TV,
-        LIM,
-        obj.h,
-        PIX,
-    )
+    with _kernels.PARALLEL_LOCK:
+        count, mmpx = _kernels.view_maps(
+            sc.kernel.xr,
+            sc.kernel.yr,
+            *columns(cams),
+            U,
+            V,
+            AX,
+            TU,
+            TV,
+            LIM,
+            obj.h,
+            PIX,
+        )
     count = from_kernel(count, sc.kernel.nx)
     mmpx = from_kernel(mmpx, sc.kernel.nx)
     play = required_mask(sc, None)
@@ -275,18 +277,19 @@ def risk_map_views(sc: Scenario, cameras, optics) -> np.ndarray:
     if not any(o.limited for o in opt):
         return risk_map(sc, cams)[0]
     A, B, _ = sc.model.coefficients(cams[:, 2])
-    m = _kernels.risk_fov_map(
-        sc.kernel.xr,
-        sc.kernel.yr,
-        *cols,
-        A,
-        B,
-        U,
-        V,
-        AX,
-        TU,
-        TV,
-        LIM,
-        sc.model.r_B,
-    )
+    with _kernels.PARALLEL_LOCK:
+        m = _kernels.risk_fov_map(
+            sc.kernel.xr,
+            sc.kernel.yr,
+            *cols,
+            A,
+            B,
+            U,
+            V,
+            AX,
+            TU,
+            TV,
+            LIM,
+            sc.model.r_B,
+        )
     return from_kernel(m, sc.kernel.nx)
