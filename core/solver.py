@@ -774,7 +774,12 @@ class SweepTable:
                 }
                 for r in self.rows
             ],
-            "fit": {"a": self.a, "b": self.b, "model": "E''' = a exp(-b N)"},
+            # None when fewer than two counts were solved (strict JSON: no NaN)
+            "fit": {
+                "a": self.a if math.isfinite(self.a) else None,
+                "b": self.b if math.isfinite(self.b) else None,
+                "model": "E''' = a exp(-b N)",
+            },
             "cancelled": self.cancelled,
         }
 

@@ -142,3 +142,59 @@ def test_every_help_is_complete(argv):
             assert all(c.help for c in action._choices_actions)
         elif action.option_strings:
             assert action.help, f"{argv}: no help for {action.option_strings}"
+
+
+def _interrupt_after_progress(argv, tmp_path, marker):
+    """Run camplan, send SIGINT once stderr shows ``marker``; (returncode, stderr)."""
+    import signal
+    import time
+
+    p = subprocess.Popen(
+        [sys.executable, "-m", "camplan.core.cli", *argv],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    lines = []
+    t0 = time.monotonic()
+    for line in p.stderr:
+        lines.append(line)
+        if marker in line:
+            p.send_signal(signal.SIGINT)
+            break
+        assert time.monotonic() - t0 < 120, "no progress"
+    rest = p.stderr.read()
+    p.stderr.close()
+    return p.wait(timeout=60), "".join(lines) + rest
+
+
+def test_ctrl_c_during_optimize_keeps_the_best_layout(tmp_path):
+    """Issue 16: the interrupt surfaced inside a numba kernel as a SystemError (exit 1,
+    nothing written)."""
+    out = tmp_path / "x.json"
+    argv = ["optimize", "--cameras", "9", "--grid-step", "20", "--restarts", "500",
+            "--out", str(out)]  # fmt: skip
+    code, err = _interrupt_after_progress(argv, tmp_path, "restart 2 done")
+    assert code == 130, err
+    assert "Traceback" not in err and "interrupted, best so far kept" in err
+    d = json.loads(out.read_text())
+    assert d["solver"]["cancelled"] is True and 2 <= d["solver"]["restarts"] < 500
+    assert d["objective"]["value"] > 0 and len(d["cameras"]) == 9
+
+
+def test_ctrl_c_during_sweep_keeps_the_counts_solved(tmp_path):
+    out = tmp_path / "s.json"
+    argv = ["sweep", "--cameras", "2-9", "--grid-step", "20", "--restarts", "100",
+            "--out", str(out)]  # fmt: skip
+    code, err = _interrupt_after_progress(argv, tmp_path, "N=4: ")
+    assert code == 130, err
+    assert "Traceback" not in err
+    d = json.loads(out.read_text())
+    assert d["cancelled"] is True and [r["n"] for r in d["rows"]][:2] == [2, 3]
+
+
+def test_sweep_of_one_count_prints_strict_json():
+    code, out, err = run("sweep", "--cameras", "2", "--grid-step", "200", "--restarts", "1",
+                         "--json", "--quiet")  # fmt: skip
+    assert code == 0, err
+    assert json.loads(out)["fit"] == {"a": None, "b": None, "model": "E''' = a exp(-b N)"}

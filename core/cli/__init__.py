@@ -54,6 +54,9 @@ def main(argv=None, stdout=None, stderr=None, gui=None) -> int:
         return 0
     try:
         return args.func(args, out, err)
+    except KeyboardInterrupt:  # outside a solve (reading, writing): nothing half-done is kept
+        err.write("camplan: interrupted\n")
+        return 130
     except CamplanError as e:
         err.write(f"camplan: error: {e}\n")
         return EXIT_BAD_INPUT

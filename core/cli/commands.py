@@ -4,6 +4,8 @@ returns the exit status. They parse options into a plan and call the use cases."
 from __future__ import annotations
 
 import json
+import signal
+import threading
 import time
 
 import numpy as np
@@ -28,22 +30,37 @@ from camplan.core.layout import Layout
 from camplan.core.scenario import Scenario
 
 
-def _drive(gen, on_progress):
-    """Run a solver generator; Ctrl-C ends it early with the best result so far."""
+def _drive(gen, on_progress, cancel):
+    """Run a solver generator to its end; returns (its result, whether Ctrl-C stopped it).
+
+    Ctrl-C does not raise inside a kernel (numba cannot unwind through one: the
+    interrupt would surface as a SystemError and lose the result). It sets ``cancel``,
+    which the solver reads between iterations, and the generator then returns the best
+    result so far. A second Ctrl-C stops at once.
+    """
+    hit: list = []
+    main = threading.current_thread() is threading.main_thread()
+
+    def handler(signum, frame):
+        if hit:
+            raise KeyboardInterrupt
+        hit.append(signum)
+        cancel.set()
+
+    old = signal.signal(signal.SIGINT, handler) if main else None
     try:
         while True:
             p = next(gen)
             on_progress(p)
     except StopIteration as stop:
-        return stop.value, False
-    except KeyboardInterrupt:
-        return None, True
+        return stop.value, bool(hit)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, old)
 
 
 # -- commands -------------------------------------------------------------------------------
 def cmd_optimize(args, out, err) -> int:
-    import threading
-
     from camplan.core import usecases
 
     plan, new_optic = plan_from_args(args, err)
@@ -56,17 +73,9 @@ def cmd_optimize(args, out, err) -> int:
     printer = ProgressPrinter(err, args.quiet or False)
     cancel = threading.Event()
     gen = usecases.solve_steps(plan, n, new_optic=new_optic, cancel=cancel)
-    solved, interrupted = _drive(gen, printer)
-    if interrupted:
-        # Keep the best layout found so far: let the generator return it.
-        cancel.set()
-        try:
-            while True:
-                next(gen)
-        except StopIteration as stop:
-            solved = stop.value
+    solved, interrupted = _drive(gen, printer, cancel)
     result, layout = solved.result, solved.layout
-    if args.replay_log:
+    if args.replay_log and not interrupted:
         from camplan.core.replay import rank_and_polish
 
         sc = plan.scenario
@@ -371,11 +380,12 @@ def cmd_sweep(args, out, err) -> int:
         raise UsageError("sweep needs --cameras RANGE, e.g. 2-9")
     ns = parse_counts(args.cameras)
     printer = ProgressPrinter(err, args.quiet or False)
-    gen = usecases.sweep_steps(plan, ns, new_optic=new_optic)
-    swept, interrupted = _drive(gen, lambda sp: printer(sp.progress, prefix=f"N={sp.n}: "))
-    if interrupted:
-        raise UsageError("sweep interrupted before it finished; nothing written")
+    cancel = threading.Event()
+    gen = usecases.sweep_steps(plan, ns, new_optic=new_optic, cancel=cancel)
+    swept, interrupted = _drive(gen, lambda sp: printer(sp.progress, prefix=f"N={sp.n}: "), cancel)
     table = swept.table
+    if interrupted and not table.rows:
+        raise UsageError("sweep interrupted before any camera count was solved")
     doc = table.to_dict()
     doc.update(
         {
@@ -385,10 +395,14 @@ def cmd_sweep(args, out, err) -> int:
             "restarts": swept.options.restarts,
         }
     )
-    printer.done(f"swept N = {ns[0]}..{ns[-1]}")
+    done = [r.n for r in table.rows]
+    printer.done(
+        f"swept N = {done[0]}..{done[-1]}"
+        + ("; interrupted: the counts solved so far are kept" if interrupted else "")
+    )
     if args.out:
         from camplan.core._io import atomic_write_text
 
-        atomic_write_text(args.out, json.dumps(doc, indent=2) + "\n")
+        atomic_write_text(args.out, json.dumps(doc, indent=2, allow_nan=False) + "\n")
     out.write(json.dumps(doc, indent=2, allow_nan=False) + "\n" if args.json else sweep_text(table))
-    return 0
+    return 130 if interrupted else 0
