@@ -288,3 +288,22 @@ def test_one_set_of_validators_names_the_parameter():
             make()
         assert e.value.name == name, (name, str(e.value))
     assert number("x", np.float32(2.5)) == 2.5 and whole("n", np.int64(3), 1, 3) == 3
+
+
+def test_the_documented_plan_api(tmp_path):
+    """README: the plan and the use cases, as documented."""
+    from camplan.core import usecases
+
+    sc = Scenario.from_preset("f180-2006", grid_step=200)
+    Layout(sc, [[-1000, 0], [1000, 0]]).save(tmp_path / "plan.json")
+    plan = Layout.load(tmp_path / "plan.json").plan
+    solved = usecases.solve(plan, 4, seed=0)
+    assert len(solved.layout.cameras) == 4 and solved.layout.violations == []
+    assert solved.result.value == pytest.approx(solved.layout.value)
+    plan2 = usecases.revise(plan, preset="ssl-div-b", coverage=2)
+    assert plan2.scenario.field.name == "ssl-div-b" and plan2.coverage_k == 2
+    from camplan.core.solver import run
+
+    swept = run(usecases.sweep_steps(plan, [2, 3], restarts=2))
+    assert len(swept.layout(3).cameras) == 3
+    assert usecases.score(plan).value == pytest.approx(Layout.of(plan).value)
