@@ -191,15 +191,14 @@ def sweep_steps(
     ns = [int(n) for n in ns]
     if not ns:
         raise ParameterError("cameras", "the sweep needs at least one camera count")
-    _, fixed_cams, _, _ = _problem(plan, max(ns), new_optic)
+    # One optic per camera slot: the largest N's list; a smaller N uses its prefix.
+    _, fixed_cams, optics, _ = _problem(plan, max(ns), new_optic)
     n_fixed = len(fixed_cams)
     if min(ns) < max(n_fixed, 1):
         raise ParameterError(
             "cameras", f"N = {min(ns)} is fewer than the {n_fixed} fixed cameras of the plan"
         )
     options = _options(plan, seed, restarts)
-    # One optic per camera slot: the largest N's list; a smaller N uses its prefix.
-    _, _, optics, _ = _problem(plan, max(ns), new_optic)
 
     def per_n(n):
         return optics[:n]
