@@ -63,7 +63,7 @@ def main() -> None:
     )
     A, B, dA = sc.model.coefficients(cams[:, 2])
     k = sc.kernel
-    cx, cy, _ = columns(cams)
+    cx, cy, cz = columns(cams)
 
     def paper():
         _kernels.risk_value_grad(k.xr, k.yr, k.PT, cx, cy, A, B, dA, dA * sc.model.r_R)
@@ -93,8 +93,21 @@ def main() -> None:
         t = median_s(lambda obj=obj: obj(cams), args.repeat)
         rows.append((f"limited view, {name}", t))
         if name == "yaw 90":
-            t_maps = median_s(lambda o=optics: view_report(sc, cams, o), args.repeat)
-            rows.append(("view report (coverage, pixels, holes)", t_maps))
+            U, V, AX, TU, TV, LIM, PIX = obj.arrays
+
+            def maps(U=U, V=V, AX=AX, TU=TU, TV=TV, LIM=LIM, PIX=PIX, h=obj.h):
+                with _kernels.PARALLEL_LOCK:
+                    _kernels.view_maps(k.xr, k.yr, cx, cy, cz, U, V, AX, TU, TV, LIM, h, PIX)
+
+            rows.append(("coverage and pixel maps (view_maps)", median_s(maps, args.repeat)))
+            t_rep = median_s(lambda o=optics: view_report(sc, cams, o), args.repeat)
+            rows.append(("whole view report (objective, maps, holes list)", t_rep))
+            rows.append(
+                (
+                    "replay view test, ball at every raster point",
+                    replay_view(sc, cams, obj, args.repeat),
+                )
+            )
             t_rmap = median_s(lambda o=optics: risk_map_views(sc, cams, o), args.repeat)
             rows.append(("limited-view risk map", t_rmap))
     for name, t in rows:
@@ -102,6 +115,27 @@ def main() -> None:
         print(f"{label + ':':62s}{1e9 * t / pairs:6.2f} ns per pair, {t / t_paper:5.1f}x")
     if not args.no_solve:
         solves(args.seeds)
+
+
+def replay_view(sc, cams, obj, repeat: int) -> float:
+    """The replay kernel's view test alone (no robots): one sample per raster point, so
+    that its camera-sample pairs are the other kernels' camera-point pairs."""
+    X, Y = np.meshgrid(sc.kernel.xr, sc.kernel.yr)
+    ball = np.column_stack([X.ravel(), Y.ravel()])
+    S = len(ball)
+    ok = np.ones(S, bool)
+    robots = np.zeros((S, 1, 3))
+    nrob = np.zeros(S, np.int64)
+    out = np.empty((len(cams), S), bool)
+    U, V, AX, TU, TV, LIM, _ = obj.arrays
+    cx, cy, cz = columns(cams)
+
+    def run():
+        with _kernels.PARALLEL_LOCK:
+            _kernels.replay_seen(cx, cy, cz, U, V, AX, TU, TV, LIM, ball, ok, robots, nrob,
+                                 sc.model.r_R, sc.model.r_B, out)  # fmt: skip
+
+    return median_s(run, repeat)
 
 
 def _solve(argv_plan, seed):

@@ -379,6 +379,65 @@ def _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
 
 
 @njit(**FLAGS)
+def _nearest_outside(xr, y, h, k_req, slo, shi, cx, cy, cz, U, V, AX, TU, TV, LIM,
+                     g1, g2, i1, i2):  # fmt: skip
+    """The smallest (and, for k_req 2, second smallest) outside-distance g of the cameras
+    that do not see each point of the row at ``y``, and which cameras they are (-1: none).
+
+    g as in :func:`_outside`, in the same order of operations except the division by
+    depth, which comes after the larger image coordinate is chosen (within rounding of
+    it, never negative); ties go to the lower camera index, as in the point-by-point path.
+    """
+    nx = xr.size
+    g1[:] = np.inf
+    g2[:] = np.inf
+    i1[:] = -1
+    i2[:] = -1
+    for c in range(cx.size):
+        if not LIM[c]:
+            continue  # sees every point
+        wy = y - cy[c]
+        wz = h - cz[c]
+        a0 = AX[c, 0]
+        kd = wy * AX[c, 1] + wz * AX[c, 2]
+        u0 = U[c, 0]
+        ku = wy * U[c, 1] + wz * U[c, 2]
+        v0 = V[c, 0]
+        kv = wy * V[c, 1] + wz * V[c, 2]
+        itu = 1.0 / TU[c]
+        itv = 1.0 / TV[c]
+        scale = (cz[c] - h) * min(TU[c], TV[c])
+        lo = slo[c]
+        hi = shi[c]
+        if hi < lo:
+            lo = nx
+            hi = nx - 1
+        for part in range(2):
+            a, b = (0, lo) if part == 0 else (hi + 1, nx)
+            if k_req == 1:
+                for i in range(a, b):
+                    wx = xr[i] - cx[c]
+                    depth = wx * a0 + kd
+                    s = max(abs(wx * u0 + ku) * itu, abs(wx * v0 + kv) * itv) / depth
+                    g = max((s - 1.0) * scale, 0.0) if depth > 0.0 else OUTSIDE
+                    better = g < g1[i]
+                    g1[i] = g if better else g1[i]
+                    i1[i] = c if better else i1[i]
+            else:
+                for i in range(a, b):
+                    wx = xr[i] - cx[c]
+                    depth = wx * a0 + kd
+                    s = max(abs(wx * u0 + ku) * itu, abs(wx * v0 + kv) * itv) / depth
+                    g = max((s - 1.0) * scale, 0.0) if depth > 0.0 else OUTSIDE
+                    first = g < g1[i]
+                    second = g < g2[i]
+                    g2[i] = g1[i] if first else (g if second else g2[i])
+                    i2[i] = i1[i] if first else (c if second else i2[i])
+                    g1[i] = g if first else g1[i]
+                    i1[i] = c if first else i1[i]
+
+
+@njit(**FLAGS)
 def _fov_row(j, xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM, h, k_req,
              hole, lam, want_grad, gx, gy, gz):  # fmt: skip
     """Row j of :func:`risk_fov_value_grad`: returns (risk, penalty, short) of the row and
@@ -397,6 +456,15 @@ def _fov_row(j, xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM
     m = np.empty(nx, np.int64)
     slo = np.empty(n, np.int64)
     shi = np.empty(n, np.int64)
+    g1 = np.empty(nx)
+    g2 = np.empty(nx)
+    i1 = np.empty(nx, np.int64)
+    i2 = np.empty(nx, np.int64)
+    hu1 = np.zeros(n)
+    hu2 = np.zeros(n)
+    hv1 = np.zeros(n)
+    hv2 = np.zeros(n)
+    hs = np.zeros(n)
     y = yr[j]
     best[:] = np.inf
     bc[:] = -1
@@ -420,6 +488,19 @@ def _fov_row(j, xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM
                 best[i] = d
                 bc[i] = c
                 bu[i] = u
+    # Many points short of coverage (cameras far from covering, as at a start): the nearest
+    # outside-distances of the whole row, camera by camera in loops that vectorise, instead
+    # of camera by camera at each short point.
+    rowwise = False
+    if 1 <= k_req <= 2:
+        nshort = 0
+        for i in range(nx):
+            if PT[j, i] != 0.0 and REQ[j, i] and m[i] < k_req:
+                nshort += 1
+        rowwise = 8 * nshort > nx
+    if rowwise:
+        _nearest_outside(xr, y, h, k_req, slo, shi, cx, cy, cz, U, V, AX, TU, TV, LIM,
+                         g1, g2, i1, i2)  # fmt: skip
     for i in range(nx):
         w = PT[j, i]
         if w == 0.0:
@@ -457,7 +538,16 @@ def _fov_row(j, xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM
         # Short of coverage: the need smallest outside-distances of the cameras that
         # do not see the point (a short sorted list).
         ng = 0
-        for q in range(n):
+        if rowwise:
+            if i1[i] >= 0:
+                gs[0] = g1[i]
+                gi[0] = i1[i]
+                ng = 1
+                if need > 1 and i2[i] >= 0:
+                    gs[1] = g2[i]
+                    gi[1] = i2[i]
+                    ng = 2
+        for q in range(0 if not rowwise else n, n):
             if slo[q] <= i <= shi[q]:
                 continue  # camera q sees the point
             g = _outside(x, y, h, q, cx, cy, cz, U, V, AX, TU, TV)
@@ -480,25 +570,36 @@ def _fov_row(j, xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM
             penalty += w * lam * min(g, OUTSIDE)
             if not want_grad or g >= OUTSIDE:
                 continue
+            # ds/dC through the image coordinate deciding s: with n_u = (p - C).u and the
+            # depth D = (p - C).a, d(n_u / D)/dC = (-u + (n_u / D) a) / D; the terms that
+            # depend on the point are summed per camera and combined after the row.
             c = gi[q]
-            g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
-            tmin = min(TU[c], TV[c])
-            # ds/dC through the image coordinate deciding s; dxu/dC = (-u + xu a) / depth
-            if abs(xu) / TU[c] >= abs(xv) / TV[c]:
-                sg = (1.0 if xu > 0 else -1.0) / TU[c]
-                e0 = (-U[c, 0] + xu * AX[c, 0]) / depth
-                e1 = (-U[c, 1] + xu * AX[c, 1]) / depth
-                e2 = (-U[c, 2] + xu * AX[c, 2]) / depth
+            wx = x - cx[c]
+            wy = y - cy[c]
+            wz = h - cz[c]
+            t = 1.0 / (wx * AX[c, 0] + wy * AX[c, 1] + wz * AX[c, 2])
+            nu = wx * U[c, 0] + wy * U[c, 1] + wz * U[c, 2]
+            nv = wx * V[c, 0] + wy * V[c, 1] + wz * V[c, 2]
+            au = abs(nu) / TU[c]
+            av = abs(nv) / TV[c]
+            f = w * lam * min(TU[c], TV[c])
+            if au >= av:
+                fs = f * (1.0 if nu > 0 else -1.0) / TU[c] * t
+                hu1[c] += fs
+                hu2[c] += fs * nu * t
+                hs[c] += f * (au * t - 1.0)
             else:
-                sg = (1.0 if xv > 0 else -1.0) / TV[c]
-                e0 = (-V[c, 0] + xv * AX[c, 0]) / depth
-                e1 = (-V[c, 1] + xv * AX[c, 1]) / depth
-                e2 = (-V[c, 2] + xv * AX[c, 2]) / depth
-            f = w * lam * tmin
+                fs = f * (1.0 if nv > 0 else -1.0) / TV[c] * t
+                hv1[c] += fs
+                hv2[c] += fs * nv * t
+                hs[c] += f * (av * t - 1.0)
+    if want_grad:
+        for c in range(n):
             hz = cz[c] - h
-            gx[c] += f * hz * sg * e0
-            gy[c] += f * hz * sg * e1
-            gz[c] += f * (hz * sg * e2 + (s - 1.0))
+            a1 = hu2[c] + hv2[c]
+            gx[c] += hz * (a1 * AX[c, 0] - hu1[c] * U[c, 0] - hv1[c] * V[c, 0])
+            gy[c] += hz * (a1 * AX[c, 1] - hu1[c] * U[c, 1] - hv1[c] * V[c, 1])
+            gz[c] += hz * (a1 * AX[c, 2] - hu1[c] * U[c, 2] - hv1[c] * V[c, 2]) + hs[c]
     return risk, penalty, short
 
 
@@ -661,26 +762,51 @@ def _blocked(cx, cy, cz, bx, by, top, robots, nrob, s, r_R):
     return False
 
 
-@njit(**PARALLEL_FLAGS)
+#: Samples per chunk of the replay kernel (one chunk per thread at a time).
+REPLAY_CHUNK = 1024
+
+
+@njit(**{**PARALLEL_FLAGS, "fastmath": False})
 def replay_seen(cx, cy, cz, U, V, AX, TU, TV, LIM, ball, ok, robots, nrob, r_R, r_B, out):
-    """out[s, c] = camera c sees the ball at sample s: in its view, and no robot in the way.
+    """out[c, s] = camera c sees the ball at sample s: in its view, and no robot in the way.
 
     ``ball`` (S, 2), ``ok`` (S,) whether the ball's position is known, ``robots``
-    (S, R, 3) x, y, height, of which the first ``nrob[s]`` are used.
+    (S, R, 3) x, y, height, of which the first ``nrob[s]`` are used; ``out`` (N, S). Chunks
+    of samples on every core; in a chunk, the view test camera by camera over the
+    samples, then the robots only where a camera has the ball in view. The view test is
+    that of :func:`_sees` multiplied out (|n_u| <= t_u depth instead of
+    |n_u| / depth <= t_u, no division, a loop that vectorises): the two can differ only
+    for a ball within rounding of a view's edge.
     """
     S = ball.shape[0]
     n = cx.size
     top = 2.0 * r_B
-    for s in prange(S):
+    BX = np.ascontiguousarray(ball[:, 0])
+    BY = np.ascontiguousarray(ball[:, 1])
+    nchunk = (S + REPLAY_CHUNK - 1) // REPLAY_CHUNK
+    for q in prange(nchunk):
+        s0 = q * REPLAY_CHUNK
+        s1 = min(S, s0 + REPLAY_CHUNK)
         for c in range(n):
-            out[s, c] = False
-        if not ok[s]:
-            continue
-        bx = ball[s, 0]
-        by = ball[s, 1]
-        for c in range(n):
-            g, sv, xu, xv, depth = _view(bx, by, r_B, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
-            if g != 0.0:
+            row = out[c]
+            if not LIM[c]:
+                for s in range(s0, s1):
+                    row[s] = ok[s]
                 continue
-            if not _blocked(cx[c], cy[c], cz[c], bx, by, top, robots, nrob, s, r_R):
-                out[s, c] = True
+            wz = r_B - cz[c]
+            for s in range(s0, s1):
+                wx = BX[s] - cx[c]
+                wy = BY[s] - cy[c]
+                depth = wx * AX[c, 0] + wy * AX[c, 1] + wz * AX[c, 2]
+                nu = wx * U[c, 0] + wy * U[c, 1] + wz * U[c, 2]
+                nv = wx * V[c, 0] + wy * V[c, 1] + wz * V[c, 2]
+                row[s] = (
+                    ok[s] & (depth > 0.0) & (abs(nu) <= TU[c] * depth) & (abs(nv) <= TV[c] * depth)
+                )
+        for s in range(s0, s1):
+            if nrob[s] == 0:
+                continue
+            for c in range(n):
+                if out[c, s] and _blocked(cx[c], cy[c], cz[c], BX[s], BY[s], top, robots,
+                                          nrob, s, r_R):  # fmt: skip
+                    out[c, s] = False

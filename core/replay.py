@@ -138,7 +138,7 @@ def replay_steps(
 def seen_matrix(sc: Scenario, cameras, optics, data: ReplayData) -> np.ndarray:
     """(S, N) bool: which camera sees the ball at each sample."""
     cams, _, cols, (U, V, AX, TU, TV, LIM, _) = camera_inputs(sc, cameras, optics)
-    out = np.zeros((data.samples, len(cams)), np.bool_)
+    out = np.zeros((len(cams), data.samples), np.bool_)
     with _kernels.PARALLEL_LOCK:
         _kernels.replay_seen(
             *cols,
@@ -156,7 +156,7 @@ def seen_matrix(sc: Scenario, cameras, optics, data: ReplayData) -> np.ndarray:
             sc.model.r_B,
             out,
         )
-    return out
+    return out.T
 
 
 @dataclass

@@ -81,9 +81,11 @@ def camera_inputs(sc: Scenario, cameras, optics):
 def required_mask(sc: Scenario, area=None) -> np.ndarray:
     """(nx, ny) bool: raster points where coverage is required (default the playing area)."""
     xmin, xmax, ymin, ymax = sc.field.playing_area if area is None else area
-    X, Y = np.meshgrid(sc.raster.x, sc.raster.y, indexing="ij")
+    x, y = sc.raster.x, sc.raster.y
     tol = sc.raster.step * 1e-6
-    return (X >= xmin - tol) & (X <= xmax + tol) & (Y >= ymin - tol) & (Y <= ymax + tol)
+    in_x = (x >= xmin - tol) & (x <= xmax + tol)
+    in_y = (y >= ymin - tol) & (y <= ymax + tol)
+    return in_x[:, None] & in_y[None, :]
 
 
 class ViewObjective:
@@ -212,9 +214,8 @@ def view_report(
     play = required_mask(sc, None)
     share = float(np.mean(count[play] >= k)) if play.any() else 1.0
     req = obj.req
-    X, Y = np.meshgrid(sc.raster.x, sc.raster.y, indexing="ij")
-    hole_mask = req & (count < k)
-    holes = np.column_stack([X[hole_mask], Y[hole_mask]])
+    ii, jj = np.nonzero(req & (count < k))
+    holes = np.column_stack([sc.raster.x[ii], sc.raster.y[jj]])
     seen_play = play & np.isfinite(mmpx)
     worst = float(np.max(mmpx[seen_play])) if seen_play.any() else None
     ball = 2 * sc.model.r_B / worst if worst else None
