@@ -37,6 +37,10 @@ from camplan.core.views import Optic, ViewObjective, any_limited, optics_list, v
 DEFAULT_RESTARTS = 16
 DEFAULT_RTOL = 1e-6
 DEFAULT_MAX_ITER = 500
+#: With real views, the best restarts are polished by a compass search (see :func:`_compass`).
+POLISH_CANDIDATES = 2
+POLISH_STEPS_MM = (400.0, 200.0, 100.0, 50.0, 25.0)
+POLISH_MAX_EVALS = 400
 
 
 @dataclass(frozen=True)
@@ -76,9 +80,12 @@ class Result:
     optics: list | None = None  # per camera (lens, orientation), when given
     # every restart's final layout: (objective, cameras (N, 3), truss index per camera)
     candidates: list = field(default_factory=list)
+    # the compass polish of the best restarts (real views): candidates, evaluations,
+    # objective before and after
+    polish: dict | None = None
 
     def solver_dict(self) -> dict:
-        return {
+        out = {
             "name": "fletcher-reeves",
             "seed": self.seed,
             "restarts": self.restarts,
@@ -87,6 +94,9 @@ class Result:
             "elapsed_s": round(self.elapsed_s, 4),
             "cancelled": self.cancelled,
         }
+        if self.polish is not None:
+            out["polish"] = dict(self.polish)
+        return out
 
 
 class _Objective:
@@ -488,25 +498,72 @@ def _assignment(rng, cons, n_free):
     return out
 
 
-def _tiled_start(rng, sc, n: int) -> np.ndarray:
-    """(n, 2) positions: the centres of a cols x rows tiling of the raster area whose
-    tiles are closest to square, jittered by up to 15 % of a tile, in random order."""
+def _tiled_start(rng, sc, n: int, k: int = 1) -> np.ndarray:
+    """(n, 2) positions drawn from a coverage-aware tiling of the raster area.
+
+    With coverage k, every point must be seen by k cameras: the area is split into
+    cols x rows = n // k tiles, closest to square, and each tile's centre gets k cameras
+    (the n % k left over go to tiles drawn at random), so that a start already sees
+    everything k times when the views are as large as the tiles. Each camera is jittered
+    by up to 15 % of a tile; the order is random.
+    """
     xmin, xmax, ymin, ymax = sc.raster.xmin, sc.raster.xmax, sc.raster.ymin, sc.raster.ymax
     w, h = xmax - xmin, ymax - ymin
+    k = max(1, min(int(k), n))
+    tiles = n // k
 
     def score(cols: int) -> float:
-        rows = -(-n // cols)
-        return abs(math.log((w / cols) / (h / rows))) + 0.25 * (cols * rows - n)
+        rows = -(-tiles // cols)
+        return abs(math.log((w / cols) / (h / rows))) + 0.25 * (cols * rows - tiles)
 
-    cols = min(range(1, n + 1), key=score)
-    rows = -(-n // cols)
+    cols = min(range(1, tiles + 1), key=score)
+    rows = -(-tiles // cols)
     tw, th = w / cols, h / rows
     centres = np.array(
         [[xmin + tw * (i + 0.5), ymin + th * (j + 0.5)] for j in range(rows) for i in range(cols)]
     )
-    pick = rng.permutation(len(centres))[:n]
+    pick = list(rng.permutation(len(centres))[:tiles]) * k
+    pick += list(rng.choice(len(centres), size=n - len(pick)))
+    pick = rng.permutation(np.array(pick, dtype=np.int64))
     jitter = rng.uniform(-0.15, 0.15, (n, 2)) * [tw, th]
     return centres[pick] + jitter
+
+
+def _compass(value, param, v, f, steps_mm, max_evals, cancel):
+    """Compass search from v (objective f): tries +-step on every variable in turn (in the
+    parametrisation's own variables, so trusses, regions and spacing hold; a truss
+    coordinate moves by step mm along its truss), keeps the first move that lowers the
+    objective, and goes to the next smaller step when none does.
+
+    With real views and coverage k > 1 a descent can stop where two cameras pull the same
+    camera over holes on either side of it; moving another camera first frees it, which
+    the gradient of the hole penalty (on the nearest camera only) does not see and single
+    moves do. Yields (evaluations, f, v) after each improvement; returns (f, v, evaluations).
+    """
+    scale = np.array(
+        [1.0 / max(param.truss(i).length, 1.0) if kind == "t" else 1.0 for i, kind in param.slots]
+    )
+    evals = 0
+    for step in steps_mm:
+        improved = True
+        while improved and evals < max_evals:
+            improved = False
+            for q in range(len(v)):
+                for sign in (1.0, -1.0):
+                    if evals >= max_evals or (cancel is not None and cancel.is_set()):
+                        return f, v, evals
+                    trial = v.copy()
+                    trial[q] = float(
+                        np.clip(trial[q] + sign * step * scale[q], param.lo[q], param.hi[q])
+                    )
+                    trial = param.project(trial)
+                    val = value(trial)
+                    evals += 1
+                    if val < f - 1e-12 * max(abs(f), 1.0):
+                        v, f, improved = trial, val, True
+                        yield evals, f, v
+                        break
+    return f, v, evals
 
 
 def _nearest_pieces(cons, xy):
@@ -565,7 +622,7 @@ def _solve_general(
             # Every other restart starts from a jittered tiling of the field, so that some
             # starts already see everything: with real lenses, uniform random starts
             # often begin (and end) in a basin with holes.
-            xy = _tiled_start(rng, sc, n_free)
+            xy = _tiled_start(rng, sc, n_free, coverage if (r // 2) % 2 == 0 else 1)
             param = Parametrisation(base, free, constraints, sr, _nearest_pieces(constraints, xy))
             start = param.base.copy()
             start[free, :2] = xy
@@ -623,6 +680,48 @@ def _solve_general(
         done += 1
         if best is None or f < best[0]:
             best = (f, v.copy(), param)
+    polish = None
+    if view is not None and n_free and not cancelled and candidates:
+        polish = {"candidates": 0, "evaluations": 0, "before": float(best[0])}
+        top = sorted(range(len(candidates)), key=lambda i: candidates[i][0])
+        for ci in top[:POLISH_CANDIDATES]:
+            f0, cams0, truss0 = candidates[ci]
+            assignment = None
+            if constraints.trusses:
+                assignment = [truss0[i] for i in np.flatnonzero(free)]
+            pp = Parametrisation(cams0, free, constraints, sr, assignment)
+
+            def value(v, pp=pp):
+                return float(view(pp.cameras(v), want_grad=False)[1])
+
+            gen = _compass(value, pp, pp.variables(cams0), f0, POLISH_STEPS_MM,
+                           POLISH_MAX_EVALS, cancel)  # fmt: skip
+            try:
+                while True:
+                    e, f, v = next(gen)
+                    if f < best[0]:
+                        best = (f, v.copy(), pp)
+                    yield Progress(
+                        restarts - 1,
+                        restarts,
+                        e,
+                        f,
+                        best[0],
+                        pp.cameras(v),
+                        best[2].cameras(best[1]),
+                        evaluations + polish["evaluations"] + e,
+                    )
+            except StopIteration as stop:
+                f, v, e = stop.value
+            if f < best[0]:
+                best = (f, v.copy(), pp)
+            polish["candidates"] += 1
+            polish["evaluations"] += e
+            if cancel is not None and cancel.is_set():
+                cancelled = True
+                break
+        evaluations += polish["evaluations"]
+        polish["after"] = float(best[0])
     f_best, v_best, param = best
     cams = param.cameras(v_best)
     active = param.active(v_best)
@@ -660,6 +759,7 @@ def _solve_general(
         truss_of=truss_of,
         snapped=snapped,
         optics=[optics[i] for i in order],
+        polish=polish,
     )
 
 

@@ -137,3 +137,61 @@ def test_the_documented_python_api():
     assert result.history and result.elapsed_s > 0
     table = sweep(sc, range(2, 4), seed=0)
     assert [r.n for r in table.rows] == [2, 3] and table.a > 0 and table.b > 0
+
+
+def _real_eight(seed=0):
+    from camplan.core import usecases
+    from camplan.core.cli.args import plan_from_args
+    from camplan.core.cli.parser import build_parser
+
+    argv = ["optimize", "--preset", "ssl-div-a", "--height", "6000", "--cameras", "8",
+            "--fov", "70,55", "--resolution", "1920,1200", "--coverage", "2",
+            "--height-range", "3500,6000", "--truss=-6000,-2500,6000,-2500,5000",
+            "--truss=-6000,2500,6000,2500,5000", "--seed", str(seed)]  # fmt: skip
+    args = build_parser().parse_args(argv)
+    plan, new_optic = plan_from_args(args, None)
+    return usecases.solve(plan, args.cameras, new_optic=new_optic)
+
+
+def test_the_real_eight_camera_case_reaches_the_best_known_basin():
+    """Issue 11: the 8-camera real case (coverage 2, trusses) with the default options.
+    Before the compass polish the three seeds ended at 20.64-21.15 mm (the descent stops
+    where holes on both sides hold a camera); 160 restarts with the polish find 18.76."""
+    solved = _real_eight(0)
+    rep = solved.layout.report
+    pol = solved.result.polish
+    assert pol["candidates"] == 2 and pol["evaluations"] > 0
+    assert pol["after"] <= pol["before"]
+    assert pol["after"] == pytest.approx(rep.objective, rel=1e-9)
+    assert rep.objective <= 18.76 * 1.005
+    assert rep.share == 1.0
+    assert solved.layout.violations == []
+    cams = solved.layout.cameras
+    assert np.allclose(np.abs(cams[:, 1]), 2500.0) and np.allclose(cams[:, 2], 5000.0)
+    assert solved.result.solver_dict()["polish"]["candidates"] == 2
+
+
+def test_compass_keeps_bounds_and_only_improves():
+    from camplan.core.constraints import Constraints, Parametrisation
+    from camplan.core.solver import _compass
+
+    sc = Scenario.from_preset("f180-2006", grid_step=100)
+    cams = np.array([[100.0, 50.0, 4000.0], [-900.0, 300.0, 4000.0]])
+    param = Parametrisation(cams, np.ones(2, bool), Constraints(), sc.search_range, None)
+    target = np.array([1234.0, -456.0, -1500.0, 700.0])
+
+    def value(v):
+        return float(np.sum((v - target) ** 2))
+
+    v0 = param.variables(cams)
+    gen = _compass(value, param, v0, value(v0), (400.0, 200.0, 100.0, 50.0, 25.0), 1000, None)
+    seen = []
+    try:
+        while True:
+            seen.append(next(gen)[1])
+    except StopIteration as stop:
+        f, v, evals = stop.value
+    assert seen == sorted(seen, reverse=True) and f == seen[-1]
+    # every coordinate moved in steps of 25 mm at the finest: within 12.5 mm of the target
+    assert np.all(np.abs(v - target) <= 12.5 + 1e-9)
+    assert np.all(v >= param.lo) and np.all(v <= param.hi)
