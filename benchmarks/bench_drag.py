@@ -62,7 +62,70 @@ def main():
                 f"{1000 * max(times[10:]):6.1f} ms): {'within' if med <= 0.033 else 'ABOVE'} "
                 "the 33 ms frame"
             )
+    fine(app, win)
     win.close()
+
+
+def fine(app, win) -> None:
+    """The Division A template on a 10 mm raster: scoring takes longer than a frame and
+    runs in the background. What the window's thread spends per drag event and per edit
+    (a lens applied), against how long the background takes to deliver the pictures."""
+    from camplan.core.camera import lens_by_name
+    from camplan.core.views import Optic
+
+    win.new_from_template("ssl-div-a")
+    d = win.doc
+    d.revise("raster", grid_step=10.0)
+    sc = d.scenario
+    scorer = d.scorer()
+
+    def settle():
+        while d.scoring or not scorer.idle():
+            app.processEvents()
+            time.sleep(0.001)
+        app.processEvents()
+
+    settle()
+    print(f"ssl-div-a template, 10 mm ({sc.raster.nx} x {sc.raster.ny} raster), in the background:")
+    y0 = float(d.cameras[1, 1])
+    for layer in range(4):
+        win.layer.setCurrentIndex(layer)
+        settle()
+        main_s, deliver_s = [], []
+        for k in range(12):
+            x = -2000 + 40 * k
+            win.last_preview = None
+            t = time.perf_counter()
+            win.on_drag(1, x, y0 - 400.0)
+            win.view.repaint()
+            main_s.append(time.perf_counter() - t)
+            while win.last_preview is None:
+                app.processEvents()
+                time.sleep(0.0005)
+            deliver_s.append(time.perf_counter() - t)
+        win.on_drop(1, x, y0 - 400.0)
+        settle()
+        print(
+            f"  {LAYERS_SHORT[layer]:14s} drag event on the window's thread median "
+            f"{1000 * statistics.median(main_s):5.1f} ms (max {1000 * max(main_s):5.1f}); "
+            f"pictures delivered after {1000 * statistics.median(deliver_s):6.0f} ms"
+        )
+    main_s, deliver_s = [], []
+    for k in range(6):
+        lens = lens_by_name("BFS-U3-51S5C-C-f4.5" if k % 2 else "BFS-U3-51S5C-C-f6")
+        t = time.perf_counter()
+        d.set_optics(Optic(lens, d.optics[0].orientation))
+        win.view.repaint()
+        main_s.append(time.perf_counter() - t)
+        settle()
+        deliver_s.append(time.perf_counter() - t)
+    print(
+        f"  apply a lens: window's thread median {1000 * statistics.median(main_s):5.1f} ms; "
+        f"score delivered after {1000 * statistics.median(deliver_s):6.0f} ms"
+    )
+
+
+LAYERS_SHORT = ("distribution", "risk", "coverage", "pixels")
 
 
 if __name__ == "__main__":

@@ -173,7 +173,7 @@ def summary_lines(layout: Layout, when: datetime | None = None) -> list[str]:
     """The sheet's summary: field, coverage, pixels, E''', distribution, version, date."""
     f = layout.scenario.field
     rep = layout.report
-    cov = rep.coverage_dict()
+    cov = rep.coverage_dict(max_holes=0)
     px = rep.pixels_dict()
     when = when or datetime.now(timezone.utc)
     lines = [

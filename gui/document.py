@@ -6,6 +6,14 @@ cameras) replaces the plan as one undoable command, and every derived picture (t
 score with coverage, holes and pixels, and the risk map) is recomputed *before* the
 change is announced, so an observer never sees half a state. Widgets observe this
 object's signals; it never calls into widgets.
+
+A plan whose scoring would take longer than a frame (more camera-raster point pairs
+than :data:`SYNC_PAIRS`: a fine raster, many cameras) is scored in the background by a
+:class:`~camplan.gui.scorer.Scorer`, coalesced (only the latest plan is scored): the
+change is announced at once with :attr:`Document.scoring` set and the previous pictures
+still shown, and ``sigScoreChanged`` follows when the score of the plan arrives. What
+leaves the window (:meth:`Document.layout`: save, export, the crew sheet) is always the
+current plan's score, computed on the spot if it has not arrived yet.
 """
 
 from __future__ import annotations
@@ -21,6 +29,11 @@ from camplan.core.layout import Layout
 from camplan.core.model import Model
 from camplan.core.plan import Plan, PlanParts
 from camplan.core.views import Optic, risk_map_views, view_report
+from camplan.gui.scorer import Scorer
+
+#: Camera-raster point pairs above which the plan is scored in the background (about a
+#: frame of scoring: the report with coverage and pixels costs 5-10 ns per pair).
+SYNC_PAIRS = 1_500_000
 
 
 class _PlanCommand(QUndoCommand):
@@ -47,6 +60,8 @@ class Document(PlanParts, QObject):
     sigConstraintsChanged : the mounting constraints or the coverage requirement changed.
     sigValueChanged(float) : E''' of the current cameras, recomputed.
     sigPlanChanged : anything in the plan changed (after the signals above).
+    sigScoreChanged : a score computed in the background arrived (:attr:`scoring` is
+        now False; value, report, violations and risk map are the plan's).
     sigError(str) : a change was refused (the message says why); the plan is unchanged.
     """
 
@@ -56,6 +71,7 @@ class Document(PlanParts, QObject):
     sigValueChanged = Signal(float)
     sigPlanChanged = Signal()
     sigError = Signal(str)
+    sigScoreChanged = Signal()
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -68,6 +84,10 @@ class Document(PlanParts, QObject):
         self._risk = None  # (key, risk map) of the current plan
         self.path: str | None = None  # layout file last saved or opened
         self.note: str = ""  # what the last change did besides what was asked
+        self.sync_pairs = SYNC_PAIRS
+        self.scoring = False  # True while the plan's score is computed in the background
+        self._score_token = 0
+        self._scorer: Scorer | None = None
 
     @property
     def preset(self) -> str:
@@ -226,16 +246,71 @@ class Document(PlanParts, QObject):
         cams[index, 0], cams[index, 1] = x, y
         return view_report(self.scenario, cams, self.optics, self.coverage_k).value
 
+    def pairs(self, n: int | None = None) -> int:
+        """Camera-raster point pairs of a score with ``n`` cameras (default the plan's)."""
+        n = len(self.cameras) if n is None else n
+        return int(self.scenario.raster.nx * self.scenario.raster.ny * max(n, 1))
+
+    def background(self, n: int | None = None) -> bool:
+        """Whether scoring takes longer than a frame and goes to the background scorer."""
+        return self.pairs(n) > self.sync_pairs
+
+    def scorer(self) -> Scorer:
+        if self._scorer is None:
+            self._scorer = Scorer(self)
+            self._scorer.sigDone.connect(self._scored)
+            self._scorer.sigFailed.connect(self._score_failed)
+        return self._scorer
+
+    def close(self) -> None:
+        """Stop the background scorer (the window is closing)."""
+        if self._scorer is not None:
+            self._scorer.stop()
+
     def _rescore(self) -> None:
+        self._score_token += 1
+        if len(self.cameras) and self.background():
+            # The previous pictures stay until the new score arrives (marked scoring).
+            self.scoring = True
+            plan, info = self.plan, self.solver_info
+            self.scorer().request("score", self._score_token, lambda: _score(plan, info))
+            return
+        self.scoring = False
         self._risk = None
         if len(self.cameras):
-            self.layout_obj = usecases.score(self.plan, self.solver_info)
-            self.report = self.layout_obj.report
-            self.value = self.layout_obj.value
+            self._apply_score(usecases.score(self.plan, self.solver_info), None)
         else:
             self.layout_obj = None
             self.report = None
             self.value = float("nan")
+
+    def _apply_score(self, layout: Layout, risk) -> None:
+        self.layout_obj = layout
+        self.report = layout.report
+        self.value = layout.value
+        self._risk = risk
+
+    def _scored(self, kind: str, token: int, result) -> None:
+        if kind != "score" or token != self._score_token or not self.scoring:
+            return  # an older plan's score, or one already computed on the spot
+        self.scoring = False
+        self._apply_score(*result)
+        self.sigScoreChanged.emit()
+        self.sigValueChanged.emit(self.value)
+
+    def _score_failed(self, kind: str, token: int, message: str) -> None:
+        if kind == "score" and token == self._score_token:
+            self.scoring = False
+            self.sigError.emit(message)
+
+    def settle(self) -> None:
+        """Make the score the current plan's now (computed here if it has not arrived)."""
+        if self.scoring:
+            self._score_token += 1  # the background answer, when it comes, is not needed
+            self.scoring = False
+            self._apply_score(usecases.score(self.plan, self.solver_info), None)
+            self.sigScoreChanged.emit()
+            self.sigValueChanged.emit(self.value)
 
     def has_lenses(self) -> bool:
         return self.plan.has_lenses
@@ -256,6 +331,7 @@ class Document(PlanParts, QObject):
 
     # -- files -------------------------------------------------------------------------------
     def layout(self) -> Layout:
+        self.settle()
         if self.layout_obj is None:
             raise ParameterError("cameras", "the plan has no cameras yet")
         return self.layout_obj
@@ -263,3 +339,9 @@ class Document(PlanParts, QObject):
     def open_layout(self, layout: Layout, path: str | None = None) -> None:
         """Start on the plan of ``layout`` (undo does not reach back past it)."""
         self.reset(layout.plan, path, layout.solver)
+
+
+def _score(plan: Plan, solver_info):
+    """The background scoring of ``plan``: its scored layout and the risk map to show."""
+    layout = usecases.score(plan, solver_info)
+    return layout, risk_map_views(plan.scenario, plan.cameras, plan.optics)

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import QPointF, QRectF, Qt, QTimer, Signal
-from PySide6.QtGui import QBrush, QColor, QFont, QPainter, QPainterPath, QPen
+from PySide6.QtGui import QBrush, QColor, QFont, QPainter, QPainterPath, QPen, QTransform
 from PySide6.QtWidgets import QGraphicsItem
 
 from camplan.core.field import Field
@@ -16,6 +16,10 @@ FIELD_GREEN = QColor(38, 110, 52)
 LINE = QColor(245, 245, 245)
 CAMERA = QColor(235, 90, 40)
 FIXED = QColor(120, 120, 130)
+#: Largest number of hole crosses drawn; more are thinned to a coarser grid.
+MAX_HOLE_MARKS = 3000
+#: Points a side on which the white isoline of the pixel layer is traced.
+ISO_POINTS = 300
 
 
 class FieldItem(pg.GraphicsObject):
@@ -277,8 +281,12 @@ class FieldView(pg.PlotWidget):
                 scene.removeItem(self.isocurve)
             self.isocurve = None
         if isoline is not None and finite.any():
-            iso = pg.IsocurveItem(data=np.where(finite, g, top), level=isoline,
+            # The isoline is traced on at most ISO_POINTS points a side (a fine raster is
+            # thinned: pyqtgraph traces it in Python), scaled back onto the image.
+            k = max(1, -(-max(g.shape) // ISO_POINTS))
+            iso = pg.IsocurveItem(data=np.where(finite, g, top)[::k, ::k], level=isoline,
                                   pen=pg.mkPen(QColor(255, 255, 255), width=2))  # fmt: skip
+            iso.setTransform(QTransform.fromScale(k, k))
             iso.setParentItem(self.image)
             iso.setZValue(-19)
             self.isocurve = iso
@@ -375,6 +383,7 @@ class Overlays:
 
     def __init__(self, view: FieldView):
         self.view = view
+        self._hole_marks = None  # (holes array, the crosses drawn for it)
         self.items: dict[str, list] = {
             "footprints": [],
             "holes": [],
@@ -487,11 +496,17 @@ class Overlays:
         self._update_legend()
 
     def setHoles(self, holes: np.ndarray) -> None:
+        """Crosses at the raster points seen by too few cameras; more than
+        :data:`MAX_HOLE_MARKS` of them (a fine raster) are drawn one per cell of a coarser
+        grid, each cell with a hole in it marked at its centre."""
         self._clear("holes")
         if holes is not None and len(holes):
+            if self._hole_marks is None or self._hole_marks[0] is not holes:
+                self._hole_marks = (holes, _thin_holes(np.asarray(holes, float)))
+            marks = self._hole_marks[1]
             sp = pg.ScatterPlotItem(
-                holes[:, 0],
-                holes[:, 1],
+                marks[:, 0],
+                marks[:, 1],
                 symbol="x",
                 size=6,
                 pen=pg.mkPen(HOLE_COLOUR, width=1.5),
@@ -550,3 +565,22 @@ class Overlays:
                 pen=pg.mkPen(QColor(255, 255, 255), width=2),
             )
             self._add("pending", sp, 7)
+
+
+def _thin_holes(holes: np.ndarray, limit: int | None = None) -> np.ndarray:
+    """At most ``limit`` (default :data:`MAX_HOLE_MARKS`) marks for ``holes`` (M, 2): the
+    points themselves when few enough, else the centres of the cells of a square grid
+    (doubling from 50 mm) that hold at least one."""
+    limit = MAX_HOLE_MARKS if limit is None else limit
+    if len(holes) <= limit:
+        return holes
+    cell = 50.0
+    while True:
+        ij = np.floor(holes / cell).astype(np.int64)
+        ij -= ij.min(axis=0)
+        span = int(ij[:, 1].max()) + 1
+        keys = np.unique(ij[:, 0] * span + ij[:, 1])  # one integer per cell: a fast sort
+        if len(keys) <= limit:
+            lo = np.floor(holes.min(axis=0) / cell)
+            return (np.column_stack([keys // span, keys % span]) + lo + 0.5) * cell
+        cell *= 2.0

@@ -46,9 +46,10 @@ class LayersMixin:
         holes = d.report.holes if (d.report is not None and d.has_lenses()) else None
         self.view.overlays.setHoles(holes)
 
-    def refresh_layer(self, *_args, cams=None) -> None:
+    def refresh_layer(self, *_args, cams=None, rep=None, risk=None) -> None:
         """Draw the chosen layer; ``cams``: the cameras being dragged (the colour bar then
-        keeps the range it had, so that colours compare during the drag)."""
+        keeps the range it had, so that colours compare during the drag), with ``rep`` and
+        ``risk`` their report and risk map when they were computed in the background."""
         sc = self.doc.scenario
         d = self.doc
         idx = self.layer.currentIndex()
@@ -63,7 +64,13 @@ class LayersMixin:
             )
         elif idx >= 2:
             rep = (
-                (d.report if cams is None else view_report(sc, cams, d.optics, d.coverage_k))
+                (
+                    d.report
+                    if cams is None
+                    else rep
+                    if rep is not None
+                    else view_report(sc, cams, d.optics, d.coverage_k)
+                )
                 if len(d.cameras)
                 else None
             )
@@ -109,7 +116,7 @@ class LayersMixin:
                 ticks=ticks,
             )
         else:
-            grid = self.doc.risk(cams)
+            grid = risk if risk is not None else self.doc.risk(cams)
             if cams is not None:
                 self._preview_risk = grid  # the hover read-out reads it, never recomputes
             levels = self.view.setLayer(

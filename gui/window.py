@@ -22,6 +22,7 @@ from PySide6.QtWidgets import (
 )
 
 from camplan.core import __version__, usecases
+from camplan.core.views import risk_map_views, view_report
 from camplan.gui.document import Document
 from camplan.gui.field_view import FieldView
 from camplan.gui.files import FilesMixin, ScriptedPrompts  # noqa: F401 (ScriptedPrompts: public)
@@ -53,6 +54,8 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.log_paths: list = []
         self._preview = None
         self._preview_risk = None
+        self._drag_token = 0
+        self.last_preview = None  # (cameras, E''') of the last drag picture from the background
         self.setWindowTitle("camplan")
         # Answers to the questions the window asks (unsaved changes, a missing distribution);
         # None: ask with dialogs. Scripts and tests give an object with discard(),
@@ -189,6 +192,8 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         d.sigScenarioChanged.connect(self.on_scenario_changed)
         d.sigCamerasChanged.connect(self.on_cameras_changed)
         d.sigValueChanged.connect(self.on_value_changed)
+        d.sigScoreChanged.connect(self.on_score_changed)
+        d.scorer().sigDone.connect(self._preview_done)
         d.sigPlanChanged.connect(self._title)
         d.undo_stack.cleanChanged.connect(self._title)
         self.layer.currentIndexChanged.connect(self.refresh_layer)
@@ -232,6 +237,12 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         d = self.doc
         self.view.setCameras(d.cameras, d.fixed, d.ids)
         self.view.setViolations(d.violating_cameras())
+        self.refresh_views()
+        self.refresh_layer()
+
+    def on_score_changed(self) -> None:
+        """A score computed in the background arrived: the pictures that depend on it."""
+        self.view.setViolations(self.doc.violating_cameras())
         self.refresh_views()
         self.refresh_layer()
 
@@ -286,6 +297,11 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
     def show_value(self, value: float, note: str = "") -> None:
         n = len(self.doc.cameras)
         text = "E''' = –" if not math.isfinite(value) else f"E''' = {value:.4f} mm"
+        if self.doc.scoring and not note:
+            self.value_label.setText(f"E''' = scoring...   ({n} cameras)")
+            self.value_label.setStyleSheet("")
+            self.value_label.setToolTip("The changed plan is being scored in the background.")
+            return
         bad = self.doc.violations
         if bad:
             more = f" (+{len(bad) - 1} more)" if len(bad) > 1 else ""
@@ -306,14 +322,45 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         cams[index, :2] = (x, y)
         self._preview = cams
         self.view.moveMarker(index, x, y)
-        self.show_value(self.doc.preview(index, x, y), ", dragging")
-        if self.layer.currentIndex() >= 1:
-            self.refresh_layer(cams=cams)
+        if self.doc.background():
+            # Too slow for a frame: the background scorer computes the newest position's
+            # pictures (positions that arrive meanwhile replace each other); the
+            # footprints follow the mouse at once.
+            self._drag_token += 1
+            layer = self.layer.currentIndex()
+            d = self.doc
+            sc, optics, k = d.scenario, d.optics, d.coverage_k
+
+            def pictures(cams=cams, layer=layer):
+                rep = view_report(sc, cams, optics, k)
+                risk = risk_map_views(sc, cams, optics) if layer == 1 else None
+                return cams, rep, risk
+
+            d.scorer().request("preview", self._drag_token, pictures)
+        else:
+            self.show_value(self.doc.preview(index, x, y), ", dragging")
+            if self.layer.currentIndex() >= 1:
+                self.refresh_layer(cams=cams)
         if self.doc.has_lenses():
             self.refresh_views(cams)
 
+    def _preview_done(self, kind: str, token: int, result) -> None:
+        """The pictures of a dragged position, computed in the background."""
+        if kind != "preview" or token != self._drag_token or self._preview is None:
+            return  # an older position, or the drag has ended
+        cams, rep, risk = result
+        self.last_preview = (cams, rep.value)
+        self.show_value(rep.value, ", dragging")
+        if self.layer.currentIndex() >= 1:
+            self.refresh_layer(cams=cams, rep=rep, risk=risk)
+            if risk is not None:
+                self._preview_risk = risk
+
     def on_drop(self, index: int, x: float, y: float) -> None:
         self._preview = None
+        self._drag_token += 1  # a preview still being computed is not shown
+        if self.doc._scorer is not None:
+            self.doc._scorer.drop("preview")
         self._preview_risk = None
         x, y = self.doc.allowed_position(index, x, y)
         self.doc.move_camera(index, x, y)
@@ -375,6 +422,7 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
             w = self.worker
             w.stop_and_wait()
             self.worker = None
+        self.doc.close()
         s = self.settings
         s.setValue("window/geometry", self.saveGeometry())
         s.setValue("window/state", self.saveState())

@@ -718,3 +718,110 @@ def test_hover_never_recomputes_a_map(qtbot, win, monkeypatch):
     for k in range(10):
         win.on_hover(-1000.0 + 100 * k, 300.0)
     assert len(calls) == n
+
+
+def _fine(qtbot, win, div_a_plan):
+    """The Division A plan (lenses, trusses, a zone) on a 10 mm raster: 1.3 million raster
+    points, scored in the background."""
+    assert win.open_layout_file(str(div_a_plan))
+    d = win.doc
+    assert d.revise("Raster 10 mm", grid_step=10.0)
+    assert d.background() and d.scoring
+    assert "scoring" in win.value_label.text()
+    qtbot.waitUntil(lambda: not d.scoring, timeout=30_000)
+    return d
+
+
+def test_fine_raster_rescoring_runs_in_the_background_coalesced(
+    qtbot, win, div_a_plan, tmp_path, monkeypatch
+):
+    """Issue 11: a rescoring longer than a frame runs off the window's thread; edits that
+    come while it runs replace each other (only the latest plan is scored); every state
+    between (after the edits, after undo, at a save) ends with the plan's own score."""
+    import threading
+
+    from camplan.core import usecases
+    from camplan.gui import document
+
+    d = _fine(qtbot, win, div_a_plan)
+    assert d.value == pytest.approx(usecases.score(d.plan).value, rel=1e-12)
+    assert f"{d.value:.4f}" in win.value_label.text()
+    threads = []
+    real = document._score
+
+    def spy(plan, info):
+        threads.append(threading.current_thread() is threading.main_thread())
+        return real(plan, info)
+
+    monkeypatch.setattr(document, "_score", spy)
+    scorer = d.scorer()
+    before = scorer.computed
+    start = d.cameras.copy()
+    for k in range(5):  # five moves in a row, each announced at once
+        d.move_camera(0, start[0, 0] + 100.0 * (k + 1), start[0, 1])
+        assert d.scoring and "scoring" in win.value_label.text()
+    qtbot.waitUntil(lambda: not d.scoring and scorer.idle(), timeout=30_000)
+    assert threads and not any(threads)  # never on the window's thread
+    assert scorer.computed - before < 5  # the moves that waited were replaced
+    want = usecases.score(d.plan)
+    assert d.cameras[0, 0] == start[0, 0] + 500.0
+    assert d.value == pytest.approx(want.value, rel=1e-12)
+    assert d.report.share == want.report.share
+    assert np.array_equal(d.report.counts, want.report.counts)
+    assert f"{d.value:.4f}" in win.value_label.text()
+    # undo while the score of the redo is on its way: the undone plan's score wins
+    d.undo_stack.undo()
+    d.undo_stack.undo()
+    qtbot.waitUntil(lambda: not d.scoring, timeout=30_000)
+    assert d.cameras[0, 0] == start[0, 0] + 300.0
+    assert d.value == pytest.approx(usecases.score(d.plan).value, rel=1e-12)
+    # a save while the score is on its way writes the plan's own score
+    d.move_camera(1, 0.0, d.cameras[1, 1])
+    assert d.scoring
+    out = tmp_path / "fine.json"
+    assert win.save_layout_to(str(out))
+    saved = Layout.load(str(out), distribution=d.scenario.distribution)
+    assert saved.value == pytest.approx(usecases.score(d.plan).value, rel=1e-9)
+    assert not d.scoring and f"{d.value:.4f}" in win.value_label.text()
+
+
+def test_fine_raster_drag_is_computed_in_the_background(qtbot, win, div_a_plan):
+    from camplan.core import usecases
+    from camplan.core.views import view_report
+
+    d = _fine(qtbot, win, div_a_plan)
+    win.layer.setCurrentIndex(2)  # coverage: the report of the dragged position
+    i = 0
+    x, y = d.cameras[i, 0] - 300.0, d.cameras[i, 1]
+    win.on_drag(i, x - 200.0, y)
+    win.on_drag(i, x, y)  # the newer position replaces the older
+    qtbot.waitUntil(lambda: win.last_preview is not None, timeout=30_000)
+    qtbot.waitUntil(lambda: d.scorer().idle(), timeout=30_000)
+    cams, value = win.last_preview
+    assert cams[i, 0] == pytest.approx(d.allowed_position(i, x, y)[0])
+    want = view_report(d.scenario, cams, d.optics, d.coverage_k)
+    assert value == pytest.approx(want.value, rel=1e-12)
+    assert f"{want.value:.4f}" in win.value_label.text() and "dragging" in win.value_label.text()
+    win.on_drop(i, x, y)
+    qtbot.waitUntil(lambda: not d.scoring, timeout=30_000)
+    assert d.value == pytest.approx(usecases.score(d.plan).value, rel=1e-12)
+    assert d.value == pytest.approx(want.value, rel=1e-12)
+
+
+def test_many_holes_are_drawn_one_per_coarser_cell():
+    from camplan.gui.field_view import _thin_holes
+
+    xs = np.arange(-995.0, 1000.0, 10.0)  # a 2 m square of holes on a 10 mm raster
+    holes = np.array([[x, y] for x in xs for y in xs[:100]])  # 200 x 100 = 20,000
+    few = holes[:50]
+    assert _thin_holes(few) is few  # few enough: drawn as they are
+    marks = _thin_holes(holes, limit=1000)
+    assert len(marks) <= 1000
+    cell = 50.0  # the first grid tried: 40 x 20 cells of 50 mm hold the 20,000 holes
+    assert len(marks) == 40 * 20
+    # every mark is a cell centre with a hole in it, and every hole lies in a marked cell
+    keys = {tuple(k) for k in np.floor(holes / cell).astype(int)}
+    mk = {tuple(k) for k in np.floor(marks / cell).astype(int)}
+    assert keys == mk
+    assert np.allclose((marks / cell) % 1.0, 0.5)
+    assert len(_thin_holes(holes, limit=300)) <= 300  # doubled to 100 mm cells: 200

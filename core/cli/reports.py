@@ -14,7 +14,7 @@ from camplan.core.solver import Progress
 def coverage_lines(rep) -> list[str]:
     """Coverage, holes and pixel size of a layout with real cameras (a ViewReport), in
     words: the command line's report and the window's lens panel both say it so."""
-    cov = rep.coverage_dict()
+    cov = rep.coverage_dict(max_holes=0)  # the count and extent; the list is not shown
     lines = [
         f"coverage: {100 * cov['share']:.1f} % of the playing area seen by at "
         f"least {cov['k']} camera(s); {cov['hole_count']} raster points short"

@@ -308,4 +308,6 @@ class MountPanel(QWidget):
             self.info.setText("Cameras without a lens see the whole field (the paper's model).")
             return
         text = "\n".join(coverage_lines(rep))
+        if self.doc.scoring:
+            text = "Scoring the changed plan... (below: the previous plan's figures)\n" + text
         self.info.setText(text)
