@@ -787,22 +787,29 @@ def replay_seen(cx, cy, cz, U, V, AX, TU, TV, LIM, ball, ok, robots, nrob, r_R, 
     for q in prange(nchunk):
         s0 = q * REPLAY_CHUNK
         s1 = min(S, s0 + REPLAY_CHUNK)
+        bx = BX[s0:s1]
+        by = BY[s0:s1]
+        vis = np.empty(s1 - s0, np.bool_)
         for c in range(n):
-            row = out[c]
             if not LIM[c]:
-                for s in range(s0, s1):
-                    row[s] = ok[s]
+                out[c, s0:s1] = ok[s0:s1]
                 continue
+            x0 = cx[c]
+            y0 = cy[c]
             wz = r_B - cz[c]
-            for s in range(s0, s1):
-                wx = BX[s] - cx[c]
-                wy = BY[s] - cy[c]
-                depth = wx * AX[c, 0] + wy * AX[c, 1] + wz * AX[c, 2]
-                nu = wx * U[c, 0] + wy * U[c, 1] + wz * U[c, 2]
-                nv = wx * V[c, 0] + wy * V[c, 1] + wz * V[c, 2]
-                row[s] = (
-                    ok[s] & (depth > 0.0) & (abs(nu) <= TU[c] * depth) & (abs(nv) <= TV[c] * depth)
-                )
+            a0, a1, kd = AX[c, 0], AX[c, 1], wz * AX[c, 2]
+            u0, u1, ku = U[c, 0], U[c, 1], wz * U[c, 2]
+            v0, v1, kv = V[c, 0], V[c, 1], wz * V[c, 2]
+            tu = TU[c]
+            tv = TV[c]
+            for t in range(s1 - s0):
+                wx = bx[t] - x0
+                wy = by[t] - y0
+                depth = wx * a0 + wy * a1 + kd
+                nu = wx * u0 + wy * u1 + ku
+                nv = wx * v0 + wy * v1 + kv
+                vis[t] = (depth > 0.0) & (abs(nu) <= tu * depth) & (abs(nv) <= tv * depth)
+            out[c, s0:s1] = vis & ok[s0:s1]
         for s in range(s0, s1):
             if nrob[s] == 0:
                 continue
