@@ -318,8 +318,11 @@ class Document(PlanParts, QObject):
     def risk(self, cams=None):
         """The risk map for display: with lenses, NaN where no camera sees the point."""
         current = cams is None
-        if current and self._risk is not None:
-            return self._risk
+        shape = self.scenario.raster.shape
+        if current and self._risk is not None and self._risk.shape == shape:
+            return self._risk  # while scoring in the background: the previous plan's
+        if current and self.scoring:
+            return np.full(shape, np.nan)  # another raster's map: nothing to show yet
         cams = self.cameras if current else cams
         if not len(cams):
             out = np.zeros(self.scenario.raster.shape)

@@ -383,6 +383,8 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
             else:
                 d = self.doc.risk()[i, j]
                 note = " (before the drag)" if self._preview is not None else ""
+                if self.doc.scoring:
+                    note = " (the previous plan's; scoring)"
             text += f"   P_R {p:.2e}   min_i d_i {d:.1f} mm{note}"
         self.status_pos.setText(text)
         self.view.setToolTip(text)

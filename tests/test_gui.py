@@ -728,7 +728,17 @@ def _fine(qtbot, win, div_a_plan):
     assert d.revise("Raster 10 mm", grid_step=10.0)
     assert d.background() and d.scoring
     assert "scoring" in win.value_label.text()
+    win.on_hover(1234.0, -567.0)  # the map of the 200 mm raster is not read on the 10 mm one
+    assert "scoring" in win.status_pos.text()
     qtbot.waitUntil(lambda: not d.scoring, timeout=30_000)
+    from camplan.core.views import risk_map_views
+
+    want = risk_map_views(d.scenario, d.cameras, d.optics)
+    r = d.scenario.raster
+    i, j = int(round((1234.0 - r.x[0]) / r.step)), int(round((-567.0 - r.y[0]) / r.step))
+    win.on_hover(1234.0, -567.0)
+    assert f"min_i d_i {want[i, j]:.1f} mm" in win.status_pos.text()
+    assert "scoring" not in win.status_pos.text()
     return d
 
 
