@@ -439,9 +439,9 @@ def _nearest_outside(xr, y, h, k_req, slo, shi, cx, cy, cz, U, V, AX, TU, TV, LI
 
 @njit(**FLAGS)
 def _fov_row(j, xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM, h, k_req,
-             hole, lam, want_grad, gx, gy, gz):  # fmt: skip
+             hole, lam, want_grad, gx, gy, gz, ga):  # fmt: skip
     """Row j of :func:`risk_fov_value_grad`: returns (risk, penalty, short) of the row and
-    adds the row's gradient to gx, gy, gz."""
+    adds the row's gradient to gx, gy, gz and, by the camera axes u, v, a, to ga (n, 9)."""
     n = cx.size
     nx = xr.size
     risk = 0.0
@@ -465,6 +465,7 @@ def _fov_row(j, xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM
     hv1 = np.zeros(n)
     hv2 = np.zeros(n)
     hs = np.zeros(n)
+    hw = np.zeros((n, 8))  # per camera: the point-dependent sums of the gradient by the axes
     y = yr[j]
     best[:] = np.inf
     bc[:] = -1
@@ -588,11 +589,19 @@ def _fov_row(j, xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM
                 hu1[c] += fs
                 hu2[c] += fs * nu * t
                 hs[c] += f * (au * t - 1.0)
+                hw[c, 0] += fs * wx
+                hw[c, 1] += fs * wy
+                hw[c, 2] += fs * nu * t * wx
+                hw[c, 3] += fs * nu * t * wy
             else:
                 fs = f * (1.0 if nv > 0 else -1.0) / TV[c] * t
                 hv1[c] += fs
                 hv2[c] += fs * nv * t
                 hs[c] += f * (av * t - 1.0)
+                hw[c, 4] += fs * wx
+                hw[c, 5] += fs * wy
+                hw[c, 6] += fs * nv * t * wx
+                hw[c, 7] += fs * nv * t * wy
     if want_grad:
         for c in range(n):
             hz = cz[c] - h
@@ -600,6 +609,18 @@ def _fov_row(j, xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM
             gx[c] += hz * (a1 * AX[c, 0] - hu1[c] * U[c, 0] - hv1[c] * V[c, 0])
             gy[c] += hz * (a1 * AX[c, 1] - hu1[c] * U[c, 1] - hv1[c] * V[c, 1])
             gz[c] += hz * (a1 * AX[c, 2] - hu1[c] * U[c, 2] - hv1[c] * V[c, 2]) + hs[c]
+            # by the axes: with w = p - C, ds/du = sign(n_u) w / (t_u D) and
+            # ds/da = -sign(n_u) n_u w / (t_u D^2) (likewise for v)
+            wz = h - cz[c]
+            ga[c, 0] += hz * hw[c, 0]
+            ga[c, 1] += hz * hw[c, 1]
+            ga[c, 2] += hz * wz * hu1[c]
+            ga[c, 3] += hz * hw[c, 4]
+            ga[c, 4] += hz * hw[c, 5]
+            ga[c, 5] += hz * wz * hv1[c]
+            ga[c, 6] -= hz * (hw[c, 2] + hw[c, 6])
+            ga[c, 7] -= hz * (hw[c, 3] + hw[c, 7])
+            ga[c, 8] -= hz * wz * a1
     return risk, penalty, short
 
 
@@ -611,9 +632,11 @@ def risk_fov_value_grad(
 
     A point of the required area (REQ) seen by m < k_req cameras costs, on top of its
     risk, (k_req - m) * hole + lam * (the k_req - m smallest g of the cameras that do not
-    see it). Returns (E, objective, gx, gy, gz, short_mass): E is Eq. 11 over the points
-    some camera sees; short_mass is the probability of required points seen by fewer than
-    k_req cameras. The gradient is that of the objective.
+    see it). Returns (E, objective, gx, gy, gz, short_mass, ga): E is Eq. 11 over the
+    points some camera sees; short_mass is the probability of required points seen by
+    fewer than k_req cameras. The gradient is that of the objective; ga (n, 9) is its
+    gradient by each camera's axes u, v, a (three components each) through the hole
+    penalty (the risk does not depend on where a camera looks, only on whether it sees).
 
     Each row is done camera by camera over the x interval the camera sees
     (:func:`_row_span`), a loop without branches that vectorises; the per-point work
@@ -628,10 +651,11 @@ def risk_fov_value_grad(
     GX = np.zeros((ny, n))
     GY = np.zeros((ny, n))
     GZ = np.zeros((ny, n))
+    GA = np.zeros((ny, n, 9))
     for j in prange(ny):  # rows on every core; each writes only its own row of R, P, S, G
         R[j], P[j], S[j] = _fov_row(j, xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX,
                                     TU, TV, LIM, h, k_req, hole, lam, want_grad, GX[j],
-                                    GY[j], GZ[j])  # fmt: skip
+                                    GY[j], GZ[j], GA[j])  # fmt: skip
     # Sums in a fixed order: the same result whatever the number of threads.
     risk = 0.0
     penalty = 0.0
@@ -639,6 +663,7 @@ def risk_fov_value_grad(
     gx = np.zeros(n)
     gy = np.zeros(n)
     gz = np.zeros(n)
+    ga = np.zeros((n, 9))
     for j in range(ny):
         risk += R[j]
         penalty += P[j]
@@ -647,7 +672,9 @@ def risk_fov_value_grad(
             gx[c] += GX[j, c]
             gy[c] += GY[j, c]
             gz[c] += GZ[j, c]
-    return risk, risk + penalty, gx, gy, gz, short
+            for q in range(9):
+                ga[c, q] += GA[j, c, q]
+    return risk, risk + penalty, gx, gy, gz, short, ga
 
 
 @njit(**PARALLEL_FLAGS)

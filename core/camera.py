@@ -138,6 +138,27 @@ class Orientation:
         rot = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])
         return rot @ u, rot @ v, rot @ a
 
+    def axes_jacobian(self) -> np.ndarray:
+        """(3, 3, 3): d(axis)/d(angle) per degree, indexed [angle (pitch, yaw, roll),
+        axis (u, v, a), world component]; the derivative of :meth:`axes`."""
+        p, r, y = (math.radians(v) for v in (self.pitch, self.roll, self.yaw))
+        a0 = np.array([math.sin(p), 0.0, -math.cos(p)])
+        u0 = np.array([math.cos(p), 0.0, math.sin(p)])
+        v0 = np.array([0.0, 1.0, 0.0])
+        a1 = a0 * math.cos(r) + v0 * math.sin(r)
+        v1 = v0 * math.cos(r) - a0 * math.sin(r)
+        cz, sz = math.cos(y), math.sin(y)
+        rot = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])
+        drot = np.array([[-sz, -cz, 0.0], [cz, -sz, 0.0], [0.0, 0.0, 0.0]])
+        # d/dpitch: da0 = u0, du0 = -a0; d/droll: da1 = v1, dv1 = -a1
+        d_pitch = (-a0, -u0 * math.sin(r), u0 * math.cos(r))
+        d_roll = (np.zeros(3), -a1, v1)
+        out = np.empty((3, 3, 3))
+        out[0] = [rot @ d for d in d_pitch]
+        out[1] = [drot @ u0, drot @ v1, drot @ a1]
+        out[2] = [rot @ d for d in d_roll]
+        return out * (math.pi / 180.0)
+
     def to_dict(self) -> dict:
         return {"pitch": self.pitch, "yaw": self.yaw, "roll": self.roll}
 

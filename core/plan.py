@@ -33,6 +33,7 @@ from camplan.core.errors import CamplanError, FileFormatError, ParameterError
 from camplan.core.field import Field
 from camplan.core.model import MAX_CAMERAS, Model, Raster
 from camplan.core.scenario import Scenario, SearchRange
+from camplan.core.solver import ROBUST, PoseOptions
 from camplan.core.validate import MAX_RESTARTS, MAX_SEED, coverage_k, number, whole
 from camplan.core.views import Optic, optics_list
 
@@ -69,17 +70,28 @@ class DistributionMissing(FileFormatError):
 
 @dataclass(frozen=True)
 class SolverOptions:
-    """How the plan is solved: the seed of the random starts and their number."""
+    """How the plan is solved: the seed of the random starts and their number; whether
+    the free cameras' orientations are optimised too (``pose``) and whether single
+    camera failures count (``robust``: "n-1" the mean, "worst" the largest)."""
 
     seed: int = 0
     restarts: int = DEFAULT_RESTARTS
+    pose: PoseOptions | None = None
+    robust: str | None = None
 
     def __post_init__(self):
         for name, lo, hi in (("seed", 0, MAX_SEED), ("restarts", 1, MAX_RESTARTS)):
             object.__setattr__(self, name, whole(name, getattr(self, name), lo, hi))
+        if self.robust is not None and self.robust not in ROBUST:
+            raise ParameterError("robust", f"{self.robust!r}: choose one of {', '.join(ROBUST)}")
 
     def to_dict(self) -> dict:
-        return {"seed": self.seed, "restarts": self.restarts}
+        out: dict = {"seed": self.seed, "restarts": self.restarts}
+        if self.pose is not None:
+            out["optimize_orientation"] = self.pose.to_dict()
+        if self.robust is not None:
+            out["robust"] = self.robust
+        return out
 
     @classmethod
     def from_dict(cls, d, where: str = "options") -> SolverOptions:
@@ -87,7 +99,29 @@ class SolverOptions:
             return cls()
         if not isinstance(d, dict):
             raise ParameterError(where, "must be an object")
-        return cls(d.get("seed", 0), d.get("restarts", DEFAULT_RESTARTS))
+        pose = d.get("optimize_orientation")
+        if pose is not None:
+            if not isinstance(pose, dict):
+                raise ParameterError(f"{where}.optimize_orientation", "must be an object")
+            try:
+                pr = pose.get("pitch_range", [-35.0, 35.0])
+                yr = pose.get("yaw_range")
+                pose = PoseOptions(
+                    roll=bool(pose.get("roll", False)),
+                    pitch_range=(number("pitch_range", pr[0]), number("pitch_range", pr[1])),
+                    yaw_range=None
+                    if yr is None
+                    else (number("yaw_range", yr[0]), number("yaw_range", yr[1])),
+                )
+            except (TypeError, IndexError, KeyError) as e:
+                raise ParameterError(
+                    f"{where}.optimize_orientation",
+                    f"needs pitch_range [min, max] and yaw_range [min, max] or null ({e})",
+                ) from None
+        robust = d.get("robust")
+        if robust is not None and not isinstance(robust, str):
+            raise ParameterError(f"{where}.robust", "must be n-1, worst or null")
+        return cls(d.get("seed", 0), d.get("restarts", DEFAULT_RESTARTS), pose, robust)
 
 
 class PlanParts:

@@ -25,7 +25,8 @@ from typing import Any, TypeVar
 import numpy as np
 
 from camplan.core import _kernels
-from camplan.core._convention import columns
+from camplan.core._convention import columns, optics_arrays
+from camplan.core.camera import Orientation
 from camplan.core.constraints import Constraints, Parametrisation
 from camplan.core.errors import ParameterError
 from camplan.core.model import MAX_CAMERAS, check_camera_height
@@ -83,6 +84,8 @@ class Result:
     # the compass polish of the best restarts (real views): candidates, evaluations,
     # objective before and after
     polish: dict | None = None
+    # with robust: mode, the minimised value, the intact objective and each failure's
+    robust: dict | None = None
 
     def solver_dict(self) -> dict:
         out = {
@@ -96,6 +99,8 @@ class Result:
         }
         if self.polish is not None:
             out["polish"] = dict(self.polish)
+        if self.robust is not None:
+            out["robust"] = dict(self.robust)
         return out
 
 
@@ -295,6 +300,8 @@ def solve(
     coverage: int = 1,
     constraints=None,
     coverage_area=None,
+    pose: PoseOptions | None = None,
+    robust: str | None = None,
 ) -> Generator[Progress, None, Result]:
     """Minimise E''' over the positions of ``n_cameras`` cameras; a generator.
 
@@ -325,6 +332,12 @@ def solve(
         (see :mod:`camplan.core.constraints`).
     coverage_area : (xmin, xmax, ymin, ymax), optional
         Where coverage is required; default the playing area.
+    pose : PoseOptions, optional
+        Also optimise each free camera's pitch and yaw (and roll), from its given
+        orientation, within the ranges; the gradient goes through the projection.
+    robust : "n-1" or "worst", optional
+        Minimise the mean ("n-1") or the largest ("worst") of the objective over the
+        intact layout and every layout with one camera removed.
 
     Yields
     ------
@@ -359,8 +372,17 @@ def solve(
         if t.z is not None:
             check_camera_height("truss z", t.z, sc.model)
     cons.check_feasible()
+    if pose is not None and not any(o.limited for o in opt):
+        raise ParameterError(
+            "optimize-orientation",
+            "needs cameras with a lens (without one, where a camera looks does not matter)",
+        )
+    if robust is not None and robust not in ROBUST:
+        raise ParameterError("robust", f"{robust!r}: choose n-1 or worst")
+    if robust is not None and n_cameras < 2:
+        raise ParameterError("robust", "needs at least 2 cameras (a failure leaves one)")
     # Inputs are checked above, when solve() is called, not at the first next().
-    if cons.empty and not any(o.limited for o in opt):
+    if cons.empty and not any(o.limited for o in opt) and robust is None:
         return _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, int(max_iter), cancel)
     return _solve_general(
         sc,
@@ -375,6 +397,8 @@ def solve(
         int(coverage),
         cons,
         coverage_area,
+        pose,
+        robust,
     )
 
 
@@ -455,27 +479,225 @@ def _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cancel):
     )
 
 
-class _GeneralObjective:
-    """The objective over a :class:`Parametrisation`: plain E''' or E''' with real views."""
+#: Solver variables per degree of pitch, yaw or roll: a degree turns a camera's view at
+#: 6 m by about 100 mm on the floor, so a unit of angle moves the view about as far as a
+#: unit (mm) of position does.
+ANGLE_UNITS = 100.0
+ROBUST = ("n-1", "worst")
 
-    def __init__(self, sc, param, view):
+
+@dataclass(frozen=True)
+class PoseOptions:
+    """Which angles of the free cameras are optimised with their positions, and within
+    which ranges (degrees; ``yaw_range`` None: free)."""
+
+    roll: bool = False
+    pitch_range: tuple = (-35.0, 35.0)
+    yaw_range: tuple | None = None
+
+    def __post_init__(self):
+        lo, hi = (float(v) for v in self.pitch_range)
+        if not (-89.0 < lo <= hi < 89.0):
+            raise ParameterError(
+                "pitch-range", f"{lo:g},{hi:g} must be MIN <= MAX strictly within -89..89 deg"
+            )
+        object.__setattr__(self, "pitch_range", (lo, hi))
+        if self.yaw_range is not None:
+            ylo, yhi = (float(v) for v in self.yaw_range)
+            if not (math.isfinite(ylo) and math.isfinite(yhi) and ylo <= yhi):
+                raise ParameterError("yaw-range", f"{ylo:g},{yhi:g} must be MIN <= MAX")
+            object.__setattr__(self, "yaw_range", (ylo, yhi))
+
+    @property
+    def names(self) -> tuple:
+        return ("pitch", "yaw", "roll") if self.roll else ("pitch", "yaw")
+
+    def to_dict(self) -> dict:
+        return {
+            "roll": self.roll,
+            "pitch_range": list(self.pitch_range),
+            "yaw_range": None if self.yaw_range is None else list(self.yaw_range),
+        }
+
+
+class _PoseParam:
+    """A :class:`Parametrisation` of positions followed by the free cameras' angles (in
+    :data:`ANGLE_UNITS` per degree), from their given orientations."""
+
+    def __init__(self, param: Parametrisation, optics: list, pose: PoseOptions):
+        self.param = param
+        self.pose = pose
+        self.optics = list(optics)
+        self.m = param.size
+        self.angle_of = [(int(i), name) for i in param.free_idx for name in pose.names]
+        lo, hi = [], []
+        for _, name in self.angle_of:
+            if name == "yaw":
+                r = pose.yaw_range
+                lo.append(-np.inf if r is None else r[0] * ANGLE_UNITS)
+                hi.append(np.inf if r is None else r[1] * ANGLE_UNITS)
+            else:  # pitch and roll share the range
+                lo.append(pose.pitch_range[0] * ANGLE_UNITS)
+                hi.append(pose.pitch_range[1] * ANGLE_UNITS)
+        self.lo = np.concatenate([param.lo, lo])
+        self.hi = np.concatenate([param.hi, hi])
+        self.slots = list(param.slots) + self.angle_of
+        self.truss_of = param.truss_of
+        self.base = param.base
+
+    @property
+    def size(self) -> int:
+        return len(self.slots)
+
+    def truss(self, i):
+        return self.param.truss(i)
+
+    def cameras(self, v):
+        return self.param.cameras(v[: self.m])
+
+    def optics_of(self, v) -> list:
+        out = list(self.optics)
+        angles: dict = {}
+        for (i, name), val in zip(self.angle_of, v[self.m :]):
+            angles.setdefault(i, {})[name] = float(val) / ANGLE_UNITS
+        for i, a in angles.items():
+            o = out[i]
+            d = o.orientation.to_dict()
+            d.update(a)
+            out[i] = Optic(o.lens, Orientation(**d))
+        return out
+
+    def variables(self, cams, optics=None):
+        optics = self.optics if optics is None else optics
+        ang = [getattr(optics[i].orientation, name) * ANGLE_UNITS for i, name in self.angle_of]
+        ang = np.clip(np.array(ang, dtype=float), self.lo[self.m :], self.hi[self.m :])
+        return np.concatenate([self.param.variables(cams), ang])
+
+    def random(self, rng):
+        return np.concatenate([self.param.random(rng), self.variables(self.base)[self.m :]])
+
+    def project(self, v):
+        return np.concatenate(
+            [
+                self.param.project(v[: self.m]),
+                np.clip(v[self.m :], self.lo[self.m :], self.hi[self.m :]),
+            ]
+        )
+
+    def gradient(self, g_xyz, g_angles):
+        """Variables' gradient from the gradient by x, y, z (N, 3) and by the angles
+        (N, 3: pitch, yaw, roll, per degree)."""
+        k = {"pitch": 0, "yaw": 1, "roll": 2}
+        ga = [g_angles[i, k[name]] / ANGLE_UNITS for i, name in self.angle_of]
+        return np.concatenate([self.param.gradient(g_xyz), ga])
+
+    def active(self, v):
+        out = self.param.active(v[: self.m])
+        for (i, name), val, lo, hi in zip(
+            self.angle_of, v[self.m :], self.lo[self.m :], self.hi[self.m :]
+        ):
+            if val <= lo or val >= hi:
+                out.append(
+                    f"camera {i + 1}: {name} at the end of its range ({val / ANGLE_UNITS:g} deg)"
+                )
+        return out
+
+    def snap(self, cams):
+        return self.param.snap(cams)
+
+
+def _angle_gradient(optics: list, ga: np.ndarray) -> np.ndarray:
+    """(N, 3) gradient by pitch, yaw, roll (per degree) from the gradient by the axes."""
+    out = np.zeros((len(optics), 3))
+    for i, o in enumerate(optics):
+        if o.lens is not None:
+            out[i] = np.einsum("kac,ac->k", o.orientation.axes_jacobian(), ga[i].reshape(3, 3))
+    return out
+
+
+class _GeneralObjective:
+    """The objective over a :class:`Parametrisation` (or its :class:`_PoseParam`): plain
+    E''' or E''' with real views; with ``robust``, the mean ("n-1") or the largest
+    ("worst") of it over the intact layout and every layout with one camera removed."""
+
+    def __init__(self, sc, param, view, robust=None, optics=None, coverage=1, area=None):
         self.sc = sc
         self.param = param
         self.view = view
+        self.robust = robust
+        self.pose = isinstance(param, _PoseParam)
         self.evaluations = 0
+        self.parts: list = []  # the last evaluation's (intact, each failure) objectives
+        n = len(param.base)
+        self.subsets = [np.arange(n)]
+        if robust is not None and n >= 2:
+            self.subsets += [np.delete(np.arange(n), i) for i in range(n)]
+        self.views = [view] * len(self.subsets)
+        if view is not None and len(self.subsets) > 1:
+            self.views = [view]
+            self.views += [
+                ViewObjective(sc, [optics[j] for j in keep], coverage, area)
+                for keep in self.subsets[1:]
+            ]
 
     def full(self, v):
         return self.param.cameras(v)
 
+    def optics_of(self, v):
+        return self.param.optics_of(v) if self.pose else None
+
+    def _one(self, q, cams, optics, want_grad):
+        keep = self.subsets[q]
+        sub = cams[keep]
+        view = self.views[q]
+        n = len(cams)
+        g = np.zeros((n, 3))
+        ga = np.zeros((n, 9))
+        if view is None:
+            f, gs = _value_and_gradient(self.sc, sub)
+            g[keep] = gs
+            return float(f), g, ga
+        if optics is None:
+            U, V, AX = (a for a in view.arrays[:3])
+        else:
+            U, V, AX = optics_arrays([optics[j] for j in keep])[:3]
+        r = view.with_axes(sub, U, V, AX, want_grad=want_grad)
+        g[keep] = np.column_stack([r[2], r[3], r[4]])
+        ga[keep] = r[6]
+        return float(r[1]), g, ga
+
+    def value(self, v) -> float:
+        """The objective alone (no gradient)."""
+        self.evaluations += 1
+        cams = self.param.cameras(v)
+        optics = self.optics_of(v)
+        parts = [self._one(q, cams, optics, False)[0] for q in range(len(self.subsets))]
+        self.parts = parts
+        return _combine(parts, self.robust)
+
     def __call__(self, v):
         self.evaluations += 1
         cams = self.param.cameras(v)
-        if self.view is not None:
-            _, f, gx, gy, gz, _ = self.view(cams)
-            g = np.column_stack([gx, gy, gz])
+        optics = self.optics_of(v)
+        res = [self._one(q, cams, optics, True) for q in range(len(self.subsets))]
+        parts = [r[0] for r in res]
+        self.parts = parts
+        if self.robust == "worst" and len(res) > 1:
+            k = int(np.argmax(parts))  # the largest's gradient: a subgradient of the max
+            f, g, ga = parts[k], res[k][1], res[k][2]
         else:
-            f, g = _value_and_gradient(self.sc, cams)
+            f = _combine(parts, self.robust)
+            g = sum(r[1] for r in res) / len(res)
+            ga = sum(r[2] for r in res) / len(res)
+        if self.pose:
+            return float(f), self.param.gradient(g, _angle_gradient(optics, ga))
         return float(f), self.param.gradient(g)
+
+
+def _combine(parts: list, robust) -> float:
+    if robust == "worst":
+        return float(max(parts))
+    return float(sum(parts) / len(parts))
 
 
 def _assignment(rng, cons, n_free):
@@ -596,6 +818,8 @@ def _solve_general(
     coverage,
     constraints,
     coverage_area,
+    pose=None,
+    robust=None,
 ):
 
     k = fixed_c.shape[0]
@@ -611,6 +835,7 @@ def _solve_general(
     initial_move = 0.1 * max(min(sr.xmax - sr.xmin, sr.ymax - sr.ymin), 1.0)
     best = None  # (f, v, param)
     history, restart_values, candidates = [], [], []
+    cand_optics: list = []  # with pose: each candidate's optics (else None)
     iterations = evaluations = done = 0
     cancelled = False
     for r in range(restarts if n_free else 1):
@@ -624,14 +849,18 @@ def _solve_general(
             # often begin (and end) in a basin with holes.
             xy = _tiled_start(rng, sc, n_free, coverage if (r // 2) % 2 == 0 else 1)
             param = Parametrisation(base, free, constraints, sr, _nearest_pieces(constraints, xy))
+            if pose is not None:
+                param = _PoseParam(param, optics, pose)
             start = param.base.copy()
             start[free, :2] = xy
             v0 = param.project(param.variables(start))
         else:
             assignment = _assignment(rng, constraints, n_free)
             param = Parametrisation(base, free, constraints, sr, assignment)
+            if pose is not None:
+                param = _PoseParam(param, optics, pose)
             v0 = param.random(rng) if n_free else np.empty(0)
-        fun = _GeneralObjective(sc, param, view)
+        fun = _GeneralObjective(sc, param, view, robust, optics, coverage, coverage_area)
         f, v = fun(v0)[0], v0
         if n_free:
             # The size of a first step: trusses are parametrised on [0, 1].
@@ -677,11 +906,12 @@ def _solve_general(
             break
         restart_values.append(float(f))
         candidates.append((float(f), param.cameras(v), list(param.truss_of)))
+        cand_optics.append(fun.optics_of(v))
         done += 1
         if best is None or f < best[0]:
             best = (f, v.copy(), param)
     polish = None
-    if view is not None and n_free and not cancelled and candidates:
+    if (view is not None or robust is not None) and n_free and not cancelled and candidates:
         polish = {"candidates": 0, "evaluations": 0, "before": float(best[0])}
         top = sorted(range(len(candidates)), key=lambda i: candidates[i][0])
         for ci in top[:POLISH_CANDIDATES]:
@@ -690,11 +920,11 @@ def _solve_general(
             if constraints.trusses:
                 assignment = [truss0[i] for i in np.flatnonzero(free)]
             pp = Parametrisation(cams0, free, constraints, sr, assignment)
-
-            def value(v, pp=pp):
-                return float(view(pp.cameras(v), want_grad=False)[1])
-
-            gen = _compass(value, pp, pp.variables(cams0), f0, POLISH_STEPS_MM,
+            start_optics = cand_optics[ci] or optics
+            if pose is not None:
+                pp = _PoseParam(pp, start_optics, pose)
+            pfun = _GeneralObjective(sc, pp, view, robust, optics, coverage, coverage_area)
+            gen = _compass(pfun.value, pp, pp.variables(cams0), f0, POLISH_STEPS_MM,
                            POLISH_MAX_EVALS, cancel)  # fmt: skip
             try:
                 while True:
@@ -725,13 +955,31 @@ def _solve_general(
     f_best, v_best, param = best
     cams = param.cameras(v_best)
     active = param.active(v_best)
+    final_optics = param.optics_of(v_best) if isinstance(param, _PoseParam) else optics
     snapped = None
     if constraints.snap > 0:
         before = f_best
         cams = param.snap(cams)
         snapped = {"grid_mm": constraints.snap, "objective_before": float(before)}
-        active = param.active(param.variables(cams))
-    rep = view_report(sc, cams, optics, coverage, coverage_area)
+        if isinstance(param, _PoseParam):
+            active = param.active(param.variables(cams, final_optics))
+        else:
+            active = param.active(param.variables(cams))
+    rep = view_report(sc, cams, final_optics, coverage, coverage_area)
+    robust_info = None
+    if robust is not None:
+        rfun = _GeneralObjective(sc, param, view, robust, optics, coverage, coverage_area)
+        v_end = param.variables(cams, final_optics) if isinstance(param, _PoseParam) else (
+            param.variables(cams))  # fmt: skip
+        robust_value = rfun.value(v_end)
+        order0 = _order(cams, k)
+        robust_info = {
+            "mode": robust,
+            "value": float(robust_value),
+            "intact": float(rfun.parts[0]),
+            # the objective with camera i (in the layout's order) removed
+            "failures": [float(rfun.parts[1 + int(old)]) for old in order0],
+        }
     order = _order(cams, k)
     cams = cams[order]
     truss_of = [param.truss_of[i] for i in order]
@@ -758,8 +1006,9 @@ def _solve_general(
         violations=violations,
         truss_of=truss_of,
         snapped=snapped,
-        optics=[optics[i] for i in order],
+        optics=[final_optics[i] for i in order],
         polish=polish,
+        robust=robust_info,
     )
 
 

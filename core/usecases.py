@@ -17,6 +17,7 @@ from importlib import resources
 
 import numpy as np
 
+from camplan.core import failures as _failures
 from camplan.core import occupancy, sampling
 from camplan.core.constraints import Constraints
 from camplan.core.errors import ParameterError
@@ -70,11 +71,15 @@ def _problem(plan: Plan, n_cameras: int | None, new_optic: Optic | None):
     return n, fixed_cams, fixed_optics + free_optics, fixed_ids
 
 
-def _options(plan: Plan, seed, restarts) -> SolverOptions:
-    """The plan's solver options with the seed and restart count given (None: keep)."""
+def _options(plan: Plan, seed, restarts, pose=None, robust=None) -> SolverOptions:
+    """The plan's solver options with the seed, restart count, pose and robust mode given
+    (None, or for pose and robust KEEP: keep the plan's; robust "" turns it off)."""
     o = plan.options
     return SolverOptions(
-        o.seed if seed is None else seed, o.restarts if restarts is None else restarts
+        o.seed if seed is None else seed,
+        o.restarts if restarts is None else restarts,
+        o.pose if pose is None or pose is KEEP else (pose or None),
+        o.robust if robust is None or robust is KEEP else (robust or None),
     )
 
 
@@ -144,6 +149,8 @@ def solve_steps(
         optics=optics,
         coverage=plan.coverage_k,
         constraints=plan.constraints,
+        pose=options.pose,
+        robust=options.robust,
     )
     result = yield from gen
     return Solved(
@@ -213,6 +220,7 @@ def sweep_steps(
         optics_for=per_n,
         coverage=plan.coverage_k,
         constraints=plan.constraints,
+        pose=options.pose,
     )
     return Swept(table, plan, options, new_optic)
 
@@ -308,6 +316,8 @@ def revise(
     height_range=KEEP,
     seed: int | None = None,
     restarts: int | None = None,
+    pose=KEEP,
+    robust=KEEP,
 ) -> Plan:
     """A plan with the given parts changed; every other part is ``plan``'s (default: the
     f180-2006 plan with no cameras). The one place a plan is built from a user's choices.
@@ -395,7 +405,7 @@ def revise(
         snap=c.snap if snap is None else snap,
         height_range=c.height_range if height_range is KEEP else height_range,
     )
-    options = _options(base, seed, restarts)
+    options = _options(base, seed, restarts, pose, robust)
     return dc.replace(
         base,
         scenario=new_sc,
@@ -470,6 +480,33 @@ def replay_steps(
         else:
             missing = True
     return Replayed(data, rows, missing, vcams)
+
+
+# -- failures and tolerances ---------------------------------------------------------------------
+def failures_steps(
+    plan: Plan,
+    logs: list | None = None,
+    options=None,
+    *,
+    cancel: threading.Event | None = None,
+):
+    """``plan`` scored with each camera removed in turn (see
+    :func:`camplan.core.failures.failures`); with ``logs``, each also replayed against the
+    logged games (read first: a generator of reading progress). Returns the rows."""
+    data = None
+    if logs:
+        data = yield from _replay_read(
+            logs,
+            options or sampling.OccupancyOptions(),
+            z_R=plan.scenario.model.z_R,
+            cancel=cancel,
+        )
+    return _failures.failures(plan, data), data
+
+
+def tolerance(plan: Plan, position_mm: float, angle_deg: float, **kwargs):
+    """Placement errors of ``plan`` (see :func:`camplan.core.failures.tolerance`)."""
+    return _failures.tolerance(plan, position_mm, angle_deg, **kwargs)
 
 
 # -- templates ------------------------------------------------------------------------------------

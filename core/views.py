@@ -111,7 +111,14 @@ class ViewObjective:
         self.req = req
 
     def __call__(self, cams: np.ndarray, want_grad: bool = True):
-        U, V, AX, TU, TV, LIM, _ = self.arrays
+        """(E, objective, gx, gy, gz, short_mass) of ``cams`` (see the kernel)."""
+        U, V, AX = self.arrays[:3]
+        return self.with_axes(cams, U, V, AX, want_grad=want_grad)[:6]
+
+    def with_axes(self, cams: np.ndarray, U, V, AX, want_grad: bool = True):
+        """As calling it, with the cameras' axes (n, 3) each given (a camera turned), and
+        the objective's gradient by the axes (n, 9: u, v, a) appended."""
+        _, _, _, TU, TV, LIM, _ = self.arrays
         sc = self.sc
         A, B, dA = sc.model.coefficients(cams[:, 2])
         with _kernels.PARALLEL_LOCK:
@@ -232,6 +239,20 @@ def view_report(
         ball,
         ball_px_threshold,
     )
+
+
+def coverage_share(sc: Scenario, cameras, optics, k: int = 1) -> float:
+    """The share of the playing area's raster points seen by at least k cameras: the
+    ``share`` of :func:`view_report`, from the coverage map alone."""
+    cams = sc.cameras_array(cameras)
+    U, V, AX, TU, TV, LIM, PIX = optics_arrays(optics_list(optics, len(cams)))
+    with _kernels.PARALLEL_LOCK:
+        count, _ = _kernels.view_maps(
+            sc.kernel.xr, sc.kernel.yr, *columns(cams), U, V, AX, TU, TV, LIM, sc.model.r_B, PIX
+        )
+    count = from_kernel(count, sc.kernel.nx)
+    play = required_mask(sc, None)
+    return float(np.mean(count[play] >= coverage_k(k))) if play.any() else 1.0
 
 
 def min_fov_tiling(width: float, depth: float, n: int, height: float, plane: float = 0.0):

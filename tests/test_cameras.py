@@ -188,6 +188,44 @@ def test_limited_view_gradient_against_finite_differences():
     assert checked >= 5
 
 
+def test_orientation_gradient_against_finite_differences():
+    """Issue 14: the objective's gradient by pitch, yaw and roll, through the projection
+    (the kernel's gradient by the axes u, v, a times the axes' Jacobian), against
+    central differences of the objective in the angles."""
+    from camplan.core.views import kernel_arrays
+
+    rng = np.random.default_rng(14)
+    checked = 0
+    for _ in range(12):
+        sc, cams, optics = _case(rng)
+        for k in (1, 2):
+            obj = ViewObjective(sc, optics, k, None)
+            U, V, AX = obj.arrays[:3]
+            *_, ga = obj.with_axes(cams, U, V, AX)
+            grad = np.zeros((len(cams), 3))
+            for i, o in enumerate(optics):
+                J = o.orientation.axes_jacobian()  # [angle, axis, component]
+                grad[i] = np.einsum("kac,ac->k", J, ga[i].reshape(3, 3))
+            fd = np.zeros_like(grad)
+            h = 1e-4  # degrees
+            for i, o in enumerate(optics):
+                for q, name in enumerate(("pitch", "yaw", "roll")):
+                    vals = []
+                    for sgn in (1, -1):
+                        d = o.orientation.to_dict()
+                        d[name] += sgn * h
+                        turned = list(optics)
+                        turned[i] = Optic(o.lens, Orientation(**d))
+                        Ut, Vt, At = kernel_arrays(turned)[:3]
+                        vals.append(obj.with_axes(cams, Ut, Vt, At, want_grad=False)[1])
+                    fd[i, q] = (vals[0] - vals[1]) / (2 * h)
+            # a raster point crossing a view's edge within h makes the objective jump
+            if np.all(np.abs(fd) < 1e4) and np.abs(fd).max() > 1e-6:
+                np.testing.assert_allclose(grad, fd, rtol=2e-3, atol=1e-5 * np.abs(fd).max())
+                checked += 1
+    assert checked >= 8
+
+
 def test_constrained_solve_ends_on_trusses_and_in_regions():
     sc = Scenario.from_preset("f180-2006", grid_step=100)
     trusses = [Truss(-2000, 1200, 2000, 1200), Truss(-2000, -1200, 2000, -1200, 5000)]

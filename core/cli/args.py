@@ -8,7 +8,7 @@ import math
 
 from camplan.core import usecases
 from camplan.core.distribution import Distribution
-from camplan.core.errors import CamplanError
+from camplan.core.errors import CamplanError, ParameterError
 from camplan.core.layout import Layout
 from camplan.core.plan import Plan
 from camplan.core.scenario import Scenario
@@ -122,6 +122,7 @@ def plan_from_args(args, err, with_mounting: bool = True):
             new_optic = usecases.optic_with(shared, lens, orientation)
     if args.fix is not None:
         kw["fixed_cameras"] = fixed_cameras(args)
+    kw.update(pose_changes(args, base))
     plan = usecases.revise(
         base,
         settings=settings,
@@ -131,6 +132,33 @@ def plan_from_args(args, err, with_mounting: bool = True):
         **kw,
     )
     return plan, new_optic
+
+
+def pose_changes(args, base) -> dict:
+    """The pose and robust options the arguments set (for :func:`usecases.revise`)."""
+    from camplan.core.solver import PoseOptions
+
+    out: dict = {}
+    want = getattr(args, "optimize_orientation", False)
+    detail = [f for f in ("optimize_roll", "pitch_range", "yaw_range") if getattr(args, f, None)]
+    if detail and not want and base.options.pose is None:
+        raise UsageError(f"--{detail[0].replace('_', '-')} needs --optimize-orientation")
+    if want or detail:
+        old = base.options.pose or PoseOptions()
+        pr = getattr(args, "pitch_range", None)
+        yr = getattr(args, "yaw_range", None)
+        try:
+            out["pose"] = PoseOptions(
+                roll=bool(getattr(args, "optimize_roll", False)) or old.roll,
+                pitch_range=tuple(floats(pr, "--pitch-range", (2,))) if pr else old.pitch_range,
+                yaw_range=tuple(floats(yr, "--yaw-range", (2,))) if yr else old.yaw_range,
+            )
+        except ParameterError as e:
+            raise UsageError(str(e)) from None
+    robust = getattr(args, "robust", None)
+    if robust is not None:
+        out["robust"] = "" if robust == "off" else robust
+    return out
 
 
 def fixed_cameras(args) -> list[list[float]]:

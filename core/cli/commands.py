@@ -12,6 +12,7 @@ import numpy as np
 
 from camplan.core.cli.args import (
     UsageError,
+    floats,
     parse_counts,
     parse_settings,
     plan_from_args,
@@ -20,10 +21,12 @@ from camplan.core.cli.reports import (
     ProgressPrinter,
     cover_text,
     distribution_text,
+    failures_text,
     layout_text,
     logs_text,
     replay_text,
     sweep_text,
+    tolerance_text,
 )
 from camplan.core.distribution import Distribution, grid_csv
 from camplan.core.layout import Layout
@@ -110,11 +113,24 @@ def cmd_optimize(args, out, err) -> int:
             f"({layout.violations[0]}); nothing written (--allow-violations writes it, "
             'marked "feasible": false)'
         )
-    _write_outputs(layout, args, out)
+    extra_text = ""
+    if layout.plan.options.robust is not None and layout.plan.n_cameras >= 2:
+        from camplan.core.failures import failures
+
+        rows = failures(layout.plan)
+        layout.extra["failures"] = rows
+        rb = (layout.solver or {}).get("robust") or {}
+        extra_text = failures_text(layout, rows)
+        if rb:
+            extra_text += (
+                f"robust ({rb['mode']}): minimised {rb['value']:.3f} mm over the intact "
+                "layout and every single failure\n"
+            )
+    _write_outputs(layout, args, out, extra_text)
     return 130 if interrupted else 0
 
 
-def _write_outputs(layout: Layout, args, out) -> None:
+def _write_outputs(layout: Layout, args, out, extra_text: str = "") -> None:
     if getattr(args, "out", None):
         layout.save(args.out)
     if getattr(args, "csv", None):
@@ -122,7 +138,7 @@ def _write_outputs(layout: Layout, args, out) -> None:
     if args.json:
         out.write(layout.to_json())
     else:
-        out.write(layout_text(layout))
+        out.write(layout_text(layout) + extra_text)
 
 
 def cmd_evaluate(args, out, err) -> int:
@@ -139,11 +155,49 @@ def cmd_evaluate(args, out, err) -> int:
         layout = Layout.load(args.layout, distribution=dist, uniform=args.uniform)
     for w in layout.extra.get("warnings", []):
         err.write(f"camplan: warning: {w}\n")
+    extra_text = ""
+    if args.log and args.failures is None:
+        raise UsageError("--log goes with --failures 1 (the replay of each failure)")
+    if args.failures is not None:
+        from camplan.core import usecases
+
+        if args.failures != 1:
+            raise UsageError(f"--failures {args.failures}: only 1 (single failures) is supported")
+        if layout.plan.n_cameras < 2:
+            raise UsageError("--failures 1 needs a plan of at least 2 cameras")
+        opts = _occupancy_options(args)
+        rows, data = _read_with_progress(
+            usecases.failures_steps(layout.plan, args.log, opts), err, args.quiet
+        )
+        if data is not None:
+            for w in data.warnings:
+                err.write(f"camplan: warning: {w}\n")
+        layout.extra["failures"] = rows
+        extra_text += failures_text(layout, rows)
+    if args.tolerance is not None:
+        from camplan.core import usecases
+
+        pos, ang = floats(args.tolerance, "--tolerance", (2,))
+        tol = usecases.tolerance(
+            layout.plan, pos, ang, draws=args.draws, seed=args.seed, keep_share=args.keep_coverage
+        )
+        layout.extra["tolerance"] = tol.to_dict()
+        extra_text += tolerance_text(tol)
     if args.json:
         out.write(layout.to_json())
     else:
-        out.write(layout_text(layout))
+        out.write(layout_text(layout) + extra_text)
     return 0
+
+
+def _occupancy_options(args):
+    from camplan.core.sampling import OccupancyOptions
+
+    return OccupancyOptions(
+        source=getattr(args, "source", "auto"),
+        running_only=not getattr(args, "all_time", False),
+        rate_hz=getattr(args, "rate", 10.0),
+    )
 
 
 def _layout_from_log(args, dist, err) -> Layout:

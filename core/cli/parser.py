@@ -150,6 +150,36 @@ def add_solve_args(p: argparse.ArgumentParser, sweep: bool = False) -> None:
         metavar="MM",
         help="snap the result to a mounting grid and score it again",
     )
+    a = p.add_argument_group("where the cameras look, and failures")
+    a.add_argument(
+        "--optimize-orientation",
+        action="store_true",
+        help="optimise each free camera's pitch and yaw with its position (from the "
+        "--orientation or the plan's; cameras need a lens)",
+    )
+    a.add_argument(
+        "--optimize-roll",
+        action="store_true",
+        help="with --optimize-orientation: the roll too (within the pitch range)",
+    )
+    a.add_argument(
+        "--pitch-range",
+        metavar="MIN,MAX",
+        help="with --optimize-orientation: pitch (and roll) limits in degrees (default -35,35)",
+    )
+    a.add_argument(
+        "--yaw-range",
+        metavar="MIN,MAX",
+        help="with --optimize-orientation: yaw limits in degrees (default: free)",
+    )
+    if not sweep:
+        a.add_argument(
+            "--robust",
+            choices=["n-1", "worst", "off"],
+            help="count single camera failures: minimise the mean (n-1) or the largest "
+            "(worst) of the objective over the intact layout and each layout with one "
+            "camera removed; off: the plan's setting cleared",
+        )
     p.add_argument(
         "--allow-violations",
         action="store_true",
@@ -279,6 +309,42 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="score on a uniform distribution instead of the plan's",
     )
+    e.add_argument(
+        "--failures",
+        type=int,
+        metavar="K",
+        help="score the plan with each camera removed in turn (K = 1: single failures)",
+    )
+    e.add_argument(
+        "--log",
+        action="append",
+        metavar="LOG",
+        help="with --failures: also replay these games against each failure (repeatable)",
+    )
+    e.add_argument(
+        "--tolerance",
+        metavar="POS_MM,ANGLE_DEG",
+        help="random placement errors (position and height within POS_MM, pitch and yaw "
+        "within ANGLE_DEG) and, per camera, the largest errors that keep the coverage",
+    )
+    e.add_argument(
+        "--keep-coverage",
+        type=float,
+        metavar="SHARE",
+        help="with --tolerance: the coverage share (0..1) the per-camera limits keep "
+        "(default: the plan's own)",
+    )
+    e.add_argument(
+        "--draws",
+        type=int,
+        default=200,
+        metavar="N",
+        help="with --tolerance: random draws (default 200)",
+    )
+    e.add_argument(
+        "--seed", type=int, default=0, help="with --tolerance: seed of the draws (default 0)"
+    )
+    e.add_argument("--quiet", action="store_true", help="no progress on stderr")
     e.add_argument("--json", action="store_true", help="print the layout as JSON on stdout")
     e.set_defaults(func=cmd_evaluate)
 

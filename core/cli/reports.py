@@ -42,11 +42,20 @@ def layout_text(layout: Layout) -> str:
     lines = [
         f"E''' = {layout.value:.4f} mm  ({len(layout.ids)} cameras, "
         f"{layout.scenario.field.name}, distribution {layout.scenario.distribution.source})",
-        f"{'camera':>6} {'x_mm':>9} {'y_mm':>9} {'z_mm':>8}  fixed",
     ]
-    for cid, c, f in zip(layout.ids, layout.cameras, layout.fixed):
+    lensed = any(o.lens is not None for o in layout.optics)
+    head = f"{'camera':>6} {'x_mm':>9} {'y_mm':>9} {'z_mm':>8}  fixed"
+    lines.append(head + ("  pitch    yaw   roll  lens" if lensed else ""))
+    for cid, c, f, o in zip(layout.ids, layout.cameras, layout.fixed, layout.optics):
         x, y, z = (float(v) + 0.0 for v in c)  # + 0.0: no "-0.0"
-        lines.append(f"{cid:>6} {x:9.1f} {y:9.1f} {z:8.1f}  {'yes' if f else ''}")
+        line = f"{cid:>6} {x:9.1f} {y:9.1f} {z:8.1f}  {'yes' if f else '   '}"
+        if lensed:
+            r = o.orientation
+            line += (
+                f"  {r.pitch + 0.0:5.1f} {r.yaw + 0.0:6.1f} {r.roll + 0.0:6.1f}  "
+                f"{o.lens.name or 'fov ' + format(o.lens.hfov_deg, 'g') if o.lens else 'none'}"
+            )
+        lines.append(line.rstrip())
     if any(o.lens is not None for o in layout.optics):
         lines.extend(coverage_lines(layout.report))
     for a in (layout.solver or {}).get("active_constraints", []):
@@ -203,4 +212,51 @@ def logs_text(doc: dict) -> str:
             )
     for w in doc["warnings"]:
         lines.append(f"warning: {w}")
+    return "\n".join(lines) + "\n"
+
+
+def failures_text(intact: Layout, rows: list) -> str:
+    """The single-failure table: the intact plan, then each camera removed."""
+    lost = any("lost_share" in r for r in rows)
+    head = f"{'failed':>8} {'E_mm':>9} {'with holes':>11} {'coverage':>9} {'holes':>6}"
+    head += f" {'lost':>7}" if lost else ""
+    lines = ["single camera failures (the plan scored with each camera removed):", head]
+    rep = intact.report
+    lines.append(
+        f"{'none':>8} {intact.value:9.3f} {rep.objective:11.3f} {100 * rep.share:8.1f}% "
+        f"{len(rep.holes):6d}" + (f" {'':>7}" if lost else "")
+    )
+    for r in rows:
+        line = (
+            f"{'camera ' + str(r['camera']):>8} {r['value']:9.3f} {r['with_hole_penalty']:11.3f} "
+            f"{100 * r['coverage_share']:8.1f}% {r['hole_count']:6d}"
+        )
+        if lost:
+            line += f" {100 * r['lost_share']:6.2f}%"
+        lines.append(line)
+    worst = max(rows, key=lambda r: r["with_hole_penalty"])
+    lines.append(
+        f"worst single failure: camera {worst['camera']} (objective with the hole penalty "
+        f"{worst['with_hole_penalty']:.3f} mm, coverage {100 * worst['coverage_share']:.1f} %)"
+    )
+    return "\n".join(lines) + "\n"
+
+
+def tolerance_text(tol) -> str:
+    """The placement-error report of ``camplan evaluate --tolerance``."""
+    v, c = tol.value, tol.coverage
+    lines = [
+        f"placement errors: position and height within +-{tol.position_mm:g} mm, pitch and "
+        f"yaw within +-{tol.angle_deg:g} deg ({tol.draws} draws, seed {tol.seed}):",
+        f"  E''' intact {v['intact']:.3f} mm, median {v['median']:.3f} mm, "
+        f"95th percentile {v['p95']:.3f} mm",
+        f"  coverage intact {100 * c['intact']:.2f} %, median {100 * c['median']:.2f} %, "
+        f"5th percentile {100 * c['p05']:.2f} %",
+        f"  per camera, the largest error that keeps {100 * c['kept']:.2f} % coverage "
+        "(the others in place):",
+    ]
+    for row in tol.cameras:
+        pos = "any (2000 mm)" if row["position_mm"] is None else f"+-{row['position_mm']:g} mm"
+        ang = "any (30 deg)" if row["angle_deg"] is None else f"+-{row['angle_deg']:.1f} deg"
+        lines.append(f"    camera {row['camera']}: hang within {pos}, aim within {ang}")
     return "\n".join(lines) + "\n"

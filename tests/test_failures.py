@@ -1,0 +1,173 @@
+"""Issue 14: aiming the cameras, single failures, mounting tolerances."""
+
+import io
+import json
+
+import numpy as np
+import pytest
+
+from camplan.core import usecases
+from camplan.core.cli import main
+from camplan.core.failures import _keeps_angle, _keeps_position, failures, tolerance, without
+from camplan.core.layout import Layout
+from tests.simgame import SimGame
+
+AIM = ["--preset", "ssl-div-a", "--cameras", "2", "--height", "6000",
+       "--camera", "2/3in-2448x2048-f6", "--orientation", "0,90,0"]  # fmt: skip
+
+
+def run(*argv):
+    out, err = io.StringIO(), io.StringIO()
+    code = main(list(argv), stdout=out, stderr=err)
+    return code, out.getvalue(), err.getvalue()
+
+
+@pytest.fixture(scope="module")
+def aimed(tmp_path_factory):
+    path = tmp_path_factory.mktemp("aim") / "aimed.json"
+    code, out, err = run("optimize", *AIM, "--optimize-orientation", "--quiet", "--out", str(path))
+    assert code == 0, err
+    return path
+
+
+def test_optimize_orientation_reaches_the_aimed_basin(aimed):
+    """Done when: at most the 54.0 mm of the best shared orientation, at 99.9 % coverage
+    or better (straight down the same case ends at 94.9 mm and 94.3 %)."""
+    doc = json.loads(aimed.read_text())
+    assert doc["objective"]["with_hole_penalty"] <= 54.0
+    assert doc["coverage"]["share"] >= 0.999
+    assert doc["options"]["optimize_orientation"] == {
+        "roll": False,
+        "pitch_range": [-35.0, 35.0],
+        "yaw_range": None,
+    }
+    lay = Layout.load(aimed)
+    pitches = [o.orientation.pitch for o in lay.optics]
+    assert all(-35.0 <= p <= 35.0 for p in pitches) and max(abs(p) for p in pitches) > 5.0
+    assert all(o.orientation.roll == 0.0 for o in lay.optics)
+    # the file's figures are the plan's own score (positions are written to 0.001 mm)
+    assert usecases.score(lay.plan).report.objective == pytest.approx(
+        doc["objective"]["with_hole_penalty"], rel=1e-6
+    )
+    # straight down, the same solver: holes
+    code, out, err = run("optimize", *AIM, "--quiet", "--json", "--allow-violations")
+    down = json.loads(out)
+    assert down["objective"]["with_hole_penalty"] > 80.0 and down["coverage"]["share"] < 0.99
+
+
+def test_pose_options_are_checked_and_kept(tmp_path):
+    code, _, err = run("optimize", "--cameras", "2", "--optimize-orientation", "--grid-step", "200")
+    assert code == 2 and "lens" in err
+    code, _, err = run("optimize", *AIM, "--pitch-range", "-5,5", "--grid-step", "200")
+    assert code == 2 and "--optimize-orientation" in err
+    code, _, err = run("optimize", *AIM, "--optimize-orientation", "--pitch-range", "9,-9")
+    assert code == 2 and "pitch-range" in err
+    out = tmp_path / "p.json"
+    code, _, err = run(
+        "optimize", *AIM, "--optimize-orientation", "--optimize-roll", "--pitch-range", "-5,5",
+        "--yaw-range", "80,100", "--grid-step", "200", "--restarts", "3", "--quiet",
+        "--out", str(out), "--allow-violations",
+    )  # fmt: skip
+    assert code == 0, err
+    lay = Layout.load(out)
+    for o in lay.optics:
+        r = o.orientation
+        assert -5.0 <= r.pitch <= 5.0 and -5.0 <= r.roll <= 5.0 and 80.0 <= r.yaw <= 100.0
+    assert lay.plan.options.pose.roll and lay.plan.options.pose.yaw_range == (80.0, 100.0)
+
+
+def test_every_failure_row_equals_scoring_without_that_camera(tmp_path):
+    plan = usecases.from_template("ssl-div-a").plan
+    path = tmp_path / "plan.json"
+    usecases.score(plan).save(path)
+    log = SimGame(duration_s=20.0).write(tmp_path / "game.log")
+    code, out, err = run("evaluate", str(path), "--failures", "1", "--log", str(log), "--json",
+                         "--quiet")  # fmt: skip
+    assert code == 0, err
+    rows = json.loads(out)["failures"]
+    assert [r["camera"] for r in rows] == list(plan.ids)
+    data = usecases.run(usecases.failures_steps(plan, [log]))[1]
+    for i, row in enumerate(rows):
+        rest = without(plan, i)
+        want = Layout.of(rest)
+        assert row["value"] == pytest.approx(want.value, rel=1e-12)
+        assert row["with_hole_penalty"] == pytest.approx(want.report.objective, rel=1e-12)
+        assert row["coverage_share"] == want.report.share
+        assert row["hole_count"] == len(want.report.holes)
+        lost = usecases.replay(rest, data).lost_share
+        assert row["lost_share"] == pytest.approx(lost, abs=0)
+        assert len(rest.cameras) == len(plan.cameras) - 1
+    # one camera of two gone: a hole the size of half the field
+    assert all(r["coverage_share"] < 0.7 for r in rows)
+    code, out, _ = run("evaluate", str(path), "--failures", "1", "--quiet")
+    assert "single camera failures" in out and "worst single failure" in out
+    code, _, err = run("evaluate", str(path), "--failures", "2")
+    assert code == 2 and "only 1" in err
+    code, _, err = run("evaluate", str(path), "--log", str(log))
+    assert code == 2 and "--failures" in err
+
+
+def test_robust_optimisation_minimises_the_mean_or_the_worst():
+    from camplan.core.cli.args import plan_from_args
+    from camplan.core.cli.parser import build_parser
+
+    base = ["optimize", "--preset", "ssl-div-b", "--cameras", "3", "--height", "4000",
+            "--camera", "BFS-U3-51S5C-C-f4.5", "--grid-step", "200", "--restarts", "4"]  # fmt: skip
+    got = {}
+    for mode in (None, "n-1", "worst"):
+        args = build_parser().parse_args(base + ([] if mode is None else ["--robust", mode]))
+        plan, new_optic = plan_from_args(args, None)
+        solved = usecases.solve(plan, 3, new_optic=new_optic)
+        lay = solved.layout
+        rows = failures(lay.plan)
+        objs = [lay.report.objective] + [r["with_hole_penalty"] for r in rows]
+        got[mode] = objs
+        if mode is not None:
+            rb = lay.solver["robust"]
+            assert rb["mode"] == mode
+            assert rb["intact"] == pytest.approx(objs[0], rel=1e-9)
+            assert rb["failures"] == pytest.approx(objs[1:], rel=1e-9)
+            want = np.mean(objs) if mode == "n-1" else max(objs)
+            assert rb["value"] == pytest.approx(want, rel=1e-9)
+    # each mode is best at what it minimises
+    assert np.mean(got["n-1"]) <= np.mean(got[None]) * 1.0001
+    assert max(got["worst"]) <= max(got[None]) * 1.0001
+    assert got[None][0] <= got["n-1"][0] * 1.0001  # the intact layout pays for it
+
+
+def test_robust_output_reports_the_failures():
+    argv = ["optimize", "--preset", "ssl-div-b", "--cameras", "2", "--height", "4000",
+            "--grid-step", "200", "--restarts", "2", "--robust", "worst", "--quiet"]  # fmt: skip
+    code, out, err = run(*argv)
+    assert code == 0, err
+    assert "single camera failures" in out and "robust (worst)" in out
+    code, _, err = run("optimize", "--cameras", "1", "--robust", "n-1", "--grid-step", "200")
+    assert code == 2 and "2 cameras" in err
+
+
+def test_tolerances_are_found_by_bisection_and_reproducible(tmp_path):
+    plan = usecases.from_template("ssl-div-a").plan
+    tol = tolerance(plan, 100.0, 1.0, draws=40, seed=3)
+    again = tolerance(plan, 100.0, 1.0, draws=40, seed=3)
+    assert tol.to_dict() == again.to_dict()
+    share0 = usecases.score(plan).report.share
+    assert tol.coverage["intact"] == share0 == tol.coverage["kept"]
+    assert tol.value["intact"] == pytest.approx(usecases.score(plan).value)
+    assert tol.coverage["p05"] <= tol.coverage["median"] <= 1.0
+    for i, row in enumerate(tol.cameras):
+        r, a = row["position_mm"], row["angle_deg"]
+        assert r is not None and a is not None and r > 0 and a > 0
+        assert _keeps_position(plan, i, r, share0)  # the limit holds...
+        assert not _keeps_position(plan, i, r + 10.0, share0)  # ...and a little more breaks it
+        assert _keeps_angle(plan, i, a, share0)
+        assert not _keeps_angle(plan, i, a + 0.2, share0)
+    path = tmp_path / "plan.json"
+    usecases.score(plan).save(path)
+    code, out, err = run("evaluate", str(path), "--tolerance", "100,1", "--draws", "40",
+                         "--seed", "3", "--json")  # fmt: skip
+    assert code == 0, err
+    assert json.loads(out)["tolerance"] == json.loads(json.dumps(tol.to_dict()))
+    code, out, _ = run("evaluate", str(path), "--tolerance", "100,1", "--draws", "40")
+    assert "hang within +-" in out and "aim within +-" in out
+    code, _, err = run("evaluate", str(path), "--tolerance", "100")
+    assert code == 2 and "--tolerance" in err
