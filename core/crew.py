@@ -58,6 +58,7 @@ class CameraSheet:
     along_mm: float | None  # distance along that truss from its first end (x1, y1)
     pose_words: str
     lines_words: str
+    tolerance_words: str = ""  # how exactly to hang and aim it (empty: not worked out)
 
     @property
     def lens_words(self) -> str:
@@ -138,19 +139,36 @@ def lines_words(x: float, y: float, field) -> str:
     return "; ".join(parts)
 
 
-def camera_sheets(layout: Layout, tol_mm: float = 1.0) -> list[CameraSheet]:
-    """The crew's record of every camera of ``layout``."""
+def tolerance_words(limit: dict | None) -> str:
+    """``{"position_mm", "angle_deg", "kept"}`` (see
+    :func:`camplan.core.failures.camera_limits`) in the crew's words."""
+    if not limit:
+        return ""
+    pos, ang = limit.get("position_mm"), limit.get("angle_deg")
+    kept = 100 * limit.get("kept", 1.0)
+    where = "any position within 2 m keeps it" if pos is None else f"hang within +-{pos:.0f} mm"
+    aim = "any aim within 30 deg keeps it" if ang is None else f"aim within +-{ang:.1f} deg"
+    return f"{where}, {aim} ({kept:.1f} % coverage, the other cameras in place)"
+
+
+def camera_sheets(
+    layout: Layout, tol_mm: float = 1.0, limits: list | None = None
+) -> list[CameraSheet]:
+    """The crew's record of every camera of ``layout``; ``limits``: per camera the
+    placement limits of :func:`camplan.core.failures.camera_limits` (None: not printed)."""
     field = layout.scenario.field
     trusses = layout.constraints.trusses
     out = []
-    for cid, c, f, o in zip(layout.ids, layout.cameras, layout.fixed, layout.optics):
+    for k, (cid, c, f, o) in enumerate(
+        zip(layout.ids, layout.cameras, layout.fixed, layout.optics)
+    ):
         truss = along = None
         best = math.inf
-        for k, t in enumerate(trusses):
+        for m, t in enumerate(trusses):
             q = t.at(t.param(c[:2]))
             d = float(np.hypot(*(q - c[:2])))
             if d <= tol_mm and d < best:
-                best, truss, along = d, k + 1, t.param(c[:2]) * t.length
+                best, truss, along = d, m + 1, t.param(c[:2]) * t.length
         out.append(
             CameraSheet(
                 id=int(cid),
@@ -164,6 +182,7 @@ def camera_sheets(layout: Layout, tol_mm: float = 1.0) -> list[CameraSheet]:
                 along_mm=None if along is None else float(along),
                 pose_words=pose_words(o),
                 lines_words=lines_words(float(c[0]), float(c[1]), field),
+                tolerance_words=tolerance_words(limits[k]) if limits else "",
             )
         )
     return out

@@ -157,25 +157,7 @@ def tolerance(
         lay = Layout.of(plan.replace(cameras=cams, optics=tuple(optics)))
         values.append(lay.value)
         shares.append(lay.report.share)
-    per_camera = []
-    for i in range(n):
-        per_camera.append(
-            {
-                "camera": plan.ids[i],
-                "position_mm": _bisect(
-                    lambda r, i=i: _keeps_position(plan, i, r, share0),
-                    POSITION_LIMIT_MM,
-                    POSITION_STEP_MM,
-                ),
-                "angle_deg": None
-                if optics0[i].lens is None
-                else _bisect(
-                    lambda a, i=i: _keeps_angle(plan, i, a, share0),
-                    ANGLE_LIMIT_DEG,
-                    ANGLE_STEP_DEG,
-                ),
-            }
-        )
+    per_camera = camera_limits(plan, share0)
     return Tolerance(
         position_mm=pos,
         angle_deg=ang,
@@ -194,6 +176,38 @@ def tolerance(
         },
         cameras=per_camera,
     )
+
+
+def camera_limits(plan: Plan, keep_share: float | None = None) -> list[dict]:
+    """Per camera: ``camera`` (id), ``position_mm`` and ``angle_deg``, the largest error
+    of that camera alone that keeps the coverage share at least ``keep_share`` (default
+    the plan's own), by bisection (see :func:`tolerance`); None: any error up to the
+    bisection's upper end keeps it. ``kept`` is the share kept."""
+    if keep_share is None:
+        share0 = Layout.of(plan).report.share
+    else:
+        share0 = number("keep coverage", keep_share, low=0.0, high=1.0, what="a share 0..1")
+    out = []
+    for i, o in enumerate(plan.optics):
+        out.append(
+            {
+                "camera": plan.ids[i],
+                "position_mm": _bisect(
+                    lambda r, i=i: _keeps_position(plan, i, r, share0),
+                    POSITION_LIMIT_MM,
+                    POSITION_STEP_MM,
+                ),
+                "angle_deg": None
+                if o.lens is None
+                else _bisect(
+                    lambda a, i=i: _keeps_angle(plan, i, a, share0),
+                    ANGLE_LIMIT_DEG,
+                    ANGLE_STEP_DEG,
+                ),
+                "kept": share0,
+            }
+        )
+    return out
 
 
 def _keeps_position(plan: Plan, i: int, r: float, share0: float) -> bool:

@@ -56,6 +56,7 @@ class Progress:
     cameras: np.ndarray  # (N, 3) current cameras
     best_cameras: np.ndarray  # (N, 3) best cameras so far
     evaluations: int  # objective evaluations so far, all restarts
+    best_optics: list | None = None  # with the orientations optimised: the best's optics
 
 
 @dataclass
@@ -694,6 +695,10 @@ class _GeneralObjective:
         return float(f), self.param.gradient(g)
 
 
+def _optics_of(param, v):
+    return param.optics_of(v) if isinstance(param, _PoseParam) else None
+
+
 def _combine(parts: list, robust) -> float:
     if robust == "worst":
         return float(max(parts))
@@ -891,6 +896,7 @@ def _solve_general(
                         param.cameras(v),
                         best[2].cameras(best[1]),
                         evaluations + fun.evaluations,
+                        _optics_of(best[2], best[1]),
                     )
                     if cancel is not None and cancel.is_set():
                         cancelled = True
@@ -940,6 +946,7 @@ def _solve_general(
                         pp.cameras(v),
                         best[2].cameras(best[1]),
                         evaluations + polish["evaluations"] + e,
+                        _optics_of(best[2], best[1]),
                     )
             except StopIteration as stop:
                 f, v, e = stop.value

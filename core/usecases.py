@@ -504,6 +504,12 @@ def failures_steps(
     return _failures.failures(plan, data), data
 
 
+def camera_limits(plan: Plan, keep_share: float | None = None) -> list[dict]:
+    """Per camera the largest position and aiming errors that keep the coverage (see
+    :func:`camplan.core.failures.camera_limits`); what the crew sheet prints."""
+    return _failures.camera_limits(plan, keep_share)
+
+
 def tolerance(plan: Plan, position_mm: float, angle_deg: float, **kwargs):
     """Placement errors of ``plan`` (see :func:`camplan.core.failures.tolerance`)."""
     return _failures.tolerance(plan, position_mm, angle_deg, **kwargs)

@@ -150,6 +150,8 @@ def _card_lines(s) -> list[tuple[str, bool]]:
         ),
         (f"From the lines: {s.lines_words}", False),
     ]
+    if s.tolerance_words:
+        lines.append((f"Tolerance: {s.tolerance_words}", False))
     return lines
 
 
@@ -424,10 +426,11 @@ def _place_cards(sh: _Sheet, records) -> list[list]:
     return pages
 
 
-def paint_pages(painter: QPainter, page: QRectF, layout, title: str, new_page) -> int:
-    """Draw every page; ``new_page()`` starts the next one. Returns the number of pages."""
+def paint_pages(painter: QPainter, page: QRectF, layout, title: str, new_page, limits=None) -> int:
+    """Draw every page; ``new_page()`` starts the next one. Returns the number of pages.
+    ``limits``: per camera the placement limits the cards print (None: none)."""
     sh = _Sheet(painter, page)
-    records = camera_sheets(layout)
+    records = camera_sheets(layout, limits=limits)
     pages = _place_cards(sh, records)
     for n, cards in enumerate(pages, start=1):
         if n > 1:
@@ -459,12 +462,25 @@ def paint_pages(painter: QPainter, page: QRectF, layout, title: str, new_page) -
     return len(pages)
 
 
-def export_crew_sheet(layout, path, title: str = "Camera layout") -> list:
+def sheet_limits(layout):
+    """The placement limits the sheet prints: worked out for cameras with lenses (where
+    coverage depends on how exactly they hang), else None."""
+    from camplan.core import usecases
+
+    if not any(o.lens is not None for o in layout.optics):
+        return None
+    return usecases.camera_limits(layout.plan)
+
+
+def export_crew_sheet(layout, path, title: str = "Camera layout", limits="auto") -> list:
     """Write the crew sheet, A4 landscape: a PDF (by the .pdf suffix) with one page per
     page, or PNG files (``name.png``, then ``name-2.png``, ...). Returns the files written.
+    ``limits``: the per-camera placement limits to print ("auto": :func:`sheet_limits`).
 
     Every file is written to a temporary file and renamed.
     """
+    if isinstance(limits, str):
+        limits = sheet_limits(layout)
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp")
     written = []
@@ -484,7 +500,7 @@ def export_crew_sheet(layout, path, title: str = "Camera layout") -> list:
             painter = QPainter(writer)
             try:
                 rect = QRectF(0, 0, writer.width(), writer.height())
-                paint_pages(painter, rect, layout, title, writer.newPage)
+                paint_pages(painter, rect, layout, title, writer.newPage, limits)
             finally:
                 painter.end()
             os.replace(tmp, path)
@@ -505,7 +521,7 @@ def export_crew_sheet(layout, path, title: str = "Camera layout") -> list:
                     painter.end()
                     painter.begin(new_image())
 
-                paint_pages(painter, QRectF(0, 0, *PNG_SIZE), layout, title, next_page)
+                paint_pages(painter, QRectF(0, 0, *PNG_SIZE), layout, title, next_page, limits)
             finally:
                 painter.end()
             for k, im in enumerate(images, start=1):

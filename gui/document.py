@@ -226,6 +226,7 @@ class Document(PlanParts, QObject):
             and plan.scenario is self.plan.scenario
             and np.array_equal(plan.cameras, self.plan.cameras)
             and plan.optics == self.plan.optics
+            and plan.options == self.plan.options
         ):
             return True
         self.push(plan, text)

@@ -88,6 +88,8 @@ class JobsMixin:
         n_fixed = int(self.doc.fixed.sum()) if len(self.doc.fixed) else 0
         flags = np.arange(len(p.best_cameras)) < n_fixed
         self.view.setCameras(p.best_cameras, flags, list(range(1, len(p.best_cameras) + 1)))
+        if p.best_optics is not None:  # the cameras turn: their footprints follow live
+            self.refresh_views(p.best_cameras, p.best_optics)
         self.show_value(p.best_value, ", optimising")
 
     def _optimise_done(self, solved) -> None:
@@ -115,6 +117,24 @@ class JobsMixin:
                 "The optimised layout breaks a mounting constraint (drawn in red): "
                 + "; ".join(solved.layout.violations)
             )
+
+    def start_failures(self) -> None:
+        """Score the document's plan with each camera removed in turn (in the worker)."""
+        d = self.doc
+        if len(d.cameras) < 2:
+            self.show_error("single failures need a plan of at least 2 cameras")
+            return
+        plan = d.plan
+
+        def make(cancel):
+            return usecases.failures_steps(plan, cancel=cancel)
+
+        self._start("failures", make, lambda _p: None, self._failures_done)
+
+    def _failures_done(self, result) -> None:
+        rows, _ = result
+        self.failures_panel.show_rows(self.doc.layout(), rows)
+        self.last_failures = (self.doc.plan, rows)
 
     def start_sweep(self) -> None:
         """Solve the document's plan for a range of camera counts."""

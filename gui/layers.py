@@ -23,14 +23,17 @@ LAYERS = (
 class LayersMixin:
     """What the field view shows (a part of :class:`~camplan.gui.window.MainWindow`)."""
 
-    def refresh_views(self, cams=None) -> None:
-        """Footprints (floor and robot-top height) and coverage holes."""
+    def refresh_views(self, cams=None, optics=None, holes="plan") -> None:
+        """Footprints (floor and robot-top height) and coverage holes; ``cams`` and
+        ``optics`` (default the plan's): others shown (a drag, a solve, a failure),
+        ``holes``: the holes to mark ("plan": the plan's)."""
         from camplan.core.camera import footprint
 
         d = self.doc
         cams = d.cameras if cams is None else cams
+        optics = d.optics if optics is None else optics
         floor, top = [], []
-        for c, o in zip(cams, d.optics):
+        for c, o in zip(cams, optics):
             if o.lens is None:
                 continue
             try:
@@ -43,7 +46,8 @@ class LayersMixin:
             except CamplanError:
                 continue
         self.view.overlays.setFootprints(floor, top)
-        holes = d.report.holes if (d.report is not None and d.has_lenses()) else None
+        if isinstance(holes, str):
+            holes = d.report.holes if (d.report is not None and d.has_lenses()) else None
         self.view.overlays.setHoles(holes)
 
     def refresh_layer(self, *_args, cams=None, rep=None, risk=None) -> None:

@@ -31,6 +31,7 @@ from camplan.gui.layers import LAYERS, LayersMixin
 from camplan.gui.panels import (
     CamerasPanel,
     DistributionPanel,
+    FailuresPanel,
     FieldPanel,
     ModelPanel,
     MountPanel,
@@ -94,6 +95,9 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.cameras = CamerasPanel(self.doc)
         self.sweep = SweepPanel()
         self.replay_panel = ReplayPanel()
+        self.failures_panel = FailuresPanel()
+        self.last_failures = None  # (plan, rows) of the last failures scored
+        self.failure_shown = None  # (index, plan without that camera, its report) shown
         self.replay_logs: list = []
         self.loss_map = None
         self.last_replay = None
@@ -118,6 +122,7 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         bottom_tabs.addTab(_scrolling(self.cameras), "Cameras")
         bottom_tabs.addTab(_scrolling(self.sweep), "Camera count")
         bottom_tabs.addTab(_scrolling(self.replay_panel), "Replay")
+        bottom_tabs.addTab(_scrolling(self.failures_panel), "Failures")
         self.bottom_tabs = bottom_tabs
         bottom = QDockWidget("Cameras", self)
         bottom.setObjectName("cameras")
@@ -213,6 +218,9 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.replay_panel.sigChoose.connect(self.choose_replay_logs_dialog)
         self.replay_panel.sigRun.connect(self.start_replay)
         self.replay_panel.sigCancel.connect(self.cancel_job)
+        self.failures_panel.sigRun.connect(self.start_failures)
+        self.failures_panel.sigShow.connect(self.show_failure)
+        d.sigPlanChanged.connect(self._plan_changed_failures)
         for p in (self.field_panel, self.model_panel, self.cameras, self.mount, self.doc):
             p.sigError.connect(self.show_error)
         d.sigConstraintsChanged.connect(self.on_constraints_changed)
@@ -245,6 +253,38 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.view.setViolations(self.doc.violating_cameras())
         self.refresh_views()
         self.refresh_layer()
+
+    def _plan_changed_failures(self) -> None:
+        """A changed plan: the failure table and a failure shown no longer describe it."""
+        self.failures_panel.clear()
+        self.last_failures = None
+        if self.failure_shown is not None:
+            self.failure_shown = None
+            self.refresh_views()
+            self.refresh_layer()
+
+    def show_failure(self, index: int) -> None:
+        """The field as it is when camera ``index`` (0-based) has failed: the layer and the
+        footprints without it (-1: the intact plan again)."""
+        from camplan.core.failures import without
+
+        d = self.doc
+        if index < 0 or index >= len(d.cameras):
+            self.failure_shown = None
+            self.view.setSelected([])
+            self.refresh_views()
+            self.refresh_layer()
+            self.show_value(d.value)
+            return
+        rest = without(d.plan, index)
+        layout = usecases.score(rest)
+        risk = risk_map_views(rest.scenario, rest.cameras, rest.optics)
+        self.failure_shown = (index, rest, layout.report)
+        self.view.setSelected([index])
+        self.refresh_views(rest.cameras, rest.optics, holes=layout.report.holes)
+        if self.layer.currentIndex() in (1, 2, 3):
+            self.refresh_layer(cams=rest.cameras, rep=layout.report, risk=risk)
+        self.show_value(layout.value, f", camera {d.ids[index]} failed")
 
     def on_constraints_changed(self) -> None:
         self.view.overlays.setConstraints(self.doc.constraints)

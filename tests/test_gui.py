@@ -835,3 +835,71 @@ def test_many_holes_are_drawn_one_per_coarser_cell():
     assert keys == mk
     assert np.allclose((marks / cell) % 1.0, 0.5)
     assert len(_thin_holes(holes, limit=300)) <= 300  # doubled to 100 mm cells: 200
+
+
+def test_failures_panel_equals_the_core_and_shows_the_map(qtbot, win):
+    """Issue 14: the window's failure table is the core's; a picked failure shows the
+    field without that camera; an edit (and its undo) leaves no stale table."""
+    from camplan.core import usecases
+    from camplan.core.failures import failures, without
+
+    assert win.new_from_template("ssl-div-a")
+    d = win.doc
+    plan = d.plan
+    win.layer.setCurrentIndex(2)  # coverage
+    run_job(qtbot, win, win.start_failures)
+    got_plan, rows = win.last_failures
+    assert got_plan is plan
+    want = failures(plan)
+    assert rows == want
+    t = win.failures_panel.table
+    assert t.rowCount() == len(want) + 1
+    assert t.item(1, 2).text() == f"{want[0]['with_hole_penalty']:.3f}"
+    win.failures_panel.select(0)
+    index, rest, rep = win.failure_shown
+    core = usecases.score(without(plan, 0))
+    assert index == 0 and np.array_equal(rest.cameras, plan.cameras[1:])
+    assert np.array_equal(rep.counts, core.report.counts)
+    shown = win.view.image.image
+    assert np.array_equal(shown, core.report.counts.astype(float))
+    label = win.value_label.text()
+    assert f"{core.value:.4f}" in label and "camera 1 failed" in label
+    win.failures_panel.select(-1)  # the intact plan again
+    assert win.failure_shown is None
+    assert np.array_equal(win.view.image.image, d.report.counts.astype(float))
+    win.failures_panel.select(1)
+    assert win.failure_shown[0] == 1
+    d.move_camera(0, d.cameras[0, 0] + 200.0, d.cameras[0, 1])
+    assert win.failure_shown is None and win.last_failures is None
+    assert t.rowCount() == 0
+    d.undo_stack.undo()
+    assert win.last_failures is None and t.rowCount() == 0
+    assert np.array_equal(win.view.image.image, d.report.counts.astype(float))
+
+
+def test_aim_checkbox_and_the_window_optimise_equal_the_core(qtbot, win):
+    """Issue 14: the mounting panel's check box sets the plan's pose option (undoable);
+    the window's optimise turns the cameras exactly as the core does for that plan."""
+    from camplan.core import usecases
+
+    assert win.new_from_template("ssl-div-a")
+    d = win.doc
+    assert d.plan.options.pose is None and not win.mount.aim.isChecked()
+    win.mount.aim_limit.setValue(20.0)
+    win.mount.aim.setChecked(True)
+    assert d.plan.options.pose is not None and d.plan.options.pose.pitch_range == (-20.0, 20.0)
+    d.undo_stack.undo()
+    assert d.plan.options.pose is None and not win.mount.aim.isChecked()
+    d.undo_stack.redo()
+    assert win.mount.aim.isChecked()
+    plan = d.plan
+    win.optimise.n.setValue(2)
+    win.optimise.restarts.setValue(2)
+    win.optimise.seed.setValue(1)
+    run_job(qtbot, win, win.start_optimise)
+    core = usecases.solve(plan, 2, seed=1, restarts=2).layout
+    assert np.allclose(d.cameras, core.cameras)
+    assert [o.orientation for o in d.optics] == [o.orientation for o in core.optics]
+    assert any(o.orientation.pitch != 0.0 for o in d.optics)
+    assert all(abs(o.orientation.pitch) <= 20.0 for o in d.optics)
+    assert d.value == pytest.approx(core.value, rel=1e-12)

@@ -95,3 +95,25 @@ def qapp():
     from PySide6.QtWidgets import QApplication
 
     return QApplication.instance() or QApplication(["camplan-test"])
+
+
+def test_the_sheet_prints_each_cameras_placement_limits(qapp, tmp_path):
+    """Issue 14: "hang within +-X mm, aim within +-Y deg", the bisected limits of
+    :func:`camplan.core.failures.camera_limits`, on every camera's card."""
+    from camplan.core import usecases
+    from camplan.core.crew import tolerance_words
+
+    lay = usecases.from_template("ssl-div-a")
+    limits = usecases.camera_limits(lay.plan)
+    path = tmp_path / "sheet.pdf"
+    export_crew_sheet(lay, path, "Division A")
+    (text,) = pdf_text(path)
+    for row in limits:
+        assert row["position_mm"] is not None and row["angle_deg"] is not None
+        words = tolerance_words(row)
+        assert words.startswith(f"hang within +-{row['position_mm']:.0f} mm, aim within +-")
+        assert f"Tolerance: {words}" in text
+    # without lenses the coverage never depends on where a camera hangs: no limits
+    plain = Layout(Scenario.from_preset("f180-2006", grid_step=200), [[0, 0, 4000.0]])
+    export_crew_sheet(plain, tmp_path / "plain.pdf")
+    assert "Tolerance:" not in pdf_text(tmp_path / "plain.pdf")[0]

@@ -2,6 +2,7 @@
 
 from camplan.gui.panels.cameras import CamerasPanel
 from camplan.gui.panels.distribution import DistributionPanel
+from camplan.gui.panels.failures import FailuresPanel
 from camplan.gui.panels.field import FieldPanel
 from camplan.gui.panels.model import ModelPanel
 from camplan.gui.panels.mount import MountPanel
@@ -12,6 +13,7 @@ from camplan.gui.panels.sweep import SweepPanel
 __all__ = [
     "CamerasPanel",
     "DistributionPanel",
+    "FailuresPanel",
     "FieldPanel",
     "ModelPanel",
     "MountPanel",

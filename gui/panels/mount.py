@@ -89,6 +89,13 @@ class MountPanel(QWidget):
         row.addWidget(self.zmin)
         row.addWidget(self.zmax)
         cform.addRow(self.heights, row)
+        self.aim = QCheckBox("Optimise pitch and yaw within +-")
+        self.aim.setToolTip(
+            "Optimise: also turns each free camera with a lens (pitch and yaw, from its "
+            "orientation above), within this pitch limit"
+        )
+        self.aim_limit = spin(1, 80, 35, 5, 1, " deg")
+        cform.addRow(self.aim, self.aim_limit)
         self.info = QLabel()
         self.info.setWordWrap(True)
         cform.addRow(self.info)
@@ -134,6 +141,9 @@ class MountPanel(QWidget):
         self.place.clicked.connect(lambda: self.sigPlace.emit(self.kind.currentData()))
         self.k.valueChanged.connect(self._apply_constraints)
         self.heights.toggled.connect(self._apply_constraints)
+        self.aim.toggled.connect(self._apply_aim)
+        self.aim_limit.editingFinished.connect(self._apply_aim)
+        doc.sigPlanChanged.connect(self.refresh_aim)
         for w in (self.zmin, self.zmax, self.spacing, self.snap):
             w.editingFinished.connect(self._apply_constraints)
         doc.sigConstraintsChanged.connect(self.refresh)
@@ -220,6 +230,34 @@ class MountPanel(QWidget):
         }
         values.update(changes)
         return values
+
+    def _apply_aim(self, *_):
+        """The plan's solver options: optimise the orientations too, or not."""
+        from camplan.core.solver import PoseOptions
+
+        if self.aim.isChecked():
+            lim = self.aim_limit.value()
+            old = self.doc.plan.options.pose
+            pose = PoseOptions(
+                roll=old.roll if old else False,
+                pitch_range=(-lim, lim),
+                yaw_range=old.yaw_range if old else None,
+            )
+            text = "Optimise orientation"
+        else:
+            pose, text = False, "Keep orientation"
+        if not self.doc.revise(text, pose=pose):
+            self.refresh_aim()
+
+    def refresh_aim(self, *_):
+        pose = self.doc.plan.options.pose
+        for w in (self.aim, self.aim_limit):
+            w.blockSignals(True)
+        self.aim.setChecked(pose is not None)
+        if pose is not None:
+            self.aim_limit.setValue(max(abs(pose.pitch_range[0]), abs(pose.pitch_range[1])))
+        for w in (self.aim, self.aim_limit):
+            w.blockSignals(False)
 
     def _apply_constraints(self, *_):
         if not self.doc.revise("Change constraints", **self.current_changes()):
