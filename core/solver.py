@@ -684,8 +684,12 @@ class _GeneralObjective:
         parts = [r[0] for r in res]
         self.parts = parts
         if self.robust == "worst" and len(res) > 1:
-            k = int(np.argmax(parts))  # the largest's gradient: a subgradient of the max
-            f, g, ga = parts[k], res[k][1], res[k][2]
+            # The descent follows a smooth maximum (log-sum-exp, see _combine); its
+            # gradient weighs each part's by its softmax weight.
+            f = _combine(parts, self.robust)
+            w = _softmax_weights(parts)
+            g = sum(wk * r[1] for wk, r in zip(w, res))
+            ga = sum(wk * r[2] for wk, r in zip(w, res))
         else:
             f = _combine(parts, self.robust)
             g = sum(r[1] for r in res) / len(res)
@@ -699,10 +703,33 @@ def _optics_of(param, v):
     return param.optics_of(v) if isinstance(param, _PoseParam) else None
 
 
+#: The smooth maximum of "worst": log-sum-exp at a temperature of this share of the
+#: largest part; it lies within temperature * log(N + 1) above the true maximum.
+WORST_TEMPERATURE = 0.01
+
+
 def _combine(parts: list, robust) -> float:
-    if robust == "worst":
-        return float(max(parts))
+    """The robust objective the solver minimises: the mean ("n-1"), or a smooth maximum
+    ("worst"; the reported figure is the true maximum, :func:`_robust_figure`)."""
+    if robust == "worst" and len(parts) > 1:
+        p = np.asarray(parts, float)
+        m = float(p.max())
+        tau = WORST_TEMPERATURE * max(abs(m), 1e-9)
+        return m + tau * float(np.log(np.exp((p - m) / tau).sum()))
     return float(sum(parts) / len(parts))
+
+
+def _robust_figure(parts: list, robust) -> float:
+    """What the robust mode reports: the mean, or the largest of the parts."""
+    return float(max(parts)) if robust == "worst" else float(sum(parts) / len(parts))
+
+
+def _softmax_weights(parts: list) -> np.ndarray:
+    p = np.asarray(parts, float)
+    m = float(p.max())
+    tau = WORST_TEMPERATURE * max(abs(m), 1e-9)
+    e = np.exp((p - m) / tau)
+    return e / e.sum()
 
 
 def _assignment(rng, cons, n_free):
@@ -978,7 +1005,8 @@ def _solve_general(
         rfun = _GeneralObjective(sc, param, view, robust, optics, coverage, coverage_area)
         v_end = param.variables(cams, final_optics) if isinstance(param, _PoseParam) else (
             param.variables(cams))  # fmt: skip
-        robust_value = rfun.value(v_end)
+        rfun.value(v_end)
+        robust_value = _robust_figure(rfun.parts, robust)
         order0 = _order(cams, k)
         robust_info = {
             "mode": robust,

@@ -75,8 +75,9 @@ def make_window(args=None, settings=None):
             win.doc.open_layout(usecases.from_template(DEFAULT_TEMPLATE))
             win.doc.path = None
             win.show_plan_options(count_only=True)
-    if getattr(args, "layer", None) == "risk":
-        win.layer.setCurrentIndex(1)
+    layers = {"distribution": 0, "risk": 1, "coverage": 2, "pixels": 3}
+    if getattr(args, "layer", None) in layers:
+        win.layer.setCurrentIndex(layers[args.layer])
     win.doc.undo_stack.clear()
     win.doc.undo_stack.setClean()
     win._title()

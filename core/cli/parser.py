@@ -238,7 +238,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     g.add_argument(
         "--layer",
-        choices=["distribution", "risk"],
+        choices=["distribution", "risk", "coverage", "pixels"],
         default="distribution",
         help="what the field view shows first (default distribution)",
     )
