@@ -5,7 +5,8 @@
   and, given logged games, the replayed lost share. Every row is the score of
   :func:`without` the camera, nothing else.
 - :func:`tolerance`: random placement errors (position, height, pitch, yaw), seeded:
-  the median and 95th percentile of E''' and the 5th percentile of the coverage share;
+  the median and 95th percentile of E''' and the median, 5th and 95th percentiles of
+  the coverage share;
   and per camera the largest position error and the largest aiming error that keep the
   plan's coverage, each found by bisection over the worst of several directions.
 """
@@ -89,7 +90,7 @@ class Tolerance:
     draws: int
     seed: int
     value: dict  # E''': intact, median, p95 (mm)
-    coverage: dict  # share: intact, median, p05, and "kept": the share the limits keep
+    coverage: dict  # share: intact, median, p05, p95, and "kept": the share the limits keep
     cameras: list = field(default_factory=list)  # per camera: id, position_mm, angle_deg
 
     def to_dict(self) -> dict:
@@ -172,6 +173,7 @@ def tolerance(
             "intact": share0,
             "median": float(np.median(shares)),
             "p05": float(np.percentile(shares, 5)),
+            "p95": float(np.percentile(shares, 95)),
             "kept": share0,
         },
         cameras=per_camera,

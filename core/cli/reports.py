@@ -251,7 +251,7 @@ def tolerance_text(tol) -> str:
         f"  E''' intact {v['intact']:.3f} mm, median {v['median']:.3f} mm, "
         f"95th percentile {v['p95']:.3f} mm",
         f"  coverage intact {100 * c['intact']:.2f} %, median {100 * c['median']:.2f} %, "
-        f"5th percentile {100 * c['p05']:.2f} %",
+        f"5th percentile {100 * c['p05']:.2f} %, 95th percentile {100 * c['p95']:.2f} %",
         f"  per camera, the largest error that keeps {100 * c['kept']:.2f} % coverage "
         "(the others in place):",
     ]
