@@ -22,6 +22,7 @@ import gzip
 import hashlib
 import io
 import os
+import re
 import struct
 import zlib
 from collections import Counter
@@ -38,6 +39,7 @@ MAGIC = b"SSL_LOG_FILE"
 SUPPORTED_VERSIONS = (1,)
 GZIP_MAGIC = b"\x1f\x8b"
 _HEADER = struct.Struct(">qii")
+_NONZERO = re.compile(rb"[^\x00]")
 
 #: Message types (ssl-go-tools numbering).
 BLANK, UNKNOWN, VISION_2010, REFEREE, VISION_2014, TRACKER, INDEX = range(7)
@@ -235,6 +237,15 @@ class LogReader:
             pos = self._pos
             start = self.offset + pos
             ts, mtype, size = unpack_from(self._buf, pos)
+            if ts == 0 and mtype == 0 and size == 0:
+                # Zeros where a message should start (a pre-allocated or zero-filled
+                # file): skipped in whole headers, in one step however long, and named.
+                zeros = self._skip_zeros()
+                self._warn(
+                    f"{zeros} zero bytes from byte offset {start}{where} (no messages: "
+                    "zero padding or a zero-filled tail); skipped"
+                )
+                continue
             if mtype < 0 or mtype > MAX_PLAUSIBLE_TYPE or size < 0 or ts < 0:
                 self._warn(
                     f"garbage at byte offset {start}{where}: impossible message "
@@ -280,6 +291,21 @@ class LogReader:
                 self.unknown_types[mtype] += 1
             yield ts, mtype, start, payload
         self._finished = True
+
+    def _skip_zeros(self) -> int:
+        """Consume 16-byte blocks of zeros from self._pos; returns how many bytes."""
+        skipped = 0
+        while True:
+            buf, pos = self._buf, self._pos
+            m = _NONZERO.search(buf, pos)
+            end = len(buf) if m is None else m.start()
+            whole = (end - pos) // 16 * 16
+            self._pos += whole
+            skipped += whole
+            if m is not None:
+                return skipped  # the next header has a byte that is not zero
+            if not self._fill(16):  # the zeros left (under 16) and more data, if any
+                return skipped
 
     def _skip_payload(self, start: int, size: int, where: str) -> bool:
         """Consume a payload camplan does not read without holding it in memory."""

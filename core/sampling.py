@@ -36,6 +36,11 @@ from camplan.core.validate import number
 from camplan.core.venue import geometry_of
 
 SOURCES = ("auto", "vision", "tracker")
+#: A message whose timestamp lies this far after the previous one's (or this far before)
+#: starts a new stretch of the clock: the gap is not counted and sampling restarts.
+MAX_JUMP_NS = 600 * 10**9
+MAX_BACK_NS = 5 * 10**9
+MAX_JUMP_WARNINGS = 5
 
 
 @dataclass(frozen=True)
@@ -309,15 +314,40 @@ def _read(reader, raster, opts, index, files, every, collect=None):
                 )
                 rec[key] += 1
 
-    for ts, mtype, _, pkt in decoded_messages(reader):
+    prev = None  # timestamp of the previous message
+    seg_start = seg_end = None  # the current stretch of plausible timestamps
+    counted_ns = 0  # duration of the stretches before it
+    jumps = 0
+    for ts, mtype, offset, pkt in decoded_messages(reader):
         n += 1
         if first_t is None:
             first_t = ts
             next_t = ts
+            seg_start = seg_end = ts
+        elif ts - prev > MAX_JUMP_NS or prev - ts > MAX_BACK_NS:
+            # A clock that jumps (a bit flip, a restarted logger, a spliced file): the gap
+            # is not counted, sampling restarts at the new time, and what was seen before
+            # is forgotten (its timestamps belong to the other clock).
+            jumps += 1
+            if jumps <= MAX_JUMP_WARNINGS:
+                way = "forward" if ts > prev else "back"
+                reader._warn(
+                    f"timestamp jumps {way} by {abs(ts - prev) / 1e9:.6g} s at byte offset "
+                    f"{offset} (message {n}): the gap is not counted, sampling restarts there"
+                )
+            counted_ns += seg_end - seg_start
+            seg_start = seg_end = ts
+            next_t = ts
+            for smp in (vision, tracker):
+                smp.latest = ({}, {})
+                smp.ball = None
+        prev = ts
+        seg_end = max(seg_end, ts)
         if last_t is None or ts > last_t:
             last_t = ts
         if ts >= next_t:
-            # Samples after every robot went stale are empty: skip them, keeping the count.
+            # Samples after every robot went stale are empty: skip them, keeping the count;
+            # so are those before anything was seen (no tick is placed where no data is).
             newest = (
                 max(
                     (t for s in (vision, tracker) for d in s.latest for (t, _, _) in d.values()),
@@ -326,6 +356,9 @@ def _read(reader, raster, opts, index, files, every, collect=None):
                 if ts - next_t > stale_ns + period_ns
                 else None
             )
+            if newest is None and ts - next_t > stale_ns + period_ns:
+                balls = [s.ball[0] for s in (vision, tracker) if s.ball is not None]
+                newest = max(balls) if balls else next_t - stale_ns - 1
             while next_t <= ts:
                 if newest is not None and next_t > newest + stale_ns:
                     skipped = (ts - next_t) // period_ns + 1
@@ -405,7 +438,10 @@ def _read(reader, raster, opts, index, files, every, collect=None):
     summary.undecodable = {str(k): v for k, v in sorted(reader.undecodable.items())}
     summary.first_timestamp_ns = first_t
     summary.last_timestamp_ns = last_t
-    summary.duration_s = (last_t - first_t) / 1e9 if first_t is not None else 0.0
+    # the stretches of plausible timestamps, without the gaps of clock jumps
+    summary.duration_s = (counted_ns + seg_end - seg_start) / 1e9 if first_t is not None else 0.0
+    if jumps > MAX_JUMP_WARNINGS:
+        reader._warn(f"{jumps} timestamp jumps in all (the first {MAX_JUMP_WARNINGS} named)")
     if not state.seen:
         running_ticks += pre_referee_ticks
     summary.running_s = running_ticks * period_s
