@@ -49,3 +49,39 @@ def atomic_write_text(path, text: str) -> None:
 def atomic_write_bytes(path, data: bytes) -> None:
     with atomic_open(path, "wb") as fh:
         fh.write(data)
+
+
+def input_kind_problem(path) -> str | None:
+    """Why ``path`` is not a file camplan reads (None: a regular file, or missing, which
+    the reader reports itself). A FIFO, a device, a socket or a directory would block or
+    never end: every reader refuses them before opening."""
+    import stat
+
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        return None
+    except OSError as e:
+        return f"cannot be opened ({e.strerror})"
+    if stat.S_ISREG(mode):
+        return None
+    for test, what in (
+        (stat.S_ISDIR, "a directory"),
+        (stat.S_ISFIFO, "a FIFO or pipe"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return f"is {what}, not a regular file (camplan reads inputs from files)"
+    return "is not a regular file (camplan reads inputs from files)"
+
+
+def read_limited(path, limit: int) -> bytes:
+    """The file's bytes, refusing (ValueError) a file larger than ``limit`` bytes without
+    reading more than limit + 1 of them."""
+    with open(path, "rb") as fh:
+        data = fh.read(limit + 1)
+    if len(data) > limit:
+        raise ValueError(f"is larger than the limit of {limit} bytes for this kind of file")
+    return data

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from camplan.core._io import atomic_write_bytes
+from camplan.core._io import atomic_write_bytes, input_kind_problem
 from camplan.core.errors import FileFormatError, ParameterError
 from camplan.core.model import Raster
 
@@ -83,6 +83,19 @@ class Distribution:
                 "distribution",
                 f"p has shape {p.shape}, expected (len(x_mm), len(y_mm)) = ({x.size}, {y.size})",
             )
+        if x.ndim != 1 or y.ndim != 1:
+            raise ParameterError(
+                "distribution", f"x_mm and y_mm must be 1-D, got shapes {x.shape} and {y.shape}"
+            )
+        if self.counts is not None:
+            c = np.asarray(self.counts, dtype=np.float64)
+            if c.shape != p.shape:
+                raise ParameterError(
+                    "distribution", f"counts has shape {c.shape}, expected p's {p.shape}"
+                )
+            if not np.all(np.isfinite(c)) or np.any(c < 0):
+                raise ParameterError("distribution", "counts must be finite and non-negative")
+            object.__setattr__(self, "counts", c)
         object.__setattr__(self, "x_mm", x)
         object.__setattr__(self, "y_mm", y)
         object.__setattr__(self, "p", p)
@@ -124,13 +137,7 @@ class Distribution:
     def load(cls, path) -> Distribution:
         """Read a ``.npz`` distribution; a bad file raises :class:`FileFormatError`."""
         path = Path(path)
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                data = {k: z[k] for k in z.files}
-        except FileNotFoundError:
-            raise FileFormatError(path, "no such file") from None
-        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as e:
-            raise FileFormatError(path, f"not a readable .npz distribution ({e})") from None
+        data = _read_npz(path)
         for key in ("x_mm", "y_mm", "p"):
             if key not in data:
                 raise FileFormatError(path, f"missing key {key!r}")
@@ -138,8 +145,8 @@ class Distribution:
         if "meta" in data:
             try:
                 meta = json.loads(str(data["meta"]))
-            except json.JSONDecodeError as e:
-                raise FileFormatError(path, f"key 'meta' is not JSON ({e})") from None
+            except (ValueError, RecursionError) as e:
+                raise FileFormatError(path, f"key 'meta' is not JSON camplan reads ({e})") from None
             if not isinstance(meta, dict):
                 raise FileFormatError(path, "key 'meta' is not a JSON object")
         try:
@@ -161,3 +168,94 @@ def grid_csv(dist: Distribution) -> str:
         for j, y in enumerate(dist.y_mm):
             lines.append(f"{x:g},{y:g},{dist.p[i, j]:.9g},{counts[i, j]:g}")
     return "\n".join(lines) + "\n"
+
+
+#: What a distribution file may hold: its members, and the most bytes each may take once
+#: uncompressed (a 10 mm raster of the largest field is about 3 million cells: 24 MB).
+NPZ_MEMBERS = ("x_mm", "y_mm", "p", "counts", "meta")
+MAX_NPZ_MEMBER_BYTES = 256 << 20
+MAX_META_BYTES = 1 << 20
+MAX_NPZ_ENTRIES = 64
+
+
+def _read_npz(path: Path) -> dict:
+    """The members of a ``.npz`` distribution that camplan reads, checked before any is
+    loaded: a regular file, a zip archive, each member a ``.npy`` array of a plain
+    numeric (or, for ``meta``, text) type whose header claims no more than
+    :data:`MAX_NPZ_MEMBER_BYTES` and no more bytes than the member holds; the zip's CRC of
+    each member read is checked. Other members are not read. Every problem raises
+    :class:`FileFormatError` naming the member."""
+    problem = input_kind_problem(path)
+    if problem:
+        raise FileFormatError(path, problem)
+    try:
+        zf = zipfile.ZipFile(path)
+    except FileNotFoundError:
+        raise FileFormatError(path, "no such file") from None
+    except (zipfile.BadZipFile, OSError, EOFError, ValueError) as e:
+        raise FileFormatError(path, f"not a .npz (zip) archive ({e})") from None
+    out: dict = {}
+    with zf:
+        if len(zf.infolist()) > MAX_NPZ_ENTRIES:
+            raise FileFormatError(
+                path, f"{len(zf.infolist())} members, more than a distribution's {MAX_NPZ_ENTRIES}"
+            )
+        for entry in zf.infolist():
+            # Each member's local header must agree with the directory (a damaged name
+            # would otherwise hide a member); only the header is read, not the data.
+            try:
+                zf.open(entry).close()
+            except Exception as e:
+                raise FileFormatError(path, f"member {entry.filename!r} is damaged ({e})") from None
+        infos = {i.filename: i for i in zf.infolist()}
+        for key in NPZ_MEMBERS:
+            info = infos.get(key + ".npy")
+            if info is None:
+                continue
+            limit = MAX_META_BYTES if key == "meta" else MAX_NPZ_MEMBER_BYTES
+            if info.file_size > limit + 1024:
+                raise FileFormatError(
+                    path, f"member {key!r} holds {info.file_size} bytes, over the limit of {limit}"
+                )
+            try:
+                raw = zf.read(info)  # checks the CRC
+            except Exception as e:  # zlib, CRC, encryption, compression kinds: a bad file
+                raise FileFormatError(path, f"member {key!r} cannot be read ({e})") from None
+            out[key] = _npy(path, key, raw, limit)
+    return out
+
+
+def _npy(path, key: str, raw: bytes, limit: int):
+    """A ``.npy`` member's array, its header checked before the data is touched."""
+    from numpy.lib import format as npformat
+
+    fh = io.BytesIO(raw)
+    try:
+        version = npformat.read_magic(fh)
+        if version == (1, 0):
+            shape, fortran, dtype = npformat.read_array_header_1_0(fh)
+        elif version in ((2, 0), (3, 0)):
+            shape, fortran, dtype = npformat.read_array_header_2_0(fh)
+        else:
+            raise ValueError(f".npy version {version}")
+    except Exception as e:  # a header numpy cannot parse: not an array of ours
+        raise FileFormatError(path, f"member {key!r} is not a .npy array ({e})") from None
+    text = key == "meta"
+    allowed = "U" if text else "biuf"
+    if dtype.hasobject or dtype.kind not in allowed:
+        raise FileFormatError(
+            path, f"member {key!r} has type {dtype}, not {'text' if text else 'numbers'}"
+        )
+    count = 1
+    for d in shape:
+        count *= int(d)
+    nbytes = count * dtype.itemsize
+    left = len(raw) - fh.tell()
+    if nbytes > limit or nbytes > left:
+        raise FileFormatError(
+            path,
+            f"member {key!r} claims shape {shape} ({nbytes} bytes) but holds {left}"
+            + (f" (limit {limit})" if nbytes > limit else ""),
+        )
+    arr = np.frombuffer(raw, dtype=dtype, count=count, offset=fh.tell())
+    return arr.reshape(shape, order="F" if fortran else "C").copy()

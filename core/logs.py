@@ -32,6 +32,7 @@ from typing import NamedTuple
 
 from google.protobuf.message import DecodeError
 
+from camplan.core._io import input_kind_problem
 from camplan.core.errors import CamplanWarning, FileFormatError
 from camplan.resources import ssl_referee_pb2, ssl_tracker_pb2, ssl_vision_pb2
 
@@ -108,6 +109,9 @@ class LogReader:
 
     def __init__(self, path):
         self.path = Path(path)
+        problem = input_kind_problem(self.path)
+        if problem:
+            raise LogError(self.path, problem)
         try:
             self.total_bytes = os.path.getsize(self.path)
             raw = open(self.path, "rb", buffering=0)  # noqa: SIM115 - closed in close()

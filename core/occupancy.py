@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from camplan.core._io import input_kind_problem
 from camplan.core.distribution import Distribution
 from camplan.core.errors import CamplanError, FileFormatError, ParameterError
 from camplan.core.model import Raster
@@ -166,6 +167,9 @@ class _Cancelled(Exception):
 
 
 def _input_kind(p: Path) -> str:
+    problem = input_kind_problem(p)
+    if problem:
+        raise FileFormatError(p, problem)
     try:
         with open(p, "rb") as fh:
             head = fh.read(12)

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 from collections import Counter
 from dataclasses import dataclass, field
@@ -26,6 +27,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
+from camplan.core._io import input_kind_problem, read_limited
 from camplan.core.camera import DOWN, Lens, Orientation
 from camplan.core.constraints import Constraints
 from camplan.core.distribution import Distribution
@@ -440,20 +442,54 @@ class Plan:
 def read_json(path) -> dict:
     """A plan or layout file's JSON, with errors that name the file, line and column."""
     path = Path(path)
+    problem = input_kind_problem(path)
+    if problem:
+        raise FileFormatError(path, problem)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = read_limited(path, MAX_JSON_BYTES).decode("utf-8")
     except FileNotFoundError:
         raise FileFormatError(path, "no such file") from None
-    except (OSError, UnicodeDecodeError) as e:
+    except UnicodeDecodeError as e:
+        raise FileFormatError(
+            path, f"not UTF-8 text ({e.reason} at byte offset {e.start})"
+        ) from None
+    except (OSError, ValueError) as e:
         raise FileFormatError(path, f"cannot be read ({e})") from None
     try:
-        return json.loads(text)
+        return json.loads(
+            text, parse_constant=_no_constant, parse_int=_bounded_int, parse_float=_finite_float
+        )
     except json.JSONDecodeError as e:
         raise FileFormatError(
             path, f"not JSON: {e.msg} at line {e.lineno}, column {e.colno}"
         ) from None
     except RecursionError:
         raise FileFormatError(path, "not JSON this program reads: nested too deeply") from None
+    except ValueError as e:
+        raise FileFormatError(path, f"not JSON this program reads: {e}") from None
+
+
+#: The largest plan or layout file read (a plan of the most cameras is well under 1 MB).
+MAX_JSON_BYTES = 64 << 20
+#: The most digits an integer in a plan file may have.
+MAX_INT_DIGITS = 30
+
+
+def _no_constant(name: str):
+    raise ValueError(f"{name} is not a number JSON allows (strict JSON: no NaN or Infinity)")
+
+
+def _finite_float(text: str) -> float:
+    v = float(text)
+    if not math.isfinite(v):
+        raise ValueError(f"{text} is out of range for a number (finite numbers only)")
+    return v
+
+
+def _bounded_int(text: str) -> int:
+    if len(text.lstrip("-")) > MAX_INT_DIGITS:
+        raise ValueError(f"an integer of {len(text.lstrip('-'))} digits is not a plan's number")
+    return int(text)
 
 
 def _lens(d, where):

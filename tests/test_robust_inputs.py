@@ -113,3 +113,111 @@ def test_a_log_whose_clock_runs_backwards_still_samples(tmp_path, game):
     assert "back by 3599.9" in w and f"byte offset {offsets[half]}" in w
     assert occ.summary.duration_s == pytest.approx(ref.summary.duration_s, abs=0.5)
     assert occ.counts.sum() >= 0.97 * ref.counts.sum()
+
+
+def _dist_file(tmp_path):
+    from camplan.core.distribution import Distribution
+
+    raster = Scenario.from_preset("f180-2006", grid_step=200).raster
+    rng = np.random.default_rng(5)
+    counts = rng.integers(0, 50, raster.shape).astype(float)
+    d = Distribution(raster.x, raster.y, counts + 1.0, counts=counts, source="t", meta={"a": 1})
+    path = tmp_path / "d.npz"
+    d.save(path)
+    return path, d
+
+
+def test_damaged_distributions_give_our_error_or_the_same_grid(tmp_path):
+    """Before: of 5,962 single-bit flips, 1,411 raised zlib.error, TokenError,
+    NotImplementedError, RuntimeError or MemoryError; one loaded with p changed by 0.05
+    (the zip's CRC was not checked). Now: FileFormatError, or the very same grid."""
+    from camplan.core.distribution import Distribution
+    from camplan.core.errors import FileFormatError
+
+    path, _ = _dist_file(tmp_path)
+    ref = Distribution.load(path)
+    data = path.read_bytes()
+    rng = np.random.default_rng(16)
+    bad = tmp_path / "bad.npz"
+    outcomes = {"error": 0, "same": 0}
+    positions = rng.choice(len(data) * 8, size=400, replace=False)
+    for bit in positions:
+        b = bytearray(data)
+        b[bit // 8] ^= 1 << (bit % 8)
+        bad.write_bytes(bytes(b))
+        try:
+            d = Distribution.load(bad)
+        except FileFormatError as e:
+            assert str(bad) in str(e)
+            outcomes["error"] += 1
+            continue
+        assert np.array_equal(d.p, ref.p) and np.array_equal(d.x_mm, ref.x_mm)
+        assert np.array_equal(d.counts, ref.counts) and d.meta == ref.meta
+        outcomes["same"] += 1
+    assert outcomes["error"] > 100 and outcomes["same"] > 0
+
+
+def test_distribution_files_that_would_take_memory_or_are_not_ours(tmp_path):
+    """Before: a 3 MB zip bomb used 3.1 GB (every member loaded before any check), a
+    header claiming 80 GB raised MemoryError, a .npy named .npz, a string x_mm, a wrong
+    shape of counts, a deep meta: tracebacks."""
+    import io
+    import os
+    import tracemalloc
+    import zipfile
+
+    from camplan.core.distribution import Distribution
+    from camplan.core.errors import FileFormatError
+
+    path, ref = _dist_file(tmp_path)
+
+    def npz(members: dict, name="x.npz"):
+        out = tmp_path / name
+        with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zf:
+            for k, v in members.items():
+                if isinstance(v, bytes):
+                    zf.writestr(k + ".npy", v)
+                else:
+                    buf = io.BytesIO()
+                    np.save(buf, v)
+                    zf.writestr(k + ".npy", buf.getvalue())
+        return out
+
+    base = {"x_mm": ref.x_mm, "y_mm": ref.y_mm, "p": ref.p}
+    # a bomb in a member camplan does not read, and in one it does
+    bomb = npz({**base, "junk": np.zeros(400 << 20, np.uint8)}, "bomb1.npz")
+    assert os.path.getsize(bomb) < 2 << 20
+    tracemalloc.start()
+    Distribution.load(bomb)  # the unused member is never read
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert peak < 50 << 20
+    bomb2 = npz({**base, "counts": np.zeros(300 << 20, np.uint8)}, "bomb2.npz")
+    with pytest.raises(FileFormatError, match="counts.*over the limit"):
+        Distribution.load(bomb2)
+    # a header that claims 80 GB
+    hdr = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        hdr, {"descr": "<f8", "fortran_order": False, "shape": (100_000, 100_000)}
+    )
+    huge = npz({**base, "p": hdr.getvalue() + b"\0" * 64}, "huge.npz")
+    with pytest.raises(FileFormatError, match="claims shape"):
+        Distribution.load(huge)
+    cases = [
+        (npz({**base, "x_mm": np.array(["a", "b"])}, "s.npz"), "not numbers"),
+        (npz({**base, "counts": np.ones((3, 3))}, "c.npz"), "counts has shape"),
+        (npz({**base, "meta": np.array("[" * 5000)}, "m.npz"), "meta"),
+        (npz({**base, "p": b"not an array"}, "n.npz"), "not a .npy array"),
+        (npz({"x_mm": ref.x_mm}, "k.npz"), "missing key"),
+    ]
+    npy = tmp_path / "plain.npz"
+    np.save(npy.with_suffix(".npy"), ref.p)
+    npy.write_bytes(npy.with_suffix(".npy").read_bytes())
+    cases.append((npy, "not a .npz"))
+    for p, words in cases:
+        with pytest.raises(FileFormatError, match=words):
+            Distribution.load(p)
+    fifo = tmp_path / "fifo.npz"
+    os.mkfifo(fifo)
+    with pytest.raises(FileFormatError, match="FIFO"):
+        Distribution.load(fifo)
