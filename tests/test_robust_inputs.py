@@ -221,3 +221,44 @@ def test_distribution_files_that_would_take_memory_or_are_not_ours(tmp_path):
     os.mkfifo(fifo)
     with pytest.raises(FileFormatError, match="FIFO"):
         Distribution.load(fifo)
+
+
+def test_special_files_and_non_strict_json_are_refused_with_a_message(tmp_path):
+    """Before: every reader hung on a FIFO without a writer; a layout or CSV that is a
+    symlink to /dev/zero was read until MemoryError; NaN passed through a plan file."""
+    import os
+    import subprocess
+    import sys
+
+    from camplan.core.errors import FileFormatError
+    from camplan.core.layout import Layout
+    from camplan.core.logs import LogError
+
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    zero = tmp_path / "zero.json"
+    zero.symlink_to("/dev/zero")
+    for target, words in ((fifo, "FIFO"), (zero, "character device"), (tmp_path, "directory")):
+        with pytest.raises(FileFormatError, match=words):
+            Layout.load(target)
+        with pytest.raises(LogError, match=words):
+            LogReader(target)
+    for text, words in (
+        ('{"version": NaN}', "NaN"),
+        ('{"version": 1e999}', "out of range"),
+        ('{"version": ' + "9" * 5000 + "}", "5000 digits"),
+        ("[" * 100_000 + "]" * 100_000, "nested too deeply"),
+        (b"\xff\xfe{}", "not UTF-8"),
+    ):
+        p = tmp_path / "bad.json"
+        p.write_bytes(text if isinstance(text, bytes) else text.encode())
+        with pytest.raises(FileFormatError, match=words):
+            Layout.load(p)
+    # the command line: one line, exit 2, no hang (a FIFO with no writer)
+    for argv in (["evaluate", str(fifo)], ["logs", "info", str(fifo)],
+                 ["distribution", str(fifo), "--out", str(tmp_path / "d.npz")]):  # fmt: skip
+        r = subprocess.run([sys.executable, "-m", "camplan.core.cli", *argv], capture_output=True,
+                           text=True, timeout=60)  # fmt: skip
+        assert r.returncode == 2, (argv, r.stderr)
+        assert "FIFO" in r.stderr and "Traceback" not in r.stderr
+        assert not (tmp_path / "d.npz").exists()
