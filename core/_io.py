@@ -8,15 +8,43 @@ import tempfile
 from pathlib import Path
 
 
+class OutputError(OSError):
+    """An output cannot be written where asked; the message names the output, not a
+    temporary file (a CamplanError subclass wraps it at the command line)."""
+
+
+def output_target(path) -> Path:
+    """Where writing ``path`` really goes: a symlink's target (the link itself stays), so
+    that the link is not replaced by a file. Refuses (OutputError) a target that exists
+    and is not a regular file (a device, a FIFO, a directory: camplan would otherwise
+    replace ``/dev/null`` with a file, or block), and a folder that does not exist."""
+    path = Path(path)
+    real = Path(os.path.realpath(path)) if path.is_symlink() else path
+    problem = input_kind_problem(real)
+    if problem is not None and real.exists():
+        raise OutputError(f"{path}: {problem.replace('reads inputs from', 'writes outputs to')}")
+    folder = real.parent if str(real.parent) else Path(".")
+    if not folder.is_dir():
+        raise OutputError(f"{path}: the folder {folder} does not exist")
+    return real
+
+
 @contextlib.contextmanager
 def atomic_open(path, mode: str = "w", **kwargs):
     """Open a temporary file that replaces ``path`` only if the block succeeds.
 
-    A crash or an exception inside the block leaves ``path`` as it was.
+    A crash or an exception inside the block leaves ``path`` as it was, and the
+    temporary file is removed (a full disk included: the error names ``path``). The
+    target is resolved by :func:`output_target`; the file keeps the target's mode, or
+    gets the umask's for a new file.
     """
-    path = Path(path)
+    shown = Path(path)
+    path = output_target(shown)
     directory = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    except OSError as e:
+        raise OutputError(f"{shown}: cannot be written ({e.strerror})") from None
     try:
         os.chmod(tmp, _mode_for(path))
         with os.fdopen(fd, mode, **kwargs) as fh:
@@ -24,6 +52,12 @@ def atomic_open(path, mode: str = "w", **kwargs):
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
+    except OSError as e:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        if isinstance(e, OutputError):
+            raise
+        raise OutputError(f"{shown}: cannot be written ({e.strerror or e})") from None
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)

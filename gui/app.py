@@ -217,10 +217,30 @@ def write_screenshot(win, path: str, size=(1500, 950), optimize_n=None) -> int:
     for _ in range(3):
         QApplication.processEvents()
     img = win.grab()
-    tmp = f"{path}.tmp.png"
-    ok = img.save(tmp, "PNG")
     win.close()
-    if not ok:
-        raise CamplanError(f"{path}: could not write the screenshot")
-    os.replace(tmp, path)
+    write_image(img, path)
     return 0
+
+
+def write_image(img, path) -> None:
+    """Save a QImage or QPixmap as PNG atomically: a temporary file beside the target
+    (resolved as every output is), renamed over it; removed if anything fails."""
+    import tempfile
+
+    from camplan.core._io import OutputError, output_target
+
+    try:
+        real = output_target(path)
+    except OutputError as e:
+        raise CamplanError(str(e)) from None
+    fd, tmp = tempfile.mkstemp(prefix=f".{real.name}.", suffix=".png", dir=real.parent)
+    os.close(fd)
+    try:
+        if not img.save(tmp, "PNG"):
+            raise CamplanError(f"{path}: could not write the picture")
+        os.replace(tmp, real)
+    except OSError as e:
+        raise CamplanError(f"{path}: could not write the picture ({e.strerror})") from None
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)

@@ -479,9 +479,14 @@ def export_crew_sheet(layout, path, title: str = "Camera layout", limits="auto")
 
     Every file is written to a temporary file and renamed.
     """
+    from camplan.core._io import OutputError, output_target
+
     if isinstance(limits, str):
         limits = sheet_limits(layout)
-    path = Path(path)
+    try:
+        path = output_target(Path(path))  # a symlink's target; never a device or FIFO
+    except OutputError as e:
+        raise CamplanError(str(e)) from None
     tmp = path.with_name(f".{path.name}.tmp")
     written = []
     try:

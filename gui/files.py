@@ -231,10 +231,9 @@ class FilesMixin:
             self._export(lambda: self.export_view(path), path)
 
     def export_view(self, path: str) -> None:
-        tmp = Path(path).with_name(f".{Path(path).name}.tmp")
-        if not self.view.grab().save(str(tmp), "PNG"):
-            raise CamplanError(f"{path}: could not write the picture")
-        tmp.replace(path)
+        from camplan.gui.app import write_image
+
+        write_image(self.view.grab(), path)
 
     def _export(self, fn, path) -> None:
         try:

@@ -262,3 +262,76 @@ def test_special_files_and_non_strict_json_are_refused_with_a_message(tmp_path):
         assert r.returncode == 2, (argv, r.stderr)
         assert "FIFO" in r.stderr and "Traceback" not in r.stderr
         assert not (tmp_path / "d.npz").exists()
+
+
+def _cli(*argv):
+    import io
+
+    from camplan.core.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    code = main(list(argv), stdout=out, stderr=err)
+    return code, out.getvalue(), err.getvalue()
+
+
+def test_outputs_resolve_their_target_and_never_replace_a_device_or_an_input(tmp_path, game):
+    """Before: --out, --csv, --png renamed a temporary file over a symlink, /dev/null or
+    a device; --out equal to the input log overwrote the log; distribution --out ok.npz
+    --png bad/x.png exited 2 but wrote ok.npz; gui --screenshot "" hung."""
+    import os
+    import stat
+
+    path, data, _ = game
+    real = tmp_path / "real.json"
+    real.write_text("old")
+    os.chmod(real, 0o644)
+    link = tmp_path / "link.json"
+    link.symlink_to(real)
+    base = ["optimize", "--cameras", "2", "--grid-step", "200", "--restarts", "1", "--quiet"]
+    code, _, err = _cli(*base, "--out", str(link))
+    assert code == 0, err
+    assert link.is_symlink() and os.readlink(link) == str(real)
+    assert '"format"' in real.read_text() and stat.S_IMODE(real.stat().st_mode) == 0o644
+    code, _, err = _cli(*base, "--out", "/dev/null")
+    assert code == 2 and "character device" in err and "/dev/null" in err
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+    code, _, err = _cli(*base, "--out", str(tmp_path / "no" / "x.json"))
+    assert code == 2 and "does not exist" in err
+    # never over an input, and nothing written when one output cannot be
+    before = path.read_bytes()
+    code, _, err = _cli("distribution", str(path), "--out", str(path), "--quiet")
+    assert code == 2 and "never writes over an input" in err and path.read_bytes() == before
+    ok = tmp_path / "ok.npz"
+    code, _, err = _cli("distribution", str(path), "--out", str(ok), "--png",
+                        str(tmp_path / "bad" / "x.png"), "--quiet")  # fmt: skip
+    assert code == 2 and "bad" in err and not ok.exists()
+    code, _, err = _cli("distribution", str(path), "--out", str(ok), "--csv", str(ok))
+    assert code == 2 and "same file" in err and not ok.exists()
+    code, _, err = _cli("gui", "--screenshot", "")
+    assert code == 2 and "empty file name" in err
+    assert not [p for p in os.listdir(tmp_path) if p.endswith(".tmp")]
+
+
+def test_a_full_disk_is_reported_on_the_output_and_leaves_no_temporary_file(tmp_path, monkeypatch):
+    import errno
+    import os
+
+    from camplan.core import _io
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(_io.os, "fsync", full)
+    target = tmp_path / "plan.json"
+    target.write_text("what the user had")
+    with pytest.raises(_io.OutputError) as e:
+        _io.atomic_write_text(target, "x" * 1000)
+    assert str(e.value) == f"{target}: cannot be written (No space left on device)"
+    assert target.read_text() == "what the user had"
+    assert os.listdir(tmp_path) == ["plan.json"]
+    code, _, err = _cli("optimize", "--cameras", "1", "--grid-step", "200", "--restarts", "1",
+                        "--quiet", "--out", str(target))  # fmt: skip
+    assert (
+        code == 2
+        and err == f"camplan: error: {target}: cannot be written (No space left on device)\n"
+    )

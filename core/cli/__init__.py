@@ -12,7 +12,8 @@ from __future__ import annotations
 import contextlib
 import sys
 
-from camplan.core.cli.args import EXIT_BAD_INPUT, UsageError, parse_counts
+from camplan.core._io import OutputError
+from camplan.core.cli.args import EXIT_BAD_INPUT, UsageError, check_outputs, parse_counts
 from camplan.core.cli.parser import build_parser
 from camplan.core.errors import CamplanError
 
@@ -37,6 +38,11 @@ def main(argv=None, stdout=None, stderr=None, gui=None) -> int:
             args = parser.parse_args(argv)
     except SystemExit as e:
         return int(e.code or 0)
+    try:
+        check_outputs(args)
+    except CamplanError as e:
+        err.write(f"camplan: error: {e}\n")
+        return EXIT_BAD_INPUT
     if getattr(args, "gui", False):
         if gui is None:
             err.write(
@@ -60,6 +66,10 @@ def main(argv=None, stdout=None, stderr=None, gui=None) -> int:
     except CamplanError as e:
         err.write(f"camplan: error: {e}\n")
         return EXIT_BAD_INPUT
+    except OutputError as e:  # names the output (never a temporary file)
+        err.write(f"camplan: error: {e}\n")
+        return EXIT_BAD_INPUT
     except OSError as e:  # a path we were told to write or read
-        err.write(f"camplan: error: {e.filename or ''}: {e.strerror or e}\n")
+        where = f"{e.filename}: " if e.filename else ""
+        err.write(f"camplan: error: {where}{e.strerror or e}\n")
         return EXIT_BAD_INPUT

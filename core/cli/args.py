@@ -5,6 +5,7 @@ turns the options of ``optimize`` and ``sweep`` into a :class:`~camplan.core.pla
 from __future__ import annotations
 
 import math
+import os
 
 from camplan.core import usecases
 from camplan.core.distribution import Distribution
@@ -210,3 +211,47 @@ def constraint_changes(args) -> dict:
     if args.coverage is not None:
         out["coverage"] = args.coverage
     return out
+
+
+#: The options that name files a command writes, and those that name files it reads.
+OUTPUT_OPTIONS = ("out", "csv", "png", "save", "screenshot")
+INPUT_OPTIONS = ("plan", "layout", "layouts", "logs", "log", "distribution", "replay_log",
+                 "cameras_from_log")  # fmt: skip
+
+
+def check_outputs(args) -> None:
+    """Before a command does any work: every output it was asked for can be written (its
+    folder exists, it is not a device, FIFO or directory), no two outputs are the same
+    file, and none is one of its inputs. A command that fails here writes nothing."""
+    from camplan.core._io import OutputError, output_target
+
+    outputs = []
+    for name in OUTPUT_OPTIONS:
+        value = getattr(args, name, None)
+        if value is None or isinstance(value, bool):
+            continue
+        flag = "--" + name.replace("_", "-")
+        if str(value) == "":
+            raise UsageError(f"{flag}: an empty file name")
+        try:
+            real = os.path.realpath(output_target(value))
+        except OutputError as e:
+            raise UsageError(str(e)) from None
+        outputs.append((flag, str(value), real))
+    inputs = []
+    for name in INPUT_OPTIONS:
+        value = getattr(args, name, None)
+        if value is None or isinstance(value, bool):
+            continue
+        for v in value if isinstance(value, (list, tuple)) else [value]:
+            inputs.append((str(v), os.path.realpath(v)))
+    seen: dict = {}
+    for flag, value, real in outputs:
+        if real in seen:
+            raise UsageError(f"{flag} {value} and {seen[real]} are the same file")
+        seen[real] = f"{flag} {value}"
+        for given, inp in inputs:
+            if real == inp:
+                raise UsageError(
+                    f"{flag} {value} is the input {given}: camplan never writes over an input"
+                )
