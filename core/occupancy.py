@@ -49,17 +49,25 @@ class OccupancyResult:
     warnings: list
 
 
+#: The widest smoothing (10 m: wider than any field, so wider is meaningless).
+MAX_SIGMA_MM = 10_000.0
+
+
 def gaussian_smooth(counts: np.ndarray, sigma_mm: float, step: float) -> np.ndarray:
     """Separable Gaussian smoothing with sigma in mm; mass is kept on the raster."""
     if sigma_mm <= 0:
         return counts
     s = sigma_mm / step
-    r = max(1, int(math.ceil(4 * s)))
-    k = np.exp(-0.5 * (np.arange(-r, r + 1) / s) ** 2)
-    k /= k.sum()
     out = counts.astype(np.float64)
     for axis in (0, 1):
-        out = np.apply_along_axis(lambda v: np.convolve(v, k, mode="same"), axis, out)
+        # the kernel is cut at 4 sigma and at the raster's own length (no longer than
+        # the row it smooths, whatever sigma)
+        r = min(int(math.ceil(4 * s)), (out.shape[axis] - 1) // 2)
+        if r < 1:
+            continue
+        k = np.exp(-0.5 * (np.arange(-r, r + 1) / s) ** 2)
+        k /= k.sum()
+        out = np.apply_along_axis(lambda v, k=k: np.convolve(v, k, mode="same"), axis, out)
     return out
 
 
@@ -79,8 +87,10 @@ def distribution_steps(
     if not paths:
         raise ParameterError("logs", "no input files given")
     sigma_mm = float(sigma_mm)
-    if not math.isfinite(sigma_mm) or sigma_mm < 0:
-        raise ParameterError("sigma", f"must be a non-negative number of mm, got {sigma_mm!r}")
+    if not math.isfinite(sigma_mm) or sigma_mm < 0 or sigma_mm > MAX_SIGMA_MM:
+        raise ParameterError(
+            "sigma", f"must be a number of mm from 0 to {MAX_SIGMA_MM:g}, got {sigma_mm!r}"
+        )
     total = np.zeros(raster.shape)
     summaries, warnings, sources = [], [], []
     calib: dict = {}

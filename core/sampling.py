@@ -41,6 +41,9 @@ SOURCES = ("auto", "vision", "tracker")
 MAX_JUMP_NS = 600 * 10**9
 MAX_BACK_NS = 5 * 10**9
 MAX_JUMP_WARNINGS = 5
+#: The slowest sampling rate (one sample a minute and a half): below it the ticks of
+#: a match would not be a sample of it.
+MIN_RATE_HZ = 0.01
 
 
 @dataclass(frozen=True)
@@ -61,8 +64,8 @@ class OccupancyOptions:
             )
         if not isinstance(self.team, str) or not self.team.strip():
             raise ParameterError("team", "must be yellow, blue, all or a team name")
-        for name, hi in (("rate_hz", 1000.0), ("staleness_s", 60.0)):
-            number(name, getattr(self, name), positive=True, high=hi)
+        for name, lo, hi in (("rate_hz", MIN_RATE_HZ, 1000.0), ("staleness_s", 1e-3, 60.0)):
+            number(name, getattr(self, name), positive=True, low=lo, high=hi)
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -335,3 +335,45 @@ def test_a_full_disk_is_reported_on_the_output_and_leaves_no_temporary_file(tmp_
         code == 2
         and err == f"camplan: error: {target}: cannot be written (No space left on device)\n"
     )
+
+
+def test_counts_and_sizes_from_flags_are_checked_before_anything_is_made(game):
+    """Before: sweep --cameras 1-1000000000 and cover --cameras 1000000000 reached 15 GB;
+    sweep --cameras 1-100 solved N = 1..64 for 13 s before rejecting 65; --rate 1e-300,
+    --sigma 1e6 (191 GiB) and --sigma 1e308 raised tracebacks; cover --height inf printed
+    Infinity in --json."""
+    import tracemalloc
+
+    path, _, _ = game
+    tracemalloc.start()
+    for argv, words in (
+        (["sweep", "--cameras", "1-1000000000"], "from 1 to 64"),
+        (["sweep", "--cameras", "1-100"], "from 1 to 64"),
+        (["sweep", "--cameras", ",".join(["2"] * 100)], "from 1 to 64"),
+        (["sweep", "--cameras", "99999999999999999999999"], "from 1 to 64"),
+        (["cover", "--cameras", "1000000000", "--height", "4000"], "from 1 to 64"),
+        (["cover", "--cameras", "2", "--height", "inf", "--json"], "finite"),
+        (["optimize", "--cameras", "99999999999999999999999"], "64"),
+        (["distribution", str(path), "--out", "/tmp/never.npz", "--rate", "1e-300"], "0.01"),
+        (["distribution", str(path), "--out", "/tmp/never.npz", "--sigma", "1e6"], "10000"),
+        (["distribution", str(path), "--out", "/tmp/never.npz", "--sigma", "1e308"], "10000"),
+    ):
+        code, out, err = _cli(*argv)
+        assert code == 2 and words in err and "Traceback" not in err, (argv, err)
+        assert out == ""
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert peak < 50 << 20
+
+
+def test_the_widest_smoothing_keeps_the_raster(tmp_path, game):
+    from camplan.core.distribution import Distribution
+
+    path, _, _ = game
+    out = tmp_path / "wide.npz"
+    code, _, err = _cli("distribution", str(path), "--out", str(out), "--sigma", "10000",
+                        "--quiet")  # fmt: skip
+    assert code == 0, err
+    d = Distribution.load(out)
+    assert d.p.shape == Scenario.from_preset("f180-2006").raster.shape
+    assert d.p.sum() == pytest.approx(1.0)

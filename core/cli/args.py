@@ -40,22 +40,38 @@ def floats(text: str, name: str, counts: tuple[int, ...]) -> list[float]:
 
 def parse_counts(text: str) -> list[int]:
     """'2-9' -> [2, ..., 9]; '2,4,6' -> [2, 4, 6]; '5' -> [5]."""
+    from camplan.core.model import MAX_CAMERAS
+
     out: list[int] = []
+    parts = text.split(",")
     try:
-        for part in text.split(","):
+        if len(parts) > MAX_CAMERAS or len(text) > 1000:
+            raise ValueError
+        for part in parts:
             if "-" in part.strip()[1:]:
                 lo, hi = part.split("-", 1)
-                lo_i, hi_i = int(lo), int(hi)
+                lo_i, hi_i = _count(lo), _count(hi)
                 if hi_i < lo_i:
                     raise ValueError
                 out.extend(range(lo_i, hi_i + 1))
             else:
-                out.append(int(part))
+                out.append(_count(part))
     except ValueError:
         raise UsageError(
-            f"--cameras {text!r}: expected a count, a range like 2-9 or a list like 2,4,6"
+            f"--cameras {text[:60]!r}: expected counts from 1 to {MAX_CAMERAS}: a count, a "
+            "range like 2-9 or a list like 2,4,6"
         ) from None
     return out
+
+
+def _count(text: str) -> int:
+    """A camera count, checked before anything is made of it."""
+    from camplan.core.model import MAX_CAMERAS
+
+    t = text.strip()
+    if not t.isdigit() or len(t) > 3 or not 1 <= int(t) <= MAX_CAMERAS:
+        raise ValueError(t)
+    return int(t)
 
 
 def parse_settings(pairs: list[str]) -> dict:

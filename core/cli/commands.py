@@ -4,6 +4,7 @@ returns the exit status. They parse options into a plan and call the use cases."
 from __future__ import annotations
 
 import json
+import math
 import signal
 import threading
 import time
@@ -392,9 +393,13 @@ def cmd_cover(args, out, err) -> int:
 
     sc = Scenario.from_preset(args.preset, **parse_settings(args.set))
     xmin, xmax, ymin, ymax = sc.raster.xmin, sc.raster.xmax, sc.raster.ymin, sc.raster.ymax
-    if args.cameras < 1:
-        raise UsageError("--cameras must be at least 1")
+    from camplan.core.model import MAX_CAMERAS
+
+    if not 1 <= args.cameras <= MAX_CAMERAS:
+        raise UsageError(f"--cameras must be from 1 to {MAX_CAMERAS}, got {args.cameras}")
     height = args.height
+    if height is not None and not math.isfinite(height):
+        raise UsageError(f"--height must be a finite number of mm, got {height}")
     if height is None or not height > sc.model.r_B:
         raise UsageError(f"--height must be above the ball (r_B = {sc.model.r_B:g} mm)")
     tilings = min_fov_tiling(xmax - xmin, ymax - ymin, args.cameras, height, sc.model.r_B)

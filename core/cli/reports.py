@@ -47,7 +47,7 @@ def layout_text(layout: Layout) -> str:
     head = f"{'camera':>6} {'x_mm':>9} {'y_mm':>9} {'z_mm':>8}  fixed"
     lines.append(head + ("  pitch    yaw   roll  lens" if lensed else ""))
     for cid, c, f, o in zip(layout.ids, layout.cameras, layout.fixed, layout.optics):
-        x, y, z = (float(v) + 0.0 for v in c)  # + 0.0: no "-0.0"
+        x, y, z = (round(float(v), 1) + 0.0 for v in c)  # + 0.0: no "-0.0"
         line = f"{cid:>6} {x:9.1f} {y:9.1f} {z:8.1f}  {'yes' if f else '   '}"
         if lensed:
             r = o.orientation
