@@ -231,23 +231,47 @@ def catalogue() -> dict[str, Lens]:
     """The camera/lens pairs of ``resources/cameras.json`` by name (editable there)."""
     ref = resources.files("camplan.resources") / "cameras.json"
     try:
-        data = json.loads(ref.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as e:
+        text = ref.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
         raise CamplanError(f"resources/cameras.json: cannot be read ({e})") from None
+    return parse_catalogue(text)
+
+
+def parse_catalogue(text: str, where: str = "resources/cameras.json") -> dict[str, Lens]:
+    """The lenses of a catalogue's JSON text (``{"cameras": [{name, hfov_deg, vfov_deg |
+    focal_mm, sensor_mm, resolution}]}``); any problem raises CamplanError naming the
+    entry."""
+    try:
+        data = json.loads(text)
+    except (ValueError, RecursionError) as e:
+        raise CamplanError(f"{where}: not JSON camplan reads ({e})") from None
+    entries = data.get("cameras", []) if isinstance(data, dict) else None
+    if not isinstance(entries, list):
+        raise CamplanError(f"{where}: must be an object with a list 'cameras'")
     out = {}
-    for i, entry in enumerate(data.get("cameras", [])):
-        where = f"resources/cameras.json: cameras[{i}]"
+    for i, entry in enumerate(entries):
+        at = f"{where}: cameras[{i}]"
+        if not isinstance(entry, dict):
+            raise CamplanError(f"{at}: must be an object")
         try:
             name = entry["name"]
-            res = tuple(entry.get("resolution", (1920, 1200)))
+            if not isinstance(name, str) or not name.strip():
+                raise ParameterError("name", "must be a non-empty text")
+            res = entry.get("resolution", (1920, 1200))
+            if not isinstance(res, (list, tuple)) or len(res) != 2:
+                raise ParameterError("resolution", "must be [width, height] in pixels")
+            res = tuple(res)
             if "hfov_deg" in entry:
                 lens = Lens(entry["hfov_deg"], entry["vfov_deg"], res, name)
             else:
-                lens = Lens.from_focal(
-                    entry["focal_mm"], entry["sensor_mm"][0], entry["sensor_mm"][1], res, name
-                )
-        except (KeyError, TypeError, IndexError, ParameterError) as e:
-            raise CamplanError(f"{where}: {e}") from None
+                sensor = entry["sensor_mm"]
+                if not isinstance(sensor, (list, tuple)) or len(sensor) != 2:
+                    raise ParameterError("sensor_mm", "must be [width, height] in mm")
+                lens = Lens.from_focal(entry["focal_mm"], sensor[0], sensor[1], res, name)
+        except KeyError as e:
+            raise CamplanError(f"{at}: missing key {e}") from None
+        except (TypeError, ValueError, OverflowError, ParameterError) as e:
+            raise CamplanError(f"{at}: {e}") from None
         out[name] = lens
     return out
 

@@ -226,9 +226,7 @@ class Layout(PlanParts):
         obj = data.get("objective")
         if obj is not None and not isinstance(obj, dict):
             raise FileFormatError(where, "key 'objective': must be an object")
-        solver = data.get("solver")
-        if solver is not None and not isinstance(solver, dict):
-            raise FileFormatError(where, "key 'solver': must be an object or null")
+        solver = _solver_record(data.get("solver"), where)
         extra = {k: v for k, v in data.items() if k not in _KNOWN_KEYS}
         if warnings:
             extra["warnings"] = warnings
@@ -239,3 +237,24 @@ class Layout(PlanParts):
             extra=extra,
             created=created if isinstance(created, str) else None,
         )
+
+
+def _solver_record(solver, where):
+    """The file's record of the solve that made it, checked where the reports read it."""
+    if solver is None:
+        return None
+    if not isinstance(solver, dict):
+        raise FileFormatError(where, "key 'solver': must be an object or null")
+    active = solver.get("active_constraints", [])
+    if not isinstance(active, list) or not all(isinstance(a, str) for a in active):
+        raise FileFormatError(where, "key 'solver.active_constraints': must be a list of text")
+    sn = solver.get("snapped")
+    if sn is not None:
+        keys = ("grid_mm", "objective_before", "objective_after")
+        if not isinstance(sn, dict) or not all(
+            isinstance(sn.get(k), (int, float)) and not isinstance(sn.get(k), bool) for k in keys
+        ):
+            raise FileFormatError(
+                where, "key 'solver.snapped': must hold the numbers " + ", ".join(keys)
+            )
+    return solver

@@ -200,10 +200,14 @@ def positions_csv(path, raster: Raster):
     grid = Grid(raster)
     outside = 0
     rows = 0
+    problem = input_kind_problem(path)
+    if problem:
+        raise FileFormatError(path, problem)
     try:
         fh = open(path, newline="", encoding="utf-8")  # noqa: SIM115
     except OSError as e:
         raise FileFormatError(path, f"cannot be opened ({e.strerror})") from None
+    lineno = 0
     with fh:
         try:
             for lineno, row in enumerate(csv.reader(fh), start=1):
@@ -229,6 +233,10 @@ def positions_csv(path, raster: Raster):
                 rows += 1
         except UnicodeDecodeError as e:
             raise FileFormatError(path, f"not a text CSV ({e.reason} at byte {e.start})") from None
+        except csv.Error as e:  # a field over the csv module's limit, a NUL byte
+            raise FileFormatError(
+                path, f"line {lineno + 1}: not a CSV row camplan reads ({e})"
+            ) from None
     counts = grid.counts
     info = {"path": str(path), "kind": "positions", "rows": rows, "bytes": path.stat().st_size}
     if outside:

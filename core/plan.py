@@ -456,9 +456,11 @@ def read_json(path) -> dict:
     except (OSError, ValueError) as e:
         raise FileFormatError(path, f"cannot be read ({e})") from None
     try:
-        return json.loads(
+        data = json.loads(
             text, parse_constant=_no_constant, parse_int=_bounded_int, parse_float=_finite_float
         )
+        _check_text(data, path)
+        return data
     except json.JSONDecodeError as e:
         raise FileFormatError(
             path, f"not JSON: {e.msg} at line {e.lineno}, column {e.colno}"
@@ -473,6 +475,27 @@ def read_json(path) -> dict:
 MAX_JSON_BYTES = 64 << 20
 #: The most digits an integer in a plan file may have.
 MAX_INT_DIGITS = 30
+
+
+def _check_text(obj, path, where: str = "") -> None:
+    """No text of the file may hold a lone surrogate (an escape like \\ud800 that is
+    not half of a pair): it cannot be printed or written back."""
+    stack = [(obj, where)]
+    while stack:
+        o, at = stack.pop()
+        if isinstance(o, str):
+            try:
+                o.encode("utf-8")
+            except UnicodeEncodeError:
+                raise FileFormatError(
+                    path, f"key {at or '(top)'!r}: text with a lone surrogate escape (\\ud8..)"
+                ) from None
+        elif isinstance(o, dict):
+            for k, v in o.items():
+                stack.append((k, at))
+                stack.append((v, f"{at}.{k}" if at else str(k)))
+        elif isinstance(o, list):
+            stack.extend((v, f"{at}[{i}]") for i, v in enumerate(o))
 
 
 def _no_constant(name: str):
