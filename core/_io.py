@@ -119,3 +119,26 @@ def read_limited(path, limit: int) -> bytes:
     if len(data) > limit:
         raise ValueError(f"is larger than the limit of {limit} bytes for this kind of file")
     return data
+
+
+def strict_json(obj, indent: int | None = 2) -> str:
+    """``obj`` as strict JSON: a number that is not finite (NaN, Infinity, from a log's
+    calibration or a failed fit) is written as null, never as the NaN that strict
+    parsers refuse; bytes (an unreadable string from a log) as text."""
+    import json
+    import math
+
+    def clean(o):
+        if isinstance(o, float):
+            return o if math.isfinite(o) else None
+        if isinstance(o, dict):
+            return {str(k) if not isinstance(k, str) else k: clean(v) for k, v in o.items()}
+        if isinstance(o, (list, tuple)):
+            return [clean(v) for v in o]
+        if isinstance(o, bytes):
+            return o.decode("utf-8", "replace")
+        if hasattr(o, "item") and hasattr(o, "dtype"):  # a numpy scalar
+            return clean(o.item())
+        return o
+
+    return json.dumps(clean(obj), indent=indent, allow_nan=False)

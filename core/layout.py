@@ -29,11 +29,10 @@ All writes are atomic.
 
 from __future__ import annotations
 
-import json
 from datetime import datetime, timezone
 from pathlib import Path
 
-from camplan.core._io import atomic_write_text
+from camplan.core._io import atomic_write_text, strict_json
 from camplan.core._version import __version__
 from camplan.core.constraints import Constraints
 from camplan.core.crew import crew_csv
@@ -173,7 +172,7 @@ class Layout(PlanParts):
         return out
 
     def to_json(self, path=None) -> str:
-        return json.dumps(self.to_dict(path), indent=2, allow_nan=False) + "\n"
+        return strict_json(self.to_dict(path)) + "\n"
 
     def save(self, path) -> None:
         atomic_write_text(path, self.to_json(path))

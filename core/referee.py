@@ -45,9 +45,9 @@ class GameState:
         if ref.HasField("stage"):
             self.stage = ref.stage
         if ref.HasField("yellow") and ref.yellow.HasField("name"):
-            self.names[YELLOW] = ref.yellow.name
+            self.names[YELLOW] = text(ref.yellow.name)
         if ref.HasField("blue") and ref.blue.HasField("name"):
-            self.names[BLUE] = ref.blue.name
+            self.names[BLUE] = text(ref.blue.name)
         if ref.HasField("blue_team_on_positive_half"):
             self.blue_positive = ref.blue_team_on_positive_half
 
@@ -60,3 +60,12 @@ class GameState:
         if self.blue_positive is None:
             return None
         return self.blue_positive if colour == BLUE else not self.blue_positive
+
+
+def text(value) -> str:
+    """A protobuf string field as text: protobuf hands back bytes when a log's string is
+    not valid UTF-8; those bytes become text with U+FFFD for what cannot be read (so
+    that names and ids print and go into JSON)."""
+    if isinstance(value, bytes):
+        return value.decode("utf-8", "replace")
+    return value

@@ -31,7 +31,14 @@ from camplan.core.logs import (
     decoded_messages,
 )
 from camplan.core.model import Raster
-from camplan.core.referee import BLUE, COLOUR_NAMES, STAGE_NAMES, YELLOW, GameState  # noqa: F401
+from camplan.core.referee import (  # noqa: F401
+    BLUE,
+    COLOUR_NAMES,
+    STAGE_NAMES,
+    YELLOW,
+    GameState,
+    text,
+)
 from camplan.core.validate import number
 from camplan.core.venue import geometry_of
 
@@ -374,7 +381,7 @@ def _read(reader, raster, opts, index, files, every, collect=None):
             state.update(pkt)
         elif mtype == TRACKER:
             frame = pkt.tracked_frame
-            src = pkt.uuid or pkt.source_name or "?"
+            src = text(pkt.uuid) or text(pkt.source_name) or "?"
             if src not in tracker_ids:
                 tracker_ids.append(src)
                 if tracker_id is None:

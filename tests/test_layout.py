@@ -95,11 +95,23 @@ def test_atomic_save_keeps_old_file_on_failure(tmp_path, layout, monkeypatch):
     path = tmp_path / "l.json"
     layout.save(path)
     before = path.read_text()
-    monkeypatch.setattr(Layout, "to_dict", lambda self, path=None: {"x": float("nan")})
-    with pytest.raises(ValueError):
+    import errno
+
+    from camplan.core import _io
+
+    def fails(fd):
+        raise OSError(errno.EIO, "Input/output error")
+
+    monkeypatch.setattr(_io.os, "fsync", fails)  # the write fails inside the atomic block
+    with pytest.raises(OSError, match="l.json: cannot be written"):
         layout.save(path)
     assert path.read_text() == before
     assert [p.name for p in tmp_path.iterdir()] == ["l.json"]
+    # a NaN that reaches the file is written as null: strict JSON
+    monkeypatch.undo()
+    monkeypatch.setattr(Layout, "to_dict", lambda self, path=None: {"x": float("nan")})
+    layout.save(path)
+    assert json.loads(path.read_text()) == {"x": None}
 
 
 def test_layout_scored_on_a_given_distribution(tmp_path, layout):

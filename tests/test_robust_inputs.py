@@ -377,3 +377,54 @@ def test_the_widest_smoothing_keeps_the_raster(tmp_path, game):
     d = Distribution.load(out)
     assert d.p.shape == Scenario.from_preset("f180-2006").raster.shape
     assert d.p.sum() == pytest.approx(1.0)
+
+
+def test_json_from_log_data_is_always_strict(tmp_path):
+    """Before: a tracker uuid with invalid UTF-8 made distribution (always; no .npz
+    written) and logs info --json fail; a NaN calibration printed NaN in logs info
+    --json. Now every --json output parses as strict JSON and the .npz is written."""
+    import json
+
+    from camplan.core.logs import TRACKER, VISION_2014, LogWriter
+    from camplan.resources import ssl_tracker_pb2, ssl_vision_pb2
+    from tests.simgame import T0
+
+    game = SimGame(duration_s=3.0)
+    msgs = game.messages()
+    geo = ssl_vision_pb2.SSL_WrapperPacket()
+    c = geo.geometry.calib.add()
+    c.camera_id, c.focal_length = 7, 500.0
+    c.derived_camera_world_tx = float("nan")
+    c.derived_camera_world_ty, c.derived_camera_world_tz = float("inf"), 4000.0
+    geo.geometry.field.field_length, geo.geometry.field.field_width = 4900, 3400
+    trk = ssl_tracker_pb2.TrackerWrapperPacket()
+    trk.uuid = "abc"
+    trk.tracked_frame.frame_number = 1
+    trk.tracked_frame.timestamp = 1.0
+    raw = trk.SerializeToString().replace(b"\n\x03abc", b"\n\x03a\xffc")
+    assert b"a\xffc" in raw
+    path = tmp_path / "odd.log"
+    with LogWriter(path) as w:
+        w.write(T0, VISION_2014, geo)
+        w.write(T0 + 1, TRACKER, raw)
+        for t, mtype, pkt in msgs:
+            w.write(T0 + int(round(t * 1e9)), mtype, pkt)
+
+    def strict(text):
+        return json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} in --json"))
+
+    code, out, err = _cli("logs", "info", str(path), "--json", "--quiet")
+    assert code == 0, err
+    doc = strict(out)
+    assert "a\ufffdc" in json.dumps(doc, ensure_ascii=False)
+    npz = tmp_path / "d.npz"
+    code, out, err = _cli(
+        "distribution", str(path), "--out", str(npz), "--json", "--quiet", "--source", "vision"
+    )
+    assert code == 0, err
+    strict(out)
+    assert npz.exists()
+    code, out, err = _cli("replay", "--venue", str(path), "--json", "--quiet")
+    assert code in (0, 2), err
+    if code == 0:
+        strict(out)

@@ -3,7 +3,6 @@ returns the exit status. They parse options into a plan and call the use cases."
 
 from __future__ import annotations
 
-import json
 import math
 import signal
 import threading
@@ -11,6 +10,7 @@ import time
 
 import numpy as np
 
+from camplan.core._io import strict_json
 from camplan.core.cli.args import (
     UsageError,
     floats,
@@ -280,7 +280,7 @@ def cmd_logs_info(args, out, err) -> int:
         summaries.append(occ.summary.to_dict())
     doc = sampling.combine_summaries(summaries)
     if args.json:
-        out.write(json.dumps(doc, indent=2) + "\n")
+        out.write(strict_json(doc) + "\n")
     else:
         out.write(logs_text(doc))
     return 0
@@ -341,9 +341,7 @@ def cmd_distribution(args, out, err) -> int:
         "samples": int(dist.counts.sum()),
         **{k: dist.meta[k] for k in ("sources", "team", "options", "warnings")},
     }
-    out.write(
-        json.dumps(doc, indent=2) + "\n" if args.json else distribution_text(doc, len(args.logs))
-    )
+    out.write(strict_json(doc) + "\n" if args.json else distribution_text(doc, len(args.logs)))
     return 0
 
 
@@ -384,7 +382,7 @@ def cmd_replay(args, out, err) -> int:
         from camplan.core.png import write_heatmap
 
         write_heatmap(args.png, replayed.rows[0][1].loss_map)
-    out.write(json.dumps(doc, indent=2) + "\n" if args.json else replay_text(doc))
+    out.write(strict_json(doc) + "\n" if args.json else replay_text(doc))
     return 0
 
 
@@ -427,7 +425,7 @@ def cmd_cover(args, out, err) -> int:
             for t in tilings
         ],
     }
-    out.write(json.dumps(doc, indent=2) + "\n" if args.json else cover_text(doc))
+    out.write(strict_json(doc) + "\n" if args.json else cover_text(doc))
     return 0
 
 
@@ -462,6 +460,6 @@ def cmd_sweep(args, out, err) -> int:
     if args.out:
         from camplan.core._io import atomic_write_text
 
-        atomic_write_text(args.out, json.dumps(doc, indent=2, allow_nan=False) + "\n")
-    out.write(json.dumps(doc, indent=2, allow_nan=False) + "\n" if args.json else sweep_text(table))
+        atomic_write_text(args.out, strict_json(doc) + "\n")
+    out.write(strict_json(doc) + "\n" if args.json else sweep_text(table))
     return 130 if interrupted else 0
