@@ -98,12 +98,13 @@ class Lens:
     def from_dict(cls, d: dict, where: str = "lens") -> Lens:
         try:
             res = d.get("resolution", [1920, 1200])
-            return cls(
-                float(d["hfov_deg"]),
-                float(d["vfov_deg"]),
-                (int(res[0]), int(res[1])),
-                str(d.get("name", "")),
-            )
+            name = d.get("name", "")
+            if not isinstance(name, str):
+                raise TypeError(f"name must be text, got {name!r}")
+            if not isinstance(res, (list, tuple)) or len(res) != 2:
+                raise TypeError(f"resolution must be [w, h], got {res!r}")
+            # numbers as the file has them: "60" (text) is not an angle
+            return cls(d["hfov_deg"], d["vfov_deg"], (res[0], res[1]), name)
         except (KeyError, TypeError, ValueError, IndexError) as e:
             raise ParameterError(
                 where, f"needs hfov_deg, vfov_deg and resolution [w, h] ({e})"

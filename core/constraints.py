@@ -195,6 +195,37 @@ class Constraints:
                 "no camera can hang anywhere",
             )
 
+    def check_area(self, search_range, samples: int = 120) -> None:
+        """Raise ParameterError when no point of the search range (where the solver may
+        place cameras) lies in an allowed region and out of every forbidden zone: a grid
+        of samples x samples points and every region's corners are tried."""
+        if self.trusses or not (self.regions or self.forbidden):
+            return
+        sr = search_range
+        xs = np.linspace(sr.xmin, sr.xmax, samples)
+        ys = np.linspace(sr.ymin, sr.ymax, samples)
+        points = [(x, y) for x in xs for y in ys]
+        for r in self.regions:
+            points.extend(tuple(q) for q in r.poly)
+            points.append(tuple(r.poly.mean(axis=0)))
+        for x, y in points:
+            if not (
+                sr.xmin - 1e-6 <= x <= sr.xmax + 1e-6 and sr.ymin - 1e-6 <= y <= sr.ymax + 1e-6
+            ):
+                continue
+            p = np.array([x, y])
+            if self.regions and not any(r.contains(p) for r in self.regions):
+                continue
+            if any(z.contains(p, tol=-1e-9) for z in self.forbidden):
+                continue
+            return
+        raise ParameterError(
+            "constraints",
+            f"no place within the search range x {sr.xmin:g}..{sr.xmax:g}, y "
+            f"{sr.ymin:g}..{sr.ymax:g} mm is in an allowed region and out of every forbidden "
+            "zone: no camera can hang anywhere",
+        )
+
     def nearest_allowed(self, p) -> np.ndarray:
         """The allowed mounting point nearest to ``p`` (x, y): on a truss piece when there
         are trusses, else in a region and out of the forbidden zones."""

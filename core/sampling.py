@@ -48,6 +48,10 @@ SOURCES = ("auto", "vision", "tracker")
 MAX_JUMP_NS = 600 * 10**9
 MAX_BACK_NS = 5 * 10**9
 MAX_JUMP_WARNINGS = 5
+#: Robot ids camplan keeps (a team has at most 16 robots, ids 0-15; twice that allows for
+#: odd setups): a damaged frame's ids beyond it are ignored and counted, so that one frame
+#: cannot make every sample carry thousands of robots.
+MAX_ROBOT_ID = 31
 #: The slowest sampling rate (one sample a minute and a half): below it the ticks of
 #: a match would not be a sample of it.
 MIN_RATE_HZ = 0.01
@@ -324,6 +328,7 @@ def _read(reader, raster, opts, index, files, every, collect=None):
                 )
                 rec[key] += 1
 
+    bad_ids: Counter = Counter()  # robot ids beyond MAX_ROBOT_ID, ignored
     prev = None  # timestamp of the previous message
     seg_start = seg_end = None  # the current stretch of plausible timestamps
     counted_ns = 0  # duration of the stretches before it
@@ -394,6 +399,9 @@ def _read(reader, raster, opts, index, files, every, collect=None):
             for r in frame.robots:
                 rid = r.robot_id
                 c = rid.team_color
+                if not 0 <= rid.id <= MAX_ROBOT_ID:
+                    bad_ids[rid.id] += 1
+                    continue
                 if c == 1:
                     lat[YELLOW][rid.id] = (ts, r.pos.x * 1000.0, r.pos.y * 1000.0)
                 elif c == 2:
@@ -408,9 +416,15 @@ def _read(reader, raster, opts, index, files, every, collect=None):
                 cams[det.camera_id] += 1
                 ly, lb = vision.latest
                 for r in det.robots_yellow:
-                    ly[r.robot_id] = (ts, r.x, r.y)
+                    if r.robot_id <= MAX_ROBOT_ID:
+                        ly[r.robot_id] = (ts, r.x, r.y)
+                    else:
+                        bad_ids[r.robot_id] += 1
                 for r in det.robots_blue:
-                    lb[r.robot_id] = (ts, r.x, r.y)
+                    if r.robot_id <= MAX_ROBOT_ID:
+                        lb[r.robot_id] = (ts, r.x, r.y)
+                    else:
+                        bad_ids[r.robot_id] += 1
                 if collect is not None:
                     hy, hb = vision.heights
                     for r in det.robots_yellow:
@@ -485,6 +499,11 @@ def _read(reader, raster, opts, index, files, every, collect=None):
         )
     if opts.source == "tracker" and not tracker.packets:
         warnings.append(f"{path}: --source tracker, but the log has no tracker packets")
+    if bad_ids:
+        warnings.append(
+            f"{path}: {sum(bad_ids.values())} robot reports with ids above {MAX_ROBOT_ID} "
+            f"({len(bad_ids)} distinct ids, e.g. {min(bad_ids)}) ignored: damaged frames"
+        )
     if len(tracker_ids) > 1:
         warnings.append(f"{path}: {len(tracker_ids)} tracker sources; only {tracker_id!r} used")
     if opts.mirror and used.stats.get("side unknown, not mirrored"):

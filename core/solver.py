@@ -373,6 +373,13 @@ def solve(
         if t.z is not None:
             check_camera_height("truss z", t.z, sc.model)
     cons.check_feasible()
+    cons.check_area(sc.search_range)
+    if any(o.limited for o in opt) and coverage > n_cameras:
+        raise ParameterError(
+            "coverage",
+            f"k = {coverage} needs every point seen by {coverage} cameras, but there are only "
+            f"{n_cameras}",
+        )
     if pose is not None and not any(o.limited for o in opt):
         raise ParameterError(
             "optimize-orientation",

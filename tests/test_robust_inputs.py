@@ -428,3 +428,57 @@ def test_json_from_log_data_is_always_strict(tmp_path):
     assert code in (0, 2), err
     if code == 0:
         strict(out)
+
+
+def test_a_frame_of_thousands_of_robots_does_not_make_every_sample_carry_them(tmp_path):
+    """Before: one 10,000-robot frame made the replay hold 10,000 robots per sample
+    (1.5 GB). Ids beyond 31 are ignored, counted and named."""
+    from camplan.core.logs import VISION_2014, LogWriter
+    from camplan.resources import ssl_vision_pb2
+    from tests.simgame import T0
+
+    game = SimGame(duration_s=3.0)
+    path = tmp_path / "crowd.log"
+    crowd = ssl_vision_pb2.SSL_WrapperPacket()
+    det = crowd.detection
+    det.frame_number, det.t_capture, det.t_sent, det.camera_id = 1, 1.0, 1.0, 0
+    for k in range(10_000):
+        r = det.robots_yellow.add()
+        r.robot_id, r.x, r.y, r.confidence, r.pixel_x, r.pixel_y = k, 0.0, 0.0, 1.0, 0, 0
+    with LogWriter(path) as w:
+        for t, mtype, pkt in game.messages():
+            w.write(T0 + int(round(t * 1e9)), mtype, pkt)
+            if abs(t - 1.5) < 1e-9:
+                w.write(T0 + int(round(t * 1e9)), VISION_2014, crowd)
+        w.write(T0 + int(1.5e9), VISION_2014, crowd)
+    data = run(replay_steps([path]))
+    assert data.robots.shape[1] <= 2 * 32
+    assert any("robot reports with ids above 31" in x for x in data.warnings)
+
+
+def test_impossible_constraints_exit_2_before_solving():
+    """Before: K above the camera count, a region outside the field, a zone covering
+    everything: exit 0 with "NOT MET" after the solve."""
+    for extra, words in (
+        (["--coverage", "3", "--fov", "60,50"], "only 2"),
+        (["--region=9000,9000,10000,10000"], "no camera can hang anywhere"),
+        (["--forbid=-20000,-20000,20000,20000"], "no camera can hang anywhere"),
+    ):
+        code, out, err = _cli("optimize", "--preset", "ssl-div-b", "--cameras", "2",
+                              "--grid-step", "200", "--restarts", "1", *extra)  # fmt: skip
+        assert code == 2 and words in err and out == "", (extra, err)
+
+
+def test_a_field_of_view_given_as_text_is_refused(tmp_path):
+    import json
+
+    from camplan.core import usecases
+    from camplan.core.errors import CamplanError
+    from camplan.core.layout import Layout
+
+    doc = usecases.from_template("ssl-div-a").to_dict()
+    doc["cameras"][0]["lens"]["hfov_deg"] = "60"
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(CamplanError, match="hfov"):
+        Layout.load(path)
