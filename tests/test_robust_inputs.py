@@ -482,3 +482,25 @@ def test_a_field_of_view_given_as_text_is_refused(tmp_path):
     path.write_text(json.dumps(doc))
     with pytest.raises(CamplanError, match="hfov"):
         Layout.load(path)
+
+
+def test_python_warnings_become_one_line_camplan_warnings(monkeypatch):
+    """Before: numpy's RuntimeWarnings leaked onto stderr in Python's format."""
+    import warnings
+
+    from camplan.core import views
+
+    real = views.min_fov_tiling
+
+    def noisy(*a, **k):
+        np.log(np.zeros(2))  # numpy: "divide by zero encountered in log"
+        warnings.warn("something odd", RuntimeWarning, stacklevel=1)
+        return real(*a, **k)
+
+    monkeypatch.setattr(views, "min_fov_tiling", noisy)
+    code, out, err = _cli("cover", "--cameras", "2", "--height", "4000")
+    assert code == 0 and out
+    lines = err.splitlines()
+    assert lines and all(x.startswith("camplan: warning: ") for x in lines), err
+    assert any("divide by zero" in x for x in lines)
+    assert not any("np.log" in x or ".py:" in x for x in lines)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import sys
+import warnings
 
 from camplan.core._io import OutputError
 from camplan.core.cli.args import EXIT_BAD_INPUT, UsageError, check_outputs, parse_counts
@@ -59,7 +60,12 @@ def main(argv=None, stdout=None, stderr=None, gui=None) -> int:
         parser.print_help(out)
         return 0
     try:
-        return args.func(args, out, err)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                return args.func(args, out, err)
+            finally:
+                _report_warnings(caught, err)
     except KeyboardInterrupt:  # outside a solve (reading, writing): nothing half-done is kept
         err.write("camplan: interrupted\n")
         return 130
@@ -73,3 +79,17 @@ def main(argv=None, stdout=None, stderr=None, gui=None) -> int:
         where = f"{e.filename}: " if e.filename else ""
         err.write(f"camplan: error: {where}{e.strerror or e}\n")
         return EXIT_BAD_INPUT
+
+
+def _report_warnings(caught, err) -> None:
+    """Python warnings raised during a command, as camplan's own one-line warnings
+    (never Python's two-line format with a source line); each distinct one once."""
+    seen = set()
+    for w in caught:
+        text = str(w.message).splitlines()[0] if str(w.message) else w.category.__name__
+        if issubclass(w.category, (RuntimeWarning, FutureWarning, DeprecationWarning)):
+            text = f"internal numerical or library warning ({w.category.__name__}: {text})"
+        if text in seen or issubclass(w.category, (DeprecationWarning, PendingDeprecationWarning)):
+            continue
+        seen.add(text)
+        err.write(f"camplan: warning: {text}\n")
