@@ -105,6 +105,9 @@ def run(args) -> int:
             "the command-line tools (`camplan --help`)"
         )
     size = _parse_size(getattr(args, "size", "1500x950") or "1500x950")
+    from camplan.gui.platform_check import check_platform
+
+    check_platform()  # before Qt, which aborts the process when its plugin cannot load
     from PySide6.QtCore import QSettings
     from PySide6.QtWidgets import QApplication
 
@@ -227,7 +230,7 @@ def write_image(img, path) -> None:
     (resolved as every output is), renamed over it; removed if anything fails."""
     import tempfile
 
-    from camplan.core._io import OutputError, output_target
+    from camplan.core._io import OutputError, _mode_for, output_target
 
     try:
         real = output_target(path)
@@ -236,6 +239,7 @@ def write_image(img, path) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{real.name}.", suffix=".png", dir=real.parent)
     os.close(fd)
     try:
+        os.chmod(tmp, _mode_for(real))  # the target's mode, or the umask's for a new file
         if not img.save(tmp, "PNG"):
             raise CamplanError(f"{path}: could not write the picture")
         os.replace(tmp, real)

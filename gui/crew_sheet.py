@@ -545,6 +545,9 @@ def export_crew_sheet(layout, path, title: str = "Camera layout", limits="auto")
 def run_sheet(args) -> int:
     """``camplan sheet PLAN.json --out FILE.pdf|FILE.png``: draw the plan's crew sheet."""
     os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")  # a sheet needs no display
+    from camplan.gui.platform_check import check_platform
+
+    check_platform()
     from PySide6.QtWidgets import QApplication
 
     from camplan.core import Distribution

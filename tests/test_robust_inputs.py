@@ -504,3 +504,58 @@ def test_python_warnings_become_one_line_camplan_warnings(monkeypatch):
     assert lines and all(x.startswith("camplan: warning: ") for x in lines), err
     assert any("divide by zero" in x for x in lines)
     assert not any("np.log" in x or ".py:" in x for x in lines)
+
+
+def test_the_window_checks_qts_platform_plugin_before_qt_aborts(monkeypatch):
+    """Before: on an X display without libxcb-icccm4 and libxcb-keysyms1 the first
+    command aborted (exit 134) with Qt's hint about xcb-cursor0; QT_QPA_PLATFORM=bogus
+    aborted too. Now: exit 2 naming the Debian/Ubuntu packages or the plugins there are."""
+    from camplan.core.errors import CamplanError
+    from camplan.gui import platform_check as pc
+
+    monkeypatch.delenv("QT_QPA_PLATFORM", raising=False)
+    monkeypatch.setenv("DISPLAY", ":99")
+    assert pc.wanted_platform() == "xcb"
+    monkeypatch.setattr(
+        pc, "missing_libraries", lambda plugin: ["libxcb-icccm.so.4", "libxcb-keysyms.so.1"]
+    )
+    with pytest.raises(CamplanError) as e:
+        pc.check_platform()
+    assert "sudo apt-get install libxcb-icccm4 libxcb-keysyms1" in str(e.value)
+    monkeypatch.setattr(pc, "missing_libraries", lambda plugin: ["libodd.so.7"])
+    with pytest.raises(CamplanError, match="libodd.so.7 with apt-file search"):
+        pc.check_platform()
+    # ldd not there: the plugin is loaded in a child process, whose failure is reported
+    monkeypatch.setattr(pc, "missing_libraries", lambda plugin: None)
+    monkeypatch.setattr(pc, "_probe_child", lambda p: "qt.qpa.plugin: Could not load xcb")
+    with pytest.raises(CamplanError, match="libxcb-icccm4"):
+        pc.check_platform()
+    monkeypatch.setenv("QT_QPA_PLATFORM", "bogus")
+    with pytest.raises(CamplanError, match="no platform plugin 'bogus'.*offscreen"):
+        pc.check_platform()
+    monkeypatch.setenv("QT_QPA_PLATFORM", "offscreen")
+    pc.check_platform()  # nothing to check
+
+
+def test_ldd_output_is_read_for_the_libraries_not_found(monkeypatch):
+    import subprocess
+
+    from camplan.gui import platform_check as pc
+
+    out = (
+        "\tlinux-vdso.so.1 (0x00007ffd)\n"
+        "\tlibxcb-icccm.so.4 => not found\n"
+        "\tlibQt6XcbQpa.so.6 => /x/libQt6XcbQpa.so.6 (0x7f)\n"
+        "\tlibxcb-keysyms.so.1 => not found\n"
+        "\tlibxcb-icccm.so.4 => not found\n"
+    )
+    monkeypatch.setattr(pc.shutil, "which", lambda name: "/usr/bin/ldd")
+    monkeypatch.setattr(
+        pc.subprocess, "run", lambda *a, **k: subprocess.CompletedProcess(a, 0, out, "")
+    )
+    assert pc.missing_libraries(pc.plugins_dir() / "libqxcb.so") == [
+        "libxcb-icccm.so.4",
+        "libxcb-keysyms.so.1",
+    ]
+    monkeypatch.setattr(pc.shutil, "which", lambda name: None)
+    assert pc.missing_libraries(pc.plugins_dir() / "libqxcb.so") is None
