@@ -204,3 +204,41 @@ def settings(tmp_path):
     from PySide6.QtCore import QSettings
 
     return QSettings(str(tmp_path / "settings.ini"), QSettings.Format.IniFormat)
+
+
+def test_the_windows_load_grid_shows_a_message_for_every_bad_distribution(
+    qtbot, tmp_path, settings
+):
+    """The window's other Open dialog (Distribution > Load grid): damaged .npz files give
+    a message and leave the plan's distribution as it was, or load the same grid."""
+    import numpy as np
+
+    from camplan.core.distribution import Distribution
+    from camplan.gui.app import make_window
+    from camplan.gui.window import ScriptedPrompts
+
+    win = make_window(None, settings)
+    win.prompts = ScriptedPrompts()
+    qtbot.addWidget(win)
+    sc = win.doc.scenario
+    rng = np.random.default_rng(1605)
+    good = tmp_path / "good.npz"
+    Distribution(sc.raster.x, sc.raster.y, rng.random(sc.raster.shape) + 0.1).save(good)
+    ref = Distribution.load(good)
+    data = good.read_bytes()
+    bad = tmp_path / "bad.npz"
+    refused = 0
+    for bit in rng.choice(len(data) * 8, size=60 * SCALE, replace=False):
+        b = bytearray(data)
+        b[bit // 8] ^= 1 << (bit % 8)
+        bad.write_bytes(bytes(b))
+        before = win.doc.scenario.distribution
+        win.last_error = None
+        if win.load_distribution_file(str(bad)):
+            assert np.array_equal(win.doc.scenario.distribution.p, ref.p)
+            win.doc.undo_stack.undo()
+        else:
+            refused += 1
+            assert win.last_error and str(bad) in win.last_error
+            assert win.doc.scenario.distribution is before
+    assert refused > 10

@@ -1,6 +1,7 @@
 """Mutated logs: only our error and warning types come out, and memory stays bounded."""
 
 import gzip
+import os
 import struct
 import tracemalloc
 
@@ -12,6 +13,8 @@ from camplan.core.logs import LogError
 from camplan.core.occupancy import OccupancyOptions, read_log_steps
 from camplan.core.solver import run
 from tests.simgame import SimGame
+
+SCALE = int(os.environ.get("CAMPLAN_FUZZ_SCALE", "1"))  # longer runs: e.g. 20
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +66,7 @@ def test_mutated_logs_only_raise_our_types(tmp_path, base):
     path = tmp_path / "m.log"
     tracemalloc.start()
     try:
-        for _ in range(150):
+        for _ in range(150 * SCALE):
             path.write_bytes(mutate(base, rng))
             try:
                 occ = run(read_log_steps(path, raster, OccupancyOptions(source="vision")))

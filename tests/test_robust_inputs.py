@@ -559,3 +559,22 @@ def test_ldd_output_is_read_for_the_libraries_not_found(monkeypatch):
     ]
     monkeypatch.setattr(pc.shutil, "which", lambda name: None)
     assert pc.missing_libraries(pc.plugins_dir() / "libqxcb.so") is None
+
+
+def test_a_screenshot_leaves_nothing_in_the_temporary_folder(tmp_path):
+    """Before: every camplan gui --screenshot left a camplan-shot-* folder behind."""
+    import os
+    import subprocess
+    import sys
+
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    env = dict(os.environ, TMPDIR=str(tmp), QT_QPA_PLATFORM="offscreen")
+    shot = tmp_path / "w.png"
+    r = subprocess.run([sys.executable, "-m", "camplan.gui.launch", "gui", "--screenshot",
+                        str(shot)], capture_output=True, text=True, env=env,
+                       timeout=120)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert shot.stat().st_size > 20_000
+    assert os.listdir(tmp) == []
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
