@@ -72,9 +72,12 @@ def plans(tmp_path_factory):
 
 
 def test_mutated_plan_files_only_give_our_errors(tmp_path, plans):
+    import tracemalloc
+
     rng = random.Random(1600)
     path = tmp_path / "m.json"
     outcome = {"error": 0, "read": 0}
+    tracemalloc.start()
     for _ in range(300 * SCALE):
         doc = _mutate(rng.choice(plans), rng)
         path.write_text(json.dumps(doc))
@@ -87,7 +90,10 @@ def test_mutated_plan_files_only_give_our_errors(tmp_path, plans):
         layout_text(lay).encode("utf-8")  # printable
         json.loads(lay.to_json())  # strict JSON back out
         outcome["read"] += 1
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
     assert outcome["error"] > 30 and outcome["read"] > 30
+    assert peak < 200 << 20  # bounded memory, whatever the file claims
 
 
 def test_the_command_line_on_mutated_plans_exits_0_or_2_with_strict_json(tmp_path, plans):
