@@ -24,7 +24,7 @@ from camplan.core.views import Optic
 def make(S=100_000, R=22, seed=0):
     rng = np.random.default_rng(seed)
     ball = rng.uniform([-6600, -4800], [6600, 4800], (S, 2))
-    robots = np.empty((S, R, 3))
+    robots = np.empty((S, R, 5))  # x, y, height, orientation (none: round robots), colour
     near = 3  # three robots close to the ball, the rest anywhere
     ang = rng.uniform(0, 2 * np.pi, (S, near))
     dist = rng.uniform(111.5, 300, (S, near))
@@ -32,6 +32,8 @@ def make(S=100_000, R=22, seed=0):
     robots[:, :near, 1] = ball[:, None, 1] + dist * np.sin(ang)
     robots[:, near:, :2] = rng.uniform([-6600, -4800], [6600, 4800], (S, R - near, 2))
     robots[:, :, 2] = 150.0
+    robots[:, :, 3] = np.nan
+    robots[:, :, 4] = 0.0
     return ReplayData(
         t_s=np.arange(S) * 0.1,
         log=np.zeros(S, int),

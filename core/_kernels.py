@@ -753,11 +753,15 @@ def risk_fov_map(xr, yr, cx, cy, cz, A, B, U, V, AX, TU, TV, LIM, h):
 
 
 @njit(**FLAGS)
-def _blocked(cx, cy, cz, bx, by, top, robots, nrob, s, r_R):
+def _blocked(cx, cy, cz, bx, by, top, robots, nrob, s, r_R, front):
     """Does the segment camera -> ball top (bx, by, top) meet a robot of sample s?
 
-    Robots are vertical cylinders of radius r_R from the floor to their height; sample s
-    has nrob[s] of them in robots[s, :nrob[s]] (no NaN sentinels: fastmath assumes none).
+    A robot is a vertical prism from the floor to its height over its footprint: the disc
+    of radius r_R around (x, y), cut by its flat front, the chord at ``front`` from the
+    centre along the robot's orientation (a robot without an orientation, or ``front``
+    >= r_R, is the whole disc). Sample s has nrob[s] robots in robots[s, :nrob[s]] as
+    (x, y, height, orientation); no NaN positions or heights (fastmath assumes none; a
+    NaN orientation is tested for explicitly).
     """
     ex = bx - cx
     ey = by - cy
@@ -772,16 +776,31 @@ def _blocked(cx, cy, cz, bx, by, top, robots, nrob, s, r_R):
         t_h = (cz - h) / (cz - top)
         if t_h > 1.0:
             continue
-        if t_h < 0.0:
-            t_h = 0.0
+        lo = t_h if t_h > 0.0 else 0.0
+        hi = 1.0
         dx = cx - rx
         dy = cy - ry
-        # nearest approach of the horizontal projection on [t_h, 1]
-        t = -(dx * ex + dy * ey) / ee if ee > 0.0 else 1.0
-        if t < t_h:
-            t = t_h
-        elif t > 1.0:
-            t = 1.0
+        th = robots[s, k, 3]
+        if front < r_R and not np.isnan(th):
+            # keep the part of [lo, hi] behind the front: (q(t) - c).u <= front
+            ux = np.cos(th)
+            uy = np.sin(th)
+            a = dx * ux + dy * uy  # at t = 0
+            b = ex * ux + ey * uy  # per unit t
+            if b > 0.0:
+                hi = min(hi, (front - a) / b)
+            elif b < 0.0:
+                lo = max(lo, (front - a) / b)
+            elif a > front:
+                continue
+            if lo > hi:
+                continue
+        # nearest approach of the horizontal projection on [lo, hi]
+        t = -(dx * ex + dy * ey) / ee if ee > 0.0 else hi
+        if t < lo:
+            t = lo
+        elif t > hi:
+            t = hi
         qx = dx + t * ex
         qy = dy + t * ey
         if qx * qx + qy * qy <= r_R * r_R:
@@ -789,16 +808,39 @@ def _blocked(cx, cy, cz, bx, by, top, robots, nrob, s, r_R):
     return False
 
 
+@njit(**FLAGS)
+def ball_in_robot(ball, ok, robots, nrob, r_R, front, out):
+    """out[s] = the ball's centre (known, ``ok``) lies inside a robot's footprint at
+    sample s (the disc of radius r_R cut by the flat front; see :func:`_blocked`)."""
+    for s in range(ball.shape[0]):
+        out[s] = False
+        if not ok[s]:
+            continue
+        bx = ball[s, 0]
+        by = ball[s, 1]
+        for k in range(nrob[s]):
+            dx = bx - robots[s, k, 0]
+            dy = by - robots[s, k, 1]
+            if dx * dx + dy * dy > r_R * r_R:
+                continue
+            th = robots[s, k, 3]
+            if front < r_R and not np.isnan(th) and dx * np.cos(th) + dy * np.sin(th) > front:
+                continue  # in front of the flat face: outside the robot
+            out[s] = True
+            break
+
+
 #: Samples per chunk of the replay kernel (one chunk per thread at a time).
 REPLAY_CHUNK = 1024
 
 
 @njit(**{**PARALLEL_FLAGS, "fastmath": False})
-def replay_seen(cx, cy, cz, U, V, AX, TU, TV, LIM, ball, ok, robots, nrob, r_R, r_B, out):
+def replay_seen(cx, cy, cz, U, V, AX, TU, TV, LIM, ball, ok, robots, nrob, r_R, r_B, front, out):
     """out[c, s] = camera c sees the ball at sample s: in its view, and no robot in the way.
 
     ``ball`` (S, 2), ``ok`` (S,) whether the ball's position is known, ``robots``
-    (S, R, 3) x, y, height, of which the first ``nrob[s]`` are used; ``out`` (N, S). Chunks
+    (S, R, 4) x, y, height, orientation, of which the first ``nrob[s]`` are used, each
+    with its flat front at ``front`` from the centre; ``out`` (N, S). Chunks
     of samples on every core; in a chunk, the view test camera by camera over the
     samples, then the robots only where a camera has the ball in view. The view test is
     that of :func:`_sees` multiplied out (|n_u| <= t_u depth instead of
@@ -842,5 +884,5 @@ def replay_seen(cx, cy, cz, U, V, AX, TU, TV, LIM, ball, ok, robots, nrob, r_R, 
                 continue
             for c in range(n):
                 if out[c, s] and _blocked(cx[c], cy[c], cz[c], BX[s], BY[s], top, robots,
-                                          nrob, s, r_R):  # fmt: skip
+                                          nrob, s, r_R, front):  # fmt: skip
                     out[c, s] = False

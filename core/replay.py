@@ -36,7 +36,9 @@ class ReplayData:
     running: np.ndarray  # (S,) bool: running game time (all True without referee data)
     ball: np.ndarray  # (S, 2) mm
     ball_ok: np.ndarray  # (S,) bool: the ball was seen within the staleness window
-    robots: np.ndarray  # (S, R, 3) x, y, height mm; rows past nrob[s] are empty (NaN)
+    # (S, R, 5): x, y (mm), height (mm; NaN: the log gives none), orientation (rad; NaN:
+    # none), colour (0 yellow, 1 blue); rows past nrob[s] are empty (NaN)
+    robots: np.ndarray
     nrob: np.ndarray  # (S,) robots at each sample
     period_s: float
     sources: list = field(default_factory=list)  # per log: "vision" or "tracker"
@@ -59,11 +61,13 @@ class _Collector:
             b = smp.ball
             ok = b is not None and t - b[0] <= self.stale
             robots = []
+            nan = float("nan")
             for colour in (YELLOW, BLUE):
                 hs = smp.heights[colour]
+                orient = smp.orient[colour]
                 for rid, (ts, x, y) in smp.latest[colour].items():
                     if t - ts <= self.stale:
-                        robots.append((x, y, hs.get(rid, self.z_R)))
+                        robots.append((x, y, hs.get(rid, nan), orient.get(rid, nan), colour))
             self.rows[name].append(
                 (t, running, (b[1], b[2]) if ok else (np.nan, np.nan), ok, robots)
             )
@@ -114,7 +118,7 @@ def replay_steps(
         raise CamplanError("no sample times were read from " + ", ".join(map(str, paths)))
     S = len(all_rows)
     R = max(1, max(len(r[5]) for r in all_rows))
-    robots = np.full((S, R, 3), np.nan)
+    robots = np.full((S, R, 5), np.nan)
     nrob = np.zeros(S, np.int64)
     for s, r in enumerate(all_rows):
         if r[5]:
@@ -135,10 +139,90 @@ def replay_steps(
     )
 
 
-def seen_matrix(sc: Scenario, cameras, optics, data: ReplayData) -> np.ndarray:
+#: Distance (mm) from a robot's centre to its flat front (the dribbler), the default of
+#: TIGERs Mannheim's Sumatra (``center2DribblerDistDefault = 75``, botRadius 90).
+FRONT_MM = 75.0
+#: Lost intervals at least this long are dropouts (RoboCup-SSL/ssl-rules pull request 8).
+DROPOUT_S = 0.2
+#: The replay's default sampling rate (Hz): vision's usual frame rate, fine enough that a
+#: 0.2 s dropout spans 12 samples (the replay command and the window use it).
+REPLAY_RATE_HZ = 60.0
+
+
+@dataclass(frozen=True)
+class RobotShape:
+    """How robots are modelled in a replay: the flat front at ``front_mm`` from the centre
+    (turned by the robot's logged orientation), and the height of each team's robots
+    when the log gives none (by colour: ``{"yellow": mm, "blue": mm}``; else z_R)."""
+
+    front_mm: float = FRONT_MM
+    heights: tuple = ()  # ((colour index, mm), ...)
+
+    @classmethod
+    def of(cls, front_mm: float | None = None, heights: dict | None = None) -> RobotShape:
+        front = FRONT_MM if front_mm is None else float(front_mm)
+        if not (np.isfinite(front) and front > 0):
+            raise ParameterError("front-mm", f"must be a positive distance in mm, got {front_mm}")
+        out = []
+        for name, mm in (heights or {}).items():
+            key = str(name).lower()
+            if key not in ("yellow", "blue"):
+                raise ParameterError("robot-height", f"{name!r}: give yellow=MM or blue=MM")
+            mm = float(mm)
+            if not (np.isfinite(mm) and 0 < mm <= 1000):
+                raise ParameterError("robot-height", f"{name}={mm:g}: a height in mm, 0..1000")
+            out.append((YELLOW if key == "yellow" else BLUE, mm))
+        return cls(front, tuple(out))
+
+    def to_dict(self) -> dict:
+        names = {YELLOW: "yellow", BLUE: "blue"}
+        return {"front_mm": self.front_mm, "heights_mm": {names[c]: h for c, h in self.heights}}
+
+
+def robot_array(sc: Scenario, data: ReplayData, shape: RobotShape) -> np.ndarray:
+    """(S, R, 4) x, y, height, orientation for the kernels: a robot's height is the log's,
+    else its team's setting, else z_R; rows past nrob stay NaN in x and y (never read)."""
+    r = data.robots
+    out = np.empty(r.shape[:2] + (4,))
+    out[..., 0:2] = r[..., 0:2]
+    h = r[..., 2].copy()
+    missing = np.isnan(h)
+    colour = r[..., 4]
+    for c, mm in shape.heights:
+        sel = missing & (colour == c)
+        h[sel] = mm
+    h[np.isnan(h)] = sc.model.z_R
+    out[..., 2] = h
+    out[..., 3] = r[..., 3]
+    return np.ascontiguousarray(out)
+
+
+def in_robot(sc: Scenario, data: ReplayData, shape: RobotShape | None = None) -> np.ndarray:
+    """(S,) bool: the ball's centre lies inside a robot's footprint (cut by its front): a
+    sample no camera layout can do anything about (a simulation artefact, or a ball held
+    in a dribbler that the shape does not model)."""
+    shape = shape or RobotShape()
+    out = np.zeros(data.samples, np.bool_)
+    _kernels.ball_in_robot(
+        np.ascontiguousarray(data.ball),
+        data.ball_ok,
+        robot_array(sc, data, shape),
+        data.nrob,
+        sc.model.r_R,
+        shape.front_mm,
+        out,
+    )
+    return out
+
+
+def seen_matrix(
+    sc: Scenario, cameras, optics, data: ReplayData, shape: RobotShape | None = None
+) -> np.ndarray:
     """(S, N) bool: which camera sees the ball at each sample."""
+    shape = shape or RobotShape()
     cams, _, cols, (U, V, AX, TU, TV, LIM, _) = camera_inputs(sc, cameras, optics)
     out = np.zeros((len(cams), data.samples), np.bool_)
+    robots = robot_array(sc, data, shape)
     with _kernels.PARALLEL_LOCK:
         _kernels.replay_seen(
             *cols,
@@ -150,10 +234,11 @@ def seen_matrix(sc: Scenario, cameras, optics, data: ReplayData) -> np.ndarray:
             LIM,
             np.ascontiguousarray(data.ball),
             data.ball_ok,
-            np.ascontiguousarray(data.robots),
+            robots,
             data.nrob,
             sc.model.r_R,
             sc.model.r_B,
+            shape.front_mm,
             out,
         )
     return out.T
@@ -162,7 +247,7 @@ def seen_matrix(sc: Scenario, cameras, optics, data: ReplayData) -> np.ndarray:
 @dataclass
 class ReplayResult:
     name: str
-    lost_share: float  # of the running samples with a known ball
+    lost_share: float  # of the counted samples: running, ball known, not inside a robot
     lost_samples: int
     counted_samples: int
     lost_intervals: int
@@ -170,6 +255,11 @@ class ReplayResult:
     camera_shares: list  # per camera: share of counted samples in which it saw the ball
     ids: list
     loss_map: np.ndarray  # (nx, ny) lost samples per raster cell of the ball's position
+    ball_in_robot_share: float = 0.0  # of the running samples with a known ball
+    dropouts: int = 0  # lost intervals of at least dropout_s
+    dropouts_per_minute: float = 0.0  # per minute of running time
+    dropout_s: float = DROPOUT_S
+    running_s: float = 0.0
 
     def to_dict(self) -> dict:
         return {
@@ -177,34 +267,74 @@ class ReplayResult:
             "lost_share": self.lost_share,
             "lost_samples": self.lost_samples,
             "counted_samples": self.counted_samples,
+            "ball_in_robot_share": self.ball_in_robot_share,
             "lost_intervals": self.lost_intervals,
             "longest_lost_s": self.longest_lost_s,
+            "dropouts": self.dropouts,
+            "dropouts_per_minute": self.dropouts_per_minute,
+            "dropout_s": self.dropout_s,
+            "running_s": self.running_s,
             "cameras": [
                 {"id": i, "share": round(float(s), 6)} for i, s in zip(self.ids, self.camera_shares)
             ],
         }
 
 
-def replay(
-    sc: Scenario, cameras, optics, data: ReplayData, name: str = "layout", ids=None
-) -> ReplayResult:
-    """Replay ``data`` against ``cameras``: lost share, intervals, map, camera shares."""
-    seen = seen_matrix(sc, cameras, optics, data)
-    n = seen.shape[1]
-    counted = data.running & data.ball_ok
-    lost = counted & ~seen.any(axis=1)
-    k = int(counted.sum())
-    # a lost interval: consecutive lost samples of one log
-    runs = longest = cur = 0
-    for s in range(data.samples):
-        if lost[s] and cur and lost[s - 1] and data.log[s] == data.log[s - 1]:
+def lost_runs(lost: np.ndarray, log: np.ndarray) -> list[int]:
+    """Lengths (in samples) of the runs of consecutive lost samples within one log."""
+    runs = []
+    cur = 0
+    for s in range(lost.size):
+        if lost[s] and cur and log[s] == log[s - 1]:
             cur += 1
         elif lost[s]:
-            runs += 1
+            if cur:
+                runs.append(cur)
             cur = 1
         else:
+            if cur:
+                runs.append(cur)
             cur = 0
-        longest = max(longest, cur)
+    if cur:
+        runs.append(cur)
+    return runs
+
+
+def replay(
+    sc: Scenario,
+    cameras,
+    optics,
+    data: ReplayData,
+    name: str = "layout",
+    ids=None,
+    shape: RobotShape | None = None,
+    dropout_s: float = DROPOUT_S,
+) -> ReplayResult:
+    """Replay ``data`` against ``cameras``: lost share, intervals, dropouts, map, camera
+    shares.
+
+    A sample counts when the game is running and the ball's position is known; one whose
+    ball centre lies inside a robot (:func:`in_robot`) is counted apart
+    (``ball_in_robot_share``) and left out of the lost share: no layout can see into a
+    robot. A lost interval is a run of consecutive lost samples of one log (a sample
+    left out ends it); a dropout one of at least ``dropout_s`` (samples x period).
+    """
+    shape = shape or RobotShape()
+    dropout_s = float(dropout_s)
+    if not (np.isfinite(dropout_s) and dropout_s >= 0):
+        raise ParameterError("dropout-s", f"must be a duration in seconds, got {dropout_s}")
+    seen = seen_matrix(sc, cameras, optics, data, shape)
+    n = seen.shape[1]
+    known = data.running & data.ball_ok
+    inside = known & in_robot(sc, data, shape)
+    counted = known & ~inside
+    lost = counted & ~seen.any(axis=1)
+    k = int(counted.sum())
+    runs = lost_runs(lost, data.log)
+    longest = max(runs, default=0)
+    need = dropout_s / data.period_s - 1e-9
+    dropouts = sum(1 for r in runs if r >= need)
+    running_s = float(data.running.sum()) * data.period_s
     r = sc.raster
     loss = np.zeros(r.shape)
     if lost.any():
@@ -214,16 +344,22 @@ def replay(
         okm = (i >= 0) & (i < r.nx) & (j >= 0) & (j < r.ny)
         np.add.at(loss, (i[okm], j[okm]), 1.0)
     shares = seen[counted].mean(axis=0) if k else np.zeros(n)
+    n_known = int(known.sum())
     return ReplayResult(
         name,
         float(lost.sum() / k) if k else 0.0,
         int(lost.sum()),
         k,
-        runs,
+        len(runs),
         longest * data.period_s,
         list(shares),
         list(ids) if ids is not None else list(range(1, n + 1)),
         loss,
+        ball_in_robot_share=float(inside.sum() / n_known) if n_known else 0.0,
+        dropouts=int(dropouts),
+        dropouts_per_minute=float(dropouts / (running_s / 60.0)) if running_s > 0 else 0.0,
+        dropout_s=dropout_s,
+        running_s=running_s,
     )
 
 

@@ -146,6 +146,7 @@ class _Sampler:
         self.packets = 0
         # for replays only: robot heights (colour, id) -> mm, and the latest ball (t, x, y)
         self.heights = ({}, {})
+        self.orient = ({}, {})  # per colour: robot id -> orientation (rad), for the replay
         self.ball = None
 
     def finish(self, referee_seen: bool) -> None:
@@ -406,6 +407,8 @@ def _read(reader, raster, opts, index, files, every, collect=None):
                     lat[YELLOW][rid.id] = (ts, r.pos.x * 1000.0, r.pos.y * 1000.0)
                 elif c == 2:
                     lat[BLUE][rid.id] = (ts, r.pos.x * 1000.0, r.pos.y * 1000.0)
+                if collect is not None and c in (1, 2) and r.HasField("orientation"):
+                    tracker.orient[YELLOW if c == 1 else BLUE][rid.id] = r.orientation
             if collect is not None and len(frame.balls):
                 b = frame.balls[0]
                 tracker.ball = (ts, b.pos.x * 1000.0, b.pos.y * 1000.0)
@@ -427,12 +430,17 @@ def _read(reader, raster, opts, index, files, every, collect=None):
                         bad_ids[r.robot_id] += 1
                 if collect is not None:
                     hy, hb = vision.heights
+                    oy, ob = vision.orient
                     for r in det.robots_yellow:
                         if r.HasField("height") and r.height > 0:
                             hy[r.robot_id] = r.height
+                        if r.HasField("orientation"):
+                            oy[r.robot_id] = r.orientation
                     for r in det.robots_blue:
                         if r.HasField("height") and r.height > 0:
                             hb[r.robot_id] = r.height
+                        if r.HasField("orientation"):
+                            ob[r.robot_id] = r.orientation
                     if len(det.balls):
                         b = max(det.balls, key=lambda b: b.confidence)
                         vision.ball = (ts, b.x, b.y)

@@ -26,7 +26,7 @@ from camplan.core.field import preset as field_preset
 from camplan.core.layout import Layout
 from camplan.core.model import MAX_CAMERAS, Model, Raster
 from camplan.core.plan import Plan, SolverOptions
-from camplan.core.replay import ReplayData, venue_cameras
+from camplan.core.replay import REPLAY_RATE_HZ, ReplayData, venue_cameras
 from camplan.core.replay import replay as _replay
 from camplan.core.replay import replay_steps as _replay_read
 from camplan.core.scenario import _FIELD_KEYS, _MODEL_KEYS, Scenario
@@ -231,11 +231,16 @@ def score(plan: Plan, solver: dict | None = None) -> Layout:
     return Layout.of(plan, solver=solver)
 
 
-def replay(plan: Plan, data, name: str = "this layout"):
+def replay(plan: Plan, data, name: str = "this layout", shape=None, dropout_s=None):
     """Replay the logged games in ``data`` against ``plan``'s cameras (see
-    :func:`camplan.core.replay.replay`)."""
+    :func:`camplan.core.replay.replay`): robots as ``shape`` (a RobotShape; default a
+    75 mm flat front, heights from the log or z_R), dropouts of ``dropout_s``."""
 
-    return _replay(plan.scenario, plan.cameras, list(plan.optics), data, name=name, ids=plan.ids)
+    kw = {} if dropout_s is None else {"dropout_s": dropout_s}
+    return _replay(
+        plan.scenario, plan.cameras, list(plan.optics), data, name=name, ids=plan.ids,
+        shape=shape, **kw,
+    )  # fmt: skip
 
 
 def distribution_steps(
@@ -456,6 +461,8 @@ def replay_steps(
     venue: bool = False,
     venue_scenario: Scenario | None = None,
     cancel: threading.Event | None = None,
+    shape=None,
+    dropout_s: float | None = None,
 ):
     """Replay the logged games against every ``(name, plan)`` in ``plans`` (and, with
     ``venue``, the venue's own cameras from the first log's calibration, scored in
@@ -464,9 +471,13 @@ def replay_steps(
 
     sc = plans[0][1].scenario if plans else venue_scenario or Scenario.from_preset("f180-2006")
     data = yield from _replay_read(
-        logs, options or sampling.OccupancyOptions(), z_R=sc.model.z_R, cancel=cancel
+        logs,
+        options or sampling.OccupancyOptions(rate_hz=REPLAY_RATE_HZ),
+        z_R=sc.model.z_R,
+        cancel=cancel,
     )
-    rows = [(name, replay(plan, data, name=name), score(plan).value) for name, plan in plans]
+    kw = {"shape": shape, "dropout_s": dropout_s}
+    rows = [(name, replay(plan, data, name=name, **kw), score(plan).value) for name, plan in plans]
     missing = False
     vcams = None
     if venue:
@@ -476,7 +487,7 @@ def replay_steps(
             vplan = Plan(sc, cams, ids=ids, optics=tuple(optics))
             vcams = vplan.cameras
             name = f"venue cameras of {logs[0]}"
-            rows.append((name, replay(vplan, data, name=name), score(vplan).value))
+            rows.append((name, replay(vplan, data, name=name, **kw), score(vplan).value))
         else:
             missing = True
     return Replayed(data, rows, missing, vcams)

@@ -86,10 +86,12 @@ def E_views_reference(x, y, P, cameras, seen, required, r_R=90.0, z_R=150.0, r_B
     return float((risk * P).sum()), float(P[required & ~any_seen].sum())
 
 
-def replay_seen_reference(cams, in_view, ball, ok, robots, nrob, r_R, r_B, steps=4000):
+def replay_seen_reference(cams, in_view, ball, ok, robots, nrob, r_R, r_B, steps=4000, front=None):
     """(S, N) bool by sampling the camera-to-ball-top segment densely: a point of the
-    segment inside a robot's cylinder (horizontal distance <= r_R, height <= the robot's)
-    blocks it. ``in_view`` (S, N): whether the ball lies in each camera's view."""
+    segment inside a robot (horizontal distance <= r_R, height <= the robot's and, when
+    ``front`` is given and the robot has an orientation (robots[s, k, 3]), behind its flat
+    front: (p - c).u <= front) blocks it. ``in_view`` (S, N): whether the ball lies in
+    each camera's view."""
     S, N = in_view.shape
     out = np.zeros((S, N), bool)
     t = np.linspace(0.0, 1.0, steps)
@@ -103,9 +105,13 @@ def replay_seen_reference(cams, in_view, ball, ok, robots, nrob, r_R, r_B, steps
             P = cams[c][None, :] + t[:, None] * (top - cams[c])[None, :]
             blocked = False
             for k in range(nrob[s]):
-                rx, ry, h = robots[s, k]
+                rx, ry, h = robots[s, k, :3]
                 d2 = (P[:, 0] - rx) ** 2 + (P[:, 1] - ry) ** 2
-                if np.any((d2 <= r_R**2) & (P[:, 2] <= h)):
+                inside = (d2 <= r_R**2) & (P[:, 2] <= h)
+                if front is not None and robots.shape[2] > 3 and not np.isnan(robots[s, k, 3]):
+                    th = robots[s, k, 3]
+                    inside &= (P[:, 0] - rx) * np.cos(th) + (P[:, 1] - ry) * np.sin(th) <= front
+                if np.any(inside):
                     blocked = True
                     break
             out[s, c] = not blocked

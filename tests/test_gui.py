@@ -322,7 +322,7 @@ def test_lenses_and_mounting_in_the_window(qtbot, win):
 
 
 def test_replay_panel(qtbot, tmp_path, win):
-    from camplan.core.replay import replay, replay_steps
+    from camplan.core.replay import replay
     from camplan.core.solver import run
 
     log = SimGame().write(tmp_path / "game.log")
@@ -331,8 +331,16 @@ def test_replay_panel(qtbot, tmp_path, win):
     res = win.replay_panel.results
     # The window replays through the same use case as `camplan replay`: same names.
     assert [r.name for r, _ in res] == ["this layout", f"venue cameras of {log}"]
-    want = replay(win.doc.scenario, win.doc.cameras, win.doc.optics, run(replay_steps([log])))
+    from camplan.core import usecases
+
+    data = run(usecases.replay_steps([("this layout", win.doc.plan)], [log])).data
+    assert data.period_s == pytest.approx(1 / 60)  # the replay's default rate
+    want = replay(win.doc.scenario, win.doc.cameras, win.doc.optics, data)
     assert res[0][0].lost_share == pytest.approx(want.lost_share)
+    assert res[0][0].ball_in_robot_share == pytest.approx(want.ball_in_robot_share)
+    assert res[0][0].dropouts == want.dropouts
+    assert "/min" in win.replay_panel.table.item(0, 4).text()
+    assert "left out" in win.replay_panel.table.item(0, 5).text()
     assert win.replay_panel.table.rowCount() == 2
     assert "%" in win.replay_panel.table.item(0, 1).text()
     assert win.layer.currentIndex() == 4 and win.loss_map is not None

@@ -18,12 +18,13 @@ from tests.test_cli import run as cli
 def _data(ball, robots, running=None):
     S = len(ball)
     R = max(1, max(len(r) for r in robots))
-    arr = np.full((S, R, 3), np.nan)
+    arr = np.full((S, R, 5), np.nan)  # x, y, height, orientation (NaN: none), colour
     n = np.zeros(S, np.int64)
     for s, r in enumerate(robots):
-        if r:
-            arr[s, : len(r)] = r
-            n[s] = len(r)
+        for k, rob in enumerate(r):
+            arr[s, k, : len(rob)] = rob
+            arr[s, k, 4] = 0.0 if len(rob) < 5 else rob[4]
+        n[s] = len(r)
     return ReplayData(
         t_s=np.arange(S) * 0.1,
         log=np.zeros(S, int),
@@ -87,7 +88,7 @@ def test_kernel_against_dense_segment_sampling():
 
     in_view = np.column_stack([sees(c, lens, DOWN, ball, sc.model.r_B) for c in cams])
     want = replay_seen_reference(
-        cams, in_view, d.ball, d.ball_ok, d.robots, d.nrob, sc.model.r_R, sc.model.r_B
+        cams, in_view, d.ball, d.ball_ok, d.robots[..., :3], d.nrob, sc.model.r_R, sc.model.r_B
     )
     assert 0 < (~got).sum() < got.size  # some hidden, some seen
     np.testing.assert_array_equal(got, want)
@@ -186,3 +187,152 @@ def test_replay_takes_several_logs_after_one_flag(tmp_path, sim):
     assert len(two["logs"]) == 2 and two["counted_samples"] == 2 * one["counted_samples"]
     assert two["layouts"][0]["lost_share"] == pytest.approx(one["layouts"][0]["lost_share"])
     assert two["layouts"][0]["lost_intervals"] == 2 * one["layouts"][0]["lost_intervals"]
+
+
+def test_the_flat_front_hides_from_behind_and_shows_from_the_front():
+    """Issue 13: a robot is its disc cut by the flat front at front_mm, turned by its
+    orientation. A ball at 90 mm in front of a robot facing +x touches the full disc:
+    the round model hid it from every low camera in front; with the cut it is visible
+    from the front, still hidden from behind, and not inside the robot."""
+    from camplan.core.replay import RobotShape, in_robot
+
+    sc = Scenario.from_preset("f180-2006")
+    front_cam, back_cam = [[3000.0, 0.0, 1000.0]], [[-3000.0, 0.0, 1000.0]]
+    d = _data([[90.0, 0.0]], [[(0.0, 0.0, 150.0, 0.0)]])  # facing +x
+    flat = RobotShape.of(75.0)
+    round_ = RobotShape.of(1000.0)  # a front beyond r_R: the whole disc
+    assert seen_matrix(sc, front_cam, None, d, flat)[0, 0]
+    assert not seen_matrix(sc, front_cam, None, d, round_)[0, 0]
+    assert not seen_matrix(sc, back_cam, None, d, flat)[0, 0]
+    assert not in_robot(sc, d, flat)[0] and in_robot(sc, d, round_)[0]
+    # turned to face -x: now the back camera is in front of it
+    d2 = _data([[-90.0, 0.0]], [[(0.0, 0.0, 150.0, np.pi)]])
+    assert seen_matrix(sc, back_cam, None, d2, flat)[0, 0]
+    # no orientation logged: the whole disc
+    d3 = _data([[90.0, 0.0]], [[(0.0, 0.0, 150.0, np.nan)]])
+    assert not seen_matrix(sc, front_cam, None, d3, flat)[0, 0]
+
+
+def test_the_cut_robot_kernel_against_dense_segment_sampling():
+    from camplan.core.replay import RobotShape, robot_array
+
+    rng = np.random.default_rng(13)
+    sc = Scenario.from_preset("f180-2006")
+    S = 80
+    ball = rng.uniform([-2500, -1800], [2500, 1800], (S, 2))
+    robots = []
+    for s in range(S):
+        k = int(rng.integers(1, 6))
+        near = ball[s] + rng.normal(0, 120, (k, 2))
+        robots.append([(x, y, rng.uniform(100, 200), rng.uniform(-np.pi, np.pi)) for x, y in near])
+    d = _data(ball, robots)
+    cams = np.column_stack(
+        [rng.uniform(-2500, 2500, 5), rng.uniform(-1800, 1800, 5), rng.uniform(600, 4000, 5)]
+    )
+    shape = RobotShape.of(60.0)
+    got = seen_matrix(sc, cams, None, d, shape)
+    want = replay_seen_reference(
+        cams, np.ones((S, 5), bool), d.ball, d.ball_ok, robot_array(sc, d, shape), d.nrob,
+        sc.model.r_R, sc.model.r_B, front=60.0,
+    )  # fmt: skip
+    assert 0 < (~got).sum() < got.size
+    np.testing.assert_array_equal(got, want)
+
+
+def test_heights_come_from_the_log_then_the_team_setting_then_z_r():
+    from camplan.core.errors import ParameterError
+    from camplan.core.replay import RobotShape, robot_array
+
+    sc = Scenario.from_preset("f180-2006")
+    d = _data([[0.0, 0.0]] * 1, [[(0, 0, 120.0, 0, 0), (5, 5, np.nan, 0, 0), (9, 9, np.nan, 0, 1)]])
+    h = robot_array(sc, d, RobotShape.of(heights={"yellow": 110.0}))[0, :3, 2]
+    assert h.tolist() == [120.0, 110.0, sc.model.z_R]
+    with pytest.raises(ParameterError):
+        RobotShape.of(heights={"green": 100})
+
+
+def test_dropouts_and_the_in_robot_share_on_a_constructed_sequence():
+    """Lost runs of 1, 2 and 3 samples at 0.1 s: two dropouts of at least 0.2 s, the
+    longest 0.3 s; the samples with the ball inside a robot are left out of the share."""
+    from camplan.core.replay import RobotShape
+
+    sc = Scenario.from_preset("f180-2006")
+    cam = [[0.0, 0.0, 4000.0]]
+    lens = Lens(30, 30)  # sees about +-1030 mm around its foot
+    far, near = [2500.0, 0.0], [0.0, 0.0]
+    seq = [near, far, near, far, far, near, far, far, far, near, near, near]
+    robots = [[] for _ in seq]
+    robots[0] = [(0.0, 0.0, 150.0)]  # the ball inside a robot: left out
+    robots[11] = [(10.0, 0.0, 150.0)]
+    d = _data(seq, robots)
+    r = replay(sc, cam, Optic(lens), d, shape=RobotShape.of(75.0), dropout_s=0.2)
+    assert r.counted_samples == 10 and r.lost_samples == 6
+    assert r.lost_share == pytest.approx(0.6)
+    assert r.ball_in_robot_share == pytest.approx(2 / 12)
+    assert r.lost_intervals == 3 and r.dropouts == 2
+    assert r.longest_lost_s == pytest.approx(0.3)
+    assert r.running_s == pytest.approx(1.2)
+    assert r.dropouts_per_minute == pytest.approx(2 / (1.2 / 60))
+    assert replay(sc, cam, Optic(lens), d, dropout_s=0.3).dropouts == 1
+    doc = r.to_dict()
+    for key in ("ball_in_robot_share", "dropouts", "dropouts_per_minute", "longest_lost_s"):
+        assert key in doc
+
+
+class _ThroughRobots(SimGame):
+    """The test game with a ball that goes through a robot every other second (its
+    centre 20 mm from the robot's, inside the footprint) and touches one from outside in
+    between: a simulated match whose ball wanders through robots."""
+
+    def ball(self, t: float):
+        import math
+
+        from camplan.core.referee import YELLOW
+
+        k = max(0, math.floor(t - 0.05))
+        if k % 2 == 0:
+            x, y = self.position(YELLOW, 1, t)
+            return x + 20.0, y
+        return super().ball(t)
+
+
+def test_a_simulated_match_with_the_ball_through_robots_reports_it_apart(tmp_path):
+    """Done when: on a simulated match whose ball wanders through the robots, the replay
+    counts the samples with the ball inside a robot apart (as the simulator's own
+    positions say) and its lost share leaves them out."""
+    import json
+    import math
+
+    from camplan.core.referee import BLUE, YELLOW
+    from camplan.core.replay import RobotShape, in_robot
+
+    game = _ThroughRobots(duration_s=6.0)
+    path = game.write(tmp_path / "through.log")
+    sc = Scenario.from_preset("f180-2006")
+    data = run(replay_steps([path]))
+    shape = RobotShape()
+    inside = in_robot(sc, data, shape)
+    known = data.running & data.ball_ok
+    assert 0.2 < inside[known].mean() < 0.8
+    # the truth: the simulator's ball and robots at each counted sample time (robots
+    # face +x, orientation 0)
+    truth = []
+    for t in data.t_s[known]:
+        bx, by = game.ball(float(t))
+        hit = False
+        for colour in (YELLOW, BLUE):
+            for rid in range(3):
+                if game.present(colour, rid, float(t)):
+                    x, y = game.position(colour, rid, float(t))
+                    if math.hypot(bx - x, by - y) <= sc.model.r_R and bx - x <= shape.front_mm:
+                        hit = True
+        truth.append(hit)
+    assert np.mean(np.array(truth) == inside[known]) > 0.95
+    r = replay(sc, [[0.0, 0.0, 4000.0]], None, data, shape=shape)
+    assert r.ball_in_robot_share == pytest.approx(inside[known].mean())
+    assert r.counted_samples == int((known & ~inside).sum())
+    assert r.lost_samples <= r.counted_samples
+    code, out, err = cli("replay", "--log", str(path), "--venue", "--json", "--quiet")
+    assert code == 0, err
+    lay = json.loads(out)["layouts"][0]
+    assert lay["ball_in_robot_share"] > 0.2 and "dropouts" in lay

@@ -371,7 +371,20 @@ def cmd_replay(args, out, err) -> int:
     plans = [(str(p), Layout.load(p, uniform=args.uniform).plan) for p in args.layouts]
     opts = OccupancyOptions(source=args.source, running_only=not args.all_time, rate_hz=args.rate)
     venue_sc = None if plans else Scenario.from_preset(args.preset or "f180-2006")
-    run = usecases.replay_steps(plans, args.log, opts, venue=args.venue, venue_scenario=venue_sc)
+    from camplan.core.replay import RobotShape
+
+    heights = {}
+    for item in args.robot_height or []:
+        name, _, mm = item.partition("=")
+        try:
+            heights[name.strip()] = float(mm)
+        except ValueError:
+            raise UsageError(f"--robot-height {item!r}: give COLOUR=MM, e.g. yellow=140") from None
+    shape = RobotShape.of(args.front_mm, heights)
+    run = usecases.replay_steps(
+        plans, args.log, opts, venue=args.venue, venue_scenario=venue_sc, shape=shape,
+        dropout_s=args.dropout_s,
+    )  # fmt: skip
     replayed = _read_with_progress(run, err, args.quiet)
     if replayed.venue_missing:
         raise UsageError(f"{args.log[0]}: --venue, but the log has no camera calibration")

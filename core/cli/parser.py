@@ -429,9 +429,31 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument(
         "--rate",
         type=float,
-        default=10.0,
+        default=60.0,
         metavar="HZ",
-        help="sampling rate on the log's clock (default 10)",
+        help="sampling rate on the log's clock (default 60: vision's frame rate, fine "
+        "enough for 0.2 s dropouts)",
+    )
+    rp.add_argument(
+        "--dropout-s",
+        type=float,
+        default=0.2,
+        metavar="S",
+        help="a lost interval at least this long is a dropout (default 0.2 s)",
+    )
+    rp.add_argument(
+        "--front-mm",
+        type=float,
+        default=75.0,
+        metavar="MM",
+        help="distance from a robot's centre to its flat front (default 75)",
+    )
+    rp.add_argument(
+        "--robot-height",
+        action="append",
+        metavar="COLOUR=MM",
+        help="height of a team's robots where the log gives none: yellow=140, blue=120 "
+        "(repeatable; default z_R)",
     )
     rp.add_argument(
         "--uniform",

@@ -116,15 +116,21 @@ def replay_text(doc: dict) -> str:
     """The replay report: sample times, then per layout the lost share and sightings."""
     lines = [
         f"{doc['samples']} sample times ({doc['period_s']:g} s apart) from "
-        f"{len(doc['logs'])} log(s); {doc['counted_samples']} in running time with "
-        "the ball's position known"
+        f"{len(doc['logs'])} log(s); {doc['counted_samples']} counted (running time, the "
+        "ball's position known, not inside a robot)"
     ]
     for d in doc["layouts"]:
         lines.append(
             f"{d['name']}: ball lost {100 * d['lost_share']:.2f} % of the time, "
-            f"{d['lost_intervals']} interval(s), longest {d['longest_lost_s']:.1f} s; "
+            f"{d['lost_intervals']} interval(s), longest {d['longest_lost_s']:.2f} s; "
             f"E''' {d['objective']['value']:.4f} mm"
         )
+        if "dropouts" in d:
+            lines.append(
+                f"  dropouts (lost {d['dropout_s']:g} s or longer): {d['dropouts']}, "
+                f"{d['dropouts_per_minute']:.2f} per minute of running time; ball inside a "
+                f"robot (left out) {100 * d['ball_in_robot_share']:.2f} % of the samples"
+            )
         lines.append(
             "  sightings per camera: "
             + ", ".join(f"{c['id']}: {100 * c['share']:.0f} %" for c in d["cameras"])

@@ -25,7 +25,8 @@ class ReplayPanel(QWidget):
     sigRun = Signal()
     sigCancel = Signal()
 
-    COLS = ["layout", "ball lost", "intervals", "longest", "E''' (mm)", "sightings per camera"]
+    COLS = ["layout", "ball lost", "intervals", "longest", "dropouts / min", "ball in a robot",
+            "E''' (mm)", "sightings per camera"]  # fmt: skip
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -80,7 +81,9 @@ class ReplayPanel(QWidget):
                 r.name,
                 f"{100 * r.lost_share:.2f} % of {r.counted_samples} samples",
                 str(r.lost_intervals),
-                f"{r.longest_lost_s:.1f} s",
+                f"{r.longest_lost_s:.2f} s",
+                f"{r.dropouts} ({r.dropouts_per_minute:.2f}/min)",
+                f"{100 * r.ball_in_robot_share:.2f} % (left out)",
                 f"{e:.4f}",
                 shares,
             ]
