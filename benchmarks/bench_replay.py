@@ -1,6 +1,7 @@
 """Benchmark of the replay kernel (issue: replay). Prints figures; asserts nothing.
 
     .venv/bin/python benchmarks/bench_replay.py
+    .venv/bin/python benchmarks/bench_replay.py --memory-mb 200   (peak memory of a replay)
 
 100 000 sample times x 22 robots x 8 cameras (random positions on the ssl-div-a field,
 robots often right next to the ball), straight-down cameras with a lens: median time of
@@ -111,5 +112,51 @@ def main():
     )
 
 
+CHILD = r"""
+import json, resource, sys, time
+from camplan.core.cli import main
+t = time.perf_counter()
+code = main(["replay", "--venue", "--log", sys.argv[1], "--preset", "ssl-div-a", "--quiet",
+             "--json"], stdout=open("/dev/null", "w"))
+print(json.dumps({"code": code, "s": time.perf_counter() - t,
+                  "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def memory(megabytes: float) -> None:
+    """Peak resident memory of `camplan replay` (60 Hz) on a simulated log of this size,
+    in a fresh process, against a process that only reads the log's summary."""
+    import json
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from bench_logs import CHILD as INFO_CHILD
+    from bench_logs import write_log
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "replay.log"
+        size, n = write_log(path, megabytes)
+
+        def child(*argv):
+            r = subprocess.run([sys.executable, "-c", *argv], capture_output=True, text=True)
+            return json.loads(r.stdout)
+
+        rep = child(CHILD, str(path))
+        info = child(INFO_CHILD, "info", str(path))
+    print(
+        f"replay of a {size / 1e6:.0f} MB simulated log ({n} messages, 60 Hz samples): "
+        f"{rep['s']:.1f} s, peak resident {rep['rss_mb']:.0f} MB (target under 300 MB); "
+        f"reading the log's summary alone: {info['rss_mb']:.0f} MB"
+    )
+
+
 if __name__ == "__main__":
-    main()
+    import sys
+
+    if len(sys.argv) > 2 and sys.argv[1] == "--memory-mb":
+        memory(float(sys.argv[2]))
+    else:
+        main()

@@ -124,7 +124,7 @@ def replay_view(sc, cams, obj, repeat: int) -> float:
     ball = np.column_stack([X.ravel(), Y.ravel()])
     S = len(ball)
     ok = np.ones(S, bool)
-    robots = np.zeros((S, 1, 4))
+    robots = np.zeros((S, 1, 5))
     nrob = np.zeros(S, np.int64)
     out = np.empty((len(cams), S), bool)
     U, V, AX, TU, TV, LIM, _ = obj.arrays
@@ -133,7 +133,8 @@ def replay_view(sc, cams, obj, repeat: int) -> float:
     def run():
         with _kernels.PARALLEL_LOCK:
             _kernels.replay_seen(cx, cy, cz, U, V, AX, TU, TV, LIM, ball, ok, robots, nrob,
-                                 sc.model.r_R, sc.model.r_B, 75.0, out)  # fmt: skip
+                                 sc.model.r_R, sc.model.r_B, 75.0, np.full(2, 150.0),
+                                 out)  # fmt: skip
 
     return median_s(run, repeat)
 

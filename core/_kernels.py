@@ -753,15 +753,15 @@ def risk_fov_map(xr, yr, cx, cy, cz, A, B, U, V, AX, TU, TV, LIM, h):
 
 
 @njit(**FLAGS)
-def _blocked(cx, cy, cz, bx, by, top, robots, nrob, s, r_R, front):
+def _blocked(cx, cy, cz, bx, by, top, robots, nrob, s, r_R, front, h_team):
     """Does the segment camera -> ball top (bx, by, top) meet a robot of sample s?
 
     A robot is a vertical prism from the floor to its height over its footprint: the disc
     of radius r_R around (x, y), cut by its flat front, the chord at ``front`` from the
     centre along the robot's orientation (a robot without an orientation, or ``front``
     >= r_R, is the whole disc). Sample s has nrob[s] robots in robots[s, :nrob[s]] as
-    (x, y, height, orientation); no NaN positions or heights (fastmath assumes none; a
-    NaN orientation is tested for explicitly).
+    (x, y, height, orientation, colour); a NaN height is the team's, h_team[colour] (NaN
+    tests are explicit: fastmath here assumes no NaN in arithmetic, not in tests).
     """
     ex = bx - cx
     ey = by - cy
@@ -770,6 +770,8 @@ def _blocked(cx, cy, cz, bx, by, top, robots, nrob, s, r_R, front):
         rx = robots[s, k, 0]
         ry = robots[s, k, 1]
         h = robots[s, k, 2]
+        if np.isnan(h):
+            h = h_team[int(robots[s, k, 4])]
         if h <= top:
             continue  # a robot lower than the ball's top cannot hide it
         # the segment is at or below the robot's top for t >= t_h
@@ -835,12 +837,15 @@ REPLAY_CHUNK = 1024
 
 
 @njit(**{**PARALLEL_FLAGS, "fastmath": False})
-def replay_seen(cx, cy, cz, U, V, AX, TU, TV, LIM, ball, ok, robots, nrob, r_R, r_B, front, out):
+def replay_seen(
+    cx, cy, cz, U, V, AX, TU, TV, LIM, ball, ok, robots, nrob, r_R, r_B, front, h_team, out
+):
     """out[c, s] = camera c sees the ball at sample s: in its view, and no robot in the way.
 
     ``ball`` (S, 2), ``ok`` (S,) whether the ball's position is known, ``robots``
-    (S, R, 4) x, y, height, orientation, of which the first ``nrob[s]`` are used, each
-    with its flat front at ``front`` from the centre; ``out`` (N, S). Chunks
+    (S, R, 5) x, y, height (NaN: the team's, ``h_team[colour]``), orientation, colour, of
+    which the first ``nrob[s]`` are used, each with its flat front at ``front`` from the
+    centre; ``out`` (N, S). Chunks
     of samples on every core; in a chunk, the view test camera by camera over the
     samples, then the robots only where a camera has the ball in view. The view test is
     that of :func:`_sees` multiplied out (|n_u| <= t_u depth instead of
@@ -884,5 +889,5 @@ def replay_seen(cx, cy, cz, U, V, AX, TU, TV, LIM, ball, ok, robots, nrob, r_R, 
                 continue
             for c in range(n):
                 if out[c, s] and _blocked(cx[c], cy[c], cz[c], BX[s], BY[s], top, robots,
-                                          nrob, s, r_R, front):  # fmt: skip
+                                          nrob, s, r_R, front, h_team):  # fmt: skip
                     out[c, s] = False

@@ -50,27 +50,69 @@ class ReplayData:
         return int(self.t_s.size)
 
 
+#: Samples gathered as Python rows before they are packed into compact arrays.
+BLOCK = 4096
+
+
+class _Block:
+    """Samples of one source packed compactly: robots as float32 (S, R, 5)."""
+
+    def __init__(self, rows: list):
+        self.t = np.array([r[0] for r in rows], dtype=np.int64)
+        # running: 1 yes, 0 no, -1 unknown (before the first referee message)
+        self.running = np.array([-1 if r[1] is None else int(bool(r[1])) for r in rows], np.int8)
+        self.ball = np.array([r[2] for r in rows], dtype=np.float64).reshape(-1, 2)
+        self.ok = np.array([r[3] for r in rows], dtype=np.bool_)
+        self.nrob = np.array([len(r[4]) for r in rows], dtype=np.int64)
+        R = max(1, int(self.nrob.max()) if len(rows) else 1)
+        self.robots = np.full((len(rows), R, 5), np.nan, dtype=np.float32)
+        for s, r in enumerate(rows):
+            if r[4]:
+                self.robots[s, : len(r[4])] = r[4]
+
+
+class _Rows:
+    """One source's samples: full blocks packed, the current one as rows."""
+
+    def __init__(self):
+        self.blocks: list = []
+        self.rows: list = []
+        self.any_ball = False
+
+    def add(self, row) -> None:
+        self.rows.append(row)
+        self.any_ball = self.any_ball or row[3]
+        if len(self.rows) >= BLOCK:
+            self.flush()
+
+    def flush(self) -> None:
+        if self.rows:
+            self.blocks.append(_Block(self.rows))
+            self.rows = []
+
+
 class _Collector:
+    """Gathers the samples of vision and tracker while a log is read, packed into compact
+    blocks as it goes (memory: about 100 bytes per robot and sample, not Python rows)."""
+
     def __init__(self, stale_ns, z_R):
         self.stale = stale_ns
         self.z_R = z_R
-        self.rows = {"vision": [], "tracker": []}
+        self.rows = {"vision": _Rows(), "tracker": _Rows()}
 
     def __call__(self, t, running, vision, tracker):
+        nan = float("nan")
         for name, smp in (("vision", vision), ("tracker", tracker)):
             b = smp.ball
             ok = b is not None and t - b[0] <= self.stale
             robots = []
-            nan = float("nan")
             for colour in (YELLOW, BLUE):
                 hs = smp.heights[colour]
                 orient = smp.orient[colour]
                 for rid, (ts, x, y) in smp.latest[colour].items():
                     if t - ts <= self.stale:
                         robots.append((x, y, hs.get(rid, nan), orient.get(rid, nan), colour))
-            self.rows[name].append(
-                (t, running, (b[1], b[2]) if ok else (np.nan, np.nan), ok, robots)
-            )
+            self.rows[name].add((t, running, (b[1], b[2]) if ok else (nan, nan), ok, robots))
 
 
 def replay_steps(
@@ -80,7 +122,7 @@ def replay_steps(
     paths = [Path(p) for p in paths]
     if not paths:
         raise ParameterError("logs", "no logs given")
-    all_rows: list = []
+    all_blocks: list = []
     logs: list = []
     sources: list = []
     warnings: list = []
@@ -101,35 +143,52 @@ def replay_steps(
             break
         used = opts.source
         if used == "auto":
-            used = "tracker" if any(r[3] for r in col.rows["tracker"]) else "vision"
-        rows = col.rows[used]
+            used = "tracker" if col.rows["tracker"].any_ball else "vision"
+        chosen = col.rows[used]
+        chosen.flush()
+        col.rows = {}  # the other source's samples are not kept
         warnings.extend(occ.summary.warnings)
         if not occ.summary.referee:
             warnings.append(f"{p}: no referee messages: every sample counts as running time")
-        if rows:
-            t0 = rows[0][0]
+        if chosen.blocks:
+            t0 = chosen.blocks[0].t[0]
             # Before the first referee message there is no game state: not running time
             # in a log that has referee messages, running time in one that has none.
             pre = not occ.summary.referee
-            all_rows.extend((r[0] - t0, i, pre if r[1] is None else r[1]) + r[2:] for r in rows)
+            for blk in chosen.blocks:
+                all_blocks.append((i, t0, pre, blk))
         logs.append(str(p))
         sources.append(used)
-    if not all_rows:
+    if not all_blocks:
         raise CamplanError("no sample times were read from " + ", ".join(map(str, paths)))
-    S = len(all_rows)
-    R = max(1, max(len(r[5]) for r in all_rows))
-    robots = np.full((S, R, 5), np.nan)
-    nrob = np.zeros(S, np.int64)
-    for s, r in enumerate(all_rows):
-        if r[5]:
-            robots[s, : len(r[5])] = r[5]
-            nrob[s] = len(r[5])
+    S = sum(len(b.t) for _, _, _, b in all_blocks)
+    R = max(b.robots.shape[1] for _, _, _, b in all_blocks)
+    robots = np.full((S, R, 5), np.nan, dtype=np.float32)
+    t_s = np.empty(S)
+    log = np.empty(S, np.int64)
+    running = np.empty(S, np.bool_)
+    ball = np.empty((S, 2))
+    ok = np.empty(S, np.bool_)
+    nrob = np.empty(S, np.int64)
+    at = 0
+    for i, t0, pre, blk in all_blocks:
+        n = len(blk.t)
+        sl = slice(at, at + n)
+        t_s[sl] = (blk.t - t0) / 1e9
+        log[sl] = i
+        running[sl] = np.where(blk.running < 0, pre, blk.running > 0)
+        ball[sl] = blk.ball
+        ok[sl] = blk.ok
+        nrob[sl] = blk.nrob
+        robots[sl, : blk.robots.shape[1]] = blk.robots
+        at += n
+        blk.robots = None  # each block's memory goes as soon as it is copied
     return ReplayData(
-        t_s=np.array([r[0] / 1e9 for r in all_rows]),
-        log=np.array([r[1] for r in all_rows]),
-        running=np.array([True if r[2] is None else bool(r[2]) for r in all_rows]),
-        ball=np.array([r[3] for r in all_rows], dtype=float),
-        ball_ok=np.array([r[4] for r in all_rows], dtype=bool),
+        t_s=t_s,
+        log=log,
+        running=running,
+        ball=ball,
+        ball_ok=ok,
         robots=robots,
         nrob=nrob,
         period_s=period_s,
@@ -183,7 +242,7 @@ def robot_array(sc: Scenario, data: ReplayData, shape: RobotShape) -> np.ndarray
     """(S, R, 4) x, y, height, orientation for the kernels: a robot's height is the log's,
     else its team's setting, else z_R; rows past nrob stay NaN in x and y (never read)."""
     r = data.robots
-    out = np.empty(r.shape[:2] + (4,))
+    out = np.empty(r.shape[:2] + (4,), dtype=np.float32)  # compact: 16 bytes per robot
     out[..., 0:2] = r[..., 0:2]
     h = r[..., 2].copy()
     missing = np.isnan(h)
@@ -197,6 +256,15 @@ def robot_array(sc: Scenario, data: ReplayData, shape: RobotShape) -> np.ndarray
     return np.ascontiguousarray(out)
 
 
+def team_heights(sc: Scenario, shape: RobotShape) -> np.ndarray:
+    """(2,) the height of a robot whose log gives none, per colour: the team's setting,
+    else z_R."""
+    h = np.full(2, float(sc.model.z_R))
+    for c, mm in shape.heights:
+        h[c] = mm
+    return h
+
+
 def in_robot(sc: Scenario, data: ReplayData, shape: RobotShape | None = None) -> np.ndarray:
     """(S,) bool: the ball's centre lies inside a robot's footprint (cut by its front): a
     sample no camera layout can do anything about (a simulation artefact, or a ball held
@@ -206,7 +274,7 @@ def in_robot(sc: Scenario, data: ReplayData, shape: RobotShape | None = None) ->
     _kernels.ball_in_robot(
         np.ascontiguousarray(data.ball),
         data.ball_ok,
-        robot_array(sc, data, shape),
+        np.ascontiguousarray(data.robots),
         data.nrob,
         sc.model.r_R,
         shape.front_mm,
@@ -222,7 +290,7 @@ def seen_matrix(
     shape = shape or RobotShape()
     cams, _, cols, (U, V, AX, TU, TV, LIM, _) = camera_inputs(sc, cameras, optics)
     out = np.zeros((len(cams), data.samples), np.bool_)
-    robots = robot_array(sc, data, shape)
+    robots = np.ascontiguousarray(data.robots)  # as read: no copy per layout
     with _kernels.PARALLEL_LOCK:
         _kernels.replay_seen(
             *cols,
@@ -239,6 +307,7 @@ def seen_matrix(
             sc.model.r_R,
             sc.model.r_B,
             shape.front_mm,
+            team_heights(sc, shape),
             out,
         )
     return out.T
