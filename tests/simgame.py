@@ -1,4 +1,10 @@
-"""A made-up game written as an SSL log, with its true positions known.
+"""Made-up games written as SSL logs, with their truth known.
+
+``SimGame`` is the log readers' fixture (exact truth for counts, timing, referee
+states, colour and side changes); ``SimMatch`` is a plausible match (the ball never
+passes through robots, dribbles, passes and shots, goalkeepers, formations; see its
+``MatchParams`` for every parameter and its source) for the replay and the agreement
+study.
 
 Everything here is simulated: two teams of three robots on the f180-2006
 field, two overhead cameras with an overlap strip (|x| <= 500 mm) running at
@@ -249,3 +255,325 @@ class SimGame:
                 if 0 <= i < raster.nx and 0 <= j < raster.ny:
                     counts[i, j] += 1
         return counts
+
+
+# -- a plausible match -------------------------------------------------------------------------
+@dataclass
+class MatchParams:
+    """The simulated match's parameters, and where each comes from.
+
+    From the rules and the league (../shared/ssl.md): robot radius 90 mm and height at
+    most 150 mm; ball radius 21.5 mm; a kick at most 6.5 m/s; Division B fields 9 x 6 m
+    with 6 robots a side. From TIGERs Mannheim's Sumatra: the dribbler's flat front at
+    75 mm from the centre. Assumed (typical of SSL play, not measured here): robots
+    move at up to 2 m/s accelerating at 3 m/s^2; a free ball decelerates at 0.4 m/s^2
+    rolling on carpet; passes at 2.5-4.5 m/s, shots at 5-6.5 m/s; a dribble lasts 0.8-3 s
+    at up to 1.2 m/s; contacts with robots rebound with restitution 0.5; vision noise
+    5 mm; two cameras at 60 Hz splitting the field at x = 0 with a 300 mm overlap.
+    """
+
+    field_length: float = 9000.0
+    field_width: float = 6000.0
+    goal_width: float = 1000.0
+    robots_per_team: int = 6
+    r_robot: float = 90.0
+    front_mm: float = 75.0
+    r_ball: float = 21.5
+    heights: tuple = (140.0, 120.0)  # yellow, blue (mm)
+    robot_speed: float = 2000.0  # mm/s
+    robot_accel: float = 3000.0  # mm/s^2
+    dribble_speed: float = 1200.0
+    dribble_s: tuple = (0.8, 3.0)
+    ball_decel: float = 400.0  # mm/s^2
+    pass_speed: tuple = (2500.0, 4500.0)
+    shot_speed: tuple = (5000.0, 6500.0)
+    shoot_from: float = 2500.0  # mm from the opponent's goal
+    restitution: float = 0.5
+    noise_mm: float = 5.0
+    dt: float = 1.0 / 60.0
+
+
+class SimMatch:
+    """A simulated match whose games could be real (issue 13): the ball never passes
+    through a robot (contact and rebound against the robot's shape, the disc cut by its
+    flat front), a robot dribbles the ball at its front for seconds at a time facing where
+    it goes, passes and shots travel at plausible speeds and slow down, goalkeepers guard
+    their goals, the others keep a formation shifted toward the ball and face it. Written
+    as an SSL log (vision at 60 Hz from two cameras, referee at 10 Hz, geometry at 1 Hz).
+
+    Truth, per simulation step: ``truth`` rows (t_s, ball x, y, state, holder) where state
+    is "free", "dribbled" or "contact" (touching a robot this step) and holder is
+    (colour, id) or None; ``robots_truth`` (t_s -> (colour, id, x, y, orientation)).
+    Never presented as real data.
+    """
+
+    def __init__(self, duration_s: float = 60.0, seed: int = 0, params: MatchParams | None = None):
+        self.duration_s = float(duration_s)
+        self.seed = int(seed)
+        self.p = params or MatchParams()
+        self.truth: list = []
+        self.robot_log: list = []
+
+    # -- the game ----------------------------------------------------------------------------
+    def simulate(self):
+        """Run the match; returns the per-step states (t, robots (2, n, 4), ball (2,))."""
+        p = self.p
+        rng = np.random.default_rng(self.seed)
+        n = p.robots_per_team
+        hl, hw = p.field_length / 2, p.field_width / 2
+        # formation (yellow defends -x): keeper, then field players
+        home = np.zeros((2, n, 2))
+        for c, sgn in ((YELLOW, -1.0), (BLUE, 1.0)):
+            home[c, 0] = (sgn * (hl - 250.0), 0.0)
+            for k in range(1, n):
+                row, col = divmod(k - 1, 3)
+                home[c, k] = (sgn * (hl * (0.65 - 0.35 * row)), (col - 1) * hw * 0.55)
+        pos = home + rng.normal(0, 100, home.shape)
+        vel = np.zeros_like(pos)
+        ori = np.where(np.arange(2)[:, None] == YELLOW, 0.0, math.pi) * np.ones((2, n))
+        ball = np.zeros(2)
+        bvel = np.zeros(2)
+        holder = None  # (colour, id)
+        release_at = 0.0
+        cooldown = {}  # (colour, id) -> time it may touch the ball again
+        states = []
+        steps = int(self.duration_s / p.dt)
+        dribble_off = p.front_mm + p.r_ball
+        for step in range(steps):
+            t = step * p.dt
+            contact = False
+            # -- robots choose where to go ------------------------------------------------
+            target = np.empty_like(pos)
+            for c in (YELLOW, BLUE):
+                sgn = -1.0 if c == YELLOW else 1.0
+                for k in range(n):
+                    if k == 0:  # the goalkeeper: on its goal line, between ball and goal
+                        gy = float(np.clip(ball[1], -p.goal_width / 2, p.goal_width / 2))
+                        target[c, k] = (sgn * (hl - 250.0), gy)
+                    else:
+                        target[c, k] = home[c, k] + 0.35 * (ball - home[c, k])
+                # the field player nearest a free ball chases it
+                if holder is None:
+                    d = np.hypot(*(pos[c, 1:] - ball).T)
+                    k = 1 + int(np.argmin(d))
+                    ahead = (
+                        ball - np.array([math.cos(ori[c, k]), math.sin(ori[c, k])]) * dribble_off
+                    )
+                    target[c, k] = ahead
+            if holder is not None:
+                hc, hk = holder
+                goal = np.array([hl if hc == YELLOW else -hl, 0.0])
+                target[hc, hk] = pos[hc, hk] + 600.0 * (goal - pos[hc, hk]) / max(
+                    np.hypot(*(goal - pos[hc, hk])), 1.0)  # fmt: skip
+            # -- robots move (speed and acceleration limited) and keep apart -----------------
+            for c in (YELLOW, BLUE):
+                for k in range(n):
+                    top = p.dribble_speed if holder == (c, k) else p.robot_speed
+                    want = target[c, k] - pos[c, k]
+                    dist = np.hypot(*want)
+                    v_des = want / dist * min(top, dist / 0.3) if dist > 1 else np.zeros(2)
+                    dv = v_des - vel[c, k]
+                    lim = p.robot_accel * p.dt
+                    if np.hypot(*dv) > lim:
+                        dv *= lim / np.hypot(*dv)
+                    vel[c, k] += dv
+            pos += vel * p.dt
+            flat = pos.reshape(-1, 2)
+            for _ in range(2):  # robots do not overlap
+                for a in range(len(flat)):
+                    for b in range(a + 1, len(flat)):
+                        d = flat[b] - flat[a]
+                        dd = np.hypot(*d)
+                        if dd < 2 * p.r_robot and dd > 1e-9:
+                            push = (2 * p.r_robot - dd) / 2 * d / dd
+                            flat[a] -= push
+                            flat[b] += push
+            pos[..., 0] = np.clip(pos[..., 0], -hl - 200, hl + 200)
+            pos[..., 1] = np.clip(pos[..., 1], -hw - 200, hw + 200)
+            # orientation: the dribbler faces where it goes, the others face the ball
+            for c in (YELLOW, BLUE):
+                for k in range(n):
+                    if holder == (c, k):
+                        v = vel[c, k]
+                        if np.hypot(*v) > 50:
+                            ori[c, k] = math.atan2(v[1], v[0])
+                    else:
+                        d = ball - pos[c, k]
+                        if np.hypot(*d) > 1:
+                            want = math.atan2(d[1], d[0])
+                            turn = (want - ori[c, k] + math.pi) % (2 * math.pi) - math.pi
+                            ori[c, k] += float(np.clip(turn, -6.0 * p.dt, 6.0 * p.dt))
+            # -- the ball ------------------------------------------------------------------
+            if holder is not None:
+                hc, hk = holder
+                u = np.array([math.cos(ori[hc, hk]), math.sin(ori[hc, hk])])
+                ball = pos[hc, hk] + u * dribble_off
+                bvel = vel[hc, hk].copy()
+                goal = np.array([hl if hc == YELLOW else -hl, 0.0])
+                if t >= release_at:
+                    if np.hypot(*(goal - ball)) < p.shoot_from:
+                        aim = goal + (0.0, rng.uniform(-0.4, 0.4) * p.goal_width)
+                        speed = rng.uniform(*p.shot_speed)
+                    else:
+                        mates = [k for k in range(1, n) if k != hk]
+                        mate = int(rng.choice(mates))
+                        aim = pos[hc, mate] + vel[hc, mate] * 0.5
+                        speed = rng.uniform(*p.pass_speed)
+                    d = aim - ball
+                    bvel = d / max(np.hypot(*d), 1.0) * speed
+                    ori[hc, hk] = math.atan2(d[1], d[0])
+                    u = np.array([math.cos(ori[hc, hk]), math.sin(ori[hc, hk])])
+                    ball = pos[hc, hk] + u * (dribble_off + 2.0)
+                    cooldown[holder] = t + 0.4
+                    holder = None
+            else:
+                speed = np.hypot(*bvel)
+                if speed > 0:
+                    bvel *= max(0.0, speed - p.ball_decel * p.dt) / speed
+                ball = ball + bvel * p.dt
+                # contact with a robot: a catch at its front, else a rebound off its shape
+                for c in (YELLOW, BLUE):
+                    for k in range(n):
+                        d = ball - pos[c, k]
+                        dist = np.hypot(*d)
+                        reach = p.r_robot + p.r_ball
+                        if dist >= reach:
+                            continue
+                        u = np.array([math.cos(ori[c, k]), math.sin(ori[c, k])])
+                        along = float(d @ u)
+                        frontal = along > p.front_mm - 5 and abs(float(d @ (-u[1], u[0]))) < 45
+                        slow = np.hypot(*(bvel - vel[c, k])) < 3000
+                        if frontal and slow and cooldown.get((c, k), -1) <= t:
+                            holder = (c, k)
+                            release_at = t + rng.uniform(*p.dribble_s)
+                            ball = pos[c, k] + u * dribble_off
+                            bvel = vel[c, k].copy()
+                            contact = True
+                            break
+                        # rebound: the nearest point of the cut disc to the ball's centre
+                        if along > p.front_mm:  # against the flat front
+                            normal = u
+                            depth = p.front_mm + p.r_ball - along
+                        else:
+                            normal = d / max(dist, 1e-9)
+                            depth = reach - dist
+                        if depth > 0:
+                            ball = ball + normal * depth
+                            rel = bvel - vel[c, k]
+                            vn = float(rel @ normal)
+                            if vn < 0:
+                                bvel = bvel - (1 + p.restitution) * vn * normal
+                            contact = True
+                    if holder is not None:
+                        break
+                # walls at the field's boundary, goals
+                if abs(ball[0]) > hl and abs(ball[1]) < p.goal_width / 2:
+                    ball = np.zeros(2)  # a goal: the ball back to the centre
+                    bvel = np.zeros(2)
+                for axis, lim in ((0, hl + 250.0), (1, hw + 250.0)):
+                    if abs(ball[axis]) > lim:
+                        ball[axis] = math.copysign(lim, ball[axis])
+                        bvel[axis] = -p.restitution * bvel[axis]
+            # no robot overlaps the ball: one that still does (pushed by another, or next to
+            # a dribbled ball) steps back from it
+            for c in (YELLOW, BLUE):
+                for k in range(n):
+                    if holder == (c, k):
+                        continue
+                    gap, normal = self._gap(ball, pos[c, k], ori[c, k])
+                    if gap < p.r_ball:
+                        pos[c, k] -= normal * (p.r_ball - gap + 0.5)
+                        contact = True
+            state = "dribbled" if holder is not None else ("contact" if contact else "free")
+            self.truth.append((t, float(ball[0]), float(ball[1]), state, holder))
+            states.append((t, np.concatenate([pos, ori[..., None]], axis=2).copy(), ball.copy()))
+        return states
+
+    def _gap(self, ball, centre, orientation):
+        """Distance from the ball's centre to a robot's shape (the disc cut by its flat
+        front; 0 inside) and the unit normal from the shape toward the ball."""
+        p = self.p
+        d = ball - centre
+        u = np.array([math.cos(orientation), math.sin(orientation)])
+        w = np.array([-u[1], u[0]])
+        along, lat = float(d @ u), float(d @ w)
+        half = math.sqrt(p.r_robot**2 - p.front_mm**2)
+        if along > p.front_mm and abs(lat) <= half:
+            return along - p.front_mm, u
+        if along > p.front_mm:  # beyond a corner of the flat face
+            corner = u * p.front_mm + w * math.copysign(half, lat)
+            v = d - corner
+            dist = float(np.hypot(*v))
+            return dist, v / max(dist, 1e-9)
+        dist = float(np.hypot(*d))
+        return max(0.0, dist - p.r_robot), d / max(dist, 1e-9)
+
+    # -- the log -----------------------------------------------------------------------------
+    def write(self, path, cameras=None):
+        """Write the match as an SSL log; ``cameras``: (x, y, z) of the two vision
+        cameras in the calibration packets (default 4 m over each half's centre)."""
+        p = self.p
+        rng = np.random.default_rng(self.seed + 1)
+        states = self.simulate()
+        hl = p.field_length / 2
+        cams = cameras or [(-hl / 2, 0.0, 4000.0), (hl / 2, 0.0, 4000.0)]
+        with LogWriter(path) as w:
+            frame = 0
+            for t, robots, ball in states:
+                ts = T0 + int(round(t * 1e9))
+                if frame % 60 == 0:
+                    w.write(ts, VISION_2014, self._geometry(cams))
+                if frame % 6 == 0:
+                    w.write(ts + 1000, REFEREE, self._referee(t))
+                for cid, (xlo, xhi) in enumerate(((-1e9, 150.0), (-150.0, 1e9))):
+                    pkt = ssl_vision_pb2.SSL_WrapperPacket()
+                    det = pkt.detection
+                    det.frame_number, det.camera_id = frame, cid
+                    det.t_capture = ts / 1e9
+                    det.t_sent = det.t_capture + 0.002
+                    for c in (YELLOW, BLUE):
+                        for k in range(p.robots_per_team):
+                            x, y, o = robots[c, k]
+                            if not xlo <= x <= xhi:
+                                continue
+                            r = (det.robots_yellow if c == YELLOW else det.robots_blue).add()
+                            r.robot_id = k
+                            r.x = float(x + rng.normal(0, p.noise_mm))
+                            r.y = float(y + rng.normal(0, p.noise_mm))
+                            r.orientation = float(o)
+                            r.confidence = 0.95
+                            r.pixel_x = r.pixel_y = 100.0
+                            r.height = p.heights[c]
+                    if xlo <= ball[0] <= xhi:
+                        b = det.balls.add()
+                        b.x = float(ball[0] + rng.normal(0, p.noise_mm))
+                        b.y = float(ball[1] + rng.normal(0, p.noise_mm))
+                        b.confidence, b.pixel_x, b.pixel_y = 0.9, 100.0, 100.0
+                    w.write(ts + 2000 + cid, VISION_2014, pkt)
+                self.robot_log.append((t, robots))
+                frame += 1
+        return path
+
+    def _geometry(self, cams):
+        p = self.p
+        pkt = ssl_vision_pb2.SSL_WrapperPacket()
+        f = pkt.geometry.field
+        f.field_length, f.field_width = int(p.field_length), int(p.field_width)
+        f.boundary_width, f.goal_width, f.goal_depth = 300, int(p.goal_width), 180
+        for cid, (x, y, z) in enumerate(cams):
+            c = pkt.geometry.calib.add()
+            c.camera_id, c.focal_length = cid, 500.0
+            c.derived_camera_world_tx, c.derived_camera_world_ty = x, y
+            c.derived_camera_world_tz = z
+            c.pixel_image_width, c.pixel_image_height = 780, 580
+        return pkt
+
+    def _referee(self, t: float):
+        ref = ssl_referee_pb2.Referee()
+        ref.packet_timestamp = int(T0 / 1000 + t * 1e6)
+        ref.stage = 1
+        ref.command = 2 if t >= 0.5 else 1  # NORMAL_START after half a second of STOP
+        ref.command_counter = 1
+        ref.yellow.name, ref.blue.name = "Sim Yellow", "Sim Blue"
+        ref.blue_team_on_positive_half = True
+        return ref
