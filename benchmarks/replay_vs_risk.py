@@ -1,134 +1,174 @@
-"""Does the paper's surrogate E''' rank layouts like the replayed lost share does?
+"""Does the paper's surrogate E''' rank layouts like the replay does? (simulated games)
 
-    .venv/bin/python benchmarks/replay_vs_risk.py [--minutes 3] [--keep game.log]
+    .venv/bin/python benchmarks/replay_vs_risk.py [--games 4] [--minutes 2] [--boot 300]
 
-Writes a SIMULATED game (not real data: 5 against 5 on the f180-2006 field, robots on
-smooth random paths, the ball dribbled at a robot's front and passed between robots,
-tracker packets at 50 Hz, referee running), builds the robot distribution from it, then
-for N = 1..8 optimises a layout on that distribution and replays the game against it.
-Also, for N = 4, compares all restart layouts: E''' against lost share.
+For each of several SIMULATED matches (tests/simgame.py's SimMatch, different seeds:
+not real data), builds the robot distribution from the match's log (Division B field,
+the paper's model: cameras at 4 m that see the whole field), then
+
+- across camera counts: for N = 1..6 optimises a layout on that distribution and
+  replays the match against it (lost share, with the ball-in-robot samples left out,
+  and dropouts of 0.2 s or more per minute);
+- within one count: every restart layout of N = 3 (16 restarts);
+
+and prints the Spearman rank correlation of E''' with the lost share and with the
+dropout rate, with 90 % bootstrap intervals: the match's samples are resampled in
+blocks of 10 s (with replacement, as many blocks as the match has) and each layout's
+figures recomputed on the resampled samples, so the interval shows how much the
+correlation owes to which stretches of play were logged.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from camplan.core import Scenario
-from camplan.core.logs import REFEREE, TRACKER, LogWriter
-from camplan.core.occupancy import OccupancyOptions, distribution_steps
-from camplan.core.replay import replay, replay_steps
-from camplan.core.solver import optimize, run
-from camplan.resources import ssl_referee_pb2, ssl_tracker_pb2
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-T0 = 1_700_000_000 * 10**9
+from camplan.core import Scenario  # noqa: E402
+from camplan.core.occupancy import OccupancyOptions, distribution_steps  # noqa: E402
+from camplan.core.replay import in_robot, replay_steps, seen_matrix  # noqa: E402
+from camplan.core.solver import optimize, run  # noqa: E402
+from tests.simgame import SimMatch  # noqa: E402
+
+BLOCK_S = 10.0
 
 
-def simulate(path: Path, minutes: float, seed: int = 0) -> None:
-    rng = np.random.default_rng(seed)
-    n = 10
-    hx, hy = 2350.0, 1600.0
-    freq = rng.uniform(0.05, 0.25, (n, 2, 3))
-    phase = rng.uniform(0, 2 * np.pi, (n, 2, 3))
-    amp = rng.uniform(0.2, 0.5, (n, 2, 3))
-    centre = np.column_stack([np.where(np.arange(n) < 5, -800.0, 800.0), rng.uniform(-400, 400, n)])
-
-    def pos(t):
-        s = (amp * np.sin(2 * np.pi * freq * t + phase)).sum(axis=2)
-        p = centre + s * np.array([hx, hy])
-        return np.clip(p, [-hx, -hy], [hx, hy])
-
-    dt = 0.02
-    steps = int(minutes * 60 / dt)
-    owner, next_pass, pass_from, pass_t = 0, 2.0, None, 0.0
-    ball = np.zeros(2)
-    with LogWriter(path) as w:
-        for k in range(steps):
-            t = k * dt
-            p = pos(t)
-            vel = (pos(t + dt) - p) / dt
-            if t >= next_pass:  # pass to another robot
-                pass_from = ball.copy()
-                owner = int(rng.integers(0, n))
-                pass_t = t
-                next_pass = t + rng.uniform(1.0, 4.0)
-            heading = vel[owner] / max(np.hypot(*vel[owner]), 1e-6)
-            at_feet = p[owner] + heading * (90 + 21.5 + 5)
-            if pass_from is not None and t - pass_t < 0.5:
-                f = (t - pass_t) / 0.5
-                ball = (1 - f) * pass_from + f * at_feet
-            else:
-                ball = at_feet
-            # no robot stands on the ball: others keep clear of it (the owner touches it)
-            for i in range(n):
-                d = p[i] - ball
-                dist = float(np.hypot(*d))
-                if i != owner and dist < 121.5:
-                    p[i] = ball + (d / dist if dist > 0 else np.array([1.0, 0.0])) * 121.5
-            pkt = ssl_tracker_pb2.TrackerWrapperPacket(uuid="sim", source_name="simulated")
-            fr = pkt.tracked_frame
-            fr.timestamp = T0 / 1e9 + t
-            for i in range(n):
-                r = fr.robots.add()
-                r.robot_id.id = i % 5
-                r.robot_id.team_color = 1 if i < 5 else 2
-                r.pos.x, r.pos.y = p[i] / 1000
-            b = fr.balls.add()
-            b.pos.x, b.pos.y, b.pos.z = ball[0] / 1000, ball[1] / 1000, 0.0
-            w.write(T0 + int(t * 1e9), TRACKER, pkt)
-            if k % 5 == 0:
-                ref = ssl_referee_pb2.Referee(stage=1 if t < minutes * 30 else 4, command=2)
-                ref.yellow.name, ref.blue.name = "Sim Yellow", "Sim Blue"
-                ref.blue_team_on_positive_half = t < minutes * 30
-                w.write(T0 + int(t * 1e9) + 1000, REFEREE, ref)
+def ranks(a) -> np.ndarray:
+    """Ranks with ties given their average rank."""
+    a = np.asarray(a, float)
+    order = np.argsort(a, kind="stable")
+    r = np.empty(len(a))
+    r[order] = np.arange(len(a), dtype=float)
+    for v in np.unique(a):
+        sel = a == v
+        r[sel] = r[sel].mean()
+    return r
 
 
 def spearman(a, b) -> float:
-    ra = np.argsort(np.argsort(a))
-    rb = np.argsort(np.argsort(b))
-    return float(np.corrcoef(ra, rb)[0, 1])
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if np.ptp(a) == 0 or np.ptp(b) == 0:
+        return float("nan")
+    return float(np.corrcoef(ranks(a), ranks(b))[0, 1])
+
+
+def run_lengths(lost: np.ndarray, log: np.ndarray) -> np.ndarray:
+    """Lengths of the runs of consecutive True in ``lost`` within one log (vectorised
+    :func:`camplan.core.replay.lost_runs`)."""
+    x = lost.astype(np.int8)
+    brk = np.ones(len(x) + 1, bool)
+    brk[1:-1] = (x[1:] != x[:-1]) | (log[1:] != log[:-1])
+    edges = np.flatnonzero(brk)
+    lengths = np.diff(edges)
+    return lengths[x[edges[:-1]] == 1]
+
+
+def figures(lost, counted, log, running, period, idx):
+    """Lost share and dropouts per minute on the samples ``idx`` (in that order)."""
+    c = counted[idx]
+    lo = lost[idx]
+    share = float(lo.sum() / c.sum()) if c.sum() else 0.0
+    runs = run_lengths(lo & c, log[idx])
+    drops = int((runs * period >= 0.2 - 1e-9).sum())
+    minutes = running[idx].sum() * period / 60.0
+    return share, (drops / minutes if minutes else 0.0)
+
+
+def blocks(n_samples: int, period: float, rng, boot: int):
+    per = max(1, int(round(BLOCK_S / period)))
+    starts = np.arange(0, n_samples, per)
+    for _ in range(boot):
+        pick = rng.choice(starts, size=len(starts), replace=True)
+        yield np.concatenate([np.arange(s, min(s + per, n_samples)) for s in pick])
+
+
+def study(seed: int, minutes: float, boot: int, tmp: Path) -> dict:
+    log = tmp / f"match{seed}.log"
+    SimMatch(duration_s=60 * minutes, seed=seed).write(log)
+    base = Scenario.from_preset("ssl-div-b", camera_height=4000)
+    dist = run(distribution_steps([log], base.raster, OccupancyOptions())).distribution
+    sc = base.with_distribution(dist)
+    data = run(replay_steps([log], OccupancyOptions(rate_hz=60.0)))
+    inside = in_robot(sc, data)
+    counted = data.running & data.ball_ok & ~inside
+    layouts = []  # (group, E''', lost (S,) bool)
+    for n in range(1, 7):
+        r = optimize(sc, n, seed=seed)
+        seen = seen_matrix(sc, r.cameras, None, data).any(axis=1)
+        layouts.append(("N", r.value, counted & ~seen))
+    r3 = optimize(sc, 3, seed=seed + 100, restarts=16)
+    for f, cams, _ in r3.candidates:
+        seen = seen_matrix(sc, cams, None, data).any(axis=1)
+        layouts.append(("3", f, counted & ~seen))
+    full = np.arange(data.samples)
+    out = {"seed": seed, "samples": data.samples, "in_robot": float(inside[data.ball_ok].mean())}
+    rng = np.random.default_rng(seed)
+    resamples = list(blocks(data.samples, data.period_s, rng, boot))
+    for group in ("N", "3"):
+        rows = [lay for lay in layouts if lay[0] == group]
+        es = [e for _, e, _ in rows]
+
+        def corr(idx, rows=rows, es=es):
+            args = (counted, data.log, data.running, data.period_s, idx)
+            f = [figures(lo, *args) for *_, lo in rows]
+            return spearman(es, [a for a, _ in f]), spearman(es, [b for _, b in f]), f
+
+        rl, rd, f = corr(full)
+        boots = np.array([corr(idx)[:2] for idx in resamples])
+        out[group] = {
+            "E": es,
+            "lost": [a for a, _ in f],
+            "drops": [b for _, b in f],
+            "rho_lost": rl,
+            "rho_drops": rd,
+            "ci_lost": tuple(np.nanpercentile(boots[:, 0], [5, 95])),
+            "ci_drops": tuple(np.nanpercentile(boots[:, 1], [5, 95])),
+        }
+    return out
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--minutes", type=float, default=3.0)
-    ap.add_argument("--keep", help="write the simulated log here")
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--games", type=int, default=4)
+    ap.add_argument("--minutes", type=float, default=2.0)
+    ap.add_argument("--boot", type=int, default=300, help="bootstrap resamples")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        log = Path(args.keep) if args.keep else Path(tmp) / "simulated.log"
-        simulate(log, args.minutes)
-        base = Scenario.from_preset("f180-2006")
-        dist = run(distribution_steps([log], base.raster, OccupancyOptions())).distribution
-        sc = base.with_distribution(dist)
-        data = run(replay_steps([log]))
-        counted = int((data.running & data.ball_ok).sum())
-        print(f"simulated game: {args.minutes:g} min, {data.samples} samples, {counted} counted")
-        print("| N | E''' (mm) | replayed lost share |")
-        print("|---|---|---|")
-        es, ls = [], []
-        for n in range(1, 9):
-            r = optimize(sc, n, seed=0)
-            rp = replay(sc, r.cameras, None, data)
-            es.append(r.value)
-            ls.append(rp.lost_share)
-            print(f"| {n} | {r.value:.3f} | {100 * rp.lost_share:.2f} % |")
-        print(f"Spearman rank correlation over N = 1..8: {spearman(es, ls):.3f}")
-        r4 = optimize(sc, 4, seed=1, restarts=30)
-        e4, l4 = [], []
-        for f, cams, _ in r4.candidates:
-            e4.append(f)
-            l4.append(replay(sc, cams, None, data).lost_share)
-        best_e = int(np.argmin(e4))
-        print(
-            f"N = 4, {len(e4)} restart layouts: E''' {min(e4):.3f}..{max(e4):.3f} mm, lost "
-            f"share {100 * min(l4):.2f}..{100 * max(l4):.2f} %; Spearman "
-            f"{spearman(e4, l4):.3f}; the best E''' layout has lost share "
-            f"{100 * l4[best_e]:.2f} % (rank {1 + sorted(l4).index(l4[best_e])} of "
-            f"{len(l4)} by lost share)"
+        results = [study(seed, args.minutes, args.boot, Path(tmp)) for seed in range(args.games)]
+    print(f"{args.games} simulated matches (SimMatch seeds 0-{args.games - 1}), "
+          f"{args.minutes:g} min each, Division B, the paper's model at 4 m; Spearman rank "
+          f"correlation of E''' with the replayed figures, 90 % bootstrap intervals over "
+          f"{BLOCK_S:g} s blocks ({args.boot} resamples)\n")  # fmt: skip
+    print(
+        "| match | ball in a robot | across N = 1..6: lost share | dropouts/min "
+        "| within N = 3 (16 restarts): lost share | dropouts/min |"
+    )
+    print("|---|---|---|---|---|---|")
+
+    def cell(d, key):
+        lo, hi = d[f"ci_{key}"]
+        return f"{d[f'rho_{key}']:+.2f} [{lo:+.2f}, {hi:+.2f}]"
+
+    for r in results:
+        cells = [cell(r[g], k) for g in ("N", "3") for k in ("lost", "drops")]
+        print(f"| {r['seed']} | {100 * r['in_robot']:.2f} % | " + " | ".join(cells) + " |")
+    print()
+    for r in results:
+        n = r["N"]
+        trip = zip(n["E"], n["lost"], n["drops"])
+        row = ", ".join(
+            f"N={k + 1}: {e:.2f} mm / {100 * lo:.2f} % / {d:.1f}"
+            for k, (e, lo, d) in enumerate(trip)
         )
+        print(f"match {r['seed']} (E''' / lost share / dropouts per min): {row}")
+        w = r["3"]
+        print(f"  N = 3 restarts: E''' {min(w['E']):.3f}..{max(w['E']):.3f} mm, lost share "
+              f"{100 * min(w['lost']):.2f}..{100 * max(w['lost']):.2f} %")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -313,6 +313,7 @@ class SimMatch:
         self.p = params or MatchParams()
         self.truth: list = []
         self.robot_log: list = []
+        self.placements = 0  # balls placed back into play after 3 s stuck
 
     # -- the game ----------------------------------------------------------------------------
     def simulate(self):
@@ -336,6 +337,7 @@ class SimMatch:
         holder = None  # (colour, id)
         release_at = 0.0
         cooldown = {}  # (colour, id) -> time it may touch the ball again
+        still_since, still_at = 0.0, ball.copy()  # a ball no robot can get out is placed
         states = []
         steps = int(self.duration_s / p.dt)
         dribble_off = p.front_mm + p.r_ball
@@ -441,7 +443,7 @@ class SimMatch:
                             continue
                         u = np.array([math.cos(ori[c, k]), math.sin(ori[c, k])])
                         along = float(d @ u)
-                        frontal = along > p.front_mm - 5 and abs(float(d @ (-u[1], u[0]))) < 45
+                        frontal = along > p.front_mm - 5 and abs(float(d @ (-u[1], u[0]))) < 60
                         slow = np.hypot(*(bvel - vel[c, k])) < 3000
                         if frontal and slow and cooldown.get((c, k), -1) <= t:
                             holder = (c, k)
@@ -484,6 +486,15 @@ class SimMatch:
                     if gap < p.r_ball:
                         pos[c, k] -= normal * (p.r_ball - gap + 0.5)
                         contact = True
+            # ball placement (as the referee orders): a free ball that has not moved for
+            # 3 s (pinned in a corner between two chasers) is put 1 m toward the centre
+            if holder is not None or np.hypot(*(ball - still_at)) > 30.0:
+                still_since, still_at = t, ball.copy()
+            elif t - still_since > 3.0:
+                ball = ball - 1000.0 * ball / max(np.hypot(*ball), 1.0)
+                bvel = np.zeros(2)
+                still_since, still_at = t, ball.copy()
+                self.placements += 1
             state = "dribbled" if holder is not None else ("contact" if contact else "free")
             self.truth.append((t, float(ball[0]), float(ball[1]), state, holder))
             states.append((t, np.concatenate([pos, ori[..., None]], axis=2).copy(), ball.copy()))
