@@ -891,3 +891,163 @@ def replay_seen(
                 if out[c, s] and _blocked(cx[c], cy[c], cz[c], BX[s], BY[s], top, robots,
                                           nrob, s, r_R, front, h_team):  # fmt: skip
                     out[c, s] = False
+
+
+# -- the smoothed lost share (the replay's loss as a differentiable objective) -------------------
+@njit(**FLAGS)
+def _clearance(cx, cy, cz, bx, by, top, rx, ry, h, th, r_R, front):
+    """Signed clearance of the segment camera -> ball top from one robot's shape, and its
+    gradient by the camera's x, y, z: min over the segment's part below the robot's top
+    (and behind its flat front) of the horizontal distance to the robot's axis, minus
+    r_R. Negative: the robot blocks the segment (exactly :func:`_blocked`'s test). Returns
+    (clearance, gx, gy, gz); clearance inf when the robot cannot block."""
+    inf = np.inf
+    if h <= top:
+        return inf, 0.0, 0.0, 0.0
+    t_h = (cz - h) / (cz - top)
+    if t_h > 1.0:
+        return inf, 0.0, 0.0, 0.0
+    ex = bx - cx
+    ey = by - cy
+    ee = ex * ex + ey * ey
+    dx = cx - rx
+    dy = cy - ry
+    lo = t_h if t_h > 0.0 else 0.0
+    lo_kind = 1 if t_h > 0.0 else 0  # 1: the robot's top, 2: the front, 0: fixed
+    hi = 1.0
+    hi_kind = 0
+    ux = 0.0
+    uy = 0.0
+    a = 0.0
+    b = 0.0
+    if front < r_R and not np.isnan(th):
+        ux = np.cos(th)
+        uy = np.sin(th)
+        a = dx * ux + dy * uy
+        b = ex * ux + ey * uy
+        if b > 0.0:
+            tc = (front - a) / b
+            if tc < hi:
+                hi = tc
+                hi_kind = 2
+        elif b < 0.0:
+            tc = (front - a) / b
+            if tc > lo:
+                lo = tc
+                lo_kind = 2
+        elif a > front:
+            return inf, 0.0, 0.0, 0.0
+        if lo > hi:
+            return inf, 0.0, 0.0, 0.0
+    t = -(dx * ex + dy * ey) / ee if ee > 0.0 else hi
+    kind = 0
+    if t <= lo:
+        t = lo
+        kind = lo_kind
+    elif t >= hi:
+        t = hi
+        kind = hi_kind
+    qx = dx + t * ex
+    qy = dy + t * ey
+    dist = np.sqrt(qx * qx + qy * qy)
+    if dist <= 0.0:
+        return -r_R, 0.0, 0.0, 0.0
+    nx = qx / dist
+    ny = qy / dist
+    # d|q|/dC at fixed t: q = D + t E, D = C - robot, E = ball - C
+    gx = (1.0 - t) * nx
+    gy = (1.0 - t) * ny
+    gz = 0.0
+    if kind != 0:  # the nearest point sits on a bound that moves with the camera
+        qe = nx * ex + ny * ey  # d|q|/dt
+        if kind == 1:  # t_h = (cz - h) / (cz - top)
+            gz += qe * (h - top) / ((cz - top) * (cz - top))
+        else:  # t_c = (front - a) / b with da/dC = u, db/dC = -u
+            f = (front - a - b) / (b * b)
+            gx += qe * ux * f
+            gy += qe * uy * f
+    return dist - r_R, gx, gy, gz
+
+
+@njit(**FLAGS)
+def smooth_lost(cx, cy, cz, vis, ball, counted, robots, nrob, r_R, r_B, front, h_team, width,
+                want_grad):  # fmt: skip
+    """The smoothed lost share and its gradient by the cameras' x, y, z.
+
+    Camera c sees the ball of sample s with v = prod over robots of sigma(clearance /
+    width) (sigma the logistic function; 0 where the ball is out of its view, vis[c, s]
+    False: the view is a hard step here), the ball is lost with prod over cameras of
+    (1 - v), and the share is the mean over the counted samples. As width goes to 0 it
+    is the replay's lost share. Returns (share, gx, gy, gz).
+    """
+    n = cx.size
+    S = ball.shape[0]
+    top = 2.0 * r_B
+    total = 0.0
+    k_count = 0
+    gx = np.zeros(n)
+    gy = np.zeros(n)
+    gz = np.zeros(n)
+    v = np.empty(n)
+    dv = np.empty((n, 3))
+    for s in range(S):
+        if not counted[s]:
+            continue
+        k_count += 1
+        bx = ball[s, 0]
+        by = ball[s, 1]
+        for c in range(n):
+            v[c] = 0.0
+            dv[c, 0] = 0.0
+            dv[c, 1] = 0.0
+            dv[c, 2] = 0.0
+            if not vis[c, s]:
+                continue
+            logv = 0.0
+            sx = 0.0
+            sy = 0.0
+            sz = 0.0
+            for k in range(nrob[s]):
+                h = robots[s, k, 2]
+                if np.isnan(h):
+                    h = h_team[int(robots[s, k, 4])]
+                rx = robots[s, k, 0]
+                ry = robots[s, k, 1]
+                th = robots[s, k, 3]
+                cl, ax, ay, az = _clearance(cx[c], cy[c], cz[c], bx, by, top, rx, ry, h, th,
+                                            r_R, front)  # fmt: skip
+                z = cl / width
+                if z > 40.0:
+                    continue  # sigma = 1 to double precision: no effect
+                if z < -40.0:
+                    logv = -np.inf
+                    break
+                sig = 1.0 / (1.0 + np.exp(-z))
+                logv += np.log(sig)
+                f = (1.0 - sig) / width  # d log sigma / d clearance
+                sx += f * ax
+                sy += f * ay
+                sz += f * az
+            if logv == -np.inf:
+                continue
+            vc = np.exp(logv)
+            v[c] = vc
+            dv[c, 0] = vc * sx
+            dv[c, 1] = vc * sy
+            dv[c, 2] = vc * sz
+        lost = 1.0
+        for c in range(n):
+            lost *= 1.0 - v[c]
+        total += lost
+        if want_grad:
+            for c in range(n):
+                others = 1.0
+                for q in range(n):
+                    if q != c:
+                        others *= 1.0 - v[q]
+                gx[c] -= others * dv[c, 0]
+                gy[c] -= others * dv[c, 1]
+                gz[c] -= others * dv[c, 2]
+    if k_count == 0:
+        return 0.0, gx, gy, gz
+    return total / k_count, gx / k_count, gy / k_count, gz / k_count

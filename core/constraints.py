@@ -34,6 +34,14 @@ class Truss:
         v = numbers("truss", values, (4, 5))
         return cls(*v)
 
+    def __post_init__(self):
+        for name in ("x1", "y1", "x2", "y2"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and abs(v) <= 1e6):
+                raise ParameterError(
+                    "truss", f"{name} = {v!r}: a coordinate within 1 km of the field (mm)"
+                )
+
     @property
     def start(self):
         return np.array([self.x1, self.y1])

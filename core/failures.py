@@ -130,6 +130,7 @@ def tolerance(
     pos = number("tolerance position", position_mm, low=0.0, what="a position error in mm")
     ang = number("tolerance angle", angle_deg, low=0.0, high=45.0, what="an angle error in deg")
     draws = whole("tolerance draws", draws, 1, MAX_TOLERANCE_DRAWS)
+    seed = whole("seed", seed, 0, 2**63 - 1)
     if plan.n_cameras < 1:
         raise ParameterError("tolerance", "the plan has no cameras")
     sc = plan.scenario

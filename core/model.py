@@ -62,6 +62,10 @@ def check_camera_height(name: str, z: float, model: Model) -> None:
         raise ParameterError(name, f"{z:g} mm is not above the robot height z_R = {model.z_R:g} mm")
 
 
+#: The finest raster step (mm): finer says nothing more about a ball 43 mm wide.
+MIN_GRID_STEP_MM = 2.0
+
+
 @dataclass(frozen=True)
 class Raster:
     """Regular raster of robot positions: cell centres ``x``, ``y`` (mm), one step apart."""
@@ -74,6 +78,10 @@ class Raster:
 
     def __post_init__(self):
         step = check_number("grid_step", self.step, high=10_000)
+        if step < MIN_GRID_STEP_MM:
+            raise ParameterError(
+                "grid_step", f"{step:g} mm is finer than the finest raster, {MIN_GRID_STEP_MM:g} mm"
+            )
         object.__setattr__(self, "step", step)
         for name in ("xmin", "xmax", "ymin", "ymax"):
             v = check_number(f"area.{name}", getattr(self, name), positive=False)

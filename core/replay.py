@@ -532,6 +532,136 @@ def rank_and_polish(
     )
 
 
+# -- the smoothed lost share: the replay's loss with a gradient --------------------------------
+#: The widths (mm) the smoothing is annealed through, widest first.
+SMOOTH_WIDTHS_MM = (200.0, 100.0, 50.0, 25.0, 12.0)
+
+
+def in_view(sc: Scenario, cameras, optics, data: ReplayData) -> np.ndarray:
+    """(N, S) bool: the ball (known) lies in each camera's view, robots aside."""
+    cams, _, cols, (U, V, AX, TU, TV, LIM, _) = camera_inputs(sc, cameras, optics)
+    out = np.zeros((len(cams), data.samples), np.bool_)
+    none = np.zeros(data.samples, np.int64)
+    with _kernels.PARALLEL_LOCK:
+        _kernels.replay_seen(*cols, U, V, AX, TU, TV, LIM, np.ascontiguousarray(data.ball),
+                             data.ball_ok, np.ascontiguousarray(data.robots), none,
+                             sc.model.r_R, sc.model.r_B, 75.0, np.zeros(2), out)  # fmt: skip
+    return out
+
+
+def smoothed_lost(
+    sc: Scenario, cameras, optics, data: ReplayData, width_mm: float, shape=None,
+    counted=None, want_grad: bool = True,
+):  # fmt: skip
+    """The replay's lost share made smooth, and its gradient (N, 3) by x, y, z.
+
+    Camera c sees the ball of a sample with v_c = prod over robots of sigma(clearance /
+    width), the clearance being how far the camera-ball segment passes from the robot's
+    shape (negative through it), sigma the logistic function; the ball is lost with
+    prod over cameras of (1 - v_c); the share is the mean over the counted samples
+    (default: running, ball known, not inside a robot). Whether the ball lies in a view is
+    a hard step. As the width goes to zero this is the exact replayed lost share.
+    """
+    shape = shape or RobotShape()
+    cams = sc.cameras_array(cameras)
+    opt = optics_list(optics, len(cams))
+    if counted is None:
+        counted = data.running & data.ball_ok & ~in_robot(sc, data, shape)
+    vis = in_view(sc, cams, opt, data)
+    value, gx, gy, gz = _kernels.smooth_lost(
+        *(np.ascontiguousarray(cams[:, q]) for q in range(3)), vis,
+        np.ascontiguousarray(data.ball), counted, np.ascontiguousarray(data.robots), data.nrob,
+        sc.model.r_R, sc.model.r_B, shape.front_mm, team_heights(sc, shape), float(width_mm),
+        want_grad,
+    )  # fmt: skip
+    return float(value), np.column_stack([gx, gy, gz])
+
+
+@dataclass
+class LossChoice:
+    """The layout the smoothed-loss descent ends at, and how it got there."""
+
+    cameras: np.ndarray
+    lost_share: float  # exact replayed lost share of ``cameras`` on the data it was fitted on
+    before: float  # exact lost share of the start
+    stages: list  # per width: {"width_mm", "smoothed", "exact", "iterations"}
+    elapsed_s: float
+
+
+def optimize_loss(
+    sc: Scenario,
+    cameras,
+    data: ReplayData,
+    optics=None,
+    constraints=None,
+    fixed=None,
+    widths=SMOOTH_WIDTHS_MM,
+    shape=None,
+    max_iter: int = 60,
+    starts=None,
+) -> LossChoice:
+    """Minimise the smoothed lost share by Fletcher-Reeves from ``cameras`` (the E'''
+    optimum, say) and from each of ``starts`` (more layouts, e.g. the solver's next best
+    restarts), annealing the width through ``widths``, inside the mounting constraints
+    (the solver's own parametrisation); keeps the layout with the lowest exact lost share
+    seen at the end of a stage."""
+    import time
+
+    t0 = time.perf_counter()
+    shape = shape or RobotShape()
+    cons = constraints if constraints is not None else Constraints()
+    cams = sc.cameras_array(cameras)
+    n = len(cams)
+    opt = optics_list(optics, n)
+    free = np.ones(n, bool) if fixed is None else ~np.asarray(fixed, bool)
+    param = Parametrisation(cams, free, cons, sc.search_range, None)
+    counted = data.running & data.ball_ok & ~in_robot(sc, data, shape)
+
+    def exact(c):
+        return replay(sc, c, opt, data, shape=shape).lost_share
+
+    best_c, best_l = cams.copy(), exact(cams)
+    before = best_l
+    stages: list = []
+    for first in [cams] + [sc.cameras_array(c) for c in (starts or [])]:
+        v = param.variables(first)
+
+        def smooth(c, w):
+            return smoothed_lost(sc, c, opt, data, w, shape, counted)
+
+        c, lost = _anneal(param, v, widths, max_iter, cons, exact, stages, smooth)
+        if lost < best_l:
+            best_c, best_l = c, lost
+    return LossChoice(best_c, best_l, before, stages, time.perf_counter() - t0)
+
+
+def _anneal(param, v, widths, max_iter, cons, exact, stages, smooth):
+    """One annealed descent from variables v: (best cameras, their exact lost share)."""
+    from camplan.core.solver import _fletcher_reeves
+
+    best_c, best_l = None, np.inf
+    for w in widths:
+
+        def fun(x, w=w):
+            f, g = smooth(param.cameras(x), w)
+            return f, param.gradient(g)
+
+        gen = _fletcher_reeves(fun, v, param.lo, param.hi, 1e-9, max_iter, 0.5 * w,
+                               project=param.project if cons.projects else None)  # fmt: skip
+        its, f = 0, float("nan")
+        try:
+            while True:
+                its, f, v = next(gen)
+        except StopIteration as stop:
+            f, v, its = stop.value
+        c = param.cameras(v)
+        lost = exact(c)
+        stages.append({"width_mm": w, "smoothed": float(f), "exact": lost, "iterations": its})
+        if lost < best_l:
+            best_c, best_l = c.copy(), lost
+    return best_c, best_l
+
+
 def venue_cameras(scan):
     """The venue's cameras from a log's calibration: (ids, cameras (N, 3), optics)."""
 

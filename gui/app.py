@@ -111,6 +111,7 @@ def run(args) -> int:
     from PySide6.QtCore import QSettings
     from PySide6.QtWidgets import QApplication
 
+    _quiet_qt()
     app = QApplication.instance() or QApplication(sys.argv[:1])
     app.setApplicationName("camplan")
     app.setOrganizationName("camplan")
@@ -170,13 +171,20 @@ def run_headless(win, args, size=(1500, 950)) -> int:
     win.resize(*size)
     win.show()
     QApplication.processEvents()
+    from camplan.core.model import MAX_CAMERAS
+    from camplan.core.validate import MAX_RESTARTS, whole
+
+    # The window's spin boxes would clamp (or overflow on) what they cannot hold: the
+    # values are checked first, as the command line checks them.
+    spin_max = 2**31 - 1
     if getattr(args, "seed", None) is not None:
-        win.optimise.seed.setValue(args.seed)
+        win.optimise.seed.setValue(whole("seed", args.seed, 0, spin_max))
     if getattr(args, "restarts", None) is not None:
-        win.optimise.restarts.setValue(args.restarts)
-        win.sweep.restarts.setValue(args.restarts)
-    if getattr(args, "optimize", None):
-        win.optimise.n.setValue(args.optimize)
+        r = whole("restarts", args.restarts, 1, min(MAX_RESTARTS, 10_000))
+        win.optimise.restarts.setValue(r)
+        win.sweep.restarts.setValue(r)
+    if getattr(args, "optimize", None) is not None:
+        win.optimise.n.setValue(whole("optimize", args.optimize, 1, MAX_CAMERAS))
         win.start_optimise()
         _wait_for_job(win)
         if win.last_error and win.worker is None and not hasattr(win, "last_solved"):
@@ -236,7 +244,10 @@ def write_image(img, path) -> None:
         real = output_target(path)
     except OutputError as e:
         raise CamplanError(str(e)) from None
-    fd, tmp = tempfile.mkstemp(prefix=f".{real.name}.", suffix=".png", dir=real.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{real.name}.", suffix=".png", dir=real.parent)
+    except OSError as e:
+        raise CamplanError(f"{path}: could not write the picture ({e.strerror})") from None
     os.close(fd)
     try:
         os.chmod(tmp, _mode_for(real))  # the target's mode, or the umask's for a new file
@@ -248,3 +259,23 @@ def write_image(img, path) -> None:
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
+
+
+#: Qt messages that say nothing to a user (the offscreen platform has no window manager).
+_HARMLESS_QT = ("This plugin does not support propagateSizeHints()",
+                "This plugin does not support raise()")  # fmt: skip
+
+
+def _quiet_qt() -> None:
+    """Qt's own warnings as camplan's one-line warnings, the harmless ones dropped (they
+    would otherwise add lines before a command's one-line error)."""
+    from PySide6.QtCore import QtMsgType, qInstallMessageHandler
+
+    def handler(kind, context, message):
+        if any(m in message for m in _HARMLESS_QT):
+            return
+        if kind in (QtMsgType.QtDebugMsg, QtMsgType.QtInfoMsg):
+            return
+        sys.stderr.write(f"camplan: warning: Qt: {message.splitlines()[0] if message else ''}\n")
+
+    qInstallMessageHandler(handler)

@@ -472,21 +472,26 @@ def sheet_limits(layout):
     return usecases.camera_limits(layout.plan)
 
 
-def export_crew_sheet(layout, path, title: str = "Camera layout", limits="auto") -> list:
+def export_crew_sheet(layout, path, title: str = "Camera layout", limits="auto", avoid=()) -> list:
     """Write the crew sheet, A4 landscape: a PDF (by the .pdf suffix) with one page per
     page, or PNG files (``name.png``, then ``name-2.png``, ...). Returns the files written.
     ``limits``: the per-camera placement limits to print ("auto": :func:`sheet_limits`).
 
     Every file is written to a temporary file and renamed.
     """
+    import tempfile
+
     from camplan.core._io import OutputError, output_target
 
     if isinstance(limits, str):
         limits = sheet_limits(layout)
+    avoid_real = {os.path.realpath(a) for a in avoid if a}
     try:
         path = output_target(Path(path))  # a symlink's target; never a device or FIFO
     except OutputError as e:
         raise CamplanError(str(e)) from None
+    if os.path.realpath(path) in avoid_real:
+        raise CamplanError(f"{path}: the sheet would write over an input; choose another name")
     tmp = path.with_name(f".{path.name}.tmp")
     written = []
     try:
@@ -529,13 +534,41 @@ def export_crew_sheet(layout, path, title: str = "Camera layout", limits="auto")
                 paint_pages(painter, QRectF(0, 0, *PNG_SIZE), layout, title, next_page, limits)
             finally:
                 painter.end()
-            for k, im in enumerate(images, start=1):
-                target = path if k == 1 else path.with_name(f"{path.stem}-{k}{path.suffix}")
-                t = target.with_name(f".{target.name}.tmp")
-                if not im.save(str(t), "PNG"):
-                    raise CamplanError(f"{target}: the picture could not be written")
-                os.replace(t, target)
-                written.append(target)
+            # Every page's target is checked as an output (never a device, FIFO,
+            # directory or one of the inputs; a symlink's target written through), all
+            # pages are written to temporary files, then all renamed: all or nothing.
+            targets = []
+            for k in range(1, len(images) + 1):
+                t = path if k == 1 else path.with_name(f"{path.stem}-{k}{path.suffix}")
+                try:
+                    t = output_target(t)
+                except OutputError as e:
+                    raise CamplanError(str(e)) from None
+                if os.path.realpath(t) in avoid_real:
+                    raise CamplanError(
+                        f"{t}: page {k} of the sheet would write over an input; choose another name"
+                    )
+                targets.append(t)
+            temps = []
+            try:
+                for target, im in zip(targets, images):
+                    fd, t = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".png",
+                                             dir=target.parent)  # fmt: skip
+                    os.close(fd)
+                    temps.append(t)
+                    if not im.save(t, "PNG"):
+                        raise CamplanError(f"{target}: the picture could not be written")
+                for target, t in zip(targets, temps):
+                    os.replace(t, target)
+                    written.append(target)
+            except OSError as e:
+                raise CamplanError(
+                    f"{path}: the sheet could not be written ({e.strerror})"
+                ) from None
+            finally:
+                for t in temps:
+                    if os.path.exists(t):
+                        os.unlink(t)
     finally:
         if tmp.exists():
             tmp.unlink()
@@ -564,7 +597,7 @@ def run_sheet(args) -> int:
     title = args.title or (
         f"camplan: {len(layout.cameras)} cameras over {layout.scenario.field.name}"
     )
-    files = export_crew_sheet(layout, out, title)
+    files = export_crew_sheet(layout, out, title, avoid=[args.plan, args.distribution])
     for f in files:
         print(f"wrote {f}")
     return 0

@@ -336,3 +336,64 @@ def test_a_simulated_match_with_the_ball_through_robots_reports_it_apart(tmp_pat
     assert code == 0, err
     lay = json.loads(out)["layouts"][0]
     assert lay["ball_in_robot_share"] > 0.2 and "dropouts" in lay
+
+
+@pytest.fixture(scope="module")
+def match_data(tmp_path_factory):
+    from camplan.core.sampling import OccupancyOptions
+    from tests.simgame import SimMatch
+
+    path = SimMatch(duration_s=20.0, seed=5).write(tmp_path_factory.mktemp("sm") / "m.log")
+    return run(replay_steps([path], OccupancyOptions(rate_hz=60.0)))
+
+
+def test_the_smoothed_lost_share_gradient_against_finite_differences(match_data):
+    """Issue 13, item 6: the smoothed lost share's analytic gradient in each camera's x,
+    y and z (through the clearance of the segment from each robot's cut disc, including
+    the bounds that move with the camera: the robot's top and its flat front)."""
+    from camplan.core.replay import smoothed_lost
+
+    sc = Scenario.from_preset("ssl-div-b")
+    cams = np.array([[-2000.0, 500.0, 3000.0], [1800.0, -700.0, 2500.0]])
+    for width in (100.0, 20.0):
+        f, g = smoothed_lost(sc, cams, None, match_data, width)
+        assert 0 < f < 1
+        h = 1e-3
+        fd = np.zeros_like(cams)
+        for i in range(2):
+            for k in range(3):
+                cp, cm = cams.copy(), cams.copy()
+                cp[i, k] += h
+                cm[i, k] -= h
+                up = smoothed_lost(sc, cp, None, match_data, width)[0]
+                down = smoothed_lost(sc, cm, None, match_data, width)[0]
+                fd[i, k] = (up - down) / (2 * h)
+        np.testing.assert_allclose(g, fd, rtol=1e-4, atol=1e-12)
+
+
+def test_the_smoothed_lost_share_tends_to_the_exact_replay(match_data):
+    from camplan.core.replay import smoothed_lost
+
+    sc = Scenario.from_preset("ssl-div-b")
+    cams = np.array([[-2000.0, 500.0, 3000.0], [1800.0, -700.0, 2500.0]])
+    exact = replay(sc, cams, None, match_data).lost_share
+    errs = [abs(smoothed_lost(sc, cams, None, match_data, w)[0] - exact) for w in (50, 5, 0.5)]
+    assert errs[0] > errs[1] > errs[2] and errs[2] < 0.002 * max(exact, 1e-3) + 5e-4
+    # with lenses: a ball out of a camera's view counts as lost for that camera
+    lens = Optic(Lens(40, 30))
+    ex2 = replay(sc, cams, lens, match_data).lost_share
+    assert abs(smoothed_lost(sc, cams, lens, match_data, 0.5)[0] - ex2) < 0.002 + 0.01 * ex2
+
+
+def test_the_loss_descent_keeps_constraints_and_never_returns_worse(match_data):
+    from camplan.core.constraints import Constraints, Truss
+    from camplan.core.replay import optimize_loss
+
+    sc = Scenario.from_preset("ssl-div-b")
+    cons = Constraints(trusses=[Truss(-4500, 0, 4500, 0, 4000)])
+    start = np.array([[-2000.0, 0.0, 4000.0], [2000.0, 0.0, 4000.0]])
+    r = optimize_loss(sc, start, match_data, constraints=cons, widths=(100.0, 25.0))
+    assert r.lost_share <= r.before
+    assert np.allclose(r.cameras[:, 1], 0.0) and np.allclose(r.cameras[:, 2], 4000.0)
+    assert r.lost_share == pytest.approx(replay(sc, r.cameras, None, match_data).lost_share)
+    assert [s["width_mm"] for s in r.stages] == [100.0, 25.0]

@@ -578,3 +578,56 @@ def test_a_screenshot_leaves_nothing_in_the_temporary_folder(tmp_path):
     assert shot.stat().st_size > 20_000
     assert os.listdir(tmp) == []
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_the_campaigns_findings_exit_2_with_one_line_and_write_nothing(tmp_path, game):
+    """A bad-input campaign on this version (1,010 cases) found these; each now exits 2
+    with one line starting "camplan: error:" and writes nothing."""
+    import os
+
+    path, _, _ = game
+    long = str(tmp_path / ("a" * 300))
+    cases = [
+        (["optimize", "--height", "abc"], "invalid float"),
+        (["optimize", "--grid-step", "1e-308", "--cameras", "2"], "finest raster"),
+        (["optimize", "--grid-step", "200", "--cameras", "2", "--truss=-1e308,0,1e308,0"],
+         "within 1 km"),
+        (["optimize", "--grid-step", "200", "--restarts", "1", "--cameras", "2", "--out", long],
+         "File name too long"),
+        (["distribution", str(path), "--quiet", "--out", str(tmp_path / "o.npz"), "--png",
+          "/proc/version"], "cannot be written"),
+        (["gui", "--screenshot", "/proc/version"], "cannot be written"),
+    ]  # fmt: skip
+    for argv, words in cases:
+        code, out, err = _cli(*argv)
+        lines = err.splitlines()
+        assert code == 2 and len(lines) == 1 and lines[0].startswith("camplan: error:"), err
+        assert words in err, (argv, err)
+    assert not (tmp_path / "o.npz").exists()
+    # --json: one JSON document or nothing, also when a result breaks a constraint
+    argv = ["optimize", "--grid-step", "200", "--restarts", "1", "--cameras", "3", "--region",
+            "0,0,1,1", "--min-spacing", "500", "--json", "--quiet"]  # fmt: skip
+    code, out, err = _cli(*argv)
+    assert code == 2 and out == ""
+    plan = tmp_path / "plan.json"
+    assert _cli("optimize", "--grid-step", "200", "--restarts", "1", "--cameras", "50",
+                "--quiet", "--out", str(plan))[0] == 0  # fmt: skip
+    code, _, err = _cli("evaluate", str(plan), "--tolerance", "10,1", "--draws", "2", "--seed",
+                        "-1")  # fmt: skip
+    assert code == 2 and "seed" in err
+    # the crew sheet's further pages are outputs too
+    os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+    from camplan.gui.launch import main as launch
+
+    page2 = tmp_path / "s-2.png"
+    os.mkfifo(page2)
+    assert launch(["sheet", str(plan), "--out", str(tmp_path / "s.png")]) == 2
+    assert page2.is_fifo() and not (tmp_path / "s.png").exists()
+    os.unlink(page2)
+    twin = tmp_path / "p-2.png"
+    twin.write_bytes(plan.read_bytes())
+    assert launch(["sheet", str(twin), "--out", str(tmp_path / "p.png")]) == 2
+    assert twin.read_bytes() == plan.read_bytes()
+    assert launch(["sheet", str(plan), "--out", str(tmp_path / "ok.png")]) == 0
+    assert (tmp_path / "ok-2.png").exists()
+    assert not [p for p in os.listdir(tmp_path) if p.startswith(".")]

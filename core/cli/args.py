@@ -250,9 +250,13 @@ def check_outputs(args) -> None:
         if str(value) == "":
             raise UsageError(f"{flag}: an empty file name")
         try:
-            real = os.path.realpath(output_target(value))
+            target = output_target(value)
+            real = os.path.realpath(target)
+            _probe_writable(target)
         except OutputError as e:
             raise UsageError(str(e)) from None
+        except OSError as e:
+            raise UsageError(f"{flag} {value}: cannot be written ({e.strerror or e})") from None
         outputs.append((flag, str(value), real))
     inputs = []
     for name in INPUT_OPTIONS:
@@ -271,3 +275,19 @@ def check_outputs(args) -> None:
                 raise UsageError(
                     f"{flag} {value} is the input {given}: camplan never writes over an input"
                 )
+
+
+def _probe_writable(target) -> None:
+    """A temporary file can be made beside ``target`` (the folder is writable, the name
+    not too long): found out before the command does any work, so that a command
+    whose second output would fail writes no first one."""
+    import tempfile
+    from pathlib import Path
+
+    target = Path(target)
+    folder = target.parent if str(target.parent) else Path(".")
+    if len(target.name.encode("utf-8", "surrogateescape")) > 255:
+        raise OSError(36, "File name too long")
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name[:100]}.", suffix=".probe", dir=folder)
+    os.close(fd)
+    os.unlink(tmp)

@@ -108,7 +108,8 @@ def cmd_optimize(args, out, err) -> int:
         + ("; interrupted, best so far kept" if result.cancelled else "")
     )
     if not layout.feasible and not args.allow_violations:
-        out.write(layout_text(layout))
+        if not args.json:  # --json prints one JSON document or nothing
+            out.write(layout_text(layout))
         raise UsageError(
             f"the result breaks {len(layout.violations)} mounting constraint(s) "
             f"({layout.violations[0]}); nothing written (--allow-violations writes it, "

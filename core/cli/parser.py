@@ -27,7 +27,9 @@ class _Parser(argparse.ArgumentParser):
         self._negative_number_matcher = re.compile(r"^-\.?\d[\d.eE+,-]*$")
 
     def error(self, message):  # one line, status 2, like every other bad input
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+        sub = self.prog.split(" ", 1)[1] if " " in self.prog else ""
+        where = f"{sub}: " if sub else ""
+        self.exit(EXIT_BAD_INPUT, f"camplan: error: {where}{message}\n")
 
 
 def add_scenario_args(p: argparse.ArgumentParser) -> None:
