@@ -9,6 +9,7 @@ Their names stay importable from here.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 from collections.abc import Generator
 from dataclasses import dataclass
@@ -77,11 +78,14 @@ def distribution_steps(
     opts: OccupancyOptions = OccupancyOptions(),
     sigma_mm: float = 0.0,
     cancel=None,
+    jobs: int = 1,
 ) -> Generator[LoadProgress, None, OccupancyResult]:
     """Read every log (or positions CSV, or saved grid) in ``paths`` into one distribution.
 
     Logs combine weighted by the time each contributes (their sample counts add up).
     ``cancel`` (a threading.Event) ends reading early; what was read is kept, with a warning.
+    ``jobs`` > 1 reads the logs in that many processes at once (:func:`read_logs_parallel`);
+    the result is the same, combined in the order of ``paths``.
     """
     paths = [Path(p) for p in paths]
     if not paths:
@@ -95,6 +99,12 @@ def distribution_steps(
     summaries, warnings, sources = [], [], []
     calib: dict = {}
     field_size = None
+    done: dict = {}  # index -> LogOccupancy read by the worker processes
+    log_indices = [i for i, p in enumerate(paths) if _input_kind(p) == "log"]
+    if jobs > 1 and len(log_indices) > 1:
+        done = yield from read_logs_parallel(
+            [paths[i] for i in log_indices], raster, opts, jobs, cancel, log_indices, len(paths)
+        )
     for i, p in enumerate(paths):
         if cancel is not None and cancel.is_set():
             warnings.append(f"cancelled before {p}: not read")
@@ -121,19 +131,25 @@ def distribution_steps(
             sources.append({"path": str(p), "kind": "grid", "sha256": d.sha256})
             yield LoadProgress(str(p), i, len(paths), 1, 1, 0)
             continue
-        gen = read_log_steps(p, raster, opts, i, len(paths))
-        try:
-            while True:
-                prog = next(gen)
-                yield prog
-                if cancel is not None and cancel.is_set():
-                    gen.close()
-                    raise _Cancelled
-        except StopIteration as stop:
-            occ = stop.value
-        except _Cancelled:
+        if log_indices and done.get(i, False) is None:
             warnings.append(f"{p}: cancelled while reading: this log was left out")
-            break
+            continue
+        if i in done:
+            occ = done[i]
+        else:
+            gen = read_log_steps(p, raster, opts, i, len(paths))
+            try:
+                while True:
+                    prog = next(gen)
+                    yield prog
+                    if cancel is not None and cancel.is_set():
+                        gen.close()
+                        raise _Cancelled
+            except StopIteration as stop:
+                occ = stop.value
+            except _Cancelled:
+                warnings.append(f"{p}: cancelled while reading: this log was left out")
+                break
         total += occ.counts
         summaries.append(occ.summary)
         warnings.extend(occ.summary.warnings)
@@ -244,3 +260,83 @@ def positions_csv(path, raster: Raster):
             f"{path}: {outside} of {rows} positions lie outside the raster area and were dropped"
         ]
     return counts, info
+
+
+# -- several logs at once ------------------------------------------------------------------------
+_QUEUE = None
+
+
+def _init_worker(queue) -> None:
+    global _QUEUE
+    _QUEUE = queue
+
+
+def _read_one(path, raster, opts, index, files):
+    """A worker process: read one log, sending progress to the parent's queue."""
+    gen = read_log_steps(path, raster, opts, index, files, every=20_000)
+    try:
+        while True:
+            p = next(gen)
+            if _QUEUE is not None:
+                _QUEUE.put(p)
+    except StopIteration as stop:
+        occ = stop.value
+    # the field geometry is a protobuf message: sent as its bytes
+    fs = occ.field_size
+    occ = dataclasses.replace(occ, field_size=None if fs is None else fs.SerializeToString())
+    return index, occ
+
+
+def _field_size(raw):
+    from camplan.resources import ssl_vision_pb2
+
+    return None if raw is None else ssl_vision_pb2.SSL_GeometryFieldSize.FromString(raw)
+
+
+def read_logs_parallel(paths, raster, opts, jobs, cancel, indices, files):
+    """Read ``paths`` (logs) in ``jobs`` processes; a generator of every worker's progress
+    returning {index: LogOccupancy} (None for a log left out when cancelled). Each log is
+    read by the same code as one at a time (so the counts are the same cell by cell);
+    Ctrl-C or ``cancel`` stops every worker at once, and nothing they read is kept
+    half-done. Processes are started fresh (spawn), never forked from a process with
+    threads."""
+    import multiprocessing as mp
+    import queue as _queue
+
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    pool = ctx.Pool(min(jobs, len(paths)), initializer=_init_worker, initargs=(q,))
+    out: dict = {}
+    try:
+        pending = [
+            pool.apply_async(_read_one, (str(p), raster, opts, i, files))
+            for p, i in zip(paths, indices)
+        ]
+        while pending:
+            if cancel is not None and cancel.is_set():
+                pool.terminate()
+                for i in indices:
+                    out.setdefault(i, None)
+                return out
+            try:
+                yield q.get(timeout=0.1)
+            except _queue.Empty:
+                pass
+            still = []
+            for task in pending:
+                if task.ready():
+                    index, occ = task.get()  # a worker's error is raised here, as its own
+                    out[index] = dataclasses.replace(occ, field_size=_field_size(occ.field_size))
+                else:
+                    still.append(task)
+            pending = still
+        while True:  # the last progress records
+            try:
+                yield q.get_nowait()
+            except _queue.Empty:
+                break
+        pool.close()
+        return out
+    finally:
+        pool.terminate()
+        pool.join()

@@ -137,3 +137,47 @@ def test_evaluate_cameras_from_log(sim):
     )
     code, out, err = run("evaluate")
     assert code == 2 and "LAYOUT.json or --cameras-from-log" in err
+
+
+def test_several_logs_in_parallel_give_the_same_distribution(tmp_path):
+    """Issue 15: --jobs N reads the logs in N processes; the distribution is the same
+    cell by cell (and its record of the sources), progress comes from every file."""
+    import threading
+
+    import numpy as np
+
+    from camplan.core import Scenario
+    from camplan.core.occupancy import distribution_steps
+    from camplan.core.sampling import OccupancyOptions
+    from camplan.core.solver import run as drive
+
+    a = SimGame(duration_s=4.0).write(tmp_path / "a.log")
+    b = SimGame(duration_s=5.0, seed=1, colour_swap=True).write(tmp_path / "b.log")
+    raster = Scenario.from_preset("f180-2006").raster
+    one = drive(distribution_steps([a, b], raster, OccupancyOptions()))
+    seen = []
+    gen = distribution_steps([a, b], raster, OccupancyOptions(), jobs=2)
+    try:
+        while True:
+            seen.append(next(gen).path)
+    except StopIteration as stop:
+        two = stop.value
+    assert np.array_equal(one.distribution.counts, two.distribution.counts)
+    assert np.array_equal(one.distribution.p, two.distribution.p)
+    assert one.distribution.meta == two.distribution.meta
+    assert set(seen) == {str(a), str(b)}
+    # the command line: the same file either way
+    for j in ("1", "2"):
+        code, _, err = run("distribution", str(a), str(b), "--out", str(tmp_path / f"d{j}.npz"),
+                           "--jobs", j, "--quiet")  # fmt: skip
+        assert code == 0, err
+    z1, z2 = np.load(tmp_path / "d1.npz"), np.load(tmp_path / "d2.npz")
+    assert np.array_equal(z1["counts"], z2["counts"]) and np.array_equal(z1["p"], z2["p"])
+    code, _, err = run("distribution", str(a), "--out", str(tmp_path / "x.npz"), "--jobs", "0")
+    assert code == 2 and "jobs" in err
+    # cancelled: every worker stops, the logs are left out with a warning
+    cancel = threading.Event()
+    cancel.set()
+    gen = distribution_steps([a, b], raster, OccupancyOptions(), jobs=2, cancel=cancel)
+    with pytest.raises(Exception, match="no robot positions"):
+        drive(gen)

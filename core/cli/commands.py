@@ -4,6 +4,7 @@ returns the exit status. They parse options into a plan and call the use cases."
 from __future__ import annotations
 
 import math
+import os
 import signal
 import threading
 import time
@@ -240,11 +241,28 @@ def _layout_from_log(args, dist, err) -> Layout:
     return Layout(sc, np.array(cams, dtype=float), ids=ids, extra={"cameras_from_log": str(log)})
 
 
+def _jobs(value) -> int:
+    """--jobs: processes reading logs at once (default: the machine's cores)."""
+    from camplan.core.validate import whole
+
+    if value is None:
+        return max(1, os.cpu_count() or 1)
+    from camplan.core.errors import CamplanError
+
+    try:
+        return whole("jobs", value, 1, 256)
+    except CamplanError as e:
+        raise UsageError(str(e)) from None
+
+
 def _read_with_progress(gen, err, quiet):
-    """Drive a reading generator, drawing a progress bar on stderr; returns its result."""
+    """Drive a reading generator, drawing a progress bar on stderr (per file, and over
+    all files with an estimate of the time left); returns its result."""
     tty = hasattr(err, "isatty") and err.isatty()
     last = 0.0
     shown = None
+    start = time.monotonic()
+    per_file: dict = {}  # index -> (bytes read, bytes)
     while True:
         try:
             p = next(gen)
@@ -255,13 +273,19 @@ def _read_with_progress(gen, err, quiet):
         if quiet:
             continue
         frac = p.bytes_read / p.total_bytes if p.total_bytes else 1.0
+        per_file[p.index] = (p.bytes_read, p.total_bytes)
         if tty:
             now = time.monotonic()
             if now - last > 0.1:
+                got = sum(b for b, _ in per_file.values())
+                seen = sum(t for _, t in per_file.values())
+                overall = got / seen if seen else 1.0
+                left = (now - start) * (1 - overall) / overall if overall > 0.01 else None
+                eta = f", about {left:.0f} s left" if left is not None and p.files > 1 else ""
                 bar = "#" * int(30 * frac)
                 err.write(
                     f"\r[{bar:<30}] {100 * frac:5.1f} %  {p.path} ({p.index + 1}/"
-                    f"{p.files}, {p.messages} messages)\033[K"
+                    f"{p.files}, {p.messages} messages{eta})\033[K"
                 )
                 err.flush()
                 last = now
@@ -315,7 +339,11 @@ def cmd_distribution(args, out, err) -> int:
         raster = sc.raster
         fld = sc.field
     result = _read_with_progress(
-        occupancy.distribution_steps(args.logs, raster, opts, sigma_mm=args.sigma), err, args.quiet
+        occupancy.distribution_steps(
+            args.logs, raster, opts, sigma_mm=args.sigma, jobs=_jobs(args.jobs)
+        ),
+        err,
+        args.quiet,
     )
     if args.preset != "from-log":
         diffs = venue.compare_fields(result.field_size, fld)

@@ -511,6 +511,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--all-time", action="store_true", help="count all time, not only running game time"
     )
     d.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        metavar="N",
+        help="read this many logs at once, each in a process (default: the machine's cores)",
+    )
+    d.add_argument(
         "--rate",
         type=float,
         default=10.0,
