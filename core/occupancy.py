@@ -31,6 +31,8 @@ from camplan.core.sampling import (  # noqa: F401
     OccupancyOptions,
     combine_summaries,
     read_log_steps,
+    report,
+    run_parallel,
 )
 from camplan.core.venue import (  # noqa: F401
     GeometryScan,
@@ -263,28 +265,18 @@ def positions_csv(path, raster: Raster):
 
 
 # -- several logs at once ------------------------------------------------------------------------
-_QUEUE = None
-
-
-def _init_worker(queue) -> None:
-    global _QUEUE
-    _QUEUE = queue
-
-
-def _read_one(path, raster, opts, index, files):
-    """A worker process: read one log, sending progress to the parent's queue."""
+def _read_one(task):
+    """A worker process: read one log, sending progress to the parent."""
+    path, raster, opts, index, files = task
     gen = read_log_steps(path, raster, opts, index, files, every=20_000)
     try:
         while True:
-            p = next(gen)
-            if _QUEUE is not None:
-                _QUEUE.put(p)
+            report(next(gen))
     except StopIteration as stop:
         occ = stop.value
     # the field geometry is a protobuf message: sent as its bytes
     fs = occ.field_size
-    occ = dataclasses.replace(occ, field_size=None if fs is None else fs.SerializeToString())
-    return index, occ
+    return dataclasses.replace(occ, field_size=None if fs is None else fs.SerializeToString())
 
 
 def _field_size(raw):
@@ -294,49 +286,13 @@ def _field_size(raw):
 
 
 def read_logs_parallel(paths, raster, opts, jobs, cancel, indices, files):
-    """Read ``paths`` (logs) in ``jobs`` processes; a generator of every worker's progress
-    returning {index: LogOccupancy} (None for a log left out when cancelled). Each log is
-    read by the same code as one at a time (so the counts are the same cell by cell);
-    Ctrl-C or ``cancel`` stops every worker at once, and nothing they read is kept
-    half-done. Processes are started fresh (spawn), never forked from a process with
-    threads."""
-    import multiprocessing as mp
-    import queue as _queue
-
-    ctx = mp.get_context("spawn")
-    q = ctx.Queue()
-    pool = ctx.Pool(min(jobs, len(paths)), initializer=_init_worker, initargs=(q,))
-    out: dict = {}
-    try:
-        pending = [
-            pool.apply_async(_read_one, (str(p), raster, opts, i, files))
-            for p, i in zip(paths, indices)
-        ]
-        while pending:
-            if cancel is not None and cancel.is_set():
-                pool.terminate()
-                for i in indices:
-                    out.setdefault(i, None)
-                return out
-            try:
-                yield q.get(timeout=0.1)
-            except _queue.Empty:
-                pass
-            still = []
-            for task in pending:
-                if task.ready():
-                    index, occ = task.get()  # a worker's error is raised here, as its own
-                    out[index] = dataclasses.replace(occ, field_size=_field_size(occ.field_size))
-                else:
-                    still.append(task)
-            pending = still
-        while True:  # the last progress records
-            try:
-                yield q.get_nowait()
-            except _queue.Empty:
-                break
-        pool.close()
-        return out
-    finally:
-        pool.terminate()
-        pool.join()
+    """Read ``paths`` (logs) in ``jobs`` processes (:func:`run_parallel`); a generator of
+    every worker's progress returning {index: LogOccupancy} (None for a log left out when
+    cancelled). Each log is read by the same code as one at a time, so the counts are the
+    same cell by cell."""
+    tasks = [(str(p), raster, opts, i, files) for p, i in zip(paths, indices)]
+    results = yield from run_parallel(_read_one, tasks, jobs, cancel)
+    return {
+        i: None if occ is None else dataclasses.replace(occ, field_size=_field_size(occ.field_size))
+        for i, occ in zip(indices, results)
+    }

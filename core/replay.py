@@ -22,7 +22,7 @@ from camplan.core.camera import Lens
 from camplan.core.constraints import Constraints, Parametrisation
 from camplan.core.errors import CamplanError, ParameterError
 from camplan.core.referee import BLUE, YELLOW
-from camplan.core.sampling import LoadProgress, OccupancyOptions, read_log_steps
+from camplan.core.sampling import LoadProgress, LogSummary, OccupancyOptions, read_log_steps
 from camplan.core.scenario import Scenario
 from camplan.core.views import Optic, camera_inputs, optics_list, view_report
 
@@ -91,6 +91,11 @@ class _Rows:
             self.rows = []
 
 
+@dataclass
+class _Read:
+    summary: LogSummary
+
+
 class _Collector:
     """Gathers the samples of vision and tracker while a log is read, packed into compact
     blocks as it goes (memory: about 100 bytes per robot and sample, not Python rows)."""
@@ -115,10 +120,53 @@ class _Collector:
             self.rows[name].add((t, running, (b[1], b[2]) if ok else (nan, nan), ok, robots))
 
 
+def _read_replay_log(p, opts, z_R, i, files, cancel=None, every=4096):
+    """One log's samples: a generator of progress returning (source used, its packed
+    blocks, the log's summary), or None when cancelled."""
+    col = _Collector(int(round(opts.staleness_s * 1e9)), z_R)
+    gen = read_log_steps(p, None, opts, i, files, every=every, collect=col)
+    try:
+        while True:
+            yield next(gen)
+            if cancel is not None and cancel.is_set():
+                gen.close()
+                return None
+    except StopIteration as stop:
+        occ = stop.value
+    used = opts.source
+    if used == "auto":
+        used = "tracker" if col.rows["tracker"].any_ball else "vision"
+    chosen = col.rows[used]
+    chosen.flush()
+    col.rows = {}  # the other source's samples are not kept
+    return used, chosen.blocks, occ.summary
+
+
+def _replay_one(task):
+    """A worker process: one log's samples (see :func:`_read_replay_log`)."""
+    from camplan.core.sampling import report
+
+    p, opts, z_R, i, files = task
+    gen = _read_replay_log(p, opts, z_R, i, files, every=20_000)
+    try:
+        while True:
+            report(next(gen))
+    except StopIteration as stop:
+        return stop.value
+
+
 def replay_steps(
-    paths, opts: OccupancyOptions = OccupancyOptions(), z_R: float = 150.0, cancel=None
+    paths,
+    opts: OccupancyOptions = OccupancyOptions(),
+    z_R: float = 150.0,
+    cancel=None,
+    jobs: int = 1,
 ) -> Generator[LoadProgress, None, ReplayData]:
-    """Read the logs into sample times with the ball and the robots; a generator."""
+    """Read the logs into sample times with the ball and the robots; a generator.
+    ``jobs`` > 1 reads them in that many processes at once (the same samples, in the
+    order of ``paths``)."""
+    from camplan.core.sampling import run_parallel
+
     paths = [Path(p) for p in paths]
     if not paths:
         raise ParameterError("logs", "no logs given")
@@ -127,35 +175,31 @@ def replay_steps(
     sources: list = []
     warnings: list = []
     period_s = 1.0 / opts.rate_hz
+    done = None
+    if jobs > 1 and len(paths) > 1:
+        tasks = [(str(p), opts, z_R, i, len(paths)) for i, p in enumerate(paths)]
+        done = yield from run_parallel(_replay_one, tasks, jobs, cancel)
     for i, p in enumerate(paths):
-        col = _Collector(int(round(opts.staleness_s * 1e9)), z_R)
-        gen = read_log_steps(p, None, opts, i, len(paths), collect=col)
-        try:
-            while True:
-                yield next(gen)
-                if cancel is not None and cancel.is_set():
-                    gen.close()
-                    warnings.append(f"{p}: cancelled while reading: left out")
-                    break
-        except StopIteration as stop:
-            occ = stop.value
+        if done is not None:
+            got = done[i]
         else:
-            break
-        used = opts.source
-        if used == "auto":
-            used = "tracker" if col.rows["tracker"].any_ball else "vision"
-        chosen = col.rows[used]
-        chosen.flush()
-        col.rows = {}  # the other source's samples are not kept
+            got = yield from _read_replay_log(p, opts, z_R, i, len(paths), cancel)
+        if got is None:
+            warnings.append(f"{p}: cancelled while reading: left out")
+            if done is None:
+                break
+            continue
+        used, blocks, summary = got
+        occ = _Read(summary)
         warnings.extend(occ.summary.warnings)
         if not occ.summary.referee:
             warnings.append(f"{p}: no referee messages: every sample counts as running time")
-        if chosen.blocks:
-            t0 = chosen.blocks[0].t[0]
+        if blocks:
+            t0 = blocks[0].t[0]
             # Before the first referee message there is no game state: not running time
             # in a log that has referee messages, running time in one that has none.
             pre = not occ.summary.referee
-            for blk in chosen.blocks:
+            for blk in blocks:
                 all_blocks.append((i, t0, pre, blk))
         logs.append(str(p))
         sources.append(used)

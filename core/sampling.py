@@ -560,3 +560,55 @@ def combine_summaries(summaries: list) -> dict:
         "cameras": [cameras[k] for k in sorted(cameras)],
         "files": summaries,
     }
+
+
+# -- reading several logs at once, each in a process -------------------------------------------
+_PROGRESS = None  # in a worker process: the queue its progress records go to
+
+
+def report(progress) -> None:
+    """From a worker process started by :func:`run_parallel`: send a progress record."""
+    if _PROGRESS is not None:
+        _PROGRESS.put(progress)
+
+
+def _init_worker(queue) -> None:
+    global _PROGRESS
+    _PROGRESS = queue
+
+
+def run_parallel(worker, tasks: list, jobs: int, cancel=None):
+    """Run ``worker(task)`` (a module-level function) for every task in up to ``jobs``
+    processes started fresh (spawn: never forked from a process with threads); a
+    generator of the workers' progress records (see :func:`report`) returning their
+    results in task order. ``cancel`` (a threading.Event) or Ctrl-C stops every worker at
+    once; the tasks not finished then give None. A worker's error is raised here."""
+    import multiprocessing as mp
+    import queue as _queue
+
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    pool = ctx.Pool(max(1, min(jobs, len(tasks))), initializer=_init_worker, initargs=(q,))
+    results: list = [None] * len(tasks)
+    try:
+        pending = {k: pool.apply_async(worker, (t,)) for k, t in enumerate(tasks)}
+        while pending:
+            if cancel is not None and cancel.is_set():
+                pool.terminate()
+                return results
+            try:
+                yield q.get(timeout=0.1)
+            except _queue.Empty:
+                pass
+            for k in [k for k, task in pending.items() if task.ready()]:
+                results[k] = pending.pop(k).get()
+        while True:  # the last progress records
+            try:
+                yield q.get_nowait()
+            except _queue.Empty:
+                break
+        pool.close()
+        return results
+    finally:
+        pool.terminate()
+        pool.join()

@@ -251,9 +251,11 @@ def distribution_steps(
     sigma_mm: float = 0.0,
     field: Field | None = None,
     cancel: threading.Event | None = None,
+    jobs: int = 1,
 ):
     """Build a robot distribution from logs (or CSV positions, or saved grids) on
-    ``plan``'s raster; a generator of reading progress returning the occupancy result.
+    ``plan``'s raster; a generator of reading progress returning the occupancy result;
+    ``jobs`` logs at once, each in a process.
 
     The logs' field geometry is compared with ``field`` (default the plan's) and every
     difference is added to ``result.warnings``; the distribution's ``meta`` records
@@ -262,7 +264,7 @@ def distribution_steps(
 
     fld = field or plan.scenario.field
     result = yield from occupancy.distribution_steps(
-        paths, plan.scenario.raster, options, sigma_mm=sigma_mm, cancel=cancel
+        paths, plan.scenario.raster, options, sigma_mm=sigma_mm, cancel=cancel, jobs=jobs
     )
     diffs = compare_fields(result.field_size, fld)
     if diffs:
@@ -463,6 +465,7 @@ def replay_steps(
     cancel: threading.Event | None = None,
     shape=None,
     dropout_s: float | None = None,
+    jobs: int = 1,
 ):
     """Replay the logged games against every ``(name, plan)`` in ``plans`` (and, with
     ``venue``, the venue's own cameras from the first log's calibration, scored in
@@ -475,6 +478,7 @@ def replay_steps(
         options or sampling.OccupancyOptions(rate_hz=REPLAY_RATE_HZ),
         z_R=sc.model.z_R,
         cancel=cancel,
+        jobs=jobs,
     )
     kw = {"shape": shape, "dropout_s": dropout_s}
     rows = [(name, replay(plan, data, name=name, **kw), score(plan).value) for name, plan in plans]

@@ -195,7 +195,7 @@ class JobsMixin:
         logs, venue = list(self.replay_logs), self.replay_panel.venue.isChecked()
 
         def make(cancel):
-            return usecases.replay_steps(plans, logs, venue=venue, cancel=cancel)
+            return usecases.replay_steps(plans, logs, venue=venue, cancel=cancel, jobs=_cores())
 
         self._start("replay", make, self._replay_progress, self._replay_done)
 
@@ -287,7 +287,9 @@ class JobsMixin:
         paths = list(self.log_paths)
 
         def make(cancel):
-            return usecases.distribution_steps(paths, plan, opts, sigma_mm=sigma, cancel=cancel)
+            return usecases.distribution_steps(
+                paths, plan, opts, sigma_mm=sigma, cancel=cancel, jobs=_cores()
+            )
 
         self._start("distribution", make, self._load_progress, self._distribution_done)
 
@@ -379,3 +381,10 @@ def _scan(paths, cancel):
             continue
         out.append(occ.summary)
     return out
+
+
+def _cores() -> int:
+    """Logs read at once by the window's jobs: the machine's cores."""
+    import os
+
+    return max(1, os.cpu_count() or 1)

@@ -397,3 +397,22 @@ def test_the_loss_descent_keeps_constraints_and_never_returns_worse(match_data):
     assert np.allclose(r.cameras[:, 1], 0.0) and np.allclose(r.cameras[:, 2], 4000.0)
     assert r.lost_share == pytest.approx(replay(sc, r.cameras, None, match_data).lost_share)
     assert [s["width_mm"] for s in r.stages] == [100.0, 25.0]
+
+
+def test_replay_reads_several_logs_in_parallel_to_the_same_samples(tmp_path):
+    """Issue 15: replay --jobs reads the logs in processes: the same samples, in order."""
+    from camplan.core.sampling import OccupancyOptions
+
+    a = SimGame(duration_s=4.0).write(tmp_path / "a.log")
+    b = SimGame(duration_s=5.0, seed=1).write(tmp_path / "b.log")
+    opts = OccupancyOptions(rate_hz=30.0)
+    one = run(replay_steps([a, b], opts))
+    two = run(replay_steps([a, b], opts, jobs=2))
+    for name in ("t_s", "log", "running", "ball_ok", "nrob"):
+        assert np.array_equal(getattr(one, name), getattr(two, name)), name
+    np.testing.assert_array_equal(one.ball, two.ball)
+    np.testing.assert_array_equal(one.robots, two.robots)
+    assert one.sources == two.sources and one.warnings == two.warnings
+    code, out, err = cli("replay", "--venue", "--log", str(a), str(b), "--jobs", "2", "--json",
+                         "--quiet")  # fmt: skip
+    assert code == 0, err

@@ -412,7 +412,7 @@ def cmd_replay(args, out, err) -> int:
     shape = RobotShape.of(args.front_mm, heights)
     run = usecases.replay_steps(
         plans, args.log, opts, venue=args.venue, venue_scenario=venue_sc, shape=shape,
-        dropout_s=args.dropout_s,
+        dropout_s=args.dropout_s, jobs=_jobs(args.jobs),
     )  # fmt: skip
     replayed = _read_with_progress(run, err, args.quiet)
     if replayed.venue_missing:

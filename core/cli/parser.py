@@ -437,6 +437,13 @@ def build_parser() -> argparse.ArgumentParser:
         "enough for 0.2 s dropouts)",
     )
     rp.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        metavar="N",
+        help="read this many logs at once, each in a process (default: the machine's cores)",
+    )
+    rp.add_argument(
         "--dropout-s",
         type=float,
         default=0.2,
