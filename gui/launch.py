@@ -35,6 +35,12 @@ def run_window(args) -> int:
 
 
 def main(argv=None) -> int:
+    if getattr(sys, "frozen", False):
+        # The packaged app reads several logs in worker processes (spawn): a worker is
+        # this executable started again, which must run the worker, not the command.
+        import multiprocessing
+
+        multiprocessing.freeze_support()
     _frozen_numba_cache()
     from camplan.core.cli import main as cli_main
 

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Builds the one-folder app into dist/camplan/ and smoke-tests it:
 #   the frozen `camplan --version`, a frozen `camplan optimize` of the f180-2006 case,
-#   and a frozen offscreen `camplan gui --screenshot`.
+#   a frozen offscreen `camplan gui --screenshot`, the crew sheet, and two logs read by
+#   worker processes of the frozen app (`distribution --jobs 2`).
 # Usage: packaging/build.sh            (from anywhere; uses .venv-build/ in the repository)
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
@@ -47,6 +48,25 @@ QT_QPA_PLATFORM=offscreen HOME="$smoke" "$app" gui --screenshot "$smoke/fresh.pn
 [ -s "$smoke/fresh.png" ]
 "$app" sheet "$smoke/layout.json" --out "$smoke/sheet.pdf"
 head -c 5 "$smoke/sheet.pdf" | grep -q '%PDF-' || { echo "build.sh: no PDF sheet" >&2; exit 1; }
+echo "== smoke test: two logs read in two worker processes (--jobs 2)"
+"$venv/bin/python" - "$smoke" <<'PY'
+import sys
+sys.path.insert(0, ".")
+from tests.simgame import SimGame
+SimGame(duration_s=3.0).write(sys.argv[1] + "/a.log")
+SimGame(duration_s=3.0, seed=1).write(sys.argv[1] + "/b.log")
+PY
+timeout 300 "$app" distribution "$smoke/a.log" "$smoke/b.log" --jobs 2 --quiet \
+  --out "$smoke/d2.npz" > /dev/null
+timeout 300 "$app" distribution "$smoke/a.log" "$smoke/b.log" --jobs 1 --quiet \
+  --out "$smoke/d1.npz" > /dev/null
+"$venv/bin/python" - "$smoke" <<'PY'
+import sys
+import numpy as np
+a, b = (np.load(f"{sys.argv[1]}/d{j}.npz") for j in (1, 2))
+assert np.array_equal(a["counts"], b["counts"]), "--jobs 2 differs from --jobs 1"
+print("frozen --jobs 2 gives the --jobs 1 distribution")
+PY
 n=$(find "$smoke/cache/camplan/numba" -name '*.nbi' 2>/dev/null | wc -l)
 [ "$n" -gt 0 ] || { echo "build.sh: numba wrote no cache to the user folder" >&2; exit 1; }
 echo "numba cache in the user folder: $n index files"
