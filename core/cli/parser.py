@@ -189,6 +189,17 @@ def add_solve_args(p: argparse.ArgumentParser, sweep: bool = False) -> None:
     )
 
 
+def add_jobs_arg(p: argparse.ArgumentParser) -> None:
+    """--jobs of the commands that read several logs."""
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        metavar="N",
+        help="read this many logs at once, each in a process (default: the machine's cores)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="camplan",
@@ -436,13 +447,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="sampling rate on the log's clock (default 60: vision's frame rate, fine "
         "enough for 0.2 s dropouts)",
     )
-    rp.add_argument(
-        "--jobs",
-        type=int,
-        default=None,
-        metavar="N",
-        help="read this many logs at once, each in a process (default: the machine's cores)",
-    )
+    add_jobs_arg(rp)
     rp.add_argument(
         "--dropout-s",
         type=float,
@@ -517,13 +522,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument(
         "--all-time", action="store_true", help="count all time, not only running game time"
     )
-    d.add_argument(
-        "--jobs",
-        type=int,
-        default=None,
-        metavar="N",
-        help="read this many logs at once, each in a process (default: the machine's cores)",
-    )
+    add_jobs_arg(d)
     d.add_argument(
         "--rate",
         type=float,

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 from PySide6.QtWidgets import (
+    QAbstractItemView,
     QDoubleSpinBox,
+    QHeaderView,
     QSpinBox,
+    QTableWidget,
 )
 
 
@@ -30,3 +33,13 @@ def ispin(lo, hi, value, tip=None) -> QSpinBox:
     if tip:
         s.setToolTip(tip)
     return s
+
+
+def result_table(columns) -> QTableWidget:
+    """A read-only table of results with these column headers, stretched to the width."""
+    t = QTableWidget(0, len(columns))
+    t.setHorizontalHeaderLabels(list(columns))
+    t.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeMode.Stretch)
+    t.verticalHeader().setVisible(False)
+    t.setEditTriggers(QAbstractItemView.EditTrigger.NoEditTriggers)
+    return t

@@ -4,18 +4,17 @@ from __future__ import annotations
 
 from PySide6.QtCore import Signal
 from PySide6.QtWidgets import (
-    QAbstractItemView,
     QCheckBox,
     QHBoxLayout,
-    QHeaderView,
     QLabel,
     QProgressBar,
     QPushButton,
-    QTableWidget,
     QTableWidgetItem,
     QVBoxLayout,
     QWidget,
 )
+
+from camplan.gui.panels._widgets import result_table
 
 
 class ReplayPanel(QWidget):
@@ -57,11 +56,7 @@ class ReplayPanel(QWidget):
         left.addWidget(self.note)
         left.addStretch(1)
         lay.addLayout(left)
-        self.table = QTableWidget(0, len(self.COLS))
-        self.table.setHorizontalHeaderLabels(self.COLS)
-        self.table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeMode.Stretch)
-        self.table.verticalHeader().setVisible(False)
-        self.table.setEditTriggers(QAbstractItemView.EditTrigger.NoEditTriggers)
+        self.table = result_table(self.COLS)
         lay.addWidget(self.table, 2)
         self.choose.clicked.connect(self.sigChoose)
         self.run.clicked.connect(self.sigRun)
