@@ -34,7 +34,12 @@ from google.protobuf.message import DecodeError
 
 from camplan.core._io import input_kind_problem
 from camplan.core.errors import CamplanWarning, FileFormatError
-from camplan.resources import ssl_referee_pb2, ssl_tracker_pb2, ssl_vision_pb2
+from camplan.resources import (
+    ssl_envelope_pb2,
+    ssl_referee_pb2,
+    ssl_tracker_pb2,
+    ssl_vision_pb2,
+)
 
 MAGIC = b"SSL_LOG_FILE"
 SUPPORTED_VERSIONS = (1,)
@@ -276,8 +281,16 @@ class LogReader:
             yield LogMessage(*frame)
 
     def frames(self) -> Iterator[tuple]:
-        """As :meth:`messages`, as plain (timestamp_ns, type, offset, payload) tuples (faster).
+        """As :meth:`messages`, as plain (timestamp_ns, type, offset, payload) tuples (faster)."""
+        for block in self.frame_blocks():
+            yield from block
 
+    def frame_blocks(self) -> Iterator[list]:
+        """As :meth:`frames`, in lists: the framing of a whole buffer (a MB or so) at once.
+
+        The messages camplan reads (types 1 to 5) that lie whole in the buffer are framed in
+        one tight loop; anything else (the end of the buffer, zeros, blank and index
+        messages, unknown types, damage) goes through the careful path one at a time.
         ``self.offset`` is the stream offset of ``self._buf[0]``; a message starts at
         ``self.offset + self._pos``.
         """
@@ -285,6 +298,26 @@ class LogReader:
         by_type = self.by_type
         where = " of the decompressed stream" if self.compressed else ""
         while True:
+            block = []
+            buf, pos, end = self._buf, self._pos, len(self._buf)
+            base = self.offset
+            seen = [0] * (TRACKER + 1)
+            while pos + 16 <= end:
+                ts, mtype, size = unpack_from(buf, pos)
+                nxt = pos + 16 + size
+                if nxt > end or not UNKNOWN <= mtype <= TRACKER or size < 0 or ts < 0:
+                    break
+                if size > MAX_PAYLOAD:
+                    break
+                block.append((ts, mtype, base + pos, buf[pos + 16 : nxt]))
+                seen[mtype] += 1
+                pos = nxt
+            if block:
+                self._pos = pos
+                for t, k in enumerate(seen):
+                    if k:
+                        by_type[t] += k
+                yield block
             if len(self._buf) - self._pos < 16 and not self._fill(16):
                 left = len(self._buf) - self._pos
                 at = self.offset + self._pos
@@ -350,7 +383,7 @@ class LogReader:
             by_type[mtype] += 1
             if mtype > INDEX:
                 self.unknown_types[mtype] += 1
-            yield ts, mtype, start, payload
+            yield [(ts, mtype, start, payload)]
         self._finished = True
 
     def _skip_zeros(self) -> int:
@@ -432,14 +465,61 @@ def decode(msg: LogMessage):
     return None if fn is None else fn(msg.payload)
 
 
+#: The envelopes (resources/ssl_envelope.proto): the camera of a detection frame, whether
+#: a vision packet carries geometry, and the source of a tracker packet, without decoding
+#: the robots (see camplan.core.sampling: only the frames a sample needs are decoded).
+VISION_HEAD = ssl_envelope_pb2.VisionEnvelope.FromString
+TRACKER_HEAD = ssl_envelope_pb2.TrackerEnvelope.FromString
+VISION_TYPES = (UNKNOWN, VISION_2010, VISION_2014)
+
+
+class Undecodable:
+    """Counts the undecodable payloads of a reader and says when there are so many in a
+    row that the framing is lost. Type 1 (unknown) is tried as a vision packet: when it is
+    not one it is counted apart and never ends reading."""
+
+    def __init__(self, reader: LogReader):
+        self.reader = reader
+        self.run = 0
+        self.first = None
+
+    def bad(self, mtype: int, offset: int) -> bool:
+        """Count one; True when reading must stop."""
+        self.reader.undecodable[mtype] += 1
+        if mtype == UNKNOWN:
+            return False
+        if self.first is None:
+            self.first = offset
+        self.run += 1
+        if self.run >= MAX_UNDECODABLE_RUN:
+            self.reader._warn(
+                f"{self.run} undecodable payloads in a row up to byte offset "
+                f"{offset}: the rest is taken as garbage; reading stopped"
+            )
+            return True
+        return False
+
+    def later(self, mtype: int, offset: int) -> None:
+        """A payload found undecodable after its envelope was read (never ends reading)."""
+        self.reader.undecodable[mtype] += 1
+        if mtype != UNKNOWN and self.first is None:
+            self.first = offset
+
+    def finish(self) -> None:
+        bad = sum(n for t, n in self.reader.undecodable.items() if t != UNKNOWN)
+        if bad:
+            self.reader._warn(
+                f"{bad} undecodable payload(s) skipped (first at byte offset {self.first})"
+            )
+
+
 def decoded_messages(reader: LogReader):
     """(timestamp_ns, type, offset, decoded) for every message camplan reads.
 
     Undecodable payloads are counted and skipped; type 1 (unknown) is tried as a vision
     packet and silently dropped when it is not one.
     """
-    run = 0
-    first_bad = None
+    und = Undecodable(reader)
     decoders = _DECODERS
     for ts, mtype, offset, payload in reader.frames():
         fn = decoders.get(mtype)
@@ -448,24 +528,12 @@ def decoded_messages(reader: LogReader):
         try:
             pkt = fn(payload)
         except DecodeError:
-            reader.undecodable[mtype] += 1
-            if mtype == UNKNOWN:
-                continue
-            if first_bad is None:
-                first_bad = offset
-            run += 1
-            if run >= MAX_UNDECODABLE_RUN:
-                reader._warn(
-                    f"{run} undecodable payloads in a row up to byte offset "
-                    f"{offset}: the rest is taken as garbage; reading stopped"
-                )
+            if und.bad(mtype, offset):
                 break
             continue
-        run = 0
+        und.run = 0
         yield ts, mtype, offset, pkt
-    bad = sum(n for t, n in reader.undecodable.items() if t != UNKNOWN)
-    if bad:
-        reader._warn(f"{bad} undecodable payload(s) skipped (first at byte offset {first_bad})")
+    und.finish()
 
 
 class LogWriter:

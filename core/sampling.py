@@ -17,18 +17,26 @@ unknown, never false).
 from __future__ import annotations
 
 import math
+import os
+from array import array
 from collections import Counter
 from collections.abc import Generator
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
+from google.protobuf.message import DecodeError
 
 from camplan.core.errors import ParameterError
 from camplan.core.logs import (
+    _REFEREE,
     REFEREE,
     TRACKER,
+    TRACKER_HEAD,
+    VISION_2014,
+    VISION_HEAD,
+    VISION_TYPES,
     LogReader,
-    decoded_messages,
+    Undecodable,
 )
 from camplan.core.model import Raster
 from camplan.core.referee import (  # noqa: F401
@@ -39,8 +47,10 @@ from camplan.core.referee import (  # noqa: F401
     GameState,
     text,
 )
+from camplan.core.samplecache import LogSamples, SampleCache
 from camplan.core.validate import number
 from camplan.core.venue import geometry_of
+from camplan.resources import ssl_tracker_pb2, ssl_vision_pb2
 
 SOURCES = ("auto", "vision", "tracker")
 #: A message whose timestamp lies this far after the previous one's (or this far before)
@@ -133,62 +143,281 @@ class Grid:
 
 
 class _Sampler:
-    """Latest position of every robot from one source, and the counts taken from it."""
+    """The latest report of every robot from one source, and the samples taken from it.
 
-    def __init__(self, raster):
+    With ``record``, every sample time's fresh robots are kept as groups (the sample time's
+    game state, a colour, how many) and their positions: the :class:`LogSamples` that
+    :func:`bin_samples` turns into counts.
+    """
+
+    def __init__(self, record: bool):
         self.latest = ({}, {})  # per colour: robot id -> (t_ns, x, y)
-        self.grid = Grid(raster)
-        # Samples before the first referee message: kept aside until the end of the log
-        # says whether it has referee messages at all (then they have no game state).
-        self.pending = Grid(raster)
-        self.pending_stats = Counter()
-        self.stats = Counter()
         self.packets = 0
+        self.stats: Counter = Counter()  # reasons found while reading (other tracker source)
+        self.record = record
+        self.points = _Points()
         # for replays only: robot heights (colour, id) -> mm, and the latest ball (t, x, y)
         self.heights = ({}, {})
         self.orient = ({}, {})  # per colour: robot id -> orientation (rad), for the replay
         self.ball = None
 
-    def finish(self, referee_seen: bool) -> None:
-        if referee_seen:
-            n = sum(self.pending_stats.values())
-            if n:
-                self.stats["before the first referee message"] += n
-        else:
-            if self.grid.raster is not None:
-                self.grid.counts += self.pending.counts
-            self.stats.update(self.pending_stats)
-
-    def sample(self, t_ns, stale_ns, state, opts, team_colour, use_state):
-        grid, stats = (self.grid, self.stats) if use_state else (self.pending, self.pending_stats)
+    def sample(self, t_ns, stale_ns, state_id) -> None:
+        if not self.record:
+            return
         for colour in (YELLOW, BLUE):
             latest = self.latest[colour]
             if not latest:
                 continue
             fresh = [(x, y) for (ts, x, y) in latest.values() if t_ns - ts <= stale_ns]
-            if not fresh:
+            if fresh:
+                self.points.add(state_id, colour, fresh)
+
+
+class _Points:
+    """The samples' groups and (x, y) float64 positions, packed as they come (8 bytes a
+    number: a long log's samples take a few MB)."""
+
+    def __init__(self):
+        self.xs = array("d")
+        self.ys = array("d")
+        self.groups = array("q")  # state id, colour, n: three numbers a group
+
+    def add(self, state_id, colour, fresh) -> None:
+        self.groups.extend((state_id, colour, len(fresh)))
+        self.xs.extend([p[0] for p in fresh])
+        self.ys.extend([p[1] for p in fresh])
+
+    def array(self) -> np.ndarray:
+        return np.stack([np.frombuffer(self.xs), np.frombuffer(self.ys)], axis=1).reshape(-1, 2)
+
+    def group_array(self) -> np.ndarray:
+        return np.frombuffer(self.groups, dtype=np.int64).reshape(-1, 3)
+
+
+class _Pending:
+    """Detection frames (or tracker packets) not decoded yet, per camera (or source).
+
+    A robot's report counts at a sample time when it is that robot's latest. Of the frames
+    a camera sent since the last sample time, its newest is decoded. An older one is
+    decoded only when the newest lacks a robot the camera reported within the staleness
+    window (the robot left its view, or was missed in the newest frame): then the camera's
+    frames are decoded from the newest back until every such robot's latest report is
+    found (a later report by another camera settles it too). A camera's first frames, and
+    all frames when ``eager`` (the replay, which reads balls and heights too), are all
+    decoded. Reports are applied latest first wins, so a robot two cameras report takes
+    the later report, as when every frame is decoded.
+
+    What this leaves out: a robot that a camera had not reported for the staleness window,
+    that appears in one of its frames between two sample times and is missing from its
+    newest, and that no later frame of another camera reports. Every frame decoded, it
+    would count at the sample time with that report; here it counts from the next frame
+    that is decoded. On the test games (and the benchmark's) the counts are the same cell
+    by cell as with every frame decoded.
+    """
+
+    def __init__(self, decode, eager: bool, stale_ns: int):
+        self.decode = decode  # payload -> (list of (colour, id, x, y), packet) or None
+        self.eager = eager
+        self.stale_ns = stale_ns
+        self.frames: dict = {}  # key -> [(seq, ts, mtype, offset, payload)]
+        self.reported: dict = {}  # key -> {(colour, id): ts of its latest decoded report}
+        self.decoded = 0
+
+    def add(self, key, seq, ts, mtype, offset, payload) -> None:
+        lst = self.frames.get(key)
+        if lst is None:
+            self.frames[key] = [(seq, ts, mtype, offset, payload)]
+        else:
+            lst.append((seq, ts, mtype, offset, payload))
+
+    def clear(self) -> None:
+        self.frames.clear()
+        self.reported.clear()
+
+    def resolve(self, und, latest, keep: bool) -> list:
+        """Decode what the sample now needs and bring ``latest`` (per colour: robot id ->
+        (t_ns, x, y)) up to date; with ``keep`` the frames decoded, as (seq, ts, packet)
+        in file order (for the replay's balls and heights)."""
+        stale = self.stale_ns
+        decode = self.decode
+        kept: list = []
+        newest = []  # (seq, yellow, blue) of every camera's newest frame
+        work = []
+        for key, lst in self.frames.items():
+            if not lst:
                 continue
-            n = len(fresh)
-            if use_state and opts.running_only and not state.running():
-                stats["not running"] += n
+            rep = self.reported.get(key)
+            first = rep is None
+            if first:
+                rep = self.reported[key] = ({}, {})
+            j = len(lst) - 1
+            got = None
+            while j >= 0 and got is None:
+                seq, ts, mtype, offset, payload = lst[j]
+                got = decode(payload, ts)
+                self.decoded += 1
+                j -= 1
+                if got is None:
+                    und.later(mtype, offset)
+            if got is None:
+                lst.clear()
                 continue
-            if team_colour is not None and colour != team_colour:
-                stats["other team"] += n
+            ys, bs, pkt = got
+            newest.append((seq, ys, bs))
+            if keep:
+                kept.append((seq, ts, pkt))
+            # the robots this camera reported lately that its newest frame lacks
+            ry, rb = rep
+            ry.update(ys)
+            rb.update(bs)
+            if self.eager or first:
+                need = None
+            elif len(ry) == len(ys) and len(rb) == len(bs):
+                need = ()  # it reported lately only the robots its newest frame has
+            else:
+                need = set()
+                for c, r in ((YELLOW, ry), (BLUE, rb)):
+                    for rid, v in list(r.items()):
+                        if v[0] == ts:
+                            continue
+                        if ts - v[0] <= stale:
+                            need.add((c, rid))
+                        else:
+                            del r[rid]  # stale: it no longer counts
+            if need is None or need:
+                work.append((lst, j, need, rep))
+            else:
+                lst.clear()
+        # the newest frames in file order: a robot two cameras report takes the later
+        if len(newest) > 1:
+            newest.sort(key=lambda f: f[0])
+        ly, lb = latest
+        for _, ys, bs in newest:
+            ly.update(ys)
+            lb.update(bs)
+        if not work:
+            return kept
+        # Back from the newest where a robot is missing, until its latest report is found;
+        # a report decoded for a later frame (of another camera too) settles it.
+        best: dict = {}  # robot -> the latest frame (seq) decoded that reports it
+        for seq, ys, bs in newest:
+            for rid, _ in ys:
+                best[YELLOW, rid] = seq
+            for rid, _ in bs:
+                best[BLUE, rid] = seq
+        for lst, j, need, (ry, rb) in work:
+            while j >= 0:
+                seq, ts, mtype, offset, payload = lst[j]
+                j -= 1
+                if need is not None:
+                    need = {r for r in need if best.get(r, -1) < seq}
+                    if not need:
+                        break
+                got = decode(payload, ts)
+                self.decoded += 1
+                if got is None:
+                    und.later(mtype, offset)
+                    continue
+                ys, bs, pkt = got
+                if keep:
+                    kept.append((seq, ts, pkt))
+                for c, group, r, lat in ((YELLOW, ys, ry, ly), (BLUE, bs, rb, lb)):
+                    # within a frame the last report of an id wins (as in file order)
+                    for rid, v in group:
+                        k = (c, rid)
+                        if best.get(k, -1) <= seq:
+                            best[k] = seq
+                            lat[rid] = v
+                        if r.get(rid, (-1,))[0] < ts:
+                            r[rid] = v
+                        if need is not None:
+                            need.discard(k)
+            lst.clear()
+        if len(kept) > 1:
+            kept.sort(key=lambda f: f[0])
+        return kept
+
+
+def _vision_frame(bad_ids):
+    vision = ssl_vision_pb2.SSL_WrapperPacket.FromString
+    top = MAX_ROBOT_ID
+
+    def decode(payload, ts):
+        try:
+            pkt = vision(payload)
+        except DecodeError:
+            return None
+        det = pkt.detection
+        out = []
+        for group in (det.robots_yellow, det.robots_blue):
+            rows = [(r.robot_id, (ts, r.x, r.y)) for r in group]
+            if rows and max(rows)[0] > top:
+                for rid, _ in rows:
+                    if rid > top:
+                        bad_ids[rid] += 1
+                rows = [row for row in rows if row[0] <= top]
+            out.append(rows)
+        return out[0], out[1], pkt
+
+    return decode
+
+
+def _tracker_frame(bad_ids):
+    tracker = ssl_tracker_pb2.TrackerWrapperPacket.FromString
+
+    def decode(payload, ts):
+        try:
+            pkt = tracker(payload)
+        except DecodeError:
+            return None
+        ys, bs = [], []
+        for r in pkt.tracked_frame.robots:
+            rid = r.robot_id
+            if not 0 <= rid.id <= MAX_ROBOT_ID:
+                bad_ids[rid.id] += 1
                 continue
-            if team_colour is None and opts.team.lower() != "all":
-                stats["team name not in the referee messages"] += n
-                continue
-            flip = False
-            if opts.mirror:
-                side = state.defends_positive(colour)
-                if side is None:
-                    stats["side unknown, not mirrored"] += n
-                else:
-                    flip = side
-            inside = grid.add_many(fresh, flip)
-            stats["counted"] += inside
-            if inside < n:
-                stats["outside the raster area"] += n - inside
+            c = rid.team_color
+            if c == 1:
+                ys.append((rid.id, (ts, r.pos.x * 1000.0, r.pos.y * 1000.0)))
+            elif c == 2:
+                bs.append((rid.id, (ts, r.pos.x * 1000.0, r.pos.y * 1000.0)))
+        return ys, bs, pkt
+
+    return decode
+
+
+def _apply_vision(smp, frames) -> None:
+    """The replay's extras (heights, orientations, the ball) from decoded frames."""
+    for _, ts, pkt in frames:
+        det = pkt.detection
+        hy, hb = smp.heights
+        oy, ob = smp.orient
+        for r in det.robots_yellow:
+            if r.HasField("height") and r.height > 0:
+                hy[r.robot_id] = r.height
+            if r.HasField("orientation"):
+                oy[r.robot_id] = r.orientation
+        for r in det.robots_blue:
+            if r.HasField("height") and r.height > 0:
+                hb[r.robot_id] = r.height
+            if r.HasField("orientation"):
+                ob[r.robot_id] = r.orientation
+        if len(det.balls):
+            b = max(det.balls, key=lambda b: b.confidence)
+            smp.ball = (ts, b.x, b.y)
+
+
+def _apply_tracker(smp, frames) -> None:
+    """The replay's extras (orientations, the ball) from decoded tracker packets."""
+    for _, ts, pkt in frames:
+        frame = pkt.tracked_frame
+        for r in frame.robots:
+            c = r.robot_id.team_color
+            if c in (1, 2) and r.HasField("orientation") and 0 <= r.robot_id.id <= MAX_ROBOT_ID:
+                smp.orient[YELLOW if c == 1 else BLUE][r.robot_id.id] = r.orientation
+        if len(frame.balls):
+            b = frame.balls[0]
+            smp.ball = (ts, b.pos.x * 1000.0, b.pos.y * 1000.0)
 
 
 @dataclass
@@ -237,219 +466,244 @@ def read_log_steps(
     files: int = 1,
     every: int = 4096,
     collect=None,
+    cache: SampleCache | None = None,
 ) -> Generator[LoadProgress, None, LogOccupancy]:
     """Read one log; yields :class:`LoadProgress` every ``every`` messages.
 
     With ``raster=None`` nothing is counted (the summary only, as for ``logs info``).
     ``collect(t_ns, running, vision, tracker)``, if given, is called at every sample time
-    with the two samplers (their latest robots, heights and ball), for replays.
+    with the two samplers (their latest robots, heights and ball), for replays; then every
+    frame is decoded. ``cache`` (a :class:`SampleCache`) keeps the log's samples: a log
+    read before with the same sampling options is not read again.
     Raises :class:`camplan.core.logs.LogError` if the file cannot be a log.
     """
+    if collect is None and cache is not None:
+        samples = yield from sample_log_steps(path, opts, index, files, every, cache)
+        return bin_samples(samples, raster, opts)
     reader = LogReader(path)
     try:
-        result = yield from _read(reader, raster, opts, index, files, every, collect)
+        samples = yield from _read(reader, opts, index, files, every, collect)
     finally:
         reader.close()
-    return result
+    if collect is not None:
+        return LogOccupancy(None, LogSummary(**samples.summary), {}, None, samples.period_s)
+    return bin_samples(samples, raster, opts)
 
 
-def _read(reader, raster, opts, index, files, every, collect=None):
+def sample_log_steps(
+    path,
+    opts: OccupancyOptions = OccupancyOptions(),
+    index: int = 0,
+    files: int = 1,
+    every: int = 4096,
+    cache: SampleCache | None = None,
+) -> Generator[LoadProgress, None, LogSamples]:
+    """The samples of one log (:class:`LogSamples`), from ``cache`` when it has them
+    (keyed by the file's sha256 and the sampling options), else read (and then kept)."""
+    key_opts = sampling_key(opts)
+    if cache is not None:
+        size = os.path.getsize(path) if os.path.isfile(path) else 0
+        sha = cache.file_sha256(path)
+        found = cache.get(sha, key_opts)
+        if found is not None:
+            yield LoadProgress(str(path), index, files, size, size, 0)
+            found.summary["path"] = str(path)
+            return found
+    reader = LogReader(path)
+    try:
+        samples = yield from _read(reader, opts, index, files, every, None)
+    finally:
+        reader.close()
+    if cache is not None:
+        cache.put(samples.summary["sha256"], key_opts, samples)
+    return samples
+
+
+def sampling_key(opts: OccupancyOptions) -> dict:
+    """The options the samples depend on (the rest applies when they are binned)."""
+    return {"source": opts.source, "rate_hz": opts.rate_hz, "staleness_s": opts.staleness_s}
+
+
+def _read(reader, opts, index, files, every, collect=None, decode_all=False):
     period_ns = int(round(1e9 / opts.rate_hz))
     stale_ns = int(round(opts.staleness_s * 1e9))
-    vision = _Sampler(raster)
-    tracker = _Sampler(raster)
+    record = collect is None
+    vision = _Sampler(record)
+    tracker = _Sampler(record)
+    bad_ids: Counter = Counter()  # robot ids beyond MAX_ROBOT_ID, ignored
+    eager = collect is not None or decode_all  # decode_all: every frame (for comparisons)
+    vis_pending = _Pending(_vision_frame(bad_ids), eager, stale_ns)
+    trk_pending = _Pending(_tracker_frame(bad_ids), eager, stale_ns)
+    und = Undecodable(reader)
     state = GameState()
+    states: dict = {}  # (seen, running, yellow name, blue name, blue_positive) -> id
+    state_id = None
     teams: dict = {}
-    cams: Counter = Counter()
     calib: dict = {}
     field_size = None
     tracker_ids: list = []
     tracker_id = None
     next_t = None
     first_t = last_t = None
-    running_ticks = 0
-    pre_referee_ticks = 0
-    ticks = 0
+    counted: Counter = Counter()  # state id -> sample times in it (empty ones too)
+    ticked: Counter = Counter()  # state id -> sample times taken in it
     n = 0
     path = str(reader.path)
 
-    def team_colour_now():
-        t = opts.team.lower()
-        if t in ("yellow", "blue"):
-            return COLOUR_NAMES.index(t)
-        if t == "all":
-            return None
-        for colour in (YELLOW, BLUE):
-            if state.names[colour] == opts.team:
-                return colour
-        return None
+    keep = collect is not None
+
+    def resolve():
+        if any(vis_frames.values()):
+            frames = vis_pending.resolve(und, vision.latest, keep)
+            if keep:
+                _apply_vision(vision, frames)
+        if any(trk_pending.frames.values()):
+            frames = trk_pending.resolve(und, tracker.latest, keep)
+            if keep:
+                _apply_tracker(tracker, frames)
+
+    def current_state():
+        nonlocal state_id
+        if state_id is None:
+            key = (state.seen, state.running(), *state.names, state.blue_positive)
+            state_id = states.setdefault(key, len(states))
+        return state_id
 
     def count_ticks(k):
-        # Ticks before the first referee message have no game state: they count as
-        # running only if the log turns out to have no referee messages at all.
-        nonlocal running_ticks, ticks, pre_referee_ticks
-        ticks += k
-        if not state.seen:
-            pre_referee_ticks += k
-        elif state.running():
-            running_ticks += k
+        counted[current_state()] += k
 
     def tick(t):
-        count_ticks(1)
+        sid = current_state()
+        counted[sid] += 1
+        ticked[sid] += 1
         if collect is not None:
             collect(t, state.running() if state.seen else None, vision, tracker)
-        colour = team_colour_now()
-        vision.sample(t, stale_ns, state, opts, colour, state.seen)
-        tracker.sample(t, stale_ns, state, opts, colour, state.seen)
-        if state.seen:
-            side = state.blue_positive
-            for c in (YELLOW, BLUE):
-                name = state.names[c]
-                if not name:
-                    continue
-                rec = teams.setdefault(
-                    name,
-                    {
-                        "name": name,
-                        "yellow_s": 0.0,
-                        "blue_s": 0.0,
-                        "positive_half_s": 0.0,
-                        "negative_half_s": 0.0,
-                        "unknown_half_s": 0.0,
-                    },
-                )
-                rec[f"{COLOUR_NAMES[c]}_s"] += 1
-                pos = state.defends_positive(c)
-                key = (
-                    "unknown_half_s"
-                    if side is None
-                    else "positive_half_s"
-                    if pos
-                    else "negative_half_s"
-                )
-                rec[key] += 1
+        vision.sample(t, stale_ns, sid)
+        tracker.sample(t, stale_ns, sid)
 
-    bad_ids: Counter = Counter()  # robot ids beyond MAX_ROBOT_ID, ignored
     prev = None  # timestamp of the previous message
     seg_start = seg_end = None  # the current stretch of plausible timestamps
     counted_ns = 0  # duration of the stretches before it
     jumps = 0
-    for ts, mtype, offset, pkt in decoded_messages(reader):
-        n += 1
-        if first_t is None:
-            first_t = ts
-            next_t = ts
-            seg_start = seg_end = ts
-        elif ts - prev > MAX_JUMP_NS or prev - ts > MAX_BACK_NS:
-            # A clock that jumps (a bit flip, a restarted logger, a spliced file): the gap
-            # is not counted, sampling restarts at the new time, and what was seen before
-            # is forgotten (its timestamps belong to the other clock).
-            jumps += 1
-            if jumps <= MAX_JUMP_WARNINGS:
-                way = "forward" if ts > prev else "back"
-                reader._warn(
-                    f"timestamp jumps {way} by {abs(ts - prev) / 1e9:.6g} s at byte offset "
-                    f"{offset} (message {n}): the gap is not counted, sampling restarts there"
-                )
-            counted_ns += seg_end - seg_start
-            seg_start = seg_end = ts
-            next_t = ts
-            for smp in (vision, tracker):
-                smp.latest = ({}, {})
-                smp.ball = None
-        prev = ts
-        seg_end = max(seg_end, ts)
-        if last_t is None or ts > last_t:
-            last_t = ts
-        if ts >= next_t:
-            # Samples after every robot went stale are empty: skip them, keeping the count;
-            # so are those before anything was seen (no tick is placed where no data is).
-            newest = (
-                max(
-                    (t for s in (vision, tracker) for d in s.latest for (t, _, _) in d.values()),
-                    default=None,
-                )
-                if ts - next_t > stale_ns + period_ns
-                else None
-            )
-            if newest is None and ts - next_t > stale_ns + period_ns:
-                balls = [s.ball[0] for s in (vision, tracker) if s.ball is not None]
-                newest = max(balls) if balls else next_t - stale_ns - 1
-            while next_t <= ts:
-                if newest is not None and next_t > newest + stale_ns:
-                    skipped = (ts - next_t) // period_ns + 1
-                    count_ticks(skipped)
-                    next_t += skipped * period_ns
-                    break
-                tick(next_t)
-                next_t += period_ns
-        if mtype == REFEREE:
-            state.update(pkt)
-        elif mtype == TRACKER:
-            frame = pkt.tracked_frame
-            src = text(pkt.uuid) or text(pkt.source_name) or "?"
-            if src not in tracker_ids:
-                tracker_ids.append(src)
-                if tracker_id is None:
-                    tracker_id = src
-            if src != tracker_id:
-                tracker.stats["other tracker source ignored"] += 1
-                continue
-            tracker.packets += 1
-            lat = tracker.latest
-            for r in frame.robots:
-                rid = r.robot_id
-                c = rid.team_color
-                if not 0 <= rid.id <= MAX_ROBOT_ID:
-                    bad_ids[rid.id] += 1
+    vision_head, tracker_head, referee = VISION_HEAD, TRACKER_HEAD, _REFEREE
+    vis_frames = vis_pending.frames
+    cams: dict = {}  # camera id -> detection frames
+    stop = False
+    next_report = every
+    for block in reader.frame_blocks():
+        for ts, mtype, offset, payload in block:
+            # Each message's envelope only (its camera, its tracker source); the robots
+            # are decoded when a sample needs them (see _Pending).
+            try:
+                if mtype == VISION_2014 or mtype in VISION_TYPES:
+                    pkt = vision_head(payload)
+                elif mtype == REFEREE:
+                    pkt = referee(payload)
+                elif mtype == TRACKER:
+                    pkt = tracker_head(payload)
+                else:
                     continue
-                if c == 1:
-                    lat[YELLOW][rid.id] = (ts, r.pos.x * 1000.0, r.pos.y * 1000.0)
-                elif c == 2:
-                    lat[BLUE][rid.id] = (ts, r.pos.x * 1000.0, r.pos.y * 1000.0)
-                if collect is not None and c in (1, 2) and r.HasField("orientation"):
-                    tracker.orient[YELLOW if c == 1 else BLUE][rid.id] = r.orientation
-            if collect is not None and len(frame.balls):
-                b = frame.balls[0]
-                tracker.ball = (ts, b.pos.x * 1000.0, b.pos.y * 1000.0)
-        else:
-            if pkt.HasField("detection"):
-                det = pkt.detection
-                vision.packets += 1
-                cams[det.camera_id] += 1
-                ly, lb = vision.latest
-                for r in det.robots_yellow:
-                    if r.robot_id <= MAX_ROBOT_ID:
-                        ly[r.robot_id] = (ts, r.x, r.y)
+            except DecodeError:
+                if und.bad(mtype, offset):
+                    stop = True
+                    break
+                continue
+            if und.run:
+                und.run = 0
+            n += 1
+            if first_t is None:
+                first_t = last_t = prev = ts
+                next_t = ts
+                seg_start = seg_end = ts
+            elif not -MAX_BACK_NS <= ts - prev <= MAX_JUMP_NS:
+                # A clock that jumps (a bit flip, a restarted logger, a spliced file): the
+                # gap is not counted, sampling restarts at the new time, and what was seen
+                # before is forgotten (its timestamps belong to the other clock).
+                jumps += 1
+                if jumps <= MAX_JUMP_WARNINGS:
+                    way = "forward" if ts > prev else "back"
+                    reader._warn(
+                        f"timestamp jumps {way} by {abs(ts - prev) / 1e9:.6g} s at byte "
+                        f"offset {offset} (message {n}): the gap is not counted, sampling "
+                        "restarts there"
+                    )
+                counted_ns += seg_end - seg_start
+                seg_start = seg_end = ts
+                next_t = ts
+                for smp in (vision, tracker):
+                    smp.latest = ({}, {})
+                    smp.ball = None
+                vis_pending.clear()
+                trk_pending.clear()
+            prev = ts
+            if ts > seg_end:
+                seg_end = ts
+                if ts > last_t:
+                    last_t = ts
+            if ts >= next_t:
+                resolve()
+                # Samples after every robot went stale are empty: skip them, keeping the
+                # count; so are those before anything was seen (no tick where no data is).
+                newest = None
+                if ts - next_t > stale_ns + period_ns:
+                    newest = max(
+                        (
+                            t
+                            for s in (vision, tracker)
+                            for d in s.latest
+                            for (t, _, _) in d.values()
+                        ),
+                        default=None,
+                    )
+                    if newest is None:
+                        balls = [s.ball[0] for s in (vision, tracker) if s.ball is not None]
+                        newest = max(balls) if balls else next_t - stale_ns - 1
+                while next_t <= ts:
+                    if newest is not None and next_t > newest + stale_ns:
+                        skipped = (ts - next_t) // period_ns + 1
+                        count_ticks(skipped)
+                        next_t += skipped * period_ns
+                        break
+                    tick(next_t)
+                    next_t += period_ns
+            if mtype == REFEREE:
+                state.update(pkt)
+                state_id = None
+            elif mtype == TRACKER:
+                src = text(pkt.uuid) or text(pkt.source_name) or "?"
+                if src not in tracker_ids:
+                    tracker_ids.append(src)
+                    if tracker_id is None:
+                        tracker_id = src
+                if src != tracker_id:
+                    tracker.stats["other tracker source ignored"] += 1
+                    continue
+                tracker.packets += 1
+                trk_pending.add(0, n, ts, mtype, offset, payload)
+            else:
+                if pkt.HasField("detection"):
+                    cid = pkt.detection.camera_id
+                    cams[cid] = cams.get(cid, 0) + 1
+                    lst = vis_frames.get(cid)
+                    if lst is None:
+                        vis_frames[cid] = lst = []
+                    lst.append((n, ts, mtype, offset, payload))
+                if pkt.HasField("geometry"):
+                    try:
+                        geo = ssl_vision_pb2.SSL_WrapperPacket.FromString(payload).geometry
+                    except DecodeError:
+                        und.later(mtype, offset)
                     else:
-                        bad_ids[r.robot_id] += 1
-                for r in det.robots_blue:
-                    if r.robot_id <= MAX_ROBOT_ID:
-                        lb[r.robot_id] = (ts, r.x, r.y)
-                    else:
-                        bad_ids[r.robot_id] += 1
-                if collect is not None:
-                    hy, hb = vision.heights
-                    oy, ob = vision.orient
-                    for r in det.robots_yellow:
-                        if r.HasField("height") and r.height > 0:
-                            hy[r.robot_id] = r.height
-                        if r.HasField("orientation"):
-                            oy[r.robot_id] = r.orientation
-                    for r in det.robots_blue:
-                        if r.HasField("height") and r.height > 0:
-                            hb[r.robot_id] = r.height
-                        if r.HasField("orientation"):
-                            ob[r.robot_id] = r.orientation
-                    if len(det.balls):
-                        b = max(det.balls, key=lambda b: b.confidence)
-                        vision.ball = (ts, b.x, b.y)
-            if pkt.HasField("geometry"):
-                field_size = geometry_of(pkt.geometry, calib, {}) or field_size
-        if n % every == 0:
-            yield LoadProgress(path, index, files, reader.bytes_read, reader.total_bytes, n)
-    vision.finish(state.seen)
-    tracker.finish(state.seen)
+                        field_size = geometry_of(geo, calib, {}) or field_size
+            if n >= next_report:
+                next_report += every
+                yield LoadProgress(path, index, files, reader.bytes_read, reader.total_bytes, n)
+        if stop:
+            break
+    if eager:
+        resolve()  # the frames after the last sample time (not needed by a sample)
+    vision.packets = sum(cams.values())
+    und.finish()
     yield LoadProgress(path, index, files, reader.bytes_read, reader.total_bytes, n)
 
     period_s = period_ns / 1e9
@@ -474,8 +728,37 @@ def _read(reader, raster, opts, index, files, every, collect=None):
     summary.duration_s = (counted_ns + seg_end - seg_start) / 1e9 if first_t is not None else 0.0
     if jumps > MAX_JUMP_WARNINGS:
         reader._warn(f"{jumps} timestamp jumps in all (the first {MAX_JUMP_WARNINGS} named)")
-    if not state.seen:
-        running_ticks += pre_referee_ticks
+    # Sample times before the first referee message have no game state: they count as
+    # running only if the log turns out to have no referee messages at all.
+    running_ticks = 0
+    for (seen, running, *names, blue_pos), sid in states.items():
+        if running if seen else not state.seen:
+            running_ticks += counted[sid]
+        k = ticked[sid]
+        if not (seen and k):
+            continue
+        for c in (YELLOW, BLUE):
+            name = names[c]
+            if not name:
+                continue
+            rec = teams.setdefault(
+                name,
+                {
+                    "name": name,
+                    "yellow_s": 0.0,
+                    "blue_s": 0.0,
+                    "positive_half_s": 0.0,
+                    "negative_half_s": 0.0,
+                    "unknown_half_s": 0.0,
+                },
+            )
+            rec[f"{COLOUR_NAMES[c]}_s"] += k
+            if blue_pos is None:
+                rec["unknown_half_s"] += k
+            elif blue_pos if c == BLUE else not blue_pos:
+                rec["positive_half_s"] += k
+            else:
+                rec["negative_half_s"] += k
     summary.running_s = running_ticks * period_s
     summary.referee = state.seen
     summary.cameras = [
@@ -500,11 +783,6 @@ def _read(reader, raster, opts, index, files, every, collect=None):
             if f.name not in ("field_lines", "field_arcs")
         }
     warnings = list(reader.warnings)
-    if not state.seen:
-        warnings.append(
-            f"{path}: no referee messages: game state, team names and sides are "
-            "unknown" + ("; all time counted as running" if opts.running_only else "")
-        )
     if opts.source == "tracker" and not tracker.packets:
         warnings.append(f"{path}: --source tracker, but the log has no tracker packets")
     if bad_ids:
@@ -514,19 +792,150 @@ def _read(reader, raster, opts, index, files, every, collect=None):
         )
     if len(tracker_ids) > 1:
         warnings.append(f"{path}: {len(tracker_ids)} tracker sources; only {tracker_id!r} used")
-    if opts.mirror and used.stats.get("side unknown, not mirrored"):
+    summary.warnings = warnings
+    table = sorted(states.items(), key=lambda kv: kv[1])
+    groups = used.points.group_array()
+    return LogSamples(
+        options=sampling_key(opts),
+        summary=summary.to_dict(),
+        calibrations={int(k): [float(v) for v in xyz] for k, xyz in calib.items()},
+        field_size=None if field_size is None else field_size.SerializeToString(),
+        period_s=period_s,
+        states=[list(k) for k, _ in table],
+        group_state=groups[:, 0].astype(np.int32),
+        group_colour=groups[:, 1].astype(np.int8),
+        group_n=groups[:, 2].astype(np.int32),
+        xy=used.points.array(),
+        reader_warnings=len(reader.warnings),
+        decoded=vis_pending.decoded + trk_pending.decoded,
+    )
+
+
+_TEAM_REASONS = (
+    "not running",
+    "other team",
+    "team name not in the referee messages",
+)
+
+
+def bin_samples(samples: LogSamples, raster: Raster | None, opts: OccupancyOptions):
+    """Counts on ``raster`` (None: none, for the summary) from a log's samples, with the
+    team, mirroring and running-time options of ``opts``: a :class:`LogOccupancy`.
+
+    At every sample time, the fresh robots of a colour count unless the game is not running
+    (``running_only``), they are the other team, or the team is a name the referee has not
+    given (yet); with ``mirror`` they are rotated 180 deg when their team defends positive
+    x. Samples before the first referee message have no game state: they count only if
+    the log has no referee messages at all.
+    """
+    st = samples.states
+    team = opts.team
+    tl = team.lower()
+    n_states = len(st)
+    seen = np.array([bool(s[0]) for s in st], dtype=bool)
+    running = np.array([bool(s[1]) for s in st], dtype=bool)
+    # the team's colour in each state: 0 yellow, 1 blue, -1 none
+    if tl in ("yellow", "blue"):
+        tc = np.full(n_states, COLOUR_NAMES.index(tl))
+    elif tl == "all":
+        tc = np.full(n_states, -1)
+    else:
+        tc = np.array(
+            [YELLOW if s[2] == team else BLUE if s[3] == team else -1 for s in st], dtype=int
+        ).reshape(-1)
+    # whether the colour defends positive x: -1 unknown, 0 no, 1 yes
+    side = np.array(
+        [
+            [-1 if s[4] is None else int(not s[4]), -1 if s[4] is None else int(bool(s[4]))]
+            for s in st
+        ],
+        dtype=int,
+    ).reshape(-1, 2)
+    gs, gc, gn = samples.group_state, samples.group_colour.astype(int), samples.group_n
+    g_seen = seen[gs]
+    notrun = g_seen & opts.running_only & ~running[gs]
+    g_tc = tc[gs]
+    other = ~notrun & (g_tc >= 0) & (gc != g_tc)
+    noname = ~notrun & ~other & (g_tc < 0) & (tl != "all")
+    binned = ~(notrun | other | noname)
+    g_side = side[gs, gc] if gs.size else np.zeros(0, dtype=int)
+    unknown = binned & opts.mirror & (g_side < 0)
+    flip = binned & opts.mirror & (g_side > 0)
+
+    # every point: its group's decision
+    pg = np.repeat(np.arange(gs.size), gn)
+    take = binned[pg]
+    xy = samples.xy[take]
+    gi = pg[take]
+    if raster is None:
+        inside_g = np.where(binned, gn, 0)
+        counts = None
+    else:
+        fin = np.isfinite(xy).all(axis=1)
+        xy, gi = xy[fin], gi[fin]
+        xy = np.where(flip[gi][:, None], -xy, xy)
+        i = np.floor((xy[:, 0] - raster.x[0]) * (1.0 / raster.step) + 0.5)
+        j = np.floor((xy[:, 1] - raster.y[0]) * (1.0 / raster.step) + 0.5)
+        ok = (i >= 0) & (i < raster.nx) & (j >= 0) & (j < raster.ny)
+        inside_g = np.bincount(gi[ok], minlength=gs.size)
+        referee = bool(seen.any())
+        keep = ok & (g_seen[gi] | (not referee))
+        flat = i[keep].astype(np.int64) * raster.ny + j[keep].astype(np.int64)
+        counts = np.bincount(flat, minlength=raster.nx * raster.ny).astype(np.float64)
+        counts = counts.reshape(raster.shape)
+
+    def stats_of(mask):
+        out: Counter = Counter()
+        for reason, m in zip(_TEAM_REASONS, (notrun, other, noname)):
+            if (m & mask).any():
+                out[reason] += int(gn[m & mask].sum())
+        if (unknown & mask).any():
+            out["side unknown, not mirrored"] += int(gn[unknown & mask].sum())
+        b = binned & mask
+        if b.any():
+            inside = int(inside_g[b].sum())
+            out["counted"] += inside
+            if inside < int(gn[b].sum()):
+                out["outside the raster area"] += int(gn[b].sum()) - inside
+        return out
+
+    stats = Counter(samples.summary.get("samples", {}))
+    main, pending = stats_of(g_seen), stats_of(~g_seen)
+    stats.update(main)
+    referee = bool(samples.summary.get("referee"))
+    if referee:
+        k = sum(pending.values())
+        if k:
+            stats["before the first referee message"] += k
+    else:
+        stats.update(pending)
+
+    summary = LogSummary(**{**samples.summary, "samples": dict(stats)})
+    path = summary.path
+    warnings = list(summary.warnings)
+    if not referee:
+        warnings.insert(
+            samples.reader_warnings,
+            f"{path}: no referee messages: game state, team names and sides are "
+            "unknown" + ("; all time counted as running" if opts.running_only else ""),
+        )
+    if opts.mirror and stats.get("side unknown, not mirrored"):
         warnings.append(
-            f"{path}: {used.stats['side unknown, not mirrored']} samples had no "
+            f"{path}: {stats['side unknown, not mirrored']} samples had no "
             "known side (no blue_team_on_positive_half yet) and were not mirrored"
         )
-    if opts.team.lower() not in ("all", "yellow", "blue") and opts.team not in teams:
-        names = ", ".join(sorted(teams)) or "none"
+    names = [t["name"] for t in summary.teams]
+    if tl not in ("all", "yellow", "blue") and team not in names:
+        listed = ", ".join(sorted(names)) or "none"
         warnings.append(
-            f"{path}: team {opts.team!r} does not appear in the referee messages (teams: {names})"
+            f"{path}: team {team!r} does not appear in the referee messages (teams: {listed})"
         )
     summary.warnings = warnings
-    counts = used.grid.counts if raster is not None else None
-    return LogOccupancy(counts, summary, calib, field_size, period_s)
+    fs = None
+    if samples.field_size is not None:
+        fs = ssl_vision_pb2.SSL_GeometryFieldSize.FromString(samples.field_size)
+    calib = {k: tuple(v) for k, v in samples.calibrations.items()}
+    return LogOccupancy(counts, summary, calib, fs, samples.period_s)
 
 
 def combine_summaries(summaries: list) -> dict:

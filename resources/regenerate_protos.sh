@@ -7,6 +7,6 @@ venv=$(mktemp -d)
 python3 -m venv "$venv"
 "$venv/bin/pip" install -q "grpcio-tools==1.86.0"
 "$venv/bin/python" -m grpc_tools.protoc -I . --python_out=. ssl_vision.proto ssl_referee.proto \
-  ssl_tracker.proto
+  ssl_tracker.proto ssl_envelope.proto
 rm -rf "$venv"
 echo "regenerated: $(ls ./*_pb2.py | tr '\n' ' ')"

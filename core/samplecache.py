@@ -1,0 +1,309 @@
+"""The sampled snapshots of a log, and a cache of them on disk.
+
+A distribution is made in two steps: the log is read into its *samples* (at every sample
+time, the fresh robots of each colour, with the game state: :class:`LogSamples`), then
+the samples are binned with the team, mirroring and running-time options
+(``camplan.core.sampling.bin_samples``). Reading is the slow step and depends only on
+the log and the sampling options (source, rate, staleness), so its result is kept in
+``$XDG_CACHE_HOME/camplan/samples/`` (``~/.cache/camplan/samples/`` without it), keyed
+by the log's sha256 and those options: another team, mirroring or raster bins the same
+samples again without reading the log.
+
+The cache is bounded (:data:`DEFAULT_MAX_BYTES`, or ``CAMPLAN_CACHE_MAX_MB``): after
+every new entry the least recently used are removed until it fits. An entry is one file
+(written atomically) ending in the sha256 of everything before it; an entry that does
+not check out (damaged, truncated, another format, another key, inconsistent arrays)
+is never used: it is removed and the log is read again. Failing to write the cache (a
+read-only or full disk) never fails a build.
+"""
+
+from __future__ import annotations
+
+import base64
+import contextlib
+import hashlib
+import json
+import os
+import struct
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+#: Bumped whenever what the samples contain or mean changes: older entries are not read.
+FORMAT = 1
+MAGIC = b"CAMPLAN-SAMPLES\n"
+DEFAULT_MAX_BYTES = 1 << 30
+#: A larger entry is not a cache entry of camplan's (a match at 10 Hz takes a few MB).
+MAX_ENTRY_BYTES = 1 << 31
+SUFFIX = ".samples"
+_ARRAYS = {
+    "group_state": ("<i4", 1),
+    "group_colour": ("<i1", 1),
+    "group_n": ("<i4", 1),
+    "xy": ("<f8", 2),
+}
+
+
+@dataclass
+class LogSamples:
+    """One log's samples: everything a distribution needs before team choice, mirroring,
+    the running-time filter and binning.
+
+    ``states`` lists the distinct game states at sample times, each [referee seen,
+    running, yellow team name, blue team name, blue_team_on_positive_half (None:
+    unknown)]. Every sample time and colour with fresh robots is a *group*: its state
+    (``group_state``), colour (``group_colour``, 0 yellow, 1 blue) and robot count
+    (``group_n``); ``xy`` holds the positions (mm) of the groups' robots in order.
+    ``summary`` is the log's :class:`~camplan.core.sampling.LogSummary` as a dict, with
+    the warnings found while reading (the first ``reader_warnings`` from the reader).
+    """
+
+    options: dict
+    summary: dict
+    calibrations: dict  # camera id -> [x, y, z] mm
+    field_size: bytes | None  # the last SSL_GeometryFieldSize, serialised
+    period_s: float
+    states: list
+    group_state: np.ndarray
+    group_colour: np.ndarray
+    group_n: np.ndarray
+    xy: np.ndarray
+    reader_warnings: int = 0
+    decoded: int = 0  # frames decoded while reading (the rest were not needed)
+    extra: dict = field(default_factory=dict)
+
+    def check(self) -> str | None:
+        """What is inconsistent in the arrays, or None."""
+        g = self.group_state.shape
+        if self.group_colour.shape != g or self.group_n.shape != g or len(g) != 1:
+            return "group arrays of different lengths"
+        if self.xy.ndim != 2 or self.xy.shape[1] != 2:
+            return "positions are not (n, 2)"
+        if g[0] and (self.group_n.min() < 1 or int(self.group_n.sum()) != self.xy.shape[0]):
+            return "group sizes do not add up to the positions"
+        if g[0] and (self.group_state.min() < 0 or self.group_state.max() >= len(self.states)):
+            return "a group's game state is not in the table"
+        if g[0] and not np.isin(self.group_colour, (0, 1)).all():
+            return "a colour is neither yellow nor blue"
+        for s in self.states:
+            if not (
+                isinstance(s, list)
+                and len(s) == 5
+                and isinstance(s[0], bool)
+                and isinstance(s[1], bool)
+                and isinstance(s[2], str)
+                and isinstance(s[3], str)
+                and (s[4] is None or isinstance(s[4], bool))
+            ):
+                return "a game state is malformed"
+        if not isinstance(self.summary, dict) or not isinstance(self.summary.get("warnings"), list):
+            return "the summary is malformed"
+        return None
+
+    # -- bytes ---------------------------------------------------------------------------
+    def to_bytes(self, key: dict) -> bytes:
+        arrays, blobs, offset = [], [], 0
+        for name, (dtype, _ndim) in _ARRAYS.items():
+            a = np.ascontiguousarray(getattr(self, name), dtype=dtype)
+            raw = a.tobytes()
+            arrays.append({"name": name, "shape": list(a.shape), "offset": offset})
+            blobs.append(raw)
+            offset += len(raw)
+        head = {
+            "format": FORMAT,
+            "key": key,
+            "arrays": arrays,
+            "options": self.options,
+            "summary": self.summary,
+            "calibrations": {str(k): v for k, v in self.calibrations.items()},
+            "field_size": None
+            if self.field_size is None
+            else base64.b64encode(self.field_size).decode(),
+            "period_s": self.period_s,
+            "states": self.states,
+            "reader_warnings": self.reader_warnings,
+            "decoded": self.decoded,
+        }
+        text = json.dumps(head, allow_nan=False, separators=(",", ":")).encode()
+        body = MAGIC + struct.pack("<Q", len(text)) + text + b"".join(blobs)
+        return body + hashlib.sha256(body).digest()
+
+    @classmethod
+    def from_bytes(cls, data: bytes, key: dict) -> LogSamples:
+        """The samples in ``data``; ValueError saying what is wrong when they do not check
+        out (damage, another format, another key)."""
+        if len(data) < len(MAGIC) + 8 + 32 or not data.startswith(MAGIC):
+            raise ValueError("not a camplan samples file")
+        body, digest = data[:-32], data[-32:]
+        if hashlib.sha256(body).digest() != digest:
+            raise ValueError("its checksum does not match (damaged or truncated)")
+        (n,) = struct.unpack_from("<Q", body, len(MAGIC))
+        start = len(MAGIC) + 8
+        if start + n > len(body):
+            raise ValueError("its header runs past the end")
+        try:
+            head = json.loads(body[start : start + n])
+        except (ValueError, UnicodeDecodeError) as e:
+            raise ValueError(f"its header is not JSON ({e})") from None
+        if not isinstance(head, dict) or head.get("format") != FORMAT:
+            raise ValueError("another format version")
+        if head.get("key") != key:
+            raise ValueError("it belongs to another log or other options")
+        blob = memoryview(body)[start + n :]
+        arrays = {}
+        try:
+            specs = {a["name"]: a for a in head["arrays"]}
+            for name, (dtype, ndim) in _ARRAYS.items():
+                a = specs[name]
+                shape = tuple(int(v) for v in a["shape"])
+                off = int(a["offset"])
+                if len(shape) != ndim or min(shape, default=0) < 0 or off < 0:
+                    raise ValueError(f"array {name} has a bad shape")
+                count = int(np.prod(shape)) if shape else 1
+                size = count * np.dtype(dtype).itemsize
+                if off + size > len(blob):
+                    raise ValueError(f"array {name} runs past the end")
+                arrays[name] = (
+                    np.frombuffer(blob[off : off + size], dtype=dtype).reshape(shape).copy()
+                )
+            fs = head["field_size"]
+            out = cls(
+                options=head["options"],
+                summary=head["summary"],
+                calibrations={
+                    int(k): [float(c) for c in v] for k, v in head["calibrations"].items()
+                },
+                field_size=None if fs is None else base64.b64decode(fs, validate=True),
+                period_s=float(head["period_s"]),
+                states=head["states"],
+                reader_warnings=int(head["reader_warnings"]),
+                decoded=int(head["decoded"]),
+                **arrays,
+            )
+        except (KeyError, TypeError, AttributeError, ValueError) as e:
+            raise ValueError(f"its contents are malformed ({e})") from None
+        problem = out.check()
+        if problem:
+            raise ValueError(problem)
+        return out
+
+
+def default_root() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "camplan" / "samples"
+
+
+def _max_bytes() -> int:
+    raw = os.environ.get("CAMPLAN_CACHE_MAX_MB")
+    if raw:
+        try:
+            return max(0, int(float(raw) * (1 << 20)))
+        except ValueError:
+            pass
+    return DEFAULT_MAX_BYTES
+
+
+class SampleCache:
+    """The samples cache in ``root`` (default :func:`default_root`), at most ``max_bytes``.
+
+    ``notes`` collects what the user should know (an entry that did not check out).
+    """
+
+    def __init__(self, root=None, max_bytes: int | None = None):
+        self.root = Path(root) if root is not None else default_root()
+        self.max_bytes = _max_bytes() if max_bytes is None else int(max_bytes)
+        self.notes: list[str] = []
+        self.hits = 0
+        self.misses = 0
+
+    @staticmethod
+    def file_sha256(path) -> str:
+        h = hashlib.sha256()
+        with open(path, "rb") as fh:
+            while chunk := fh.read(1 << 20):
+                h.update(chunk)
+        return h.hexdigest()
+
+    @staticmethod
+    def key(sha256: str, options: dict) -> dict:
+        return {"sha256": sha256, **options}
+
+    def entry(self, sha256: str, options: dict) -> Path:
+        opts = json.dumps(options, sort_keys=True, separators=(",", ":"))
+        tag = hashlib.sha256(opts.encode()).hexdigest()[:16]
+        return self.root / f"{sha256}-{tag}{SUFFIX}"
+
+    def get(self, sha256: str, options: dict) -> LogSamples | None:
+        p = self.entry(sha256, options)
+        try:
+            size = p.stat().st_size
+            if size > MAX_ENTRY_BYTES:
+                raise ValueError("it is larger than any entry camplan writes")
+            data = p.read_bytes()
+            samples = LogSamples.from_bytes(data, self.key(sha256, options))
+        except FileNotFoundError:
+            self.misses += 1
+            return None
+        except (OSError, ValueError) as e:
+            self.misses += 1
+            self.notes.append(f"cached samples {p} ignored and rebuilt: {e}")
+            with contextlib.suppress(OSError):
+                p.unlink()
+            return None
+        with contextlib.suppress(OSError):
+            os.utime(p)  # the least recently used are evicted first
+        self.hits += 1
+        return samples
+
+    def put(self, sha256: str, options: dict, samples: LogSamples) -> bool:
+        """Keep ``samples``; False when the cache could not be written (never an error)."""
+        data = samples.to_bytes(self.key(sha256, options))
+        if len(data) > self.max_bytes:
+            return False
+        p = self.entry(sha256, options)
+        tmp = None
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=".entry.", suffix=".tmp", dir=self.root)
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+            os.replace(tmp, p)
+            tmp = None
+        except OSError:
+            return False
+        finally:
+            if tmp is not None:
+                with contextlib.suppress(OSError):
+                    os.unlink(tmp)
+        self.evict(keep=p)
+        return True
+
+    def entries(self) -> list:
+        """(mtime, size, path) of every entry, oldest use first."""
+        out = []
+        try:
+            names = list(self.root.glob(f"*{SUFFIX}"))
+        except OSError:
+            return out
+        for p in names:
+            try:
+                st = p.stat()
+            except OSError:
+                continue
+            out.append((st.st_mtime_ns, st.st_size, p))
+        out.sort()
+        return out
+
+    def evict(self, keep=None) -> None:
+        items = self.entries()
+        total = sum(size for _, size, _ in items)
+        for _, size, p in items:
+            if total <= self.max_bytes:
+                break
+            if keep is not None and p == keep:
+                continue
+            with contextlib.suppress(OSError):
+                p.unlink()
+                total -= size
