@@ -481,7 +481,7 @@ class Undecodable:
     def __init__(self, reader: LogReader):
         self.reader = reader
         self.run = 0
-        self.first = None
+        self.first: int | None = None
 
     def bad(self, mtype: int, offset: int) -> bool:
         """Count one; True when reading must stop."""

@@ -81,13 +81,16 @@ def distribution_steps(
     sigma_mm: float = 0.0,
     cancel=None,
     jobs: int = 1,
+    cache=None,
 ) -> Generator[LoadProgress, None, OccupancyResult]:
     """Read every log (or positions CSV, or saved grid) in ``paths`` into one distribution.
 
     Logs combine weighted by the time each contributes (their sample counts add up).
     ``cancel`` (a threading.Event) ends reading early; what was read is kept, with a warning.
     ``jobs`` > 1 reads the logs in that many processes at once (:func:`read_logs_parallel`);
-    the result is the same, combined in the order of ``paths``.
+    the result is the same, combined in the order of ``paths``. ``cache`` (a
+    :class:`~camplan.core.samplecache.SampleCache`) keeps each log's samples, so that
+    building again with another team, mirroring or raster does not read the log again.
     """
     paths = [Path(p) for p in paths]
     if not paths:
@@ -105,7 +108,14 @@ def distribution_steps(
     log_indices = [i for i, p in enumerate(paths) if _input_kind(p) == "log"]
     if jobs > 1 and len(log_indices) > 1:
         done = yield from read_logs_parallel(
-            [paths[i] for i in log_indices], raster, opts, jobs, cancel, log_indices, len(paths)
+            [paths[i] for i in log_indices],
+            raster,
+            opts,
+            jobs,
+            cancel,
+            log_indices,
+            len(paths),
+            cache,
         )
     for i, p in enumerate(paths):
         if cancel is not None and cancel.is_set():
@@ -139,7 +149,7 @@ def distribution_steps(
         if i in done:
             occ = done[i]
         else:
-            gen = read_log_steps(p, raster, opts, i, len(paths))
+            gen = read_log_steps(p, raster, opts, i, len(paths), cache=cache)
             try:
                 while True:
                     prog = next(gen)
@@ -267,8 +277,8 @@ def positions_csv(path, raster: Raster):
 # -- several logs at once ------------------------------------------------------------------------
 def _read_one(task):
     """A worker process: read one log, sending progress to the parent."""
-    path, raster, opts, index, files = task
-    gen = read_log_steps(path, raster, opts, index, files, every=20_000)
+    path, raster, opts, index, files, cache = task
+    gen = read_log_steps(path, raster, opts, index, files, every=20_000, cache=cache)
     try:
         while True:
             report(next(gen))
@@ -285,12 +295,12 @@ def _field_size(raw):
     return None if raw is None else ssl_vision_pb2.SSL_GeometryFieldSize.FromString(raw)
 
 
-def read_logs_parallel(paths, raster, opts, jobs, cancel, indices, files):
+def read_logs_parallel(paths, raster, opts, jobs, cancel, indices, files, cache=None):
     """Read ``paths`` (logs) in ``jobs`` processes (:func:`run_parallel`); a generator of
     every worker's progress returning {index: LogOccupancy} (None for a log left out when
     cancelled). Each log is read by the same code as one at a time, so the counts are the
     same cell by cell."""
-    tasks = [(str(p), raster, opts, i, files) for p, i in zip(paths, indices)]
+    tasks = [(str(p), raster, opts, i, files, cache) for p, i in zip(paths, indices)]
     results = yield from run_parallel(_read_one, tasks, jobs, cancel)
     return {
         i: None if occ is None else dataclasses.replace(occ, field_size=_field_size(occ.field_size))

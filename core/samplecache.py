@@ -52,8 +52,8 @@ class LogSamples:
     the running-time filter and binning.
 
     ``states`` lists the distinct game states at sample times, each [referee seen,
-    running, yellow team name, blue team name, blue_team_on_positive_half (None:
-    unknown)]. Every sample time and colour with fresh robots is a *group*: its state
+    running, yellow team name, blue team name (names None: not given yet),
+    blue_team_on_positive_half (None: unknown)]. Every sample time and colour with fresh robots is a *group*: its state
     (``group_state``), colour (``group_colour``, 0 yellow, 1 blue) and robot count
     (``group_n``); ``xy`` holds the positions (mm) of the groups' robots in order.
     ``summary`` is the log's :class:`~camplan.core.sampling.LogSummary` as a dict, with
@@ -93,8 +93,8 @@ class LogSamples:
                 and len(s) == 5
                 and isinstance(s[0], bool)
                 and isinstance(s[1], bool)
-                and isinstance(s[2], str)
-                and isinstance(s[3], str)
+                and (s[2] is None or isinstance(s[2], str))
+                and (s[3] is None or isinstance(s[3], str))
                 and (s[4] is None or isinstance(s[4], bool))
             ):
                 return "a game state is malformed"
@@ -126,7 +126,8 @@ class LogSamples:
             "reader_warnings": self.reader_warnings,
             "decoded": self.decoded,
         }
-        text = json.dumps(head, allow_nan=False, separators=(",", ":")).encode()
+        # NaN and infinities stay what they were (a damaged log's geometry can carry them)
+        text = json.dumps(head, separators=(",", ":")).encode()
         body = MAGIC + struct.pack("<Q", len(text)) + text + b"".join(blobs)
         return body + hashlib.sha256(body).digest()
 
@@ -235,7 +236,9 @@ class SampleCache:
         tag = hashlib.sha256(opts.encode()).hexdigest()[:16]
         return self.root / f"{sha256}-{tag}{SUFFIX}"
 
-    def get(self, sha256: str, options: dict) -> LogSamples | None:
+    def get(self, sha256: str, options: dict, notes: list | None = None) -> LogSamples | None:
+        """The samples kept for this log and these options, or None. An entry that does
+        not check out is removed, and what was wrong goes to ``notes``."""
         p = self.entry(sha256, options)
         try:
             size = p.stat().st_size
@@ -248,7 +251,10 @@ class SampleCache:
             return None
         except (OSError, ValueError) as e:
             self.misses += 1
-            self.notes.append(f"cached samples {p} ignored and rebuilt: {e}")
+            note = f"cached samples {p} ignored and rebuilt: {e}"
+            self.notes.append(note)
+            if notes is not None:
+                notes.append(note)
             with contextlib.suppress(OSError):
                 p.unlink()
             return None
@@ -259,7 +265,10 @@ class SampleCache:
 
     def put(self, sha256: str, options: dict, samples: LogSamples) -> bool:
         """Keep ``samples``; False when the cache could not be written (never an error)."""
-        data = samples.to_bytes(self.key(sha256, options))
+        try:
+            data = samples.to_bytes(self.key(sha256, options))
+        except (TypeError, ValueError):  # pragma: no cover - the samples are camplan's own
+            return False
         if len(data) > self.max_bytes:
             return False
         p = self.entry(sha256, options)
@@ -282,7 +291,7 @@ class SampleCache:
 
     def entries(self) -> list:
         """(mtime, size, path) of every entry, oldest use first."""
-        out = []
+        out: list = []
         try:
             names = list(self.root.glob(f"*{SUFFIX}"))
         except OSError:

@@ -17,7 +17,6 @@ unknown, never false).
 from __future__ import annotations
 
 import math
-import os
 from array import array
 from collections import Counter
 from collections.abc import Generator
@@ -151,14 +150,15 @@ class _Sampler:
     """
 
     def __init__(self, record: bool):
-        self.latest = ({}, {})  # per colour: robot id -> (t_ns, x, y)
+        self.latest: tuple[dict, dict] = ({}, {})  # per colour: robot id -> (t_ns, x, y)
         self.packets = 0
         self.stats: Counter = Counter()  # reasons found while reading (other tracker source)
         self.record = record
         self.points = _Points()
         # for replays only: robot heights (colour, id) -> mm, and the latest ball (t, x, y)
-        self.heights = ({}, {})
-        self.orient = ({}, {})  # per colour: robot id -> orientation (rad), for the replay
+        self.heights: tuple[dict, dict] = ({}, {})
+        # per colour: robot id -> orientation (rad), for the replay
+        self.orient: tuple[dict, dict] = ({}, {})
         self.ball = None
 
     def sample(self, t_ns, stale_ns, state_id) -> None:
@@ -246,10 +246,8 @@ class _Pending:
         for key, lst in self.frames.items():
             if not lst:
                 continue
-            rep = self.reported.get(key)
-            first = rep is None
-            if first:
-                rep = self.reported[key] = ({}, {})
+            first = key not in self.reported
+            rep: tuple[dict, dict] = self.reported.setdefault(key, ({}, {}))
             j = len(lst) - 1
             got = None
             while j >= 0 and got is None:
@@ -270,10 +268,11 @@ class _Pending:
             ry, rb = rep
             ry.update(ys)
             rb.update(bs)
+            need: set | None
             if self.eager or first:
                 need = None
             elif len(ry) == len(ys) and len(rb) == len(bs):
-                need = ()  # it reported lately only the robots its newest frame has
+                need = set()  # it reported lately only the robots its newest frame has
             else:
                 need = set()
                 for c, r in ((YELLOW, ry), (BLUE, rb)):
@@ -301,11 +300,12 @@ class _Pending:
         # a report decoded for a later frame (of another camera too) settles it.
         best: dict = {}  # robot -> the latest frame (seq) decoded that reports it
         for seq, ys, bs in newest:
-            for rid, _ in ys:
+            for rid in ys:
                 best[YELLOW, rid] = seq
-            for rid, _ in bs:
+            for rid in bs:
                 best[BLUE, rid] = seq
-        for lst, j, need, (ry, rb) in work:
+        for lst, j, need, rep in work:
+            ry, rb = rep
             while j >= 0:
                 seq, ts, mtype, offset, payload = lst[j]
                 j -= 1
@@ -323,7 +323,7 @@ class _Pending:
                     kept.append((seq, ts, pkt))
                 for c, group, r, lat in ((YELLOW, ys, ry, ly), (BLUE, bs, rb, lb)):
                     # within a frame the last report of an id wins (as in file order)
-                    for rid, v in group:
+                    for rid, v in group.items():
                         k = (c, rid)
                         if best.get(k, -1) <= seq:
                             best[k] = seq
@@ -356,7 +356,7 @@ def _vision_frame(bad_ids):
                     if rid > top:
                         bad_ids[rid] += 1
                 rows = [row for row in rows if row[0] <= top]
-            out.append(rows)
+            out.append(dict(rows))  # an id twice in a frame: its last report (file order)
         return out[0], out[1], pkt
 
     return decode
@@ -370,7 +370,8 @@ def _tracker_frame(bad_ids):
             pkt = tracker(payload)
         except DecodeError:
             return None
-        ys, bs = [], []
+        ys: dict = {}
+        bs: dict = {}
         for r in pkt.tracked_frame.robots:
             rid = r.robot_id
             if not 0 <= rid.id <= MAX_ROBOT_ID:
@@ -378,9 +379,9 @@ def _tracker_frame(bad_ids):
                 continue
             c = rid.team_color
             if c == 1:
-                ys.append((rid.id, (ts, r.pos.x * 1000.0, r.pos.y * 1000.0)))
+                ys[rid.id] = (ts, r.pos.x * 1000.0, r.pos.y * 1000.0)
             elif c == 2:
-                bs.append((rid.id, (ts, r.pos.x * 1000.0, r.pos.y * 1000.0)))
+                bs[rid.id] = (ts, r.pos.x * 1000.0, r.pos.y * 1000.0)
         return ys, bs, pkt
 
     return decode
@@ -501,21 +502,25 @@ def sample_log_steps(
     """The samples of one log (:class:`LogSamples`), from ``cache`` when it has them
     (keyed by the file's sha256 and the sampling options), else read (and then kept)."""
     key_opts = sampling_key(opts)
-    if cache is not None:
-        size = os.path.getsize(path) if os.path.isfile(path) else 0
-        sha = cache.file_sha256(path)
-        found = cache.get(sha, key_opts)
-        if found is not None:
-            yield LoadProgress(str(path), index, files, size, size, 0)
-            found.summary["path"] = str(path)
-            return found
-    reader = LogReader(path)
+    reader = LogReader(path)  # checks that the file can be a log before anything else
     try:
+        notes: list = []
+        if cache is not None:
+            sha = cache.file_sha256(path)
+            found = cache.get(sha, key_opts, notes)
+            if found is not None:
+                size = reader.total_bytes
+                yield LoadProgress(str(path), index, files, size, size, 0)
+                found.summary["path"] = str(path)
+                return found
         samples = yield from _read(reader, opts, index, files, every, None)
     finally:
         reader.close()
     if cache is not None:
         cache.put(samples.summary["sha256"], key_opts, samples)
+        samples.summary["warnings"] = samples.summary["warnings"] + [
+            f"{path}: {note}" for note in notes
+        ]
     return samples
 
 

@@ -252,10 +252,12 @@ def distribution_steps(
     field: Field | None = None,
     cancel: threading.Event | None = None,
     jobs: int = 1,
+    cache=None,
 ):
     """Build a robot distribution from logs (or CSV positions, or saved grids) on
     ``plan``'s raster; a generator of reading progress returning the occupancy result;
-    ``jobs`` logs at once, each in a process.
+    ``jobs`` logs at once, each in a process; ``cache``: a
+    :class:`~camplan.core.samplecache.SampleCache` of the logs' samples (None: none).
 
     The logs' field geometry is compared with ``field`` (default the plan's) and every
     difference is added to ``result.warnings``; the distribution's ``meta`` records
@@ -264,7 +266,13 @@ def distribution_steps(
 
     fld = field or plan.scenario.field
     result = yield from occupancy.distribution_steps(
-        paths, plan.scenario.raster, options, sigma_mm=sigma_mm, cancel=cancel, jobs=jobs
+        paths,
+        plan.scenario.raster,
+        options,
+        sigma_mm=sigma_mm,
+        cancel=cancel,
+        jobs=jobs,
+        cache=cache,
     )
     diffs = compare_fields(result.field_size, fld)
     if diffs:

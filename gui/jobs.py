@@ -13,6 +13,7 @@ from PySide6.QtWidgets import (
 
 from camplan.core import Distribution, usecases
 from camplan.core.errors import CamplanError
+from camplan.core.samplecache import SampleCache
 from camplan.core.sampling import OccupancyOptions, read_log_steps
 from camplan.gui.worker import Worker
 
@@ -288,7 +289,7 @@ class JobsMixin:
 
         def make(cancel):
             return usecases.distribution_steps(
-                paths, plan, opts, sigma_mm=sigma, cancel=cancel, jobs=_cores()
+                paths, plan, opts, sigma_mm=sigma, cancel=cancel, jobs=_cores(), cache=SampleCache()
             )
 
         self._start("distribution", make, self._load_progress, self._distribution_done)
@@ -375,7 +376,7 @@ def _scan(paths, cancel):
         if cancel.is_set():
             break
         try:
-            occ = yield from read_log_steps(p, None, index=i, files=len(paths))
+            occ = yield from read_log_steps(p, None, index=i, files=len(paths), cache=SampleCache())
         except CamplanError as e:
             out.append(f"{Path(p).name}: {e}")
             continue

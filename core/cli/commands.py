@@ -294,13 +294,23 @@ def _read_with_progress(gen, err, quiet):
             shown = p.path
 
 
+def _cache(args):
+    """The sample cache, unless --no-cache."""
+    from camplan.core.samplecache import SampleCache
+
+    return None if getattr(args, "no_cache", False) else SampleCache()
+
+
 def cmd_logs_info(args, out, err) -> int:
     from camplan.core import sampling
 
     summaries = []
+    cache = _cache(args)
     for i, path in enumerate(args.logs):
         occ = _read_with_progress(
-            sampling.read_log_steps(path, None, index=i, files=len(args.logs)), err, args.quiet
+            sampling.read_log_steps(path, None, index=i, files=len(args.logs), cache=cache),
+            err,
+            args.quiet,
         )
         summaries.append(occ.summary.to_dict())
     doc = sampling.combine_summaries(summaries)
@@ -340,7 +350,7 @@ def cmd_distribution(args, out, err) -> int:
         fld = sc.field
     result = _read_with_progress(
         occupancy.distribution_steps(
-            args.logs, raster, opts, sigma_mm=args.sigma, jobs=_jobs(args.jobs)
+            args.logs, raster, opts, sigma_mm=args.sigma, jobs=_jobs(args.jobs), cache=_cache(args)
         ),
         err,
         args.quiet,

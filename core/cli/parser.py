@@ -200,6 +200,16 @@ def add_jobs_arg(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_cache_arg(p: argparse.ArgumentParser) -> None:
+    """--no-cache of the commands that sample logs."""
+    p.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="read every log again, without the samples kept in "
+        "$XDG_CACHE_HOME/camplan/samples/ (and keep none)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="camplan",
@@ -494,6 +504,7 @@ def build_parser() -> argparse.ArgumentParser:
     li.add_argument("logs", nargs="+", metavar="LOG")
     li.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     li.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_cache_arg(li)
     li.set_defaults(func=cmd_logs_info)
 
     d = sub.add_parser(
@@ -523,6 +534,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--all-time", action="store_true", help="count all time, not only running game time"
     )
     add_jobs_arg(d)
+    add_cache_arg(d)
     d.add_argument(
         "--rate",
         type=float,

@@ -1,0 +1,204 @@
+"""The cache of log samples: reused across team, mirroring and raster; keyed by the log's
+sha256 and the sampling options; bounded; damaged entries never trusted."""
+
+import io
+import os
+
+import numpy as np
+import pytest
+
+from camplan.core import Scenario
+from camplan.core.cli import main
+from camplan.core.distribution import Distribution
+from camplan.core.occupancy import distribution_steps
+from camplan.core.samplecache import SUFFIX, LogSamples, SampleCache
+from camplan.core.sampling import OccupancyOptions, read_log_steps, sample_log_steps
+from camplan.core.solver import run
+from tests.simgame import SimGame
+
+
+@pytest.fixture(scope="module")
+def game(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cache")
+    return {
+        "sim": SimGame().write(d / "sim.log"),
+        "swap": SimGame(colour_swap=True, seed=1).write(d / "swap.log"),
+    }
+
+
+def _entries(cache):
+    return sorted(cache.root.glob(f"*{SUFFIX}"))
+
+
+OPTION_SETS = [
+    {"source": "vision"},
+    {"source": "vision", "team": "yellow", "mirror": True},
+    {"source": "vision", "team": "Beta", "mirror": True, "running_only": False},
+    {"source": "vision", "team": "blue"},
+]
+
+
+@pytest.mark.parametrize("preset", ["f180-2006", "ssl-div-b"])
+def test_another_team_mirroring_or_raster_reuses_the_samples(tmp_path, game, preset):
+    cache = SampleCache(tmp_path / "c")
+    raster = Scenario.from_preset(preset).raster
+    first = run(
+        read_log_steps(game["swap"], raster, OccupancyOptions(source="vision"), cache=cache)
+    )
+    assert cache.misses == 1 and len(_entries(cache)) == 1
+    for opts in OPTION_SETS:
+        o = OccupancyOptions(**opts)
+        cached = run(read_log_steps(game["swap"], raster, o, cache=cache))
+        fresh = run(read_log_steps(game["swap"], raster, o))  # no cache: read again
+        np.testing.assert_array_equal(cached.counts, fresh.counts)
+        assert cached.summary == fresh.summary
+        assert cached.calibrations == fresh.calibrations
+        assert cached.field_size == fresh.field_size
+    assert cache.hits == len(OPTION_SETS) and cache.misses == 1
+    assert len(_entries(cache)) == 1
+    assert first.counts.sum() > 0
+
+
+def test_the_key_is_the_file_and_the_sampling_options(tmp_path, game):
+    cache = SampleCache(tmp_path / "c")
+    for opts in ({"source": "vision"}, {"source": "vision", "rate_hz": 20.0}):
+        run(sample_log_steps(game["sim"], OccupancyOptions(**opts), cache=cache))
+    assert cache.misses == 2 and len(_entries(cache)) == 2
+    # the same bytes under another name: the same entry
+    copy = tmp_path / "copy.log"
+    copy.write_bytes(game["sim"].read_bytes())
+    s = run(sample_log_steps(copy, OccupancyOptions(source="vision"), cache=cache))
+    assert cache.hits == 1 and s.summary["path"] == str(copy)
+    # one byte changed: another log
+    data = bytearray(copy.read_bytes())
+    data[-3] ^= 0xFF
+    copy.write_bytes(bytes(data))
+    run(sample_log_steps(copy, OccupancyOptions(source="vision"), cache=cache))
+    assert cache.misses == 3 and len(_entries(cache)) == 3
+
+
+@pytest.mark.parametrize("damage", ["truncate", "flip", "garbage", "empty", "other-key"])
+def test_a_damaged_entry_is_ignored_and_rebuilt(tmp_path, game, damage):
+    cache = SampleCache(tmp_path / "c")
+    raster = Scenario.from_preset("f180-2006").raster
+    o = OccupancyOptions(source="vision")
+    good = run(read_log_steps(game["sim"], raster, o, cache=cache))
+    (entry,) = _entries(cache)
+    data = entry.read_bytes()
+    if damage == "truncate":
+        entry.write_bytes(data[: len(data) // 2])
+    elif damage == "flip":
+        b = bytearray(data)
+        b[len(b) // 2] ^= 0x01
+        entry.write_bytes(bytes(b))
+    elif damage == "garbage":
+        entry.write_bytes(os.urandom(len(data)))
+    elif damage == "empty":
+        entry.write_bytes(b"")
+    else:  # a valid entry of another log under this one's name
+        other = run(sample_log_steps(game["swap"], o))
+        entry.write_bytes(other.to_bytes(cache.key("0" * 64, {"source": "vision"})))
+    again = run(read_log_steps(game["sim"], raster, o, cache=cache))
+    np.testing.assert_array_equal(again.counts, good.counts)
+    assert cache.hits == 0 and cache.misses == 2
+    assert any("ignored and rebuilt" in w for w in again.summary.warnings)
+    # rebuilt: the entry checks out again and is used, without a warning
+    third = run(read_log_steps(game["sim"], raster, o, cache=cache))
+    assert cache.hits == 1
+    assert not any("ignored and rebuilt" in w for w in third.summary.warnings)
+    assert third.summary == good.summary
+
+
+@pytest.mark.parametrize(
+    "change, problem",
+    [
+        (lambda s: setattr(s, "group_n", s.group_n + 1), "do not add up"),
+        (lambda s: setattr(s, "group_state", s.group_state + 1000), "not in the table"),
+        (lambda s: setattr(s, "group_colour", s.group_colour + 5), "neither yellow nor blue"),
+        (lambda s: setattr(s, "xy", s.xy[:-1]), "do not add up"),
+        (lambda s: s.states.append(["yes", 1, 2, 3, 4]), "malformed"),
+    ],
+)
+def test_entries_whose_arrays_do_not_fit_together_are_refused(game, change, problem):
+    # A checksum guards against damage; the arrays are checked against each other too.
+    s = run(sample_log_steps(game["sim"], OccupancyOptions(source="vision")))
+    key = {"k": 1}
+    assert LogSamples.from_bytes(s.to_bytes(key), key).check() is None
+    change(s)
+    with pytest.raises(ValueError, match=problem):
+        LogSamples.from_bytes(s.to_bytes(key), key)
+
+
+def test_least_recently_used_entries_go_first(tmp_path, game):
+    probe = run(sample_log_steps(game["sim"], OccupancyOptions(source="vision")))
+    size = len(probe.to_bytes({"probe": 1}))
+    cache = SampleCache(tmp_path / "c", max_bytes=int(2.5 * size))
+    rates = (5.0, 10.0, 20.0)
+    for rate in rates[:2]:
+        run(
+            sample_log_steps(
+                game["sim"], OccupancyOptions(source="vision", rate_hz=rate), cache=cache
+            )
+        )
+    first = cache.entry(
+        probe.summary["sha256"], {"source": "vision", "rate_hz": 5.0, "staleness_s": 0.5}
+    )
+    second = cache.entry(
+        probe.summary["sha256"], {"source": "vision", "rate_hz": 10.0, "staleness_s": 0.5}
+    )
+    os.utime(first, ns=(10**18, 10**18))  # used long after the second
+    os.utime(second, ns=(10**17, 10**17))
+    run(sample_log_steps(game["sim"], OccupancyOptions(source="vision", rate_hz=20.0), cache=cache))
+    names = [p.name for p in _entries(cache)]
+    assert first.name in names and second.name not in names and len(names) == 2
+    assert sum(p.stat().st_size for p in _entries(cache)) <= cache.max_bytes
+
+
+def test_an_unwritable_cache_never_fails_a_build(tmp_path, game):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    cache = SampleCache(blocker / "samples")
+    raster = Scenario.from_preset("f180-2006").raster
+    occ = run(read_log_steps(game["sim"], raster, OccupancyOptions(source="vision"), cache=cache))
+    assert occ.counts.sum() > 0 and cache.misses == 1
+
+
+def _cli(*argv):
+    out, err = io.StringIO(), io.StringIO()
+    code = main(list(argv), stdout=out, stderr=err)
+    return code, out.getvalue(), err.getvalue()
+
+
+def test_the_command_line_uses_the_cache_unless_no_cache(tmp_path, game, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    root = tmp_path / "xdg" / "camplan" / "samples"
+    code, _, err = _cli(
+        "distribution", str(game["sim"]), "--out", str(tmp_path / "a.npz"), "--quiet",
+        "--no-cache", "--jobs", "1",
+    )  # fmt: skip
+    assert code == 0, err
+    assert not root.exists() or not list(root.glob(f"*{SUFFIX}"))
+    for name, extra in (("b", []), ("c", ["--team", "yellow", "--mirror"]), ("d", [])):
+        code, _, err = _cli(
+            "distribution", str(game["sim"]), str(game["swap"]), "--out",
+            str(tmp_path / f"{name}.npz"), "--quiet", "--jobs", "2", *extra,
+        )  # fmt: skip
+        assert code == 0, err
+    assert len(list(root.glob(f"*{SUFFIX}"))) == 2  # one per log
+    a, b, d = (Distribution.load(tmp_path / f"{n}.npz") for n in "abd")
+    np.testing.assert_array_equal(b.counts, d.counts)  # from the cache: the same
+    raster = Scenario.from_preset("f180-2006").raster
+    fresh = run(distribution_steps([game["sim"]], raster, OccupancyOptions())).distribution
+    np.testing.assert_array_equal(a.counts, fresh.counts)
+    code, out, err = _cli("logs", "info", str(game["sim"]), "--json", "--quiet")
+    assert code == 0, err
+    code, out2, err = _cli("logs", "info", str(game["sim"]), "--json", "--quiet", "--no-cache")
+    assert code == 0, err
+    assert out == out2
+
+
+def test_the_size_bound_comes_from_the_environment(monkeypatch, tmp_path):
+    monkeypatch.setenv("CAMPLAN_CACHE_MAX_MB", "3")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    c = SampleCache()
+    assert c.max_bytes == 3 << 20 and c.root == tmp_path / "camplan" / "samples"
