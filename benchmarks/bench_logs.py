@@ -5,8 +5,10 @@
 Writes a simulated log (never real data: 22 robots on the ssl-div-a field, four cameras
 at 60 Hz in a 2 x 2 tiling with overlap, referee at 10 Hz, geometry at 1 Hz; one minute
 of play repeated with shifted receiver timestamps up to the requested size), then reads
-it in fresh processes and reports throughput and peak resident memory for
-(a) `logs info` (framing, protobuf decoding, summary) and (b) a full distribution.
+it in fresh processes and reports throughput and peak resident memory for `logs info`
+and a distribution (uncompressed and from `.log.gz`), against decoding every frame (the
+reader before lazy decoding) in the same run; two logs read with --jobs 1 and --jobs 2;
+and a second build from the sample cache against the first.
 """
 
 from __future__ import annotations
@@ -102,19 +104,48 @@ def write_log(path: Path, megabytes: float) -> tuple[int, int]:
 
 
 CHILD = r"""
-import json, resource, sys, time
+import json, os, resource, sys, time
 from camplan.core import Scenario
-from camplan.core.occupancy import OccupancyOptions, read_log_steps
+from camplan.core.logs import LogReader
+from camplan.core.occupancy import OccupancyOptions, distribution_steps, read_log_steps
+from camplan.core.samplecache import SampleCache
+from camplan.core.sampling import _read, bin_samples
 from camplan.core.solver import run
-mode, path = sys.argv[1], sys.argv[2]
-raster = Scenario.from_preset("ssl-div-a").raster if mode == "distribution" else None
+mode, jobs, paths = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
+raster = Scenario.from_preset("ssl-div-a").raster
+opts = OccupancyOptions(source="vision", team=os.environ.get("BENCH_TEAM", "all"))
 t = time.perf_counter()
-occ = run(read_log_steps(path, raster, OccupancyOptions(source="vision")))
+if mode == "info":
+    occ = run(read_log_steps(paths[0], None, opts))
+elif mode == "all-frames":  # the reference: every frame decoded, as before lazy decoding
+    reader = LogReader(paths[0])
+    occ = bin_samples(run(_read(reader, opts, 0, 1, 4096, None, True)), raster, opts)
+elif mode == "cached":
+    occ = run(read_log_steps(paths[0], raster, opts, cache=SampleCache()))
+else:
+    res = run(distribution_steps(paths, raster, opts, jobs=jobs))
+    occ = type("O", (), {"summary": res.summaries[0]})()
 el = time.perf_counter() - t
 print(json.dumps({"s": el, "messages": occ.summary.messages["total"],
                   "counted": occ.summary.samples.get("counted", 0),
                   "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
+
+
+def child(mode, paths, jobs=1, env=None):
+    p = subprocess.run(
+        [sys.executable, "-c", CHILD, mode, str(jobs), *map(str, paths)],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={**os.environ, **(env or {})},
+    )
+    return json.loads(p.stdout)
+
+
+def median(values):
+    v = sorted(values)
+    return v[len(v) // 2]
 
 
 def main():
@@ -124,13 +155,20 @@ def main():
     ap.add_argument("--keep", help="write the log here and keep it")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        path = Path(args.keep) if args.keep else Path(tmp) / "bench.log"
+        tmp = Path(tmp)
+        path = Path(args.keep) if args.keep else tmp / "bench.log"
         t = time.perf_counter()
         size, n = write_log(path, args.mb)
         print(
             f"simulated log: {size / 1e6:.1f} MB, {n} messages "
             f"(written in {time.perf_counter() - t:.1f} s)"
         )
+        second = tmp / "second.log"
+        second.write_bytes(path.read_bytes()[:-1] + b"\0")  # another log (another sha256)
+        gz = tmp / "bench.log.gz"
+        t = time.perf_counter()
+        subprocess.run(["gzip", "-6", "-k", "-c", str(path)], stdout=gz.open("wb"), check=True)
+        print(f"gzip -6: {gz.stat().st_size / 1e6:.1f} MB (in {time.perf_counter() - t:.1f} s)")
         base = subprocess.run(
             [
                 sys.executable,
@@ -146,26 +184,49 @@ def main():
             f"resident memory of a process that has only imported camplan: "
             f"{float(base.stdout):.0f} MB"
         )
-        for mode in ("info", "distribution"):
-            runs = []
-            for _ in range(args.repeat):
-                p = subprocess.run(
-                    [sys.executable, "-c", CHILD, mode, str(path)],
-                    capture_output=True,
-                    text=True,
-                    check=True,
-                    env=dict(os.environ),
-                )
-                runs.append(json.loads(p.stdout))
-            secs = sorted(r["s"] for r in runs)
-            med = secs[len(secs) // 2]
+        rows = {}
+        for label, mode, paths, jobs in (
+            ("logs info", "info", [path], 1),
+            ("distribution, every frame decoded (reference)", "all-frames", [path], 1),
+            ("distribution", "distribution", [path], 1),
+            ("distribution from .log.gz", "distribution", [gz], 1),
+        ):
+            runs = [child(mode, paths, jobs) for _ in range(args.repeat)]
+            med = median(r["s"] for r in runs)
+            rows[label] = med
             rss = max(r["rss_mb"] for r in runs)
             print(
-                f"{mode:>12}: median {med:.2f} s over {args.repeat} runs -> "
-                f"{size / 1e6 / med:.1f} MB/s, {runs[0]['messages'] / med:,.0f} messages/s; "
+                f"{label:>48}: median {med:.2f} s -> {size / 1e6 / med:.1f} MB/s "
+                f"(uncompressed), {runs[0]['messages'] / med:,.0f} messages/s; "
                 f"peak RSS {rss:.0f} MB"
-                + (f"; {runs[0]['counted']} robot samples" if mode == "distribution" else "")
             )
+        ref = rows["distribution, every frame decoded (reference)"]
+        print(f"lazy decoding: {ref / rows['distribution']:.2f}x decoding every frame")
+
+        # two logs, one process at a time and two at once (wall time of the whole build)
+        pairs = []
+        for _ in range(args.repeat):
+            one = child("distribution", [path, second], 1)["s"]
+            two = child("distribution", [path, second], 2)["s"]
+            pairs.append((one, two))
+        one, two = median(p[0] for p in pairs), median(p[1] for p in pairs)
+        ratios = sorted(a / b for a, b in pairs)
+        print(
+            f"two logs: --jobs 1 {one:.2f} s, --jobs 2 {two:.2f} s: {one / two:.2f}x "
+            f"(pairs: {', '.join(f'{r:.2f}' for r in ratios)})"
+        )
+
+        # the sample cache: a first build fills it, a second (another team) reuses it
+        firsts, seconds = [], []
+        for k in range(args.repeat):
+            env = {"XDG_CACHE_HOME": str(tmp / f"cache{k}")}
+            firsts.append(child("cached", [path], 1, env)["s"])
+            seconds.append(child("cached", [path], 1, {**env, "BENCH_TEAM": "yellow"})["s"])
+        f, s2 = median(firsts), median(seconds)
+        print(
+            f"sample cache: first build {f:.2f} s, second (another team) {s2:.3f} s "
+            f"= {100 * s2 / f:.1f} % of the first"
+        )
 
 
 if __name__ == "__main__":

@@ -9,23 +9,74 @@ The calls users script batch studies with::
     table = sweep(sc, range(2, 10), seed=0)
 """
 
-from camplan.core._version import __version__  # noqa: E402
-from camplan.core.camera import Lens, Orientation  # noqa: E402
-from camplan.core.constraints import Constraints, Truss, Zone  # noqa: E402
-from camplan.core.distribution import Distribution  # noqa: E402
-from camplan.core.errors import (  # noqa: E402
-    CamplanError,
-    CamplanWarning,
-    FileFormatError,
-    ParameterError,
-)
-from camplan.core.field import PRESETS, Field  # noqa: E402
-from camplan.core.layout import Layout  # noqa: E402
-from camplan.core.model import Model, Raster  # noqa: E402
-from camplan.core.risk import evaluate, risk_map, value_and_gradient  # noqa: E402
-from camplan.core.scenario import Scenario, SearchRange  # noqa: E402
-from camplan.core.solver import optimize, solve, sweep, sweep_steps  # noqa: E402
-from camplan.core.views import Optic, view_report  # noqa: E402
+from typing import TYPE_CHECKING
+
+from camplan.core._version import __version__
+
+# The names below are imported when first used: reading logs (a worker process of
+# --jobs) then starts without the numba kernels it does not need.
+_EXPORTS = {
+    "CamplanError": "camplan.core.errors",
+    "CamplanWarning": "camplan.core.errors",
+    "Constraints": "camplan.core.constraints",
+    "Distribution": "camplan.core.distribution",
+    "Field": "camplan.core.field",
+    "FileFormatError": "camplan.core.errors",
+    "Layout": "camplan.core.layout",
+    "Lens": "camplan.core.camera",
+    "Model": "camplan.core.model",
+    "Optic": "camplan.core.views",
+    "Orientation": "camplan.core.camera",
+    "PRESETS": "camplan.core.field",
+    "ParameterError": "camplan.core.errors",
+    "Raster": "camplan.core.model",
+    "Scenario": "camplan.core.scenario",
+    "SearchRange": "camplan.core.scenario",
+    "Truss": "camplan.core.constraints",
+    "Zone": "camplan.core.constraints",
+    "evaluate": "camplan.core.risk",
+    "optimize": "camplan.core.solver",
+    "risk_map": "camplan.core.risk",
+    "solve": "camplan.core.solver",
+    "sweep": "camplan.core.solver",
+    "sweep_steps": "camplan.core.solver",
+    "value_and_gradient": "camplan.core.risk",
+    "view_report": "camplan.core.views",
+}
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'camplan.core' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS))
+
+
+if TYPE_CHECKING:  # the same names, for type checkers
+    from camplan.core.camera import Lens, Orientation  # noqa: F401
+    from camplan.core.constraints import Constraints, Truss, Zone  # noqa: F401
+    from camplan.core.distribution import Distribution  # noqa: F401
+    from camplan.core.errors import (  # noqa: F401
+        CamplanError,
+        CamplanWarning,
+        FileFormatError,
+        ParameterError,
+    )
+    from camplan.core.field import PRESETS, Field  # noqa: F401
+    from camplan.core.layout import Layout  # noqa: F401
+    from camplan.core.model import Model, Raster  # noqa: F401
+    from camplan.core.risk import evaluate, risk_map, value_and_gradient  # noqa: F401
+    from camplan.core.scenario import Scenario, SearchRange  # noqa: F401
+    from camplan.core.solver import optimize, solve, sweep, sweep_steps  # noqa: F401
+    from camplan.core.views import Optic, view_report  # noqa: F401
 
 __all__ = [
     "PRESETS",
