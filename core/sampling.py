@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from array import array
-from collections import Counter
+from collections import Counter, defaultdict
 from collections.abc import Generator
 from dataclasses import asdict, dataclass, field
 
@@ -219,20 +219,23 @@ class _Pending:
         self.decode = decode  # payload -> (list of (colour, id, x, y), packet) or None
         self.eager = eager
         self.stale_ns = stale_ns
-        self.frames: dict = {}  # key -> [(seq, ts, mtype, offset, payload)]
-        self.reported: dict = {}  # key -> {(colour, id): ts of its latest decoded report}
+        # key -> [(ts, type, offset, payload)]; the stream offset orders them as the file
+        self.frames: defaultdict = defaultdict(list)
+        self.reported: dict = {}  # key -> per colour {id: (ts, x, y) of its latest report}
         self.decoded = 0
-
-    def add(self, key, seq, ts, mtype, offset, payload) -> None:
-        lst = self.frames.get(key)
-        if lst is None:
-            self.frames[key] = [(seq, ts, mtype, offset, payload)]
-        else:
-            lst.append((seq, ts, mtype, offset, payload))
+        self.counts: Counter = Counter()  # key -> frames added (counted when consumed)
 
     def clear(self) -> None:
+        self.count()
         self.frames.clear()
         self.reported.clear()
+
+    def count(self) -> Counter:
+        """Frames added per key (all of them: call when reading ends)."""
+        for key, lst in self.frames.items():
+            self.counts[key] += len(lst)
+            self.frames[key] = []
+        return self.counts
 
     def resolve(self, und, latest, keep: bool) -> list:
         """Decode what the sample now needs and bring ``latest`` (per colour: robot id ->
@@ -243,20 +246,22 @@ class _Pending:
         kept: list = []
         newest = []  # (seq, yellow, blue) of every camera's newest frame
         work = []
+        counts = self.counts
         for key, lst in self.frames.items():
             if not lst:
                 continue
+            counts[key] += len(lst)
             first = key not in self.reported
             rep: tuple[dict, dict] = self.reported.setdefault(key, ({}, {}))
             j = len(lst) - 1
             got = None
             while j >= 0 and got is None:
-                seq, ts, mtype, offset, payload = lst[j]
+                ts, mtype, seq, payload = lst[j]
                 got = decode(payload, ts)
                 self.decoded += 1
                 j -= 1
                 if got is None:
-                    und.later(mtype, offset)
+                    und.later(mtype, seq)
             if got is None:
                 lst.clear()
                 continue
@@ -307,7 +312,7 @@ class _Pending:
         for lst, j, need, rep in work:
             ry, rb = rep
             while j >= 0:
-                seq, ts, mtype, offset, payload = lst[j]
+                ts, mtype, seq, payload = lst[j]
                 j -= 1
                 if need is not None:
                     need = {r for r in need if best.get(r, -1) < seq}
@@ -316,7 +321,7 @@ class _Pending:
                 got = decode(payload, ts)
                 self.decoded += 1
                 if got is None:
-                    und.later(mtype, offset)
+                    und.later(mtype, seq)
                     continue
                 ys, bs, pkt = got
                 if keep:
@@ -348,16 +353,17 @@ def _vision_frame(bad_ids):
         except DecodeError:
             return None
         det = pkt.detection
-        out = []
-        for group in (det.robots_yellow, det.robots_blue):
-            rows = [(r.robot_id, (ts, r.x, r.y)) for r in group]
-            if rows and max(rows)[0] > top:
-                for rid, _ in rows:
-                    if rid > top:
-                        bad_ids[rid] += 1
-                rows = [row for row in rows if row[0] <= top]
-            out.append(dict(rows))  # an id twice in a frame: its last report (file order)
-        return out[0], out[1], pkt
+        # an id twice in a frame: its last report (as in file order)
+        ys = {r.robot_id: (ts, r.x, r.y) for r in det.robots_yellow}
+        bs = {r.robot_id: (ts, r.x, r.y) for r in det.robots_blue}
+        for rows, group in ((ys, det.robots_yellow), (bs, det.robots_blue)):
+            if rows and max(rows) > top:
+                for r in group:
+                    if r.robot_id > top:
+                        bad_ids[r.robot_id] += 1
+                for rid in [rid for rid in rows if rid > top]:
+                    del rows[rid]
+        return ys, bs, pkt
 
     return decode
 
@@ -586,17 +592,41 @@ def _read(reader, opts, index, files, every, collect=None, decode_all=False):
         vision.sample(t, stale_ns, sid)
         tracker.sample(t, stale_ns, sid)
 
-    prev = None  # timestamp of the previous message
+    prev = 1 << 63  # timestamp of the previous message (none yet: no fast path)
     seg_start = seg_end = None  # the current stretch of plausible timestamps
     counted_ns = 0  # duration of the stretches before it
     jumps = 0
     vision_head, tracker_head, referee = VISION_HEAD, TRACKER_HEAD, _REFEREE
     vis_frames = vis_pending.frames
-    cams: dict = {}  # camera id -> detection frames
     stop = False
     next_report = every
     for block in reader.frame_blocks():
-        for ts, mtype, offset, payload in block:
+        for msg in block:
+            ts, mtype, offset, payload = msg
+            if mtype == VISION_2014 and prev <= ts < next_t and not und.run:
+                # The common case, on time and no sample due (next_t is at most a sample
+                # period after prev, so no jump either): the envelope, kept by camera.
+                try:
+                    pkt = vision_head(payload)
+                except DecodeError:
+                    pass  # counted on the careful path below
+                else:
+                    n += 1
+                    prev = ts
+                    if ts > seg_end:
+                        seg_end = ts
+                        if ts > last_t:
+                            last_t = ts
+                    if pkt.HasField("detection"):
+                        vis_frames[pkt.detection.camera_id].append(msg)
+                    if pkt.HasField("geometry"):
+                        try:
+                            geo = ssl_vision_pb2.SSL_WrapperPacket.FromString(payload).geometry
+                        except DecodeError:
+                            und.later(mtype, offset)
+                        else:
+                            field_size = geometry_of(geo, calib, {}) or field_size
+                    continue
             # Each message's envelope only (its camera, its tracker source); the robots
             # are decoded when a sample needs them (see _Pending).
             try:
@@ -684,15 +714,10 @@ def _read(reader, opts, index, files, every, collect=None, decode_all=False):
                     tracker.stats["other tracker source ignored"] += 1
                     continue
                 tracker.packets += 1
-                trk_pending.add(0, n, ts, mtype, offset, payload)
+                trk_pending.frames[0].append(msg)
             else:
                 if pkt.HasField("detection"):
-                    cid = pkt.detection.camera_id
-                    cams[cid] = cams.get(cid, 0) + 1
-                    lst = vis_frames.get(cid)
-                    if lst is None:
-                        vis_frames[cid] = lst = []
-                    lst.append((n, ts, mtype, offset, payload))
+                    vis_frames[pkt.detection.camera_id].append(msg)
                 if pkt.HasField("geometry"):
                     try:
                         geo = ssl_vision_pb2.SSL_WrapperPacket.FromString(payload).geometry
@@ -700,13 +725,14 @@ def _read(reader, opts, index, files, every, collect=None, decode_all=False):
                         und.later(mtype, offset)
                     else:
                         field_size = geometry_of(geo, calib, {}) or field_size
-            if n >= next_report:
-                next_report += every
-                yield LoadProgress(path, index, files, reader.bytes_read, reader.total_bytes, n)
         if stop:
             break
+        if n >= next_report:
+            next_report = n + every
+            yield LoadProgress(path, index, files, reader.bytes_read, reader.total_bytes, n)
     if eager:
         resolve()  # the frames after the last sample time (not needed by a sample)
+    cams = vis_pending.count()  # camera id -> detection frames
     vision.packets = sum(cams.values())
     und.finish()
     yield LoadProgress(path, index, files, reader.bytes_read, reader.total_bytes, n)
