@@ -17,6 +17,7 @@ import argparse
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -126,9 +127,12 @@ else:
     res = run(distribution_steps(paths, raster, opts, jobs=jobs))
     occ = type("O", (), {"summary": res.summaries[0]})()
 el = time.perf_counter() - t
+# the peak resident memory of this process since it started (VmHWM: not the parent's
+# pages before exec, which ru_maxrss counts)
+hwm = [l for l in open("/proc/self/status") if l.startswith("VmHWM")][0].split()[1]
 print(json.dumps({"s": el, "messages": occ.summary.messages["total"],
                   "counted": occ.summary.samples.get("counted", 0),
-                  "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+                  "rss_mb": int(hwm) / 1024}))
 """
 
 
@@ -163,8 +167,13 @@ def main():
             f"simulated log: {size / 1e6:.1f} MB, {n} messages "
             f"(written in {time.perf_counter() - t:.1f} s)"
         )
-        second = tmp / "second.log"
-        second.write_bytes(path.read_bytes()[:-1] + b"\0")  # another log (another sha256)
+        second = tmp / "second.log"  # another log (another sha256), copied in chunks
+        shutil.copyfile(path, second)
+        with open(second, "r+b") as fh:
+            fh.seek(-1, 2)
+            last = fh.read(1)
+            fh.seek(-1, 2)
+            fh.write(bytes([last[0] ^ 1]))
         gz = tmp / "bench.log.gz"
         t = time.perf_counter()
         subprocess.run(["gzip", "-6", "-k", "-c", str(path)], stdout=gz.open("wb"), check=True)
@@ -173,8 +182,9 @@ def main():
             [
                 sys.executable,
                 "-c",
-                "import resource, camplan.core.occupancy;"
-                "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss/1024)",
+                "import camplan.core.occupancy;"
+                "print([int(l.split()[1]) / 1024 for l in open('/proc/self/status')"
+                " if l.startswith('VmHWM')][0])",
             ],
             capture_output=True,
             text=True,

@@ -289,6 +289,14 @@ def _read_one(task):
     return dataclasses.replace(occ, field_size=None if fs is None else fs.SerializeToString())
 
 
+def _read_here(task):
+    """A task read in this process beside the workers (as :func:`_read_one` returns it)."""
+    path, raster, opts, index, files, cache = task
+    occ = yield from read_log_steps(path, raster, opts, index, files, cache=cache)
+    fs = occ.field_size
+    return dataclasses.replace(occ, field_size=None if fs is None else fs.SerializeToString())
+
+
 def _field_size(raw):
     from camplan.resources import ssl_vision_pb2
 
@@ -301,7 +309,7 @@ def read_logs_parallel(paths, raster, opts, jobs, cancel, indices, files, cache=
     cancelled). Each log is read by the same code as one at a time, so the counts are the
     same cell by cell."""
     tasks = [(str(p), raster, opts, i, files, cache) for p, i in zip(paths, indices)]
-    results = yield from run_parallel(_read_one, tasks, jobs, cancel)
+    results = yield from run_parallel(_read_one, tasks, jobs, cancel, inline=_read_here)
     return {
         i: None if occ is None else dataclasses.replace(occ, field_size=_field_size(occ.field_size))
         for i, occ in zip(indices, results)

@@ -155,6 +155,12 @@ def _replay_one(task):
         return stop.value
 
 
+def _replay_here(task):
+    """One log's samples read in this process beside the workers (as :func:`_replay_one`)."""
+    p, opts, z_R, i, files = task
+    return (yield from _read_replay_log(p, opts, z_R, i, files, every=20_000))
+
+
 def replay_steps(
     paths,
     opts: OccupancyOptions = OccupancyOptions(),
@@ -178,7 +184,7 @@ def replay_steps(
     done = None
     if jobs > 1 and len(paths) > 1:
         tasks = [(str(p), opts, z_R, i, len(paths)) for i, p in enumerate(paths)]
-        done = yield from run_parallel(_replay_one, tasks, jobs, cancel)
+        done = yield from run_parallel(_replay_one, tasks, jobs, cancel, inline=_replay_here)
     for i, p in enumerate(paths):
         if done is not None:
             got = done[i]

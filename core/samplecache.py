@@ -53,9 +53,10 @@ class LogSamples:
 
     ``states`` lists the distinct game states at sample times, each [referee seen,
     running, yellow team name, blue team name (names None: not given yet),
-    blue_team_on_positive_half (None: unknown)]. Every sample time and colour with fresh robots is a *group*: its state
-    (``group_state``), colour (``group_colour``, 0 yellow, 1 blue) and robot count
-    (``group_n``); ``xy`` holds the positions (mm) of the groups' robots in order.
+    blue_team_on_positive_half (None: unknown)]. Every sample time and colour with
+    fresh robots is a *group*: its state (``group_state``), colour (``group_colour``,
+    0 yellow, 1 blue) and robot count (``group_n``); ``xy`` holds the positions (mm)
+    of the groups' robots in order.
     ``summary`` is the log's :class:`~camplan.core.sampling.LogSummary` as a dict, with
     the warnings found while reading (the first ``reader_warnings`` from the reader).
     """

@@ -1009,46 +1009,120 @@ _PROGRESS = None  # in a worker process: the queue its progress records go to
 def report(progress) -> None:
     """From a worker process started by :func:`run_parallel`: send a progress record."""
     if _PROGRESS is not None:
-        _PROGRESS.put(progress)
+        _PROGRESS.put(("progress", None, progress))
 
 
-def _init_worker(queue) -> None:
+def _take(counter, n: int):
+    """The next task's index (shared by the processes), or None when none is left."""
+    with counter.get_lock():
+        k = counter.value
+        if k >= n:
+            return None
+        counter.value = k + 1
+        return k
+
+
+def _worker_loop(worker, tasks, counter, out) -> None:
+    """A worker process: run ``worker`` on the next task left until none is."""
     global _PROGRESS
-    _PROGRESS = queue
+    _PROGRESS = out
+    while True:
+        k = _take(counter, len(tasks))
+        if k is None:
+            return
+        try:
+            result = worker(tasks[k])
+        except BaseException as e:  # sent to the parent, which raises it
+            try:
+                out.put(("error", k, e))
+            except Exception:  # an exception that does not pickle: its text
+                out.put(("error", k, RuntimeError(f"{type(e).__name__}: {e}")))
+            if not isinstance(e, Exception):
+                return
+            continue
+        out.put(("done", k, result))
 
 
-def run_parallel(worker, tasks: list, jobs: int, cancel=None):
+def run_parallel(worker, tasks: list, jobs: int, cancel=None, inline=None):
     """Run ``worker(task)`` (a module-level function) for every task in up to ``jobs``
     processes started fresh (spawn: never forked from a process with threads); a
     generator of the workers' progress records (see :func:`report`) returning their
-    results in task order. ``cancel`` (a threading.Event) or Ctrl-C stops every worker at
-    once; the tasks not finished then give None. A worker's error is raised here."""
+    results in task order. With ``inline`` (task -> a generator of progress returning
+    the same result as ``worker``) this process reads tasks too, beside ``jobs`` - 1
+    workers: it is not left waiting, and one process fewer is started.
+
+    ``cancel`` (a threading.Event) or Ctrl-C stops every worker at once; the tasks not
+    finished then give None. A worker's error is raised here; a worker that dies
+    (killed, out of memory) is an error naming what was left to read."""
     import multiprocessing as mp
     import queue as _queue
 
     ctx = mp.get_context("spawn")
-    q = ctx.Queue()
-    pool = ctx.Pool(max(1, min(jobs, len(tasks))), initializer=_init_worker, initargs=(q,))
+    out = ctx.Queue()
+    counter = ctx.Value("q", 0)
+    n = max(1, min(jobs, len(tasks)))
+    if inline is not None:
+        n -= 1
+    procs = [
+        ctx.Process(target=_worker_loop, args=(worker, tasks, counter, out), daemon=True)
+        for _ in range(n)
+    ]
     results: list = [None] * len(tasks)
+    left = set(range(len(tasks)))
+    finished = False
+    mine = None  # (index, generator) of the task this process reads
+    pulling = inline is not None
     try:
-        pending = {k: pool.apply_async(worker, (t,)) for k, t in enumerate(tasks)}
-        while pending:
+        for p in procs:
+            p.start()
+        while left:
             if cancel is not None and cancel.is_set():
-                pool.terminate()
                 return results
+            if mine is None and pulling:
+                k = _take(counter, len(tasks))
+                if k is None:
+                    pulling = False
+                else:
+                    mine = (k, inline(tasks[k]))
+            if mine is not None:
+                try:
+                    yield next(mine[1])
+                except StopIteration as stop:
+                    results[mine[0]] = stop.value
+                    left.discard(mine[0])
+                    mine = None
             try:
-                yield q.get(timeout=0.1)
+                if mine is not None or pulling:
+                    kind, k, value = out.get_nowait()
+                else:
+                    kind, k, value = out.get(timeout=0.1)
             except _queue.Empty:
-                pass
-            for k in [k for k, task in pending.items() if task.ready()]:
-                results[k] = pending.pop(k).get()
-        while True:  # the last progress records
-            try:
-                yield q.get_nowait()
-            except _queue.Empty:
-                break
-        pool.close()
+                dead = [p for p in procs if p.exitcode not in (None, 0)]
+                if dead:
+                    raise RuntimeError(
+                        f"a worker process ended with exit code {dead[0].exitcode} while "
+                        f"reading {', '.join(str(tasks[i][0]) for i in sorted(left))}"
+                    ) from None
+                continue
+            if kind == "progress":
+                yield value
+            elif kind == "done":
+                results[k] = value
+                left.discard(k)
+            else:
+                raise value
+        finished = True
         return results
     finally:
-        pool.terminate()
-        pool.join()
+        if mine is not None:
+            mine[1].close()
+        for p in procs:
+            if not finished and p.is_alive():
+                p.terminate()
+        for p in procs:
+            p.join(timeout=5)
+            if p.is_alive():  # pragma: no cover - a worker that ignores SIGTERM
+                p.kill()
+                p.join()
+        out.cancel_join_thread()
+        out.close()

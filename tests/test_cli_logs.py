@@ -181,3 +181,45 @@ def test_several_logs_in_parallel_give_the_same_distribution(tmp_path):
     gen = distribution_steps([a, b], raster, OccupancyOptions(), jobs=2, cancel=cancel)
     with pytest.raises(Exception, match="no robot positions"):
         drive(gen)
+
+
+def _die(task):
+    """A worker that is killed (as by the kernel when out of memory)."""
+    import os
+    import signal
+
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def _fail(task):
+    raise ValueError(f"bad task {task[0]}")
+
+
+def _square(task):
+    return task[1] ** 2
+
+
+def _square_here(task):
+    yield task
+    return task[1] ** 2
+
+
+def test_the_runner_balances_tasks_and_names_a_worker_that_dies(monkeypatch):
+    """More tasks than processes, this process reading beside the workers: every result
+    in order. A killed worker, or a worker's error, ends the run with an error."""
+    from pathlib import Path
+
+    from camplan.core.sampling import run_parallel
+    from camplan.core.solver import run as drive
+
+    # the workers (fresh processes, given this sys.path) import this module's functions
+    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parent.parent))
+
+    tasks = [(f"t{k}", k) for k in range(7)]
+    for inline in (None, _square_here):
+        got = drive(run_parallel(_square, tasks, 2, inline=inline))
+        assert got == [k * k for k in range(7)]
+    with pytest.raises(RuntimeError, match="exit code -9 while reading t0"):
+        drive(run_parallel(_die, tasks[:2], 2))
+    with pytest.raises(ValueError, match="bad task t"):
+        drive(run_parallel(_fail, tasks[:3], 2))
