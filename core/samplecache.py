@@ -22,6 +22,7 @@ from __future__ import annotations
 import base64
 import contextlib
 import hashlib
+import io
 import json
 import os
 import struct
@@ -105,13 +106,21 @@ class LogSamples:
 
     # -- bytes ---------------------------------------------------------------------------
     def to_bytes(self, key: dict) -> bytes:
-        arrays, blobs, offset = [], [], 0
+        buf = io.BytesIO()
+        self.write_to(buf, key)
+        return buf.getvalue()
+
+    def write_to(self, fh, key: dict) -> None:
+        """Write the entry to ``fh`` as it goes (the arrays are not copied), ending in the
+        sha256 of everything before it."""
+        arrays: list = []
+        blobs: list = []
+        offset = 0
         for name, (dtype, _ndim) in _ARRAYS.items():
             a = np.ascontiguousarray(getattr(self, name), dtype=dtype)
-            raw = a.tobytes()
             arrays.append({"name": name, "shape": list(a.shape), "offset": offset})
-            blobs.append(raw)
-            offset += len(raw)
+            blobs.append(memoryview(a).cast("B"))  # type: ignore[arg-type]
+            offset += a.nbytes
         head = {
             "format": FORMAT,
             "key": key,
@@ -129,8 +138,11 @@ class LogSamples:
         }
         # NaN and infinities stay what they were (a damaged log's geometry can carry them)
         text = json.dumps(head, separators=(",", ":")).encode()
-        body = MAGIC + struct.pack("<Q", len(text)) + text + b"".join(blobs)
-        return body + hashlib.sha256(body).digest()
+        sha = hashlib.sha256()
+        for part in (MAGIC, struct.pack("<Q", len(text)), text, *blobs):
+            sha.update(part)
+            fh.write(part)
+        fh.write(sha.digest())
 
     @classmethod
     def from_bytes(cls, data: bytes, key: dict) -> LogSamples:
@@ -138,7 +150,8 @@ class LogSamples:
         out (damage, another format, another key)."""
         if len(data) < len(MAGIC) + 8 + 32 or not data.startswith(MAGIC):
             raise ValueError("not a camplan samples file")
-        body, digest = data[:-32], data[-32:]
+        mv = memoryview(data)  # views, not copies, of a file that can be tens of MB
+        body, digest = mv[:-32], bytes(mv[-32:])
         if hashlib.sha256(body).digest() != digest:
             raise ValueError("its checksum does not match (damaged or truncated)")
         (n,) = struct.unpack_from("<Q", body, len(MAGIC))
@@ -146,15 +159,15 @@ class LogSamples:
         if start + n > len(body):
             raise ValueError("its header runs past the end")
         try:
-            head = json.loads(body[start : start + n])
+            head = json.loads(bytes(body[start : start + n]))
         except (ValueError, UnicodeDecodeError) as e:
             raise ValueError(f"its header is not JSON ({e})") from None
         if not isinstance(head, dict) or head.get("format") != FORMAT:
             raise ValueError("another format version")
         if head.get("key") != key:
             raise ValueError("it belongs to another log or other options")
-        blob = memoryview(body)[start + n :]
-        arrays = {}
+        blob = body[start + n :]
+        arrays: dict = {}
         try:
             specs = {a["name"]: a for a in head["arrays"]}
             for name, (dtype, ndim) in _ARRAYS.items():
@@ -167,9 +180,8 @@ class LogSamples:
                 size = count * np.dtype(dtype).itemsize
                 if off + size > len(blob):
                     raise ValueError(f"array {name} runs past the end")
-                arrays[name] = (
-                    np.frombuffer(blob[off : off + size], dtype=dtype).reshape(shape).copy()
-                )
+                # read-only views of ``data`` (kept alive by them): no copy
+                arrays[name] = np.frombuffer(blob[off : off + size], dtype=dtype).reshape(shape)
             fs = head["field_size"]
             out = cls(
                 options=head["options"],
@@ -266,11 +278,7 @@ class SampleCache:
 
     def put(self, sha256: str, options: dict, samples: LogSamples) -> bool:
         """Keep ``samples``; False when the cache could not be written (never an error)."""
-        try:
-            data = samples.to_bytes(self.key(sha256, options))
-        except (TypeError, ValueError):  # pragma: no cover - the samples are camplan's own
-            return False
-        if len(data) > self.max_bytes:
+        if samples.xy.nbytes > self.max_bytes:
             return False
         p = self.entry(sha256, options)
         tmp = None
@@ -278,10 +286,12 @@ class SampleCache:
             self.root.mkdir(parents=True, exist_ok=True)
             fd, tmp = tempfile.mkstemp(prefix=".entry.", suffix=".tmp", dir=self.root)
             with os.fdopen(fd, "wb") as fh:
-                fh.write(data)
+                samples.write_to(fh, self.key(sha256, options))
+            if os.path.getsize(tmp) > self.max_bytes:
+                return False
             os.replace(tmp, p)
             tmp = None
-        except OSError:
+        except (OSError, TypeError, ValueError):  # a full disk; never the build's failure
             return False
         finally:
             if tmp is not None:

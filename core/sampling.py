@@ -178,17 +178,15 @@ class _Points:
     number: a long log's samples take a few MB)."""
 
     def __init__(self):
-        self.xs = array("d")
-        self.ys = array("d")
+        self.xy = array("d")  # x, y, x, y, ...
         self.groups = array("q")  # state id, colour, n: three numbers a group
 
     def add(self, state_id, colour, fresh) -> None:
         self.groups.extend((state_id, colour, len(fresh)))
-        self.xs.extend([p[0] for p in fresh])
-        self.ys.extend([p[1] for p in fresh])
+        self.xy.extend([v for p in fresh for v in p])
 
     def array(self) -> np.ndarray:
-        return np.stack([np.frombuffer(self.xs), np.frombuffer(self.ys)], axis=1).reshape(-1, 2)
+        return np.frombuffer(self.xy, dtype=np.float64).reshape(-1, 2)
 
     def group_array(self) -> np.ndarray:
         return np.frombuffer(self.groups, dtype=np.int64).reshape(-1, 3)
@@ -893,27 +891,34 @@ def bin_samples(samples: LogSamples, raster: Raster | None, opts: OccupancyOptio
     unknown = binned & opts.mirror & (g_side < 0)
     flip = binned & opts.mirror & (g_side > 0)
 
-    # every point: its group's decision
-    pg = np.repeat(np.arange(gs.size), gn)
-    take = binned[pg]
-    xy = samples.xy[take]
-    gi = pg[take]
     if raster is None:
         inside_g = np.where(binned, gn, 0)
-        counts = None
+        counts: np.ndarray | None = None
     else:
-        fin = np.isfinite(xy).all(axis=1)
-        xy, gi = xy[fin], gi[fin]
-        xy = np.where(flip[gi][:, None], -xy, xy)
-        i = np.floor((xy[:, 0] - raster.x[0]) * (1.0 / raster.step) + 0.5)
-        j = np.floor((xy[:, 1] - raster.y[0]) * (1.0 / raster.step) + 0.5)
-        ok = (i >= 0) & (i < raster.nx) & (j >= 0) & (j < raster.ny)
-        inside_g = np.bincount(gi[ok], minlength=gs.size)
+        # every point takes its group's decision; in chunks of groups, so that memory
+        # stays bounded however long the log
+        inside_g = np.zeros(gs.size, dtype=np.int64)
+        total = np.zeros(raster.nx * raster.ny, dtype=np.int64)
         referee = bool(seen.any())
-        keep = ok & (g_seen[gi] | (not referee))
-        flat = i[keep].astype(np.int64) * raster.ny + j[keep].astype(np.int64)
-        counts = np.bincount(flat, minlength=raster.nx * raster.ny).astype(np.float64)
-        counts = counts.reshape(raster.shape)
+        starts = np.concatenate([[0], np.cumsum(gn, dtype=np.int64)])
+        chunk = 1 << 14  # groups (about 200 000 points)
+        for g0 in range(0, gs.size, chunk):
+            g1 = min(gs.size, g0 + chunk)
+            pg = np.repeat(np.arange(g0, g1), gn[g0:g1])
+            xy = samples.xy[starts[g0] : starts[g1]]
+            take = binned[pg]
+            xy, gi = xy[take], pg[take]
+            fin = np.isfinite(xy).all(axis=1)
+            xy, gi = xy[fin], gi[fin]
+            xy = np.where(flip[gi][:, None], -xy, xy)
+            i = np.floor((xy[:, 0] - raster.x[0]) * (1.0 / raster.step) + 0.5)
+            j = np.floor((xy[:, 1] - raster.y[0]) * (1.0 / raster.step) + 0.5)
+            ok = (i >= 0) & (i < raster.nx) & (j >= 0) & (j < raster.ny)
+            inside_g += np.bincount(gi[ok], minlength=gs.size)
+            keep = ok & (g_seen[gi] | (not referee))
+            flat = i[keep].astype(np.int64) * raster.ny + j[keep].astype(np.int64)
+            total += np.bincount(flat, minlength=raster.nx * raster.ny)
+        counts = total.astype(np.float64).reshape(raster.shape)
 
     def stats_of(mask):
         out: Counter = Counter()
