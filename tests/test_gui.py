@@ -199,6 +199,45 @@ def test_logs_load_through_the_worker(qtbot, tmp_path, win):
     assert win.doc.value == pytest.approx(evaluate(win.doc.scenario, win.doc.cameras))
 
 
+def test_the_window_builds_from_cached_samples_after_another_choice(
+    qtbot, tmp_path, win, monkeypatch
+):
+    """Issue 15: the window reads two logs in processes and keeps their samples; building
+    again with another team or mirroring reads no log, and every build is the core's
+    distribution for the same options (also after the options change back)."""
+    from camplan.core.occupancy import OccupancyOptions, distribution_steps
+    from camplan.core.solver import run as drive
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    root = tmp_path / "xdg" / "camplan" / "samples"
+    a = SimGame().write(tmp_path / "a.log")
+    b = SimGame(seed=1, colour_swap=True).write(tmp_path / "b.log")
+    run_job(qtbot, win, lambda: win.scan_logs([str(a), str(b)]))
+    win.distribution.src.setCurrentText("vision")
+    raster = win.doc.scenario.raster
+
+    def core(**opts):
+        return drive(distribution_steps([a, b], raster, OccupancyOptions(**opts))).distribution
+
+    entries = None
+    for team, mirror in (("Beta", True), ("Alpha", False), ("yellow", True), ("Beta", True)):
+        win.distribution.team.setCurrentText(team)
+        win.distribution.mirror.setChecked(mirror)
+        run_job(qtbot, win, win.build_distribution)
+        dist = win.doc.scenario.distribution
+        o = win.distribution.options()
+        assert (o["team"], o["mirror"]) == (team, mirror)
+        np.testing.assert_array_equal(dist.counts, core(**o).counts)
+        assert win.doc.value == pytest.approx(evaluate(win.doc.scenario, win.doc.cameras))
+        # an entry written again would be a new file (written beside, then renamed)
+        now = [(e, e.stat().st_ino) for e in sorted(root.glob("*.samples"))]
+        if entries is None:
+            entries = now
+        else:  # the same files, used again: no log was read again
+            assert now == entries
+    assert len(entries) >= 2
+
+
 def test_sweep_and_apply_n(qtbot, win):
     win.sweep.n_from.setValue(2)
     win.sweep.n_to.setValue(4)
