@@ -271,7 +271,8 @@ class JobsMixin:
                 )
             lines.extend(f"  warning: {w}" for w in s.warnings)
         self.distribution.set_teams(names)
-        self.distribution.summary.setPlainText("\n".join(lines))
+        self._scan_text = "\n".join(lines)
+        self.distribution.summary.setPlainText(self._scan_text)
         self.distribution.build.setEnabled(bool(self.log_paths))
 
     def build_distribution(self) -> None:
@@ -297,7 +298,8 @@ class JobsMixin:
     def _distribution_done(self, result) -> None:
         self.distribution.progress.setValue(1000)
         self.doc.set_distribution(result.distribution)
-        text = self.distribution.summary.toPlainText()
+        # what the logs hold, then this build's figures (not every build's so far)
+        text = getattr(self, "_scan_text", "")
         counted = int(result.distribution.counts.sum())
         extra = [f"Built: {counted} robot samples."] + [f"warning: {w}" for w in result.warnings]
         self.distribution.summary.setPlainText(text + "\n\n" + "\n".join(extra))

@@ -229,6 +229,8 @@ def test_the_window_builds_from_cached_samples_after_another_choice(
         assert (o["team"], o["mirror"]) == (team, mirror)
         np.testing.assert_array_equal(dist.counts, core(**o).counts)
         assert win.doc.value == pytest.approx(evaluate(win.doc.scenario, win.doc.cameras))
+        text = win.distribution.summary.toPlainText()
+        assert text.count("Built:") == 1 and f"Built: {int(dist.counts.sum())} " in text
         # an entry written again would be a new file (written beside, then renamed)
         now = [(e, e.stat().st_ino) for e in sorted(root.glob("*.samples"))]
         if entries is None:
