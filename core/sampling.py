@@ -12,6 +12,12 @@ The referee messages give the game state (only running time counts by
 default), the team names per colour (which may change inside a log) and the
 side each team defends (``blue_team_on_positive_half``; absent means
 unknown, never false).
+
+Reading is two steps: :func:`sample_log_steps` reads a log into its samples
+(:class:`~camplan.core.samplecache.LogSamples`: the fresh robots of every
+sample time with the game state; what the sample cache keeps), and
+:func:`bin_samples` applies the team, mirroring, running-time and raster options.
+Only the frames a sample needs are decoded (see :class:`_Pending`).
 """
 
 from __future__ import annotations
