@@ -24,13 +24,17 @@ import contextlib
 import hashlib
 import io
 import json
+import math
 import os
+import stat
 import struct
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from camplan.core.errors import ParameterError
 
 #: Bumped whenever what the samples contain or mean changes: older entries are not read.
 FORMAT = 1
@@ -210,13 +214,21 @@ def default_root() -> Path:
 
 
 def _max_bytes() -> int:
-    raw = os.environ.get("CAMPLAN_CACHE_MAX_MB")
-    if raw:
-        try:
-            return max(0, int(float(raw) * (1 << 20)))
-        except ValueError:
-            pass
-    return DEFAULT_MAX_BYTES
+    """The bound from ``CAMPLAN_CACHE_MAX_MB`` (MB; 0 or less: nothing is kept), else
+    :data:`DEFAULT_MAX_BYTES`. ParameterError for a value that is not a number."""
+    raw = os.environ.get("CAMPLAN_CACHE_MAX_MB", "").strip()
+    if not raw:
+        return DEFAULT_MAX_BYTES
+    try:
+        mb = float(raw)
+    except ValueError:
+        mb = math.nan
+    if not math.isfinite(mb):
+        raise ParameterError(
+            "CAMPLAN_CACHE_MAX_MB",
+            f"must be a number of MB (the sample cache's bound), got {raw!r}",
+        )
+    return max(0, min(int(mb * (1 << 20)), 1 << 62))
 
 
 class SampleCache:
@@ -249,27 +261,56 @@ class SampleCache:
         tag = hashlib.sha256(opts.encode()).hexdigest()[:16]
         return self.root / f"{sha256}-{tag}{SUFFIX}"
 
-    def get(self, sha256: str, options: dict, notes: list | None = None) -> LogSamples | None:
-        """The samples kept for this log and these options, or None. An entry that does
-        not check out is removed, and what was wrong goes to ``notes``."""
+    def get(
+        self, sha256: str, options: dict, notes: list | None = None, check=None
+    ) -> LogSamples | None:
+        """The samples kept for this log and these options, or None. Only a regular file
+        is read (never a FIFO, a device or what a link points to that is not a file),
+        and at most its size. An entry that does not check out (and ``check(samples)``,
+        if given, returns what is wrong with it) is removed, and what was wrong goes to
+        ``notes``."""
         p = self.entry(sha256, options)
-        try:
-            size = p.stat().st_size
-            if size > MAX_ENTRY_BYTES:
-                raise ValueError("it is larger than any entry camplan writes")
-            data = p.read_bytes()
-            samples = LogSamples.from_bytes(data, self.key(sha256, options))
-        except FileNotFoundError:
+
+        def reject(why: str, remove: bool = True) -> None:
             self.misses += 1
-            return None
-        except (OSError, ValueError) as e:
-            self.misses += 1
-            note = f"cached samples {p} ignored and rebuilt: {e}"
+            note = f"cached samples {p} not used: {why}" + (
+                "; the log was read again" if remove else ""
+            )
             self.notes.append(note)
             if notes is not None:
                 notes.append(note)
-            with contextlib.suppress(OSError):
-                p.unlink()
+            if remove:
+                with contextlib.suppress(OSError):
+                    p.unlink()
+
+        try:
+            st = os.stat(p)
+        except (FileNotFoundError, NotADirectoryError):  # no entry (or no cache folder)
+            self.misses += 1
+            return None
+        except OSError as e:
+            reject(f"cannot be read ({e.strerror})", remove=False)
+            return None
+        if stat.S_ISDIR(st.st_mode):
+            reject("a folder has its name; nothing is kept for this log", remove=False)
+            return None
+        if not stat.S_ISREG(st.st_mode):
+            reject("not a regular file")
+            return None
+        if st.st_size > MAX_ENTRY_BYTES:
+            reject("larger than any entry camplan writes")
+            return None
+        try:
+            with open(p, "rb") as fh:
+                if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):  # replaced meanwhile
+                    raise ValueError("not a regular file")
+                data = fh.read(st.st_size + 1)
+            samples = LogSamples.from_bytes(data, self.key(sha256, options))
+            problem = check(samples) if check is not None else None
+            if problem:
+                raise ValueError(problem)
+        except (OSError, ValueError) as e:
+            reject(str(e))
             return None
         with contextlib.suppress(OSError):
             os.utime(p)  # the least recently used are evicted first

@@ -27,6 +27,7 @@ from array import array
 from collections import Counter, defaultdict
 from collections.abc import Generator
 from dataclasses import asdict, dataclass, field
+from typing import Any
 
 import numpy as np
 from google.protobuf.message import DecodeError
@@ -517,12 +518,11 @@ def sample_log_steps(
         notes: list = []
         if cache is not None:
             sha = cache.file_sha256(path)
-            found = cache.get(sha, key_opts, notes)
+            found = cache.get(sha, key_opts, notes, check=lambda s: _samples_problem(s, sha))
             if found is not None:
                 size = reader.total_bytes
                 yield LoadProgress(str(path), index, files, size, size, 0)
-                found.summary["path"] = str(path)
-                return found
+                return _as_read_from(found, str(path))
         samples = yield from _read(reader, opts, index, files, every, None)
     finally:
         reader.close()
@@ -532,6 +532,87 @@ def sample_log_steps(
             f"{path}: {note}" for note in notes
         ]
     return samples
+
+
+def _as_read_from(samples: LogSamples, path: str) -> LogSamples:
+    """Cached samples as if read from ``path`` (the same bytes under another name, say):
+    the summary's path and the warnings that name the file."""
+    old = samples.summary["path"]
+    if old != path:
+        samples.summary["path"] = path
+        samples.summary["warnings"] = [
+            f"{path}: {w[len(old) + 2 :]}" if w.startswith(f"{old}: ") else w
+            for w in samples.summary["warnings"]
+        ]
+    return samples
+
+
+_SUMMARY_TYPES: dict[str, Any] = {
+    "path": str,
+    "sha256": str,
+    "bytes": int,
+    "compressed": bool,
+    "messages": dict,
+    "undecodable": dict,
+    "duration_s": (int, float),
+    "first_timestamp_ns": (int, type(None)),
+    "last_timestamp_ns": (int, type(None)),
+    "running_s": (int, float),
+    "cameras": list,
+    "teams": list,
+    "referee": bool,
+    "tracker_sources": list,
+    "source_used": str,
+    "samples": dict,
+    "field_geometry": (dict, type(None)),
+    "warnings": list,
+}
+_TEAM_KEYS = ("yellow_s", "blue_s", "positive_half_s", "negative_half_s", "unknown_half_s")
+
+
+def _samples_problem(s: LogSamples, sha256: str) -> str | None:
+    """What in cached samples is not what this version writes (checked before they are
+    used: an entry that passes its checksum can still come from another version)."""
+    d = s.summary
+    if set(d) != set(_SUMMARY_TYPES):
+        return "its summary has other fields"
+    for k, t in _SUMMARY_TYPES.items():
+        if not isinstance(d[k], t) or (t is int and isinstance(d[k], bool)):
+            return f"its summary's {k} is not what camplan writes"
+    if d["sha256"] != sha256 or d["source_used"] not in ("vision", "tracker"):
+        return "its summary is not this log's"
+    m = d["messages"]
+    if not isinstance(m.get("total"), int) or not isinstance(m.get("by_type"), dict):
+        return "its message counts are malformed"
+    for counts in (m["by_type"], d["undecodable"], d["samples"]):
+        if not all(isinstance(k, str) and type(v) is int for k, v in counts.items()):
+            return "its counts are malformed"
+    for c in d["cameras"]:
+        if not (isinstance(c, dict) and type(c.get("id")) is int and type(c.get("frames")) is int):
+            return "its cameras are malformed"
+    for t in d["teams"]:
+        if not (
+            isinstance(t, dict)
+            and isinstance(t.get("name"), str)
+            and set(t) == {"name", *_TEAM_KEYS}
+            and all(isinstance(t[k], (int, float)) for k in _TEAM_KEYS)
+        ):
+            return "its teams are malformed"
+    if not all(isinstance(x, str) for x in (*d["warnings"], *d["tracker_sources"])):
+        return "its warnings are malformed"
+    if not 0 <= s.reader_warnings <= len(d["warnings"]):
+        return "its warnings are malformed"
+    for xyz in s.calibrations.values():
+        if len(xyz) != 3:
+            return "its camera positions are malformed"
+    if s.field_size is not None:
+        try:
+            ssl_vision_pb2.SSL_GeometryFieldSize.FromString(s.field_size)
+        except DecodeError:
+            return "its field geometry does not decode"
+    if not (isinstance(s.period_s, float) and 0 < s.period_s <= 1 / MIN_RATE_HZ):
+        return "its sample period is malformed"
+    return None
 
 
 def sampling_key(opts: OccupancyOptions) -> dict:
@@ -1054,6 +1135,24 @@ def _worker_loop(worker, tasks, counter, out) -> None:
         out.put(("done", k, result))
 
 
+def _start_ignoring_interrupts(procs: list, started: list) -> None:
+    """Start the worker processes with Ctrl-C (SIGINT) ignored in them: this process
+    stops them when it is interrupted, and one interrupted while it starts Python would
+    print a fatal error. (An ignored signal stays ignored in the new program.)"""
+    import signal
+    import threading
+
+    main = threading.current_thread() is threading.main_thread()
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        for p in procs:
+            p.start()
+            started.append(p)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, old)
+
+
 def run_parallel(worker, tasks: list, jobs: int, cancel=None, inline=None):
     """Run ``worker(task)`` (a module-level function) for every task in up to ``jobs``
     processes started fresh (spawn: never forked from a process with threads); a
@@ -1083,9 +1182,9 @@ def run_parallel(worker, tasks: list, jobs: int, cancel=None, inline=None):
     finished = False
     mine = None  # (index, generator) of the task this process reads
     pulling = inline is not None
+    started: list = []
     try:
-        for p in procs:
-            p.start()
+        _start_ignoring_interrupts(procs, started)
         while left:
             if cancel is not None and cancel.is_set():
                 return results
@@ -1127,10 +1226,10 @@ def run_parallel(worker, tasks: list, jobs: int, cancel=None, inline=None):
     finally:
         if mine is not None:
             mine[1].close()
-        for p in procs:
+        for p in started:
             if not finished and p.is_alive():
                 p.terminate()
-        for p in procs:
+        for p in started:
             p.join(timeout=5)
             if p.is_alive():  # pragma: no cover - a worker that ignores SIGTERM
                 p.kill()

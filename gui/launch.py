@@ -42,9 +42,19 @@ def main(argv=None) -> int:
 
         multiprocessing.freeze_support()
     _frozen_numba_cache()
-    from camplan.core.cli import main as cli_main
+    try:
+        from camplan.core.cli import main as cli_main
+    except KeyboardInterrupt:  # Ctrl-C while the program starts
+        sys.stderr.write("camplan: interrupted\n")
+        return 130
+    code = cli_main(argv, gui=run_window)
+    if argv is None:  # the program itself (not a call from Python, which goes on)
+        # The command is done and its outputs are written: a Ctrl-C while Python shuts
+        # down (worker processes, queues) must not make it look interrupted (exit 130).
+        import signal
 
-    return cli_main(argv, gui=run_window)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return code
 
 
 if __name__ == "__main__":

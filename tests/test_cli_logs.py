@@ -223,3 +223,38 @@ def test_the_runner_balances_tasks_and_names_a_worker_that_dies(monkeypatch):
         drive(run_parallel(_die, tasks[:2], 2))
     with pytest.raises(ValueError, match="bad task t"):
         drive(run_parallel(_fail, tasks[:3], 2))
+
+
+def test_ctrl_c_while_workers_start_or_read_stops_cleanly(tmp_path):
+    """Before: Ctrl-C while the --jobs workers were starting gave 'can only join a started
+    process' (exit 1) and every worker printed 'Fatal Python error'. Now: exit 130 with
+    one line, no output written, no worker left (or, if it came too late, a finished run)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    logs = [SimGame(duration_s=6.0, seed=k).write(tmp_path / f"g{k}.log") for k in range(6)]
+    prog = "import sys; from camplan.gui.launch import main; sys.exit(main())"
+    for k, delay in enumerate((0.15, 0.3, 0.5, 0.8, 1.2)):
+        out = tmp_path / f"d{k}.npz"
+        p = subprocess.Popen(
+            [sys.executable, "-c", prog, "distribution", *map(str, logs), "--jobs", "8",
+             "--no-cache", "--quiet", "--out", str(out)],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        )  # fmt: skip
+        time.sleep(delay)
+        os.killpg(p.pid, signal.SIGINT)  # as a terminal does: the whole group
+        _, err = p.communicate(timeout=60)
+        assert "Traceback" not in err and "Fatal Python error" not in err, err
+        if p.returncode == 130:
+            assert "interrupted" in err and not out.exists()
+        else:
+            assert p.returncode == 0 and out.exists(), err
+        for _ in range(50):  # a worker (or multiprocessing's helper) may take a moment
+            left = subprocess.run(["pgrep", "-a", "-g", str(p.pid)], capture_output=True, text=True)
+            if not left.stdout.strip():
+                break
+            time.sleep(0.1)
+        assert left.stdout.strip() == "", left.stdout

@@ -101,11 +101,11 @@ def test_a_damaged_entry_is_ignored_and_rebuilt(tmp_path, game, damage):
     again = run(read_log_steps(game["sim"], raster, o, cache=cache))
     np.testing.assert_array_equal(again.counts, good.counts)
     assert cache.hits == 0 and cache.misses == 2
-    assert any("ignored and rebuilt" in w for w in again.summary.warnings)
+    assert any("not used" in w for w in again.summary.warnings)
     # rebuilt: the entry checks out again and is used, without a warning
     third = run(read_log_steps(game["sim"], raster, o, cache=cache))
     assert cache.hits == 1
-    assert not any("ignored and rebuilt" in w for w in third.summary.warnings)
+    assert not any("not used" in w for w in third.summary.warnings)
     assert third.summary == good.summary
 
 
@@ -202,3 +202,108 @@ def test_the_size_bound_comes_from_the_environment(monkeypatch, tmp_path):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     c = SampleCache()
     assert c.max_bytes == 3 << 20 and c.root == tmp_path / "camplan" / "samples"
+
+
+def _entry_of(cache, log, opts=None):
+    o = opts or OccupancyOptions(source="vision")
+    run(sample_log_steps(log, o, cache=cache))
+    (entry,) = _entries(cache)
+    return entry
+
+
+@pytest.mark.parametrize("kind", ["fifo", "device", "folder"])
+def test_only_a_regular_file_is_read_as_an_entry(tmp_path, game, kind):
+    # Before: a FIFO in place of an entry hung the build; a link to /dev/zero read
+    # without end (6 GB in 4 s); a folder with an entry's name gave a wrong warning.
+    cache = SampleCache(tmp_path / "c")
+    entry = _entry_of(cache, game["sim"])
+    entry.unlink()
+    if kind == "fifo":
+        os.mkfifo(entry)
+    elif kind == "device":
+        entry.symlink_to("/dev/zero")
+    else:
+        entry.mkdir()
+    raster = Scenario.from_preset("f180-2006").raster
+    occ = run(read_log_steps(game["sim"], raster, OccupancyOptions(source="vision"), cache=cache))
+    assert occ.counts.sum() > 0
+    (note,) = [w for w in occ.summary.warnings if "cached samples" in w]
+    if kind == "folder":
+        assert "a folder has its name" in note and entry.is_dir()
+    else:
+        assert "not a regular file" in note
+        assert entry.is_file() and not entry.is_symlink()  # removed, and written anew
+
+
+def _forge(entry, change):
+    """Rewrite an entry's header with ``change`` and a valid checksum (an entry another
+    version could have written)."""
+    import hashlib
+    import json
+    import struct
+
+    from camplan.core.samplecache import MAGIC
+
+    data = entry.read_bytes()[:-32]
+    (n,) = struct.unpack_from("<Q", data, len(MAGIC))
+    start = len(MAGIC) + 8
+    head = json.loads(data[start : start + n])
+    change(head)
+    text = json.dumps(head).encode()
+    body = MAGIC + struct.pack("<Q", len(text)) + text + data[start + n :]
+    entry.write_bytes(body + hashlib.sha256(body).digest())
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        lambda h: h["summary"].update(new_field=1),
+        lambda h: h["summary"].pop("duration_s"),
+        lambda h: h["summary"].update(teams=[1, 2]),
+        lambda h: h["summary"].update(duration_s="long"),
+        lambda h: h["summary"].update(sha256="0" * 64),
+        lambda h: h.update(field_size="AAAA////"),
+        lambda h: h.update(reader_warnings=99),
+        lambda h: h.update(period_s=-1.0),
+    ],
+)
+def test_an_entry_from_another_version_is_not_trusted(tmp_path, game, change):
+    # Before: a valid checksum over another header crashed every build (TypeError).
+    cache = SampleCache(tmp_path / "c")
+    raster = Scenario.from_preset("f180-2006").raster
+    o = OccupancyOptions(source="vision")
+    good = run(read_log_steps(game["sim"], raster, o, cache=cache))
+    (entry,) = _entries(cache)
+    _forge(entry, change)
+    again = run(read_log_steps(game["sim"], raster, o, cache=cache))
+    np.testing.assert_array_equal(again.counts, good.counts)
+    assert any("not used" in w for w in again.summary.warnings)
+    third = run(read_log_steps(game["sim"], raster, o, cache=cache))
+    assert third.summary == good.summary and cache.hits == 1
+
+
+def test_a_hit_names_the_file_that_was_asked_for(tmp_path, game):
+    # Before: the same bytes under another name were reported with the first name.
+    cache = SampleCache(tmp_path / "c")
+    damaged = tmp_path / "first.log"
+    data = game["sim"].read_bytes()
+    damaged.write_bytes(data[: len(data) - 40])  # truncated: a warning with the name
+    raster = Scenario.from_preset("f180-2006").raster
+    o = OccupancyOptions(source="vision")
+    first = run(read_log_steps(damaged, raster, o, cache=cache))
+    other = tmp_path / "second.log"
+    other.write_bytes(damaged.read_bytes())
+    second = run(read_log_steps(other, raster, o, cache=cache))
+    assert cache.hits == 1
+    assert any(w.startswith(f"{damaged}: ") and "are left" in w for w in first.summary.warnings)
+    assert any(w.startswith(f"{other}: ") and "are left" in w for w in second.summary.warnings)
+    assert not any(str(damaged) in w for w in second.summary.warnings)
+    assert second.summary.path == str(other)
+
+
+@pytest.mark.parametrize("value", ["inf", "1e400", "garbage", "nan"])
+def test_a_bound_that_is_not_a_number_is_an_error(monkeypatch, tmp_path, value, game):
+    monkeypatch.setenv("CAMPLAN_CACHE_MAX_MB", value)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    code, _, err = _cli("logs", "info", str(game["sim"]), "--quiet")
+    assert code == 2 and "CAMPLAN_CACHE_MAX_MB" in err and "Traceback" not in err
