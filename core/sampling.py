@@ -214,10 +214,11 @@ class _Pending:
 
     What this leaves out: a robot that a camera had not reported for the staleness window,
     that appears in one of its frames between two sample times and is missing from its
-    newest, and that no later frame of another camera reports. Every frame decoded, it
-    would count at the sample time with that report; here it counts from the next frame
-    that is decoded. On the test games (and the benchmark's) the counts are the same cell
-    by cell as with every frame decoded.
+    newest, and that no later frame of another camera reports (a one-frame ghost
+    detection, say). Every frame decoded, it would count at the sample time with that
+    report; here it counts from the next frame that is decoded. On the test games (and
+    the benchmark's) the counts are the same cell by cell as with every frame decoded;
+    on logs made to miss most reports they can differ (README).
     """
 
     def __init__(self, decode, eager: bool, stale_ns: int):
