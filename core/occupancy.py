@@ -14,6 +14,7 @@ import math
 from collections.abc import Generator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -31,7 +32,7 @@ from camplan.core.sampling import (  # noqa: F401
     OccupancyOptions,
     combine_summaries,
     read_log_steps,
-    report,
+    report_all,
     run_parallel,
 )
 from camplan.core.venue import (  # noqa: F401
@@ -275,26 +276,18 @@ def positions_csv(path, raster: Raster):
 
 
 # -- several logs at once ------------------------------------------------------------------------
+def _read_here(task, every: int = 4096):
+    """One task's log read (a generator of progress): its LogOccupancy, with the field
+    geometry as its bytes (as it crosses from a worker process)."""
+    path, raster, opts, index, files, cache = task
+    occ = yield from read_log_steps(path, raster, opts, index, files, every=every, cache=cache)
+    fs: Any = occ.field_size  # an SSL_GeometryFieldSize (protobuf: untyped) or None
+    return dataclasses.replace(occ, field_size=None if fs is None else fs.SerializeToString())
+
+
 def _read_one(task):
     """A worker process: read one log, sending progress to the parent."""
-    path, raster, opts, index, files, cache = task
-    gen = read_log_steps(path, raster, opts, index, files, every=20_000, cache=cache)
-    try:
-        while True:
-            report(next(gen))
-    except StopIteration as stop:
-        occ = stop.value
-    # the field geometry is a protobuf message: sent as its bytes
-    fs = occ.field_size
-    return dataclasses.replace(occ, field_size=None if fs is None else fs.SerializeToString())
-
-
-def _read_here(task):
-    """A task read in this process beside the workers (as :func:`_read_one` returns it)."""
-    path, raster, opts, index, files, cache = task
-    occ = yield from read_log_steps(path, raster, opts, index, files, cache=cache)
-    fs = occ.field_size
-    return dataclasses.replace(occ, field_size=None if fs is None else fs.SerializeToString())
+    return report_all(_read_here(task, every=20_000))
 
 
 def _field_size(raw):

@@ -142,23 +142,17 @@ def _read_replay_log(p, opts, z_R, i, files, cancel=None, every=4096):
     return used, chosen.blocks, occ.summary
 
 
-def _replay_one(task):
-    """A worker process: one log's samples (see :func:`_read_replay_log`)."""
-    from camplan.core.sampling import report
-
-    p, opts, z_R, i, files = task
-    gen = _read_replay_log(p, opts, z_R, i, files, every=20_000)
-    try:
-        while True:
-            report(next(gen))
-    except StopIteration as stop:
-        return stop.value
-
-
 def _replay_here(task):
-    """One log's samples read in this process beside the workers (as :func:`_replay_one`)."""
+    """One log's samples (a generator of progress; see :func:`_read_replay_log`)."""
     p, opts, z_R, i, files = task
     return (yield from _read_replay_log(p, opts, z_R, i, files, every=20_000))
+
+
+def _replay_one(task):
+    """A worker process: one log's samples, sending progress to the parent."""
+    from camplan.core.sampling import report_all
+
+    return report_all(_replay_here(task))
 
 
 def replay_steps(

@@ -29,7 +29,7 @@ import os
 import stat
 import struct
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -78,7 +78,6 @@ class LogSamples:
     xy: np.ndarray
     reader_warnings: int = 0
     decoded: int = 0  # frames decoded while reading (the rest were not needed)
-    extra: dict = field(default_factory=dict)
 
     def check(self) -> str | None:
         """What is inconsistent in the arrays, or None."""

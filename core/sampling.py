@@ -1105,6 +1105,16 @@ def report(progress) -> None:
         _PROGRESS.put(("progress", None, progress))
 
 
+def report_all(gen):
+    """In a worker process: drive a reading generator, sending its progress to the parent
+    (:func:`report`); returns its result."""
+    try:
+        while True:
+            report(next(gen))
+    except StopIteration as stop:
+        return stop.value
+
+
 def _take(counter, n: int):
     """The next task's index (shared by the processes), or None when none is left."""
     with counter.get_lock():
