@@ -621,6 +621,17 @@ def sampling_key(opts: OccupancyOptions) -> dict:
     return {"source": opts.source, "rate_hz": opts.rate_hz, "staleness_s": opts.staleness_s}
 
 
+def _geometry(payload, calib, und, msg):
+    """The field size of a vision packet with geometry (its calibrations go to
+    ``calib``), or None; an undecodable one is counted."""
+    try:
+        geo = ssl_vision_pb2.SSL_WrapperPacket.FromString(payload).geometry
+    except DecodeError:
+        und.later(msg[1], msg[2])
+        return None
+    return geometry_of(geo, calib, {})
+
+
 def _read(reader, opts, index, files, every, collect=None, decode_all=False):
     period_ns = int(round(1e9 / opts.rate_hz))
     stale_ns = int(round(opts.staleness_s * 1e9))
@@ -706,12 +717,7 @@ def _read(reader, opts, index, files, every, collect=None, decode_all=False):
                     if pkt.HasField("detection"):
                         vis_frames[pkt.detection.camera_id].append(msg)
                     if pkt.HasField("geometry"):
-                        try:
-                            geo = ssl_vision_pb2.SSL_WrapperPacket.FromString(payload).geometry
-                        except DecodeError:
-                            und.later(mtype, offset)
-                        else:
-                            field_size = geometry_of(geo, calib, {}) or field_size
+                        field_size = _geometry(payload, calib, und, msg) or field_size
                     continue
             # Each message's envelope only (its camera, its tracker source); the robots
             # are decoded when a sample needs them (see _Pending).
@@ -805,12 +811,7 @@ def _read(reader, opts, index, files, every, collect=None, decode_all=False):
                 if pkt.HasField("detection"):
                     vis_frames[pkt.detection.camera_id].append(msg)
                 if pkt.HasField("geometry"):
-                    try:
-                        geo = ssl_vision_pb2.SSL_WrapperPacket.FromString(payload).geometry
-                    except DecodeError:
-                        und.later(mtype, offset)
-                    else:
-                        field_size = geometry_of(geo, calib, {}) or field_size
+                    field_size = _geometry(payload, calib, und, msg) or field_size
         if stop:
             break
         if n >= next_report:
