@@ -30,6 +30,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import NamedTuple
 
+import numpy as np
 from google.protobuf.message import DecodeError
 
 from camplan.core._io import input_kind_problem
@@ -115,6 +116,11 @@ TYPE_NAMES = {
     TRACKER: "tracker",
     INDEX: "index",
 }
+#: Messages framed per kernel call at most (a buffer of 256 kB holds about a thousand).
+FRAMES_PER_CALL = 2048
+#: ``FrameBlock.cam`` of a message that is not vision-2014, and of one whose envelope the
+#: protobuf runtime must read (geometry, damage, anything unusual).
+NOT_VISION, ASK = -1, -2
 #: Largest payload read into memory; a real message is a few kB. Larger ones are damage.
 MAX_PAYLOAD = 64 << 20
 #: Message types above this are taken as garbage, not as a newer type to skip.
@@ -136,6 +142,36 @@ class LogMessage(NamedTuple):
     type: int
     offset: int  # byte offset of the message header (in the decompressed stream)
     payload: bytes
+
+
+class FrameBlock:
+    """Messages framed from one buffer, as parallel lists: ``ts``, ``type``, ``offset``
+    (of the message in the stream), ``cam`` (the camera of a plain vision-2014 detection
+    frame, else :data:`ASK` or :data:`NOT_VISION`: see :mod:`camplan.core._framing`). A
+    payload is sliced from the buffer only when asked for (:meth:`frame`)."""
+
+    __slots__ = ("buf", "ts", "type", "offset", "_start", "_size", "cam")
+
+    def __init__(self, buf, ts, mtype, offset, start, size, cam):
+        self.buf = buf
+        self.ts = ts
+        self.type = mtype
+        self.offset = offset
+        self._start = start
+        self._size = size
+        self.cam = cam
+
+    def frame(self, k: int) -> tuple:
+        """Message k as (timestamp_ns, type, offset, payload)."""
+        p = self._start[k]
+        return self.ts[k], self.type[k], self.offset[k], self.buf[p : p + self._size[k]]
+
+
+def _framing_kernel():
+    """The framing kernel, imported on first use (numba is not needed before a log is read)."""
+    from camplan.core._framing import frame_buffer
+
+    return frame_buffer
 
 
 class _HashingRaw(io.RawIOBase):
@@ -283,41 +319,43 @@ class LogReader:
     def frames(self) -> Iterator[tuple]:
         """As :meth:`messages`, as plain (timestamp_ns, type, offset, payload) tuples (faster)."""
         for block in self.frame_blocks():
-            yield from block
+            for k in range(len(block.ts)):
+                yield block.frame(k)
 
-    def frame_blocks(self) -> Iterator[list]:
-        """As :meth:`frames`, in lists: the framing of a whole buffer (a MB or so) at once.
+    def frame_blocks(self) -> Iterator[FrameBlock]:
+        """As :meth:`frames`, as :class:`FrameBlock`: the framing of a whole buffer at once.
 
-        The messages camplan reads (types 1 to 5) that lie whole in the buffer are framed in
-        one tight loop; anything else (the end of the buffer, zeros, blank and index
-        messages, unknown types, damage) goes through the careful path one at a time.
-        ``self.offset`` is the stream offset of ``self._buf[0]``; a message starts at
-        ``self.offset + self._pos``.
+        The messages camplan reads (types 1 to 5) that lie whole in the buffer are framed by
+        one kernel call (:mod:`camplan.core._framing`), which also reads the camera of each
+        plain vision-2014 detection frame; anything else (the end of the buffer, zeros,
+        blank and index messages, unknown types, damage) goes through the careful path one
+        at a time, as a block of one. ``self.offset`` is the stream offset of
+        ``self._buf[0]``; a message starts at ``self.offset + self._pos``.
         """
-        unpack_from = _HEADER.unpack_from
+        kernel = _framing_kernel()
         by_type = self.by_type
         where = " of the decompressed stream" if self.compressed else ""
         while True:
-            block = []
             buf, pos, end = self._buf, self._pos, len(self._buf)
-            base = self.offset
-            seen = [0] * (TRACKER + 1)
-            while pos + 16 <= end:
-                ts, mtype, size = unpack_from(buf, pos)
-                nxt = pos + 16 + size
-                if nxt > end or not UNKNOWN <= mtype <= TRACKER or size < 0 or ts < 0:
-                    break
-                if size > MAX_PAYLOAD:
-                    break
-                block.append((ts, mtype, base + pos, buf[pos + 16 : nxt]))
-                seen[mtype] += 1
-                pos = nxt
-            if block:
-                self._pos = pos
-                for t, k in enumerate(seen):
-                    if k:
-                        by_type[t] += k
-                yield block
+            if end - pos >= 16:
+                cap = min((end - pos) // 16, FRAMES_PER_CALL)
+                arrays = [np.empty(cap, np.int64) for _ in range(5)]
+                k, pos = kernel(np.frombuffer(buf, np.uint8), pos, end, MAX_PAYLOAD, *arrays)
+                if k:
+                    ts, mtype, start, size, cam = (a[:k] for a in arrays)
+                    self._pos = pos
+                    for t, c in enumerate(np.bincount(mtype, minlength=TRACKER + 1).tolist()):
+                        if c:
+                            by_type[t] += c
+                    yield FrameBlock(
+                        buf,
+                        ts.tolist(),
+                        mtype.tolist(),
+                        (start + self.offset).tolist(),
+                        (start + 16).tolist(),
+                        size.tolist(),
+                        cam.tolist(),
+                    )
             if len(self._buf) - self._pos < 16 and not self._fill(16):
                 left = len(self._buf) - self._pos
                 at = self.offset + self._pos
@@ -330,7 +368,7 @@ class LogReader:
                 break
             pos = self._pos
             start = self.offset + pos
-            ts, mtype, size = unpack_from(self._buf, pos)
+            ts, mtype, size = _HEADER.unpack_from(self._buf, pos)
             if ts == 0 and mtype == 0 and size == 0:
                 # Zeros where a message should start (a pre-allocated or zero-filled
                 # file): skipped in whole headers, in one step however long, and named.
@@ -383,7 +421,7 @@ class LogReader:
             by_type[mtype] += 1
             if mtype > INDEX:
                 self.unknown_types[mtype] += 1
-            yield [(ts, mtype, start, payload)]
+            yield FrameBlock(payload, [ts], [mtype], [start], [0], [size], [ASK])
         self._finished = True
 
     def _skip_zeros(self) -> int:

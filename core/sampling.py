@@ -22,10 +22,13 @@ Only the frames a sample needs are decoded (see :class:`_Pending`).
 
 from __future__ import annotations
 
+import gc
 import math
+import threading
 from array import array
 from collections import Counter, defaultdict
 from collections.abc import Generator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -171,13 +174,13 @@ class _Sampler:
     def sample(self, t_ns, stale_ns, state_id) -> None:
         if not self.record:
             return
-        for colour in (YELLOW, BLUE):
-            latest = self.latest[colour]
-            if not latest:
-                continue
-            fresh = [(x, y) for (ts, x, y) in latest.values() if t_ns - ts <= stale_ns]
-            if fresh:
-                self.points.add(state_id, colour, fresh)
+        oldest = t_ns - stale_ns
+        for colour, latest in zip((YELLOW, BLUE), self.latest, strict=True):
+            if latest:
+                # the fresh robots' x, y, x, y, ...
+                xy = [v for (ts, x, y) in latest.values() if ts >= oldest for v in (x, y)]
+                if xy:
+                    self.points.add(state_id, colour, xy)
 
 
 class _Points:
@@ -188,9 +191,10 @@ class _Points:
         self.xy = array("d")  # x, y, x, y, ...
         self.groups = array("q")  # state id, colour, n: three numbers a group
 
-    def add(self, state_id, colour, fresh) -> None:
-        self.groups.extend((state_id, colour, len(fresh)))
-        self.xy.extend([v for p in fresh for v in p])
+    def add(self, state_id, colour, xy) -> None:
+        """A group of robots: ``xy`` their x, y, x, y, ..."""
+        self.groups.extend((state_id, colour, len(xy) >> 1))
+        self.xy.extend(xy)
 
     def array(self) -> np.ndarray:
         return np.frombuffer(self.xy, dtype=np.float64).reshape(-1, 2)
@@ -225,7 +229,7 @@ class _Pending:
         self.decode = decode  # payload -> (list of (colour, id, x, y), packet) or None
         self.eager = eager
         self.stale_ns = stale_ns
-        # key -> [(ts, type, offset, payload)]; the stream offset orders them as the file
+        # key -> [(FrameBlock, index)]; the stream offset orders them as the file
         self.frames: defaultdict = defaultdict(list)
         self.reported: dict = {}  # key -> per colour {id: (ts, x, y) of its latest report}
         self.decoded = 0
@@ -262,7 +266,8 @@ class _Pending:
             j = len(lst) - 1
             got = None
             while j >= 0 and got is None:
-                ts, mtype, seq, payload = lst[j]
+                block, k = lst[j]
+                ts, mtype, seq, payload = block.frame(k)
                 got = decode(payload, ts)
                 self.decoded += 1
                 j -= 1
@@ -318,13 +323,14 @@ class _Pending:
         for lst, j, need, rep in work:
             ry, rb = rep
             while j >= 0:
-                ts, mtype, seq, payload = lst[j]
+                block, k = lst[j]
+                ts, mtype, seq = block.ts[k], block.type[k], block.offset[k]
                 j -= 1
                 if need is not None:
                     need = {r for r in need if best.get(r, -1) < seq}
                     if not need:
                         break
-                got = decode(payload, ts)
+                got = decode(block.frame(k)[3], ts)
                 self.decoded += 1
                 if got is None:
                     und.later(mtype, seq)
@@ -632,7 +638,42 @@ def _geometry(payload, calib, und, msg):
     return geometry_of(geo, calib, {})
 
 
+#: While a log is read, the cyclic garbage collector runs every this many new objects, not
+#: Python's default 700: reading makes hundreds of thousands of small objects (frame
+#: handles, reports), none of them in a cycle (measured: a read 7 % faster).
+READ_GC_THRESHOLD = 20000
+_GC_LOCK = threading.Lock()
+_GC_STATE: dict = {"depth": 0, "saved": None}
+
+
+@contextmanager
+def _fewer_collections():
+    """Raise the collector's first threshold while any read runs (threads included), and
+    restore it when the last one ends; a collector that is off stays off."""
+    with _GC_LOCK:
+        if _GC_STATE["depth"] == 0:
+            saved = gc.get_threshold()
+            _GC_STATE["saved"] = saved
+            if saved[0]:
+                gc.set_threshold(max(saved[0], READ_GC_THRESHOLD), *saved[1:])
+        _GC_STATE["depth"] += 1
+    try:
+        yield
+    finally:
+        with _GC_LOCK:
+            _GC_STATE["depth"] -= 1
+            if _GC_STATE["depth"] == 0:
+                gc.set_threshold(*_GC_STATE["saved"])
+
+
 def _read(reader, opts, index, files, every, collect=None, decode_all=False):
+    """Read a log into its :class:`LogSamples` (the generator's value), yielding
+    :class:`LoadProgress`."""
+    with _fewer_collections():
+        return (yield from _read_log(reader, opts, index, files, every, collect, decode_all))
+
+
+def _read_log(reader, opts, index, files, every, collect, decode_all):
     period_ns = int(round(1e9 / opts.rate_hz))
     stale_ns = int(round(opts.staleness_s * 1e9))
     record = collect is None
@@ -698,31 +739,29 @@ def _read(reader, opts, index, files, every, collect=None, decode_all=False):
     stop = False
     next_report = every
     for block in reader.frame_blocks():
-        for msg in block:
-            ts, mtype, offset, payload = msg
-            if mtype == VISION_2014 and prev <= ts < next_t and not und.run:
-                # The common case, on time and no sample due (next_t is at most a sample
-                # period after prev, so no jump either): the envelope, kept by camera.
-                try:
-                    pkt = vision_head(payload)
-                except DecodeError:
-                    pass  # counted on the careful path below
-                else:
-                    n += 1
-                    prev = ts
-                    if ts > seg_end:
-                        seg_end = ts
-                        if ts > last_t:
-                            last_t = ts
-                    if pkt.HasField("detection"):
-                        vis_frames[pkt.detection.camera_id].append(msg)
-                    if pkt.HasField("geometry"):
-                        field_size = _geometry(payload, calib, und, msg) or field_size
-                    continue
+        cams = block.cam
+        for k, ts in enumerate(block.ts):
+            cam = cams[k]
+            if cam >= 0 and prev <= ts < next_t and not und.run:
+                # The common case: a plain detection frame (its camera read with the
+                # framing), on time and no sample due (next_t is at most a sample period
+                # after prev, so no jump either): kept by camera, not decoded yet.
+                n += 1
+                prev = ts
+                if ts > seg_end:
+                    seg_end = ts
+                    if ts > last_t:
+                        last_t = ts
+                vis_frames[cam].append((block, k))
+                continue
+            msg = block.frame(k)
+            _, mtype, offset, payload = msg
             # Each message's envelope only (its camera, its tracker source); the robots
             # are decoded when a sample needs them (see _Pending).
             try:
-                if mtype == VISION_2014 or mtype in VISION_TYPES:
+                if cam >= 0:
+                    pkt = None  # its camera is known
+                elif mtype == VISION_2014 or mtype in VISION_TYPES:
                     pkt = vision_head(payload)
                 elif mtype == REFEREE:
                     pkt = referee(payload)
@@ -806,10 +845,12 @@ def _read(reader, opts, index, files, every, collect=None, decode_all=False):
                     tracker.stats["other tracker source ignored"] += 1
                     continue
                 tracker.packets += 1
-                trk_pending.frames[0].append(msg)
+                trk_pending.frames[0].append((block, k))
+            elif pkt is None:
+                vis_frames[cam].append((block, k))
             else:
                 if pkt.HasField("detection"):
-                    vis_frames[pkt.detection.camera_id].append(msg)
+                    vis_frames[pkt.detection.camera_id].append((block, k))
                 if pkt.HasField("geometry"):
                     field_size = _geometry(payload, calib, und, msg) or field_size
         if stop:

@@ -1,0 +1,245 @@
+"""The framing kernel against its plain-Python reference, and its vision envelope against
+the protobuf runtime: on the test games, on every kind of header, and on envelopes
+mutated at random (the kernel may leave a camera to the runtime, never get one wrong)."""
+
+import random
+import struct
+
+import numpy as np
+import pytest
+
+from camplan.core import _framing, logs
+from camplan.core.logs import VISION_HEAD, LogReader
+from camplan.resources import ssl_vision_pb2
+from tests.simgame import SimGame, SimMatch
+
+HEADER = struct.Struct(">qii")
+
+
+def _kernel(buf: bytes, pos: int = 0, end: int | None = None, cap: int | None = None):
+    end = len(buf) if end is None else end
+    cap = (end - pos) // 16 + 1 if cap is None else cap
+    arrays = [np.empty(cap, np.int64) for _ in range(5)]
+    b = np.frombuffer(buf, np.uint8)
+    n, p = _framing.frame_buffer(b, pos, end, logs.MAX_PAYLOAD, *arrays)
+    return (n, p, *(a[:n].tolist() for a in arrays))
+
+
+def _reference(buf: bytes, pos: int = 0, end: int | None = None, cap: int | None = None):
+    end = len(buf) if end is None else end
+    cap = (end - pos) // 16 + 1 if cap is None else cap
+    return _framing.frame_reference(buf, pos, end, logs.MAX_PAYLOAD, cap, VISION_HEAD)
+
+
+def _agree(kernel, reference):
+    """Everything equal, except a camera the kernel leaves to the runtime (ASK)."""
+    kn, kp, *k = kernel
+    rn, rp, *r = reference
+    assert (kn, kp) == (rn, rp)
+    assert k[:4] == r[:4]
+    for kc, rc in zip(k[4], r[4], strict=True):
+        assert kc == rc or kc == _framing.ASK, (kc, rc)
+
+
+def test_constants_agree_with_the_reader():
+    assert (_framing.NOT_VISION, _framing.ASK) == (logs.NOT_VISION, logs.ASK)
+    assert _framing.VISION_2014 == logs.VISION_2014
+    assert (_framing.FIRST_TYPE, _framing.LAST_TYPE) == (logs.UNKNOWN, logs.TRACKER)
+
+
+@pytest.fixture(scope="module")
+def game_bytes(tmp_path_factory):
+    d = tmp_path_factory.mktemp("framing")
+    out = {}
+    for name, g in (("sim", SimGame(duration_s=6.0)), ("match", SimMatch(duration_s=6.0))):
+        path = g.write(d / f"{name}.log")
+        out[name] = path.read_bytes()
+    return out
+
+
+@pytest.mark.parametrize("name", ["sim", "match"])
+def test_kernel_equals_the_reference_on_the_test_games(game_bytes, name):
+    data = game_bytes[name]
+    kernel, reference = _kernel(data, 16), _reference(data, 16)
+    _agree(kernel, reference)
+    n, pos, ts, mtype, start, size, cam = kernel
+    assert pos == len(data) and n > 500
+    # every plain detection frame gets its camera from the kernel; ASK only with geometry
+    vision = [i for i in range(n) if mtype[i] == logs.VISION_2014]
+    asked = [i for i in vision if cam[i] == _framing.ASK]
+    for i in asked:
+        pkt = VISION_HEAD(data[start[i] + 16 : start[i] + 16 + size[i]])
+        assert pkt.HasField("geometry")
+    assert len(asked) < len(vision) / 20
+    assert set(reference[6]) - {_framing.ASK, _framing.NOT_VISION} == set(cam) - {
+        _framing.ASK,
+        _framing.NOT_VISION,
+    }
+
+
+@pytest.mark.parametrize("name", ["sim", "match"])
+def test_kernel_equals_the_reference_cut_anywhere(game_bytes, name):
+    """Buffers that end mid-message, and outputs shorter than the messages."""
+    data = game_bytes[name]
+    rng = random.Random(3)
+    for _ in range(60):
+        end = rng.randrange(16, len(data))
+        cap = rng.choice([1, 7, 1000, None])
+        _agree(_kernel(data, 16, end, cap), _reference(data, 16, end, cap))
+
+
+def _msg(ts: int, mtype: int, payload: bytes, size: int | None = None) -> bytes:
+    return HEADER.pack(ts, mtype, len(payload) if size is None else size) + payload
+
+
+@pytest.mark.parametrize(
+    ("header", "framed"),
+    [
+        ((5, 4, 3), 3),  # plain
+        ((-1, 4, 3), 1),  # a timestamp with the top bit set is negative: stop
+        ((1 << 62, 3, 0), 2),  # size 0: then 'xyz' is read as a header
+        ((5, 0, 3), 1),  # blank: the careful path's
+        ((5, 6, 3), 1),  # index
+        ((5, 7, 3), 1),
+        ((5, -1, 3), 1),
+        ((5, 1, 3), 3),
+        ((5, 5, 3), 3),
+        ((5, 4, -3), 1),
+        ((5, 4, logs.MAX_PAYLOAD + 1), 1),
+        ((5, 4, 1000), 1),  # beyond the buffer
+    ],
+)
+def test_headers_stop_where_the_reference_stops(header, framed):
+    ts, mtype, size = header
+    buf = _msg(1, 3, b"abc") + HEADER.pack(ts, mtype, size) + b"xyz" + _msg(2, 3, b"")
+    kernel = _kernel(buf)
+    _agree(kernel, _reference(buf))
+    assert kernel[0] == framed
+
+
+def _varint(v: int) -> bytes:
+    out = bytearray()
+    while True:
+        b = v & 0x7F
+        v >>= 7
+        if v:
+            out.append(b | 0x80)
+        else:
+            out.append(b)
+            return bytes(out)
+
+
+def _field(num: int, wt: int, value: bytes) -> bytes:
+    return _varint(num << 3 | wt) + value
+
+
+def _len(num: int, body: bytes) -> bytes:
+    return _field(num, 2, _varint(len(body)) + body)
+
+
+def _frame(camera_id=None, extra: bytes = b"") -> bytes:
+    det = ssl_vision_pb2.SSL_DetectionFrame(frame_number=7, t_capture=1.5, t_sent=1.6)
+    if camera_id is not None:
+        det.camera_id = camera_id
+    r = det.robots_yellow.add()
+    r.confidence, r.robot_id, r.x, r.y, r.pixel_x, r.pixel_y = 0.9, 3, 10.0, -20.0, 1.0, 2.0
+    return det.SerializePartialToString() + extra
+
+
+def _camera(payload: bytes) -> int:
+    b = np.frombuffer(payload, np.uint8)
+    return _framing.vision_camera(b, 0, len(b))
+
+
+def _runtime(payload: bytes):
+    from google.protobuf.message import DecodeError
+
+    try:
+        pkt = VISION_HEAD(payload)
+    except DecodeError:
+        return "error"
+    if not pkt.HasField("detection") or pkt.HasField("geometry"):
+        return "other"
+    return pkt.detection.camera_id
+
+
+@pytest.mark.parametrize(
+    ("payload", "expected"),
+    [
+        (_len(1, _frame(3)), 3),
+        (_len(1, _frame(0)), 0),
+        (_len(1, _frame(2**32 - 1)), 2**32 - 1),
+        (_len(1, _frame(3, _field(99, 0, _varint(5)))), 3),  # an unknown field inside
+        (_len(1, _frame(3)) + _field(40, 5, b"abcd"), 3),  # and one outside
+        (_len(1, _frame(3)) + _len(3, b"xx"), 3),
+        (_len(1, _frame(None)), _framing.ASK),  # no camera id: the runtime's default
+        (_len(1, _frame(3, _field(4, 0, _varint(5)))), _framing.ASK),  # id twice
+        (_len(1, _frame(3)) + _len(1, _frame(4)), _framing.ASK),  # frame twice: merged
+        (_len(1, _frame(3)) + _len(2, b"geometry"), _framing.ASK),
+        (_len(2, b"geometry"), _framing.ASK),
+        (b"", _framing.ASK),
+        (_len(1, _frame(3))[:-1], _framing.ASK),  # truncated
+        (_len(1, _frame(3)) + b"\x0b", _framing.ASK),  # a group
+        (_len(1, _frame(3, _field(9, 3, b""))), _framing.ASK),
+        (_len(1, _frame(3)) + b"\x07", _framing.ASK),  # wire type 7, field 0
+        (_len(1, _frame(3, b"\x25\x01\x02\x03\x04")), _framing.ASK),  # id as fixed32
+        (_len(1, _frame(3, b"\x20\x80\x80\x80\x80\x80\x01")), _framing.ASK),  # long varint
+        (_field(1, 2, b"\x80\x80\x80\x80\x80\x00" + _frame(3)), _framing.ASK),
+        (_field(1, 0, _varint(3)), _framing.ASK),
+    ],
+)
+def test_envelope_cases(payload, expected):
+    got = _camera(payload)
+    assert got == expected
+    if got >= 0:
+        assert _runtime(payload) == got
+
+
+def test_envelope_mutations_never_give_a_wrong_camera():
+    """Random byte flips, cuts, insertions and splices of real envelopes: wherever the
+    kernel names a camera, the runtime reads the same camera (and no geometry)."""
+    rng = random.Random(11)
+    seeds = [
+        _len(1, _frame(c, _field(9, 1, b"12345678"))) + tail
+        for c in (0, 1, 7, 300, 2**31)
+        for tail in (b"", _field(17, 0, b"\x01"), _len(2, b"g"))
+    ]
+    answered = 0
+    for _ in range(20000):
+        p = bytearray(rng.choice(seeds))
+        for _ in range(rng.randrange(1, 4)):
+            op = rng.randrange(4)
+            i = rng.randrange(len(p) + 1)
+            if op == 0 and p:
+                p[min(i, len(p) - 1)] = rng.randrange(256)
+            elif op == 1:
+                del p[i:]
+            elif op == 2:
+                p[i:i] = bytes(rng.randrange(256) for _ in range(rng.randrange(1, 4)))
+            else:
+                p[i:i] = rng.choice(seeds)[: rng.randrange(1, 12)]
+        payload = bytes(p)
+        got = _camera(payload)
+        assert got >= 0 or got == _framing.ASK
+        if got >= 0:
+            answered += 1
+            assert _runtime(payload) == got, payload
+    assert answered > 1000  # mutated envelopes it could still read
+
+
+def test_reader_frames_are_unchanged_across_buffers(tmp_path):
+    """LogReader.frames() built on the kernel: every message, offsets and payloads as the
+    plain walk of the file gives, with buffers far smaller than the log."""
+    path = SimGame(duration_s=3.0).write(tmp_path / "g.log")
+    data = path.read_bytes()
+    expected = []
+    pos = 16
+    while pos + 16 <= len(data):
+        ts, mtype, size = HEADER.unpack_from(data, pos)
+        expected.append((ts, mtype, pos, data[pos + 16 : pos + 16 + size]))
+        pos += 16 + size
+    reader = LogReader(path)
+    reader._chunk_size = 1000  # many buffer ends: the careful path between blocks
+    got = list(reader.frames())
+    assert got == expected
+    assert sum(reader.by_type.values()) == len(expected)
