@@ -142,3 +142,28 @@ def strict_json(obj, indent: int | None = 2) -> str:
         return o
 
     return json.dumps(clean(obj), indent=indent, allow_nan=False)
+
+
+@contextlib.contextmanager
+def interrupts_deferred():
+    """Ctrl-C (SIGINT) held back for the duration, then raised (KeyboardInterrupt) at its
+    end: for work that an interrupt in the middle would leave broken (numba loading a
+    compiled kernel through ctypes callbacks can crash the process). In the main thread
+    only (Python handles signals there); elsewhere it does nothing."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    got: list = []
+    old = signal.signal(signal.SIGINT, lambda signum, frame: got.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+        if got and old is not signal.SIG_IGN:
+            if callable(old):
+                old(signal.SIGINT, None)
+            else:
+                raise KeyboardInterrupt

@@ -33,7 +33,7 @@ from typing import NamedTuple
 import numpy as np
 from google.protobuf.message import DecodeError
 
-from camplan.core._io import input_kind_problem
+from camplan.core._io import input_kind_problem, interrupts_deferred
 from camplan.core.errors import CamplanWarning, FileFormatError
 from camplan.resources import (
     ssl_envelope_pb2,
@@ -167,11 +167,21 @@ class FrameBlock:
         return self.ts[k], self.type[k], self.offset[k], self.buf[p : p + self._size[k]]
 
 
-def _framing_kernel():
-    """The framing kernel, imported on first use (numba is not needed before a log is read)."""
-    from camplan.core._framing import frame_buffer
+_KERNEL: list = []
 
-    return frame_buffer
+
+def _framing_kernel():
+    """The framing kernel, imported and loaded on first use (numba is not needed before a
+    log is read); Ctrl-C waits until it is loaded (an interrupt inside numba's loading
+    can crash the process)."""
+    if not _KERNEL:
+        with interrupts_deferred():
+            from camplan.core._framing import frame_buffer
+
+            empty = np.frombuffer(bytes(16), np.uint8)  # read-only, as the reader's buffers
+            frame_buffer(empty, 0, 16, MAX_PAYLOAD, *(np.empty(1, np.int64) for _ in range(5)))
+            _KERNEL.append(frame_buffer)
+    return _KERNEL[0]
 
 
 class _HashingRaw(io.RawIOBase):

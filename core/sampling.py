@@ -1188,6 +1188,43 @@ def _worker_loop(worker, tasks, counter, out) -> None:
         out.put(("done", k, result))
 
 
+#: How worker processes start: "spawn" (a fresh interpreter, safe in a process with threads
+#: such as the window's) or "fork" (a copy of this process, with its imports and compiled
+#: kernels: a worker starts in milliseconds rather than the ~0.6 s of importing camplan and
+#: numba and loading the framing kernel again). The command line asks for fork
+#: (:func:`set_worker_start`); it is used only on Linux and only while this process runs no
+#: other Python thread, else spawn. (numpy's OpenBLAS threads stop themselves around a fork.)
+_START = {"method": "spawn"}
+
+
+def set_worker_start(method: str) -> None:
+    """How --jobs workers start: "spawn" (the default) or "fork" (see :data:`_START`)."""
+    if method not in ("spawn", "fork"):
+        raise ValueError(f"worker start method {method!r}: expected 'spawn' or 'fork'")
+    _START["method"] = method
+
+
+def _worker_context():
+    """The multiprocessing context the workers start in (see :data:`_START`)."""
+    import multiprocessing as mp
+    import sys
+    import threading
+
+    if (
+        _START["method"] == "fork"
+        and sys.platform.startswith("linux")
+        and threading.active_count() == 1
+        and "fork" in mp.get_all_start_methods()
+    ):
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()  # a forked worker must not write this process's buffer again
+            except (AttributeError, OSError, ValueError):
+                pass
+        return mp.get_context("fork")
+    return mp.get_context("spawn")
+
+
 def _start_ignoring_interrupts(procs: list, started: list) -> None:
     """Start the worker processes with Ctrl-C (SIGINT) ignored in them: this process
     stops them when it is interrupted, and one interrupted while it starts Python would
@@ -1208,19 +1245,18 @@ def _start_ignoring_interrupts(procs: list, started: list) -> None:
 
 def run_parallel(worker, tasks: list, jobs: int, cancel=None, inline=None):
     """Run ``worker(task)`` (a module-level function) for every task in up to ``jobs``
-    processes started fresh (spawn: never forked from a process with threads); a
-    generator of the workers' progress records (see :func:`report`) returning their
-    results in task order. With ``inline`` (task -> a generator of progress returning
-    the same result as ``worker``) this process reads tasks too, beside ``jobs`` - 1
-    workers: it is not left waiting, and one process fewer is started.
+    processes (spawned fresh, or forked from a command-line process without threads: see
+    :data:`_START`); a generator of the workers' progress records (see :func:`report`)
+    returning their results in task order. With ``inline`` (task -> a generator of
+    progress returning the same result as ``worker``) this process reads tasks too,
+    beside ``jobs`` - 1 workers: it is not left waiting, and one process fewer is started.
 
     ``cancel`` (a threading.Event) or Ctrl-C stops every worker at once; the tasks not
     finished then give None. A worker's error is raised here; a worker that dies
     (killed, out of memory) is an error naming what was left to read."""
-    import multiprocessing as mp
     import queue as _queue
 
-    ctx = mp.get_context("spawn")
+    ctx = _worker_context()
     out = ctx.Queue()
     counter = ctx.Value("q", 0)
     n = max(1, min(jobs, len(tasks)))

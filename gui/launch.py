@@ -45,6 +45,7 @@ def main(argv=None) -> int:
     try:
         from camplan.core.cli import main as cli_main
     except KeyboardInterrupt:  # Ctrl-C while the program starts
+        sys.unraisablehook = lambda unraisable: None  # a half-imported module's complaints
         sys.stderr.write("camplan: interrupted\n")
         return 130
     code = cli_main(argv, gui=run_window)

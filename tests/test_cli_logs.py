@@ -139,6 +139,19 @@ def test_evaluate_cameras_from_log(sim):
     assert code == 2 and "LAYOUT.json or --cameras-from-log" in err
 
 
+def test_several_logs_in_forked_workers_give_the_same_distribution(tmp_path, start_method):
+    from camplan.core.occupancy import distribution_steps
+    from camplan.core.sampling import OccupancyOptions
+    from camplan.core.solver import run as drive
+
+    logs = [SimGame(duration_s=3.0, seed=k).write(tmp_path / f"{k}.log") for k in range(3)]
+    raster = Scenario.from_preset("f180-2006").raster
+    one = drive(distribution_steps(logs, raster, OccupancyOptions()))
+    two = drive(distribution_steps(logs, raster, OccupancyOptions(), jobs=3))
+    assert np.array_equal(one.distribution.counts, two.distribution.counts)
+    assert one.distribution.meta == two.distribution.meta
+
+
 def test_several_logs_in_parallel_give_the_same_distribution(tmp_path):
     """Issue 15: --jobs N reads the logs in N processes; the distribution is the same
     cell by cell (and its record of the sources), progress comes from every file."""
@@ -204,9 +217,29 @@ def _square_here(task):
     return task[1] ** 2
 
 
-def test_the_runner_balances_tasks_and_names_a_worker_that_dies(monkeypatch):
+def _start_method(task):
+    """What a worker knows of its parent: a value set there at run time (forked) or not."""
+    from camplan.core import sampling
+
+    return sampling._START.get("probe")
+
+
+@pytest.fixture(params=["spawn", "fork"])
+def start_method(request):
+    from camplan.core import sampling
+
+    saved = dict(sampling._START)
+    sampling.set_worker_start(request.param)
+    sampling._START["probe"] = request.param
+    yield request.param
+    sampling._START.clear()
+    sampling._START.update(saved)
+
+
+def test_the_runner_balances_tasks_and_names_a_worker_that_dies(monkeypatch, start_method):
     """More tasks than processes, this process reading beside the workers: every result
-    in order. A killed worker, or a worker's error, ends the run with an error."""
+    in order. A killed worker, or a worker's error, ends the run with an error. Workers
+    spawned fresh, or forked from this process (as the command line does)."""
     from pathlib import Path
 
     from camplan.core.sampling import run_parallel
@@ -214,6 +247,8 @@ def test_the_runner_balances_tasks_and_names_a_worker_that_dies(monkeypatch):
 
     # the workers (fresh processes, given this sys.path) import this module's functions
     monkeypatch.syspath_prepend(str(Path(__file__).resolve().parent.parent))
+    forked = drive(run_parallel(_start_method, [("a", 0), ("b", 1)], 2))
+    assert forked == [start_method if start_method == "fork" else None] * 2
 
     tasks = [(f"t{k}", k) for k in range(7)]
     for inline in (None, _square_here):

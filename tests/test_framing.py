@@ -243,3 +243,24 @@ def test_reader_frames_are_unchanged_across_buffers(tmp_path):
     got = list(reader.frames())
     assert got == expected
     assert sum(reader.by_type.values()) == len(expected)
+
+
+def test_ctrl_c_waits_until_the_kernel_is_loaded():
+    """An interrupt inside numba's loading could crash the process: it is held back until
+    the block ends, then raised."""
+    import os
+    import signal
+
+    from camplan.core._io import interrupts_deferred
+
+    reached = False
+    with pytest.raises(KeyboardInterrupt):
+        with interrupts_deferred():
+            os.kill(os.getpid(), signal.SIGINT)
+            for _ in range(1000):  # the handler has run by now: nothing was raised here
+                pass
+            reached = True
+    assert reached
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    with interrupts_deferred():  # no interrupt: nothing raised
+        pass

@@ -31,6 +31,7 @@ def main(argv=None, stdout=None, stderr=None, gui=None) -> int:
     out = stdout or sys.stdout
     err = stderr or sys.stderr
     parser = build_parser()
+    from_command_line = argv is None
     argv = sys.argv[1:] if argv is None else list(argv)
     if not argv and gui is not None:
         argv = ["gui"]
@@ -59,6 +60,12 @@ def main(argv=None, stdout=None, stderr=None, gui=None) -> int:
     if not getattr(args, "func", None):
         parser.print_help(out)
         return 0
+    if from_command_line:
+        # a command's own process, without threads: --jobs workers are forked from it
+        # (they start with its imports and compiled kernels; see sampling._START)
+        from camplan.core.sampling import set_worker_start
+
+        set_worker_start("fork")
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
@@ -67,6 +74,9 @@ def main(argv=None, stdout=None, stderr=None, gui=None) -> int:
             finally:
                 _report_warnings(caught, err)
     except KeyboardInterrupt:  # outside a solve (reading, writing): nothing half-done is kept
+        # An object the interrupt left half-built (numba's compiler, say) may complain
+        # when it is collected on the way out: the one line below is the whole story.
+        sys.unraisablehook = lambda unraisable: None
         err.write("camplan: interrupted\n")
         return 130
     except CamplanError as e:
