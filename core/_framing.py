@@ -137,9 +137,23 @@ def _be(b, p, n):
 
 
 @njit(**FLAGS)
-def frame_buffer(buf, pos, end, max_payload, ts, mtype, start, size, cam):
+def run_ends(ts, cam, n, out):
+    """``out[k]``: the end of the run of plain detection frames (``cam`` >= 0) with
+    timestamps that never go back, starting at k (k itself when k is not plain)."""
+    for k in range(n - 1, -1, -1):
+        if cam[k] < 0:
+            out[k] = k
+        elif k + 1 < n and cam[k + 1] >= 0 and ts[k + 1] >= ts[k]:
+            out[k] = out[k + 1]
+        else:
+            out[k] = k + 1
+
+
+@njit(**FLAGS)
+def frame_buffer(buf, pos, end, max_payload, ts, mtype, start, size, cam, run_end):
     """Frame the messages of ``buf[pos:end]`` (uint8) into the output arrays (int64, as
-    long as the most messages wanted). Returns (messages framed, position after them)."""
+    long as the most messages wanted; ``run_end``: see :func:`run_ends`). Returns
+    (messages framed, position after them)."""
     n = 0
     cap = ts.shape[0]
     while n < cap and pos + 16 <= end:
@@ -162,6 +176,7 @@ def frame_buffer(buf, pos, end, max_payload, ts, mtype, start, size, cam):
         cam[n] = vision_camera(buf, pos + 16, nxt) if ty == VISION_2014 else NOT_VISION
         n += 1
         pos = nxt
+    run_ends(ts, cam, n, run_end)
     return n, pos
 
 

@@ -147,12 +147,14 @@ class LogMessage(NamedTuple):
 class FrameBlock:
     """Messages framed from one buffer, as parallel lists: ``ts``, ``type``, ``offset``
     (of the message in the stream), ``cam`` (the camera of a plain vision-2014 detection
-    frame, else :data:`ASK` or :data:`NOT_VISION`: see :mod:`camplan.core._framing`). A
-    payload is sliced from the buffer only when asked for (:meth:`frame`)."""
+    frame, else :data:`ASK` or :data:`NOT_VISION`: see :mod:`camplan.core._framing`),
+    ``run_end`` (where the run of plain detection frames with timestamps that never go back
+    that starts at a message ends). A payload is sliced from the buffer only when asked for
+    (:meth:`frame`)."""
 
-    __slots__ = ("buf", "ts", "type", "offset", "_start", "_size", "cam")
+    __slots__ = ("buf", "ts", "type", "offset", "_start", "_size", "cam", "run_end")
 
-    def __init__(self, buf, ts, mtype, offset, start, size, cam):
+    def __init__(self, buf, ts, mtype, offset, start, size, cam, run_end):
         self.buf = buf
         self.ts = ts
         self.type = mtype
@@ -160,6 +162,7 @@ class FrameBlock:
         self._start = start
         self._size = size
         self.cam = cam
+        self.run_end = run_end
 
     def frame(self, k: int) -> tuple:
         """Message k as (timestamp_ns, type, offset, payload)."""
@@ -179,7 +182,7 @@ def _framing_kernel():
             from camplan.core._framing import frame_buffer
 
             empty = np.frombuffer(bytes(16), np.uint8)  # read-only, as the reader's buffers
-            frame_buffer(empty, 0, 16, MAX_PAYLOAD, *(np.empty(1, np.int64) for _ in range(5)))
+            frame_buffer(empty, 0, 16, MAX_PAYLOAD, *(np.empty(1, np.int64) for _ in range(6)))
             _KERNEL.append(frame_buffer)
     return _KERNEL[0]
 
@@ -349,10 +352,10 @@ class LogReader:
             buf, pos, end = self._buf, self._pos, len(self._buf)
             if end - pos >= 16:
                 cap = min((end - pos) // 16, FRAMES_PER_CALL)
-                arrays = [np.empty(cap, np.int64) for _ in range(5)]
+                arrays = [np.empty(cap, np.int64) for _ in range(6)]
                 k, pos = kernel(np.frombuffer(buf, np.uint8), pos, end, MAX_PAYLOAD, *arrays)
                 if k:
-                    ts, mtype, start, size, cam = (a[:k] for a in arrays)
+                    ts, mtype, start, size, cam, run_end = (a[:k] for a in arrays)
                     self._pos = pos
                     for t, c in enumerate(np.bincount(mtype, minlength=TRACKER + 1).tolist()):
                         if c:
@@ -365,6 +368,7 @@ class LogReader:
                         (start + 16).tolist(),
                         size.tolist(),
                         cam.tolist(),
+                        run_end.tolist(),
                     )
             if len(self._buf) - self._pos < 16 and not self._fill(16):
                 left = len(self._buf) - self._pos
@@ -431,7 +435,7 @@ class LogReader:
             by_type[mtype] += 1
             if mtype > INDEX:
                 self.unknown_types[mtype] += 1
-            yield FrameBlock(payload, [ts], [mtype], [start], [0], [size], [ASK])
+            yield FrameBlock(payload, [ts], [mtype], [start], [0], [size], [ASK], [0])
         self._finished = True
 
     def _skip_zeros(self) -> int:

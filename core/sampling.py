@@ -26,6 +26,7 @@ import gc
 import math
 import threading
 from array import array
+from bisect import bisect_left
 from collections import Counter, defaultdict
 from collections.abc import Generator
 from contextlib import contextmanager
@@ -315,11 +316,26 @@ class _Pending:
         # Back from the newest where a robot is missing, until its latest report is found;
         # a report decoded for a later frame (of another camera too) settles it.
         best: dict = {}  # robot -> the latest frame (seq) decoded that reports it
-        for seq, ys, bs in newest:
-            for rid in ys:
-                best[YELLOW, rid] = seq
-            for rid in bs:
-                best[BLUE, rid] = seq
+
+        def best_of(robot):
+            """best[robot], filled from the newest frames when first asked for (every robot
+            at once when every frame is decoded anyway)."""
+            seq = best.get(robot)
+            if seq is None:
+                colour, rid = robot
+                seq = -1
+                for s, ys, bs in newest:  # in file order: the last that reports it
+                    if rid in (bs if colour == BLUE else ys):
+                        seq = s
+                best[robot] = seq
+            return seq
+
+        if self.eager:
+            for seq, ys, bs in newest:
+                for rid in ys:
+                    best[YELLOW, rid] = seq
+                for rid in bs:
+                    best[BLUE, rid] = seq
         for lst, j, need, rep in work:
             ry, rb = rep
             while j >= 0:
@@ -327,7 +343,7 @@ class _Pending:
                 ts, mtype, seq = block.ts[k], block.type[k], block.offset[k]
                 j -= 1
                 if need is not None:
-                    need = {r for r in need if best.get(r, -1) < seq}
+                    need = {r for r in need if best_of(r) < seq}
                     if not need:
                         break
                 got = decode(block.frame(k)[3], ts)
@@ -342,7 +358,7 @@ class _Pending:
                     # within a frame the last report of an id wins (as in file order)
                     for rid, v in group.items():
                         k = (c, rid)
-                        if best.get(k, -1) <= seq:
+                        if best_of(k) <= seq:
                             best[k] = seq
                             lat[rid] = v
                         if r.get(rid, (-1,))[0] < ts:
@@ -739,22 +755,30 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
     stop = False
     next_report = every
     for block in reader.frame_blocks():
-        cams = block.cam
-        for k, ts in enumerate(block.ts):
+        times, cams, ends = block.ts, block.cam, block.run_end
+        k, m = 0, len(times)
+        while k < m:
+            ts = times[k]
             cam = cams[k]
             if cam >= 0 and prev <= ts < next_t and not und.run:
-                # The common case: a plain detection frame (its camera read with the
-                # framing), on time and no sample due (next_t is at most a sample period
-                # after prev, so no jump either): kept by camera, not decoded yet.
-                n += 1
-                prev = ts
-                if ts > seg_end:
-                    seg_end = ts
-                    if ts > last_t:
-                        last_t = ts
-                vis_frames[cam].append((block, k))
+                # The common case: plain detection frames (their cameras read with the
+                # framing) with timestamps that never go back, on time and no sample due
+                # (next_t is at most a sample period after prev, so no jump either): kept
+                # by camera, not decoded yet; the run up to the next sample time at once.
+                j = bisect_left(times, next_t, k + 1, ends[k])
+                n += j - k
+                prev = times[j - 1]
+                if prev > seg_end:
+                    seg_end = prev
+                    if prev > last_t:
+                        last_t = prev
+                for i in range(k, j):
+                    vis_frames[cams[i]].append((block, i))
+                k = j
                 continue
-            msg = block.frame(k)
+            here = k
+            k += 1
+            msg = block.frame(here)
             _, mtype, offset, payload = msg
             # Each message's envelope only (its camera, its tracker source); the robots
             # are decoded when a sample needs them (see _Pending).
@@ -845,12 +869,12 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
                     tracker.stats["other tracker source ignored"] += 1
                     continue
                 tracker.packets += 1
-                trk_pending.frames[0].append((block, k))
+                trk_pending.frames[0].append((block, here))
             elif pkt is None:
-                vis_frames[cam].append((block, k))
+                vis_frames[cam].append((block, here))
             else:
                 if pkt.HasField("detection"):
-                    vis_frames[pkt.detection.camera_id].append((block, k))
+                    vis_frames[pkt.detection.camera_id].append((block, here))
                 if pkt.HasField("geometry"):
                     field_size = _geometry(payload, calib, und, msg) or field_size
         if stop:

@@ -19,10 +19,24 @@ HEADER = struct.Struct(">qii")
 def _kernel(buf: bytes, pos: int = 0, end: int | None = None, cap: int | None = None):
     end = len(buf) if end is None else end
     cap = (end - pos) // 16 + 1 if cap is None else cap
-    arrays = [np.empty(cap, np.int64) for _ in range(5)]
+    arrays = [np.empty(cap, np.int64) for _ in range(6)]
     b = np.frombuffer(buf, np.uint8)
     n, p = _framing.frame_buffer(b, pos, end, logs.MAX_PAYLOAD, *arrays)
     return (n, p, *(a[:n].tolist() for a in arrays))
+
+
+def _run_ends(ts, cam):
+    """The reference of run_end: from k, plain detection frames whose times never go back."""
+    out = []
+    for k in range(len(ts)):
+        if cam[k] < 0:
+            out.append(k)
+            continue
+        j = k + 1
+        while j < len(ts) and cam[j] >= 0 and ts[j] >= ts[j - 1]:
+            j += 1
+        out.append(j)
+    return out
 
 
 def _reference(buf: bytes, pos: int = 0, end: int | None = None, cap: int | None = None):
@@ -39,6 +53,7 @@ def _agree(kernel, reference):
     assert k[:4] == r[:4]
     for kc, rc in zip(k[4], r[4], strict=True):
         assert kc == rc or kc == _framing.ASK, (kc, rc)
+    assert k[5] == _run_ends(k[0], k[4])
 
 
 def test_constants_agree_with_the_reader():
@@ -62,8 +77,9 @@ def test_kernel_equals_the_reference_on_the_test_games(game_bytes, name):
     data = game_bytes[name]
     kernel, reference = _kernel(data, 16), _reference(data, 16)
     _agree(kernel, reference)
-    n, pos, ts, mtype, start, size, cam = kernel
+    n, pos, ts, mtype, start, size, cam, run_end = kernel
     assert pos == len(data) and n > 500
+    assert max(e - k for k, e in enumerate(run_end)) >= 2  # runs of several frames
     # every plain detection frame gets its camera from the kernel; ASK only with geometry
     vision = [i for i in range(n) if mtype[i] == logs.VISION_2014]
     asked = [i for i in vision if cam[i] == _framing.ASK]
@@ -264,3 +280,11 @@ def test_ctrl_c_waits_until_the_kernel_is_loaded():
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     with interrupts_deferred():  # no interrupt: nothing raised
         pass
+
+
+def test_run_ends_on_times_that_go_back():
+    ts = np.array([5, 6, 6, 4, 7, 8, 1, 2], np.int64)
+    cam = np.array([0, 1, 0, 0, -1, 2, 3, -2], np.int64)
+    out = np.empty(8, np.int64)
+    _framing.run_ends(ts, cam, 8, out)
+    assert out.tolist() == [3, 3, 3, 4, 4, 6, 7, 7] == _run_ends(ts.tolist(), cam.tolist())
