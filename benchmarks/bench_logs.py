@@ -110,11 +110,19 @@ from camplan.core import Scenario
 from camplan.core.logs import LogReader
 from camplan.core.occupancy import OccupancyOptions, distribution_steps, read_log_steps
 from camplan.core.samplecache import SampleCache
-from camplan.core.sampling import _read, bin_samples
+from camplan.core.logs import _framing_kernel
+from camplan.core.sampling import _read, bin_samples, set_worker_start
 from camplan.core.solver import run
 mode, jobs, paths = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
 raster = Scenario.from_preset("ssl-div-a").raster
 opts = OccupancyOptions(source="vision", team=os.environ.get("BENCH_TEAM", "all"))
+set_worker_start("fork")  # as the command line does (--jobs workers forked from it)
+t = time.perf_counter()
+_framing_kernel()  # numba loads the compiled framing kernel: reported apart
+load = time.perf_counter() - t
+if mode == "load":
+    print(json.dumps({"load_s": load}))
+    sys.exit()
 t = time.perf_counter()
 if mode == "info":
     occ = run(read_log_steps(paths[0], None, opts))
@@ -130,7 +138,7 @@ el = time.perf_counter() - t
 # the peak resident memory of this process since it started (VmHWM: not the parent's
 # pages before exec, which ru_maxrss counts)
 hwm = [l for l in open("/proc/self/status") if l.startswith("VmHWM")][0].split()[1]
-print(json.dumps({"s": el, "messages": occ.summary.messages["total"],
+print(json.dumps({"s": el, "load_s": load, "messages": occ.summary.messages["total"],
                   "counted": occ.summary.samples.get("counted", 0),
                   "rss_mb": int(hwm) / 1024}))
 """
@@ -212,6 +220,11 @@ def main():
             )
         ref = rows["distribution, every frame decoded (reference)"]
         print(f"lazy decoding: {ref / rows['distribution']:.2f}x decoding every frame")
+        loads = [child("load", [], 1)["load_s"] for _ in range(args.repeat)]
+        print(
+            f"loading the compiled framing kernel (once a process, not in the figures above): "
+            f"median {median(loads):.2f} s"
+        )
 
         # two logs, one process at a time and two at once (wall time of the whole build)
         pairs = []
@@ -223,6 +236,28 @@ def main():
         ratios = sorted(a / b for a, b in pairs)
         print(
             f"two logs: --jobs 1 {one:.2f} s, --jobs 2 {two:.2f} s: {one / two:.2f}x "
+            f"(pairs: {', '.join(f'{r:.2f}' for r in ratios)})"
+        )
+
+        # the same, as whole commands (start-up, imports, writing the file included)
+        pairs = []
+        for _ in range(args.repeat):
+            walls = []
+            for jobs in (1, 2):
+                t = time.perf_counter()
+                subprocess.run(
+                    [sys.executable, "-m", "camplan.core.cli", "distribution", str(path),
+                     str(second), "--preset", "ssl-div-a", "--no-cache", "--quiet",
+                     "--out", str(tmp / "d.npz"), "--jobs", str(jobs)],
+                    check=True,
+                )  # fmt: skip
+                walls.append(time.perf_counter() - t)
+            pairs.append(tuple(walls))
+        one, two = median(p[0] for p in pairs), median(p[1] for p in pairs)
+        ratios = sorted(a / b for a, b in pairs)
+        print(
+            f"two logs, whole `camplan distribution` commands: --jobs 1 {one:.2f} s, "
+            f"--jobs 2 {two:.2f} s: {one / two:.2f}x "
             f"(pairs: {', '.join(f'{r:.2f}' for r in ratios)})"
         )
 

@@ -195,7 +195,7 @@ class _Points:
     def add(self, state_id, colour, xy) -> None:
         """A group of robots: ``xy`` their x, y, x, y, ..."""
         self.groups.extend((state_id, colour, len(xy) >> 1))
-        self.xy.extend(xy)
+        self.xy.fromlist(xy)
 
     def array(self) -> np.ndarray:
         return np.frombuffer(self.xy, dtype=np.float64).reshape(-1, 2)
