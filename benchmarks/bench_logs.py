@@ -249,7 +249,7 @@ def main():
                     [sys.executable, "-m", "camplan.core.cli", "distribution", str(path),
                      str(second), "--preset", "ssl-div-a", "--no-cache", "--quiet",
                      "--out", str(tmp / "d.npz"), "--jobs", str(jobs)],
-                    check=True,
+                    check=True, stdout=subprocess.DEVNULL,
                 )  # fmt: skip
                 walls.append(time.perf_counter() - t)
             pairs.append(tuple(walls))
