@@ -895,78 +895,151 @@ def replay_seen(
 
 # -- the smoothed lost share (the replay's loss as a differentiable objective) -------------------
 @njit(**FLAGS)
-def _clearance(cx, cy, cz, bx, by, top, rx, ry, h, th, r_R, front):
+def _quad_roots(A, B, C):
+    """The real roots of A t^2 + 2 B t + C = 0 (A may be 0), NaN where there is none."""
+    nan = np.nan
+    if abs(A) < 1e-12 * (abs(B) + abs(C) + 1e-300):
+        return (-C / (2.0 * B) if B != 0.0 else nan), nan
+    disc = B * B - A * C
+    if disc < 0.0:
+        return nan, nan
+    r = np.sqrt(disc)
+    return (-B - r) / A, (-B + r) / A
+
+
+@njit(**FLAGS)
+def _phi(t, dx, dy, ex, ey, r_R, has_front, a, b, front, z0, z1):
+    """max(f1, f2, f3) of :func:`_clearance` at t, and which is the largest (1, 2, 3)."""
+    qx = dx + t * ex
+    qy = dy + t * ey
+    phi = np.sqrt(qx * qx + qy * qy) - r_R
+    kind = 1
+    f3 = z0 - z1 * t
+    if f3 > phi:
+        phi = f3
+        kind = 3
+    if has_front:
+        f2 = a + b * t - front
+        if f2 > phi:
+            phi = f2
+            kind = 2
+    return phi, kind
+
+
+@njit(**FLAGS)
+def _piece(kind, t, dx, dy, ex, ey, ux, uy, b, z1):
+    """A piece's slope in t and its gradient by the camera at fixed t."""
+    w = 1.0 - t
+    if kind == 3:  # the height: f3 = z0 - z1 t, d/dcz = 1 - t
+        return -z1, 0.0, 0.0, w
+    if kind == 2:  # the flat front: f2 = a + b t - front, d/dC = (1 - t) u
+        return b, w * ux, w * uy, 0.0
+    qx = dx + t * ex
+    qy = dy + t * ey
+    dist = np.sqrt(qx * qx + qy * qy)
+    if dist <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    # d|q|/dC at fixed t: q = D + t E, D = C - robot, E = ball - C
+    return (qx * ex + qy * ey) / dist, w * qx / dist, w * qy / dist, 0.0
+
+
+@njit(**FLAGS)
+def _clearance(cx, cy, cz, bx, by, top, rx, ry, h, th, r_R, front, skip):
     """Signed clearance of the segment camera -> ball top from one robot's shape, and its
-    gradient by the camera's x, y, z: min over the segment's part below the robot's top
-    (and behind its flat front) of the horizontal distance to the robot's axis, minus
-    r_R. Negative: the robot blocks the segment (exactly :func:`_blocked`'s test). Returns
-    (clearance, gx, gy, gz); clearance inf when the robot cannot block."""
+    gradient by the camera's x, y, z.
+
+    A point of the segment at t (0: the camera, 1: the ball's top) is inside the robot
+    when f1 = (horizontal distance to its axis) - r_R, f2 = (offset along its heading) -
+    front and f3 = (height) - h are all <= 0. The clearance is min over t in [0, 1] of
+    max(f1, f2, f3), in mm: negative exactly when the robot blocks the segment
+    (:func:`_blocked`'s test), and continuous in the camera's position (a minimum over a
+    fixed interval), so that the smoothed share has no jumps. max(f1, f2, f3) is convex
+    in t, so its minimum is at an end, at f1's own minimum or where two of them cross;
+    its gradient is the active one's at that t (the envelope theorem; where two cross,
+    a mix of both). Returns (clearance, gx, gy, gz, end), ``end`` being max(f1, f2, f3)
+    at the ball's end of the segment (t = 1), which no camera changes; (end, 0, 0, 0,
+    end) where the nearest approach is the ball's end itself; inf when the robot cannot
+    block, or when the segment passes farther than ``skip`` from its axis' disc."""
     inf = np.inf
     if h <= top:
-        return inf, 0.0, 0.0, 0.0
-    t_h = (cz - h) / (cz - top)
-    if t_h > 1.0:
-        return inf, 0.0, 0.0, 0.0
+        return inf, 0.0, 0.0, 0.0, inf  # lower than the ball's top: never (and not by camera)
     ex = bx - cx
     ey = by - cy
     ee = ex * ex + ey * ey
     dx = cx - rx
     dy = cy - ry
-    lo = t_h if t_h > 0.0 else 0.0
-    lo_kind = 1 if t_h > 0.0 else 0  # 1: the robot's top, 2: the front, 0: fixed
-    hi = 1.0
-    hi_kind = 0
+    de = dx * ex + dy * ey
+    dd = dx * dx + dy * dy
+    t1 = -de / ee if ee > 0.0 else 1.0
+    if t1 < 0.0:
+        t1 = 0.0
+    elif t1 > 1.0:
+        t1 = 1.0
+    q1x = dx + t1 * ex
+    q1y = dy + t1 * ey
+    f1min = np.sqrt(q1x * q1x + q1y * q1y) - r_R  # f1 is at least this on the segment
+    if f1min > skip:
+        return inf, 0.0, 0.0, 0.0, inf
+    has_front = front < r_R and not np.isnan(th)
     ux = 0.0
     uy = 0.0
     a = 0.0
     b = 0.0
-    if front < r_R and not np.isnan(th):
+    if has_front:
         ux = np.cos(th)
         uy = np.sin(th)
-        a = dx * ux + dy * uy
-        b = ex * ux + ey * uy
-        if b > 0.0:
-            tc = (front - a) / b
-            if tc < hi:
-                hi = tc
-                hi_kind = 2
-        elif b < 0.0:
-            tc = (front - a) / b
-            if tc > lo:
-                lo = tc
-                lo_kind = 2
-        elif a > front:
-            return inf, 0.0, 0.0, 0.0
-        if lo > hi:
-            return inf, 0.0, 0.0, 0.0
-    t = -(dx * ex + dy * ey) / ee if ee > 0.0 else hi
-    kind = 0
-    if t <= lo:
-        t = lo
-        kind = lo_kind
-    elif t >= hi:
-        t = hi
-        kind = hi_kind
-    qx = dx + t * ex
-    qy = dy + t * ey
-    dist = np.sqrt(qx * qx + qy * qy)
-    if dist <= 0.0:
-        return -r_R, 0.0, 0.0, 0.0
-    nx = qx / dist
-    ny = qy / dist
-    # d|q|/dC at fixed t: q = D + t E, D = C - robot, E = ball - C
-    gx = (1.0 - t) * nx
-    gy = (1.0 - t) * ny
-    gz = 0.0
-    if kind != 0:  # the nearest point sits on a bound that moves with the camera
-        qe = nx * ex + ny * ey  # d|q|/dt
-        if kind == 1:  # t_h = (cz - h) / (cz - top)
-            gz += qe * (h - top) / ((cz - top) * (cz - top))
-        else:  # t_c = (front - a) / b with da/dC = u, db/dC = -u
-            f = (front - a - b) / (b * b)
-            gx += qe * ux * f
-            gy += qe * uy * f
-    return dist - r_R, gx, gy, gz
+        a = dx * ux + dy * uy  # offset along the heading at t = 0
+        b = ex * ux + ey * uy  # per unit t
+    z0 = cz - h  # f3 at t = 0
+    z1 = cz - top  # f3 falls by this per unit t
+    # at the ball's end: how near the ball is to the robot, the same from every camera
+    end, _ = _phi(1.0, dx, dy, ex, ey, r_R, has_front, a, b, front, z0, z1)
+    if f1min >= end:
+        return end, 0.0, 0.0, 0.0, end  # max(f1, f2, f3) >= f1 >= end everywhere
+    best, bk = _phi(0.0, dx, dy, ex, ey, r_R, has_front, a, b, front, z0, z1)
+    bt = 0.0
+    if end < best:
+        best, bk, bt = end, _phi(1.0, dx, dy, ex, ey, r_R, has_front, a, b, front, z0, z1)[1], 1.0
+    # the other candidates: f1's minimum, and where two pieces cross
+    al3 = r_R + z0  # f1 = f3: |D + tE| = al3 - z1 t
+    r1, r2 = _quad_roots(ee - z1 * z1, de + al3 * z1, dd - al3 * al3)
+    r3 = r4 = r5 = np.nan
+    if has_front:
+        al2 = r_R - front + a  # f1 = f2: |D + tE| = al2 + b t
+        r3, r4 = _quad_roots(ee - b * b, de - al2 * b, dd - al2 * al2)
+        if b + z1 != 0.0:  # f2 = f3
+            r5 = (z0 - a + front) / (b + z1)
+    for t in (t1, r1, r2, r3, r4, r5):
+        if 0.0 < t < 1.0:
+            phi, kind = _phi(t, dx, dy, ex, ey, r_R, has_front, a, b, front, z0, z1)
+            if phi < best:
+                best, bk, bt = phi, kind, t
+    si, gxi, gyi, gzi = _piece(bk, bt, dx, dy, ex, ey, ux, uy, b, z1)
+    if 0.0 < bt < 1.0:
+        # At a crossing of two pieces the minimum moves along it with the camera: its
+        # gradient mixes theirs, weighted by their slopes (implicit differentiation).
+        tol = 1e-9 * (abs(best) + r_R)
+        for kind in (1, 2, 3):
+            if kind == bk or (kind == 2 and not has_front):
+                continue
+            if kind == 1:
+                qx = dx + bt * ex
+                qy = dy + bt * ey
+                val = np.sqrt(qx * qx + qy * qy) - r_R
+            elif kind == 2:
+                val = a + b * bt - front
+            else:
+                val = z0 - z1 * bt
+            if abs(val - best) > tol:
+                continue
+            sj, gxj, gyj, gzj = _piece(kind, bt, dx, dy, ex, ey, ux, uy, b, z1)
+            if si != sj:
+                li = -sj / (si - sj)
+                if 0.0 <= li <= 1.0:
+                    lj = 1.0 - li
+                    return (best, li * gxi + lj * gxj, li * gyi + lj * gyj,
+                            li * gzi + lj * gzj, end)  # fmt: skip
+    return best, gxi, gyi, gzi, end
 
 
 @njit(**FLAGS)
@@ -975,10 +1048,13 @@ def smooth_lost(cx, cy, cz, vis, ball, counted, robots, nrob, r_R, r_B, front, h
     """The smoothed lost share and its gradient by the cameras' x, y, z.
 
     Camera c sees the ball of sample s with v = prod over robots of sigma(clearance /
-    width) (sigma the logistic function; 0 where the ball is out of its view, vis[c, s]
+    width) / sigma(end / width) (sigma the logistic function; the clearance and ``end``
+    of :func:`_clearance`: a robot whose nearest approach to the segment is at the ball
+    itself costs no camera anything; 0 where the ball is out of its view, vis[c, s]
     False: the view is a hard step here), the ball is lost with prod over cameras of
-    (1 - v), and the share is the mean over the counted samples. As width goes to 0 it
-    is the replay's lost share. Returns (share, gx, gy, gz).
+    (1 - v), and the share is the mean over the counted samples (the ball not inside a
+    robot, so ``end`` > 0). It is continuous in the cameras' positions, and as width goes
+    to 0 it is the replay's lost share. Returns (share, gx, gy, gz).
     """
     n = cx.size
     S = ball.shape[0]
@@ -1014,8 +1090,8 @@ def smooth_lost(cx, cy, cz, vis, ball, counted, robots, nrob, r_R, r_B, front, h
                 rx = robots[s, k, 0]
                 ry = robots[s, k, 1]
                 th = robots[s, k, 3]
-                cl, ax, ay, az = _clearance(cx[c], cy[c], cz[c], bx, by, top, rx, ry, h, th,
-                                            r_R, front)  # fmt: skip
+                cl, ax, ay, az, end = _clearance(cx[c], cy[c], cz[c], bx, by, top, rx, ry,
+                                                 h, th, r_R, front, 40.0 * width)  # fmt: skip
                 z = cl / width
                 if z > 40.0:
                     continue  # sigma = 1 to double precision: no effect
@@ -1024,6 +1100,9 @@ def smooth_lost(cx, cy, cz, vis, ball, counted, robots, nrob, r_R, r_B, front, h
                     break
                 sig = 1.0 / (1.0 + np.exp(-z))
                 logv += np.log(sig)
+                ze = end / width
+                if ze <= 40.0:  # relative to the ball's end: a robot beside the ball
+                    logv -= np.log(1.0 / (1.0 + np.exp(-ze)))  # hides it from no camera
                 f = (1.0 - sig) / width  # d log sigma / d clearance
                 sx += f * ax
                 sy += f * ay

@@ -579,6 +579,11 @@ def rank_and_polish(
 # -- the smoothed lost share: the replay's loss with a gradient --------------------------------
 #: The widths (mm) the smoothing is annealed through, widest first.
 SMOOTH_WIDTHS_MM = (200.0, 100.0, 50.0, 25.0, 12.0)
+#: How far (mm, in every variable) the descent may take a camera from its start. Without
+#: it, the descent on three simulated 2-minute matches ran to cameras on the field's side
+#: lines: a lower lost share on those matches (4.03 % against 4.41 %) and a far higher
+#: one on others (5.80 % against 4.64 %).
+TRUST_MM = 600.0
 
 
 def in_view(sc: Scenario, cameras, optics, data: ReplayData) -> np.ndarray:
@@ -643,12 +648,16 @@ def optimize_loss(
     shape=None,
     max_iter: int = 60,
     starts=None,
+    trust_mm: float | None = None,
 ) -> LossChoice:
     """Minimise the smoothed lost share by Fletcher-Reeves from ``cameras`` (the E'''
     optimum, say) and from each of ``starts`` (more layouts, e.g. the solver's next best
     restarts), annealing the width through ``widths``, inside the mounting constraints
-    (the solver's own parametrisation); keeps the layout with the lowest exact lost share
-    seen at the end of a stage."""
+    (the solver's own parametrisation) and within ``trust_mm`` of each start in every
+    variable (default :data:`TRUST_MM`; None: anywhere); keeps the layout with the
+    lowest exact lost share seen at the end of a stage."""
+    if trust_mm is None:
+        trust_mm = TRUST_MM
     import time
 
     t0 = time.perf_counter()
@@ -673,13 +682,19 @@ def optimize_loss(
         def smooth(c, w):
             return smoothed_lost(sc, c, opt, data, w, shape, counted)
 
-        c, lost = _anneal(param, v, widths, max_iter, cons, exact, stages, smooth)
+        scale = np.array([
+            1.0 / max(param.truss(i).length, 1.0) if kind == "t" else 1.0
+            for i, kind in param.slots
+        ])  # fmt: skip
+        lo = np.maximum(param.lo, v - trust_mm * scale)
+        hi = np.minimum(param.hi, v + trust_mm * scale)
+        c, lost = _anneal(param, v, lo, hi, widths, max_iter, cons, exact, stages, smooth)
         if lost < best_l:
             best_c, best_l = c, lost
     return LossChoice(best_c, best_l, before, stages, time.perf_counter() - t0)
 
 
-def _anneal(param, v, widths, max_iter, cons, exact, stages, smooth):
+def _anneal(param, v, lo, hi, widths, max_iter, cons, exact, stages, smooth):
     """One annealed descent from variables v: (best cameras, their exact lost share)."""
     from camplan.core.solver import _fletcher_reeves
 
@@ -690,7 +705,7 @@ def _anneal(param, v, widths, max_iter, cons, exact, stages, smooth):
             f, g = smooth(param.cameras(x), w)
             return f, param.gradient(g)
 
-        gen = _fletcher_reeves(fun, v, param.lo, param.hi, 1e-9, max_iter, 0.5 * w,
+        gen = _fletcher_reeves(fun, v, lo, hi, 1e-9, max_iter, 0.5 * w,
                                project=param.project if cons.projects else None)  # fmt: skip
         its, f = 0, float("nan")
         try:

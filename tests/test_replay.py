@@ -416,3 +416,59 @@ def test_replay_reads_several_logs_in_parallel_to_the_same_samples(tmp_path):
     code, out, err = cli("replay", "--venue", "--log", str(a), str(b), "--jobs", "2", "--json",
                          "--quiet")  # fmt: skip
     assert code == 0, err
+
+
+def test_the_smoothed_lost_share_has_no_jumps(match_data):
+    """The clearance is a minimum over the whole segment, so the smoothed share is
+    continuous in the cameras. Before, a robot whose part of the segment behind its flat
+    front (or under its top) vanished jumped to 'cannot block': steps 100-200 times the
+    smooth change between neighbouring positions, and the descent stalled on them."""
+    from camplan.core.replay import smoothed_lost
+
+    sc = Scenario.from_preset("ssl-div-b")
+    cams = np.array([[-1866.0, -190.0, 4000.0], [1920.0, -185.0, 4000.0]])
+    for width in (200.0, 25.0):
+        vals = []
+        for s in np.linspace(0.0, 20.0, 41):
+            c = cams.copy()
+            c[0, 0] += s
+            c[1, 1] -= 0.5 * s
+            vals.append(smoothed_lost(sc, c, None, match_data, width, want_grad=False)[0])
+        steps = np.abs(np.diff(vals))
+        assert steps.max() < 4 * np.median(steps) + 1e-12, (width, steps.max(), np.median(steps))
+
+
+def test_the_clearance_is_negative_exactly_where_the_robot_blocks():
+    """Issue 13, item 6: the clearance's sign is the exact replay's test, robot by robot
+    (random geometry: cut discs, heights, headings, cameras low and high)."""
+    from camplan.core import _kernels
+
+    rng = np.random.default_rng(7)
+    r_R, r_B, front = 90.0, 21.5, 55.0
+    top = 2 * r_B
+    agree = blocked = 0
+    for _ in range(4000):
+        cam = np.array([*rng.uniform(-3000, 3000, 2), rng.uniform(200, 5000)])
+        ball = rng.uniform(-600, 600, 2)
+        robot = np.array([[*(ball + rng.uniform(-400, 400, 2)), rng.uniform(30, 160),
+                           rng.uniform(-np.pi, np.pi), 0.0]])  # fmt: skip
+        robots = robot[None, :, :]
+        b = _kernels._blocked(*cam, *ball, top, robots, np.array([1]), 0, r_R, front,
+                              np.array([140.0, 140.0]))  # fmt: skip
+        cl, *_ = _kernels._clearance(*cam, *ball, top, robot[0, 0], robot[0, 1], robot[0, 2],
+                                     robot[0, 3], r_R, front, np.inf)  # fmt: skip
+        agree += (cl <= 0) == b
+        blocked += b
+    assert agree == 4000 and 200 < blocked < 3800
+
+
+def test_the_loss_descent_stays_within_its_trust_region(match_data):
+    from camplan.core.replay import optimize_loss
+
+    sc = Scenario.from_preset("ssl-div-b")
+    start = np.array([[-1866.0, -190.0, 4000.0], [1920.0, -185.0, 4000.0]])
+    r = optimize_loss(sc, start, match_data, widths=(100.0, 25.0), trust_mm=150.0)
+    for s in r.stages:
+        assert s["exact"] >= 0
+    assert np.all(np.abs(r.cameras - start) <= 150.0 + 1e-6)
+    assert r.lost_share <= r.before
