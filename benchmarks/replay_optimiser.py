@@ -78,10 +78,11 @@ def main():
         f"| {lost(start.cameras, test):.2f} % | {start.elapsed_s:.1f} s |"
     )
     print(
-        f"| rank the restarts + compass search ({budget} replays) | "
+        f"| rank the restarts + compass search (allowed {budget} replays, the descent's "
+        f"time; used {comp.polish['evaluations']}) | "
         f"{lost(comp.cameras, train):.2f} % | {lost(comp.cameras, test):.2f} % | {t_comp:.1f} s |"
     )
-    widths = ", ".join(format(s["width_mm"], "g") for s in grad.stages)
+    widths = ", ".join(format(w, "g") for w in dict.fromkeys(s["width_mm"] for s in grad.stages))
     print(
         f"| smoothed lost share, gradient descent from the {args.starts} best restarts "
         f"(widths {widths} mm) | "
