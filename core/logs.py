@@ -164,6 +164,14 @@ class FrameBlock:
         self.cam = cam
         self.run_end = run_end
 
+    def __len__(self) -> int:
+        return len(self.ts)
+
+    def __iter__(self):
+        """The messages as (timestamp_ns, type, offset, payload) tuples."""
+        for k in range(len(self.ts)):
+            yield self.frame(k)
+
     def frame(self, k: int) -> tuple:
         """Message k as (timestamp_ns, type, offset, payload)."""
         p = self._start[k]
@@ -179,11 +187,12 @@ def _framing_kernel():
     can crash the process)."""
     if not _KERNEL:
         with interrupts_deferred():
-            from camplan.core._framing import frame_buffer
+            from camplan.core._framing import frame_buffer, run_ends
 
             empty = np.frombuffer(bytes(16), np.uint8)  # read-only, as the reader's buffers
             frame_buffer(empty, 0, 16, MAX_PAYLOAD, *(np.empty(1, np.int64) for _ in range(6)))
-            _KERNEL.append(frame_buffer)
+            run_ends(*(np.zeros(1, np.int64) for _ in range(2)), 0, np.zeros(1, np.int64))
+            _KERNEL.extend((frame_buffer, run_ends))
     return _KERNEL[0]
 
 
@@ -351,11 +360,28 @@ class LogReader:
         while True:
             buf, pos, end = self._buf, self._pos, len(self._buf)
             if end - pos >= 16:
-                cap = min((end - pos) // 16, FRAMES_PER_CALL)
-                arrays = [np.empty(cap, np.int64) for _ in range(6)]
-                k, pos = kernel(np.frombuffer(buf, np.uint8), pos, end, MAX_PAYLOAD, *arrays)
+                # every whole message of the buffer, FRAMES_PER_CALL at a time (the block is
+                # the buffer's, as the message counts and progress have always been)
+                view = np.frombuffer(buf, np.uint8)
+                parts = []
+                while True:
+                    cap = min((end - pos) // 16, FRAMES_PER_CALL)
+                    if cap <= 0:
+                        break
+                    arrays = [np.empty(cap, np.int64) for _ in range(6)]
+                    k, pos = kernel(view, pos, end, MAX_PAYLOAD, *arrays)
+                    if k:
+                        parts.append([a[:k] for a in arrays])
+                    if k < cap:
+                        break
+                k = sum(len(p[0]) for p in parts)
                 if k:
-                    ts, mtype, start, size, cam, run_end = (a[:k] for a in arrays)
+                    ts, mtype, start, size, cam, run_end = (
+                        np.concatenate([p[q] for p in parts]) if len(parts) > 1 else parts[0][q]
+                        for q in range(6)
+                    )
+                    if len(parts) > 1:  # a run may go on across two calls
+                        _KERNEL[1](ts, cam, k, run_end)
                     self._pos = pos
                     for t, c in enumerate(np.bincount(mtype, minlength=TRACKER + 1).tolist()):
                         if c:

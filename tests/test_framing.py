@@ -288,3 +288,40 @@ def test_run_ends_on_times_that_go_back():
     out = np.empty(8, np.int64)
     _framing.run_ends(ts, cam, 8, out)
     assert out.tolist() == [3, 3, 3, 4, 4, 6, 7, 7] == _run_ends(ts.tolist(), cam.tolist())
+
+
+def test_a_buffer_of_many_small_messages_is_one_block(tmp_path):
+    """More messages in a buffer than one kernel call frames (FRAMES_PER_CALL): still one
+    block, so message counts and progress are what they were, also when reading stops
+    inside it (found by a differential campaign against the Python framing: 2048 counted
+    of 2050). Runs of frames go on across the calls."""
+    from camplan.core.occupancy import OccupancyOptions
+    from camplan.core.sampling import read_log_steps
+    from camplan.core.solver import run
+
+    t0 = 1_700_000_000 * 10**9
+    plain = b"\x0a\x02\x20\x00"  # a detection frame of camera 0, nothing else
+    n = logs.FRAMES_PER_CALL + 2
+    head = b"SSL_LOG_FILE" + struct.pack(">i", 1)
+    bad = b"".join(_msg(t0 + k * 10**6, 4, b"\x80") for k in range(50))  # undecodable
+    good = b"".join(_msg(t0 + k * 10**6, 4, plain) for k in range(50, n))
+    path = tmp_path / "stop.log"
+    path.write_bytes(head + bad + good)
+    occ = run(read_log_steps(path, None, OccupancyOptions(source="vision")))
+    assert occ.summary.messages["total"] == n  # every message framed in the buffer
+    assert "reading stopped" in " ".join(occ.summary.warnings)
+    path.write_bytes(head + _msg(t0, 4, plain) + good)
+    reader = LogReader(path)
+    blocks = list(reader.frame_blocks())
+    assert [len(b) for b in blocks] == [n - 49]
+    assert blocks[0].run_end[0] == n - 49  # one run of plain frames across both calls
+    assert [m[2] for m in blocks[0]][:2] == [16, 16 + 16 + len(plain)]
+    progress = []
+    gen = read_log_steps(path, None, OccupancyOptions(source="vision"), every=1000)
+    try:
+        while True:
+            progress.append(next(gen).messages)
+    except StopIteration as stop:
+        occ = stop.value
+    assert progress == [n - 49, n - 49]
+    assert occ.summary.cameras == [{"id": 0, "frames": n - 49}]
