@@ -43,7 +43,12 @@ def main(argv=None) -> int:
         multiprocessing.freeze_support()
     _frozen_numba_cache()
     try:
-        from camplan.core.cli import main as cli_main
+        from camplan.core._io import interrupts_deferred
+
+        # Ctrl-C during the imports is raised once they are done: one that lands inside a
+        # module's finaliser (numba has one) would otherwise be swallowed and printed
+        with interrupts_deferred():
+            from camplan.core.cli import main as cli_main
     except KeyboardInterrupt:  # Ctrl-C while the program starts
         sys.unraisablehook = lambda unraisable: None  # a half-imported module's complaints
         sys.stderr.write("camplan: interrupted\n")
