@@ -5,8 +5,11 @@ version (1), then messages to the end of the file, each an int64 receiver
 timestamp (ns since the Unix epoch), an int32 message type, an int32 payload
 size and the payload. gzip is recognised by its magic bytes, not the name.
 
-Memory stays flat: one message is held at a time, and payloads camplan does
-not read (blank, index) are skipped in chunks.
+Memory stays flat: the file is read in buffers of about 256 kB, each framed at once
+(:meth:`LogReader.frame_blocks`, by the kernel of :mod:`camplan.core._framing`); a
+buffer lives while a message of it is still wanted, and payloads camplan does not
+read (blank, index) are skipped in chunks. A message larger than a buffer is read
+whole, up to :data:`MAX_PAYLOAD`.
 
 Damage never ends in a traceback. A file that cannot be a log (empty, wrong
 magic, unknown version) raises :class:`LogError`. Damage further in -- a
