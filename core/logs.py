@@ -344,18 +344,18 @@ class LogReader:
     def frames(self) -> Iterator[tuple]:
         """As :meth:`messages`, as plain (timestamp_ns, type, offset, payload) tuples (faster)."""
         for block in self.frame_blocks():
-            for k in range(len(block.ts)):
-                yield block.frame(k)
+            yield from block
 
     def frame_blocks(self) -> Iterator[FrameBlock]:
         """As :meth:`frames`, as :class:`FrameBlock`: the framing of a whole buffer at once.
 
         The messages camplan reads (types 1 to 5) that lie whole in the buffer are framed by
-        one kernel call (:mod:`camplan.core._framing`), which also reads the camera of each
-        plain vision-2014 detection frame; anything else (the end of the buffer, zeros,
-        blank and index messages, unknown types, damage) goes through the careful path one
-        at a time, as a block of one. ``self.offset`` is the stream offset of
-        ``self._buf[0]``; a message starts at ``self.offset + self._pos``.
+        the kernel (:mod:`camplan.core._framing`, :data:`FRAMES_PER_CALL` a call), which
+        also reads the camera of each plain vision-2014 detection frame; anything else
+        (the end of the buffer, zeros, blank and index messages, unknown types, damage)
+        goes through the careful path one at a time, as a block of one. ``self.offset`` is
+        the stream offset of ``self._buf[0]``; a message starts at
+        ``self.offset + self._pos``.
         """
         kernel = _framing_kernel()
         by_type = self.by_type

@@ -318,8 +318,7 @@ class _Pending:
         best: dict = {}  # robot -> the latest frame (seq) decoded that reports it
 
         def best_of(robot):
-            """best[robot], filled from the newest frames when first asked for (every robot
-            at once when every frame is decoded anyway)."""
+            """best[robot], filled from the newest frames when first asked for."""
             seq = best.get(robot)
             if seq is None:
                 colour, rid = robot
@@ -330,12 +329,6 @@ class _Pending:
                 best[robot] = seq
             return seq
 
-        if self.eager:
-            for seq, ys, bs in newest:
-                for rid in ys:
-                    best[YELLOW, rid] = seq
-                for rid in bs:
-                    best[BLUE, rid] = seq
         for lst, j, need, rep in work:
             ry, rb = rep
             while j >= 0:
@@ -357,14 +350,14 @@ class _Pending:
                 for c, group, r, lat in ((YELLOW, ys, ry, ly), (BLUE, bs, rb, lb)):
                     # within a frame the last report of an id wins (as in file order)
                     for rid, v in group.items():
-                        k = (c, rid)
-                        if best_of(k) <= seq:
-                            best[k] = seq
+                        robot = (c, rid)
+                        if best_of(robot) <= seq:
+                            best[robot] = seq
                             lat[rid] = v
                         if r.get(rid, (-1,))[0] < ts:
                             r[rid] = v
                         if need is not None:
-                            need.discard(k)
+                            need.discard(robot)
             lst.clear()
         if len(kept) > 1:
             kept.sort(key=lambda f: f[0])
