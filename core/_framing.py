@@ -79,16 +79,23 @@ def _skip(b, p, end, wt):
 
 
 @njit(**FLAGS)
+def _tag(b, p, end):
+    """(field number, wire type, next position) of the tag at p; field -1 if malformed."""
+    tag, p = _small_varint(b, p, end)
+    if tag <= 0 or tag > _U32 or (tag >> 3) == 0:
+        return -1, 0, p
+    return tag >> 3, tag & 7, p
+
+
+@njit(**FLAGS)
 def vision_camera(b, p, end):
     """The camera id of the SSL_WrapperPacket in ``b[p:end]``, or :data:`ASK`."""
     det = -1
     det_end = -1
     while p < end:
-        tag, p = _small_varint(b, p, end)
-        if tag <= 0 or tag > _U32 or (tag >> 3) == 0:
+        field, wt, p = _tag(b, p, end)
+        if field < 0:
             return ASK
-        field = tag >> 3
-        wt = tag & 7
         if field == 1:
             if wt != 2 or det >= 0:
                 return ASK  # another wire type, or a second frame the runtime would merge
@@ -109,11 +116,9 @@ def vision_camera(b, p, end):
     cam = -1
     p = det
     while p < det_end:
-        tag, p = _small_varint(b, p, det_end)
-        if tag <= 0 or tag > _U32 or (tag >> 3) == 0:
+        field, wt, p = _tag(b, p, det_end)
+        if field < 0:
             return ASK
-        field = tag >> 3
-        wt = tag & 7
         if field == 4:
             if wt != 0 or cam >= 0:
                 return ASK
