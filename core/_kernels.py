@@ -959,7 +959,8 @@ def _clearance(cx, cy, cz, bx, by, top, rx, ry, h, th, r_R, front, skip):
     a mix of both). Returns (clearance, gx, gy, gz, end), ``end`` being max(f1, f2, f3)
     at the ball's end of the segment (t = 1), which no camera changes; (end, 0, 0, 0,
     end) where the nearest approach is the ball's end itself; inf when the robot cannot
-    block, or when the segment passes farther than ``skip`` from its axis' disc."""
+    block, or when the clearance is surely more than ``skip`` (every point of the segment
+    is more than ``skip`` above the robot's top or beside its disc)."""
     inf = np.inf
     if h <= top:
         return inf, 0.0, 0.0, 0.0, inf  # lower than the ball's top: never (and not by camera)
@@ -980,6 +981,17 @@ def _clearance(cx, cy, cz, bx, by, top, rx, ry, h, th, r_R, front, skip):
     f1min = np.sqrt(q1x * q1x + q1y * q1y) - r_R  # f1 is at least this on the segment
     if f1min > skip:
         return inf, 0.0, 0.0, 0.0, inf
+    z1 = cz - top  # the height f3 falls by per unit t
+    if skip < inf and z1 > 0.0:
+        # f3 <= skip only for t >= ts (near the ball): there f1 must be <= skip too
+        ts = (cz - h - skip) / z1
+        if ts > t1:
+            if ts >= 1.0:
+                ts = 1.0
+            qx = dx + ts * ex
+            qy = dy + ts * ey
+            if qx * qx + qy * qy > (skip + r_R) * (skip + r_R):
+                return inf, 0.0, 0.0, 0.0, inf
     has_front = front < r_R and not np.isnan(th)
     ux = 0.0
     uy = 0.0
@@ -991,7 +1003,6 @@ def _clearance(cx, cy, cz, bx, by, top, rx, ry, h, th, r_R, front, skip):
         a = dx * ux + dy * uy  # offset along the heading at t = 0
         b = ex * ux + ey * uy  # per unit t
     z0 = cz - h  # f3 at t = 0
-    z1 = cz - top  # f3 falls by this per unit t
     # at the ball's end: how near the ball is to the robot, the same from every camera
     end, _ = _phi(1.0, dx, dy, ex, ey, r_R, has_front, a, b, front, z0, z1)
     if f1min >= end:
@@ -1043,90 +1054,109 @@ def _clearance(cx, cy, cz, bx, by, top, rx, ry, h, th, r_R, front, skip):
 
 
 @njit(**FLAGS)
+def _smoothstep(z):
+    """A smooth step from 0 (z <= -1) to 1 (z >= 1), C2 (quintic), and its derivative."""
+    if z <= -1.0:
+        return 0.0, 0.0
+    if z >= 1.0:
+        return 1.0, 0.0
+    u = 0.5 * (z + 1.0)
+    return u * u * u * (u * (6.0 * u - 15.0) + 10.0), 15.0 * u * u * (1.0 - u) * (1.0 - u)
+
+
+#: Samples per chunk of the smoothed kernel (one chunk per thread at a time).
+SMOOTH_CHUNK = 512
+
+
+@njit(**PARALLEL_FLAGS)
 def smooth_lost(cx, cy, cz, vis, ball, counted, robots, nrob, r_R, r_B, front, h_team, width,
                 want_grad):  # fmt: skip
     """The smoothed lost share and its gradient by the cameras' x, y, z.
 
     Camera c sees the ball of sample s with v = prod over robots of sigma(clearance /
-    width) / sigma(end / width) (sigma the logistic function; the clearance and ``end``
-    of :func:`_clearance`: a robot whose nearest approach to the segment is at the ball
-    itself costs no camera anything; 0 where the ball is out of its view, vis[c, s]
-    False: the view is a hard step here), the ball is lost with prod over cameras of
-    (1 - v), and the share is the mean over the counted samples (the ball not inside a
-    robot, so ``end`` > 0). It is continuous in the cameras' positions, and as width goes
-    to 0 it is the replay's lost share. Returns (share, gx, gy, gz).
+    width) / sigma(end / width) (sigma a smooth step from 0 at -width to 1 at +width,
+    :func:`_smoothstep`; the clearance and ``end`` of :func:`_clearance`: a robot whose
+    nearest approach to the segment is at the ball itself costs no camera anything; 0
+    where the ball is out of its view, vis[c, s] False: the view is a hard step here), the
+    ball is lost with prod over cameras of (1 - v), and the share is the mean over the
+    counted samples (the ball not inside a robot, so ``end`` > 0 and sigma(end) >= 1/2).
+    A robot farther than ``width`` from the segment has no effect at all, and is skipped
+    early. It is continuous in the cameras' positions, and as width goes to 0 it is the
+    replay's lost share. Chunks of samples on every core. Returns (share, gx, gy, gz).
     """
     n = cx.size
     S = ball.shape[0]
     top = 2.0 * r_B
-    total = 0.0
-    k_count = 0
-    gx = np.zeros(n)
-    gy = np.zeros(n)
-    gz = np.zeros(n)
-    v = np.empty(n)
-    dv = np.empty((n, 3))
-    for s in range(S):
-        if not counted[s]:
-            continue
-        k_count += 1
-        bx = ball[s, 0]
-        by = ball[s, 1]
-        for c in range(n):
-            v[c] = 0.0
-            dv[c, 0] = 0.0
-            dv[c, 1] = 0.0
-            dv[c, 2] = 0.0
-            if not vis[c, s]:
+    nchunk = (S + SMOOTH_CHUNK - 1) // SMOOTH_CHUNK
+    part = np.zeros((nchunk, 1 + 3 * n))  # per chunk: lost, then d/dx, d/dy, d/dz per camera
+    kc = np.zeros(nchunk, np.int64)
+    for q in prange(nchunk):
+        v = np.empty(n)
+        dv = np.empty((n, 3))
+        acc = part[q]
+        for s in range(q * SMOOTH_CHUNK, min(S, (q + 1) * SMOOTH_CHUNK)):
+            if not counted[s]:
                 continue
-            logv = 0.0
-            sx = 0.0
-            sy = 0.0
-            sz = 0.0
-            for k in range(nrob[s]):
-                h = robots[s, k, 2]
-                if np.isnan(h):
-                    h = h_team[int(robots[s, k, 4])]
-                rx = robots[s, k, 0]
-                ry = robots[s, k, 1]
-                th = robots[s, k, 3]
-                cl, ax, ay, az, end = _clearance(cx[c], cy[c], cz[c], bx, by, top, rx, ry,
-                                                 h, th, r_R, front, 40.0 * width)  # fmt: skip
-                z = cl / width
-                if z > 40.0:
-                    continue  # sigma = 1 to double precision: no effect
-                if z < -40.0:
-                    logv = -np.inf
-                    break
-                sig = 1.0 / (1.0 + np.exp(-z))
-                logv += np.log(sig)
-                ze = end / width
-                if ze <= 40.0:  # relative to the ball's end: a robot beside the ball
-                    logv -= np.log(1.0 / (1.0 + np.exp(-ze)))  # hides it from no camera
-                f = (1.0 - sig) / width  # d log sigma / d clearance
-                sx += f * ax
-                sy += f * ay
-                sz += f * az
-            if logv == -np.inf:
-                continue
-            vc = np.exp(logv)
-            v[c] = vc
-            dv[c, 0] = vc * sx
-            dv[c, 1] = vc * sy
-            dv[c, 2] = vc * sz
-        lost = 1.0
-        for c in range(n):
-            lost *= 1.0 - v[c]
-        total += lost
-        if want_grad:
+            kc[q] += 1
+            bx = ball[s, 0]
+            by = ball[s, 1]
             for c in range(n):
-                others = 1.0
-                for q in range(n):
-                    if q != c:
-                        others *= 1.0 - v[q]
-                gx[c] -= others * dv[c, 0]
-                gy[c] -= others * dv[c, 1]
-                gz[c] -= others * dv[c, 2]
+                v[c] = 0.0
+                dv[c, 0] = 0.0
+                dv[c, 1] = 0.0
+                dv[c, 2] = 0.0
+                if not vis[c, s]:
+                    continue
+                vc = 1.0
+                sx = 0.0
+                sy = 0.0
+                sz = 0.0
+                for k in range(nrob[s]):
+                    h = robots[s, k, 2]
+                    if np.isnan(h):
+                        h = h_team[int(robots[s, k, 4])]
+                    rx = robots[s, k, 0]
+                    ry = robots[s, k, 1]
+                    th = robots[s, k, 3]
+                    cl, ax, ay, az, end = _clearance(cx[c], cy[c], cz[c], bx, by, top, rx, ry,
+                                                     h, th, r_R, front, width)  # fmt: skip
+                    if cl >= width:
+                        continue  # sigma = 1 (and sigma(end) = 1, end >= clearance)
+                    sig, dsig = _smoothstep(cl / width)
+                    if sig <= 0.0:
+                        vc = 0.0
+                        break
+                    if end < width:  # relative to the ball's end: a robot beside the ball
+                        vc /= _smoothstep(end / width)[0]  # hides it from no camera
+                    vc *= sig
+                    f = dsig / (sig * width)  # d log sigma / d clearance
+                    sx += f * ax
+                    sy += f * ay
+                    sz += f * az
+                if vc <= 0.0:
+                    continue
+                v[c] = vc
+                dv[c, 0] = vc * sx
+                dv[c, 1] = vc * sy
+                dv[c, 2] = vc * sz
+            lost = 1.0
+            for c in range(n):
+                lost *= 1.0 - v[c]
+            acc[0] += lost
+            if want_grad:
+                for c in range(n):
+                    others = 1.0
+                    for j in range(n):
+                        if j != c:
+                            others *= 1.0 - v[j]
+                    acc[1 + c] -= others * dv[c, 0]
+                    acc[1 + n + c] -= others * dv[c, 1]
+                    acc[1 + 2 * n + c] -= others * dv[c, 2]
+    k_count = kc.sum()
+    tot = np.zeros(1 + 3 * n)
+    for q in range(nchunk):
+        tot += part[q]
     if k_count == 0:
-        return 0.0, gx, gy, gz
-    return total / k_count, gx / k_count, gy / k_count, gz / k_count
+        return 0.0, np.zeros(n), np.zeros(n), np.zeros(n)
+    tot /= k_count
+    return tot[0], tot[1 : 1 + n].copy(), tot[1 + n : 1 + 2 * n].copy(), tot[1 + 2 * n :].copy()

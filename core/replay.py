@@ -577,12 +577,14 @@ def rank_and_polish(
 
 
 # -- the smoothed lost share: the replay's loss with a gradient --------------------------------
-#: The widths (mm) the smoothing is annealed through, widest first.
-SMOOTH_WIDTHS_MM = (200.0, 100.0, 50.0, 25.0, 12.0)
+#: The widths (mm) the smoothing is annealed through, widest first. Down to 3 mm: on three
+#: simulated 2-minute matches the stages at 6 and 3 mm still lowered the exact lost share
+#: (4.29 % at 12 mm, 4.26 % at 6, 4.21 % at 3).
+SMOOTH_WIDTHS_MM = (200.0, 100.0, 50.0, 25.0, 12.0, 6.0, 3.0)
 #: How far (mm, in every variable) the descent may take a camera from its start. Without
 #: it, the descent on three simulated 2-minute matches ran to cameras on the field's side
 #: lines: a lower lost share on those matches (4.03 % against 4.41 %) and a far higher
-#: one on others (5.80 % against 4.64 %).
+#: one on others (5.80 % against 4.64 %; measured with the first, logistic smoothing).
 TRUST_MM = 600.0
 
 
@@ -606,7 +608,8 @@ def smoothed_lost(
 
     Camera c sees the ball of a sample with v_c = prod over robots of sigma(clearance /
     width), the clearance being how far the camera-ball segment passes from the robot's
-    shape (negative through it), sigma the logistic function; the ball is lost with
+    shape (negative through it), sigma a smooth step from 0 at -1 to 1 at +1 (so a robot
+    farther than the width from the segment has no effect); the ball is lost with
     prod over cameras of (1 - v_c); the share is the mean over the counted samples
     (default: running, ball known, not inside a robot). Whether the ball lies in a view is
     a hard step. As the width goes to zero this is the exact replayed lost share.
@@ -617,12 +620,13 @@ def smoothed_lost(
     if counted is None:
         counted = data.running & data.ball_ok & ~in_robot(sc, data, shape)
     vis = in_view(sc, cams, opt, data)
-    value, gx, gy, gz = _kernels.smooth_lost(
-        *(np.ascontiguousarray(cams[:, q]) for q in range(3)), vis,
-        np.ascontiguousarray(data.ball), counted, np.ascontiguousarray(data.robots), data.nrob,
-        sc.model.r_R, sc.model.r_B, shape.front_mm, team_heights(sc, shape), float(width_mm),
-        want_grad,
-    )  # fmt: skip
+    with _kernels.PARALLEL_LOCK:
+        value, gx, gy, gz = _kernels.smooth_lost(
+            *(np.ascontiguousarray(cams[:, q]) for q in range(3)), vis,
+            np.ascontiguousarray(data.ball), counted, np.ascontiguousarray(data.robots),
+            data.nrob, sc.model.r_R, sc.model.r_B, shape.front_mm, team_heights(sc, shape),
+            float(width_mm), want_grad,
+        )  # fmt: skip
     return float(value), np.column_stack([gx, gy, gz])
 
 

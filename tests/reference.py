@@ -118,6 +118,69 @@ def replay_seen_reference(cams, in_view, ball, ok, robots, nrob, r_R, r_B, steps
     return out
 
 
+def clearance_reference(cam, ball_top, robot, r_R, front, iters=90):
+    """The clearance of the segment camera -> ball top from one robot (x, y, height,
+    orientation): min over t in [0, 1] of max(horizontal distance to the axis - r_R,
+    offset along the heading - front (when it has one), height - the robot's), found by
+    ternary search (the function is convex in t), and the same max at t = 1 (the ball)."""
+    cam = np.asarray(cam, float)
+    top = np.asarray(ball_top, float)
+    rx, ry, h, th = (float(v) for v in robot[:4])
+
+    def phi(t):
+        p = cam + t * (top - cam)
+        f = np.hypot(p[0] - rx, p[1] - ry) - r_R
+        f = max(f, p[2] - h)
+        if front < r_R and not np.isnan(th):
+            f = max(f, (p[0] - rx) * np.cos(th) + (p[1] - ry) * np.sin(th) - front)
+        return f
+
+    lo, hi = 0.0, 1.0
+    for _ in range(iters):
+        a, b = lo + (hi - lo) / 3, hi - (hi - lo) / 3
+        if phi(a) <= phi(b):
+            hi = b
+        else:
+            lo = a
+    return min(phi(0.5 * (lo + hi)), phi(0.0), phi(1.0)), phi(1.0)
+
+
+def smoothstep_reference(z):
+    """The quintic smooth step from 0 at z = -1 to 1 at z = 1."""
+    u = np.clip(0.5 * (np.asarray(z, float) + 1.0), 0.0, 1.0)
+    return u**3 * (6 * u**2 - 15 * u + 10)
+
+
+def smooth_lost_reference(cams, vis, ball, counted, robots, nrob, r_R, r_B, front, h_team,
+                          widths):  # fmt: skip
+    """The smoothed lost share for each of ``widths``, written out sample by sample, camera
+    by camera, robot by robot: v = prod sigma(clearance / w) / sigma(end / w), lost =
+    prod (1 - v), the mean over the counted samples."""
+    widths = np.asarray(widths, float)
+    total, k = np.zeros(widths.size), 0
+    for s in range(ball.shape[0]):
+        if not counted[s]:
+            continue
+        k += 1
+        top = (ball[s, 0], ball[s, 1], 2 * r_B)
+        lost = np.ones(widths.size)
+        for c in range(len(cams)):
+            v = np.zeros(widths.size)
+            if vis[c, s]:
+                v[:] = 1.0
+                for j in range(nrob[s]):
+                    rob = robots[s, j].astype(float)
+                    if np.isnan(rob[2]):
+                        rob[2] = h_team[int(rob[4])]
+                    if rob[2] <= top[2]:
+                        continue
+                    cl, end = clearance_reference(cams[c], top, rob, r_R, front)
+                    v *= smoothstep_reference(cl / widths) / smoothstep_reference(end / widths)
+            lost *= 1.0 - v
+        total += lost
+    return total / k if k else total
+
+
 # -- the limited-view objective, point by point ------------------------------------------------
 # The point test itself is the kernels' (compiled): at a view's edge its last bit decides,
 # and Python's arithmetic may round the other way.

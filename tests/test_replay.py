@@ -462,6 +462,55 @@ def test_the_clearance_is_negative_exactly_where_the_robot_blocks():
     assert agree == 4000 and 200 < blocked < 3800
 
 
+def test_the_clearance_kernel_against_the_numpy_reference():
+    """The clearance (an exact minimum over the segment from its candidates) equals the
+    reference's ternary search, on random cameras, balls and robots with cut discs; and
+    where the kernel skips a robot as farther than ``skip``, it really is."""
+    from camplan.core import _kernels
+    from tests.reference import clearance_reference
+
+    rng = np.random.default_rng(11)
+    r_R, r_B, front = 90.0, 21.5, 55.0
+    top = 2 * r_B
+    for _ in range(1500):
+        cam = np.array([*rng.uniform(-3000, 3000, 2), rng.uniform(200, 5000)])
+        ball = rng.uniform(-600, 600, 2)
+        robot = np.array([*(ball + rng.uniform(-500, 500, 2)), rng.uniform(50, 160),
+                          rng.choice([np.nan, rng.uniform(-np.pi, np.pi)])])  # fmt: skip
+        want, want_end = clearance_reference(cam, (*ball, top), robot, r_R, front)
+        cl, _, _, _, end = _kernels._clearance(*cam, *ball, top, *robot, r_R, front, np.inf)
+        assert cl == pytest.approx(want, abs=1e-6) and end == pytest.approx(want_end, abs=1e-9)
+        skip = rng.uniform(5, 300)
+        cs, *_ = _kernels._clearance(*cam, *ball, top, *robot, r_R, front, skip)
+        assert cs == cl or (cs == np.inf and want > skip)
+
+
+def test_the_smoothed_kernel_against_the_numpy_reference(match_data):
+    """The parallel smoothed-share kernel against the reference written out sample by
+    sample (a slice of the simulated match; two cameras, one with a lens)."""
+    from camplan.core.replay import RobotShape, in_robot, in_view, smoothed_lost, team_heights
+    from tests.reference import smooth_lost_reference
+
+    sc = Scenario.from_preset("ssl-div-b")
+    d = match_data
+    sl = slice(0, 400)
+    part = ReplayData(d.t_s[sl], d.log[sl], d.running[sl], d.ball[sl], d.ball_ok[sl],
+                      d.robots[sl], d.nrob[sl], d.period_s)  # fmt: skip
+    cams = np.array([[-2000.0, 500.0, 3000.0], [1800.0, -700.0, 2500.0]])
+    optics = [None, Optic(Lens(60, 45))]
+    shape = RobotShape()
+    counted = part.running & part.ball_ok & ~in_robot(sc, part, shape)
+    vis = in_view(sc, cams, optics, part)
+    widths = (200.0, 25.0, 3.0)
+    want = smooth_lost_reference(cams, vis, part.ball, counted, part.robots, part.nrob,
+                                 sc.model.r_R, sc.model.r_B, shape.front_mm,
+                                 team_heights(sc, shape), widths)  # fmt: skip
+    for width, w in zip(widths, want):
+        got = smoothed_lost(sc, cams, optics, part, width, shape, counted)[0]
+        assert got == pytest.approx(w, rel=1e-7, abs=1e-12), width  # fastmath: afn, reassoc
+    assert 0 < want[0] < want[-1] < 1
+
+
 def test_the_loss_descent_stays_within_its_trust_region(match_data):
     from camplan.core.replay import optimize_loss
 
