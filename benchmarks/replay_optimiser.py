@@ -1,23 +1,30 @@
 """Optimise the replayed loss itself: the smoothed lost share's gradient descent against
 ranking the restarts and a compass search, at equal wall time, on held-out games.
 
-    .venv/bin/python benchmarks/replay_optimiser.py [--cameras 2] [--minutes 2]
+    .venv/bin/python benchmarks/replay_optimiser.py [--cameras 2,4] [--games 12]
+        [--minutes 3] [--splits 5] [--seed 200]
 
-SIMULATED matches (tests/simgame.py's SimMatch; not real data): the layouts are fitted on
-the first half of the matches (their distribution for E''', their replay for the loss)
-and judged on the second half, which neither method has seen. Division B, the paper's
-model (cameras
-that see the whole field) at 4 m. The compass search gets as many replays as fit in the
-time the gradient descent took (measured in the same run).
+SIMULATED matches (tests/simgame.py's SimMatch; not real data). Each split draws half of
+the matches at random to fit on (their distribution for E''', their replay for the loss)
+and judges the layouts on the other half, which neither method has seen. Division B,
+the paper's model (cameras that see the whole field) at 4 m. Both methods start from the
+same E''' optimum (16 restarts). The descent (``optimize_loss``, its defaults) runs
+first; the compass search (``rank_and_polish``) is then allowed as many replays as fit in
+the descent's time (measured in the same run), counting the ranking of the restarts, and
+stops earlier where it converges. The matches' seeds (default 200 on) are not the ones
+the descent's trust region and stopping rule were chosen on (100-111).
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -28,70 +35,101 @@ from camplan.core.solver import optimize, run  # noqa: E402
 from tests.simgame import SimMatch  # noqa: E402
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cameras", type=int, default=2)
-    ap.add_argument("--minutes", type=float, default=2.0)
-    ap.add_argument("--games", type=int, default=6, help="matches: half to fit, half to judge")
-    ap.add_argument("--starts", type=int, default=4, help="descents: from the best restarts")
-    args = ap.parse_args()
-    opts = OccupancyOptions(rate_hz=60.0)
-    with tempfile.TemporaryDirectory() as tmp:
-        logs = []
-        for seed in range(args.games):
-            p = Path(tmp) / f"match{seed}.log"
-            SimMatch(duration_s=60 * args.minutes, seed=seed).write(p)
-            logs.append(p)
-        base = Scenario.from_preset("ssl-div-b", camera_height=4000)
-        half = args.games // 2
-        dist = run(distribution_steps(logs[:half], base.raster, OccupancyOptions())).distribution
-        sc = base.with_distribution(dist)
-        train = run(replay_steps(logs[:half], opts))
-        test = run(replay_steps(logs[half:], opts))
-        start = optimize(sc, args.cameras, seed=0, restarts=16)
-        replay(sc, start.cameras, None, train)  # compile outside the timings
-        t0 = time.perf_counter()
-        top = sorted(start.candidates, key=lambda c: c[0])[1 : args.starts]
-        grad = optimize_loss(sc, start.cameras, train, starts=[c[1] for c in top])
-        t_grad = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        for _ in range(3):
-            replay(sc, start.cameras, None, train)
-        t_eval = (time.perf_counter() - t0) / 3
-        budget = max(1, int(t_grad / t_eval) - len(start.candidates))
-        t0 = time.perf_counter()
-        comp = rank_and_polish(sc, start, train, max_evals=budget)
-        t_comp = time.perf_counter() - t0
+def one(sc, n, train, test):
+    """E''' optimum, descent, compass at the descent's time: per method (fit %, held %, s)."""
 
     def lost(cams, data):
         return 100 * replay(sc, cams, None, data).lost_share
 
+    start = optimize(sc, n, seed=0, restarts=16)
+    replay(sc, start.cameras, None, train)  # compile outside the timings
+    t0 = time.perf_counter()
+    grad = optimize_loss(sc, start.cameras, train)
+    t_grad = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for _ in range(3):
+        replay(sc, start.cameras, None, train)
+    t_eval = (time.perf_counter() - t0) / 3
+    budget = max(1, int(t_grad / t_eval) - len(start.candidates))
+    t0 = time.perf_counter()
+    comp = rank_and_polish(sc, start, train, max_evals=budget)
+    t_comp = time.perf_counter() - t0
+    return {
+        "E'''": (lost(start.cameras, train), lost(start.cameras, test), start.elapsed_s),
+        "compass": (lost(comp.cameras, train), lost(comp.cameras, test), t_comp),
+        "descent": (lost(grad.cameras, train), lost(grad.cameras, test), t_grad),
+        "budget": (budget, comp.polish["evaluations"]),
+    }
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cameras", default="2,4", help="camera counts, comma-separated")
+    ap.add_argument("--minutes", type=float, default=3.0)
+    ap.add_argument("--games", type=int, default=12, help="matches: half to fit, half to judge")
+    ap.add_argument("--splits", type=int, default=5)
+    ap.add_argument("--seed", type=int, default=200, help="the first match's seed")
+    args = ap.parse_args()
+    counts = [int(c) for c in args.cameras.split(",")]
+    opts = OccupancyOptions(rate_hz=60.0)
+    base = Scenario.from_preset("ssl-div-b", camera_height=4000)
+    rng = np.random.default_rng(0)
+    rows: dict = {n: [] for n in counts}
+    with tempfile.TemporaryDirectory() as tmp:
+        logs = []
+        for k in range(args.games):
+            p = Path(tmp) / f"match{args.seed + k}.log"
+            SimMatch(duration_s=60 * args.minutes, seed=args.seed + k).write(p)
+            logs.append(p)
+        half = args.games // 2
+        print(
+            f"SIMULATED: {args.games} SimMatch matches (seeds {args.seed}-"
+            f"{args.seed + args.games - 1}, {args.minutes:g} min each), Division B, cameras "
+            f"at 4 m seeing the whole field; {args.splits} splits of {half} matches to fit "
+            f"and {args.games - half} to judge\n"
+        )
+        for sp in range(args.splits):
+            perm = rng.permutation(args.games)
+            fit, held = sorted(perm[:half]), sorted(perm[half:])
+            dist = run(
+                distribution_steps([logs[i] for i in fit], base.raster, OccupancyOptions())
+            ).distribution
+            sc = base.with_distribution(dist)
+            train = run(replay_steps([logs[i] for i in fit], opts))
+            test = run(replay_steps([logs[i] for i in held], opts))
+            for n in counts:
+                r = one(sc, n, train, test)
+                rows[n].append(r)
+                fits = " ".join(str(args.seed + i) for i in fit)
+                print(
+                    f"split {sp} (fit on {fits}), {n} cameras: "
+                    + ", ".join(
+                        f"{m} {r[m][0]:.3f} / {r[m][1]:.3f} % ({r[m][2]:.1f} s)"
+                        for m in ("E'''", "compass", "descent")
+                    )
+                    + f"; compass allowed {r['budget'][0]} replays, used {r['budget'][1]}",
+                    flush=True,
+                )
     print(
-        f"{args.cameras} cameras at 4 m, Division B, SimMatch matches 0-{half - 1} to fit "
-        f"({train.samples} samples at 60 Hz), {half}-{args.games - 1} to judge "
-        f"({test.samples} samples):\n"
+        "\n| cameras | layout | lost share, fitted (mean) | lost share, held out (mean) "
+        "| time (median) |"
     )
-    print("| layout | lost share, fitted matches | lost share, held-out matches | time |")
-    print("|---|---|---|---|")
-    print(
-        f"| E''' optimum ({len(start.candidates)} restarts) | {lost(start.cameras, train):.2f} % "
-        f"| {lost(start.cameras, test):.2f} % | {start.elapsed_s:.1f} s |"
-    )
-    print(
-        f"| rank the restarts + compass search (allowed {budget} replays, the descent's "
-        f"time; used {comp.polish['evaluations']}) | "
-        f"{lost(comp.cameras, train):.2f} % | {lost(comp.cameras, test):.2f} % | {t_comp:.1f} s |"
-    )
-    widths = ", ".join(format(w, "g") for w in dict.fromkeys(s["width_mm"] for s in grad.stages))
-    print(
-        f"| smoothed lost share, gradient descent from the {args.starts} best restarts "
-        f"(widths {widths} mm) | "
-        f"{lost(grad.cameras, train):.2f} % | {lost(grad.cameras, test):.2f} % | {t_grad:.1f} s |"
-    )
-    print("\nstages (width: smoothed -> exact lost share on the fitted matches):")
-    for s in grad.stages:
-        print(f"  {s['width_mm']:g} mm: {100 * s['smoothed']:.2f} % -> {100 * s['exact']:.2f} % "
-              f"({s['iterations']} iterations)")  # fmt: skip
+    print("|---|---|---|---|---|")
+    for n in counts:
+        for m in ("E'''", "compass", "descent"):
+            fit_ = statistics.mean(r[m][0] for r in rows[n])
+            held_ = statistics.mean(r[m][1] for r in rows[n])
+            t = statistics.median(r[m][2] for r in rows[n])
+            print(f"| {n} | {m} | {fit_:.3f} % | {held_:.3f} % | {t:.1f} s |")
+    print()
+    for n in counts:
+        d = [r["descent"][1] - r["compass"][1] for r in rows[n]]
+        wins = sum(x < 0 for x in d)
+        print(
+            f"{n} cameras: held-out share, descent minus compass: mean {statistics.mean(d):+.3f} "
+            f"points, per split {', '.join(f'{x:+.3f}' for x in d)}; descent lower in "
+            f"{wins} of {len(d)}"
+        )
 
 
 if __name__ == "__main__":

@@ -585,7 +585,13 @@ SMOOTH_WIDTHS_MM = (200.0, 100.0, 50.0, 25.0, 12.0, 6.0, 3.0)
 #: it, the descent on three simulated 2-minute matches ran to cameras on the field's side
 #: lines: a lower lost share on those matches (4.03 % against 4.41 %) and a far higher
 #: one on others (5.80 % against 4.64 %; measured with the first, logistic smoothing).
-TRUST_MM = 600.0
+#: Chosen on simulated matches (seeds 100-111) kept apart from the benchmark's: 400 mm
+#: gave a lower held-out share than 600 and 300 mm, with two cameras and with four.
+TRUST_MM = 400.0
+#: A stage ends when three iterations in a row lower the smoothed share by less than this
+#: share of itself. 1e-9 ran every stage to its 60 iterations for the same layouts (the
+#: exact share moves in steps of one sample in tens of thousands), 8x slower.
+SMOOTH_RTOL = 1e-3
 
 
 def in_view(sc: Scenario, cameras, optics, data: ReplayData) -> np.ndarray:
@@ -653,6 +659,7 @@ def optimize_loss(
     max_iter: int = 60,
     starts=None,
     trust_mm: float | None = None,
+    rtol: float = SMOOTH_RTOL,
 ) -> LossChoice:
     """Minimise the smoothed lost share by Fletcher-Reeves from ``cameras`` (the E'''
     optimum, say) and from each of ``starts`` (more layouts, e.g. the solver's next best
@@ -692,13 +699,14 @@ def optimize_loss(
         ])  # fmt: skip
         lo = np.maximum(param.lo, v - trust_mm * scale)
         hi = np.minimum(param.hi, v + trust_mm * scale)
-        c, lost = _anneal(param, v, lo, hi, widths, max_iter, cons, exact, stages, smooth)
+        c, lost = _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages,
+                          smooth)  # fmt: skip
         if lost < best_l:
             best_c, best_l = c, lost
     return LossChoice(best_c, best_l, before, stages, time.perf_counter() - t0)
 
 
-def _anneal(param, v, lo, hi, widths, max_iter, cons, exact, stages, smooth):
+def _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages, smooth):
     """One annealed descent from variables v: (best cameras, their exact lost share)."""
     from camplan.core.solver import _fletcher_reeves
 
@@ -709,7 +717,7 @@ def _anneal(param, v, lo, hi, widths, max_iter, cons, exact, stages, smooth):
             f, g = smooth(param.cameras(x), w)
             return f, param.gradient(g)
 
-        gen = _fletcher_reeves(fun, v, lo, hi, 1e-9, max_iter, 0.5 * w,
+        gen = _fletcher_reeves(fun, v, lo, hi, rtol, max_iter, 0.5 * w,
                                project=param.project if cons.projects else None)  # fmt: skip
         its, f = 0, float("nan")
         try:
