@@ -1,12 +1,13 @@
 """Optimise the replayed loss itself: the smoothed lost share's gradient descent against
 ranking the restarts and a compass search, at equal wall time, on held-out games.
 
-    .venv/bin/python benchmarks/replay_optimiser.py [--cameras 2,4] [--games 12]
-        [--minutes 3] [--splits 5] [--seed 200]
+    .venv/bin/python benchmarks/replay_optimiser.py [--cameras 2,4] [--games 30] [--fit 6]
+        [--minutes 3] [--splits 6] [--seed 200]
 
-SIMULATED matches (tests/simgame.py's SimMatch; not real data). Each split draws half of
-the matches at random to fit on (their distribution for E''', their replay for the loss)
-and judges the layouts on the other half, which neither method has seen. Division B,
+SIMULATED matches (tests/simgame.py's SimMatch; not real data). Each split draws ``--fit``
+of the matches at random to fit on (their distribution for E''', their replay for the
+loss) and judges the layouts on all the others, which neither method has seen (many, so
+that the judging itself is not what decides). Division B,
 the paper's model (cameras that see the whole field) at 4 m. Both methods start from the
 same E''' optimum (16 restarts). The descent (``optimize_loss``, its defaults) runs
 first; the compass search (``rank_and_polish``) is then allowed as many replays as fit in
@@ -66,8 +67,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cameras", default="2,4", help="camera counts, comma-separated")
     ap.add_argument("--minutes", type=float, default=3.0)
-    ap.add_argument("--games", type=int, default=12, help="matches: half to fit, half to judge")
-    ap.add_argument("--splits", type=int, default=5)
+    ap.add_argument("--games", type=int, default=30, help="matches in all")
+    ap.add_argument("--fit", type=int, default=6, help="matches to fit on; the rest judge")
+    ap.add_argument("--splits", type=int, default=6)
     ap.add_argument("--seed", type=int, default=200, help="the first match's seed")
     args = ap.parse_args()
     counts = [int(c) for c in args.cameras.split(",")]
@@ -81,12 +83,12 @@ def main():
             p = Path(tmp) / f"match{args.seed + k}.log"
             SimMatch(duration_s=60 * args.minutes, seed=args.seed + k).write(p)
             logs.append(p)
-        half = args.games // 2
+        half = args.fit
         print(
             f"SIMULATED: {args.games} SimMatch matches (seeds {args.seed}-"
             f"{args.seed + args.games - 1}, {args.minutes:g} min each), Division B, cameras "
-            f"at 4 m seeing the whole field; {args.splits} splits of {half} matches to fit "
-            f"and {args.games - half} to judge\n"
+            f"at 4 m seeing the whole field; {args.splits} random splits: {half} matches to "
+            f"fit on, the other {args.games - half} to judge\n"
         )
         for sp in range(args.splits):
             perm = rng.permutation(args.games)

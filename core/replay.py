@@ -660,13 +660,15 @@ def optimize_loss(
     starts=None,
     trust_mm: float | None = None,
     rtol: float = SMOOTH_RTOL,
+    truss_of=None,
 ) -> LossChoice:
     """Minimise the smoothed lost share by Fletcher-Reeves from ``cameras`` (the E'''
     optimum, say) and from each of ``starts`` (more layouts, e.g. the solver's next best
     restarts), annealing the width through ``widths``, inside the mounting constraints
     (the solver's own parametrisation) and within ``trust_mm`` of each start in every
     variable (default :data:`TRUST_MM`; None: anywhere); keeps the layout with the
-    lowest exact lost share seen at the end of a stage."""
+    lowest exact lost share seen at the end of a stage. ``truss_of``: the truss of every
+    camera (the solver's ``Result.truss_of``), else they are dealt out in turn."""
     if trust_mm is None:
         trust_mm = TRUST_MM
     import time
@@ -678,7 +680,10 @@ def optimize_loss(
     n = len(cams)
     opt = optics_list(optics, n)
     free = np.ones(n, bool) if fixed is None else ~np.asarray(fixed, bool)
-    param = Parametrisation(cams, free, cons, sc.search_range, None)
+    assignment = None
+    if truss_of is not None and cons.trusses:
+        assignment = [truss_of[i] for i in np.flatnonzero(free)]
+    param = Parametrisation(cams, free, cons, sc.search_range, assignment)
     counted = data.running & data.ball_ok & ~in_robot(sc, data, shape)
 
     def exact(c):

@@ -177,6 +177,39 @@ def test_second_objective_ranks_and_polishes(sim):
     assert info["lost_share"] <= info["before"]["lost_share"]
 
 
+def test_the_replay_objective_by_descent_from_the_command_line(tmp_path):
+    """optimize --replay-log LOG --replay-method descent: the smoothed share's descent from
+    the E''' optimum, on the truss; the JSON's lost share is the core's replay of the
+    written cameras (the same samples: 60 Hz, as camplan replay's), never above the E'''
+    optimum's."""
+    from camplan.core.sampling import OccupancyOptions
+    from tests.simgame import SimMatch
+
+    log = SimMatch(duration_s=20.0, seed=3).write(tmp_path / "m.log")
+    out_path = tmp_path / "lay.json"
+    code, out, err = cli("optimize", "--preset", "ssl-div-b", "--cameras", "2", "--restarts",
+                         "3", "--truss", "-4500,500,4500,500,4000", "--replay-log", str(log),
+                         "--replay-method", "descent", "--out", str(out_path),
+                         "--json")  # fmt: skip
+    assert code == 0, err
+    assert "after the smoothed share's descent" in err
+    doc = json.loads(out)
+    info = doc["solver"]["replay"]
+    assert info["method"] == "descent" and len(info["stages"]) == 7
+    assert info["lost_share"] <= info["before"]["lost_share"]
+    cams = np.array([[c["x"], c["y"], c["z"]] for c in doc["cameras"]])
+    assert np.allclose(cams[:, 1], 500.0) and np.allclose(cams[:, 2], 4000.0)
+    assert doc["feasible"] is True
+    sc = Scenario.from_preset("ssl-div-b")
+    data = run(replay_steps([log], OccupancyOptions(rate_hz=60.0)))
+    assert replay(sc, cams, None, data).lost_share == pytest.approx(info["lost_share"])
+    code, out, err = cli("replay", str(out_path), "--log", str(log), "--json", "--quiet")
+    assert json.loads(out)["layouts"][0]["lost_share"] == pytest.approx(info["lost_share"])
+    assert json.loads(out_path.read_text())["solver"]["replay"]["method"] == "descent"
+    code, out, err = cli("optimize", "--cameras", "1", "--replay-method", "gradient", "--quiet")
+    assert code == 2 and "--replay-method" in err
+
+
 def test_replay_takes_several_logs_after_one_flag(tmp_path, sim):
     lay = tmp_path / "l.json"
     assert cli("optimize", "--cameras", "1", "--fix", "0,0", "--out", str(lay), "--quiet")[0] == 0

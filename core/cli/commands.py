@@ -81,28 +81,7 @@ def cmd_optimize(args, out, err) -> int:
     solved, interrupted = _drive(gen, printer, cancel)
     result, layout = solved.result, solved.layout
     if args.replay_log and not interrupted:
-        from camplan.core.replay import rank_and_polish
-
-        sc = plan.scenario
-        data = _replay_data(args.replay_log, args, err, sc.model.z_R)
-        choice = rank_and_polish(sc, result, data, layout.optics, plan.constraints)
-        printer.done(
-            f"replay: lost share {100 * choice.before['lost_share']:.2f} % for the "
-            f"best E''', {100 * choice.lost_share:.2f} % after ranking "
-            f"{len(choice.ranked)} restart layouts and polishing "
-            f"({choice.polish['evaluations']} replays)"
-        )
-        solver = dict(layout.solver or {})
-        solver["replay"] = {
-            "logs": [str(p) for p in args.replay_log],
-            "lost_share": choice.lost_share,
-            "before": choice.before,
-            "ranked": choice.ranked,
-            "polish": choice.polish,
-        }
-        layout = Layout.of(
-            layout.plan.replace(cameras=choice.cameras), value=choice.value, solver=solver
-        )
+        layout = _replay_objective(args, err, plan, result, layout, printer)
     printer.done(
         f"{result.restarts} restart(s), {result.iterations} iterations in "
         f"{result.elapsed_s:.2f} s"
@@ -131,6 +110,51 @@ def cmd_optimize(args, out, err) -> int:
             )
     _write_outputs(layout, args, out, extra_text)
     return 130 if interrupted else 0
+
+
+def _replay_objective(args, err, plan, result, layout, printer) -> Layout:
+    """--replay-log: the layout chosen by the replayed lost share, by the compass search
+    (ranked restarts, then polished) or by the smoothed share's descent."""
+    from camplan.core.replay import optimize_loss, rank_and_polish
+    from camplan.core.views import view_report
+
+    sc = plan.scenario
+    data = _replay_data(args.replay_log, args, err, sc.model.z_R)
+    info: dict = {"logs": [str(p) for p in args.replay_log]}
+    if getattr(args, "replay_method", "compass") == "descent":
+        got = optimize_loss(sc, result.cameras, data, layout.optics, plan.constraints,
+                            fixed=result.fixed, truss_of=result.truss_of)  # fmt: skip
+        cams, value = got.cameras, float(view_report(sc, got.cameras, layout.optics).value)
+        printer.done(
+            f"replay: lost share {100 * got.before:.2f} % for the best E''', "
+            f"{100 * got.lost_share:.2f} % after the smoothed share's descent "
+            f"({len(got.stages)} stages, {got.elapsed_s:.1f} s)"
+        )
+        info.update(
+            method="descent",
+            lost_share=got.lost_share,
+            before={"value": float(result.value), "lost_share": got.before},
+            stages=got.stages,
+        )
+    else:
+        choice = rank_and_polish(sc, result, data, layout.optics, plan.constraints)
+        cams, value = choice.cameras, choice.value
+        printer.done(
+            f"replay: lost share {100 * choice.before['lost_share']:.2f} % for the "
+            f"best E''', {100 * choice.lost_share:.2f} % after ranking "
+            f"{len(choice.ranked)} restart layouts and polishing "
+            f"({choice.polish['evaluations']} replays)"
+        )
+        info.update(
+            method="compass",
+            lost_share=choice.lost_share,
+            before=choice.before,
+            ranked=choice.ranked,
+            polish=choice.polish,
+        )
+    solver = dict(layout.solver or {})
+    solver["replay"] = info
+    return Layout.of(layout.plan.replace(cameras=cams), value=value, solver=solver)
 
 
 def _write_outputs(layout: Layout, args, out, extra_text: str = "") -> None:
@@ -385,13 +409,14 @@ def cmd_distribution(args, out, err) -> int:
 
 
 def _replay_data(logs, args, err, z_R):
-    from camplan.core.replay import replay_steps
+    from camplan.core.replay import REPLAY_RATE_HZ, replay_steps
     from camplan.core.sampling import OccupancyOptions
 
     opts = OccupancyOptions(
         source=getattr(args, "source", "auto"),
         running_only=not getattr(args, "all_time", False),
-        rate_hz=getattr(args, "rate", 10.0),
+        # optimize --replay-log has no --rate: the same samples as camplan replay's default
+        rate_hz=getattr(args, "rate", REPLAY_RATE_HZ),
     )
     data = _read_with_progress(
         replay_steps(logs, opts, z_R=z_R), err, getattr(args, "quiet", False)

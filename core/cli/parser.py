@@ -299,6 +299,14 @@ def build_parser() -> argparse.ArgumentParser:
         "would have been lost in this logged game, and polish the best "
         "(repeatable)",
     )
+    o.add_argument(
+        "--replay-method",
+        choices=("compass", "descent"),
+        default="compass",
+        help="with --replay-log: 'compass' ranks the restarts and polishes the best "
+        "by a compass search (default); 'descent' descends the smoothed lost share "
+        "by its gradient from the E''' optimum",
+    )
     o.add_argument("--out", metavar="layout.json", help="write the layout JSON")
     o.add_argument("--csv", metavar="layout.csv", help="write the crew's coordinate sheet")
     o.add_argument("--json", action="store_true", help="print the layout as JSON on stdout")
