@@ -9,10 +9,12 @@ of the matches at random to fit on (their distribution for E''', their replay fo
 loss) and judges the layouts on all the others, which neither method has seen (many, so
 that the judging itself is not what decides). Division B,
 the paper's model (cameras that see the whole field) at 4 m. Both methods start from the
-same E''' optimum (16 restarts). The descent (``optimize_loss``, its defaults) runs
-first; the compass search (``rank_and_polish``) is then allowed as many replays as fit in
-the descent's time (measured in the same run), counting the ranking of the restarts, and
-stops earlier where it converges. The matches' seeds (default 200 on) are not the ones
+same E''' optimum (16 restarts). Two uses of the descent: from the E''' optimum
+(``optimize_loss``, its defaults), and from the restart layout ranked best by replay
+(``rank_and_polish(polish="descent")``). After each, today's ranking + compass search
+(``rank_and_polish``) is allowed as many replays as fit in that one's time (measured in
+the same run), counting the ranking of the restarts, and stops earlier where it
+converges. The matches' seeds (default 200 on) are not the ones
 the descent's trust region and stopping rule were chosen on (100-111).
 """
 
@@ -35,9 +37,11 @@ from camplan.core.replay import optimize_loss, rank_and_polish, replay, replay_s
 from camplan.core.solver import optimize, run  # noqa: E402
 from tests.simgame import SimMatch  # noqa: E402
 
+METHODS = ("E'''", "descent", "compass at its time", "rank + descent", "compass at its time ")
+
 
 def one(sc, n, train, test):
-    """E''' optimum, descent, compass at the descent's time: per method (fit %, held %, s)."""
+    """Per method: (fitted %, held-out %, seconds, replays allowed / used by a compass)."""
 
     def lost(cams, data):
         return 100 * replay(sc, cams, None, data).lost_share
@@ -45,22 +49,27 @@ def one(sc, n, train, test):
     start = optimize(sc, n, seed=0, restarts=16)
     replay(sc, start.cameras, None, train)  # compile outside the timings
     t0 = time.perf_counter()
-    grad = optimize_loss(sc, start.cameras, train)
-    t_grad = time.perf_counter() - t0
-    t0 = time.perf_counter()
     for _ in range(3):
         replay(sc, start.cameras, None, train)
     t_eval = (time.perf_counter() - t0) / 3
-    budget = max(1, int(t_grad / t_eval) - len(start.candidates))
+
+    def compass_for(seconds):
+        budget = max(1, int(seconds / t_eval) - len(start.candidates))
+        t0 = time.perf_counter()
+        c = rank_and_polish(sc, start, train, max_evals=budget)
+        return c.cameras, time.perf_counter() - t0, (budget, c.polish["evaluations"])
+
     t0 = time.perf_counter()
-    comp = rank_and_polish(sc, start, train, max_evals=budget)
-    t_comp = time.perf_counter() - t0
-    return {
-        "E'''": (lost(start.cameras, train), lost(start.cameras, test), start.elapsed_s),
-        "compass": (lost(comp.cameras, train), lost(comp.cameras, test), t_comp),
-        "descent": (lost(grad.cameras, train), lost(grad.cameras, test), t_grad),
-        "budget": (budget, comp.polish["evaluations"]),
-    }
+    grad = optimize_loss(sc, start.cameras, train).cameras
+    t_grad = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    ranked = rank_and_polish(sc, start, train, polish="descent").cameras
+    t_rank = time.perf_counter() - t0
+    out = {"E'''": (start.cameras, start.elapsed_s, None), "descent": (grad, t_grad, None)}
+    out["compass at its time"] = compass_for(t_grad)
+    out["rank + descent"] = (ranked, t_rank, None)
+    out["compass at its time "] = compass_for(t_rank)
+    return {m: (lost(c, train), lost(c, test), t, b) for m, (c, t, b) in out.items()}
 
 
 def main():
@@ -104,34 +113,37 @@ def main():
                 rows[n].append(r)
                 fits = " ".join(str(args.seed + i) for i in fit)
                 print(
-                    f"split {sp} (fit on {fits}), {n} cameras: "
-                    + ", ".join(
-                        f"{m} {r[m][0]:.3f} / {r[m][1]:.3f} % ({r[m][2]:.1f} s)"
-                        for m in ("E'''", "compass", "descent")
-                    )
-                    + f"; compass allowed {r['budget'][0]} replays, used {r['budget'][1]}",
+                    f"split {sp} (fit on {fits}), {n} cameras, fitted / held-out share:\n    "
+                    + "\n    ".join(
+                        f"{m.strip()}: {r[m][0]:.3f} / {r[m][1]:.3f} % ({r[m][2]:.1f} s"
+                        + (f"; {r[m][3][0]} replays allowed, {r[m][3][1]} used)" if r[m][3]
+                           else ")")
+                        for m in METHODS
+                    ),
                     flush=True,
-                )
+                )  # fmt: skip
     print(
         "\n| cameras | layout | lost share, fitted (mean) | lost share, held out (mean) "
         "| time (median) |"
     )
     print("|---|---|---|---|---|")
     for n in counts:
-        for m in ("E'''", "compass", "descent"):
+        for m in METHODS:
             fit_ = statistics.mean(r[m][0] for r in rows[n])
             held_ = statistics.mean(r[m][1] for r in rows[n])
             t = statistics.median(r[m][2] for r in rows[n])
-            print(f"| {n} | {m} | {fit_:.3f} % | {held_:.3f} % | {t:.1f} s |")
+            print(f"| {n} | {m.strip()} | {fit_:.3f} % | {held_:.3f} % | {t:.1f} s |")
     print()
     for n in counts:
-        d = [r["descent"][1] - r["compass"][1] for r in rows[n]]
-        wins = sum(x < 0 for x in d)
-        print(
-            f"{n} cameras: held-out share, descent minus compass: mean {statistics.mean(d):+.3f} "
-            f"points, per split {', '.join(f'{x:+.3f}' for x in d)}; descent lower in "
-            f"{wins} of {len(d)}"
-        )
+        for a, b in (("descent", "compass at its time"),
+                     ("rank + descent", "compass at its time ")):  # fmt: skip
+            d = [r[a][1] - r[b][1] for r in rows[n]]
+            wins = sum(x < 0 for x in d)
+            print(
+                f"{n} cameras: held-out share, {a} minus the compass search at its time: mean "
+                f"{statistics.mean(d):+.3f} points, per split {', '.join(f'{x:+.3f}' for x in d)}"
+                f"; {a} lower in {wins} of {len(d)}"
+            )
 
 
 if __name__ == "__main__":

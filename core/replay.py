@@ -496,6 +496,7 @@ def rank_and_polish(
     max_evals: int = 300,
     step_mm: float = 200.0,
     min_step_mm: float = 10.0,
+    polish: str = "compass",
 ) -> ReplayChoice:
     """Rank the solver's restart candidates by replayed lost share (then E'''), and polish
     the best with a derivative-free compass search on the lost share.
@@ -503,8 +504,12 @@ def rank_and_polish(
     The lost share is piecewise constant in the camera positions, so a gradient does not
     exist; the compass search tries +-step on every free coordinate (in the solver's own
     variables, so trusses, regions and spacing still hold), keeps any move that lowers
-    (lost share, E'''), and halves the step when none does.
+    (lost share, E'''), and halves the step when none does. ``polish="descent"``
+    polishes the best instead by :func:`optimize_loss` (the smoothed share's gradient
+    descent, within its trust region of the ranked layout).
     """
+    if polish not in ("compass", "descent"):
+        raise ParameterError("replay-method", f"{polish!r}: choose compass or descent")
 
     cons = constraints if constraints is not None else Constraints()
     n = len(result.cameras)
@@ -532,6 +537,22 @@ def rank_and_polish(
     best = ranked[0]
     base = best["cameras"].copy()
     free = ~np.asarray(result.fixed, bool) if len(result.fixed) == n else np.ones(n, bool)
+    if polish == "descent":
+        got = optimize_loss(sc, base, data, opt, cons, fixed=~free, truss_of=best["truss_of"])
+        return ReplayChoice(
+            cameras=got.cameras,
+            value=float(view_report(sc, got.cameras, opt).value),
+            lost_share=float(got.lost_share),
+            before={"value": float(result.value), "lost_share": score(result.cameras)[0]},
+            ranked=[{k: c[k] for k in ("restart", "value", "lost_share")} for c in ranked],
+            polish={
+                "method": "descent",
+                "lost_share_before": float(got.before),
+                "lost_share_after": float(got.lost_share),
+                "stages": got.stages,
+                "elapsed_s": got.elapsed_s,
+            },
+        )
     assignment = None
     if best["truss_of"] is not None and cons.trusses:
         assignment = [best["truss_of"][i] for i in np.flatnonzero(free)]
@@ -569,6 +590,7 @@ def rank_and_polish(
         before={"value": float(result.value), "lost_share": score(result.cameras)[0]},
         ranked=[{k: c[k] for k in ("restart", "value", "lost_share")} for c in ranked],
         polish={
+            "method": "compass",
             "evaluations": evals,
             "lost_share_before": float(start[0]),
             "lost_share_after": float(cur[0]),

@@ -178,8 +178,9 @@ def test_second_objective_ranks_and_polishes(sim):
 
 
 def test_the_replay_objective_by_descent_from_the_command_line(tmp_path):
-    """optimize --replay-log LOG --replay-method descent: the smoothed share's descent from
-    the E''' optimum, on the truss; the JSON's lost share is the core's replay of the
+    """optimize --replay-log LOG --replay-method descent: the restarts ranked by replay,
+    the best polished by the smoothed share's descent, on the truss; the JSON's lost share
+    is the core's replay of the
     written cameras (the same samples: 60 Hz, as camplan replay's), never above the E'''
     optimum's."""
     from camplan.core.sampling import OccupancyOptions
@@ -192,11 +193,12 @@ def test_the_replay_objective_by_descent_from_the_command_line(tmp_path):
                          "--replay-method", "descent", "--out", str(out_path),
                          "--json")  # fmt: skip
     assert code == 0, err
-    assert "after the smoothed share's descent" in err
+    assert "and the smoothed share's descent" in err
     doc = json.loads(out)
     info = doc["solver"]["replay"]
-    assert info["method"] == "descent" and len(info["stages"]) == 7
-    assert info["lost_share"] <= info["before"]["lost_share"]
+    assert info["method"] == "descent" and len(info["polish"]["stages"]) == 7
+    assert info["lost_share"] <= info["ranked"][0]["lost_share"] <= info["before"]["lost_share"]
+    assert info["polish"]["lost_share_after"] == info["lost_share"]
     cams = np.array([[c["x"], c["y"], c["z"]] for c in doc["cameras"]])
     assert np.allclose(cams[:, 1], 500.0) and np.allclose(cams[:, 2], 4000.0)
     assert doc["feasible"] is True
@@ -542,6 +544,27 @@ def test_the_smoothed_kernel_against_the_numpy_reference(match_data):
         got = smoothed_lost(sc, cams, optics, part, width, shape, counted)[0]
         assert got == pytest.approx(w, rel=1e-7, abs=1e-12), width  # fastmath: afn, reassoc
     assert 0 < want[0] < want[-1] < 1
+
+
+def test_ranking_then_the_descent_polishes_the_best_restart(match_data):
+    """rank_and_polish(polish="descent"): the same ranking as the compass search's, then
+    the smoothed share's descent from the best ranked layout (within the trust region of
+    it), never worse than it; an unknown polish is refused by name."""
+    from camplan.core.errors import ParameterError
+    from camplan.core.replay import TRUST_MM
+
+    sc = Scenario.from_preset("ssl-div-b", camera_height=4000)
+    res = optimize(sc, 2, restarts=4, seed=1)
+    got = rank_and_polish(sc, res, match_data, polish="descent")
+    comp = rank_and_polish(sc, res, match_data, max_evals=5)
+    assert got.ranked == comp.ranked and got.polish["method"] == "descent"
+    assert got.lost_share <= got.ranked[0]["lost_share"] == got.polish["lost_share_before"]
+    assert got.lost_share == pytest.approx(replay(sc, got.cameras, None, match_data).lost_share)
+    first = res.candidates[got.ranked[0]["restart"]][1]
+    assert np.all(np.abs(got.cameras - first) <= TRUST_MM + 1e-6)
+    assert comp.polish["method"] == "compass"
+    with pytest.raises(ParameterError, match="compass or descent"):
+        rank_and_polish(sc, res, match_data, polish="gradient")
 
 
 def test_the_loss_descent_stays_within_its_trust_region(match_data):

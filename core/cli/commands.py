@@ -113,48 +113,36 @@ def cmd_optimize(args, out, err) -> int:
 
 
 def _replay_objective(args, err, plan, result, layout, printer) -> Layout:
-    """--replay-log: the layout chosen by the replayed lost share, by the compass search
-    (ranked restarts, then polished) or by the smoothed share's descent."""
-    from camplan.core.replay import optimize_loss, rank_and_polish
-    from camplan.core.views import view_report
+    """--replay-log: rank the restart layouts by replayed lost share and polish the best,
+    by the compass search or by the smoothed share's descent (--replay-method)."""
+    from camplan.core.replay import rank_and_polish
 
     sc = plan.scenario
     data = _replay_data(args.replay_log, args, err, sc.model.z_R)
-    info: dict = {"logs": [str(p) for p in args.replay_log]}
-    if getattr(args, "replay_method", "compass") == "descent":
-        got = optimize_loss(sc, result.cameras, data, layout.optics, plan.constraints,
-                            fixed=result.fixed, truss_of=result.truss_of)  # fmt: skip
-        cams, value = got.cameras, float(view_report(sc, got.cameras, layout.optics).value)
-        printer.done(
-            f"replay: lost share {100 * got.before:.2f} % for the best E''', "
-            f"{100 * got.lost_share:.2f} % after the smoothed share's descent "
-            f"({len(got.stages)} stages, {got.elapsed_s:.1f} s)"
-        )
-        info.update(
-            method="descent",
-            lost_share=got.lost_share,
-            before={"value": float(result.value), "lost_share": got.before},
-            stages=got.stages,
-        )
-    else:
-        choice = rank_and_polish(sc, result, data, layout.optics, plan.constraints)
-        cams, value = choice.cameras, choice.value
-        printer.done(
-            f"replay: lost share {100 * choice.before['lost_share']:.2f} % for the "
-            f"best E''', {100 * choice.lost_share:.2f} % after ranking "
-            f"{len(choice.ranked)} restart layouts and polishing "
-            f"({choice.polish['evaluations']} replays)"
-        )
-        info.update(
-            method="compass",
-            lost_share=choice.lost_share,
-            before=choice.before,
-            ranked=choice.ranked,
-            polish=choice.polish,
-        )
+    method = getattr(args, "replay_method", "compass")
+    choice = rank_and_polish(sc, result, data, layout.optics, plan.constraints, polish=method)
+    how = (
+        f"the smoothed share's descent ({len(choice.polish['stages'])} stages, "
+        f"{choice.polish['elapsed_s']:.1f} s)"
+        if method == "descent"
+        else f"polishing ({choice.polish['evaluations']} replays)"
+    )
+    printer.done(
+        f"replay: lost share {100 * choice.before['lost_share']:.2f} % for the best E''', "
+        f"{100 * choice.lost_share:.2f} % after ranking {len(choice.ranked)} restart layouts "
+        f"and {how}"
+    )
     solver = dict(layout.solver or {})
-    solver["replay"] = info
-    return Layout.of(layout.plan.replace(cameras=cams), value=value, solver=solver)
+    solver["replay"] = {
+        "logs": [str(p) for p in args.replay_log],
+        "method": method,
+        "lost_share": choice.lost_share,
+        "before": choice.before,
+        "ranked": choice.ranked,
+        "polish": choice.polish,
+    }
+    return Layout.of(layout.plan.replace(cameras=choice.cameras), value=choice.value,
+                     solver=solver)  # fmt: skip
 
 
 def _write_outputs(layout: Layout, args, out, extra_text: str = "") -> None:
