@@ -608,11 +608,12 @@ SMOOTH_WIDTHS_MM = (200.0, 100.0, 50.0, 25.0, 12.0, 6.0, 3.0)
 #: lines: a lower lost share on those matches (4.03 % against 4.41 %) and a far higher
 #: one on others (5.80 % against 4.64 %; measured with the first, logistic smoothing).
 #: Chosen on simulated matches (seeds 100-111) kept apart from the benchmark's: 400 mm
-#: gave a lower held-out share than 600 and 300 mm, with two cameras and with four.
+#: gave a lower held-out share than 600 mm with two cameras and with four, and than 300
+#: mm with four.
 TRUST_MM = 400.0
 #: A stage ends when three iterations in a row lower the smoothed share by less than this
 #: share of itself. 1e-9 ran every stage to its 60 iterations for the same layouts (the
-#: exact share moves in steps of one sample in tens of thousands), 8x slower.
+#: exact share moves in steps of one sample in tens of thousands), 8-11x slower.
 SMOOTH_RTOL = 1e-3
 
 
