@@ -497,6 +497,8 @@ def rank_and_polish(
     step_mm: float = 200.0,
     min_step_mm: float = 10.0,
     polish: str = "compass",
+    cancel=None,
+    on_stage=None,
 ) -> ReplayChoice:
     """Rank the solver's restart candidates by replayed lost share (then E'''), and polish
     the best with a derivative-free compass search on the lost share.
@@ -506,7 +508,10 @@ def rank_and_polish(
     variables, so trusses, regions and spacing still hold), keeps any move that lowers
     (lost share, E'''), and halves the step when none does. ``polish="descent"``
     polishes the best instead by :func:`optimize_loss` (the smoothed share's gradient
-    descent, within its trust region of the ranked layout).
+    descent, within its trust region of the ranked layout). ``cancel`` (a
+    threading.Event), once set, stops the ranking and the polish at the next replay or
+    iteration: the best layout so far is returned, ``polish["cancelled"]`` True.
+    ``on_stage`` is called with each stage of the descent as it ends (a dict).
     """
     if polish not in ("compass", "descent"):
         raise ParameterError("replay-method", f"{polish!r}: choose compass or descent")
@@ -519,10 +524,15 @@ def rank_and_polish(
         r = replay(sc, cams, opt, data)
         return r.lost_share, view_report(sc, cams, opt).objective
 
-    ranked = []
+    def stopped():
+        return cancel is not None and cancel.is_set()
+
+    ranked: list[dict] = []
     for k, (f, cams, truss_of) in enumerate(
         result.candidates or [(result.value, result.cameras, None)]
     ):
+        if ranked and stopped():
+            break  # the ranked ones so far
         ls, _ = score(cams)
         ranked.append(
             {
@@ -538,7 +548,8 @@ def rank_and_polish(
     base = best["cameras"].copy()
     free = ~np.asarray(result.fixed, bool) if len(result.fixed) == n else np.ones(n, bool)
     if polish == "descent":
-        got = optimize_loss(sc, base, data, opt, cons, fixed=~free, truss_of=best["truss_of"])
+        got = optimize_loss(sc, base, data, opt, cons, fixed=~free, truss_of=best["truss_of"],
+                            cancel=cancel, on_stage=on_stage)  # fmt: skip
         return ReplayChoice(
             cameras=got.cameras,
             value=float(view_report(sc, got.cameras, opt).value),
@@ -551,6 +562,7 @@ def rank_and_polish(
                 "lost_share_after": float(got.lost_share),
                 "stages": got.stages,
                 "elapsed_s": got.elapsed_s,
+                "cancelled": stopped(),
             },
         )
     assignment = None
@@ -565,9 +577,11 @@ def rank_and_polish(
     )
     step = step_mm
     evals = 0
-    while step >= min_step_mm and evals < max_evals:
+    while step >= min_step_mm and evals < max_evals and not stopped():
         improved = False
         for q in range(len(v)):
+            if stopped():
+                break
             for sign in (1.0, -1.0):
                 trial = v.copy()
                 trial[q] += sign * step * scale[q]
@@ -591,6 +605,7 @@ def rank_and_polish(
         ranked=[{k: c[k] for k in ("restart", "value", "lost_share")} for c in ranked],
         polish={
             "method": "compass",
+            "cancelled": stopped(),
             "evaluations": evals,
             "lost_share_before": float(start[0]),
             "lost_share_after": float(cur[0]),
@@ -684,6 +699,8 @@ def optimize_loss(
     trust_mm: float | None = None,
     rtol: float = SMOOTH_RTOL,
     truss_of=None,
+    cancel=None,
+    on_stage=None,
 ) -> LossChoice:
     """Minimise the smoothed lost share by Fletcher-Reeves from ``cameras`` (the E'''
     optimum, say) and from each of ``starts`` (more layouts, e.g. the solver's next best
@@ -691,7 +708,10 @@ def optimize_loss(
     (the solver's own parametrisation) and within ``trust_mm`` of each start in every
     variable (default :data:`TRUST_MM`; None: anywhere); keeps the layout with the
     lowest exact lost share seen at the end of a stage. ``truss_of``: the truss of every
-    camera (the solver's ``Result.truss_of``), else they are dealt out in turn."""
+    camera (the solver's ``Result.truss_of``), else they are dealt out in turn.
+    ``cancel`` (a threading.Event), once set, ends the descent at its next iteration
+    with the best layout so far; ``on_stage`` is called with each stage as it ends. A
+    start that loses no sample is returned as it is (nothing to descend)."""
     if trust_mm is None:
         trust_mm = TRUST_MM
     import time
@@ -716,6 +736,8 @@ def optimize_loss(
     before = best_l
     stages: list = []
     for first in [cams] + [sc.cameras_array(c) for c in (starts or [])]:
+        if (cancel is not None and cancel.is_set()) or best_l == 0.0:
+            break
         v = param.variables(first)
 
         def smooth(c, w):
@@ -728,18 +750,21 @@ def optimize_loss(
         lo = np.maximum(param.lo, v - trust_mm * scale)
         hi = np.minimum(param.hi, v + trust_mm * scale)
         c, lost = _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages,
-                          smooth)  # fmt: skip
+                          smooth, cancel, on_stage)  # fmt: skip
         if lost < best_l:
             best_c, best_l = c, lost
     return LossChoice(best_c, best_l, before, stages, time.perf_counter() - t0)
 
 
-def _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages, smooth):
+def _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages, smooth, cancel,
+            on_stage):  # fmt: skip
     """One annealed descent from variables v: (best cameras, their exact lost share)."""
     from camplan.core.solver import _fletcher_reeves
 
     best_c, best_l = None, np.inf
     for w in widths:
+        if cancel is not None and cancel.is_set():
+            break
 
         def fun(x, w=w):
             f, g = smooth(param.cameras(x), w)
@@ -751,11 +776,15 @@ def _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages, smoot
         try:
             while True:
                 its, f, v = next(gen)
+                if cancel is not None and cancel.is_set():
+                    break  # v: the last iterate, as good as any before it
         except StopIteration as stop:
             f, v, its = stop.value
         c = param.cameras(v)
         lost = exact(c)
         stages.append({"width_mm": w, "smoothed": float(f), "exact": lost, "iterations": its})
+        if on_stage is not None:
+            on_stage(stages[-1])
         if lost < best_l:
             best_c, best_l = c.copy(), lost
     return best_c, best_l

@@ -567,6 +567,86 @@ def test_ranking_then_the_descent_polishes_the_best_restart(match_data):
         rank_and_polish(sc, res, match_data, polish="gradient")
 
 
+def test_a_cancelled_replay_objective_keeps_the_best_so_far(match_data, monkeypatch):
+    """Cancelled (the command line's Ctrl-C sets the event), ranking stops after the
+    first restart and neither polish moves it: the layout returned is that restart's,
+    with its exact share, marked cancelled; a descent cancelled part way returns a
+    layout no worse than its start."""
+    import threading
+
+    from camplan.core.replay import optimize_loss
+
+    sc = Scenario.from_preset("ssl-div-b", camera_height=4000)
+    res = optimize(sc, 2, restarts=4, seed=1)
+    cancel = threading.Event()
+    cancel.set()
+    for polish in ("compass", "descent"):
+        got = rank_and_polish(sc, res, match_data, polish=polish, cancel=cancel)
+        assert len(got.ranked) == 1 and got.polish["cancelled"] is True
+        assert np.allclose(got.cameras, res.candidates[0][1])
+        assert got.lost_share == pytest.approx(replay(sc, got.cameras, None, match_data).lost_share)
+    assert rank_and_polish(sc, res, match_data, max_evals=3).polish["cancelled"] is False
+    # cancelled after the first evaluation of the smoothed share
+    import camplan.core.replay as replay_module
+
+    cancel = threading.Event()
+    calls = []
+    real = replay_module.smoothed_lost
+
+    def counting(*a, **k):
+        calls.append(1)
+        cancel.set()
+        return real(*a, **k)
+
+    monkeypatch.setattr(replay_module, "smoothed_lost", counting)
+    got = optimize_loss(sc, res.cameras, match_data, cancel=cancel)
+    assert len(got.stages) == 1 and len(calls) < 10
+    assert got.lost_share <= got.before
+
+
+def test_a_layout_that_loses_nothing_is_not_descended_and_stages_are_reported():
+    """A start whose exact share is 0 has nothing to gain: returned at once, no stages
+    (a long log of such samples took minutes of descent on shares of 1e-37 before).
+    Otherwise every stage is handed to ``on_stage`` as it ends."""
+    from camplan.core.replay import optimize_loss
+
+    sc = Scenario.from_preset("ssl-div-b")
+    cams = np.array([[-2000.0, 0.0, 4000.0], [2000.0, 0.0, 4000.0]])
+    free = _data([[0.0, 0.0], [500.0, 500.0]], [[], []])
+    seen = []
+    got = optimize_loss(sc, cams, free, on_stage=seen.append)
+    assert got.lost_share == 0.0 and got.stages == [] and seen == []
+    assert np.array_equal(got.cameras, cams)
+    # a ball behind a robot from both cameras (robot between it and each camera)
+    hidden = _data([[0.0, 0.0]], [[(-110.0, 0.0, 150.0), (110.0, 0.0, 150.0)]])
+    got = optimize_loss(sc, cams, hidden, widths=(50.0, 12.0), on_stage=seen.append)
+    assert got.before == 1.0 and seen == got.stages and len(seen) == 2
+
+
+def test_ctrl_c_during_the_replay_objective_sets_its_cancel_event():
+    """The command line's handler: the first Ctrl-C sets the event (the search then
+    ends with its best so far), a second raises at once; the old handler is restored."""
+    import os
+    import signal
+    import threading
+
+    from camplan.core.cli.commands import _ctrl_c_cancels
+
+    before = signal.getsignal(signal.SIGINT)
+    cancel = threading.Event()
+    with _ctrl_c_cancels(cancel) as hit:
+        os.kill(os.getpid(), signal.SIGINT)
+        assert cancel.is_set() and hit
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)
+    assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_replay_method_needs_a_replay_log():
+    code, out, err = cli("optimize", "--cameras", "1", "--replay-method", "descent", "--quiet")
+    assert code == 2 and "--replay-method needs --replay-log" in err and out == ""
+
+
 def test_the_loss_descent_stays_within_its_trust_region(match_data):
     from camplan.core.replay import optimize_loss
 

@@ -3,6 +3,7 @@ returns the exit status. They parse options into a plan and call the use cases."
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import signal
@@ -35,13 +36,14 @@ from camplan.core.layout import Layout
 from camplan.core.scenario import Scenario
 
 
-def _drive(gen, on_progress, cancel):
-    """Run a solver generator to its end; returns (its result, whether Ctrl-C stopped it).
+@contextlib.contextmanager
+def _ctrl_c_cancels(cancel):
+    """While inside: Ctrl-C sets ``cancel`` instead of raising (yields the list that
+    records it); a second Ctrl-C raises KeyboardInterrupt at once.
 
     Ctrl-C does not raise inside a kernel (numba cannot unwind through one: the
-    interrupt would surface as a SystemError and lose the result). It sets ``cancel``,
-    which the solver reads between iterations, and the generator then returns the best
-    result so far. A second Ctrl-C stops at once.
+    interrupt would surface as a SystemError and lose the result): the solvers read
+    ``cancel`` between iterations and return the best result so far.
     """
     hit: list = []
     main = threading.current_thread() is threading.main_thread()
@@ -54,20 +56,30 @@ def _drive(gen, on_progress, cancel):
 
     old = signal.signal(signal.SIGINT, handler) if main else None
     try:
-        while True:
-            p = next(gen)
-            on_progress(p)
-    except StopIteration as stop:
-        return stop.value, bool(hit)
+        yield hit
     finally:
         if main:
             signal.signal(signal.SIGINT, old)
+
+
+def _drive(gen, on_progress, cancel):
+    """Run a solver generator to its end; returns (its result, whether Ctrl-C stopped it:
+    see :func:`_ctrl_c_cancels`)."""
+    with _ctrl_c_cancels(cancel) as hit:
+        try:
+            while True:
+                p = next(gen)
+                on_progress(p)
+        except StopIteration as stop:
+            return stop.value, bool(hit)
 
 
 # -- commands -------------------------------------------------------------------------------
 def cmd_optimize(args, out, err) -> int:
     from camplan.core import usecases
 
+    if args.replay_method is not None and not args.replay_log:
+        raise UsageError("--replay-method needs --replay-log LOG (the logs to replay)")
     plan, new_optic = plan_from_args(args, err)
     n = args.cameras if args.cameras is not None else plan.n_cameras
     if args.cameras is None and not n:
@@ -81,7 +93,7 @@ def cmd_optimize(args, out, err) -> int:
     solved, interrupted = _drive(gen, printer, cancel)
     result, layout = solved.result, solved.layout
     if args.replay_log and not interrupted:
-        layout = _replay_objective(args, err, plan, result, layout, printer)
+        layout, interrupted = _replay_objective(args, err, plan, result, layout, printer)
     printer.done(
         f"{result.restarts} restart(s), {result.iterations} iterations in "
         f"{result.elapsed_s:.2f} s"
@@ -112,15 +124,32 @@ def cmd_optimize(args, out, err) -> int:
     return 130 if interrupted else 0
 
 
-def _replay_objective(args, err, plan, result, layout, printer) -> Layout:
+def _replay_objective(args, err, plan, result, layout, printer) -> tuple[Layout, bool]:
     """--replay-log: rank the restart layouts by replayed lost share and polish the best,
-    by the compass search or by the smoothed share's descent (--replay-method)."""
+    by the compass search or by the smoothed share's descent (--replay-method). Returns
+    (the layout, whether Ctrl-C stopped it): stopped while the logs are read, the E'''
+    layout is kept; stopped while ranking or polishing, the best layout so far."""
     from camplan.core.replay import rank_and_polish
 
     sc = plan.scenario
-    data = _replay_data(args.replay_log, args, err, sc.model.z_R)
-    method = getattr(args, "replay_method", "compass")
-    choice = rank_and_polish(sc, result, data, layout.optics, plan.constraints, polish=method)
+    try:
+        data = _replay_data(args.replay_log, args, err, sc.model.z_R)
+    except KeyboardInterrupt:
+        printer.done("replay: interrupted while reading the logs; the best E''' layout kept")
+        return layout, True
+    method = getattr(args, "replay_method", None) or "compass"
+    cancel = threading.Event()
+
+    def stage(st):
+        printer.done(
+            f"replay descent: width {st['width_mm']:g} mm, smoothed share "
+            f"{100 * st['smoothed']:.2f} %, exact {100 * st['exact']:.2f} % "
+            f"({st['iterations']} iterations)"
+        )
+
+    with _ctrl_c_cancels(cancel) as hit:
+        choice = rank_and_polish(sc, result, data, layout.optics, plan.constraints,
+                                 polish=method, cancel=cancel, on_stage=stage)  # fmt: skip
     how = (
         f"the smoothed share's descent ({len(choice.polish['stages'])} stages, "
         f"{choice.polish['elapsed_s']:.1f} s)"
@@ -130,7 +159,7 @@ def _replay_objective(args, err, plan, result, layout, printer) -> Layout:
     printer.done(
         f"replay: lost share {100 * choice.before['lost_share']:.2f} % for the best E''', "
         f"{100 * choice.lost_share:.2f} % after ranking {len(choice.ranked)} restart layouts "
-        f"and {how}"
+        f"and {how}" + ("; interrupted, best so far kept" if hit else "")
     )
     solver = dict(layout.solver or {})
     solver["replay"] = {
@@ -141,8 +170,9 @@ def _replay_objective(args, err, plan, result, layout, printer) -> Layout:
         "ranked": choice.ranked,
         "polish": choice.polish,
     }
-    return Layout.of(layout.plan.replace(cameras=choice.cameras), value=choice.value,
-                     solver=solver)  # fmt: skip
+    out = Layout.of(layout.plan.replace(cameras=choice.cameras), value=choice.value,
+                    solver=solver)  # fmt: skip
+    return out, bool(hit)
 
 
 def _write_outputs(layout: Layout, args, out, extra_text: str = "") -> None:

@@ -302,10 +302,10 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument(
         "--replay-method",
         choices=("compass", "descent"),
-        default="compass",
-        help="with --replay-log: 'compass' ranks the restarts and polishes the best "
-        "by a compass search (default); 'descent' descends the smoothed lost share "
-        "by its gradient from the E''' optimum",
+        default=None,
+        help="with --replay-log: rank the restarts by replay, then polish the best by "
+        "a compass search ('compass', the default) or by the smoothed lost share's "
+        "gradient descent ('descent')",
     )
     o.add_argument("--out", metavar="layout.json", help="write the layout JSON")
     o.add_argument("--csv", metavar="layout.csv", help="write the crew's coordinate sheet")
