@@ -630,6 +630,11 @@ TRUST_MM = 400.0
 #: share of itself. 1e-9 ran every stage to its 60 iterations for the same layouts (the
 #: exact share moves in steps of one sample in tens of thousands), 8-11x slower.
 SMOOTH_RTOL = 1e-3
+#: Evaluations per line search of the descent (the E''' solver allows 25). Past the widest
+#: stages the smoothed share is nearly flat between samples, and a line search that asks
+#: for the strong Wolfe curvature spent its 25 evaluations without moving: on simulated
+#: matches (seeds 100-129, four cameras) 8 gave the same layouts in 35-45 % less time.
+SMOOTH_LINE_EVALS = 8
 
 
 def in_view(sc: Scenario, cameras, optics, data: ReplayData) -> np.ndarray:
@@ -701,6 +706,7 @@ def optimize_loss(
     truss_of=None,
     cancel=None,
     on_stage=None,
+    line_evals: int = SMOOTH_LINE_EVALS,
 ) -> LossChoice:
     """Minimise the smoothed lost share by Fletcher-Reeves from ``cameras`` (the E'''
     optimum, say) and from each of ``starts`` (more layouts, e.g. the solver's next best
@@ -711,7 +717,8 @@ def optimize_loss(
     camera (the solver's ``Result.truss_of``), else they are dealt out in turn.
     ``cancel`` (a threading.Event), once set, ends the descent at its next iteration
     with the best layout so far; ``on_stage`` is called with each stage as it ends. A
-    start that loses no sample is returned as it is (nothing to descend)."""
+    start that loses no sample is returned as it is (nothing to descend). Each line
+    search evaluates the smoothed share at most ``line_evals`` times."""
     if trust_mm is None:
         trust_mm = TRUST_MM
     import time
@@ -750,14 +757,14 @@ def optimize_loss(
         lo = np.maximum(param.lo, v - trust_mm * scale)
         hi = np.minimum(param.hi, v + trust_mm * scale)
         c, lost = _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages,
-                          smooth, cancel, on_stage)  # fmt: skip
+                          smooth, cancel, on_stage, line_evals)  # fmt: skip
         if lost < best_l:
             best_c, best_l = c, lost
     return LossChoice(best_c, best_l, before, stages, time.perf_counter() - t0)
 
 
 def _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages, smooth, cancel,
-            on_stage):  # fmt: skip
+            on_stage, line_evals):  # fmt: skip
     """One annealed descent from variables v: (best cameras, their exact lost share)."""
     from camplan.core.solver import _fletcher_reeves
 
@@ -771,7 +778,8 @@ def _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages, smoot
             return f, param.gradient(g)
 
         gen = _fletcher_reeves(fun, v, lo, hi, rtol, max_iter, 0.5 * w,
-                               project=param.project if cons.projects else None)  # fmt: skip
+                               project=param.project if cons.projects else None,
+                               line_evals=line_evals)  # fmt: skip
         its, f = 0, float("nan")
         try:
             while True:

@@ -213,8 +213,9 @@ def _line_search(fun, v, p, f0, g0, alpha1, amax, c1=1e-4, c2=0.1, max_evals=25)
     return (a_prev, f_prev, g_prev)
 
 
-def _fletcher_reeves(fun, v, lo, hi, rtol, max_iter, initial_move, project=None):
-    """One descent from ``v``.
+def _fletcher_reeves(fun, v, lo, hi, rtol, max_iter, initial_move, project=None,
+                     line_evals=25):  # fmt: skip
+    """One descent from ``v``; at most ``line_evals`` evaluations per line search.
 
     Yields (iteration, f, v) per iteration; returns (f, v, iterations).
     """
@@ -245,7 +246,7 @@ def _fletcher_reeves(fun, v, lo, hi, rtol, max_iter, initial_move, project=None)
             alpha1 = initial_move / max(float(np.abs(p).max()), 1e-300)
         else:
             alpha1 = alpha_prev * slope_prev / slope  # N&W (3.60)
-        alpha, f_new, g_new = _line_search(fun, v, p, f, g, alpha1, amax)
+        alpha, f_new, g_new = _line_search(fun, v, p, f, g, alpha1, amax, max_evals=line_evals)
         if alpha <= 0:
             if steepest:
                 break

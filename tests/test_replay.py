@@ -657,3 +657,25 @@ def test_the_loss_descent_stays_within_its_trust_region(match_data):
         assert s["exact"] >= 0
     assert np.all(np.abs(r.cameras - start) <= 150.0 + 1e-6)
     assert r.lost_share <= r.before
+
+
+def test_the_descent_line_searches_keep_to_their_budget(monkeypatch):
+    """The descent hands its line-search budget (SMOOTH_LINE_EVALS unless told) to the
+    Fletcher-Reeves solver, and no line search evaluates more often than that."""
+    import camplan.core.solver as solver
+    from camplan.core.replay import SMOOTH_LINE_EVALS, optimize_loss
+
+    sc = Scenario.from_preset("ssl-div-b")
+    cams = np.array([[-2000.0, 0.0, 4000.0], [2000.0, 0.0, 4000.0]])
+    hidden = _data([[0.0, 0.0]], [[(-110.0, 0.0, 150.0), (110.0, 0.0, 150.0)]])
+    budgets = []
+    real = solver._fletcher_reeves
+
+    def spy(*a, **k):
+        budgets.append(k["line_evals"])
+        return real(*a, **k)
+
+    monkeypatch.setattr(solver, "_fletcher_reeves", spy)
+    optimize_loss(sc, cams, hidden, widths=(50.0, 12.0))
+    optimize_loss(sc, cams, hidden, widths=(50.0,), line_evals=3)
+    assert budgets == [SMOOTH_LINE_EVALS, SMOOTH_LINE_EVALS, 3]

@@ -195,3 +195,24 @@ def test_compass_keeps_bounds_and_only_improves():
     # every coordinate moved in steps of 25 mm at the finest: within 12.5 mm of the target
     assert np.all(np.abs(v - target) <= 12.5 + 1e-9)
     assert np.all(v >= param.lo) and np.all(v <= param.hi)
+
+
+def test_a_line_search_never_exceeds_its_budget():
+    """On |x - 0.3| the strong Wolfe curvature condition never holds (the slope's size is
+    the same everywhere), so the search runs to its budget and returns its best
+    sufficient decrease."""
+    from camplan.core.solver import _line_search
+
+    calls = []
+
+    def fun(v):
+        calls.append(v.copy())
+        return float(np.abs(v - 0.3).sum()), np.sign(v - 0.3)
+
+    v = np.zeros(2)
+    f0, g0 = fun(v)
+    for budget in (3, 8, 25):
+        calls.clear()
+        alpha, f, _ = _line_search(fun, v, -g0, f0, g0, 1.0, 10.0, max_evals=budget)
+        assert len(calls) == budget
+        assert alpha > 0 and f < f0
