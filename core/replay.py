@@ -511,7 +511,11 @@ def rank_and_polish(
     descent, within its trust region of the ranked layout). ``cancel`` (a
     threading.Event), once set, stops the ranking and the polish at the next replay or
     iteration: the best layout so far is returned, ``polish["cancelled"]`` True.
-    ``on_stage`` is called with each stage of the descent as it ends (a dict).
+    ``on_stage`` is called as the search goes (a dict each time): once the restarts are
+    ranked (``{"stage": "ranked", "layouts", "lost_share"}``, the best's share), after
+    every pass of the compass search over the coordinates (``{"stage": "compass",
+    "step_mm", "lost_share", "evaluations"}``, the step the pass used) and with each stage
+    of the descent as it ends (:func:`optimize_loss`'s stage dicts).
     """
     if polish not in ("compass", "descent"):
         raise ParameterError("replay-method", f"{polish!r}: choose compass or descent")
@@ -545,6 +549,8 @@ def rank_and_polish(
         )
     ranked.sort(key=lambda c: (c["lost_share"], c["value"]))
     best = ranked[0]
+    if on_stage is not None:
+        on_stage({"stage": "ranked", "layouts": len(ranked), "lost_share": best["lost_share"]})
     base = best["cameras"].copy()
     free = ~np.asarray(result.fixed, bool) if len(result.fixed) == n else np.ones(n, bool)
     if polish == "descent":
@@ -593,6 +599,9 @@ def rank_and_polish(
                     break
             if evals >= max_evals:
                 break
+        if on_stage is not None:
+            on_stage({"stage": "compass", "step_mm": step, "lost_share": float(cur[0]),
+                      "evaluations": evals})  # fmt: skip
         if not improved:
             step /= 2
     cams = param.cameras(v)

@@ -175,6 +175,12 @@ def test_second_objective_ranks_and_polishes(sim):
     assert code == 0, err
     info = json.loads(out)["solver"]["replay"]
     assert info["lost_share"] <= info["before"]["lost_share"]
+    code, out, err = cli("optimize", "--cameras", "1", "--grid-step", "100", "--restarts", "3",
+                         "--replay-log", str(sim))  # fmt: skip
+    assert code == 0, err
+    passes = [ln for ln in err.splitlines() if ln.startswith("replay compass: step ")]
+    assert passes and passes[0].startswith("replay compass: step 200 mm, lost share ")
+    assert "3 restart layouts ranked" in err
 
 
 def test_the_replay_objective_by_descent_from_the_command_line(tmp_path):
@@ -197,6 +203,12 @@ def test_the_replay_objective_by_descent_from_the_command_line(tmp_path):
     doc = json.loads(out)
     info = doc["solver"]["replay"]
     assert info["method"] == "descent" and len(info["polish"]["stages"]) == 7
+    best = 100 * info["ranked"][0]["lost_share"]
+    assert f"replay: 3 restart layouts ranked, the best loses {best:.2f} %" in err
+    lines = [ln for ln in err.splitlines() if ln.startswith("replay descent: width ")]
+    assert [ln.split()[3] for ln in lines] == ["200", "100", "50", "25", "12", "6", "3"]
+    last = info["polish"]["stages"][-1]
+    assert f"exact {100 * last['exact']:.2f} % ({last['iterations']} iterations)" in lines[-1]
     assert info["lost_share"] <= info["ranked"][0]["lost_share"] <= info["before"]["lost_share"]
     assert info["polish"]["lost_share_after"] == info["lost_share"]
     cams = np.array([[c["x"], c["y"], c["z"]] for c in doc["cameras"]])
@@ -679,3 +691,28 @@ def test_the_descent_line_searches_keep_to_their_budget(monkeypatch):
     optimize_loss(sc, cams, hidden, widths=(50.0, 12.0))
     optimize_loss(sc, cams, hidden, widths=(50.0,), line_evals=3)
     assert budgets == [SMOOTH_LINE_EVALS, SMOOTH_LINE_EVALS, 3]
+
+
+def test_the_replay_searches_report_their_progress(match_data):
+    """on_stage: the ranking once (the best ranked share), every compass pass (its step,
+    the share after it, the replays so far; steps halve only after a pass that moved
+    nothing), and each descent stage as optimize_loss records it."""
+    sc = Scenario.from_preset("ssl-div-b", camera_height=4000)
+    res = optimize(sc, 2, restarts=4, seed=1)
+    seen: list = []
+    comp = rank_and_polish(sc, res, match_data, max_evals=40, on_stage=seen.append)
+    assert seen[0] == {"stage": "ranked", "layouts": 4, "lost_share": comp.ranked[0]["lost_share"]}
+    passes = seen[1:]
+    assert passes and all(p["stage"] == "compass" for p in passes)
+    assert passes[-1]["lost_share"] == comp.lost_share
+    assert passes[-1]["evaluations"] == comp.polish["evaluations"]
+    shares = [p["lost_share"] for p in passes]
+    assert shares == sorted(shares, reverse=True)
+    before = [seen[0]["lost_share"]] + shares[:-1]  # the share each pass started from
+    for i, (a, b) in enumerate(zip(passes, passes[1:])):
+        assert b["step_mm"] in (a["step_mm"], a["step_mm"] / 2)
+        if b["step_mm"] < a["step_mm"]:  # halved: the pass before moved nothing
+            assert a["lost_share"] == before[i]
+    seen.clear()
+    got = rank_and_polish(sc, res, match_data, polish="descent", on_stage=seen.append)
+    assert seen[0]["stage"] == "ranked" and seen[1:] == got.polish["stages"]

@@ -141,11 +141,20 @@ def _replay_objective(args, err, plan, result, layout, printer) -> tuple[Layout,
     cancel = threading.Event()
 
     def stage(st):
-        printer.done(
-            f"replay descent: width {st['width_mm']:g} mm, smoothed share "
-            f"{100 * st['smoothed']:.2f} %, exact {100 * st['exact']:.2f} % "
-            f"({st['iterations']} iterations)"
-        )
+        kind = st.get("stage")
+        if kind == "ranked":
+            line = (f"replay: {st['layouts']} restart layouts ranked, the best loses "
+                    f"{100 * st['lost_share']:.2f} %")  # fmt: skip
+        elif kind == "compass":
+            line = (f"replay compass: step {st['step_mm']:g} mm, lost share "
+                    f"{100 * st['lost_share']:.2f} % ({st['evaluations']} replays)")  # fmt: skip
+        else:
+            line = (
+                f"replay descent: width {st['width_mm']:g} mm, smoothed share "
+                f"{100 * st['smoothed']:.2f} %, exact {100 * st['exact']:.2f} % "
+                f"({st['iterations']} iterations)"
+            )
+        printer.done(line)
 
     with _ctrl_c_cancels(cancel) as hit:
         choice = rank_and_polish(sc, result, data, layout.optics, plan.constraints,
