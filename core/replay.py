@@ -487,6 +487,10 @@ class ReplayChoice:
     polish: dict  # {"evaluations", "lost_share_before", "lost_share_after"}
 
 
+#: What the replay record keeps of every ranked restart layout.
+RANKED_KEYS = ("restart", "value", "coverage_holes", "lost_share")
+
+
 def rank_and_polish(
     sc: Scenario,
     result,
@@ -499,6 +503,7 @@ def rank_and_polish(
     polish: str = "compass",
     cancel=None,
     on_stage=None,
+    coverage_k: int = 1,
 ) -> ReplayChoice:
     """Rank the solver's restart candidates by replayed lost share (then E'''), and polish
     the best with a derivative-free compass search on the lost share.
@@ -506,7 +511,9 @@ def rank_and_polish(
     The lost share is piecewise constant in the camera positions, so a gradient does not
     exist; the compass search tries +-step on every free coordinate (in the solver's own
     variables, so trusses, regions and spacing still hold), keeps any move that lowers
-    (lost share, E'''), and halves the step when none does. ``polish="descent"``
+    (coverage holes, lost share, E'''), and halves the step when none does: a layout
+    never opens a hole in the plan's coverage (at overlap ``coverage_k``) to lose fewer
+    samples, and the ranking puts fewer holes first. ``polish="descent"``
     polishes the best instead by :func:`optimize_loss` (the smoothed share's gradient
     descent, within its trust region of the ranked layout). ``cancel`` (a
     threading.Event), once set, stops the ranking and the polish at the next replay or
@@ -525,8 +532,9 @@ def rank_and_polish(
     opt = optics_list(result.optics if result.optics is not None else optics, n)
 
     def score(cams):
-        r = replay(sc, cams, opt, data)
-        return r.lost_share, view_report(sc, cams, opt).objective
+        """(coverage holes, lost share, E''' objective): lower is better, in that order."""
+        rep = view_report(sc, cams, opt, coverage_k)
+        return len(rep.holes), replay(sc, cams, opt, data).lost_share, rep.objective
 
     def stopped():
         return cancel is not None and cancel.is_set()
@@ -537,17 +545,18 @@ def rank_and_polish(
     ):
         if ranked and stopped():
             break  # the ranked ones so far
-        ls, _ = score(cams)
+        holes, ls, _ = score(cams)
         ranked.append(
             {
                 "restart": k,
                 "value": float(f),
+                "coverage_holes": holes,
                 "lost_share": ls,
                 "cameras": cams,
                 "truss_of": truss_of,
             }
         )
-    ranked.sort(key=lambda c: (c["lost_share"], c["value"]))
+    ranked.sort(key=lambda c: (c["coverage_holes"], c["lost_share"], c["value"]))
     best = ranked[0]
     if on_stage is not None:
         on_stage({"stage": "ranked", "layouts": len(ranked), "lost_share": best["lost_share"]})
@@ -555,13 +564,13 @@ def rank_and_polish(
     free = ~np.asarray(result.fixed, bool) if len(result.fixed) == n else np.ones(n, bool)
     if polish == "descent":
         got = optimize_loss(sc, base, data, opt, cons, fixed=~free, truss_of=best["truss_of"],
-                            cancel=cancel, on_stage=on_stage)  # fmt: skip
+                            cancel=cancel, on_stage=on_stage, coverage_k=coverage_k)  # fmt: skip
         return ReplayChoice(
             cameras=got.cameras,
             value=float(view_report(sc, got.cameras, opt).value),
             lost_share=float(got.lost_share),
-            before={"value": float(result.value), "lost_share": score(result.cameras)[0]},
-            ranked=[{k: c[k] for k in ("restart", "value", "lost_share")} for c in ranked],
+            before={"value": float(result.value), "lost_share": score(result.cameras)[1]},
+            ranked=[{k: c[k] for k in RANKED_KEYS} for c in ranked],
             polish={
                 "method": "descent",
                 "lost_share_before": float(got.before),
@@ -600,7 +609,7 @@ def rank_and_polish(
             if evals >= max_evals:
                 break
         if on_stage is not None:
-            on_stage({"stage": "compass", "step_mm": step, "lost_share": float(cur[0]),
+            on_stage({"stage": "compass", "step_mm": step, "lost_share": float(cur[1]),
                       "evaluations": evals})  # fmt: skip
         if not improved:
             step /= 2
@@ -609,15 +618,15 @@ def rank_and_polish(
     return ReplayChoice(
         cameras=cams,
         value=float(e),
-        lost_share=float(cur[0]),
-        before={"value": float(result.value), "lost_share": score(result.cameras)[0]},
-        ranked=[{k: c[k] for k in ("restart", "value", "lost_share")} for c in ranked],
+        lost_share=float(cur[1]),
+        before={"value": float(result.value), "lost_share": score(result.cameras)[1]},
+        ranked=[{k: c[k] for k in RANKED_KEYS} for c in ranked],
         polish={
             "method": "compass",
             "cancelled": stopped(),
             "evaluations": evals,
-            "lost_share_before": float(start[0]),
-            "lost_share_after": float(cur[0]),
+            "lost_share_before": float(start[1]),
+            "lost_share_after": float(cur[1]),
         },
     )
 
@@ -716,6 +725,7 @@ def optimize_loss(
     cancel=None,
     on_stage=None,
     line_evals: int = SMOOTH_LINE_EVALS,
+    coverage_k: int = 1,
 ) -> LossChoice:
     """Minimise the smoothed lost share by Fletcher-Reeves from ``cameras`` (the E'''
     optimum, say) and from each of ``starts`` (more layouts, e.g. the solver's next best
@@ -727,7 +737,9 @@ def optimize_loss(
     ``cancel`` (a threading.Event), once set, ends the descent at its next iteration
     with the best layout so far; ``on_stage`` is called with each stage as it ends. A
     start that loses no sample is returned as it is (nothing to descend). Each line
-    search evaluates the smoothed share at most ``line_evals`` times."""
+    search evaluates the smoothed share at most ``line_evals`` times. A stage's layout
+    that leaves more of the plan's coverage (at overlap ``coverage_k``) unseen than the
+    start does is never kept, whatever it loses."""
     if trust_mm is None:
         trust_mm = TRUST_MM
     import time
@@ -746,9 +758,11 @@ def optimize_loss(
     counted = data.running & data.ball_ok & ~in_robot(sc, data, shape)
 
     def exact(c):
-        return replay(sc, c, opt, data, shape=shape).lost_share
+        """(coverage holes, exact lost share)."""
+        holes = len(view_report(sc, c, opt, coverage_k).holes)
+        return holes, replay(sc, c, opt, data, shape=shape).lost_share
 
-    best_c, best_l = cams.copy(), exact(cams)
+    best_c, (holes0, best_l) = cams.copy(), exact(cams)
     before = best_l
     stages: list = []
     for first in [cams] + [sc.cameras_array(c) for c in (starts or [])]:
@@ -766,15 +780,16 @@ def optimize_loss(
         lo = np.maximum(param.lo, v - trust_mm * scale)
         hi = np.minimum(param.hi, v + trust_mm * scale)
         c, lost = _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages,
-                          smooth, cancel, on_stage, line_evals)  # fmt: skip
-        if lost < best_l:
+                          smooth, cancel, on_stage, line_evals, holes0)  # fmt: skip
+        if c is not None and lost < best_l:
             best_c, best_l = c, lost
     return LossChoice(best_c, best_l, before, stages, time.perf_counter() - t0)
 
 
 def _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages, smooth, cancel,
-            on_stage, line_evals):  # fmt: skip
-    """One annealed descent from variables v: (best cameras, their exact lost share)."""
+            on_stage, line_evals, max_holes):  # fmt: skip
+    """One annealed descent from variables v: (best cameras, their exact lost share), of
+    the stages' layouts with at most ``max_holes`` coverage holes."""
     from camplan.core.solver import _fletcher_reeves
 
     best_c, best_l = None, np.inf
@@ -798,11 +813,12 @@ def _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages, smoot
         except StopIteration as stop:
             f, v, its = stop.value
         c = param.cameras(v)
-        lost = exact(c)
-        stages.append({"width_mm": w, "smoothed": float(f), "exact": lost, "iterations": its})
+        holes, lost = exact(c)
+        stages.append({"width_mm": w, "smoothed": float(f), "exact": lost, "iterations": its,
+                       "coverage_holes": holes})  # fmt: skip
         if on_stage is not None:
             on_stage(stages[-1])
-        if lost < best_l:
+        if holes <= max_holes and lost < best_l:
             best_c, best_l = c.copy(), lost
     return best_c, best_l
 

@@ -505,6 +505,85 @@ def replay_steps(
     return Replayed(data, rows, missing, vcams)
 
 
+# -- the replay as the objective ----------------------------------------------------------------
+#: How ``replay_objective`` polishes the best ranked restart: the compass search on the
+#: exact lost share, or the smoothed share's gradient descent.
+REPLAY_METHODS = ("compass", "descent")
+
+
+def replay_objective(
+    plan: Plan,
+    solved: Solved,
+    data: ReplayData,
+    logs: Iterable = (),
+    method: str = "compass",
+    *,
+    cancel: threading.Event | None = None,
+    on_stage=None,
+) -> tuple[Layout, object]:
+    """The replayed lost share of ``data`` as the objective (``optimize --replay-log``):
+    ``solved``'s restart layouts ranked by it, the best polished by ``method`` (see
+    :func:`camplan.core.replay.rank_and_polish`, which ``cancel`` and ``on_stage`` are
+    handed to; no layout is kept that leaves more of the plan's coverage unseen than a
+    better-covering one). Returns (the layout, with ``solver["replay"]`` recording the
+    search; the ReplayChoice). The layout is scored like any other: check ``feasible``."""
+    from camplan.core.replay import rank_and_polish
+
+    layout = solved.layout
+    choice = rank_and_polish(plan.scenario, solved.result, data, layout.optics,
+                             plan.constraints, polish=method, cancel=cancel,
+                             on_stage=on_stage, coverage_k=plan.coverage_k)  # fmt: skip
+    solver = dict(layout.solver or {})
+    solver["replay"] = {
+        "logs": [str(p) for p in logs],
+        "method": method,
+        "lost_share": choice.lost_share,
+        "before": choice.before,
+        "ranked": choice.ranked,
+        "polish": choice.polish,
+    }
+    out = Layout.of(layout.plan.replace(cameras=choice.cameras), value=choice.value,
+                    solver=solver)  # fmt: skip
+    return out, choice
+
+
+def replay_objective_steps(
+    plan: Plan,
+    logs: list,
+    n_cameras: int | None = None,
+    method: str = "compass",
+    *,
+    seed: int | None = None,
+    restarts: int | None = None,
+    cancel: threading.Event | None = None,
+    jobs: int = 1,
+):
+    """:func:`solve_steps`, the logs read at the replay's rate, then
+    :func:`replay_objective`; a generator of progress (the solver's, the reading's, then
+    ``{"stage": "searching", "method", "samples"}`` as the search starts) returning
+    (Layout, ReplayChoice or None).
+
+    Cancelled while solving or reading, the E''' optimum so far is returned (no choice);
+    while ranking or polishing, the best layout so far."""
+    if method not in REPLAY_METHODS:
+        raise ParameterError("replay-method", f"{method!r}: choose compass or descent")
+    solved = yield from solve_steps(plan, n_cameras, seed=seed, restarts=restarts,
+                                    cancel=cancel)  # fmt: skip
+    if cancel is not None and cancel.is_set():
+        return solved.layout, None
+    data = yield from _replay_read(
+        logs,
+        sampling.OccupancyOptions(rate_hz=REPLAY_RATE_HZ),
+        z_R=plan.scenario.model.z_R,
+        cancel=cancel,
+        jobs=jobs,
+    )
+    if cancel is not None and cancel.is_set():
+        return solved.layout, None
+    yield {"stage": "searching", "method": method, "samples": data.samples}
+    return replay_objective(plan, solved, data, logs, method, cancel=cancel)
+
+
 # -- failures and tolerances ---------------------------------------------------------------------
 def failures_steps(
     plan: Plan,

@@ -188,6 +188,7 @@ class JobsMixin:
         self.replay_logs = list(paths)
         self.replay_panel.files.setText("\n".join(Path(p).name for p in paths))
         self.replay_panel.run.setEnabled(bool(paths) and self.worker is None)
+        self.replay_panel.optimise.setEnabled(bool(paths) and self.worker is None)
 
     def start_replay(self) -> None:
         if not self.replay_logs:
@@ -214,6 +215,79 @@ class JobsMixin:
             self.loss_map = results[0][0].loss_map
             self.layer.setCurrentIndex(4)
             self.refresh_layer()
+
+    def start_replay_optimise(self) -> None:
+        """Optimise the document's plan with the Optimise panel's cameras, seed and
+        restarts, rank the restarts by their replay of the chosen logs and polish the best
+        (the replay panel's method): ``camplan optimize --replay-log``, in the worker."""
+        if not self.replay_logs:
+            return
+        d = self.doc
+        n = self.optimise.n.value()
+        n_fixed = int(d.fixed.sum()) if len(d.fixed) else 0
+        if n_fixed > n:
+            self.show_error(f"{n_fixed} cameras are fixed, more than the {n} asked for")
+            return
+        plan, logs = d.plan, list(self.replay_logs)
+        seed, restarts = self.optimise.seed.value(), self.optimise.restarts.value()
+        method = self.replay_panel.method.currentData()
+        self.replay_panel.note.setText("Optimising E''' first…")
+
+        def make(cancel):
+            return usecases.replay_objective_steps(plan, logs, n, method, seed=seed,
+                                                   restarts=restarts, cancel=cancel,
+                                                   jobs=_cores())  # fmt: skip
+
+        self._save_params()
+        self._start("replay-optimise", make, self._replay_optimise_progress,
+                    self._replay_optimise_done)  # fmt: skip
+
+    def _replay_optimise_progress(self, p) -> None:
+        panel = self.replay_panel
+        if isinstance(p, dict):  # the search on the replay starts
+            how = "compass search" if p["method"] == "compass" else "smoothed descent"
+            panel.progress.setValue(1000)
+            panel.note.setText(f"Ranking the restarts on {p['samples']} samples, then the {how}…")
+        elif hasattr(p, "bytes_read"):
+            self._replay_progress(p)
+            panel.note.setText("Reading the logs…")
+        else:
+            self.optimise.progress.setValue(
+                int(1000 * (p.restart + min(p.iteration, 60) / 60) / p.restarts)
+            )
+            panel.note.setText(
+                f"Optimising E''': restart {p.restart + 1} of {p.restarts}, "
+                f"best {p.best_value:.4f} mm"
+            )
+
+    def _replay_optimise_done(self, got) -> None:
+        layout, choice = got
+        self.optimise.progress.setValue(1000)
+        if choice is None:
+            self.doc.apply_layout(layout, "Apply optimised layout")
+            self.replay_panel.note.setText(
+                "Cancelled before the replay: the best E''' layout so far is applied."
+            )
+        else:
+            how = (
+                f"the compass search ({choice.polish['evaluations']} replays)"
+                if choice.polish["method"] == "compass"
+                else f"the smoothed descent ({len(choice.polish['stages'])} stages)"
+            )
+            self.doc.apply_layout(layout, "Apply layout optimised on the replay")
+            self.replay_panel.note.setText(
+                f"Lost share {100 * choice.before['lost_share']:.2f} % for the best E''', "
+                f"{100 * choice.lost_share:.2f} % after ranking {len(choice.ranked)} restart "
+                f"layouts and {how}"
+                + (" (cancelled: best so far)" if choice.polish.get("cancelled") else "")
+                + ". Replay for its full figures."
+            )
+        self.last_replay_choice = choice
+        if not layout.feasible:
+            self.show_error(
+                "The optimised layout breaks a mounting constraint (drawn in red): "
+                + "; ".join(layout.violations)
+            )
 
     def clear_replay(self) -> None:
         """The layout changed: the replay's figures were for the old one."""

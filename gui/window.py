@@ -101,6 +101,7 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.replay_logs: list = []
         self.loss_map = None
         self.last_replay = None
+        self.last_replay_choice = None  # the last optimise on the replay (ReplayChoice)
         self._layer_levels: dict = {}  # layer index -> colour bar levels (kept while dragging)
         tabs = QTabWidget()
         # Every panel scrolls, so that the window fits a 1280 x 720 screen.
@@ -217,6 +218,7 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.distribution.sigCancel.connect(self.cancel_job)
         self.replay_panel.sigChoose.connect(self.choose_replay_logs_dialog)
         self.replay_panel.sigRun.connect(self.start_replay)
+        self.replay_panel.sigOptimise.connect(self.start_replay_optimise)
         self.replay_panel.sigCancel.connect(self.cancel_job)
         self.failures_panel.sigRun.connect(self.start_failures)
         self.failures_panel.sigShow.connect(self.show_failure)

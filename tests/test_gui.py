@@ -433,6 +433,59 @@ def test_open_then_optimise_keeps_lenses_and_constraints(qtbot, win, div_a_plan)
     assert d.report.objective == pytest.approx(core.layout.report.objective, rel=1e-9)
 
 
+def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
+    qtbot, tmp_path, win, div_a_plan
+):
+    """The replay panel's "Optimise on these logs" is ``optimize --replay-log``: the
+    opened Division A plan (lens, trusses, zone) solved with the Optimise panel's settings,
+    its restarts ranked by the replay of a simulated Division A match and the best
+    polished by the chosen method, as the core does it for the same plan; the layout
+    applied (feasible), its replay in the window is the search's figure, undo restores
+    the opened layout, and the compass search from there is the core's too."""
+    from camplan.core import usecases
+    from camplan.core.solver import run
+    from tests.simgame import MatchParams, SimMatch
+
+    div_a = MatchParams(field_length=12000.0, field_width=9000.0, robots_per_team=11)
+    log = str(SimMatch(duration_s=15.0, seed=2, params=div_a).write(tmp_path / "a.log"))
+    assert win.open_layout_file(str(div_a_plan))
+    d = win.doc
+    opened = d.cameras.copy()
+    assert not win.replay_panel.optimise.isEnabled()
+    win.set_replay_logs([log])
+    assert win.replay_panel.optimise.isEnabled()
+    win.optimise.n.setValue(4)
+    win.optimise.seed.setValue(1)
+    win.optimise.restarts.setValue(3)
+    win.replay_panel.method.setCurrentIndex(1)
+    run_job(qtbot, win, win.start_replay_optimise, timeout=120_000)
+    plan = Layout.load(div_a_plan).plan
+    want, choice = run(usecases.replay_objective_steps(plan, [log], 4, "descent", seed=1,
+                                                       restarts=3))  # fmt: skip
+    np.testing.assert_allclose(d.cameras, want.cameras)
+    assert d.value == pytest.approx(want.value, rel=1e-9)
+    got = win.last_replay_choice
+    assert got.polish["method"] == "descent" and got.lost_share == choice.lost_share
+    assert got.ranked == choice.ranked and len(got.ranked) == 3
+    _feasible_on_trusses(d)
+    note = win.replay_panel.note.text()
+    assert f"{100 * choice.lost_share:.2f} % after ranking 3 restart layouts" in note
+    assert "smoothed descent (7 stages)" in note
+    run_job(qtbot, win, win.start_replay)
+    assert win.replay_panel.results[0][0].lost_share == pytest.approx(choice.lost_share)
+    d.undo_stack.undo()
+    np.testing.assert_allclose(d.cameras, opened)
+    win.replay_panel.method.setCurrentIndex(0)
+    run_job(qtbot, win, win.start_replay_optimise, timeout=120_000)
+    want, choice = run(usecases.replay_objective_steps(plan, [log], 4, "compass", seed=1,
+                                                       restarts=3))  # fmt: skip
+    np.testing.assert_allclose(d.cameras, want.cameras)
+    assert win.last_replay_choice.polish["method"] == "compass"
+    assert win.last_replay_choice.lost_share == choice.lost_share
+    assert "compass search (" in win.replay_panel.note.text()
+    _feasible_on_trusses(d)
+
+
 def test_sweep_and_apply_keep_the_plan(qtbot, win, div_a_plan):
     from camplan.core import usecases
     from camplan.core.layout import Layout

@@ -716,3 +716,35 @@ def test_the_replay_searches_report_their_progress(match_data):
     seen.clear()
     got = rank_and_polish(sc, res, match_data, polish="descent", on_stage=seen.append)
     assert seen[0]["stage"] == "ranked" and seen[1:] == got.polish["stages"]
+
+
+def test_the_replay_objective_never_opens_a_coverage_hole(tmp_path):
+    """Division A with a catalogue lens, two trusses and a zone, on a simulated Division
+    A match: one of the restart layouts loses far fewer samples (the ball seldom goes
+    where it leaves the floor unseen) but has coverage holes. It is ranked last, and
+    neither polish ends with a hole: coverage comes before the lost share."""
+    from camplan.core import usecases
+    from camplan.core.cli import main
+    from camplan.core.layout import Layout
+    from tests.simgame import MatchParams, SimMatch
+
+    path = tmp_path / "plan.json"
+    assert main(["optimize", "--cameras", "4", "--preset", "ssl-div-a", "--height", "6000",
+                 "--camera", "1/1.8in-1280x1024-f4", "--orientation", "0,90,0",
+                 "--truss=-6000,-3000,6000,-3000", "--truss=-6000,3000,6000,3000",
+                 "--forbid=-4000,-5000,-2000,5000", "--grid-step", "200", "--restarts", "3",
+                 "--quiet", "--out", str(path)]) == 0  # fmt: skip
+    div_a = MatchParams(field_length=12000.0, field_width=9000.0, robots_per_team=11)
+    log = SimMatch(duration_s=60.0, seed=7, params=div_a).write(tmp_path / "a.log")
+    plan = Layout.load(path).plan
+    for method in ("compass", "descent"):
+        layout, choice = run(usecases.replay_objective_steps(plan, [log], 4, method,
+                                                             restarts=6))  # fmt: skip
+        holed = [r for r in choice.ranked if r["coverage_holes"] > 0]
+        assert holed and holed == choice.ranked[-len(holed) :]
+        assert min(r["lost_share"] for r in holed) < choice.lost_share
+        assert choice.ranked[0]["coverage_holes"] == 0 and len(layout.report.holes) == 0
+        assert choice.lost_share < choice.before["lost_share"] and layout.feasible
+        if method == "descent":  # the best stage among those without holes, or the start
+            kept = [s["exact"] for s in choice.polish["stages"] if s["coverage_holes"] == 0]
+            assert choice.lost_share == min(kept + [choice.polish["lost_share_before"]])

@@ -93,7 +93,7 @@ def cmd_optimize(args, out, err) -> int:
     solved, interrupted = _drive(gen, printer, cancel)
     result, layout = solved.result, solved.layout
     if args.replay_log and not interrupted:
-        layout, interrupted = _replay_objective(args, err, plan, result, layout, printer)
+        layout, interrupted = _replay_objective(args, err, plan, solved, printer)
     printer.done(
         f"{result.restarts} restart(s), {result.iterations} iterations in "
         f"{result.elapsed_s:.2f} s"
@@ -124,19 +124,18 @@ def cmd_optimize(args, out, err) -> int:
     return 130 if interrupted else 0
 
 
-def _replay_objective(args, err, plan, result, layout, printer) -> tuple[Layout, bool]:
+def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
     """--replay-log: rank the restart layouts by replayed lost share and polish the best,
     by the compass search or by the smoothed share's descent (--replay-method). Returns
     (the layout, whether Ctrl-C stopped it): stopped while the logs are read, the E'''
     layout is kept; stopped while ranking or polishing, the best layout so far."""
-    from camplan.core.replay import rank_and_polish
+    from camplan.core import usecases
 
-    sc = plan.scenario
     try:
-        data = _replay_data(args.replay_log, args, err, sc.model.z_R)
+        data = _replay_data(args.replay_log, args, err, plan.scenario.model.z_R)
     except KeyboardInterrupt:
         printer.done("replay: interrupted while reading the logs; the best E''' layout kept")
-        return layout, True
+        return solved.layout, True
     method = getattr(args, "replay_method", None) or "compass"
     cancel = threading.Event()
 
@@ -157,8 +156,8 @@ def _replay_objective(args, err, plan, result, layout, printer) -> tuple[Layout,
         printer.done(line)
 
     with _ctrl_c_cancels(cancel) as hit:
-        choice = rank_and_polish(sc, result, data, layout.optics, plan.constraints,
-                                 polish=method, cancel=cancel, on_stage=stage)  # fmt: skip
+        out, choice = usecases.replay_objective(plan, solved, data, args.replay_log, method,
+                                                cancel=cancel, on_stage=stage)  # fmt: skip
     how = (
         f"the smoothed share's descent ({len(choice.polish['stages'])} stages, "
         f"{choice.polish['elapsed_s']:.1f} s)"
@@ -170,17 +169,6 @@ def _replay_objective(args, err, plan, result, layout, printer) -> tuple[Layout,
         f"{100 * choice.lost_share:.2f} % after ranking {len(choice.ranked)} restart layouts "
         f"and {how}" + ("; interrupted, best so far kept" if hit else "")
     )
-    solver = dict(layout.solver or {})
-    solver["replay"] = {
-        "logs": [str(p) for p in args.replay_log],
-        "method": method,
-        "lost_share": choice.lost_share,
-        "before": choice.before,
-        "ranked": choice.ranked,
-        "polish": choice.polish,
-    }
-    out = Layout.of(layout.plan.replace(cameras=choice.cameras), value=choice.value,
-                    solver=solver)  # fmt: skip
     return out, bool(hit)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from PySide6.QtCore import Signal
 from PySide6.QtWidgets import (
     QCheckBox,
+    QComboBox,
     QHBoxLayout,
     QLabel,
     QProgressBar,
@@ -23,6 +24,7 @@ class ReplayPanel(QWidget):
     sigChoose = Signal()
     sigRun = Signal()
     sigCancel = Signal()
+    sigOptimise = Signal()
 
     COLS = ["layout", "ball lost", "intervals", "longest", "dropouts / min", "ball in a robot",
             "E''' (mm)", "sightings per camera"]  # fmt: skip
@@ -44,12 +46,31 @@ class ReplayPanel(QWidget):
         self.cancel.setEnabled(False)
         row.addWidget(self.run)
         row.addWidget(self.cancel)
+        # Optimise on the logs: the Optimise panel's cameras, seed and restarts, the
+        # restarts ranked by these logs' replay and the best polished (optimize --replay-log)
+        orow = QHBoxLayout()
+        self.optimise = QPushButton("Optimise on these logs")
+        self.optimise.setEnabled(False)
+        self.optimise.setToolTip(
+            "Optimise E''' with the Optimise panel's settings, rank the restart layouts by "
+            "their replayed lost share on these logs, and polish the best"
+        )
+        self.method = QComboBox()
+        self.method.addItem("compass search", "compass")
+        self.method.addItem("smoothed descent", "descent")
+        self.method.setToolTip(
+            "How the best ranked layout is polished: a compass search on the exact lost "
+            "share, or the smoothed lost share's gradient descent"
+        )
+        orow.addWidget(self.optimise)
+        orow.addWidget(self.method)
         self.progress = QProgressBar()
         self.progress.setRange(0, 1000)
         self.progress.setValue(0)
         for w in (self.choose, self.venue):
             left.addWidget(w)
         left.addLayout(row)
+        left.addLayout(orow)
         left.addWidget(self.progress)
         self.note = QLabel("")
         self.note.setWordWrap(True)
@@ -60,6 +81,7 @@ class ReplayPanel(QWidget):
         lay.addWidget(self.table, 2)
         self.choose.clicked.connect(self.sigChoose)
         self.run.clicked.connect(self.sigRun)
+        self.optimise.clicked.connect(self.sigOptimise)
         self.cancel.clicked.connect(self.sigCancel)
         self.results = []
 
@@ -88,4 +110,7 @@ class ReplayPanel(QWidget):
     def busy(self, on: bool) -> None:
         self.cancel.setEnabled(on)
         self.choose.setEnabled(not on)
-        self.run.setEnabled(not on and self.files.text() != "no logs chosen")
+        chosen = self.files.text() != "no logs chosen"
+        self.run.setEnabled(not on and chosen)
+        self.optimise.setEnabled(not on and chosen)
+        self.method.setEnabled(not on)
