@@ -598,6 +598,8 @@ def rank_and_polish(
             if stopped():
                 break
             for sign in (1.0, -1.0):
+                if evals >= max_evals:
+                    break
                 trial = v.copy()
                 trial[q] += sign * step * scale[q]
                 trial = param.project(trial)

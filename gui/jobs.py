@@ -263,6 +263,9 @@ class JobsMixin:
     def _replay_optimise_done(self, got) -> None:
         layout, choice = got
         self.optimise.progress.setValue(1000)
+        self.optimise.best.setText(
+            f"E''': {layout.value:.4f} mm for the layout optimised on the replay (Replay tab)"
+        )
         if choice is None:
             self.doc.apply_layout(layout, "Apply optimised layout")
             self.replay_panel.note.setText(

@@ -471,6 +471,7 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     note = win.replay_panel.note.text()
     assert f"{100 * choice.lost_share:.2f} % after ranking 3 restart layouts" in note
     assert "smoothed descent (7 stages)" in note
+    assert f"E''': {want.value:.4f} mm for the layout optimised" in win.optimise.best.text()
     run_job(qtbot, win, win.start_replay)
     assert win.replay_panel.results[0][0].lost_share == pytest.approx(choice.lost_share)
     d.undo_stack.undo()

@@ -575,6 +575,7 @@ def test_ranking_then_the_descent_polishes_the_best_restart(match_data):
     first = res.candidates[got.ranked[0]["restart"]][1]
     assert np.all(np.abs(got.cameras - first) <= TRUST_MM + 1e-6)
     assert comp.polish["method"] == "compass"
+    assert comp.polish["evaluations"] == 5  # the budget is a hard cap (it ran one over)
     with pytest.raises(ParameterError, match="compass or descent"):
         rank_and_polish(sc, res, match_data, polish="gradient")
 
