@@ -653,7 +653,8 @@ SMOOTH_RTOL = 1e-3
 #: Evaluations per line search of the descent (the E''' solver allows 25). Past the widest
 #: stages the smoothed share is nearly flat between samples, and a line search that asks
 #: for the strong Wolfe curvature spent its 25 evaluations without moving: on simulated
-#: matches (seeds 100-129, four cameras) 8 gave the same layouts in 35-45 % less time.
+#: matches (seeds 100-129, four cameras, four splits) 8 gave nearly the same layouts (held-out
+#: share 0.979 % against 0.980 %) in a median 8.3 s against 12.5 s.
 SMOOTH_LINE_EVALS = 8
 
 
