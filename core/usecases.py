@@ -561,16 +561,16 @@ def replay_objective_steps(
     """:func:`solve_steps`, the logs read at the replay's rate, then
     :func:`replay_objective`; a generator of progress (the solver's, the reading's, then
     ``{"stage": "searching", "method", "samples"}`` as the search starts) returning
-    (Layout, ReplayChoice or None).
+    (Layout, ReplayChoice or None, the ReplayData read or None).
 
-    Cancelled while solving or reading, the E''' optimum so far is returned (no choice);
-    while ranking or polishing, the best layout so far."""
+    Cancelled while solving or reading, the E''' optimum so far is returned (no choice,
+    no data); while ranking or polishing, the best layout so far."""
     if method not in REPLAY_METHODS:
         raise ParameterError("replay-method", f"{method!r}: choose compass or descent")
     solved = yield from solve_steps(plan, n_cameras, seed=seed, restarts=restarts,
                                     cancel=cancel)  # fmt: skip
     if cancel is not None and cancel.is_set():
-        return solved.layout, None
+        return solved.layout, None, None
     data = yield from _replay_read(
         logs,
         sampling.OccupancyOptions(rate_hz=REPLAY_RATE_HZ),
@@ -579,9 +579,10 @@ def replay_objective_steps(
         jobs=jobs,
     )
     if cancel is not None and cancel.is_set():
-        return solved.layout, None
+        return solved.layout, None, None
     yield {"stage": "searching", "method": method, "samples": data.samples}
-    return replay_objective(plan, solved, data, logs, method, cancel=cancel)
+    layout, choice = replay_objective(plan, solved, data, logs, method, cancel=cancel)
+    return layout, choice, data
 
 
 # -- failures and tolerances ---------------------------------------------------------------------

@@ -234,9 +234,15 @@ class JobsMixin:
         self.replay_panel.note.setText("Optimising E''' first…")
 
         def make(cancel):
-            return usecases.replay_objective_steps(plan, logs, n, method, seed=seed,
-                                                   restarts=restarts, cancel=cancel,
-                                                   jobs=_cores())  # fmt: skip
+            layout, choice, data = yield from usecases.replay_objective_steps(
+                plan, logs, n, method, seed=seed, restarts=restarts, cancel=cancel, jobs=_cores()
+            )
+            replayed = None
+            if choice is not None:  # the chosen layout's replay, for the table and the map
+                name = "optimised on the replay"
+                r = usecases.replay(layout.plan, data, name=name)
+                replayed = usecases.Replayed(data, [(name, r, layout.value)])
+            return layout, choice, replayed
 
         self._save_params()
         self._start("replay-optimise", make, self._replay_optimise_progress,
@@ -261,7 +267,7 @@ class JobsMixin:
             )
 
     def _replay_optimise_done(self, got) -> None:
-        layout, choice = got
+        layout, choice, replayed = got
         self.optimise.progress.setValue(1000)
         self.optimise.best.setText(
             f"E''': {layout.value:.4f} mm for the layout optimised on the replay (Replay tab)"
@@ -278,12 +284,13 @@ class JobsMixin:
                 else f"the smoothed descent ({len(choice.polish['stages'])} stages)"
             )
             self.doc.apply_layout(layout, "Apply layout optimised on the replay")
+            self._replay_done(replayed)  # its row in the table, its loss map
             self.replay_panel.note.setText(
                 f"Lost share {100 * choice.before['lost_share']:.2f} % for the best E''', "
                 f"{100 * choice.lost_share:.2f} % after ranking {len(choice.ranked)} restart "
                 f"layouts and {how}"
                 + (" (cancelled: best so far)" if choice.polish.get("cancelled") else "")
-                + ". Replay for its full figures."
+                + "."
             )
         self.last_replay_choice = choice
         if not layout.feasible:

@@ -460,7 +460,7 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     win.replay_panel.method.setCurrentIndex(1)
     run_job(qtbot, win, win.start_replay_optimise, timeout=120_000)
     plan = Layout.load(div_a_plan).plan
-    want, choice = run(usecases.replay_objective_steps(plan, [log], 4, "descent", seed=1,
+    want, choice, data = run(usecases.replay_objective_steps(plan, [log], 4, "descent", seed=1,
                                                        restarts=3))  # fmt: skip
     np.testing.assert_allclose(d.cameras, want.cameras)
     assert d.value == pytest.approx(want.value, rel=1e-9)
@@ -472,13 +472,20 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     assert f"{100 * choice.lost_share:.2f} % after ranking 3 restart layouts" in note
     assert "smoothed descent (7 stages)" in note
     assert f"E''': {want.value:.4f} mm for the layout optimised" in win.optimise.best.text()
+    # the chosen layout's replay is shown at once: its row, its loss map
+    shown = win.replay_panel.results
+    assert [r.name for r, _ in shown] == ["optimised on the replay"]
+    assert shown[0][0].lost_share == choice.lost_share
+    assert shown[0][0].dropouts == usecases.replay(want.plan, data).dropouts
+    assert win.loss_map is not None and win.replay_panel.table.rowCount() == 1
     run_job(qtbot, win, win.start_replay)
     assert win.replay_panel.results[0][0].lost_share == pytest.approx(choice.lost_share)
     d.undo_stack.undo()
     np.testing.assert_allclose(d.cameras, opened)
+    assert win.replay_panel.table.rowCount() == 0 and win.loss_map is None  # stale: cleared
     win.replay_panel.method.setCurrentIndex(0)
     run_job(qtbot, win, win.start_replay_optimise, timeout=120_000)
-    want, choice = run(usecases.replay_objective_steps(plan, [log], 4, "compass", seed=1,
+    want, choice, data = run(usecases.replay_objective_steps(plan, [log], 4, "compass", seed=1,
                                                        restarts=3))  # fmt: skip
     np.testing.assert_allclose(d.cameras, want.cameras)
     assert win.last_replay_choice.polish["method"] == "compass"

@@ -739,7 +739,7 @@ def test_the_replay_objective_never_opens_a_coverage_hole(tmp_path):
     log = SimMatch(duration_s=60.0, seed=7, params=div_a).write(tmp_path / "a.log")
     plan = Layout.load(path).plan
     for method in ("compass", "descent"):
-        layout, choice = run(usecases.replay_objective_steps(plan, [log], 4, method,
+        layout, choice, _ = run(usecases.replay_objective_steps(plan, [log], 4, method,
                                                              restarts=6))  # fmt: skip
         holed = [r for r in choice.ranked if r["coverage_holes"] > 0]
         assert holed and holed == choice.ranked[-len(holed) :]
