@@ -11,6 +11,7 @@ ball is lost when no camera sees it.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Generator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -485,6 +486,7 @@ class ReplayChoice:
     before: dict  # the gradient solver's best by E''': {"value", "lost_share"}
     ranked: list  # per restart candidate: {"restart", "value", "lost_share"}
     polish: dict  # {"evaluations", "lost_share_before", "lost_share_after"}
+    active: list = field(default_factory=list)  # constraints that bind at ``cameras``
 
 
 #: What the replay record keeps of every ranked restart layout.
@@ -562,27 +564,50 @@ def rank_and_polish(
         on_stage({"stage": "ranked", "layouts": len(ranked), "lost_share": best["lost_share"]})
     base = best["cameras"].copy()
     free = ~np.asarray(result.fixed, bool) if len(result.fixed) == n else np.ones(n, bool)
-    if polish == "descent":
-        got = optimize_loss(sc, base, data, opt, cons, fixed=~free, truss_of=best["truss_of"],
-                            cancel=cancel, on_stage=on_stage, coverage_k=coverage_k)  # fmt: skip
-        return ReplayChoice(
-            cameras=got.cameras,
-            value=float(view_report(sc, got.cameras, opt).value),
-            lost_share=float(got.lost_share),
-            before={"value": float(result.value), "lost_share": score(result.cameras)[1]},
-            ranked=[{k: c[k] for k in RANKED_KEYS} for c in ranked],
-            polish={
-                "method": "descent",
-                "lost_share_before": float(got.before),
-                "lost_share_after": float(got.lost_share),
-                "stages": got.stages,
-                "elapsed_s": got.elapsed_s,
-                "cancelled": stopped(),
-            },
-        )
     assignment = None
     if best["truss_of"] is not None and cons.trusses:
         assignment = [best["truss_of"][i] for i in np.flatnonzero(free)]
+
+    def finish(cams, lost, record):
+        """The chosen cameras as the solver hands out its own: snapped to the mounting
+        grid, fixed cameras first then by x and y, with the constraints that bind there.
+        The lost share and E''' are those of these cameras."""
+        from camplan.core.solver import _order, _renumber
+
+        param = Parametrisation(cams, free, cons, sc.search_range, assignment)
+        if cons.snap > 0:
+            snapped = param.snap(cams)
+            if not np.array_equal(snapped, cams):
+                cams = snapped
+                lost = replay(sc, cams, opt, data).lost_share
+                record["snapped_mm"] = float(cons.snap)
+                record["lost_share_after"] = float(lost)
+        active = param.active(param.variables(cams))
+        order = _order(cams, int((~free).sum()))
+        remap = {int(old): new for new, old in enumerate(order)}
+        cams = cams[order]
+        return ReplayChoice(
+            cameras=cams,
+            value=float(view_report(sc, cams, [opt[i] for i in order]).value),
+            lost_share=float(lost),
+            before={"value": float(result.value), "lost_share": score(result.cameras)[1]},
+            ranked=[{k: c[k] for k in RANKED_KEYS} for c in ranked],
+            polish=record,
+            active=[_renumber(a, remap) for a in active],
+        )
+
+    if polish == "descent":
+        got = optimize_loss(sc, base, data, opt, cons, fixed=~free, truss_of=best["truss_of"],
+                            cancel=cancel, on_stage=on_stage, coverage_k=coverage_k)  # fmt: skip
+        return finish(got.cameras, got.lost_share, {
+            "method": "descent",
+            "lost_share_before": float(got.before),
+            "lost_share_after": float(got.lost_share),
+            "stages": got.stages,
+            "elapsed_s": got.elapsed_s,
+            "cancelled": stopped(),
+        })  # fmt: skip
+    t0 = time.perf_counter()
     param = Parametrisation(base, free, cons, sc.search_range, assignment)
     v = param.variables(base)
     cur = score(param.cameras(v))
@@ -615,22 +640,14 @@ def rank_and_polish(
                       "evaluations": evals})  # fmt: skip
         if not improved:
             step /= 2
-    cams = param.cameras(v)
-    e = view_report(sc, cams, opt).value
-    return ReplayChoice(
-        cameras=cams,
-        value=float(e),
-        lost_share=float(cur[1]),
-        before={"value": float(result.value), "lost_share": score(result.cameras)[1]},
-        ranked=[{k: c[k] for k in RANKED_KEYS} for c in ranked],
-        polish={
-            "method": "compass",
-            "cancelled": stopped(),
-            "evaluations": evals,
-            "lost_share_before": float(start[1]),
-            "lost_share_after": float(cur[1]),
-        },
-    )
+    return finish(param.cameras(v), cur[1], {
+        "method": "compass",
+        "cancelled": stopped(),
+        "evaluations": evals,
+        "lost_share_before": float(start[1]),
+        "lost_share_after": float(cur[1]),
+        "elapsed_s": time.perf_counter() - t0,
+    })  # fmt: skip
 
 
 # -- the smoothed lost share: the replay's loss with a gradient --------------------------------
@@ -745,7 +762,6 @@ def optimize_loss(
     start does is never kept, whatever it loses."""
     if trust_mm is None:
         trust_mm = TRUST_MM
-    import time
 
     t0 = time.perf_counter()
     shape = shape or RobotShape()

@@ -26,7 +26,7 @@ from camplan.core.field import preset as field_preset
 from camplan.core.layout import Layout
 from camplan.core.model import MAX_CAMERAS, Model, Raster
 from camplan.core.plan import Plan, SolverOptions
-from camplan.core.replay import REPLAY_RATE_HZ, ReplayData, venue_cameras
+from camplan.core.replay import REPLAY_RATE_HZ, ReplayChoice, ReplayData, venue_cameras
 from camplan.core.replay import replay as _replay
 from camplan.core.replay import replay_steps as _replay_read
 from camplan.core.scenario import _FIELD_KEYS, _MODEL_KEYS, Scenario
@@ -520,7 +520,7 @@ def replay_objective(
     *,
     cancel: threading.Event | None = None,
     on_stage=None,
-) -> tuple[Layout, object]:
+) -> tuple[Layout, ReplayChoice]:
     """The replayed lost share of ``data`` as the objective (``optimize --replay-log``):
     ``solved``'s restart layouts ranked by it, the best polished by ``method`` (see
     :func:`camplan.core.replay.rank_and_polish`, which ``cancel`` and ``on_stage`` are
@@ -534,6 +534,9 @@ def replay_objective(
                              plan.constraints, polish=method, cancel=cancel,
                              on_stage=on_stage, coverage_k=plan.coverage_k)  # fmt: skip
     solver = dict(layout.solver or {})
+    # what the E''' solve recorded of its own layout does not describe this one
+    for key in ("active_constraints", "violations", "snapped"):
+        solver.pop(key, None)
     solver["replay"] = {
         "logs": [str(p) for p in logs],
         "method": method,
@@ -541,9 +544,15 @@ def replay_objective(
         "before": choice.before,
         "ranked": choice.ranked,
         "polish": choice.polish,
+        "warnings": list(data.warnings),
     }
+    if choice.active:
+        solver["active_constraints"] = list(choice.active)
     out = Layout.of(layout.plan.replace(cameras=choice.cameras), value=choice.value,
                     solver=solver)  # fmt: skip
+    if out.violations:  # never hidden: the command line refuses to write it, as any layout
+        solver["violations"] = list(out.violations)
+        out = Layout.of(out.plan, value=choice.value, solver=solver)
     return out, choice
 
 

@@ -1,6 +1,7 @@
 """Replaying logged games against layouts."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -746,6 +747,55 @@ def test_the_replay_objective_never_opens_a_coverage_hole(tmp_path):
         assert min(r["lost_share"] for r in holed) < choice.lost_share
         assert choice.ranked[0]["coverage_holes"] == 0 and len(layout.report.holes) == 0
         assert choice.lost_share < choice.before["lost_share"] and layout.feasible
+        active = layout.solver.get("active_constraints", [])
+        free = layout.cameras
+        order = np.lexsort((free[:, 1], free[:, 0]))
+        assert list(order) == list(range(len(free)))  # numbered as the solver numbers
+        for a in active:  # each names a camera that is where it says
+            m = re.match(r"camera (\d+) at the end of an allowed piece of truss (\d+)", a)
+            if m:
+                x = free[int(m.group(1)) - 1, 0]
+                assert min(abs(x - e) for e in (-6000.0, -4000.0, -2000.0, 6000.0)) < 1.0, a
+        assert layout.solver["replay"]["warnings"] == []
         if method == "descent":  # the best stage among those without holes, or the start
             kept = [s["exact"] for s in choice.polish["stages"] if s["coverage_holes"] == 0]
             assert choice.lost_share == min(kept + [choice.polish["lost_share_before"]])
+
+
+def test_a_damaged_replay_log_is_recorded_with_the_layout(tmp_path):
+    """optimize --replay-log on a log cut short: what could be read is used, the warning
+    is printed and kept in solver.replay.warnings, so the layout file says its lost
+    share comes from part of a log."""
+    from tests.simgame import SimMatch
+
+    good = SimMatch(duration_s=20.0, seed=4).write(tmp_path / "m.log")
+    raw = good.read_bytes()
+    cut = tmp_path / "cut.log"
+    cut.write_bytes(raw[: int(0.6 * len(raw))])
+    code, out, err = cli("optimize", "--preset", "ssl-div-b", "--cameras", "2", "--restarts",
+                         "2", "--replay-log", str(cut), "--json")  # fmt: skip
+    assert code == 0, err
+    warnings = json.loads(out)["solver"]["replay"]["warnings"]
+    assert len(warnings) == 1 and "cut.log" in warnings[0] and "byte offset" in warnings[0]
+    assert f"warning: {warnings[0]}" in err
+
+
+def test_an_interrupted_solve_says_the_replay_was_skipped(tmp_path, monkeypatch):
+    """Ctrl-C during the E''' restarts: the best E''' layout is written (exit 130) and the
+    command says the logs were not replayed; no solver.replay is claimed."""
+    import camplan.core.cli.commands as commands
+    from tests.simgame import SimMatch
+
+    log = SimMatch(duration_s=5.0, seed=4).write(tmp_path / "m.log")
+    real = commands._drive
+
+    def interrupted(gen, on_progress, cancel):
+        return real(gen, on_progress, cancel)[0], True
+
+    monkeypatch.setattr(commands, "_drive", interrupted)
+    out_path = tmp_path / "l.json"
+    code, out, err = cli("optimize", "--cameras", "1", "--restarts", "1", "--replay-log",
+                         str(log), "--out", str(out_path))  # fmt: skip
+    assert code == 130
+    assert "replay: skipped (interrupted during the E''' restarts; logs not read)" in err
+    assert "replay" not in json.loads(out_path.read_text())["solver"]

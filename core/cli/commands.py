@@ -94,6 +94,8 @@ def cmd_optimize(args, out, err) -> int:
     result, layout = solved.result, solved.layout
     if args.replay_log and not interrupted:
         layout, interrupted = _replay_objective(args, err, plan, solved, printer)
+    elif args.replay_log:
+        printer.done("replay: skipped (interrupted during the E''' restarts; logs not read)")
     printer.done(
         f"{result.restarts} restart(s), {result.iterations} iterations in "
         f"{result.elapsed_s:.2f} s"
