@@ -209,6 +209,7 @@ def test_the_replay_objective_by_descent_from_the_command_line(tmp_path):
     lines = [ln for ln in err.splitlines() if ln.startswith("replay descent: width ")]
     assert [ln.split()[3] for ln in lines] == ["200", "100", "50", "25", "12", "6", "3"]
     last = info["polish"]["stages"][-1]
+    assert f"the layout written has E''' = {doc['objective']['value']:.4f} mm" in err
     assert f"exact {100 * last['exact']:.2f} % ({last['iterations']} iterations)" in lines[-1]
     assert info["lost_share"] <= info["ranked"][0]["lost_share"] <= info["before"]["lost_share"]
     assert info["polish"]["lost_share_after"] == info["lost_share"]
@@ -799,3 +800,29 @@ def test_an_interrupted_solve_says_the_replay_was_skipped(tmp_path, monkeypatch)
     assert code == 130
     assert "replay: skipped (interrupted during the E''' restarts; logs not read)" in err
     assert "replay" not in json.loads(out_path.read_text())["solver"]
+
+
+@pytest.mark.parametrize("method", ["compass", "descent"])
+def test_the_replay_objective_keeps_to_the_mounting_grid(tmp_path, method):
+    """--snap: the replay-optimised cameras are on the grid too (the searches move them
+    off it), in the solver's order, and the lost share written is the replay of the
+    snapped cameras."""
+    from camplan.core.sampling import OccupancyOptions
+    from tests.simgame import SimMatch
+
+    log = SimMatch(duration_s=20.0, seed=6).write(tmp_path / "m.log")
+    code, out, err = cli("optimize", "--preset", "ssl-div-b", "--cameras", "2", "--restarts",
+                         "3", "--snap", "250", "--replay-log", str(log), "--replay-method",
+                         method, "--json", "--quiet")  # fmt: skip
+    assert code == 0, err
+    doc = json.loads(out)
+    cams = np.array([[c["x"], c["y"], c["z"]] for c in doc["cameras"]])
+    assert np.allclose(cams[:, :2] / 250.0, np.round(cams[:, :2] / 250.0))
+    assert list(np.lexsort((cams[:, 1], cams[:, 0]))) == [0, 1]
+    data = run(replay_steps([log], OccupancyOptions(rate_hz=60.0)))
+    sc = Scenario.from_preset("ssl-div-b")
+    info = doc["solver"]["replay"]
+    assert replay(sc, cams, None, data).lost_share == pytest.approx(info["lost_share"])
+    assert doc["feasible"] is True and "snapped" not in doc["solver"]
+    assert info["polish"]["snapped_mm"] == 250.0  # the search had left the grid
+    assert info["polish"]["lost_share_after"] == info["lost_share"]

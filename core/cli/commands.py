@@ -171,6 +171,10 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
         f"{100 * choice.lost_share:.2f} % after ranking {len(choice.ranked)} restart layouts "
         f"and {how}" + ("; interrupted, best so far kept" if hit else "")
     )
+    printer.done(
+        f"replay: the layout written has E''' = {choice.value:.4f} mm "
+        f"(the best E''' layout: {choice.before['value']:.4f} mm)"
+    )
     return out, bool(hit)
 
 
