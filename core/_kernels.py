@@ -1069,15 +1069,16 @@ SMOOTH_CHUNK = 512
 
 
 @njit(**PARALLEL_FLAGS)
-def smooth_lost(cx, cy, cz, vis, ball, counted, robots, nrob, r_R, r_B, front, h_team, width,
-                want_grad):  # fmt: skip
+def smooth_lost(cx, cy, cz, vf, gl, ball, counted, robots, nrob, r_R, r_B, front, h_team,
+                width, want_grad):  # fmt: skip
     """The smoothed lost share and its gradient by the cameras' x, y, z.
 
     Camera c sees the ball of sample s with v = prod over robots of sigma(clearance /
     width) / sigma(end / width) (sigma a smooth step from 0 at -width to 1 at +width,
     :func:`_smoothstep`; the clearance and ``end`` of :func:`_clearance`: a robot whose
     nearest approach to the segment is at the ball itself costs no camera anything; 0
-    where the ball is out of its view, vis[c, s] False: the view is a hard step here), the
+    times vf[c, s], how much camera c's view holds the ball (0..1, smoothed across the
+    view's edge; gl[c, s] the gradient of its log by the camera's x, y, z), the
     ball is lost with prod over cameras of (1 - v), and the share is the mean over the
     counted samples (the ball not inside a robot, so ``end`` > 0 and sigma(end) >= 1/2).
     A robot farther than ``width`` from the segment has no effect at all, and is skipped
@@ -1105,12 +1106,12 @@ def smooth_lost(cx, cy, cz, vis, ball, counted, robots, nrob, r_R, r_B, front, h
                 dv[c, 0] = 0.0
                 dv[c, 1] = 0.0
                 dv[c, 2] = 0.0
-                if not vis[c, s]:
+                if vf[c, s] <= 0.0:
                     continue
-                vc = 1.0
-                sx = 0.0
-                sy = 0.0
-                sz = 0.0
+                vc = vf[c, s]
+                sx = gl[c, s, 0]
+                sy = gl[c, s, 1]
+                sz = gl[c, s, 2]
                 for k in range(nrob[s]):
                     h = robots[s, k, 2]
                     if np.isnan(h):

@@ -687,6 +687,60 @@ def in_view(sc: Scenario, cameras, optics, data: ReplayData) -> np.ndarray:
     return out
 
 
+def view_factor(sc: Scenario, cameras, optics, data: ReplayData, width_mm: float):
+    """How much each camera's view holds the ball, smoothed across the view's edge:
+    ((N, S) factors in 0..1, (N, S, 3) the gradient of their log by the camera's x, y, z).
+
+    For a camera with a lens the ball's margin m is how far inside the nearer edge of the
+    view it lies, in mm at its own height (the solver's outside-distance with its sign
+    turned: m = (1 - s) (z_c - r_B) min(tan of the half angles), s the larger image
+    coordinate over its half field of view; the replay's view test is s <= 1, m >= 0).
+    The factor is sigma(m / width), sigma the smoothed share's step (0 at -width, 1 at
+    +width), so it tends to the replay's hard test as the width goes to 0. A camera
+    without a lens sees every known ball (factor 1); a ball behind a camera, or not
+    known, has factor 0.
+    """
+    cams, _, _cols, (U, V, AX, TU, TV, LIM, _) = camera_inputs(sc, cameras, optics)
+    n, S = len(cams), data.samples
+    ok = data.ball_ok.astype(float)
+    vf = np.tile(ok, (n, 1))
+    gl = np.zeros((n, S, 3))
+    rb = sc.model.r_B
+    for c in np.flatnonzero(LIM):
+        w = np.column_stack([data.ball[:, 0] - cams[c, 0], data.ball[:, 1] - cams[c, 1],
+                             np.full(S, rb - cams[c, 2])])  # fmt: skip
+        depth = w @ AX[c]
+        front = depth > 0
+        dd = np.where(front, depth, 1.0)
+        nu, nv = w @ U[c], w @ V[c]
+        su, sv = np.abs(nu) / (TU[c] * dd), np.abs(nv) / (TV[c] * dd)
+        on_u = su >= sv
+        s = np.where(on_u, su, sv)
+        t = min(TU[c], TV[c])
+        lever = (cams[c, 2] - rb) * t
+        m = (1.0 - s) * lever
+        sig, dsig = _smoothstep_array(m / width_mm)
+        # ds/dw of the chosen image coordinate; the camera moves w by -1
+        sign = np.where(on_u, np.sign(nu) / TU[c], np.sign(nv) / TV[c])
+        axis = np.where(on_u[:, None], U[c], V[c])
+        nn = np.where(on_u, nu, nv)
+        ds_dw = sign[:, None] * (axis * dd[:, None] - nn[:, None] * AX[c]) / (dd**2)[:, None]
+        dm = lever * ds_dw  # dm/dc = -lever ds/dc = lever ds/dw ...
+        dm[:, 2] += (1.0 - s) * t  # ... plus the lever's own change with z_c
+        keep = front & (sig > 0) & data.ball_ok
+        vf[c] = np.where(keep, sig, 0.0)
+        f = np.where(keep, dsig / np.where(keep, sig, 1.0) / width_mm, 0.0)
+        gl[c] = f[:, None] * dm
+    return vf, gl
+
+
+def _smoothstep_array(z):
+    """The kernels' smooth step (0 at z <= -1, 1 at z >= 1, a C2 quintic) and its
+    derivative, over an array."""
+    u = np.clip(0.5 * (np.asarray(z, float) + 1.0), 0.0, 1.0)
+    return u**3 * (u * (6.0 * u - 15.0) + 10.0), 15.0 * u * u * (1.0 - u) * (1.0 - u)
+
+
 def smoothed_lost(
     sc: Scenario, cameras, optics, data: ReplayData, width_mm: float, shape=None,
     counted=None, want_grad: bool = True,
@@ -699,17 +753,18 @@ def smoothed_lost(
     farther than the width from the segment has no effect); the ball is lost with
     prod over cameras of (1 - v_c); the share is the mean over the counted samples
     (default: running, ball known, not inside a robot). Whether the ball lies in a view is
-    a hard step. As the width goes to zero this is the exact replayed lost share.
+    smoothed across the view's edge at the same width (:func:`view_factor`), which
+    multiplies v_c. As the width goes to zero this is the exact replayed lost share.
     """
     shape = shape or RobotShape()
     cams = sc.cameras_array(cameras)
     opt = optics_list(optics, len(cams))
     if counted is None:
         counted = data.running & data.ball_ok & ~in_robot(sc, data, shape)
-    vis = in_view(sc, cams, opt, data)
+    vf, gl = view_factor(sc, cams, opt, data, width_mm)
     with _kernels.PARALLEL_LOCK:
         value, gx, gy, gz = _kernels.smooth_lost(
-            *(np.ascontiguousarray(cams[:, q]) for q in range(3)), vis,
+            *(np.ascontiguousarray(cams[:, q]) for q in range(3)), vf, gl,
             np.ascontiguousarray(data.ball), counted, np.ascontiguousarray(data.robots),
             data.nrob, sc.model.r_R, sc.model.r_B, shape.front_mm, team_heights(sc, shape),
             float(width_mm), want_grad,

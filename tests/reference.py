@@ -151,11 +151,33 @@ def smoothstep_reference(z):
     return u**3 * (6 * u**2 - 15 * u + 10)
 
 
-def smooth_lost_reference(cams, vis, ball, counted, robots, nrob, r_R, r_B, front, h_team,
+def view_margin_reference(cams, U, V, AX, TU, TV, LIM, ball, ok, r_B):
+    """(N, S) how far inside each camera's view the ball lies (mm at its height), sample
+    by sample from the kernels' own point test: (1 - s) (z_c - r_B) min(TU, TV); +inf for
+    a camera without a lens, -inf behind a camera or for an unknown ball."""
+    n, S = len(cams), len(ball)
+    out = np.full((n, S), -np.inf)
+    cx, cy, cz = (np.ascontiguousarray(cams[:, q]) for q in range(3))
+    for c in range(n):
+        for k in range(S):
+            if not ok[k]:
+                continue
+            if not LIM[c]:
+                out[c, k] = np.inf
+                continue
+            _g, si, _u, _v, depth = _kernels._view(ball[k, 0], ball[k, 1], r_B, c, cx, cy, cz,
+                                                   U, V, AX, TU, TV, LIM)  # fmt: skip
+            if depth > 0:
+                out[c, k] = (1.0 - si) * (cz[c] - r_B) * min(TU[c], TV[c])
+    return out
+
+
+def smooth_lost_reference(cams, margins, ball, counted, robots, nrob, r_R, r_B, front, h_team,
                           widths):  # fmt: skip
     """The smoothed lost share for each of ``widths``, written out sample by sample, camera
-    by camera, robot by robot: v = prod sigma(clearance / w) / sigma(end / w), lost =
-    prod (1 - v), the mean over the counted samples."""
+    by camera, robot by robot: v = sigma(margin / w) prod sigma(clearance / w) /
+    sigma(end / w) (``margins`` from :func:`view_margin_reference`), lost = prod (1 - v),
+    the mean over the counted samples."""
     widths = np.asarray(widths, float)
     total, k = np.zeros(widths.size), 0
     for s in range(ball.shape[0]):
@@ -166,8 +188,9 @@ def smooth_lost_reference(cams, vis, ball, counted, robots, nrob, r_R, r_B, fron
         lost = np.ones(widths.size)
         for c in range(len(cams)):
             v = np.zeros(widths.size)
-            if vis[c, s]:
-                v[:] = 1.0
+            m = margins[c, s]
+            if m > -np.inf:
+                v[:] = 1.0 if m == np.inf else smoothstep_reference(m / widths)
                 for j in range(nrob[s]):
                     rob = robots[s, j].astype(float)
                     if np.isnan(rob[2]):

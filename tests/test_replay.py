@@ -537,8 +537,9 @@ def test_the_clearance_kernel_against_the_numpy_reference():
 def test_the_smoothed_kernel_against_the_numpy_reference(match_data):
     """The parallel smoothed-share kernel against the reference written out sample by
     sample (a slice of the simulated match; two cameras, one with a lens)."""
-    from camplan.core.replay import RobotShape, in_robot, in_view, smoothed_lost, team_heights
-    from tests.reference import smooth_lost_reference
+    from camplan.core.replay import RobotShape, in_robot, smoothed_lost, team_heights
+    from camplan.core.views import camera_inputs
+    from tests.reference import smooth_lost_reference, view_margin_reference
 
     sc = Scenario.from_preset("ssl-div-b")
     d = match_data
@@ -549,15 +550,57 @@ def test_the_smoothed_kernel_against_the_numpy_reference(match_data):
     optics = [None, Optic(Lens(60, 45))]
     shape = RobotShape()
     counted = part.running & part.ball_ok & ~in_robot(sc, part, shape)
-    vis = in_view(sc, cams, optics, part)
+    _c, _o, _cols, (U, V, AX, TU, TV, LIM, _p) = camera_inputs(sc, cams, optics)
+    margins = view_margin_reference(cams, U, V, AX, TU, TV, LIM, part.ball, part.ball_ok,
+                                    sc.model.r_B)  # fmt: skip
     widths = (200.0, 25.0, 3.0)
-    want = smooth_lost_reference(cams, vis, part.ball, counted, part.robots, part.nrob,
+    want = smooth_lost_reference(cams, margins, part.ball, counted, part.robots, part.nrob,
                                  sc.model.r_R, sc.model.r_B, shape.front_mm,
                                  team_heights(sc, shape), widths)  # fmt: skip
     for width, w in zip(widths, want):
         got = smoothed_lost(sc, cams, optics, part, width, shape, counted)[0]
         assert got == pytest.approx(w, rel=1e-7, abs=1e-12), width  # fastmath: afn, reassoc
     assert 0 < want[0] < want[-1] < 1
+
+
+def test_the_view_factor_against_the_reference_and_its_gradient(match_data):
+    """The view's edge smoothed: the factor is the step of the margin the kernels' own
+    point test gives (sample by sample), it tends to the replay's view test as the width
+    goes to 0, and the smoothed share's gradient with lenses (through the view's edge as
+    well as the robots) matches finite differences in x, y and z."""
+    from camplan.core.replay import in_view, smoothed_lost, view_factor
+    from camplan.core.views import camera_inputs
+    from tests.reference import smoothstep_reference, view_margin_reference
+
+    sc = Scenario.from_preset("ssl-div-b")
+    d = match_data
+    cams = np.array([[2500.0, 800.0, 3000.0], [3500.0, -900.0, 2500.0], [0.0, 0.0, 4000.0]])
+    optics = [Optic(Lens(60, 45)), Optic(Lens(70, 50)), None]
+    _c, _o, _cols, (U, V, AX, TU, TV, LIM, _p) = camera_inputs(sc, cams, optics)
+    margins = view_margin_reference(cams, U, V, AX, TU, TV, LIM, d.ball, d.ball_ok,
+                                    sc.model.r_B)  # fmt: skip
+    for width in (150.0, 10.0):
+        vf, gl = view_factor(sc, cams, optics, d, width)
+        np.testing.assert_allclose(vf, smoothstep_reference(margins / width), atol=1e-9)
+        edge = (vf > 0) & (vf < 1)
+        assert edge[:2].sum(axis=1).min() > 0 and not edge[2].any()  # no lens: no edge
+    vf, _ = view_factor(sc, cams, optics, d, 1e-6)
+    vis = in_view(sc, cams, optics, d)
+    assert np.mean((vf > 0.5) == vis) > 0.999
+    for width in (100.0, 20.0):
+        f, g = smoothed_lost(sc, cams, optics, d, width)
+        assert 0 < f < 1 and np.abs(g[:2]).max() > 0
+        h = 1e-3
+        fd = np.zeros_like(cams)
+        for i in range(3):
+            for k in range(3):
+                cp, cm = cams.copy(), cams.copy()
+                cp[i, k] += h
+                cm[i, k] -= h
+                up = smoothed_lost(sc, cp, optics, d, width)[0]
+                down = smoothed_lost(sc, cm, optics, d, width)[0]
+                fd[i, k] = (up - down) / (2 * h)
+        np.testing.assert_allclose(g, fd, rtol=1e-4, atol=1e-10)
 
 
 def test_ranking_then_the_descent_polishes_the_best_restart(match_data):
