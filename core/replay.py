@@ -483,7 +483,7 @@ class ReplayChoice:
     cameras: np.ndarray
     value: float  # E''' of the chosen layout
     lost_share: float
-    before: dict  # the gradient solver's best by E''': {"value", "lost_share"}
+    before: dict  # the gradient solver's best by E''': {"value", "lost_share", "coverage_holes"}
     ranked: list  # per restart candidate: {"restart", "value", "lost_share"}
     polish: dict  # {"evaluations", "lost_share_before", "lost_share_after"}
     active: list = field(default_factory=list)  # constraints that bind at ``cameras``
@@ -590,7 +590,10 @@ def rank_and_polish(
             cameras=cams,
             value=float(view_report(sc, cams, [opt[i] for i in order]).value),
             lost_share=float(lost),
-            before={"value": float(result.value), "lost_share": score(result.cameras)[1]},
+            before=dict(
+                zip(("coverage_holes", "lost_share"), score(result.cameras)[:2]),
+                value=float(result.value),
+            ),
             ranked=[{k: c[k] for k in RANKED_KEYS} for c in ranked],
             polish=record,
             active=[_renumber(a, remap) for a in active],

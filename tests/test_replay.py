@@ -201,6 +201,7 @@ def test_the_replay_objective_by_descent_from_the_command_line(tmp_path):
                          "--json")  # fmt: skip
     assert code == 0, err
     assert "and the smoothed share's descent" in err
+    assert "% (no coverage hole) after ranking 3 restart layouts" in err
     doc = json.loads(out)
     info = doc["solver"]["replay"]
     assert info["method"] == "descent" and len(info["polish"]["stages"]) == 7
@@ -790,6 +791,7 @@ def test_the_replay_objective_never_opens_a_coverage_hole(tmp_path):
         assert holed and holed == choice.ranked[-len(holed) :]
         assert min(r["lost_share"] for r in holed) < choice.lost_share
         assert choice.ranked[0]["coverage_holes"] == 0 and len(layout.report.holes) == 0
+        assert choice.before["coverage_holes"] == 0  # the best E''' layout covers the field
         assert choice.lost_share < choice.before["lost_share"] and layout.feasible
         active = layout.solver.get("active_constraints", [])
         free = layout.cameras

@@ -167,8 +167,10 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
         else f"polishing ({choice.polish['evaluations']} replays)"
     )
     printer.done(
-        f"replay: lost share {100 * choice.before['lost_share']:.2f} % for the best E''', "
-        f"{100 * choice.lost_share:.2f} % after ranking {len(choice.ranked)} restart layouts "
+        f"replay: lost share {100 * choice.before['lost_share']:.2f} % for the best E''' "
+        f"layout{_holes(choice.before['coverage_holes'])}, "
+        f"{100 * choice.lost_share:.2f} % ({_holes(len(out.report.holes), True)}) "
+        f"after ranking {len(choice.ranked)} restart layouts "
         f"and {how}" + ("; interrupted, best so far kept" if hit else "")
     )
     printer.done(
@@ -176,6 +178,13 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
         f"(the best E''' layout: {choice.before['value']:.4f} mm)"
     )
     return out, bool(hit)
+
+
+def _holes(n: int, always: bool = False) -> str:
+    """' (3 coverage holes)' for the replay's summary; coverage comes before the loss."""
+    if always:
+        return f"{n} coverage holes" if n else "no coverage hole"
+    return f" ({n} coverage holes)" if n else ""
 
 
 def _write_outputs(layout: Layout, args, out, extra_text: str = "") -> None:
