@@ -79,9 +79,7 @@ class JobsMixin:
         p, values, best = item
         k = min(len(values), len(best))
         self.optimise.set_points(values[:k], best[:k])
-        self.optimise.progress.setValue(
-            int(1000 * (p.restart + min(p.iteration, 60) / 60) / p.restarts)
-        )
+        self.optimise.progress.setValue(_restarts_done(p))
         self.optimise.best.setText(
             f"Best E''': {p.best_value:.4f} mm   (restart "
             f"{p.restart + 1} of {p.restarts}, iteration {p.iteration})"
@@ -113,10 +111,13 @@ class JobsMixin:
         self.doc.apply_layout(solved.layout, "Apply optimised layout")
         self.last_result = result
         self.last_solved = solved
-        if not solved.feasible:
+        self._say_if_infeasible(solved.layout)
+
+    def _say_if_infeasible(self, layout) -> None:
+        if not layout.feasible:
             self.show_error(
                 "The optimised layout breaks a mounting constraint (drawn in red): "
-                + "; ".join(solved.layout.violations)
+                + "; ".join(layout.violations)
             )
 
     def start_failures(self) -> None:
@@ -258,9 +259,7 @@ class JobsMixin:
             self._replay_progress(p)
             panel.note.setText("Reading the logs…")
         else:
-            self.optimise.progress.setValue(
-                int(1000 * (p.restart + min(p.iteration, 60) / 60) / p.restarts)
-            )
+            self.optimise.progress.setValue(_restarts_done(p))
             panel.note.setText(
                 f"Optimising E''': restart {p.restart + 1} of {p.restarts}, "
                 f"best {p.best_value:.4f} mm"
@@ -293,11 +292,7 @@ class JobsMixin:
                 + "."
             )
         self.last_replay_choice = choice
-        if not layout.feasible:
-            self.show_error(
-                "The optimised layout breaks a mounting constraint (drawn in red): "
-                + "; ".join(layout.violations)
-            )
+        self._say_if_infeasible(layout)
 
     def clear_replay(self) -> None:
         """The layout changed: the replay's figures were for the old one."""
@@ -437,6 +432,11 @@ class JobsMixin:
         self._remember_folder("distribution", path)
         self.statusBar().showMessage(f"Saved {path}", 4000)
         return True
+
+
+def _restarts_done(p) -> int:
+    """The solver's progress record as a progress bar's value (0..1000)."""
+    return int(1000 * (p.restart + min(p.iteration, 60) / 60) / p.restarts)
 
 
 def _with_history(gen):
