@@ -480,12 +480,16 @@ def replay(
 # -- the replayed lost share as a second objective --------------------------------------------
 @dataclass
 class ReplayChoice:
-    cameras: np.ndarray
+    """What :func:`rank_and_polish` chose and how (the ``solver.replay`` record)."""
+
+    cameras: np.ndarray  # in the solver's order (fixed first, then by x and y)
     value: float  # E''' of the chosen layout
-    lost_share: float
+    lost_share: float  # the exact replayed lost share of ``cameras``
     before: dict  # the gradient solver's best by E''': {"value", "lost_share", "coverage_holes"}
-    ranked: list  # per restart candidate: {"restart", "value", "lost_share"}
-    polish: dict  # {"evaluations", "lost_share_before", "lost_share_after"}
+    ranked: list  # per restart candidate, best first: RANKED_KEYS
+    # {"method", "lost_share_before", "lost_share_after", "elapsed_s", "cancelled"}, and
+    # "evaluations" (compass) or "stages" (descent); "snapped_mm" when snapped
+    polish: dict
     active: list = field(default_factory=list)  # constraints that bind at ``cameras``
 
 
