@@ -20,7 +20,7 @@ import numpy as np
 from camplan.core import failures as _failures
 from camplan.core import occupancy, sampling
 from camplan.core.constraints import Constraints
-from camplan.core.errors import ParameterError
+from camplan.core.errors import CamplanError, ParameterError
 from camplan.core.field import Field
 from camplan.core.field import preset as field_preset
 from camplan.core.layout import Layout
@@ -580,13 +580,18 @@ def replay_objective_steps(
                                     cancel=cancel)  # fmt: skip
     if cancel is not None and cancel.is_set():
         return solved.layout, None, None
-    data = yield from _replay_read(
-        logs,
-        sampling.OccupancyOptions(rate_hz=REPLAY_RATE_HZ),
-        z_R=plan.scenario.model.z_R,
-        cancel=cancel,
-        jobs=jobs,
-    )
+    try:
+        data = yield from _replay_read(
+            logs,
+            sampling.OccupancyOptions(rate_hz=REPLAY_RATE_HZ),
+            z_R=plan.scenario.model.z_R,
+            cancel=cancel,
+            jobs=jobs,
+        )
+    except CamplanError:
+        if cancel is not None and cancel.is_set():  # cut short: "no sample times were read"
+            return solved.layout, None, None
+        raise
     if cancel is not None and cancel.is_set():
         return solved.layout, None, None
     yield {"stage": "searching", "method": method, "samples": data.samples}

@@ -494,6 +494,49 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     _feasible_on_trusses(d)
 
 
+def test_a_cancelled_optimise_on_the_replay_applies_the_best_so_far(qtbot, tmp_path, win,
+                                                                     monkeypatch):  # fmt: skip
+    """Cancel while the restarts are ranked: the window applies the layout ranked best so
+    far (the first restart's, unpolished), says it was cancelled, and shows that layout's
+    replay; cancelled before the logs are read, it applies the best E''' layout."""
+    from camplan.core import usecases
+    from tests.simgame import SimMatch
+
+    log = str(SimMatch(duration_s=10.0, seed=2).write(tmp_path / "b.log"))
+    real = usecases.replay_objective
+
+    def cancelled_at_once(plan, solved, data, logs=(), method="compass", *, cancel=None,
+                          on_stage=None):  # fmt: skip
+        cancel.set()  # as the Cancel button does, once the search has started
+        return real(plan, solved, data, logs, method, cancel=cancel, on_stage=on_stage)
+
+    monkeypatch.setattr(usecases, "replay_objective", cancelled_at_once)
+    win.set_replay_logs([log])
+    win.optimise.n.setValue(2)
+    win.optimise.restarts.setValue(3)
+    run_job(qtbot, win, win.start_replay_optimise)
+    got = win.last_replay_choice
+    assert got.polish["cancelled"] is True and len(got.ranked) == 1
+    assert got.polish["evaluations"] == 0
+    assert "(cancelled: best so far)" in win.replay_panel.note.text()
+    assert win.replay_panel.results[0][0].lost_share == got.lost_share
+    np.testing.assert_allclose(win.doc.cameras, got.cameras)
+    read = usecases._replay_read
+
+    def cancelled_while_reading(logs, options, z_R, cancel=None, jobs=1):
+        cancel.set()
+        return (yield from read(logs, options, z_R=z_R, cancel=cancel, jobs=jobs))
+
+    monkeypatch.setattr(usecases, "_replay_read", cancelled_while_reading)
+    plan = win.doc.plan
+    run_job(qtbot, win, win.start_replay_optimise)
+    assert win.last_replay_choice is None, win.last_error
+    assert "Cancelled before the replay" in win.replay_panel.note.text()
+    want = usecases.solve(plan, 2, seed=win.optimise.seed.value(), restarts=3)
+    np.testing.assert_allclose(win.doc.cameras, want.layout.cameras)
+    assert win.replay_panel.table.rowCount() == 0  # the first layout's replay was cleared
+
+
 def test_sweep_and_apply_keep_the_plan(qtbot, win, div_a_plan):
     from camplan.core import usecases
     from camplan.core.layout import Layout
