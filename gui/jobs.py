@@ -198,7 +198,13 @@ class JobsMixin:
         logs, venue = list(self.replay_logs), self.replay_panel.venue.isChecked()
 
         def make(cancel):
-            return usecases.replay_steps(plans, logs, venue=venue, cancel=cancel, jobs=_cores())
+            try:
+                return (yield from usecases.replay_steps(plans, logs, venue=venue,
+                                                         cancel=cancel, jobs=_cores()))  # fmt: skip
+            except CamplanError:
+                if cancel.is_set():  # cut short before a sample was read: nothing to show
+                    return None
+                raise
 
         self._start("replay", make, self._replay_progress, self._replay_done)
 
@@ -207,6 +213,9 @@ class JobsMixin:
         self.replay_panel.progress.setValue(int(1000 * frac))
 
     def _replay_done(self, replayed) -> None:
+        if replayed is None:
+            self.replay_panel.note.setText("Cancelled before any sample was read.")
+            return
         results = [(r, value) for _name, r, value in replayed.rows]
         self.replay_panel.progress.setValue(1000)
         self.replay_panel.show_results(results)

@@ -528,6 +528,9 @@ def test_a_cancelled_optimise_on_the_replay_applies_the_best_so_far(qtbot, tmp_p
         return (yield from read(logs, options, z_R=z_R, cancel=cancel, jobs=jobs))
 
     monkeypatch.setattr(usecases, "_replay_read", cancelled_while_reading)
+    run_job(qtbot, win, win.start_replay)  # the plain replay, cancelled: no error, no row
+    assert win.last_error is None or "no sample" not in win.last_error
+    assert "Cancelled before any sample was read." in win.replay_panel.note.text()
     plan = win.doc.plan
     run_job(qtbot, win, win.start_replay_optimise)
     assert win.last_replay_choice is None, win.last_error
