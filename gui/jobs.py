@@ -55,15 +55,21 @@ class JobsMixin:
             self.worker.cancel()
             self.statusBar().showMessage("Cancelling: the best result so far is kept", 3000)
 
-    def start_optimise(self) -> None:
-        """Optimise the document's plan (its lenses, constraints, coverage, fixed cameras)."""
-        d = self.doc
+    def _cameras_asked(self) -> int | None:
+        """The Optimise panel's camera count, or None (said) when fewer than the fixed."""
         n = self.optimise.n.value()
-        n_fixed = int(d.fixed.sum()) if len(d.fixed) else 0
+        n_fixed = int(self.doc.fixed.sum()) if len(self.doc.fixed) else 0
         if n_fixed > n:
             self.show_error(f"{n_fixed} cameras are fixed, more than the {n} asked for")
+            return None
+        return n
+
+    def start_optimise(self) -> None:
+        """Optimise the document's plan (its lenses, constraints, coverage, fixed cameras)."""
+        n = self._cameras_asked()
+        if n is None:
             return
-        plan = d.plan
+        plan = self.doc.plan
         seed, restarts = self.optimise.seed.value(), self.optimise.restarts.value()
         self.optimise.reset_plot()
         self.optimise.best.setText("Best E''': –")
@@ -230,15 +236,10 @@ class JobsMixin:
         """Optimise the document's plan with the Optimise panel's cameras, seed and
         restarts, rank the restarts by their replay of the chosen logs and polish the best
         (the replay panel's method): ``camplan optimize --replay-log``, in the worker."""
-        if not self.replay_logs:
+        n = self._cameras_asked()
+        if not self.replay_logs or n is None:
             return
-        d = self.doc
-        n = self.optimise.n.value()
-        n_fixed = int(d.fixed.sum()) if len(d.fixed) else 0
-        if n_fixed > n:
-            self.show_error(f"{n_fixed} cameras are fixed, more than the {n} asked for")
-            return
-        plan, logs = d.plan, list(self.replay_logs)
+        plan, logs = self.doc.plan, list(self.replay_logs)
         seed, restarts = self.optimise.seed.value(), self.optimise.restarts.value()
         method = self.replay_panel.method.currentData()
         self.replay_panel.note.setText("Optimising E''' first…")

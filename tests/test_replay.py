@@ -397,6 +397,18 @@ def match_data(tmp_path_factory):
     return run(replay_steps([path], OccupancyOptions(rate_hz=60.0)))
 
 
+def _central_differences(f, cams, h=1e-3):
+    """(N, 3) central differences of f(cameras) in every camera's x, y and z."""
+    fd = np.zeros_like(cams)
+    for i in range(len(cams)):
+        for k in range(3):
+            cp, cm = cams.copy(), cams.copy()
+            cp[i, k] += h
+            cm[i, k] -= h
+            fd[i, k] = (f(cp) - f(cm)) / (2 * h)
+    return fd
+
+
 def test_the_smoothed_lost_share_gradient_against_finite_differences(match_data):
     """Issue 13, item 6: the smoothed lost share's analytic gradient in each camera's x,
     y and z (through the clearance of the segment from each robot's cut disc, including
@@ -408,16 +420,8 @@ def test_the_smoothed_lost_share_gradient_against_finite_differences(match_data)
     for width in (100.0, 20.0):
         f, g = smoothed_lost(sc, cams, None, match_data, width)
         assert 0 < f < 1
-        h = 1e-3
-        fd = np.zeros_like(cams)
-        for i in range(2):
-            for k in range(3):
-                cp, cm = cams.copy(), cams.copy()
-                cp[i, k] += h
-                cm[i, k] -= h
-                up = smoothed_lost(sc, cp, None, match_data, width)[0]
-                down = smoothed_lost(sc, cm, None, match_data, width)[0]
-                fd[i, k] = (up - down) / (2 * h)
+        fd = _central_differences(lambda c, w=width: smoothed_lost(sc, c, None, match_data, w)[0],
+                                  cams)  # fmt: skip
         np.testing.assert_allclose(g, fd, rtol=1e-4, atol=1e-12)
 
 
@@ -591,16 +595,7 @@ def test_the_view_factor_against_the_reference_and_its_gradient(match_data):
     for width in (100.0, 20.0):
         f, g = smoothed_lost(sc, cams, optics, d, width)
         assert 0 < f < 1 and np.abs(g[:2]).max() > 0
-        h = 1e-3
-        fd = np.zeros_like(cams)
-        for i in range(3):
-            for k in range(3):
-                cp, cm = cams.copy(), cams.copy()
-                cp[i, k] += h
-                cm[i, k] -= h
-                up = smoothed_lost(sc, cp, optics, d, width)[0]
-                down = smoothed_lost(sc, cm, optics, d, width)[0]
-                fd[i, k] = (up - down) / (2 * h)
+        fd = _central_differences(lambda c, w=width: smoothed_lost(sc, c, optics, d, w)[0], cams)
         np.testing.assert_allclose(g, fd, rtol=1e-4, atol=1e-10)
 
 
