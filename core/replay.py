@@ -168,6 +168,8 @@ def replay_steps(
     order of ``paths``)."""
     from camplan.core.sampling import run_parallel
 
+    if any(str(p).strip() == "" for p in paths):  # Path("") would read as "." (a folder)
+        raise ParameterError("logs", "an empty path was given for a log")
     paths = [Path(p) for p in paths]
     if not paths:
         raise ParameterError("logs", "no logs given")

@@ -696,6 +696,19 @@ def test_ctrl_c_during_the_replay_objective_sets_its_cancel_event():
     assert signal.getsignal(signal.SIGINT) is before
 
 
+def test_an_empty_log_path_is_refused_by_name(tmp_path):
+    """'--replay-log=' (a shell variable left empty): refused before solving, not read as
+    the current folder; camplan replay and the core's reader say the same."""
+    from camplan.core.errors import ParameterError
+
+    code, out, err = cli("optimize", "--cameras", "1", "--replay-log=", "--quiet")
+    assert code == 2 and "--replay-log: an empty path was given for a log" in err
+    code, out, err = cli("replay", "--venue", "--log", "", "--quiet")
+    assert code != 0 and "an empty path was given for a log" in err and "directory" not in err
+    with pytest.raises(ParameterError, match="empty path"):
+        run(replay_steps(["", str(tmp_path / "x.log")]))
+
+
 def test_replay_method_needs_a_replay_log():
     code, out, err = cli("optimize", "--cameras", "1", "--replay-method", "descent", "--quiet")
     assert code == 2 and "--replay-method needs --replay-log" in err and out == ""

@@ -80,6 +80,8 @@ def cmd_optimize(args, out, err) -> int:
 
     if args.replay_method is not None and not args.replay_log:
         raise UsageError("--replay-method needs --replay-log LOG (the logs to replay)")
+    if any(not str(p).strip() for p in args.replay_log or []):
+        raise UsageError("--replay-log: an empty path was given for a log")
     plan, new_optic = plan_from_args(args, err)
     n = args.cameras if args.cameras is not None else plan.n_cameras
     if args.cameras is None and not n:
