@@ -177,6 +177,11 @@ def replay_steps(
     logs: list = []
     sources: list = []
     warnings: list = []
+    once: set = set()
+    for p in paths:
+        if p.resolve() in once:
+            warnings.append(f"{p}: given more than once: its samples count each time")
+        once.add(p.resolve())
     period_s = 1.0 / opts.rate_hz
     done = None
     if jobs > 1 and len(paths) > 1:

@@ -709,6 +709,21 @@ def test_an_empty_log_path_is_refused_by_name(tmp_path):
         run(replay_steps(["", str(tmp_path / "x.log")]))
 
 
+def test_a_log_given_twice_is_warned_of(tmp_path):
+    """The same log twice (a typo in a list of logs) counts its samples twice: said, and
+    kept with the replay's warnings."""
+    from tests.simgame import SimMatch
+
+    log = SimMatch(duration_s=4.0, seed=1).write(tmp_path / "m.log")
+    once = run(replay_steps([log]))
+    twice = run(replay_steps([log, tmp_path / "." / "m.log"]))
+    assert twice.samples == 2 * once.samples
+    assert [w for w in twice.warnings if "more than once" in w] == [
+        f"{tmp_path / 'm.log'}: given more than once: its samples count each time"
+    ]
+    assert not any("more than once" in w for w in once.warnings)
+
+
 def test_replay_method_needs_a_replay_log():
     code, out, err = cli("optimize", "--cameras", "1", "--replay-method", "descent", "--quiet")
     assert code == 2 and "--replay-method needs --replay-log" in err and out == ""
