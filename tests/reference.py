@@ -386,3 +386,15 @@ def risk_fov_map_reference(xr, yr, cx, cy, cz, A, B, U, V, AX, TU, TV, LIM, h):
             if best < np.inf:
                 out[j, i] = best
     return out
+
+
+def central_differences(f, cams, h=1e-3):
+    """(N, 3) central differences of the scalar f(cameras) in every camera's x, y and z."""
+    fd = np.zeros_like(cams)
+    for i in range(len(cams)):
+        for k in range(3):
+            cp, cm = cams.copy(), cams.copy()
+            cp[i, k] += h
+            cm[i, k] -= h
+            fd[i, k] = (f(cp) - f(cm)) / (2 * h)
+    return fd

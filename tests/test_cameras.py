@@ -21,7 +21,7 @@ from camplan.core.views import (
     risk_map_views,
     view_report,
 )
-from tests.reference import E_views_reference, axes_reference, seen_reference
+from tests.reference import E_views_reference, axes_reference, central_differences, seen_reference
 from tests.test_cli import run
 
 
@@ -172,14 +172,7 @@ def test_limited_view_gradient_against_finite_differences():
         obj = ViewObjective(sc, optics, 1, None)
         _, f, gx, gy, gz, _ = obj(cams)
         g = np.column_stack([gx, gy, gz])
-        h = 1e-3
-        fd = np.zeros_like(cams)
-        for i in range(len(cams)):
-            for k in range(3):
-                cp, cm = cams.copy(), cams.copy()
-                cp[i, k] += h
-                cm[i, k] -= h
-                fd[i, k] = (obj(cp, False)[1] - obj(cm, False)[1]) / (2 * h)
+        fd = central_differences(lambda c, obj=obj: obj(c, False)[1], cams)
         # A point that crosses a view's edge within h makes the objective jump: skip
         # those rare cases, compare the rest.
         if np.all(np.abs(fd) < 1e3):

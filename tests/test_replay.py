@@ -11,7 +11,7 @@ from camplan.core.camera import Lens
 from camplan.core.replay import ReplayData, rank_and_polish, replay, replay_steps, seen_matrix
 from camplan.core.solver import optimize, run
 from camplan.core.views import Optic
-from tests.reference import replay_seen_reference
+from tests.reference import central_differences, replay_seen_reference
 from tests.simgame import SimGame
 from tests.test_cli import run as cli
 
@@ -397,18 +397,6 @@ def match_data(tmp_path_factory):
     return run(replay_steps([path], OccupancyOptions(rate_hz=60.0)))
 
 
-def _central_differences(f, cams, h=1e-3):
-    """(N, 3) central differences of f(cameras) in every camera's x, y and z."""
-    fd = np.zeros_like(cams)
-    for i in range(len(cams)):
-        for k in range(3):
-            cp, cm = cams.copy(), cams.copy()
-            cp[i, k] += h
-            cm[i, k] -= h
-            fd[i, k] = (f(cp) - f(cm)) / (2 * h)
-    return fd
-
-
 def test_the_smoothed_lost_share_gradient_against_finite_differences(match_data):
     """Issue 13, item 6: the smoothed lost share's analytic gradient in each camera's x,
     y and z (through the clearance of the segment from each robot's cut disc, including
@@ -420,7 +408,7 @@ def test_the_smoothed_lost_share_gradient_against_finite_differences(match_data)
     for width in (100.0, 20.0):
         f, g = smoothed_lost(sc, cams, None, match_data, width)
         assert 0 < f < 1
-        fd = _central_differences(lambda c, w=width: smoothed_lost(sc, c, None, match_data, w)[0],
+        fd = central_differences(lambda c, w=width: smoothed_lost(sc, c, None, match_data, w)[0],
                                   cams)  # fmt: skip
         np.testing.assert_allclose(g, fd, rtol=1e-4, atol=1e-12)
 
@@ -595,7 +583,7 @@ def test_the_view_factor_against_the_reference_and_its_gradient(match_data):
     for width in (100.0, 20.0):
         f, g = smoothed_lost(sc, cams, optics, d, width)
         assert 0 < f < 1 and np.abs(g[:2]).max() > 0
-        fd = _central_differences(lambda c, w=width: smoothed_lost(sc, c, optics, d, w)[0], cams)
+        fd = central_differences(lambda c, w=width: smoothed_lost(sc, c, optics, d, w)[0], cams)
         np.testing.assert_allclose(g, fd, rtol=1e-4, atol=1e-10)
 
 
