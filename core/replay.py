@@ -500,6 +500,10 @@ class ReplayChoice:
     active: list = field(default_factory=list)  # constraints that bind at ``cameras``
 
 
+#: How :func:`rank_and_polish` polishes the best ranked restart: the compass search on
+#: the exact lost share, or the smoothed share's gradient descent.
+REPLAY_METHODS = ("compass", "descent")
+
 #: What the replay record keeps of every ranked restart layout.
 RANKED_KEYS = ("restart", "value", "coverage_holes", "lost_share")
 
@@ -537,7 +541,7 @@ def rank_and_polish(
     "step_mm", "lost_share", "evaluations"}``, the step the pass used) and with each stage
     of the descent as it ends (:func:`optimize_loss`'s stage dicts).
     """
-    if polish not in ("compass", "descent"):
+    if polish not in REPLAY_METHODS:
         raise ParameterError("replay-method", f"{polish!r}: choose compass or descent")
 
     cons = constraints if constraints is not None else Constraints()

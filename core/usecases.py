@@ -26,7 +26,13 @@ from camplan.core.field import preset as field_preset
 from camplan.core.layout import Layout
 from camplan.core.model import MAX_CAMERAS, Model, Raster
 from camplan.core.plan import Plan, SolverOptions
-from camplan.core.replay import REPLAY_RATE_HZ, ReplayChoice, ReplayData, venue_cameras
+from camplan.core.replay import (
+    REPLAY_METHODS,
+    REPLAY_RATE_HZ,
+    ReplayChoice,
+    ReplayData,
+    venue_cameras,
+)
 from camplan.core.replay import replay as _replay
 from camplan.core.replay import replay_steps as _replay_read
 from camplan.core.scenario import _FIELD_KEYS, _MODEL_KEYS, Scenario
@@ -506,11 +512,6 @@ def replay_steps(
 
 
 # -- the replay as the objective ----------------------------------------------------------------
-#: How ``replay_objective`` polishes the best ranked restart: the compass search on the
-#: exact lost share, or the smoothed share's gradient descent.
-REPLAY_METHODS = ("compass", "descent")
-
-
 def replay_objective(
     plan: Plan,
     solved: Solved,
