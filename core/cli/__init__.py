@@ -21,6 +21,15 @@ from camplan.core.errors import CamplanError
 __all__ = ["EXIT_BAD_INPUT", "UsageError", "build_parser", "main", "parse_counts"]
 
 
+def _interrupted(err) -> int:
+    """Ctrl-C outside a solve: one line, exit status 130."""
+    # An object the interrupt left half-built (numba's compiler, say) may complain when it
+    # is collected on the way out: the one line below is the whole story.
+    sys.unraisablehook = lambda unraisable: None
+    err.write("camplan: interrupted\n")
+    return 130
+
+
 def main(argv=None, stdout=None, stderr=None, gui=None) -> int:
     """Entry point of ``camplan``; returns the exit status.
 
@@ -30,16 +39,18 @@ def main(argv=None, stdout=None, stderr=None, gui=None) -> int:
     """
     out = stdout or sys.stdout
     err = stderr or sys.stderr
-    parser = build_parser()
     from_command_line = argv is None
     argv = sys.argv[1:] if argv is None else list(argv)
     if not argv and gui is not None:
         argv = ["gui"]
     try:
+        parser = build_parser()
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             args = parser.parse_args(argv)
     except SystemExit as e:
         return int(e.code or 0)
+    except KeyboardInterrupt:  # Ctrl-C while the options are read: nothing was started
+        return _interrupted(err)
     try:
         check_outputs(args)
     except CamplanError as e:
@@ -74,11 +85,7 @@ def main(argv=None, stdout=None, stderr=None, gui=None) -> int:
             finally:
                 _report_warnings(caught, err)
     except KeyboardInterrupt:  # outside a solve (reading, writing): nothing half-done is kept
-        # An object the interrupt left half-built (numba's compiler, say) may complain
-        # when it is collected on the way out: the one line below is the whole story.
-        sys.unraisablehook = lambda unraisable: None
-        err.write("camplan: interrupted\n")
-        return 130
+        return _interrupted(err)
     except CamplanError as e:
         err.write(f"camplan: error: {e}\n")
         return EXIT_BAD_INPUT
