@@ -538,7 +538,8 @@ def rank_and_polish(
     ``on_stage`` is called as the search goes (a dict each time): once the restarts are
     ranked (``{"stage": "ranked", "layouts", "lost_share"}``, the best's share), after
     every pass of the compass search over the coordinates (``{"stage": "compass",
-    "step_mm", "lost_share", "evaluations"}``, the step the pass used) and with each stage
+    "step_mm", "lost_share", "evaluations", "max_evaluations"}``, the step the pass used)
+    and with each stage
     of the descent as it ends (:func:`optimize_loss`'s stage dicts).
     """
     if polish not in REPLAY_METHODS:
@@ -655,7 +656,7 @@ def rank_and_polish(
                 break
         if on_stage is not None:
             on_stage({"stage": "compass", "step_mm": step, "lost_share": float(cur[1]),
-                      "evaluations": evals})  # fmt: skip
+                      "evaluations": evals, "max_evaluations": max_evals})  # fmt: skip
         if not improved:
             step /= 2
     return finish(param.cameras(v), cur[1], {

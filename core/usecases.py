@@ -569,8 +569,10 @@ def replay_objective_steps(
     jobs: int = 1,
 ):
     """:func:`solve_steps`, the logs read at the replay's rate, then
-    :func:`replay_objective`; a generator of progress (the solver's, the reading's, then
-    ``{"stage": "searching", "method", "samples"}`` as the search starts) returning
+    :func:`replay_objective`; a generator of progress (the solver's, the reading's,
+    ``{"stage": "searching", "method", "samples"}`` as the search starts, then the
+    search's own stages as they end: see ``on_stage`` of
+    :func:`camplan.core.replay.rank_and_polish`) returning
     (Layout, ReplayChoice or None, the ReplayData read or None).
 
     Cancelled while solving or reading, the E''' optimum so far is returned (no choice,
@@ -596,8 +598,64 @@ def replay_objective_steps(
     if cancel is not None and cancel.is_set():
         return solved.layout, None, None
     yield {"stage": "searching", "method": method, "samples": data.samples}
-    layout, choice = replay_objective(plan, solved, data, logs, method, cancel=cancel)
+    layout, choice = yield from _reporting(
+        lambda on_stage, stop: replay_objective(plan, solved, data, logs, method, cancel=stop,
+                                                on_stage=on_stage),
+        cancel,
+    )  # fmt: skip
     return layout, choice, data
+
+
+class _Either:
+    """Set when either event is (the caller's cancel, or the generator being closed)."""
+
+    def __init__(self, *events):
+        self.events = [e for e in events if e is not None]
+
+    def is_set(self) -> bool:
+        return any(e.is_set() for e in self.events)
+
+
+_DONE = object()
+
+
+def _reporting(work, cancel):
+    """Run ``work(on_stage, stop)`` in a thread and yield each dict it reports through
+    ``on_stage`` as it comes (so that a generator's reader, the window's worker, can show
+    a search that reports by callback); return its result, or raise its error here.
+    ``stop`` is set by ``cancel`` or by this generator being closed early (the thread
+    then ends at its next check, and is waited for)."""
+    import queue
+
+    q: queue.SimpleQueue = queue.SimpleQueue()
+    closed = threading.Event()
+    out: dict = {}
+
+    def target():
+        try:
+            out["value"] = work(q.put, _Either(cancel, closed))
+        except BaseException as e:  # handed to the reader's thread
+            out["error"] = e
+        finally:
+            q.put(_DONE)
+
+    th = threading.Thread(target=target, name="camplan-replay-search", daemon=True)
+    th.start()
+    try:
+        while True:
+            try:
+                item = q.get(timeout=0.1)  # a timeout, so that Ctrl-C reaches the reader
+            except queue.Empty:
+                continue
+            if item is _DONE:
+                break
+            yield item
+    finally:
+        closed.set()
+        th.join()
+    if "error" in out:
+        raise out["error"]
+    return out["value"]
 
 
 # -- failures and tolerances ---------------------------------------------------------------------

@@ -13,8 +13,10 @@ from PySide6.QtWidgets import (
 
 from camplan.core import Distribution, usecases
 from camplan.core.errors import CamplanError
+from camplan.core.replay import SMOOTH_WIDTHS_MM
 from camplan.core.samplecache import SampleCache
 from camplan.core.sampling import OccupancyOptions, read_log_steps
+from camplan.core.solver import Progress
 from camplan.gui.worker import Worker
 
 
@@ -244,10 +246,14 @@ class JobsMixin:
         method = self.replay_panel.method.currentData()
         self.replay_panel.note.setText("Optimising E''' first…")
 
+        self.optimise.reset_plot()
+        self.optimise.best.setText("Best E''': –")
+        self._solve_history = None
+
         def make(cancel):
-            layout, choice, data = yield from usecases.replay_objective_steps(
+            layout, choice, data = yield from _with_history(usecases.replay_objective_steps(
                 plan, logs, n, method, seed=seed, restarts=restarts, cancel=cancel, jobs=_cores()
-            )
+            ))  # fmt: skip
             replayed = None
             if choice is not None:  # the chosen layout's replay, for the table and the map
                 name = "optimised on the replay"
@@ -261,21 +267,36 @@ class JobsMixin:
 
     def _replay_optimise_progress(self, p) -> None:
         panel = self.replay_panel
-        if isinstance(p, dict):  # the search on the replay starts
-            how = "compass search" if p["method"] == "compass" else "smoothed descent"
-            panel.progress.setValue(1000)
-            panel.note.setText(f"Ranking the restarts on {p['samples']} samples, then the {how}…")
-        elif hasattr(p, "bytes_read"):
-            self._replay_progress(p)
-            panel.note.setText("Reading the logs…")
-        else:
-            self.optimise.progress.setValue(_restarts_done(p))
+        if isinstance(p, tuple):  # the E''' solve: its chart and live cameras, as Optimise's
+            self._optimise_progress(p)
+            self._solve_history = p[1:]
+            p = p[0]
             panel.note.setText(
                 f"Optimising E''': restart {p.restart + 1} of {p.restarts}, "
                 f"best {p.best_value:.4f} mm"
             )
+            return
+        self._draw_solve_history()
+        if hasattr(p, "bytes_read"):
+            self._replay_progress(p)
+            panel.note.setText("Reading the logs…")
+        else:
+            frac, text = _search_stage(p)
+            if frac is not None:
+                panel.progress.setValue(int(1000 * frac))
+            panel.note.setText(text)
+
+    def _draw_solve_history(self) -> None:
+        """Once the E''' solve is over, its whole chart: the worker forwards only the latest
+        record, and the solve's last may have been dropped for a reading's."""
+        if self._solve_history is not None:
+            values, best = self._solve_history
+            k = min(len(values), len(best))
+            self.optimise.set_points(values[:k], best[:k])
+            self._solve_history = None
 
     def _replay_optimise_done(self, got) -> None:
+        self._draw_solve_history()
         layout, choice, replayed = got
         self.optimise.progress.setValue(1000)
         self.optimise.best.setText(
@@ -449,8 +470,38 @@ def _restarts_done(p) -> int:
     return int(1000 * (p.restart + min(p.iteration, 60) / 60) / p.restarts)
 
 
+def _search_stage(p: dict) -> tuple[float | None, str]:
+    """What the window says of one stage of the search on the replay: (the progress bar's
+    fraction or None, the note)."""
+    stage = p.get("stage")
+    if stage == "searching":  # it starts
+        how = "compass search" if p["method"] == "compass" else "smoothed descent"
+        return 0.0, f"Ranking the restarts on {p['samples']} samples, then the {how}…"
+    if stage == "ranked":
+        return 0.0, (
+            f"Ranked {p['layouts']} restart layouts: the best loses "
+            f"{100 * p['lost_share']:.2f} % of samples. Polishing it…"
+        )
+    if stage == "compass":
+        return min(1.0, p["evaluations"] / max(p["max_evaluations"], 1)), (
+            f"Compass search: {100 * p['lost_share']:.2f} % lost after {p['evaluations']} "
+            f"replays (step {p['step_mm']:g} mm)…"
+        )
+    if "width_mm" in p:  # a stage of the smoothed descent
+        widths = list(SMOOTH_WIDTHS_MM)
+        frac = (widths.index(p["width_mm"]) + 1) / len(widths) if p["width_mm"] in widths else None
+        holes = f", {p['coverage_holes']} coverage holes" if p.get("coverage_holes") else ""
+        return frac, (
+            f"Smoothed descent: {100 * p['exact']:.2f} % lost at width {p['width_mm']:g} mm "
+            f"({p['iterations']} iterations{holes})…"
+        )
+    return None, "Searching on the replay…"
+
+
 def _with_history(gen):
-    """Wrap a solver generator: yield (progress, all values so far, all best so far).
+    """Wrap a solver generator: yield (progress, all values so far, all best so far)
+    for the solver's progress records, and any other record (a log's reading, a stage of
+    a search) as it is.
 
     The worker forwards only the latest record to the window, so the records carry the
     whole history (lists that only grow; the window reads a prefix of them).
@@ -461,6 +512,9 @@ def _with_history(gen):
             p = next(gen)
         except StopIteration as stop:
             return stop.value
+        if not isinstance(p, Progress):
+            yield p
+            continue
         values.append(p.value)
         best.append(p.best_value)
         yield p, values, best

@@ -444,6 +444,7 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     the opened layout, and the compass search from there is the core's too."""
     from camplan.core import usecases
     from camplan.core.solver import run
+    from camplan.gui.jobs import _search_stage
     from tests.simgame import MatchParams, SimMatch
 
     div_a = MatchParams(field_length=12000.0, field_width=9000.0, robots_per_team=11)
@@ -458,10 +459,34 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     win.optimise.seed.setValue(1)
     win.optimise.restarts.setValue(3)
     win.replay_panel.method.setCurrentIndex(1)
+    seen, notes, show = [], [], win._replay_optimise_progress
+
+    def follow(p):  # what the window was told as the job went, and what it said
+        seen.append(p)
+        show(p)
+        notes.append(win.replay_panel.note.text())
+
+    win._replay_optimise_progress = follow
     run_job(qtbot, win, win.start_replay_optimise, timeout=120_000)
     plan = Layout.load(div_a_plan).plan
     want, choice, data = run(usecases.replay_objective_steps(plan, [log], 4, "descent", seed=1,
                                                        restarts=3))  # fmt: skip
+    # live: the E''' solve's chart, then the ranking and the descent's stages as they end
+    solve_items = [p for p in seen if isinstance(p, tuple)]
+    assert solve_items and len(win.optimise.curve.getData()[0]) == len(solve_items[-1][1])
+    stages = [p for p in seen if isinstance(p, dict)]
+    ranked = {"stage": "ranked", "layouts": 3, "lost_share": choice.ranked[0]["lost_share"]}
+    # the worker forwards the latest record at most every 50 ms: the ranking's may be
+    # dropped for the first stage's, but what arrives is the search's own
+    assert all(p == ranked for p in stages if p.get("stage") == "ranked")
+    assert _search_stage(ranked)[1] == (
+        f"Ranked 3 restart layouts: the best loses {100 * ranked['lost_share']:.2f} % of "
+        "samples. Polishing it…"
+    )
+    last = [p for p in stages if "width_mm" in p][-1]  # throttled: the last always arrives
+    assert last == choice.polish["stages"][-1] and last["width_mm"] == 3.0
+    assert any(f"Smoothed descent: {100 * last['exact']:.2f} % lost at width 3 mm" in t
+               for t in notes)  # fmt: skip
     np.testing.assert_allclose(d.cameras, want.cameras)
     assert d.value == pytest.approx(want.value, rel=1e-9)
     got = win.last_replay_choice
@@ -491,6 +516,12 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     assert win.last_replay_choice.polish["method"] == "compass"
     assert win.last_replay_choice.lost_share == choice.lost_share
     assert "compass search (" in win.replay_panel.note.text()
+    passes = [p for p in seen if isinstance(p, dict) and p.get("stage") == "compass"]
+    assert passes and passes[-1]["evaluations"] == choice.polish["evaluations"]
+    assert passes[-1]["max_evaluations"] == 300
+    assert any(f"Compass search: {100 * passes[-1]['lost_share']:.2f} % lost after "
+               f"{passes[-1]['evaluations']} replays" in t for t in notes)  # fmt: skip
+    assert _search_stage(passes[-1])[0] == passes[-1]["evaluations"] / 300
     _feasible_on_trusses(d)
 
 
@@ -507,7 +538,8 @@ def test_a_cancelled_optimise_on_the_replay_applies_the_best_so_far(qtbot, tmp_p
 
     def cancelled_at_once(plan, solved, data, logs=(), method="compass", *, cancel=None,
                           on_stage=None):  # fmt: skip
-        cancel.set()  # as the Cancel button does, once the search has started
+        win.worker.cancel_event.set()  # as the Cancel button does, once the search started
+        assert cancel.is_set()  # the search is told
         return real(plan, solved, data, logs, method, cancel=cancel, on_stage=on_stage)
 
     monkeypatch.setattr(usecases, "replay_objective", cancelled_at_once)

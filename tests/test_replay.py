@@ -819,6 +819,63 @@ def test_the_replay_objective_never_opens_a_coverage_hole(tmp_path):
             assert choice.lost_share == min(kept + [choice.polish["lost_share_before"]])
 
 
+def test_the_replay_objective_steps_report_the_search_as_it_goes(tmp_path):
+    """replay_objective_steps yields the search's stages (ranking, compass passes) as they
+    end, from the thread the search runs in, and returns what replay_objective gives for
+    the same plan; an error in the search is raised to the reader, and a reader that
+    stops early stops the search (its thread is waited for)."""
+    import threading
+
+    from camplan.core import usecases
+    from camplan.core.plan import Plan
+    from camplan.core.solver import Progress
+    from tests.simgame import SimMatch
+
+    log = SimMatch(duration_s=20.0, seed=3).write(tmp_path / "m.log")
+    plan = Plan(Scenario.from_preset("ssl-div-b", camera_height=4000))
+    items = []
+    gen = usecases.replay_objective_steps(plan, [log], 2, "compass", seed=0, restarts=3)
+    while True:
+        try:
+            items.append(next(gen))
+        except StopIteration as stop:
+            layout, choice, data = stop.value
+            break
+    kinds = [p["stage"] for p in items if isinstance(p, dict)]
+    assert kinds[0] == "searching" and kinds[1] == "ranked" and set(kinds[2:]) == {"compass"}
+    assert isinstance(items[0], Progress)
+    passes = [p for p in items if isinstance(p, dict) and p["stage"] == "compass"]
+    assert passes[-1]["evaluations"] == choice.polish["evaluations"]
+    assert passes[-1]["lost_share"] == choice.lost_share
+    solved = usecases.solve(plan, 2, seed=0, restarts=3)
+    want, wchoice = usecases.replay_objective(plan, solved, data, [log], "compass")
+    np.testing.assert_array_equal(layout.cameras, want.cameras)
+    assert wchoice.lost_share == choice.lost_share
+
+    def broken(on_stage, stop):
+        on_stage({"stage": "ranked"})
+        raise ValueError("inside the search")
+
+    g = usecases._reporting(broken, None)
+    assert next(g) == {"stage": "ranked"}
+    with pytest.raises(ValueError, match="inside the search"):
+        next(g)
+    ended = threading.Event()
+
+    def endless(on_stage, stop):
+        while not stop.is_set():
+            on_stage({"stage": "compass"})
+            stop_wait = threading.Event()
+            stop_wait.wait(0.01)
+        ended.set()
+        return "stopped"
+
+    g = usecases._reporting(endless, threading.Event())
+    assert next(g) == {"stage": "compass"}
+    g.close()  # the reader goes away: the search is told, and waited for
+    assert ended.is_set()
+
+
 def test_a_damaged_replay_log_is_recorded_with_the_layout(tmp_path):
     """optimize --replay-log on a log cut short: what could be read is used, the warning
     is printed and kept in solver.replay.warnings, so the layout file says its lost
