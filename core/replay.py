@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Generator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -623,6 +623,7 @@ def rank_and_polish(
             "lost_share_before": float(got.before),
             "lost_share_after": float(got.lost_share),
             "stages": got.stages,
+            "fitted_every": got.every,
             "elapsed_s": got.elapsed_s,
             "cancelled": stopped(),
         })  # fmt: skip
@@ -692,6 +693,14 @@ SMOOTH_RTOL = 1e-3
 #: matches (seeds 100-129, four cameras, four splits) 8 gave nearly the same layouts (held-out
 #: share 0.979 % against 0.980 %) in a median 8.3 s against 12.5 s.
 SMOOTH_LINE_EVALS = 8
+#: The descent fits the smoothed share on the samples thinned to at most this rate (every
+#: k-th, k the nearest whole number to the replay's rate over this); the exact share that
+#: picks its stages and is reported is always that of every sample. Samples 1/60 s apart
+#: are nearly the same game (the ball moves at most ~0.1 m between them): on simulated
+#: matches (seeds 100-129, four cameras, four splits) fitting on every 4th sample of the
+#: 60 Hz replay gave the same held-out share (0.980 % against 0.979 %) in a median 2.0 s
+#: against 6.8 s.
+SMOOTH_RATE_HZ = 15.0
 
 
 def in_view(sc: Scenario, cameras, optics, data: ReplayData) -> np.ndarray:
@@ -800,6 +809,30 @@ class LossChoice:
     before: float  # exact lost share of the start
     stages: list  # per width: {"width_mm", "smoothed", "exact", "iterations"}
     elapsed_s: float
+    every: int = 1  # the smoothed share was fitted on every ``every``-th sample
+
+
+def thinned(data: ReplayData, rate_hz: float | None) -> tuple[ReplayData, int]:
+    """``data`` with every k-th sample, k the nearest whole number to its rate over
+    ``rate_hz`` (at least 1: a replay at or below that rate, or ``rate_hz`` None, is kept
+    whole); (the samples, k)."""
+    if rate_hz is None or data.period_s <= 0 or data.samples == 0:
+        return data, 1
+    k = max(1, int(round(1.0 / (data.period_s * rate_hz))))
+    if k == 1:
+        return data, 1
+    pick = slice(None, None, k)
+    return replace(
+        data,
+        t_s=data.t_s[pick].copy(),
+        log=data.log[pick].copy(),
+        running=data.running[pick].copy(),
+        ball=np.ascontiguousarray(data.ball[pick]),
+        ball_ok=data.ball_ok[pick].copy(),
+        robots=np.ascontiguousarray(data.robots[pick]),
+        nrob=data.nrob[pick].copy(),
+        period_s=data.period_s * k,
+    ), k
 
 
 def optimize_loss(
@@ -820,6 +853,7 @@ def optimize_loss(
     on_stage=None,
     line_evals: int = SMOOTH_LINE_EVALS,
     coverage_k: int = 1,
+    fit_rate_hz: float | None = SMOOTH_RATE_HZ,
 ) -> LossChoice:
     """Minimise the smoothed lost share by Fletcher-Reeves from ``cameras`` (the E'''
     optimum, say) and from each of ``starts`` (more layouts, e.g. the solver's next best
@@ -833,7 +867,9 @@ def optimize_loss(
     start that loses no sample is returned as it is (nothing to descend). Each line
     search evaluates the smoothed share at most ``line_evals`` times. A stage's layout
     that leaves more of the plan's coverage (at overlap ``coverage_k``) unseen than the
-    start does is never kept, whatever it loses."""
+    start does is never kept, whatever it loses. The smoothed share is fitted on the
+    samples :func:`thinned` to ``fit_rate_hz`` (default :data:`SMOOTH_RATE_HZ`; None:
+    all); the exact shares (the stages', the result's) are of every sample."""
     if trust_mm is None:
         trust_mm = TRUST_MM
 
@@ -848,7 +884,8 @@ def optimize_loss(
     if truss_of is not None and cons.trusses:
         assignment = [truss_of[i] for i in np.flatnonzero(free)]
     param = Parametrisation(cams, free, cons, sc.search_range, assignment)
-    counted = data.running & data.ball_ok & ~in_robot(sc, data, shape)
+    fit, every = thinned(data, fit_rate_hz)
+    counted = fit.running & fit.ball_ok & ~in_robot(sc, fit, shape)
 
     def exact(c):
         """(coverage holes, exact lost share)."""
@@ -864,7 +901,7 @@ def optimize_loss(
         v = param.variables(first)
 
         def smooth(c, w):
-            return smoothed_lost(sc, c, opt, data, w, shape, counted)
+            return smoothed_lost(sc, c, opt, fit, w, shape, counted)
 
         scale = np.array([
             1.0 / max(param.truss(i).length, 1.0) if kind == "t" else 1.0
@@ -876,7 +913,7 @@ def optimize_loss(
                           smooth, cancel, on_stage, line_evals, holes0)  # fmt: skip
         if c is not None and lost < best_l:
             best_c, best_l = c, lost
-    return LossChoice(best_c, best_l, before, stages, time.perf_counter() - t0)
+    return LossChoice(best_c, best_l, before, stages, time.perf_counter() - t0, every)
 
 
 def _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages, smooth, cancel,

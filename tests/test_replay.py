@@ -717,6 +717,43 @@ def test_replay_method_needs_a_replay_log():
     assert code == 2 and "--replay-method needs --replay-log" in err and out == ""
 
 
+def test_the_descent_fits_on_thinned_samples_and_judges_on_all(match_data, monkeypatch):
+    """At the replay's 60 Hz the descent fits the smoothed share on every 4th sample (15
+    Hz, SMOOTH_RATE_HZ); the stages' and the result's exact shares are of every sample.
+    A replay at or below 15 Hz, or fit_rate_hz=None, is fitted whole."""
+    import camplan.core.replay as rp
+
+    sc = Scenario.from_preset("ssl-div-b")
+    start = np.array([[-1866.0, -190.0, 4000.0], [1920.0, -185.0, 4000.0]])
+    fitted = []
+    real = rp.smoothed_lost
+
+    def spy(sc_, cams, optics, data, width, shape=None, counted=None, want_grad=True):
+        fitted.append((data.samples, data.period_s, int(counted.sum())))
+        return real(sc_, cams, optics, data, width, shape, counted, want_grad)
+
+    monkeypatch.setattr(rp, "smoothed_lost", spy)
+    r = rp.optimize_loss(sc, start, match_data, widths=(100.0, 25.0))
+    S = match_data.samples
+    assert r.every == 4 and match_data.period_s == pytest.approx(1 / 60)
+    four = rp.thinned(match_data, 15.0)[0]
+    assert four.samples == (S + 3) // 4 and four.period_s == pytest.approx(4 / 60)
+    np.testing.assert_array_equal(four.ball, match_data.ball[::4])
+    np.testing.assert_array_equal(four.robots, match_data.robots[::4])
+    np.testing.assert_array_equal(four.t_s, match_data.t_s[::4])
+    counted = four.running & four.ball_ok & ~rp.in_robot(sc, four)
+    assert set(fitted) == {(four.samples, four.period_s, int(counted.sum()))}
+    assert r.lost_share == replay(sc, r.cameras, None, match_data).lost_share  # all samples
+    assert r.before == replay(sc, start, None, match_data).lost_share
+    for st in r.stages:
+        assert 0.0 <= st["exact"] <= 1.0
+    fitted.clear()
+    whole = rp.optimize_loss(sc, start, match_data, widths=(100.0,), fit_rate_hz=None)
+    assert whole.every == 1 and {f[0] for f in fitted} == {S}
+    assert rp.thinned(match_data, 60.0)[0] is match_data
+    assert rp.thinned(rp.thinned(match_data, 15.0)[0], 15.0)[1] == 1
+
+
 def test_the_loss_descent_stays_within_its_trust_region(match_data):
     from camplan.core.replay import optimize_loss
 
