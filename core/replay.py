@@ -156,17 +156,26 @@ def _replay_one(task):
     return report_all(_replay_here(task))
 
 
+#: What of a log's field geometry the replay compares with the plan's field: its size (a
+#: goal or a margin of another width changes no sample).
+_SIZE = ("field_length", "field_width")
+
+
 def replay_steps(
     paths,
     opts: OccupancyOptions = OccupancyOptions(),
     z_R: float = 150.0,
     cancel=None,
     jobs: int = 1,
+    field=None,
 ) -> Generator[LoadProgress, None, ReplayData]:
     """Read the logs into sample times with the ball and the robots; a generator.
     ``jobs`` > 1 reads them in that many processes at once (the same samples, in the
-    order of ``paths``)."""
+    order of ``paths``). ``field`` (the plan's Field): a log whose own geometry packets
+    give a field of another size (a Division A log replayed on a Division B plan) is
+    warned of."""
     from camplan.core.sampling import run_parallel
+    from camplan.core.venue import compare_fields
 
     if any(str(p).strip() == "" for p in paths):  # Path("") would read as "." (a folder)
         raise ParameterError("logs", "an empty path was given for a log")
@@ -200,6 +209,13 @@ def replay_steps(
         used, blocks, summary = got
         occ = _Read(summary)
         warnings.extend(occ.summary.warnings)
+        diffs = []
+        if field is not None and occ.summary.field_geometry:  # the field's size: what says
+            size = {k: occ.summary.field_geometry.get(k) for k in _SIZE}  # another field
+            diffs = compare_fields({k: v for k, v in size.items() if v is not None}, field)
+        if diffs:
+            warnings.append(f"{p}: the log's field differs from {field.name} (the plan's): "
+                            + "; ".join(diffs))  # fmt: skip
         if not occ.summary.referee:
             warnings.append(f"{p}: no referee messages: every sample counts as running time")
         if blocks:
@@ -498,6 +514,9 @@ class ReplayChoice:
     # "evaluations" (compass) or "stages" (descent); "snapped_mm" when snapped
     polish: dict
     active: list = field(default_factory=list)  # constraints that bind at ``cameras``
+    # per camera of ``cameras``: the lens and orientation it was scored with (the chosen
+    # restart's own, in a run that turns the cameras)
+    optics: list | None = None
 
 
 #: How :func:`rank_and_polish` polishes the best ranked restart: the compass search on
@@ -549,21 +568,26 @@ def rank_and_polish(
     n = len(result.cameras)
     opt = optics_list(result.optics if result.optics is not None else optics, n)
 
-    def score(cams):
-        """(coverage holes, lost share, E''' objective): lower is better, in that order."""
-        rep = view_report(sc, cams, opt, coverage_k)
-        return len(rep.holes), replay(sc, cams, opt, data).lost_share, rep.objective
+    def score(cams, o):
+        """(coverage holes, lost share, E''' objective) of ``cams`` with optics ``o``: lower
+        is better, in that order."""
+        rep = view_report(sc, cams, o, coverage_k)
+        return len(rep.holes), replay(sc, cams, o, data).lost_share, rep.objective
 
     def stopped():
         return cancel is not None and cancel.is_set()
 
+    # each restart's cameras with its own optics (in its cameras' order: the result's are
+    # in the written layout's order, and in a run that turns the cameras, the best's)
+    own = list(getattr(result, "candidate_optics", None) or [])
     ranked: list[dict] = []
     for k, (f, cams, truss_of) in enumerate(
         result.candidates or [(result.value, result.cameras, None)]
     ):
         if ranked and stopped():
             break  # the ranked ones so far
-        holes, ls, _ = score(cams)
+        o = optics_list(own[k], n) if result.candidates and k < len(own) and own[k] else opt
+        holes, ls, _ = score(cams, o)
         ranked.append(
             {
                 "restart": k,
@@ -572,6 +596,7 @@ def rank_and_polish(
                 "lost_share": ls,
                 "cameras": cams,
                 "truss_of": truss_of,
+                "optics": o,
             }
         )
     ranked.sort(key=lambda c: (c["coverage_holes"], c["lost_share"], c["value"]))
@@ -579,6 +604,7 @@ def rank_and_polish(
     if on_stage is not None:
         on_stage({"stage": "ranked", "layouts": len(ranked), "lost_share": best["lost_share"]})
     base = best["cameras"].copy()
+    opt_best = best["optics"]
     free = ~np.asarray(result.fixed, bool) if len(result.fixed) == n else np.ones(n, bool)
     assignment = None
     if best["truss_of"] is not None and cons.trusses:
@@ -595,28 +621,30 @@ def rank_and_polish(
             snapped = param.snap(cams)
             if not np.array_equal(snapped, cams):
                 cams = snapped
-                lost = replay(sc, cams, opt, data).lost_share
+                lost = replay(sc, cams, opt_best, data).lost_share
                 record["snapped_mm"] = float(cons.snap)
                 record["lost_share_after"] = float(lost)
         active = param.active(param.variables(cams))
         order = _order(cams, int((~free).sum()))
         remap = {int(old): new for new, old in enumerate(order)}
         cams = cams[order]
+        written = [opt_best[i] for i in order]
         return ReplayChoice(
             cameras=cams,
-            value=float(view_report(sc, cams, [opt[i] for i in order]).value),
+            value=float(view_report(sc, cams, written).value),
             lost_share=float(lost),
             before=dict(
-                zip(("coverage_holes", "lost_share"), score(result.cameras)[:2]),
+                zip(("coverage_holes", "lost_share"), score(result.cameras, opt)[:2]),
                 value=float(result.value),
             ),
             ranked=[{k: c[k] for k in RANKED_KEYS} for c in ranked],
             polish=record,
             active=[_renumber(a, remap) for a in active],
+            optics=written,
         )
 
     if polish == "descent":
-        got = optimize_loss(sc, base, data, opt, cons, fixed=~free, truss_of=best["truss_of"],
+        got = optimize_loss(sc, base, data, opt_best, cons, fixed=~free, truss_of=best["truss_of"],
                             cancel=cancel, on_stage=on_stage, coverage_k=coverage_k)  # fmt: skip
         return finish(got.cameras, got.lost_share, {
             "method": "descent",
@@ -630,7 +658,7 @@ def rank_and_polish(
     t0 = time.perf_counter()
     param = Parametrisation(base, free, cons, sc.search_range, assignment)
     v = param.variables(base)
-    cur = score(param.cameras(v))
+    cur = score(param.cameras(v), opt_best)
     start = cur
     scale = np.array(
         [1.0 / max(param.truss(i).length, 1.0) if kind == "t" else 1.0 for i, kind in param.slots]
@@ -648,7 +676,7 @@ def rank_and_polish(
                 trial = v.copy()
                 trial[q] += sign * step * scale[q]
                 trial = param.project(trial)
-                s = score(param.cameras(trial))
+                s = score(param.cameras(trial), opt_best)
                 evals += 1
                 if s < cur:
                     v, cur, improved = trial, s, True
@@ -698,8 +726,8 @@ SMOOTH_LINE_EVALS = 8
 #: picks its stages and is reported is always that of every sample. Samples 1/60 s apart
 #: are nearly the same game (the ball moves at most ~0.1 m between them): on simulated
 #: matches (seeds 100-129, four cameras, four splits) fitting on every 4th sample of the
-#: 60 Hz replay gave the same held-out share (0.980 % against 0.979 %) in a median 2.0 s
-#: against 6.8 s.
+#: 60 Hz replay gave the same held-out share (0.980 % against 0.979 % fitting on all) in
+#: a median 1.6 s against 4.9 s.
 SMOOTH_RATE_HZ = 15.0
 
 

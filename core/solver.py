@@ -82,6 +82,9 @@ class Result:
     optics: list | None = None  # per camera (lens, orientation), when given
     # every restart's final layout: (objective, cameras (N, 3), truss index per camera)
     candidates: list = field(default_factory=list)
+    # per candidate: the optics of its cameras, in its cameras' order (``optics`` is in
+    # the result's order; in a run that turns the cameras, each restart has its own)
+    candidate_optics: list = field(default_factory=list)
     # the compass polish of the best restarts (real views): candidates, evaluations,
     # objective before and after
     polish: dict | None = None
@@ -1043,6 +1046,7 @@ def _solve_general(
         history=history,
         restart_values=restart_values,
         candidates=candidates,
+        candidate_optics=[co if co is not None else optics for co in cand_optics],
         cancelled=cancelled,
         objective=float(rep.objective),
         active=active,

@@ -493,6 +493,7 @@ def replay_steps(
         z_R=sc.model.z_R,
         cancel=cancel,
         jobs=jobs,
+        field=sc.field,
     )
     kw = {"shape": shape, "dropout_s": dropout_s}
     rows = [(name, replay(plan, data, name=name, **kw), score(plan).value) for name, plan in plans]
@@ -549,8 +550,10 @@ def replay_objective(
     }
     if choice.active:
         solver["active_constraints"] = list(choice.active)
-    out = Layout.of(layout.plan.replace(cameras=choice.cameras), value=choice.value,
-                    solver=solver)  # fmt: skip
+    chosen = layout.plan.replace(cameras=choice.cameras)
+    if choice.optics is not None:  # each camera with the lens and turn it was scored with
+        chosen = chosen.replace(optics=tuple(choice.optics))
+    out = Layout.of(chosen, value=choice.value, solver=solver)
     if out.violations:  # never hidden: the command line refuses to write it, as any layout
         solver["violations"] = list(out.violations)
         out = Layout.of(out.plan, value=choice.value, solver=solver)
@@ -590,6 +593,7 @@ def replay_objective_steps(
             z_R=plan.scenario.model.z_R,
             cancel=cancel,
             jobs=jobs,
+            field=plan.scenario.field,
         )
     except CamplanError:
         if cancel is not None and cancel.is_set():  # cut short: "no sample times were read"
@@ -675,6 +679,7 @@ def failures_steps(
             logs,
             options or sampling.OccupancyOptions(),
             z_R=plan.scenario.model.z_R,
+            field=plan.scenario.field,
             cancel=cancel,
         )
     return _failures.failures(plan, data), data

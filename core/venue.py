@@ -56,17 +56,23 @@ _GEOMETRY_TO_FIELD = {
 
 
 def compare_fields(geo, chosen: Field) -> list:
-    """Where the field size a log reports (SSL_GeometryFieldSize) differs from ``chosen``.
+    """Where the field size a log reports (SSL_GeometryFieldSize, or the dict of its
+    fields that a log's summary keeps as ``field_geometry``) differs from ``chosen``.
 
     Only what the log actually states is compared.
     """
     if geo is None:
         return []
+    if isinstance(geo, dict):
+        stated = {k: v for k, v in geo.items() if isinstance(v, (int, float)) and v > 0}
+    else:
+        stated = {a: getattr(geo, a) for a in _GEOMETRY_TO_FIELD
+                  if geo.HasField(a) and getattr(geo, a) > 0}  # fmt: skip
     out = []
     for attr, name in _GEOMETRY_TO_FIELD.items():
-        if not geo.HasField(attr) or getattr(geo, attr) <= 0:
+        if attr not in stated:
             continue
-        a, b = float(getattr(geo, attr)), float(getattr(chosen, name))
+        a, b = float(stated[attr]), float(getattr(chosen, name))
         if abs(a - b) > 0.5:
             out.append(f"{attr} {a:g} mm in the log, {name} {b:g} mm in {chosen.name}")
     return out

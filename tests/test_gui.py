@@ -555,9 +555,9 @@ def test_a_cancelled_optimise_on_the_replay_applies_the_best_so_far(qtbot, tmp_p
     np.testing.assert_allclose(win.doc.cameras, got.cameras)
     read = usecases._replay_read
 
-    def cancelled_while_reading(logs, options, z_R, cancel=None, jobs=1):
+    def cancelled_while_reading(logs, options, z_R, cancel=None, jobs=1, field=None):
         cancel.set()
-        return (yield from read(logs, options, z_R=z_R, cancel=cancel, jobs=jobs))
+        return (yield from read(logs, options, z_R=z_R, cancel=cancel, jobs=jobs, field=field))
 
     monkeypatch.setattr(usecases, "_replay_read", cancelled_while_reading)
     run_job(qtbot, win, win.start_replay)  # the plain replay, cancelled: no error, no row

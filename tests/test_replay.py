@@ -931,6 +931,67 @@ def test_a_damaged_replay_log_is_recorded_with_the_layout(tmp_path):
     assert f"warning: {warnings[0]}" in err
 
 
+@pytest.mark.parametrize("method", ["compass", "descent"])
+def test_the_replay_objective_keeps_each_camera_with_its_own_lens(tmp_path, method):
+    """A plan of two lenses (one wide, one narrow): every restart is ranked with its own
+    cameras' lenses (the result's optics are in the written layout's order, which a
+    restart's cameras need not be in), and the layout written has each camera with the
+    lens it was scored with, so its replay is the figure the search reports."""
+    from camplan.core import usecases
+    from camplan.core.plan import Plan
+    from tests.simgame import SimMatch
+
+    log = SimMatch(duration_s=20.0, seed=6).write(tmp_path / "m.log")
+    wide, narrow = Optic(Lens(100.0, 80.0)), Optic(Lens(70.0, 55.0))
+    sc = Scenario.from_preset("ssl-div-b", camera_height=4000)
+    plan = Plan(sc, [[-2000.0, 0.0, 4000.0], [2000.0, 0.0, 4000.0]], optics=(wide, narrow))
+    layout, choice, data = run(usecases.replay_objective_steps(plan, [log], 2, method, seed=3,
+                                                             restarts=4))  # fmt: skip
+    solved = usecases.solve(plan, 2, seed=3, restarts=4)
+    res = solved.result
+    assert len(res.candidate_optics) == len(res.candidates) == 4
+    for k, (_, cams, _) in enumerate(res.candidates):
+        lenses = sorted(o.lens.hfov_deg for o in res.candidate_optics[k])
+        assert lenses == [70.0, 100.0]
+        ranked = next(r for r in choice.ranked if r["restart"] == k)
+        assert ranked["lost_share"] == replay(sc, cams, res.candidate_optics[k], data).lost_share
+    assert sorted(o.lens.hfov_deg for o in layout.optics) == [70.0, 100.0]
+    assert [o.lens.hfov_deg for o in layout.optics] == [o.lens.hfov_deg for o in choice.optics]
+    assert usecases.replay(layout.plan, data).lost_share == choice.lost_share
+    assert layout.value == pytest.approx(choice.value, rel=1e-9)
+
+
+def test_a_log_of_another_field_size_is_warned_of(tmp_path):
+    """A simulated Division A match replayed on a Division B plan (its geometry packets
+    say 12000 x 9000 mm): a warning names the log and both sizes, for camplan replay,
+    optimize --replay-log (kept in solver.replay.warnings) and the core's reader; a
+    Division B match on the same plan has none."""
+    from camplan.core.field import preset
+    from tests.simgame import MatchParams, SimMatch
+
+    div_a = MatchParams(field_length=12000.0, field_width=9000.0, robots_per_team=11)
+    a = SimMatch(duration_s=5.0, seed=1, params=div_a).write(tmp_path / "a.log")
+    b = SimMatch(duration_s=5.0, seed=1).write(tmp_path / "b.log")
+    want = (f"{a}: the log's field differs from ssl-div-b (the plan's): field_length 12000 mm "
+            "in the log, length 9000 mm in ssl-div-b; field_width 9000 mm in the log, width "
+            "6000 mm in ssl-div-b")  # fmt: skip
+    data = run(replay_steps([a, b], field=preset("ssl-div-b")))
+    assert [w for w in data.warnings if "field" in w] == [want]
+    assert not any("field" in w for w in run(replay_steps([a], field=preset("ssl-div-a"))).warnings)
+    assert not any("field" in w for w in run(replay_steps([a])).warnings)  # no field: no check
+    code, out, err = cli("optimize", "--preset", "ssl-div-b", "--cameras", "2", "--restarts",
+                         "2", "--replay-log", str(a), "--json", "--quiet")  # fmt: skip
+    assert code == 0, err
+    assert want in json.loads(out)["solver"]["replay"]["warnings"]
+    assert f"camplan: warning: {want}" in err
+    plan = tmp_path / "plan.json"
+    assert cli("optimize", "--preset", "ssl-div-b", "--cameras", "2", "--restarts", "1",
+               "--quiet", "--out", str(plan))[0] == 0  # fmt: skip
+    code, out, err = cli("replay", str(plan), "--log", str(a), "--log", str(b), "--quiet")
+    assert code == 0, err
+    assert f"camplan: warning: {want}" in err and f"{b}: the log's field" not in err
+
+
 def test_an_interrupted_solve_says_the_replay_was_skipped(tmp_path, monkeypatch):
     """Ctrl-C during the E''' restarts: the best E''' layout is written (exit 130) and the
     command says the logs were not replayed; no solver.replay is claimed."""

@@ -136,7 +136,8 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
     from camplan.core import usecases
 
     try:
-        data = _replay_data(args.replay_log, args, err, plan.scenario.model.z_R)
+        data = _replay_data(args.replay_log, args, err, plan.scenario.model.z_R,
+                            plan.scenario.field)  # fmt: skip
     except KeyboardInterrupt:
         printer.done("replay: interrupted while reading the logs; the best E''' layout kept")
         return solved.layout, True
@@ -440,7 +441,7 @@ def cmd_distribution(args, out, err) -> int:
     return 0
 
 
-def _replay_data(logs, args, err, z_R):
+def _replay_data(logs, args, err, z_R, field=None):
     from camplan.core.replay import REPLAY_RATE_HZ, replay_steps
     from camplan.core.sampling import OccupancyOptions
 
@@ -451,7 +452,7 @@ def _replay_data(logs, args, err, z_R):
         rate_hz=getattr(args, "rate", REPLAY_RATE_HZ),
     )
     data = _read_with_progress(
-        replay_steps(logs, opts, z_R=z_R), err, getattr(args, "quiet", False)
+        replay_steps(logs, opts, z_R=z_R, field=field), err, getattr(args, "quiet", False)
     )
     for w in data.warnings:
         err.write(f"camplan: warning: {w}\n")
