@@ -285,6 +285,8 @@ class JobsMixin:
             if frac is not None:
                 panel.progress.setValue(int(1000 * frac))
             panel.note.setText(text)
+        # the tab's note can be scrolled out of a small dock: the status bar says it too
+        self.statusBar().showMessage(panel.note.text())
 
     def _draw_solve_history(self) -> None:
         """Once the E''' solve is over, its whole chart: the worker forwards only the latest
@@ -294,6 +296,11 @@ class JobsMixin:
             k = min(len(values), len(best))
             self.optimise.set_points(values[:k], best[:k])
             self._solve_history = None
+            self.optimise.progress.setValue(1000)
+            if k:
+                self.optimise.best.setText(
+                    f"Best E''': {best[k - 1]:.4f} mm; now the search on the replay (Replay tab)"
+                )
 
     def _replay_optimise_done(self, got) -> None:
         self._draw_solve_history()
@@ -323,6 +330,7 @@ class JobsMixin:
                 + "."
             )
         self.last_replay_choice = choice
+        self.statusBar().showMessage(self.replay_panel.note.text(), 15000)
         self._say_if_infeasible(layout)
 
     def clear_replay(self) -> None:
@@ -491,9 +499,10 @@ def _search_stage(p: dict) -> tuple[float | None, str]:
         widths = list(SMOOTH_WIDTHS_MM)
         frac = (widths.index(p["width_mm"]) + 1) / len(widths) if p["width_mm"] in widths else None
         holes = f", {p['coverage_holes']} coverage holes" if p.get("coverage_holes") else ""
+        its = f"{p['iterations']} iteration" + ("" if p["iterations"] == 1 else "s")
         return frac, (
             f"Smoothed descent: {100 * p['exact']:.2f} % lost at width {p['width_mm']:g} mm "
-            f"({p['iterations']} iterations{holes})…"
+            f"({its}{holes})…"
         )
     return None, "Searching on the replay…"
 

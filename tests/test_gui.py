@@ -459,12 +459,13 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     win.optimise.seed.setValue(1)
     win.optimise.restarts.setValue(3)
     win.replay_panel.method.setCurrentIndex(1)
-    seen, notes, show = [], [], win._replay_optimise_progress
+    seen, notes, bests, show = [], [], [], win._replay_optimise_progress
 
     def follow(p):  # what the window was told as the job went, and what it said
         seen.append(p)
         show(p)
         notes.append(win.replay_panel.note.text())
+        bests.append(win.optimise.best.text())
 
     win._replay_optimise_progress = follow
     run_job(qtbot, win, win.start_replay_optimise, timeout=120_000)
@@ -487,6 +488,11 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     assert last == choice.polish["stages"][-1] and last["width_mm"] == 3.0
     assert any(f"Smoothed descent: {100 * last['exact']:.2f} % lost at width 3 mm" in t
                for t in notes)  # fmt: skip
+    # the solve's end: its bar full and its best said, before the search's end
+    assert win.optimise.progress.value() == 1000
+    best_solved = min(solve_items[-1][2])
+    assert f"Best E''': {best_solved:.4f} mm; now the search on the replay (Replay tab)" in bests
+    assert win.statusBar().currentMessage() == win.replay_panel.note.text()
     np.testing.assert_allclose(d.cameras, want.cameras)
     assert d.value == pytest.approx(want.value, rel=1e-9)
     got = win.last_replay_choice

@@ -205,6 +205,8 @@ def test_the_replay_objective_by_descent_from_the_command_line(tmp_path):
     doc = json.loads(out)
     info = doc["solver"]["replay"]
     assert info["method"] == "descent" and len(info["polish"]["stages"]) == 7
+    assert info["polish"]["fitted_every"] == 4  # 60 Hz read, fitted at 15
+    assert re.search(r"descent \(7 stages, [0-9.]+ s, fitted at 15 Hz\)", err), err
     best = 100 * info["ranked"][0]["lost_share"]
     assert f"replay: 3 restart layouts ranked, the best loses {best:.2f} %" in err
     lines = [ln for ln in err.splitlines() if ln.startswith("replay descent: width ")]

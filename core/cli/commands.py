@@ -165,7 +165,7 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
                                                 cancel=cancel, on_stage=stage)  # fmt: skip
     how = (
         f"the smoothed share's descent ({len(choice.polish['stages'])} stages, "
-        f"{choice.polish['elapsed_s']:.1f} s)"
+        f"{choice.polish['elapsed_s']:.1f} s{_fitted_on(choice.polish, data)})"
         if method == "descent"
         else f"polishing ({choice.polish['evaluations']} replays)"
     )
@@ -181,6 +181,15 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
         f"(the best E''' layout: {choice.before['value']:.4f} mm)"
     )
     return out, bool(hit)
+
+
+def _fitted_on(polish: dict, data) -> str:
+    """', fitted at 15 Hz' when the descent fitted on thinned samples (the shares
+    reported are of them all)."""
+    every = polish.get("fitted_every", 1)
+    if every <= 1 or data.period_s <= 0:
+        return ""
+    return f", fitted at {1.0 / (every * data.period_s):g} Hz"
 
 
 def _holes(n: int, always: bool = False) -> str:
