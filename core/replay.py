@@ -554,7 +554,8 @@ def rank_and_polish(
     descent, within its trust region of the ranked layout). ``cancel`` (a
     threading.Event), once set, stops the ranking and the polish at the next replay or
     iteration: the best layout so far is returned, ``polish["cancelled"]`` True.
-    ``on_stage`` is called as the search goes (a dict each time): once the restarts are
+    ``on_stage`` is called as the search goes (a dict each time, with ``"cameras"`` and
+    ``"optics"``: the layout it is at, in the ranked restart's order): once the restarts are
     ranked (``{"stage": "ranked", "layouts", "lost_share"}``, the best's share), after
     every pass of the compass search over the coordinates (``{"stage": "compass",
     "step_mm", "lost_share", "evaluations", "max_evaluations"}``, the step the pass used)
@@ -602,7 +603,8 @@ def rank_and_polish(
     ranked.sort(key=lambda c: (c["coverage_holes"], c["lost_share"], c["value"]))
     best = ranked[0]
     if on_stage is not None:
-        on_stage({"stage": "ranked", "layouts": len(ranked), "lost_share": best["lost_share"]})
+        on_stage({"stage": "ranked", "layouts": len(ranked), "lost_share": best["lost_share"],
+                  "cameras": best["cameras"].copy(), "optics": list(best["optics"])})  # fmt: skip
     base = best["cameras"].copy()
     opt_best = best["optics"]
     free = ~np.asarray(result.fixed, bool) if len(result.fixed) == n else np.ones(n, bool)
@@ -685,7 +687,8 @@ def rank_and_polish(
                 break
         if on_stage is not None:
             on_stage({"stage": "compass", "step_mm": step, "lost_share": float(cur[1]),
-                      "evaluations": evals, "max_evaluations": max_evals})  # fmt: skip
+                      "evaluations": evals, "max_evaluations": max_evals,
+                      "cameras": param.cameras(v), "optics": list(opt_best)})  # fmt: skip
         if not improved:
             step /= 2
     return finish(param.cameras(v), cur[1], {
@@ -891,7 +894,8 @@ def optimize_loss(
     lowest exact lost share seen at the end of a stage. ``truss_of``: the truss of every
     camera (the solver's ``Result.truss_of``), else they are dealt out in turn.
     ``cancel`` (a threading.Event), once set, ends the descent at its next iteration
-    with the best layout so far; ``on_stage`` is called with each stage as it ends. A
+    with the best layout so far; ``on_stage`` is called with each stage as it ends (its
+    record, with ``"cameras"`` where the stage ended and their ``"optics"``). A
     start that loses no sample is returned as it is (nothing to descend). Each line
     search evaluates the smoothed share at most ``line_evals`` times. A stage's layout
     that leaves more of the plan's coverage (at overlap ``coverage_k``) unseen than the
@@ -922,6 +926,11 @@ def optimize_loss(
 
     best_c, (holes0, best_l) = cams.copy(), exact(cams)
     before = best_l
+
+    def report(stage):
+        if on_stage is not None:
+            on_stage({**stage, "optics": list(opt)})
+
     stages: list = []
     for first in [cams] + [sc.cameras_array(c) for c in (starts or [])]:
         if (cancel is not None and cancel.is_set()) or best_l == 0.0:
@@ -938,7 +947,7 @@ def optimize_loss(
         lo = np.maximum(param.lo, v - trust_mm * scale)
         hi = np.minimum(param.hi, v + trust_mm * scale)
         c, lost = _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages,
-                          smooth, cancel, on_stage, line_evals, holes0)  # fmt: skip
+                          smooth, cancel, report, line_evals, holes0)  # fmt: skip
         if c is not None and lost < best_l:
             best_c, best_l = c, lost
     return LossChoice(best_c, best_l, before, stages, time.perf_counter() - t0, every)
@@ -974,8 +983,8 @@ def _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages, smoot
         holes, lost = exact(c)
         stages.append({"width_mm": w, "smoothed": float(f), "exact": lost, "iterations": its,
                        "coverage_holes": holes})  # fmt: skip
-        if on_stage is not None:
-            on_stage(stages[-1])
+        if on_stage is not None:  # the record, and the stage's cameras to show them
+            on_stage({**stages[-1], "cameras": c.copy()})
         if holes <= max_holes and lost < best_l:
             best_c, best_l = c.copy(), lost
     return best_c, best_l

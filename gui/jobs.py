@@ -42,6 +42,7 @@ class JobsMixin:
 
     def _job_failed(self, message: str) -> None:
         self.show_error(message)
+        self.on_cameras_changed()  # a search drew its cameras live: the plan's again
 
     def _job_ended(self) -> None:
         w = self.worker
@@ -285,6 +286,12 @@ class JobsMixin:
             if frac is not None:
                 panel.progress.setValue(int(1000 * frac))
             panel.note.setText(text)
+            if "cameras" in p:  # where the search is: the cameras move on the field
+                cams = np.asarray(p["cameras"])
+                n_fixed = int(self.doc.fixed.sum()) if len(self.doc.fixed) else 0
+                flags = np.arange(len(cams)) < n_fixed
+                self.view.setCameras(cams, flags, list(range(1, len(cams) + 1)))
+                self.refresh_views(cams, p.get("optics"))
         # the tab's note can be scrolled out of a small dock: the status bar says it too
         self.statusBar().showMessage(panel.note.text())
 

@@ -45,10 +45,10 @@ class Worker(QThread):
         self.requestInterruption()
 
     def run(self) -> None:
+        pending = None
         try:
             gen = self._make(self.cancel_event)
             last = 0.0
-            pending = None
             while True:
                 try:
                     p = next(gen)
@@ -65,9 +65,17 @@ class Worker(QThread):
                 self.sigProgress.emit(pending)
             self.sigDone.emit(self.result)
         except CamplanError as e:
+            self._flush(pending)
             self.sigFailed.emit(str(e))
         except Exception:  # a bug: show it rather than lose it in a thread
+            self._flush(pending)
             self.sigFailed.emit(traceback.format_exc())
+
+    def _flush(self, pending) -> None:
+        """The last progress record held back by the throttle, before a failure is told
+        (so that the window shows where the job was when it failed)."""
+        if pending is not None:
+            self.sigProgress.emit(pending)
 
     def stop_and_wait(self, timeout_ms: int = 5000) -> bool:
         """Cancel, wait for the thread to end, then disconnect it (used on close)."""

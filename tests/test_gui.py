@@ -485,7 +485,9 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
         "samples. Polishing it…"
     )
     last = [p for p in stages if "width_mm" in p][-1]  # throttled: the last always arrives
-    assert last == choice.polish["stages"][-1] and last["width_mm"] == 3.0
+    record = {k: v for k, v in last.items() if k not in ("cameras", "optics")}
+    assert record == choice.polish["stages"][-1]
+    assert last["width_mm"] == 3.0
     assert any(f"Smoothed descent: {100 * last['exact']:.2f} % lost at width 3 mm" in t
                for t in notes)  # fmt: skip
     # the solve's end: its bar full and its best said, before the search's end
@@ -529,6 +531,50 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
                f"{passes[-1]['evaluations']} replays" in t for t in notes)  # fmt: skip
     assert _search_stage(passes[-1])[0] == passes[-1]["evaluations"] / 300
     _feasible_on_trusses(d)
+
+
+def test_the_search_on_the_replay_moves_the_cameras_live_and_a_failure_puts_them_back(
+    qtbot, tmp_path, win, monkeypatch
+):
+    """Each stage of the search draws its cameras on the field; a search that fails after
+    a stage leaves the plan's cameras drawn (and the plan unchanged), not the stage's."""
+    from camplan.core import usecases
+    from camplan.core.errors import CamplanError
+    from tests.simgame import SimMatch
+
+    log = str(SimMatch(duration_s=10.0, seed=2).write(tmp_path / "b.log"))
+    real = usecases.replay_objective
+    drawn = []
+
+    def failing(plan, solved, data, logs=(), method="compass", *, cancel=None, on_stage=None):
+        def stage(st):
+            on_stage(st)
+            if st.get("stage") == "ranked":
+                drawn.append(st["cameras"].copy())
+                raise CamplanError("the search broke after the ranking")
+
+        return real(plan, solved, data, logs, method, cancel=cancel, on_stage=stage)
+
+    monkeypatch.setattr(usecases, "replay_objective", failing)
+    win.set_replay_logs([log])
+    win.optimise.n.setValue(2)
+    win.optimise.restarts.setValue(3)
+    before = win.doc.cameras.copy()
+    shown = []
+    show = win._replay_optimise_progress
+
+    def follow(p):
+        show(p)
+        if isinstance(p, dict) and "cameras" in p:
+            shown.append([(m.pos().x(), m.pos().y()) for m in win.view.markers])
+
+    win._replay_optimise_progress = follow
+    run_job(qtbot, win, win.start_replay_optimise)
+    assert "the search broke after the ranking" in win.last_error
+    np.testing.assert_allclose(shown[-1], drawn[-1][:, :2])  # the stage's, live
+    np.testing.assert_array_equal(win.doc.cameras, before)
+    now = [(m.pos().x(), m.pos().y()) for m in win.view.markers]
+    np.testing.assert_allclose(now, before[:, :2])
 
 
 def test_a_cancelled_optimise_on_the_replay_applies_the_best_so_far(qtbot, tmp_path, win,

@@ -664,7 +664,9 @@ def test_a_layout_that_loses_nothing_is_not_descended_and_stages_are_reported():
     # a ball behind a robot from both cameras (robot between it and each camera)
     hidden = _data([[0.0, 0.0]], [[(-110.0, 0.0, 150.0), (110.0, 0.0, 150.0)]])
     got = optimize_loss(sc, cams, hidden, widths=(50.0, 12.0), on_stage=seen.append)
-    assert got.before == 1.0 and seen == got.stages and len(seen) == 2
+    assert got.before == 1.0 and len(seen) == 2
+    live = ("cameras", "optics")  # shown as it goes, not kept in the record
+    assert [{k: v for k, v in p.items() if k not in live} for p in seen] == got.stages
 
 
 def test_ctrl_c_during_the_replay_objective_sets_its_cancel_event():
@@ -793,12 +795,18 @@ def test_the_descent_line_searches_keep_to_their_budget(monkeypatch):
 def test_the_replay_searches_report_their_progress(match_data):
     """on_stage: the ranking once (the best ranked share), every compass pass (its step,
     the share after it, the replays so far; steps halve only after a pass that moved
-    nothing), and each descent stage as optimize_loss records it."""
+    nothing), and each descent stage as optimize_loss records it; each with the cameras
+    it is at, whose replay is the share it reports."""
     sc = Scenario.from_preset("ssl-div-b", camera_height=4000)
     res = optimize(sc, 2, restarts=4, seed=1)
     seen: list = []
     comp = rank_and_polish(sc, res, match_data, max_evals=40, on_stage=seen.append)
+    cams = [p.pop("cameras") for p in seen]
+    assert all(len(p.pop("optics")) == 2 for p in seen)
     assert seen[0] == {"stage": "ranked", "layouts": 4, "lost_share": comp.ranked[0]["lost_share"]}
+    np.testing.assert_array_equal(cams[0], res.candidates[comp.ranked[0]["restart"]][1])
+    for p, c in zip(seen, cams):
+        assert replay(sc, c, None, match_data).lost_share == p["lost_share"]
     passes = seen[1:]
     assert passes and all(p["stage"] == "compass" for p in passes)
     assert passes[-1]["lost_share"] == comp.lost_share
@@ -812,7 +820,11 @@ def test_the_replay_searches_report_their_progress(match_data):
             assert a["lost_share"] == before[i]
     seen.clear()
     got = rank_and_polish(sc, res, match_data, polish="descent", on_stage=seen.append)
+    cams = [p.pop("cameras") for p in seen]
+    assert all(len(p.pop("optics")) == 2 for p in seen)
     assert seen[0]["stage"] == "ranked" and seen[1:] == got.polish["stages"]
+    for p, c in zip(seen[1:], cams[1:]):
+        assert replay(sc, c, None, match_data).lost_share == p["exact"]
 
 
 def test_the_replay_objective_never_opens_a_coverage_hole(tmp_path):
