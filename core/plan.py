@@ -463,7 +463,7 @@ def read_json(path) -> dict:
         return data
     except json.JSONDecodeError as e:
         raise FileFormatError(
-            path, f"not JSON: {e.msg} at line {e.lineno}, column {e.colno}"
+            path, f"not JSON: {e.msg.removesuffix(' at')} at line {e.lineno}, column {e.colno}"
         ) from None
     except RecursionError:
         raise FileFormatError(path, "not JSON this program reads: nested too deeply") from None

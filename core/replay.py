@@ -15,6 +15,7 @@ import time
 from collections.abc import Generator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -154,6 +155,23 @@ def _replay_one(task):
     from camplan.core.sampling import report_all
 
     return report_all(_replay_here(task))
+
+
+def check_logs(paths) -> None:
+    """Refuse, before a long solve, logs that cannot give a replay anything: an empty path,
+    a missing or unreadable file, a folder, a file that is not an SSL log (its header),
+    or one with no readable message after its header. Raises LogError (or
+    ParameterError for an empty path) naming the log and where."""
+    from camplan.core.logs import LogError, LogReader
+
+    for p in paths:
+        if str(p).strip() == "":
+            raise ParameterError("logs", "an empty path was given for a log")
+        with LogReader(p) as reader:
+            first = next(reader.frames(), None)
+            if first is None:
+                why = "; ".join(reader.warnings) or "the log ends after its file header"
+                raise LogError(p, f"no readable message to replay ({why})")
 
 
 #: What of a log's field geometry the replay compares with the plan's field: its size (a
@@ -517,14 +535,44 @@ class ReplayChoice:
     # per camera of ``cameras``: the lens and orientation it was scored with (the chosen
     # restart's own, in a run that turns the cameras)
     optics: list | None = None
+    # with a mounting grid: {"grid_mm", "objective_before", "objective_after"} (the E'''
+    # objective off and on the grid), as the solver records its own snapping
+    snapped: dict | None = None
 
 
 #: How :func:`rank_and_polish` polishes the best ranked restart: the compass search on
 #: the exact lost share, or the smoothed share's gradient descent.
 REPLAY_METHODS = ("compass", "descent")
 
-#: What the replay record keeps of every ranked restart layout.
+#: What the replay record keeps of every ranked layout: its restart (None: the solver's
+#: own result, ranked too when its polish or its grid moved it off every restart's
+#: layout), its E''' (mm), its coverage holes and its lost share.
 RANKED_KEYS = ("restart", "value", "coverage_holes", "lost_share")
+
+
+def _same_layout(a, b) -> bool:
+    """The same cameras, in any order."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if a.shape != b.shape:
+        return False
+    return bool(np.array_equal(a[np.lexsort(a.T[::-1])], b[np.lexsort(b.T[::-1])]))
+
+
+def descent_words(polish: dict, period_s: float) -> str:
+    """'7 stages, 0.1 s, fitted at 15 Hz': the descent's record in words (the rate only
+    when it fitted on thinned samples; the shares are of them all)."""
+    out = f"{len(polish.get('stages', []))} stages, {polish.get('elapsed_s', 0.0):.1f} s"
+    every = polish.get("fitted_every", 1)
+    if every > 1 and period_s > 0:
+        out += f", fitted at {1.0 / (every * period_s):g} Hz"
+    return out
+
+
+def ranked_words(ranked: list) -> str:
+    """'6 restart layouts' (and 'and the solver's own' when it was ranked too)."""
+    restarts = sum(r["restart"] is not None for r in ranked)
+    own = len(ranked) - restarts
+    return f"{restarts} restart layouts" + (" and the solver's own" if own else "")
 
 
 def rank_and_polish(
@@ -556,7 +604,8 @@ def rank_and_polish(
     iteration: the best layout so far is returned, ``polish["cancelled"]`` True.
     ``on_stage`` is called as the search goes (a dict each time, with ``"cameras"`` and
     ``"optics"``: the layout it is at, in the ranked restart's order): once the restarts are
-    ranked (``{"stage": "ranked", "layouts", "lost_share"}``, the best's share), after
+    ranked (``{"stage": "ranked", "layouts", "lost_share", "words"}``, the best's share
+    and :func:`ranked_words` of them), after
     every pass of the compass search over the coordinates (``{"stage": "compass",
     "step_mm", "lost_share", "evaluations", "max_evaluations"}``, the step the pass used)
     and with each stage
@@ -581,30 +630,37 @@ def rank_and_polish(
     # each restart's cameras with its own optics (in its cameras' order: the result's are
     # in the written layout's order, and in a run that turns the cameras, the best's)
     own = list(getattr(result, "candidate_optics", None) or [])
+    layouts: list[tuple[int | None, Any, Any, list]] = [
+        (k, cams, truss_of, optics_list(own[k], n) if k < len(own) and own[k] else opt)
+        for k, (_f, cams, truss_of) in enumerate(result.candidates or [])
+    ]
+    # the solver's own result, when its polish (or its grid) moved it off every restart's
+    # layout: what plain optimize writes is ranked too (restart None)
+    if not any(_same_layout(cams, result.cameras) for _, cams, _, _ in layouts):
+        layouts.append((None, result.cameras, result.truss_of, opt))
     ranked: list[dict] = []
-    for k, (f, cams, truss_of) in enumerate(
-        result.candidates or [(result.value, result.cameras, None)]
-    ):
+    for k, cams, truss_of, o in layouts:
         if ranked and stopped():
             break  # the ranked ones so far
-        o = optics_list(own[k], n) if result.candidates and k < len(own) and own[k] else opt
-        holes, ls, _ = score(cams, o)
+        rep = view_report(sc, cams, o, coverage_k)
         ranked.append(
             {
                 "restart": k,
-                "value": float(f),
-                "coverage_holes": holes,
-                "lost_share": ls,
+                "value": float(rep.value),
+                "coverage_holes": len(rep.holes),
+                "lost_share": replay(sc, cams, o, data).lost_share,
+                "objective": float(rep.objective),
                 "cameras": cams,
                 "truss_of": truss_of,
                 "optics": o,
             }
         )
-    ranked.sort(key=lambda c: (c["coverage_holes"], c["lost_share"], c["value"]))
+    ranked.sort(key=lambda c: (c["coverage_holes"], c["lost_share"], c["objective"]))
     best = ranked[0]
     if on_stage is not None:
         on_stage({"stage": "ranked", "layouts": len(ranked), "lost_share": best["lost_share"],
-                  "cameras": best["cameras"].copy(), "optics": list(best["optics"])})  # fmt: skip
+                  "words": ranked_words(ranked), "cameras": best["cameras"].copy(),
+                  "optics": list(best["optics"])})  # fmt: skip
     base = best["cameras"].copy()
     opt_best = best["optics"]
     free = ~np.asarray(result.fixed, bool) if len(result.fixed) == n else np.ones(n, bool)
@@ -619,8 +675,11 @@ def rank_and_polish(
         from camplan.core.solver import _order, _renumber
 
         param = Parametrisation(cams, free, cons, sc.search_range, assignment)
+        grid = None
         if cons.snap > 0:
             snapped = param.snap(cams)
+            off_grid = float(view_report(sc, cams, opt_best).objective)
+            grid = {"grid_mm": float(cons.snap), "objective_before": off_grid}
             if not np.array_equal(snapped, cams):
                 cams = snapped
                 lost = replay(sc, cams, opt_best, data).lost_share
@@ -631,9 +690,12 @@ def rank_and_polish(
         remap = {int(old): new for new, old in enumerate(order)}
         cams = cams[order]
         written = [opt_best[i] for i in order]
+        rep = view_report(sc, cams, written)
+        if grid is not None:
+            grid["objective_after"] = float(rep.objective)
         return ReplayChoice(
             cameras=cams,
-            value=float(view_report(sc, cams, written).value),
+            value=float(rep.value),
             lost_share=float(lost),
             before=dict(
                 zip(("coverage_holes", "lost_share"), score(result.cameras, opt)[:2]),
@@ -643,6 +705,7 @@ def rank_and_polish(
             polish=record,
             active=[_renumber(a, remap) for a in active],
             optics=written,
+            snapped=grid,
         )
 
     if polish == "descent":

@@ -31,6 +31,7 @@ from camplan.core.replay import (
     REPLAY_RATE_HZ,
     ReplayChoice,
     ReplayData,
+    check_logs,
     venue_cameras,
 )
 from camplan.core.replay import replay as _replay
@@ -548,14 +549,15 @@ def replay_objective(
         "polish": choice.polish,
         "warnings": list(data.warnings),
     }
-    if choice.active:
-        solver["active_constraints"] = list(choice.active)
     chosen = layout.plan.replace(cameras=choice.cameras)
     if choice.optics is not None:  # each camera with the lens and turn it was scored with
         chosen = chosen.replace(optics=tuple(choice.optics))
     out = Layout.of(chosen, value=choice.value, solver=solver)
-    if out.violations:  # never hidden: the command line refuses to write it, as any layout
-        solver["violations"] = list(out.violations)
+    # as solver_info records a solve: the three together whenever one of them says something
+    # (the violations are never hidden: the command line refuses to write such a layout)
+    if choice.active or out.violations or choice.snapped:
+        solver.update(active_constraints=list(choice.active),
+                      violations=list(out.violations), snapped=choice.snapped)  # fmt: skip
         out = Layout.of(out.plan, value=choice.value, solver=solver)
     return out, choice
 
@@ -582,6 +584,7 @@ def replay_objective_steps(
     no data); while ranking or polishing, the best layout so far."""
     if method not in REPLAY_METHODS:
         raise ParameterError("replay-method", f"{method!r}: choose compass or descent")
+    check_logs(logs)  # before the solve: a log that cannot be replayed is said at once
     solved = yield from solve_steps(plan, n_cameras, seed=seed, restarts=restarts,
                                     cancel=cancel)  # fmt: skip
     if cancel is not None and cancel.is_set():

@@ -13,7 +13,7 @@ from PySide6.QtWidgets import (
 
 from camplan.core import Distribution, usecases
 from camplan.core.errors import CamplanError
-from camplan.core.replay import SMOOTH_WIDTHS_MM
+from camplan.core.replay import SMOOTH_WIDTHS_MM, descent_words, ranked_words
 from camplan.core.samplecache import SampleCache
 from camplan.core.sampling import OccupancyOptions, read_log_steps
 from camplan.core.solver import Progress
@@ -43,6 +43,9 @@ class JobsMixin:
     def _job_failed(self, message: str) -> None:
         self.show_error(message)
         self.on_cameras_changed()  # a search drew its cameras live: the plan's again
+        if self.job in ("replay", "replay-optimise"):  # its note said it was still going
+            self.replay_panel.note.setText(f"Stopped: {message.splitlines()[0]}")
+            self.replay_panel.progress.setValue(0)
 
     def _job_ended(self) -> None:
         w = self.worker
@@ -228,6 +231,10 @@ class JobsMixin:
         results = [(r, value) for _name, r, value in replayed.rows]
         self.replay_panel.progress.setValue(1000)
         self.replay_panel.show_results(results)
+        self.last_replay_warnings = list(replayed.data.warnings)
+        if replayed.data.warnings:  # a log cut short, another field's log: said, not hidden
+            self.replay_panel.note.setText(_read_with_warnings(replayed.data.warnings))
+            self.statusBar().showMessage("; ".join(replayed.data.warnings), 15000)
         self.view.overlays.setVenueCameras(replayed.venue_cameras)
         self.last_replay = replayed
         if results:
@@ -246,6 +253,7 @@ class JobsMixin:
         seed, restarts = self.optimise.seed.value(), self.optimise.restarts.value()
         method = self.replay_panel.method.currentData()
         self.replay_panel.note.setText("Optimising E''' first…")
+        self.statusBar().showMessage("Optimising E''' first…")
 
         self.optimise.reset_plot()
         self.optimise.best.setText("Best E''': –")
@@ -276,6 +284,7 @@ class JobsMixin:
                 f"Optimising E''': restart {p.restart + 1} of {p.restarts}, "
                 f"best {p.best_value:.4f} mm"
             )
+            self.statusBar().showMessage(panel.note.text())
             return
         self._draw_solve_history()
         if hasattr(p, "bytes_read"):
@@ -325,19 +334,25 @@ class JobsMixin:
             how = (
                 f"the compass search ({choice.polish['evaluations']} replays)"
                 if choice.polish["method"] == "compass"
-                else f"the smoothed descent ({len(choice.polish['stages'])} stages)"
+                else "the smoothed descent "
+                f"({descent_words(choice.polish, replayed.data.period_s)})"
             )
             self.doc.apply_layout(layout, "Apply layout optimised on the replay")
             self._replay_done(replayed)  # its row in the table, its loss map
             self.replay_panel.note.setText(
                 f"Lost share {100 * choice.before['lost_share']:.2f} % for the best E''', "
-                f"{100 * choice.lost_share:.2f} % after ranking {len(choice.ranked)} restart "
-                f"layouts and {how}"
+                f"{100 * choice.lost_share:.2f} % after ranking {ranked_words(choice.ranked)} "
+                f"and {how}"
                 + (" (cancelled: best so far)" if choice.polish.get("cancelled") else "")
                 + "."
+                + (
+                    "\n" + _read_with_warnings(replayed.data.warnings)
+                    if replayed.data.warnings
+                    else ""
+                )  # fmt: skip
             )
         self.last_replay_choice = choice
-        self.statusBar().showMessage(self.replay_panel.note.text(), 15000)
+        self.statusBar().showMessage(self.replay_panel.note.text().replace("\n", " "), 15000)
         self._say_if_infeasible(layout)
 
     def clear_replay(self) -> None:
@@ -485,6 +500,11 @@ def _restarts_done(p) -> int:
     return int(1000 * (p.restart + min(p.iteration, 60) / 60) / p.restarts)
 
 
+def _read_with_warnings(warnings: list) -> str:
+    """The replay tab's line for what reading the logs warned of."""
+    return f"Read with {len(warnings)} warning(s): " + "; ".join(warnings)
+
+
 def _search_stage(p: dict) -> tuple[float | None, str]:
     """What the window says of one stage of the search on the replay: (the progress bar's
     fraction or None, the note)."""
@@ -494,7 +514,7 @@ def _search_stage(p: dict) -> tuple[float | None, str]:
         return 0.0, f"Ranking the restarts on {p['samples']} samples, then the {how}…"
     if stage == "ranked":
         return 0.0, (
-            f"Ranked {p['layouts']} restart layouts: the best loses "
+            f"Ranked {p['words']}: the best loses "
             f"{100 * p['lost_share']:.2f} % of samples. Polishing it…"
         )
     if stage == "compass":

@@ -102,6 +102,7 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.loss_map = None
         self.last_replay = None
         self.last_replay_choice = None  # the last optimise on the replay (ReplayChoice)
+        self.last_replay_warnings: list = []  # what reading the replay's logs warned of
         self._solve_history = None  # the E''' chart's lists while one is solved
         self._layer_levels: dict = {}  # layer index -> colour bar levels (kept while dragging)
         tabs = QTabWidget()

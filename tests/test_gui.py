@@ -1,6 +1,7 @@
 """The window, offscreen, through pytest-qt."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -476,10 +477,17 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     solve_items = [p for p in seen if isinstance(p, tuple)]
     assert solve_items and len(win.optimise.curve.getData()[0]) == len(solve_items[-1][1])
     stages = [p for p in seen if isinstance(p, dict)]
-    ranked = {"stage": "ranked", "layouts": 3, "lost_share": choice.ranked[0]["lost_share"]}
+    ranked = {
+        "stage": "ranked",
+        "layouts": 3,
+        "lost_share": choice.ranked[0]["lost_share"],
+        "words": "3 restart layouts",
+    }
     # the worker forwards the latest record at most every 50 ms: the ranking's may be
     # dropped for the first stage's, but what arrives is the search's own
-    assert all(p == ranked for p in stages if p.get("stage") == "ranked")
+    live = ("cameras", "optics")  # shown as it goes, not kept in the record
+    assert all({k: v for k, v in p.items() if k not in live} == ranked
+               for p in stages if p.get("stage") == "ranked")  # fmt: skip
     assert _search_stage(ranked)[1] == (
         f"Ranked 3 restart layouts: the best loses {100 * ranked['lost_share']:.2f} % of "
         "samples. Polishing it…"
@@ -503,7 +511,7 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     _feasible_on_trusses(d)
     note = win.replay_panel.note.text()
     assert f"{100 * choice.lost_share:.2f} % after ranking 3 restart layouts" in note
-    assert "smoothed descent (7 stages)" in note
+    assert re.search(r"smoothed descent \(7 stages, [0-9.]+ s, fitted at 15 Hz\)", note), note
     assert f"E''': {want.value:.4f} mm for the layout optimised" in win.optimise.best.text()
     # the chosen layout's replay is shown at once: its row, its loss map
     shown = win.replay_panel.results
@@ -575,6 +583,43 @@ def test_the_search_on_the_replay_moves_the_cameras_live_and_a_failure_puts_them
     np.testing.assert_array_equal(win.doc.cameras, before)
     now = [(m.pos().x(), m.pos().y()) for m in win.view.markers]
     np.testing.assert_allclose(now, before[:, :2])
+
+
+def test_the_replay_tab_says_what_reading_warned_of_and_when_a_job_stopped(qtbot, tmp_path,
+                                                                            win):  # fmt: skip
+    """A Division B log replayed on the window's F180 plan: the tab and the status bar say
+    the log's field is another size (the core's warning, word for word); an optimise on
+    a log that cannot be replayed is refused before any restart is solved, and the tab
+    says it stopped instead of showing the last progress."""
+    from camplan.core import usecases
+    from tests.simgame import SimMatch
+
+    log = str(SimMatch(duration_s=5.0, seed=2).write(tmp_path / "b.log"))
+    win.set_replay_logs([log])
+    run_job(qtbot, win, win.start_replay)
+    want = run_core_replay(usecases, win.doc.plan, log).data.warnings
+    assert any("the log's field differs from" in w for w in want)
+    assert win.last_replay_warnings == want
+    note = win.replay_panel.note.text()
+    assert note == f"Read with {len(want)} warning(s): " + "; ".join(want)
+    assert win.replay_panel.table.rowCount() == len(win.last_replay.rows) >= 1
+    bad = tmp_path / "text.log"
+    bad.write_text("not a log at all")
+    win.set_replay_logs([log, str(bad)])
+    win.optimise.n.setValue(2)
+    before = win.doc.cameras.copy()
+    run_job(qtbot, win, win.start_replay_optimise)
+    assert "text.log" in win.last_error and "not an SSL log" in win.last_error
+    assert win.replay_panel.note.text().startswith("Stopped: ")
+    assert "not an SSL log" in win.replay_panel.note.text()
+    assert len(win.optimise.curve.getData()[0] or []) == 0  # no restart was solved
+    np.testing.assert_array_equal(win.doc.cameras, before)
+
+
+def run_core_replay(usecases, plan, log):
+    from camplan.core.solver import run
+
+    return run(usecases.replay_steps([("this layout", plan)], [log]))
 
 
 def test_a_cancelled_optimise_on_the_replay_applies_the_best_so_far(qtbot, tmp_path, win,

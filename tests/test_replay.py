@@ -212,7 +212,7 @@ def test_the_replay_objective_by_descent_from_the_command_line(tmp_path):
     lines = [ln for ln in err.splitlines() if ln.startswith("replay descent: width ")]
     assert [ln.split()[3] for ln in lines] == ["200", "100", "50", "25", "12", "6", "3"]
     last = info["polish"]["stages"][-1]
-    assert f"the layout written has E''' = {doc['objective']['value']:.4f} mm" in err
+    assert f"the layout chosen has E''' = {doc['objective']['value']:.4f} mm" in err
     assert f"exact {100 * last['exact']:.2f} % ({last['iterations']} iterations)" in lines[-1]
     assert info["lost_share"] <= info["ranked"][0]["lost_share"] <= info["before"]["lost_share"]
     assert info["polish"]["lost_share_after"] == info["lost_share"]
@@ -803,7 +803,8 @@ def test_the_replay_searches_report_their_progress(match_data):
     comp = rank_and_polish(sc, res, match_data, max_evals=40, on_stage=seen.append)
     cams = [p.pop("cameras") for p in seen]
     assert all(len(p.pop("optics")) == 2 for p in seen)
-    assert seen[0] == {"stage": "ranked", "layouts": 4, "lost_share": comp.ranked[0]["lost_share"]}
+    assert seen[0] == {"stage": "ranked", "layouts": 4, "lost_share": comp.ranked[0]["lost_share"],
+                       "words": "4 restart layouts"}  # fmt: skip
     np.testing.assert_array_equal(cams[0], res.candidates[comp.ranked[0]["restart"]][1])
     for p, c in zip(seen, cams):
         assert replay(sc, c, None, match_data).lost_share == p["lost_share"]
@@ -975,6 +976,86 @@ def test_the_replay_objective_keeps_each_camera_with_its_own_lens(tmp_path, meth
     assert layout.value == pytest.approx(choice.value, rel=1e-9)
 
 
+def test_the_solvers_own_layout_is_ranked_too(tmp_path):
+    """A narrow lens, so that the solver's compass polish moves its best off every
+    restart's layout: that layout (what plain optimize writes) is ranked too, as restart
+    None with its own E''', coverage holes and lost share, so the search never ends with
+    more holes than the E''' result; every ranked value is E''' (mm), comparable with
+    ``before``. With --snap the three keys of the solver's record are written as
+    plain optimize writes them (active_constraints, violations, snapped)."""
+    from camplan.core import usecases
+    from camplan.core.plan import Plan
+    from camplan.core.replay import _same_layout
+    from tests.simgame import SimMatch
+
+    log = SimMatch(duration_s=20.0, seed=6).write(tmp_path / "m.log")
+    sc = Scenario.from_preset("ssl-div-b", camera_height=4000)
+    narrow = Optic(Lens(70.0, 55.0))
+    plan = Plan(sc, [[0.0, 0.0, 4000.0]] * 2, optics=(narrow, narrow))
+    for method in ("compass", "descent"):
+        layout, choice, data = run(usecases.replay_objective_steps(plan, [log], 2, method,
+                                                                 seed=0, restarts=3))  # fmt: skip
+        res = usecases.solve(plan, 2, seed=0, restarts=3).result
+        assert res.polish["after"] < res.polish["before"]  # the polish moved it
+        assert not any(_same_layout(c, res.cameras) for _, c, _ in res.candidates)
+        own = [r for r in choice.ranked if r["restart"] is None]
+        assert len(own) == 1 and len(choice.ranked) == 4
+        assert own[0]["value"] == pytest.approx(res.value, rel=1e-12)
+        assert own[0]["value"] == pytest.approx(choice.before["value"], rel=1e-12)
+        assert own[0]["coverage_holes"] == choice.before["coverage_holes"]
+        assert own[0]["lost_share"] == choice.before["lost_share"]
+        assert choice.ranked[0]["coverage_holes"] <= choice.before["coverage_holes"]
+        assert len(layout.report.holes) <= choice.before["coverage_holes"]
+        for r in choice.ranked:
+            if r["restart"] is not None:
+                cams = res.candidates[r["restart"]][1]
+                want = usecases.score(plan.replace(cameras=cams)).value
+                assert r["value"] == pytest.approx(want, rel=1e-9)
+    assert "active_constraints" not in layout.solver  # nothing binds, no grid: as optimize
+    code, out, err = cli("optimize", "--preset", "ssl-div-b", "--cameras", "2", "--restarts",
+                         "2", "--snap", "300", "--replay-log", str(log), "--json")  # fmt: skip
+    assert code == 0, err
+    solver = json.loads(out)["solver"]
+    assert solver["active_constraints"] == [] and solver["violations"] == []
+    assert solver["snapped"]["grid_mm"] == 300.0
+    assert {"objective_before", "objective_after"} <= set(solver["snapped"])
+    assert "after ranking 2 restart layouts" in err
+
+
+def test_a_log_that_cannot_be_replayed_is_refused_before_the_solve(tmp_path):
+    """optimize --replay-log with a missing file, a folder, an empty file, a text file or
+    a log with nothing after its header: one line naming the log, exit 2, before any
+    restart is solved; the window's use case refuses it before solving too."""
+    from camplan.core import usecases
+    from camplan.core.logs import LogError
+    from camplan.core.plan import Plan
+    from tests.simgame import SimMatch
+
+    good = SimMatch(duration_s=3.0, seed=1).write(tmp_path / "good.log")
+    (tmp_path / "empty.log").write_bytes(b"")
+    (tmp_path / "text.log").write_text("not a log, just text" * 3)
+    (tmp_path / "header.log").write_bytes(good.read_bytes()[:16])
+    (tmp_path / "folder.log").mkdir()
+    cases = {
+        "missing.log": "no such file",
+        "folder.log": "folder",
+        "empty.log": "empty file",
+        "text.log": "not an SSL log",
+        "header.log": "no readable message to replay",
+    }
+    for name, why in cases.items():
+        bad = str(tmp_path / name)
+        code, out, err = cli("optimize", "--cameras", "2", "--restarts", "2", "--replay-log",
+                             str(good), "--replay-log", bad)  # fmt: skip
+        assert code == 2 and out == "", (name, err)
+        assert name in err and why in err, (name, err)
+        assert "restart" not in err and "Traceback" not in err, (name, err)
+        gen = usecases.replay_objective_steps(Plan(Scenario.from_preset("ssl-div-b")),
+                                              [good, bad], 2)  # fmt: skip
+        with pytest.raises(LogError, match=why):
+            next(gen)  # nothing solved first
+
+
 def test_a_log_of_another_field_size_is_warned_of(tmp_path):
     """A simulated Division A match replayed on a Division B plan (its geometry packets
     say 12000 x 9000 mm): a warning names the log and both sizes, for camplan replay,
@@ -1048,6 +1129,7 @@ def test_the_replay_objective_keeps_to_the_mounting_grid(tmp_path, method):
     sc = Scenario.from_preset("ssl-div-b")
     info = doc["solver"]["replay"]
     assert replay(sc, cams, None, data).lost_share == pytest.approx(info["lost_share"])
-    assert doc["feasible"] is True and "snapped" not in doc["solver"]
+    assert doc["feasible"] is True and doc["solver"]["snapped"]["grid_mm"] == 250.0
+    assert doc["solver"]["violations"] == [] and "active_constraints" in doc["solver"]
     assert info["polish"]["snapped_mm"] == 250.0  # the search had left the grid
     assert info["polish"]["lost_share_after"] == info["lost_share"]

@@ -82,6 +82,10 @@ def cmd_optimize(args, out, err) -> int:
         raise UsageError("--replay-method needs --replay-log LOG (the logs to replay)")
     if any(not str(p).strip() for p in args.replay_log or []):
         raise UsageError("--replay-log: an empty path was given for a log")
+    if args.replay_log:  # a log that cannot be replayed is said now, not after the solve
+        from camplan.core.replay import check_logs
+
+        check_logs(args.replay_log)
     plan, new_optic = plan_from_args(args, err)
     n = args.cameras if args.cameras is not None else plan.n_cameras
     if args.cameras is None and not n:
@@ -108,8 +112,9 @@ def cmd_optimize(args, out, err) -> int:
             out.write(layout_text(layout))
         raise UsageError(
             f"the result breaks {len(layout.violations)} mounting constraint(s) "
-            f"({layout.violations[0]}); nothing written (--allow-violations writes it, "
-            'marked "feasible": false)'
+            f"({'; '.join(layout.violations[:3])}"
+            + ("; ..." if len(layout.violations) > 3 else "")
+            + '); nothing written (--allow-violations writes it, marked "feasible": false)'
         )
     extra_text = ""
     if layout.plan.options.robust is not None and layout.plan.n_cameras >= 2:
@@ -134,6 +139,7 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
     (the layout, whether Ctrl-C stopped it): stopped while the logs are read, the E'''
     layout is kept; stopped while ranking or polishing, the best layout so far."""
     from camplan.core import usecases
+    from camplan.core.replay import descent_words, ranked_words
 
     try:
         data = _replay_data(args.replay_log, args, err, plan.scenario.model.z_R,
@@ -147,7 +153,7 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
     def stage(st):
         kind = st.get("stage")
         if kind == "ranked":
-            line = (f"replay: {st['layouts']} restart layouts ranked, the best loses "
+            line = (f"replay: {st['words']} ranked, the best loses "
                     f"{100 * st['lost_share']:.2f} %")  # fmt: skip
         elif kind == "compass":
             line = (f"replay compass: step {st['step_mm']:g} mm, lost share "
@@ -164,8 +170,7 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
         out, choice = usecases.replay_objective(plan, solved, data, args.replay_log, method,
                                                 cancel=cancel, on_stage=stage)  # fmt: skip
     how = (
-        f"the smoothed share's descent ({len(choice.polish['stages'])} stages, "
-        f"{choice.polish['elapsed_s']:.1f} s{_fitted_on(choice.polish, data)})"
+        f"the smoothed share's descent ({descent_words(choice.polish, data.period_s)})"
         if method == "descent"
         else f"polishing ({choice.polish['evaluations']} replays)"
     )
@@ -173,23 +178,14 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
         f"replay: lost share {100 * choice.before['lost_share']:.2f} % for the best E''' "
         f"layout{_holes(choice.before['coverage_holes'])}, "
         f"{100 * choice.lost_share:.2f} % ({_holes(len(out.report.holes), True)}) "
-        f"after ranking {len(choice.ranked)} restart layouts "
+        f"after ranking {ranked_words(choice.ranked)} "
         f"and {how}" + ("; interrupted, best so far kept" if hit else "")
     )
     printer.done(
-        f"replay: the layout written has E''' = {choice.value:.4f} mm "
+        f"replay: the layout chosen has E''' = {choice.value:.4f} mm "
         f"(the best E''' layout: {choice.before['value']:.4f} mm)"
     )
     return out, bool(hit)
-
-
-def _fitted_on(polish: dict, data) -> str:
-    """', fitted at 15 Hz' when the descent fitted on thinned samples (the shares
-    reported are of them all)."""
-    every = polish.get("fitted_every", 1)
-    if every <= 1 or data.period_s <= 0:
-        return ""
-    return f", fitted at {1.0 / (every * data.period_s):g} Hz"
 
 
 def _holes(n: int, always: bool = False) -> str:
