@@ -425,13 +425,14 @@ class LogReader:
                 self._warn(
                     f"garbage at byte offset {start}{where}: impossible message "
                     f"header (timestamp {ts}, type {mtype}, size {size}); reading "
-                    "stopped"
+                    f"stopped{self._left_unread(start)}"
                 )
                 break
             if not self.compressed and start + 16 + size > self.total_bytes:
                 self._warn(
                     f"message at byte offset {start} claims {size} payload bytes but "
                     f"only {self.total_bytes - start - 16} are left; reading stopped"
+                    f"{self._left_unread(start)}"
                 )
                 break
             if mtype in (BLANK, INDEX):
@@ -443,6 +444,7 @@ class LogReader:
                 self._warn(
                     f"message at byte offset {start}{where} claims {size} payload "
                     f"bytes, more than the limit of {MAX_PAYLOAD}; reading stopped"
+                    f"{self._left_unread(start)}"
                 )
                 break
             end = pos + 16 + size
@@ -501,6 +503,15 @@ class LogReader:
             self._pos += take
             left -= take
         return True
+
+    def _left_unread(self, start: int) -> str:
+        """' (the last 1.9 MB, 90 % of the file, not read)': how much of an uncompressed
+        file a stop at ``start`` leaves out, so that a warning says what it costs."""
+        left = self.total_bytes - start
+        if self.compressed or left <= 0 or self.total_bytes <= 0:
+            return ""
+        return (f" (the last {left / 1e6:.3g} MB, {100 * left / self.total_bytes:.0f} % "
+                "of the file, not read)")  # fmt: skip
 
     def _warn(self, text: str) -> None:
         self.warnings.append(f"{self.path}: {text}")

@@ -144,6 +144,12 @@ def test_damage_ends_reading_with_offset_and_keeps_what_was_read(tmp_path, sim_l
     assert len(msgs) == 100
     assert len(reader.warnings) == 1
     assert f"byte offset {off}" in reader.warnings[0] and str(path) in reader.warnings[0]
+    if how in ("huge size", "size past end", "garbage"):  # it says what the stop costs
+        left = path.stat().st_size - off
+        pct = round(100 * left / path.stat().st_size)
+        assert reader.warnings[0].endswith(
+            f"reading stopped (the last {left / 1e6:.3g} MB, {pct} % of the file, not read)"
+        ), reader.warnings[0]
 
 
 def test_gzip_damage(tmp_path, sim_log):
