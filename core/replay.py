@@ -540,6 +540,44 @@ class ReplayChoice:
     snapped: dict | None = None
 
 
+#: Replays the search on the mounting grid may spend after snapping (see
+#: :func:`_grid_search`).
+GRID_MAX_EVALS = 60
+
+
+def _grid_search(param, cams, cur, score, grid_mm, max_evals, stopped):
+    """A compass search on the mounting grid, from snapped ``cams`` scored ``cur``: each
+    free coordinate one grid step either way (along the truss for a truss camera), then
+    snapped again; a move is kept when it lowers ``score`` ((coverage holes, lost share,
+    objective)), until a pass over the coordinates moves nothing or ``max_evals``
+    replays are spent. Snapping after a search that ran off the grid can undo part of
+    what it gained; this takes back what a grid step can. Returns (cameras, score,
+    replays)."""
+    v = param.variables(cams)
+    scale = np.array(
+        [1.0 / max(param.truss(i).length, 1.0) if kind == "t" else 1.0 for i, kind in param.slots]
+    )
+    evals = 0
+    improved = True
+    while improved and evals < max_evals and not stopped():
+        improved = False
+        for q in range(len(v)):
+            for sign in (1.0, -1.0):
+                if evals >= max_evals or stopped():
+                    return cams, cur, evals
+                trial = v.copy()
+                trial[q] += sign * grid_mm * scale[q]
+                moved = param.snap(param.cameras(param.project(trial)))
+                if np.array_equal(moved, cams):
+                    continue  # the step rounds back to where it is: no replay
+                s = score(moved)
+                evals += 1
+                if s < cur:
+                    cams, cur, v, improved = moved, s, param.variables(moved), True
+                    break
+    return cams, cur, evals
+
+
 #: How :func:`rank_and_polish` polishes the best ranked restart: the compass search on
 #: the exact lost share, or the smoothed share's gradient descent.
 REPLAY_METHODS = ("compass", "descent")
@@ -670,8 +708,9 @@ def rank_and_polish(
 
     def finish(cams, lost, record):
         """The chosen cameras as the solver hands out its own: snapped to the mounting
-        grid, fixed cameras first then by x and y, with the constraints that bind there.
-        The lost share and E''' are those of these cameras."""
+        grid (then searched on it, :func:`_grid_search`), fixed cameras first then by x
+        and y, with the constraints that bind there. The lost share and E''' are those of
+        these cameras."""
         from camplan.core.solver import _order, _renumber
 
         param = Parametrisation(cams, free, cons, sc.search_range, assignment)
@@ -681,10 +720,14 @@ def rank_and_polish(
             off_grid = float(view_report(sc, cams, opt_best).objective)
             grid = {"grid_mm": float(cons.snap), "objective_before": off_grid}
             if not np.array_equal(snapped, cams):
-                cams = snapped
-                lost = replay(sc, cams, opt_best, data).lost_share
+                cur = score(snapped, opt_best)
+                cams, after, evals = _grid_search(param, snapped, cur, lambda c: score(c, opt_best),
+                                                  cons.snap, GRID_MAX_EVALS, stopped)  # fmt: skip
+                lost = after[1]
                 record["snapped_mm"] = float(cons.snap)
                 record["lost_share_after"] = float(lost)
+                record["grid_search"] = {"evaluations": evals, "lost_share_snapped": float(cur[1]),
+                                         "lost_share_after": float(lost)}  # fmt: skip
         active = param.active(param.variables(cams))
         order = _order(cams, int((~free).sum()))
         remap = {int(old): new for new, old in enumerate(order)}

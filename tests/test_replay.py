@@ -1108,6 +1108,37 @@ def test_an_interrupted_solve_says_the_replay_was_skipped(tmp_path, monkeypatch)
     assert "replay" not in json.loads(out_path.read_text())["solver"]
 
 
+def test_the_search_on_the_grid_ends_where_no_grid_step_helps(match_data):
+    """--snap after the search: the snapped layout is searched on the grid (one grid step
+    per coordinate, either way), so that no single step lowers the lost share any more
+    (when it ended before its budget), and the share is never above the snapped one."""
+    from camplan.core.constraints import Constraints
+    from camplan.core.replay import GRID_MAX_EVALS
+
+    sc = Scenario.from_preset("ssl-div-b", camera_height=4000)
+    res = optimize(sc, 2, restarts=3, seed=2)
+    cons = Constraints(snap=250.0)
+    searched = []
+    for method in ("compass", "descent"):
+        got = rank_and_polish(sc, res, match_data, constraints=cons, polish=method, max_evals=40)
+        assert np.allclose(got.cameras[:, :2] / 250.0, np.round(got.cameras[:, :2] / 250.0))
+        assert got.lost_share == replay(sc, got.cameras, None, match_data).lost_share
+        grid = got.polish.get("grid_search")
+        if grid is None:  # the search ended on the grid: nothing to take back
+            continue
+        assert grid["lost_share_after"] == got.lost_share <= grid["lost_share_snapped"]
+        searched.append(grid["lost_share_after"] < grid["lost_share_snapped"])
+        if grid["evaluations"] < GRID_MAX_EVALS:
+            for i in range(len(got.cameras)):
+                for axis in (0, 1):
+                    for step in (-250.0, 250.0):
+                        moved = got.cameras.copy()
+                        moved[i, axis] += step
+                        near = replay(sc, moved, None, match_data).lost_share
+                        assert near >= got.lost_share, (method, i, axis, step)
+    assert any(searched)  # here the descent's snapped layout gains from the grid search
+
+
 @pytest.mark.parametrize("method", ["compass", "descent"])
 def test_the_replay_objective_keeps_to_the_mounting_grid(tmp_path, method):
     """--snap: the replay-optimised cameras are on the grid too (the searches move them
@@ -1133,3 +1164,6 @@ def test_the_replay_objective_keeps_to_the_mounting_grid(tmp_path, method):
     assert doc["solver"]["violations"] == [] and "active_constraints" in doc["solver"]
     assert info["polish"]["snapped_mm"] == 250.0  # the search had left the grid
     assert info["polish"]["lost_share_after"] == info["lost_share"]
+    grid = info["polish"]["grid_search"]  # then searched on the grid, never worse
+    assert 0 < grid["evaluations"] <= 60
+    assert grid["lost_share_after"] == info["lost_share"] <= grid["lost_share_snapped"]
