@@ -607,10 +607,18 @@ def descent_words(polish: dict, period_s: float) -> str:
 
 
 def ranked_words(ranked: list) -> str:
-    """'6 restart layouts' (and 'and the solver's own' when it was ranked too)."""
+    """'6 restart layouts' (and '(and the solver's own)' when it was ranked too)."""
     restarts = sum(r["restart"] is not None for r in ranked)
     own = len(ranked) - restarts
-    return f"{restarts} restart layouts" + (" and the solver's own" if own else "")
+    return f"{restarts} restart layouts" + (" (and the solver's own)" if own else "")
+
+
+def grid_words(polish: dict) -> str:
+    """', then 31 replays on the 250 mm grid' when the search went on on the grid."""
+    g = polish.get("grid_search")
+    if not g:
+        return ""
+    return f", then {g['evaluations']} replays on the {polish['snapped_mm']:g} mm grid"
 
 
 def rank_and_polish(
@@ -647,7 +655,9 @@ def rank_and_polish(
     every pass of the compass search over the coordinates (``{"stage": "compass",
     "step_mm", "lost_share", "evaluations", "max_evaluations"}``, the step the pass used)
     and with each stage
-    of the descent as it ends (:func:`optimize_loss`'s stage dicts).
+    of the descent as it ends (:func:`optimize_loss`'s stage dicts); with a mounting grid,
+    once the search on it ends (``{"stage": "grid", "grid_mm", "evaluations",
+    "lost_share_snapped", "lost_share_after"}``).
     """
     if polish not in REPLAY_METHODS:
         raise ParameterError("replay-method", f"{polish!r}: choose compass or descent")
@@ -728,6 +738,9 @@ def rank_and_polish(
                 record["lost_share_after"] = float(lost)
                 record["grid_search"] = {"evaluations": evals, "lost_share_snapped": float(cur[1]),
                                          "lost_share_after": float(lost)}  # fmt: skip
+                if on_stage is not None:
+                    on_stage({"stage": "grid", "grid_mm": float(cons.snap), **record["grid_search"],
+                              "cameras": cams.copy(), "optics": list(opt_best)})  # fmt: skip
         active = param.active(param.variables(cams))
         order = _order(cams, int((~free).sum()))
         remap = {int(old): new for new, old in enumerate(order)}

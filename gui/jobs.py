@@ -13,7 +13,7 @@ from PySide6.QtWidgets import (
 
 from camplan.core import Distribution, usecases
 from camplan.core.errors import CamplanError
-from camplan.core.replay import SMOOTH_WIDTHS_MM, descent_words, ranked_words
+from camplan.core.replay import SMOOTH_WIDTHS_MM, descent_words, grid_words, ranked_words
 from camplan.core.samplecache import SampleCache
 from camplan.core.sampling import OccupancyOptions, read_log_steps
 from camplan.core.solver import Progress
@@ -342,7 +342,7 @@ class JobsMixin:
             self.replay_panel.note.setText(
                 f"Lost share {100 * choice.before['lost_share']:.2f} % for the best E''', "
                 f"{100 * choice.lost_share:.2f} % after ranking {ranked_words(choice.ranked)} "
-                f"and {how}"
+                f"and {how}{grid_words(choice.polish)}"
                 + (" (cancelled: best so far)" if choice.polish.get("cancelled") else "")
                 + "."
                 + (
@@ -521,6 +521,12 @@ def _search_stage(p: dict) -> tuple[float | None, str]:
         return min(1.0, p["evaluations"] / max(p["max_evaluations"], 1)), (
             f"Compass search: {100 * p['lost_share']:.2f} % lost after {p['evaluations']} "
             f"replays (step {p['step_mm']:g} mm)…"
+        )
+    if stage == "grid":
+        return 1.0, (
+            f"On the {p['grid_mm']:g} mm mounting grid: {100 * p['lost_share_snapped']:.2f} % "
+            f"lost once snapped, {100 * p['lost_share_after']:.2f} % after "
+            f"{p['evaluations']} replays on it…"
         )
     if "width_mm" in p:  # a stage of the smoothed descent
         widths = list(SMOOTH_WIDTHS_MM)

@@ -1188,3 +1188,19 @@ def test_aim_checkbox_and_the_window_optimise_equal_the_core(qtbot, win):
     assert any(o.orientation.pitch != 0.0 for o in d.optics)
     assert all(abs(o.orientation.pitch) <= 20.0 for o in d.optics)
     assert d.value == pytest.approx(core.value, rel=1e-12)
+
+
+def test_the_search_stage_notes_name_their_figures():
+    """The Replay tab's note for each kind of stage the core reports (values as given)."""
+    from camplan.gui.jobs import _search_stage
+
+    grid = {"stage": "grid", "grid_mm": 250.0, "evaluations": 21}
+    frac, text = _search_stage({**grid, "lost_share_snapped": 0.00391, "lost_share_after": 0.00349})
+    assert frac == 1.0
+    assert text == ("On the 250 mm mounting grid: 0.39 % lost once snapped, 0.35 % after 21 "
+                    "replays on it…")  # fmt: skip
+    frac, text = _search_stage({"width_mm": 12.0, "exact": 0.0052, "iterations": 1,
+                                "smoothed": 0.005, "coverage_holes": 2})  # fmt: skip
+    assert frac == 5 / 7
+    assert text == "Smoothed descent: 0.52 % lost at width 12 mm (1 iteration, 2 coverage holes)…"
+    assert _search_stage({"stage": "later"}) == (None, "Searching on the replay…")

@@ -1120,13 +1120,19 @@ def test_the_search_on_the_grid_ends_where_no_grid_step_helps(match_data):
     cons = Constraints(snap=250.0)
     searched = []
     for method in ("compass", "descent"):
-        got = rank_and_polish(sc, res, match_data, constraints=cons, polish=method, max_evals=40)
+        seen: list = []
+        got = rank_and_polish(sc, res, match_data, constraints=cons, polish=method,
+                              max_evals=40, on_stage=seen.append)  # fmt: skip
         assert np.allclose(got.cameras[:, :2] / 250.0, np.round(got.cameras[:, :2] / 250.0))
         assert got.lost_share == replay(sc, got.cameras, None, match_data).lost_share
         grid = got.polish.get("grid_search")
         if grid is None:  # the search ended on the grid: nothing to take back
             continue
         assert grid["lost_share_after"] == got.lost_share <= grid["lost_share_snapped"]
+        told = seen[-1]  # the last stage reported: the search on the grid
+        assert told["stage"] == "grid" and told["grid_mm"] == 250.0
+        assert {k: told[k] for k in grid} == grid
+        assert replay(sc, told["cameras"], None, match_data).lost_share == got.lost_share
         searched.append(grid["lost_share_after"] < grid["lost_share_snapped"])
         if grid["evaluations"] < GRID_MAX_EVALS:
             for i in range(len(got.cameras)):
@@ -1150,7 +1156,7 @@ def test_the_replay_objective_keeps_to_the_mounting_grid(tmp_path, method):
     log = SimMatch(duration_s=20.0, seed=6).write(tmp_path / "m.log")
     code, out, err = cli("optimize", "--preset", "ssl-div-b", "--cameras", "2", "--restarts",
                          "3", "--snap", "250", "--replay-log", str(log), "--replay-method",
-                         method, "--json", "--quiet")  # fmt: skip
+                         method, "--json")  # fmt: skip
     assert code == 0, err
     doc = json.loads(out)
     cams = np.array([[c["x"], c["y"], c["z"]] for c in doc["cameras"]])
@@ -1167,3 +1173,9 @@ def test_the_replay_objective_keeps_to_the_mounting_grid(tmp_path, method):
     grid = info["polish"]["grid_search"]  # then searched on the grid, never worse
     assert 0 < grid["evaluations"] <= 60
     assert grid["lost_share_after"] == info["lost_share"] <= grid["lost_share_snapped"]
+    n = grid["evaluations"]
+    assert (
+        f"replay grid: {100 * grid['lost_share_snapped']:.2f} % lost once snapped to the "
+        f"250 mm grid, {100 * grid['lost_share_after']:.2f} % after {n} replays on it"
+    ) in err
+    assert f", then {n} replays on the 250 mm grid" in err

@@ -139,7 +139,7 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
     (the layout, whether Ctrl-C stopped it): stopped while the logs are read, the E'''
     layout is kept; stopped while ranking or polishing, the best layout so far."""
     from camplan.core import usecases
-    from camplan.core.replay import descent_words, ranked_words
+    from camplan.core.replay import descent_words, grid_words, ranked_words
 
     try:
         data = _replay_data(args.replay_log, args, err, plan.scenario.model.z_R,
@@ -155,6 +155,10 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
         if kind == "ranked":
             line = (f"replay: {st['words']} ranked, the best loses "
                     f"{100 * st['lost_share']:.2f} %")  # fmt: skip
+        elif kind == "grid":
+            line = (f"replay grid: {100 * st['lost_share_snapped']:.2f} % lost once snapped to "
+                    f"the {st['grid_mm']:g} mm grid, {100 * st['lost_share_after']:.2f} % after "
+                    f"{st['evaluations']} replays on it")  # fmt: skip
         elif kind == "compass":
             line = (f"replay compass: step {st['step_mm']:g} mm, lost share "
                     f"{100 * st['lost_share']:.2f} % ({st['evaluations']} replays)")  # fmt: skip
@@ -179,7 +183,7 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
         f"layout{_holes(choice.before['coverage_holes'])}, "
         f"{100 * choice.lost_share:.2f} % ({_holes(len(out.report.holes), True)}) "
         f"after ranking {ranked_words(choice.ranked)} "
-        f"and {how}" + ("; interrupted, best so far kept" if hit else "")
+        f"and {how}{grid_words(choice.polish)}" + ("; interrupted, best so far kept" if hit else "")
     )
     printer.done(
         f"replay: the layout chosen has E''' = {choice.value:.4f} mm "
