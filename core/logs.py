@@ -510,8 +510,10 @@ class LogReader:
         left = self.total_bytes - start
         if self.compressed or left <= 0 or self.total_bytes <= 0:
             return ""
-        return (f" (the last {left / 1e6:.3g} MB, {100 * left / self.total_bytes:.0f} % "
-                "of the file, not read)")  # fmt: skip
+        size = f"{left / 1e6:.3g} MB" if left >= 1e6 else f"{left} bytes"
+        pct = 100 * left / self.total_bytes
+        share = f"{pct:.0f} %" if pct >= 1 else "under 1 %"
+        return f" (the last {size}, {share} of the file, not read)"
 
     def _warn(self, text: str) -> None:
         self.warnings.append(f"{self.path}: {text}")

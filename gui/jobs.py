@@ -43,6 +43,7 @@ class JobsMixin:
     def _job_failed(self, message: str) -> None:
         self.show_error(message)
         self.on_cameras_changed()  # a search drew its cameras live: the plan's again
+        self.show_value(self.doc.value)  # and its header: the plan's E''' again
         if self.job in ("replay", "replay-optimise"):  # its note said it was still going
             self.replay_panel.note.setText(f"Stopped: {message.splitlines()[0]}")
             self.replay_panel.progress.setValue(0)
@@ -296,6 +297,13 @@ class JobsMixin:
                 panel.progress.setValue(int(1000 * frac))
             panel.note.setText(text)
             if "cameras" in p:  # where the search is: the cameras move on the field
+                lost = next((p[k] for k in ("lost_share_after", "exact", "lost_share") if k in p),
+                            None)  # fmt: skip
+                if lost is not None:  # the header says what the drawn layout loses
+                    self.value_label.setText(
+                        f"Lost share {100 * lost:.2f} % for the layout drawn "
+                        f"(searching on the replay; E''' when it ends)"
+                    )
                 cams = np.asarray(p["cameras"])
                 n_fixed = int(self.doc.fixed.sum()) if len(self.doc.fixed) else 0
                 flags = np.arange(len(cams)) < n_fixed
@@ -352,6 +360,7 @@ class JobsMixin:
                 )  # fmt: skip
             )
         self.last_replay_choice = choice
+        self.show_value(self.doc.value)  # the header said what the drawn layout lost
         self.statusBar().showMessage(self.replay_panel.note.text().replace("\n", " "), 15000)
         self._say_if_infeasible(layout)
 

@@ -513,6 +513,7 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     assert f"{100 * choice.lost_share:.2f} % after ranking 3 restart layouts" in note
     assert re.search(r"smoothed descent \(7 stages, [0-9.]+ s, fitted at 15 Hz\)", note), note
     assert f"E''': {want.value:.4f} mm for the layout optimised" in win.optimise.best.text()
+    assert win.value_label.text().startswith(f"E''' = {d.value:.4f} mm")  # not the search's
     # the chosen layout's replay is shown at once: its row, its loss map
     shown = win.replay_panel.results
     assert [r.name for r, _ in shown] == ["optimised on the replay"]
@@ -552,13 +553,14 @@ def test_the_search_on_the_replay_moves_the_cameras_live_and_a_failure_puts_them
 
     log = str(SimMatch(duration_s=10.0, seed=2).write(tmp_path / "b.log"))
     real = usecases.replay_objective
-    drawn = []
+    drawn, losses = [], []
 
     def failing(plan, solved, data, logs=(), method="compass", *, cancel=None, on_stage=None):
         def stage(st):
             on_stage(st)
             if st.get("stage") == "ranked":
                 drawn.append(st["cameras"].copy())
+                losses.append(st["lost_share"])
                 raise CamplanError("the search broke after the ranking")
 
         return real(plan, solved, data, logs, method, cancel=cancel, on_stage=stage)
@@ -571,10 +573,13 @@ def test_the_search_on_the_replay_moves_the_cameras_live_and_a_failure_puts_them
     shown = []
     show = win._replay_optimise_progress
 
+    headers = []
+
     def follow(p):
         show(p)
         if isinstance(p, dict) and "cameras" in p:
             shown.append([(m.pos().x(), m.pos().y()) for m in win.view.markers])
+            headers.append(win.value_label.text())
 
     win._replay_optimise_progress = follow
     run_job(qtbot, win, win.start_replay_optimise)
@@ -583,6 +588,8 @@ def test_the_search_on_the_replay_moves_the_cameras_live_and_a_failure_puts_them
     np.testing.assert_array_equal(win.doc.cameras, before)
     now = [(m.pos().x(), m.pos().y()) for m in win.view.markers]
     np.testing.assert_allclose(now, before[:, :2])
+    assert headers[-1].startswith(f"Lost share {100 * losses[-1]:.2f} % for the layout drawn")
+    assert win.value_label.text().startswith(f"E''' = {win.doc.value:.4f} mm")  # the plan's
 
 
 def test_the_replay_tab_says_what_reading_warned_of_and_when_a_job_stopped(qtbot, tmp_path,

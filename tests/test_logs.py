@@ -146,9 +146,11 @@ def test_damage_ends_reading_with_offset_and_keeps_what_was_read(tmp_path, sim_l
     assert f"byte offset {off}" in reader.warnings[0] and str(path) in reader.warnings[0]
     if how in ("huge size", "size past end", "garbage"):  # it says what the stop costs
         left = path.stat().st_size - off
-        pct = round(100 * left / path.stat().st_size)
+        pct = 100 * left / path.stat().st_size
+        share = f"{pct:.0f} %" if pct >= 1 else "under 1 %"
+        assert left < 1e6  # a small log: said in bytes
         assert reader.warnings[0].endswith(
-            f"reading stopped (the last {left / 1e6:.3g} MB, {pct} % of the file, not read)"
+            f"reading stopped (the last {left} bytes, {share} of the file, not read)"
         ), reader.warnings[0]
 
 
