@@ -588,6 +588,14 @@ class Parametrisation:
         return self.cameras(self.project(v)) if self.cons.projects else out
 
 
+def step_scale(param) -> np.ndarray:
+    """Per solver variable, what one mm moves it: 1 for a coordinate, 1 / length for a
+    camera's place along its truss (a variable in 0..1)."""
+    return np.array(
+        [1.0 / max(param.truss(i).length, 1.0) if kind == "t" else 1.0 for i, kind in param.slots]
+    )
+
+
 # -- intervals of a truss's parameter t --------------------------------------------------------
 def _clip(truss: Truss, zone: Zone) -> tuple[float, float] | None:
     """The interval of t in [0, 1] for which the truss lies inside the convex ``zone``

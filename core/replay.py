@@ -21,7 +21,7 @@ import numpy as np
 
 from camplan.core import _kernels
 from camplan.core.camera import Lens
-from camplan.core.constraints import Constraints, Parametrisation
+from camplan.core.constraints import Constraints, Parametrisation, step_scale
 from camplan.core.errors import CamplanError, ParameterError
 from camplan.core.referee import BLUE, YELLOW
 from camplan.core.sampling import LoadProgress, LogSummary, OccupancyOptions, read_log_steps
@@ -554,9 +554,7 @@ def _grid_search(param, cams, cur, score, grid_mm, max_evals, stopped):
     what it gained; this takes back what a grid step can. Returns (cameras, score,
     replays)."""
     v = param.variables(cams)
-    scale = np.array(
-        [1.0 / max(param.truss(i).length, 1.0) if kind == "t" else 1.0 for i, kind in param.slots]
-    )
+    scale = step_scale(param)
     evals = 0
     improved = True
     while improved and evals < max_evals and not stopped():
@@ -781,9 +779,7 @@ def rank_and_polish(
     v = param.variables(base)
     cur = score(param.cameras(v), opt_best)
     start = cur
-    scale = np.array(
-        [1.0 / max(param.truss(i).length, 1.0) if kind == "t" else 1.0 for i, kind in param.slots]
-    )
+    scale = step_scale(param)
     step = step_mm
     evals = 0
     while step >= min_step_mm and evals < max_evals and not stopped():
@@ -1059,10 +1055,7 @@ def optimize_loss(
         def smooth(c, w):
             return smoothed_lost(sc, c, opt, fit, w, shape, counted)
 
-        scale = np.array([
-            1.0 / max(param.truss(i).length, 1.0) if kind == "t" else 1.0
-            for i, kind in param.slots
-        ])  # fmt: skip
+        scale = step_scale(param)
         lo = np.maximum(param.lo, v - trust_mm * scale)
         hi = np.minimum(param.hi, v + trust_mm * scale)
         c, lost = _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages,

@@ -27,7 +27,7 @@ import numpy as np
 from camplan.core import _kernels
 from camplan.core._convention import columns, optics_arrays
 from camplan.core.camera import Orientation
-from camplan.core.constraints import Constraints, Parametrisation
+from camplan.core.constraints import Constraints, Parametrisation, step_scale
 from camplan.core.errors import ParameterError
 from camplan.core.model import MAX_CAMERAS, check_camera_height
 from camplan.core.risk import _value_and_gradient
@@ -805,9 +805,7 @@ def _compass(value, param, v, f, steps_mm, max_evals, cancel):
     the gradient of the hole penalty (on the nearest camera only) does not see and single
     moves do. Yields (evaluations, f, v) after each improvement; returns (f, v, evaluations).
     """
-    scale = np.array(
-        [1.0 / max(param.truss(i).length, 1.0) if kind == "t" else 1.0 for i, kind in param.slots]
-    )
+    scale = step_scale(param)
     evals = 0
     for step in steps_mm:
         improved = True
