@@ -651,7 +651,11 @@ def _geometry(payload, calib, und, msg):
 #: Python's default 700: reading makes hundreds of thousands of small objects (frame
 #: handles, reports), none of them in a cycle (measured: a read 7 % faster).
 READ_GC_THRESHOLD = 20000
-_GC_LOCK = threading.Lock()
+#: Reentrant: the collector can run inside the lock's block (any allocation may start
+#: it) and finalize a read abandoned in a reference cycle, whose ``finally`` takes the
+#: lock again in the same thread; with a plain Lock that hung the window's replay job
+#: (seen in the GUI tests: the worker stuck in this block's exit, for good).
+_GC_LOCK = threading.RLock()
 _GC_STATE: dict = {"depth": 0, "saved": None}
 
 

@@ -1057,11 +1057,16 @@ def _solve_general(
     )
 
 
-def _order(cameras, n_fixed):
-    """Indices: fixed cameras first as given, then the free ones by x, then y."""
+def camera_order(cameras, n_fixed):
+    """How a layout's cameras are numbered: indices, fixed cameras first as given, then
+    the free ones by x, then y."""
+    cameras = np.asarray(cameras)
     free = np.arange(n_fixed, len(cameras))
     o = np.lexsort((cameras[free, 1], cameras[free, 0]))
     return np.concatenate([np.arange(n_fixed), free[o]]).astype(int)
+
+
+_order = camera_order
 
 
 def _renumber(text, remap):

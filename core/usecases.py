@@ -576,7 +576,8 @@ def replay_objective_steps(
     """:func:`solve_steps`, the logs read at the replay's rate, then
     :func:`replay_objective`; a generator of progress (the solver's, the reading's,
     ``{"stage": "searching", "method", "samples"}`` as the search starts, then the
-    search's own stages as they end: see ``on_stage`` of
+    search's own stages as they end, each with ``"warnings"`` (what reading the logs
+    warned of): see ``on_stage`` of
     :func:`camplan.core.replay.rank_and_polish`) returning
     (Layout, ReplayChoice or None, the ReplayData read or None).
 
@@ -604,12 +605,17 @@ def replay_objective_steps(
         raise
     if cancel is not None and cancel.is_set():
         return solved.layout, None, None
-    yield {"stage": "searching", "method": method, "samples": data.samples}
-    layout, choice = yield from _reporting(
-        lambda on_stage, stop: replay_objective(plan, solved, data, logs, method, cancel=stop,
-                                                on_stage=on_stage),
-        cancel,
-    )  # fmt: skip
+    yield {"stage": "searching", "method": method, "samples": data.samples,
+           "warnings": list(data.warnings)}  # fmt: skip
+    warned = list(data.warnings)
+
+    def search(on_stage, stop):  # every stage says the warnings (a reader may drop some)
+        def told(st):
+            on_stage({**st, "warnings": warned})
+
+        return replay_objective(plan, solved, data, logs, method, cancel=stop, on_stage=told)
+
+    layout, choice = yield from _reporting(search, cancel)
     return layout, choice, data
 
 

@@ -16,7 +16,7 @@ from camplan.core.errors import CamplanError
 from camplan.core.replay import SMOOTH_WIDTHS_MM, descent_words, grid_words, ranked_words
 from camplan.core.samplecache import SampleCache
 from camplan.core.sampling import OccupancyOptions, read_log_steps
-from camplan.core.solver import Progress
+from camplan.core.solver import Progress, camera_order
 from camplan.gui.worker import Worker
 
 
@@ -259,6 +259,7 @@ class JobsMixin:
         self.optimise.reset_plot()
         self.optimise.best.setText("Best E''': –")
         self._solve_history = None
+        self._search_warnings = []
 
         def make(cancel):
             layout, choice, data = yield from _with_history(usecases.replay_objective_steps(
@@ -292,10 +293,13 @@ class JobsMixin:
             self._replay_progress(p)
             panel.note.setText("Reading the logs…")
         else:
+            if "warnings" in p:  # what reading warned of: said with every stage
+                self._search_warnings = list(p["warnings"])
             frac, text = _search_stage(p)
             if frac is not None:
                 panel.progress.setValue(int(1000 * frac))
-            panel.note.setText(text)
+            warned = self._search_warnings
+            panel.note.setText(text + ("\n" + _read_with_warnings(warned) if warned else ""))
             if "cameras" in p:  # where the search is: the cameras move on the field
                 lost = next((p[k] for k in ("lost_share_after", "exact", "lost_share") if k in p),
                             None)  # fmt: skip
@@ -306,11 +310,14 @@ class JobsMixin:
                     )
                 cams = np.asarray(p["cameras"])
                 n_fixed = int(self.doc.fixed.sum()) if len(self.doc.fixed) else 0
+                order = camera_order(cams, n_fixed)  # numbered as the result will be
+                cams = cams[order]
+                optics = [p["optics"][i] for i in order] if p.get("optics") else None
                 flags = np.arange(len(cams)) < n_fixed
                 self.view.setCameras(cams, flags, list(range(1, len(cams) + 1)))
-                self.refresh_views(cams, p.get("optics"))
+                self.refresh_views(cams, optics)
         # the tab's note can be scrolled out of a small dock: the status bar says it too
-        self.statusBar().showMessage(panel.note.text())
+        self.statusBar().showMessage(panel.note.text().replace("\n", " "))
 
     def _draw_solve_history(self) -> None:
         """Once the E''' solve is over, its whole chart: the worker forwards only the latest

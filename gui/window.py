@@ -23,6 +23,7 @@ from PySide6.QtWidgets import (
 
 from camplan.core import __version__, usecases
 from camplan.core.views import risk_map_views, view_report
+from camplan.gui.collector import MainThreadCollection
 from camplan.gui.document import Document
 from camplan.gui.field_view import FieldView
 from camplan.gui.files import FilesMixin, ScriptedPrompts  # noqa: F401 (ScriptedPrompts: public)
@@ -47,6 +48,10 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
 
     def __init__(self, settings: QSettings | None = None):
         super().__init__()
+        # Cycles are collected in this thread only while the window is open: a Qt object
+        # freed by the collector in a job's thread deadlocks (gui/collector.py).
+        self._collection: MainThreadCollection | None = MainThreadCollection.shared()
+        self._collection.hold()
         self.settings = settings or QSettings("camplan", "camplan")
         self.doc = Document(self)
         self.worker: Worker | None = None
@@ -104,6 +109,7 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.last_replay_choice = None  # the last optimise on the replay (ReplayChoice)
         self.last_replay_warnings: list = []  # what reading the replay's logs warned of
         self._solve_history = None  # the E''' chart's lists while one is solved
+        self._search_warnings: list = []  # what reading warned of, while the search runs
         self._layer_levels: dict = {}  # layer index -> colour bar levels (kept while dragging)
         tabs = QTabWidget()
         # Every panel scrolls, so that the window fits a 1280 x 720 screen.
@@ -475,6 +481,9 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self._save_params()
         s.sync()
         super().closeEvent(event)
+        if self._collection is not None:
+            self._collection.release()
+            self._collection = None
 
 
 def _scrolling(panel: QWidget) -> QScrollArea:

@@ -485,7 +485,7 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     }
     # the worker forwards the latest record at most every 50 ms: the ranking's may be
     # dropped for the first stage's, but what arrives is the search's own
-    live = ("cameras", "optics")  # shown as it goes, not kept in the record
+    live = ("cameras", "optics", "warnings")  # shown as it goes, not kept in the record
     assert all({k: v for k, v in p.items() if k not in live} == ranked
                for p in stages if p.get("stage") == "ranked")  # fmt: skip
     assert _search_stage(ranked)[1] == (
@@ -493,7 +493,7 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
         "samples. Polishing it…"
     )
     last = [p for p in stages if "width_mm" in p][-1]  # throttled: the last always arrives
-    record = {k: v for k, v in last.items() if k not in ("cameras", "optics")}
+    record = {k: v for k, v in last.items() if k not in live}
     assert record == choice.polish["stages"][-1]
     assert last["width_mm"] == 3.0
     assert any(f"Smoothed descent: {100 * last['exact']:.2f} % lost at width 3 mm" in t
@@ -549,6 +549,7 @@ def test_the_search_on_the_replay_moves_the_cameras_live_and_a_failure_puts_them
     a stage leaves the plan's cameras drawn (and the plan unchanged), not the stage's."""
     from camplan.core import usecases
     from camplan.core.errors import CamplanError
+    from camplan.core.solver import camera_order
     from tests.simgame import SimMatch
 
     log = str(SimMatch(duration_s=10.0, seed=2).write(tmp_path / "b.log"))
@@ -584,7 +585,9 @@ def test_the_search_on_the_replay_moves_the_cameras_live_and_a_failure_puts_them
     win._replay_optimise_progress = follow
     run_job(qtbot, win, win.start_replay_optimise)
     assert "the search broke after the ranking" in win.last_error
-    np.testing.assert_allclose(shown[-1], drawn[-1][:, :2])  # the stage's, live
+    n_fixed = int(win.doc.fixed.sum()) if len(win.doc.fixed) else 0
+    live = drawn[-1][camera_order(drawn[-1], n_fixed)]  # numbered as the result would be
+    np.testing.assert_allclose(shown[-1], live[:, :2])  # the stage's, live
     np.testing.assert_array_equal(win.doc.cameras, before)
     now = [(m.pos().x(), m.pos().y()) for m in win.view.markers]
     np.testing.assert_allclose(now, before[:, :2])
@@ -610,6 +613,22 @@ def test_the_replay_tab_says_what_reading_warned_of_and_when_a_job_stopped(qtbot
     note = win.replay_panel.note.text()
     assert note == f"Read with {len(want)} warning(s): " + "; ".join(want)
     assert win.replay_panel.table.rowCount() == len(win.last_replay.rows) >= 1
+    # optimising on it: every stage's note says the warning too, not only the last
+    notes, show = [], win._replay_optimise_progress
+
+    def follow(p):
+        show(p)
+        if isinstance(p, dict):
+            notes.append(win.replay_panel.note.text())
+
+    win._replay_optimise_progress = follow
+    win.optimise.n.setValue(2)
+    win.optimise.restarts.setValue(2)
+    run_job(qtbot, win, win.start_replay_optimise)
+    line = f"Read with {len(want)} warning(s): " + "; ".join(want)
+    assert notes and all(t.endswith("\n" + line) for t in notes), notes
+    assert win.replay_panel.note.text().endswith("\n" + line)
+    win._replay_optimise_progress = show
     bad = tmp_path / "text.log"
     bad.write_text("not a log at all")
     win.set_replay_logs([log, str(bad)])
@@ -1211,3 +1230,48 @@ def test_the_search_stage_notes_name_their_figures():
     assert frac == 5 / 7
     assert text == "Smoothed descent: 0.52 % lost at width 12 mm (1 iteration, 2 coverage holes)…"
     assert _search_stage({"stage": "later"}) == (None, "Searching on the replay…")
+
+
+def test_cycles_are_collected_in_the_gui_thread_while_a_window_is_open(qtbot, settings):
+    """While a window is open, a cycle made garbage is not collected in a job's thread,
+    however much that thread allocates, but by the window's thread (a Qt object freed
+    in a job's thread deadlocked the replay job); the automatic collector is back on
+    when the last window closes."""
+    import gc
+    import threading
+
+    from camplan.gui.app import make_window
+    from camplan.gui.collector import MainThreadCollection
+
+    assert gc.isenabled()
+    w = make_window(None, settings)
+    w.prompts = ScriptedPrompts()
+    qtbot.addWidget(w)
+    shared = MainThreadCollection.shared()
+    assert not gc.isenabled() and shared.holders == 1
+    freed_in: list = []
+
+    class Witness:
+        def __del__(self):
+            freed_in.append(threading.current_thread().name)
+
+    a = Witness()
+    a.cycle = [a]  # only the collector can free it
+    del a
+
+    def allocate():
+        junk = []
+        for _ in range(50):
+            junk = [[junk] for _ in range(2000)]  # containers: counted by the collector
+        assert gc.get_count()[0] > gc.get_threshold()[0]  # automatic one would have run
+
+    t = threading.Thread(target=allocate, name="job")
+    t.start()
+    t.join()
+    assert freed_in == []
+    before = list(shared.collections)
+    qtbot.waitUntil(lambda: freed_in != [], timeout=5000)
+    assert freed_in == [threading.main_thread().name]
+    assert sum(shared.collections) > sum(before)
+    w.close()
+    assert gc.isenabled() and shared.holders == 0

@@ -248,3 +248,27 @@ def test_bad_options_and_empty_results(tmp_path, raster):
     empty.write_text("x_mm,y_mm\n")
     with pytest.raises(CamplanError, match="no robot positions"):
         run(distribution_steps([empty], raster))
+
+
+def test_a_read_finalized_inside_the_gc_lock_does_not_hang():
+    """The collector may finalize a read abandoned in a reference cycle while the same
+    thread is inside the reads' bookkeeping lock (any allocation can start it there);
+    that read's exit takes the lock again and must not wait for itself."""
+    import threading
+
+    from camplan.core import sampling
+
+    abandoned = sampling._fewer_collections()
+    abandoned.__enter__()  # a read that never ended
+    done = threading.Event()
+
+    def finalized_inside():
+        with sampling._GC_LOCK:  # as if the collector ran inside the block
+            abandoned.__exit__(None, None, None)
+        done.set()
+
+    th = threading.Thread(target=finalized_inside, daemon=True)
+    th.start()
+    th.join(5.0)
+    assert done.is_set(), "the read's exit waited for the lock its own thread holds"
+    assert sampling._GC_STATE["depth"] == 0
