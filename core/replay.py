@@ -528,8 +528,10 @@ class ReplayChoice:
     lost_share: float  # the exact replayed lost share of ``cameras``
     before: dict  # the gradient solver's best by E''': {"value", "lost_share", "coverage_holes"}
     ranked: list  # per restart candidate, best first: RANKED_KEYS
-    # {"method", "lost_share_before", "lost_share_after", "elapsed_s", "cancelled"}, and
-    # "evaluations" (compass) or "stages" (descent); "snapped_mm" when snapped
+    # {"method", "lost_share_before", "lost_share_after", "elapsed_s", "cancelled",
+    # "mirrored"}, and "evaluations" (compass) or "stages" (descent); "snapped_mm" when
+    # snapped; "searched" ({"lost_share_before", "lost_share_after"} of the mirrored
+    # samples searched) when mirrored
     polish: dict
     active: list = field(default_factory=list)  # constraints that bind at ``cameras``
     # per camera of ``cameras``: the lens and orientation it was scored with (the chosen
@@ -604,6 +606,16 @@ def descent_words(polish: dict, period_s: float) -> str:
     return out
 
 
+def mirror_words(polish: dict) -> str:
+    """', searched with the samples mirrored (0.85 % lost there)' for the summary of a
+    polish that searched on :func:`mirrored` samples, else ''."""
+    if not polish.get("mirrored"):
+        return ""
+    got = (polish.get("searched") or {}).get("lost_share_after")
+    there = f" ({100 * got:.2f} % lost there)" if got is not None else ""
+    return f", searched with the samples mirrored{there}"
+
+
 def ranked_words(ranked: list) -> str:
     """'6 restart layouts' (and '(and the solver's own)' when it was ranked too)."""
     restarts = sum(r["restart"] is not None for r in ranked)
@@ -632,6 +644,7 @@ def rank_and_polish(
     cancel=None,
     on_stage=None,
     coverage_k: int = 1,
+    mirror: bool = True,
 ) -> ReplayChoice:
     """Rank the solver's restart candidates by replayed lost share (then E'''), and polish
     the best with a derivative-free compass search on the lost share.
@@ -656,6 +669,13 @@ def rank_and_polish(
     of the descent as it ends (:func:`optimize_loss`'s stage dicts); with a mounting grid,
     once the search on it ends (``{"stage": "grid", "grid_mm", "evaluations",
     "lost_share_snapped", "lost_share_after"}``).
+
+    ``mirror`` (default): the restarts are ranked on ``data``, and the polish (compass,
+    descent, the grid's search) searches on its :func:`mirrored` samples, so that what a
+    few logs happened to hold counts less than what the game makes likely; the stages'
+    shares are of those samples. The result's ``lost_share`` and the polish record's
+    ``lost_share_before``/``_after`` are of ``data`` as it is; the record says
+    ``"mirrored"``, and gives the searched samples' shares under ``"searched"``.
     """
     if polish not in REPLAY_METHODS:
         raise ParameterError("replay-method", f"{polish!r}: choose compass or descent")
@@ -664,11 +684,13 @@ def rank_and_polish(
     n = len(result.cameras)
     opt = optics_list(result.optics if result.optics is not None else optics, n)
 
-    def score(cams, o):
-        """(coverage holes, lost share, E''' objective) of ``cams`` with optics ``o``: lower
-        is better, in that order."""
+    searched = mirrored(data) if mirror else data
+
+    def score(cams, o, on=searched):
+        """(coverage holes, lost share, E''' objective) of ``cams`` with optics ``o`` (the
+        lost share of the samples searched, or of ``on``): lower is better, in that order."""
         rep = view_report(sc, cams, o, coverage_k)
-        return len(rep.holes), replay(sc, cams, o, data).lost_share, rep.objective
+        return len(rep.holes), replay(sc, cams, o, on).lost_share, rep.objective
 
     def stopped():
         return cancel is not None and cancel.is_set()
@@ -747,12 +769,18 @@ def rank_and_polish(
         rep = view_report(sc, cams, written)
         if grid is not None:
             grid["objective_after"] = float(rep.objective)
+        record["mirrored"] = bool(mirror)
+        if mirror:  # the searched samples' shares apart; the logs' own ones in the record
+            record["searched"] = {k: record[k] for k in ("lost_share_before", "lost_share_after")}
+            lost = replay(sc, cams, written, data).lost_share
+            record["lost_share_before"] = float(best["lost_share"])
+            record["lost_share_after"] = float(lost)
         return ReplayChoice(
             cameras=cams,
             value=float(rep.value),
             lost_share=float(lost),
             before=dict(
-                zip(("coverage_holes", "lost_share"), score(result.cameras, opt)[:2]),
+                zip(("coverage_holes", "lost_share"), score(result.cameras, opt, data)[:2]),
                 value=float(result.value),
             ),
             ranked=[{k: c[k] for k in RANKED_KEYS} for c in ranked],
@@ -764,7 +792,8 @@ def rank_and_polish(
 
     if polish == "descent":
         got = optimize_loss(sc, base, data, opt_best, cons, fixed=~free, truss_of=best["truss_of"],
-                            cancel=cancel, on_stage=on_stage, coverage_k=coverage_k)  # fmt: skip
+                            cancel=cancel, on_stage=on_stage, coverage_k=coverage_k,
+                            mirror=mirror)  # fmt: skip
         return finish(got.cameras, got.lost_share, {
             "method": "descent",
             "lost_share_before": float(got.before),
@@ -951,11 +980,14 @@ class LossChoice:
     """The layout the smoothed-loss descent ends at, and how it got there."""
 
     cameras: np.ndarray
-    lost_share: float  # exact replayed lost share of ``cameras`` on the data it was fitted on
+    # exact replayed lost share of ``cameras`` on the data it was fitted on (its mirror
+    # images when ``mirrored``; so are ``before`` and the stages' ``exact``)
+    lost_share: float
     before: float  # exact lost share of the start
     stages: list  # per width: {"width_mm", "smoothed", "exact", "iterations"}
     elapsed_s: float
     every: int = 1  # the smoothed share was fitted on every ``every``-th sample
+    mirrored: bool = False  # fitted and judged on the samples :func:`mirrored`
 
 
 def thinned(data: ReplayData, rate_hz: float | None) -> tuple[ReplayData, int]:
@@ -981,6 +1013,34 @@ def thinned(data: ReplayData, rate_hz: float | None) -> tuple[ReplayData, int]:
     ), k
 
 
+#: The field's four symmetries (x, y signs): itself, the halves swapped, the sides
+#: swapped, both. The rules make a game's robots as likely in either mirror image (the
+#: teams change ends at half time, and nothing tells the two touch lines apart).
+MIRRORS = ((1.0, 1.0), (-1.0, 1.0), (1.0, -1.0), (-1.0, -1.0))
+
+
+def mirrored(data: ReplayData, block: int = 1) -> ReplayData:
+    """``data`` with its samples dealt in turn, ``block`` at a time, to the field's four
+    symmetries (:data:`MIRRORS`): ball and robots mirrored, robots' orientations turned to
+    match. As many samples as ``data``, a quarter of them as they are. What a search fits
+    on when the lost share of a few logs should stand for games to come (the search's
+    layout lost less on held-out simulated matches, see the README); never what a replay
+    reports. With ``block`` k the samples that :func:`thinned` by k keeps are dealt in turn
+    too."""
+    S = data.samples
+    which = (np.arange(S) // max(1, int(block))) % len(MIRRORS)
+    sx = np.array([m[0] for m in MIRRORS])[which]
+    sy = np.array([m[1] for m in MIRRORS])[which]
+    ball = data.ball * np.column_stack([sx, sy])
+    robots = data.robots.copy()
+    robots[..., 0] *= sx[:, None].astype(robots.dtype)
+    robots[..., 1] *= sy[:, None].astype(robots.dtype)
+    turn = robots[..., 3]
+    robots[..., 3] = np.arctan2(np.sin(turn) * sy[:, None], np.cos(turn) * sx[:, None])
+    return replace(data, ball=np.ascontiguousarray(ball), robots=np.ascontiguousarray(robots),
+                   warnings=list(data.warnings))  # fmt: skip
+
+
 def optimize_loss(
     sc: Scenario,
     cameras,
@@ -1000,6 +1060,7 @@ def optimize_loss(
     line_evals: int = SMOOTH_LINE_EVALS,
     coverage_k: int = 1,
     fit_rate_hz: float | None = SMOOTH_RATE_HZ,
+    mirror: bool = True,
 ) -> LossChoice:
     """Minimise the smoothed lost share by Fletcher-Reeves from ``cameras`` (the E'''
     optimum, say) and from each of ``starts`` (more layouts, e.g. the solver's next best
@@ -1016,7 +1077,10 @@ def optimize_loss(
     that leaves more of the plan's coverage (at overlap ``coverage_k``) unseen than the
     start does is never kept, whatever it loses. The smoothed share is fitted on the
     samples :func:`thinned` to ``fit_rate_hz`` (default :data:`SMOOTH_RATE_HZ`; None:
-    all); the exact shares (the stages', the result's) are of every sample."""
+    all); the exact shares (the stages', the result's) are of every sample. ``mirror``
+    (default): the samples fitted on and the exact shares are :func:`mirrored` (dealt to
+    the field's four symmetries), so the result's ``lost_share`` is of those, not of the
+    logs as they are."""
     if trust_mm is None:
         trust_mm = TRUST_MM
 
@@ -1032,12 +1096,15 @@ def optimize_loss(
         assignment = [truss_of[i] for i in np.flatnonzero(free)]
     param = Parametrisation(cams, free, cons, sc.search_range, assignment)
     fit, every = thinned(data, fit_rate_hz)
+    judged = data
+    if mirror:  # the thinned samples are dealt to the mirrors in turn, and so are all
+        fit, judged = mirrored(fit), mirrored(data, every)
     counted = fit.running & fit.ball_ok & ~in_robot(sc, fit, shape)
 
     def exact(c):
         """(coverage holes, exact lost share)."""
         holes = len(view_report(sc, c, opt, coverage_k).holes)
-        return holes, replay(sc, c, opt, data, shape=shape).lost_share
+        return holes, replay(sc, c, opt, judged, shape=shape).lost_share
 
     best_c, (holes0, best_l) = cams.copy(), exact(cams)
     before = best_l
@@ -1062,7 +1129,7 @@ def optimize_loss(
                           smooth, cancel, report, line_evals, holes0)  # fmt: skip
         if c is not None and lost < best_l:
             best_c, best_l = c, lost
-    return LossChoice(best_c, best_l, before, stages, time.perf_counter() - t0, every)
+    return LossChoice(best_c, best_l, before, stages, time.perf_counter() - t0, every, mirror)
 
 
 def _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages, smooth, cancel,

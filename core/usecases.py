@@ -523,19 +523,23 @@ def replay_objective(
     *,
     cancel: threading.Event | None = None,
     on_stage=None,
+    mirror: bool = True,
 ) -> tuple[Layout, ReplayChoice]:
     """The replayed lost share of ``data`` as the objective (``optimize --replay-log``):
     ``solved``'s restart layouts ranked by it, the best polished by ``method`` (see
     :func:`camplan.core.replay.rank_and_polish`, which ``cancel`` and ``on_stage`` are
     handed to; no layout is kept that leaves more of the plan's coverage unseen than a
-    better-covering one). Returns (the layout, with ``solver["replay"]`` recording the
-    search; the ReplayChoice). The layout is scored like any other: check ``feasible``."""
+    better-covering one). ``mirror``: the polish searches on the samples mirrored (the
+    field's four symmetries; ``rank_and_polish``'s ``mirror``). Returns (the layout, with
+    ``solver["replay"]`` recording the search; the ReplayChoice). The layout is scored
+    like any other: check ``feasible``."""
     from camplan.core.replay import rank_and_polish
 
     layout = solved.layout
     choice = rank_and_polish(plan.scenario, solved.result, data, layout.optics,
                              plan.constraints, polish=method, cancel=cancel,
-                             on_stage=on_stage, coverage_k=plan.coverage_k)  # fmt: skip
+                             on_stage=on_stage, coverage_k=plan.coverage_k,
+                             mirror=mirror)  # fmt: skip
     solver = dict(layout.solver or {})
     # what the E''' solve recorded of its own layout does not describe this one
     for key in ("active_constraints", "violations", "snapped"):
@@ -543,6 +547,7 @@ def replay_objective(
     solver["replay"] = {
         "logs": [str(p) for p in logs],
         "method": method,
+        "mirrored": bool(mirror),
         "lost_share": choice.lost_share,
         "before": choice.before,
         "ranked": choice.ranked,
@@ -572,12 +577,13 @@ def replay_objective_steps(
     restarts: int | None = None,
     cancel: threading.Event | None = None,
     jobs: int = 1,
+    mirror: bool = True,
 ):
     """:func:`solve_steps`, the logs read at the replay's rate, then
     :func:`replay_objective`; a generator of progress (the solver's, the reading's,
     ``{"stage": "searching", "method", "samples"}`` as the search starts, then the
     search's own stages as they end, each with ``"warnings"`` (what reading the logs
-    warned of): see ``on_stage`` of
+    warned of) and ``"mirrored"`` (its share is of the mirrored samples): see ``on_stage`` of
     :func:`camplan.core.replay.rank_and_polish`) returning
     (Layout, ReplayChoice or None, the ReplayData read or None).
 
@@ -606,14 +612,16 @@ def replay_objective_steps(
     if cancel is not None and cancel.is_set():
         return solved.layout, None, None
     yield {"stage": "searching", "method": method, "samples": data.samples,
-           "warnings": list(data.warnings)}  # fmt: skip
+           "warnings": list(data.warnings), "mirrored": bool(mirror)}  # fmt: skip
     warned = list(data.warnings)
 
     def search(on_stage, stop):  # every stage says the warnings (a reader may drop some)
-        def told(st):
-            on_stage({**st, "warnings": warned})
+        def told(st):  # and whether its share is of the mirrored samples (not the ranking's)
+            on_stage({**st, "warnings": warned,
+                      "mirrored": bool(mirror) and st.get("stage") != "ranked"})  # fmt: skip
 
-        return replay_objective(plan, solved, data, logs, method, cancel=stop, on_stage=told)
+        return replay_objective(plan, solved, data, logs, method, cancel=stop, on_stage=told,
+                                mirror=mirror)  # fmt: skip
 
     layout, choice = yield from _reporting(search, cancel)
     return layout, choice, data

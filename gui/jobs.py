@@ -13,7 +13,13 @@ from PySide6.QtWidgets import (
 
 from camplan.core import Distribution, usecases
 from camplan.core.errors import CamplanError
-from camplan.core.replay import SMOOTH_WIDTHS_MM, descent_words, grid_words, ranked_words
+from camplan.core.replay import (
+    SMOOTH_WIDTHS_MM,
+    descent_words,
+    grid_words,
+    mirror_words,
+    ranked_words,
+)
 from camplan.core.samplecache import SampleCache
 from camplan.core.sampling import OccupancyOptions, read_log_steps
 from camplan.core.solver import Progress, camera_order
@@ -253,6 +259,7 @@ class JobsMixin:
         plan, logs = self.doc.plan, list(self.replay_logs)
         seed, restarts = self.optimise.seed.value(), self.optimise.restarts.value()
         method = self.replay_panel.method.currentData()
+        mirror = self.replay_panel.mirror.isChecked()
         self.replay_panel.note.setText("Optimising E''' first…")
         self.statusBar().showMessage("Optimising E''' first…")
 
@@ -263,7 +270,8 @@ class JobsMixin:
 
         def make(cancel):
             layout, choice, data = yield from _with_history(usecases.replay_objective_steps(
-                plan, logs, n, method, seed=seed, restarts=restarts, cancel=cancel, jobs=_cores()
+                plan, logs, n, method, seed=seed, restarts=restarts, cancel=cancel, jobs=_cores(),
+                mirror=mirror,
             ))  # fmt: skip
             replayed = None
             if choice is not None:  # the chosen layout's replay, for the table and the map
@@ -357,7 +365,7 @@ class JobsMixin:
             self.replay_panel.note.setText(
                 f"Lost share {100 * choice.before['lost_share']:.2f} % for the best E''', "
                 f"{100 * choice.lost_share:.2f} % after ranking {ranked_words(choice.ranked)} "
-                f"and {how}{grid_words(choice.polish)}"
+                f"and {how}{grid_words(choice.polish)}{mirror_words(choice.polish)}"
                 + (" (cancelled: best so far)" if choice.polish.get("cancelled") else "")
                 + "."
                 + (
@@ -527,7 +535,16 @@ def _search_stage(p: dict) -> tuple[float | None, str]:
     stage = p.get("stage")
     if stage == "searching":  # it starts
         how = "compass search" if p["method"] == "compass" else "smoothed descent"
-        return 0.0, f"Ranking the restarts on {p['samples']} samples, then the {how}…"
+        on = " on them mirrored" if p.get("mirrored") else ""
+        return 0.0, f"Ranking the restarts on {p['samples']} samples, then the {how}{on}…"
+    frac, text = _stage_words(p)
+    if p.get("mirrored") and text.endswith("…"):
+        text = text[:-1] + " (samples mirrored)…"
+    return frac, text
+
+
+def _stage_words(p: dict) -> tuple[float | None, str]:
+    stage = p.get("stage")
     if stage == "ranked":
         return 0.0, (
             f"Ranked {p['words']}: the best loses "

@@ -485,7 +485,7 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     }
     # the worker forwards the latest record at most every 50 ms: the ranking's may be
     # dropped for the first stage's, but what arrives is the search's own
-    live = ("cameras", "optics", "warnings")  # shown as it goes, not kept in the record
+    live = ("cameras", "optics", "warnings", "mirrored")  # shown as it goes, not recorded
     assert all({k: v for k, v in p.items() if k not in live} == ranked
                for p in stages if p.get("stage") == "ranked")  # fmt: skip
     assert _search_stage(ranked)[1] == (
@@ -540,6 +540,22 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
                f"{passes[-1]['evaluations']} replays" in t for t in notes)  # fmt: skip
     assert _search_stage(passes[-1])[0] == passes[-1]["evaluations"] / 300
     _feasible_on_trusses(d)
+    # the search with the samples mirrored (the default, as in the core), then without
+    assert passes[-1]["mirrored"] is True and "(samples mirrored)…" in _search_stage(passes[-1])[1]
+    assert win.last_replay_choice.polish["searched"] == choice.polish["searched"]
+    assert "searched with the samples mirrored (" in win.replay_panel.note.text()
+    win.replay_panel.mirror.setChecked(False)
+    seen.clear()
+    run_job(qtbot, win, win.start_replay_optimise, timeout=120_000)
+    want, choice, data = run(usecases.replay_objective_steps(plan, [log], 4, "compass", seed=1,
+                                                       restarts=3, mirror=False))  # fmt: skip
+    np.testing.assert_allclose(d.cameras, want.cameras)
+    got = win.last_replay_choice
+    assert got.polish["mirrored"] is False and got.lost_share == choice.lost_share
+    assert got.polish["evaluations"] == choice.polish["evaluations"]
+    assert "mirrored" not in win.replay_panel.note.text()
+    assert all(not p.get("mirrored") for p in seen if isinstance(p, dict))
+    _feasible_on_trusses(d)
 
 
 def test_the_search_on_the_replay_moves_the_cameras_live_and_a_failure_puts_them_back(
@@ -556,7 +572,8 @@ def test_the_search_on_the_replay_moves_the_cameras_live_and_a_failure_puts_them
     real = usecases.replay_objective
     drawn, losses = [], []
 
-    def failing(plan, solved, data, logs=(), method="compass", *, cancel=None, on_stage=None):
+    def failing(plan, solved, data, logs=(), method="compass", *, cancel=None, on_stage=None,
+                mirror=True):  # fmt: skip
         def stage(st):
             on_stage(st)
             if st.get("stage") == "ranked":
@@ -564,7 +581,8 @@ def test_the_search_on_the_replay_moves_the_cameras_live_and_a_failure_puts_them
                 losses.append(st["lost_share"])
                 raise CamplanError("the search broke after the ranking")
 
-        return real(plan, solved, data, logs, method, cancel=cancel, on_stage=stage)
+        return real(plan, solved, data, logs, method, cancel=cancel, on_stage=stage,
+                    mirror=mirror)  # fmt: skip
 
     monkeypatch.setattr(usecases, "replay_objective", failing)
     win.set_replay_logs([log])
@@ -660,10 +678,11 @@ def test_a_cancelled_optimise_on_the_replay_applies_the_best_so_far(qtbot, tmp_p
     real = usecases.replay_objective
 
     def cancelled_at_once(plan, solved, data, logs=(), method="compass", *, cancel=None,
-                          on_stage=None):  # fmt: skip
+                          on_stage=None, mirror=True):  # fmt: skip
         win.worker.cancel_event.set()  # as the Cancel button does, once the search started
         assert cancel.is_set()  # the search is told
-        return real(plan, solved, data, logs, method, cancel=cancel, on_stage=on_stage)
+        return real(plan, solved, data, logs, method, cancel=cancel, on_stage=on_stage,
+                    mirror=mirror)  # fmt: skip
 
     monkeypatch.setattr(usecases, "replay_objective", cancelled_at_once)
     win.set_replay_logs([log])

@@ -724,7 +724,8 @@ def test_replay_method_needs_a_replay_log():
 def test_the_descent_fits_on_thinned_samples_and_judges_on_all(match_data, monkeypatch):
     """At the replay's 60 Hz the descent fits the smoothed share on every 4th sample (15
     Hz, SMOOTH_RATE_HZ); the stages' and the result's exact shares are of every sample.
-    A replay at or below 15 Hz, or fit_rate_hz=None, is fitted whole."""
+    A replay at or below 15 Hz, or fit_rate_hz=None, is fitted whole. (Not mirrored here:
+    see the test of the mirrored samples.)"""
     import camplan.core.replay as rp
 
     sc = Scenario.from_preset("ssl-div-b")
@@ -737,7 +738,7 @@ def test_the_descent_fits_on_thinned_samples_and_judges_on_all(match_data, monke
         return real(sc_, cams, optics, data, width, shape, counted, want_grad)
 
     monkeypatch.setattr(rp, "smoothed_lost", spy)
-    r = rp.optimize_loss(sc, start, match_data, widths=(100.0, 25.0))
+    r = rp.optimize_loss(sc, start, match_data, widths=(100.0, 25.0), mirror=False)
     S = match_data.samples
     assert r.every == 4 and match_data.period_s == pytest.approx(1 / 60)
     four = rp.thinned(match_data, 15.0)[0]
@@ -752,7 +753,8 @@ def test_the_descent_fits_on_thinned_samples_and_judges_on_all(match_data, monke
     for st in r.stages:
         assert 0.0 <= st["exact"] <= 1.0
     fitted.clear()
-    whole = rp.optimize_loss(sc, start, match_data, widths=(100.0,), fit_rate_hz=None)
+    whole = rp.optimize_loss(sc, start, match_data, widths=(100.0,), fit_rate_hz=None,
+                             mirror=False)  # fmt: skip
     assert whole.every == 1 and {f[0] for f in fitted} == {S}
     assert rp.thinned(match_data, 60.0)[0] is match_data
     assert rp.thinned(rp.thinned(match_data, 15.0)[0], 15.0)[1] == 1
@@ -796,11 +798,12 @@ def test_the_replay_searches_report_their_progress(match_data):
     """on_stage: the ranking once (the best ranked share), every compass pass (its step,
     the share after it, the replays so far; steps halve only after a pass that moved
     nothing), and each descent stage as optimize_loss records it; each with the cameras
-    it is at, whose replay is the share it reports."""
+    it is at, whose replay is the share it reports (on the logs as they are: mirror off)."""
     sc = Scenario.from_preset("ssl-div-b", camera_height=4000)
     res = optimize(sc, 2, restarts=4, seed=1)
     seen: list = []
-    comp = rank_and_polish(sc, res, match_data, max_evals=40, on_stage=seen.append)
+    comp = rank_and_polish(sc, res, match_data, max_evals=40, on_stage=seen.append,
+                           mirror=False)  # fmt: skip
     cams = [p.pop("cameras") for p in seen]
     assert all(len(p.pop("optics")) == 2 for p in seen)
     assert seen[0] == {"stage": "ranked", "layouts": 4, "lost_share": comp.ranked[0]["lost_share"],
@@ -820,7 +823,8 @@ def test_the_replay_searches_report_their_progress(match_data):
         if b["step_mm"] < a["step_mm"]:  # halved: the pass before moved nothing
             assert a["lost_share"] == before[i]
     seen.clear()
-    got = rank_and_polish(sc, res, match_data, polish="descent", on_stage=seen.append)
+    got = rank_and_polish(sc, res, match_data, polish="descent", on_stage=seen.append,
+                          mirror=False)  # fmt: skip
     cams = [p.pop("cameras") for p in seen]
     assert all(len(p.pop("optics")) == 2 for p in seen)
     assert seen[0]["stage"] == "ranked" and seen[1:] == got.polish["stages"]
@@ -868,7 +872,8 @@ def test_the_replay_objective_never_opens_a_coverage_hole(tmp_path):
         assert layout.solver["replay"]["warnings"] == []
         if method == "descent":  # the best stage among those without holes, or the start
             kept = [s["exact"] for s in choice.polish["stages"] if s["coverage_holes"] == 0]
-            assert choice.lost_share == min(kept + [choice.polish["lost_share_before"]])
+            searched = choice.polish["searched"]  # the stages' shares: the mirrored samples'
+            assert searched["lost_share_after"] == min(kept + [searched["lost_share_before"]])
 
 
 def test_the_replay_objective_steps_report_the_search_as_it_goes(tmp_path):
@@ -898,7 +903,9 @@ def test_the_replay_objective_steps_report_the_search_as_it_goes(tmp_path):
     assert isinstance(items[0], Progress)
     passes = [p for p in items if isinstance(p, dict) and p["stage"] == "compass"]
     assert passes[-1]["evaluations"] == choice.polish["evaluations"]
-    assert passes[-1]["lost_share"] == choice.lost_share
+    # the passes' shares are of the samples searched (mirrored, as each stage says)
+    assert all(p["mirrored"] is True for p in passes)
+    assert passes[-1]["lost_share"] == choice.polish["searched"]["lost_share_after"]
     solved = usecases.solve(plan, 2, seed=0, restarts=3)
     want, wchoice = usecases.replay_objective(plan, solved, data, [log], "compass")
     np.testing.assert_array_equal(layout.cameras, want.cameras)
@@ -1111,9 +1118,12 @@ def test_an_interrupted_solve_says_the_replay_was_skipped(tmp_path, monkeypatch)
 def test_the_search_on_the_grid_ends_where_no_grid_step_helps(match_data):
     """--snap after the search: the snapped layout is searched on the grid (one grid step
     per coordinate, either way), so that no single step lowers the lost share any more
-    (when it ended before its budget), and the share is never above the snapped one."""
+    (when it ended before its budget), and the share is never above the snapped one: the
+    shares of the samples searched (mirrored); the result's share is of the log itself."""
     from camplan.core.constraints import Constraints
-    from camplan.core.replay import GRID_MAX_EVALS
+    from camplan.core.replay import GRID_MAX_EVALS, mirrored
+
+    srch = mirrored(match_data)
 
     sc = Scenario.from_preset("ssl-div-b", camera_height=4000)
     res = optimize(sc, 2, restarts=3, seed=2)
@@ -1128,10 +1138,12 @@ def test_the_search_on_the_grid_ends_where_no_grid_step_helps(match_data):
         grid = got.polish.get("grid_search")
         if grid is None:  # the search ended on the grid: nothing to take back
             continue
-        assert grid["lost_share_after"] == got.lost_share <= grid["lost_share_snapped"]
+        after = got.polish["searched"]["lost_share_after"]
+        assert grid["lost_share_after"] == after <= grid["lost_share_snapped"]
         told = seen[-1]  # the last stage reported: the search on the grid
         assert told["stage"] == "grid" and told["grid_mm"] == 250.0
         assert {k: told[k] for k in grid} == grid
+        assert replay(sc, told["cameras"], None, srch).lost_share == after
         assert replay(sc, told["cameras"], None, match_data).lost_share == got.lost_share
         searched.append(grid["lost_share_after"] < grid["lost_share_snapped"])
         if grid["evaluations"] < GRID_MAX_EVALS:
@@ -1140,8 +1152,8 @@ def test_the_search_on_the_grid_ends_where_no_grid_step_helps(match_data):
                     for step in (-250.0, 250.0):
                         moved = got.cameras.copy()
                         moved[i, axis] += step
-                        near = replay(sc, moved, None, match_data).lost_share
-                        assert near >= got.lost_share, (method, i, axis, step)
+                        near = replay(sc, moved, None, srch).lost_share
+                        assert near >= after, (method, i, axis, step)
     assert any(searched)  # here the descent's snapped layout gains from the grid search
 
 
@@ -1170,12 +1182,148 @@ def test_the_replay_objective_keeps_to_the_mounting_grid(tmp_path, method):
     assert doc["solver"]["violations"] == [] and "active_constraints" in doc["solver"]
     assert info["polish"]["snapped_mm"] == 250.0  # the search had left the grid
     assert info["polish"]["lost_share_after"] == info["lost_share"]
+    assert info["mirrored"] is True and info["polish"]["mirrored"] is True  # the default
     grid = info["polish"]["grid_search"]  # then searched on the grid, never worse
     assert 0 < grid["evaluations"] <= 60
-    assert grid["lost_share_after"] == info["lost_share"] <= grid["lost_share_snapped"]
+    searched = info["polish"]["searched"]["lost_share_after"]  # of the mirrored samples
+    assert grid["lost_share_after"] == searched <= grid["lost_share_snapped"]
     n = grid["evaluations"]
     assert (
         f"replay grid: {100 * grid['lost_share_snapped']:.2f} % lost once snapped to the "
         f"250 mm grid, {100 * grid['lost_share_after']:.2f} % after {n} replays on it"
     ) in err
     assert f", then {n} replays on the 250 mm grid" in err
+
+
+def _samples(data, idx):
+    """The samples ``idx`` of ``data`` (a ReplayData of them)."""
+    import dataclasses
+
+    return dataclasses.replace(
+        data, t_s=data.t_s[idx], log=data.log[idx], running=data.running[idx],
+        ball=np.ascontiguousarray(data.ball[idx]), ball_ok=data.ball_ok[idx],
+        robots=np.ascontiguousarray(data.robots[idx]), nrob=data.nrob[idx],
+    )  # fmt: skip
+
+
+def test_mirrored_samples_are_the_fields_four_symmetries(match_data):
+    """mirrored deals the samples in turn (``block`` at a time) to the field's four mirror
+    images: the ball's and robots' positions mirrored, the robots' orientations turned
+    to match (their flat fronts mirrored), the rest as it is. A layout that the four
+    mirrors leave as it is loses the same samples on them as on the log; one camera loses
+    on them what the mirrored cameras lose, each on the samples dealt to its mirror."""
+    from camplan.core.replay import MIRRORS, mirrored
+
+    sc = Scenario.from_preset("ssl-div-b", camera_height=4000)
+    d = match_data
+    for block in (1, 4):
+        m = mirrored(d, block)
+        which = (np.arange(d.samples) // block) % 4
+        assert m.samples == d.samples and np.bincount(which).min() >= d.samples // 4 - block
+        for k, (sx, sy) in enumerate(MIRRORS):
+            s = which == k
+            np.testing.assert_array_equal(m.ball[s], d.ball[s] * [sx, sy])
+            np.testing.assert_array_equal(m.robots[s][..., 0], d.robots[s][..., 0] * sx)
+            np.testing.assert_array_equal(m.robots[s][..., 1], d.robots[s][..., 1] * sy)
+            th, mt = d.robots[s][..., 3], m.robots[s][..., 3]
+            ok = ~np.isnan(th)
+            assert ok.any() and np.isnan(mt[~ok]).all()
+            np.testing.assert_allclose(np.cos(mt[ok]), sx * np.cos(th[ok]), atol=1e-6)
+            np.testing.assert_allclose(np.sin(mt[ok]), sy * np.sin(th[ok]), atol=1e-6)
+        for key in ("t_s", "log", "running", "ball_ok", "nrob"):
+            np.testing.assert_array_equal(getattr(m, key), getattr(d, key))
+        np.testing.assert_array_equal(m.robots[..., 2], d.robots[..., 2])  # heights
+        np.testing.assert_array_equal(m.robots[..., 4], d.robots[..., 4])  # colours
+    # four cameras the mirrors leave as they are: the same samples lost, the same in robots
+    four = np.array([[sx * 2000.0, sy * 1500.0, 4000.0] for sx, sy in MIRRORS])
+    a, b = replay(sc, four, None, d), replay(sc, four, None, mirrored(d))
+    assert a.lost_samples == b.lost_samples > 0 and a.counted_samples == b.counted_samples
+    assert a.ball_in_robot_share == b.ball_in_robot_share
+    # one camera off the centre: on each mirror's samples it is the mirrored camera
+    cam = np.array([[1800.0, 1200.0, 3000.0]])
+    which = np.arange(d.samples) % 4
+    m = mirrored(d)
+    for k, (sx, sy) in enumerate(MIRRORS):
+        idx = np.flatnonzero(which == k)
+        seen_m = replay(sc, cam, None, _samples(m, idx))
+        seen_d = replay(sc, cam * [sx, sy, 1.0], None, _samples(d, idx))
+        assert seen_m.lost_samples == seen_d.lost_samples
+        assert seen_m.counted_samples == seen_d.counted_samples
+
+
+def test_the_searches_search_on_mirrored_samples_and_report_the_logs_own(match_data, monkeypatch):
+    """By default the polish (compass or descent) searches on the mirrored samples: the
+    ranking and the result's shares are the log's own, the stages' and the record's
+    "searched" shares are the mirrored samples' (the descent fits on the thinned samples
+    mirrored in turn); mirror=False searches on the log as it is."""
+    import camplan.core.replay as rp
+
+    sc = Scenario.from_preset("ssl-div-b", camera_height=4000)
+    res = optimize(sc, 2, restarts=4, seed=1)
+    srch = rp.mirrored(match_data)
+    seen: list = []
+    got = rank_and_polish(sc, res, match_data, max_evals=40, on_stage=seen.append)
+    rec = got.polish
+    assert rec["mirrored"] is True
+    ranked_best = res.candidates[got.ranked[0]["restart"]][1]
+    assert got.ranked[0]["lost_share"] == replay(sc, ranked_best, None, match_data).lost_share
+    assert rec["lost_share_before"] == got.ranked[0]["lost_share"]
+    assert rec["searched"]["lost_share_before"] == replay(sc, ranked_best, None, srch).lost_share
+    assert rec["lost_share_after"] == got.lost_share
+    assert got.lost_share == replay(sc, got.cameras, None, match_data).lost_share
+    passes = [p for p in seen if p["stage"] == "compass"]
+    for p in passes:
+        assert p["lost_share"] == replay(sc, p["cameras"], None, srch).lost_share
+    assert passes[-1]["lost_share"] == rec["searched"]["lost_share_after"]
+    assert rec["searched"]["lost_share_after"] <= rec["searched"]["lost_share_before"]
+    plain = rank_and_polish(sc, res, match_data, max_evals=40, mirror=False)
+    assert plain.polish["mirrored"] is False and "searched" not in plain.polish
+    assert plain.polish["lost_share_after"] == plain.lost_share
+    # the descent: fitted on the 15 Hz samples mirrored in turn, judged on all mirrored
+    fitted = []
+    real = rp.smoothed_lost
+
+    def spy(sc_, cams, optics, data, width, shape=None, counted=None, want_grad=True):
+        fitted.append(data.ball.copy())
+        return real(sc_, cams, optics, data, width, shape, counted, want_grad)
+
+    monkeypatch.setattr(rp, "smoothed_lost", spy)
+    stages: list = []
+    start = res.cameras
+    r = rp.optimize_loss(sc, start, match_data, widths=(100.0, 25.0), on_stage=stages.append)
+    assert r.mirrored is True and r.every == 4
+    want = rp.mirrored(rp.thinned(match_data, 15.0)[0]).ball
+    assert fitted and all(np.array_equal(b, want, equal_nan=True) for b in fitted)
+    judged = rp.mirrored(match_data, 4)
+    for st in stages:
+        assert st["exact"] == replay(sc, st["cameras"], None, judged).lost_share
+    assert r.before == replay(sc, start, None, judged).lost_share
+    assert r.lost_share == replay(sc, r.cameras, None, judged).lost_share
+
+
+def test_the_command_line_turns_the_mirrored_search_off(tmp_path):
+    """--replay-mirror off: the search on the log as it is (recorded); on (the default)
+    the summary says the samples were mirrored and what was lost there; without
+    --replay-log it is a usage error."""
+    from tests.simgame import SimMatch
+
+    log = SimMatch(duration_s=10.0, seed=4).write(tmp_path / "m.log")
+    docs = {}
+    for how in ("on", "off", None):
+        args = ["optimize", "--preset", "ssl-div-b", "--cameras", "2", "--restarts", "2",
+                "--replay-log", str(log), "--json"]  # fmt: skip
+        args += ["--replay-mirror", how] if how else []
+        code, out, err = cli(*args)
+        assert code == 0, err
+        docs[how] = (json.loads(out)["solver"]["replay"], err)
+    on, off = docs["on"][0], docs["off"][0]
+    assert docs[None][0]["polish"]["searched"] == on["polish"]["searched"]  # on by default
+    assert on["mirrored"] is True and on["polish"]["mirrored"] is True
+    assert off["mirrored"] is False and off["polish"]["mirrored"] is False
+    assert "searched" not in off["polish"]
+    there = 100 * on["polish"]["searched"]["lost_share_after"]
+    assert f"searched with the samples mirrored ({there:.2f} % lost there)" in docs["on"][1]
+    assert "the search goes on with the samples mirrored" in docs["on"][1]
+    assert "mirrored" not in docs["off"][1]
+    code, out, err = cli("optimize", "--cameras", "1", "--replay-mirror", "off", "--quiet")
+    assert code == 2 and "--replay-mirror needs --replay-log" in err and out == ""

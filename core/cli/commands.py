@@ -80,6 +80,8 @@ def cmd_optimize(args, out, err) -> int:
 
     if args.replay_method is not None and not args.replay_log:
         raise UsageError("--replay-method needs --replay-log LOG (the logs to replay)")
+    if getattr(args, "replay_mirror", None) is not None and not args.replay_log:
+        raise UsageError("--replay-mirror needs --replay-log LOG (the logs to replay)")
     if any(not str(p).strip() for p in args.replay_log or []):
         raise UsageError("--replay-log: an empty path was given for a log")
     if args.replay_log:  # a log that cannot be replayed is said now, not after the solve
@@ -139,7 +141,7 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
     (the layout, whether Ctrl-C stopped it): stopped while the logs are read, the E'''
     layout is kept; stopped while ranking or polishing, the best layout so far."""
     from camplan.core import usecases
-    from camplan.core.replay import descent_words, grid_words, ranked_words
+    from camplan.core.replay import descent_words, grid_words, mirror_words, ranked_words
 
     try:
         data = _replay_data(args.replay_log, args, err, plan.scenario.model.z_R,
@@ -148,6 +150,7 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
         printer.done("replay: interrupted while reading the logs; the best E''' layout kept")
         return solved.layout, True
     method = getattr(args, "replay_method", None) or "compass"
+    mirror = (getattr(args, "replay_mirror", None) or "on") == "on"
     cancel = threading.Event()
 
     def stage(st):
@@ -155,6 +158,9 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
         if kind == "ranked":
             line = (f"replay: {st['words']} ranked, the best loses "
                     f"{100 * st['lost_share']:.2f} %")  # fmt: skip
+            if mirror:
+                line += ("; the search goes on with the samples mirrored (the shares of "
+                         "its steps are of those)")  # fmt: skip
         elif kind == "grid":
             line = (f"replay grid: {100 * st['lost_share_snapped']:.2f} % lost once snapped to "
                     f"the {st['grid_mm']:g} mm grid, {100 * st['lost_share_after']:.2f} % after "
@@ -172,7 +178,8 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
 
     with _ctrl_c_cancels(cancel) as hit:
         out, choice = usecases.replay_objective(plan, solved, data, args.replay_log, method,
-                                                cancel=cancel, on_stage=stage)  # fmt: skip
+                                                cancel=cancel, on_stage=stage,
+                                                mirror=mirror)  # fmt: skip
     how = (
         f"the smoothed share's descent ({descent_words(choice.polish, data.period_s)})"
         if method == "descent"
@@ -183,7 +190,8 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
         f"layout{_holes(choice.before['coverage_holes'])}, "
         f"{100 * choice.lost_share:.2f} % ({_holes(len(out.report.holes), True)}) "
         f"after ranking {ranked_words(choice.ranked)} "
-        f"and {how}{grid_words(choice.polish)}" + ("; interrupted, best so far kept" if hit else "")
+        f"and {how}{grid_words(choice.polish)}{mirror_words(choice.polish)}"
+        + ("; interrupted, best so far kept" if hit else "")
     )
     printer.done(
         f"replay: the layout chosen has E''' = {choice.value:.4f} mm "

@@ -307,6 +307,15 @@ def build_parser() -> argparse.ArgumentParser:
         "a compass search ('compass', the default) or by the smoothed lost share's "
         "gradient descent ('descent')",
     )
+    o.add_argument(
+        "--replay-mirror",
+        choices=("on", "off"),
+        default=None,
+        help="with --replay-log: the polish searches on the logs' samples dealt in turn to "
+        "the field's four mirror images ('on', the default: a few logs stand better for "
+        "games to come), or on the logs as they are ('off'); the shares reported are "
+        "always of the logs as they are",
+    )
     o.add_argument("--out", metavar="layout.json", help="write the layout JSON")
     o.add_argument("--csv", metavar="layout.csv", help="write the crew's coordinate sheet")
     o.add_argument("--json", action="store_true", help="print the layout as JSON on stdout")

@@ -64,6 +64,14 @@ class ReplayPanel(QWidget):
         )
         orow.addWidget(self.optimise)
         orow.addWidget(self.method)
+        self.mirror = QCheckBox("Search with the samples mirrored")
+        self.mirror.setChecked(True)
+        self.mirror.setToolTip(
+            "The polish searches on the logs' samples dealt in turn to the field's four "
+            "mirror images, so that a few logs stand better for games to come (a lower "
+            "lost share on simulated matches it was not fitted on); the shares it reports "
+            "at the end are of the logs as they are"
+        )
         self.progress = QProgressBar()
         self.progress.setRange(0, 1000)
         self.progress.setValue(0)
@@ -71,6 +79,7 @@ class ReplayPanel(QWidget):
             left.addWidget(w)
         left.addLayout(row)
         left.addLayout(orow)
+        left.addWidget(self.mirror)
         left.addWidget(self.progress)
         self.note = QLabel("")
         self.note.setWordWrap(True)
@@ -114,3 +123,4 @@ class ReplayPanel(QWidget):
         self.run.setEnabled(not on and chosen)
         self.optimise.setEnabled(not on and chosen)
         self.method.setEnabled(not on)
+        self.mirror.setEnabled(not on)
