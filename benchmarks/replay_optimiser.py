@@ -14,8 +14,10 @@ same E''' optimum (16 restarts). Two uses of the descent: from the E''' optimum
 (``rank_and_polish(polish="descent")``). After each, today's ranking + compass search
 (``rank_and_polish``) is allowed as many replays as fit in that one's time (measured in
 the same run), counting the ranking of the restarts, and stops earlier where it
-converges. The matches' seeds (default 200 on) are not the ones
-the descent's trust region and stopping rule were chosen on (100-111).
+converges. Both search on the samples mirrored (their default); after the descent from
+the E''' optimum the compass search as it was before that default (``mirror=False``) is
+timed too. The matches' seeds (default 200 on) are not the ones the descent's trust
+region, its stopping rule and the mirroring were chosen on (100-129).
 """
 
 from __future__ import annotations
@@ -37,7 +39,14 @@ from camplan.core.replay import optimize_loss, rank_and_polish, replay, replay_s
 from camplan.core.solver import optimize, run  # noqa: E402
 from tests.simgame import SimMatch  # noqa: E402
 
-METHODS = ("E'''", "descent", "compass at its time", "rank + descent", "compass at its time ")
+METHODS = (
+    "E'''",
+    "descent",
+    "compass at its time",
+    "compass, not mirrored, at its time",
+    "rank + descent",
+    "compass at its time ",
+)
 
 
 def one(sc, n, train, test):
@@ -53,10 +62,10 @@ def one(sc, n, train, test):
         replay(sc, start.cameras, None, train)
     t_eval = (time.perf_counter() - t0) / 3
 
-    def compass_for(seconds):
+    def compass_for(seconds, mirror=True):
         budget = max(1, int(seconds / t_eval) - len(start.candidates))
         t0 = time.perf_counter()
-        c = rank_and_polish(sc, start, train, max_evals=budget)
+        c = rank_and_polish(sc, start, train, max_evals=budget, mirror=mirror)
         return c.cameras, time.perf_counter() - t0, (budget, c.polish["evaluations"])
 
     t0 = time.perf_counter()
@@ -67,6 +76,7 @@ def one(sc, n, train, test):
     t_rank = time.perf_counter() - t0
     out = {"E'''": (start.cameras, start.elapsed_s, None), "descent": (grad, t_grad, None)}
     out["compass at its time"] = compass_for(t_grad)
+    out["compass, not mirrored, at its time"] = compass_for(t_grad, mirror=False)
     out["rank + descent"] = (ranked, t_rank, None)
     out["compass at its time "] = compass_for(t_rank)
     return {m: (lost(c, train), lost(c, test), t, b) for m, (c, t, b) in out.items()}
@@ -136,11 +146,12 @@ def main():
     print()
     for n in counts:
         for a, b in (("descent", "compass at its time"),
+                     ("descent", "compass, not mirrored, at its time"),
                      ("rank + descent", "compass at its time ")):  # fmt: skip
             d = [r[a][1] - r[b][1] for r in rows[n]]
             wins = sum(x < 0 for x in d)
             print(
-                f"{n} cameras: held-out share, {a} minus the compass search at its time: mean "
+                f"{n} cameras: held-out share, {a} minus {b.strip()}: mean "
                 f"{statistics.mean(d):+.3f} points, per split {', '.join(f'{x:+.3f}' for x in d)}"
                 f"; {a} lower in {wins} of {len(d)}"
             )

@@ -13,7 +13,8 @@ required (k = 1). Each split draws ``--fit`` matches to fit on (their distributi
 E''', their replay for the loss) and judges on all the others. Both searches rank the
 same 6 E''' restarts by replay (coverage holes first) and polish the best; the compass
 search is allowed as many replays as fit in the descent's time (measured in the same
-run).
+run). Both search on the samples mirrored (their default); the compass search as it was
+before that default (``mirror=False``) is timed too, with the same allowance.
 """
 
 from __future__ import annotations
@@ -99,12 +100,19 @@ def main():
             comp = rank_and_polish(sc, solved.result, train, optics, plan.constraints,
                                    max_evals=budget, coverage_k=plan.coverage_k)  # fmt: skip
             t_comp = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            plain = rank_and_polish(sc, solved.result, train, optics, plan.constraints,
+                                    max_evals=budget, coverage_k=plan.coverage_k,
+                                    mirror=False)  # fmt: skip
+            t_plain = time.perf_counter() - t0
             r = {
                 "E'''": (lost(solved.layout.cameras, train), lost(solved.layout.cameras, test),
                          solved.result.elapsed_s),
                 "rank + descent": (lost(desc.cameras, train), lost(desc.cameras, test), t_desc),
                 "rank + compass at its time": (lost(comp.cameras, train),
                                                lost(comp.cameras, test), t_comp),
+                "rank + compass, not mirrored, at its time": (
+                    lost(plain.cameras, train), lost(plain.cameras, test), t_plain),
             }  # fmt: skip
             rows.append(r)
             fits = " ".join(str(args.seed + i) for i in fit)
@@ -120,12 +128,13 @@ def main():
             f"{statistics.mean(r[m][1] for r in rows):.3f} % | "
             f"{statistics.median(r[m][2] for r in rows):.1f} s |"
         )
-    d = [r["rank + descent"][1] - r["rank + compass at its time"][1] for r in rows]
-    print(
-        f"\nheld-out share, rank + descent minus rank + compass at its time: mean "
-        f"{statistics.mean(d):+.3f} points, per split {', '.join(f'{x:+.3f}' for x in d)}; "
-        f"descent lower in {sum(x < 0 for x in d)} of {len(d)}"
-    )
+    for other in ("rank + compass at its time", "rank + compass, not mirrored, at its time"):
+        d = [r["rank + descent"][1] - r[other][1] for r in rows]
+        print(
+            f"\nheld-out share, rank + descent minus {other}: mean "
+            f"{statistics.mean(d):+.3f} points, per split {', '.join(f'{x:+.3f}' for x in d)}; "
+            f"descent lower in {sum(x < 0 for x in d)} of {len(d)}"
+        )
 
 
 if __name__ == "__main__":
