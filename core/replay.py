@@ -597,7 +597,7 @@ def _same_layout(a, b) -> bool:
 
 
 def descent_words(polish: dict, period_s: float) -> str:
-    """'7 stages, 0.1 s, fitted at 15 Hz': the descent's record in words (the rate only
+    """'4 stages, 0.1 s, fitted at 15 Hz': the descent's record in words (the rate only
     when it fitted on thinned samples; the shares are of them all)."""
     out = f"{len(polish.get('stages', []))} stages, {polish.get('elapsed_s', 0.0):.1f} s"
     every = polish.get("fitted_every", 1)
@@ -846,10 +846,14 @@ def rank_and_polish(
 
 
 # -- the smoothed lost share: the replay's loss with a gradient --------------------------------
-#: The widths (mm) the smoothing is annealed through, widest first. Down to 3 mm: on three
-#: simulated 2-minute matches the stages at 6 and 3 mm still lowered the exact lost share
-#: (4.29 % at 12 mm, 4.26 % at 6, 4.21 % at 3).
-SMOOTH_WIDTHS_MM = (200.0, 100.0, 50.0, 25.0, 12.0, 6.0, 3.0)
+#: The widths (mm) the smoothing is annealed through, widest first. Down to 25 mm: on the
+#: tuning matches (seeds 100-129, four cameras, four splits of 6 fitted and 24 held out,
+#: the samples mirrored) stopping there gave a lower held-out share than going on to 12,
+#: 6 and 3 mm (0.934 % against 0.950 %, never higher in a split) in a median 1.5 s
+#: against 2.4 s; the narrow stages lowered the fitted share (on three 2-minute matches
+#: 4.29 % at 12 mm, 4.26 % at 6, 4.21 % at 3), which the held-out matches did not follow.
+#: Narrower widths are the ``widths`` of :func:`optimize_loss`.
+SMOOTH_WIDTHS_MM = (200.0, 100.0, 50.0, 25.0)
 #: How far (mm, in every variable) the descent may take a camera from its start. Without
 #: it, the descent on three simulated 2-minute matches ran to cameras on the field's side
 #: lines: a lower lost share on those matches (4.03 % against 4.41 %) and a far higher

@@ -444,6 +444,7 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     applied (feasible), its replay in the window is the search's figure, undo restores
     the opened layout, and the compass search from there is the core's too."""
     from camplan.core import usecases
+    from camplan.core.replay import SMOOTH_WIDTHS_MM
     from camplan.core.solver import run
     from camplan.gui.jobs import _search_stage
     from tests.simgame import MatchParams, SimMatch
@@ -495,8 +496,8 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     last = [p for p in stages if "width_mm" in p][-1]  # throttled: the last always arrives
     record = {k: v for k, v in last.items() if k not in live}
     assert record == choice.polish["stages"][-1]
-    assert last["width_mm"] == 3.0
-    assert any(f"Smoothed descent: {100 * last['exact']:.2f} % lost at width 3 mm" in t
+    assert last["width_mm"] == SMOOTH_WIDTHS_MM[-1] == 25.0
+    assert any(f"Smoothed descent: {100 * last['exact']:.2f} % lost at width 25 mm" in t
                for t in notes)  # fmt: skip
     # the solve's end: its bar full and its best said, before the search's end
     assert win.optimise.progress.value() == 1000
@@ -511,7 +512,7 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     _feasible_on_trusses(d)
     note = win.replay_panel.note.text()
     assert f"{100 * choice.lost_share:.2f} % after ranking 3 restart layouts" in note
-    assert re.search(r"smoothed descent \(7 stages, [0-9.]+ s, fitted at 15 Hz\)", note), note
+    assert re.search(r"smoothed descent \(4 stages, [0-9.]+ s, fitted at 15 Hz\)", note), note
     assert f"E''': {want.value:.4f} mm for the layout optimised" in win.optimise.best.text()
     assert win.value_label.text().startswith(f"E''' = {d.value:.4f} mm")  # not the search's
     # the chosen layout's replay is shown at once: its row, its loss map
@@ -1244,10 +1245,15 @@ def test_the_search_stage_notes_name_their_figures():
     assert frac == 1.0
     assert text == ("On the 250 mm mounting grid: 0.39 % lost once snapped, 0.35 % after 21 "
                     "replays on it…")  # fmt: skip
-    frac, text = _search_stage({"width_mm": 12.0, "exact": 0.0052, "iterations": 1,
-                                "smoothed": 0.005, "coverage_holes": 2})  # fmt: skip
-    assert frac == 5 / 7
-    assert text == "Smoothed descent: 0.52 % lost at width 12 mm (1 iteration, 2 coverage holes)…"
+    stage = {"width_mm": 50.0, "exact": 0.0052, "iterations": 1, "smoothed": 0.005,
+             "coverage_holes": 2}  # fmt: skip
+    frac, text = _search_stage(stage)
+    assert frac == 3 / 4  # the third of the four widths
+    assert text == "Smoothed descent: 0.52 % lost at width 50 mm (1 iteration, 2 coverage holes)…"
+    assert _search_stage({**stage, "mirrored": True}) == (
+        frac, "Smoothed descent: 0.52 % lost at width 50 mm (1 iteration, 2 coverage holes) "
+        "(samples mirrored)…")  # fmt: skip
+    assert _search_stage({**stage, "width_mm": 12.0})[0] is None  # not a default width
     assert _search_stage({"stage": "later"}) == (None, "Searching on the replay…")
 
 

@@ -204,13 +204,13 @@ def test_the_replay_objective_by_descent_from_the_command_line(tmp_path):
     assert "% (no coverage hole) after ranking 3 restart layouts" in err
     doc = json.loads(out)
     info = doc["solver"]["replay"]
-    assert info["method"] == "descent" and len(info["polish"]["stages"]) == 7
+    assert info["method"] == "descent" and len(info["polish"]["stages"]) == 4
     assert info["polish"]["fitted_every"] == 4  # 60 Hz read, fitted at 15
-    assert re.search(r"descent \(7 stages, [0-9.]+ s, fitted at 15 Hz\)", err), err
+    assert re.search(r"descent \(4 stages, [0-9.]+ s, fitted at 15 Hz\)", err), err
     best = 100 * info["ranked"][0]["lost_share"]
     assert f"replay: 3 restart layouts ranked, the best loses {best:.2f} %" in err
     lines = [ln for ln in err.splitlines() if ln.startswith("replay descent: width ")]
-    assert [ln.split()[3] for ln in lines] == ["200", "100", "50", "25", "12", "6", "3"]
+    assert [ln.split()[3] for ln in lines] == ["200", "100", "50", "25"]
     last = info["polish"]["stages"][-1]
     assert f"the layout chosen has E''' = {doc['objective']['value']:.4f} mm" in err
     assert f"exact {100 * last['exact']:.2f} % ({last['iterations']} iterations)" in lines[-1]
