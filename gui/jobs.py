@@ -312,8 +312,9 @@ class JobsMixin:
                 lost = next((p[k] for k in ("lost_share_after", "exact", "lost_share") if k in p),
                             None)  # fmt: skip
                 if lost is not None:  # the header says what the drawn layout loses
+                    of = " of the samples mirrored" if p.get("mirrored") else ""
                     self.value_label.setText(
-                        f"Lost share {100 * lost:.2f} % for the layout drawn "
+                        f"Lost share {100 * lost:.2f} %{of} for the layout drawn "
                         f"(searching on the replay; E''' when it ends)"
                     )
                 cams = np.asarray(p["cameras"])

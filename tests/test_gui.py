@@ -462,12 +462,15 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     win.optimise.restarts.setValue(3)
     win.replay_panel.method.setCurrentIndex(1)
     seen, notes, bests, show = [], [], [], win._replay_optimise_progress
+    headers = []
 
     def follow(p):  # what the window was told as the job went, and what it said
         seen.append(p)
         show(p)
         notes.append(win.replay_panel.note.text())
         bests.append(win.optimise.best.text())
+        if isinstance(p, dict) and "cameras" in p:
+            headers.append((p, win.value_label.text()))
 
     win._replay_optimise_progress = follow
     run_job(qtbot, win, win.start_replay_optimise, timeout=120_000)
@@ -497,6 +500,13 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     record = {k: v for k, v in last.items() if k not in live}
     assert record == choice.polish["stages"][-1]
     assert last["width_mm"] == SMOOTH_WIDTHS_MM[-1] == 25.0
+    # the header gives the drawn layout's share, saying when it is the mirrored samples'
+    p, text = headers[-1]
+    assert p is last and text.startswith(
+        f"Lost share {100 * last['exact']:.2f} % of the samples mirrored for the layout drawn"
+    )
+    for p, text in headers:
+        assert ("of the samples mirrored" in text) == (p.get("stage") != "ranked")
     assert any(f"Smoothed descent: {100 * last['exact']:.2f} % lost at width 25 mm" in t
                for t in notes)  # fmt: skip
     # the solve's end: its bar full and its best said, before the search's end
