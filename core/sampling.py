@@ -653,8 +653,7 @@ def _geometry(payload, calib, und, msg):
 READ_GC_THRESHOLD = 20000
 #: Reentrant: the collector can run inside the lock's block (any allocation may start
 #: it) and finalize a read abandoned in a reference cycle, whose ``finally`` takes the
-#: lock again in the same thread; with a plain Lock that hung the window's replay job
-#: (seen in the GUI tests: the worker stuck in this block's exit, for good).
+#: lock again in the same thread; a plain Lock deadlocks there (a test shows it).
 _GC_LOCK = threading.RLock()
 _GC_STATE: dict = {"depth": 0, "saved": None}
 
