@@ -258,11 +258,13 @@ def risk_map(xr, yr, cx, cy, A, B):
 # has a lens at all (LIM[c]; a camera without one sees everything, as in the paper).
 # A raster point p is seen by camera c when the point (x, y, h) lies inside its view, and
 # a camera counts in min_i d_i (Eq. 10) only at points it sees. A point no camera sees is
-# a coverage hole; in the solver's objective a required point (REQ) seen by fewer than
-# k cameras costs hole per missing camera plus lam * g_c(p) of the nearest cameras that
-# do not see it, where g_c is how far outside camera c's view p lies (for a straight-down
-# camera, the distance in mm on the plane z = h beyond the footprint's nearer edge line),
-# so that the gradient pulls the nearest camera over the hole.
+# a coverage hole; in the solver's objective a required point (RW > 0, RW its share of the
+# required area's weight, never P_R: a point where no robot stood must be seen too) seen by
+# fewer than k cameras costs RW * hole per missing camera plus RW * lam * g_c(p) of the
+# nearest cameras that do not see it, where g_c is how far outside camera c's view p lies
+# (for a straight-down camera, the distance in mm on the plane z = h beyond the
+# footprint's nearer edge line), so that the gradient pulls the nearest camera over the
+# hole.
 # OUTSIDE is g for a point behind a camera (it can never see it; no gradient).
 OUTSIDE = 1.0e6
 
@@ -438,7 +440,7 @@ def _nearest_outside(xr, y, h, k_req, slo, shi, cx, cy, cz, U, V, AX, TU, TV, LI
 
 
 @njit(**FLAGS)
-def _fov_row(j, xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM, h, k_req,
+def _fov_row(j, xr, yr, PT, RW, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM, h, k_req,
              hole, lam, want_grad, gx, gy, gz, ga):  # fmt: skip
     """Row j of :func:`risk_fov_value_grad`: returns (risk, penalty, short) of the row and
     adds the row's gradient to gx, gy, gz and, by the camera axes u, v, a, to ga (n, 9)."""
@@ -496,7 +498,7 @@ def _fov_row(j, xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM
     if 1 <= k_req <= 2:
         nshort = 0
         for i in range(nx):
-            if PT[j, i] != 0.0 and REQ[j, i] and m[i] < k_req:
+            if RW[j, i] > 0.0 and m[i] < k_req:
                 nshort += 1
         rowwise = 8 * nshort > nx
     if rowwise:
@@ -504,10 +506,11 @@ def _fov_row(j, xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM
                          g1, g2, i1, i2)  # fmt: skip
     for i in range(nx):
         w = PT[j, i]
-        if w == 0.0:
+        rw = RW[j, i]
+        if w == 0.0 and rw == 0.0:
             continue
         x = xr[i]
-        need = k_req if REQ[j, i] else 0
+        need = k_req if rw > 0.0 else 0
         c = bc[i]
         if c >= 0:
             d = best[i]
@@ -563,12 +566,12 @@ def _fov_row(j, xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM
                 p -= 1
             gs[p] = g
             gi[p] = q
-        short += w
+        short += rw
         missing = need - m[i]
-        penalty += w * hole * missing
+        penalty += rw * hole * missing
         for q in range(min(missing, ng)):
             g = gs[q]
-            penalty += w * lam * min(g, OUTSIDE)
+            penalty += rw * lam * min(g, OUTSIDE)
             if not want_grad or g >= OUTSIDE:
                 continue
             # ds/dC through the image coordinate deciding s: with n_u = (p - C).u and the
@@ -583,7 +586,7 @@ def _fov_row(j, xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM
             nv = wx * V[c, 0] + wy * V[c, 1] + wz * V[c, 2]
             au = abs(nu) / TU[c]
             av = abs(nv) / TV[c]
-            f = w * lam * min(TU[c], TV[c])
+            f = rw * lam * min(TU[c], TV[c])
             if au >= av:
                 fs = f * (1.0 if nu > 0 else -1.0) / TU[c] * t
                 hu1[c] += fs
@@ -626,17 +629,18 @@ def _fov_row(j, xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM
 
 @njit(**PARALLEL_FLAGS)
 def risk_fov_value_grad(
-    xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM, h, k_req, hole, lam, want_grad
+    xr, yr, PT, RW, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM, h, k_req, hole, lam, want_grad
 ):
     """E''' with limited views, the penalised objective and its gradient by x, y, z.
 
-    A point of the required area (REQ) seen by m < k_req cameras costs, on top of its
-    risk, (k_req - m) * hole + lam * (the k_req - m smallest g of the cameras that do not
-    see it). Returns (E, objective, gx, gy, gz, short_mass, ga): E is Eq. 11 over the
-    points some camera sees; short_mass is the probability of required points seen by
-    fewer than k_req cameras. The gradient is that of the objective; ga (n, 9) is its
-    gradient by each camera's axes u, v, a (three components each) through the hole
-    penalty (the risk does not depend on where a camera looks, only on whether it sees).
+    A point of the required area (hole weight RW > 0: by area, never by P_R) seen by
+    m < k_req cameras costs, on top of its risk, RW * ((k_req - m) * hole + lam * (the
+    k_req - m smallest g of the cameras that do not see it)). Returns (E, objective, gx,
+    gy, gz, short_mass, ga): E is Eq. 11 over the points some camera sees; short_mass is
+    the hole weight (RW) of required points seen by fewer than k_req cameras. The gradient
+    is that of the objective; ga (n, 9) is its gradient by each camera's axes u, v, a
+    (three components each) through the hole penalty (the risk does not depend on where
+    a camera looks, only on whether it sees).
 
     Each row is done camera by camera over the x interval the camera sees
     (:func:`_row_span`), a loop without branches that vectorises; the per-point work
@@ -653,7 +657,7 @@ def risk_fov_value_grad(
     GZ = np.zeros((ny, n))
     GA = np.zeros((ny, n, 9))
     for j in prange(ny):  # rows on every core; each writes only its own row of R, P, S, G
-        R[j], P[j], S[j] = _fov_row(j, xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX,
+        R[j], P[j], S[j] = _fov_row(j, xr, yr, PT, RW, cx, cy, cz, A, B, dA, dB, U, V, AX,
                                     TU, TV, LIM, h, k_req, hole, lam, want_grad, GX[j],
                                     GY[j], GZ[j], GA[j])  # fmt: skip
     # Sums in a fixed order: the same result whatever the number of threads.

@@ -25,7 +25,7 @@ from camplan.core.layout import Layout
 from camplan.core.plan import Plan
 from camplan.core.replay import replay
 from camplan.core.validate import number, whole
-from camplan.core.views import Optic, coverage_share
+from camplan.core.views import FAILURE_WEIGHT, Optic, coverage_share
 
 #: Draws of the random placement errors (``--tolerance``), and the largest allowed.
 TOLERANCE_DRAWS = 200
@@ -54,7 +54,8 @@ def without(plan: Plan, index: int) -> Plan:
 def failures(plan: Plan, data=None) -> list[dict]:
     """One row per camera: the plan scored without it (see the module docstring).
 
-    Keys: ``camera`` (its id), ``value`` (E''' in mm), ``with_hole_penalty``,
+    Keys: ``camera`` (its id), ``value`` (E''' in mm), ``with_hole_penalty`` (holes
+    priced at :data:`~camplan.core.views.FAILURE_WEIGHT`, as ``--robust`` prices them),
     ``coverage_share``, ``hole_count``, ``hole_extent`` and, with replay ``data``,
     ``lost_share``.
     """
@@ -68,7 +69,8 @@ def failures(plan: Plan, data=None) -> list[dict]:
         row = {
             "camera": plan.ids[i],
             "value": lay.value,
-            "with_hole_penalty": lay.report.objective,
+            # a failure is allowed holes: priced as --robust prices them
+            "with_hole_penalty": lay.report.objective_at(FAILURE_WEIGHT),
             "coverage_share": lay.report.share,
             "hole_count": cov["hole_count"],
             "hole_extent": cov["hole_extent"],

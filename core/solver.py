@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections import OrderedDict
 from collections.abc import Generator, Iterable
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
@@ -33,7 +34,16 @@ from camplan.core.model import MAX_CAMERAS, check_camera_height
 from camplan.core.risk import _value_and_gradient
 from camplan.core.scenario import Scenario
 from camplan.core.validate import MAX_RESTARTS, MAX_SEED, coverage_k, whole
-from camplan.core.views import Optic, ViewObjective, any_limited, optics_list, view_report
+from camplan.core.views import (
+    COVERAGE_WEIGHTS,
+    REQUIRED_WEIGHT,
+    STAGE_STEP_WEIGHT,
+    Optic,
+    ViewObjective,
+    any_limited,
+    optics_list,
+    view_report,
+)
 
 DEFAULT_RESTARTS = 16
 DEFAULT_RTOL = 1e-6
@@ -72,9 +82,9 @@ class Result:
     evaluations: int
     elapsed_s: float
     history: list = field(default_factory=list)  # (restart, iteration, value) per iteration
-    restart_values: list = field(default_factory=list)  # final E''' of every restart
+    restart_values: list = field(default_factory=list)  # final objective of every restart
     cancelled: bool = False
-    objective: float | None = None  # with the coverage-hole penalty, when cameras have lenses
+    objective: float | None = None  # E''' + the coverage requirement's price (real views)
     active: list = field(default_factory=list)  # constraints that bind, in words
     violations: list = field(default_factory=list)  # constraints not met (should be empty)
     truss_of: list | None = None  # truss index of every camera, or None
@@ -90,6 +100,8 @@ class Result:
     polish: dict | None = None
     # with robust: mode, the minimised value, the intact objective and each failure's
     robust: dict | None = None
+    # per completed restart: whether its layout left required points unseen (real views)
+    restart_holes: list = field(default_factory=list)
 
     def solver_dict(self) -> dict:
         out = {
@@ -105,6 +117,8 @@ class Result:
             out["polish"] = dict(self.polish)
         if self.robust is not None:
             out["robust"] = dict(self.robust)
+        if self.restart_holes:
+            out["restarts_with_holes"] = int(sum(self.restart_holes))
         return out
 
 
@@ -630,16 +644,30 @@ def _angle_gradient(optics: list, ga: np.ndarray) -> np.ndarray:
 class _GeneralObjective:
     """The objective over a :class:`Parametrisation` (or its :class:`_PoseParam`): plain
     E''' or E''' with real views; with ``robust``, the mean ("n-1") or the largest
-    ("worst") of it over the intact layout and every layout with one camera removed."""
+    ("worst") of it over the intact layout and every layout with one camera removed.
 
-    def __init__(self, sc, param, view, robust=None, optics=None, coverage=1, area=None):
+    ``view`` prices the intact layout's coverage at its weight (a stage of the solver's
+    continuation, see :data:`camplan.core.views.COVERAGE_WEIGHTS`); a layout with a
+    camera removed is allowed holes and keeps the lightest price. :meth:`final` gives an
+    evaluated point's objective at the requirement's own price and whether it has holes.
+    ``barrier``: a layout of the intact cameras with holes is worth inf (:meth:`value`),
+    so that a search from a layout without holes stays without them.
+    """
+
+    def __init__(self, sc, param, view, robust=None, optics=None, coverage=1, area=None,
+                 barrier=False):  # fmt: skip
         self.sc = sc
         self.param = param
         self.view = view
         self.robust = robust
+        self.barrier = barrier
         self.pose = isinstance(param, _PoseParam)
         self.evaluations = 0
         self.parts: list = []  # the last evaluation's (intact, each failure) objectives
+        self._memo: OrderedDict = OrderedDict()  # v -> (intact E''', intact short, parts)
+        self._memo_required: OrderedDict = OrderedDict()  # v -> intact at REQUIRED_WEIGHT
+        self._required = None
+        self.optics, self.coverage, self.area = optics, coverage, area
         n = len(param.base)
         self.subsets = [np.arange(n)]
         if robust is not None and n >= 2:
@@ -648,7 +676,9 @@ class _GeneralObjective:
         if view is not None and len(self.subsets) > 1:
             self.views = [view]
             self.views += [
-                ViewObjective(sc, [optics[j] for j in keep], coverage, area)
+                ViewObjective(
+                    sc, [optics[j] for j in keep], coverage, area, weight=COVERAGE_WEIGHTS[0]
+                )  # fmt: skip
                 for keep in self.subsets[1:]
             ]
 
@@ -659,6 +689,7 @@ class _GeneralObjective:
         return self.param.optics_of(v) if self.pose else None
 
     def _one(self, q, cams, optics, want_grad):
+        """(objective, gradient (n, 3), gradient by the axes (n, 9), E''', short)."""
         keep = self.subsets[q]
         sub = cams[keep]
         view = self.views[q]
@@ -668,7 +699,7 @@ class _GeneralObjective:
         if view is None:
             f, gs = _value_and_gradient(self.sc, sub)
             g[keep] = gs
-            return float(f), g, ga
+            return float(f), g, ga, float(f), 0.0
         if optics is None:
             U, V, AX = (a for a in view.arrays[:3])
         else:
@@ -676,15 +707,59 @@ class _GeneralObjective:
         r = view.with_axes(sub, U, V, AX, want_grad=want_grad)
         g[keep] = np.column_stack([r[2], r[3], r[4]])
         ga[keep] = r[6]
-        return float(r[1]), g, ga
+        return float(r[1]), g, ga, float(r[0]), float(r[5])
+
+    def _remember(self, v, res) -> None:
+        self._memo[np.asarray(v, float).tobytes()] = (res[0][3], res[0][4], [r[0] for r in res])
+        while len(self._memo) > 32:
+            self._memo.popitem(last=False)
+
+    def final(self, v) -> tuple[float, bool]:
+        """(the objective at the requirement's own price, whether the intact layout has
+        holes) of ``v``: from the evaluation at v when there was one (a layout without
+        holes costs its E''' at any price), else evaluated at that price."""
+        key = np.asarray(v, float).tobytes()
+        got = self._memo.get(key)
+        if got is None:
+            self.value(v)
+            got = self._memo[key]
+        risk, short, parts = got
+        if self.view is None:
+            return _combine(parts, self.robust), False
+        if short == 0.0 or self.view.at_required:
+            intact = risk if short == 0.0 else parts[0]
+            return _combine([intact] + parts[1:], self.robust), short > 0.0
+        req = self._memo_required.get(key)
+        if req is None:
+            if self._required is None:
+                self._required = _GeneralObjective(
+                    self.sc, self.param, self.view.at(REQUIRED_WEIGHT), self.robust,
+                    self.optics, self.coverage, self.area)  # fmt: skip
+            self._required.value(v)
+            self.evaluations += 1
+            req = self._memo_required[key] = self._required.parts[0]
+            while len(self._memo_required) > 32:
+                self._memo_required.popitem(last=False)
+        return _combine([req] + parts[1:], self.robust), True
+
+    def risk(self, v) -> float:
+        """The intact layout's E''' (over the points it sees) at an evaluated ``v``."""
+        key = np.asarray(v, float).tobytes()
+        if key not in self._memo:
+            self.value(v)
+        return self._memo[key][0]
 
     def value(self, v) -> float:
-        """The objective alone (no gradient)."""
+        """The objective alone (no gradient); inf for holes behind a ``barrier``."""
         self.evaluations += 1
         cams = self.param.cameras(v)
         optics = self.optics_of(v)
-        parts = [self._one(q, cams, optics, False)[0] for q in range(len(self.subsets))]
+        res = [self._one(q, cams, optics, False) for q in range(len(self.subsets))]
+        self._remember(v, res)
+        parts = [r[0] for r in res]
         self.parts = parts
+        if self.barrier and res[0][4] > 0.0:
+            return math.inf
         return _combine(parts, self.robust)
 
     def __call__(self, v):
@@ -692,6 +767,7 @@ class _GeneralObjective:
         cams = self.param.cameras(v)
         optics = self.optics_of(v)
         res = [self._one(q, cams, optics, True) for q in range(len(self.subsets))]
+        self._remember(v, res)
         parts = [r[0] for r in res]
         self.parts = parts
         if self.robust == "worst" and len(res) > 1:
@@ -708,6 +784,12 @@ class _GeneralObjective:
         if self.pose:
             return float(f), self.param.gradient(g, _angle_gradient(optics, ga))
         return float(f), self.param.gradient(g)
+
+
+def _better(holes: bool, f: float, best) -> bool:
+    """Whether (holes, f) beats ``best`` (f, v, param, holes): a layout without coverage
+    holes beats every layout with holes (coverage is a requirement), then the objective."""
+    return best is None or (holes, f) < (best[3], best[0])
 
 
 def _optics_of(param, v):
@@ -874,11 +956,14 @@ def _solve_general(
     free = np.arange(n_cameras) >= k
     view = ViewObjective(sc, optics, coverage, coverage_area) if any_limited(optics) else None
     initial_move = 0.1 * max(min(sr.xmax - sr.xmin, sr.ymax - sr.ymin), 1.0)
-    best = None  # (f, v, param)
+    best = None  # (f, v, param, holes)
     history, restart_values, candidates = [], [], []
+    restart_holes: list = []  # per restart: whether its layout has coverage holes
+    stages = COVERAGE_WEIGHTS if view is not None else (REQUIRED_WEIGHT,)
     cand_optics: list = []  # with pose: each candidate's optics (else None)
     iterations = evaluations = done = 0
     cancelled = False
+    fun = None
     for r in range(restarts if n_free else 1):
         if cancel is not None and cancel.is_set():
             cancelled = True
@@ -901,61 +986,80 @@ def _solve_general(
             if pose is not None:
                 param = _PoseParam(param, optics, pose)
             v0 = param.random(rng) if n_free else np.empty(0)
-        fun = _GeneralObjective(sc, param, view, robust, optics, coverage, coverage_area)
-        f, v = fun(v0)[0], v0
-        if n_free:
-            # The size of a first step: trusses are parametrised on [0, 1].
-            move = initial_move if not constraints.trusses else 0.1
-            gen = _fletcher_reeves(
-                fun,
-                v0,
-                param.lo,
-                param.hi,
-                rtol,
-                max_iter,
-                move,
-                project=param.project if constraints.projects else None,
-            )
-            try:
-                while True:
-                    it, f, v = next(gen)
-                    iterations += 1
-                    history.append((r, it, f))
-                    if best is None or f < best[0]:
-                        best = (f, v.copy(), param)
-                    yield Progress(
-                        r,
-                        restarts,
-                        it,
-                        f,
-                        best[0],
-                        param.cameras(v),
-                        best[2].cameras(best[1]),
-                        evaluations + fun.evaluations,
-                        _optics_of(best[2], best[1]),
-                    )
-                    if cancel is not None and cancel.is_set():
-                        cancelled = True
-                        break
-            except StopIteration as stop:
-                f, v, _ = stop.value
-            else:
-                gen.close()
-        evaluations += fun.evaluations
+        v = v0
+        it_r = 0  # iterations of this restart, over its stages
+        # The continuation (views.COVERAGE_WEIGHTS): a descent at each price of the
+        # coverage requirement in turn while the layout still has holes. Every figure
+        # reported is at the requirement's own price (fun.final).
+        for weight in stages:
+            stage_view = None if view is None else view.at(weight, STAGE_STEP_WEIGHT)
+            fun = _GeneralObjective(sc, param, stage_view, robust, optics, coverage,
+                                    coverage_area)  # fmt: skip
+            fun(v)
+            f, holes = fun.final(v)
+            if n_free:
+                # The size of a first step: trusses are parametrised on [0, 1].
+                move = initial_move if not constraints.trusses else 0.1
+                gen = _fletcher_reeves(
+                    fun,
+                    v,
+                    param.lo,
+                    param.hi,
+                    rtol,
+                    max_iter,
+                    move,
+                    project=param.project if constraints.projects else None,
+                )
+                try:
+                    while True:
+                        _, _, v = next(gen)
+                        f, holes = fun.final(v)
+                        iterations += 1
+                        it_r += 1
+                        history.append((r, it_r, f))
+                        if _better(holes, f, best):
+                            best = (f, v.copy(), param, holes)
+                        yield Progress(
+                            r,
+                            restarts,
+                            it_r,
+                            f,
+                            best[0],
+                            param.cameras(v),
+                            best[2].cameras(best[1]),
+                            evaluations + fun.evaluations,
+                            _optics_of(best[2], best[1]),
+                        )
+                        if cancel is not None and cancel.is_set():
+                            cancelled = True
+                            break
+                except StopIteration as stop:
+                    v = stop.value[1]
+                    f, holes = fun.final(v)
+                else:
+                    gen.close()
+            evaluations += fun.evaluations
+            if cancelled or not holes:
+                break
+            if robust is None and best is not None and not best[3] and fun.risk(v) >= best[0]:
+                break  # its E''' alone, holes unseen, is no better than a layout without
         if cancelled:
             if best is None:
-                best = (f, v.copy(), param)
+                best = (f, v.copy(), param, holes)
             break
         restart_values.append(float(f))
+        restart_holes.append(bool(holes))
         candidates.append((float(f), param.cameras(v), list(param.truss_of)))
         cand_optics.append(fun.optics_of(v))
         done += 1
-        if best is None or f < best[0]:
-            best = (f, v.copy(), param)
+        if _better(holes, f, best):
+            best = (f, v.copy(), param, holes)
     polish = None
     if (view is not None or robust is not None) and n_free and not cancelled and candidates:
         polish = {"candidates": 0, "evaluations": 0, "before": float(best[0])}
-        top = sorted(range(len(candidates)), key=lambda i: candidates[i][0])
+        # Layouts without holes first (coverage is a requirement), then by objective.
+        top = sorted(range(len(candidates)),
+                     key=lambda i: (restart_holes[i], candidates[i][0]))  # fmt: skip
         for ci in top[:POLISH_CANDIDATES]:
             f0, cams0, truss0 = candidates[ci]
             assignment = None
@@ -965,14 +1069,18 @@ def _solve_general(
             start_optics = cand_optics[ci] or optics
             if pose is not None:
                 pp = _PoseParam(pp, start_optics, pose)
-            pfun = _GeneralObjective(sc, pp, view, robust, optics, coverage, coverage_area)
+            # From a layout without holes the search stays without them (a barrier).
+            pfun = _GeneralObjective(sc, pp, view, robust, optics, coverage, coverage_area,
+                                     barrier=not restart_holes[ci])  # fmt: skip
             gen = _compass(pfun.value, pp, pp.variables(cams0), f0, POLISH_STEPS_MM,
                            POLISH_MAX_EVALS, cancel)  # fmt: skip
+            holes = restart_holes[ci]
             try:
                 while True:
                     e, f, v = next(gen)
-                    if f < best[0]:
-                        best = (f, v.copy(), pp)
+                    f, holes = pfun.final(v)
+                    if _better(holes, f, best):
+                        best = (f, v.copy(), pp, holes)
                     yield Progress(
                         restarts - 1,
                         restarts,
@@ -986,8 +1094,10 @@ def _solve_general(
                     )
             except StopIteration as stop:
                 f, v, e = stop.value
-            if f < best[0]:
-                best = (f, v.copy(), pp)
+                if e:
+                    f, holes = pfun.final(v)
+            if _better(holes, f, best):
+                best = (f, v.copy(), pp, holes)
             polish["candidates"] += 1
             polish["evaluations"] += e
             if cancel is not None and cancel.is_set():
@@ -995,7 +1105,7 @@ def _solve_general(
                 break
         evaluations += polish["evaluations"]
         polish["after"] = float(best[0])
-    f_best, v_best, param = best
+    f_best, v_best, param, _ = best
     cams = param.cameras(v_best)
     active = param.active(v_best)
     final_optics = param.optics_of(v_best) if isinstance(param, _PoseParam) else optics
@@ -1054,6 +1164,7 @@ def _solve_general(
         optics=[final_optics[i] for i in order],
         polish=polish,
         robust=robust_info,
+        restart_holes=restart_holes if view is not None else [],
     )
 
 

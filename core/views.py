@@ -6,13 +6,22 @@ so every earlier layout means what it meant.
 
 Coverage is judged on the plane of the ball's centre (z = r_B). A raster point is a
 coverage hole when fewer than k cameras see it; holes count inside the required area
-(default: the playing area). In the solver's objective every missing camera at a
-required point costs ``hole_mm`` (default 1000 mm, far above any occlusion length d on
-a field) plus ``lam`` (default 1) times how far in mm the point lies outside the view
-of the nearest camera that misses it, which gives the gradient that closes the hole.
-E''' itself is reported over the points that are seen; points outside the required
-area that no camera sees are scored by the nearest camera as in the paper, so that a
-layout gains nothing by not seeing the margins.
+(default: the playing area). Coverage is a requirement over the field, not a price paid
+where robots stood: a hole is weighted by the area it leaves unseen (every raster point
+the same, 1 / the raster's point count), never by the robot distribution P_R, so that a
+distribution with zeros cannot buy holes. In the objective every missing camera at a
+required point costs ``hole_mm`` (1000 mm) plus ``lam`` (1) times how far in mm the
+point lies outside the view of the nearest camera that misses it (the gradient that
+closes the hole), both times the point's area weight and times the requirement's
+``weight``. The objective the solver minimises and every report gives is at
+:data:`REQUIRED_WEIGHT`. The solver's descent gets there by a continuation: while a
+layout still has holes it descends again with the slope (the pull over the holes) at
+each weight of :data:`COVERAGE_WEIGHTS` in turn, the per-point step kept light (a
+staircase that heavy stalls the line search); restarts are ranked layouts without holes
+first, and a search from a layout without holes never accepts one with holes. A layout
+without holes has objective = E'''. E''' itself is reported over the points that are
+seen; points outside the required area that no camera sees are scored by the nearest
+camera as in the paper, so that a layout gains nothing by not seeing the margins.
 """
 
 from __future__ import annotations
@@ -32,6 +41,17 @@ from camplan.core.validate import coverage_k
 
 HOLE_MM = 1000.0
 LAMBDA = 1.0
+#: The coverage requirement's weight in the objective: one per cent of the raster left
+#: unseen by one camera costs 0.01 * 1000 mm * 1000 = 10 m, far above any E''' (mm).
+REQUIRED_WEIGHT = 1000.0
+#: The solver's continuation: the slope's weights it descends at in turn while holes
+#: remain, with the step at STAGE_STEP_WEIGHT (measured on seven organiser cases, the
+#: step raised with the slope closed the same holes and ended at a higher E''' in 3).
+COVERAGE_WEIGHTS = (1.0, 10.0, 100.0, REQUIRED_WEIGHT)
+STAGE_STEP_WEIGHT = 1.0
+#: A layout with a camera failed is allowed holes: its objective (``--robust``, the
+#: failure table) prices them at the continuation's lightest weight.
+FAILURE_WEIGHT = COVERAGE_WEIGHTS[0]
 MIN_BALL_PX = 6.0
 
 
@@ -88,8 +108,18 @@ def required_mask(sc: Scenario, area=None) -> np.ndarray:
     return in_x[:, None] & in_y[None, :]
 
 
+def hole_weights(req: np.ndarray) -> np.ndarray:
+    """(nx, ny): each required raster point's share of the area (1 / the raster's point
+    count: the weight a uniform P_R gives it), 0 elsewhere; holes are priced by it."""
+    return req.astype(float) / max(req.size, 1)
+
+
 class ViewObjective:
-    """Kernel inputs for E''' with limited views, prepared once per solve."""
+    """Kernel inputs for E''' with limited views, prepared once per solve.
+
+    ``weight`` prices the coverage requirement (see the module's docstring); the default
+    is the price every report uses, :meth:`at` gives the same inputs at another price.
+    """
 
     def __init__(
         self,
@@ -99,16 +129,36 @@ class ViewObjective:
         area=None,
         hole_mm: float = HOLE_MM,
         lam: float = LAMBDA,
+        weight: float = REQUIRED_WEIGHT,
     ):
         self.sc = sc
         self.k = coverage_k(k)
         self.h = sc.model.r_B
-        self.hole = float(hole_mm)
-        self.lam = float(lam)
+        self.hole_mm = float(hole_mm)
+        self.lam_mm = float(lam)
         self.arrays = kernel_arrays(optics)
         req = required_mask(sc, area)
-        self.REQ = to_kernel(req, sc.kernel.pad)
+        self.RW = to_kernel(hole_weights(req), sc.kernel.pad)
         self.req = req
+        self._price(weight)
+
+    def _price(self, weight: float, step_weight: float | None = None) -> None:
+        self.weight = float(weight)
+        self.step_weight = self.weight if step_weight is None else float(step_weight)
+        self.hole = self.hole_mm * self.step_weight
+        self.lam = self.lam_mm * self.weight
+
+    def at(self, weight: float, step_weight: float | None = None) -> ViewObjective:
+        """The same objective with the requirement priced at ``weight``; ``step_weight``
+        (default ``weight``) prices the per-point step apart from the slope."""
+        new = object.__new__(ViewObjective)
+        new.__dict__.update(self.__dict__)
+        new._price(weight, step_weight)
+        return new
+
+    @property
+    def at_required(self) -> bool:
+        return self.weight == REQUIRED_WEIGHT and self.step_weight == REQUIRED_WEIGHT
 
     def __call__(self, cams: np.ndarray, want_grad: bool = True):
         """(E, objective, gx, gy, gz, short_mass) of ``cams`` (see the kernel)."""
@@ -126,7 +176,7 @@ class ViewObjective:
                 sc.kernel.xr,
                 sc.kernel.yr,
                 sc.kernel.PT,
-                self.REQ,
+                self.RW,
                 *columns(cams),
                 A,
                 B,
@@ -178,6 +228,11 @@ class ViewReport:
                 float(self.holes[:, 1].max()),
             ],
         }
+
+    def objective_at(self, weight: float) -> float:
+        """The objective with the coverage requirement priced at ``weight`` (the price is
+        linear in it): e.g. :data:`FAILURE_WEIGHT` for a layout with a camera failed."""
+        return self.value + (self.objective - self.value) * float(weight) / REQUIRED_WEIGHT
 
     def pixels_dict(self) -> dict:
         d = {

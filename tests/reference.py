@@ -77,13 +77,14 @@ def seen_reference(x, y, cam, lens_tan, axes, h):
 def E_views_reference(x, y, P, cameras, seen, required, r_R=90.0, z_R=150.0, r_B=21.5):
     """E''' with limited views: min d over the cameras that see a point; an unseen point
     outside the required area scored by the nearest camera; unseen required points: 0
-    here (they carry the hole penalty instead). Returns (E, mass of unseen required)."""
+    here (they carry the hole penalty instead). Returns (E, the unseen required points'
+    share of the raster: holes are priced by area, whatever P says there)."""
     d = d_reference(x, y, cameras, r_R, z_R, r_B)  # (N, nx, ny)
     seen = np.asarray(seen)  # (N, nx, ny)
     d_seen = np.where(seen, d, np.inf).min(axis=0)
     any_seen = seen.any(axis=0)
     risk = np.where(any_seen, d_seen, np.where(required, 0.0, d.min(axis=0)))
-    return float((risk * P).sum()), float(P[required & ~any_seen].sum())
+    return float((risk * P).sum()), float((required & ~any_seen).sum() / P.size)
 
 
 def replay_seen_reference(cams, in_view, ball, ok, robots, nrob, r_R, r_B, steps=4000, front=None):
@@ -212,17 +213,18 @@ OUTSIDE = _kernels.OUTSIDE
 
 
 def fov_objective_reference(
-    xr, yr, PT, REQ, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM, h, k_req, hole, lam, want_grad
+    xr, yr, PT, RW, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM, h, k_req, hole, lam, want_grad
 ):
     """The limited-view objective point by point and camera by camera (plain Python; the
     transcription the numba kernel had before it was split by rows): E''' with limited
     views, the penalised objective and its gradient by x, y, z.
 
-    A point of the required area (REQ) seen by m < k_req cameras costs, on top of its
-    risk, (k_req - m) * hole + lam * (the k_req - m smallest g of the cameras that do not
-    see it). Returns (E, objective, gx, gy, gz, short_mass): E is Eq. 11 over the points
-    some camera sees; short_mass is the probability of required points seen by fewer than
-    k_req cameras. The gradient is that of the objective.
+    A point of the required area (hole weight RW > 0: by area, never by P_R) seen by
+    m < k_req cameras costs, on top of its risk, RW * ((k_req - m) * hole + lam * (the
+    k_req - m smallest g of the cameras that do not see it)). Returns (E, objective, gx,
+    gy, gz, short_mass): E is Eq. 11 over the points some camera sees; short_mass is the
+    hole weight (RW) of required points seen by fewer than k_req cameras. The gradient is
+    that of the objective.
     """
     n = cx.size
     gx = np.zeros(n)
@@ -238,7 +240,8 @@ def fov_objective_reference(
         y = yr[j]
         for i in range(xr.size):
             w = PT[j, i]
-            if w == 0.0:
+            rw = RW[j, i]
+            if w == 0.0 and rw == 0.0:
                 continue
             x = xr[i]
             best = np.inf
@@ -249,7 +252,7 @@ def fov_objective_reference(
             au = 0.0
             m = 0
             ng = 0  # how many of the smallest outside-distances are kept in gs
-            need = k_req if REQ[j, i] else 0
+            need = k_req if rw > 0.0 else 0
             for c in range(n):
                 g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
                 dx = x - cx[c]
@@ -280,7 +283,7 @@ def fov_objective_reference(
                         q -= 1
                     gs[q] = g
                     gi[q] = c
-            if bc < 0 and not REQ[j, i]:
+            if bc < 0 and rw == 0.0:
                 # Unseen but not required (a margin): scored as in the paper, by the best
                 # camera as if it saw the point, so that not seeing it earns nothing.
                 best, bc, bu = any_d, ac, au
@@ -296,12 +299,12 @@ def fov_objective_reference(
                 gz[c] += w * (dA[c] * bu + dB[c])
             if m >= need:
                 continue
-            short += w
+            short += rw
             missing = need - m
-            penalty += w * hole * missing
+            penalty += rw * hole * missing
             for q in range(min(missing, ng)):
                 g = gs[q]
-                penalty += w * lam * min(g, OUTSIDE)
+                penalty += rw * lam * min(g, OUTSIDE)
                 if not want_grad or g >= OUTSIDE:
                     continue
                 c = gi[q]
@@ -318,7 +321,7 @@ def fov_objective_reference(
                     e0 = (-V[c, 0] + xv * AX[c, 0]) / depth
                     e1 = (-V[c, 1] + xv * AX[c, 1]) / depth
                     e2 = (-V[c, 2] + xv * AX[c, 2]) / depth
-                f = w * lam * tmin
+                f = rw * lam * tmin
                 hz = cz[c] - h
                 gx[c] += f * hz * sg * e0
                 gy[c] += f * hz * sg * e1

@@ -13,6 +13,8 @@ from camplan.core.layout import Layout
 from camplan.core.model import Raster
 from camplan.core.solver import optimize
 from camplan.core.views import (
+    HOLE_MM,
+    REQUIRED_WEIGHT,
     Optic,
     ViewObjective,
     kernel_arrays,
@@ -159,7 +161,7 @@ def test_limited_view_kernel_against_reference():
         risk, total, *_, mass = obj(cams, want_grad=False)
         assert risk == pytest.approx(ref, rel=1e-9, abs=1e-12)
         assert mass == pytest.approx(short, abs=1e-12)
-        assert total >= risk + 1000 * short - 1e-9
+        assert total >= risk + HOLE_MM * REQUIRED_WEIGHT * short - 1e-9
         rep = view_report(sc, cams, optics, area=(-1000, 1000, -600, 600))
         np.testing.assert_array_equal(rep.counts, seen.sum(axis=0))
 
@@ -415,7 +417,7 @@ def test_row_split_kernel_equals_the_point_by_point_transcription(k):
         obj = ViewObjective(sc, optics, k)
         U, V, AX, TU, TV, LIM, _ = obj.arrays
         A, B, dA = sc.model.coefficients(cams[:, 2])
-        args = (sc.kernel.xr, sc.kernel.yr, sc.kernel.PT, obj.REQ, *(np.ascontiguousarray(
+        args = (sc.kernel.xr, sc.kernel.yr, sc.kernel.PT, obj.RW, *(np.ascontiguousarray(
             cams[:, q]) for q in range(3)), A, B, dA, dA * sc.model.r_R, U, V, AX, TU, TV, LIM,
             obj.h, obj.k, obj.hole, obj.lam, True)  # fmt: skip
         want = fov_objective_reference(*args)

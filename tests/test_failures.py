@@ -10,6 +10,7 @@ from camplan.core import usecases
 from camplan.core.cli import main
 from camplan.core.failures import _keeps_angle, _keeps_position, failures, tolerance, without
 from camplan.core.layout import Layout
+from camplan.core.views import FAILURE_WEIGHT
 from tests.simgame import SimGame
 
 AIM = ["--preset", "ssl-div-a", "--cameras", "2", "--height", "6000",
@@ -91,7 +92,9 @@ def test_every_failure_row_equals_scoring_without_that_camera(tmp_path):
         rest = without(plan, i)
         want = Layout.of(rest)
         assert row["value"] == pytest.approx(want.value, rel=1e-12)
-        assert row["with_hole_penalty"] == pytest.approx(want.report.objective, rel=1e-12)
+        assert row["with_hole_penalty"] == pytest.approx(
+            want.report.objective_at(FAILURE_WEIGHT), rel=1e-12
+        )
         assert row["coverage_share"] == want.report.share
         assert row["hole_count"] == len(want.report.holes)
         lost = usecases.replay(rest, data).lost_share
