@@ -191,16 +191,15 @@ def camera_sheets(
 def summary_lines(layout: Layout, when: datetime | None = None) -> list[str]:
     """The sheet's summary: field, coverage, pixels, E''', distribution, version, date."""
     f = layout.scenario.field
-    rep = layout.report
-    cov = rep.coverage_dict(max_holes=0)
-    px = rep.pixels_dict()
+    px = layout.report.pixels_dict()
     when = when or datetime.now(timezone.utc)
+    head = layout.headline
     lines = [
         f"Field {f.name}: playing area {f.length:g} x {f.width:g} mm (x by y), "
         f"{f.area[1] - f.area[0]:g} x {f.area[3] - f.area[2]:g} mm with the margins",
-        f"Coverage: {100 * cov['share']:.1f} % of the playing area seen by at least "
-        f"{cov['k']} camera(s) ({cov['hole_count']} raster points short)",
     ]
+    for line in head.lines():
+        lines.append(line[0].upper() + line[1:])
     if px["worst_mm_per_px"] is not None:
         flag = " - below the 6 px the vision needs" if px["below_threshold"] else ""
         lines.append(
@@ -210,8 +209,7 @@ def summary_lines(layout: Layout, when: datetime | None = None) -> list[str]:
     else:
         lines.append("Pixels: no lens given, so no pixel size")
     lines.append(
-        f"E''' = {layout.value:.4f} mm (with the hole penalty {rep.objective:.4f} mm); "
-        f"robot distribution: {layout.scenario.distribution.source}"
+        f"E''' = {layout.value:.4f} mm; robot distribution: {layout.scenario.distribution.source}"
     )
     if layout.violations:
         lines.append("NOT MET: " + "; ".join(layout.violations))

@@ -106,7 +106,7 @@ def _turned(optic: Optic, dpitch: float, dyaw: float) -> Optic:
 
 
 def _share(plan: Plan, cams, optics) -> float:
-    return coverage_share(plan.scenario, cams, optics, plan.coverage_k)
+    return coverage_share(plan.scenario, cams, optics, plan.coverage_k, plan.coverage_area)
 
 
 def tolerance(

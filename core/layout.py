@@ -42,6 +42,7 @@ from camplan.core.plan import FORMAT, VERSION, Plan, PlanParts, SolverOptions, r
 from camplan.core.risk import evaluate
 from camplan.core.scenario import Scenario
 from camplan.core.views import optics_list, view_report
+from camplan.core.words import Headline, headline
 
 __all__ = ["FORMAT", "VERSION", "Layout"]
 
@@ -111,7 +112,9 @@ class Layout(PlanParts):
         self.solver = solver
         self.created = created
         self.extra = dict(extra or {})
-        self.report = view_report(plan.scenario, plan.cameras, list(plan.optics), plan.coverage_k)
+        self.report = view_report(
+            plan.scenario, plan.cameras, list(plan.optics), plan.coverage_k, plan.coverage_area
+        )
         if value is None:
             value = (
                 self.report.value
@@ -133,6 +136,13 @@ class Layout(PlanParts):
             created=created,
             plan=plan,
         )
+
+    @property
+    def headline(self) -> Headline:
+        """The objective the solver minimised, E''' and coverage: what every front end
+        shows first (see :mod:`camplan.core.words`)."""
+        lensed = any(o.lens is not None for o in self.optics)
+        return headline(self.report, self.value, lensed, self.solver)
 
     @property
     def feasible(self) -> bool:
@@ -162,6 +172,7 @@ class Layout(PlanParts):
             "value": self.value,
             "unit": "mm",
             "with_hole_penalty": self.report.objective,
+            "minimised": self.headline.to_dict(),
         }
         out["solver"] = self.solver
         out["coverage"] = self.report.coverage_dict()

@@ -37,7 +37,7 @@ from camplan.core.model import MAX_CAMERAS, Model, Raster
 from camplan.core.scenario import Scenario, SearchRange
 from camplan.core.solver import ROBUST, PoseOptions
 from camplan.core.validate import MAX_RESTARTS, MAX_SEED, coverage_k, number, whole
-from camplan.core.views import Optic, optics_list
+from camplan.core.views import Optic, coverage_area, optics_list
 
 FORMAT = "camplan-layout"
 VERSION = 2
@@ -160,6 +160,10 @@ class PlanParts:
     def coverage_k(self) -> int:
         return self.plan.coverage_k
 
+    @property
+    def coverage_area(self):
+        return self.plan.coverage_area
+
 
 @dataclass(frozen=True, eq=False)
 class Plan:
@@ -178,7 +182,10 @@ class Plan:
         Lens and orientation per camera.
     constraints : Constraints
     coverage_k : int
-        Required overlap: every point of the playing area seen by k cameras.
+        Required overlap: every point of the required area seen by k cameras.
+    coverage_area : None, "raster" or (xmin, xmax, ymin, ymax)
+        The required area (see :func:`camplan.core.views.coverage_area`); None: the
+        playing area.
     options : SolverOptions
     distribution_file : str or None
         Absolute path of the ``.npz`` the distribution was read from or saved to; None
@@ -196,6 +203,7 @@ class Plan:
     coverage_k: int = 1
     options: SolverOptions = field(default_factory=SolverOptions)
     distribution_file: str | None = None
+    coverage_area: Any = None
 
     def __post_init__(self):
         cams = np.asarray(self.cameras, dtype=float)
@@ -217,6 +225,7 @@ class Plan:
             raise ParameterError("cameras", "ids must be unique, one per camera")
         optics = tuple(optics_list(None if self.optics is None else list(self.optics), n))
         k = coverage_k(self.coverage_k)
+        area = coverage_area(self.coverage_area)
         if not isinstance(self.constraints, Constraints):
             raise ParameterError("constraints", "must be a Constraints value")
         df = self.distribution_file
@@ -230,6 +239,7 @@ class Plan:
             ("ids", ids),
             ("optics", optics),
             ("coverage_k", int(k)),
+            ("coverage_area", area),
             ("distribution_file", df),
         ):
             object.__setattr__(self, name, value)
@@ -309,7 +319,7 @@ class Plan:
                 for cid, c, f, o in zip(self.ids, self.cameras, self.fixed, self.optics)
             ],
             "constraints": self.constraints.to_dict(),
-            "coverage": {"k": self.coverage_k},
+            "coverage": {"k": self.coverage_k, "area": _area_json(self.coverage_area)},
             "options": self.options.to_dict(),
         }
 
@@ -414,6 +424,11 @@ class Plan:
             k = coverage_k(k)
         except ParameterError as e:
             r.fail("coverage.k", str(e))
+        cov_area = None
+        try:
+            cov_area = coverage_area(cov.get("area") if isinstance(cov, dict) else None)
+        except ParameterError as e:
+            r.fail("coverage.area", str(e).split(": ", 1)[-1])
         opts_d = data.get("options")
         if opts_d is None and isinstance(data.get("solver"), dict):
             # Version 1 kept only what the last run used.
@@ -434,6 +449,7 @@ class Plan:
                 k,
                 options,
                 dist_file,
+                cov_area,
             )
         except CamplanError as e:
             r.fail("cameras", str(e))
@@ -621,3 +637,10 @@ class _Reader:
             return number(full, d[key], what="a finite number")
         except ParameterError as e:
             self.fail(full, str(e).split(": ", 1)[1])
+
+
+def _area_json(area):
+    """A plan's required area as its file holds it: "playing", "raster" or [4 numbers]."""
+    if area is None:
+        return "playing"
+    return area if isinstance(area, str) else [_r(v) for v in area]

@@ -645,6 +645,7 @@ def rank_and_polish(
     on_stage=None,
     coverage_k: int = 1,
     mirror: bool = True,
+    coverage_area=None,
 ) -> ReplayChoice:
     """Rank the solver's restart candidates by replayed lost share (then E'''), and polish
     the best with a derivative-free compass search on the lost share.
@@ -689,7 +690,7 @@ def rank_and_polish(
     def score(cams, o, on=searched):
         """(coverage holes, lost share, E''' objective) of ``cams`` with optics ``o`` (the
         lost share of the samples searched, or of ``on``): lower is better, in that order."""
-        rep = view_report(sc, cams, o, coverage_k)
+        rep = view_report(sc, cams, o, coverage_k, coverage_area)
         return len(rep.holes), replay(sc, cams, o, on).lost_share, rep.objective
 
     def stopped():
@@ -710,7 +711,7 @@ def rank_and_polish(
     for k, cams, truss_of, o in layouts:
         if ranked and stopped():
             break  # the ranked ones so far
-        rep = view_report(sc, cams, o, coverage_k)
+        rep = view_report(sc, cams, o, coverage_k, coverage_area)
         ranked.append(
             {
                 "restart": k,
@@ -747,7 +748,7 @@ def rank_and_polish(
         grid = None
         if cons.snap > 0:
             snapped = param.snap(cams)
-            off_grid = float(view_report(sc, cams, opt_best).objective)
+            off_grid = float(view_report(sc, cams, opt_best, coverage_k, coverage_area).objective)
             grid = {"grid_mm": float(cons.snap), "objective_before": off_grid}
             if not np.array_equal(snapped, cams):
                 cur = score(snapped, opt_best)
@@ -766,7 +767,7 @@ def rank_and_polish(
         remap = {int(old): new for new, old in enumerate(order)}
         cams = cams[order]
         written = [opt_best[i] for i in order]
-        rep = view_report(sc, cams, written)
+        rep = view_report(sc, cams, written, coverage_k, coverage_area)
         if grid is not None:
             grid["objective_after"] = float(rep.objective)
         record["mirrored"] = bool(mirror)
@@ -793,7 +794,7 @@ def rank_and_polish(
     if polish == "descent":
         got = optimize_loss(sc, base, data, opt_best, cons, fixed=~free, truss_of=best["truss_of"],
                             cancel=cancel, on_stage=on_stage, coverage_k=coverage_k,
-                            mirror=mirror)  # fmt: skip
+                            mirror=mirror, coverage_area=coverage_area)  # fmt: skip
         return finish(got.cameras, got.lost_share, {
             "method": "descent",
             "lost_share_before": float(got.before),
@@ -1065,6 +1066,7 @@ def optimize_loss(
     coverage_k: int = 1,
     fit_rate_hz: float | None = SMOOTH_RATE_HZ,
     mirror: bool = True,
+    coverage_area=None,
 ) -> LossChoice:
     """Minimise the smoothed lost share by Fletcher-Reeves from ``cameras`` (the E'''
     optimum, say) and from each of ``starts`` (more layouts, e.g. the solver's next best
@@ -1107,7 +1109,7 @@ def optimize_loss(
 
     def exact(c):
         """(coverage holes, exact lost share)."""
-        holes = len(view_report(sc, c, opt, coverage_k).holes)
+        holes = len(view_report(sc, c, opt, coverage_k, coverage_area).holes)
         return holes, replay(sc, c, opt, judged, shape=shape).lost_share
 
     best_c, (holes0, best_l) = cams.copy(), exact(cams)

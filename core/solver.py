@@ -102,6 +102,8 @@ class Result:
     robust: dict | None = None
     # per completed restart: whether its layout left required points unseen (real views)
     restart_holes: list = field(default_factory=list)
+    # real views: the result's coverage, {"k", "share", "met", "hole_count"}; None without
+    coverage: dict | None = None
 
     def solver_dict(self) -> dict:
         out = {
@@ -1165,6 +1167,14 @@ def _solve_general(
         polish=polish,
         robust=robust_info,
         restart_holes=restart_holes if view is not None else [],
+        coverage=None
+        if view is None
+        else {
+            "k": int(coverage),
+            "share": float(rep.share),
+            "met": bool(rep.met),
+            "hole_count": int(len(rep.holes)),
+        },  # fmt: skip
     )
 
 
@@ -1281,6 +1291,8 @@ class SweepTable:
                     "unit": "mm",
                     "elapsed_s": r.result.elapsed_s,
                     "cameras": r.result.cameras.round(3).tolist(),
+                    "objective": r.result.objective if r.result.objective is not None else r.value,
+                    "coverage": r.result.coverage,
                 }
                 for r in self.rows
             ],

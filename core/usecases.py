@@ -155,6 +155,7 @@ def solve_steps(
         cancel=cancel,
         optics=optics,
         coverage=plan.coverage_k,
+        coverage_area=plan.coverage_area,
         constraints=plan.constraints,
         pose=options.pose,
         robust=options.robust,
@@ -226,6 +227,7 @@ def sweep_steps(
         cancel=cancel,
         optics_for=per_n,
         coverage=plan.coverage_k,
+        coverage_area=plan.coverage_area,
         constraints=plan.constraints,
         pose=options.pose,
     )
@@ -330,6 +332,7 @@ def revise(
     lens=KEEP,
     orientation=None,
     coverage: int | None = None,
+    coverage_area=KEEP,
     trusses=None,
     regions=None,
     forbidden=None,
@@ -437,6 +440,7 @@ def revise(
         optics=tuple(optics),
         constraints=cons,
         coverage_k=base.coverage_k if coverage is None else coverage,
+        coverage_area=base.coverage_area if coverage_area is KEEP else coverage_area,
         options=options,
         distribution_file=dist_file,
     )
@@ -539,7 +543,7 @@ def replay_objective(
     choice = rank_and_polish(plan.scenario, solved.result, data, layout.optics,
                              plan.constraints, polish=method, cancel=cancel,
                              on_stage=on_stage, coverage_k=plan.coverage_k,
-                             mirror=mirror)  # fmt: skip
+                             mirror=mirror, coverage_area=plan.coverage_area)  # fmt: skip
     solver = dict(layout.solver or {})
     # what the E''' solve recorded of its own layout does not describe this one
     for key in ("active_constraints", "violations", "snapped"):

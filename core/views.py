@@ -26,7 +26,7 @@ camera as in the paper, so that a layout gains nothing by not seeing the margins
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -98,9 +98,65 @@ def camera_inputs(sc: Scenario, cameras, optics):
     return cams, opt, columns(cams), optics_arrays(opt)
 
 
+#: Named required areas (a plan's ``coverage.area``): the default, and the whole raster.
+AREA_NAMES = {
+    "playing": "the playing area",
+    "raster": "the whole raster area (the playing area and its margins)",
+}
+
+
+def coverage_area(value):
+    """A required area as a plan holds it: None (the playing area), ``"raster"``, or a
+    rectangle (xmin, xmax, ymin, ymax) in mm; ``"playing"`` is None. Raises
+    ParameterError naming ``coverage.area`` for anything else."""
+    if value is None or value == "playing":
+        return None
+    if isinstance(value, str):
+        if value in AREA_NAMES:
+            return value
+        raise ParameterError(
+            "coverage.area",
+            f"{value!r}: give playing, raster or XMIN,XMAX,YMIN,YMAX (mm)",
+        )
+    try:
+        rect = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ParameterError(
+            "coverage.area", f"{value!r}: give playing, raster or XMIN,XMAX,YMIN,YMAX (mm)"
+        ) from None
+    if len(rect) != 4 or not all(np.isfinite(rect)) or max(map(abs, rect)) > 200_000:
+        raise ParameterError(
+            "coverage.area", f"{value!r}: four finite numbers XMIN,XMAX,YMIN,YMAX (mm)"
+        )
+    if not (rect[0] < rect[1] and rect[2] < rect[3]):
+        raise ParameterError("coverage.area", f"{value!r}: needs XMIN < XMAX and YMIN < YMAX")
+    return rect
+
+
+def area_rect(sc: Scenario, area=None) -> tuple[float, float, float, float]:
+    """The rectangle (xmin, xmax, ymin, ymax) of a required area (see :func:`coverage_area`)."""
+    area = coverage_area(area)
+    if area is None:
+        return sc.field.playing_area
+    if area == "raster":
+        r = sc.raster
+        return (r.xmin, r.xmax, r.ymin, r.ymax)
+    return area
+
+
+def area_words(area=None) -> str:
+    """A required area in words: "the playing area", or its rectangle."""
+    area = coverage_area(area)
+    if area is None or isinstance(area, str):
+        return AREA_NAMES[area or "playing"]
+    x0, x1, y0, y1 = area
+    return f"the area x {x0:g}..{x1:g}, y {y0:g}..{y1:g} mm"
+
+
 def required_mask(sc: Scenario, area=None) -> np.ndarray:
-    """(nx, ny) bool: raster points where coverage is required (default the playing area)."""
-    xmin, xmax, ymin, ymax = sc.field.playing_area if area is None else area
+    """(nx, ny) bool: raster points where coverage is required (default the playing area;
+    ``area`` as :func:`coverage_area` takes it)."""
+    xmin, xmax, ymin, ymax = area_rect(sc, area)
     x, y = sc.raster.x, sc.raster.y
     tol = sc.raster.step * 1e-6
     in_x = (x >= xmin - tol) & (x <= xmax + tol)
@@ -196,25 +252,151 @@ class ViewObjective:
             )
 
 
+@dataclass(frozen=True)
+class HoleRegion:
+    """One connected patch of coverage holes (raster points of the required area seen by
+    fewer than k cameras, 4-neighbours joined) and where it lies on the field."""
+
+    points: int
+    share: float  # of the required area's raster points
+    extent: tuple[float, float, float, float]  # xmin, xmax, ymin, ymax of its points (mm)
+    place: str  # where it lies, in words ("the +x goal mouth", "the (-x, +y) corner", ...)
+    goal_mouth: bool  # it reaches into a goal mouth
+
+    def to_dict(self) -> dict:
+        return {
+            "points": self.points,
+            "share": round(self.share, 6),
+            "extent": [float(v) for v in self.extent],
+            "place": self.place,
+            "goal_mouth": self.goal_mouth,
+        }
+
+    def words(self) -> str:
+        x0, x1, y0, y1 = self.extent
+        return (
+            f"{self.place} ({self.points} point{'s' if self.points != 1 else ''}, "
+            f"x {x0:g}..{x1:g}, y {y0:g}..{y1:g} mm)"
+        )
+
+
+def _components(mask: np.ndarray) -> list[np.ndarray]:
+    """The 4-connected components of a boolean (nx, ny) mask, each as (M, 2) indices."""
+    label = np.full(mask.shape, -1, np.int64)
+    out: list[np.ndarray] = []
+    nx, ny = mask.shape
+    for start in zip(*np.nonzero(mask)):
+        if label[start] >= 0:
+            continue
+        k = len(out)
+        label[start] = k
+        stack, members = [start], []
+        while stack:
+            i, j = stack.pop()
+            members.append((i, j))
+            for a, b in ((i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)):
+                if 0 <= a < nx and 0 <= b < ny and mask[a, b] and label[a, b] < 0:
+                    label[a, b] = k
+                    stack.append((a, b))
+        out.append(np.array(members, np.int64))
+    return out
+
+
+def _place(sc: Scenario, x0: float, x1: float, y0: float, y1: float, mouth: int) -> str:
+    """Where the extent x0..x1, y0..y1 lies on the field, in words."""
+    f = sc.field
+    hl, hw = f.length / 2, f.width / 2
+    near = 1.5 * sc.raster.step
+    ends = [s for s, hit in (("+x", x1 >= hl - near), ("-x", x0 <= -hl + near)) if hit]
+    sides = [s for s, hit in (("+y", y1 >= hw - near), ("-y", y0 <= -hw + near)) if hit]
+    if mouth:
+        end = "+x" if mouth > 0 else "-x"
+        whole = y1 - y0 >= f.width - 2 * near and len(ends) == 1
+        return f"the {end} goal mouth" + (f", the whole {end} goal line" if whole else "")
+    if len(ends) == 2 and len(sides) == 2:
+        return "all round the field"
+    if len(ends) == 1 and len(sides) == 1 and x1 - x0 < hl and y1 - y0 < hw:
+        return f"the ({ends[0]}, {sides[0]}) corner"
+    if len(ends) == 1 and y1 - y0 >= hw:
+        return f"along the {ends[0]} goal line"
+    if len(sides) == 1 and x1 - x0 >= hl:
+        return f"along the {sides[0]} touch line"
+    if ends:
+        return f"at the {ends[0]} goal line"
+    if sides:
+        return f"at the {sides[0]} touch line"
+    return f"inside the field around ({(x0 + x1) / 2:.0f}, {(y0 + y1) / 2:.0f}) mm"
+
+
+def hole_regions(sc: Scenario, holes: np.ndarray, required: int) -> list[HoleRegion]:
+    """The connected patches of ``holes`` ((nx, ny) bool) of a required area of
+    ``required`` raster points, largest first, each with where it lies: a goal mouth (the
+    goal's width, within a defense area's depth of its goal line), a corner, along a goal
+    or touch line, or inside the field."""
+    f = sc.field
+    x, y = sc.raster.x, sc.raster.y
+    out = []
+    for comp in _components(holes):
+        px, py = x[comp[:, 0]], y[comp[:, 1]]
+        x0, x1, y0, y1 = float(px.min()), float(px.max()), float(py.min()), float(py.max())
+        in_mouth = (np.abs(px) >= f.length / 2 - f.defense_depth) & (np.abs(py) <= f.goal_width / 2)
+        mouth = 0
+        if in_mouth.any():
+            mouth = 1 if px[in_mouth].mean() > 0 else -1
+        out.append(
+            HoleRegion(
+                len(comp),
+                len(comp) / max(required, 1),
+                (x0, x1, y0, y1),
+                _place(sc, x0, x1, y0, y1, mouth),
+                bool(mouth),
+            )  # fmt: skip
+        )
+    out.sort(key=lambda r: (-r.points, r.extent))
+    return out
+
+
 @dataclass
 class ViewReport:
     """Coverage and pixels of a layout with real cameras."""
 
     value: float  # E''' over the seen points (mm)
-    objective: float  # with the hole penalty (mm)
+    objective: float  # E''' + the coverage requirement's price (mm): what the solver lowers
     k: int
-    share: float  # fraction of the playing area's raster points seen by >= k cameras
+    share: float  # fraction of the required area's raster points seen by >= k cameras
     counts: np.ndarray  # (nx, ny) cameras seeing each point
     holes: np.ndarray  # (M, 2) raster points of the required area seen by < k cameras
-    short_mass: float  # probability mass of those points
+    short_mass: float  # area weight of those points (their share of the raster's points)
     mm_per_px: np.ndarray  # (nx, ny) best camera's mm per pixel (NaN: no lens sees it)
     worst_mm_per_px: float | None
     min_ball_px: float | None
     ball_px_threshold: float = MIN_BALL_PX
+    area: Any = None  # the required area (see coverage_area); None: the playing area
+    required: np.ndarray | None = None  # (nx, ny) bool: the required area's points
+    scenario: Scenario | None = field(default=None, repr=False, compare=False)
 
-    def coverage_dict(self, max_holes: int = 20_000) -> dict:
+    @property
+    def met(self) -> bool:
+        """Every point of the required area is seen by at least k cameras."""
+        return not len(self.holes)
+
+    def regions(self) -> list[HoleRegion]:
+        """Where the holes are (see :func:`hole_regions`), largest first."""
+        if self.met or self.scenario is None or self.required is None:
+            return []
+        return hole_regions(self.scenario, self.required & (self.counts < self.k),
+                            int(self.required.sum()))  # fmt: skip
+
+    def coverage_dict(self, max_holes: int = 20_000, max_regions: int = 20) -> dict:
+        sc = self.scenario
+        regions = self.regions()
         return {
             "k": self.k,
+            "met": self.met,
+            "area": None
+            if self.area is None
+            else (self.area if isinstance(self.area, str) else list(self.area)),  # fmt: skip
+            "required_area": None if sc is None else list(area_rect(sc, self.area)),
             "share": round(self.share, 6),
             "hole_count": int(len(self.holes)),
             "holes": [[round(float(x), 1), round(float(y), 1)] for x, y in self.holes[:max_holes]],
@@ -227,6 +409,8 @@ class ViewReport:
                 float(self.holes[:, 1].min()),
                 float(self.holes[:, 1].max()),
             ],
+            "regions": [r.to_dict() for r in regions[:max_regions]],
+            "region_count": len(regions),
         }
 
     def objective_at(self, weight: float) -> float:
@@ -251,9 +435,11 @@ class ViewReport:
 def view_report(
     sc: Scenario, cameras, optics, k: int = 1, area=None, ball_px_threshold: float = MIN_BALL_PX
 ) -> ViewReport:
-    """E''', coverage at overlap k and pixel density of ``cameras`` with ``optics``."""
+    """E''', coverage at overlap k over the required ``area`` (see :func:`coverage_area`;
+    default the playing area) and pixel density of ``cameras`` with ``optics``."""
     cams = sc.cameras_array(cameras)
     opt = optics_list(optics, len(cams))
+    area = coverage_area(area)
     obj = ViewObjective(sc, opt, k, area)
     risk, total, *_rest, short = obj(cams, want_grad=False)
     U, V, AX, TU, TV, LIM, PIX = obj.arrays
@@ -273,11 +459,11 @@ def view_report(
         )
     count = from_kernel(count, sc.kernel.nx)
     mmpx = from_kernel(mmpx, sc.kernel.nx)
-    play = required_mask(sc, None)
-    share = float(np.mean(count[play] >= k)) if play.any() else 1.0
     req = obj.req
+    share = float(np.mean(count[req] >= k)) if req.any() else 1.0
     ii, jj = np.nonzero(req & (count < k))
     holes = np.column_stack([sc.raster.x[ii], sc.raster.y[jj]])
+    play = required_mask(sc, None)
     seen_play = play & np.isfinite(mmpx)
     worst = float(np.max(mmpx[seen_play])) if seen_play.any() else None
     ball = 2 * sc.model.r_B / worst if worst else None
@@ -293,12 +479,15 @@ def view_report(
         worst,
         ball,
         ball_px_threshold,
+        area,
+        req,
+        sc,
     )
 
 
-def coverage_share(sc: Scenario, cameras, optics, k: int = 1) -> float:
-    """The share of the playing area's raster points seen by at least k cameras: the
-    ``share`` of :func:`view_report`, from the coverage map alone."""
+def coverage_share(sc: Scenario, cameras, optics, k: int = 1, area=None) -> float:
+    """The share of the required area's raster points (default the playing area) seen by
+    at least k cameras: the ``share`` of :func:`view_report`, from the coverage map alone."""
     cams = sc.cameras_array(cameras)
     U, V, AX, TU, TV, LIM, PIX = optics_arrays(optics_list(optics, len(cams)))
     with _kernels.PARALLEL_LOCK:
@@ -306,8 +495,8 @@ def coverage_share(sc: Scenario, cameras, optics, k: int = 1) -> float:
             sc.kernel.xr, sc.kernel.yr, *columns(cams), U, V, AX, TU, TV, LIM, sc.model.r_B, PIX
         )
     count = from_kernel(count, sc.kernel.nx)
-    play = required_mask(sc, None)
-    return float(np.mean(count[play] >= coverage_k(k))) if play.any() else 1.0
+    req = required_mask(sc, area)
+    return float(np.mean(count[req] >= coverage_k(k))) if req.any() else 1.0
 
 
 def min_fov_tiling(width: float, depth: float, n: int, height: float, plane: float = 0.0):

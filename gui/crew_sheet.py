@@ -33,6 +33,7 @@ from camplan.core.errors import CamplanError
 
 # Colours (and each overlay also has its own line style, so that it reads in grey too).
 INK = QColor(0, 0, 0)
+WARN = QColor(215, 25, 28)  # what is not met
 FIELD = QColor(30, 90, 40)
 GRID = QColor(205, 215, 205)
 CAMERA = QColor(235, 90, 40)
@@ -441,8 +442,11 @@ def paint_pages(painter: QPainter, page: QRectF, layout, title: str, new_page, l
             sh.font(9.5)
             sh.pen(INK)
             left_w = page.width() * 0.60 - sh.m
-            y += sh.text(QRectF(page.left() + sh.m, y, left_w, 200 * sh.u),
-                         "\n".join(summary_lines(layout))) + 8 * sh.u  # fmt: skip
+            for line in summary_lines(layout):  # what is not met, in warning colour
+                sh.pen(WARN if line.startswith(("COVERAGE NOT MET", "NOT MET")) else INK)
+                y += sh.text(QRectF(page.left() + sh.m, y, left_w, 200 * sh.u), line) + sh.u
+            sh.pen(INK)
+            y += 7 * sh.u
             legend_h = 58 * sh.u
             plan = QRectF(page.left() + sh.m, y, left_w, page.bottom() - sh.m - legend_h - y)
             _draw_plan(sh, plan, layout, records)

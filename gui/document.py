@@ -29,6 +29,7 @@ from camplan.core.layout import Layout
 from camplan.core.model import Model
 from camplan.core.plan import Plan, PlanParts
 from camplan.core.views import Optic, risk_map_views, view_report
+from camplan.core.words import Headline, headline
 from camplan.gui.scorer import Scorer
 
 #: Camera-raster point pairs above which the plan is scored in the background (about a
@@ -118,7 +119,11 @@ class Document(PlanParts, QObject):
         self._rescore()  # derived pictures first: observers see a whole state
         if old.scenario is not plan.scenario:
             self.sigScenarioChanged.emit()
-        if old.constraints is not plan.constraints or old.coverage_k != plan.coverage_k:
+        if (
+            old.constraints is not plan.constraints
+            or old.coverage_k != plan.coverage_k
+            or old.coverage_area != plan.coverage_area
+        ):
             self.sigConstraintsChanged.emit()
         self.sigCamerasChanged.emit()
         self.sigValueChanged.emit(self.value)
@@ -223,6 +228,7 @@ class Document(PlanParts, QObject):
         if (
             plan.constraints.to_dict() == self.plan.constraints.to_dict()
             and plan.coverage_k == self.plan.coverage_k
+            and plan.coverage_area == self.plan.coverage_area
             and plan.scenario is self.plan.scenario
             and np.array_equal(plan.cameras, self.plan.cameras)
             and plan.optics == self.plan.optics
@@ -241,11 +247,28 @@ class Document(PlanParts, QObject):
         return float(q[0]), float(q[1])
 
     # -- values ------------------------------------------------------------------------------
-    def preview(self, index: int, x: float, y: float) -> float:
-        """E''' with camera ``index`` at (x, y), without changing the document (for drags)."""
+    def preview(self, index: int, x: float, y: float) -> Headline:
+        """The headline with camera ``index`` at (x, y), without changing the document
+        (for drags; no gradient is computed)."""
         cams = self.cameras.copy()
         cams[index, 0], cams[index, 1] = x, y
-        return view_report(self.scenario, cams, self.optics, self.coverage_k).value
+        return self.headline_of(self.report_of(cams))
+
+    def report_of(self, cams, optics=None):
+        """The plan's coverage and E''' report of ``cams`` (with ``optics``, default the
+        plan's), at the plan's coverage requirement."""
+        optics = self.optics if optics is None else optics
+        return view_report(self.scenario, cams, optics, self.coverage_k, self.coverage_area)
+
+    def headline_of(self, rep) -> Headline:
+        """The headline of a report of this plan's cameras (moved or not)."""
+        return headline(rep, rep.value, self.plan.has_lenses)
+
+    @property
+    def headline(self) -> Headline | None:
+        """The plan's headline (the objective minimised, E''', coverage); None without
+        cameras."""
+        return None if self.layout_obj is None else self.layout_obj.headline
 
     def pairs(self, n: int | None = None) -> int:
         """Camera-raster point pairs of a score with ``n`` cameras (default the plan's)."""

@@ -23,6 +23,7 @@ from camplan.core.replay import (
 from camplan.core.samplecache import SampleCache
 from camplan.core.sampling import OccupancyOptions, read_log_steps
 from camplan.core.solver import Progress, camera_order
+from camplan.core.words import mm
 from camplan.gui.worker import Worker
 
 
@@ -49,7 +50,7 @@ class JobsMixin:
     def _job_failed(self, message: str) -> None:
         self.show_error(message)
         self.on_cameras_changed()  # a search drew its cameras live: the plan's again
-        self.show_value(self.doc.value)  # and its header: the plan's E''' again
+        self.show_value()  # and its header: the plan's again
         if self.job in ("replay", "replay-optimise"):  # its note said it was still going
             self.replay_panel.note.setText(f"Stopped: {message.splitlines()[0]}")
             self.replay_panel.progress.setValue(0)
@@ -85,7 +86,7 @@ class JobsMixin:
         plan = self.doc.plan
         seed, restarts = self.optimise.seed.value(), self.optimise.restarts.value()
         self.optimise.reset_plot()
-        self.optimise.best.setText("Best E''': –")
+        self.optimise.best.setText("Best objective: –")
 
         def make(cancel):
             gen = usecases.solve_steps(plan, n, seed=seed, restarts=restarts, cancel=cancel)
@@ -100,7 +101,7 @@ class JobsMixin:
         self.optimise.set_points(values[:k], best[:k])
         self.optimise.progress.setValue(_restarts_done(p))
         self.optimise.best.setText(
-            f"Best E''': {p.best_value:.4f} mm   (restart "
+            f"Best objective: {mm(p.best_value)}   (restart "
             f"{p.restart + 1} of {p.restarts}, iteration {p.iteration})"
         )
         n_fixed = int(self.doc.fixed.sum()) if len(self.doc.fixed) else 0
@@ -108,16 +109,18 @@ class JobsMixin:
         self.view.setCameras(p.best_cameras, flags, list(range(1, len(p.best_cameras) + 1)))
         if p.best_optics is not None:  # the cameras turn: their footprints follow live
             self.refresh_views(p.best_cameras, p.best_optics)
-        self.show_value(p.best_value, ", optimising")
+        self.show_value(p.best_value, ", optimising: the best so far")
 
     def _optimise_done(self, solved) -> None:
         result = solved.result
         self.optimise.progress.setValue(1000)
         note = " (cancelled: best so far)" if result.cancelled else ""
+        head = solved.layout.headline
         self.optimise.best.setText(
-            f"Best E''': {result.value:.4f} mm{note}   "
+            f"Objective {mm(head.objective)}, E''' {mm(head.value)}{note}   "
             f"{result.restarts} restarts, {result.iterations} "
             f"iterations, {result.elapsed_s:.2f} s"
+            + ("" if head.met else "\nCOVERAGE NOT MET (the header's tooltip says where)")
         )
         if result.active:
             self.optimise.best.setText(
@@ -264,7 +267,7 @@ class JobsMixin:
         self.statusBar().showMessage("Optimising E''' first…")
 
         self.optimise.reset_plot()
-        self.optimise.best.setText("Best E''': –")
+        self.optimise.best.setText("Best objective: –")
         self._solve_history = None
         self._search_warnings = []
 
@@ -339,7 +342,7 @@ class JobsMixin:
             self.optimise.progress.setValue(1000)
             if k:
                 self.optimise.best.setText(
-                    f"Best E''': {best[k - 1]:.4f} mm; now the search on the replay (Replay tab)"
+                    f"Best objective: {mm(best[k - 1])}; now the search on the replay (Replay tab)"
                 )
 
     def _replay_optimise_done(self, got) -> None:
@@ -376,7 +379,7 @@ class JobsMixin:
                 )  # fmt: skip
             )
         self.last_replay_choice = choice
-        self.show_value(self.doc.value)  # the header said what the drawn layout lost
+        self.show_value()  # the header said what the drawn layout lost
         self.statusBar().showMessage(self.replay_panel.note.text().replace("\n", " "), 15000)
         self._say_if_infeasible(layout)
 

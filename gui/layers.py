@@ -6,7 +6,6 @@ from __future__ import annotations
 import numpy as np
 
 from camplan.core.errors import CamplanError
-from camplan.core.views import view_report
 
 LOG_FLOOR = -2  # the distribution layer shows 1/100 of uniform and below in one colour
 LOSS_CELL_MM = 250.0  # the replay's loss map is summed over cells about this size
@@ -68,13 +67,7 @@ class LayersMixin:
             )
         elif idx >= 2:
             rep = (
-                (
-                    d.report
-                    if cams is None
-                    else rep
-                    if rep is not None
-                    else view_report(sc, cams, d.optics, d.coverage_k)
-                )
+                (d.report if cams is None else rep if rep is not None else d.report_of(cams))
                 if len(d.cameras)
                 else None
             )

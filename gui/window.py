@@ -22,7 +22,8 @@ from PySide6.QtWidgets import (
 )
 
 from camplan.core import __version__, usecases
-from camplan.core.views import risk_map_views, view_report
+from camplan.core.views import risk_map_views
+from camplan.core.words import Headline
 from camplan.gui.collector import MainThreadCollection
 from camplan.gui.document import Document
 from camplan.gui.field_view import FieldView
@@ -40,6 +41,7 @@ from camplan.gui.panels import (
     ReplayPanel,
     SweepPanel,
 )
+from camplan.gui.panels._widgets import ElidedLabel
 from camplan.gui.worker import Worker
 
 
@@ -68,23 +70,23 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         # distribution(error) and save_distribution(path).
         self.prompts = None
 
-        # centre: a strip with the layer choice and E''', then the field
+        # centre: the header (the objective, E''', coverage) on a line of its own, a strip
+        # with the layer choice, then the field
         centre = QWidget()
         v = QVBoxLayout(centre)
         v.setContentsMargins(4, 4, 4, 4)
+        self.value_label = ElidedLabel()
+        f = self.value_label.font()
+        f.setPointSizeF(f.pointSizeF() * 1.2)
+        f.setBold(True)
+        self.value_label.setFont(f)
+        v.addWidget(self.value_label)
         strip = QHBoxLayout()
         strip.addWidget(QLabel("Show"))
         self.layer = QComboBox()
         self.layer.addItems(LAYERS)
         strip.addWidget(self.layer)
         strip.addStretch(1)
-        self.value_label = QLabel()
-        self.value_label.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
-        f = self.value_label.font()
-        f.setPointSizeF(f.pointSizeF() * 1.3)
-        f.setBold(True)
-        self.value_label.setFont(f)
-        strip.addWidget(self.value_label)
         v.addLayout(strip)
         self.view = FieldView()
         v.addWidget(self.view, 1)
@@ -284,7 +286,7 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
             self.view.setSelected([])
             self.refresh_views()
             self.refresh_layer()
-            self.show_value(d.value)
+            self.show_value()
             return
         rest = without(d.plan, index)
         layout = usecases.score(rest)
@@ -294,7 +296,7 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.refresh_views(rest.cameras, rest.optics, holes=layout.report.holes)
         if self.layer.currentIndex() in (1, 2, 3):
             self.refresh_layer(cams=rest.cameras, rep=layout.report, risk=risk)
-        self.show_value(layout.value, f", camera {d.ids[index]} failed")
+        self.show_value(layout.headline, f", camera {d.ids[index]} failed")
 
     def on_constraints_changed(self) -> None:
         self.view.overlays.setConstraints(self.doc.constraints)
@@ -342,27 +344,47 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.mount.add_shape(kind, values)
 
     def on_value_changed(self, value: float) -> None:
-        self.show_value(value)
+        self.show_value()
 
-    def show_value(self, value: float, note: str = "") -> None:
+    def show_value(self, value: Headline | float | None = None, note: str = "") -> None:
+        """The header: ``value`` is a layout's :class:`Headline` (the objective minimised,
+        E''' beside it, coverage), an objective alone (while the solver runs: its best so
+        far), or None for the plan's own. In warning colour when coverage or a mounting
+        constraint is not met; a text too long for the window is elided, whole in the
+        tooltip."""
         n = len(self.doc.cameras)
-        text = "E''' = –" if not math.isfinite(value) else f"E''' = {value:.4f} mm"
         if self.doc.scoring and not note:
-            self.value_label.setText(f"E''' = scoring...   ({n} cameras)")
-            self.value_label.setStyleSheet("")
-            self.value_label.setToolTip("The changed plan is being scored in the background.")
+            self._set_header(f"Objective: scoring...   ({n} cameras)", False,
+                             "The changed plan is being scored in the background.")  # fmt: skip
             return
-        bad = self.doc.violations
+        head = self.doc.headline if value is None else value
+        bad = list(self.doc.violations)
+        tip = [
+            "Objective: what the solver minimises, E''' + the price of coverage holes (by "
+            "the area they leave unseen; none when coverage is met). E''': the paper's risk, "
+            "the sum over raster points of the occlusion length min_i d_i weighted by the "
+            "robot distribution (mm)."
+        ]
+        if isinstance(head, Headline):
+            text = head.text()
+            warn = not head.met
+            if head.holes_words:
+                tip.append("Coverage not met: " + head.holes_words)
+        elif head is None or not math.isfinite(float(head)):
+            text, warn = "Objective –", False
+        else:
+            text, warn = f"Objective {float(head):.4f} mm", False
         if bad:
             more = f" (+{len(bad) - 1} more)" if len(bad) > 1 else ""
             text += f"   NOT MET: {bad[0]}{more}"
-        self.value_label.setText(f"{text}   ({n} cameras{note})")
-        self.value_label.setStyleSheet("color: rgb(215, 25, 28);" if bad else "")
-        self.value_label.setToolTip(
-            "E''': the paper's risk, the sum over raster points of the occlusion length "
-            "min_i d_i weighted by the robot distribution (mm)"
-            + ("\nConstraints not met:\n" + "\n".join(bad) if bad else "")
-        )
+            tip.append("Constraints not met:\n" + "\n".join(bad))
+        self._set_header(f"{text}   ({n} cameras{note})", warn or bool(bad), "\n".join(tip))
+
+    def _set_header(self, text: str, warn: bool, tip: str) -> None:
+        label = self.value_label  # an ElidedLabel: text() is the whole text, always
+        label.setText(text)
+        label.setStyleSheet("color: rgb(215, 25, 28);" if warn else "")
+        label.setToolTip(text + "\n\n" + tip)
 
     # -- dragging and hovering ---------------------------------------------------------------
     def on_drag(self, index: int, x: float, y: float) -> None:
@@ -379,10 +401,10 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
             self._drag_token += 1
             layer = self.layer.currentIndex()
             d = self.doc
-            sc, optics, k = d.scenario, d.optics, d.coverage_k
+            sc, optics = d.scenario, d.optics
 
             def pictures(cams=cams, layer=layer):
-                rep = view_report(sc, cams, optics, k)
+                rep = d.report_of(cams, optics)
                 risk = risk_map_views(sc, cams, optics) if layer == 1 else None
                 return cams, rep, risk
 
@@ -400,7 +422,7 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
             return  # an older position, or the drag has ended
         cams, rep, risk = result
         self.last_preview = (cams, rep.value)
-        self.show_value(rep.value, ", dragging")
+        self.show_value(self.doc.headline_of(rep), ", dragging")
         if self.layer.currentIndex() >= 1:
             self.refresh_layer(cams=cams, rep=rep, risk=risk)
             if risk is not None:

@@ -330,9 +330,12 @@ def test_division_fields_report(tmp_path):
         "2",
         "--quiet",
     )
-    assert code == 0 and "coverage:" in out
-    share = float(out.split("coverage: ")[1].split(" %")[0])
-    assert share < 100 and "raster points short" in out
+    assert code == 0 and "COVERAGE NOT MET: " in out
+    share = float(out.split("COVERAGE NOT MET: ")[1].split(" %")[0])
+    assert share < 100 and "raster points unseen: " in out
+    # said on stderr too (even with --quiet), with where the holes are
+    assert "camplan: COVERAGE NOT MET: no layout found sees all of the playing area" in err
+    assert "goal" in err.split("unseen: ")[1]
 
 
 def test_layout_file_keeps_lenses_and_constraints(tmp_path):

@@ -2,6 +2,8 @@
 area they leave unseen, never by the robot distribution, and the solver ends without
 holes whenever it finds a layout without them."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -107,3 +109,119 @@ def test_coverage_is_not_traded_for_risk_with_aiming():
     assert len(rep.holes) == 0
     assert r.objective == pytest.approx(rep.objective, rel=1e-9)
     assert r.polish["after"] <= r.polish["before"]
+
+
+def test_hole_regions_say_where_the_holes_are():
+    """Connected patches of holes, largest first, each named by where it lies."""
+    from camplan.core.views import hole_regions
+
+    sc = Scenario.from_preset("ssl-div-a", grid_step=100)
+    x, y = sc.raster.x, sc.raster.y
+    hl, hw = sc.field.length / 2, sc.field.width / 2
+    X, Y = np.meshgrid(x, y, indexing="ij")
+    inside = (np.abs(X) <= hl) & (np.abs(Y) <= hw)
+    mouth = inside & (X >= hl - 300) & (np.abs(Y) <= 1200)  # the +x goal mouth and beside it
+    corner = inside & (X <= -hl + 400) & (Y <= -hw + 300)  # the (-x, -y) corner
+    middle = (np.abs(X - 1000) <= 100) & (np.abs(Y - 500) <= 100)  # a patch mid-field
+    strip = inside & (Y >= hw - 100) & (np.abs(X) <= 4000)  # along the +y touch line
+    regions = hole_regions(sc, mouth | corner | middle | strip, int(inside.sum()))
+    assert [r.points for r in regions] == sorted((r.points for r in regions), reverse=True)
+    by_place = {r.place: r for r in regions}
+    assert set(by_place) == {
+        "the +x goal mouth",
+        "the (-x, -y) corner",
+        "inside the field around (1000, 500) mm",
+        "along the +y touch line",
+    }, set(by_place)
+    m = by_place["the +x goal mouth"]
+    assert m.goal_mouth and m.points == int(mouth.sum())
+    assert m.extent == (hl - 300, hl, -1200, 1200)
+    assert m.share == pytest.approx(mouth.sum() / inside.sum())
+    assert not by_place["the (-x, -y) corner"].goal_mouth
+    assert "x 5700..6000, y -1200..1200 mm" in m.words()
+    # a whole goal line unseen, goal mouth included, is said so
+    line = inside & (X >= hl - 200)
+    (r,) = hole_regions(sc, line, int(inside.sum()))
+    assert r.place == "the +x goal mouth, the whole +x goal line" and r.goal_mouth
+
+
+def test_the_required_area_is_a_plan_setting(tmp_path):
+    """coverage.area: the playing area (default), the whole raster area or a rectangle;
+    kept by the plan file, given on the command line, refused by name when malformed."""
+    from camplan.core import usecases
+    from camplan.core.errors import FileFormatError, ParameterError
+    from camplan.core.layout import Layout
+    from camplan.core.plan import Plan
+    from camplan.core.views import area_rect, coverage_area
+    from tests.test_cli import run
+
+    sc = Scenario.from_preset("ssl-div-a", grid_step=200, camera_height=6000)
+    assert coverage_area("playing") is None and coverage_area("raster") == "raster"
+    assert area_rect(sc, None) == sc.field.playing_area
+    assert area_rect(sc, "raster") == (sc.raster.xmin, sc.raster.xmax, sc.raster.ymin,
+                                       sc.raster.ymax)  # fmt: skip
+    for bad in ("middle", (1, 2, 3), (5, 1, 0, 1), (0, 1, 0, float("nan"))):
+        with pytest.raises(ParameterError, match="coverage.area"):
+            coverage_area(bad)
+    cams = np.array([[-3000.0, 0.0, 6000.0], [3000.0, 0.0, 6000.0]])
+    plan = Plan(sc, cams, optics=[Optic(lens_by_name(F6))] * 2)
+    play = Layout.of(plan).report
+    whole = Layout.of(plan.replace(coverage_area="raster")).report
+    box = Layout.of(plan.replace(coverage_area=(-2000.0, 2000.0, -1000.0, 1000.0))).report
+    assert whole.required.sum() == sc.raster.nx * sc.raster.ny > play.required.sum()
+    assert len(whole.holes) > len(play.holes) > 0 and whole.share < play.share
+    assert box.met and box.share == 1.0 and len(box.holes) == 0
+    # the file keeps it
+    lay = Layout.of(plan.replace(coverage_area=(-2000.0, 2000.0, -1000.0, 1000.0)))
+    lay.save(tmp_path / "p.json")
+    doc = json.loads((tmp_path / "p.json").read_text())
+    assert doc["coverage"]["area"] == [-2000.0, 2000.0, -1000.0, 1000.0]
+    assert doc["coverage"]["met"] is True
+    assert Layout.load(tmp_path / "p.json").plan.coverage_area == (-2000.0, 2000.0, -1000.0,
+                                                                    1000.0)  # fmt: skip
+    doc["coverage"]["area"] = "everywhere"
+    (tmp_path / "bad.json").write_text(json.dumps(doc))
+    with pytest.raises(FileFormatError, match="coverage.area"):
+        Layout.load(tmp_path / "bad.json")
+    # the solver is given it: with the margins required, it must see them too
+    solved = usecases.solve(plan.replace(coverage_area="raster"), 4, restarts=4)
+    assert solved.layout.report.area == "raster"
+    assert solved.result.coverage["share"] == pytest.approx(solved.layout.report.share)
+    # the command line
+    code, out, err = run("optimize", "--preset", "ssl-div-a", "--grid-step", "200",
+                         "--cameras", "2", "--height", "6000", "--camera", F6,
+                         "--coverage-area", "raster", "--restarts", "2", "--quiet",
+                         "--out", str(tmp_path / "r.json"))  # fmt: skip
+    assert code == 0
+    doc = json.loads((tmp_path / "r.json").read_text())
+    assert doc["coverage"]["area"] == "raster" and doc["coverage"]["met"] is False
+    assert "of the whole raster area (the playing area and its margins)" in out
+    code, _, err = run("optimize", "--preset", "ssl-div-a", "--cameras", "2",
+                       "--coverage-area", "1,2,3", "--quiet")  # fmt: skip
+    assert code == 2 and "--coverage-area" in err
+
+
+def test_the_json_and_the_summary_say_what_was_minimised_and_whether_coverage_is_met(
+    tmp_path,
+):
+    from tests.test_cli import run
+
+    code, out, err = run("optimize", "--preset", "ssl-div-b", "--cameras", "1", "--height",
+                         "6000", "--grid-step", "200", "--camera", F6, "--restarts", "2",
+                         "--json")  # fmt: skip
+    assert code == 0
+    doc = json.loads(out)
+    cov, obj = doc["coverage"], doc["objective"]
+    assert cov["met"] is False and cov["hole_count"] > 0
+    assert sum(r["points"] for r in cov["regions"]) == cov["hole_count"]
+    assert cov["region_count"] == len(cov["regions"])
+    assert obj["minimised"]["value"] == obj["with_hole_penalty"] > obj["value"]
+    assert "price of the coverage holes" in obj["minimised"]["name"]
+    assert "COVERAGE NOT MET" in err
+    # one that meets it: the objective minimised is E''' itself
+    code, out, _ = run("optimize", "--preset", "ssl-div-b", "--cameras", "4", "--height",
+                       "6000", "--grid-step", "200", "--camera", F6, "--restarts", "2",
+                       "--json")  # fmt: skip
+    doc = json.loads(out)
+    assert doc["coverage"]["met"] is True and doc["coverage"]["regions"] == []
+    assert doc["objective"]["minimised"]["value"] == doc["objective"]["value"]

@@ -512,7 +512,9 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     # the solve's end: its bar full and its best said, before the search's end
     assert win.optimise.progress.value() == 1000
     best_solved = min(solve_items[-1][2])
-    assert f"Best E''': {best_solved:.4f} mm; now the search on the replay (Replay tab)" in bests
+    assert f"Best objective: {best_solved:.4f} mm; now the search on the replay (Replay tab)" in (
+        bests
+    )
     assert win.statusBar().currentMessage() == win.replay_panel.note.text()
     np.testing.assert_allclose(d.cameras, want.cameras)
     assert d.value == pytest.approx(want.value, rel=1e-9)
@@ -524,7 +526,8 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     assert f"{100 * choice.lost_share:.2f} % after ranking 3 restart layouts" in note
     assert re.search(r"smoothed descent \(4 stages, [0-9.]+ s, fitted at 15 Hz\)", note), note
     assert f"E''': {want.value:.4f} mm for the layout optimised" in win.optimise.best.text()
-    assert win.value_label.text().startswith(f"E''' = {d.value:.4f} mm")  # not the search's
+    head = d.headline  # the header: the plan's objective, E''' and coverage, not the search's
+    assert win.value_label.text().startswith(head.text())
     # the chosen layout's replay is shown at once: its row, its loss map
     shown = win.replay_panel.results
     assert [r.name for r, _ in shown] == ["optimised on the replay"]
@@ -621,7 +624,7 @@ def test_the_search_on_the_replay_moves_the_cameras_live_and_a_failure_puts_them
     now = [(m.pos().x(), m.pos().y()) for m in win.view.markers]
     np.testing.assert_allclose(now, before[:, :2])
     assert headers[-1].startswith(f"Lost share {100 * losses[-1]:.2f} % for the layout drawn")
-    assert win.value_label.text().startswith(f"E''' = {win.doc.value:.4f} mm")  # the plan's
+    assert win.value_label.text().startswith(win.doc.headline.text())  # the plan's
 
 
 def test_the_replay_tab_says_what_reading_warned_of_and_when_a_job_stopped(qtbot, tmp_path,
@@ -1310,3 +1313,66 @@ def test_cycles_are_collected_in_the_gui_thread_while_a_window_is_open(qtbot, se
     assert sum(shared.collections) > sum(before)
     w.close()
     assert gc.isenabled() and shared.holders == 0
+
+
+def test_the_header_shows_what_was_minimised_and_coverage_not_met(qtbot, win):
+    """Issue 25, item 2: the header's first figure is the objective the solver lowers
+    (E''' + the price of holes), E''' beside it, then coverage; in warning colour when
+    coverage is not met; after an optimise the objective never appears to rise; the
+    states between actions (an edit, undo, redo) show the plan's own figures."""
+    from camplan.core import usecases
+    from camplan.core.camera import Lens
+    from camplan.core.words import mm
+
+    d = win.doc
+    assert "every camera sees the whole field" in win.value_label.text()  # no lens
+    # a lens too narrow for nine cameras to see the whole F180 field from 4 m
+    assert d.revise("Set lens", lens=Lens(22.0, 17.0, (640, 480)))
+    want = usecases.score(d.plan)
+    head = d.headline
+    assert not head.met and head.holes == len(want.report.holes) > 0
+    assert head.objective == pytest.approx(want.report.objective, rel=1e-12)
+    assert head.objective > head.value == pytest.approx(want.value, rel=1e-12)
+    text = win.value_label.text()
+    assert text == head.text() + "   (9 cameras)"
+    assert text.startswith(f"Objective {mm(head.objective)}   E''' {mm(want.value)}   Coverage")
+    assert "NOT MET" in text and "215, 25, 28" in win.value_label.styleSheet()
+    assert "raster points unseen: " in win.value_label.toolTip()
+    # the long red header does not widen the window
+    win.resize(900, 700)
+    qtbot.wait(20)
+    assert win.width() <= 900 and win.value_label.elided()
+    before = head.objective
+    win.optimise.n.setValue(9)
+    win.optimise.restarts.setValue(2)
+    run_job(qtbot, win, win.start_optimise)
+    after = d.headline
+    core = usecases.solve(d.plan.replace(cameras=want.cameras), 9, seed=d.plan.options.seed,
+                          restarts=2)  # fmt: skip
+    assert after.objective == pytest.approx(core.layout.report.objective, rel=1e-9)
+    assert after.objective <= before
+    assert win.value_label.text().startswith(after.text())
+    d.undo_stack.undo()  # the narrow-lens plan again: its own figures
+    assert win.value_label.text().startswith(head.text())
+    d.undo_stack.undo()  # no lens
+    assert "every camera sees the whole field" in win.value_label.text()
+    assert win.value_label.styleSheet() == ""
+
+
+def test_the_required_area_is_a_plan_setting_in_the_window(qtbot, win, div_a_plan):
+    """Issue 25, item 1: coverage is required over the playing area by default, or the
+    whole raster area; the choice is undoable and scores as the core scores the plan."""
+    from camplan.core import usecases
+
+    d, m = win.doc, win.mount
+    win.open_layout_file(div_a_plan)
+    assert d.coverage_area is None and m.area.currentIndex() == 0
+    m.area.setCurrentIndex(1)
+    assert d.coverage_area == "raster" and d.is_dirty()
+    want = usecases.score(d.plan)
+    assert d.report.share == pytest.approx(want.report.share) and d.report.area == "raster"
+    assert d.report.required.sum() == d.scenario.raster.nx * d.scenario.raster.ny
+    assert "of the whole raster area" in m.info.text()
+    d.undo_stack.undo()
+    assert d.coverage_area is None and m.area.currentIndex() == 0
+    assert d.report.required.sum() < d.scenario.raster.nx * d.scenario.raster.ny

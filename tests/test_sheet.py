@@ -58,7 +58,8 @@ def test_pdf_text_holds_what_the_crew_needs(qapp, tmp_path):
     assert "height of the lens' optical centre above the floor" in text
     for words in ("goal at -x", "goal at +x", "origin (0, 0)", "+x", "+y", "scale:",
                   "truss 1", "forbidden 1", "forbidden zone", "aim point", "x (mm)",
-                  "Coverage:", "% of the playing area seen by at least 1 camera",
+                  "Objective ", "raster points unseen: ",
+                  "COVERAGE NOT MET: 80.9 % of the playing area seen by at least 1 camera",
                   "Pixels: worst", "E''' =", "robot distribution: uniform", "camplan 0.1.0",
                   "3000 mm from the halfway line x = 0 toward the goal at -x"):  # fmt: skip
         assert words in text, words

@@ -13,7 +13,7 @@ from camplan.core.errors import CamplanError, ParameterError
 from camplan.core.layout import Layout
 from camplan.core.plan import Plan
 from camplan.core.scenario import Scenario
-from camplan.core.views import Optic
+from camplan.core.views import Optic, coverage_area
 
 EXIT_BAD_INPUT = 2
 
@@ -226,6 +226,16 @@ def constraint_changes(args) -> dict:
         out["height_range"] = tuple(floats(args.height_range, "--height-range", (2,)))
     if args.coverage is not None:
         out["coverage"] = args.coverage
+    area = getattr(args, "coverage_area", None)
+    if area is not None:
+        if not area.strip():
+            raise UsageError("--coverage-area: empty; give playing, raster or XMIN,XMAX,YMIN,YMAX")
+        spec = area.strip() if area.strip() in ("playing", "raster") else floats(
+            area, "--coverage-area", (4,))  # fmt: skip
+        try:
+            out["coverage_area"] = coverage_area(spec)
+        except ParameterError as e:
+            raise UsageError("--coverage-area: " + str(e).split(": ", 1)[-1]) from None
     return out
 
 

@@ -109,6 +109,12 @@ def cmd_optimize(args, out, err) -> int:
         f"{result.elapsed_s:.2f} s"
         + ("; interrupted, best so far kept" if result.cancelled else "")
     )
+    head = layout.headline
+    if head.lensed and not head.met:  # said even with --quiet: never shown as if fine
+        err.write(
+            f"camplan: COVERAGE NOT MET: no layout found sees all of {head.area} with at "
+            f"least {head.k} camera(s); {head.holes_words}\n"
+        )
     if not layout.feasible and not args.allow_violations:
         if not args.json:  # --json prints one JSON document or nothing
             out.write(layout_text(layout))

@@ -119,7 +119,14 @@ def add_solve_args(p: argparse.ArgumentParser, sweep: bool = False) -> None:
         type=int,
         default=None,
         metavar="K",
-        help="required overlap: every point of the playing area seen by K cameras (default 1)",
+        help="required overlap: every point of the required area seen by K cameras (default 1)",
+    )
+    c.add_argument(
+        "--coverage-area",
+        metavar="AREA",
+        help="where coverage is required, whatever the robot distribution: playing (the "
+        "playing area, the default), raster (the whole raster area, margins included) or "
+        "XMIN,XMAX,YMIN,YMAX in mm",
     )
     c.add_argument(
         "--height-range",

@@ -9,32 +9,7 @@ import time
 from camplan.core.layout import Layout
 from camplan.core.logs import TYPE_NAMES
 from camplan.core.solver import Progress
-
-
-def coverage_lines(rep) -> list[str]:
-    """Coverage, holes and pixel size of a layout with real cameras (a ViewReport), in
-    words: the command line's report and the window's lens panel both say it so."""
-    cov = rep.coverage_dict(max_holes=0)  # the count and extent; the list is not shown
-    lines = [
-        f"coverage: {100 * cov['share']:.1f} % of the playing area seen by at "
-        f"least {cov['k']} camera(s); {cov['hole_count']} raster points short"
-    ]
-    if cov["hole_extent"]:
-        x0, x1, y0, y1 = cov["hole_extent"]
-        lines.append(
-            f"holes: {cov['hole_count']} raster points of the playing area are seen by "
-            f"fewer than {cov['k']} camera(s), within x {x0:g}..{x1:g} and y {y0:g}..{y1:g} "
-            "mm (listed in the layout's coverage.holes)"
-        )
-    px = rep.pixels_dict()
-    if px["worst_mm_per_px"] is not None:
-        flag = "  BELOW THE THRESHOLD" if px["below_threshold"] else ""
-        lines.append(
-            f"pixels: worst {px['worst_mm_per_px']:.2f} mm/px, the ball is at least "
-            f"{px['min_ball_px']:.1f} px across (threshold "
-            f"{px['threshold_px']:g} px){flag}"
-        )
-    return lines
+from camplan.core.words import coverage_lines
 
 
 def layout_text(layout: Layout) -> str:
@@ -56,7 +31,9 @@ def layout_text(layout: Layout) -> str:
                 f"{o.lens.name or 'fov ' + format(o.lens.hfov_deg, 'g') if o.lens else 'none'}"
             )
         lines.append(line.rstrip())
-    if any(o.lens is not None for o in layout.optics):
+    headline = layout.headline
+    lines.append(headline.lines()[0])
+    if headline.lensed:
         lines.extend(coverage_lines(layout.report))
     for a in (layout.solver or {}).get("active_constraints", []):
         lines.append(f"active: {a}")
@@ -158,9 +135,15 @@ def cover_text(doc: dict) -> str:
 
 def sweep_text(table) -> str:
     """E''' and time per camera count, and the fit a exp(-b N)."""
-    lines = [f"{'N':>3} {'E_mm':>9} {'time_s':>7}"]
+    lensed = any(r.result.coverage is not None for r in table.rows)
+    head = f"{'N':>3} {'E_mm':>9} {'time_s':>7}"
+    lines = [head + ("  coverage" if lensed else "")]
     for r in table.rows:
-        lines.append(f"{r.n:>3} {r.value:9.4f} {r.result.elapsed_s:7.2f}")
+        line = f"{r.n:>3} {r.value:9.4f} {r.result.elapsed_s:7.2f}"
+        cov = r.result.coverage
+        if cov is not None:
+            line += f"  {100 * cov['share']:5.1f} %" + ("" if cov["met"] else "  NOT MET")
+        lines.append(line)
     if math.isfinite(table.a):
         lines.append(f"fit: E''' = {table.a:.4f} exp(-{table.b:.4f} N)")
     return "\n".join(lines) + "\n"

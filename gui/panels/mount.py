@@ -15,8 +15,8 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from camplan.core.cli.reports import coverage_lines
 from camplan.core.errors import CamplanError
+from camplan.core.words import coverage_lines
 from camplan.gui.panels._widgets import ispin, spin
 
 
@@ -80,8 +80,16 @@ class MountPanel(QWidget):
 
         cov = QGroupBox("Coverage and heights")
         cform = QFormLayout(cov)
-        self.k = ispin(1, 8, 1, "Every point of the playing area must be seen by k cameras")
+        self.k = ispin(1, 8, 1, "Every point of the required area must be seen by k cameras")
         cform.addRow("Required overlap k", self.k)
+        self.area = QComboBox()
+        self.area.addItem("the playing area", None)
+        self.area.addItem("the whole raster area (with margins)", "raster")
+        self.area.setToolTip(
+            "Where coverage is a requirement, whatever the robot distribution says: the "
+            "solver leaves no point of it unseen when it finds a layout that sees it all"
+        )
+        cform.addRow("Required area", self.area)
         self.heights = QCheckBox("Optimise heights within")
         self.zmin = spin(200, 30_000, 3500, 100)
         self.zmax = spin(200, 30_000, 6000, 100)
@@ -140,6 +148,7 @@ class MountPanel(QWidget):
         self.remove.clicked.connect(self._remove)
         self.place.clicked.connect(lambda: self.sigPlace.emit(self.kind.currentData()))
         self.k.valueChanged.connect(self._apply_constraints)
+        self.area.currentIndexChanged.connect(self._apply_constraints)
         self.heights.toggled.connect(self._apply_constraints)
         self.aim.toggled.connect(self._apply_aim)
         self.aim_limit.editingFinished.connect(self._apply_aim)
@@ -227,6 +236,7 @@ class MountPanel(QWidget):
             if self.heights.isChecked()
             else None,
             "coverage": self.k.value(),
+            "coverage_area": self.area.currentData(),
         }
         values.update(changes)
         return values
@@ -310,16 +320,17 @@ class MountPanel(QWidget):
 
     def refresh(self):
         c = self.doc.constraints
-        for w in (self.k, self.heights, self.zmin, self.zmax, self.spacing, self.snap):
+        for w in (self.k, self.area, self.heights, self.zmin, self.zmax, self.spacing, self.snap):
             w.blockSignals(True)
         self.k.setValue(self.doc.coverage_k)
+        self._show_area(self.doc.coverage_area)
         self.heights.setChecked(c.height_range is not None)
         if c.height_range:
             self.zmin.setValue(c.height_range[0])
             self.zmax.setValue(c.height_range[1])
         self.spacing.setValue(c.min_spacing)
         self.snap.setValue(c.snap)
-        for w in (self.k, self.heights, self.zmin, self.zmax, self.spacing, self.snap):
+        for w in (self.k, self.area, self.heights, self.zmin, self.zmax, self.spacing, self.snap):
             w.blockSignals(False)
         self.list.clear()
         self._rows = []
@@ -339,6 +350,19 @@ class MountPanel(QWidget):
                 )
                 self._rows.append((kind, k))
         self.refresh_info()
+
+    def _show_area(self, area) -> None:
+        """The plan's required area in the choice: a rectangle from a file is an item
+        of its own (kept while chosen)."""
+        from camplan.core.views import area_words
+
+        while self.area.count() > 2:
+            self.area.removeItem(2)
+        if area is None or area == "raster":
+            self.area.setCurrentIndex(0 if area is None else 1)
+            return
+        self.area.addItem(area_words(area), tuple(area))
+        self.area.setCurrentIndex(2)
 
     def refresh_info(self, *_):
         rep = self.doc.report

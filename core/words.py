@@ -1,0 +1,149 @@
+"""The words both front ends use for a scored layout: one headline (the objective the
+solver minimised, E''' beside it, and coverage) and the coverage lines.
+
+The command line's summary, the window's header, the crew sheet and the JSON all take
+their figures from :func:`headline`, so that a number the optimiser lowered is the one
+shown first everywhere and coverage that is not met is said in the same words.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from camplan.core.views import HoleRegion, ViewReport, area_words
+
+#: How many hole regions a line names before "and N more".
+REGIONS_NAMED = 3
+
+ROBUST_NAMES = {
+    "n-1": "the mean of the objective over the intact layout and every single failure",
+    "worst": "the worst of the objective over the intact layout and every single failure",
+}
+
+
+def mm(value: float) -> str:
+    """A length in mm as the headline says it: 4 decimals below 1 m, whole mm above."""
+    return f"{value:.4f} mm" if abs(value) < 1000 else f"{value:,.0f} mm"
+
+
+@dataclass(frozen=True)
+class Headline:
+    """What a layout is worth, as every front end shows it first."""
+
+    objective: float  # what the solver minimised (mm)
+    objective_name: str  # what that is, in words
+    value: float  # E''' (mm)
+    lensed: bool  # some camera has a lens (else every camera sees everything)
+    k: int
+    share: float  # of the required area seen by >= k cameras
+    met: bool  # the coverage requirement holds
+    holes: int  # raster points short
+    area: str  # the required area, in words
+    regions: tuple[HoleRegion, ...] = ()
+    region_count: int = 0
+
+    def to_dict(self) -> dict:
+        return {"name": self.objective_name, "value": self.objective, "unit": "mm"}
+
+    @property
+    def coverage_words(self) -> str:
+        """ "coverage 100.0 % (k = 1, met)" or "coverage 92.3 % (k = 1) NOT MET"."""
+        if not self.lensed:
+            return "every camera sees the whole field (no lens given)"
+        state = "met" if self.met else "NOT MET"
+        return f"coverage {100 * self.share:.1f} % of {self.area} (k = {self.k}, {state})"
+
+    @property
+    def holes_words(self) -> str:
+        """Where the holes are: "" when coverage is met."""
+        if self.met:
+            return ""
+        named = [r.words() for r in self.regions[:REGIONS_NAMED]]
+        more = self.region_count - len(named)
+        tail = f"; and {more} more patch{'es' if more > 1 else ''}" if more > 0 else ""
+        by = "unseen" if self.k == 1 else f"seen by fewer than {self.k} cameras"
+        return f"{self.holes} raster point{'s' if self.holes != 1 else ''} {by}: " + (
+            "; ".join(named) + tail
+        )
+
+    def text(self) -> str:
+        """One short line: the objective, E''' and coverage (the window's header; the
+        required area and where the holes are go in its tooltip)."""
+        line = f"Objective {mm(self.objective)}   E''' {mm(self.value)}   "
+        if not self.lensed:
+            return line + "every camera sees the whole field (no lens)"
+        state = "met" if self.met else "NOT MET"
+        return line + f"Coverage {100 * self.share:.1f} % {state} (k = {self.k})"
+
+    def lines(self) -> list[str]:
+        """The command line's and the sheet's lines."""
+        out = [f"objective {mm(self.objective)}: {self.objective_name}"]
+        if not self.lensed:
+            out.append(self.coverage_words)
+        elif self.met:
+            out.append(
+                f"coverage met: {100 * self.share:.1f} % of {self.area} seen by at least "
+                f"{self.k} camera{'s' if self.k != 1 else ''}"
+            )
+        else:
+            out.append(
+                f"COVERAGE NOT MET: {100 * self.share:.1f} % of {self.area} seen by at least "
+                f"{self.k} camera{'s' if self.k != 1 else ''}; {self.holes_words}"
+            )
+        return out
+
+
+def objective_name(lensed: bool, met: bool, robust: str | None = None) -> str:
+    """What the solver minimised, in words."""
+    if robust in ROBUST_NAMES:
+        return ROBUST_NAMES[robust]
+    if not lensed:
+        return "E''' (the paper's risk; every camera sees the whole field)"
+    if met:
+        return "E''' (coverage met, so no hole is priced)"
+    return "E''' + the price of the coverage holes (by the area they leave unseen)"
+
+
+def headline(
+    report: ViewReport, value: float, lensed: bool, solver: dict | None = None
+) -> Headline:
+    """The headline of a layout scored as ``report`` (E''' ``value``); ``solver``: the
+    layout's solver record (a ``robust`` entry there is what was minimised)."""
+    rb = (solver or {}).get("robust") or {}
+    robust = rb.get("mode") if isinstance(rb, dict) else None
+    met = report.met
+    if robust in ROBUST_NAMES and isinstance(rb.get("value"), (int, float)):
+        objective = float(rb["value"])
+    else:
+        robust = None
+        objective = float(report.objective) if lensed else float(value)
+    regions = report.regions() if lensed and not met else []
+    return Headline(
+        objective=objective,
+        objective_name=objective_name(lensed, met, robust),
+        value=float(value),
+        lensed=lensed,
+        k=report.k,
+        share=float(report.share),
+        met=met,
+        holes=int(len(report.holes)),
+        area=area_words(report.area),
+        regions=tuple(regions[:REGIONS_NAMED]),
+        region_count=len(regions),
+    )
+
+
+def coverage_lines(rep: ViewReport) -> list[str]:
+    """Coverage, holes and pixel size of a layout with real cameras, in words: the
+    command line's report and the window's lens panel both say it so."""
+    h = headline(rep, rep.value, True)
+    lines = h.lines()[1:]
+    px = rep.pixels_dict()
+    if px["worst_mm_per_px"] is not None:
+        flag = "  BELOW THE THRESHOLD" if px["below_threshold"] else ""
+        lines.append(
+            f"pixels: worst {px['worst_mm_per_px']:.2f} mm/px, the ball is at least "
+            f"{px['min_ball_px']:.1f} px across (threshold "
+            f"{px['threshold_px']:g} px){flag}"
+        )
+    return lines
