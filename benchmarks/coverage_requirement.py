@@ -97,9 +97,12 @@ def main():
             solved = usecases.solve(plan, ns.cameras, new_optic=new_optic)
             dt = time.perf_counter() - t
             rep, res = solved.layout.report, solved.result
+            # (an older camplan, run for the figures before: no record of the restarts)
+            holed = getattr(res, "restart_holes", None)
+            holed = "-" if holed is None else str(sum(holed))
             print(f"{name:38s} {rep.value:9.3f} {rep.objective:13.3f} "
                   f"{100 * rep.share:8.2f}% {len(rep.holes):6d} "
-                  f"{sum(res.restart_holes):>11d} of {res.restarts:<6d} {dt:7.2f}")  # fmt: skip
+                  f"{holed:>11s} of {res.restarts:<6d} {dt:7.2f}")  # fmt: skip
 
 
 if __name__ == "__main__":
