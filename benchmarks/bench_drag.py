@@ -1,6 +1,10 @@
-"""Live updates while a camera is dragged. Prints figures.
+"""Live updates while a camera is dragged. Prints figures; asserts nothing.
 
-    QT_QPA_PLATFORM=offscreen .venv/bin/python benchmarks/bench_drag.py
+    QT_QPA_PLATFORM=offscreen .venv/bin/python benchmarks/bench_drag.py [--busy N]
+        [--skip-fine]
+
+``--busy N`` starts N busy processes (each a loop on one core) for the measurement, as
+a user's machine that is doing other things; they are stopped at the end.
 
 The time of one drag update (E''' of the moved layout, the layer shown, the footprints,
 and a synchronous repaint of the field view) as the window does it while dragging, for
@@ -11,15 +15,37 @@ one per 33 ms, so an update below 33 ms means 30 updates per second are reached.
 
 from __future__ import annotations
 
+import argparse
 import os
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 
 os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 
 
+def p95(values) -> float:
+    v = sorted(values)
+    return v[min(len(v) - 1, int(round(0.95 * (len(v) - 1))))]
+
+
 def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--busy", type=int, default=0, help="busy background processes")
+    ap.add_argument("--skip-fine", action="store_true", help="skip the 10 mm raster part")
+    args = ap.parse_args()
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
+            for _ in range(args.busy)]  # fmt: skip
+    try:
+        run(args)
+    finally:
+        for p in busy:
+            p.kill()
+
+
+def run(args):
     from PySide6.QtCore import QSettings
     from PySide6.QtWidgets import QApplication
 
@@ -34,6 +60,10 @@ def main():
     win.resize(1280, 720)
     win.show()
     app.processEvents()
+    print(
+        f"{os.cpu_count()} cores, {args.busy} busy background process(es); one drag update "
+        "= the moved layout scored (no gradient), the layer, the footprints, a repaint"
+    )
     plans = [
         ("paper f180-2006, 9 cameras, no lens, 50 mm", "paper-f180-2006", None),
         ("ssl-div-a template, 2 Blackfly S f5, 50 mm", "ssl-div-a", 50.0),
@@ -49,20 +79,24 @@ def main():
         for layer in range(4):
             win.layer.setCurrentIndex(layer)
             times = []
-            for k in range(80):
+            builds = win.view.overlays.legend_builds
+            for k in range(120):
                 x = -2000 + 40 * k
                 t = time.perf_counter()
                 win.on_drag(cam, x, y0 - 400.0)
                 win.view.repaint()
                 times.append(time.perf_counter() - t)
             win.on_drop(cam, x, y0 - 400.0)
-            med = statistics.median(times[10:])
+            med, q95 = statistics.median(times[10:]), p95(times[10:])
+            rebuilt = win.view.overlays.legend_builds - builds
             print(
-                f"  {LAYERS[layer]:38s} median {1000 * med:6.1f} ms (max "
-                f"{1000 * max(times[10:]):6.1f} ms): {'within' if med <= 0.033 else 'ABOVE'} "
-                "the 33 ms frame"
+                f"  {LAYERS[layer]:38s} median {1000 * med:6.1f} ms, 95th percentile "
+                f"{1000 * q95:6.1f} ms (max {1000 * max(times[10:]):6.1f}): "
+                f"{'within' if q95 <= 0.033 else 'ABOVE'} the 33 ms frame at the 95th; "
+                f"legend rebuilt {rebuilt} times"
             )
-    fine(app, win)
+    if not args.skip_fine:
+        fine(app, win)
     win.close()
 
 

@@ -49,6 +49,19 @@ PARALLEL_FLAGS: dict[str, Any] = {**FLAGS, "parallel": True}
 #: call one, and numba's fallback threading layer (workqueue, where neither TBB nor OpenMP
 #: is there) must not be entered twice at once. The calls are milliseconds long.
 PARALLEL_LOCK = threading.Lock()
+
+
+def serial_in_this_thread() -> None:
+    """Parallel kernels called from the calling thread run on one thread from now on
+    (numba's thread count is per thread; other threads keep theirs). For interactive
+    work, the window's thread: on a busy machine a parallel region waits for every one
+    of its threads to be scheduled, which costs a frame now and then (a drag's 95th
+    percentile went from 80 to 15 ms with one busy process on two cores)."""
+    from numba import set_num_threads
+
+    set_num_threads(1)
+
+
 #: Raster rows are padded to a multiple of this many points (one unrolled SIMD block).
 PAD = 16
 
@@ -1165,3 +1178,37 @@ def smooth_lost(cx, cy, cz, vf, gl, ball, counted, robots, nrob, r_R, r_B, front
         return 0.0, np.zeros(n), np.zeros(n), np.zeros(n)
     tot /= k_count
     return tot[0], tot[1 : 1 + n].copy(), tot[1 + n : 1 + 2 * n].copy(), tot[1 + 2 * n :].copy()
+
+
+# -- coverage holes ------------------------------------------------------------------------
+@njit(**FLAGS)
+def label_components(mask):
+    """The 4-connected components of a boolean (nx, ny) ``mask``: (labels (nx, ny) int64,
+    -1 off the mask and 0.. in the order of each component's first point in C order,
+    count). A depth-first flood fill with an explicit stack: O(nx ny)."""
+    nx, ny = mask.shape
+    labels = np.full((nx, ny), -1, np.int64)
+    stack = np.empty(nx * ny, np.int64)
+    count = 0
+    for i0 in range(nx):
+        for j0 in range(ny):
+            if not mask[i0, j0] or labels[i0, j0] >= 0:
+                continue
+            labels[i0, j0] = count
+            top = 0
+            stack[0] = i0 * ny + j0
+            top = 1
+            while top > 0:
+                top -= 1
+                k = stack[top]
+                i = k // ny
+                j = k - i * ny
+                for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+                    a = i + di
+                    b = j + dj
+                    if 0 <= a < nx and 0 <= b < ny and mask[a, b] and labels[a, b] < 0:
+                        labels[a, b] = count
+                        stack[top] = a * ny + b
+                        top += 1
+            count += 1
+    return labels, count

@@ -140,15 +140,37 @@ def lines_words(x: float, y: float, field) -> str:
 
 
 def tolerance_words(limit: dict | None) -> str:
-    """``{"position_mm", "angle_deg", "kept"}`` (see
-    :func:`camplan.core.failures.camera_limits`) in the crew's words."""
+    """A camera's placement limits (see :func:`camplan.core.failures.camera_limits`) in
+    the crew's words: how far it may be off and what a larger error breaks; a camera with
+    no slack is "at its limit", with why, never "within ±0 mm"."""
     if not limit:
         return ""
+    loss = 100 * limit.get("loss", 0.05)
     pos, ang = limit.get("position_mm"), limit.get("angle_deg")
-    kept = 100 * limit.get("kept", 1.0)
-    where = "any position within 2 m keeps it" if pos is None else f"hang within +-{pos:.0f} mm"
-    aim = "any aim within 30 deg keeps it" if ang is None else f"aim within +-{ang:.1f} deg"
-    return f"{where}, {aim} ({kept:.1f} % coverage, the other cameras in place)"
+    pos_by, ang_by = limit.get("position_by"), limit.get("angle_by")
+    if pos is None:
+        where = "any position within 2 m keeps it"
+    elif pos_by and pos_by.get("at_limit"):
+        where = f"position at its limit: {pos_by['words']}"
+    else:
+        where = f"hang within ±{pos:.0f} mm" + (f" ({pos_by['words']})" if pos_by else "")
+    if not limit.get("lens", True):
+        aim = ""  # no lens: it sees everything, where it looks does not matter
+    elif ang is None:
+        aim = "any aim within 30° keeps it"
+    elif ang_by and ang_by.get("at_limit"):
+        aim = f"aim at its limit: {ang_by['words']}"
+    else:
+        aim = f"aim within ±{ang:.1f}°" + (f" ({ang_by['words']})" if ang_by else "")
+    if limit.get("keep_share") is not None:
+        kept = f"{100 * limit['keep_share']:.1f} % coverage kept"
+    elif limit.get("coverage_met", True):
+        kept = "coverage kept"
+    else:
+        kept = f"coverage not met: its {100 * limit.get('kept', 0.0):.1f} % kept"
+    tail = f"{kept}, the objective at most {loss:g} % higher, the other cameras in place"
+    head = "; ".join(p for p in (where, aim) if p)
+    return f"{head}. {tail[0].upper()}{tail[1:]}."
 
 
 def camera_sheets(

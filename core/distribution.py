@@ -117,6 +117,31 @@ class Distribution:
     def describe(self) -> dict:
         return {"source": self.source, "sha256": self.sha256, "shape": list(self.p.shape)}
 
+    def resampled(self, raster: Raster) -> Distribution:
+        """This distribution on another raster, by area: each old cell (its centre, one
+        step wide) gives each new cell the share of its mass that their squares overlap;
+        mass outside the new raster is dropped and the rest normalised. The counts are
+        carried over the same way; ``meta["resampled_from"]`` records the old raster."""
+        old = self.raster
+        wx = _overlap(raster.x, raster.step, self.x_mm, old.step)
+        wy = _overlap(raster.y, raster.step, self.y_mm, old.step)
+        p = wx @ self.p @ wy.T
+        if not p.sum() > 0:
+            raise ParameterError(
+                "distribution",
+                f"{self.source!r} has no mass on the new raster (it lies outside it)",
+            )
+        counts = None if self.counts is None else wx @ self.counts @ wy.T
+        meta = dict(self.meta)
+        meta["resampled_from"] = {
+            "step": old.step,
+            "area": [old.xmin, old.xmax, old.ymin, old.ymax],
+            "shape": list(self.p.shape),
+            "sha256": self.sha256,
+            "kept": float(p.sum()),
+        }
+        return Distribution(raster.x, raster.y, p, counts, source=self.source, meta=meta)
+
     def save(self, path) -> None:
         """Write the ``.npz`` file atomically."""
         buf = io.BytesIO()
@@ -259,3 +284,11 @@ def _npy(path, key: str, raw: bytes, limit: int):
         )
     arr = np.frombuffer(raw, dtype=dtype, count=count, offset=fh.tell())
     return arr.reshape(shape, order="F" if fortran else "C").copy()
+
+
+def _overlap(new: np.ndarray, new_step: float, old: np.ndarray, old_step: float) -> np.ndarray:
+    """(len(new), len(old)): the share of each old cell (centre ``old``, ``old_step`` wide)
+    that lies in each new cell (centre ``new``, ``new_step`` wide), along one axis."""
+    lo = np.maximum(new[:, None] - new_step / 2, old[None, :] - old_step / 2)
+    hi = np.minimum(new[:, None] + new_step / 2, old[None, :] + old_step / 2)
+    return np.clip(hi - lo, 0.0, None) / old_step

@@ -5,10 +5,12 @@
   and, given logged games, the replayed lost share. Every row is the score of
   :func:`without` the camera, nothing else.
 - :func:`tolerance`: random placement errors (position, height, pitch, yaw), seeded:
-  the median and 95th percentile of E''' and the median, 5th and 95th percentiles of
-  the coverage share;
-  and per camera the largest position error and the largest aiming error that keep the
-  plan's coverage, each found by bisection over the worst of several directions.
+  the median and 95th percentile of E''' and of the objective, the median, 5th and 95th
+  percentiles of the coverage share and how many draws still meet the requirement;
+  and per camera (:func:`camera_limits`) the largest position error and the largest
+  aiming error for which the coverage requirement still holds and the objective rises
+  by at most a stated share (5 %), each found by bisection over the worst of several
+  directions, with what stops a larger one.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from camplan.core.layout import Layout
 from camplan.core.plan import Plan
 from camplan.core.replay import replay
 from camplan.core.validate import number, whole
-from camplan.core.views import FAILURE_WEIGHT, Optic, coverage_share
+from camplan.core.views import FAILURE_WEIGHT, Optic, view_report
 
 #: Draws of the random placement errors (``--tolerance``), and the largest allowed.
 TOLERANCE_DRAWS = 200
@@ -35,6 +37,14 @@ POSITION_LIMIT_MM = 2000.0
 POSITION_STEP_MM = 5.0
 ANGLE_LIMIT_DEG = 30.0
 ANGLE_STEP_DEG = 0.1
+#: A camera's tolerance keeps the objective within this share of the plan's
+#: (``--tolerance-loss``).
+TOLERANCE_LOSS = 0.05
+#: The horizontal directions of a position error and their names on the sheet.
+_DIRECTIONS = [
+    (math.cos(k * math.pi / 4), math.sin(k * math.pi / 4), name)
+    for k, name in enumerate(("+x", "+x +y", "+y", "-x +y", "-x", "-x -y", "-y", "+x -y"))
+]
 
 
 def without(plan: Plan, index: int) -> Plan:
@@ -92,8 +102,12 @@ class Tolerance:
     draws: int
     seed: int
     value: dict  # E''': intact, median, p95 (mm)
-    coverage: dict  # share: intact, median, p05, p95, and "kept": the share the limits keep
-    cameras: list = field(default_factory=list)  # per camera: id, position_mm, angle_deg
+    # share: intact, median, p05, p95; "kept": the share the limits keep; "met": the plan
+    # meets the requirement; "draws_met": the share of draws that still meet it
+    coverage: dict
+    cameras: list = field(default_factory=list)  # per camera: see camera_limits
+    objective: dict = field(default_factory=dict)  # the objective: intact, median, p95 (mm)
+    loss: float = TOLERANCE_LOSS  # the objective's rise the per-camera limits allow
 
     def to_dict(self) -> dict:
         return dc.asdict(self)
@@ -105,8 +119,14 @@ def _turned(optic: Optic, dpitch: float, dyaw: float) -> Optic:
     return Optic(optic.lens, Orientation(pitch, o.yaw + dyaw, o.roll))
 
 
-def _share(plan: Plan, cams, optics) -> float:
-    return coverage_share(plan.scenario, cams, optics, plan.coverage_k, plan.coverage_area)
+@dataclass(frozen=True)
+class ToleranceProgress:
+    """How far :func:`tolerance_steps` is: ``stage`` "draws" (``done`` of ``total``
+    random draws) or "limits" (``done`` of ``total`` cameras bisected)."""
+
+    stage: str
+    done: int
+    total: int
 
 
 def tolerance(
@@ -116,18 +136,40 @@ def tolerance(
     draws: int = TOLERANCE_DRAWS,
     seed: int = 0,
     keep_share: float | None = None,
+    loss: float = TOLERANCE_LOSS,
 ) -> Tolerance:
-    """Random placement errors and the per-camera limits that keep the plan's coverage.
+    """:func:`tolerance_steps` run to its end."""
+    gen = tolerance_steps(plan, position_mm, angle_deg, draws, seed, keep_share, loss)
+    while True:
+        try:
+            next(gen)
+        except StopIteration as stop:
+            return stop.value
+
+
+def tolerance_steps(
+    plan: Plan,
+    position_mm: float,
+    angle_deg: float,
+    draws: int = TOLERANCE_DRAWS,
+    seed: int = 0,
+    keep_share: float | None = None,
+    loss: float = TOLERANCE_LOSS,
+    cancel=None,
+):
+    """Random placement errors of every camera at once, and each camera's own limits.
 
     Each draw moves every camera by a horizontal error uniform in a disc of radius
     ``position_mm``, a height error uniform in +-``position_mm``, and turns it by pitch
-    and yaw errors uniform in +-``angle_deg`` (a camera without a lens is only moved).
-    Per camera, the largest position error r (to 5 mm) such that moving that camera
-    alone by r in any of 8 horizontal directions or by +-r in height keeps the coverage
-    share at least ``keep_share`` (default the plan's own), and likewise the largest
-    aiming error (to 0.1 deg, pitch or yaw by +-a); both are found by bisection, ``None``
-    where even the upper end (2000 mm, 30 deg) keeps it (a camera without a lens covers
-    everything).
+    and yaw errors uniform in +-``angle_deg`` (a camera without a lens is only moved);
+    the draws give the median and 95th percentile of E''' and of the objective, the
+    percentiles of the coverage share and the share of draws that still meet the
+    coverage requirement. Per camera, :func:`camera_limits` (the coverage requirement
+    kept, or ``keep_share``, and the objective within ``loss``).
+
+    A generator: yields a :class:`ToleranceProgress` after every draw and every camera's
+    limits and returns the :class:`Tolerance`; ``cancel`` (a threading.Event), once set,
+    stops it at the next of those and it returns None.
     """
     pos = number("tolerance position", position_mm, low=0.0, what="a position error in mm")
     ang = number("tolerance angle", angle_deg, low=0.0, high=45.0, what="an angle error in deg")
@@ -144,7 +186,7 @@ def tolerance(
     if keep_share is not None:
         share0 = number("keep coverage", keep_share, low=0.0, high=1.0, what="a share 0..1")
     rng = np.random.default_rng(seed)
-    values, shares = [], []
+    values, shares, objectives, met = [], [], [], []
     n = len(cams0)
     for _ in range(draws):
         r = pos * np.sqrt(rng.uniform(0, 1, n))
@@ -161,7 +203,17 @@ def tolerance(
         lay = Layout.of(plan.replace(cameras=cams, optics=tuple(optics)))
         values.append(lay.value)
         shares.append(lay.report.share)
-    per_camera = camera_limits(plan, share0)
+        objectives.append(lay.report.objective)
+        met.append(lay.report.met)
+        yield ToleranceProgress("draws", len(values), draws)
+        if cancel is not None and cancel.is_set():
+            return None
+    per_camera = []
+    for i in range(plan.n_cameras):
+        per_camera += camera_limits(plan, keep_share, loss, cameras=[i])
+        yield ToleranceProgress("limits", i + 1, plan.n_cameras)
+        if cancel is not None and cancel.is_set():
+            return None
     return Tolerance(
         position_mm=pos,
         angle_deg=ang,
@@ -178,79 +230,159 @@ def tolerance(
             "p05": float(np.percentile(shares, 5)),
             "p95": float(np.percentile(shares, 95)),
             "kept": share0,
+            "met": bool(intact.report.met),
+            "draws_met": float(np.mean(met)),
         },
         cameras=per_camera,
+        objective={
+            "intact": float(intact.report.objective),
+            "median": float(np.median(objectives)),
+            "p95": float(np.percentile(objectives, 95)),
+        },
+        loss=float(per_camera[0]["loss"]) if per_camera else float(loss),
     )
 
 
-def camera_limits(plan: Plan, keep_share: float | None = None) -> list[dict]:
-    """Per camera: ``camera`` (id), ``position_mm`` and ``angle_deg``, the largest error
-    of that camera alone that keeps the coverage share at least ``keep_share`` (default
-    the plan's own), by bisection (see :func:`tolerance`); None: any error up to the
-    bisection's upper end keeps it. ``kept`` is the share kept."""
-    if keep_share is None:
-        share0 = Layout.of(plan).report.share
-    else:
-        share0 = number("keep coverage", keep_share, low=0.0, high=1.0, what="a share 0..1")
+@dataclass(frozen=True)
+class _Base:
+    """What a camera's tolerance keeps: the plan's coverage (or ``keep_share``) and its
+    objective within ``loss``."""
+
+    plan: Plan
+    met: bool
+    share: float
+    objective: float
+    keep_share: float | None
+    loss: float
+
+    @classmethod
+    def of(cls, plan: Plan, keep_share=None, loss=TOLERANCE_LOSS) -> _Base:
+        rep = Layout.of(plan).report
+        if keep_share is not None:
+            keep_share = number("keep coverage", keep_share, low=0.0, high=1.0,
+                                what="a share 0..1")  # fmt: skip
+        loss = number("tolerance loss", loss, low=0.0, high=10.0, what="a share (0.05: 5 %)")
+        return cls(plan, rep.met, rep.share, rep.objective, keep_share, loss)
+
+    def broken(self, cams, optics) -> tuple[str, str] | None:
+        """None when ``cams`` with ``optics`` keep what the tolerance keeps, else (what
+        breaks: "coverage" or "objective", how, in words)."""
+        sc, plan = self.plan.scenario, self.plan
+        rep = view_report(sc, cams, optics, plan.coverage_k, plan.coverage_area)
+        if self.keep_share is not None:
+            if rep.share < self.keep_share - 1e-12:
+                return ("coverage", f"coverage falls to {100 * rep.share:.1f} % (below the "
+                                    f"{100 * self.keep_share:.1f} % kept)")  # fmt: skip
+        elif self.met:
+            if not rep.met:
+                where = rep.regions()
+                return ("coverage", "opens coverage holes" + (
+                    f" at {where[0].place}" if where else ""))  # fmt: skip
+        elif rep.share < self.share - 1e-12:
+            return ("coverage", f"coverage falls to {100 * rep.share:.1f} % (from "
+                                f"{100 * self.share:.1f} %)")  # fmt: skip
+        if rep.objective > self.objective * (1.0 + self.loss) + 1e-9:
+            return ("objective", f"raises the objective by more than {100 * self.loss:g} %")
+        return None
+
+
+def camera_limits(
+    plan: Plan, keep_share: float | None = None, loss: float = TOLERANCE_LOSS, cameras=None
+) -> list[dict]:
+    """Per camera, the largest placement errors of that camera alone (the others in place)
+    for which the coverage requirement still holds (a plan that does not meet it: its
+    share is kept; ``keep_share``: that share instead) and the objective rises by at most
+    ``loss`` (a share, default 5 %): ``position_mm`` (moved by it in any of 8 horizontal
+    directions or up or down) and ``angle_deg`` (pitch or yaw turned by it), found by
+    bisection to 5 mm and 0.1 deg; None where even the upper end (2000 mm, 30 deg) keeps
+    both, or (angle) the camera has no lens. ``position_by`` and ``angle_by`` say what
+    stops a larger error: ``{"by": "coverage" | "objective" | "height", "words": ...,
+    "at": the smallest error found to break it}``; ``at_limit`` when even the smallest
+    step breaks it (the crew must hang it exactly). ``kept`` is the share kept.
+    ``cameras``: the indices to do (default all)."""
+    base = _Base.of(plan, keep_share, loss)
     out = []
     for i, o in enumerate(plan.optics):
-        out.append(
-            {
-                "camera": plan.ids[i],
-                "position_mm": _bisect(
-                    lambda r, i=i: _keeps_position(plan, i, r, share0),
-                    POSITION_LIMIT_MM,
-                    POSITION_STEP_MM,
-                ),
-                "angle_deg": None
-                if o.lens is None
-                else _bisect(
-                    lambda a, i=i: _keeps_angle(plan, i, a, share0),
-                    ANGLE_LIMIT_DEG,
-                    ANGLE_STEP_DEG,
-                ),
-                "kept": share0,
-            }
-        )
+        if cameras is not None and i not in cameras:
+            continue
+        pos, pos_by = _bisect(lambda r, i=i: _position_broken(base, i, r), POSITION_LIMIT_MM,
+                              POSITION_STEP_MM)  # fmt: skip
+        row = {
+            "camera": plan.ids[i],
+            "position_mm": pos,
+            "angle_deg": None,
+            "kept": base.keep_share if base.keep_share is not None else base.share,
+            "coverage_met": base.met,
+            "keep_share": base.keep_share,
+            "lens": o.lens is not None,
+            "loss": base.loss,
+            "position_by": pos_by,
+            "angle_by": None,
+        }
+        if o.lens is not None:
+            row["angle_deg"], row["angle_by"] = _bisect(
+                lambda a, i=i: _angle_broken(base, i, a), ANGLE_LIMIT_DEG, ANGLE_STEP_DEG
+            )
+        out.append(row)
     return out
 
 
-def _keeps_position(plan: Plan, i: int, r: float, share0: float) -> bool:
+def _position_broken(base: _Base, i: int, r: float):
+    """None when camera ``i`` moved by r (mm) in any direction keeps what ``base`` keeps,
+    else (what breaks, words)."""
+    plan = base.plan
     cams0 = plan.cameras
     optics = list(plan.optics)
     z_low = plan.scenario.model.z_R
-    moves = [(r * math.cos(k * math.pi / 4), r * math.sin(k * math.pi / 4), 0.0) for k in range(8)]
-    moves += [(0.0, 0.0, r), (0.0, 0.0, -r)]
-    for dx, dy, dz in moves:
+    moves = [(r * c, r * s, 0.0, f"toward {name}") for c, s, name in _DIRECTIONS]
+    moves += [(0.0, 0.0, r, "up"), (0.0, 0.0, -r, "down")]
+    for dx, dy, dz, name in moves:
         cams = cams0.copy()
         cams[i] += (dx, dy, dz)
-        if cams[i, 2] <= z_low:
-            return False  # hung lower than the robots: not a placement the crew can make
-        if _share(plan, cams, optics) < share0 - 1e-12:
-            return False
-    return True
+        if cams[i, 2] <= z_low:  # hung lower than the robots: not a placement to make
+            return ("height", f"a {r:.0f} mm move down hangs it below the robots' tops")
+        got = base.broken(cams, optics)
+        if got is not None:
+            return (got[0], f"a {r:.0f} mm move {name} {got[1]}")
+    return None
 
 
-def _keeps_angle(plan: Plan, i: int, a: float, share0: float) -> bool:
+def _angle_broken(base: _Base, i: int, a: float):
+    plan = base.plan
     optics0 = list(plan.optics)
-    for dp, dy in ((a, 0.0), (-a, 0.0), (0.0, a), (0.0, -a)):
+    for dp, dy, name in ((a, 0.0, "pitch +"), (-a, 0.0, "pitch -"), (0.0, a, "yaw +"),
+                         (0.0, -a, "yaw -")):  # fmt: skip
         optics = list(optics0)
         optics[i] = _turned(optics0[i], dp, dy)
-        if _share(plan, plan.cameras, optics) < share0 - 1e-12:
-            return False
-    return True
+        got = base.broken(plan.cameras, optics)
+        if got is not None:
+            return (got[0], f"a {a:.1f}° turn ({name}) {got[1]}")
+    return None
 
 
-def _bisect(keeps, limit: float, step: float) -> float | None:
-    """The largest x in [0, limit] (to ``step``) with keeps(x), assuming keeps holds
-    below some x and fails above; None when keeps(limit) holds."""
-    if keeps(limit):
-        return None
+def _keeps_position(plan: Plan, i: int, r: float, keep_share=None, loss=TOLERANCE_LOSS) -> bool:
+    """Whether camera ``i`` moved by r keeps what its tolerance keeps (see
+    :func:`camera_limits`)."""
+    return _position_broken(_Base.of(plan, keep_share, loss), i, r) is None
+
+
+def _keeps_angle(plan: Plan, i: int, a: float, keep_share=None, loss=TOLERANCE_LOSS) -> bool:
+    return _angle_broken(_Base.of(plan, keep_share, loss), i, a) is None
+
+
+def _bisect(broken, limit: float, step: float):
+    """(the largest x in [0, limit], to ``step``, for which ``broken(x)`` is None, what
+    breaks beyond it) assuming it holds below some x and breaks above; (None, None) when
+    it holds at ``limit``. What breaks is ``{"by", "words", "at", "at_limit"}``."""
+    why = broken(limit)
+    if why is None:
+        return None, None
     lo, hi = 0.0, limit
     while hi - lo > step:
         mid = 0.5 * (lo + hi)
-        if keeps(mid):
+        got = broken(mid)
+        if got is None:
             lo = mid
         else:
-            hi = mid
-    return float(math.floor(lo / step) * step)
+            hi, why = mid, got
+    return lo, {"by": why[0], "words": why[1], "at": hi, "at_limit": lo < step}

@@ -56,17 +56,29 @@ class DistributionMissing(FileFormatError):
         The distribution file the plan names (absolute), or None when it was never saved.
     reason : str
         What is wrong ("no such file", "its sha256 differs", ...).
+    sha256 : str or None
+        The sha256 of the grid the plan was made with, as the plan file records it.
     """
 
-    def __init__(self, plan_path, dist_path, reason: str):
+    def __init__(self, plan_path, dist_path, reason: str, sha256: str | None = None):
         self.plan_path = str(plan_path)
         self.dist_path = None if dist_path is None else str(dist_path)
         self.reason = reason
+        self.sha256 = sha256 if isinstance(sha256, str) else None
         what = self.dist_path or "(never saved)"
         super().__init__(
             plan_path,
             f"distribution {what}: {reason}; give --distribution FILE or --uniform to say "
             "what to score on instead",
+        )
+
+    def window_text(self) -> str:
+        """The same in the window's words (no command-line options)."""
+        what = f"the robot distribution {self.dist_path}" if self.dist_path else (
+            "a robot distribution that was never saved")  # fmt: skip
+        return (
+            f"The plan {self.plan_path} is scored on {what}, but {self.reason}.\n\n"
+            "Choose the distribution file to score it on, or use a uniform distribution."
         )
 
 
@@ -566,19 +578,26 @@ def _read_distribution(dd, version, where, base_dir, distribution, uniform, warn
         )
         return None, None
     if rel is None:
-        raise DistributionMissing(where, None, f"{source!r} was not saved with the plan")
+        raise DistributionMissing(where, None, f"{source!r} was not saved with the plan", sha)
     if not isinstance(rel, str):
         raise FileFormatError(where, f"key 'distribution.path': must be a string, got {rel!r}")
     p = _resolve(rel, base_dir)
+    if p.is_dir():
+        raise DistributionMissing(where, p, "it is a folder, not a .npz file", sha)
+    if p.exists() and not p.is_file():
+        raise DistributionMissing(where, p, "it is not a regular file (a device or FIFO?)", sha)
     if not p.is_file():
-        raise DistributionMissing(where, p, "no such file")
+        raise DistributionMissing(where, p, "no such file", sha)
     try:
         d = Distribution.load(p)
     except FileFormatError as e:
-        raise DistributionMissing(where, p, f"cannot be read ({e})") from None
+        raise DistributionMissing(where, p, f"cannot be read ({e})", sha) from None
     if sha is not None and d.sha256 != sha:
         raise DistributionMissing(
-            where, p, "it holds another grid than the plan was made with (its sha256 differs)"
+            where,
+            p,
+            "it holds another grid than the plan was made with (its sha256 differs)",
+            sha,
         )
     return d, str(p)
 

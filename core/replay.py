@@ -540,6 +540,16 @@ class ReplayChoice:
     # with a mounting grid: {"grid_mm", "objective_before", "objective_after"} (the E'''
     # objective off and on the grid), as the solver records its own snapping
     snapped: dict | None = None
+    # the plan's layout before the search, as given (``current``): {"value",
+    # "coverage_holes", "lost_share", "ranked" (whether it took part in the ranking),
+    # "why_not_ranked", "worse" (the chosen layout replays worse than it: more coverage
+    # holes, or as many and a higher lost share), "why" (in words, when worse)}
+    current: dict | None = None
+
+    @property
+    def worse_than_current(self) -> bool:
+        """The chosen layout replays worse than the plan's current one (coverage first)."""
+        return bool(self.current and self.current.get("worse"))
 
 
 #: Replays the search on the mounting grid may spend after snapping (see
@@ -584,8 +594,38 @@ REPLAY_METHODS = ("compass", "descent")
 
 #: What the replay record keeps of every ranked layout: its restart (None: the solver's
 #: own result, ranked too when its polish or its grid moved it off every restart's
-#: layout), its E''' (mm), its coverage holes and its lost share.
+#: layout; "plan": the plan's current layout), its E''' (mm), its coverage holes and its
+#: lost share.
 RANKED_KEYS = ("restart", "value", "coverage_holes", "lost_share")
+
+
+def _truss_of(cons, cams) -> list | None:
+    """The truss each camera hangs on (the nearest), or None without trusses."""
+    if not cons.trusses:
+        return None
+    out = []
+    for c in np.asarray(cams, float):
+        d = [float(np.hypot(*(t.at(t.param(c[:2])) - c[:2]))) for t in cons.trusses]
+        out.append(int(np.argmin(d)))
+    return out
+
+
+def _why_worse(cur: dict, chosen: tuple, record: dict) -> str:
+    """Why the layout chosen replays worse than the plan's current one, coverage first."""
+    holes, _ = chosen
+    if holes < cur["coverage_holes"]:
+        return (f"the current layout leaves {cur['coverage_holes']} coverage holes and the "
+                f"chosen {holes}: coverage comes first")  # fmt: skip
+    if not cur["ranked"]:
+        return f"the current layout was not ranked: {cur['why_not_ranked']}"
+    if record.get("mirrored"):
+        got = (record.get("searched") or {}).get("lost_share_after")
+        there = f" ({100 * got:.2f} % lost there)" if got is not None else ""
+        return ("the search lowered the share of the samples mirrored" + there
+                + ", not of the logs as they are")  # fmt: skip
+    if record.get("snapped_mm"):
+        return f"snapping to the {record['snapped_mm']:g} mm grid cost it"
+    return "the search ended there (the descent fits on samples thinned to 15 Hz)"
 
 
 def _same_layout(a, b) -> bool:
@@ -617,10 +657,35 @@ def mirror_words(polish: dict) -> str:
 
 
 def ranked_words(ranked: list) -> str:
-    """'6 restart layouts' (and '(and the solver's own)' when it was ranked too)."""
-    restarts = sum(r["restart"] is not None for r in ranked)
-    own = len(ranked) - restarts
-    return f"{restarts} restart layouts" + (" (and the solver's own)" if own else "")
+    """'6 restart layouts' (and '(and the solver's own)', '(and the plan's current
+    layout)' when those were ranked too)."""
+    restarts = sum(isinstance(r["restart"], int) for r in ranked)
+    extra = [w for key, w in ((None, "the solver's own"), (CURRENT, "the plan's current layout"))
+             if any(r["restart"] == key for r in ranked)]  # fmt: skip
+    return f"{restarts} restart layouts" + (f" (and {' and '.join(extra)})" if extra else "")
+
+
+#: ``ranked[].restart`` of the plan's current layout.
+CURRENT = "plan"
+
+
+def current_words(choice) -> str:
+    """When the chosen layout replays worse than the plan's current one: both figures and
+    why, coverage first ("" otherwise)."""
+    cur = choice.current
+    if not cur or not cur.get("worse"):
+        return ""
+    holes_c = cur["coverage_holes"]
+    holes_n = choice.current.get("chosen_coverage_holes", 0)
+    return (
+        f"the layout chosen loses {100 * choice.lost_share:.2f} % of the logs' samples "
+        f"({_holes_words(holes_n)}), the plan's current layout {100 * cur['lost_share']:.2f} % "
+        f"({_holes_words(holes_c)}): {cur['why']}"
+    )
+
+
+def _holes_words(n: int) -> str:
+    return "no coverage hole" if not n else f"{n} coverage hole{'s' if n != 1 else ''}"
 
 
 def grid_words(polish: dict) -> str:
@@ -646,9 +711,16 @@ def rank_and_polish(
     coverage_k: int = 1,
     mirror: bool = True,
     coverage_area=None,
+    current=None,
 ) -> ReplayChoice:
     """Rank the solver's restart candidates by replayed lost share (then E'''), and polish
     the best with a derivative-free compass search on the lost share.
+
+    ``current``: the plan's layout as the user has it, (cameras (N, 3), optics), ranked
+    too (``restart`` "plan") when it has the solve's camera count, the same fixed
+    cameras and meets the mounting constraints; either way the choice records it
+    (``ReplayChoice.current``) and whether the chosen layout replays worse than it, and
+    why.
 
     The lost share is piecewise constant in the camera positions, so a gradient does not
     exist; the compass search tries +-step on every free coordinate (in the solver's own
@@ -699,7 +771,7 @@ def rank_and_polish(
     # each restart's cameras with its own optics (in its cameras' order: the result's are
     # in the written layout's order, and in a run that turns the cameras, the best's)
     own = list(getattr(result, "candidate_optics", None) or [])
-    layouts: list[tuple[int | None, Any, Any, list]] = [
+    layouts: list[tuple[int | str | None, Any, Any, list]] = [
         (k, cams, truss_of, optics_list(own[k], n) if k < len(own) and own[k] else opt)
         for k, (_f, cams, truss_of) in enumerate(result.candidates or [])
     ]
@@ -707,6 +779,26 @@ def rank_and_polish(
     # layout: what plain optimize writes is ranked too (restart None)
     if not any(_same_layout(cams, result.cameras) for _, cams, _, _ in layouts):
         layouts.append((None, result.cameras, result.truss_of, opt))
+    mine: dict[str, Any] | None = None
+    if current is not None:
+        cur_cams = sc.cameras_array(current[0])
+        cur_opt = optics_list(list(current[1]), len(cur_cams))
+        rep = view_report(sc, cur_cams, cur_opt, coverage_k, coverage_area)
+        mine = {"value": float(rep.value), "coverage_holes": len(rep.holes),
+               "lost_share": replay(sc, cur_cams, cur_opt, data).lost_share, "ranked": False,
+               "why_not_ranked": None}  # fmt: skip
+        fixed_now = np.asarray(result.fixed, bool)
+        if len(cur_cams) != n:
+            mine["why_not_ranked"] = f"it has {len(cur_cams)} cameras, the solve {n}"
+        elif not np.allclose(cur_cams[fixed_now], result.cameras[fixed_now]):
+            mine["why_not_ranked"] = "its fixed cameras are not the solve's"
+        else:
+            bad = cons.violations(cur_cams, free=~fixed_now)
+            if bad:
+                mine["why_not_ranked"] = f"it breaks a mounting constraint ({bad[0]})"
+            elif not any(_same_layout(c, cur_cams) for _, c, _, _ in layouts):
+                mine["ranked"] = True
+                layouts.append((CURRENT, cur_cams, _truss_of(cons, cur_cams), cur_opt))
     ranked: list[dict] = []
     for k, cams, truss_of, o in layouts:
         if ranked and stopped():
@@ -776,6 +868,11 @@ def rank_and_polish(
             lost = replay(sc, cams, written, data).lost_share
             record["lost_share_before"] = float(best["lost_share"])
             record["lost_share_after"] = float(lost)
+        if mine is not None:
+            chosen = (len(rep.holes), float(lost))
+            mine["chosen_coverage_holes"] = len(rep.holes)
+            mine["worse"] = chosen > (mine["coverage_holes"], mine["lost_share"])
+            mine["why"] = _why_worse(mine, chosen, record) if mine["worse"] else None
         return ReplayChoice(
             cameras=cams,
             value=float(rep.value),
@@ -789,6 +886,7 @@ def rank_and_polish(
             active=[_renumber(a, remap) for a in active],
             optics=written,
             snapped=grid,
+            current=mine,
         )
 
     if polish == "descent":

@@ -343,6 +343,7 @@ def revise(
     restarts: int | None = None,
     pose=KEEP,
     robust=KEEP,
+    resample: bool = False,
 ) -> Plan:
     """A plan with the given parts changed; every other part is ``plan``'s (default: the
     f180-2006 plan with no cameras). The one place a plan is built from a user's choices.
@@ -353,7 +354,9 @@ def revise(
     replace the plan's fixed cameras. ``lens`` (None: no lens) and ``orientation`` apply
     to every camera that is not fixed and to the new fixed ones. The constraint keywords
     replace the plan's value of each. A raster change (field, step) with a non-uniform
-    distribution on the old raster is an error: say which distribution to use.
+    distribution on the old raster is an error (say which distribution to use), unless
+    ``resample``: then the distribution is resampled onto the new raster by area
+    (:meth:`Distribution.resampled`; no longer the file it was read from).
     """
     import dataclasses as dc
 
@@ -387,7 +390,9 @@ def revise(
     else:
         dist = None if sc.distribution.source == "uniform" else sc.distribution
         dist_file = base.distribution_file
-        if dist is not None and dist.raster != raster:
+        if dist is not None and dist.raster != raster and resample:
+            dist, dist_file = dist.resampled(raster), None
+        elif dist is not None and dist.raster != raster:
             raise ParameterError(
                 "distribution",
                 f"{dist.source!r} lies on the {sc.raster.nx} x {sc.raster.ny} raster of the "
@@ -543,7 +548,9 @@ def replay_objective(
     choice = rank_and_polish(plan.scenario, solved.result, data, layout.optics,
                              plan.constraints, polish=method, cancel=cancel,
                              on_stage=on_stage, coverage_k=plan.coverage_k,
-                             mirror=mirror, coverage_area=plan.coverage_area)  # fmt: skip
+                             mirror=mirror, coverage_area=plan.coverage_area,
+                             current=(plan.cameras, plan.optics) if plan.n_cameras else None,
+                             )  # fmt: skip
     solver = dict(layout.solver or {})
     # what the E''' solve recorded of its own layout does not describe this one
     for key in ("active_constraints", "violations", "snapped"):
@@ -557,6 +564,7 @@ def replay_objective(
         "ranked": choice.ranked,
         "polish": choice.polish,
         "warnings": list(data.warnings),
+        "current": choice.current,
     }
     chosen = layout.plan.replace(cameras=choice.cameras)
     if choice.optics is not None:  # each camera with the lens and turn it was scored with
@@ -706,15 +714,25 @@ def failures_steps(
     return _failures.failures(plan, data), data
 
 
-def camera_limits(plan: Plan, keep_share: float | None = None) -> list[dict]:
-    """Per camera the largest position and aiming errors that keep the coverage (see
+def camera_limits(
+    plan: Plan, keep_share: float | None = None, loss: float = _failures.TOLERANCE_LOSS
+) -> list[dict]:
+    """Per camera the largest position and aiming errors that keep the coverage
+    requirement and the objective within ``loss`` (see
     :func:`camplan.core.failures.camera_limits`); what the crew sheet prints."""
-    return _failures.camera_limits(plan, keep_share)
+    return _failures.camera_limits(plan, keep_share, loss)
 
 
 def tolerance(plan: Plan, position_mm: float, angle_deg: float, **kwargs):
     """Placement errors of ``plan`` (see :func:`camplan.core.failures.tolerance`)."""
     return _failures.tolerance(plan, position_mm, angle_deg, **kwargs)
+
+
+def tolerance_steps(plan: Plan, position_mm: float, angle_deg: float, **kwargs):
+    """Placement errors of ``plan`` as a generator of progress (see
+    :func:`camplan.core.failures.tolerance_steps`); returns the Tolerance (None when
+    cancelled)."""
+    return _failures.tolerance_steps(plan, position_mm, angle_deg, **kwargs)
 
 
 # -- templates ------------------------------------------------------------------------------------

@@ -281,25 +281,15 @@ class HoleRegion:
 
 
 def _components(mask: np.ndarray) -> list[np.ndarray]:
-    """The 4-connected components of a boolean (nx, ny) mask, each as (M, 2) indices."""
-    label = np.full(mask.shape, -1, np.int64)
-    out: list[np.ndarray] = []
-    nx, ny = mask.shape
-    for start in zip(*np.nonzero(mask)):
-        if label[start] >= 0:
-            continue
-        k = len(out)
-        label[start] = k
-        stack, members = [start], []
-        while stack:
-            i, j = stack.pop()
-            members.append((i, j))
-            for a, b in ((i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)):
-                if 0 <= a < nx and 0 <= b < ny and mask[a, b] and label[a, b] < 0:
-                    label[a, b] = k
-                    stack.append((a, b))
-        out.append(np.array(members, np.int64))
-    return out
+    """The 4-connected components of a boolean (nx, ny) mask, each as (M, 2) indices, in
+    the order of their first point (the kernel's labels)."""
+    labels, count = _kernels.label_components(np.ascontiguousarray(mask, dtype=np.bool_))
+    ii, jj = np.nonzero(labels >= 0)
+    lab = labels[ii, jj]
+    order = np.argsort(lab, kind="stable")
+    ii, jj, lab = ii[order], jj[order], lab[order]
+    cuts = np.searchsorted(lab, np.arange(1, count))
+    return [np.column_stack([a, b]) for a, b in zip(np.split(ii, cuts), np.split(jj, cuts))]
 
 
 def _place(sc: Scenario, x0: float, x1: float, y0: float, y1: float, mouth: int) -> str:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import sys
 from importlib import resources
+from pathlib import Path
 
 from camplan.core.errors import CamplanError
 
@@ -141,6 +142,18 @@ def run(args) -> int:
             shutil.rmtree(tmp, ignore_errors=True)
     win = make_window(args)
     win.show()
+    report = os.environ.get("CAMPLAN_GEOMETRY_REPORT")
+    if report:  # for tests of the real window: its geometry once shown, then quit
+        from PySide6.QtCore import QTimer
+
+        def write():
+            import json
+
+            Path(report).write_text(json.dumps(win.geometry_report()))
+            win.doc.undo_stack.setClean()
+            win.close()
+
+        QTimer.singleShot(1500, write)
     return app.exec()
 
 

@@ -466,14 +466,13 @@ def paint_pages(painter: QPainter, page: QRectF, layout, title: str, new_page, l
     return len(pages)
 
 
-def sheet_limits(layout):
-    """The placement limits the sheet prints: worked out for cameras with lenses (where
-    coverage depends on how exactly they hang), else None."""
+def sheet_limits(layout, loss: float | None = None):
+    """The placement limits the sheet prints: per camera the errors that keep the
+    coverage requirement and the objective within ``loss`` (default 5 %)."""
     from camplan.core import usecases
 
-    if not any(o.lens is not None for o in layout.optics):
-        return None
-    return usecases.camera_limits(layout.plan)
+    kw = {} if loss is None else {"loss": loss}
+    return usecases.camera_limits(layout.plan, **kw)
 
 
 def export_crew_sheet(layout, path, title: str = "Camera layout", limits="auto", avoid=()) -> list:
@@ -601,7 +600,9 @@ def run_sheet(args) -> int:
     title = args.title or (
         f"camplan: {len(layout.cameras)} cameras over {layout.scenario.field.name}"
     )
-    files = export_crew_sheet(layout, out, title, avoid=[args.plan, args.distribution])
+    limits = sheet_limits(layout, getattr(args, "tolerance_loss", None))
+    files = export_crew_sheet(layout, out, title, limits=limits,
+                              avoid=[args.plan, args.distribution])  # fmt: skip
     for f in files:
         print(f"wrote {f}")
     return 0

@@ -64,6 +64,7 @@ class Document(PlanParts, QObject):
     sigScoreChanged : a score computed in the background arrived (:attr:`scoring` is
         now False; value, report, violations and risk map are the plan's).
     sigError(str) : a change was refused (the message says why); the plan is unchanged.
+    sigNote(str) : what a change did besides what was asked (a distribution resampled).
     """
 
     sigScenarioChanged = Signal()
@@ -72,6 +73,7 @@ class Document(PlanParts, QObject):
     sigValueChanged = Signal(float)
     sigPlanChanged = Signal()
     sigError = Signal(str)
+    sigNote = Signal(str)  # what a change did besides what was asked, for the status bar
     sigScoreChanged = Signal()
 
     def __init__(self, parent=None):
@@ -145,27 +147,37 @@ class Document(PlanParts, QObject):
         self.push(self.plan.with_scenario(scenario), "Change field and model")
 
     def set_field(self, field: Field, preset: str | None = None) -> None:
-        """Another field; a distribution on the old raster falls back to uniform (noted)."""
+        """Another field; a distribution on the old raster is resampled onto the new one
+        by area (said in ``note`` and by ``sigNote``)."""
         self.note = ""
-        try:
-            plan = usecases.revise(self.plan, field=field)
-        except ParameterError:
-            plan = usecases.revise(self.plan, field=field, distribution=None)
-            self.note = "the distribution lay on the old field's raster: back to uniform"
+        plan = usecases.revise(self.plan, field=field, resample=True)
+        self._note_resampled(plan)
         self.push(plan, f"Field {field.name}")
 
     def set_model(self, model: Model, grid_step: float | None = None) -> None:
         """Model parameters (the camera height moves every camera not fixed) and step."""
         self.note = ""
         settings = model.to_dict()
-        try:
-            plan = usecases.revise(self.plan, settings=settings, grid_step=grid_step)
-        except ParameterError:
-            plan = usecases.revise(
-                self.plan, settings=settings, grid_step=grid_step, distribution=None
-            )
-            self.note = "the distribution lay on the old raster: back to uniform"
+        plan = usecases.revise(self.plan, settings=settings, grid_step=grid_step, resample=True)
+        self._note_resampled(plan)
         self.push(plan, "Change model")
+
+    def _note_resampled(self, plan: Plan) -> None:
+        old, new = self.plan.scenario.distribution, plan.scenario.distribution
+        if new is old or new.source == "uniform" or "resampled_from" not in new.meta:
+            return
+        if new.meta["resampled_from"] == old.meta.get("resampled_from"):
+            return
+        r, was = new.raster, new.meta["resampled_from"]
+        kept = 100 * was["kept"]
+        self.note = (
+            f"The distribution {new.source!r} was resampled by area from the "
+            f"{was['shape'][0]} x {was['shape'][1]} raster ({was['step']:g} mm) onto the new "
+            f"{r.nx} x {r.ny} raster ({r.step:g} mm)"
+            + (f"; {100 - kept:.1f} % of it lay outside and was dropped" if kept < 99.95 else "")
+            + ". Save it (Distribution tab) to keep it with the plan."
+        )
+        self.sigNote.emit(self.note)
 
     def set_distribution(self, dist: Distribution | None, path: str | None = None) -> None:
         """Score on ``dist`` (None: uniform), read from or saved to ``path`` if any."""

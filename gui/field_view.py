@@ -398,6 +398,8 @@ class Overlays:
         self.legend.setParentItem(view.plotItem.vb)
         self.legend.setBrush(pg.mkBrush(QColor(20, 22, 26, 200)))
         self.shown: list = []  # the legend's entries, in order
+        self.legend_built = False
+        self.legend_builds = 0  # how often the legend was rebuilt (it costs a frame's time)
 
     def _update_legend(self) -> None:
         def curve(pen, brush=None):
@@ -410,53 +412,64 @@ class Overlays:
                 [0], [0], symbol=symbol, pen=pen, brush=brush or pg.mkBrush(None), size=size
             )
 
+        # (name, how to draw its sample): the samples are made only when the set of
+        # entries changes (a drag moves footprints many times a second, never this set)
         entries = []
         it = self.items
         if it["footprints"]:
-            entries.append(("seen on the floor", curve(pg.mkPen(FOOT_COLOUR, width=2))))
+            entries.append(("seen on the floor", lambda: curve(pg.mkPen(FOOT_COLOUR, width=2))))
             entries.append(
                 (
                     "seen at robot-top height",
-                    curve(pg.mkPen(FOOT_COLOUR, width=2, style=Qt.PenStyle.DashLine)),
+                    lambda: curve(pg.mkPen(FOOT_COLOUR, width=2, style=Qt.PenStyle.DashLine)),
                 )
             )
         if it["holes"]:
-            entries.append(("coverage hole", points("x", pg.mkPen(HOLE_COLOUR, width=2))))
+            entries.append(("coverage hole", lambda: points("x", pg.mkPen(HOLE_COLOUR, width=2))))
         kinds = {getattr(c, "kind", None) for c in it["constraints"]}
         if "truss" in kinds:
-            entries.append(("truss (dot: first end)", curve(pg.mkPen(TRUSS_COLOUR, width=5))))
+            entries.append(
+                ("truss (dot: first end)", lambda: curve(pg.mkPen(TRUSS_COLOUR, width=5)))
+            )
         if "allowed region" in kinds:
             entries.append(
                 (
                     "allowed region",
-                    curve(pg.mkPen(REGION_COLOUR, width=2, style=Qt.PenStyle.DashLine)),
+                    lambda: curve(pg.mkPen(REGION_COLOUR, width=2, style=Qt.PenStyle.DashLine)),
                 )
             )
         if "forbidden zone" in kinds:
             entries.append(
                 (
                     "forbidden zone (hatched)",
-                    curve(
+                    lambda: curve(
                         pg.mkPen(FORBID_COLOUR, width=2),
                         QBrush(FORBID_COLOUR, Qt.BrushStyle.BDiagPattern),
                     ),
                 )
             )
         if it["venue"]:
-            venue = points("t", pg.mkPen(QColor(20, 20, 20)), pg.mkBrush(VENUE_COLOUR), 12)
-            entries.append(("venue camera (log)", venue))
+            entries.append(("venue camera (log)", lambda: points(
+                "t", pg.mkPen(QColor(20, 20, 20)), pg.mkBrush(VENUE_COLOUR), 12)))  # fmt: skip
         if any(getattr(m, "bad", False) for m in self.view.markers):
             entries.append(
                 (
                     "camera breaking a constraint",
-                    points("o", pg.mkPen(QColor(255, 230, 0), width=3), pg.mkBrush(215, 25, 28)),
+                    lambda: points(
+                        "o", pg.mkPen(QColor(255, 230, 0), width=3), pg.mkBrush(215, 25, 28)
+                    ),  # fmt: skip
                 )
             )
+        names = [name for name, _ in entries]
+        if names == self.shown and self.legend_built:
+            return
         self.legend.clear()
         for name, sample in entries:
-            self.legend.addItem(sample, name)
+            self.legend.addItem(sample(), name)
         self.legend.setVisible(bool(entries))
-        self.shown = [name for name, _ in entries]
+        self.shown = names
+        self.legend_built = True
+        self.legend_builds += 1
 
     def setVenueCameras(self, cameras) -> None:
         """The venue's own cameras (replayed with the layout), as grey triangles."""
@@ -481,18 +494,30 @@ class Overlays:
         self.items[key].append(item)
 
     def setFootprints(self, polygons_floor: list, polygons_top: list) -> None:
-        """Camera footprints on the floor (solid) and at robot-top height (dashed)."""
-        self._clear("footprints")
-        for polys, style in (
-            (polygons_floor, Qt.PenStyle.SolidLine),
-            (polygons_top, Qt.PenStyle.DashLine),
+        """Camera footprints on the floor (solid) and at robot-top height (dashed). The
+        curves drawn are moved when there are as many (a drag), else made anew."""
+        want = [
+            (np.vstack([poly, poly[:1]]), style)
+            for polys, style in (
+                (polygons_floor, Qt.PenStyle.SolidLine),
+                (polygons_top, Qt.PenStyle.DashLine),
+            )
+            for poly in polys
+            if poly is not None
+        ]
+        have = self.items["footprints"]
+        if len(have) == len(want) and all(
+            getattr(c, "foot_style", None) == s for c, (_, s) in zip(have, want)
         ):
-            for poly in polys:
-                if poly is None:
-                    continue
-                p = np.vstack([poly, poly[:1]])
-                pen = pg.mkPen(FOOT_COLOUR, width=1.5, style=style)
-                self._add("footprints", pg.PlotCurveItem(p[:, 0], p[:, 1], pen=pen), 5)
+            for c, (p, _) in zip(have, want):
+                c.setData(p[:, 0], p[:, 1])
+            return
+        self._clear("footprints")
+        for p, style in want:
+            curve = pg.PlotCurveItem(p[:, 0], p[:, 1],
+                                     pen=pg.mkPen(FOOT_COLOUR, width=1.5, style=style))  # fmt: skip
+            curve.foot_style = style
+            self._add("footprints", curve, 5)
         self._update_legend()
 
     def setHoles(self, holes: np.ndarray) -> None:

@@ -82,7 +82,8 @@ class FilesMixin:
         ("cancel", None)."""
         if self.prompts is not None:
             return self.prompts.distribution(error)
-        box = QMessageBox(QMessageBox.Icon.Warning, "camplan", str(error), parent=self)
+        text = error.window_text() if hasattr(error, "window_text") else str(error)
+        box = QMessageBox(QMessageBox.Icon.Warning, "camplan", text, parent=self)
         choose = box.addButton("Choose the file…", QMessageBox.ButtonRole.AcceptRole)
         uniform = box.addButton("Use a uniform distribution", QMessageBox.ButtonRole.ActionRole)
         box.addButton(QMessageBox.StandardButton.Cancel)
@@ -101,7 +102,7 @@ class FilesMixin:
         start-up) and the current plan is untouched."""
         from camplan.core.plan import DistributionMissing
 
-        dist, uniform = None, False
+        dist, uniform, asked = None, False, None
         while True:
             try:
                 layout = Layout.load(path, distribution=dist, uniform=uniform)
@@ -111,6 +112,7 @@ class FilesMixin:
                     self.last_error = str(e)
                     return False
                 kind, dpath = self.ask_distribution(e)
+                asked = e
                 if kind == "cancel":
                     return False
                 uniform = kind == "uniform"
@@ -133,6 +135,20 @@ class FilesMixin:
                 return False
         self._remember_folder("layout", path)
         self.doc.open_layout(layout, path)
+        if asked is not None:  # scored on another distribution than the file names: unsaved
+            self.doc.undo_stack.resetClean()
+            d = layout.scenario.distribution
+            if dist is not None and asked.sha256 and d.sha256 != asked.sha256:
+                self.show_error(
+                    f"The distribution chosen, {dist.source}, is not the one the plan was made "
+                    f"with: its grid differs (sha256 {d.sha256[:12]}..., the plan's "
+                    f"{asked.sha256[:12]}...). The plan is scored on it and marked unsaved."
+                )
+            else:
+                self.statusBar().showMessage(
+                    "The plan is scored on "
+                    + ("a uniform distribution" if dist is None else dist.source)
+                    + " instead of the one it names: marked unsaved.", 15000)  # fmt: skip
         self.show_plan_options()
         self._add_recent(path)
         self.settings.setValue("plan/last", str(Path(path).resolve()))
@@ -279,6 +295,8 @@ class FilesMixin:
         geo = s.value("window/geometry")
         if geo is not None:
             self.restoreGeometry(geo)
+        else:
+            self.fit_screen()  # a first start: a size from the screen it opens on
         state = s.value("window/state")
         if state is not None:
             self.restoreState(state)
@@ -300,14 +318,18 @@ class ScriptedPrompts:
     """Answers the window's questions without dialogs (headless runs, tests); records them.
 
     ``discard``: "save", "discard" or "cancel"; ``distribution``: ("file", path),
-    ("uniform", None) or ("cancel", None); ``save_distribution``: True or False.
+    ("uniform", None) or ("cancel", None); ``save_distribution``: True or False;
+    ``apply_worse``: apply a layout optimised on the replay that replays worse than the
+    plan's own (True) or keep the plan's (False).
     """
 
-    def __init__(self, discard="discard", distribution=("cancel", None), save_distribution=True):
+    def __init__(self, discard="discard", distribution=("cancel", None), save_distribution=True,
+                 apply_worse=True):  # fmt: skip
         self.answers = {
             "discard": discard,
             "distribution": distribution,
             "save_distribution": save_distribution,
+            "apply_worse": apply_worse,
         }
         self.asked: list = []
 
@@ -322,3 +344,7 @@ class ScriptedPrompts:
     def save_distribution(self, path):
         self.asked.append(("save_distribution", path))
         return self.answers["save_distribution"]
+
+    def apply_worse(self, text):
+        self.asked.append(("apply_worse", text))
+        return self.answers["apply_worse"]

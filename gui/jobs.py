@@ -7,14 +7,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from PySide6.QtWidgets import (
-    QFileDialog,
-)
+from PySide6.QtWidgets import QFileDialog, QMessageBox
 
 from camplan.core import Distribution, usecases
 from camplan.core.errors import CamplanError
 from camplan.core.replay import (
     SMOOTH_WIDTHS_MM,
+    current_words,
     descent_words,
     grid_words,
     mirror_words,
@@ -42,7 +41,8 @@ class JobsMixin:
         w.sigFailed.connect(self._job_failed)
         w.finished.connect(self._job_ended)
         self.worker = w
-        for panel in (self.optimise, self.sweep, self.distribution, self.replay_panel):
+        for panel in (self.optimise, self.sweep, self.distribution, self.replay_panel,
+                      self.failures_panel):  # fmt: skip
             panel.busy(True)
         w.start()
         return True
@@ -59,7 +59,8 @@ class JobsMixin:
         w = self.worker
         self.worker = None
         self.job = None
-        for panel in (self.optimise, self.sweep, self.distribution, self.replay_panel):
+        for panel in (self.optimise, self.sweep, self.distribution, self.replay_panel,
+                      self.failures_panel):  # fmt: skip
             panel.busy(False)
         if w is not None:
             w.deleteLater()
@@ -154,6 +155,26 @@ class JobsMixin:
             return usecases.failures_steps(plan, cancel=cancel)
 
         self._start("failures", make, lambda _p: None, self._failures_done)
+
+    def start_tolerance(self) -> None:
+        """Check the placement errors set in the Failures tab on the document's plan (in
+        the worker): random errors of every camera at once, and each camera's limits."""
+        d = self.doc
+        if not len(d.cameras):
+            self.show_error("placement errors need a plan with cameras")
+            return
+        plan, kw = d.plan, self.failures_panel.tolerance_args()
+        seed = plan.options.seed
+
+        def make(cancel):
+            return usecases.tolerance_steps(plan, kw.pop("position_mm"), kw.pop("angle_deg"),
+                                            seed=seed, cancel=cancel, **kw)  # fmt: skip
+
+        self._start("tolerance", make, self.failures_panel.show_progress, self._tolerance_done)
+
+    def _tolerance_done(self, tol) -> None:
+        self.failures_panel.show_tolerance(tol)
+        self.last_tolerance = (self.doc.plan, tol)
 
     def _failures_done(self, result) -> None:
         rows, _ = result
@@ -277,10 +298,15 @@ class JobsMixin:
                 mirror=mirror,
             ))  # fmt: skip
             replayed = None
-            if choice is not None:  # the chosen layout's replay, for the table and the map
-                name = "optimised on the replay"
+            if choice is not None:  # the chosen layout's replay, for the table and the map,
+                name = "optimised on the replay"  # beside the plan's own: before and after
                 r = usecases.replay(layout.plan, data, name=name)
-                replayed = usecases.Replayed(data, [(name, r, layout.value)])
+                rows = [(name, r, layout.value)]
+                if plan.n_cameras:
+                    was = "the plan's layout before"
+                    rows.append((was, usecases.replay(plan, data, name=was),
+                                 usecases.score(plan).value))  # fmt: skip
+                replayed = usecases.Replayed(data, rows)
             return layout, choice, replayed
 
         self._save_params()
@@ -364,14 +390,25 @@ class JobsMixin:
                 else "the smoothed descent "
                 f"({descent_words(choice.polish, replayed.data.period_s)})"
             )
-            self.doc.apply_layout(layout, "Apply layout optimised on the replay")
-            self._replay_done(replayed)  # its row in the table, its loss map
+            applied = not choice.worse_than_current or self._apply_worse(choice)
+            if applied:
+                self.doc.apply_layout(layout, "Apply layout optimised on the replay")
+            self._replay_done(replayed)  # its row (and the plan's before) in the table
             self.replay_panel.note.setText(
                 f"Lost share {100 * choice.before['lost_share']:.2f} % for the best E''', "
                 f"{100 * choice.lost_share:.2f} % after ranking {ranked_words(choice.ranked)} "
                 f"and {how}{grid_words(choice.polish)}{mirror_words(choice.polish)}"
                 + (" (cancelled: best so far)" if choice.polish.get("cancelled") else "")
                 + "."
+                + (
+                    ""
+                    if not choice.worse_than_current
+                    else (
+                        "\nIt replays worse than the plan's layout before: "
+                        + current_words(choice)
+                        + ("; applied as asked." if applied else "; the plan's layout is kept.")
+                    )
+                )
                 + (
                     "\n" + _read_with_warnings(replayed.data.warnings)
                     if replayed.data.warnings
@@ -382,6 +419,30 @@ class JobsMixin:
         self.show_value()  # the header said what the drawn layout lost
         self.statusBar().showMessage(self.replay_panel.note.text().replace("\n", " "), 15000)
         self._say_if_infeasible(layout)
+
+    def _apply_worse(self, choice) -> bool:
+        """Ask before applying a layout that replays worse than the plan's own: both side
+        by side, and why. True: apply it."""
+        cur = choice.current
+        text = (
+            "The layout optimised on the replay replays worse than the plan's layout:\n\n"
+            f"{'':18}{'before':>12}{'optimised':>12}\n"
+            f"{'lost share':18}{100 * cur['lost_share']:>11.2f}%"
+            f"{100 * choice.lost_share:>11.2f}%\n"
+            f"{'coverage holes':18}{cur['coverage_holes']:>12d}"
+            f"{cur['chosen_coverage_holes']:>12d}\n"
+            f"{'E' + chr(39) * 3 + ' (mm)':18}{cur['value']:>12.3f}{choice.value:>12.3f}\n\n"
+            f"Why: {cur['why']}."
+        )
+        if self.prompts is not None:
+            return bool(self.prompts.apply_worse(text))
+        box = QMessageBox(QMessageBox.Icon.Warning, "camplan", text.split("\n")[0], parent=self)
+        box.setInformativeText(text.split("\n", 2)[2])
+        apply = box.addButton("Apply it anyway", QMessageBox.ButtonRole.AcceptRole)
+        keep = box.addButton("Keep the plan's layout", QMessageBox.ButtonRole.RejectRole)
+        box.setDefaultButton(keep)
+        box.exec()
+        return box.clickedButton() is apply
 
     def clear_replay(self) -> None:
         """The layout changed: the replay's figures were for the old one."""

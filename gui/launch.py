@@ -34,6 +34,13 @@ def run_window(args) -> int:
     return run(args)
 
 
+def draw_picture(picture, path) -> None:
+    """A ``--png`` drawn as the window draws the field (Qt is loaded only now)."""
+    from camplan.gui.pictures import render
+
+    render(picture, path)
+
+
 def main(argv=None) -> int:
     if getattr(sys, "frozen", False):
         # The packaged app reads several logs in worker processes (spawn): a worker is
@@ -53,7 +60,7 @@ def main(argv=None) -> int:
         sys.unraisablehook = lambda unraisable: None  # a half-imported module's complaints
         sys.stderr.write("camplan: interrupted\n")
         return 130
-    code = cli_main(argv, gui=run_window)
+    code = cli_main(argv, gui=run_window, pictures=draw_picture)
     if argv is None:  # the program itself (not a call from Python, which goes on)
         # The command is done and its outputs are written: a Ctrl-C while Python shuts
         # down (worker processes, queues) must not make it look interrupted (exit 130).

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 
 from camplan.core.errors import CamplanError
+from camplan.core.pictures import LOG_FLOOR, LOSS_CELL_MM, distribution_layer, loss_layer
 
-LOG_FLOOR = -2  # the distribution layer shows 1/100 of uniform and below in one colour
-LOSS_CELL_MM = 250.0  # the replay's loss map is summed over cells about this size
+__all__ = ["LAYERS", "LOG_FLOOR", "LOSS_CELL_MM", "LayersMixin"]
 
 LAYERS = (
     "Robot distribution P_R",
@@ -58,13 +58,8 @@ class LayersMixin:
         idx = self.layer.currentIndex()
         keep = self._layer_levels.get(idx) if cams is not None else None
         if idx == 4:
-            grid, cell = self.loss_grid()
-            levels = self.view.setLayer(
-                grid,
-                sc.raster,
-                f"lost samples per {cell:.0f} x {cell:.0f} mm cell (replay)",
-                vmax=max(1.0, float(grid.max())),
-            )
+            layer, _ = loss_layer(self.loss_map, sc.raster)
+            levels = self.view.setLayer(layer.grid, sc.raster, layer.label, vmax=layer.vmax)
         elif idx >= 2:
             rep = (
                 (d.report if cams is None else rep if rep is not None else d.report_of(cams))
@@ -100,18 +95,11 @@ class LayersMixin:
                 )
         elif idx == 0:
             # log10 of P_R relative to uniform: 0 means "as often as anywhere on average"
-            rel = sc.distribution.p * sc.distribution.p.size
-            logrel = np.log10(np.maximum(rel, 10.0**LOG_FLOOR))
-            top = keep[1] if keep else max(1.0, float(logrel.max()))
+            layer = distribution_layer(sc.distribution)
+            top = keep[1] if keep else layer.vmax
             ticks = [(float(v), f"{10.0**v:g}x") for v in range(LOG_FLOOR, int(top) + 1)]
-            levels = self.view.setLayer(
-                logrel,
-                sc.raster,
-                f"P_R relative to uniform (log scale; below {10.0**LOG_FLOOR:g}x: bottom colour)",
-                vmin=float(LOG_FLOOR),
-                vmax=top,
-                ticks=ticks,
-            )
+            levels = self.view.setLayer(layer.grid, sc.raster, layer.label, vmin=layer.vmin,
+                                        vmax=top, ticks=ticks)  # fmt: skip
         else:
             grid = risk if risk is not None else self.doc.risk(cams)
             if cams is not None:
@@ -124,15 +112,7 @@ class LayersMixin:
 
     def loss_grid(self) -> tuple[np.ndarray, float]:
         """The replay's loss map summed over cells of about 250 mm (readable at any
-        raster step), spread back onto the raster for display; and the cell size."""
-        sc = self.doc.scenario
-        grid = self.loss_map
-        if grid is None or grid.shape != sc.raster.shape:
-            return np.zeros(sc.raster.shape), sc.raster.step
-        f = max(1, int(round(LOSS_CELL_MM / sc.raster.step)))
-        nx, ny = grid.shape
-        px, py = -nx % f, -ny % f
-        g = np.pad(grid, ((0, px), (0, py)))
-        cells = g.reshape(g.shape[0] // f, f, g.shape[1] // f, f).sum(axis=(1, 3))
-        full = np.kron(cells, np.ones((f, f)))[:nx, :ny]
-        return full, f * sc.raster.step
+        raster step), spread back onto the raster for display; and the cell size (see
+        :func:`camplan.core.pictures.loss_layer`)."""
+        layer, cell = loss_layer(self.loss_map, self.doc.scenario.raster)
+        return layer.grid, cell

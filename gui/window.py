@@ -21,7 +21,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from camplan.core import __version__, usecases
+from camplan.core import __version__, _kernels, usecases
 from camplan.core.views import risk_map_views
 from camplan.core.words import Headline
 from camplan.gui.collector import MainThreadCollection
@@ -69,6 +69,12 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         # None: ask with dialogs. Scripts and tests give an object with discard(),
         # distribution(error) and save_distribution(path).
         self.prompts = None
+        # what this thread computes is interactive (drags, scoring a change): serial, so
+        # that a busy machine never holds a frame up (the worker's jobs keep every core)
+        _kernels.serial_in_this_thread()
+        self.error_log: list = []  # every message shown, oldest first
+        self._error_box = None  # the message box open, if any
+        self._error_shown = 0
 
         # centre: the header (the objective, E''', coverage) on a line of its own, a strip
         # with the layer choice, then the field
@@ -104,6 +110,7 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.replay_panel = ReplayPanel()
         self.failures_panel = FailuresPanel()
         self.last_failures = None  # (plan, rows) of the last failures scored
+        self.last_tolerance = None  # (plan, Tolerance) of the last placement errors checked
         self.failure_shown = None  # (index, plan without that camera, its report) shown
         self.replay_logs: list = []
         self.loss_map = None
@@ -140,6 +147,10 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         bottom.setWidget(bottom_tabs)
         bottom.setFeatures(right.features())
         self.addDockWidget(Qt.DockWidgetArea.BottomDockWidgetArea, bottom)
+        # The plan dock shows all its tabs and the Optimise panel's buttons (Cancel) at its
+        # narrowest; the window never squeezes it below that.
+        right.setMinimumWidth(max(380, tabs.tabBar().sizeHint().width() + 12))
+        self.plan_dock, self.cameras_dock = right, bottom
         self.resizeDocks([right], [430], Qt.Orientation.Horizontal)
         self.resizeDocks([bottom], [200], Qt.Orientation.Vertical)
         self.view.setMinimumSize(320, 240)
@@ -230,7 +241,9 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.replay_panel.sigRun.connect(self.start_replay)
         self.replay_panel.sigOptimise.connect(self.start_replay_optimise)
         self.replay_panel.sigCancel.connect(self.cancel_job)
+        d.sigNote.connect(lambda text: self.statusBar().showMessage(text, 20000))
         self.failures_panel.sigRun.connect(self.start_failures)
+        self.failures_panel.sigTolerance.connect(self.start_tolerance)
         self.failures_panel.sigShow.connect(self.show_failure)
         d.sigPlanChanged.connect(self._plan_changed_failures)
         for p in (self.field_panel, self.model_panel, self.cameras, self.mount, self.doc):
@@ -270,6 +283,7 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         """A changed plan: the failure table and a failure shown no longer describe it."""
         self.failures_panel.clear()
         self.last_failures = None
+        self.last_tolerance = None
         if self.failure_shown is not None:
             self.failure_shown = None
             self.refresh_views()
@@ -462,18 +476,29 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.view.setToolTip(text)
 
     def show_error(self, message: str) -> None:
+        """One message box at a time: while one is open a newer message replaces its text
+        and the earlier ones are in its details (``error_log`` keeps them all)."""
         self.last_error = message
-        box = QMessageBox(
-            QMessageBox.Icon.Warning,
-            "camplan",
-            message.splitlines()[0] if len(message) < 400 else message[:400],
-            parent=self,
-        )
-        if "\n" in message:
-            box.setDetailedText(message)
-        box.setAttribute(Qt.WidgetAttribute.WA_DeleteOnClose)
-        box.open()
+        self.error_log.append(message)
+        first = message.splitlines()[0] if len(message) < 400 else message[:400]
+        box = self._error_box
+        if box is None:
+            box = QMessageBox(QMessageBox.Icon.Warning, "camplan", first, parent=self)
+            box.setAttribute(Qt.WidgetAttribute.WA_DeleteOnClose)
+            box.finished.connect(self._error_box_closed)
+            self._error_box, self._error_shown = box, len(self.error_log) - 1
+            if "\n" in message:
+                box.setDetailedText(message)
+            box.open()
+        else:
+            box.setText(first)
+            n = len(self.error_log) - self._error_shown
+            box.setInformativeText(f"({n} messages since this box opened; all in the details)")
+            box.setDetailedText("\n\n".join(self.error_log[self._error_shown :]))
         self.statusBar().showMessage(message.splitlines()[-1] if message else "", 8000)
+
+    def _error_box_closed(self, *_):
+        self._error_box = None
 
     def about(self) -> None:
         QMessageBox.about(
@@ -487,6 +512,40 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         name = Path(self.doc.path).name if self.doc.path else "untitled"
         mark = "*" if self.doc.is_dirty() else ""
         self.setWindowTitle(f"camplan – {name}{mark}")
+
+    def fit_screen(self) -> None:
+        """Size the window for the screen it opens on: at least 1280 x 720 where the screen
+        allows (85 % of a larger one), never larger than its available area, centred; the
+        plan dock at its minimum width or a third of the window."""
+        from PySide6.QtGui import QGuiApplication
+
+        screen = self.screen() or QGuiApplication.primaryScreen()
+        if screen is None:
+            return
+        avail = screen.availableGeometry()
+        w = min(avail.width(), max(1280, int(0.85 * avail.width())))
+        h = min(avail.height(), max(720, int(0.85 * avail.height())))
+        self.resize(w, h)
+        self.move(avail.x() + (avail.width() - w) // 2, avail.y() + (avail.height() - h) // 2)
+        dock = max(self.plan_dock.minimumWidth(), w // 3)
+        self.resizeDocks([self.plan_dock], [dock], Qt.Orientation.Horizontal)
+        self.resizeDocks([self.cameras_dock], [max(200, h // 4)], Qt.Orientation.Vertical)
+
+    def geometry_report(self) -> dict:
+        """The window's, the plan dock's and the screen's geometry (px), for checks."""
+        screen = self.screen()
+        avail = screen.availableGeometry() if screen is not None else None
+        g, f = self.geometry(), self.frameGeometry()
+        return {
+            "window": [g.x(), g.y(), g.width(), g.height()],
+            "frame": [f.x(), f.y(), f.width(), f.height()],
+            "plan_dock": [self.plan_dock.width(), self.plan_dock.height()],
+            "plan_dock_minimum": self.plan_dock.minimumWidth(),
+            "screen": None
+            if avail is None
+            else [avail.x(), avail.y(), avail.width(), avail.height()],  # fmt: skip
+            "header": self.value_label.text(),
+        }
 
     def closeEvent(self, event) -> None:
         if not self.confirm_discard():

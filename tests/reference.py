@@ -401,3 +401,28 @@ def central_differences(f, cams, h=1e-3):
             cm[i, k] -= h
             fd[i, k] = (f(cp) - f(cm)) / (2 * h)
     return fd
+
+
+def components_reference(mask):
+    """The 4-connected components of a boolean (nx, ny) mask, by a plain breadth-first
+    search: a list of sets of (i, j)."""
+    from collections import deque
+
+    nx, ny = mask.shape
+    seen = np.zeros(mask.shape, bool)
+    out = []
+    for i in range(nx):
+        for j in range(ny):
+            if not mask[i, j] or seen[i, j]:
+                continue
+            comp, todo = set(), deque([(i, j)])
+            seen[i, j] = True
+            while todo:
+                a, b = todo.popleft()
+                comp.add((a, b))
+                for p, q in ((a + 1, b), (a - 1, b), (a, b + 1), (a, b - 1)):
+                    if 0 <= p < nx and 0 <= q < ny and mask[p, q] and not seen[p, q]:
+                        seen[p, q] = True
+                        todo.append((p, q))
+            out.append(comp)
+    return out

@@ -155,15 +155,19 @@ def test_tolerances_are_found_by_bisection_and_reproducible(tmp_path):
     assert tol.to_dict() == again.to_dict()
     share0 = usecases.score(plan).report.share
     assert tol.coverage["intact"] == share0 == tol.coverage["kept"]
+    assert tol.coverage["met"] and 0.0 <= tol.coverage["draws_met"] <= 1.0
+    assert tol.objective["intact"] == pytest.approx(usecases.score(plan).report.objective)
     assert tol.value["intact"] == pytest.approx(usecases.score(plan).value)
     assert tol.coverage["p05"] <= tol.coverage["median"] <= 1.0
     for i, row in enumerate(tol.cameras):
         r, a = row["position_mm"], row["angle_deg"]
         assert r is not None and a is not None and r > 0 and a > 0
-        assert _keeps_position(plan, i, r, share0)  # the limit holds...
-        assert not _keeps_position(plan, i, r + 10.0, share0)  # ...and a little more breaks it
-        assert _keeps_angle(plan, i, a, share0)
-        assert not _keeps_angle(plan, i, a + 0.2, share0)
+        assert _keeps_position(plan, i, r)  # the limit holds...
+        assert not _keeps_position(plan, i, r + 10.0)  # ...and a little more breaks it
+        assert _keeps_angle(plan, i, a)
+        assert not _keeps_angle(plan, i, a + 0.2)
+        assert row["position_by"]["by"] in ("coverage", "objective", "height")
+        assert r < row["position_by"]["at"] <= r + 5.0 and not row["position_by"]["at_limit"]
     path = tmp_path / "plan.json"
     usecases.score(plan).save(path)
     code, out, err = run("evaluate", str(path), "--tolerance", "100,1", "--draws", "40",
@@ -171,6 +175,69 @@ def test_tolerances_are_found_by_bisection_and_reproducible(tmp_path):
     assert code == 0, err
     assert json.loads(out)["tolerance"] == json.loads(json.dumps(tol.to_dict()))
     code, out, _ = run("evaluate", str(path), "--tolerance", "100,1", "--draws", "40")
-    assert "hang within +-" in out and "aim within +-" in out
+    assert "hang within ±" in out and "aim within ±" in out and "+-" not in out
     code, _, err = run("evaluate", str(path), "--tolerance", "100")
     assert code == 2 and "--tolerance" in err
+
+
+def test_a_camera_without_slack_is_at_its_limit_and_says_why():
+    """Issue 25, item 3: four cameras whose views just tile the playing area: any move
+    opens a hole, so every camera is "at its limit" with where, never "±0 mm"."""
+    from camplan.core import Scenario
+    from camplan.core.camera import Lens
+    from camplan.core.crew import tolerance_words
+    from camplan.core.failures import camera_limits
+    from camplan.core.plan import Plan
+    from camplan.core.views import Optic, min_fov_tiling
+
+    sc = Scenario.from_preset("ssl-div-b", grid_step=100)
+    f = sc.field
+    t = min_fov_tiling(f.length, f.width, 4, 6000.0, sc.model.r_B)[0]
+    lens = Lens(t["hfov_deg"], t["vfov_deg"], (1920, 1200))
+    cams = [[x, y, 6000.0] for x, y in t["cameras"]]
+    plan = Plan(sc, cams, optics=[Optic(lens)] * 4)
+    assert usecases.score(plan).report.met
+    for row in camera_limits(plan):
+        words = tolerance_words(row)
+        assert row["position_by"]["at_limit"] and row["position_by"]["by"] == "coverage"
+        assert words.startswith("position at its limit: a ")
+        assert "opens coverage holes at " in words and "±0 " not in words
+
+
+def test_the_objective_bounds_a_tolerance_and_the_loss_is_a_setting():
+    """Without lenses every camera sees everything: the objective alone bounds where a
+    camera may hang, and a larger --tolerance-loss allows more."""
+    from camplan.core import Scenario, evaluate
+    from camplan.core.failures import camera_limits
+    from camplan.core.plan import Plan
+
+    sc = Scenario.from_preset("f180-2006", grid_step=100)
+    plan = usecases.solve(Plan(sc), 3, restarts=2).layout.plan
+    base = evaluate(sc, plan.cameras)
+    tight = camera_limits(plan, loss=0.01)
+    loose = camera_limits(plan, loss=0.10)
+    for t, lo in zip(tight, loose):
+        assert t["position_by"]["by"] == "objective" and t["angle_deg"] is None
+        assert 0 < t["position_mm"] <= lo["position_mm"]
+        # the limit keeps the objective within 1 % in every direction it tries
+        i = plan.ids.index(t["camera"])
+        r = t["position_mm"]
+        for k in range(8):
+            cams = plan.cameras.copy()
+            cams[i, 0] += r * np.cos(k * np.pi / 4)
+            cams[i, 1] += r * np.sin(k * np.pi / 4)
+            assert evaluate(sc, cams) <= base * 1.01 + 1e-9
+    path_args = ["--tolerance", "50,1", "--draws", "5", "--tolerance-loss"]
+    lay = usecases.score(plan)
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        p = f"{d}/p.json"
+        lay.save(p)
+        code, out, _ = run("evaluate", p, *path_args, "0.1", "--json")
+        assert code == 0
+        got = json.loads(out)["tolerance"]
+        assert got["loss"] == 0.1
+        assert [c["position_mm"] for c in got["cameras"]] == [c["position_mm"] for c in loose]
+        code, _, err = run("evaluate", p, "--tolerance-loss", "0.1")
+        assert code == 2 and "--tolerance" in err

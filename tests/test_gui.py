@@ -483,9 +483,9 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     stages = [p for p in seen if isinstance(p, dict)]
     ranked = {
         "stage": "ranked",
-        "layouts": 3,
+        "layouts": 4,  # the 3 restarts and the plan's own layout
         "lost_share": choice.ranked[0]["lost_share"],
-        "words": "3 restart layouts",
+        "words": "3 restart layouts (and the plan's current layout)",
     }
     # the worker forwards the latest record at most every 50 ms: the ranking's may be
     # dropped for the first stage's, but what arrives is the search's own
@@ -493,7 +493,8 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     assert all({k: v for k, v in p.items() if k not in live} == ranked
                for p in stages if p.get("stage") == "ranked")  # fmt: skip
     assert _search_stage(ranked)[1] == (
-        f"Ranked 3 restart layouts: the best loses {100 * ranked['lost_share']:.2f} % of "
+        "Ranked 3 restart layouts (and the plan's current layout): the best loses "
+        f"{100 * ranked['lost_share']:.2f} % of "
         "samples. Polishing it…"
     )
     last = [p for p in stages if "width_mm" in p][-1]  # throttled: the last always arrives
@@ -520,7 +521,8 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     assert d.value == pytest.approx(want.value, rel=1e-9)
     got = win.last_replay_choice
     assert got.polish["method"] == "descent" and got.lost_share == choice.lost_share
-    assert got.ranked == choice.ranked and len(got.ranked) == 3
+    assert got.ranked == choice.ranked and len(got.ranked) == 4  # 3 restarts, the plan's
+    assert [r["restart"] for r in got.ranked].count("plan") == 1
     _feasible_on_trusses(d)
     note = win.replay_panel.note.text()
     assert f"{100 * choice.lost_share:.2f} % after ranking 3 restart layouts" in note
@@ -528,12 +530,14 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     assert f"E''': {want.value:.4f} mm for the layout optimised" in win.optimise.best.text()
     head = d.headline  # the header: the plan's objective, E''' and coverage, not the search's
     assert win.value_label.text().startswith(head.text())
-    # the chosen layout's replay is shown at once: its row, its loss map
+    # the chosen layout's replay is shown at once, beside the plan's before: the rows, the
+    # chosen one's loss map
     shown = win.replay_panel.results
-    assert [r.name for r, _ in shown] == ["optimised on the replay"]
+    assert [r.name for r, _ in shown] == ["optimised on the replay", "the plan's layout before"]
     assert shown[0][0].lost_share == choice.lost_share
     assert shown[0][0].dropouts == usecases.replay(want.plan, data).dropouts
-    assert win.loss_map is not None and win.replay_panel.table.rowCount() == 1
+    assert shown[1][0].lost_share == pytest.approx(choice.current["lost_share"])
+    assert win.loss_map is shown[0][0].loss_map and win.replay_panel.table.rowCount() == 2
     run_job(qtbot, win, win.start_replay)
     assert win.replay_panel.results[0][0].lost_share == pytest.approx(choice.lost_share)
     d.undo_stack.undo()
@@ -560,9 +564,11 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     assert "searched with the samples mirrored (" in win.replay_panel.note.text()
     win.replay_panel.mirror.setChecked(False)
     seen.clear()
+    plan_now = d.plan  # the compass search's layout is the plan's now (it is ranked too)
     run_job(qtbot, win, win.start_replay_optimise, timeout=120_000)
-    want, choice, data = run(usecases.replay_objective_steps(plan, [log], 4, "compass", seed=1,
-                                                       restarts=3, mirror=False))  # fmt: skip
+    want, choice, data = run(usecases.replay_objective_steps(plan_now, [log], 4, "compass",
+                                                       seed=1, restarts=3,
+                                                       mirror=False))  # fmt: skip
     np.testing.assert_allclose(d.cameras, want.cameras)
     got = win.last_replay_choice
     assert got.polish["mirrored"] is False and got.lost_share == choice.lost_share
@@ -1376,3 +1382,200 @@ def test_the_required_area_is_a_plan_setting_in_the_window(qtbot, win, div_a_pla
     d.undo_stack.undo()
     assert d.coverage_area is None and m.area.currentIndex() == 0
     assert d.report.required.sum() < d.scenario.raster.nx * d.scenario.raster.ny
+
+
+def test_the_placement_error_check_in_the_window_equals_the_core(qtbot, win):
+    """Issue 25, item 3: the Failures tab's placement-error check gives what the core
+    gives for the same plan, errors, draws, seed and loss; an edit clears it."""
+    from camplan.core import usecases
+    from camplan.core.crew import tolerance_words
+
+    p, d = win.failures_panel, win.doc
+    p.position.setValue(40)
+    p.angle.setValue(0.5)
+    p.draws.setValue(12)
+    p.loss.setValue(8)
+    run_job(qtbot, win, win.start_tolerance)
+    got = p.tolerance
+    want = usecases.tolerance(d.plan, 40, 0.5, draws=12, seed=d.plan.options.seed, loss=0.08)
+    assert got.to_dict() == want.to_dict()
+    assert win.last_tolerance[0] is d.plan
+    assert p.tol_table.rowCount() == len(d.cameras)
+    for i, row in enumerate(want.cameras):
+        assert p.tol_table.item(i, 1).text() == tolerance_words(row)
+        assert "the objective at most 8 % higher" in tolerance_words(row)
+    assert f"{want.draws} draws" in p.tol_note.text()
+    d.move_camera(0, *(d.cameras[0, :2] + 100.0))
+    assert p.tolerance is None and p.tol_table.rowCount() == 0 and win.last_tolerance is None
+    d.undo_stack.undo()
+    assert p.tolerance is None  # the result is not brought back: check again
+
+
+def test_a_layout_that_replays_worse_is_asked_about_before_it_is_applied(qtbot, tmp_path, win):
+    """Issue 25, item 4: the plan's layout is not on the truss the plan now has, so it
+    cannot be ranked and the search's layout replays worse: the window asks, shows both
+    figures side by side, and keeps the plan's layout when told to (and applies it when
+    told to), as the core's choice says."""
+    from camplan.core import usecases
+    from camplan.core.camera import Lens
+    from camplan.core.constraints import Constraints, Truss
+    from camplan.core.plan import Plan
+    from camplan.core.solver import run
+    from camplan.core.views import Optic
+    from tests.simgame import SimMatch
+
+    log = SimMatch(duration_s=20.0, seed=6).write(tmp_path / "m.log")
+    sc = Scenario.from_preset("ssl-div-b", camera_height=4000, grid_step=200)
+    o = Optic(Lens(90.0, 70.0))
+    cams = [[-2000.0, 0.0, 4000.0], [2000.0, 0.0, 4000.0]]
+    plan = Plan(sc, cams, optics=(o, o),
+                constraints=Constraints(trusses=[Truss(-4500, 2800, 4500, 2800)]))  # fmt: skip
+    path = tmp_path / "p.json"
+    usecases.score(plan).save(path)
+    assert win.open_layout_file(str(path))
+    d = win.doc
+    win.replay_logs = [str(log)]
+    win.optimise.n.setValue(2)
+    win.optimise.restarts.setValue(2)
+    win.optimise.seed.setValue(1)
+    win.replay_panel.method.setCurrentIndex(0)  # compass
+    for answer in (False, True):  # kept the first time: the same plan the second
+        win.prompts = ScriptedPrompts(apply_worse=answer)
+        before, plan_now = d.cameras.copy(), d.plan
+        run_job(qtbot, win, win.start_replay_optimise, timeout=120_000)
+        choice = win.last_replay_choice
+        _, want, _ = run(usecases.replay_objective_steps(plan_now, [str(log)], 2, "compass",
+                                                         seed=1, restarts=2))  # fmt: skip
+        assert choice.worse_than_current and want.worse_than_current
+        assert choice.lost_share == pytest.approx(want.lost_share)
+        ((kind, text),) = win.prompts.asked
+        assert kind == "apply_worse" and "before" in text and "optimised" in text
+        assert f"{100 * choice.current['lost_share']:.2f}%" in text
+        assert f"{100 * choice.lost_share:.2f}%" in text and "Why: " in text
+        names = [r.name for r, _ in win.replay_panel.results]
+        assert names == ["optimised on the replay", "the plan's layout before"]
+        note = win.replay_panel.note.text()
+        if answer:
+            assert "applied as asked" in note
+            np.testing.assert_allclose(d.cameras, choice.cameras)
+        else:
+            assert "the plan's layout is kept" in note
+            np.testing.assert_allclose(d.cameras, before)
+
+
+def test_a_distribution_is_resampled_not_dropped_and_another_one_is_named(qtbot, win, tmp_path):
+    """Issue 25, item 5: a new raster step resamples the plan's distribution by area (said
+    in the status bar), undo brings the old back; a distribution file with another grid
+    than the plan's, chosen when the plan's is missing, is named, and the plan is marked
+    unsaved; the question is asked in the window's words."""
+    from camplan.core import Distribution
+    from camplan.core.cli import main
+
+    sc = Scenario.from_preset("f180-2006", grid_step=100)
+    p = np.ones(sc.raster.shape)
+    p[:12] = 9.0
+    made = Distribution(sc.raster.x, sc.raster.y, p, source="made")
+    made.save(tmp_path / "D.npz")
+    plan = tmp_path / "p.json"
+    argv = ["optimize", "--cameras", "3", "--distribution", str(tmp_path / "D.npz")]
+    assert main([*argv, "--grid-step", "100", "--restarts", "2", "--quiet", "--out",
+                 str(plan)]) == 0  # fmt: skip
+    assert win.open_layout_file(str(plan))
+    d = win.doc
+    assert d.scenario.distribution.sha256 == made.sha256 and not d.is_dirty()
+    opened = d.scenario.distribution
+    win.model_panel.step.setValue(50)
+    win.model_panel.step.editingFinished.emit()
+    dist = d.scenario.distribution
+    assert dist.source == opened.source
+    assert dist.p.shape == (sc.raster.nx * 2 - 1, sc.raster.ny * 2 - 1)
+    want = opened.resampled(d.scenario.raster)
+    np.testing.assert_allclose(dist.p, want.p)
+    assert "resampled by area" in win.statusBar().currentMessage()
+    assert "resampled by area" in d.note and d.is_dirty()
+    d.undo_stack.undo()
+    assert d.scenario.distribution.sha256 == made.sha256
+    # the plan's distribution is gone; another grid is chosen
+    (tmp_path / "D.npz").unlink()
+    other = Distribution(sc.raster.x, sc.raster.y, np.ones(sc.raster.shape) + p, source="other")
+    other.save(tmp_path / "E.npz")
+    win.prompts = ScriptedPrompts(distribution=("file", str(tmp_path / "E.npz")))
+    assert win.open_layout_file(str(plan))
+    ((kind, text),) = win.prompts.asked
+    assert kind == "distribution"
+    assert d.scenario.distribution.sha256 == other.sha256
+    assert d.is_dirty()
+    assert "E.npz" in win.last_error and "is not the one the plan was made with" in win.last_error
+    # the question in the window's words
+    from camplan.core.plan import DistributionMissing
+
+    e = DistributionMissing(str(plan), str(tmp_path / "D.npz"), "no such file", made.sha256)
+    assert "--distribution" not in e.window_text() and "uniform distribution" in e.window_text()
+
+
+def test_error_boxes_do_not_pile_up(qtbot, win):
+    """Issue 25, item 6: one message box at a time; newer messages go into it."""
+    from PySide6.QtWidgets import QMessageBox
+
+    for k in range(5):
+        win.show_error(f"problem {k}\nline two of {k}")
+    boxes = [b for b in win.findChildren(QMessageBox) if b.isVisible()]
+    assert len(boxes) == 1
+    box = boxes[0]
+    assert box.text() == "problem 4" and "5 messages" in box.informativeText()
+    assert all(f"problem {k}" in box.detailedText() for k in range(5))
+    assert win.error_log[-1] == "problem 4\nline two of 4" and len(win.error_log) == 5
+    box.done(0)
+    qtbot.waitUntil(lambda: win._error_box is None)
+    win.show_error("a new one")
+    boxes = [b for b in win.findChildren(QMessageBox) if b.isVisible()]
+    assert len(boxes) == 1 and boxes[0].text() == "a new one"
+    boxes[0].done(0)
+
+
+def test_a_drag_moves_the_footprints_without_rebuilding_the_legend(qtbot, win):
+    """Issue 25, item 8: while a camera with a lens is dragged, its footprints move (the
+    same curves, new data: the footprint of the dragged position) and the legend is not
+    rebuilt; the header's preview is the core's score of the dragged layout."""
+    from camplan.core import usecases
+    from camplan.core.camera import Lens, footprint
+
+    d = win.doc
+    assert d.revise("Set lens", lens=Lens(60.0, 45.0, (1280, 1024)))
+    ov = win.view.overlays
+    curves = list(ov.items["footprints"])
+    builds = ov.legend_builds
+    assert len(curves) == 2 * len(d.cameras) and "seen on the floor" in ov.shown
+    for k in range(5):
+        win.on_drag(2, 300.0 + 50 * k, -400.0)
+    assert ov.items["footprints"] == curves and ov.legend_builds == builds
+    moved = d.cameras.copy()
+    moved[2, :2] = (500.0, -400.0)
+    want = footprint(moved[2], d.optics[2].lens, d.optics[2].orientation, d.scenario.model.r_B)
+    x, y = curves[2].getData()
+    np.testing.assert_allclose(np.column_stack([x, y])[:4], want, atol=1e-6)
+    head = usecases.score(d.plan.replace(cameras=moved)).headline
+    assert win.value_label.text() == head.text() + "   (9 cameras, dragging)"
+    win.on_drop(2, 500.0, -400.0)
+    assert ov.legend_builds == builds  # the same overlays: the same legend
+
+
+def test_the_sweep_marks_the_counts_that_do_not_meet_coverage(qtbot, win):
+    """A count whose layout leaves holes is not shown as if it were fine: a red cross on
+    the chart and a NOT MET line, as the core's sweep rows say."""
+    from camplan.core import usecases
+    from camplan.core.camera import Lens
+    from camplan.core.solver import run
+
+    d = win.doc
+    assert d.revise("Set lens", lens=Lens(40.0, 30.0, (1280, 1024)))
+    win.sweep.n_from.setValue(1)
+    win.sweep.n_to.setValue(3)
+    win.sweep.restarts.setValue(2)
+    run_job(qtbot, win, win.start_sweep)
+    core = run(usecases.sweep_steps(d.plan, [1, 2, 3], restarts=2, seed=win.optimise.seed.value()))
+    short = [r.n for r in core.table.rows if not r.result.coverage["met"]]
+    assert short and short[0] == 1  # one camera does not see the F180 field from 4 m
+    xs, _ = win.sweep.not_met.getData()
+    assert list(xs) == short
+    assert f"COVERAGE NOT MET with N = {', '.join(map(str, short))}" in win.sweep.fit.text()

@@ -307,3 +307,49 @@ def test_the_documented_plan_api(tmp_path):
     swept = run(usecases.sweep_steps(plan, [2, 3], restarts=2))
     assert len(swept.layout(3).cameras) == 3
     assert usecases.score(plan).value == pytest.approx(Layout.of(plan).value)
+
+
+def test_a_distribution_is_resampled_by_area_onto_another_raster():
+    """Issue 25, item 5: each old cell gives each new cell the share their squares
+    overlap (checked by hand), counts too; revise(resample=True) does it on a raster
+    change that would otherwise be refused."""
+    from camplan.core import Distribution, usecases
+    from camplan.core.errors import ParameterError
+    from camplan.core.model import Raster
+
+    r0 = Raster(-1000, 1000, -500, 500, 50)
+    x, y = r0.x, r0.y
+    p = np.zeros(r0.shape)
+    i0, j0 = int(np.argmin(abs(x - 0))), int(np.argmin(abs(y - 0)))
+    i50 = int(np.argmin(abs(x - 50)))
+    p[i0, j0] = 1.0  # the cell [-25, 25]^2
+    p[i50, j0] = 1.0  # the cell [25, 75] x [-25, 25]
+    c = p * 10
+    d = Distribution(x, y, p, c, source="two cells")
+    r1 = Raster(-1000, 1000, -500, 500, 100)
+    e = d.resampled(r1)
+    k0 = int(np.argmin(abs(r1.x - 0)))
+    k100 = int(np.argmin(abs(r1.x - 100)))
+    m0 = int(np.argmin(abs(r1.y - 0)))
+    assert e.p[k0, m0] == pytest.approx(0.75)  # all of the first, half of the second
+    assert e.p[k100, m0] == pytest.approx(0.25)
+    assert e.p.sum() == pytest.approx(1.0) and np.count_nonzero(e.p) == 2
+    assert e.counts[k0, m0] == pytest.approx(15.0) and e.counts.sum() == pytest.approx(20.0)
+    assert e.meta["resampled_from"]["step"] == 50 and e.meta["resampled_from"]["kept"] == 1.0
+    # coarse to fine: a uniform grid stays uniform inside
+    f = Distribution.uniform(r1).resampled(r0)
+    inner = f.p[2:-2, 2:-2]
+    np.testing.assert_allclose(inner, inner.mean(), rtol=1e-12)
+    # the plan: refused without resample, resampled with it
+    sc = Scenario.from_preset("f180-2006", grid_step=100)
+    q = np.ones(sc.raster.shape)
+    q[:10] = 5.0
+    plan = Plan(Scenario(sc.field, sc.model, sc.raster,
+                         Distribution(sc.raster.x, sc.raster.y, q, source="made")))  # fmt: skip
+    with pytest.raises(ParameterError, match="distribution"):
+        usecases.revise(plan, grid_step=50)
+    got = usecases.revise(plan, grid_step=50, resample=True)
+    assert got.scenario.raster.step == 50 and got.distribution.source == "made"
+    assert got.distribution_file is None
+    np.testing.assert_allclose(got.distribution.p,
+                               plan.distribution.resampled(got.scenario.raster).p)  # fmt: skip

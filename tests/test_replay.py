@@ -1006,7 +1006,8 @@ def test_the_solvers_own_layout_is_ranked_too(tmp_path):
         assert res.polish["after"] < res.polish["before"]  # the polish moved it
         assert not any(_same_layout(c, res.cameras) for _, c, _ in res.candidates)
         own = [r for r in choice.ranked if r["restart"] is None]
-        assert len(own) == 1 and len(choice.ranked) == 4
+        mine = [r for r in choice.ranked if r["restart"] == "plan"]  # the plan's own layout
+        assert len(own) == 1 and len(mine) == 1 and len(choice.ranked) == 5
         assert own[0]["value"] == pytest.approx(res.value, rel=1e-12)
         assert own[0]["value"] == pytest.approx(choice.before["value"], rel=1e-12)
         assert own[0]["coverage_holes"] == choice.before["coverage_holes"]
@@ -1014,7 +1015,7 @@ def test_the_solvers_own_layout_is_ranked_too(tmp_path):
         assert choice.ranked[0]["coverage_holes"] <= choice.before["coverage_holes"]
         assert len(layout.report.holes) <= choice.before["coverage_holes"]
         for r in choice.ranked:
-            if r["restart"] is not None:
+            if isinstance(r["restart"], int):
                 cams = res.candidates[r["restart"]][1]
                 want = usecases.score(plan.replace(cameras=cams)).value
                 assert r["value"] == pytest.approx(want, rel=1e-9)
@@ -1327,3 +1328,53 @@ def test_the_command_line_turns_the_mirrored_search_off(tmp_path):
     assert "mirrored" not in docs["off"][1]
     code, out, err = cli("optimize", "--cameras", "1", "--replay-mirror", "off", "--quiet")
     assert code == 2 and "--replay-mirror needs --replay-log" in err and out == ""
+
+
+def test_the_plans_layout_is_ranked_and_a_layout_that_replays_worse_is_said(tmp_path):
+    """Issue 25, item 4: the ranking holds the plan's layout as the user has it; searched
+    without mirroring, the choice never replays worse than it; when it does (the plan's
+    layout breaks a mounting constraint, so it cannot be ranked), the choice says both
+    figures and why, the command line says it even with --quiet, and the JSON records it."""
+    from camplan.core import usecases
+    from camplan.core.constraints import Constraints, Truss
+    from camplan.core.plan import Plan
+    from camplan.core.replay import current_words
+    from tests.simgame import SimMatch
+
+    log = SimMatch(duration_s=20.0, seed=6).write(tmp_path / "m.log")
+    sc = Scenario.from_preset("ssl-div-b", camera_height=4000, grid_step=200)
+    o = Optic(Lens(90.0, 70.0))
+    plan = Plan(sc, [[0.0, 0.0, 4000.0]] * 2, optics=(o, o))
+    lay, first, _ = run(usecases.replay_objective_steps(plan, [log], 2, "compass", seed=0,
+                                                        restarts=3, mirror=False))  # fmt: skip
+    assert first.current["ranked"] and not first.worse_than_current
+    good = lay.plan
+    again_lay, again, data = run(usecases.replay_objective_steps(
+        good, [log], 2, "compass", seed=1, restarts=2, mirror=False))  # fmt: skip
+    mine = [r for r in again.ranked if r["restart"] == "plan"]
+    assert len(mine) == 1 and mine[0]["lost_share"] == pytest.approx(first.lost_share)
+    assert again.current["lost_share"] == pytest.approx(replay(sc, good.cameras, list(good.optics),
+                                                               data).lost_share)  # fmt: skip
+    assert (len(again_lay.report.holes), again.lost_share) <= (
+        again.current["coverage_holes"], again.current["lost_share"])  # fmt: skip
+    assert not again.worse_than_current and current_words(again) == ""
+    # a truss the plan's layout is not on: it is not ranked, and the choice replays worse
+    on_truss = good.replace(constraints=Constraints(trusses=[Truss(-4500, 2800, 4500, 2800)]))
+    _, worse, _ = run(usecases.replay_objective_steps(on_truss, [log], 2, "compass", seed=1,
+                                                      restarts=2))  # fmt: skip
+    cur = worse.current
+    assert not cur["ranked"] and "breaks a mounting constraint" in cur["why_not_ranked"]
+    assert worse.worse_than_current and cur["lost_share"] < worse.lost_share
+    words = current_words(worse)
+    assert (
+        f"{100 * worse.lost_share:.2f} %" in words and f"{100 * cur['lost_share']:.2f} %" in words
+    )
+    assert "the current layout was not ranked: it breaks a mounting constraint" in words
+    path = tmp_path / "truss.json"
+    usecases.score(on_truss).save(path)
+    code, out, err = cli("optimize", "--plan", str(path), "--restarts", "2", "--seed", "1",
+                         "--replay-log", str(log), "--quiet", "--json")  # fmt: skip
+    assert code == 0, err
+    assert "camplan: REPLAYS WORSE THAN THE PLAN'S LAYOUT: the layout chosen loses" in err
+    rec = json.loads(out)["solver"]["replay"]["current"]
+    assert rec["worse"] is True and rec["ranked"] is False

@@ -112,9 +112,13 @@ def test_the_sheet_prints_each_cameras_placement_limits(qapp, tmp_path):
     for row in limits:
         assert row["position_mm"] is not None and row["angle_deg"] is not None
         words = tolerance_words(row)
-        assert words.startswith(f"hang within +-{row['position_mm']:.0f} mm, aim within +-")
+        assert words.startswith(f"hang within ±{row['position_mm']:.0f} mm (a ")
+        assert "; aim within ±" in words and "±0 " not in words
         assert f"Tolerance: {words}" in text
-    # without lenses the coverage never depends on where a camera hangs: no limits
+    # without lenses the coverage never depends on where a camera hangs, the objective
+    # does: the limit is the objective's
     plain = Layout(Scenario.from_preset("f180-2006", grid_step=200), [[0, 0, 4000.0]])
     export_crew_sheet(plain, tmp_path / "plain.pdf")
-    assert "Tolerance:" not in pdf_text(tmp_path / "plain.pdf")[0]
+    (text,) = pdf_text(tmp_path / "plain.pdf")
+    assert "Tolerance: hang within ±" in text and "raises the objective by more than 5 %" in text
+    assert "aim" not in text.split("Tolerance:")[1].split(".")[0]

@@ -30,12 +30,14 @@ def _interrupted(err) -> int:
     return 130
 
 
-def main(argv=None, stdout=None, stderr=None, gui=None) -> int:
+def main(argv=None, stdout=None, stderr=None, gui=None, pictures=None) -> int:
     """Entry point of ``camplan``; returns the exit status.
 
     ``gui`` runs the window: a callable taking the parsed ``gui`` arguments. The core
     never imports the window itself; ``camplan.gui.launch`` passes it in. Without it,
-    ``camplan`` alone prints the help.
+    ``camplan`` alone prints the help. ``pictures`` draws a ``--png``: a callable taking
+    (a :class:`camplan.core.pictures.Picture`, the path); without it a bare heatmap is
+    written, with a warning.
     """
     out = stdout or sys.stdout
     err = stderr or sys.stderr
@@ -71,6 +73,7 @@ def main(argv=None, stdout=None, stderr=None, gui=None) -> int:
     if not getattr(args, "func", None):
         parser.print_help(out)
         return 0
+    args.pictures = pictures
     if from_command_line:
         # a command's own process, without threads: --jobs workers are forked from it
         # (they start with its imports and compiled kernels; see sampling._START)

@@ -147,7 +147,13 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
     (the layout, whether Ctrl-C stopped it): stopped while the logs are read, the E'''
     layout is kept; stopped while ranking or polishing, the best layout so far."""
     from camplan.core import usecases
-    from camplan.core.replay import descent_words, grid_words, mirror_words, ranked_words
+    from camplan.core.replay import (
+        current_words,
+        descent_words,
+        grid_words,
+        mirror_words,
+        ranked_words,
+    )
 
     try:
         data = _replay_data(args.replay_log, args, err, plan.scenario.model.z_R,
@@ -203,6 +209,8 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
         f"replay: the layout chosen has E''' = {choice.value:.4f} mm "
         f"(the best E''' layout: {choice.before['value']:.4f} mm)"
     )
+    if choice.worse_than_current:  # said even with --quiet: never a silent worsening
+        err.write(f"camplan: REPLAYS WORSE THAN THE PLAN'S LAYOUT: {current_words(choice)}\n")
     return out, bool(hit)
 
 
@@ -257,12 +265,20 @@ def cmd_evaluate(args, out, err) -> int:
                 err.write(f"camplan: warning: {w}\n")
         layout.extra["failures"] = rows
         extra_text += failures_text(layout, rows)
+    if args.tolerance_loss is not None and args.tolerance is None:
+        raise UsageError("--tolerance-loss needs --tolerance POS_MM,ANGLE_DEG")
     if args.tolerance is not None:
         from camplan.core import usecases
 
         pos, ang = floats(args.tolerance, "--tolerance", (2,))
         tol = usecases.tolerance(
-            layout.plan, pos, ang, draws=args.draws, seed=args.seed, keep_share=args.keep_coverage
+            layout.plan,
+            pos,
+            ang,
+            draws=args.draws,
+            seed=args.seed,
+            keep_share=args.keep_coverage,
+            **({} if args.tolerance_loss is None else {"loss": args.tolerance_loss}),
         )
         layout.extra["tolerance"] = tol.to_dict()
         extra_text += tolerance_text(tol)
@@ -401,9 +417,24 @@ def cmd_logs_info(args, out, err) -> int:
     return 0
 
 
+def _write_picture(args, err, picture) -> None:
+    """``--png``: the picture as the window draws it (the renderer ``camplan`` hands in),
+    else the bare heatmap, said."""
+    draw = getattr(args, "pictures", None)
+    if draw is not None:
+        draw(picture, args.png)
+        return
+    from camplan.core.png import write_heatmap
+
+    write_heatmap(args.png, picture.layer.grid - picture.layer.vmin)
+    err.write(
+        f"camplan: warning: {args.png}: a bare heatmap (no field lines, axes or colour bar): "
+        "run the `camplan` command for the window's drawing\n"
+    )
+
+
 def cmd_distribution(args, out, err) -> int:
     from camplan.core import occupancy, sampling, venue
-    from camplan.core.png import write_heatmap
 
     opts = sampling.OccupancyOptions(
         team=args.team,
@@ -446,7 +477,9 @@ def cmd_distribution(args, out, err) -> int:
     dist.meta["field"] = fld.to_dict()
     dist.save(args.out)
     if args.png:
-        write_heatmap(args.png, dist.p)
+        from camplan.core.pictures import distribution_picture
+
+        _write_picture(args, err, distribution_picture(dist, fld, list(args.logs)))
     if args.csv:
         from camplan.core._io import atomic_write_text
 
@@ -512,9 +545,17 @@ def cmd_replay(args, out, err) -> int:
         err.write(f"camplan: warning: {w}\n")
     doc = replayed.to_dict()
     if args.png and replayed.rows:
-        from camplan.core.png import write_heatmap
+        from camplan.core.pictures import replay_picture
 
-        write_heatmap(args.png, replayed.rows[0][1].loss_map)
+        plan = plans[0][1] if plans else None
+        result = replayed.rows[0][1]
+        if plan is None:  # the venue's cameras alone, on the preset's field
+            from camplan.core.plan import Plan
+
+            assert venue_sc is not None  # replay without layouts is --venue on a preset
+            plan = Plan(venue_sc)
+        cams = None if plans else replayed.venue_cameras
+        _write_picture(args, err, replay_picture(plan, result, list(args.log), cams))
     out.write(strict_json(doc) + "\n" if args.json else replay_text(doc))
     return 0
 

@@ -288,6 +288,14 @@ def build_parser() -> argparse.ArgumentParser:
     sh.add_argument("--distribution", metavar="FILE.npz", help="score on this distribution")
     sh.add_argument("--uniform", action="store_true", help="score on a uniform distribution")
     sh.add_argument("--title", help="the sheet's title (default: cameras and field)")
+    sh.add_argument(
+        "--tolerance-loss",
+        type=float,
+        default=None,
+        metavar="SHARE",
+        help="how much the objective may rise within each camera's printed tolerance (a "
+        "share: default 0.05, 5 %%)",
+    )
     sh.set_defaults(func=None, gui=True, front_end="sheet")
 
     o = sub.add_parser(
@@ -380,6 +388,14 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="SHARE",
         help="with --tolerance: the coverage share (0..1) the per-camera limits keep "
         "(default: the plan's own)",
+    )
+    e.add_argument(
+        "--tolerance-loss",
+        type=float,
+        default=None,
+        metavar="SHARE",
+        help="with --tolerance: how much the objective may rise within a camera's limits "
+        "(a share: default 0.05, 5 %%)",
     )
     e.add_argument(
         "--draws",

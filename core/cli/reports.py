@@ -233,19 +233,22 @@ def failures_text(intact: Layout, rows: list) -> str:
 
 def tolerance_text(tol) -> str:
     """The placement-error report of ``camplan evaluate --tolerance``."""
-    v, c = tol.value, tol.coverage
+    from camplan.core.crew import tolerance_words
+
+    v, c, o = tol.value, tol.coverage, tol.objective
     lines = [
-        f"placement errors: position and height within +-{tol.position_mm:g} mm, pitch and "
-        f"yaw within +-{tol.angle_deg:g} deg ({tol.draws} draws, seed {tol.seed}):",
+        f"placement errors: position and height within ±{tol.position_mm:g} mm, pitch and "
+        f"yaw within ±{tol.angle_deg:g}° ({tol.draws} draws, seed {tol.seed}):",
+        f"  objective intact {o['intact']:.3f} mm, median {o['median']:.3f} mm, "
+        f"95th percentile {o['p95']:.3f} mm",
         f"  E''' intact {v['intact']:.3f} mm, median {v['median']:.3f} mm, "
         f"95th percentile {v['p95']:.3f} mm",
         f"  coverage intact {100 * c['intact']:.2f} %, median {100 * c['median']:.2f} %, "
-        f"5th percentile {100 * c['p05']:.2f} %, 95th percentile {100 * c['p95']:.2f} %",
-        f"  per camera, the largest error that keeps {100 * c['kept']:.2f} % coverage "
-        "(the others in place):",
+        f"5th percentile {100 * c['p05']:.2f} %, 95th percentile {100 * c['p95']:.2f} %; "
+        f"{100 * c['draws_met']:.0f} % of the draws meet the coverage requirement",
+        f"  per camera, the largest errors that keep the coverage and the objective within "
+        f"{100 * tol.loss:g} % (the others in place):",
     ]
     for row in tol.cameras:
-        pos = "any (2000 mm)" if row["position_mm"] is None else f"+-{row['position_mm']:g} mm"
-        ang = "any (30 deg)" if row["angle_deg"] is None else f"+-{row['angle_deg']:.1f} deg"
-        lines.append(f"    camera {row['camera']}: hang within {pos}, aim within {ang}")
+        lines.append(f"    camera {row['camera']}: {tolerance_words(row)}")
     return "\n".join(lines) + "\n"

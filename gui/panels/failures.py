@@ -1,11 +1,15 @@
-"""The Failures panel: the plan scored with each camera removed in turn."""
+"""The Failures panel: the plan scored with each camera removed in turn, and the check of
+placement errors (how exactly the crew must hang each camera)."""
 
 from __future__ import annotations
 
 from PySide6.QtCore import Signal
 from PySide6.QtWidgets import (
     QAbstractItemView,
+    QGridLayout,
+    QGroupBox,
     QHBoxLayout,
+    QHeaderView,
     QLabel,
     QPushButton,
     QTableWidgetItem,
@@ -13,23 +17,28 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from camplan.gui.panels._widgets import result_table
+from camplan.core.crew import tolerance_words
+from camplan.core.views import FAILURE_WEIGHT
+from camplan.gui.panels._widgets import ispin, result_table, spin
 
 
 class FailuresPanel(QWidget):
-    """What the plan is worth when one camera dies mid-match; pick a row to see the field
-    without that camera.
+    """What the plan is worth when one camera dies mid-match (pick a row to see the field
+    without that camera), and what placement errors do to it.
 
     Signals
     -------
     sigRun : score the failures of the current plan.
     sigShow(int) : show the map without camera row ``i`` (-1: the intact plan).
+    sigTolerance : check the placement errors set in the panel (see :meth:`tolerance_args`).
     """
 
     sigRun = Signal()
     sigShow = Signal(int)
+    sigTolerance = Signal()
 
     COLS = ["camera failed", "E''' (mm)", "with hole penalty", "coverage", "raster points short"]
+    TOL_COLS = ["camera", "tolerance, and what a larger error breaks"]
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -41,15 +50,55 @@ class FailuresPanel(QWidget):
         self.note = QLabel("Not scored for this plan yet.")
         self.note.setWordWrap(True)
         left.addWidget(self.note)
+        box = QGroupBox("Placement errors")
+        grid = QGridLayout(box)
+        self.position = spin(0, 2000, 50, 10, tip="every camera moved by up to this, "
+                             "horizontally and in height, in each random draw")  # fmt: skip
+        self.angle = spin(0, 45, 1.0, 0.1, 1, " °", "pitch and yaw turned by up to this")
+        self.draws = ispin(1, 100_000, 200, "random draws of every camera's errors at once")
+        self.loss = spin(0, 1000, 5, 1, 1, " %", "each camera's tolerance keeps the coverage "
+                         "requirement and the objective at most this much higher")  # fmt: skip
+        for k, (name, w) in enumerate((("Position ±", self.position), ("Aim ±", self.angle),
+                                       ("Draws", self.draws),
+                                       ("Objective may rise", self.loss))):  # fmt: skip
+            grid.addWidget(QLabel(name), k // 2, 2 * (k % 2))
+            grid.addWidget(w, k // 2, 2 * (k % 2) + 1)
+        self.check = QPushButton("Check placement errors")
+        self.check.setToolTip(
+            "Random errors of every camera at once (seeded: the plan's seed), and per "
+            "camera the largest error that keeps the coverage and the objective"
+        )
+        grid.addWidget(self.check, 2, 0, 1, 4)
+        left.addWidget(box)
+        self.tol_note = QLabel("")
+        self.tol_note.setWordWrap(True)
+        left.addWidget(self.tol_note)
         left.addStretch(1)
-        lay.addLayout(left)
+        lay.addLayout(left, 2)
         self.table = result_table(self.COLS)
         self.table.setSelectionBehavior(QAbstractItemView.SelectionBehavior.SelectRows)
         self.table.setSelectionMode(QAbstractItemView.SelectionMode.SingleSelection)
         lay.addWidget(self.table, 3)
+        self.tol_table = result_table(self.TOL_COLS)
+        self.tol_table.setWordWrap(True)
+        self.tol_table.horizontalHeader().setSectionResizeMode(
+            0, QHeaderView.ResizeMode.ResizeToContents
+        )
+        lay.addWidget(self.tol_table, 3)
         self.rows: list = []
+        self.tolerance = None
         self.run.clicked.connect(self.sigRun)
+        self.check.clicked.connect(self.sigTolerance)
         self.table.itemSelectionChanged.connect(self._selected)
+
+    def tolerance_args(self) -> dict:
+        """The placement errors set: keywords of :func:`camplan.core.usecases.tolerance`."""
+        return {
+            "position_mm": self.position.value(),
+            "angle_deg": self.angle.value(),
+            "draws": self.draws.value(),
+            "loss": self.loss.value() / 100.0,
+        }
 
     def show_rows(self, intact, rows: list) -> None:
         """``intact``: the plan's own layout; ``rows``: those of
@@ -59,7 +108,9 @@ class FailuresPanel(QWidget):
         self.table.clearSelection()
         self.table.setRowCount(len(rows) + 1)
         rep = intact.report
-        cells = [["none (intact)", intact.value, rep.objective, rep.share, len(rep.holes)]]
+        # holes priced as the failures' are (a failure is allowed holes)
+        cells = [["none (intact)", intact.value, rep.objective_at(FAILURE_WEIGHT), rep.share,
+                  len(rep.holes)]]  # fmt: skip
         cells += [
             [
                 f"camera {r['camera']}",
@@ -83,6 +134,34 @@ class FailuresPanel(QWidget):
             f"{100 * worst['coverage_share']:.1f} %). Pick a row to see the field without it."
         )
 
+    def show_progress(self, p) -> None:
+        """A :class:`camplan.core.failures.ToleranceProgress`."""
+        what = "random draws" if p.stage == "draws" else "cameras' limits"
+        self.tol_note.setText(f"Checking placement errors: {p.done} of {p.total} {what}…")
+
+    def show_tolerance(self, tol) -> None:
+        """A :class:`camplan.core.failures.Tolerance` (None: cancelled)."""
+        self.tolerance = tol
+        if tol is None:
+            self.tol_note.setText("Placement errors: cancelled.")
+            self.tol_table.setRowCount(0)
+            return
+        o, c = tol.objective, tol.coverage
+        self.tol_note.setText(
+            f"{tol.draws} draws of every camera within ±{tol.position_mm:g} mm and "
+            f"±{tol.angle_deg:g}° at once: objective median {o['median']:.3f} mm, 95th "
+            f"percentile {o['p95']:.3f} mm (intact {o['intact']:.3f}); coverage 5th "
+            f"percentile {100 * c['p05']:.1f} %; {100 * c['draws_met']:.0f} % of the draws "
+            "meet the coverage requirement."
+        )
+        self.tol_table.setRowCount(len(tol.cameras))
+        for i, row in enumerate(tol.cameras):
+            self.tol_table.setItem(i, 0, QTableWidgetItem(f"camera {row['camera']}"))
+            item = QTableWidgetItem(tolerance_words(row))
+            item.setToolTip(item.text())
+            self.tol_table.setItem(i, 1, item)
+        self.tol_table.resizeRowsToContents()
+
     def clear(self) -> None:
         """The plan changed: the rows no longer describe it."""
         self.rows = []
@@ -90,6 +169,9 @@ class FailuresPanel(QWidget):
         self.table.setRowCount(0)
         self.table.blockSignals(False)
         self.note.setText("Not scored for this plan yet.")
+        self.tolerance = None
+        self.tol_table.setRowCount(0)
+        self.tol_note.setText("")
 
     def select(self, i: int) -> None:
         """Select failure ``i`` (0-based camera row; -1: the intact plan)."""
@@ -98,3 +180,7 @@ class FailuresPanel(QWidget):
     def _selected(self) -> None:
         rows = sorted({ix.row() for ix in self.table.selectedIndexes()})
         self.sigShow.emit(rows[0] - 1 if rows else -1)
+
+    def busy(self, on: bool) -> None:
+        self.run.setEnabled(not on)
+        self.check.setEnabled(not on)

@@ -68,6 +68,9 @@ class SweepPanel(QWidget):
         self.plot.setLabel("left", "E'''", units="mm")
         self.plot.getAxis("left").enableAutoSIPrefix(False)
         self.points = self.plot.plot([], [], pen=None, symbol="o", symbolBrush=(235, 90, 40))
+        # the counts whose layout does not meet the coverage requirement: crossed in red
+        self.not_met = self.plot.plot([], [], pen=None, symbol="x", symbolSize=14,
+                                      symbolPen=pg.mkPen((215, 25, 28), width=2))  # fmt: skip
         self.fit_curve = self.plot.plot([], [], pen=pg.mkPen((120, 170, 230), width=2))
         lay.addWidget(self.plot, 1)
         self.table = None
@@ -89,6 +92,18 @@ class SweepPanel(QWidget):
         else:
             self.fit_curve.setData([], [])
             self.fit.setText("fit: needs two or more N with E''' > 0")
+        short = [r for r in table.rows if r.result.coverage and not r.result.coverage["met"]]
+        self.not_met.setData([r.n for r in short], [r.value for r in short])
+        if short:
+            self.fit.setText(
+                self.fit.text()
+                + "\nCOVERAGE NOT MET with N = "
+                + ", ".join(str(r.n) for r in short)
+                + " (red crosses)"
+            )
+            self.fit.setStyleSheet("color: rgb(215, 25, 28);")
+        else:
+            self.fit.setStyleSheet("")
         self.apply.setEnabled(bool(ns))
         if ns:
             self.apply_n.setRange(min(ns), max(ns))
