@@ -21,6 +21,7 @@ import numpy as np
 
 from camplan.core._version import __version__
 from camplan.core.views import Optic
+from camplan.core.words import mm
 
 if TYPE_CHECKING:  # the layout calls into this module for its CSV
     from camplan.core.layout import Layout
@@ -153,7 +154,8 @@ def tolerance_words(limit: dict | None) -> str:
     elif pos_by and pos_by.get("at_limit"):
         where = f"position at its limit: {pos_by['words']}"
     else:
-        where = f"hang within ±{pos:.0f} mm" + (f" ({pos_by['words']})" if pos_by else "")
+        where = f"hang within ±{math.floor(pos):.0f} mm" + (
+            f" ({pos_by['words']})" if pos_by else "")  # fmt: skip
     if not limit.get("lens", True):
         aim = ""  # no lens: it sees everything, where it looks does not matter
     elif ang is None:
@@ -161,7 +163,10 @@ def tolerance_words(limit: dict | None) -> str:
     elif ang_by and ang_by.get("at_limit"):
         aim = f"aim at its limit: {ang_by['words']}"
     else:
-        aim = f"aim within ±{ang:.1f}°" + (f" ({ang_by['words']})" if ang_by else "")
+        aim = f"aim within ±{math.floor(ang * 10) / 10:.1f}°" + (
+            f" ({ang_by['words']})" if ang_by else "")  # fmt: skip
+    if (pos_by and pos_by.get("at_limit")) or (ang_by and ang_by.get("at_limit")):
+        aim += "; a margin inside the views (--coverage-margin) gives it slack"
     if limit.get("keep_share") is not None:
         kept = f"{100 * limit['keep_share']:.1f} % coverage kept"
     elif limit.get("coverage_met", True):
@@ -220,7 +225,11 @@ def summary_lines(layout: Layout, when: datetime | None = None) -> list[str]:
         f"Field {f.name}: playing area {f.length:g} x {f.width:g} mm (x by y), "
         f"{f.area[1] - f.area[0]:g} x {f.area[3] - f.area[2]:g} mm with the margins",
     ]
-    for line in head.lines():
+    first, *rest = head.lines()
+    lines.append(
+        f"Objective {mm(head.objective)} (E''' = {head.value:.4f} mm): {head.objective_name}"
+    )
+    for line in rest:
         lines.append(line[0].upper() + line[1:])
     if px["worst_mm_per_px"] is not None:
         flag = " - below the 6 px the vision needs" if px["below_threshold"] else ""
@@ -230,9 +239,7 @@ def summary_lines(layout: Layout, when: datetime | None = None) -> list[str]:
         )
     else:
         lines.append("Pixels: no lens given, so no pixel size")
-    lines.append(
-        f"E''' = {layout.value:.4f} mm; robot distribution: {layout.scenario.distribution.source}"
-    )
+    lines.append(f"Scored on the robot distribution: {layout.scenario.distribution.source}")
     if layout.violations:
         lines.append("NOT MET: " + "; ".join(layout.violations))
     lines.append(f"camplan {__version__}, {when.strftime('%Y-%m-%d %H:%M')} UTC")

@@ -261,14 +261,16 @@ class _Base:
         if keep_share is not None:
             keep_share = number("keep coverage", keep_share, low=0.0, high=1.0,
                                 what="a share 0..1")  # fmt: skip
-        loss = number("tolerance loss", loss, low=0.0, high=10.0, what="a share (0.05: 5 %)")
+        loss = number("tolerance-loss", loss, low=0.0, high=1.0,
+                      what="a share of the objective (0.05 is 5 %)")  # fmt: skip
         return cls(plan, rep.met, rep.share, rep.objective, keep_share, loss)
 
     def broken(self, cams, optics) -> tuple[str, str] | None:
         """None when ``cams`` with ``optics`` keep what the tolerance keeps, else (what
         breaks: "coverage" or "objective", how, in words)."""
         sc, plan = self.plan.scenario, self.plan
-        rep = view_report(sc, cams, optics, plan.coverage_k, plan.coverage_area)
+        rep = view_report(sc, cams, optics, plan.coverage_k, plan.coverage_area,
+                          margin=plan.coverage_margin)  # fmt: skip
         if self.keep_share is not None:
             if rep.share < self.keep_share - 1e-12:
                 return ("coverage", f"coverage falls to {100 * rep.share:.1f} % (below the "
@@ -343,7 +345,7 @@ def _position_broken(base: _Base, i: int, r: float):
             return ("height", f"a {r:.0f} mm move down hangs it below the robots' tops")
         got = base.broken(cams, optics)
         if got is not None:
-            return (got[0], f"a {r:.0f} mm move {name} {got[1]}")
+            return (got[0], f"a {math.ceil(r):.0f} mm move {name}: {got[1]}")
     return None
 
 
@@ -356,7 +358,7 @@ def _angle_broken(base: _Base, i: int, a: float):
         optics[i] = _turned(optics0[i], dp, dy)
         got = base.broken(plan.cameras, optics)
         if got is not None:
-            return (got[0], f"a {a:.1f}° turn ({name}) {got[1]}")
+            return (got[0], f"a {math.ceil(a * 10) / 10:.1f}° turn ({name}): {got[1]}")
     return None
 
 

@@ -113,7 +113,12 @@ class Layout(PlanParts):
         self.created = created
         self.extra = dict(extra or {})
         self.report = view_report(
-            plan.scenario, plan.cameras, list(plan.optics), plan.coverage_k, plan.coverage_area
+            plan.scenario,
+            plan.cameras,
+            list(plan.optics),
+            plan.coverage_k,
+            plan.coverage_area,
+            margin=plan.coverage_margin,
         )
         if value is None:
             value = (

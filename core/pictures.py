@@ -96,7 +96,8 @@ def distribution_picture(dist: Distribution, fld: Field, inputs: list) -> Pictur
         distribution_layer(dist),
         f"Robot distribution P_R: {team}, on {fld.name}",
         (f"{samples} robot samples" if samples is not None else "no sample counts")
-        + f" from {len(inputs)} input(s): {names}{more}; made {_when()}",
+        + f" from {len(inputs)} input{'s' if len(inputs) != 1 else ''}: {names}{more}; "
+        f"made {_when()}",
     )
 
 

@@ -37,7 +37,7 @@ from camplan.core.model import MAX_CAMERAS, Model, Raster
 from camplan.core.scenario import Scenario, SearchRange
 from camplan.core.solver import ROBUST, PoseOptions
 from camplan.core.validate import MAX_RESTARTS, MAX_SEED, coverage_k, number, whole
-from camplan.core.views import Optic, coverage_area, optics_list
+from camplan.core.views import Optic, coverage_area, coverage_margin, optics_list
 
 FORMAT = "camplan-layout"
 VERSION = 2
@@ -176,6 +176,10 @@ class PlanParts:
     def coverage_area(self):
         return self.plan.coverage_area
 
+    @property
+    def coverage_margin(self) -> float:
+        return self.plan.coverage_margin
+
 
 @dataclass(frozen=True, eq=False)
 class Plan:
@@ -198,6 +202,9 @@ class Plan:
     coverage_area : None, "raster" or (xmin, xmax, ymin, ymax)
         The required area (see :func:`camplan.core.views.coverage_area`); None: the
         playing area.
+    coverage_margin : float
+        A camera counts (for coverage and in E''') only this far inside its view, mm
+        (see :func:`camplan.core.views.margin_tangents`): slack for hanging it.
     options : SolverOptions
     distribution_file : str or None
         Absolute path of the ``.npz`` the distribution was read from or saved to; None
@@ -216,6 +223,7 @@ class Plan:
     options: SolverOptions = field(default_factory=SolverOptions)
     distribution_file: str | None = None
     coverage_area: Any = None
+    coverage_margin: float = 0.0
 
     def __post_init__(self):
         cams = np.asarray(self.cameras, dtype=float)
@@ -238,6 +246,17 @@ class Plan:
         optics = tuple(optics_list(None if self.optics is None else list(self.optics), n))
         k = coverage_k(self.coverage_k)
         area = coverage_area(self.coverage_area)
+        margin = coverage_margin(self.coverage_margin)
+        if isinstance(area, tuple):  # coverage is judged on the raster's points only
+            r, tol = self.scenario.raster, self.scenario.raster.step
+            if (area[0] < r.xmin - tol or area[1] > r.xmax + tol or area[2] < r.ymin - tol
+                    or area[3] > r.ymax + tol):  # fmt: skip
+                raise ParameterError(
+                    "coverage.area",
+                    "x {:g}..{:g}, y {:g}..{:g} reaches beyond the raster (x {:g}..{:g}, "
+                    "y {:g}..{:g} mm): coverage is judged on its points only".format(
+                        *area, r.xmin, r.xmax, r.ymin, r.ymax),
+                )  # fmt: skip
         if not isinstance(self.constraints, Constraints):
             raise ParameterError("constraints", "must be a Constraints value")
         df = self.distribution_file
@@ -252,6 +271,7 @@ class Plan:
             ("optics", optics),
             ("coverage_k", int(k)),
             ("coverage_area", area),
+            ("coverage_margin", margin),
             ("distribution_file", df),
         ):
             object.__setattr__(self, name, value)
@@ -331,7 +351,11 @@ class Plan:
                 for cid, c, f, o in zip(self.ids, self.cameras, self.fixed, self.optics)
             ],
             "constraints": self.constraints.to_dict(),
-            "coverage": {"k": self.coverage_k, "area": _area_json(self.coverage_area)},
+            "coverage": {
+                "k": self.coverage_k,
+                "area": _area_json(self.coverage_area),
+                "margin_mm": self.coverage_margin,
+            },
             "options": self.options.to_dict(),
         }
 
@@ -441,6 +465,13 @@ class Plan:
             cov_area = coverage_area(cov.get("area") if isinstance(cov, dict) else None)
         except ParameterError as e:
             r.fail("coverage.area", str(e).split(": ", 1)[-1])
+        cov_margin = 0.0
+        try:
+            cov_margin = coverage_margin(
+                cov.get("margin_mm", 0.0) if isinstance(cov, dict) else 0.0
+            )
+        except ParameterError as e:
+            r.fail("coverage.margin_mm", str(e).split(": ", 1)[-1])
         opts_d = data.get("options")
         if opts_d is None and isinstance(data.get("solver"), dict):
             # Version 1 kept only what the last run used.
@@ -462,6 +493,7 @@ class Plan:
                 options,
                 dist_file,
                 cov_area,
+                cov_margin,
             )
         except CamplanError as e:
             r.fail("cameras", str(e))

@@ -618,14 +618,15 @@ def _why_worse(cur: dict, chosen: tuple, record: dict) -> str:
                 f"chosen {holes}: coverage comes first")  # fmt: skip
     if not cur["ranked"]:
         return f"the current layout was not ranked: {cur['why_not_ranked']}"
+    why = []
+    if record.get("snapped_mm"):
+        why.append(f"snapping to the {record['snapped_mm']:g} mm mounting grid moved it")
     if record.get("mirrored"):
         got = (record.get("searched") or {}).get("lost_share_after")
         there = f" ({100 * got:.2f} % lost there)" if got is not None else ""
-        return ("the search lowered the share of the samples mirrored" + there
-                + ", not of the logs as they are")  # fmt: skip
-    if record.get("snapped_mm"):
-        return f"snapping to the {record['snapped_mm']:g} mm grid cost it"
-    return "the search ended there (the descent fits on samples thinned to 15 Hz)"
+        why.append("the search lowered the share of the samples mirrored" + there
+                   + ", not of the logs as they are")  # fmt: skip
+    return "; ".join(why) or "the search ended there (the descent fits on samples thinned to 15 Hz)"
 
 
 def _same_layout(a, b) -> bool:
@@ -712,6 +713,7 @@ def rank_and_polish(
     mirror: bool = True,
     coverage_area=None,
     current=None,
+    coverage_margin: float = 0.0,
 ) -> ReplayChoice:
     """Rank the solver's restart candidates by replayed lost share (then E'''), and polish
     the best with a derivative-free compass search on the lost share.
@@ -762,7 +764,7 @@ def rank_and_polish(
     def score(cams, o, on=searched):
         """(coverage holes, lost share, E''' objective) of ``cams`` with optics ``o`` (the
         lost share of the samples searched, or of ``on``): lower is better, in that order."""
-        rep = view_report(sc, cams, o, coverage_k, coverage_area)
+        rep = view_report(sc, cams, o, coverage_k, coverage_area, margin=coverage_margin)
         return len(rep.holes), replay(sc, cams, o, on).lost_share, rep.objective
 
     def stopped():
@@ -783,7 +785,7 @@ def rank_and_polish(
     if current is not None:
         cur_cams = sc.cameras_array(current[0])
         cur_opt = optics_list(list(current[1]), len(cur_cams))
-        rep = view_report(sc, cur_cams, cur_opt, coverage_k, coverage_area)
+        rep = view_report(sc, cur_cams, cur_opt, coverage_k, coverage_area, margin=coverage_margin)
         mine = {"value": float(rep.value), "coverage_holes": len(rep.holes),
                "lost_share": replay(sc, cur_cams, cur_opt, data).lost_share, "ranked": False,
                "why_not_ranked": None}  # fmt: skip
@@ -803,7 +805,7 @@ def rank_and_polish(
     for k, cams, truss_of, o in layouts:
         if ranked and stopped():
             break  # the ranked ones so far
-        rep = view_report(sc, cams, o, coverage_k, coverage_area)
+        rep = view_report(sc, cams, o, coverage_k, coverage_area, margin=coverage_margin)
         ranked.append(
             {
                 "restart": k,
@@ -840,7 +842,11 @@ def rank_and_polish(
         grid = None
         if cons.snap > 0:
             snapped = param.snap(cams)
-            off_grid = float(view_report(sc, cams, opt_best, coverage_k, coverage_area).objective)
+            off_grid = float(
+                view_report(
+                    sc, cams, opt_best, coverage_k, coverage_area, margin=coverage_margin
+                ).objective
+            )
             grid = {"grid_mm": float(cons.snap), "objective_before": off_grid}
             if not np.array_equal(snapped, cams):
                 cur = score(snapped, opt_best)
@@ -859,7 +865,7 @@ def rank_and_polish(
         remap = {int(old): new for new, old in enumerate(order)}
         cams = cams[order]
         written = [opt_best[i] for i in order]
-        rep = view_report(sc, cams, written, coverage_k, coverage_area)
+        rep = view_report(sc, cams, written, coverage_k, coverage_area, margin=coverage_margin)
         if grid is not None:
             grid["objective_after"] = float(rep.objective)
         record["mirrored"] = bool(mirror)
@@ -892,7 +898,8 @@ def rank_and_polish(
     if polish == "descent":
         got = optimize_loss(sc, base, data, opt_best, cons, fixed=~free, truss_of=best["truss_of"],
                             cancel=cancel, on_stage=on_stage, coverage_k=coverage_k,
-                            mirror=mirror, coverage_area=coverage_area)  # fmt: skip
+                            mirror=mirror, coverage_area=coverage_area,
+                            coverage_margin=coverage_margin)  # fmt: skip
         return finish(got.cameras, got.lost_share, {
             "method": "descent",
             "lost_share_before": float(got.before),
@@ -1165,6 +1172,7 @@ def optimize_loss(
     fit_rate_hz: float | None = SMOOTH_RATE_HZ,
     mirror: bool = True,
     coverage_area=None,
+    coverage_margin: float = 0.0,
 ) -> LossChoice:
     """Minimise the smoothed lost share by Fletcher-Reeves from ``cameras`` (the E'''
     optimum, say) and from each of ``starts`` (more layouts, e.g. the solver's next best
@@ -1207,7 +1215,8 @@ def optimize_loss(
 
     def exact(c):
         """(coverage holes, exact lost share)."""
-        holes = len(view_report(sc, c, opt, coverage_k, coverage_area).holes)
+        holes = len(view_report(sc, c, opt, coverage_k, coverage_area,
+                                margin=coverage_margin).holes)  # fmt: skip
         return holes, replay(sc, c, opt, judged, shape=shape).lost_share
 
     best_c, (holes0, best_l) = cams.copy(), exact(cams)

@@ -37,6 +37,7 @@ from camplan.core.validate import MAX_RESTARTS, MAX_SEED, coverage_k, whole
 from camplan.core.views import (
     COVERAGE_WEIGHTS,
     REQUIRED_WEIGHT,
+    SOLVER_SLACK_MM,
     STAGE_STEP_WEIGHT,
     Optic,
     ViewObjective,
@@ -44,6 +45,7 @@ from camplan.core.views import (
     optics_list,
     view_report,
 )
+from camplan.core.views import coverage_margin as check_margin
 
 DEFAULT_RESTARTS = 16
 DEFAULT_RTOL = 1e-6
@@ -321,6 +323,7 @@ def solve(
     coverage: int = 1,
     constraints=None,
     coverage_area=None,
+    coverage_margin: float = 0.0,
     pose: PoseOptions | None = None,
     robust: str | None = None,
 ) -> Generator[Progress, None, Result]:
@@ -353,6 +356,10 @@ def solve(
         (see :mod:`camplan.core.constraints`).
     coverage_area : (xmin, xmax, ymin, ymax), optional
         Where coverage is required; default the playing area.
+    coverage_margin : float
+        A camera counts only this far (mm) inside its view (see
+        :func:`camplan.core.views.margin_tangents`); the solver keeps
+        :data:`~camplan.core.views.SOLVER_SLACK_MM` more, and scores the result with it.
     pose : PoseOptions, optional
         Also optimise each free camera's pitch and yaw (and roll), from its given
         orientation, within the ranges; the gradient goes through the projection.
@@ -427,6 +434,7 @@ def solve(
         coverage_area,
         pose,
         robust,
+        check_margin(coverage_margin),
     )
 
 
@@ -679,7 +687,12 @@ class _GeneralObjective:
             self.views = [view]
             self.views += [
                 ViewObjective(
-                    sc, [optics[j] for j in keep], coverage, area, weight=COVERAGE_WEIGHTS[0]
+                    sc,
+                    [optics[j] for j in keep],
+                    coverage,
+                    area,
+                    weight=COVERAGE_WEIGHTS[0],
+                    margin=view.margin,
                 )  # fmt: skip
                 for keep in self.subsets[1:]
             ]
@@ -945,6 +958,7 @@ def _solve_general(
     coverage_area,
     pose=None,
     robust=None,
+    margin=0.0,
 ):
 
     k = fixed_c.shape[0]
@@ -956,7 +970,9 @@ def _solve_general(
         zdef = float(np.clip(zdef, *constraints.height_range))
     base = np.vstack([fixed_c, np.column_stack([np.zeros((n_free, 2)), np.full(n_free, zdef)])])
     free = np.arange(n_cameras) >= k
-    view = ViewObjective(sc, optics, coverage, coverage_area) if any_limited(optics) else None
+    view = None
+    if any_limited(optics):  # a little further inside than asked: see SOLVER_SLACK_MM
+        view = ViewObjective(sc, optics, coverage, coverage_area, margin=margin + SOLVER_SLACK_MM)
     initial_move = 0.1 * max(min(sr.xmax - sr.xmin, sr.ymax - sr.ymin), 1.0)
     best = None  # (f, v, param, holes)
     history, restart_values, candidates = [], [], []
@@ -1120,10 +1136,13 @@ def _solve_general(
             active = param.active(param.variables(cams, final_optics))
         else:
             active = param.active(param.variables(cams))
-    rep = view_report(sc, cams, final_optics, coverage, coverage_area)
+    rep = view_report(sc, cams, final_optics, coverage, coverage_area, margin=margin)
     robust_info = None
     if robust is not None:
-        rfun = _GeneralObjective(sc, param, view, robust, optics, coverage, coverage_area)
+        # reported at the plan's own margin, as the result is scored (no solver slack)
+        shown = None if view is None else ViewObjective(sc, optics, coverage, coverage_area,
+                                                        margin=margin)  # fmt: skip
+        rfun = _GeneralObjective(sc, param, shown, robust, optics, coverage, coverage_area)
         v_end = param.variables(cams, final_optics) if isinstance(param, _PoseParam) else (
             param.variables(cams))  # fmt: skip
         rfun.value(v_end)

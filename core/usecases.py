@@ -156,6 +156,7 @@ def solve_steps(
         optics=optics,
         coverage=plan.coverage_k,
         coverage_area=plan.coverage_area,
+        coverage_margin=plan.coverage_margin,
         constraints=plan.constraints,
         pose=options.pose,
         robust=options.robust,
@@ -228,6 +229,7 @@ def sweep_steps(
         optics_for=per_n,
         coverage=plan.coverage_k,
         coverage_area=plan.coverage_area,
+        coverage_margin=plan.coverage_margin,
         constraints=plan.constraints,
         pose=options.pose,
     )
@@ -333,6 +335,7 @@ def revise(
     orientation=None,
     coverage: int | None = None,
     coverage_area=KEEP,
+    coverage_margin: float | None = None,
     trusses=None,
     regions=None,
     forbidden=None,
@@ -446,6 +449,7 @@ def revise(
         constraints=cons,
         coverage_k=base.coverage_k if coverage is None else coverage,
         coverage_area=base.coverage_area if coverage_area is KEEP else coverage_area,
+        coverage_margin=base.coverage_margin if coverage_margin is None else coverage_margin,
         options=options,
         distribution_file=dist_file,
     )
@@ -549,6 +553,7 @@ def replay_objective(
                              plan.constraints, polish=method, cancel=cancel,
                              on_stage=on_stage, coverage_k=plan.coverage_k,
                              mirror=mirror, coverage_area=plan.coverage_area,
+                             coverage_margin=plan.coverage_margin,
                              current=(plan.cameras, plan.optics) if plan.n_cameras else None,
                              )  # fmt: skip
     solver = dict(layout.solver or {})

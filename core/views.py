@@ -53,6 +53,40 @@ STAGE_STEP_WEIGHT = 1.0
 #: failure table) prices them at the continuation's lightest weight.
 FAILURE_WEIGHT = COVERAGE_WEIGHTS[0]
 MIN_BALL_PX = 6.0
+#: The solver keeps this much further inside the views than the plan's margin asks, so
+#: that the layout it hands out still meets its coverage once its positions are rounded to
+#: the file's 0.001 mm (an optimum otherwise sits exactly on a view's edge).
+SOLVER_SLACK_MM = 1.0
+#: The largest margin a plan may ask for (mm).
+MAX_MARGIN_MM = 5000.0
+
+
+def coverage_margin(value) -> float:
+    """A plan's margin inside the views (mm, ``coverage.margin_mm``): a finite number from 0
+    to :data:`MAX_MARGIN_MM`; ParameterError naming ``coverage.margin_mm`` otherwise."""
+    try:
+        m = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError("coverage.margin_mm", f"{value!r}: give a distance in mm") from None
+    if isinstance(value, bool) or not np.isfinite(m) or not 0.0 <= m <= MAX_MARGIN_MM:
+        raise ParameterError(
+            "coverage.margin_mm", f"{value!r}: give a distance from 0 to {MAX_MARGIN_MM:g} mm"
+        )
+    return m
+
+
+def margin_tangents(TU, TV, LIM, cz, h: float, margin: float):
+    """The half-angle tangents of each camera's view less a margin of ``margin`` mm: both
+    scaled by 1 - margin / ((cz - h) min(TU, TV)), which for a camera looking straight down
+    takes ``margin`` mm off the footprint's shorter half-width on the plane z = h (and a
+    little more off the longer); about so for a tilted one. A camera without a lens (LIM
+    false) is unchanged."""
+    if margin <= 0.0:
+        return TU, TV
+    depth = np.maximum(np.asarray(cz, float) - h, 1e-9)
+    scale = 1.0 - margin / (depth * np.minimum(TU, TV))
+    scale = np.where(LIM, np.clip(scale, 1e-6, 1.0), 1.0)
+    return np.ascontiguousarray(TU * scale), np.ascontiguousarray(TV * scale)
 
 
 @dataclass(frozen=True)
@@ -129,7 +163,8 @@ def coverage_area(value):
             "coverage.area", f"{value!r}: four finite numbers XMIN,XMAX,YMIN,YMAX (mm)"
         )
     if not (rect[0] < rect[1] and rect[2] < rect[3]):
-        raise ParameterError("coverage.area", f"{value!r}: needs XMIN < XMAX and YMIN < YMAX")
+        shown = ",".join(f"{v:g}" for v in rect)
+        raise ParameterError("coverage.area", f"{shown}: needs XMIN < XMAX and YMIN < YMAX")
     return rect
 
 
@@ -186,6 +221,7 @@ class ViewObjective:
         hole_mm: float = HOLE_MM,
         lam: float = LAMBDA,
         weight: float = REQUIRED_WEIGHT,
+        margin: float = 0.0,
     ):
         self.sc = sc
         self.k = coverage_k(k)
@@ -196,6 +232,7 @@ class ViewObjective:
         req = required_mask(sc, area)
         self.RW = to_kernel(hole_weights(req), sc.kernel.pad)
         self.req = req
+        self.margin = float(margin)  # a camera counts only this far inside its view (mm)
         self._price(weight)
 
     def _price(self, weight: float, step_weight: float | None = None) -> None:
@@ -225,6 +262,7 @@ class ViewObjective:
         """As calling it, with the cameras' axes (n, 3) each given (a camera turned), and
         the objective's gradient by the axes (n, 9: u, v, a) appended."""
         _, _, _, TU, TV, LIM, _ = self.arrays
+        TU, TV = margin_tangents(TU, TV, LIM, cams[:, 2], self.h, self.margin)
         sc = self.sc
         A, B, dA = sc.model.coefficients(cams[:, 2])
         with _kernels.PARALLEL_LOCK:
@@ -274,10 +312,9 @@ class HoleRegion:
 
     def words(self) -> str:
         x0, x1, y0, y1 = self.extent
-        return (
-            f"{self.place} ({self.points} point{'s' if self.points != 1 else ''}, "
-            f"x {x0:g}..{x1:g}, y {y0:g}..{y1:g} mm)"
-        )
+        x = f"x {x0:g}" if x0 == x1 else f"x {x0:g}..{x1:g}"
+        y = f"y {y0:g}" if y0 == y1 else f"y {y0:g}..{y1:g}"
+        return f"{self.place} ({self.points} point{'s' if self.points != 1 else ''}, {x}, {y} mm)"
 
 
 def _components(mask: np.ndarray) -> list[np.ndarray]:
@@ -305,12 +342,13 @@ def _place(sc: Scenario, x0: float, x1: float, y0: float, y1: float, mouth: int)
         return f"the {end} goal mouth" + (f", the whole {end} goal line" if whole else "")
     if len(ends) == 2 and len(sides) == 2:
         return "all round the field"
-    if len(ends) == 1 and len(sides) == 1 and x1 - x0 < hl and y1 - y0 < hw:
-        return f"the ({ends[0]}, {sides[0]}) corner"
-    if len(ends) == 1 and y1 - y0 >= hw:
+    wide, deep = x1 - x0, y1 - y0  # along the touch lines, along the goal lines
+    if ends and (deep >= hw or (deep > 4 * wide and len(ends) == 1)):
         return f"along the {ends[0]} goal line"
-    if len(sides) == 1 and x1 - x0 >= hl:
+    if sides and (wide >= hl or (wide > 4 * deep and len(sides) == 1)):
         return f"along the {sides[0]} touch line"
+    if len(ends) == 1 and len(sides) == 1:
+        return f"the ({ends[0]}, {sides[0]}) corner"
     if ends:
         return f"at the {ends[0]} goal line"
     if sides:
@@ -362,6 +400,7 @@ class ViewReport:
     min_ball_px: float | None
     ball_px_threshold: float = MIN_BALL_PX
     area: Any = None  # the required area (see coverage_area); None: the playing area
+    margin: float = 0.0  # a camera counted only this far inside its view (mm)
     required: np.ndarray | None = None  # (nx, ny) bool: the required area's points
     scenario: Scenario | None = field(default=None, repr=False, compare=False)
 
@@ -387,6 +426,7 @@ class ViewReport:
             if self.area is None
             else (self.area if isinstance(self.area, str) else list(self.area)),  # fmt: skip
             "required_area": None if sc is None else list(area_rect(sc, self.area)),
+            "margin_mm": self.margin,
             "share": round(self.share, 6),
             "hole_count": int(len(self.holes)),
             "holes": [[round(float(x), 1), round(float(y), 1)] for x, y in self.holes[:max_holes]],
@@ -423,16 +463,24 @@ class ViewReport:
 
 
 def view_report(
-    sc: Scenario, cameras, optics, k: int = 1, area=None, ball_px_threshold: float = MIN_BALL_PX
+    sc: Scenario,
+    cameras,
+    optics,
+    k: int = 1,
+    area=None,
+    ball_px_threshold: float = MIN_BALL_PX,
+    margin: float = 0.0,
 ) -> ViewReport:
     """E''', coverage at overlap k over the required ``area`` (see :func:`coverage_area`;
-    default the playing area) and pixel density of ``cameras`` with ``optics``."""
+    default the playing area) and pixel density of ``cameras`` with ``optics``; a camera
+    counts only ``margin`` mm or more inside its view (see :func:`margin_tangents`)."""
     cams = sc.cameras_array(cameras)
     opt = optics_list(optics, len(cams))
     area = coverage_area(area)
-    obj = ViewObjective(sc, opt, k, area)
+    obj = ViewObjective(sc, opt, k, area, margin=margin)
     risk, total, *_rest, short = obj(cams, want_grad=False)
     U, V, AX, TU, TV, LIM, PIX = obj.arrays
+    TU, TV = margin_tangents(TU, TV, LIM, cams[:, 2], obj.h, obj.margin)
     with _kernels.PARALLEL_LOCK:
         count, mmpx = _kernels.view_maps(
             sc.kernel.xr,
@@ -470,16 +518,20 @@ def view_report(
         ball,
         ball_px_threshold,
         area,
+        float(margin),
         req,
         sc,
     )
 
 
-def coverage_share(sc: Scenario, cameras, optics, k: int = 1, area=None) -> float:
+def coverage_share(
+    sc: Scenario, cameras, optics, k: int = 1, area=None, margin: float = 0.0
+) -> float:
     """The share of the required area's raster points (default the playing area) seen by
     at least k cameras: the ``share`` of :func:`view_report`, from the coverage map alone."""
     cams = sc.cameras_array(cameras)
     U, V, AX, TU, TV, LIM, PIX = optics_arrays(optics_list(optics, len(cams)))
+    TU, TV = margin_tangents(TU, TV, LIM, cams[:, 2], sc.model.r_B, margin)
     with _kernels.PARALLEL_LOCK:
         count, _ = _kernels.view_maps(
             sc.kernel.xr, sc.kernel.yr, *columns(cams), U, V, AX, TU, TV, LIM, sc.model.r_B, PIX
@@ -523,7 +575,7 @@ def min_fov_tiling(width: float, depth: float, n: int, height: float, plane: flo
     return out
 
 
-def risk_map_views(sc: Scenario, cameras, optics) -> np.ndarray:
+def risk_map_views(sc: Scenario, cameras, optics, margin: float = 0.0) -> np.ndarray:
     """(nx, ny): min_i d_i over the cameras that see each point; NaN where none does.
 
     The one risk map for any optics: with no limited view it is the paper's map
@@ -532,6 +584,7 @@ def risk_map_views(sc: Scenario, cameras, optics) -> np.ndarray:
     cams, opt, cols, (U, V, AX, TU, TV, LIM, _) = camera_inputs(sc, cameras, optics)
     if not any(o.limited for o in opt):
         return risk_map(sc, cams)[0]
+    TU, TV = margin_tangents(TU, TV, LIM, cams[:, 2], sc.model.r_B, margin)
     A, B, _ = sc.model.coefficients(cams[:, 2])
     with _kernels.PARALLEL_LOCK:
         m = _kernels.risk_fov_map(

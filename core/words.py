@@ -21,6 +21,11 @@ ROBUST_NAMES = {
 }
 
 
+def plural(n: int, word: str, words: str | None = None) -> str:
+    """'1 camera', '2 cameras' (``words``: the plural when it is not word + s)."""
+    return f"{n} {word if n == 1 else (words or word + 's')}"
+
+
 def mm(value: float) -> str:
     """A length in mm as the headline says it: 4 decimals below 1 m, whole mm above."""
     return f"{value:.4f} mm" if abs(value) < 1000 else f"{value:,.0f} mm"
@@ -41,6 +46,7 @@ class Headline:
     area: str  # the required area, in words
     regions: tuple[HoleRegion, ...] = ()
     region_count: int = 0
+    margin: float = 0.0  # mm inside each view a camera counts
 
     def to_dict(self) -> dict:
         return {"name": self.objective_name, "value": self.objective, "unit": "mm"}
@@ -52,6 +58,12 @@ class Headline:
             return "every camera sees the whole field (no lens given)"
         state = "met" if self.met else "NOT MET"
         return f"coverage {100 * self.share:.1f} % of {self.area} (k = {self.k}, {state})"
+
+    @property
+    def seen_words(self) -> str:
+        """'seen by at least 1 camera (100 mm inside its view)'."""
+        inside = f", {self.margin:g} mm inside its view" if self.margin > 0 else ""
+        return f"seen by at least {plural(self.k, 'camera')}{inside}"
 
     @property
     def holes_words(self) -> str:
@@ -81,14 +93,11 @@ class Headline:
         if not self.lensed:
             out.append(self.coverage_words)
         elif self.met:
-            out.append(
-                f"coverage met: {100 * self.share:.1f} % of {self.area} seen by at least "
-                f"{self.k} camera{'s' if self.k != 1 else ''}"
-            )
+            out.append(f"coverage met: {100 * self.share:.1f} % of {self.area} {self.seen_words}")
         else:
             out.append(
-                f"COVERAGE NOT MET: {100 * self.share:.1f} % of {self.area} seen by at least "
-                f"{self.k} camera{'s' if self.k != 1 else ''}; {self.holes_words}"
+                f"COVERAGE NOT MET: {100 * self.share:.1f} % of {self.area} {self.seen_words}; "
+                f"{self.holes_words}"
             )
         return out
 
@@ -101,7 +110,11 @@ def objective_name(lensed: bool, met: bool, robust: str | None = None) -> str:
         return "E''' (the paper's risk; every camera sees the whole field)"
     if met:
         return "E''' (coverage met, so no hole is priced)"
-    return "E''' + the price of the coverage holes (by the area they leave unseen)"
+    return (
+        "E''' + the price of the coverage holes (by the area they leave unseen: 1 % of the "
+        "raster unseen by one camera costs 10 m), so large because no layout found met the "
+        "requirement"
+    )
 
 
 def headline(
@@ -130,7 +143,15 @@ def headline(
         area=area_words(report.area),
         regions=tuple(regions[:REGIONS_NAMED]),
         region_count=len(regions),
+        margin=float(getattr(report, "margin", 0.0)),
     )
+
+
+#: What to try when no layout meets the coverage requirement.
+COVERAGE_HINT = (
+    "more cameras, a wider lens, cameras higher up (--height, --height-range), or turned "
+    "and aimed (--orientation, --optimize-orientation) may meet it"
+)
 
 
 def coverage_lines(rep: ViewReport) -> list[str]:

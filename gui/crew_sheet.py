@@ -12,6 +12,7 @@ import math
 import os
 from pathlib import Path
 
+import numpy as np
 from PySide6.QtCore import QLineF, QMarginsF, QPointF, QRectF, Qt
 from PySide6.QtGui import (
     QBrush,
@@ -205,6 +206,28 @@ def _draw_plan(sh: _Sheet, box: QRectF, layout, records) -> None:
     t = to_page(xmin, ymax)
     p.drawText(QRectF(t.x() - 46 * u, t.y() - 14 * u, 60 * u, 12 * u),
                int(Qt.AlignmentFlag.AlignLeft), "y (mm)")  # fmt: skip
+    # coverage holes: each raster point short, a red square one step wide (thinned to one
+    # per coarser cell when there are many, as the window draws them)
+    holes = layout.report.holes
+    if len(holes):
+        from camplan.gui.field_view import _thin_holes
+
+        marks = _thin_holes(np.asarray(holes, float))
+        step = (
+            sc.raster.step
+            if len(marks) == len(holes)
+            else max(
+                sc.raster.step,
+                float(np.min(np.diff(np.unique(marks[:, 0])), initial=sc.raster.step)),
+            )
+        )
+        half = 0.5 * step * scale
+        p.setPen(Qt.PenStyle.NoPen)
+        p.setBrush(QColor(215, 25, 28, 150))
+        for x, y in marks:
+            c = to_page(float(x), float(y))
+            p.drawRect(QRectF(c.x() - half, c.y() - half, 2 * half, 2 * half))
+        p.setBrush(Qt.BrushStyle.NoBrush)
     # field markings and the goals by name
     sh.pen(FIELD, 2.0)
     p.setBrush(Qt.BrushStyle.NoBrush)
@@ -311,9 +334,10 @@ def _draw_plan(sh: _Sheet, box: QRectF, layout, records) -> None:
                    int(Qt.AlignmentFlag.AlignCenter), str(s.id))  # fmt: skip
 
 
-def _draw_legend(sh: _Sheet, box: QRectF) -> None:
+def _draw_legend(sh: _Sheet, box: QRectF, holes: bool = False) -> None:
     p, u = sh.p, sh.u
     entries = [
+        *([("coverage hole (red: not seen)", "hole")] if holes else []),
         ("camera (number: the table)", "camera"),
         ("fixed camera", "fixed"),
         ("aim point: the optical axis on the floor", "aim"),
@@ -346,6 +370,10 @@ def _draw_legend(sh: _Sheet, box: QRectF) -> None:
             p.drawLine(mid + QPointF(-r, r), mid + QPointF(r, -r))
         elif kind == "foot":
             sh.pen(FOOT, 1.3, Qt.PenStyle.DashDotLine)
+            p.drawRect(g)
+        elif kind == "hole":
+            p.setPen(Qt.PenStyle.NoPen)
+            p.setBrush(QColor(215, 25, 28, 150))
             p.drawRect(g)
         elif kind == "truss":
             sh.pen(TRUSS, 4.0)
@@ -450,7 +478,8 @@ def paint_pages(painter: QPainter, page: QRectF, layout, title: str, new_page, l
             legend_h = 58 * sh.u
             plan = QRectF(page.left() + sh.m, y, left_w, page.bottom() - sh.m - legend_h - y)
             _draw_plan(sh, plan, layout, records)
-            _draw_legend(sh, QRectF(plan.left(), plan.bottom() + 6 * sh.u, left_w, legend_h))
+            _draw_legend(sh, QRectF(plan.left(), plan.bottom() + 6 * sh.u, left_w, legend_h),
+                         holes=bool(len(layout.report.holes)))  # fmt: skip
             sh.font(8.5)
             sh.pen(INK)
             ((x0, x1),) = _columns(sh, True)

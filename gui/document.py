@@ -125,6 +125,7 @@ class Document(PlanParts, QObject):
             old.constraints is not plan.constraints
             or old.coverage_k != plan.coverage_k
             or old.coverage_area != plan.coverage_area
+            or old.coverage_margin != plan.coverage_margin
         ):
             self.sigConstraintsChanged.emit()
         self.sigCamerasChanged.emit()
@@ -241,6 +242,7 @@ class Document(PlanParts, QObject):
             plan.constraints.to_dict() == self.plan.constraints.to_dict()
             and plan.coverage_k == self.plan.coverage_k
             and plan.coverage_area == self.plan.coverage_area
+            and plan.coverage_margin == self.plan.coverage_margin
             and plan.scenario is self.plan.scenario
             and np.array_equal(plan.cameras, self.plan.cameras)
             and plan.optics == self.plan.optics
@@ -270,7 +272,8 @@ class Document(PlanParts, QObject):
         """The plan's coverage and E''' report of ``cams`` (with ``optics``, default the
         plan's), at the plan's coverage requirement."""
         optics = self.optics if optics is None else optics
-        return view_report(self.scenario, cams, optics, self.coverage_k, self.coverage_area)
+        return view_report(self.scenario, cams, optics, self.coverage_k, self.coverage_area,
+                           margin=self.coverage_margin)  # fmt: skip
 
     def headline_of(self, rep) -> Headline:
         """The headline of a report of this plan's cameras (moved or not)."""
@@ -363,7 +366,7 @@ class Document(PlanParts, QObject):
         if not len(cams):
             out = np.zeros(self.scenario.raster.shape)
         else:
-            out = risk_map_views(self.scenario, cams, self.optics)
+            out = risk_map_views(self.scenario, cams, self.optics, self.coverage_margin)
         if current:  # the hover read-out asks for it on every mouse move
             self._risk = out
         return out
@@ -383,4 +386,4 @@ class Document(PlanParts, QObject):
 def _score(plan: Plan, solver_info):
     """The background scoring of ``plan``: its scored layout and the risk map to show."""
     layout = usecases.score(plan, solver_info)
-    return layout, risk_map_views(plan.scenario, plan.cameras, plan.optics)
+    return layout, risk_map_views(plan.scenario, plan.cameras, plan.optics, plan.coverage_margin)

@@ -397,6 +397,7 @@ class Overlays:
         )
         self.legend.setParentItem(view.plotItem.vb)
         self.legend.setBrush(pg.mkBrush(QColor(20, 22, 26, 200)))
+        self.legend.setVisible(False)  # until something is shown that it names
         self.shown: list = []  # the legend's entries, in order
         self.legend_built = False
         self.legend_builds = 0  # how often the legend was rebuilt (it costs a frame's time)

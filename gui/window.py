@@ -304,7 +304,7 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
             return
         rest = without(d.plan, index)
         layout = usecases.score(rest)
-        risk = risk_map_views(rest.scenario, rest.cameras, rest.optics)
+        risk = risk_map_views(rest.scenario, rest.cameras, rest.optics, rest.coverage_margin)
         self.failure_shown = (index, rest, layout.report)
         self.view.setSelected([index])
         self.refresh_views(rest.cameras, rest.optics, holes=layout.report.holes)
@@ -419,7 +419,8 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
 
             def pictures(cams=cams, layer=layer):
                 rep = d.report_of(cams, optics)
-                risk = risk_map_views(sc, cams, optics) if layer == 1 else None
+                risk = (risk_map_views(sc, cams, optics, d.coverage_margin) if layer == 1
+                        else None)  # fmt: skip
                 return cams, rep, risk
 
             d.scorer().request("preview", self._drag_token, pictures)

@@ -334,7 +334,7 @@ def test_division_fields_report(tmp_path):
     share = float(out.split("COVERAGE NOT MET: ")[1].split(" %")[0])
     assert share < 100 and "raster points unseen: " in out
     # said on stderr too (even with --quiet), with where the holes are
-    assert "camplan: COVERAGE NOT MET: no layout found sees all of the playing area" in err
+    assert "camplan: COVERAGE NOT MET: no layout found has all of the playing area seen" in err
     assert "goal" in err.split("unseen: ")[1]
 
 

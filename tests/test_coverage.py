@@ -199,6 +199,22 @@ def test_the_required_area_is_a_plan_setting(tmp_path):
     code, _, err = run("optimize", "--preset", "ssl-div-a", "--cameras", "2",
                        "--coverage-area", "1,2,3", "--quiet")  # fmt: skip
     assert code == 2 and "--coverage-area" in err
+    for bad in ("foo", "3000,-3000,1,2", "-30000,30000,-2000,2000"):
+        code, _, err = run("optimize", "--preset", "ssl-div-a", "--cameras", "2",
+                           f"--coverage-area={bad}", "--quiet")  # fmt: skip
+        assert code == 2 and "coverage" in err and "Traceback" not in err, err
+    # the margin inside the views, from the command line to the file
+    code, out, err = run("optimize", "--preset", "ssl-div-a", "--grid-step", "200",
+                         "--cameras", "4", "--height", "6000", "--camera", F6,
+                         "--coverage-margin", "150", "--restarts", "2", "--quiet",
+                         "--out", str(tmp_path / "m.json"))  # fmt: skip
+    assert code == 0, err
+    doc = json.loads((tmp_path / "m.json").read_text())
+    assert doc["coverage"]["margin_mm"] == 150.0
+    assert "150 mm inside its view" in out
+    code, _, err = run("optimize", "--preset", "ssl-div-a", "--cameras", "2",
+                       "--coverage-margin", "-5", "--quiet")  # fmt: skip
+    assert code == 2 and "--coverage-margin" in err
 
 
 def test_the_json_and_the_summary_say_what_was_minimised_and_whether_coverage_is_met(
@@ -243,3 +259,66 @@ def test_the_hole_labelling_kernel_against_a_plain_search():
         assert ((labels >= 0) == mask).all()
     labels, count = _kernels.label_components(np.zeros((4, 5), bool))
     assert count == 0 and (labels == -1).all()
+
+
+def test_a_layout_meets_its_coverage_once_written_and_read_back(tmp_path):
+    """The solver keeps SOLVER_SLACK_MM inside the views: its optimum no longer sits on a
+    view's edge, so rounding the positions to the file's 0.001 mm keeps the coverage
+    (before: 12 raster points unseen once this layout was read back)."""
+    from camplan.core.layout import Layout
+    from camplan.core.plan import Plan
+
+    sc = Scenario.from_preset(
+        "ssl-div-a", grid_step=200, camera_height=6000, distribution=_one_team(200)
+    )
+    from camplan.core import usecases
+
+    plan = Plan(sc, [[0.0, 0.0, 6000.0]], optics=[Optic(lens_by_name(F6))])
+    solved = usecases.solve(plan, 4, restarts=6)
+    assert solved.layout.report.met
+    solved.layout.save(tmp_path / "p.json")
+    back = Layout.load(tmp_path / "p.json", distribution=sc.distribution)
+    assert back.report.met and back.report.share == 1.0
+    assert back.value == pytest.approx(solved.layout.value, rel=1e-6)
+
+
+def test_a_margin_inside_the_views():
+    """coverage.margin_mm: a camera counts only that far inside its view; straight down,
+    the footprint's shorter half-width loses exactly the margin."""
+    import math
+
+    from camplan.core.camera import Lens
+    from camplan.core.plan import Plan
+    from camplan.core.views import margin_tangents
+
+    TU, TV = np.array([math.tan(math.radians(30))]), np.array([math.tan(math.radians(20))])
+    tu, tv = margin_tangents(TU, TV, np.array([True]), np.array([4021.5]), 21.5, 100.0)
+    assert 4000 * tv[0] == pytest.approx(4000 * TV[0] - 100.0)  # the shorter side: 100 mm
+    assert tu[0] / tv[0] == pytest.approx(TU[0] / TV[0])
+    same = margin_tangents(TU, TV, np.array([False]), np.array([4021.5]), 21.5, 100.0)
+    assert same[0][0] == TU[0]  # no lens: it sees everything
+    sc = Scenario.from_preset("f180-2006", grid_step=50)
+    # one camera whose view just covers the playing area's width
+    half = sc.field.width / 2 + 1.0
+    tv_deg = math.degrees(math.atan(half / (4000 - sc.model.r_B)))
+    wide = Lens(89.0, 2 * tv_deg, (1280, 1024))
+    plan = Plan(sc, [[0.0, 0.0, 4000.0]], optics=[Optic(wide)])
+    assert Layout_of(plan).report.met
+    with_margin = Layout_of(plan.replace(coverage_margin=50.0)).report
+    assert not with_margin.met and with_margin.margin == 50.0
+    ys = np.unique(with_margin.holes[:, 1])
+    assert set(np.abs(ys)) <= {1700.0, 1650.0}  # the rows along the touch lines
+    # the file keeps it; a bad one is named
+    from camplan.core.errors import ParameterError
+
+    assert Plan.from_dict(plan.replace(coverage_margin=50.0).to_dict()).coverage_margin == 50.0
+    with pytest.raises(ParameterError, match="coverage.margin_mm"):
+        plan.replace(coverage_margin=-1.0)
+    with pytest.raises(ParameterError, match="coverage.margin_mm"):
+        plan.replace(coverage_margin=float("inf"))
+
+
+def Layout_of(plan):
+    from camplan.core.layout import Layout
+
+    return Layout.of(plan)

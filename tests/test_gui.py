@@ -1382,6 +1382,15 @@ def test_the_required_area_is_a_plan_setting_in_the_window(qtbot, win, div_a_pla
     d.undo_stack.undo()
     assert d.coverage_area is None and m.area.currentIndex() == 0
     assert d.report.required.sum() < d.scenario.raster.nx * d.scenario.raster.ny
+    # the margin inside the views: a plan setting too, scored as the core scores it
+    m.margin.setValue(1500)
+    m.margin.editingFinished.emit()
+    assert d.coverage_margin == 1500.0 and d.report.margin == 1500.0
+    want = usecases.score(d.plan)
+    assert d.report.share == pytest.approx(want.report.share) and not d.report.met
+    assert "1500 mm inside its view" in m.info.text()
+    d.undo_stack.undo()
+    assert d.coverage_margin == 0.0 and m.margin.value() == 0 and d.report.met
 
 
 def test_the_placement_error_check_in_the_window_equals_the_core(qtbot, win):

@@ -46,7 +46,7 @@ def test_a_distribution_picture_says_whose_it_is():
                      meta={"team": "blue"})  # fmt: skip
     pic = distribution_picture(d, sc.field, ["/a/one.log", "two.log.gz"])
     assert pic.title == "Robot distribution P_R: team blue, on f180-2006"
-    assert pic.subtitle.startswith(f"{2 * d.p.size} robot samples from 2 input(s): one.log, ")
+    assert pic.subtitle.startswith(f"{2 * d.p.size} robot samples from 2 inputs: one.log, ")
     assert "made 20" in pic.subtitle and "UTC" in pic.subtitle
 
 

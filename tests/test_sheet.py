@@ -112,7 +112,7 @@ def test_the_sheet_prints_each_cameras_placement_limits(qapp, tmp_path):
     for row in limits:
         assert row["position_mm"] is not None and row["angle_deg"] is not None
         words = tolerance_words(row)
-        assert words.startswith(f"hang within ±{row['position_mm']:.0f} mm (a ")
+        assert words.startswith(f"hang within ±{math.floor(row['position_mm']):.0f} mm (a ")
         assert "; aim within ±" in words and "±0 " not in words
         assert f"Tolerance: {words}" in text
     # without lenses the coverage never depends on where a camera hangs, the objective

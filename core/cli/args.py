@@ -13,7 +13,7 @@ from camplan.core.errors import CamplanError, ParameterError
 from camplan.core.layout import Layout
 from camplan.core.plan import Plan
 from camplan.core.scenario import Scenario
-from camplan.core.views import Optic, coverage_area
+from camplan.core.views import Optic, coverage_area, coverage_margin
 
 EXIT_BAD_INPUT = 2
 
@@ -226,12 +226,23 @@ def constraint_changes(args) -> dict:
         out["height_range"] = tuple(floats(args.height_range, "--height-range", (2,)))
     if args.coverage is not None:
         out["coverage"] = args.coverage
+    margin = getattr(args, "coverage_margin", None)
+    if margin is not None:
+        try:
+            out["coverage_margin"] = coverage_margin(margin)
+        except ParameterError as e:
+            raise UsageError("--coverage-margin: " + str(e).split(": ", 1)[-1]) from None
     area = getattr(args, "coverage_area", None)
     if area is not None:
-        if not area.strip():
-            raise UsageError("--coverage-area: empty; give playing, raster or XMIN,XMAX,YMIN,YMAX")
-        spec = area.strip() if area.strip() in ("playing", "raster") else floats(
-            area, "--coverage-area", (4,))  # fmt: skip
+        text = area.strip()
+        if text.lower() in ("playing", "raster"):
+            spec = text.lower()
+        elif "," in text:
+            spec = floats(text, "--coverage-area", (4,))
+        else:
+            raise UsageError(
+                f"--coverage-area {area!r}: give playing, raster or XMIN,XMAX,YMIN,YMAX (mm)"
+            )
         try:
             out["coverage_area"] = coverage_area(spec)
         except ParameterError as e:

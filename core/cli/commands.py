@@ -34,6 +34,8 @@ from camplan.core.cli.reports import (
 from camplan.core.distribution import Distribution, grid_csv
 from camplan.core.layout import Layout
 from camplan.core.scenario import Scenario
+from camplan.core.views import SOLVER_SLACK_MM
+from camplan.core.words import COVERAGE_HINT, mm, plural
 
 
 @contextlib.contextmanager
@@ -105,15 +107,23 @@ def cmd_optimize(args, out, err) -> int:
     elif args.replay_log:
         printer.done("replay: skipped (interrupted during the E''' restarts; logs not read)")
     printer.done(
-        f"{result.restarts} restart(s), {result.iterations} iterations in "
+        f"{plural(result.restarts, 'restart')}, {result.iterations} iterations in "
         f"{result.elapsed_s:.2f} s"
         + ("; interrupted, best so far kept" if result.cancelled else "")
     )
+    pol = result.polish
+    if pol and pol.get("evaluations"):
+        printer.done(
+            f"polish (compass search of the {plural(pol['candidates'], 'best restart')}): "
+            f"objective {mm(pol['before'])} -> {mm(pol['after'])} "
+            f"({plural(pol['evaluations'], 'evaluation')}; judged {SOLVER_SLACK_MM:g} mm further "
+            "inside the views than the result)"
+        )
     head = layout.headline
     if head.lensed and not head.met:  # said even with --quiet: never shown as if fine
         err.write(
-            f"camplan: COVERAGE NOT MET: no layout found sees all of {head.area} with at "
-            f"least {head.k} camera(s); {head.holes_words}\n"
+            f"camplan: COVERAGE NOT MET: no layout found has all of {head.area} "
+            f"{head.seen_words}; {head.holes_words}. Try: {COVERAGE_HINT}\n"
         )
     if not layout.feasible and not args.allow_violations:
         if not args.json:  # --json prints one JSON document or nothing

@@ -129,6 +129,14 @@ def add_solve_args(p: argparse.ArgumentParser, sweep: bool = False) -> None:
         "XMIN,XMAX,YMIN,YMAX in mm",
     )
     c.add_argument(
+        "--coverage-margin",
+        type=float,
+        default=None,
+        metavar="MM",
+        help="a camera counts only this far inside its view (default 0): slack for hanging "
+        "and aiming it, which the per-camera tolerances then show",
+    )
+    c.add_argument(
         "--height-range",
         metavar="MIN,MAX",
         help="let the solver choose camera heights in this range (mm)",

@@ -9,13 +9,22 @@ import time
 from camplan.core.layout import Layout
 from camplan.core.logs import TYPE_NAMES
 from camplan.core.solver import Progress
-from camplan.core.words import coverage_lines
+from camplan.core.words import coverage_lines, mm, plural
+
+
+def _period(period_s: float) -> str:
+    """'1/60 s apart (60 Hz)' for a sampling period."""
+    hz = 1.0 / period_s if period_s > 0 else 0.0
+    if hz and abs(hz - round(hz)) < 1e-6:
+        return f"1/{round(hz)} s apart ({round(hz)} Hz)"
+    return f"{period_s:g} s apart"
 
 
 def layout_text(layout: Layout) -> str:
     """The layout report: the objective, the cameras, coverage and pixels, constraints."""
     lines = [
-        f"E''' = {layout.value:.4f} mm  ({len(layout.ids)} cameras, "
+        f"objective {mm(layout.headline.objective)}, E''' = {layout.value:.4f} mm  "
+        f"({plural(len(layout.ids), 'camera')}, "
         f"{layout.scenario.field.name}, distribution {layout.scenario.distribution.source})",
     ]
     lensed = any(o.lens is not None for o in layout.optics)
@@ -51,7 +60,8 @@ def layout_text(layout: Layout) -> str:
 
 
 class ProgressPrinter:
-    """Progress on stderr: one refreshed line on a terminal, one line per restart otherwise."""
+    """Progress on stderr: one refreshed line on a terminal, one line per restart otherwise
+    (the last restart's too, before the summary)."""
 
     def __init__(self, stream, quiet: bool, label: str = ""):
         self.stream = stream
@@ -60,13 +70,14 @@ class ProgressPrinter:
         self.last = 0.0
         self.label = label
         self.restart = -1
+        self.pending: tuple | None = None  # (prefix, the last record) not yet said done
 
     def __call__(self, p: Progress, prefix: str = "") -> None:
         if self.quiet:
             return
         text = (
             f"{prefix}restart {p.restart + 1}/{p.restarts}  iteration {p.iteration:4d}  "
-            f"E''' {p.value:.4f}  best {p.best_value:.4f} mm"
+            f"objective {mm(p.value)}  best {mm(p.best_value)}"
         )
         if self.tty:
             now = time.monotonic()
@@ -75,16 +86,22 @@ class ProgressPrinter:
                 self.stream.flush()
                 self.last = now
         elif p.restart != self.restart and self.restart >= 0:
-            self.stream.write(
-                f"{prefix}restart {self.restart + 1} done, best so far {p.best_value:.4f} mm\n"
-            )
+            self._restart_done(prefix, p.best_value)
         self.restart = p.restart
+        self.pending = (prefix, p)
+
+    def _restart_done(self, prefix: str, best: float) -> None:
+        self.stream.write(f"{prefix}restart {self.restart + 1} done, best so far {mm(best)}\n")
 
     def done(self, text: str) -> None:
         if self.quiet:
             return
         if self.tty:
             self.stream.write("\r\033[K")
+        elif self.pending is not None:
+            prefix, p = self.pending
+            self._restart_done(prefix, p.best_value)
+        self.pending = None
         self.stream.write(text + "\n")
         self.stream.flush()
 
@@ -92,14 +109,14 @@ class ProgressPrinter:
 def replay_text(doc: dict) -> str:
     """The replay report: sample times, then per layout the lost share and sightings."""
     lines = [
-        f"{doc['samples']} sample times ({doc['period_s']:g} s apart) from "
-        f"{len(doc['logs'])} log(s); {doc['counted_samples']} counted (running time, the "
+        f"{doc['samples']} sample times ({_period(doc['period_s'])}) from "
+        f"{plural(len(doc['logs']), 'log')}; {doc['counted_samples']} counted (running time, the "
         "ball's position known, not inside a robot)"
     ]
     for d in doc["layouts"]:
         lines.append(
             f"{d['name']}: ball lost {100 * d['lost_share']:.2f} % of the time, "
-            f"{d['lost_intervals']} interval(s), longest {d['longest_lost_s']:.2f} s; "
+            f"{plural(d['lost_intervals'], 'interval')}, longest {d['longest_lost_s']:.2f} s; "
             f"E''' {d['objective']['value']:.4f} mm"
         )
         if "dropouts" in d:
@@ -120,7 +137,7 @@ def cover_text(doc: dict) -> str:
     xmin, xmax, ymin, ymax = doc["area_mm"]
     first, *rest = doc["tilings"]
     lines = [
-        f"{doc['cameras']} straight-down camera(s) at {doc['height_mm']:g} mm cover the "
+        f"{plural(doc['cameras'], 'straight-down camera')} at {doc['height_mm']:g} mm cover the "
         f"{xmax - xmin:g} x {ymax - ymin:g} mm raster area of {doc['preset']} "
         f"(at ball height) with at least\n  hfov {first['hfov_deg']:.2f} deg x vfov "
         f"{first['vfov_deg']:.2f} deg, tiled {first['cols']} x {first['rows']} "
@@ -154,7 +171,7 @@ def distribution_text(doc: dict, inputs: int) -> str:
     nx, ny = doc["shape"]
     return (
         f"wrote {doc['out']}: {nx} x {ny} raster, {doc['samples']} robot samples "
-        f"from {inputs} input(s)\n"
+        f"from {plural(inputs, 'input')}\n"
     )
 
 

@@ -90,6 +90,9 @@ class MountPanel(QWidget):
             "solver leaves no point of it unseen when it finds a layout that sees it all"
         )
         cform.addRow("Required area", self.area)
+        self.margin = spin(0, 2000, 0, 10, tip="A camera counts only this far inside its view "
+                           "(slack for hanging and aiming it; the tolerances show it)")  # fmt: skip
+        cform.addRow("Margin inside the views", self.margin)
         self.heights = QCheckBox("Optimise heights within")
         self.zmin = spin(200, 30_000, 3500, 100)
         self.zmax = spin(200, 30_000, 6000, 100)
@@ -153,7 +156,7 @@ class MountPanel(QWidget):
         self.aim.toggled.connect(self._apply_aim)
         self.aim_limit.editingFinished.connect(self._apply_aim)
         doc.sigPlanChanged.connect(self.refresh_aim)
-        for w in (self.zmin, self.zmax, self.spacing, self.snap):
+        for w in (self.zmin, self.zmax, self.spacing, self.snap, self.margin):
             w.editingFinished.connect(self._apply_constraints)
         doc.sigConstraintsChanged.connect(self.refresh)
         doc.sigValueChanged.connect(self.refresh_info)
@@ -237,6 +240,7 @@ class MountPanel(QWidget):
             else None,
             "coverage": self.k.value(),
             "coverage_area": self.area.currentData(),
+            "coverage_margin": self.margin.value(),
         }
         values.update(changes)
         return values
@@ -320,9 +324,12 @@ class MountPanel(QWidget):
 
     def refresh(self):
         c = self.doc.constraints
-        for w in (self.k, self.area, self.heights, self.zmin, self.zmax, self.spacing, self.snap):
+        widgets = (self.k, self.area, self.margin, self.heights, self.zmin, self.zmax,
+                   self.spacing, self.snap)  # fmt: skip
+        for w in widgets:
             w.blockSignals(True)
         self.k.setValue(self.doc.coverage_k)
+        self.margin.setValue(self.doc.coverage_margin)
         self._show_area(self.doc.coverage_area)
         self.heights.setChecked(c.height_range is not None)
         if c.height_range:
@@ -330,7 +337,7 @@ class MountPanel(QWidget):
             self.zmax.setValue(c.height_range[1])
         self.spacing.setValue(c.min_spacing)
         self.snap.setValue(c.snap)
-        for w in (self.k, self.area, self.heights, self.zmin, self.zmax, self.spacing, self.snap):
+        for w in widgets:
             w.blockSignals(False)
         self.list.clear()
         self._rows = []
