@@ -8,6 +8,27 @@ import tempfile
 from pathlib import Path
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (``timeout``, systemd and docker stop all send it), taken as Ctrl-C is: what
+    is running stops cleanly (its ``finally`` blocks run, worker processes are stopped);
+    the command exits with status 143."""
+
+
+def terminate_as_interrupt() -> None:
+    """From now on SIGTERM raises :class:`Terminated` in the main thread (which a solve
+    turns into a cancel, as Ctrl-C): call it in the command's own process only."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return
+
+    def handler(signum, frame):
+        raise Terminated
+
+    signal.signal(signal.SIGTERM, handler)
+
+
 class OutputError(OSError):
     """An output cannot be written where asked; the message names the output, not a
     temporary file (a CamplanError subclass wraps it at the command line)."""
@@ -19,7 +40,16 @@ def output_target(path) -> Path:
     and is not a regular file (a device, a FIFO, a directory: camplan would otherwise
     replace ``/dev/null`` with a file, or block), and a folder that does not exist."""
     path = Path(path)
-    real = Path(os.path.realpath(path)) if path.is_symlink() else path
+    real = path
+    if path.is_symlink():
+        try:
+            real = Path(os.path.realpath(path, strict=True))
+        except FileNotFoundError:  # a link to a file not there yet: written through
+            real = Path(os.path.realpath(path))
+        except OSError as e:  # a loop of links: there is nothing to write through to
+            raise OutputError(
+                f"{path}: a symbolic link that cannot be followed ({e.strerror})"
+            ) from None
     problem = input_kind_problem(real)
     if problem is not None and real.exists():
         raise OutputError(f"{path}: {problem.replace('reads inputs from', 'writes outputs to')}")
@@ -73,6 +103,40 @@ def _mode_for(path: Path) -> int:
         mask = os.umask(0)
         os.umask(mask)
         return 0o666 & ~mask
+
+
+def atomic_write_files(items) -> list[Path]:
+    """Write several files all or nothing: ``items`` is (path, bytes) pairs. Each goes to
+    a temporary file beside its target (created with O_EXCL under an unpredictable name),
+    with the target's mode or the umask's, flushed and fsynced; only when every one is
+    written are they renamed into place. On any error no target is touched, the
+    temporary files are removed, and OutputError names the output. Returns the targets."""
+    staged: list = []  # (temporary file, target, the path as given)
+    shown = None
+    try:
+        for path, data in items:
+            shown = Path(path)
+            real = output_target(shown)
+            directory = real.parent if str(real.parent) else Path(".")
+            fd, tmp = tempfile.mkstemp(prefix=f".{real.name}.", suffix=".tmp", dir=directory)
+            staged.append((tmp, real, shown))
+            with os.fdopen(fd, "wb") as fh:
+                os.chmod(tmp, _mode_for(real))
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
+        for tmp, real, given in staged:
+            shown = given  # named if its rename fails
+            os.replace(tmp, real)
+        return [real for _, real, _ in staged]
+    except OSError as e:
+        if isinstance(e, OutputError):
+            raise
+        raise OutputError(f"{shown}: cannot be written ({e.strerror or e})") from None
+    finally:
+        for tmp, _, _ in staged:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
 
 
 def atomic_write_text(path, text: str) -> None:

@@ -165,12 +165,20 @@ class Orientation:
 
     @classmethod
     def from_dict(cls, d: dict, where: str = "orientation") -> Orientation:
-        try:
-            return cls(
-                float(d.get("pitch", 0.0)), float(d.get("yaw", 0.0)), float(d.get("roll", 0.0))
-            )
-        except (TypeError, ValueError, AttributeError) as e:
-            raise ParameterError(where, f"needs pitch, yaw, roll in degrees ({e})") from None
+        if not isinstance(d, dict):
+            raise ParameterError(where, f"must be an object of pitch, yaw, roll, got {d!r}")
+        angles = []
+        for name in ("pitch", "yaw", "roll"):
+            v = d.get(name, 0.0)
+            try:
+                if isinstance(v, bool):
+                    raise TypeError
+                angles.append(float(v))
+            except (TypeError, ValueError):
+                raise ParameterError(
+                    f"{where}.{name}", f"must be an angle in degrees, got {v!r}"
+                ) from None
+        return cls(*angles)
 
 
 DOWN = Orientation()

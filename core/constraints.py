@@ -153,6 +153,10 @@ class Constraints:
         for name in ("min_spacing", "snap"):
             v = number(name.replace("_", "-"), getattr(self, name), low=0.0, high=100_000.0)
             object.__setattr__(self, name, v)
+        if 0.0 < self.snap < 1.0:
+            raise ParameterError(
+                "snap", f"{self.snap:g} mm: give 0 (no grid) or a grid of at least 1 mm"
+            )
         if self.height_range is not None:
             lo, hi = (float(v) for v in self.height_range)
             if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):

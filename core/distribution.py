@@ -32,7 +32,14 @@ def normalise(p, where: str = "distribution") -> np.ndarray:
     if np.any(p < 0):
         i = np.argwhere(p < 0)[0]
         raise ParameterError(where, f"has a negative value at index {tuple(int(k) for k in i)}")
-    total = p.sum()
+    with np.errstate(over="ignore"):
+        total = p.sum()
+    if not np.isfinite(total):
+        raise ParameterError(
+            where,
+            f"its values are too large to add up (the largest is {float(p.max()):.3g}; the sum "
+            "overflows): scale them down",
+        )
     if not total > 0:
         raise ParameterError(where, "sums to zero: no robot position has any weight")
     # A grid that already sums to 1 is kept bit for bit, so that saving and reading it
@@ -144,6 +151,10 @@ class Distribution:
 
     def save(self, path) -> None:
         """Write the ``.npz`` file atomically."""
+        atomic_write_bytes(path, self.to_bytes())
+
+    def to_bytes(self) -> bytes:
+        """The ``.npz`` file's bytes."""
         buf = io.BytesIO()
         counts = self.counts if self.counts is not None else np.zeros_like(self.p)
         meta = dict(self.meta)
@@ -156,7 +167,7 @@ class Distribution:
             counts=np.asarray(counts, dtype=np.float64),
             meta=np.array(json.dumps(meta)),
         )
-        atomic_write_bytes(path, buf.getvalue())
+        return buf.getvalue()
 
     @classmethod
     def load(cls, path) -> Distribution:
@@ -201,6 +212,11 @@ NPZ_MEMBERS = ("x_mm", "y_mm", "p", "counts", "meta")
 MAX_NPZ_MEMBER_BYTES = 256 << 20
 MAX_META_BYTES = 1 << 20
 MAX_NPZ_ENTRIES = 64
+#: The most bytes the members read may take once uncompressed, all together (checked from
+#: the zip's directory before any is inflated).
+MAX_NPZ_TOTAL_BYTES = 256 << 20
+#: The longest .npy header camplan reads (numpy writes under 200 bytes for ours).
+MAX_NPY_HEADER_BYTES = 1 << 16
 
 
 def _read_npz(path: Path) -> dict:
@@ -217,8 +233,12 @@ def _read_npz(path: Path) -> dict:
         zf = zipfile.ZipFile(path)
     except FileNotFoundError:
         raise FileFormatError(path, "no such file") from None
+    except PermissionError as e:
+        raise FileFormatError(path, f"cannot be opened ({e.strerror})") from None
+    except NotImplementedError as e:  # "zip file version 9.9": a newer zip than Python reads
+        raise FileFormatError(path, f"a zip archive camplan cannot read ({e})") from None
     except (zipfile.BadZipFile, OSError, EOFError, ValueError) as e:
-        raise FileFormatError(path, f"not a .npz (zip) archive ({e})") from None
+        raise FileFormatError(path, f"not a .npz (zip) archive ({_first_line(e)})") from None
     out: dict = {}
     with zf:
         if len(zf.infolist()) > MAX_NPZ_ENTRIES:
@@ -231,8 +251,25 @@ def _read_npz(path: Path) -> dict:
             try:
                 zf.open(entry).close()
             except Exception as e:
-                raise FileFormatError(path, f"member {entry.filename!r} is damaged ({e})") from None
+                raise FileFormatError(
+                    path, f"member {entry.filename!r} is damaged ({_first_line(e)})"
+                ) from None
         infos = {i.filename: i for i in zf.infolist()}
+        wanted = [infos[k + ".npy"] for k in NPZ_MEMBERS if k + ".npy" in infos]
+        for info in wanted:  # each member's own limit first: the error names it
+            key = info.filename[: -len(".npy")]
+            limit = MAX_META_BYTES if key == "meta" else MAX_NPZ_MEMBER_BYTES
+            if info.file_size > limit + 1024:
+                raise FileFormatError(
+                    path, f"member {key!r} holds {info.file_size} bytes, over the limit of {limit}"
+                )
+        total = sum(i.file_size for i in wanted)
+        if total > MAX_NPZ_TOTAL_BYTES:
+            raise FileFormatError(
+                path,
+                f"its members would take {total} bytes uncompressed, over the limit of "
+                f"{MAX_NPZ_TOTAL_BYTES} for a distribution",
+            )
         for key in NPZ_MEMBERS:
             info = infos.get(key + ".npy")
             if info is None:
@@ -245,7 +282,9 @@ def _read_npz(path: Path) -> dict:
             try:
                 raw = zf.read(info)  # checks the CRC
             except Exception as e:  # zlib, CRC, encryption, compression kinds: a bad file
-                raise FileFormatError(path, f"member {key!r} cannot be read ({e})") from None
+                raise FileFormatError(
+                    path, f"member {key!r} cannot be read ({_first_line(e)})"
+                ) from None
             out[key] = _npy(path, key, raw, limit)
     return out
 
@@ -255,6 +294,14 @@ def _npy(path, key: str, raw: bytes, limit: int):
     from numpy.lib import format as npformat
 
     fh = io.BytesIO(raw)
+    if raw[:6] == b"\x93NUMPY" and len(raw) >= 12:
+        size = int.from_bytes(raw[8:10] if raw[6] == 1 else raw[8:12], "little")
+        if size > MAX_NPY_HEADER_BYTES:
+            raise FileFormatError(
+                path,
+                f"member {key!r} has a .npy header of {size} bytes, over the "
+                f"{MAX_NPY_HEADER_BYTES} camplan reads (not a distribution's array)",
+            )
     try:
         version = npformat.read_magic(fh)
         if version == (1, 0):
@@ -264,7 +311,9 @@ def _npy(path, key: str, raw: bytes, limit: int):
         else:
             raise ValueError(f".npy version {version}")
     except Exception as e:  # a header numpy cannot parse: not an array of ours
-        raise FileFormatError(path, f"member {key!r} is not a .npy array ({e})") from None
+        raise FileFormatError(
+            path, f"member {key!r} is not a .npy array ({_first_line(e)})"
+        ) from None
     text = key == "meta"
     allowed = "U" if text else "biuf"
     if dtype.hasobject or dtype.kind not in allowed:
@@ -292,3 +341,9 @@ def _overlap(new: np.ndarray, new_step: float, old: np.ndarray, old_step: float)
     lo = np.maximum(new[:, None] - new_step / 2, old[None, :] - old_step / 2)
     hi = np.minimum(new[:, None] + new_step / 2, old[None, :] + old_step / 2)
     return np.clip(hi - lo, 0.0, None) / old_step
+
+
+def _first_line(e: BaseException) -> str:
+    """An exception's message on one line (numpy's and zlib's can run to several)."""
+    text = str(e).strip()
+    return text.splitlines()[0] if text else type(e).__name__

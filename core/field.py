@@ -43,6 +43,10 @@ class Field:
             if f.name in ("name", "defense_rounded"):
                 continue
             v = number(f.name, getattr(self, f.name), what="a finite number")
+            if f.name == "robots_per_team":
+                if v != int(v) or not 1 <= v <= 64:
+                    raise ParameterError(f.name, f"must be a whole number from 1 to 64, got {v:g}")
+                continue
             positive = f.name not in ("margin_touch", "margin_goal")
             if (v <= 0 if positive else v < 0) or v > 200_000:
                 kind = "positive" if positive else "non-negative"

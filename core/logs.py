@@ -55,42 +55,122 @@ class _GzipStream:
     """A gzip stream read incrementally (members one after another, as gzip does): each
     chunk of compressed input gives what it can, so that a truncated or damaged file
     yields everything before the damage, then raises (EOFError: it ends early; the
-    module's error: bad data). The same code for python-isal's inflater (measured: 2.4x
-    the standard zlib's speed on a simulated log; zlib-ng's 1.9x) and zlib's."""
+    module's error: bad data). Each member's header is read here and its deflate data
+    inflated raw, so that a trailer whose CRC or length does not match what was inflated
+    loses nothing: the data is kept and :attr:`trailer_problems` says so. The same code for
+    python-isal's inflater (measured: 2.4x the standard zlib's speed on a simulated log;
+    zlib-ng's 1.9x) and zlib's."""
 
     MAX_OUT = 1 << 20  # decompressed bytes per call at most (a zero run stays bounded)
 
     def __init__(self, fileobj, zmod):
         self.f = fileobj
         self.z = zmod
-        self.d = zmod.decompressobj(31)
-        self.tail = b""
+        self.d = None  # the raw inflater of the member being read (None: at a header)
+        self.tail = b""  # compressed input not consumed yet
         self.started = False
+        self.crc = 0
+        self.size = 0
+        self.members = 0
+        self.trailer_problems: list[str] = []
+
+    def _more(self) -> bool:
+        data = self.f.read1(1 << 14)  # small: damage loses at most this much
+        if data:
+            self.tail += data
+        return bool(data)
+
+    def _header(self) -> bool:
+        """Read a member's header from the input; False at a clean end (nothing but zeros
+        left). Raises the module's error for a header that is not gzip's, EOFError when
+        the input ends inside one."""
+        while True:
+            rest = self.tail.lstrip(b"\x00")
+            if rest or not self._more():
+                break
+        if not rest:
+            if self.members == 0 and self.started:
+                raise EOFError("the compressed stream ends early")
+            return False
+        self.tail = rest
+        while True:
+            got = _gzip_header_length(self.tail)
+            if got is not None:
+                break
+            if not self._more():
+                raise EOFError("the compressed stream ends early (in a member's header)")
+        if got < 0:
+            raise zlib.error("not a gzip member header")
+        self.tail = self.tail[got:]
+        self.d = self.z.decompressobj(-15)
+        self.crc, self.size = 0, 0
+        return True
+
+    def _trailer(self, rest: bytes) -> None:
+        """The member's 8-byte trailer (CRC32, length mod 2^32) after its deflate data."""
+        while len(rest) < 8:
+            data = self.f.read1(1 << 14)
+            if not data:
+                raise EOFError("the compressed stream ends early (in a member's trailer)")
+            rest += data
+        crc, size = struct.unpack("<II", rest[:8])
+        self.members += 1
+        if crc != self.crc or size != self.size & 0xFFFFFFFF:
+            what = "CRC" if crc != self.crc else "length"
+            self.trailer_problems.append(
+                f"member {self.members}'s trailer {what} does not match the data inflated "
+                f"({self.size} bytes); the data is kept"
+            )
+        self.tail = rest[8:]
+        self.d = None
 
     def read1(self, n: int = -1) -> bytes:
         want = self.MAX_OUT if n is None or n < 0 else max(1, min(n, self.MAX_OUT))
         while True:
-            if self.tail:
-                data, self.tail = self.tail, b""
-            else:
-                data = self.f.read1(1 << 14)  # small: damage loses at most this much
-                if not data:
-                    if self.d.eof or not self.started:
-                        return b""
-                    raise EOFError("the compressed stream ends early")
-            self.started = True
+            if self.d is None:
+                if not self.started and not self.tail and not self._more():
+                    return b""
+                self.started = True
+                if not self._header():
+                    return b""
+            if not self.tail and not self._more():
+                raise EOFError("the compressed stream ends early")
+            data, self.tail = self.tail, b""
             out = self.d.decompress(data, want)
             self.tail = self.d.unconsumed_tail
+            if out:
+                self.crc = self.z.crc32(out, self.crc)
+                self.size += len(out)
             if self.d.eof:
                 rest = self.d.unused_data + self.tail
                 self.tail = b""
-                if rest.lstrip(b"\x00"):  # another member follows (not trailing zeros)
-                    self.d = self.z.decompressobj(31)
-                    self.tail = rest
-                elif not out:
-                    return b""
+                self._trailer(rest)
             if out:
                 return out
+
+
+def _gzip_header_length(buf: bytes) -> int | None:
+    """The length of the gzip member header at the start of ``buf`` (RFC 1952), None
+    when ``buf`` ends inside it, -1 when it is not one."""
+    if len(buf) < 10:
+        return None if GZIP_MAGIC.startswith(buf[:2]) else -1
+    if buf[:2] != GZIP_MAGIC or buf[2] != 8:
+        return -1
+    flags = buf[3]
+    pos = 10
+    if flags & 4:  # FEXTRA
+        if len(buf) < pos + 2:
+            return None
+        pos += 2 + int.from_bytes(buf[pos : pos + 2], "little")
+    for bit in (8, 16):  # FNAME, FCOMMENT: zero-terminated
+        if flags & bit:
+            end = buf.find(b"\x00", pos)
+            if end < 0:
+                return None
+            pos = end + 1
+    if flags & 2:  # FHCRC
+        pos += 2
+    return pos if len(buf) >= pos else None
 
 
 def _gzip_module():
@@ -467,6 +547,9 @@ class LogReader:
             if mtype > INDEX:
                 self.unknown_types[mtype] += 1
             yield FrameBlock(payload, [ts], [mtype], [start], [0], [size], [ASK], [0])
+        if self._gz is not None:  # a damaged trailer: said, the data it closed kept
+            for problem in self._gz.trailer_problems:
+                self._warn(f"gzip: {problem}")
         self._finished = True
 
     def _skip_zeros(self) -> int:

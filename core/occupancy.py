@@ -181,10 +181,12 @@ def distribution_steps(
             }
         )
     if total.sum() <= 0:
+        why = _why_nothing(summaries, opts)
         detail = "; ".join(warnings[-3:]) if warnings else ""
         raise CamplanError(
             "no robot positions were counted from "
             + ", ".join(str(p) for p in paths)
+            + (f": {why}" if why else "")
             + (f" ({detail})" if detail else "")
         )
     p = gaussian_smooth(total, sigma_mm, raster.step)
@@ -307,3 +309,27 @@ def read_logs_parallel(paths, raster, opts, jobs, cancel, indices, files, cache=
         i: None if occ is None else dataclasses.replace(occ, field_size=_field_size(occ.field_size))
         for i, occ in zip(indices, results)
     }
+
+
+def _why_nothing(summaries: list, opts) -> str:
+    """Why logs gave no robot position, in words: what a user can do about it."""
+    if not summaries:
+        return ""
+    duration = sum(sm.duration_s for sm in summaries)
+    running = sum(sm.running_s for sm in summaries)
+    samples = sum(int((sm.samples or {}).get("counted", 0)) for sm in summaries)
+    if duration <= 0:
+        return ("they hold no stretch of time to sample (one timestamp, or timestamps that "
+                "never go forward)")  # fmt: skip
+    if opts.running_only and running <= 0:
+        return (f"they hold {duration:.1f} s of logged time but none of it running (the referee "
+                "never leaves a stop, halt or timeout): --all-time counts all of it")  # fmt: skip
+    used = {sm.source_used for sm in summaries}
+    if samples and "tracker" in used:
+        return ("the tracker's packets gave no robot on the raster (no robots, or positions "
+                "that are not numbers): --source vision reads the cameras' own")  # fmt: skip
+    if getattr(opts, "team", None) not in (None, "all"):
+        names = sorted({t.get("name", "?") for sm in summaries for t in sm.teams})
+        return (f"no robot of team {opts.team!r} was seen"
+                + (f" (the teams: {', '.join(names)})" if names else ""))  # fmt: skip
+    return "no robot was seen on the raster at the sample times"

@@ -431,13 +431,17 @@ class Plan:
                 r.fail(key, "must be an object")
             try:
                 lens = None if c.get("lens") is None else _lens(c["lens"], f"{key}.lens")
+            except CamplanError as e:
+                r.fail(f"{key}.lens", str(e))
+            try:
                 ori = (
                     DOWN
                     if c.get("orientation") is None
                     else Orientation.from_dict(c["orientation"], f"{key}.orientation")
                 )
-            except CamplanError as e:
-                r.fail(f"{key}.lens", str(e))
+            except ParameterError as e:
+                r.fail(e.name if hasattr(e, "name") else f"{key}.orientation",
+                       str(e).split(": ", 1)[-1])  # fmt: skip
             optics.append(Optic(lens, ori))
             xyz.append([r.num(c, k, key) for k in ("x", "y", "z")])
             f = c.get("fixed", False)

@@ -315,7 +315,9 @@ class RobotShape:
                 raise ParameterError("robot-height", f"{name!r}: give yellow=MM or blue=MM")
             mm = float(mm)
             if not (np.isfinite(mm) and 0 < mm <= 1000):
-                raise ParameterError("robot-height", f"{name}={mm:g}: a height in mm, 0..1000")
+                raise ParameterError(
+                    "robot-height", f"{name}={mm:g}: a height in mm above 0, at most 1000"
+                )
             out.append((YELLOW if key == "yellow" else BLUE, mm))
         return cls(front, tuple(out))
 

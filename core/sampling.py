@@ -746,6 +746,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
     seg_start = seg_end = None  # the current stretch of plausible timestamps
     counted_ns = 0  # duration of the stretches before it
     jumps = 0
+    backs = 0  # messages stamped before the one before them (a clock going back)
     vision_head, tracker_head, referee = VISION_HEAD, TRACKER_HEAD, _REFEREE
     vis_frames = vis_pending.frames
     stop = False
@@ -797,6 +798,8 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
             if und.run:
                 und.run = 0
             n += 1
+            if first_t is not None and -MAX_BACK_NS <= ts - prev < 0:
+                backs += 1  # a little back: kept (a late packet), counted
             if first_t is None:
                 first_t = last_t = prev = ts
                 next_t = ts
@@ -907,6 +910,12 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
     summary.duration_s = (counted_ns + seg_end - seg_start) / 1e9 if first_t is not None else 0.0
     if jumps > MAX_JUMP_WARNINGS:
         reader._warn(f"{jumps} timestamp jumps in all (the first {MAX_JUMP_WARNINGS} named)")
+    if n > 10 and backs > n // 2:
+        reader._warn(
+            f"the timestamps run backwards: {backs} of {n} messages are stamped before the "
+            "one before them (a clock running back, or the messages in reverse order); "
+            "sampling goes forward in time, so little or nothing is sampled"
+        )
     # Sample times before the first referee message have no game state: they count as
     # running only if the log turns out to have no referee messages at all.
     running_ticks = 0
@@ -1187,9 +1196,33 @@ def _take(counter, n: int):
         return k
 
 
-def _worker_loop(worker, tasks, counter, out) -> None:
+def _die_with_parent(parent: int | None) -> None:
+    """A worker ends when the process that started it does (killed, SIGTERMed, gone): on
+    Linux the kernel sends it SIGKILL then (PR_SET_PDEATHSIG); and a parent that ended
+    before that was asked is seen here, and the worker ends at once."""
+    import os
+    import signal
+    import sys
+
+    # a forked worker has its parent's SIGTERM handler (SIGTERM as Ctrl-C, for the command):
+    # here SIGTERM, which its parent stops it with, just ends it
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # 1: PR_SET_PDEATHSIG
+        except (OSError, AttributeError):  # pragma: no cover - no prctl: the parent stops us
+            pass
+    if parent is not None and os.getppid() != parent:
+        os._exit(1)
+
+
+def _worker_loop(worker, tasks, counter, out, parent=None) -> None:
     """A worker process: run ``worker`` on the next task left until none is."""
     global _PROGRESS
+    _die_with_parent(parent)
     _PROGRESS = out
     while True:
         k = _take(counter, len(tasks))
@@ -1282,8 +1315,12 @@ def run_parallel(worker, tasks: list, jobs: int, cancel=None, inline=None):
     n = max(1, min(jobs, len(tasks)))
     if inline is not None:
         n -= 1
+    import os
+
     procs = [
-        ctx.Process(target=_worker_loop, args=(worker, tasks, counter, out), daemon=True)
+        ctx.Process(
+            target=_worker_loop, args=(worker, tasks, counter, out, os.getpid()), daemon=True
+        )  # fmt: skip
         for _ in range(n)
     ]
     results: list = [None] * len(tasks)

@@ -85,8 +85,21 @@ def make_window(args=None, settings=None):
     return win
 
 
+def _one_line_warnings() -> None:
+    """Python's warnings (a numpy RuntimeWarning, say) as camplan's one-line warnings on
+    stderr, not Python's two lines with a source line."""
+    import warnings
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        text = str(message).strip().splitlines()
+        sys.stderr.write(f"camplan: warning: {category.__name__}: {text[0] if text else ''}\n")
+
+    warnings.showwarning = show
+
+
 def run(args) -> int:
     """``camplan`` / ``camplan gui``: open the window (or write a screenshot and exit)."""
+    _one_line_warnings()
     screenshot = getattr(args, "screenshot", None)
     headless_run = bool(getattr(args, "save", None))
     for flag in ("optimize", "sweep", "apply", "seed", "restarts"):
@@ -204,7 +217,7 @@ def run_headless(win, args, size=(1500, 950)) -> int:
             raise CamplanError(win.last_error)
     sweep = getattr(args, "sweep", None)
     if sweep:
-        ns = parse_counts(sweep)
+        ns = parse_counts(sweep, "--sweep")
         win.sweep.n_from.setValue(min(ns))
         win.sweep.n_to.setValue(max(ns))
         win.start_sweep()
@@ -247,31 +260,22 @@ def write_screenshot(win, path: str, size=(1500, 950), optimize_n=None) -> int:
 
 
 def write_image(img, path) -> None:
-    """Save a QImage or QPixmap as PNG atomically: a temporary file beside the target
-    (resolved as every output is), renamed over it; removed if anything fails."""
-    import tempfile
+    """Save a QImage or QPixmap as PNG through the core's atomic writer (see
+    :func:`camplan.core._io.atomic_write_files`)."""
+    from PySide6.QtCore import QBuffer, QByteArray, QIODevice
 
-    from camplan.core._io import OutputError, _mode_for, output_target
+    from camplan.core._io import OutputError, atomic_write_files
 
+    data = QByteArray()
+    buf = QBuffer(data)
+    buf.open(QIODevice.OpenModeFlag.WriteOnly)
+    if not img.save(buf, "PNG"):
+        raise CamplanError(f"{path}: could not encode the picture")
+    buf.close()
     try:
-        real = output_target(path)
+        atomic_write_files([(path, bytes(data.data()))])
     except OutputError as e:
         raise CamplanError(str(e)) from None
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{real.name}.", suffix=".png", dir=real.parent)
-    except OSError as e:
-        raise CamplanError(f"{path}: could not write the picture ({e.strerror})") from None
-    os.close(fd)
-    try:
-        os.chmod(tmp, _mode_for(real))  # the target's mode, or the umask's for a new file
-        if not img.save(tmp, "PNG"):
-            raise CamplanError(f"{path}: could not write the picture")
-        os.replace(tmp, real)
-    except OSError as e:
-        raise CamplanError(f"{path}: could not write the picture ({e.strerror})") from None
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 #: Qt messages that say nothing to a user (the offscreen platform has no window manager).

@@ -13,7 +13,7 @@ import os
 from pathlib import Path
 
 import numpy as np
-from PySide6.QtCore import QLineF, QMarginsF, QPointF, QRectF, Qt
+from PySide6.QtCore import QBuffer, QByteArray, QIODevice, QLineF, QMarginsF, QPointF, QRectF, Qt
 from PySide6.QtGui import (
     QBrush,
     QColor,
@@ -511,9 +511,7 @@ def export_crew_sheet(layout, path, title: str = "Camera layout", limits="auto",
 
     Every file is written to a temporary file and renamed.
     """
-    import tempfile
-
-    from camplan.core._io import OutputError, output_target
+    from camplan.core._io import OutputError, atomic_write_files, output_target
 
     if isinstance(limits, str):
         limits = sheet_limits(layout)
@@ -524,11 +522,12 @@ def export_crew_sheet(layout, path, title: str = "Camera layout", limits="auto",
         raise CamplanError(str(e)) from None
     if os.path.realpath(path) in avoid_real:
         raise CamplanError(f"{path}: the sheet would write over an input; choose another name")
-    tmp = path.with_name(f".{path.name}.tmp")
-    written = []
     try:
         if path.suffix.lower() == ".pdf":
-            writer = QPdfWriter(str(tmp))
+            data = QByteArray()
+            buf = QBuffer(data)
+            buf.open(QIODevice.OpenModeFlag.WriteOnly)
+            writer = QPdfWriter(buf)
             writer.setResolution(150)
             writer.setTitle(title)
             writer.setCreator("camplan")
@@ -545,8 +544,11 @@ def export_crew_sheet(layout, path, title: str = "Camera layout", limits="auto",
                 paint_pages(painter, rect, layout, title, writer.newPage, limits)
             finally:
                 painter.end()
-            os.replace(tmp, path)
-            written.append(path)
+            del writer  # the PDF is complete in the buffer once its writer is gone
+            buf.close()
+            if not data.size():
+                raise CamplanError(f"{path}: the sheet could not be drawn")
+            files = [(path, bytes(data.data()))]
         else:
             images = []
 
@@ -566,45 +568,25 @@ def export_crew_sheet(layout, path, title: str = "Camera layout", limits="auto",
                 paint_pages(painter, QRectF(0, 0, *PNG_SIZE), layout, title, next_page, limits)
             finally:
                 painter.end()
-            # Every page's target is checked as an output (never a device, FIFO,
-            # directory or one of the inputs; a symlink's target written through), all
-            # pages are written to temporary files, then all renamed: all or nothing.
-            targets = []
-            for k in range(1, len(images) + 1):
+            files = []
+            for k, im in enumerate(images, start=1):
                 t = path if k == 1 else path.with_name(f"{path.stem}-{k}{path.suffix}")
-                try:
-                    t = output_target(t)
-                except OutputError as e:
-                    raise CamplanError(str(e)) from None
                 if os.path.realpath(t) in avoid_real:
                     raise CamplanError(
                         f"{t}: page {k} of the sheet would write over an input; choose another name"
                     )
-                targets.append(t)
-            temps = []
-            try:
-                for target, im in zip(targets, images):
-                    fd, t = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".png",
-                                             dir=target.parent)  # fmt: skip
-                    os.close(fd)
-                    temps.append(t)
-                    if not im.save(t, "PNG"):
-                        raise CamplanError(f"{target}: the picture could not be written")
-                for target, t in zip(targets, temps):
-                    os.replace(t, target)
-                    written.append(target)
-            except OSError as e:
-                raise CamplanError(
-                    f"{path}: the sheet could not be written ({e.strerror})"
-                ) from None
-            finally:
-                for t in temps:
-                    if os.path.exists(t):
-                        os.unlink(t)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return written
+                data = QByteArray()
+                buf = QBuffer(data)
+                buf.open(QIODevice.OpenModeFlag.WriteOnly)
+                if not im.save(buf, "PNG"):
+                    raise CamplanError(f"{t}: the picture could not be encoded")
+                buf.close()
+                files.append((t, bytes(data.data())))
+        # every page through the core's atomic writer: unpredictable temporary names
+        # (O_EXCL) beside each target, fsync, the mode kept, all or nothing
+        return atomic_write_files(files)
+    except OutputError as e:
+        raise CamplanError(str(e)) from None
 
 
 def run_sheet(args) -> int:

@@ -34,11 +34,11 @@ def run_window(args) -> int:
     return run(args)
 
 
-def draw_picture(picture, path) -> None:
+def draw_picture(picture) -> bytes:
     """A ``--png`` drawn as the window draws the field (Qt is loaded only now)."""
     from camplan.gui.pictures import render
 
-    render(picture, path)
+    return render(picture)
 
 
 def main(argv=None) -> int:

@@ -10,8 +10,8 @@ import os
 import numpy as np
 
 
-def render(picture, path, size=(1400, 1000)) -> None:
-    """Draw ``picture`` and write it to ``path`` (PNG, atomically)."""
+def render(picture, size=(1400, 1000)) -> bytes:
+    """Draw ``picture``: the PNG's bytes."""
     os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")  # a picture needs no display
     from camplan.gui.platform_check import check_platform
 
@@ -23,7 +23,6 @@ def render(picture, path, size=(1400, 1000)) -> None:
     from PySide6.QtGui import QFont
     from PySide6.QtWidgets import QApplication, QLabel, QVBoxLayout, QWidget
 
-    from camplan.core._io import atomic_write_bytes
     from camplan.core.camera import footprint
     from camplan.core.errors import CamplanError
     from camplan.gui.field_view import FieldView
@@ -72,8 +71,8 @@ def render(picture, path, size=(1400, 1000)) -> None:
     buf = QBuffer(data)
     buf.open(QIODevice.OpenModeFlag.WriteOnly)
     if not image.save(buf, "PNG"):
-        raise CamplanError(f"{path}: the picture could not be encoded")
+        raise CamplanError("the picture could not be encoded")
     buf.close()
     page.close()
     page.deleteLater()
-    atomic_write_bytes(path, bytes(data.data()))
+    return bytes(data.data())

@@ -1105,7 +1105,9 @@ def test_an_interrupted_solve_says_the_replay_was_skipped(tmp_path, monkeypatch)
     real = commands._drive
 
     def interrupted(gen, on_progress, cancel):
-        return real(gen, on_progress, cancel)[0], True
+        import signal
+
+        return real(gen, on_progress, cancel)[0], signal.SIGINT  # the signal that stopped it
 
     monkeypatch.setattr(commands, "_drive", interrupted)
     out_path = tmp_path / "l.json"

@@ -13,7 +13,7 @@ import contextlib
 import sys
 import warnings
 
-from camplan.core._io import OutputError
+from camplan.core._io import OutputError, Terminated, terminate_as_interrupt
 from camplan.core.cli.args import EXIT_BAD_INPUT, UsageError, check_outputs, parse_counts
 from camplan.core.cli.parser import build_parser
 from camplan.core.errors import CamplanError
@@ -21,13 +21,13 @@ from camplan.core.errors import CamplanError
 __all__ = ["EXIT_BAD_INPUT", "UsageError", "build_parser", "main", "parse_counts"]
 
 
-def _interrupted(err) -> int:
-    """Ctrl-C outside a solve: one line, exit status 130."""
+def _interrupted(err, terminated: bool = False) -> int:
+    """Ctrl-C (or SIGTERM) outside a solve: one line, exit status 130 (143)."""
     # An object the interrupt left half-built (numba's compiler, say) may complain when it
     # is collected on the way out: the one line below is the whole story.
     sys.unraisablehook = lambda unraisable: None
-    err.write("camplan: interrupted\n")
-    return 130
+    err.write("camplan: terminated (SIGTERM)\n" if terminated else "camplan: interrupted\n")
+    return 143 if terminated else 130
 
 
 def main(argv=None, stdout=None, stderr=None, gui=None, pictures=None) -> int:
@@ -36,8 +36,8 @@ def main(argv=None, stdout=None, stderr=None, gui=None, pictures=None) -> int:
     ``gui`` runs the window: a callable taking the parsed ``gui`` arguments. The core
     never imports the window itself; ``camplan.gui.launch`` passes it in. Without it,
     ``camplan`` alone prints the help. ``pictures`` draws a ``--png``: a callable taking
-    (a :class:`camplan.core.pictures.Picture`, the path); without it a bare heatmap is
-    written, with a warning.
+    a :class:`camplan.core.pictures.Picture` and returning the PNG's bytes; without it a
+    bare heatmap is written, with a warning.
     """
     out = stdout or sys.stdout
     err = stderr or sys.stderr
@@ -80,6 +80,7 @@ def main(argv=None, stdout=None, stderr=None, gui=None, pictures=None) -> int:
         from camplan.core.sampling import set_worker_start
 
         set_worker_start("fork")
+        terminate_as_interrupt()  # SIGTERM stops cleanly, as Ctrl-C does
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
@@ -87,8 +88,8 @@ def main(argv=None, stdout=None, stderr=None, gui=None, pictures=None) -> int:
                 return args.func(args, out, err)
             finally:
                 _report_warnings(caught, err)
-    except KeyboardInterrupt:  # outside a solve (reading, writing): nothing half-done is kept
-        return _interrupted(err)
+    except KeyboardInterrupt as e:  # outside a solve (reading, writing): nothing half-done kept
+        return _interrupted(err, isinstance(e, Terminated))
     except CamplanError as e:
         err.write(f"camplan: error: {e}\n")
         return EXIT_BAD_INPUT

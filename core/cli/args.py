@@ -38,8 +38,8 @@ def floats(text: str, name: str, counts: tuple[int, ...]) -> list[float]:
     return vals
 
 
-def parse_counts(text: str) -> list[int]:
-    """'2-9' -> [2, ..., 9]; '2,4,6' -> [2, 4, 6]; '5' -> [5]."""
+def parse_counts(text: str, option: str = "--cameras") -> list[int]:
+    """'2-9' -> [2, ..., 9]; '2,4,6' -> [2, 4, 6]; '5' -> [5]; an error names ``option``."""
     from camplan.core.model import MAX_CAMERAS
 
     out: list[int] = []
@@ -58,8 +58,8 @@ def parse_counts(text: str) -> list[int]:
                 out.append(_count(part))
     except ValueError:
         raise UsageError(
-            f"--cameras {text[:60]!r}: expected counts from 1 to {MAX_CAMERAS}: a count, a "
-            "range like 2-9 or a list like 2,4,6"
+            f"{option} {text[:60]!r}: expected counts from 1 to {MAX_CAMERAS}: a count, a "
+            "range like 2-9 or a list like 2,4,6 (low to high)"
         ) from None
     return out
 
@@ -91,12 +91,33 @@ def parse_settings(pairs: list[str]) -> dict:
     return out
 
 
+#: Options whose value is a name or numbers: given empty ('--plan ""'), they are refused
+#: rather than read as not given.
+NON_EMPTY = ("plan", "distribution", "camera", "fov", "resolution", "pitch_range", "yaw_range",
+             "orientation", "height_range", "coverage_area")  # fmt: skip
+
+
+def check_not_empty(args) -> None:
+    """Refuse an option given with an empty value (UsageError naming it), and a raster
+    step that is not positive."""
+    for name in NON_EMPTY:
+        v = getattr(args, name, None)
+        if isinstance(v, str) and not v.strip():
+            raise UsageError(f"--{name.replace('_', '-')}: an empty value was given")
+    step = getattr(args, "grid_step", None)
+    if step is not None and not step > 0:
+        raise UsageError(
+            f"--grid-step {step:g}: the raster step (grid_step) must be a positive number of mm"
+        )
+
+
 def plan_from_args(args, err, with_mounting: bool = True):
     """The plan the options describe: ``--plan``'s, with every option given applied.
 
     Returns (plan, the optic for cameras the solver adds, or None for the plan's own).
     """
 
+    check_not_empty(args)
     if args.uniform and args.distribution:
         raise UsageError("give either --distribution FILE or --uniform, not both")
     dist = Distribution.load(args.distribution) if args.distribution else None
@@ -118,7 +139,8 @@ def plan_from_args(args, err, with_mounting: bool = True):
         grid_step = None
     kw: dict = {}
     if base is None:
-        base = Plan(Scenario.from_preset(args.preset or "f180-2006", grid_step=grid_step or 50.0))
+        step = 50.0 if grid_step is None else grid_step
+        base = Plan(Scenario.from_preset(args.preset or "f180-2006", grid_step=step))
         grid_step = None
     elif args.preset:
         kw["preset"] = args.preset

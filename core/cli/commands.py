@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from camplan.core._io import strict_json
+from camplan.core._io import Terminated, strict_json
 from camplan.core.cli.args import (
     UsageError,
     floats,
@@ -32,6 +32,7 @@ from camplan.core.cli.reports import (
     tolerance_text,
 )
 from camplan.core.distribution import Distribution, grid_csv
+from camplan.core.errors import CamplanError
 from camplan.core.layout import Layout
 from camplan.core.scenario import Scenario
 from camplan.core.views import SOLVER_SLACK_MM
@@ -40,8 +41,8 @@ from camplan.core.words import COVERAGE_HINT, mm, plural
 
 @contextlib.contextmanager
 def _ctrl_c_cancels(cancel):
-    """While inside: Ctrl-C sets ``cancel`` instead of raising (yields the list that
-    records it); a second Ctrl-C raises KeyboardInterrupt at once.
+    """While inside: Ctrl-C or SIGTERM sets ``cancel`` instead of raising (yields the list
+    that records the signals); a second one raises KeyboardInterrupt (Terminated) at once.
 
     Ctrl-C does not raise inside a kernel (numba cannot unwind through one: the
     interrupt would surface as a SystemError and lose the result): the solvers read
@@ -52,28 +53,35 @@ def _ctrl_c_cancels(cancel):
 
     def handler(signum, frame):
         if hit:
-            raise KeyboardInterrupt
+            raise Terminated if signum == signal.SIGTERM else KeyboardInterrupt
         hit.append(signum)
         cancel.set()
 
-    old = signal.signal(signal.SIGINT, handler) if main else None
+    old = {}
+    if main:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            old[sig] = signal.signal(sig, handler)
     try:
         yield hit
     finally:
-        if main:
-            signal.signal(signal.SIGINT, old)
+        for sig, h in old.items():
+            signal.signal(sig, h)
 
 
 def _drive(gen, on_progress, cancel):
-    """Run a solver generator to its end; returns (its result, whether Ctrl-C stopped it:
-    see :func:`_ctrl_c_cancels`)."""
+    """Run a solver generator to its end; returns (its result, the signal that stopped it
+    or 0: see :func:`_ctrl_c_cancels`)."""
     with _ctrl_c_cancels(cancel) as hit:
         try:
             while True:
                 p = next(gen)
                 on_progress(p)
         except StopIteration as stop:
-            return stop.value, bool(hit)
+            return stop.value, (hit[0] if hit else 0)
+
+
+def _stopped_words(signum: int) -> str:
+    return "terminated (SIGTERM)" if signum == signal.SIGTERM else "interrupted"
 
 
 # -- commands -------------------------------------------------------------------------------
@@ -109,7 +117,7 @@ def cmd_optimize(args, out, err) -> int:
     printer.done(
         f"{plural(result.restarts, 'restart')}, {result.iterations} iterations in "
         f"{result.elapsed_s:.2f} s"
-        + ("; interrupted, best so far kept" if result.cancelled else "")
+        + (f"; {_stopped_words(interrupted)}, best so far kept" if result.cancelled else "")
     )
     pol = result.polish
     if pol and pol.get("evaluations"):
@@ -148,10 +156,14 @@ def cmd_optimize(args, out, err) -> int:
                 "layout and every single failure\n"
             )
     _write_outputs(layout, args, out, extra_text)
-    return 130 if interrupted else 0
+    if interrupted:  # said even with --quiet: what was kept, and where
+        where = f", written to {args.out}" if getattr(args, "out", None) else ""
+        err.write(f"camplan: {_stopped_words(interrupted)}: the best layout so far{where}\n")
+        return 128 + interrupted
+    return 0
 
 
-def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
+def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, int]:
     """--replay-log: rank the restart layouts by replayed lost share and polish the best,
     by the compass search or by the smoothed share's descent (--replay-method). Returns
     (the layout, whether Ctrl-C stopped it): stopped while the logs are read, the E'''
@@ -168,9 +180,11 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
     try:
         data = _replay_data(args.replay_log, args, err, plan.scenario.model.z_R,
                             plan.scenario.field)  # fmt: skip
-    except KeyboardInterrupt:
-        printer.done("replay: interrupted while reading the logs; the best E''' layout kept")
-        return solved.layout, True
+    except KeyboardInterrupt as e:
+        signum = signal.SIGTERM if isinstance(e, Terminated) else signal.SIGINT
+        printer.done(f"replay: {_stopped_words(signum)} while reading the logs; the best E''' "
+                     "layout kept")  # fmt: skip
+        return solved.layout, int(signum)
     method = getattr(args, "replay_method", None) or "compass"
     mirror = (getattr(args, "replay_mirror", None) or "on") == "on"
     cancel = threading.Event()
@@ -213,7 +227,7 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
         f"{100 * choice.lost_share:.2f} % ({_holes(len(out.report.holes), True)}) "
         f"after ranking {ranked_words(choice.ranked)} "
         f"and {how}{grid_words(choice.polish)}{mirror_words(choice.polish)}"
-        + ("; interrupted, best so far kept" if hit else "")
+        + (f"; {_stopped_words(hit[0])}, best so far kept" if hit else "")
     )
     printer.done(
         f"replay: the layout chosen has E''' = {choice.value:.4f} mm "
@@ -221,7 +235,7 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, bool]:
     )
     if choice.worse_than_current:  # said even with --quiet: never a silent worsening
         err.write(f"camplan: REPLAYS WORSE THAN THE PLAN'S LAYOUT: {current_words(choice)}\n")
-    return out, bool(hit)
+    return out, (int(hit[0]) if hit else 0)
 
 
 def _holes(n: int, always: bool = False) -> str:
@@ -231,11 +245,27 @@ def _holes(n: int, always: bool = False) -> str:
     return f" ({n} coverage holes)" if n else ""
 
 
+def _log_field(venue, found, log):
+    """The field a log's geometry gives; a geometry that gives none camplan can use is an
+    error naming the log."""
+    try:
+        return venue.field_from_geometry(found.field_size)
+    except CamplanError as e:
+        raise UsageError(
+            f"{log}: its field geometry gives no field camplan can use ({e})"
+        ) from None
+
+
 def _write_outputs(layout: Layout, args, out, extra_text: str = "") -> None:
+    files = []  # all or nothing: a full disk on the CSV leaves the layout file as it was
     if getattr(args, "out", None):
-        layout.save(args.out)
+        files.append((args.out, layout.to_json(args.out).encode("utf-8")))
     if getattr(args, "csv", None):
-        layout.save_csv(args.csv)
+        files.append((args.csv, layout.to_csv().encode("utf-8")))
+    if files:
+        from camplan.core._io import atomic_write_files
+
+        atomic_write_files(files)
     if args.json:
         out.write(layout.to_json())
     else:
@@ -320,7 +350,7 @@ def _layout_from_log(args, dist, err) -> Layout:
             f"{log}: the log has no camera calibration with "
             "derived_camera_world_tx/ty/tz: no cameras to score"
         )
-    log_field = venue.field_from_geometry(found.field_size)
+    log_field = _log_field(venue, found, args.cameras_from_log)
     if args.preset:
         sc = Scenario.from_preset(args.preset, distribution=dist)
         if log_field is not None:
@@ -427,20 +457,20 @@ def cmd_logs_info(args, out, err) -> int:
     return 0
 
 
-def _write_picture(args, err, picture) -> None:
-    """``--png``: the picture as the window draws it (the renderer ``camplan`` hands in),
-    else the bare heatmap, said."""
+def _picture_png(args, err, picture) -> bytes:
+    """``--png``'s bytes: the picture as the window draws it (the renderer ``camplan``
+    hands in), else the bare heatmap, said."""
     draw = getattr(args, "pictures", None)
     if draw is not None:
-        draw(picture, args.png)
-        return
-    from camplan.core.png import write_heatmap
+        return draw(picture)
+    from camplan.core.png import colourise, encode_png
 
-    write_heatmap(args.png, picture.layer.grid - picture.layer.vmin)
     err.write(
         f"camplan: warning: {args.png}: a bare heatmap (no field lines, axes or colour bar): "
         "run the `camplan` command for the window's drawing\n"
     )
+    img = colourise(np.asarray(picture.layer.grid - picture.layer.vmin).T[::-1])
+    return encode_png(np.repeat(np.repeat(img, 4, axis=0), 4, axis=1))
 
 
 def cmd_distribution(args, out, err) -> int:
@@ -456,7 +486,7 @@ def cmd_distribution(args, out, err) -> int:
     kwargs = {} if args.grid_step is None else {"grid_step": args.grid_step}
     if args.preset == "from-log":
         found = venue.scan_geometry(args.logs[0])
-        fld = venue.field_from_geometry(found.field_size)
+        fld = _log_field(venue, found, args.logs[0])
         if fld is None:
             raise UsageError(
                 f"{args.logs[0]}: --preset from-log, but the log has no field geometry"
@@ -485,15 +515,17 @@ def cmd_distribution(args, out, err) -> int:
     dist = result.distribution
     dist.meta["warnings"] = result.warnings
     dist.meta["field"] = fld.to_dict()
-    dist.save(args.out)
+    from camplan.core._io import atomic_write_files
+
+    files = [(args.out, dist.to_bytes())]  # all or nothing
     if args.png:
         from camplan.core.pictures import distribution_picture
 
-        _write_picture(args, err, distribution_picture(dist, fld, list(args.logs)))
+        files.append((args.png, _picture_png(args, err, distribution_picture(
+            dist, fld, list(args.logs)))))  # fmt: skip
     if args.csv:
-        from camplan.core._io import atomic_write_text
-
-        atomic_write_text(args.csv, grid_csv(dist))
+        files.append((args.csv, grid_csv(dist).encode("utf-8")))
+    atomic_write_files(files)
     for w in result.warnings:
         err.write(f"camplan: warning: {w}\n")
     doc = {
@@ -565,7 +597,10 @@ def cmd_replay(args, out, err) -> int:
             assert venue_sc is not None  # replay without layouts is --venue on a preset
             plan = Plan(venue_sc)
         cams = None if plans else replayed.venue_cameras
-        _write_picture(args, err, replay_picture(plan, result, list(args.log), cams))
+        from camplan.core._io import atomic_write_files
+
+        atomic_write_files([(args.png, _picture_png(args, err, replay_picture(
+            plan, result, list(args.log), cams)))])  # fmt: skip
     out.write(strict_json(doc) + "\n" if args.json else replay_text(doc))
     return 0
 
@@ -639,11 +674,19 @@ def cmd_sweep(args, out, err) -> int:
     done = [r.n for r in table.rows]
     printer.done(
         f"swept N = {done[0]}..{done[-1]}"
-        + ("; interrupted: the counts solved so far are kept" if interrupted else "")
+        + (
+            f"; {_stopped_words(interrupted)}: the counts solved so far are kept"
+            if interrupted
+            else ""
+        )  # fmt: skip
     )
     if args.out:
         from camplan.core._io import atomic_write_text
 
         atomic_write_text(args.out, strict_json(doc) + "\n")
     out.write(strict_json(doc) + "\n" if args.json else sweep_text(table))
-    return 130 if interrupted else 0
+    if interrupted:
+        where = f", written to {args.out}" if args.out else ""
+        err.write(f"camplan: {_stopped_words(interrupted)}: the counts solved so far{where}\n")
+        return 128 + interrupted
+    return 0

@@ -16,6 +16,7 @@ from PySide6.QtWidgets import (
 )
 
 from camplan.core.model import MAX_CAMERAS
+from camplan.core.validate import MAX_RESTARTS
 from camplan.gui.panels._widgets import ispin
 
 
@@ -30,7 +31,7 @@ class OptimisePanel(QWidget):
         lay = QVBoxLayout(self)
         form = QFormLayout()
         self.n = ispin(1, MAX_CAMERAS, 9, "Number of cameras, fixed ones included")
-        self.restarts = ispin(1, 10_000, 16, "Random starts; the best result is kept")
+        self.restarts = ispin(1, MAX_RESTARTS, 16, "Random starts; the best result is kept")
         self.seed = ispin(0, 2**31 - 1, 0, "Seed of the random starts (same seed, same layout)")
         form.addRow("Cameras", self.n)
         form.addRow("Restarts", self.restarts)
