@@ -317,7 +317,6 @@ def _why_nothing(summaries: list, opts) -> str:
         return ""
     duration = sum(sm.duration_s for sm in summaries)
     running = sum(sm.running_s for sm in summaries)
-    samples = sum(int((sm.samples or {}).get("counted", 0)) for sm in summaries)
     if duration <= 0:
         return ("they hold no stretch of time to sample (one timestamp, or timestamps that "
                 "never go forward)")  # fmt: skip
@@ -325,7 +324,7 @@ def _why_nothing(summaries: list, opts) -> str:
         return (f"they hold {duration:.1f} s of logged time but none of it running (the referee "
                 "never leaves a stop, halt or timeout): --all-time counts all of it")  # fmt: skip
     used = {sm.source_used for sm in summaries}
-    if samples and "tracker" in used:
+    if "tracker" in used:
         return ("the tracker's packets gave no robot on the raster (no robots, or positions "
                 "that are not numbers): --source vision reads the cameras' own")  # fmt: skip
     if getattr(opts, "team", None) not in (None, "all"):

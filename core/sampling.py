@@ -184,6 +184,12 @@ class _Sampler:
                     self.points.add(state_id, colour, xy)
 
 
+def _finite_points(sampler) -> int:
+    """How many finite robot positions ``sampler``'s samples hold."""
+    xy = sampler.points.array()
+    return int(np.isfinite(xy).all(axis=1).sum()) if len(xy) else 0
+
+
 class _Points:
     """The samples' groups and (x, y) float64 positions, packed as they come (8 bytes a
     number: a long log's samples take a few MB)."""
@@ -895,6 +901,12 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
         used = tracker
     else:
         used = tracker if tracker.packets else vision
+        if used is tracker and not _finite_points(tracker) and _finite_points(vision):
+            # the tracker's packets gave no position camplan can use (none, or not numbers):
+            # the cameras' own are taken instead, and it is said
+            used = vision
+            reader._warn("the tracker's packets give no robot positions (none, or not "
+                         "numbers): the cameras' detections are used (--source auto)")  # fmt: skip
     used_name = "tracker" if used is tracker else "vision"
     summary = LogSummary(path=path, compressed=reader.compressed)
     summary.sha256 = reader.sha256()

@@ -425,3 +425,35 @@ def test_random_damage_to_a_distribution_file_gives_only_our_error(tmp_path):
             assert "\n" not in str(e) and str(bad) in str(e)
             outcomes["refused"] += 1
     assert outcomes["refused"] > 300  # most damage is found (the CRCs)
+
+
+def test_auto_does_not_pick_a_tracker_without_positions(tmp_path):
+    """Before: --source auto took the tracker whenever the log had its packets, and a
+    tracker whose positions are NaN gave 'no robot positions were counted'."""
+    import struct
+
+    from camplan.resources import ssl_tracker_pb2
+
+    src = SimGame(duration_s=3.0, tracker=True).write(tmp_path / "g.log").read_bytes()
+    out, pos = bytearray(src[:16]), 16  # the file header as it is
+    while pos + 16 <= len(src):
+        ts, kind, size = struct.unpack(">qii", src[pos : pos + 16])
+        payload = src[pos + 16 : pos + 16 + size]
+        if kind == 5:  # a tracker packet: its robots' positions made not numbers
+            pkt = ssl_tracker_pb2.TrackerWrapperPacket.FromString(payload)
+            for r in pkt.tracked_frame.robots:
+                r.pos.x = r.pos.y = float("nan")
+            payload = pkt.SerializeToString()
+        out += struct.pack(">qii", ts, kind, len(payload)) + payload
+        pos += 16 + size
+    nan_log = tmp_path / "nan.log"
+    nan_log.write_bytes(bytes(out))
+    code, stdout, err = run("distribution", str(nan_log), "--out", str(tmp_path / "d.npz"),
+                            "--json", "--no-cache")  # fmt: skip
+    assert code == 0, err
+    doc = json.loads(stdout)
+    assert doc["samples"] > 0
+    assert "the tracker's packets give no robot positions" in err
+    code, _, err = run("distribution", str(nan_log), "--source", "tracker", "--out",
+                       str(tmp_path / "e.npz"), "--no-cache")  # fmt: skip
+    assert code == 2 and "--source vision" in err
