@@ -457,3 +457,44 @@ def test_auto_does_not_pick_a_tracker_without_positions(tmp_path):
     code, _, err = run("distribution", str(nan_log), "--source", "tracker", "--out",
                        str(tmp_path / "e.npz"), "--no-cache")  # fmt: skip
     assert code == 2 and "--source vision" in err
+
+
+def test_a_permission_error_on_a_distribution_is_named(tmp_path, monkeypatch):
+    """Before: 'not a .npz (zip) archive' (tests run as root, who may read anything: the
+    error is made the way the OS gives it)."""
+    import camplan.core.distribution as distribution
+
+    path = _npz(tmp_path)
+
+    def refuse(*args, **kwargs):
+        raise PermissionError(13, "Permission denied", str(path))
+
+    monkeypatch.setattr(distribution.zipfile, "ZipFile", refuse)
+    with pytest.raises(FileFormatError, match="cannot be opened \\(Permission denied\\)"):
+        Distribution.load(path)
+
+
+def test_a_logs_geometry_that_gives_no_field_names_the_log(tmp_path):
+    """Before: --preset from-log with geometry camplan cannot use gave the Field's error
+    ('defense_width: ...') without naming the log."""
+    from camplan.core.logs import VISION_2014, LogWriter
+    from camplan.resources import ssl_vision_pb2
+
+    t0 = 1_700_000_000 * 10**9
+    path = tmp_path / "geo.log"
+    with LogWriter(path) as w:
+        for f in range(120):
+            ts = t0 + f * 16_666_667
+            pkt = ssl_vision_pb2.SSL_WrapperPacket()
+            if f % 60 == 0:
+                g = pkt.geometry.field
+                g.field_length, g.field_width = 10, 9000  # as a legacy packet misread gives
+                g.penalty_area_depth, g.penalty_area_width = 1000, 2000
+            det = pkt.detection
+            det.frame_number, det.camera_id, det.t_capture, det.t_sent = f, 0, ts / 1e9, ts / 1e9
+            r = det.robots_blue.add()
+            r.robot_id, r.x, r.y, r.confidence, r.pixel_x, r.pixel_y = 1, 100.0, 100.0, 0.9, 1, 1
+            w.write(ts, VISION_2014, pkt)
+    code, _, err = run("distribution", str(path), "--preset", "from-log", "--all-time",
+                       "--out", str(tmp_path / "d.npz"), "--no-cache")  # fmt: skip
+    assert code == 2 and str(path) in err and "field geometry" in err, err
