@@ -256,12 +256,13 @@ def _read_npz(path: Path) -> dict:
                 ) from None
         infos = {i.filename: i for i in zf.infolist()}
         wanted = [infos[k + ".npy"] for k in NPZ_MEMBERS if k + ".npy" in infos]
-        for info in wanted:  # each member's own limit first: the error names it
-            key = info.filename[: -len(".npy")]
+        for member in wanted:  # each member's own limit first: the error names it
+            key = member.filename[: -len(".npy")]
             limit = MAX_META_BYTES if key == "meta" else MAX_NPZ_MEMBER_BYTES
-            if info.file_size > limit + 1024:
+            if member.file_size > limit + 1024:
                 raise FileFormatError(
-                    path, f"member {key!r} holds {info.file_size} bytes, over the limit of {limit}"
+                    path,
+                    f"member {key!r} holds {member.file_size} bytes, over the limit of {limit}",
                 )
         total = sum(i.file_size for i in wanted)
         if total > MAX_NPZ_TOTAL_BYTES:

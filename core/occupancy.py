@@ -321,8 +321,13 @@ def _why_nothing(summaries: list, opts) -> str:
         return ("they hold no stretch of time to sample (one timestamp, or timestamps that "
                 "never go forward)")  # fmt: skip
     if opts.running_only and running <= 0:
-        return (f"they hold {duration:.1f} s of logged time but none of it running (the referee "
-                "never leaves a stop, halt or timeout): --all-time counts all of it")  # fmt: skip
+        from camplan.core.referee import no_running_time
+
+        states: dict = {}
+        for sm in summaries:
+            for k, v in (getattr(sm, "referee_states", None) or {}).items():
+                states[k] = states.get(k, 0.0) + v
+        return f"they hold {duration:.1f} s of logged time, but " + no_running_time(states)
     used = {sm.source_used for sm in summaries}
     if "tracker" in used:
         return ("the tracker's packets gave no robot on the raster (no robots, or positions "

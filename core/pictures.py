@@ -101,10 +101,10 @@ def distribution_picture(dist: Distribution, fld: Field, inputs: list) -> Pictur
     )
 
 
-def replay_picture(plan: Any, result: Any, logs: list, cameras=None) -> Picture:
+def replay_picture(plan: Any, result: Any, logs: list, cameras=None, optics=None) -> Picture:
     """Where the ball was lost in the replay of ``logs`` against ``plan``'s cameras
-    (``result``: its ReplayResult; ``cameras``: the cameras drawn instead, e.g. a
-    venue's)."""
+    (``result``: its ReplayResult; ``cameras`` and their ``optics``: the cameras drawn
+    instead, e.g. a venue's as calibrated)."""
     sc = plan.scenario
     layer, _ = loss_layer(result.loss_map, sc.raster)
     names = ", ".join(str(p).rsplit("/", 1)[-1] for p in logs[:3])
@@ -116,7 +116,8 @@ def replay_picture(plan: Any, result: Any, logs: list, cameras=None) -> Picture:
         "counted samples"
     )
     cams = plan.cameras if cameras is None else np.asarray(cameras, float)
-    optics = tuple(plan.optics) if cameras is None else None
+    optics = tuple(plan.optics) if cameras is None else (
+        None if optics is None else tuple(optics))  # fmt: skip
     return Picture(
         sc.field,
         sc.raster,

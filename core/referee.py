@@ -30,6 +30,38 @@ STAGE_NAMES = [
 ]
 
 
+COMMAND_NAMES = [
+    "HALT", "STOP", "NORMAL_START", "FORCE_START", "PREPARE_KICKOFF_YELLOW",
+    "PREPARE_KICKOFF_BLUE", "PREPARE_PENALTY_YELLOW", "PREPARE_PENALTY_BLUE",
+    "DIRECT_FREE_YELLOW", "DIRECT_FREE_BLUE", "INDIRECT_FREE_YELLOW", "INDIRECT_FREE_BLUE",
+    "TIMEOUT_YELLOW", "TIMEOUT_BLUE", "GOAL_YELLOW", "GOAL_BLUE", "BALL_PLACEMENT_YELLOW",
+    "BALL_PLACEMENT_BLUE",
+]  # fmt: skip
+
+
+def state_words(stage, command) -> str:
+    """'NORMAL_FIRST_HALF, TIMEOUT_YELLOW': a referee state by its names."""
+
+    def name(names, v, what):
+        if v is None:
+            return f"no {what}"
+        return names[v] if 0 <= v < len(names) else f"{what} {v}"
+
+    return f"{name(STAGE_NAMES, stage, 'stage')}, {name(COMMAND_NAMES, command, 'command')}"
+
+
+def no_running_time(states: dict) -> str:
+    """Why no time counted, in words: the referee states the logs hold (``states``:
+    seconds per state, as LogSummary.referee_states) and what counts them."""
+    states = {k: v for k, v in states.items() if round(v, 1) > 0}
+    named = "; ".join(f"{k} {v:.1f} s" for k, v in
+                      sorted(states.items(), key=lambda kv: -kv[1])[:4])  # fmt: skip
+    more = f" and {len(states) - 4} more" if len(states) > 4 else ""
+    return ("none of the logged time is running game time (the referee never leaves a "
+            "stop, halt or timeout" + (f": {named}{more}" if named else "")
+            + "): --all-time counts all of it")  # fmt: skip
+
+
 class GameState:
     def __init__(self):
         self.seen = False

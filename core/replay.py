@@ -20,13 +20,12 @@ from typing import Any
 import numpy as np
 
 from camplan.core import _kernels
-from camplan.core.camera import Lens
 from camplan.core.constraints import Constraints, Parametrisation, step_scale
 from camplan.core.errors import CamplanError, ParameterError
-from camplan.core.referee import BLUE, YELLOW
+from camplan.core.referee import BLUE, YELLOW, no_running_time
 from camplan.core.sampling import LoadProgress, LogSummary, OccupancyOptions, read_log_steps
 from camplan.core.scenario import Scenario
-from camplan.core.views import Optic, camera_inputs, optics_list, view_report
+from camplan.core.views import camera_inputs, optics_list, view_report
 
 
 @dataclass
@@ -46,6 +45,9 @@ class ReplayData:
     sources: list = field(default_factory=list)  # per log: "vision" or "tracker"
     paths: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
+    all_time: bool = False  # every sample time counts, not only running game time
+    # the logs' logged time per referee state (LogSummary.referee_states, added up)
+    referee_states: dict = field(default_factory=dict)
 
     @property
     def samples(self) -> int:
@@ -204,6 +206,7 @@ def replay_steps(
     logs: list = []
     sources: list = []
     warnings: list = []
+    states: dict = {}
     once: set = set()
     for p in paths:
         if p.resolve() in once:
@@ -227,6 +230,8 @@ def replay_steps(
         used, blocks, summary = got
         occ = _Read(summary)
         warnings.extend(occ.summary.warnings)
+        for k, v in (occ.summary.referee_states or {}).items():
+            states[k] = states.get(k, 0.0) + v
         diffs = []
         if field is not None and occ.summary.field_geometry:  # the field's size: what says
             size = {k: occ.summary.field_geometry.get(k) for k in _SIZE}  # another field
@@ -262,7 +267,9 @@ def replay_steps(
         sl = slice(at, at + n)
         t_s[sl] = (blk.t - t0) / 1e9
         log[sl] = i
-        running[sl] = np.where(blk.running < 0, pre, blk.running > 0)
+        # --all-time (opts.running_only off): every sample time counts, whatever the referee
+        running[sl] = True if not opts.running_only else np.where(blk.running < 0, pre,
+                                                                   blk.running > 0)  # fmt: skip
         ball[sl] = blk.ball
         ok[sl] = blk.ok
         nrob[sl] = blk.nrob
@@ -281,6 +288,8 @@ def replay_steps(
         sources=sources,
         paths=logs,
         warnings=warnings,
+        all_time=not opts.running_only,
+        referee_states=states,
     )
 
 
@@ -417,11 +426,15 @@ class ReplayResult:
     dropouts_per_minute: float = 0.0  # per minute of running time
     dropout_s: float = DROPOUT_S
     running_s: float = 0.0
+    # when no sample counted: why, in words ("" otherwise); lost_share is then no figure
+    uncounted: str = ""
 
     def to_dict(self) -> dict:
         return {
             "name": self.name,
-            "lost_share": self.lost_share,
+            # 0 of 0 is not 0 %: no figure when nothing counted, and why
+            "lost_share": self.lost_share if self.counted_samples else None,
+            **({"not_counted_because": self.uncounted} if not self.counted_samples else {}),
             "lost_samples": self.lost_samples,
             "counted_samples": self.counted_samples,
             "ball_in_robot_share": self.ball_in_robot_share,
@@ -502,6 +515,16 @@ def replay(
         np.add.at(loss, (i[okm], j[okm]), 1.0)
     shares = seen[counted].mean(axis=0) if k else np.zeros(n)
     n_known = int(known.sum())
+    why = ""
+    if not k:
+        if not len(data.running):
+            why = "the logs gave no sample time"
+        elif not data.running.any():
+            why = no_running_time(data.referee_states)
+        elif not n_known:
+            why = "no camera of the logs saw the ball at a running sample time"
+        else:
+            why = "the ball lay inside a robot at every sample where it was seen"
     return ReplayResult(
         name,
         float(lost.sum() / k) if k else 0.0,
@@ -517,6 +540,7 @@ def replay(
         dropouts_per_minute=float(dropouts / (running_s / 60.0)) if running_s > 0 else 0.0,
         dropout_s=dropout_s,
         running_s=running_s,
+        uncounted=why,
     )
 
 
@@ -1282,28 +1306,3 @@ def _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages, smoot
         if holes <= max_holes and lost < best_l:
             best_c, best_l = c.copy(), lost
     return best_c, best_l
-
-
-def venue_cameras(scan):
-    """The venue's cameras from a log's calibration: (ids, cameras (N, 3), optics)."""
-
-    ids = sorted(scan.calibrations)
-    lenses = venue_optics(scan)
-    cams = np.array([scan.calibrations[i] for i in ids], dtype=float)
-    return ids, cams, [lenses.get(i, Optic()) for i in ids]
-
-
-def venue_optics(scan) -> dict:
-    """Lenses of the venue's cameras from their calibration (focal length, image size)."""
-
-    out = {}
-    for cid, (f, w, h) in getattr(scan, "intrinsics", {}).items():
-        if f and w and h:
-            out[cid] = Optic(
-                Lens(
-                    float(np.degrees(2 * np.arctan(w / 2 / f))),
-                    float(np.degrees(2 * np.arctan(h / 2 / f))),
-                    (int(w), int(h)),
-                )
-            )
-    return out

@@ -37,7 +37,9 @@ import numpy as np
 from camplan.core.errors import ParameterError
 
 #: Bumped whenever what the samples contain or mean changes: older entries are not read.
-FORMAT = 1
+# 2: the 2010 stream read with its own geometry, each frame once; summaries name the
+# streams and the referee states
+FORMAT = 2
 MAGIC = b"CAMPLAN-SAMPLES\n"
 DEFAULT_MAX_BYTES = 1 << 30
 #: A larger entry is not a cache entry of camplan's (a match at 10 Hz takes a few MB).

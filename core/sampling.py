@@ -42,11 +42,13 @@ from camplan.core.logs import (
     REFEREE,
     TRACKER,
     TRACKER_HEAD,
+    VISION_2010,
     VISION_2014,
     VISION_HEAD,
     VISION_TYPES,
     LogReader,
     Undecodable,
+    vision_packet,
 )
 from camplan.core.model import Raster
 from camplan.core.referee import (  # noqa: F401
@@ -55,11 +57,12 @@ from camplan.core.referee import (  # noqa: F401
     STAGE_NAMES,
     YELLOW,
     GameState,
+    state_words,
     text,
 )
 from camplan.core.samplecache import LogSamples, SampleCache
 from camplan.core.validate import number
-from camplan.core.venue import geometry_of
+from camplan.core.venue import geometry_of, merged_field
 from camplan.resources import ssl_tracker_pb2, ssl_vision_pb2
 
 SOURCES = ("auto", "vision", "tracker")
@@ -112,6 +115,7 @@ class LoadProgress:
     bytes_read: int
     total_bytes: int
     messages: int
+    cached: bool = False  # the samples of an earlier read of the same bytes were taken
 
 
 class Grid:
@@ -476,6 +480,11 @@ class LogSummary:
     samples: dict = field(default_factory=dict)  # counted / dropped by reason
     field_geometry: dict | None = None
     warnings: list = field(default_factory=list)
+    # where the cameras' frames came from: {"used": {camera id (text): "vision-2014" or
+    # "vision-2010"}, "duplicates": frames of the other stream skipped}
+    vision_streams: dict = field(default_factory=dict)
+    # logged time (s) per referee state, "STAGE, COMMAND" (see referee.state_words)
+    referee_states: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -543,7 +552,9 @@ def sample_log_steps(
             found = cache.get(sha, key_opts, notes, check=lambda s: _samples_problem(s, sha))
             if found is not None:
                 size = reader.total_bytes
-                yield LoadProgress(str(path), index, files, size, size, 0)
+                total = (found.summary.get("messages") or {}).get("total", 0)
+                yield LoadProgress(str(path), index, files, size, size,
+                                   int(total) if isinstance(total, int) else 0, True)  # fmt: skip
                 return _as_read_from(found, str(path))
         samples = yield from _read(reader, opts, index, files, every, None)
     finally:
@@ -588,6 +599,8 @@ _SUMMARY_TYPES: dict[str, Any] = {
     "samples": dict,
     "field_geometry": (dict, type(None)),
     "warnings": list,
+    "vision_streams": dict,
+    "referee_states": dict,
 }
 _TEAM_KEYS = ("yellow_s", "blue_s", "positive_half_s", "negative_half_s", "unknown_half_s")
 
@@ -642,15 +655,16 @@ def sampling_key(opts: OccupancyOptions) -> dict:
     return {"source": opts.source, "rate_hz": opts.rate_hz, "staleness_s": opts.staleness_s}
 
 
-def _geometry(payload, calib, und, msg):
-    """The field size of a vision packet with geometry (its calibrations go to
-    ``calib``), or None; an undecodable one is counted."""
+def _geometry(payload, calib, und, msg, raw=None):
+    """The field size of a vision packet with geometry (either stream: a legacy packet's
+    is converted; its calibrations go to ``calib`` and, whole, to ``raw``), or None; an
+    undecodable one is counted."""
     try:
-        geo = ssl_vision_pb2.SSL_WrapperPacket.FromString(payload).geometry
+        geo = vision_packet(payload, msg[1]).geometry
     except DecodeError:
         und.later(msg[1], msg[2])
         return None
-    return geometry_of(geo, calib, {})
+    return geometry_of(geo, calib, {}, raw)
 
 
 #: While a log is read, the cyclic garbage collector runs every this many new objects, not
@@ -714,6 +728,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
     first_t = last_t = None
     counted: Counter = Counter()  # state id -> sample times in it (empty ones too)
     ticked: Counter = Counter()  # state id -> sample times taken in it
+    referee_ticks: Counter = Counter()  # (stage, command) or None -> sample times
     n = 0
     path = str(reader.path)
 
@@ -743,6 +758,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
         sid = current_state()
         counted[sid] += 1
         ticked[sid] += 1
+        referee_ticks[(state.stage, state.command) if state.seen else None] += 1
         if collect is not None:
             collect(t, state.running() if state.seen else None, vision, tracker)
         vision.sample(t, stale_ns, sid)
@@ -757,8 +773,18 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
     vis_frames = vis_pending.frames
     stop = False
     next_report = every
+    # Logs of 2010-2016 hold every vision packet twice, as message type 2 (the legacy
+    # wrapper) and type 4: a camera's frames are taken from one stream only, the 2014 one
+    # where both are there (seen in a block, its cameras are known at once); the other's
+    # copies are counted as duplicates.
+    seen_2014: set = set()  # cameras with plain 2014 detection frames
+    legacy_cams: set = set()  # cameras whose frames are taken from the 2010 stream
+    duplicates = 0
+    field_2014 = field_2010 = None
+    raw_calib: dict = {}  # camera id -> CameraCalibration (whole)
     for block in reader.frame_blocks():
         times, cams, ends = block.ts, block.cam, block.run_end
+        seen_2014.update(cams)
         k, m = 0, len(times)
         while k < m:
             ts = times[k]
@@ -775,8 +801,15 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
                     seg_end = prev
                     if prev > last_t:
                         last_t = prev
-                for i in range(k, j):
-                    vis_frames[cams[i]].append((block, i))
+                if legacy_cams:
+                    for i in range(k, j):
+                        if cams[i] in legacy_cams:
+                            duplicates += 1
+                        else:
+                            vis_frames[cams[i]].append((block, i))
+                else:
+                    for i in range(k, j):
+                        vis_frames[cams[i]].append((block, i))
                 k = j
                 continue
             here = k
@@ -876,12 +909,31 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
                 tracker.packets += 1
                 trk_pending.frames[0].append((block, here))
             elif pkt is None:
-                vis_frames[cam].append((block, here))
+                if cam in legacy_cams:
+                    duplicates += 1
+                else:
+                    vis_frames[cam].append((block, here))
             else:
                 if pkt.HasField("detection"):
-                    vis_frames[pkt.detection.camera_id].append((block, here))
+                    c = pkt.detection.camera_id
+                    if mtype == VISION_2010:
+                        if c in seen_2014:
+                            duplicates += 1  # its 2014 copy is taken
+                        else:
+                            legacy_cams.add(c)
+                            vis_frames[c].append((block, here))
+                    elif c in legacy_cams:
+                        duplicates += 1
+                    else:
+                        seen_2014.add(c)
+                        vis_frames[c].append((block, here))
                 if pkt.HasField("geometry"):
-                    field_size = _geometry(payload, calib, und, msg) or field_size
+                    got = _geometry(payload, calib, und, msg, raw_calib)
+                    if got is not None and mtype == VISION_2010:
+                        field_2010 = got
+                    elif got is not None:
+                        field_2014 = got
+                    field_size = merged_field(field_2014, field_2010) or field_size
         if stop:
             break
         if n >= next_report:
@@ -966,6 +1018,11 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
             "id": int(cid),
             "frames": int(cams.get(cid, 0)),
             **({"position_mm": [round(float(v), 1) for v in calib[cid]]} if cid in calib else {}),
+            **(
+                {"calibration": "ssl-vision's default (uncalibrated)"}
+                if cid in raw_calib and raw_calib[cid].is_default
+                else {}
+            ),  # fmt: skip
         }
         for cid in sorted(set(cams) | set(calib))
     ]
@@ -975,6 +1032,17 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
     ]
     summary.tracker_sources = tracker_ids
     summary.source_used = used_name
+    summary.vision_streams = {
+        "used": {
+            str(c): ("vision-2010" if c in legacy_cams else "vision-2014") for c in sorted(cams)
+        },  # fmt: skip
+        "duplicates": int(duplicates),
+    }
+    summary.referee_states = {
+        ("before the first referee message" if key is None else state_words(*key)):
+            round(ticks * period_s, 3)
+        for key, ticks in sorted(referee_ticks.items(), key=lambda kv: -kv[1])
+    }  # fmt: skip
     summary.samples = dict(used.stats)
     if field_size is not None:
         summary.field_geometry = {

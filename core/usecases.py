@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import threading
 from collections.abc import Generator, Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 
 import numpy as np
@@ -32,7 +32,6 @@ from camplan.core.replay import (
     ReplayChoice,
     ReplayData,
     check_logs,
-    venue_cameras,
 )
 from camplan.core.replay import replay as _replay
 from camplan.core.replay import replay_steps as _replay_read
@@ -463,6 +462,8 @@ class Replayed:
     rows: list  # (name, ReplayResult, E''' in mm)
     venue_missing: bool = False  # venue cameras asked for, but the log has no calibration
     venue_cameras: np.ndarray | None = None  # (N, 3) the venue's cameras, when replayed
+    venue_optics: list | None = None  # their views (Optic), as calibrated
+    venue_notes: list = field(default_factory=list)  # cameras left out, image sizes guessed
 
     def to_dict(self) -> dict:
         """The replay report (``camplan replay --json``)."""
@@ -479,6 +480,7 @@ class Replayed:
             "samples": data.samples,
             "period_s": data.period_s,
             "counted_samples": self.rows[0][1].counted_samples if self.rows else 0,
+            "all_time": data.all_time,
             "warnings": data.warnings,
         }
 
@@ -490,6 +492,7 @@ def replay_steps(
     *,
     venue: bool = False,
     venue_scenario: Scenario | None = None,
+    venue_uncalibrated: bool = False,
     cancel: threading.Event | None = None,
     shape=None,
     dropout_s: float | None = None,
@@ -497,8 +500,9 @@ def replay_steps(
 ):
     """Replay the logged games against every ``(name, plan)`` in ``plans`` (and, with
     ``venue``, the venue's own cameras from the first log's calibration, scored in
-    ``venue_scenario`` or the first plan's); a generator of reading progress returning
-    :class:`Replayed`."""
+    ``venue_scenario`` or the first plan's, each with its view as calibrated; cameras at
+    ssl-vision's default calibration left out unless ``venue_uncalibrated``); a generator
+    of reading progress returning :class:`Replayed`."""
 
     sc = plans[0][1].scenario if plans else venue_scenario or Scenario.from_preset("f180-2006")
     data = yield from _replay_read(
@@ -512,18 +516,20 @@ def replay_steps(
     kw = {"shape": shape, "dropout_s": dropout_s}
     rows = [(name, replay(plan, data, name=name, **kw), score(plan).value) for name, plan in plans]
     missing = False
-    vcams = None
+    vcams = voptics = None
+    notes: list = []
     if venue:
         scan = scan_geometry(logs[0])
-        if scan.calibrations:
-            ids, cams, optics = venue_cameras(scan)
-            vplan = Plan(sc, cams, ids=ids, optics=tuple(optics))
-            vcams = vplan.cameras
+        found = scan.cameras(uncalibrated=venue_uncalibrated)
+        notes = [f"{logs[0]}: {n}" for n in found.notes()]
+        if found.ids:
+            vplan = Plan(sc, found.positions, ids=found.ids, optics=tuple(found.optics))
+            vcams, voptics = vplan.cameras, list(vplan.optics)
             name = f"venue cameras of {logs[0]}"
             rows.append((name, replay(vplan, data, name=name, **kw), score(vplan).value))
         else:
             missing = True
-    return Replayed(data, rows, missing, vcams)
+    return Replayed(data, rows, missing, vcams, voptics, notes)
 
 
 # -- the replay as the objective ----------------------------------------------------------------

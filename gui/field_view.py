@@ -10,6 +10,7 @@ from PySide6.QtCore import QPointF, QRectF, Qt, QTimer, Signal
 from PySide6.QtGui import QBrush, QColor, QFont, QPainter, QPainterPath, QPen, QTransform
 from PySide6.QtWidgets import QGraphicsItem
 
+from camplan.core.errors import CamplanError
 from camplan.core.field import Field
 
 FIELD_GREEN = QColor(38, 110, 52)
@@ -452,6 +453,9 @@ class Overlays:
         if it["venue"]:
             entries.append(("venue camera (log)", lambda: points(
                 "t", pg.mkPen(QColor(20, 20, 20)), pg.mkBrush(VENUE_COLOUR), 12)))  # fmt: skip
+            if getattr(self, "venue_footprints", None):
+                entries.append(("venue camera's view, as calibrated", lambda: curve(
+                    pg.mkPen(VENUE_COLOUR, width=2, style=Qt.PenStyle.DotLine))))  # fmt: skip
         if any(getattr(m, "bad", False) for m in self.view.markers):
             entries.append(
                 (
@@ -472,11 +476,27 @@ class Overlays:
         self.legend_built = True
         self.legend_builds += 1
 
-    def setVenueCameras(self, cameras) -> None:
-        """The venue's own cameras (replayed with the layout), as grey triangles."""
+    def setVenueCameras(self, cameras, optics=None) -> None:
+        """The venue's own cameras (replayed with the layout), as grey triangles, and
+        what each sees of the floor as calibrated (``optics``: their views), dotted."""
+        from camplan.core.camera import footprint
+
         self._clear("venue")
+        self.venue_footprints = []  # (camera index, (4, 2) corners on the floor)
         if cameras is not None and len(cameras):
             c = np.asarray(cameras, dtype=float)
+            for k, o in enumerate(optics or []):
+                if o is None or o.lens is None:
+                    continue
+                try:
+                    pts = footprint(c[k], o.lens, o.orientation, 0.0, max_range=5e4)
+                except CamplanError:
+                    continue
+                self.venue_footprints.append((k, pts))
+                ring = np.vstack([pts, pts[:1]])
+                curve = pg.PlotDataItem(ring[:, 0], ring[:, 1], pen=pg.mkPen(
+                    VENUE_COLOUR, width=2, style=Qt.PenStyle.DotLine))  # fmt: skip
+                self._add("venue", curve, 7)
             sp = pg.ScatterPlotItem(c[:, 0], c[:, 1], symbol="t", size=16,
                                     pen=pg.mkPen(QColor(20, 20, 20)),
                                     brush=pg.mkBrush(VENUE_COLOUR))  # fmt: skip

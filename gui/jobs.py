@@ -239,11 +239,13 @@ class JobsMixin:
             return
         plans = [("this layout", self.doc.plan)]
         logs, venue = list(self.replay_logs), self.replay_panel.venue.isChecked()
+        uncalibrated = venue and self.replay_panel.uncalibrated.isChecked()
 
         def make(cancel):
             try:
-                return (yield from usecases.replay_steps(plans, logs, venue=venue,
-                                                         cancel=cancel, jobs=_cores()))  # fmt: skip
+                return (yield from usecases.replay_steps(
+                    plans, logs, venue=venue, venue_uncalibrated=uncalibrated, cancel=cancel,
+                    jobs=_cores()))  # fmt: skip
             except CamplanError:
                 if cancel.is_set():  # cut short before a sample was read: nothing to show
                     return None
@@ -266,7 +268,10 @@ class JobsMixin:
         if replayed.data.warnings:  # a log cut short, another field's log: said, not hidden
             self.replay_panel.note.setText(_read_with_warnings(replayed.data.warnings))
             self.statusBar().showMessage("; ".join(replayed.data.warnings), 15000)
-        self.view.overlays.setVenueCameras(replayed.venue_cameras)
+        self.view.overlays.setVenueCameras(replayed.venue_cameras, replayed.venue_optics)
+        if replayed.venue_notes:  # cameras left out, image sizes guessed: said, not hidden
+            self.last_replay_warnings += replayed.venue_notes
+            self.replay_panel.note.setText(_read_with_warnings(self.last_replay_warnings))
         self.last_replay = replayed
         if results:
             self.loss_map = results[0][0].loss_map

@@ -645,8 +645,10 @@ def test_the_replay_tab_says_what_reading_warned_of_and_when_a_job_stopped(qtbot
     log = str(SimMatch(duration_s=5.0, seed=2).write(tmp_path / "b.log"))
     win.set_replay_logs([log])
     run_job(qtbot, win, win.start_replay)
-    want = run_core_replay(usecases, win.doc.plan, log).data.warnings
+    core = run_core_replay(usecases, win.doc.plan, log, venue=True)
+    want = core.data.warnings + core.venue_notes  # what reading warned of, then the venue's
     assert any("the log's field differs from" in w for w in want)
+    assert any("gives a position but no rotation" in w for w in core.venue_notes)
     assert win.last_replay_warnings == want
     note = win.replay_panel.note.text()
     assert note == f"Read with {len(want)} warning(s): " + "; ".join(want)
@@ -663,7 +665,8 @@ def test_the_replay_tab_says_what_reading_warned_of_and_when_a_job_stopped(qtbot
     win.optimise.n.setValue(2)
     win.optimise.restarts.setValue(2)
     run_job(qtbot, win, win.start_replay_optimise)
-    line = f"Read with {len(want)} warning(s): " + "; ".join(want)
+    read = core.data.warnings  # the optimise replays the layouts only, not the venue's
+    line = f"Read with {len(read)} warning(s): " + "; ".join(read)
     assert notes and all(t.endswith("\n" + line) for t in notes), notes
     assert win.replay_panel.note.text().endswith("\n" + line)
     win._replay_optimise_progress = show
@@ -680,10 +683,10 @@ def test_the_replay_tab_says_what_reading_warned_of_and_when_a_job_stopped(qtbot
     np.testing.assert_array_equal(win.doc.cameras, before)
 
 
-def run_core_replay(usecases, plan, log):
+def run_core_replay(usecases, plan, log, venue=False):
     from camplan.core.solver import run
 
-    return run(usecases.replay_steps([("this layout", plan)], [log]))
+    return run(usecases.replay_steps([("this layout", plan)], [log], venue=venue))
 
 
 def test_a_cancelled_optimise_on_the_replay_applies_the_best_so_far(qtbot, tmp_path, win,

@@ -139,7 +139,9 @@ def test_the_npz_budget_is_for_the_whole_file(tmp_path):
     claim = MAX_NPZ_TOTAL_BYTES // 3  # each under the per-member cap, together over
     i = b.find(b"PK\x01\x02")
     while i >= 0:
-        b[i + 24 : i + 28] = struct.pack("<I", claim)  # the uncompressed size it claims
+        (name_len,) = struct.unpack("<H", b[i + 28 : i + 30])
+        if bytes(b[i + 46 : i + 46 + name_len]) != b"meta.npy":  # meta has a cap of its own
+            b[i + 24 : i + 28] = struct.pack("<I", claim)  # the uncompressed size it claims
         i = b.find(b"PK\x01\x02", i + 4)
     big = tmp_path / "big.npz"
     big.write_bytes(bytes(b))

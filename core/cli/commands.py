@@ -278,6 +278,9 @@ def cmd_evaluate(args, out, err) -> int:
         if args.layout:
             raise UsageError("give either LAYOUT.json or --cameras-from-log, not both")
         layout = _layout_from_log(args, dist, err)
+    elif args.uncalibrated or args.camera:
+        flag = "--uncalibrated" if args.uncalibrated else "--camera"
+        raise UsageError(f"{flag} goes with --cameras-from-log LOG (the venue's cameras)")
     elif not args.layout:
         raise UsageError("evaluate needs LAYOUT.json or --cameras-from-log LOG")
     else:
@@ -364,8 +367,17 @@ def _layout_from_log(args, dist, err) -> Layout:
     else:
         sc = Scenario.from_preset("f180-2006", distribution=dist)
         err.write(f"camplan: warning: {log}: no field geometry in the log; using f180-2006\n")
-    ids = sorted(found.calibrations)
-    cams = [found.calibrations[i] for i in ids]
+    image = _venue_image(args)
+    venue_cams = found.cameras(image=image, uncalibrated=args.uncalibrated)
+    for note in venue_cams.notes("--camera NAME gives the real one"):
+        err.write(f"camplan: {log}: {note}\n")
+    if not venue_cams.ids:
+        raise UsageError(
+            f"{log}: none of the log's {len(venue_cams.cameras)} calibrated cameras can be "
+            "scored (see above)" + ("" if args.uncalibrated else
+                                    "; --uncalibrated scores default-calibrated ones")
+        )  # fmt: skip
+    ids, cams = venue_cams.ids, venue_cams.positions
     for cid, (_, _, z) in zip(ids, cams):
         if not z > sc.model.z_R:
             raise UsageError(
@@ -374,7 +386,39 @@ def _layout_from_log(args, dist, err) -> Layout:
             )
     for w in found.warnings:
         err.write(f"camplan: warning: {w}\n")
-    return Layout(sc, np.array(cams, dtype=float), ids=ids, extra={"cameras_from_log": str(log)})
+    extra = {"cameras_from_log": str(log),
+             "venue_cameras": [c.words() for c in venue_cams.cameras]}  # fmt: skip
+    return Layout(sc, np.array(cams, dtype=float), ids=ids, optics=venue_cams.optics,
+                  extra=extra)  # fmt: skip
+
+
+def _venue_scenario(args, err) -> Scenario:
+    """The field of a replay of the venue's cameras alone: --preset's, else the first
+    log's geometry, else f180-2006 (said)."""
+    if args.preset:
+        return Scenario.from_preset(args.preset)
+    from camplan.core import venue
+
+    log = args.log[0]
+    if not str(log).strip():  # the replay refuses it by name
+        return Scenario.from_preset("f180-2006")
+    fld = _log_field(venue, venue.scan_geometry(log), log)
+    if fld is None:
+        err.write(f"camplan: warning: {log}: no field geometry in the log; using f180-2006\n")
+        return Scenario.from_preset("f180-2006")
+    from camplan.core.model import Model, Raster
+
+    return Scenario(fld, Model(), Raster(*fld.area), None)
+
+
+def _venue_image(args):
+    """The image size of venue cameras whose calibration has none: --camera NAME's."""
+    name = getattr(args, "camera", None)
+    if not name:
+        return None
+    from camplan.core.camera import lens_by_name
+
+    return lens_by_name(name).resolution
 
 
 def _jobs(value) -> int:
@@ -426,7 +470,8 @@ def _read_with_progress(gen, err, quiet):
                 err.flush()
                 last = now
         elif frac >= 1.0 and shown != p.path:
-            err.write(f"read {p.path}: {p.messages} messages\n")
+            kept = " (the samples kept from an earlier read)" if p.cached else ""
+            err.write(f"read {p.path}: {p.messages} messages{kept}\n")
             shown = p.path
 
 
@@ -565,7 +610,7 @@ def cmd_replay(args, out, err) -> int:
         raise UsageError("replay needs LAYOUT.json files, or --venue")
     plans = [(str(p), Layout.load(p, uniform=args.uniform).plan) for p in args.layouts]
     opts = OccupancyOptions(source=args.source, running_only=not args.all_time, rate_hz=args.rate)
-    venue_sc = None if plans else Scenario.from_preset(args.preset or "f180-2006")
+    venue_sc = None if plans else _venue_scenario(args, err)
     from camplan.core.replay import RobotShape
 
     heights = {}
@@ -578,11 +623,18 @@ def cmd_replay(args, out, err) -> int:
     shape = RobotShape.of(args.front_mm, heights)
     run = usecases.replay_steps(
         plans, args.log, opts, venue=args.venue, venue_scenario=venue_sc, shape=shape,
-        dropout_s=args.dropout_s, jobs=_jobs(args.jobs),
+        dropout_s=args.dropout_s, jobs=_jobs(args.jobs), venue_uncalibrated=args.uncalibrated,
     )  # fmt: skip
+    if args.uncalibrated and not args.venue:
+        raise UsageError("--uncalibrated goes with --venue (the venue's cameras)")
     replayed = _read_with_progress(run, err, args.quiet)
+    for note in replayed.venue_notes:
+        err.write(f"camplan: {note}\n")
     if replayed.venue_missing:
-        raise UsageError(f"{args.log[0]}: --venue, but the log has no camera calibration")
+        raise UsageError(
+            f"{args.log[0]}: --venue, but the log's calibration gives no camera to replay"
+            + ("" if args.uncalibrated else " (--uncalibrated takes default-calibrated ones)")
+        )
     for w in replayed.data.warnings:
         err.write(f"camplan: warning: {w}\n")
     doc = replayed.to_dict()
@@ -597,10 +649,11 @@ def cmd_replay(args, out, err) -> int:
             assert venue_sc is not None  # replay without layouts is --venue on a preset
             plan = Plan(venue_sc)
         cams = None if plans else replayed.venue_cameras
+        optics = None if plans else replayed.venue_optics
         from camplan.core._io import atomic_write_files
 
         atomic_write_files([(args.png, _picture_png(args, err, replay_picture(
-            plan, result, list(args.log), cams)))])  # fmt: skip
+            plan, result, list(args.log), cams, optics)))])  # fmt: skip
     out.write(strict_json(doc) + "\n" if args.json else replay_text(doc))
     return 0
 

@@ -363,6 +363,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --cameras-from-log: the field (default: the log's geometry)",
     )
     e.add_argument(
+        "--uncalibrated",
+        action="store_true",
+        help="with --cameras-from-log: also score the cameras left at ssl-vision's default "
+        "calibration (never calibrated: they are left out otherwise), as it places them",
+    )
+    e.add_argument(
+        "--camera",
+        metavar="NAME",
+        help="with --cameras-from-log: the catalogue camera whose image size the venue's "
+        "cameras have, where the log gives none (default: twice the principal point)",
+    )
+    e.add_argument(
         "--distribution",
         metavar="FILE.npz",
         help="score on this robot distribution (default: the plan's)",
@@ -481,12 +493,19 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument(
         "--venue",
         action="store_true",
-        help="also replay the venue's own cameras, read from the first log's calibration",
+        help="also replay the venue's own cameras, read from the first log's calibration "
+        "(each with its view as calibrated)",
+    )
+    rp.add_argument(
+        "--uncalibrated",
+        action="store_true",
+        help="with --venue: also the cameras left at ssl-vision's default calibration "
+        "(never calibrated: left out otherwise)",
     )
     rp.add_argument(
         "--preset",
         choices=sorted(PRESETS),
-        help="field for --venue without layouts (default f180-2006)",
+        help="field for --venue without layouts (default: the log's geometry, else f180-2006)",
     )
     rp.add_argument(
         "--source",

@@ -110,10 +110,17 @@ def replay_text(doc: dict) -> str:
     """The replay report: sample times, then per layout the lost share and sightings."""
     lines = [
         f"{doc['samples']} sample times ({_period(doc['period_s'])}) from "
-        f"{plural(len(doc['logs']), 'log')}; {doc['counted_samples']} counted (running time, the "
+        f"{plural(len(doc['logs']), 'log')}; {doc['counted_samples']} counted "
+        f"({'all time (--all-time)' if doc.get('all_time') else 'running time'}, the "
         "ball's position known, not inside a robot)"
     ]
     for d in doc["layouts"]:
+        if d["lost_share"] is None:  # nothing counted: no share, and why
+            lines.append(
+                f"{d['name']}: no lost share: no sample counted ({d['not_counted_because']}); "
+                f"E''' {d['objective']['value']:.4f} mm"
+            )
+            continue
         lines.append(
             f"{d['name']}: ball lost {100 * d['lost_share']:.2f} % of the time, "
             f"{plural(d['lost_intervals'], 'interval')}, longest {d['longest_lost_s']:.2f} s; "
@@ -198,11 +205,27 @@ def logs_text(doc: dict) -> str:
                     for k, v in s["undecodable"].items()
                 )
             )
+        streams = s.get("vision_streams") or {}
+        used = streams.get("used") or {}
         for c in s["cameras"]:
             pos = c.get("position_mm")
             lines.append(
                 f"  camera {c['id']}: {c['frames']} frames"
+                + (f" ({used[str(c['id'])]})" if str(c["id"]) in used else "")
                 + (f", at x {pos[0]:g}, y {pos[1]:g}, z {pos[2]:g} mm" if pos else "")
+                + (f"; calibration: {c['calibration']}" if c.get("calibration") else "")
+            )
+        if streams.get("duplicates"):
+            lines.append(
+                f"  vision: every frame came twice (the 2010 and the 2014 stream); "
+                f"{streams['duplicates']} copies skipped, each frame counted once"
+            )
+        states = s.get("referee_states") or {}
+        if states and not s["running_s"] and s["duration_s"] > 0:
+            named = "; ".join(f"{k} {v:.1f} s" for k, v in list(states.items())[:4])
+            lines.append(
+                f"  no running game time: the referee says {named}; --all-time counts all "
+                "of it (distribution, replay)"
             )
         for t in s["teams"]:
             lines.append(

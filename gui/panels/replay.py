@@ -39,6 +39,12 @@ class ReplayPanel(QWidget):
         self.choose = QPushButton("Choose logs…")
         self.venue = QCheckBox("Also the venue's cameras from the log")
         self.venue.setChecked(True)
+        self.venue.setToolTip("each with its view as the log's calibration gives it")
+        # cameras left at ssl-vision's default calibration were never calibrated: left out
+        # unless asked for (replay --venue --uncalibrated)
+        self.uncalibrated = QCheckBox("…and the uncalibrated ones (ssl-vision's default)")
+        self.uncalibrated.setChecked(False)
+        self.venue.toggled.connect(self.uncalibrated.setEnabled)
         row = QHBoxLayout()
         self.run = QPushButton("Replay")
         self.run.setEnabled(False)
@@ -75,7 +81,7 @@ class ReplayPanel(QWidget):
         self.progress = QProgressBar()
         self.progress.setRange(0, 1000)
         self.progress.setValue(0)
-        for w in (self.choose, self.venue):
+        for w in (self.choose, self.venue, self.uncalibrated):
             left.addWidget(w)
         left.addLayout(row)
         left.addLayout(orow)
@@ -105,7 +111,9 @@ class ReplayPanel(QWidget):
             )
             vals = [
                 r.name,
-                f"{100 * r.lost_share:.2f} % of {r.counted_samples} samples",
+                f"{100 * r.lost_share:.2f} % of {r.counted_samples} samples"
+                if r.counted_samples
+                else f"none counted: {r.uncounted}",
                 str(r.lost_intervals),
                 f"{r.longest_lost_s:.2f} s",
                 f"{r.dropouts} ({r.dropouts_per_minute:.2f}/min)",
