@@ -96,8 +96,7 @@ def main() -> None:
             U, V, AX, TU, TV, LIM, PIX = obj.arrays
 
             def maps(U=U, V=V, AX=AX, TU=TU, TV=TV, LIM=LIM, PIX=PIX, h=obj.h):
-                with _kernels.PARALLEL_LOCK:
-                    _kernels.view_maps(k.xr, k.yr, cx, cy, cz, U, V, AX, TU, TV, LIM, h, PIX)
+                _kernels.view_maps(k.xr, k.yr, cx, cy, cz, U, V, AX, TU, TV, LIM, h, PIX)
 
             rows.append(("coverage and pixel maps (view_maps)", median_s(maps, args.repeat)))
             t_rep = median_s(lambda o=optics: view_report(sc, cams, o), args.repeat)
@@ -131,10 +130,9 @@ def replay_view(sc, cams, obj, repeat: int) -> float:
     cx, cy, cz = columns(cams)
 
     def run():
-        with _kernels.PARALLEL_LOCK:
-            _kernels.replay_seen(cx, cy, cz, U, V, AX, TU, TV, LIM, ball, ok, robots, nrob,
-                                 sc.model.r_R, sc.model.r_B, 75.0, np.full(2, 150.0),
-                                 out)  # fmt: skip
+        _kernels.replay_seen(cx, cy, cz, U, V, AX, TU, TV, LIM, ball, ok, robots, nrob,
+                             sc.model.r_R, sc.model.r_B, 75.0, np.full(2, 150.0),
+                             out)  # fmt: skip
 
     return median_s(run, repeat)
 

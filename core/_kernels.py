@@ -22,11 +22,10 @@ suffices.
 
 from __future__ import annotations
 
-import threading
 from typing import Any
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange  # prange: range in serial kernels
 
 #: The one place where the kernels' compiler flags are set. nogil: the GUI calls
 #: these from a worker thread; cache: the second start does not compile again.
@@ -43,23 +42,16 @@ FLAGS: dict[str, Any] = {
 #: fastmath: it must give the same bit wherever it is used (a point exactly on a view's
 #: edge), and fastmath lets each caller fuse and reorder it differently.
 EXACT_FLAGS: dict[str, Any] = {**FLAGS, "fastmath": False}
-#: Flags for the kernels that split their work over threads (prange over rows or samples).
-PARALLEL_FLAGS: dict[str, Any] = {**FLAGS, "parallel": True}
-#: Held around every call of a parallel kernel: the window's thread and the worker may both
-#: call one, and numba's fallback threading layer (workqueue, where neither TBB nor OpenMP
-#: is there) must not be entered twice at once. The calls are milliseconds long.
-PARALLEL_LOCK = threading.Lock()
-
-
-def serial_in_this_thread() -> None:
-    """Parallel kernels called from the calling thread run on one thread from now on
-    (numba's thread count is per thread; other threads keep theirs). For interactive
-    work, the window's thread: on a busy machine a parallel region waits for every one
-    of its threads to be scheduled, which costs a frame now and then (a drag's 95th
-    percentile went from 80 to 15 ms with one busy process on two cores)."""
-    from numba import set_num_threads
-
-    set_num_threads(1)
+#: The kernels that loop over rows or samples with ``prange`` are compiled serial too
+#: (prange is range then): each call runs on the thread that makes it. camplan's
+#: parallel work is coarse (whole restarts of a solve, layouts of a ranking, draws of a
+#: tolerance study: see solver.solver_threads), because a parallel region per kernel call
+#: waits for every one of its threads to be scheduled, and on a busy machine that cost
+#: more than the work (2-2.7x one thread with two busy processes on two cores).
+#: Serial kernels are nogil and keep no state, so any number of threads may call them at
+#: once (numba's workqueue threading layer, which must not be entered twice at once, is
+#: never used).
+PARALLEL_FLAGS: dict[str, Any] = dict(FLAGS)
 
 
 #: Raster rows are padded to a multiple of this many points (one unrolled SIMD block).

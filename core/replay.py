@@ -388,25 +388,24 @@ def seen_matrix(
     cams, _, cols, (U, V, AX, TU, TV, LIM, _) = camera_inputs(sc, cameras, optics)
     out = np.zeros((len(cams), data.samples), np.bool_)
     robots = np.ascontiguousarray(data.robots)  # as read: no copy per layout
-    with _kernels.PARALLEL_LOCK:
-        _kernels.replay_seen(
-            *cols,
-            U,
-            V,
-            AX,
-            TU,
-            TV,
-            LIM,
-            np.ascontiguousarray(data.ball),
-            data.ball_ok,
-            robots,
-            data.nrob,
-            sc.model.r_R,
-            sc.model.r_B,
-            shape.front_mm,
-            team_heights(sc, shape),
-            out,
-        )
+    _kernels.replay_seen(
+        *cols,
+        U,
+        V,
+        AX,
+        TU,
+        TV,
+        LIM,
+        np.ascontiguousarray(data.ball),
+        data.ball_ok,
+        robots,
+        data.nrob,
+        sc.model.r_R,
+        sc.model.r_B,
+        shape.front_mm,
+        team_heights(sc, shape),
+        out,
+    )
     return out.T
 
 
@@ -1019,10 +1018,9 @@ def in_view(sc: Scenario, cameras, optics, data: ReplayData) -> np.ndarray:
     cams, _, cols, (U, V, AX, TU, TV, LIM, _) = camera_inputs(sc, cameras, optics)
     out = np.zeros((len(cams), data.samples), np.bool_)
     none = np.zeros(data.samples, np.int64)
-    with _kernels.PARALLEL_LOCK:
-        _kernels.replay_seen(*cols, U, V, AX, TU, TV, LIM, np.ascontiguousarray(data.ball),
-                             data.ball_ok, np.ascontiguousarray(data.robots), none,
-                             sc.model.r_R, sc.model.r_B, 75.0, np.zeros(2), out)  # fmt: skip
+    _kernels.replay_seen(*cols, U, V, AX, TU, TV, LIM, np.ascontiguousarray(data.ball),
+                         data.ball_ok, np.ascontiguousarray(data.robots), none,
+                         sc.model.r_R, sc.model.r_B, 75.0, np.zeros(2), out)  # fmt: skip
     return out
 
 
@@ -1101,13 +1099,12 @@ def smoothed_lost(
     if counted is None:
         counted = data.running & data.ball_ok & ~in_robot(sc, data, shape)
     vf, gl = view_factor(sc, cams, opt, data, width_mm)
-    with _kernels.PARALLEL_LOCK:
-        value, gx, gy, gz = _kernels.smooth_lost(
-            *(np.ascontiguousarray(cams[:, q]) for q in range(3)), vf, gl,
-            np.ascontiguousarray(data.ball), counted, np.ascontiguousarray(data.robots),
-            data.nrob, sc.model.r_R, sc.model.r_B, shape.front_mm, team_heights(sc, shape),
-            float(width_mm), want_grad,
-        )  # fmt: skip
+    value, gx, gy, gz = _kernels.smooth_lost(
+        *(np.ascontiguousarray(cams[:, q]) for q in range(3)), vf, gl,
+        np.ascontiguousarray(data.ball), counted, np.ascontiguousarray(data.robots),
+        data.nrob, sc.model.r_R, sc.model.r_B, shape.front_mm, team_heights(sc, shape),
+        float(width_mm), want_grad,
+    )  # fmt: skip
     return float(value), np.column_stack([gx, gy, gz])
 
 

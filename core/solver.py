@@ -15,13 +15,14 @@ iterations.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import time
 from collections import OrderedDict
 from collections.abc import Generator, Iterable
 from dataclasses import dataclass, field
-from typing import Any, TypeVar
+from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 
@@ -69,6 +70,11 @@ class Progress:
     best_cameras: np.ndarray  # (N, 3) best cameras so far
     evaluations: int  # objective evaluations so far, all restarts
     best_optics: list | None = None  # with the orientations optimised: the best's optics
+    #: Restarts run to their end so far. Restarts may run side by side (see
+    #: :func:`solver_threads`), so ``restart`` is the one this record is about, not a count.
+    completed: int = 0
+    #: This record says that ``restart`` ended (its last iterate again, not a new iteration).
+    ended: bool = False
 
 
 @dataclass
@@ -453,51 +459,70 @@ def _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cancel):
     # A camera's first move in a restart: a tenth of the search range's shorter side.
     initial_move = 0.1 * max(min(sr.xmax - sr.xmin, sr.ymax - sr.ymin), 1.0)
 
-    best_v = None
-    best_f = math.inf
-    history: list = []
-    restart_values: list = []
-    candidates: list = []
-    iterations = 0
-    cancelled = False
-    done = 0
-    for r in range(restarts if n_free else 1):
-        if cancel is not None and cancel.is_set():
-            cancelled = True
-            break
+    def one(r, book, halt):
+        """Restart r on an objective of its own (its evaluations are its own)."""
+        fun_r = _Objective(sc, base, free)
         rng = np.random.default_rng([seed, r])
         v0 = rng.uniform(lo, hi) if n_free else np.empty(0)
+        local = None  # (f, v, None, False): the best of this restart's iterates
+        history_r: list = []
+        cancelled = False
+        it = 0
         if n_free:
-            gen = _fletcher_reeves(fun, v0, lo, hi, rtol, max_iter, initial_move)
+            gen = _fletcher_reeves(fun_r, v0, lo, hi, rtol, max_iter, initial_move)
             try:
                 while True:
                     it, f, v = next(gen)
-                    iterations += 1
-                    history.append((r, it, f))
-                    if f < best_f:
-                        best_f, best_v = f, v.copy()
-                    yield Progress(
-                        r, restarts, it, f, best_f, fun.full(v), fun.full(best_v), fun.evaluations
-                    )
-                    if cancel is not None and cancel.is_set():
+                    history_r.append((r, it, f))
+                    if local is None or f < local[0]:
+                        local = (f, v.copy(), None, False)
+                    yield (r, it, f, fun_r.full(v), local, fun_r.evaluations)
+                    if halt.is_set():
                         cancelled = True
                         break
             except StopIteration as stop:
                 f, v, _ = stop.value
             else:
                 gen.close()
-            if cancelled:
-                if best_v is None:
-                    best_f, best_v = fun(v0)[0], v0.copy()
-                break
+            if cancelled and local is None:
+                local = (fun_r(v0)[0], v0.copy(), None, False)
         else:
             v = v0
-            f = fun(v)[0]
-        restart_values.append(float(f))
-        candidates.append((float(f), _canonical_order(fun.full(v), k), None))
+            f = fun_r(v)[0]
+        if not cancelled and (local is None or f < local[0]):
+            local = (f, v.copy(), None, False)
+        cams = _canonical_order(fun_r.full(v), k)
+        return {"cancelled": cancelled, "best": local, "history": history_r,
+                "iterations": len(history_r), "evaluations": fun_r.evaluations,
+                "f": float(f), "candidate": (float(f), cams, None)}  # fmt: skip
+
+    n_restarts = restarts if n_free else 1
+    book = yield from _progress_of(_drive(one, n_restarts, cancel, solver_threads(n_restarts)),
+                                   restarts, {}, full=fun.full)  # fmt: skip
+    best_v = None
+    best_f = math.inf
+    history: list = []
+    restart_values: list = []
+    candidates: list = []
+    iterations = evaluations = done = 0
+    cancelled = False
+    for out in book.outcomes:  # in the restarts' order: the same on any number of threads
+        if out is None:
+            cancelled = True
+            continue
+        history.extend(out["history"])
+        iterations += out["iterations"]
+        evaluations += out["evaluations"]
+        if best_v is None or out["best"][0] < best_f:
+            best_f, best_v = out["best"][0], out["best"][1]
+        if out["cancelled"]:
+            cancelled = True
+            continue
+        restart_values.append(out["f"])
+        candidates.append(out["candidate"])
         done += 1
-        if f < best_f or best_v is None:
-            best_f, best_v = f, v.copy()
+    if cancel is not None and cancel.is_set():
+        cancelled = True
     cameras = _canonical_order(fun.full(best_v), k)
     return Result(
         cameras=cameras,
@@ -506,7 +531,7 @@ def _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cancel):
         seed=int(seed),
         restarts=done,
         iterations=iterations,
-        evaluations=fun.evaluations,
+        evaluations=evaluations,
         elapsed_s=time.perf_counter() - t0,
         history=history,
         restart_values=restart_values,
@@ -943,6 +968,193 @@ def _nearest_pieces(cons, xy):
     return out
 
 
+# -- restarts on threads ------------------------------------------------------------------------
+#: A restart's pruning (a layout with holes stops its continuation when its E''' alone is no
+#: better than the best layout without) compares it with the restarts at least this many
+#: places before it (and with itself): a fixed rule, so that the result is the same on any
+#: number of threads, and one that lets a restart run beside the ones just before it.
+PRUNE_LAG = 3
+
+
+def solver_threads(restarts: int | None = None) -> int:
+    """Threads for the restarts of a solve: ``CAMPLAN_THREADS`` where set (1: one at a
+    time), else the cores this process may use; never more than the restarts. Each thread
+    runs whole restarts (seconds of work, not a parallel region per kernel call), so a busy
+    machine slows them as it slows one thread; the result does not depend on the count."""
+    import os
+
+    raw = os.environ.get("CAMPLAN_THREADS", "").strip()
+    try:
+        n = int(raw) if raw else len(os.sched_getaffinity(0))
+    except (ValueError, AttributeError):
+        n = os.cpu_count() or 1
+    n = max(1, min(n, 64))
+    return n if restarts is None else max(1, min(n, restarts))
+
+
+class _Halt:
+    """Whether restarts should stop: the caller's cancel event, or the driver's own (the
+    solve was closed, or a restart failed)."""
+
+    def __init__(self, cancel):
+        self.cancel = cancel
+        self.own = threading.Event()
+
+    def is_set(self) -> bool:
+        return self.own.is_set() or (self.cancel is not None and self.cancel.is_set())
+
+
+class _Restarts:
+    """The outcomes of a solve's restarts as they complete (each a dict, or None for a
+    restart not run), and ``before(r)``: the best of the restarts ``PRUNE_LAG`` or more
+    places before r, waiting for them to complete (None while there is none)."""
+
+    def __init__(self, n: int, halt: _Halt):
+        self.outcomes: list = [None] * n
+        self.done = [threading.Event() for _ in range(n)]
+        self.halt = halt
+
+    def finish(self, r: int, outcome) -> None:
+        self.outcomes[r] = outcome
+        self.done[r].set()
+
+    def before(self, r: int):
+        best = None
+        for q in range(r - PRUNE_LAG + 1):
+            while not self.done[q].wait(0.05):
+                if self.halt.is_set():
+                    return best
+            got = self.outcomes[q] and self.outcomes[q]["best"]
+            if got and _better(got[3], got[0], best):
+                best = got
+        return best
+
+
+class _Done(NamedTuple):
+    """Restart ``r`` ran to its end (not cancelled)."""
+
+    r: int
+
+
+def _ran_out(out) -> bool:
+    return out is not None and not out["cancelled"]
+
+
+def _drive(one, n: int, cancel, threads: int):
+    """Run the restarts ``one(r, restarts, halt)`` (generators of per-iteration events
+    (r, event), returning the restart's outcome) for r in range(n): in order on this
+    thread when ``threads`` is 1, else on a pool of that many threads, their events passed
+    on as they come. Yields the events, and a _Done when a restart has run to its end;
+    returns the _Restarts with every outcome."""
+    halt = _Halt(cancel)
+    book = _Restarts(n, halt)
+    if threads <= 1:
+        for r in range(n):
+            if halt.is_set() and r:  # the first restart runs to its first iteration at least
+                break
+            out = yield from one(r, book, halt)
+            book.finish(r, out)
+            if _ran_out(out):
+                yield _Done(r)
+        return book
+    import queue
+    from concurrent.futures import ThreadPoolExecutor
+
+    # Bounded: the restarts run at most a few iterations ahead of the one reading them (a
+    # cancel stops them there), and a full queue never blocks a restart once halted.
+    events: queue.Queue = queue.Queue(maxsize=4 * threads)
+
+    def put(item) -> bool:
+        while True:
+            try:
+                events.put(item, timeout=0.05)
+                return True
+            except queue.Full:
+                if halt.own.is_set():
+                    return False
+
+    def task(r):
+        try:
+            if halt.is_set() and r:  # the first restart runs to its first iteration at least
+                book.finish(r, None)
+                return
+            gen = one(r, book, halt)
+            try:
+                while True:
+                    if not put(("event", next(gen))):
+                        gen.close()
+                        book.finish(r, None)
+                        return
+            except StopIteration as stop:
+                book.finish(r, stop.value)
+        except BaseException as e:  # noqa: BLE001  (handed to the solve's thread)
+            book.finish(r, None)
+            put(("error", e))
+        finally:
+            put(("ended", r))
+
+    pool = ThreadPoolExecutor(threads, thread_name_prefix="camplan-restart")
+    try:
+        for r in range(n):
+            pool.submit(task, r)
+        ended = 0
+        while ended < n:
+            kind, what = events.get()
+            if kind == "event":
+                yield what
+            elif kind == "error":
+                halt.own.set()
+                raise what
+            else:
+                ended += 1
+                if _ran_out(book.outcomes[what]):
+                    yield _Done(what)
+    finally:
+        halt.own.set()  # a solve closed early: its restarts stop at their next iteration
+        pool.shutdown(wait=True)
+    return book
+
+
+def _progress_of(drive, restarts: int, evals: dict, full=None):
+    """The restarts' events as Progress records (the best so far over the events seen,
+    for the eye: the result is merged in the restarts' order); returns drive's value.
+    ``full``: the cameras of a best (f, v, None, False) of the lensless solve."""
+    best = None
+    completed = 0
+    last: dict = {}  # restart -> its last record
+    latest: Progress | None = None  # the last record (the best so far)
+    try:
+        while True:
+            try:
+                item = next(drive)
+            except StopIteration as stop:
+                return stop.value
+            if isinstance(item, _Done):
+                completed += 1
+                if item.r in last and latest is not None:  # its last iterate, the best so far
+                    own = last[item.r]
+                    yield dataclasses.replace(latest, restart=own.restart, iteration=own.iteration,
+                                              value=own.value, cameras=own.cameras,
+                                              completed=completed, ended=True)  # fmt: skip
+                continue
+            r, it_r, f, cams, local, ev_r = item
+            evals[r] = ev_r
+            if local is not None and _better(local[3], local[0], best):
+                best = local
+            assert best is not None
+            if full is not None:
+                p = Progress(r, restarts, it_r, f, best[0], cams, full(best[1]),
+                             sum(evals.values()), completed=completed)  # fmt: skip
+            else:
+                p = Progress(r, restarts, it_r, f, best[0], cams, best[2].cameras(best[1]),
+                             sum(evals.values()), _optics_of(best[2], best[1]),
+                             completed)  # fmt: skip
+            last[r] = latest = p
+            yield p
+    finally:
+        drive.close()
+
+
 def _solve_general(
     sc,
     n_cameras,
@@ -974,18 +1186,10 @@ def _solve_general(
     if any_limited(optics):  # a little further inside than asked: see SOLVER_SLACK_MM
         view = ViewObjective(sc, optics, coverage, coverage_area, margin=margin + SOLVER_SLACK_MM)
     initial_move = 0.1 * max(min(sr.xmax - sr.xmin, sr.ymax - sr.ymin), 1.0)
-    best = None  # (f, v, param, holes)
-    history, restart_values, candidates = [], [], []
-    restart_holes: list = []  # per restart: whether its layout has coverage holes
     stages = COVERAGE_WEIGHTS if view is not None else (REQUIRED_WEIGHT,)
-    cand_optics: list = []  # with pose: each candidate's optics (else None)
-    iterations = evaluations = done = 0
-    cancelled = False
-    fun = None
-    for r in range(restarts if n_free else 1):
-        if cancel is not None and cancel.is_set():
-            cancelled = True
-            break
+
+    def one(r, book, halt):
+        """Restart r: yields (r, event) per iteration; returns its outcome (a dict)."""
         rng = np.random.default_rng([seed, r])
         if view is not None and n_free and r % 2 == 1:
             # Every other restart starts from a jittered tiling of the field, so that some
@@ -1005,7 +1209,12 @@ def _solve_general(
                 param = _PoseParam(param, optics, pose)
             v0 = param.random(rng) if n_free else np.empty(0)
         v = v0
-        it_r = 0  # iterations of this restart, over its stages
+        local = None  # (f, v, param, holes): the best of this restart's layouts
+        history_r: list = []
+        it_r = evals = 0  # iterations and evaluations of this restart, over its stages
+        cancelled = False
+        fun = None
+        f, holes = math.inf, True
         # The continuation (views.COVERAGE_WEIGHTS): a descent at each price of the
         # coverage requirement in turn while the layout still has holes. Every figure
         # reported is at the requirement's own price (fun.final).
@@ -1032,23 +1241,12 @@ def _solve_general(
                     while True:
                         _, _, v = next(gen)
                         f, holes = fun.final(v)
-                        iterations += 1
                         it_r += 1
-                        history.append((r, it_r, f))
-                        if _better(holes, f, best):
-                            best = (f, v.copy(), param, holes)
-                        yield Progress(
-                            r,
-                            restarts,
-                            it_r,
-                            f,
-                            best[0],
-                            param.cameras(v),
-                            best[2].cameras(best[1]),
-                            evaluations + fun.evaluations,
-                            _optics_of(best[2], best[1]),
-                        )
-                        if cancel is not None and cancel.is_set():
+                        history_r.append((r, it_r, f))
+                        if _better(holes, f, local):
+                            local = (f, v.copy(), param, holes)
+                        yield (r, it_r, f, param.cameras(v), local, evals + fun.evaluations)
+                        if halt.is_set():
                             cancelled = True
                             break
                 except StopIteration as stop:
@@ -1056,22 +1254,56 @@ def _solve_general(
                     f, holes = fun.final(v)
                 else:
                     gen.close()
-            evaluations += fun.evaluations
+            evals += fun.evaluations
             if cancelled or not holes:
                 break
-            if robust is None and best is not None and not best[3] and fun.risk(v) >= best[0]:
-                break  # its E''' alone, holes unseen, is no better than a layout without
-        if cancelled:
-            if best is None:
-                best = (f, v.copy(), param, holes)
-            break
-        restart_values.append(float(f))
-        restart_holes.append(bool(holes))
-        candidates.append((float(f), param.cameras(v), list(param.truss_of)))
-        cand_optics.append(fun.optics_of(v))
+            if robust is None:
+                ref = book.before(r)
+                if local is not None and _better(local[3], local[0], ref):
+                    ref = local
+                if ref is not None and not ref[3] and fun.risk(v) >= ref[0]:
+                    break  # its E''' alone, holes unseen, is no better than a layout without
+        if not cancelled and _better(holes, f, local):
+            local = (f, v.copy(), param, holes)
+        if local is None:
+            local = (f, v.copy(), param, holes)
+        return {
+            "cancelled": cancelled, "best": local, "history": history_r, "iterations": it_r,
+            "evaluations": evals, "f": float(f), "holes": bool(holes),
+            "candidate": (float(f), param.cameras(v), list(param.truss_of)),
+            "optics": fun.optics_of(v) if fun is not None else None,
+        }  # fmt: skip
+
+    n_restarts = restarts if n_free else 1
+    threads = solver_threads(n_restarts)
+    best = None  # (f, v, param, holes): the best so far, as shown while solving
+    shown_evals: dict = {}
+    book = yield from _progress_of(_drive(one, n_restarts, cancel, threads), restarts,
+                                   shown_evals)  # fmt: skip
+    history, restart_values, candidates = [], [], []
+    restart_holes: list = []  # per restart: whether its layout has coverage holes
+    cand_optics: list = []  # with pose: each candidate's optics (else None)
+    iterations = evaluations = done = 0
+    cancelled = False
+    for out in book.outcomes:  # in the restarts' order: the same on any number of threads
+        if out is None:
+            cancelled = True
+            continue
+        history.extend(out["history"])
+        iterations += out["iterations"]
+        evaluations += out["evaluations"]
+        if _better(out["best"][3], out["best"][0], best):
+            best = out["best"]
+        if out["cancelled"]:
+            cancelled = True
+            continue
+        restart_values.append(out["f"])
+        restart_holes.append(out["holes"])
+        candidates.append(out["candidate"])
+        cand_optics.append(out["optics"])
         done += 1
-        if _better(holes, f, best):
-            best = (f, v.copy(), param, holes)
+    if cancel is not None and cancel.is_set():
+        cancelled = True
     polish = None
     if (view is not None or robust is not None) and n_free and not cancelled and candidates:
         polish = {"candidates": 0, "evaluations": 0, "before": float(best[0])}
@@ -1109,6 +1341,7 @@ def _solve_general(
                         best[2].cameras(best[1]),
                         evaluations + polish["evaluations"] + e,
                         _optics_of(best[2], best[1]),
+                        done,
                     )
             except StopIteration as stop:
                 f, v, e = stop.value

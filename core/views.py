@@ -265,29 +265,28 @@ class ViewObjective:
         TU, TV = margin_tangents(TU, TV, LIM, cams[:, 2], self.h, self.margin)
         sc = self.sc
         A, B, dA = sc.model.coefficients(cams[:, 2])
-        with _kernels.PARALLEL_LOCK:
-            return _kernels.risk_fov_value_grad(
-                sc.kernel.xr,
-                sc.kernel.yr,
-                sc.kernel.PT,
-                self.RW,
-                *columns(cams),
-                A,
-                B,
-                dA,
-                dA * sc.model.r_R,
-                U,
-                V,
-                AX,
-                TU,
-                TV,
-                LIM,
-                self.h,
-                self.k,
-                self.hole,
-                self.lam,
-                want_grad,
-            )
+        return _kernels.risk_fov_value_grad(
+            sc.kernel.xr,
+            sc.kernel.yr,
+            sc.kernel.PT,
+            self.RW,
+            *columns(cams),
+            A,
+            B,
+            dA,
+            dA * sc.model.r_R,
+            U,
+            V,
+            AX,
+            TU,
+            TV,
+            LIM,
+            self.h,
+            self.k,
+            self.hole,
+            self.lam,
+            want_grad,
+        )
 
 
 @dataclass(frozen=True)
@@ -481,20 +480,19 @@ def view_report(
     risk, total, *_rest, short = obj(cams, want_grad=False)
     U, V, AX, TU, TV, LIM, PIX = obj.arrays
     TU, TV = margin_tangents(TU, TV, LIM, cams[:, 2], obj.h, obj.margin)
-    with _kernels.PARALLEL_LOCK:
-        count, mmpx = _kernels.view_maps(
-            sc.kernel.xr,
-            sc.kernel.yr,
-            *columns(cams),
-            U,
-            V,
-            AX,
-            TU,
-            TV,
-            LIM,
-            obj.h,
-            PIX,
-        )
+    count, mmpx = _kernels.view_maps(
+        sc.kernel.xr,
+        sc.kernel.yr,
+        *columns(cams),
+        U,
+        V,
+        AX,
+        TU,
+        TV,
+        LIM,
+        obj.h,
+        PIX,
+    )
     count = from_kernel(count, sc.kernel.nx)
     mmpx = from_kernel(mmpx, sc.kernel.nx)
     req = obj.req
@@ -532,10 +530,9 @@ def coverage_share(
     cams = sc.cameras_array(cameras)
     U, V, AX, TU, TV, LIM, PIX = optics_arrays(optics_list(optics, len(cams)))
     TU, TV = margin_tangents(TU, TV, LIM, cams[:, 2], sc.model.r_B, margin)
-    with _kernels.PARALLEL_LOCK:
-        count, _ = _kernels.view_maps(
-            sc.kernel.xr, sc.kernel.yr, *columns(cams), U, V, AX, TU, TV, LIM, sc.model.r_B, PIX
-        )
+    count, _ = _kernels.view_maps(
+        sc.kernel.xr, sc.kernel.yr, *columns(cams), U, V, AX, TU, TV, LIM, sc.model.r_B, PIX
+    )
     count = from_kernel(count, sc.kernel.nx)
     req = required_mask(sc, area)
     return float(np.mean(count[req] >= coverage_k(k))) if req.any() else 1.0
@@ -586,19 +583,18 @@ def risk_map_views(sc: Scenario, cameras, optics, margin: float = 0.0) -> np.nda
         return risk_map(sc, cams)[0]
     TU, TV = margin_tangents(TU, TV, LIM, cams[:, 2], sc.model.r_B, margin)
     A, B, _ = sc.model.coefficients(cams[:, 2])
-    with _kernels.PARALLEL_LOCK:
-        m = _kernels.risk_fov_map(
-            sc.kernel.xr,
-            sc.kernel.yr,
-            *cols,
-            A,
-            B,
-            U,
-            V,
-            AX,
-            TU,
-            TV,
-            LIM,
-            sc.model.r_B,
-        )
+    m = _kernels.risk_fov_map(
+        sc.kernel.xr,
+        sc.kernel.yr,
+        *cols,
+        A,
+        B,
+        U,
+        V,
+        AX,
+        TU,
+        TV,
+        LIM,
+        sc.model.r_B,
+    )
     return from_kernel(m, sc.kernel.nx)

@@ -102,8 +102,7 @@ class JobsMixin:
         self.optimise.set_points(values[:k], best[:k])
         self.optimise.progress.setValue(_restarts_done(p))
         self.optimise.best.setText(
-            f"Best objective: {mm(p.best_value)}   (restart "
-            f"{p.restart + 1} of {p.restarts}, iteration {p.iteration})"
+            f"Best objective: {mm(p.best_value)}   ({p.completed} of {p.restarts} restarts done)"
         )
         n_fixed = int(self.doc.fixed.sum()) if len(self.doc.fixed) else 0
         flags = np.arange(len(p.best_cameras)) < n_fixed
@@ -199,7 +198,7 @@ class JobsMixin:
     def _sweep_progress(self, sp) -> None:
         p = sp.progress
         self.sweep.progress.setValue(
-            int(1000 * (sp.index + (p.restart + 1) / p.restarts) / sp.count)
+            int(1000 * (sp.index + min(p.completed + 1, p.restarts) / p.restarts) / sp.count)
         )
 
     def _sweep_done(self, swept) -> None:
@@ -325,7 +324,7 @@ class JobsMixin:
             self._solve_history = p[1:]
             p = p[0]
             panel.note.setText(
-                f"Optimising E''': restart {p.restart + 1} of {p.restarts}, "
+                f"Optimising E''': {p.completed} of {p.restarts} restarts done, "
                 f"best {p.best_value:.4f} mm"
             )
             self.statusBar().showMessage(panel.note.text())
@@ -590,8 +589,9 @@ class JobsMixin:
 
 
 def _restarts_done(p) -> int:
-    """The solver's progress record as a progress bar's value (0..1000)."""
-    return int(1000 * (p.restart + min(p.iteration, 60) / 60) / p.restarts)
+    """The solver's progress record as a progress bar's value (0..1000): the restarts
+    ended and a part of the next for its iterations (restarts may run side by side)."""
+    return int(1000 * min(p.completed + min(p.iteration, 60) / 61, p.restarts) / p.restarts)
 
 
 def _read_with_warnings(warnings: list) -> str:
@@ -659,6 +659,9 @@ def _with_history(gen):
             return stop.value
         if not isinstance(p, Progress):
             yield p
+            continue
+        if p.ended:  # not an iteration: the bar and the text, no point on the curve
+            yield p, values, best
             continue
         values.append(p.value)
         best.append(p.best_value)

@@ -21,7 +21,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from camplan.core import __version__, _kernels, usecases
+from camplan.core import __version__, usecases
 from camplan.core.views import risk_map_views
 from camplan.core.words import Headline
 from camplan.gui.collector import MainThreadCollection
@@ -69,9 +69,6 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         # None: ask with dialogs. Scripts and tests give an object with discard(),
         # distribution(error) and save_distribution(path).
         self.prompts = None
-        # what this thread computes is interactive (drags, scoring a change): serial, so
-        # that a busy machine never holds a frame up (the worker's jobs keep every core)
-        _kernels.serial_in_this_thread()
         self.error_log: list = []  # every message shown, oldest first
         self._error_box = None  # the message box open, if any
         self._error_shown = 0

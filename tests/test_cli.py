@@ -174,7 +174,7 @@ def test_ctrl_c_during_optimize_keeps_the_best_layout(tmp_path):
     out = tmp_path / "x.json"
     argv = ["optimize", "--cameras", "9", "--grid-step", "20", "--restarts", "500",
             "--out", str(out)]  # fmt: skip
-    code, err = _interrupt_after_progress(argv, tmp_path, "restart 2 done")
+    code, err = _interrupt_after_progress(argv, tmp_path, "2 of 500 restarts done")
     assert code == 130, err
     assert "Traceback" not in err and "interrupted, best so far kept" in err
     d = json.loads(out.read_text())

@@ -4,6 +4,7 @@ each fixed; nothing a user made is lost, every error is one line naming what and
 import io
 import json
 import os
+import re
 import resource
 import signal
 import subprocess
@@ -315,7 +316,7 @@ def test_sigterm_keeps_the_best_layout_and_the_counts_solved(tmp_path):
         _peek.seen = ""
         for _ in range(1200):
             time.sleep(0.05)
-            if p.poll() is not None or "restart 2 done" in _peek(p):
+            if p.poll() is not None or re.search(r"\b2 of \d+ restarts done", _peek(p)):
                 break
         p.send_signal(signal.SIGTERM)
         _, err = p.communicate(timeout=120)

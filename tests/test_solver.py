@@ -77,7 +77,11 @@ def test_progress_records_and_generator_return(sc):
     assert {p.restart for p in seen} == {0, 1}
     assert all(b.best_value <= a.best_value for a, b in zip(seen, seen[1:]))
     assert seen[-1].best_value == pytest.approx(result.value)
-    assert result.iterations == len(seen) == len(result.history)
+    # One record per iteration, and one more as each restart ends (the count of those ended).
+    counts = [p.completed for p in seen]
+    assert counts == sorted(counts) and counts[-1] == 2 == result.restarts
+    assert sorted(p.restart for p in seen if p.ended) == [0, 1]  # in the order they end
+    assert result.iterations == len([p for p in seen if not p.ended]) == len(result.history)
 
 
 def test_cancel_returns_best_so_far(sc):
@@ -92,7 +96,9 @@ def test_cancel_returns_best_so_far(sc):
                 cancel.set()
     except StopIteration as stop:
         result = stop.value
-    assert result.cancelled and len(seen) == 12
+    # the restarts running beside the reader stop at their next iteration: a few more
+    # records may come, never the 50 restarts
+    assert result.cancelled and len(seen) >= 12 and result.restarts < 50
     assert result.value == pytest.approx(seen[-1].best_value)
     assert result.value == pytest.approx(evaluate(sc, result.cameras))
 
@@ -216,3 +222,64 @@ def test_a_line_search_never_exceeds_its_budget():
         alpha, f, _ = _line_search(fun, v, -g0, f0, g0, 1.0, 10.0, max_evals=budget)
         assert len(calls) == budget
         assert alpha > 0 and f < f0
+
+
+@pytest.mark.parametrize("case", ["paper", "lens, coverage 2, truss"])
+def test_the_result_does_not_depend_on_the_number_of_threads(monkeypatch, case):
+    """Issue 27: restarts run on threads (CAMPLAN_THREADS, default the cores); the
+    layout, every restart's value, the history and the counts are the same on 1, 2 and 3
+    threads (the restarts are merged in their own order, and a restart's pruning looks
+    only at restarts PRUNE_LAG places before it)."""
+    from camplan.core import usecases
+    from camplan.core.camera import Lens
+    from camplan.core.constraints import Constraints, Truss
+    from camplan.core.plan import Plan, SolverOptions
+    from camplan.core.views import Optic
+
+    if case == "paper":
+        sc = Scenario.from_preset("f180-2006", grid_step=100)
+        plan = Plan(sc, options=SolverOptions(seed=3, restarts=6))
+        optic = None
+    else:
+        sc = Scenario.from_preset("ssl-div-b", grid_step=200, camera_height=5000)
+        cons = Constraints(trusses=(Truss(-4000, -1500, 4000, -1500, 5000),
+                                    Truss(-4000, 1500, 4000, 1500, 5000)))  # fmt: skip
+        plan = Plan(sc, constraints=cons, coverage_k=2, options=SolverOptions(seed=3, restarts=6))
+        optic = Optic(Lens(70, 55))
+    got = []
+    for threads in ("1", "2", "3"):
+        monkeypatch.setenv("CAMPLAN_THREADS", threads)
+        solved = usecases.solve(plan, 4, new_optic=optic)
+        r = solved.result
+        got.append((r.cameras.tolist(), r.value, r.restart_values, r.history, r.iterations,
+                    r.evaluations, r.restarts, solved.layout.report.objective))  # fmt: skip
+    assert got[0] == got[1] == got[2]
+
+
+def test_a_solve_closed_early_leaves_no_thread_running(monkeypatch, sc):
+    monkeypatch.setenv("CAMPLAN_THREADS", "2")
+    gen = solve(sc, 4, seed=0, restarts=40)
+    for _ in range(5):
+        next(gen)
+    gen.close()  # the window dropped it, a script broke off
+    assert not [t for t in threading.enumerate() if t.name.startswith("camplan-restart")]
+
+
+def test_a_failing_restart_fails_the_solve(monkeypatch, sc):
+    """An error in a restart's thread reaches the caller as itself, and the others stop."""
+    import camplan.core.solver as solver
+
+    monkeypatch.setenv("CAMPLAN_THREADS", "2")
+    real = solver._fletcher_reeves
+    calls = []
+
+    def failing(*a, **k):
+        calls.append(1)
+        if len(calls) == 3:
+            raise RuntimeError("restart 3 broke")
+        return real(*a, **k)
+
+    monkeypatch.setattr(solver, "_fletcher_reeves", failing)
+    with pytest.raises(RuntimeError, match="restart 3 broke"):
+        optimize(sc, 3, seed=0, restarts=8)
+    assert not [t for t in threading.enumerate() if t.name.startswith("camplan-restart")]

@@ -60,8 +60,8 @@ def layout_text(layout: Layout) -> str:
 
 
 class ProgressPrinter:
-    """Progress on stderr: one refreshed line on a terminal, one line per restart otherwise
-    (the last restart's too, before the summary)."""
+    """Progress on stderr: one refreshed line on a terminal, else one line each time a
+    restart runs to its end (restarts may run side by side: the count is of those ended)."""
 
     def __init__(self, stream, quiet: bool, label: str = ""):
         self.stream = stream
@@ -69,39 +69,36 @@ class ProgressPrinter:
         self.tty = hasattr(stream, "isatty") and stream.isatty()
         self.last = 0.0
         self.label = label
-        self.restart = -1
-        self.pending: tuple | None = None  # (prefix, the last record) not yet said done
+        self.prefix: str | None = None
+        self.completed = 0
 
     def __call__(self, p: Progress, prefix: str = "") -> None:
         if self.quiet:
             return
-        text = (
-            f"{prefix}restart {p.restart + 1}/{p.restarts}  iteration {p.iteration:4d}  "
-            f"objective {mm(p.value)}  best {mm(p.best_value)}"
-        )
+        if prefix != self.prefix:  # a sweep's next count: its restarts are counted anew
+            self.prefix, self.completed = prefix, 0
         if self.tty:
             now = time.monotonic()
             if now - self.last > 0.1:
+                text = (
+                    f"{prefix}restart {p.restart + 1}/{p.restarts}  iteration "
+                    f"{p.iteration:4d}  objective {mm(p.value)}  best {mm(p.best_value)}"
+                )
                 self.stream.write("\r" + text + "\033[K")
                 self.stream.flush()
                 self.last = now
-        elif p.restart != self.restart and self.restart >= 0:
-            self._restart_done(prefix, p.best_value)
-        self.restart = p.restart
-        self.pending = (prefix, p)
-
-    def _restart_done(self, prefix: str, best: float) -> None:
-        self.stream.write(f"{prefix}restart {self.restart + 1} done, best so far {mm(best)}\n")
+        elif p.completed > self.completed:
+            self.completed = p.completed
+            self.stream.write(
+                f"{prefix}{p.completed} of {p.restarts} restarts done, "
+                f"best so far {mm(p.best_value)}\n"
+            )
 
     def done(self, text: str) -> None:
         if self.quiet:
             return
         if self.tty:
             self.stream.write("\r\033[K")
-        elif self.pending is not None:
-            prefix, p = self.pending
-            self._restart_done(prefix, p.best_value)
-        self.pending = None
         self.stream.write(text + "\n")
         self.stream.flush()
 
