@@ -25,7 +25,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from numba import njit, prange  # prange: range in serial kernels
+from numba import njit
 
 #: The one place where the kernels' compiler flags are set. nogil: the GUI calls
 #: these from a worker thread; cache: the second start does not compile again.
@@ -42,10 +42,10 @@ FLAGS: dict[str, Any] = {
 #: fastmath: it must give the same bit wherever it is used (a point exactly on a view's
 #: edge), and fastmath lets each caller fuse and reorder it differently.
 EXACT_FLAGS: dict[str, Any] = {**FLAGS, "fastmath": False}
-#: The kernels that loop over rows or samples with ``prange`` are compiled serial too
-#: (prange is range then): each call runs on the thread that makes it. camplan's
-#: parallel work is coarse (whole restarts of a solve, layouts of a ranking, draws of a
-#: tolerance study: see solver.solver_threads), because a parallel region per kernel call
+#: The kernels that loop over rows or chunks of samples (once numba ``prange`` regions) are
+#: serial too: each call runs on the thread that makes it. camplan's parallel work is
+#: coarse (whole restarts of a solve, layouts of a ranking, draws of a tolerance study and
+#: cameras' limits: see core/_pool.py), because a parallel region per kernel call
 #: waits for every one of its threads to be scheduled, and on a busy machine that cost
 #: more than the work (2-2.7x one thread with two busy processes on two cores).
 #: Serial kernels are nogil and keep no state, so any number of threads may call them at
@@ -661,7 +661,7 @@ def risk_fov_value_grad(
     GY = np.zeros((ny, n))
     GZ = np.zeros((ny, n))
     GA = np.zeros((ny, n, 9))
-    for j in prange(ny):  # rows on every core; each writes only its own row of R, P, S, G
+    for j in range(ny):  # row by row; each writes only its own row of R, P, S, G
         R[j], P[j], S[j] = _fov_row(j, xr, yr, PT, RW, cx, cy, cz, A, B, dA, dB, U, V, AX,
                                     TU, TV, LIM, h, k_req, hole, lam, want_grad, GX[j],
                                     GY[j], GZ[j], GA[j])  # fmt: skip
@@ -702,7 +702,7 @@ def view_maps(xr, yr, cx, cy, cz, U, V, AX, TU, TV, LIM, h, PIX):
     nx = xr.size
     count = np.zeros((yr.size, nx), np.int64)
     mmpx = np.full((yr.size, nx), np.nan)
-    for j in prange(yr.size):  # rows on every core, each writing only its own row
+    for j in range(yr.size):  # row by row, each writing only its own row
         y = yr[j]
         best = np.full(nx, np.inf)
         for c in range(n):
@@ -736,7 +736,7 @@ def risk_fov_map(xr, yr, cx, cy, cz, A, B, U, V, AX, TU, TV, LIM, h):
     n = cx.size
     nx = xr.size
     out = np.full((yr.size, nx), np.nan)
-    for j in prange(yr.size):  # rows on every core, each writing only its own row
+    for j in range(yr.size):  # row by row, each writing only its own row
         y = yr[j]
         best = np.full(nx, np.inf)
         for c in range(n):
@@ -854,8 +854,8 @@ def replay_seen(
     ``ball`` (S, 2), ``ok`` (S,) whether the ball's position is known, ``robots``
     (S, R, 5) x, y, height (NaN: the team's, ``h_team[colour]``), orientation, colour, of
     which the first ``nrob[s]`` are used, each with its flat front at ``front`` from the
-    centre; ``out`` (N, S). Chunks
-    of samples on every core; in a chunk, the view test camera by camera over the
+    centre; ``out`` (N, S). Chunk
+    by chunk of samples; in a chunk, the view test camera by camera over the
     samples, then the robots only where a camera has the ball in view. The view test is
     that of :func:`_sees` multiplied out (|n_u| <= t_u depth instead of
     |n_u| / depth <= t_u, no division, a loop that vectorises): the two can differ only
@@ -867,7 +867,7 @@ def replay_seen(
     BX = np.ascontiguousarray(ball[:, 0])
     BY = np.ascontiguousarray(ball[:, 1])
     nchunk = (S + REPLAY_CHUNK - 1) // REPLAY_CHUNK
-    for q in prange(nchunk):
+    for q in range(nchunk):
         s0 = q * REPLAY_CHUNK
         s1 = min(S, s0 + REPLAY_CHUNK)
         bx = BX[s0:s1]
@@ -1092,7 +1092,8 @@ def smooth_lost(cx, cy, cz, vf, gl, ball, counted, robots, nrob, r_R, r_B, front
     counted samples (the ball not inside a robot, so ``end`` > 0 and sigma(end) >= 1/2).
     A robot farther than ``width`` from the segment has no effect at all, and is skipped
     early. It is continuous in the cameras' positions, and as width goes to 0 it is the
-    replay's lost share. Chunks of samples on every core. Returns (share, gx, gy, gz).
+    replay's lost share. Chunk by chunk of samples (summed in a fixed order). Returns
+    (share, gx, gy, gz).
     """
     n = cx.size
     S = ball.shape[0]
@@ -1100,7 +1101,7 @@ def smooth_lost(cx, cy, cz, vf, gl, ball, counted, robots, nrob, r_R, r_B, front
     nchunk = (S + SMOOTH_CHUNK - 1) // SMOOTH_CHUNK
     part = np.zeros((nchunk, 1 + 3 * n))  # per chunk: lost, then d/dx, d/dy, d/dz per camera
     kc = np.zeros(nchunk, np.int64)
-    for q in prange(nchunk):
+    for q in range(nchunk):
         v = np.empty(n)
         dv = np.empty((n, 3))
         acc = part[q]

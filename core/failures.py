@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from camplan.core import _pool
 from camplan.core.camera import Orientation
 from camplan.core.errors import ParameterError
 from camplan.core.layout import Layout
@@ -186,8 +187,8 @@ def tolerance_steps(
     if keep_share is not None:
         share0 = number("keep coverage", keep_share, low=0.0, high=1.0, what="a share 0..1")
     rng = np.random.default_rng(seed)
-    values, shares, objectives, met = [], [], [], []
     n = len(cams0)
+    drawn = []  # every draw's cameras and optics, drawn in order (the same on any threads)
     for _ in range(draws):
         r = pos * np.sqrt(rng.uniform(0, 1, n))
         phi = rng.uniform(0, 2 * np.pi, n)
@@ -200,19 +201,35 @@ def tolerance_steps(
         optics = [
             _turned(o, dp[i], dy[i]) if o.lens is not None else o for i, o in enumerate(optics0)
         ]
-        lay = Layout.of(plan.replace(cameras=cams, optics=tuple(optics)))
-        values.append(lay.value)
-        shares.append(lay.report.share)
-        objectives.append(lay.report.objective)
-        met.append(lay.report.met)
+        drawn.append((cams, tuple(optics)))
+
+    def stopped() -> bool:
+        return cancel is not None and cancel.is_set()
+
+    def scored(draw):
+        lay = Layout.of(plan.replace(cameras=draw[0], optics=draw[1]))
+        return lay.value, lay.report.share, lay.report.objective, lay.report.met
+
+    values, shares, objectives, met = [], [], [], []
+    # The draws, and below the cameras' limits, are scored side by side on threads.
+    for value, share, objective, ok in _pool.ordered(scored, drawn, stop=stopped):
+        values.append(value)
+        shares.append(share)
+        objectives.append(objective)
+        met.append(ok)
         yield ToleranceProgress("draws", len(values), draws)
-        if cancel is not None and cancel.is_set():
+        if stopped():
             return None
     per_camera = []
-    for i in range(plan.n_cameras):
-        per_camera += camera_limits(plan, keep_share, loss, cameras=[i])
+    limits = _pool.ordered(
+        lambda i: camera_limits(plan, keep_share, loss, cameras=[i]),
+        range(plan.n_cameras),
+        stop=stopped,
+    )
+    for i, limit in enumerate(limits):
+        per_camera += limit
         yield ToleranceProgress("limits", i + 1, plan.n_cameras)
-        if cancel is not None and cancel.is_set():
+        if stopped():
             return None
     return Tolerance(
         position_mm=pos,

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from camplan.core import _kernels
+from camplan.core import _kernels, _pool
 from camplan.core.constraints import Constraints, Parametrisation, step_scale
 from camplan.core.errors import CamplanError, ParameterError
 from camplan.core.referee import BLUE, YELLOW, no_running_time
@@ -826,23 +826,29 @@ def rank_and_polish(
             elif not any(_same_layout(c, cur_cams) for _, c, _, _ in layouts):
                 mine["ranked"] = True
                 layouts.append((CURRENT, cur_cams, _truss_of(cons, cur_cams), cur_opt))
-    ranked: list[dict] = []
-    for k, cams, truss_of, o in layouts:
-        if ranked and stopped():
-            break  # the ranked ones so far
+
+    def ranked_one(layout) -> dict:
+        k, cams, truss_of, o = layout
         rep = view_report(sc, cams, o, coverage_k, coverage_area, margin=coverage_margin)
-        ranked.append(
-            {
-                "restart": k,
-                "value": float(rep.value),
-                "coverage_holes": len(rep.holes),
-                "lost_share": replay(sc, cams, o, data).lost_share,
-                "objective": float(rep.objective),
-                "cameras": cams,
-                "truss_of": truss_of,
-                "optics": o,
-            }
-        )
+        return {
+            "restart": k,
+            "value": float(rep.value),
+            "coverage_holes": len(rep.holes),
+            "lost_share": replay(sc, cams, o, data).lost_share,
+            "objective": float(rep.objective),
+            "cameras": cams,
+            "truss_of": truss_of,
+            "optics": o,
+        }
+
+    asked = [0]
+
+    def no_more() -> bool:  # a cancel starts no further layout; the first is always ranked
+        asked[0] += 1
+        return asked[0] > 1 and stopped()
+
+    # The layouts are replayed side by side on threads, in their order.
+    ranked: list[dict] = list(_pool.ordered(ranked_one, layouts, stop=no_more))
     ranked.sort(key=lambda c: (c["coverage_holes"], c["lost_share"], c["objective"]))
     best = ranked[0]
     if on_stage is not None:

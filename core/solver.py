@@ -26,7 +26,7 @@ from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 
-from camplan.core import _kernels
+from camplan.core import _kernels, _pool
 from camplan.core._convention import columns, optics_arrays
 from camplan.core.camera import Orientation
 from camplan.core.constraints import Constraints, Parametrisation, step_scale
@@ -977,19 +977,12 @@ PRUNE_LAG = 3
 
 
 def solver_threads(restarts: int | None = None) -> int:
-    """Threads for the restarts of a solve: ``CAMPLAN_THREADS`` where set (1: one at a
-    time), else the cores this process may use; never more than the restarts. Each thread
-    runs whole restarts (seconds of work, not a parallel region per kernel call), so a busy
-    machine slows them as it slows one thread; the result does not depend on the count."""
-    import os
-
-    raw = os.environ.get("CAMPLAN_THREADS", "").strip()
-    try:
-        n = int(raw) if raw else len(os.sched_getaffinity(0))
-    except (ValueError, AttributeError):
-        n = os.cpu_count() or 1
-    n = max(1, min(n, 64))
-    return n if restarts is None else max(1, min(n, restarts))
+    """Threads for the restarts of a solve (see :func:`camplan.core._pool.threads`):
+    ``CAMPLAN_THREADS`` where set (1: one at a time), else the cores this process may
+    use; never more than the restarts. Each thread runs whole restarts (seconds of work,
+    not a parallel region per kernel call), so a busy machine slows them as it slows one
+    thread; the result does not depend on the count."""
+    return _pool.threads(restarts)
 
 
 class _Halt:

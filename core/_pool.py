@@ -1,0 +1,85 @@
+"""Coarse work on threads: whole units (a restart, a tolerance draw, a ranked layout).
+
+The kernels are serial and release the GIL (see ``_kernels.PARALLEL_FLAGS``), so units
+that each take milliseconds or more run side by side on threads. A parallel region per
+kernel call would wait for all of its threads to be scheduled at every call; a unit of
+this size waits once. Results come back in the units' order, so they do not depend on
+how many threads ran them.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator
+from typing import TypeVar
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+#: The most threads camplan uses for one job.
+MAX_THREADS = 64
+
+
+def threads(units: int | None = None) -> int:
+    """Threads for a job of ``units`` units: ``CAMPLAN_THREADS`` where set (1: one at a
+    time, on the calling thread), else the cores this process may use; never more than
+    the units."""
+    raw = os.environ.get("CAMPLAN_THREADS", "").strip()
+    try:
+        n = int(raw) if raw else len(os.sched_getaffinity(0))
+    except (ValueError, AttributeError):
+        n = os.cpu_count() or 1
+    n = max(1, min(n, MAX_THREADS))
+    return n if units is None else max(1, min(n, units))
+
+
+def ordered(
+    fn: Callable[[T], R], items: Iterable[T], n_threads: int | None = None, stop=None
+) -> Iterator[R]:
+    """``fn(item)`` for each item, in the items' order, computed up to ``n_threads`` at a
+    time (default :func:`threads`; 1: on the caller's thread, one after the other).
+
+    A generator: an item's result is yielded once it and every item before it are done.
+    ``stop`` (a callable), once true, starts no further item (those started are still
+    finished and yielded). Closing the generator waits for the items started. An
+    exception in ``fn`` is raised at that item's place, after the items before it.
+    """
+    work = list(items)
+    n = threads(len(work)) if n_threads is None else max(1, min(n_threads, max(len(work), 1)))
+    if n <= 1:
+        for item in work:
+            if stop is not None and stop():
+                return
+            yield fn(item)
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    pool = ThreadPoolExecutor(n, thread_name_prefix="camplan-work")
+    try:
+        pending: deque = deque()
+        it = iter(work)
+        exhausted = False
+
+        def top_up() -> None:
+            nonlocal exhausted
+            while not exhausted and len(pending) < 2 * n:
+                if stop is not None and stop():
+                    exhausted = True
+                    return
+                try:
+                    item = next(it)
+                except StopIteration:
+                    exhausted = True
+                    return
+                pending.append(pool.submit(fn, item))
+
+        top_up()
+        while pending:
+            result = pending.popleft().result()
+            top_up()
+            yield result
+    finally:
+        for f in pending:
+            f.cancel()
+        pool.shutdown(wait=True)

@@ -1,0 +1,121 @@
+"""Coarse work on threads (core/_pool.py): whole units side by side, results in the units'
+order, so that every figure is the same on one thread and on several (issue 27)."""
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from camplan.core import Scenario, _pool, usecases
+from camplan.core.replay import rank_and_polish, replay_steps
+from camplan.core.solver import optimize, run
+from tests.simgame import SimGame
+
+
+def _no_workers_left() -> bool:
+    return not [t for t in threading.enumerate() if t.name.startswith("camplan-work")]
+
+
+def test_ordered_keeps_the_items_order_whatever_ends_first():
+    # the later items end first: each sleeps less than the one before
+    got = list(_pool.ordered(lambda i: (time.sleep(0.02 * (5 - i)), i)[1], range(6), 3))
+    assert got == [0, 1, 2, 3, 4, 5]
+    assert _no_workers_left()
+
+
+def test_ordered_on_one_thread_runs_on_the_callers_thread():
+    me = threading.get_ident()
+    assert list(_pool.ordered(lambda i: threading.get_ident() == me, range(4), 1)) == [True] * 4
+
+
+def test_ordered_stop_starts_no_further_item_and_finishes_those_started():
+    started: list = []
+    halt = threading.Event()
+
+    def fn(i):
+        started.append(i)
+        if i == 1:
+            halt.set()
+        return i
+
+    got = list(_pool.ordered(fn, range(100), 2, stop=halt.is_set))
+    # the window holds at most 2 * threads items: those started are all yielded, in order
+    assert got == list(range(len(got))) and 2 <= len(got) <= 5
+    assert sorted(started) == got
+    assert _no_workers_left()
+
+
+def test_ordered_raises_at_the_failing_items_place():
+    def fn(i):
+        if i == 3:
+            raise ValueError("item 3")
+        return i
+
+    seen = []
+    with pytest.raises(ValueError, match="item 3"):
+        for x in _pool.ordered(fn, range(8), 2):
+            seen.append(x)
+    assert seen == [0, 1, 2]
+    assert _no_workers_left()
+
+
+def test_ordered_closed_early_waits_for_its_workers():
+    gen = _pool.ordered(lambda i: (time.sleep(0.01), i)[1], range(50), 2)
+    assert next(gen) == 0
+    gen.close()
+    assert _no_workers_left()
+
+
+@pytest.mark.parametrize("raw, want", [("1", 1), ("3", 3), ("", None), ("x", None)])
+def test_threads_follow_camplan_threads(monkeypatch, raw, want):
+    import os
+
+    monkeypatch.setenv("CAMPLAN_THREADS", raw)
+    cores = len(os.sched_getaffinity(0))
+    assert _pool.threads() == (want if want is not None else cores)
+    assert _pool.threads(1) == 1  # never more than the units
+
+
+def test_tolerance_study_is_the_same_on_one_thread_and_on_two(monkeypatch):
+    plan = usecases.from_template("ssl-div-a").plan
+    got = {}
+    for n in ("1", "2"):
+        monkeypatch.setenv("CAMPLAN_THREADS", n)
+        got[n] = usecases.tolerance(plan, 80.0, 1.0, draws=10, seed=5).to_dict()
+    assert got["1"] == got["2"]
+    assert len(got["1"]["cameras"]) == plan.n_cameras
+
+
+def test_tolerance_cancelled_stops_and_leaves_no_worker(monkeypatch):
+    monkeypatch.setenv("CAMPLAN_THREADS", "2")
+    plan = usecases.from_template("ssl-div-a").plan
+    cancel = threading.Event()
+    gen = usecases.tolerance_steps(plan, 80.0, 1.0, draws=200, seed=5, cancel=cancel)
+    seen = []
+    try:
+        while True:
+            seen.append(next(gen))
+            if len(seen) == 3:
+                cancel.set()
+    except StopIteration as stop:
+        assert stop.value is None
+    assert len(seen) == 3 and _no_workers_left()
+
+
+def test_replay_ranking_is_the_same_on_one_thread_and_on_two(monkeypatch, tmp_path):
+    log = SimGame().write(tmp_path / "sim.log")
+    sc = Scenario.from_preset("f180-2006", grid_step=100)
+    data = run(replay_steps([log]))
+    res = optimize(sc, 2, restarts=5, seed=1)
+    got = {}
+    for n in ("1", "2"):
+        monkeypatch.setenv("CAMPLAN_THREADS", n)
+        choice = rank_and_polish(sc, res, data, max_evals=30)
+        got[n] = (
+            [(c["restart"], c["lost_share"], c["value"]) for c in choice.ranked],
+            choice.lost_share,
+            np.asarray(choice.cameras).tolist(),
+        )
+    assert got["1"] == got["2"]
+    assert len(got["1"][0]) >= 5
