@@ -26,3 +26,41 @@ def _collect_windows_in_the_gui_thread(request):
     yield
     if "qtbot" in request.fixturenames:
         gc.collect()
+
+
+def pytest_addoption(parser):
+    parser.addoption(
+        "--slow",
+        action="store_true",
+        help="run the slow tests too (marked slow: whole commands, windows, fuzzing); "
+        "the README's test command and CI do",
+    )
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers", "slow: a test of whole commands, windows or campaigns (run with --slow)"
+    )
+    # A fatal error (a crash in native code) writes every thread's stack to this file
+    # instead of the terminal: CAMPLAN_FAULT_LOG=path pytest ... (issue 27's hunt).
+    path = os.environ.get("CAMPLAN_FAULT_LOG")
+    if path:
+        import faulthandler
+
+        config._camplan_fault_log = open(path, "a")  # noqa: SIM115  (open for the run)
+        faulthandler.enable(config._camplan_fault_log, all_threads=True)
+
+
+def pytest_collection_modifyitems(config, items):
+    if config.getoption("--slow") or config.getoption("-m"):
+        return
+    slow = [i for i in items if i.get_closest_marker("slow")]
+    if slow:
+        config.hook.pytest_deselected(items=slow)
+        items[:] = [i for i in items if not i.get_closest_marker("slow")]
+
+
+def pytest_report_header(config):
+    if not (config.getoption("--slow") or config.getoption("-m")):
+        return "slow tests left out (give --slow to run them too, as CI does)"
+    return None

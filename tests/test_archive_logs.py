@@ -111,6 +111,7 @@ def test_the_streams_give_the_same_robot_counts(corpus):
     np.testing.assert_array_equal(counts["both"], counts["2014"])
 
 
+@pytest.mark.slow
 def test_commands_that_failed_on_the_legacy_geometry_now_work(corpus, tmp_path):
     """Before: "defense_width: the defense areas do not fit on the field"."""
     path = corpus["2010"][0]
@@ -143,6 +144,7 @@ def test_a_log_with_no_running_time_says_so(corpus, shape, state, tmp_path):
     assert code == 0, err
 
 
+@pytest.mark.slow
 def test_a_replay_that_counts_nothing_has_no_share(corpus, tmp_path):
     """Before: "ball lost 0.00 % of the time" of 0 samples; --all-time ignored."""
     path, log = corpus["larc"]

@@ -221,6 +221,7 @@ def test_orientation_gradient_against_finite_differences():
     assert checked >= 8
 
 
+@pytest.mark.slow
 def test_constrained_solve_ends_on_trusses_and_in_regions():
     sc = Scenario.from_preset("f180-2006", grid_step=100)
     trusses = [Truss(-2000, 1200, 2000, 1200), Truss(-2000, -1200, 2000, -1200, 5000)]
@@ -429,6 +430,7 @@ def test_row_split_kernel_equals_the_point_by_point_transcription(k):
             np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_view_maps_and_risk_map_equal_the_point_by_point_transcriptions():
     from tests.reference import risk_fov_map_reference, view_maps_reference
 

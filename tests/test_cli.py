@@ -14,6 +14,7 @@ def run(*argv):
     return code, out.getvalue(), err.getvalue()
 
 
+@pytest.mark.slow
 def test_optimize_json_and_files(tmp_path):
     code, out, err = run(
         "optimize",
@@ -168,6 +169,7 @@ def _interrupt_after_progress(argv, tmp_path, marker):
     return p.wait(timeout=60), "".join(lines) + rest
 
 
+@pytest.mark.slow
 def test_ctrl_c_during_optimize_keeps_the_best_layout(tmp_path):
     """Issue 16: the interrupt surfaced inside a numba kernel as a SystemError (exit 1,
     nothing written)."""
@@ -182,6 +184,7 @@ def test_ctrl_c_during_optimize_keeps_the_best_layout(tmp_path):
     assert d["objective"]["value"] > 0 and len(d["cameras"]) == 9
 
 
+@pytest.mark.slow
 def test_ctrl_c_during_sweep_keeps_the_counts_solved(tmp_path):
     out = tmp_path / "s.json"
     argv = ["sweep", "--cameras", "2-9", "--grid-step", "20", "--restarts", "100",

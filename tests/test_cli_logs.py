@@ -152,6 +152,7 @@ def test_several_logs_in_forked_workers_give_the_same_distribution(tmp_path, sta
     assert one.distribution.meta == two.distribution.meta
 
 
+@pytest.mark.slow
 def test_several_logs_in_parallel_give_the_same_distribution(tmp_path):
     """Issue 15: --jobs N reads the logs in N processes; the distribution is the same
     cell by cell (and its record of the sources), progress comes from every file."""
@@ -236,6 +237,7 @@ def start_method(request):
     sampling._START.update(saved)
 
 
+@pytest.mark.slow
 def test_the_runner_balances_tasks_and_names_a_worker_that_dies(monkeypatch, start_method):
     """More tasks than processes, this process reading beside the workers: every result
     in order. A killed worker, or a worker's error, ends the run with an error. Workers
@@ -260,6 +262,7 @@ def test_the_runner_balances_tasks_and_names_a_worker_that_dies(monkeypatch, sta
         drive(run_parallel(_fail, tasks[:3], 2))
 
 
+@pytest.mark.slow
 def test_ctrl_c_while_workers_start_or_read_stops_cleanly(tmp_path):
     """Before: Ctrl-C while the --jobs workers were starting gave 'can only join a started
     process' (exit 1) and every worker printed 'Fatal Python error'. Now: exit 130 with

@@ -99,6 +99,7 @@ def test_a_distribution_with_zeros_cannot_buy_holes():
     assert len(r.restart_holes) == 6
 
 
+@pytest.mark.slow
 def test_coverage_is_not_traded_for_risk_with_aiming():
     """Issue 25's second case on a 150 mm raster: two f6 cameras turned by the solver
     ended at 99.7 % coverage (13 points short) before; the requirement now holds."""

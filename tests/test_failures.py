@@ -31,6 +31,7 @@ def aimed(tmp_path_factory):
     return path
 
 
+@pytest.mark.slow
 def test_optimize_orientation_reaches_the_aimed_basin(aimed):
     """Done when: at most the 54.0 mm of the best shared orientation, at 99.9 % coverage
     or better (straight down the same case ends at 94.9 mm and 94.3 %)."""
@@ -110,6 +111,7 @@ def test_every_failure_row_equals_scoring_without_that_camera(tmp_path):
     assert code == 2 and "--failures" in err
 
 
+@pytest.mark.slow
 def test_robust_optimisation_minimises_the_mean_or_the_worst():
     from camplan.core.cli.args import plan_from_args
     from camplan.core.cli.parser import build_parser

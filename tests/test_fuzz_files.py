@@ -71,6 +71,7 @@ def plans(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_mutated_plan_files_only_give_our_errors(tmp_path, plans):
     import tracemalloc
 
@@ -169,6 +170,7 @@ def test_mutated_camera_catalogues_only_give_our_errors():
             parse_catalogue(bad)
 
 
+@pytest.mark.slow
 def test_the_windows_open_shows_a_message_for_every_bad_file(qtbot, tmp_path, plans, settings):
     """Before: File > Open of some malformed plans showed no message (the exception
     escaped the slot). Each bad file: Open returns False with a message, and the plan

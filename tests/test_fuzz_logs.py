@@ -59,6 +59,7 @@ def mutate(data: bytes, rng) -> bytes:
     return bytes(b)
 
 
+@pytest.mark.slow
 def test_mutated_logs_only_raise_our_types(tmp_path, base):
     raster = Scenario.from_preset("f180-2006").raster
     rng = np.random.default_rng(2024)

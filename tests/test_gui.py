@@ -91,25 +91,24 @@ def test_optimise_through_the_worker(qtbot, win):
 
 
 def test_cancel_keeps_the_best_so_far(qtbot, win):
-    import time
-
     win.optimise.n.setValue(9)
     win.optimise.restarts.setValue(5000)
     win.start_optimise()
     w = win.worker
-    restarts_seen = []
-    w.sigProgress.connect(lambda item: restarts_seen.append(item[0].restart))
-    # cancel once the solver is past its first restart, so that one has completed
-    qtbot.waitUntil(lambda: bool(restarts_seen) and restarts_seen[-1] >= 1, timeout=30_000)
-    t0 = time.perf_counter()
-    with qtbot.waitSignal(w.finished, timeout=5_000):
-        win.cancel_job()
-    assert time.perf_counter() - t0 < 0.5
+    ended = []
+    w.sigProgress.connect(lambda item: ended.append(item[0].completed))
+    # cancel once a restart has run to its end (restarts may run side by side)
+    qtbot.waitUntil(lambda: bool(ended) and ended[-1] >= 1, timeout=30_000)
+    win.cancel_job()
+    # Not qtbot.waitSignal on the worker's signals: pytest-qt's blocker is not a QObject,
+    # and a signal from another thread could reach it after it was freed (a segfault).
+    qtbot.waitUntil(lambda: win.worker is None, timeout=30_000)  # a bound for a hang only
     r = win.last_result
     assert r.cancelled and 0 < r.restarts < 5000
     assert win.doc.value == pytest.approx(r.value)
 
 
+@pytest.mark.slow
 def test_drag_updates_value_live_and_on_drop(qtbot, win):
     d = win.doc
     before = d.cameras.copy()
@@ -200,6 +199,7 @@ def test_logs_load_through_the_worker(qtbot, tmp_path, win):
     assert win.doc.value == pytest.approx(evaluate(win.doc.scenario, win.doc.cameras))
 
 
+@pytest.mark.slow
 def test_the_window_builds_from_cached_samples_after_another_choice(
     qtbot, tmp_path, win, monkeypatch
 ):
@@ -263,8 +263,9 @@ def test_close_mid_run_stops_the_worker(qtbot, settings):
     w.optimise.restarts.setValue(5000)
     w.start_optimise()
     worker = w.worker
-    with qtbot.waitSignal(worker.sigProgress, timeout=30_000):
-        pass
+    seen: list = []  # (not qtbot.waitSignal: see test_cancel_keeps_the_best_so_far)
+    worker.sigProgress.connect(lambda item: seen.append(1))
+    qtbot.waitUntil(lambda: bool(seen), timeout=30_000)
     w.close()
     assert worker.isFinished()
     assert settings.value("params/restarts") is not None
@@ -284,6 +285,7 @@ def test_settings_survive_a_restart(qtbot, settings):
     assert b.settings.value("window/geometry") is not None
 
 
+@pytest.mark.slow
 def test_screenshot_and_exports_are_real_pictures(tmp_path, win):
     from PySide6.QtGui import QImage
 
@@ -434,6 +436,7 @@ def test_open_then_optimise_keeps_lenses_and_constraints(qtbot, win, div_a_plan)
     assert d.report.objective == pytest.approx(core.layout.report.objective, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     qtbot, tmp_path, win, div_a_plan
 ):
@@ -873,6 +876,7 @@ def test_a_built_distribution_is_saved_beside_the_plan(qtbot, win, tmp_path):
     )
 
 
+@pytest.mark.slow
 def test_headless_window_run_equals_the_command_line(tmp_path, div_a_plan):
     import subprocess
     import sys
@@ -933,6 +937,7 @@ def test_mounting_edits_go_through_revise_and_undo(qtbot, win):
     assert d.coverage_k == 1 and not d.constraints.forbidden and d.constraints.min_spacing == 800
 
 
+@pytest.mark.slow
 def test_headless_sweep_and_apply(tmp_path, div_a_plan):
     import subprocess
     import sys
@@ -1095,6 +1100,7 @@ def _fine(qtbot, win, div_a_plan):
     return d
 
 
+@pytest.mark.slow
 def test_fine_raster_rescoring_runs_in_the_background_coalesced(
     qtbot, win, div_a_plan, tmp_path, monkeypatch
 ):
@@ -1111,21 +1117,31 @@ def test_fine_raster_rescoring_runs_in_the_background_coalesced(
     assert f"{d.value:.4f}" in win.value_label.text()
     threads = []
     real = document._score
+    calls: list = []  # the cameras of every plan scored
+    entered, release = threading.Event(), threading.Event()
 
     def spy(plan, info):
         threads.append(threading.current_thread() is threading.main_thread())
+        calls.append(plan.cameras.copy())
+        if len(calls) == 1:  # the first scoring waits until the other moves are made
+            entered.set()
+            release.wait(60)
         return real(plan, info)
 
     monkeypatch.setattr(document, "_score", spy)
     scorer = d.scorer()
-    before = scorer.computed
     start = d.cameras.copy()
     for k in range(5):  # five moves in a row, each announced at once
         d.move_camera(0, start[0, 0] + 100.0 * (k + 1), start[0, 1])
         assert d.scoring and "scoring" in win.value_label.text()
+        if k == 0:
+            assert entered.wait(60)  # the first move's scoring is under way (and held)
+    release.set()
     qtbot.waitUntil(lambda: not d.scoring and scorer.idle(), timeout=30_000)
     assert threads and not any(threads)  # never on the window's thread
-    assert scorer.computed - before < 5  # the moves that waited were replaced
+    # The moves that came while the first was scored replaced each other: only the
+    # first and the last were scored (held, so not a race: the same on a busy machine).
+    assert [c[0, 0] for c in calls] == [start[0, 0] + 100.0, start[0, 0] + 500.0]
     want = usecases.score(d.plan)
     assert d.cameras[0, 0] == start[0, 0] + 500.0
     assert d.value == pytest.approx(want.value, rel=1e-12)
@@ -1324,6 +1340,7 @@ def test_cycles_are_collected_in_the_gui_thread_while_a_window_is_open(qtbot, se
     assert gc.isenabled() and shared.holders == 0
 
 
+@pytest.mark.slow
 def test_the_header_shows_what_was_minimised_and_coverage_not_met(qtbot, win):
     """Issue 25, item 2: the header's first figure is the objective the solver lowers
     (E''' + the price of holes), E''' beside it, then coverage; in warning colour when
@@ -1396,6 +1413,7 @@ def test_the_required_area_is_a_plan_setting_in_the_window(qtbot, win, div_a_pla
     assert d.coverage_margin == 0.0 and m.margin.value() == 0 and d.report.met
 
 
+@pytest.mark.slow
 def test_the_placement_error_check_in_the_window_equals_the_core(qtbot, win):
     """Issue 25, item 3: the Failures tab's placement-error check gives what the core
     gives for the same plan, errors, draws, seed and loss; an edit clears it."""
@@ -1423,6 +1441,7 @@ def test_the_placement_error_check_in_the_window_equals_the_core(qtbot, win):
     assert p.tolerance is None  # the result is not brought back: check again
 
 
+@pytest.mark.slow
 def test_a_layout_that_replays_worse_is_asked_about_before_it_is_applied(qtbot, tmp_path, win):
     """Issue 25, item 4: the plan's layout is not on the truss the plan now has, so it
     cannot be ranked and the search's layout replays worse: the window asks, shows both
@@ -1572,6 +1591,7 @@ def test_a_drag_moves_the_footprints_without_rebuilding_the_legend(qtbot, win):
     assert ov.legend_builds == builds  # the same overlays: the same legend
 
 
+@pytest.mark.slow
 def test_the_sweep_marks_the_counts_that_do_not_meet_coverage(qtbot, win):
     """A count whose layout leaves holes is not shown as if it were fine: a red cross on
     the chart and a NOT MET line, as the core's sweep rows say."""

@@ -52,6 +52,7 @@ def plan_file(tmp_path_factory):
     return path
 
 
+@pytest.mark.slow
 def test_the_sheet_on_a_full_disk_keeps_the_old_sheet(tmp_path, plan_file):
     """Before: the PDF was replaced by an empty file, 'wrote ...' printed, exit 0."""
     for name in ("sheet.pdf", "sheet.png"):
@@ -64,6 +65,7 @@ def test_the_sheet_on_a_full_disk_keeps_the_old_sheet(tmp_path, plan_file):
         assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary
 
 
+@pytest.mark.slow
 def test_a_symlink_planted_at_the_old_temporary_name_is_not_followed(tmp_path, plan_file):
     """Before: the sheet wrote through '.NAME.tmp' (a fixed name) into the link's target."""
     victim = tmp_path / "victim.txt"
@@ -76,6 +78,7 @@ def test_a_symlink_planted_at_the_old_temporary_name_is_not_followed(tmp_path, p
     assert out.read_bytes()[:5] == b"%PDF-"
 
 
+@pytest.mark.slow
 def test_the_sheets_file_modes_are_kept_or_the_umasks(tmp_path, plan_file):
     """Before: a new PNG was 0600, an existing 0644 PNG became 0600, a 0640 PDF 0644."""
     old = os.umask(0o022)
@@ -214,6 +217,7 @@ def test_a_symlink_loop_as_output_is_refused(tmp_path):
     assert a.is_symlink() and b.is_symlink()
 
 
+@pytest.mark.slow
 def test_several_outputs_are_written_all_or_nothing(tmp_path):
     """Before: on a full disk, d.npz was written, then the CSV failed."""
     log = SimGame(duration_s=2.0).write(tmp_path / "g.log")
@@ -296,6 +300,7 @@ def test_worker_processes_die_with_their_parent(sig):
     assert not any(_alive(k) for k in kids), "a worker outlived its parent"
 
 
+@pytest.mark.slow
 def test_sigterm_keeps_the_best_layout_and_the_counts_solved(tmp_path):
     """Before: SIGTERM mid-optimize or mid-sweep kept nothing (exit 143, no file, no
     message); now as Ctrl-C: the best so far written, exit 143 with one line."""
@@ -355,6 +360,7 @@ def test_messages_say_what_is_wrong(argv, words):
     assert code == 2 and words in err and "non-finite" not in err and " mm, got 0" not in err
 
 
+@pytest.mark.slow
 def test_more_messages_that_misled(tmp_path, plan_file):
     from camplan.core.replay import RobotShape
 

@@ -47,6 +47,7 @@ def games(tmp_path_factory):
         {"source": "vision", "rate_hz": 60.0, "staleness_s": 0.1},
     ],
 )
+@pytest.mark.slow
 def test_same_counts_and_summary_as_decoding_every_frame(games, game, opts):
     raster = Scenario.from_preset("ssl-div-b" if game == "match" else "f180-2006").raster
     (lazy_s, lazy), (full_s, full) = _both(games[game], raster, **opts)

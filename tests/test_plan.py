@@ -197,6 +197,7 @@ def _on_truss_outside_zone(doc):
         assert c["lens"]["name"] == LENS and c["orientation"]["yaw"] == 90.0
 
 
+@pytest.mark.slow
 def test_optimize_plan_solves_the_files_problem_again(tmp_path):
     a = tmp_path / "a.json"
     code, _, err = run("optimize", "--cameras", 4, *DIV_A, "--out", a)

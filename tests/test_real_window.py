@@ -34,6 +34,7 @@ def _start(tmp_path, screen: str, *args) -> dict:
     return json.loads(report.read_text())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("screen", ["1280x720", "1920x1080"])
 def test_the_first_start_fits_the_screen_it_opens_on(tmp_path, screen):
     sw, sh = (int(v) for v in screen.split("x"))
@@ -49,6 +50,7 @@ def test_the_first_start_fits_the_screen_it_opens_on(tmp_path, screen):
     assert got["header"].startswith("Objective ")
 
 
+@pytest.mark.slow
 def test_a_long_red_header_does_not_widen_the_window(tmp_path):
     """A plan that breaks a mounting constraint and does not meet coverage: its header is
     longer than the window; the window stays inside a 1280 x 720 screen."""

@@ -38,6 +38,7 @@ def _data(ball, robots, running=None):
     )
 
 
+@pytest.mark.slow
 def test_hand_cases():
     sc = Scenario.from_preset("f180-2006")
     cam = [[0.0, 0.0, 4000.0]]
@@ -184,6 +185,7 @@ def test_second_objective_ranks_and_polishes(sim):
     assert "3 restart layouts ranked" in err
 
 
+@pytest.mark.slow
 def test_the_replay_objective_by_descent_from_the_command_line(tmp_path):
     """optimize --replay-log LOG --replay-method descent: the restarts ranked by replay,
     the best polished by the smoothed share's descent, on the truss; the JSON's lost share
@@ -399,6 +401,7 @@ def match_data(tmp_path_factory):
     return run(replay_steps([path], OccupancyOptions(rate_hz=60.0)))
 
 
+@pytest.mark.slow
 def test_the_smoothed_lost_share_gradient_against_finite_differences(match_data):
     """Issue 13, item 6: the smoothed lost share's analytic gradient in each camera's x,
     y and z (through the clearance of the segment from each robot's cut disc, including
@@ -443,6 +446,7 @@ def test_the_loss_descent_keeps_constraints_and_never_returns_worse(match_data):
     assert [s["width_mm"] for s in r.stages] == [100.0, 25.0]
 
 
+@pytest.mark.slow
 def test_replay_reads_several_logs_in_parallel_to_the_same_samples(tmp_path):
     """Issue 15: replay --jobs reads the logs in processes: the same samples, in order."""
     from camplan.core.sampling import OccupancyOptions
@@ -482,6 +486,7 @@ def test_the_smoothed_lost_share_has_no_jumps(match_data):
         assert steps.max() < 4 * np.median(steps) + 1e-12, (width, steps.max(), np.median(steps))
 
 
+@pytest.mark.slow
 def test_the_clearance_is_negative_exactly_where_the_robot_blocks():
     """Issue 13, item 6: the clearance's sign is the exact replay's test, robot by robot
     (random geometry: cut discs, heights, headings, cameras low and high)."""
@@ -506,6 +511,7 @@ def test_the_clearance_is_negative_exactly_where_the_robot_blocks():
     assert agree == 4000 and 200 < blocked < 3800
 
 
+@pytest.mark.slow
 def test_the_clearance_kernel_against_the_numpy_reference():
     """The clearance (an exact minimum over the segment from its candidates) equals the
     reference's ternary search, on random cameras, balls and robots with cut discs; and
@@ -529,6 +535,7 @@ def test_the_clearance_kernel_against_the_numpy_reference():
         assert cs == cl or (cs == np.inf and want > skip)
 
 
+@pytest.mark.slow
 def test_the_smoothed_kernel_against_the_numpy_reference(match_data):
     """The parallel smoothed-share kernel against the reference written out sample by
     sample (a slice of the simulated match; two cameras, one with a lens)."""
@@ -648,6 +655,7 @@ def test_a_cancelled_replay_objective_keeps_the_best_so_far(match_data, monkeypa
     assert got.lost_share <= got.before
 
 
+@pytest.mark.slow
 def test_a_layout_that_loses_nothing_is_not_descended_and_stages_are_reported():
     """A start whose exact share is 0 has nothing to gain: returned at once, no stages
     (a long log of such samples took minutes of descent on shares of 1e-37 before).
@@ -832,6 +840,7 @@ def test_the_replay_searches_report_their_progress(match_data):
         assert replay(sc, c, None, match_data).lost_share == p["exact"]
 
 
+@pytest.mark.slow
 def test_the_replay_objective_never_opens_a_coverage_hole(tmp_path):
     """Division A with a catalogue lens, two trusses and a zone, on a simulated Division
     A match: one of the restart layouts loses far fewer samples (the ball seldom goes
@@ -876,6 +885,7 @@ def test_the_replay_objective_never_opens_a_coverage_hole(tmp_path):
             assert searched["lost_share_after"] == min(kept + [searched["lost_share_before"]])
 
 
+@pytest.mark.slow
 def test_the_replay_objective_steps_report_the_search_as_it_goes(tmp_path):
     """replay_objective_steps yields the search's stages (ranking, compass passes) as they
     end, from the thread the search runs in, and returns what replay_objective gives for
@@ -935,6 +945,7 @@ def test_the_replay_objective_steps_report_the_search_as_it_goes(tmp_path):
     assert ended.is_set()
 
 
+@pytest.mark.slow
 def test_a_damaged_replay_log_is_recorded_with_the_layout(tmp_path):
     """optimize --replay-log on a log cut short: what could be read is used, the warning
     is printed and kept in solver.replay.warnings, so the layout file says its lost
@@ -953,6 +964,7 @@ def test_a_damaged_replay_log_is_recorded_with_the_layout(tmp_path):
     assert f"warning: {warnings[0]}" in err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["compass", "descent"])
 def test_the_replay_objective_keeps_each_camera_with_its_own_lens(tmp_path, method):
     """A plan of two lenses (one wide, one narrow): every restart is ranked with its own
@@ -983,6 +995,7 @@ def test_the_replay_objective_keeps_each_camera_with_its_own_lens(tmp_path, meth
     assert layout.value == pytest.approx(choice.value, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_the_solvers_own_layout_is_ranked_too(tmp_path):
     """A narrow lens, so that the solver's compass polish moves its best off every
     restart's layout: that layout (what plain optimize writes) is ranked too, as restart
@@ -1064,6 +1077,7 @@ def test_a_log_that_cannot_be_replayed_is_refused_before_the_solve(tmp_path):
             next(gen)  # nothing solved first
 
 
+@pytest.mark.slow
 def test_a_log_of_another_field_size_is_warned_of(tmp_path):
     """A simulated Division A match replayed on a Division B plan (its geometry packets
     say 12000 x 9000 mm): a warning names the log and both sizes, for camplan replay,
@@ -1160,6 +1174,7 @@ def test_the_search_on_the_grid_ends_where_no_grid_step_helps(match_data):
     assert any(searched)  # here the descent's snapped layout gains from the grid search
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["compass", "descent"])
 def test_the_replay_objective_keeps_to_the_mounting_grid(tmp_path, method):
     """--snap: the replay-optimised cameras are on the grid too (the searches move them
@@ -1304,6 +1319,7 @@ def test_the_searches_search_on_mirrored_samples_and_report_the_logs_own(match_d
     assert r.lost_share == replay(sc, r.cameras, None, judged).lost_share
 
 
+@pytest.mark.slow
 def test_the_command_line_turns_the_mirrored_search_off(tmp_path):
     """--replay-mirror off: the search on the log as it is (recorded); on (the default)
     the summary says the samples were mirrored and what was lost there; without
@@ -1332,6 +1348,7 @@ def test_the_command_line_turns_the_mirrored_search_off(tmp_path):
     assert code == 2 and "--replay-mirror needs --replay-log" in err and out == ""
 
 
+@pytest.mark.slow
 def test_the_plans_layout_is_ranked_and_a_layout_that_replays_worse_is_said(tmp_path):
     """Issue 25, item 4: the ranking holds the plan's layout as the user has it; searched
     without mirroring, the choice never replays worse than it; when it does (the plan's

@@ -78,6 +78,7 @@ def test_a_single_flipped_timestamp_costs_a_moment_not_the_rest_of_the_game(tmp_
     assert np.all(occ.counts <= ref.counts + 12)
 
 
+@pytest.mark.slow
 def test_a_zero_filled_tail_is_skipped_in_one_step_and_named(tmp_path, game):
     """Before: a zero-filled tail parsed as millions of blank messages, silently."""
     path, data, offsets = game
@@ -157,6 +158,7 @@ def test_damaged_distributions_give_our_error_or_the_same_grid(tmp_path):
     assert outcomes["error"] > 100 and outcomes["same"] > 0
 
 
+@pytest.mark.slow
 def test_distribution_files_that_would_take_memory_or_are_not_ours(tmp_path):
     """Before: a 3 MB zip bomb used 3.1 GB (every member loaded before any check), a
     header claiming 80 GB raised MemoryError, a .npy named .npz, a string x_mm, a wrong
@@ -223,6 +225,7 @@ def test_distribution_files_that_would_take_memory_or_are_not_ours(tmp_path):
         Distribution.load(fifo)
 
 
+@pytest.mark.slow
 def test_special_files_and_non_strict_json_are_refused_with_a_message(tmp_path):
     """Before: every reader hung on a FIFO without a writer; a layout or CSV that is a
     symlink to /dev/zero was read until MemoryError; NaN passed through a plan file."""
@@ -456,6 +459,7 @@ def test_a_frame_of_thousands_of_robots_does_not_make_every_sample_carry_them(tm
     assert any("robot reports with ids above 31" in x for x in data.warnings)
 
 
+@pytest.mark.slow
 def test_impossible_constraints_exit_2_before_solving():
     """Before: K above the camera count, a region outside the field, a zone covering
     everything: exit 0 with "NOT MET" after the solve."""
@@ -561,6 +565,7 @@ def test_ldd_output_is_read_for_the_libraries_not_found(monkeypatch):
     assert pc.missing_libraries(pc.plugins_dir() / "libqxcb.so") is None
 
 
+@pytest.mark.slow
 def test_a_screenshot_leaves_nothing_in_the_temporary_folder(tmp_path):
     """Before: every camplan gui --screenshot left a camplan-shot-* folder behind."""
     import os
@@ -580,6 +585,7 @@ def test_a_screenshot_leaves_nothing_in_the_temporary_folder(tmp_path):
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 
+@pytest.mark.slow
 def test_the_campaigns_findings_exit_2_with_one_line_and_write_nothing(tmp_path, game):
     """A bad-input campaign on this version (1,010 cases) found these; each now exits 2
     with one line starting "camplan: error:" and writes nothing."""

@@ -169,6 +169,7 @@ def _cli(*argv):
     return code, out.getvalue(), err.getvalue()
 
 
+@pytest.mark.slow
 def test_the_command_line_uses_the_cache_unless_no_cache(tmp_path, game, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     root = tmp_path / "xdg" / "camplan" / "samples"

@@ -66,6 +66,7 @@ def test_pdf_text_holds_what_the_crew_needs(qapp, tmp_path):
     assert "6000" in text and "-4000" in text  # labelled ticks
 
 
+@pytest.mark.slow
 def test_more_cameras_than_fit_continue_on_the_next_pages(qapp, tmp_path):
     lay = tilted_layout(16)
     pages = pdf_text(export_crew_sheet(lay, tmp_path / "many.pdf")[0])
@@ -79,6 +80,7 @@ def test_more_cameras_than_fit_continue_on_the_next_pages(qapp, tmp_path):
     assert (img.width(), img.height()) == (1754, 1240)
 
 
+@pytest.mark.slow
 def test_camplan_sheet_command(tmp_path):
     plan = tmp_path / "plan.json"
     tilted_layout(2).save(plan)
@@ -98,6 +100,7 @@ def qapp():
     return QApplication.instance() or QApplication(["camplan-test"])
 
 
+@pytest.mark.slow
 def test_the_sheet_prints_each_cameras_placement_limits(qapp, tmp_path):
     """Issue 14: "hang within +-X mm, aim within +-Y deg", the bisected limits of
     :func:`camplan.core.failures.camera_limits`, on every camera's card."""

@@ -19,6 +19,7 @@ def match(tmp_path_factory):
     return m, path
 
 
+@pytest.mark.slow
 def test_the_ball_never_overlaps_a_robot(match):
     m, _ = match
     gaps = [

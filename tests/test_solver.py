@@ -159,6 +159,7 @@ def _real_eight(seed=0):
     return usecases.solve(plan, args.cameras, new_optic=new_optic)
 
 
+@pytest.mark.slow
 def test_the_real_eight_camera_case_reaches_the_best_known_basin():
     """Issue 11: the 8-camera real case (coverage 2, trusses) with the default options.
     Before the compass polish the three seeds ended at 20.64-21.15 mm (the descent stops
