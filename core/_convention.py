@@ -20,8 +20,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from camplan.core._kernels import PAD
-
 
 @dataclass(frozen=True, eq=False)
 class RasterInputs:
@@ -35,6 +33,10 @@ class RasterInputs:
     @property
     def pad(self) -> int:
         return self.xr.size - self.nx
+
+
+#: Raster rows are padded to a multiple of this many points (one unrolled SIMD block).
+PAD = 16
 
 
 def raster_inputs(x: np.ndarray, y: np.ndarray, p: np.ndarray) -> RasterInputs:

@@ -27,6 +27,8 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from camplan.core._convention import PAD  # noqa: F401  (the kernels' row padding)
+
 #: The one place where the kernels' compiler flags are set. nogil: the GUI calls
 #: these from a worker thread; cache: the second start does not compile again.
 FLAGS: dict[str, Any] = {
@@ -52,10 +54,6 @@ EXACT_FLAGS: dict[str, Any] = {**FLAGS, "fastmath": False}
 #: once (numba's workqueue threading layer, which must not be entered twice at once, is
 #: never used).
 PARALLEL_FLAGS: dict[str, Any] = dict(FLAGS)
-
-
-#: Raster rows are padded to a multiple of this many points (one unrolled SIMD block).
-PAD = 16
 
 
 @njit(**FLAGS)

@@ -287,6 +287,7 @@ class _HashingRaw(io.RawIOBase):
         self.fh = fh
         self.sha = hashlib.sha256()
         self.pos = 0
+        self.hashing = True
 
     def readable(self):
         return True
@@ -294,7 +295,8 @@ class _HashingRaw(io.RawIOBase):
     def readinto(self, b):
         n = self.fh.readinto(b)
         if n:
-            self.sha.update(memoryview(b)[:n])
+            if self.hashing:
+                self.sha.update(memoryview(b)[:n])
             self.pos += n
         return n
 
@@ -324,6 +326,7 @@ class LogReader:
         except OSError as e:
             raise LogError(self.path, f"cannot be opened ({e.strerror})") from None
         self._raw = _HashingRaw(raw)
+        self._known_sha256: str | None = None
         self._buffered = io.BufferedReader(self._raw, 1 << 16)
         head = self._buffered.peek(2)[:2]
         self.compressed = head == GZIP_MAGIC
@@ -604,9 +607,16 @@ class LogReader:
 
     def sha256(self) -> str:
         """sha256 of the whole file on disk (reads what is left unread)."""
+        if self._known_sha256 is not None:
+            return self._known_sha256
         while self._raw.readinto(bytearray(1 << 20)):
             pass
         return self._raw.sha.hexdigest()
+
+    def known_sha256(self, sha256: str) -> None:
+        """The file's sha256, computed just before by the caller: not computed again."""
+        self._known_sha256 = sha256
+        self._raw.hashing = False
 
     def close(self) -> None:
         try:

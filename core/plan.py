@@ -36,13 +36,19 @@ from camplan.core.field import Field
 from camplan.core.model import MAX_CAMERAS, Model, Raster
 from camplan.core.scenario import Scenario, SearchRange
 from camplan.core.solver import ROBUST, PoseOptions
-from camplan.core.validate import MAX_RESTARTS, MAX_SEED, coverage_k, number, whole
+from camplan.core.validate import (
+    DEFAULT_RESTARTS,
+    MAX_RESTARTS,
+    MAX_SEED,
+    coverage_k,
+    number,
+    whole,
+)
 from camplan.core.views import Optic, coverage_area, coverage_margin, optics_list
 
 FORMAT = "camplan-layout"
 VERSION = 2
 READABLE_VERSIONS = (1, 2)
-DEFAULT_RESTARTS = 16
 
 
 class DistributionMissing(FileFormatError):

@@ -253,6 +253,65 @@ class SampleCache:
                 h.update(chunk)
         return h.hexdigest()
 
+    # -- the sha256 of a log already read, by what the file system says of it --------------
+    # Hashing a 200 MB log costs about as much as binning its cached samples, so the sha256
+    # found when a log is read is kept beside the entries with the file's identity (device,
+    # inode, size, modification and change times in ns); while all five are the same the
+    # file has not been written (any write moves mtime and ctime, and ctime cannot be set
+    # back), and its sha256 is not computed again. (A file never seen is hashed once,
+    # before it is read: the same bytes under another name are the same entry.) Samples
+    # are kept only when the file's identity after the read is the one before it.
+    @staticmethod
+    def identity(path) -> dict | None:
+        try:
+            st = os.stat(path)
+        except OSError:
+            return None
+        if not stat.S_ISREG(st.st_mode):
+            return None
+        return {"dev": st.st_dev, "ino": st.st_ino, "size": st.st_size,
+                "mtime_ns": st.st_mtime_ns, "ctime_ns": st.st_ctime_ns}  # fmt: skip
+
+    def _memo_path(self, path) -> Path:
+        name = hashlib.sha256(os.path.realpath(path).encode("utf-8", "surrogateescape"))
+        return self.root / "hashes" / f"{name.hexdigest()[:32]}.json"
+
+    def known_sha256(self, path) -> str | None:
+        """The sha256 kept for ``path`` when the file is as it was then, else None."""
+        ident = self.identity(path)
+        if ident is None:
+            return None
+        try:
+            with open(self._memo_path(path), "rb") as fh:
+                memo = json.loads(fh.read(4096))
+        except (OSError, ValueError):
+            return None
+        if not isinstance(memo, dict) or memo.get("file") != ident:
+            return None
+        sha = memo.get("sha256")
+        return sha if isinstance(sha, str) and len(sha) == 64 else None
+
+    def remember_sha256(self, path, sha256: str, ident: dict | None) -> None:
+        """Keep ``sha256`` for ``path`` as it was when read (``ident``: its identity before
+        the read; nothing is kept when the file changed since). Never an error."""
+        if ident is None or self.identity(path) != ident:
+            return
+        memo = self._memo_path(path)
+        tmp = None
+        try:
+            memo.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=".hash.", suffix=".tmp", dir=memo.parent)
+            with os.fdopen(fd, "w") as fh:
+                json.dump({"file": ident, "sha256": sha256}, fh)
+            os.replace(tmp, memo)
+            tmp = None
+        except OSError:
+            pass
+        finally:
+            if tmp is not None:
+                with contextlib.suppress(OSError):
+                    os.unlink(tmp)
+
     @staticmethod
     def key(sha256: str, options: dict) -> dict:
         return {"sha256": sha256, **options}

@@ -547,8 +547,13 @@ def sample_log_steps(
     reader = LogReader(path)  # checks that the file can be a log before anything else
     try:
         notes: list = []
+        ident = cache.identity(path) if cache is not None else None
         if cache is not None:
-            sha = cache.file_sha256(path)
+            # The file's sha256: kept from an earlier read while the file is as it was
+            # then (see SampleCache.known_sha256), else computed now, once (not again as
+            # the file is read).
+            sha = cache.known_sha256(path) or cache.file_sha256(path)
+            reader.known_sha256(sha)
             found = cache.get(sha, key_opts, notes, check=lambda s: _samples_problem(s, sha))
             if found is not None:
                 size = reader.total_bytes
@@ -559,8 +564,9 @@ def sample_log_steps(
         samples = yield from _read(reader, opts, index, files, every, None)
     finally:
         reader.close()
-    if cache is not None:
+    if cache is not None and cache.identity(path) == ident:  # (not written to while read)
         cache.put(samples.summary["sha256"], key_opts, samples)
+        cache.remember_sha256(path, samples.summary["sha256"], ident)
         samples.summary["warnings"] = samples.summary["warnings"] + [
             f"{path}: {note}" for note in notes
         ]

@@ -34,7 +34,7 @@ from camplan.core.errors import ParameterError
 from camplan.core.model import MAX_CAMERAS, check_camera_height
 from camplan.core.risk import _value_and_gradient
 from camplan.core.scenario import Scenario
-from camplan.core.validate import MAX_RESTARTS, MAX_SEED, coverage_k, whole
+from camplan.core.validate import DEFAULT_RESTARTS, MAX_RESTARTS, MAX_SEED, coverage_k, whole  # noqa: F401  (DEFAULT_RESTARTS: its old home)
 from camplan.core.views import (
     COVERAGE_WEIGHTS,
     REQUIRED_WEIGHT,
@@ -48,7 +48,6 @@ from camplan.core.views import (
 )
 from camplan.core.views import coverage_margin as check_margin
 
-DEFAULT_RESTARTS = 16
 DEFAULT_RTOL = 1e-6
 DEFAULT_MAX_ITER = 500
 #: With real views, the best restarts are polished by a compass search (see :func:`_compass`).

@@ -80,7 +80,8 @@ def coverage_k(value) -> int:
     return int(value)
 
 
-#: Random starts of one solve, at most.
+#: Random starts of one solve, at most, and by default.
 MAX_RESTARTS = 100_000
+DEFAULT_RESTARTS = 16
 #: Largest seed of the random starts.
 MAX_SEED = 2**63 - 1

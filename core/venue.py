@@ -18,8 +18,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:  # the views (and their kernels) are loaded only for venue cameras
+    from camplan.core.views import Optic
 
 from camplan.core.camera import Lens, Orientation
 from camplan.core.field import Field
@@ -30,7 +34,6 @@ from camplan.core.logs import (
     LogReader,
     decoded_messages,
 )
-from camplan.core.views import Optic
 
 
 def field_from_geometry(geo, name: str = "from log") -> Field | None:
@@ -277,6 +280,7 @@ def venue_camera(cal: CameraCalibration, image=None) -> VenueCamera:
     """The camera a calibration describes (see :func:`view_of`); a calibration that gives
     no view is kept with its ``problem`` named."""
     from camplan.core.errors import CamplanError
+    from camplan.core.views import Optic
 
     try:
         x, y, z = (float(v) for v in cal.position())
@@ -298,6 +302,8 @@ def venue_camera(cal: CameraCalibration, image=None) -> VenueCamera:
 def default_view(cal: CameraCalibration, image=None) -> VenueCamera:
     """An uncalibrated camera scored on request: placed and turned as its default
     calibration says (straight down from 3.5 m), its view from f 500 px."""
+    from camplan.core.views import Optic
+
     x, y, z = (float(v) for v in cal.position())
     orient, lens, source = view_of(cal, image)
     return VenueCamera(cal.camera_id, (x, y, z), Optic(lens, orient), uncalibrated=True,
@@ -341,6 +347,8 @@ def venue_cameras(scan, image=None, uncalibrated: bool = False) -> VenueCameras:
     """The venue's cameras from a log's calibrations (a :class:`GeometryScan`): each with
     its real view; cameras at ssl-vision's default calibration left out unless
     ``uncalibrated``; ``image``: the image size of cameras whose calibration has none."""
+    from camplan.core.views import Optic
+
     cams = []
     for cid in sorted(scan.raw):
         cal = scan.raw[cid]

@@ -9,8 +9,10 @@ shown first everywhere and coverage that is not met is said in the same words.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-from camplan.core.views import HoleRegion, ViewReport, area_words
+if TYPE_CHECKING:  # the command line's start-up does not load the kernels for words
+    from camplan.core.views import HoleRegion, ViewReport
 
 #: How many hole regions a line names before "and N more".
 REGIONS_NAMED = 3
@@ -140,7 +142,7 @@ def headline(
         share=float(report.share),
         met=met,
         holes=int(len(report.holes)),
-        area=area_words(report.area),
+        area=_area_words(report.area),
         regions=tuple(regions[:REGIONS_NAMED]),
         region_count=len(regions),
         margin=float(getattr(report, "margin", 0.0)),
@@ -168,3 +170,9 @@ def coverage_lines(rep: ViewReport) -> list[str]:
             f"{px['threshold_px']:g} px){flag}"
         )
     return lines
+
+
+def _area_words(area) -> str:
+    from camplan.core.views import area_words
+
+    return area_words(area)

@@ -308,3 +308,46 @@ def test_a_bound_that_is_not_a_number_is_an_error(monkeypatch, tmp_path, value, 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     code, _, err = _cli("logs", "info", str(game["sim"]), "--quiet")
     assert code == 2 and "CAMPLAN_CACHE_MAX_MB" in err and "Traceback" not in err
+
+
+def test_a_log_read_before_is_not_hashed_again_while_it_is_unchanged(tmp_path, game, monkeypatch):
+    """Issue 27: the second build hashed the whole log again (most of its time); the
+    sha256 is kept with the file's identity (device, inode, size, mtime, ctime)."""
+    import hashlib
+
+    log = tmp_path / "log.log"
+    log.write_bytes(game["sim"].read_bytes())
+    cache = SampleCache(tmp_path / "c")
+    hashed: list = []
+    real = SampleCache.file_sha256
+
+    def counting(path):
+        hashed.append(str(path))
+        return real(path)
+
+    monkeypatch.setattr(SampleCache, "file_sha256", staticmethod(counting))
+    o = OccupancyOptions(source="vision")
+    first = run(sample_log_steps(log, o, cache=cache))
+    assert hashed == [str(log)]  # once, before the read (not again while reading)
+    assert first.summary["sha256"] == hashlib.sha256(log.read_bytes()).hexdigest()
+    assert cache.known_sha256(log) == first.summary["sha256"]
+    again = run(sample_log_steps(log, o, cache=cache))
+    assert hashed == [str(log)] and cache.hits == 1  # the kept sha256: no second hash
+    assert again.summary == first.summary
+    # the same bytes changed in place, its modification time put back: the change time
+    # moved, so the file is hashed again and read again
+    st = os.stat(log)
+    data = bytearray(log.read_bytes())
+    data[-3] ^= 0xFF
+    log.write_bytes(bytes(data))
+    os.utime(log, ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert os.stat(log).st_size == st.st_size and os.stat(log).st_mtime_ns == st.st_mtime_ns
+    assert cache.known_sha256(log) is None
+    changed = run(sample_log_steps(log, o, cache=cache))
+    assert hashed == [str(log)] * 2 and cache.misses == 2
+    assert changed.summary["sha256"] == hashlib.sha256(bytes(data)).hexdigest()
+    # a damaged record of the hash is not trusted
+    memo = next((tmp_path / "c" / "hashes").glob("*.json"))
+    for junk in (b"[1, 2]", b"{", b'{"file": 1}', b"\xff" * 10):
+        memo.write_bytes(junk)
+        assert cache.known_sha256(log) is None

@@ -7,13 +7,10 @@ from __future__ import annotations
 import math
 import os
 
-from camplan.core import usecases
-from camplan.core.distribution import Distribution
 from camplan.core.errors import CamplanError, ParameterError
-from camplan.core.layout import Layout
-from camplan.core.plan import Plan
-from camplan.core.scenario import Scenario
-from camplan.core.views import Optic, coverage_area, coverage_margin
+
+# The solver, the views and their kernels are imported by the functions that need them,
+# not here: a command that only reads logs (or prints its help) starts without them.
 
 EXIT_BAD_INPUT = 2
 
@@ -116,6 +113,12 @@ def plan_from_args(args, err, with_mounting: bool = True):
 
     Returns (plan, the optic for cameras the solver adds, or None for the plan's own).
     """
+    from camplan.core import usecases
+    from camplan.core.distribution import Distribution
+    from camplan.core.layout import Layout
+    from camplan.core.plan import Plan
+    from camplan.core.scenario import Scenario
+    from camplan.core.views import Optic
 
     check_not_empty(args)
     if args.uniform and args.distribution:
@@ -232,6 +235,7 @@ def lens_and_orientation(args):
 def constraint_changes(args) -> dict:
     """The mounting options given, as changes to the plan's constraints."""
     from camplan.core.constraints import Truss, Zone
+    from camplan.core.views import coverage_area, coverage_margin
 
     out: dict = {}
     if args.truss is not None:

@@ -9,6 +9,7 @@ import os
 import signal
 import threading
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -33,10 +34,11 @@ from camplan.core.cli.reports import (
 )
 from camplan.core.distribution import Distribution, grid_csv
 from camplan.core.errors import CamplanError
-from camplan.core.layout import Layout
 from camplan.core.scenario import Scenario
-from camplan.core.views import SOLVER_SLACK_MM
 from camplan.core.words import COVERAGE_HINT, mm, plural
+
+if TYPE_CHECKING:  # imported where used: a command that reads logs starts without them
+    from camplan.core.layout import Layout
 
 
 @contextlib.contextmanager
@@ -78,6 +80,12 @@ def _drive(gen, on_progress, cancel):
                 on_progress(p)
         except StopIteration as stop:
             return stop.value, (hit[0] if hit else 0)
+
+
+def _slack_mm() -> float:
+    from camplan.core.views import SOLVER_SLACK_MM
+
+    return SOLVER_SLACK_MM
 
 
 def _stopped_words(signum: int) -> str:
@@ -124,7 +132,7 @@ def cmd_optimize(args, out, err) -> int:
         printer.done(
             f"polish (compass search of the {plural(pol['candidates'], 'best restart')}): "
             f"objective {mm(pol['before'])} -> {mm(pol['after'])} "
-            f"({plural(pol['evaluations'], 'evaluation')}; judged {SOLVER_SLACK_MM:g} mm further "
+            f"({plural(pol['evaluations'], 'evaluation')}; judged {_slack_mm():g} mm further "
             "inside the views than the result)"
         )
     head = layout.headline
@@ -273,6 +281,8 @@ def _write_outputs(layout: Layout, args, out, extra_text: str = "") -> None:
 
 
 def cmd_evaluate(args, out, err) -> int:
+    from camplan.core.layout import Layout
+
     dist = Distribution.load(args.distribution) if args.distribution else None
     if args.cameras_from_log:
         if args.layout:
@@ -345,6 +355,7 @@ def _occupancy_options(args):
 def _layout_from_log(args, dist, err) -> Layout:
     """The venue's own cameras, from the calibration packets of a log."""
     from camplan.core import venue
+    from camplan.core.layout import Layout
 
     log = args.cameras_from_log
     found = venue.scan_geometry(log)
@@ -604,6 +615,7 @@ def _replay_data(logs, args, err, z_R, field=None):
 
 def cmd_replay(args, out, err) -> int:
     from camplan.core import usecases
+    from camplan.core.layout import Layout
     from camplan.core.sampling import OccupancyOptions
 
     if not args.layouts and not args.venue:

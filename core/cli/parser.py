@@ -17,7 +17,7 @@ from camplan.core.cli.commands import (
     cmd_sweep,
 )
 from camplan.core.field import PRESETS
-from camplan.core.solver import DEFAULT_RESTARTS
+from camplan.core.validate import DEFAULT_RESTARTS
 
 
 class _Parser(argparse.ArgumentParser):

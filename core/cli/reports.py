@@ -5,11 +5,14 @@ from __future__ import annotations
 
 import math
 import time
+from typing import TYPE_CHECKING
 
-from camplan.core.layout import Layout
 from camplan.core.logs import TYPE_NAMES
-from camplan.core.solver import Progress
 from camplan.core.words import coverage_lines, mm, plural
+
+if TYPE_CHECKING:  # (not imported at start-up: see cli/__init__.py)
+    from camplan.core.layout import Layout
+    from camplan.core.solver import Progress
 
 
 def _period(period_s: float) -> str:
