@@ -1163,7 +1163,7 @@ def mirrored(data: ReplayData, block: int = 1) -> ReplayData:
     symmetries (:data:`MIRRORS`): ball and robots mirrored, robots' orientations turned to
     match. As many samples as ``data``, a quarter of them as they are. What a search fits
     on when the lost share of a few logs should stand for games to come (the search's
-    layout lost less on held-out simulated matches, see the README); never what a replay
+    layout lost less on held-out simulated matches, see docs/replay-studies.md); never what a replay
     reports. With ``block`` k the samples that :func:`thinned` by k keeps are dealt in turn
     too."""
     S = data.samples

@@ -233,7 +233,7 @@ class _Pending:
     detection, say). Every frame decoded, it would count at the sample time with that
     report; here it counts from the next frame that is decoded. On the test games (and
     the benchmark's) the counts are the same cell by cell as with every frame decoded;
-    on logs made to miss most reports they can differ (README).
+    on logs made to miss most reports they can differ.
     """
 
     def __init__(self, decode, eager: bool, stale_ns: int):
