@@ -102,7 +102,7 @@ def main():
     )
     print(f"  first call (compilation, or loading the numba cache): {compile_s:.2f} s")
     print(
-        f"  numba kernel (parallel over samples): median {statistics.median(t_k):.3f} s "
+        f"  numba kernel (one thread): median {statistics.median(t_k):.3f} s "
         f"of 7 (min {min(t_k):.3f})"
     )
     print(f"  vectorised NumPy: median {statistics.median(t_n):.3f} s of 3")
