@@ -12,11 +12,36 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import SupportsInt
 
 import numpy as np
 
 from camplan.core.errors import ParameterError
 from camplan.core.validate import number, numbers
+
+
+class Finding(str):
+    """What a constraint says of a layout, in words (a ``str``: it is written to layout
+    files and printed as it is), with the cameras it names as data: ``cameras`` (0-based,
+    in the order the words name them) and ``renumbered(remap)`` for the same finding after
+    the cameras were put in another order. ``template`` holds the words with ``{0}``,
+    ``{1}`` where the cameras' numbers (1-based) go."""
+
+    cameras: tuple[int, ...]
+    template: str
+
+    def __new__(cls, template: str, *cameras: SupportsInt) -> Finding:
+        self = super().__new__(cls, template.format(*(int(c) + 1 for c in cameras)))
+        self.cameras = tuple(int(c) for c in cameras)
+        self.template = template
+        return self
+
+    def renumbered(self, remap) -> Finding:
+        """The finding with camera ``c`` called ``remap[c]`` (0-based)."""
+        return Finding(self.template, *(remap[c] for c in self.cameras))
+
+    def __reduce__(self):  # (pickled as a Finding: a str subclass has no state otherwise)
+        return (Finding, (self.template, *self.cameras))
 
 
 @dataclass(frozen=True)
@@ -365,19 +390,23 @@ class Constraints:
             if self.trusses and not (truss_of and truss_of[i] is not None):
                 d = min(float(np.hypot(*(t.at(t.param(p)) - p))) for t in self.trusses)
                 if d > tol:
-                    out.append(f"camera {i + 1} is {d:.0f} mm off the nearest truss")
+                    out.append(Finding(f"camera {{0}} is {d:.0f} mm off the nearest truss", i))
             if truss_of and truss_of[i] is not None:
                 t = self.trusses[truss_of[i]]
                 q = t.at(t.param(p))
                 if np.hypot(*(q - p)) > tol:
                     out.append(
-                        f"camera {i + 1} is {np.hypot(*(q - p)):.0f} mm off truss {truss_of[i] + 1}"
+                        Finding(
+                            f"camera {{0}} is {np.hypot(*(q - p)):.0f} mm off truss "
+                            f"{truss_of[i] + 1}",
+                            i,
+                        )
                     )
             if self.regions and not any(r.contains(p, tol=tol) for r in self.regions):
-                out.append(f"camera {i + 1} lies outside every allowed region")
+                out.append(Finding("camera {0} lies outside every allowed region", i))
             for k, z in enumerate(self.forbidden):
                 if z.contains(p, tol=-tol):
-                    out.append(f"camera {i + 1} lies in forbidden zone {k + 1}")
+                    out.append(Finding(f"camera {{0}} lies in forbidden zone {k + 1}", i))
         if self.min_spacing:
             for i in range(len(cams)):
                 for j in range(i + 1, len(cams)):
@@ -386,8 +415,12 @@ class Constraints:
                     d = float(np.hypot(*(cams[i, :2] - cams[j, :2])))
                     if d < self.min_spacing - tol:
                         out.append(
-                            f"cameras {i + 1} and {j + 1} are {d:.0f} mm apart, less than "
-                            f"{self.min_spacing:g}"
+                            Finding(
+                                f"cameras {{0}} and {{1}} are {d:.0f} mm apart, less than "
+                                f"{self.min_spacing:g}",
+                                i,
+                                j,
+                            )
                         )
         return out
 
@@ -535,34 +568,42 @@ class Parametrisation:
                 end = "start" if val <= lo + tol else "end"
                 whole = (val <= tol) or (val >= 1 - tol)
                 out.append(
-                    f"camera {i + 1} at the {end} of truss {self.truss_index(i) + 1}"
+                    Finding(f"camera {{0}} at the {end} of truss {self.truss_index(i) + 1}", i)
                     if whole
-                    else f"camera {i + 1} at the {end} of an allowed piece of truss "
-                    f"{self.truss_index(i) + 1} (next to a forbidden zone or region edge)"
+                    else Finding(
+                        f"camera {{0}} at the {end} of an allowed piece of truss "
+                        f"{self.truss_index(i) + 1} (next to a forbidden zone or region edge)",
+                        i,
+                    )
                 )
             elif kind == "z" and (val <= lo + tol or val >= hi - tol):
                 out.append(
-                    f"camera {i + 1} at the {'lowest' if val <= lo + tol else 'highest'} "
-                    f"height ({val:.0f} mm)"
+                    Finding(
+                        f"camera {{0}} at the {'lowest' if val <= lo + tol else 'highest'} "
+                        f"height ({val:.0f} mm)",
+                        i,
+                    )
                 )
             elif kind in "xy" and (val <= lo + tol or val >= hi - tol):
-                out.append(f"camera {i + 1} on the edge of the search range ({kind})")
+                out.append(Finding(f"camera {{0}} on the edge of the search range ({kind})", i))
         for i in self.free_idx:
             if self.truss_of[i] is not None:
                 continue
             p = cams[i, :2]
             for k, r in enumerate(self.cons.regions):
                 if r.contains(p, tol=1.0) and np.hypot(*(r.nearest_on_boundary(p) - p)) < 1.0:
-                    out.append(f"camera {i + 1} on the boundary of allowed region {k + 1}")
+                    out.append(
+                        Finding(f"camera {{0}} on the boundary of allowed region {k + 1}", i)
+                    )
             for k, z in enumerate(self.cons.forbidden):
                 if np.hypot(*(z.nearest_on_boundary(p) - p)) < 1.0:
-                    out.append(f"camera {i + 1} on the edge of forbidden zone {k + 1}")
+                    out.append(Finding(f"camera {{0}} on the edge of forbidden zone {k + 1}", i))
         s = self.cons.min_spacing
         if s:
             for a in range(len(cams)):
                 for b in range(a + 1, len(cams)):
                     if np.hypot(*(cams[a, :2] - cams[b, :2])) < s + 1.0:
-                        out.append(f"cameras {a + 1} and {b + 1} at the minimum spacing")
+                        out.append(Finding("cameras {0} and {1} at the minimum spacing", a, b))
         return out
 
     def snap(self, cams: np.ndarray) -> np.ndarray:

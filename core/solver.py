@@ -29,7 +29,7 @@ import numpy as np
 from camplan.core import _kernels, _pool
 from camplan.core._convention import columns, optics_arrays
 from camplan.core.camera import Orientation
-from camplan.core.constraints import Constraints, Parametrisation, step_scale
+from camplan.core.constraints import Constraints, Finding, Parametrisation, step_scale
 from camplan.core.errors import ParameterError
 from camplan.core.model import MAX_CAMERAS, check_camera_height
 from camplan.core.risk import _value_and_gradient
@@ -658,7 +658,10 @@ class _PoseParam:
         ):
             if val <= lo or val >= hi:
                 out.append(
-                    f"camera {i + 1}: {name} at the end of its range ({val / ANGLE_UNITS:g} deg)"
+                    Finding(
+                        f"camera {{0}}: {name} at the end of its range ({val / ANGLE_UNITS:g} deg)",
+                        i,
+                    )
                 )
         return out
 
@@ -1434,17 +1437,10 @@ def camera_order(cameras, n_fixed):
 _order = camera_order
 
 
-def _renumber(text, remap):
-    import re
-
-    return re.sub(
-        r"camera(s?) (\d+)(?: and (\d+))?",
-        lambda m: (
-            f"camera{m.group(1)} {remap[int(m.group(2)) - 1] + 1}"
-            + (f" and {remap[int(m.group(3)) - 1] + 1}" if m.group(3) else "")
-        ),
-        text,
-    )
+def _renumber(finding: Finding, remap) -> Finding:
+    """A finding of the solve about its cameras, after they were put in the layout's order
+    (``remap``: old index -> new, 0-based)."""
+    return finding.renumbered(remap)
 
 
 def _canonical_order(cameras: np.ndarray, n_fixed: int) -> np.ndarray:

@@ -101,14 +101,8 @@ class Document(PlanParts, QObject):
         return [] if self.layout_obj is None else list(self.layout_obj.violations)
 
     def violating_cameras(self) -> list:
-        """Indices of the cameras named in the violations."""
-        import re
-
-        out = set()
-        for v in self.violations:
-            for m in re.finditer(r"cameras? (\d+)(?: and (\d+))?", v):
-                out.update(int(g) - 1 for g in m.groups() if g)
-        return sorted(out)
+        """Indices of the cameras named in the violations (each a constraints.Finding)."""
+        return sorted({c for v in self.violations for c in v.cameras})
 
     def is_dirty(self) -> bool:
         return not self.undo_stack.isClean()

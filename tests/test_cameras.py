@@ -485,3 +485,38 @@ def test_pixel_size_of_a_tilted_camera_by_projecting_one_pixel(pitch, yaw, roll)
         P = np.array(corners)
         area = 0.5 * abs(np.sum(P[:, 0] * np.roll(P[:, 1], -1) - np.roll(P[:, 0], -1) * P[:, 1]))
         assert rep.mm_per_px[i, j] == pytest.approx(np.sqrt(area), rel=2e-3)
+
+
+def test_constraint_findings_carry_the_cameras_they_name():
+    """Issue 28: findings were prose parsed back with regexes to renumber them (solver) and
+    to mark the cameras (window); now each carries its cameras as data."""
+    import pickle
+
+    from camplan.core.constraints import Finding
+
+    cons = Constraints(
+        trusses=[Truss(-3000.0, 0.0, 3000.0, 0.0)],
+        forbidden=[Zone.rect(-500, -500, 500, 500)],
+        min_spacing=1000.0,
+    )
+    cams = np.array([[0.0, 10.0, 4000.0], [2000.0, 300.0, 4000.0], [2400.0, 0.0, 4000.0]])
+    found = cons.violations(cams)
+    assert all(isinstance(f, Finding) for f in found)
+    by_words = {str(f): f.cameras for f in found}
+    assert by_words == {
+        "camera 1 is 10 mm off the nearest truss": (0,),
+        "camera 1 lies in forbidden zone 1": (0,),
+        "camera 2 is 300 mm off the nearest truss": (1,),
+        "cameras 2 and 3 are 500 mm apart, less than 1000": (1, 2),
+    }
+    spacing = next(f for f in found if len(f.cameras) == 2)
+    # the cameras put in another order: the same finding, their new numbers
+    moved = spacing.renumbered({0: 2, 1: 0, 2: 1})
+    assert moved == "cameras 1 and 2 are 500 mm apart, less than 1000" and moved.cameras == (0, 1)
+    # written and read as the words they are
+    assert json.loads(json.dumps(found)) == [str(f) for f in found]
+    back = pickle.loads(pickle.dumps(spacing))
+    assert isinstance(back, Finding) and back == spacing and back.cameras == (1, 2)
+    # a number in the words that is not a camera stays put ("truss 1", "zone 1")
+    far = Finding("camera {0} at the end of truss 1", 4).renumbered({4: 0})
+    assert far == "camera 1 at the end of truss 1"
