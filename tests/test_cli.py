@@ -1,5 +1,6 @@
 import io
 import json
+import re
 import subprocess
 import sys
 
@@ -105,10 +106,23 @@ def test_parse_counts():
 
 
 def test_console_script_runs():
-    p = subprocess.run(
-        [sys.executable, "-m", "camplan.core.cli", "--version"], capture_output=True, text=True
-    )
-    assert p.returncode == 0 and p.stdout.startswith("camplan ")
+    """The installed ``camplan`` script and ``python -m camplan.core.cli`` are the same
+    program: the version, and a help that names every command."""
+    from pathlib import Path
+
+    from camplan.core import __version__
+
+    script = Path(sys.executable).with_name("camplan")
+    assert script.exists(), "the console script is installed beside the interpreter"
+    for cmd in ([str(script)], [sys.executable, "-m", "camplan.core.cli"]):
+        p = subprocess.run([*cmd, "--version"], capture_output=True, text=True)
+        assert p.returncode == 0 and p.stdout == f"camplan {__version__}\n", p.stderr
+        h = subprocess.run([*cmd, "--help"], capture_output=True, text=True)
+        assert h.returncode == 0 and h.stderr == ""
+        assert re.findall(r"^    (\w+)", h.stdout, re.M) == [
+            "gui", "sheet", "optimize", "evaluate", "sweep", "cover", "replay", "logs",
+            "distribution",
+        ]  # fmt: skip
 
 
 @pytest.mark.parametrize(

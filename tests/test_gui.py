@@ -266,9 +266,12 @@ def test_close_mid_run_stops_the_worker(qtbot, settings):
     seen: list = []  # (not qtbot.waitSignal: see test_cancel_keeps_the_best_so_far)
     worker.sigProgress.connect(lambda item: seen.append(1))
     qtbot.waitUntil(lambda: bool(seen), timeout=30_000)
+    before = w.doc.cameras.copy()
+    w.optimise.seed.setValue(77)  # changed while the job runs: saved by the close itself
     w.close()
-    assert worker.isFinished()
-    assert settings.value("params/restarts") is not None
+    assert worker.isFinished() and w.worker is None
+    assert int(settings.value("params/seed")) == 77  # (start_optimise saved the old one)
+    assert np.array_equal(w.doc.cameras, before)  # the stopped solve was not applied
 
 
 def test_settings_survive_a_restart(qtbot, settings):
@@ -965,7 +968,7 @@ def test_window_fits_1280_by_720(qtbot, win):
     assert win.height() <= 720 and win.width() <= 1280
 
 
-def test_layers_scales_and_legend(qtbot, win):
+def test_layers_scales_and_legend(qtbot, win, monkeypatch):
     from camplan.core import Distribution
 
     d = win.doc
@@ -987,10 +990,11 @@ def test_layers_scales_and_legend(qtbot, win):
     # coverage: whole numbers in their own colours
     win.mount.lens.setCurrentText("1/1.8in-1280x1024-f4")
     win.mount._apply_lens()
+    given = _ticks_given(monkeypatch, win.view.colorbar.axis)
     win.layer.setCurrentIndex(2)
     n = len(d.cameras)
     assert tuple(win.view.image.levels) == (-0.5, n + 0.5)
-    assert [t for t, _ in win.view.colorbar.axis._tickLevels[0]] == list(range(n + 1))
+    assert given[-1] == [[(k, str(k)) for k in range(n + 1)]]  # the colour bar's ticks
     # pixels: the 6 px ball is a line
     win.layer.setCurrentIndex(3)
     assert win.view.isocurve is not None
@@ -1048,13 +1052,26 @@ def test_replay_results_cleared_venue_drawn_shares_shown(qtbot, tmp_path, win):
     assert "replay again" in win.replay_panel.note.text()
 
 
-def test_sweep_axis_shows_whole_counts(qtbot, win):
+def _ticks_given(monkeypatch, axis) -> list:
+    """What the window hands ``axis.setTicks`` (pyqtgraph's public call), in order."""
+    given: list = []
+    real = axis.setTicks
+
+    def spy(ticks=None):
+        given.append(ticks)
+        return real(ticks)
+
+    monkeypatch.setattr(axis, "setTicks", spy)
+    return given
+
+
+def test_sweep_axis_shows_whole_counts(qtbot, win, monkeypatch):
     win.sweep.n_from.setValue(2)
     win.sweep.n_to.setValue(4)
     win.sweep.restarts.setValue(1)
+    given = _ticks_given(monkeypatch, win.sweep.plot.getAxis("bottom"))
     run_job(qtbot, win, win.start_sweep)
-    ticks = win.sweep.plot.getAxis("bottom")._tickLevels
-    assert [t for t, _ in ticks[0]] == [2, 3, 4]
+    assert given and given[-1] == [[(2, "2"), (3, "3"), (4, "4")]]
 
 
 def test_hover_never_recomputes_a_map(qtbot, win, monkeypatch):

@@ -791,15 +791,36 @@ def test_the_descent_line_searches_keep_to_their_budget(monkeypatch):
     hidden = _data([[0.0, 0.0]], [[(-110.0, 0.0, 150.0), (110.0, 0.0, 150.0)]])
     budgets = []
     real = solver._fletcher_reeves
+    searches: list = []  # per line search: (its budget, the evaluations it made)
+    real_search = solver._line_search
 
     def spy(*a, **k):
         budgets.append(k["line_evals"])
         return real(*a, **k)
 
+    def counting_search(fun, *a, max_evals=25, **k):
+        calls = [0]
+
+        def counted(v):
+            calls[0] += 1
+            return fun(v)
+
+        try:
+            return real_search(counted, *a, max_evals=max_evals, **k)
+        finally:
+            searches.append((max_evals, calls[0]))
+
     monkeypatch.setattr(solver, "_fletcher_reeves", spy)
+    monkeypatch.setattr(solver, "_line_search", counting_search)
     optimize_loss(sc, cams, hidden, widths=(50.0, 12.0))
+    n_default = len(searches)
     optimize_loss(sc, cams, hidden, widths=(50.0,), line_evals=3)
     assert budgets == [SMOOTH_LINE_EVALS, SMOOTH_LINE_EVALS, 3]
+    # the line searches ran with those budgets, and none evaluated more often
+    assert n_default > 0 and len(searches) > n_default
+    assert {b for b, _ in searches[:n_default]} == {SMOOTH_LINE_EVALS}
+    assert {b for b, _ in searches[n_default:]} == {3}
+    assert all(0 < used <= budget for budget, used in searches)
 
 
 def test_the_replay_searches_report_their_progress(match_data):
