@@ -10,15 +10,25 @@ The package: :mod:`.parser` (the options), :mod:`.args` (options to a plan),
 from __future__ import annotations
 
 import contextlib
+import importlib
 import sys
 import warnings
 
-from camplan.core._io import OutputError, Terminated, terminate_as_interrupt
+from camplan.core._io import (
+    OutputError,
+    Terminated,
+    interrupts_deferred,
+    terminate_as_interrupt,
+)
 from camplan.core.cli.args import EXIT_BAD_INPUT, UsageError, check_outputs, parse_counts
 from camplan.core.cli.parser import build_parser
 from camplan.core.errors import CamplanError
 
 __all__ = ["EXIT_BAD_INPUT", "UsageError", "build_parser", "main", "parse_counts"]
+
+#: The modules a command needs (imported before it runs: see :func:`main`).
+_SOLVING = ("camplan.core.usecases",)
+_MODULES = {"distribution": ("camplan.core.occupancy",), "logs": ("camplan.core.occupancy",)}
 
 
 def _interrupted(err, terminated: bool = False) -> int:
@@ -74,14 +84,20 @@ def main(argv=None, stdout=None, stderr=None, gui=None, pictures=None) -> int:
         parser.print_help(out)
         return 0
     args.pictures = pictures
-    if from_command_line:
-        # a command's own process, without threads: --jobs workers are forked from it
-        # (they start with its imports and compiled kernels; see sampling._START)
-        from camplan.core.sampling import set_worker_start
-
-        set_worker_start("fork")
-        terminate_as_interrupt()  # SIGTERM stops cleanly, as Ctrl-C does
     try:
+        # What the command needs is imported here, Ctrl-C held back until it is (an
+        # interrupt that lands in a module's finaliser, numba has one, would be swallowed);
+        # the rest stays unimported (a command that reads logs starts without the solver).
+        with interrupts_deferred():
+            for module in _MODULES.get(str(getattr(args, "command", "")), _SOLVING):
+                importlib.import_module(module)
+            if from_command_line:
+                # a command's own process, without threads: --jobs workers are forked from
+                # it (they start with its imports and compiled kernels; see sampling._START)
+                from camplan.core.sampling import set_worker_start
+
+                set_worker_start("fork")
+                terminate_as_interrupt()  # SIGTERM stops cleanly, as Ctrl-C does
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
