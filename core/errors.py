@@ -46,3 +46,7 @@ class FileFormatError(CamplanError):
 
 class CamplanWarning(UserWarning):
     """Something was read or computed, but not everything: the message says what."""
+
+
+class UsageError(CamplanError):
+    """Command-line input that argparse accepted but that makes no sense."""

@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from camplan.core.errors import ParameterError
+from camplan.core.errors import ParameterError, UsageError
 from camplan.core.validate import MAX_LENGTH_MM, number
 
 #: Largest raster the core accepts (points). ssl-div-a at 10 mm is 1.3 million.
@@ -151,3 +151,36 @@ class Raster:
         if abs((y[1] - y[0]) - step) > 1e-6 * step:
             raise ParameterError(where, "x_mm and y_mm have different steps")
         return cls(float(x[0]), float(x[-1]), float(y[0]), float(y[-1]), step)
+
+
+# -- camera counts as a user writes them (the command line's --cameras, the window's --sweep) --
+def parse_counts(text: str, option: str = "--cameras") -> list[int]:
+    """'2-9' -> [2, ..., 9]; '2,4,6' -> [2, 4, 6]; '5' -> [5]; an error names ``option``."""
+    out: list[int] = []
+    parts = text.split(",")
+    try:
+        if len(parts) > MAX_CAMERAS or len(text) > 1000:
+            raise ValueError
+        for part in parts:
+            if "-" in part.strip()[1:]:
+                lo, hi = part.split("-", 1)
+                lo_i, hi_i = _count(lo), _count(hi)
+                if hi_i < lo_i:
+                    raise ValueError
+                out.extend(range(lo_i, hi_i + 1))
+            else:
+                out.append(_count(part))
+    except ValueError:
+        raise UsageError(
+            f"{option} {text[:60]!r}: expected counts from 1 to {MAX_CAMERAS}: a count, a "
+            "range like 2-9 or a list like 2,4,6 (low to high)"
+        ) from None
+    return out
+
+
+def _count(text: str) -> int:
+    """A camera count, checked before anything is made of it."""
+    t = text.strip()
+    if not t.isdigit() or len(t) > 3 or not 1 <= int(t) <= MAX_CAMERAS:
+        raise ValueError(t)
+    return int(t)

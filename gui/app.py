@@ -192,7 +192,7 @@ def run_headless(win, args, size=(1500, 950)) -> int:
     buttons use (the worker included), then what File > Save writes."""
     from PySide6.QtWidgets import QApplication
 
-    from camplan.core.cli import parse_counts
+    from camplan.core.model import parse_counts
 
     win.resize(*size)
     win.show()

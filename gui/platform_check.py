@@ -73,8 +73,8 @@ def available_platforms(folder: Path | None = None) -> list[str]:
 
 
 def wanted_platform() -> str:
-    """The platform Qt will try: QT_QPA_PLATFORM's first choice, else what the session
-    offers (Qt picks xcb on X11 and wayland on a Wayland session)."""
+    """The platform Qt will try: QT_QPA_PLATFORM's first choice, else what the desktop
+    offers (Qt picks xcb on X11 and wayland on a Wayland desktop)."""
     env = os.environ.get("QT_QPA_PLATFORM", "").strip()
     if env:
         return env.split(";")[0].split(":")[0].strip()

@@ -7,16 +7,13 @@ from __future__ import annotations
 import math
 import os
 
-from camplan.core.errors import CamplanError, ParameterError
+from camplan.core.errors import CamplanError, ParameterError, UsageError  # noqa: F401
+from camplan.core.model import parse_counts  # noqa: F401  (the command line's, re-exported)
 
 # The solver, the views and their kernels are imported by the functions that need them,
 # not here: a command that only reads logs (or prints its help) starts without them.
 
 EXIT_BAD_INPUT = 2
-
-
-class UsageError(CamplanError):
-    """Command-line input that argparse accepted but that makes no sense."""
 
 
 def floats(text: str, name: str, counts: tuple[int, ...]) -> list[float]:
@@ -33,42 +30,6 @@ def floats(text: str, name: str, counts: tuple[int, ...]) -> list[float]:
             "comma-separated finite numbers"
         )
     return vals
-
-
-def parse_counts(text: str, option: str = "--cameras") -> list[int]:
-    """'2-9' -> [2, ..., 9]; '2,4,6' -> [2, 4, 6]; '5' -> [5]; an error names ``option``."""
-    from camplan.core.model import MAX_CAMERAS
-
-    out: list[int] = []
-    parts = text.split(",")
-    try:
-        if len(parts) > MAX_CAMERAS or len(text) > 1000:
-            raise ValueError
-        for part in parts:
-            if "-" in part.strip()[1:]:
-                lo, hi = part.split("-", 1)
-                lo_i, hi_i = _count(lo), _count(hi)
-                if hi_i < lo_i:
-                    raise ValueError
-                out.extend(range(lo_i, hi_i + 1))
-            else:
-                out.append(_count(part))
-    except ValueError:
-        raise UsageError(
-            f"{option} {text[:60]!r}: expected counts from 1 to {MAX_CAMERAS}: a count, a "
-            "range like 2-9 or a list like 2,4,6 (low to high)"
-        ) from None
-    return out
-
-
-def _count(text: str) -> int:
-    """A camera count, checked before anything is made of it."""
-    from camplan.core.model import MAX_CAMERAS
-
-    t = text.strip()
-    if not t.isdigit() or len(t) > 3 or not 1 <= int(t) <= MAX_CAMERAS:
-        raise ValueError(t)
-    return int(t)
 
 
 def parse_settings(pairs: list[str]) -> dict:
