@@ -1071,6 +1071,17 @@ def _smoothstep(z):
     return u * u * u * (u * (6.0 * u - 15.0) + 10.0), 15.0 * u * u * (1.0 - u) * (1.0 - u)
 
 
+@njit(**FLAGS)
+def smoothstep_many(z):
+    """:func:`_smoothstep` of every element of the 1-D array ``z``: (values, derivatives).
+    The one smooth step of camplan (the replay's smoothed view edge uses it too)."""
+    out = np.empty(z.size)
+    der = np.empty(z.size)
+    for i in range(z.size):
+        out[i], der[i] = _smoothstep(z[i])
+    return out, der
+
+
 #: Samples per chunk of the smoothed kernel (one chunk per thread at a time).
 SMOOTH_CHUNK = 512
 

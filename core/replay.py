@@ -1079,9 +1079,10 @@ def view_factor(sc: Scenario, cameras, optics, data: ReplayData, width_mm: float
 
 def _smoothstep_array(z):
     """The kernels' smooth step (0 at z <= -1, 1 at z >= 1, a C2 quintic) and its
-    derivative, over an array."""
-    u = np.clip(0.5 * (np.asarray(z, float) + 1.0), 0.0, 1.0)
-    return u**3 * (u * (6.0 * u - 15.0) + 10.0), 15.0 * u * u * (1.0 - u) * (1.0 - u)
+    derivative, over an array of any shape (:func:`_kernels.smoothstep_many`)."""
+    z = np.asarray(z, float)
+    out, der = _kernels.smoothstep_many(np.ascontiguousarray(z.ravel()))
+    return out.reshape(z.shape), der.reshape(z.shape)
 
 
 def smoothed_lost(

@@ -1418,3 +1418,23 @@ def test_the_plans_layout_is_ranked_and_a_layout_that_replays_worse_is_said(tmp_
     assert "camplan: REPLAYS WORSE THAN THE PLAN'S LAYOUT: the layout chosen loses" in err
     rec = json.loads(out)["solver"]["replay"]["current"]
     assert rec["worse"] is True and rec["ranked"] is False
+
+
+def test_the_one_smooth_step_against_the_numpy_quintic():
+    """Issue 28: one smooth step (the kernels'), used by the replay's smoothed view edge
+    too; checked against the quintic written out in NumPy."""
+    from camplan.core import _kernels
+    from camplan.core.replay import _smoothstep_array
+
+    z = np.concatenate([np.linspace(-1.5, 1.5, 301), [-1.0, 1.0, 0.0, -1e-12, 1e-12]])
+    u = np.clip(0.5 * (z + 1.0), 0.0, 1.0)
+    want = 6 * u**5 - 15 * u**4 + 10 * u**3
+    dwant = 30 * (u**4 - 2 * u**3 + u**2) / 2  # d/dz = d/du * 1/2
+    got, dgot = _kernels.smoothstep_many(z)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(dgot, dwant, rtol=0, atol=1e-13)
+    assert got[z <= -1].max() == 0.0 and got[z >= 1].min() == 1.0
+    grid = z[:300].reshape(3, 100)  # any shape, as the replay calls it
+    s, ds = _smoothstep_array(grid)
+    assert s.shape == grid.shape and np.array_equal(s.ravel(), got[:300])
+    assert np.array_equal(ds.ravel(), dgot[:300])
