@@ -498,30 +498,13 @@ def _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cancel):
     n_restarts = restarts if n_free else 1
     book = yield from _progress_of(_drive(one, n_restarts, cancel, solver_threads(n_restarts)),
                                    restarts, {}, full=fun.full)  # fmt: skip
-    best_v = None
-    best_f = math.inf
-    history: list = []
-    restart_values: list = []
-    candidates: list = []
-    iterations = evaluations = done = 0
-    cancelled = False
-    for out in book.outcomes:  # in the restarts' order: the same on any number of threads
-        if out is None:
-            cancelled = True
-            continue
-        history.extend(out["history"])
-        iterations += out["iterations"]
-        evaluations += out["evaluations"]
-        if best_v is None or out["best"][0] < best_f:
-            best_f, best_v = out["best"][0], out["best"][1]
-        if out["cancelled"]:
-            cancelled = True
-            continue
-        restart_values.append(out["f"])
-        candidates.append(out["candidate"])
-        done += 1
-    if cancel is not None and cancel.is_set():
-        cancelled = True
+    merged = _merge(book)
+    history, iterations, evaluations = merged.history, merged.iterations, merged.evaluations
+    best_f, best_v = merged.best[0], merged.best[1]
+    restart_values = [out["f"] for out in merged.ended]
+    candidates = [out["candidate"] for out in merged.ended]
+    done = len(merged.ended)
+    cancelled = merged.cancelled or (cancel is not None and cancel.is_set())
     cameras = _canonical_order(fun.full(best_v), k)
     return Result(
         cameras=cameras,
@@ -1110,6 +1093,39 @@ def _drive(one, n: int, cancel, threads: int):
     return book
 
 
+@dataclass
+class _Merged:
+    """The outcomes of a solve's restarts merged in the restarts' order (so the same on
+    any number of threads): every restart's iterates, the counts, the best layout
+    (:func:`_better`), the outcomes of the restarts that ran to their end, and whether
+    any did not."""
+
+    history: list
+    iterations: int
+    evaluations: int
+    best: Any
+    ended: list
+    cancelled: bool
+
+
+def _merge(book: _Restarts) -> _Merged:
+    m = _Merged([], 0, 0, None, [], False)
+    for out in book.outcomes:
+        if out is None:  # never started (cancelled, or the solve was closed)
+            m.cancelled = True
+            continue
+        m.history.extend(out["history"])
+        m.iterations += out["iterations"]
+        m.evaluations += out["evaluations"]
+        if _better(out["best"][3], out["best"][0], m.best):
+            m.best = out["best"]
+        if out["cancelled"]:
+            m.cancelled = True
+            continue
+        m.ended.append(out)
+    return m
+
+
 def _progress_of(drive, restarts: int, evals: dict, full=None):
     """The restarts' events as Progress records (the best so far over the events seen,
     for the eye: the result is merged in the restarts' order); returns drive's value.
@@ -1275,30 +1291,15 @@ def _solve_general(
     shown_evals: dict = {}
     book = yield from _progress_of(_drive(one, n_restarts, cancel, threads), restarts,
                                    shown_evals)  # fmt: skip
-    history, restart_values, candidates = [], [], []
-    restart_holes: list = []  # per restart: whether its layout has coverage holes
-    cand_optics: list = []  # with pose: each candidate's optics (else None)
-    iterations = evaluations = done = 0
-    cancelled = False
-    for out in book.outcomes:  # in the restarts' order: the same on any number of threads
-        if out is None:
-            cancelled = True
-            continue
-        history.extend(out["history"])
-        iterations += out["iterations"]
-        evaluations += out["evaluations"]
-        if _better(out["best"][3], out["best"][0], best):
-            best = out["best"]
-        if out["cancelled"]:
-            cancelled = True
-            continue
-        restart_values.append(out["f"])
-        restart_holes.append(out["holes"])
-        candidates.append(out["candidate"])
-        cand_optics.append(out["optics"])
-        done += 1
-    if cancel is not None and cancel.is_set():
-        cancelled = True
+    merged = _merge(book)
+    history, iterations, evaluations = merged.history, merged.iterations, merged.evaluations
+    best = merged.best
+    restart_values = [out["f"] for out in merged.ended]
+    restart_holes = [out["holes"] for out in merged.ended]  # whether it has coverage holes
+    candidates = [out["candidate"] for out in merged.ended]
+    cand_optics = [out["optics"] for out in merged.ended]  # with pose: each one's optics
+    done = len(merged.ended)
+    cancelled = merged.cancelled or (cancel is not None and cancel.is_set())
     polish = None
     if (view is not None or robust is not None) and n_free and not cancelled and candidates:
         polish = {"candidates": 0, "evaluations": 0, "before": float(best[0])}
