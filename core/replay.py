@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from camplan.core import _kernels, _pool
+from camplan.core.compass import compass_search, halving
 from camplan.core.constraints import Constraints, Parametrisation, step_scale
 from camplan.core.errors import CamplanError, ParameterError
 from camplan.core.referee import BLUE, YELLOW, no_running_time
@@ -590,27 +591,24 @@ def _grid_search(param, cams, cur, score, grid_mm, max_evals, stopped):
     replays are spent. Snapping after a search that ran off the grid can undo part of
     what it gained; this takes back what a grid step can. Returns (cameras, score,
     replays)."""
-    v = param.variables(cams)
     scale = step_scale(param)
-    evals = 0
-    improved = True
-    while improved and evals < max_evals and not stopped():
-        improved = False
-        for q in range(len(v)):
-            for sign in (1.0, -1.0):
-                if evals >= max_evals or stopped():
-                    return cams, cur, evals
-                trial = v.copy()
-                trial[q] += sign * grid_mm * scale[q]
-                moved = param.snap(param.cameras(param.project(trial)))
-                if np.array_equal(moved, cams):
-                    continue  # the step rounds back to where it is: no replay
-                s = score(moved)
-                evals += 1
-                if s < cur:
-                    cams, cur, v, improved = moved, s, param.variables(moved), True
-                    break
-    return cams, cur, evals
+
+    def trial(at, q, sign, step):
+        v = param.variables(at)
+        v[q] += sign * step * scale[q]
+        moved = param.snap(param.cameras(param.project(v)))
+        if np.array_equal(moved, at):
+            return None  # the step rounds back to where it is: no replay
+        return moved, score(moved)
+
+    search = compass_search(cams, cur, len(param.variables(cams)), trial,
+                            lambda s, c: s < c, (grid_mm,), max_evals, stopped)  # fmt: skip
+    while True:
+        try:
+            next(search)
+        except StopIteration as done:
+            cur, cams, evals = done.value
+            return cams, cur, evals
 
 
 #: How :func:`rank_and_polish` polishes the best ranked restart: the compass search on
@@ -946,32 +944,26 @@ def rank_and_polish(
     cur = score(param.cameras(v), opt_best)
     start = cur
     scale = step_scale(param)
-    step = step_mm
-    evals = 0
-    while step >= min_step_mm and evals < max_evals and not stopped():
-        improved = False
-        for q in range(len(v)):
-            if stopped():
-                break
-            for sign in (1.0, -1.0):
-                if evals >= max_evals:
-                    break
-                trial = v.copy()
-                trial[q] += sign * step * scale[q]
-                trial = param.project(trial)
-                s = score(param.cameras(trial), opt_best)
-                evals += 1
-                if s < cur:
-                    v, cur, improved = trial, s, True
-                    break
-            if evals >= max_evals:
-                break
-        if on_stage is not None:
+
+    def trial(at, q, sign, step):
+        t = at.copy()
+        t[q] += sign * step * scale[q]
+        t = param.project(t)
+        return t, score(param.cameras(t), opt_best)
+
+    search = compass_search(v, cur, len(v), trial, lambda s, c: s < c,
+                            halving(step_mm, min_step_mm), max_evals, stopped)  # fmt: skip
+    while True:
+        try:
+            event = next(search)
+        except StopIteration as done:
+            cur, v, evals = done.value
+            break
+        if event[0] == "pass" and on_stage is not None:
+            _, step, evals, cur, v = event
             on_stage({"stage": "compass", "step_mm": step, "lost_share": float(cur[1]),
                       "evaluations": evals, "max_evaluations": max_evals,
                       "cameras": param.cameras(v), "optics": list(opt_best)})  # fmt: skip
-        if not improved:
-            step /= 2
     return finish(param.cameras(v), cur[1], {
         "method": "compass",
         "cancelled": stopped(),

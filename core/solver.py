@@ -29,6 +29,7 @@ import numpy as np
 from camplan.core import _kernels, _pool
 from camplan.core._convention import columns, optics_arrays
 from camplan.core.camera import Orientation
+from camplan.core.compass import compass_search
 from camplan.core.constraints import Constraints, Finding, Parametrisation, step_scale
 from camplan.core.errors import ParameterError
 from camplan.core.model import MAX_CAMERAS, check_camera_height
@@ -913,27 +914,24 @@ def _compass(value, param, v, f, steps_mm, max_evals, cancel):
     moves do. Yields (evaluations, f, v) after each improvement; returns (f, v, evaluations).
     """
     scale = step_scale(param)
-    evals = 0
-    for step in steps_mm:
-        improved = True
-        while improved and evals < max_evals:
-            improved = False
-            for q in range(len(v)):
-                for sign in (1.0, -1.0):
-                    if evals >= max_evals or (cancel is not None and cancel.is_set()):
-                        return f, v, evals
-                    trial = v.copy()
-                    trial[q] = float(
-                        np.clip(trial[q] + sign * step * scale[q], param.lo[q], param.hi[q])
-                    )
-                    trial = param.project(trial)
-                    val = value(trial)
-                    evals += 1
-                    if val < f - 1e-12 * max(abs(f), 1.0):
-                        v, f, improved = trial, val, True
-                        yield evals, f, v
-                        break
-    return f, v, evals
+
+    def trial(v, q, sign, step):
+        t = v.copy()
+        t[q] = float(np.clip(t[q] + sign * step * scale[q], param.lo[q], param.hi[q]))
+        t = param.project(t)
+        return t, value(t)
+
+    search = compass_search(
+        v, f, len(v), trial, lambda s, cur: s < cur - 1e-12 * max(abs(cur), 1.0), steps_mm,
+        max_evals, None if cancel is None else cancel.is_set,
+    )  # fmt: skip
+    while True:
+        try:
+            event = next(search)
+        except StopIteration as done:
+            return done.value
+        if event[0] == "move":
+            yield event[1:]
 
 
 def _nearest_pieces(cons, xy):

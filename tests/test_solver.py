@@ -284,3 +284,58 @@ def test_a_failing_restart_fails_the_solve(monkeypatch, sc):
     with pytest.raises(RuntimeError, match="restart 3 broke"):
         optimize(sc, 3, seed=0, restarts=8)
     assert not [t for t in threading.enumerate() if t.name.startswith("camplan-restart")]
+
+
+def test_the_one_compass_search():
+    """Issue 28: one compass search serves the solver's polish, the replay search and the
+    grid search (core/compass.py). On a separable bowl it walks to the minimum a step at a
+    time, halving its steps; it says every move and every pass; the budget and a stop
+    end it where they say."""
+    from camplan.core.compass import compass_search, halving
+
+    def f(p):
+        return float((p[0] - 3.0) ** 2 + 2.0 * (p[1] + 1.0) ** 2)
+
+    def trial(p, q, sign, step):
+        t = p.copy()
+        t[q] += sign * step
+        return t, f(t)
+
+    start = np.array([0.0, 0.0])
+    events = []
+    search = compass_search(start, f(start), 2, trial, lambda s, c: s < c,
+                            halving(2.0, 0.25), 10_000)  # fmt: skip
+    while True:
+        try:
+            events.append(next(search))
+        except StopIteration as done:
+            best, point, evals = done.value
+            break
+    assert list(halving(2.0, 0.25)) == [2.0, 1.0, 0.5, 0.25]
+    assert np.allclose(point, [3.0, -1.0]) and best == 0.0
+    moves = [e for e in events if e[0] == "move"]
+    passes = [e for e in events if e[0] == "pass"]
+    assert [e[1] for e in moves] == sorted(e[1] for e in moves)  # evaluations so far
+    assert all(b[2] < a[2] for a, b in zip(moves, moves[1:]))  # each move lowers it
+    assert [p[1] for p in passes][-1] == 0.25 and passes[-1][2] == evals
+    # a move that goes nowhere (None) is not counted
+    evals_none = compass_search(start, 5.0, 2, lambda p, q, s, st: None, lambda s, c: s < c,
+                                (1.0,), 100)  # fmt: skip
+    try:
+        while True:
+            next(evals_none)
+    except StopIteration as done:
+        assert done.value[2] == 0
+    # the budget: at most that many trials are scored, the last pass is said
+    small = list(compass_search(start, f(start), 2, trial, lambda s, c: s < c, (2.0,), 3))
+    assert small[-1][0] == "pass" and small[-1][2] == 3
+    # stop: nothing after it is tried (set before the search: not even a pass)
+    tried: list = []
+
+    def counting(p, q, sign, step):
+        tried.append(q)
+        return trial(p, q, sign, step)
+
+    said = list(compass_search(start, f(start), 2, counting, lambda s, c: s < c, (2.0,), 100,
+                               stop=lambda: len(tried) >= 3))  # fmt: skip
+    assert len(tried) == 3 and said[-1][0] == "pass" and said[-1][2] == 3
