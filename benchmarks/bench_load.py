@@ -4,7 +4,8 @@ The window solves on a worker thread, the command line on the main thread; with 
 parallel regions the two once differed by 10x on a busy machine. This prints, for the
 8-camera real case of the README (Division A, fov 70 x 55, k = 2, heights 3.5-6 m, two
 trusses at 5 m; 16 restarts, seed 0), the wall time of ``usecases.solve_steps`` run to its
-end on the main thread and on a ``threading.Thread``, alternating, medians and the ratio
+end on the main thread, on a ``threading.Thread`` and on a ``QThread`` (as the window's
+worker), in turn, medians and the ratio
 pair by pair, with the restarts on ``--threads`` threads (default: as camplan chooses) and
 ``--busy N`` busy background processes (each a loop on one core) for the measurement.
 Compilation is kept out (one solve first, reported apart).
@@ -64,6 +65,21 @@ def main() -> None:
         t.join()
         return got[0]
 
+    from PySide6.QtCore import QCoreApplication, QThread
+
+    app = QCoreApplication.instance() or QCoreApplication([])
+
+    class Solve(QThread):  # as the window's worker (gui/worker.py) runs its job
+        def run(self):
+            self.got = solve()
+
+    def on_qthread() -> tuple[float, float]:
+        q = Solve()
+        q.start()
+        q.wait()
+        app.processEvents()
+        return q.got
+
     t0 = time.perf_counter()
     solve()
     first = time.perf_counter() - t0
@@ -71,18 +87,21 @@ def main() -> None:
             for _ in range(args.busy)]  # fmt: skip
     try:
         time.sleep(0.5 if busy else 0)
-        main_t, work_t, values = [], [], set()
+        main_t, work_t, qt_t, values = [], [], [], set()
         for _ in range(args.runs):
             a, va = solve()
             b, vb = on_worker()
+            c, vc = on_qthread()
             main_t.append(a)
             work_t.append(b)
-            values |= {round(va, 9), round(vb, 9)}
+            qt_t.append(c)
+            values |= {round(va, 9), round(vb, 9), round(vc, 9)}
     finally:
         for p in busy:
             p.kill()
             p.wait()
     ratios = sorted(a / b for a, b in zip(main_t, work_t))
+    q_ratios = sorted(a / c for a, c in zip(main_t, qt_t))
     print(
         f"{os.cpu_count()} cores, {args.busy} busy background process(es), restarts on "
         f"{solver_threads(16)} thread(s); first solve (compilation or cache load) {first:.2f} s"
@@ -91,8 +110,12 @@ def main() -> None:
           f"(min {min(main_t):.2f}, max {max(main_t):.2f})")  # fmt: skip
     print(f"worker thread: median {statistics.median(work_t):.2f} s  "
           f"(min {min(work_t):.2f}, max {max(work_t):.2f})")  # fmt: skip
+    print(f"QThread:       median {statistics.median(qt_t):.2f} s  "
+          f"(min {min(qt_t):.2f}, max {max(qt_t):.2f})")  # fmt: skip
     print(f"main / worker, pair by pair: median {statistics.median(ratios):.3f} "
           f"(min {ratios[0]:.3f}, max {ratios[-1]:.3f})")  # fmt: skip
+    print(f"main / QThread, pair by pair: median {statistics.median(q_ratios):.3f} "
+          f"(min {q_ratios[0]:.3f}, max {q_ratios[-1]:.3f})")  # fmt: skip
     print(f"objective(s) of every solve: {sorted(values)}")
 
 
