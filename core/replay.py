@@ -601,14 +601,12 @@ def _grid_search(param, cams, cur, score, grid_mm, max_evals, stopped):
             return None  # the step rounds back to where it is: no replay
         return moved, score(moved)
 
+    from camplan.core.solver import run
+
     search = compass_search(cams, cur, len(param.variables(cams)), trial,
                             lambda s, c: s < c, (grid_mm,), max_evals, stopped)  # fmt: skip
-    while True:
-        try:
-            next(search)
-        except StopIteration as done:
-            cur, cams, evals = done.value
-            return cams, cur, evals
+    cur, cams, evals = run(search)
+    return cams, cur, evals
 
 
 #: How :func:`rank_and_polish` polishes the best ranked restart: the compass search on
@@ -951,19 +949,18 @@ def rank_and_polish(
         t = param.project(t)
         return t, score(param.cameras(t), opt_best)
 
-    search = compass_search(v, cur, len(v), trial, lambda s, c: s < c,
-                            halving(step_mm, min_step_mm), max_evals, stopped)  # fmt: skip
-    while True:
-        try:
-            event = next(search)
-        except StopIteration as done:
-            cur, v, evals = done.value
-            break
+    def said(event) -> None:  # every pass over the coordinates, as the search goes
         if event[0] == "pass" and on_stage is not None:
-            _, step, evals, cur, v = event
-            on_stage({"stage": "compass", "step_mm": step, "lost_share": float(cur[1]),
-                      "evaluations": evals, "max_evaluations": max_evals,
-                      "cameras": param.cameras(v), "optics": list(opt_best)})  # fmt: skip
+            _, step, n_evals, at_score, at = event
+            on_stage({"stage": "compass", "step_mm": step, "lost_share": float(at_score[1]),
+                      "evaluations": n_evals, "max_evaluations": max_evals,
+                      "cameras": param.cameras(at), "optics": list(opt_best)})  # fmt: skip
+
+    from camplan.core.solver import run
+
+    cur, v, evals = run(compass_search(v, cur, len(v), trial, lambda s, c: s < c,
+                                       halving(step_mm, min_step_mm), max_evals, stopped),
+                        said)  # fmt: skip
     return finish(param.cameras(v), cur[1], {
         "method": "compass",
         "cancelled": stopped(),
