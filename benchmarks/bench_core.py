@@ -24,7 +24,8 @@ import timeit
 
 import numpy as np
 
-from camplan.core import Scenario, _kernels, evaluate
+from camplan.core import Scenario, evaluate
+from camplan.core.kernels import occlusion as _kernels
 from camplan.core.solver import DEFAULT_RESTARTS, optimize, sweep
 
 

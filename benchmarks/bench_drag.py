@@ -104,8 +104,8 @@ def fine(app, win) -> None:
     """The Division A template on a 10 mm raster: scoring takes longer than a frame and
     runs in the background. What the window's thread spends per drag event and per edit
     (a lens applied), against how long the background takes to deliver the pictures."""
-    from camplan.core.camera import lens_by_name
-    from camplan.core.views import Optic
+    from camplan.core.model.camera import lens_by_name
+    from camplan.core.vision.views import Optic
 
     win.new_from_template("ssl-div-a")
     d = win.doc

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from camplan.core.logs import _HEADER, MAGIC, REFEREE, VISION_2014
+from camplan.core.logs.reader import _HEADER, MAGIC, REFEREE, VISION_2014
 from camplan.resources import ssl_referee_pb2, ssl_vision_pb2
 
 T0 = 1_700_000_000 * 10**9
@@ -107,11 +107,11 @@ def write_log(path: Path, megabytes: float) -> tuple[int, int]:
 CHILD = r"""
 import json, os, resource, sys, time
 from camplan.core import Scenario
-from camplan.core.logs import LogReader
-from camplan.core.occupancy import OccupancyOptions, distribution_steps, read_log_steps
-from camplan.core.samplecache import SampleCache
-from camplan.core.logs import _framing_kernel
-from camplan.core.sampling import _read, bin_samples, set_worker_start
+from camplan.core.logs.reader import LogReader
+from camplan.core.logs.occupancy import OccupancyOptions, distribution_steps, read_log_steps
+from camplan.core.logs.samplecache import SampleCache
+from camplan.core.logs.reader import _framing_kernel
+from camplan.core.logs.sampling import _read, bin_samples, set_worker_start
 from camplan.core.solver import run
 mode, jobs, paths = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
 raster = Scenario.from_preset("ssl-div-a").raster
@@ -190,7 +190,7 @@ def main():
             [
                 sys.executable,
                 "-c",
-                "import camplan.core.occupancy;"
+                "import camplan.core.logs.occupancy;"
                 "print([int(l.split()[1]) / 1024 for l in open('/proc/self/status')"
                 " if l.startswith('VmHWM')][0])",
             ],

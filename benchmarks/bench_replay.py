@@ -17,9 +17,9 @@ import time
 import numpy as np
 
 from camplan.core import Scenario
-from camplan.core.camera import Lens
+from camplan.core.model.camera import Lens
 from camplan.core.replay import ReplayData, seen_matrix
-from camplan.core.views import Optic
+from camplan.core.vision.views import Optic
 
 
 def make(S=100_000, R=22, seed=0):

@@ -22,10 +22,11 @@ import time
 
 import numpy as np
 
-from camplan.core import Scenario, _kernels
-from camplan.core._convention import columns
-from camplan.core.camera import Orientation, lens_by_name
-from camplan.core.views import Optic, ViewObjective, risk_map_views, view_report
+from camplan.core import Scenario
+from camplan.core.kernels import occlusion as _kernels
+from camplan.core.kernels.convention import columns
+from camplan.core.model.camera import Orientation, lens_by_name
+from camplan.core.vision.views import Optic, ViewObjective, risk_map_views, view_report
 
 
 def median_s(fn, repeat: int) -> float:

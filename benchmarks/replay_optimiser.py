@@ -34,7 +34,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from camplan.core import Scenario  # noqa: E402
-from camplan.core.occupancy import OccupancyOptions, distribution_steps  # noqa: E402
+from camplan.core.logs.occupancy import OccupancyOptions, distribution_steps  # noqa: E402
 from camplan.core.replay import optimize_loss, rank_and_polish, replay, replay_steps  # noqa: E402
 from camplan.core.solver import optimize, run  # noqa: E402
 from tests.simgame import SimMatch  # noqa: E402

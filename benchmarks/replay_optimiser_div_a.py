@@ -32,8 +32,8 @@ import numpy as np  # noqa: E402
 
 from camplan.core import usecases  # noqa: E402
 from camplan.core.cli import main as cli  # noqa: E402
-from camplan.core.layout import Layout  # noqa: E402
-from camplan.core.occupancy import OccupancyOptions, distribution_steps  # noqa: E402
+from camplan.core.io.layout import Layout  # noqa: E402
+from camplan.core.logs.occupancy import OccupancyOptions, distribution_steps  # noqa: E402
 from camplan.core.replay import rank_and_polish, replay, replay_steps  # noqa: E402
 from camplan.core.solver import run  # noqa: E402
 from tests.simgame import MatchParams, SimMatch  # noqa: E402

@@ -30,7 +30,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from camplan.core import Scenario  # noqa: E402
-from camplan.core.occupancy import OccupancyOptions, distribution_steps  # noqa: E402
+from camplan.core.logs.occupancy import OccupancyOptions, distribution_steps  # noqa: E402
 from camplan.core.replay import in_robot, replay_steps, seen_matrix  # noqa: E402
 from camplan.core.solver import optimize, run  # noqa: E402
 from tests.simgame import SimMatch  # noqa: E402

@@ -18,30 +18,30 @@ from camplan.core._version import __version__
 _EXPORTS = {
     "CamplanError": "camplan.core.errors",
     "CamplanWarning": "camplan.core.errors",
-    "Constraints": "camplan.core.constraints",
-    "Distribution": "camplan.core.distribution",
-    "Field": "camplan.core.field",
+    "Constraints": "camplan.core.model.constraints",
+    "Distribution": "camplan.core.model.distribution",
+    "Field": "camplan.core.model.field",
     "FileFormatError": "camplan.core.errors",
-    "Layout": "camplan.core.layout",
-    "Lens": "camplan.core.camera",
-    "Model": "camplan.core.model",
-    "Optic": "camplan.core.views",
-    "Orientation": "camplan.core.camera",
-    "PRESETS": "camplan.core.field",
+    "Layout": "camplan.core.io.layout",
+    "Lens": "camplan.core.model.camera",
+    "Model": "camplan.core.model.parameters",
+    "Optic": "camplan.core.vision.views",
+    "Orientation": "camplan.core.model.camera",
+    "PRESETS": "camplan.core.model.field",
     "ParameterError": "camplan.core.errors",
-    "Raster": "camplan.core.model",
-    "Scenario": "camplan.core.scenario",
-    "SearchRange": "camplan.core.scenario",
-    "Truss": "camplan.core.constraints",
-    "Zone": "camplan.core.constraints",
-    "evaluate": "camplan.core.risk",
+    "Raster": "camplan.core.model.parameters",
+    "Scenario": "camplan.core.model.scenario",
+    "SearchRange": "camplan.core.model.scenario",
+    "Truss": "camplan.core.model.constraints",
+    "Zone": "camplan.core.model.constraints",
+    "evaluate": "camplan.core.vision.risk",
     "optimize": "camplan.core.solver",
-    "risk_map": "camplan.core.risk",
+    "risk_map": "camplan.core.vision.risk",
     "solve": "camplan.core.solver",
     "sweep": "camplan.core.solver",
     "sweep_steps": "camplan.core.solver",
-    "value_and_gradient": "camplan.core.risk",
-    "view_report": "camplan.core.views",
+    "value_and_gradient": "camplan.core.vision.risk",
+    "view_report": "camplan.core.vision.views",
 }
 
 
@@ -61,22 +61,22 @@ def __dir__():
 
 
 if TYPE_CHECKING:  # the same names, for type checkers
-    from camplan.core.camera import Lens, Orientation  # noqa: F401
-    from camplan.core.constraints import Constraints, Truss, Zone  # noqa: F401
-    from camplan.core.distribution import Distribution  # noqa: F401
     from camplan.core.errors import (  # noqa: F401
         CamplanError,
         CamplanWarning,
         FileFormatError,
         ParameterError,
     )
-    from camplan.core.field import PRESETS, Field  # noqa: F401
-    from camplan.core.layout import Layout  # noqa: F401
-    from camplan.core.model import Model, Raster  # noqa: F401
-    from camplan.core.risk import evaluate, risk_map, value_and_gradient  # noqa: F401
-    from camplan.core.scenario import Scenario, SearchRange  # noqa: F401
+    from camplan.core.io.layout import Layout  # noqa: F401
+    from camplan.core.model.camera import Lens, Orientation  # noqa: F401
+    from camplan.core.model.constraints import Constraints, Truss, Zone  # noqa: F401
+    from camplan.core.model.distribution import Distribution  # noqa: F401
+    from camplan.core.model.field import PRESETS, Field  # noqa: F401
+    from camplan.core.model.parameters import Model, Raster  # noqa: F401
+    from camplan.core.model.scenario import Scenario, SearchRange  # noqa: F401
     from camplan.core.solver import optimize, solve, sweep, sweep_steps  # noqa: F401
-    from camplan.core.views import Optic, view_report  # noqa: F401
+    from camplan.core.vision.risk import evaluate, risk_map, value_and_gradient  # noqa: F401
+    from camplan.core.vision.views import Optic, view_report  # noqa: F401
 
 __all__ = [
     "PRESETS",

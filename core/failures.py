@@ -22,13 +22,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from camplan.core import _pool
-from camplan.core.camera import Orientation
 from camplan.core.errors import ParameterError
-from camplan.core.layout import Layout
+from camplan.core.io.layout import Layout
+from camplan.core.model.camera import Orientation
 from camplan.core.plan import Plan
 from camplan.core.replay import replay
 from camplan.core.validate import number, whole
-from camplan.core.views import FAILURE_WEIGHT, Optic, view_report
+from camplan.core.vision.views import FAILURE_WEIGHT, Optic, view_report
 
 #: Draws of the random placement errors (``--tolerance``), and the largest allowed.
 TOLERANCE_DRAWS = 200
@@ -66,7 +66,7 @@ def failures(plan: Plan, data=None) -> list[dict]:
     """One row per camera: the plan scored without it (see the module docstring).
 
     Keys: ``camera`` (its id), ``value`` (E''' in mm), ``with_hole_penalty`` (holes
-    priced at :data:`~camplan.core.views.FAILURE_WEIGHT`, as ``--robust`` prices them),
+    priced at :data:`~camplan.core.vision.views.FAILURE_WEIGHT`, as ``--robust`` prices them),
     ``coverage_share``, ``hole_count``, ``hole_extent`` and, with replay ``data``,
     ``lost_share``.
     """

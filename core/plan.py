@@ -5,7 +5,7 @@ distribution and the file it came from, the cameras with their lenses, orientati
 fixed flags, the mounting constraints, the coverage requirement and the solver options.
 The command line parses flags into one, the window edits one through undoable commands,
 and the layout file (``"format": "camplan-layout", "version": 2``) is its serialisation
-plus the figures it scored (see :mod:`camplan.core.layout`).
+plus the figures it scored (see :mod:`camplan.core.io.layout`).
 
 The distribution is referenced by path and sha256. The path is stored relative to the
 plan file when the distribution lies beside or below it, else absolute. Reading a plan
@@ -28,13 +28,13 @@ from typing import Any, NoReturn
 import numpy as np
 
 from camplan.core._io import input_kind_problem, read_limited
-from camplan.core.camera import DOWN, Lens, Orientation
-from camplan.core.constraints import Constraints
-from camplan.core.distribution import Distribution
 from camplan.core.errors import CamplanError, FileFormatError, ParameterError
-from camplan.core.field import Field
-from camplan.core.model import MAX_CAMERAS, Model, Raster
-from camplan.core.scenario import Scenario, SearchRange
+from camplan.core.model.camera import DOWN, Lens, Orientation
+from camplan.core.model.constraints import Constraints
+from camplan.core.model.distribution import Distribution
+from camplan.core.model.field import Field
+from camplan.core.model.parameters import MAX_CAMERAS, Model, Raster
+from camplan.core.model.scenario import Scenario, SearchRange
 from camplan.core.solver import ROBUST, PoseOptions
 from camplan.core.validate import (
     DEFAULT_RESTARTS,
@@ -44,7 +44,7 @@ from camplan.core.validate import (
     number,
     whole,
 )
-from camplan.core.views import Optic, coverage_area, coverage_margin, optics_list
+from camplan.core.vision.views import Optic, coverage_area, coverage_margin, optics_list
 
 FORMAT = "camplan-layout"
 VERSION = 2
@@ -146,7 +146,7 @@ class SolverOptions:
 
 class PlanParts:
     """Read-through properties of a ``plan`` attribute, for the objects that hold a plan
-    (a scored :class:`~camplan.core.layout.Layout`, the window's document)."""
+    (a scored :class:`~camplan.core.io.layout.Layout`, the window's document)."""
 
     plan: Plan
 
@@ -206,11 +206,11 @@ class Plan:
     coverage_k : int
         Required overlap: every point of the required area seen by k cameras.
     coverage_area : None, "raster" or (xmin, xmax, ymin, ymax)
-        The required area (see :func:`camplan.core.views.coverage_area`); None: the
+        The required area (see :func:`camplan.core.vision.views.coverage_area`); None: the
         playing area.
     coverage_margin : float
         A camera counts (for coverage and in E''') only this far inside its view, mm
-        (see :func:`camplan.core.views.margin_tangents`): slack for hanging it.
+        (see :func:`camplan.core.vision.views.margin_tangents`): slack for hanging it.
     options : SolverOptions
     distribution_file : str or None
         Absolute path of the ``.npz`` the distribution was read from or saved to; None

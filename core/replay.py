@@ -19,14 +19,15 @@ from typing import Any
 
 import numpy as np
 
-from camplan.core import _kernels, _pool
-from camplan.core.compass import compass_search, halving
-from camplan.core.constraints import Constraints, Parametrisation, step_scale
+from camplan.core import _pool
 from camplan.core.errors import CamplanError, ParameterError
-from camplan.core.referee import BLUE, YELLOW, no_running_time
-from camplan.core.sampling import LoadProgress, LogSummary, OccupancyOptions, read_log_steps
-from camplan.core.scenario import Scenario
-from camplan.core.views import camera_inputs, optics_list, view_report
+from camplan.core.kernels import occlusion as _kernels
+from camplan.core.logs.referee import BLUE, YELLOW, no_running_time
+from camplan.core.logs.sampling import LoadProgress, LogSummary, OccupancyOptions, read_log_steps
+from camplan.core.model.constraints import Constraints, Parametrisation, step_scale
+from camplan.core.model.scenario import Scenario
+from camplan.core.search.compass import compass_search, halving
+from camplan.core.vision.views import camera_inputs, optics_list, view_report
 
 
 @dataclass
@@ -155,7 +156,7 @@ def _replay_here(task):
 
 def _replay_one(task):
     """A worker process: one log's samples, sending progress to the parent."""
-    from camplan.core.sampling import report_all
+    from camplan.core.logs.sampling import report_all
 
     return report_all(_replay_here(task))
 
@@ -165,7 +166,7 @@ def check_logs(paths) -> None:
     a missing or unreadable file, a folder, a file that is not an SSL log (its header),
     or one with no readable message after its header. Raises LogError (or
     ParameterError for an empty path) naming the log and where."""
-    from camplan.core.logs import LogError, LogReader
+    from camplan.core.logs.reader import LogError, LogReader
 
     for p in paths:
         if str(p).strip() == "":
@@ -195,8 +196,8 @@ def replay_steps(
     order of ``paths``). ``field`` (the plan's Field): a log whose own geometry packets
     give a field of another size (a Division A log replayed on a Division B plan) is
     warned of."""
-    from camplan.core.sampling import run_parallel
-    from camplan.core.venue import compare_fields
+    from camplan.core.logs.sampling import run_parallel
+    from camplan.core.logs.venue import compare_fields
 
     if any(str(p).strip() == "" for p in paths):  # Path("") would read as "." (a folder)
         raise ParameterError("logs", "an empty path was given for a log")

@@ -26,17 +26,18 @@ from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 
-from camplan.core import _kernels, _pool
-from camplan.core._convention import columns, optics_arrays
-from camplan.core.camera import Orientation
-from camplan.core.compass import compass_search
-from camplan.core.constraints import Constraints, Finding, Parametrisation, step_scale
+from camplan.core import _pool
 from camplan.core.errors import ParameterError
-from camplan.core.model import MAX_CAMERAS, check_camera_height
-from camplan.core.risk import _value_and_gradient
-from camplan.core.scenario import Scenario
+from camplan.core.kernels import occlusion as _kernels
+from camplan.core.kernels.convention import columns, optics_arrays
+from camplan.core.model.camera import Orientation
+from camplan.core.model.constraints import Constraints, Finding, Parametrisation, step_scale
+from camplan.core.model.parameters import MAX_CAMERAS, check_camera_height
+from camplan.core.model.scenario import Scenario
+from camplan.core.search.compass import compass_search
 from camplan.core.validate import DEFAULT_RESTARTS, MAX_RESTARTS, MAX_SEED, coverage_k, whole  # noqa: F401  (DEFAULT_RESTARTS: its old home)
-from camplan.core.views import (
+from camplan.core.vision.risk import _value_and_gradient
+from camplan.core.vision.views import (
     COVERAGE_WEIGHTS,
     REQUIRED_WEIGHT,
     SOLVER_SLACK_MM,
@@ -47,7 +48,7 @@ from camplan.core.views import (
     optics_list,
     view_report,
 )
-from camplan.core.views import coverage_margin as check_margin
+from camplan.core.vision.views import coverage_margin as check_margin
 
 DEFAULT_RTOL = 1e-6
 DEFAULT_MAX_ITER = 500
@@ -352,20 +353,20 @@ def solve(
         When set, the solver stops at its next iteration and returns the best so far.
     lens : Lens, optional
         The lens of every camera (straight down); cameras then count only where they see
-        (see :mod:`camplan.core.views`). Without it, the paper's model.
+        (see :mod:`camplan.core.vision.views`). Without it, the paper's model.
     optics : list of Optic, optional
         Per camera (fixed ones first) lens and orientation; overrides ``lens``.
     coverage : int
         Required overlap k: required points seen by fewer than k cameras are penalised.
     constraints : Constraints, optional
         Trusses, regions, forbidden zones, spacing, snapping, height range
-        (see :mod:`camplan.core.constraints`).
+        (see :mod:`camplan.core.model.constraints`).
     coverage_area : (xmin, xmax, ymin, ymax), optional
         Where coverage is required; default the playing area.
     coverage_margin : float
         A camera counts only this far (mm) inside its view (see
-        :func:`camplan.core.views.margin_tangents`); the solver keeps
-        :data:`~camplan.core.views.SOLVER_SLACK_MM` more, and scores the result with it.
+        :func:`camplan.core.vision.views.margin_tangents`); the solver keeps
+        :data:`~camplan.core.vision.views.SOLVER_SLACK_MM` more, and scores the result with it.
     pose : PoseOptions, optional
         Also optimise each free camera's pitch and yaw (and roll), from its given
         orientation, within the ranges; the gradient goes through the projection.
@@ -668,7 +669,7 @@ class _GeneralObjective:
     ("worst") of it over the intact layout and every layout with one camera removed.
 
     ``view`` prices the intact layout's coverage at its weight (a stage of the solver's
-    continuation, see :data:`camplan.core.views.COVERAGE_WEIGHTS`); a layout with a
+    continuation, see :data:`camplan.core.vision.views.COVERAGE_WEIGHTS`); a layout with a
     camera removed is allowed holes and keeps the lightest price. :meth:`final` gives an
     evaluated point's objective at the requirement's own price and whether it has holes.
     ``barrier``: a layout of the intact cameras with holes is worth inf (:meth:`value`),

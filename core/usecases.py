@@ -18,13 +18,15 @@ from importlib import resources
 import numpy as np
 
 from camplan.core import failures as _failures
-from camplan.core import occupancy, sampling
-from camplan.core.constraints import Constraints
 from camplan.core.errors import CamplanError, ParameterError
-from camplan.core.field import Field
-from camplan.core.field import preset as field_preset
-from camplan.core.layout import Layout
-from camplan.core.model import MAX_CAMERAS, Model, Raster
+from camplan.core.io.layout import Layout
+from camplan.core.logs import occupancy, sampling
+from camplan.core.logs.venue import compare_fields, scan_geometry
+from camplan.core.model.constraints import Constraints
+from camplan.core.model.field import Field
+from camplan.core.model.field import preset as field_preset
+from camplan.core.model.parameters import MAX_CAMERAS, Model, Raster
+from camplan.core.model.scenario import _FIELD_KEYS, _MODEL_KEYS, Scenario
 from camplan.core.plan import Plan, SolverOptions
 from camplan.core.replay import (
     REPLAY_METHODS,
@@ -35,13 +37,11 @@ from camplan.core.replay import (
 )
 from camplan.core.replay import replay as _replay
 from camplan.core.replay import replay_steps as _replay_read
-from camplan.core.scenario import _FIELD_KEYS, _MODEL_KEYS, Scenario
 from camplan.core.solver import Progress, Result, SweepProgress, SweepTable, run
 from camplan.core.solver import solve as _solve
 from camplan.core.solver import sweep_steps as _sweep_steps
 from camplan.core.validate import whole
-from camplan.core.venue import compare_fields, scan_geometry
-from camplan.core.views import Optic
+from camplan.core.vision.views import Optic
 
 
 @dataclass
@@ -267,7 +267,7 @@ def distribution_steps(
     """Build a robot distribution from logs (or CSV positions, or saved grids) on
     ``plan``'s raster; a generator of reading progress returning the occupancy result;
     ``jobs`` logs at once, each in a process; ``cache``: a
-    :class:`~camplan.core.samplecache.SampleCache` of the logs' samples (None: none).
+    :class:`~camplan.core.logs.samplecache.SampleCache` of the logs' samples (None: none).
 
     The logs' field geometry is compared with ``field`` (default the plan's) and every
     difference is added to ``result.warnings``; the distribution's ``meta`` records

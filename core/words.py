@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # the command line's start-up does not load the kernels for words
-    from camplan.core.views import HoleRegion, ViewReport
+    from camplan.core.vision.views import HoleRegion, ViewReport
 
 #: How many hole regions a line names before "and N more".
 REGIONS_NAMED = 3
@@ -173,6 +173,6 @@ def coverage_lines(rep: ViewReport) -> list[str]:
 
 
 def _area_words(area) -> str:
-    from camplan.core.views import area_words
+    from camplan.core.vision.views import area_words
 
     return area_words(area)

@@ -16,7 +16,7 @@ def default_layout():
     Read from ``resources/default_layout.json``, written by
     ``camplan optimize --preset f180-2006 --cameras 9 --seed 0 --out ...``.
     """
-    from camplan.core.layout import Layout
+    from camplan.core.io.layout import Layout
 
     ref = resources.files("camplan.resources") / "default_layout.json"
     with resources.as_file(ref) as path:
@@ -45,7 +45,7 @@ def make_window(args=None, settings=None):
     else the Division A template (a fresh machine).
     """
     from camplan.core import Distribution, Scenario, usecases
-    from camplan.core.layout import Layout
+    from camplan.core.io.layout import Layout
     from camplan.gui.window import MainWindow
 
     win = MainWindow(settings=settings)
@@ -192,12 +192,12 @@ def run_headless(win, args, size=(1500, 950)) -> int:
     buttons use (the worker included), then what File > Save writes."""
     from PySide6.QtWidgets import QApplication
 
-    from camplan.core.model import parse_counts
+    from camplan.core.model.parameters import parse_counts
 
     win.resize(*size)
     win.show()
     QApplication.processEvents()
-    from camplan.core.model import MAX_CAMERAS
+    from camplan.core.model.parameters import MAX_CAMERAS
     from camplan.core.validate import MAX_RESTARTS, whole
 
     # The window's spin boxes would clamp (or overflow on) what they cannot hold: the

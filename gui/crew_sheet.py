@@ -3,7 +3,7 @@
 Page 1 holds the title, the summary (field, coverage, pixels, E''', distribution, version
 and date), the plan drawing with its legend, and the first camera records; cameras that do
 not fit continue on the next pages. The numbers and words come from
-:mod:`camplan.core.crew`; this module only draws them.
+:mod:`camplan.core.io.crew`; this module only draws them.
 """
 
 from __future__ import annotations
@@ -28,9 +28,9 @@ from PySide6.QtGui import (
     QPolygonF,
 )
 
-from camplan.core.camera import footprint
-from camplan.core.crew import camera_sheets, summary_lines
 from camplan.core.errors import CamplanError
+from camplan.core.io.crew import camera_sheets, summary_lines
+from camplan.core.model.camera import footprint
 
 # Colours (and each overlay also has its own line style, so that it reads in grey too).
 INK = QColor(0, 0, 0)
@@ -598,7 +598,7 @@ def run_sheet(args) -> int:
     from PySide6.QtWidgets import QApplication
 
     from camplan.core import Distribution
-    from camplan.core.layout import Layout
+    from camplan.core.io.layout import Layout
 
     if args.uniform and args.distribution:
         raise CamplanError("give either --distribution FILE or --uniform, not both")

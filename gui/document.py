@@ -24,11 +24,11 @@ from PySide6.QtGui import QUndoCommand, QUndoStack
 
 from camplan.core import Distribution, Scenario, usecases
 from camplan.core.errors import CamplanError, ParameterError
-from camplan.core.field import Field
-from camplan.core.layout import Layout
-from camplan.core.model import Model
+from camplan.core.io.layout import Layout
+from camplan.core.model.field import Field
+from camplan.core.model.parameters import Model
 from camplan.core.plan import Plan, PlanParts
-from camplan.core.views import Optic, risk_map_views, view_report
+from camplan.core.vision.views import Optic, risk_map_views, view_report
 from camplan.core.words import Headline, headline
 from camplan.gui.scorer import Scorer
 

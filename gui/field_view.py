@@ -11,7 +11,7 @@ from PySide6.QtGui import QBrush, QColor, QFont, QPainter, QPainterPath, QPen, Q
 from PySide6.QtWidgets import QGraphicsItem
 
 from camplan.core.errors import CamplanError
-from camplan.core.field import Field
+from camplan.core.model.field import Field
 
 FIELD_GREEN = QColor(38, 110, 52)
 LINE = QColor(245, 245, 245)
@@ -479,7 +479,7 @@ class Overlays:
     def setVenueCameras(self, cameras, optics=None) -> None:
         """The venue's own cameras (replayed with the layout), as grey triangles, and
         what each sees of the floor as calibrated (``optics``: their views), dotted."""
-        from camplan.core.camera import footprint
+        from camplan.core.model.camera import footprint
 
         self._clear("venue")
         self.venue_footprints = []  # (camera index, (4, 2) corners on the floor)

@@ -12,7 +12,7 @@ from PySide6.QtWidgets import (
 
 from camplan.core import Distribution, usecases
 from camplan.core.errors import CamplanError
-from camplan.core.layout import Layout
+from camplan.core.io.layout import Layout
 from camplan.gui.crew_sheet import export_crew_sheet
 
 MAX_RECENT = 8

@@ -11,6 +11,8 @@ from PySide6.QtWidgets import QFileDialog, QMessageBox
 
 from camplan.core import Distribution, usecases
 from camplan.core.errors import CamplanError
+from camplan.core.logs.samplecache import SampleCache
+from camplan.core.logs.sampling import OccupancyOptions, read_log_steps
 from camplan.core.replay import (
     SMOOTH_WIDTHS_MM,
     current_words,
@@ -19,8 +21,6 @@ from camplan.core.replay import (
     mirror_words,
     ranked_words,
 )
-from camplan.core.samplecache import SampleCache
-from camplan.core.sampling import OccupancyOptions, read_log_steps
 from camplan.core.solver import Progress, camera_order
 from camplan.core.words import mm
 from camplan.gui.worker import Worker

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from camplan.core.errors import CamplanError
-from camplan.core.pictures import LOG_FLOOR, LOSS_CELL_MM, distribution_layer, loss_layer
+from camplan.core.io.pictures import LOG_FLOOR, LOSS_CELL_MM, distribution_layer, loss_layer
 
 __all__ = ["LAYERS", "LOG_FLOOR", "LOSS_CELL_MM", "LayersMixin"]
 
@@ -26,7 +26,7 @@ class LayersMixin:
         """Footprints (floor and robot-top height) and coverage holes; ``cams`` and
         ``optics`` (default the plan's): others shown (a drag, a solve, a failure),
         ``holes``: the holes to mark ("plan": the plan's)."""
-        from camplan.core.camera import footprint
+        from camplan.core.model.camera import footprint
 
         d = self.doc
         cams = d.cameras if cams is None else cams
@@ -113,6 +113,6 @@ class LayersMixin:
     def loss_grid(self) -> tuple[np.ndarray, float]:
         """The replay's loss map summed over cells of about 250 mm (readable at any
         raster step), spread back onto the raster for display; and the cell size (see
-        :func:`camplan.core.pictures.loss_layer`)."""
+        :func:`camplan.core.io.pictures.loss_layer`)."""
         layer, cell = loss_layer(self.loss_map, self.doc.scenario.raster)
         return layer.grid, cell

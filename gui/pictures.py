@@ -1,5 +1,5 @@
 """The command line's pictures drawn as the window draws the field: a
-:class:`camplan.core.pictures.Picture` on the window's own field view (field lines, axes
+:class:`camplan.core.io.pictures.Picture` on the window's own field view (field lines, axes
 in mm, the colour bar with its unit and scale, cameras and footprints), offscreen, with
 its title, written as PNG through the core's atomic writer."""
 
@@ -23,8 +23,8 @@ def render(picture, size=(1400, 1000)) -> bytes:
     from PySide6.QtGui import QFont
     from PySide6.QtWidgets import QApplication, QLabel, QVBoxLayout, QWidget
 
-    from camplan.core.camera import footprint
     from camplan.core.errors import CamplanError
+    from camplan.core.model.camera import footprint
     from camplan.gui.field_view import FieldView
 
     app = QApplication.instance() or QApplication(["camplan"])

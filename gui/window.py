@@ -22,7 +22,7 @@ from PySide6.QtWidgets import (
 )
 
 from camplan.core import __version__, usecases
-from camplan.core.views import risk_map_views
+from camplan.core.vision.views import risk_map_views
 from camplan.core.words import Headline
 from camplan.gui.collector import MainThreadCollection
 from camplan.gui.document import Document

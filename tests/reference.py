@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from camplan.core import _kernels
+from camplan.core.kernels import occlusion as _kernels
 
 
 def d_reference(x, y, cameras, r_R=90.0, z_R=150.0, r_B=21.5):

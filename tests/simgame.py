@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from camplan.core.logs import REFEREE, TRACKER, VISION_2014, LogWriter
+from camplan.core.logs.reader import REFEREE, TRACKER, VISION_2014, LogWriter
 from camplan.resources import ssl_referee_pb2, ssl_tracker_pb2, ssl_vision_pb2
 
 T0 = 1_700_000_000 * 10**9  # receiver clock of the first message (ns)

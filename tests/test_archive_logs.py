@@ -16,17 +16,17 @@ import numpy as np
 import pytest
 
 from camplan.core import Scenario
-from camplan.core.camera import footprint
-from camplan.core.occupancy import distribution_steps
-from camplan.core.sampling import OccupancyOptions
-from camplan.core.solver import run as run_steps
-from camplan.core.venue import (
+from camplan.core.logs.occupancy import distribution_steps
+from camplan.core.logs.sampling import OccupancyOptions
+from camplan.core.logs.venue import (
     CameraCalibration,
     field_from_geometry,
     orientation_of,
     scan_geometry,
     view_of,
 )
+from camplan.core.model.camera import footprint
+from camplan.core.solver import run as run_steps
 from tests import logcorpus as lc
 from tests.test_cli import run
 
@@ -202,7 +202,7 @@ def test_the_default_calibration_is_named_and_left_out():
 
 
 def test_orientation_round_trips_camplans_own_axes():
-    from camplan.core.camera import Orientation
+    from camplan.core.model.camera import Orientation
 
     for p, y, r in [(0, 0, 0), (12, 35, -7), (-30, -170, 20), (5, 90, 40)]:
         u, v, a = Orientation(p, y, r).axes()

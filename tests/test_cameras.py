@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from camplan.core import Distribution, ParameterError, Scenario
-from camplan.core.camera import Lens, Orientation, catalogue, footprint, lens_by_name, sees
-from camplan.core.constraints import Constraints, Truss, Zone
-from camplan.core.layout import Layout
-from camplan.core.model import Raster
+from camplan.core.io.layout import Layout
+from camplan.core.model.camera import Lens, Orientation, catalogue, footprint, lens_by_name, sees
+from camplan.core.model.constraints import Constraints, Truss, Zone
+from camplan.core.model.parameters import Raster
 from camplan.core.solver import optimize
-from camplan.core.views import (
+from camplan.core.vision.views import (
     HOLE_MM,
     REQUIRED_WEIGHT,
     Optic,
@@ -187,7 +187,7 @@ def test_orientation_gradient_against_finite_differences():
     """Issue 14: the objective's gradient by pitch, yaw and roll, through the projection
     (the kernel's gradient by the axes u, v, a times the axes' Jacobian), against
     central differences of the objective in the angles."""
-    from camplan.core.views import kernel_arrays
+    from camplan.core.vision.views import kernel_arrays
 
     rng = np.random.default_rng(14)
     checked = 0
@@ -492,7 +492,7 @@ def test_constraint_findings_carry_the_cameras_they_name():
     to mark the cameras (window); now each carries its cameras as data."""
     import pickle
 
-    from camplan.core.constraints import Finding
+    from camplan.core.model.constraints import Finding
 
     cons = Constraints(
         trusses=[Truss(-3000.0, 0.0, 3000.0, 0.0)],

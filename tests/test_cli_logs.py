@@ -140,8 +140,8 @@ def test_evaluate_cameras_from_log(sim):
 
 
 def test_several_logs_in_forked_workers_give_the_same_distribution(tmp_path, start_method):
-    from camplan.core.occupancy import distribution_steps
-    from camplan.core.sampling import OccupancyOptions
+    from camplan.core.logs.occupancy import distribution_steps
+    from camplan.core.logs.sampling import OccupancyOptions
     from camplan.core.solver import run as drive
 
     logs = [SimGame(duration_s=3.0, seed=k).write(tmp_path / f"{k}.log") for k in range(3)]
@@ -161,8 +161,8 @@ def test_several_logs_in_parallel_give_the_same_distribution(tmp_path):
     import numpy as np
 
     from camplan.core import Scenario
-    from camplan.core.occupancy import distribution_steps
-    from camplan.core.sampling import OccupancyOptions
+    from camplan.core.logs.occupancy import distribution_steps
+    from camplan.core.logs.sampling import OccupancyOptions
     from camplan.core.solver import run as drive
 
     a = SimGame(duration_s=4.0).write(tmp_path / "a.log")
@@ -220,14 +220,14 @@ def _square_here(task):
 
 def _start_method(task):
     """What a worker knows of its parent: a value set there at run time (forked) or not."""
-    from camplan.core import sampling
+    from camplan.core.logs import sampling
 
     return sampling._START.get("probe")
 
 
 @pytest.fixture(params=["spawn", "fork"])
 def start_method(request):
-    from camplan.core import sampling
+    from camplan.core.logs import sampling
 
     saved = dict(sampling._START)
     sampling.set_worker_start(request.param)
@@ -244,7 +244,7 @@ def test_the_runner_balances_tasks_and_names_a_worker_that_dies(monkeypatch, sta
     spawned fresh, or forked from this process (as the command line does)."""
     from pathlib import Path
 
-    from camplan.core.sampling import run_parallel
+    from camplan.core.logs.sampling import run_parallel
     from camplan.core.solver import run as drive
 
     # the workers (fresh processes, given this sys.path) import this module's functions

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from camplan.core import Distribution, Scenario
-from camplan.core.camera import lens_by_name
+from camplan.core.model.camera import lens_by_name
 from camplan.core.solver import PoseOptions, _better, optimize
-from camplan.core.views import (
+from camplan.core.vision.views import (
     FAILURE_WEIGHT,
     HOLE_MM,
     REQUIRED_WEIGHT,
@@ -114,7 +114,7 @@ def test_coverage_is_not_traded_for_risk_with_aiming():
 
 def test_hole_regions_say_where_the_holes_are():
     """Connected patches of holes, largest first, each named by where it lies."""
-    from camplan.core.views import hole_regions
+    from camplan.core.vision.views import hole_regions
 
     sc = Scenario.from_preset("ssl-div-a", grid_step=100)
     x, y = sc.raster.x, sc.raster.y
@@ -151,9 +151,9 @@ def test_the_required_area_is_a_plan_setting(tmp_path):
     kept by the plan file, given on the command line, refused by name when malformed."""
     from camplan.core import usecases
     from camplan.core.errors import FileFormatError, ParameterError
-    from camplan.core.layout import Layout
+    from camplan.core.io.layout import Layout
     from camplan.core.plan import Plan
-    from camplan.core.views import area_rect, coverage_area
+    from camplan.core.vision.views import area_rect, coverage_area
     from tests.test_cli import run
 
     sc = Scenario.from_preset("ssl-div-a", grid_step=200, camera_height=6000)
@@ -245,8 +245,8 @@ def test_the_json_and_the_summary_say_what_was_minimised_and_whether_coverage_is
 
 
 def test_the_hole_labelling_kernel_against_a_plain_search():
-    from camplan.core import _kernels
-    from camplan.core.views import _components
+    from camplan.core.kernels import occlusion as _kernels
+    from camplan.core.vision.views import _components
     from tests.reference import components_reference
 
     rng = np.random.default_rng(25)
@@ -266,7 +266,7 @@ def test_a_layout_meets_its_coverage_once_written_and_read_back(tmp_path):
     """The solver keeps SOLVER_SLACK_MM inside the views: its optimum no longer sits on a
     view's edge, so rounding the positions to the file's 0.001 mm keeps the coverage
     (before: 12 raster points unseen once this layout was read back)."""
-    from camplan.core.layout import Layout
+    from camplan.core.io.layout import Layout
     from camplan.core.plan import Plan
 
     sc = Scenario.from_preset(
@@ -288,9 +288,9 @@ def test_a_margin_inside_the_views():
     the footprint's shorter half-width loses exactly the margin."""
     import math
 
-    from camplan.core.camera import Lens
+    from camplan.core.model.camera import Lens
     from camplan.core.plan import Plan
-    from camplan.core.views import margin_tangents
+    from camplan.core.vision.views import margin_tangents
 
     TU, TV = np.array([math.tan(math.radians(30))]), np.array([math.tan(math.radians(20))])
     tu, tv = margin_tangents(TU, TV, np.array([True]), np.array([4021.5]), 21.5, 100.0)
@@ -320,6 +320,6 @@ def test_a_margin_inside_the_views():
 
 
 def Layout_of(plan):
-    from camplan.core.layout import Layout
+    from camplan.core.io.layout import Layout
 
     return Layout.of(plan)

@@ -7,11 +7,11 @@ import math
 import pytest
 
 from camplan.core import Scenario
-from camplan.core.camera import Orientation, lens_by_name
-from camplan.core.constraints import Constraints, Truss
-from camplan.core.crew import CSV_COLUMNS, aim_point, camera_sheets, crew_csv, pose_words
-from camplan.core.layout import Layout
-from camplan.core.views import Optic
+from camplan.core.io.crew import CSV_COLUMNS, aim_point, camera_sheets, crew_csv, pose_words
+from camplan.core.io.layout import Layout
+from camplan.core.model.camera import Orientation, lens_by_name
+from camplan.core.model.constraints import Constraints, Truss
+from camplan.core.vision.views import Optic
 
 LENS = lens_by_name("1/1.8in-1280x1024-f4")
 

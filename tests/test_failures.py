@@ -9,8 +9,8 @@ import pytest
 from camplan.core import usecases
 from camplan.core.cli import main
 from camplan.core.failures import _keeps_angle, _keeps_position, failures, tolerance, without
-from camplan.core.layout import Layout
-from camplan.core.views import FAILURE_WEIGHT
+from camplan.core.io.layout import Layout
+from camplan.core.vision.views import FAILURE_WEIGHT
 from tests.simgame import SimGame
 
 AIM = ["--preset", "ssl-div-a", "--cameras", "2", "--height", "6000",
@@ -186,11 +186,11 @@ def test_a_camera_without_slack_is_at_its_limit_and_says_why():
     """Issue 25, item 3: four cameras whose views just tile the playing area: any move
     opens a hole, so every camera is "at its limit" with where, never "±0 mm"."""
     from camplan.core import Scenario
-    from camplan.core.camera import Lens
-    from camplan.core.crew import tolerance_words
     from camplan.core.failures import camera_limits
+    from camplan.core.io.crew import tolerance_words
+    from camplan.core.model.camera import Lens
     from camplan.core.plan import Plan
-    from camplan.core.views import Optic, min_fov_tiling
+    from camplan.core.vision.views import Optic, min_fov_tiling
 
     sc = Scenario.from_preset("ssl-div-b", grid_step=100)
     f = sc.field

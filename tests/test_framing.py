@@ -8,8 +8,9 @@ import struct
 import numpy as np
 import pytest
 
-from camplan.core import _framing, logs
-from camplan.core.logs import VISION_HEAD, LogReader
+from camplan.core.kernels import framing as _framing
+from camplan.core.logs import reader as logs
+from camplan.core.logs.reader import VISION_HEAD, LogReader
 from camplan.resources import ssl_vision_pb2
 from tests.simgame import SimGame, SimMatch
 
@@ -295,8 +296,8 @@ def test_a_buffer_of_many_small_messages_is_one_block(tmp_path):
     block, so message counts and progress are what they were, also when reading stops
     inside it (found by a differential campaign against the Python framing: 2048 counted
     of 2050). Runs of frames go on across the calls."""
-    from camplan.core.occupancy import OccupancyOptions
-    from camplan.core.sampling import read_log_steps
+    from camplan.core.logs.occupancy import OccupancyOptions
+    from camplan.core.logs.sampling import read_log_steps
     from camplan.core.solver import run
 
     t0 = 1_700_000_000 * 10**9

@@ -15,11 +15,11 @@ import random
 import pytest
 
 from camplan.core import usecases
-from camplan.core.camera import parse_catalogue
 from camplan.core.cli import main
 from camplan.core.cli.reports import layout_text
 from camplan.core.errors import CamplanError
-from camplan.core.layout import Layout
+from camplan.core.io.layout import Layout
+from camplan.core.model.camera import parse_catalogue
 
 SCALE = int(os.environ.get("CAMPLAN_FUZZ_SCALE", "1"))
 VALUES = [[], "str", 5, -1, 0, 1e308, -1e308, None, {}, True, False, [1], [1, 2, 3],
@@ -119,7 +119,7 @@ def test_the_command_line_on_mutated_plans_exits_0_or_2_with_strict_json(tmp_pat
 def test_mutated_position_csvs_only_give_our_errors(tmp_path):
     from camplan.core import Scenario
     from camplan.core.errors import FileFormatError
-    from camplan.core.occupancy import positions_csv
+    from camplan.core.logs.occupancy import positions_csv
 
     raster = Scenario.from_preset("f180-2006").raster
     good = "x_mm,y_mm,weight\n" + "".join(f"{10 * i},{-5 * i},1\n" for i in range(60))
@@ -221,7 +221,7 @@ def test_the_windows_load_grid_shows_a_message_for_every_bad_distribution(
     a message and leave the plan's distribution as it was, or load the same grid."""
     import numpy as np
 
-    from camplan.core.distribution import Distribution
+    from camplan.core.model.distribution import Distribution
     from camplan.gui.app import make_window
     from camplan.gui.window import ScriptedPrompts
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from camplan.core import Scenario
-from camplan.core.logs import LogError
-from camplan.core.occupancy import OccupancyOptions, read_log_steps
+from camplan.core.logs.occupancy import OccupancyOptions, read_log_steps
+from camplan.core.logs.reader import LogError
 from camplan.core.solver import run
 from tests.simgame import SimGame
 

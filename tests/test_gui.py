@@ -8,7 +8,7 @@ import pytest
 from PySide6.QtCore import QSettings, Qt
 
 from camplan.core import Scenario, evaluate
-from camplan.core.layout import Layout
+from camplan.core.io.layout import Layout
 from camplan.gui.window import ScriptedPrompts
 from tests.simgame import SimGame
 
@@ -206,7 +206,7 @@ def test_the_window_builds_from_cached_samples_after_another_choice(
     """Issue 15: the window reads two logs in processes and keeps their samples; building
     again with another team or mirroring reads no log, and every build is the core's
     distribution for the same options (also after the options change back)."""
-    from camplan.core.occupancy import OccupancyOptions, distribution_steps
+    from camplan.core.logs.occupancy import OccupancyOptions, distribution_steps
     from camplan.core.solver import run as drive
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
@@ -312,7 +312,7 @@ def test_screenshot_and_exports_are_real_pictures(tmp_path, win):
 
 
 def test_lenses_and_mounting_in_the_window(qtbot, win):
-    from camplan.core.views import view_report
+    from camplan.core.vision.views import view_report
 
     m = win.mount
     m.lens.setCurrentText("1/1.8in-1280x1024-f4")
@@ -420,7 +420,7 @@ def _feasible_on_trusses(doc):
 
 def test_open_then_optimise_keeps_lenses_and_constraints(qtbot, win, div_a_plan):
     from camplan.core import usecases
-    from camplan.core.layout import Layout
+    from camplan.core.io.layout import Layout
 
     assert win.open_layout_file(str(div_a_plan))
     d = win.doc
@@ -745,7 +745,7 @@ def test_a_cancelled_optimise_on_the_replay_applies_the_best_so_far(qtbot, tmp_p
 
 def test_sweep_and_apply_keep_the_plan(qtbot, win, div_a_plan):
     from camplan.core import usecases
-    from camplan.core.layout import Layout
+    from camplan.core.io.layout import Layout
 
     assert win.open_layout_file(str(div_a_plan))
     win.sweep.n_from.setValue(2)
@@ -783,7 +783,7 @@ def test_drag_slides_along_the_allowed_truss_piece(qtbot, win, div_a_plan):
 
 
 def test_derived_pictures_are_fresh_when_a_change_is_announced(qtbot, win):
-    from camplan.core.views import view_report
+    from camplan.core.vision.views import view_report
 
     d = win.doc
     win.mount.lens.setCurrentText("1/1.8in-1280x1024-f4")
@@ -904,7 +904,7 @@ def test_headless_window_run_equals_the_command_line(tmp_path, div_a_plan):
 
 def test_a_log_on_another_field_warns_in_the_window(qtbot, win, tmp_path):
     """Issue 10: the CLI warned, the window did not."""
-    from camplan.core.field import PRESETS
+    from camplan.core.model.field import PRESETS
 
     log = SimGame().write(tmp_path / "game.log")  # its geometry is the f180-2006 field
     win.doc.set_field(PRESETS["ssl-div-b"], "ssl-div-b")
@@ -1106,7 +1106,7 @@ def _fine(qtbot, win, div_a_plan):
     win.on_hover(1234.0, -567.0)  # the map of the 200 mm raster is not read on the 10 mm one
     assert "scoring" in win.status_pos.text()
     qtbot.waitUntil(lambda: not d.scoring, timeout=30_000)
-    from camplan.core.views import risk_map_views
+    from camplan.core.vision.views import risk_map_views
 
     want = risk_map_views(d.scenario, d.cameras, d.optics)
     r = d.scenario.raster
@@ -1183,7 +1183,7 @@ def test_fine_raster_rescoring_runs_in_the_background_coalesced(
 
 def test_fine_raster_drag_is_computed_in_the_background(qtbot, win, div_a_plan):
     from camplan.core import usecases
-    from camplan.core.views import view_report
+    from camplan.core.vision.views import view_report
 
     d = _fine(qtbot, win, div_a_plan)
     win.layer.setCurrentIndex(2)  # coverage: the report of the dragged position
@@ -1364,7 +1364,7 @@ def test_the_header_shows_what_was_minimised_and_coverage_not_met(qtbot, win):
     coverage is not met; after an optimise the objective never appears to rise; the
     states between actions (an edit, undo, redo) show the plan's own figures."""
     from camplan.core import usecases
-    from camplan.core.camera import Lens
+    from camplan.core.model.camera import Lens
     from camplan.core.words import mm
 
     d = win.doc
@@ -1435,7 +1435,7 @@ def test_the_placement_error_check_in_the_window_equals_the_core(qtbot, win):
     """Issue 25, item 3: the Failures tab's placement-error check gives what the core
     gives for the same plan, errors, draws, seed and loss; an edit clears it."""
     from camplan.core import usecases
-    from camplan.core.crew import tolerance_words
+    from camplan.core.io.crew import tolerance_words
 
     p, d = win.failures_panel, win.doc
     p.position.setValue(40)
@@ -1465,11 +1465,11 @@ def test_a_layout_that_replays_worse_is_asked_about_before_it_is_applied(qtbot, 
     figures side by side, and keeps the plan's layout when told to (and applies it when
     told to), as the core's choice says."""
     from camplan.core import usecases
-    from camplan.core.camera import Lens
-    from camplan.core.constraints import Constraints, Truss
+    from camplan.core.model.camera import Lens
+    from camplan.core.model.constraints import Constraints, Truss
     from camplan.core.plan import Plan
     from camplan.core.solver import run
-    from camplan.core.views import Optic
+    from camplan.core.vision.views import Optic
     from tests.simgame import SimMatch
 
     log = SimMatch(duration_s=20.0, seed=6).write(tmp_path / "m.log")
@@ -1586,7 +1586,7 @@ def test_a_drag_moves_the_footprints_without_rebuilding_the_legend(qtbot, win):
     same curves, new data: the footprint of the dragged position) and the legend is not
     rebuilt; the header's preview is the core's score of the dragged layout."""
     from camplan.core import usecases
-    from camplan.core.camera import Lens, footprint
+    from camplan.core.model.camera import Lens, footprint
 
     d = win.doc
     assert d.revise("Set lens", lens=Lens(60.0, 45.0, (1280, 1024)))
@@ -1613,7 +1613,7 @@ def test_the_sweep_marks_the_counts_that_do_not_meet_coverage(qtbot, win):
     """A count whose layout leaves holes is not shown as if it were fine: a red cross on
     the chart and a NOT MET line, as the core's sweep rows say."""
     from camplan.core import usecases
-    from camplan.core.camera import Lens
+    from camplan.core.model.camera import Lens
     from camplan.core.solver import run
 
     d = win.doc

@@ -136,7 +136,7 @@ def test_the_npz_budget_is_for_the_whole_file(tmp_path):
     file whose members would take more than MAX_NPZ_TOTAL_BYTES is refused unread."""
     import struct
 
-    from camplan.core.distribution import MAX_NPZ_TOTAL_BYTES
+    from camplan.core.model.distribution import MAX_NPZ_TOTAL_BYTES
 
     path = _npz(tmp_path)
     b = bytearray(path.read_bytes())
@@ -183,7 +183,7 @@ def test_a_gzip_log_whose_trailer_is_damaged_keeps_its_messages(tmp_path):
     """Before: the last 8 % of the messages were dropped though they inflated cleanly."""
     import gzip
 
-    from camplan.core.logs import LogReader
+    from camplan.core.logs.reader import LogReader
 
     raw = SimGame(duration_s=3.0).write(tmp_path / "g.log")
     data = gzip.compress(raw.read_bytes())
@@ -232,7 +232,7 @@ def test_several_outputs_are_written_all_or_nothing(tmp_path):
 
 
 def test_a_log_whose_timestamps_run_backwards_is_warned_of(tmp_path):
-    from camplan.core.logs import VISION_2014, LogWriter
+    from camplan.core.logs.reader import VISION_2014, LogWriter
     from camplan.resources import ssl_vision_pb2
 
     t0 = 1_700_000_000 * 10**9
@@ -266,7 +266,7 @@ def _alive(pid: int) -> bool:
 SLOW_WORKERS = """
 import sys, time
 from camplan.core._io import terminate_as_interrupt
-from camplan.core.sampling import run_parallel, set_worker_start
+from camplan.core.logs.sampling import run_parallel, set_worker_start
 
 def slow(task):
     time.sleep(120)
@@ -398,8 +398,8 @@ def test_more_messages_that_misled(tmp_path, plan_file):
 def test_no_robot_positions_says_why(tmp_path):
     """Before: only 'no robot positions were counted'."""
     from camplan.core.errors import CamplanError
-    from camplan.core.occupancy import _why_nothing
-    from camplan.core.sampling import LogSummary, OccupancyOptions
+    from camplan.core.logs.occupancy import _why_nothing
+    from camplan.core.logs.sampling import LogSummary, OccupancyOptions
 
     halted = LogSummary(path="t.log", duration_s=34.0, running_s=0.0)
     assert "--all-time" in _why_nothing([halted], OccupancyOptions())
@@ -471,7 +471,7 @@ def test_auto_does_not_pick_a_tracker_without_positions(tmp_path):
 def test_a_permission_error_on_a_distribution_is_named(tmp_path, monkeypatch):
     """Before: 'not a .npz (zip) archive' (tests run as root, who may read anything: the
     error is made the way the OS gives it)."""
-    import camplan.core.distribution as distribution
+    import camplan.core.model.distribution as distribution
 
     path = _npz(tmp_path)
 
@@ -486,7 +486,7 @@ def test_a_permission_error_on_a_distribution_is_named(tmp_path, monkeypatch):
 def test_a_logs_geometry_that_gives_no_field_names_the_log(tmp_path):
     """Before: --preset from-log with geometry camplan cannot use gave the Field's error
     ('defense_width: ...') without naming the log."""
-    from camplan.core.logs import VISION_2014, LogWriter
+    from camplan.core.logs.reader import VISION_2014, LogWriter
     from camplan.resources import ssl_vision_pb2
 
     t0 = 1_700_000_000 * 10**9

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from camplan.core import Distribution, Scenario, evaluate, risk_map, value_and_gradient
-from camplan.core.model import Raster
+from camplan.core.model.parameters import Raster
 from tests.reference import E_reference, gradient_fd, risk_map_reference
 
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from camplan.core import Distribution, FileFormatError, Scenario, evaluate
-from camplan.core.layout import Layout
+from camplan.core.io.layout import Layout
 from camplan.core.solver import optimize
 
 

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from camplan.core import Scenario
-from camplan.core.logs import VISION_2014, LogReader, LogWriter
-from camplan.core.sampling import OccupancyOptions, _read, bin_samples
+from camplan.core.logs.reader import VISION_2014, LogReader, LogWriter
+from camplan.core.logs.sampling import OccupancyOptions, _read, bin_samples
 from camplan.core.solver import run
 from tests.simgame import T0, SimGame, SimMatch
 

@@ -5,7 +5,7 @@ import struct
 
 import pytest
 
-from camplan.core.logs import (
+from camplan.core.logs.reader import (
     INDEX,
     MAGIC,
     LogError,
@@ -187,7 +187,7 @@ def test_the_fast_inflater_reads_what_zlib_reads(tmp_path, sim_log, monkeypatch,
     warnings whichever is used."""
     import zlib
 
-    from camplan.core import logs
+    from camplan.core.logs import reader as logs
 
     z = gzip.compress(sim_log.read_bytes())
     if cut == "truncated":

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from camplan.core import Distribution, ParameterError, Scenario
-from camplan.core.field import PRESETS, preset
-from camplan.core.model import Model, Raster
+from camplan.core.model.field import PRESETS, preset
+from camplan.core.model.parameters import Model, Raster
 
 
 def test_presets_carry_the_rule_numbers():

@@ -8,9 +8,7 @@ import pytest
 
 from camplan.core import Distribution, Scenario, evaluate
 from camplan.core.errors import CamplanError, FileFormatError, ParameterError
-from camplan.core.logs import LogWriter
-from camplan.core.model import Raster
-from camplan.core.occupancy import (
+from camplan.core.logs.occupancy import (
     OccupancyOptions,
     distribution_steps,
     field_from_geometry,
@@ -18,6 +16,8 @@ from camplan.core.occupancy import (
     read_log_steps,
     scan_geometry,
 )
+from camplan.core.logs.reader import LogWriter
+from camplan.core.model.parameters import Raster
 from camplan.core.solver import run
 from tests.simgame import T0, SimGame
 
@@ -256,7 +256,7 @@ def test_a_read_finalized_inside_the_gc_lock_does_not_hang():
     that read's exit takes the lock again and must not wait for itself."""
     import threading
 
-    from camplan.core import sampling
+    from camplan.core.logs import sampling
 
     abandoned = sampling._fewer_collections()
     abandoned.__enter__()  # a read that never ended

@@ -8,8 +8,8 @@ import pytest
 from PySide6.QtGui import QImage
 
 from camplan.core import Distribution, Scenario
-from camplan.core.model import Raster
-from camplan.core.pictures import distribution_layer, distribution_picture, loss_layer
+from camplan.core.io.pictures import distribution_layer, distribution_picture, loss_layer
+from camplan.core.model.parameters import Raster
 from tests.simgame import SimGame
 
 

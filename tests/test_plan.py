@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 from camplan.core import Distribution, Scenario
-from camplan.core.camera import Orientation, lens_by_name
-from camplan.core.constraints import Constraints, Truss, Zone
 from camplan.core.errors import FileFormatError
-from camplan.core.layout import Layout
+from camplan.core.io.layout import Layout
+from camplan.core.model.camera import Orientation, lens_by_name
+from camplan.core.model.constraints import Constraints, Truss, Zone
 from camplan.core.plan import DistributionMissing, Plan, SolverOptions
 from camplan.core.solver import optimize
-from camplan.core.views import Optic
+from camplan.core.vision.views import Optic
 
 LENS = "1/1.8in-1280x1024-f4"
 
@@ -266,9 +266,9 @@ def test_a_result_that_breaks_a_constraint_is_not_written(tmp_path):
 
 
 def test_one_set_of_validators_names_the_parameter():
-    from camplan.core.camera import Lens
     from camplan.core.errors import ParameterError
-    from camplan.core.field import PRESETS
+    from camplan.core.model.camera import Lens
+    from camplan.core.model.field import PRESETS
     from camplan.core.validate import coverage_k, number, numbers, whole
 
     cases = [
@@ -316,7 +316,7 @@ def test_a_distribution_is_resampled_by_area_onto_another_raster():
     change that would otherwise be refused."""
     from camplan.core import Distribution, usecases
     from camplan.core.errors import ParameterError
-    from camplan.core.model import Raster
+    from camplan.core.model.parameters import Raster
 
     r0 = Raster(-1000, 1000, -500, 500, 50)
     x, y = r0.x, r0.y

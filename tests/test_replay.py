@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from camplan.core import Scenario
-from camplan.core.camera import Lens
+from camplan.core.model.camera import Lens
 from camplan.core.replay import ReplayData, rank_and_polish, replay, replay_steps, seen_matrix
 from camplan.core.solver import optimize, run
-from camplan.core.views import Optic
+from camplan.core.vision.views import Optic
 from tests.reference import central_differences, replay_seen_reference
 from tests.simgame import SimGame
 from tests.test_cli import run as cli
@@ -86,7 +86,7 @@ def test_kernel_against_dense_segment_sampling():
     )
     lens = Lens(70, 55)
     got = seen_matrix(sc, cams, Optic(lens), d)
-    from camplan.core.camera import DOWN, sees
+    from camplan.core.model.camera import DOWN, sees
 
     in_view = np.column_stack([sees(c, lens, DOWN, ball, sc.model.r_B) for c in cams])
     want = replay_seen_reference(
@@ -192,7 +192,7 @@ def test_the_replay_objective_by_descent_from_the_command_line(tmp_path):
     is the core's replay of the
     written cameras (the same samples: 60 Hz, as camplan replay's), never above the E'''
     optimum's."""
-    from camplan.core.sampling import OccupancyOptions
+    from camplan.core.logs.sampling import OccupancyOptions
     from tests.simgame import SimMatch
 
     log = SimMatch(duration_s=20.0, seed=3).write(tmp_path / "m.log")
@@ -341,7 +341,7 @@ class _ThroughRobots(SimGame):
     def ball(self, t: float):
         import math
 
-        from camplan.core.referee import YELLOW
+        from camplan.core.logs.referee import YELLOW
 
         k = max(0, math.floor(t - 0.05))
         if k % 2 == 0:
@@ -357,7 +357,7 @@ def test_a_simulated_match_with_the_ball_through_robots_reports_it_apart(tmp_pat
     import json
     import math
 
-    from camplan.core.referee import BLUE, YELLOW
+    from camplan.core.logs.referee import BLUE, YELLOW
     from camplan.core.replay import RobotShape, in_robot
 
     game = _ThroughRobots(duration_s=6.0)
@@ -394,7 +394,7 @@ def test_a_simulated_match_with_the_ball_through_robots_reports_it_apart(tmp_pat
 
 @pytest.fixture(scope="module")
 def match_data(tmp_path_factory):
-    from camplan.core.sampling import OccupancyOptions
+    from camplan.core.logs.sampling import OccupancyOptions
     from tests.simgame import SimMatch
 
     path = SimMatch(duration_s=20.0, seed=5).write(tmp_path_factory.mktemp("sm") / "m.log")
@@ -433,7 +433,7 @@ def test_the_smoothed_lost_share_tends_to_the_exact_replay(match_data):
 
 
 def test_the_loss_descent_keeps_constraints_and_never_returns_worse(match_data):
-    from camplan.core.constraints import Constraints, Truss
+    from camplan.core.model.constraints import Constraints, Truss
     from camplan.core.replay import optimize_loss
 
     sc = Scenario.from_preset("ssl-div-b")
@@ -449,7 +449,7 @@ def test_the_loss_descent_keeps_constraints_and_never_returns_worse(match_data):
 @pytest.mark.slow
 def test_replay_reads_several_logs_in_parallel_to_the_same_samples(tmp_path):
     """Issue 15: replay --jobs reads the logs in processes: the same samples, in order."""
-    from camplan.core.sampling import OccupancyOptions
+    from camplan.core.logs.sampling import OccupancyOptions
 
     a = SimGame(duration_s=4.0).write(tmp_path / "a.log")
     b = SimGame(duration_s=5.0, seed=1).write(tmp_path / "b.log")
@@ -490,7 +490,7 @@ def test_the_smoothed_lost_share_has_no_jumps(match_data):
 def test_the_clearance_is_negative_exactly_where_the_robot_blocks():
     """Issue 13, item 6: the clearance's sign is the exact replay's test, robot by robot
     (random geometry: cut discs, heights, headings, cameras low and high)."""
-    from camplan.core import _kernels
+    from camplan.core.kernels import occlusion as _kernels
 
     rng = np.random.default_rng(7)
     r_R, r_B, front = 90.0, 21.5, 55.0
@@ -516,7 +516,7 @@ def test_the_clearance_kernel_against_the_numpy_reference():
     """The clearance (an exact minimum over the segment from its candidates) equals the
     reference's ternary search, on random cameras, balls and robots with cut discs; and
     where the kernel skips a robot as farther than ``skip``, it really is."""
-    from camplan.core import _kernels
+    from camplan.core.kernels import occlusion as _kernels
     from tests.reference import clearance_reference
 
     rng = np.random.default_rng(11)
@@ -540,7 +540,7 @@ def test_the_smoothed_kernel_against_the_numpy_reference(match_data):
     """The parallel smoothed-share kernel against the reference written out sample by
     sample (a slice of the simulated match; two cameras, one with a lens)."""
     from camplan.core.replay import RobotShape, in_robot, smoothed_lost, team_heights
-    from camplan.core.views import camera_inputs
+    from camplan.core.vision.views import camera_inputs
     from tests.reference import smooth_lost_reference, view_margin_reference
 
     sc = Scenario.from_preset("ssl-div-b")
@@ -571,7 +571,7 @@ def test_the_view_factor_against_the_reference_and_its_gradient(match_data):
     goes to 0, and the smoothed share's gradient with lenses (through the view's edge as
     well as the robots) matches finite differences in x, y and z."""
     from camplan.core.replay import in_view, smoothed_lost, view_factor
-    from camplan.core.views import camera_inputs
+    from camplan.core.vision.views import camera_inputs
     from tests.reference import smoothstep_reference, view_margin_reference
 
     sc = Scenario.from_preset("ssl-div-b")
@@ -869,7 +869,7 @@ def test_the_replay_objective_never_opens_a_coverage_hole(tmp_path):
     neither polish ends with a hole: coverage comes before the lost share."""
     from camplan.core import usecases
     from camplan.core.cli import main
-    from camplan.core.layout import Layout
+    from camplan.core.io.layout import Layout
     from tests.simgame import MatchParams, SimMatch
 
     path = tmp_path / "plan.json"
@@ -1069,7 +1069,7 @@ def test_a_log_that_cannot_be_replayed_is_refused_before_the_solve(tmp_path):
     a log with nothing after its header: one line naming the log, exit 2, before any
     restart is solved; the window's use case refuses it before solving too."""
     from camplan.core import usecases
-    from camplan.core.logs import LogError
+    from camplan.core.logs.reader import LogError
     from camplan.core.plan import Plan
     from tests.simgame import SimMatch
 
@@ -1104,7 +1104,7 @@ def test_a_log_of_another_field_size_is_warned_of(tmp_path):
     say 12000 x 9000 mm): a warning names the log and both sizes, for camplan replay,
     optimize --replay-log (kept in solver.replay.warnings) and the core's reader; a
     Division B match on the same plan has none."""
-    from camplan.core.field import preset
+    from camplan.core.model.field import preset
     from tests.simgame import MatchParams, SimMatch
 
     div_a = MatchParams(field_length=12000.0, field_width=9000.0, robots_per_team=11)
@@ -1158,7 +1158,7 @@ def test_the_search_on_the_grid_ends_where_no_grid_step_helps(match_data):
     per coordinate, either way), so that no single step lowers the lost share any more
     (when it ended before its budget), and the share is never above the snapped one: the
     shares of the samples searched (mirrored); the result's share is of the log itself."""
-    from camplan.core.constraints import Constraints
+    from camplan.core.model.constraints import Constraints
     from camplan.core.replay import GRID_MAX_EVALS, mirrored
 
     srch = mirrored(match_data)
@@ -1201,7 +1201,7 @@ def test_the_replay_objective_keeps_to_the_mounting_grid(tmp_path, method):
     """--snap: the replay-optimised cameras are on the grid too (the searches move them
     off it), in the solver's order, and the lost share written is the replay of the
     snapped cameras."""
-    from camplan.core.sampling import OccupancyOptions
+    from camplan.core.logs.sampling import OccupancyOptions
     from tests.simgame import SimMatch
 
     log = SimMatch(duration_s=20.0, seed=6).write(tmp_path / "m.log")
@@ -1376,7 +1376,7 @@ def test_the_plans_layout_is_ranked_and_a_layout_that_replays_worse_is_said(tmp_
     layout breaks a mounting constraint, so it cannot be ranked), the choice says both
     figures and why, the command line says it even with --quiet, and the JSON records it."""
     from camplan.core import usecases
-    from camplan.core.constraints import Constraints, Truss
+    from camplan.core.model.constraints import Constraints, Truss
     from camplan.core.plan import Plan
     from camplan.core.replay import current_words
     from tests.simgame import SimMatch
@@ -1423,7 +1423,7 @@ def test_the_plans_layout_is_ranked_and_a_layout_that_replays_worse_is_said(tmp_
 def test_the_one_smooth_step_against_the_numpy_quintic():
     """Issue 28: one smooth step (the kernels'), used by the replay's smoothed view edge
     too; checked against the quintic written out in NumPy."""
-    from camplan.core import _kernels
+    from camplan.core.kernels import occlusion as _kernels
     from camplan.core.replay import _smoothstep_array
 
     z = np.concatenate([np.linspace(-1.5, 1.5, 301), [-1.0, 1.0, 0.0, -1e-12, 1e-12]])

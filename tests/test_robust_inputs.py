@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from camplan.core import Scenario
-from camplan.core.logs import LogReader
-from camplan.core.occupancy import OccupancyOptions, read_log_steps
+from camplan.core.logs.occupancy import OccupancyOptions, read_log_steps
+from camplan.core.logs.reader import LogReader
 from camplan.core.replay import replay_steps
 from camplan.core.solver import run
 from tests.simgame import SimGame
@@ -117,7 +117,7 @@ def test_a_log_whose_clock_runs_backwards_still_samples(tmp_path, game):
 
 
 def _dist_file(tmp_path):
-    from camplan.core.distribution import Distribution
+    from camplan.core.model.distribution import Distribution
 
     raster = Scenario.from_preset("f180-2006", grid_step=200).raster
     rng = np.random.default_rng(5)
@@ -132,8 +132,8 @@ def test_damaged_distributions_give_our_error_or_the_same_grid(tmp_path):
     """Before: of 5,962 single-bit flips, 1,411 raised zlib.error, TokenError,
     NotImplementedError, RuntimeError or MemoryError; one loaded with p changed by 0.05
     (the zip's CRC was not checked). Now: FileFormatError, or the very same grid."""
-    from camplan.core.distribution import Distribution
     from camplan.core.errors import FileFormatError
+    from camplan.core.model.distribution import Distribution
 
     path, _ = _dist_file(tmp_path)
     ref = Distribution.load(path)
@@ -168,8 +168,8 @@ def test_distribution_files_that_would_take_memory_or_are_not_ours(tmp_path):
     import tracemalloc
     import zipfile
 
-    from camplan.core.distribution import Distribution
     from camplan.core.errors import FileFormatError
+    from camplan.core.model.distribution import Distribution
 
     path, ref = _dist_file(tmp_path)
 
@@ -234,8 +234,8 @@ def test_special_files_and_non_strict_json_are_refused_with_a_message(tmp_path):
     import sys
 
     from camplan.core.errors import FileFormatError
-    from camplan.core.layout import Layout
-    from camplan.core.logs import LogError
+    from camplan.core.io.layout import Layout
+    from camplan.core.logs.reader import LogError
 
     fifo = tmp_path / "fifo"
     os.mkfifo(fifo)
@@ -370,7 +370,7 @@ def test_counts_and_sizes_from_flags_are_checked_before_anything_is_made(game):
 
 
 def test_the_widest_smoothing_keeps_the_raster(tmp_path, game):
-    from camplan.core.distribution import Distribution
+    from camplan.core.model.distribution import Distribution
 
     path, _, _ = game
     out = tmp_path / "wide.npz"
@@ -388,7 +388,7 @@ def test_json_from_log_data_is_always_strict(tmp_path):
     --json. Now every --json output parses as strict JSON and the .npz is written."""
     import json
 
-    from camplan.core.logs import TRACKER, VISION_2014, LogWriter
+    from camplan.core.logs.reader import TRACKER, VISION_2014, LogWriter
     from camplan.resources import ssl_tracker_pb2, ssl_vision_pb2
     from tests.simgame import T0
 
@@ -436,7 +436,7 @@ def test_json_from_log_data_is_always_strict(tmp_path):
 def test_a_frame_of_thousands_of_robots_does_not_make_every_sample_carry_them(tmp_path):
     """Before: one 10,000-robot frame made the replay hold 10,000 robots per sample
     (1.5 GB). Ids beyond 31 are ignored, counted and named."""
-    from camplan.core.logs import VISION_2014, LogWriter
+    from camplan.core.logs.reader import VISION_2014, LogWriter
     from camplan.resources import ssl_vision_pb2
     from tests.simgame import T0
 
@@ -478,7 +478,7 @@ def test_a_field_of_view_given_as_text_is_refused(tmp_path):
 
     from camplan.core import usecases
     from camplan.core.errors import CamplanError
-    from camplan.core.layout import Layout
+    from camplan.core.io.layout import Layout
 
     doc = usecases.from_template("ssl-div-a").to_dict()
     doc["cameras"][0]["lens"]["hfov_deg"] = "60"
@@ -492,7 +492,7 @@ def test_python_warnings_become_one_line_camplan_warnings(monkeypatch):
     """Before: numpy's RuntimeWarnings leaked onto stderr in Python's format."""
     import warnings
 
-    from camplan.core import views
+    from camplan.core.vision import views
 
     real = views.min_fov_tiling
 

@@ -9,10 +9,10 @@ import pytest
 
 from camplan.core import Scenario
 from camplan.core.cli import main
-from camplan.core.distribution import Distribution
-from camplan.core.occupancy import distribution_steps
-from camplan.core.samplecache import SUFFIX, LogSamples, SampleCache
-from camplan.core.sampling import OccupancyOptions, read_log_steps, sample_log_steps
+from camplan.core.logs.occupancy import distribution_steps
+from camplan.core.logs.samplecache import SUFFIX, LogSamples, SampleCache
+from camplan.core.logs.sampling import OccupancyOptions, read_log_steps, sample_log_steps
+from camplan.core.model.distribution import Distribution
 from camplan.core.solver import run
 from tests.simgame import SimGame
 
@@ -243,7 +243,7 @@ def _forge(entry, change):
     import json
     import struct
 
-    from camplan.core.samplecache import MAGIC
+    from camplan.core.logs.samplecache import MAGIC
 
     data = entry.read_bytes()[:-32]
     (n,) = struct.unpack_from("<Q", data, len(MAGIC))

@@ -10,11 +10,11 @@ import pytest
 from PySide6.QtGui import QImage
 
 from camplan.core import Scenario
-from camplan.core.camera import Orientation, lens_by_name
-from camplan.core.constraints import Constraints, Truss, Zone
-from camplan.core.crew import camera_sheets
-from camplan.core.layout import Layout
-from camplan.core.views import Optic
+from camplan.core.io.crew import camera_sheets
+from camplan.core.io.layout import Layout
+from camplan.core.model.camera import Orientation, lens_by_name
+from camplan.core.model.constraints import Constraints, Truss, Zone
+from camplan.core.vision.views import Optic
 from camplan.gui.crew_sheet import export_crew_sheet
 
 LENS = lens_by_name("2/3in-2448x2048-f6")
@@ -105,7 +105,7 @@ def test_the_sheet_prints_each_cameras_placement_limits(qapp, tmp_path):
     """Issue 14: "hang within +-X mm, aim within +-Y deg", the bisected limits of
     :func:`camplan.core.failures.camera_limits`, on every camera's card."""
     from camplan.core import usecases
-    from camplan.core.crew import tolerance_words
+    from camplan.core.io.crew import tolerance_words
 
     lay = usecases.from_template("ssl-div-a")
     limits = usecases.camera_limits(lay.plan)

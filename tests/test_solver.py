@@ -179,7 +179,7 @@ def test_the_real_eight_camera_case_reaches_the_best_known_basin():
 
 
 def test_compass_keeps_bounds_and_only_improves():
-    from camplan.core.constraints import Constraints, Parametrisation
+    from camplan.core.model.constraints import Constraints, Parametrisation
     from camplan.core.solver import _compass
 
     sc = Scenario.from_preset("f180-2006", grid_step=100)
@@ -232,10 +232,10 @@ def test_the_result_does_not_depend_on_the_number_of_threads(monkeypatch, case):
     threads (the restarts are merged in their own order, and a restart's pruning looks
     only at restarts PRUNE_LAG places before it)."""
     from camplan.core import usecases
-    from camplan.core.camera import Lens
-    from camplan.core.constraints import Constraints, Truss
+    from camplan.core.model.camera import Lens
+    from camplan.core.model.constraints import Constraints, Truss
     from camplan.core.plan import Plan, SolverOptions
-    from camplan.core.views import Optic
+    from camplan.core.vision.views import Optic
 
     if case == "paper":
         sc = Scenario.from_preset("f180-2006", grid_step=100)
@@ -288,10 +288,10 @@ def test_a_failing_restart_fails_the_solve(monkeypatch, sc):
 
 def test_the_one_compass_search():
     """Issue 28: one compass search serves the solver's polish, the replay search and the
-    grid search (core/compass.py). On a separable bowl it walks to the minimum a step at a
+    grid search (core/search/compass.py). On a separable bowl it walks to the minimum a step at a
     time, halving its steps; it says every move and every pass; the budget and a stop
     end it where they say."""
-    from camplan.core.compass import compass_search, halving
+    from camplan.core.search.compass import compass_search, halving
 
     def f(p):
         return float((p[0] - 3.0) ** 2 + 2.0 * (p[1] + 1.0) ** 2)

@@ -28,7 +28,10 @@ __all__ = ["EXIT_BAD_INPUT", "UsageError", "build_parser", "main", "parse_counts
 
 #: The modules a command needs (imported before it runs: see :func:`main`).
 _SOLVING = ("camplan.core.usecases",)
-_MODULES = {"distribution": ("camplan.core.occupancy",), "logs": ("camplan.core.occupancy",)}
+_MODULES = {
+    "distribution": ("camplan.core.logs.occupancy",),
+    "logs": ("camplan.core.logs.occupancy",),
+}
 
 
 def _interrupted(err, terminated: bool = False) -> int:
@@ -46,7 +49,7 @@ def main(argv=None, stdout=None, stderr=None, gui=None, pictures=None) -> int:
     ``gui`` runs the window: a callable taking the parsed ``gui`` arguments. The core
     never imports the window itself; ``camplan.gui.launch`` passes it in. Without it,
     ``camplan`` alone prints the help. ``pictures`` draws a ``--png``: a callable taking
-    a :class:`camplan.core.pictures.Picture` and returning the PNG's bytes; without it a
+    a :class:`camplan.core.io.pictures.Picture` and returning the PNG's bytes; without it a
     bare heatmap is written, with a warning.
     """
     out = stdout or sys.stdout
@@ -94,7 +97,7 @@ def main(argv=None, stdout=None, stderr=None, gui=None, pictures=None) -> int:
             if from_command_line:
                 # a command's own process, without threads: --jobs workers are forked from
                 # it (they start with its imports and compiled kernels; see sampling._START)
-                from camplan.core.sampling import set_worker_start
+                from camplan.core.logs.sampling import set_worker_start
 
                 set_worker_start("fork")
                 terminate_as_interrupt()  # SIGTERM stops cleanly, as Ctrl-C does

@@ -8,7 +8,7 @@ import math
 import os
 
 from camplan.core.errors import CamplanError, ParameterError, UsageError  # noqa: F401
-from camplan.core.model import parse_counts  # noqa: F401  (the command line's, re-exported)
+from camplan.core.model.parameters import parse_counts  # noqa: F401  (the command line's, re-exported)
 
 # The solver, the views and their kernels are imported by the functions that need them,
 # not here: a command that only reads logs (or prints its help) starts without them.
@@ -75,11 +75,11 @@ def plan_from_args(args, err, with_mounting: bool = True):
     Returns (plan, the optic for cameras the solver adds, or None for the plan's own).
     """
     from camplan.core import usecases
-    from camplan.core.distribution import Distribution
-    from camplan.core.layout import Layout
+    from camplan.core.io.layout import Layout
+    from camplan.core.model.distribution import Distribution
+    from camplan.core.model.scenario import Scenario
     from camplan.core.plan import Plan
-    from camplan.core.scenario import Scenario
-    from camplan.core.views import Optic
+    from camplan.core.vision.views import Optic
 
     check_not_empty(args)
     if args.uniform and args.distribution:
@@ -170,7 +170,7 @@ def fixed_cameras(args) -> list[list[float]]:
 
 def lens_and_orientation(args):
     """The lens (KEEP when no lens option is given) and orientation (None) the options name."""
-    from camplan.core.camera import Lens, Orientation, lens_by_name
+    from camplan.core.model.camera import Lens, Orientation, lens_by_name
     from camplan.core.usecases import KEEP
 
     lens = KEEP
@@ -195,8 +195,8 @@ def lens_and_orientation(args):
 
 def constraint_changes(args) -> dict:
     """The mounting options given, as changes to the plan's constraints."""
-    from camplan.core.constraints import Truss, Zone
-    from camplan.core.views import coverage_area, coverage_margin
+    from camplan.core.model.constraints import Truss, Zone
+    from camplan.core.vision.views import coverage_area, coverage_margin
 
     out: dict = {}
     if args.truss is not None:

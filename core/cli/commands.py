@@ -32,13 +32,13 @@ from camplan.core.cli.reports import (
     sweep_text,
     tolerance_text,
 )
-from camplan.core.distribution import Distribution, grid_csv
 from camplan.core.errors import CamplanError
-from camplan.core.scenario import Scenario
+from camplan.core.model.distribution import Distribution, grid_csv
+from camplan.core.model.scenario import Scenario
 from camplan.core.words import COVERAGE_HINT, mm, plural
 
 if TYPE_CHECKING:  # imported where used: a command that reads logs starts without them
-    from camplan.core.layout import Layout
+    from camplan.core.io.layout import Layout
 
 
 @contextlib.contextmanager
@@ -83,7 +83,7 @@ def _drive(gen, on_progress, cancel):
 
 
 def _slack_mm() -> float:
-    from camplan.core.views import SOLVER_SLACK_MM
+    from camplan.core.vision.views import SOLVER_SLACK_MM
 
     return SOLVER_SLACK_MM
 
@@ -281,7 +281,7 @@ def _write_outputs(layout: Layout, args, out, extra_text: str = "") -> None:
 
 
 def cmd_evaluate(args, out, err) -> int:
-    from camplan.core.layout import Layout
+    from camplan.core.io.layout import Layout
 
     dist = Distribution.load(args.distribution) if args.distribution else None
     if args.cameras_from_log:
@@ -343,7 +343,7 @@ def cmd_evaluate(args, out, err) -> int:
 
 
 def _occupancy_options(args):
-    from camplan.core.sampling import OccupancyOptions
+    from camplan.core.logs.sampling import OccupancyOptions
 
     return OccupancyOptions(
         source=getattr(args, "source", "auto"),
@@ -354,8 +354,8 @@ def _occupancy_options(args):
 
 def _layout_from_log(args, dist, err) -> Layout:
     """The venue's own cameras, from the calibration packets of a log."""
-    from camplan.core import venue
-    from camplan.core.layout import Layout
+    from camplan.core.io.layout import Layout
+    from camplan.core.logs import venue
 
     log = args.cameras_from_log
     found = venue.scan_geometry(log)
@@ -371,7 +371,7 @@ def _layout_from_log(args, dist, err) -> Layout:
             for d in venue.compare_fields(found.field_size, sc.field):
                 err.write(f"camplan: warning: {log}: {d}\n")
     elif log_field is not None:
-        from camplan.core.model import Model, Raster
+        from camplan.core.model.parameters import Model, Raster
 
         raster = dist.raster if dist is not None else Raster(*log_field.area)
         sc = Scenario(log_field, Model(), raster, dist)
@@ -408,7 +408,7 @@ def _venue_scenario(args, err) -> Scenario:
     log's geometry, else f180-2006 (said)."""
     if args.preset:
         return Scenario.from_preset(args.preset)
-    from camplan.core import venue
+    from camplan.core.logs import venue
 
     log = args.log[0]
     if not str(log).strip():  # the replay refuses it by name
@@ -417,7 +417,7 @@ def _venue_scenario(args, err) -> Scenario:
     if fld is None:
         err.write(f"camplan: warning: {log}: no field geometry in the log; using f180-2006\n")
         return Scenario.from_preset("f180-2006")
-    from camplan.core.model import Model, Raster
+    from camplan.core.model.parameters import Model, Raster
 
     return Scenario(fld, Model(), Raster(*fld.area), None)
 
@@ -427,7 +427,7 @@ def _venue_image(args):
     name = getattr(args, "camera", None)
     if not name:
         return None
-    from camplan.core.camera import lens_by_name
+    from camplan.core.model.camera import lens_by_name
 
     return lens_by_name(name).resolution
 
@@ -488,13 +488,13 @@ def _read_with_progress(gen, err, quiet):
 
 def _cache(args):
     """The sample cache, unless --no-cache."""
-    from camplan.core.samplecache import SampleCache
+    from camplan.core.logs.samplecache import SampleCache
 
     return None if getattr(args, "no_cache", False) else SampleCache()
 
 
 def cmd_logs_info(args, out, err) -> int:
-    from camplan.core import sampling
+    from camplan.core.logs import sampling
 
     summaries = []
     cache = _cache(args)
@@ -519,7 +519,7 @@ def _picture_png(args, err, picture) -> bytes:
     draw = getattr(args, "pictures", None)
     if draw is not None:
         return draw(picture)
-    from camplan.core.png import colourise, encode_png
+    from camplan.core.io.png import colourise, encode_png
 
     err.write(
         f"camplan: warning: {args.png}: a bare heatmap (no field lines, axes or colour bar): "
@@ -530,7 +530,7 @@ def _picture_png(args, err, picture) -> bytes:
 
 
 def cmd_distribution(args, out, err) -> int:
-    from camplan.core import occupancy, sampling, venue
+    from camplan.core.logs import occupancy, sampling, venue
 
     opts = sampling.OccupancyOptions(
         team=args.team,
@@ -547,7 +547,7 @@ def cmd_distribution(args, out, err) -> int:
             raise UsageError(
                 f"{args.logs[0]}: --preset from-log, but the log has no field geometry"
             )
-        from camplan.core.model import Raster
+        from camplan.core.model.parameters import Raster
 
         xmin, xmax, ymin, ymax = fld.area
         raster = Raster(xmin, xmax, ymin, ymax, step=kwargs.get("grid_step", 50.0))
@@ -575,7 +575,7 @@ def cmd_distribution(args, out, err) -> int:
 
     files = [(args.out, dist.to_bytes())]  # all or nothing
     if args.png:
-        from camplan.core.pictures import distribution_picture
+        from camplan.core.io.pictures import distribution_picture
 
         files.append((args.png, _picture_png(args, err, distribution_picture(
             dist, fld, list(args.logs)))))  # fmt: skip
@@ -596,8 +596,8 @@ def cmd_distribution(args, out, err) -> int:
 
 
 def _replay_data(logs, args, err, z_R, field=None):
+    from camplan.core.logs.sampling import OccupancyOptions
     from camplan.core.replay import REPLAY_RATE_HZ, replay_steps
-    from camplan.core.sampling import OccupancyOptions
 
     opts = OccupancyOptions(
         source=getattr(args, "source", "auto"),
@@ -615,8 +615,8 @@ def _replay_data(logs, args, err, z_R, field=None):
 
 def cmd_replay(args, out, err) -> int:
     from camplan.core import usecases
-    from camplan.core.layout import Layout
-    from camplan.core.sampling import OccupancyOptions
+    from camplan.core.io.layout import Layout
+    from camplan.core.logs.sampling import OccupancyOptions
 
     if not args.layouts and not args.venue:
         raise UsageError("replay needs LAYOUT.json files, or --venue")
@@ -651,7 +651,7 @@ def cmd_replay(args, out, err) -> int:
         err.write(f"camplan: warning: {w}\n")
     doc = replayed.to_dict()
     if args.png and replayed.rows:
-        from camplan.core.pictures import replay_picture
+        from camplan.core.io.pictures import replay_picture
 
         plan = plans[0][1] if plans else None
         result = replayed.rows[0][1]
@@ -671,11 +671,11 @@ def cmd_replay(args, out, err) -> int:
 
 
 def cmd_cover(args, out, err) -> int:
-    from camplan.core.views import min_fov_tiling
+    from camplan.core.vision.views import min_fov_tiling
 
     sc = Scenario.from_preset(args.preset, **parse_settings(args.set))
     xmin, xmax, ymin, ymax = sc.raster.xmin, sc.raster.xmax, sc.raster.ymin, sc.raster.ymax
-    from camplan.core.model import MAX_CAMERAS
+    from camplan.core.model.parameters import MAX_CAMERAS
 
     if not 1 <= args.cameras <= MAX_CAMERAS:
         raise UsageError(f"--cameras must be from 1 to {MAX_CAMERAS}, got {args.cameras}")

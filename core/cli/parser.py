@@ -16,7 +16,7 @@ from camplan.core.cli.commands import (
     cmd_replay,
     cmd_sweep,
 )
-from camplan.core.field import PRESETS
+from camplan.core.model.field import PRESETS
 from camplan.core.validate import DEFAULT_RESTARTS
 
 

@@ -7,11 +7,11 @@ import math
 import time
 from typing import TYPE_CHECKING
 
-from camplan.core.logs import TYPE_NAMES
+from camplan.core.logs.reader import TYPE_NAMES
 from camplan.core.words import coverage_lines, mm, plural
 
 if TYPE_CHECKING:  # (not imported at start-up: see cli/__init__.py)
-    from camplan.core.layout import Layout
+    from camplan.core.io.layout import Layout
     from camplan.core.solver import Progress
 
 
@@ -273,7 +273,7 @@ def failures_text(intact: Layout, rows: list) -> str:
 
 def tolerance_text(tol) -> str:
     """The placement-error report of ``camplan evaluate --tolerance``."""
-    from camplan.core.crew import tolerance_words
+    from camplan.core.io.crew import tolerance_words
 
     v, c, o = tol.value, tol.coverage, tol.objective
     lines = [

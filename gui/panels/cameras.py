@@ -19,7 +19,7 @@ from PySide6.QtWidgets import (
 )
 
 from camplan.core.errors import CamplanError
-from camplan.core.model import MAX_CAMERAS
+from camplan.core.model.parameters import MAX_CAMERAS
 from camplan.gui.panels._widgets import spin
 
 

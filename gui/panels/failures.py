@@ -17,8 +17,8 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from camplan.core.crew import tolerance_words
-from camplan.core.views import FAILURE_WEIGHT
+from camplan.core.io.crew import tolerance_words
+from camplan.core.vision.views import FAILURE_WEIGHT
 from camplan.gui.panels._widgets import ispin, result_table, spin
 
 

@@ -11,7 +11,7 @@ from PySide6.QtWidgets import (
 )
 
 from camplan.core.errors import CamplanError
-from camplan.core.field import PRESETS
+from camplan.core.model.field import PRESETS
 from camplan.gui.panels._widgets import spin
 
 

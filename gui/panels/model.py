@@ -13,7 +13,7 @@ from PySide6.QtWidgets import (
 )
 
 from camplan.core.errors import CamplanError
-from camplan.core.model import Model
+from camplan.core.model.parameters import Model
 from camplan.gui.panels._widgets import spin
 
 

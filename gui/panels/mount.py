@@ -37,7 +37,7 @@ class MountPanel(QWidget):
     def __init__(self, doc, parent=None):
         from PySide6.QtWidgets import QLineEdit, QListWidget
 
-        from camplan.core.camera import catalogue
+        from camplan.core.model.camera import catalogue
 
         super().__init__(parent)
         self.doc = doc
@@ -164,8 +164,8 @@ class MountPanel(QWidget):
         self.refresh()
 
     def optic(self):
-        from camplan.core.camera import Lens, Orientation
-        from camplan.core.views import Optic
+        from camplan.core.model.camera import Lens, Orientation
+        from camplan.core.vision.views import Optic
 
         ori = Orientation(self.pitch.value(), self.yaw.value(), self.roll.value())
         i = self.lens.currentIndex()
@@ -278,7 +278,7 @@ class MountPanel(QWidget):
             self.refresh()
 
     def add_shape(self, kind: str, values) -> None:
-        from camplan.core.constraints import Truss, Zone
+        from camplan.core.model.constraints import Truss, Zone
 
         c = self.doc.constraints
         try:
@@ -361,7 +361,7 @@ class MountPanel(QWidget):
     def _show_area(self, area) -> None:
         """The plan's required area in the choice: a rectangle from a file is an item
         of its own (kept while chosen)."""
-        from camplan.core.views import area_words
+        from camplan.core.vision.views import area_words
 
         while self.area.count() > 2:
             self.area.removeItem(2)

@@ -15,7 +15,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from camplan.core.model import MAX_CAMERAS
+from camplan.core.model.parameters import MAX_CAMERAS
 from camplan.core.validate import MAX_RESTARTS
 from camplan.gui.panels._widgets import ispin
 

@@ -17,7 +17,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from camplan.core.model import MAX_CAMERAS
+from camplan.core.model.parameters import MAX_CAMERAS
 from camplan.gui.panels._widgets import ispin
 
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from camplan.core import _kernels
-from camplan.core._convention import columns, from_kernel
-from camplan.core.scenario import Scenario
+from camplan.core.kernels import occlusion as _kernels
+from camplan.core.kernels.convention import columns, from_kernel
+from camplan.core.model.scenario import Scenario
 
 
 def _coefficients(sc: Scenario, c: np.ndarray):

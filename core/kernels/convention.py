@@ -1,6 +1,6 @@
 """The kernels' calling convention, in one place.
 
-The numba kernels in :mod:`camplan.core._kernels` take plain contiguous arrays:
+The numba kernels in :mod:`camplan.core.kernels.occlusion` take plain contiguous arrays:
 
 - the raster as its x axis padded to a multiple of :data:`PAD` points (the padding
   repeats the last x, and the padded points carry no probability), and its y axis;

@@ -14,7 +14,7 @@ side each team defends (``blue_team_on_positive_half``; absent means
 unknown, never false).
 
 Reading is two steps: :func:`sample_log_steps` reads a log into its samples
-(:class:`~camplan.core.samplecache.LogSamples`: the fresh robots of every
+(:class:`~camplan.core.logs.samplecache.LogSamples`: the fresh robots of every
 sample time with the game state; what the sample cache keeps), and
 :func:`bin_samples` applies the team, mirroring, running-time and raster options.
 Only the frames a sample needs are decoded (see :class:`_Pending`).
@@ -37,7 +37,7 @@ import numpy as np
 from google.protobuf.message import DecodeError
 
 from camplan.core.errors import ParameterError
-from camplan.core.logs import (
+from camplan.core.logs.reader import (
     _REFEREE,
     REFEREE,
     TRACKER,
@@ -50,8 +50,7 @@ from camplan.core.logs import (
     Undecodable,
     vision_packet,
 )
-from camplan.core.model import Raster
-from camplan.core.referee import (  # noqa: F401
+from camplan.core.logs.referee import (  # noqa: F401
     BLUE,
     COLOUR_NAMES,
     STAGE_NAMES,
@@ -60,9 +59,10 @@ from camplan.core.referee import (  # noqa: F401
     state_words,
     text,
 )
-from camplan.core.samplecache import LogSamples, SampleCache
+from camplan.core.logs.samplecache import LogSamples, SampleCache
+from camplan.core.logs.venue import geometry_of, merged_field
+from camplan.core.model.parameters import Raster
 from camplan.core.validate import number
-from camplan.core.venue import geometry_of, merged_field
 from camplan.resources import ssl_tracker_pb2, ssl_vision_pb2
 
 SOURCES = ("auto", "vision", "tracker")
@@ -518,7 +518,7 @@ def read_log_steps(
     with the two samplers (their latest robots, heights and ball), for replays; then every
     frame is decoded. ``cache`` (a :class:`SampleCache`) keeps the log's samples: a log
     read before with the same sampling options is not read again.
-    Raises :class:`camplan.core.logs.LogError` if the file cannot be a log.
+    Raises :class:`camplan.core.logs.reader.LogError` if the file cannot be a log.
     """
     if collect is None and cache is not None:
         samples = yield from sample_log_steps(path, opts, index, files, every, cache)

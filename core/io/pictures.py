@@ -2,7 +2,7 @@
 and ticks), the field, the cameras and their footprints, and a title that says what and
 whose it is. The window's layers and the command line's ``--png`` both take their
 layers from here; :mod:`camplan.gui.pictures` draws a :class:`Picture` (the window's own
-field view, offscreen), and the core's bare heatmap writer (:mod:`camplan.core.png`) is
+field view, offscreen), and the core's bare heatmap writer (:mod:`camplan.core.io.png`) is
 the fallback where no renderer was handed in.
 """
 
@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from camplan.core.distribution import Distribution
-from camplan.core.field import Field
-from camplan.core.model import Raster
+from camplan.core.model.distribution import Distribution
+from camplan.core.model.field import Field
+from camplan.core.model.parameters import Raster
 
 #: The distribution layer shows 1/100 of uniform and below in one colour.
 LOG_FLOOR = -2

@@ -7,11 +7,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from camplan.core._convention import raster_inputs
-from camplan.core.distribution import Distribution
 from camplan.core.errors import ParameterError
-from camplan.core.field import Field, preset
-from camplan.core.model import MAX_CAMERAS, Model, Raster, check_camera_height, check_number
+from camplan.core.kernels.convention import raster_inputs
+from camplan.core.model.distribution import Distribution
+from camplan.core.model.field import Field, preset
+from camplan.core.model.parameters import (
+    MAX_CAMERAS,
+    Model,
+    Raster,
+    check_camera_height,
+    check_number,
+)
 
 _FIELD_KEYS = {f.name for f in dataclasses.fields(Field)} - {"name"}
 _MODEL_KEYS = {f.name for f in dataclasses.fields(Model)}
@@ -81,7 +87,7 @@ class Scenario:
         if search_range is None:
             search_range = SearchRange(raster.xmin, raster.xmax, raster.ymin, raster.ymax)
         self.search_range = search_range
-        # Kernel inputs, computed once: see camplan.core._convention.
+        # Kernel inputs, computed once: see camplan.core.kernels.convention.
         self.kernel = raster_inputs(raster.x, raster.y, distribution.p)
 
     @classmethod

@@ -9,7 +9,7 @@ position is ``-R^T t`` (the log's derived_camera_world_tx/ty/tz). A pixel maps t
 normalised image point ((p - principal point) / focal length), whose distance r_d from
 the centre is undistorted to r_u = r_d (1 + distortion r_d^2) (ssl-vision's radial
 model). :func:`view_of` turns this into camplan's camera: the orientation (pitch, yaw,
-roll, see :mod:`camplan.core.camera`) and a lens whose field of view the image spans
+roll, see :mod:`camplan.core.model.camera`) and a lens whose field of view the image spans
 (its edges' midpoints undistorted, so the rectangle camplan scores lies inside what the
 camera sees), turned toward the image's centre where the principal point is off it.
 """
@@ -23,17 +23,17 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:  # the views (and their kernels) are loaded only for venue cameras
-    from camplan.core.views import Optic
+    from camplan.core.vision.views import Optic
 
-from camplan.core.camera import Lens, Orientation
-from camplan.core.field import Field
-from camplan.core.logs import (
+from camplan.core.logs.reader import (
     REFEREE,
     TRACKER,
     VISION_2010,
     LogReader,
     decoded_messages,
 )
+from camplan.core.model.camera import Lens, Orientation
+from camplan.core.model.field import Field
 
 
 def field_from_geometry(geo, name: str = "from log") -> Field | None:
@@ -105,7 +105,7 @@ def merged_field(first, second):
     """The field size ``first`` states, completed by what only ``second`` states (None
     where neither is there). Logs of 2014-2017 carry both vision streams: their 2014
     packets give the field's lines but no penalty_area_depth/width, the legacy ones the
-    defense area (:func:`camplan.core.logs.legacy_field`); the 2014 packet is taken,
+    defense area (:func:`camplan.core.logs.reader.legacy_field`); the 2014 packet is taken,
     the legacy one fills it in."""
     if first is None or second is None:
         return first if first is not None else second
@@ -192,7 +192,7 @@ def quaternion_rotation(q) -> np.ndarray:
 def orientation_of(u, v, a) -> Orientation:
     """camplan's pitch, yaw, roll (degrees) of a camera whose image width, image height
     ("up" in the image) and optical axis point along the world directions u, v, a (an
-    orthonormal frame with u x v = -a, as :meth:`camplan.core.camera.Orientation.axes`
+    orthonormal frame with u x v = -a, as :meth:`camplan.core.model.camera.Orientation.axes`
     gives). Its inverse: u is (cos p, 0, sin p) turned by the yaw, so p = asin(u_z) and
     yaw = atan2(u_y, u_x); the axis, turned back by the yaw, is a0 cos r + (0, 1, 0) sin r,
     so r = asin of its y. A ParameterError when the camera does not look down or tilts
@@ -280,7 +280,7 @@ def venue_camera(cal: CameraCalibration, image=None) -> VenueCamera:
     """The camera a calibration describes (see :func:`view_of`); a calibration that gives
     no view is kept with its ``problem`` named."""
     from camplan.core.errors import CamplanError
-    from camplan.core.views import Optic
+    from camplan.core.vision.views import Optic
 
     try:
         x, y, z = (float(v) for v in cal.position())
@@ -302,7 +302,7 @@ def venue_camera(cal: CameraCalibration, image=None) -> VenueCamera:
 def default_view(cal: CameraCalibration, image=None) -> VenueCamera:
     """An uncalibrated camera scored on request: placed and turned as its default
     calibration says (straight down from 3.5 m), its view from f 500 px."""
-    from camplan.core.views import Optic
+    from camplan.core.vision.views import Optic
 
     x, y, z = (float(v) for v in cal.position())
     orient, lens, source = view_of(cal, image)
@@ -347,7 +347,7 @@ def venue_cameras(scan, image=None, uncalibrated: bool = False) -> VenueCameras:
     """The venue's cameras from a log's calibrations (a :class:`GeometryScan`): each with
     its real view; cameras at ssl-vision's default calibration left out unless
     ``uncalibrated``; ``image``: the image size of cameras whose calibration has none."""
-    from camplan.core.views import Optic
+    from camplan.core.vision.views import Optic
 
     cams = []
     for cid in sorted(scan.raw):

@@ -1,5 +1,5 @@
 """numba kernels of a log's framing and of the vision envelope. Private: used by
-:class:`camplan.core.logs.LogReader`.
+:class:`camplan.core.logs.reader.LogReader`.
 
 :func:`frame_buffer` frames the messages that lie whole in a buffer in one call (the
 16-byte headers, big-endian: int64 timestamp, int32 type, int32 size) and stops where

@@ -6,7 +6,7 @@ timestamp (ns since the Unix epoch), an int32 message type, an int32 payload
 size and the payload. gzip is recognised by its magic bytes, not the name.
 
 Memory stays flat: the file is read in buffers of about 256 kB, each framed at once
-(:meth:`LogReader.frame_blocks`, by the kernel of :mod:`camplan.core._framing`); a
+(:meth:`LogReader.frame_blocks`, by the kernel of :mod:`camplan.core.kernels.framing`); a
 buffer lives while a message of it is still wanted, and payloads camplan does not
 read (blank, index) are skipped in chunks. A message larger than a buffer is read
 whole, up to :data:`MAX_PAYLOAD`.
@@ -231,7 +231,7 @@ class LogMessage(NamedTuple):
 class FrameBlock:
     """Messages framed from one buffer, as parallel lists: ``ts``, ``type``, ``offset``
     (of the message in the stream), ``cam`` (the camera of a plain vision-2014 detection
-    frame, else :data:`ASK` or :data:`NOT_VISION`: see :mod:`camplan.core._framing`),
+    frame, else :data:`ASK` or :data:`NOT_VISION`: see :mod:`camplan.core.kernels.framing`),
     ``run_end`` (where the run of plain detection frames with timestamps that never go back
     that starts at a message ends). A payload is sliced from the buffer only when asked for
     (:meth:`frame`)."""
@@ -271,7 +271,7 @@ def _framing_kernel():
     can crash the process)."""
     if not _KERNEL:
         with interrupts_deferred():
-            from camplan.core._framing import frame_buffer, run_ends
+            from camplan.core.kernels.framing import frame_buffer, run_ends
 
             empty = np.frombuffer(bytes(16), np.uint8)  # read-only, as the reader's buffers
             frame_buffer(empty, 0, 16, MAX_PAYLOAD, *(np.empty(1, np.int64) for _ in range(6)))
@@ -434,7 +434,7 @@ class LogReader:
         """As :meth:`frames`, as :class:`FrameBlock`: the framing of a whole buffer at once.
 
         The messages camplan reads (types 1 to 5) that lie whole in the buffer are framed by
-        the kernel (:mod:`camplan.core._framing`, :data:`FRAMES_PER_CALL` a call), which
+        the kernel (:mod:`camplan.core.kernels.framing`, :data:`FRAMES_PER_CALL` a call), which
         also reads the camera of each plain vision-2014 detection frame; anything else
         (the end of the buffer, zeros, blank and index messages, unknown types, damage)
         goes through the careful path one at a time, as a block of one. ``self.offset`` is
@@ -699,7 +699,7 @@ def decode(msg: LogMessage):
 
 #: The envelopes (resources/ssl_envelope.proto): the camera of a detection frame, whether
 #: a vision packet carries geometry, and the source of a tracker packet, without decoding
-#: the robots (see camplan.core.sampling: only the frames a sample needs are decoded).
+#: the robots (see camplan.core.logs.sampling: only the frames a sample needs are decoded).
 VISION_HEAD = ssl_envelope_pb2.VisionEnvelope.FromString
 TRACKER_HEAD = ssl_envelope_pb2.TrackerEnvelope.FromString
 VISION_TYPES = (UNKNOWN, VISION_2010, VISION_2014)

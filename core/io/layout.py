@@ -34,14 +34,14 @@ from pathlib import Path
 
 from camplan.core._io import atomic_write_text, strict_json
 from camplan.core._version import __version__
-from camplan.core.constraints import Constraints
-from camplan.core.crew import crew_csv
-from camplan.core.distribution import Distribution
 from camplan.core.errors import CamplanError, FileFormatError
+from camplan.core.io.crew import crew_csv
+from camplan.core.model.constraints import Constraints
+from camplan.core.model.distribution import Distribution
+from camplan.core.model.scenario import Scenario
 from camplan.core.plan import FORMAT, VERSION, Plan, PlanParts, SolverOptions, read_json
-from camplan.core.risk import evaluate
-from camplan.core.scenario import Scenario
-from camplan.core.views import optics_list, view_report
+from camplan.core.vision.risk import evaluate
+from camplan.core.vision.views import optics_list, view_report
 from camplan.core.words import Headline, headline
 
 __all__ = ["FORMAT", "VERSION", "Layout"]
@@ -194,7 +194,7 @@ class Layout(PlanParts):
         atomic_write_text(path, self.to_json(path))
 
     def to_csv(self) -> str:
-        """The crew's CSV (see :func:`camplan.core.crew.crew_csv`)."""
+        """The crew's CSV (see :func:`camplan.core.io.crew.crew_csv`)."""
         return crew_csv(self)
 
     def save_csv(self, path) -> None:

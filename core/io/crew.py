@@ -20,11 +20,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from camplan.core._version import __version__
-from camplan.core.views import Optic
+from camplan.core.vision.views import Optic
 from camplan.core.words import mm
 
 if TYPE_CHECKING:  # the layout calls into this module for its CSV
-    from camplan.core.layout import Layout
+    from camplan.core.io.layout import Layout
 
 CSV_COLUMNS = [
     "camera",

@@ -18,7 +18,7 @@ import numpy as np
 
 from camplan.core._io import atomic_write_bytes, input_kind_problem
 from camplan.core.errors import FileFormatError, ParameterError
-from camplan.core.model import Raster
+from camplan.core.model.parameters import Raster
 
 
 def normalise(p, where: str = "distribution") -> np.ndarray:

@@ -1,8 +1,8 @@
 """From logged games to the robot distribution P_R: several logs (or CSV positions, or
 saved grids) combined by time into one distribution, with optional smoothing.
 
-The sampling itself is :mod:`camplan.core.sampling`; the referee state
-:mod:`camplan.core.referee`; the venue's geometry and cameras :mod:`camplan.core.venue`.
+The sampling itself is :mod:`camplan.core.logs.sampling`; the referee state
+:mod:`camplan.core.logs.referee`; the venue's geometry and cameras :mod:`camplan.core.logs.venue`.
 Their names stay importable from here.
 """
 
@@ -19,11 +19,9 @@ from typing import Any
 import numpy as np
 
 from camplan.core._io import input_kind_problem
-from camplan.core.distribution import Distribution
 from camplan.core.errors import CamplanError, FileFormatError, ParameterError
-from camplan.core.model import Raster
-from camplan.core.referee import BLUE, COLOUR_NAMES, STAGE_NAMES, YELLOW  # noqa: F401
-from camplan.core.sampling import (  # noqa: F401
+from camplan.core.logs.referee import BLUE, COLOUR_NAMES, STAGE_NAMES, YELLOW  # noqa: F401
+from camplan.core.logs.sampling import (  # noqa: F401
     SOURCES,
     Grid,
     LoadProgress,
@@ -35,12 +33,14 @@ from camplan.core.sampling import (  # noqa: F401
     report_all,
     run_parallel,
 )
-from camplan.core.venue import (  # noqa: F401
+from camplan.core.logs.venue import (  # noqa: F401
     GeometryScan,
     compare_fields,
     field_from_geometry,
     scan_geometry,
 )
+from camplan.core.model.distribution import Distribution
+from camplan.core.model.parameters import Raster
 
 
 # -- several logs into one distribution --------------------------------------------------------
@@ -90,7 +90,7 @@ def distribution_steps(
     ``cancel`` (a threading.Event) ends reading early; what was read is kept, with a warning.
     ``jobs`` > 1 reads the logs in that many processes at once (:func:`read_logs_parallel`);
     the result is the same, combined in the order of ``paths``. ``cache`` (a
-    :class:`~camplan.core.samplecache.SampleCache`) keeps each log's samples, so that
+    :class:`~camplan.core.logs.samplecache.SampleCache`) keeps each log's samples, so that
     building again with another team, mirroring or raster does not read the log again.
     """
     paths = [Path(p) for p in paths]
@@ -321,7 +321,7 @@ def _why_nothing(summaries: list, opts) -> str:
         return ("they hold no stretch of time to sample (one timestamp, or timestamps that "
                 "never go forward)")  # fmt: skip
     if opts.running_only and running <= 0:
-        from camplan.core.referee import no_running_time
+        from camplan.core.logs.referee import no_running_time
 
         states: dict = {}
         for sm in summaries:

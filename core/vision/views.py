@@ -31,13 +31,13 @@ from typing import Any
 
 import numpy as np
 
-from camplan.core import _kernels
-from camplan.core._convention import columns, from_kernel, optics_arrays, to_kernel
-from camplan.core.camera import DOWN, Lens, Orientation
 from camplan.core.errors import ParameterError
-from camplan.core.risk import risk_map
-from camplan.core.scenario import Scenario
+from camplan.core.kernels import occlusion as _kernels
+from camplan.core.kernels.convention import columns, from_kernel, optics_arrays, to_kernel
+from camplan.core.model.camera import DOWN, Lens, Orientation
+from camplan.core.model.scenario import Scenario
 from camplan.core.validate import coverage_k
+from camplan.core.vision.risk import risk_map
 
 HOLE_MM = 1000.0
 LAMBDA = 1.0
@@ -121,7 +121,7 @@ def any_limited(optics: list[Optic]) -> bool:
 
 
 def kernel_arrays(optics: list[Optic]):
-    """The optics as the kernels take them (see :func:`camplan.core._convention.optics_arrays`)."""
+    """The optics as the kernels take them (:func:`.kernels.convention.optics_arrays`)."""
     return optics_arrays(optics)
 
 
@@ -576,7 +576,7 @@ def risk_map_views(sc: Scenario, cameras, optics, margin: float = 0.0) -> np.nda
     """(nx, ny): min_i d_i over the cameras that see each point; NaN where none does.
 
     The one risk map for any optics: with no limited view it is the paper's map
-    (:func:`camplan.core.risk.risk_map`), computed by its faster kernel.
+    (:func:`camplan.core.vision.risk.risk_map`), computed by its faster kernel.
     """
     cams, opt, cols, (U, V, AX, TU, TV, LIM, _) = camera_inputs(sc, cameras, optics)
     if not any(o.limited for o in opt):

@@ -1,4 +1,4 @@
-"""numba kernels of the risk model (Eqs. 3-11). Private: call them through camplan.core.risk.
+"""numba kernels of the risk model (Eqs. 3-11). Private: call them through camplan.core.vision.risk.
 
 Layout of the inputs, chosen so that the innermost loop runs over contiguous
 memory and vectorises:
@@ -7,7 +7,7 @@ memory and vectorises:
   multiple of :data:`PAD` with copies of the last x and zero weight;
 - ``PT`` (ny, nx): the robot distribution, *transposed*, C-contiguous;
 - ``cx``, ``cy`` (n,): camera positions; ``A``, ``B`` (n,): d = A u_R + B per
-  camera (see :meth:`camplan.core.model.Model.coefficients`); ``dA``, ``dB``:
+  camera (see :meth:`camplan.core.model.parameters.Model.coefficients`); ``dA``, ``dB``:
   their derivatives with respect to the camera height.
 
 Squared horizontal distances separate into an x part and a y part, so each
@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from camplan.core._convention import PAD  # noqa: F401  (the kernels' row padding)
+from camplan.core.kernels.convention import PAD  # noqa: F401  (the kernels' row padding)
 
 #: The one place where the kernels' compiler flags are set. nogil: the GUI calls
 #: these from a worker thread; cache: the second start does not compile again.
