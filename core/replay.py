@@ -1269,7 +1269,7 @@ def _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages, smoot
             on_stage, line_evals, max_holes):  # fmt: skip
     """One annealed descent from variables v: (best cameras, their exact lost share), of
     the stages' layouts with at most ``max_holes`` coverage holes."""
-    from camplan.core.solver import _fletcher_reeves
+    from camplan.core.search import descent
 
     best_c, best_l = None, np.inf
     for w in widths:
@@ -1280,7 +1280,7 @@ def _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages, smoot
             f, g = smooth(param.cameras(x), w)
             return f, param.gradient(g)
 
-        gen = _fletcher_reeves(fun, v, lo, hi, rtol, max_iter, 0.5 * w,
+        gen = descent.fletcher_reeves(fun, v, lo, hi, rtol, max_iter, 0.5 * w,
                                project=param.project if cons.projects else None,
                                line_evals=line_evals)  # fmt: skip
         its, f = 0, float("nan")

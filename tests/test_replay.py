@@ -783,16 +783,16 @@ def test_the_loss_descent_stays_within_its_trust_region(match_data):
 def test_the_descent_line_searches_keep_to_their_budget(monkeypatch):
     """The descent hands its line-search budget (SMOOTH_LINE_EVALS unless told) to the
     Fletcher-Reeves solver, and no line search evaluates more often than that."""
-    import camplan.core.solver as solver
     from camplan.core.replay import SMOOTH_LINE_EVALS, optimize_loss
+    from camplan.core.search import descent
 
     sc = Scenario.from_preset("ssl-div-b")
     cams = np.array([[-2000.0, 0.0, 4000.0], [2000.0, 0.0, 4000.0]])
     hidden = _data([[0.0, 0.0]], [[(-110.0, 0.0, 150.0), (110.0, 0.0, 150.0)]])
     budgets = []
-    real = solver._fletcher_reeves
+    real = descent.fletcher_reeves
     searches: list = []  # per line search: (its budget, the evaluations it made)
-    real_search = solver._line_search
+    real_search = descent.line_search
 
     def spy(*a, **k):
         budgets.append(k["line_evals"])
@@ -810,8 +810,8 @@ def test_the_descent_line_searches_keep_to_their_budget(monkeypatch):
         finally:
             searches.append((max_evals, calls[0]))
 
-    monkeypatch.setattr(solver, "_fletcher_reeves", spy)
-    monkeypatch.setattr(solver, "_line_search", counting_search)
+    monkeypatch.setattr(descent, "fletcher_reeves", spy)
+    monkeypatch.setattr(descent, "line_search", counting_search)
     optimize_loss(sc, cams, hidden, widths=(50.0, 12.0))
     n_default = len(searches)
     optimize_loss(sc, cams, hidden, widths=(50.0,), line_evals=3)

@@ -208,7 +208,7 @@ def test_a_line_search_never_exceeds_its_budget():
     """On |x - 0.3| the strong Wolfe curvature condition never holds (the slope's size is
     the same everywhere), so the search runs to its budget and returns its best
     sufficient decrease."""
-    from camplan.core.solver import _line_search
+    from camplan.core.search.descent import line_search
 
     calls = []
 
@@ -220,7 +220,7 @@ def test_a_line_search_never_exceeds_its_budget():
     f0, g0 = fun(v)
     for budget in (3, 8, 25):
         calls.clear()
-        alpha, f, _ = _line_search(fun, v, -g0, f0, g0, 1.0, 10.0, max_evals=budget)
+        alpha, f, _ = line_search(fun, v, -g0, f0, g0, 1.0, 10.0, max_evals=budget)
         assert len(calls) == budget
         assert alpha > 0 and f < f0
 
@@ -268,10 +268,10 @@ def test_a_solve_closed_early_leaves_no_thread_running(monkeypatch, sc):
 
 def test_a_failing_restart_fails_the_solve(monkeypatch, sc):
     """An error in a restart's thread reaches the caller as itself, and the others stop."""
-    import camplan.core.solver as solver
+    from camplan.core.search import descent
 
     monkeypatch.setenv("CAMPLAN_THREADS", "2")
-    real = solver._fletcher_reeves
+    real = descent.fletcher_reeves
     calls = []
 
     def failing(*a, **k):
@@ -280,7 +280,7 @@ def test_a_failing_restart_fails_the_solve(monkeypatch, sc):
             raise RuntimeError("restart 3 broke")
         return real(*a, **k)
 
-    monkeypatch.setattr(solver, "_fletcher_reeves", failing)
+    monkeypatch.setattr(descent, "fletcher_reeves", failing)
     with pytest.raises(RuntimeError, match="restart 3 broke"):
         optimize(sc, 3, seed=0, restarts=8)
     assert not [t for t in threading.enumerate() if t.name.startswith("camplan-restart")]
