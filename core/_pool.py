@@ -1,6 +1,6 @@
 """Coarse work on threads: whole units (a restart, a tolerance draw, a ranked layout).
 
-The kernels are serial and release the GIL (see ``_kernels.PARALLEL_FLAGS``), so units
+The kernels are serial and release the GIL (see ``kernels.occlusion.PARALLEL_FLAGS``), so units
 that each take milliseconds or more run side by side on threads. A parallel region per
 kernel call would wait for all of its threads to be scheduled at every call; a unit of
 this size waits once. Results come back in the units' order, so they do not depend on
@@ -10,12 +10,42 @@ how many threads ran them.
 from __future__ import annotations
 
 import os
+import threading
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from typing import TypeVar
 
 T = TypeVar("T")
 R = TypeVar("R")
+
+#: Set when the program is ending (see :func:`executor`).
+_EXITING = threading.Event()
+_hooked = False
+
+
+def executor(n: int, prefix: str):
+    """A thread pool of ``n`` threads named ``prefix_i``. At the program's end, before the
+    interpreter waits for the pool's threads, :func:`exiting` turns true, so that work a
+    caller dropped without closing it (a solve left unclosed) can see it and stop."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    global _hooked
+    if not _hooked:
+        _hooked = True
+        try:
+            # Threading's exit hooks run last-registered first: this one is registered after
+            # concurrent.futures registered the hook that joins the pools' threads.
+            threading._register_atexit(_EXITING.set)  # type: ignore[attr-defined]
+        except (AttributeError, RuntimeError):  # another Python, or already at its end
+            pass
+    return ThreadPoolExecutor(n, thread_name_prefix=prefix)
+
+
+def exiting() -> bool:
+    """The program is ending: its main thread has returned and nobody will read a
+    result any more."""
+    return _EXITING.is_set() or not threading.main_thread().is_alive()
+
 
 #: The most threads camplan uses for one job.
 MAX_THREADS = 64
@@ -53,9 +83,7 @@ def ordered(
                 return
             yield fn(item)
         return
-    from concurrent.futures import ThreadPoolExecutor
-
-    pool = ThreadPoolExecutor(n, thread_name_prefix="camplan-work")
+    pool = executor(n, "camplan-work")
     try:
         pending: deque = deque()
         it = iter(work)

@@ -837,8 +837,14 @@ class _Halt:
         self.cancel = cancel
         self.own = threading.Event()
 
+    def abandoned(self) -> bool:
+        """Nobody will read the restarts' events any more: the solve was closed, or the
+        program is ending (its main thread has finished, and the interpreter would wait
+        for these threads before it collects an unclosed solve)."""
+        return self.own.is_set() or _pool.exiting()
+
     def is_set(self) -> bool:
-        return self.own.is_set() or (self.cancel is not None and self.cancel.is_set())
+        return self.abandoned() or (self.cancel is not None and self.cancel.is_set())
 
 
 class _Restarts:
@@ -895,7 +901,6 @@ def _drive(one, n: int, cancel, threads: int):
                 yield _Done(r)
         return book
     import queue
-    from concurrent.futures import ThreadPoolExecutor
 
     # Bounded: the restarts run at most a few iterations ahead of the one reading them (a
     # cancel stops them there), and a full queue never blocks a restart once halted.
@@ -907,7 +912,7 @@ def _drive(one, n: int, cancel, threads: int):
                 events.put(item, timeout=0.05)
                 return True
             except queue.Full:
-                if halt.own.is_set():
+                if halt.abandoned():
                     return False
 
     def task(r):
@@ -930,7 +935,7 @@ def _drive(one, n: int, cancel, threads: int):
         finally:
             put(("ended", r))
 
-    pool = ThreadPoolExecutor(threads, thread_name_prefix="camplan-restart")
+    pool = _pool.executor(threads, "camplan-restart")
     try:
         for r in range(n):
             pool.submit(task, r)
@@ -1314,14 +1319,19 @@ _R = TypeVar("_R")
 
 
 def run(gen: Generator[Any, None, _R], on_progress=None) -> _R:
-    """Drive a solver generator to its end, calling ``on_progress(progress)`` for each record."""
-    while True:
-        try:
-            p = next(gen)
-        except StopIteration as stop:
-            return stop.value
-        if on_progress is not None:
-            on_progress(p)
+    """Drive a solver generator to its end, calling ``on_progress(progress)`` for each
+    record. If ``on_progress`` raises (a closed pipe, Ctrl-C), the generator is closed
+    before the error goes on: its threads stop and its ``finally`` blocks run."""
+    try:
+        while True:
+            try:
+                p = next(gen)
+            except StopIteration as stop:
+                return stop.value
+            if on_progress is not None:
+                on_progress(p)
+    finally:
+        gen.close()
 
 
 def optimize(

@@ -1,5 +1,6 @@
 import io
 import json
+import os
 import re
 import subprocess
 import sys
@@ -233,3 +234,50 @@ def test_ctrl_c_while_the_options_are_read_is_one_line(monkeypatch):
     out, err = io.StringIO(), io.StringIO()
     assert cli_pkg.main(["optimize", "--cameras", "1"], out, err) == 130
     assert err.getvalue() == "camplan: interrupted\n" and out.getvalue() == ""
+
+
+def test_a_closed_pipe_ends_the_command_quietly_with_its_files_written(tmp_path):
+    """`camplan optimize ... 2>&1 | head -1`: the progress pipe closes after one line. The
+    solve goes on (its progress unsaid), the layout is written, the command ends with 141
+    (128 + SIGPIPE) and no traceback; before, the closed pipe left the restarts' threads
+    waiting on a full queue and the process never ended."""
+    out = tmp_path / "x.json"
+    argv = ["optimize", "--cameras", "4", "--restarts", "12", "--out", str(out)]
+    env = {**os.environ, "CAMPLAN_THREADS": "2"}
+    p = subprocess.Popen(
+        [sys.executable, "-m", "camplan.core.cli", *argv],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        env=env,
+    )
+    first = p.stdout.readline()
+    p.stdout.close()  # the reader goes away, as head does
+    code = p.wait(timeout=300)
+    assert b"restarts done" in first
+    assert code == 141
+    d = json.loads(out.read_text())
+    assert d["solver"]["restarts"] == 12 and d["solver"]["cancelled"] is False
+    assert len(d["cameras"]) == 4 and d["objective"]["value"] > 0
+
+
+class _Closed(io.StringIO):
+    def write(self, s):
+        raise BrokenPipeError(32, "Broken pipe")
+
+
+def test_progress_to_a_closed_stderr_does_not_stop_the_solve(tmp_path):
+    out = tmp_path / "x.json"
+    stdout = io.StringIO()
+    code = main(["optimize", "--cameras", "3", "--restarts", "4", "--out", str(out)],
+                stdout=stdout, stderr=_Closed())  # fmt: skip
+    assert code == 0
+    assert json.loads(out.read_text())["solver"]["restarts"] == 4
+    assert "E'''" in stdout.getvalue()
+
+
+def test_a_closed_stdout_ends_with_141_and_nothing_written_to_it(tmp_path):
+    err = io.StringIO()
+    code = main(["optimize", "--cameras", "3", "--restarts", "2", "--json"],
+                stdout=_Closed(), stderr=err)  # fmt: skip
+    assert code == 141
+    assert "Traceback" not in err.getvalue() and "error" not in err.getvalue()

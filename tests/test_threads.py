@@ -1,6 +1,7 @@
 """Coarse work on threads (core/_pool.py): whole units side by side, results in the units'
 order, so that every figure is the same on one thread and on several (issue 27)."""
 
+import os
 import threading
 import time
 
@@ -119,3 +120,46 @@ def test_replay_ranking_is_the_same_on_one_thread_and_on_two(monkeypatch, tmp_pa
         )
     assert got["1"] == got["2"]
     assert len(got["1"][0]) >= 5
+
+
+def test_a_failing_progress_callback_closes_the_solve(monkeypatch):
+    """solver.run closes the solve when its progress callback raises (a closed pipe, a
+    Ctrl-C): the restarts' threads stop, none is left waiting to hand on an event."""
+    monkeypatch.setenv("CAMPLAN_THREADS", "2")
+    from camplan.core.solver import solve
+
+    sc = Scenario.from_preset("f180-2006", grid_step=100)
+    seen = []
+
+    def fail(p):
+        seen.append(p)
+        raise BrokenPipeError(32, "Broken pipe")
+
+    with pytest.raises(BrokenPipeError):
+        run(solve(sc, 3, seed=0, restarts=12), fail)
+    assert len(seen) == 1
+    assert not [t for t in threading.enumerate() if t.name.startswith("camplan-restart")]
+
+
+def test_a_program_that_drops_a_running_solve_still_ends(tmp_path):
+    """A script that takes one progress record of a two-thread solve and ends without
+    closing it: the restarts see that the main thread has finished and stop, so the
+    interpreter's wait for them at exit ends (before, it waited forever)."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "drop.py"
+    script.write_text(
+        "from camplan.core import Scenario\n"
+        "from camplan.core.solver import solve\n"
+        "sc = Scenario.from_preset('f180-2006', grid_step=100)\n"
+        "gen = solve(sc, 4, seed=0, restarts=40)\n"
+        "print(next(gen).restart, flush=True)\n"
+        "keep = [gen]\n"
+        "keep.append(keep)  # a cycle: only the garbage collector would close it\n"
+    )
+    env = {**os.environ, "CAMPLAN_THREADS": "2"}
+    p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                       env=env, timeout=300)  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip() in {"0", "1"}

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+import os
 import sys
 import warnings
 
@@ -112,6 +113,8 @@ def main(argv=None, stdout=None, stderr=None, gui=None, pictures=None) -> int:
     except CamplanError as e:
         err.write(f"camplan: error: {e}\n")
         return EXIT_BAD_INPUT
+    except BrokenPipeError:  # the reader of our output went away (`camplan ... | head`)
+        return _pipe_closed(out, err)
     except OutputError as e:  # names the output (never a temporary file)
         err.write(f"camplan: error: {e}\n")
         return EXIT_BAD_INPUT
@@ -119,6 +122,25 @@ def main(argv=None, stdout=None, stderr=None, gui=None, pictures=None) -> int:
         where = f"{e.filename}: " if e.filename else ""
         err.write(f"camplan: error: {where}{e.strerror or e}\n")
         return EXIT_BAD_INPUT
+
+
+#: The exit status of a command whose output pipe was closed (a shell's 128 + SIGPIPE).
+EXIT_PIPE_CLOSED = 141
+
+
+def _pipe_closed(*streams) -> int:
+    """The output pipe was closed by its reader: stop without a word (nobody reads it) and
+    point the closed streams at /dev/null, so that Python's flush at exit stays quiet."""
+    for stream in streams:
+        try:
+            stream.flush()
+        except OSError:
+            try:
+                devnull = os.open(os.devnull, os.O_WRONLY)
+                os.dup2(devnull, stream.fileno())
+            except (OSError, AttributeError, ValueError):
+                pass  # not a file descriptor (a test's buffer): nothing to quiet
+    return EXIT_PIPE_CLOSED
 
 
 def _report_warnings(caught, err) -> None:

@@ -80,6 +80,8 @@ def _drive(gen, on_progress, cancel):
                 on_progress(p)
         except StopIteration as stop:
             return stop.value, (hit[0] if hit else 0)
+        finally:
+            gen.close()  # after an error too: the solve's threads stop, none is left behind
 
 
 def _slack_mm() -> float:

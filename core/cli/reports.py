@@ -78,6 +78,12 @@ class ProgressPrinter:
     def __call__(self, p: Progress, prefix: str = "") -> None:
         if self.quiet:
             return
+        try:
+            self._show(p, prefix)
+        except OSError:  # stderr closed or full (`2>&1 | head`): the solve goes on, unsaid
+            self.quiet = True
+
+    def _show(self, p: Progress, prefix: str) -> None:
         if prefix != self.prefix:  # a sweep's next count: its restarts are counted anew
             self.prefix, self.completed = prefix, 0
         if self.tty:
@@ -100,10 +106,13 @@ class ProgressPrinter:
     def done(self, text: str) -> None:
         if self.quiet:
             return
-        if self.tty:
-            self.stream.write("\r\033[K")
-        self.stream.write(text + "\n")
-        self.stream.flush()
+        try:
+            if self.tty:
+                self.stream.write("\r\033[K")
+            self.stream.write(text + "\n")
+            self.stream.flush()
+        except OSError:
+            self.quiet = True
 
 
 def replay_text(doc: dict) -> str:
