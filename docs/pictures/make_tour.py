@@ -7,7 +7,8 @@ side; not real data) and written as an SSL log named SIMULATED-...; then, as an 
 would, with the `camplan` command: the blue team's distribution (and its picture), a
 4-camera plan with the league's camera and a 4.5 mm lens on two trusses with a forbidden
 strip over the halfway line, the window on that plan (distribution and coverage layers)
-and the first page of its crew sheet. The pictures land in docs/pictures/, the files they were drawn from in build/tour/.
+and the first page of its crew sheet. The pictures land in docs/pictures/, the files
+they were drawn from in build/tour/.
 """
 
 from __future__ import annotations
@@ -36,25 +37,25 @@ def main() -> None:
     tmp = Path("build") / "tour"
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
-    if True:
-        log = tmp / "SIMULATED-div-a-match-seed7.log"
-        p = MatchParams(field_length=12000.0, field_width=9000.0, robots_per_team=11,
-                        goal_width=1800.0)  # fmt: skip
-        SimMatch(duration_s=300.0, seed=7, params=p).write(log)
-        dist = tmp / "SIMULATED-blue.npz"
-        run("distribution", str(log), "--team", "blue", "--preset", "ssl-div-a",
-            "--out", str(dist), "--png", str(OUT / "tour_distribution.png"), "--quiet")  # fmt: skip
-        plan = tmp / "plan.json"
-        run("optimize", "--preset", "ssl-div-a", "--cameras", "4", "--height", "6000",
-            "--camera", "BFS-U3-51S5C-C-f4.5", "--truss=-6000,-2500,6000,-2500",
-            "--truss=-6000,2500,6000,2500", "--forbid=-1000,-4500,1000,4500",
-            "--distribution", str(dist), "--out", str(plan), "--quiet")  # fmt: skip
-        for layer in ("distribution", "coverage"):
-            run("gui", "--layout", str(plan), "--distribution", str(dist), "--layer", layer,
-                "--size", "1280x720", "--screenshot", str(OUT / f"tour_window_{layer}.png"))  # fmt: skip
-        sheet = tmp / "sheet.png"
-        run("sheet", str(plan), "--distribution", str(dist), "--out", str(sheet))
-        shutil.copy(sheet, OUT / "tour_crew_sheet.png")
+    log = tmp / "SIMULATED-div-a-match-seed7.log"
+    p = MatchParams(field_length=12000.0, field_width=9000.0, robots_per_team=11,
+                    goal_width=1800.0)  # fmt: skip
+    SimMatch(duration_s=300.0, seed=7, params=p).write(log)
+    dist = tmp / "SIMULATED-blue.npz"
+    run("distribution", str(log), "--team", "blue", "--preset", "ssl-div-a",
+        "--out", str(dist), "--png", str(OUT / "tour_distribution.png"), "--quiet")  # fmt: skip
+    plan = tmp / "plan.json"
+    run("optimize", "--preset", "ssl-div-a", "--cameras", "4", "--height", "6000",
+        "--camera", "BFS-U3-51S5C-C-f4.5", "--truss=-6000,-2500,6000,-2500",
+        "--truss=-6000,2500,6000,2500", "--forbid=-1000,-4500,1000,4500",
+        "--distribution", str(dist), "--out", str(plan), "--quiet")  # fmt: skip
+    for layer in ("distribution", "coverage"):
+        picture = OUT / f"tour_window_{layer}.png"
+        run("gui", "--layout", str(plan), "--distribution", str(dist), "--layer", layer,
+            "--size", "1280x720", "--screenshot", str(picture))  # fmt: skip
+    sheet = tmp / "sheet.png"
+    run("sheet", str(plan), "--distribution", str(dist), "--out", str(sheet))
+    shutil.copy(sheet, OUT / "tour_crew_sheet.png")
 
 
 if __name__ == "__main__":
