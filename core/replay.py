@@ -26,6 +26,7 @@ from camplan.core.logs.referee import BLUE, YELLOW, no_running_time
 from camplan.core.logs.sampling import LoadProgress, LogSummary, OccupancyOptions, read_log_steps
 from camplan.core.model.constraints import Constraints, Parametrisation, step_scale
 from camplan.core.model.scenario import Scenario
+from camplan.core.records import CompassPass, DescentStage, GridSearched, Ranked
 from camplan.core.search.compass import compass_search, halving
 from camplan.core.vision.views import camera_inputs, optics_list, view_report
 
@@ -756,16 +757,13 @@ def rank_and_polish(
     descent, within its trust region of the ranked layout). ``cancel`` (a
     threading.Event), once set, stops the ranking and the polish at the next replay or
     iteration: the best layout so far is returned, ``polish["cancelled"]`` True.
-    ``on_stage`` is called as the search goes (a dict each time, with ``"cameras"`` and
-    ``"optics"``: the layout it is at, in the ranked restart's order): once the restarts are
-    ranked (``{"stage": "ranked", "layouts", "lost_share", "words"}``, the best's share
-    and :func:`ranked_words` of them), after
-    every pass of the compass search over the coordinates (``{"stage": "compass",
-    "step_mm", "lost_share", "evaluations", "max_evaluations"}``, the step the pass used)
-    and with each stage
-    of the descent as it ends (:func:`optimize_loss`'s stage dicts); with a mounting grid,
-    once the search on it ends (``{"stage": "grid", "grid_mm", "evaluations",
-    "lost_share_snapped", "lost_share_after"}``).
+    ``on_stage`` is called as the search goes, with a record of :mod:`camplan.core.records`
+    each time (its ``cameras`` and ``optics``: the layout it is at, in the ranked restart's
+    order): a :class:`~camplan.core.records.Ranked` once the restarts are ranked, a
+    :class:`~camplan.core.records.CompassPass` after every pass of the compass search over
+    the coordinates, a :class:`~camplan.core.records.DescentStage` as each stage of the
+    descent ends, and with a mounting grid a
+    :class:`~camplan.core.records.GridSearched` once the search on it ends.
 
     ``mirror`` (default): the restarts are ranked on ``data``, and the polish (compass,
     descent, the grid's search) searches on its :func:`mirrored` samples, so that what a
@@ -849,9 +847,9 @@ def rank_and_polish(
     ranked.sort(key=lambda c: (c["coverage_holes"], c["lost_share"], c["objective"]))
     best = ranked[0]
     if on_stage is not None:
-        on_stage({"stage": "ranked", "layouts": len(ranked), "lost_share": best["lost_share"],
-                  "words": ranked_words(ranked), "cameras": best["cameras"].copy(),
-                  "optics": list(best["optics"])})  # fmt: skip
+        on_stage(Ranked(layouts=len(ranked), lost_share=float(best["lost_share"]),
+                        words=ranked_words(ranked), cameras=best["cameras"].copy(),
+                        optics=tuple(best["optics"])))  # fmt: skip
     base = best["cameras"].copy()
     opt_best = best["optics"]
     free = ~np.asarray(result.fixed, bool) if len(result.fixed) == n else np.ones(n, bool)
@@ -886,8 +884,8 @@ def rank_and_polish(
                 record["grid_search"] = {"evaluations": evals, "lost_share_snapped": float(cur[1]),
                                          "lost_share_after": float(lost)}  # fmt: skip
                 if on_stage is not None:
-                    on_stage({"stage": "grid", "grid_mm": float(cons.snap), **record["grid_search"],
-                              "cameras": cams.copy(), "optics": list(opt_best)})  # fmt: skip
+                    on_stage(GridSearched(grid_mm=float(cons.snap), **record["grid_search"],
+                                          cameras=cams.copy(), optics=tuple(opt_best)))  # fmt: skip
         active = param.active(param.variables(cams))
         order = _order(cams, int((~free).sum()))
         remap = {int(old): new for new, old in enumerate(order)}
@@ -953,9 +951,9 @@ def rank_and_polish(
     def said(event) -> None:  # every pass over the coordinates, as the search goes
         if event[0] == "pass" and on_stage is not None:
             _, step, n_evals, at_score, at = event
-            on_stage({"stage": "compass", "step_mm": step, "lost_share": float(at_score[1]),
-                      "evaluations": n_evals, "max_evaluations": max_evals,
-                      "cameras": param.cameras(at), "optics": list(opt_best)})  # fmt: skip
+            on_stage(CompassPass(step_mm=float(step), lost_share=float(at_score[1]),
+                                 evaluations=int(n_evals), max_evaluations=int(max_evals),
+                                 cameras=param.cameras(at), optics=tuple(opt_best)))  # fmt: skip
 
     from camplan.core.solver import run
 
@@ -1202,8 +1200,8 @@ def optimize_loss(
     lowest exact lost share seen at the end of a stage. ``truss_of``: the truss of every
     camera (the solver's ``Result.truss_of``), else they are dealt out in turn.
     ``cancel`` (a threading.Event), once set, ends the descent at its next iteration
-    with the best layout so far; ``on_stage`` is called with each stage as it ends (its
-    record, with ``"cameras"`` where the stage ended and their ``"optics"``). A
+    with the best layout so far; ``on_stage`` is called with each stage as it ends (a
+    :class:`~camplan.core.records.DescentStage`, with the cameras where it ended). A
     start that loses no sample is returned as it is (nothing to descend). Each line
     search evaluates the smoothed share at most ``line_evals`` times. A stage's layout
     that leaves more of the plan's coverage (at overlap ``coverage_k``) unseen than the
@@ -1242,9 +1240,9 @@ def optimize_loss(
     best_c, (holes0, best_l) = cams.copy(), exact(cams)
     before = best_l
 
-    def report(stage):
+    def report(stage: DescentStage) -> None:
         if on_stage is not None:
-            on_stage({**stage, "optics": list(opt)})
+            on_stage(replace(stage, optics=tuple(opt)))
 
     stages: list = []
     for first in [cams] + [sc.cameras_array(c) for c in (starts or [])]:
@@ -1272,7 +1270,7 @@ def _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages, smoot
     from camplan.core.search import descent
 
     best_c, best_l = None, np.inf
-    for w in widths:
+    for step, w in enumerate(widths, 1):
         if cancel is not None and cancel.is_set():
             break
 
@@ -1293,10 +1291,12 @@ def _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages, smoot
             f, v, its = stop.value
         c = param.cameras(v)
         holes, lost = exact(c)
-        stages.append({"width_mm": w, "smoothed": float(f), "exact": lost, "iterations": its,
-                       "coverage_holes": holes})  # fmt: skip
-        if on_stage is not None:  # the record, and the stage's cameras to show them
-            on_stage({**stages[-1], "cameras": c.copy()})
+        stage = DescentStage(width_mm=w, smoothed=float(f), exact=lost, iterations=its,
+                             coverage_holes=holes, step=step, steps=len(widths),
+                             cameras=c.copy())  # fmt: skip
+        stages.append(stage.record())
+        if on_stage is not None:  # the stage, with its cameras to show them
+            on_stage(stage)
         if holes <= max_holes and lost < best_l:
             best_c, best_l = c.copy(), lost
     return best_c, best_l

@@ -9,6 +9,7 @@ cancellation point (through the ``threading.Event`` given as ``cancel``).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import threading
 from collections.abc import Generator, Iterable
@@ -28,6 +29,7 @@ from camplan.core.model.field import preset as field_preset
 from camplan.core.model.parameters import MAX_CAMERAS, Model, Raster
 from camplan.core.model.scenario import _FIELD_KEYS, _MODEL_KEYS, Scenario
 from camplan.core.plan import Plan, SolverOptions
+from camplan.core.records import Ranked, Searching, SearchStage
 from camplan.core.replay import (
     REPLAY_METHODS,
     REPLAY_RATE_HZ,
@@ -604,10 +606,10 @@ def replay_objective_steps(
 ):
     """:func:`solve_steps`, the logs read at the replay's rate, then
     :func:`replay_objective`; a generator of progress (the solver's, the reading's,
-    ``{"stage": "searching", "method", "samples"}`` as the search starts, then the
-    search's own stages as they end, each with ``"warnings"`` (what reading the logs
-    warned of) and ``"mirrored"`` (its share is of the mirrored samples): see ``on_stage`` of
-    :func:`camplan.core.replay.rank_and_polish`) returning
+    a :class:`~camplan.core.records.Searching` as the search starts, then the search's own
+    stages as they end (:mod:`camplan.core.records`), each with its ``warnings`` (what
+    reading the logs warned of) and ``mirrored`` (its share is of the mirrored samples): see
+    ``on_stage`` of :func:`camplan.core.replay.rank_and_polish`) returning
     (Layout, ReplayChoice or None, the ReplayData read or None).
 
     Cancelled while solving or reading, the E''' optimum so far is returned (no choice,
@@ -634,14 +636,17 @@ def replay_objective_steps(
         raise
     if cancel is not None and cancel.is_set():
         return solved.layout, None, None
-    yield {"stage": "searching", "method": method, "samples": data.samples,
-           "warnings": list(data.warnings), "mirrored": bool(mirror)}  # fmt: skip
-    warned = list(data.warnings)
+    warned = tuple(data.warnings)
+    yield Searching(method=method, samples=int(data.samples), warnings=warned,
+                    mirrored=bool(mirror))  # fmt: skip
 
     def search(on_stage, stop):  # every stage says the warnings (a reader may drop some)
-        def told(st):  # and whether its share is of the mirrored samples (not the ranking's)
-            on_stage({**st, "warnings": warned,
-                      "mirrored": bool(mirror) and st.get("stage") != "ranked"})  # fmt: skip
+        def told(st: SearchStage) -> None:  # and whether its share is of the mirrored
+            on_stage(
+                dataclasses.replace(  # samples (not the ranking's)
+                    st, warnings=warned, mirrored=bool(mirror) and not isinstance(st, Ranked)
+                )
+            )
 
         return replay_objective(plan, solved, data, logs, method, cancel=stop, on_stage=told,
                                 mirror=mirror)  # fmt: skip

@@ -4,6 +4,7 @@ plan, run by :class:`~camplan.gui.worker.Worker`."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -12,9 +13,9 @@ from PySide6.QtWidgets import QFileDialog, QMessageBox
 from camplan.core import Distribution, usecases
 from camplan.core.errors import CamplanError
 from camplan.core.logs.samplecache import SampleCache
-from camplan.core.logs.sampling import OccupancyOptions, read_log_steps
+from camplan.core.logs.sampling import LoadProgress, OccupancyOptions, read_log_steps
+from camplan.core.records import SearchStage
 from camplan.core.replay import (
-    SMOOTH_WIDTHS_MM,
     current_words,
     descent_words,
     grid_words,
@@ -22,7 +23,7 @@ from camplan.core.replay import (
     ranked_words,
 )
 from camplan.core.solver import Progress, camera_order
-from camplan.core.words import mm
+from camplan.core.words import mm, search_note
 from camplan.gui.worker import Worker
 
 
@@ -96,8 +97,8 @@ class JobsMixin:
         self._save_params()
         self._start("optimise", make, self._optimise_progress, self._optimise_done)
 
-    def _optimise_progress(self, item) -> None:
-        p, values, best = item
+    def _optimise_progress(self, item: Charted) -> None:
+        p, values, best = item.progress, item.values, item.best
         k = min(len(values), len(best))
         self.optimise.set_points(values[:k], best[:k])
         self.optimise.progress.setValue(_restarts_done(p))
@@ -319,42 +320,39 @@ class JobsMixin:
 
     def _replay_optimise_progress(self, p) -> None:
         panel = self.replay_panel
-        if isinstance(p, tuple):  # the E''' solve: its chart and live cameras, as Optimise's
+        if isinstance(p, Charted):  # the E''' solve: its chart and live cameras, as Optimise's
             self._optimise_progress(p)
-            self._solve_history = p[1:]
-            p = p[0]
+            self._solve_history = (p.values, p.best)
             panel.note.setText(
-                f"Optimising E''': {p.completed} of {p.restarts} restarts done, "
-                f"best {p.best_value:.4f} mm"
+                f"Optimising E''': {p.progress.completed} of {p.progress.restarts} restarts "
+                f"done, best {p.progress.best_value:.4f} mm"
             )
             self.statusBar().showMessage(panel.note.text())
             return
         self._draw_solve_history()
-        if hasattr(p, "bytes_read"):
+        if isinstance(p, LoadProgress):
             self._replay_progress(p)
             panel.note.setText("Reading the logs…")
-        else:
-            if "warnings" in p:  # what reading warned of: said with every stage
-                self._search_warnings = list(p["warnings"])
-            frac, text = _search_stage(p)
+        elif isinstance(p, SearchStage):
+            self._search_warnings = list(p.warnings)  # what reading warned of: every stage says it
+            frac, text = search_note(p)
             if frac is not None:
                 panel.progress.setValue(int(1000 * frac))
             warned = self._search_warnings
             panel.note.setText(text + ("\n" + _read_with_warnings(warned) if warned else ""))
-            if "cameras" in p:  # where the search is: the cameras move on the field
-                lost = next((p[k] for k in ("lost_share_after", "exact", "lost_share") if k in p),
-                            None)  # fmt: skip
+            if p.cameras is not None:  # where the search is: the cameras move on the field
+                lost = p.drawn_share
                 if lost is not None:  # the header says what the drawn layout loses
-                    of = " of the samples mirrored" if p.get("mirrored") else ""
+                    of = " of the samples mirrored" if p.mirrored else ""
                     self.value_label.setText(
                         f"Lost share {100 * lost:.2f} %{of} for the layout drawn "
                         f"(searching on the replay; E''' when it ends)"
                     )
-                cams = np.asarray(p["cameras"])
+                cams = np.asarray(p.cameras)
                 n_fixed = int(self.doc.fixed.sum()) if len(self.doc.fixed) else 0
                 order = camera_order(cams, n_fixed)  # numbered as the result will be
                 cams = cams[order]
-                optics = [p["optics"][i] for i in order] if p.get("optics") else None
+                optics = [p.optics[i] for i in order] if p.optics else None
                 flags = np.arange(len(cams)) < n_fixed
                 self.view.setCameras(cams, flags, list(range(1, len(cams) + 1)))
                 self.refresh_views(cams, optics)
@@ -599,54 +597,19 @@ def _read_with_warnings(warnings: list) -> str:
     return f"Read with {len(warnings)} warning(s): " + "; ".join(warnings)
 
 
-def _search_stage(p: dict) -> tuple[float | None, str]:
-    """What the window says of one stage of the search on the replay: (the progress bar's
-    fraction or None, the note)."""
-    stage = p.get("stage")
-    if stage == "searching":  # it starts
-        how = "compass search" if p["method"] == "compass" else "smoothed descent"
-        on = " on them mirrored" if p.get("mirrored") else ""
-        return 0.0, f"Ranking the restarts on {p['samples']} samples, then the {how}{on}…"
-    frac, text = _stage_words(p)
-    if p.get("mirrored") and text.endswith("…"):
-        text = text[:-1] + " (samples mirrored)…"
-    return frac, text
+@dataclass(frozen=True)
+class Charted:
+    """A solver's progress record with the chart so far: every iteration's objective and
+    the best so far (lists that only grow; the window reads a prefix of them)."""
 
-
-def _stage_words(p: dict) -> tuple[float | None, str]:
-    stage = p.get("stage")
-    if stage == "ranked":
-        return 0.0, (
-            f"Ranked {p['words']}: the best loses "
-            f"{100 * p['lost_share']:.2f} % of samples. Polishing it…"
-        )
-    if stage == "compass":
-        return min(1.0, p["evaluations"] / max(p["max_evaluations"], 1)), (
-            f"Compass search: {100 * p['lost_share']:.2f} % lost after {p['evaluations']} "
-            f"replays (step {p['step_mm']:g} mm)…"
-        )
-    if stage == "grid":
-        return 1.0, (
-            f"On the {p['grid_mm']:g} mm mounting grid: {100 * p['lost_share_snapped']:.2f} % "
-            f"lost once snapped, {100 * p['lost_share_after']:.2f} % after "
-            f"{p['evaluations']} replays on it…"
-        )
-    if "width_mm" in p:  # a stage of the smoothed descent
-        widths = list(SMOOTH_WIDTHS_MM)
-        frac = (widths.index(p["width_mm"]) + 1) / len(widths) if p["width_mm"] in widths else None
-        holes = f", {p['coverage_holes']} coverage holes" if p.get("coverage_holes") else ""
-        its = f"{p['iterations']} iteration" + ("" if p["iterations"] == 1 else "s")
-        return frac, (
-            f"Smoothed descent: {100 * p['exact']:.2f} % lost at width {p['width_mm']:g} mm "
-            f"({its}{holes})…"
-        )
-    return None, "Searching on the replay…"
+    progress: Progress
+    values: list
+    best: list
 
 
 def _with_history(gen):
-    """Wrap a solver generator: yield (progress, all values so far, all best so far)
-    for the solver's progress records, and any other record (a log's reading, a stage of
-    a search) as it is.
+    """Wrap a solver generator: yield a :class:`Charted` for each of the solver's progress
+    records, and any other record (a log's reading, a stage of a search) as it is.
 
     The worker forwards only the latest record to the window, so the records carry the
     whole history (lists that only grow; the window reads a prefix of them).
@@ -661,11 +624,11 @@ def _with_history(gen):
             yield p
             continue
         if p.ended:  # not an iteration: the bar and the text, no point on the curve
-            yield p, values, best
+            yield Charted(p, values, best)
             continue
         values.append(p.value)
         best.append(p.best_value)
-        yield p, values, best
+        yield Charted(p, values, best)
 
 
 def _scan(paths, cancel):

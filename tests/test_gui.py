@@ -96,7 +96,7 @@ def test_cancel_keeps_the_best_so_far(qtbot, win):
     win.start_optimise()
     w = win.worker
     ended = []
-    w.sigProgress.connect(lambda item: ended.append(item[0].completed))
+    w.sigProgress.connect(lambda item: ended.append(item.progress.completed))
     # cancel once a restart has run to its end (restarts may run side by side)
     qtbot.waitUntil(lambda: bool(ended) and ended[-1] >= 1, timeout=30_000)
     win.cancel_job()
@@ -449,10 +449,14 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     polished by the chosen method, as the core does it for the same plan; the layout
     applied (feasible), its replay in the window is the search's figure, undo restores
     the opened layout, and the compass search from there is the core's too."""
+    from dataclasses import replace
+
     from camplan.core import usecases
+    from camplan.core.records import CompassPass, DescentStage, Ranked, SearchStage
     from camplan.core.replay import SMOOTH_WIDTHS_MM
     from camplan.core.solver import run
-    from camplan.gui.jobs import _search_stage
+    from camplan.core.words import search_note
+    from camplan.gui.jobs import Charted
     from tests.simgame import MatchParams, SimMatch
 
     div_a = MatchParams(field_length=12000.0, field_width=9000.0, robots_per_team=11)
@@ -475,7 +479,7 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
         show(p)
         notes.append(win.replay_panel.note.text())
         bests.append(win.optimise.best.text())
-        if isinstance(p, dict) and "cameras" in p:
+        if isinstance(p, SearchStage) and p.cameras is not None:
             headers.append((p, win.value_label.text()))
 
     win._replay_optimise_progress = follow
@@ -484,41 +488,39 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     want, choice, data = run(usecases.replay_objective_steps(plan, [log], 4, "descent", seed=1,
                                                        restarts=3))  # fmt: skip
     # live: the E''' solve's chart, then the ranking and the descent's stages as they end
-    solve_items = [p for p in seen if isinstance(p, tuple)]
-    assert solve_items and len(win.optimise.curve.getData()[0]) == len(solve_items[-1][1])
-    stages = [p for p in seen if isinstance(p, dict)]
-    ranked = {
-        "stage": "ranked",
-        "layouts": 4,  # the 3 restarts and the plan's own layout
-        "lost_share": choice.ranked[0]["lost_share"],
-        "words": "3 restart layouts (and the plan's current layout)",
-    }
+    solve_items = [p for p in seen if isinstance(p, Charted)]
+    assert solve_items and len(win.optimise.curve.getData()[0]) == len(solve_items[-1].values)
+    stages = [p for p in seen if isinstance(p, SearchStage)]
+    ranked = Ranked(
+        layouts=4,  # the 3 restarts and the plan's own layout
+        lost_share=choice.ranked[0]["lost_share"],
+        words="3 restart layouts (and the plan's current layout)",
+    )
     # the worker forwards the latest record at most every 50 ms: the ranking's may be
-    # dropped for the first stage's, but what arrives is the search's own
-    live = ("cameras", "optics", "warnings", "mirrored")  # shown as it goes, not recorded
-    assert all({k: v for k, v in p.items() if k not in live} == ranked
-               for p in stages if p.get("stage") == "ranked")  # fmt: skip
-    assert _search_stage(ranked)[1] == (
+    # dropped for the first stage's, but what arrives is the search's own (the cameras and
+    # optics, shown as it goes, are not compared)
+    assert all(replace(p, warnings=()) == ranked for p in stages if isinstance(p, Ranked))
+    assert search_note(ranked)[1] == (
         "Ranked 3 restart layouts (and the plan's current layout): the best loses "
-        f"{100 * ranked['lost_share']:.2f} % of "
+        f"{100 * ranked.lost_share:.2f} % of "
         "samples. Polishing it…"
     )
-    last = [p for p in stages if "width_mm" in p][-1]  # throttled: the last always arrives
-    record = {k: v for k, v in last.items() if k not in live}
-    assert record == choice.polish["stages"][-1]
-    assert last["width_mm"] == SMOOTH_WIDTHS_MM[-1] == 25.0
+    last = [p for p in stages if isinstance(p, DescentStage)][-1]  # the last always arrives
+    assert last.record() == choice.polish["stages"][-1]
+    assert last.width_mm == SMOOTH_WIDTHS_MM[-1] == 25.0
+    assert (last.step, last.steps) == (4, 4) and search_note(last)[0] == 1.0
     # the header gives the drawn layout's share, saying when it is the mirrored samples'
     p, text = headers[-1]
     assert p is last and text.startswith(
-        f"Lost share {100 * last['exact']:.2f} % of the samples mirrored for the layout drawn"
+        f"Lost share {100 * last.exact:.2f} % of the samples mirrored for the layout drawn"
     )
     for p, text in headers:
-        assert ("of the samples mirrored" in text) == (p.get("stage") != "ranked")
-    assert any(f"Smoothed descent: {100 * last['exact']:.2f} % lost at width 25 mm" in t
+        assert ("of the samples mirrored" in text) == (not isinstance(p, Ranked))
+    assert any(f"Smoothed descent: {100 * last.exact:.2f} % lost at width 25 mm" in t
                for t in notes)  # fmt: skip
     # the solve's end: its bar full and its best said, before the search's end
     assert win.optimise.progress.value() == 1000
-    best_solved = min(solve_items[-1][2])
+    best_solved = min(solve_items[-1].best)
     assert f"Best objective: {best_solved:.4f} mm; now the search on the replay (Replay tab)" in (
         bests
     )
@@ -557,15 +559,15 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     assert win.last_replay_choice.polish["method"] == "compass"
     assert win.last_replay_choice.lost_share == choice.lost_share
     assert "compass search (" in win.replay_panel.note.text()
-    passes = [p for p in seen if isinstance(p, dict) and p.get("stage") == "compass"]
-    assert passes and passes[-1]["evaluations"] == choice.polish["evaluations"]
-    assert passes[-1]["max_evaluations"] == 300
-    assert any(f"Compass search: {100 * passes[-1]['lost_share']:.2f} % lost after "
-               f"{passes[-1]['evaluations']} replays" in t for t in notes)  # fmt: skip
-    assert _search_stage(passes[-1])[0] == passes[-1]["evaluations"] / 300
+    passes = [p for p in seen if isinstance(p, CompassPass)]
+    assert passes and passes[-1].evaluations == choice.polish["evaluations"]
+    assert passes[-1].max_evaluations == 300
+    assert any(f"Compass search: {100 * passes[-1].lost_share:.2f} % lost after "
+               f"{passes[-1].evaluations} replays" in t for t in notes)  # fmt: skip
+    assert search_note(passes[-1])[0] == passes[-1].evaluations / 300
     _feasible_on_trusses(d)
     # the search with the samples mirrored (the default, as in the core), then without
-    assert passes[-1]["mirrored"] is True and "(samples mirrored)…" in _search_stage(passes[-1])[1]
+    assert passes[-1].mirrored is True and "(samples mirrored)…" in search_note(passes[-1])[1]
     assert win.last_replay_choice.polish["searched"] == choice.polish["searched"]
     assert "searched with the samples mirrored (" in win.replay_panel.note.text()
     win.replay_panel.mirror.setChecked(False)
@@ -580,7 +582,7 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     assert got.polish["mirrored"] is False and got.lost_share == choice.lost_share
     assert got.polish["evaluations"] == choice.polish["evaluations"]
     assert "mirrored" not in win.replay_panel.note.text()
-    assert all(not p.get("mirrored") for p in seen if isinstance(p, dict))
+    assert all(not p.mirrored for p in seen if isinstance(p, SearchStage))
     _feasible_on_trusses(d)
 
 
@@ -591,6 +593,7 @@ def test_the_search_on_the_replay_moves_the_cameras_live_and_a_failure_puts_them
     a stage leaves the plan's cameras drawn (and the plan unchanged), not the stage's."""
     from camplan.core import usecases
     from camplan.core.errors import CamplanError
+    from camplan.core.records import Ranked, SearchStage
     from camplan.core.solver import camera_order
     from tests.simgame import SimMatch
 
@@ -602,9 +605,9 @@ def test_the_search_on_the_replay_moves_the_cameras_live_and_a_failure_puts_them
                 mirror=True):  # fmt: skip
         def stage(st):
             on_stage(st)
-            if st.get("stage") == "ranked":
-                drawn.append(st["cameras"].copy())
-                losses.append(st["lost_share"])
+            if isinstance(st, Ranked):
+                drawn.append(st.cameras.copy())
+                losses.append(st.lost_share)
                 raise CamplanError("the search broke after the ranking")
 
         return real(plan, solved, data, logs, method, cancel=cancel, on_stage=stage,
@@ -622,7 +625,7 @@ def test_the_search_on_the_replay_moves_the_cameras_live_and_a_failure_puts_them
 
     def follow(p):
         show(p)
-        if isinstance(p, dict) and "cameras" in p:
+        if isinstance(p, SearchStage) and p.cameras is not None:
             shown.append([(m.pos().x(), m.pos().y()) for m in win.view.markers])
             headers.append(win.value_label.text())
 
@@ -646,6 +649,7 @@ def test_the_replay_tab_says_what_reading_warned_of_and_when_a_job_stopped(qtbot
     a log that cannot be replayed is refused before any restart is solved, and the tab
     says it stopped instead of showing the last progress."""
     from camplan.core import usecases
+    from camplan.core.records import SearchStage
     from tests.simgame import SimMatch
 
     log = str(SimMatch(duration_s=5.0, seed=2).write(tmp_path / "b.log"))
@@ -664,7 +668,7 @@ def test_the_replay_tab_says_what_reading_warned_of_and_when_a_job_stopped(qtbot
 
     def follow(p):
         show(p)
-        if isinstance(p, dict):
+        if isinstance(p, SearchStage):
             notes.append(win.replay_panel.note.text())
 
     win._replay_optimise_progress = follow
@@ -1292,24 +1296,51 @@ def test_aim_checkbox_and_the_window_optimise_equal_the_core(qtbot, win):
 
 
 def test_the_search_stage_notes_name_their_figures():
-    """The Replay tab's note for each kind of stage the core reports (values as given)."""
-    from camplan.gui.jobs import _search_stage
+    """The Replay tab's note for each kind of stage the core reports (values as given),
+    from the one wording module both front ends use."""
+    from dataclasses import replace
 
-    grid = {"stage": "grid", "grid_mm": 250.0, "evaluations": 21}
-    frac, text = _search_stage({**grid, "lost_share_snapped": 0.00391, "lost_share_after": 0.00349})
-    assert frac == 1.0
+    from camplan.core.records import (
+        CompassPass,
+        DescentStage,
+        GridSearched,
+        Ranked,
+        Searching,
+        SearchStage,
+    )
+    from camplan.core.words import search_line, search_note
+
+    grid = GridSearched(grid_mm=250.0, evaluations=21, lost_share_snapped=0.00391,
+                        lost_share_after=0.00349)  # fmt: skip
+    frac, text = search_note(grid)
+    assert frac == 1.0 and grid.drawn_share == 0.00349
     assert text == ("On the 250 mm mounting grid: 0.39 % lost once snapped, 0.35 % after 21 "
                     "replays on it…")  # fmt: skip
-    stage = {"width_mm": 50.0, "exact": 0.0052, "iterations": 1, "smoothed": 0.005,
-             "coverage_holes": 2}  # fmt: skip
-    frac, text = _search_stage(stage)
+    stage = DescentStage(width_mm=50.0, exact=0.0052, iterations=1, smoothed=0.005,
+                         coverage_holes=2, step=3, steps=4)  # fmt: skip
+    frac, text = search_note(stage)
     assert frac == 3 / 4  # the third of the four widths
     assert text == "Smoothed descent: 0.52 % lost at width 50 mm (1 iteration, 2 coverage holes)…"
-    assert _search_stage({**stage, "mirrored": True}) == (
+    assert search_note(replace(stage, mirrored=True)) == (
         frac, "Smoothed descent: 0.52 % lost at width 50 mm (1 iteration, 2 coverage holes) "
         "(samples mirrored)…")  # fmt: skip
-    assert _search_stage({**stage, "width_mm": 12.0})[0] is None  # not a default width
-    assert _search_stage({"stage": "later"}) == (None, "Searching on the replay…")
+    assert stage.record() == {"width_mm": 50.0, "smoothed": 0.005, "exact": 0.0052,
+                              "iterations": 1, "coverage_holes": 2}  # fmt: skip
+    compass = CompassPass(step_mm=100.0, lost_share=0.012, evaluations=30, max_evaluations=300)
+    assert search_note(compass) == (0.1, "Compass search: 1.20 % lost after 30 replays "
+                                         "(step 100 mm)…")  # fmt: skip
+    assert search_line(compass) == "replay compass: step 100 mm, lost share 1.20 % (30 replays)"
+    ranked = Ranked(layouts=4, lost_share=0.02, words="3 restart layouts")
+    assert search_note(ranked) == (0.0, "Ranked 3 restart layouts: the best loses 2.00 % of "
+                                        "samples. Polishing it…")  # fmt: skip
+    assert search_line(ranked) == "replay: 3 restart layouts ranked, the best loses 2.00 %"
+    assert search_line(ranked, mirror=True).endswith("with the samples mirrored (the shares "
+                                                     "of its steps are of those)")  # fmt: skip
+    start = Searching(method="descent", samples=900, mirrored=True)
+    assert search_note(start) == (0.0, "Ranking the restarts on 900 samples, then the smoothed "
+                                       "descent on them mirrored…")  # fmt: skip
+    assert start.drawn_share is None
+    assert search_note(SearchStage()) == (None, "Searching on the replay…")
 
 
 def test_cycles_are_collected_in_the_gui_thread_while_a_window_is_open(qtbot, settings):

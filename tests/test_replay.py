@@ -8,6 +8,7 @@ import pytest
 
 from camplan.core import Scenario
 from camplan.core.model.camera import Lens
+from camplan.core.records import CompassPass, GridSearched, Ranked, SearchStage
 from camplan.core.replay import ReplayData, rank_and_polish, replay, replay_steps, seen_matrix
 from camplan.core.solver import optimize, run
 from camplan.core.vision.views import Optic
@@ -673,8 +674,8 @@ def test_a_layout_that_loses_nothing_is_not_descended_and_stages_are_reported():
     hidden = _data([[0.0, 0.0]], [[(-110.0, 0.0, 150.0), (110.0, 0.0, 150.0)]])
     got = optimize_loss(sc, cams, hidden, widths=(50.0, 12.0), on_stage=seen.append)
     assert got.before == 1.0 and len(seen) == 2
-    live = ("cameras", "optics")  # shown as it goes, not kept in the record
-    assert [{k: v for k, v in p.items() if k not in live} for p in seen] == got.stages
+    assert [p.record() for p in seen] == got.stages  # the cameras: shown, not recorded
+    assert [(p.step, p.steps) for p in seen] == [(1, 2), (2, 2)]
 
 
 def test_ctrl_c_during_the_replay_objective_sets_its_cancel_event():
@@ -833,32 +834,31 @@ def test_the_replay_searches_report_their_progress(match_data):
     seen: list = []
     comp = rank_and_polish(sc, res, match_data, max_evals=40, on_stage=seen.append,
                            mirror=False)  # fmt: skip
-    cams = [p.pop("cameras") for p in seen]
-    assert all(len(p.pop("optics")) == 2 for p in seen)
-    assert seen[0] == {"stage": "ranked", "layouts": 4, "lost_share": comp.ranked[0]["lost_share"],
-                       "words": "4 restart layouts"}  # fmt: skip
-    np.testing.assert_array_equal(cams[0], res.candidates[comp.ranked[0]["restart"]][1])
-    for p, c in zip(seen, cams):
-        assert replay(sc, c, None, match_data).lost_share == p["lost_share"]
+    assert all(len(p.optics) == 2 for p in seen)
+    assert seen[0] == Ranked(layouts=4, lost_share=comp.ranked[0]["lost_share"],
+                             words="4 restart layouts")  # fmt: skip
+    np.testing.assert_array_equal(seen[0].cameras, res.candidates[comp.ranked[0]["restart"]][1])
+    for p in seen:
+        assert replay(sc, p.cameras, None, match_data).lost_share == p.lost_share == p.drawn_share
     passes = seen[1:]
-    assert passes and all(p["stage"] == "compass" for p in passes)
-    assert passes[-1]["lost_share"] == comp.lost_share
-    assert passes[-1]["evaluations"] == comp.polish["evaluations"]
-    shares = [p["lost_share"] for p in passes]
+    assert passes and all(isinstance(p, CompassPass) for p in passes)
+    assert passes[-1].lost_share == comp.lost_share
+    assert passes[-1].evaluations == comp.polish["evaluations"]
+    shares = [p.lost_share for p in passes]
     assert shares == sorted(shares, reverse=True)
-    before = [seen[0]["lost_share"]] + shares[:-1]  # the share each pass started from
+    before = [seen[0].lost_share] + shares[:-1]  # the share each pass started from
     for i, (a, b) in enumerate(zip(passes, passes[1:])):
-        assert b["step_mm"] in (a["step_mm"], a["step_mm"] / 2)
-        if b["step_mm"] < a["step_mm"]:  # halved: the pass before moved nothing
-            assert a["lost_share"] == before[i]
+        assert b.step_mm in (a.step_mm, a.step_mm / 2)
+        if b.step_mm < a.step_mm:  # halved: the pass before moved nothing
+            assert a.lost_share == before[i]
     seen.clear()
     got = rank_and_polish(sc, res, match_data, polish="descent", on_stage=seen.append,
                           mirror=False)  # fmt: skip
-    cams = [p.pop("cameras") for p in seen]
-    assert all(len(p.pop("optics")) == 2 for p in seen)
-    assert seen[0]["stage"] == "ranked" and seen[1:] == got.polish["stages"]
-    for p, c in zip(seen[1:], cams[1:]):
-        assert replay(sc, c, None, match_data).lost_share == p["exact"]
+    assert all(len(p.optics) == 2 for p in seen)
+    assert isinstance(seen[0], Ranked)
+    assert [p.record() for p in seen[1:]] == got.polish["stages"]
+    for p in seen[1:]:
+        assert replay(sc, p.cameras, None, match_data).lost_share == p.exact
 
 
 @pytest.mark.slow
@@ -929,39 +929,39 @@ def test_the_replay_objective_steps_report_the_search_as_it_goes(tmp_path):
         except StopIteration as stop:
             layout, choice, data = stop.value
             break
-    kinds = [p["stage"] for p in items if isinstance(p, dict)]
+    kinds = [p.kind for p in items if isinstance(p, SearchStage)]
     assert kinds[0] == "searching" and kinds[1] == "ranked" and set(kinds[2:]) == {"compass"}
     assert isinstance(items[0], Progress)
-    passes = [p for p in items if isinstance(p, dict) and p["stage"] == "compass"]
-    assert passes[-1]["evaluations"] == choice.polish["evaluations"]
+    passes = [p for p in items if isinstance(p, CompassPass)]
+    assert passes[-1].evaluations == choice.polish["evaluations"]
     # the passes' shares are of the samples searched (mirrored, as each stage says)
-    assert all(p["mirrored"] is True for p in passes)
-    assert passes[-1]["lost_share"] == choice.polish["searched"]["lost_share_after"]
+    assert all(p.mirrored is True for p in passes)
+    assert passes[-1].lost_share == choice.polish["searched"]["lost_share_after"]
     solved = usecases.solve(plan, 2, seed=0, restarts=3)
     want, wchoice = usecases.replay_objective(plan, solved, data, [log], "compass")
     np.testing.assert_array_equal(layout.cameras, want.cameras)
     assert wchoice.lost_share == choice.lost_share
 
     def broken(on_stage, stop):
-        on_stage({"stage": "ranked"})
+        on_stage(SearchStage())
         raise ValueError("inside the search")
 
     g = usecases._reporting(broken, None)
-    assert next(g) == {"stage": "ranked"}
+    assert next(g) == SearchStage()
     with pytest.raises(ValueError, match="inside the search"):
         next(g)
     ended = threading.Event()
 
     def endless(on_stage, stop):
         while not stop.is_set():
-            on_stage({"stage": "compass"})
+            on_stage(SearchStage())
             stop_wait = threading.Event()
             stop_wait.wait(0.01)
         ended.set()
         return "stopped"
 
     g = usecases._reporting(endless, threading.Event())
-    assert next(g) == {"stage": "compass"}
+    assert next(g) == SearchStage()
     g.close()  # the reader goes away: the search is told, and waited for
     assert ended.is_set()
 
@@ -1179,10 +1179,10 @@ def test_the_search_on_the_grid_ends_where_no_grid_step_helps(match_data):
         after = got.polish["searched"]["lost_share_after"]
         assert grid["lost_share_after"] == after <= grid["lost_share_snapped"]
         told = seen[-1]  # the last stage reported: the search on the grid
-        assert told["stage"] == "grid" and told["grid_mm"] == 250.0
-        assert {k: told[k] for k in grid} == grid
-        assert replay(sc, told["cameras"], None, srch).lost_share == after
-        assert replay(sc, told["cameras"], None, match_data).lost_share == got.lost_share
+        assert isinstance(told, GridSearched) and told.grid_mm == 250.0
+        assert {k: getattr(told, k) for k in grid} == grid
+        assert replay(sc, told.cameras, None, srch).lost_share == after
+        assert replay(sc, told.cameras, None, match_data).lost_share == got.lost_share
         searched.append(grid["lost_share_after"] < grid["lost_share_snapped"])
         if grid["evaluations"] < GRID_MAX_EVALS:
             for i in range(len(got.cameras)):
@@ -1310,10 +1310,10 @@ def test_the_searches_search_on_mirrored_samples_and_report_the_logs_own(match_d
     assert rec["searched"]["lost_share_before"] == replay(sc, ranked_best, None, srch).lost_share
     assert rec["lost_share_after"] == got.lost_share
     assert got.lost_share == replay(sc, got.cameras, None, match_data).lost_share
-    passes = [p for p in seen if p["stage"] == "compass"]
+    passes = [p for p in seen if isinstance(p, CompassPass)]
     for p in passes:
-        assert p["lost_share"] == replay(sc, p["cameras"], None, srch).lost_share
-    assert passes[-1]["lost_share"] == rec["searched"]["lost_share_after"]
+        assert p.lost_share == replay(sc, p.cameras, None, srch).lost_share
+    assert passes[-1].lost_share == rec["searched"]["lost_share_after"]
     assert rec["searched"]["lost_share_after"] <= rec["searched"]["lost_share_before"]
     plain = rank_and_polish(sc, res, match_data, max_evals=40, mirror=False)
     assert plain.polish["mirrored"] is False and "searched" not in plain.polish
@@ -1335,7 +1335,7 @@ def test_the_searches_search_on_mirrored_samples_and_report_the_logs_own(match_d
     assert fitted and all(np.array_equal(b, want, equal_nan=True) for b in fitted)
     judged = rp.mirrored(match_data, 4)
     for st in stages:
-        assert st["exact"] == replay(sc, st["cameras"], None, judged).lost_share
+        assert st.exact == replay(sc, st.cameras, None, judged).lost_share
     assert r.before == replay(sc, start, None, judged).lost_share
     assert r.lost_share == replay(sc, r.cameras, None, judged).lost_share
 

@@ -35,7 +35,7 @@ from camplan.core.cli.reports import (
 from camplan.core.errors import CamplanError
 from camplan.core.model.distribution import Distribution, grid_csv
 from camplan.core.model.scenario import Scenario
-from camplan.core.words import COVERAGE_HINT, mm, plural
+from camplan.core.words import COVERAGE_HINT, mm, plural, search_line
 
 if TYPE_CHECKING:  # imported where used: a command that reads logs starts without them
     from camplan.core.io.layout import Layout
@@ -200,27 +200,7 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, int]:
     cancel = threading.Event()
 
     def stage(st):
-        kind = st.get("stage")
-        if kind == "ranked":
-            line = (f"replay: {st['words']} ranked, the best loses "
-                    f"{100 * st['lost_share']:.2f} %")  # fmt: skip
-            if mirror:
-                line += ("; the search goes on with the samples mirrored (the shares of "
-                         "its steps are of those)")  # fmt: skip
-        elif kind == "grid":
-            line = (f"replay grid: {100 * st['lost_share_snapped']:.2f} % lost once snapped to "
-                    f"the {st['grid_mm']:g} mm grid, {100 * st['lost_share_after']:.2f} % after "
-                    f"{st['evaluations']} replays on it")  # fmt: skip
-        elif kind == "compass":
-            line = (f"replay compass: step {st['step_mm']:g} mm, lost share "
-                    f"{100 * st['lost_share']:.2f} % ({st['evaluations']} replays)")  # fmt: skip
-        else:
-            line = (
-                f"replay descent: width {st['width_mm']:g} mm, smoothed share "
-                f"{100 * st['smoothed']:.2f} %, exact {100 * st['exact']:.2f} % "
-                f"({st['iterations']} iterations)"
-            )
-        printer.done(line)
+        printer.done(search_line(st, mirror))
 
     with _ctrl_c_cancels(cancel) as hit:
         out, choice = usecases.replay_objective(plan, solved, data, args.replay_log, method,
