@@ -502,12 +502,7 @@ class _PoseParam:
             self.angle_of, v[self.m :], self.lo[self.m :], self.hi[self.m :]
         ):
             if val <= lo or val >= hi:
-                out.append(
-                    Finding(
-                        f"camera {{0}}: {name} at the end of its range ({val / ANGLE_UNITS:g} deg)",
-                        i,
-                    )
-                )
+                out.append(Finding("angle-limit", i, measure=val / ANGLE_UNITS, detail=name))
         return out
 
     def snap(self, cams):

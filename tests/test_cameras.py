@@ -517,6 +517,15 @@ def test_constraint_findings_carry_the_cameras_they_name():
     assert json.loads(json.dumps(found)) == [str(f) for f in found]
     back = pickle.loads(pickle.dumps(spacing))
     assert isinstance(back, Finding) and back == spacing and back.cameras == (1, 2)
+    assert (back.constraint, back.measure, back.limit) == ("too-close", 500.0, 1000.0)
+    # the findings are data: the constraint, its index, the measure; words made from them
+    kinds = {(f.constraint, f.cameras, f.index): f.measure for f in found}
+    assert kinds == {
+        ("off-trusses", (0,), None): pytest.approx(10.0),
+        ("in-forbidden-zone", (0,), 0): None,
+        ("off-trusses", (1,), None): pytest.approx(300.0),
+        ("too-close", (1, 2), None): pytest.approx(500.0),
+    }
     # a number in the words that is not a camera stays put ("truss 1", "zone 1")
-    far = Finding("camera {0} at the end of truss 1", 4).renumbered({4: 0})
-    assert far == "camera 1 at the end of truss 1"
+    far = Finding("truss-end", 4, index=0, detail="end").renumbered({4: 0})
+    assert far == "camera 1 at the end of truss 1" and far.index == 0

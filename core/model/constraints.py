@@ -19,29 +19,88 @@ import numpy as np
 from camplan.core.errors import ParameterError
 from camplan.core.validate import number, numbers
 
+#: The words of each kind of finding, by its constraint id. ``{0}``, ``{1}``: the cameras'
+#: numbers (1-based); ``{index}``: the truss, region or zone (1-based); ``{measure}``: the
+#: figure measured (mm, or deg for an angle); ``{limit}``: the figure it is held to;
+#: ``{detail}``: which end, side or angle.
+FINDING_WORDS = {
+    # violations: a constraint a layout breaks
+    "off-trusses": "camera {0} is {measure:.0f} mm off the nearest truss",
+    "off-truss": "camera {0} is {measure:.0f} mm off truss {index}",
+    "outside-regions": "camera {0} lies outside every allowed region",
+    "in-forbidden-zone": "camera {0} lies in forbidden zone {index}",
+    "too-close": "cameras {0} and {1} are {measure:.0f} mm apart, less than {limit:g}",
+    # active constraints: where a solved layout is held
+    "truss-end": "camera {0} at the {detail} of truss {index}",
+    "truss-piece-end": (
+        "camera {0} at the {detail} of an allowed piece of truss {index} "
+        "(next to a forbidden zone or region edge)"
+    ),
+    "height-limit": "camera {0} at the {detail} height ({measure:.0f} mm)",
+    "search-range-edge": "camera {0} on the edge of the search range ({detail})",
+    "region-boundary": "camera {0} on the boundary of allowed region {index}",
+    "forbidden-zone-edge": "camera {0} on the edge of forbidden zone {index}",
+    "min-spacing": "cameras {0} and {1} at the minimum spacing",
+    "angle-limit": "camera {0}: {detail} at the end of its range ({measure:g} deg)",
+}
+
 
 class Finding(str):
-    """What a constraint says of a layout, in words (a ``str``: it is written to layout
-    files and printed as it is), with the cameras it names as data: ``cameras`` (0-based,
-    in the order the words name them) and ``renumbered(remap)`` for the same finding after
-    the cameras were put in another order. ``template`` holds the words with ``{0}``,
-    ``{1}`` where the cameras' numbers (1-based) go."""
+    """What a constraint says of a layout, as data: ``constraint`` (a key of
+    :data:`FINDING_WORDS`), the ``cameras`` it names (0-based), the truss, region or zone
+    ``index`` (0-based), the ``measure`` and the ``limit`` it is held to, and a ``detail``
+    (which end, side or angle). Its words are made from those by :data:`FINDING_WORDS`,
+    and it is those words as a ``str`` (written to layout files and printed as they are);
+    ``renumbered(remap)`` is the same finding after the cameras were put in another order.
+    """
 
+    constraint: str
     cameras: tuple[int, ...]
-    template: str
+    index: int | None
+    measure: float | None
+    limit: float | None
+    detail: str | None
 
-    def __new__(cls, template: str, *cameras: SupportsInt) -> Finding:
-        self = super().__new__(cls, template.format(*(int(c) + 1 for c in cameras)))
-        self.cameras = tuple(int(c) for c in cameras)
-        self.template = template
+    def __new__(
+        cls,
+        constraint: str,
+        *cameras: SupportsInt,
+        index: int | None = None,
+        measure: float | None = None,
+        limit: float | None = None,
+        detail: str | None = None,
+    ) -> Finding:
+        nums = tuple(int(c) for c in cameras)
+        words = FINDING_WORDS[constraint].format(
+            *(c + 1 for c in nums),
+            index=None if index is None else int(index) + 1,
+            measure=measure,
+            limit=limit,
+            detail=detail,
+        )
+        self = super().__new__(cls, words)
+        self.constraint = constraint
+        self.cameras = nums
+        self.index = None if index is None else int(index)
+        self.measure = None if measure is None else float(measure)
+        self.limit = None if limit is None else float(limit)
+        self.detail = detail
         return self
+
+    def _fields(self) -> dict:
+        return {"index": self.index, "measure": self.measure, "limit": self.limit,
+                "detail": self.detail}  # fmt: skip
 
     def renumbered(self, remap) -> Finding:
         """The finding with camera ``c`` called ``remap[c]`` (0-based)."""
-        return Finding(self.template, *(remap[c] for c in self.cameras))
+        return Finding(self.constraint, *(remap[c] for c in self.cameras), **self._fields())
 
     def __reduce__(self):  # (pickled as a Finding: a str subclass has no state otherwise)
-        return (Finding, (self.template, *self.cameras))
+        return (_finding, (self.constraint, self.cameras, self._fields()))
+
+
+def _finding(constraint: str, cameras: tuple, fields: dict) -> Finding:
+    return Finding(constraint, *cameras, **fields)
 
 
 @dataclass(frozen=True)
@@ -390,23 +449,18 @@ class Constraints:
             if self.trusses and not (truss_of and truss_of[i] is not None):
                 d = min(float(np.hypot(*(t.at(t.param(p)) - p))) for t in self.trusses)
                 if d > tol:
-                    out.append(Finding(f"camera {{0}} is {d:.0f} mm off the nearest truss", i))
+                    out.append(Finding("off-trusses", i, measure=d))
             if truss_of and truss_of[i] is not None:
                 t = self.trusses[truss_of[i]]
                 q = t.at(t.param(p))
                 if np.hypot(*(q - p)) > tol:
-                    out.append(
-                        Finding(
-                            f"camera {{0}} is {np.hypot(*(q - p)):.0f} mm off truss "
-                            f"{truss_of[i] + 1}",
-                            i,
-                        )
-                    )
+                    off = float(np.hypot(*(q - p)))
+                    out.append(Finding("off-truss", i, index=truss_of[i], measure=off))
             if self.regions and not any(r.contains(p, tol=tol) for r in self.regions):
-                out.append(Finding("camera {0} lies outside every allowed region", i))
+                out.append(Finding("outside-regions", i))
             for k, z in enumerate(self.forbidden):
                 if z.contains(p, tol=-tol):
-                    out.append(Finding(f"camera {{0}} lies in forbidden zone {k + 1}", i))
+                    out.append(Finding("in-forbidden-zone", i, index=k))
         if self.min_spacing:
             for i in range(len(cams)):
                 for j in range(i + 1, len(cams)):
@@ -414,14 +468,7 @@ class Constraints:
                         continue
                     d = float(np.hypot(*(cams[i, :2] - cams[j, :2])))
                     if d < self.min_spacing - tol:
-                        out.append(
-                            Finding(
-                                f"cameras {{0}} and {{1}} are {d:.0f} mm apart, less than "
-                                f"{self.min_spacing:g}",
-                                i,
-                                j,
-                            )
-                        )
+                        out.append(Finding("too-close", i, j, measure=d, limit=self.min_spacing))
         return out
 
 
@@ -567,43 +614,29 @@ class Parametrisation:
             if kind == "t" and (val <= lo + tol or val >= hi - tol):
                 end = "start" if val <= lo + tol else "end"
                 whole = (val <= tol) or (val >= 1 - tol)
-                out.append(
-                    Finding(f"camera {{0}} at the {end} of truss {self.truss_index(i) + 1}", i)
-                    if whole
-                    else Finding(
-                        f"camera {{0}} at the {end} of an allowed piece of truss "
-                        f"{self.truss_index(i) + 1} (next to a forbidden zone or region edge)",
-                        i,
-                    )
-                )
+                kind_t = "truss-end" if whole else "truss-piece-end"
+                out.append(Finding(kind_t, i, index=self.truss_index(i), detail=end))
             elif kind == "z" and (val <= lo + tol or val >= hi - tol):
-                out.append(
-                    Finding(
-                        f"camera {{0}} at the {'lowest' if val <= lo + tol else 'highest'} "
-                        f"height ({val:.0f} mm)",
-                        i,
-                    )
-                )
+                side = "lowest" if val <= lo + tol else "highest"
+                out.append(Finding("height-limit", i, measure=val, detail=side))
             elif kind in "xy" and (val <= lo + tol or val >= hi - tol):
-                out.append(Finding(f"camera {{0}} on the edge of the search range ({kind})", i))
+                out.append(Finding("search-range-edge", i, detail=kind))
         for i in self.free_idx:
             if self.truss_of[i] is not None:
                 continue
             p = cams[i, :2]
             for k, r in enumerate(self.cons.regions):
                 if r.contains(p, tol=1.0) and np.hypot(*(r.nearest_on_boundary(p) - p)) < 1.0:
-                    out.append(
-                        Finding(f"camera {{0}} on the boundary of allowed region {k + 1}", i)
-                    )
+                    out.append(Finding("region-boundary", i, index=k))
             for k, z in enumerate(self.cons.forbidden):
                 if np.hypot(*(z.nearest_on_boundary(p) - p)) < 1.0:
-                    out.append(Finding(f"camera {{0}} on the edge of forbidden zone {k + 1}", i))
+                    out.append(Finding("forbidden-zone-edge", i, index=k))
         s = self.cons.min_spacing
         if s:
             for a in range(len(cams)):
                 for b in range(a + 1, len(cams)):
                     if np.hypot(*(cams[a, :2] - cams[b, :2])) < s + 1.0:
-                        out.append(Finding("cameras {0} and {1} at the minimum spacing", a, b))
+                        out.append(Finding("min-spacing", a, b))
         return out
 
     def snap(self, cams: np.ndarray) -> np.ndarray:
