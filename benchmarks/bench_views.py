@@ -24,7 +24,7 @@ import numpy as np
 
 from camplan.core import Scenario
 from camplan.core.kernels import occlusion as _kernels
-from camplan.core.kernels.convention import columns
+from camplan.core.kernels.convention import Robots, columns
 from camplan.core.model.camera import Orientation, lens_by_name
 from camplan.core.vision.views import Optic, ViewObjective, risk_map_views, view_report
 
@@ -94,10 +94,9 @@ def main() -> None:
         t = median_s(lambda obj=obj: obj(cams), args.repeat)
         rows.append((f"limited view, {name}", t))
         if name == "yaw 90":
-            U, V, AX, TU, TV, LIM, PIX = obj.arrays
 
-            def maps(U=U, V=V, AX=AX, TU=TU, TV=TV, LIM=LIM, PIX=PIX, h=obj.h):
-                _kernels.view_maps(k.xr, k.yr, cx, cy, cz, U, V, AX, TU, TV, LIM, h, PIX)
+            def maps(views=obj.arrays, h=obj.h):
+                _kernels.view_maps(k.xr, k.yr, columns(cams), views, h)
 
             rows.append(("coverage and pixel maps (view_maps)", median_s(maps, args.repeat)))
             t_rep = median_s(lambda o=optics: view_report(sc, cams, o), args.repeat)
@@ -124,16 +123,11 @@ def replay_view(sc, cams, obj, repeat: int) -> float:
     ball = np.column_stack([X.ravel(), Y.ravel()])
     S = len(ball)
     ok = np.ones(S, bool)
-    robots = np.zeros((S, 1, 5))
-    nrob = np.zeros(S, np.int64)
     out = np.empty((len(cams), S), bool)
-    U, V, AX, TU, TV, LIM, _ = obj.arrays
-    cx, cy, cz = columns(cams)
+    cols, crowd = columns(cams), Robots.absent(S)
 
     def run():
-        _kernels.replay_seen(cx, cy, cz, U, V, AX, TU, TV, LIM, ball, ok, robots, nrob,
-                             sc.model.r_R, sc.model.r_B, 75.0, np.full(2, 150.0),
-                             out)  # fmt: skip
+        _kernels.replay_seen(cols, obj.arrays, ball, ok, crowd, sc.model.r_B, out)
 
     return median_s(run, repeat)
 

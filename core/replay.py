@@ -22,6 +22,7 @@ import numpy as np
 from camplan.core import _pool
 from camplan.core.errors import CamplanError, ParameterError
 from camplan.core.kernels import occlusion as _kernels
+from camplan.core.kernels.convention import Robots
 from camplan.core.logs.referee import BLUE, YELLOW, no_running_time
 from camplan.core.logs.sampling import LoadProgress, LogSummary, OccupancyOptions, read_log_steps
 from camplan.core.model.constraints import Constraints, Parametrisation, step_scale
@@ -388,27 +389,12 @@ def seen_matrix(
 ) -> np.ndarray:
     """(S, N) bool: which camera sees the ball at each sample."""
     shape = shape or RobotShape()
-    cams, _, cols, (U, V, AX, TU, TV, LIM, _) = camera_inputs(sc, cameras, optics)
+    cams, _, cols, views = camera_inputs(sc, cameras, optics)
     out = np.zeros((len(cams), data.samples), np.bool_)
     robots = np.ascontiguousarray(data.robots)  # as read: no copy per layout
-    _kernels.replay_seen(
-        *cols,
-        U,
-        V,
-        AX,
-        TU,
-        TV,
-        LIM,
-        np.ascontiguousarray(data.ball),
-        data.ball_ok,
-        robots,
-        data.nrob,
-        sc.model.r_R,
-        sc.model.r_B,
-        shape.front_mm,
-        team_heights(sc, shape),
-        out,
-    )
+    crowd = Robots(robots, data.nrob, sc.model.r_R, shape.front_mm, team_heights(sc, shape))
+    _kernels.replay_seen(cols, views, np.ascontiguousarray(data.ball), data.ball_ok, crowd,
+                         sc.model.r_B, out)  # fmt: skip
     return out.T
 
 
@@ -1009,12 +995,10 @@ SMOOTH_RATE_HZ = 15.0
 
 def in_view(sc: Scenario, cameras, optics, data: ReplayData) -> np.ndarray:
     """(N, S) bool: the ball (known) lies in each camera's view, robots aside."""
-    cams, _, cols, (U, V, AX, TU, TV, LIM, _) = camera_inputs(sc, cameras, optics)
+    cams, _, cols, views = camera_inputs(sc, cameras, optics)
     out = np.zeros((len(cams), data.samples), np.bool_)
-    none = np.zeros(data.samples, np.int64)
-    _kernels.replay_seen(*cols, U, V, AX, TU, TV, LIM, np.ascontiguousarray(data.ball),
-                         data.ball_ok, np.ascontiguousarray(data.robots), none,
-                         sc.model.r_R, sc.model.r_B, 75.0, np.zeros(2), out)  # fmt: skip
+    _kernels.replay_seen(cols, views, np.ascontiguousarray(data.ball), data.ball_ok,
+                         Robots.absent(data.samples), sc.model.r_B, out)  # fmt: skip
     return out
 
 

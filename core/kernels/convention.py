@@ -6,9 +6,19 @@ The numba kernels in :mod:`camplan.core.kernels.occlusion` take plain contiguous
   repeats the last x, and the padded points carry no probability), and its y axis;
 - grids (the distribution, the required-coverage mask) transposed to (ny, nx + pad), so
   that the inner loop runs along x;
-- cameras as three contiguous columns x, y, z;
-- optics as arrays per camera: the image axes u and v and the optical axis (N, 3), the
-  tangents of the half fields of view, a "has a lens" flag and the angle of one pixel.
+- cameras as their three contiguous columns, a :class:`Columns` (x, y, z);
+- optics as a :class:`Views`: arrays per camera of the image axes u and v and the
+  optical axis (N, 3), the tangents of the half fields of view, a "has a lens" flag and
+  the angle of one pixel;
+- the shadow coefficients of :meth:`camplan.core.model.parameters.Model.coefficients` as
+  a :class:`Shadows` (d = A u + B per camera, and their derivatives by its height);
+- the coverage requirement as a :class:`Coverage` (the hole weight of every point, the
+  overlap k and the hole penalty's two prices);
+- the robots a replay checks as a :class:`Robots`; :meth:`Robots.absent` is "no robot in
+  the way" (the view test alone), said so, not a count of zero passed in by hand.
+
+These are named tuples, which numba passes to a kernel as they are: a kernel reads
+``views.TU``, not the fifteenth positional argument.
 
 Grids the kernels return come back in the same (ny, nx + pad) form; :func:`from_kernel`
 turns them into the (nx, ny) form of ``Distribution.p``.
@@ -17,6 +27,7 @@ turns them into the (nx, ny) form of ``Distribution.p``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -56,13 +67,77 @@ def from_kernel(grid: np.ndarray, nx: int) -> np.ndarray:
     return grid[:, :nx].T.copy()
 
 
-def columns(cameras: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+class Columns(NamedTuple):
+    """Cameras as the kernels take them: their x, y and z, each (N,) contiguous (mm)."""
+
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+
+
+class Views(NamedTuple):
+    """Optics as the kernels take them, per camera: the image axes ``U``, ``V`` and the
+    optical axis ``AX`` (N, 3), the tangents ``TU``, ``TV`` of the half fields of view
+    (N,), ``LIM`` whether it has a lens (a limited view) and ``PIX`` the angle of one
+    pixel (1 / the focal length in pixels; NaN without a lens)."""
+
+    U: np.ndarray
+    V: np.ndarray
+    AX: np.ndarray
+    TU: np.ndarray
+    TV: np.ndarray
+    LIM: np.ndarray
+    PIX: np.ndarray
+
+
+class Shadows(NamedTuple):
+    """The occlusion length per camera, d = A u + B for a robot at horizontal distance u
+    (Eqs. 3-8), and the derivatives ``dA``, ``dB`` of A and B by the camera's height."""
+
+    A: np.ndarray
+    B: np.ndarray
+    dA: np.ndarray
+    dB: np.ndarray
+
+
+class Coverage(NamedTuple):
+    """The coverage requirement as the kernels price it: ``RW`` (ny, nx + pad) the hole
+    weight of every point (its share of the raster inside the required area, else 0),
+    ``k`` the cameras each required point needs, ``hole`` the price of a missing camera
+    at a point and ``lam`` the price per mm the point lies outside the nearest view."""
+
+    RW: np.ndarray
+    k: int
+    hole: float
+    lam: float
+
+
+class Robots(NamedTuple):
+    """The robots of a replay: ``xyz`` (S, R, 5) x, y, height (NaN: the team's,
+    ``h_team[colour]``), orientation and colour, of which the first ``count[s]`` are
+    there at sample s; ``r_R`` their radius and ``front`` the distance of their flat
+    front from the centre (mm)."""
+
+    xyz: np.ndarray
+    count: np.ndarray
+    r_R: float
+    front: float
+    h_team: np.ndarray
+
+    @classmethod
+    def absent(cls, samples: int) -> Robots:
+        """No robot anywhere: a replay with these tests the cameras' views alone."""
+        return cls(np.zeros((samples, 0, 5)), np.zeros(samples, np.int64), 0.0, 0.0,
+                   np.zeros(2))  # fmt: skip
+
+
+def columns(cameras: np.ndarray) -> Columns:
     """The x, y and z columns of (N, 3) cameras, each contiguous."""
-    return tuple(np.ascontiguousarray(cameras[:, k], dtype=np.float64) for k in range(3))  # type: ignore[return-value]
+    return Columns(*(np.ascontiguousarray(cameras[:, k], dtype=np.float64) for k in range(3)))
 
 
-def optics_arrays(optics) -> tuple:
-    """(U, V, AX, TU, TV, LIM, PIX) for a list of Optic (see the module docstring)."""
+def optics_arrays(optics) -> Views:
+    """The :class:`Views` of a list of Optic (see the module docstring)."""
     n = len(optics)
     U = np.zeros((n, 3))
     V = np.zeros((n, 3))
@@ -78,4 +153,4 @@ def optics_arrays(optics) -> tuple:
             LIM[c] = True
             w, h = o.lens.resolution
             PIX[c] = max(2 * TU[c] / w, 2 * TV[c] / h)
-    return U, V, AX, TU, TV, LIM, PIX
+    return Views(U, V, AX, TU, TV, LIM, PIX)

@@ -631,10 +631,12 @@ def _fov_row(j, xr, yr, PT, RW, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM,
 
 
 @njit(**PARALLEL_FLAGS)
-def risk_fov_value_grad(
-    xr, yr, PT, RW, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM, h, k_req, hole, lam, want_grad
-):
+def risk_fov_value_grad(xr, yr, PT, cams, shadow, views, h, cover, want_grad):
     """E''' with limited views, the penalised objective and its gradient by x, y, z.
+
+    ``cams``, ``shadow``, ``views``, ``cover``: the cameras, their shadow coefficients,
+    their optics and the coverage requirement (:mod:`camplan.core.kernels.convention`);
+    ``h`` the height the views are judged at.
 
     A point of the required area (hole weight RW > 0: by area, never by P_R) seen by
     m < k_req cameras costs, on top of its risk, RW * ((k_req - m) * hole + lam * (the
@@ -650,6 +652,10 @@ def risk_fov_value_grad(
     that remains (gradient, the unseen margins, the hole penalty) is per point, not per
     camera-point pair, except at the points short of coverage.
     """
+    cx, cy, cz = cams.x, cams.y, cams.z
+    A, B, dA, dB = shadow.A, shadow.B, shadow.dA, shadow.dB
+    U, V, AX, TU, TV, LIM = views.U, views.V, views.AX, views.TU, views.TV, views.LIM
+    RW, k_req, hole, lam = cover.RW, cover.k, cover.hole, cover.lam
     n = cx.size
     ny = yr.size
     R = np.zeros(ny)
@@ -685,10 +691,11 @@ def risk_fov_value_grad(
 
 
 @njit(**PARALLEL_FLAGS)
-def view_maps(xr, yr, cx, cy, cz, U, V, AX, TU, TV, LIM, h, PIX):
-    """Per raster point (ny, nx): how many cameras see it, and the best mm per pixel.
+def view_maps(xr, yr, cams, views, h):
+    """Per raster point (ny, nx): how many cameras see it, and the best mm per pixel, for
+    ``cams`` with ``views`` judged at height ``h``.
 
-    PIX[c] is 1 / focal length in pixels of camera c (the coarser of width and height).
+    views.PIX[c] is 1 / focal length in pixels of camera c (the coarser of width and height).
     A pinhole camera sees a floor patch dA at range r under the solid angle
     dA cos(theta) / r^2, and an image patch at angle phi off its axis spans
     dA_img cos(phi)^3 / f^2, so one pixel covers sqrt(cos(phi)^3 / cos(theta)) r / f mm
@@ -696,6 +703,8 @@ def view_maps(xr, yr, cx, cy, cz, U, V, AX, TU, TV, LIM, h, PIX):
     camera). NaN where no camera with a lens sees the point. Row by row over the x
     interval each camera sees (:func:`_row_span`).
     """
+    cx, cy, cz = cams.x, cams.y, cams.z
+    U, V, AX, TU, TV, LIM, PIX = views
     n = cx.size
     nx = xr.size
     count = np.zeros((yr.size, nx), np.int64)
@@ -728,9 +737,12 @@ def view_maps(xr, yr, cx, cy, cz, U, V, AX, TU, TV, LIM, h, PIX):
 
 
 @njit(**PARALLEL_FLAGS)
-def risk_fov_map(xr, yr, cx, cy, cz, A, B, U, V, AX, TU, TV, LIM, h):
-    """Per raster point (ny, nx): min of max(0, d) over the cameras that see it; NaN if none.
-    Row by row over the x interval each camera sees (:func:`_row_span`)."""
+def risk_fov_map(xr, yr, cams, A, B, views, h):
+    """Per raster point (ny, nx): min of max(0, d = A u + B) over the cameras that see it
+    (``views`` judged at height ``h``); NaN if none. Row by row over the x interval each
+    camera sees (:func:`_row_span`)."""
+    cx, cy, cz = cams.x, cams.y, cams.z
+    U, V, AX, TU, TV, LIM = views.U, views.V, views.AX, views.TU, views.TV, views.LIM
     n = cx.size
     nx = xr.size
     out = np.full((yr.size, nx), np.nan)
@@ -844,21 +856,22 @@ REPLAY_CHUNK = 1024
 
 
 @njit(**{**PARALLEL_FLAGS, "fastmath": False})
-def replay_seen(
-    cx, cy, cz, U, V, AX, TU, TV, LIM, ball, ok, robots, nrob, r_R, r_B, front, h_team, out
-):
+def replay_seen(cams, views, ball, ok, crowd, r_B, out):
     """out[c, s] = camera c sees the ball at sample s: in its view, and no robot in the way.
 
-    ``ball`` (S, 2), ``ok`` (S,) whether the ball's position is known, ``robots``
-    (S, R, 5) x, y, height (NaN: the team's, ``h_team[colour]``), orientation, colour, of
-    which the first ``nrob[s]`` are used, each with its flat front at ``front`` from the
-    centre; ``out`` (N, S). Chunk
+    ``cams`` and ``views`` the cameras and their optics, ``ball`` (S, 2), ``ok`` (S,)
+    whether the ball's position is known, ``crowd`` the robots (a
+    :class:`~camplan.core.kernels.convention.Robots`: at sample s the first
+    ``crowd.count[s]`` of ``crowd.xyz[s]``), ``r_B`` the ball's radius; ``out`` (N, S). Chunk
     by chunk of samples; in a chunk, the view test camera by camera over the
     samples, then the robots only where a camera has the ball in view. The view test is
     that of :func:`_sees` multiplied out (|n_u| <= t_u depth instead of
     |n_u| / depth <= t_u, no division, a loop that vectorises): the two can differ only
     for a ball within rounding of a view's edge.
     """
+    cx, cy, cz = cams.x, cams.y, cams.z
+    U, V, AX, TU, TV, LIM = views.U, views.V, views.AX, views.TU, views.TV, views.LIM
+    robots, nrob, r_R, front, h_team = crowd.xyz, crowd.count, crowd.r_R, crowd.front, crowd.h_team
     S = ball.shape[0]
     n = cx.size
     top = 2.0 * r_B

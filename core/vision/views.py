@@ -27,13 +27,20 @@ camera as in the paper, so that a layout gains nothing by not seeing the margins
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from camplan.core.errors import ParameterError
 from camplan.core.kernels import occlusion as _kernels
-from camplan.core.kernels.convention import columns, from_kernel, optics_arrays, to_kernel
+from camplan.core.kernels.convention import (
+    Coverage,
+    Shadows,
+    columns,
+    from_kernel,
+    optics_arrays,
+    to_kernel,
+)
 from camplan.core.model.camera import DOWN, Lens, Orientation
 from camplan.core.model.scenario import Scenario
 from camplan.core.validate import coverage_k
@@ -205,6 +212,33 @@ def hole_weights(req: np.ndarray) -> np.ndarray:
     return req.astype(float) / max(req.size, 1)
 
 
+class ViewValue(NamedTuple):
+    """What :class:`ViewObjective` gives for a layout: ``risk`` (E''' over the points some
+    camera sees, mm), ``objective`` (with the price of the holes), its gradient ``gx``,
+    ``gy``, ``gz`` by the cameras' x, y, z, ``short`` (the hole weight of the required
+    points seen by too few cameras)."""
+
+    risk: float
+    objective: float
+    gx: np.ndarray
+    gy: np.ndarray
+    gz: np.ndarray
+    short: float
+
+
+class TurnedValue(NamedTuple):
+    """:class:`ViewValue` and ``ga`` (n, 9), the objective's gradient by the cameras' axes
+    u, v and a (:meth:`ViewObjective.with_axes`)."""
+
+    risk: float
+    objective: float
+    gx: np.ndarray
+    gy: np.ndarray
+    gz: np.ndarray
+    short: float
+    ga: np.ndarray
+
+
 class ViewObjective:
     """Kernel inputs for E''' with limited views, prepared once per solve.
 
@@ -253,40 +287,30 @@ class ViewObjective:
     def at_required(self) -> bool:
         return self.weight == REQUIRED_WEIGHT and self.step_weight == REQUIRED_WEIGHT
 
-    def __call__(self, cams: np.ndarray, want_grad: bool = True):
-        """(E, objective, gx, gy, gz, short_mass) of ``cams`` (see the kernel)."""
-        U, V, AX = self.arrays[:3]
-        return self.with_axes(cams, U, V, AX, want_grad=want_grad)[:6]
+    def __call__(self, cams: np.ndarray, want_grad: bool = True) -> ViewValue:
+        """E''', the objective, its gradient by x, y, z and the short mass of ``cams``
+        (see the kernel)."""
+        v = self.arrays
+        return ViewValue(*self.with_axes(cams, v.U, v.V, v.AX, want_grad=want_grad)[:6])
 
-    def with_axes(self, cams: np.ndarray, U, V, AX, want_grad: bool = True):
+    def with_axes(self, cams: np.ndarray, U, V, AX, want_grad: bool = True) -> TurnedValue:
         """As calling it, with the cameras' axes (n, 3) each given (a camera turned), and
-        the objective's gradient by the axes (n, 9: u, v, a) appended."""
-        _, _, _, TU, TV, LIM, _ = self.arrays
-        TU, TV = margin_tangents(TU, TV, LIM, cams[:, 2], self.h, self.margin)
+        the objective's gradient by the axes (``ga``, n by 9: u, v, a)."""
+        v = self.arrays
+        TU, TV = margin_tangents(v.TU, v.TV, v.LIM, cams[:, 2], self.h, self.margin)
         sc = self.sc
         A, B, dA = sc.model.coefficients(cams[:, 2])
-        return _kernels.risk_fov_value_grad(
+        return TurnedValue(*_kernels.risk_fov_value_grad(
             sc.kernel.xr,
             sc.kernel.yr,
             sc.kernel.PT,
-            self.RW,
-            *columns(cams),
-            A,
-            B,
-            dA,
-            dA * sc.model.r_R,
-            U,
-            V,
-            AX,
-            TU,
-            TV,
-            LIM,
+            columns(cams),
+            Shadows(A, B, dA, dA * sc.model.r_R),
+            v._replace(U=U, V=V, AX=AX, TU=TU, TV=TV),
             self.h,
-            self.k,
-            self.hole,
-            self.lam,
+            Coverage(self.RW, self.k, self.hole, self.lam),
             want_grad,
-        )
+        ))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -477,21 +501,12 @@ def view_report(
     opt = optics_list(optics, len(cams))
     area = coverage_area(area)
     obj = ViewObjective(sc, opt, k, area, margin=margin)
-    risk, total, *_rest, short = obj(cams, want_grad=False)
-    U, V, AX, TU, TV, LIM, PIX = obj.arrays
-    TU, TV = margin_tangents(TU, TV, LIM, cams[:, 2], obj.h, obj.margin)
+    got = obj(cams, want_grad=False)
+    risk, total, short = got.risk, got.objective, got.short
+    views = obj.arrays
+    TU, TV = margin_tangents(views.TU, views.TV, views.LIM, cams[:, 2], obj.h, obj.margin)
     count, mmpx = _kernels.view_maps(
-        sc.kernel.xr,
-        sc.kernel.yr,
-        *columns(cams),
-        U,
-        V,
-        AX,
-        TU,
-        TV,
-        LIM,
-        obj.h,
-        PIX,
+        sc.kernel.xr, sc.kernel.yr, columns(cams), views._replace(TU=TU, TV=TV), obj.h
     )
     count = from_kernel(count, sc.kernel.nx)
     mmpx = from_kernel(mmpx, sc.kernel.nx)
@@ -528,11 +543,10 @@ def coverage_share(
     """The share of the required area's raster points (default the playing area) seen by
     at least k cameras: the ``share`` of :func:`view_report`, from the coverage map alone."""
     cams = sc.cameras_array(cameras)
-    U, V, AX, TU, TV, LIM, PIX = optics_arrays(optics_list(optics, len(cams)))
-    TU, TV = margin_tangents(TU, TV, LIM, cams[:, 2], sc.model.r_B, margin)
-    count, _ = _kernels.view_maps(
-        sc.kernel.xr, sc.kernel.yr, *columns(cams), U, V, AX, TU, TV, LIM, sc.model.r_B, PIX
-    )
+    views = optics_arrays(optics_list(optics, len(cams)))
+    TU, TV = margin_tangents(views.TU, views.TV, views.LIM, cams[:, 2], sc.model.r_B, margin)
+    views = views._replace(TU=TU, TV=TV)
+    count, _ = _kernels.view_maps(sc.kernel.xr, sc.kernel.yr, columns(cams), views, sc.model.r_B)
     count = from_kernel(count, sc.kernel.nx)
     req = required_mask(sc, area)
     return float(np.mean(count[req] >= coverage_k(k))) if req.any() else 1.0
@@ -578,23 +592,12 @@ def risk_map_views(sc: Scenario, cameras, optics, margin: float = 0.0) -> np.nda
     The one risk map for any optics: with no limited view it is the paper's map
     (:func:`camplan.core.vision.risk.risk_map`), computed by its faster kernel.
     """
-    cams, opt, cols, (U, V, AX, TU, TV, LIM, _) = camera_inputs(sc, cameras, optics)
+    cams, opt, cols, views = camera_inputs(sc, cameras, optics)
     if not any(o.limited for o in opt):
         return risk_map(sc, cams)[0]
-    TU, TV = margin_tangents(TU, TV, LIM, cams[:, 2], sc.model.r_B, margin)
+    TU, TV = margin_tangents(views.TU, views.TV, views.LIM, cams[:, 2], sc.model.r_B, margin)
     A, B, _ = sc.model.coefficients(cams[:, 2])
     m = _kernels.risk_fov_map(
-        sc.kernel.xr,
-        sc.kernel.yr,
-        *cols,
-        A,
-        B,
-        U,
-        V,
-        AX,
-        TU,
-        TV,
-        LIM,
-        sc.model.r_B,
+        sc.kernel.xr, sc.kernel.yr, cols, A, B, views._replace(TU=TU, TV=TV), sc.model.r_B
     )
     return from_kernel(m, sc.kernel.nx)
