@@ -112,6 +112,9 @@ class Result:
     robust: dict | None = None
     # per completed restart: whether its layout left required points unseen (real views)
     restart_holes: list = field(default_factory=list)
+    # the view report of ``cameras`` with ``optics`` at the plan's coverage and margin (the
+    # general solve's, which a layout of this result reuses); None for the lensless solve
+    report: Any = field(default=None, repr=False, compare=False)
     # real views: the result's coverage, {"k", "share", "met", "hole_count"}; None without
     coverage: dict | None = None
 
@@ -1224,7 +1227,6 @@ def _solve_general(
             active = param.active(param.variables(cams, final_optics))
         else:
             active = param.active(param.variables(cams))
-    rep = view_report(sc, cams, final_optics, coverage, coverage_area, margin=margin)
     robust_info = None
     if robust is not None:
         # reported at the plan's own margin, as the result is scored (no solver slack)
@@ -1245,6 +1247,9 @@ def _solve_general(
         }
     order = _order(cams, k)
     cams = cams[order]
+    written_optics = [final_optics[i] for i in order]
+    # scored once, in the order written: the layout made of this result takes this report
+    rep = view_report(sc, cams, written_optics, coverage, coverage_area, margin=margin)
     truss_of = [param.truss_of[i] for i in order]
     remap = {int(old): new for new, old in enumerate(order)}
     active = [_renumber(a, remap) for a in active]
@@ -1270,7 +1275,7 @@ def _solve_general(
         violations=violations,
         truss_of=truss_of,
         snapped=snapped,
-        optics=[final_optics[i] for i in order],
+        optics=written_optics,
         polish=polish,
         robust=robust_info,
         restart_holes=restart_holes if view is not None else [],
@@ -1282,6 +1287,7 @@ def _solve_general(
             "met": bool(rep.met),
             "hole_count": int(len(rep.holes)),
         },  # fmt: skip
+        report=rep,
     )
 
 

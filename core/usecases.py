@@ -124,7 +124,8 @@ def _solved_layout(plan: Plan, result: Result, optics, fixed_ids, options, info)
         optics=tuple(result.optics or optics),
         options=options,
     )
-    return Layout.of(new, value=result.value, solver=info)
+    # the general solve scored its result at the plan's coverage and margin: not again
+    return Layout.of(new, value=result.value, solver=info, report=result.report)
 
 
 def solve_steps(

@@ -142,3 +142,54 @@ def test_saved_files_keep_the_mode_or_follow_the_umask(tmp_path, layout):
     kept.chmod(0o640)
     layout.save(kept)
     assert stat.S_IMODE(kept.stat().st_mode) == 0o640 and kept.read_text() != "{}"
+
+
+def test_a_solved_layout_is_scored_once_and_as_its_plan_would_be(monkeypatch):
+    """Issue 28: a solve's result was scored by the solver and again inside Layout. The
+    layout now takes the solver's report (computed on the cameras in the order written);
+    it is what scoring the layout's plan afresh gives, figure for figure."""
+    from camplan.core import usecases
+    from camplan.core.model.camera import lens_by_name
+    from camplan.core.model.constraints import Constraints, Truss
+    from camplan.core.plan import Plan
+    from camplan.core.vision import views
+    from camplan.core.vision.views import Optic
+
+    sc = Scenario.from_preset("ssl-div-a", grid_step=200, camera_height=6000)
+    lens = Optic(lens_by_name("BFS-U3-51S5C-C-f4.5"))
+    plan = Plan(
+        sc,
+        constraints=Constraints(
+            trusses=[Truss(-6000, -2500, 6000, -2500), Truss(-6000, 2500, 6000, 2500)]
+        ),  # fmt: skip
+    )
+    calls = []
+    real = views.view_report
+
+    def counted(*a, **k):
+        calls.append(1)
+        return real(*a, **k)
+
+    monkeypatch.setattr(views, "view_report", counted)
+    import camplan.core.io.layout as layout_mod
+    import camplan.core.solver as solver_mod
+
+    monkeypatch.setattr(solver_mod, "view_report", counted)
+    monkeypatch.setattr(layout_mod, "view_report", counted)
+    solved = usecases.solve(plan, 4, seed=0, restarts=2, new_optic=lens)
+    assert len(calls) == 1  # the solver's, once; not again for the layout
+    got, fresh = (
+        solved.layout.report,
+        real(solved.layout.scenario, solved.layout.cameras, list(solved.layout.optics), 1),
+    )
+    assert got is solved.result.report
+    assert (got.value, got.objective, got.share, got.short_mass) == (
+        fresh.value, fresh.objective, fresh.share, fresh.short_mass)  # fmt: skip
+    np.testing.assert_array_equal(got.counts, fresh.counts)
+    np.testing.assert_array_equal(got.holes, fresh.holes)
+    np.testing.assert_array_equal(got.mm_per_px, fresh.mm_per_px)
+    assert solved.layout.value == got.value == solved.result.value
+    # a layout made without a report scores itself, as before
+    again = Layout.of(solved.layout.plan)
+    assert again.report is not got and again.report.objective == got.objective
+    assert len(calls) == 2

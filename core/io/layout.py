@@ -41,7 +41,7 @@ from camplan.core.model.distribution import Distribution
 from camplan.core.model.scenario import Scenario
 from camplan.core.plan import FORMAT, VERSION, Plan, PlanParts, SolverOptions, read_json
 from camplan.core.vision.risk import evaluate
-from camplan.core.vision.views import optics_list, view_report
+from camplan.core.vision.views import ViewReport, optics_list, view_report
 from camplan.core.words import Headline, headline
 
 __all__ = ["FORMAT", "VERSION", "Layout"]
@@ -92,6 +92,7 @@ class Layout(PlanParts):
         distribution_file: str | None = None,
         *,
         plan: Plan | None = None,
+        report: ViewReport | None = None,
     ):
         if plan is None:
             cams = scenario.cameras_array(cameras)
@@ -112,14 +113,16 @@ class Layout(PlanParts):
         self.solver = solver
         self.created = created
         self.extra = dict(extra or {})
-        self.report = view_report(
+        # ``report``: the plan's cameras already scored at its coverage and margin (a solve's
+        # result), so that a result is scored once, not again here
+        self.report = report if report is not None else view_report(
             plan.scenario,
             plan.cameras,
             list(plan.optics),
             plan.coverage_k,
             plan.coverage_area,
             margin=plan.coverage_margin,
-        )
+        )  # fmt: skip
         if value is None:
             value = (
                 self.report.value
@@ -130,8 +133,10 @@ class Layout(PlanParts):
         self.violations = plan.constraints.violations(plan.cameras, free=~plan.fixed)
 
     @classmethod
-    def of(cls, plan: Plan, value=None, solver=None, extra=None, created=None) -> Layout:
-        """The layout of ``plan``'s cameras, scored."""
+    def of(cls, plan: Plan, value=None, solver=None, extra=None, created=None,
+           report: ViewReport | None = None) -> Layout:  # fmt: skip
+        """The layout of ``plan``'s cameras, scored (``report``: as it was already, see
+        :class:`Layout`)."""
         return cls(
             plan.scenario,
             plan.cameras,
@@ -140,6 +145,7 @@ class Layout(PlanParts):
             extra=extra,
             created=created,
             plan=plan,
+            report=report,
         )
 
     @property

@@ -217,24 +217,6 @@ def footprint(
     return pts if area > 0 else pts[::-1]
 
 
-def sees(
-    position, lens: Lens | None, orientation: Orientation, points: np.ndarray, height: float
-) -> np.ndarray:
-    """Whether the camera sees each (x, y) of ``points`` (M, 2) at z = ``height``."""
-    pts = np.asarray(points, dtype=float).reshape(-1, 2)
-    if lens is None:
-        return np.ones(len(pts), bool)
-    c = np.asarray(position, dtype=float)
-    u, v, a = orientation.axes()
-    w = np.column_stack([pts - c[:2], np.full(len(pts), height - c[2])])
-    depth = w @ a
-    tu, tv = lens.tan_half
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xu = (w @ u) / depth
-        xv = (w @ v) / depth
-    return (depth > 0) & (np.abs(xu) <= tu) & (np.abs(xv) <= tv)
-
-
 # -- the catalogue ----------------------------------------------------------------------------
 def catalogue() -> dict[str, Lens]:
     """The camera/lens pairs of ``resources/cameras.json`` by name (editable there)."""
