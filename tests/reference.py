@@ -74,6 +74,23 @@ def seen_reference(x, y, cam, lens_tan, axes, h):
     return (depth > 0) & (np.abs(xu) <= lens_tan[0]) & (np.abs(xv) <= lens_tan[1])
 
 
+def sees_points_reference(position, lens, orientation, points, height):
+    """(M,) bool: does a camera at ``position`` with ``lens`` (None: sees everything) and
+    ``orientation`` see each (x, y) of ``points`` at z = ``height`` (pinhole model)."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    if lens is None:
+        return np.ones(len(pts), bool)
+    c = np.asarray(position, dtype=float)
+    u, v, a = orientation.axes()
+    w = np.column_stack([pts - c[:2], np.full(len(pts), height - c[2])])
+    depth = w @ a
+    tu, tv = lens.tan_half
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xu = (w @ u) / depth
+        xv = (w @ v) / depth
+    return (depth > 0) & (np.abs(xu) <= tu) & (np.abs(xv) <= tv)
+
+
 def E_views_reference(x, y, P, cameras, seen, required, r_R=90.0, z_R=150.0, r_B=21.5):
     """E''' with limited views: min d over the cameras that see a point; an unseen point
     outside the required area scored by the nearest camera; unseen required points: 0

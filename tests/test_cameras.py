@@ -8,7 +8,7 @@ import pytest
 
 from camplan.core import Distribution, ParameterError, Scenario
 from camplan.core.io.layout import Layout
-from camplan.core.model.camera import Lens, Orientation, catalogue, footprint, lens_by_name, sees
+from camplan.core.model.camera import Lens, Orientation, catalogue, footprint, lens_by_name
 from camplan.core.model.constraints import Constraints, Truss, Zone
 from camplan.core.model.parameters import Raster
 from camplan.core.solver import optimize
@@ -73,11 +73,20 @@ def test_tilted_footprint_matches_a_direct_projection(pitch, yaw, roll):
         corners.append((cam + (21.5 - cam[2]) / d[2] * d)[:2])
     got = {tuple(np.round(p, 6)) for p in fp}
     assert got == {tuple(np.round(p, 6)) for p in corners}
-    # The polygon and the visibility test agree on points around it.
+    # The polygon and the kernels' one view test agree on points around it.
+    from camplan.core.kernels import occlusion as _kernels
+    from camplan.core.kernels.convention import columns, optics_arrays
+    from camplan.core.vision.views import Optic
+
     rng = np.random.default_rng(1)
     pts = rng.uniform(fp.min(0) - 500, fp.max(0) + 500, (2000, 2))
     inside = np.array([_in_convex(fp, p) for p in pts])
-    np.testing.assert_array_equal(sees(cam, lens, ori, pts, 21.5), inside)
+    cx, cy, cz = columns(cam[None, :])
+    v = optics_arrays([Optic(lens, ori)])
+    seen = [_kernels._sees(x, y, 21.5, 0, cx, cy, cz, v.U, v.V, v.AX, v.TU, v.TV, v.LIM)
+            for x, y in pts]  # fmt: skip
+    assert inside.any() and not inside.all()
+    np.testing.assert_array_equal(seen, inside)
     if pitch and not roll and not yaw:
         # along the tilt the near and far edges are at (z - h) tan(pitch -+ hfov / 2)
         assert fp[:, 0].min() == pytest.approx(
@@ -519,7 +528,7 @@ def test_constraint_findings_carry_the_cameras_they_name():
     assert isinstance(back, Finding) and back == spacing and back.cameras == (1, 2)
     assert (back.constraint, back.measure, back.limit) == ("too-close", 500.0, 1000.0)
     # the findings are data: the constraint, its index, the measure; words made from them
-    kinds = {(f.constraint, f.cameras, f.index): f.measure for f in found}
+    kinds = {(f.constraint, f.cameras, f.which): f.measure for f in found}
     assert kinds == {
         ("off-trusses", (0,), None): pytest.approx(10.0),
         ("in-forbidden-zone", (0,), 0): None,
@@ -527,5 +536,5 @@ def test_constraint_findings_carry_the_cameras_they_name():
         ("too-close", (1, 2), None): pytest.approx(500.0),
     }
     # a number in the words that is not a camera stays put ("truss 1", "zone 1")
-    far = Finding("truss-end", 4, index=0, detail="end").renumbered({4: 0})
-    assert far == "camera 1 at the end of truss 1" and far.index == 0
+    far = Finding("truss-end", 4, which=0, detail="end").renumbered({4: 0})
+    assert far == "camera 1 at the end of truss 1" and far.which == 0

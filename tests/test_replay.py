@@ -87,9 +87,12 @@ def test_kernel_against_dense_segment_sampling():
     )
     lens = Lens(70, 55)
     got = seen_matrix(sc, cams, Optic(lens), d)
-    from camplan.core.model.camera import DOWN, sees
+    from camplan.core.model.camera import DOWN
+    from tests.reference import sees_points_reference
 
-    in_view = np.column_stack([sees(c, lens, DOWN, ball, sc.model.r_B) for c in cams])
+    in_view = np.column_stack(
+        [sees_points_reference(c, lens, DOWN, ball, sc.model.r_B) for c in cams]
+    )
     want = replay_seen_reference(
         cams, in_view, d.ball, d.ball_ok, d.robots[..., :3], d.nrob, sc.model.r_R, sc.model.r_B
     )

@@ -114,12 +114,12 @@ class Coverage(NamedTuple):
 
 class Robots(NamedTuple):
     """The robots of a replay: ``xyz`` (S, R, 5) x, y, height (NaN: the team's,
-    ``h_team[colour]``), orientation and colour, of which the first ``count[s]`` are
+    ``h_team[colour]``), orientation and colour, of which the first ``present[s]`` are
     there at sample s; ``r_R`` their radius and ``front`` the distance of their flat
     front from the centre (mm)."""
 
     xyz: np.ndarray
-    count: np.ndarray
+    present: np.ndarray
     r_R: float
     front: float
     h_team: np.ndarray

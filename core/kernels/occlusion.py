@@ -862,7 +862,7 @@ def replay_seen(cams, views, ball, ok, crowd, r_B, out):
     ``cams`` and ``views`` the cameras and their optics, ``ball`` (S, 2), ``ok`` (S,)
     whether the ball's position is known, ``crowd`` the robots (a
     :class:`~camplan.core.kernels.convention.Robots`: at sample s the first
-    ``crowd.count[s]`` of ``crowd.xyz[s]``), ``r_B`` the ball's radius; ``out`` (N, S). Chunk
+    ``crowd.present[s]`` of ``crowd.xyz[s]``), ``r_B`` the ball's radius; ``out`` (N, S). Chunk
     by chunk of samples; in a chunk, the view test camera by camera over the
     samples, then the robots only where a camera has the ball in view. The view test is
     that of :func:`_sees` multiplied out (|n_u| <= t_u depth instead of
@@ -871,7 +871,13 @@ def replay_seen(cams, views, ball, ok, crowd, r_B, out):
     """
     cx, cy, cz = cams.x, cams.y, cams.z
     U, V, AX, TU, TV, LIM = views.U, views.V, views.AX, views.TU, views.TV, views.LIM
-    robots, nrob, r_R, front, h_team = crowd.xyz, crowd.count, crowd.r_R, crowd.front, crowd.h_team
+    robots, nrob, r_R, front, h_team = (
+        crowd.xyz,
+        crowd.present,
+        crowd.r_R,
+        crowd.front,
+        crowd.h_team,
+    )
     S = ball.shape[0]
     n = cx.size
     top = 2.0 * r_B

@@ -20,26 +20,26 @@ from camplan.core.errors import ParameterError
 from camplan.core.validate import number, numbers
 
 #: The words of each kind of finding, by its constraint id. ``{0}``, ``{1}``: the cameras'
-#: numbers (1-based); ``{index}``: the truss, region or zone (1-based); ``{measure}``: the
+#: numbers (1-based); ``{which}``: the truss, region or zone (1-based); ``{measure}``: the
 #: figure measured (mm, or deg for an angle); ``{limit}``: the figure it is held to;
 #: ``{detail}``: which end, side or angle.
 FINDING_WORDS = {
     # violations: a constraint a layout breaks
     "off-trusses": "camera {0} is {measure:.0f} mm off the nearest truss",
-    "off-truss": "camera {0} is {measure:.0f} mm off truss {index}",
+    "off-truss": "camera {0} is {measure:.0f} mm off truss {which}",
     "outside-regions": "camera {0} lies outside every allowed region",
-    "in-forbidden-zone": "camera {0} lies in forbidden zone {index}",
+    "in-forbidden-zone": "camera {0} lies in forbidden zone {which}",
     "too-close": "cameras {0} and {1} are {measure:.0f} mm apart, less than {limit:g}",
     # active constraints: where a solved layout is held
-    "truss-end": "camera {0} at the {detail} of truss {index}",
+    "truss-end": "camera {0} at the {detail} of truss {which}",
     "truss-piece-end": (
-        "camera {0} at the {detail} of an allowed piece of truss {index} "
+        "camera {0} at the {detail} of an allowed piece of truss {which} "
         "(next to a forbidden zone or region edge)"
     ),
     "height-limit": "camera {0} at the {detail} height ({measure:.0f} mm)",
     "search-range-edge": "camera {0} on the edge of the search range ({detail})",
-    "region-boundary": "camera {0} on the boundary of allowed region {index}",
-    "forbidden-zone-edge": "camera {0} on the edge of forbidden zone {index}",
+    "region-boundary": "camera {0} on the boundary of allowed region {which}",
+    "forbidden-zone-edge": "camera {0} on the edge of forbidden zone {which}",
     "min-spacing": "cameras {0} and {1} at the minimum spacing",
     "angle-limit": "camera {0}: {detail} at the end of its range ({measure:g} deg)",
 }
@@ -48,7 +48,7 @@ FINDING_WORDS = {
 class Finding(str):
     """What a constraint says of a layout, as data: ``constraint`` (a key of
     :data:`FINDING_WORDS`), the ``cameras`` it names (0-based), the truss, region or zone
-    ``index`` (0-based), the ``measure`` and the ``limit`` it is held to, and a ``detail``
+    ``which`` (0-based), the ``measure`` and the ``limit`` it is held to, and a ``detail``
     (which end, side or angle). Its words are made from those by :data:`FINDING_WORDS`,
     and it is those words as a ``str`` (written to layout files and printed as they are);
     ``renumbered(remap)`` is the same finding after the cameras were put in another order.
@@ -56,7 +56,7 @@ class Finding(str):
 
     constraint: str
     cameras: tuple[int, ...]
-    index: int | None
+    which: int | None
     measure: float | None
     limit: float | None
     detail: str | None
@@ -65,7 +65,7 @@ class Finding(str):
         cls,
         constraint: str,
         *cameras: SupportsInt,
-        index: int | None = None,
+        which: int | None = None,
         measure: float | None = None,
         limit: float | None = None,
         detail: str | None = None,
@@ -73,7 +73,7 @@ class Finding(str):
         nums = tuple(int(c) for c in cameras)
         words = FINDING_WORDS[constraint].format(
             *(c + 1 for c in nums),
-            index=None if index is None else int(index) + 1,
+            which=None if which is None else int(which) + 1,
             measure=measure,
             limit=limit,
             detail=detail,
@@ -81,14 +81,14 @@ class Finding(str):
         self = super().__new__(cls, words)
         self.constraint = constraint
         self.cameras = nums
-        self.index = None if index is None else int(index)
+        self.which = None if which is None else int(which)
         self.measure = None if measure is None else float(measure)
         self.limit = None if limit is None else float(limit)
         self.detail = detail
         return self
 
     def _fields(self) -> dict:
-        return {"index": self.index, "measure": self.measure, "limit": self.limit,
+        return {"which": self.which, "measure": self.measure, "limit": self.limit,
                 "detail": self.detail}  # fmt: skip
 
     def renumbered(self, remap) -> Finding:
@@ -455,12 +455,12 @@ class Constraints:
                 q = t.at(t.param(p))
                 if np.hypot(*(q - p)) > tol:
                     off = float(np.hypot(*(q - p)))
-                    out.append(Finding("off-truss", i, index=truss_of[i], measure=off))
+                    out.append(Finding("off-truss", i, which=truss_of[i], measure=off))
             if self.regions and not any(r.contains(p, tol=tol) for r in self.regions):
                 out.append(Finding("outside-regions", i))
             for k, z in enumerate(self.forbidden):
                 if z.contains(p, tol=-tol):
-                    out.append(Finding("in-forbidden-zone", i, index=k))
+                    out.append(Finding("in-forbidden-zone", i, which=k))
         if self.min_spacing:
             for i in range(len(cams)):
                 for j in range(i + 1, len(cams)):
@@ -615,7 +615,7 @@ class Parametrisation:
                 end = "start" if val <= lo + tol else "end"
                 whole = (val <= tol) or (val >= 1 - tol)
                 kind_t = "truss-end" if whole else "truss-piece-end"
-                out.append(Finding(kind_t, i, index=self.truss_index(i), detail=end))
+                out.append(Finding(kind_t, i, which=self.truss_index(i), detail=end))
             elif kind == "z" and (val <= lo + tol or val >= hi - tol):
                 side = "lowest" if val <= lo + tol else "highest"
                 out.append(Finding("height-limit", i, measure=val, detail=side))
@@ -627,10 +627,10 @@ class Parametrisation:
             p = cams[i, :2]
             for k, r in enumerate(self.cons.regions):
                 if r.contains(p, tol=1.0) and np.hypot(*(r.nearest_on_boundary(p) - p)) < 1.0:
-                    out.append(Finding("region-boundary", i, index=k))
+                    out.append(Finding("region-boundary", i, which=k))
             for k, z in enumerate(self.cons.forbidden):
                 if np.hypot(*(z.nearest_on_boundary(p) - p)) < 1.0:
-                    out.append(Finding("forbidden-zone-edge", i, index=k))
+                    out.append(Finding("forbidden-zone-edge", i, which=k))
         s = self.cons.min_spacing
         if s:
             for a in range(len(cams)):
