@@ -85,7 +85,7 @@ def test_mutated_plan_files_only_give_our_errors(tmp_path, plans):
         try:
             lay = Layout.load(path, uniform=True)
         except CamplanError as e:
-            assert str(path) in str(e) or "fuzz" not in str(e)
+            assert str(path) in str(e), e  # every error names the file it is about
             outcome["error"] += 1
             continue
         layout_text(lay).encode("utf-8")  # printable

@@ -427,10 +427,12 @@ def test_json_from_log_data_is_always_strict(tmp_path):
     assert code == 0, err
     strict(out)
     assert npz.exists()
-    code, out, err = _cli("replay", "--venue", str(path), "--json", "--quiet")
-    assert code in (0, 2), err
-    if code == 0:
-        strict(out)
+    code, out, err = _cli("replay", "--venue", "--log", str(path), "--json", "--quiet")
+    assert code == 0, err  # (the venue's cameras: the log's own calibration)
+    doc = strict(out)
+    assert doc["layouts"], doc
+    # the camera whose calibration gives a NaN position is left out, and said so
+    assert "camera 7" in err and "no finite position" in err, err
 
 
 def test_a_frame_of_thousands_of_robots_does_not_make_every_sample_carry_them(tmp_path):

@@ -287,6 +287,15 @@ def venue_camera(cal: CameraCalibration, image=None) -> VenueCamera:
     except ValueError as e:
         return VenueCamera(cal.camera_id, (math.nan,) * 3, None, problem=str(e))
     pos = (x, y, z)
+    if not all(math.isfinite(v) for v in pos):  # NaN or inf in the log's derived position
+        return VenueCamera(
+            cal.camera_id,
+            pos,
+            None,
+            problem=(
+                f"its calibration gives no finite position ({x:g}, {y:g}, {z:g} mm); left out"
+            ),
+        )
     if cal.is_default:
         return VenueCamera(cal.camera_id, pos, None, uncalibrated=True)
     if cal.derived is not None and not any(cal.q):
@@ -357,8 +366,18 @@ def venue_cameras(scan, image=None, uncalibrated: bool = False) -> VenueCameras:
             c = default_view(cal, image)
         cams.append(c)
     if not scan.raw:  # calibrations known by their position only
-        cams = [VenueCamera(cid, (float(xyz[0]), float(xyz[1]), float(xyz[2])), Optic())
-                for cid, xyz in sorted(scan.calibrations.items())]  # fmt: skip
+        cams = []
+        for cid, xyz in sorted(scan.calibrations.items()):
+            pos = (float(xyz[0]), float(xyz[1]), float(xyz[2]))
+            finite = all(math.isfinite(v) for v in pos)
+            cams.append(
+                VenueCamera(
+                    cid,
+                    pos,
+                    Optic() if finite else None,
+                    problem="" if finite else "its calibration gives no finite position; left out",
+                )
+            )
     scored = [c for c in cams if c.optic is not None]
     left = [c for c in cams if c.optic is None]
     return VenueCameras(
