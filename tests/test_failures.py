@@ -100,7 +100,11 @@ def test_every_failure_row_equals_scoring_without_that_camera(tmp_path):
         assert row["hole_count"] == len(want.report.holes)
         lost = usecases.replay(rest, data).lost_share
         assert row["lost_share"] == pytest.approx(lost, abs=0)
-        assert len(rest.cameras) == len(plan.cameras) - 1
+        # the camera removed is the row's own (the expectation above is built the same way)
+        np.testing.assert_array_equal(rest.cameras, np.delete(plan.cameras, i, 0))
+        assert row["camera"] == plan.ids[i] and plan.ids[i] not in rest.ids
+    # the template's two cameras are not symmetric (x -3350 and 3300): the rows differ
+    assert rows[0]["value"] != rows[1]["value"]
     # one camera of two gone: a hole the size of half the field
     assert all(r["coverage_share"] < 0.7 for r in rows)
     code, out, _ = run("evaluate", str(path), "--failures", "1", "--quiet")

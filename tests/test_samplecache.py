@@ -179,13 +179,18 @@ def test_the_command_line_uses_the_cache_unless_no_cache(tmp_path, game, monkeyp
     )  # fmt: skip
     assert code == 0, err
     assert not root.exists() or not list(root.glob(f"*{SUFFIX}"))
+    entries = {}
     for name, extra in (("b", []), ("c", ["--team", "yellow", "--mirror"]), ("d", [])):
         code, _, err = _cli(
             "distribution", str(game["sim"]), str(game["swap"]), "--out",
             str(tmp_path / f"{name}.npz"), "--quiet", "--jobs", "2", *extra,
         )  # fmt: skip
         assert code == 0, err
-    assert len(list(root.glob(f"*{SUFFIX}"))) == 2  # one per log
+        entries[name] = {(e.name, e.stat().st_ino) for e in root.glob(f"*{SUFFIX}")}
+    assert len(entries["d"]) == 2  # one per log
+    # "c" and "d" read the cache: its entries are the very files "b" wrote (an entry
+    # written again on a miss would be a new file under the same name)
+    assert entries["b"] == entries["c"] == entries["d"]
     a, b, d = (Distribution.load(tmp_path / f"{n}.npz") for n in "abd")
     np.testing.assert_array_equal(b.counts, d.counts)  # from the cache: the same
     raster = Scenario.from_preset("f180-2006").raster
