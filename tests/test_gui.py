@@ -1080,15 +1080,25 @@ def test_sweep_axis_shows_whole_counts(qtbot, win, monkeypatch):
 
 def test_hover_never_recomputes_a_map(qtbot, win, monkeypatch):
     import camplan.gui.document as document
+    import camplan.gui.window as window
 
     calls = []
     real = document.risk_map_views
-    monkeypatch.setattr(document, "risk_map_views", lambda *a: calls.append(1) or real(*a))
+    spy = lambda *a, **k: calls.append(1) or real(*a, **k)  # noqa: E731
+    # every binding of it in the window's modules, not only the document's
+    monkeypatch.setattr(document, "risk_map_views", spy)
+    monkeypatch.setattr(window, "risk_map_views", spy)
     win.layer.setCurrentIndex(1)
     win.on_drag(1, 100.0, 200.0)
     n = len(calls)
+    r = win.doc.scenario.raster
     for k in range(10):
-        win.on_hover(-1000.0 + 100 * k, 300.0)
+        x, y = -1000.0 + 100 * k, 300.0
+        win.on_hover(x, y)
+        # during the drag the read-out is the dragged layout's map, the one the layer drew
+        i, j = int(round((x - r.x[0]) / r.step)), int(round((y - r.y[0]) / r.step))
+        assert f"min_i d_i {win._preview_risk[i, j]:.1f} mm" in win.status_pos.text()
+        assert "(before the drag)" not in win.status_pos.text()
     assert len(calls) == n and "min_i d_i" in win.status_pos.text()
     win.on_drop(1, 100.0, 200.0)
     win.layer.setCurrentIndex(0)

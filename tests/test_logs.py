@@ -198,11 +198,13 @@ def test_the_fast_inflater_reads_what_zlib_reads(tmp_path, sim_log, monkeypatch,
         z = bytes(b)
     path = tmp_path / "g.log.gz"
     path.write_bytes(z)
+    # isal is a dependency (pyproject): the reader under test is isal's, not zlib twice
+    assert logs.GZIP_READER == "isal" and logs._ZMOD is not zlib
     got = read_all(path)
     monkeypatch.setattr(logs, "_ZMOD", zlib)
     monkeypatch.setattr(logs, "_GZIP_ERRORS", ())
     want = read_all(path)
     assert [m[:3] for m in got[1]] == [m[:3] for m in want[1]]
-    assert len(got[0].warnings) == len(want[0].warnings)
+    assert got[0].warnings == want[0].warnings  # the same words, not only as many
     if cut == "whole":
         assert not got[0].warnings and len(got[1]) == 886

@@ -1170,6 +1170,7 @@ def test_the_search_on_the_grid_ends_where_no_grid_step_helps(match_data):
     res = optimize(sc, 2, restarts=3, seed=2)
     cons = Constraints(snap=250.0)
     searched = []
+    checked = 0
     for method in ("compass", "descent"):
         seen: list = []
         got = rank_and_polish(sc, res, match_data, constraints=cons, polish=method,
@@ -1188,6 +1189,7 @@ def test_the_search_on_the_grid_ends_where_no_grid_step_helps(match_data):
         assert replay(sc, told.cameras, None, match_data).lost_share == got.lost_share
         searched.append(grid["lost_share_after"] < grid["lost_share_snapped"])
         if grid["evaluations"] < GRID_MAX_EVALS:
+            checked += 1  # the search ended because no step helps: check every step
             for i in range(len(got.cameras)):
                 for axis in (0, 1):
                     for step in (-250.0, 250.0):
@@ -1196,6 +1198,7 @@ def test_the_search_on_the_grid_ends_where_no_grid_step_helps(match_data):
                         near = replay(sc, moved, None, srch).lost_share
                         assert near >= after, (method, i, axis, step)
     assert any(searched)  # here the descent's snapped layout gains from the grid search
+    assert checked >= 1  # and the neighbours of at least one end were checked
 
 
 @pytest.mark.slow
