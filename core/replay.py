@@ -27,7 +27,7 @@ from camplan.core.logs.referee import BLUE, YELLOW, no_running_time
 from camplan.core.logs.sampling import LoadProgress, LogSummary, OccupancyOptions, read_log_steps
 from camplan.core.model.constraints import Constraints, Parametrisation, step_scale
 from camplan.core.model.scenario import Scenario
-from camplan.core.records import CompassPass, DescentStage, GridSearched, Ranked
+from camplan.core.records import CompassPass, DescentStage, GridSearched, Ranked, SearchStage
 from camplan.core.search.compass import compass_search, halving
 from camplan.core.vision.views import camera_inputs, optics_list, view_report
 
@@ -706,7 +706,15 @@ def grid_words(polish: dict) -> str:
     return f", then {g['evaluations']} replays on the {polish['snapped_mm']:g} mm grid"
 
 
-def rank_and_polish(
+def rank_and_polish(*args, on_stage=None, **kwargs) -> ReplayChoice:
+    """:func:`rank_and_polish_steps` run to its end, each stage it yields handed to
+    ``on_stage`` (the same arguments otherwise)."""
+    from camplan.core.solver import run
+
+    return run(rank_and_polish_steps(*args, **kwargs), on_stage)
+
+
+def rank_and_polish_steps(
     sc: Scenario,
     result,
     data: ReplayData,
@@ -717,13 +725,12 @@ def rank_and_polish(
     min_step_mm: float = 10.0,
     polish: str = "compass",
     cancel=None,
-    on_stage=None,
     coverage_k: int = 1,
     mirror: bool = True,
     coverage_area=None,
     current=None,
     coverage_margin: float = 0.0,
-) -> ReplayChoice:
+) -> Generator[SearchStage, None, ReplayChoice]:
     """Rank the solver's restart candidates by replayed lost share (then E'''), and polish
     the best with a derivative-free compass search on the lost share.
 
@@ -743,9 +750,10 @@ def rank_and_polish(
     descent, within its trust region of the ranked layout). ``cancel`` (a
     threading.Event), once set, stops the ranking and the polish at the next replay or
     iteration: the best layout so far is returned, ``polish["cancelled"]`` True.
-    ``on_stage`` is called as the search goes, with a record of :mod:`camplan.core.records`
-    each time (its ``cameras`` and ``optics``: the layout it is at, in the ranked restart's
-    order): a :class:`~camplan.core.records.Ranked` once the restarts are ranked, a
+    A generator: it yields a record of :mod:`camplan.core.records` as the search goes
+    (its ``cameras`` and ``optics``: the layout it is at, in the ranked restart's order)
+    and returns the :class:`ReplayChoice`: a :class:`~camplan.core.records.Ranked` once
+    the restarts are ranked, a
     :class:`~camplan.core.records.CompassPass` after every pass of the compass search over
     the coordinates, a :class:`~camplan.core.records.DescentStage` as each stage of the
     descent ends, and with a mounting grid a
@@ -832,10 +840,9 @@ def rank_and_polish(
     ranked: list[dict] = list(_pool.ordered(ranked_one, layouts, stop=no_more))
     ranked.sort(key=lambda c: (c["coverage_holes"], c["lost_share"], c["objective"]))
     best = ranked[0]
-    if on_stage is not None:
-        on_stage(Ranked(layouts=len(ranked), lost_share=float(best["lost_share"]),
-                        words=ranked_words(ranked), cameras=best["cameras"].copy(),
-                        optics=tuple(best["optics"])))  # fmt: skip
+    yield Ranked(layouts=len(ranked), lost_share=float(best["lost_share"]),
+                 words=ranked_words(ranked), cameras=best["cameras"].copy(),
+                 optics=tuple(best["optics"]))  # fmt: skip
     base = best["cameras"].copy()
     opt_best = best["optics"]
     free = ~np.asarray(result.fixed, bool) if len(result.fixed) == n else np.ones(n, bool)
@@ -847,7 +854,7 @@ def rank_and_polish(
         """The chosen cameras as the solver hands out its own: snapped to the mounting
         grid (then searched on it, :func:`_grid_search`), fixed cameras first then by x
         and y, with the constraints that bind there. The lost share and E''' are those of
-        these cameras."""
+        these cameras. A generator (the grid search's stage), returning the choice."""
         from camplan.core.solver import _order, _renumber
 
         param = Parametrisation(cams, free, cons, sc.search_range, assignment)
@@ -869,9 +876,8 @@ def rank_and_polish(
                 record["lost_share_after"] = float(lost)
                 record["grid_search"] = {"evaluations": evals, "lost_share_snapped": float(cur[1]),
                                          "lost_share_after": float(lost)}  # fmt: skip
-                if on_stage is not None:
-                    on_stage(GridSearched(grid_mm=float(cons.snap), **record["grid_search"],
-                                          cameras=cams.copy(), optics=tuple(opt_best)))  # fmt: skip
+                yield GridSearched(grid_mm=float(cons.snap), **record["grid_search"],
+                                   cameras=cams.copy(), optics=tuple(opt_best))  # fmt: skip
         active = param.active(param.variables(cams))
         order = _order(cams, int((~free).sum()))
         remap = {int(old): new for new, old in enumerate(order)}
@@ -908,11 +914,11 @@ def rank_and_polish(
         )
 
     if polish == "descent":
-        got = optimize_loss(sc, base, data, opt_best, cons, fixed=~free, truss_of=best["truss_of"],
-                            cancel=cancel, on_stage=on_stage, coverage_k=coverage_k,
-                            mirror=mirror, coverage_area=coverage_area,
-                            coverage_margin=coverage_margin)  # fmt: skip
-        return finish(got.cameras, got.lost_share, {
+        got = yield from optimize_loss_steps(
+            sc, base, data, opt_best, cons, fixed=~free, truss_of=best["truss_of"],
+            cancel=cancel, coverage_k=coverage_k, mirror=mirror, coverage_area=coverage_area,
+            coverage_margin=coverage_margin)  # fmt: skip
+        return (yield from finish(got.cameras, got.lost_share, {
             "method": "descent",
             "lost_share_before": float(got.before),
             "lost_share_after": float(got.lost_share),
@@ -920,7 +926,7 @@ def rank_and_polish(
             "fitted_every": got.every,
             "elapsed_s": got.elapsed_s,
             "cancelled": stopped(),
-        })  # fmt: skip
+        }))  # fmt: skip
     t0 = time.perf_counter()
     param = Parametrisation(base, free, cons, sc.search_range, assignment)
     v = param.variables(base)
@@ -934,26 +940,27 @@ def rank_and_polish(
         t = param.project(t)
         return t, score(param.cameras(t), opt_best)
 
-    def said(event) -> None:  # every pass over the coordinates, as the search goes
-        if event[0] == "pass" and on_stage is not None:
+    search = compass_search(v, cur, len(v), trial, lambda s, c: s < c,
+                            halving(step_mm, min_step_mm), max_evals, stopped)  # fmt: skip
+    while True:  # every pass over the coordinates is said as the search goes
+        try:
+            event = next(search)
+        except StopIteration as stop:
+            cur, v, evals = stop.value
+            break
+        if event[0] == "pass":
             _, step, n_evals, at_score, at = event
-            on_stage(CompassPass(step_mm=float(step), lost_share=float(at_score[1]),
-                                 evaluations=int(n_evals), max_evaluations=int(max_evals),
-                                 cameras=param.cameras(at), optics=tuple(opt_best)))  # fmt: skip
-
-    from camplan.core.solver import run
-
-    cur, v, evals = run(compass_search(v, cur, len(v), trial, lambda s, c: s < c,
-                                       halving(step_mm, min_step_mm), max_evals, stopped),
-                        said)  # fmt: skip
-    return finish(param.cameras(v), cur[1], {
+            yield CompassPass(step_mm=float(step), lost_share=float(at_score[1]),
+                              evaluations=int(n_evals), max_evaluations=int(max_evals),
+                              cameras=param.cameras(at), optics=tuple(opt_best))  # fmt: skip
+    return (yield from finish(param.cameras(v), cur[1], {
         "method": "compass",
         "cancelled": stopped(),
         "evaluations": evals,
         "lost_share_before": float(start[1]),
         "lost_share_after": float(cur[1]),
         "elapsed_s": time.perf_counter() - t0,
-    })  # fmt: skip
+    }))  # fmt: skip
 
 
 # -- the smoothed lost share: the replay's loss with a gradient --------------------------------
@@ -1153,7 +1160,14 @@ def mirrored(data: ReplayData, block: int = 1) -> ReplayData:
                    warnings=list(data.warnings))  # fmt: skip
 
 
-def optimize_loss(
+def optimize_loss(*args, on_stage=None, **kwargs) -> LossChoice:
+    """:func:`optimize_loss_steps` run to its end, each stage handed to ``on_stage``."""
+    from camplan.core.solver import run
+
+    return run(optimize_loss_steps(*args, **kwargs), on_stage)
+
+
+def optimize_loss_steps(
     sc: Scenario,
     cameras,
     data: ReplayData,
@@ -1168,7 +1182,6 @@ def optimize_loss(
     rtol: float = SMOOTH_RTOL,
     truss_of=None,
     cancel=None,
-    on_stage=None,
     line_evals: int = SMOOTH_LINE_EVALS,
     coverage_k: int = 1,
     fit_rate_hz: float | None = SMOOTH_RATE_HZ,
@@ -1184,8 +1197,9 @@ def optimize_loss(
     lowest exact lost share seen at the end of a stage. ``truss_of``: the truss of every
     camera (the solver's ``Result.truss_of``), else they are dealt out in turn.
     ``cancel`` (a threading.Event), once set, ends the descent at its next iteration
-    with the best layout so far; ``on_stage`` is called with each stage as it ends (a
-    :class:`~camplan.core.records.DescentStage`, with the cameras where it ended). A
+    with the best layout so far. A generator: it yields each stage as it ends (a
+    :class:`~camplan.core.records.DescentStage`, with the cameras where it ended) and
+    returns the :class:`LossChoice`. A
     start that loses no sample is returned as it is (nothing to descend). Each line
     search evaluates the smoothed share at most ``line_evals`` times. A stage's layout
     that leaves more of the plan's coverage (at overlap ``coverage_k``) unseen than the
@@ -1224,10 +1238,6 @@ def optimize_loss(
     best_c, (holes0, best_l) = cams.copy(), exact(cams)
     before = best_l
 
-    def report(stage: DescentStage) -> None:
-        if on_stage is not None:
-            on_stage(replace(stage, optics=tuple(opt)))
-
     stages: list = []
     for first in [cams] + [sc.cameras_array(c) for c in (starts or [])]:
         if (cancel is not None and cancel.is_set()) or best_l == 0.0:
@@ -1240,17 +1250,19 @@ def optimize_loss(
         scale = step_scale(param)
         lo = np.maximum(param.lo, v - trust_mm * scale)
         hi = np.minimum(param.hi, v + trust_mm * scale)
-        c, lost = _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages,
-                          smooth, cancel, report, line_evals, holes0)  # fmt: skip
+        c, lost = yield from _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact,
+                                     stages, smooth, cancel, tuple(opt), line_evals,
+                                     holes0)  # fmt: skip
         if c is not None and lost < best_l:
             best_c, best_l = c, lost
     return LossChoice(best_c, best_l, before, stages, time.perf_counter() - t0, every, mirror)
 
 
 def _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages, smooth, cancel,
-            on_stage, line_evals, max_holes):  # fmt: skip
-    """One annealed descent from variables v: (best cameras, their exact lost share), of
-    the stages' layouts with at most ``max_holes`` coverage holes."""
+            optics, line_evals, max_holes):  # fmt: skip
+    """One annealed descent from variables v, yielding each stage as it ends (with its
+    cameras and ``optics``); returns (best cameras, their exact lost share), of the
+    stages' layouts with at most ``max_holes`` coverage holes."""
     from camplan.core.search import descent
 
     best_c, best_l = None, np.inf
@@ -1277,10 +1289,9 @@ def _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages, smoot
         holes, lost = exact(c)
         stage = DescentStage(width_mm=w, smoothed=float(f), exact=lost, iterations=its,
                              coverage_holes=holes, step=step, steps=len(widths),
-                             cameras=c.copy())  # fmt: skip
+                             cameras=c.copy(), optics=optics)  # fmt: skip
         stages.append(stage.record())
-        if on_stage is not None:  # the stage, with its cameras to show them
-            on_stage(stage)
+        yield stage  # with its cameras, to show them
         if holes <= max_holes and lost < best_l:
             best_c, best_l = c.copy(), lost
     return best_c, best_l

@@ -547,24 +547,40 @@ def replay_objective(
     on_stage=None,
     mirror: bool = True,
 ) -> tuple[Layout, ReplayChoice]:
+    """:func:`replay_objective_search` run to its end, each stage of the search handed
+    to ``on_stage``."""
+    return run(replay_objective_search(plan, solved, data, logs, method, cancel=cancel,
+                                       mirror=mirror), on_stage)  # fmt: skip
+
+
+def replay_objective_search(
+    plan: Plan,
+    solved: Solved,
+    data: ReplayData,
+    logs: Iterable = (),
+    method: str = "compass",
+    *,
+    cancel: threading.Event | None = None,
+    mirror: bool = True,
+) -> Generator[SearchStage, None, tuple[Layout, ReplayChoice]]:
     """The replayed lost share of ``data`` as the objective (``optimize --replay-log``):
     ``solved``'s restart layouts ranked by it, the best polished by ``method`` (see
-    :func:`camplan.core.replay.rank_and_polish`, which ``cancel`` and ``on_stage`` are
-    handed to; no layout is kept that leaves more of the plan's coverage unseen than a
-    better-covering one). ``mirror``: the polish searches on the samples mirrored (the
-    field's four symmetries; ``rank_and_polish``'s ``mirror``). Returns (the layout, with
-    ``solver["replay"]`` recording the search; the ReplayChoice). The layout is scored
-    like any other: check ``feasible``."""
-    from camplan.core.replay import rank_and_polish
+    :func:`camplan.core.replay.rank_and_polish_steps`, which ``cancel`` is handed to; no
+    layout is kept that leaves more of the plan's coverage unseen than a better-covering
+    one). ``mirror``: the polish searches on the samples mirrored (the field's four
+    symmetries; ``rank_and_polish``'s ``mirror``). A generator of the search's stages
+    (:mod:`camplan.core.records`), returning (the layout, with ``solver["replay"]``
+    recording the search; the ReplayChoice). The layout is scored like any other: check
+    ``feasible``."""
+    from camplan.core.replay import rank_and_polish_steps
 
     layout = solved.layout
-    choice = rank_and_polish(plan.scenario, solved.result, data, layout.optics,
-                             plan.constraints, polish=method, cancel=cancel,
-                             on_stage=on_stage, coverage_k=plan.coverage_k,
-                             mirror=mirror, coverage_area=plan.coverage_area,
-                             coverage_margin=plan.coverage_margin,
-                             current=(plan.cameras, plan.optics) if plan.n_cameras else None,
-                             )  # fmt: skip
+    choice = yield from rank_and_polish_steps(
+        plan.scenario, solved.result, data, layout.optics, plan.constraints, polish=method,
+        cancel=cancel, coverage_k=plan.coverage_k, mirror=mirror,
+        coverage_area=plan.coverage_area, coverage_margin=plan.coverage_margin,
+        current=(plan.cameras, plan.optics) if plan.n_cameras else None,
+    )  # fmt: skip
     solver = dict(layout.solver or {})
     # what the E''' solve recorded of its own layout does not describe this one
     for key in ("active_constraints", "violations", "snapped"):
@@ -641,71 +657,23 @@ def replay_objective_steps(
     yield Searching(method=method, samples=int(data.samples), warnings=warned,
                     mirrored=bool(mirror))  # fmt: skip
 
-    def search(on_stage, stop):  # every stage says the warnings (a reader may drop some)
-        def told(st: SearchStage) -> None:  # and whether its share is of the mirrored
-            on_stage(
-                dataclasses.replace(  # samples (not the ranking's)
-                    st, warnings=warned, mirrored=bool(mirror) and not isinstance(st, Ranked)
-                )
-            )
-
-        return replay_objective(plan, solved, data, logs, method, cancel=stop, on_stage=told,
-                                mirror=mirror)  # fmt: skip
-
-    layout, choice = yield from _reporting(search, cancel)
-    return layout, choice, data
-
-
-class _Either:
-    """Set when either event is (the caller's cancel, or the generator being closed)."""
-
-    def __init__(self, *events):
-        self.events = [e for e in events if e is not None]
-
-    def is_set(self) -> bool:
-        return any(e.is_set() for e in self.events)
-
-
-_DONE = object()
-
-
-def _reporting(work, cancel):
-    """Run ``work(on_stage, stop)`` in a thread and yield each dict it reports through
-    ``on_stage`` as it comes (so that a generator's reader, the window's worker, can show
-    a search that reports by callback); return its result, or raise its error here.
-    ``stop`` is set by ``cancel`` or by this generator being closed early (the thread
-    then ends at its next check, and is waited for)."""
-    import queue
-
-    q: queue.SimpleQueue = queue.SimpleQueue()
-    closed = threading.Event()
-    out: dict = {}
-
-    def target():
-        try:
-            out["value"] = work(q.put, _Either(cancel, closed))
-        except BaseException as e:  # handed to the reader's thread
-            out["error"] = e
-        finally:
-            q.put(_DONE)
-
-    th = threading.Thread(target=target, name="camplan-replay-search", daemon=True)
-    th.start()
+    # every stage says the warnings (a reader may drop some), and whether its share is of
+    # the mirrored samples (not the ranking's); it runs here, on the reader's thread
+    search = replay_objective_search(plan, solved, data, logs, method, cancel=cancel,
+                                     mirror=mirror)  # fmt: skip
     try:
         while True:
             try:
-                item = q.get(timeout=0.1)  # a timeout, so that Ctrl-C reaches the reader
-            except queue.Empty:
-                continue
-            if item is _DONE:
+                st = next(search)
+            except StopIteration as stop:
+                layout, choice = stop.value
                 break
-            yield item
+            yield dataclasses.replace(
+                st, warnings=warned, mirrored=bool(mirror) and not isinstance(st, Ranked)
+            )
     finally:
-        closed.set()
-        th.join()
-    if "error" in out:
-        raise out["error"]
-    return out["value"]
+        search.close()
+    return layout, choice, data
 
 
 # -- failures and tolerances ---------------------------------------------------------------------

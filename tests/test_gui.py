@@ -598,22 +598,18 @@ def test_the_search_on_the_replay_moves_the_cameras_live_and_a_failure_puts_them
     from tests.simgame import SimMatch
 
     log = str(SimMatch(duration_s=10.0, seed=2).write(tmp_path / "b.log"))
-    real = usecases.replay_objective
+    real = usecases.replay_objective_search
     drawn, losses = [], []
 
-    def failing(plan, solved, data, logs=(), method="compass", *, cancel=None, on_stage=None,
-                mirror=True):  # fmt: skip
-        def stage(st):
-            on_stage(st)
+    def failing(plan, solved, data, logs=(), method="compass", *, cancel=None, mirror=True):
+        for st in real(plan, solved, data, logs, method, cancel=cancel, mirror=mirror):
+            yield st
             if isinstance(st, Ranked):
                 drawn.append(st.cameras.copy())
                 losses.append(st.lost_share)
                 raise CamplanError("the search broke after the ranking")
 
-        return real(plan, solved, data, logs, method, cancel=cancel, on_stage=stage,
-                    mirror=mirror)  # fmt: skip
-
-    monkeypatch.setattr(usecases, "replay_objective", failing)
+    monkeypatch.setattr(usecases, "replay_objective_search", failing)
     win.set_replay_logs([log])
     win.optimise.n.setValue(2)
     win.optimise.restarts.setValue(3)
@@ -708,16 +704,16 @@ def test_a_cancelled_optimise_on_the_replay_applies_the_best_so_far(qtbot, tmp_p
     from tests.simgame import SimMatch
 
     log = str(SimMatch(duration_s=10.0, seed=2).write(tmp_path / "b.log"))
-    real = usecases.replay_objective
+    real = usecases.replay_objective_search
 
     def cancelled_at_once(plan, solved, data, logs=(), method="compass", *, cancel=None,
-                          on_stage=None, mirror=True):  # fmt: skip
+                          mirror=True):  # fmt: skip
         win.worker.cancel_event.set()  # as the Cancel button does, once the search started
         assert cancel.is_set()  # the search is told
-        return real(plan, solved, data, logs, method, cancel=cancel, on_stage=on_stage,
-                    mirror=mirror)  # fmt: skip
+        return (yield from real(plan, solved, data, logs, method, cancel=cancel,
+                                mirror=mirror))  # fmt: skip
 
-    monkeypatch.setattr(usecases, "replay_objective", cancelled_at_once)
+    monkeypatch.setattr(usecases, "replay_objective_search", cancelled_at_once)
     win.set_replay_logs([log])
     win.optimise.n.setValue(2)
     win.optimise.restarts.setValue(3)

@@ -912,9 +912,9 @@ def test_the_replay_objective_never_opens_a_coverage_hole(tmp_path):
 @pytest.mark.slow
 def test_the_replay_objective_steps_report_the_search_as_it_goes(tmp_path):
     """replay_objective_steps yields the search's stages (ranking, compass passes) as they
-    end, from the thread the search runs in, and returns what replay_objective gives for
-    the same plan; an error in the search is raised to the reader, and a reader that
-    stops early stops the search (its thread is waited for)."""
+    end, on the reader's thread (one protocol, generators: no thread joins a callback to
+    a generator), and returns what replay_objective gives for the same plan; an error in
+    the search is raised to the reader, and a reader that stops early stops the search."""
     import threading
 
     from camplan.core import usecases
@@ -945,28 +945,27 @@ def test_the_replay_objective_steps_report_the_search_as_it_goes(tmp_path):
     np.testing.assert_array_equal(layout.cameras, want.cameras)
     assert wchoice.lost_share == choice.lost_share
 
-    def broken(on_stage, stop):
-        on_stage(SearchStage())
-        raise ValueError("inside the search")
-
-    g = usecases._reporting(broken, None)
-    assert next(g) == SearchStage()
+    threads = {t.name for t in threading.enumerate()}
+    assert not any(n.startswith("camplan-replay") for n in threads)  # no search thread
+    # the search itself, as a generator: an error in it reaches the reader as itself
+    search = usecases.replay_objective_search(plan, solved, data, [log], "compass")
+    assert isinstance(next(search), Ranked)
     with pytest.raises(ValueError, match="inside the search"):
-        next(g)
-    ended = threading.Event()
-
-    def endless(on_stage, stop):
-        while not stop.is_set():
-            on_stage(SearchStage())
-            stop_wait = threading.Event()
-            stop_wait.wait(0.01)
-        ended.set()
-        return "stopped"
-
-    g = usecases._reporting(endless, threading.Event())
-    assert next(g) == SearchStage()
-    g.close()  # the reader goes away: the search is told, and waited for
-    assert ended.is_set()
+        search.throw(ValueError("inside the search"))
+    # a reader that goes away ends the search where it is: closed, it runs no further
+    search = usecases.replay_objective_search(plan, solved, data, [log], "compass")
+    first = next(search)
+    search.close()
+    assert isinstance(first, Ranked)
+    with pytest.raises(StopIteration):
+        next(search)
+    # the whole use case closes its search when closed (the window's worker does that)
+    gen = usecases.replay_objective_steps(plan, [log], 2, "compass", seed=0, restarts=3)
+    while not isinstance(next(gen), Ranked):
+        pass
+    gen.close()
+    with pytest.raises(StopIteration):
+        next(gen)
 
 
 @pytest.mark.slow
