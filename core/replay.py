@@ -1188,7 +1188,7 @@ def optimize_loss_steps(
     mirror: bool = True,
     coverage_area=None,
     coverage_margin: float = 0.0,
-) -> LossChoice:
+) -> Generator[DescentStage, None, LossChoice]:
     """Minimise the smoothed lost share by Fletcher-Reeves from ``cameras`` (the E'''
     optimum, say) and from each of ``starts`` (more layouts, e.g. the solver's next best
     restarts), annealing the width through ``widths``, inside the mounting constraints
