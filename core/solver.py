@@ -22,7 +22,7 @@ import time
 from collections import OrderedDict
 from collections.abc import Generator, Iterable
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple, TypeVar
+from typing import Any, ClassVar, NamedTuple, TypeVar
 
 import numpy as np
 
@@ -79,6 +79,54 @@ class Progress:
     ended: bool = False
 
 
+@dataclass(frozen=True)
+class Polish:
+    """The compass polish of the best restarts (real views): how many were polished, the
+    evaluations it spent and the objective (mm) before and after."""
+
+    kind: ClassVar[str] = "polish"
+    candidates: int
+    evaluations: int
+    before: float
+    after: float
+
+    def to_dict(self) -> dict:
+        return {"candidates": self.candidates, "evaluations": self.evaluations,
+                "before": self.before, "after": self.after}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Robust:
+    """A robust solve's figure: the ``mode`` (n-1 or worst), the value it minimised, the
+    intact layout's objective and, per camera in the layout's order, the objective with
+    that camera failed (mm)."""
+
+    kind: ClassVar[str] = "robust"
+    mode: str
+    value: float
+    intact: float
+    failures: tuple[float, ...]
+
+    def to_dict(self) -> dict:
+        return {"mode": self.mode, "value": self.value, "intact": self.intact,
+                "failures": list(self.failures)}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Snapped:
+    """The result rounded to the ``grid_mm`` mounting grid: the objective (mm) before
+    and after."""
+
+    kind: ClassVar[str] = "snapped"
+    grid_mm: float
+    objective_before: float
+    objective_after: float
+
+    def to_dict(self) -> dict:
+        return {"grid_mm": self.grid_mm, "objective_before": self.objective_before,
+                "objective_after": self.objective_after}  # fmt: skip
+
+
 @dataclass
 class Result:
     """The best layout found and how it was found."""
@@ -98,18 +146,17 @@ class Result:
     active: list = field(default_factory=list)  # constraints that bind, in words
     violations: list = field(default_factory=list)  # constraints not met (should be empty)
     truss_of: list | None = None  # truss index of every camera, or None
-    snapped: dict | None = None
+    snapped: Snapped | None = None
     optics: list | None = None  # per camera (lens, orientation), when given
     # every restart's final layout: (objective, cameras (N, 3), truss index per camera)
     candidates: list = field(default_factory=list)
     # per candidate: the optics of its cameras, in its cameras' order (``optics`` is in
     # the result's order; in a run that turns the cameras, each restart has its own)
     candidate_optics: list = field(default_factory=list)
-    # the compass polish of the best restarts (real views): candidates, evaluations,
-    # objective before and after
-    polish: dict | None = None
-    # with robust: mode, the minimised value, the intact objective and each failure's
-    robust: dict | None = None
+    # the compass polish of the best restarts (real views)
+    polish: Polish | None = None
+    # with robust: the figure minimised, the intact objective and each failure's
+    robust: Robust | None = None
     # per completed restart: whether its layout left required points unseen (real views)
     restart_holes: list = field(default_factory=list)
     # the view report of ``cameras`` with ``optics`` at the plan's coverage and margin (the
@@ -129,9 +176,9 @@ class Result:
             "cancelled": self.cancelled,
         }
         if self.polish is not None:
-            out["polish"] = dict(self.polish)
+            out["polish"] = self.polish.to_dict()
         if self.robust is not None:
-            out["robust"] = dict(self.robust)
+            out["robust"] = self.robust.to_dict()
         if self.restart_holes:
             out["restarts_with_holes"] = int(sum(self.restart_holes))
         return out
@@ -1218,11 +1265,10 @@ def _solve_general(
     cams = param.cameras(v_best)
     active = param.active(v_best)
     final_optics = param.optics_of(v_best) if isinstance(param, _PoseParam) else optics
-    snapped = None
+    snapped_before = None
     if constraints.snap > 0:
-        before = f_best
+        snapped_before = float(f_best)
         cams = param.snap(cams)
-        snapped = {"grid_mm": constraints.snap, "objective_before": float(before)}
         if isinstance(param, _PoseParam):
             active = param.active(param.variables(cams, final_optics))
         else:
@@ -1238,13 +1284,13 @@ def _solve_general(
         rfun.value(v_end)
         robust_value = _robust_figure(rfun.parts, robust)
         order0 = _order(cams, k)
-        robust_info = {
-            "mode": robust,
-            "value": float(robust_value),
-            "intact": float(rfun.parts[0]),
+        robust_info = Robust(
+            mode=robust,
+            value=float(robust_value),
+            intact=float(rfun.parts[0]),
             # the objective with camera i (in the layout's order) removed
-            "failures": [float(rfun.parts[1 + int(old)]) for old in order0],
-        }
+            failures=tuple(float(rfun.parts[1 + int(old)]) for old in order0),
+        )
     order = _order(cams, k)
     cams = cams[order]
     written_optics = [final_optics[i] for i in order]
@@ -1254,8 +1300,9 @@ def _solve_general(
     remap = {int(old): new for new, old in enumerate(order)}
     active = [_renumber(a, remap) for a in active]
     violations = constraints.violations(cams, truss_of, free=free[order])
-    if snapped is not None:
-        snapped["objective_after"] = float(rep.objective)
+    snapped = None
+    if snapped_before is not None:
+        snapped = Snapped(float(constraints.snap), snapped_before, float(rep.objective))
     return Result(
         cameras=cams,
         value=float(rep.value),
@@ -1276,7 +1323,7 @@ def _solve_general(
         truss_of=truss_of,
         snapped=snapped,
         optics=written_optics,
-        polish=polish,
+        polish=None if polish is None else Polish(**polish),
         robust=robust_info,
         restart_holes=restart_holes if view is not None else [],
         coverage=None

@@ -110,7 +110,7 @@ def solver_info(result: Result) -> dict:
         info.update(
             active_constraints=result.active,
             violations=result.violations,
-            snapped=result.snapped,
+            snapped=None if result.snapped is None else result.snapped.to_dict(),
         )
     return info
 

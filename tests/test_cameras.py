@@ -253,7 +253,7 @@ def test_constrained_solve_ends_on_trusses_and_in_regions():
     d = np.hypot(*(r.cameras[:, None, :2] - r.cameras[None, :, :2]).transpose(2, 0, 1))
     assert d[np.triu_indices(3, 1)].min() >= 900 - 1e-6
     assert any("region" in a for a in r.active)  # half the field is out of reach
-    assert r.snapped["grid_mm"] == 100
+    assert r.snapped.grid_mm == 100
 
 
 def test_heights_move_within_their_range_and_cost_pixels():

@@ -109,7 +109,7 @@ def test_coverage_is_not_traded_for_risk_with_aiming():
     rep = view_report(sc, r.cameras, r.optics)
     assert len(rep.holes) == 0
     assert r.objective == pytest.approx(rep.objective, rel=1e-9)
-    assert r.polish["after"] <= r.polish["before"]
+    assert r.polish.after <= r.polish.before
 
 
 def test_hole_regions_say_where_the_holes_are():

@@ -1039,7 +1039,7 @@ def test_the_solvers_own_layout_is_ranked_too(tmp_path):
         layout, choice, data = run(usecases.replay_objective_steps(plan, [log], 2, method,
                                                                  seed=0, restarts=3))  # fmt: skip
         res = usecases.solve(plan, 2, seed=0, restarts=3).result
-        assert res.polish["after"] < res.polish["before"]  # the polish moved it
+        assert res.polish.after < res.polish.before  # the polish moved it
         assert not any(_same_layout(c, res.cameras) for _, c, _ in res.candidates)
         own = [r for r in choice.ranked if r["restart"] is None]
         mine = [r for r in choice.ranked if r["restart"] == "plan"]  # the plan's own layout

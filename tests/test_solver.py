@@ -167,9 +167,9 @@ def test_the_real_eight_camera_case_reaches_the_best_known_basin():
     solved = _real_eight(0)
     rep = solved.layout.report
     pol = solved.result.polish
-    assert pol["candidates"] == 2 and pol["evaluations"] > 0
-    assert pol["after"] <= pol["before"]
-    assert pol["after"] == pytest.approx(rep.objective, rel=1e-9)
+    assert pol.candidates == 2 and pol.evaluations > 0
+    assert pol.after <= pol.before
+    assert pol.after == pytest.approx(rep.objective, rel=1e-9)
     assert rep.objective <= 18.76 * 1.005
     assert rep.share == 1.0
     assert solved.layout.violations == []

@@ -130,11 +130,11 @@ def cmd_optimize(args, out, err) -> int:
         + (f"; {_stopped_words(interrupted)}, best so far kept" if result.cancelled else "")
     )
     pol = result.polish
-    if pol and pol.get("evaluations"):
+    if pol is not None and pol.evaluations:
         printer.done(
-            f"polish (compass search of the {plural(pol['candidates'], 'best restart')}): "
-            f"objective {mm(pol['before'])} -> {mm(pol['after'])} "
-            f"({plural(pol['evaluations'], 'evaluation')}; judged {_slack_mm():g} mm further "
+            f"polish (compass search of the {plural(pol.candidates, 'best restart')}): "
+            f"objective {mm(pol.before)} -> {mm(pol.after)} "
+            f"({plural(pol.evaluations, 'evaluation')}; judged {_slack_mm():g} mm further "
             "inside the views than the result)"
         )
     head = layout.headline
