@@ -109,7 +109,7 @@ class JobsMixin:
         flags = np.arange(len(p.best_cameras)) < n_fixed
         self.view.setCameras(p.best_cameras, flags, list(range(1, len(p.best_cameras) + 1)))
         if p.best_optics is not None:  # the cameras turn: their footprints follow live
-            self.refresh_views(p.best_cameras, p.best_optics)
+            self.layers.refresh_views(p.best_cameras, p.best_optics)
         self.show_value(p.best_value, ", optimising: the best so far")
 
     def _optimise_done(self, solved) -> None:
@@ -274,9 +274,9 @@ class JobsMixin:
             self.replay_panel.note.setText(_read_with_warnings(self.last_replay_warnings))
         self.last_replay = replayed
         if results:
-            self.loss_map = results[0][0].loss_map
+            self.layers.loss_map = results[0][0].loss_map
             self.layer.setCurrentIndex(4)
-            self.refresh_layer()
+            self.layers.refresh_layer()
 
     def start_replay_optimise(self) -> None:
         """Optimise the document's plan with the Optimise panel's cameras, seed and
@@ -355,7 +355,7 @@ class JobsMixin:
                 optics = [p.optics[i] for i in order] if p.optics else None
                 flags = np.arange(len(cams)) < n_fixed
                 self.view.setCameras(cams, flags, list(range(1, len(cams) + 1)))
-                self.refresh_views(cams, optics)
+                self.layers.refresh_views(cams, optics)
         # the tab's note can be scrolled out of a small dock: the status bar says it too
         self.statusBar().showMessage(panel.note.text().replace("\n", " "))
 
@@ -448,15 +448,15 @@ class JobsMixin:
 
     def clear_replay(self) -> None:
         """The layout changed: the replay's figures were for the old one."""
-        if self.last_replay is None and self.loss_map is None:
+        if self.last_replay is None and self.layers.loss_map is None:
             return
         self.last_replay = None
-        self.loss_map = None
+        self.layers.loss_map = None
         self.replay_panel.show_results([])
         self.replay_panel.note.setText("The layout changed: replay again for its figures.")
         self.view.overlays.setVenueCameras(None)
         if self.layer.currentIndex() == 4:
-            self.refresh_layer()
+            self.layers.refresh_layer()
 
     # -- distributions -----------------------------------------------------------------------
     def choose_logs_dialog(self) -> None:

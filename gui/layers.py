@@ -1,14 +1,27 @@
 """The field view's layers and overlays: distribution, risk, coverage, pixels, loss map,
-footprints and holes, drawn from the document's current score."""
+footprints and holes, drawn from the document's current score.
+
+:class:`FieldLayers` is an object the window owns (not a part of the window mixed in):
+it draws on the field view what the layer chooser asks for, and keeps what that needs
+(the colour bar's range per layer while a camera is dragged, the dragged layout's risk
+map the hover reads, the replay's loss map)."""
 
 from __future__ import annotations
+
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from camplan.core.errors import CamplanError
 from camplan.core.io.pictures import LOG_FLOOR, LOSS_CELL_MM, distribution_layer, loss_layer
 
-__all__ = ["LAYERS", "LOG_FLOOR", "LOSS_CELL_MM", "LayersMixin"]
+if TYPE_CHECKING:
+    from PySide6.QtWidgets import QComboBox
+
+    from camplan.gui.document import Document
+    from camplan.gui.field_view import FieldView
+
+__all__ = ["LAYERS", "LOG_FLOOR", "LOSS_CELL_MM", "FieldLayers"]
 
 LAYERS = (
     "Robot distribution P_R",
@@ -19,8 +32,20 @@ LAYERS = (
 )
 
 
-class LayersMixin:
-    """What the field view shows (a part of :class:`~camplan.gui.window.MainWindow`)."""
+class FieldLayers:
+    """What the field view shows: the layer ``chooser`` (a combo box of :data:`LAYERS`)
+    picks, drawn on ``view`` from ``doc``'s current score."""
+
+    def __init__(self, doc: Document, view: FieldView, chooser: QComboBox):
+        self.doc = doc
+        self.view = view
+        self.chooser = chooser
+        #: layer index -> the colour bar's levels (kept while a camera is dragged)
+        self.levels: dict[int, tuple] = {}
+        #: the risk map of the cameras being dragged, as the layer drew it (the hover's)
+        self.preview_risk: np.ndarray | None = None
+        #: the replay's loss map (raster counts of lost samples), when one was replayed
+        self.loss_map: np.ndarray | None = None
 
     def refresh_views(self, cams=None, optics=None, holes="plan") -> None:
         """Footprints (floor and robot-top height) and coverage holes; ``cams`` and
@@ -55,8 +80,8 @@ class LayersMixin:
         ``risk`` their report and risk map when they were computed in the background."""
         sc = self.doc.scenario
         d = self.doc
-        idx = self.layer.currentIndex()
-        keep = self._layer_levels.get(idx) if cams is not None else None
+        idx = self.chooser.currentIndex()
+        keep = self.levels.get(idx) if cams is not None else None
         if idx == 4:
             layer, _ = loss_layer(self.loss_map, sc.raster)
             levels = self.view.setLayer(layer.grid, sc.raster, layer.label, vmax=layer.vmax)
@@ -103,12 +128,12 @@ class LayersMixin:
         else:
             grid = risk if risk is not None else self.doc.risk(cams)
             if cams is not None:
-                self._preview_risk = grid  # the hover read-out reads it, never recomputes
+                self.preview_risk = grid  # the hover read-out reads it, never recomputes
             levels = self.view.setLayer(
                 grid, sc.raster, "min_i d_i (mm)", vmax=keep[1] if keep else None
             )
         if cams is None:
-            self._layer_levels[idx] = levels
+            self.levels[idx] = levels
 
     def loss_grid(self) -> tuple[np.ndarray, float]:
         """The replay's loss map summed over cells of about 250 mm (readable at any

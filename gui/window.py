@@ -29,7 +29,7 @@ from camplan.gui.document import Document
 from camplan.gui.field_view import FieldView
 from camplan.gui.files import FilesMixin, ScriptedPrompts  # noqa: F401 (ScriptedPrompts: public)
 from camplan.gui.jobs import JobsMixin
-from camplan.gui.layers import LAYERS, LayersMixin
+from camplan.gui.layers import LAYERS, FieldLayers
 from camplan.gui.panels import (
     CamerasPanel,
     DistributionPanel,
@@ -45,7 +45,7 @@ from camplan.gui.panels._widgets import ElidedLabel
 from camplan.gui.worker import Worker
 
 
-class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
+class MainWindow(FilesMixin, JobsMixin, QMainWindow):
     """The field in the middle, the plan's panels around it; the document holds the plan."""
 
     def __init__(self, settings: QSettings | None = None):
@@ -61,7 +61,6 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.last_error: str | None = None
         self.log_paths: list = []
         self._preview = None
-        self._preview_risk = None
         self._drag_token = 0
         self.last_preview = None  # (cameras, E''') of the last drag picture from the background
         self.setWindowTitle("camplan")
@@ -93,6 +92,7 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         v.addLayout(strip)
         self.view = FieldView()
         v.addWidget(self.view, 1)
+        self.layers = FieldLayers(self.doc, self.view, self.layer)
         self.setCentralWidget(centre)
 
         # panels
@@ -110,13 +110,11 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.last_tolerance = None  # (plan, Tolerance) of the last placement errors checked
         self.failure_shown = None  # (index, plan without that camera, its report) shown
         self.replay_logs: list = []
-        self.loss_map = None
         self.last_replay = None
         self.last_replay_choice = None  # the last optimise on the replay (ReplayChoice)
         self.last_replay_warnings: list = []  # what reading the replay's logs warned of
         self._solve_history = None  # the E''' chart's lists while one is solved
         self._search_warnings: list = []  # what reading warned of, while the search runs
-        self._layer_levels: dict = {}  # layer index -> colour bar levels (kept while dragging)
         tabs = QTabWidget()
         # Every panel scrolls, so that the window fits a 1280 x 720 screen.
         tabs.addTab(_scrolling(self.optimise), "Optimise")
@@ -220,7 +218,7 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         d.scorer().sigDone.connect(self._preview_done)
         d.sigPlanChanged.connect(self._title)
         d.undo_stack.cleanChanged.connect(self._title)
-        self.layer.currentIndexChanged.connect(self.refresh_layer)
+        self.layer.currentIndexChanged.connect(self.layers.refresh_layer)
         self.view.sigCameraDragged.connect(self.on_drag)
         self.view.sigCameraDropped.connect(self.on_drop)
         self.view.sigHover.connect(self.on_hover)
@@ -261,20 +259,20 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
     # -- observing the document --------------------------------------------------------------
     def on_scenario_changed(self) -> None:
         self.view.setField(self.doc.scenario.field)
-        self.refresh_layer()
+        self.layers.refresh_layer()
 
     def on_cameras_changed(self) -> None:
         d = self.doc
         self.view.setCameras(d.cameras, d.fixed, d.ids)
         self.view.setViolations(d.violating_cameras())
-        self.refresh_views()
-        self.refresh_layer()
+        self.layers.refresh_views()
+        self.layers.refresh_layer()
 
     def on_score_changed(self) -> None:
         """A score computed in the background arrived: the pictures that depend on it."""
         self.view.setViolations(self.doc.violating_cameras())
-        self.refresh_views()
-        self.refresh_layer()
+        self.layers.refresh_views()
+        self.layers.refresh_layer()
 
     def _plan_changed_failures(self) -> None:
         """A changed plan: the failure table and a failure shown no longer describe it."""
@@ -283,8 +281,8 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.last_tolerance = None
         if self.failure_shown is not None:
             self.failure_shown = None
-            self.refresh_views()
-            self.refresh_layer()
+            self.layers.refresh_views()
+            self.layers.refresh_layer()
 
     def show_failure(self, index: int) -> None:
         """The field as it is when camera ``index`` (0-based) has failed: the layer and the
@@ -295,8 +293,8 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         if index < 0 or index >= len(d.cameras):
             self.failure_shown = None
             self.view.setSelected([])
-            self.refresh_views()
-            self.refresh_layer()
+            self.layers.refresh_views()
+            self.layers.refresh_layer()
             self.show_value()
             return
         rest = without(d.plan, index)
@@ -304,14 +302,14 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         risk = risk_map_views(rest.scenario, rest.cameras, rest.optics, rest.coverage_margin)
         self.failure_shown = (index, rest, layout.report)
         self.view.setSelected([index])
-        self.refresh_views(rest.cameras, rest.optics, holes=layout.report.holes)
+        self.layers.refresh_views(rest.cameras, rest.optics, holes=layout.report.holes)
         if self.layer.currentIndex() in (1, 2, 3):
-            self.refresh_layer(cams=rest.cameras, rep=layout.report, risk=risk)
+            self.layers.refresh_layer(cams=rest.cameras, rep=layout.report, risk=risk)
         self.show_value(layout.headline, f", camera {d.ids[index]} failed")
 
     def on_constraints_changed(self) -> None:
         self.view.overlays.setConstraints(self.doc.constraints)
-        self.refresh_views()
+        self.layers.refresh_views()
 
     def show_selected_optic(self) -> None:
         """The lens panel shows the lens of the first selected camera (else of the plan's
@@ -424,9 +422,9 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         else:
             self.show_value(self.doc.preview(index, x, y), ", dragging")
             if self.layer.currentIndex() >= 1:
-                self.refresh_layer(cams=cams)
+                self.layers.refresh_layer(cams=cams)
         if self.doc.has_lenses():
-            self.refresh_views(cams)
+            self.layers.refresh_views(cams)
 
     def _preview_done(self, kind: str, token: int, result) -> None:
         """The pictures of a dragged position, computed in the background."""
@@ -436,16 +434,16 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
         self.last_preview = (cams, rep.value)
         self.show_value(self.doc.headline_of(rep), ", dragging")
         if self.layer.currentIndex() >= 1:
-            self.refresh_layer(cams=cams, rep=rep, risk=risk)
+            self.layers.refresh_layer(cams=cams, rep=rep, risk=risk)
             if risk is not None:
-                self._preview_risk = risk
+                self.layers.preview_risk = risk
 
     def on_drop(self, index: int, x: float, y: float) -> None:
         self._preview = None
         self._drag_token += 1  # a preview still being computed is not shown
         if self.doc._scorer is not None:
             self.doc._scorer.drop("preview")
-        self._preview_risk = None
+        self.layers.preview_risk = None
         x, y = self.doc.allowed_position(index, x, y)
         self.doc.move_camera(index, x, y)
 
@@ -462,8 +460,8 @@ class MainWindow(FilesMixin, JobsMixin, LayersMixin, QMainWindow):
             note = ""
             if not len(self.doc.cameras):
                 d = 0.0
-            elif self._preview is not None and self._preview_risk is not None:
-                d = self._preview_risk[i, j]
+            elif self._preview is not None and self.layers.preview_risk is not None:
+                d = self.layers.preview_risk[i, j]
             else:
                 d = self.doc.risk()[i, j]
                 note = " (before the drag)" if self._preview is not None else ""

@@ -390,7 +390,7 @@ def test_replay_panel(qtbot, tmp_path, win):
     assert "left out" in win.replay_panel.table.item(0, 5).text()
     assert win.replay_panel.table.rowCount() == 2
     assert "%" in win.replay_panel.table.item(0, 1).text()
-    assert win.layer.currentIndex() == 4 and win.loss_map is not None
+    assert win.layer.currentIndex() == 4 and win.layers.loss_map is not None
 
 
 # -- issue 10: the window solves exactly the plan it shows ---------------------------------------
@@ -545,12 +545,12 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     assert shown[0][0].lost_share == choice.lost_share
     assert shown[0][0].dropouts == usecases.replay(want.plan, data).dropouts
     assert shown[1][0].lost_share == pytest.approx(choice.current["lost_share"])
-    assert win.loss_map is shown[0][0].loss_map and win.replay_panel.table.rowCount() == 2
+    assert win.layers.loss_map is shown[0][0].loss_map and win.replay_panel.table.rowCount() == 2
     run_job(qtbot, win, win.start_replay)
     assert win.replay_panel.results[0][0].lost_share == pytest.approx(choice.lost_share)
     d.undo_stack.undo()
     np.testing.assert_allclose(d.cameras, opened)
-    assert win.replay_panel.table.rowCount() == 0 and win.loss_map is None  # stale: cleared
+    assert win.replay_panel.table.rowCount() == 0 and win.layers.loss_map is None  # stale: cleared
     win.replay_panel.method.setCurrentIndex(0)
     run_job(qtbot, win, win.start_replay_optimise, timeout=120_000)
     want, choice, data = run(usecases.replay_objective_steps(plan, [log], 4, "compass", seed=1,
@@ -1012,8 +1012,8 @@ def test_loss_map_is_summed_over_cells(win):
     grid = np.zeros(d.scenario.raster.shape)
     grid[10, 10] = 3
     grid[11, 12] = 2
-    win.loss_map = grid
-    full, cell = win.loss_grid()
+    win.layers.loss_map = grid
+    full, cell = win.layers.loss_grid()
     assert cell == 250.0 and full.max() == 5.0  # both in one 250 mm cell
     assert full.sum() == 5.0 * (250 / d.scenario.raster.step) ** 2
 
@@ -1047,7 +1047,7 @@ def test_replay_results_cleared_venue_drawn_shares_shown(qtbot, tmp_path, win):
     assert "%" in win.replay_panel.table.item(0, 5).text()  # sightings per camera
     assert win.view.overlays.items["venue"] and "venue camera (log)" in win.view.overlays.shown
     win.doc.move_camera(0, 10.0, 10.0)
-    assert win.replay_panel.table.rowCount() == 0 and win.loss_map is None
+    assert win.replay_panel.table.rowCount() == 0 and win.layers.loss_map is None
     assert not win.view.overlays.items["venue"]
     assert "replay again" in win.replay_panel.note.text()
 
@@ -1093,7 +1093,7 @@ def test_hover_never_recomputes_a_map(qtbot, win, monkeypatch):
         win.on_hover(x, y)
         # during the drag the read-out is the dragged layout's map, the one the layer drew
         i, j = int(round((x - r.x[0]) / r.step)), int(round((y - r.y[0]) / r.step))
-        assert f"min_i d_i {win._preview_risk[i, j]:.1f} mm" in win.status_pos.text()
+        assert f"min_i d_i {win.layers.preview_risk[i, j]:.1f} mm" in win.status_pos.text()
         assert "(before the drag)" not in win.status_pos.text()
     assert len(calls) == n and "min_i d_i" in win.status_pos.text()
     win.on_drop(1, 100.0, 200.0)
