@@ -69,7 +69,7 @@ def run(args):
         ("ssl-div-a template, 2 Blackfly S f5, 50 mm", "ssl-div-a", 50.0),
     ]
     for title, key, step in plans:
-        win.new_from_template(key)
+        win.files.new_from_template(key)
         if step is not None:
             win.doc.revise("raster", grid_step=step)
         sc = win.doc.scenario
@@ -107,7 +107,7 @@ def fine(app, win) -> None:
     from camplan.core.model.camera import lens_by_name
     from camplan.core.vision.views import Optic
 
-    win.new_from_template("ssl-div-a")
+    win.files.new_from_template("ssl-div-a")
     d = win.doc
     d.revise("raster", grid_step=10.0)
     sc = d.scenario

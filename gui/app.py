@@ -56,8 +56,8 @@ def make_window(args=None, settings=None):
     if layout_path:
         layout = Layout.load(layout_path, distribution=dist)
         win.doc.open_layout(layout, layout_path)
-        win.show_plan_options()
-        win._add_recent(layout_path)
+        win.files.show_plan_options()
+        win.files._add_recent(layout_path)
     elif preset or dist is not None:
         layout = default_layout()
         sc = Scenario.from_preset(preset or "f180-2006", distribution=dist)
@@ -71,11 +71,11 @@ def make_window(args=None, settings=None):
             win.doc.mark_distribution_saved(dist_path)
         win.doc.path = None
     else:
-        last = win.last_plan()
-        if not (last and win.open_layout_file(last, quiet=True)):
+        last = win.files.last_plan()
+        if not (last and win.files.open_layout_file(last, quiet=True)):
             win.doc.open_layout(usecases.from_template(DEFAULT_TEMPLATE))
             win.doc.path = None
-            win.show_plan_options(count_only=True)
+            win.files.show_plan_options(count_only=True)
     layers = {"distribution": 0, "risk": 1, "coverage": 2, "pixels": 3}
     if getattr(args, "layer", None) in layers:
         win.layer.setCurrentIndex(layers[args.layer])
@@ -231,7 +231,7 @@ def run_headless(win, args, size=(1500, 950)) -> int:
     code = 0
     if getattr(args, "save", None):
         win.last_error = None
-        if not win.save_layout_to(args.save):
+        if not win.files.save_layout_to(args.save):
             raise CamplanError(win.last_error or f"{args.save}: could not save")
     if getattr(args, "screenshot", None):
         code = write_screenshot(win, args.screenshot, size, None)

@@ -4,6 +4,7 @@ settings, and the questions asked before discarding work."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from PySide6.QtWidgets import (
     QFileDialog,
@@ -15,22 +16,29 @@ from camplan.core.errors import CamplanError
 from camplan.core.io.layout import Layout
 from camplan.gui.crew_sheet import export_crew_sheet
 
+if TYPE_CHECKING:
+    from camplan.gui.window import MainWindow
+
 MAX_RECENT = 8
 
 
-class FilesMixin:
-    """File handling (a part of the main window)."""
+class PlanFiles:
+    """The window's files: an object the window owns (``window.files``), acting on the
+    window's document and asking through its prompts or dialogs."""
+
+    def __init__(self, win: MainWindow):
+        self.win = win
 
     # -- files -------------------------------------------------------------------------------
     def confirm_discard(self) -> bool:
         """True when the current plan may be replaced: saved, or the user says so."""
-        if not self.doc.is_dirty():
+        if not self.win.doc.is_dirty():
             return True
-        if self.prompts is not None:
-            choice = self.prompts.discard()
+        if self.win.prompts is not None:
+            choice = self.win.prompts.discard()
             return self.save_layout() if choice == "save" else choice == "discard"
         answer = QMessageBox.question(
-            self,
+            self.win,
             "camplan",
             "The plan has unsaved changes. Save them first?",
             QMessageBox.StandardButton.Save
@@ -55,24 +63,24 @@ class FilesMixin:
         try:
             layout = usecases.from_template(key)
         except CamplanError as e:
-            self.show_error(str(e))
+            self.win.show_error(str(e))
             return False
-        self.doc.open_layout(layout)
-        self.doc.path = None
+        self.win.doc.open_layout(layout)
+        self.win.doc.path = None
         self.show_plan_options(count_only=True)
-        self._title()
+        self.win._title()
         return True
 
     def last_plan(self) -> str | None:
         """The plan file last opened or saved, if it is still there."""
-        v = self.settings.value("plan/last")
+        v = self.win.settings.value("plan/last")
         return str(v) if v and Path(str(v)).is_file() else None
 
     def open_layout_dialog(self) -> None:
         if not self.confirm_discard():
             return
         path, _ = QFileDialog.getOpenFileName(
-            self, "Open layout", self._folder("layout"), "Layouts (*.json);;All (*)"
+            self.win, "Open layout", self._folder("layout"), "Layouts (*.json);;All (*)"
         )
         if path:
             self.open_layout_file(path)
@@ -80,17 +88,17 @@ class FilesMixin:
     def ask_distribution(self, error) -> tuple[str, str | None]:
         """A plan's distribution is missing: ("file", path), ("uniform", None) or
         ("cancel", None)."""
-        if self.prompts is not None:
-            return self.prompts.distribution(error)
+        if self.win.prompts is not None:
+            return self.win.prompts.distribution(error)
         text = error.window_text() if hasattr(error, "window_text") else str(error)
-        box = QMessageBox(QMessageBox.Icon.Warning, "camplan", text, parent=self)
+        box = QMessageBox(QMessageBox.Icon.Warning, "camplan", text, parent=self.win)
         choose = box.addButton("Choose the file…", QMessageBox.ButtonRole.AcceptRole)
         uniform = box.addButton("Use a uniform distribution", QMessageBox.ButtonRole.ActionRole)
         box.addButton(QMessageBox.StandardButton.Cancel)
         box.exec()
         if box.clickedButton() is choose:
             path, _ = QFileDialog.getOpenFileName(
-                self, "Distribution", self._folder("distribution"), "Distributions (*.npz)"
+                self.win, "Distribution", self._folder("distribution"), "Distributions (*.npz)"
             )
             return ("file", path) if path else ("cancel", None)
         if box.clickedButton() is uniform:
@@ -109,7 +117,7 @@ class FilesMixin:
                 break
             except DistributionMissing as e:
                 if quiet:
-                    self.last_error = str(e)
+                    self.win.last_error = str(e)
                     return False
                 kind, dpath = self.ask_distribution(e)
                 asked = e
@@ -120,70 +128,70 @@ class FilesMixin:
                     try:
                         dist = Distribution.load(dpath)
                     except CamplanError as e2:
-                        self.show_error(str(e2))
+                        self.win.show_error(str(e2))
                         return False
             except CamplanError as e:
                 if quiet:
-                    self.last_error = str(e)
+                    self.win.last_error = str(e)
                 else:
-                    self.show_error(str(e))  # the current work is untouched
+                    self.win.show_error(str(e))  # the current work is untouched
                 return False
             except (RecursionError, MemoryError, ValueError) as e:
-                self.last_error = f"{path}: cannot be read ({type(e).__name__})"
+                self.win.last_error = f"{path}: cannot be read ({type(e).__name__})"
                 if not quiet:
-                    self.show_error(self.last_error)
+                    self.win.show_error(self.win.last_error)
                 return False
         self._remember_folder("layout", path)
-        self.doc.open_layout(layout, path)
+        self.win.doc.open_layout(layout, path)
         if asked is not None:  # scored on another distribution than the file names: unsaved
-            self.doc.undo_stack.resetClean()
+            self.win.doc.undo_stack.resetClean()
             d = layout.scenario.distribution
             if dist is not None and asked.sha256 and d.sha256 != asked.sha256:
-                self.show_error(
+                self.win.show_error(
                     f"The distribution chosen, {dist.source}, is not the one the plan was made "
                     f"with: its grid differs (sha256 {d.sha256[:12]}..., the plan's "
                     f"{asked.sha256[:12]}...). The plan is scored on it and marked unsaved."
                 )
             else:
-                self.statusBar().showMessage(
+                self.win.statusBar().showMessage(
                     "The plan is scored on "
                     + ("a uniform distribution" if dist is None else dist.source)
                     + " instead of the one it names: marked unsaved.", 15000)  # fmt: skip
         self.show_plan_options()
         self._add_recent(path)
-        self.settings.setValue("plan/last", str(Path(path).resolve()))
-        self._title()
+        self.win.settings.setValue("plan/last", str(Path(path).resolve()))
+        self.win._title()
         for w in layout.extra.get("warnings", []):
-            self.statusBar().showMessage(w, 8000)
+            self.win.statusBar().showMessage(w, 8000)
         return True
 
     def show_plan_options(self, count_only: bool = False) -> None:
         """The Optimise panel takes the plan's camera count, seed and restarts (a template
         gives only its count: the user's own solver settings stay)."""
-        plan = self.doc.plan
-        self.optimise.n.setValue(max(1, plan.n_cameras))
+        plan = self.win.doc.plan
+        self.win.optimise.n.setValue(max(1, plan.n_cameras))
         if count_only:
             return
-        self.optimise.seed.setValue(plan.options.seed)
-        self.optimise.restarts.setValue(plan.options.restarts)
+        self.win.optimise.seed.setValue(plan.options.seed)
+        self.win.optimise.restarts.setValue(plan.options.restarts)
 
     def save_layout(self) -> bool:
-        if not self.doc.path:
+        if not self.win.doc.path:
             return self.save_layout_as()
-        return self.save_layout_to(self.doc.path)
+        return self.save_layout_to(self.win.doc.path)
 
     def save_layout_as(self) -> bool:
         path, _ = QFileDialog.getSaveFileName(
-            self, "Save layout", self._folder("layout"), "Layouts (*.json)"
+            self.win, "Save layout", self._folder("layout"), "Layouts (*.json)"
         )
         return bool(path) and self.save_layout_to(path)
 
     def ask_save_distribution(self, suggested: str) -> bool:
         """The distribution was built here and is in no file: save it beside the plan?"""
-        if self.prompts is not None:
-            return self.prompts.save_distribution(suggested)
+        if self.win.prompts is not None:
+            return self.win.prompts.save_distribution(suggested)
         answer = QMessageBox.question(
-            self,
+            self.win,
             "camplan",
             "The plan's robot distribution was built in this window and is not saved. "
             f"Save it beside the plan as {Path(suggested).name}? (Without it the plan "
@@ -194,54 +202,56 @@ class FilesMixin:
         return answer == QMessageBox.StandardButton.Yes
 
     def save_layout_to(self, path: str) -> bool:
-        d = self.doc
+        d = self.win.doc
         if d.scenario.distribution.source != "uniform" and d.plan.distribution_file is None:
             beside = str(Path(path).with_suffix("")) + ".distribution.npz"
             if d.scenario.distribution.meta.get("asked_to_save") is None:
                 d.scenario.distribution.meta["asked_to_save"] = True  # asked once
-                if self.ask_save_distribution(beside) and not self.save_distribution_to(beside):
+                if self.ask_save_distribution(beside) and not self.win.save_distribution_to(beside):
                     return False
         try:
             layout = d.layout()
             if not layout.feasible:
-                self.statusBar().showMessage(
+                self.win.statusBar().showMessage(
                     "Saved with constraints not met: " + "; ".join(layout.violations), 8000
                 )
             layout.save(path)
         except (CamplanError, OSError, ValueError) as e:
-            self.show_error(f"{path}: could not save ({e})")
+            self.win.show_error(f"{path}: could not save ({e})")
             return False
         d.path = path
         d.undo_stack.setClean()
-        self.settings.setValue("plan/last", str(Path(path).resolve()))
+        self.win.settings.setValue("plan/last", str(Path(path).resolve()))
         self._remember_folder("layout", path)
         self._add_recent(path)
-        self._title()
+        self.win._title()
         if layout.feasible:
-            self.statusBar().showMessage(f"Saved {path}", 4000)
+            self.win.statusBar().showMessage(f"Saved {path}", 4000)
         return True
 
     def export_csv_dialog(self) -> None:
         path, _ = QFileDialog.getSaveFileName(
-            self, "Export CSV", self._folder("export"), "CSV (*.csv)"
+            self.win, "Export CSV", self._folder("export"), "CSV (*.csv)"
         )
         if path:
-            self._export(lambda: self.doc.layout().save_csv(path), path)
+            self._export(lambda: self.win.doc.layout().save_csv(path), path)
 
     def export_sheet_dialog(self) -> None:
         path, _ = QFileDialog.getSaveFileName(
-            self, "Export crew sheet", self._folder("export"), "PDF (*.pdf);;PNG (*.png)"
+            self.win, "Export crew sheet", self._folder("export"), "PDF (*.pdf);;PNG (*.png)"
         )
         if path:
             self._export(lambda: self.export_sheet(path), path)
 
     def export_sheet(self, path: str) -> None:
-        title = f"camplan: {len(self.doc.cameras)} cameras over {self.doc.scenario.field.name}"
-        export_crew_sheet(self.doc.layout(), path, title)
+        title = (
+            f"camplan: {len(self.win.doc.cameras)} cameras over {self.win.doc.scenario.field.name}"
+        )
+        export_crew_sheet(self.win.doc.layout(), path, title)
 
     def export_view_dialog(self) -> None:
         path, _ = QFileDialog.getSaveFileName(
-            self, "Export field view", self._folder("export"), "PNG (*.png)"
+            self.win, "Export field view", self._folder("export"), "PNG (*.png)"
         )
         if path:
             self._export(lambda: self.export_view(path), path)
@@ -249,61 +259,63 @@ class FilesMixin:
     def export_view(self, path: str) -> None:
         from camplan.gui.app import write_image
 
-        write_image(self.view.grab(), path)
+        write_image(self.win.view.grab(), path)
 
     def _export(self, fn, path) -> None:
         try:
             fn()
         except (CamplanError, OSError) as e:
-            self.show_error(f"{path}: {e}")
+            self.win.show_error(f"{path}: {e}")
             return
         self._remember_folder("export", path)
-        self.statusBar().showMessage(f"Wrote {path}", 4000)
+        self.win.statusBar().showMessage(f"Wrote {path}", 4000)
 
     # -- settings ----------------------------------------------------------------------------
     def _folder(self, kind: str) -> str:
-        return str(self.settings.value(f"folders/{kind}", str(Path.home())))
+        return str(self.win.settings.value(f"folders/{kind}", str(Path.home())))
 
     def _remember_folder(self, kind: str, path: str) -> None:
-        self.settings.setValue(f"folders/{kind}", str(Path(path).parent))
+        self.win.settings.setValue(f"folders/{kind}", str(Path(path).parent))
 
     def recent_files(self) -> list:
-        v = self.settings.value("recent", [])
-        return [v] if isinstance(v, str) else list(v or [])
+        v = self.win.settings.value("recent", [])
+        if isinstance(v, str):  # QSettings gives one entry back as a plain string
+            return [v]
+        return [str(p) for p in v] if isinstance(v, (list, tuple)) else []
 
     def _add_recent(self, path: str) -> None:
         path = str(Path(path).resolve())
         recent = [p for p in self.recent_files() if p != path]
-        self.settings.setValue("recent", [path, *recent][:MAX_RECENT])
-        self._fill_recent()
+        self.win.settings.setValue("recent", [path, *recent][:MAX_RECENT])
+        self.fill_recent()
 
-    def _fill_recent(self) -> None:
-        self.recent_menu.clear()
+    def fill_recent(self) -> None:
+        self.win.recent_menu.clear()
         for p in self.recent_files():
-            a = self.recent_menu.addAction(p)
+            a = self.win.recent_menu.addAction(p)
             a.triggered.connect(lambda _=False, p=p: self.open_layout_file(p))
-        self.recent_menu.setEnabled(bool(self.recent_files()))
+        self.win.recent_menu.setEnabled(bool(self.recent_files()))
 
-    def _save_params(self) -> None:
-        s = self.settings
-        s.setValue("params/cameras", self.optimise.n.value())
-        s.setValue("params/restarts", self.optimise.restarts.value())
-        s.setValue("params/seed", self.optimise.seed.value())
+    def save_params(self) -> None:
+        s = self.win.settings
+        s.setValue("params/cameras", self.win.optimise.n.value())
+        s.setValue("params/restarts", self.win.optimise.restarts.value())
+        s.setValue("params/seed", self.win.optimise.seed.value())
 
-    def _restore_settings(self) -> None:
-        s = self.settings
+    def restore_settings(self) -> None:
+        s = self.win.settings
         geo = s.value("window/geometry")
         if geo is not None:
-            self.restoreGeometry(geo)
+            self.win.restoreGeometry(geo)
         else:
-            self.fit_screen()  # a first start: a size from the screen it opens on
+            self.win.fit_screen()  # a first start: a size from the screen it opens on
         state = s.value("window/state")
         if state is not None:
-            self.restoreState(state)
+            self.win.restoreState(state)
         for key, widget in (
-            ("cameras", self.optimise.n),
-            ("restarts", self.optimise.restarts),
-            ("seed", self.optimise.seed),
+            ("cameras", self.win.optimise.n),
+            ("restarts", self.win.optimise.restarts),
+            ("seed", self.win.optimise.seed),
         ):
             v = s.value(f"params/{key}")
             if v is not None:
@@ -311,7 +323,7 @@ class FilesMixin:
                     widget.setValue(int(v))
                 except (TypeError, ValueError):
                     pass
-        self._fill_recent()
+        self.fill_recent()
 
 
 class ScriptedPrompts:

@@ -94,7 +94,7 @@ class JobsMixin:
             gen = usecases.solve_steps(plan, n, seed=seed, restarts=restarts, cancel=cancel)
             return _with_history(gen)
 
-        self._save_params()
+        self.files.save_params()
         self._start("optimise", make, self._optimise_progress, self._optimise_done)
 
     def _optimise_progress(self, item: Charted) -> None:
@@ -222,10 +222,13 @@ class JobsMixin:
     # -- replay ------------------------------------------------------------------------------
     def choose_replay_logs_dialog(self) -> None:
         paths, _ = QFileDialog.getOpenFileNames(
-            self, "Logs to replay", self._folder("logs"), "SSL logs (*.log *.log.gz *.gz);;All (*)"
+            self,
+            "Logs to replay",
+            self.files._folder("logs"),
+            "SSL logs (*.log *.log.gz *.gz);;All (*)",
         )
         if paths:
-            self._remember_folder("logs", paths[0])
+            self.files._remember_folder("logs", paths[0])
             self.set_replay_logs(paths)
 
     def set_replay_logs(self, paths: list) -> None:
@@ -314,7 +317,7 @@ class JobsMixin:
                 replayed = usecases.Replayed(data, rows)
             return layout, choice, replayed
 
-        self._save_params()
+        self.files.save_params()
         self._start("replay-optimise", make, self._replay_optimise_progress,
                     self._replay_optimise_done)  # fmt: skip
 
@@ -461,10 +464,10 @@ class JobsMixin:
     # -- distributions -----------------------------------------------------------------------
     def choose_logs_dialog(self) -> None:
         paths, _ = QFileDialog.getOpenFileNames(
-            self, "Game logs", self._folder("logs"), "SSL logs (*.log *.log.gz *.gz);;All (*)"
+            self, "Game logs", self.files._folder("logs"), "SSL logs (*.log *.log.gz *.gz);;All (*)"
         )
         if paths:
-            self._remember_folder("logs", paths[0])
+            self.files._remember_folder("logs", paths[0])
             self.scan_logs(paths)
 
     def scan_logs(self, paths: list) -> None:
@@ -543,11 +546,11 @@ class JobsMixin:
         path, _ = QFileDialog.getOpenFileName(
             self,
             "Distribution",
-            self._folder("distribution"),
+            self.files._folder("distribution"),
             "Distributions (*.npz *.csv);;All (*)",
         )
         if path:
-            self._remember_folder("distribution", path)
+            self.files._remember_folder("distribution", path)
             self.load_distribution_file(path)
 
     def load_distribution_file(self, path: str) -> bool:
@@ -569,7 +572,7 @@ class JobsMixin:
             self.show_error("the plan's distribution is uniform: there is no grid to save")
             return False
         path, _ = QFileDialog.getSaveFileName(
-            self, "Save distribution", self._folder("distribution"), "Distributions (*.npz)"
+            self, "Save distribution", self.files._folder("distribution"), "Distributions (*.npz)"
         )
         return bool(path) and self.save_distribution_to(path)
 
@@ -581,7 +584,7 @@ class JobsMixin:
             self.show_error(f"{path}: could not save ({e})")
             return False
         self.doc.mark_distribution_saved(path)
-        self._remember_folder("distribution", path)
+        self.files._remember_folder("distribution", path)
         self.statusBar().showMessage(f"Saved {path}", 4000)
         return True
 

@@ -27,7 +27,7 @@ from camplan.core.words import Headline
 from camplan.gui.collector import MainThreadCollection
 from camplan.gui.document import Document
 from camplan.gui.field_view import FieldView
-from camplan.gui.files import FilesMixin, ScriptedPrompts  # noqa: F401 (ScriptedPrompts: public)
+from camplan.gui.files import PlanFiles, ScriptedPrompts  # noqa: F401 (ScriptedPrompts: public)
 from camplan.gui.jobs import JobsMixin
 from camplan.gui.layers import LAYERS, FieldLayers
 from camplan.gui.panels import (
@@ -45,7 +45,7 @@ from camplan.gui.panels._widgets import ElidedLabel
 from camplan.gui.worker import Worker
 
 
-class MainWindow(FilesMixin, JobsMixin, QMainWindow):
+class MainWindow(JobsMixin, QMainWindow):
     """The field in the middle, the plan's panels around it; the document holds the plan."""
 
     def __init__(self, settings: QSettings | None = None):
@@ -56,6 +56,7 @@ class MainWindow(FilesMixin, JobsMixin, QMainWindow):
         self._collection.hold()
         self.settings = settings or QSettings("camplan", "camplan")
         self.doc = Document(self)
+        self.files = PlanFiles(self)  # new, open, save, exports, recent files, settings
         self.worker: Worker | None = None
         self.job = None
         self.last_error: str | None = None
@@ -154,7 +155,7 @@ class MainWindow(FilesMixin, JobsMixin, QMainWindow):
         self.statusBar().addPermanentWidget(self.status_pos)
         self._make_menus()
         self._connect()
-        self._restore_settings()
+        self.files.restore_settings()
         self.on_scenario_changed()
         self.on_cameras_changed()
 
@@ -170,22 +171,22 @@ class MainWindow(FilesMixin, JobsMixin, QMainWindow):
             menu.addAction(a)
             return a
 
-        act(m, "&New", self.new_plan, QKeySequence.StandardKey.New)
-        act(m, "&Open layout…", self.open_layout_dialog, QKeySequence.StandardKey.Open)
+        act(m, "&New", self.files.new_plan, QKeySequence.StandardKey.New)
+        act(m, "&Open layout…", self.files.open_layout_dialog, QKeySequence.StandardKey.Open)
         self.template_menu = m.addMenu("New from &template")
         self.template_menu.setToolTipsVisible(True)
         for t in usecases.templates():
             a = self.template_menu.addAction(t["name"])
             a.setToolTip(t["description"])
-            a.triggered.connect(lambda _=False, k=t["key"]: self.new_from_template(k))
+            a.triggered.connect(lambda _=False, k=t["key"]: self.files.new_from_template(k))
         self.recent_menu = m.addMenu("Open &recent")
         m.addSeparator()
-        act(m, "&Save layout", self.save_layout, QKeySequence.StandardKey.Save)
+        act(m, "&Save layout", self.files.save_layout, QKeySequence.StandardKey.Save)
         act(m, "Save &distribution…", self.save_distribution_dialog)
-        act(m, "Save layout &as…", self.save_layout_as, QKeySequence.StandardKey.SaveAs)
-        act(m, "Export &CSV for the crew…", self.export_csv_dialog)
-        act(m, "Export crew &sheet (PNG or PDF)…", self.export_sheet_dialog)
-        act(m, "Export field &view as PNG…", self.export_view_dialog)
+        act(m, "Save layout &as…", self.files.save_layout_as, QKeySequence.StandardKey.SaveAs)
+        act(m, "Export &CSV for the crew…", self.files.export_csv_dialog)
+        act(m, "Export crew &sheet (PNG or PDF)…", self.files.export_sheet_dialog)
+        act(m, "Export field &view as PNG…", self.files.export_view_dialog)
         m.addSeparator()
         act(m, "&Quit", self.close, QKeySequence.StandardKey.Quit)
         e = self.menuBar().addMenu("&Edit")
@@ -544,7 +545,7 @@ class MainWindow(FilesMixin, JobsMixin, QMainWindow):
         }
 
     def closeEvent(self, event) -> None:
-        if not self.confirm_discard():
+        if not self.files.confirm_discard():
             event.ignore()
             return
         if self.worker is not None:
@@ -555,7 +556,7 @@ class MainWindow(FilesMixin, JobsMixin, QMainWindow):
         s = self.settings
         s.setValue("window/geometry", self.saveGeometry())
         s.setValue("window/state", self.saveState())
-        self._save_params()
+        self.files.save_params()
         s.sync()
         super().closeEvent(event)
         if self._collection is not None:

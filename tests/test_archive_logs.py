@@ -384,7 +384,7 @@ def test_the_window_draws_the_venue_cameras_views_as_the_core_computes_them(qtbo
 
     w = make_window(None, QSettings(str(tmp_path / "s.ini"), QSettings.Format.IniFormat))
     w.prompts = ScriptedPrompts()
-    assert w.new_from_template("ssl-div-b")
+    assert w.files.new_from_template("ssl-div-b")
     qtbot.addWidget(w)
     w.show()
     try:

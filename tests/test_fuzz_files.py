@@ -196,7 +196,7 @@ def test_the_windows_open_shows_a_message_for_every_bad_file(qtbot, tmp_path, pl
         files.append(f)
     for f in files:
         win.last_error = None
-        ok = win.open_layout_file(str(f))
+        ok = win.files.open_layout_file(str(f))
         if ok:
             opened += 1
             win.doc.reset(before)

@@ -25,7 +25,7 @@ def win(qtbot, settings):
     w = make_window(None, settings)
     w.prompts = ScriptedPrompts()
     # These tests were written on the paper's case (fast: no lenses, 50 mm raster).
-    assert w.new_from_template("paper-f180-2006")
+    assert w.files.new_from_template("paper-f180-2006")
     qtbot.addWidget(w)
     w.resize(1300, 850)
     w.show()
@@ -60,7 +60,7 @@ def test_a_fresh_window_opens_on_division_a_then_on_the_last_plan(qtbot, setting
     ]
     w.template_menu.actions()[1].trigger()
     assert d.scenario.field.name == "ssl-div-b" and len(d.cameras) == 1
-    assert w.save_layout_to(str(tmp_path / "b.json"))
+    assert w.files.save_layout_to(str(tmp_path / "b.json"))
     w.close()
     again = make_window(None, settings)
     qtbot.addWidget(again)
@@ -162,22 +162,22 @@ def test_fixed_marker_does_not_move(win):
 def test_save_and_reopen_give_the_same_layout(tmp_path, win, settings):
     path = tmp_path / "plan.json"
     win.doc.move_camera(0, 111.0, 222.0)
-    assert win.save_layout_to(str(path))
+    assert win.files.save_layout_to(str(path))
     saved = json.loads(path.read_text())
     assert saved["cameras"][0]["x"] == 111.0
     before = win.doc.cameras.copy()
     win.doc.move_camera(0, -5.0, -5.0)
-    assert win.open_layout_file(str(path))
+    assert win.files.open_layout_file(str(path))
     np.testing.assert_allclose(win.doc.cameras, before, atol=1e-3)
     assert win.doc.value == pytest.approx(Layout.load(path).value)
-    assert str(path.resolve()) in win.recent_files()
+    assert str(path.resolve()) in win.files.recent_files()
 
 
 def test_bad_file_gets_a_message_and_keeps_the_work(tmp_path, win):
     bad = tmp_path / "bad.json"
     bad.write_text('{"format": "camplan-layout", "version": 1}')
     before = win.doc.cameras.copy()
-    assert not win.open_layout_file(str(bad))
+    assert not win.files.open_layout_file(str(bad))
     assert "field" in win.last_error and str(bad) in win.last_error
     assert np.array_equal(win.doc.cameras, before)
 
@@ -296,9 +296,9 @@ def test_screenshot_and_exports_are_real_pictures(tmp_path, win):
 
     shot = tmp_path / "shot.png"
     sheet_png, sheet_pdf, view_png = (tmp_path / n for n in ("s.png", "s.pdf", "v.png"))
-    win.export_sheet(str(sheet_png))
-    win.export_sheet(str(sheet_pdf))
-    win.export_view(str(view_png))
+    win.files.export_sheet(str(sheet_png))
+    win.files.export_sheet(str(sheet_pdf))
+    win.files.export_view(str(view_png))
     assert sheet_pdf.read_bytes()[:5] == b"%PDF-"
     write_screenshot(win, str(shot), (1200, 800))
     for path in (shot, sheet_png, view_png):
@@ -363,7 +363,7 @@ def test_lenses_and_mounting_in_the_window(qtbot, win):
     for layer in (2, 3):
         win.layer.setCurrentIndex(layer)
     path = win.settings.fileName() + ".layout.json"
-    assert win.save_layout_to(path)
+    assert win.files.save_layout_to(path)
     back = Layout.load(path)
     assert len(back.constraints.trusses) == 1 and back.optics[0].lens is not None
 
@@ -422,7 +422,7 @@ def test_open_then_optimise_keeps_lenses_and_constraints(qtbot, win, div_a_plan)
     from camplan.core import usecases
     from camplan.core.io.layout import Layout
 
-    assert win.open_layout_file(str(div_a_plan))
+    assert win.files.open_layout_file(str(div_a_plan))
     d = win.doc
     # The lens panel shows the plan's lens, not "none".
     assert win.mount.lens.currentText() == "1/1.8in-1280x1024-f4"
@@ -461,7 +461,7 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
 
     div_a = MatchParams(field_length=12000.0, field_width=9000.0, robots_per_team=11)
     log = str(SimMatch(duration_s=15.0, seed=2, params=div_a).write(tmp_path / "a.log"))
-    assert win.open_layout_file(str(div_a_plan))
+    assert win.files.open_layout_file(str(div_a_plan))
     d = win.doc
     opened = d.cameras.copy()
     assert not win.replay_panel.optimise.isEnabled()
@@ -747,7 +747,7 @@ def test_sweep_and_apply_keep_the_plan(qtbot, win, div_a_plan):
     from camplan.core import usecases
     from camplan.core.io.layout import Layout
 
-    assert win.open_layout_file(str(div_a_plan))
+    assert win.files.open_layout_file(str(div_a_plan))
     win.sweep.n_from.setValue(2)
     win.sweep.n_to.setValue(3)
     win.sweep.restarts.setValue(2)
@@ -765,7 +765,7 @@ def test_sweep_and_apply_keep_the_plan(qtbot, win, div_a_plan):
 
 
 def test_drag_slides_along_the_allowed_truss_piece(qtbot, win, div_a_plan):
-    assert win.open_layout_file(str(div_a_plan))
+    assert win.files.open_layout_file(str(div_a_plan))
     d = win.doc
     i = int(np.argmin(d.cameras[:, 0]))  # a camera on the left piece
     y = d.cameras[i, 1]
@@ -820,12 +820,12 @@ def test_undo_covers_the_plan_and_unsaved_changes_are_marked(qtbot, win, tmp_pat
     assert d.scenario.model.r_R == 90
     # New asks first; "cancel" keeps the plan.
     win.prompts.answers["discard"] = "cancel"
-    win.new_plan()
+    win.files.new_plan()
     assert d.cameras[0, 0] == 100.0 and ("discard", None) in win.prompts.asked
-    assert win.save_layout_to(str(tmp_path / "p.json"))
+    assert win.files.save_layout_to(str(tmp_path / "p.json"))
     assert not win.windowTitle().endswith("*") and "p.json" in win.windowTitle()
     # Opening a plan empties the undo stack: undo never mixes two plans.
-    assert win.open_layout_file(str(tmp_path / "p.json"))
+    assert win.files.open_layout_file(str(tmp_path / "p.json"))
     assert not d.undo_stack.canUndo()
     d.undo_stack.undo()
     assert d.cameras[0, 0] == 100.0
@@ -844,20 +844,20 @@ def test_distribution_round_trip_through_the_window(qtbot, win, tmp_path):
     argv = ["optimize", "--cameras", "3", "--distribution", str(tmp_path / "D.npz")]
     assert main([*argv, "--restarts", "2", "--quiet", "--out", str(plan)]) == 0
     value = json.loads(plan.read_text())["objective"]["value"]
-    assert win.open_layout_file(str(plan))
+    assert win.files.open_layout_file(str(plan))
     assert win.doc.value == pytest.approx(value, rel=1e-6)
     out = tmp_path / "sub" / "q.json"
     out.parent.mkdir()
-    assert win.save_layout_to(str(out))
-    assert win.open_layout_file(str(out))
+    assert win.files.save_layout_to(str(out))
+    assert win.files.open_layout_file(str(out))
     assert win.doc.value == pytest.approx(value, rel=1e-6)
     assert Layout.load(out).value == pytest.approx(value, rel=1e-6)
     # Gone: the window asks; "uniform" scores on a uniform distribution.
     (tmp_path / "D.npz").unlink()
     win.prompts.answers["distribution"] = ("cancel", None)
-    assert not win.open_layout_file(str(out))
+    assert not win.files.open_layout_file(str(out))
     win.prompts.answers["distribution"] = ("uniform", None)
-    assert win.open_layout_file(str(out))
+    assert win.files.open_layout_file(str(out))
     assert win.doc.scenario.distribution.source == "uniform"
 
 
@@ -869,7 +869,7 @@ def test_a_built_distribution_is_saved_beside_the_plan(qtbot, win, tmp_path):
     p[:5] = 4.0
     win.doc.set_distribution(Distribution(sc.raster.x, sc.raster.y, p, source="built from logs"))
     value = win.doc.value
-    assert win.save_layout_to(str(tmp_path / "p.json"))
+    assert win.files.save_layout_to(str(tmp_path / "p.json"))
     assert ("save_distribution", str(tmp_path / "p.distribution.npz")) in win.prompts.asked
     assert (tmp_path / "p.distribution.npz").is_file()
     back = Layout.load(tmp_path / "p.json")
@@ -1108,7 +1108,7 @@ def test_hover_never_recomputes_a_map(qtbot, win, monkeypatch):
 def _fine(qtbot, win, div_a_plan):
     """The Division A plan (lenses, trusses, a zone) on a 10 mm raster: 1.3 million raster
     points, scored in the background."""
-    assert win.open_layout_file(str(div_a_plan))
+    assert win.files.open_layout_file(str(div_a_plan))
     d = win.doc
     assert d.revise("Raster 10 mm", grid_step=10.0)
     assert d.background() and d.scoring
@@ -1185,7 +1185,7 @@ def test_fine_raster_rescoring_runs_in_the_background_coalesced(
     d.move_camera(1, 0.0, d.cameras[1, 1])
     assert d.scoring
     out = tmp_path / "fine.json"
-    assert win.save_layout_to(str(out))
+    assert win.files.save_layout_to(str(out))
     saved = Layout.load(str(out), distribution=d.scenario.distribution)
     assert saved.value == pytest.approx(usecases.score(d.plan).value, rel=1e-9)
     assert not d.scoring and f"{d.value:.4f}" in win.value_label.text()
@@ -1239,7 +1239,7 @@ def test_failures_panel_equals_the_core_and_shows_the_map(qtbot, win):
     from camplan.core import usecases
     from camplan.core.failures import failures, without
 
-    assert win.new_from_template("ssl-div-a")
+    assert win.files.new_from_template("ssl-div-a")
     d = win.doc
     plan = d.plan
     win.layer.setCurrentIndex(2)  # coverage
@@ -1278,7 +1278,7 @@ def test_aim_checkbox_and_the_window_optimise_equal_the_core(qtbot, win):
     the window's optimise turns the cameras exactly as the core does for that plan."""
     from camplan.core import usecases
 
-    assert win.new_from_template("ssl-div-a")
+    assert win.files.new_from_template("ssl-div-a")
     d = win.doc
     assert d.plan.options.pose is None and not win.mount.aim.isChecked()
     win.mount.aim_limit.setValue(20.0)
@@ -1445,7 +1445,7 @@ def test_the_required_area_is_a_plan_setting_in_the_window(qtbot, win, div_a_pla
     from camplan.core import usecases
 
     d, m = win.doc, win.mount
-    win.open_layout_file(div_a_plan)
+    win.files.open_layout_file(div_a_plan)
     assert d.coverage_area is None and m.area.currentIndex() == 0
     m.area.setCurrentIndex(1)
     assert d.coverage_area == "raster" and d.is_dirty()
@@ -1517,7 +1517,7 @@ def test_a_layout_that_replays_worse_is_asked_about_before_it_is_applied(qtbot, 
                 constraints=Constraints(trusses=[Truss(-4500, 2800, 4500, 2800)]))  # fmt: skip
     path = tmp_path / "p.json"
     usecases.score(plan).save(path)
-    assert win.open_layout_file(str(path))
+    assert win.files.open_layout_file(str(path))
     d = win.doc
     win.replay_logs = [str(log)]
     win.optimise.n.setValue(2)
@@ -1565,7 +1565,7 @@ def test_a_distribution_is_resampled_not_dropped_and_another_one_is_named(qtbot,
     argv = ["optimize", "--cameras", "3", "--distribution", str(tmp_path / "D.npz")]
     assert main([*argv, "--grid-step", "100", "--restarts", "2", "--quiet", "--out",
                  str(plan)]) == 0  # fmt: skip
-    assert win.open_layout_file(str(plan))
+    assert win.files.open_layout_file(str(plan))
     d = win.doc
     assert d.scenario.distribution.sha256 == made.sha256 and not d.is_dirty()
     opened = d.scenario.distribution
@@ -1585,7 +1585,7 @@ def test_a_distribution_is_resampled_not_dropped_and_another_one_is_named(qtbot,
     other = Distribution(sc.raster.x, sc.raster.y, np.ones(sc.raster.shape) + p, source="other")
     other.save(tmp_path / "E.npz")
     win.prompts = ScriptedPrompts(distribution=("file", str(tmp_path / "E.npz")))
-    assert win.open_layout_file(str(plan))
+    assert win.files.open_layout_file(str(plan))
     ((kind, text),) = win.prompts.asked
     assert kind == "distribution"
     assert d.scenario.distribution.sha256 == other.sha256
