@@ -135,7 +135,7 @@ def run(args) -> int:
         ref = resources.files("camplan.resources") / "camplan.png"
         if ref.is_file():
             with resources.as_file(ref) as p:
-                app.setWindowIcon(QIcon(str(p)))
+                QApplication.setWindowIcon(QIcon(str(p)))
     except OSError:
         pass
     if screenshot or headless_run:
@@ -211,21 +211,21 @@ def run_headless(win, args, size=(1500, 950)) -> int:
         win.sweep.restarts.setValue(r)
     if getattr(args, "optimize", None) is not None:
         win.optimise.n.setValue(whole("optimize", args.optimize, 1, MAX_CAMERAS))
-        win.start_optimise()
+        win.jobs.start_optimise()
         _wait_for_job(win)
-        if win.last_error and win.worker is None and not hasattr(win, "last_solved"):
+        if win.last_error and win.worker is None and win.last_solved is None:
             raise CamplanError(win.last_error)
     sweep = getattr(args, "sweep", None)
     if sweep:
         ns = parse_counts(sweep, "--sweep")
         win.sweep.n_from.setValue(min(ns))
         win.sweep.n_to.setValue(max(ns))
-        win.start_sweep()
+        win.jobs.start_sweep()
         _wait_for_job(win)
-        if getattr(win, "swept", None) is None:
+        if win.jobs.swept is None:
             raise CamplanError(win.last_error or "the sweep did not finish")
         if getattr(args, "apply", None) is not None:
-            win.apply_sweep_n(args.apply)
+            win.jobs.apply_sweep_n(args.apply)
     elif getattr(args, "apply", None) is not None:
         raise CamplanError("--apply N needs --sweep A-B")
     code = 0
@@ -249,7 +249,7 @@ def write_screenshot(win, path: str, size=(1500, 950), optimize_n=None) -> int:
     QApplication.processEvents()
     if optimize_n:
         win.optimise.n.setValue(optimize_n)
-        win.start_optimise()
+        win.jobs.start_optimise()
         _wait_for_job(win)
     for _ in range(3):
         QApplication.processEvents()

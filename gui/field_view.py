@@ -384,7 +384,8 @@ class Overlays:
 
     def __init__(self, view: FieldView):
         self.view = view
-        self._hole_marks = None  # (holes array, the crosses drawn for it)
+        self._hole_marks: tuple[np.ndarray, np.ndarray] | None = None  # holes, their crosses
+        self._kinds: dict[int, str] = {}  # what each constraint item draws (for the legend)
         self.items: dict[str, list] = {
             "footprints": [],
             "holes": [],
@@ -428,7 +429,7 @@ class Overlays:
             )
         if it["holes"]:
             entries.append(("coverage hole", lambda: points("x", pg.mkPen(HOLE_COLOUR, width=2))))
-        kinds = {getattr(c, "kind", None) for c in it["constraints"]}
+        kinds = {self._kinds.get(id(c)) for c in it["constraints"]}
         if "truss" in kinds:
             entries.append(
                 ("truss (dot: first end)", lambda: curve(pg.mkPen(TRUSS_COLOUR, width=5)))
@@ -567,16 +568,17 @@ class Overlays:
         from PySide6.QtWidgets import QGraphicsEllipseItem, QGraphicsPolygonItem
 
         self._clear("constraints")
+        self._kinds = {}
         for k, t in enumerate(cons.trusses):
             c = pg.PlotCurveItem([t.x1, t.x2], [t.y1, t.y2], pen=pg.mkPen(TRUSS_COLOUR, width=5))
-            c.kind = "truss"
+            self._kinds[id(c)] = "truss"
             c.setToolTip(f"truss {k + 1}" + (f" at {t.z:g} mm" if t.z is not None else ""))
             self._add("constraints", c, 4)
             r = 90.0
             dot = QGraphicsEllipseItem(t.x1 - r, t.y1 - r, 2 * r, 2 * r)
             dot.setBrush(QBrush(TRUSS_COLOUR))
             dot.setPen(QPen(Qt.PenStyle.NoPen))
-            dot.kind = "truss"
+            self._kinds[id(dot)] = "truss"
             self._add("constraints", dot, 4)
         for kind, zones, colour in (
             ("allowed region", cons.regions, REGION_COLOUR),
@@ -588,14 +590,14 @@ class Overlays:
                 style = Qt.PenStyle.SolidLine if forbidden else Qt.PenStyle.DashLine
                 pen = pg.mkPen(colour, width=2, style=style)
                 c = pg.PlotCurveItem(poly[:, 0], poly[:, 1], pen=pen)
-                c.kind = kind
+                self._kinds[id(c)] = kind
                 c.setToolTip(f"{kind} {k + 1}")
                 self._add("constraints", c, 4)
                 if forbidden:
                     item = QGraphicsPolygonItem(QPolygonF([QPointF(*p) for p in z.poly]))
                     item.setBrush(QBrush(colour, Qt.BrushStyle.BDiagPattern))
                     item.setPen(QPen(Qt.PenStyle.NoPen))
-                    item.kind = kind
+                    self._kinds[id(item)] = kind
                     self._add("constraints", item, 3)
         self._update_legend()
 

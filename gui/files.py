@@ -207,7 +207,9 @@ class PlanFiles:
             beside = str(Path(path).with_suffix("")) + ".distribution.npz"
             if d.scenario.distribution.meta.get("asked_to_save") is None:
                 d.scenario.distribution.meta["asked_to_save"] = True  # asked once
-                if self.ask_save_distribution(beside) and not self.win.save_distribution_to(beside):
+                if self.ask_save_distribution(beside) and not self.win.jobs.save_distribution_to(
+                    beside
+                ):
                     return False
         try:
             layout = d.layout()

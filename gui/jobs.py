@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from PySide6.QtWidgets import QFileDialog, QMessageBox
@@ -26,57 +27,69 @@ from camplan.core.solver import Progress, camera_order
 from camplan.core.words import mm, search_note
 from camplan.gui.worker import Worker
 
+if TYPE_CHECKING:
+    from camplan.gui.window import MainWindow
 
-class JobsMixin:
-    """Starting, following and finishing jobs (a part of the main window)."""
+
+class WindowJobs:
+    """Starting, following and finishing the window's jobs: an object the window owns
+    (``window.jobs``); a job's state the rest of the window reads (the worker, the last
+    results and errors) stays on the window."""
+
+    def __init__(self, win: MainWindow):
+        self.win = win
+        self.swept: usecases.Swept | None = None  # the last sweep, to apply one of its counts
+        self._scan_text = ""  # what the logs scanned hold, said again after a build
 
     # -- jobs in the worker ------------------------------------------------------------------
     def _start(self, job: str, make, on_progress, on_done) -> bool:
-        if self.worker is not None:
-            self.show_error("another job is running; cancel it first")
+        if self.win.worker is not None:
+            self.win.show_error("another job is running; cancel it first")
             return False
-        self.job = job
-        w = Worker(make, parent=self)
+        self.win.job = job
+        w = Worker(make, parent=self.win)
         w.sigProgress.connect(on_progress)
         w.sigDone.connect(on_done)
         w.sigFailed.connect(self._job_failed)
         w.finished.connect(self._job_ended)
-        self.worker = w
-        for panel in (self.optimise, self.sweep, self.distribution, self.replay_panel,
-                      self.failures_panel):  # fmt: skip
+        self.win.worker = w
+        win = self.win
+        for panel in (win.optimise, win.sweep, win.distribution, win.replay_panel,
+                      win.failures_panel):  # fmt: skip
             panel.busy(True)
         w.start()
         return True
 
     def _job_failed(self, message: str) -> None:
-        self.show_error(message)
-        self.on_cameras_changed()  # a search drew its cameras live: the plan's again
-        self.show_value()  # and its header: the plan's again
-        if self.job in ("replay", "replay-optimise"):  # its note said it was still going
-            self.replay_panel.note.setText(f"Stopped: {message.splitlines()[0]}")
-            self.replay_panel.progress.setValue(0)
+        self.win.show_error(message)
+        self.win.on_cameras_changed()  # a search drew its cameras live: the plan's again
+        self.win.show_value()  # and its header: the plan's again
+        if self.win.job in ("replay", "replay-optimise"):  # its note said it was still going
+            self.win.replay_panel.note.setText(f"Stopped: {message.splitlines()[0]}")
+            self.win.replay_panel.progress.setValue(0)
 
     def _job_ended(self) -> None:
-        w = self.worker
-        self.worker = None
-        self.job = None
-        for panel in (self.optimise, self.sweep, self.distribution, self.replay_panel,
-                      self.failures_panel):  # fmt: skip
+        w = self.win.worker
+        self.win.worker = None
+        self.win.job = None
+        win = self.win
+        for panel in (win.optimise, win.sweep, win.distribution, win.replay_panel,
+                      win.failures_panel):  # fmt: skip
             panel.busy(False)
         if w is not None:
             w.deleteLater()
 
     def cancel_job(self) -> None:
-        if self.worker is not None:
-            self.worker.cancel()
-            self.statusBar().showMessage("Cancelling: the best result so far is kept", 3000)
+        if self.win.worker is not None:
+            self.win.worker.cancel()
+            self.win.statusBar().showMessage("Cancelling: the best result so far is kept", 3000)
 
     def _cameras_asked(self) -> int | None:
         """The Optimise panel's camera count, or None (said) when fewer than the fixed."""
-        n = self.optimise.n.value()
-        n_fixed = int(self.doc.fixed.sum()) if len(self.doc.fixed) else 0
+        n = self.win.optimise.n.value()
+        n_fixed = int(self.win.doc.fixed.sum()) if len(self.win.doc.fixed) else 0
         if n_fixed > n:
-            self.show_error(f"{n_fixed} cameras are fixed, more than the {n} asked for")
+            self.win.show_error(f"{n_fixed} cameras are fixed, more than the {n} asked for")
             return None
         return n
 
@@ -85,69 +98,71 @@ class JobsMixin:
         n = self._cameras_asked()
         if n is None:
             return
-        plan = self.doc.plan
-        seed, restarts = self.optimise.seed.value(), self.optimise.restarts.value()
-        self.optimise.reset_plot()
-        self.optimise.best.setText("Best objective: –")
+        plan = self.win.doc.plan
+        seed, restarts = self.win.optimise.seed.value(), self.win.optimise.restarts.value()
+        self.win.optimise.reset_plot()
+        self.win.optimise.best.setText("Best objective: –")
 
         def make(cancel):
             gen = usecases.solve_steps(plan, n, seed=seed, restarts=restarts, cancel=cancel)
             return _with_history(gen)
 
-        self.files.save_params()
+        self.win.files.save_params()
         self._start("optimise", make, self._optimise_progress, self._optimise_done)
 
     def _optimise_progress(self, item: Charted) -> None:
         p, values, best = item.progress, item.values, item.best
         k = min(len(values), len(best))
-        self.optimise.set_points(values[:k], best[:k])
-        self.optimise.progress.setValue(_restarts_done(p))
-        self.optimise.best.setText(
+        self.win.optimise.set_points(values[:k], best[:k])
+        self.win.optimise.progress.setValue(_restarts_done(p))
+        self.win.optimise.best.setText(
             f"Best objective: {mm(p.best_value)}   ({p.completed} of {p.restarts} restarts done)"
         )
-        n_fixed = int(self.doc.fixed.sum()) if len(self.doc.fixed) else 0
+        n_fixed = int(self.win.doc.fixed.sum()) if len(self.win.doc.fixed) else 0
         flags = np.arange(len(p.best_cameras)) < n_fixed
-        self.view.setCameras(p.best_cameras, flags, list(range(1, len(p.best_cameras) + 1)))
+        self.win.view.setCameras(p.best_cameras, flags, list(range(1, len(p.best_cameras) + 1)))
         if p.best_optics is not None:  # the cameras turn: their footprints follow live
-            self.layers.refresh_views(p.best_cameras, p.best_optics)
-        self.show_value(p.best_value, ", optimising: the best so far")
+            self.win.layers.refresh_views(p.best_cameras, p.best_optics)
+        self.win.show_value(p.best_value, ", optimising: the best so far")
 
     def _optimise_done(self, solved) -> None:
         result = solved.result
-        self.optimise.progress.setValue(1000)
+        self.win.optimise.progress.setValue(1000)
         note = " (cancelled: best so far)" if result.cancelled else ""
         head = solved.layout.headline
-        self.optimise.best.setText(
+        self.win.optimise.best.setText(
             f"Objective {mm(head.objective)}, E''' {mm(head.value)}{note}   "
             f"{result.restarts} restarts, {result.iterations} "
             f"iterations, {result.elapsed_s:.2f} s"
             + ("" if head.met else "\nCOVERAGE NOT MET (the header's tooltip says where)")
         )
         if result.active:
-            self.optimise.best.setText(
-                self.optimise.best.text() + "\nActive: " + "; ".join(result.active[:4])
+            self.win.optimise.best.setText(
+                self.win.optimise.best.text() + "\nActive: " + "; ".join(result.active[:4])
             )
         if not solved.feasible:
-            self.optimise.best.setText(
-                self.optimise.best.text() + "\nNOT MET: " + "; ".join(solved.layout.violations[:4])
+            self.win.optimise.best.setText(
+                self.win.optimise.best.text()
+                + "\nNOT MET: "
+                + "; ".join(solved.layout.violations[:4])
             )
-        self.doc.apply_layout(solved.layout, "Apply optimised layout")
-        self.last_result = result
-        self.last_solved = solved
+        self.win.doc.apply_layout(solved.layout, "Apply optimised layout")
+        self.win.last_result = result
+        self.win.last_solved = solved
         self._say_if_infeasible(solved.layout)
 
     def _say_if_infeasible(self, layout) -> None:
         if not layout.feasible:
-            self.show_error(
+            self.win.show_error(
                 "The optimised layout breaks a mounting constraint (drawn in red): "
                 + "; ".join(layout.violations)
             )
 
     def start_failures(self) -> None:
         """Score the document's plan with each camera removed in turn (in the worker)."""
-        d = self.doc
+        d = self.win.doc
         if len(d.cameras) < 2:
-            self.show_error("single failures need a plan of at least 2 cameras")
+            self.win.show_error("single failures need a plan of at least 2 cameras")
             return
         plan = d.plan
 
@@ -159,36 +174,36 @@ class JobsMixin:
     def start_tolerance(self) -> None:
         """Check the placement errors set in the Failures tab on the document's plan (in
         the worker): random errors of every camera at once, and each camera's limits."""
-        d = self.doc
+        d = self.win.doc
         if not len(d.cameras):
-            self.show_error("placement errors need a plan with cameras")
+            self.win.show_error("placement errors need a plan with cameras")
             return
-        plan, kw = d.plan, self.failures_panel.tolerance_args()
+        plan, kw = d.plan, self.win.failures_panel.tolerance_args()
         seed = plan.options.seed
 
         def make(cancel):
             return usecases.tolerance_steps(plan, kw.pop("position_mm"), kw.pop("angle_deg"),
                                             seed=seed, cancel=cancel, **kw)  # fmt: skip
 
-        self._start("tolerance", make, self.failures_panel.show_progress, self._tolerance_done)
+        self._start("tolerance", make, self.win.failures_panel.show_progress, self._tolerance_done)
 
     def _tolerance_done(self, tol) -> None:
-        self.failures_panel.show_tolerance(tol)
-        self.last_tolerance = (self.doc.plan, tol)
+        self.win.failures_panel.show_tolerance(tol)
+        self.win.last_tolerance = (self.win.doc.plan, tol)
 
     def _failures_done(self, result) -> None:
         rows, _ = result
-        self.failures_panel.show_rows(self.doc.layout(), rows)
-        self.last_failures = (self.doc.plan, rows)
+        self.win.failures_panel.show_rows(self.win.doc.layout(), rows)
+        self.win.last_failures = (self.win.doc.plan, rows)
 
     def start_sweep(self) -> None:
         """Solve the document's plan for a range of camera counts."""
-        a, b = self.sweep.n_from.value(), self.sweep.n_to.value()
+        a, b = self.win.sweep.n_from.value(), self.win.sweep.n_to.value()
         if b < a:
-            self.show_error("Camera count: 'to N' is smaller than 'from N'")
+            self.win.show_error("Camera count: 'to N' is smaller than 'from N'")
             return
-        plan = self.doc.plan
-        restarts, seed = self.sweep.restarts.value(), self.optimise.seed.value()
+        plan = self.win.doc.plan
+        restarts, seed = self.win.sweep.restarts.value(), self.win.optimise.seed.value()
         ns = list(range(a, b + 1))
 
         def make(cancel):
@@ -198,51 +213,51 @@ class JobsMixin:
 
     def _sweep_progress(self, sp) -> None:
         p = sp.progress
-        self.sweep.progress.setValue(
+        self.win.sweep.progress.setValue(
             int(1000 * (sp.index + min(p.completed + 1, p.restarts) / p.restarts) / sp.count)
         )
 
     def _sweep_done(self, swept) -> None:
-        self.sweep.progress.setValue(1000)
+        self.win.sweep.progress.setValue(1000)
         self.swept = swept
-        self.sweep.show_table(swept.table)
+        self.win.sweep.show_table(swept.table)
 
     def apply_sweep_n(self, n: int) -> None:
-        swept = getattr(self, "swept", None)
+        swept = self.swept
         try:
             if swept is None:
                 raise CamplanError("run the sweep first")
             layout = swept.layout(n)
         except CamplanError as e:
-            self.show_error(str(e))
+            self.win.show_error(str(e))
             return
-        self.optimise.n.setValue(n)
-        self.doc.apply_layout(layout, f"Apply sweep N = {n}")
+        self.win.optimise.n.setValue(n)
+        self.win.doc.apply_layout(layout, f"Apply sweep N = {n}")
 
     # -- replay ------------------------------------------------------------------------------
     def choose_replay_logs_dialog(self) -> None:
         paths, _ = QFileDialog.getOpenFileNames(
-            self,
+            self.win,
             "Logs to replay",
-            self.files._folder("logs"),
+            self.win.files._folder("logs"),
             "SSL logs (*.log *.log.gz *.gz);;All (*)",
         )
         if paths:
-            self.files._remember_folder("logs", paths[0])
+            self.win.files._remember_folder("logs", paths[0])
             self.set_replay_logs(paths)
 
     def set_replay_logs(self, paths: list) -> None:
-        self.replay_logs = list(paths)
-        self.replay_panel.files.setText("\n".join(Path(p).name for p in paths))
-        self.replay_panel.run.setEnabled(bool(paths) and self.worker is None)
-        self.replay_panel.optimise.setEnabled(bool(paths) and self.worker is None)
+        self.win.replay_logs = list(paths)
+        self.win.replay_panel.files.setText("\n".join(Path(p).name for p in paths))
+        self.win.replay_panel.run.setEnabled(bool(paths) and self.win.worker is None)
+        self.win.replay_panel.optimise.setEnabled(bool(paths) and self.win.worker is None)
 
     def start_replay(self) -> None:
-        if not self.replay_logs:
+        if not self.win.replay_logs:
             return
-        plans = [("this layout", self.doc.plan)]
-        logs, venue = list(self.replay_logs), self.replay_panel.venue.isChecked()
-        uncalibrated = venue and self.replay_panel.uncalibrated.isChecked()
+        plans = [("this layout", self.win.doc.plan)]
+        logs, venue = list(self.win.replay_logs), self.win.replay_panel.venue.isChecked()
+        uncalibrated = venue and self.win.replay_panel.uncalibrated.isChecked()
 
         def make(cancel):
             try:
@@ -258,47 +273,47 @@ class JobsMixin:
 
     def _replay_progress(self, p) -> None:
         frac = (p.index + (p.bytes_read / p.total_bytes if p.total_bytes else 1)) / p.files
-        self.replay_panel.progress.setValue(int(1000 * frac))
+        self.win.replay_panel.progress.setValue(int(1000 * frac))
 
     def _replay_done(self, replayed) -> None:
         if replayed is None:
-            self.replay_panel.note.setText("Cancelled before any sample was read.")
+            self.win.replay_panel.note.setText("Cancelled before any sample was read.")
             return
         results = [(r, value) for _name, r, value in replayed.rows]
-        self.replay_panel.progress.setValue(1000)
-        self.replay_panel.show_results(results)
-        self.last_replay_warnings = list(replayed.data.warnings)
+        self.win.replay_panel.progress.setValue(1000)
+        self.win.replay_panel.show_results(results)
+        self.win.last_replay_warnings = list(replayed.data.warnings)
         if replayed.data.warnings:  # a log cut short, another field's log: said, not hidden
-            self.replay_panel.note.setText(_read_with_warnings(replayed.data.warnings))
-            self.statusBar().showMessage("; ".join(replayed.data.warnings), 15000)
-        self.view.overlays.setVenueCameras(replayed.venue_cameras, replayed.venue_optics)
+            self.win.replay_panel.note.setText(_read_with_warnings(replayed.data.warnings))
+            self.win.statusBar().showMessage("; ".join(replayed.data.warnings), 15000)
+        self.win.view.overlays.setVenueCameras(replayed.venue_cameras, replayed.venue_optics)
         if replayed.venue_notes:  # cameras left out, image sizes guessed: said, not hidden
-            self.last_replay_warnings += replayed.venue_notes
-            self.replay_panel.note.setText(_read_with_warnings(self.last_replay_warnings))
-        self.last_replay = replayed
+            self.win.last_replay_warnings += replayed.venue_notes
+            self.win.replay_panel.note.setText(_read_with_warnings(self.win.last_replay_warnings))
+        self.win.last_replay = replayed
         if results:
-            self.layers.loss_map = results[0][0].loss_map
-            self.layer.setCurrentIndex(4)
-            self.layers.refresh_layer()
+            self.win.layers.loss_map = results[0][0].loss_map
+            self.win.layer.setCurrentIndex(4)
+            self.win.layers.refresh_layer()
 
     def start_replay_optimise(self) -> None:
         """Optimise the document's plan with the Optimise panel's cameras, seed and
         restarts, rank the restarts by their replay of the chosen logs and polish the best
         (the replay panel's method): ``camplan optimize --replay-log``, in the worker."""
         n = self._cameras_asked()
-        if not self.replay_logs or n is None:
+        if not self.win.replay_logs or n is None:
             return
-        plan, logs = self.doc.plan, list(self.replay_logs)
-        seed, restarts = self.optimise.seed.value(), self.optimise.restarts.value()
-        method = self.replay_panel.method.currentData()
-        mirror = self.replay_panel.mirror.isChecked()
-        self.replay_panel.note.setText("Optimising E''' first…")
-        self.statusBar().showMessage("Optimising E''' first…")
+        plan, logs = self.win.doc.plan, list(self.win.replay_logs)
+        seed, restarts = self.win.optimise.seed.value(), self.win.optimise.restarts.value()
+        method = self.win.replay_panel.method.currentData()
+        mirror = self.win.replay_panel.mirror.isChecked()
+        self.win.replay_panel.note.setText("Optimising E''' first…")
+        self.win.statusBar().showMessage("Optimising E''' first…")
 
-        self.optimise.reset_plot()
-        self.optimise.best.setText("Best objective: –")
-        self._solve_history = None
-        self._search_warnings = []
+        self.win.optimise.reset_plot()
+        self.win.optimise.best.setText("Best objective: –")
+        self.win._solve_history = None
+        self.win._search_warnings = []
 
         def make(cancel):
             layout, choice, data = yield from _with_history(usecases.replay_objective_steps(
@@ -317,75 +332,77 @@ class JobsMixin:
                 replayed = usecases.Replayed(data, rows)
             return layout, choice, replayed
 
-        self.files.save_params()
+        self.win.files.save_params()
         self._start("replay-optimise", make, self._replay_optimise_progress,
                     self._replay_optimise_done)  # fmt: skip
 
     def _replay_optimise_progress(self, p) -> None:
-        panel = self.replay_panel
+        panel = self.win.replay_panel
         if isinstance(p, Charted):  # the E''' solve: its chart and live cameras, as Optimise's
             self._optimise_progress(p)
-            self._solve_history = (p.values, p.best)
+            self.win._solve_history = (p.values, p.best)
             panel.note.setText(
                 f"Optimising E''': {p.progress.completed} of {p.progress.restarts} restarts "
                 f"done, best {p.progress.best_value:.4f} mm"
             )
-            self.statusBar().showMessage(panel.note.text())
+            self.win.statusBar().showMessage(panel.note.text())
             return
         self._draw_solve_history()
         if isinstance(p, LoadProgress):
             self._replay_progress(p)
             panel.note.setText("Reading the logs…")
         elif isinstance(p, SearchStage):
-            self._search_warnings = list(p.warnings)  # what reading warned of: every stage says it
+            self.win._search_warnings = list(
+                p.warnings
+            )  # what reading warned of: every stage says it
             frac, text = search_note(p)
             if frac is not None:
                 panel.progress.setValue(int(1000 * frac))
-            warned = self._search_warnings
+            warned = self.win._search_warnings
             panel.note.setText(text + ("\n" + _read_with_warnings(warned) if warned else ""))
             if p.cameras is not None:  # where the search is: the cameras move on the field
                 lost = p.drawn_share
                 if lost is not None:  # the header says what the drawn layout loses
                     of = " of the samples mirrored" if p.mirrored else ""
-                    self.value_label.setText(
+                    self.win.value_label.setText(
                         f"Lost share {100 * lost:.2f} %{of} for the layout drawn "
                         f"(searching on the replay; E''' when it ends)"
                     )
                 cams = np.asarray(p.cameras)
-                n_fixed = int(self.doc.fixed.sum()) if len(self.doc.fixed) else 0
+                n_fixed = int(self.win.doc.fixed.sum()) if len(self.win.doc.fixed) else 0
                 order = camera_order(cams, n_fixed)  # numbered as the result will be
                 cams = cams[order]
                 optics = [p.optics[i] for i in order] if p.optics else None
                 flags = np.arange(len(cams)) < n_fixed
-                self.view.setCameras(cams, flags, list(range(1, len(cams) + 1)))
-                self.layers.refresh_views(cams, optics)
+                self.win.view.setCameras(cams, flags, list(range(1, len(cams) + 1)))
+                self.win.layers.refresh_views(cams, optics)
         # the tab's note can be scrolled out of a small dock: the status bar says it too
-        self.statusBar().showMessage(panel.note.text().replace("\n", " "))
+        self.win.statusBar().showMessage(panel.note.text().replace("\n", " "))
 
     def _draw_solve_history(self) -> None:
         """Once the E''' solve is over, its whole chart: the worker forwards only the latest
         record, and the solve's last may have been dropped for a reading's."""
-        if self._solve_history is not None:
-            values, best = self._solve_history
+        if self.win._solve_history is not None:
+            values, best = self.win._solve_history
             k = min(len(values), len(best))
-            self.optimise.set_points(values[:k], best[:k])
-            self._solve_history = None
-            self.optimise.progress.setValue(1000)
+            self.win.optimise.set_points(values[:k], best[:k])
+            self.win._solve_history = None
+            self.win.optimise.progress.setValue(1000)
             if k:
-                self.optimise.best.setText(
+                self.win.optimise.best.setText(
                     f"Best objective: {mm(best[k - 1])}; now the search on the replay (Replay tab)"
                 )
 
     def _replay_optimise_done(self, got) -> None:
         self._draw_solve_history()
         layout, choice, replayed = got
-        self.optimise.progress.setValue(1000)
-        self.optimise.best.setText(
+        self.win.optimise.progress.setValue(1000)
+        self.win.optimise.best.setText(
             f"E''': {layout.value:.4f} mm for the layout optimised on the replay (Replay tab)"
         )
         if choice is None:
-            self.doc.apply_layout(layout, "Apply optimised layout")
-            self.replay_panel.note.setText(
+            self.win.doc.apply_layout(layout, "Apply optimised layout")
+            self.win.replay_panel.note.setText(
                 "Cancelled before the replay: the best E''' layout so far is applied."
             )
         else:
@@ -397,9 +414,9 @@ class JobsMixin:
             )
             applied = not choice.worse_than_current or self._apply_worse(choice)
             if applied:
-                self.doc.apply_layout(layout, "Apply layout optimised on the replay")
+                self.win.doc.apply_layout(layout, "Apply layout optimised on the replay")
             self._replay_done(replayed)  # its row (and the plan's before) in the table
-            self.replay_panel.note.setText(
+            self.win.replay_panel.note.setText(
                 f"Lost share {100 * choice.before['lost_share']:.2f} % for the best E''', "
                 f"{100 * choice.lost_share:.2f} % after ranking {ranked_words(choice.ranked)} "
                 f"and {how}{grid_words(choice.polish)}{mirror_words(choice.polish)}"
@@ -420,9 +437,11 @@ class JobsMixin:
                     else ""
                 )  # fmt: skip
             )
-        self.last_replay_choice = choice
-        self.show_value()  # the header said what the drawn layout lost
-        self.statusBar().showMessage(self.replay_panel.note.text().replace("\n", " "), 15000)
+        self.win.last_replay_choice = choice
+        self.win.show_value()  # the header said what the drawn layout lost
+        self.win.statusBar().showMessage(
+            self.win.replay_panel.note.text().replace("\n", " "), 15000
+        )
         self._say_if_infeasible(layout)
 
     def _apply_worse(self, choice) -> bool:
@@ -439,9 +458,9 @@ class JobsMixin:
             f"{'E' + chr(39) * 3 + ' (mm)':18}{cur['value']:>12.3f}{choice.value:>12.3f}\n\n"
             f"Why: {cur['why']}."
         )
-        if self.prompts is not None:
-            return bool(self.prompts.apply_worse(text))
-        box = QMessageBox(QMessageBox.Icon.Warning, "camplan", text.split("\n")[0], parent=self)
+        if self.win.prompts is not None:
+            return bool(self.win.prompts.apply_worse(text))
+        box = QMessageBox(QMessageBox.Icon.Warning, "camplan", text.split("\n")[0], parent=self.win)
         box.setInformativeText(text.split("\n", 2)[2])
         apply = box.addButton("Apply it anyway", QMessageBox.ButtonRole.AcceptRole)
         keep = box.addButton("Keep the plan's layout", QMessageBox.ButtonRole.RejectRole)
@@ -451,30 +470,33 @@ class JobsMixin:
 
     def clear_replay(self) -> None:
         """The layout changed: the replay's figures were for the old one."""
-        if self.last_replay is None and self.layers.loss_map is None:
+        if self.win.last_replay is None and self.win.layers.loss_map is None:
             return
-        self.last_replay = None
-        self.layers.loss_map = None
-        self.replay_panel.show_results([])
-        self.replay_panel.note.setText("The layout changed: replay again for its figures.")
-        self.view.overlays.setVenueCameras(None)
-        if self.layer.currentIndex() == 4:
-            self.layers.refresh_layer()
+        self.win.last_replay = None
+        self.win.layers.loss_map = None
+        self.win.replay_panel.show_results([])
+        self.win.replay_panel.note.setText("The layout changed: replay again for its figures.")
+        self.win.view.overlays.setVenueCameras(None)
+        if self.win.layer.currentIndex() == 4:
+            self.win.layers.refresh_layer()
 
     # -- distributions -----------------------------------------------------------------------
     def choose_logs_dialog(self) -> None:
         paths, _ = QFileDialog.getOpenFileNames(
-            self, "Game logs", self.files._folder("logs"), "SSL logs (*.log *.log.gz *.gz);;All (*)"
+            self.win,
+            "Game logs",
+            self.win.files._folder("logs"),
+            "SSL logs (*.log *.log.gz *.gz);;All (*)",
         )
         if paths:
-            self.files._remember_folder("logs", paths[0])
+            self.win.files._remember_folder("logs", paths[0])
             self.scan_logs(paths)
 
     def scan_logs(self, paths: list) -> None:
         """Read what the logs hold (teams, duration, damage) before building from them."""
-        self.log_paths = list(paths)
-        self.distribution.files.setText("\n".join(Path(p).name for p in paths))
-        self.distribution.summary.setPlainText("Reading…")
+        self.win.log_paths = list(paths)
+        self.win.distribution.files.setText("\n".join(Path(p).name for p in paths))
+        self.win.distribution.summary.setPlainText("Reading…")
 
         def make(cancel):
             return _scan(paths, cancel)
@@ -483,10 +505,10 @@ class JobsMixin:
 
     def _load_progress(self, p) -> None:
         frac = (p.index + (p.bytes_read / p.total_bytes if p.total_bytes else 1)) / p.files
-        self.distribution.progress.setValue(int(1000 * frac))
+        self.win.distribution.progress.setValue(int(1000 * frac))
 
     def _scan_done(self, summaries) -> None:
-        self.distribution.progress.setValue(1000)
+        self.win.distribution.progress.setValue(1000)
         names = []
         lines = []
         for s in summaries:
@@ -504,23 +526,23 @@ class JobsMixin:
                     f"  {t['name']}: yellow {t['yellow_s']:.0f} s, blue {t['blue_s']:.0f} s"
                 )
             lines.extend(f"  warning: {w}" for w in s.warnings)
-        self.distribution.set_teams(names)
+        self.win.distribution.set_teams(names)
         self._scan_text = "\n".join(lines)
-        self.distribution.summary.setPlainText(self._scan_text)
-        self.distribution.build.setEnabled(bool(self.log_paths))
+        self.win.distribution.summary.setPlainText(self._scan_text)
+        self.win.distribution.build.setEnabled(bool(self.win.log_paths))
 
     def build_distribution(self) -> None:
-        if not self.log_paths:
+        if not self.win.log_paths:
             return
-        o = self.distribution.options()
+        o = self.win.distribution.options()
         try:
             opts = OccupancyOptions(**o)
         except CamplanError as e:
-            self.show_error(str(e))
+            self.win.show_error(str(e))
             return
-        plan = self.doc.plan
-        sigma = self.distribution.sigma.value()
-        paths = list(self.log_paths)
+        plan = self.win.doc.plan
+        sigma = self.win.distribution.sigma.value()
+        paths = list(self.win.log_paths)
 
         def make(cancel):
             return usecases.distribution_steps(
@@ -530,27 +552,27 @@ class JobsMixin:
         self._start("distribution", make, self._load_progress, self._distribution_done)
 
     def _distribution_done(self, result) -> None:
-        self.distribution.progress.setValue(1000)
-        self.doc.set_distribution(result.distribution)
+        self.win.distribution.progress.setValue(1000)
+        self.win.doc.set_distribution(result.distribution)
         # what the logs hold, then this build's figures (not every build's so far)
-        text = getattr(self, "_scan_text", "")
+        text = self._scan_text
         counted = int(result.distribution.counts.sum())
         extra = [f"Built: {counted} robot samples."] + [f"warning: {w}" for w in result.warnings]
-        self.distribution.summary.setPlainText(text + "\n\n" + "\n".join(extra))
+        self.win.distribution.summary.setPlainText(text + "\n\n" + "\n".join(extra))
         if result.warnings:
-            self.statusBar().showMessage("; ".join(result.warnings), 10000)
-        self.last_distribution_warnings = list(result.warnings)
-        self.layer.setCurrentIndex(0)
+            self.win.statusBar().showMessage("; ".join(result.warnings), 10000)
+        self.win.last_distribution_warnings = list(result.warnings)
+        self.win.layer.setCurrentIndex(0)
 
     def load_grid_dialog(self) -> None:
         path, _ = QFileDialog.getOpenFileName(
-            self,
+            self.win,
             "Distribution",
-            self.files._folder("distribution"),
+            self.win.files._folder("distribution"),
             "Distributions (*.npz *.csv);;All (*)",
         )
         if path:
-            self.files._remember_folder("distribution", path)
+            self.win.files._remember_folder("distribution", path)
             self.load_distribution_file(path)
 
     def load_distribution_file(self, path: str) -> bool:
@@ -558,34 +580,37 @@ class JobsMixin:
             if path.lower().endswith(".csv"):
                 from camplan.core.solver import run
 
-                result = run(usecases.distribution_steps([path], self.doc.plan))
-                self.doc.set_distribution(result.distribution)
+                result = run(usecases.distribution_steps([path], self.win.doc.plan))
+                self.win.doc.set_distribution(result.distribution)
             else:
-                self.doc.set_distribution(Distribution.load(path), path)
+                self.win.doc.set_distribution(Distribution.load(path), path)
         except CamplanError as e:
-            self.show_error(str(e))
+            self.win.show_error(str(e))
             return False
         return True
 
     def save_distribution_dialog(self) -> bool:
-        if self.doc.scenario.distribution.source == "uniform":
-            self.show_error("the plan's distribution is uniform: there is no grid to save")
+        if self.win.doc.scenario.distribution.source == "uniform":
+            self.win.show_error("the plan's distribution is uniform: there is no grid to save")
             return False
         path, _ = QFileDialog.getSaveFileName(
-            self, "Save distribution", self.files._folder("distribution"), "Distributions (*.npz)"
+            self.win,
+            "Save distribution",
+            self.win.files._folder("distribution"),
+            "Distributions (*.npz)",
         )
         return bool(path) and self.save_distribution_to(path)
 
     def save_distribution_to(self, path: str) -> bool:
         """Write the plan's distribution grid; the plan then refers to that file."""
         try:
-            self.doc.scenario.distribution.save(path)
+            self.win.doc.scenario.distribution.save(path)
         except (CamplanError, OSError) as e:
-            self.show_error(f"{path}: could not save ({e})")
+            self.win.show_error(f"{path}: could not save ({e})")
             return False
-        self.doc.mark_distribution_saved(path)
-        self.files._remember_folder("distribution", path)
-        self.statusBar().showMessage(f"Saved {path}", 4000)
+        self.win.doc.mark_distribution_saved(path)
+        self.win.files._remember_folder("distribution", path)
+        self.win.statusBar().showMessage(f"Saved {path}", 4000)
         return True
 
 

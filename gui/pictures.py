@@ -70,7 +70,8 @@ def render(picture, size=(1400, 1000)) -> bytes:
     data = QByteArray()
     buf = QBuffer(data)
     buf.open(QIODevice.OpenModeFlag.WriteOnly)
-    if not image.save(buf, "PNG"):
+    # (PySide6 takes the format as a str here; its type stub says bytes, which it refuses)
+    if not image.save(buf, "PNG"):  # type: ignore[call-overload]
         raise CamplanError("the picture could not be encoded")
     buf.close()
     page.close()

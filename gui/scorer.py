@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import threading
 import traceback
+from collections.abc import Callable
+from typing import Any
 
 from PySide6.QtCore import QObject, Signal
 
@@ -37,7 +39,7 @@ class Scorer(QObject):
     def __init__(self, parent=None):
         super().__init__(parent)
         self._cond = threading.Condition()
-        self._waiting: dict[str, tuple[int, object]] = {}
+        self._waiting: dict[str, tuple[int, Callable[[], Any]]] = {}
         self._busy = False
         self._stop = False
         self.computed = 0  # requests computed (the others were replaced before their turn)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 from PySide6.QtCore import QSettings, Qt
 from PySide6.QtGui import QAction, QKeySequence
@@ -28,7 +29,7 @@ from camplan.gui.collector import MainThreadCollection
 from camplan.gui.document import Document
 from camplan.gui.field_view import FieldView
 from camplan.gui.files import PlanFiles, ScriptedPrompts  # noqa: F401 (ScriptedPrompts: public)
-from camplan.gui.jobs import JobsMixin
+from camplan.gui.jobs import WindowJobs
 from camplan.gui.layers import LAYERS, FieldLayers
 from camplan.gui.panels import (
     CamerasPanel,
@@ -45,7 +46,7 @@ from camplan.gui.panels._widgets import ElidedLabel
 from camplan.gui.worker import Worker
 
 
-class MainWindow(JobsMixin, QMainWindow):
+class MainWindow(QMainWindow):
     """The field in the middle, the plan's panels around it; the document holds the plan."""
 
     def __init__(self, settings: QSettings | None = None):
@@ -57,8 +58,9 @@ class MainWindow(JobsMixin, QMainWindow):
         self.settings = settings or QSettings("camplan", "camplan")
         self.doc = Document(self)
         self.files = PlanFiles(self)  # new, open, save, exports, recent files, settings
+        self.jobs = WindowJobs(self)  # optimise, sweep, replay, logs, distributions, failures
         self.worker: Worker | None = None
-        self.job = None
+        self.job: str | None = None
         self.last_error: str | None = None
         self.log_paths: list = []
         self._preview = None
@@ -70,7 +72,7 @@ class MainWindow(JobsMixin, QMainWindow):
         # distribution(error) and save_distribution(path).
         self.prompts = None
         self.error_log: list = []  # every message shown, oldest first
-        self._error_box = None  # the message box open, if any
+        self._error_box: QMessageBox | None = None  # the message box open, if any
         self._error_shown = 0
 
         # centre: the header (the objective, E''', coverage) on a line of its own, a strip
@@ -102,19 +104,22 @@ class MainWindow(JobsMixin, QMainWindow):
         self.field_panel = FieldPanel(self.doc)
         self.model_panel = ModelPanel(self.doc)
         self.mount = MountPanel(self.doc)
-        self._placing = None
+        self._placing: tuple[str, Any] | None = None
         self.cameras = CamerasPanel(self.doc)
         self.sweep = SweepPanel()
         self.replay_panel = ReplayPanel()
         self.failures_panel = FailuresPanel()
-        self.last_failures = None  # (plan, rows) of the last failures scored
-        self.last_tolerance = None  # (plan, Tolerance) of the last placement errors checked
-        self.failure_shown = None  # (index, plan without that camera, its report) shown
+        self.last_failures: tuple | None = None  # (plan, rows) of the last failures scored
+        self.last_tolerance: tuple | None = None  # (plan, Tolerance) of the last check
+        self.failure_shown: tuple | None = None  # (index, plan without that camera, report)
         self.replay_logs: list = []
         self.last_replay = None
         self.last_replay_choice = None  # the last optimise on the replay (ReplayChoice)
         self.last_replay_warnings: list = []  # what reading the replay's logs warned of
-        self._solve_history = None  # the E''' chart's lists while one is solved
+        self._solve_history: tuple | None = None  # the E''' chart's lists while solved
+        self.last_result = None  # the last optimise's solver Result
+        self.last_solved = None  # the last optimise's Solved (its layout and result)
+        self.last_distribution_warnings: list = []  # what the last build warned of
         self._search_warnings: list = []  # what reading warned of, while the search runs
         tabs = QTabWidget()
         # Every panel scrolls, so that the window fits a 1280 x 720 screen.
@@ -182,7 +187,7 @@ class MainWindow(JobsMixin, QMainWindow):
         self.recent_menu = m.addMenu("Open &recent")
         m.addSeparator()
         act(m, "&Save layout", self.files.save_layout, QKeySequence.StandardKey.Save)
-        act(m, "Save &distribution…", self.save_distribution_dialog)
+        act(m, "Save &distribution…", self.jobs.save_distribution_dialog)
         act(m, "Save layout &as…", self.files.save_layout_as, QKeySequence.StandardKey.SaveAs)
         act(m, "Export &CSV for the crew…", self.files.export_csv_dialog)
         act(m, "Export crew &sheet (PNG or PDF)…", self.files.export_sheet_dialog)
@@ -197,8 +202,10 @@ class MainWindow(JobsMixin, QMainWindow):
         e.addAction(undo)
         e.addAction(redo)
         pm = self.menuBar().addMenu("&Plan")
-        self.act_optimise = act(pm, "&Optimise", self.start_optimise, QKeySequence("Ctrl+R"))
-        self.act_cancel = act(pm, "&Cancel the running job", self.cancel_job, QKeySequence("Esc"))
+        self.act_optimise = act(pm, "&Optimise", self.jobs.start_optimise, QKeySequence("Ctrl+R"))
+        self.act_cancel = act(
+            pm, "&Cancel the running job", self.jobs.cancel_job, QKeySequence("Esc")
+        )
         self.act_delete = act(
             pm,
             "&Delete the selected cameras",
@@ -223,23 +230,23 @@ class MainWindow(JobsMixin, QMainWindow):
         self.view.sigCameraDragged.connect(self.on_drag)
         self.view.sigCameraDropped.connect(self.on_drop)
         self.view.sigHover.connect(self.on_hover)
-        self.optimise.sigOptimise.connect(self.start_optimise)
-        self.optimise.sigCancel.connect(self.cancel_job)
-        self.sweep.sigRun.connect(self.start_sweep)
-        self.sweep.sigCancel.connect(self.cancel_job)
-        self.sweep.sigApply.connect(self.apply_sweep_n)
+        self.optimise.sigOptimise.connect(self.jobs.start_optimise)
+        self.optimise.sigCancel.connect(self.jobs.cancel_job)
+        self.sweep.sigRun.connect(self.jobs.start_sweep)
+        self.sweep.sigCancel.connect(self.jobs.cancel_job)
+        self.sweep.sigApply.connect(self.jobs.apply_sweep_n)
         self.distribution.sigUniform.connect(lambda: self.doc.set_distribution(None))
-        self.distribution.sigLoadLogs.connect(self.choose_logs_dialog)
-        self.distribution.sigLoadGrid.connect(self.load_grid_dialog)
-        self.distribution.sigBuild.connect(self.build_distribution)
-        self.distribution.sigCancel.connect(self.cancel_job)
-        self.replay_panel.sigChoose.connect(self.choose_replay_logs_dialog)
-        self.replay_panel.sigRun.connect(self.start_replay)
-        self.replay_panel.sigOptimise.connect(self.start_replay_optimise)
-        self.replay_panel.sigCancel.connect(self.cancel_job)
+        self.distribution.sigLoadLogs.connect(self.jobs.choose_logs_dialog)
+        self.distribution.sigLoadGrid.connect(self.jobs.load_grid_dialog)
+        self.distribution.sigBuild.connect(self.jobs.build_distribution)
+        self.distribution.sigCancel.connect(self.jobs.cancel_job)
+        self.replay_panel.sigChoose.connect(self.jobs.choose_replay_logs_dialog)
+        self.replay_panel.sigRun.connect(self.jobs.start_replay)
+        self.replay_panel.sigOptimise.connect(self.jobs.start_replay_optimise)
+        self.replay_panel.sigCancel.connect(self.jobs.cancel_job)
         d.sigNote.connect(lambda text: self.statusBar().showMessage(text, 20000))
-        self.failures_panel.sigRun.connect(self.start_failures)
-        self.failures_panel.sigTolerance.connect(self.start_tolerance)
+        self.failures_panel.sigRun.connect(self.jobs.start_failures)
+        self.failures_panel.sigTolerance.connect(self.jobs.start_tolerance)
         self.failures_panel.sigShow.connect(self.show_failure)
         d.sigPlanChanged.connect(self._plan_changed_failures)
         for p in (self.field_panel, self.model_panel, self.cameras, self.mount, self.doc):
@@ -253,7 +260,7 @@ class MainWindow(JobsMixin, QMainWindow):
             lambda: self.view.setSelected(self.cameras.selected_rows())
         )
         self.view.sigCameraClicked.connect(lambda i: self.cameras.select_rows([i]))
-        d.sigCamerasChanged.connect(self.clear_replay)
+        d.sigCamerasChanged.connect(self.jobs.clear_replay)
         d.sigCamerasChanged.connect(self.show_selected_optic)
         self.view.sigClicked.connect(self.on_field_clicked)
 

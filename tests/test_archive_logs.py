@@ -389,8 +389,8 @@ def test_the_window_draws_the_venue_cameras_views_as_the_core_computes_them(qtbo
     w.show()
     try:
         path, _ = corpus["larc"]
-        w.set_replay_logs([path])
-        run_job(qtbot, w, w.start_replay)
+        w.jobs.set_replay_logs([path])
+        run_job(qtbot, w, w.jobs.start_replay)
         ov = w.view.overlays
         assert "venue camera's view, as calibrated" in ov.shown
         scan = scan_geometry(path)
@@ -408,7 +408,7 @@ def test_the_window_draws_the_venue_cameras_views_as_the_core_computes_them(qtbo
         assert got == want
         # and with the uncalibrated ones asked for, four cameras are drawn
         w.replay_panel.uncalibrated.setChecked(True)
-        run_job(qtbot, w, w.start_replay)
+        run_job(qtbot, w, w.jobs.start_replay)
         assert [k for k, _ in ov.venue_footprints] == [0, 1, 2, 3]
     finally:
         if w.worker is not None:

@@ -242,7 +242,7 @@ def test_the_windows_load_grid_shows_a_message_for_every_bad_distribution(
         bad.write_bytes(bytes(b))
         before = win.doc.scenario.distribution
         win.last_error = None
-        if win.load_distribution_file(str(bad)):
+        if win.jobs.load_distribution_file(str(bad)):
             assert np.array_equal(win.doc.scenario.distribution.p, ref.p)
             win.doc.undo_stack.undo()
         else:

@@ -80,7 +80,7 @@ def test_window_opens_on_a_ready_plan(win):
 def test_optimise_through_the_worker(qtbot, win):
     win.optimise.n.setValue(4)
     win.optimise.restarts.setValue(3)
-    run_job(qtbot, win, win.start_optimise)
+    run_job(qtbot, win, win.jobs.start_optimise)
     r = win.last_result
     assert not r.cancelled and r.restarts == 3
     d = win.doc
@@ -90,16 +90,40 @@ def test_optimise_through_the_worker(qtbot, win):
     assert len(win.optimise.curve.getData()[1]) == r.iterations
 
 
+def test_the_window_jobs_handlers_run_on_the_window_thread(qtbot, win, monkeypatch):
+    """The jobs are an object the window owns (not a QObject): the worker's progress and
+    its result still reach their handlers on the window's thread, never the worker's
+    (a widget touched from another thread corrupts Qt)."""
+    import threading
+
+    jobs = win.jobs
+    where = []
+    for name in ("_optimise_progress", "_optimise_done"):
+        real = getattr(jobs, name)
+
+        def spy(item, real=real, name=name):
+            where.append((name, threading.current_thread() is threading.main_thread()))
+            return real(item)
+
+        monkeypatch.setattr(jobs, name, spy)
+    win.optimise.n.setValue(3)
+    win.optimise.restarts.setValue(2)
+    run_job(qtbot, win, jobs.start_optimise)
+    assert {n for n, _ in where} == {"_optimise_progress", "_optimise_done"}
+    assert all(on_main for _, on_main in where)
+    assert win.worker is None and win.last_result.restarts == 2
+
+
 def test_cancel_keeps_the_best_so_far(qtbot, win):
     win.optimise.n.setValue(9)
     win.optimise.restarts.setValue(5000)
-    win.start_optimise()
+    win.jobs.start_optimise()
     w = win.worker
     ended = []
     w.sigProgress.connect(lambda item: ended.append(item.progress.completed))
     # cancel once a restart has run to its end (restarts may run side by side)
     qtbot.waitUntil(lambda: bool(ended) and ended[-1] >= 1, timeout=30_000)
-    win.cancel_job()
+    win.jobs.cancel_job()
     # Not qtbot.waitSignal on the worker's signals: pytest-qt's blocker is not a QObject,
     # and a signal from another thread could reach it after it was freed (a segfault).
     qtbot.waitUntil(lambda: win.worker is None, timeout=30_000)  # a bound for a hang only
@@ -184,13 +208,13 @@ def test_bad_file_gets_a_message_and_keeps_the_work(tmp_path, win):
 
 def test_logs_load_through_the_worker(qtbot, tmp_path, win):
     log = SimGame().write(tmp_path / "game.log")
-    run_job(qtbot, win, lambda: win.scan_logs([str(log)]))
+    run_job(qtbot, win, lambda: win.jobs.scan_logs([str(log)]))
     teams = [win.distribution.team.itemText(i) for i in range(win.distribution.team.count())]
     assert "Alpha" in teams and "Beta" in teams
     assert "Alpha" in win.distribution.summary.toPlainText()
     win.distribution.team.setCurrentText("Beta")
     win.distribution.src.setCurrentText("vision")
-    run_job(qtbot, win, win.build_distribution)
+    run_job(qtbot, win, win.jobs.build_distribution)
     dist = win.doc.scenario.distribution
     truth = SimGame().expected_counts(
         win.doc.scenario.raster, source="vision", team="Beta", mirror=True
@@ -213,7 +237,7 @@ def test_the_window_builds_from_cached_samples_after_another_choice(
     root = tmp_path / "xdg" / "camplan" / "samples"
     a = SimGame().write(tmp_path / "a.log")
     b = SimGame(seed=1, colour_swap=True).write(tmp_path / "b.log")
-    run_job(qtbot, win, lambda: win.scan_logs([str(a), str(b)]))
+    run_job(qtbot, win, lambda: win.jobs.scan_logs([str(a), str(b)]))
     win.distribution.src.setCurrentText("vision")
     raster = win.doc.scenario.raster
 
@@ -224,7 +248,7 @@ def test_the_window_builds_from_cached_samples_after_another_choice(
     for team, mirror in (("Beta", True), ("Alpha", False), ("yellow", True), ("Beta", True)):
         win.distribution.team.setCurrentText(team)
         win.distribution.mirror.setChecked(mirror)
-        run_job(qtbot, win, win.build_distribution)
+        run_job(qtbot, win, win.jobs.build_distribution)
         dist = win.doc.scenario.distribution
         o = win.distribution.options()
         assert (o["team"], o["mirror"]) == (team, mirror)
@@ -245,11 +269,11 @@ def test_sweep_and_apply_n(qtbot, win):
     win.sweep.n_from.setValue(2)
     win.sweep.n_to.setValue(4)
     win.sweep.restarts.setValue(2)
-    run_job(qtbot, win, win.start_sweep)
+    run_job(qtbot, win, win.jobs.start_sweep)
     t = win.sweep.table
     assert [r.n for r in t.rows] == [2, 3, 4]
     assert "exp(-" in win.sweep.fit.text()
-    win.apply_sweep_n(3)
+    win.jobs.apply_sweep_n(3)
     assert len(win.doc.cameras) == 3
     assert win.doc.value == pytest.approx(t.rows[1].value)
 
@@ -261,7 +285,7 @@ def test_close_mid_run_stops_the_worker(qtbot, settings):
     qtbot.addWidget(w)
     w.show()
     w.optimise.restarts.setValue(5000)
-    w.start_optimise()
+    w.jobs.start_optimise()
     worker = w.worker
     seen: list = []  # (not qtbot.waitSignal: see test_cancel_keeps_the_best_so_far)
     worker.sigProgress.connect(lambda item: seen.append(1))
@@ -357,7 +381,7 @@ def test_lenses_and_mounting_in_the_window(qtbot, win):
     # optimise on the truss through the worker
     win.optimise.n.setValue(2)
     win.optimise.restarts.setValue(2)
-    run_job(qtbot, win, win.start_optimise)
+    run_job(qtbot, win, win.jobs.start_optimise)
     assert np.allclose(d.cameras[:, 1], 1000.0)
     assert all(o.lens is not None for o in d.optics)
     for layer in (2, 3):
@@ -373,8 +397,8 @@ def test_replay_panel(qtbot, tmp_path, win):
     from camplan.core.solver import run
 
     log = SimGame().write(tmp_path / "game.log")
-    win.set_replay_logs([str(log)])
-    run_job(qtbot, win, win.start_replay)
+    win.jobs.set_replay_logs([str(log)])
+    run_job(qtbot, win, win.jobs.start_replay)
     res = win.replay_panel.results
     # The window replays through the same use case as `camplan replay`: same names.
     assert [r.name for r, _ in res] == ["this layout", f"venue cameras of {log}"]
@@ -431,7 +455,7 @@ def test_open_then_optimise_keeps_lenses_and_constraints(qtbot, win, div_a_plan)
     win.mount.lens.setCurrentIndex(0)
     win.optimise.n.setValue(4)
     win.optimise.seed.setValue(1)
-    run_job(qtbot, win, win.start_optimise)
+    run_job(qtbot, win, win.jobs.start_optimise)
     _feasible_on_trusses(d)
     core = usecases.solve(Layout.load(div_a_plan).plan, 4, seed=1, restarts=3)
     assert d.value == pytest.approx(core.layout.value, rel=1e-9)
@@ -465,13 +489,13 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     d = win.doc
     opened = d.cameras.copy()
     assert not win.replay_panel.optimise.isEnabled()
-    win.set_replay_logs([log])
+    win.jobs.set_replay_logs([log])
     assert win.replay_panel.optimise.isEnabled()
     win.optimise.n.setValue(4)
     win.optimise.seed.setValue(1)
     win.optimise.restarts.setValue(3)
     win.replay_panel.method.setCurrentIndex(1)
-    seen, notes, bests, show = [], [], [], win._replay_optimise_progress
+    seen, notes, bests, show = [], [], [], win.jobs._replay_optimise_progress
     headers = []
 
     def follow(p):  # what the window was told as the job went, and what it said
@@ -482,8 +506,8 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
         if isinstance(p, SearchStage) and p.cameras is not None:
             headers.append((p, win.value_label.text()))
 
-    win._replay_optimise_progress = follow
-    run_job(qtbot, win, win.start_replay_optimise, timeout=120_000)
+    win.jobs._replay_optimise_progress = follow
+    run_job(qtbot, win, win.jobs.start_replay_optimise, timeout=120_000)
     plan = Layout.load(div_a_plan).plan
     want, choice, data = run(usecases.replay_objective_steps(plan, [log], 4, "descent", seed=1,
                                                        restarts=3))  # fmt: skip
@@ -546,13 +570,13 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     assert shown[0][0].dropouts == usecases.replay(want.plan, data).dropouts
     assert shown[1][0].lost_share == pytest.approx(choice.current["lost_share"])
     assert win.layers.loss_map is shown[0][0].loss_map and win.replay_panel.table.rowCount() == 2
-    run_job(qtbot, win, win.start_replay)
+    run_job(qtbot, win, win.jobs.start_replay)
     assert win.replay_panel.results[0][0].lost_share == pytest.approx(choice.lost_share)
     d.undo_stack.undo()
     np.testing.assert_allclose(d.cameras, opened)
     assert win.replay_panel.table.rowCount() == 0 and win.layers.loss_map is None  # stale: cleared
     win.replay_panel.method.setCurrentIndex(0)
-    run_job(qtbot, win, win.start_replay_optimise, timeout=120_000)
+    run_job(qtbot, win, win.jobs.start_replay_optimise, timeout=120_000)
     want, choice, data = run(usecases.replay_objective_steps(plan, [log], 4, "compass", seed=1,
                                                        restarts=3))  # fmt: skip
     np.testing.assert_allclose(d.cameras, want.cameras)
@@ -573,7 +597,7 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     win.replay_panel.mirror.setChecked(False)
     seen.clear()
     plan_now = d.plan  # the compass search's layout is the plan's now (it is ranked too)
-    run_job(qtbot, win, win.start_replay_optimise, timeout=120_000)
+    run_job(qtbot, win, win.jobs.start_replay_optimise, timeout=120_000)
     want, choice, data = run(usecases.replay_objective_steps(plan_now, [log], 4, "compass",
                                                        seed=1, restarts=3,
                                                        mirror=False))  # fmt: skip
@@ -610,12 +634,12 @@ def test_the_search_on_the_replay_moves_the_cameras_live_and_a_failure_puts_them
                 raise CamplanError("the search broke after the ranking")
 
     monkeypatch.setattr(usecases, "replay_objective_search", failing)
-    win.set_replay_logs([log])
+    win.jobs.set_replay_logs([log])
     win.optimise.n.setValue(2)
     win.optimise.restarts.setValue(3)
     before = win.doc.cameras.copy()
     shown = []
-    show = win._replay_optimise_progress
+    show = win.jobs._replay_optimise_progress
 
     headers = []
 
@@ -625,8 +649,8 @@ def test_the_search_on_the_replay_moves_the_cameras_live_and_a_failure_puts_them
             shown.append([(m.pos().x(), m.pos().y()) for m in win.view.markers])
             headers.append(win.value_label.text())
 
-    win._replay_optimise_progress = follow
-    run_job(qtbot, win, win.start_replay_optimise)
+    win.jobs._replay_optimise_progress = follow
+    run_job(qtbot, win, win.jobs.start_replay_optimise)
     assert "the search broke after the ranking" in win.last_error
     n_fixed = int(win.doc.fixed.sum()) if len(win.doc.fixed) else 0
     live = drawn[-1][camera_order(drawn[-1], n_fixed)]  # numbered as the result would be
@@ -649,8 +673,8 @@ def test_the_replay_tab_says_what_reading_warned_of_and_when_a_job_stopped(qtbot
     from tests.simgame import SimMatch
 
     log = str(SimMatch(duration_s=5.0, seed=2).write(tmp_path / "b.log"))
-    win.set_replay_logs([log])
-    run_job(qtbot, win, win.start_replay)
+    win.jobs.set_replay_logs([log])
+    run_job(qtbot, win, win.jobs.start_replay)
     core = run_core_replay(usecases, win.doc.plan, log, venue=True)
     want = core.data.warnings + core.venue_notes  # what reading warned of, then the venue's
     assert any("the log's field differs from" in w for w in want)
@@ -660,28 +684,28 @@ def test_the_replay_tab_says_what_reading_warned_of_and_when_a_job_stopped(qtbot
     assert note == f"Read with {len(want)} warning(s): " + "; ".join(want)
     assert win.replay_panel.table.rowCount() == len(win.last_replay.rows) >= 1
     # optimising on it: every stage's note says the warning too, not only the last
-    notes, show = [], win._replay_optimise_progress
+    notes, show = [], win.jobs._replay_optimise_progress
 
     def follow(p):
         show(p)
         if isinstance(p, SearchStage):
             notes.append(win.replay_panel.note.text())
 
-    win._replay_optimise_progress = follow
+    win.jobs._replay_optimise_progress = follow
     win.optimise.n.setValue(2)
     win.optimise.restarts.setValue(2)
-    run_job(qtbot, win, win.start_replay_optimise)
+    run_job(qtbot, win, win.jobs.start_replay_optimise)
     read = core.data.warnings  # the optimise replays the layouts only, not the venue's
     line = f"Read with {len(read)} warning(s): " + "; ".join(read)
     assert notes and all(t.endswith("\n" + line) for t in notes), notes
     assert win.replay_panel.note.text().endswith("\n" + line)
-    win._replay_optimise_progress = show
+    win.jobs._replay_optimise_progress = show
     bad = tmp_path / "text.log"
     bad.write_text("not a log at all")
-    win.set_replay_logs([log, str(bad)])
+    win.jobs.set_replay_logs([log, str(bad)])
     win.optimise.n.setValue(2)
     before = win.doc.cameras.copy()
-    run_job(qtbot, win, win.start_replay_optimise)
+    run_job(qtbot, win, win.jobs.start_replay_optimise)
     assert "text.log" in win.last_error and "not an SSL log" in win.last_error
     assert win.replay_panel.note.text().startswith("Stopped: ")
     assert "not an SSL log" in win.replay_panel.note.text()
@@ -714,10 +738,10 @@ def test_a_cancelled_optimise_on_the_replay_applies_the_best_so_far(qtbot, tmp_p
                                 mirror=mirror))  # fmt: skip
 
     monkeypatch.setattr(usecases, "replay_objective_search", cancelled_at_once)
-    win.set_replay_logs([log])
+    win.jobs.set_replay_logs([log])
     win.optimise.n.setValue(2)
     win.optimise.restarts.setValue(3)
-    run_job(qtbot, win, win.start_replay_optimise)
+    run_job(qtbot, win, win.jobs.start_replay_optimise)
     got = win.last_replay_choice
     assert got.polish["cancelled"] is True and len(got.ranked) == 1
     assert got.polish["evaluations"] == 0
@@ -731,11 +755,11 @@ def test_a_cancelled_optimise_on_the_replay_applies_the_best_so_far(qtbot, tmp_p
         return (yield from read(logs, options, z_R=z_R, cancel=cancel, jobs=jobs, field=field))
 
     monkeypatch.setattr(usecases, "_replay_read", cancelled_while_reading)
-    run_job(qtbot, win, win.start_replay)  # the plain replay, cancelled: no error, no row
+    run_job(qtbot, win, win.jobs.start_replay)  # the plain replay, cancelled: no error, no row
     assert win.last_error is None or "no sample" not in win.last_error
     assert "Cancelled before any sample was read." in win.replay_panel.note.text()
     plan = win.doc.plan
-    run_job(qtbot, win, win.start_replay_optimise)
+    run_job(qtbot, win, win.jobs.start_replay_optimise)
     assert win.last_replay_choice is None, win.last_error
     assert "Cancelled before the replay" in win.replay_panel.note.text()
     want = usecases.solve(plan, 2, seed=win.optimise.seed.value(), restarts=3)
@@ -751,8 +775,8 @@ def test_sweep_and_apply_keep_the_plan(qtbot, win, div_a_plan):
     win.sweep.n_from.setValue(2)
     win.sweep.n_to.setValue(3)
     win.sweep.restarts.setValue(2)
-    run_job(qtbot, win, win.start_sweep)
-    win.apply_sweep_n(3)
+    run_job(qtbot, win, win.jobs.start_sweep)
+    win.jobs.apply_sweep_n(3)
     d = win.doc
     assert len(d.cameras) == 3
     _feasible_on_trusses(d)
@@ -796,7 +820,7 @@ def test_derived_pictures_are_fresh_when_a_change_is_announced(qtbot, win):
 
     d.sigCamerasChanged.connect(check)
     d.sigScenarioChanged.connect(check)
-    win.model_panel.height.setValue(1500)
+    win.model_panel.camera_height.setValue(1500)
     win.model_panel._apply()
     assert seen and all(a == b and h == k for a, b, h, k in seen)
     assert np.all(d.cameras[~d.fixed, 2] == 1500)
@@ -908,8 +932,8 @@ def test_a_log_on_another_field_warns_in_the_window(qtbot, win, tmp_path):
 
     log = SimGame().write(tmp_path / "game.log")  # its geometry is the f180-2006 field
     win.doc.set_field(PRESETS["ssl-div-b"], "ssl-div-b")
-    run_job(qtbot, win, lambda: win.scan_logs([str(log)]))
-    run_job(qtbot, win, win.build_distribution)
+    run_job(qtbot, win, lambda: win.jobs.scan_logs([str(log)]))
+    run_job(qtbot, win, win.jobs.build_distribution)
     assert any("differs from ssl-div-b" in w for w in win.last_distribution_warnings)
     assert "differs from ssl-div-b" in win.distribution.summary.toPlainText()
     assert win.doc.scenario.distribution.meta["field"]["name"] == "ssl-div-b"
@@ -1031,18 +1055,18 @@ def test_selection_shortcuts_and_camera_height(qtbot, win):
     win.act_delete.trigger()
     assert len(d.cameras) == n - 1
     d.undo_stack.undo()
-    win.cameras.height.setValue(4500)
+    win.cameras.camera_height.setValue(4500)
     win.cameras._height_edited()
     assert np.all(d.cameras[:, 2] == 4500) and d.scenario.model.camera_height == 4500
-    assert win.model_panel.height.value() == 4500
+    assert win.model_panel.camera_height.value() == 4500
     d.undo_stack.undo()
-    assert np.all(d.cameras[:, 2] == 4000) and win.cameras.height.value() == 4000
+    assert np.all(d.cameras[:, 2] == 4000) and win.cameras.camera_height.value() == 4000
 
 
 def test_replay_results_cleared_venue_drawn_shares_shown(qtbot, tmp_path, win):
     log = SimGame().write(tmp_path / "game.log")
-    win.set_replay_logs([str(log)])
-    run_job(qtbot, win, win.start_replay)
+    win.jobs.set_replay_logs([str(log)])
+    run_job(qtbot, win, win.jobs.start_replay)
     assert win.replay_panel.table.rowCount() == 2
     assert "%" in win.replay_panel.table.item(0, 5).text()  # sightings per camera
     assert win.view.overlays.items["venue"] and "venue camera (log)" in win.view.overlays.shown
@@ -1070,7 +1094,7 @@ def test_sweep_axis_shows_whole_counts(qtbot, win, monkeypatch):
     win.sweep.n_to.setValue(4)
     win.sweep.restarts.setValue(1)
     given = _ticks_given(monkeypatch, win.sweep.plot.getAxis("bottom"))
-    run_job(qtbot, win, win.start_sweep)
+    run_job(qtbot, win, win.jobs.start_sweep)
     assert given and given[-1] == [[(2, "2"), (3, "3"), (4, "4")]]
 
 
@@ -1243,7 +1267,7 @@ def test_failures_panel_equals_the_core_and_shows_the_map(qtbot, win):
     d = win.doc
     plan = d.plan
     win.layer.setCurrentIndex(2)  # coverage
-    run_job(qtbot, win, win.start_failures)
+    run_job(qtbot, win, win.jobs.start_failures)
     got_plan, rows = win.last_failures
     assert got_plan is plan
     want = failures(plan)
@@ -1292,7 +1316,7 @@ def test_aim_checkbox_and_the_window_optimise_equal_the_core(qtbot, win):
     win.optimise.n.setValue(2)
     win.optimise.restarts.setValue(2)
     win.optimise.seed.setValue(1)
-    run_job(qtbot, win, win.start_optimise)
+    run_job(qtbot, win, win.jobs.start_optimise)
     core = usecases.solve(plan, 2, seed=1, restarts=2).layout
     assert np.allclose(d.cameras, core.cameras)
     assert [o.orientation for o in d.optics] == [o.orientation for o in core.optics]
@@ -1425,7 +1449,7 @@ def test_the_header_shows_what_was_minimised_and_coverage_not_met(qtbot, win):
     before = head.objective
     win.optimise.n.setValue(9)
     win.optimise.restarts.setValue(2)
-    run_job(qtbot, win, win.start_optimise)
+    run_job(qtbot, win, win.jobs.start_optimise)
     after = d.headline
     core = usecases.solve(d.plan.replace(cameras=want.cameras), 9, seed=d.plan.options.seed,
                           restarts=2)  # fmt: skip
@@ -1479,7 +1503,7 @@ def test_the_placement_error_check_in_the_window_equals_the_core(qtbot, win):
     p.angle.setValue(0.5)
     p.draws.setValue(12)
     p.loss.setValue(8)
-    run_job(qtbot, win, win.start_tolerance)
+    run_job(qtbot, win, win.jobs.start_tolerance)
     got = p.tolerance
     want = usecases.tolerance(d.plan, 40, 0.5, draws=12, seed=d.plan.options.seed, loss=0.08)
     assert got.to_dict() == want.to_dict()
@@ -1527,7 +1551,7 @@ def test_a_layout_that_replays_worse_is_asked_about_before_it_is_applied(qtbot, 
     for answer in (False, True):  # kept the first time: the same plan the second
         win.prompts = ScriptedPrompts(apply_worse=answer)
         before, plan_now = d.cameras.copy(), d.plan
-        run_job(qtbot, win, win.start_replay_optimise, timeout=120_000)
+        run_job(qtbot, win, win.jobs.start_replay_optimise, timeout=120_000)
         choice = win.last_replay_choice
         _, want, _ = run(usecases.replay_objective_steps(plan_now, [str(log)], 2, "compass",
                                                          seed=1, restarts=2))  # fmt: skip
@@ -1658,7 +1682,7 @@ def test_the_sweep_marks_the_counts_that_do_not_meet_coverage(qtbot, win):
     win.sweep.n_from.setValue(1)
     win.sweep.n_to.setValue(3)
     win.sweep.restarts.setValue(2)
-    run_job(qtbot, win, win.start_sweep)
+    run_job(qtbot, win, win.jobs.start_sweep)
     core = run(usecases.sweep_steps(d.plan, [1, 2, 3], restarts=2, seed=win.optimise.seed.value()))
     short = [r.n for r in core.table.rows if not r.result.coverage["met"]]
     assert short and short[0] == 1  # one camera does not see the F180 field from 4 m

@@ -46,12 +46,12 @@ class CamerasPanel(QWidget):
         row.addWidget(self.remove)
         row.addStretch(1)
         row.addWidget(QLabel("Camera height"))
-        self.height = spin(
+        self.camera_height = spin(
             200, 30_000, 4000, 100, 0, tip="Height z_C of every camera that is not fixed "
             "(the lens' optical centre above the floor); also in the Model tab"
         )  # fmt: skip
-        self.height.editingFinished.connect(self._height_edited)
-        row.addWidget(self.height)
+        self.camera_height.editingFinished.connect(self._height_edited)
+        row.addWidget(self.camera_height)
         lay.addLayout(row)
         self._updating = False
         self.table.itemChanged.connect(self._edited)
@@ -63,12 +63,12 @@ class CamerasPanel(QWidget):
         self._show_height()
 
     def _show_height(self) -> None:
-        self.height.blockSignals(True)
-        self.height.setValue(self.doc.scenario.model.camera_height)
-        self.height.blockSignals(False)
+        self.camera_height.blockSignals(True)
+        self.camera_height.setValue(self.doc.scenario.model.camera_height)
+        self.camera_height.blockSignals(False)
 
     def _height_edited(self) -> None:
-        h = self.height.value()
+        h = self.camera_height.value()
         if h != self.doc.scenario.model.camera_height:
             self.doc.revise("Camera height", settings={"camera_height": h})
 

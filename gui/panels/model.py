@@ -29,7 +29,7 @@ class ModelPanel(QWidget):
         self.r_R = spin(1, 1000, 90, 5, 1, tip="Robot radius r_R")
         self.z_R = spin(1, 2000, 150, 5, 1, tip="Robot height z_R")
         self.r_B = spin(1, 500, 21.5, 0.5, 1, tip="Ball radius r_B")
-        self.height = spin(
+        self.camera_height = spin(
             200, 30_000, 4000, 100, 0, tip="Camera height z_C (applied to every camera not fixed)"
         )
         self.step = spin(5, 1000, 50, 5, 0, tip="Raster step of robot positions")
@@ -37,7 +37,7 @@ class ModelPanel(QWidget):
             ("Robot radius r_R", self.r_R),
             ("Robot height z_R", self.z_R),
             ("Ball radius r_B", self.r_B),
-            ("Camera height z_C", self.height),
+            ("Camera height z_C", self.camera_height),
             ("Raster step", self.step),
         ):
             form.addRow(label, w)
@@ -55,7 +55,7 @@ class ModelPanel(QWidget):
             (self.r_R, m.r_R),
             (self.z_R, m.z_R),
             (self.r_B, m.r_B),
-            (self.height, m.camera_height),
+            (self.camera_height, m.camera_height),
             (self.step, sc.raster.step),
         ):
             w.blockSignals(True)
@@ -72,7 +72,9 @@ class ModelPanel(QWidget):
     def _apply(self) -> None:
         sc = self.doc.scenario
         try:
-            model = Model(self.r_R.value(), self.z_R.value(), self.r_B.value(), self.height.value())
+            model = Model(
+                self.r_R.value(), self.z_R.value(), self.r_B.value(), self.camera_height.value()
+            )
             if model == sc.model and self.step.value() == sc.raster.step:
                 return
             self.doc.set_model(model, grid_step=self.step.value())
