@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses as dc
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -124,6 +125,8 @@ def _turned(optic: Optic, dpitch: float, dyaw: float) -> Optic:
 class ToleranceProgress:
     """How far :func:`tolerance_steps` is: ``stage`` "draws" (``done`` of ``total``
     random draws) or "limits" (``done`` of ``total`` cameras bisected)."""
+
+    kind: ClassVar[str] = "tolerance"
 
     stage: str
     done: int

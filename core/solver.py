@@ -63,6 +63,8 @@ POLISH_MAX_EVALS = 400
 class Progress:
     """One solver iteration, as reported to whoever drives :func:`solve`."""
 
+    kind: ClassVar[str] = "solve-iteration"
+
     restart: int  # 0-based index of the current restart
     restarts: int
     iteration: int  # iteration within the restart
@@ -1466,6 +1468,10 @@ class SweepTable:
 
 @dataclass(frozen=True)
 class SweepProgress:
+    """A sweep's progress: the solve of ``n`` cameras (``index`` of ``count`` counts)
+    and that solve's own progress record."""
+
+    kind: ClassVar[str] = "sweep-count"
     n: int
     index: int  # position of n in the sweep
     count: int

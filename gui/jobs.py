@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 from PySide6.QtWidgets import QFileDialog, QMessageBox
@@ -629,6 +629,8 @@ def _read_with_warnings(warnings: list) -> str:
 class Charted:
     """A solver's progress record with the chart so far: every iteration's objective and
     the best so far (lists that only grow; the window reads a prefix of them)."""
+
+    kind: ClassVar[str] = "chart"
 
     progress: Progress
     values: list

@@ -339,3 +339,25 @@ def test_the_one_compass_search():
     said = list(compass_search(start, f(start), 2, counting, lambda s, c: s < c, (2.0,), 100,
                                stop=lambda: len(tried) >= 3))  # fmt: skip
     assert len(tried) == 3 and said[-1][0] == "pass" and said[-1][2] == 3
+
+
+def test_every_progress_and_result_record_is_frozen_and_has_its_own_kind():
+    """Issue 28: the front ends dispatch on a record's type; each is a frozen dataclass
+    with a kind of its own, never a dict or a tuple whose keys are guessed."""
+    import dataclasses
+
+    from camplan.core import records
+    from camplan.core.failures import ToleranceProgress
+    from camplan.core.logs.sampling import LoadProgress
+    from camplan.core.solver import Polish, Progress, Robust, Snapped, SweepProgress
+
+    classes = [Progress, SweepProgress, LoadProgress, ToleranceProgress, Polish, Robust,
+               Snapped, records.Searching, records.Ranked, records.CompassPass,
+               records.GridSearched, records.DescentStage]  # fmt: skip
+    kinds = [c.kind for c in classes]
+    assert all(kinds) and len(set(kinds)) == len(kinds)
+    for c in classes:
+        assert dataclasses.is_dataclass(c) and c.__dataclass_params__.frozen, c
+    st = records.CompassPass(step_mm=100.0, lost_share=0.1, evaluations=3, max_evaluations=9)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        st.lost_share = 0.0

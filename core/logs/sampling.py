@@ -31,7 +31,7 @@ from collections import Counter, defaultdict
 from collections.abc import Generator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from google.protobuf.message import DecodeError
@@ -108,6 +108,8 @@ class OccupancyOptions:
 @dataclass(frozen=True)
 class LoadProgress:
     """Reading progress: file ``index`` of ``files``, bytes of the file on disk read."""
+
+    kind: ClassVar[str] = "reading"
 
     path: str
     index: int
