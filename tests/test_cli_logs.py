@@ -189,11 +189,20 @@ def test_several_logs_in_parallel_give_the_same_distribution(tmp_path):
     assert np.array_equal(z1["counts"], z2["counts"]) and np.array_equal(z1["p"], z2["p"])
     code, _, err = run("distribution", str(a), "--out", str(tmp_path / "x.npz"), "--jobs", "0")
     assert code == 2 and "jobs" in err
-    # cancelled: every worker stops, the logs are left out with a warning
+    # cancelled: every worker stops and no log is read (each is left out, None), and no
+    # worker process is left behind
+    import multiprocessing
+
+    from camplan.core.errors import CamplanError
+    from camplan.core.logs.occupancy import read_logs_parallel
+
     cancel = threading.Event()
     cancel.set()
+    got = drive(read_logs_parallel([a, b], raster, OccupancyOptions(), 2, cancel, [0, 1], 2))
+    assert got == {0: None, 1: None}
+    assert multiprocessing.active_children() == []
     gen = distribution_steps([a, b], raster, OccupancyOptions(), jobs=2, cancel=cancel)
-    with pytest.raises(Exception, match="no robot positions"):
+    with pytest.raises(CamplanError, match="no robot positions"):
         drive(gen)
 
 

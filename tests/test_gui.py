@@ -244,11 +244,20 @@ def test_the_window_builds_from_cached_samples_after_another_choice(
     def core(**opts):
         return drive(distribution_steps([a, b], raster, OccupancyOptions(**opts))).distribution
 
+    import camplan.core.logs.sampling as sampling
+
     entries = None
+    read = []  # the read loop over a log's messages, run in this process (one log of the
+    real_read = sampling._read_log  # two is read here, beside one worker process)
     for team, mirror in (("Beta", True), ("Alpha", False), ("yellow", True), ("Beta", True)):
+        if entries is not None:  # after the first build: the samples come from the cache
+            monkeypatch.setattr(sampling, "_read_log",
+                                lambda *a, **k: read.append(1) or real_read(*a, **k))  # fmt: skip
         win.distribution.team.setCurrentText(team)
         win.distribution.mirror.setChecked(mirror)
         run_job(qtbot, win, win.jobs.build_distribution)
+        assert read == []  # (before the core's own build below, which reads the logs)
+        monkeypatch.setattr(sampling, "_read_log", real_read)
         dist = win.doc.scenario.distribution
         o = win.distribution.options()
         assert (o["team"], o["mirror"]) == (team, mirror)
