@@ -653,7 +653,7 @@ def test_a_cancelled_replay_objective_keeps_the_best_so_far(match_data, monkeypa
         cancel.set()
         return real(*a, **k)
 
-    monkeypatch.setattr(replay_module, "smoothed_lost", counting)
+    monkeypatch.setattr(replay_module.smooth, "smoothed_lost", counting)
     got = optimize_loss(sc, res.cameras, match_data, cancel=cancel)
     assert len(got.stages) == 1 and len(calls) < 10
     assert got.lost_share <= got.before
@@ -749,7 +749,7 @@ def test_the_descent_fits_on_thinned_samples_and_judges_on_all(match_data, monke
         fitted.append((data.samples, data.period_s, int(counted.sum())))
         return real(sc_, cams, optics, data, width, shape, counted, want_grad)
 
-    monkeypatch.setattr(rp, "smoothed_lost", spy)
+    monkeypatch.setattr(rp.smooth, "smoothed_lost", spy)
     r = rp.optimize_loss(sc, start, match_data, widths=(100.0, 25.0), mirror=False)
     S = match_data.samples
     assert r.every == 4 and match_data.period_s == pytest.approx(1 / 60)
@@ -1028,7 +1028,7 @@ def test_the_solvers_own_layout_is_ranked_too(tmp_path):
     plain optimize writes them (active_constraints, violations, snapped)."""
     from camplan.core import usecases
     from camplan.core.plan import Plan
-    from camplan.core.replay import _same_layout
+    from camplan.core.replay.search import _same_layout
     from tests.simgame import SimMatch
 
     log = SimMatch(duration_s=20.0, seed=6).write(tmp_path / "m.log")
@@ -1331,7 +1331,7 @@ def test_the_searches_search_on_mirrored_samples_and_report_the_logs_own(match_d
         fitted.append(data.ball.copy())
         return real(sc_, cams, optics, data, width, shape, counted, want_grad)
 
-    monkeypatch.setattr(rp, "smoothed_lost", spy)
+    monkeypatch.setattr(rp.smooth, "smoothed_lost", spy)
     stages: list = []
     start = res.cameras
     r = rp.optimize_loss(sc, start, match_data, widths=(100.0, 25.0), on_stage=stages.append)
@@ -1429,7 +1429,7 @@ def test_the_one_smooth_step_against_the_numpy_quintic():
     """Issue 28: one smooth step (the kernels'), used by the replay's smoothed view edge
     too; checked against the quintic written out in NumPy."""
     from camplan.core.kernels import occlusion as _kernels
-    from camplan.core.replay import _smoothstep_array
+    from camplan.core.replay.smooth import _smoothstep_array
 
     z = np.concatenate([np.linspace(-1.5, 1.5, 301), [-1.0, 1.0, 0.0, -1e-12, 1e-12]])
     u = np.clip(0.5 * (z + 1.0), 0.0, 1.0)
