@@ -111,7 +111,9 @@ from camplan.core.logs.reader import LogReader
 from camplan.core.logs.occupancy import OccupancyOptions, distribution_steps, read_log_steps
 from camplan.core.logs.samplecache import SampleCache
 from camplan.core.logs.reader import _framing_kernel
-from camplan.core.logs.sampling import _read, bin_samples, set_worker_start
+from camplan.core.logs.sampling import _read
+from camplan.core.logs.binning import bin_samples
+from camplan.core.logs.workers import set_worker_start
 from camplan.core.solver import run
 mode, jobs, paths = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
 raster = Scenario.from_preset("ssl-div-a").raster

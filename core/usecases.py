@@ -21,7 +21,8 @@ import numpy as np
 from camplan.core import failures as _failures
 from camplan.core.errors import CamplanError, ParameterError
 from camplan.core.io.layout import Layout
-from camplan.core.logs import occupancy, sampling
+from camplan.core.logs import occupancy
+from camplan.core.logs.options import OccupancyOptions
 from camplan.core.logs.venue import compare_fields, scan_geometry
 from camplan.core.model.constraints import Constraints
 from camplan.core.model.field import Field
@@ -510,7 +511,7 @@ def replay_steps(
     sc = plans[0][1].scenario if plans else venue_scenario or Scenario.from_preset("f180-2006")
     data = yield from _replay_read(
         logs,
-        options or sampling.OccupancyOptions(rate_hz=REPLAY_RATE_HZ),
+        options or OccupancyOptions(rate_hz=REPLAY_RATE_HZ),
         z_R=sc.model.z_R,
         cancel=cancel,
         jobs=jobs,
@@ -641,7 +642,7 @@ def replay_objective_steps(
     try:
         data = yield from _replay_read(
             logs,
-            sampling.OccupancyOptions(rate_hz=REPLAY_RATE_HZ),
+            OccupancyOptions(rate_hz=REPLAY_RATE_HZ),
             z_R=plan.scenario.model.z_R,
             cancel=cancel,
             jobs=jobs,
@@ -691,7 +692,7 @@ def failures_steps(
     if logs:
         data = yield from _replay_read(
             logs,
-            options or sampling.OccupancyOptions(),
+            options or OccupancyOptions(),
             z_R=plan.scenario.model.z_R,
             field=plan.scenario.field,
             cancel=cancel,

@@ -13,8 +13,9 @@ from PySide6.QtWidgets import QFileDialog, QMessageBox
 
 from camplan.core import Distribution, usecases
 from camplan.core.errors import CamplanError
+from camplan.core.logs.options import LoadProgress, OccupancyOptions
 from camplan.core.logs.samplecache import SampleCache
-from camplan.core.logs.sampling import LoadProgress, OccupancyOptions, read_log_steps
+from camplan.core.logs.sampling import read_log_steps
 from camplan.core.records import SearchStage
 from camplan.core.replay import (
     current_words,

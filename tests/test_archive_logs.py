@@ -17,7 +17,7 @@ import pytest
 
 from camplan.core import Scenario
 from camplan.core.logs.occupancy import distribution_steps
-from camplan.core.logs.sampling import OccupancyOptions
+from camplan.core.logs.options import OccupancyOptions
 from camplan.core.logs.venue import (
     CameraCalibration,
     field_from_geometry,

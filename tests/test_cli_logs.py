@@ -141,7 +141,7 @@ def test_evaluate_cameras_from_log(sim):
 
 def test_several_logs_in_forked_workers_give_the_same_distribution(tmp_path, start_method):
     from camplan.core.logs.occupancy import distribution_steps
-    from camplan.core.logs.sampling import OccupancyOptions
+    from camplan.core.logs.options import OccupancyOptions
     from camplan.core.solver import run as drive
 
     logs = [SimGame(duration_s=3.0, seed=k).write(tmp_path / f"{k}.log") for k in range(3)]
@@ -162,7 +162,7 @@ def test_several_logs_in_parallel_give_the_same_distribution(tmp_path):
 
     from camplan.core import Scenario
     from camplan.core.logs.occupancy import distribution_steps
-    from camplan.core.logs.sampling import OccupancyOptions
+    from camplan.core.logs.options import OccupancyOptions
     from camplan.core.solver import run as drive
 
     a = SimGame(duration_s=4.0).write(tmp_path / "a.log")
@@ -229,21 +229,21 @@ def _square_here(task):
 
 def _start_method(task):
     """What a worker knows of its parent: a value set there at run time (forked) or not."""
-    from camplan.core.logs import sampling
+    from camplan.core.logs import workers
 
-    return sampling._START.get("probe")
+    return workers._START.get("probe")
 
 
 @pytest.fixture(params=["spawn", "fork"])
 def start_method(request):
-    from camplan.core.logs import sampling
+    from camplan.core.logs import workers
 
-    saved = dict(sampling._START)
-    sampling.set_worker_start(request.param)
-    sampling._START["probe"] = request.param
+    saved = dict(workers._START)
+    workers.set_worker_start(request.param)
+    workers._START["probe"] = request.param
     yield request.param
-    sampling._START.clear()
-    sampling._START.update(saved)
+    workers._START.clear()
+    workers._START.update(saved)
 
 
 @pytest.mark.slow
@@ -253,7 +253,7 @@ def test_the_runner_balances_tasks_and_names_a_worker_that_dies(monkeypatch, sta
     spawned fresh, or forked from this process (as the command line does)."""
     from pathlib import Path
 
-    from camplan.core.logs.sampling import run_parallel
+    from camplan.core.logs.workers import run_parallel
     from camplan.core.solver import run as drive
 
     # the workers (fresh processes, given this sys.path) import this module's functions

@@ -266,7 +266,7 @@ def _alive(pid: int) -> bool:
 SLOW_WORKERS = """
 import sys, time
 from camplan.core._io import terminate_as_interrupt
-from camplan.core.logs.sampling import run_parallel, set_worker_start
+from camplan.core.logs.workers import run_parallel, set_worker_start
 
 def slow(task):
     time.sleep(120)
@@ -399,7 +399,7 @@ def test_no_robot_positions_says_why(tmp_path):
     """Before: only 'no robot positions were counted'."""
     from camplan.core.errors import CamplanError
     from camplan.core.logs.occupancy import _why_nothing
-    from camplan.core.logs.sampling import LogSummary, OccupancyOptions
+    from camplan.core.logs.options import LogSummary, OccupancyOptions
 
     halted = LogSummary(path="t.log", duration_s=34.0, running_s=0.0)
     assert "--all-time" in _why_nothing([halted], OccupancyOptions())

@@ -5,8 +5,10 @@ import numpy as np
 import pytest
 
 from camplan.core import Scenario
+from camplan.core.logs.binning import bin_samples
+from camplan.core.logs.options import OccupancyOptions
 from camplan.core.logs.reader import VISION_2014, LogReader, LogWriter
-from camplan.core.logs.sampling import OccupancyOptions, _read, bin_samples
+from camplan.core.logs.sampling import _read
 from camplan.core.solver import run
 from tests.simgame import T0, SimGame, SimMatch
 

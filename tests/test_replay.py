@@ -196,7 +196,7 @@ def test_the_replay_objective_by_descent_from_the_command_line(tmp_path):
     is the core's replay of the
     written cameras (the same samples: 60 Hz, as camplan replay's), never above the E'''
     optimum's."""
-    from camplan.core.logs.sampling import OccupancyOptions
+    from camplan.core.logs.options import OccupancyOptions
     from tests.simgame import SimMatch
 
     log = SimMatch(duration_s=20.0, seed=3).write(tmp_path / "m.log")
@@ -398,7 +398,7 @@ def test_a_simulated_match_with_the_ball_through_robots_reports_it_apart(tmp_pat
 
 @pytest.fixture(scope="module")
 def match_data(tmp_path_factory):
-    from camplan.core.logs.sampling import OccupancyOptions
+    from camplan.core.logs.options import OccupancyOptions
     from tests.simgame import SimMatch
 
     path = SimMatch(duration_s=20.0, seed=5).write(tmp_path_factory.mktemp("sm") / "m.log")
@@ -453,7 +453,7 @@ def test_the_loss_descent_keeps_constraints_and_never_returns_worse(match_data):
 @pytest.mark.slow
 def test_replay_reads_several_logs_in_parallel_to_the_same_samples(tmp_path):
     """Issue 15: replay --jobs reads the logs in processes: the same samples, in order."""
-    from camplan.core.logs.sampling import OccupancyOptions
+    from camplan.core.logs.options import OccupancyOptions
 
     a = SimGame(duration_s=4.0).write(tmp_path / "a.log")
     b = SimGame(duration_s=5.0, seed=1).write(tmp_path / "b.log")
@@ -1206,7 +1206,7 @@ def test_the_replay_objective_keeps_to_the_mounting_grid(tmp_path, method):
     """--snap: the replay-optimised cameras are on the grid too (the searches move them
     off it), in the solver's order, and the lost share written is the replay of the
     snapped cameras."""
-    from camplan.core.logs.sampling import OccupancyOptions
+    from camplan.core.logs.options import OccupancyOptions
     from tests.simgame import SimMatch
 
     log = SimMatch(duration_s=20.0, seed=6).write(tmp_path / "m.log")

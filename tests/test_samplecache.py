@@ -10,8 +10,9 @@ import pytest
 from camplan.core import Scenario
 from camplan.core.cli import main
 from camplan.core.logs.occupancy import distribution_steps
+from camplan.core.logs.options import OccupancyOptions
 from camplan.core.logs.samplecache import SUFFIX, LogSamples, SampleCache
-from camplan.core.logs.sampling import OccupancyOptions, read_log_steps, sample_log_steps
+from camplan.core.logs.sampling import read_log_steps, sample_log_steps
 from camplan.core.model.distribution import Distribution
 from camplan.core.solver import run
 from tests.simgame import SimGame

@@ -348,7 +348,7 @@ def test_every_progress_and_result_record_is_frozen_and_has_its_own_kind():
 
     from camplan.core import records
     from camplan.core.failures import ToleranceProgress
-    from camplan.core.logs.sampling import LoadProgress
+    from camplan.core.logs.options import LoadProgress
     from camplan.core.solver import Polish, Progress, Robust, Snapped, SweepProgress
 
     classes = [Progress, SweepProgress, LoadProgress, ToleranceProgress, Polish, Robust,

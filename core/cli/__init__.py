@@ -97,8 +97,8 @@ def main(argv=None, stdout=None, stderr=None, gui=None, pictures=None) -> int:
                 importlib.import_module(module)
             if from_command_line:
                 # a command's own process, without threads: --jobs workers are forked from
-                # it (they start with its imports and compiled kernels; see sampling._START)
-                from camplan.core.logs.sampling import set_worker_start
+                # it (they start with its imports and compiled kernels; see workers._START)
+                from camplan.core.logs.workers import set_worker_start
 
                 set_worker_start("fork")
                 terminate_as_interrupt()  # SIGTERM stops cleanly, as Ctrl-C does

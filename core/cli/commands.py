@@ -325,7 +325,7 @@ def cmd_evaluate(args, out, err) -> int:
 
 
 def _occupancy_options(args):
-    from camplan.core.logs.sampling import OccupancyOptions
+    from camplan.core.logs.options import OccupancyOptions
 
     return OccupancyOptions(
         source=getattr(args, "source", "auto"),
@@ -487,7 +487,9 @@ def cmd_logs_info(args, out, err) -> int:
             args.quiet,
         )
         summaries.append(occ.summary.to_dict())
-    doc = sampling.combine_summaries(summaries)
+    from camplan.core.logs.binning import combine_summaries
+
+    doc = combine_summaries(summaries)
     if args.json:
         out.write(strict_json(doc) + "\n")
     else:
@@ -512,9 +514,10 @@ def _picture_png(args, err, picture) -> bytes:
 
 
 def cmd_distribution(args, out, err) -> int:
-    from camplan.core.logs import occupancy, sampling, venue
+    from camplan.core.logs import occupancy, venue
+    from camplan.core.logs.options import OccupancyOptions
 
-    opts = sampling.OccupancyOptions(
+    opts = OccupancyOptions(
         team=args.team,
         mirror=args.mirror,
         source=args.source,
@@ -578,7 +581,7 @@ def cmd_distribution(args, out, err) -> int:
 
 
 def _replay_data(logs, args, err, z_R, field=None):
-    from camplan.core.logs.sampling import OccupancyOptions
+    from camplan.core.logs.options import OccupancyOptions
     from camplan.core.replay import REPLAY_RATE_HZ, replay_steps
 
     opts = OccupancyOptions(
@@ -598,7 +601,7 @@ def _replay_data(logs, args, err, z_R, field=None):
 def cmd_replay(args, out, err) -> int:
     from camplan.core import usecases
     from camplan.core.io.layout import Layout
-    from camplan.core.logs.sampling import OccupancyOptions
+    from camplan.core.logs.options import OccupancyOptions
 
     if not args.layouts and not args.venue:
         raise UsageError("replay needs LAYOUT.json files, or --venue")

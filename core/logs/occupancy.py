@@ -20,25 +20,17 @@ import numpy as np
 
 from camplan.core._io import input_kind_problem
 from camplan.core.errors import CamplanError, FileFormatError, ParameterError
+from camplan.core.logs.binning import Grid
+from camplan.core.logs.options import LoadProgress, OccupancyOptions
 from camplan.core.logs.referee import BLUE, COLOUR_NAMES, STAGE_NAMES, YELLOW  # noqa: F401
-from camplan.core.logs.sampling import (  # noqa: F401
-    SOURCES,
-    Grid,
-    LoadProgress,
-    LogOccupancy,
-    LogSummary,
-    OccupancyOptions,
-    combine_summaries,
-    read_log_steps,
-    report_all,
-    run_parallel,
-)
+from camplan.core.logs.sampling import read_log_steps
 from camplan.core.logs.venue import (  # noqa: F401
     GeometryScan,
     compare_fields,
     field_from_geometry,
     scan_geometry,
 )
+from camplan.core.logs.workers import report_all, run_parallel
 from camplan.core.model.distribution import Distribution
 from camplan.core.model.parameters import Raster
 

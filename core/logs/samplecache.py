@@ -3,7 +3,7 @@
 A distribution is made in two steps: the log is read into its *samples* (at every sample
 time, the fresh robots of each colour, with the game state: :class:`LogSamples`), then
 the samples are binned with the team, mirroring and running-time options
-(``camplan.core.logs.sampling.bin_samples``). Reading is the slow step and depends only on
+(``camplan.core.logs.binning.bin_samples``). Reading is the slow step and depends only on
 the log and the sampling options (source, rate, staleness), so its result is kept in
 ``$XDG_CACHE_HOME/camplan/samples/`` (``~/.cache/camplan/samples/`` without it), keyed
 by the log's sha256 and those options: another team, mirroring or raster bins the same
@@ -64,7 +64,7 @@ class LogSamples:
     fresh robots is a *group*: its state (``group_state``), colour (``group_colour``,
     0 yellow, 1 blue) and robot count (``group_n``); ``xy`` holds the positions (mm)
     of the groups' robots in order.
-    ``summary`` is the log's :class:`~camplan.core.logs.sampling.LogSummary` as a dict, with
+    ``summary`` is the log's :class:`~camplan.core.logs.options.LogSummary` as a dict, with
     the warnings found while reading (the first ``reader_warnings`` from the reader).
     """
 

@@ -12,8 +12,9 @@ from pathlib import Path
 import numpy as np
 
 from camplan.core.errors import CamplanError, ParameterError
+from camplan.core.logs.options import LoadProgress, LogSummary, OccupancyOptions
 from camplan.core.logs.referee import BLUE, YELLOW
-from camplan.core.logs.sampling import LoadProgress, LogSummary, OccupancyOptions, read_log_steps
+from camplan.core.logs.sampling import read_log_steps
 
 
 @dataclass
@@ -142,7 +143,7 @@ def _replay_here(task):
 
 def _replay_one(task):
     """A worker process: one log's samples, sending progress to the parent."""
-    from camplan.core.logs.sampling import report_all
+    from camplan.core.logs.workers import report_all
 
     return report_all(_replay_here(task))
 
@@ -182,8 +183,8 @@ def replay_steps(
     order of ``paths``). ``field`` (the plan's Field): a log whose own geometry packets
     give a field of another size (a Division A log replayed on a Division B plan) is
     warned of."""
-    from camplan.core.logs.sampling import run_parallel
     from camplan.core.logs.venue import compare_fields
+    from camplan.core.logs.workers import run_parallel
 
     if any(str(p).strip() == "" for p in paths):  # Path("") would read as "." (a folder)
         raise ParameterError("logs", "an empty path was given for a log")
