@@ -33,8 +33,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from google.protobuf.message import DecodeError
 
 from camplan.core.errors import ParameterError
+from camplan.core.logs.options import _SUMMARY_TYPES, MIN_RATE_HZ
+from camplan.resources import ssl_vision_pb2
 
 #: Bumped whenever what the samples contain or mean changes: older entries are not read.
 # 2: the 2010 stream read with its own geometry, each frame once; summaries name the
@@ -428,3 +431,52 @@ class SampleCache:
             with contextlib.suppress(OSError):
                 p.unlink()
                 total -= size
+
+
+# -- what an entry read back must be ------------------------------------------------------
+_TEAM_KEYS = ("yellow_s", "blue_s", "positive_half_s", "negative_half_s", "unknown_half_s")
+
+
+def samples_problem(s: LogSamples, sha256: str) -> str | None:
+    """What in cached samples is not what this version writes (checked before they are
+    used: an entry that passes its checksum can still come from another version)."""
+    d = s.summary
+    if set(d) != set(_SUMMARY_TYPES):
+        return "its summary has other fields"
+    for k, t in _SUMMARY_TYPES.items():
+        if not isinstance(d[k], t) or (t is int and isinstance(d[k], bool)):
+            return f"its summary's {k} is not what camplan writes"
+    if d["sha256"] != sha256 or d["source_used"] not in ("vision", "tracker"):
+        return "its summary is not this log's"
+    m = d["messages"]
+    if not isinstance(m.get("total"), int) or not isinstance(m.get("by_type"), dict):
+        return "its message counts are malformed"
+    for counts in (m["by_type"], d["undecodable"], d["samples"]):
+        if not all(isinstance(k, str) and type(v) is int for k, v in counts.items()):
+            return "its counts are malformed"
+    for c in d["cameras"]:
+        if not (isinstance(c, dict) and type(c.get("id")) is int and type(c.get("frames")) is int):
+            return "its cameras are malformed"
+    for t in d["teams"]:
+        if not (
+            isinstance(t, dict)
+            and isinstance(t.get("name"), str)
+            and set(t) == {"name", *_TEAM_KEYS}
+            and all(isinstance(t[k], (int, float)) for k in _TEAM_KEYS)
+        ):
+            return "its teams are malformed"
+    if not all(isinstance(x, str) for x in (*d["warnings"], *d["tracker_sources"])):
+        return "its warnings are malformed"
+    if not 0 <= s.reader_warnings <= len(d["warnings"]):
+        return "its warnings are malformed"
+    for xyz in s.calibrations.values():
+        if len(xyz) != 3:
+            return "its camera positions are malformed"
+    if s.field_size is not None:
+        try:
+            ssl_vision_pb2.SSL_GeometryFieldSize.FromString(s.field_size)
+        except DecodeError:
+            return "its field geometry does not decode"
+    if not (isinstance(s.period_s, float) and 0 < s.period_s <= 1 / MIN_RATE_HZ):
+        return "its sample period is malformed"
+    return None

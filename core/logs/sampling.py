@@ -44,8 +44,6 @@ from camplan.core.logs.frames import (
     _vision_frame,
 )
 from camplan.core.logs.options import (
-    _SUMMARY_TYPES,
-    MIN_RATE_HZ,
     LoadProgress,
     LogOccupancy,
     LogSummary,
@@ -74,10 +72,9 @@ from camplan.core.logs.referee import (  # noqa: F401
     state_words,
     text,
 )
-from camplan.core.logs.samplecache import LogSamples, SampleCache
+from camplan.core.logs.samplecache import LogSamples, SampleCache, samples_problem
 from camplan.core.logs.venue import geometry_of, merged_field
 from camplan.core.model.parameters import Raster
-from camplan.resources import ssl_vision_pb2
 
 #: A message whose timestamp lies this far after the previous one's (or this far before)
 #: starts a new stretch of the clock: the gap is not counted and sampling restarts.
@@ -143,7 +140,7 @@ def sample_log_steps(
             # the file is read).
             sha = cache.known_sha256(path) or cache.file_sha256(path)
             reader.known_sha256(sha)
-            found = cache.get(sha, key_opts, notes, check=lambda s: _samples_problem(s, sha))
+            found = cache.get(sha, key_opts, notes, check=lambda s: samples_problem(s, sha))
             if found is not None:
                 size = reader.total_bytes
                 total = (found.summary.get("messages") or {}).get("total", 0)
@@ -173,54 +170,6 @@ def _as_read_from(samples: LogSamples, path: str) -> LogSamples:
             for w in samples.summary["warnings"]
         ]
     return samples
-
-
-_TEAM_KEYS = ("yellow_s", "blue_s", "positive_half_s", "negative_half_s", "unknown_half_s")
-
-
-def _samples_problem(s: LogSamples, sha256: str) -> str | None:
-    """What in cached samples is not what this version writes (checked before they are
-    used: an entry that passes its checksum can still come from another version)."""
-    d = s.summary
-    if set(d) != set(_SUMMARY_TYPES):
-        return "its summary has other fields"
-    for k, t in _SUMMARY_TYPES.items():
-        if not isinstance(d[k], t) or (t is int and isinstance(d[k], bool)):
-            return f"its summary's {k} is not what camplan writes"
-    if d["sha256"] != sha256 or d["source_used"] not in ("vision", "tracker"):
-        return "its summary is not this log's"
-    m = d["messages"]
-    if not isinstance(m.get("total"), int) or not isinstance(m.get("by_type"), dict):
-        return "its message counts are malformed"
-    for counts in (m["by_type"], d["undecodable"], d["samples"]):
-        if not all(isinstance(k, str) and type(v) is int for k, v in counts.items()):
-            return "its counts are malformed"
-    for c in d["cameras"]:
-        if not (isinstance(c, dict) and type(c.get("id")) is int and type(c.get("frames")) is int):
-            return "its cameras are malformed"
-    for t in d["teams"]:
-        if not (
-            isinstance(t, dict)
-            and isinstance(t.get("name"), str)
-            and set(t) == {"name", *_TEAM_KEYS}
-            and all(isinstance(t[k], (int, float)) for k in _TEAM_KEYS)
-        ):
-            return "its teams are malformed"
-    if not all(isinstance(x, str) for x in (*d["warnings"], *d["tracker_sources"])):
-        return "its warnings are malformed"
-    if not 0 <= s.reader_warnings <= len(d["warnings"]):
-        return "its warnings are malformed"
-    for xyz in s.calibrations.values():
-        if len(xyz) != 3:
-            return "its camera positions are malformed"
-    if s.field_size is not None:
-        try:
-            ssl_vision_pb2.SSL_GeometryFieldSize.FromString(s.field_size)
-        except DecodeError:
-            return "its field geometry does not decode"
-    if not (isinstance(s.period_s, float) and 0 < s.period_s <= 1 / MIN_RATE_HZ):
-        return "its sample period is malformed"
-    return None
 
 
 def _geometry(payload, calib, und, msg, raw=None):
