@@ -172,7 +172,7 @@ def test_a_solved_layout_is_scored_once_and_as_its_plan_would_be(monkeypatch):
 
     monkeypatch.setattr(views, "view_report", counted)
     import camplan.core.io.layout as layout_mod
-    import camplan.core.solver as solver_mod
+    import camplan.core.solver.general as solver_mod
 
     monkeypatch.setattr(solver_mod, "view_report", counted)
     monkeypatch.setattr(layout_mod, "view_report", counted)

@@ -1,0 +1,131 @@
+"""The paper's problem: cameras that see the whole field, E''' of their (x, y) by Fletcher-
+Reeves from several starts.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from camplan.core.kernels import occlusion as _kernels
+from camplan.core.kernels.convention import columns
+from camplan.core.model.scenario import Scenario
+from camplan.core.search import descent
+from camplan.core.solver.numbering import _canonical_order
+from camplan.core.solver.records import Result
+from camplan.core.solver.restarts import _drive, _merge, _progress_of, solver_threads
+
+
+class _Objective:
+    """E''' and its gradient as a function of the free cameras' (x, y), flattened."""
+
+    def __init__(self, sc: Scenario, cameras: np.ndarray, free: np.ndarray):
+        self.sc = sc
+        self.cameras = cameras.copy()
+        self.free = free
+        self.A, self.B, dA = sc.model.coefficients(cameras[:, 2])
+        self.dA = dA
+        self.dB = dA * sc.model.r_R
+        self.evaluations = 0
+
+    def full(self, v: np.ndarray) -> np.ndarray:
+        c = self.cameras.copy()
+        c[self.free, :2] = v.reshape(-1, 2)
+        return c
+
+    def __call__(self, v: np.ndarray) -> tuple[float, np.ndarray]:
+        self.evaluations += 1
+        c = self.full(v)
+        sc = self.sc
+        f, gx, gy, _ = _kernels.risk_value_grad(
+            sc.kernel.xr,
+            sc.kernel.yr,
+            sc.kernel.PT,
+            *columns(c)[:2],
+            self.A,
+            self.B,
+            self.dA,
+            self.dB,
+        )
+        g = np.column_stack([gx, gy])[self.free].ravel()
+        return f, g
+
+
+def _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cancel):
+    k = fixed_c.shape[0]
+    t0 = time.perf_counter()
+    sr = sc.search_range
+    n_free = n_cameras - k
+    lo = np.tile(sr.lower, n_free)
+    hi = np.tile(sr.upper, n_free)
+    base = np.vstack(
+        [fixed_c, np.column_stack([np.zeros((n_free, 2)), np.full(n_free, sc.model.camera_height)])]
+    )
+    free = np.arange(n_cameras) >= k
+    fun = _Objective(sc, base, free)
+    # A camera's first move in a restart: a tenth of the search range's shorter side.
+    initial_move = 0.1 * max(min(sr.xmax - sr.xmin, sr.ymax - sr.ymin), 1.0)
+
+    def one(r, book, halt):
+        """Restart r on an objective of its own (its evaluations are its own)."""
+        fun_r = _Objective(sc, base, free)
+        rng = np.random.default_rng([seed, r])
+        v0 = rng.uniform(lo, hi) if n_free else np.empty(0)
+        local = None  # (f, v, None, False): the best of this restart's iterates
+        history_r: list = []
+        cancelled = False
+        it = 0
+        if n_free:
+            gen = descent.fletcher_reeves(fun_r, v0, lo, hi, rtol, max_iter, initial_move)
+            try:
+                while True:
+                    it, f, v = next(gen)
+                    history_r.append((r, it, f))
+                    if local is None or f < local[0]:
+                        local = (f, v.copy(), None, False)
+                    yield (r, it, f, fun_r.full(v), local, fun_r.evaluations)
+                    if halt.is_set():
+                        cancelled = True
+                        break
+            except StopIteration as stop:
+                f, v, _ = stop.value
+            else:
+                gen.close()
+            if cancelled and local is None:
+                local = (fun_r(v0)[0], v0.copy(), None, False)
+        else:
+            v = v0
+            f = fun_r(v)[0]
+        if not cancelled and (local is None or f < local[0]):
+            local = (f, v.copy(), None, False)
+        cams = _canonical_order(fun_r.full(v), k)
+        return {"cancelled": cancelled, "best": local, "history": history_r,
+                "iterations": len(history_r), "evaluations": fun_r.evaluations,
+                "f": float(f), "candidate": (float(f), cams, None)}  # fmt: skip
+
+    n_restarts = restarts if n_free else 1
+    book = yield from _progress_of(_drive(one, n_restarts, cancel, solver_threads(n_restarts)),
+                                   restarts, {}, full=fun.full)  # fmt: skip
+    merged = _merge(book)
+    history, iterations, evaluations = merged.history, merged.iterations, merged.evaluations
+    best_f, best_v = merged.best[0], merged.best[1]
+    restart_values = [out["f"] for out in merged.ended]
+    candidates = [out["candidate"] for out in merged.ended]
+    done = len(merged.ended)
+    cancelled = merged.cancelled or (cancel is not None and cancel.is_set())
+    cameras = _canonical_order(fun.full(best_v), k)
+    return Result(
+        cameras=cameras,
+        value=float(best_f),
+        fixed=~free,
+        seed=int(seed),
+        restarts=done,
+        iterations=iterations,
+        evaluations=evaluations,
+        elapsed_s=time.perf_counter() - t0,
+        history=history,
+        restart_values=restart_values,
+        candidates=candidates,
+        cancelled=cancelled,
+    )
