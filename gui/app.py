@@ -35,9 +35,6 @@ def _parse_size(text: str) -> tuple[int, int]:
     return w, h
 
 
-DEFAULT_TEMPLATE = "ssl-div-a"
-
-
 def make_window(args=None, settings=None):
     """The main window, set up from the ``camplan gui`` arguments.
 
@@ -46,6 +43,8 @@ def make_window(args=None, settings=None):
     """
     from camplan.core import Distribution, Scenario, usecases
     from camplan.core.io.layout import Layout
+    from camplan.gui.files import DEFAULT_TEMPLATE
+    from camplan.gui.layers import LAYER_KEYS
     from camplan.gui.window import MainWindow
 
     win = MainWindow(settings=settings)
@@ -76,9 +75,8 @@ def make_window(args=None, settings=None):
             win.doc.open_layout(usecases.from_template(DEFAULT_TEMPLATE))
             win.doc.path = None
             win.files.show_plan_options(count_only=True)
-    layers = {"distribution": 0, "risk": 1, "coverage": 2, "pixels": 3}
-    if getattr(args, "layer", None) in layers:
-        win.layer.setCurrentIndex(layers[args.layer])
+    if getattr(args, "layer", None) in LAYER_KEYS:
+        win.layers.show(args.layer)
     win.doc.undo_stack.clear()
     win.doc.undo_stack.setClean()
     win._title()
@@ -255,27 +253,10 @@ def write_screenshot(win, path: str, size=(1500, 950), optimize_n=None) -> int:
         QApplication.processEvents()
     img = win.grab()
     win.close()
+    from camplan.gui.images import write_image
+
     write_image(img, path)
     return 0
-
-
-def write_image(img, path) -> None:
-    """Save a QImage or QPixmap as PNG through the core's atomic writer (see
-    :func:`camplan.core._io.atomic_write_files`)."""
-    from PySide6.QtCore import QBuffer, QByteArray, QIODevice
-
-    from camplan.core._io import OutputError, atomic_write_files
-
-    data = QByteArray()
-    buf = QBuffer(data)
-    buf.open(QIODevice.OpenModeFlag.WriteOnly)
-    if not img.save(buf, "PNG"):
-        raise CamplanError(f"{path}: could not encode the picture")
-    buf.close()
-    try:
-        atomic_write_files([(path, bytes(data.data()))])
-    except OutputError as e:
-        raise CamplanError(str(e)) from None
 
 
 #: Qt messages that say nothing to a user (the offscreen platform has no window manager).

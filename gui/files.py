@@ -20,6 +20,8 @@ if TYPE_CHECKING:
     from camplan.gui.window import MainWindow
 
 MAX_RECENT = 8
+#: The plan a first start opens, and File > New.
+DEFAULT_TEMPLATE = "ssl-div-a"
 
 
 class PlanFiles:
@@ -52,8 +54,6 @@ class PlanFiles:
 
     def new_plan(self) -> None:
         """File > New: the default template (SSL Division A)."""
-        from camplan.gui.app import DEFAULT_TEMPLATE
-
         self.new_from_template(DEFAULT_TEMPLATE)
 
     def new_from_template(self, key: str) -> bool:
@@ -259,7 +259,7 @@ class PlanFiles:
             self._export(lambda: self.export_view(path), path)
 
     def export_view(self, path: str) -> None:
-        from camplan.gui.app import write_image
+        from camplan.gui.images import write_image
 
         write_image(self.win.view.grab(), path)
 

@@ -294,7 +294,7 @@ class WindowJobs:
         self.win.last_replay = replayed
         if results:
             self.win.layers.loss_map = results[0][0].loss_map
-            self.win.layer.setCurrentIndex(4)
+            self.win.layers.show("loss")
             self.win.layers.refresh_layer()
 
     def start_replay_optimise(self) -> None:
@@ -478,7 +478,7 @@ class WindowJobs:
         self.win.replay_panel.show_results([])
         self.win.replay_panel.note.setText("The layout changed: replay again for its figures.")
         self.win.view.overlays.setVenueCameras(None)
-        if self.win.layer.currentIndex() == 4:
+        if self.win.layers.key() == "loss":
             self.win.layers.refresh_layer()
 
     # -- distributions -----------------------------------------------------------------------
@@ -563,7 +563,7 @@ class WindowJobs:
         if result.warnings:
             self.win.statusBar().showMessage("; ".join(result.warnings), 10000)
         self.win.last_distribution_warnings = list(result.warnings)
-        self.win.layer.setCurrentIndex(0)
+        self.win.layers.show("distribution")
 
     def load_grid_dialog(self) -> None:
         path, _ = QFileDialog.getOpenFileName(

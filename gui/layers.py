@@ -21,8 +21,11 @@ if TYPE_CHECKING:
     from camplan.gui.document import Document
     from camplan.gui.field_view import FieldView
 
-__all__ = ["LAYERS", "LOG_FLOOR", "LOSS_CELL_MM", "FieldLayers"]
+__all__ = ["LAYERS", "LAYER_KEYS", "LOG_FLOOR", "LOSS_CELL_MM", "FieldLayers"]
 
+#: The layers by name, in the chooser's order (the names of ``camplan gui --layer``).
+LAYER_KEYS = ("distribution", "risk", "coverage", "pixels", "loss")
+#: What the chooser says of each.
 LAYERS = (
     "Robot distribution P_R",
     "Risk map min_i d_i (mm)",
@@ -40,12 +43,20 @@ class FieldLayers:
         self.doc = doc
         self.view = view
         self.chooser = chooser
-        #: layer index -> the colour bar's levels (kept while a camera is dragged)
-        self.levels: dict[int, tuple] = {}
+        #: layer -> the colour bar's levels (kept while a camera is dragged)
+        self.levels: dict[str, tuple] = {}
         #: the risk map of the cameras being dragged, as the layer drew it (the hover's)
         self.preview_risk: np.ndarray | None = None
         #: the replay's loss map (raster counts of lost samples), when one was replayed
         self.loss_map: np.ndarray | None = None
+
+    def key(self) -> str:
+        """The layer shown, by name (:data:`LAYER_KEYS`)."""
+        return LAYER_KEYS[self.chooser.currentIndex()]
+
+    def show(self, key: str) -> None:
+        """Show the layer named ``key`` (the chooser follows, and the field is drawn)."""
+        self.chooser.setCurrentIndex(LAYER_KEYS.index(key))
 
     def refresh_views(self, cams=None, optics=None, holes="plan") -> None:
         """Footprints (floor and robot-top height) and coverage holes; ``cams`` and
@@ -80,12 +91,12 @@ class FieldLayers:
         ``risk`` their report and risk map when they were computed in the background."""
         sc = self.doc.scenario
         d = self.doc
-        idx = self.chooser.currentIndex()
-        keep = self.levels.get(idx) if cams is not None else None
-        if idx == 4:
+        key = self.key()
+        keep = self.levels.get(key) if cams is not None else None
+        if key == "loss":
             layer, _ = loss_layer(self.loss_map, sc.raster)
             levels = self.view.setLayer(layer.grid, sc.raster, layer.label, vmax=layer.vmax)
-        elif idx >= 2:
+        elif key in ("coverage", "pixels"):
             rep = (
                 (d.report if cams is None else rep if rep is not None else d.report_of(cams))
                 if len(d.cameras)
@@ -93,7 +104,7 @@ class FieldLayers:
             )
             if rep is None:
                 levels = self.view.setLayer(np.zeros(sc.raster.shape), sc.raster, "")
-            elif idx == 2:
+            elif key == "coverage":
                 levels = self.view.setLayer(
                     rep.counts.astype(float),
                     sc.raster,
@@ -118,7 +129,7 @@ class FieldLayers:
                     ],
                     isoline=threshold,
                 )
-        elif idx == 0:
+        elif key == "distribution":
             # log10 of P_R relative to uniform: 0 means "as often as anywhere on average"
             layer = distribution_layer(sc.distribution)
             top = keep[1] if keep else layer.vmax
@@ -133,7 +144,7 @@ class FieldLayers:
                 grid, sc.raster, "min_i d_i (mm)", vmax=keep[1] if keep else None
             )
         if cams is None:
-            self.levels[idx] = levels
+            self.levels[key] = levels
 
     def loss_grid(self) -> tuple[np.ndarray, float]:
         """The replay's loss map summed over cells of about 250 mm (readable at any

@@ -311,7 +311,7 @@ class MainWindow(QMainWindow):
         self.failure_shown = (index, rest, layout.report)
         self.view.setSelected([index])
         self.layers.refresh_views(rest.cameras, rest.optics, holes=layout.report.holes)
-        if self.layer.currentIndex() in (1, 2, 3):
+        if self.layers.key() in ("risk", "coverage", "pixels"):
             self.layers.refresh_layer(cams=rest.cameras, rep=layout.report, risk=risk)
         self.show_value(layout.headline, f", camera {d.ids[index]} failed")
 
@@ -416,20 +416,20 @@ class MainWindow(QMainWindow):
             # pictures (positions that arrive meanwhile replace each other); the
             # footprints follow the mouse at once.
             self._drag_token += 1
-            layer = self.layer.currentIndex()
+            layer = self.layers.key()
             d = self.doc
             sc, optics = d.scenario, d.optics
 
             def pictures(cams=cams, layer=layer):
                 rep = d.report_of(cams, optics)
-                risk = (risk_map_views(sc, cams, optics, d.coverage_margin) if layer == 1
+                risk = (risk_map_views(sc, cams, optics, d.coverage_margin) if layer == "risk"
                         else None)  # fmt: skip
                 return cams, rep, risk
 
             d.scorer().request("preview", self._drag_token, pictures)
         else:
             self.show_value(self.doc.preview(index, x, y), ", dragging")
-            if self.layer.currentIndex() >= 1:
+            if self.layers.key() != "distribution":
                 self.layers.refresh_layer(cams=cams)
         if self.doc.has_lenses():
             self.layers.refresh_views(cams)
@@ -441,7 +441,7 @@ class MainWindow(QMainWindow):
         cams, rep, risk = result
         self.last_preview = (cams, rep.value)
         self.show_value(self.doc.headline_of(rep), ", dragging")
-        if self.layer.currentIndex() >= 1:
+        if self.layers.key() != "distribution":
             self.layers.refresh_layer(cams=cams, rep=rep, risk=risk)
             if risk is not None:
                 self.layers.preview_risk = risk
