@@ -291,7 +291,7 @@ def test_the_one_compass_search():
     grid search (core/search/compass.py). On a separable bowl it walks to the minimum a step at a
     time, halving its steps; it says every move and every pass; the budget and a stop
     end it where they say."""
-    from camplan.core.search.compass import compass_search, halving
+    from camplan.core.search.compass import Move, Pass, compass_search, halving
 
     def f(p):
         return float((p[0] - 3.0) ** 2 + 2.0 * (p[1] + 1.0) ** 2)
@@ -313,11 +313,14 @@ def test_the_one_compass_search():
             break
     assert list(halving(2.0, 0.25)) == [2.0, 1.0, 0.5, 0.25]
     assert np.allclose(point, [3.0, -1.0]) and best == 0.0
-    moves = [e for e in events if e[0] == "move"]
-    passes = [e for e in events if e[0] == "pass"]
-    assert [e[1] for e in moves] == sorted(e[1] for e in moves)  # evaluations so far
-    assert all(b[2] < a[2] for a, b in zip(moves, moves[1:]))  # each move lowers it
-    assert [p[1] for p in passes][-1] == 0.25 and passes[-1][2] == evals
+    moves = [e for e in events if isinstance(e, Move)]
+    passes = [e for e in events if isinstance(e, Pass)]
+    assert len(moves) + len(passes) == len(events) and moves and passes
+    assert [e.evaluations for e in moves] == sorted(e.evaluations for e in moves)
+    assert all(b.score < a.score for a, b in zip(moves, moves[1:]))  # each move lowers it
+    assert [p.step for p in passes][-1] == 0.25 and passes[-1].evaluations == evals
+    with pytest.raises(AttributeError):  # frozen records
+        moves[0].score = -1.0
     # a move that goes nowhere (None) is not counted
     evals_none = compass_search(start, 5.0, 2, lambda p, q, s, st: None, lambda s, c: s < c,
                                 (1.0,), 100)  # fmt: skip
@@ -328,7 +331,7 @@ def test_the_one_compass_search():
         assert done.value[2] == 0
     # the budget: at most that many trials are scored, the last pass is said
     small = list(compass_search(start, f(start), 2, trial, lambda s, c: s < c, (2.0,), 3))
-    assert small[-1][0] == "pass" and small[-1][2] == 3
+    assert isinstance(small[-1], Pass) and small[-1].evaluations == 3
     # stop: nothing after it is tried (set before the search: not even a pass)
     tried: list = []
 
@@ -338,7 +341,7 @@ def test_the_one_compass_search():
 
     said = list(compass_search(start, f(start), 2, counting, lambda s, c: s < c, (2.0,), 100,
                                stop=lambda: len(tried) >= 3))  # fmt: skip
-    assert len(tried) == 3 and said[-1][0] == "pass" and said[-1][2] == 3
+    assert len(tried) == 3 and isinstance(said[-1], Pass) and said[-1].evaluations == 3
 
 
 def test_every_progress_and_result_record_is_frozen_and_has_its_own_kind():

@@ -21,7 +21,7 @@ from camplan.core.replay.data import ReplayData, mirrored
 from camplan.core.replay.exact import replay
 from camplan.core.replay.smooth import optimize_loss_steps
 from camplan.core.replay.words import CURRENT, _why_worse, ranked_words
-from camplan.core.search.compass import compass_search, halving
+from camplan.core.search.compass import Pass, compass_search, halving
 from camplan.core.vision.views import optics_list, view_report
 
 
@@ -363,8 +363,8 @@ def rank_and_polish_steps(
         except StopIteration as stop:
             cur, v, evals = stop.value
             break
-        if event[0] == "pass":
-            _, step, n_evals, at_score, at = event
+        if isinstance(event, Pass):
+            step, n_evals, at_score, at = event
             yield CompassPass(step_mm=float(step), lost_share=float(at_score[1]),
                               evaluations=int(n_evals), max_evaluations=int(max_evals),
                               cameras=param.cameras(at), optics=tuple(opt_best))  # fmt: skip

@@ -10,7 +10,25 @@ two scores compare, and the step sizes.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from typing import Any
+from typing import Any, NamedTuple
+
+
+class Move(NamedTuple):
+    """A move the compass search took: the trials scored so far, the new score and point."""
+
+    evaluations: int
+    score: Any
+    point: Any
+
+
+class Pass(NamedTuple):
+    """A pass over the variables ended, at step ``step``: the trials scored so far, the
+    score and the point it ended at."""
+
+    step: float
+    evaluations: int
+    score: Any
+    point: Any
 
 
 def compass_search(
@@ -33,9 +51,9 @@ def compass_search(
     ``max_evals`` trials are scored; ``stop()``, once true, ends the search before the
     next trial.
 
-    A generator: yields ``("move", evaluations, score, point)`` after every move taken and
-    ``("pass", step, evaluations, score, point)`` after every pass (the last one too, when
-    the budget or ``stop`` ends it); returns ``(score, point, evaluations)``.
+    A generator: yields a :class:`Move` after every move taken and a :class:`Pass` after
+    every pass (the last one too, when the budget or ``stop`` ends it), both frozen
+    records; returns ``(score, point, evaluations)``.
     """
     evals = 0
     for step in steps:
@@ -47,7 +65,7 @@ def compass_search(
             for q in range(n):
                 for sign in (1.0, -1.0):
                     if evals >= max_evals or (stop is not None and stop()):
-                        yield ("pass", step, evals, score, point)
+                        yield Pass(step, evals, score, point)
                         return score, point, evals
                     got = trial(point, q, sign, step)
                     if got is None:
@@ -56,9 +74,9 @@ def compass_search(
                     evals += 1
                     if better(s, score):
                         point, score, improved = candidate, s, True
-                        yield ("move", evals, score, point)
+                        yield Move(evals, score, point)
                         break
-            yield ("pass", step, evals, score, point)
+            yield Pass(step, evals, score, point)
     return score, point, evals
 
 

@@ -9,7 +9,18 @@ positions with it (:mod:`camplan.core.solver`), the replay over the smoothed los
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
+
+
+class Step(NamedTuple):
+    """One iteration of the descent: its number, the value there and the point (a frozen
+    record; it unpacks as (iteration, value, point))."""
+
+    iteration: int
+    value: float
+    point: np.ndarray
 
 
 def max_step(v, p, lo, hi) -> float:
@@ -89,7 +100,7 @@ def fletcher_reeves(fun, v, lo, hi, rtol, max_iter, initial_move, project=None,
                      line_evals=25):  # fmt: skip
     """One descent from ``v``; at most ``line_evals`` evaluations per line search.
 
-    Yields (iteration, f, v) per iteration; returns (f, v, iterations).
+    Yields a :class:`Step` per iteration; returns (f, v, iterations).
     """
     f, g = fun(v)
     pg = projected(g, v, lo, hi)
@@ -132,7 +143,7 @@ def fletcher_reeves(fun, v, lo, hi, rtol, max_iter, initial_move, project=None,
         it += 1
         decrease = f - f_new
         f, g = f_new, g_new
-        yield it, f, v
+        yield Step(it, f, v)
         small = small + 1 if decrease <= rtol * max(abs(f), 1e-12) else 0
         if small >= 3:
             break

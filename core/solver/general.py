@@ -17,7 +17,7 @@ from camplan.core.kernels.convention import optics_arrays
 from camplan.core.model.camera import Orientation
 from camplan.core.model.constraints import Finding, Parametrisation, step_scale
 from camplan.core.search import descent
-from camplan.core.search.compass import compass_search
+from camplan.core.search.compass import Move, compass_search
 from camplan.core.solver.numbering import _order, _renumber
 from camplan.core.solver.records import Polish, Progress, Result, Robust, Snapped
 from camplan.core.solver.restarts import (
@@ -444,8 +444,8 @@ def _compass(value, param, v, f, steps_mm, max_evals, cancel):
             event = next(search)
         except StopIteration as done:
             return done.value
-        if event[0] == "move":
-            yield event[1:]
+        if isinstance(event, Move):
+            yield event
 
 
 def _nearest_pieces(cons, xy):
