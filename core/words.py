@@ -22,6 +22,7 @@ from camplan.core.records import (
 )
 
 if TYPE_CHECKING:  # the command line's start-up does not load the kernels for words
+    from camplan.core.solver.records import Progress
     from camplan.core.vision.views import HoleRegion, ViewReport
 
 #: How many hole regions a line names before "and N more".
@@ -252,3 +253,15 @@ def search_line(st: SearchStage, mirror: bool = False) -> str:
     if isinstance(st, Searching):
         return f"replay: searching with the {st.method} on {st.samples} samples"
     return "replay: searching"
+
+
+# -- a solve, as it goes -----------------------------------------------------------------------
+def restarts_done(p: Progress) -> str:
+    """'3 of 16 restarts done': how far a solve is (restarts run side by side: the count
+    is of those that ended)."""
+    return f"{p.completed} of {p.restarts} restarts done"
+
+
+def solve_progress(p: Progress) -> str:
+    """A solve's progress in one line, as both front ends say it."""
+    return f"{restarts_done(p)}, best so far {mm(p.best_value)}"

@@ -25,7 +25,7 @@ from camplan.core.replay import (
     ranked_words,
 )
 from camplan.core.solver import Progress, camera_order
-from camplan.core.words import mm, search_note
+from camplan.core.words import mm, restarts_done, search_note, solve_progress
 from camplan.gui.worker import Worker
 
 if TYPE_CHECKING:
@@ -116,9 +116,7 @@ class WindowJobs:
         k = min(len(values), len(best))
         self.win.optimise.set_points(values[:k], best[:k])
         self.win.optimise.progress.setValue(_restarts_done(p))
-        self.win.optimise.best.setText(
-            f"Best objective: {mm(p.best_value)}   ({p.completed} of {p.restarts} restarts done)"
-        )
+        self.win.optimise.best.setText(f"Best objective: {mm(p.best_value)}   ({restarts_done(p)})")
         n_fixed = int(self.win.doc.fixed.sum()) if len(self.win.doc.fixed) else 0
         flags = np.arange(len(p.best_cameras)) < n_fixed
         self.win.view.setCameras(p.best_cameras, flags, list(range(1, len(p.best_cameras) + 1)))
@@ -342,10 +340,7 @@ class WindowJobs:
         if isinstance(p, Charted):  # the E''' solve: its chart and live cameras, as Optimise's
             self._optimise_progress(p)
             self.win._solve_history = (p.values, p.best)
-            panel.note.setText(
-                f"Optimising E''': {p.progress.completed} of {p.progress.restarts} restarts "
-                f"done, best {p.progress.best_value:.4f} mm"
-            )
+            panel.note.setText(f"Optimising E''': {solve_progress(p.progress)}")
             self.win.statusBar().showMessage(panel.note.text())
             return
         self._draw_solve_history()

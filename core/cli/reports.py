@@ -8,7 +8,7 @@ import time
 from typing import TYPE_CHECKING
 
 from camplan.core.logs.reader import TYPE_NAMES
-from camplan.core.words import coverage_lines, mm, plural
+from camplan.core.words import coverage_lines, mm, plural, solve_progress
 
 if TYPE_CHECKING:  # (not imported at start-up: see cli/__init__.py)
     from camplan.core.io.layout import Layout
@@ -98,10 +98,7 @@ class ProgressPrinter:
                 self.last = now
         elif p.completed > self.completed:
             self.completed = p.completed
-            self.stream.write(
-                f"{prefix}{p.completed} of {p.restarts} restarts done, "
-                f"best so far {mm(p.best_value)}\n"
-            )
+            self.stream.write(f"{prefix}{solve_progress(p)}\n")
 
     def done(self, text: str) -> None:
         if self.quiet:
