@@ -14,6 +14,7 @@ from PySide6.QtWidgets import (
 from camplan.core import Distribution, usecases
 from camplan.core.errors import CamplanError
 from camplan.core.io.layout import Layout
+from camplan.core.plan import DistributionMissing
 from camplan.gui.crew_sheet import export_crew_sheet
 
 if TYPE_CHECKING:
@@ -90,7 +91,7 @@ class PlanFiles:
         ("cancel", None)."""
         if self.win.prompts is not None:
             return self.win.prompts.distribution(error)
-        text = error.window_text() if hasattr(error, "window_text") else str(error)
+        text = error.window_text() if isinstance(error, DistributionMissing) else str(error)
         box = QMessageBox(QMessageBox.Icon.Warning, "camplan", text, parent=self.win)
         choose = box.addButton("Choose the file…", QMessageBox.ButtonRole.AcceptRole)
         uniform = box.addButton("Use a uniform distribution", QMessageBox.ButtonRole.ActionRole)
