@@ -273,18 +273,31 @@ OUTSIDE = 1.0e6
 
 
 @njit(**EXACT_FLAGS)
-def _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
-    """(g, s, xu, xv, depth): outside-distance and image coordinates of (x, y, h) in camera c."""
-    if not LIM[c]:
-        return 0.0, 0.0, 0.0, 0.0, 1.0
+def _image(x, y, h, c, cx, cy, cz, U, V, AX):
+    """(xu, xv, depth): where (x, y, h) lies in camera c's image (the tangents of its
+    angles off the optical axis, along the image's width and height) and how far in
+    front of the camera; xu, xv are 0 for a point behind it (depth <= 0). The one view
+    test of the kernels: every other (:func:`_image_s`, :func:`_view`, :func:`_sees`,
+    :func:`_outside`) is made of it."""
     wx = x - cx[c]
     wy = y - cy[c]
     wz = h - cz[c]
     depth = wx * AX[c, 0] + wy * AX[c, 1] + wz * AX[c, 2]
     if depth <= 0.0:
-        return OUTSIDE, 2.0, 0.0, 0.0, depth
+        return 0.0, 0.0, depth
     xu = (wx * U[c, 0] + wy * U[c, 1] + wz * U[c, 2]) / depth
     xv = (wx * V[c, 0] + wy * V[c, 1] + wz * V[c, 2]) / depth
+    return xu, xv, depth
+
+
+@njit(**EXACT_FLAGS)
+def _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
+    """(g, s, xu, xv, depth): outside-distance and image coordinates of (x, y, h) in camera c."""
+    if not LIM[c]:
+        return 0.0, 0.0, 0.0, 0.0, 1.0
+    xu, xv, depth = _image(x, y, h, c, cx, cy, cz, U, V, AX)
+    if depth <= 0.0:
+        return OUTSIDE, 2.0, 0.0, 0.0, depth
     s = max(abs(xu) / TU[c], abs(xv) / TV[c])
     if s <= 1.0:
         return 0.0, s, xu, xv, depth
@@ -295,14 +308,9 @@ def _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
 def _image_s(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV):
     """s of :func:`_view` (the larger image coordinate over its half field of view; the
     camera sees the point when s <= 1) for a camera with a lens; inf behind it."""
-    wx = x - cx[c]
-    wy = y - cy[c]
-    wz = h - cz[c]
-    depth = wx * AX[c, 0] + wy * AX[c, 1] + wz * AX[c, 2]
+    xu, xv, depth = _image(x, y, h, c, cx, cy, cz, U, V, AX)
     if depth <= 0.0:
         return np.inf
-    xu = (wx * U[c, 0] + wy * U[c, 1] + wz * U[c, 2]) / depth
-    xv = (wx * V[c, 0] + wy * V[c, 1] + wz * V[c, 2]) / depth
     return max(abs(xu) / TU[c], abs(xv) / TV[c])
 
 
