@@ -1,16 +1,12 @@
-"""Fletcher-Reeves conjugate gradient over camera positions, with multi-start (Sect. 4.2).
+"""The multi-start solve (Sect. 4.2): :func:`solve` checks its inputs when called and
+hands the work to the paper's problem (:mod:`.lensless`: cameras that see everything, no
+constraints) or to the general one (:mod:`.general`); :func:`optimize` runs it to its
+end.
 
-The solver is a plain generator, :func:`solve`, that yields a :class:`Progress`
-record after every iteration and returns a :class:`Result`; every yield is a
-progress report, a partial result and a cancellation point. :func:`optimize`
-runs it to the end. :func:`sweep` solves for a range of camera counts and fits
-E''' = a exp(-b N) (Fig. 12).
-
-Stopping rule ("repeat while E''' decreases"): a restart ends when the
-relative decrease of E''' over an iteration stays below ``rtol`` (default
-1e-6) for three iterations in a row, when the projected gradient vanishes, when
-a line search along steepest descent finds no decrease, or after ``max_iter``
-iterations.
+Stopping rule ("repeat while E''' decreases"): a restart ends when the relative
+decrease of E''' over an iteration stays below ``rtol`` (default 1e-6) for three
+iterations in a row, when the projected gradient vanishes, when a line search along
+steepest descent finds no decrease, or after ``max_iter`` iterations.
 """
 
 from __future__ import annotations
