@@ -5,7 +5,7 @@
 
 100 000 sample times x 22 robots x 8 cameras (random positions on the ssl-div-a field,
 robots often right next to the ball), straight-down cameras with a lens: median time of
-the numba kernel (parallel over sample times) against a vectorised NumPy version of the
+the numba kernel (one thread) against a vectorised NumPy version of the
 same test, measured in the same run; compilation measured separately.
 """
 

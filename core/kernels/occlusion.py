@@ -273,21 +273,32 @@ OUTSIDE = 1.0e6
 
 
 @njit(**EXACT_FLAGS)
-def _image(x, y, h, c, cx, cy, cz, U, V, AX):
-    """(xu, xv, depth): where (x, y, h) lies in camera c's image (the tangents of its
-    angles off the optical axis, along the image's width and height) and how far in
-    front of the camera; xu, xv are 0 for a point behind it (depth <= 0). The one view
-    test of the kernels: every other (:func:`_image_s`, :func:`_view`, :func:`_sees`,
-    :func:`_outside`) is made of it."""
+def _camera_frame(x, y, h, c, cx, cy, cz, U, V, AX):
+    """(nu, nv, depth): the point (x, y, h) in camera c's frame, along its image's width
+    and height and along its optical axis (mm). The one view test of the kernels is made
+    of it: the camera sees the point when depth > 0 and |nu| <= TU depth and
+    |nv| <= TV depth (:func:`_image` divides by the depth; the replay's kernel multiplies
+    the tangents instead, which vectorises)."""
     wx = x - cx[c]
     wy = y - cy[c]
     wz = h - cz[c]
     depth = wx * AX[c, 0] + wy * AX[c, 1] + wz * AX[c, 2]
+    nu = wx * U[c, 0] + wy * U[c, 1] + wz * U[c, 2]
+    nv = wx * V[c, 0] + wy * V[c, 1] + wz * V[c, 2]
+    return nu, nv, depth
+
+
+@njit(**EXACT_FLAGS)
+def _image(x, y, h, c, cx, cy, cz, U, V, AX):
+    """(xu, xv, depth): where (x, y, h) lies in camera c's image (the tangents of its
+    angles off the optical axis, along the image's width and height) and how far in
+    front of the camera; xu, xv are 0 for a point behind it (depth <= 0). Every point
+    test of the raster kernels (:func:`_image_s`, :func:`_view`, :func:`_sees`,
+    :func:`_outside`) is made of it."""
+    nu, nv, depth = _camera_frame(x, y, h, c, cx, cy, cz, U, V, AX)
     if depth <= 0.0:
         return 0.0, 0.0, depth
-    xu = (wx * U[c, 0] + wy * U[c, 1] + wz * U[c, 2]) / depth
-    xv = (wx * V[c, 0] + wy * V[c, 1] + wz * V[c, 2]) / depth
-    return xu, xv, depth
+    return nu / depth, nv / depth, depth
 
 
 @njit(**EXACT_FLAGS)
@@ -873,9 +884,9 @@ def replay_seen(cams, views, ball, ok, crowd, r_B, out):
     ``crowd.present[s]`` of ``crowd.xyz[s]``), ``r_B`` the ball's radius; ``out`` (N, S). Chunk
     by chunk of samples; in a chunk, the view test camera by camera over the
     samples, then the robots only where a camera has the ball in view. The view test is
-    that of :func:`_sees` multiplied out (|n_u| <= t_u depth instead of
-    |n_u| / depth <= t_u, no division, a loop that vectorises): the two can differ only
-    for a ball within rounding of a view's edge.
+    the kernels' one (:func:`_camera_frame`), compared multiplied out (|n_u| <= t_u depth
+    instead of |n_u| / depth <= t_u: no division, a loop that vectorises): it can differ
+    from :func:`_sees` only for a ball within rounding of a view's edge.
     """
     cx, cy, cz = cams.x, cams.y, cams.z
     U, V, AX, TU, TV, LIM = views.U, views.V, views.AX, views.TU, views.TV, views.LIM
@@ -902,20 +913,10 @@ def replay_seen(cams, views, ball, ok, crowd, r_B, out):
             if not LIM[c]:
                 out[c, s0:s1] = ok[s0:s1]
                 continue
-            x0 = cx[c]
-            y0 = cy[c]
-            wz = r_B - cz[c]
-            a0, a1, kd = AX[c, 0], AX[c, 1], wz * AX[c, 2]
-            u0, u1, ku = U[c, 0], U[c, 1], wz * U[c, 2]
-            v0, v1, kv = V[c, 0], V[c, 1], wz * V[c, 2]
             tu = TU[c]
             tv = TV[c]
             for t in range(s1 - s0):
-                wx = bx[t] - x0
-                wy = by[t] - y0
-                depth = wx * a0 + wy * a1 + kd
-                nu = wx * u0 + wy * u1 + ku
-                nv = wx * v0 + wy * v1 + kv
+                nu, nv, depth = _camera_frame(bx[t], by[t], r_B, c, cx, cy, cz, U, V, AX)
                 vis[t] = (depth > 0.0) & (abs(nu) <= tu * depth) & (abs(nv) <= tv * depth)
             out[c, s0:s1] = vis & ok[s0:s1]
         for s in range(s0, s1):
