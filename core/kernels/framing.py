@@ -216,3 +216,494 @@ def frame_reference(buf: bytes, pos: int, end: int, max_payload: int, cap: int, 
             lst.append(v)
         pos = nxt
     return (len(out[0]), pos, *out)
+
+
+# -- the robots of detection frames, and the sampling of the cameras' newest reports ----
+#
+# camplan.core.logs.frames._Pending in numba, for a read that keeps no packets (a
+# distribution, ``logs info``): the frames pending since the last sample time, the robots
+# every camera reported lately, the latest report of every robot and the samples taken
+# from them, as arrays (see camplan.core.logs.store.KernelVision, which owns them and is
+# tested against _Pending). A detection frame's robots are read from the wire format here
+# only when the protobuf runtime would read them the same way: every field well formed,
+# every known field of its declared wire type, robot ids up to MAX_ROBOT_ID. Anything
+# else is FAIL: the state is restored as it was and the caller decodes that frame with
+# the runtime (its robots, or that it is undecodable, go into the pending table) and
+# calls again.
+
+#: Robot ids kept (camplan.core.logs.frames.MAX_ROBOT_ID + 1).
+NID = 32
+#: Columns of the slots table (one row a camera).
+S_CAM, S_LEGACY, S_HASREP, S_RANK, S_COUNT, S_REPN = 0, 1, 2, 3, 4, 5  # S_REPN, S_REPN + 1
+SLOT_COLUMNS = 8
+#: Columns of the pending table (one row a frame, in file order).
+P_SLOT, P_KIND, P_START, P_SIZE, P_TS, P_SEQ, P_TYPE = 0, 1, 2, 3, 4, 5, 6
+PENDING_COLUMNS = 8
+#: ``P_KIND``: the payload in the carry buffer; robots decoded by the runtime (rows of the
+#: predecoded table from P_START, P_SIZE of them); undecodable.
+WIRE, DECODED, BAD = 0, 1, 2
+#: The meta vector.
+M_NPF, M_CARRY, M_PRE, M_NSLOTS, M_NRANK, M_DECODED, M_DUP, M_NPTS, M_NGRP, M_NUND = range(10)
+M_FAIL = 10
+META = 16
+#: Results.
+OK, FAIL = 0, 1
+#: The camera-to-slot map covers ids below this; a frame of another camera stops a run.
+CAM_MAP = 1024
+_NO = np.int64(-1)
+
+
+@njit(**FLAGS)
+def _f32(b, p, u32, f32):
+    u32[0] = (
+        np.uint32(b[p])
+        | (np.uint32(b[p + 1]) << 8)
+        | (np.uint32(b[p + 2]) << 16)
+        | (np.uint32(b[p + 3]) << 24)
+    )
+    return np.float64(f32[0])
+
+
+@njit(**FLAGS)
+def _plain_message(b, p, end, floats, varints, doubles):
+    """True if ``b[p:end]`` is a well-formed message whose known fields have their wire
+    types: ``floats`` fields (1..31 as bits) are wire type 5, ``varints`` 0, ``doubles`` 1;
+    unknown fields are skipped (the runtime keeps them), groups are not plain."""
+    while p < end:
+        field, wt, p = _tag(b, p, end)
+        if field < 0:
+            return False
+        if field < 32:
+            bit = np.int64(1) << field
+            if (floats & bit and wt != 5) or (varints & bit and wt != 0):
+                return False
+            if doubles & bit and wt != 1:
+                return False
+        p = _skip(b, p, end, wt)
+        if p < 0:
+            return False
+    return True
+
+
+#: SSL_DetectionBall: floats 1, 3-7; area (2) a varint.
+_BALL_FLOATS = (1 << 1) | (1 << 3) | (1 << 4) | (1 << 5) | (1 << 6) | (1 << 7)
+_BALL_VARINTS = 1 << 2
+#: SSL_DetectionRobot: floats 1, 3-8; robot_id (2) a varint.
+_ROBOT_FLOATS = (1 << 1) | (1 << 3) | (1 << 4) | (1 << 5) | (1 << 6) | (1 << 7) | (1 << 8)
+
+
+@njit(**FLAGS)
+def _robot(b, p, end, u32, f32):
+    """(id, x, y) of the SSL_DetectionRobot in ``b[p:end]``; id -1 if not plain (or an
+    id above NID - 1). Missing fields are the runtime's defaults (0); the last of a field
+    given twice wins, as in the runtime."""
+    if not _plain_message(b, p, end, _ROBOT_FLOATS, np.int64(1 << 2), np.int64(0)):
+        return _NO, 0.0, 0.0
+    rid = np.int64(0)
+    x = 0.0
+    y = 0.0
+    while p < end:
+        field, wt, p = _tag(b, p, end)
+        if field == 2:
+            rid, p = _small_varint(b, p, end)
+            if rid < 0 or rid >= NID:
+                return _NO, 0.0, 0.0
+        elif field == 3:
+            x = _f32(b, p, u32, f32)
+            p += 4
+        elif field == 4:
+            y = _f32(b, p, u32, f32)
+            p += 4
+        else:
+            p = _skip(b, p, end, wt)
+    return rid, x, y
+
+
+@njit(**FLAGS)
+def decode_robots(b, p, end, ids, xy, n, u32, f32):
+    """The robots of the SSL_WrapperPacket in ``b[p:end]`` as the runtime gives them,
+    into ``ids[c, :n[c]]`` and ``xy[c, :n[c]]`` per colour (0 yellow, 1 blue): an id
+    reported twice in the frame keeps its first place and its last report, as a dict
+    filled in order does. Returns OK, or FAIL where the runtime must decide (geometry, a
+    second detection frame, anything not plain)."""
+    n[0] = 0
+    n[1] = 0
+    det = -1
+    det_end = -1
+    while p < end:
+        field, wt, p = _tag(b, p, end)
+        if field != 1 or wt != 2 or det >= 0:
+            return FAIL  # not a lone detection frame: geometry, unknown fields, damage
+        ln, q = _small_varint(b, p, end)
+        if ln < 0 or q + ln > end:
+            return FAIL
+        det = q
+        det_end = q + ln
+        p = det_end
+    if det < 0:
+        return OK  # no detection frame: no robots
+    p = det
+    while p < det_end:
+        field, wt, p = _tag(b, p, det_end)
+        if field < 0:
+            return FAIL
+        if field == 1 or field == 4:
+            if wt != 0:
+                return FAIL
+        elif field == 2 or field == 3 or field == 8:
+            if wt != 1:
+                return FAIL
+        elif field >= 5 and field <= 7:
+            if wt != 2:
+                return FAIL
+            ln, q = _small_varint(b, p, det_end)
+            if ln < 0 or q + ln > det_end:
+                return FAIL
+            if field == 5:
+                if not _plain_message(b, q, q + ln, _BALL_FLOATS, _BALL_VARINTS, 0):
+                    return FAIL
+            else:
+                rid, x, y = _robot(b, q, q + ln, u32, f32)
+                if rid < 0:
+                    return FAIL
+                c = field - 6
+                k = 0
+                while k < n[c] and ids[c, k] != rid:
+                    k += 1
+                if k == n[c]:
+                    ids[c, k] = rid
+                    n[c] += 1
+                xy[c, k, 0] = x
+                xy[c, k, 1] = y
+            p = q + ln
+            continue
+        p = _skip(b, p, det_end, wt)
+        if p < 0:
+            return FAIL
+    return OK
+
+
+@njit(**FLAGS)
+def _frame_robots(f, pf, carry, pre, ids, xy, n, u32, f32):
+    """The robots of pending frame f into ids/xy/n: OK, FAIL (not plain) or BAD."""
+    kind = pf[f, P_KIND]
+    if kind == BAD:
+        return BAD
+    if kind == DECODED:
+        n[0] = 0
+        n[1] = 0
+        for r in range(pf[f, P_START], pf[f, P_START] + pf[f, P_SIZE]):
+            c = np.int64(pre[r, 0])
+            k = n[c]
+            ids[c, k] = np.int64(pre[r, 1])
+            xy[c, k, 0] = pre[r, 2]
+            xy[c, k, 1] = pre[r, 3]
+            n[c] += 1
+        return OK
+    s = pf[f, P_START]
+    return decode_robots(carry, s, s + pf[f, P_SIZE], ids, xy, n, u32, f32)
+
+
+@njit(**FLAGS)
+def _put_latest(lat_t, lat_xy, lat_ord, c, rid, t, x, y):
+    """latest[c][rid] = (t, x, y), a new id in the colour's order at its end."""
+    if lat_t[c, rid] < 0:
+        k = lat_ord[c, NID]
+        lat_ord[c, k] = rid
+        lat_ord[c, NID] = k + 1
+    lat_t[c, rid] = t
+    lat_xy[c, rid, 0] = x
+    lat_xy[c, rid, 1] = y
+
+
+@njit(**FLAGS)
+def resolve_pending(meta, slots, order, pf, carry, pre, rep_t, rep_xy, lat_t, lat_xy, lat_ord,
+                    und, stale):  # fmt: skip
+    """:meth:`camplan.core.logs.frames._Pending.resolve` (not eager, nothing kept) over the
+    arrays. Returns OK (the pending table is then empty; the frames found undecodable,
+    in the order they were, are ``und[:meta[M_NUND]]``), or FAIL with every array as it
+    was and the frame to decode with the runtime in ``meta[M_FAIL]``."""
+    npf = meta[M_NPF]
+    nslots = meta[M_NSLOTS]
+    # the state a FAIL restores
+    s_meta = meta.copy()
+    s_slots = slots[:nslots].copy()
+    s_rep_t = rep_t[:nslots].copy()
+    s_rep_xy = rep_xy[:nslots].copy()
+    s_lat_t = lat_t.copy()
+    s_lat_xy = lat_xy.copy()
+    s_lat_ord = lat_ord.copy()
+    u8 = np.zeros(4, np.uint8)
+    u32 = u8.view(np.uint32)
+    f32 = u8.view(np.float32)
+    # every camera's pending frames, in file order: members[first[s]:first[s] + cnt[s]]
+    cnt = np.zeros(nslots, np.int64)
+    for f in range(npf):
+        cnt[pf[f, P_SLOT]] += 1
+    first = np.zeros(nslots, np.int64)
+    acc = 0
+    for s in range(nslots):
+        first[s] = acc
+        acc += cnt[s]
+    fill = first.copy()
+    members = np.empty(npf, np.int64)
+    for f in range(npf):
+        s = pf[f, P_SLOT]
+        members[fill[s]] = f
+        fill[s] += 1
+    nrank = meta[M_NRANK]
+    # the newest frame of every camera: its robots, seq and ts
+    n_ids = np.empty((nrank, 2, NID), np.int64)
+    n_xy = np.empty((nrank, 2, NID, 2), np.float64)
+    n_n = np.zeros((nrank, 2), np.int64)
+    n_seq = np.empty(nrank, np.int64)
+    n_ts = np.empty(nrank, np.int64)
+    k_new = 0
+    # work: (slot, next frame back, whether every older frame is wanted, the robots needed)
+    w_slot = np.empty(nrank, np.int64)
+    w_j = np.empty(nrank, np.int64)
+    w_all = np.zeros(nrank, np.bool_)
+    w_need = np.zeros((nrank, 2, NID), np.bool_)
+    n_work = 0
+    nund = 0
+    for r in range(nrank):
+        s = order[r]
+        if cnt[s] == 0:
+            continue
+        is_first = slots[s, S_HASREP] == 0
+        slots[s, S_HASREP] = 1
+        j = cnt[s] - 1
+        got = False
+        ts = np.int64(0)
+        while j >= 0 and not got:
+            f = members[first[s] + j]
+            st = _frame_robots(f, pf, carry, pre, n_ids[k_new], n_xy[k_new], n_n[k_new], u32, f32)
+            j -= 1
+            if st == FAIL:
+                meta[:] = s_meta
+                meta[M_FAIL] = f
+                slots[:nslots] = s_slots
+                rep_t[:nslots] = s_rep_t
+                rep_xy[:nslots] = s_rep_xy
+                lat_t[:] = s_lat_t
+                lat_xy[:] = s_lat_xy
+                lat_ord[:] = s_lat_ord
+                return FAIL
+            meta[M_DECODED] += 1
+            if st == BAD:
+                und[nund] = f
+                nund += 1
+            else:
+                got = True
+                ts = pf[f, P_TS]
+                n_seq[k_new] = pf[f, P_SEQ]
+                n_ts[k_new] = ts
+        if not got:
+            continue
+        kn = k_new
+        k_new += 1
+        # the robots this camera reported lately that its newest frame lacks
+        for c in range(2):
+            for q in range(n_n[kn, c]):
+                rid = n_ids[kn, c, q]
+                if rep_t[s, c, rid] < 0:
+                    slots[s, S_REPN + c] += 1
+                rep_t[s, c, rid] = ts
+                rep_xy[s, c, rid, 0] = n_xy[kn, c, q, 0]
+                rep_xy[s, c, rid, 1] = n_xy[kn, c, q, 1]
+        wanted = False
+        if is_first:
+            wanted = True
+            w_all[n_work] = True
+        elif slots[s, S_REPN] == n_n[kn, 0] and slots[s, S_REPN + 1] == n_n[kn, 1]:
+            pass  # it reported lately only the robots its newest frame has
+        else:
+            w_all[n_work] = False
+            for c in range(2):
+                for rid in range(NID):
+                    w_need[n_work, c, rid] = False
+                    t0 = rep_t[s, c, rid]
+                    if t0 < 0 or t0 == ts:
+                        continue
+                    if ts - t0 <= stale:
+                        w_need[n_work, c, rid] = True
+                        wanted = True
+                    else:
+                        rep_t[s, c, rid] = -1  # stale: it no longer counts
+                        slots[s, S_REPN + c] -= 1
+        if wanted:
+            w_slot[n_work] = s
+            w_j[n_work] = j
+            n_work += 1
+    # the newest frames in file order: a robot two cameras report takes the later
+    by_seq = np.argsort(n_seq[:k_new], kind="mergesort")
+    for q in range(k_new):
+        kn = by_seq[q]
+        for c in range(2):
+            for i in range(n_n[kn, c]):
+                rid = n_ids[kn, c, i]
+                _put_latest(lat_t, lat_xy, lat_ord, c, rid, n_ts[kn], n_xy[kn, c, i, 0],
+                            n_xy[kn, c, i, 1])  # fmt: skip
+    if n_work:
+        # best[c, rid]: the latest frame (seq) decoded that reports it; -2 not asked yet
+        best = np.full((2, NID), -2, np.int64)
+        ids = np.empty((2, NID), np.int64)
+        xy = np.empty((2, NID, 2), np.float64)
+        nn = np.zeros(2, np.int64)
+        for w in range(n_work):
+            s = w_slot[w]
+            j = w_j[w]
+            need_all = w_all[w]
+            need = w_need[w]
+            while j >= 0:
+                f = members[first[s] + j]
+                ts = pf[f, P_TS]
+                seq = pf[f, P_SEQ]
+                j -= 1
+                if not need_all:
+                    left = False
+                    for c in range(2):
+                        for rid in range(NID):
+                            if need[c, rid]:
+                                if _best_of(best, c, rid, k_new, by_seq, n_ids, n_n, n_seq) >= seq:
+                                    need[c, rid] = False
+                                else:
+                                    left = True
+                    if not left:
+                        break
+                st = _frame_robots(f, pf, carry, pre, ids, xy, nn, u32, f32)
+                if st == FAIL:
+                    meta[:] = s_meta
+                    meta[M_FAIL] = f
+                    slots[:nslots] = s_slots
+                    rep_t[:nslots] = s_rep_t
+                    rep_xy[:nslots] = s_rep_xy
+                    lat_t[:] = s_lat_t
+                    lat_xy[:] = s_lat_xy
+                    lat_ord[:] = s_lat_ord
+                    return FAIL
+                meta[M_DECODED] += 1
+                if st == BAD:
+                    und[nund] = f
+                    nund += 1
+                    continue
+                for c in range(2):
+                    for i in range(nn[c]):
+                        rid = ids[c, i]
+                        x = xy[c, i, 0]
+                        y = xy[c, i, 1]
+                        if _best_of(best, c, rid, k_new, by_seq, n_ids, n_n, n_seq) <= seq:
+                            best[c, rid] = seq
+                            _put_latest(lat_t, lat_xy, lat_ord, c, rid, ts, x, y)
+                        if rep_t[s, c, rid] < ts:
+                            if rep_t[s, c, rid] < 0:
+                                slots[s, S_REPN + c] += 1
+                            rep_t[s, c, rid] = ts
+                            rep_xy[s, c, rid, 0] = x
+                            rep_xy[s, c, rid, 1] = y
+                        need[c, rid] = False
+    meta[M_NUND] = nund
+    meta[M_NPF] = 0
+    meta[M_CARRY] = 0
+    meta[M_PRE] = 0
+    return OK
+
+
+@njit(**FLAGS)
+def _best_of(best, c, rid, k_new, by_seq, n_ids, n_n, n_seq):
+    """best[c, rid], filled from the newest frames (the last in file order that reports
+    it) when first asked for."""
+    v = best[c, rid]
+    if v == -2:
+        v = -1
+        for q in range(k_new):
+            kn = by_seq[q]
+            for i in range(n_n[kn, c]):
+                if n_ids[kn, c, i] == rid:
+                    v = n_seq[kn]
+        best[c, rid] = v
+    return v
+
+
+@njit(**FLAGS)
+def _add_pending(buf, p, size, t, seq, mtype, s, slots, order, pf, carry, meta):
+    f = meta[M_NPF]
+    c0 = meta[M_CARRY]
+    carry[c0 : c0 + size] = buf[p : p + size]
+    pf[f, P_SLOT] = s
+    pf[f, P_KIND] = WIRE
+    pf[f, P_START] = c0
+    pf[f, P_SIZE] = size
+    pf[f, P_TS] = t
+    pf[f, P_SEQ] = seq
+    pf[f, P_TYPE] = mtype
+    meta[M_NPF] = f + 1
+    meta[M_CARRY] = c0 + size
+    slots[s, S_COUNT] += 1
+    if slots[s, S_RANK] < 0:  # the camera's place in the order cameras are resolved in
+        r = meta[M_NRANK]
+        slots[s, S_RANK] = r
+        order[r] = s
+        meta[M_NRANK] = r + 1
+
+
+@njit(**FLAGS)
+def append_frame(buf, p, size, t, seq, mtype, s, slots, order, pf, carry, meta):
+    """Add the frame ``buf[p:p + size]`` (of camera slot s) to the pending table, its
+    payload copied into the carry buffer. The caller makes room first."""
+    _add_pending(buf, p, size, t, seq, mtype, s, slots, order, pf, carry, meta)
+
+
+@njit(**FLAGS)
+def append_run(buf, start, size, ts, offset, cam, k, j, cam_slot, slots, order, pf, carry,
+               meta):  # fmt: skip
+    """Add the plain detection frames k..j-1 of a framed block to the pending table (a
+    camera whose 2014 frames are duplicates of its 2010 ones only counts them). Returns
+    where it stopped: j, or the first frame that needs the caller (a camera without a
+    slot where none is free or outside CAM_MAP, a full table or carry buffer)."""
+    for i in range(k, j):
+        c = cam[i]
+        if c >= CAM_MAP:
+            return i
+        s = cam_slot[c]
+        if s < 0:
+            s = meta[M_NSLOTS]
+            if s >= slots.shape[0]:
+                return i
+            slots[s, :] = 0
+            slots[s, S_CAM] = c
+            slots[s, S_RANK] = -1
+            cam_slot[c] = s
+            meta[M_NSLOTS] = s + 1
+        if slots[s, S_LEGACY]:
+            meta[M_DUP] += 1
+            continue
+        if meta[M_NPF] >= pf.shape[0] or meta[M_CARRY] + size[i] > carry.shape[0]:
+            return i
+        _add_pending(buf, start[i], size[i], ts[i], offset[i], VISION_2014, s, slots, order, pf,
+                     carry, meta)  # fmt: skip
+    return j
+
+
+@njit(**FLAGS)
+def sample_latest(lat_t, lat_xy, lat_ord, t, stale, sid, pts, grp, meta):
+    """:meth:`camplan.core.logs.frames._Sampler.sample`: the robots reported within the
+    staleness window, per colour in the order they were first reported, as one group each
+    (sample state, colour, how many) and their x, y. The caller makes room first."""
+    oldest = t - stale
+    for c in range(2):
+        start = meta[M_NPTS]
+        m = 0
+        for q in range(lat_ord[c, NID]):
+            rid = lat_ord[c, q]
+            if lat_t[c, rid] >= oldest:
+                pts[start + m, 0] = lat_xy[c, rid, 0]
+                pts[start + m, 1] = lat_xy[c, rid, 1]
+                m += 1
+        if m:
+            g = meta[M_NGRP]
+            grp[g, 0] = sid
+            grp[g, 1] = c
+            grp[g, 2] = m
+            meta[M_NGRP] = g + 1
+            meta[M_NPTS] = start + m

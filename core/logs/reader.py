@@ -236,10 +236,16 @@ class FrameBlock:
     that starts at a message ends). A payload is sliced from the buffer only when asked for
     (:meth:`frame`)."""
 
-    __slots__ = ("buf", "ts", "type", "offset", "_start", "_size", "cam", "run_end")
+    __slots__ = ("buf", "ts", "type", "offset", "_start", "_size", "cam", "run_end", "arrays",
+                 "view")  # fmt: skip
 
-    def __init__(self, buf, ts, mtype, offset, start, size, cam, run_end):
+    def __init__(self, buf, ts, mtype, offset, start, size, cam, run_end, arrays=None,
+                 view=None):  # fmt: skip
         self.buf = buf
+        # (payload start, size, ts, offset, cam) as int64 arrays and the buffer as uint8,
+        # for the kernels (a block the framing kernel framed; None for a block of one)
+        self.arrays = arrays
+        self.view = view
         self.ts = ts
         self.type = mtype
         self.offset = offset
@@ -473,15 +479,19 @@ class LogReader:
                     for t, c in enumerate(np.bincount(mtype, minlength=TRACKER + 1).tolist()):
                         if c:
                             by_type[t] += c
+                    offset = start + self.offset
+                    first = start + 16
                     yield FrameBlock(
                         buf,
                         ts.tolist(),
                         mtype.tolist(),
-                        (start + self.offset).tolist(),
-                        (start + 16).tolist(),
+                        offset.tolist(),
+                        first.tolist(),
                         size.tolist(),
                         cam.tolist(),
                         run_end.tolist(),
+                        (first, size, ts, offset, cam),
+                        view,
                     )
             if len(self._buf) - self._pos < 16 and not self._fill(16):
                 left = len(self._buf) - self._pos

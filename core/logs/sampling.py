@@ -41,7 +41,6 @@ from camplan.core.logs.frames import (
     _Pending,
     _Sampler,
     _tracker_frame,
-    _vision_frame,
 )
 from camplan.core.logs.options import (
     LoadProgress,
@@ -73,6 +72,7 @@ from camplan.core.logs.referee import (  # noqa: F401
     text,
 )
 from camplan.core.logs.samplecache import LogSamples, SampleCache, samples_problem
+from camplan.core.logs.store import KernelVision, PythonVision
 from camplan.core.logs.venue import geometry_of, merged_field
 from camplan.core.model.parameters import Raster
 
@@ -219,22 +219,31 @@ def _fewer_collections():
                 gc.set_threshold(*_GC_STATE["saved"])
 
 
-def _read(reader, opts, index, files, every, collect=None, decode_all=False):
+def _read(reader, opts, index, files, every, collect=None, decode_all=False, kernel=True):
     """Read a log into its :class:`LogSamples` (the generator's value), yielding
-    :class:`LoadProgress`."""
+    :class:`LoadProgress`. ``decode_all``: decode every frame; ``kernel=False``: the
+    cameras' frames in Python (:class:`PythonVision`) even where the kernel could take
+    them (both for comparisons)."""
     with _fewer_collections():
-        return (yield from _read_log(reader, opts, index, files, every, collect, decode_all))
+        return (
+            yield from _read_log(reader, opts, index, files, every, collect, decode_all, kernel)
+        )
 
 
-def _read_log(reader, opts, index, files, every, collect, decode_all):
+def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
     period_ns = int(round(1e9 / opts.rate_hz))
     stale_ns = int(round(opts.staleness_s * 1e9))
     record = collect is None
-    vision = _Sampler(record)
     tracker = _Sampler(record)
     bad_ids: Counter = Counter()  # robot ids beyond MAX_ROBOT_ID, ignored
     eager = collect is not None or decode_all  # decode_all: every frame (for comparisons)
-    vis_pending = _Pending(_vision_frame(bad_ids), eager, stale_ns)
+    legacy_cams: set = set()  # cameras whose frames are taken from the 2010 stream
+    vision: PythonVision | KernelVision
+    if eager or not kernel:
+        vision = PythonVision(record, eager, stale_ns, bad_ids, legacy_cams)
+    else:
+        # nothing kept: the cameras' frames pending, their robots and the samples in arrays
+        vision = KernelVision(stale_ns, bad_ids)
     trk_pending = _Pending(_tracker_frame(bad_ids), eager, stale_ns)
     und = Undecodable(reader)
     state = GameState()
@@ -256,10 +265,10 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
     keep = collect is not None
 
     def resolve():
-        if any(vis_frames.values()):
-            frames = vis_pending.resolve(und, vision.latest, keep)
+        if vision.any_pending():
+            frames = vision.resolve(und, keep)
             if keep:
-                _apply_vision(vision, frames)
+                _apply_vision(vision.sampler, frames)
         if any(trk_pending.frames.values()):
             frames = trk_pending.resolve(und, tracker.latest, keep)
             if keep:
@@ -281,7 +290,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
         ticked[sid] += 1
         referee_ticks[(state.stage, state.command) if state.seen else None] += 1
         if collect is not None:
-            collect(t, state.running() if state.seen else None, vision, tracker)
+            collect(t, state.running() if state.seen else None, vision.sampler, tracker)
         vision.sample(t, stale_ns, sid)
         tracker.sample(t, stale_ns, sid)
 
@@ -291,7 +300,6 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
     jumps = 0
     backs = 0  # messages stamped before the one before them (a clock going back)
     vision_head, tracker_head, referee = VISION_HEAD, TRACKER_HEAD, _REFEREE
-    vis_frames = vis_pending.frames
     stop = False
     next_report = every
     # Logs of 2010-2016 hold every vision packet twice, as message type 2 (the legacy
@@ -299,7 +307,6 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
     # where both are there (seen in a block, its cameras are known at once); the other's
     # copies are counted as duplicates.
     seen_2014: set = set()  # cameras with plain 2014 detection frames
-    legacy_cams: set = set()  # cameras whose frames are taken from the 2010 stream
     duplicates = 0
     field_2014 = field_2010 = None
     raw_calib: dict = {}  # camera id -> CameraCalibration (whole)
@@ -322,15 +329,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
                     seg_end = prev
                     if prev > last_t:
                         last_t = prev
-                if legacy_cams:
-                    for i in range(k, j):
-                        if cams[i] in legacy_cams:
-                            duplicates += 1
-                        else:
-                            vis_frames[cams[i]].append((block, i))
-                else:
-                    for i in range(k, j):
-                        vis_frames[cams[i]].append((block, i))
+                duplicates += vision.append_run(block, k, j)
                 k = j
                 continue
             here = k
@@ -379,10 +378,9 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
                 counted_ns += seg_end - seg_start
                 seg_start = seg_end = ts
                 next_t = ts
-                for smp in (vision, tracker):
-                    smp.latest = ({}, {})
-                    smp.ball = None
-                vis_pending.clear()
+                vision.reset()
+                tracker.latest = ({}, {})
+                tracker.ball = None
                 trk_pending.clear()
             prev = ts
             if ts > seg_end:
@@ -398,9 +396,11 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
                     newest = max(
                         (
                             t
-                            for s in (vision, tracker)
-                            for d in s.latest
-                            for (t, _, _) in d.values()
+                            for t in (
+                                vision.newest(),
+                                *(t for d in tracker.latest for (t, _, _) in d.values()),
+                            )
+                            if t is not None
                         ),
                         default=None,
                     )
@@ -433,7 +433,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
                 if cam in legacy_cams:
                     duplicates += 1
                 else:
-                    vis_frames[cam].append((block, here))
+                    vision.append(block, here, cam)
             else:
                 if pkt.HasField("detection"):
                     c = pkt.detection.camera_id
@@ -441,13 +441,15 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
                         if c in seen_2014:
                             duplicates += 1  # its 2014 copy is taken
                         else:
-                            legacy_cams.add(c)
-                            vis_frames[c].append((block, here))
+                            if c not in legacy_cams:
+                                legacy_cams.add(c)
+                                vision.mark_legacy(c)
+                            vision.append(block, here, c)
                     elif c in legacy_cams:
                         duplicates += 1
                     else:
                         seen_2014.add(c)
-                        vis_frames[c].append((block, here))
+                        vision.append(block, here, c)
                 if pkt.HasField("geometry"):
                     got = _geometry(payload, calib, und, msg, raw_calib)
                     if got is not None and mtype == VISION_2010:
@@ -462,7 +464,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
             yield LoadProgress(path, index, files, reader.bytes_read, reader.total_bytes, n)
     if eager:
         resolve()  # the frames after the last sample time (not needed by a sample)
-    cams = vis_pending.count()  # camera id -> detection frames
+    cams = vision.count()  # camera id -> detection frames
     vision.packets = sum(cams.values())
     und.finish()
     yield LoadProgress(path, index, files, reader.bytes_read, reader.total_bytes, n)
@@ -596,5 +598,5 @@ def _read_log(reader, opts, index, files, every, collect, decode_all):
         group_n=groups[:, 2].astype(np.int32),
         xy=used.points.array(),
         reader_warnings=len(reader.warnings),
-        decoded=vis_pending.decoded + trk_pending.decoded,
+        decoded=vision.decoded + trk_pending.decoded,
     )
