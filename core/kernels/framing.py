@@ -81,6 +81,10 @@ def _skip(b, p, end, wt):
 @njit(**FLAGS)
 def _tag(b, p, end):
     """(field number, wire type, next position) of the tag at p; field -1 if malformed."""
+    if p < end:
+        c = np.int64(b[p])
+        if 8 <= c < 0x80:  # a field number below 16 in one byte: most tags
+            return c >> 3, c & 7, p + 1
     tag, p = _small_varint(b, p, end)
     if tag <= 0 or tag > _U32 or (tag >> 3) == 0:
         return -1, 0, p
@@ -296,26 +300,34 @@ _ROBOT_FLOATS = (1 << 1) | (1 << 3) | (1 << 4) | (1 << 5) | (1 << 6) | (1 << 7) 
 def _robot(b, p, end, u32, f32):
     """(id, x, y) of the SSL_DetectionRobot in ``b[p:end]``; id -1 if not plain (or an
     id above NID - 1). Missing fields are the runtime's defaults (0); the last of a field
-    given twice wins, as in the runtime."""
-    if not _plain_message(b, p, end, _ROBOT_FLOATS, np.int64(1 << 2), np.int64(0)):
-        return _NO, 0.0, 0.0
+    given twice wins, as in the runtime. One walk: every known field of its wire type
+    (robot_id a varint, the others floats), unknown fields skipped, groups not plain."""
     rid = np.int64(0)
     x = 0.0
     y = 0.0
     while p < end:
         field, wt, p = _tag(b, p, end)
+        if field < 0:
+            return _NO, 0.0, 0.0
         if field == 2:
+            if wt != 0:
+                return _NO, 0.0, 0.0
             rid, p = _small_varint(b, p, end)
             if rid < 0 or rid >= NID:
                 return _NO, 0.0, 0.0
-        elif field == 3:
-            x = _f32(b, p, u32, f32)
+            continue
+        if field < 32 and _ROBOT_FLOATS & (np.int64(1) << field):
+            if wt != 5 or p + 4 > end:
+                return _NO, 0.0, 0.0
+            if field == 3:
+                x = _f32(b, p, u32, f32)
+            elif field == 4:
+                y = _f32(b, p, u32, f32)
             p += 4
-        elif field == 4:
-            y = _f32(b, p, u32, f32)
-            p += 4
-        else:
-            p = _skip(b, p, end, wt)
+            continue
+        p = _skip(b, p, end, wt)
+        if p < 0:
+            return _NO, 0.0, 0.0
     return rid, x, y
 
 
@@ -707,3 +719,77 @@ def sample_latest(lat_t, lat_xy, lat_ord, t, stale, sid, pts, grp, meta):
             grp[g, 2] = m
             meta[M_NGRP] = g + 1
             meta[M_NPTS] = start + m
+
+
+#: The sampler's loop variables (an int64 vector) that :func:`sample_run` reads and
+#: updates: the previous message's time, the next sample time, the end of the current
+#: stretch of the clock, the last time seen, messages counted, sample times taken; and,
+#: read only, the period, the staleness window, the state id of the sample times, whether
+#: the tracker has nothing to sample (1) and the largest step of the clock that is not a
+#: jump.
+L_PREV, L_NEXT, L_SEGEND, L_LAST, L_N, L_TICKS = 0, 1, 2, 3, 4, 5
+L_PERIOD, L_STALE, L_SID, L_IDLE, L_MAXJUMP = 6, 7, 8, 9, 10
+LOOP = 12
+
+
+@njit(**FLAGS)
+def sample_run(buf, start, size, ts, offset, cam, k, m, cam_slot, slots, order, pf, carry, pre,
+               rep_t, rep_xy, lat_t, lat_xy, lat_ord, und, pts, grp, meta, loop):  # fmt: skip
+    """The sampler's loop (camplan.core.logs.sampling) over the plain detection frames
+    k.. of a framed block whose timestamps never go back, sample times included: each
+    frame is counted and kept pending, and at a sample time the pending frames are
+    resolved and the samples taken, as the loop does in Python. Stops (returns the
+    frame) where the loop must go on in Python: a message that is not such a frame, a
+    clock jump, a gap after which samples may be skipped, a sample time while the
+    tracker has something to sample, a frame the runtime must decode, undecodable frames
+    found (the caller reports them), a full table. Returns m at the block's end."""
+    prev = loop[L_PREV]
+    next_t = loop[L_NEXT]
+    period = loop[L_PERIOD]
+    stale = loop[L_STALE]
+    i = k
+    while i < m:
+        c = cam[i]
+        t = ts[i]
+        if c < 0 or c >= CAM_MAP or t < prev:
+            break
+        s = cam_slot[c]
+        if s < 0:
+            break  # a new camera: its slot is made by the caller
+        legacy = slots[s, S_LEGACY] != 0
+        if not legacy and (meta[M_NPF] >= pf.shape[0] or meta[M_CARRY] + size[i] > carry.shape[0]):
+            break
+        if t >= next_t:
+            if loop[L_IDLE] == 0 or t - prev > loop[L_MAXJUMP] or t - next_t > stale + period:
+                break
+            ticks = (t - next_t) // period + 1
+            if (
+                meta[M_NPTS] + ticks * 2 * NID > pts.shape[0]
+                or meta[M_NGRP] + 2 * ticks > grp.shape[0]
+            ):
+                break
+            if meta[M_NPF]:
+                if resolve_pending(meta, slots, order, pf, carry, pre, rep_t, rep_xy, lat_t,
+                                   lat_xy, lat_ord, und, stale) == FAIL:  # fmt: skip
+                    break
+            while next_t <= t:
+                sample_latest(lat_t, lat_xy, lat_ord, next_t, stale, loop[L_SID], pts, grp, meta)
+                loop[L_TICKS] += 1
+                next_t += period
+        if legacy:
+            meta[M_DUP] += 1
+        else:
+            _add_pending(buf, start[i], size[i], t, offset[i], VISION_2014, s, slots, order, pf,
+                         carry, meta)  # fmt: skip
+        loop[L_N] += 1
+        prev = t
+        if t > loop[L_SEGEND]:
+            loop[L_SEGEND] = t
+            if t > loop[L_LAST]:
+                loop[L_LAST] = t
+        i += 1
+        if meta[M_NUND]:
+            break  # undecodable frames found by the resolution: the caller reports them
+    loop[L_PREV] = prev
+    loop[L_NEXT] = next_t
+    return i

@@ -302,6 +302,12 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
     vision_head, tracker_head, referee = VISION_HEAD, TRACKER_HEAD, _REFEREE
     stop = False
     next_report = every
+    kernel_run = vision.run
+    if kernel_run is not None:
+        from camplan.core.kernels.framing import L_IDLE, L_MAXJUMP, L_PERIOD, L_SID, L_STALE, LOOP
+
+        loop = np.zeros(LOOP, np.int64)
+        loop[L_PERIOD], loop[L_STALE], loop[L_MAXJUMP] = period_ns, stale_ns, MAX_JUMP_NS
     # Logs of 2010-2016 hold every vision packet twice, as message type 2 (the legacy
     # wrapper) and type 4: a camera's frames are taken from one stream only, the 2014 one
     # where both are there (seen in a block, its cameras are known at once); the other's
@@ -310,6 +316,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
     duplicates = 0
     field_2014 = field_2010 = None
     raw_calib: dict = {}  # camera id -> CameraCalibration (whole)
+    last_geometry = None  # (type, payload) of the last geometry packet taken, if it decoded
     for block in reader.frame_blocks():
         times, cams, ends = block.ts, block.cam, block.run_end
         seen_2014.update(cams)
@@ -317,6 +324,28 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
         while k < m:
             ts = times[k]
             cam = cams[k]
+            if kernel_run is not None and cam >= 0 and prev <= ts and not und.run:
+                # The kernel's loop: plain detection frames and their sample times, until
+                # something the loop below must do (see framing.sample_run).
+                loop[:6] = prev, next_t, seg_end, last_t, n, 0
+                if state_id is None:
+                    key = (state.seen, state.running(), *state.names, state.blue_positive)
+                    loop[L_SID] = states.get(key, len(states))
+                else:
+                    loop[L_SID] = state_id
+                loop[L_IDLE] = not (
+                    tracker.latest[0] or tracker.latest[1] or any(trk_pending.frames.values())
+                )
+                i = kernel_run(block, k, m, loop, und)
+                if i > k:
+                    prev, next_t, seg_end, last_t, n, ticks = loop[:6].tolist()
+                    if ticks:
+                        sid = current_state()
+                        counted[sid] += ticks
+                        ticked[sid] += ticks
+                        referee_ticks[(state.stage, state.command) if state.seen else None] += ticks
+                    k = i
+                    continue
             if cam >= 0 and prev <= ts < next_t and not und.run:
                 # The common case: plain detection frames (their cameras read with the
                 # framing) with timestamps that never go back, on time and no sample due
@@ -450,13 +479,16 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
                     else:
                         seen_2014.add(c)
                         vision.append(block, here, c)
-                if pkt.HasField("geometry"):
+                if pkt.HasField("geometry") and (mtype, payload) != last_geometry:
+                    # (a packet the same as the geometry packet taken just before it, of
+                    # the same stream, changes nothing: a log repeats its geometry)
                     got = _geometry(payload, calib, und, msg, raw_calib)
                     if got is not None and mtype == VISION_2010:
                         field_2010 = got
                     elif got is not None:
                         field_2014 = got
                     field_size = merged_field(field_2014, field_2010) or field_size
+                    last_geometry = (mtype, payload) if got is not None else None
         if stop:
             break
         if n >= next_report:

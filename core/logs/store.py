@@ -25,6 +25,8 @@ from camplan.core.logs.frames import MAX_ROBOT_ID, _Pending, _Sampler, _vision_f
 class PythonVision:
     """The cameras' frames pending, their robots and the samples, in Python."""
 
+    run = None  # (no loop of its own: see KernelVision.run)
+
     def __init__(self, record: bool, eager: bool, stale_ns: int, bad_ids: Counter,
                  legacy: set):  # fmt: skip
         self.sampler = _Sampler(record)
@@ -214,6 +216,26 @@ class KernelVision:
             k = i
         return int(self.meta[kern.M_DUP]) - dup0
 
+    def run(self, block, k: int, m: int, loop: np.ndarray, und) -> int:
+        """The sampler's loop over block[k:m] in the kernel
+        (:func:`~camplan.core.kernels.framing.sample_run`: ``loop`` holds its variables);
+        returns where it stopped. Undecodable frames it found are reported to ``und``."""
+        kern = self.k
+        start, size, ts, offset, cam = block.arrays
+        i = kern.sample_run(block.view, start, size, ts, offset, cam, k, m, self.cam_slot,
+                            self.slots, self.order, self.pf, self.carry, self.pre, self.rep_t,
+                            self.rep_xy, self.lat_t, self.lat_xy, self.lat_ord, self.und,
+                            self.pts, self.grp, self.meta, loop)  # fmt: skip
+        if self.meta[kern.M_NUND]:
+            self._report(und)
+        return i
+
+    def _report(self, und) -> None:
+        kern, meta = self.k, self.meta
+        for f in self.und[: meta[kern.M_NUND]].tolist():
+            und.later(int(self.pf[f, kern.P_TYPE]), int(self.pf[f, kern.P_SEQ]))
+        meta[kern.M_NUND] = 0
+
     def append(self, block, k: int, cam: int) -> None:
         kern = self.k
         ts, mtype, seq, payload = block.frame(k)
@@ -253,9 +275,8 @@ class KernelVision:
             == kern.FAIL
         ):
             self._decode_with_runtime(int(meta[kern.M_FAIL]))
-        for f in self.und[: meta[kern.M_NUND]].tolist():
-            und.later(int(self.pf[f, kern.P_TYPE]), int(self.pf[f, kern.P_SEQ]))
-        meta[kern.M_NUND] = 0
+        if meta[kern.M_NUND]:
+            self._report(und)
         return []
 
     def _decode_with_runtime(self, f: int) -> None:
