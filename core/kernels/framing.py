@@ -723,26 +723,33 @@ def sample_latest(lat_t, lat_xy, lat_ord, t, stale, sid, pts, grp, meta):
 
 #: The sampler's loop variables (an int64 vector) that :func:`sample_run` reads and
 #: updates: the previous message's time, the next sample time, the end of the current
-#: stretch of the clock, the last time seen, messages counted, sample times taken; and,
-#: read only, the period, the staleness window, the state id of the sample times, whether
-#: the tracker has nothing to sample (1) and the largest step of the clock that is not a
-#: jump.
+#: stretch of the clock, the last time seen, messages counted, sample times taken, the
+#: current referee state (a snapshot index) and the next state id to give; and, read
+#: only, the period, the staleness window, whether the tracker has nothing to sample (1)
+#: and the largest step of the clock that is not a jump.
 L_PREV, L_NEXT, L_SEGEND, L_LAST, L_N, L_TICKS = 0, 1, 2, 3, 4, 5
-L_PERIOD, L_STALE, L_SID, L_IDLE, L_MAXJUMP = 6, 7, 8, 9, 10
+L_PERIOD, L_STALE, L_IDLE, L_MAXJUMP, L_SNAP, L_NEXTSID = 6, 7, 8, 9, 10, 11
 LOOP = 12
+#: The referee's message type (ssl-go-tools numbering).
+REFEREE_TYPE = 3
 
 
 @njit(**FLAGS)
-def sample_run(buf, start, size, ts, offset, cam, k, m, cam_slot, slots, order, pf, carry, pre,
-               rep_t, rep_xy, lat_t, lat_xy, lat_ord, und, pts, grp, meta, loop):  # fmt: skip
-    """The sampler's loop (camplan.core.logs.sampling) over the plain detection frames
-    k.. of a framed block whose timestamps never go back, sample times included: each
-    frame is counted and kept pending, and at a sample time the pending frames are
-    resolved and the samples taken, as the loop does in Python. Stops (returns the
-    frame) where the loop must go on in Python: a message that is not such a frame, a
-    clock jump, a gap after which samples may be skipped, a sample time while the
-    tracker has something to sample, a frame the runtime must decode, undecodable frames
-    found (the caller reports them), a full table. Returns m at the block's end."""
+def sample_run(buf, start, size, ts, offset, cam, mtype, k, m, cam_slot, slots, order, pf,
+               carry, pre, rep_t, rep_xy, lat_t, lat_xy, lat_ord, und, pts, grp, meta, loop,
+               ref_snap, snap_key, key_sid, snap_ticks):  # fmt: skip
+    """The sampler's loop (camplan.core.logs.sampling) over messages k.. of a framed
+    block whose timestamps never go back: plain detection frames are counted and kept
+    pending, referee messages (decoded before by the caller: ``ref_snap[i]``, the game
+    state after message i as a snapshot index, -1 for any other message) change the
+    state, and at a sample time the pending frames are resolved and the samples taken,
+    as the loop does in Python. A sample time in snapshot j counts in ``snap_ticks[j]``
+    and takes the state id ``key_sid[snap_key[j]]`` (given here, from L_NEXTSID, when
+    the state has none yet). Stops (returns the message) where the loop must go on in
+    Python: another message, a clock jump, a gap after which samples may be skipped, a
+    sample time while the tracker has something to sample, a frame the runtime must
+    decode, undecodable frames found (the caller reports them), a full table. Returns m
+    at the block's end."""
     prev = loop[L_PREV]
     next_t = loop[L_NEXT]
     period = loop[L_PERIOD]
@@ -751,32 +758,50 @@ def sample_run(buf, start, size, ts, offset, cam, k, m, cam_slot, slots, order, 
     while i < m:
         c = cam[i]
         t = ts[i]
-        if c < 0 or c >= CAM_MAP or t < prev:
+        if t < prev:
             break
-        s = cam_slot[c]
-        if s < 0:
-            break  # a new camera: its slot is made by the caller
-        legacy = slots[s, S_LEGACY] != 0
-        if not legacy and (meta[M_NPF] >= pf.shape[0] or meta[M_CARRY] + size[i] > carry.shape[0]):
-            break
+        s = np.int64(-1)
+        legacy = False
+        if c < 0:
+            if mtype[i] != REFEREE_TYPE or ref_snap[i] < 0:
+                break
+        else:
+            if c >= CAM_MAP:
+                break
+            s = cam_slot[c]
+            if s < 0:
+                break  # a new camera: its slot is made by the caller
+            legacy = slots[s, S_LEGACY] != 0
+            if not legacy and (
+                meta[M_NPF] >= pf.shape[0] or meta[M_CARRY] + size[i] > carry.shape[0]
+            ):
+                break
         if t >= next_t:
             if loop[L_IDLE] == 0 or t - prev > loop[L_MAXJUMP] or t - next_t > stale + period:
                 break
             ticks = (t - next_t) // period + 1
-            if (
-                meta[M_NPTS] + ticks * 2 * NID > pts.shape[0]
-                or meta[M_NGRP] + 2 * ticks > grp.shape[0]
-            ):
+            if meta[M_NPTS] + ticks * 2 * NID > pts.shape[0]:
+                break
+            if meta[M_NGRP] + 2 * ticks > grp.shape[0]:
                 break
             if meta[M_NPF]:
                 if resolve_pending(meta, slots, order, pf, carry, pre, rep_t, rep_xy, lat_t,
                                    lat_xy, lat_ord, und, stale) == FAIL:  # fmt: skip
                     break
+            j = loop[L_SNAP]
+            key = snap_key[j]
+            if key_sid[key] < 0:
+                key_sid[key] = loop[L_NEXTSID]
+                loop[L_NEXTSID] += 1
+            sid = key_sid[key]
             while next_t <= t:
-                sample_latest(lat_t, lat_xy, lat_ord, next_t, stale, loop[L_SID], pts, grp, meta)
+                sample_latest(lat_t, lat_xy, lat_ord, next_t, stale, sid, pts, grp, meta)
+                snap_ticks[j] += 1
                 loop[L_TICKS] += 1
                 next_t += period
-        if legacy:
+        if s < 0:
+            loop[L_SNAP] = ref_snap[i]
+        elif legacy:
             meta[M_DUP] += 1
         else:
             _add_pending(buf, start[i], size[i], t, offset[i], VISION_2014, s, slots, order, pf,
@@ -793,3 +818,37 @@ def sample_run(buf, start, size, ts, offset, cam, k, m, cam_slot, slots, order, 
     loop[L_PREV] = prev
     loop[L_NEXT] = next_t
     return i
+
+
+#: :func:`store` operations.
+OP_RUN, OP_APPEND_RUN, OP_APPEND_FRAME, OP_RESOLVE, OP_SAMPLE = 0, 1, 2, 3, 4
+
+
+@njit(**FLAGS)
+def store(op, buf, start, size, ts, offset, cam, mtype, k, m, cam_slot, slots, order, pf,
+          carry, pre, rep_t, rep_xy, lat_t, lat_xy, lat_ord, und, pts, grp, meta, loop,
+          ref_snap, snap_key, key_sid, snap_ticks, args):  # fmt: skip
+    """The one entry point of the cameras' tables (camplan.core.logs.store.KernelVision):
+    numba loads a cached function on its first call, at a cost that grows with each entry
+    point, so the operations share one. ``op``: OP_RUN (:func:`sample_run` over messages
+    k..m-1), OP_APPEND_RUN (:func:`append_run`, frames k..m-1), OP_APPEND_FRAME
+    (:func:`append_frame` of the whole of ``buf``: args = ts, seq, type, slot),
+    OP_RESOLVE (:func:`resolve_pending`), OP_SAMPLE (:func:`sample_latest`: args = t,
+    staleness, state id). Returns what the operation returns (0 for a sample)."""
+    if op == OP_RUN:
+        return sample_run(buf, start, size, ts, offset, cam, mtype, k, m, cam_slot, slots,
+                          order, pf, carry, pre, rep_t, rep_xy, lat_t, lat_xy, lat_ord, und,
+                          pts, grp, meta, loop, ref_snap, snap_key, key_sid,
+                          snap_ticks)  # fmt: skip
+    if op == OP_APPEND_RUN:
+        return append_run(buf, start, size, ts, offset, cam, k, m, cam_slot, slots, order, pf,
+                          carry, meta)  # fmt: skip
+    if op == OP_APPEND_FRAME:
+        _add_pending(buf, 0, buf.shape[0], args[0], args[1], args[2], args[3], slots, order, pf,
+                     carry, meta)  # fmt: skip
+        return 0
+    if op == OP_RESOLVE:
+        return resolve_pending(meta, slots, order, pf, carry, pre, rep_t, rep_xy, lat_t, lat_xy,
+                               lat_ord, und, loop[L_STALE])  # fmt: skip
+    sample_latest(lat_t, lat_xy, lat_ord, args[0], args[1], args[2], pts, grp, meta)
+    return 0

@@ -237,14 +237,16 @@ class FrameBlock:
     (:meth:`frame`)."""
 
     __slots__ = ("buf", "ts", "type", "offset", "_start", "_size", "cam", "run_end", "arrays",
-                 "view")  # fmt: skip
+                 "type_array", "view")  # fmt: skip
 
     def __init__(self, buf, ts, mtype, offset, start, size, cam, run_end, arrays=None,
-                 view=None):  # fmt: skip
+                 type_array=None, view=None):  # fmt: skip
         self.buf = buf
-        # (payload start, size, ts, offset, cam) as int64 arrays and the buffer as uint8,
-        # for the kernels (a block the framing kernel framed; None for a block of one)
+        # (payload start, size, ts, offset, cam) and the types as int64 arrays and the
+        # buffer as uint8, for the kernels (a block the framing kernel framed; None for a
+        # block of one)
         self.arrays = arrays
+        self.type_array = type_array
         self.view = view
         self.ts = ts
         self.type = mtype
@@ -491,6 +493,7 @@ class LogReader:
                         cam.tolist(),
                         run_end.tolist(),
                         (first, size, ts, offset, cam),
+                        mtype,
                         view,
                     )
             if len(self._buf) - self._pos < 16 and not self._fill(16):

@@ -83,6 +83,18 @@ class GameState:
         if ref.HasField("blue_team_on_positive_half"):
             self.blue_positive = ref.blue_team_on_positive_half
 
+    def copy(self) -> GameState:
+        out = GameState()
+        out.seen, out.command, out.stage = self.seen, self.command, self.stage
+        out.names = list(self.names)
+        out.blue_positive = self.blue_positive
+        return out
+
+    def key(self) -> tuple:
+        """What the samples' states tell apart: (seen, running, yellow name, blue name,
+        blue on the positive half)."""
+        return (self.seen, self.running(), *self.names, self.blue_positive)
+
     def running(self) -> bool:
         if self.command not in _RUNNING_COMMANDS:
             return False

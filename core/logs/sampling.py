@@ -219,6 +219,38 @@ def _fewer_collections():
                 gc.set_threshold(*_GC_STATE["saved"])
 
 
+def _referee_ahead(block, state: GameState, referee):
+    """The referee messages of ``block``, decoded: (snapshots, their state keys, the
+    snapshot after each message as an int64 array (-1: not a referee message, or one the
+    runtime cannot decode: the loop takes it), the packets by message index). Snapshot 0
+    is ``state``; a message that changes nothing the samples tell apart keeps the
+    snapshot."""
+    snaps = [state]
+    keys = [state.key()]
+    ref_snap = np.full(len(block), -1, np.int64)
+    packets: dict = {}
+    where = np.flatnonzero(block.type_array == REFEREE).tolist()
+    if not where:
+        return snaps, keys, ref_snap, packets
+    cur = state
+    seen = (cur.seen, cur.command, cur.stage, *cur.names, cur.blue_positive)
+    for i in where:
+        try:
+            pkt = referee(block.frame(i)[3])
+        except DecodeError:
+            continue
+        packets[i] = pkt
+        nxt = cur.copy()
+        nxt.update(pkt)
+        now = (nxt.seen, nxt.command, nxt.stage, *nxt.names, nxt.blue_positive)
+        if now != seen:
+            cur, seen = nxt, now
+            snaps.append(cur)
+            keys.append(cur.key())
+        ref_snap[i] = len(snaps) - 1
+    return snaps, keys, ref_snap, packets
+
+
 def _read(reader, opts, index, files, every, collect=None, decode_all=False, kernel=True):
     """Read a log into its :class:`LogSamples` (the generator's value), yielding
     :class:`LoadProgress`. ``decode_all``: decode every frame; ``kernel=False``: the
@@ -304,7 +336,15 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
     next_report = every
     kernel_run = vision.run
     if kernel_run is not None:
-        from camplan.core.kernels.framing import L_IDLE, L_MAXJUMP, L_PERIOD, L_SID, L_STALE, LOOP
+        from camplan.core.kernels.framing import (
+            L_IDLE,
+            L_MAXJUMP,
+            L_NEXTSID,
+            L_PERIOD,
+            L_SNAP,
+            L_STALE,
+            LOOP,
+        )
 
         loop = np.zeros(LOOP, np.int64)
         loop[L_PERIOD], loop[L_STALE], loop[L_MAXJUMP] = period_ns, stale_ns, MAX_JUMP_NS
@@ -317,33 +357,69 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
     field_2014 = field_2010 = None
     raw_calib: dict = {}  # camera id -> CameraCalibration (whole)
     last_geometry = None  # (type, payload) of the last geometry packet taken, if it decoded
+    pre_referee: dict  # message index -> its referee packet, decoded ahead (kernel)
     for block in reader.frame_blocks():
         times, cams, ends = block.ts, block.cam, block.run_end
         seen_2014.update(cams)
         k, m = 0, len(times)
+        pre_referee = {}
+        if kernel_run is not None and block.arrays is not None:
+            # The block's referee messages decoded ahead, and the game state after each
+            # (a snapshot; snapshot 0 is the state now), for the kernel's loop.
+            snaps, snap_keys, ref_snap, pre_referee = _referee_ahead(block, state, referee)
+            rows = list(dict.fromkeys(snap_keys))  # the block's distinct state keys
+            key_sid = np.array([states.get(key, -1) for key in rows], np.int64)
+            snap_key = np.array([rows.index(key) for key in snap_keys], np.int64)
+            snap_ticks = np.zeros(len(snaps), np.int64)
+            ref_at = ref_snap.tolist()
+            block_ref = (ref_snap, snap_key, key_sid, snap_ticks)
+            snap_now = 0
+            known_states = len(states)
         while k < m:
             ts = times[k]
             cam = cams[k]
-            if kernel_run is not None and cam >= 0 and prev <= ts and not und.run:
-                # The kernel's loop: plain detection frames and their sample times, until
-                # something the loop below must do (see framing.sample_run).
+            if (
+                kernel_run is not None
+                and (cam >= 0 or (block.arrays is not None and ref_at[k] >= 0))
+                and prev <= ts
+                and not und.run
+            ):
+                if len(states) != known_states:  # states the loop below gave ids since
+                    known_states = len(states)
+                    for q, key in enumerate(rows):
+                        if key_sid[q] < 0:
+                            key_sid[q] = states.get(key, -1)
+                # The kernel's loop: plain detection frames, referee messages and their
+                # sample times, until something the loop below must do (framing.sample_run).
                 loop[:6] = prev, next_t, seg_end, last_t, n, 0
-                if state_id is None:
-                    key = (state.seen, state.running(), *state.names, state.blue_positive)
-                    loop[L_SID] = states.get(key, len(states))
-                else:
-                    loop[L_SID] = state_id
+                loop[L_SNAP] = snap_now
+                loop[L_NEXTSID] = len(states)
                 loop[L_IDLE] = not (
                     tracker.latest[0] or tracker.latest[1] or any(trk_pending.frames.values())
                 )
-                i = kernel_run(block, k, m, loop, und)
+                i = kernel_run(block, k, m, loop, und, block_ref)
                 if i > k:
                     prev, next_t, seg_end, last_t, n, ticks = loop[:6].tolist()
                     if ticks:
-                        sid = current_state()
-                        counted[sid] += ticks
-                        ticked[sid] += ticks
-                        referee_ticks[(state.stage, state.command) if state.seen else None] += ticks
+                        # the states first sampled here, in the order they were
+                        for sid, key in sorted(
+                            (sid, key)
+                            for key, sid in zip(rows, key_sid.tolist())
+                            if sid >= len(states)
+                        ):
+                            states[key] = sid
+                        for j in np.flatnonzero(snap_ticks).tolist():
+                            c = int(snap_ticks[j])
+                            sid = int(key_sid[snap_key[j]])
+                            counted[sid] += c
+                            ticked[sid] += c
+                            st = snaps[j]
+                            referee_ticks[(st.stage, st.command) if st.seen else None] += c
+                        snap_ticks[:] = 0
+                    if loop[L_SNAP] != snap_now:
+                        snap_now = int(loop[L_SNAP])
+                        state = snaps[snap_now]
+                        state_id = None
                     k = i
                     continue
             if cam >= 0 and prev <= ts < next_t and not und.run:
@@ -373,7 +449,9 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
                 elif mtype == VISION_2014 or mtype in VISION_TYPES:
                     pkt = vision_head(payload)
                 elif mtype == REFEREE:
-                    pkt = referee(payload)
+                    pkt = pre_referee.get(here)
+                    if pkt is None:
+                        pkt = referee(payload)
                 elif mtype == TRACKER:
                     pkt = tracker_head(payload)
                 else:
@@ -447,6 +525,8 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
             if mtype == REFEREE:
                 state.update(pkt)
                 state_id = None
+                if kernel_run is not None and block.arrays is not None:
+                    snap_now = ref_at[here]  # (the state is that snapshot's now)
             elif mtype == TRACKER:
                 src = text(pkt.uuid) or text(pkt.source_name) or "?"
                 if src not in tracker_ids:

@@ -120,7 +120,8 @@ class _Points:
 
 
 class KernelVision:
-    """:class:`PythonVision` (not eager, keeping nothing) in the framing kernel's arrays."""
+    """:class:`PythonVision` (not eager, keeping nothing) in the framing kernel's arrays,
+    through its one entry point :func:`~camplan.core.kernels.framing.store`."""
 
     def __init__(self, stale_ns: int, bad_ids: Counter):
         from camplan.core.kernels import framing as k
@@ -145,9 +146,29 @@ class KernelVision:
         self.lat_ord = np.zeros((2, k.NID + 1), np.int64)
         self.pts = np.zeros((_POINTS, 2), np.float64)
         self.grp = np.zeros((_POINTS // 2, 3), np.int64)
+        self.loop = np.zeros(k.LOOP, np.int64)  # (the staleness for OP_RESOLVE)
+        self.loop[k.L_STALE] = stale_ns
+        self.args = np.zeros(4, np.int64)
+        self._none = np.zeros(0, np.int64)
+        self._nobuf = np.frombuffer(b"", np.uint8)  # (read-only, as the blocks: one signature)
         self.stats: Counter = Counter()
         self.packets = 0
         self.ball = None
+
+    def _call(self, op, buf=None, block=None, k=0, m=0, loop=None, referee=None) -> int:
+        """:func:`~camplan.core.kernels.framing.store` with the tables as they are now."""
+        none = self._none
+        if block is not None:
+            start, size, ts, offset, cam = block.arrays
+            types = block.type_array
+        else:
+            start = size = ts = offset = cam = types = none
+        ref = referee if referee is not None else (none, none, none, none)
+        return self.k.store(op, self._nobuf if buf is None else buf, start, size, ts, offset,
+                            cam, types, k, m, self.cam_slot, self.slots, self.order, self.pf,
+                            self.carry, self.pre, self.rep_t, self.rep_xy, self.lat_t,
+                            self.lat_xy, self.lat_ord, self.und, self.pts, self.grp, self.meta,
+                            self.loop if loop is None else loop, *ref, self.args)  # fmt: skip
 
     @property
     def decoded(self) -> int:
@@ -194,12 +215,10 @@ class KernelVision:
     # -- the interface -----------------------------------------------------------------
     def append_run(self, block, k: int, j: int) -> int:
         kern = self.k
-        start, size, ts, offset, cam = block.arrays
-        view = block.view
+        cam, size = block.arrays[4], block.arrays[1]
         dup0 = int(self.meta[kern.M_DUP])
         while k < j:
-            i = kern.append_run(view, start, size, ts, offset, cam, k, j, self.cam_slot,
-                                self.slots, self.order, self.pf, self.carry, self.meta)  # fmt: skip
+            i = self._call(kern.OP_APPEND_RUN, block.view, block, k, j)
             if i == j:
                 break
             c = int(cam[i])
@@ -209,24 +228,18 @@ class KernelVision:
                 if self.slots[s, kern.S_LEGACY]:
                     self.meta[kern.M_DUP] += 1
                 else:
-                    kern.append_frame(view, start[i], size[i], ts[i], offset[i],
-                                      kern.VISION_2014, s, self.slots, self.order, self.pf,
-                                      self.carry, self.meta)  # fmt: skip
+                    self.append(block, i, c)
                 i += 1
             k = i
         return int(self.meta[kern.M_DUP]) - dup0
 
-    def run(self, block, k: int, m: int, loop: np.ndarray, und) -> int:
+    def run(self, block, k: int, m: int, loop: np.ndarray, und, referee) -> int:
         """The sampler's loop over block[k:m] in the kernel
-        (:func:`~camplan.core.kernels.framing.sample_run`: ``loop`` holds its variables);
+        (:func:`~camplan.core.kernels.framing.sample_run`: ``loop`` holds its variables,
+        ``referee`` the block's referee states: ref_snap, snap_key, key_sid, snap_ticks);
         returns where it stopped. Undecodable frames it found are reported to ``und``."""
-        kern = self.k
-        start, size, ts, offset, cam = block.arrays
-        i = kern.sample_run(block.view, start, size, ts, offset, cam, k, m, self.cam_slot,
-                            self.slots, self.order, self.pf, self.carry, self.pre, self.rep_t,
-                            self.rep_xy, self.lat_t, self.lat_xy, self.lat_ord, self.und,
-                            self.pts, self.grp, self.meta, loop)  # fmt: skip
-        if self.meta[kern.M_NUND]:
+        i = self._call(self.k.OP_RUN, block.view, block, k, m, loop, referee)
+        if self.meta[self.k.M_NUND]:
             self._report(und)
         return i
 
@@ -237,13 +250,11 @@ class KernelVision:
         meta[kern.M_NUND] = 0
 
     def append(self, block, k: int, cam: int) -> None:
-        kern = self.k
         ts, mtype, seq, payload = block.frame(k)
         s = self._slot(cam)
         self._room(len(payload))
-        buf = np.frombuffer(payload, np.uint8)
-        kern.append_frame(buf, 0, len(buf), ts, seq, mtype, s, self.slots, self.order,
-                          self.pf, self.carry, self.meta)  # fmt: skip
+        self.args[:4] = ts, seq, mtype, s
+        self._call(self.k.OP_APPEND_FRAME, np.frombuffer(payload, np.uint8))
 
     def mark_legacy(self, cam: int) -> None:
         """Camera ``cam``'s frames come from the 2010 stream: its 2014 frames in a run are
@@ -256,24 +267,7 @@ class KernelVision:
     def resolve(self, und, keep: bool) -> list:
         kern, meta = self.k, self.meta
         assert not keep, "KernelVision keeps no packets (the replay reads with PythonVision)"
-        while (
-            kern.resolve_pending(
-                meta,
-                self.slots,
-                self.order,
-                self.pf,
-                self.carry,
-                self.pre,
-                self.rep_t,
-                self.rep_xy,
-                self.lat_t,
-                self.lat_xy,
-                self.lat_ord,
-                self.und,
-                self.stale_ns,
-            )  # fmt: skip
-            == kern.FAIL
-        ):
+        while self._call(kern.OP_RESOLVE) == kern.FAIL:
             self._decode_with_runtime(int(meta[kern.M_FAIL]))
         if meta[kern.M_NUND]:
             self._report(und)
@@ -305,8 +299,8 @@ class KernelVision:
             self.pts = _grown(self.pts, int(meta[kern.M_NPTS]) + 2 * kern.NID)
         if meta[kern.M_NGRP] + 2 > len(self.grp):
             self.grp = _grown(self.grp, int(meta[kern.M_NGRP]) + 2)
-        kern.sample_latest(self.lat_t, self.lat_xy, self.lat_ord, t_ns, stale_ns, state_id,
-                           self.pts, self.grp, meta)  # fmt: skip
+        self.args[:3] = t_ns, stale_ns, state_id
+        self._call(kern.OP_SAMPLE)
 
     def newest(self):
         t = int(self.lat_t.max())
