@@ -724,12 +724,14 @@ def sample_latest(lat_t, lat_xy, lat_ord, t, stale, sid, pts, grp, meta):
 #: The sampler's loop variables (an int64 vector) that :func:`sample_run` reads and
 #: updates: the previous message's time, the next sample time, the end of the current
 #: stretch of the clock, the last time seen, messages counted, sample times taken, the
-#: current referee state (a snapshot index) and the next state id to give; and, read
-#: only, the period, the staleness window, whether the tracker has nothing to sample (1)
-#: and the largest step of the clock that is not a jump.
+#: current referee state (a snapshot index), the next state id to give and the messages
+#: stamped a little before the one before them; and, read only, the period, the
+#: staleness window, whether the tracker has nothing to sample (1) and the largest steps
+#: of the clock forward and back that are not jumps.
 L_PREV, L_NEXT, L_SEGEND, L_LAST, L_N, L_TICKS = 0, 1, 2, 3, 4, 5
 L_PERIOD, L_STALE, L_IDLE, L_MAXJUMP, L_SNAP, L_NEXTSID = 6, 7, 8, 9, 10, 11
-LOOP = 12
+L_BACKS, L_MAXBACK = 12, 13
+LOOP = 16
 #: The referee's message type (ssl-go-tools numbering).
 REFEREE_TYPE = 3
 
@@ -739,14 +741,15 @@ def sample_run(buf, start, size, ts, offset, cam, mtype, k, m, cam_slot, slots, 
                carry, pre, rep_t, rep_xy, lat_t, lat_xy, lat_ord, und, pts, grp, meta, loop,
                ref_snap, snap_key, key_sid, snap_ticks):  # fmt: skip
     """The sampler's loop (camplan.core.logs.sampling) over messages k.. of a framed
-    block whose timestamps never go back: plain detection frames are counted and kept
+    block: plain detection frames are counted and kept
     pending, referee messages (decoded before by the caller: ``ref_snap[i]``, the game
     state after message i as a snapshot index, -1 for any other message) change the
     state, and at a sample time the pending frames are resolved and the samples taken,
     as the loop does in Python. A sample time in snapshot j counts in ``snap_ticks[j]``
     and takes the state id ``key_sid[snap_key[j]]`` (given here, from L_NEXTSID, when
     the state has none yet). Stops (returns the message) where the loop must go on in
-    Python: another message, a clock jump, a gap after which samples may be skipped, a
+    Python: another message, a clock jump (forward or back), a gap after which samples
+    may be skipped, a
     sample time while the tracker has something to sample, a frame the runtime must
     decode, undecodable frames found (the caller reports them), a full table. Returns m
     at the block's end."""
@@ -758,8 +761,8 @@ def sample_run(buf, start, size, ts, offset, cam, mtype, k, m, cam_slot, slots, 
     while i < m:
         c = cam[i]
         t = ts[i]
-        if t < prev:
-            break
+        if prev - t > loop[L_MAXBACK] or t - prev > loop[L_MAXJUMP]:
+            break  # a jump of the clock
         s = np.int64(-1)
         legacy = False
         if c < 0:
@@ -777,7 +780,7 @@ def sample_run(buf, start, size, ts, offset, cam, mtype, k, m, cam_slot, slots, 
             ):
                 break
         if t >= next_t:
-            if loop[L_IDLE] == 0 or t - prev > loop[L_MAXJUMP] or t - next_t > stale + period:
+            if loop[L_IDLE] == 0 or t - next_t > stale + period:
                 break
             ticks = (t - next_t) // period + 1
             if meta[M_NPTS] + ticks * 2 * NID > pts.shape[0]:
@@ -807,6 +810,8 @@ def sample_run(buf, start, size, ts, offset, cam, mtype, k, m, cam_slot, slots, 
             _add_pending(buf, start[i], size[i], t, offset[i], VISION_2014, s, slots, order, pf,
                          carry, meta)  # fmt: skip
         loop[L_N] += 1
+        if t < prev:
+            loop[L_BACKS] += 1  # a little back: kept (a late packet), counted
         prev = t
         if t > loop[L_SEGEND]:
             loop[L_SEGEND] = t

@@ -337,7 +337,9 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
     kernel_run = vision.run
     if kernel_run is not None:
         from camplan.core.kernels.framing import (
+            L_BACKS,
             L_IDLE,
+            L_MAXBACK,
             L_MAXJUMP,
             L_NEXTSID,
             L_PERIOD,
@@ -348,6 +350,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
 
         loop = np.zeros(LOOP, np.int64)
         loop[L_PERIOD], loop[L_STALE], loop[L_MAXJUMP] = period_ns, stale_ns, MAX_JUMP_NS
+        loop[L_MAXBACK] = MAX_BACK_NS
     # Logs of 2010-2016 hold every vision packet twice, as message type 2 (the legacy
     # wrapper) and type 4: a camera's frames are taken from one stream only, the 2014 one
     # where both are there (seen in a block, its cameras are known at once); the other's
@@ -381,7 +384,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
             if (
                 kernel_run is not None
                 and (cam >= 0 or (block.arrays is not None and ref_at[k] >= 0))
-                and prev <= ts
+                and first_t is not None
                 and not und.run
             ):
                 if len(states) != known_states:  # states the loop below gave ids since
@@ -393,6 +396,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
                 # sample times, until something the loop below must do (framing.sample_run).
                 loop[:6] = prev, next_t, seg_end, last_t, n, 0
                 loop[L_SNAP] = snap_now
+                loop[L_BACKS] = backs
                 loop[L_NEXTSID] = len(states)
                 loop[L_IDLE] = not (
                     tracker.latest[0] or tracker.latest[1] or any(trk_pending.frames.values())
@@ -400,6 +404,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
                 i = kernel_run(block, k, m, loop, und, block_ref)
                 if i > k:
                     prev, next_t, seg_end, last_t, n, ticks = loop[:6].tolist()
+                    backs = int(loop[L_BACKS])
                     if ticks:
                         # the states first sampled here, in the order they were
                         for sid, key in sorted(
