@@ -7,7 +7,8 @@ at 60 Hz in a 2 x 2 tiling with overlap, referee at 10 Hz, geometry at 1 Hz; one
 of play repeated with shifted receiver timestamps up to the requested size), then reads
 it in fresh processes and reports throughput and peak resident memory for `logs info`
 and a distribution (uncompressed and from `.log.gz`), against decoding every frame (the
-reader before lazy decoding) in the same run; two logs read with --jobs 1 and --jobs 2;
+reader before lazy decoding) and against the cameras' sampler in Python (the sampler
+before its kernel) in the same run; two logs read with --jobs 1 and --jobs 2;
 and a second build from the sample cache against the first.
 """
 
@@ -120,7 +121,10 @@ raster = Scenario.from_preset("ssl-div-a").raster
 opts = OccupancyOptions(source="vision", team=os.environ.get("BENCH_TEAM", "all"))
 set_worker_start("fork")  # as the command line does (--jobs workers forked from it)
 t = time.perf_counter()
-_framing_kernel()  # numba loads the compiled framing kernel: reported apart
+_framing_kernel()  # numba loads the compiled kernels: reported apart
+from collections import Counter
+from camplan.core.logs.store import KernelVision
+KernelVision(1, Counter()).sample(0, 1, 0)  # (the cameras' tables' one entry point)
 load = time.perf_counter() - t
 if mode == "load":
     print(json.dumps({"load_s": load}))
@@ -131,6 +135,9 @@ if mode == "info":
 elif mode == "all-frames":  # the reference: every frame decoded, as before lazy decoding
     reader = LogReader(paths[0])
     occ = bin_samples(run(_read(reader, opts, 0, 1, 4096, None, True)), raster, opts)
+elif mode == "python-sampler":  # the reference: the cameras' frames in Python (PythonVision)
+    reader = LogReader(paths[0])
+    occ = bin_samples(run(_read(reader, opts, 0, 1, 4096, None, False, False)), raster, opts)
 elif mode == "cached":
     occ = run(read_log_steps(paths[0], raster, opts, cache=SampleCache()))
 else:
@@ -208,6 +215,7 @@ def main():
         for label, mode, paths, jobs in (
             ("logs info", "info", [path], 1),
             ("distribution, every frame decoded (reference)", "all-frames", [path], 1),
+            ("distribution, the sampler in Python (reference)", "python-sampler", [path], 1),
             ("distribution", "distribution", [path], 1),
             ("distribution from .log.gz", "distribution", [gz], 1),
         ):
@@ -222,9 +230,11 @@ def main():
             )
         ref = rows["distribution, every frame decoded (reference)"]
         print(f"lazy decoding: {ref / rows['distribution']:.2f}x decoding every frame")
+        py = rows["distribution, the sampler in Python (reference)"]
+        print(f"the kernel's sampler: {py / rows['distribution']:.2f}x the sampler in Python")
         loads = [child("load", [], 1)["load_s"] for _ in range(args.repeat)]
         print(
-            f"loading the compiled framing kernel (once a process, not in the figures above): "
+            f"loading the compiled kernels (once a process, not in the figures above): "
             f"median {median(loads):.2f} s"
         )
 

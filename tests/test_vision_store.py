@@ -276,12 +276,27 @@ def logs(tmp_path_factory):
         return out
 
     out["legacy"] = _rewritten(vision, d / "legacy.log", legacy_late)
+
+    def referee_damage(k, t, mtype, payload):
+        # a match whose referee changes its state often: some referee payloads damaged
+        # (undecodable, or decoded to another state), some sent twice, the copy late
+        if mtype != REFEREE:
+            return [(t, mtype, payload)]
+        b = bytearray(payload)
+        if k % 7 == 0 and b:
+            b[int(rng.integers(len(b)))] ^= 0xFF
+        out = [(t, mtype, bytes(b))]
+        if k % 5 == 0:
+            out.append((t - 3 * 10**6, mtype, payload))
+        return out
+
+    out["referee"] = _rewritten(out["match"], d / "referee.log", referee_damage)
     return out
 
 
 @pytest.mark.parametrize(
     "name", ["sim", "gz", "swap", "match", "2010", "both", "larc", "vision", "misses",
-             "damaged", "clock", "gaps", "legacy"],
+             "damaged", "clock", "gaps", "legacy", "referee"],
 )  # fmt: skip
 @pytest.mark.parametrize(
     "opts",
@@ -332,3 +347,11 @@ def test_a_distribution_reads_with_the_kernel(logs, monkeypatch):
     finally:
         reader.close()
     assert len(made) == 1 and 0 < made[0].decoded <= s.decoded  # (s's: the tracker's too)
+
+
+def test_the_referee_log_has_damaged_referee_messages_and_many_states(logs):
+    # what the referee log is for: referee messages the runtime cannot decode (the
+    # kernel's loop leaves them to the Python loop) among many states in a block
+    (ks, ku), (ps, _) = _read_both(logs["referee"], source="vision")
+    assert ku.get(REFEREE, 0) > 0
+    assert len(ks.states) >= 4 and ks.summary["referee_states"] == ps.summary["referee_states"]
