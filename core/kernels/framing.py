@@ -12,9 +12,17 @@ reads camplan's envelope schema (``resources/ssl_envelope.proto``). The kernel g
 camera id only for the plain case: one detection frame, no geometry, one ``camera_id``
 (field 4, a varint under 2**32), every field well formed. Anything else -- geometry,
 damage, a field twice, groups, long varints -- is :data:`ASK`: the reader decodes that
-envelope with the protobuf runtime, as before. The robots themselves are always decoded
-by the runtime. :func:`frame_reference` is the same in plain Python (and the runtime),
-for the tests.
+envelope with the protobuf runtime, as before. :func:`frame_reference` is the same in
+plain Python (and the runtime), for the tests.
+
+The second part of the module is the cameras' side of sampling for a read that keeps no
+packets (a distribution, ``logs info``): a detection frame's robots read from the wire
+format (:func:`decode_robots`, only where the runtime would read them alike; anything
+else is left to the runtime), the frames pending since the last sample time and their
+resolution (:func:`resolve_pending`, ``_Pending.resolve`` in arrays), the samples
+(:func:`sample_latest`) and the sampler's loop over a block of messages
+(:func:`sample_run`), behind one entry point (:func:`store`). They live here because
+numba's cache does not see a change in a function another module defines.
 """
 
 from __future__ import annotations

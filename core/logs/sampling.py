@@ -17,7 +17,13 @@ Reading is two steps: :func:`sample_log_steps` reads a log into its samples
 (:class:`~camplan.core.logs.samplecache.LogSamples`: the fresh robots of every
 sample time with the game state; what the sample cache keeps), and
 :func:`bin_samples` applies the team, mirroring, running-time and raster options.
-Only the frames a sample needs are decoded (see :class:`_Pending`).
+Only the frames a sample needs are decoded (see :class:`_Pending`). A read that keeps no
+packets (no replay) runs the cameras' side and the loop over plain detection frames,
+referee messages and sample times in the framing kernel
+(:class:`~camplan.core.logs.store.KernelVision`,
+:func:`~camplan.core.kernels.framing.sample_run`), which hands back to the loop here for
+anything else; ``_read(..., kernel=False)`` reads the same in Python, and the tests hold
+the two to the same samples.
 """
 
 from __future__ import annotations
