@@ -437,6 +437,19 @@ def _put_latest(lat_t, lat_xy, lat_ord, c, rid, t, x, y):
 
 
 @njit(**FLAGS)
+def _restore(saved, meta, slots, rep_t, rep_xy, lat_t, lat_xy, lat_ord):
+    """The state :func:`resolve_pending` saved before it changed anything."""
+    n = saved[1].shape[0]
+    meta[:] = saved[0]
+    slots[:n] = saved[1]
+    rep_t[:n] = saved[2]
+    rep_xy[:n] = saved[3]
+    lat_t[:] = saved[4]
+    lat_xy[:] = saved[5]
+    lat_ord[:] = saved[6]
+
+
+@njit(**FLAGS)
 def resolve_pending(meta, slots, order, pf, carry, pre, rep_t, rep_xy, lat_t, lat_xy, lat_ord,
                     und, stale):  # fmt: skip
     """:meth:`camplan.core.logs.frames._Pending.resolve` (not eager, nothing kept) over the
@@ -445,14 +458,12 @@ def resolve_pending(meta, slots, order, pf, carry, pre, rep_t, rep_xy, lat_t, la
     was and the frame to decode with the runtime in ``meta[M_FAIL]``."""
     npf = meta[M_NPF]
     nslots = meta[M_NSLOTS]
+    # (NID, read from an array: a loop bound LLVM does not unroll, which kept compiling
+    # this function slow)
+    nid = lat_t.shape[1]
     # the state a FAIL restores
-    s_meta = meta.copy()
-    s_slots = slots[:nslots].copy()
-    s_rep_t = rep_t[:nslots].copy()
-    s_rep_xy = rep_xy[:nslots].copy()
-    s_lat_t = lat_t.copy()
-    s_lat_xy = lat_xy.copy()
-    s_lat_ord = lat_ord.copy()
+    saved = (meta.copy(), slots[:nslots].copy(), rep_t[:nslots].copy(), rep_xy[:nslots].copy(),
+             lat_t.copy(), lat_xy.copy(), lat_ord.copy())  # fmt: skip
     u8 = np.zeros(4, np.uint8)
     u32 = u8.view(np.uint32)
     f32 = u8.view(np.float32)
@@ -500,14 +511,8 @@ def resolve_pending(meta, slots, order, pf, carry, pre, rep_t, rep_xy, lat_t, la
             st = _frame_robots(f, pf, carry, pre, n_ids[k_new], n_xy[k_new], n_n[k_new], u32, f32)
             j -= 1
             if st == FAIL:
-                meta[:] = s_meta
+                _restore(saved, meta, slots, rep_t, rep_xy, lat_t, lat_xy, lat_ord)
                 meta[M_FAIL] = f
-                slots[:nslots] = s_slots
-                rep_t[:nslots] = s_rep_t
-                rep_xy[:nslots] = s_rep_xy
-                lat_t[:] = s_lat_t
-                lat_xy[:] = s_lat_xy
-                lat_ord[:] = s_lat_ord
                 return FAIL
             meta[M_DECODED] += 1
             if st == BAD:
@@ -540,7 +545,7 @@ def resolve_pending(meta, slots, order, pf, carry, pre, rep_t, rep_xy, lat_t, la
         else:
             w_all[n_work] = False
             for c in range(2):
-                for rid in range(NID):
+                for rid in range(nid):
                     w_need[n_work, c, rid] = False
                     t0 = rep_t[s, c, rid]
                     if t0 < 0 or t0 == ts:
@@ -556,7 +561,13 @@ def resolve_pending(meta, slots, order, pf, carry, pre, rep_t, rep_xy, lat_t, la
             w_j[n_work] = j
             n_work += 1
     # the newest frames in file order: a robot two cameras report takes the later
-    by_seq = np.argsort(n_seq[:k_new], kind="mergesort")
+    by_seq = np.empty(k_new, np.int64)  # (an insertion sort: a few cameras; quick to compile)
+    for q in range(k_new):
+        r = q
+        while r > 0 and n_seq[by_seq[r - 1]] > n_seq[q]:
+            by_seq[r] = by_seq[r - 1]
+            r -= 1
+        by_seq[r] = q
     for q in range(k_new):
         kn = by_seq[q]
         for c in range(2):
@@ -583,7 +594,7 @@ def resolve_pending(meta, slots, order, pf, carry, pre, rep_t, rep_xy, lat_t, la
                 if not need_all:
                     left = False
                     for c in range(2):
-                        for rid in range(NID):
+                        for rid in range(nid):
                             if need[c, rid]:
                                 if _best_of(best, c, rid, k_new, by_seq, n_ids, n_n, n_seq) >= seq:
                                     need[c, rid] = False
@@ -593,14 +604,8 @@ def resolve_pending(meta, slots, order, pf, carry, pre, rep_t, rep_xy, lat_t, la
                         break
                 st = _frame_robots(f, pf, carry, pre, ids, xy, nn, u32, f32)
                 if st == FAIL:
-                    meta[:] = s_meta
+                    _restore(saved, meta, slots, rep_t, rep_xy, lat_t, lat_xy, lat_ord)
                     meta[M_FAIL] = f
-                    slots[:nslots] = s_slots
-                    rep_t[:nslots] = s_rep_t
-                    rep_xy[:nslots] = s_rep_xy
-                    lat_t[:] = s_lat_t
-                    lat_xy[:] = s_lat_xy
-                    lat_ord[:] = s_lat_ord
                     return FAIL
                 meta[M_DECODED] += 1
                 if st == BAD:
@@ -647,6 +652,9 @@ def _best_of(best, c, rid, k_new, by_seq, n_ids, n_n, n_seq):
 
 @njit(**FLAGS)
 def _add_pending(buf, p, size, t, seq, mtype, s, slots, order, pf, carry, meta):
+    """Add the frame ``buf[p:p + size]`` (of camera slot s) to the pending table, its
+    payload copied into the carry buffer (blocks come and go; the carry stays until the
+    next sample time). The caller makes room first."""
     f = meta[M_NPF]
     c0 = meta[M_CARRY]
     carry[c0 : c0 + size] = buf[p : p + size]
@@ -665,13 +673,6 @@ def _add_pending(buf, p, size, t, seq, mtype, s, slots, order, pf, carry, meta):
         slots[s, S_RANK] = r
         order[r] = s
         meta[M_NRANK] = r + 1
-
-
-@njit(**FLAGS)
-def append_frame(buf, p, size, t, seq, mtype, s, slots, order, pf, carry, meta):
-    """Add the frame ``buf[p:p + size]`` (of camera slot s) to the pending table, its
-    payload copied into the carry buffer. The caller makes room first."""
-    _add_pending(buf, p, size, t, seq, mtype, s, slots, order, pf, carry, meta)
 
 
 @njit(**FLAGS)
@@ -845,7 +846,7 @@ def store(op, buf, start, size, ts, offset, cam, mtype, k, m, cam_slot, slots, o
     numba loads a cached function on its first call, at a cost that grows with each entry
     point, so the operations share one. ``op``: OP_RUN (:func:`sample_run` over messages
     k..m-1), OP_APPEND_RUN (:func:`append_run`, frames k..m-1), OP_APPEND_FRAME
-    (:func:`append_frame` of the whole of ``buf``: args = ts, seq, type, slot),
+    (the whole of ``buf`` as a pending frame: args = ts, seq, type, slot),
     OP_RESOLVE (:func:`resolve_pending`), OP_SAMPLE (:func:`sample_latest`: args = t,
     staleness, state id). Returns what the operation returns (0 for a sample)."""
     if op == OP_RUN:
