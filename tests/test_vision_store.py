@@ -4,7 +4,9 @@ robots decoder and its resolution of the pending frames) against the same in Pyt
 runtime reads them, and whole reads giving the same samples, the same frames decoded and
 the same undecodable payloads on clean, damaged and odd logs."""
 
+import os
 from collections import Counter
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,7 +14,14 @@ import pytest
 from camplan.core.kernels import framing as kern
 from camplan.core.logs.frames import _vision_frame
 from camplan.core.logs.options import OccupancyOptions
-from camplan.core.logs.reader import REFEREE, VISION_2010, VISION_2014, LogReader, LogWriter
+from camplan.core.logs.reader import (
+    REFEREE,
+    VISION_2010,
+    VISION_2014,
+    LogError,
+    LogReader,
+    LogWriter,
+)
 from camplan.core.logs.sampling import _read
 from camplan.core.solver import run
 from camplan.resources import ssl_vision_pb2
@@ -355,3 +364,26 @@ def test_the_referee_log_has_damaged_referee_messages_and_many_states(logs):
     (ks, ku), (ps, _) = _read_both(logs["referee"], source="vision")
     assert ku.get(REFEREE, 0) > 0
     assert len(ks.states) >= 4 and ks.summary["referee_states"] == ps.summary["referee_states"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["sim", "both", "referee"])
+def test_mutated_logs_are_read_alike_by_the_kernel_and_python(tmp_path, logs, name):
+    # bit flips, truncations, spliced garbage, bad sizes, types and timestamps, gzip
+    # damage (test_fuzz_logs' mutations) of a log with referee, tracker and geometry, of
+    # one with both vision streams, and of a match with damaged referee messages
+    from tests.test_fuzz_logs import mutate
+
+    base = Path(logs[name]).read_bytes()
+    rng = np.random.default_rng(27)
+    path = tmp_path / "m.log"
+    read = 0
+    for _ in range(int(os.environ.get("CAMPLAN_FUZZ_SCALE", "1")) * 60):
+        path.write_bytes(mutate(base, rng))
+        try:
+            _assert_same(path, source="vision")
+            _assert_same(path, source="auto", rate_hz=30.0)
+        except LogError:
+            continue
+        read += 1
+    assert read > 30
