@@ -437,16 +437,30 @@ def _put_latest(lat_t, lat_xy, lat_ord, c, rid, t, x, y):
 
 
 @njit(**FLAGS)
+def _saved(a, n):
+    """A copy of the first n numbers of ``a`` (C order)."""
+    return a.reshape(-1)[:n].copy()
+
+
+@njit(**FLAGS)
+def _put_back(a, saved):
+    """``a``'s first numbers (C order) as :func:`_saved` copied them. (Plain loops: the
+    slice assignments they replace made :func:`resolve_pending` slow to compile.)"""
+    flat = a.reshape(-1)
+    for i in range(saved.shape[0]):
+        flat[i] = saved[i]
+
+
+@njit(**FLAGS)
 def _restore(saved, meta, slots, rep_t, rep_xy, lat_t, lat_xy, lat_ord):
     """The state :func:`resolve_pending` saved before it changed anything."""
-    n = saved[1].shape[0]
-    meta[:] = saved[0]
-    slots[:n] = saved[1]
-    rep_t[:n] = saved[2]
-    rep_xy[:n] = saved[3]
-    lat_t[:] = saved[4]
-    lat_xy[:] = saved[5]
-    lat_ord[:] = saved[6]
+    _put_back(meta, saved[0])
+    _put_back(slots, saved[1])
+    _put_back(rep_t, saved[2])
+    _put_back(rep_xy, saved[3])
+    _put_back(lat_t, saved[4])
+    _put_back(lat_xy, saved[5])
+    _put_back(lat_ord, saved[6])
 
 
 @njit(**FLAGS)
@@ -462,8 +476,11 @@ def resolve_pending(meta, slots, order, pf, carry, pre, rep_t, rep_xy, lat_t, la
     # this function slow)
     nid = lat_t.shape[1]
     # the state a FAIL restores
-    saved = (meta.copy(), slots[:nslots].copy(), rep_t[:nslots].copy(), rep_xy[:nslots].copy(),
-             lat_t.copy(), lat_xy.copy(), lat_ord.copy())  # fmt: skip
+    per = 2 * lat_t.shape[1]  # (numbers a slot has in rep_t; twice that in rep_xy)
+    saved = (_saved(meta, meta.size), _saved(slots, nslots * slots.shape[1]),
+             _saved(rep_t, nslots * per), _saved(rep_xy, nslots * 2 * per),
+             _saved(lat_t, lat_t.size), _saved(lat_xy, lat_xy.size),
+             _saved(lat_ord, lat_ord.size))  # fmt: skip
     u8 = np.zeros(4, np.uint8)
     u32 = u8.view(np.uint32)
     f32 = u8.view(np.float32)
@@ -657,7 +674,8 @@ def _add_pending(buf, p, size, t, seq, mtype, s, slots, order, pf, carry, meta):
     next sample time). The caller makes room first."""
     f = meta[M_NPF]
     c0 = meta[M_CARRY]
-    carry[c0 : c0 + size] = buf[p : p + size]
+    for q in range(size):  # (a loop, not a slice assignment: quicker to compile)
+        carry[c0 + q] = buf[p + q]
     pf[f, P_SLOT] = s
     pf[f, P_KIND] = WIRE
     pf[f, P_START] = c0
