@@ -300,12 +300,25 @@ def logs(tmp_path_factory):
         return out
 
     out["referee"] = _rewritten(out["match"], d / "referee.log", referee_damage)
+
+    reader = LogReader(vision)
+    try:
+        last = max(t for t, *_ in reader.frames())
+    finally:
+        reader.close()
+
+    def clock_end(k, t, mtype, payload):
+        # the clock jumps to the end of int64 (the last message at 2**63 - 1): the next
+        # sample time passes 2**63, which the kernel's int64 cannot hold
+        return [(t - last + (2**63 - 1) if k >= 300 else t, mtype, payload)]
+
+    out["clock end"] = _rewritten(vision, d / "clock_end.log", clock_end)
     return out
 
 
 @pytest.mark.parametrize(
     "name", ["sim", "gz", "swap", "match", "2010", "both", "larc", "vision", "misses",
-             "damaged", "clock", "gaps", "legacy", "referee"],
+             "damaged", "clock", "gaps", "legacy", "referee", "clock end"],
 )  # fmt: skip
 @pytest.mark.parametrize(
     "opts",

@@ -761,6 +761,10 @@ L_BACKS, L_MAXBACK = 12, 13
 LOOP = 16
 #: The referee's message type (ssl-go-tools numbering).
 REFEREE_TYPE = 3
+#: The loop takes messages stamped up to this (2**62 ns: the year 2116 on the Unix clock);
+#: later ones go to the Python loop, whose integers do not overflow when the next sample
+#: time passes 2**63 (a damaged or odd log's clock can end there).
+LATEST_T = 1 << 62
 
 
 @njit(**FLAGS)
@@ -788,8 +792,8 @@ def sample_run(buf, start, size, ts, offset, cam, mtype, k, m, cam_slot, slots, 
     while i < m:
         c = cam[i]
         t = ts[i]
-        if prev - t > loop[L_MAXBACK] or t - prev > loop[L_MAXJUMP]:
-            break  # a jump of the clock
+        if prev - t > loop[L_MAXBACK] or t - prev > loop[L_MAXJUMP] or t > LATEST_T:
+            break  # a jump of the clock, or a time near the end of int64
         s = np.int64(-1)
         legacy = False
         if c < 0:

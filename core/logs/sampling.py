@@ -351,6 +351,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
             L_PERIOD,
             L_SNAP,
             L_STALE,
+            LATEST_T,
             LOOP,
         )
 
@@ -392,6 +393,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
                 and (cam >= 0 or (block.arrays is not None and ref_at[k] >= 0))
                 and first_t is not None
                 and not und.run
+                and next_t <= LATEST_T  # (and so is prev: the kernel's numbers are int64)
             ):
                 if len(states) != known_states:  # states the loop below gave ids since
                     known_states = len(states)
