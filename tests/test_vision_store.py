@@ -313,12 +313,25 @@ def logs(tmp_path_factory):
         return [(t - last + (2**63 - 1) if k >= 300 else t, mtype, payload)]
 
     out["clock end"] = _rewritten(vision, d / "clock_end.log", clock_end)
+
+    def cameras(k, t, mtype, payload):
+        # every other detection frame from a camera of its own, as damage can name them
+        # (thousands of cameras: the kernel's tables grow, and a resolution saves only
+        # the cameras it changes)
+        if mtype == VISION_2014:
+            pkt = ssl_vision_pb2.SSL_WrapperPacket.FromString(payload)
+            if pkt.HasField("detection") and k % 2 == 0:
+                pkt.detection.camera_id = 100 + k
+            payload = pkt.SerializeToString()
+        return [(t, mtype, payload)]
+
+    out["cameras"] = _rewritten(vision, d / "cameras.log", cameras)
     return out
 
 
 @pytest.mark.parametrize(
     "name", ["sim", "gz", "swap", "match", "2010", "both", "larc", "vision", "misses",
-             "damaged", "clock", "gaps", "legacy", "referee", "clock end"],
+             "damaged", "clock", "gaps", "legacy", "referee", "clock end", "cameras"],
 )  # fmt: skip
 @pytest.mark.parametrize(
     "opts",

@@ -437,30 +437,40 @@ def _put_latest(lat_t, lat_xy, lat_ord, c, rid, t, x, y):
 
 
 @njit(**FLAGS)
-def _saved(a, n):
-    """A copy of the first n numbers of ``a`` (C order)."""
-    return a.reshape(-1)[:n].copy()
+def _rows_saved(a, rows, n):
+    """A copy of rows ``rows[:n]`` of ``a`` (C order), one row a line."""
+    size = a.size // a.shape[0]
+    flat = a.reshape((a.shape[0], size))
+    out = np.empty((n, size), a.dtype)
+    for q in range(n):
+        for i in range(size):
+            out[q, i] = flat[rows[q], i]
+    return out
 
 
 @njit(**FLAGS)
-def _put_back(a, saved):
-    """``a``'s first numbers (C order) as :func:`_saved` copied them. (Plain loops: the
-    slice assignments they replace made :func:`resolve_pending` slow to compile.)"""
-    flat = a.reshape(-1)
-    for i in range(saved.shape[0]):
-        flat[i] = saved[i]
+def _rows_put_back(a, rows, saved):
+    """Rows ``rows`` of ``a`` as :func:`_rows_saved` copied them. (Plain loops: numba's
+    slice assignments made :func:`resolve_pending` slow to compile.)"""
+    size = saved.shape[1]
+    flat = a.reshape((a.shape[0], size))
+    for q in range(saved.shape[0]):
+        for i in range(size):
+            flat[rows[q], i] = saved[q, i]
 
 
 @njit(**FLAGS)
-def _restore(saved, meta, slots, rep_t, rep_xy, lat_t, lat_xy, lat_ord):
-    """The state :func:`resolve_pending` saved before it changed anything."""
-    _put_back(meta, saved[0])
-    _put_back(slots, saved[1])
-    _put_back(rep_t, saved[2])
-    _put_back(rep_xy, saved[3])
-    _put_back(lat_t, saved[4])
-    _put_back(lat_xy, saved[5])
-    _put_back(lat_ord, saved[6])
+def _restore(saved, rows, meta, slots, rep_t, rep_xy, lat_t, lat_xy, lat_ord):
+    """The state :func:`resolve_pending` saved before it changed anything: the meta
+    vector, the rows of the cameras with pending frames, the latest reports."""
+    one = np.zeros(1, np.int64)
+    _rows_put_back(meta.reshape((1, meta.size)), one, saved[0])
+    _rows_put_back(slots, rows, saved[1])
+    _rows_put_back(rep_t, rows, saved[2])
+    _rows_put_back(rep_xy, rows, saved[3])
+    _rows_put_back(lat_t.reshape((1, lat_t.size)), one, saved[4])
+    _rows_put_back(lat_xy.reshape((1, lat_xy.size)), one, saved[5])
+    _rows_put_back(lat_ord.reshape((1, lat_ord.size)), one, saved[6])
 
 
 @njit(**FLAGS)
@@ -475,12 +485,6 @@ def resolve_pending(meta, slots, order, pf, carry, pre, rep_t, rep_xy, lat_t, la
     # (NID, read from an array: a loop bound LLVM does not unroll, which kept compiling
     # this function slow)
     nid = lat_t.shape[1]
-    # the state a FAIL restores
-    per = 2 * lat_t.shape[1]  # (numbers a slot has in rep_t; twice that in rep_xy)
-    saved = (_saved(meta, meta.size), _saved(slots, nslots * slots.shape[1]),
-             _saved(rep_t, nslots * per), _saved(rep_xy, nslots * 2 * per),
-             _saved(lat_t, lat_t.size), _saved(lat_xy, lat_xy.size),
-             _saved(lat_ord, lat_ord.size))  # fmt: skip
     u8 = np.zeros(4, np.uint8)
     u32 = u8.view(np.uint32)
     f32 = u8.view(np.float32)
@@ -499,6 +503,20 @@ def resolve_pending(meta, slots, order, pf, carry, pre, rep_t, rep_xy, lat_t, la
         s = pf[f, P_SLOT]
         members[fill[s]] = f
         fill[s] += 1
+    # the state a FAIL restores: only the cameras with pending frames change (however many
+    # cameras a damaged log names)
+    rows = np.empty(npf, np.int64)
+    n_rows = 0
+    for s in range(nslots):
+        if cnt[s]:
+            rows[n_rows] = s
+            n_rows += 1
+    one = np.zeros(1, np.int64)
+    saved = (_rows_saved(meta.reshape((1, meta.size)), one, 1), _rows_saved(slots, rows, n_rows),
+             _rows_saved(rep_t, rows, n_rows), _rows_saved(rep_xy, rows, n_rows),
+             _rows_saved(lat_t.reshape((1, lat_t.size)), one, 1),
+             _rows_saved(lat_xy.reshape((1, lat_xy.size)), one, 1),
+             _rows_saved(lat_ord.reshape((1, lat_ord.size)), one, 1))  # fmt: skip
     nrank = meta[M_NRANK]
     # the newest frame of every camera: its robots, seq and ts
     n_ids = np.empty((nrank, 2, NID), np.int64)
@@ -528,7 +546,7 @@ def resolve_pending(meta, slots, order, pf, carry, pre, rep_t, rep_xy, lat_t, la
             st = _frame_robots(f, pf, carry, pre, n_ids[k_new], n_xy[k_new], n_n[k_new], u32, f32)
             j -= 1
             if st == FAIL:
-                _restore(saved, meta, slots, rep_t, rep_xy, lat_t, lat_xy, lat_ord)
+                _restore(saved, rows, meta, slots, rep_t, rep_xy, lat_t, lat_xy, lat_ord)
                 meta[M_FAIL] = f
                 return FAIL
             meta[M_DECODED] += 1
@@ -621,7 +639,7 @@ def resolve_pending(meta, slots, order, pf, carry, pre, rep_t, rep_xy, lat_t, la
                         break
                 st = _frame_robots(f, pf, carry, pre, ids, xy, nn, u32, f32)
                 if st == FAIL:
-                    _restore(saved, meta, slots, rep_t, rep_xy, lat_t, lat_xy, lat_ord)
+                    _restore(saved, rows, meta, slots, rep_t, rep_xy, lat_t, lat_xy, lat_ord)
                     meta[M_FAIL] = f
                     return FAIL
                 meta[M_DECODED] += 1
