@@ -315,7 +315,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
     def current_state():
         nonlocal state_id
         if state_id is None:
-            key = (state.seen, state.running(), *state.names, state.blue_positive)
+            key = state.key()
             state_id = states.setdefault(key, len(states))
         return state_id
 
