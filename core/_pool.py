@@ -23,6 +23,17 @@ _EXITING = threading.Event()
 _hooked = False
 
 
+def serial_blas() -> None:
+    """One BLAS thread for numpy, unless the user's environment names a number: call it
+    before numpy is imported (the command line does, first thing).
+
+    camplan's matrix products are small (3 x 3 rotations, a raster's resampling), and
+    OpenBLAS's threads, started at numpy's import, cost about 0.1 s of processor time each
+    process and compete with the work on a busy machine. Worker processes inherit it.
+    """
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
 def executor(n: int, prefix: str):
     """A thread pool of ``n`` threads named ``prefix_i``. At the program's end, before the
     interpreter waits for the pool's threads, :func:`exiting` turns true, so that work a

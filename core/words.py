@@ -12,16 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from camplan.core.records import (
-    CompassPass,
-    DescentStage,
-    GridSearched,
-    Ranked,
-    Searching,
-    SearchStage,
-)
-
-if TYPE_CHECKING:  # the command line's start-up does not load the kernels for words
+if TYPE_CHECKING:  # the command line's start-up loads neither the kernels nor the records
+    from camplan.core.records import SearchStage
     from camplan.core.solver.records import Progress
     from camplan.core.vision.views import HoleRegion, ViewReport
 
@@ -193,6 +185,8 @@ def _area_words(area) -> str:
 def search_note(st: SearchStage) -> tuple[float | None, str]:
     """What the window says of one stage of the search on the replay: (the progress bar's
     fraction, or None where the stage gives none; the note)."""
+    from camplan.core.records import Searching
+
     if isinstance(st, Searching):
         how = "compass search" if st.method == "compass" else "smoothed descent"
         on = " on them mirrored" if st.mirrored else ""
@@ -204,6 +198,8 @@ def search_note(st: SearchStage) -> tuple[float | None, str]:
 
 
 def _stage_note(st: SearchStage) -> tuple[float | None, str]:
+    from camplan.core.records import CompassPass, DescentStage, GridSearched, Ranked
+
     if isinstance(st, Ranked):
         return 0.0, (
             f"Ranked {st.words}: the best loses {100 * st.lost_share:.2f} % of samples. "
@@ -233,6 +229,8 @@ def _stage_note(st: SearchStage) -> tuple[float | None, str]:
 def search_line(st: SearchStage, mirror: bool = False) -> str:
     """The command line's line for one stage of the search on the replay (on stderr);
     ``mirror``: the search after the ranking is on the mirrored samples."""
+    from camplan.core.records import CompassPass, DescentStage, GridSearched, Ranked, Searching
+
     if isinstance(st, Ranked):
         line = f"replay: {st.words} ranked, the best loses {100 * st.lost_share:.2f} %"
         if mirror:

@@ -357,3 +357,99 @@ def test_a_log_read_before_is_not_hashed_again_while_it_is_unchanged(tmp_path, g
     for junk in (b"[1, 2]", b"{", b'{"file": 1}', b"\xff" * 10):
         memo.write_bytes(junk)
         assert cache.known_sha256(log) is None
+
+
+def _binned_by_hand(samples, raster, opts):
+    """The counts and the counted / outside totals of :func:`bin_samples`, point by point
+    from its docstring's rules (the reference for its arrays)."""
+    counts = np.zeros(raster.shape)
+    counted = outside = 0
+    referee = any(s[0] for s in samples.states)
+    team = opts.team
+    k = 0
+    for g in range(samples.group_state.size):
+        seen, running, yellow, blue, blue_right = samples.states[samples.group_state[g]]
+        colour, n = int(samples.group_colour[g]), int(samples.group_n[g])
+        points, k = samples.xy[k : k + n], k + n
+        if seen and opts.running_only and not running:
+            continue
+        tc = {"yellow": 0, "blue": 1, "all": -1}.get(
+            team.lower(), 0 if yellow == team else 1 if blue == team else -1
+        )
+        if tc >= 0 and colour != tc or tc < 0 and team.lower() != "all":
+            continue
+        flip = opts.mirror and blue_right is not None and bool(blue_right) == (colour == 1)
+        for x, y in points:
+            if not (np.isfinite(x) and np.isfinite(y)):
+                outside += seen or not referee
+                continue
+            if flip:
+                x, y = -x, -y
+            i = int(np.floor((x - raster.x[0]) * (1.0 / raster.step) + 0.5))
+            j = int(np.floor((y - raster.y[0]) * (1.0 / raster.step) + 0.5))
+            inside = 0 <= i < raster.nx and 0 <= j < raster.ny
+            if seen or not referee:
+                counted += inside
+                outside += not inside
+                if inside:
+                    counts[i, j] += 1
+    return counts, counted, outside
+
+
+@pytest.mark.parametrize(
+    "opts",
+    [
+        OccupancyOptions(source="vision"),
+        OccupancyOptions(source="vision", team="blue", mirror=True),
+        OccupancyOptions(source="vision", team="Beta", mirror=True, running_only=False),
+        OccupancyOptions(source="vision", team="yellow", running_only=False),
+    ],
+)
+@pytest.mark.parametrize("referee", [True, False])
+def test_binning_equals_the_samples_counted_one_by_one(game, opts, referee):
+    """More groups than one chunk of the binning, points outside the raster, on its edges,
+    NaN and inf, every kind of game state: the counts and the totals are those counted
+    point by point."""
+    import dataclasses
+
+    from camplan.core.logs.binning import bin_samples
+
+    base = run(sample_log_steps(game["swap"], OccupancyOptions(source="vision")))
+    raster = Scenario.from_preset("ssl-div-b").raster
+    rng = np.random.default_rng(7)
+    states = [
+        [seen, running, yellow, blue, side]
+        for seen in (True, False)
+        if seen or not referee  # fmt: skip
+        for running in (True, False)
+        for yellow, blue in (("Alpha", "Beta"), ("Beta", "Alpha"), (None, None))
+        for side in (True, False, None)
+    ]
+    if not referee:  # a log without referee messages: no state is seen
+        states = [[False, False, None, None, None]]
+    groups = 20_000  # more than one chunk (16 384 groups)
+    gn = rng.integers(1, 5, groups)
+    xy = rng.uniform(-1.3, 1.3, (int(gn.sum()), 2)) * [raster.x[-1], raster.y[-1]]
+    edges = rng.random(len(xy)) < 0.05  # on the raster's outer edges and cell borders
+    xy[edges, 0] = raster.x[0] + raster.step * (rng.integers(-2, raster.nx + 2, edges.sum()) - 0.5)
+    bad = rng.choice(len(xy), 300, replace=False)
+    xy[bad[:100], 0] = np.nan
+    xy[bad[100:200], 1] = np.inf
+    xy[bad[200:], 0] = -np.inf
+    samples = dataclasses.replace(
+        base,
+        states=states,
+        group_state=rng.integers(0, len(states), groups),
+        group_colour=rng.integers(0, 2, groups),
+        group_n=gn,
+        xy=xy,
+        summary={**base.summary, "referee": referee},
+    )
+    assert samples.check() is None
+    occ = bin_samples(samples, raster, opts)
+    counts, counted, outside = _binned_by_hand(samples, raster, opts)
+    if referee or opts.team != "Beta":  # without referee messages no team has a name
+        assert counted > 1000 and outside > 100
+    np.testing.assert_array_equal(occ.counts, counts)
+    assert occ.summary.samples.get("counted", 0) == counted
+    assert occ.summary.samples.get("outside the raster area", 0) == outside

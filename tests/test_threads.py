@@ -163,3 +163,38 @@ def test_a_program_that_drops_a_running_solve_still_ends(tmp_path):
                        env=env, timeout=300)  # fmt: skip
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip() in {"0", "1"}
+
+
+_ENTRIES = {
+    "camplan": "from camplan.gui.launch import main\nmain(['--version'])",
+    "python -m camplan.core.cli": (
+        "import runpy\nsys.argv = ['camplan', '--version']\n"
+        "runpy.run_module('camplan.core.cli', run_name='__main__')"
+    ),
+}
+
+
+@pytest.mark.parametrize("entry", sorted(_ENTRIES))
+@pytest.mark.parametrize("user", [None, "2"])
+def test_the_commands_run_numpy_on_one_blas_thread_unless_told(entry, user):
+    """OpenBLAS's threads would start at numpy's import, in every process of a command,
+    and compete with the work on a busy machine; a number the user set stands."""
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if user:
+        env["OPENBLAS_NUM_THREADS"] = user
+    code = (
+        "import os, sys\ntry:\n"
+        + "".join("    " + line + "\n" for line in _ENTRIES[entry].splitlines())
+        + "except SystemExit:\n    pass\n"
+        "assert 'numpy' in sys.modules  # the command loaded it\n"
+        "print(os.environ.get('OPENBLAS_NUM_THREADS'), len(os.listdir('/proc/self/task')))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True, timeout=120).stdout.split()  # fmt: skip
+    assert out[0] == "camplan"  # the command ran
+    assert out[-2] == (user or "1")
+    if not user:
+        assert out[-1] == "1"  # the main thread alone: no BLAS thread started

@@ -15,15 +15,19 @@ import os
 import sys
 import warnings
 
-from camplan.core._io import (
+from camplan.core._pool import serial_blas
+
+serial_blas()  # before numpy is imported (``python -m camplan.core.cli`` comes here first)
+
+from camplan.core._io import (  # noqa: E402
     OutputError,
     Terminated,
     interrupts_deferred,
     terminate_as_interrupt,
 )
-from camplan.core.cli.args import EXIT_BAD_INPUT, UsageError, check_outputs, parse_counts
-from camplan.core.cli.parser import build_parser
-from camplan.core.errors import CamplanError
+from camplan.core.cli.args import EXIT_BAD_INPUT, UsageError, check_outputs, parse_counts  # noqa: E402
+from camplan.core.cli.parser import build_parser  # noqa: E402
+from camplan.core.errors import CamplanError  # noqa: E402
 
 __all__ = ["EXIT_BAD_INPUT", "UsageError", "build_parser", "main", "parse_counts"]
 

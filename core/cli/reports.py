@@ -7,7 +7,6 @@ import math
 import time
 from typing import TYPE_CHECKING
 
-from camplan.core.logs.reader import TYPE_NAMES
 from camplan.core.words import coverage_lines, mm, plural, solve_progress
 
 if TYPE_CHECKING:  # (not imported at start-up: see cli/__init__.py)
@@ -190,6 +189,8 @@ def distribution_text(doc: dict, inputs: int) -> str:
 
 def logs_text(doc: dict) -> str:
     """What `camplan logs info` prints: per log its size, duration, messages, teams, damage."""
+    from camplan.core.logs.reader import TYPE_NAMES  # protobuf: only for commands on logs
+
     lines = []
     for s in doc["files"]:
         kind = "gzip" if s["compressed"] else "uncompressed"

@@ -114,26 +114,30 @@ def bin_samples(samples: LogSamples, raster: Raster | None, opts: OccupancyOptio
         counts: np.ndarray | None = None
     else:
         # every point takes its group's decision; in chunks of groups, so that memory
-        # stays bounded however long the log
+        # stays bounded however long the log. A point that is not finite fails the
+        # raster's bounds (NaN and inf compare false), as one outside it does.
         inside_g = np.zeros(gs.size, dtype=np.int64)
         total = np.zeros(raster.nx * raster.ny, dtype=np.int64)
-        referee = bool(seen.any())
+        # a point inside the raster is drawn when its group has a game state, or when
+        # the log has no referee messages at all
+        drawn = g_seen | (not bool(seen.any()))
         starts = np.concatenate([[0], np.cumsum(gn, dtype=np.int64)])
+        x0, y0, inv = raster.x[0], raster.y[0], 1.0 / raster.step
         chunk = 1 << 14  # groups (about 200 000 points)
         for g0 in range(0, gs.size, chunk):
             g1 = min(gs.size, g0 + chunk)
-            pg = np.repeat(np.arange(g0, g1), gn[g0:g1])
+            n = gn[g0:g1]
             xy = samples.xy[starts[g0] : starts[g1]]
-            take = binned[pg]
-            xy, gi = xy[take], pg[take]
-            fin = np.isfinite(xy).all(axis=1)
-            xy, gi = xy[fin], gi[fin]
-            xy = np.where(flip[gi][:, None], -xy, xy)
-            i = np.floor((xy[:, 0] - raster.x[0]) * (1.0 / raster.step) + 0.5)
-            j = np.floor((xy[:, 1] - raster.y[0]) * (1.0 / raster.step) + 0.5)
-            ok = (i >= 0) & (i < raster.nx) & (j >= 0) & (j < raster.ny)
-            inside_g += np.bincount(gi[ok], minlength=gs.size)
-            keep = ok & (g_seen[gi] | (not referee))
+            x, y = xy[:, 0], xy[:, 1]
+            if flip[g0:g1].any():
+                f = np.repeat(flip[g0:g1], n)
+                x, y = np.where(f, -x, x), np.where(f, -y, y)
+            i = np.floor((x - x0) * inv + 0.5)
+            j = np.floor((y - y0) * inv + 0.5)
+            ok = np.repeat(binned[g0:g1], n) & (i >= 0) & (i < raster.nx)
+            ok &= (j >= 0) & (j < raster.ny)
+            inside_g[g0:g1] = np.add.reduceat(ok, starts[g0:g1] - starts[g0], dtype=np.int64)
+            keep = ok & np.repeat(drawn[g0:g1], n)
             flat = i[keep].astype(np.int64) * raster.ny + j[keep].astype(np.int64)
             total += np.bincount(flat, minlength=raster.nx * raster.ny)
         counts = total.astype(np.float64).reshape(raster.shape)
