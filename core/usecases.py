@@ -468,13 +468,23 @@ class Replayed:
     venue_cameras: np.ndarray | None = None  # (N, 3) the venue's cameras, when replayed
     venue_optics: list | None = None  # their views (Optic), as calibrated
     venue_notes: list = field(default_factory=list)  # cameras left out, image sizes guessed
+    #: per row, its cameras scored (:class:`Layout`: coverage and the objective minimised),
+    #: so that a layout that leaves part of the field unseen is not reported as fine
+    scored: list = field(default_factory=list)
 
     def to_dict(self) -> dict:
-        """The replay report (``camplan replay --json``)."""
+        """The replay report (``camplan replay --json``): per layout its replay, its
+        objective (E''', with the hole penalty, and what a solve minimises) and its
+        coverage (as in a layout file, without the list of holes)."""
         layouts = []
-        for _name, r, value in self.rows:
+        for i, (_name, r, value) in enumerate(self.rows):
             d = r.to_dict()
             d["objective"] = {"name": "E'''", "value": value, "unit": "mm"}
+            if i < len(self.scored):
+                lay = self.scored[i]
+                d["objective"]["with_hole_penalty"] = lay.report.objective
+                d["objective"]["minimised"] = lay.headline.to_dict()
+                d["coverage"] = lay.report.coverage_dict(max_holes=0)
             layouts.append(d)
         data = self.data
         return {
@@ -518,7 +528,9 @@ def replay_steps(
         field=sc.field,
     )
     kw = {"shape": shape, "dropout_s": dropout_s}
-    rows = [(name, replay(plan, data, name=name, **kw), score(plan).value) for name, plan in plans]
+    scored = [score(plan) for _name, plan in plans]
+    rows = [(name, replay(plan, data, name=name, **kw), s.value) for (name, plan), s in
+            zip(plans, scored)]  # fmt: skip
     missing = False
     vcams = voptics = None
     notes: list = []
@@ -530,10 +542,11 @@ def replay_steps(
             vplan = Plan(sc, found.positions, ids=found.ids, optics=tuple(found.optics))
             vcams, voptics = vplan.cameras, list(vplan.optics)
             name = f"venue cameras of {logs[0]}"
-            rows.append((name, replay(vplan, data, name=name, **kw), score(vplan).value))
+            scored.append(score(vplan))
+            rows.append((name, replay(vplan, data, name=name, **kw), scored[-1].value))
         else:
             missing = True
-    return Replayed(data, rows, missing, vcams, voptics, notes)
+    return Replayed(data, rows, missing, vcams, voptics, notes, scored)
 
 
 # -- the replay as the objective ----------------------------------------------------------------

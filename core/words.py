@@ -65,6 +65,13 @@ class Headline:
         return f"coverage {100 * self.share:.1f} % of {self.area} (k = {self.k}, {state})"
 
     @property
+    def coverage_brief(self) -> str:
+        """'100.0 % met (k = 1)', '92.3 % NOT MET (k = 2)', or 'no lens' (a table's cell)."""
+        if not self.lensed:
+            return "no lens"
+        return f"{100 * self.share:.1f} % {'met' if self.met else 'NOT MET'} (k = {self.k})"
+
+    @property
     def seen_words(self) -> str:
         """'seen by at least 1 camera (100 mm inside its view)'."""
         inside = f", {self.margin:g} mm inside its view" if self.margin > 0 else ""
@@ -89,8 +96,7 @@ class Headline:
         line = f"Objective {mm(self.objective)}   E''' {mm(self.value)}   "
         if not self.lensed:
             return line + "every camera sees the whole field (no lens)"
-        state = "met" if self.met else "NOT MET"
-        return line + f"Coverage {100 * self.share:.1f} % {state} (k = {self.k})"
+        return line + f"Coverage {self.coverage_brief}"
 
     def lines(self) -> list[str]:
         """The command line's and the sheet's lines."""

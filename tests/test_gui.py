@@ -424,6 +424,38 @@ def test_replay_panel(qtbot, tmp_path, win):
     assert win.replay_panel.table.rowCount() == 2
     assert "%" in win.replay_panel.table.item(0, 1).text()
     assert win.layer.currentIndex() == 4 and win.layers.loss_map is not None
+    # the last column says each layout's coverage, in the core's words for the same plan
+    core = run(usecases.replay_steps([("this layout", win.doc.plan)], [log], venue=True))
+    col = len(win.replay_panel.COLS) - 1
+    assert win.replay_panel.COLS[col] == "coverage"
+    for i in range(2):
+        h = core.scored[i].headline
+        assert win.replay_panel.table.item(i, col).text() == h.coverage_brief
+        assert win.replay_panel.table.item(i, col).toolTip() == h.lines()[1]
+    assert win.replay_panel.table.item(0, col).text() == "no lens"
+    # with a lens and an overlap of 5 cameras that leave part of the field short, the row
+    # says so (in red, the holes in its tooltip), as the core scores the plan after the edits
+    win.mount.lens.setCurrentText("1/1.8in-1280x1024-f4")
+    win.mount._apply_lens()
+    win.mount.k.setValue(5)
+    assert win.doc.plan.coverage_k == 5
+    run_job(qtbot, win, win.jobs.start_replay)
+    want = usecases.score(win.doc.plan).headline
+    assert want.lensed and not want.met
+    cell = win.replay_panel.table.item(0, col)
+    assert cell.text() == want.coverage_brief == f"{100 * want.share:.1f} % NOT MET (k = 5)"
+    assert cell.toolTip() == want.lines()[1] and cell.toolTip().startswith("COVERAGE NOT MET")
+    assert cell.foreground().color().red() > 150
+    again = run(usecases.replay_steps([("this layout", win.doc.plan)], [log]))
+    assert win.replay_panel.results[0][1] == pytest.approx(again.rows[0][2])
+    # the overlap undone: coverage is met again, and the next replay says so
+    win.doc.undo_stack.undo()
+    assert win.doc.plan.coverage_k == 1
+    run_job(qtbot, win, win.jobs.start_replay)
+    met = usecases.score(win.doc.plan).headline
+    cell = win.replay_panel.table.item(0, col)
+    assert met.met and cell.text() == met.coverage_brief == "100.0 % met (k = 1)"
+    assert cell.toolTip().startswith("coverage met: ") and cell.foreground().color().red() < 150
 
 
 # -- issue 10: the window solves exactly the plan it shows ---------------------------------------

@@ -153,6 +153,44 @@ def test_replay_cli_json(tmp_path, sim):
     assert code == 2 and "no such file" in err
 
 
+def test_a_replayed_layout_that_leaves_the_field_unseen_says_so(tmp_path, sim):
+    """A layout's replay row carries its coverage and the objective a solve minimises,
+    as `camplan evaluate` scores the same layout; coverage not met is said under the row,
+    met coverage and lensless layouts add nothing."""
+    short, full = tmp_path / "short.json", tmp_path / "full.json"
+    lens = ["--height", "3000", "--camera", "1/3in-780x580-f3.5"]
+    code, _, err = cli("optimize", "--cameras", "1", "--fix", "0,0", *lens, "--out", str(short),
+                       "--quiet")  # fmt: skip
+    assert code == 0, err
+    code, _, err = cli("optimize", "--cameras", "1", "--fix", "0,0", "--out", str(full), "--quiet")
+    assert code == 0, err
+    code, out, err = cli("replay", str(short), str(full), "--log", str(sim), "--json", "--quiet")
+    assert code == 0, err
+    rows = json.loads(out)["layouts"]
+    code, ev, err = cli("evaluate", str(short), "--json", "--quiet")
+    assert code == 0, err
+    scored = json.loads(ev)
+    cov = rows[0]["coverage"]
+    assert cov["met"] is False and 0 < cov["share"] < 1 and cov["hole_count"] > 0
+    assert cov["holes"] == [] and cov["holes_listed"] == 0  # the holes' list stays in files
+    for key in ("k", "share", "hole_count", "region_count", "required_area"):
+        assert cov[key] == scored["coverage"][key], key
+    assert cov["regions"] == scored["coverage"]["regions"]
+    obj = rows[0]["objective"]
+    assert obj["value"] == pytest.approx(scored["objective"]["value"])
+    assert obj["with_hole_penalty"] == pytest.approx(scored["objective"]["with_hole_penalty"])
+    assert obj["minimised"] == scored["objective"]["minimised"]
+    assert obj["minimised"]["value"] > 100 * obj["value"]  # the holes are priced
+    assert rows[1]["coverage"]["met"] is True
+    code, text, err = cli("replay", str(short), str(full), "--log", str(sim), "--quiet")
+    assert code == 0, err
+    lines = text.splitlines()
+    at = [i for i, ln in enumerate(lines) if ln.startswith(f"{short}: ball lost")]
+    assert at and lines[at[0] + 1].startswith("  COVERAGE NOT MET: ")
+    assert f"{100 * cov['share']:.1f} % of the playing area" in lines[at[0] + 1]
+    assert text.count("NOT MET") == 1  # the lensless layout's row adds nothing
+
+
 def test_second_objective_ranks_and_polishes(sim):
     sc = Scenario.from_preset("f180-2006", grid_step=100)
     data = run(replay_steps([sim]))

@@ -651,7 +651,8 @@ def cmd_replay(args, out, err) -> int:
 
         atomic_write_files([(args.png, _picture_png(args, err, replay_picture(
             plan, result, list(args.log), cams, optics)))])  # fmt: skip
-    out.write(strict_json(doc) + "\n" if args.json else replay_text(doc))
+    headlines = [s.headline for s in replayed.scored]
+    out.write(strict_json(doc) + "\n" if args.json else replay_text(doc, headlines))
     return 0
 
 

@@ -111,26 +111,32 @@ class ProgressPrinter:
             self.quiet = True
 
 
-def replay_text(doc: dict) -> str:
-    """The replay report: sample times, then per layout the lost share and sightings."""
+def replay_text(doc: dict, headlines: list | None = None) -> str:
+    """The replay report: sample times, then per layout the lost share and sightings;
+    ``headlines`` (per layout, its :class:`~camplan.core.words.Headline`): coverage that is
+    not met is said under the layout's line, in the words of a solve's report."""
     lines = [
         f"{doc['samples']} sample times ({_period(doc['period_s'])}) from "
         f"{plural(len(doc['logs']), 'log')}; {doc['counted_samples']} counted "
         f"({'all time (--all-time)' if doc.get('all_time') else 'running time'}, the "
         "ball's position known, not inside a robot)"
     ]
-    for d in doc["layouts"]:
+    for i, d in enumerate(doc["layouts"]):
+        h = headlines[i] if headlines and i < len(headlines) else None
+        unseen = [f"  {h.lines()[1]}"] if h is not None and h.lensed and not h.met else []
         if d["lost_share"] is None:  # nothing counted: no share, and why
             lines.append(
                 f"{d['name']}: no lost share: no sample counted ({d['not_counted_because']}); "
                 f"E''' {d['objective']['value']:.4f} mm"
             )
+            lines.extend(unseen)
             continue
         lines.append(
             f"{d['name']}: ball lost {100 * d['lost_share']:.2f} % of the time, "
             f"{plural(d['lost_intervals'], 'interval')}, longest {d['longest_lost_s']:.2f} s; "
             f"E''' {d['objective']['value']:.4f} mm"
         )
+        lines.extend(unseen)
         if "dropouts" in d:
             lines.append(
                 f"  dropouts (lost {d['dropout_s']:g} s or longer): {d['dropouts']}, "

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from PySide6.QtCore import Signal
+from PySide6.QtGui import QColor
 from PySide6.QtWidgets import (
     QCheckBox,
     QComboBox,
@@ -27,7 +28,7 @@ class ReplayPanel(QWidget):
     sigOptimise = Signal()
 
     COLS = ["layout", "ball lost", "intervals", "longest", "dropouts / min", "ball in a robot",
-            "E''' (mm)", "sightings per camera"]  # fmt: skip
+            "E''' (mm)", "sightings per camera", "coverage"]  # fmt: skip
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -100,12 +101,14 @@ class ReplayPanel(QWidget):
         self.cancel.clicked.connect(self.sigCancel)
         self.results = []
 
-    def show_results(self, results: list) -> None:
-        """``results``: (ReplayResult, E''') per layout."""
+    def show_results(self, results: list, headlines: list | None = None) -> None:
+        """``results``: (ReplayResult, E''') per layout; ``headlines``: per layout its
+        :class:`~camplan.core.words.Headline`, whose coverage the last column says."""
         self.results = results
         self.note.setText("")
         self.table.setRowCount(len(results))
         for i, (r, e) in enumerate(results):
+            h = headlines[i] if headlines and i < len(headlines) else None
             shares = ", ".join(
                 f"{c['id']}: {100 * c['share']:.0f} %" for c in r.to_dict()["cameras"]
             )
@@ -120,9 +123,15 @@ class ReplayPanel(QWidget):
                 f"{100 * r.ball_in_robot_share:.2f} % (left out)",
                 f"{e:.4f}",
                 shares,
+                "" if h is None else h.coverage_brief,
             ]
             for k, v in enumerate(vals):
                 self.table.setItem(i, k, QTableWidgetItem(v))
+            if h is not None:  # the whole sentence (and where the holes are) in the tooltip
+                cell = self.table.item(i, len(vals) - 1)
+                cell.setToolTip(h.lines()[1])
+                if h.lensed and not h.met:  # never shown as if it were fine
+                    cell.setForeground(QColor(200, 30, 30))
 
     def busy(self, on: bool) -> None:
         self.cancel.setEnabled(on)
