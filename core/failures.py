@@ -29,7 +29,13 @@ from camplan.core.model.camera import Orientation
 from camplan.core.plan import Plan
 from camplan.core.replay import replay
 from camplan.core.validate import number, whole
-from camplan.core.vision.views import FAILURE_WEIGHT, Optic, view_report
+from camplan.core.vision.views import (
+    FAILURE_WEIGHT,
+    Optic,
+    ViewObjective,
+    coverage_area,
+    optics_list,
+)
 
 #: Draws of the random placement errors (``--tolerance``), and the largest allowed.
 TOLERANCE_DRAWS = 200
@@ -274,6 +280,8 @@ class _Base:
     objective: float
     keep_share: float | None
     loss: float
+    # the plan's own ViewObjective, once made (see objective_for)
+    _objective: list = field(default_factory=list, compare=False, repr=False)
 
     @classmethod
     def of(cls, plan: Plan, keep_share=None, loss=TOLERANCE_LOSS) -> _Base:
@@ -285,25 +293,38 @@ class _Base:
                       what="a share of the objective (0.05 is 5 %)")  # fmt: skip
         return cls(plan, rep.met, rep.share, rep.objective, keep_share, loss)
 
+    def objective_for(self, optics) -> ViewObjective:
+        """The plan's scoring with ``optics``: made once for the plan's own optics (a
+        camera moved keeps them); for a camera turned, the same with its new view."""
+        plan = self.plan
+        if not self._objective:
+            self._objective.append(ViewObjective(
+                plan.scenario, optics_list(plan.optics, len(plan.optics)), plan.coverage_k,
+                coverage_area(plan.coverage_area), margin=plan.coverage_margin))  # fmt: skip
+        obj = self._objective[0]
+        mine = len(optics) == len(plan.optics) and all(a is b for a, b in zip(optics, plan.optics))
+        return obj if mine else obj.with_optics(optics_list(optics, len(optics)))
+
     def broken(self, cams, optics) -> tuple[str, str] | None:
         """None when ``cams`` with ``optics`` keep what the tolerance keeps, else (what
-        breaks: "coverage" or "objective", how, in words)."""
-        sc, plan = self.plan.scenario, self.plan
-        rep = view_report(sc, cams, optics, plan.coverage_k, plan.coverage_area,
-                          margin=plan.coverage_margin)  # fmt: skip
+        breaks: "coverage" or "objective", how, in words). As :func:`view_report` scores
+        them; coverage is looked at first, the objective only where coverage holds."""
+        obj = self.objective_for(optics)
+        cams = self.plan.scenario.cameras_array(cams)
+        share = obj.seen(cams)[2]
         if self.keep_share is not None:
-            if rep.share < self.keep_share - 1e-12:
-                return ("coverage", f"coverage falls to {100 * rep.share:.1f} % (below the "
+            if share < self.keep_share - 1e-12:
+                return ("coverage", f"coverage falls to {100 * share:.1f} % (below the "
                                     f"{100 * self.keep_share:.1f} % kept)")  # fmt: skip
         elif self.met:
-            if not rep.met:
-                where = rep.regions()
+            if share < 1.0:  # holes opened: where (the whole report, only now)
+                where = obj.report(cams).regions()
                 return ("coverage", "opens coverage holes" + (
                     f" at {where[0].place}" if where else ""))  # fmt: skip
-        elif rep.share < self.share - 1e-12:
-            return ("coverage", f"coverage falls to {100 * rep.share:.1f} % (from "
+        elif share < self.share - 1e-12:
+            return ("coverage", f"coverage falls to {100 * share:.1f} % (from "
                                 f"{100 * self.share:.1f} %)")  # fmt: skip
-        if rep.objective > self.objective * (1.0 + self.loss) + 1e-9:
+        if float(obj(cams, want_grad=False).objective) > self.objective * (1.0 + self.loss) + 1e-9:
             return ("objective", f"raises the objective by more than {100 * self.loss:g} %")
         return None
 

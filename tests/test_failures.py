@@ -247,3 +247,61 @@ def test_the_objective_bounds_a_tolerance_and_the_loss_is_a_setting():
         assert [c["position_mm"] for c in got["cameras"]] == [c["position_mm"] for c in loose]
         code, _, err = run("evaluate", p, "--tolerance-loss", "0.1")
         assert code == 2 and "--tolerance" in err
+
+
+def _broken_by_report(base, cams, optics):
+    """What breaks, as the full :func:`view_report` of ``cams`` says (the reference for the
+    tolerance's quicker look: coverage first, the plan's scoring made once)."""
+    from camplan.core.vision.views import view_report
+
+    plan = base.plan
+    rep = view_report(plan.scenario, cams, optics, plan.coverage_k, plan.coverage_area,
+                      margin=plan.coverage_margin)  # fmt: skip
+    if base.keep_share is not None:
+        if rep.share < base.keep_share - 1e-12:
+            return ("coverage", f"coverage falls to {100 * rep.share:.1f} % (below the "
+                                f"{100 * base.keep_share:.1f} % kept)")  # fmt: skip
+    elif base.met:
+        if not rep.met:
+            where = rep.regions()
+            return ("coverage", "opens coverage holes" + (
+                f" at {where[0].place}" if where else ""))  # fmt: skip
+    elif rep.share < base.share - 1e-12:
+        return ("coverage", f"coverage falls to {100 * rep.share:.1f} % (from "
+                            f"{100 * base.share:.1f} %)")  # fmt: skip
+    if rep.objective > base.objective * (1.0 + base.loss) + 1e-9:
+        return ("objective", f"raises the objective by more than {100 * base.loss:g} %")
+    return None
+
+
+@pytest.mark.parametrize("case", ["met", "short", "kept", "overlap 2, margin"])
+def test_a_tolerance_probe_says_what_the_full_report_says(case):
+    """Each move and turn the bisection tries is judged as the whole view report judges
+    it, whichever part breaks first, after turns (new views) and back (the plan's)."""
+    from camplan.core.failures import _Base, _turned
+
+    plan = usecases.from_template("ssl-div-a").plan
+    keep = None
+    if case == "short":  # the cameras low down: coverage not met, its share kept
+        low = plan.cameras.copy()
+        low[:, 2] = 2500.0
+        plan = plan.replace(cameras=low)
+    elif case == "kept":
+        keep = 0.98
+    elif case.startswith("overlap"):
+        plan = usecases.revise(plan, coverage=2, coverage_margin=150.0)
+    base = _Base.of(plan, keep, 0.05)
+    assert base.met == (case in ("met", "kept"))
+    rng = np.random.default_rng(11)
+    seen = set()
+    for _ in range(60):
+        cams, optics = plan.cameras.copy(), list(plan.optics)
+        i = int(rng.integers(len(cams)))
+        if rng.random() < 0.5:
+            cams[i] += rng.normal(0.0, 600.0, 3) * [1, 1, 0.3]
+        else:
+            optics[i] = _turned(optics[i], *rng.normal(0.0, 8.0, 2))
+        got = base.broken(cams, optics)
+        assert got == _broken_by_report(base, cams, optics)
+        seen.add(None if got is None else got[0])
+    assert None in seen and "coverage" in seen  # both verdicts were met

@@ -263,6 +263,7 @@ class ViewObjective:
         self.hole_mm = float(hole_mm)
         self.lam_mm = float(lam)
         self.arrays = kernel_arrays(optics)
+        self.area = area
         req = required_mask(sc, area)
         self.RW = to_kernel(hole_weights(req), sc.kernel.pad)
         self.req = req
@@ -283,6 +284,14 @@ class ViewObjective:
         new._price(weight, step_weight)
         return new
 
+    def with_optics(self, optics: list[Optic]) -> ViewObjective:
+        """The same objective for other ``optics`` (one per camera): the required area
+        and its weights are kept, not made again."""
+        new = object.__new__(ViewObjective)
+        new.__dict__.update(self.__dict__)
+        new.arrays = kernel_arrays(optics)
+        return new
+
     @property
     def at_required(self) -> bool:
         return self.weight == REQUIRED_WEIGHT and self.step_weight == REQUIRED_WEIGHT
@@ -292,6 +301,51 @@ class ViewObjective:
         (see the kernel)."""
         v = self.arrays
         return ViewValue(*self.with_axes(cams, v.U, v.V, v.AX, want_grad=want_grad)[:6])
+
+    def seen(self, cams: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """What ``cams`` see (raster shape): how many cameras see each point, the size of
+        a pixel there (mm, inf where none sees it), and the share of the required area's
+        points seen by at least k cameras (1.0: coverage met)."""
+        sc, views = self.sc, self.arrays
+        TU, TV = margin_tangents(views.TU, views.TV, views.LIM, cams[:, 2], self.h, self.margin)
+        count, mmpx = _kernels.view_maps(
+            sc.kernel.xr, sc.kernel.yr, columns(cams), views._replace(TU=TU, TV=TV), self.h
+        )
+        count = from_kernel(count, sc.kernel.nx)
+        mmpx = from_kernel(mmpx, sc.kernel.nx)
+        req = self.req
+        return count, mmpx, float(np.mean(count[req] >= self.k)) if req.any() else 1.0
+
+    def report(self, cams: np.ndarray, ball_px_threshold: float = MIN_BALL_PX) -> ViewReport:
+        """``cams`` scored: E''', the objective, coverage, holes and pixels (see
+        :func:`view_report`)."""
+        sc = self.sc
+        got = self(cams, want_grad=False)
+        count, mmpx, share = self.seen(cams)
+        req, k = self.req, self.k
+        ii, jj = np.nonzero(req & (count < k))
+        holes = np.column_stack([sc.raster.x[ii], sc.raster.y[jj]])
+        play = required_mask(sc, None)
+        seen_play = play & np.isfinite(mmpx)
+        worst = float(np.max(mmpx[seen_play])) if seen_play.any() else None
+        ball = 2 * sc.model.r_B / worst if worst else None
+        return ViewReport(
+            float(got.risk),
+            float(got.objective),
+            int(k),
+            share,
+            count,
+            holes,
+            float(got.short),
+            mmpx,
+            worst,
+            ball,
+            ball_px_threshold,
+            self.area,
+            float(self.margin),
+            req,
+            sc,
+        )
 
     def with_axes(self, cams: np.ndarray, U, V, AX, want_grad: bool = True) -> TurnedValue:
         """As calling it, with the cameras' axes (n, 3) each given (a camera turned), and
@@ -498,43 +552,8 @@ def view_report(
     default the playing area) and pixel density of ``cameras`` with ``optics``; a camera
     counts only ``margin`` mm or more inside its view (see :func:`margin_tangents`)."""
     cams = sc.cameras_array(cameras)
-    opt = optics_list(optics, len(cams))
-    area = coverage_area(area)
-    obj = ViewObjective(sc, opt, k, area, margin=margin)
-    got = obj(cams, want_grad=False)
-    risk, total, short = got.risk, got.objective, got.short
-    views = obj.arrays
-    TU, TV = margin_tangents(views.TU, views.TV, views.LIM, cams[:, 2], obj.h, obj.margin)
-    count, mmpx = _kernels.view_maps(
-        sc.kernel.xr, sc.kernel.yr, columns(cams), views._replace(TU=TU, TV=TV), obj.h
-    )
-    count = from_kernel(count, sc.kernel.nx)
-    mmpx = from_kernel(mmpx, sc.kernel.nx)
-    req = obj.req
-    share = float(np.mean(count[req] >= k)) if req.any() else 1.0
-    ii, jj = np.nonzero(req & (count < k))
-    holes = np.column_stack([sc.raster.x[ii], sc.raster.y[jj]])
-    play = required_mask(sc, None)
-    seen_play = play & np.isfinite(mmpx)
-    worst = float(np.max(mmpx[seen_play])) if seen_play.any() else None
-    ball = 2 * sc.model.r_B / worst if worst else None
-    return ViewReport(
-        float(risk),
-        float(total),
-        int(k),
-        share,
-        count,
-        holes,
-        float(short),
-        mmpx,
-        worst,
-        ball,
-        ball_px_threshold,
-        area,
-        float(margin),
-        req,
-        sc,
-    )
+    obj = ViewObjective(sc, optics_list(optics, len(cams)), k, coverage_area(area), margin=margin)
+    return obj.report(cams, ball_px_threshold)
 
 
 def coverage_share(
