@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses as dc
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import ClassVar
 
 import numpy as np
@@ -280,8 +281,6 @@ class _Base:
     objective: float
     keep_share: float | None
     loss: float
-    # the plan's own ViewObjective, once made (see objective_for)
-    _objective: list = field(default_factory=list, compare=False, repr=False)
 
     @classmethod
     def of(cls, plan: Plan, keep_share=None, loss=TOLERANCE_LOSS) -> _Base:
@@ -293,17 +292,20 @@ class _Base:
                       what="a share of the objective (0.05 is 5 %)")  # fmt: skip
         return cls(plan, rep.met, rep.share, rep.objective, keep_share, loss)
 
-    def objective_for(self, optics) -> ViewObjective:
-        """The plan's scoring with ``optics``: made once for the plan's own optics (a
-        camera moved keeps them); for a camera turned, the same with its new view."""
+    @cached_property
+    def scoring(self) -> ViewObjective:
+        """The plan's scoring (its required area and weights), made once."""
         plan = self.plan
-        if not self._objective:
-            self._objective.append(ViewObjective(
-                plan.scenario, optics_list(plan.optics, len(plan.optics)), plan.coverage_k,
-                coverage_area(plan.coverage_area), margin=plan.coverage_margin))  # fmt: skip
-        obj = self._objective[0]
+        return ViewObjective(plan.scenario, optics_list(plan.optics, len(plan.optics)),
+                             plan.coverage_k, coverage_area(plan.coverage_area),
+                             margin=plan.coverage_margin)  # fmt: skip
+
+    def objective_for(self, optics) -> ViewObjective:
+        """The plan's scoring with ``optics``: the plan's own (a camera moved keeps
+        them), or, for a camera turned, the same with its new view."""
+        plan = self.plan
         mine = len(optics) == len(plan.optics) and all(a is b for a, b in zip(optics, plan.optics))
-        return obj if mine else obj.with_optics(optics_list(optics, len(optics)))
+        return self.scoring if mine else self.scoring.with_optics(optics_list(optics, len(optics)))
 
     def broken(self, cams, optics) -> tuple[str, str] | None:
         """None when ``cams`` with ``optics`` keep what the tolerance keeps, else (what
