@@ -263,7 +263,7 @@ class ViewObjective:
         self.hole_mm = float(hole_mm)
         self.lam_mm = float(lam)
         self.arrays = kernel_arrays(optics)
-        self.area = area
+        self.area = coverage_area(area)  # as the reports hold it
         req = required_mask(sc, area)
         self.RW = to_kernel(hole_weights(req), sc.kernel.pad)
         self.req = req
