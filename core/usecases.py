@@ -474,8 +474,9 @@ class Replayed:
 
     def to_dict(self) -> dict:
         """The replay report (``camplan replay --json``): per layout its replay, its
-        objective (E''', with the hole penalty, and what a solve minimises) and its
-        coverage (as in a layout file, without the list of holes)."""
+        objective (E''', with the hole penalty, and what a solve minimises), its
+        coverage (as in a layout file, without the list of holes) and the mounting
+        constraints it breaks (``feasible``, ``violations``)."""
         layouts = []
         for i, (_name, r, value) in enumerate(self.rows):
             d = r.to_dict()
@@ -485,6 +486,8 @@ class Replayed:
                 d["objective"]["with_hole_penalty"] = lay.report.objective
                 d["objective"]["minimised"] = lay.headline.to_dict()
                 d["coverage"] = lay.report.coverage_dict(max_holes=0)
+                d["feasible"] = lay.feasible
+                d["violations"] = list(lay.violations)
             layouts.append(d)
         data = self.data
         return {

@@ -113,6 +113,11 @@ class Headline:
         return out
 
 
+def fit_words(a: float, b: float, digits: int = 4) -> str:
+    """ "E''' = 24.8284 exp(-0.1144 N)"; a fit that rises with N reads exp(+...)."""
+    return f"E''' = {a:.{digits}f} exp({'-' if b >= 0 else '+'}{abs(b):.{digits}f} N)"
+
+
 def objective_name(lensed: bool, met: bool, robust: str | None = None) -> str:
     """What the solver minimised, in words."""
     if robust in ROBUST_NAMES:

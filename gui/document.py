@@ -100,6 +100,11 @@ class Document(PlanParts, QObject):
     def violations(self) -> list:
         return [] if self.layout_obj is None else list(self.layout_obj.violations)
 
+    @property
+    def fixed_notes(self) -> list:
+        """What the fixed cameras would break were they judged (not violations)."""
+        return [] if self.layout_obj is None else list(self.layout_obj.fixed_notes)
+
     def violating_cameras(self) -> list:
         """Indices of the cameras named in the violations (each a constraints.Finding)."""
         return sorted({c for v in self.violations for c in v.cameras})

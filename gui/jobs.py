@@ -280,7 +280,7 @@ class WindowJobs:
             return
         results = [(r, value) for _name, r, value in replayed.rows]
         self.win.replay_panel.progress.setValue(1000)
-        self.win.replay_panel.show_results(results, [s.headline for s in replayed.scored])
+        self.win.replay_panel.show_results(results, replayed.scored)
         self.win.last_replay_warnings = list(replayed.data.warnings)
         if replayed.data.warnings:  # a log cut short, another field's log: said, not hidden
             self.win.replay_panel.note.setText(_read_with_warnings(replayed.data.warnings))

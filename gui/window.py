@@ -395,6 +395,11 @@ class MainWindow(QMainWindow):
             more = f" (+{len(bad) - 1} more)" if len(bad) > 1 else ""
             text += f"   NOT MET: {bad[0]}{more}"
             tip.append("Constraints not met:\n" + "\n".join(bad))
+        notes = list(self.doc.fixed_notes)
+        if notes:  # said, not hidden: where the venue has them, they are not judged
+            text += f"   note: fixed camera(s) outside the constraints ({len(notes)})"
+            tip.append("Fixed cameras, not judged (where the venue has them):\n"
+                       + "\n".join(notes))  # fmt: skip
         self._set_header(f"{text}   ({n} cameras{note})", warn or bool(bad), "\n".join(tip))
 
     def _set_header(self, text: str, warn: bool, tip: str) -> None:

@@ -76,6 +76,43 @@ def test_sweep_json():
     doc = json.loads(out)
     assert [r["n"] for r in doc["rows"]] == [2, 3, 4]
     assert doc["fit"]["a"] > 0 and doc["fit"]["b"] > 0
+    assert all(r["feasible"] is True and r["violations"] == [] for r in doc["rows"])
+
+
+def test_a_sweep_whose_layouts_break_the_mounting_constraints_says_so(tmp_path):
+    """Three or four cameras 3 m apart cannot all hang in a 1 m square: each row says what
+    breaks, the command refuses to write it as optimize does, unless --allow-violations."""
+    from camplan.core import usecases
+    from camplan.core.solver import run as drain
+
+    argv = ["sweep", "--cameras", "3-4", "--grid-step", "100", "--restarts", "2",
+            "--region", "-500,-500,500,500", "--min-spacing", "3000"]  # fmt: skip
+    out = tmp_path / "sweep.json"
+    code, text, err = run(*argv, "--out", str(out))
+    assert code == 2 and not out.exists()
+    assert "the layouts of N = 3, 4 break mounting constraints" in err
+    assert "--allow-violations writes them" in err
+    assert "    NOT MET: camera 1 lies outside every allowed region" in text
+    code, text, err = run(*argv, "--allow-violations", "--out", str(out), "--json")
+    assert code == 0, err
+    rows = json.loads(out.read_text())["rows"]
+    assert [r["feasible"] for r in rows] == [False, False]
+    # the rows' findings are those of the layouts the core's sweep makes for the same plan
+    from camplan.core.cli.args import plan_from_args
+    from camplan.core.cli.parser import build_parser
+
+    plan, _ = plan_from_args(build_parser().parse_args(argv), io.StringIO())
+    swept = drain(usecases.sweep_steps(plan, [3, 4]))
+    for r in rows:
+        assert r["violations"] == list(swept.layout(r["n"]).violations) != []
+
+
+def test_a_fit_that_rises_with_the_count_reads_plus():
+    from camplan.core.words import fit_words
+
+    assert fit_words(24.82841, 0.11441) == "E''' = 24.8284 exp(-0.1144 N)"
+    assert fit_words(24.82841, -0.11441) == "E''' = 24.8284 exp(+0.1144 N)"
+    assert fit_words(3.0, -0.5, 3) == "E''' = 3.000 exp(+0.500 N)"
 
 
 @pytest.mark.parametrize(
@@ -281,3 +318,36 @@ def test_a_closed_stdout_ends_with_141_and_nothing_written_to_it(tmp_path):
                 stdout=_Closed(), stderr=err)  # fmt: skip
     assert code == 141
     assert "Traceback" not in err.getvalue() and "error" not in err.getvalue()
+
+
+def test_fixed_cameras_outside_the_constraints_are_said_not_judged(tmp_path):
+    """Fixed cameras hang where the venue has them: never violations, but what they would
+    break is said (text, JSON, the crew sheet's lines, the window's header), and two fixed
+    cameras closer than the spacing are not "at the minimum spacing"."""
+    from camplan.core.io.crew import summary_lines
+    from camplan.core.io.layout import Layout
+
+    lay = tmp_path / "fixed.json"
+    code, text, err = run("optimize", "--preset", "ssl-div-a", "--cameras", "3", "--restarts",
+                          "2", "--grid-step", "100", "--fix", "0,0", "--fix", "100,0",
+                          "--min-spacing", "1000", "--region", "-6600,-4800,-1000,4800",
+                          "--out", str(lay))  # fmt: skip
+    assert code == 0, err
+    assert "at the minimum spacing" not in text
+    notes = [ln for ln in text.splitlines() if ln.startswith("note: ")]
+    assert notes == [
+        "note: camera 1 lies outside every allowed region (fixed, so not judged: it hangs "
+        "where the venue has it)",
+        "note: camera 2 lies outside every allowed region (fixed, so not judged: it hangs "
+        "where the venue has it)",
+        "note: cameras 1 and 2 are 100 mm apart, less than 1000 (fixed, so not judged: they "
+        "hang where the venue has them)",
+    ]
+    doc = json.loads(lay.read_text())
+    assert doc["feasible"] is True and doc["violations"] == []
+    assert doc["fixed_notes"] == [n[len("note: ") : n.index(" (fixed")] for n in notes]
+    back = Layout.load(lay)
+    assert list(back.fixed_notes) == doc["fixed_notes"] and back.feasible
+    said = [ln for ln in summary_lines(back) if ln.startswith("Fixed cameras")]
+    assert said == ["Fixed cameras (not judged, where the venue has them): "
+                    + "; ".join(doc["fixed_notes"])]  # fmt: skip

@@ -456,6 +456,19 @@ def test_replay_panel(qtbot, tmp_path, win):
     cell = win.replay_panel.table.item(0, col)
     assert met.met and cell.text() == met.coverage_brief == "100.0 % met (k = 1)"
     assert cell.toolTip().startswith("coverage met: ") and cell.foreground().color().red() < 150
+    # a layout that breaks a mounting constraint: said in the column too, each in the tooltip
+    from camplan.core.model.constraints import Constraints, Zone
+
+    c = win.doc.plan.constraints
+    fenced = win.doc.plan.replace(constraints=Constraints(
+        regions=[Zone.rect(-100.0, -100.0, 100.0, 100.0)], min_spacing=c.min_spacing))  # fmt: skip
+    lay = usecases.score(fenced)
+    assert lay.violations and lay.headline.met
+    win.replay_panel.show_results(win.replay_panel.results[:1], [lay])
+    cell = win.replay_panel.table.item(0, col)
+    assert cell.text() == f"100.0 % met (k = 1); {len(lay.violations)} constraint(s) NOT MET"
+    assert cell.toolTip().splitlines()[1:] == [f"NOT MET: {v}" for v in lay.violations]
+    assert cell.foreground().color().red() > 150
 
 
 # -- issue 10: the window solves exactly the plan it shows ---------------------------------------
@@ -1730,3 +1743,42 @@ def test_the_sweep_marks_the_counts_that_do_not_meet_coverage(qtbot, win):
     xs, _ = win.sweep.not_met.getData()
     assert list(xs) == short
     assert f"COVERAGE NOT MET with N = {', '.join(map(str, short))}" in win.sweep.fit.text()
+    # counts whose layouts break the mounting constraints: crossed and said too, as the core
+    # sweeps the same plan (two or three cameras 3 m apart in a 1 m square cannot all fit)
+    from camplan.core.model.constraints import Zone
+
+    assert d.revise("Fence", regions=[Zone.rect(-500.0, -500.0, 500.0, 500.0)], min_spacing=3000.0)
+    win.sweep.n_from.setValue(2)
+    run_job(qtbot, win, win.jobs.start_sweep)
+    core = run(usecases.sweep_steps(d.plan, [2, 3], restarts=2, seed=win.optimise.seed.value()))
+    broken = [r for r in core.table.rows if r.result.violations]
+    assert [r.n for r in broken] == [2, 3]
+    shown = [r.result.violations for r in win.sweep.table.rows]
+    assert shown == [r.result.violations for r in core.table.rows]
+    xs, _ = win.sweep.not_met.getData()
+    assert list(xs) == [2, 3]
+    said = ", ".join(f"{r.n} ({len(r.result.violations)})" for r in broken)
+    assert f"MOUNTING CONSTRAINTS NOT MET with N = {said}" in win.sweep.fit.text()
+
+
+def test_fixed_cameras_outside_the_constraints_are_noted_in_the_header(qtbot, win, tmp_path):
+    """A layout whose fixed cameras lie outside the allowed region opens feasible (they are
+    not judged), and the header says what they break, all of it in its tooltip."""
+    from camplan.core import usecases
+    from camplan.core.model.constraints import Constraints, Zone
+    from camplan.core.plan import Plan
+
+    sc = Scenario.from_preset("ssl-div-a", grid_step=100)
+    plan = Plan(sc, [[0.0, 0.0, 6000.0], [100.0, 0.0, 6000.0], [-4000.0, 0.0, 6000.0]],
+                fixed=[True, True, False],
+                constraints=Constraints(regions=[Zone.rect(-6600.0, -4800.0, -1000.0, 4800.0)],
+                                        min_spacing=1000.0))  # fmt: skip
+    lay = usecases.score(plan)
+    assert lay.feasible and len(lay.fixed_notes) == 3
+    path = tmp_path / "fixed.json"
+    lay.save(path)
+    assert win.files.open_layout_file(str(path))
+    assert "note: fixed camera(s) outside the constraints (3)" in win.value_label.text()
+    assert "NOT MET" not in win.value_label.text()
+    tip = win.value_label.toolTip()
+    assert all(n in tip for n in lay.fixed_notes)

@@ -191,6 +191,26 @@ def test_a_replayed_layout_that_leaves_the_field_unseen_says_so(tmp_path, sim):
     assert text.count("NOT MET") == 1  # the lensless layout's row adds nothing
 
 
+def test_a_replayed_layout_that_breaks_a_mounting_constraint_says_so(tmp_path, sim):
+    """Three cameras 3 m apart cannot all hang in a 1 m square: the replay's row says
+    which constraints break, as `camplan evaluate` does for the same layout."""
+    bad = tmp_path / "bad.json"
+    code, _, err = cli("optimize", "--cameras", "3", "--restarts", "2", "--grid-step", "100",
+                       "--region", "-500,-500,500,500", "--min-spacing", "3000",
+                       "--allow-violations", "--out", str(bad), "--quiet")  # fmt: skip
+    assert code == 0, err
+    scored = json.loads(cli("evaluate", str(bad), "--json")[1])
+    assert scored["feasible"] is False and scored["violations"]
+    code, out, err = cli("replay", str(bad), "--log", str(sim), "--json", "--quiet")
+    assert code == 0, err
+    row = json.loads(out)["layouts"][0]
+    assert row["feasible"] is False and row["violations"] == scored["violations"]
+    code, text, err = cli("replay", str(bad), "--log", str(sim), "--quiet")
+    assert code == 0, err
+    said = [ln.strip() for ln in text.splitlines() if ln.startswith("  NOT MET: ")]
+    assert said == [f"NOT MET: {v}" for v in scored["violations"]]
+
+
 def test_second_objective_ranks_and_polishes(sim):
     sc = Scenario.from_preset("f180-2006", grid_step=100)
     data = run(replay_steps([sim]))

@@ -731,6 +731,16 @@ def cmd_sweep(args, out, err) -> int:
             else ""
         )  # fmt: skip
     )
+    broken = [r for r in table.rows if r.result.violations]
+    if broken and not getattr(args, "allow_violations", False):
+        if not args.json:  # --json prints one JSON document or nothing
+            out.write(sweep_text(table))
+        raise UsageError(
+            "the layouts of N = " + ", ".join(str(r.n) for r in broken) + " break mounting "
+            f"constraints ({'; '.join(broken[0].result.violations[:2])}"
+            + ("; ..." if len(broken) > 1 or len(broken[0].result.violations) > 2 else "")
+            + '); nothing written (--allow-violations writes them, marked "feasible": false)'
+        )
     if args.out:
         from camplan.core._io import atomic_write_text
 

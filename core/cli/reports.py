@@ -7,7 +7,7 @@ import math
 import time
 from typing import TYPE_CHECKING
 
-from camplan.core.words import coverage_lines, mm, plural, solve_progress
+from camplan.core.words import coverage_lines, fit_words, mm, plural, solve_progress
 
 if TYPE_CHECKING:  # (not imported at start-up: see cli/__init__.py)
     from camplan.core.io.layout import Layout
@@ -50,6 +50,10 @@ def layout_text(layout: Layout) -> str:
         lines.append(f"active: {a}")
     for v in layout.violations:
         lines.append(f"NOT MET: {v}")
+    for v in layout.fixed_notes:
+        where = "they hang where the venue has them" if len(v.cameras) > 1 else (
+            "it hangs where the venue has it")  # fmt: skip
+        lines.append(f"note: {v} (fixed, so not judged: {where})")
     sn = (layout.solver or {}).get("snapped")
     if sn:
         lines.append(
@@ -114,7 +118,8 @@ class ProgressPrinter:
 def replay_text(doc: dict, headlines: list | None = None) -> str:
     """The replay report: sample times, then per layout the lost share and sightings;
     ``headlines`` (per layout, its :class:`~camplan.core.words.Headline`): coverage that is
-    not met is said under the layout's line, in the words of a solve's report."""
+    not met is said under the layout's line, in the words of a solve's report, as are the
+    mounting constraints it breaks."""
     lines = [
         f"{doc['samples']} sample times ({_period(doc['period_s'])}) from "
         f"{plural(len(doc['logs']), 'log')}; {doc['counted_samples']} counted "
@@ -124,6 +129,7 @@ def replay_text(doc: dict, headlines: list | None = None) -> str:
     for i, d in enumerate(doc["layouts"]):
         h = headlines[i] if headlines and i < len(headlines) else None
         unseen = [f"  {h.lines()[1]}"] if h is not None and h.lensed and not h.met else []
+        unseen += [f"  NOT MET: {v}" for v in d.get("violations", [])]
         if d["lost_share"] is None:  # nothing counted: no share, and why
             lines.append(
                 f"{d['name']}: no lost share: no sample counted ({d['not_counted_because']}); "
@@ -179,8 +185,9 @@ def sweep_text(table) -> str:
         if cov is not None:
             line += f"  {100 * cov['share']:5.1f} %" + ("" if cov["met"] else "  NOT MET")
         lines.append(line)
+        lines.extend(f"    NOT MET: {v}" for v in r.result.violations)
     if math.isfinite(table.a):
-        lines.append(f"fit: E''' = {table.a:.4f} exp(-{table.b:.4f} N)")
+        lines.append(f"fit: {fit_words(table.a, table.b)}")
     return "\n".join(lines) + "\n"
 
 

@@ -242,6 +242,9 @@ def summary_lines(layout: Layout, when: datetime | None = None) -> list[str]:
     lines.append(f"Scored on the robot distribution: {layout.scenario.distribution.source}")
     if layout.violations:
         lines.append("NOT MET: " + "; ".join(layout.violations))
+    if layout.fixed_notes:
+        lines.append("Fixed cameras (not judged, where the venue has them): "
+                     + "; ".join(layout.fixed_notes))  # fmt: skip
     lines.append(f"camplan {__version__}, {when.strftime('%Y-%m-%d %H:%M')} UTC")
     return lines
 

@@ -63,6 +63,7 @@ _KNOWN_KEYS = {
     "options",
     "feasible",
     "violations",
+    "fixed_notes",
 }
 
 
@@ -131,6 +132,8 @@ class Layout(PlanParts):
             )
         self.value = float(value)
         self.violations = plan.constraints.violations(plan.cameras, free=~plan.fixed)
+        #: what the fixed cameras would break were they judged (notes, not violations)
+        self.fixed_notes = plan.constraints.fixed_findings(plan.cameras, ~plan.fixed)
 
     @classmethod
     def of(cls, plan: Plan, value=None, solver=None, extra=None, created=None,
@@ -190,6 +193,7 @@ class Layout(PlanParts):
         out["pixels"] = self.report.pixels_dict()
         out["feasible"] = self.feasible
         out["violations"] = list(self.violations)
+        out["fixed_notes"] = list(self.fixed_notes)
         out.update({k: v for k, v in self.extra.items() if k not in _KNOWN_KEYS})
         return out
 

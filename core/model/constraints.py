@@ -430,6 +430,16 @@ class Constraints:
                 break
         return xy
 
+    def fixed_findings(self, cams: np.ndarray, free) -> list:
+        """What the fixed cameras (``free`` False) alone would break were they judged:
+        they hang where the venue has them, so these are said as notes, not violations
+        (a fixed camera too close to a free one is a violation already)."""
+        free = np.asarray(free, bool)
+        if free.all():
+            return []
+        every = self.violations(cams, free=np.ones(len(cams), bool))
+        return [f for f in every if not any(free[c] for c in f.cameras)]
+
     def violations(
         self, cams: np.ndarray, truss_of: list | None = None, tol=1.0, free=None
     ) -> list:
@@ -633,9 +643,13 @@ class Parametrisation:
                     out.append(Finding("forbidden-zone-edge", i, which=k))
         s = self.cons.min_spacing
         if s:
+            free = {int(i) for i in self.free_idx}
             for a in range(len(cams)):
                 for b in range(a + 1, len(cams)):
-                    if np.hypot(*(cams[a, :2] - cams[b, :2])) < s + 1.0:
+                    if a not in free and b not in free:
+                        continue  # two fixed cameras: where the venue has them, not judged
+                    # at the spacing; closer is a violation (Constraints.violations)
+                    if abs(np.hypot(*(cams[a, :2] - cams[b, :2])) - s) < 1.0:
                         out.append(Finding("min-spacing", a, b))
         return out
 

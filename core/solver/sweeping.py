@@ -73,6 +73,8 @@ class SweepTable:
                     "cameras": r.result.cameras.round(3).tolist(),
                     "objective": r.result.objective if r.result.objective is not None else r.value,
                     "coverage": r.result.coverage,
+                    "feasible": not r.result.violations,
+                    "violations": list(r.result.violations),
                 }
                 for r in self.rows
             ],

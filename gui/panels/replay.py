@@ -101,14 +101,17 @@ class ReplayPanel(QWidget):
         self.cancel.clicked.connect(self.sigCancel)
         self.results = []
 
-    def show_results(self, results: list, headlines: list | None = None) -> None:
-        """``results``: (ReplayResult, E''') per layout; ``headlines``: per layout its
-        :class:`~camplan.core.words.Headline`, whose coverage the last column says."""
+    def show_results(self, results: list, scored: list | None = None) -> None:
+        """``results``: (ReplayResult, E''') per layout; ``scored``: per layout its
+        :class:`~camplan.core.io.layout.Layout`, whose coverage and broken mounting
+        constraints the last column says."""
         self.results = results
         self.note.setText("")
         self.table.setRowCount(len(results))
         for i, (r, e) in enumerate(results):
-            h = headlines[i] if headlines and i < len(headlines) else None
+            lay = scored[i] if scored and i < len(scored) else None
+            h = None if lay is None else lay.headline
+            broken = [] if lay is None else list(lay.violations)
             shares = ", ".join(
                 f"{c['id']}: {100 * c['share']:.0f} %" for c in r.to_dict()["cameras"]
             )
@@ -123,14 +126,17 @@ class ReplayPanel(QWidget):
                 f"{100 * r.ball_in_robot_share:.2f} % (left out)",
                 f"{e:.4f}",
                 shares,
-                "" if h is None else h.coverage_brief,
+                ""
+                if h is None
+                else h.coverage_brief
+                + (f"; {len(broken)} constraint(s) NOT MET" if broken else ""),
             ]
             for k, v in enumerate(vals):
                 self.table.setItem(i, k, QTableWidgetItem(v))
-            if h is not None:  # the whole sentence (and where the holes are) in the tooltip
+            if h is not None:  # the whole sentences (where the holes are) in the tooltip
                 cell = self.table.item(i, len(vals) - 1)
-                cell.setToolTip(h.lines()[1])
-                if h.lensed and not h.met:  # never shown as if it were fine
+                cell.setToolTip("\n".join([h.lines()[1]] + [f"NOT MET: {v}" for v in broken]))
+                if (h.lensed and not h.met) or broken:  # never shown as if it were fine
                     cell.setForeground(QColor(200, 30, 30))
 
     def busy(self, on: bool) -> None:

@@ -18,6 +18,7 @@ from PySide6.QtWidgets import (
 )
 
 from camplan.core.model.parameters import MAX_CAMERAS
+from camplan.core.words import fit_words
 from camplan.gui.panels._widgets import ispin
 
 
@@ -88,12 +89,14 @@ class SweepPanel(QWidget):
         if ns and math.isfinite(table.a):
             x = np.linspace(min(ns), max(ns), 100)
             self.fit_curve.setData(x, table.a * np.exp(-table.b * x))
-            self.fit.setText(f"fit: E''' = {table.a:.3f} exp(-{table.b:.3f} N) mm")
+            self.fit.setText(f"fit: {fit_words(table.a, table.b, 3)} mm")
         else:
             self.fit_curve.setData([], [])
             self.fit.setText("fit: needs two or more N with E''' > 0")
         short = [r for r in table.rows if r.result.coverage and not r.result.coverage["met"]]
-        self.not_met.setData([r.n for r in short], [r.value for r in short])
+        broken = [r for r in table.rows if r.result.violations]
+        bad = sorted({r.n for r in short + broken})
+        self.not_met.setData(bad, [r.value for r in table.rows if r.n in bad])
         if short:
             self.fit.setText(
                 self.fit.text()
@@ -101,6 +104,14 @@ class SweepPanel(QWidget):
                 + ", ".join(str(r.n) for r in short)
                 + " (red crosses)"
             )
+        if broken:
+            self.fit.setText(
+                self.fit.text()
+                + "\nMOUNTING CONSTRAINTS NOT MET with N = "
+                + ", ".join(f"{r.n} ({len(r.result.violations)})" for r in broken)
+                + " (red crosses; the layout of each says which)"
+            )
+        if short or broken:
             self.fit.setStyleSheet("color: rgb(215, 25, 28);")
         else:
             self.fit.setStyleSheet("")
