@@ -316,19 +316,29 @@ class _Base:
         share = obj.seen(cams)[2]
         if self.keep_share is not None:
             if share < self.keep_share - 1e-12:
-                return ("coverage", f"coverage falls to {100 * share:.1f} % (below the "
-                                    f"{100 * self.keep_share:.1f} % kept)")  # fmt: skip
+                now, kept = _shares(share, self.keep_share)
+                return ("coverage", f"coverage falls to {now} % (below the {kept} % kept)")
         elif self.met:
             if share < 1.0:  # holes opened: where (the whole report, only now)
                 where = obj.report(cams).regions()
                 return ("coverage", "opens coverage holes" + (
-                    f" at {where[0].place}" if where else ""))  # fmt: skip
+                    f" {where[0].at}" if where else ""))  # fmt: skip
         elif share < self.share - 1e-12:
-            return ("coverage", f"coverage falls to {100 * share:.1f} % (from "
-                                f"{100 * self.share:.1f} %)")  # fmt: skip
+            now, was = _shares(share, self.share)
+            return ("coverage", f"coverage falls to {now} % (from {was} %)")
         if float(obj(cams, want_grad=False).objective) > self.objective * (1.0 + self.loss) + 1e-9:
             return ("objective", f"raises the objective by more than {100 * self.loss:g} %")
         return None
+
+
+def _shares(a: float, b: float) -> tuple[str, str]:
+    """Two shares in per cent, with as many decimals (1 to 4) as it takes to tell them
+    apart: "97.46" against "97.50", never "97.5 % (from 97.5 %)"."""
+    for d in range(1, 5):
+        x, y = f"{100 * a:.{d}f}", f"{100 * b:.{d}f}"
+        if x != y:
+            break
+    return x, y
 
 
 def camera_limits(

@@ -522,13 +522,17 @@ def replay_steps(
     of reading progress returning :class:`Replayed`."""
 
     sc = plans[0][1].scenario if plans else venue_scenario or Scenario.from_preset("f180-2006")
+    fields: list = []  # every layout's field is compared with the logs', each once
+    for _name, plan in plans:
+        if plan.scenario.field not in fields:
+            fields.append(plan.scenario.field)
     data = yield from _replay_read(
         logs,
         options or OccupancyOptions(rate_hz=REPLAY_RATE_HZ),
         z_R=sc.model.z_R,
         cancel=cancel,
         jobs=jobs,
-        field=sc.field,
+        field=(fields if len(fields) > 1 else fields[0]) if fields else sc.field,
     )
     kw = {"shape": shape, "dropout_s": dropout_s}
     scored = [score(plan) for _name, plan in plans]

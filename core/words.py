@@ -128,8 +128,8 @@ def objective_name(lensed: bool, met: bool, robust: str | None = None) -> str:
         return "E''' (coverage met, so no hole is priced)"
     return (
         "E''' + the price of the coverage holes (by the area they leave unseen: 1 % of the "
-        "raster unseen by one camera costs 10 m), so large because no layout found met the "
-        "requirement"
+        "raster unseen by one camera costs 10 m), so large because the layout does not meet "
+        "the requirement"
     )
 
 

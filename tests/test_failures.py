@@ -207,7 +207,8 @@ def test_a_camera_without_slack_is_at_its_limit_and_says_why():
         words = tolerance_words(row)
         assert row["position_by"]["at_limit"] and row["position_by"]["by"] == "coverage"
         assert words.startswith("position at its limit: a ")
-        assert "opens coverage holes at " in words and "±0 " not in words
+        assert "opens coverage holes " in words and "±0 " not in words
+        assert " at along " not in words and " at at " not in words
 
 
 def test_the_objective_bounds_a_tolerance_and_the_loss_is_a_setting():
@@ -252,6 +253,7 @@ def test_the_objective_bounds_a_tolerance_and_the_loss_is_a_setting():
 def _broken_by_report(base, cams, optics):
     """What breaks, as the full :func:`view_report` of ``cams`` says (the reference for the
     tolerance's quicker look: coverage first, the plan's scoring made once)."""
+    from camplan.core.failures import _shares
     from camplan.core.vision.views import view_report
 
     plan = base.plan
@@ -259,16 +261,16 @@ def _broken_by_report(base, cams, optics):
                       margin=plan.coverage_margin)  # fmt: skip
     if base.keep_share is not None:
         if rep.share < base.keep_share - 1e-12:
-            return ("coverage", f"coverage falls to {100 * rep.share:.1f} % (below the "
-                                f"{100 * base.keep_share:.1f} % kept)")  # fmt: skip
+            now, kept = _shares(rep.share, base.keep_share)
+            return ("coverage", f"coverage falls to {now} % (below the {kept} % kept)")
     elif base.met:
         if not rep.met:
             where = rep.regions()
             return ("coverage", "opens coverage holes" + (
-                f" at {where[0].place}" if where else ""))  # fmt: skip
+                f" {where[0].at}" if where else ""))  # fmt: skip
     elif rep.share < base.share - 1e-12:
-        return ("coverage", f"coverage falls to {100 * rep.share:.1f} % (from "
-                            f"{100 * base.share:.1f} %)")  # fmt: skip
+        now, was = _shares(rep.share, base.share)
+        return ("coverage", f"coverage falls to {now} % (from {was} %)")
     if rep.objective > base.objective * (1.0 + base.loss) + 1e-9:
         return ("objective", f"raises the objective by more than {100 * base.loss:g} %")
     return None
@@ -305,3 +307,33 @@ def test_a_tolerance_probe_says_what_the_full_report_says(case):
         assert got == _broken_by_report(base, cams, optics)
         seen.add(None if got is None else got[0])
     assert None in seen and "coverage" in seen  # both verdicts were met
+
+
+def test_shares_that_round_alike_get_the_decimals_that_tell_them_apart():
+    from camplan.core.failures import _shares
+
+    assert _shares(0.2636, 0.2644) == ("26.36", "26.44")
+    assert _shares(0.975, 0.5) == ("97.5", "50.0")
+    assert _shares(0.97504, 0.97501) == ("97.504", "97.501")
+    assert _shares(0.5, 0.5) == ("50.0000", "50.0000")  # equal: as many as it tries
+
+
+def test_a_hole_across_the_field_is_not_named_after_one_goal_mouth():
+    """A patch that reaches both goal mouths (a camera short of a whole field) is across
+    the field, both mouths named; one reaching one mouth keeps its name."""
+    from camplan.core import Scenario
+    from camplan.core.vision.views import hole_regions
+
+    sc = Scenario.from_preset("ssl-div-a", grid_step=100)
+    x, y = sc.raster.x, sc.raster.y
+    band = np.zeros(sc.raster.shape, bool)
+    band[:, np.abs(y) <= 300] = True  # a strip along the x axis, from goal line to goal line
+    (r,) = hole_regions(sc, band, band.size)
+    assert r.place == "across the field, both goal mouths" and r.goal_mouth
+    assert r.at == "across the field, both goal mouths"
+    half = band & (x[:, None] > 2000)
+    (r,) = hole_regions(sc, half, band.size)
+    assert r.place.startswith("the +x goal mouth") and r.at.startswith("at the +x goal mouth")
+    every = np.ones(sc.raster.shape, bool)
+    (r,) = hole_regions(sc, every, every.size)
+    assert r.place == "all round the field, both goal mouths"

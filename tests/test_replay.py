@@ -1501,3 +1501,20 @@ def test_the_one_smooth_step_against_the_numpy_quintic():
     s, ds = _smoothstep_array(grid)
     assert s.shape == grid.shape and np.array_equal(s.ravel(), got[:300])
     assert np.array_equal(ds.ravel(), dgot[:300])
+
+
+def test_every_replayed_layouts_field_is_compared_with_the_logs(tmp_path, sim):
+    """The simulated log is on the F180 field: a Division A layout replayed beside an F180
+    one is warned of, whichever comes first, once."""
+    small, big = tmp_path / "f180.json", tmp_path / "diva.json"
+    for path, preset in ((small, "f180-2006"), (big, "ssl-div-a")):
+        code, _, err = cli("optimize", "--preset", preset, "--cameras", "1", "--fix", "0,0",
+                           "--out", str(path), "--quiet")  # fmt: skip
+        assert code == 0, err
+    for order in ((small, big), (big, small)):
+        code, out, err = cli("replay", *map(str, order), "--log", str(sim), "--json", "--quiet")
+        assert code == 0, err
+        said = [w for w in json.loads(out)["warnings"] if "the log's field differs" in w]
+        assert len(said) == 1 and "differs from ssl-div-a (a replayed layout's)" in said[0]
+    code, out, err = cli("replay", str(small), "--log", str(sim), "--json", "--quiet")
+    assert not [w for w in json.loads(out)["warnings"] if "the log's field differs" in w]

@@ -180,9 +180,9 @@ def replay_steps(
 ) -> Generator[LoadProgress, None, ReplayData]:
     """Read the logs into sample times with the ball and the robots; a generator.
     ``jobs`` > 1 reads them in that many processes at once (the same samples, in the
-    order of ``paths``). ``field`` (the plan's Field): a log whose own geometry packets
-    give a field of another size (a Division A log replayed on a Division B plan) is
-    warned of."""
+    order of ``paths``). ``field`` (the plan's Field, or a list of the fields of the
+    plans replayed): a log whose own geometry packets give a field of another size (a
+    Division A log replayed on a Division B plan) is warned of, for each such field."""
     from camplan.core.logs.venue import compare_fields
     from camplan.core.logs.workers import run_parallel
 
@@ -221,13 +221,15 @@ def replay_steps(
         warnings.extend(occ.summary.warnings)
         for k, v in (occ.summary.referee_states or {}).items():
             states[k] = states.get(k, 0.0) + v
-        diffs = []
-        if field is not None and occ.summary.field_geometry:  # the field's size: what says
-            size = {k: occ.summary.field_geometry.get(k) for k in _SIZE}  # another field
-            diffs = compare_fields({k: v for k, v in size.items() if v is not None}, field)
-        if diffs:
-            warnings.append(f"{p}: the log's field differs from {field.name} (the plan's): "
-                            + "; ".join(diffs))  # fmt: skip
+        fields = [] if field is None else list(field) if isinstance(field, list) else [field]
+        whose = "the plan's" if len(fields) == 1 else "a replayed layout's"
+        geometry = occ.summary.field_geometry or {}  # the field's size: what says another
+        size = {k: geometry.get(k) for k in _SIZE}
+        for fld in fields if geometry else []:
+            diffs = compare_fields({k: v for k, v in size.items() if v is not None}, fld)
+            if diffs:
+                warnings.append(f"{p}: the log's field differs from {fld.name} ({whose}): "
+                                + "; ".join(diffs))  # fmt: skip
         if not occ.summary.referee:
             warnings.append(f"{p}: no referee messages: every sample counts as running time")
         if blocks:

@@ -387,6 +387,11 @@ class HoleRegion:
             "goal_mouth": self.goal_mouth,
         }
 
+    @property
+    def at(self) -> str:
+        """The place after a verb: "at the +x goal mouth", "along the -y touch line"."""
+        return f"at {self.place}" if self.place.startswith("the ") else self.place
+
     def words(self) -> str:
         x0, x1, y0, y1 = self.extent
         x = f"x {x0:g}" if x0 == x1 else f"x {x0:g}..{x1:g}"
@@ -406,19 +411,28 @@ def _components(mask: np.ndarray) -> list[np.ndarray]:
     return [np.column_stack([a, b]) for a, b in zip(np.split(ii, cuts), np.split(jj, cuts))]
 
 
-def _place(sc: Scenario, x0: float, x1: float, y0: float, y1: float, mouth: int) -> str:
-    """Where the extent x0..x1, y0..y1 lies on the field, in words."""
+def _place(
+    sc: Scenario, x0: float, x1: float, y0: float, y1: float, mouths: tuple[str, ...] = ()
+) -> str:
+    """Where the extent x0..x1, y0..y1 lies on the field, in words; ``mouths``: the ends
+    ("+x", "-x") whose goal mouth the patch reaches."""
     f = sc.field
     hl, hw = f.length / 2, f.width / 2
     near = 1.5 * sc.raster.step
     ends = [s for s, hit in (("+x", x1 >= hl - near), ("-x", x0 <= -hl + near)) if hit]
     sides = [s for s, hit in (("+y", y1 >= hw - near), ("-y", y0 <= -hw + near)) if hit]
-    if mouth:
-        end = "+x" if mouth > 0 else "-x"
+    mouth_words = (
+        ", both goal mouths" if len(mouths) == 2 else f", the {mouths[0]} goal mouth" if mouths
+        else ""
+    )  # fmt: skip
+    if len(ends) == 2 and len(sides) == 2:
+        return "all round the field" + mouth_words
+    if len(mouths) == 2:
+        return "across the field" + mouth_words
+    if mouths:
+        end = mouths[0]
         whole = y1 - y0 >= f.width - 2 * near and len(ends) == 1
         return f"the {end} goal mouth" + (f", the whole {end} goal line" if whole else "")
-    if len(ends) == 2 and len(sides) == 2:
-        return "all round the field"
     wide, deep = x1 - x0, y1 - y0  # along the touch lines, along the goal lines
     if ends and (deep >= hw or (deep > 4 * wide and len(ends) == 1)):
         return f"along the {ends[0]} goal line"
@@ -445,16 +459,15 @@ def hole_regions(sc: Scenario, holes: np.ndarray, required: int) -> list[HoleReg
         px, py = x[comp[:, 0]], y[comp[:, 1]]
         x0, x1, y0, y1 = float(px.min()), float(px.max()), float(py.min()), float(py.max())
         in_mouth = (np.abs(px) >= f.length / 2 - f.defense_depth) & (np.abs(py) <= f.goal_width / 2)
-        mouth = 0
-        if in_mouth.any():
-            mouth = 1 if px[in_mouth].mean() > 0 else -1
+        hits = (("+x", (in_mouth & (px > 0)).any()), ("-x", (in_mouth & (px < 0)).any()))
+        mouths = tuple(end for end, hit in hits if hit)
         out.append(
             HoleRegion(
                 len(comp),
                 len(comp) / max(required, 1),
                 (x0, x1, y0, y1),
-                _place(sc, x0, x1, y0, y1, mouth),
-                bool(mouth),
+                _place(sc, x0, x1, y0, y1, mouths),
+                bool(mouths),
             )  # fmt: skip
         )
     out.sort(key=lambda r: (-r.points, r.extent))
