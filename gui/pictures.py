@@ -40,6 +40,11 @@ def render(picture, size=(1400, 1000)) -> bytes:
     sub.setWordWrap(True)
     lay.addWidget(title)
     lay.addWidget(sub)
+    if picture.warning:  # never shown as if it were fine
+        warn = QLabel(picture.warning)
+        warn.setWordWrap(True)
+        warn.setStyleSheet("color: rgb(255, 90, 80); font-weight: bold;")
+        lay.addWidget(warn)
     view = FieldView()
     lay.addWidget(view, 1)
     view.setField(picture.field)

@@ -109,6 +109,10 @@ def test_every_failure_row_equals_scoring_without_that_camera(tmp_path):
     assert all(r["coverage_share"] < 0.7 for r in rows)
     code, out, _ = run("evaluate", str(path), "--failures", "1", "--quiet")
     assert "single camera failures" in out and "worst single failure" in out
+    # every row on one price for holes (the window's table's), the intact one included
+    none = next(ln for ln in out.splitlines() if ln.split()[:1] == ["none"])
+    want = usecases.score(plan).report.objective_at(FAILURE_WEIGHT)
+    assert float(none.split()[2]) == pytest.approx(want, abs=1e-3)
     code, _, err = run("evaluate", str(path), "--failures", "2")
     assert code == 2 and "only 1" in err
     code, _, err = run("evaluate", str(path), "--log", str(log))

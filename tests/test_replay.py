@@ -1518,3 +1518,33 @@ def test_every_replayed_layouts_field_is_compared_with_the_logs(tmp_path, sim):
         assert len(said) == 1 and "differs from ssl-div-a (a replayed layout's)" in said[0]
     code, out, err = cli("replay", str(small), "--log", str(sim), "--json", "--quiet")
     assert not [w for w in json.loads(out)["warnings"] if "the log's field differs" in w]
+
+
+def test_the_replay_picture_says_what_the_layout_does_not_meet(tmp_path, sim, monkeypatch):
+    """`replay --png` of a layout that leaves part of the field unseen and breaks a
+    mounting constraint: the picture says both, in the words of the text report."""
+    from camplan.core.cli import commands
+    from camplan.core.io.layout import Layout
+
+    bad = tmp_path / "bad.json"
+    code, _, err = cli("optimize", "--cameras", "2", "--restarts", "2", "--grid-step", "100",
+                       "--height", "2500", "--camera", "1/3in-780x580-f3.5",
+                       "--region", "-500,-500,500,500", "--min-spacing", "2000",
+                       "--allow-violations", "--out", str(bad), "--quiet")  # fmt: skip
+    assert code == 0, err
+    lay = Layout.load(bad)
+    assert not lay.headline.met and lay.violations
+    drawn = []
+    real = commands._picture_png
+
+    def keep(args, err, pic):
+        drawn.append(pic)
+        return real(args, err, pic)
+
+    monkeypatch.setattr(commands, "_picture_png", keep)
+    png = tmp_path / "loss.png"
+    code, _, err = cli("replay", str(bad), "--log", str(sim), "--png", str(png), "--quiet")
+    assert code == 0, err
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    want = [lay.headline.lines()[1]] + [f"NOT MET: {v}" for v in lay.violations]
+    assert drawn[0].warning.splitlines() == want

@@ -650,7 +650,7 @@ def cmd_replay(args, out, err) -> int:
         from camplan.core._io import atomic_write_files
 
         atomic_write_files([(args.png, _picture_png(args, err, replay_picture(
-            plan, result, list(args.log), cams, optics)))])  # fmt: skip
+            plan, result, list(args.log), cams, optics, replayed.scored[0])))])  # fmt: skip
     headlines = [s.headline for s in replayed.scored]
     out.write(strict_json(doc) + "\n" if args.json else replay_text(doc, headlines))
     return 0

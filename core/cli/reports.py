@@ -266,13 +266,21 @@ def logs_text(doc: dict) -> str:
 
 def failures_text(intact: Layout, rows: list) -> str:
     """The single-failure table: the intact plan, then each camera removed."""
+    from camplan.core.vision.views import FAILURE_WEIGHT, REQUIRED_WEIGHT
+
     lost = any("lost_share" in r for r in rows)
     head = f"{'failed':>8} {'E_mm':>9} {'with holes':>11} {'coverage':>9} {'holes':>6}"
     head += f" {'lost':>7}" if lost else ""
-    lines = ["single camera failures (the plan scored with each camera removed):", head]
+    lines = [
+        "single camera failures (the plan scored with each camera removed; 'with holes': "
+        f"every row's holes priced as a failure's are, at 1/{REQUIRED_WEIGHT / FAILURE_WEIGHT:g} "
+        "of the required price, as the window's table prices them, so that rows compare):",
+        head,
+    ]
     rep = intact.report
     lines.append(
-        f"{'none':>8} {intact.value:9.3f} {rep.objective:11.3f} {100 * rep.share:8.1f}% "
+        f"{'none':>8} {intact.value:9.3f} {rep.objective_at(FAILURE_WEIGHT):11.3f} "
+        f"{100 * rep.share:8.1f}% "
         f"{len(rep.holes):6d}" + (f" {'':>7}" if lost else "")
     )
     for r in rows:

@@ -78,6 +78,7 @@ class Picture:
     optics: tuple | None = None  # per camera: an Optic (footprints where there is a lens)
     ids: tuple = ()
     heights: tuple = (21.5, 150.0)  # the footprints' planes: ball centre, robot top (mm)
+    warning: str = ""  # what is not met (coverage, mounting constraints): drawn in red
 
 
 def _when() -> str:
@@ -101,10 +102,13 @@ def distribution_picture(dist: Distribution, fld: Field, inputs: list) -> Pictur
     )
 
 
-def replay_picture(plan: Any, result: Any, logs: list, cameras=None, optics=None) -> Picture:
+def replay_picture(
+    plan: Any, result: Any, logs: list, cameras=None, optics=None, scored: Any = None
+) -> Picture:
     """Where the ball was lost in the replay of ``logs`` against ``plan``'s cameras
     (``result``: its ReplayResult; ``cameras`` and their ``optics``: the cameras drawn
-    instead, e.g. a venue's as calibrated)."""
+    instead, e.g. a venue's as calibrated; ``scored``: their Layout, whose unmet coverage
+    and broken mounting constraints the picture says)."""
     sc = plan.scenario
     layer, _ = loss_layer(result.loss_map, sc.raster)
     names = ", ".join(str(p).rsplit("/", 1)[-1] for p in logs[:3])
@@ -128,4 +132,16 @@ def replay_picture(plan: Any, result: Any, logs: list, cameras=None, optics=None
         optics,
         tuple(result.ids),
         (sc.model.r_B, sc.model.z_R),
+        _not_met(scored),
     )
+
+
+def _not_met(layout: Any) -> str:
+    """A layout's unmet coverage and broken mounting constraints, in the reports' words
+    ("" when all is met or nothing was scored)."""
+    if layout is None:
+        return ""
+    h = layout.headline
+    said = [h.lines()[1]] if h.lensed and not h.met else []
+    said += [f"NOT MET: {v}" for v in layout.violations]
+    return "\n".join(said)
