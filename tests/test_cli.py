@@ -93,6 +93,7 @@ def test_a_sweep_whose_layouts_break_the_mounting_constraints_says_so(tmp_path):
     assert "the layouts of N = 3, 4 break mounting constraints" in err
     assert "--allow-violations writes them" in err
     assert "    NOT MET: camera 1 lies outside every allowed region" in text
+    assert "(through N = 3, 4 too, whose layouts are NOT MET above)" in text
     code, text, err = run(*argv, "--allow-violations", "--out", str(out), "--json")
     assert code == 0, err
     rows = json.loads(out.read_text())["rows"]

@@ -187,7 +187,14 @@ def sweep_text(table) -> str:
         lines.append(line)
         lines.extend(f"    NOT MET: {v}" for v in r.result.violations)
     if math.isfinite(table.a):
-        lines.append(f"fit: {fit_words(table.a, table.b)}")
+        short = [
+            r.n
+            for r in table.rows
+            if (r.result.coverage and not r.result.coverage["met"]) or r.result.violations
+        ]
+        lines.append(f"fit: {fit_words(table.a, table.b)}" + (
+            f" (through N = {', '.join(map(str, short))} too, whose layouts are NOT MET above)"
+            if short else ""))  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
