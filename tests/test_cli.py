@@ -352,3 +352,19 @@ def test_fixed_cameras_outside_the_constraints_are_said_not_judged(tmp_path):
     said = [ln for ln in summary_lines(back) if ln.startswith("Fixed cameras")]
     assert said == ["Fixed cameras (not judged, where the venue has them): "
                     + "; ".join(doc["fixed_notes"])]  # fmt: skip
+
+
+def test_the_polish_line_gives_the_objective_of_the_result_as_written(tmp_path):
+    """The compass polish judges points 1 mm further inside the views than the result:
+    its line also gives the result's own objective, the one the summary and file show."""
+    out = tmp_path / "p.json"
+    code, text, err = run("optimize", "--preset", "ssl-div-b", "--cameras", "2", "--camera",
+                          "BFS-U3-51S5C-C-f6", "--restarts", "2", "--grid-step", "100",
+                          "--out", str(out))  # fmt: skip
+    assert code == 0, err
+    line = next(ln for ln in err.splitlines() if ln.startswith("polish ("))
+    from camplan.core.words import mm
+
+    shown = mm(json.loads(out.read_text())["objective"]["minimised"]["value"])
+    assert line.endswith(f"which scores {shown} as written)")
+    assert f"objective {shown}" in text

@@ -135,7 +135,8 @@ def cmd_optimize(args, out, err) -> int:
             f"polish (compass search of the {plural(pol.candidates, 'best restart')}): "
             f"objective {mm(pol.before)} -> {mm(pol.after)} "
             f"({plural(pol.evaluations, 'evaluation')}; judged {_slack_mm():g} mm further "
-            "inside the views than the result)"
+            "inside the views than the result, which scores "
+            f"{mm(solved.layout.report.objective)} as written)"
         )
     head = layout.headline
     if head.lensed and not head.met:  # said even with --quiet: never shown as if fine
