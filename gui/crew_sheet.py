@@ -130,6 +130,7 @@ def _card_lines(s) -> list[tuple[str, bool]]:
             f"z {s.z:.0f} mm",
             True,
         ),
+        *((text, True) for text in s.not_met),
         (f"Lens: {s.lens_words}", False),
         (
             f"Pose: {s.pose_words} (pitch {o.pitch:g}, yaw {o.yaw:g}, roll {o.roll:g} deg)",
@@ -490,7 +491,7 @@ def paint_pages(painter: QPainter, page: QRectF, layout, title: str, new_page, l
             yc += 4 * sh.u
             for text, bold in _card_lines(s):
                 sh.font(9.5, bold)
-                sh.pen(INK)
+                sh.pen(WARN if text in s.not_met else INK)
                 yc += sh.text(QRectF(x0, yc, x1 - x0, 200 * sh.u), text) + 1.5 * sh.u
     return len(pages)
 

@@ -323,12 +323,12 @@ class WindowJobs:
             if choice is not None:  # the chosen layout's replay, for the table and the map,
                 name = "optimised on the replay"  # beside the plan's own: before and after
                 r = usecases.replay(layout.plan, data, name=name)
-                rows = [(name, r, layout.value)]
-                if plan.n_cameras:
+                rows, scored = [(name, r, layout.value)], [layout]
+                if plan.n_cameras:  # scored too: its coverage and constraints are said
                     was = "the plan's layout before"
-                    rows.append((was, usecases.replay(plan, data, name=was),
-                                 usecases.score(plan).value))  # fmt: skip
-                replayed = usecases.Replayed(data, rows)
+                    scored.append(usecases.score(plan))
+                    rows.append((was, usecases.replay(plan, data, name=was), scored[-1].value))
+                replayed = usecases.Replayed(data, rows, scored=scored)
             return layout, choice, replayed
 
         self.win.files.save_params()

@@ -24,7 +24,7 @@ from PySide6.QtWidgets import (
 
 from camplan.core import __version__, usecases
 from camplan.core.vision.views import risk_map_views
-from camplan.core.words import Headline
+from camplan.core.words import Headline, mm
 from camplan.gui.collector import MainThreadCollection
 from camplan.gui.document import Document
 from camplan.gui.field_view import FieldView
@@ -336,9 +336,13 @@ class MainWindow(QMainWindow):
         self.doc.set_optics(optic, rows, text="Set lens of selected cameras")
 
     # -- placing constraints with the mouse --------------------------------------------------
+    #: the shapes placed with the mouse, in words
+    SHAPE_WORDS = {"truss": "truss", "region": "allowed region", "forbidden": "forbidden zone"}
+
     def start_placing(self, kind: str) -> None:
         self._placing = (kind, None)
-        self.statusBar().showMessage(f"Click the first point of the {kind} on the field", 8000)
+        what = self.SHAPE_WORDS.get(kind, kind)
+        self.statusBar().showMessage(f"Click the first point of the {what} on the field", 8000)
 
     def on_field_clicked(self, x: float, y: float) -> None:
         if self._placing is None:
@@ -347,7 +351,8 @@ class MainWindow(QMainWindow):
         if first is None:
             self._placing = (kind, (x, y))
             self.view.overlays.setPending((x, y))
-            self.statusBar().showMessage(f"Click the second point of the {kind}", 8000)
+            what = self.SHAPE_WORDS.get(kind, kind)
+            self.statusBar().showMessage(f"Click the second point of the {what}", 8000)
             return
         self._placing = None
         self.view.overlays.setPending(None)
@@ -359,6 +364,11 @@ class MainWindow(QMainWindow):
         else:
             values = [min(r[0], r[2]), min(r[1], r[3]), max(r[0], r[2]), max(r[1], r[3])]
         self.mount.add_shape(kind, values)
+        # the prompt to click is over: say what was placed instead of leaving it up
+        what = self.SHAPE_WORDS.get(kind, kind)
+        self.statusBar().showMessage(
+            f"Placed the {what}: " + ", ".join(f"{v:g}" for v in values) + " mm", 8000
+        )
 
     def on_value_changed(self, value: float) -> None:
         self.show_value()
@@ -390,7 +400,7 @@ class MainWindow(QMainWindow):
         elif head is None or not math.isfinite(float(head)):
             text, warn = "Objective –", False
         else:
-            text, warn = f"Objective {float(head):.4f} mm", False
+            text, warn = f"Objective {mm(float(head))}", False
         if bad:
             more = f" (+{len(bad) - 1} more)" if len(bad) > 1 else ""
             text += f"   NOT MET: {bad[0]}{more}"

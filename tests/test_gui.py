@@ -378,8 +378,15 @@ def test_lenses_and_mounting_in_the_window(qtbot, win):
     m._add_typed()
     m.kind.setCurrentIndex(2)
     win.start_placing("forbidden")
+    assert win.statusBar().currentMessage() == (
+        "Click the first point of the forbidden zone on the field"
+    )
     win.on_field_clicked(-300.0, -2000.0)
+    assert win.statusBar().currentMessage() == "Click the second point of the forbidden zone"
     win.on_field_clicked(300.0, 2000.0)
+    # the prompt is not left up once the zone is placed
+    placed = win.statusBar().currentMessage()
+    assert placed == "Placed the forbidden zone: -300, -2000, 300, 2000 mm"
     c = d.constraints
     assert len(c.trusses) == 1 and len(c.forbidden) == 1
     assert c.forbidden[0].poly[:, 0].min() == -300 and m.list.count() == 2
@@ -624,6 +631,10 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     assert shown[0][0].dropouts == usecases.replay(want.plan, data).dropouts
     assert shown[1][0].lost_share == pytest.approx(choice.current["lost_share"])
     assert win.layers.loss_map is shown[0][0].loss_map and win.replay_panel.table.rowCount() == 2
+    # both rows say their coverage, as the core scores the chosen layout and the plan before
+    col = len(win.replay_panel.COLS) - 1
+    for i, lay in enumerate((want, usecases.score(plan))):
+        assert win.replay_panel.table.item(i, col).text() == lay.headline.coverage_brief != ""
     run_job(qtbot, win, win.jobs.start_replay)
     assert win.replay_panel.results[0][0].lost_share == pytest.approx(choice.lost_share)
     d.undo_stack.undo()
@@ -1329,6 +1340,13 @@ def test_failures_panel_equals_the_core_and_shows_the_map(qtbot, win):
     t = win.failures_panel.table
     assert t.rowCount() == len(want) + 1
     assert t.item(1, 2).text() == f"{want[0]['with_hole_penalty']:.3f}"
+    # a failure's holes are said: its coverage in red, as the core counts them; the note
+    # says how the holes are priced in this table
+    for i, row in enumerate(want, start=1):
+        red = t.item(i, 3).foreground().color().red() > 150
+        assert red == (row["hole_count"] > 0)
+    assert any(r["hole_count"] for r in want)
+    assert "prices every row's holes as a failure's are" in win.failures_panel.note.text()
     win.failures_panel.select(0)
     index, rest, rep = win.failure_shown
     core = usecases.score(without(plan, 0))
@@ -1782,3 +1800,12 @@ def test_fixed_cameras_outside_the_constraints_are_noted_in_the_header(qtbot, wi
     assert "NOT MET" not in win.value_label.text()
     tip = win.value_label.toolTip()
     assert all(n in tip for n in lay.fixed_notes)
+
+
+def test_the_header_says_a_large_objective_in_whole_mm(qtbot, win):
+    """While a solve runs the header shows its best objective so far, in the words of the
+    finished header (whole mm above 1 m), not 1095651.6015 mm."""
+    win.show_value(1095651.6015)
+    assert win.value_label.text().startswith("Objective 1,095,652 mm")
+    win.show_value(41.84091)
+    assert win.value_label.text().startswith("Objective 41.8409 mm")

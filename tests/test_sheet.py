@@ -125,3 +125,28 @@ def test_the_sheet_prints_each_cameras_placement_limits(qapp, tmp_path):
     (text,) = pdf_text(tmp_path / "plain.pdf")
     assert "Tolerance: hang within ±" in text and "raises the objective by more than 5 %" in text
     assert "aim" not in text.split("Tolerance:")[1].split(".")[0]
+
+
+def test_a_camera_that_breaks_a_constraint_says_so_on_its_card():
+    """The crew must not hang a camera in a forbidden zone as if it were fine: its card
+    says what it breaks (in the sheet's warning colour); a fixed camera's card says what
+    it would break, as a note; the other cards say nothing."""
+    from camplan.core import Scenario, usecases
+    from camplan.core.io.crew import camera_sheets
+    from camplan.core.model.constraints import Constraints, Zone
+    from camplan.core.plan import Plan
+    from camplan.gui.crew_sheet import _card_lines
+
+    sc = Scenario.from_preset("ssl-div-a", grid_step=100)
+    cams = [[0.0, 0.0, 6000.0], [-4000.0, 0.0, 6000.0], [4000.0, 0.0, 6000.0]]
+    cons = Constraints(forbidden=[Zone.rect(-500.0, -500.0, 500.0, 500.0)])
+    lay = usecases.score(Plan(sc, cams, constraints=cons))
+    cards = camera_sheets(lay)
+    assert cards[0].not_met == ("NOT MET: camera 1 lies in forbidden zone 1",)
+    assert [c.not_met for c in cards[1:]] == [(), ()]
+    assert ("NOT MET: camera 1 lies in forbidden zone 1", True) in _card_lines(cards[0])
+    fixed = usecases.score(Plan(sc, cams, fixed=[True, False, False], constraints=cons))
+    assert fixed.feasible
+    assert camera_sheets(fixed)[0].not_met == (
+        "note: camera 1 lies in forbidden zone 1 (fixed, not judged)",
+    )

@@ -60,6 +60,9 @@ class CameraSheet:
     pose_words: str
     lines_words: str
     tolerance_words: str = ""  # how exactly to hang and aim it (empty: not worked out)
+    #: the mounting constraints this camera breaks, and for a fixed camera what it would
+    #: break were it judged ("note: ..."): said on its card, never hung as if fine
+    not_met: tuple[str, ...] = ()
 
     @property
     def lens_words(self) -> str:
@@ -166,7 +169,10 @@ def tolerance_words(limit: dict | None) -> str:
         aim = f"aim within ±{math.floor(ang * 10) / 10:.1f}°" + (
             f" ({ang_by['words']})" if ang_by else "")  # fmt: skip
     if (pos_by and pos_by.get("at_limit")) or (ang_by and ang_by.get("at_limit")):
-        aim += "; a margin inside the views (--coverage-margin) gives it slack"
+        aim += (
+            "; a margin inside the views (--coverage-margin; in the window, Lenses & "
+            "mounting > Margin inside the views) gives it slack"
+        )
     if limit.get("keep_share") is not None:
         kept = f"{100 * limit['keep_share']:.1f} % coverage kept"
     elif limit.get("coverage_met", True):
@@ -210,6 +216,10 @@ def camera_sheets(
                 pose_words=pose_words(o),
                 lines_words=lines_words(float(c[0]), float(c[1]), field),
                 tolerance_words=tolerance_words(limits[k]) if limits else "",
+                not_met=tuple(f"NOT MET: {v}" for v in layout.violations if k in v.cameras)
+                + tuple(
+                    f"note: {v} (fixed, not judged)" for v in layout.fixed_notes if k in v.cameras
+                ),  # fmt: skip
             )
         )
     return out

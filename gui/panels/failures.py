@@ -4,6 +4,7 @@ placement errors (how exactly the crew must hang each camera)."""
 from __future__ import annotations
 
 from PySide6.QtCore import Signal
+from PySide6.QtGui import QColor
 from PySide6.QtWidgets import (
     QAbstractItemView,
     QGridLayout,
@@ -18,7 +19,7 @@ from PySide6.QtWidgets import (
 )
 
 from camplan.core.io.crew import tolerance_words
-from camplan.core.vision.views import FAILURE_WEIGHT
+from camplan.core.vision.views import FAILURE_WEIGHT, REQUIRED_WEIGHT
 from camplan.gui.panels._widgets import ispin, result_table, spin
 
 
@@ -125,14 +126,23 @@ class FailuresPanel(QWidget):
             texts = [name, f"{e:.3f}", f"{obj:.3f}", f"{100 * share:.1f} %", str(holes)]
             for j, t in enumerate(texts):
                 self.table.setItem(i, j, QTableWidgetItem(t))
+            if holes:  # short of the coverage required: never shown as if it were fine
+                self.table.item(i, 3).setForeground(QColor(200, 30, 30))
         self.table.blockSignals(False)
         worst = max(rows, key=lambda r: r["with_hole_penalty"]) if rows else None
+        broken = list(intact.violations)
         self.note.setText(
             ""
             if worst is None
-            else f"Worst single failure: camera {worst['camera']} (coverage "
-            f"{100 * worst['coverage_share']:.1f} %). Pick a row to see the field without it."
-        )
+            else (f"The plan itself breaks {len(broken)} mounting constraint(s): "
+                  + "; ".join(broken) + ". " if broken else "")
+            + f"Worst single failure: camera {worst['camera']} (coverage "
+            f"{100 * worst['coverage_share']:.1f} %). Pick a row to see the field without it. "
+            "'With hole penalty' prices every row's holes as a failure's are, at "
+            f"1/{REQUIRED_WEIGHT / FAILURE_WEIGHT:g} of the header's price, so that rows "
+            "compare."
+        )  # fmt: skip
+        self.note.setStyleSheet("color: rgb(200, 30, 30);" if broken else "")
 
     def show_progress(self, p) -> None:
         """A :class:`camplan.core.failures.ToleranceProgress`."""
