@@ -1585,10 +1585,24 @@ def test_the_placement_error_check_in_the_window_equals_the_core(qtbot, win):
         assert p.tol_table.item(i, 1).text() == tolerance_words(row)
         assert "the objective at most 8 % higher" in tolerance_words(row)
     assert f"{want.draws} draws" in p.tol_note.text()
+    # draws short of the coverage required are a warning, as the core's share says
+    assert "coverage may not be met" not in p.tol_note.text()  # no lens: every draw sees all
+    assert p.tol_note.styleSheet() == ""
     d.move_camera(0, *(d.cameras[0, :2] + 100.0))
     assert p.tolerance is None and p.tol_table.rowCount() == 0 and win.last_tolerance is None
     d.undo_stack.undo()
     assert p.tolerance is None  # the result is not brought back: check again
+    # Division A with its lenses: errors of 500 mm and 5 degrees leave holes in some draws,
+    # and the note is a warning, as the core's share says
+    assert win.files.new_from_template("ssl-div-a")
+    d = win.doc
+    p.position.setValue(500)
+    p.angle.setValue(5.0)
+    run_job(qtbot, win, win.jobs.start_tolerance)
+    want = usecases.tolerance(d.plan, 500, 5.0, draws=12, seed=d.plan.options.seed, loss=0.08)
+    assert p.tolerance.to_dict() == want.to_dict() and want.coverage["draws_met"] < 1.0
+    assert "coverage may not be met" in p.tol_note.text()
+    assert "color: rgb(200, 30, 30)" in p.tol_note.styleSheet()
 
 
 @pytest.mark.slow

@@ -163,7 +163,11 @@ class FailuresPanel(QWidget):
             f"percentile {o['p95']:.3f} mm (intact {o['intact']:.3f}); coverage 5th "
             f"percentile {100 * c['p05']:.1f} %; {100 * c['draws_met']:.0f} % of the draws "
             "meet the coverage requirement."
-        )
+            + ("" if c["draws_met"] >= 1.0 else " Hang and aim within these errors and coverage "
+               "may not be met: see each camera's tolerance below.")
+        )  # fmt: skip
+        # some draws short of the coverage required: a warning, not a plain note
+        self.tol_note.setStyleSheet("" if c["draws_met"] >= 1.0 else "color: rgb(200, 30, 30);")
         self.tol_table.setRowCount(len(tol.cameras))
         for i, row in enumerate(tol.cameras):
             self.tol_table.setItem(i, 0, QTableWidgetItem(f"camera {row['camera']}"))
@@ -182,6 +186,7 @@ class FailuresPanel(QWidget):
         self.tolerance = None
         self.tol_table.setRowCount(0)
         self.tol_note.setText("")
+        self.tol_note.setStyleSheet("")
 
     def select(self, i: int) -> None:
         """Select failure ``i`` (0-based camera row; -1: the intact plan)."""
