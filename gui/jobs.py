@@ -129,12 +129,18 @@ class WindowJobs:
         self.win.optimise.progress.setValue(1000)
         note = " (cancelled: best so far)" if result.cancelled else ""
         head = solved.layout.headline
+        d = self.win.doc  # the plan's own layout, before the result replaces it
+        before = None if d.scoring or len(d.cameras) != len(solved.layout.cameras) else (
+            d.headline)  # fmt: skip
+        worse = before is not None and head.objective > before.objective * (1 + 1e-9)
         self.win.optimise.best.setText(
             f"Objective {mm(head.objective)}, E''' {mm(head.value)}{note}   "
             f"{result.restarts} restarts, {result.iterations} "
             f"iterations, {result.elapsed_s:.2f} s"
             + ("" if head.met else "\nCOVERAGE NOT MET (the header's tooltip says where)")
-        )
+            + (f"\nWORSE than the plan's layout before ({mm(before.objective)}): Edit > Undo "
+               "brings it back; more restarts may do better" if worse and before else "")
+        )  # fmt: skip
         if result.active:
             self.win.optimise.best.setText(
                 self.win.optimise.best.text() + "\nActive: " + "; ".join(result.active[:4])

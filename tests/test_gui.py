@@ -1823,3 +1823,34 @@ def test_the_header_says_a_large_objective_in_whole_mm(qtbot, win):
     assert win.value_label.text().startswith("Objective 1,095,652 mm")
     win.show_value(41.84091)
     assert win.value_label.text().startswith("Objective 41.8409 mm")
+
+
+def test_an_optimise_that_ends_worse_than_the_plan_says_so(qtbot, win):
+    """One restart from another seed can end above the plan's own layout: the window
+    applies the result, as the core solves it, and says it is worse and how to go back;
+    a result that is better says nothing of the kind."""
+    from camplan.core import usecases
+    from camplan.core.words import mm
+
+    d = win.doc
+    good = usecases.solve(d.plan, 2, seed=0, restarts=8).layout
+    d.apply_layout(good, "Apply a good layout")
+    before = d.headline.objective
+    seed = next((s for s in range(1, 40)
+                 if usecases.solve(d.plan, 2, seed=s, restarts=1).layout.headline.objective
+                 > before * (1 + 1e-9)), None)  # fmt: skip
+    assert seed is not None  # one restart from some seed ends above 8 restarts' best
+    want = usecases.solve(d.plan, 2, seed=seed, restarts=1).layout
+    win.optimise.n.setValue(2)
+    win.optimise.restarts.setValue(1)
+    win.optimise.seed.setValue(seed)
+    run_job(qtbot, win, win.jobs.start_optimise)
+    np.testing.assert_allclose(d.cameras, want.cameras)
+    text = win.optimise.best.text()
+    assert f"WORSE than the plan's layout before ({mm(before)}): Edit > Undo" in text
+    d.undo_stack.undo()
+    assert d.headline.objective == pytest.approx(before)
+    win.optimise.restarts.setValue(8)
+    win.optimise.seed.setValue(0)
+    run_job(qtbot, win, win.jobs.start_optimise)  # the same best again: not worse
+    assert "WORSE" not in win.optimise.best.text()
