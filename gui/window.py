@@ -17,6 +17,7 @@ from PySide6.QtWidgets import (
     QMainWindow,
     QMessageBox,
     QScrollArea,
+    QStyle,
     QTabWidget,
     QVBoxLayout,
     QWidget,
@@ -148,9 +149,14 @@ class MainWindow(QMainWindow):
         bottom.setWidget(bottom_tabs)
         bottom.setFeatures(right.features())
         self.addDockWidget(Qt.DockWidgetArea.BottomDockWidgetArea, bottom)
-        # The plan dock shows all its tabs and the Optimise panel's buttons (Cancel) at its
-        # narrowest; the window never squeezes it below that.
-        right.setMinimumWidth(max(380, tabs.tabBar().sizeHint().width() + 12))
+        # The plan dock shows all its tabs, and every panel at its narrowest whole (the
+        # Lenses & mounting panel's coverage words were cut off on the right), with room
+        # for a vertical scroll bar; the window never squeezes it below that.
+        panels = (self.optimise, self.mount, self.distribution, self.field_panel,
+                  self.model_panel)  # fmt: skip
+        widest = max(pn.minimumSizeHint().width() for pn in panels)
+        bar = self.style().pixelMetric(QStyle.PixelMetric.PM_ScrollBarExtent)
+        right.setMinimumWidth(max(380, tabs.tabBar().sizeHint().width() + 12, widest + bar + 12))
         self.plan_dock, self.cameras_dock = right, bottom
         self.resizeDocks([right], [430], Qt.Orientation.Horizontal)
         self.resizeDocks([bottom], [200], Qt.Orientation.Vertical)

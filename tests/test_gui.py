@@ -1854,3 +1854,17 @@ def test_an_optimise_that_ends_worse_than_the_plan_says_so(qtbot, win):
     win.optimise.seed.setValue(0)
     run_job(qtbot, win, win.jobs.start_optimise)  # the same best again: not worse
     assert "WORSE" not in win.optimise.best.text()
+
+
+def test_every_plan_panel_fits_its_dock_whole(qtbot, win):
+    """At a 1280 x 720 window no panel of the plan dock is cut off on the right (its
+    coverage words were): each fits its scroll area's width, with room for the bar."""
+    win.resize(1280, 720)
+    tabs = win.side_tabs
+    for i in range(tabs.count()):
+        tabs.setCurrentIndex(i)
+        qtbot.wait(10)
+        area = tabs.widget(i)
+        panel = area.widget()
+        assert area.viewport().width() >= panel.minimumSizeHint().width(), tabs.tabText(i)
+        assert not area.horizontalScrollBar().isVisible(), tabs.tabText(i)
