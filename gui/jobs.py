@@ -226,6 +226,9 @@ class WindowJobs:
         self.win.sweep.progress.setValue(1000)
         self.swept = swept
         self.win.sweep.show_table(swept.table)
+        # the tab's fit and NOT MET lines can be scrolled out of a small dock: the status
+        # bar says them too
+        self.win.statusBar().showMessage(self.win.sweep.fit.text().replace("\n", "; "))
 
     def apply_sweep_n(self, n: int) -> None:
         swept = self.swept

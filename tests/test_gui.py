@@ -1791,6 +1791,8 @@ def test_the_sweep_marks_the_counts_that_do_not_meet_coverage(qtbot, win):
     assert list(xs) == [2, 3]
     said = ", ".join(f"{r.n} ({len(r.result.violations)})" for r in broken)
     assert f"MOUNTING CONSTRAINTS NOT MET with N = {said}" in win.sweep.fit.text()
+    # said in the status bar too: the tab's lines can be below a small dock's fold
+    assert win.statusBar().currentMessage() == win.sweep.fit.text().replace("\n", "; ")
 
 
 def test_fixed_cameras_outside_the_constraints_are_noted_in_the_header(qtbot, win, tmp_path):
