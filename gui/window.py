@@ -319,7 +319,8 @@ class MainWindow(QMainWindow):
         self.layers.refresh_views(rest.cameras, rest.optics, holes=layout.report.holes)
         if self.layers.key() in ("risk", "coverage", "pixels"):
             self.layers.refresh_layer(cams=rest.cameras, rep=layout.report, risk=risk)
-        self.show_value(layout.headline, f", camera {d.ids[index]} failed")
+        self.show_value(layout.headline, f": camera {d.ids[index]} failed",
+                        shown=len(rest.cameras))  # fmt: skip
 
     def on_constraints_changed(self) -> None:
         self.view.overlays.setConstraints(self.doc.constraints)
@@ -379,10 +380,13 @@ class MainWindow(QMainWindow):
     def on_value_changed(self, value: float) -> None:
         self.show_value()
 
-    def show_value(self, value: Headline | float | None = None, note: str = "") -> None:
+    def show_value(
+        self, value: Headline | float | None = None, note: str = "", shown: int | None = None
+    ) -> None:
         """The header: ``value`` is a layout's :class:`Headline` (the objective minimised,
         E''' beside it, coverage), an objective alone (while the solver runs: its best so
-        far), or None for the plan's own. In warning colour when coverage or a mounting
+        far), or None for the plan's own; ``shown``: the figures are of that many of the
+        plan's cameras (a failure). In warning colour when coverage or a mounting
         constraint is not met; a text too long for the window is elided, whole in the
         tooltip."""
         n = len(self.doc.cameras)
@@ -416,7 +420,8 @@ class MainWindow(QMainWindow):
             text += f"   note: fixed camera(s) outside the constraints ({len(notes)})"
             tip.append("Fixed cameras, not judged (where the venue has them):\n"
                        + "\n".join(notes))  # fmt: skip
-        self._set_header(f"{text}   ({n} cameras{note})", warn or bool(bad), "\n".join(tip))
+        count = f"{n} cameras" if shown is None else f"{shown} of {n} cameras"
+        self._set_header(f"{text}   ({count}{note})", warn or bool(bad), "\n".join(tip))
 
     def _set_header(self, text: str, warn: bool, tip: str) -> None:
         label = self.value_label  # an ElidedLabel: text() is the whole text, always

@@ -1356,6 +1356,8 @@ def test_failures_panel_equals_the_core_and_shows_the_map(qtbot, win):
     assert np.array_equal(shown, core.report.counts.astype(float))
     label = win.value_label.text()
     assert f"{core.value:.4f}" in label and "camera 1 failed" in label
+    n = len(plan.cameras)  # the figures are of the cameras left: the header says so
+    assert label.endswith(f"({n - 1} of {n} cameras: camera 1 failed)")
     win.failures_panel.select(-1)  # the intact plan again
     assert win.failure_shown is None
     assert np.array_equal(win.view.image.image, d.report.counts.astype(float))
