@@ -113,6 +113,13 @@ class Headline:
         return out
 
 
+def not_met_lines(head: Headline, violations) -> list[str]:
+    """What a scored layout does not meet, in the reports' words: the coverage line when
+    its coverage is not met, then a ``NOT MET:`` line per broken mounting constraint."""
+    said = [head.lines()[1]] if head.lensed and not head.met else []
+    return said + [f"NOT MET: {v}" for v in violations]
+
+
 def fit_words(a: float, b: float, digits: int = 4) -> str:
     """ "E''' = 24.8284 exp(-0.1144 N)"; a fit that rises with N reads exp(+...)."""
     return f"E''' = {a:.{digits}f} exp({'-' if b >= 0 else '+'}{abs(b):.{digits}f} N)"

@@ -7,7 +7,14 @@ import math
 import time
 from typing import TYPE_CHECKING
 
-from camplan.core.words import coverage_lines, fit_words, mm, plural, solve_progress
+from camplan.core.words import (
+    coverage_lines,
+    fit_words,
+    mm,
+    not_met_lines,
+    plural,
+    solve_progress,
+)
 
 if TYPE_CHECKING:  # (not imported at start-up: see cli/__init__.py)
     from camplan.core.io.layout import Layout
@@ -128,8 +135,8 @@ def replay_text(doc: dict, headlines: list | None = None) -> str:
     ]
     for i, d in enumerate(doc["layouts"]):
         h = headlines[i] if headlines and i < len(headlines) else None
-        unseen = [f"  {h.lines()[1]}"] if h is not None and h.lensed and not h.met else []
-        unseen += [f"  NOT MET: {v}" for v in d.get("violations", [])]
+        said = not_met_lines(h, d.get("violations", [])) if h is not None else []
+        unseen = [f"  {line}" for line in said]
         if d["lost_share"] is None:  # nothing counted: no share, and why
             lines.append(
                 f"{d['name']}: no lost share: no sample counted ({d['not_counted_because']}); "

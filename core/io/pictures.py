@@ -17,6 +17,7 @@ import numpy as np
 from camplan.core.model.distribution import Distribution
 from camplan.core.model.field import Field
 from camplan.core.model.parameters import Raster
+from camplan.core.words import not_met_lines
 
 #: The distribution layer shows 1/100 of uniform and below in one colour.
 LOG_FLOOR = -2
@@ -141,7 +142,4 @@ def _not_met(layout: Any) -> str:
     ("" when all is met or nothing was scored)."""
     if layout is None:
         return ""
-    h = layout.headline
-    said = [h.lines()[1]] if h.lensed and not h.met else []
-    said += [f"NOT MET: {v}" for v in layout.violations]
-    return "\n".join(said)
+    return "\n".join(not_met_lines(layout.headline, layout.violations))
