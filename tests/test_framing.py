@@ -10,7 +10,8 @@ import pytest
 
 from camplan.core.kernels import framing as _framing
 from camplan.core.logs import reader as logs
-from camplan.core.logs.reader import VISION_HEAD, LogReader
+from camplan.core.logs.messages import VISION_HEAD
+from camplan.core.logs.reader import LogReader
 from camplan.resources import ssl_vision_pb2
 from tests.simgame import SimGame, SimMatch
 

@@ -5,13 +5,13 @@ import struct
 
 import pytest
 
+from camplan.core.logs.messages import decoded_messages
 from camplan.core.logs.reader import (
     INDEX,
     MAGIC,
     LogError,
     LogReader,
     LogWriter,
-    decoded_messages,
 )
 from camplan.resources import ssl_vision_pb2
 from tests.simgame import SimGame

@@ -54,7 +54,8 @@ def test_another_team_mirroring_or_raster_reuses_the_samples(tmp_path, game, pre
         np.testing.assert_array_equal(cached.counts, fresh.counts)
         assert cached.summary == fresh.summary
         assert cached.calibrations == fresh.calibrations
-        assert cached.field_size == fresh.field_size
+        assert cached.field_size == fresh.field_size == fresh.summary.field_geometry
+        assert fresh.field_size is not None and fresh.field_size["field_length"] > 0
     assert cache.hits == len(OPTION_SETS) and cache.misses == 1
     assert len(_entries(cache)) == 1
     assert first.counts.sum() > 0
@@ -269,7 +270,8 @@ def _forge(entry, change):
         lambda h: h["summary"].update(teams=[1, 2]),
         lambda h: h["summary"].update(duration_s="long"),
         lambda h: h["summary"].update(sha256="0" * 64),
-        lambda h: h.update(field_size="AAAA////"),
+        lambda h: h["summary"].update(field_geometry={"field_length": "long"}),
+        lambda h: h["summary"].update(field_geometry=[9000]),
         lambda h: h.update(reader_warnings=99),
         lambda h: h.update(period_s=-1.0),
     ],
@@ -453,3 +455,39 @@ def test_binning_equals_the_samples_counted_one_by_one(game, opts, referee):
     np.testing.assert_array_equal(occ.counts, counts)
     assert occ.summary.samples.get("counted", 0) == counted
     assert occ.summary.samples.get("outside the raster area", 0) == outside
+
+
+def test_a_build_from_the_cache_loads_neither_protobuf_nor_numba(tmp_path, game):
+    """A second build (another team) reads only the cache entry: protobuf's modules and
+    numba's kernels are start-up a cached build does not need. It gives the same file as a
+    build that reads the log."""
+    import json
+    import subprocess
+    import sys
+
+    env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path / "cache")}
+
+    def build(out, *extra):
+        argv = ["distribution", str(game["sim"]), "--preset", "f180-2006", "--out", str(out),
+                "--quiet", *extra]  # fmt: skip
+        code = (
+            "import json, sys\nfrom camplan.core.cli import main\n"
+            f"rc = main({argv!r})\n"
+            "print(json.dumps([rc, sorted(m for m in sys.modules\n"
+            "                  if m.startswith(('google.protobuf', 'numba')))]))\n"
+        )
+        done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                              text=True, check=True, timeout=300)  # fmt: skip
+        return json.loads(done.stdout.splitlines()[-1])
+
+    rc, first = build(tmp_path / "all.npz")  # reads the log and fills the cache
+    assert rc == 0 and "google.protobuf" in first
+    rc, second = build(tmp_path / "yellow.npz", "--team", "yellow")
+    assert rc == 0 and second == []
+    assert main(["distribution", str(game["sim"]), "--preset", "f180-2006", "--out",
+                 str(tmp_path / "fresh.npz"), "--quiet", "--no-cache", "--team", "yellow"],
+                stdout=io.StringIO(), stderr=io.StringIO()) == 0  # fmt: skip
+    cached, fresh = (Distribution.load(tmp_path / n) for n in ("yellow.npz", "fresh.npz"))
+    np.testing.assert_array_equal(cached.counts, fresh.counts)
+    np.testing.assert_array_equal(cached.p, fresh.p)
+    assert cached.sha256 == fresh.sha256 and cached.meta["warnings"] == fresh.meta["warnings"]

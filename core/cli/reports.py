@@ -216,7 +216,7 @@ def distribution_text(doc: dict, inputs: int) -> str:
 
 def logs_text(doc: dict) -> str:
     """What `camplan logs info` prints: per log its size, duration, messages, teams, damage."""
-    from camplan.core.logs.reader import TYPE_NAMES  # protobuf: only for commands on logs
+    from camplan.core.logs.reader import TYPE_NAMES  # the reader: only for commands on logs
 
     lines = []
     for s in doc["files"]:

@@ -17,7 +17,6 @@ from camplan.core.logs.referee import (
 )
 from camplan.core.logs.samplecache import LogSamples
 from camplan.core.model.parameters import Raster
-from camplan.resources import ssl_vision_pb2
 
 
 class Grid:
@@ -189,11 +188,8 @@ def bin_samples(samples: LogSamples, raster: Raster | None, opts: OccupancyOptio
             f"{path}: team {team!r} does not appear in the referee messages (teams: {listed})"
         )
     summary.warnings = warnings
-    fs = None
-    if samples.field_size is not None:
-        fs = ssl_vision_pb2.SSL_GeometryFieldSize.FromString(samples.field_size)
     calib = {k: tuple(v) for k, v in samples.calibrations.items()}
-    return LogOccupancy(counts, summary, calib, fs, samples.period_s)
+    return LogOccupancy(counts, summary, calib, summary.field_geometry, samples.period_s)
 
 
 def combine_summaries(summaries: list) -> dict:

@@ -9,13 +9,11 @@ from array import array
 from collections import Counter, defaultdict
 
 import numpy as np
-from google.protobuf.message import DecodeError
 
 from camplan.core.logs.referee import (
     BLUE,
     YELLOW,
 )
-from camplan.resources import ssl_tracker_pb2, ssl_vision_pb2
 
 #: Robot ids camplan keeps (a team has at most 16 robots, ids 0-15; twice that allows for
 #: odd setups): a damaged frame's ids beyond it are ignored and counted, so that one frame
@@ -242,6 +240,10 @@ class _Pending:
 
 
 def _vision_frame(bad_ids):
+    from google.protobuf.message import DecodeError  # protobuf: only when a log is read
+
+    from camplan.resources import ssl_vision_pb2
+
     vision = ssl_vision_pb2.SSL_WrapperPacket.FromString
     top = MAX_ROBOT_ID
 
@@ -267,6 +269,10 @@ def _vision_frame(bad_ids):
 
 
 def _tracker_frame(bad_ids):
+    from google.protobuf.message import DecodeError  # protobuf: only when a log is read
+
+    from camplan.resources import ssl_tracker_pb2
+
     tracker = ssl_tracker_pb2.TrackerWrapperPacket.FromString
 
     def decode(payload, ts):

@@ -9,12 +9,10 @@ Their names stay importable from here.
 from __future__ import annotations
 
 import csv
-import dataclasses
 import math
 from collections.abc import Generator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -271,23 +269,14 @@ def positions_csv(path, raster: Raster):
 
 # -- several logs at once ------------------------------------------------------------------------
 def _read_here(task, every: int = 4096):
-    """One task's log read (a generator of progress): its LogOccupancy, with the field
-    geometry as its bytes (as it crosses from a worker process)."""
+    """One task's log read (a generator of progress): its LogOccupancy."""
     path, raster, opts, index, files, cache = task
-    occ = yield from read_log_steps(path, raster, opts, index, files, every=every, cache=cache)
-    fs: Any = occ.field_size  # an SSL_GeometryFieldSize (protobuf: untyped) or None
-    return dataclasses.replace(occ, field_size=None if fs is None else fs.SerializeToString())
+    return (yield from read_log_steps(path, raster, opts, index, files, every=every, cache=cache))
 
 
 def _read_one(task):
     """A worker process: read one log, sending progress to the parent."""
     return report_all(_read_here(task, every=20_000))
-
-
-def _field_size(raw):
-    from camplan.resources import ssl_vision_pb2
-
-    return None if raw is None else ssl_vision_pb2.SSL_GeometryFieldSize.FromString(raw)
 
 
 def read_logs_parallel(paths, raster, opts, jobs, cancel, indices, files, cache=None):
@@ -297,10 +286,7 @@ def read_logs_parallel(paths, raster, opts, jobs, cancel, indices, files, cache=
     same cell by cell."""
     tasks = [(str(p), raster, opts, i, files, cache) for p, i in zip(paths, indices)]
     results = yield from run_parallel(_read_one, tasks, jobs, cancel, inline=_read_here)
-    return {
-        i: None if occ is None else dataclasses.replace(occ, field_size=_field_size(occ.field_size))
-        for i, occ in zip(indices, results)
-    }
+    return dict(zip(indices, results))
 
 
 def _why_nothing(summaries: list, opts) -> str:

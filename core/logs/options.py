@@ -99,7 +99,9 @@ class LogOccupancy:
     counts: np.ndarray | None
     summary: LogSummary
     calibrations: dict  # camera id -> (x, y, z) mm from derived_camera_world_t*
-    field_size: object | None  # last SSL_GeometryFieldSize
+    #: the field size the log states: its last SSL_GeometryFieldSize's fields, by name
+    #: (the summary's ``field_geometry``), or None
+    field_size: dict | None
     sample_period_s: float
 
 

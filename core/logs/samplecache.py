@@ -19,7 +19,6 @@ read-only or full disk) never fails a build.
 
 from __future__ import annotations
 
-import base64
 import contextlib
 import hashlib
 import io
@@ -33,16 +32,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from google.protobuf.message import DecodeError
 
 from camplan.core.errors import ParameterError
 from camplan.core.logs.options import _SUMMARY_TYPES, MIN_RATE_HZ
-from camplan.resources import ssl_vision_pb2
 
 #: Bumped whenever what the samples contain or mean changes: older entries are not read.
 # 2: the 2010 stream read with its own geometry, each frame once; summaries name the
 # streams and the referee states
-FORMAT = 2
+# 3: no serialised field size (the summary's field_geometry says what the log states)
+FORMAT = 3
 MAGIC = b"CAMPLAN-SAMPLES\n"
 DEFAULT_MAX_BYTES = 1 << 30
 #: A larger entry is not a cache entry of camplan's (a match at 10 Hz takes a few MB).
@@ -74,7 +72,6 @@ class LogSamples:
     options: dict
     summary: dict
     calibrations: dict  # camera id -> [x, y, z] mm
-    field_size: bytes | None  # the last SSL_GeometryFieldSize, serialised
     period_s: float
     states: list
     group_state: np.ndarray
@@ -136,9 +133,6 @@ class LogSamples:
             "options": self.options,
             "summary": self.summary,
             "calibrations": {str(k): v for k, v in self.calibrations.items()},
-            "field_size": None
-            if self.field_size is None
-            else base64.b64encode(self.field_size).decode(),
             "period_s": self.period_s,
             "states": self.states,
             "reader_warnings": self.reader_warnings,
@@ -190,14 +184,12 @@ class LogSamples:
                     raise ValueError(f"array {name} runs past the end")
                 # read-only views of ``data`` (kept alive by them): no copy
                 arrays[name] = np.frombuffer(blob[off : off + size], dtype=dtype).reshape(shape)
-            fs = head["field_size"]
             out = cls(
                 options=head["options"],
                 summary=head["summary"],
                 calibrations={
                     int(k): [float(c) for c in v] for k, v in head["calibrations"].items()
                 },
-                field_size=None if fs is None else base64.b64decode(fs, validate=True),
                 period_s=float(head["period_s"]),
                 states=head["states"],
                 reader_warnings=int(head["reader_warnings"]),
@@ -467,16 +459,16 @@ def samples_problem(s: LogSamples, sha256: str) -> str | None:
             return "its teams are malformed"
     if not all(isinstance(x, str) for x in (*d["warnings"], *d["tracker_sources"])):
         return "its warnings are malformed"
+    geo = d["field_geometry"]  # the field size the log states: numbers (and a flag) by name
+    if geo is not None and not all(
+        isinstance(k, str) and isinstance(v, (int, float)) for k, v in geo.items()
+    ):
+        return "its field geometry is malformed"
     if not 0 <= s.reader_warnings <= len(d["warnings"]):
         return "its warnings are malformed"
     for xyz in s.calibrations.values():
         if len(xyz) != 3:
             return "its camera positions are malformed"
-    if s.field_size is not None:
-        try:
-            ssl_vision_pb2.SSL_GeometryFieldSize.FromString(s.field_size)
-        except DecodeError:
-            return "its field geometry does not decode"
     if not (isinstance(s.period_s, float) and 0 < s.period_s <= 1 / MIN_RATE_HZ):
         return "its sample period is malformed"
     return None

@@ -36,7 +36,6 @@ from collections.abc import Generator
 from contextlib import contextmanager
 
 import numpy as np
-from google.protobuf.message import DecodeError
 
 from camplan.core.logs.binning import bin_samples
 from camplan.core.logs.frames import (
@@ -56,17 +55,13 @@ from camplan.core.logs.options import (
     sampling_key,
 )
 from camplan.core.logs.reader import (
-    _REFEREE,
     REFEREE,
     TRACKER,
-    TRACKER_HEAD,
     VISION_2010,
     VISION_2014,
-    VISION_HEAD,
     VISION_TYPES,
     LogReader,
     Undecodable,
-    vision_packet,
 )
 from camplan.core.logs.referee import (  # noqa: F401
     BLUE,
@@ -182,6 +177,8 @@ def _geometry(payload, calib, und, msg, raw=None):
     """The field size of a vision packet with geometry (either stream: a legacy packet's
     is converted; its calibrations go to ``calib`` and, whole, to ``raw``), or None; an
     undecodable one is counted."""
+    from camplan.core.logs.messages import DecodeError, vision_packet
+
     try:
         geo = vision_packet(payload, msg[1]).geometry
     except DecodeError:
@@ -238,6 +235,8 @@ def _referee_ahead(block, state: GameState, referee):
     where = np.flatnonzero(block.type_array == REFEREE).tolist()
     if not where:
         return snaps, keys, ref_snap, packets
+    from google.protobuf.message import DecodeError  # loaded (by _read_log) when reading
+
     cur = state
     seen = (cur.seen, cur.command, cur.stage, *cur.names, cur.blue_positive)
     for i in where:
@@ -337,6 +336,9 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
     counted_ns = 0  # duration of the stretches before it
     jumps = 0
     backs = 0  # messages stamped before the one before them (a clock going back)
+    # protobuf is loaded only now, when a log is read (not for samples from the cache)
+    from camplan.core.logs.messages import _REFEREE, TRACKER_HEAD, VISION_HEAD, DecodeError
+
     vision_head, tracker_head, referee = VISION_HEAD, TRACKER_HEAD, _REFEREE
     stop = False
     next_report = every
@@ -715,7 +717,6 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
         options=sampling_key(opts),
         summary=summary.to_dict(),
         calibrations={int(k): [float(v) for v in xyz] for k, xyz in calib.items()},
-        field_size=None if field_size is None else field_size.SerializeToString(),
         period_s=period_s,
         states=[list(k) for k, _ in table],
         group_state=groups[:, 0].astype(np.int32),

@@ -30,7 +30,6 @@ from camplan.core.logs.reader import (
     TRACKER,
     VISION_2010,
     LogReader,
-    decoded_messages,
 )
 from camplan.core.model.camera import Lens, Orientation
 from camplan.core.model.field import Field
@@ -105,7 +104,7 @@ def merged_field(first, second):
     """The field size ``first`` states, completed by what only ``second`` states (None
     where neither is there). Logs of 2014-2017 carry both vision streams: their 2014
     packets give the field's lines but no penalty_area_depth/width, the legacy ones the
-    defense area (:func:`camplan.core.logs.reader.legacy_field`); the 2014 packet is taken,
+    defense area (:func:`camplan.core.logs.messages.legacy_field`); the 2014 packet is taken,
     the legacy one fills it in."""
     if first is None or second is None:
         return first if first is not None else second
@@ -423,6 +422,8 @@ def scan_geometry(path, max_messages: int = 200_000) -> GeometryScan:
     Reads until it has a field size and has seen calibrations for a while (geometry is
     sent periodically), or ``max_messages`` messages.
     """
+    from camplan.core.logs.messages import decoded_messages  # protobuf: only now
+
     fields: dict = {}  # stream -> its field size
     # stream -> (positions, intrinsics, calibrations): the 2014 stream's win where both
     # streams calibrate a camera (they agree in the logs of 2014-2017)
