@@ -229,17 +229,11 @@ def _draw_plan(sh: _Sheet, box: QRectF, layout, records) -> None:
             c = to_page(float(x), float(y))
             p.drawRect(QRectF(c.x() - half, c.y() - half, 2 * half, 2 * half))
         p.setBrush(Qt.BrushStyle.NoBrush)
-    # field markings and the goals by name
+    # field markings
     sh.pen(FIELD, 2.0)
     p.setBrush(Qt.BrushStyle.NoBrush)
     for line in _field_paths(f):
         p.drawPolyline(QPolygonF([to_page(*q) for q in line]))
-    sh.font(9, bold=True)
-    sh.pen(FIELD)
-    for s in (-1, 1):
-        g = to_page(s * (f.length / 2 + f.goal_depth), f.goal_width / 2 + 150)
-        rect = QRectF(g.x() - 70 * u, g.y() - 14 * u, 140 * u, 13 * u)
-        p.drawText(rect, int(Qt.AlignmentFlag.AlignHCenter), f"goal at {'+x' if s > 0 else '-x'}")
     # constraints
     cons = layout.constraints
     sh.font(8.5)
@@ -288,6 +282,18 @@ def _draw_plan(sh: _Sheet, box: QRectF, layout, records) -> None:
         p.drawLine(a + QPointF(-r, -r), a + QPointF(r, r))
         p.drawLine(a + QPointF(-r, r), a + QPointF(r, -r))
     p.restore()
+    # the goals by name, over the footprints' lines (on a pale backing, so a view's edge
+    # that runs along a label does not cross it out)
+    sh.font(9, bold=True)
+    for s in (-1, 1):
+        g = to_page(s * (f.length / 2 + f.goal_depth), f.goal_width / 2 + 150)
+        rect = QRectF(g.x() - 70 * u, g.y() - 14 * u, 140 * u, 13 * u)
+        text = f"goal at {'+x' if s > 0 else '-x'}"
+        flags = int(Qt.AlignmentFlag.AlignHCenter)
+        back = p.boundingRect(rect, flags, text).adjusted(-2 * u, 0, 2 * u, 0)
+        p.fillRect(back, QColor(255, 255, 255, 210))
+        sh.pen(FIELD)
+        p.drawText(rect, flags, text)
     # origin and axis arrows
     o = to_page(0, 0)
     arrow = min(1000.0, (xmax - xmin) / 8)

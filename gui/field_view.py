@@ -7,7 +7,15 @@ import math
 import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import QPointF, QRectF, Qt, QTimer, Signal
-from PySide6.QtGui import QBrush, QColor, QFont, QPainter, QPainterPath, QPen, QTransform
+from PySide6.QtGui import (
+    QBrush,
+    QColor,
+    QFont,
+    QPainter,
+    QPainterPath,
+    QPen,
+    QTransform,
+)
 from PySide6.QtWidgets import QGraphicsItem
 
 from camplan.core.errors import CamplanError
@@ -208,7 +216,14 @@ class FieldView(pg.PlotWidget):
             colorMap=pg.colormap.get("viridis"), interactive=False, width=14
         )
         self.colorbar.setImageItem(self.image, insert_in=self.plotItem)
+        # room above the bar's top end for half its top tick label (cut off without it)
+        left, top, right, bottom = self.plotItem.layout.getContentsMargins()
+        self.plotItem.layout.setContentsMargins(left, top + 7, right, bottom)
         self.colorbar.axis.enableAutoSIPrefix(False)
+        #: the colour bar's whole title (shown elided when the bar is shorter than it; the
+        #: whole of it is the bar's tooltip)
+        self.bar_label = ""
+        self.colorbar.axis.geometryChanged.connect(self._fit_bar_label)
         self.isocurve = None
         self.field_item: FieldItem | None = None
         self.markers: list[CameraMarker] = []
@@ -274,7 +289,8 @@ class FieldView(pg.PlotWidget):
         rect = QRectF(raster.x[0] - s / 2, raster.y[0] - s / 2, g.shape[0] * s, g.shape[1] * s)
         self.image.setRect(rect)
         self.colorbar.setLevels((vmin, top))
-        self.colorbar.axis.setLabel(label)
+        self.bar_label = label
+        self._fit_bar_label()
         self.colorbar.axis.setTicks(None if ticks is None else [ticks])
         if self.isocurve is not None:
             scene = self.isocurve.scene()
@@ -292,6 +308,29 @@ class FieldView(pg.PlotWidget):
             iso.setZValue(-19)
             self.isocurve = iso
         return vmin, top
+
+    def _fit_bar_label(self) -> None:
+        """The colour bar's title along the bar, elided where the bar is shorter than it
+        (a title longer than the bar ran over the tick labels at both ends)."""
+        axis = self.colorbar.axis
+        full = self.bar_label
+        room = axis.size().height() - 8.0
+
+        def fits(text: str) -> bool:
+            if text != axis.labelText:
+                axis.setLabel(text)
+            return axis.label.boundingRect().width() <= room  # as drawn (its HTML style)
+
+        if full and room > 0 and not fits(full):
+            lo, hi = 0, len(full)  # the longest start of the title that fits with "..."
+            while lo < hi:
+                mid = (lo + hi + 1) // 2
+                lo, hi = (mid, hi) if fits(full[:mid].rstrip() + "\u2026") else (lo, mid - 1)
+            fits(full[:lo].rstrip() + "\u2026" if lo else "")
+        elif full != axis.labelText:
+            axis.setLabel(full)
+        axis.resizeEvent(None)  # pyqtgraph centres the title along the bar only there
+        axis.setToolTip(full)
 
     # -- cameras -----------------------------------------------------------------------------
     def setCameras(self, cameras: np.ndarray, fixed: np.ndarray, ids: list) -> None:
@@ -311,6 +350,7 @@ class FieldView(pg.PlotWidget):
                 f"camera {cid}: x {c[0]:.0f}, y {c[1]:.0f}, z {c[2]:.0f} mm"
                 + (" (fixed)" if f else " (drag to move)")
             )
+        self.overlays.place_legend()  # never over a camera where a corner is free
 
     def moveMarker(self, index: int, x: float, y: float) -> None:
         """Put marker ``index`` at (x, y) (a drag kept on the allowed mounting places)."""
@@ -369,6 +409,17 @@ class FieldView(pg.PlotWidget):
                 self.sigHover.emit(p.x(), p.y())
 
 
+class _Legend(pg.LegendItem):
+    """The field's legend: once the user drags it, it stays where it was put."""
+
+    moved = False
+
+    def mouseDragEvent(self, ev) -> None:
+        super().mouseDragEvent(ev)
+        if ev.isAccepted():
+            self.moved = True
+
+
 FOOT_COLOUR = QColor(90, 210, 255)
 TRUSS_COLOUR = QColor(235, 150, 50)
 HOLE_COLOUR = QColor(255, 60, 60)
@@ -393,16 +444,105 @@ class Overlays:
             "pending": [],
             "venue": [],
         }
-        # Bottom left: cameras seldom hang over the corner of the margins.
-        self.legend = pg.LegendItem(
+        # Bottom left first: cameras seldom hang over the corner of the margins. When
+        # something the plan places lies under it there, another corner (see place_legend).
+        self.legend = _Legend(
             offset=(8, -8), labelTextColor=QColor(235, 235, 235), labelTextSize="8pt"
         )
+        self.legend.setToolTip("drag to move the legend (it then stays where it is put)")
         self.legend.setParentItem(view.plotItem.vb)
         self.legend.setBrush(pg.mkBrush(QColor(20, 22, 26, 200)))
         self.legend.setVisible(False)  # until something is shown that it names
         self.shown: list = []  # the legend's entries, in order
         self.legend_built = False
         self.legend_builds = 0  # how often the legend was rebuilt (it costs a frame's time)
+        #: where the legend is: (its columns, its place in LEGEND_PLACES)
+        self.legend_place = (1, "bottom left")
+        self._legend_sizes: dict = {}  # columns -> the legend's size in px (its entries')
+        self._anchored = False
+        self._trusses: list = []  # (x1, y1, x2, y2) of each truss (its ends stay in view)
+        self._zone_corners: list = []  # the corners of the regions and zones
+        view.plotItem.vb.sigResized.connect(self.place_legend)
+        view.plotItem.vb.sigRangeChanged.connect(self.place_legend)
+
+    #: the places the legend can sit in: (itemPos, parentPos, offset) of pyqtgraph's anchor
+    LEGEND_PLACES = {
+        "bottom left": ((0, 1), (0, 1), (8, -8)),
+        "top left": ((0, 0), (0, 0), (8, 8)),
+        "bottom right": ((1, 1), (1, 1), (-8, -8)),
+        "top right": ((1, 0), (1, 0), (-8, 8)),
+        "left middle": ((0, 0.5), (0, 0.5), (8, 0)),
+        "right middle": ((1, 0.5), (1, 0.5), (-8, 0)),
+        "bottom centre": ((0.5, 1), (0.5, 1), (0, -8)),
+        "top centre": ((0.5, 0), (0.5, 0), (0, 8)),
+    }
+    #: (columns, place) in the order they are preferred: one column in a corner, else two
+    #: (wide and short: along the field's edge, clear of most of what is inside it)
+    LEGEND_CHOICES = (
+        [(1, p) for p in list(LEGEND_PLACES)[:4]]
+        + [(2, p) for p in list(LEGEND_PLACES)[:4]]
+        + [(1, "left middle"), (1, "right middle"), (2, "bottom centre"), (2, "top centre")]
+    )
+
+    def legend_rect(self, columns: int, place: str) -> QRectF:
+        """Where the legend would lie with ``columns`` in ``place``, in field mm, widened
+        by a camera marker's radius (a marker whose centre is outside it can still be half
+        under it)."""
+        vb = self.view.plotItem.vb
+        size = self._legend_sizes.get(columns) or self.legend.boundingRect().size()
+        item, parent, off = self.LEGEND_PLACES[place]
+        w, h = size.width(), size.height()
+        x = parent[0] * vb.width() + off[0] - item[0] * w
+        y = parent[1] * vb.height() + off[1] - item[1] * h
+        r = CameraMarker.RADIUS + 2
+        a = vb.mapToView(QPointF(x - r, y - r))
+        b = vb.mapToView(QPointF(x + w + r, y + h + r))
+        return QRectF(a, b).normalized()
+
+    def legend_covers(self, columns: int, place: str) -> int:
+        """How much of the plan the legend would hide with ``columns`` in ``place``: each
+        camera counts 3, each truss end 2 (its first end's dot says the truss's direction),
+        a goal's centre and posts 1 each, a zone's corner 1, and a truss that crosses it
+        1."""
+        rect = self.legend_rect(columns, place)
+        n = 0
+        f = self.view.field_item._field if self.view.field_item is not None else None
+        if f is not None:
+            for sx in (-1, 1):
+                for y in (-f.goal_width / 2, 0.0, f.goal_width / 2):
+                    n += rect.contains(QPointF(sx * f.length / 2, y))
+        for m in self.view.markers:
+            n += 3 * rect.contains(m.pos())
+        for x1, y1, x2, y2 in self._trusses:
+            ends = rect.contains(QPointF(x1, y1)) + rect.contains(QPointF(x2, y2))
+            n += 2 * ends
+            if not ends:  # a truss through the legend, its ends outside
+                n += any(rect.contains(QPointF(x1 + t * (x2 - x1), y1 + t * (y2 - y1)))
+                         for t in (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9))  # fmt: skip
+        for x, y in self._zone_corners:
+            n += rect.contains(QPointF(x, y))
+        return n
+
+    def place_legend(self, *_args) -> None:
+        """Put the legend where it hides least of the plan (cameras, truss ends, goals,
+        zones): the first of :data:`LEGEND_CHOICES` that does, or where it is when that
+        ties, so that it does not jump. Not while a camera is dragged (it moves when the
+        camera is dropped), nor once the user has dragged it."""
+        if not self.legend.isVisible() or self.view._drag is not None or self.legend.moved:
+            return
+        cost = {c: self.legend_covers(*c) for c in self.LEGEND_CHOICES}
+        best = min(cost.values())
+        choice = (self.legend_place if cost.get(self.legend_place) == best
+                  else next(c for c in self.LEGEND_CHOICES if cost[c] == best))  # fmt: skip
+        if choice == self.legend_place and self._anchored:
+            return
+        columns, place = choice
+        if columns != self.legend.columnCount:
+            self.legend.setColumnCount(columns)
+        item, parent, off = self.LEGEND_PLACES[place]
+        self.legend.anchor(itemPos=item, parentPos=parent, offset=off)
+        self.legend_place = choice
+        self._anchored = True
 
     def _update_legend(self) -> None:
         def curve(pen, brush=None):
@@ -476,6 +616,14 @@ class Overlays:
         self.shown = names
         self.legend_built = True
         self.legend_builds += 1
+        # its size in one column and in two, for place_legend (set as it was after)
+        cols = self.legend.columnCount
+        for c in (2, 1):
+            self.legend.setColumnCount(c)
+            self._legend_sizes[c] = self.legend.boundingRect().size()
+        self.legend.setColumnCount(cols)
+        self._anchored = False  # another size: anchored again
+        self.place_legend()
 
     def setVenueCameras(self, cameras, optics=None) -> None:
         """The venue's own cameras (replayed with the layout), as grey triangles, and
@@ -569,6 +717,8 @@ class Overlays:
 
         self._clear("constraints")
         self._kinds = {}
+        self._trusses = [(t.x1, t.y1, t.x2, t.y2) for t in cons.trusses]
+        self._zone_corners = [tuple(q) for z in (*cons.regions, *cons.forbidden) for q in z.poly]
         for k, t in enumerate(cons.trusses):
             c = pg.PlotCurveItem([t.x1, t.x2], [t.y1, t.y2], pen=pg.mkPen(TRUSS_COLOUR, width=5))
             self._kinds[id(c)] = "truss"
@@ -600,6 +750,7 @@ class Overlays:
                     self._kinds[id(item)] = kind
                     self._add("constraints", item, 3)
         self._update_legend()
+        self.place_legend()  # the same entries (no rebuild), other places to keep clear
 
     def setPending(self, point) -> None:
         """The first click of a line or rectangle being placed with the mouse."""

@@ -1096,6 +1096,88 @@ def test_layers_scales_and_legend(qtbot, win, monkeypatch):
         assert name in shown
 
 
+def test_the_colour_bar_title_fits_the_bar_and_its_tooltip_is_whole(qtbot, win):
+    # Before: at 1280x720 the distribution's title was longer than the bar and ran over
+    # the tick labels at both ends.
+    axis = win.view.colorbar.axis
+    win.layer.setCurrentIndex(0)
+    full = win.view.bar_label
+    assert full.startswith("P_R relative to uniform")
+    for size, whole in (((1280, 720), False), ((1900, 1200), True)):
+        win.resize(*size)
+        qtbot.wait(150)  # the layouts settle
+        shown = axis.labelText
+        assert axis.label.boundingRect().width() <= axis.size().height()  # along the bar
+        assert axis.toolTip() == full
+        if whole:
+            assert shown == full
+        else:
+            assert shown.endswith("\u2026") and full.startswith(shown[:-1].rstrip())
+            assert len(shown) > 10  # still says what it is
+    # another layer: its own title, whole or elided, never the one before
+    win.layer.setCurrentIndex(1)
+    assert win.view.bar_label == "min_i d_i (mm)" == axis.labelText == axis.toolTip()
+
+
+class _Drag:
+    """A left-button drag event as pyqtgraph's scene gives one (for the legend)."""
+
+    def __init__(self, pos, last):
+        self._pos, self._last, self.accepted = pos, last, False
+
+    def button(self):
+        return Qt.MouseButton.LeftButton
+
+    def pos(self):
+        return self._pos
+
+    def lastPos(self):
+        return self._last
+
+    def accept(self):
+        self.accepted = True
+
+    def isAccepted(self):
+        return self.accepted
+
+
+def test_the_legend_moves_off_a_camera_and_stays_where_the_user_drags_it(qtbot, win):
+    # Before: the legend sat in the bottom left whatever lay under it (a truss's end, a
+    # camera at 1280 x 720).
+    from PySide6.QtCore import QPointF
+
+    ov = win.view.overlays
+    win.mount.add_shape("forbidden", [-200, 800, 200, 1000])  # the legend then shows
+    qtbot.wait(50)
+    assert ov.legend.isVisible() and ov.legend_place == (1, "bottom left")
+    assert ov.legend_covers(1, "bottom left") == 0
+    # a camera under the legend: it moves to a place that hides nothing
+    spot = ov.legend_rect(1, "bottom left").center()
+    win.on_drop(0, spot.x(), spot.y())
+    qtbot.wait(50)
+    cam = win.doc.cameras[0]
+    assert ov.legend_rect(1, "bottom left").contains(QPointF(cam[0], cam[1]))
+    assert ov.legend_place != (1, "bottom left")
+    assert ov.legend_covers(*ov.legend_place) == 0
+    marker = win.view.markers[0].sceneBoundingRect()
+    assert not ov.legend.sceneBoundingRect().intersects(marker)
+    # a tie keeps it where it is; back where nothing is under the first choice, it returns
+    place = ov.legend_place
+    win.on_drop(0, 0.0, -500.0)
+    qtbot.wait(50)
+    assert ov.legend_place == place  # still hides nothing there: it does not jump
+    # dragged by the user, it stays where it was put, whatever moves under it (a resize
+    # keeps it at its distance from the corner pyqtgraph anchors it to)
+    ov.legend.mouseDragEvent(_Drag(QPointF(40, 30), QPointF(0, 0)))
+    assert ov.legend.moved
+    at = ov.legend.pos()
+    spot = ov.legend.mapRectToItem(win.view.plotItem.vb, ov.legend.boundingRect())
+    inside = win.view.plotItem.vb.mapToView(spot.center())
+    win.on_drop(0, inside.x(), inside.y())
+    qtbot.wait(50)
+    assert ov.legend.pos() == at
+
+
 def test_loss_map_is_summed_over_cells(win):
     d = win.doc
     grid = np.zeros(d.scenario.raster.shape)
