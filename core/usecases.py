@@ -23,7 +23,7 @@ from camplan.core.errors import CamplanError, ParameterError
 from camplan.core.io.layout import Layout
 from camplan.core.logs import occupancy
 from camplan.core.logs.options import OccupancyOptions
-from camplan.core.logs.venue import compare_fields, scan_geometry
+from camplan.core.logs.venue import scan_geometry
 from camplan.core.model.constraints import Constraints
 from camplan.core.model.field import Field
 from camplan.core.model.field import preset as field_preset
@@ -288,9 +288,7 @@ def distribution_steps(
         jobs=jobs,
         cache=cache,
     )
-    diffs = compare_fields(result.field_size, fld)
-    if diffs:
-        result.warnings.append(f"the log's field differs from {fld.name}: " + "; ".join(diffs))
+    result.warnings.extend(occupancy.field_warnings(result.summaries, fld))
     result.distribution.meta["warnings"] = result.warnings
     result.distribution.meta["field"] = fld.to_dict()
     return result

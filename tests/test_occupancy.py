@@ -272,3 +272,108 @@ def test_a_read_finalized_inside_the_gc_lock_does_not_hang():
     th.join(5.0)
     assert done.is_set(), "the read's exit waited for the lock its own thread holds"
     assert sampling._GC_STATE["depth"] == 0
+
+
+@pytest.fixture(scope="module")
+def two_fields(tmp_path_factory):
+    """A log of the F180 field (4900 x 3400) and one of a 9000 x 6000 field."""
+    from tests.simgame import SimMatch
+
+    d = tmp_path_factory.mktemp("fields")
+    return SimGame().write(d / "small.log"), SimMatch(duration_s=5.0, seed=2).write(d / "big.log")
+
+
+def _cli(*argv):
+    import io
+
+    from camplan.core.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    rc = main([str(a) for a in argv], stdout=out, stderr=err)
+    return rc, out.getvalue(), err.getvalue()
+
+
+@pytest.mark.parametrize("order", [0, 1])
+def test_every_log_is_compared_with_the_field_and_named(tmp_path, two_fields, order):
+    # Before: only the last log's field was compared, and the warning named no log: with
+    # the larger field's log first, its robots fell off a smaller preset without a word.
+    small, big = two_fields
+    logs = [big, small] if order == 0 else [small, big]
+    rc, out, err = _cli("distribution", *logs, "--preset", "f180-2006", "--out",
+                        tmp_path / "d.npz", "--quiet", "--no-cache", "--json")  # fmt: skip
+    assert rc == 0
+    said = [w for w in json.loads(out)["warnings"] if "the log's field differs" in w]
+    assert said == [
+        f"{big}: the log's field differs from preset f180-2006: field_length 9000 mm in the "
+        "log, length 4900 mm in f180-2006; field_width 6000 mm in the log, width 3400 mm in "
+        "f180-2006; goal_width 1000 mm in the log, goal_width 700 mm in f180-2006"
+    ]
+    # the robots of the larger field that fall off the raster are counted and said
+    outside = [w for w in json.loads(out)["warnings"] if "outside the raster area" in w]
+    assert len(outside) == 1 and outside[0].startswith(f"{big}: ")
+    d = Distribution.load(tmp_path / "d.npz")
+    big_summary = next(s for s in d.meta["summary"] if s["path"] == str(big))
+    n_out = big_summary["samples"]["outside the raster area"]
+    n_in = big_summary["samples"]["counted"]
+    assert n_out > 0.01 * (n_out + n_in)
+    assert outside[0] == (f"{big}: {n_out} of {n_out + n_in} robot samples "
+                          f"({100 * n_out / (n_out + n_in):.1f} %) lie outside the raster area "
+                          "(the field and its margins) and were not counted")  # fmt: skip
+    assert f"camplan: warning: {said[0]}\n" in err
+    # the small log fits its preset: nothing said of it
+    assert not any(w.startswith(f"{small}: ") for w in json.loads(out)["warnings"])
+
+
+def test_from_log_compares_every_other_log_with_the_first(tmp_path, two_fields):
+    # Before: the first log's field was taken and the others' differences never said.
+    small, big = two_fields
+    rc, out, _ = _cli("distribution", small, big, "--preset", "from-log", "--out",
+                      tmp_path / "d.npz", "--quiet", "--no-cache", "--json")  # fmt: skip
+    assert rc == 0
+    said = [w for w in json.loads(out)["warnings"] if "the log's field differs" in w]
+    assert said == [
+        f"{big}: the log's field differs from the first log's ({small}, --preset from-log): "
+        f"field_length 9000 mm in the log, length 4900 mm in {small.name}; field_width 6000 "
+        f"mm in the log, width 3400 mm in {small.name}; goal_width 1000 mm in the log, "
+        f"goal_width 700 mm in {small.name}"
+    ]
+    assert json.loads(out)["shape"] == list(Scenario.from_preset("f180-2006").raster.shape)
+
+
+def test_the_same_log_twice_is_counted_once_and_said(tmp_path, logs):
+    import shutil
+
+    copy = tmp_path / "copy.log"
+    shutil.copy(logs["sim"], copy)
+    rc, out, _ = _cli("distribution", logs["sim"], logs["sim"], copy, "--out",
+                      tmp_path / "twice.npz", "--quiet", "--no-cache", "--json")  # fmt: skip
+    assert rc == 0
+    rc, once, _ = _cli("distribution", logs["sim"], "--out", tmp_path / "once.npz", "--quiet",
+                       "--no-cache", "--json")  # fmt: skip
+    a, b = Distribution.load(tmp_path / "twice.npz"), Distribution.load(tmp_path / "once.npz")
+    np.testing.assert_array_equal(a.counts, b.counts)
+    assert json.loads(out)["samples"] == json.loads(once)["samples"]
+    sha = json.loads(once)["sources"][0]["sha256"]
+    dup = [w for w in json.loads(out)["warnings"] if "the same log as" in w]
+    assert dup == [f"{p}: the same log as {logs['sim']} (sha256 {sha[:12]}...): counted once"
+                   for p in (logs["sim"], copy)]  # fmt: skip
+    assert [s["path"] for s in json.loads(out)["sources"]] == [str(logs["sim"])]
+
+
+def test_a_team_the_log_does_not_name_is_the_reason_given(tmp_path, logs):
+    # Before: the error blamed the tracker's packets, the real cause in parentheses.
+    rc, _, err = _cli("distribution", logs["sim"], "--team", "Gamma", "--out",
+                      tmp_path / "g.npz", "--quiet", "--no-cache")  # fmt: skip
+    assert rc == 2
+    line = err.strip().splitlines()[-1]
+    names = sorted({t["name"] for t in read_summary_teams(logs["sim"])})
+    assert line == (
+        f"camplan: error: no robot positions were counted from {logs['sim']}: team 'Gamma' "
+        f"does not appear in the referee messages (the teams: {', '.join(names)}; names are "
+        "matched exactly)"
+    )
+
+
+def read_summary_teams(path):
+    occ = run(read_log_steps(path, None, OccupancyOptions()))
+    return occ.summary.teams

@@ -272,6 +272,10 @@ def _forge(entry, change):
         lambda h: h["summary"].update(sha256="0" * 64),
         lambda h: h["summary"].update(field_geometry={"field_length": "long"}),
         lambda h: h["summary"].update(field_geometry=[9000]),
+        lambda h: h["summary"]["field_geometry"].update(field_length=True),
+        lambda h: h["summary"]["field_geometry"].update(field_width=1e300),
+        lambda h: h["summary"]["field_geometry"].update(goal_width=float("inf")),
+        lambda h: h["summary"]["field_geometry"].update(not_a_field=3),
         lambda h: h.update(reader_warnings=99),
         lambda h: h.update(period_s=-1.0),
     ],
@@ -491,3 +495,19 @@ def test_a_build_from_the_cache_loads_neither_protobuf_nor_numba(tmp_path, game)
     np.testing.assert_array_equal(cached.counts, fresh.counts)
     np.testing.assert_array_equal(cached.p, fresh.p)
     assert cached.sha256 == fresh.sha256 and cached.meta["warnings"] == fresh.meta["warnings"]
+
+
+def test_the_cache_knows_every_number_of_a_field_size_by_its_protobuf_type():
+    """The cache checks a summary's field geometry against these sets: they must be the
+    message's own fields (all but the lines and arcs), each of its type."""
+    from google.protobuf.descriptor import FieldDescriptor as F
+
+    from camplan.core.logs.samplecache import GEOMETRY_FLAGS, GEOMETRY_FLOATS, GEOMETRY_INTS
+    from camplan.resources.ssl_vision_pb2 import SSL_GeometryFieldSize
+
+    by_type: dict = {}
+    for f in SSL_GeometryFieldSize.DESCRIPTOR.fields:
+        if f.name not in ("field_lines", "field_arcs"):
+            by_type.setdefault(f.type, set()).add(f.name)
+    assert by_type == {F.TYPE_INT32: GEOMETRY_INTS, F.TYPE_FLOAT: GEOMETRY_FLOATS,
+                       F.TYPE_BOOL: GEOMETRY_FLAGS}  # fmt: skip

@@ -4,11 +4,13 @@ returns the exit status. They parse options into a plan and call the use cases."
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import os
 import signal
 import threading
 import time
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -549,11 +551,13 @@ def cmd_distribution(args, out, err) -> int:
         args.quiet,
     )
     if args.preset != "from-log":
-        diffs = venue.compare_fields(result.field_size, fld)
-        if diffs:
-            result.warnings.append(
-                f"the log's field differs from preset {args.preset}: " + "; ".join(diffs)
-            )
+        result.warnings.extend(
+            occupancy.field_warnings(result.summaries, fld, f"preset {args.preset}")
+        )
+    else:  # the first log's field: every other log is compared with it
+        first = dataclasses.replace(fld, name=Path(args.logs[0]).name)
+        what = f"the first log's ({args.logs[0]}, --preset from-log)"
+        result.warnings.extend(occupancy.field_warnings(result.summaries, first, what))
     dist = result.distribution
     dist.meta["warnings"] = result.warnings
     dist.meta["field"] = fld.to_dict()

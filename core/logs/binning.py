@@ -181,6 +181,13 @@ def bin_samples(samples: LogSamples, raster: Raster | None, opts: OccupancyOptio
             f"{path}: {stats['side unknown, not mirrored']} samples had no "
             "known side (no blue_team_on_positive_half yet) and were not mirrored"
         )
+    outside = stats.get("outside the raster area", 0)
+    binned_n = outside + stats.get("counted", 0)
+    if raster is not None and outside and outside >= 0.01 * binned_n:
+        warnings.append(
+            f"{path}: {outside} of {binned_n} robot samples ({100 * outside / binned_n:.1f} %) "
+            "lie outside the raster area (the field and its margins) and were not counted"
+        )
     names = [t["name"] for t in summary.teams]
     if tl not in ("all", "yellow", "blue") and team not in names:
         listed = ", ".join(sorted(names)) or "none"

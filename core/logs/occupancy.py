@@ -43,6 +43,19 @@ class OccupancyResult:
     warnings: list
 
 
+def field_warnings(summaries: list, chosen, what: str | None = None) -> list:
+    """A warning for each log whose stated field size differs from ``chosen`` (a
+    :class:`~camplan.core.model.field.Field`; ``what`` names it, default its name), each
+    naming its log: with several logs, every one is compared, not only the last."""
+    out = []
+    for s in summaries:
+        diffs = compare_fields(s.field_geometry, chosen)
+        if diffs:
+            out.append(f"{s.path}: the log's field differs from {what or chosen.name}: "
+                       + "; ".join(diffs))  # fmt: skip
+    return out
+
+
 #: The widest smoothing (10 m: wider than any field, so wider is meaningless).
 MAX_SIGMA_MM = 10_000.0
 
@@ -153,6 +166,14 @@ def distribution_steps(
             except _Cancelled:
                 warnings.append(f"{p}: cancelled while reading: this log was left out")
                 break
+        first = next((src["path"] for src in sources if src.get("sha256") == occ.summary.sha256
+                      and src["kind"] == "log"), None)  # fmt: skip
+        if first is not None:
+            # the same bytes again (the same file twice, or a copy): counted once, or its
+            # games would weigh twice as much as the other logs'
+            warnings.append(f"{p}: the same log as {first} (sha256 {occ.summary.sha256[:12]}...): "
+                            "counted once")  # fmt: skip
+            continue
         total += occ.counts
         summaries.append(occ.summary)
         warnings.extend(occ.summary.warnings)
@@ -172,7 +193,9 @@ def distribution_steps(
         )
     if total.sum() <= 0:
         why = _why_nothing(summaries, opts)
-        detail = "; ".join(warnings[-3:]) if warnings else ""
+        # the warnings last said, but not the one the reason already gives
+        told = [w for w in warnings if not (why.startswith("team ") and "does not appear" in w)]
+        detail = "; ".join(told[-3:])
         raise CamplanError(
             "no robot positions were counted from "
             + ", ".join(str(p) for p in paths)
@@ -306,12 +329,17 @@ def _why_nothing(summaries: list, opts) -> str:
             for k, v in (getattr(sm, "referee_states", None) or {}).items():
                 states[k] = states.get(k, 0.0) + v
         return f"they hold {duration:.1f} s of logged time, but " + no_running_time(states)
+    team = getattr(opts, "team", None)
+    names = sorted({t.get("name", "?") for sm in summaries for t in sm.teams})
+    if team not in (None, "all", "yellow", "blue") and team not in names:
+        return (f"team {team!r} does not appear in the referee messages"
+                + (f" (the teams: {', '.join(names)}; names are matched exactly)"
+                   if names else " (they name no team)"))  # fmt: skip
     used = {sm.source_used for sm in summaries}
     if "tracker" in used:
         return ("the tracker's packets gave no robot on the raster (no robots, or positions "
                 "that are not numbers): --source vision reads the cameras' own")  # fmt: skip
-    if getattr(opts, "team", None) not in (None, "all"):
-        names = sorted({t.get("name", "?") for sm in summaries for t in sm.teams})
+    if team not in (None, "all"):
         return (f"no robot of team {opts.team!r} was seen"
                 + (f" (the teams: {', '.join(names)})" if names else ""))  # fmt: skip
     return "no robot was seen on the raster at the sample times"

@@ -429,6 +429,27 @@ class SampleCache:
 _TEAM_KEYS = ("yellow_s", "blue_s", "positive_half_s", "negative_half_s", "unknown_half_s")
 
 
+#: The fields of SSL_GeometryFieldSize a summary's ``field_geometry`` can hold, by their
+#: protobuf type (resources/ssl_vision.proto; field_lines and field_arcs are not kept).
+GEOMETRY_INTS = frozenset({
+    "field_length", "field_width", "goal_width", "goal_depth", "boundary_width",
+    "penalty_area_depth", "penalty_area_width", "center_circle_radius", "line_thickness",
+    "goal_center_to_penalty_mark", "goal_height", "boundary_width_goal_line",
+})  # fmt: skip
+GEOMETRY_FLOATS = frozenset({"ball_radius", "max_robot_radius"})
+GEOMETRY_FLAGS = frozenset({"camplan_legacy_rounded"})
+
+
+def _geometry_value_ok(name, value) -> bool:
+    """Whether ``value`` can be what a log's field size says under ``name``: an int32 a
+    whole number, a float any number (a damaged log's can be NaN), the flag a bool."""
+    if name in GEOMETRY_INTS:
+        return type(value) is int and -(2**31) <= value < 2**31
+    if name in GEOMETRY_FLOATS:
+        return type(value) in (int, float)
+    return name in GEOMETRY_FLAGS and type(value) is bool
+
+
 def samples_problem(s: LogSamples, sha256: str) -> str | None:
     """What in cached samples is not what this version writes (checked before they are
     used: an entry that passes its checksum can still come from another version)."""
@@ -459,10 +480,8 @@ def samples_problem(s: LogSamples, sha256: str) -> str | None:
             return "its teams are malformed"
     if not all(isinstance(x, str) for x in (*d["warnings"], *d["tracker_sources"])):
         return "its warnings are malformed"
-    geo = d["field_geometry"]  # the field size the log states: numbers (and a flag) by name
-    if geo is not None and not all(
-        isinstance(k, str) and isinstance(v, (int, float)) for k, v in geo.items()
-    ):
+    geo = d["field_geometry"]  # the field size the log states, as SSL_GeometryFieldSize
+    if geo is not None and not all(_geometry_value_ok(k, v) for k, v in geo.items()):
         return "its field geometry is malformed"
     if not 0 <= s.reader_warnings <= len(d["warnings"]):
         return "its warnings are malformed"
