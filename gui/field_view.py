@@ -465,23 +465,26 @@ class Overlays:
         view.plotItem.vb.sigResized.connect(self.place_legend)
         view.plotItem.vb.sigRangeChanged.connect(self.place_legend)
 
-    #: the places the legend can sit in: (itemPos, parentPos, offset) of pyqtgraph's anchor
+    #: the places the legend can sit in: (itemPos, parentPos, offset) of pyqtgraph's anchor;
+    #: the corners, then along each edge at a quarter, half and three quarters of it
     LEGEND_PLACES = {
         "bottom left": ((0, 1), (0, 1), (8, -8)),
         "top left": ((0, 0), (0, 0), (8, 8)),
         "bottom right": ((1, 1), (1, 1), (-8, -8)),
         "top right": ((1, 0), (1, 0), (-8, 8)),
-        "left middle": ((0, 0.5), (0, 0.5), (8, 0)),
-        "right middle": ((1, 0.5), (1, 0.5), (-8, 0)),
-        "bottom centre": ((0.5, 1), (0.5, 1), (0, -8)),
-        "top centre": ((0.5, 0), (0.5, 0), (0, 8)),
-    }
+        **{f"{side} edge, {round(100 * t)} %": ((fx, t), (fx, t), (8 - 16 * fx, 0))
+           for t in (0.5, 0.25, 0.75) for side, fx in (("left", 0), ("right", 1))},
+        **{f"{side} edge, {round(100 * t)} %": ((t, fy), (t, fy), (0, 8 - 16 * fy))
+           for t in (0.5, 0.25, 0.75) for side, fy in (("bottom", 1), ("top", 0))},
+    }  # fmt: skip
     #: (columns, place) in the order they are preferred: one column in a corner, else two
-    #: (wide and short: along the field's edge, clear of most of what is inside it)
+    #: (wide and short: along the field's edge, clear of most of what is inside it), else
+    #: along the edges (one column on the sides, two at the top and bottom)
     LEGEND_CHOICES = (
         [(1, p) for p in list(LEGEND_PLACES)[:4]]
         + [(2, p) for p in list(LEGEND_PLACES)[:4]]
-        + [(1, "left middle"), (1, "right middle"), (2, "bottom centre"), (2, "top centre")]
+        + [(1, p) for p in LEGEND_PLACES if p.startswith(("left edge", "right edge"))]
+        + [(2, p) for p in LEGEND_PLACES if p.startswith(("bottom edge", "top edge"))]
     )
 
     def legend_rect(self, columns: int, place: str) -> QRectF:
@@ -502,8 +505,8 @@ class Overlays:
     def legend_covers(self, columns: int, place: str) -> int:
         """How much of the plan the legend would hide with ``columns`` in ``place``: each
         camera counts 3, each truss end 2 (its first end's dot says the truss's direction),
-        a goal's centre and posts 1 each, a zone's corner 1, and a truss that crosses it
-        1."""
+        coverage holes 2 (any of them), a goal's centre and posts 1 each, a zone's corner 1,
+        and a truss that crosses it 1."""
         rect = self.legend_rect(columns, place)
         n = 0
         f = self.view.field_item._field if self.view.field_item is not None else None
@@ -521,6 +524,11 @@ class Overlays:
                          for t in (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9))  # fmt: skip
         for x, y in self._zone_corners:
             n += rect.contains(QPointF(x, y))
+        if self.items["holes"] and self._hole_marks is not None:  # holes in sight: 2
+            m = self._hole_marks[1]
+            inside = (m[:, 0] >= rect.left()) & (m[:, 0] <= rect.right())
+            inside &= (m[:, 1] >= rect.top()) & (m[:, 1] <= rect.bottom())
+            n += 2 * bool(inside.any())
         return n
 
     def place_legend(self, *_args) -> None:
@@ -710,6 +718,7 @@ class Overlays:
             sp.setToolTip(f"{len(holes)} raster points seen by too few cameras")
             self._add("holes", sp, 6)
         self._update_legend()
+        self.place_legend()  # holes elsewhere: another place may hide less
 
     def setConstraints(self, cons) -> None:
         from PySide6.QtGui import QPolygonF

@@ -1161,6 +1161,13 @@ def test_the_legend_moves_off_a_camera_and_stays_where_the_user_drags_it(qtbot, 
     assert ov.legend_covers(*ov.legend_place) == 0
     marker = win.view.markers[0].sceneBoundingRect()
     assert not ov.legend.sceneBoundingRect().intersects(marker)
+    # coverage holes under it: it moves again (the holes drawn are the window's own
+    # afterwards: put back below)
+    here = ov.legend_rect(*ov.legend_place).center()
+    before = ov.legend_place
+    ov.setHoles(np.array([[here.x(), here.y()]]))
+    assert ov.legend_place != before and ov.legend_covers(*ov.legend_place) == 0
+    ov.setHoles(np.zeros((0, 2)))
     # a tie keeps it where it is; back where nothing is under the first choice, it returns
     place = ov.legend_place
     win.on_drop(0, 0.0, -500.0)
