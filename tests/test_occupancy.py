@@ -377,3 +377,23 @@ def test_a_team_the_log_does_not_name_is_the_reason_given(tmp_path, logs):
 def read_summary_teams(path):
     occ = run(read_log_steps(path, None, OccupancyOptions()))
     return occ.summary.teams
+
+
+def test_set_is_refused_with_from_log_and_named_with_a_preset(tmp_path, logs):
+    # Before: --preset from-log ignored --set without a word, and a field changed by
+    # --set was named as the preset itself.
+    rc, _, err = _cli("distribution", logs["sim"], "--preset", "from-log", "--set",
+                      "width=3000", "--out", tmp_path / "a.npz", "--quiet")  # fmt: skip
+    assert rc == 2 and not (tmp_path / "a.npz").exists()
+    assert err == (
+        "camplan: error: --set changes a preset's field; --preset from-log takes "
+        "the first log's field as the log gives it (name a preset to change it)\n"
+    )
+    rc, out, _ = _cli("distribution", logs["sim"], "--set", "length=5000", "--out",
+                      tmp_path / "b.npz", "--quiet", "--no-cache", "--json")  # fmt: skip
+    assert rc == 0
+    said = [w for w in json.loads(out)["warnings"] if "the log's field differs" in w]
+    assert said == [
+        f"{logs['sim']}: the log's field differs from preset f180-2006 with --set: "
+        "field_length 4900 mm in the log, length 5000 mm in f180-2006 with --set"
+    ]

@@ -529,6 +529,11 @@ def cmd_distribution(args, out, err) -> int:
     )
     kwargs = {} if args.grid_step is None else {"grid_step": args.grid_step}
     if args.preset == "from-log":
+        if args.set:  # before: silently ignored
+            raise UsageError(
+                "--set changes a preset's field; --preset from-log takes the first log's "
+                "field as the log gives it (name a preset to change it)"
+            )
         found = venue.scan_geometry(args.logs[0])
         fld = _log_field(venue, found, args.logs[0])
         if fld is None:
@@ -551,8 +556,10 @@ def cmd_distribution(args, out, err) -> int:
         args.quiet,
     )
     if args.preset != "from-log":
+        # the field compared is the preset's as --set changed it, and named so
+        named = dataclasses.replace(fld, name=f"{args.preset} with --set") if args.set else fld
         result.warnings.extend(
-            occupancy.field_warnings(result.summaries, fld, f"preset {args.preset}")
+            occupancy.field_warnings(result.summaries, named, f"preset {named.name}")
         )
     else:  # the first log's field: every other log is compared with it
         first = dataclasses.replace(fld, name=Path(args.logs[0]).name)
