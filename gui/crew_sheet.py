@@ -13,7 +13,17 @@ import os
 from pathlib import Path
 
 import numpy as np
-from PySide6.QtCore import QBuffer, QByteArray, QIODevice, QLineF, QMarginsF, QPointF, QRectF, Qt
+from PySide6.QtCore import (
+    QBuffer,
+    QByteArray,
+    QIODevice,
+    QLineF,
+    QMarginsF,
+    QPointF,
+    QRectF,
+    QSizeF,
+    Qt,
+)
 from PySide6.QtGui import (
     QBrush,
     QColor,
@@ -158,7 +168,9 @@ def _card_lines(s) -> list[tuple[str, bool]]:
     return lines
 
 
-def _draw_plan(sh: _Sheet, box: QRectF, layout, records) -> None:
+def _draw_plan(sh: _Sheet, box: QRectF, layout, records) -> tuple[list, list]:
+    """Draw the plan of the field in ``box``; returns the names drawn on it, each (text,
+    its rectangle), and the cameras' markers' rectangles."""
     p, u = sh.p, sh.u
     sc = layout.scenario
     f = sc.field
@@ -234,29 +246,32 @@ def _draw_plan(sh: _Sheet, box: QRectF, layout, records) -> None:
     p.setBrush(Qt.BrushStyle.NoBrush)
     for line in _field_paths(f):
         p.drawPolyline(QPolygonF([to_page(*q) for q in line]))
-    # constraints
+    # constraints (their names are drawn last, clear of the cameras: see _place_labels)
     cons = layout.constraints
+    labels: list = []  # (text, colour, font size, bold, baselines to try in turn)
     sh.font(8.5)
     for k, z in enumerate(cons.regions):
         sh.pen(REGION, 1.6, Qt.PenStyle.DashLine)
         p.setBrush(Qt.BrushStyle.NoBrush)
         poly = QPolygonF([to_page(*q) for q in z.poly])
         p.drawPolygon(poly)
-        p.drawText(poly.boundingRect().topLeft() + QPointF(3 * u, 11 * u), f"allowed {k + 1}")
+        labels.append((f"allowed {k + 1}", REGION, 8.5, False, _inside_corners(poly, u)))
     for k, z in enumerate(cons.forbidden):
         sh.pen(FORBID, 1.6)
         p.setBrush(QBrush(FORBID, Qt.BrushStyle.BDiagPattern))
         poly = QPolygonF([to_page(*q) for q in z.poly])
         p.drawPolygon(poly)
-        p.drawText(poly.boundingRect().topLeft() + QPointF(3 * u, 11 * u), f"forbidden {k + 1}")
+        labels.append((f"forbidden {k + 1}", FORBID, 8.5, False, _inside_corners(poly, u)))
     for k, t in enumerate(cons.trusses):
         sh.pen(TRUSS, 4.0)
         a, e = to_page(t.x1, t.y1), to_page(t.x2, t.y2)
         p.drawLine(a, e)
         p.setBrush(TRUSS)
         p.drawEllipse(a, 4 * u, 4 * u)  # its first end
-        sh.pen(TRUSS)
-        p.drawText(a + QPointF(6 * u, -5 * u), f"truss {k + 1}")
+        # by its first end, above or below the truss, else further along it
+        along = [a + (e - a) * f for f in (0.0, 0.25, 0.5, 0.75)]
+        spots = [q + d for q in along for d in (QPointF(6 * u, -5 * u), QPointF(6 * u, 14 * u))]
+        labels.append((f"truss {k + 1}", TRUSS, 8.5, False, spots))
     # footprints on the floor, aim points (clipped to the drawn area)
     p.save()
     p.setClipRect(QRectF(to_page(xmin, ymax), to_page(xmax, ymin)))
@@ -282,18 +297,15 @@ def _draw_plan(sh: _Sheet, box: QRectF, layout, records) -> None:
         p.drawLine(a + QPointF(-r, -r), a + QPointF(r, r))
         p.drawLine(a + QPointF(-r, r), a + QPointF(r, -r))
     p.restore()
-    # the goals by name, over the footprints' lines (on a pale backing, so a view's edge
-    # that runs along a label does not cross it out)
+    # the goals by name: above the goal, else below it, else a little further out
     sh.font(9, bold=True)
     for s in (-1, 1):
-        g = to_page(s * (f.length / 2 + f.goal_depth), f.goal_width / 2 + 150)
-        rect = QRectF(g.x() - 70 * u, g.y() - 14 * u, 140 * u, 13 * u)
         text = f"goal at {'+x' if s > 0 else '-x'}"
-        flags = int(Qt.AlignmentFlag.AlignHCenter)
-        back = p.boundingRect(rect, flags, text).adjusted(-2 * u, 0, 2 * u, 0)
-        p.fillRect(back, QColor(255, 255, 255, 210))
-        sh.pen(FIELD)
-        p.drawText(rect, flags, text)
+        # from the back of the goal inward (a name centred on it ran past the plan's edge)
+        gx, gy = s * (f.length / 2 + f.goal_depth), f.goal_width / 2 + 150
+        spots = [(to_page(gx, y) + QPointF(0, dy * u), s > 0)
+                 for y, dy in ((gy, -3), (-gy, 11), (gy + 500, -3), (-gy - 500, 11))]  # fmt: skip
+        labels.insert(0 if s < 0 else 1, (text, FIELD, 9, True, spots))  # placed first
     # origin and axis arrows
     o = to_page(0, 0)
     arrow = min(1000.0, (xmax - xmin) / 8)
@@ -339,6 +351,54 @@ def _draw_plan(sh: _Sheet, box: QRectF, layout, records) -> None:
         p.setPen(QColor(255, 255, 255))
         p.drawText(QRectF(c.x() - r, c.y() - r, 2 * r, 2 * r),
                    int(Qt.AlignmentFlag.AlignCenter), str(s.id))  # fmt: skip
+    markers = [QRectF(to_page(s.x, s.y) - QPointF(r, r), QSizeF(2 * r, 2 * r)) for s in records]
+    return _place_labels(sh, labels, markers, box), markers
+
+
+def _inside_corners(poly, u: float) -> list:
+    """Where a zone's name can go: inside its bounding box's corners, top left first, as
+    (point, whether the text ends there rather than starts there)."""
+    b = poly.boundingRect()
+    return [(b.topLeft() + QPointF(3 * u, 11 * u), False),
+            (b.topRight() + QPointF(-3 * u, 11 * u), True),
+            (b.bottomLeft() + QPointF(3 * u, -4 * u), False),
+            (b.bottomRight() + QPointF(-3 * u, -4 * u), True),
+            (b.topLeft() + QPointF(0, -3 * u), False),  # then just outside it
+            (b.bottomLeft() + QPointF(0, 11 * u), False),
+            (b.topRight() + QPointF(0, -3 * u), True),
+            (b.bottomRight() + QPointF(0, 11 * u), True)]  # fmt: skip
+
+
+def _place_labels(sh: _Sheet, labels: list, markers: list, box: QRectF) -> list:
+    """Draw each name (of a goal, a truss, a zone) at the first of its places where it
+    covers no camera and no name drawn before, on a pale backing (a view's edge along
+    it does not cross it out); where every place covers something, at the one that
+    covers least (a camera's marker counting double). A
+    place is a baseline's start, or (point, True) the baseline's end. Returns (text,
+    rectangle) of each name drawn, in order."""
+    p, u = sh.p, sh.u
+    taken: list = []
+    for text, colour, size, bold, places in labels:
+        sh.font(size, bold=bold)
+        fm = p.fontMetrics()
+        w = fm.horizontalAdvance(text)
+        pairs = [q if isinstance(q, tuple) else (q, False) for q in places]
+        spots = [q - QPointF(w, 0) if ends else q for q, ends in pairs]
+        rects = [QRectF(q.x() - 2 * u, q.y() - fm.ascent() - u, w + 4 * u, fm.height() + 2 * u)
+                 for q in spots]  # fmt: skip
+
+        def hidden(rc):  # how much it would cover: a camera's marker counts double
+            cover = [rc.intersected(m) for m in markers] + [rc.intersected(t) for t in taken]
+            area = [c.width() * c.height() for c in cover]
+            return 2 * sum(area[: len(markers)]) + sum(area[len(markers) :])
+
+        costs = [hidden(rc) + (0 if box.contains(rc) else 1e9) for rc in rects]
+        k = costs.index(min(costs))  # the first that covers nothing, else the least
+        p.fillRect(rects[k], QColor(255, 255, 255, 210))
+        sh.pen(colour)
+        p.drawText(spots[k], text)
+        taken.append(rects[k])
+    return [(text, rc) for (text, *_), rc in zip(labels, taken)]
 
 
 def _draw_legend(sh: _Sheet, box: QRectF, holes: bool = False) -> None:

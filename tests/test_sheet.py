@@ -150,3 +150,36 @@ def test_a_camera_that_breaks_a_constraint_says_so_on_its_card():
     assert camera_sheets(fixed)[0].not_met == (
         "note: camera 1 lies in forbidden zone 1 (fixed, not judged)",
     )
+
+
+def test_the_plans_names_keep_clear_of_the_cameras(qapp):
+    """The names on the plan (goals, trusses, zones) go where they cover no camera and
+    no other name. Before: a camera on a truss's first end hid "truss 1", a camera in
+    a small zone its name, and a camera by the goal "goal at -x"."""
+    from PySide6.QtCore import QRectF
+    from PySide6.QtGui import QPainter
+
+    from camplan.gui.crew_sheet import _draw_plan, _Sheet
+
+    sc = Scenario.from_preset("ssl-div-a", grid_step=200)
+    cons = Constraints(
+        trusses=[Truss(-5600, 4200, 5600, 4200, 6000), Truss(-5600, -4200, 5600, -4200, 6000)],
+        forbidden=[Zone.rect(-6100, 900, -5500, 1400), Zone.rect(-1000, -4800, 1000, 4800)],
+    )
+    cams = [[-5600, 4200, 6000], [-5600, -4200, 6000], [0, 4200, 6000], [-5800, 1100, 6000],
+            [-5700, -1100, 6000], [5600, 0, 6000]]  # fmt: skip
+    lay = Layout(sc, cams, optics=[Optic(LENS, Orientation())] * len(cams), constraints=cons)
+    image = QImage(1400, 1000, QImage.Format.Format_RGB32)
+    painter = QPainter(image)
+    try:
+        names, markers = _draw_plan(_Sheet(painter, QRectF(0, 0, 1400, 1000)),
+                                    QRectF(20, 20, 900, 700), lay, camera_sheets(lay))  # fmt: skip
+    finally:
+        painter.end()
+    assert [t for t, _ in names] == ["goal at -x", "goal at +x", "forbidden 1", "forbidden 2",
+                                     "truss 1", "truss 2"]  # fmt: skip
+    assert len(markers) == len(cams)
+    for k, (text, rect) in enumerate(names):
+        assert not any(rect.intersects(m) for m in markers), text
+        assert not any(rect.intersects(r) for _, r in names[:k]), text
+        assert QRectF(20, 20, 900, 700).contains(rect), text
