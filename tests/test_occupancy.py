@@ -358,6 +358,10 @@ def test_the_same_log_twice_is_counted_once_and_said(tmp_path, logs):
     assert dup == [f"{p}: the same log as {logs['sim']} (sha256 {sha[:12]}...): counted once"
                    for p in (logs["sim"], copy)]  # fmt: skip
     assert [s["path"] for s in json.loads(out)["sources"]] == [str(logs["sim"])]
+    rc, text, _ = _cli("distribution", logs["sim"], copy, "--out", tmp_path / "t.npz",
+                       "--quiet", "--no-cache")  # fmt: skip
+    assert text == (f"wrote {tmp_path / 't.npz'}: 111 x 81 raster, {json.loads(once)['samples']} "
+                    "robot samples from 1 input (of 2 given)\n")  # fmt: skip
 
 
 def test_a_team_the_log_does_not_name_is_the_reason_given(tmp_path, logs):

@@ -208,9 +208,10 @@ def sweep_text(table) -> str:
 def distribution_text(doc: dict, inputs: int) -> str:
     """One line: what the distribution file holds."""
     nx, ny = doc["shape"]
+    used = len(doc["sources"])  # a log given twice, or left out when cancelled, is not
     return (
         f"wrote {doc['out']}: {nx} x {ny} raster, {doc['samples']} robot samples "
-        f"from {plural(inputs, 'input')}\n"
+        f"from {plural(used, 'input')}" + (f" (of {inputs} given)" if used != inputs else "") + "\n"
     )
 
 
