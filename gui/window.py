@@ -81,7 +81,7 @@ class MainWindow(QMainWindow):
         centre = QWidget()
         v = QVBoxLayout(centre)
         v.setContentsMargins(4, 4, 4, 4)
-        self.value_label = ElidedLabel()
+        self.value_label = ElidedLabel(lines=2)  # a second line before anything is cut
         f = self.value_label.font()
         f.setPointSizeF(f.pointSizeF() * 1.2)
         f.setBold(True)

@@ -1185,6 +1185,42 @@ def test_the_legend_moves_off_a_camera_and_stays_where_the_user_drags_it(qtbot, 
     assert ov.legend.pos() == at
 
 
+def test_a_long_header_takes_a_second_line_before_it_is_cut(qtbot):
+    # Before: at 1280 px a plan's header read "... NOT MET: c…", the constraint it breaks
+    # cut off (the whole text was in its tooltip only).
+    from camplan.gui.panels._widgets import ElidedLabel
+
+    label = ElidedLabel(lines=2)
+    qtbot.addWidget(label)
+    label.show()
+    parts = ["Objective 37,161 mm", "E''' 16.5230 mm", "Coverage 96.6 % NOT MET (k = 1)",
+             "NOT MET: camera 5 lies in forbidden zone 1 (+3 more)", "(8 cameras)"]  # fmt: skip
+    text = "   ".join(parts)
+    label.setText(text)
+    fm = label.fontMetrics()
+    one = label.sizeHint().height()
+    for width, rows in ((fm.horizontalAdvance(text) + 20, 1),
+                        (fm.horizontalAdvance("   ".join(parts[:3])) + 20, 2)):  # fmt: skip
+        label.resize(width, 60)
+        qtbot.wait(10)
+        shown = label.shown_lines()
+        assert len(shown) == rows and not label.elided()
+        assert "   ".join(shown) == text  # broken between the header's parts, nothing cut
+        assert label.sizeHint().height() == one + (rows - 1) * fm.lineSpacing()
+    assert shown[0] == "   ".join(parts[:3])
+    # narrower still: the second line is elided, the whole text stays text()
+    label.resize(fm.horizontalAdvance(parts[0] + "   " + parts[1]) + 10, 60)
+    qtbot.wait(10)
+    shown = label.shown_lines()
+    assert len(shown) == 2 and shown[1].endswith("\u2026") and label.elided()
+    assert label.text() == text
+    # one line (the default) elides at once
+    single = ElidedLabel(text)
+    qtbot.addWidget(single)
+    single.resize(300, 30)
+    assert len(single.shown_lines()) == 1 and single.elided()
+
+
 def test_loss_map_is_summed_over_cells(win):
     d = win.doc
     grid = np.zeros(d.scenario.raster.shape)

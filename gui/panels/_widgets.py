@@ -16,31 +16,75 @@ from PySide6.QtWidgets import (
 
 
 class ElidedLabel(QLabel):
-    """A one-line label that never asks for more width than it gets: a text too long is
-    drawn elided at the right, and ``text()`` is always the whole text (a long header
-    must not widen the window past the screen)."""
+    """A label that never asks for more width than it gets: a text too long for one line
+    goes on to a second (``lines=2``, broken between the parts its ``parts_sep``
+    separates, else between words) and what is still too long is drawn elided at the
+    right. ``text()`` is always the whole text (a long header must not widen the window
+    past the screen)."""
 
-    def __init__(self, text: str = "", parent=None):
+    def __init__(self, text: str = "", parent=None, lines: int = 1, parts_sep: str = "   "):
         super().__init__(text, parent)
+        self.lines = lines
+        self.parts_sep = parts_sep
+        self._rows = 1  # the lines the text takes at the present width
         self.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
 
     def minimumSizeHint(self) -> QSize:
-        return QSize(40, super().minimumSizeHint().height())
+        extra = (self._rows - 1) * self.fontMetrics().lineSpacing()
+        return QSize(40, super().minimumSizeHint().height() + extra)
 
     def sizeHint(self) -> QSize:
         hint = super().sizeHint()
-        return QSize(min(hint.width(), 400), hint.height())
+        extra = (self._rows - 1) * self.fontMetrics().lineSpacing()
+        return QSize(min(hint.width(), 400), hint.height() + extra)
+
+    def shown_lines(self) -> list:
+        """The lines drawn at the present width (the last elided if still too long)."""
+        fm = self.fontMetrics()
+        width = self.contentsRect().width()
+        text = self.text()
+        if self.lines < 2 or fm.horizontalAdvance(text) <= width:
+            return [fm.elidedText(text, Qt.TextElideMode.ElideRight, width)]
+        for sep in (self.parts_sep, " "):
+            cuts = [i for i in range(len(text)) if text.startswith(sep, i)]
+            fits = [i for i in cuts if fm.horizontalAdvance(text[:i]) <= width]
+            if fits:
+                first, rest = text[: fits[-1]], text[fits[-1] :].strip()
+                return [first, fm.elidedText(rest, Qt.TextElideMode.ElideRight, width)]
+        return [fm.elidedText(text, Qt.TextElideMode.ElideRight, width)]
 
     def elided(self) -> bool:
         """Whether the text is shown cut short at the label's present width."""
-        return self.fontMetrics().horizontalAdvance(self.text()) > self.contentsRect().width()
+        shown = self.shown_lines()
+        return shown[-1].endswith("\u2026") or not self.text().startswith(shown[0])
+
+    def _refit(self) -> None:
+        rows = len(self.shown_lines())
+        if rows != self._rows:
+            self._rows = rows
+            self.updateGeometry()
+
+    def setText(self, text: str) -> None:
+        super().setText(text)
+        self._refit()
+
+    def resizeEvent(self, event) -> None:
+        super().resizeEvent(event)
+        self._refit()
 
     def paintEvent(self, event) -> None:
         painter = QPainter(self)
         painter.setPen(self.palette().color(self.foregroundRole()))
         r = self.contentsRect()
-        text = self.fontMetrics().elidedText(self.text(), Qt.TextElideMode.ElideRight, r.width())
-        painter.drawText(r, int(Qt.AlignmentFlag.AlignVCenter | Qt.AlignmentFlag.AlignLeft), text)
+        shown = self.shown_lines()
+        step = self.fontMetrics().lineSpacing()
+        top = r.top() + (r.height() - step * len(shown)) // 2
+        for k, line in enumerate(shown):
+            row = r.adjusted(0, 0, 0, 0)
+            row.setTop(top + k * step)
+            row.setHeight(step)
+            painter.drawText(row, int(Qt.AlignmentFlag.AlignVCenter | Qt.AlignmentFlag.AlignLeft),
+                             line)  # fmt: skip
         painter.end()
 
 
