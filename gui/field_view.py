@@ -29,6 +29,8 @@ FIXED = QColor(120, 120, 130)
 MAX_HOLE_MARKS = 3000
 #: Points a side on which the white isoline of the pixel layer is traced.
 ISO_POINTS = 300
+#: what the colour bar's title says of the points no camera sees (drawn in the top colour)
+UNSEEN_KEY = " (unseen: top colour)"
 
 
 class FieldItem(pg.GraphicsObject):
@@ -276,7 +278,7 @@ class FieldView(pg.PlotWidget):
         if not finite.all():
             # Points no camera sees have no value: shown in the worst colour.
             g = np.where(finite, g, top)
-            label += " (unseen: top colour)"
+            label += UNSEEN_KEY
         cmap = pg.colormap.get("viridis")
         if discrete is not None:
             cols = cmap.getLookupTable(0.0, 1.0, discrete + 1, alpha=False)
@@ -322,11 +324,16 @@ class FieldView(pg.PlotWidget):
             return axis.label.boundingRect().width() <= room  # as drawn (its HTML style)
 
         if full and room > 0 and not fits(full):
-            lo, hi = 0, len(full)  # the longest start of the title that fits with "..."
+            # what the top colour means where no camera sees is kept whole: the title
+            # before it is what is shortened
+            key = UNSEEN_KEY if full.endswith(UNSEEN_KEY) and fits(UNSEEN_KEY.strip()) else ""
+            head = full[: len(full) - len(key)]
+            lo, hi = 0, len(head)  # the longest start of the title that fits with "..."
             while lo < hi:
                 mid = (lo + hi + 1) // 2
-                lo, hi = (mid, hi) if fits(full[:mid].rstrip() + "\u2026") else (lo, mid - 1)
-            fits(full[:lo].rstrip() + "\u2026" if lo else "")
+                ok = fits(head[:mid].rstrip() + "\u2026" + key)
+                lo, hi = (mid, hi) if ok else (lo, mid - 1)
+            fits(head[:lo].rstrip() + "\u2026" + key if lo else key.strip())
         elif full != axis.labelText:
             axis.setLabel(full)
         axis.resizeEvent(None)  # pyqtgraph centres the title along the bar only there

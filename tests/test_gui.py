@@ -1117,6 +1117,19 @@ def test_the_colour_bar_title_fits_the_bar_and_its_tooltip_is_whole(qtbot, win):
     # another layer: its own title, whole or elided, never the one before
     win.layer.setCurrentIndex(1)
     assert win.view.bar_label == "min_i d_i (mm)" == axis.labelText == axis.toolTip()
+    # where no camera sees, the key to the top colour is kept whole; the title before it
+    # is what is shortened
+    sc = win.doc.scenario
+    grid = np.ones(sc.raster.shape)
+    grid[0, 0] = np.nan
+    long = "mm per pixel (white line, tick: 12.5 mm/px = a 6 px ball) at the floor, all cameras"
+    win.resize(1280, 720)
+    qtbot.wait(150)
+    win.view.setLayer(grid, sc.raster, long)
+    assert win.view.bar_label == long + " (unseen: top colour)" == axis.toolTip()
+    shown = axis.labelText
+    assert shown.endswith("\u2026 (unseen: top colour)") and long.startswith(shown[:10])
+    assert axis.label.boundingRect().width() <= axis.size().height()
 
 
 class _Drag:
