@@ -532,9 +532,9 @@ class Overlays:
         for x, y in self._zone_corners:
             n += rect.contains(QPointF(x, y))
         if self.items["holes"] and self._hole_marks is not None:  # holes in sight: 2
-            m = self._hole_marks[1]
-            inside = (m[:, 0] >= rect.left()) & (m[:, 0] <= rect.right())
-            inside &= (m[:, 1] >= rect.top()) & (m[:, 1] <= rect.bottom())
+            hx, hy = self._hole_marks[1][:, 0], self._hole_marks[1][:, 1]
+            inside = (hx >= rect.left()) & (hx <= rect.right())
+            inside &= (hy >= rect.top()) & (hy <= rect.bottom())
             n += 2 * bool(inside.any())
         return n
 
