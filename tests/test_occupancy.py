@@ -293,6 +293,11 @@ def _cli(*argv):
     return rc, out.getvalue(), err.getvalue()
 
 
+def _warned(out: str, words: str) -> list:
+    """The warnings of a ``--json`` document that say ``words``."""
+    return [w for w in json.loads(out)["warnings"] if words in w]
+
+
 @pytest.mark.parametrize("order", [0, 1])
 def test_every_log_is_compared_with_the_field_and_named(tmp_path, two_fields, order):
     # Before: only the last log's field was compared, and the warning named no log: with
@@ -302,14 +307,14 @@ def test_every_log_is_compared_with_the_field_and_named(tmp_path, two_fields, or
     rc, out, err = _cli("distribution", *logs, "--preset", "f180-2006", "--out",
                         tmp_path / "d.npz", "--quiet", "--no-cache", "--json")  # fmt: skip
     assert rc == 0
-    said = [w for w in json.loads(out)["warnings"] if "the log's field differs" in w]
+    said = _warned(out, "the log's field differs")
     assert said == [
         f"{big}: the log's field differs from preset f180-2006: field_length 9000 mm in the "
         "log, length 4900 mm in f180-2006; field_width 6000 mm in the log, width 3400 mm in "
         "f180-2006; goal_width 1000 mm in the log, goal_width 700 mm in f180-2006"
     ]
     # the robots of the larger field that fall off the raster are counted and said
-    outside = [w for w in json.loads(out)["warnings"] if "outside the raster area" in w]
+    outside = _warned(out, "outside the raster area")
     assert len(outside) == 1 and outside[0].startswith(f"{big}: ")
     d = Distribution.load(tmp_path / "d.npz")
     big_summary = next(s for s in d.meta["summary"] if s["path"] == str(big))
@@ -330,7 +335,7 @@ def test_from_log_compares_every_other_log_with_the_first(tmp_path, two_fields):
     rc, out, _ = _cli("distribution", small, big, "--preset", "from-log", "--out",
                       tmp_path / "d.npz", "--quiet", "--no-cache", "--json")  # fmt: skip
     assert rc == 0
-    said = [w for w in json.loads(out)["warnings"] if "the log's field differs" in w]
+    said = _warned(out, "the log's field differs")
     assert said == [
         f"{big}: the log's field differs from the first log's ({small}, --preset from-log): "
         f"field_length 9000 mm in the log, length 4900 mm in {small.name}; field_width 6000 "
@@ -354,7 +359,7 @@ def test_the_same_log_twice_is_counted_once_and_said(tmp_path, logs):
     np.testing.assert_array_equal(a.counts, b.counts)
     assert json.loads(out)["samples"] == json.loads(once)["samples"]
     sha = json.loads(once)["sources"][0]["sha256"]
-    dup = [w for w in json.loads(out)["warnings"] if "the same log as" in w]
+    dup = _warned(out, "the same log as")
     assert dup == [f"{p}: the same log as {logs['sim']} (sha256 {sha[:12]}...): counted once"
                    for p in (logs["sim"], copy)]  # fmt: skip
     assert [s["path"] for s in json.loads(out)["sources"]] == [str(logs["sim"])]
@@ -396,7 +401,7 @@ def test_set_is_refused_with_from_log_and_named_with_a_preset(tmp_path, logs):
     rc, out, _ = _cli("distribution", logs["sim"], "--set", "length=5000", "--out",
                       tmp_path / "b.npz", "--quiet", "--no-cache", "--json")  # fmt: skip
     assert rc == 0
-    said = [w for w in json.loads(out)["warnings"] if "the log's field differs" in w]
+    said = _warned(out, "the log's field differs")
     assert said == [
         f"{logs['sim']}: the log's field differs from preset f180-2006 with --set: "
         "field_length 4900 mm in the log, length 5000 mm in f180-2006 with --set"
