@@ -511,3 +511,30 @@ def test_the_cache_knows_every_number_of_a_field_size_by_its_protobuf_type():
             by_type.setdefault(f.type, set()).add(f.name)
     assert by_type == {F.TYPE_INT32: GEOMETRY_INTS, F.TYPE_FLOAT: GEOMETRY_FLOATS,
                        F.TYPE_BOOL: GEOMETRY_FLAGS}  # fmt: skip
+
+
+def test_a_kept_sha256_that_is_not_the_files_own_is_not_trusted(tmp_path, game):
+    """The sha256 kept for a file (its record in ``hashes/``) pointing at another log's
+    samples, a damaged record: the entry's size is not the file's, so the file is hashed
+    again and its own samples are used, with a warning. Before: the other log's samples
+    were used as this file's."""
+    import json
+
+    cache = SampleCache(tmp_path / "c")
+    raster = Scenario.from_preset("f180-2006").raster
+    o = OccupancyOptions(source="vision")
+    own = run(read_log_steps(game["sim"], raster, o, cache=cache))
+    longer = SimGame(duration_s=7.0, seed=2).write(tmp_path / "longer.log")
+    other = run(read_log_steps(longer, raster, o, cache=cache))
+    assert own.summary.bytes != other.summary.bytes
+    memo = cache._memo_path(game["sim"])
+    record = json.loads(memo.read_text())
+    record["sha256"] = other.summary.sha256  # the same file, another log's sha256
+    memo.write_text(json.dumps(record))
+    again = run(read_log_steps(game["sim"], raster, o, cache=cache))
+    np.testing.assert_array_equal(again.counts, own.counts)
+    assert again.summary.sha256 == own.summary.sha256 and cache.misses == 2  # not read again
+    assert again.summary.warnings[-1] == (
+        f"{game['sim']}: the sample cache's record of this file's sha256 did not match the "
+        "file (another size): hashed again"
+    )

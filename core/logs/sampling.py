@@ -142,12 +142,24 @@ def sample_log_steps(
             sha = cache.known_sha256(path) or cache.file_sha256(path)
             reader.known_sha256(sha)
             found = cache.get(sha, key_opts, notes, check=lambda s: samples_problem(s, sha))
+            if found is not None and found.summary.get("bytes") != reader.total_bytes:
+                # samples of another size than the file: the sha256 kept for it was not its
+                # own (a damaged record); the file is hashed again
+                notes.append("the sample cache's record of this file's sha256 did not match "
+                             "the file (another size): hashed again")  # fmt: skip
+                sha = cache.file_sha256(path)
+                reader.known_sha256(sha)
+                found = cache.get(sha, key_opts, notes, check=lambda s: samples_problem(s, sha))
             if found is not None:
                 size = reader.total_bytes
                 total = (found.summary.get("messages") or {}).get("total", 0)
                 yield LoadProgress(str(path), index, files, size, size,
                                    int(total) if isinstance(total, int) else 0, True)  # fmt: skip
-                return _as_read_from(found, str(path))
+                found = _as_read_from(found, str(path))
+                found.summary["warnings"] = found.summary["warnings"] + [
+                    f"{path}: {note}" for note in notes
+                ]
+                return found
         samples = yield from _read(reader, opts, index, files, every, None)
     finally:
         reader.close()
