@@ -139,17 +139,17 @@ def sample_log_steps(
             # The file's sha256: kept from an earlier read while the file is as it was
             # then (see SampleCache.known_sha256), else computed now, once (not again as
             # the file is read).
-            sha = cache.known_sha256(path) or cache.file_sha256(path)
-            reader.known_sha256(sha)
-            found = cache.get(sha, key_opts, notes, check=lambda s: samples_problem(s, sha))
+            def lookup(sha):
+                reader.known_sha256(sha)
+                return cache.get(sha, key_opts, notes, check=lambda s: samples_problem(s, sha))
+
+            found = lookup(cache.known_sha256(path) or cache.file_sha256(path))
             if found is not None and found.summary.get("bytes") != reader.total_bytes:
                 # samples of another size than the file: the sha256 kept for it was not its
                 # own (a damaged record); the file is hashed again
                 notes.append("the sample cache's record of this file's sha256 did not match "
                              "the file (another size): hashed again")  # fmt: skip
-                sha = cache.file_sha256(path)
-                reader.known_sha256(sha)
-                found = cache.get(sha, key_opts, notes, check=lambda s: samples_problem(s, sha))
+                found = lookup(cache.file_sha256(path))
             if found is not None:
                 size = reader.total_bytes
                 total = (found.summary.get("messages") or {}).get("total", 0)
@@ -247,7 +247,7 @@ def _referee_ahead(block, state: GameState, referee):
     where = np.flatnonzero(block.type_array == REFEREE).tolist()
     if not where:
         return snaps, keys, ref_snap, packets
-    from google.protobuf.message import DecodeError  # loaded (by _read_log) when reading
+    from camplan.core.logs.messages import DecodeError  # loaded (by _read_log) when reading
 
     cur = state
     seen = (cur.seen, cur.command, cur.stage, *cur.names, cur.blue_positive)
