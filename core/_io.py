@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
 from pathlib import Path
 
 
@@ -72,6 +71,8 @@ def atomic_open(path, mode: str = "w", **kwargs):
     path = output_target(shown)
     directory = path.parent if str(path.parent) else Path(".")
     try:
+        import tempfile  # (at first use: it and `random` cost start-up)
+
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
     except OSError as e:
         raise OutputError(f"{shown}: cannot be written ({e.strerror})") from None
@@ -118,6 +119,8 @@ def atomic_write_files(items) -> list[Path]:
             shown = Path(path)
             real = output_target(shown)
             directory = real.parent if str(real.parent) else Path(".")
+            import tempfile
+
             fd, tmp = tempfile.mkstemp(prefix=f".{real.name}.", suffix=".tmp", dir=directory)
             staged.append((tmp, real, shown))
             with os.fdopen(fd, "wb") as fh:

@@ -1,3 +1,4 @@
+import argparse
 import io
 import json
 import os
@@ -179,7 +180,6 @@ def test_console_script_runs():
     ],
 )
 def test_every_help_is_complete(argv):
-    import argparse
 
     from camplan.core.cli import build_parser
 
@@ -196,6 +196,46 @@ def test_every_help_is_complete(argv):
             assert all(c.help for c in action._choices_actions)
         elif action.option_strings:
             assert action.help, f"{argv}: no help for {action.option_strings}"
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["distribution", "a.log", "b.log", "--out", "d.npz", "--team", "blue", "--mirror"],
+        ["distribution", "a.log", "--out", "d.npz", "--set", "length=9000", "--rate", "5"],
+        ["optimize", "--cameras", "4", "--preset", "ssl-div-a", "--fix", "-2000,1000"],
+        ["sweep", "--cameras", "2-4", "--seed", "3"],
+        ["evaluate", "plan.json", "--json"],
+        ["cover", "--cameras", "4", "--height", "5000"],
+        ["replay", "p.json", "--log", "a.log", "--uniform"],
+        ["logs", "info", "a.log", "--no-cache"],
+        ["sheet", "p.json", "--out", "s.pdf"],
+        ["gui", "--layout", "p.json", "--size", "800x600"],
+    ],
+)
+def test_the_parser_of_one_command_parses_as_the_whole_parser(argv):
+    """main() builds only the chosen command's parser (start-up): the same namespace as the
+    parser of every command, and the same help and errors."""
+    import contextlib
+
+    from camplan.core.cli.parser import COMMANDS, build_parser
+
+    whole, one = build_parser(), build_parser(argv[0])
+    assert vars(one.parse_args(argv)) == vars(whole.parse_args(argv))
+    sub = next(a for a in one._actions if isinstance(a, argparse._SubParsersAction))
+    assert list(sub.choices) == [argv[0]]  # the others were not built
+    assert list(COMMANDS) == list(
+        next(a for a in whole._actions if isinstance(a, argparse._SubParsersAction)).choices
+    )
+    for bad in (argv[:1] + ["--no-such-option"], argv[:1] + ["--help"]):
+        texts = []
+        for parser in (whole, one):
+            buf = io.StringIO()
+            with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):
+                with pytest.raises(SystemExit) as e:
+                    parser.parse_args(bad)
+            texts.append((e.value.code, buf.getvalue()))
+        assert texts[0] == texts[1] and texts[0][1]
 
 
 def _interrupt_after_progress(argv, tmp_path, marker):
@@ -264,7 +304,7 @@ def test_ctrl_c_while_the_options_are_read_is_one_line(monkeypatch):
 
     import camplan.core.cli as cli_pkg
 
-    def interrupted():
+    def interrupted(command=None):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(sys, "unraisablehook", sys.unraisablehook)  # restored afterwards

@@ -26,7 +26,7 @@ from camplan.core._io import (  # noqa: E402
     terminate_as_interrupt,
 )
 from camplan.core.cli.args import EXIT_BAD_INPUT, UsageError, check_outputs, parse_counts  # noqa: E402
-from camplan.core.cli.parser import build_parser  # noqa: E402
+from camplan.core.cli.parser import COMMANDS, build_parser  # noqa: E402
 from camplan.core.errors import CamplanError  # noqa: E402
 
 __all__ = ["EXIT_BAD_INPUT", "UsageError", "build_parser", "main", "parse_counts"]
@@ -64,7 +64,8 @@ def main(argv=None, stdout=None, stderr=None, gui=None, pictures=None) -> int:
     if not argv and gui is not None:
         argv = ["gui"]
     try:
-        parser = build_parser()
+        # only the chosen command's parser: what it parses is the same, built sooner
+        parser = build_parser(argv[0] if argv and argv[0] in COMMANDS else None)
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             args = parser.parse_args(argv)
     except SystemExit as e:

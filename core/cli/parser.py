@@ -225,21 +225,7 @@ def add_cache_arg(p: argparse.ArgumentParser) -> None:
     )
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(
-        prog="camplan",
-        description="Plan where to hang the overhead vision cameras of "
-        "a RoboCup SSL field so that robots hide the ball as rarely as possible "
-        "(minimum-risk layout, Narita, Murakami, Naruse).",
-        epilog="Without a command, camplan opens its window. Lengths are in mm, angles in "
-        "degrees, coordinates in the SSL-Vision convention (origin at the field centre, x "
-        "along the length). Exit status: 0 done, 2 bad input (one line on stderr), 130 "
-        "interrupted (optimize keeps the best layout so far). `camplan COMMAND --help` "
-        "describes each command.",
-    )
-    p.add_argument("--version", action="version", version=f"camplan {__version__}")
-    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-
+def _gui_command(sub: argparse._SubParsersAction) -> None:
     g = sub.add_parser(
         "gui",
         help="open the window (also what plain `camplan` does)",
@@ -282,6 +268,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     g.set_defaults(func=None, gui=True)
 
+
+def _sheet_command(sub: argparse._SubParsersAction) -> None:
     sh = sub.add_parser(
         "sheet",
         help="the crew sheet of a plan: PDF (vector, selectable text) or PNG",
@@ -306,6 +294,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sh.set_defaults(func=None, gui=True, front_end="sheet")
 
+
+def _optimize_command(sub: argparse._SubParsersAction) -> None:
     o = sub.add_parser(
         "optimize",
         help="optimise a camera layout",
@@ -345,6 +335,8 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument("--quiet", action="store_true", help="no progress on stderr")
     o.set_defaults(func=cmd_optimize)
 
+
+def _evaluate_command(sub: argparse._SubParsersAction) -> None:
     e = sub.add_parser(
         "evaluate",
         help="score a saved layout or a venue's cameras",
@@ -431,6 +423,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--json", action="store_true", help="print the layout as JSON on stdout")
     e.set_defaults(func=cmd_evaluate)
 
+
+def _sweep_command(sub: argparse._SubParsersAction) -> None:
     s = sub.add_parser(
         "sweep",
         help="optimise for a range of camera counts and fit a exp(-b N)",
@@ -444,6 +438,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--quiet", action="store_true", help="no progress on stderr")
     s.set_defaults(func=cmd_sweep)
 
+
+def _cover_command(sub: argparse._SubParsersAction) -> None:
     cv = sub.add_parser(
         "cover",
         help="smallest field of view with which N straight-down cameras cover the field",
@@ -473,6 +469,8 @@ def build_parser() -> argparse.ArgumentParser:
     cv.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     cv.set_defaults(func=cmd_cover)
 
+
+def _replay_command(sub: argparse._SubParsersAction) -> None:
     rp = sub.add_parser(
         "replay",
         help="replay logged games against layouts: how often was the ball lost?",
@@ -556,6 +554,8 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--quiet", action="store_true", help="no progress bar")
     rp.set_defaults(func=cmd_replay)
 
+
+def _logs_command(sub: argparse._SubParsersAction) -> None:
     lg = sub.add_parser(
         "logs", help="inspect SSL game logs", description="Inspect SSL game logs (.log or .log.gz)."
     )
@@ -574,6 +574,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_cache_arg(li)
     li.set_defaults(func=cmd_logs_info)
 
+
+def _distribution_command(sub: argparse._SubParsersAction) -> None:
     d = sub.add_parser(
         "distribution",
         help="build the robot distribution from game logs",
@@ -637,4 +639,40 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--json", action="store_true", help="print a JSON report on stdout")
     d.add_argument("--quiet", action="store_true", help="no progress bar")
     d.set_defaults(func=cmd_distribution)
+
+
+#: The commands, in the order of the help, each with what adds its parser.
+COMMANDS = {
+    "gui": _gui_command,
+    "sheet": _sheet_command,
+    "optimize": _optimize_command,
+    "evaluate": _evaluate_command,
+    "sweep": _sweep_command,
+    "cover": _cover_command,
+    "replay": _replay_command,
+    "logs": _logs_command,
+    "distribution": _distribution_command,
+}
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of ``camplan``; with ``command`` (a key of :data:`COMMANDS`), of that
+    command only: ``camplan COMMAND ...`` parses the same with either, and the parser of
+    one command is built in a fraction of the time (start-up: issue 27)."""
+    p = _Parser(
+        prog="camplan",
+        description="Plan where to hang the overhead vision cameras of "
+        "a RoboCup SSL field so that robots hide the ball as rarely as possible "
+        "(minimum-risk layout, Narita, Murakami, Naruse).",
+        epilog="Without a command, camplan opens its window. Lengths are in mm, angles in "
+        "degrees, coordinates in the SSL-Vision convention (origin at the field centre, x "
+        "along the length). Exit status: 0 done, 2 bad input (one line on stderr), 130 "
+        "interrupted (optimize keeps the best layout so far). `camplan COMMAND --help` "
+        "describes each command.",
+    )
+    p.add_argument("--version", action="version", version=f"camplan {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name, add in COMMANDS.items():
+        if command is None or name == command:
+            add(sub)
     return p

@@ -116,7 +116,8 @@ def bin_samples(samples: LogSamples, raster: Raster | None, opts: OccupancyOptio
         # stays bounded however long the log. A point that is not finite fails the
         # raster's bounds (NaN and inf compare false), as one outside it does.
         inside_g = np.zeros(gs.size, dtype=np.int64)
-        total = np.zeros(raster.nx * raster.ny, dtype=np.int64)
+        cells = raster.nx * raster.ny
+        total = np.zeros(cells, dtype=np.int64)
         # a point inside the raster is drawn when its group has a game state, or when
         # the log has no referee messages at all
         drawn = g_seen | (not bool(seen.any()))
@@ -131,14 +132,28 @@ def bin_samples(samples: LogSamples, raster: Raster | None, opts: OccupancyOptio
             if flip[g0:g1].any():
                 f = np.repeat(flip[g0:g1], n)
                 x, y = np.where(f, -x, x), np.where(f, -y, y)
-            i = np.floor((x - x0) * inv + 0.5)
-            j = np.floor((y - y0) * inv + 0.5)
-            ok = np.repeat(binned[g0:g1], n) & (i >= 0) & (i < raster.nx)
-            ok &= (j >= 0) & (j < raster.ny)
+            # the cell of each point, in place: (x - x0) * inv + 0.5, floored
+            i = np.subtract(x, x0)
+            i *= inv
+            i += 0.5
+            np.floor(i, out=i)
+            j = np.subtract(y, y0)
+            j *= inv
+            j += 0.5
+            np.floor(j, out=j)
+            ok = np.repeat(binned[g0:g1], n)
+            ok &= i >= 0
+            ok &= i < raster.nx
+            ok &= j >= 0
+            ok &= j < raster.ny
             inside_g[g0:g1] = np.add.reduceat(ok, starts[g0:g1] - starts[g0], dtype=np.int64)
-            keep = ok & np.repeat(drawn[g0:g1], n)
-            flat = i[keep].astype(np.int64) * raster.ny + j[keep].astype(np.int64)
-            total += np.bincount(flat, minlength=raster.nx * raster.ny)
+            ok &= np.repeat(drawn[g0:g1], n)
+            # the cell of each point kept; the others go to one cell past the raster's
+            # (no point is picked out: that costs more than counting them all)
+            i *= raster.ny
+            i += j
+            i[~ok] = cells
+            total += np.bincount(i.astype(np.int64), minlength=cells + 1)[:cells]
         counts = total.astype(np.float64).reshape(raster.shape)
 
     def stats_of(mask):

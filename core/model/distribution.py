@@ -159,14 +159,19 @@ class Distribution:
         counts = self.counts if self.counts is not None else np.zeros_like(self.p)
         meta = dict(self.meta)
         meta.setdefault("source", self.source)
-        np.savez_compressed(
-            buf,
-            x_mm=self.x_mm,
-            y_mm=self.y_mm,
-            p=self.p,
-            counts=np.asarray(counts, dtype=np.float64),
-            meta=np.array(json.dumps(meta)),
-        )
+        arrays = {
+            "x_mm": self.x_mm,
+            "y_mm": self.y_mm,
+            "p": self.p,
+            "counts": np.asarray(counts, dtype=np.float64),
+            "meta": np.array(json.dumps(meta)),
+        }
+        # what np.savez_compressed writes, at the fastest compression: a third of its
+        # time, for a file that is 1.7x its size (tens of kB on the usual rasters)
+        with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
+            for name, value in arrays.items():
+                with zf.open(f"{name}.npy", "w", force_zip64=True) as fh:
+                    np.lib.format.write_array(fh, np.asanyarray(value), allow_pickle=False)
         return buf.getvalue()
 
     @classmethod
