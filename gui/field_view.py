@@ -417,14 +417,39 @@ class FieldView(pg.PlotWidget):
 
 
 class _Legend(pg.LegendItem):
-    """The field's legend: once the user drags it, it stays where it was put."""
+    """The field's legend: once the user drags it, it stays where it was put. Where it
+    lies over a camera (no place was free of them), it is drawn see-through, so that the
+    camera shows through it, and whole again while the pointer is over it."""
 
     moved = False
+    see_through = False
+    #: its opacity while it lies over a camera
+    SEE_THROUGH = 0.4
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.setAcceptHoverEvents(True)
+        self._hovered = False
 
     def mouseDragEvent(self, ev) -> None:
         super().mouseDragEvent(ev)
         if ev.isAccepted():
             self.moved = True
+
+    def set_see_through(self, on: bool) -> None:
+        self.see_through = bool(on)
+        self.setToolTip(
+            ("it lies over a camera, which shows through it; " if on else "")
+            + "drag to move the legend (it then stays where it is put)"
+        )
+        self._show()
+
+    def hoverEvent(self, ev) -> None:
+        self._hovered = not ev.isExit()
+        self._show()
+
+    def _show(self) -> None:
+        self.setOpacity(self.SEE_THROUGH if self.see_through and not self._hovered else 1.0)
 
 
 FOOT_COLOUR = QColor(90, 210, 255)
@@ -543,21 +568,29 @@ class Overlays:
         zones): the first of :data:`LEGEND_CHOICES` that does, or where it is when that
         ties, so that it does not jump. Not while a camera is dragged (it moves when the
         camera is dropped), nor once the user has dragged it."""
-        if not self.legend.isVisible() or self.view._drag is not None or self.legend.moved:
+        if not self.legend.isVisible() or self.view._drag is not None:
             return
-        cost = {c: self.legend_covers(*c) for c in self.LEGEND_CHOICES}
-        best = min(cost.values())
-        choice = (self.legend_place if cost.get(self.legend_place) == best
-                  else next(c for c in self.LEGEND_CHOICES if cost[c] == best))  # fmt: skip
-        if choice == self.legend_place and self._anchored:
-            return
-        columns, place = choice
-        if columns != self.legend.columnCount:
-            self.legend.setColumnCount(columns)
-        item, parent, off = self.LEGEND_PLACES[place]
-        self.legend.anchor(itemPos=item, parentPos=parent, offset=off)
-        self.legend_place = choice
-        self._anchored = True
+        if not self.legend.moved:
+            cost = {c: self.legend_covers(*c) for c in self.LEGEND_CHOICES}
+            best = min(cost.values())
+            choice = (self.legend_place if cost.get(self.legend_place) == best
+                      else next(c for c in self.LEGEND_CHOICES if cost[c] == best))  # fmt: skip
+            if choice != self.legend_place or not self._anchored:
+                columns, place = choice
+                if columns != self.legend.columnCount:
+                    self.legend.setColumnCount(columns)
+                item, parent, off = self.LEGEND_PLACES[place]
+                self.legend.anchor(itemPos=item, parentPos=parent, offset=off)
+                self.legend_place = choice
+                self._anchored = True
+        self.legend.set_see_through(self.legend_hides_camera())
+
+    def legend_hides_camera(self) -> bool:
+        """Whether the legend, where it is now, lies over a camera marker."""
+        at = self.legend.sceneBoundingRect()
+        return any(
+            m.isVisible() and at.intersects(m.sceneBoundingRect()) for m in self.view.markers
+        )
 
     def _update_legend(self) -> None:
         def curve(pen, brush=None):

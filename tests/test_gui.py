@@ -1198,6 +1198,71 @@ def test_the_legend_moves_off_a_camera_and_stays_where_the_user_drags_it(qtbot, 
     assert ov.legend.pos() == at
 
 
+class _Hover:
+    def __init__(self, leaving):
+        self.leaving = leaving
+
+    def isExit(self):
+        return self.leaving
+
+
+def test_a_legend_that_must_lie_over_a_camera_lets_it_show_through(qtbot, win):
+    # Before: where every place of the legend hid a camera (an 8-camera plan at 1280 x 720),
+    # it stayed on a tie, over a camera that could then not be seen.
+    from PySide6.QtCore import QPointF
+
+    ov = win.view.overlays
+    win.mount.add_shape("forbidden", [-200, 800, 200, 1000])  # the legend then shows
+    qtbot.wait(50)
+    assert ov.legend.isVisible() and not ov.legend.see_through
+    assert ov.legend.opacity() == 1.0 and not ov.legend_hides_camera()
+    # a camera under every place the legend can take
+    spots = {}
+    for choice in ov.LEGEND_CHOICES:
+        c = ov.legend_rect(*choice).center()
+        spots[(round(c.x()), round(c.y()))] = None
+    cams = np.array([[x, y, 4000.0] for x, y in spots])
+    win.doc.apply(cams, text="Crowd the legend")
+    qtbot.wait(50)
+    assert len(win.view.markers) == len(cams)
+    assert all(ov.legend_covers(*c) >= 3 for c in ov.LEGEND_CHOICES)
+    assert ov.legend_hides_camera()  # no place is free: it lies over a camera ...
+    assert ov.legend.see_through and ov.legend.opacity() == ov.legend.SEE_THROUGH
+    assert "over a camera" in ov.legend.toolTip()
+    # whole while the pointer is over it, see-through again when it leaves
+    ov.legend.hoverEvent(_Hover(leaving=False))
+    assert ov.legend.opacity() == 1.0
+    ov.legend.hoverEvent(_Hover(leaving=True))
+    assert ov.legend.opacity() == ov.legend.SEE_THROUGH
+    # a plan with a free place: the legend goes there, whole
+    win.doc.apply(np.array([[0.0, 0.0, 4000.0], [500.0, 0.0, 4000.0]]), text="Two cameras")
+    qtbot.wait(50)
+    assert ov.legend_covers(*ov.legend_place) == 0 and not ov.legend_hides_camera()
+    assert not ov.legend.see_through and ov.legend.opacity() == 1.0
+    assert "over a camera" not in ov.legend.toolTip()
+    # undo: the crowded plan again, and the legend see-through again
+    win.doc.undo_stack.undo()
+    qtbot.wait(50)
+    assert len(win.view.markers) == len(cams)
+    assert ov.legend_hides_camera() and ov.legend.opacity() == ov.legend.SEE_THROUGH
+    # dragged by the user over a camera, it stays there, see-through
+    win.doc.undo_stack.redo()
+    qtbot.wait(50)
+    assert ov.legend.opacity() == 1.0
+    spot = ov.legend.mapRectToItem(win.view.plotItem.vb, ov.legend.boundingRect())
+    inside = win.view.plotItem.vb.mapToView(spot.center())
+    win.on_drop(0, inside.x(), inside.y())
+    qtbot.wait(50)
+    assert ov.legend.opacity() == 1.0  # it moved off the camera (a place is free)
+    ov.legend.mouseDragEvent(_Drag(QPointF(40, 30), QPointF(0, 0)))
+    assert ov.legend.moved
+    marker = win.view.markers[0].sceneBoundingRect()
+    at = ov.legend.sceneBoundingRect()
+    ov.legend.mouseDragEvent(_Drag(marker.center(), at.center()))
+    win.view.setCameras(win.doc.cameras, win.doc.fixed, win.doc.ids)
+    assert ov.legend_hides_camera() and ov.legend.opacity() == ov.legend.SEE_THROUGH
+
+
 def test_a_long_header_takes_a_second_line_before_it_is_cut(qtbot):
     # Before: at 1280 px a plan's header read "... NOT MET: c…", the constraint it breaks
     # cut off (the whole text was in its tooltip only).
