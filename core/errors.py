@@ -9,7 +9,14 @@ from __future__ import annotations
 
 
 class CamplanError(Exception):
-    """Base class for errors caused by input the user gave."""
+    """Base class for errors caused by input the user gave. It pickles whole (its type,
+    message and attributes), so that one raised in a worker process reaches the parent
+    as it was raised."""
+
+    def __reduce__(self):
+        # an exception pickles as (type, args); these types take other arguments than
+        # their one message: each keeps what it was made with
+        return (type(self), getattr(self, "_made_with", self.args), self.__dict__)
 
 
 class ParameterError(CamplanError, ValueError):
@@ -24,6 +31,7 @@ class ParameterError(CamplanError, ValueError):
     """
 
     def __init__(self, name: str, message: str):
+        self._made_with = (name, message)
         self.name = name
         super().__init__(f"{name}: {message}")
 
@@ -40,6 +48,7 @@ class FileFormatError(CamplanError):
     """
 
     def __init__(self, path, message: str):
+        self._made_with = (path, message)
         self.path = str(path)
         super().__init__(f"{self.path}: {message}")
 

@@ -77,6 +77,7 @@ class DistributionMissing(FileFormatError):
             f"distribution {what}: {reason}; give --distribution FILE or --uniform to say "
             "what to score on instead",
         )
+        self._made_with = (plan_path, dist_path, reason, sha256)
 
     def window_text(self) -> str:
         """The same in the window's words (no command-line options)."""

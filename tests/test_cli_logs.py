@@ -222,6 +222,12 @@ def _square(task):
     return task[1] ** 2
 
 
+def _not_a_log(task):
+    from camplan.core.logs.reader import LogError
+
+    raise LogError(task[0], "not an SSL log: starts with b''")
+
+
 def _square_here(task):
     yield task
     return task[1] ** 2
@@ -269,6 +275,12 @@ def test_the_runner_balances_tasks_and_names_a_worker_that_dies(monkeypatch, sta
         drive(run_parallel(_die, tasks[:2], 2))
     with pytest.raises(ValueError, match="bad task t"):
         drive(run_parallel(_fail, tasks[:3], 2))
+    # an input error reaches this process whole (before: its unpickling failed here)
+    from camplan.core.logs.reader import LogError
+
+    with pytest.raises(LogError, match=r"^t\d: not an SSL log") as err:
+        drive(run_parallel(_not_a_log, tasks[:3], 2))
+    assert err.value.path in ("t0", "t1", "t2")
 
 
 @pytest.mark.slow
@@ -305,3 +317,65 @@ def test_ctrl_c_while_workers_start_or_read_stops_cleanly(tmp_path):
                 break
             time.sleep(0.1)
         assert left.stdout.strip() == "", left.stdout
+
+
+def test_every_input_error_pickles_whole():
+    """Before: a FileFormatError raised in a --jobs worker could not be unpickled in the
+    parent (its two arguments were one message then): a traceback, exit 1."""
+    import pickle
+
+    from camplan.core.errors import CamplanError, FileFormatError, ParameterError, UsageError
+    from camplan.core.logs.reader import LogError
+    from camplan.core.plan import DistributionMissing
+
+    made = [
+        CamplanError("what"),
+        UsageError("--seed: needs --optimize"),
+        ParameterError("grid_step", "must be positive"),
+        FileFormatError("a/b.npz", "member 'p': not a number"),
+        LogError("x.log", "not an SSL log: starts with b'abc'"),
+        DistributionMissing("p.json", "/d/dist.npz", "no such file", "ab" * 32),
+        DistributionMissing("p.json", None, "it was never saved"),
+    ]
+    seen = set()
+    for e in made:
+        seen.add(type(e))
+        back = pickle.loads(pickle.dumps(e))
+        assert type(back) is type(e) and str(back) == str(e) and back.args == e.args
+        assert vars(back) == vars(e)
+
+    # every kind camplan raises is among them
+    def kinds(cls):
+        return {cls}.union(*(kinds(c) for c in cls.__subclasses__()))
+
+    assert {k for k in kinds(CamplanError) if k.__module__.startswith("camplan.")} <= seen
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("bad_first", [False, True])
+def test_a_file_that_is_no_log_among_several_read_in_workers_is_one_line(tmp_path, bad_first):
+    """Before (the default --jobs, 2 on two cores): a file that is not a log among several
+    gave a 32-line traceback and exit 1 (the worker's error did not unpickle); first in
+    line, the right line but after a worker's traceback (stopped before its own SIGTERM
+    handler was set)."""
+    import subprocess
+    import sys
+
+    good = [SimGame(duration_s=3.0, seed=k).write(tmp_path / f"g{k}.log") for k in range(2)]
+    empty = tmp_path / "empty.log"
+    empty.write_bytes(b"")
+    text = tmp_path / "notes.log"
+    text.write_text("not a log\n")
+    prog = "import sys; from camplan.gui.launch import main; sys.exit(main())"
+    for bad in (empty, text):
+        logs = [bad, *good] if bad_first else [*good, bad]
+        out = tmp_path / "d.npz"
+        p = subprocess.run(
+            [sys.executable, "-c", prog, "distribution", *map(str, logs), "--jobs", "2",
+             "--no-cache", "--quiet", "--out", str(out)],
+            capture_output=True, text=True, timeout=120,
+        )  # fmt: skip
+        assert p.returncode == 2, p.stderr
+        lines = p.stderr.strip().splitlines()
+        assert len(lines) == 1 and str(bad) in lines[0] and "not an SSL log" in lines[0], p.stderr
+        assert not out.exists()

@@ -4,6 +4,7 @@ command or the window), passes their progress on and gives their results in task
 
 from __future__ import annotations
 
+import pickle
 import threading
 
 # -- reading several logs at once, each in a process -------------------------------------------
@@ -47,6 +48,8 @@ def _die_with_parent(parent: int | None) -> None:
     # a forked worker has its parent's SIGTERM handler (SIGTERM as Ctrl-C, for the command):
     # here SIGTERM, which its parent stops it with, just ends it
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if hasattr(signal, "pthread_sigmask"):  # held back while it was started: see below
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
     if sys.platform.startswith("linux"):
         try:
             import ctypes
@@ -72,9 +75,12 @@ def _worker_loop(worker, tasks, counter, out, parent=None) -> None:
             result = worker(tasks[k])
         except BaseException as e:  # sent to the parent, which raises it
             try:
-                out.put(("error", k, e))
-            except Exception:  # an exception that does not pickle: its text
-                out.put(("error", k, RuntimeError(f"{type(e).__name__}: {e}")))
+                # the queue pickles in a thread of its own, and the parent unpickles:
+                # an exception that does not make the round trip is sent as its text
+                pickle.loads(pickle.dumps(e))
+            except Exception:
+                e = RuntimeError(f"{type(e).__name__}: {e}")
+            out.put(("error", k, e))
             if not isinstance(e, Exception):
                 return
             continue
@@ -120,16 +126,26 @@ def _worker_context():
 def _start_ignoring_interrupts(procs: list, started: list) -> None:
     """Start the worker processes with Ctrl-C (SIGINT) ignored in them: this process
     stops them when it is interrupted, and one interrupted while it starts Python would
-    print a fatal error. (An ignored signal stays ignored in the new program.)"""
+    print a fatal error. (An ignored signal stays ignored in the new program.)
+
+    SIGTERM is held back (blocked) while they start: a forked worker would otherwise
+    have this process's handler (SIGTERM as Ctrl-C) until it sets its own, and one
+    stopped at once (this process failed on the first log) printed a traceback. A
+    worker takes SIGTERM again once its own handler is set; this process, once the
+    workers are started (a SIGTERM that came meanwhile then arrives)."""
     import signal
 
     main = threading.current_thread() is threading.main_thread()
     old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    mask = hasattr(signal, "pthread_sigmask")
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM}) if mask else None
     try:
         for p in procs:
             p.start()
             started.append(p)
     finally:
+        if held is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, held)
         if main:
             signal.signal(signal.SIGINT, old)
 
