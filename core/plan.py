@@ -645,6 +645,25 @@ def _read_distribution(dd, version, where, base_dir, distribution, uniform, warn
     return d, str(p)
 
 
+def files_a_plan_reads(path) -> list:
+    """The files besides itself that reading the plan file ``path`` reads: the robot
+    distribution it names (as :meth:`Plan.from_dict` finds it), as absolute paths. A
+    file that cannot be read as a plan names none (reading it says why)."""
+    try:
+        data = read_json(path)
+    except CamplanError:
+        return []
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        return []
+    dd = data.get("distribution")
+    if not isinstance(dd, dict) or dd.get("source") == "uniform":
+        return []
+    named = dd.get("path") if data.get("version") == 2 else dd.get("source")
+    if not isinstance(named, str) or not named or "\0" in named:
+        return []
+    return [_resolve(named, Path(os.path.abspath(path)).parent)]
+
+
 def _resolve(rel: str, base_dir) -> Path:
     p = Path(rel)
     if not p.is_absolute() and base_dir is not None:

@@ -3,6 +3,7 @@ settings, and the questions asked before discarding work."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -202,8 +203,33 @@ class PlanFiles:
         )
         return answer == QMessageBox.StandardButton.Yes
 
+    def writes_over_input(self, path: str, writes: str) -> bool:
+        """Whether writing ``path`` (``writes``: "layout", "distribution" or "export")
+        would replace a file the plan is read from: the open plan (but for saving the
+        layout), its robot distribution (but for saving the distribution), the logs. If
+        so it says so, and the caller writes nothing: camplan never writes over an input."""
+        d = self.win.doc
+        inputs = []
+        if writes != "layout" and d.path:
+            inputs.append((d.path, "the open plan"))
+        if writes != "distribution" and d.plan.distribution_file:
+            inputs.append((d.plan.distribution_file, "the plan's robot distribution"))
+        inputs += [(p, "a log the distribution is built from") for p in self.win.log_paths]
+        inputs += [(p, "a log of the replay") for p in self.win.replay_logs]
+        real = os.path.realpath(path)
+        for f, what in inputs:
+            if os.path.realpath(f) == real:
+                self.win.show_error(
+                    f"{path} is {what}: camplan never writes over an input. "
+                    "Choose another file."
+                )
+                return True
+        return False
+
     def save_layout_to(self, path: str) -> bool:
         d = self.win.doc
+        if self.writes_over_input(path, "layout"):
+            return False
         if d.scenario.distribution.source != "uniform" and d.plan.distribution_file is None:
             beside = str(Path(path).with_suffix("")) + ".distribution.npz"
             if d.scenario.distribution.meta.get("asked_to_save") is None:
@@ -265,6 +291,8 @@ class PlanFiles:
         write_image(self.win.view.grab(), path)
 
     def _export(self, fn, path) -> None:
+        if self.writes_over_input(path, "export"):
+            return
         try:
             fn()
         except (CamplanError, OSError) as e:

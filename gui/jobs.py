@@ -608,6 +608,8 @@ class WindowJobs:
 
     def save_distribution_to(self, path: str) -> bool:
         """Write the plan's distribution grid; the plan then refers to that file."""
+        if self.win.files.writes_over_input(path, "distribution"):
+            return False
         try:
             self.win.doc.scenario.distribution.save(path)
         except (CamplanError, OSError) as e:

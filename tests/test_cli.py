@@ -408,3 +408,37 @@ def test_the_polish_line_gives_the_objective_of_the_result_as_written(tmp_path):
     shown = mm(json.loads(out.read_text())["objective"]["minimised"]["value"])
     assert line.endswith(f"which scores {shown} as written)")
     assert f"objective {shown}" in text
+
+
+def test_no_output_writes_over_the_distribution_a_plan_names(tmp_path):
+    """Before: `optimize --plan p.json --out D.npz` (D.npz the plan's distribution)
+    replaced it with the layout, and the plan could not be read again."""
+    import numpy as np
+
+    from camplan.core import Distribution, Scenario
+
+    sc = Scenario.from_preset("f180-2006", grid_step=100)
+    dist = tmp_path / "D.npz"
+    Distribution(sc.raster.x, sc.raster.y, np.ones(sc.raster.shape), source="made").save(dist)
+    plan = tmp_path / "p.json"
+    code, _, err = run("optimize", "--cameras", "2", "--restarts", "1", "--quiet",
+                       "--distribution", str(dist), "--out", str(plan))  # fmt: skip
+    assert code == 0, err
+    kept = dist.read_bytes()
+    for argv in (
+        ["optimize", "--plan", str(plan), "--out", str(dist)],
+        ["optimize", "--plan", str(plan), "--csv", str(dist)],
+        ["sweep", "--plan", str(plan), "--cameras", "2-3", "--out", str(dist)],
+        ["sheet", str(plan), "--out", str(dist)],
+        ["gui", "--layout", str(plan), "--save", str(dist)],
+    ):
+        code, out, err = run(*argv)
+        assert code == 2 and err.count("\n") == 1, (argv, err)
+        assert f"is the robot distribution that {plan} names ({dist})" in err, err
+        assert "camplan never writes over an input" in err
+    assert dist.read_bytes() == kept
+    # a plan file that cannot be read names no file: the command says what is wrong
+    bad = tmp_path / "bad.json"
+    bad.write_text("{")
+    code, _, err = run("optimize", "--plan", str(bad), "--out", str(tmp_path / "o.json"))
+    assert code == 2 and "bad.json" in err and "never writes" not in err

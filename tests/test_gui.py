@@ -950,6 +950,47 @@ def test_distribution_round_trip_through_the_window(qtbot, win, tmp_path):
     assert win.doc.scenario.distribution.source == "uniform"
 
 
+def test_the_window_never_writes_over_the_plans_own_files(qtbot, win, tmp_path):
+    # Before: File > Save as (or an export) onto the plan's distribution replaced it, and
+    # the plan could not be scored again.
+    from camplan.core import Distribution
+    from camplan.core.cli import main
+
+    sc = Scenario.from_preset("f180-2006", grid_step=100)
+    p = np.ones(sc.raster.shape)
+    p[:12] = 9.0
+    dist = tmp_path / "D.npz"
+    Distribution(sc.raster.x, sc.raster.y, p, source="made").save(dist)
+    plan = tmp_path / "p.json"
+    argv = ["optimize", "--cameras", "3", "--distribution", str(dist), "--restarts", "2"]
+    assert main([*argv, "--quiet", "--out", str(plan)]) == 0
+    assert win.files.open_layout_file(str(plan))
+    kept = {f: f.read_bytes() for f in (dist, plan)}
+    errors = len(win.error_log)
+    log = tmp_path / "game.log"
+    log.write_bytes(b"a log")
+    win.log_paths = [str(log)]
+    refused = [
+        lambda: win.files.save_layout_to(str(dist)),
+        lambda: win.files.save_layout_to(str(log)),
+        lambda: win.jobs.save_distribution_to(str(plan)),
+        lambda: win.files._export(lambda: win.doc.layout().save_csv(str(plan)), str(plan)),
+        lambda: win.files._export(lambda: win.files.export_sheet(str(dist)), str(dist)),
+    ]
+    for k, write in enumerate(refused):
+        assert not write()
+        assert len(win.error_log) == errors + k + 1
+        assert "camplan never writes over an input" in win.last_error
+    assert "the plan's robot distribution" in win.error_log[errors]
+    assert "a log the distribution is built from" in win.error_log[errors + 1]
+    assert "the open plan" in win.error_log[errors + 2]
+    assert {f: f.read_bytes() for f in kept} == kept and log.read_bytes() == b"a log"
+    # what is the user's to replace: the plan itself (Save), the distribution's own file
+    assert win.files.save_layout_to(str(plan)) and win.jobs.save_distribution_to(str(dist))
+    assert win.files.open_layout_file(str(plan))
+    assert win.doc.plan.distribution_file == str(dist)
+
+
 def test_a_built_distribution_is_saved_beside_the_plan(qtbot, win, tmp_path):
     from camplan.core import Distribution
 

@@ -241,6 +241,8 @@ def constraint_changes(args) -> dict:
 OUTPUT_OPTIONS = ("out", "csv", "png", "save", "screenshot")
 INPUT_OPTIONS = ("plan", "layout", "layouts", "logs", "log", "distribution", "replay_log",
                  "cameras_from_log")  # fmt: skip
+#: the inputs that are plans (layout files): the files they name are inputs too
+PLAN_OPTIONS = ("plan", "layout", "layouts")
 
 
 def check_outputs(args) -> None:
@@ -272,7 +274,14 @@ def check_outputs(args) -> None:
         if value is None or isinstance(value, bool):
             continue
         for v in value if isinstance(value, (list, tuple)) else [value]:
-            inputs.append((str(v), os.path.realpath(v)))
+            inputs.append((f"the input {v}", os.path.realpath(v)))
+            if name in PLAN_OPTIONS and outputs:
+                # and what the plan reads: its robot distribution
+                from camplan.core.plan import files_a_plan_reads
+
+                for f in files_a_plan_reads(v):
+                    what = f"the robot distribution that {v} names ({f})"
+                    inputs.append((what, os.path.realpath(f)))
     seen: dict = {}
     for flag, value, real in outputs:
         if real in seen:
@@ -280,9 +289,7 @@ def check_outputs(args) -> None:
         seen[real] = f"{flag} {value}"
         for given, inp in inputs:
             if real == inp:
-                raise UsageError(
-                    f"{flag} {value} is the input {given}: camplan never writes over an input"
-                )
+                raise UsageError(f"{flag} {value} is {given}: camplan never writes over an input")
 
 
 def _probe_writable(target) -> None:
