@@ -13,6 +13,8 @@ class CamplanError(Exception):
     message and attributes), so that one raised in a worker process reaches the parent
     as it was raised."""
 
+    _made_with: tuple  # what it was made with, where that is not its message alone
+
     def __reduce__(self):
         # an exception pickles as (type, args); these types take other arguments than
         # their one message: each keeps what it was made with

@@ -422,6 +422,13 @@ class Plan:
         dist, dist_file = _read_distribution(
             dd, version, where, base_dir, distribution, uniform, warnings
         )
+        if distribution is not None and dist is not None:
+            # a distribution given for the plan's own: it must lie on the plan's raster
+            # area (any step), else coverage would be checked on its raster alone
+            problem = dist.area_problem((raster.xmin, raster.xmax, raster.ymin, raster.ymax),
+                                        fld.name)  # fmt: skip
+            if problem:
+                raise ParameterError("distribution", problem)
         try:
             sc = Scenario(fld, model, raster if dist is None else dist.raster, dist, sr)
         except CamplanError as e:

@@ -295,8 +295,15 @@ def distribution_steps(
 
 
 def with_distribution(plan: Plan, distribution, distribution_file: str | None = None) -> Plan:
-    """``plan`` on ``distribution`` (None: uniform), with the file it lies in if saved."""
+    """``plan`` on ``distribution`` (None: uniform), with the file it lies in if saved.
+    A distribution on another raster area than the plan's is refused (ParameterError);
+    another step of the same area is the distribution's to give."""
     sc = plan.scenario
+    if distribution is not None:
+        r = sc.raster
+        problem = distribution.area_problem((r.xmin, r.xmax, r.ymin, r.ymax), sc.field.name)
+        if problem:
+            raise ParameterError("distribution", problem)
     new = Scenario(
         sc.field,
         sc.model,
@@ -381,6 +388,15 @@ def revise(
     dist_given = distribution is not KEEP
     if dist_given and distribution is not None:
         raster = distribution.raster
+        # the field's raster area (the plan's own while the field keeps its size)
+        area = (
+            (sc.raster.xmin, sc.raster.xmax, sc.raster.ymin, sc.raster.ymax)
+            if fld.area == sc.field.area
+            else fld.area
+        )
+        problem = distribution.area_problem(area, fld.name)
+        if problem:
+            raise ParameterError("distribution", problem)
     else:
         step = sc.raster.step if grid_step is None else grid_step
         raster = (

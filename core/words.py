@@ -52,6 +52,7 @@ class Headline:
     regions: tuple[HoleRegion, ...] = ()
     region_count: int = 0
     margin: float = 0.0  # mm inside each view a camera counts
+    unchecked: float = 0.0  # share of the required area outside the raster (not checked)
 
     def to_dict(self) -> dict:
         return {"name": self.objective_name, "value": self.objective, "unit": "mm"}
@@ -82,13 +83,21 @@ class Headline:
         """Where the holes are: "" when coverage is met."""
         if self.met:
             return ""
-        named = [r.words() for r in self.regions[:REGIONS_NAMED]]
-        more = self.region_count - len(named)
-        tail = f"; and {more} more patch{'es' if more > 1 else ''}" if more > 0 else ""
-        by = "unseen" if self.k == 1 else f"seen by fewer than {self.k} cameras"
-        return f"{self.holes} raster point{'s' if self.holes != 1 else ''} {by}: " + (
-            "; ".join(named) + tail
-        )
+        said = []
+        if self.holes:
+            named = [r.words() for r in self.regions[:REGIONS_NAMED]]
+            more = self.region_count - len(named)
+            tail = f"; and {more} more patch{'es' if more > 1 else ''}" if more > 0 else ""
+            by = "unseen" if self.k == 1 else f"seen by fewer than {self.k} cameras"
+            said.append(f"{self.holes} raster point{'s' if self.holes != 1 else ''} {by}: "
+                        + "; ".join(named) + tail)  # fmt: skip
+        if self.unchecked > 0:
+            said.append(
+                f"{100 * self.unchecked:.1f} % of {self.area} lies outside the raster (the "
+                "robot distribution's), where coverage is not checked: use a distribution "
+                "of this field"
+            )
+        return "; ".join(said)
 
     def text(self) -> str:
         """One short line: the objective, E''' and coverage (the window's header; the
@@ -106,9 +115,10 @@ class Headline:
         elif self.met:
             out.append(f"coverage met: {100 * self.share:.1f} % of {self.area} {self.seen_words}")
         else:
+            of = "the raster points in " if self.unchecked > 0 else ""
             out.append(
-                f"COVERAGE NOT MET: {100 * self.share:.1f} % of {self.area} {self.seen_words}; "
-                f"{self.holes_words}"
+                f"COVERAGE NOT MET: {100 * self.share:.1f} % of {of}{self.area} "
+                f"{self.seen_words}; {self.holes_words}"
             )
         return out
 
@@ -125,12 +135,18 @@ def fit_words(a: float, b: float, digits: int = 4) -> str:
     return f"E''' = {a:.{digits}f} exp({'-' if b >= 0 else '+'}{abs(b):.{digits}f} N)"
 
 
-def objective_name(lensed: bool, met: bool, robust: str | None = None) -> str:
-    """What the solver minimised, in words."""
+def objective_name(
+    lensed: bool, met: bool, robust: str | None = None, unchecked: bool = False
+) -> str:
+    """What the solver minimised, in words (``met``: no hole on the raster; ``unchecked``:
+    part of the required area lies outside the raster)."""
     if robust in ROBUST_NAMES:
         return ROBUST_NAMES[robust]
     if not lensed:
         return "E''' (the paper's risk; every camera sees the whole field)"
+    if met and unchecked:
+        return ("E''' (no hole on the raster, so none is priced; but the raster does not "
+                "reach over all of the required area)")  # fmt: skip
     if met:
         return "E''' (coverage met, so no hole is priced)"
     return (
@@ -148,6 +164,7 @@ def headline(
     rb = (solver or {}).get("robust") or {}
     robust = rb.get("mode") if isinstance(rb, dict) else None
     met = report.met
+    priced = not len(report.holes)  # (what the objective's name says: holes priced or not)
     if robust in ROBUST_NAMES and isinstance(rb.get("value"), (int, float)):
         objective = float(rb["value"])
     else:
@@ -156,7 +173,9 @@ def headline(
     regions = report.regions() if lensed and not met else []
     return Headline(
         objective=objective,
-        objective_name=objective_name(lensed, met, robust),
+        objective_name=objective_name(
+            lensed, priced, robust, float(getattr(report, "unchecked", 0.0)) > 0
+        ),
         value=float(value),
         lensed=lensed,
         k=report.k,
@@ -167,6 +186,7 @@ def headline(
         regions=tuple(regions[:REGIONS_NAMED]),
         region_count=len(regions),
         margin=float(getattr(report, "margin", 0.0)),
+        unchecked=float(getattr(report, "unchecked", 0.0)),
     )
 
 

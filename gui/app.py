@@ -43,6 +43,7 @@ def make_window(args=None, settings=None):
     """
     from camplan.core import Distribution, Scenario, usecases
     from camplan.core.io.layout import Layout
+    from camplan.core.plan import Plan
     from camplan.gui.files import DEFAULT_TEMPLATE
     from camplan.gui.layers import LAYER_KEYS
     from camplan.gui.window import MainWindow
@@ -52,6 +53,14 @@ def make_window(args=None, settings=None):
     dist_path = getattr(args, "distribution", None)
     preset = getattr(args, "preset", None)
     dist = Distribution.load(dist_path) if dist_path else None
+    if dist is not None and preset is None and not layout_path:
+        # the field the distribution was built for, when it is a preset (else the
+        # default field, which its raster must then fit)
+        from camplan.core.model.field import PRESETS
+
+        built = dist.meta.get("field") if isinstance(dist.meta, dict) else None
+        name = built.get("name") if isinstance(built, dict) else None
+        preset = name if isinstance(name, str) and name in PRESETS else None
     if layout_path:
         layout = Layout.load(layout_path, distribution=dist)
         win.doc.open_layout(layout, layout_path)
@@ -59,12 +68,12 @@ def make_window(args=None, settings=None):
         win.files._add_recent(layout_path)
     elif preset or dist is not None:
         layout = default_layout()
-        sc = Scenario.from_preset(preset or "f180-2006", distribution=dist)
+        sc = Scenario.from_preset(preset or "f180-2006")
+        if dist is not None:  # refused when it does not lie on the field's raster area
+            sc = usecases.with_distribution(Plan(sc), dist).scenario
         if preset in (None, "f180-2006"):
             win.doc.open_layout(layout.rescored(sc))
         else:
-            from camplan.core.plan import Plan
-
             win.doc.reset(Plan(sc))
         if dist_path:
             win.doc.mark_distribution_saved(dist_path)

@@ -220,8 +220,7 @@ class PlanFiles:
         for f, what in inputs:
             if os.path.realpath(f) == real:
                 self.win.show_error(
-                    f"{path} is {what}: camplan never writes over an input. "
-                    "Choose another file."
+                    f"{path} is {what}: camplan never writes over an input. Choose another file."
                 )
                 return True
         return False

@@ -323,3 +323,98 @@ def Layout_of(plan):
     from camplan.core.io.layout import Layout
 
     return Layout.of(plan)
+
+
+def _saved(tmp_path, name, preset, step=100.0, p=None):
+    sc = Scenario.from_preset(preset, grid_step=step)
+    grid = np.ones(sc.raster.shape) if p is None else p
+    path = tmp_path / name
+    Distribution(sc.raster.x, sc.raster.y, grid, source=name).save(path)
+    return path
+
+
+def test_a_distribution_of_another_field_is_refused_where_a_plan_is_made(tmp_path):
+    """Before: a distribution's raster replaced the field's without a word, and coverage
+    was checked on it alone: 100 % "met" on Division A with a 9 x 6 m field's grid, and a
+    hole in the (+x, -y) corner seen only when scored on the field's own raster."""
+    from camplan.core import usecases
+    from camplan.core.errors import ParameterError
+    from camplan.core.plan import Plan
+    from tests.test_cli import run
+
+    div_b = _saved(tmp_path, "b.npz", "ssl-div-b")
+    div_a_200 = _saved(tmp_path, "a200.npz", "ssl-div-a", step=200.0)
+    code, _, err = run("optimize", "--preset", "ssl-div-a", "--cameras", "2", "--camera", F6,
+                       "--distribution", str(div_b), "--quiet")  # fmt: skip
+    assert code == 2 and err.count("\n") == 1, err
+    assert "lies on a raster over x -4800..4800, y -3300..3300 mm" in err
+    assert "field 'ssl-div-a' needs x -6600..6600, y -4800..4800 mm" in err
+    # no --preset: the default field, which it does not fit either (said, not solved)
+    code, _, err = run("optimize", "--cameras", "2", "--distribution", str(div_b), "--quiet")
+    assert code == 2 and "field 'f180-2006' needs" in err
+    # the same field at another step is the distribution's to give
+    code, out, err = run("optimize", "--preset", "ssl-div-a", "--cameras", "2", "--restarts",
+                         "1", "--distribution", str(div_a_200), "--json", "--quiet")  # fmt: skip
+    assert code == 0, err
+    assert json.loads(out)["model"]["grid_step"] == 200.0
+    # a plan of Division A scored on another field's grid: refused too
+    plan = tmp_path / "a.json"
+    code, _, err = run("optimize", "--preset", "ssl-div-a", "--cameras", "2", "--restarts",
+                       "1", "--uniform", "--out", str(plan), "--quiet")  # fmt: skip
+    assert code == 0, err
+    for argv in (["evaluate", str(plan), "--distribution", str(div_b)],
+                 ["optimize", "--plan", str(plan), "--distribution", str(div_b)]):  # fmt: skip
+        code, _, err = run(*argv)
+        assert code == 2 and "lies on a raster over x -4800..4800" in err, (argv, err)
+    # the core: the one place a plan gets a distribution
+    base = Plan(Scenario.from_preset("ssl-div-a", grid_step=100))
+    with pytest.raises(ParameterError, match="field 'ssl-div-a' needs"):
+        usecases.with_distribution(base, Distribution.load(div_b))
+    with pytest.raises(ParameterError, match="field 'ssl-div-a' needs"):
+        usecases.revise(base, distribution=Distribution.load(div_b))
+    ok = usecases.with_distribution(base, Distribution.load(div_a_200))
+    assert ok.scenario.raster.step == 200.0
+
+
+def test_coverage_outside_the_raster_is_not_met(tmp_path):
+    """A plan whose raster leaves part of the playing area out (made before camplan
+    refused another field's distribution): coverage there is unknown, so it is NOT MET,
+    with the share left out, however well the raster's own points are seen."""
+    from tests.test_cli import run
+
+    plan = tmp_path / "p.json"
+    code, _, err = run("optimize", "--cameras", "4", "--height", "6000", "--camera", F6,
+                       "--uniform", "--restarts", "2", "--out", str(plan), "--quiet")  # fmt: skip
+    assert code == 0, err
+    doc = json.loads(plan.read_text())
+    assert doc["coverage"]["met"] is True  # f180-2006 from 6 m: four f6 cameras cover it
+    doc["model"]["area"] = {"xmin": -1000.0, "xmax": 1000.0, "ymin": -2000.0, "ymax": 2000.0}
+    doc["model"]["search_range"] = {"xmin": -2750.0, "xmax": 2750.0,
+                                    "ymin": -2000.0, "ymax": 2000.0}  # fmt: skip
+    small = tmp_path / "small.json"
+    small.write_text(json.dumps(doc))
+    code, out, err = run("evaluate", str(small), "--json")
+    assert code == 0, err
+    cov = json.loads(out)["coverage"]
+    # the playing area is 4900 x 3400 mm; the raster's cells reach x -1025..1025
+    assert cov["unchecked_share"] == pytest.approx(1 - 2050 / 4900, abs=1e-6)
+    assert cov["met"] is False and cov["hole_count"] == 0 and cov["share"] == 1.0
+    code, out, err = run("evaluate", str(small))
+    assert "COVERAGE NOT MET: 100.0 % of the raster points in the playing area" in out
+    assert "58.2 % of the playing area lies outside the raster" in out
+    assert "coverage met" not in out and "no hole on the raster" in out
+    # the crew sheet's summary says the same
+    from camplan.core.io.crew import summary_lines
+    from camplan.core.io.layout import Layout
+
+    said = summary_lines(Layout.load(small))
+    assert any(line.startswith("COVERAGE NOT MET") and "58.2 % of the playing area lies "
+               "outside the raster" in line for line in said), said  # fmt: skip
+    # the core's report, and the share by hand on a raster that covers all but a strip
+    sc = Scenario.from_preset("f180-2006", grid_step=50, area=(-2750, 2000, -2000, 2000))
+    from camplan.core.vision.views import unchecked_share
+
+    assert unchecked_share(sc) == pytest.approx((2450 - 2025) / 4900, abs=1e-9)
+    assert unchecked_share(Scenario.from_preset("f180-2006", grid_step=50)) == 0.0
+    rep = view_report(sc, [[-1225, 0, 6000], [1225, 0, 6000]], Optic(lens_by_name(F6)))
+    assert not rep.met and rep.unchecked == unchecked_share(sc)

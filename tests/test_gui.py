@@ -991,6 +991,54 @@ def test_the_window_never_writes_over_the_plans_own_files(qtbot, win, tmp_path):
     assert win.doc.plan.distribution_file == str(dist)
 
 
+def test_the_window_refuses_a_distribution_of_another_field(qtbot, win, tmp_path, settings):
+    # Before: its raster replaced the field's, and the header said coverage met where the
+    # raster did not reach.
+    import argparse
+
+    from camplan.core import Distribution
+    from camplan.gui.app import make_window
+
+    def saved(preset, name):
+        sc = Scenario.from_preset(preset, grid_step=100)
+        path = tmp_path / name
+        p = np.ones(sc.raster.shape)
+        p[: sc.raster.nx // 3] = 5.0
+        Distribution(sc.raster.x, sc.raster.y, p, source=name).save(path)
+        return path
+
+    div_b, f180 = saved("ssl-div-b", "b.npz"), saved("f180-2006", "f.npz")
+    plan, errors = win.doc.plan, len(win.error_log)
+    assert win.doc.scenario.field.name == "f180-2006"
+    assert not win.jobs.load_distribution_file(str(div_b))
+    assert len(win.error_log) == errors + 1
+    assert "lies on a raster over x -4800..4800, y -3300..3300 mm" in win.last_error
+    assert "field 'f180-2006' needs" in win.last_error
+    assert win.doc.plan is plan  # nothing changed, nothing to undo
+    # this field's own distribution (another step) is taken, and scores as the core does
+    assert win.jobs.load_distribution_file(str(f180))
+    assert win.doc.scenario.raster.step == 100.0
+    from camplan.core import usecases
+
+    mine = usecases.with_distribution(plan, Distribution.load(f180), str(f180))
+    assert win.doc.value == pytest.approx(usecases.score(mine).value, rel=1e-9)
+    win.doc.undo_stack.undo()
+    assert win.doc.plan.scenario.distribution is plan.scenario.distribution
+    # `camplan gui --distribution b.npz` opens on the field it was built for
+    args = argparse.Namespace(layout=None, distribution=str(div_b), preset=None, layer=None)
+    built = Distribution.load(div_b)
+    built.meta["field"] = {"name": "ssl-div-b"}
+    built.save(div_b)
+    other = make_window(args, settings)
+    qtbot.addWidget(other)
+    assert other.doc.scenario.field.name == "ssl-div-b"
+    assert (
+        other.doc.scenario.raster.shape
+        == Scenario.from_preset("ssl-div-b", grid_step=100).raster.shape
+    )
+    other.close()
+
+
 def test_a_built_distribution_is_saved_beside_the_plan(qtbot, win, tmp_path):
     from camplan.core import Distribution
 

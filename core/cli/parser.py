@@ -54,7 +54,8 @@ def add_scenario_args(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--distribution",
         metavar="FILE.npz",
-        help="robot distribution (default uniform, or the plan's); its raster is used",
+        help="robot distribution (default uniform, or the plan's); it must lie on the "
+        "field's raster area (its step is used)",
     )
     g.add_argument(
         "--uniform",

@@ -149,6 +149,37 @@ class Distribution:
         }
         return Distribution(raster.x, raster.y, p, counts, source=self.source, meta=meta)
 
+    def area_problem(self, area, field_name: str) -> str:
+        """Why this distribution cannot be the robot distribution of a plan whose raster
+        area (the field and its margins) is ``area`` (xmin, xmax, ymin, ymax), or "": its
+        grid must be that area's raster at its own step. (Before, its raster replaced the
+        field's without a word, and coverage was checked on it alone: "met" with a goal
+        mouth outside it.)"""
+        r = self.raster
+        x0, x1, y0, y1 = area
+        try:
+            want = Raster(x0, x1, y0, y1, step=r.step)
+        except ParameterError:
+            want = None
+        if (
+            want is not None
+            and self.p.shape == want.shape
+            and np.allclose(self.x_mm, want.x)
+            and np.allclose(self.y_mm, want.y)
+        ):
+            return ""
+        built = self.meta.get("field") if isinstance(self.meta, dict) else None
+        built = built.get("name") if isinstance(built, dict) else None
+        built = built if isinstance(built, str) and built else None
+        return (
+            f"{self.source!r} lies on a raster over x {r.xmin:g}..{r.xmax:g}, y {r.ymin:g}.."
+            f"{r.ymax:g} mm"
+            + (f" (built for the field {built!r})" if built else "")
+            + f"; field {field_name!r} needs x {x0:g}..{x1:g}, y {y0:g}..{y1:g} mm (the field "
+            "and its margins): build the distribution for this field, or choose this "
+            "distribution's field, or score on a uniform distribution"
+        )
+
     def save(self, path) -> None:
         """Write the ``.npz`` file atomically."""
         atomic_write_bytes(path, self.to_bytes())

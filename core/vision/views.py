@@ -206,6 +206,22 @@ def required_mask(sc: Scenario, area=None) -> np.ndarray:
     return in_x[:, None] & in_y[None, :]
 
 
+def unchecked_share(sc: Scenario, area=None) -> float:
+    """The share of the required ``area`` (see :func:`coverage_area`) that lies outside
+    the raster's cells, where coverage cannot be checked: 0 when the raster reaches over
+    it (the raster area is the field and its margins), more when the raster is another
+    field's (a plan made before camplan refused a distribution of another field)."""
+    x0, x1, y0, y1 = area_rect(sc, area)
+    r = sc.raster
+    h = r.step / 2
+    cx0, cx1 = max(x0, r.x[0] - h), min(x1, r.x[-1] + h)
+    cy0, cy1 = max(y0, r.y[0] - h), min(y1, r.y[-1] + h)
+    inside = max(cx1 - cx0, 0.0) * max(cy1 - cy0, 0.0)
+    whole = (x1 - x0) * (y1 - y0)
+    share = 1.0 - inside / whole if whole > 0 else 0.0
+    return share if share > 1e-9 else 0.0
+
+
 def hole_weights(req: np.ndarray) -> np.ndarray:
     """(nx, ny): each required raster point's share of the area (1 / the raster's point
     count: the weight a uniform P_R gives it), 0 elsewhere; holes are priced by it."""
@@ -345,6 +361,7 @@ class ViewObjective:
             float(self.margin),
             req,
             sc,
+            unchecked_share(sc, self.area),
         )
 
     def with_axes(self, cams: np.ndarray, U, V, AX, want_grad: bool = True) -> TurnedValue:
@@ -493,15 +510,18 @@ class ViewReport:
     margin: float = 0.0  # a camera counted only this far inside its view (mm)
     required: np.ndarray | None = None  # (nx, ny) bool: the required area's points
     scenario: Scenario | None = field(default=None, repr=False, compare=False)
+    #: the share of the required area outside the raster, where nothing is checked
+    unchecked: float = 0.0
 
     @property
     def met(self) -> bool:
-        """Every point of the required area is seen by at least k cameras."""
-        return not len(self.holes)
+        """Every point of the required area is seen by at least k cameras, and the raster
+        reaches over all of the area (a part it leaves out is not known to be seen)."""
+        return not len(self.holes) and self.unchecked <= 0
 
     def regions(self) -> list[HoleRegion]:
         """Where the holes are (see :func:`hole_regions`), largest first."""
-        if self.met or self.scenario is None or self.required is None:
+        if not len(self.holes) or self.scenario is None or self.required is None:
             return []
         return hole_regions(self.scenario, self.required & (self.counts < self.k),
                             int(self.required.sum()))  # fmt: skip
@@ -518,6 +538,7 @@ class ViewReport:
             "required_area": None if sc is None else list(area_rect(sc, self.area)),
             "margin_mm": self.margin,
             "share": round(self.share, 6),
+            "unchecked_share": round(self.unchecked, 6),
             "hole_count": int(len(self.holes)),
             "holes": [[round(float(x), 1), round(float(y), 1)] for x, y in self.holes[:max_holes]],
             "holes_listed": int(min(len(self.holes), max_holes)),
