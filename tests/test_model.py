@@ -1,3 +1,4 @@
+import json
 import math
 
 import numpy as np
@@ -114,3 +115,34 @@ def test_distribution_defines_the_scenario_raster():
     assert sc.raster.shape == (21, 11) and sc.raster.step == 100
     with pytest.raises(ParameterError, match="raster"):
         Scenario(sc.field, sc.model, Raster(-1000, 1000, -500, 500, 50), d)
+
+
+def test_a_distribution_with_the_notes_of_thousands_of_logs_is_read_back(tmp_path):
+    """Before: the notes of about 150 logs (7 kB each as numpy text) went over the 1 MB
+    that the reader allows: `distribution` wrote a file that camplan then refused."""
+    import warnings
+
+    from camplan.core.errors import CamplanWarning
+    from camplan.core.model.distribution import MAX_META_BYTES
+
+    r = Raster(-1000, 1000, -500, 500, 100)
+    summary = {"path": "x" * 40, "messages": {"by_type": {str(k): k for k in range(40)}},
+               "warnings": ["a damaged packet at byte offset 123456789"] * 20}  # fmt: skip
+    small = {"sources": [{"path": f"g{k}.log", "sha256": "ab" * 32} for k in range(3)],
+             "summary": [summary] * 3, "warnings": []}  # fmt: skip
+    d = Distribution(r.x, r.y, np.ones(r.shape), source="t", meta=small)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # small notes: kept whole, without a word
+        d.save(tmp_path / "small.npz")
+    assert Distribution.load(tmp_path / "small.npz").meta == {**small, "source": "t"}
+    n = 4000  # logs: about 7 MB of summaries, 4 bytes a character
+    big = {"sources": [{"path": f"g{k}.log", "sha256": f"{k:064x}"} for k in range(n)],
+           "summary": [summary] * n, "warnings": ["w"] * 10}  # fmt: skip
+    assert 4 * len(json.dumps(big)) > MAX_META_BYTES
+    d = Distribution(r.x, r.y, np.ones(r.shape), source="t", meta=big)
+    with pytest.warns(CamplanWarning, match="of the 4000 entries of 'summary'"):
+        d.save(tmp_path / "big.npz")
+    back = Distribution.load(tmp_path / "big.npz").meta
+    assert back["sources"] == big["sources"] and back["warnings"] == big["warnings"]
+    assert 0 < len(back["summary"]) < n and back["summary"][0] == summary
+    assert back["left_out"].startswith(f"{n - len(back['summary'])} of the 4000 entries")

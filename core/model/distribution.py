@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from camplan.core._io import atomic_write_bytes, input_kind_problem
-from camplan.core.errors import FileFormatError, ParameterError
+from camplan.core.errors import CamplanWarning, FileFormatError, ParameterError
 from camplan.core.model.parameters import Raster
 
 
@@ -195,7 +195,7 @@ class Distribution:
             "y_mm": self.y_mm,
             "p": self.p,
             "counts": np.asarray(counts, dtype=np.float64),
-            "meta": np.array(json.dumps(meta)),
+            "meta": np.array(_fitted_meta(meta)),
         }
         # what np.savez_compressed writes, at the fastest compression: a third of its
         # time, for a file that is 1.7x its size (tens of kB on the usual rasters)
@@ -232,6 +232,38 @@ class Distribution:
         return dist
 
 
+def _fitted_meta(meta: dict) -> str:
+    """``meta`` as the JSON a file holds, within :data:`MAX_META_BYTES` (so that camplan
+    reads back every file it writes): when it is longer (the summaries of thousands of
+    logs), the longest lists lose their last entries, "left_out" says how many, and a
+    :class:`CamplanWarning` says so."""
+    text = json.dumps(meta)
+    if 4 * len(text) <= MAX_META_BYTES:
+        return text
+    meta, dropped = dict(meta), []
+    for key in ("summary", "warnings", "sources"):
+        entries = meta.get(key)
+        if not isinstance(entries, list) or not entries:
+            continue
+        keep = len(entries)
+        while keep and 4 * len(json.dumps({**meta, key: entries[:keep], "left_out": ""})) > (
+            MAX_META_BYTES - 4096
+        ):
+            keep //= 2
+        meta[key] = entries[:keep]
+        dropped.append(f"{len(entries) - keep} of the {len(entries)} entries of {key!r}")
+        if 4 * len(json.dumps(meta)) <= MAX_META_BYTES - 4096:
+            break
+    meta["left_out"] = (
+        f"{'; '.join(dropped)} (a file keeps at most {MAX_META_BYTES >> 20} MB of notes)"
+    )
+    import warnings
+
+    warnings.warn(CamplanWarning(f"the distribution's notes left out {meta['left_out']}"),
+                  stacklevel=3)  # fmt: skip
+    return json.dumps(meta)
+
+
 def grid_csv(dist: Distribution) -> str:
     """The grid as CSV, one row per cell: ``x_mm,y_mm,p,count``."""
     counts = dist.counts if dist.counts is not None else np.zeros_like(dist.p)
@@ -246,7 +278,7 @@ def grid_csv(dist: Distribution) -> str:
 #: uncompressed (a 10 mm raster of the largest field is about 3 million cells: 24 MB).
 NPZ_MEMBERS = ("x_mm", "y_mm", "p", "counts", "meta")
 MAX_NPZ_MEMBER_BYTES = 256 << 20
-MAX_META_BYTES = 1 << 20
+MAX_META_BYTES = 16 << 20  # (numpy's text takes 4 bytes a character: 4 M characters)
 MAX_NPZ_ENTRIES = 64
 #: The most bytes the members read may take once uncompressed, all together (checked from
 #: the zip's directory before any is inflated).
