@@ -379,3 +379,51 @@ def test_a_file_that_is_no_log_among_several_read_in_workers_is_one_line(tmp_pat
         lines = p.stderr.strip().splitlines()
         assert len(lines) == 1 and str(bad) in lines[0] and "not an SSL log" in lines[0], p.stderr
         assert not out.exists()
+
+
+def test_a_saved_grid_or_positions_file_given_twice_counts_once(sim, tmp_path):
+    """Before: the same grid twice, or a grid and the log it was built from, doubled the
+    weight without a word (a log twice was already counted once)."""
+    log, _ = sim
+    grid = tmp_path / "g.npz"
+    code, out, err = run("distribution", str(log), "--out", str(grid), "--json", "--quiet")
+    assert code == 0, err
+    once = json.loads(out)
+    n = once["samples"]
+    counts = Distribution.load(grid).counts
+    copy = tmp_path / "copy.npz"
+    copy.write_bytes(grid.read_bytes())
+
+    def build(*inputs, team="all"):
+        code, out, err = run("distribution", *map(str, inputs), "--team", team,
+                             "--out", str(tmp_path / "y.npz"), "--json", "--quiet")  # fmt: skip
+        assert code == 0, err
+        return json.loads(out), Distribution.load(tmp_path / "y.npz")
+
+    doc, d = build(grid, copy)
+    assert doc["samples"] == n and np.array_equal(d.counts, counts)
+    assert f"{copy}: the same grid as {grid} (sha256 " in doc["warnings"][0]
+    assert doc["warnings"][0].endswith("counted once")
+    # a grid and the log it was built from: both counted, and said (either order)
+    doc, d = build(log, grid)
+    assert doc["samples"] == 2 * n and np.array_equal(d.counts, 2 * counts)
+    assert doc["warnings"] == [
+        f"{grid} was built from {log}, which is given too: its robots are counted twice"
+    ]
+    doc, _ = build(grid, log, team="yellow")
+    assert f"{grid}: built with other options: team 'all' (here 'yellow')" in doc["warnings"][0]
+    assert doc["warnings"][1] == (f"{log}: {grid} was built from this log, which is given "
+                                  "too: its robots are counted twice")  # fmt: skip
+    # positions: the same file twice counts once too
+    pos = tmp_path / "p.csv"
+    pos.write_text("x_mm,y_mm\n0,0\n100,200\n")
+    other = tmp_path / "q.csv"
+    other.write_text("x_mm,y_mm\n0,0\n")
+    doc, d = build(pos, other, pos)
+    assert d.counts.sum() == 3
+    import hashlib
+
+    sha = hashlib.sha256(pos.read_bytes()).hexdigest()
+    assert doc["warnings"] == [
+        f"{pos}: the same positions file as {pos} (sha256 {sha[:12]}...): counted once"
+    ]

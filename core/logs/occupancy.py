@@ -128,6 +128,9 @@ def distribution_steps(
         kind = _input_kind(p)
         if kind == "csv":
             counts, info = positions_csv(p, raster)
+            info["sha256"] = _sha256_of(p)
+            if _counted_before(p, "positions", info["sha256"], sources, warnings):
+                continue
             total += counts
             sources.append(info)
             warnings.extend(info.get("warnings", []))
@@ -142,9 +145,13 @@ def distribution_steps(
                     f"is {raster.nx} x {raster.ny}: choose the same preset "
                     "and --grid-step",
                 )
+            if _counted_before(p, "grid", d.sha256, sources, warnings):
+                continue
+            warnings.extend(_grid_notes(p, d, opts, sources))
             c = d.counts if d.counts is not None and d.counts.sum() > 0 else d.p
             total += c
-            sources.append({"path": str(p), "kind": "grid", "sha256": d.sha256})
+            sources.append({"path": str(p), "kind": "grid", "sha256": d.sha256,
+                            "built_from": _logs_of(d)})  # fmt: skip
             yield LoadProgress(str(p), i, len(paths), 1, 1, 0)
             continue
         if log_indices and done.get(i, False) is None:
@@ -174,6 +181,11 @@ def distribution_steps(
             warnings.append(f"{p}: the same log as {first} (sha256 {occ.summary.sha256[:12]}...): "
                             "counted once")  # fmt: skip
             continue
+        in_grid = next((src["path"] for src in sources if src["kind"] == "grid"
+                        and occ.summary.sha256 in src.get("built_from", ())), None)  # fmt: skip
+        if in_grid is not None:
+            warnings.append(f"{p}: {in_grid} was built from this log, which is given too: "
+                            "its robots are counted twice")  # fmt: skip
         total += occ.counts
         summaries.append(occ.summary)
         warnings.extend(occ.summary.warnings)
@@ -218,6 +230,60 @@ def distribution_steps(
 
 class _Cancelled(Exception):
     pass
+
+
+def _sha256_of(path) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _counted_before(p, kind: str, sha: str, sources: list, warnings: list) -> bool:
+    """Whether an input of ``kind`` with these bytes (grids: this grid) was counted
+    already (the same file twice, or a copy): then it is counted once, with a warning,
+    as a log is; else its robots would weigh twice."""
+    first = next((s["path"] for s in sources if s["kind"] == kind and s.get("sha256") == sha),
+                 None)  # fmt: skip
+    if first is None:
+        return False
+    what = {"grid": "grid", "positions": "positions file"}.get(kind, kind)
+    warnings.append(f"{p}: the same {what} as {first} (sha256 {sha[:12]}...): counted once")
+    return True
+
+
+def _logs_of(d: Distribution) -> list:
+    """The sha256 of the logs a saved grid was built from (its notes)."""
+    srcs = d.meta.get("sources") if isinstance(d.meta, dict) else None
+    if not isinstance(srcs, list):
+        return []
+    return [s["sha256"] for s in srcs if isinstance(s, dict) and s.get("kind") == "log"
+            and isinstance(s.get("sha256"), str)]  # fmt: skip
+
+
+def _grid_notes(p, d: Distribution, opts: OccupancyOptions, sources: list) -> list:
+    """What to say of a saved grid added to this build: a log given too that it was built
+    from (counted twice), and sampling options of its own that differ from this build's
+    (its counts are added as they are)."""
+    notes = []
+    logs = set(_logs_of(d))
+    for s in sources:
+        if s["kind"] == "log" and s.get("sha256") in logs:
+            notes.append(f"{p} was built from {s['path']}, which is given too: its robots "
+                         "are counted twice")  # fmt: skip
+    theirs = d.meta.get("options") if isinstance(d.meta, dict) else None
+    if isinstance(theirs, dict):
+        ours = opts.to_dict()
+        keys = ("team", "mirror", "source", "running_only", "rate_hz")
+        differ = [f"{k} {theirs[k]!r} (here {ours[k]!r})"
+                  for k in keys if k in theirs and theirs[k] != ours[k]]  # fmt: skip
+        if differ:
+            notes.append(f"{p}: built with other options: {', '.join(differ)}; its counts are "
+                         "added as they are")  # fmt: skip
+    return notes
 
 
 def _input_kind(p: Path) -> str:
