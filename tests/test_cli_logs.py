@@ -427,3 +427,18 @@ def test_a_saved_grid_or_positions_file_given_twice_counts_once(sim, tmp_path):
     assert doc["warnings"] == [
         f"{pos}: the same positions file as {pos} (sha256 {sha[:12]}...): counted once"
     ]
+
+
+def test_from_log_needs_a_log_first(sim, tmp_path):
+    """Before: a CSV first gave "pos.csv: not an SSL log" (CSVs are inputs camplan reads)."""
+    log, _ = sim
+    pos = tmp_path / "pos.csv"
+    pos.write_text("x_mm,y_mm\n0,0\n")
+    code, _, err = run("distribution", str(pos), str(log), "--preset", "from-log",
+                       "--out", str(tmp_path / "d.npz"))  # fmt: skip
+    assert code == 2 and err.count("\n") == 1
+    assert (f"{pos}: --preset from-log takes the field from the first input, which must be a "
+            "log; this is a CSV of positions") in err  # fmt: skip
+    code, _, err = run("distribution", str(log), str(pos), "--preset", "from-log",
+                       "--out", str(tmp_path / "d.npz"), "--quiet")  # fmt: skip
+    assert code == 0, err

@@ -48,6 +48,15 @@ def test_a_distribution_picture_says_whose_it_is():
     assert pic.title == "Robot distribution P_R: team blue, on f180-2006"
     assert pic.subtitle.startswith(f"{2 * d.p.size} robot samples from 2 inputs: one.log, ")
     assert "made 20" in pic.subtitle and "UTC" in pic.subtitle
+    # what was done to the samples is in the title too (before: a mirrored picture's
+    # title read as an unmirrored one's); "all" is both teams
+    meta = {"team": "all", "options": {"mirror": True, "sigma_mm": 150.0, "running_only": False}}
+    d = Distribution(sc.raster.x, sc.raster.y, np.ones(sc.raster.shape), source="x", meta=meta)
+    pic = distribution_picture(d, sc.field, ["one.log"])
+    assert pic.title == (
+        "Robot distribution P_R: both teams, mirrored (each team as if it defended -x), "
+        "smoothed (sigma 150 mm), all time counted, on f180-2006"
+    )
 
 
 def _png(path) -> np.ndarray:

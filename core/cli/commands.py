@@ -534,6 +534,15 @@ def cmd_distribution(args, out, err) -> int:
                 "--set changes a preset's field; --preset from-log takes the first log's "
                 "field as the log gives it (name a preset to change it)"
             )
+        from camplan.core.logs.occupancy import input_kind
+
+        kind = input_kind(Path(args.logs[0]))
+        if kind != "log":
+            what = "a saved grid" if kind == "npz" else "a CSV of positions"
+            raise UsageError(
+                f"{args.logs[0]}: --preset from-log takes the field from the first input, "
+                f"which must be a log; this is {what} (give a log first, or name a preset)"
+            )
         found = venue.scan_geometry(args.logs[0])
         fld = _log_field(venue, found, args.logs[0])
         if fld is None:

@@ -88,7 +88,18 @@ def _when() -> str:
 
 def distribution_picture(dist: Distribution, fld: Field, inputs: list) -> Picture:
     """The distribution built from ``inputs`` (log paths): its source, team, samples."""
-    team = f"team {dist.meta['team']}" if dist.meta.get("team") else "both teams"
+    who = dist.meta.get("team")
+    team = f"team {who}" if who not in (None, "", "all") else "both teams"
+    opts = dist.meta.get("options") if isinstance(dist.meta.get("options"), dict) else {}
+    how = []  # what was done to the samples, that the picture would not show
+    if opts.get("mirror"):
+        how.append("mirrored (each team as if it defended -x)")
+    sigma = opts.get("sigma_mm")
+    if isinstance(sigma, (int, float)) and sigma > 0:
+        how.append(f"smoothed (sigma {sigma:g} mm)")
+    if opts.get("running_only") is False:
+        how.append("all time counted")
+    team += "".join(f", {h}" for h in how)
     samples = int(dist.counts.sum()) if dist.counts is not None else None
     names = ", ".join(str(p).rsplit("/", 1)[-1] for p in inputs[:3])
     more = f" and {len(inputs) - 3} more" if len(inputs) > 3 else ""

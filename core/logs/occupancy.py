@@ -109,7 +109,7 @@ def distribution_steps(
     calib: dict = {}
     field_size = None
     done: dict = {}  # index -> LogOccupancy read by the worker processes
-    log_indices = [i for i, p in enumerate(paths) if _input_kind(p) == "log"]
+    log_indices = [i for i, p in enumerate(paths) if input_kind(p) == "log"]
     if jobs > 1 and len(log_indices) > 1:
         done = yield from read_logs_parallel(
             [paths[i] for i in log_indices],
@@ -125,7 +125,7 @@ def distribution_steps(
         if cancel is not None and cancel.is_set():
             warnings.append(f"cancelled before {p}: not read")
             break
-        kind = _input_kind(p)
+        kind = input_kind(p)
         if kind == "csv":
             counts, info = positions_csv(p, raster)
             info["sha256"] = _sha256_of(p)
@@ -286,7 +286,10 @@ def _grid_notes(p, d: Distribution, opts: OccupancyOptions, sources: list) -> li
     return notes
 
 
-def _input_kind(p: Path) -> str:
+def input_kind(p: Path) -> str:
+    """What an input of ``distribution`` is: "log", "csv" (positions) or "npz" (a saved
+    grid), by its first bytes and name; a file that cannot be read raises
+    FileFormatError."""
     problem = input_kind_problem(p)
     if problem:
         raise FileFormatError(p, problem)
