@@ -90,7 +90,8 @@ def distribution_picture(dist: Distribution, fld: Field, inputs: list) -> Pictur
     """The distribution built from ``inputs`` (log paths): its source, team, samples."""
     who = dist.meta.get("team")
     team = f"team {who}" if who not in (None, "", "all") else "both teams"
-    opts = dist.meta.get("options") if isinstance(dist.meta.get("options"), dict) else {}
+    given = dist.meta.get("options")
+    opts: dict = given if isinstance(given, dict) else {}
     how = []  # what was done to the samples, that the picture would not show
     if opts.get("mirror"):
         how.append("mirrored (each team as if it defended -x)")

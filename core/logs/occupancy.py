@@ -105,7 +105,9 @@ def distribution_steps(
             "sigma", f"must be a number of mm from 0 to {MAX_SIGMA_MM:g}, got {sigma_mm!r}"
         )
     total = np.zeros(raster.shape)
-    summaries, warnings, sources = [], [], []
+    summaries: list = []
+    warnings: list = []
+    sources: list = []
     calib: dict = {}
     field_size = None
     done: dict = {}  # index -> LogOccupancy read by the worker processes
