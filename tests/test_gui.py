@@ -1243,15 +1243,22 @@ class _Drag:
         return self.accepted
 
 
+def _legend_shown(qtbot, win):
+    """The window's overlays, with a forbidden zone drawn (the legend then shows)."""
+    ov = win.view.overlays
+    win.mount.add_shape("forbidden", [-200, 800, 200, 1000])
+    qtbot.wait(50)
+    assert ov.legend.isVisible()
+    return ov
+
+
 def test_the_legend_moves_off_a_camera_and_stays_where_the_user_drags_it(qtbot, win):
     # Before: the legend sat in the bottom left whatever lay under it (a truss's end, a
     # camera at 1280 x 720).
     from PySide6.QtCore import QPointF
 
-    ov = win.view.overlays
-    win.mount.add_shape("forbidden", [-200, 800, 200, 1000])  # the legend then shows
-    qtbot.wait(50)
-    assert ov.legend.isVisible() and ov.legend_place == (1, "bottom left")
+    ov = _legend_shown(qtbot, win)
+    assert ov.legend_place == (1, "bottom left")
     assert ov.legend_covers(1, "bottom left") == 0
     # a camera under the legend: it moves to a place that hides nothing
     spot = ov.legend_rect(1, "bottom left").center()
@@ -1300,10 +1307,8 @@ def test_a_legend_that_must_lie_over_a_camera_lets_it_show_through(qtbot, win):
     # it stayed on a tie, over a camera that could then not be seen.
     from PySide6.QtCore import QPointF
 
-    ov = win.view.overlays
-    win.mount.add_shape("forbidden", [-200, 800, 200, 1000])  # the legend then shows
-    qtbot.wait(50)
-    assert ov.legend.isVisible() and not ov.legend.see_through
+    ov = _legend_shown(qtbot, win)
+    assert not ov.legend.see_through
     assert ov.legend.opacity() == 1.0 and not ov.legend_hides_camera()
     # a camera under every place the legend can take
     spots = {}
