@@ -282,7 +282,7 @@ def distribution_steps(
     result = yield from occupancy.distribution_steps(
         paths,
         plan.scenario.raster,
-        options,
+        OccupancyOptions() if options is None else options,
         sigma_mm=sigma_mm,
         cancel=cancel,
         jobs=jobs,

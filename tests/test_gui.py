@@ -1039,6 +1039,25 @@ def test_the_window_refuses_a_distribution_of_another_field(qtbot, win, tmp_path
     other.close()
 
 
+def test_a_csv_of_positions_loads_in_the_window_as_the_core_builds_it(qtbot, win, tmp_path):
+    # Before: Load grid / CSV with a CSV crashed (no sampling options were passed on).
+    from camplan.core import usecases
+    from camplan.core.solver import run as drive
+
+    pos = tmp_path / "p.csv"
+    pos.write_text("x_mm,y_mm,weight\n0,0,2\n-1000,500,1\n1200,-300,1\n")
+    plan, errors = win.doc.plan, len(win.error_log)
+    assert win.jobs.load_distribution_file(str(pos))
+    assert len(win.error_log) == errors
+    core = drive(usecases.distribution_steps([str(pos)], plan)).distribution
+    got = win.doc.scenario.distribution
+    np.testing.assert_array_equal(got.p, core.p)
+    assert got.counts.sum() == 4
+    assert win.doc.value == pytest.approx(
+        usecases.score(usecases.with_distribution(plan, core)).value, rel=1e-12
+    )
+
+
 def test_a_built_distribution_is_saved_beside_the_plan(qtbot, win, tmp_path):
     from camplan.core import Distribution
 
