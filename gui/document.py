@@ -185,8 +185,20 @@ class Document(PlanParts, QObject):
         self.push(plan, "Uniform distribution" if dist is None else "Set distribution")
 
     def mark_distribution_saved(self, path: str) -> None:
-        """The plan's distribution now lies in ``path`` (not a change of the problem)."""
+        """The plan's distribution now lies in ``path`` (not a change of the problem).
+        Every state in the undo stack on the same distribution learns its file too: an
+        undo and redo past "Set distribution" must not bring back a plan that names none
+        (saved later, it would record no file, and could not be opened again)."""
+        dist = self.plan.scenario.distribution
         self.plan = self.plan.replace(distribution_file=path)
+        for i in range(self.undo_stack.count()):
+            cmd = self.undo_stack.command(i)
+            if not isinstance(cmd, _PlanCommand):
+                continue
+            for side in ("before", "after"):
+                plan, info = getattr(cmd, side)
+                if plan.scenario.distribution is dist and plan.distribution_file != path:
+                    setattr(cmd, side, (plan.replace(distribution_file=path), info))
         if self.layout_obj is not None:  # the same problem and score, now with its file
             self.layout_obj.plan = self.plan
 

@@ -1065,6 +1065,7 @@ def test_a_built_distribution_is_saved_beside_the_plan(qtbot, win, tmp_path):
     p = np.ones(sc.raster.shape)
     p[:5] = 4.0
     win.doc.set_distribution(Distribution(sc.raster.x, sc.raster.y, p, source="built from logs"))
+    win.doc.move_camera(0, 100.0, 50.0)
     value = win.doc.value
     assert win.files.save_layout_to(str(tmp_path / "p.json"))
     assert ("save_distribution", str(tmp_path / "p.distribution.npz")) in win.prompts.asked
@@ -1074,6 +1075,22 @@ def test_a_built_distribution_is_saved_beside_the_plan(qtbot, win, tmp_path):
     assert json.loads((tmp_path / "p.json").read_text())["distribution"]["path"] == (
         "p.distribution.npz"
     )
+    # Before: undo past "Set distribution" and redo brought back a plan that named no file;
+    # saved again without a question, it could not be opened. Now it keeps the file.
+    for _ in range(2):
+        win.doc.undo_stack.undo()
+    assert win.doc.scenario.distribution.source != "built from logs"
+    for _ in range(2):
+        win.doc.undo_stack.redo()
+    assert win.doc.plan.distribution_file == str(tmp_path / "p.distribution.npz")
+    asked = len(win.prompts.asked)
+    assert win.files.save_layout_to(str(tmp_path / "p.json"))
+    assert len(win.prompts.asked) == asked  # nothing to ask: the file is known
+    assert json.loads((tmp_path / "p.json").read_text())["distribution"]["path"] == (
+        "p.distribution.npz"
+    )
+    assert win.files.open_layout_file(str(tmp_path / "p.json"))
+    assert win.doc.value == pytest.approx(Layout.load(tmp_path / "p.json").value, rel=1e-9)
 
 
 @pytest.mark.slow
