@@ -109,6 +109,25 @@ class Document(PlanParts, QObject):
         """Indices of the cameras named in the violations (each a constraints.Finding)."""
         return sorted({c for v in self.violations for c in v.cameras})
 
+    def problem_key(self) -> tuple:
+        """What a solve of the plan depends on besides its free cameras' positions: its
+        field, model, raster and distribution, constraints, coverage, the free cameras'
+        optic and the fixed cameras. A job's result is applied only while it is the same
+        (not after another plan was opened or the problem was edited meanwhile)."""
+        p = self.plan
+        fixed = np.asarray(p.fixed, bool)
+        cams = np.asarray(p.cameras, float).reshape(-1, 3)
+        return (
+            id(p.scenario),
+            id(p.constraints),
+            p.coverage_k,
+            str(p.coverage_area),
+            p.coverage_margin,
+            p.shared_optic(),
+            tuple(map(tuple, np.round(cams[fixed], 6))),
+            tuple(o for o, f in zip(p.optics, fixed) if f),
+        )
+
     def is_dirty(self) -> bool:
         return not self.undo_stack.isClean()
 

@@ -109,6 +109,7 @@ class WindowJobs:
             return _with_history(gen)
 
         self.win.files.save_params()
+        self._optimise_key = self.win.doc.problem_key()
         self._start("optimise", make, self._optimise_progress, self._optimise_done)
 
     def _optimise_progress(self, item: Charted) -> None:
@@ -124,9 +125,22 @@ class WindowJobs:
             self.win.layers.refresh_views(p.best_cameras, p.best_optics)
         self.win.show_value(p.best_value, ", optimising: the best so far")
 
+    #: why a result is not applied: the plan it was solved for is no longer the open one
+    STALE = ("The plan changed while {what} (another plan was opened, or its field, model, "
+             "distribution, constraints, coverage, lenses or fixed cameras were edited): "
+             "{result} was not applied. {again}")  # fmt: skip
+
     def _optimise_done(self, solved) -> None:
         result = solved.result
         self.win.optimise.progress.setValue(1000)
+        d = self.win.doc
+        if d.problem_key() != getattr(self, "_optimise_key", None):
+            text = self.STALE.format(what="it was optimised", result="the optimised layout",
+                                     again="Optimise again.")  # fmt: skip
+            self.win.optimise.best.setText(text)
+            self.win.on_cameras_changed()  # the progress drew other cameras
+            self.win.show_error(text)
+            return
         note = " (cancelled: best so far)" if result.cancelled else ""
         head = solved.layout.headline
         d = self.win.doc  # the plan's own layout, before the result replaces it
@@ -210,6 +224,7 @@ class WindowJobs:
         plan = self.win.doc.plan
         restarts, seed = self.win.sweep.restarts.value(), self.win.optimise.seed.value()
         ns = list(range(a, b + 1))
+        self._sweep_key = self.win.doc.problem_key()
 
         def make(cancel):
             return usecases.sweep_steps(plan, ns, seed=seed, restarts=restarts, cancel=cancel)
@@ -225,6 +240,7 @@ class WindowJobs:
     def _sweep_done(self, swept) -> None:
         self.win.sweep.progress.setValue(1000)
         self.swept = swept
+        self.swept_key = getattr(self, "_sweep_key", None)
         self.win.sweep.show_table(swept.table)
         # the tab's fit and NOT MET lines can be scrolled out of a small dock: the status
         # bar says them too
@@ -235,6 +251,10 @@ class WindowJobs:
         try:
             if swept is None:
                 raise CamplanError("run the sweep first")
+            if self.win.doc.problem_key() != getattr(self, "swept_key", None):
+                raise CamplanError(self.STALE.format(
+                    what="or since it was swept", result=f"the sweep's layout of N = {n}",
+                    again="Run the sweep again."))  # fmt: skip
             layout = swept.layout(n)
         except CamplanError as e:
             self.win.show_error(str(e))

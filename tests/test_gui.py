@@ -285,6 +285,48 @@ def test_sweep_and_apply_n(qtbot, win):
     win.jobs.apply_sweep_n(3)
     assert len(win.doc.cameras) == 3
     assert win.doc.value == pytest.approx(t.rows[1].value)
+    win.jobs.apply_sweep_n(4)  # another count of the same sweep: the same problem
+    assert len(win.doc.cameras) == 4
+    assert win.doc.value == pytest.approx(t.rows[2].value)
+    # Before: a zone added after the sweep vanished when a count was applied (and after
+    # Open, the whole swept plan replaced the opened one). Now the sweep is stale.
+    errors = len(win.error_log)
+    win.mount.add_shape("forbidden", [-200, 800, 200, 1000])
+    plan = win.doc.plan
+    win.jobs.apply_sweep_n(3)
+    assert win.doc.plan is plan and len(win.error_log) == errors + 1
+    assert "the sweep's layout of N = 3 was not applied" in win.last_error
+    assert "Run the sweep again" in win.last_error
+    win.doc.undo_stack.undo()  # back to the problem it was swept on: it applies again
+    win.jobs.apply_sweep_n(2)
+    assert len(win.doc.cameras) == 2 and win.doc.value == pytest.approx(t.rows[0].value)
+
+
+def test_a_result_for_a_plan_no_longer_open_is_not_applied(qtbot, win):
+    # Before: a plan opened while another was optimised received that plan's result
+    # (its trusses, distribution and lens), and Save wrote it into the opened file.
+    win.optimise.n.setValue(3)
+    win.optimise.restarts.setValue(4)
+    win.jobs.start_optimise()
+    assert win.worker is not None
+    # (the job's end is handled on this thread: it cannot land before these lines)
+    assert win.files.new_from_template("ssl-div-a")
+    opened = win.doc.plan
+    errors = len(win.error_log)
+    qtbot.waitUntil(lambda: win.worker is None, timeout=60_000)
+    assert win.doc.plan is opened and len(win.doc.cameras) == len(opened.cameras)
+    assert len(win.error_log) == errors + 1
+    assert "the optimised layout was not applied. Optimise again." in win.last_error
+    assert [tuple(m.pos().toTuple()) for m in win.view.markers] == [
+        (float(c[0]), float(c[1])) for c in opened.cameras
+    ]
+    # a drag while it runs changes no part of the problem: the result is applied
+    win.optimise.n.setValue(3)
+    win.jobs.start_optimise()
+    win.on_drop(0, 100.0, 100.0)
+    qtbot.waitUntil(lambda: win.worker is None, timeout=60_000)
+    assert len(win.doc.cameras) == 3 and win.doc.solver_info is not None
+    assert len(win.error_log) == errors + 1
 
 
 def test_close_mid_run_stops_the_worker(qtbot, settings):
