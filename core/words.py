@@ -31,6 +31,11 @@ def plural(n: int, word: str, words: str | None = None) -> str:
     return f"{n} {word if n == 1 else (words or word + 's')}"
 
 
+def deg(value: float) -> str:
+    """An angle in degrees as the crew reads it: to 0.001 deg, no "-0", no "1e-08"."""
+    return f"{round(float(value), 3) + 0.0:g}"
+
+
 def mm(value: float) -> str:
     """A length in mm as the headline says it: 4 decimals below 1 m, whole mm above."""
     return f"{value:.4f} mm" if abs(value) < 1000 else f"{value:,.0f} mm"

@@ -41,6 +41,7 @@ from PySide6.QtGui import (
 from camplan.core.errors import CamplanError
 from camplan.core.io.crew import camera_sheets, summary_lines
 from camplan.core.model.camera import footprint
+from camplan.core.words import deg
 
 # Colours (and each overlay also has its own line style, so that it reads in grey too).
 INK = QColor(0, 0, 0)
@@ -143,7 +144,8 @@ def _card_lines(s) -> list[tuple[str, bool]]:
         *((text, True) for text in s.not_met),
         (f"Lens: {s.lens_words}", False),
         (
-            f"Pose: {s.pose_words} (pitch {o.pitch:g}, yaw {o.yaw:g}, roll {o.roll:g} deg)",
+            f"Pose: {s.pose_words} (pitch {deg(o.pitch)}, yaw {deg(o.yaw)}, "
+            f"roll {deg(o.roll)} deg)",
             False,
         ),
         (

@@ -60,3 +60,18 @@ def test_camera_records_and_csv():
     r = dict(zip(rows[0], rows[2]))
     assert [r[k] for k in ("lens", "hfov_deg", "vfov_deg", "width_px", "height_px")] == [""] * 5
     assert float(r["aim_x_mm"]) == 3000.0
+
+
+def test_angles_are_printed_as_the_crew_reads_them():
+    """Before: an optimised pitch of -1.28682e-08 deg was printed as such (CSV, sheet)."""
+    from camplan.core.words import deg
+
+    assert [deg(v) for v in (-1.28682e-08, -0.0, 12.34567, -3.0004, 90)] == [
+        "0", "0", "12.346", "-3", "90"]  # fmt: skip
+    sc = Scenario.from_preset("ssl-div-a", grid_step=200)
+    lay = Layout(sc, [[0, 0, 6000]], optics=[Optic(LENS, Orientation(-1.28682e-08, 2e-10, 0))])
+    rows = list(csv.reader(io.StringIO(crew_csv(lay))))
+    r = dict(zip(rows[0], rows[1]))
+    assert (r["pitch_deg"], r["yaw_deg"], r["roll_deg"]) == ("0", "0", "0")
+    (s,) = camera_sheets(lay)
+    assert "turned" not in s.pose_words and "e-" not in s.pose_words

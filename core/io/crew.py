@@ -21,7 +21,7 @@ import numpy as np
 
 from camplan.core._version import __version__
 from camplan.core.vision.views import Optic
-from camplan.core.words import mm
+from camplan.core.words import deg, mm
 
 if TYPE_CHECKING:  # the layout calls into this module for its CSV
     from camplan.core.io.layout import Layout
@@ -86,7 +86,7 @@ class CameraSheet:
                 lens.resolution[0],
                 lens.resolution[1],
             ]
-        row += [f"{o.pitch:g}", f"{o.yaw:g}", f"{o.roll:g}"]
+        row += [deg(o.pitch), deg(o.yaw), deg(o.roll)]
         row += ["", ""] if self.aim is None else [f"{self.aim[0]:.1f}", f"{self.aim[1]:.1f}"]
         return row
 
@@ -122,8 +122,8 @@ def pose_words(optic: Optic) -> str:
         words = f"tilted {tilt:.1f} deg toward {_direction(a[0], a[1])}"
     width = _direction(u[0], u[1])
     words += f"; image width along {width}"
-    if abs(o.yaw) > 1e-9:
-        words += f" (turned {o.yaw:g} deg counter-clockwise seen from above)"
+    if deg(o.yaw) != "0":
+        words += f" (turned {deg(o.yaw)} deg counter-clockwise seen from above)"
     return words
 
 
