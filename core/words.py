@@ -58,6 +58,9 @@ class Headline:
     region_count: int = 0
     margin: float = 0.0  # mm inside each view a camera counts
     unchecked: float = 0.0  # share of the required area outside the raster (not checked)
+    #: the robust mode the plan is solved for, when its figure was not computed for these
+    #: cameras (moved since): the objective shown is then the one without failures
+    robust_stale: str | None = None
 
     def to_dict(self) -> dict:
         return {"name": self.objective_name, "value": self.objective, "unit": "mm"}
@@ -107,7 +110,9 @@ class Headline:
     def text(self) -> str:
         """One short line: the objective, E''' and coverage (the window's header; the
         required area and where the holes are go in its tooltip)."""
-        line = f"Objective {mm(self.objective)}   E''' {mm(self.value)}   "
+        stale = (f" (without failures: the robust {self.robust_stale} figure is not "
+                 "recomputed after an edit)" if self.robust_stale else "")  # fmt: skip
+        line = f"Objective {mm(self.objective)}{stale}   E''' {mm(self.value)}   "
         if not self.lensed:
             return line + "every camera sees the whole field (no lens)"
         return line + f"Coverage {self.coverage_brief}"
@@ -162,10 +167,16 @@ def objective_name(
 
 
 def headline(
-    report: ViewReport, value: float, lensed: bool, solver: dict | None = None
+    report: ViewReport,
+    value: float,
+    lensed: bool,
+    solver: dict | None = None,
+    robust_mode: str | None = None,
 ) -> Headline:
     """The headline of a layout scored as ``report`` (E''' ``value``); ``solver``: the
-    layout's solver record (a ``robust`` entry there is what was minimised)."""
+    layout's solver record (a ``robust`` entry there is what was minimised);
+    ``robust_mode``: the plan's own robust option, said when the record has no robust
+    figure for these cameras (they were moved since)."""
     rb = (solver or {}).get("robust") or {}
     robust = rb.get("mode") if isinstance(rb, dict) else None
     met = report.met
@@ -176,11 +187,14 @@ def headline(
         robust = None
         objective = float(report.objective) if lensed else float(value)
     regions = report.regions() if lensed and not met else []
+    stale = robust_mode if robust is None and robust_mode in ROBUST_NAMES else None
+    name = objective_name(lensed, priced, robust, float(getattr(report, "unchecked", 0.0)) > 0)
+    if stale:
+        name += (f"; not the objective this plan is solved for ({ROBUST_NAMES[stale]}), which "
+                 "Optimise computes again")  # fmt: skip
     return Headline(
         objective=objective,
-        objective_name=objective_name(
-            lensed, priced, robust, float(getattr(report, "unchecked", 0.0)) > 0
-        ),
+        objective_name=name,
         value=float(value),
         lensed=lensed,
         k=report.k,
@@ -192,6 +206,7 @@ def headline(
         region_count=len(regions),
         margin=float(getattr(report, "margin", 0.0)),
         unchecked=float(getattr(report, "unchecked", 0.0)),
+        robust_stale=stale,
     )
 
 

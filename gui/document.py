@@ -307,7 +307,7 @@ class Document(PlanParts, QObject):
 
     def headline_of(self, rep) -> Headline:
         """The headline of a report of this plan's cameras (moved or not)."""
-        return headline(rep, rep.value, self.plan.has_lenses)
+        return headline(rep, rep.value, self.plan.has_lenses, None, self.plan.options.robust)
 
     @property
     def headline(self) -> Headline | None:

@@ -341,3 +341,31 @@ def test_a_hole_across_the_field_is_not_named_after_one_goal_mouth():
     every = np.ones(sc.raster.shape, bool)
     (r,) = hole_regions(sc, every, every.size)
     assert r.place == "all round the field, both goal mouths"
+
+
+def test_a_robust_plan_moved_by_hand_says_its_objective_is_not_the_robust_one(tmp_path):
+    """Before: a robust plan opened with "Objective 58.66 mm" (the mean over failures);
+    after a small drag the header read "Objective 19.49 mm" (plain E''') under the same
+    name: a threefold gain that was not one."""
+    from camplan.core import usecases
+    from camplan.core.cli import main
+    from camplan.core.io.layout import Layout
+
+    path = tmp_path / "r.json"
+    argv = ["optimize", "--preset", "ssl-div-a", "--cameras", "3", "--camera",
+            "BFS-U3-51S5C-C-f6", "--height", "6000", "--robust", "n-1", "--restarts", "1",
+            "--grid-step", "200", "--quiet", "--out", str(path)]  # fmt: skip
+    assert main(argv) == 0
+    solved = Layout.load(path)
+    head = solved.headline
+    rb = solved.solver["robust"]
+    assert head.objective == pytest.approx(rb["value"]) and head.robust_stale is None
+    assert "Objective" in head.text() and "not recomputed" not in head.text()
+    cams = solved.plan.cameras.copy()
+    cams[0, 0] += 50.0
+    moved = usecases.score(solved.plan.replace(cameras=cams))
+    h = moved.headline
+    assert h.robust_stale == "n-1" and h.objective == pytest.approx(moved.report.objective)
+    assert "(without failures: the robust n-1 figure is not recomputed after an edit)" in (
+        h.text())  # fmt: skip
+    assert "not the objective this plan is solved for" in h.objective_name

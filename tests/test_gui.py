@@ -302,6 +302,32 @@ def test_sweep_and_apply_n(qtbot, win):
     assert len(win.doc.cameras) == 2 and win.doc.value == pytest.approx(t.rows[0].value)
 
 
+def test_a_robust_plan_dragged_says_its_objective_is_not_the_robust_one(qtbot, win, tmp_path):
+    # Before: the header went from the mean over failures (58.66 mm) to plain E" (19.49
+    # mm) after a small drag, both called "Objective".
+    from camplan.core.cli import main
+    from camplan.core.words import mm
+
+    path = tmp_path / "r.json"
+    argv = ["optimize", "--preset", "ssl-div-a", "--cameras", "3", "--camera",
+            "BFS-U3-51S5C-C-f6", "--height", "6000", "--robust", "n-1", "--restarts", "1",
+            "--grid-step", "200", "--quiet", "--out", str(path)]  # fmt: skip
+    assert main(argv) == 0
+    assert win.files.open_layout_file(str(path))
+    robust = Layout.load(path).solver["robust"]["value"]
+    assert f"Objective {mm(robust)}   " in win.value_label.text()
+    c = win.doc.cameras[0]
+    win.on_drop(0, float(c[0]) + 50.0, float(c[1]))
+    qtbot.waitUntil(lambda: not win.doc.scoring, timeout=10_000)
+    text = win.value_label.text() + win.value_label.toolTip()
+    assert "the robust n-1 figure is not recomputed after an edit" in text
+    assert f"Objective {mm(win.doc.report.objective)} (without" in text
+    win.doc.undo_stack.undo()
+    qtbot.waitUntil(lambda: not win.doc.scoring, timeout=10_000)
+    assert f"Objective {mm(robust)}   " in win.value_label.text()
+    assert "not recomputed" not in win.value_label.text()
+
+
 def test_a_result_for_a_plan_no_longer_open_is_not_applied(qtbot, win):
     # Before: a plan opened while another was optimised received that plan's result
     # (its trusses, distribution and lens), and Save wrote it into the opened file.

@@ -156,7 +156,9 @@ class Layout(PlanParts):
         """The objective the solver minimised, E''' and coverage: what every front end
         shows first (see :mod:`camplan.core.words`)."""
         lensed = any(o.lens is not None for o in self.optics)
-        return headline(self.report, self.value, lensed, self.solver)
+        plan = getattr(self, "plan", None)
+        mode = plan.options.robust if plan is not None else None
+        return headline(self.report, self.value, lensed, self.solver, mode)
 
     @property
     def feasible(self) -> bool:
