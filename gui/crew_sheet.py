@@ -38,7 +38,7 @@ from PySide6.QtGui import (
     QPolygonF,
 )
 
-from camplan.core.errors import CamplanError
+from camplan.core.errors import CamplanError, CamplanWarning
 from camplan.core.io.crew import camera_sheets, summary_lines
 from camplan.core.model.camera import footprint
 from camplan.core.words import deg
@@ -639,6 +639,7 @@ def export_crew_sheet(layout, path, title: str = "Camera layout", limits="auto",
                 painter.end()
             files = []
             for k, im in enumerate(images, start=1):
+                im.setText("Software", SHEET_MARK)  # (a later, shorter sheet knows its pages)
                 t = path if k == 1 else path.with_name(f"{path.stem}-{k}{path.suffix}")
                 if os.path.realpath(t) in avoid_real:
                     raise CamplanError(
@@ -653,9 +654,39 @@ def export_crew_sheet(layout, path, title: str = "Camera layout", limits="auto",
                 files.append((t, bytes(data.data())))
         # every page through the core's atomic writer: unpredictable temporary names
         # (O_EXCL) beside each target, fsync, the mode kept, all or nothing
-        return atomic_write_files(files)
+        written = atomic_write_files(files)
     except OutputError as e:
         raise CamplanError(str(e)) from None
+    if path.suffix.lower() != ".pdf":
+        _remove_stale_pages(path, len(files))
+    return written
+
+
+#: The mark of a crew sheet's PNG page (its "Software" text)
+SHEET_MARK = "camplan crew sheet"
+
+
+def _remove_stale_pages(path: Path, pages: int) -> None:
+    """Pages ``name-K.png`` beyond this sheet's ``pages`` left by a longer sheet written
+    there before: removed when they are camplan's sheet pages (their mark), so that the
+    crew does not hang cameras from a page of another plan; any other file of such a name
+    is left, with a warning."""
+    import warnings
+
+    from PySide6.QtGui import QImageReader
+
+    k = pages + 1
+    while True:
+        t = path.with_name(f"{path.stem}-{k}{path.suffix}")
+        if not t.is_file():
+            return
+        if QImageReader(str(t)).text("Software") == SHEET_MARK:
+            t.unlink()
+        else:
+            warnings.warn(CamplanWarning(
+                f"{t} is not a page of this sheet ({pages} page(s)) but has the name of one: "
+                "left as it is"), stacklevel=3)  # fmt: skip
+        k += 1
 
 
 def run_sheet(args) -> int:

@@ -78,6 +78,19 @@ def test_more_cameras_than_fit_continue_on_the_next_pages(qapp, tmp_path):
     assert len(files) == len(pages) and files[1].name == "many-2.png"
     img = QImage(str(files[0]))
     assert (img.width(), img.height()) == (1754, 1240)
+    # Before: a shorter sheet written there later left the longer one's later pages, of
+    # another plan, beside it. Now they go; a file that is no page of a sheet stays.
+    stranger = tmp_path / f"many-{len(files) + 1}.png"
+    QImage(20, 20, QImage.Format.Format_RGB32).save(str(stranger))
+    import warnings
+
+    with warnings.catch_warnings(record=True) as said:
+        warnings.simplefilter("always")
+        short = export_crew_sheet(tilted_layout(2), tmp_path / "many.png")
+    assert short == [tmp_path / "many.png"]
+    assert len(files) > 2  # pages 2 .. n were there
+    assert {p.name for p in tmp_path.glob("many*.png")} == {"many.png", stranger.name}
+    assert len(said) == 1 and f"{stranger} is not a page of this sheet" in str(said[0].message)
 
 
 @pytest.mark.slow
