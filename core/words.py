@@ -61,6 +61,7 @@ class Headline:
     #: the robust mode the plan is solved for, when its figure was not computed for these
     #: cameras (moved since): the objective shown is then the one without failures
     robust_stale: str | None = None
+    step: float = 0.0  # the raster's step (mm): coverage is checked at its points
 
     def to_dict(self) -> dict:
         return {"name": self.objective_name, "value": self.objective, "unit": "mm"}
@@ -84,7 +85,8 @@ class Headline:
     def seen_words(self) -> str:
         """'seen by at least 1 camera (100 mm inside its view)'."""
         inside = f", {self.margin:g} mm inside its view" if self.margin > 0 else ""
-        return f"seen by at least {plural(self.k, 'camera')}{inside}"
+        where = f" (checked at raster points {self.step:g} mm apart)" if self.step > 0 else ""
+        return f"seen by at least {plural(self.k, 'camera')}{inside}{where}"
 
     @property
     def holes_words(self) -> str:
@@ -207,6 +209,7 @@ def headline(
         margin=float(getattr(report, "margin", 0.0)),
         unchecked=float(getattr(report, "unchecked", 0.0)),
         robust_stale=stale,
+        step=float(report.scenario.raster.step) if report.scenario is not None else 0.0,
     )
 
 

@@ -402,6 +402,9 @@ def test_coverage_outside_the_raster_is_not_met(tmp_path):
     code, out, err = run("evaluate", str(small))
     assert "COVERAGE NOT MET: 100.0 % of the raster points in the playing area" in out
     assert "58.2 % of the playing area lies outside the raster" in out
+    # where it was checked: at the raster's points (a gap narrower than the step between
+    # them is not seen; the line says how far apart they are)
+    assert "seen by at least 1 camera (checked at raster points 50 mm apart)" in out
     assert "coverage met" not in out and "no hole on the raster" in out
     # the crew sheet's summary says the same
     from camplan.core.io.crew import summary_lines
