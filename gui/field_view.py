@@ -33,6 +33,15 @@ ISO_POINTS = 300
 UNSEEN_KEY = " (unseen: top colour)"
 
 
+def _colour_key(title: str) -> str:
+    """The end of a colour bar's title that says what a colour means (from its last
+    " (" or "; ", when the title ends in ")" and names a colour), or ""."""
+    if not title.endswith(" colour)"):
+        return ""
+    at = max(title.rfind("; "), title.rfind(" ("))
+    return title[at:] if at > 0 else ""
+
+
 class FieldItem(pg.GraphicsObject):
     """Field markings drawn from a :class:`Field`, in mm."""
 
@@ -324,9 +333,10 @@ class FieldView(pg.PlotWidget):
             return axis.label.boundingRect().width() <= room  # as drawn (its HTML style)
 
         if full and room > 0 and not fits(full):
-            # what the top colour means where no camera sees is kept whole: the title
-            # before it is what is shortened
-            key = UNSEEN_KEY if full.endswith(UNSEEN_KEY) and fits(UNSEEN_KEY.strip()) else ""
+            # the key to the colours at the end ("(unseen: top colour)", "; below 0.01x:
+            # bottom colour)") is kept whole: the title before it is what is shortened
+            key = _colour_key(full)
+            key = key if key and fits(key.strip()) else ""
             head = full[: len(full) - len(key)]
             lo, hi = 0, len(head)  # the longest start of the title that fits with "..."
             while lo < hi:

@@ -1304,9 +1304,11 @@ def test_the_colour_bar_title_fits_the_bar_and_its_tooltip_is_whole(qtbot, win):
         assert axis.toolTip() == full
         if whole:
             assert shown == full
-        else:
-            assert shown.endswith("\u2026") and full.startswith(shown[:-1].rstrip())
-            assert len(shown) > 10  # still says what it is
+        else:  # shortened before its key to the bottom colour, which is kept whole
+            key = "; below 0.01x: bottom colour)"
+            assert full.endswith(key) and shown.endswith("\u2026" + key)
+            assert full.startswith(shown[: -len(key) - 1].rstrip())
+            assert len(shown) > len(key) + 10  # still says what it is
     # another layer: its own title, whole or elided, never the one before
     win.layer.setCurrentIndex(1)
     assert win.view.bar_label == "min_i d_i (mm)" == axis.labelText == axis.toolTip()
@@ -2273,3 +2275,27 @@ def test_every_plan_panel_fits_its_dock_whole(qtbot, win):
         panel = area.widget()
         assert area.viewport().width() >= panel.minimumSizeHint().width(), tabs.tabText(i)
         assert not area.horizontalScrollBar().isVisible(), tabs.tabText(i)
+
+
+def test_long_table_headers_take_two_lines_and_keep_their_text(qtbot):
+    # Before: at 1280 x 720 the Failures tab's headers read "th hole penal" and "ster points
+    # sh" (stretched columns narrower than their one-line headers).
+    from camplan.gui.panels._widgets import result_table, two_lines
+
+    assert two_lines("coverage") == "coverage"
+    assert two_lines("with hole penalty") == "with hole\npenalty"
+    assert two_lines("raster points short") == "raster\npoints short"
+    cols = ["camera failed", "E''' (mm)", "with hole penalty", "coverage", "raster points short"]
+    t = result_table(cols)
+    qtbot.addWidget(t)
+    t.resize(420, 200)
+    t.show()
+    qtbot.wait(10)
+    head = t.horizontalHeader()
+    fm = head.fontMetrics()
+    for k, c in enumerate(cols):
+        item = t.horizontalHeaderItem(k)
+        assert item.toolTip() == c and item.text().replace("\n", " ") == c
+        for line in item.text().split("\n"):  # each line fits its section
+            assert fm.horizontalAdvance(line) <= head.sectionSize(k), (c, line)
+    assert head.height() >= 2 * fm.lineSpacing()

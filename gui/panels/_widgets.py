@@ -112,10 +112,26 @@ def ispin(lo, hi, value, tip=None) -> QSpinBox:
     return s
 
 
+def two_lines(text: str, longest: int = 12) -> str:
+    """``text`` broken at the space nearest its middle when it is longer than ``longest``
+    characters (a table's header), else as it is."""
+    if len(text) <= longest or " " not in text:
+        return text
+    spaces = [i for i, ch in enumerate(text) if ch == " "]
+    at = min(spaces, key=lambda i: abs(i - len(text) / 2))
+    return text[:at] + "\n" + text[at + 1 :]
+
+
 def result_table(columns) -> QTableWidget:
     """A read-only table of results with these column headers, stretched to the width."""
     t = QTableWidget(0, len(columns))
-    t.setHorizontalHeaderLabels(list(columns))
+    # a long header on two lines (stretched columns are narrow in a small window, where
+    # "with hole penalty" showed as "th hole penal"); the whole of it in its tooltip
+    t.setHorizontalHeaderLabels([two_lines(c) for c in columns])
+    for k, c in enumerate(columns):
+        item = t.horizontalHeaderItem(k)
+        if item is not None:
+            item.setToolTip(c)
     t.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeMode.Stretch)
     t.verticalHeader().setVisible(False)
     t.setEditTriggers(QAbstractItemView.EditTrigger.NoEditTriggers)
