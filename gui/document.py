@@ -194,7 +194,7 @@ class Document(PlanParts, QObject):
             f"{was['shape'][0]} x {was['shape'][1]} raster ({was['step']:g} mm) onto the new "
             f"{r.nx} x {r.ny} raster ({r.step:g} mm)"
             + (f"; {100 - kept:.1f} % of it lay outside and was dropped" if kept < 99.95 else "")
-            + ". Save it (Distribution tab) to keep it with the plan."
+            + ". Save it (File > Save distribution) to keep it with the plan."
         )
         self.sigNote.emit(self.note)
 

@@ -172,6 +172,11 @@ class PlanFiles:
         gives only its count: the user's own solver settings stay)."""
         plan = self.win.doc.plan
         self.win.optimise.n.setValue(max(1, plan.n_cameras))
+        # another plan: the last optimise's chart and lines were of the plan before
+        if self.win.worker is None:
+            self.win.optimise.reset_plot()
+            self.win.optimise.progress.setValue(0)
+            self.win.optimise.best.setText("Best objective: –")
         if count_only:
             return
         self.win.optimise.seed.setValue(plan.options.seed)

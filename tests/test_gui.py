@@ -88,6 +88,13 @@ def test_optimise_through_the_worker(qtbot, win):
     assert d.value == pytest.approx(evaluate(d.scenario, d.cameras))
     assert win.optimise.curve.getData()[0] is not None
     assert len(win.optimise.curve.getData()[1]) == r.iterations
+    assert win.optimise.best.text().startswith("Objective ")
+    # another plan opened: the chart and the lines of this one's optimise are gone
+    assert win.files.new_from_template("ssl-div-a")
+    assert win.optimise.best.text() == "Best objective: –"
+    assert win.optimise.progress.value() == 0
+    data = win.optimise.curve.getData()
+    assert data[0] is None or len(data[0]) == 0
 
 
 def test_the_window_jobs_handlers_run_on_the_window_thread(qtbot, win, monkeypatch):
