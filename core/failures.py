@@ -95,11 +95,23 @@ def failures(plan: Plan, data=None) -> list[dict]:
             "hole_extent": cov["hole_extent"],
         }
         if data is not None:
-            row["lost_share"] = replay(
-                rest.scenario, rest.cameras, list(rest.optics), data, ids=list(rest.ids)
-            ).lost_share
+            row.update(_lost(rest, data))
         rows.append(row)
     return rows
+
+
+def _lost(plan: Plan, data) -> dict:
+    """The replay's ``lost_share`` of ``plan``'s cameras on ``data``: None, with
+    ``not_counted_because``, when no sample counted (never a 0 % that is no figure)."""
+    r = replay(plan.scenario, plan.cameras, list(plan.optics), data, ids=list(plan.ids))
+    if r.counted_samples:
+        return {"lost_share": r.lost_share}
+    return {"lost_share": None, "not_counted_because": r.uncounted}
+
+
+def intact_lost(plan: Plan, data) -> dict:
+    """The replay of the intact plan, as the rows of :func:`failures` give each failure's."""
+    return _lost(plan, data)
 
 
 @dataclass
@@ -252,7 +264,7 @@ def tolerance_steps(
             "p95": float(np.percentile(values, 95)),
         },
         coverage={
-            "intact": share0,
+            "intact": float(intact.report.share),  # (not the share asked to be kept)
             "median": float(np.median(shares)),
             "p05": float(np.percentile(shares, 5)),
             "p95": float(np.percentile(shares, 95)),

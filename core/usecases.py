@@ -726,7 +726,9 @@ def failures_steps(
     if logs:
         data = yield from _replay_read(
             logs,
-            options or OccupancyOptions(),
+            # (default: replay's own rate, so that a failure's lost share is the one a
+            # replay of its layout gives)
+            options or OccupancyOptions(rate_hz=REPLAY_RATE_HZ),
             z_R=plan.scenario.model.z_R,
             field=plan.scenario.field,
             cancel=cancel,

@@ -119,6 +119,51 @@ def test_every_failure_row_equals_scoring_without_that_camera(tmp_path):
     assert code == 2 and "--failures" in err
 
 
+def test_a_failures_lost_share_is_what_replay_gives_that_layout(tmp_path, monkeypatch):
+    """Before: evaluate --failures --log sampled the log at 10 Hz, replay at 60 Hz (6.85 %
+    against 6.63 %); the intact row had no figure; and where no sample counted, every row
+    said 0.00 %."""
+    from camplan.core import failures as failures_module
+
+    plan = usecases.from_template("ssl-div-a").plan
+    path = tmp_path / "plan.json"
+    usecases.score(plan).save(path)
+    log = SimGame(duration_s=20.0).write(tmp_path / "game.log")
+    code, out, err = run("evaluate", str(path), "--failures", "1", "--log", str(log), "--json",
+                         "--quiet")  # fmt: skip
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["failures_replay"]["rate_hz"] == 60.0
+    for i, row in enumerate(doc["failures"]):
+        rest = tmp_path / f"rest{i}.json"
+        usecases.score(without(plan, i)).save(rest)
+        code, got, err = run("replay", str(rest), "--log", str(log), "--json", "--quiet")
+        assert code == 0, err
+        assert row["lost_share"] == json.loads(got)["layouts"][0]["lost_share"]
+    code, got, err = run("replay", str(path), "--log", str(log), "--json", "--quiet")
+    assert doc["failures_replay"]["lost_share"] == json.loads(got)["layouts"][0]["lost_share"]
+    code, text, _ = run("evaluate", str(path), "--failures", "1", "--log", str(log), "--quiet")
+    none = next(ln for ln in text.splitlines() if ln.split()[:1] == ["none"])
+    assert none.split()[-1] == f"{100 * doc['failures_replay']['lost_share']:.2f}%"
+
+    # no sample counted: no figure, and why (never a 0 % that is none)
+    class Uncounted:
+        counted_samples = 0
+        lost_share = 0.0
+        uncounted = "the game never ran"
+
+    monkeypatch.setattr(failures_module, "replay", lambda *a, **k: Uncounted())
+    code, out, err = run("evaluate", str(path), "--failures", "1", "--log", str(log), "--json",
+                         "--quiet")  # fmt: skip
+    doc = json.loads(out)
+    assert all(r["lost_share"] is None for r in doc["failures"])
+    assert doc["failures_replay"] == {"rate_hz": 60.0, "lost_share": None,
+                                      "not_counted_because": "the game never ran"}  # fmt: skip
+    code, text, _ = run("evaluate", str(path), "--failures", "1", "--log", str(log), "--quiet")
+    assert "0.00%" not in text and "n/a" in text
+    assert "lost: no figure, no sample of the logs counted (the game never ran)" in text
+
+
 @pytest.mark.slow
 def test_robust_optimisation_minimises_the_mean_or_the_worst():
     from camplan.core.cli.args import plan_from_args
@@ -188,6 +233,13 @@ def test_tolerances_are_found_by_bisection_and_reproducible(tmp_path):
     assert "hang within ±" in out and "aim within ±" in out and "+-" not in out
     code, _, err = run("evaluate", str(path), "--tolerance", "100")
     assert code == 2 and "--tolerance" in err
+    # Before: --keep-coverage 0 reported "coverage intact 0.00 %" (the share asked to be
+    # kept, not the plan's): the intact figure is the plan's, the kept one is asked
+    code, out, err = run("evaluate", str(path), "--tolerance", "100,1", "--draws", "20",
+                         "--keep-coverage", "0", "--json")  # fmt: skip
+    assert code == 0, err
+    cov = json.loads(out)["tolerance"]["coverage"]
+    assert cov["intact"] == usecases.score(plan).report.share and cov["kept"] == 0.0
 
 
 def test_a_camera_without_slack_is_at_its_limit_and_says_why():

@@ -298,11 +298,16 @@ def cmd_evaluate(args, out, err) -> int:
         rows, data = _read_with_progress(
             usecases.failures_steps(layout.plan, args.log, opts), err, args.quiet
         )
+        intact = None
         if data is not None:
+            from camplan.core.failures import intact_lost
+
             for w in data.warnings:
                 err.write(f"camplan: warning: {w}\n")
+            intact = intact_lost(layout.plan, data)
+            layout.extra["failures_replay"] = {"rate_hz": opts.rate_hz, **intact}
         layout.extra["failures"] = rows
-        extra_text += failures_text(layout, rows)
+        extra_text += failures_text(layout, rows, intact)
     if args.tolerance_loss is not None and args.tolerance is None:
         raise UsageError("--tolerance-loss needs --tolerance POS_MM,ANGLE_DEG")
     if args.tolerance is not None:
@@ -329,11 +334,14 @@ def cmd_evaluate(args, out, err) -> int:
 
 def _occupancy_options(args):
     from camplan.core.logs.options import OccupancyOptions
+    from camplan.core.replay import REPLAY_RATE_HZ
 
     return OccupancyOptions(
         source=getattr(args, "source", "auto"),
         running_only=not getattr(args, "all_time", False),
-        rate_hz=getattr(args, "rate", 10.0),
+        # evaluate has no --rate: the samples of camplan replay's default (60 Hz), so
+        # that a failure's lost share is the one `replay` gives its layout
+        rate_hz=getattr(args, "rate", REPLAY_RATE_HZ),
     )
 
 

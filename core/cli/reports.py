@@ -279,8 +279,9 @@ def logs_text(doc: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def failures_text(intact: Layout, rows: list) -> str:
-    """The single-failure table: the intact plan, then each camera removed."""
+def failures_text(intact: Layout, rows: list, replayed: dict | None = None) -> str:
+    """The single-failure table: the intact plan, then each camera removed (``replayed``:
+    the intact plan's replay, with the logs)."""
     from camplan.core.vision.views import FAILURE_WEIGHT, REQUIRED_WEIGHT
 
     lost = any("lost_share" in r for r in rows)
@@ -296,7 +297,7 @@ def failures_text(intact: Layout, rows: list) -> str:
     lines.append(
         f"{'none':>8} {intact.value:9.3f} {rep.objective_at(FAILURE_WEIGHT):11.3f} "
         f"{100 * rep.share:8.1f}% "
-        f"{len(rep.holes):6d}" + (f" {'':>7}" if lost else "")
+        f"{len(rep.holes):6d}" + (f" {_share(replayed):>7}" if lost else "")
     )
     for r in rows:
         line = (
@@ -304,14 +305,24 @@ def failures_text(intact: Layout, rows: list) -> str:
             f"{100 * r['coverage_share']:8.1f}% {r['hole_count']:6d}"
         )
         if lost:
-            line += f" {100 * r['lost_share']:6.2f}%"
+            line += f" {_share(r):>7}"
         lines.append(line)
+    why = next((r.get("not_counted_because") for r in [replayed or {}, *rows]
+                if r.get("not_counted_because")), None)  # fmt: skip
+    if lost and why:
+        lines.append(f"lost: no figure, no sample of the logs counted ({why})")
     worst = max(rows, key=lambda r: r["with_hole_penalty"])
     lines.append(
         f"worst single failure: camera {worst['camera']} (objective with the hole penalty "
         f"{worst['with_hole_penalty']:.3f} mm, coverage {100 * worst['coverage_share']:.1f} %)"
     )
     return "\n".join(lines) + "\n"
+
+
+def _share(row: dict | None) -> str:
+    """A replay's lost share as the table prints it: "n/a" where no sample counted."""
+    v = (row or {}).get("lost_share")
+    return "n/a" if v is None else f"{100 * v:.2f}%"
 
 
 def tolerance_text(tol) -> str:
