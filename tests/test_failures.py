@@ -393,6 +393,12 @@ def test_a_hole_across_the_field_is_not_named_after_one_goal_mouth():
     every = np.ones(sc.raster.shape, bool)
     (r,) = hole_regions(sc, every, every.size)
     assert r.place == "all round the field, both goal mouths"
+    # a patch much wider than the mouth along the goal line is where it lies, reaching
+    # into the mouth (before: a quarter of the field, x -6000..-2350, y 550..4500, was
+    # "the -x goal mouth")
+    quarter = (x[:, None] <= -2350) & (y[None, :] >= 550)
+    (r,) = hole_regions(sc, quarter, band.size)
+    assert r.place == "the (-x, +y) corner, reaching into the -x goal mouth" and r.goal_mouth
 
 
 def test_a_robust_plan_moved_by_hand_says_its_objective_is_not_the_robust_one(tmp_path):

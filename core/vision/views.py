@@ -449,7 +449,12 @@ def _place(
     if mouths:
         end = mouths[0]
         whole = y1 - y0 >= f.width - 2 * near and len(ends) == 1
-        return f"the {end} goal mouth" + (f", the whole {end} goal line" if whole else "")
+        # a patch much wider than the mouth along the goal line is named by where it lies,
+        # reaching into the mouth (before: a quarter of the field was "the -x goal mouth")
+        big = y1 - y0 > 1.5 * f.goal_width + near
+        if whole or not big:
+            return f"the {end} goal mouth" + (f", the whole {end} goal line" if whole else "")
+        return _place(sc, x0, x1, y0, y1) + f", reaching into the {end} goal mouth"
     wide, deep = x1 - x0, y1 - y0  # along the touch lines, along the goal lines
     if ends and (deep >= hw or (deep > 4 * wide and len(ends) == 1)):
         return f"along the {ends[0]} goal line"
