@@ -70,6 +70,12 @@ def without(plan: Plan, index: int) -> Plan:
     )
 
 
+#: The largest placement error a tolerance study draws (mm): beyond it a drawn camera can
+#: sink below the robots' tops (before: 7 m errors were drawn, with a "median" E''' below
+#: the intact one); the window's field stops there too.
+MAX_POSITION_ERROR_MM = 2000.0
+
+
 def failures(plan: Plan, data=None) -> list[dict]:
     """One row per camera: the plan scored without it (see the module docstring).
 
@@ -194,7 +200,8 @@ def tolerance_steps(
     limits and returns the :class:`Tolerance`; ``cancel`` (a threading.Event), once set,
     stops it at the next of those and it returns None.
     """
-    pos = number("tolerance position", position_mm, low=0.0, what="a position error in mm")
+    pos = number("tolerance position", position_mm, low=0.0, high=MAX_POSITION_ERROR_MM,
+                 what="a position error in mm")  # fmt: skip
     ang = number("tolerance angle", angle_deg, low=0.0, high=45.0, what="an angle error in deg")
     draws = whole("tolerance draws", draws, 1, MAX_TOLERANCE_DRAWS)
     seed = whole("seed", seed, 0, 2**63 - 1)

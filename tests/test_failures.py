@@ -240,6 +240,13 @@ def test_tolerances_are_found_by_bisection_and_reproducible(tmp_path):
     assert code == 0, err
     cov = json.loads(out)["tolerance"]["coverage"]
     assert cov["intact"] == usecases.score(plan).report.share and cov["kept"] == 0.0
+    # the study's options without it are refused, as --tolerance-loss was (before: ignored)
+    for flag in (["--draws", "5"], ["--seed", "2"], ["--keep-coverage", "0.9"]):
+        code, _, err = run("evaluate", str(path), *flag)
+        assert code == 2 and f"{flag[0]} needs --tolerance POS_MM,ANGLE_DEG" in err, err
+    # errors beyond 2 m would sink drawn cameras below the robots: refused
+    code, _, err = run("evaluate", str(path), "--tolerance", "7000,0")
+    assert code == 2 and "tolerance position" in err and "2000" in err, err
 
 
 def test_a_camera_without_slack_is_at_its_limit_and_says_why():

@@ -308,8 +308,12 @@ def cmd_evaluate(args, out, err) -> int:
             layout.extra["failures_replay"] = {"rate_hz": opts.rate_hz, **intact}
         layout.extra["failures"] = rows
         extra_text += failures_text(layout, rows, intact)
-    if args.tolerance_loss is not None and args.tolerance is None:
-        raise UsageError("--tolerance-loss needs --tolerance POS_MM,ANGLE_DEG")
+    if args.tolerance is None:
+        given = {"--tolerance-loss": args.tolerance_loss, "--draws": args.draws,
+                 "--seed": args.seed, "--keep-coverage": args.keep_coverage}  # fmt: skip
+        for flag, value in given.items():
+            if value is not None:  # before: --draws, --seed, --keep-coverage were ignored
+                raise UsageError(f"{flag} needs --tolerance POS_MM,ANGLE_DEG")
     if args.tolerance is not None:
         from camplan.core import usecases
 
@@ -318,8 +322,8 @@ def cmd_evaluate(args, out, err) -> int:
             layout.plan,
             pos,
             ang,
-            draws=args.draws,
-            seed=args.seed,
+            draws=200 if args.draws is None else args.draws,
+            seed=0 if args.seed is None else args.seed,
             keep_share=args.keep_coverage,
             **({} if args.tolerance_loss is None else {"loss": args.tolerance_loss}),
         )

@@ -413,12 +413,12 @@ def _evaluate_command(sub: argparse._SubParsersAction) -> None:
     e.add_argument(
         "--draws",
         type=int,
-        default=200,
+        default=None,
         metavar="N",
         help="with --tolerance: random draws (default 200)",
     )
     e.add_argument(
-        "--seed", type=int, default=0, help="with --tolerance: seed of the draws (default 0)"
+        "--seed", type=int, default=None, help="with --tolerance: seed of the draws (default 0)"
     )
     e.add_argument("--quiet", action="store_true", help="no progress on stderr")
     e.add_argument("--json", action="store_true", help="print the layout as JSON on stdout")
