@@ -78,7 +78,9 @@ def test_pose_options_are_checked_and_kept(tmp_path):
     assert lay.plan.options.pose.roll and lay.plan.options.pose.yaw_range == (80.0, 100.0)
 
 
-def test_every_failure_row_equals_scoring_without_that_camera(tmp_path):
+def _failures_with_log(tmp_path):
+    """The Division A template saved, a simulated game, and `evaluate --failures 1 --log`
+    of them as JSON: (plan, its file, the log, the output)."""
     plan = usecases.from_template("ssl-div-a").plan
     path = tmp_path / "plan.json"
     usecases.score(plan).save(path)
@@ -86,6 +88,11 @@ def test_every_failure_row_equals_scoring_without_that_camera(tmp_path):
     code, out, err = run("evaluate", str(path), "--failures", "1", "--log", str(log), "--json",
                          "--quiet")  # fmt: skip
     assert code == 0, err
+    return plan, path, log, out
+
+
+def test_every_failure_row_equals_scoring_without_that_camera(tmp_path):
+    plan, path, log, out = _failures_with_log(tmp_path)
     rows = json.loads(out)["failures"]
     assert [r["camera"] for r in rows] == list(plan.ids)
     data = usecases.run(usecases.failures_steps(plan, [log]))[1]
@@ -125,13 +132,7 @@ def test_a_failures_lost_share_is_what_replay_gives_that_layout(tmp_path, monkey
     said 0.00 %."""
     from camplan.core import failures as failures_module
 
-    plan = usecases.from_template("ssl-div-a").plan
-    path = tmp_path / "plan.json"
-    usecases.score(plan).save(path)
-    log = SimGame(duration_s=20.0).write(tmp_path / "game.log")
-    code, out, err = run("evaluate", str(path), "--failures", "1", "--log", str(log), "--json",
-                         "--quiet")  # fmt: skip
-    assert code == 0, err
+    plan, path, log, out = _failures_with_log(tmp_path)
     doc = json.loads(out)
     assert doc["failures_replay"]["rate_hz"] == 60.0
     for i, row in enumerate(doc["failures"]):
