@@ -101,23 +101,19 @@ def failures(plan: Plan, data=None) -> list[dict]:
             "hole_extent": cov["hole_extent"],
         }
         if data is not None:
-            row.update(_lost(rest, data))
+            row.update(lost_share_of(rest, data))
         rows.append(row)
     return rows
 
 
-def _lost(plan: Plan, data) -> dict:
-    """The replay's ``lost_share`` of ``plan``'s cameras on ``data``: None, with
-    ``not_counted_because``, when no sample counted (never a 0 % that is no figure)."""
+def lost_share_of(plan: Plan, data) -> dict:
+    """The replay's ``lost_share`` of ``plan``'s cameras on ``data`` (a failure's row, or
+    the intact plan's): None, with ``not_counted_because``, when no sample counted (never
+    a 0 % that is no figure)."""
     r = replay(plan.scenario, plan.cameras, list(plan.optics), data, ids=list(plan.ids))
     if r.counted_samples:
         return {"lost_share": r.lost_share}
     return {"lost_share": None, "not_counted_because": r.uncounted}
-
-
-def intact_lost(plan: Plan, data) -> dict:
-    """The replay of the intact plan, as the rows of :func:`failures` give each failure's."""
-    return _lost(plan, data)
 
 
 @dataclass

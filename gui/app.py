@@ -58,9 +58,7 @@ def make_window(args=None, settings=None):
         # default field, which its raster must then fit)
         from camplan.core.model.field import PRESETS
 
-        built = dist.meta.get("field") if isinstance(dist.meta, dict) else None
-        name = built.get("name") if isinstance(built, dict) else None
-        preset = name if isinstance(name, str) and name in PRESETS else None
+        preset = dist.built_for if dist.built_for in PRESETS else None
     if layout_path:
         layout = Layout.load(layout_path, distribution=dist)
         win.doc.open_layout(layout, layout_path)

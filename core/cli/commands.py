@@ -300,11 +300,11 @@ def cmd_evaluate(args, out, err) -> int:
         )
         intact = None
         if data is not None:
-            from camplan.core.failures import intact_lost
+            from camplan.core.failures import lost_share_of
 
             for w in data.warnings:
                 err.write(f"camplan: warning: {w}\n")
-            intact = intact_lost(layout.plan, data)
+            intact = lost_share_of(layout.plan, data)
             layout.extra["failures_replay"] = {"rate_hz": opts.rate_hz, **intact}
         layout.extra["failures"] = rows
         extra_text += failures_text(layout, rows, intact)

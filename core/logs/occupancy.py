@@ -21,6 +21,7 @@ from camplan.core.errors import CamplanError, FileFormatError, ParameterError
 from camplan.core.logs.binning import Grid
 from camplan.core.logs.options import LoadProgress, OccupancyOptions
 from camplan.core.logs.referee import BLUE, COLOUR_NAMES, STAGE_NAMES, YELLOW  # noqa: F401
+from camplan.core.logs.samplecache import SampleCache
 from camplan.core.logs.sampling import read_log_steps
 from camplan.core.logs.venue import (  # noqa: F401
     GeometryScan,
@@ -130,7 +131,7 @@ def distribution_steps(
         kind = input_kind(p)
         if kind == "csv":
             counts, info = positions_csv(p, raster)
-            info["sha256"] = _sha256_of(p)
+            info["sha256"] = SampleCache.file_sha256(p)
             if _counted_before(p, "positions", info["sha256"], sources, warnings):
                 continue
             total += counts
@@ -234,16 +235,6 @@ class _Cancelled(Exception):
     pass
 
 
-def _sha256_of(path) -> str:
-    import hashlib
-
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def _counted_before(p, kind: str, sha: str, sources: list, warnings: list) -> bool:
     """Whether an input of ``kind`` with these bytes (grids: this grid) was counted
     already (the same file twice, or a copy): then it is counted once, with a warning,
@@ -252,7 +243,7 @@ def _counted_before(p, kind: str, sha: str, sources: list, warnings: list) -> bo
                  None)  # fmt: skip
     if first is None:
         return False
-    what = {"grid": "grid", "positions": "positions file"}.get(kind, kind)
+    what = "positions file" if kind == "positions" else kind
     warnings.append(f"{p}: the same {what} as {first} (sha256 {sha[:12]}...): counted once")
     return True
 

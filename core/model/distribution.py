@@ -149,6 +149,14 @@ class Distribution:
         }
         return Distribution(raster.x, raster.y, p, counts, source=self.source, meta=meta)
 
+    @property
+    def built_for(self) -> str | None:
+        """The name of the field the distribution was built for, as its notes record it
+        (a preset's name, or "from log"), or None."""
+        fld = self.meta.get("field") if isinstance(self.meta, dict) else None
+        name = fld.get("name") if isinstance(fld, dict) else None
+        return name if isinstance(name, str) and name else None
+
     def area_problem(self, area, field_name: str) -> str:
         """Why this distribution cannot be the robot distribution of a plan whose raster
         area (the field and its margins) is ``area`` (xmin, xmax, ymin, ymax), or "": its
@@ -168,9 +176,7 @@ class Distribution:
             and np.allclose(self.y_mm, want.y)
         ):
             return ""
-        built = self.meta.get("field") if isinstance(self.meta, dict) else None
-        built = built.get("name") if isinstance(built, dict) else None
-        built = built if isinstance(built, str) and built else None
+        built = self.built_for
         return (
             f"{self.source!r} lies on a raster over x {r.xmin:g}..{r.xmax:g}, y {r.ymin:g}.."
             f"{r.ymax:g} mm"
