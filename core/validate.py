@@ -4,10 +4,17 @@ bad one raises :class:`~camplan.core.errors.ParameterError` naming it."""
 from __future__ import annotations
 
 import math
-
-import numpy as np
+import sys
 
 from camplan.core.errors import ParameterError
+
+
+# numpy's scalar types count as numbers; numpy itself is not imported for them (a number
+# can only be one of numpy's when numpy is loaded): the command line parses without it.
+def _numpy_types(*names: str) -> tuple:
+    np = sys.modules.get("numpy")
+    return () if np is None else tuple(getattr(np, n) for n in names)
+
 
 #: Largest length the core accepts anywhere (mm): nothing in a sports hall is 200 m.
 MAX_LENGTH_MM = 200_000.0
@@ -26,7 +33,9 @@ def number(
 ) -> float:
     """``value`` as a finite float (strings and booleans are not numbers), optionally
     positive and within [low, high]."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+    if isinstance(value, bool) or not isinstance(
+        value, (int, float, *_numpy_types("integer", "floating"))
+    ):
         raise ParameterError(name, f"must be {what}, got {value!r}")
     try:
         v = float(value)
@@ -47,7 +56,7 @@ def whole(name: str, value, low: int, high: int) -> int:
     """``value`` as a whole number in [low, high] (booleans and floats are not)."""
     if (
         isinstance(value, bool)
-        or not isinstance(value, (int, np.integer))
+        or not isinstance(value, (int, *_numpy_types("integer")))
         or not low <= value <= high
     ):
         raise ParameterError(name, f"must be a whole number from {low} to {high}, got {value!r}")
@@ -71,7 +80,7 @@ def coverage_k(value) -> int:
     """The required overlap k."""
     if (
         isinstance(value, bool)
-        or not isinstance(value, (int, np.integer))
+        or not isinstance(value, (int, *_numpy_types("integer")))
         or not (1 <= value <= MAX_COVERAGE_K)
     ):
         raise ParameterError(

@@ -8,12 +8,19 @@ import math
 import os
 
 from camplan.core.errors import CamplanError, ParameterError, UsageError  # noqa: F401
-from camplan.core.model.parameters import parse_counts  # noqa: F401  (the command line's, re-exported)
 
 # The solver, the views and their kernels are imported by the functions that need them,
 # not here: a command that only reads logs (or prints its help) starts without them.
 
 EXIT_BAD_INPUT = 2
+
+
+def parse_counts(text: str, option: str = "--cameras") -> list[int]:
+    """The command line's camera counts (:func:`camplan.core.model.parameters.parse_counts`,
+    imported when called: parsing the options needs no numpy)."""
+    from camplan.core.model.parameters import parse_counts as parse
+
+    return parse(text, option)
 
 
 def floats(text: str, name: str, counts: tuple[int, ...]) -> list[float]:

@@ -7,17 +7,31 @@ import re
 
 from camplan.core._version import __version__
 from camplan.core.cli.args import EXIT_BAD_INPUT
-from camplan.core.cli.commands import (
-    cmd_cover,
-    cmd_distribution,
-    cmd_evaluate,
-    cmd_logs_info,
-    cmd_optimize,
-    cmd_replay,
-    cmd_sweep,
-)
 from camplan.core.model.field import PRESETS
 from camplan.core.validate import DEFAULT_RESTARTS
+
+
+class _Command:
+    """A command's function in :mod:`camplan.core.cli.commands`, imported when it runs:
+    parsing the options imports neither the commands nor numpy (``camplan distribution``
+    serves a build kept from before without either)."""
+
+    def __init__(self, name: str):
+        self.name = name
+
+    def __call__(self, args, out, err) -> int:
+        from camplan.core.cli import commands
+
+        return int(getattr(commands, self.name)(args, out, err))
+
+    def __repr__(self) -> str:
+        return f"<camplan command {self.name}>"
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, _Command) and other.name == self.name
+
+    def __hash__(self) -> int:
+        return hash(self.name)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -334,7 +348,7 @@ def _optimize_command(sub: argparse._SubParsersAction) -> None:
     o.add_argument("--csv", metavar="layout.csv", help="write the crew's coordinate sheet")
     o.add_argument("--json", action="store_true", help="print the layout as JSON on stdout")
     o.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    o.set_defaults(func=cmd_optimize)
+    o.set_defaults(func=_Command("cmd_optimize"))
 
 
 def _evaluate_command(sub: argparse._SubParsersAction) -> None:
@@ -422,7 +436,7 @@ def _evaluate_command(sub: argparse._SubParsersAction) -> None:
     )
     e.add_argument("--quiet", action="store_true", help="no progress on stderr")
     e.add_argument("--json", action="store_true", help="print the layout as JSON on stdout")
-    e.set_defaults(func=cmd_evaluate)
+    e.set_defaults(func=_Command("cmd_evaluate"))
 
 
 def _sweep_command(sub: argparse._SubParsersAction) -> None:
@@ -437,7 +451,7 @@ def _sweep_command(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--out", metavar="sweep.json", help="write the table as JSON")
     s.add_argument("--json", action="store_true", help="print the table as JSON on stdout")
     s.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    s.set_defaults(func=cmd_sweep)
+    s.set_defaults(func=_Command("cmd_sweep"))
 
 
 def _cover_command(sub: argparse._SubParsersAction) -> None:
@@ -468,7 +482,7 @@ def _cover_command(sub: argparse._SubParsersAction) -> None:
         help="override a field dimension or model parameter",
     )
     cv.add_argument("--json", action="store_true", help="print one JSON document on stdout")
-    cv.set_defaults(func=cmd_cover)
+    cv.set_defaults(func=_Command("cmd_cover"))
 
 
 def _replay_command(sub: argparse._SubParsersAction) -> None:
@@ -553,7 +567,7 @@ def _replay_command(sub: argparse._SubParsersAction) -> None:
     rp.add_argument("--png", metavar="PATH", help="write the first layout's loss map")
     rp.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     rp.add_argument("--quiet", action="store_true", help="no progress bar")
-    rp.set_defaults(func=cmd_replay)
+    rp.set_defaults(func=_Command("cmd_replay"))
 
 
 def _logs_command(sub: argparse._SubParsersAction) -> None:
@@ -573,7 +587,7 @@ def _logs_command(sub: argparse._SubParsersAction) -> None:
     li.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     li.add_argument("--quiet", action="store_true", help="no progress bar")
     add_cache_arg(li)
-    li.set_defaults(func=cmd_logs_info)
+    li.set_defaults(func=_Command("cmd_logs_info"))
 
 
 def _distribution_command(sub: argparse._SubParsersAction) -> None:
@@ -639,7 +653,7 @@ def _distribution_command(sub: argparse._SubParsersAction) -> None:
     d.add_argument("--csv", metavar="grid.csv", help="also write the grid as CSV")
     d.add_argument("--json", action="store_true", help="print a JSON report on stdout")
     d.add_argument("--quiet", action="store_true", help="no progress bar")
-    d.set_defaults(func=cmd_distribution)
+    d.set_defaults(func=_Command("cmd_distribution"))
 
 
 #: The commands, in the order of the help, each with what adds its parser.
