@@ -33,6 +33,23 @@ class OutputError(OSError):
     temporary file (a CamplanError subclass wraps it at the command line)."""
 
 
+def file_identity(path) -> dict | None:
+    """What the file system says of a regular file (device, inode, size, modification and
+    change times in ns; while all five are the same the file has not been written: any
+    write moves mtime and ctime, and ctime cannot be set back), or None when ``path`` is
+    not one."""
+    import stat
+
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    if not stat.S_ISREG(st.st_mode):
+        return None
+    return {"dev": st.st_dev, "ino": st.st_ino, "size": st.st_size,
+            "mtime_ns": st.st_mtime_ns, "ctime_ns": st.st_ctime_ns}  # fmt: skip
+
+
 def output_target(path) -> Path:
     """Where writing ``path`` really goes: a symlink's target (the link itself stays), so
     that the link is not replaced by a file. Refuses (OutputError) a target that exists

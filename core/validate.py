@@ -5,13 +5,14 @@ from __future__ import annotations
 
 import math
 import sys
+from typing import Any
 
 from camplan.core.errors import ParameterError
 
 
 # numpy's scalar types count as numbers; numpy itself is not imported for them (a number
 # can only be one of numpy's when numpy is loaded): the command line parses without it.
-def _numpy_types(*names: str) -> tuple:
+def _numpy_types(*names: str) -> tuple[Any, ...]:
     np = sys.modules.get("numpy")
     return () if np is None else tuple(getattr(np, n) for n in names)
 
@@ -33,9 +34,10 @@ def number(
 ) -> float:
     """``value`` as a finite float (strings and booleans are not numbers), optionally
     positive and within [low, high]."""
-    if isinstance(value, bool) or not isinstance(
-        value, (int, float, *_numpy_types("integer", "floating"))
-    ):
+    numeric = isinstance(value, (int, float)) or isinstance(
+        value, _numpy_types("integer", "floating")
+    )
+    if isinstance(value, bool) or not numeric:
         raise ParameterError(name, f"must be {what}, got {value!r}")
     try:
         v = float(value)
@@ -56,7 +58,7 @@ def whole(name: str, value, low: int, high: int) -> int:
     """``value`` as a whole number in [low, high] (booleans and floats are not)."""
     if (
         isinstance(value, bool)
-        or not isinstance(value, (int, *_numpy_types("integer")))
+        or not (isinstance(value, int) or isinstance(value, _numpy_types("integer")))
         or not low <= value <= high
     ):
         raise ParameterError(name, f"must be a whole number from {low} to {high}, got {value!r}")
@@ -80,7 +82,7 @@ def coverage_k(value) -> int:
     """The required overlap k."""
     if (
         isinstance(value, bool)
-        or not isinstance(value, (int, *_numpy_types("integer")))
+        or not (isinstance(value, int) or isinstance(value, _numpy_types("integer")))
         or not (1 <= value <= MAX_COVERAGE_K)
     ):
         raise ParameterError(

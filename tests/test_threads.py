@@ -165,10 +165,18 @@ def test_a_program_that_drops_a_running_solve_still_ends(tmp_path):
     assert p.stdout.strip() in {"0", "1"}
 
 
+# --version prints the program's name; parsing imports no numpy, so a command on a log
+# that is not there follows (its modules, numpy among them, are loaded before it runs).
 _ENTRIES = {
-    "camplan": "from camplan.gui.launch import main\nmain(['--version'])",
+    "camplan": (
+        "from camplan.gui.launch import main\nmain(['--version'])\n"
+        "main(['logs', 'info', '/no/such/camplan.log'])"
+    ),
     "python -m camplan.core.cli": (
         "import runpy\nsys.argv = ['camplan', '--version']\n"
+        "try:\n    runpy.run_module('camplan.core.cli', run_name='__main__')\n"
+        "except SystemExit:\n    pass\n"
+        "sys.argv = ['camplan', 'logs', 'info', '/no/such/camplan.log']\n"
         "runpy.run_module('camplan.core.cli', run_name='__main__')"
     ),
 }

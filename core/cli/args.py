@@ -23,6 +23,18 @@ def parse_counts(text: str, option: str = "--cameras") -> list[int]:
     return parse(text, option)
 
 
+def jobs_option(value) -> int:
+    """--jobs: processes reading logs at once (default: the machine's cores)."""
+    from camplan.core.validate import whole
+
+    if value is None:
+        return max(1, os.cpu_count() or 1)
+    try:
+        return whole("jobs", value, 1, 256)
+    except CamplanError as e:
+        raise UsageError(str(e)) from None
+
+
 def floats(text: str, name: str, counts: tuple[int, ...]) -> list[float]:
     parts = [p.strip() for p in text.split(",")]
     try:

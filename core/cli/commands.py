@@ -6,7 +6,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
-import os
 import signal
 import threading
 import time
@@ -19,6 +18,7 @@ from camplan.core._io import Terminated, strict_json
 from camplan.core.cli.args import (
     UsageError,
     floats,
+    jobs_option,
     parse_counts,
     parse_settings,
     plan_from_args,
@@ -429,23 +429,10 @@ def _venue_image(args):
     return lens_by_name(name).resolution
 
 
-def _jobs(value) -> int:
-    """--jobs: processes reading logs at once (default: the machine's cores)."""
-    from camplan.core.validate import whole
-
-    if value is None:
-        return max(1, os.cpu_count() or 1)
-    from camplan.core.errors import CamplanError
-
-    try:
-        return whole("jobs", value, 1, 256)
-    except CamplanError as e:
-        raise UsageError(str(e)) from None
-
-
-def _read_with_progress(gen, err, quiet):
+def _read_with_progress(gen, err, quiet, read: list | None = None):
     """Drive a reading generator, drawing a progress bar on stderr (per file, and over
-    all files with an estimate of the time left); returns its result."""
+    all files with an estimate of the time left); returns its result. ``read``, if
+    given, receives [path, messages] of every file read to its end."""
     tty = hasattr(err, "isatty") and err.isatty()
     last = 0.0
     shown = None
@@ -458,9 +445,11 @@ def _read_with_progress(gen, err, quiet):
             if tty and not quiet:
                 err.write("\r\033[K")
             return stop.value
+        frac = p.bytes_read / p.total_bytes if p.total_bytes else 1.0
+        if read is not None and frac >= 1.0 and (not read or read[-1][0] != p.path):
+            read.append([p.path, p.messages])
         if quiet:
             continue
-        frac = p.bytes_read / p.total_bytes if p.total_bytes else 1.0
         per_file[p.index] = (p.bytes_read, p.total_bytes)
         if tty:
             now = time.monotonic()
@@ -529,7 +518,7 @@ def _picture_png(args, err, picture) -> bytes:
 
 
 def cmd_distribution(args, out, err) -> int:
-    from camplan.core.logs import occupancy, venue
+    from camplan.core.logs import venue
     from camplan.core.logs.options import OccupancyOptions
 
     opts = OccupancyOptions(
@@ -569,12 +558,42 @@ def cmd_distribution(args, out, err) -> int:
         sc = Scenario.from_preset(args.preset, **kwargs, **parse_settings(args.set))
         raster = sc.raster
         fld = sc.field
+    cache = _cache(args)
+    read: list = []
+    dist, result = _build_distribution(args, opts, raster, fld, err, args.quiet, read,
+                                       jobs_option(args.jobs), cache)  # fmt: skip
+    from camplan.core._io import atomic_write_files
+
+    payload = dist.to_bytes()
+    files = [(args.out, payload)]  # all or nothing
+    if args.png:
+        from camplan.core.io.pictures import distribution_picture
+
+        files.append((args.png, _picture_png(args, err, distribution_picture(
+            dist, fld, list(args.logs)))))  # fmt: skip
+    if args.csv:
+        files.append((args.csv, grid_csv(dist).encode("utf-8")))
+    atomic_write_files(files)
+    for w in result.warnings:
+        err.write(f"camplan: warning: {w}\n")
+    doc = {"out": args.out, **_distribution_doc(dist)}
+    out.write(strict_json(doc) + "\n" if args.json else distribution_text(doc, len(args.logs)))
+    _keep_builds(args, opts, raster, fld, cache, result, payload, read, err)
+    return 0
+
+
+def _build_distribution(args, opts, raster, fld, err, quiet, read, jobs, cache):
+    """``camplan distribution``'s distribution (its notes: the warnings, the field) and
+    the reading's result."""
+    from camplan.core.logs import occupancy
+
     result = _read_with_progress(
         occupancy.distribution_steps(
-            args.logs, raster, opts, sigma_mm=args.sigma, jobs=_jobs(args.jobs), cache=_cache(args)
+            args.logs, raster, opts, sigma_mm=args.sigma, jobs=jobs, cache=cache
         ),
         err,
-        args.quiet,
+        quiet,
+        read,
     )
     if args.preset != "from-log":
         # the field compared is the preset's as --set changed it, and named so
@@ -589,28 +608,61 @@ def cmd_distribution(args, out, err) -> int:
     dist = result.distribution
     dist.meta["warnings"] = result.warnings
     dist.meta["field"] = fld.to_dict()
-    from camplan.core._io import atomic_write_files
+    return dist, result
 
-    files = [(args.out, dist.to_bytes())]  # all or nothing
-    if args.png:
-        from camplan.core.io.pictures import distribution_picture
 
-        files.append((args.png, _picture_png(args, err, distribution_picture(
-            dist, fld, list(args.logs)))))  # fmt: skip
-    if args.csv:
-        files.append((args.csv, grid_csv(dist).encode("utf-8")))
-    atomic_write_files(files)
-    for w in result.warnings:
-        err.write(f"camplan: warning: {w}\n")
-    doc = {
-        "out": args.out,
+def _distribution_doc(dist) -> dict:
+    """What ``camplan distribution`` prints of a distribution (besides where it went)."""
+    return {
         "shape": list(dist.p.shape),
         "sha256": dist.sha256,
         "samples": int(dist.counts.sum()),
         **{k: dist.meta[k] for k in ("sources", "team", "options", "warnings")},
     }
-    out.write(strict_json(doc) + "\n" if args.json else distribution_text(doc, len(args.logs)))
-    return 0
+
+
+def _keep_builds(args, opts, raster, fld, cache, result, payload, read, err) -> None:
+    """Keep the build (:mod:`camplan.core.logs.buildcache`) when its inputs did not change
+    while it was made, and, when the sample cache holds every log's samples, the same
+    build for the other colour choices of ``--team``. Never an error."""
+    key = getattr(args, "build_key", None)
+    if key is None or cache is None:
+        return
+    import copy
+
+    from camplan.core.logs.buildcache import COLOURS, BuildCache, inputs_identity
+    from camplan.core.logs.options import sampling_key
+
+    if inputs_identity(args.logs) != key["inputs"]:
+        return  # an input was written to while it was read: its build is not kept
+    builds = BuildCache()
+    printed = {"doc": _distribution_doc(result.distribution),
+               "warnings": list(result.warnings), "read": read}  # fmt: skip
+    if not builds.put(key, printed, payload):
+        return
+    samples = sampling_key(opts)
+    if not all(cache.holds(s.sha256, samples) for s in result.summaries):
+        return  # a log whose samples were not kept: another team would read it again
+    for team in COLOURS:
+        other = {**key, "options": {**key["options"], "team": team}}
+        if team == opts.team or builds.record_path(other).exists():
+            continue
+        read_other: list = []
+        team_args = copy.copy(args)
+        team_args.team = team
+        team_opts = dataclasses.replace(opts, team=team)
+        try:
+            dist, res = _build_distribution(
+                team_args, team_opts, raster, fld, err, True, read_other, 1, cache
+            )
+        except (CamplanError, OSError):  # the build asked for is written: never its failure
+            return
+        if inputs_identity(args.logs) != key["inputs"]:
+            return
+        printed = {"doc": _distribution_doc(dist), "warnings": list(res.warnings),
+                   "read": read_other}  # fmt: skip
+        if not builds.put(other, printed, dist.to_bytes()):
+            return
 
 
 def _replay_data(logs, args, err, z_R, field=None):
@@ -653,7 +705,7 @@ def cmd_replay(args, out, err) -> int:
     shape = RobotShape.of(args.front_mm, heights)
     run = usecases.replay_steps(
         plans, args.log, opts, venue=args.venue, venue_scenario=venue_sc, shape=shape,
-        dropout_s=args.dropout_s, jobs=_jobs(args.jobs), venue_uncalibrated=args.uncalibrated,
+        dropout_s=args.dropout_s, jobs=jobs_option(args.jobs), venue_uncalibrated=args.uncalibrated,
     )  # fmt: skip
     if args.uncalibrated and not args.venue:
         raise UsageError("--uncalibrated goes with --venue (the venue's cameras)")

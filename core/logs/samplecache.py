@@ -20,6 +20,7 @@ read-only or full disk) never fails a build.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import hashlib
 import io
 import json
@@ -33,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from camplan.core._io import file_identity
 from camplan.core.errors import ParameterError
 from camplan.core.logs.options import _SUMMARY_TYPES, MIN_RATE_HZ
 
@@ -204,6 +206,20 @@ class LogSamples:
         return out
 
 
+#: The entries a :class:`SampleCache` keeps in memory too (a 200 MB log's take 10 MB).
+MEMORY_ENTRIES = 4
+
+
+def _copied(samples: LogSamples) -> LogSamples:
+    """``samples`` with their own summary and states (what a read changes: the path, the
+    warnings); the arrays, never written to, are shared."""
+    import copy
+
+    return dataclasses.replace(samples, summary=copy.deepcopy(samples.summary),
+                               states=copy.deepcopy(samples.states),
+                               options=dict(samples.options))  # fmt: skip
+
+
 def default_root() -> Path:
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "camplan" / "samples"
@@ -239,6 +255,9 @@ class SampleCache:
         self.notes: list[str] = []
         self.hits = 0
         self.misses = 0
+        # the entries this process read or wrote, kept in memory too (the newest few): a
+        # build for another team in the same process bins them without reading them again
+        self._memory: dict = {}
 
     @staticmethod
     def file_sha256(path) -> str:
@@ -256,16 +275,7 @@ class SampleCache:
     # back), and its sha256 is not computed again. (A file never seen is hashed once,
     # before it is read: the same bytes under another name are the same entry.) Samples
     # are kept only when the file's identity after the read is the one before it.
-    @staticmethod
-    def identity(path) -> dict | None:
-        try:
-            st = os.stat(path)
-        except OSError:
-            return None
-        if not stat.S_ISREG(st.st_mode):
-            return None
-        return {"dev": st.st_dev, "ino": st.st_ino, "size": st.st_size,
-                "mtime_ns": st.st_mtime_ns, "ctime_ns": st.st_ctime_ns}  # fmt: skip
+    identity = staticmethod(file_identity)
 
     def _memo_path(self, path) -> Path:
         name = hashlib.sha256(os.path.realpath(path).encode("utf-8", "surrogateescape"))
@@ -325,6 +335,10 @@ class SampleCache:
         if given, returns what is wrong with it) is removed, and what was wrong goes to
         ``notes``."""
         p = self.entry(sha256, options)
+        kept = self._memory.get(p.name)
+        if kept is not None and file_identity(p) == kept[0]:  # the entry as it was read
+            self.hits += 1
+            return _copied(kept[1])
 
         def reject(why: str, remove: bool = True) -> None:
             self.misses += 1
@@ -370,7 +384,23 @@ class SampleCache:
         with contextlib.suppress(OSError):
             os.utime(p)  # the least recently used are evicted first
         self.hits += 1
+        self._remember(p, samples)
         return samples
+
+    def _remember(self, p: Path, samples: LogSamples) -> None:
+        """Keep ``samples`` in memory while the entry ``p`` is the file it is now (any write
+        to it, a damage say, makes it read and checked again)."""
+        ident = file_identity(p)
+        if ident is None:
+            return
+        self._memory.pop(p.name, None)
+        self._memory[p.name] = (ident, _copied(samples))
+        while len(self._memory) > MEMORY_ENTRIES:
+            self._memory.pop(next(iter(self._memory)))
+
+    def holds(self, sha256: str, options: dict) -> bool:
+        """Whether an entry is kept for this log and these options."""
+        return os.path.isfile(self.entry(sha256, options))
 
     def put(self, sha256: str, options: dict, samples: LogSamples) -> bool:
         """Keep ``samples``; False when the cache could not be written (never an error)."""
@@ -393,6 +423,7 @@ class SampleCache:
             if tmp is not None:
                 with contextlib.suppress(OSError):
                     os.unlink(tmp)
+        self._remember(p, samples)
         self.evict(keep=p)
         return True
 

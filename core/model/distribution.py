@@ -205,9 +205,14 @@ class Distribution:
         }
         # what np.savez_compressed writes, at the fastest compression: a third of its
         # time, for a file that is 1.7x its size (tens of kB on the usual rasters)
+        # Every member is dated 1980-01-01 (zip's first day), not the time of writing: the
+        # same distribution is the same bytes (a build kept and served again is the
+        # file the build wrote).
         with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
             for name, value in arrays.items():
-                with zf.open(f"{name}.npy", "w", force_zip64=True) as fh:
+                info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+                info.compress_type = zipfile.ZIP_DEFLATED
+                with zf.open(info, "w", force_zip64=True) as fh:
                     np.lib.format.write_array(fh, np.asanyarray(value), allow_pickle=False)
         return buf.getvalue()
 

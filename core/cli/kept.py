@@ -1,0 +1,40 @@
+"""``camplan distribution`` served from the build kept from an earlier run
+(:mod:`camplan.core.logs.buildcache`): without numpy, the commands or the logs."""
+
+from __future__ import annotations
+
+
+def serve(args, out, err) -> bool:
+    """Serve ``camplan distribution``'s build from its record when there is one: write the
+    output, print what the build printed; True when served. Otherwise the key is left on
+    ``args`` (``args.build_key``) for the build to keep its result under."""
+    from camplan.core.cli.args import jobs_option
+    from camplan.core.logs.buildcache import BuildCache, build_key
+
+    jobs_option(args.jobs)  # checked as the build checks it, though a served one reads nothing
+    key = build_key(args)
+    args.build_key = key
+    if key is None:
+        return False
+    found = BuildCache().get(key)
+    if found is None:
+        return False
+    head, payload = found
+    from camplan.core._io import atomic_write_files, strict_json
+
+    atomic_write_files([(args.out, payload)])
+    tty = hasattr(err, "isatty") and err.isatty()
+    if not args.quiet and not tty:
+        for path, messages in head["read"]:
+            err.write(f"read {path}: {messages} messages (the distribution kept from an "
+                      "earlier build: its inputs have not changed)\n")  # fmt: skip
+    for w in head["warnings"]:
+        err.write(f"camplan: warning: {w}\n")
+    doc = {"out": args.out, **head["doc"]}
+    if args.json:
+        out.write(strict_json(doc) + "\n")
+    else:
+        from camplan.core.cli.reports import distribution_text
+
+        out.write(distribution_text(doc, len(args.logs)))
+    return True
