@@ -320,3 +320,25 @@ def test_the_sample_cache_keeps_what_it_read_in_memory_as_copies(tmp_path, logs)
     c = drive(sample_log_steps(logs[0], opts, cache=cache))
     assert any("not used" in w for w in c.summary["warnings"])
     np.testing.assert_array_equal(c.xy, first.xy)
+
+
+def test_an_interrupt_while_the_other_colours_are_kept_ends_the_command_as_done(
+    tmp_path, logs, cache_home, monkeypatch
+):
+    from camplan.core.cli import commands
+
+    real = commands._build_distribution
+    calls = []
+
+    def interrupted(*a, **k):
+        calls.append(a[1].team)
+        if len(calls) == 2:  # the first of the other colours
+            raise KeyboardInterrupt
+        return real(*a, **k)
+
+    monkeypatch.setattr(commands, "_build_distribution", interrupted)
+    got = _build(tmp_path, "a.npz", logs[0], "--team", "blue")  # exit 0, the file written
+    assert calls == ["blue", "all"]
+    assert got[0] == _fresh(tmp_path, "b.npz", logs[0], "--team", "blue")[0]
+    assert len(_records(cache_home)) == 1  # the build asked for; no half-written record
+    assert not [p for p in (cache_home / "camplan" / "builds").iterdir() if p.suffix == ".tmp"]

@@ -628,6 +628,15 @@ def _keep_builds(args, opts, raster, fld, cache, result, payload, read, err) -> 
     key = getattr(args, "build_key", None)
     if key is None or cache is None:
         return
+    try:
+        _keep(args, opts, raster, fld, cache, result, payload, read, err, key)
+    except KeyboardInterrupt:
+        # Ctrl-C or SIGTERM once the build is written and said: what it asked for is
+        # done, and the command ends as done (nothing half-kept: records are atomic)
+        return
+
+
+def _keep(args, opts, raster, fld, cache, result, payload, read, err, key) -> None:
     import copy
 
     from camplan.core.logs.buildcache import COLOURS, BuildCache, inputs_identity

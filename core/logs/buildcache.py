@@ -194,15 +194,19 @@ class BuildCache:
             return False
         p = self.record_path(key)
         tmp = p.with_name(f".{p.name}.{os.getpid()}.tmp")
+        done = False
         try:
             self.root.mkdir(parents=True, exist_ok=True)
             with open(tmp, "wb") as fh:
                 fh.write(data)
             os.replace(tmp, p)
+            done = True
         except (OSError, ValueError):  # a full or read-only disk: never the build's failure
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
             return False
+        finally:
+            if not done:  # (an interrupt too: no temporary file is left)
+                with contextlib.suppress(OSError):
+                    os.unlink(tmp)
         self.evict(keep=p)
         return True
 
