@@ -342,3 +342,15 @@ def test_an_interrupt_while_the_other_colours_are_kept_ends_the_command_as_done(
     assert got[0] == _fresh(tmp_path, "b.npz", logs[0], "--team", "blue")[0]
     assert len(_records(cache_home)) == 1  # the build asked for; no half-written record
     assert not [p for p in (cache_home / "camplan" / "builds").iterdir() if p.suffix == ".tmp"]
+
+
+def test_a_build_from_cached_samples_keeps_itself_only(tmp_path, logs, cache_home):
+    """The other colours are kept beside a build that read its log (seconds, where they
+    add hundredths), not beside one from cached samples (where they would add a third)."""
+    _build(tmp_path, "a.npz", logs[0], "--team", "blue")
+    assert len(_records(cache_home)) == 3
+    mirrored = _build(tmp_path, "b.npz", logs[0], "--team", "blue", "--mirror")
+    assert "the samples kept from an earlier read" in mirrored[2]
+    assert len(_records(cache_home)) == 4
+    assert KEPT in _build(tmp_path, "c.npz", logs[0], "--team", "blue", "--mirror")[2]
+    assert KEPT not in _build(tmp_path, "d.npz", logs[0], "--team", "yellow", "--mirror")[2]

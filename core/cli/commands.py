@@ -432,7 +432,8 @@ def _venue_image(args):
 def _read_with_progress(gen, err, quiet, read: list | None = None):
     """Drive a reading generator, drawing a progress bar on stderr (per file, and over
     all files with an estimate of the time left); returns its result. ``read``, if
-    given, receives [path, messages] of every file read to its end."""
+    given, receives [path, messages, whether from the sample cache] of every file read
+    to its end."""
     tty = hasattr(err, "isatty") and err.isatty()
     last = 0.0
     shown = None
@@ -447,7 +448,7 @@ def _read_with_progress(gen, err, quiet, read: list | None = None):
             return stop.value
         frac = p.bytes_read / p.total_bytes if p.total_bytes else 1.0
         if read is not None and frac >= 1.0 and (not read or read[-1][0] != p.path):
-            read.append([p.path, p.messages])
+            read.append([p.path, p.messages, bool(p.cached)])
         if quiet:
             continue
         per_file[p.index] = (p.bytes_read, p.total_bytes)
@@ -623,8 +624,9 @@ def _distribution_doc(dist) -> dict:
 
 def _keep_builds(args, opts, raster, fld, cache, result, payload, read, err) -> None:
     """Keep the build (:mod:`camplan.core.logs.buildcache`) when its inputs did not change
-    while it was made, and, when the sample cache holds every log's samples, the same
-    build for the other colour choices of ``--team``. Never an error."""
+    while it was made, and, when it read a log (not its cached samples) and the sample
+    cache now holds every log's samples, the same build for the other colour choices of
+    ``--team``, binned from the samples in memory. Never an error."""
     key = getattr(args, "build_key", None)
     if key is None or cache is None:
         return
@@ -645,9 +647,13 @@ def _keep(args, opts, raster, fld, cache, result, payload, read, err, key) -> No
     if inputs_identity(args.logs) != key["inputs"]:
         return  # an input was written to while it was read: its build is not kept
     builds = BuildCache()
-    printed = {"doc": _distribution_doc(result.distribution),
-               "warnings": list(result.warnings), "read": read}  # fmt: skip
+    printed = {"doc": _distribution_doc(result.distribution), "warnings": list(result.warnings),
+               "read": [entry[:2] for entry in read]}  # fmt: skip
     if not builds.put(key, printed, payload):
+        return
+    if not any(messages and not cached for _, messages, cached in read):
+        # every log's samples came from the sample cache: this build took a fraction of a
+        # second, and so would another colour's; keeping them would add a third to it
         return
     samples = sampling_key(opts)
     if not all(cache.holds(s.sha256, samples) for s in result.summaries):
@@ -669,7 +675,7 @@ def _keep(args, opts, raster, fld, cache, result, payload, read, err, key) -> No
         if inputs_identity(args.logs) != key["inputs"]:
             return
         printed = {"doc": _distribution_doc(dist), "warnings": list(res.warnings),
-                   "read": read_other}  # fmt: skip
+                   "read": [entry[:2] for entry in read_other]}  # fmt: skip
         if not builds.put(other, printed, dist.to_bytes()):
             return
 

@@ -15,10 +15,12 @@ warnings and the summary it printed) in ``$XDG_CACHE_HOME/camplan/builds/``
 
 The same build again is served from the record: the file is written (atomically) with the
 kept bytes, the warnings and the summary are printed as the build printed them, and
-neither numpy nor the logs are read. When a build bins samples that the sample cache
-holds, the same build for the other colour choices (``all``, ``yellow``, ``blue``) is kept
-too: binning samples in memory again costs a few hundredths of a second beside reading
-them. A record is kept only when no input changed while it was built.
+neither numpy nor the logs are read. When a build reads a log (its samples were not in
+the sample cache), the same build for the other colour choices (``all``, ``yellow``,
+``blue``) is kept too, binned from the samples in memory: a few hundredths of a second
+beside the seconds of reading. (A build from cached samples keeps itself only: it takes
+a fraction of a second, and so would the others.) A record is kept only when no input
+changed while it was built.
 
 A record is one file ending in the sha256 of everything before it; one that does not
 check out (damaged, truncated, another format, another key) is removed and the build
