@@ -236,7 +236,8 @@ def add_cache_arg(p: argparse.ArgumentParser) -> None:
         "--no-cache",
         action="store_true",
         help="read every log again, without the samples kept in "
-        "$XDG_CACHE_HOME/camplan/samples/ (and keep none)",
+        "$XDG_CACHE_HOME/camplan/samples/ (and, for distribution, without the builds "
+        "kept in $XDG_CACHE_HOME/camplan/builds/), and keep none",
     )
 
 
