@@ -50,6 +50,23 @@ def file_identity(path) -> dict | None:
             "mtime_ns": st.st_mtime_ns, "ctime_ns": st.st_ctime_ns}  # fmt: skip
 
 
+#: A file whose modification or change time lies this close to now may be written again
+#: within the same tick of a coarse clock (1 s on ext2 or HFS+, 2 s on FAT) without its
+#: identity moving: nothing is kept by its identity until it has settled (as git does
+#: with a "racily clean" file).
+SETTLE_NS = 3 * 10**9
+
+
+def settled(identity: dict | None) -> bool:
+    """Whether a :func:`file_identity` is old enough to say that the file is unchanged
+    while it stays the same (see :data:`SETTLE_NS`)."""
+    import time
+
+    if identity is None:
+        return False
+    return max(identity["mtime_ns"], identity["ctime_ns"]) <= time.time_ns() - SETTLE_NS
+
+
 def output_target(path) -> Path:
     """Where writing ``path`` really goes: a symlink's target (the link itself stays), so
     that the link is not replaced by a file. Refuses (OutputError) a target that exists

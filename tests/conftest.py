@@ -17,6 +17,13 @@ import gc  # noqa: E402
 
 import pytest  # noqa: E402
 
+import camplan.core._io as _camplan_io  # noqa: E402
+
+# The tests write their logs a moment before they read them: in this process a file's
+# identity is trusted at once (camplan keeps nothing by it for SETTLE_NS after a write,
+# 3 s; tests/test_buildcache.py tests that with the real value).
+_camplan_io.SETTLE_NS = 0
+
 
 @pytest.fixture(autouse=True)
 def _collect_windows_in_the_gui_thread(request):

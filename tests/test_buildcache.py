@@ -107,7 +107,8 @@ def test_a_served_build_imports_neither_numpy_nor_the_commands(tmp_path, logs, c
     out = tmp_path / "d.npz"
     argv = ["distribution", str(logs[0]), "--out", str(out), "--team", "blue"]
     code = (
-        "import sys; from camplan.core.cli import main; rc = main(sys.argv[1:]); "
+        "import sys; import camplan.core._io as io; io.SETTLE_NS = 0; "
+        "from camplan.core.cli import main; rc = main(sys.argv[1:]); "
         "print(rc, sorted(m for m in ('numpy', 'camplan.core.cli.commands', "
         "'camplan.core.logs.reader') if m in sys.modules))"
     )
@@ -354,3 +355,112 @@ def test_a_build_from_cached_samples_keeps_itself_only(tmp_path, logs, cache_hom
     assert len(_records(cache_home)) == 4
     assert KEPT in _build(tmp_path, "c.npz", logs[0], "--team", "blue", "--mirror")[2]
     assert KEPT not in _build(tmp_path, "d.npz", logs[0], "--team", "yellow", "--mirror")[2]
+
+
+def test_what_the_sample_cache_said_of_itself_once_is_not_kept(tmp_path, logs, cache_home):
+    """A damaged samples entry is said by the build that finds it (and read again); that
+    build is not kept, or every later one would say it again."""
+    log = tmp_path / "n.log"
+    log.write_bytes(logs[0].read_bytes())
+    _build(tmp_path, "a.npz", log, "--mirror", "--quiet")  # the samples, kept
+    for record in _records(cache_home):
+        record.unlink()
+    (entry,) = (cache_home / "camplan" / "samples").glob("*.samples")
+    entry.write_bytes(entry.read_bytes()[:-5])
+    noted = _build(tmp_path, "b.npz", log)
+    assert "not used" in noted[2] and _records(cache_home) == []
+    again = _build(tmp_path, "c.npz", log)
+    assert "not used" not in again[2] and KEPT not in again[2]
+    served = _build(tmp_path, "d.npz", log)
+    assert KEPT in served[2] and "not used" not in served[2]
+    assert served[0] == again[0] == _fresh(tmp_path, "e.npz", log)[0]
+
+
+def test_a_build_that_raised_a_python_warning_is_not_kept(tmp_path, logs, cache_home,
+                                                          monkeypatch):  # fmt: skip
+    import warnings
+
+    from camplan.core.cli import commands
+
+    real = commands._build_distribution
+    teams = []
+
+    def warning(*a, **k):
+        teams.append(a[1].team)
+        if a[1].team in ("blue", "yellow"):  # the build asked for, and one other colour
+            warnings.warn(f"a Python warning for {a[1].team}", UserWarning, stacklevel=1)
+        return real(*a, **k)
+
+    monkeypatch.setattr(commands, "_build_distribution", warning)
+    got = _build(tmp_path, "a.npz", logs[0], "--team", "blue")
+    assert "camplan: warning: a Python warning for blue" in got[2]
+    assert "for yellow" not in got[2]  # another colour's, not said
+    assert teams == ["blue"] and _records(cache_home) == []  # not kept, nor the others
+    teams.clear()  # a build that reads the log again (other samples), without a warning
+    _build(tmp_path, "c.npz", logs[0], "--team", "all", "--source", "vision")
+    assert teams == ["all", "yellow", "blue"]
+    kept = [_key(logs[0], "--team", t, "--source", "vision") for t in ("all", "yellow", "blue")]
+    assert [BuildCache().record_path(k).exists() for k in kept] == [True, False, False]
+
+
+def test_an_input_written_a_moment_ago_is_not_kept_by_its_identity(tmp_path, logs, cache_home,
+                                                                   monkeypatch):  # fmt: skip
+    """On a file system whose clock ticks in seconds (ext2, HFS+, FAT) a file rewritten
+    within the tick keeps its identity: nothing is kept by it until SETTLE_NS passed."""
+    import time
+
+    import camplan.core._io as io
+
+    monkeypatch.setattr(io, "SETTLE_NS", 3 * 10**9)
+    log = tmp_path / "new.log"
+    log.write_bytes(logs[0].read_bytes())
+    first = _build(tmp_path, "a.npz", log)
+    assert _records(cache_home) == []
+    assert SampleCache().known_sha256(log) is None  # nor its sha256 by its identity
+    real = time.time_ns
+    monkeypatch.setattr(time, "time_ns", lambda: real() + 4 * 10**9)  # 4 s later
+    later = _build(tmp_path, "b.npz", log)
+    assert KEPT not in later[2] and later[0] == first[0]
+    assert len(_records(cache_home)) == 1  # from cached samples: itself only
+    assert SampleCache().known_sha256(log) is None  # (the samples were not read again)
+    assert KEPT in _build(tmp_path, "c.npz", log)[2]
+
+
+def test_a_served_build_checks_the_sample_cache_bound_as_a_build_does(
+    tmp_path, logs, cache_home, monkeypatch
+):
+    _build(tmp_path, "a.npz", logs[0])
+    monkeypatch.setenv("CAMPLAN_CACHE_MAX_MB", "abc")
+    code, _, err = run("distribution", str(logs[0]), "--out", str(tmp_path / "b.npz"))
+    assert code == 2 and "CAMPLAN_CACHE_MAX_MB" in err and not (tmp_path / "b.npz").exists()
+    code, _, err = run("distribution", str(logs[0]), "--out", str(tmp_path / "b.npz"),
+                       "--no-cache")  # fmt: skip
+    assert code == 0, err  # no cache, no bound
+
+
+def test_an_output_where_a_record_would_go_stays_the_output(tmp_path, logs, cache_home):
+    record = BuildCache().record_path(_key(logs[0], "--team", "yellow"))
+    record.parent.mkdir(parents=True)
+    _build(tmp_path, "a.npz", logs[0], "--team", "blue")  # yellow's kept beside it
+    record.unlink()
+    code, _, err = run("distribution", str(logs[0]), "--team", "yellow", "--out", str(record))
+    assert code == 0, err
+    assert Distribution.load(record).meta["team"] == "yellow"  # the .npz, not a record
+
+
+def test_temporary_files_a_killed_process_left_are_removed(tmp_path):
+    cache = BuildCache(tmp_path)
+    old = tmp_path / f".abc{SUFFIX}.123.tmp"
+    new = tmp_path / f".def{SUFFIX}.456.tmp"
+    for p in (old, new):
+        p.write_bytes(b"half a record")
+    os.utime(old, ns=(1, 1))
+    cache.put({"k": 1}, {"doc": {}, "warnings": [], "read": []}, b"npz")
+    assert not old.exists() and new.exists()  # a write under way is left
+    samples = SampleCache(tmp_path / "s")
+    samples.root.mkdir()
+    left = samples.root / ".entry.x.tmp"
+    left.write_bytes(b"half an entry")
+    os.utime(left, ns=(1, 1))
+    samples.evict()
+    assert not left.exists()

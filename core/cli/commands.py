@@ -6,9 +6,11 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
+import os
 import signal
 import threading
 import time
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -561,11 +563,15 @@ def cmd_distribution(args, out, err) -> int:
         fld = sc.field
     cache = _cache(args)
     read: list = []
-    dist, result = _build_distribution(args, opts, raster, fld, err, args.quiet, read,
-                                       jobs_option(args.jobs), cache)  # fmt: skip
+    caught: list = []
+    with _recording_warnings(caught):
+        dist, result = _build_distribution(args, opts, raster, fld, err, args.quiet, read,
+                                           jobs_option(args.jobs), cache)  # fmt: skip
+        payload = dist.to_bytes()
+    for w in caught:  # said as every command's Python warnings are (camplan.core.cli.main)
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     from camplan.core._io import atomic_write_files
 
-    payload = dist.to_bytes()
     files = [(args.out, payload)]  # all or nothing
     if args.png:
         from camplan.core.io.pictures import distribution_picture
@@ -579,8 +585,20 @@ def cmd_distribution(args, out, err) -> int:
         err.write(f"camplan: warning: {w}\n")
     doc = {"out": args.out, **_distribution_doc(dist)}
     out.write(strict_json(doc) + "\n" if args.json else distribution_text(doc, len(args.logs)))
-    _keep_builds(args, opts, raster, fld, cache, result, payload, read, err)
+    if not caught:  # (a Python warning is not in the record: such a build is not kept)
+        _keep_builds(args, opts, raster, fld, cache, result, payload, read, err)
     return 0
+
+
+@contextlib.contextmanager
+def _recording_warnings(into: list):
+    """Python's warnings raised in the block go to ``into`` (not said)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            yield
+        finally:
+            into.extend(caught)
 
 
 def _build_distribution(args, opts, raster, fld, err, quiet, read, jobs, cache):
@@ -641,15 +659,22 @@ def _keep_builds(args, opts, raster, fld, cache, result, payload, read, err) -> 
 def _keep(args, opts, raster, fld, cache, result, payload, read, err, key) -> None:
     import copy
 
+    from camplan.core._io import settled
     from camplan.core.logs.buildcache import COLOURS, BuildCache, inputs_identity
     from camplan.core.logs.options import sampling_key
+    from camplan.core.logs.samplecache import is_cache_note
 
     if inputs_identity(args.logs) != key["inputs"]:
         return  # an input was written to while it was read: its build is not kept
+    if not all(settled(i["file"]) for i in key["inputs"]):
+        return  # written a moment ago: it may be written again without its identity moving
+    if any(is_cache_note(w) for w in result.warnings):
+        return  # what the sample cache said of itself this once is not the build's
     builds = BuildCache()
+    out = os.path.realpath(args.out)
     printed = {"doc": _distribution_doc(result.distribution), "warnings": list(result.warnings),
                "read": [entry[:2] for entry in read]}  # fmt: skip
-    if not builds.put(key, printed, payload):
+    if os.path.realpath(builds.record_path(key)) == out or not builds.put(key, printed, payload):
         return
     if not any(messages and not cached for _, messages, cached in read):
         # every log's samples came from the sample cache: this build took a fraction of a
@@ -662,21 +687,28 @@ def _keep(args, opts, raster, fld, cache, result, payload, read, err, key) -> No
         other = {**key, "options": {**key["options"], "team": team}}
         if team == opts.team or builds.record_path(other).exists():
             continue
+        if os.path.realpath(builds.record_path(other)) == out:
+            continue
         read_other: list = []
         team_args = copy.copy(args)
         team_args.team = team
         team_opts = dataclasses.replace(opts, team=team)
+        said: list = []
         try:
-            dist, res = _build_distribution(
-                team_args, team_opts, raster, fld, err, True, read_other, 1, cache
-            )
+            with _recording_warnings(said):
+                dist, res = _build_distribution(
+                    team_args, team_opts, raster, fld, err, True, read_other, 1, cache
+                )
+                other_payload = dist.to_bytes()
         except (CamplanError, OSError):  # the build asked for is written: never its failure
             return
+        if said:
+            continue  # (not said: the build asked for did not raise it)
         if inputs_identity(args.logs) != key["inputs"]:
             return
         printed = {"doc": _distribution_doc(dist), "warnings": list(res.warnings),
                    "read": [entry[:2] for entry in read_other]}  # fmt: skip
-        if not builds.put(other, printed, dist.to_bytes()):
+        if not builds.put(other, printed, other_payload):
             return
 
 

@@ -10,8 +10,12 @@ def serve(args, out, err) -> bool:
     ``args`` (``args.build_key``) for the build to keep its result under."""
     from camplan.core.cli.args import jobs_option
     from camplan.core.logs.buildcache import BuildCache, build_key
+    from camplan.core.logs.cachehome import sample_cache_max_bytes
 
-    jobs_option(args.jobs)  # checked as the build checks it, though a served one reads nothing
+    # checked as the build checks them, though a served one reads nothing
+    jobs_option(args.jobs)
+    if not args.no_cache:
+        sample_cache_max_bytes()
     key = build_key(args)
     args.build_key = key
     if key is None:

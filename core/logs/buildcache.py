@@ -41,6 +41,7 @@ import struct
 import sys
 
 from camplan.core._version import __version__
+from camplan.core.logs.cachehome import cache_folder, remove_stale_temporaries
 
 #: Bumped whenever a record's layout or meaning changes: older records are not read.
 FORMAT = 1
@@ -63,10 +64,7 @@ COLOURS = ("all", "yellow", "blue")
 
 
 def default_root():
-    from pathlib import Path
-
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "camplan" / "builds"
+    return cache_folder("builds")
 
 
 def code_fingerprint(root=None) -> str:
@@ -214,7 +212,9 @@ class BuildCache:
 
     def evict(self, keep=None) -> None:
         """Remove the least recently used records beyond :attr:`max_records` records or
-        :attr:`max_bytes` bytes (never ``keep``, the one just written)."""
+        :attr:`max_bytes` bytes (never ``keep``, the one just written), and what a killed
+        process left."""
+        remove_stale_temporaries(self.root, f".*{SUFFIX}.*.tmp")
         try:
             found = []
             for entry in os.scandir(self.root):

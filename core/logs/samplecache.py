@@ -24,7 +24,6 @@ import dataclasses
 import hashlib
 import io
 import json
-import math
 import os
 import stat
 import struct
@@ -34,8 +33,12 @@ from pathlib import Path
 
 import numpy as np
 
-from camplan.core._io import file_identity
-from camplan.core.errors import ParameterError
+from camplan.core._io import file_identity, settled
+from camplan.core.logs.cachehome import (
+    cache_folder,
+    remove_stale_temporaries,
+    sample_cache_max_bytes,
+)
 from camplan.core.logs.options import _SUMMARY_TYPES, MIN_RATE_HZ
 
 #: Bumped whenever what the samples contain or mean changes: older entries are not read.
@@ -44,7 +47,6 @@ from camplan.core.logs.options import _SUMMARY_TYPES, MIN_RATE_HZ
 # 3: no serialised field size (the summary's field_geometry says what the log states)
 FORMAT = 3
 MAGIC = b"CAMPLAN-SAMPLES\n"
-DEFAULT_MAX_BYTES = 1 << 30
 #: A larger entry is not a cache entry of camplan's (a match at 10 Hz takes a few MB).
 MAX_ENTRY_BYTES = 1 << 31
 SUFFIX = ".samples"
@@ -221,26 +223,21 @@ def _copied(samples: LogSamples) -> LogSamples:
 
 
 def default_root() -> Path:
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "camplan" / "samples"
+    return cache_folder("samples")
 
 
-def _max_bytes() -> int:
-    """The bound from ``CAMPLAN_CACHE_MAX_MB`` (MB; 0 or less: nothing is kept), else
-    :data:`DEFAULT_MAX_BYTES`. ParameterError for a value that is not a number."""
-    raw = os.environ.get("CAMPLAN_CACHE_MAX_MB", "").strip()
-    if not raw:
-        return DEFAULT_MAX_BYTES
-    try:
-        mb = float(raw)
-    except ValueError:
-        mb = math.nan
-    if not math.isfinite(mb):
-        raise ParameterError(
-            "CAMPLAN_CACHE_MAX_MB",
-            f"must be a number of MB (the sample cache's bound), got {raw!r}",
-        )
-    return max(0, min(int(mb * (1 << 20)), 1 << 62))
+_max_bytes = sample_cache_max_bytes
+
+
+#: How the notes the sample cache makes of itself begin (an entry not used, a record of a
+#: file's sha256 that did not match): said once, by the build that found it.
+CACHE_NOTES = ("cached samples ", "the sample cache's record")
+
+
+def is_cache_note(warning: str) -> bool:
+    """Whether a build's warning is the sample cache's note of itself ("PATH: NOTE")."""
+    note = warning.split(": ", 1)[-1]
+    return note.startswith(CACHE_NOTES) or warning.startswith(CACHE_NOTES)
 
 
 class SampleCache:
@@ -299,8 +296,8 @@ class SampleCache:
     def remember_sha256(self, path, sha256: str, ident: dict | None) -> None:
         """Keep ``sha256`` for ``path`` as it was when read (``ident``: its identity before
         the read; nothing is kept when the file changed since). Never an error."""
-        if ident is None or self.identity(path) != ident:
-            return
+        if ident is None or not settled(ident) or self.identity(path) != ident:
+            return  # (a file written a moment ago may be written again unseen: not kept)
         memo = self._memo_path(path)
         tmp = None
         try:
@@ -444,6 +441,7 @@ class SampleCache:
         return out
 
     def evict(self, keep=None) -> None:
+        remove_stale_temporaries(self.root, ".entry.*.tmp")
         items = self.entries()
         total = sum(size for _, size, _ in items)
         for _, size, p in items:
