@@ -206,7 +206,7 @@ def test_a_log_changed_while_it_is_built_is_not_kept(tmp_path, logs, cache_home,
 
 def test_camplans_code_is_part_of_the_key(tmp_path, logs, cache_home, monkeypatch):
     _build(tmp_path, "a.npz", logs[0])
-    monkeypatch.setattr(buildcache, "code_fingerprint", lambda root=None: "another camplan")
+    monkeypatch.setattr(buildcache, "code_fingerprint", lambda *roots: "another camplan")
     assert KEPT not in _build(tmp_path, "b.npz", logs[0])[2]
     assert KEPT in _build(tmp_path, "c.npz", logs[0])[2]
 
@@ -227,6 +227,12 @@ def test_the_code_fingerprint_follows_every_module(tmp_path):
     assert second != first
     (pkg / "c.py").write_text("")
     assert code_fingerprint(pkg) != second
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "m_pb2.py").write_text("z = 1\n")
+    both = code_fingerprint(pkg, other)
+    (other / "m_pb2.py").write_text("z = 22\n")  # a second folder counts too
+    assert code_fingerprint(pkg, other) != both
     assert code_fingerprint() == code_fingerprint() != first  # camplan's own
 
 

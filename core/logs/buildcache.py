@@ -67,23 +67,29 @@ def default_root():
     return cache_folder("builds")
 
 
-def code_fingerprint(root=None) -> str:
+def code_fingerprint(*roots) -> str:
     """The sha256 of what camplan's results depend on besides the inputs: the size and
-    modification time (ns) of every module under ``root`` (default: ``camplan.core``'s
-    folder), camplan's version, Python's, and the libraries' (:data:`LIBRARIES`, by the
-    file that starts each: an upgrade writes it again)."""
-    if root is None:
+    modification time (ns) of every module under ``roots`` (default: the folders of
+    ``camplan.core`` and of ``camplan.resources``, which holds the log messages' decoders),
+    camplan's version, Python's, and the libraries' (:data:`LIBRARIES`, by the file that
+    starts each: an upgrade writes it again)."""
+    if not roots:
         import camplan.core
+        import camplan.resources
 
-        root = os.path.dirname(os.path.abspath(camplan.core.__file__))
+        roots = tuple(os.path.dirname(os.path.abspath(m.__file__ or ""))
+                      for m in (camplan.core, camplan.resources))  # fmt: skip
     parts = [__version__, sys.version, *map(_library_stamp, LIBRARIES)]
-    for folder, dirs, files in os.walk(root):
-        dirs[:] = sorted(d for d in dirs if d != "__pycache__")
-        for name in sorted(files):
-            if name.endswith(".py"):
-                full = os.path.join(folder, name)
-                st = os.stat(full)
-                parts.append(f"{os.path.relpath(full, root)}:{st.st_size}:{st.st_mtime_ns}")
+    for root in roots:
+        parts.append(f"root {len(parts)}")
+        for folder, dirs, files in os.walk(root):
+            dirs[:] = sorted(d for d in dirs if d != "__pycache__")
+            for name in sorted(files):
+                if name.endswith(".py"):
+                    full = os.path.join(folder, name)
+                    st = os.stat(full)
+                    rel = os.path.relpath(full, root)
+                    parts.append(f"{rel}:{st.st_size}:{st.st_mtime_ns}")
     return hashlib.sha256("\n".join(parts).encode("utf-8", "surrogateescape")).hexdigest()
 
 
