@@ -28,7 +28,6 @@ from camplan.core.cli.args import (
 from camplan.core.cli.reports import (
     ProgressPrinter,
     cover_text,
-    distribution_text,
     failures_text,
     layout_text,
     logs_text,
@@ -581,12 +580,12 @@ def cmd_distribution(args, out, err) -> int:
     if args.csv:
         files.append((args.csv, grid_csv(dist).encode("utf-8")))
     atomic_write_files(files)
-    for w in result.warnings:
-        err.write(f"camplan: warning: {w}\n")
-    doc = {"out": args.out, **_distribution_doc(dist)}
-    out.write(strict_json(doc) + "\n" if args.json else distribution_text(doc, len(args.logs)))
+    from camplan.core.cli.kept import say
+
+    printed = _printed(dist, result.warnings, read)
+    say(args, out, err, printed["warnings"], printed["doc"])
     if not caught:  # (a Python warning is not in the record: such a build is not kept)
-        _keep_builds(args, opts, raster, fld, cache, result, payload, read, err)
+        _keep_builds(args, opts, raster, fld, cache, result, payload, printed, read, err)
     return 0
 
 
@@ -630,17 +629,20 @@ def _build_distribution(args, opts, raster, fld, err, quiet, read, jobs, cache):
     return dist, result
 
 
-def _distribution_doc(dist) -> dict:
-    """What ``camplan distribution`` prints of a distribution (besides where it went)."""
-    return {
+def _printed(dist, warnings: list, read: list) -> dict:
+    """What ``camplan distribution`` prints of a build, as its record keeps it: the
+    summary (``doc``, without where the output went), the warnings, and the files read
+    with their messages (``read``)."""
+    doc = {
         "shape": list(dist.p.shape),
         "sha256": dist.sha256,
         "samples": int(dist.counts.sum()),
         **{k: dist.meta[k] for k in ("sources", "team", "options", "warnings")},
     }
+    return {"doc": doc, "warnings": list(warnings), "read": [entry[:2] for entry in read]}
 
 
-def _keep_builds(args, opts, raster, fld, cache, result, payload, read, err) -> None:
+def _keep_builds(args, opts, raster, fld, cache, result, payload, printed, read, err) -> None:
     """Keep the build (:mod:`camplan.core.logs.buildcache`) when its inputs did not change
     while it was made, and, when it read a log (not its cached samples) and the sample
     cache now holds every log's samples, the same build for the other colour choices of
@@ -649,14 +651,14 @@ def _keep_builds(args, opts, raster, fld, cache, result, payload, read, err) -> 
     if key is None or cache is None:
         return
     try:
-        _keep(args, opts, raster, fld, cache, result, payload, read, err, key)
+        _keep(args, opts, raster, fld, cache, result, payload, printed, read, err, key)
     except KeyboardInterrupt:
         # Ctrl-C or SIGTERM once the build is written and said: what it asked for is
         # done, and the command ends as done (nothing half-kept: records are atomic)
         return
 
 
-def _keep(args, opts, raster, fld, cache, result, payload, read, err, key) -> None:
+def _keep(args, opts, raster, fld, cache, result, payload, printed, read, err, key) -> None:
     import copy
 
     from camplan.core._io import settled
@@ -672,9 +674,11 @@ def _keep(args, opts, raster, fld, cache, result, payload, read, err, key) -> No
         return  # what the sample cache said of itself this once is not the build's
     builds = BuildCache()
     out = os.path.realpath(args.out)
-    printed = {"doc": _distribution_doc(result.distribution), "warnings": list(result.warnings),
-               "read": [entry[:2] for entry in read]}  # fmt: skip
-    if os.path.realpath(builds.record_path(key)) == out or not builds.put(key, printed, payload):
+
+    def over_the_output(k) -> bool:  # (--out where a record would go: the output stays)
+        return os.path.realpath(builds.record_path(k)) == out
+
+    if over_the_output(key) or not builds.put(key, printed, payload):
         return
     if not any(messages and not cached for _, messages, cached in read):
         # every log's samples came from the sample cache: this build took a fraction of a
@@ -685,9 +689,7 @@ def _keep(args, opts, raster, fld, cache, result, payload, read, err, key) -> No
         return  # a log whose samples were not kept: another team would read it again
     for team in COLOURS:
         other = {**key, "options": {**key["options"], "team": team}}
-        if team == opts.team or builds.record_path(other).exists():
-            continue
-        if os.path.realpath(builds.record_path(other)) == out:
+        if team == opts.team or builds.record_path(other).exists() or over_the_output(other):
             continue
         read_other: list = []
         team_args = copy.copy(args)
@@ -706,9 +708,7 @@ def _keep(args, opts, raster, fld, cache, result, payload, read, err, key) -> No
             continue  # (not said: the build asked for did not raise it)
         if inputs_identity(args.logs) != key["inputs"]:
             return
-        printed = {"doc": _distribution_doc(dist), "warnings": list(res.warnings),
-                   "read": [entry[:2] for entry in read_other]}  # fmt: skip
-        if not builds.put(other, printed, other_payload):
+        if not builds.put(other, _printed(dist, res.warnings, read_other), other_payload):
             return
 
 

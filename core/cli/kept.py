@@ -24,7 +24,7 @@ def serve(args, out, err) -> bool:
     if found is None:
         return False
     head, payload = found
-    from camplan.core._io import atomic_write_files, strict_json
+    from camplan.core._io import atomic_write_files
 
     atomic_write_files([(args.out, payload)])
     tty = hasattr(err, "isatty") and err.isatty()
@@ -32,13 +32,17 @@ def serve(args, out, err) -> bool:
         for path, messages in head["read"]:
             err.write(f"read {path}: {messages} messages (the distribution kept from an "
                       "earlier build: its inputs have not changed)\n")  # fmt: skip
-    for w in head["warnings"]:
-        err.write(f"camplan: warning: {w}\n")
-    doc = {"out": args.out, **head["doc"]}
-    if args.json:
-        out.write(strict_json(doc) + "\n")
-    else:
-        from camplan.core.cli.reports import distribution_text
-
-        out.write(distribution_text(doc, len(args.logs)))
+    say(args, out, err, head["warnings"], head["doc"])
     return True
+
+
+def say(args, out, err, warnings: list, shown: dict) -> None:
+    """What ``camplan distribution`` says once its output is written: the warnings on
+    stderr, then the summary (``shown``, with where the output went) on stdout."""
+    from camplan.core._io import strict_json
+    from camplan.core.cli.reports import distribution_text
+
+    for w in warnings:
+        err.write(f"camplan: warning: {w}\n")
+    doc = {"out": args.out, **shown}
+    out.write(strict_json(doc) + "\n" if args.json else distribution_text(doc, len(args.logs)))
