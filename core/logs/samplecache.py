@@ -226,18 +226,15 @@ def default_root() -> Path:
     return cache_folder("samples")
 
 
-_max_bytes = sample_cache_max_bytes
-
-
 #: How the notes the sample cache makes of itself begin (an entry not used, a record of a
 #: file's sha256 that did not match): said once, by the build that found it.
 CACHE_NOTES = ("cached samples ", "the sample cache's record")
 
 
 def is_cache_note(warning: str) -> bool:
-    """Whether a build's warning is the sample cache's note of itself ("PATH: NOTE")."""
-    note = warning.split(": ", 1)[-1]
-    return note.startswith(CACHE_NOTES) or warning.startswith(CACHE_NOTES)
+    """Whether a build's warning is the sample cache's note of itself ("PATH: NOTE", the
+    path may hold ": " too)."""
+    return any(warning.startswith(c) or f": {c}" in warning for c in CACHE_NOTES)
 
 
 class SampleCache:
@@ -248,7 +245,7 @@ class SampleCache:
 
     def __init__(self, root=None, max_bytes: int | None = None):
         self.root = Path(root) if root is not None else default_root()
-        self.max_bytes = _max_bytes() if max_bytes is None else int(max_bytes)
+        self.max_bytes = sample_cache_max_bytes() if max_bytes is None else int(max_bytes)
         self.notes: list[str] = []
         self.hits = 0
         self.misses = 0
