@@ -215,8 +215,16 @@ def input_kind_problem(path) -> str | None:
 def read_limited(path, limit: int) -> bytes:
     """The file's bytes, refusing (ValueError) a file larger than ``limit`` bytes without
     reading more than limit + 1 of them."""
-    with open(path, "rb") as fh:
-        data = fh.read(limit + 1)
+    parts: list = []
+    got = 0
+    with open(path, "rb") as fh:  # by pieces: one read(limit + 1) would allocate all of it
+        while got <= limit:
+            piece = fh.read(min(1 << 20, limit + 1 - got))
+            if not piece:
+                break
+            parts.append(piece)
+            got += len(piece)
+    data = b"".join(parts)
     if len(data) > limit:
         raise ValueError(f"is larger than the limit of {limit} bytes for this kind of file")
     return data

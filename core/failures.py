@@ -79,8 +79,10 @@ MAX_POSITION_ERROR_MM = 2000.0
 def failures(plan: Plan, data=None) -> list[dict]:
     """One row per camera: the plan scored without it (see the module docstring).
 
-    Keys: ``camera`` (its id), ``value`` (E''' in mm), ``with_hole_penalty`` (holes
-    priced at :data:`~camplan.core.vision.views.FAILURE_WEIGHT`, as ``--robust`` prices them),
+    Keys: ``camera`` (its id), ``value`` (E''' in mm), ``with_hole_penalty`` (the
+    objective with the hole penalty at the requirement's own price: what ``evaluate`` of
+    the layout without that camera gives), ``robust_part`` (the same with its holes priced
+    at :data:`~camplan.core.vision.views.FAILURE_WEIGHT`, as ``--robust`` counts a failure),
     ``coverage_share``, ``hole_count``, ``hole_extent`` and, with replay ``data``,
     ``lost_share``.
     """
@@ -94,8 +96,10 @@ def failures(plan: Plan, data=None) -> list[dict]:
         row = {
             "camera": plan.ids[i],
             "value": lay.value,
-            # a failure is allowed holes: priced as --robust prices them
-            "with_hole_penalty": lay.report.objective_at(FAILURE_WEIGHT),
+            # one name, one price: the layout's own objective, as evaluate gives it
+            "with_hole_penalty": lay.report.objective,
+            # a failure is allowed holes: its part of a robust objective is lighter
+            "robust_part": lay.report.objective_at(FAILURE_WEIGHT),
             "coverage_share": lay.report.share,
             "hole_count": cov["hole_count"],
             "hole_extent": cov["hole_extent"],
@@ -375,19 +379,35 @@ def camera_limits(
     for i, o in enumerate(plan.optics):
         if cameras is not None and i not in cameras:
             continue
-        pos, pos_by = _bisect(lambda r, i=i: _position_broken(base, i, r), POSITION_LIMIT_MM,
-                              POSITION_STEP_MM)  # fmt: skip
+        mounting, moves = _moves(plan, i)
+        directions = []
+        for vec, name, room, room_words in moves:
+            top = min(POSITION_LIMIT_MM, room)
+            if top < POSITION_STEP_MM:  # the mounting allows no move this way
+                got, by = 0.0, {"by": "mounting", "words": room_words, "at": 0.0,
+                                "at_limit": True}  # fmt: skip
+            else:
+                got, by = _bisect(lambda r, v=vec, n=name, i=i: _move_broken(base, i, v, r, n),
+                                  top, POSITION_STEP_MM)  # fmt: skip
+                if got is None and room < POSITION_LIMIT_MM:  # the mounting stops it first
+                    got, by = room, {"by": "mounting", "words": room_words, "at": room,
+                                     "at_limit": False}  # fmt: skip
+            directions.append({"toward": name, "mm": got, "by": by})
+        limited = [d for d in directions if d["mm"] is not None]
+        worst = min(limited, key=lambda d: d["mm"]) if limited else None
         row = {
             "camera": plan.ids[i],
-            "position_mm": pos,
+            "position_mm": None if worst is None else worst["mm"],
             "angle_deg": None,
             "kept": base.keep_share if base.keep_share is not None else base.share,
             "coverage_met": base.met,
             "keep_share": base.keep_share,
             "lens": o.lens is not None,
             "loss": base.loss,
-            "position_by": pos_by,
+            "position_by": None if worst is None else worst["by"],
             "angle_by": None,
+            "mounting": mounting,
+            "directions": directions,
         }
         if o.lens is not None:
             row["angle_deg"], row["angle_by"] = _bisect(
@@ -395,6 +415,110 @@ def camera_limits(
             )
         out.append(row)
     return out
+
+
+def _moves(plan: Plan, i: int) -> tuple[str, list]:
+    """How camera ``i`` hangs ("fixed", "truss K" (1-based), "free") and the ways it can
+    be off as its mounting allows, each (unit vector (x, y, z), its name, how far the
+    mounting lets it go that way (mm; inf: no limit), why it stops there, in words): a
+    camera on a truss along the truss (its allowed piece) and up or down; any other in
+    the 8 horizontal directions (out of forbidden zones, within the allowed regions, at
+    the spacing from the others) and up or down (within the height range). Fixed cameras
+    hang where the venue has them: every direction, no mounting limit."""
+    cons = plan.constraints
+    c = plan.cameras[i]
+    p = c[:2]
+    moves: list = []
+    inf = math.inf
+    if plan.fixed[i]:
+        kind = "fixed"
+    else:
+        kind = "free"
+        on = None
+        for k, t in enumerate(cons.trusses):
+            d = float(np.hypot(*(t.at(t.param(p)) - p)))
+            if d <= 1.0 and (on is None or d < on[1]):
+                on = (k, d)
+        if on is not None:
+            k = on[0]
+            t = cons.trusses[k]
+            kind = f"truss {k + 1}"
+            u = t.vector / max(t.length, 1e-9)
+            tp = t.param(p)
+            piece = next(((a, b) for a, b in cons.truss_pieces(k) if a - 1e-9 <= tp <= b + 1e-9),
+                         (tp, tp))  # fmt: skip
+            for sign, end in ((1.0, piece[1]), (-1.0, piece[0])):
+                room = abs(end - tp) * t.length
+                stop = "its end" if end in (0.0, 1.0) else (
+                    "a forbidden zone or the edge of the allowed regions")  # fmt: skip
+                name = f"along truss {k + 1} toward {_axis_name(sign * u)}"
+                moves.append((np.array([*(sign * u), 0.0]), name, room,
+                              f"the truss's allowed piece ends {room:.0f} mm that way, at "
+                              f"{stop}"))  # fmt: skip
+    if not moves:
+        others = np.delete(plan.cameras[:, :2], i, 0)
+        for cx, cy, name in _DIRECTIONS:
+            d = np.array([cx, cy])
+            room, why = (inf, "") if kind == "fixed" else _ray_room(cons, p, d, others)
+            moves.append((np.array([cx, cy, 0.0]), f"toward {name}", room, why))
+    lo, hi = cons.height_range if cons.height_range and kind != "fixed" else (-inf, inf)
+    z = float(c[2])
+    moves.append((np.array([0.0, 0.0, 1.0]), "up", max(hi - z, 0.0),
+                  f"the height range ends at {hi:g} mm"))  # fmt: skip
+    moves.append((np.array([0.0, 0.0, -1.0]), "down", max(z - lo, 0.0),
+                  f"the height range ends at {lo:g} mm"))  # fmt: skip
+    return kind, moves
+
+
+def _axis_name(u) -> str:
+    """"+x", "-y", "+x +y": the field's directions nearest to a unit vector."""
+    parts = [f"{'+' if v > 0 else '-'}{a}" for a, v in zip("xy", u) if abs(v) > 0.38]
+    return " ".join(parts)
+
+
+def _ray_room(cons, p, d, others, limit: float = POSITION_LIMIT_MM) -> tuple[float, str]:
+    """How far (mm, to 1 mm; inf beyond ``limit``) a camera hanging at ``p`` may move along
+    unit ``d`` before it enters a forbidden zone, leaves the allowed regions or comes
+    closer to another camera (``others``, (M, 2)) than the minimum spacing; and why."""
+
+    def why_not(t: float) -> str:
+        q = p + t * d
+        for k, z in enumerate(cons.forbidden):
+            if z.contains(q, tol=-1e-6):
+                return f"forbidden zone {k + 1} begins"
+        if cons.regions and not any(r.contains(q, tol=1e-6) for r in cons.regions):
+            return "the allowed regions end"
+        if cons.min_spacing and len(others):
+            near = float(np.min(np.hypot(*(others - q).T)))
+            if near < cons.min_spacing - 1e-6 and near < float(np.min(np.hypot(*(others - p).T))):
+                return f"another camera comes within the {cons.min_spacing:g} mm spacing"
+        return ""
+
+    if not (cons.forbidden or cons.regions or cons.min_spacing):
+        return math.inf, ""
+    ok = 0.0
+    for t in np.arange(1.0, limit + 5.0, 5.0):  # the first place it breaks, to 5 mm
+        if why_not(float(t)):
+            lo, hi = ok, float(t)
+            while hi - lo > 1.0:  # then to 1 mm
+                mid = 0.5 * (lo + hi)
+                lo, hi = (lo, mid) if why_not(mid) else (mid, hi)
+            return lo, f"{why_not(hi)} {lo:.0f} mm that way"
+        ok = float(t)
+    return math.inf, ""
+
+
+def _move_broken(base: _Base, i: int, vec, r: float, name: str):
+    """None when camera ``i`` moved by r (mm) along ``vec`` keeps what ``base`` keeps,
+    else (what breaks, words)."""
+    cams = base.plan.cameras.copy()
+    cams[i] += r * np.asarray(vec)
+    if cams[i, 2] <= base.plan.scenario.model.z_R:  # lower than the robots: not a placement
+        return ("height", f"a {r:.0f} mm move down hangs it below the robots' tops")
+    got = base.broken(cams, list(base.plan.optics))
+    if got is not None:
+        return (got[0], f"a {math.ceil(r):.0f} mm move {name}: {got[1]}")
+    return None
 
 
 def _position_broken(base: _Base, i: int, r: float):

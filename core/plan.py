@@ -93,12 +93,16 @@ class DistributionMissing(FileFormatError):
 class SolverOptions:
     """How the plan is solved: the seed of the random starts and their number; whether
     the free cameras' orientations are optimised too (``pose``) and whether single
-    camera failures count (``robust``: "n-1" the mean, "worst" the largest)."""
+    camera failures count (``robust``: "n-1" the mean, "worst" the largest);
+    ``keep_orientation``: the free cameras keep the orientation they are given (without
+    it the solver also chooses which way each sensor lies, the image's long side as
+    given or a quarter turn on)."""
 
     seed: int = 0
     restarts: int = DEFAULT_RESTARTS
     pose: PoseOptions | None = None
     robust: str | None = None
+    keep_orientation: bool = False
 
     def __post_init__(self):
         for name, lo, hi in (("seed", 0, MAX_SEED), ("restarts", 1, MAX_RESTARTS)):
@@ -112,6 +116,8 @@ class SolverOptions:
             out["optimize_orientation"] = self.pose.to_dict()
         if self.robust is not None:
             out["robust"] = self.robust
+        if self.keep_orientation:
+            out["keep_orientation"] = True
         return out
 
     @classmethod
@@ -142,7 +148,10 @@ class SolverOptions:
         robust = d.get("robust")
         if robust is not None and not isinstance(robust, str):
             raise ParameterError(f"{where}.robust", "must be n-1, worst or null")
-        return cls(d.get("seed", 0), d.get("restarts", DEFAULT_RESTARTS), pose, robust)
+        keep = d.get("keep_orientation", False)
+        if not isinstance(keep, bool):
+            raise ParameterError(f"{where}.keep_orientation", "must be true or false")
+        return cls(d.get("seed", 0), d.get("restarts", DEFAULT_RESTARTS), pose, robust, keep)
 
 
 class PlanParts:
@@ -318,6 +327,15 @@ class Plan:
         if not free:
             return Optic()
         return Counter(free).most_common(1)[0][0]
+
+    @property
+    def distribution_note(self) -> str:
+        """ "" for a robot distribution of both teams' robots (or a uniform one); else what
+        it holds, in words (see :meth:`Distribution.fewer_robots_words`): said wherever
+        the plan is used on it, the command line's warnings, the window, the sheet."""
+        d = self.scenario.distribution
+        words = d.fewer_robots_words(self.scenario.field.robots_per_team)
+        return f"the robot distribution {d.source!r} {words}" if words else ""
 
     @property
     def n_cameras(self) -> int:

@@ -25,7 +25,7 @@ from camplan.core.logs import occupancy
 from camplan.core.logs.options import OccupancyOptions
 from camplan.core.logs.venue import scan_geometry
 from camplan.core.model.constraints import Constraints
-from camplan.core.model.field import Field
+from camplan.core.model.field import Field, venue
 from camplan.core.model.field import preset as field_preset
 from camplan.core.model.parameters import MAX_CAMERAS, Model, Raster
 from camplan.core.model.scenario import _FIELD_KEYS, _MODEL_KEYS, Scenario
@@ -80,15 +80,17 @@ def _problem(plan: Plan, n_cameras: int | None, new_optic: Optic | None):
     return n, fixed_cams, fixed_optics + free_optics, fixed_ids
 
 
-def _options(plan: Plan, seed, restarts, pose=None, robust=None) -> SolverOptions:
-    """The plan's solver options with the seed, restart count, pose and robust mode given
-    (None, or for pose and robust KEEP: keep the plan's; robust "" turns it off)."""
+def _options(plan: Plan, seed, restarts, pose=None, robust=None, keep=None) -> SolverOptions:
+    """The plan's solver options with the seed, restart count, pose, robust mode and
+    whether the orientations are kept given (None, or for pose and robust KEEP: keep the
+    plan's; robust "" turns it off)."""
     o = plan.options
     return SolverOptions(
         o.seed if seed is None else seed,
         o.restarts if restarts is None else restarts,
         o.pose if pose is None or pose is KEEP else (pose or None),
         o.robust if robust is None or robust is KEEP else (robust or None),
+        o.keep_orientation if keep is None else bool(keep),
     )
 
 
@@ -163,6 +165,7 @@ def solve_steps(
         constraints=plan.constraints,
         pose=options.pose,
         robust=options.robust,
+        turns=not options.keep_orientation,
     )
     result = yield from gen
     return Solved(
@@ -235,6 +238,7 @@ def sweep_steps(
         coverage_margin=plan.coverage_margin,
         constraints=plan.constraints,
         pose=options.pose,
+        turns=not options.keep_orientation,
     )
     return Swept(table, plan, options, new_optic)
 
@@ -289,6 +293,7 @@ def distribution_steps(
         cache=cache,
     )
     result.warnings.extend(occupancy.field_warnings(result.summaries, fld))
+    result.warnings.extend(occupancy.robots_warnings(result.distribution, fld))
     result.distribution.meta["warnings"] = result.warnings
     result.distribution.meta["field"] = fld.to_dict()
     return result
@@ -354,6 +359,7 @@ def revise(
     restarts: int | None = None,
     pose=KEEP,
     robust=KEEP,
+    keep_orientation: bool | None = None,
     resample: bool = False,
 ) -> Plan:
     """A plan with the given parts changed; every other part is ``plan``'s (default: the
@@ -455,7 +461,7 @@ def revise(
         snap=c.snap if snap is None else snap,
         height_range=c.height_range if height_range is KEEP else height_range,
     )
-    options = _options(base, seed, restarts, pose, robust)
+    options = _options(base, seed, restarts, pose, robust, keep_orientation)
     return dc.replace(
         base,
         scenario=new_sc,
@@ -499,6 +505,8 @@ class Replayed:
                 lay = self.scored[i]
                 d["objective"]["with_hole_penalty"] = lay.report.objective
                 d["objective"]["minimised"] = lay.headline.to_dict()
+                # E''' is of the layout's own plan's distribution: rows side by side say which
+                d["objective"]["distribution"] = lay.scenario.distribution.describe()
                 d["coverage"] = lay.report.coverage_dict(max_holes=0)
                 d["feasible"] = lay.feasible
                 d["violations"] = list(lay.violations)
@@ -535,7 +543,7 @@ def replay_steps(
     ssl-vision's default calibration left out unless ``venue_uncalibrated``); a generator
     of reading progress returning :class:`Replayed`."""
 
-    sc = plans[0][1].scenario if plans else venue_scenario or Scenario.from_preset("f180-2006")
+    sc = plans[0][1].scenario if plans else venue_scenario or Scenario.of_venue()
     fields: list = []  # every layout's field is compared with the logs', each once
     for _name, plan in plans:
         if plan.scenario.field not in fields:
@@ -789,3 +797,12 @@ def from_template(key: str) -> Layout:
         layout = Layout.load(path)
     layout.extra.pop("template", None)
     return layout
+
+
+def venue_plan(preset: str | None = None) -> Plan:
+    """The plan a venue's preset starts on (None: the default preset,
+    :data:`~camplan.core.model.field.DEFAULT_PRESET`): its template's, the one the window's
+    File > New from template opens, so that the command line's ``--preset`` and the window
+    solve the same problem (field, camera height, raster, lenses and orientations,
+    coverage, solver options)."""
+    return from_template(venue(preset).template).plan

@@ -9,6 +9,7 @@ shown first everywhere and coverage that is not met is said in the same words.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -62,6 +63,17 @@ class Headline:
     #: cameras (moved since): the objective shown is then the one without failures
     robust_stale: str | None = None
     step: float = 0.0  # the raster's step (mm): coverage is checked at its points
+    cameras: int = 0  # how many cameras the layout has
+
+    @property
+    def too_few(self) -> str:
+        """Without lenses every camera sees everything: coverage k is then missed only
+        by a layout of fewer than k cameras; what to say of it ("" when it is not)."""
+        if self.lensed or self.met:
+            return ""
+        return (f"COVERAGE NOT MET: every point of {self.area} must be seen by "
+                f"{plural(self.k, 'camera')}, and the layout has "
+                f"{plural(self.cameras, 'camera')}")  # fmt: skip
 
     def to_dict(self) -> dict:
         return {"name": self.objective_name, "value": self.objective, "unit": "mm"}
@@ -70,7 +82,7 @@ class Headline:
     def coverage_words(self) -> str:
         """ "coverage 100.0 % (k = 1, met)" or "coverage 92.3 % (k = 1) NOT MET"."""
         if not self.lensed:
-            return "every camera sees the whole field (no lens given)"
+            return self.too_few or "every camera sees the whole field (no lens given)"
         state = "met" if self.met else "NOT MET"
         return f"coverage {100 * self.share:.1f} % of {self.area} (k = {self.k}, {state})"
 
@@ -78,7 +90,7 @@ class Headline:
     def coverage_brief(self) -> str:
         """'100.0 % met (k = 1)', '92.3 % NOT MET (k = 2)', or 'no lens' (a table's cell)."""
         if not self.lensed:
-            return "no lens"
+            return "no lens" if self.met else f"NOT MET (k = {self.k}, {self.cameras} cameras)"
         return f"{100 * self.share:.1f} % {'met' if self.met else 'NOT MET'} (k = {self.k})"
 
     @property
@@ -115,9 +127,13 @@ class Headline:
         stale = (f" (without failures: the robust {self.robust_stale} figure is not "
                  "recomputed after an edit)" if self.robust_stale else "")  # fmt: skip
         line = f"Objective {mm(self.objective)}{stale}   E''' {mm(self.value)}   "
+        raster = f"   Raster {self.step:g} mm" if self.step > 0 else ""
         if not self.lensed:
-            return line + "every camera sees the whole field (no lens)"
-        return line + f"Coverage {self.coverage_brief}"
+            seen = "every camera sees the whole field (no lens)"
+            if not self.met:
+                seen = f"Coverage {self.coverage_brief}"
+            return line + seen + raster
+        return line + f"Coverage {self.coverage_brief}" + raster
 
     def lines(self) -> list[str]:
         """The command line's and the sheet's lines."""
@@ -138,7 +154,7 @@ class Headline:
 def not_met_lines(head: Headline, violations) -> list[str]:
     """What a scored layout does not meet, in the reports' words: the coverage line when
     its coverage is not met, then a ``NOT MET:`` line per broken mounting constraint."""
-    said = [head.lines()[1]] if head.lensed and not head.met else []
+    said = [head.lines()[1]] if not head.met else []
     return said + [f"NOT MET: {v}" for v in violations]
 
 
@@ -210,6 +226,7 @@ def headline(
         unchecked=float(getattr(report, "unchecked", 0.0)),
         robust_stale=stale,
         step=float(report.scenario.raster.step) if report.scenario is not None else 0.0,
+        cameras=int(report.counts.max()) if not lensed and report.counts.size else 0,
     )
 
 
@@ -324,3 +341,39 @@ def restarts_done(p: Progress) -> str:
 def solve_progress(p: Progress) -> str:
     """A solve's progress in one line, as both front ends say it."""
     return f"{restarts_done(p)}, best so far {mm(p.best_value)}"
+
+
+#: The exit status of a command that wrote its outputs but whose result misses a
+#: requirement: coverage, a mounting constraint (documented in the README).
+EXIT_UNMET = 3
+
+_RED = "\033[1;31m"
+_GREEN = "\033[32m"
+_RESET = "\033[0m"
+
+
+def coloured(stream) -> bool:
+    """Whether verdicts on ``stream`` are in colour: a terminal, and NO_COLOR unset or
+    empty (https://no-color.org)."""
+    if os.environ.get("NO_COLOR", ""):
+        return False
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError, OSError):  # no stream, or a closed one
+        return False
+
+
+def paint(stream, text: str, ok: bool = False) -> str:
+    """``text`` in red (green when ``ok``) on a terminal; as it is elsewhere."""
+    if not coloured(stream):
+        return text
+    return f"{_GREEN if ok else _RED}{text}{_RESET}"
+
+
+def say_unmet(err, lines: list, what: str = "") -> int:
+    """Say on ``err`` (even with --quiet: never shown as if fine) each requirement the
+    result misses, one line each, in red on a terminal; returns :data:`EXIT_UNMET`
+    when there is one, else 0. ``what``: whose result it is ("N = 4: ")."""
+    for line in lines:
+        err.write(f"camplan: {paint(err, what + line)}\n")
+    return EXIT_UNMET if lines else 0

@@ -10,19 +10,6 @@ from pathlib import Path
 from camplan.core.errors import CamplanError
 
 
-def default_layout():
-    """The plan a newcomer sees first: nine cameras optimised over the paper's field.
-
-    Read from ``resources/default_layout.json``, written by
-    ``camplan optimize --preset f180-2006 --cameras 9 --seed 0 --out ...``.
-    """
-    from camplan.core.io.layout import Layout
-
-    ref = resources.files("camplan.resources") / "default_layout.json"
-    with resources.as_file(ref) as path:
-        return Layout.load(path)
-
-
 def _parse_size(text: str) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in text.lower().split("x"))
@@ -41,9 +28,8 @@ def make_window(args=None, settings=None):
     Without a layout it opens the plan last saved or opened (when it can still be read),
     else the Division A template (a fresh machine).
     """
-    from camplan.core import Distribution, Scenario, usecases
+    from camplan.core import Distribution, usecases
     from camplan.core.io.layout import Layout
-    from camplan.core.plan import Plan
     from camplan.gui.files import DEFAULT_TEMPLATE
     from camplan.gui.layers import LAYER_KEYS
     from camplan.gui.window import MainWindow
@@ -65,14 +51,13 @@ def make_window(args=None, settings=None):
         win.files.show_plan_options()
         win.files._add_recent(layout_path)
     elif preset or dist is not None:
-        layout = default_layout()
-        sc = Scenario.from_preset(preset or "f180-2006")
+        # the venue's template, as File > New from template opens it (and as the command
+        # line's --preset starts), on the distribution given
+        plan = usecases.venue_plan(preset)
         if dist is not None:  # refused when it does not lie on the field's raster area
-            sc = usecases.with_distribution(Plan(sc), dist).scenario
-        if preset in (None, "f180-2006"):
-            win.doc.open_layout(layout.rescored(sc))
-        else:
-            win.doc.reset(Plan(sc))
+            plan = usecases.with_distribution(plan, dist)
+        win.doc.open_layout(Layout.of(plan))
+        win.files.show_plan_options(count_only=True)
         if dist_path:
             win.doc.mark_distribution_saved(dist_path)
         win.doc.path = None

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -699,6 +700,7 @@ def run_sheet(args) -> int:
 
     from camplan.core import Distribution
     from camplan.core.io.layout import Layout
+    from camplan.core.words import not_met_lines, say_unmet
 
     if args.uniform and args.distribution:
         raise CamplanError("give either --distribution FILE or --uniform, not both")
@@ -714,6 +716,11 @@ def run_sheet(args) -> int:
     limits = sheet_limits(layout, getattr(args, "tolerance_loss", None))
     files = export_crew_sheet(layout, out, title, limits=limits,
                               avoid=[args.plan, args.distribution])  # fmt: skip
+    for w in layout.extra.get("warnings", []):
+        sys.stderr.write(f"camplan: warning: {w}\n")
+    if layout.plan.distribution_note:
+        sys.stderr.write(f"camplan: warning: {layout.plan.distribution_note}\n")
     for f in files:
         print(f"wrote {f}")
-    return 0
+    # what the plan misses is on the sheet, and said here too (exit status 3, as evaluate)
+    return say_unmet(sys.stderr, not_met_lines(layout.headline, layout.violations))

@@ -15,6 +15,7 @@ from PySide6.QtWidgets import (
 from camplan.core import Distribution, usecases
 from camplan.core.errors import CamplanError
 from camplan.core.io.layout import Layout
+from camplan.core.model.field import DEFAULT_PRESET, venue
 from camplan.core.plan import DistributionMissing
 from camplan.gui.crew_sheet import export_crew_sheet
 
@@ -22,8 +23,9 @@ if TYPE_CHECKING:
     from camplan.gui.window import MainWindow
 
 MAX_RECENT = 8
-#: The plan a first start opens, and File > New.
-DEFAULT_TEMPLATE = "ssl-div-a"
+#: The plan a first start opens, and File > New: the default venue's template, the plan
+#: the command line starts on without --preset or --plan.
+DEFAULT_TEMPLATE = venue(DEFAULT_PRESET).template
 
 
 class PlanFiles:

@@ -420,6 +420,10 @@ class MainWindow(QMainWindow):
             text += f"   note: fixed camera(s) outside the constraints ({len(notes)})"
             tip.append("Fixed cameras, not judged (where the venue has them):\n"
                        + "\n".join(notes))  # fmt: skip
+        held = self.doc.plan.distribution_note
+        if held:  # a plan on one team's robots guards the ball against half of them
+            text += "   note: the distribution holds one team's robots"
+            tip.append("Robot distribution: " + held)
         count = f"{n} cameras" if shown is None else f"{shown} of {n} cameras"
         self._set_header(f"{text}   ({count}{note})", warn or bool(bad), "\n".join(tip))
 

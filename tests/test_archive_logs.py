@@ -149,7 +149,7 @@ def test_a_replay_that_counts_nothing_has_no_share(corpus, tmp_path):
     """Before: "ball lost 0.00 % of the time" of 0 samples; --all-time ignored."""
     path, log = corpus["larc"]
     code, out, err = run("replay", "--venue", "--log", path, "--json", "--quiet")
-    assert code == 0, err
+    assert code == 3 and ": COVERAGE NOT MET: 59.9 %" in err, err  # two of four cameras
     row = json.loads(out)["layouts"][0]
     assert row["lost_share"] is None and row["counted_samples"] == 0
     assert "TIMEOUT_YELLOW" in row["not_counted_because"]
@@ -284,7 +284,7 @@ def test_evaluate_scores_the_venue_cameras_as_calibrated(corpus):
     default-calibrated cameras scored as if they hung at 3.5 m."""
     path, _ = corpus["larc"]
     code, out, err = run("evaluate", "--cameras-from-log", path, "--json")
-    assert code == 0, err
+    assert code == 3 and "camplan: COVERAGE NOT MET: 59.9 %" in err, err  # two of four
     doc = json.loads(out)
     cams = doc["cameras"]
     assert [c["id"] for c in cams] == [0, 1]

@@ -340,7 +340,7 @@ def test_division_fields_report(tmp_path):
         "2",
         "--quiet",
     )
-    assert code == 0 and "COVERAGE NOT MET: " in out
+    assert code == 3 and "COVERAGE NOT MET: " in out
     share = float(out.split("COVERAGE NOT MET: ")[1].split(" %")[0])
     assert share < 100 and "raster points unseen: " in out
     # said on stderr too (even with --quiet), with where the holes are
@@ -373,6 +373,8 @@ def test_layout_file_keeps_lenses_and_constraints(tmp_path):
 def test_cli_constraints_and_bad_input():
     code, out, err = run(
         "optimize",
+        "--preset",
+        "f180-2006",
         "--cameras",
         "2",
         "--grid-step",

@@ -50,6 +50,8 @@ def test_optimize_json_and_files(tmp_path):
 def test_fix_counts_towards_cameras_and_all_fixed_just_scores():
     code, out, err = run(
         "optimize",
+        "--preset",
+        "f180-2006",
         "--cameras",
         "2",
         "--grid-step",
@@ -71,7 +73,16 @@ def test_fix_counts_towards_cameras_and_all_fixed_just_scores():
 
 def test_sweep_json():
     code, out, err = run(
-        "sweep", "--cameras", "2-4", "--grid-step", "100", "--restarts", "2", "--json"
+        "sweep",
+        "--preset",
+        "f180-2006",
+        "--cameras",
+        "2-4",
+        "--grid-step",
+        "100",
+        "--restarts",
+        "2",
+        "--json",
     )
     assert code == 0, err
     doc = json.loads(out)
@@ -86,7 +97,8 @@ def test_a_sweep_whose_layouts_break_the_mounting_constraints_says_so(tmp_path):
     from camplan.core import usecases
     from camplan.core.solver import run as drain
 
-    argv = ["sweep", "--cameras", "3-4", "--grid-step", "100", "--restarts", "2",
+    argv = ["sweep", "--preset", "f180-2006", "--cameras", "3-4", "--grid-step", "100",
+            "--restarts", "2",
             "--region", "-500,-500,500,500", "--min-spacing", "3000"]  # fmt: skip
     out = tmp_path / "sweep.json"
     code, text, err = run(*argv, "--out", str(out))
@@ -96,7 +108,8 @@ def test_a_sweep_whose_layouts_break_the_mounting_constraints_says_so(tmp_path):
     assert "    NOT MET: camera 1 lies outside every allowed region" in text
     assert "(through N = 3, 4 too, whose layouts are NOT MET above)" in text
     code, text, err = run(*argv, "--allow-violations", "--out", str(out), "--json")
-    assert code == 0, err
+    assert code == 3, err  # written, and what they miss is said
+    assert "camplan: N = 3: NOT MET: camera 1 lies outside every allowed region" in err
     rows = json.loads(out.read_text())["rows"]
     assert [r["feasible"] for r in rows] == [False, False]
     # the rows' findings are those of the layouts the core's sweep makes for the same plan
@@ -267,7 +280,8 @@ def test_ctrl_c_during_optimize_keeps_the_best_layout(tmp_path):
     """Issue 16: the interrupt surfaced inside a numba kernel as a SystemError (exit 1,
     nothing written)."""
     out = tmp_path / "x.json"
-    argv = ["optimize", "--cameras", "9", "--grid-step", "20", "--restarts", "500",
+    argv = ["optimize", "--preset", "f180-2006", "--cameras", "9", "--grid-step", "20",
+            "--restarts", "500",
             "--out", str(out)]  # fmt: skip
     code, err = _interrupt_after_progress(argv, tmp_path, "2 of 500 restarts done")
     assert code == 130, err
@@ -280,7 +294,8 @@ def test_ctrl_c_during_optimize_keeps_the_best_layout(tmp_path):
 @pytest.mark.slow
 def test_ctrl_c_during_sweep_keeps_the_counts_solved(tmp_path):
     out = tmp_path / "s.json"
-    argv = ["sweep", "--cameras", "2-9", "--grid-step", "20", "--restarts", "100",
+    argv = ["sweep", "--preset", "f180-2006", "--cameras", "2-9", "--grid-step", "20",
+            "--restarts", "100",
             "--out", str(out)]  # fmt: skip
     code, err = _interrupt_after_progress(argv, tmp_path, "N=4: ")
     assert code == 130, err
@@ -290,8 +305,8 @@ def test_ctrl_c_during_sweep_keeps_the_counts_solved(tmp_path):
 
 
 def test_sweep_of_one_count_prints_strict_json():
-    code, out, err = run("sweep", "--cameras", "2", "--grid-step", "200", "--restarts", "1",
-                         "--json", "--quiet")  # fmt: skip
+    code, out, err = run("sweep", "--preset", "f180-2006", "--cameras", "2", "--grid-step",
+                         "200", "--restarts", "1", "--json", "--quiet")  # fmt: skip
     assert code == 0, err
     assert json.loads(out)["fit"] == {"a": None, "b": None, "model": "E''' = a exp(-b N)"}
 
@@ -320,7 +335,8 @@ def test_a_closed_pipe_ends_the_command_quietly_with_its_files_written(tmp_path)
     (128 + SIGPIPE) and no traceback; before, the closed pipe left the restarts' threads
     waiting on a full queue and the process never ended."""
     out = tmp_path / "x.json"
-    argv = ["optimize", "--cameras", "4", "--restarts", "12", "--out", str(out)]
+    argv = ["optimize", "--preset", "f180-2006", "--cameras", "4", "--restarts", "12", "--out",
+            str(out)]  # fmt: skip
     env = {**os.environ, "CAMPLAN_THREADS": "2"}
     p = subprocess.Popen(
         [sys.executable, "-m", "camplan.core.cli", *argv],
@@ -346,7 +362,8 @@ class _Closed(io.StringIO):
 def test_progress_to_a_closed_stderr_does_not_stop_the_solve(tmp_path):
     out = tmp_path / "x.json"
     stdout = io.StringIO()
-    code = main(["optimize", "--cameras", "3", "--restarts", "4", "--out", str(out)],
+    code = main(["optimize", "--preset", "f180-2006", "--cameras", "3", "--restarts", "4",
+                 "--out", str(out)],
                 stdout=stdout, stderr=_Closed())  # fmt: skip
     assert code == 0
     assert json.loads(out.read_text())["solver"]["restarts"] == 4
@@ -355,7 +372,8 @@ def test_progress_to_a_closed_stderr_does_not_stop_the_solve(tmp_path):
 
 def test_a_closed_stdout_ends_with_141_and_nothing_written_to_it(tmp_path):
     err = io.StringIO()
-    code = main(["optimize", "--cameras", "3", "--restarts", "2", "--json"],
+    code = main(["optimize", "--preset", "f180-2006", "--cameras", "3", "--restarts", "2",
+                 "--json"],
                 stdout=_Closed(), stderr=err)  # fmt: skip
     assert code == 141
     assert "Traceback" not in err.getvalue() and "error" not in err.getvalue()
@@ -369,8 +387,8 @@ def test_fixed_cameras_outside_the_constraints_are_said_not_judged(tmp_path):
     from camplan.core.io.layout import Layout
 
     lay = tmp_path / "fixed.json"
-    code, text, err = run("optimize", "--preset", "ssl-div-a", "--cameras", "3", "--restarts",
-                          "2", "--grid-step", "100", "--fix", "0,0", "--fix", "100,0",
+    code, text, err = run("optimize", "--preset", "ssl-div-a", "--camera", "none", "--cameras",
+                          "3", "--restarts", "2", "--fix", "0,0", "--fix", "100,0",
                           "--min-spacing", "1000", "--region", "-6600,-4800,-1000,4800",
                           "--out", str(lay))  # fmt: skip
     assert code == 0, err
@@ -421,8 +439,8 @@ def test_no_output_writes_over_the_distribution_a_plan_names(tmp_path):
     dist = tmp_path / "D.npz"
     Distribution(sc.raster.x, sc.raster.y, np.ones(sc.raster.shape), source="made").save(dist)
     plan = tmp_path / "p.json"
-    code, _, err = run("optimize", "--cameras", "2", "--restarts", "1", "--quiet",
-                       "--distribution", str(dist), "--out", str(plan))  # fmt: skip
+    code, _, err = run("optimize", "--preset", "f180-2006", "--cameras", "2", "--restarts", "1",
+                       "--quiet", "--distribution", str(dist), "--out", str(plan))  # fmt: skip
     assert code == 0, err
     kept = dist.read_bytes()
     for argv in (

@@ -51,6 +51,8 @@ def test_distribution_command(sim):
     code, out, err = run(
         "distribution",
         str(log),
+        "--preset",
+        "f180-2006",
         "--team",
         "Beta",
         "--mirror",
@@ -77,6 +79,8 @@ def test_distribution_command(sim):
     assert csv.read_text().splitlines()[0] == "x_mm,y_mm,p,count"
     code, out, err = run(
         "optimize",
+        "--preset",
+        "f180-2006",
         "--cameras",
         "2",
         "--restarts",
@@ -95,6 +99,8 @@ def test_distribution_options(sim):
     code, out, err = run(
         "distribution",
         str(log),
+        "--preset",
+        "f180-2006",
         "--all-time",
         "--rate",
         "20",
@@ -386,7 +392,8 @@ def test_a_saved_grid_or_positions_file_given_twice_counts_once(sim, tmp_path):
     weight without a word (a log twice was already counted once)."""
     log, _ = sim
     grid = tmp_path / "g.npz"
-    code, out, err = run("distribution", str(log), "--out", str(grid), "--json", "--quiet")
+    code, out, err = run("distribution", str(log), "--preset", "f180-2006", "--out", str(grid),
+                         "--json", "--quiet")  # fmt: skip
     assert code == 0, err
     once = json.loads(out)
     n = once["samples"]
@@ -395,8 +402,9 @@ def test_a_saved_grid_or_positions_file_given_twice_counts_once(sim, tmp_path):
     copy.write_bytes(grid.read_bytes())
 
     def build(*inputs, team="all"):
-        code, out, err = run("distribution", *map(str, inputs), "--team", team,
-                             "--out", str(tmp_path / "y.npz"), "--json", "--quiet")  # fmt: skip
+        code, out, err = run("distribution", *map(str, inputs), "--team", team, "--preset",
+                             "f180-2006", "--out", str(tmp_path / "y.npz"), "--json",
+                             "--quiet")  # fmt: skip
         assert code == 0, err
         return json.loads(out), Distribution.load(tmp_path / "y.npz")
 

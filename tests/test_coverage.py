@@ -144,6 +144,22 @@ def test_hole_regions_say_where_the_holes_are():
     line = inside & (X >= hl - 200)
     (r,) = hole_regions(sc, line, int(inside.sum()))
     assert r.place == "the +x goal mouth, the whole +x goal line" and r.goal_mouth
+    # a strip over the halfway line, touch line to touch line (before: "at the +y touch
+    # line"), and one across the field elsewhere
+    halfway = inside & (X >= -250) & (X <= 300)
+    (r,) = hole_regions(sc, halfway, int(inside.sum()))
+    assert r.place == "along the halfway line, from touch line to touch line"
+    assert r.words().endswith("(546 points, x -200..300, y -4500..4500 mm)")
+    across = inside & (np.abs(X - 3000) <= 200)
+    (r,) = hole_regions(sc, across, int(inside.sum()))
+    assert r.place == "across the field, from touch line to touch line"
+    # the outline of the field (before: "all round the field"), and most of it
+    ring = inside & ((np.abs(X) >= hl - 200) | (np.abs(Y) >= hw - 200))
+    (r,) = hole_regions(sc, ring, int(inside.sum()))
+    assert r.place == "round the edge of the field, along all four of its lines, both goal mouths"
+    most = inside & ~((np.abs(X) <= 2000) & (np.abs(Y) <= 1500))
+    (r,) = hole_regions(sc, most, int(inside.sum()))
+    assert r.place == "most of the field, both goal mouths"
 
 
 def test_the_required_area_is_a_plan_setting(tmp_path):
@@ -193,7 +209,7 @@ def test_the_required_area_is_a_plan_setting(tmp_path):
                          "--cameras", "2", "--height", "6000", "--camera", F6,
                          "--coverage-area", "raster", "--restarts", "2", "--quiet",
                          "--out", str(tmp_path / "r.json"))  # fmt: skip
-    assert code == 0
+    assert code == 3  # written, and not met
     doc = json.loads((tmp_path / "r.json").read_text())
     assert doc["coverage"]["area"] == "raster" and doc["coverage"]["met"] is False
     assert "of the whole raster area (the playing area and its margins)" in out
@@ -226,7 +242,7 @@ def test_the_json_and_the_summary_say_what_was_minimised_and_whether_coverage_is
     code, out, err = run("optimize", "--preset", "ssl-div-b", "--cameras", "1", "--height",
                          "6000", "--grid-step", "200", "--camera", F6, "--restarts", "2",
                          "--json")  # fmt: skip
-    assert code == 0
+    assert code == 3  # written, and not met
     doc = json.loads(out)
     cov, obj = doc["coverage"], doc["objective"]
     assert cov["met"] is False and cov["hole_count"] > 0
@@ -351,7 +367,7 @@ def test_a_distribution_of_another_field_is_refused_where_a_plan_is_made(tmp_pat
     assert "field 'ssl-div-a' needs x -6600..6600, y -4800..4800 mm" in err
     # no --preset: the default field, which it does not fit either (said, not solved)
     code, _, err = run("optimize", "--cameras", "2", "--distribution", str(div_b), "--quiet")
-    assert code == 2 and "field 'f180-2006' needs" in err
+    assert code == 2 and "field 'ssl-div-a' needs" in err
     # the same field at another step is the distribution's to give
     code, out, err = run("optimize", "--preset", "ssl-div-a", "--cameras", "2", "--restarts",
                          "1", "--distribution", str(div_a_200), "--json", "--quiet")  # fmt: skip
@@ -383,8 +399,9 @@ def test_coverage_outside_the_raster_is_not_met(tmp_path):
     from tests.test_cli import run
 
     plan = tmp_path / "p.json"
-    code, _, err = run("optimize", "--cameras", "4", "--height", "6000", "--camera", F6,
-                       "--uniform", "--restarts", "2", "--out", str(plan), "--quiet")  # fmt: skip
+    code, _, err = run("optimize", "--preset", "f180-2006", "--cameras", "4", "--height", "6000",
+                       "--camera", F6, "--uniform", "--restarts", "2", "--out", str(plan),
+                       "--quiet")  # fmt: skip
     assert code == 0, err
     doc = json.loads(plan.read_text())
     assert doc["coverage"]["met"] is True  # f180-2006 from 6 m: four f6 cameras cover it
@@ -394,7 +411,7 @@ def test_coverage_outside_the_raster_is_not_met(tmp_path):
     small = tmp_path / "small.json"
     small.write_text(json.dumps(doc))
     code, out, err = run("evaluate", str(small), "--json")
-    assert code == 0, err
+    assert code == 3, err  # not met: the raster leaves part of the field out
     cov = json.loads(out)["coverage"]
     # the playing area is 4900 x 3400 mm; the raster's cells reach x -1025..1025
     assert cov["unchecked_share"] == pytest.approx(1 - 2050 / 4900, abs=1e-6)

@@ -58,7 +58,8 @@ def test_optimize_orientation_reaches_the_aimed_basin(aimed):
 
 
 def test_pose_options_are_checked_and_kept(tmp_path):
-    code, _, err = run("optimize", "--cameras", "2", "--optimize-orientation", "--grid-step", "200")
+    code, _, err = run("optimize", "--preset", "f180-2006", "--cameras", "2",
+                       "--optimize-orientation", "--grid-step", "200")  # fmt: skip
     assert code == 2 and "lens" in err
     code, _, err = run("optimize", *AIM, "--pitch-range", "-5,5", "--grid-step", "200")
     assert code == 2 and "--optimize-orientation" in err
@@ -70,7 +71,7 @@ def test_pose_options_are_checked_and_kept(tmp_path):
         "--yaw-range", "80,100", "--grid-step", "200", "--restarts", "3", "--quiet",
         "--out", str(out), "--allow-violations",
     )  # fmt: skip
-    assert code == 0, err
+    assert code == 3 and "COVERAGE NOT MET" in err, err  # written; two cameras miss a strip
     lay = Layout.load(out)
     for o in lay.optics:
         r = o.orientation
@@ -100,7 +101,9 @@ def test_every_failure_row_equals_scoring_without_that_camera(tmp_path):
         rest = without(plan, i)
         want = Layout.of(rest)
         assert row["value"] == pytest.approx(want.value, rel=1e-12)
-        assert row["with_hole_penalty"] == pytest.approx(
+        # one name, one price: the objective evaluate gives the layout without the camera
+        assert row["with_hole_penalty"] == pytest.approx(want.report.objective, rel=1e-12)
+        assert row["robust_part"] == pytest.approx(
             want.report.objective_at(FAILURE_WEIGHT), rel=1e-12
         )
         assert row["coverage_share"] == want.report.share
@@ -116,10 +119,20 @@ def test_every_failure_row_equals_scoring_without_that_camera(tmp_path):
     assert all(r["coverage_share"] < 0.7 for r in rows)
     code, out, _ = run("evaluate", str(path), "--failures", "1", "--quiet")
     assert "single camera failures" in out and "worst single failure" in out
-    # every row on one price for holes (the window's table's), the intact one included
+    # every row on one price for holes, the intact one included: the required price, and
+    # the robust part's beside it
     none = next(ln for ln in out.splitlines() if ln.split()[:1] == ["none"])
-    want = usecases.score(plan).report.objective_at(FAILURE_WEIGHT)
-    assert float(none.split()[2]) == pytest.approx(want, abs=1e-3)
+    rep = usecases.score(plan).report
+    assert float(none.split()[2]) == pytest.approx(rep.objective, abs=1e-3)
+    assert float(none.split()[3]) == pytest.approx(rep.objective_at(FAILURE_WEIGHT), abs=1e-3)
+    # and a row's figure is what evaluate gives that layout, under the same name
+    rest = tmp_path / "rest.json"
+    usecases.score(without(plan, 0)).save(rest)
+    code, got, _ = run("evaluate", str(rest), "--json", "--quiet")
+    row = rows[0]
+    assert row["with_hole_penalty"] == pytest.approx(
+        json.loads(got)["objective"]["with_hole_penalty"], rel=1e-9
+    )
     code, _, err = run("evaluate", str(path), "--failures", "2")
     assert code == 2 and "only 1" in err
     code, _, err = run("evaluate", str(path), "--log", str(log))
@@ -139,7 +152,8 @@ def test_a_failures_lost_share_is_what_replay_gives_that_layout(tmp_path, monkey
         rest = tmp_path / f"rest{i}.json"
         usecases.score(without(plan, i)).save(rest)
         code, got, err = run("replay", str(rest), "--log", str(log), "--json", "--quiet")
-        assert code == 0, err
+        # one camera of two left: half the field unseen, said, and the status says it
+        assert code == 3 and "COVERAGE NOT MET" in err, err
         assert row["lost_share"] == json.loads(got)["layouts"][0]["lost_share"]
     code, got, err = run("replay", str(path), "--log", str(log), "--json", "--quiet")
     assert doc["failures_replay"]["lost_share"] == json.loads(got)["layouts"][0]["lost_share"]
@@ -179,7 +193,7 @@ def test_robust_optimisation_minimises_the_mean_or_the_worst():
         solved = usecases.solve(plan, 3, new_optic=new_optic)
         lay = solved.layout
         rows = failures(lay.plan)
-        objs = [lay.report.objective] + [r["with_hole_penalty"] for r in rows]
+        objs = [lay.report.objective] + [r["robust_part"] for r in rows]
         got[mode] = objs
         if mode is not None:
             rb = lay.solver["robust"]
@@ -393,14 +407,14 @@ def test_a_hole_across_the_field_is_not_named_after_one_goal_mouth():
     band = np.zeros(sc.raster.shape, bool)
     band[:, np.abs(y) <= 300] = True  # a strip along the x axis, from goal line to goal line
     (r,) = hole_regions(sc, band, band.size)
-    assert r.place == "across the field, both goal mouths" and r.goal_mouth
-    assert r.at == "across the field, both goal mouths"
+    assert r.place == "along the field, from goal to goal, both goal mouths" and r.goal_mouth
+    assert r.at == "along the field, from goal to goal, both goal mouths"
     half = band & (x[:, None] > 2000)
     (r,) = hole_regions(sc, half, band.size)
     assert r.place.startswith("the +x goal mouth") and r.at.startswith("at the +x goal mouth")
     every = np.ones(sc.raster.shape, bool)
     (r,) = hole_regions(sc, every, every.size)
-    assert r.place == "all round the field, both goal mouths"
+    assert r.place == "the whole field, both goal mouths"
     # a patch much wider than the mouth along the goal line is where it lies, reaching
     # into the mouth (before: a quarter of the field, x -6000..-2350, y 550..4500, was
     # "the -x goal mouth")
@@ -419,10 +433,12 @@ def test_a_robust_plan_moved_by_hand_says_its_objective_is_not_the_robust_one(tm
 
     path = tmp_path / "r.json"
     argv = ["optimize", "--preset", "ssl-div-a", "--cameras", "3", "--camera",
-            "BFS-U3-51S5C-C-f6", "--height", "6000", "--robust", "n-1", "--restarts", "1",
+            "BFS-U3-51S5C-C-f6", "--height", "6000", "--orientation", "0,0,0", "--robust", "n-1",
+            "--restarts", "1",
             "--grid-step", "200", "--quiet", "--out", str(path)]  # fmt: skip
-    assert main(argv) == 0
+    code = main(argv)
     solved = Layout.load(path)
+    assert code == (0 if solved.headline.met else 3)
     head = solved.headline
     rb = solved.solver["robust"]
     assert head.objective == pytest.approx(rb["value"]) and head.robust_stale is None

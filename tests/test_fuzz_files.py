@@ -66,7 +66,7 @@ def plans(tmp_path_factory):
                  "--height-range", "3000,6000", "--min-spacing", "500", "--snap", "10",
                  "--grid-step", "200", "--restarts", "1", "--quiet", "--out", str(f),
                  "--allow-violations"], stdout=io.StringIO(), stderr=io.StringIO())  # fmt: skip
-    assert code == 0
+    assert code in (0, 3)  # written (3: it misses a requirement, as --allow-violations lets it)
     out.append(json.loads(f.read_text()))
     return out
 
@@ -97,7 +97,7 @@ def test_mutated_plan_files_only_give_our_errors(tmp_path, plans):
     assert peak < 200 << 20  # bounded memory, whatever the file claims
 
 
-def test_the_command_line_on_mutated_plans_exits_0_or_2_with_strict_json(tmp_path, plans):
+def test_the_command_line_on_mutated_plans_exits_0_2_or_3_with_strict_json(tmp_path, plans):
     rng = random.Random(1601)
     path = tmp_path / "m.json"
     for k in range(40 * SCALE):
@@ -107,7 +107,7 @@ def test_the_command_line_on_mutated_plans_exits_0_or_2_with_strict_json(tmp_pat
         argv = ["evaluate", str(path), "--uniform", "--json"] if k % 2 else [
             "evaluate", str(path), "--uniform"]  # fmt: skip
         code = main(argv, stdout=out, stderr=err)
-        assert code in (0, 2), err.getvalue()
+        assert code in (0, 2, 3), err.getvalue()
         if code == 2:
             lines = err.getvalue().splitlines()
             assert len(lines) == 1 and lines[0].startswith("camplan: error:")

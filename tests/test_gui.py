@@ -317,9 +317,9 @@ def test_a_robust_plan_dragged_says_its_objective_is_not_the_robust_one(qtbot, w
 
     path = tmp_path / "r.json"
     argv = ["optimize", "--preset", "ssl-div-a", "--cameras", "3", "--camera",
-            "BFS-U3-51S5C-C-f6", "--height", "6000", "--robust", "n-1", "--restarts", "1",
-            "--grid-step", "200", "--quiet", "--out", str(path)]  # fmt: skip
-    assert main(argv) == 0
+            "BFS-U3-51S5C-C-f6", "--height", "6000", "--orientation", "0,0,0", "--robust", "n-1",
+            "--restarts", "1", "--grid-step", "200", "--quiet", "--out", str(path)]  # fmt: skip
+    assert main(argv) == (0 if Layout.load(path).headline.met else 3)
     assert win.files.open_layout_file(str(path))
     robust = Layout.load(path).solver["robust"]["value"]
     assert f"Objective {mm(robust)}   " in win.value_label.text()
@@ -556,7 +556,8 @@ def test_replay_panel(qtbot, tmp_path, win):
 # -- issue 10: the window solves exactly the plan it shows ---------------------------------------
 DIV_A_ARGS = [
     "--preset", "ssl-div-a", "--height", "6000", "--camera", "1/1.8in-1280x1024-f4",
-    "--orientation", "0,90,0", "--truss=-6000,-3000,6000,-3000", "--truss=-6000,3000,6000,3000",
+    "--orientation", "0,90,0", "--keep-orientation", "--truss=-6000,-3000,6000,-3000",
+    "--truss=-6000,3000,6000,3000",
     "--forbid=-4000,-5000,-2000,5000", "--grid-step", "200", "--restarts", "3", "--quiet",
 ]  # fmt: skip
 
@@ -1005,7 +1006,15 @@ def test_distribution_round_trip_through_the_window(qtbot, win, tmp_path):
     p[:12] = 9.0
     Distribution(sc.raster.x, sc.raster.y, p, source="made").save(tmp_path / "D.npz")
     plan = tmp_path / "p.json"
-    argv = ["optimize", "--cameras", "3", "--distribution", str(tmp_path / "D.npz")]
+    argv = [
+        "optimize",
+        "--preset",
+        "f180-2006",
+        "--cameras",
+        "3",
+        "--distribution",
+        str(tmp_path / "D.npz"),
+    ]
     assert main([*argv, "--restarts", "2", "--quiet", "--out", str(plan)]) == 0
     value = json.loads(plan.read_text())["objective"]["value"]
     assert win.files.open_layout_file(str(plan))
@@ -1037,7 +1046,17 @@ def test_the_window_never_writes_over_the_plans_own_files(qtbot, win, tmp_path):
     dist = tmp_path / "D.npz"
     Distribution(sc.raster.x, sc.raster.y, p, source="made").save(dist)
     plan = tmp_path / "p.json"
-    argv = ["optimize", "--cameras", "3", "--distribution", str(dist), "--restarts", "2"]
+    argv = [
+        "optimize",
+        "--preset",
+        "f180-2006",
+        "--cameras",
+        "3",
+        "--distribution",
+        str(dist),
+        "--restarts",
+        "2",
+    ]
     assert main([*argv, "--quiet", "--out", str(plan)]) == 0
     assert win.files.open_layout_file(str(plan))
     kept = {f: f.read_bytes() for f in (dist, plan)}
@@ -1753,10 +1772,11 @@ def test_failures_panel_equals_the_core_and_shows_the_map(qtbot, win):
     # a failure's holes are said: its coverage in red, as the core counts them; the note
     # says how the holes are priced in this table
     for i, row in enumerate(want, start=1):
-        red = t.item(i, 3).foreground().color().red() > 150
+        red = t.item(i, 4).foreground().color().red() > 150
         assert red == (row["hole_count"] > 0)
+        assert t.item(i, 3).text() == f"{row['robust_part']:.3f}"
     assert any(r["hole_count"] for r in want)
-    assert "prices every row's holes as a failure's are" in win.failures_panel.note.text()
+    assert "'robust part' prices its holes at 1/1000 of that" in win.failures_panel.note.text()
     win.failures_panel.select(0)
     index, rest, rep = win.failure_shown
     core = usecases.score(without(plan, 0))
@@ -2084,7 +2104,15 @@ def test_a_distribution_is_resampled_not_dropped_and_another_one_is_named(qtbot,
     made = Distribution(sc.raster.x, sc.raster.y, p, source="made")
     made.save(tmp_path / "D.npz")
     plan = tmp_path / "p.json"
-    argv = ["optimize", "--cameras", "3", "--distribution", str(tmp_path / "D.npz")]
+    argv = [
+        "optimize",
+        "--preset",
+        "f180-2006",
+        "--cameras",
+        "3",
+        "--distribution",
+        str(tmp_path / "D.npz"),
+    ]
     assert main([*argv, "--grid-step", "100", "--restarts", "2", "--quiet", "--out",
                  str(plan)]) == 0  # fmt: skip
     assert win.files.open_layout_file(str(plan))

@@ -363,8 +363,8 @@ def test_the_same_log_twice_is_counted_once_and_said(tmp_path, logs):
     assert dup == [f"{p}: the same log as {logs['sim']} (sha256 {sha[:12]}...): counted once"
                    for p in (logs["sim"], copy)]  # fmt: skip
     assert [s["path"] for s in json.loads(out)["sources"]] == [str(logs["sim"])]
-    rc, text, _ = _cli("distribution", logs["sim"], copy, "--out", tmp_path / "t.npz",
-                       "--quiet", "--no-cache")  # fmt: skip
+    rc, text, _ = _cli("distribution", logs["sim"], copy, "--preset", "f180-2006", "--out",
+                       tmp_path / "t.npz", "--quiet", "--no-cache")  # fmt: skip
     assert text == (f"wrote {tmp_path / 't.npz'}: 111 x 81 raster, {json.loads(once)['samples']} "
                     "robot samples from 1 input (of 2 given)\n")  # fmt: skip
 
@@ -398,8 +398,9 @@ def test_set_is_refused_with_from_log_and_named_with_a_preset(tmp_path, logs):
         "camplan: error: --set changes a preset's field; --preset from-log takes "
         "the first log's field as the log gives it (name a preset to change it)\n"
     )
-    rc, out, _ = _cli("distribution", logs["sim"], "--set", "length=5000", "--out",
-                      tmp_path / "b.npz", "--quiet", "--no-cache", "--json")  # fmt: skip
+    rc, out, _ = _cli("distribution", logs["sim"], "--preset", "f180-2006", "--set",
+                      "length=5000", "--out", tmp_path / "b.npz", "--quiet", "--no-cache",
+                      "--json")  # fmt: skip
     assert rc == 0
     said = _warned(out, "the log's field differs")
     assert said == [

@@ -232,8 +232,8 @@ def test_plan_with_a_distribution_round_trip_and_missing_file(tmp_path):
     Distribution(sc.raster.x, sc.raster.y, p, source="made").save(tmp_path / "D.npz")
     plan = tmp_path / "p.json"
     code, _, err = run(
-        "optimize", "--cameras", 3, "--distribution", tmp_path / "D.npz", "--restarts", 2,
-        "--quiet", "--out", plan,
+        "optimize", "--preset", "f180-2006", "--cameras", 3, "--distribution",
+        tmp_path / "D.npz", "--restarts", 2, "--quiet", "--out", plan,
     )  # fmt: skip
     assert code == 0, err
     value = json.loads(plan.read_text())["objective"]["value"]
@@ -253,14 +253,14 @@ def test_a_result_that_breaks_a_constraint_is_not_written(tmp_path):
     out_path = tmp_path / "x.json"
     # Two cameras on a 400 mm truss cannot be 2000 mm apart.
     argv = [
-        "optimize", "--cameras", 2, "--grid-step", 200, "--restarts", 1, "--quiet",
-        "--truss=-200,0,200,0", "--min-spacing", 2000, "--out", out_path,
+        "optimize", "--preset", "f180-2006", "--cameras", 2, "--grid-step", 200, "--restarts",
+        1, "--quiet", "--truss=-200,0,200,0", "--min-spacing", 2000, "--out", out_path,
     ]  # fmt: skip
     code, out, err = run(*argv)
     assert code == 2 and "breaks" in err and "NOT MET" in out
     assert not out_path.exists()
     code, out, err = run(*argv, "--allow-violations")
-    assert code == 0
+    assert code == 3 and "camplan: NOT MET: cameras 1 and 2 are" in err, err  # written, said
     d = json.loads(out_path.read_text())
     assert d["feasible"] is False and d["violations"]
 

@@ -126,7 +126,18 @@ def test_replay_from_a_log_matches_the_truth(sim):
 
 def test_replay_cli_json(tmp_path, sim):
     lay = tmp_path / "l.json"
-    code, out, err = cli("optimize", "--cameras", "1", "--fix", "0,0", "--out", str(lay), "--quiet")
+    code, out, err = cli(
+        "optimize",
+        "--preset",
+        "f180-2006",
+        "--cameras",
+        "1",
+        "--fix",
+        "0,0",
+        "--out",
+        str(lay),
+        "--quiet",
+    )
     assert code == 0, err
     code, out, err = cli(
         "replay",
@@ -159,16 +170,18 @@ def test_a_replayed_layout_that_leaves_the_field_unseen_says_so(tmp_path, sim):
     met coverage and lensless layouts add nothing."""
     short, full = tmp_path / "short.json", tmp_path / "full.json"
     lens = ["--height", "3000", "--camera", "1/3in-780x580-f3.5"]
-    code, _, err = cli("optimize", "--cameras", "1", "--fix", "0,0", *lens, "--out", str(short),
-                       "--quiet")  # fmt: skip
-    assert code == 0, err
-    code, _, err = cli("optimize", "--cameras", "1", "--fix", "0,0", "--out", str(full), "--quiet")
+    code, _, err = cli("optimize", "--preset", "f180-2006", "--cameras", "1", "--fix", "0,0",
+                       *lens, "--out", str(short), "--quiet")  # fmt: skip
+    assert code == 3, err  # written, not met (said)
+    code, _, err = cli("optimize", "--preset", "f180-2006", "--cameras", "1", "--fix", "0,0",
+                       "--out", str(full), "--quiet")  # fmt: skip
     assert code == 0, err
     code, out, err = cli("replay", str(short), str(full), "--log", str(sim), "--json", "--quiet")
-    assert code == 0, err
+    assert code == 3 and err.startswith(f"camplan: {short}: COVERAGE NOT MET: "), err
+    assert err.count("\n") == 1  # the lensless layout meets what it must
     rows = json.loads(out)["layouts"]
     code, ev, err = cli("evaluate", str(short), "--json", "--quiet")
-    assert code == 0, err
+    assert code == 3, err
     scored = json.loads(ev)
     cov = rows[0]["coverage"]
     assert cov["met"] is False and 0 < cov["share"] < 1 and cov["hole_count"] > 0
@@ -183,7 +196,7 @@ def test_a_replayed_layout_that_leaves_the_field_unseen_says_so(tmp_path, sim):
     assert obj["minimised"]["value"] > 100 * obj["value"]  # the holes are priced
     assert rows[1]["coverage"]["met"] is True
     code, text, err = cli("replay", str(short), str(full), "--log", str(sim), "--quiet")
-    assert code == 0, err
+    assert code == 3, err
     lines = text.splitlines()
     at = [i for i, ln in enumerate(lines) if ln.startswith(f"{short}: ball lost")]
     assert at and lines[at[0] + 1].startswith("  COVERAGE NOT MET: ")
@@ -195,18 +208,18 @@ def test_a_replayed_layout_that_breaks_a_mounting_constraint_says_so(tmp_path, s
     """Three cameras 3 m apart cannot all hang in a 1 m square: the replay's row says
     which constraints break, as `camplan evaluate` does for the same layout."""
     bad = tmp_path / "bad.json"
-    code, _, err = cli("optimize", "--cameras", "3", "--restarts", "2", "--grid-step", "100",
-                       "--region", "-500,-500,500,500", "--min-spacing", "3000",
-                       "--allow-violations", "--out", str(bad), "--quiet")  # fmt: skip
-    assert code == 0, err
+    code, _, err = cli("optimize", "--preset", "f180-2006", "--cameras", "3", "--restarts", "2",
+                       "--grid-step", "100", "--region", "-500,-500,500,500", "--min-spacing",
+                       "3000", "--allow-violations", "--out", str(bad), "--quiet")  # fmt: skip
+    assert code == 3 and "camplan: NOT MET: camera 1 lies outside every allowed region" in err
     scored = json.loads(cli("evaluate", str(bad), "--json")[1])
     assert scored["feasible"] is False and scored["violations"]
     code, out, err = cli("replay", str(bad), "--log", str(sim), "--json", "--quiet")
-    assert code == 0, err
+    assert code == 3 and f"camplan: {bad}: NOT MET: camera 1 lies outside" in err, err
     row = json.loads(out)["layouts"][0]
     assert row["feasible"] is False and row["violations"] == scored["violations"]
     code, text, err = cli("replay", str(bad), "--log", str(sim), "--quiet")
-    assert code == 0, err
+    assert code == 3, err
     said = [ln.strip() for ln in text.splitlines() if ln.startswith("  NOT MET: ")]
     assert said == [f"NOT MET: {v}" for v in scored["violations"]]
 
@@ -225,6 +238,8 @@ def test_second_objective_ranks_and_polishes(sim):
     assert r.lost_share == pytest.approx(choice.lost_share)
     code, out, err = cli(
         "optimize",
+        "--preset",
+        "f180-2006",
         "--cameras",
         "1",
         "--grid-step",
@@ -239,7 +254,8 @@ def test_second_objective_ranks_and_polishes(sim):
     assert code == 0, err
     info = json.loads(out)["solver"]["replay"]
     assert info["lost_share"] <= info["before"]["lost_share"]
-    code, out, err = cli("optimize", "--cameras", "1", "--grid-step", "100", "--restarts", "3",
+    code, out, err = cli("optimize", "--preset", "f180-2006", "--cameras", "1",
+                         "--grid-step", "100", "--restarts", "3",
                          "--replay-log", str(sim))  # fmt: skip
     assert code == 0, err
     passes = [ln for ln in err.splitlines() if ln.startswith("replay compass: step ")]
@@ -289,13 +305,36 @@ def test_the_replay_objective_by_descent_from_the_command_line(tmp_path):
     code, out, err = cli("replay", str(out_path), "--log", str(log), "--json", "--quiet")
     assert json.loads(out)["layouts"][0]["lost_share"] == pytest.approx(info["lost_share"])
     assert json.loads(out_path.read_text())["solver"]["replay"]["method"] == "descent"
-    code, out, err = cli("optimize", "--cameras", "1", "--replay-method", "gradient", "--quiet")
+    code, out, err = cli(
+        "optimize",
+        "--preset",
+        "f180-2006",
+        "--cameras",
+        "1",
+        "--replay-method",
+        "gradient",
+        "--quiet",
+    )
     assert code == 2 and "--replay-method" in err
 
 
 def test_replay_takes_several_logs_after_one_flag(tmp_path, sim):
     lay = tmp_path / "l.json"
-    assert cli("optimize", "--cameras", "1", "--fix", "0,0", "--out", str(lay), "--quiet")[0] == 0
+    assert (
+        cli(
+            "optimize",
+            "--preset",
+            "f180-2006",
+            "--cameras",
+            "1",
+            "--fix",
+            "0,0",
+            "--out",
+            str(lay),
+            "--quiet",
+        )[0]
+        == 0
+    )
     one = json.loads(cli("replay", str(lay), "--log", str(sim), "--json", "--quiet")[1])
     code, out, err = cli("replay", str(lay), "--log", str(sim), str(sim), "--json", "--quiet")
     assert code == 0, err
@@ -763,7 +802,9 @@ def test_an_empty_log_path_is_refused_by_name(tmp_path):
     the current folder; camplan replay and the core's reader say the same."""
     from camplan.core.errors import ParameterError
 
-    code, out, err = cli("optimize", "--cameras", "1", "--replay-log=", "--quiet")
+    code, out, err = cli(
+        "optimize", "--preset", "f180-2006", "--cameras", "1", "--replay-log=", "--quiet"
+    )
     assert code == 2 and "--replay-log: an empty path was given for a log" in err
     code, out, err = cli("replay", "--venue", "--log", "", "--quiet")
     assert code != 0 and "an empty path was given for a log" in err and "directory" not in err
@@ -787,7 +828,16 @@ def test_a_log_given_twice_is_warned_of(tmp_path):
 
 
 def test_replay_method_needs_a_replay_log():
-    code, out, err = cli("optimize", "--cameras", "1", "--replay-method", "descent", "--quiet")
+    code, out, err = cli(
+        "optimize",
+        "--preset",
+        "f180-2006",
+        "--cameras",
+        "1",
+        "--replay-method",
+        "descent",
+        "--quiet",
+    )
     assert code == 2 and "--replay-method needs --replay-log" in err and out == ""
 
 
@@ -1147,7 +1197,8 @@ def test_a_log_that_cannot_be_replayed_is_refused_before_the_solve(tmp_path):
     }
     for name, why in cases.items():
         bad = str(tmp_path / name)
-        code, out, err = cli("optimize", "--cameras", "2", "--restarts", "2", "--replay-log",
+        code, out, err = cli("optimize", "--preset", "f180-2006", "--cameras", "2",
+                             "--restarts", "2", "--replay-log",
                              str(good), "--replay-log", bad)  # fmt: skip
         assert code == 2 and out == "", (name, err)
         assert name in err and why in err, (name, err)
@@ -1206,7 +1257,8 @@ def test_an_interrupted_solve_says_the_replay_was_skipped(tmp_path, monkeypatch)
 
     monkeypatch.setattr(commands, "_drive", interrupted)
     out_path = tmp_path / "l.json"
-    code, out, err = cli("optimize", "--cameras", "1", "--restarts", "1", "--replay-log",
+    code, out, err = cli("optimize", "--preset", "f180-2006", "--cameras", "1", "--restarts", "1",
+                         "--replay-log",
                          str(log), "--out", str(out_path))  # fmt: skip
     assert code == 130
     assert "replay: skipped (interrupted during the E''' restarts; logs not read)" in err
@@ -1428,7 +1480,9 @@ def test_the_command_line_turns_the_mirrored_search_off(tmp_path):
     assert f"searched with the samples mirrored ({there:.2f} % lost there)" in docs["on"][1]
     assert "the search goes on with the samples mirrored" in docs["on"][1]
     assert "mirrored" not in docs["off"][1]
-    code, out, err = cli("optimize", "--cameras", "1", "--replay-mirror", "off", "--quiet")
+    code, out, err = cli(
+        "optimize", "--preset", "f180-2006", "--cameras", "1", "--replay-mirror", "off", "--quiet"
+    )
     assert code == 2 and "--replay-mirror needs --replay-log" in err and out == ""
 
 
@@ -1508,8 +1562,8 @@ def test_every_replayed_layouts_field_is_compared_with_the_logs(tmp_path, sim):
     one is warned of, whichever comes first, once."""
     small, big = tmp_path / "f180.json", tmp_path / "diva.json"
     for path, preset in ((small, "f180-2006"), (big, "ssl-div-a")):
-        code, _, err = cli("optimize", "--preset", preset, "--cameras", "1", "--fix", "0,0",
-                           "--out", str(path), "--quiet")  # fmt: skip
+        code, _, err = cli("optimize", "--preset", preset, "--camera", "none", "--cameras", "1",
+                           "--fix", "0,0", "--out", str(path), "--quiet")  # fmt: skip
         assert code == 0, err
     for order in ((small, big), (big, small)):
         code, out, err = cli("replay", *map(str, order), "--log", str(sim), "--json", "--quiet")
@@ -1527,11 +1581,11 @@ def test_the_replay_picture_says_what_the_layout_does_not_meet(tmp_path, sim, mo
     from camplan.core.io.layout import Layout
 
     bad = tmp_path / "bad.json"
-    code, _, err = cli("optimize", "--cameras", "2", "--restarts", "2", "--grid-step", "100",
-                       "--height", "2500", "--camera", "1/3in-780x580-f3.5",
+    code, _, err = cli("optimize", "--preset", "f180-2006", "--cameras", "2", "--restarts", "2",
+                       "--grid-step", "100", "--height", "2500", "--camera", "1/3in-780x580-f3.5",
                        "--region", "-500,-500,500,500", "--min-spacing", "2000",
                        "--allow-violations", "--out", str(bad), "--quiet")  # fmt: skip
-    assert code == 0, err
+    assert code == 3, err
     lay = Layout.load(bad)
     assert not lay.headline.met and lay.violations
     drawn = []
@@ -1544,7 +1598,7 @@ def test_the_replay_picture_says_what_the_layout_does_not_meet(tmp_path, sim, mo
     monkeypatch.setattr(commands, "_picture_png", keep)
     png = tmp_path / "loss.png"
     code, _, err = cli("replay", str(bad), "--log", str(sim), "--png", str(png), "--quiet")
-    assert code == 0, err
+    assert code == 3, err
     assert png.read_bytes()[:4] == b"\x89PNG"
     want = [lay.headline.lines()[1]] + [f"NOT MET: {v}" for v in lay.violations]
     assert drawn[0].warning.splitlines() == want

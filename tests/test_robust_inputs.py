@@ -374,8 +374,8 @@ def test_the_widest_smoothing_keeps_the_raster(tmp_path, game):
 
     path, _, _ = game
     out = tmp_path / "wide.npz"
-    code, _, err = _cli("distribution", str(path), "--out", str(out), "--sigma", "10000",
-                        "--quiet")  # fmt: skip
+    code, _, err = _cli("distribution", str(path), "--preset", "f180-2006", "--out", str(out),
+                        "--sigma", "10000", "--quiet")  # fmt: skip
     assert code == 0, err
     d = Distribution.load(out)
     assert d.p.shape == Scenario.from_preset("f180-2006").raster.shape

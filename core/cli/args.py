@@ -96,8 +96,6 @@ def plan_from_args(args, err, with_mounting: bool = True):
     from camplan.core import usecases
     from camplan.core.io.layout import Layout
     from camplan.core.model.distribution import Distribution
-    from camplan.core.model.scenario import Scenario
-    from camplan.core.plan import Plan
     from camplan.core.vision.views import Optic
 
     check_not_empty(args)
@@ -121,10 +119,8 @@ def plan_from_args(args, err, with_mounting: bool = True):
         )
         grid_step = None
     kw: dict = {}
-    if base is None:
-        step = 50.0 if grid_step is None else grid_step
-        base = Plan(Scenario.from_preset(args.preset or "f180-2006", grid_step=step))
-        grid_step = None
+    if base is None:  # the venue's plan, as the window's template of that preset holds it
+        base = usecases.venue_plan(args.preset)
     elif args.preset:
         kw["preset"] = args.preset
     if dist is not None:
@@ -153,6 +149,8 @@ def plan_from_args(args, err, with_mounting: bool = True):
         restarts=args.restarts,
         **kw,
     )
+    if plan.distribution_note:
+        err.write(f"camplan: warning: {plan.distribution_note}\n")
     return plan, new_optic
 
 
@@ -180,6 +178,8 @@ def pose_changes(args, base) -> dict:
     robust = getattr(args, "robust", None)
     if robust is not None:
         out["robust"] = "" if robust == "off" else robust
+    if getattr(args, "keep_orientation", None):
+        out["keep_orientation"] = True
     return out
 
 
@@ -195,7 +195,9 @@ def lens_and_orientation(args):
     lens = KEEP
     if args.camera and (args.fov or args.resolution):
         raise UsageError("give either --camera NAME or --fov H,V [--resolution W,H]")
-    if args.camera:
+    if args.camera and args.camera.strip().lower() == "none":
+        lens = None  # the paper's cameras: each sees the whole field
+    elif args.camera:
         lens = lens_by_name(args.camera)
     elif args.fov:
         h, v = floats(args.fov, "--fov", (2,))

@@ -32,13 +32,15 @@ from camplan.core.cli.reports import (
     layout_text,
     logs_text,
     replay_text,
+    say_unmet,
     sweep_text,
     tolerance_text,
 )
 from camplan.core.errors import CamplanError
 from camplan.core.model.distribution import Distribution, grid_csv
+from camplan.core.model.field import DEFAULT_PRESET
 from camplan.core.model.scenario import Scenario
-from camplan.core.words import COVERAGE_HINT, mm, plural, search_line
+from camplan.core.words import COVERAGE_HINT, mm, not_met_lines, plural, search_line
 
 if TYPE_CHECKING:  # imported where used: a command that reads logs starts without them
     from camplan.core.io.layout import Layout
@@ -142,11 +144,12 @@ def cmd_optimize(args, out, err) -> int:
             f"{mm(solved.layout.report.objective)} as written)"
         )
     head = layout.headline
+    unmet = [f"NOT MET: {v}" for v in layout.violations]
     if head.lensed and not head.met:  # said even with --quiet: never shown as if fine
-        err.write(
-            f"camplan: COVERAGE NOT MET: no layout found has all of {head.area} "
-            f"{head.seen_words}; {head.holes_words}. Try: {COVERAGE_HINT}\n"
-        )
+        unmet.insert(0, f"COVERAGE NOT MET: no layout found has all of {head.area} "
+                     f"{head.seen_words}; {head.holes_words}. Try: {COVERAGE_HINT}")  # fmt: skip
+    elif not head.met:
+        unmet.insert(0, head.lines()[1])
     if not layout.feasible and not args.allow_violations:
         if not args.json:  # --json prints one JSON document or nothing
             out.write(layout_text(layout))
@@ -170,11 +173,12 @@ def cmd_optimize(args, out, err) -> int:
                 "layout and every single failure\n"
             )
     _write_outputs(layout, args, out, extra_text)
+    status = say_unmet(err, unmet)
     if interrupted:  # said even with --quiet: what was kept, and where
         where = f", written to {args.out}" if getattr(args, "out", None) else ""
         err.write(f"camplan: {_stopped_words(interrupted)}: the best layout so far{where}\n")
         return 128 + interrupted
-    return 0
+    return status
 
 
 def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, int]:
@@ -285,6 +289,8 @@ def cmd_evaluate(args, out, err) -> int:
         layout = Layout.load(args.layout, distribution=dist, uniform=args.uniform)
     for w in layout.extra.get("warnings", []):
         err.write(f"camplan: warning: {w}\n")
+    if layout.plan.distribution_note:
+        err.write(f"camplan: warning: {layout.plan.distribution_note}\n")
     extra_text = ""
     if args.log and args.failures is None:
         raise UsageError("--log goes with --failures 1 (the replay of each failure)")
@@ -334,7 +340,8 @@ def cmd_evaluate(args, out, err) -> int:
         out.write(layout.to_json())
     else:
         out.write(layout_text(layout) + extra_text)
-    return 0
+    # said on stderr even with --quiet, and the status says it to a script
+    return say_unmet(err, not_met_lines(layout.headline, layout.violations))
 
 
 def _occupancy_options(args):
@@ -364,7 +371,7 @@ def _layout_from_log(args, dist, err) -> Layout:
         )
     log_field = _log_field(venue, found, args.cameras_from_log)
     if args.preset:
-        sc = Scenario.from_preset(args.preset, distribution=dist)
+        sc = Scenario.of_venue(args.preset, distribution=dist)
         if log_field is not None:
             for d in venue.compare_fields(found.field_size, sc.field):
                 err.write(f"camplan: warning: {log}: {d}\n")
@@ -374,8 +381,10 @@ def _layout_from_log(args, dist, err) -> Layout:
         raster = dist.raster if dist is not None else Raster(*log_field.area)
         sc = Scenario(log_field, Model(), raster, dist)
     else:
-        sc = Scenario.from_preset("f180-2006", distribution=dist)
-        err.write(f"camplan: warning: {log}: no field geometry in the log; using f180-2006\n")
+        sc = Scenario.of_venue(DEFAULT_PRESET, distribution=dist)
+        err.write(
+            f"camplan: warning: {log}: no field geometry in the log; using {DEFAULT_PRESET}\n"
+        )
     image = _venue_image(args)
     venue_cams = found.cameras(image=image, uncalibrated=args.uncalibrated)
     for note in venue_cams.notes("--camera NAME gives the real one"):
@@ -403,18 +412,20 @@ def _layout_from_log(args, dist, err) -> Layout:
 
 def _venue_scenario(args, err) -> Scenario:
     """The field of a replay of the venue's cameras alone: --preset's, else the first
-    log's geometry, else f180-2006 (said)."""
+    log's geometry, else the default preset (said)."""
     if args.preset:
-        return Scenario.from_preset(args.preset)
+        return Scenario.of_venue(args.preset)
     from camplan.core.logs import venue
 
     log = args.log[0]
     if not str(log).strip():  # the replay refuses it by name
-        return Scenario.from_preset("f180-2006")
+        return Scenario.of_venue(DEFAULT_PRESET)
     fld = _log_field(venue, venue.scan_geometry(log), log)
     if fld is None:
-        err.write(f"camplan: warning: {log}: no field geometry in the log; using f180-2006\n")
-        return Scenario.from_preset("f180-2006")
+        err.write(
+            f"camplan: warning: {log}: no field geometry in the log; using {DEFAULT_PRESET}\n"
+        )
+        return Scenario.of_venue(DEFAULT_PRESET)
     from camplan.core.model.parameters import Model, Raster
 
     return Scenario(fld, Model(), Raster(*fld.area), None)
@@ -557,7 +568,7 @@ def cmd_distribution(args, out, err) -> int:
         xmin, xmax, ymin, ymax = fld.area
         raster = Raster(xmin, xmax, ymin, ymax, step=kwargs.get("grid_step", 50.0))
     else:
-        sc = Scenario.from_preset(args.preset, **kwargs, **parse_settings(args.set))
+        sc = Scenario.of_venue(args.preset, **kwargs, **parse_settings(args.set))
         raster = sc.raster
         fld = sc.field
     cache = _cache(args)
@@ -624,6 +635,7 @@ def _build_distribution(args, opts, raster, fld, err, quiet, read, jobs, cache):
         what = f"the first log's ({args.logs[0]}, --preset from-log)"
         result.warnings.extend(occupancy.field_warnings(result.summaries, first, what))
     dist = result.distribution
+    result.warnings.extend(occupancy.robots_warnings(dist, fld))
     dist.meta["warnings"] = result.warnings
     dist.meta["field"] = fld.to_dict()
     return dist, result
@@ -738,6 +750,9 @@ def cmd_replay(args, out, err) -> int:
     if not args.layouts and not args.venue:
         raise UsageError("replay needs LAYOUT.json files, or --venue")
     plans = [(str(p), Layout.load(p, uniform=args.uniform).plan) for p in args.layouts]
+    for name, plan in plans:
+        if plan.distribution_note:
+            err.write(f"camplan: warning: {name}: {plan.distribution_note}\n")
     opts = OccupancyOptions(source=args.source, running_only=not args.all_time, rate_hz=args.rate)
     venue_sc = None if plans else _venue_scenario(args, err)
     from camplan.core.replay import RobotShape
@@ -785,7 +800,10 @@ def cmd_replay(args, out, err) -> int:
             plan, result, list(args.log), cams, optics, replayed.scored[0])))])  # fmt: skip
     headlines = [s.headline for s in replayed.scored]
     out.write(strict_json(doc) + "\n" if args.json else replay_text(doc, headlines))
-    return 0
+    status = 0
+    for (name, _r, _v), s in zip(replayed.rows, replayed.scored):
+        status |= say_unmet(err, not_met_lines(s.headline, s.violations), f"{name}: ")
+    return status
 
 
 def cmd_cover(args, out, err) -> int:
@@ -878,8 +896,16 @@ def cmd_sweep(args, out, err) -> int:
 
         atomic_write_text(args.out, strict_json(doc) + "\n")
     out.write(strict_json(doc) + "\n" if args.json else sweep_text(table))
+    status = 0
+    for r in table.rows:
+        lines = [f"NOT MET: {v}" for v in r.result.violations]
+        cov = r.result.coverage
+        if cov is not None and not cov["met"]:
+            lines.insert(0, f"COVERAGE NOT MET: {100 * cov['share']:.1f} % of the required "
+                         f"area seen by at least {plural(cov['k'], 'camera')}")  # fmt: skip
+        status |= say_unmet(err, lines, f"N = {r.n}: ")
     if interrupted:
         where = f", written to {args.out}" if args.out else ""
         err.write(f"camplan: {_stopped_words(interrupted)}: the counts solved so far{where}\n")
         return 128 + interrupted
-    return 0
+    return status

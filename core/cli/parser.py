@@ -7,7 +7,7 @@ import re
 
 from camplan.core._version import __version__
 from camplan.core.cli.args import EXIT_BAD_INPUT
-from camplan.core.model.field import PRESETS
+from camplan.core.model.field import DEFAULT_PRESET, PRESETS, VENUES
 from camplan.core.validate import DEFAULT_RESTARTS
 
 
@@ -46,6 +46,11 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"camplan: error: {where}{message}\n")
 
 
+def _venue_values(name: str) -> str:
+    """'6000 for ssl-div-a, 6000 for ssl-div-b, 4000 for f180-2006' (a venue's defaults)."""
+    return ", ".join(f"{getattr(v, name):g} for {k}" for k, v in VENUES.items())
+
+
 def add_scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--plan",
@@ -59,12 +64,24 @@ def add_scenario_args(p: argparse.ArgumentParser) -> None:
         "--preset",
         default=None,
         choices=sorted(PRESETS),
-        help="field preset (default f180-2006, the paper's field)",
+        help="the venue: the plan starts on its template, as the window's File > New from "
+        "template does (its field, camera height, raster, lenses and orientations; default "
+        f"{DEFAULT_PRESET}, the league's Division A setup; f180-2006 is the paper's case)",
     )
     g.add_argument(
-        "--height", type=float, metavar="MM", help="camera height z_C in mm (default 4000)"
+        "--height",
+        type=float,
+        metavar="MM",
+        help="camera height z_C in mm (default the venue's: "
+        + _venue_values("camera_height")
+        + ")",
     )
-    g.add_argument("--grid-step", type=float, metavar="MM", help="raster step in mm (default 50)")
+    g.add_argument(
+        "--grid-step",
+        type=float,
+        metavar="MM",
+        help="raster step in mm (default the venue's: " + _venue_values("grid_step") + ")",
+    )
     g.add_argument(
         "--distribution",
         metavar="FILE.npz",
@@ -119,15 +136,25 @@ def add_solve_args(p: argparse.ArgumentParser, sweep: bool = False) -> None:
     c.add_argument(
         "--camera",
         metavar="NAME",
-        help="a camera/lens pair of the catalogue (resources/cameras.json) for every camera",
+        help="a camera/lens pair of the catalogue (resources/cameras.json) for every camera; "
+        "none: no lens (each camera sees the whole field, as in the paper)",
     )
     c.add_argument("--fov", metavar="H,V", help="lens field of view in degrees (full angles)")
     c.add_argument("--resolution", metavar="W,H", help="image size in pixels (with --fov)")
     c.add_argument(
         "--orientation",
         metavar="PITCH,YAW,ROLL",
-        help="orientation of the optimised cameras in degrees (default 0,0,0: "
-        "straight down, image width along x)",
+        help="orientation of the optimised cameras in degrees (default the venue's; "
+        "0,0,0 is straight down with the image width along x). The solver also chooses "
+        "which way each sensor lies, as given or a quarter turn on, unless "
+        "--keep-orientation",
+    )
+    c.add_argument(
+        "--keep-orientation",
+        action="store_true",
+        default=None,
+        help="the free cameras keep the orientation given (the solver does not turn a "
+        "sensor a quarter; with --optimize-orientation, it starts every restart from it)",
     )
     c.add_argument(
         "--coverage",
@@ -465,9 +492,9 @@ def _cover_command(sub: argparse._SubParsersAction) -> None:
     )
     cv.add_argument(
         "--preset",
-        default="f180-2006",
+        default=DEFAULT_PRESET,
         choices=sorted(PRESETS),
-        help="field preset (default f180-2006)",
+        help=f"field preset (default {DEFAULT_PRESET})",
     )
     cv.add_argument(
         "--cameras", type=int, required=True, metavar="N", help="number of straight-down cameras"
@@ -519,7 +546,8 @@ def _replay_command(sub: argparse._SubParsersAction) -> None:
     rp.add_argument(
         "--preset",
         choices=sorted(PRESETS),
-        help="field for --venue without layouts (default: the log's geometry, else f180-2006)",
+        help="field for --venue without layouts (default: the log's geometry, else "
+        f"{DEFAULT_PRESET})",
     )
     rp.add_argument(
         "--source",
@@ -629,12 +657,19 @@ def _distribution_command(sub: argparse._SubParsersAction) -> None:
     )
     d.add_argument(
         "--preset",
-        default="f180-2006",
+        default=DEFAULT_PRESET,
         choices=sorted(PRESETS) + ["from-log"],
-        help="field whose raster the distribution lies on (default f180-2006; "
+        help=f"the venue whose raster the distribution lies on (default {DEFAULT_PRESET}; "
         "from-log: the log's geometry)",
     )
-    d.add_argument("--grid-step", type=float, metavar="MM", help="raster step (default 50)")
+    d.add_argument(
+        "--grid-step",
+        type=float,
+        metavar="MM",
+        help="raster step (default the venue's, as its plan has it: "
+        + _venue_values("grid_step")
+        + "; 50 for from-log)",
+    )
     d.add_argument(
         "--set",
         action="append",

@@ -7,12 +7,14 @@ import math
 import time
 from typing import TYPE_CHECKING
 
-from camplan.core.words import (
+from camplan.core.words import (  # noqa: F401  (say_unmet: the commands' verdicts)
+    EXIT_UNMET,
     coverage_lines,
     fit_words,
     mm,
     not_met_lines,
     plural,
+    say_unmet,
     solve_progress,
 )
 
@@ -33,8 +35,9 @@ def layout_text(layout: Layout) -> str:
     """The layout report: the objective, the cameras, coverage and pixels, constraints."""
     lines = [
         f"objective {mm(layout.headline.objective)}, E''' = {layout.value:.4f} mm  "
-        f"({plural(len(layout.ids), 'camera')}, "
-        f"{layout.scenario.field.name}, distribution {layout.scenario.distribution.source})",
+        f"({plural(len(layout.ids), 'camera')}, {layout.scenario.field.name}, raster "
+        f"{layout.scenario.raster.step:g} mm, distribution "
+        f"{layout.scenario.distribution.source})",
     ]
     lensed = any(o.lens is not None for o in layout.optics)
     head = f"{'camera':>6} {'x_mm':>9} {'y_mm':>9} {'z_mm':>8}  fixed"
@@ -53,6 +56,8 @@ def layout_text(layout: Layout) -> str:
     lines.append(headline.lines()[0])
     if headline.lensed:
         lines.extend(coverage_lines(layout.report))
+    elif not headline.met:  # fewer cameras than the coverage asked for
+        lines.append(headline.lines()[1])
     for a in (layout.solver or {}).get("active_constraints", []):
         lines.append(f"active: {a}")
     for v in layout.violations:
@@ -133,21 +138,30 @@ def replay_text(doc: dict, headlines: list | None = None) -> str:
         f"({'all time (--all-time)' if doc.get('all_time') else 'running time'}, the "
         "ball's position known, not inside a robot)"
     ]
+    shas = {(d["objective"].get("distribution") or {}).get("sha256") for d in doc["layouts"]}
+    differ = len(shas) > 1  # E''' of each on its own plan's distribution: said which
+    if differ:
+        lines.append(
+            "  each layout's E''' is on its own plan's robot distribution, and they differ: "
+            "compare the lost shares (on the logs), not the E''' values"
+        )
     for i, d in enumerate(doc["layouts"]):
         h = headlines[i] if headlines and i < len(headlines) else None
+        on = (d["objective"].get("distribution") or {}).get("source")
+        e_on = f" (on {on})" if differ and on else ""
         said = not_met_lines(h, d.get("violations", [])) if h is not None else []
         unseen = [f"  {line}" for line in said]
         if d["lost_share"] is None:  # nothing counted: no share, and why
             lines.append(
                 f"{d['name']}: no lost share: no sample counted ({d['not_counted_because']}); "
-                f"E''' {d['objective']['value']:.4f} mm"
+                f"E''' {d['objective']['value']:.4f} mm{e_on}"
             )
             lines.extend(unseen)
             continue
         lines.append(
             f"{d['name']}: ball lost {100 * d['lost_share']:.2f} % of the time, "
             f"{plural(d['lost_intervals'], 'interval')}, longest {d['longest_lost_s']:.2f} s; "
-            f"E''' {d['objective']['value']:.4f} mm"
+            f"E''' {d['objective']['value']:.4f} mm{e_on}"
         )
         lines.extend(unseen)
         if "dropouts" in d:
@@ -285,24 +299,26 @@ def failures_text(intact: Layout, rows: list, replayed: dict | None = None) -> s
     from camplan.core.vision.views import FAILURE_WEIGHT, REQUIRED_WEIGHT
 
     lost = any("lost_share" in r for r in rows)
-    head = f"{'failed':>8} {'E_mm':>9} {'with holes':>11} {'coverage':>9} {'holes':>6}"
+    head = (f"{'failed':>8} {'E_mm':>9} {'with holes':>12} {'robust part':>12} "
+            f"{'coverage':>9} {'holes':>6}")  # fmt: skip
     head += f" {'lost':>7}" if lost else ""
     lines = [
-        "single camera failures (the plan scored with each camera removed; 'with holes': "
-        f"every row's holes priced as a failure's are, at 1/{REQUIRED_WEIGHT / FAILURE_WEIGHT:g} "
-        "of the required price, as the window's table prices them, so that rows compare):",
+        "single camera failures (the plan scored with each camera removed; 'with holes': the "
+        "objective with the hole penalty, as evaluate gives that layout; 'robust part': the "
+        f"same with the holes priced at 1/{REQUIRED_WEIGHT / FAILURE_WEIGHT:g}, as --robust "
+        "counts a failure):",
         head,
     ]
     rep = intact.report
     lines.append(
-        f"{'none':>8} {intact.value:9.3f} {rep.objective_at(FAILURE_WEIGHT):11.3f} "
-        f"{100 * rep.share:8.1f}% "
+        f"{'none':>8} {intact.value:9.3f} {rep.objective:12.3f} "
+        f"{rep.objective_at(FAILURE_WEIGHT):12.3f} {100 * rep.share:8.1f}% "
         f"{len(rep.holes):6d}" + (f" {_share(replayed):>7}" if lost else "")
     )
     for r in rows:
         line = (
-            f"{'camera ' + str(r['camera']):>8} {r['value']:9.3f} {r['with_hole_penalty']:11.3f} "
-            f"{100 * r['coverage_share']:8.1f}% {r['hole_count']:6d}"
+            f"{'camera ' + str(r['camera']):>8} {r['value']:9.3f} {r['with_hole_penalty']:12.3f} "
+            f"{r['robust_part']:12.3f} {100 * r['coverage_share']:8.1f}% {r['hole_count']:6d}"
         )
         if lost:
             line += f" {_share(r):>7}"

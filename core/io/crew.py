@@ -143,6 +143,83 @@ def lines_words(x: float, y: float, field) -> str:
     return "; ".join(parts)
 
 
+#: Below these, a camera's limits are too tight to keep by tape and eye: the sheet says
+#: what to do about it.
+TIGHT_MM = 25.0
+TIGHT_DEG = 0.5
+
+
+def _mm(v) -> str:
+    return f"{math.floor(v):.0f} mm"
+
+
+def _mounted_words(limit: dict) -> tuple[str, bool]:
+    """A camera's position limits as its mounting allows them (see the ``directions`` of
+    :func:`camplan.core.failures.camera_limits`), in words, and whether they are too tight
+    to keep. On a truss: along it each way, and up or down; else the radius of what
+    coverage and the objective allow, with every direction the mounting stops sooner."""
+    dirs = limit["directions"]
+
+    def stop(d) -> str:
+        by = d.get("by")
+        return f" ({by['words']})" if by else ""
+
+    def reach(d) -> float:
+        return math.inf if d["mm"] is None else float(d["mm"])
+
+    vertical = [d for d in dirs if d["toward"] in ("up", "down")]
+    flat = [d for d in dirs if d not in vertical]
+    parts = []
+    tight = False
+    if limit.get("mounting", "").startswith("truss"):
+        ways = []
+        for d in flat:
+            to = d["toward"].split(" toward ", 1)[-1]
+            if reach(d) < POSITION_STEP_MM_SHEET:
+                ways.append(f"not at all toward {to}{stop(d)}")
+            elif d["mm"] is None:
+                ways.append(f"over 2 m toward {to}")
+            else:
+                ways.append(f"{_mm(d['mm'])} toward {to}{stop(d)}")
+                tight = tight or (d["by"] or {}).get("by") != "mounting" and reach(d) < TIGHT_MM
+        parts.append(f"along {limit['mounting']}: " + ", ".join(ways) + "; nothing across it "
+                     "(the truss holds it)")  # fmt: skip
+    else:
+        free = [d for d in flat if (d.get("by") or {}).get("by") != "mounting"]
+        mount = [d for d in flat if (d.get("by") or {}).get("by") == "mounting"]
+        r = min((reach(d) for d in free), default=math.inf)
+        if math.isinf(r):
+            parts.append("any position within 2 m keeps it")
+        else:
+            d = min(free, key=reach)
+            parts.append(f"hang within ±{_mm(r)}{stop(d)}")
+            tight = r < TIGHT_MM
+        said: dict = {}  # the directions the mounting stops sooner, grouped by what and how far
+        for d in mount:
+            if reach(d) >= r:
+                continue
+            to = d["toward"].removeprefix("toward ")
+            key = (math.floor(reach(d)) if reach(d) >= POSITION_STEP_MM_SHEET else 0,
+                   d["by"]["words"])  # fmt: skip
+            said.setdefault(key, []).append(to)
+        for (mm_, words), tos in said.items():
+            ways = ", ".join(tos[:-1]) + (" or " if len(tos) > 1 else "") + tos[-1]
+            if mm_ == 0:
+                here = words.replace(" 0 mm that way", " where it hangs")
+                parts.append(f"never toward {ways} ({here}: move it away, not toward it)")
+            else:
+                parts.append(f"toward {ways} at most {mm_:.0f} mm ({words})")
+    h = min(vertical, key=reach) if vertical else None
+    if h is not None and h["mm"] is not None:
+        parts.append(f"height within ±{_mm(h['mm'])}{stop(h)}")
+        tight = tight or ((h["by"] or {}).get("by") != "mounting" and reach(h) < TIGHT_MM)
+    return "; ".join(parts), tight
+
+
+#: Moves shorter than the bisection's step: none at all.
+POSITION_STEP_MM_SHEET = 5.0
+
+
 def tolerance_words(limit: dict | None) -> str:
     """A camera's placement limits (see :func:`camplan.core.failures.camera_limits`) in
     the crew's words: how far it may be off and what a larger error breaks; a camera with
@@ -152,7 +229,10 @@ def tolerance_words(limit: dict | None) -> str:
     loss = 100 * limit.get("loss", 0.05)
     pos, ang = limit.get("position_mm"), limit.get("angle_deg")
     pos_by, ang_by = limit.get("position_by"), limit.get("angle_by")
-    if pos is None:
+    tight = False  # an error a crew cannot keep by tape and eye
+    if limit.get("directions"):
+        where, tight = _mounted_words(limit)
+    elif pos is None:
         where = "any position within 2 m keeps it"
     elif pos_by and pos_by.get("at_limit"):
         where = f"position at its limit: {pos_by['words']}"
@@ -168,10 +248,14 @@ def tolerance_words(limit: dict | None) -> str:
     else:
         aim = f"aim within ±{math.floor(ang * 10) / 10:.1f}°" + (
             f" ({ang_by['words']})" if ang_by else "")  # fmt: skip
-    if (pos_by and pos_by.get("at_limit")) or (ang_by and ang_by.get("at_limit")):
+    at_limit = (pos_by and pos_by.get("at_limit") and pos_by.get("by") != "mounting") or (
+        ang_by and ang_by.get("at_limit"))  # fmt: skip
+    tight = tight or bool(at_limit) or (ang is not None and ang < TIGHT_DEG)
+    if tight:  # in effect +-0: say what to do about it
         aim += (
-            "; a margin inside the views (--coverage-margin; in the window, Lenses & "
-            "mounting > Margin inside the views) gives it slack"
+            "; too tight to hang by tape and eye: optimise again with a margin inside the "
+            "views (--coverage-margin 100; in the window, Lenses & mounting > Margin inside "
+            "the views) for slack, or check the view on the vision monitor while hanging it"
         )
     if limit.get("keep_share") is not None:
         kept = f"{100 * limit['keep_share']:.1f} % coverage kept"
@@ -250,6 +334,9 @@ def summary_lines(layout: Layout, when: datetime | None = None) -> list[str]:
     else:
         lines.append("Pixels: no lens given, so no pixel size")
     lines.append(f"Scored on the robot distribution: {layout.scenario.distribution.source}")
+    note = layout.plan.distribution_note
+    if note:
+        lines.append("Note: " + note)
     if layout.violations:
         lines.append("NOT MET: " + "; ".join(layout.violations))
     if layout.fixed_notes:

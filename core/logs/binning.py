@@ -171,6 +171,12 @@ def bin_samples(samples: LogSamples, raster: Raster | None, opts: OccupancyOptio
                 out["outside the raster area"] += int(gn[b].sum()) - inside
         return out
 
+    # whose robots are counted: per colour, the robots and the sample times they count at
+    kept = binned & (g_seen | (not bool(seen.any())))
+    robots = {}
+    for c, name in enumerate(COLOUR_NAMES):
+        m = kept & (gc == c)
+        robots[name] = {"robots": int(inside_g[m].sum()), "times": int(m.sum())}
     stats = Counter(samples.summary.get("samples", {}))
     main, pending = stats_of(g_seen), stats_of(~g_seen)
     stats.update(main)
@@ -211,7 +217,7 @@ def bin_samples(samples: LogSamples, raster: Raster | None, opts: OccupancyOptio
         )
     summary.warnings = warnings
     calib = {k: tuple(v) for k, v in samples.calibrations.items()}
-    return LogOccupancy(counts, summary, calib, summary.field_geometry, samples.period_s)
+    return LogOccupancy(counts, summary, calib, summary.field_geometry, samples.period_s, robots)
 
 
 def combine_summaries(summaries: list) -> dict:

@@ -111,6 +111,8 @@ def distribution_steps(
     sources: list = []
     calib: dict = {}
     field_size = None
+    # whose robots the counts hold (see LogOccupancy.robots); None once an input says not
+    robots: dict | None = {c: {"robots": 0, "times": 0} for c in COLOUR_NAMES}
     done: dict = {}  # index -> LogOccupancy read by the worker processes
     log_indices = [i for i, p in enumerate(paths) if input_kind(p) == "log"]
     if jobs > 1 and len(log_indices) > 1:
@@ -135,6 +137,7 @@ def distribution_steps(
             if _counted_before(p, "positions", info["sha256"], sources, warnings):
                 continue
             total += counts
+            robots = None  # a position's team is not known
             sources.append(info)
             warnings.extend(info.get("warnings", []))
             yield LoadProgress(str(p), i, len(paths), info["bytes"], info["bytes"], 0)
@@ -153,6 +156,7 @@ def distribution_steps(
             warnings.extend(_grid_notes(p, d, opts, sources))
             c = d.counts if d.counts is not None and d.counts.sum() > 0 else d.p
             total += c
+            robots = _add_robots(robots, d.robots_record)
             sources.append({"path": str(p), "kind": "grid", "sha256": d.sha256,
                             "built_from": _logs_of(d)})  # fmt: skip
             yield LoadProgress(str(p), i, len(paths), 1, 1, 0)
@@ -190,6 +194,7 @@ def distribution_steps(
             warnings.append(f"{p}: {in_grid} was built from this log, which is given too: "
                             "its robots are counted twice")  # fmt: skip
         total += occ.counts
+        robots = _add_robots(robots, occ.robots)
         summaries.append(occ.summary)
         warnings.extend(occ.summary.warnings)
         calib.update(occ.calibrations)
@@ -225,6 +230,7 @@ def distribution_steps(
         "raster": raster.to_dict(),
         "summary": [s.to_dict() for s in summaries],
         "warnings": warnings,
+        "robots": robots,
     }
     label = paths[0].name if len(paths) == 1 else f"{len(paths)} inputs"
     dist = Distribution(raster.x, raster.y, p, counts=total, source=label, meta=meta)
@@ -233,6 +239,20 @@ def distribution_steps(
 
 class _Cancelled(Exception):
     pass
+
+
+def robots_warnings(dist: Distribution, fld) -> list:
+    """What a distribution built for field ``fld`` holds, said when it holds fewer robots
+    than a match puts on the field (one team's): [] otherwise."""
+    words = dist.fewer_robots_words(fld.robots_per_team)
+    return [f"{dist.source}: the distribution {words}"] if words else []
+
+
+def _add_robots(total: dict | None, more: dict | None) -> dict | None:
+    """The robots per colour of two sets of counts together (None: not known)."""
+    if total is None or not more:
+        return None
+    return {c: {k: total[c][k] + int(more[c][k]) for k in ("robots", "times")} for c in total}
 
 
 def _counted_before(p, kind: str, sha: str, sources: list, warnings: list) -> bool:

@@ -103,6 +103,9 @@ class LogOccupancy:
     #: (the summary's ``field_geometry``), or None
     field_size: dict | None
     sample_period_s: float
+    #: per colour, the robots counted and the sample times they were counted at
+    #: ({"yellow": {"robots": 2150, "times": 200}, ...}): whose robots the counts hold
+    robots: dict = field(default_factory=dict)
 
 
 _SUMMARY_TYPES: dict[str, Any] = {

@@ -122,7 +122,72 @@ class Distribution:
         return cls(raster.x, raster.y, np.ones(raster.shape), source="uniform")
 
     def describe(self) -> dict:
-        return {"source": self.source, "sha256": self.sha256, "shape": list(self.p.shape)}
+        """What a plan file records of its distribution: source, sha256 and shape, and
+        for one built from logs whose robots it holds (``team``: the team chosen;
+        ``robots_per_team``: the robots of each colour on the field on average at the
+        sample times counted)."""
+        out: dict = {"source": self.source, "sha256": self.sha256, "shape": list(self.p.shape)}
+        team = self.meta.get("team") if isinstance(self.meta, dict) else None
+        if isinstance(team, str):
+            out["team"] = team
+        held = self.robots_per_team
+        if held is not None:
+            out["robots_per_team"] = held
+        return out
+
+    @property
+    def robots_record(self) -> dict | None:
+        """The robots counted and the sample times they were counted at, per colour, as
+        the notes record them ({"yellow": {"robots": .., "times": ..}, "blue": ...}); None
+        when not known (uniform, positions from a CSV, a file from before camplan kept
+        it, or a record that does not add up)."""
+        rec = self.meta.get("robots") if isinstance(self.meta, dict) else None
+        if not isinstance(rec, dict) or set(rec) != {"yellow", "blue"}:
+            return None
+        for c in rec.values():
+            if not isinstance(c, dict) or set(c) != {"robots", "times"}:
+                return None
+            if not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0
+                       for v in c.values()):  # fmt: skip
+                return None
+        return rec
+
+    @property
+    def robots_per_team(self) -> dict | None:
+        """The robots of each colour on the field on average, at the sample times the
+        distribution counts ({"yellow": 10.9, "blue": 0.0}); None when not known."""
+        rec = self.robots_record
+        if rec is None or not any(c["times"] for c in rec.values()):
+            return None
+        return {k: round(c["robots"] / max(c["times"], 1), 2) for k, c in rec.items()}
+
+    def fewer_robots_words(self, robots_per_team: int) -> str:
+        """ "" for a distribution of both teams' robots; else why it holds fewer than a
+        match puts on the field (``robots_per_team`` a side), in words: a plan on it
+        guards the ball against some of the robots only, though every robot hides it."""
+        team = self.meta.get("team") if isinstance(self.meta, dict) else None
+        held = self.robots_per_team
+        match = 2 * int(robots_per_team)
+        tail = (f", where a match puts {match} on it ({robots_per_team} a side) and every "
+                "robot hides the ball: build it with --team all (Team: all) for a "
+                "venue")  # fmt: skip
+        if held is not None:
+            on = {k: v for k, v in held.items() if v > 0}
+            if len(on) == 1:
+                ((colour, n),) = on.items()
+                other = "blue" if colour == "yellow" else "yellow"
+                who = f"team {team}'s" if team and team not in ("all", colour) else (
+                    f"the {colour} team's")  # fmt: skip
+                return (f"holds only {who} robots ({n:.1f} on the field on average; "
+                        f"{other}: none){tail}")  # fmt: skip
+            total = sum(held.values())
+            if total < 0.5 * match:
+                return (f"holds {held['yellow']:.1f} yellow and {held['blue']:.1f} blue "
+                        f"robots on the field on average, fewer than half{tail}")  # fmt: skip
+            return ""
+        if isinstance(team, str) and team != "all":
+            return f"holds only one team's robots (team {team}){tail}"
+        return ""
 
     def resampled(self, raster: Raster) -> Distribution:
         """This distribution on another raster, by area: each old cell (its centre, one

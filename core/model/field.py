@@ -140,6 +140,41 @@ PRESETS: dict[str, Field] = {
 }
 
 
+@dataclass(frozen=True)
+class Venue:
+    """What a field preset starts a plan on, the same wherever a plan starts: the window's
+    File > New from template and the command line's ``--preset`` (whose plan is that
+    template's, ``resources/templates/{template}.json``: its field, camera height, raster,
+    lenses, orientations, coverage and solver options; a test checks that the template
+    holds these values)."""
+
+    preset: str
+    template: str  # the template's key
+    camera_height: float  # mm
+    grid_step: float  # the raster's step (mm)
+
+
+VENUES: dict[str, Venue] = {
+    "f180-2006": Venue("f180-2006", "paper-f180-2006", 4000.0, 50.0),
+    "ssl-div-b": Venue("ssl-div-b", "ssl-div-b", 6000.0, 100.0),
+    "ssl-div-a": Venue("ssl-div-a", "ssl-div-a", 6000.0, 100.0),
+}
+
+#: The preset a plan starts on when none is named: the window's File > New and the
+#: command line without ``--preset`` or ``--plan`` (the league's Division A setup).
+DEFAULT_PRESET = "ssl-div-a"
+
+
+def venue(name: str | None) -> Venue:
+    """The venue of preset ``name`` (None: :data:`DEFAULT_PRESET`)."""
+    try:
+        return VENUES[DEFAULT_PRESET if name is None else name]
+    except KeyError:
+        raise ParameterError(
+            "preset", f"unknown preset {name!r}; choose one of {', '.join(PRESETS)}"
+        ) from None
+
+
 def preset(name: str, **overrides) -> Field:
     """The field of preset ``name`` with any dimension replaced by ``overrides``."""
     try:

@@ -10,7 +10,7 @@ import numpy as np
 from camplan.core.errors import ParameterError
 from camplan.core.kernels.convention import raster_inputs
 from camplan.core.model.distribution import Distribution
-from camplan.core.model.field import Field, preset
+from camplan.core.model.field import Field, preset, venue
 from camplan.core.model.parameters import (
     MAX_CAMERAS,
     Model,
@@ -135,6 +135,17 @@ class Scenario:
             raster = Raster(*a, step=grid_step)
         sr = None if search_range is None else SearchRange(*search_range)
         return cls(field, model, raster, distribution, sr)
+
+    @classmethod
+    def of_venue(cls, name: str | None = None, **kwargs) -> Scenario:
+        """:meth:`from_preset` with the venue's camera height and raster step (see
+        :data:`camplan.core.model.field.VENUES`: what the window's template and the
+        command line's ``--preset`` start on; None: the default preset); ``kwargs`` as
+        :meth:`from_preset` takes them, and override the venue's values."""
+        v = venue(name)
+        kwargs.setdefault("grid_step", v.grid_step)
+        kwargs.setdefault("camera_height", v.camera_height)
+        return cls.from_preset(v.preset, **kwargs)
 
     def replace(
         self, *, field=None, model=None, raster=None, distribution=None, search_range=None

@@ -177,6 +177,84 @@ class _PoseParam:
         return self.param.snap(cams)
 
 
+class _Lie:
+    """A :class:`Parametrisation` whose cameras keep the optics one restart chose for
+    them (each free camera's sensor as given or turned a quarter: see :func:`_lies`);
+    everything else is the parametrisation's."""
+
+    def __init__(self, param: Parametrisation, optics: list):
+        self.param = param
+        self.lie_optics = list(optics)
+
+    def __getattr__(self, name):
+        return getattr(self.param, name)
+
+    def optics_of(self, v) -> list:
+        return list(self.lie_optics)
+
+
+def _turnable(o: Optic) -> bool:
+    """Whether turning the camera's sensor a quarter changes what it sees: a lens whose
+    image is not square."""
+    if o.lens is None:
+        return False
+    tu, tv = o.lens.tan_half
+    return abs(tu - tv) > 1e-9 * max(tu, tv)
+
+
+def _quarter_turned(o: Optic, pose: PoseOptions | None) -> Optic | None:
+    """``o`` with its yaw a quarter turn on (the image's long side the other way), in
+    (-90, 90] for a camera that looks straight down (a half turn sees the same), else in
+    (-180, 180]; None when the yaw range of ``pose`` holds neither quarter turn."""
+    r = o.orientation
+    fold = 180.0 if r.is_down else 360.0  # the turn that sees the same
+    for step in (90.0, -90.0):
+        yaw = (r.yaw + step) % fold
+        if yaw > fold / 2:
+            yaw -= fold
+        if pose is not None and pose.yaw_range is not None:
+            lo, hi = pose.yaw_range
+            k = math.ceil((lo - yaw) / fold)  # the first turn of it at or above lo
+            yaw += k * fold
+            if yaw > hi:
+                continue
+        return Optic(o.lens, Orientation(r.pitch, yaw, r.roll))
+    return None
+
+
+def _lies(optics: list, free: np.ndarray, pose, r: int, seed: int, tile=None) -> list:
+    """The optics restart ``r`` starts from: which way each free camera's sensor lies
+    (the image's long side as given, or a quarter turn on), a choice the solver makes
+    rather than a default the user must know to change. Restarts 0, 4, 8, ... keep the
+    plan's; 2, 10, ... turn every camera; 6, 14, ... turn each at random; a start from
+    a tiling (``tile``: its tiles' width and height, mm) lays each long side along its
+    tile's. Cameras whose image is square, and fixed cameras, are never turned."""
+    out = list(optics)
+    turn = [int(i) for i in np.flatnonzero(free) if _turnable(optics[int(i)])]
+    if not turn:
+        return out
+    if tile is not None:
+        tw, th = tile
+        picks = []
+        for i in turn:
+            o = optics[i]
+            tu, tv = o.lens.tan_half
+            U, V, _ = o.orientation.axes()
+            long = U if tu >= tv else V
+            picks.append((abs(long[0]) >= abs(long[1])) != (tw >= th))
+    elif r % 4 == 0:
+        return out
+    elif (r // 4) % 2 == 0:
+        picks = [True] * len(turn)
+    else:
+        rng = np.random.default_rng([seed, r, 90])  # apart from the starts' own draws
+        picks = list(rng.random(len(turn)) < 0.5)
+    for i, pick in zip(turn, picks):
+        if pick:
+            out[i] = _quarter_turned(optics[i], pose) or optics[i]
+    return out
+
+
 def _angle_gradient(optics: list, ga: np.ndarray) -> np.ndarray:
     """(N, 3) gradient by pitch, yaw, roll (per degree) from the gradient by the axes."""
     out = np.zeros((len(optics), 3))
@@ -237,6 +315,11 @@ class _GeneralObjective:
 
     def optics_of(self, v):
         return self.param.optics_of(v) if self.pose else None
+
+    def chosen_optics(self, v):
+        """The optics at ``v``: those the pose gives, or those a restart chose
+        (:class:`_Lie`), else None (the solve's own)."""
+        return _optics_of(self.param, v)
 
     def _one(self, q, cams, optics, want_grad):
         """(objective, gradient (n, 3), gradient by the axes (n, 9), E''', short)."""
@@ -385,8 +468,9 @@ def _assignment(rng, cons, n_free):
     return out
 
 
-def _tiled_start(rng, sc, n: int, k: int = 1) -> np.ndarray:
-    """(n, 2) positions drawn from a coverage-aware tiling of the raster area.
+def _tiled_start(rng, sc, n: int, k: int = 1) -> tuple[np.ndarray, tuple[float, float]]:
+    """(n, 2) positions drawn from a coverage-aware tiling of the raster area, and the
+    tiles' width and height (mm).
 
     With coverage k, every point must be seen by k cameras: the area is split into
     cols x rows = n // k tiles, closest to square, and each tile's centre gets k cameras
@@ -413,7 +497,7 @@ def _tiled_start(rng, sc, n: int, k: int = 1) -> np.ndarray:
     pick += list(rng.choice(len(centres), size=n - len(pick)))
     pick = rng.permutation(np.array(pick, dtype=np.int64))
     jitter = rng.uniform(-0.15, 0.15, (n, 2)) * [tw, th]
-    return centres[pick] + jitter
+    return centres[pick] + jitter, (tw, th)
 
 
 def _compass(value, param, v, f, steps_mm, max_evals, cancel):
@@ -481,6 +565,7 @@ def _solve_general(
     pose=None,
     robust=None,
     margin=0.0,
+    turns=False,
 ):
 
     k = fixed_c.shape[0]
@@ -501,23 +586,32 @@ def _solve_general(
     def one(r, book, halt):
         """Restart r: yields (r, event) per iteration; returns its outcome (a dict)."""
         rng = np.random.default_rng([seed, r])
+
+        def with_lie(param, tile=None):
+            """The parametrisation with this restart's optics (see _lies), and them."""
+            r_optics = _lies(optics, free, pose, r, seed, tile) if turns else optics
+            if pose is not None:
+                return _PoseParam(param, r_optics, pose), r_optics
+            if any(a is not b for a, b in zip(r_optics, optics)):
+                return _Lie(param, r_optics), r_optics
+            return param, optics
+
         if view is not None and n_free and r % 2 == 1:
             # Every other restart starts from a jittered tiling of the field, so that some
             # starts already see everything: with real lenses, uniform random starts
             # often begin (and end) in a basin with holes.
-            xy = _tiled_start(rng, sc, n_free, coverage if (r // 2) % 2 == 0 else 1)
+            xy, tile = _tiled_start(rng, sc, n_free, coverage if (r // 2) % 2 == 0 else 1)
             param = Parametrisation(base, free, constraints, sr, _nearest_pieces(constraints, xy))
-            if pose is not None:
-                param = _PoseParam(param, optics, pose)
+            param, r_optics = with_lie(param, tile)
             start = param.base.copy()
             start[free, :2] = xy
             v0 = param.project(param.variables(start))
         else:
             assignment = _assignment(rng, constraints, n_free)
             param = Parametrisation(base, free, constraints, sr, assignment)
-            if pose is not None:
-                param = _PoseParam(param, optics, pose)
+            param, r_optics = with_lie(param)
             v0 = param.random(rng) if n_free else np.empty(0)
+        r_view = view if view is None or r_optics is optics else view.with_optics(r_optics)
         v = v0
         local = None  # (f, v, param, holes): the best of this restart's layouts
         history_r: list = []
@@ -529,8 +623,8 @@ def _solve_general(
         # coverage requirement in turn while the layout still has holes. Every figure
         # reported is at the requirement's own price (fun.final).
         for weight in stages:
-            stage_view = None if view is None else view.at(weight, STAGE_STEP_WEIGHT)
-            fun = _GeneralObjective(sc, param, stage_view, robust, optics, coverage,
+            stage_view = None if r_view is None else r_view.at(weight, STAGE_STEP_WEIGHT)
+            fun = _GeneralObjective(sc, param, stage_view, robust, r_optics, coverage,
                                     coverage_area)  # fmt: skip
             fun(v)
             f, holes = fun.final(v)
@@ -581,7 +675,7 @@ def _solve_general(
             "cancelled": cancelled, "best": local, "history": history_r, "iterations": it_r,
             "evaluations": evals, "f": float(f), "holes": bool(holes),
             "candidate": (float(f), param.cameras(v), list(param.truss_of)),
-            "optics": fun.optics_of(v) if fun is not None else None,
+            "optics": fun.chosen_optics(v) if fun is not None else None,
         }  # fmt: skip
 
     n_restarts = restarts if n_free else 1
@@ -612,11 +706,15 @@ def _solve_general(
                 assignment = [truss0[i] for i in np.flatnonzero(free)]
             pp = Parametrisation(cams0, free, constraints, sr, assignment)
             start_optics = cand_optics[ci] or optics
+            pview = view
             if pose is not None:
                 pp = _PoseParam(pp, start_optics, pose)
+            elif start_optics is not optics:  # the sensors as that restart laid them
+                pp = _Lie(pp, start_optics)
+                pview = None if view is None else view.with_optics(start_optics)
             # From a layout without holes the search stays without them (a barrier).
-            pfun = _GeneralObjective(sc, pp, view, robust, optics, coverage, coverage_area,
-                                     barrier=not restart_holes[ci])  # fmt: skip
+            pfun = _GeneralObjective(sc, pp, pview, robust, start_optics, coverage,
+                                     coverage_area, barrier=not restart_holes[ci])  # fmt: skip
             gen = _compass(pfun.value, pp, pp.variables(cams0), f0, POLISH_STEPS_MM,
                            POLISH_MAX_EVALS, cancel)  # fmt: skip
             holes = restart_holes[ci]
@@ -654,7 +752,7 @@ def _solve_general(
     f_best, v_best, param, _ = best
     cams = param.cameras(v_best)
     active = param.active(v_best)
-    final_optics = param.optics_of(v_best) if isinstance(param, _PoseParam) else optics
+    final_optics = _optics_of(param, v_best) or optics
     snapped_before = None
     if constraints.snap > 0:
         snapped_before = float(f_best)
@@ -666,9 +764,10 @@ def _solve_general(
     robust_info = None
     if robust is not None:
         # reported at the plan's own margin, as the result is scored (no solver slack)
-        shown = None if view is None else ViewObjective(sc, optics, coverage, coverage_area,
-                                                        margin=margin)  # fmt: skip
-        rfun = _GeneralObjective(sc, param, shown, robust, optics, coverage, coverage_area)
+        shown = None if view is None else ViewObjective(sc, final_optics, coverage,
+                                                        coverage_area, margin=margin)  # fmt: skip
+        rfun = _GeneralObjective(sc, param, shown, robust, final_optics, coverage,
+                                 coverage_area)  # fmt: skip
         v_end = param.variables(cams, final_optics) if isinstance(param, _PoseParam) else (
             param.variables(cams))  # fmt: skip
         rfun.value(v_end)

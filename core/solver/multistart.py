@@ -62,6 +62,7 @@ def solve(
     coverage_margin: float = 0.0,
     pose: PoseOptions | None = None,
     robust: str | None = None,
+    turns: bool = False,
 ) -> Generator[Progress, None, Result]:
     """Minimise E''' over the positions of ``n_cameras`` cameras; a generator.
 
@@ -102,6 +103,12 @@ def solve(
     robust : "n-1" or "worst", optional
         Minimise the mean ("n-1") or the largest ("worst") of the objective over the
         intact layout and every layout with one camera removed.
+    turns : bool
+        Also choose which way each free camera's sensor lies: the image's long side as its
+        optic has it, or a quarter turn on (restarts start from both, see
+        :func:`camplan.core.solver.general._lies`); cameras with a square image, or none,
+        are never turned. A plan's solve does this unless its options keep the
+        orientation (:class:`camplan.core.plan.SolverOptions`).
 
     Yields
     ------
@@ -137,7 +144,7 @@ def solve(
             check_camera_height("truss z", t.z, sc.model)
     cons.check_feasible()
     cons.check_area(sc.search_range)
-    if any(o.limited for o in opt) and coverage > n_cameras:
+    if coverage > n_cameras:  # with or without lenses: no layout can meet it
         raise ParameterError(
             "coverage",
             f"k = {coverage} needs every point seen by {coverage} cameras, but there are only "
@@ -171,6 +178,7 @@ def solve(
         pose,
         robust,
         check_margin(coverage_margin),
+        bool(turns),
     )
 
 

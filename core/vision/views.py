@@ -429,10 +429,17 @@ def _components(mask: np.ndarray) -> list[np.ndarray]:
 
 
 def _place(
-    sc: Scenario, x0: float, x1: float, y0: float, y1: float, mouths: tuple[str, ...] = ()
+    sc: Scenario,
+    x0: float,
+    x1: float,
+    y0: float,
+    y1: float,
+    mouths: tuple[str, ...] = (),
+    fill: float = 1.0,
 ) -> str:
     """Where the extent x0..x1, y0..y1 lies on the field, in words; ``mouths``: the ends
-    ("+x", "-x") whose goal mouth the patch reaches."""
+    ("+x", "-x") whose goal mouth the patch reaches; ``fill``: the share of the extent's
+    raster points that are in the patch (a ring round the field fills little of it)."""
     f = sc.field
     hl, hw = f.length / 2, f.width / 2
     near = 1.5 * sc.raster.step
@@ -442,10 +449,20 @@ def _place(
         ", both goal mouths" if len(mouths) == 2 else f", the {mouths[0]} goal mouth" if mouths
         else ""
     )  # fmt: skip
-    if len(ends) == 2 and len(sides) == 2:
-        return "all round the field" + mouth_words
+    wide, deep = x1 - x0, y1 - y0  # along the touch lines, along the goal lines
+    if len(ends) == 2 and len(sides) == 2:  # from every line of the field to the others
+        if fill >= 0.9:
+            return "the whole field" + mouth_words
+        if fill < 0.35:  # (before: the outline of the field was "all round the field")
+            return "round the edge of the field, along all four of its lines" + mouth_words
+        return "most of the field" + mouth_words
+    if len(sides) == 2 and not ends and wide < hl:  # from touch line to touch line
+        # (before: a strip along the halfway line was "at the +y touch line")
+        if abs(x0 + x1) / 2 <= max(near, 0.05 * f.length):
+            return "along the halfway line, from touch line to touch line" + mouth_words
+        return "across the field, from touch line to touch line" + mouth_words
     if len(mouths) == 2:
-        return "across the field" + mouth_words
+        return "along the field, from goal to goal" + mouth_words
     if mouths:
         end = mouths[0]
         whole = y1 - y0 >= f.width - 2 * near and len(ends) == 1
@@ -454,8 +471,7 @@ def _place(
         big = y1 - y0 > 1.5 * f.goal_width + near
         if whole or not big:
             return f"the {end} goal mouth" + (f", the whole {end} goal line" if whole else "")
-        return _place(sc, x0, x1, y0, y1) + f", reaching into the {end} goal mouth"
-    wide, deep = x1 - x0, y1 - y0  # along the touch lines, along the goal lines
+        return _place(sc, x0, x1, y0, y1, (), fill) + f", reaching into the {end} goal mouth"
     if ends and (deep >= hw or (deep > 4 * wide and len(ends) == 1)):
         return f"along the {ends[0]} goal line"
     if sides and (wide >= hl or (wide > 4 * deep and len(sides) == 1)):
@@ -483,12 +499,13 @@ def hole_regions(sc: Scenario, holes: np.ndarray, required: int) -> list[HoleReg
         in_mouth = (np.abs(px) >= f.length / 2 - f.defense_depth) & (np.abs(py) <= f.goal_width / 2)
         hits = (("+x", (in_mouth & (px > 0)).any()), ("-x", (in_mouth & (px < 0)).any()))
         mouths = tuple(end for end, hit in hits if hit)
+        box = (int(np.ptp(comp[:, 0])) + 1) * (int(np.ptp(comp[:, 1])) + 1)
         out.append(
             HoleRegion(
                 len(comp),
                 len(comp) / max(required, 1),
                 (x0, x1, y0, y1),
-                _place(sc, x0, x1, y0, y1, mouths),
+                _place(sc, x0, x1, y0, y1, mouths, len(comp) / box),
                 bool(mouths),
             )  # fmt: skip
         )

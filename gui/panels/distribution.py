@@ -89,10 +89,18 @@ class DistributionPanel(QWidget):
         self.refresh()
 
     def refresh(self) -> None:
+        from html import escape
+
         d = self.doc.scenario.distribution
+        held = d.robots_per_team
+        teams = (f"; robots on the field on average: yellow {held['yellow']:.1f}, blue "
+                 f"{held['blue']:.1f}" if held else "")  # fmt: skip
+        note = self.doc.plan.distribution_note
+        warn = (f"<br><span style='color: rgb(215, 25, 28)'>Note: {escape(note)}</span>"
+                if note else "")  # fmt: skip
         self.source.setText(
-            f"Robot distribution: <b>{d.source}</b> "
-            f"({d.p.shape[0]} x {d.p.shape[1]}, sha256 {d.sha256[:10]}…)"
+            f"Robot distribution: <b>{escape(d.source)}</b> "
+            f"({d.p.shape[0]} x {d.p.shape[1]}, sha256 {d.sha256[:10]}…{teams}){warn}"
         )
 
     def set_teams(self, names: list) -> None:

@@ -38,7 +38,8 @@ class FailuresPanel(QWidget):
     sigShow = Signal(int)
     sigTolerance = Signal()
 
-    COLS = ["camera failed", "E''' (mm)", "with hole penalty", "coverage", "raster points short"]
+    COLS = ["camera failed", "E''' (mm)", "with hole penalty", "robust part", "coverage",
+            "raster points short"]  # fmt: skip
     TOL_COLS = ["camera", "tolerance, and what a larger error breaks"]
 
     def __init__(self, parent=None):
@@ -110,24 +111,26 @@ class FailuresPanel(QWidget):
         self.table.setRowCount(len(rows) + 1)
         rep = intact.report
         # holes priced as the failures' are (a failure is allowed holes)
-        cells = [["none (intact)", intact.value, rep.objective_at(FAILURE_WEIGHT), rep.share,
-                  len(rep.holes)]]  # fmt: skip
+        cells = [["none (intact)", intact.value, rep.objective, rep.objective_at(FAILURE_WEIGHT),
+                  rep.share, len(rep.holes)]]  # fmt: skip
         cells += [
             [
                 f"camera {r['camera']}",
                 r["value"],
                 r["with_hole_penalty"],
+                r["robust_part"],
                 r["coverage_share"],
                 r["hole_count"],
             ]
             for r in rows
         ]
-        for i, (name, e, obj, share, holes) in enumerate(cells):
-            texts = [name, f"{e:.3f}", f"{obj:.3f}", f"{100 * share:.1f} %", str(holes)]
+        for i, (name, e, obj, part, share, holes) in enumerate(cells):
+            texts = [name, f"{e:.3f}", f"{obj:.3f}", f"{part:.3f}", f"{100 * share:.1f} %",
+                     str(holes)]  # fmt: skip
             for j, t in enumerate(texts):
                 self.table.setItem(i, j, QTableWidgetItem(t))
             if holes:  # short of the coverage required: never shown as if it were fine
-                self.table.item(i, 3).setForeground(QColor(200, 30, 30))
+                self.table.item(i, 4).setForeground(QColor(200, 30, 30))
         self.table.blockSignals(False)
         worst = max(rows, key=lambda r: r["with_hole_penalty"]) if rows else None
         broken = list(intact.violations)
@@ -138,9 +141,9 @@ class FailuresPanel(QWidget):
                   + "; ".join(broken) + ". " if broken else "")
             + f"Worst single failure: camera {worst['camera']} (coverage "
             f"{100 * worst['coverage_share']:.1f} %). Pick a row to see the field without it. "
-            "'With hole penalty' prices every row's holes as a failure's are, at "
-            f"1/{REQUIRED_WEIGHT / FAILURE_WEIGHT:g} of the header's price, so that rows "
-            "compare."
+            "'With hole penalty' is what the header would show for that layout; 'robust "
+            f"part' prices its holes at 1/{REQUIRED_WEIGHT / FAILURE_WEIGHT:g} of that, as a "
+            "robust solve counts a failure."
         )  # fmt: skip
         self.note.setStyleSheet("color: rgb(200, 30, 30);" if broken else "")
 

@@ -107,6 +107,12 @@ class MountPanel(QWidget):
         )
         self.aim_limit = spin(1, 80, 35, 5, 1, " deg")
         cform.addRow(self.aim, self.aim_limit)
+        self.keep = QCheckBox("Keep each sensor's lie as given")
+        self.keep.setToolTip(
+            "Optimise chooses which way each free camera's image lies (its long side as "
+            "given above, or a quarter turn on) unless this is checked"
+        )
+        cform.addRow(self.keep)
         self.info = QLabel()
         self.info.setWordWrap(True)
         cform.addRow(self.info)
@@ -154,6 +160,7 @@ class MountPanel(QWidget):
         self.area.currentIndexChanged.connect(self._apply_constraints)
         self.heights.toggled.connect(self._apply_constraints)
         self.aim.toggled.connect(self._apply_aim)
+        self.keep.toggled.connect(self._apply_keep)
         self.aim_limit.editingFinished.connect(self._apply_aim)
         doc.sigPlanChanged.connect(self.refresh_aim)
         for w in (self.zmin, self.zmax, self.spacing, self.snap, self.margin):
@@ -263,14 +270,22 @@ class MountPanel(QWidget):
         if not self.doc.revise(text, pose=pose):
             self.refresh_aim()
 
+    def _apply_keep(self, on: bool) -> None:
+        """The plan's solver options: keep each sensor's lie, or let Optimise choose it."""
+        text = "Keep the sensors' lie" if on else "Let Optimise turn the sensors"
+        if not self.doc.revise(text, keep_orientation=bool(on)):
+            self.refresh_aim()
+
     def refresh_aim(self, *_):
-        pose = self.doc.plan.options.pose
-        for w in (self.aim, self.aim_limit):
+        options = self.doc.plan.options
+        pose = options.pose
+        for w in (self.aim, self.aim_limit, self.keep):
             w.blockSignals(True)
         self.aim.setChecked(pose is not None)
         if pose is not None:
             self.aim_limit.setValue(max(abs(pose.pitch_range[0]), abs(pose.pitch_range[1])))
-        for w in (self.aim, self.aim_limit):
+        self.keep.setChecked(options.keep_orientation)
+        for w in (self.aim, self.aim_limit, self.keep):
             w.blockSignals(False)
 
     def _apply_constraints(self, *_):
