@@ -42,6 +42,24 @@ def _colour_key(title: str) -> str:
     return title[at:] if at > 0 else ""
 
 
+def _elided_titles(head: str, key: str) -> list:
+    """Shorter forms of the title ``head + key``, longest first: ``head`` cut after a whole
+    word with "…", then ``key``; a bracket the cut leaves open is closed by the key's
+    own (a key that starts "; " opens one of its own where the head's is cut away)."""
+    out = []
+    opened = head.rfind(" (")
+    ends = [i for i, ch in enumerate(head) if ch == " "] or [0]
+    for cut in sorted(set(ends), reverse=True):
+        start = head[:cut].rstrip(" (;,")
+        if not start:
+            continue
+        if key.startswith("; ") and (opened < 0 or cut <= opened):
+            out.append(start + "\u2026 (" + key[2:])  # the head's bracket is cut away
+        else:
+            out.append(start + "\u2026" + key)
+    return out
+
+
 class FieldItem(pg.GraphicsObject):
     """Field markings drawn from a :class:`Field`, in mm."""
 
@@ -231,6 +249,9 @@ class FieldView(pg.PlotWidget):
         left, top, right, bottom = self.plotItem.layout.getContentsMargins()
         self.plotItem.layout.setContentsMargins(left, top + 7, right, bottom)
         self.colorbar.axis.enableAutoSIPrefix(False)
+        # the bar's axis as wide as its widest tick label and its title (pyqtgraph fixes it
+        # at 45 px: from "1000x" on, the labels ran into the title)
+        self.colorbar.axis.setWidth(None)
         #: the colour bar's whole title (shown elided when the bar is shorter than it; the
         #: whole of it is the bar's tooltip)
         self.bar_label = ""
@@ -245,6 +266,9 @@ class FieldView(pg.PlotWidget):
         self._drag_timer.timeout.connect(self._emit_drag)
         self.scene().sigMouseMoved.connect(self._mouse_moved)
         self.scene().sigMouseClicked.connect(self._mouse_clicked)
+        self._fitted = False  # the range is the fitted one (refitted when the view resizes)
+        self.plotItem.vb.sigRangeChangedManually.connect(self._user_moved)
+        self.plotItem.vb.sigResized.connect(self._resized)
         self.overlays = Overlays(self)
 
     # -- layers ------------------------------------------------------------------------------
@@ -256,8 +280,49 @@ class FieldView(pg.PlotWidget):
             self.field_item.setData(field)
         xmin, xmax, ymin, ymax = field.area
         self.background_rect.setRect(QRectF(xmin, ymin, xmax - xmin, ymax - ymin))
+        self._fitted = True
+        self.fit_range()
+
+    #: room (px) between the legend's band and the field
+    BAND_GAP_PX = 12
+
+    def fit_range(self) -> None:
+        """Show the whole raster area, with room beside it for the legend where the view
+        has it (a band at the left for one column, or below for two, whichever lets the
+        field be drawn larger), so that the legend covers nothing of the field at the
+        view's own zoom; after the user zooms or pans, :meth:`Overlays.place_legend`
+        finds it the place that hides least."""
+        if self.field_item is None:
+            return
+        xmin, xmax, ymin, ymax = self.field_item._field.area
         pad = 0.04 * (xmax - xmin)
-        self.setRange(xRange=(xmin - pad, xmax + pad), yRange=(ymin - pad, ymax + pad), padding=0)
+        x0, x1, y0, y1 = xmin - pad, xmax + pad, ymin - pad, ymax + pad
+        vb = self.plotItem.vb
+        w, h = float(vb.width()), float(vb.height())
+        band = self.overlays.legend_band() if hasattr(self, "overlays") else None
+        W, H = x1 - x0, y1 - y0
+        if band is None or w < 50 or h < 50:
+            self.setRange(xRange=(x0, x1), yRange=(y0, y1), padding=0)
+            return
+        (lw, _), (_, lh2) = band
+        gap = self.BAND_GAP_PX
+        plain = min(w / W, h / H)
+        left = min((w - lw - gap) / W, h / H)  # the legend in a column at the left
+        below = min(w / W, (h - lh2 - gap) / H)  # in two columns below the field
+        s = max(left, below)
+        if s < 0.6 * plain:  # too small a window for a band: the field at its largest
+            self.setRange(xRange=(x0, x1), yRange=(y0, y1), padding=0)
+            return
+        if left >= below:
+            a = x0 - (lw + gap) / s
+            yc = 0.5 * (y0 + y1)
+            self.setRange(xRange=(a, a + w / s), yRange=(yc - h / (2 * s), yc + h / (2 * s)),
+                          padding=0)  # fmt: skip
+        else:
+            b = y0 - (lh2 + gap) / s
+            xc = 0.5 * (x0 + x1)
+            self.setRange(xRange=(xc - w / (2 * s), xc + w / (2 * s)), yRange=(b, b + h / s),
+                          padding=0)  # fmt: skip
 
     def setLayer(
         self,
@@ -334,16 +399,13 @@ class FieldView(pg.PlotWidget):
 
         if full and room > 0 and not fits(full):
             # the key to the colours at the end ("(unseen: top colour)", "; below 0.01x:
-            # bottom colour)") is kept whole: the title before it is what is shortened
+            # bottom colour)") is kept whole: the title before it is what is shortened,
+            # by whole words (before: "(lo…; below 0.01x: bottom colour)")
             key = _colour_key(full)
             key = key if key and fits(key.strip()) else ""
             head = full[: len(full) - len(key)]
-            lo, hi = 0, len(head)  # the longest start of the title that fits with "..."
-            while lo < hi:
-                mid = (lo + hi + 1) // 2
-                ok = fits(head[:mid].rstrip() + "\u2026" + key)
-                lo, hi = (mid, hi) if ok else (lo, mid - 1)
-            fits(head[:lo].rstrip() + "\u2026" + key if lo else key.strip())
+            shorter = _elided_titles(head, key)  # longest first, every one balanced
+            fits(next((t for t in shorter if fits(t)), key.strip() or shorter[-1]))
         elif full != axis.labelText:
             axis.setLabel(full)
         axis.resizeEvent(None)  # pyqtgraph centres the title along the bar only there
@@ -386,6 +448,14 @@ class FieldView(pg.PlotWidget):
         """Show the whole raster area again (after zooming or panning)."""
         if self.field_item is not None:
             self.setField(self.field_item._field)
+
+    def _user_moved(self, *_args) -> None:
+        """The user zoomed or panned: the range is theirs until the field is fitted again."""
+        self._fitted = False
+
+    def _resized(self, *_args) -> None:
+        if getattr(self, "_fitted", False):
+            self.fit_range()
 
     def setViolations(self, indices) -> None:
         """Draw the markers of cameras that break a mounting constraint in red."""
@@ -464,6 +534,8 @@ class _Legend(pg.LegendItem):
 
 FOOT_COLOUR = QColor(90, 210, 255)
 TRUSS_COLOUR = QColor(235, 150, 50)
+#: The size on screen (px) of the dot at a truss's first end: the truss is 5 px wide.
+TRUSS_END_PX = 14
 HOLE_COLOUR = QColor(255, 60, 60)
 REGION_COLOUR = QColor(90, 230, 120)
 FORBID_COLOUR = QColor(240, 70, 70)
@@ -504,6 +576,7 @@ class Overlays:
         self._anchored = False
         self._trusses: list = []  # (x1, y1, x2, y2) of each truss (its ends stay in view)
         self._zone_corners: list = []  # the corners of the regions and zones
+        self._zones: list = []  # their polygons ((M, 2) mm)
         view.plotItem.vb.sigResized.connect(self.place_legend)
         view.plotItem.vb.sigRangeChanged.connect(self.place_legend)
 
@@ -544,11 +617,21 @@ class Overlays:
         b = vb.mapToView(QPointF(x + w + r, y + h + r))
         return QRectF(a, b).normalized()
 
+    def legend_band(self):
+        """The legend's sizes in px, ((width, height) in one column, in two), when it is
+        shown (None: no legend, no band to keep for it)."""
+        if not self.legend.isVisible() or not self._legend_sizes:
+            return None
+        one = self._legend_sizes.get(1) or self.legend.boundingRect().size()
+        two = self._legend_sizes.get(2) or one
+        return (one.width(), one.height()), (two.width(), two.height())
+
     def legend_covers(self, columns: int, place: str) -> int:
         """How much of the plan the legend would hide with ``columns`` in ``place``: each
         camera counts 3, each truss end 2 (its first end's dot says the truss's direction),
         coverage holes 2 (any of them), a goal's centre and posts 1 each, a zone's corner 1,
-        and a truss that crosses it 1."""
+        a truss that crosses it 1, a zone it lies over 1 and each line of the field it
+        lies over (touch, goal and halfway lines) 1."""
         rect = self.legend_rect(columns, place)
         n = 0
         f = self.view.field_item._field if self.view.field_item is not None else None
@@ -556,6 +639,17 @@ class Overlays:
             for sx in (-1, 1):
                 for y in (-f.goal_width / 2, 0.0, f.goal_width / 2):
                     n += rect.contains(QPointF(sx * f.length / 2, y))
+            hl, hw = f.length / 2, f.width / 2
+            ts = np.linspace(0.0, 1.0, 41)
+            for (ax, ay), (bx, by) in (((-hl, -hw), (hl, -hw)), ((-hl, hw), (hl, hw)),
+                                       ((-hl, -hw), (-hl, hw)), ((hl, -hw), (hl, hw)),
+                                       ((0.0, -hw), (0.0, hw))):  # fmt: skip
+                n += any(rect.contains(QPointF(ax + t * (bx - ax), ay + t * (by - ay)))
+                         for t in ts)  # fmt: skip
+        for poly in self._zones:
+            lo, hi = poly.min(axis=0), poly.max(axis=0)
+            n += bool(lo[0] <= rect.right() and hi[0] >= rect.left()
+                      and lo[1] <= rect.bottom() and hi[1] >= rect.top())  # fmt: skip
         for m in self.view.markers:
             n += 3 * rect.contains(m.pos())
         for x1, y1, x2, y2 in self._trusses:
@@ -681,6 +775,8 @@ class Overlays:
             self._legend_sizes[c] = self.legend.boundingRect().size()
         self.legend.setColumnCount(cols)
         self._anchored = False  # another size: anchored again
+        if self.view._fitted:  # the band beside the field is kept for this legend
+            self.view.fit_range()
         self.place_legend()
 
     def setVenueCameras(self, cameras, optics=None) -> None:
@@ -772,21 +868,23 @@ class Overlays:
 
     def setConstraints(self, cons) -> None:
         from PySide6.QtGui import QPolygonF
-        from PySide6.QtWidgets import QGraphicsEllipseItem, QGraphicsPolygonItem
+        from PySide6.QtWidgets import QGraphicsPolygonItem
 
         self._clear("constraints")
         self._kinds = {}
         self._trusses = [(t.x1, t.y1, t.x2, t.y2) for t in cons.trusses]
         self._zone_corners = [tuple(q) for z in (*cons.regions, *cons.forbidden) for q in z.poly]
+        self._zones = [np.asarray(z.poly, float) for z in (*cons.regions, *cons.forbidden)]
         for k, t in enumerate(cons.trusses):
             c = pg.PlotCurveItem([t.x1, t.x2], [t.y1, t.y2], pen=pg.mkPen(TRUSS_COLOUR, width=5))
             self._kinds[id(c)] = "truss"
             c.setToolTip(f"truss {k + 1}" + (f" at {t.z:g} mm" if t.z is not None else ""))
             self._add("constraints", c, 4)
-            r = 90.0
-            dot = QGraphicsEllipseItem(t.x1 - r, t.y1 - r, 2 * r, 2 * r)
-            dot.setBrush(QBrush(TRUSS_COLOUR))
-            dot.setPen(QPen(Qt.PenStyle.NoPen))
+            # the first end: a dot of a size on screen (not on the field), well wider than
+            # the truss at any zoom, ringed white so that it stands out of the truss
+            dot = pg.ScatterPlotItem([t.x1], [t.y1], size=TRUSS_END_PX, pxMode=True,
+                                     brush=pg.mkBrush(TRUSS_COLOUR),
+                                     pen=pg.mkPen("w", width=1.5))  # fmt: skip
             self._kinds[id(dot)] = "truss"
             self._add("constraints", dot, 4)
         for kind, zones, colour in (

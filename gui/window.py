@@ -149,6 +149,9 @@ class MainWindow(QMainWindow):
         bottom.setWidget(bottom_tabs)
         bottom.setFeatures(right.features())
         self.addDockWidget(Qt.DockWidgetArea.BottomDockWidgetArea, bottom)
+        # The plan dock runs down to the window's bottom, the cameras dock under the field
+        # only: at 1280 x 720 the trusses' list was below the fold of Lenses & mounting.
+        self.setCorner(Qt.Corner.BottomRightCorner, Qt.DockWidgetArea.RightDockWidgetArea)
         # The plan dock shows all its tabs, and every panel at its narrowest whole (the
         # Lenses & mounting panel's coverage words were cut off on the right), with room
         # for a vertical scroll bar; the window never squeezes it below that.

@@ -79,7 +79,8 @@ def test_the_same_build_again_is_served_as_the_build_made_it(tmp_path, logs, cac
     assert served[0] == first[0] == fresh[0]  # the same bytes
     assert served[1].replace("b.npz", "c.npz") == fresh[1]
     assert _plain(served[2]) == _plain(fresh[2]) == _plain(first[2])
-    assert len(_plain(fresh[2])) == 2 and "differs from preset ssl-div-a" in fresh[2]
+    assert len(_plain(fresh[2])) == 3 and "differs from preset ssl-div-a" in fresh[2]
+    assert "the distribution holds only team Beta's robots" in fresh[2]  # said, and kept
     assert served[2].splitlines()[:2] == [f"read {logs[0]}: 886 messages {KEPT}",
                                           f"read {logs[1]}: 886 messages {KEPT}"]  # fmt: skip
     assert KEPT not in first[2] and KEPT not in fresh[2]

@@ -1330,10 +1330,14 @@ def test_the_colour_bar_title_fits_the_bar_and_its_tooltip_is_whole(qtbot, win):
         assert axis.toolTip() == full
         if whole:
             assert shown == full
-        else:  # shortened before its key to the bottom colour, which is kept whole
+        else:  # shortened by whole words before its key to the bottom colour, which is
+            # kept whole, its bracket balanced (before: "(lo…; below 0.01x: ...)")
             key = "; below 0.01x: bottom colour)"
-            assert full.endswith(key) and shown.endswith("\u2026" + key)
-            assert full.startswith(shown[: -len(key) - 1].rstrip())
+            assert full.endswith(key)
+            head, _, tail = shown.partition("\u2026")
+            assert tail in (key, " (" + key[2:]) and full.startswith(head)
+            assert full[len(head)] in " (;"  # cut between words
+            assert shown.count("(") == shown.count(")")
             assert len(shown) > len(key) + 10  # still says what it is
     # another layer: its own title, whole or elided, never the one before
     win.layer.setCurrentIndex(1)

@@ -185,7 +185,7 @@ def run(*argv):
 
 DIV_A = [
     "--preset", "ssl-div-a", "--height", "6000", "--camera", LENS, "--orientation", "0,90,0",
-    "--truss=-6000,-3000,6000,-3000", "--truss=-6000,3000,6000,3000",
+    "--keep-orientation", "--truss=-6000,-3000,6000,-3000", "--truss=-6000,3000,6000,3000",
     "--forbid=-4000,-5000,-2000,5000", "--grid-step", "200", "--restarts", "4", "--quiet",
 ]  # fmt: skip
 
@@ -213,14 +213,15 @@ def test_optimize_plan_solves_the_files_problem_again(tmp_path):
     _on_truss_outside_zone(db)
     # Overrides: fewer cameras, another seed; the lens and trusses stay.
     code, out, err = run("optimize", "--plan", a, "--cameras", 3, "--seed", 5, "--quiet", "--json")
-    assert code == 0, err
     dc = json.loads(out)
+    assert code == (0 if dc["coverage"]["met"] else 3), err
     assert len(dc["cameras"]) == 3 and dc["options"]["seed"] == 5
     _on_truss_outside_zone(dc)
     # The sweep takes the plan too: every row on the trusses.
     code, out, err = run("sweep", "--plan", a, "--cameras", "2-3", "--quiet", "--json")
-    assert code == 0, err
-    for row in json.loads(out)["rows"]:
+    rows = json.loads(out)["rows"]
+    assert code == (0 if all(r["coverage"]["met"] for r in rows) else 3), err
+    for row in rows:
         for x, y, _z in row["cameras"]:
             assert abs(abs(y) - 3000) < 1e-3 and not (-3999 < x < -2001)
 

@@ -59,7 +59,7 @@ def test_a_long_red_header_does_not_widen_the_window(tmp_path):
             "--camera", "BFS-U3-51S5C-C-f6", "--grid-step", "200", "--restarts", "1",
             "--truss=-6000,-2000,6000,-2000", "--min-spacing", "20000", "--allow-violations",
             "--quiet", "--out", str(plan)]  # fmt: skip
-    assert main(argv) == 0
+    assert main(argv) == 3  # written, and what it misses said
     got = _start(tmp_path, "1280x720", "gui", "--layout", str(plan))
     x, y, w, h = got["frame"]
     assert "NOT MET" in got["header"] and len(got["header"]) > 120

@@ -275,10 +275,10 @@ def test_the_replay_objective_by_descent_from_the_command_line(tmp_path):
 
     log = SimMatch(duration_s=20.0, seed=3).write(tmp_path / "m.log")
     out_path = tmp_path / "lay.json"
-    code, out, err = cli("optimize", "--preset", "ssl-div-b", "--cameras", "2", "--restarts",
-                         "3", "--truss", "-4500,500,4500,500,4000", "--replay-log", str(log),
-                         "--replay-method", "descent", "--out", str(out_path),
-                         "--json")  # fmt: skip
+    code, out, err = cli("optimize", "--preset", "ssl-div-b", "--camera", "none", "--cameras",
+                         "2", "--restarts", "3", "--truss", "-4500,500,4500,500,4000",
+                         "--replay-log", str(log), "--replay-method", "descent", "--out",
+                         str(out_path), "--json")  # fmt: skip
     assert code == 0, err
     assert "and the smoothed share's descent" in err
     assert "% (no coverage hole) after ranking 3 restart layouts" in err
@@ -986,9 +986,10 @@ def test_the_replay_objective_never_opens_a_coverage_hole(tmp_path):
     path = tmp_path / "plan.json"
     assert main(["optimize", "--cameras", "4", "--preset", "ssl-div-a", "--height", "6000",
                  "--camera", "1/1.8in-1280x1024-f4", "--orientation", "0,90,0",
-                 "--truss=-6000,-3000,6000,-3000", "--truss=-6000,3000,6000,3000",
-                 "--forbid=-4000,-5000,-2000,5000", "--grid-step", "200", "--restarts", "3",
-                 "--quiet", "--out", str(path)]) == 0  # fmt: skip
+                 "--keep-orientation", "--truss=-6000,-3000,6000,-3000",
+                 "--truss=-6000,3000,6000,3000", "--forbid=-4000,-5000,-2000,5000",
+                 "--grid-step", "200", "--restarts", "3", "--quiet", "--out",
+                 str(path)]) == 0  # fmt: skip
     div_a = MatchParams(field_length=12000.0, field_width=9000.0, robots_per_team=11)
     log = SimMatch(duration_s=60.0, seed=7, params=div_a).write(tmp_path / "a.log")
     plan = Layout.load(path).plan
@@ -1140,9 +1141,13 @@ def test_the_solvers_own_layout_is_ranked_too(tmp_path):
     from tests.simgame import SimMatch
 
     log = SimMatch(duration_s=20.0, seed=6).write(tmp_path / "m.log")
+    from camplan.core.plan import SolverOptions
+
     sc = Scenario.from_preset("ssl-div-b", camera_height=4000)
     narrow = Optic(Lens(70.0, 55.0))
-    plan = Plan(sc, [[0.0, 0.0, 4000.0]] * 2, optics=(narrow, narrow))
+    # (the sensors kept as given: a case where the polish moves the best off its restart)
+    plan = Plan(sc, [[0.0, 0.0, 4000.0]] * 2, optics=(narrow, narrow),
+                options=SolverOptions(keep_orientation=True))  # fmt: skip
     for method in ("compass", "descent"):
         layout, choice, data = run(usecases.replay_objective_steps(plan, [log], 2, method,
                                                                  seed=0, restarts=3))  # fmt: skip
@@ -1531,7 +1536,7 @@ def test_the_plans_layout_is_ranked_and_a_layout_that_replays_worse_is_said(tmp_
     usecases.score(on_truss).save(path)
     code, out, err = cli("optimize", "--plan", str(path), "--restarts", "2", "--seed", "1",
                          "--replay-log", str(log), "--quiet", "--json")  # fmt: skip
-    assert code == 0, err
+    assert code == 3 and "camplan: COVERAGE NOT MET" in err, err  # the layout chosen has holes
     assert "camplan: REPLAYS WORSE THAN THE PLAN'S LAYOUT: the layout chosen loses" in err
     rec = json.loads(out)["solver"]["replay"]["current"]
     assert rec["worse"] is True and rec["ranked"] is False

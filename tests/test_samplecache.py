@@ -176,16 +176,16 @@ def test_the_command_line_uses_the_cache_unless_no_cache(tmp_path, game, monkeyp
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     root = tmp_path / "xdg" / "camplan" / "samples"
     code, _, err = _cli(
-        "distribution", str(game["sim"]), "--out", str(tmp_path / "a.npz"), "--quiet",
-        "--no-cache", "--jobs", "1",
+        "distribution", str(game["sim"]), "--preset", "f180-2006", "--out",
+        str(tmp_path / "a.npz"), "--quiet", "--no-cache", "--jobs", "1",
     )  # fmt: skip
     assert code == 0, err
     assert not root.exists() or not list(root.glob(f"*{SUFFIX}"))
     entries = {}
     for name, extra in (("b", []), ("c", ["--team", "yellow", "--mirror"]), ("d", [])):
         code, _, err = _cli(
-            "distribution", str(game["sim"]), str(game["swap"]), "--out",
-            str(tmp_path / f"{name}.npz"), "--quiet", "--jobs", "2", *extra,
+            "distribution", str(game["sim"]), str(game["swap"]), "--preset", "f180-2006",
+            "--out", str(tmp_path / f"{name}.npz"), "--quiet", "--jobs", "2", *extra,
         )  # fmt: skip
         assert code == 0, err
         entries[name] = {(e.name, e.stat().st_ino) for e in root.glob(f"*{SUFFIX}")}

@@ -99,7 +99,10 @@ def test_camplan_sheet_command(tmp_path):
     tilted_layout(2).save(plan)
     cmd = [sys.executable, "-m", "camplan.gui.launch", "sheet", str(plan)]
     r = subprocess.run([*cmd, "--out", str(tmp_path / "s.pdf")], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
+    # the two tilted cameras leave two corners unseen: the sheet is written, and says so
+    # on stderr with exit status 3, as evaluate does
+    assert r.returncode == 3, r.stderr
+    assert r.stderr.startswith("camplan: COVERAGE NOT MET: 80.9 % of the playing area")
     assert (tmp_path / "s.pdf").read_bytes()[:5] == b"%PDF-"
     r = subprocess.run([*cmd, "--out", str(tmp_path / "s.txt")], capture_output=True, text=True)
     assert r.returncode == 2 and "pdf or .png" in r.stderr and "Traceback" not in r.stderr

@@ -150,7 +150,8 @@ def _real_eight(seed=0):
     from camplan.core.cli.args import plan_from_args
     from camplan.core.cli.parser import build_parser
 
-    argv = ["optimize", "--preset", "ssl-div-a", "--height", "6000", "--cameras", "8",
+    argv = ["optimize", "--preset", "ssl-div-a", "--grid-step", "50", "--height", "6000",
+            "--cameras", "8",
             "--fov", "70,55", "--resolution", "1920,1200", "--coverage", "2",
             "--height-range", "3500,6000", "--truss=-6000,-2500,6000,-2500,5000",
             "--truss=-6000,2500,6000,2500,5000", "--seed", str(seed)]  # fmt: skip

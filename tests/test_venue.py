@@ -383,3 +383,21 @@ def test_limits_too_tight_to_hang_say_what_to_do():
     loose = {**edge, "directions": [{**d, "mm": 500.0, "by": None} for d in edge["directions"]],
              "angle_deg": 5.0, "angle_by": None}  # fmt: skip
     assert "too tight" not in tolerance_words(loose)
+
+
+def test_a_plan_file_cut_short_says_it_ends_early(tmp_path):
+    from camplan.core.errors import FileFormatError
+
+    path = tmp_path / "full.json"
+    usecases.score(usecases.venue_plan()).save(path)
+    text = path.read_text()
+    cut = tmp_path / "cut.json"
+    cut.write_text(text[: len(text) // 2])
+    with pytest.raises(FileFormatError, match="the file ends early, at line .* before its JSON"):
+        Layout.load(cut)
+    code, _, err = run("evaluate", cut)
+    assert code == 2 and "cut short while it was written or copied?" in err
+    broken = tmp_path / "broken.json"
+    broken.write_text(text[:200] + "}}" + text[200:])
+    with pytest.raises(FileFormatError, match="not JSON: Expecting property name"):
+        Layout.load(broken)

@@ -171,15 +171,20 @@ class Distribution:
         tail = (f", where a match puts {match} on it ({robots_per_team} a side) and every "
                 "robot hides the ball: build it with --team all (Team: all) for a "
                 "venue")  # fmt: skip
+        rec = self.robots_record
+        if isinstance(team, str) and team.lower() not in ("all", "yellow", "blue"):
+            # a team by name: one team's robots, in whichever colour it played
+            times = sum(c["times"] for c in rec.values()) if rec else 0
+            n = (f" ({sum(c['robots'] for c in rec.values()) / times:.1f} on the field on "
+                 "average)" if times else "")  # fmt: skip
+            return f"holds only team {team}'s robots{n}{tail}"
         if held is not None:
             on = {k: v for k, v in held.items() if v > 0}
             if len(on) == 1:
                 ((colour, n),) = on.items()
                 other = "blue" if colour == "yellow" else "yellow"
-                who = f"team {team}'s" if team and team not in ("all", colour) else (
-                    f"the {colour} team's")  # fmt: skip
-                return (f"holds only {who} robots ({n:.1f} on the field on average; "
-                        f"{other}: none){tail}")  # fmt: skip
+                return (f"holds only the {colour} team's robots ({n:.1f} on the field on "
+                        f"average; {other}: none){tail}")  # fmt: skip
             total = sum(held.values())
             if total < 0.5 * match:
                 return (f"holds {held['yellow']:.1f} yellow and {held['blue']:.1f} blue "

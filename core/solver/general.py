@@ -222,18 +222,21 @@ def _quarter_turned(o: Optic, pose: PoseOptions | None) -> Optic | None:
     return None
 
 
-def _lies(optics: list, free: np.ndarray, pose, r: int, seed: int, tile=None) -> list:
+def _lies(optics: list, free: np.ndarray, pose, r: int, tile) -> list:
     """The optics restart ``r`` starts from: which way each free camera's sensor lies
     (the image's long side as given, or a quarter turn on), a choice the solver makes
     rather than a default the user must know to change. Restarts 0, 4, 8, ... keep the
-    plan's; 2, 10, ... turn every camera; 6, 14, ... turn each at random; a start from
-    a tiling (``tile``: its tiles' width and height, mm) lays each long side along its
-    tile's. Cameras whose image is square, and fixed cameras, are never turned."""
+    plan's; 6, 14, ... turn every camera; the others lay each long side along the tiles
+    of ``tile`` (the tiles' width and height, mm: those of the restart's tiled start, or
+    of the coverage tiling of the field). Cameras whose image is square, and fixed
+    cameras, are never turned."""
     out = list(optics)
     turn = [int(i) for i in np.flatnonzero(free) if _turnable(optics[int(i)])]
-    if not turn:
+    if not turn or r % 4 == 0:
         return out
-    if tile is not None:
+    if r % 8 == 6:
+        picks = [True] * len(turn)
+    else:
         tw, th = tile
         picks = []
         for i in turn:
@@ -242,13 +245,6 @@ def _lies(optics: list, free: np.ndarray, pose, r: int, seed: int, tile=None) ->
             U, V, _ = o.orientation.axes()
             long = U if tu >= tv else V
             picks.append((abs(long[0]) >= abs(long[1])) != (tw >= th))
-    elif r % 4 == 0:
-        return out
-    elif (r // 4) % 2 == 0:
-        picks = [True] * len(turn)
-    else:
-        rng = np.random.default_rng([seed, r, 90])  # apart from the starts' own draws
-        picks = list(rng.random(len(turn)) < 0.5)
     for i, pick in zip(turn, picks):
         if pick:
             out[i] = _quarter_turned(optics[i], pose) or optics[i]
@@ -468,6 +464,23 @@ def _assignment(rng, cons, n_free):
     return out
 
 
+def _tiling(sc, n: int, k: int = 1) -> tuple[float, float]:
+    """The width and height (mm) of the tiles of a coverage-aware tiling of the raster
+    area for n cameras and coverage k: n // k tiles, closest to square."""
+    w = sc.raster.xmax - sc.raster.xmin
+    h = sc.raster.ymax - sc.raster.ymin
+    k = max(1, min(int(k), n))
+    tiles = max(1, n // k)
+
+    def score(cols: int) -> float:
+        rows = -(-tiles // cols)
+        return abs(math.log((w / cols) / (h / rows))) + 0.25 * (cols * rows - tiles)
+
+    cols = min(range(1, tiles + 1), key=score)
+    rows = -(-tiles // cols)
+    return w / cols, h / rows
+
+
 def _tiled_start(rng, sc, n: int, k: int = 1) -> tuple[np.ndarray, tuple[float, float]]:
     """(n, 2) positions drawn from a coverage-aware tiling of the raster area, and the
     tiles' width and height (mm).
@@ -482,14 +495,8 @@ def _tiled_start(rng, sc, n: int, k: int = 1) -> tuple[np.ndarray, tuple[float, 
     w, h = xmax - xmin, ymax - ymin
     k = max(1, min(int(k), n))
     tiles = n // k
-
-    def score(cols: int) -> float:
-        rows = -(-tiles // cols)
-        return abs(math.log((w / cols) / (h / rows))) + 0.25 * (cols * rows - tiles)
-
-    cols = min(range(1, tiles + 1), key=score)
-    rows = -(-tiles // cols)
-    tw, th = w / cols, h / rows
+    tw, th = _tiling(sc, n, k)
+    cols, rows = round(w / tw), round(h / th)
     centres = np.array(
         [[xmin + tw * (i + 0.5), ymin + th * (j + 0.5)] for j in range(rows) for i in range(cols)]
     )
@@ -589,7 +596,8 @@ def _solve_general(
 
         def with_lie(param, tile=None):
             """The parametrisation with this restart's optics (see _lies), and them."""
-            r_optics = _lies(optics, free, pose, r, seed, tile) if turns else optics
+            tile = tile or _tiling(sc, max(n_free, 1), coverage)
+            r_optics = _lies(optics, free, pose, r, tile) if turns else optics
             if pose is not None:
                 return _PoseParam(param, r_optics, pose), r_optics
             if any(a is not b for a, b in zip(r_optics, optics)):

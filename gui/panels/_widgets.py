@@ -134,5 +134,12 @@ def result_table(columns) -> QTableWidget:
             item.setToolTip(c)
     t.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeMode.Stretch)
     t.verticalHeader().setVisible(False)
+    compact_rows(t)
     t.setEditTriggers(QAbstractItemView.EditTrigger.NoEditTriggers)
     return t
+
+
+def compact_rows(t: QTableWidget) -> None:
+    """Rows a line of text high (and a little): the tables show more of their rows in a
+    small window (the camera table showed 3 of 4 at 1280 x 720)."""
+    t.verticalHeader().setDefaultSectionSize(t.fontMetrics().height() + 8)

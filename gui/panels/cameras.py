@@ -20,7 +20,7 @@ from PySide6.QtWidgets import (
 
 from camplan.core.errors import CamplanError
 from camplan.core.model.parameters import MAX_CAMERAS
-from camplan.gui.panels._widgets import spin
+from camplan.gui.panels._widgets import compact_rows, spin
 
 
 class CamerasPanel(QWidget):
@@ -37,6 +37,7 @@ class CamerasPanel(QWidget):
         self.table.setHorizontalHeaderLabels(self.COLS)
         self.table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeMode.Stretch)
         self.table.verticalHeader().setVisible(False)
+        compact_rows(self.table)
         self.table.setSelectionBehavior(QAbstractItemView.SelectionBehavior.SelectRows)
         lay.addWidget(self.table)
         row = QHBoxLayout()

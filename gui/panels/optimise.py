@@ -51,6 +51,11 @@ class OptimisePanel(QWidget):
         lay.addWidget(self.progress)
         self.best = QLabel("Best objective: –")
         self.best.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+        # a long result line (a worse layout, an active constraint) wraps in the dock
+        # rather than widening the panel past it (Cancel and the chart went behind a scroll
+        # bar at 1280 x 720)
+        self.best.setWordWrap(True)
+        self.best.setMinimumWidth(1)
         lay.addWidget(self.best)
         self.plot = pg.PlotWidget(background=None)
         self.plot.setLabel("bottom", "iteration (all restarts)")
@@ -68,8 +73,13 @@ class OptimisePanel(QWidget):
         self.reset_plot()
 
     def reset_plot(self) -> None:
+        """No run yet: no curves, and the axes of none (not the last run's ranges, which
+        an empty plot would keep), following the next run's points again."""
         self.curve.setData([], [])
         self.best_curve.setData([], [])
+        box = self.plot.getViewBox()
+        box.setRange(xRange=(0.0, 1.0), yRange=(0.0, 1.0), padding=0.0)
+        box.enableAutoRange()
 
     def set_points(self, values: list, best: list) -> None:
         """E''' of every iteration so far (all restarts in a row) and the best so far."""
