@@ -471,7 +471,7 @@ def _moves(plan: Plan, i: int) -> tuple[str, list]:
 
 
 def _axis_name(u) -> str:
-    """"+x", "-y", "+x +y": the field's directions nearest to a unit vector."""
+    """ "+x", "-y", "+x +y": the field's directions nearest to a unit vector."""
     parts = [f"{'+' if v > 0 else '-'}{a}" for a, v in zip("xy", u) if abs(v) > 0.38]
     return " ".join(parts)
 

@@ -560,9 +560,10 @@ def read_json(path) -> dict:
     except json.JSONDecodeError as e:
         if e.pos >= len(text.rstrip()):  # nothing but white space after where it failed
             raise FileFormatError(
-                path, f"the file ends early, at line {e.lineno}, column {e.colno} (byte "
+                path,
+                f"the file ends early, at line {e.lineno}, column {e.colno} (byte "
                 f"{len(text.encode('utf-8'))}), before its JSON does: cut short while it was "
-                "written or copied?"
+                "written or copied?",
             ) from None
         raise FileFormatError(
             path, f"not JSON: {e.msg.removesuffix(' at')} at line {e.lineno}, column {e.colno}"
