@@ -95,9 +95,82 @@ def run(args):
                 f"{'within' if q95 <= 0.033 else 'ABOVE'} the 33 ms frame at the 95th; "
                 f"legend rebuilt {rebuilt} times"
             )
+    latency(app, win, args.busy)
     if not args.skip_fine:
         fine(app, win)
     win.close()
+
+
+#: The mouse's moves during a drag come this often (a 125 Hz mouse).
+MOVE_EVERY_S = 0.008
+
+
+def latency(app, win, busy: int) -> None:
+    """From a move of the mouse to the field redrawn with it: moves come every 8 ms
+    through the marker's own path (``FieldView.markerDragged``, as the mouse gives them),
+    the event loop runs as the window's does, and each drag update ends with the field
+    view painted. A move's latency is the time until the end of the first update that
+    shows it or a later move (the updates show the newest position)."""
+    from camplan.gui.layers import LAYERS
+
+    view = win.view
+    done: list = []  # (the last move an update showed, when it ended)
+    moves: list = []  # when each move came
+    real = win.on_drag
+
+    def timed(index, x, y):
+        shown = len(moves) - 1
+        real(index, x, y)
+        view.repaint()  # the paint the event loop would do next, in the figure
+        done.append((shown, time.perf_counter()))
+
+    view.sigCameraDragged.disconnect(win.on_drag)
+    view.sigCameraDragged.connect(timed)
+    print(f"latency from a mouse move to the field redrawn with it (moves every "
+          f"{1000 * MOVE_EVERY_S:g} ms, {busy} busy process(es)):")  # fmt: skip
+    try:
+        plans = (("ssl-div-a template, 100 mm (its own)", "ssl-div-a", None),
+                 ("ssl-div-a template, 50 mm", "ssl-div-a", 50.0),
+                 ("paper f180-2006, 9 cameras, 50 mm", "paper-f180-2006", None))  # fmt: skip
+        for title, key, step in plans:
+            win.files.new_from_template(key)
+            if step is not None:
+                win.doc.revise("raster", grid_step=step)
+            cam = 1 if len(win.doc.cameras) > 1 else 0
+            y0 = float(win.doc.cameras[cam, 1])
+            for layer in range(4):
+                win.layer.setCurrentIndex(layer)
+                app.processEvents()
+                moves.clear()
+                done.clear()
+                t0 = time.perf_counter()
+                n = 150
+                for k in range(n):
+                    t_move = t0 + k * MOVE_EVERY_S
+                    while time.perf_counter() < t_move:
+                        app.processEvents()
+                    moves.append(time.perf_counter())
+                    view.markerDragged(cam, -2000.0 + 20.0 * k, y0 - 400.0, False)
+                    app.processEvents()
+                end = time.perf_counter() + 0.5
+                while time.perf_counter() < end and (not done or done[-1][0] < n - 1):
+                    app.processEvents()
+                view.markerDragged(cam, -2000.0 + 20.0 * n, y0 - 400.0, True)
+                app.processEvents()
+                lat = []
+                for k, t_move in enumerate(moves[10:], start=10):
+                    t_end = next((t for shown, t in done if shown >= k), None)
+                    if t_end is not None:
+                        lat.append(t_end - t_move)
+                med, q95 = statistics.median(lat), p95(lat)
+                goal = 0.016 if busy == 0 else 0.033
+                print(f"  {title}, {LAYERS[layer]:34s} median {1000 * med:5.1f} ms, 95th "
+                      f"{1000 * q95:5.1f} ms, {len(done)} updates for {n} moves: "
+                      f"{'within' if q95 <= goal else 'ABOVE'} {1000 * goal:g} ms at the "
+                      "95th")  # fmt: skip
+    finally:
+        view.sigCameraDragged.disconnect(timed)
+        view.sigCameraDragged.connect(win.on_drag)
 
 
 def fine(app, win) -> None:

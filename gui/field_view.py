@@ -262,7 +262,11 @@ class FieldView(pg.PlotWidget):
         self._drag = None
         self._drag_timer = QTimer(self)
         self._drag_timer.setSingleShot(True)
-        self._drag_timer.setInterval(33)  # about 30 updates per second while dragging
+        # While dragging, the next turn of the event loop shows the newest position: moves
+        # that come while an update runs are folded into the next one, so the field
+        # follows the hand at the rate the updates take (a 33 ms throttle put 33 ms and
+        # more between a move and its picture).
+        self._drag_timer.setInterval(0)
         self._drag_timer.timeout.connect(self._emit_drag)
         self.scene().sigMouseMoved.connect(self._mouse_moved)
         self.scene().sigMouseClicked.connect(self._mouse_clicked)

@@ -67,6 +67,8 @@ def render(picture, size=(1400, 1000)) -> bytes:
             except CamplanError:
                 continue
         view.overlays.setFootprints(floor, top)
+    if picture.constraints is not None:  # the plan's trusses and zones, as the window draws
+        view.overlays.setConstraints(picture.constraints)
     page.resize(*size)
     page.show()
     for _ in range(3):

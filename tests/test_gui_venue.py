@@ -201,3 +201,16 @@ def test_the_optimise_panels_lines_wrap_within_the_dock(qtbot, window):
     area = panel.parentWidget().parentWidget()  # the scroll area the panel sits in
     assert panel.width() <= area.viewport().width() + 1
     assert panel.cancel.geometry().right() <= area.viewport().width()
+
+
+def test_the_windows_distribution_options_are_the_command_lines_defaults(window):
+    from camplan.core.cli.parser import build_parser
+    from camplan.core.logs.options import OccupancyOptions
+
+    args = build_parser("distribution").parse_args(["distribution", "x.log", "--out", "d.npz"])
+    cli = OccupancyOptions(team=args.team, mirror=args.mirror, source=args.source,
+                           running_only=not args.all_time, rate_hz=args.rate)  # fmt: skip
+    shown = OccupancyOptions(**window.distribution.options())
+    assert shown == cli  # both teams, not mirrored, running time, auto source, 10 Hz
+    assert shown.team == "all" and not shown.mirror
+    assert window.distribution.sigma.value() == args.sigma == 0.0

@@ -131,7 +131,13 @@ def test_the_sheet_prints_each_cameras_placement_limits(qapp, tmp_path):
     for row in limits:
         assert row["position_mm"] is not None and row["angle_deg"] is not None
         words = tolerance_words(row)
-        assert words.startswith(f"hang within ±{math.floor(row['position_mm']):.0f} mm (a ")
+        # across the floor, then up and down: the largest errors each way keeps
+        ways = [d for d in row["directions"] if d["mm"] is not None]  # (None: over 2 m)
+        flat = min(d["mm"] for d in ways if d["toward"].startswith("toward "))
+        height = min(d["mm"] for d in ways if d["toward"] in ("up", "down"))
+        assert row["position_mm"] == min(flat, height)
+        assert words.startswith(f"hang within ±{math.floor(flat):.0f} mm (a ")
+        assert f"; height within ±{math.floor(height):.0f} mm (a " in words
         assert "; aim within ±" in words and "±0 " not in words
         assert f"Tolerance: {words}" in text
     # without lenses the coverage never depends on where a camera hangs, the objective

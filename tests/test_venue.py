@@ -110,18 +110,18 @@ def test_each_restart_lays_the_sensors_its_own_way():
     lens = lens_by_name(F5)  # 80.4 x 70.5 deg: the image's long side is its width
     optics = [Optic(lens)] * 3
     free = np.array([False, True, True])
-    yaws = {r: [o.orientation.yaw for o in _lies(optics, free, None, r, 0)] for r in range(16)}
-    assert yaws[0] == yaws[4] == yaws[8] == [0.0, 0.0, 0.0]  # as the plan has them
-    assert yaws[2] == yaws[10] == [0.0, 90.0, 90.0]  # every free camera turned; fixed never
+    wide = (6600.0, 4800.0)  # tiles wider than tall: the long side along x (as given)
+    yaws = {r: [o.orientation.yaw for o in _lies(optics, free, None, r, wide)] for r in range(16)}
+    assert yaws[0] == yaws[4] == yaws[8] == yaws[12] == [0.0, 0.0, 0.0]  # as the plan has them
+    assert yaws[6] == yaws[14] == [0.0, 90.0, 90.0]  # every free camera turned; fixed never
+    assert all(yaws[r] == [0.0, 0.0, 0.0] for r in (1, 2, 3, 5, 7, 9, 10, 11, 13, 15))
     assert all(y[0] == 0.0 for y in yaws.values())
-    # a tiling's tiles taller than wide: the long side along y (a quarter turn)
-    tall = _lies(optics, free, None, 1, 0, tile=(6600.0, 9600.0))
+    # tiles taller than wide: the long side along y (a quarter turn)
+    tall = _lies(optics, free, None, 1, (6600.0, 9600.0))
     assert [o.orientation.yaw for o in tall] == [0.0, 90.0, 90.0]
-    wide = _lies(optics, free, None, 1, 0, tile=(6600.0, 4800.0))
-    assert [o.orientation.yaw for o in wide] == [0.0, 0.0, 0.0]
     # nothing to choose for square images or no lens: the very same objects
     plain = [Optic(None)] * 3
-    assert all(a is b for a, b in zip(_lies(plain, free, None, 2, 0), plain))
+    assert all(a is b for a, b in zip(_lies(plain, free, None, 6, wide), plain))
 
 
 @pytest.mark.slow
@@ -401,3 +401,49 @@ def test_a_plan_file_cut_short_says_it_ends_early(tmp_path):
     broken.write_text(text[:200] + "}}" + text[200:])
     with pytest.raises(FileFormatError, match="not JSON: Expecting property name"):
         Layout.load(broken)
+
+
+def test_replay_draws_a_picture_of_every_layout_with_its_trusses_and_zones(
+    one_team, tmp_path, monkeypatch
+):
+    from camplan.core.cli import commands
+
+    d, log, _ = one_team
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    code, _, err = run("optimize", "--preset", "f180-2006", "--cameras", 3, "--restarts", 1,
+                       "--truss=-2000,0,2000,0", "--forbid=-300,-2000,300,2000", "--out", a,
+                       "--quiet")  # fmt: skip
+    assert code == 0, err
+    code, _, err = run("optimize", "--preset", "f180-2006", "--cameras", 3, "--restarts", 1,
+                       "--out", b, "--quiet")  # fmt: skip
+    assert code == 0, err
+    drawn = []
+    real = commands._picture_png
+
+    def keep(args, err, pic):
+        drawn.append(pic)
+        return real(args, err, pic)
+
+    monkeypatch.setattr(commands, "_picture_png", keep)
+    png = tmp_path / "loss.png"
+    code, _, err = run("replay", a, b, "--log", log, "--png", png, "--quiet")
+    assert code == 0, err
+    second = tmp_path / "loss-2.png"
+    assert png.read_bytes()[:4] == second.read_bytes()[:4] == b"\x89PNG"
+    assert f"camplan: a picture of each layout replayed: {png} ({a}), {second} ({b})" in err
+    assert [p.title.split(":")[0] for p in drawn] == [f"Replay of {a}", f"Replay of {b}"]
+    assert len(drawn[0].constraints.trusses) == 1 and len(drawn[0].constraints.forbidden) == 1
+    assert drawn[1].constraints.empty
+    # one layout: one picture, nothing more said
+    drawn.clear()
+    second.unlink()
+    code, _, err = run("replay", a, "--log", log, "--png", png, "--quiet")
+    assert code == 0 and len(drawn) == 1 and not second.exists()
+    assert "a picture of each layout" not in err
+    # the name the second picture would take is an input's: refused, nothing written
+    png.unlink()
+    clash = tmp_path / "loss-2.png"  # a layout file, whatever its name
+    clash.write_bytes(b.read_bytes())
+    code, _, err = run("replay", a, clash, "--log", log, "--png", png)
+    assert code == 2 and "one of the inputs: camplan never writes over an input" in err
+    assert not png.exists() and clash.read_bytes() == b.read_bytes()

@@ -783,27 +783,51 @@ def cmd_replay(args, out, err) -> int:
         err.write(f"camplan: warning: {w}\n")
     doc = replayed.to_dict()
     if args.png and replayed.rows:
-        from camplan.core.io.pictures import replay_picture
-
-        plan = plans[0][1] if plans else None
-        result = replayed.rows[0][1]
-        if plan is None:  # the venue's cameras alone, on the preset's field
-            from camplan.core.plan import Plan
-
-            assert venue_sc is not None  # replay without layouts is --venue on a preset
-            plan = Plan(venue_sc)
-        cams = None if plans else replayed.venue_cameras
-        optics = None if plans else replayed.venue_optics
-        from camplan.core._io import atomic_write_files
-
-        atomic_write_files([(args.png, _picture_png(args, err, replay_picture(
-            plan, result, list(args.log), cams, optics, replayed.scored[0])))])  # fmt: skip
+        _replay_pictures(args, err, plans, replayed, venue_sc)
     headlines = [s.headline for s in replayed.scored]
     out.write(strict_json(doc) + "\n" if args.json else replay_text(doc, headlines))
     status = 0
     for (name, _r, _v), s in zip(replayed.rows, replayed.scored):
         status |= say_unmet(err, not_met_lines(s.headline, s.violations), f"{name}: ")
     return status
+
+
+def replay_picture_paths(png: str, count: int) -> list:
+    """The replay's pictures, one per layout replayed: ``png`` for the first, then
+    ``NAME-2.png``, ``NAME-3.png``, ... beside it (as the crew sheet's pages)."""
+    p = Path(png)
+    return [str(p)] + [str(p.with_name(f"{p.stem}-{i}{p.suffix}")) for i in range(2, count + 1)]
+
+
+def _replay_pictures(args, err, plans, replayed, venue_sc) -> None:
+    """``replay --png``: a picture of every layout replayed (the venue's cameras too), each
+    with its plan's trusses and zones; written all or none, and said when more than one."""
+    from camplan.core._io import atomic_write_files
+    from camplan.core.io.pictures import replay_picture
+    from camplan.core.plan import Plan
+
+    paths = replay_picture_paths(args.png, len(replayed.rows))
+    given = {os.path.realpath(p) for p in [*args.layouts, *args.log]}
+    for p in paths[1:]:
+        if os.path.realpath(p) in given:
+            raise UsageError(f"--png {args.png}: the picture of another layout would be {p}, "
+                             "one of the inputs: camplan never writes over an input")  # fmt: skip
+    files = []
+    for i, (_name, result, _value) in enumerate(replayed.rows):
+        venue = i >= len(plans)  # the venue's cameras, on the first plan's field or a preset's
+        if plans:
+            plan = plans[0 if venue else i][1]
+        else:
+            assert venue_sc is not None  # replay without layouts is --venue on a preset
+            plan = Plan(venue_sc)
+        cams = replayed.venue_cameras if venue else None
+        optics = replayed.venue_optics if venue else None
+        pic = replay_picture(plan, result, list(args.log), cams, optics, replayed.scored[i])
+        files.append((paths[i], _picture_png(args, err, pic)))
+    atomic_write_files(files)
+    if len(files) > 1:
+        said = ", ".join(f"{p} ({row[0]})" for p, row in zip(paths, replayed.rows))
+        err.write(f"camplan: a picture of each layout replayed: {said}\n")
 
 
 def cmd_cover(args, out, err) -> int:

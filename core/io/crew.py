@@ -192,7 +192,10 @@ def _mounted_words(limit: dict) -> tuple[str, bool]:
             parts.append("any position within 2 m keeps it")
         else:
             d = min(free, key=reach)
-            parts.append(f"hang within ±{_mm(r)}{stop(d)}")
+            if (d.get("by") or {}).get("at_limit"):  # never "within ±0 mm"
+                parts.append(f"position at its limit: {d['by']['words']}")
+            else:
+                parts.append(f"hang within ±{_mm(r)}{stop(d)}")
             tight = r < TIGHT_MM
         said: dict = {}  # the directions the mounting stops sooner, grouped by what and how far
         for d in mount:
@@ -211,7 +214,10 @@ def _mounted_words(limit: dict) -> tuple[str, bool]:
                 parts.append(f"toward {ways} at most {mm_:.0f} mm ({words})")
     h = min(vertical, key=reach) if vertical else None
     if h is not None and h["mm"] is not None:
-        parts.append(f"height within ±{_mm(h['mm'])}{stop(h)}")
+        if (h.get("by") or {}).get("at_limit"):
+            parts.append(f"height at its limit: {h['by']['words']}")
+        else:
+            parts.append(f"height within ±{_mm(h['mm'])}{stop(h)}")
         tight = tight or ((h["by"] or {}).get("by") != "mounting" and reach(h) < TIGHT_MM)
     return "; ".join(parts), tight
 

@@ -80,6 +80,7 @@ class Picture:
     ids: tuple = ()
     heights: tuple = (21.5, 150.0)  # the footprints' planes: ball centre, robot top (mm)
     warning: str = ""  # what is not met (coverage, mounting constraints): drawn in red
+    constraints: Any = None  # the plan's Constraints: its trusses and zones are drawn
 
 
 def _when() -> str:
@@ -146,6 +147,7 @@ def replay_picture(
         tuple(result.ids),
         (sc.model.r_B, sc.model.z_R),
         _not_met(scored),
+        plan.constraints if cameras is None else None,
     )
 
 

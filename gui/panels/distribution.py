@@ -53,7 +53,8 @@ class DistributionPanel(QWidget):
         self.team.setToolTip("Robots of which team count: both, a colour, or a team by name")
         form.addRow("Team", self.team)
         self.mirror = QCheckBox("Mirror so that the team always defends -x")
-        self.mirror.setChecked(True)
+        # off, as on the command line (--mirror): both teams' robots where they stood
+        self.mirror.setChecked(False)
         form.addRow(self.mirror)
         self.running = QCheckBox("Only running game time")
         self.running.setChecked(True)
