@@ -35,6 +35,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--busy", type=int, default=0, help="busy background processes")
     ap.add_argument("--skip-fine", action="store_true", help="skip the 10 mm raster part")
+    ap.add_argument("--latency-only", action="store_true",
+                    help="only the latency from a move to the field painted")  # fmt: skip
     args = ap.parse_args()
     busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
             for _ in range(args.busy)]  # fmt: skip
@@ -50,7 +52,6 @@ def run(args):
     from PySide6.QtWidgets import QApplication
 
     from camplan.gui.app import make_window
-    from camplan.gui.layers import LAYERS
     from camplan.gui.window import ScriptedPrompts
 
     app = QApplication.instance() or QApplication([])
@@ -64,6 +65,18 @@ def run(args):
         f"{os.cpu_count()} cores, {args.busy} busy background process(es); one drag update "
         "= the moved layout scored (no gradient), the layer, the footprints, a repaint"
     )
+    if not args.latency_only:
+        per_update(app, win)
+    latency(app, win, args.busy)
+    if not (args.skip_fine or args.latency_only):
+        fine(app, win)
+    win.close()
+
+
+def per_update(app, win) -> None:
+    """One drag update's time (on_drag and a synchronous repaint), for every layer."""
+    from camplan.gui.layers import LAYERS
+
     plans = [
         ("paper f180-2006, 9 cameras, no lens, 50 mm", "paper-f180-2006", None),
         ("ssl-div-a template, 2 Blackfly S f5, 50 mm", "ssl-div-a", 50.0),
@@ -95,10 +108,6 @@ def run(args):
                 f"{'within' if q95 <= 0.033 else 'ABOVE'} the 33 ms frame at the 95th; "
                 f"legend rebuilt {rebuilt} times"
             )
-    latency(app, win, args.busy)
-    if not args.skip_fine:
-        fine(app, win)
-    win.close()
 
 
 #: The mouse's moves during a drag come this often (a 125 Hz mouse).
@@ -106,26 +115,33 @@ MOVE_EVERY_S = 0.008
 
 
 def latency(app, win, busy: int) -> None:
-    """From a move of the mouse to the field redrawn with it: moves come every 8 ms
-    through the marker's own path (``FieldView.markerDragged``, as the mouse gives them),
-    the event loop runs as the window's does, and each drag update ends with the field
-    view painted. A move's latency is the time until the end of the first update that
-    shows it or a later move (the updates show the newest position)."""
+    """From a move of the hand to the field painted with it: the hand moves every 8 ms (a
+    125 Hz mouse); the moves reach the window through the marker's own path
+    (``FieldView.markerDragged``), those that came while it was busy as one, the newest,
+    as the window system folds them; the event loop turns as the window's does (an
+    update, then the paints it posted). A move's latency is from when the hand made it to
+    the end of the first paint of the field view that shows it or a later one."""
     from camplan.gui.layers import LAYERS
 
     view = win.view
-    done: list = []  # (the last move an update showed, when it ended)
+    done: list = []  # (the last move a paint showed, when the paint ended)
     moves: list = []  # when each move came
+    shown = [-1]  # the last move an update drew
+    shown_move = [-1]  # the newest move given to the window
     real = win.on_drag
+    real_paint = view.paintEvent
 
     def timed(index, x, y):
-        shown = len(moves) - 1
+        shown[0] = shown_move[0]  # the newest move given, which this update draws
         real(index, x, y)
-        view.repaint()  # the paint the event loop would do next, in the figure
-        done.append((shown, time.perf_counter()))
+
+    def painted(ev):
+        real_paint(ev)
+        done.append((shown[0], time.perf_counter()))
 
     view.sigCameraDragged.disconnect(win.on_drag)
     view.sigCameraDragged.connect(timed)
+    view.paintEvent = painted
     print(f"latency from a mouse move to the field redrawn with it (moves every "
           f"{1000 * MOVE_EVERY_S:g} ms, {busy} busy process(es)):")  # fmt: skip
     try:
@@ -143,14 +159,20 @@ def latency(app, win, busy: int) -> None:
                 app.processEvents()
                 moves.clear()
                 done.clear()
+                shown[0] = -1
                 t0 = time.perf_counter()
                 n = 150
-                for k in range(n):
-                    t_move = t0 + k * MOVE_EVERY_S
-                    while time.perf_counter() < t_move:
-                        app.processEvents()
-                    moves.append(time.perf_counter())
-                    view.markerDragged(cam, -2000.0 + 20.0 * k, y0 - 400.0, False)
+                moves.extend(t0 + k * MOVE_EVERY_S for k in range(n))  # when the hand moved
+                given = -1
+                while given < n - 1:
+                    # the moves that came while the window was busy reach it as one, the
+                    # newest (the window system and Qt fold a mouse's moves so); the event
+                    # loop turns between (an update, then the paints it posted)
+                    due = min(n - 1, int((time.perf_counter() - t0) / MOVE_EVERY_S))
+                    if due > given:
+                        given = due
+                        shown_move[0] = given
+                        view.markerDragged(cam, -2000.0 + 20.0 * given, y0 - 400.0, False)
                     app.processEvents()
                 end = time.perf_counter() + 0.5
                 while time.perf_counter() < end and (not done or done[-1][0] < n - 1):
@@ -165,12 +187,13 @@ def latency(app, win, busy: int) -> None:
                 med, q95 = statistics.median(lat), p95(lat)
                 goal = 0.016 if busy == 0 else 0.033
                 print(f"  {title}, {LAYERS[layer]:34s} median {1000 * med:5.1f} ms, 95th "
-                      f"{1000 * q95:5.1f} ms, {len(done)} updates for {n} moves: "
+                      f"{1000 * q95:5.1f} ms, {len(done)} paints for {n} moves of the hand: "
                       f"{'within' if q95 <= goal else 'ABOVE'} {1000 * goal:g} ms at the "
                       "95th")  # fmt: skip
     finally:
         view.sigCameraDragged.disconnect(timed)
         view.sigCameraDragged.connect(win.on_drag)
+        del view.paintEvent
 
 
 def fine(app, win) -> None:

@@ -111,8 +111,9 @@ class Headline:
             more = self.region_count - len(named)
             tail = f"; and {more} more patch{'es' if more > 1 else ''}" if more > 0 else ""
             by = "unseen" if self.k == 1 else f"seen by fewer than {self.k} cameras"
-            said.append(f"{self.holes} raster point{'s' if self.holes != 1 else ''} {by}: "
-                        + "; ".join(named) + tail)  # fmt: skip
+            where = ": " + "; ".join(named) + tail if named else ""
+            said.append(f"{self.holes} raster point{'s' if self.holes != 1 else ''} {by}"
+                        + where)  # fmt: skip
         if self.unchecked > 0:
             said.append(
                 f"{100 * self.unchecked:.1f} % of {self.area} lies outside the raster (the "
@@ -190,11 +191,14 @@ def headline(
     lensed: bool,
     solver: dict | None = None,
     robust_mode: str | None = None,
+    regions: bool = True,
 ) -> Headline:
     """The headline of a layout scored as ``report`` (E''' ``value``); ``solver``: the
     layout's solver record (a ``robust`` entry there is what was minimised);
     ``robust_mode``: the plan's own robust option, said when the record has no robust
-    figure for these cameras (they were moved since)."""
+    figure for these cameras (they were moved since); ``regions`` False: where the holes
+    lie is not named (a drag's header: its one line says coverage, the tooltip waits for
+    the drop)."""
     rb = (solver or {}).get("robust") or {}
     robust = rb.get("mode") if isinstance(rb, dict) else None
     met = report.met
@@ -204,7 +208,7 @@ def headline(
     else:
         robust = None
         objective = float(report.objective) if lensed else float(value)
-    regions = report.regions() if lensed and not met else []
+    regions = report.regions() if lensed and not met and regions else []
     stale = robust_mode if robust is None and robust_mode in ROBUST_NAMES else None
     name = objective_name(lensed, priced, robust, float(getattr(report, "unchecked", 0.0)) > 0)
     if stale:

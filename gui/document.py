@@ -28,7 +28,13 @@ from camplan.core.io.layout import Layout
 from camplan.core.model.field import Field
 from camplan.core.model.parameters import Model
 from camplan.core.plan import Plan, PlanParts
-from camplan.core.vision.views import Optic, risk_map_views, view_report
+from camplan.core.vision.views import (
+    Optic,
+    ViewObjective,
+    coverage_area,
+    optics_list,
+    risk_map_views,
+)
 from camplan.core.words import Headline, headline
 from camplan.gui.scorer import Scorer
 
@@ -91,6 +97,7 @@ class Document(PlanParts, QObject):
         self.scoring = False  # True while the plan's score is computed in the background
         self._score_token = 0
         self._scorer: Scorer | None = None
+        self._view_scoring: tuple | None = None  # (key, ViewObjective) of report_of
 
     @property
     def preset(self) -> str:
@@ -302,12 +309,22 @@ class Document(PlanParts, QObject):
         """The plan's coverage and E''' report of ``cams`` (with ``optics``, default the
         plan's), at the plan's coverage requirement."""
         optics = self.optics if optics is None else optics
-        return view_report(self.scenario, cams, optics, self.coverage_k, self.coverage_area,
-                           margin=self.coverage_margin)  # fmt: skip
+        # the scoring's inputs (required area, weights) are made once per plan and optics,
+        # not on every drag event; the report is view_report's
+        key = (self.scenario, tuple(optics), self.coverage_k, self.coverage_area,
+               self.coverage_margin)  # fmt: skip
+        if self._view_scoring is None or self._view_scoring[0] != key:
+            obj = ViewObjective(self.scenario, optics_list(optics, len(optics)),
+                                self.coverage_k, coverage_area(self.coverage_area),
+                                margin=self.coverage_margin)  # fmt: skip
+            self._view_scoring = (key, obj)
+        return self._view_scoring[1].report(self.scenario.cameras_array(cams))
 
-    def headline_of(self, rep) -> Headline:
-        """The headline of a report of this plan's cameras (moved or not)."""
-        return headline(rep, rep.value, self.plan.has_lenses, None, self.plan.options.robust)
+    def headline_of(self, rep, regions: bool = True) -> Headline:
+        """The headline of a report of this plan's cameras (moved or not); ``regions``
+        False: without naming where the holes are (see :func:`headline`)."""
+        return headline(rep, rep.value, self.plan.has_lenses, None, self.plan.options.robust,
+                        regions)  # fmt: skip
 
     @property
     def headline(self) -> Headline | None:

@@ -70,6 +70,9 @@ class FieldItem(pg.GraphicsObject):
         self._outer = QRectF()
         self.setData(field)
         self.setZValue(-10)
+        # the lines are drawn once per zoom and blitted after (a drag repaints the view
+        # many times a second; the lines never move)
+        self.setCacheMode(pg.QtWidgets.QGraphicsItem.CacheMode.DeviceCoordinateCache)
 
     def setData(self, field: Field) -> None:
         self.prepareGeometryChange()
@@ -255,6 +258,7 @@ class FieldView(pg.PlotWidget):
         #: the colour bar's whole title (shown elided when the bar is shorter than it; the
         #: whole of it is the bar's tooltip)
         self.bar_label = ""
+        self._bar_state: tuple | None = None  # what the colour bar shows (see setLayer)
         self.colorbar.axis.geometryChanged.connect(self._fit_bar_label)
         self.isocurve = None
         self.field_item: FieldItem | None = None
@@ -357,21 +361,31 @@ class FieldView(pg.PlotWidget):
             # Points no camera sees have no value: shown in the worst colour.
             g = np.where(finite, g, top)
             label += UNSEEN_KEY
-        cmap = pg.colormap.get("viridis")
         if discrete is not None:
-            cols = cmap.getLookupTable(0.0, 1.0, discrete + 1, alpha=False)
-            pos = np.repeat(np.arange(discrete + 2) / (discrete + 1), 2)[1:-1]
-            cmap = pg.ColorMap(pos, np.repeat(cols, 2, axis=0))
             ticks = [(k, str(k)) for k in range(discrete + 1)]
-        self.colorbar.setColorMap(cmap)
+        # the colour bar is made again only when it changes (a drag keeps its levels: its
+        # axis was laid out and drawn anew every frame, 6 ms of each)
+        state = (discrete, float(vmin), float(top), label,
+                 None if ticks is None else tuple(ticks))  # fmt: skip
+        bar_changed = state != self._bar_state
+        if bar_changed:
+            cmap = pg.colormap.get("viridis")
+            if discrete is not None:
+                cols = cmap.getLookupTable(0.0, 1.0, discrete + 1, alpha=False)
+                pos = np.repeat(np.arange(discrete + 2) / (discrete + 1), 2)[1:-1]
+                cmap = pg.ColorMap(pos, np.repeat(cols, 2, axis=0))
+            self.colorbar.setColorMap(cmap)
         self.image.setImage(g, autoLevels=False, levels=(vmin, top))
         s = raster.step
         rect = QRectF(raster.x[0] - s / 2, raster.y[0] - s / 2, g.shape[0] * s, g.shape[1] * s)
-        self.image.setRect(rect)
-        self.colorbar.setLevels((vmin, top))
-        self.bar_label = label
-        self._fit_bar_label()
-        self.colorbar.axis.setTicks(None if ticks is None else [ticks])
+        if rect != self.image.mapRectToParent(self.image.boundingRect()):
+            self.image.setRect(rect)
+        if bar_changed:
+            self.colorbar.setLevels((vmin, top))
+            self.bar_label = label
+            self._fit_bar_label()
+            self.colorbar.axis.setTicks(None if ticks is None else [ticks])
+            self._bar_state = state
         if self.isocurve is not None:
             scene = self.isocurve.scene()
             if scene is not None:
@@ -644,12 +658,12 @@ class Overlays:
                 for y in (-f.goal_width / 2, 0.0, f.goal_width / 2):
                     n += rect.contains(QPointF(sx * f.length / 2, y))
             hl, hw = f.length / 2, f.width / 2
-            ts = np.linspace(0.0, 1.0, 41)
-            for (ax, ay), (bx, by) in (((-hl, -hw), (hl, -hw)), ((-hl, hw), (hl, hw)),
-                                       ((-hl, -hw), (-hl, hw)), ((hl, -hw), (hl, hw)),
-                                       ((0.0, -hw), (0.0, hw))):  # fmt: skip
-                n += any(rect.contains(QPointF(ax + t * (bx - ax), ay + t * (by - ay)))
-                         for t in ts)  # fmt: skip
+            x0, x1, y0, y1 = rect.left(), rect.right(), rect.top(), rect.bottom()
+            # the lines are along the axes: each crosses the rectangle or not
+            for y in (-hw, hw):  # the touch lines
+                n += bool(y0 <= y <= y1 and x0 <= hl and x1 >= -hl)
+            for x in (-hl, 0.0, hl):  # the goal lines and the halfway line
+                n += bool(x0 <= x <= x1 and y0 <= hw and y1 >= -hw)
         for poly in self._zones:
             lo, hi = poly.min(axis=0), poly.max(axis=0)
             n += bool(lo[0] <= rect.right() and hi[0] >= rect.left()
@@ -838,20 +852,29 @@ class Overlays:
             getattr(c, "foot_style", None) == s for c, (_, s) in zip(have, want)
         ):
             for c, (p, _) in zip(have, want):
-                c.setData(p[:, 0], p[:, 1])
+                old = getattr(c, "foot_points", None)
+                if old is None or old.shape != p.shape or not np.array_equal(old, p):
+                    c.setData(p[:, 0], p[:, 1])  # (a curve set again is drawn again)
+                    c.foot_points = p
             return
         self._clear("footprints")
         for p, style in want:
             curve = pg.PlotCurveItem(p[:, 0], p[:, 1],
                                      pen=pg.mkPen(FOOT_COLOUR, width=1.5, style=style))  # fmt: skip
             curve.foot_style = style
+            curve.foot_points = p
             self._add("footprints", curve, 5)
         self._update_legend()
 
     def setHoles(self, holes: np.ndarray) -> None:
         """Crosses at the raster points seen by too few cameras; more than
         :data:`MAX_HOLE_MARKS` of them (a fine raster) are drawn one per cell of a coarser
-        grid, each cell with a hole in it marked at its centre."""
+        grid, each cell with a hole in it marked at its centre. The same holes again (a
+        drag shows the plan's all along) are left as drawn."""
+        if self.items["holes"] and self._hole_marks is not None and (
+            self._hole_marks[0] is holes
+        ):
+            return
         self._clear("holes")
         if holes is not None and len(holes):
             if self._hole_marks is None or self._hole_marks[0] is not holes:

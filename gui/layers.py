@@ -49,6 +49,8 @@ class FieldLayers:
         self.preview_risk: np.ndarray | None = None
         #: the replay's loss map (raster counts of lost samples), when one was replayed
         self.loss_map: np.ndarray | None = None
+        #: the footprints drawn last, by camera (position, optic, the two planes)
+        self._footprints: dict = {}
 
     def key(self) -> str:
         """The layer shown, by name (:data:`LAYER_KEYS`)."""
@@ -68,18 +70,23 @@ class FieldLayers:
         cams = d.cameras if cams is None else cams
         optics = d.optics if optics is None else optics
         floor, top = [], []
+        model = d.scenario.model
+        seen: dict = {}  # this call's footprints, by camera: a drag moves one camera only
         for c, o in zip(cams, optics):
             if o.lens is None:
                 continue
-            try:
-                floor.append(
-                    footprint(c, o.lens, o.orientation, d.scenario.model.r_B, max_range=30_000)
-                )
-                top.append(
-                    footprint(c, o.lens, o.orientation, d.scenario.model.z_R, max_range=30_000)
-                )
-            except CamplanError:
-                continue
+            key = (tuple(float(v) for v in c), o, model.r_B, model.z_R)
+            got = self._footprints.get(key)
+            if got is None:
+                try:
+                    got = tuple(footprint(c, o.lens, o.orientation, z, max_range=30_000)
+                                for z in (model.r_B, model.z_R))  # fmt: skip
+                except CamplanError:
+                    continue
+            seen[key] = got
+            floor.append(got[0])
+            top.append(got[1])
+        self._footprints = seen
         self.view.overlays.setFootprints(floor, top)
         if isinstance(holes, str):
             holes = d.report.holes if (d.report is not None and d.has_lenses()) else None
@@ -127,7 +134,9 @@ class FieldLayers:
                         for v in range(0, int(top) + 1, 2)
                         if abs(v - threshold) > 0.12 * top
                     ],
-                    isoline=threshold,
+                    # the white line is traced again once the camera is dropped (tracing
+                    # it took 20 ms of every drag update)
+                    isoline=None if cams is not None else threshold,
                 )
         elif key == "distribution":
             # log10 of P_R relative to uniform: 0 means "as often as anywhere on average"

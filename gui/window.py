@@ -432,8 +432,11 @@ class MainWindow(QMainWindow):
 
     def _set_header(self, text: str, warn: bool, tip: str) -> None:
         label = self.value_label  # an ElidedLabel: text() is the whole text, always
-        label.setText(text)
-        label.setStyleSheet("color: rgb(215, 25, 28);" if warn else "")
+        if text != label.text():
+            label.setText(text)
+        style = "color: rgb(215, 25, 28);" if warn else ""
+        if style != label.styleSheet():  # (a style set again restyles the label: 0.3 ms)
+            label.setStyleSheet(style)
         label.setToolTip(text + "\n\n" + tip)
 
     # -- dragging and hovering ---------------------------------------------------------------
@@ -461,9 +464,11 @@ class MainWindow(QMainWindow):
 
             d.scorer().request("preview", self._drag_token, pictures)
         else:
-            self.show_value(self.doc.preview(index, x, y), ", dragging")
+            rep = self.doc.report_of(cams)  # once: the header's, and the layer's
+            # (where the holes lie is named in the tooltip once the camera is dropped)
+            self.show_value(self.doc.headline_of(rep, regions=False), ", dragging")
             if self.layers.key() != "distribution":
-                self.layers.refresh_layer(cams=cams)
+                self.layers.refresh_layer(cams=cams, rep=rep)
         if self.doc.has_lenses():
             self.layers.refresh_views(cams)
 
