@@ -201,6 +201,8 @@ def headline(
     the drop)."""
     rb = (solver or {}).get("robust") or {}
     robust = rb.get("mode") if isinstance(rb, dict) else None
+    robust = robust if isinstance(robust, str) else None  # (a file's record, checked)
+    robust_mode = robust_mode if isinstance(robust_mode, str) else None
     met = report.met
     priced = not len(report.holes)  # (what the objective's name says: holes priced or not)
     if robust in ROBUST_NAMES and isinstance(rb.get("value"), (int, float)):

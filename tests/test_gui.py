@@ -221,6 +221,8 @@ def test_logs_load_through_the_worker(qtbot, tmp_path, win):
     assert "Alpha" in win.distribution.summary.toPlainText()
     win.distribution.team.setCurrentText("Beta")
     win.distribution.src.setCurrentText("vision")
+    assert not win.distribution.mirror.isChecked()  # off by default, as on the command line
+    win.distribution.mirror.setChecked(True)
     run_job(qtbot, win, win.jobs.build_distribution)
     dist = win.doc.scenario.distribution
     truth = SimGame().expected_counts(

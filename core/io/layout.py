@@ -284,4 +284,19 @@ def _solver_record(solver, where):
             raise FileFormatError(
                 where, "key 'solver.snapped': must hold the numbers " + ", ".join(keys)
             )
+    rb = solver.get("robust")
+    if rb is not None:
+        from camplan.core.solver import ROBUST
+
+        if not isinstance(rb, dict):
+            raise FileFormatError(where, "key 'solver.robust': must be an object or null")
+        mode = rb.get("mode")
+        if not (isinstance(mode, str) and mode in ROBUST):
+            raise FileFormatError(
+                where, f"key 'solver.robust.mode': must be one of {', '.join(ROBUST)}, got "
+                f"{mode!r}"[:200]
+            )
+        value = rb.get("value")
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            raise FileFormatError(where, "key 'solver.robust.value': must be a number")
     return solver

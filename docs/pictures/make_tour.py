@@ -4,11 +4,12 @@
 
 A Division A match is simulated (tests/simgame.py's SimMatch, seed 7, 5 minutes, 11 robots a
 side; not real data) and written as an SSL log named SIMULATED-...; then, as an organiser
-would, with the `camplan` command: the blue team's distribution (and its picture), a
-4-camera plan with the league's camera and a 4.5 mm lens on two trusses with a forbidden
-strip over the halfway line, the window on that plan (distribution and coverage layers)
-and the first page of its crew sheet. The pictures land in docs/pictures/, the files
-they were drawn from in build/tour/.
+would, with the `camplan` command: both teams' distribution (and its picture), a
+4-camera plan with the league's camera and a 4.5 mm lens on two trusses along the touch
+lines (300 mm outside them, over the margins) with a forbidden strip over the halfway
+line, the window on that plan (distribution and coverage layers) and the first page of
+its crew sheet. The pictures land in docs/pictures/, the files they were drawn from in
+build/tour/.
 """
 
 from __future__ import annotations
@@ -41,13 +42,13 @@ def main() -> None:
     p = MatchParams(field_length=12000.0, field_width=9000.0, robots_per_team=11,
                     goal_width=1800.0)  # fmt: skip
     SimMatch(duration_s=300.0, seed=7, params=p).write(log)
-    dist = tmp / "SIMULATED-blue.npz"
-    run("distribution", str(log), "--team", "blue", "--preset", "ssl-div-a",
+    dist = tmp / "SIMULATED-match.npz"
+    run("distribution", str(log), "--preset", "ssl-div-a",
         "--out", str(dist), "--png", str(OUT / "tour_distribution.png"), "--quiet")  # fmt: skip
     plan = tmp / "plan.json"
-    run("optimize", "--preset", "ssl-div-a", "--cameras", "4", "--height", "6000",
-        "--camera", "BFS-U3-51S5C-C-f4.5", "--truss=-6000,-2500,6000,-2500",
-        "--truss=-6000,2500,6000,2500", "--forbid=-1000,-4500,1000,4500",
+    run("optimize", "--preset", "ssl-div-a", "--cameras", "4",
+        "--camera", "BFS-U3-51S5C-C-f4.5", "--truss=-6000,-4800,6000,-4800",
+        "--truss=-6000,4800,6000,4800", "--forbid=-1000,-4800,1000,4800",
         "--distribution", str(dist), "--out", str(plan), "--quiet")  # fmt: skip
     for layer in ("distribution", "coverage"):
         picture = OUT / f"tour_window_{layer}.png"
