@@ -458,8 +458,8 @@ def _moves(plan: Plan, i: int) -> tuple[str, list]:
     if not moves:
         others = np.delete(plan.cameras[:, :2], i, 0)
         for cx, cy, name in _DIRECTIONS:
-            d = np.array([cx, cy])
-            room, why = (inf, "") if kind == "fixed" else _ray_room(cons, p, d, others)
+            ray = np.array([cx, cy])
+            room, why = (inf, "") if kind == "fixed" else _ray_room(cons, p, ray, others)
             moves.append((np.array([cx, cy, 0.0]), f"toward {name}", room, why))
     lo, hi = cons.height_range if cons.height_range and kind != "fixed" else (-inf, inf)
     z = float(c[2])

@@ -210,7 +210,7 @@ def headline(
     else:
         robust = None
         objective = float(report.objective) if lensed else float(value)
-    regions = report.regions() if lensed and not met and regions else []
+    named = report.regions() if lensed and not met and regions else []
     stale = robust_mode if robust is None and robust_mode in ROBUST_NAMES else None
     name = objective_name(lensed, priced, robust, float(getattr(report, "unchecked", 0.0)) > 0)
     if stale:
@@ -226,8 +226,8 @@ def headline(
         met=met,
         holes=int(len(report.holes)),
         area=_area_words(report.area),
-        regions=tuple(regions[:REGIONS_NAMED]),
-        region_count=len(regions),
+        regions=tuple(named[:REGIONS_NAMED]),
+        region_count=len(named),
         margin=float(getattr(report, "margin", 0.0)),
         unchecked=float(getattr(report, "unchecked", 0.0)),
         robust_stale=stale,

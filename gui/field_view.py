@@ -871,9 +871,7 @@ class Overlays:
         :data:`MAX_HOLE_MARKS` of them (a fine raster) are drawn one per cell of a coarser
         grid, each cell with a hole in it marked at its centre. The same holes again (a
         drag shows the plan's all along) are left as drawn."""
-        if self.items["holes"] and self._hole_marks is not None and (
-            self._hole_marks[0] is holes
-        ):
+        if self.items["holes"] and self._hole_marks is not None and (self._hole_marks[0] is holes):
             return
         self._clear("holes")
         if holes is not None and len(holes):

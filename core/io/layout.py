@@ -293,8 +293,8 @@ def _solver_record(solver, where):
         mode = rb.get("mode")
         if not (isinstance(mode, str) and mode in ROBUST):
             raise FileFormatError(
-                where, f"key 'solver.robust.mode': must be one of {', '.join(ROBUST)}, got "
-                f"{mode!r}"[:200]
+                where,
+                f"key 'solver.robust.mode': must be one of {', '.join(ROBUST)}, got {mode!r}"[:200],
             )
         value = rb.get("value")
         if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):

@@ -174,8 +174,9 @@ class Distribution:
         rec = self.robots_record
         if isinstance(team, str) and team.lower() not in ("all", "yellow", "blue"):
             # a team by name: one team's robots, in whichever colour it played
-            times = sum(c["times"] for c in rec.values()) if rec else 0
-            n = (f" ({sum(c['robots'] for c in rec.values()) / times:.1f} on the field on "
+            counted = list(rec.values()) if rec else []
+            times = sum(c["times"] for c in counted)
+            n = (f" ({sum(c['robots'] for c in counted) / times:.1f} on the field on "
                  "average)" if times else "")  # fmt: skip
             return f"holds only team {team}'s robots{n}{tail}"
         if held is not None:
