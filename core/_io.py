@@ -92,26 +92,34 @@ def output_target(path) -> Path:
     return real
 
 
+def _staged(path: Path) -> tuple[int, str]:
+    """A new temporary file beside ``path``, under an unpredictable name, created with
+    O_EXCL (so never through a link or over a file planted at that name): the one way
+    camplan starts writing a file. (fd, its name); mode 0600 until set."""
+    import tempfile  # (at first use: it and `random` cost start-up)
+
+    directory = path.parent if str(path.parent) else Path(".")
+    return tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+
+
 @contextlib.contextmanager
-def atomic_open(path, mode: str = "w", **kwargs):
+def atomic_open(path, mode: str = "w", follow: bool = True, **kwargs):
     """Open a temporary file that replaces ``path`` only if the block succeeds.
 
     A crash or an exception inside the block leaves ``path`` as it was, and the
     temporary file is removed (a full disk included: the error names ``path``). The
-    target is resolved by :func:`output_target`; the file keeps the target's mode, or
-    gets the umask's for a new file.
+    target is resolved by :func:`output_target` (``follow`` False: a cache's own record,
+    whose name is replaced as it is, never a file a link there points to); the file keeps
+    the target's mode, or gets the umask's for a new file.
     """
     shown = Path(path)
-    path = output_target(shown)
-    directory = path.parent if str(path.parent) else Path(".")
+    path = output_target(shown) if follow else shown
     try:
-        import tempfile  # (at first use: it and `random` cost start-up)
-
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+        fd, tmp = _staged(path)
     except OSError as e:
         raise OutputError(f"{shown}: cannot be written ({e.strerror})") from None
     try:
-        os.chmod(tmp, _mode_for(path))
+        os.chmod(tmp, _mode_for(path) if follow else 0o600)
         with os.fdopen(fd, mode, **kwargs) as fh:
             yield fh
             fh.flush()
@@ -152,10 +160,7 @@ def atomic_write_files(items) -> list[Path]:
         for path, data in items:
             shown = Path(path)
             real = output_target(shown)
-            directory = real.parent if str(real.parent) else Path(".")
-            import tempfile
-
-            fd, tmp = tempfile.mkstemp(prefix=f".{real.name}.", suffix=".tmp", dir=directory)
+            fd, tmp = _staged(real)
             staged.append((tmp, real, shown))
             with os.fdopen(fd, "wb") as fh:
                 os.chmod(tmp, _mode_for(real))
@@ -276,3 +281,82 @@ def interrupts_deferred():
                 old(signal.SIGINT, None)
             else:
                 raise KeyboardInterrupt
+
+
+class ClosedStream:
+    """A standard stream the process was started without (``>&-``, ``2>&-``: Python then
+    has none): what is written to it is dropped, and ``lost`` says whether anything was.
+    The commands' results never depend on it: their files are written all the same."""
+
+    encoding = "utf-8"
+
+    def __init__(self, name: str):
+        self.name = name
+        self.lost = False
+
+    def write(self, text: str) -> int:
+        if text:
+            self.lost = True
+        return len(text)
+
+    def flush(self) -> None:
+        pass
+
+    def isatty(self) -> bool:
+        return False
+
+    def writable(self) -> bool:
+        return True
+
+
+class NamedStream:
+    """A standard stream that says its name when it cannot be written: a write or flush
+    that fails (a full device, ``> /dev/full``) raises :class:`OutputError` naming it
+    ("standard output: No space left on device"); a reader gone (BrokenPipeError) goes
+    on as it is. ``quiet``: such a failure drops the text instead (standard error: what
+    could it be said on?)."""
+
+    def __init__(self, stream, name: str, quiet: bool = False):
+        self.stream = stream
+        self.name = name
+        self.quiet = quiet
+        self.failed: OSError | None = None
+
+    def _guard(self, call, *args):
+        if self.failed is not None and self.quiet:
+            return 0
+        try:
+            return call(*args)
+        except BrokenPipeError:
+            raise
+        except OSError as e:
+            self.failed = e
+            if self.quiet:
+                return 0
+            raise OutputError(f"{self.name}: {e.strerror or e}") from None
+
+    def write(self, text: str) -> int:
+        return self._guard(self.stream.write, text)
+
+    def flush(self) -> None:
+        self._guard(self.stream.flush)
+
+    def isatty(self) -> bool:
+        try:
+            return bool(self.stream.isatty())
+        except (AttributeError, ValueError, OSError):
+            return False
+
+    def __getattr__(self, name):
+        return getattr(self.stream, name)
+
+
+def standard_streams() -> None:
+    """A process started without standard output or error (``>&-``) gets a
+    :class:`ClosedStream` in its place, so that nothing it does fails for want of one."""
+    import sys
+
+    if sys.stdout is None:
+        sys.stdout = ClosedStream("standard output")  # type: ignore[assignment]
+    if sys.stderr is None:
+        sys.stderr = ClosedStream("standard error")  # type: ignore[assignment]

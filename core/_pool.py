@@ -66,13 +66,29 @@ def threads(units: int | None = None) -> int:
     """Threads for a job of ``units`` units: ``CAMPLAN_THREADS`` where set (1: one at a
     time, on the calling thread), else the cores this process may use; never more than
     the units."""
-    raw = os.environ.get("CAMPLAN_THREADS", "").strip()
-    try:
-        n = int(raw) if raw else len(os.sched_getaffinity(0))
-    except (ValueError, AttributeError):
-        n = os.cpu_count() or 1
+    n = thread_setting()
+    if n is None:
+        try:
+            n = len(os.sched_getaffinity(0))
+        except AttributeError:
+            n = os.cpu_count() or 1
     n = max(1, min(n, MAX_THREADS))
     return n if units is None else max(1, min(n, units))
+
+
+def thread_setting() -> int | None:
+    """``CAMPLAN_THREADS`` as a number of threads (None: not set). A value that is not a
+    whole number from 1 to :data:`MAX_THREADS` is refused (ValueError naming the
+    variable: the command line checks it before any work, as it checks a flag)."""
+    raw = os.environ.get("CAMPLAN_THREADS", "").strip()
+    if not raw:
+        return None
+    if raw.isdigit() and 1 <= int(raw) <= MAX_THREADS:
+        return int(raw)
+    raise ValueError(
+        f"CAMPLAN_THREADS: must be a whole number of threads from 1 to {MAX_THREADS} "
+        f"(1: one at a time), got {raw[:40]!r}"
+    )
 
 
 def ordered(

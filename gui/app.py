@@ -179,7 +179,45 @@ def _wait_for_job(win) -> None:
 def run_headless(win, args, size=(1500, 950)) -> int:
     """``camplan gui --layout IN [--optimize N] [--seed S] [--restarts R]
     [--sweep A-B --apply N] --save OUT [--screenshot PNG]``: the same handlers the
-    buttons use (the worker included), then what File > Save writes."""
+    buttons use (the worker included), then what File > Save writes.
+
+    Ctrl-C or SIGTERM cancels the job as the Cancel button does: the best so far is
+    saved, and the run ends with one line and status 130 (143), as the command line's
+    optimize does; a second one stops at once."""
+    import signal
+
+    from PySide6.QtCore import QTimer
+
+    hit: list = []
+
+    def stop(signum, frame):
+        if hit:  # the second: at once
+            raise SystemExit(128 + signum)
+        hit.append(signum)
+        if win.worker is not None:
+            win.jobs.cancel_job()
+
+    old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    tick = QTimer()  # Python's signal handlers run only when Python runs: every 100 ms
+    tick.timeout.connect(lambda: None)
+    tick.start(100)
+    try:
+        code = _headless_steps(win, args, size, hit)
+    finally:
+        tick.stop()
+        for s, h in old.items():
+            signal.signal(s, h)
+    if hit:
+        where = f", written to {args.save}" if getattr(args, "save", None) else ""
+        said = "terminated (SIGTERM)" if hit[0] == signal.SIGTERM else "interrupted"
+        sys.stderr.write(f"camplan: {said}: the best layout so far{where}\n")
+        return 128 + int(hit[0])
+    return code
+
+
+def _headless_steps(win, args, size, hit: list) -> int:
+    """The steps of :func:`run_headless`; ``hit``: the signals received (a job then ends
+    with its best so far and the next steps are not started, but the save)."""
     from PySide6.QtWidgets import QApplication
 
     from camplan.core.model.parameters import parse_counts
@@ -196,7 +234,7 @@ def run_headless(win, args, size=(1500, 950)) -> int:
     if getattr(args, "seed", None) is not None:
         win.optimise.seed.setValue(whole("seed", args.seed, 0, spin_max))
     if getattr(args, "restarts", None) is not None:
-        r = whole("restarts", args.restarts, 1, min(MAX_RESTARTS, 10_000))
+        r = whole("restarts", args.restarts, 1, MAX_RESTARTS)  # the command line's cap
         win.optimise.restarts.setValue(r)
         win.sweep.restarts.setValue(r)
     if getattr(args, "optimize", None) is not None:
@@ -206,7 +244,7 @@ def run_headless(win, args, size=(1500, 950)) -> int:
         if win.last_error and win.worker is None and win.last_solved is None:
             raise CamplanError(win.last_error)
     sweep = getattr(args, "sweep", None)
-    if sweep:
+    if sweep and not hit:
         ns = parse_counts(sweep, "--sweep")
         win.sweep.n_from.setValue(min(ns))
         win.sweep.n_to.setValue(max(ns))
@@ -216,7 +254,7 @@ def run_headless(win, args, size=(1500, 950)) -> int:
             raise CamplanError(win.last_error or "the sweep did not finish")
         if getattr(args, "apply", None) is not None:
             win.jobs.apply_sweep_n(args.apply)
-    elif getattr(args, "apply", None) is not None:
+    elif getattr(args, "apply", None) is not None and not sweep:
         raise CamplanError("--apply N needs --sweep A-B")
     code = 0
     if getattr(args, "save", None):

@@ -49,6 +49,9 @@ def main(argv=None) -> int:
 
         multiprocessing.freeze_support()
     _frozen_numba_cache()
+    from camplan.core._io import standard_streams
+
+    standard_streams()  # started without standard output or error (`>&-`): still works
     try:
         from camplan.core._io import interrupts_deferred
 

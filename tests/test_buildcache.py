@@ -16,6 +16,7 @@ from camplan.core.cli import build_parser
 from camplan.core.logs import buildcache
 from camplan.core.logs.buildcache import SUFFIX, BuildCache, build_key, code_fingerprint
 from camplan.core.logs.options import OccupancyOptions
+from camplan.core.logs.samplecache import SUFFIX as SAMPLES_SUFFIX
 from camplan.core.logs.samplecache import SampleCache
 from camplan.core.logs.sampling import sample_log_steps
 from camplan.core.model.distribution import Distribution
@@ -442,7 +443,12 @@ def test_a_served_build_checks_the_sample_cache_bound_as_a_build_does(
     assert code == 2 and "CAMPLAN_CACHE_MAX_MB" in err and not (tmp_path / "b.npz").exists()
     code, _, err = run("distribution", str(logs[0]), "--out", str(tmp_path / "b.npz"),
                        "--no-cache")  # fmt: skip
-    assert code == 0, err  # no cache, no bound
+    # a variable camplan reads is checked as a flag is, whether this run needs it or not
+    assert code == 2 and err.startswith("camplan: error: CAMPLAN_CACHE_MAX_MB: must be")
+    monkeypatch.setenv("CAMPLAN_CACHE_MAX_MB", "0")
+    code, _, err = run("distribution", str(logs[0]), "--out", str(tmp_path / "b.npz"),
+                       "--no-cache")  # fmt: skip
+    assert code == 0, err
 
 
 def test_an_output_where_a_record_would_go_stays_the_output(tmp_path, logs, cache_home):
@@ -466,8 +472,10 @@ def test_temporary_files_a_killed_process_left_are_removed(tmp_path):
     assert not old.exists() and new.exists()  # a write under way is left
     samples = SampleCache(tmp_path / "s")
     samples.root.mkdir()
-    left = samples.root / ".entry.x.tmp"
-    left.write_bytes(b"half an entry")
-    os.utime(left, ns=(1, 1))
+    left = samples.root / ".entry.x.tmp"  # (as versions before named them)
+    now = samples.root / f".abc{SAMPLES_SUFFIX}.x.tmp"
+    for p in (left, now):
+        p.write_bytes(b"half an entry")
+        os.utime(p, ns=(1, 1))
     samples.evict()
-    assert not left.exists()
+    assert not left.exists() and not now.exists()

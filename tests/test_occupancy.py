@@ -246,7 +246,7 @@ def test_bad_options_and_empty_results(tmp_path, raster):
         OccupancyOptions(rate_hz=0)
     empty = tmp_path / "empty.csv"
     empty.write_text("x_mm,y_mm\n")
-    with pytest.raises(CamplanError, match="no robot positions"):
+    with pytest.raises(CamplanError, match="holds no positions .an empty file, or a header"):
         run(distribution_steps([empty], raster))
 
 

@@ -20,12 +20,21 @@ from camplan.core._pool import serial_blas
 serial_blas()  # before numpy is imported (``python -m camplan.core.cli`` comes here first)
 
 from camplan.core._io import (  # noqa: E402
+    ClosedStream,
+    NamedStream,
     OutputError,
     Terminated,
     interrupts_deferred,
+    standard_streams,
     terminate_as_interrupt,
 )
-from camplan.core.cli.args import EXIT_BAD_INPUT, UsageError, check_outputs, parse_counts  # noqa: E402
+from camplan.core.cli.args import (  # noqa: E402
+    EXIT_BAD_INPUT,
+    UsageError,
+    check_environment,
+    check_outputs,
+    parse_counts,
+)
 from camplan.core.cli.parser import COMMANDS, build_parser  # noqa: E402
 from camplan.core.errors import CamplanError  # noqa: E402
 
@@ -57,8 +66,13 @@ def main(argv=None, stdout=None, stderr=None, gui=None, pictures=None) -> int:
     a :class:`camplan.core.io.pictures.Picture` and returning the PNG's bytes; without it a
     bare heatmap is written, with a warning.
     """
+    standard_streams()
     out = stdout or sys.stdout
     err = stderr or sys.stderr
+    # a full device says which stream it is; standard error that cannot be written is
+    # left unsaid (there is nowhere else to say it)
+    out = out if isinstance(out, ClosedStream) else NamedStream(out, "standard output")
+    err = err if isinstance(err, ClosedStream) else NamedStream(err, "standard error", True)
     from_command_line = argv is None
     argv = sys.argv[1:] if argv is None else list(argv)
     if not argv and gui is not None:
@@ -74,6 +88,7 @@ def main(argv=None, stdout=None, stderr=None, gui=None, pictures=None) -> int:
         return _interrupted(err)
     try:
         check_outputs(args)
+        check_environment()
     except CamplanError as e:
         err.write(f"camplan: error: {e}\n")
         return EXIT_BAD_INPUT
@@ -119,9 +134,14 @@ def main(argv=None, stdout=None, stderr=None, gui=None, pictures=None) -> int:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                return args.func(args, out, err)
+                status = args.func(args, out, err)
+                out.flush()  # (a full device says so here, not at the exit)
             finally:
                 _report_warnings(caught, err)
+        if isinstance(out, ClosedStream) and out.lost and status == 0:
+            # no standard output: what it would have said is lost, the files are written
+            return EXIT_PIPE_CLOSED
+        return status
     except KeyboardInterrupt as e:  # outside a solve (reading, writing): nothing half-done kept
         return _interrupted(err, isinstance(e, Terminated))
     except CamplanError as e:

@@ -313,6 +313,22 @@ def check_outputs(args) -> None:
                 raise UsageError(f"{flag} {value} is {given}: camplan never writes over an input")
 
 
+def check_environment() -> None:
+    """The environment variables camplan reads, checked as flags are: a bad value is
+    refused with one line naming the variable (UsageError), before any work."""
+    from camplan.core._pool import thread_setting
+    from camplan.core.logs.cachehome import sample_cache_max_bytes
+
+    try:
+        thread_setting()
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    try:
+        sample_cache_max_bytes()
+    except CamplanError as e:
+        raise UsageError(str(e)) from None
+
+
 def _probe_writable(target) -> None:
     """A temporary file can be made beside ``target`` (the folder is writable, the name
     not too long): found out before the command does any work, so that a command

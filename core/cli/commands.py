@@ -840,10 +840,15 @@ def cmd_cover(args, out, err) -> int:
     if not 1 <= args.cameras <= MAX_CAMERAS:
         raise UsageError(f"--cameras must be from 1 to {MAX_CAMERAS}, got {args.cameras}")
     height = args.height
+    from camplan.core.model.parameters import MAX_CAMERA_HEIGHT_MM
+
     if height is not None and not math.isfinite(height):
         raise UsageError(f"--height must be a finite number of mm, got {height}")
     if height is None or not height > sc.model.r_B:
         raise UsageError(f"--height must be above the ball (r_B = {sc.model.r_B:g} mm)")
+    if height > MAX_CAMERA_HEIGHT_MM:
+        raise UsageError(f"--height {height:g}: a camera at most {MAX_CAMERA_HEIGHT_MM:g} mm up "
+                         "(no hall is higher)")  # fmt: skip
     tilings = min_fov_tiling(xmax - xmin, ymax - ymin, args.cameras, height, sc.model.r_B)
     best = tilings[0]
     doc = {

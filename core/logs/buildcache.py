@@ -40,6 +40,7 @@ import os
 import struct
 import sys
 
+from camplan.core._io import atomic_open
 from camplan.core._version import __version__
 from camplan.core.logs.cachehome import cache_folder, remove_stale_temporaries
 
@@ -199,20 +200,14 @@ class BuildCache:
         if len(data) > MAX_RECORD_BYTES:
             return False
         p = self.record_path(key)
-        tmp = p.with_name(f".{p.name}.{os.getpid()}.tmp")
-        done = False
         try:
             self.root.mkdir(parents=True, exist_ok=True)
-            with open(tmp, "wb") as fh:
+            # the one atomic writer: an unpredictable temporary name made with O_EXCL, the
+            # record's own name replaced (a link planted there is replaced, not followed)
+            with atomic_open(p, "wb", follow=False) as fh:
                 fh.write(data)
-            os.replace(tmp, p)
-            done = True
         except (OSError, ValueError):  # a full or read-only disk: never the build's failure
             return False
-        finally:
-            if not done:  # (an interrupt too: no temporary file is left)
-                with contextlib.suppress(OSError):
-                    os.unlink(tmp)
         self.evict(keep=p)
         return True
 

@@ -18,8 +18,12 @@ STALE_TEMPORARY_NS = 3600 * 10**9
 
 
 def cache_folder(name: str) -> Path:
-    """``$XDG_CACHE_HOME/camplan/NAME`` (``~/.cache/camplan/NAME`` without it)."""
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    """``$XDG_CACHE_HOME/camplan/NAME`` (``~/.cache/camplan/NAME`` without it, or when it
+    is not an absolute path: the XDG Base Directory specification says to ignore a
+    relative one, which would put the cache wherever the command was started)."""
+    base = os.environ.get("XDG_CACHE_HOME", "")
+    if not os.path.isabs(base):
+        base = str(Path.home() / ".cache")
     return Path(base) / "camplan" / name
 
 
@@ -33,12 +37,17 @@ def sample_cache_max_bytes() -> int:
         mb = float(raw)
     except ValueError:
         mb = math.nan
-    if not math.isfinite(mb):
+    if not math.isfinite(mb) or mb > MAX_CACHE_MB:
         raise ParameterError(
             "CAMPLAN_CACHE_MAX_MB",
-            f"must be a number of MB (the sample cache's bound), got {raw!r}",
+            f"must be a number of MB up to {MAX_CACHE_MB:g} (a petabyte; 0 or less: "
+            f"nothing is kept), the sample cache's bound; got {raw[:40]!r}",
         )
-    return max(0, min(int(mb * (1 << 20)), 1 << 62))
+    return max(0, int(mb * (1 << 20)))
+
+
+#: The largest ``CAMPLAN_CACHE_MAX_MB`` (MB): a petabyte.
+MAX_CACHE_MB = 1e9
 
 
 def remove_stale_temporaries(folder, pattern: str) -> None:

@@ -59,6 +59,9 @@ def field_warnings(summaries: list, chosen, what: str | None = None) -> list:
 
 #: The widest smoothing (10 m: wider than any field, so wider is meaningless).
 MAX_SIGMA_MM = 10_000.0
+#: The narrowest smoothing (mm): a kernel narrower smooths nothing on any raster camplan
+#: takes (2 mm at the finest), and one far narrower cannot be held by a float.
+MIN_SIGMA_MM = 1.0
 
 
 def gaussian_smooth(counts: np.ndarray, sigma_mm: float, step: float) -> np.ndarray:
@@ -101,9 +104,12 @@ def distribution_steps(
     if not paths:
         raise ParameterError("logs", "no input files given")
     sigma_mm = float(sigma_mm)
-    if not math.isfinite(sigma_mm) or sigma_mm < 0 or sigma_mm > MAX_SIGMA_MM:
+    if not math.isfinite(sigma_mm) or sigma_mm < 0 or sigma_mm > MAX_SIGMA_MM or (
+        0 < sigma_mm < MIN_SIGMA_MM
+    ):
         raise ParameterError(
-            "sigma", f"must be a number of mm from 0 to {MAX_SIGMA_MM:g}, got {sigma_mm!r}"
+            "sigma", f"must be 0 (no smoothing) or a number of mm from {MIN_SIGMA_MM:g} to "
+            f"{MAX_SIGMA_MM:g}, got {sigma_mm!r}"
         )
     total = np.zeros(raster.shape)
     summaries: list = []
@@ -364,6 +370,18 @@ def positions_csv(path, raster: Raster):
                 path, f"line {lineno + 1}: not a CSV row camplan reads ({e})"
             ) from None
     counts = grid.counts
+    if not rows:
+        raise FileFormatError(path, "holds no positions (an empty file, or a header alone): "
+                              "give rows of x_mm,y_mm[,weight]")  # fmt: skip
+    if not np.isfinite(counts).all():  # (before: "a non-finite value at index (28, 20)")
+        i, j = (int(v) for v in np.argwhere(~np.isfinite(counts))[0])
+        raise FileFormatError(
+            path, f"the weights of the positions in the raster cell at x {raster.x[i]:g}, y "
+            f"{raster.y[j]:g} mm add up to more than a number holds: scale them down"
+        )
+    if not counts.sum() > 0 and not outside:
+        raise FileFormatError(path, f"every one of its {rows} positions has weight 0: none "
+                              "counts (give a positive weight, or none for 1)")  # fmt: skip
     info = {"path": str(path), "kind": "positions", "rows": rows, "bytes": path.stat().st_size}
     if outside:
         info["warnings"] = [

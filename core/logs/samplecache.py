@@ -27,13 +27,12 @@ import json
 import os
 import stat
 import struct
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from camplan.core._io import file_identity, settled
+from camplan.core._io import atomic_open, file_identity, settled
 from camplan.core.logs.cachehome import (
     cache_folder,
     remove_stale_temporaries,
@@ -50,6 +49,10 @@ MAGIC = b"CAMPLAN-SAMPLES\n"
 #: A larger entry is not a cache entry of camplan's (a match at 10 Hz takes a few MB).
 MAX_ENTRY_BYTES = 1 << 31
 SUFFIX = ".samples"
+
+
+class _TooLarge(Exception):
+    """An entry written past the cache's bound: not kept."""
 _ARRAYS = {
     "group_state": ("<i4", 1),
     "group_colour": ("<i1", 1),
@@ -296,20 +299,12 @@ class SampleCache:
         if ident is None or not settled(ident) or self.identity(path) != ident:
             return  # (a file written a moment ago may be written again unseen: not kept)
         memo = self._memo_path(path)
-        tmp = None
         try:
             memo.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=".hash.", suffix=".tmp", dir=memo.parent)
-            with os.fdopen(fd, "w") as fh:
+            with atomic_open(memo, "w", follow=False) as fh:  # the one atomic writer
                 json.dump({"file": ident, "sha256": sha256}, fh)
-            os.replace(tmp, memo)
-            tmp = None
         except OSError:
             pass
-        finally:
-            if tmp is not None:
-                with contextlib.suppress(OSError):
-                    os.unlink(tmp)
 
     @staticmethod
     def key(sha256: str, options: dict) -> dict:
@@ -401,22 +396,14 @@ class SampleCache:
         if samples.xy.nbytes > self.max_bytes:
             return False
         p = self.entry(sha256, options)
-        tmp = None
         try:
             self.root.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=".entry.", suffix=".tmp", dir=self.root)
-            with os.fdopen(fd, "wb") as fh:
+            with atomic_open(p, "wb", follow=False) as fh:  # the one atomic writer
                 samples.write_to(fh, self.key(sha256, options))
-            if os.path.getsize(tmp) > self.max_bytes:
-                return False
-            os.replace(tmp, p)
-            tmp = None
-        except (OSError, TypeError, ValueError):  # a full disk; never the build's failure
+                if fh.tell() > self.max_bytes:
+                    raise _TooLarge
+        except (OSError, TypeError, ValueError, _TooLarge):  # a full disk: never the build's
             return False
-        finally:
-            if tmp is not None:
-                with contextlib.suppress(OSError):
-                    os.unlink(tmp)
         self._remember(p, samples)
         self.evict(keep=p)
         return True
@@ -438,7 +425,8 @@ class SampleCache:
         return out
 
     def evict(self, keep=None) -> None:
-        remove_stale_temporaries(self.root, ".entry.*.tmp")
+        remove_stale_temporaries(self.root, f".*{SUFFIX}.*.tmp")
+        remove_stale_temporaries(self.root, ".entry.*.tmp")  # (as versions before named them)
         items = self.entries()
         total = sum(size for _, size, _ in items)
         for _, size, p in items:

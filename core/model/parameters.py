@@ -56,10 +56,18 @@ class Model:
         return A, B, dA_dz
 
 
+#: The highest camera (mm): no hall a field is laid out in is higher.
+MAX_CAMERA_HEIGHT_MM = 50_000.0
+
+
 def check_camera_height(name: str, z: float, model: Model) -> None:
     # Eq. 6 divides by z_C - z_R: a camera at or below the robot's top sees nothing.
     if z <= model.z_R:
         raise ParameterError(name, f"{z:g} mm is not above the robot height z_R = {model.z_R:g} mm")
+    if z > MAX_CAMERA_HEIGHT_MM:
+        raise ParameterError(
+            name, f"{z:g} mm: a camera at most {MAX_CAMERA_HEIGHT_MM:g} mm up (no hall is higher)"
+        )
 
 
 #: The finest raster step (mm): finer says nothing more about a ball 43 mm wide.
@@ -175,6 +183,12 @@ def parse_counts(text: str, option: str = "--cameras") -> list[int]:
             f"{option} {text[:60]!r}: expected counts from 1 to {MAX_CAMERAS}: a count, a "
             "range like 2-9 or a list like 2,4,6 (low to high)"
         ) from None
+    twice = sorted({n for n in out if out.count(n) > 1})
+    if twice:  # (a count solved twice would give the fit a point twice)
+        raise UsageError(
+            f"{option} {text[:60]!r}: each count once (given more than once: "
+            f"{', '.join(map(str, twice))})"
+        )
     return out
 
 

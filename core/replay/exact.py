@@ -30,6 +30,11 @@ DROPOUT_S = 0.2
 REPLAY_RATE_HZ = 60.0
 
 
+#: The farthest a robot's flat front can be from its centre (mm): the rules' robots are
+#: 180 mm across; a front beyond this cuts nothing.
+MAX_FRONT_MM = 500.0
+
+
 @dataclass(frozen=True)
 class RobotShape:
     """How robots are modelled in a replay: the flat front at ``front_mm`` from the centre
@@ -42,8 +47,11 @@ class RobotShape:
     @classmethod
     def of(cls, front_mm: float | None = None, heights: dict | None = None) -> RobotShape:
         front = FRONT_MM if front_mm is None else float(front_mm)
-        if not (np.isfinite(front) and front > 0):
-            raise ParameterError("front-mm", f"must be a positive distance in mm, got {front_mm}")
+        if not (np.isfinite(front) and 0 < front <= MAX_FRONT_MM):
+            raise ParameterError(
+                "front-mm", f"must be a distance from the robot's centre in mm, above 0 and at "
+                f"most {MAX_FRONT_MM:g} (a robot is 180 mm across), got {front_mm}"
+            )
         out = []
         for name, mm in (heights or {}).items():
             key = str(name).lower()

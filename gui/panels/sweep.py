@@ -18,6 +18,7 @@ from PySide6.QtWidgets import (
 )
 
 from camplan.core.model.parameters import MAX_CAMERAS
+from camplan.core.validate import MAX_RESTARTS
 from camplan.core.words import fit_words
 from camplan.gui.panels._widgets import ispin
 
@@ -36,7 +37,7 @@ class SweepPanel(QWidget):
         form = QFormLayout()
         self.n_from = ispin(1, MAX_CAMERAS, 2)
         self.n_to = ispin(1, MAX_CAMERAS, 9)
-        self.restarts = ispin(1, 10_000, 16)
+        self.restarts = ispin(1, MAX_RESTARTS, 16)  # the optimise panel's and the CLI's cap
         form.addRow("From N", self.n_from)
         form.addRow("To N", self.n_to)
         form.addRow("Restarts", self.restarts)
