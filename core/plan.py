@@ -240,6 +240,10 @@ class Plan:
     distribution_file: str | None = None
     coverage_area: Any = None
     coverage_margin: float = 0.0
+    #: ssl-vision's requirements: every camera "ok" to calibrate, and the least overlap
+    #: of neighbouring cameras across their tiles' edge (mm; None: none asked)
+    require_calibration: bool = False
+    min_seam_mm: float | None = None
 
     def __post_init__(self):
         cams = np.asarray(self.cameras, dtype=float)
@@ -275,6 +279,13 @@ class Plan:
                 )  # fmt: skip
         if not isinstance(self.constraints, Constraints):
             raise ParameterError("constraints", "must be a Constraints value")
+        if not isinstance(self.require_calibration, bool):
+            raise ParameterError("require_calibration", "must be true or false")
+        seam = self.min_seam_mm
+        if seam is not None:
+            seam = number("min-seam", seam, low=-5000.0, high=5000.0,
+                          what="a number of mm from -5000 to 5000")  # fmt: skip
+            object.__setattr__(self, "min_seam_mm", float(seam))
         df = self.distribution_file
         if df is not None:
             df = str(Path(df).absolute())
@@ -382,6 +393,10 @@ class Plan:
                 "margin_mm": self.coverage_margin,
             },
             "options": self.options.to_dict(),
+            "ssl_vision": {
+                "require_calibration": self.require_calibration,
+                "min_seam_mm": self.min_seam_mm,
+            },
         }
 
     @classmethod
@@ -517,6 +532,19 @@ class Plan:
             options = SolverOptions.from_dict(opts_d)
         except CamplanError as e:
             r.fail("options", str(e))
+        sv = data.get("ssl_vision") or {}
+        if not isinstance(sv, dict):
+            r.fail("ssl_vision", "must be an object")
+        require = sv.get("require_calibration", False)
+        if not isinstance(require, bool):
+            r.fail("ssl_vision.require_calibration", f"must be true or false, got {require!r}")
+        seam = sv.get("min_seam_mm")
+        if seam is not None:
+            try:
+                seam = number("min_seam_mm", seam, low=-5000.0, high=5000.0,
+                              what="a number of mm from -5000 to 5000")  # fmt: skip
+            except ParameterError as e:
+                r.fail("ssl_vision.min_seam_mm", str(e).split(": ", 1)[-1])
         try:
             return cls(
                 sc,
@@ -530,6 +558,8 @@ class Plan:
                 dist_file,
                 cov_area,
                 cov_margin,
+                require,
+                seam,
             )
         except CamplanError as e:
             r.fail("cameras", str(e))

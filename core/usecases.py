@@ -168,9 +168,47 @@ def solve_steps(
         turns=not options.keep_orientation,
     )
     result = yield from gen
-    return Solved(
-        result, _solved_layout(plan, result, optics, fixed_ids, options, solver_info(result))
-    )
+    layout = _solved_layout(plan, result, optics, fixed_ids, options, solver_info(result))
+    if layout.calibration_unmet and not result.cancelled:
+        layout = _calibrated_candidate(plan, result, optics, fixed_ids, options, layout)
+    return Solved(result, layout)
+
+
+def _calibrated_candidate(plan, result, optics, fixed_ids, options, layout) -> Layout:
+    """ssl-vision's requirements (every camera "ok", the least seam) are held as
+    coverage is: the solve's best layout misses them, so its restarts' layouts are ranked
+    by what they miss (coverage holes, then the ssl-vision requirements missed), then by
+    their objective, and the first that misses none is taken, said in the solver record
+    (``solver.ssl_vision``). When none meets them the best layout is kept, and it says
+    what it misses (never silently broken)."""
+    best = None
+    for k, (_f, cams, _truss) in enumerate(result.candidates):
+        cand_optics = (result.candidate_optics[k] if k < len(result.candidate_optics)
+                       else optics) or optics  # fmt: skip
+        holes = bool(result.restart_holes[k]) if k < len(result.restart_holes) else False
+        trial = plan.replace(cameras=cams, fixed=result.fixed, ids=_ids(fixed_ids, len(cams)),
+                             optics=tuple(cand_optics), options=options)  # fmt: skip
+        lay = Layout.of(trial)
+        key = (holes or not lay.report.met, len(lay.calibration_unmet) > 0, lay.report.objective)
+        if not lay.violations and (best is None or key < best[0]):
+            best = (key, lay, k)
+    info = dict(layout.solver or {})
+    if best is None or best[0][:2] != (False, False):
+        info["ssl_vision"] = {"met": False, "restart": None,
+                              "words": "no restart's layout meets ssl-vision's requirements: "
+                              "the best layout is kept, and says what it misses"}  # fmt: skip
+        return Layout.of(layout.plan, value=layout.value, solver=info, report=layout.report)
+    _, lay, k = best
+    info["ssl_vision"] = {
+        "met": True,
+        "restart": k,
+        "objective_of_the_best": layout.report.objective,
+        "words": f"restart {k + 1}'s layout, the best that meets ssl-vision's requirements "
+        f"(the best objective, {layout.report.objective:.4f} mm, misses them)",
+    }
+    for key in ("active_constraints", "violations", "snapped"):
+        info.pop(key, None)
+    return Layout.of(lay.plan, solver=info, report=lay.report)
 
 
 def solve(plan: Plan, n_cameras: int | None = None, **kwargs) -> Solved:
@@ -360,6 +398,8 @@ def revise(
     pose=KEEP,
     robust=KEEP,
     keep_orientation: bool | None = None,
+    require_calibration: bool | None = None,
+    min_seam_mm=KEEP,
     resample: bool = False,
 ) -> Plan:
     """A plan with the given parts changed; every other part is ``plan``'s (default: the
@@ -475,6 +515,10 @@ def revise(
         coverage_margin=base.coverage_margin if coverage_margin is None else coverage_margin,
         options=options,
         distribution_file=dist_file,
+        require_calibration=(
+            base.require_calibration if require_calibration is None else bool(require_calibration)
+        ),  # fmt: skip
+        min_seam_mm=base.min_seam_mm if min_seam_mm is KEEP else min_seam_mm,
     )
 
 

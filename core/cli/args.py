@@ -180,6 +180,13 @@ def pose_changes(args, base) -> dict:
         out["robust"] = "" if robust == "off" else robust
     if getattr(args, "keep_orientation", None):
         out["keep_orientation"] = True
+    if getattr(args, "require_calibration", None):
+        out["require_calibration"] = True
+    seam = getattr(args, "min_seam", None)
+    if seam is not None:
+        if not math.isfinite(seam) or abs(seam) > 5000:
+            raise UsageError(f"--min-seam {seam:g}: a number of mm from -5000 to 5000")
+        out["min_seam_mm"] = float(seam)
     return out
 
 

@@ -144,7 +144,7 @@ def cmd_optimize(args, out, err) -> int:
             f"{mm(solved.layout.report.objective)} as written)"
         )
     head = layout.headline
-    unmet = [f"NOT MET: {v}" for v in layout.violations]
+    unmet = [f"NOT MET: {v}" for v in layout.violations] + layout.calibration_unmet
     if head.lensed and not head.met:  # said even with --quiet: never shown as if fine
         unmet.insert(0, f"COVERAGE NOT MET: no layout found has all of {head.area} "
                      f"{head.seen_words}; {head.holes_words}. Try: {COVERAGE_HINT}")  # fmt: skip
@@ -341,7 +341,8 @@ def cmd_evaluate(args, out, err) -> int:
     else:
         out.write(layout_text(layout) + extra_text)
     # said on stderr even with --quiet, and the status says it to a script
-    return say_unmet(err, not_met_lines(layout.headline, layout.violations))
+    return say_unmet(err, not_met_lines(layout.headline, layout.violations)
+                     + layout.calibration_unmet)  # fmt: skip
 
 
 def _occupancy_options(args):
@@ -788,7 +789,8 @@ def cmd_replay(args, out, err) -> int:
     out.write(strict_json(doc) + "\n" if args.json else replay_text(doc, headlines))
     status = 0
     for (name, _r, _v), s in zip(replayed.rows, replayed.scored):
-        status |= say_unmet(err, not_met_lines(s.headline, s.violations), f"{name}: ")
+        status |= say_unmet(err, not_met_lines(s.headline, s.violations)
+                            + s.calibration_unmet, f"{name}: ")  # fmt: skip
     return status
 
 

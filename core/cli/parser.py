@@ -239,6 +239,23 @@ def add_solve_args(p: argparse.ArgumentParser, sweep: bool = False) -> None:
             "(worst) of the objective over the intact layout and each layout with one "
             "camera removed; off: the plan's setting cleared",
         )
+    s = p.add_argument_group("ssl-vision's calibration")
+    s.add_argument(
+        "--require-calibration",
+        action="store_true",
+        default=None,
+        help='every camera must be "ok" to calibrate in ssl-vision (its tile\'s corners in '
+        "the image, field lines along and across the field, 4 intersections): held as "
+        "coverage is, the restarts' layouts ranked by it; a result that misses it says so "
+        "(exit status 3)",
+    )
+    s.add_argument(
+        "--min-seam",
+        type=float,
+        metavar="MM",
+        help="the least overlap of neighbouring cameras across their tiles' edge, at "
+        "robot-top height (mm): held as --require-calibration is",
+    )
     p.add_argument(
         "--allow-violations",
         action="store_true",

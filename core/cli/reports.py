@@ -58,6 +58,12 @@ def layout_text(layout: Layout) -> str:
         lines.extend(coverage_lines(layout.report))
     elif not headline.met:  # fewer cameras than the coverage asked for
         lines.append(headline.lines()[1])
+    if headline.lensed or layout.plan.require_calibration:
+        from camplan.core.io.crew import ssl_vision_lines
+
+        lines.extend(ssl_vision_lines(layout))
+    for v in layout.calibration_unmet:
+        lines.append(v)
     for a in (layout.solver or {}).get("active_constraints", []):
         lines.append(f"active: {a}")
     for v in layout.violations:

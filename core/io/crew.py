@@ -360,3 +360,37 @@ def crew_csv(layout: Layout) -> str:
     for s in camera_sheets(layout):
         w.writerow(s.csv_row())
     return buf.getvalue()
+
+
+def ssl_vision_lines(layout) -> list[str]:
+    """What ssl-vision will make of the plan's cameras, a line each: the camera's
+    ssl-vision id and tile, whether it can be calibrated (and why not), the tz to type
+    in; then each seam; or, for a count ssl-vision cannot tile, that once."""
+    sv = layout.ssl_vision
+    out = []
+    if not sv.supported:
+        return [f"ssl-vision: {sv.note}"] if sv.note else []
+    for cid, sid, f, tz in zip(layout.ids, sv.ids, sv.feasibility, sv.tz):
+        if f is None:
+            out.append(f"ssl-vision: camera {cid} is id {sid} (no lens: nothing to calibrate)")
+            continue
+        x1, y1, x2, y2 = f.tile
+        out.append(
+            f"ssl-vision: camera {cid} is id {sid}, tile x {x1:g}..{x2:g}, y {y1:g}..{y2:g} mm; "
+            f"calibration {f.verdict}: {f.why}; tz {tz:.0f} mm (type it in)"
+        )
+    for s in sv.seams:
+        ball = (
+            ""
+            if s.ball_margin_ok
+            else " (the Vision Processor drops balls nearer the edge than 170 mm)"
+        )
+        out.append(
+            f"ssl-vision seam {s.a}-{s.b}: the views overlap {s.min_overlap_mm:.0f} mm across "
+            f"the tiles' edge at robot-top height; a ball on it lies {s.ball_margin_mm:.0f} mm "
+            f"inside both images{ball}; a height 50 mm off moves a ball there by up to "
+            f"{s.jump_mm:.0f} mm"
+        )
+    if sv.note:
+        out.append(f"ssl-vision: {sv.note}")
+    return out

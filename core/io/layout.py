@@ -40,6 +40,7 @@ from camplan.core.model.constraints import Constraints
 from camplan.core.model.distribution import Distribution
 from camplan.core.model.scenario import Scenario
 from camplan.core.plan import FORMAT, VERSION, Plan, PlanParts, SolverOptions, read_json
+from camplan.core.vision.calibration import VenueCalibration, venue_calibration
 from camplan.core.vision.risk import evaluate
 from camplan.core.vision.views import ViewReport, optics_list, view_report
 from camplan.core.words import Headline, headline
@@ -64,6 +65,9 @@ _KNOWN_KEYS = {
     "feasible",
     "violations",
     "fixed_notes",
+    "ssl_vision",
+    "calibration",
+    "seams",
 }
 
 
@@ -165,6 +169,27 @@ class Layout(PlanParts):
         """Every mounting constraint holds."""
         return not self.violations
 
+    @property
+    def ssl_vision(self) -> VenueCalibration:
+        """The cameras as ssl-vision will hold them: ids, tiles, whether each can be
+        calibrated, the seams (see :mod:`camplan.core.vision.calibration`); made when first
+        asked for."""
+        got = self.__dict__.get("_ssl_vision")
+        if got is None:
+            m = self.plan.scenario.model
+            got = venue_calibration(self.plan.scenario.field, self.plan.cameras,
+                                    list(self.plan.optics), m.z_R, m.r_B)  # fmt: skip
+            self.__dict__["_ssl_vision"] = got
+        return got
+
+    @property
+    def calibration_unmet(self) -> list[str]:
+        """The plan's ssl-vision requirements its cameras miss, in the reports' words."""
+        p = self.plan
+        if not (p.require_calibration or p.min_seam_mm is not None):
+            return []
+        return self.ssl_vision.not_met(p.require_calibration, p.min_seam_mm)
+
     def rescored(self, scenario: Scenario | None = None) -> Layout:
         """The same cameras scored (again) in ``scenario`` (default: its own)."""
         plan = self.plan if scenario is None else self.plan.with_scenario(scenario)
@@ -196,6 +221,21 @@ class Layout(PlanParts):
         out["feasible"] = self.feasible
         out["violations"] = list(self.violations)
         out["fixed_notes"] = list(self.fixed_notes)
+        sv = self.ssl_vision
+        for cam, sid in zip(out["cameras"], sv.ids):
+            cam["ssl_vision_id"] = sid
+        out["ssl_vision"] = {
+            **out.get("ssl_vision", {}),
+            "note": sv.note,
+            "met": not self.calibration_unmet,
+            "not_met": self.calibration_unmet,
+        }
+        out["calibration"] = [
+            {"camera": cid, **f.to_dict(), "tz_mm": None if tz is None else round(tz, 1)}
+            for cid, f, tz in zip(self.plan.ids, sv.feasibility, sv.tz)
+            if f is not None
+        ]  # fmt: skip
+        out["seams"] = [s.to_dict() for s in sv.seams]
         out.update({k: v for k, v in self.extra.items() if k not in _KNOWN_KEYS})
         return out
 

@@ -104,12 +104,16 @@ def distribution_steps(
     if not paths:
         raise ParameterError("logs", "no input files given")
     sigma_mm = float(sigma_mm)
-    if not math.isfinite(sigma_mm) or sigma_mm < 0 or sigma_mm > MAX_SIGMA_MM or (
-        0 < sigma_mm < MIN_SIGMA_MM
+    if (
+        not math.isfinite(sigma_mm)
+        or sigma_mm < 0
+        or sigma_mm > MAX_SIGMA_MM
+        or (0 < sigma_mm < MIN_SIGMA_MM)
     ):
         raise ParameterError(
-            "sigma", f"must be 0 (no smoothing) or a number of mm from {MIN_SIGMA_MM:g} to "
-            f"{MAX_SIGMA_MM:g}, got {sigma_mm!r}"
+            "sigma",
+            f"must be 0 (no smoothing) or a number of mm from {MIN_SIGMA_MM:g} to "
+            f"{MAX_SIGMA_MM:g}, got {sigma_mm!r}",
         )
     total = np.zeros(raster.shape)
     summaries: list = []
@@ -376,8 +380,9 @@ def positions_csv(path, raster: Raster):
     if not np.isfinite(counts).all():  # (before: "a non-finite value at index (28, 20)")
         i, j = (int(v) for v in np.argwhere(~np.isfinite(counts))[0])
         raise FileFormatError(
-            path, f"the weights of the positions in the raster cell at x {raster.x[i]:g}, y "
-            f"{raster.y[j]:g} mm add up to more than a number holds: scale them down"
+            path,
+            f"the weights of the positions in the raster cell at x {raster.x[i]:g}, y "
+            f"{raster.y[j]:g} mm add up to more than a number holds: scale them down",
         )
     if not counts.sum() > 0 and not outside:
         raise FileFormatError(path, f"every one of its {rows} positions has weight 0: none "

@@ -53,6 +53,8 @@ SUFFIX = ".samples"
 
 class _TooLarge(Exception):
     """An entry written past the cache's bound: not kept."""
+
+
 _ARRAYS = {
     "group_state": ("<i4", 1),
     "group_colour": ("<i1", 1),

@@ -15,6 +15,7 @@ no lens keeps the paper's assumption: it sees the whole raster area.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import dataclass
@@ -28,12 +29,17 @@ from camplan.core.validate import number, whole
 
 @dataclass(frozen=True)
 class Lens:
-    """Field of view (degrees, full angles) and image size (pixels)."""
+    """Field of view (degrees, full angles) and image size (pixels); ``distortion``:
+    ssl-vision's one radial distortion k (r_u = r_d (1 + k r_d^2) on normalised image
+    coordinates; 0 for none), which the ssl-vision settings, the calibration checks and
+    the seams use (``distortion_source``: where the catalogue's figure comes from)."""
 
     hfov_deg: float
     vfov_deg: float
     resolution: tuple[int, int] = (1920, 1200)
     name: str = ""
+    distortion: float = 0.0
+    distortion_source: str = ""
 
     def __post_init__(self):
         for attr in ("hfov_deg", "vfov_deg"):
@@ -52,6 +58,12 @@ class Lens:
         w = whole("resolution width", w, 1, 100_000)
         h = whole("resolution height", h, 1, 100_000)
         object.__setattr__(self, "resolution", (w, h))
+        k = number("distortion", self.distortion, what="a number (ssl-vision's k)")
+        if not -1.0 <= k <= 2.0:  # ssl-vision's own range for it
+            raise ParameterError(
+                "distortion", f"must be from -1 to 2 (ssl-vision's range), got {k:g}"
+            )
+        object.__setattr__(self, "distortion", float(k))
 
     @classmethod
     def from_focal(
@@ -92,6 +104,10 @@ class Lens:
         }
         if self.name:
             d["name"] = self.name
+        if self.distortion:
+            d["distortion"] = self.distortion
+        if self.distortion_source:
+            d["distortion_source"] = self.distortion_source
         return d
 
     @classmethod
@@ -103,12 +119,26 @@ class Lens:
                 raise TypeError(f"name must be text, got {name!r}")
             if not isinstance(res, (list, tuple)) or len(res) != 2:
                 raise TypeError(f"resolution must be [w, h], got {res!r}")
+            source = d.get("distortion_source", "")
+            if not isinstance(source, str):
+                raise TypeError(f"distortion_source must be text, got {source!r}")
             # numbers as the file has them: "60" (text) is not an angle
-            return cls(d["hfov_deg"], d["vfov_deg"], (res[0], res[1]), name)
+            lens = cls(d["hfov_deg"], d["vfov_deg"], (res[0], res[1]), name,
+                       d.get("distortion", 0.0), source)  # fmt: skip
         except (KeyError, TypeError, ValueError, IndexError) as e:
             raise ParameterError(
                 where, f"needs hfov_deg, vfov_deg and resolution [w, h] ({e})"
             ) from None
+        if "distortion" not in d and name:
+            # a catalogue lens written before lenses carried their distortion: the
+            # catalogue's (the same lens: the same fields of view and image)
+            known = _catalogue_or_none().get(name)
+            if (
+                known is not None
+                and dataclasses.replace(known, distortion=0.0, distortion_source="") == lens
+            ):
+                return known
+        return lens
 
 
 @dataclass(frozen=True)
@@ -259,12 +289,25 @@ def parse_catalogue(text: str, where: str = "resources/cameras.json") -> dict[st
                 if not isinstance(sensor, (list, tuple)) or len(sensor) != 2:
                     raise ParameterError("sensor_mm", "must be [width, height] in mm")
                 lens = Lens.from_focal(entry["focal_mm"], sensor[0], sensor[1], res, name)
+            source = entry.get("distortion_source", "")
+            if not isinstance(source, str):
+                raise ParameterError("distortion_source", "must be text")
+            lens = dataclasses.replace(lens, distortion=entry.get("distortion", 0.0),
+                                       distortion_source=source)  # fmt: skip
         except KeyError as e:
             raise CamplanError(f"{at}: missing key {e}") from None
         except (TypeError, ValueError, OverflowError, ParameterError) as e:
             raise CamplanError(f"{at}: {e}") from None
         out[name] = lens
     return out
+
+
+def _catalogue_or_none() -> dict:
+    """The catalogue, or {} where it cannot be read (a plan is read all the same)."""
+    try:
+        return catalogue()
+    except CamplanError:
+        return {}
 
 
 def lens_by_name(name: str) -> Lens:

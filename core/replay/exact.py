@@ -49,8 +49,9 @@ class RobotShape:
         front = FRONT_MM if front_mm is None else float(front_mm)
         if not (np.isfinite(front) and 0 < front <= MAX_FRONT_MM):
             raise ParameterError(
-                "front-mm", f"must be a distance from the robot's centre in mm, above 0 and at "
-                f"most {MAX_FRONT_MM:g} (a robot is 180 mm across), got {front_mm}"
+                "front-mm",
+                f"must be a distance from the robot's centre in mm, above 0 and at "
+                f"most {MAX_FRONT_MM:g} (a robot is 180 mm across), got {front_mm}",
             )
         out = []
         for name, mm in (heights or {}).items():
