@@ -244,6 +244,11 @@ class Plan:
     #: of neighbouring cameras across their tiles' edge (mm; None: none asked)
     require_calibration: bool = False
     min_seam_mm: float | None = None
+    #: a venue's cameras as ssl-vision knows them (from its settings file or a log):
+    #: (camera id, ssl-vision id) pairs, and how many cameras ssl-vision splits the field
+    #: for; a camera not paired gets the id of the tile it sees most of
+    ssl_vision_known: Any = ()
+    ssl_vision_total: int | None = None
 
     def __post_init__(self):
         cams = np.asarray(self.cameras, dtype=float)
@@ -286,6 +291,12 @@ class Plan:
             seam = number("min-seam", seam, low=-5000.0, high=5000.0,
                           what="a number of mm from -5000 to 5000")  # fmt: skip
             object.__setattr__(self, "min_seam_mm", float(seam))
+        known = _known_ids(self.ssl_vision_known, ids)
+        total = self.ssl_vision_total
+        if total is not None:
+            total = whole("ssl_vision.venue_cameras_total", total, 1, 64)
+        object.__setattr__(self, "ssl_vision_known", known)
+        object.__setattr__(self, "ssl_vision_total", total)
         df = self.distribution_file
         if df is not None:
             df = str(Path(df).absolute())
@@ -312,6 +323,12 @@ class Plan:
                 changes.setdefault("fixed", None)
                 changes.setdefault("ids", None)
                 changes.setdefault("optics", self.optics_for(n))
+        if "ids" in changes and "ssl_vision_known" not in changes:
+            # renumbered: the venue's pairs no longer name its cameras; ids given: those
+            # of its cameras still in the plan keep theirs
+            new = changes["ids"]
+            keep = set() if new is None else {int(i) for i in new}
+            changes["ssl_vision_known"] = tuple(p for p in self.ssl_vision_known if p[0] in keep)
         return dataclasses.replace(self, **changes)
 
     def with_scenario(self, scenario: Scenario, distribution_file: str | None = None) -> Plan:
@@ -396,8 +413,21 @@ class Plan:
             "ssl_vision": {
                 "require_calibration": self.require_calibration,
                 "min_seam_mm": self.min_seam_mm,
+                **(
+                    {
+                        "venue_ids": {str(c): s for c, s in self.ssl_vision_known},
+                        "venue_cameras_total": self.ssl_vision_total,
+                    }
+                    if self.ssl_vision_known
+                    else {}
+                ),  # fmt: skip
             },
         }
+
+    def ssl_vision_ids(self) -> list:
+        """Per camera, the ssl-vision id the venue gave it (None: to be assigned)."""
+        known = dict(self.ssl_vision_known)
+        return [known.get(int(c)) for c in self.ids]
 
     @classmethod
     def from_dict(
@@ -545,6 +575,19 @@ class Plan:
                               what="a number of mm from -5000 to 5000")  # fmt: skip
             except ParameterError as e:
                 r.fail("ssl_vision.min_seam_mm", str(e).split(": ", 1)[-1])
+        venue_ids = sv.get("venue_ids") or {}
+        known: list = []
+        if not isinstance(venue_ids, dict):
+            r.fail("ssl_vision.venue_ids", "must be an object: camera id -> ssl-vision id")
+        for key, sid in venue_ids.items():
+            if not (str(key).isdigit() and isinstance(sid, int) and not isinstance(sid, bool)
+                    and 0 <= sid < 64):  # fmt: skip
+                r.fail(f"ssl_vision.venue_ids.{key}", f"must be an ssl-vision id 0..63 of a "
+                       f"camera id, got {sid!r}")  # fmt: skip
+            known.append((int(key), sid))
+        total = sv.get("venue_cameras_total")
+        if total is not None and not (isinstance(total, int) and 1 <= total <= 64):
+            r.fail("ssl_vision.venue_cameras_total", f"must be 1..64 cameras, got {total!r}")
         try:
             return cls(
                 sc,
@@ -560,9 +603,30 @@ class Plan:
                 cov_margin,
                 require,
                 seam,
+                tuple(known),
+                total,
             )
         except CamplanError as e:
             r.fail("cameras", str(e))
+
+
+def _known_ids(pairs, ids) -> tuple:
+    """The (camera id, ssl-vision id) pairs of a plan, checked against its camera ids."""
+    out = []
+    try:
+        items = [(int(c), int(s)) for c, s in (pairs or ())]
+    except (TypeError, ValueError):
+        raise ParameterError("ssl_vision.venue_ids", "must be (camera id, ssl-vision id) "
+                             "pairs") from None  # fmt: skip
+    seen: set = set()
+    for c, s in items:
+        if c not in ids:
+            raise ParameterError("ssl_vision.venue_ids", f"camera {c} is not one of the plan's")
+        if s in seen:
+            raise ParameterError("ssl_vision.venue_ids", f"ssl-vision id {s} is given twice")
+        seen.add(s)
+        out.append((c, s))
+    return tuple(sorted(out))
 
 
 def read_json(path) -> dict:
@@ -588,7 +652,9 @@ def read_json(path) -> dict:
         _check_text(data, path)
         return data
     except json.JSONDecodeError as e:
-        if e.pos >= len(text.rstrip()):  # nothing but white space after where it failed
+        # nothing but white space after where it failed, or a string left open to the end
+        open_string = e.msg.startswith("Unterminated string") and '"' not in text[e.pos + 1 :]
+        if e.pos >= len(text.rstrip()) or open_string:
             raise FileFormatError(
                 path,
                 f"the file ends early, at line {e.lineno}, column {e.colno} (byte "

@@ -850,3 +850,85 @@ def venue_plan(preset: str | None = None) -> Plan:
     solve the same problem (field, camera height, raster, lenses and orientations,
     coverage, solver options)."""
     return from_template(venue(preset).template).plan
+
+
+# -- a venue's own cameras ---------------------------------------------------------------------
+#: How the command line's user gives the real image size of venue cameras (the window's
+#: words differ: see its import).
+IMAGE_HINT = "--camera NAME gives the real one"
+
+
+def venue_layout(source, sc: Scenario, venue_cams, extra: dict, total: int,
+                 whose: str = "the log's", height_key: str = "derived_camera_world_tz",
+                 uncalibrated: bool = False, image_hint: str = IMAGE_HINT):  # fmt: skip
+    """The scored layout of a venue's cameras (``venue_cams``, a
+    :class:`camplan.core.logs.venue.VenueCameras`, from a log or a settings file) in
+    ``sc``, each camera's ssl-vision id its own id (of ``total`` cameras), and the notes
+    on the cameras left out or guessed; a UsageError when none can be scored or one
+    hangs no higher than the robots."""
+    from camplan.core.errors import UsageError
+    from camplan.core.io.layout import Layout
+
+    notes = [f"{source}: {n}" for n in venue_cams.notes(image_hint)]
+    if not venue_cams.ids:
+        raise UsageError(
+            f"{source}: none of {whose} {len(venue_cams.cameras)} calibrated cameras can be "
+            "scored" + ("" if uncalibrated else
+                        "; --uncalibrated scores default-calibrated ones")
+            + ("" if not notes else " (" + "; ".join(notes) + ")")
+        )  # fmt: skip
+    ids, cams = venue_cams.ids, venue_cams.positions
+    for cid, (_, _, z) in zip(ids, cams):
+        if not z > sc.model.z_R:
+            raise UsageError(
+                f"{source}: camera {cid} has {height_key} = {z:g} mm, "
+                f"not above the robots (z_R = {sc.model.z_R:g} mm)"
+            )
+    extra = {**extra, "venue_cameras": [c.words() for c in venue_cams.cameras]}
+    # every venue camera says whether it is at ssl-vision's defaults ("uncalibrated")
+    extra["uncalibrated_cameras"] = [c.camera_id for c in venue_cams.cameras
+                                     if c.uncalibrated and c.optic is not None]  # fmt: skip
+    plan = Plan(sc, np.array(cams, dtype=float), ids=ids, optics=tuple(venue_cams.optics),
+                ssl_vision_known=tuple((int(i), int(i)) for i in ids),
+                ssl_vision_total=int(total))  # fmt: skip
+    return Layout.of(plan, extra=extra), notes
+
+
+def settings_layout(path, preset: str | None = None, distribution=None, image=None,
+                    uncalibrated: bool = False, image_hint: str = IMAGE_HINT):  # fmt: skip
+    """The venue's cameras as ssl-vision's settings file ``path`` holds their calibration,
+    scored on the file's field (``preset``: that venue's field instead, where the file's
+    differs said): (layout, notes, warnings). Cameras never calibrated or never connected
+    are left out and named, or with ``uncalibrated`` scored where ssl-vision's defaults
+    place them and flagged; ``image``: the image size of cameras the file gives none."""
+    from camplan.core.io import sslxml
+    from camplan.core.logs.venue import GeometryScan
+    from camplan.core.model.field import DEFAULT_PRESET
+
+    got = sslxml.read_settings(path)
+    warns = list(got.warnings)
+    if preset:
+        sc = Scenario.of_venue(preset, distribution=distribution)
+        if got.field is not None:
+            warns += [f"{path}: {d}" for d in sslxml.field_differences(got.field, sc.field)]
+    elif got.field is not None:
+        raster = distribution.raster if distribution is not None else Raster(*got.field.area)
+        sc = Scenario(got.field, Model(), raster, distribution)
+    else:
+        sc = Scenario.of_venue(DEFAULT_PRESET, distribution=distribution)
+        warns.append(f"{path}: no Field Configuration with a Field Length and Field Width; "
+                     f"using {DEFAULT_PRESET}")  # fmt: skip
+    scan = GeometryScan(None, {}, [], raw=got.raw)
+    venue_cams = scan.cameras(image=image, uncalibrated=uncalibrated)
+    said = []
+    for c in got.cameras:
+        if c.calibration is None or c.problem:
+            said.append(f"{path}: {c.thread} (line {c.line}): {c.problem}")
+        elif c.never_connected and not uncalibrated:
+            said.append(f"{path}: {c.thread} (line {c.line}): never connected (no image size, "
+                        "ssl-vision's default calibration)")  # fmt: skip
+    total = got.cameras_total if got.cameras_total is not None else len(got.cameras)
+    layout, notes = venue_layout(path, sc, venue_cams, {"cameras_from_ssl_vision": str(path)},
+                                 total, "the file's", "its position (-R^T t) at z",
+                                 uncalibrated, image_hint)  # fmt: skip
+    return layout, said + notes, warns

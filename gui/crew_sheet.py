@@ -54,6 +54,7 @@ FIXED = QColor(120, 120, 130)
 FOOT = QColor(40, 90, 200)
 TRUSS = QColor(139, 90, 43)
 REGION = QColor(20, 140, 60)
+SEAM = QColor(120, 60, 170)  # ssl-vision's seams between tiles
 FORBID = QColor(200, 20, 30)
 PNG_SIZE = (1754, 1240)  # A4 landscape at 150 dpi
 
@@ -168,6 +169,7 @@ def _card_lines(s) -> list[tuple[str, bool]]:
     ]
     if s.tolerance_words:
         lines.append((f"Tolerance: {s.tolerance_words}", False))
+    lines.extend((text, text in s.ssl_warn) for text in s.ssl_words)
     return lines
 
 
@@ -275,6 +277,18 @@ def _draw_plan(sh: _Sheet, box: QRectF, layout, records) -> tuple[list, list]:
         along = [a + (e - a) * f for f in (0.0, 0.25, 0.5, 0.75)]
         spots = [q + d for q in along for d in (QPointF(6 * u, -5 * u), QPointF(6 * u, 14 * u))]
         labels.append((f"truss {k + 1}", TRUSS, 8.5, False, spots))
+    # ssl-vision's seams: each shared tile edge, red where too narrow or a ball is lost
+    sv = layout.ssl_vision
+    need = layout.plan.min_seam_mm
+    for s in sv.seams:
+        bad = not s.ball_margin_ok or (need is not None and s.min_overlap_mm < need)
+        sh.pen(WARN if bad else SEAM, 2.2, Qt.PenStyle.DashLine)
+        a, e = to_page(s.edge[0], s.edge[1]), to_page(s.edge[2], s.edge[3])
+        p.drawLine(a, e)
+        mid = (a + e) / 2
+        labels.append((f"seam {s.a}|{s.b}: {s.min_overlap_mm:.0f} mm", WARN if bad else SEAM,
+                       8.0, False, [mid + QPointF(4 * u, -4 * u), mid + QPointF(4 * u, 12 * u),
+                                    a + (e - a) * 0.25 + QPointF(4 * u, -4 * u)]))  # fmt: skip
     # footprints on the floor, aim points (clipped to the drawn area)
     p.save()
     p.setClipRect(QRectF(to_page(xmin, ymax), to_page(xmax, ymin)))
@@ -404,7 +418,7 @@ def _place_labels(sh: _Sheet, labels: list, markers: list, box: QRectF) -> list:
     return [(text, rc) for (text, *_), rc in zip(labels, taken)]
 
 
-def _draw_legend(sh: _Sheet, box: QRectF, holes: bool = False) -> None:
+def _draw_legend(sh: _Sheet, box: QRectF, holes: bool = False, seams: bool = False) -> None:
     p, u = sh.p, sh.u
     entries = [
         *([("coverage hole (red: not seen)", "hole")] if holes else []),
@@ -416,6 +430,7 @@ def _draw_legend(sh: _Sheet, box: QRectF, holes: bool = False) -> None:
         ("allowed region", "region"),
         ("forbidden zone", "forbid"),
         ("field lines", "field"),
+        *([("ssl-vision seam: tiles' edge, overlap (red: too narrow)", "seam")] if seams else []),
     ]
     sh.font(8.5)
     cols = 3
@@ -457,6 +472,9 @@ def _draw_legend(sh: _Sheet, box: QRectF, holes: bool = False) -> None:
             sh.pen(FORBID, 1.6)
             p.setBrush(QBrush(FORBID, Qt.BrushStyle.BDiagPattern))
             p.drawRect(g)
+        elif kind == "seam":
+            sh.pen(SEAM, 2.2, Qt.PenStyle.DashLine)
+            p.drawLine(g.topLeft() + QPointF(0, 5 * u), g.topRight() + QPointF(0, 5 * u))
         else:
             sh.pen(FIELD, 2.0)
             p.drawLine(g.topLeft() + QPointF(0, 5 * u), g.topRight() + QPointF(0, 5 * u))
@@ -541,15 +559,19 @@ def paint_pages(painter: QPainter, page: QRectF, layout, title: str, new_page, l
             sh.pen(INK)
             left_w = page.width() * 0.60 - sh.m
             for line in summary_lines(layout):  # what is not met, in warning colour
-                sh.pen(WARN if line.startswith(("COVERAGE NOT MET", "NOT MET")) else INK)
+                warn = line.startswith(("COVERAGE NOT MET", "NOT MET")) or (
+                    line.startswith("Seam") and "drops balls" in line)  # fmt: skip
+                sh.pen(WARN if warn else INK)
                 y += sh.text(QRectF(page.left() + sh.m, y, left_w, 200 * sh.u), line) + sh.u
             sh.pen(INK)
             y += 7 * sh.u
-            legend_h = 58 * sh.u
+            n_legend = 8 + bool(len(layout.report.holes)) + bool(layout.ssl_vision.seams)
+            legend_h = (18 * math.ceil(n_legend / 3) + 4) * sh.u
             plan = QRectF(page.left() + sh.m, y, left_w, page.bottom() - sh.m - legend_h - y)
             _draw_plan(sh, plan, layout, records)
             _draw_legend(sh, QRectF(plan.left(), plan.bottom() + 6 * sh.u, left_w, legend_h),
-                         holes=bool(len(layout.report.holes)))  # fmt: skip
+                         holes=bool(len(layout.report.holes)),
+                         seams=bool(layout.ssl_vision.seams))  # fmt: skip
             sh.font(8.5)
             sh.pen(INK)
             ((x0, x1),) = _columns(sh, True)
@@ -560,7 +582,7 @@ def paint_pages(painter: QPainter, page: QRectF, layout, title: str, new_page, l
             yc += 4 * sh.u
             for text, bold in _card_lines(s):
                 sh.font(9.5, bold)
-                sh.pen(WARN if text in s.not_met else INK)
+                sh.pen(WARN if text in s.not_met or text in s.ssl_warn else INK)
                 yc += sh.text(QRectF(x0, yc, x1 - x0, 200 * sh.u), text) + 1.5 * sh.u
     return len(pages)
 

@@ -443,3 +443,50 @@ def components_reference(mask):
                         todo.append((p, q))
             out.append(comp)
     return out
+
+
+# -- ssl-vision's legacy camera model (camera_calibration.cpp), transcribed --------------
+
+
+def ssl_rotation_reference(q):
+    """ssl-vision's Quaternion(q0, q1, q2, q3) = (x, y, z, w), normalised, as the matrix
+    its rotateVectorByQuaternion applies."""
+    x, y, z, w = np.asarray(q, float) / np.linalg.norm(q)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])  # fmt: skip
+
+
+def ssl_radial_distortion_reference(ru, k):
+    """radialDistortion: r_d for r_u, the real root of k r^3 + r - r_u = 0 in closed form
+    (Cardano), and no distortion at all for k <= 0 (as ssl-vision does)."""
+    if k <= np.finfo(float).tiny:
+        return ru
+    b = np.cbrt(-9.0 * k * k * ru + k * np.sqrt(k * (12.0 + 81.0 * k * ru * ru)))
+    return (2.0 / 3.0) ** (1.0 / 3.0) / b - b / (18.0 ** (1.0 / 3.0) * k)
+
+
+def ssl_field2image_reference(p, f, cx, cy, k, q, t):
+    """field2image, one point: p_c = R p + t; (x, y) / z; distorted; f (.) + (cx, cy)."""
+    pc = ssl_rotation_reference(q) @ np.asarray(p, float) + np.asarray(t, float)
+    xu, yu = pc[0] / pc[2], pc[1] / pc[2]
+    ru = np.hypot(xu, yu)
+    rd = ssl_radial_distortion_reference(ru, k)
+    s = rd / ru if ru > 0 else 1.0
+    return np.array([f * xu * s + cx, f * yu * s + cy])
+
+
+def ssl_image2field_reference(px, z, f, cx, cy, k, q, t):
+    """image2field, one pixel: undistort r_u = r_d (1 + k r_d^2) (for any k), the ray
+    (x_u, y_u, 1) turned back by R^-1, from the camera at -R^T t, cut with the plane z."""
+    xd, yd = (px[0] - cx) / f, (px[1] - cy) / f
+    rd = np.hypot(xd, yd)
+    ru = rd * (1 + k * rd * rd)
+    s = ru / rd if rd > 0 else 1.0
+    R = ssl_rotation_reference(q)
+    ray = R.T @ np.array([xd * s, yd * s, 1.0])
+    c = -R.T @ np.asarray(t, float)
+    lam = (z - c[2]) / ray[2]
+    return c + lam * ray

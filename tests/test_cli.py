@@ -173,8 +173,8 @@ def test_console_script_runs():
         h = subprocess.run([*cmd, "--help"], capture_output=True, text=True)
         assert h.returncode == 0 and h.stderr == ""
         assert re.findall(r"^    (\w+)", h.stdout, re.M) == [
-            "gui", "sheet", "optimize", "evaluate", "sweep", "cover", "replay", "logs",
-            "distribution",
+            "gui", "sheet", "optimize", "evaluate", "calibration", "sweep", "cover", "replay",
+            "logs", "distribution",
         ]  # fmt: skip
 
 

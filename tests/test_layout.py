@@ -21,6 +21,8 @@ def test_json_has_the_documented_keys(layout):
     assert d["format"] == "camplan-layout" and d["version"] == 2
     assert d["objective"]["name"] == "E'''" and d["objective"]["unit"] == "mm"
     assert d["objective"]["value"] == pytest.approx(layout.value)
+    # four cameras: ssl-vision's ids 0..3, one each (issue 39)
+    assert sorted(c.pop("ssl_vision_id") for c in d["cameras"]) == [0, 1, 2, 3]
     assert d["cameras"][0] == {
         "id": 1,
         "x": 0.0,
@@ -58,7 +60,11 @@ def test_csv_for_the_crew(tmp_path, layout):
     assert rows[0][:4] == ["camera", "x_mm", "y_mm", "z_mm"]  # the first four, as ever
     assert len(rows) == 5 and rows[1][:4] == ["1", "0.0", "0.0", "4500.0"]
     # no lens: the lens columns are empty; straight down: the aim point is below the camera
-    assert rows[1][4:9] == [""] * 5 and rows[1][9:] == ["0", "0", "0", "0.0", "0.0"]
+    assert rows[1][4:9] == [""] * 5 and rows[1][9:14] == ["0", "0", "0", "0.0", "0.0"]
+    # ssl-vision's id (issue 39), and no tz or verdict without a lens
+    assert rows[0][14:] == ["ssl_vision_id", "ssl_vision_tz_mm", "calibration"]
+    ids = layout.ssl_vision.ids
+    assert [r[14] for r in rows[1:]] == [str(i) for i in ids] and rows[1][15:] == ["", ""]
 
 
 @pytest.mark.parametrize(

@@ -355,7 +355,7 @@ def test_the_flat_front_hides_from_behind_and_shows_from_the_front():
     front_cam, back_cam = [[3000.0, 0.0, 1000.0]], [[-3000.0, 0.0, 1000.0]]
     d = _data([[90.0, 0.0]], [[(0.0, 0.0, 150.0, 0.0)]])  # facing +x
     flat = RobotShape.of(75.0)
-    round_ = RobotShape.of(1000.0)  # a front beyond r_R: the whole disc
+    round_ = RobotShape.of(500.0)  # a front beyond r_R: the whole disc
     assert seen_matrix(sc, front_cam, None, d, flat)[0, 0]
     assert not seen_matrix(sc, front_cam, None, d, round_)[0, 0]
     assert not seen_matrix(sc, back_cam, None, d, flat)[0, 0]

@@ -45,7 +45,7 @@ def test_pdf_text_holds_what_the_crew_needs(qapp, tmp_path):
     lay = tilted_layout(2)
     path = tmp_path / "sheet.pdf"
     assert export_crew_sheet(lay, path, "Division A") == [path]
-    (text,) = pdf_text(path)
+    text = "\n".join(pdf_text(path))  # the cards run on to a second page
     for s in camera_sheets(lay):
         assert f"Camera {s.id}: x {s.x:.0f}, y {s.y:.0f}, z {s.z:.0f} mm" in text
         # the aim point is z tan(pitch) from the camera, along the tilt (+y at yaw 90)
@@ -198,8 +198,11 @@ def test_the_plans_names_keep_clear_of_the_cameras(qapp):
                                     QRectF(20, 20, 900, 700), lay, camera_sheets(lay))  # fmt: skip
     finally:
         painter.end()
-    assert [t for t, _ in names] == ["goal at -x", "goal at +x", "forbidden 1", "forbidden 2",
-                                     "truss 1", "truss 2"]  # fmt: skip
+    assert [t for t, _ in names][:6] == ["goal at -x", "goal at +x", "forbidden 1",
+                                         "forbidden 2", "truss 1", "truss 2"]  # fmt: skip
+    # then ssl-vision's seams of six tiles (3 x 2): 3 across the width, 4 along the length
+    seams = [t for t, _ in names[6:]]
+    assert len(seams) == 7 and all(t.startswith("seam ") for t in seams)
     assert len(markers) == len(cams)
     for k, (text, rect) in enumerate(names):
         assert not any(rect.intersects(m) for m in markers), text

@@ -68,11 +68,16 @@ def test_ordered_closed_early_waits_for_its_workers():
     assert _no_workers_left()
 
 
-@pytest.mark.parametrize("raw, want", [("1", 1), ("3", 3), ("", None), ("x", None)])
+@pytest.mark.parametrize("raw, want", [("1", 1), ("3", 3), ("", None), ("x", "refused"),
+                                       ("0", "refused"), ("65", "refused")])  # fmt: skip
 def test_threads_follow_camplan_threads(monkeypatch, raw, want):
     import os
 
     monkeypatch.setenv("CAMPLAN_THREADS", raw)
+    if want == "refused":  # named as a flag is (issue 42), never silently the cores
+        with pytest.raises(ValueError, match="CAMPLAN_THREADS: must be a whole number"):
+            _pool.threads()
+        return
     cores = len(os.sched_getaffinity(0))
     assert _pool.threads() == (want if want is not None else cores)
     assert _pool.threads(1) == 1  # never more than the units

@@ -274,15 +274,25 @@ def cmd_evaluate(args, out, err) -> int:
     from camplan.core.io.layout import Layout
 
     dist = Distribution.load(args.distribution) if args.distribution else None
+    settings = getattr(args, "cameras_from_ssl_vision", None)
+    if args.cameras_from_log and settings:
+        raise UsageError("give either --cameras-from-log or --cameras-from-ssl-vision, not both")
     if args.cameras_from_log:
         if args.layout:
             raise UsageError("give either LAYOUT.json or --cameras-from-log, not both")
         layout = _layout_from_log(args, dist, err)
-    elif args.uncalibrated or args.camera:
-        flag = "--uncalibrated" if args.uncalibrated else "--camera"
-        raise UsageError(f"{flag} goes with --cameras-from-log LOG (the venue's cameras)")
+    elif settings:
+        if args.layout:
+            raise UsageError("give either LAYOUT.json or --cameras-from-ssl-vision, not both")
+        layout = _layout_from_settings(args, dist, err)
+    elif args.uncalibrated or args.camera or args.preset:
+        flag = ("--uncalibrated" if args.uncalibrated else
+                "--camera" if args.camera else "--preset")  # fmt: skip
+        raise UsageError(f"{flag} goes with --cameras-from-log LOG or --cameras-from-ssl-vision "
+                         "FILE (the venue's cameras)")  # fmt: skip
     elif not args.layout:
-        raise UsageError("evaluate needs LAYOUT.json or --cameras-from-log LOG")
+        raise UsageError("evaluate needs LAYOUT.json or --cameras-from-log LOG or "
+                         "--cameras-from-ssl-vision FILE")  # fmt: skip
     else:
         if args.uniform and dist is not None:
             raise UsageError("give either --distribution FILE or --uniform, not both")
@@ -345,6 +355,42 @@ def cmd_evaluate(args, out, err) -> int:
                      + layout.calibration_unmet)  # fmt: skip
 
 
+def cmd_calibration(args, out, err) -> int:
+    """ssl-vision's calibration of a plan, and its settings file (--out)."""
+    from camplan.core._io import atomic_write_text
+    from camplan.core.cli.reports import calibration_text
+    from camplan.core.io import sslxml
+    from camplan.core.io.layout import Layout
+
+    layout = Layout.load(args.plan)
+    for w in layout.extra.get("warnings", []):
+        err.write(f"camplan: warning: {w}\n")
+    planned = sslxml.planned_cameras(layout)  # one line, exit 2, for a plan it cannot take
+    if args.out:
+        atomic_write_text(args.out, sslxml.settings_xml(layout))
+    if args.json:
+        d = layout.to_dict()
+        doc = {
+            "plan": str(args.plan),
+            "settings": args.out,
+            "ssl_vision": d["ssl_vision"],
+            "calibration": d["calibration"],
+            "seams": d["seams"],
+            "cameras": [c.to_dict() for c in planned],
+        }
+        out.write(strict_json(doc) + "\n")
+    else:
+        out.write(calibration_text(layout, planned, args.out))
+    for c in planned:
+        if c.outside:
+            cps = ", ".join(f"CP {j}" for j in c.outside)
+            err.write(f"camplan: warning: ssl-vision camera {c.ssl_vision_id} (camera "
+                      f"{c.plan_id}) does not see {cps} of its tile: set those control "
+                      "points' field x, y to marks it sees before the initial "
+                      "calibration\n")  # fmt: skip
+    return say_unmet(err, layout.calibration_unmet)
+
+
 def _occupancy_options(args):
     from camplan.core.logs.options import OccupancyOptions
     from camplan.core.replay import REPLAY_RATE_HZ
@@ -360,7 +406,6 @@ def _occupancy_options(args):
 
 def _layout_from_log(args, dist, err) -> Layout:
     """The venue's own cameras, from the calibration packets of a log."""
-    from camplan.core.io.layout import Layout
     from camplan.core.logs import venue
 
     log = args.cameras_from_log
@@ -386,29 +431,40 @@ def _layout_from_log(args, dist, err) -> Layout:
         err.write(
             f"camplan: warning: {log}: no field geometry in the log; using {DEFAULT_PRESET}\n"
         )
-    image = _venue_image(args)
-    venue_cams = found.cameras(image=image, uncalibrated=args.uncalibrated)
-    for note in venue_cams.notes("--camera NAME gives the real one"):
-        err.write(f"camplan: {log}: {note}\n")
-    if not venue_cams.ids:
-        raise UsageError(
-            f"{log}: none of the log's {len(venue_cams.cameras)} calibrated cameras can be "
-            "scored (see above)" + ("" if args.uncalibrated else
-                                    "; --uncalibrated scores default-calibrated ones")
-        )  # fmt: skip
-    ids, cams = venue_cams.ids, venue_cams.positions
-    for cid, (_, _, z) in zip(ids, cams):
-        if not z > sc.model.z_R:
-            raise UsageError(
-                f"{log}: camera {cid} has derived_camera_world_tz = {z:g} mm, "
-                f"not above the robots (z_R = {sc.model.z_R:g} mm)"
-            )
-    for w in found.warnings:
+    venue_cams = found.cameras(image=_venue_image(args), uncalibrated=args.uncalibrated)
+    extra = {"cameras_from_log": str(log)}
+    total = max([len(found.raw or found.calibrations), *(int(i) + 1 for i in venue_cams.ids)])
+    return _venue_layout(args, err, log, sc, venue_cams, found.warnings, extra, "the log's",
+                         "derived_camera_world_tz", total)  # fmt: skip
+
+
+def _layout_from_settings(args, dist, err) -> Layout:
+    """The venue's own cameras, from ssl-vision's settings file (robocup-ssl.xml)."""
+    from camplan.core import usecases
+
+    layout, notes, warns = usecases.settings_layout(
+        args.cameras_from_ssl_vision, args.preset, dist, _venue_image(args), args.uncalibrated
+    )
+    for n in notes:
+        err.write(f"camplan: {n}\n")
+    for w in warns:
         err.write(f"camplan: warning: {w}\n")
-    extra = {"cameras_from_log": str(log),
-             "venue_cameras": [c.words() for c in venue_cams.cameras]}  # fmt: skip
-    return Layout(sc, np.array(cams, dtype=float), ids=ids, optics=venue_cams.optics,
-                  extra=extra)  # fmt: skip
+    return layout
+
+
+def _venue_layout(args, err, source, sc, venue_cams, warnings_, extra, whose, height_key,
+                  total):  # fmt: skip
+    """The layout of a venue's cameras (see :func:`camplan.core.usecases.venue_layout`),
+    its notes and warnings said on ``err``."""
+    from camplan.core import usecases
+
+    layout, notes = usecases.venue_layout(source, sc, venue_cams, extra, total, whose,
+                                          height_key, args.uncalibrated)  # fmt: skip
+    for n in notes:
+        err.write(f"camplan: {n}\n")
+    for w in warnings_:
+        err.write(f"camplan: warning: {w}\n")
+    return layout
 
 
 def _venue_scenario(args, err) -> Scenario:

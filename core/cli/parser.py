@@ -410,21 +410,30 @@ def _evaluate_command(sub: argparse._SubParsersAction) -> None:
         help="score the venue's cameras (derived_camera_world_tx/ty/tz) of LOG",
     )
     e.add_argument(
+        "--cameras-from-ssl-vision",
+        metavar="robocup-ssl.xml",
+        help="score the venue's cameras as ssl-vision's settings file holds their "
+        "calibration (each Thread's Camera Parameters; settings.xml is followed to it)",
+    )
+    e.add_argument(
         "--preset",
         choices=sorted(PRESETS),
-        help="with --cameras-from-log: the field (default: the log's geometry)",
+        help="with --cameras-from-log or --cameras-from-ssl-vision: the field (default: the "
+        "log's geometry, the file's Field Configuration)",
     )
     e.add_argument(
         "--uncalibrated",
         action="store_true",
-        help="with --cameras-from-log: also score the cameras left at ssl-vision's default "
-        "calibration (never calibrated: they are left out otherwise), as it places them",
+        help="with --cameras-from-log or --cameras-from-ssl-vision: also score the cameras "
+        "left at ssl-vision's default calibration (never calibrated or never connected: they "
+        'are left out otherwise), as it places them, flagged "uncalibrated": true',
     )
     e.add_argument(
         "--camera",
         metavar="NAME",
-        help="with --cameras-from-log: the catalogue camera whose image size the venue's "
-        "cameras have, where the log gives none (default: twice the principal point)",
+        help="with --cameras-from-log or --cameras-from-ssl-vision: the catalogue camera "
+        "whose image size the venue's cameras have, where the log or file gives none "
+        "(default: twice the principal point)",
     )
     e.add_argument(
         "--distribution",
@@ -709,12 +718,38 @@ def _distribution_command(sub: argparse._SubParsersAction) -> None:
     d.set_defaults(func=_Command("cmd_distribution"))
 
 
+def _calibration_command(sub: argparse._SubParsersAction) -> None:
+    c = sub.add_parser(
+        "calibration",
+        help="ssl-vision's calibration of a plan: ids, tiles, what each camera can be "
+        "calibrated on, the seams; its settings file (robocup-ssl.xml)",
+        description="Say what ssl-vision will make of a plan's cameras: each camera's "
+        "ssl-vision id and tile, its four control points (the tile's corners) where it sees "
+        "them, the field lines it can be calibrated on, its verdict (ok, weak, fails), the tz "
+        "to type in, and the seams between neighbouring tiles. --out writes ssl-vision's "
+        "settings file with each camera's exact parameters, so that the calibration starts "
+        "from the answer. Exit status 2 for a plan ssl-vision cannot take (a count other "
+        "than 1, 2, 4, 6, 8; a camera without a lens; tz over 6500 mm), 3 when the plan "
+        "requires calibration or a seam it misses.",
+    )
+    c.add_argument("plan", metavar="PLAN.json", help="a plan (layout) file")
+    c.add_argument(
+        "--out",
+        metavar="robocup-ssl.xml",
+        help="write ssl-vision's settings file (its Field Configuration, and per camera a "
+        "Thread with its Camera Parameters and control points)",
+    )
+    c.add_argument("--json", action="store_true", help="print the calibration as JSON")
+    c.set_defaults(func=_Command("cmd_calibration"))
+
+
 #: The commands, in the order of the help, each with what adds its parser.
 COMMANDS = {
     "gui": _gui_command,
     "sheet": _sheet_command,
     "optimize": _optimize_command,
     "evaluate": _evaluate_command,
+    "calibration": _calibration_command,
     "sweep": _sweep_command,
     "cover": _cover_command,
     "replay": _replay_command,

@@ -31,6 +31,34 @@ def _period(period_s: float) -> str:
     return f"{period_s:g} s apart"
 
 
+def calibration_text(layout: Layout, planned: list, settings: str | None) -> str:
+    """``camplan calibration``'s report: per ssl-vision camera its thread, tile verdict,
+    tz and control points (field mark and the pixel it appears at), then the seams."""
+    from camplan.core.io.crew import ssl_vision_lines
+
+    lines = [f"ssl-vision's calibration of {layout.plan.n_cameras} cameras on "
+             f"{layout.scenario.field.name} ({layout.scenario.field.length:g} x "
+             f"{layout.scenario.field.width:g} mm)"]  # fmt: skip
+    lines.extend(ssl_vision_lines(layout))
+    for c in planned:
+        m = c.camera
+        lines.append(
+            f"Thread {c.ssl_vision_id} (camera {c.plan_id}): focal length {m.focal_length:.3f} "
+            f"px, principal point ({m.principal_point[0]:g}, {m.principal_point[1]:g}), "
+            f"distortion {m.distortion:g}, image {m.image[0]} x {m.image[1]} px"
+        )
+        for j, ((fx, fy), (u, v)) in enumerate(c.control_points):
+            where = ("not in its image" if j in c.outside
+                     else f"at pixel ({u:.0f}, {v:.0f})")  # fmt: skip
+            lines.append(f"  CP {j}: field ({fx:g}, {fy:g}) mm {where}")
+    if settings:
+        lines.append(f"wrote {settings}: ssl-vision's settings (robocup-ssl.xml), "
+                     f"{len(planned)} threads with their Camera Parameters and control "
+                     "points; measure each camera's height and check its tz before the "
+                     "calibration")  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
 def layout_text(layout: Layout) -> str:
     """The layout report: the objective, the cameras, coverage and pixels, constraints."""
     lines = [

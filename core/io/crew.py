@@ -41,6 +41,9 @@ CSV_COLUMNS = [
     "roll_deg",
     "aim_x_mm",
     "aim_y_mm",
+    "ssl_vision_id",
+    "ssl_vision_tz_mm",
+    "calibration",
 ]
 
 
@@ -63,6 +66,13 @@ class CameraSheet:
     #: the mounting constraints this camera breaks, and for a fixed camera what it would
     #: break were it judged ("note: ..."): said on its card, never hung as if fine
     not_met: tuple[str, ...] = ()
+    #: ssl-vision's id of it (None: none), the tz to type in, its calibration's verdict
+    ssl_vision_id: int | None = None
+    tz_mm: float | None = None
+    verdict: str = ""
+    #: what ssl-vision makes of it, in words; those that warn (not "ok") in ``ssl_warn``
+    ssl_words: tuple[str, ...] = ()
+    ssl_warn: tuple[str, ...] = ()
 
     @property
     def lens_words(self) -> str:
@@ -88,6 +98,8 @@ class CameraSheet:
             ]
         row += [deg(o.pitch), deg(o.yaw), deg(o.roll)]
         row += ["", ""] if self.aim is None else [f"{self.aim[0]:.1f}", f"{self.aim[1]:.1f}"]
+        row += ["" if self.ssl_vision_id is None else self.ssl_vision_id,
+                "" if self.tz_mm is None else f"{self.tz_mm:.1f}", self.verdict]  # fmt: skip
         return row
 
 
@@ -281,10 +293,14 @@ def camera_sheets(
     placement limits of :func:`camplan.core.failures.camera_limits` (None: not printed)."""
     field = layout.scenario.field
     trusses = layout.constraints.trusses
+    sv = layout.ssl_vision
+    required = layout.plan.require_calibration
     out = []
     for k, (cid, c, f, o) in enumerate(
         zip(layout.ids, layout.cameras, layout.fixed, layout.optics)
     ):
+        sid, feas, tz = sv.ids[k], sv.feasibility[k], sv.tz[k]
+        ssl_words, ssl_warn = _ssl_card(sid, feas, tz, float(c[2]), required)
         truss = along = None
         best = math.inf
         for m, t in enumerate(trusses):
@@ -310,8 +326,64 @@ def camera_sheets(
                 + tuple(
                     f"note: {v} (fixed, not judged)" for v in layout.fixed_notes if k in v.cameras
                 ),  # fmt: skip
+                ssl_vision_id=sid,
+                tz_mm=tz,
+                verdict="" if feas is None else feas.verdict,
+                ssl_words=ssl_words,
+                ssl_warn=ssl_warn,
             )
         )
+    return out
+
+
+def _ssl_card(sid, feas, tz, height: float, required: bool) -> tuple[tuple, tuple]:
+    """The card's ssl-vision lines of one camera, and those of them that warn."""
+    if sid is None:
+        return (), ()
+    words = []
+    warn = []
+    if feas is None:
+        return (f"ssl-vision: camera id {sid} (no lens: nothing to calibrate)",), ()
+    x1, y1, x2, y2 = feas.tile
+    words.append(f"ssl-vision: Thread {sid}, camera id {sid}; calibrate it on its tile "
+                 f"x {x1:g}..{x2:g}, y {y1:g}..{y2:g} mm (its control points are the "
+                 "tile's corners)")  # fmt: skip
+    tz_words = f"Type in tz = {tz:.0f} mm"
+    if abs(tz - height) > 0.5:
+        tz_words += (f" (not its height {height:.0f} mm: it is tilted, and ssl-vision's tz is "
+                     "along its optical axis)")  # fmt: skip
+    else:
+        tz_words += " (its height above the floor: measure it)"
+    words.append(tz_words)
+    line = f"Calibration {feas.verdict}: {feas.why}"
+    if feas.verdict != "ok":
+        line = ("NOT MET: " if required else "") + line
+        warn.append(line)
+    words.append(line)
+    return tuple(words), tuple(warn)
+
+
+#: The jump of a ball at a seam the sheet's height advice keeps under (mm).
+SEAM_JUMP_MM = 10.0
+
+
+def seam_lines(layout) -> list[str]:
+    """The sheet's words on each seam: the overlap, the ball's margin, and how carefully
+    to measure the heights (so that a ball crossing it jumps less than SEAM_JUMP_MM)."""
+    out = []
+    need = layout.plan.min_seam_mm
+    for s in layout.ssl_vision.seams:
+        words = f"Seam {s.a}|{s.b}: overlap {s.min_overlap_mm:.0f} mm at robot-top height"
+        if need is not None and s.min_overlap_mm < need:
+            words = "NOT MET: " + words + f" (at least {need:g} mm asked)"
+        words += (f", a ball on it {s.ball_margin_mm:.0f} mm inside both images"
+                  + ("" if s.ball_margin_ok else
+                     " (the Vision Processor drops balls within 170 mm of the edge)"))  # fmt: skip
+        if s.jump_mm > 0:
+            tol = SEAM_JUMP_MM * 50.0 / s.jump_mm
+            words += (f"; a height 50 mm off moves a ball there {s.jump_mm:.0f} mm: measure "
+                      f"to +-{tol:.0f} mm for under {SEAM_JUMP_MM:g} mm")  # fmt: skip
+        out.append(words)
     return out
 
 
@@ -343,6 +415,10 @@ def summary_lines(layout: Layout, when: datetime | None = None) -> list[str]:
     note = layout.plan.distribution_note
     if note:
         lines.append("Note: " + note)
+    sv = layout.ssl_vision
+    if sv.note:
+        lines.append("ssl-vision: " + sv.note)
+    lines.extend(seam_lines(layout))
     if layout.violations:
         lines.append("NOT MET: " + "; ".join(layout.violations))
     if layout.fixed_notes:

@@ -177,8 +177,10 @@ class Layout(PlanParts):
         got = self.__dict__.get("_ssl_vision")
         if got is None:
             m = self.plan.scenario.model
-            got = venue_calibration(self.plan.scenario.field, self.plan.cameras,
-                                    list(self.plan.optics), m.z_R, m.r_B)  # fmt: skip
+            p = self.plan
+            known = p.ssl_vision_ids() if p.ssl_vision_known else None
+            got = venue_calibration(p.scenario.field, p.cameras, list(p.optics), m.z_R, m.r_B,
+                                    known, p.ssl_vision_total)  # fmt: skip
             self.__dict__["_ssl_vision"] = got
         return got
 
@@ -222,8 +224,11 @@ class Layout(PlanParts):
         out["violations"] = list(self.violations)
         out["fixed_notes"] = list(self.fixed_notes)
         sv = self.ssl_vision
+        uncal = self.extra.get("uncalibrated_cameras")
         for cam, sid in zip(out["cameras"], sv.ids):
             cam["ssl_vision_id"] = sid
+            if uncal is not None:
+                cam["uncalibrated"] = cam["id"] in uncal
         out["ssl_vision"] = {
             **out.get("ssl_vision", {}),
             "note": sv.note,

@@ -247,7 +247,14 @@ def view_of(cal: CameraCalibration, image: tuple[int, int] | None = None):
     u = cam_x - (cam_x @ a) * a
     u = u / np.linalg.norm(u)
     v = np.cross(u, a)  # camplan's v is "up" in the image: u x v = -a
-    return orientation_of(u, v, a), Lens(hfov, vfov, (int(w), int(h))), source
+    # a k > 0 is in the view already (its edges undistorted above): not applied again; a
+    # k <= 0 (which ssl-vision's field to image skips) the lens carries
+    folded = cal.distortion > 0
+    lens = Lens(hfov, vfov, (int(w), int(h)), distortion=0.0 if folded else cal.distortion,
+                distortion_source=(f"the venue's calibration (its k {cal.distortion:g} is in "
+                                   "this view)" if folded else
+                                   "the venue's calibration"))  # fmt: skip
+    return orientation_of(u, v, a), lens, source
 
 
 @dataclass(frozen=True)

@@ -407,9 +407,13 @@ class VenueCalibration:
         }
 
 
-def venue_calibration(field, cameras, optics, z_top: float, z_ball: float) -> VenueCalibration:
+def venue_calibration(field, cameras, optics, z_top: float, z_ball: float,
+                      known_ids=None, total: int | None = None) -> VenueCalibration:  # fmt: skip
     """ssl-vision's view of ``cameras`` ((N, 3) mm) with their ``optics`` over ``field``:
-    ids, tiles, feasibility, seams (see :class:`VenueCalibration`)."""
+    ids, tiles, feasibility, seams (see :class:`VenueCalibration`). ``known_ids``: the
+    ssl-vision ids the cameras already have (a venue's, from its settings or log), of a
+    venue of ``total`` cameras (default: as many as given); those without one (None)
+    are given the free tile they see most of."""
     from camplan.core.vision.sslcam import from_camplan
     from camplan.core.vision.tiles import assign, tile_samples, tiles, unsupported_words
 
@@ -428,24 +432,56 @@ def venue_calibration(field, cameras, optics, z_top: float, z_ball: float) -> Ve
     if any(m is None for m in models):
         notes.append("a camera without a lens (it sees everything) has no image ssl-vision "
                      "could calibrate")  # fmt: skip
-    ts = tiles(n, field.length, field.width)
+    count = n if total is None else int(total)
+    ts = tiles(count, field.length, field.width)
     if not ts:
-        notes.insert(0, unsupported_words(n))
+        notes.insert(0, unsupported_words(count))
         return VenueCalibration("; ".join(notes), (None,) * n, (None,) * n, (), tz,
                                 tuple(models))  # fmt: skip
-    seen = np.zeros((n, n))
-    for ci, (c, m) in enumerate(zip(cams, models)):
-        for t in ts:
-            if m is None:  # where it hangs: nearer the tile's centre, the likelier its own
-                cx, cy = (t.x1 + t.x2) / 2, (t.y1 + t.y2) / 2
-                seen[ci, t.camera_id] = -math.hypot(c[0] - cx, c[1] - cy) / 1e6
+    ids: list = [None] * n
+    if known_ids is not None:
+        beyond = []
+        for ci, i in enumerate(known_ids):
+            if i is None:
                 continue
-            xy = tile_samples(t)
-            pts = np.column_stack([xy, np.full(len(xy), z_ball)])
-            seen[ci, t.camera_id] = float(m.in_image(m.field_to_image(pts)).mean())
-    ids = assign(seen)
-    feas = tuple(None if m is None else feasibility(m, ts[i], field) for m, i in zip(models, ids))
-    by_id = {i: m for i, m in zip(ids, models)}
+            if 0 <= int(i) < count:
+                ids[ci] = int(i)
+            else:
+                beyond.append(int(i))
+        if beyond:
+            notes.append(f"camera id {', '.join(map(str, beyond))} is beyond the "
+                         f"{count} cameras the field is split for: no tile")  # fmt: skip
+    taken = {i for i in ids if i is not None}
+    free = [t for t in ts if t.camera_id not in taken]
+    todo = [ci for ci in range(n) if ids[ci] is None and not (
+        known_ids is not None and known_ids[ci] is not None)]  # fmt: skip
+    if todo and free:
+        seen = np.zeros((len(todo), len(free)))
+        far = np.zeros((len(todo), len(free)))
+        for r, ci in enumerate(todo):
+            c, m = cams[ci], models[ci]
+            look = c[:2]  # where it looks: the optical axis on the floor, else below it
+            if m is not None:
+                hit = m.image_to_field(np.array([m.principal_point]), z_ball)[0]
+                if np.isfinite(hit).all():
+                    look = hit[:2]
+            for k, t in enumerate(free):
+                cx, cy = (t.x1 + t.x2) / 2, (t.y1 + t.y2) / 2
+                far[r, k] = math.hypot(look[0] - cx, look[1] - cy)
+                if m is not None:
+                    xy = tile_samples(t)
+                    pts = np.column_stack([xy, np.full(len(xy), z_ball)])
+                    seen[r, k] = float(m.in_image(m.field_to_image(pts)).mean())
+        got = assign(seen, far)
+        for r, ci in enumerate(todo):
+            if r < len(got) and got[r] is not None:
+                ids[ci] = free[got[r]].camera_id
+    if any(i is None for i in ids) and len(todo) > len(free):
+        notes.append(f"{n} cameras for the {count} tiles ssl-vision splits the field into: "
+                     "those without a tile have no ssl-vision id")  # fmt: skip
+    feas = tuple(None if m is None or i is None else feasibility(m, ts[i], field)
+                 for m, i in zip(models, ids))  # fmt: skip
+    by_id = {i: m for i, m in zip(ids, models) if i is not None}
     seams = tuple(
         seam(by_id, a, b, edge, z_top, z_ball)
         for a, b, edge in shared_edges(ts)

@@ -15,6 +15,7 @@ seen tile is seen most wins, then the one that sees most in all.
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass
 
@@ -87,16 +88,32 @@ def tile_samples(tile: Tile, step: float = 100.0) -> np.ndarray:
     return np.column_stack([X.ravel(), Y.ravel()])
 
 
-def assign(seen: np.ndarray) -> list[int]:
-    """The ssl-vision id of each camera: ``seen[c, t]`` is the share of tile t camera c
-    sees. The assignment whose least seen own tile is seen most, then the most seen in
-    all, then the first in the order of the cameras (so the same plan gives the same ids)."""
+@functools.lru_cache(maxsize=16)
+def _permutations(m: int, n: int) -> np.ndarray:
+    """Every ordered choice of n of m tiles (P, n)."""
+    return np.array(list(itertools.permutations(range(m), n)), dtype=np.int64).reshape(-1, n)
+
+
+def assign(seen: np.ndarray, far: np.ndarray | None = None) -> list:
+    """The tile of each camera: ``seen[c, t]`` is the share of tile t camera c sees (at
+    most as many cameras as tiles are given tiles; the rest None). The assignment whose
+    least seen own tile is seen most, then the most seen in all, then (``far[c, t]``: how
+    far camera c looks from tile t's centre) the one that looks nearest its tiles'
+    centres in all, then the first in the order of the cameras (so the same plan gives
+    the same ids)."""
     seen = np.asarray(seen, float)
-    n = seen.shape[0]
-    best, best_key = None, None
-    for perm in itertools.permutations(range(n)):
-        own = seen[np.arange(n), perm]
-        key = (round(float(own.min()), 9), round(float(own.sum()), 9))
-        if best_key is None or key > best_key:
-            best, best_key = perm, key
-    return list(best) if best is not None else []
+    n, m = seen.shape
+    if n == 0:
+        return []
+    if n > m:  # more cameras than tiles: the first m get tiles
+        got = assign(seen[:m], None if far is None else np.asarray(far)[:m])
+        return got + [None] * (n - m)
+    perms = _permutations(m, n)
+    rows = np.arange(n)
+    own = seen[rows, perms]  # (P, n)
+    keys = [np.round(own.min(axis=1), 9), np.round(own.sum(axis=1), 9)]
+    if far is not None:
+        keys.append(-np.round(np.asarray(far, float)[rows, perms].sum(axis=1), 3))
+    # the best by the keys in turn; among equals, the first permutation
+    order = np.lexsort([np.arange(len(perms))] + [-k for k in reversed(keys)])
+    return [int(v) for v in perms[order[0]]]
