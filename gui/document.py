@@ -284,6 +284,8 @@ class Document(PlanParts, QObject):
             and np.array_equal(plan.cameras, self.plan.cameras)
             and plan.optics == self.plan.optics
             and plan.options == self.plan.options
+            and plan.require_calibration == self.plan.require_calibration
+            and plan.min_seam_mm == self.plan.min_seam_mm
         ):
             return True
         self.push(plan, text)
@@ -425,12 +427,30 @@ class Document(PlanParts, QObject):
             raise ParameterError("cameras", "the plan has no cameras yet")
         return self.layout_obj
 
+    def calibration_unmet(self) -> list:
+        """The ssl-vision requirements of the plan its cameras miss, in the reports' words
+        (nothing asked, or not scored yet: none)."""
+        lay = self.layout_obj
+        p = self.plan
+        if lay is None or not (p.require_calibration or p.min_seam_mm is not None):
+            return []
+        return lay.calibration_unmet
+
+    def ssl_vision(self):
+        """ssl-vision's view of the plan's cameras (ids, tiles, calibration, seams), of
+        its current score; None without cameras."""
+        lay = self.layout_obj
+        return None if lay is None else lay.ssl_vision
+
     def open_layout(self, layout: Layout, path: str | None = None) -> None:
         """Start on the plan of ``layout`` (undo does not reach back past it)."""
         self.reset(layout.plan, path, layout.solver)
 
 
 def _score(plan: Plan, solver_info):
-    """The background scoring of ``plan``: its scored layout and the risk map to show."""
+    """The background scoring of ``plan``: its scored layout (with ssl-vision's view of
+    its cameras, when they have lenses) and the risk map to show."""
     layout = usecases.score(plan, solver_info)
+    if any(o.lens is not None for o in plan.optics):
+        _ = layout.ssl_vision  # made here, not on the window's thread
     return layout, risk_map_views(plan.scenario, plan.cameras, plan.optics, plan.coverage_margin)

@@ -558,6 +558,13 @@ HOLE_COLOUR = QColor(255, 60, 60)
 REGION_COLOUR = QColor(90, 230, 120)
 FORBID_COLOUR = QColor(240, 70, 70)
 VENUE_COLOUR = QColor(200, 200, 210)
+#: ssl-vision's cameras on the calibration layer: each tile and the lines its camera can
+#: be calibrated on in a colour of its own (by ssl-vision id), seams dashed
+CALIB_COLOURS = (QColor(255, 200, 60), QColor(120, 220, 255), QColor(255, 120, 200),
+                 QColor(150, 240, 120), QColor(200, 160, 255), QColor(255, 160, 90),
+                 QColor(90, 240, 220), QColor(240, 240, 140))  # fmt: skip
+SEAM_COLOUR = QColor(230, 130, 255)
+NOT_OK_COLOUR = QColor(255, 70, 70)
 
 
 class Overlays:
@@ -575,6 +582,7 @@ class Overlays:
             "constraints": [],
             "pending": [],
             "venue": [],
+            "calibration": [],
         }
         # Bottom left first: cameras seldom hang over the corner of the margins. When
         # something the plan places lies under it there, another corner (see place_legend).
@@ -595,6 +603,7 @@ class Overlays:
         self._trusses: list = []  # (x1, y1, x2, y2) of each truss (its ends stay in view)
         self._zone_corners: list = []  # the corners of the regions and zones
         self._zones: list = []  # their polygons ((M, 2) mm)
+        self.calibration_shown = None  # the VenueCalibration drawn (None: not shown)
         view.plotItem.vb.sigResized.connect(self.place_legend)
         view.plotItem.vb.sigRangeChanged.connect(self.place_legend)
 
@@ -767,6 +776,22 @@ class Overlays:
             if getattr(self, "venue_footprints", None):
                 entries.append(("venue camera's view, as calibrated", lambda: curve(
                     pg.mkPen(VENUE_COLOUR, width=2, style=Qt.PenStyle.DotLine))))  # fmt: skip
+        if it["calibration"]:
+            entries.append(("ssl-vision tile (its id: verdict)", lambda: curve(pg.mkPen(
+                CALIB_COLOURS[0], width=2, style=Qt.PenStyle.DashDotLine))))  # fmt: skip
+            entries.append(("field line a camera can use", lambda: curve(
+                pg.mkPen(CALIB_COLOURS[1], width=4))))  # fmt: skip
+            entries.append(
+                (
+                    "control point (hollow: not in its image)",
+                    lambda: points(
+                        "s", pg.mkPen(CALIB_COLOURS[0], width=2), pg.mkBrush(CALIB_COLOURS[0]), 10
+                    ),
+                )
+            )
+            if self.calibration_shown is not None and self.calibration_shown.seams:
+                entries.append(("seam: overlap at robot-top height", lambda: curve(pg.mkPen(
+                    SEAM_COLOUR, width=2.5, style=Qt.PenStyle.DashLine))))  # fmt: skip
         if any(getattr(m, "bad", False) for m in self.view.markers):
             entries.append(
                 (
@@ -823,6 +848,81 @@ class Overlays:
                                     brush=pg.mkBrush(VENUE_COLOUR))  # fmt: skip
             sp.setToolTip("the venue's own cameras, from the log's calibration")
             self._add("venue", sp, 8)
+        self._update_legend()
+
+    def setCalibration(self, sv, min_seam: float | None = None) -> None:
+        """ssl-vision's view of the plan (a :class:`VenueCalibration`; None: not shown):
+        each camera's tile outlined and named with its id and verdict, the stretches of
+        the field lines it can be calibrated on, its four control points (filled: in its
+        image; hollow red: not), and the seams, red where too narrow or a ball is lost."""
+        self._clear("calibration")
+        self.calibration_shown = sv
+        if sv is None:
+            self._update_legend()
+            return
+        for f in sv.feasibility:
+            if f is None:
+                continue
+            col = CALIB_COLOURS[f.ssl_vision_id % len(CALIB_COLOURS)]
+            x1, y1, x2, y2 = f.tile
+            ring = np.array([[x1, y1], [x2, y1], [x2, y2], [x1, y2], [x1, y1]], float)
+            inset = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1], [1, 1]]) * 40.0
+            ring = ring + inset  # inside its own tile: neighbours' outlines stay apart
+            bad = f.verdict != "ok"
+            self._add("calibration", pg.PlotCurveItem(ring[:, 0], ring[:, 1], pen=pg.mkPen(
+                col, width=1.5, style=Qt.PenStyle.DashDotLine)), 6)  # fmt: skip
+            # named in its corner farthest from the field's centre (the seams run through
+            # the others)
+            right, top = abs(x2) > abs(x1), abs(y2) > abs(y1)
+            label = pg.TextItem(
+                f"ssl-vision {f.ssl_vision_id}: {f.verdict}",
+                color=NOT_OK_COLOUR if bad else col,
+                anchor=(1.0 if right else 0.0, 0.0 if top else 1.0),
+            )
+            label.setPos(
+                (x2 - 150.0) if right else (x1 + 150.0), (y2 - 150.0) if top else (y1 + 150.0)
+            )
+            label.setToolTip(f.why)
+            self._add("calibration", label, 9)
+            for sx1, sy1, sx2, sy2 in f.segments:
+                self._add(
+                    "calibration",
+                    pg.PlotCurveItem([sx1, sx2], [sy1, sy2], pen=pg.mkPen(col, width=4)),
+                    6,
+                )
+            if f.circle_points is not None and len(f.circle_points):
+                c = f.circle_points
+                self._add(
+                    "calibration",
+                    pg.ScatterPlotItem(c[:, 0], c[:, 1], size=4, pen=None, brush=pg.mkBrush(col)),
+                    6,
+                )
+            cx, cy = (x1 + x2) / 2, (y1 + y2) / 2
+            for x, y, ok in f.control_points:  # drawn 250 mm into its own tile
+                dx, dy = np.sign(cx - x) * 250.0, np.sign(cy - y) * 250.0
+                sp = pg.ScatterPlotItem([x + dx], [y + dy], symbol="s", size=11,
+                                        pen=pg.mkPen(col if ok else NOT_OK_COLOUR, width=2),
+                                        brush=pg.mkBrush(col) if ok else None)  # fmt: skip
+                sp.setToolTip(f"ssl-vision {f.ssl_vision_id}'s control point at x {x:g}, y {y:g}"
+                              + ("" if ok else ": not in its image"))  # fmt: skip
+                self._add("calibration", sp, 7)
+        for s in sv.seams:
+            bad = not s.ball_margin_ok or (min_seam is not None and s.min_overlap_mm < min_seam)
+            ex1, ey1, ex2, ey2 = s.edge
+            self._add("calibration", pg.PlotCurveItem([ex1, ex2], [ey1, ey2], pen=pg.mkPen(
+                NOT_OK_COLOUR if bad else SEAM_COLOUR, width=2.5,
+                style=Qt.PenStyle.DashLine)), 7)  # fmt: skip
+            t = pg.TextItem(
+                f"seam {s.a}|{s.b}: {s.min_overlap_mm:.0f} mm",
+                color=NOT_OK_COLOUR if bad else SEAM_COLOUR,
+                anchor=(0.5, 1.0),
+            )
+            # a third of the way along the edge, off the tiles' names and the centre
+            t.setPos(
+                ex1 + (ex2 - ex1) / 3 + (200.0 if ex1 == ex2 else 0.0),
+                ey1 + (ey2 - ey1) / 3 + (0.0 if ex1 == ex2 else 150.0),
+            )
+            self._add("calibration", t, 9)
         self._update_legend()
 
     def _clear(self, key):

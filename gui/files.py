@@ -75,6 +75,57 @@ class PlanFiles:
         self.win._title()
         return True
 
+    def import_settings_dialog(self) -> None:
+        """File > Import ssl-vision settings: a venue's calibrated cameras as a new plan."""
+        if not self.confirm_discard():
+            return
+        path, _ = QFileDialog.getOpenFileName(
+            self.win, "Import ssl-vision settings", self._folder("settings"),
+            "ssl-vision settings (*.xml);;All (*)")  # fmt: skip
+        if path:
+            self.import_settings(path)
+
+    def import_settings(self, path: str, uncalibrated: bool = False) -> bool:
+        """Start an unsaved plan on the cameras ssl-vision's settings file ``path`` holds
+        (as ``camplan evaluate --cameras-from-ssl-vision`` scores them: the file's field,
+        the plan's distribution where it fits that field, else a uniform one, said); the
+        cameras left out and the file's warnings are said in one message. A file that
+        cannot be read leaves the current plan as it was."""
+        dist = self.win.doc.scenario.distribution
+        dist = None if dist.source == "uniform" else dist
+        notes: list = []
+        try:
+            try:
+                layout, said, warns = usecases.settings_layout(
+                    path, distribution=dist, uncalibrated=uncalibrated, image_hint=""
+                )
+            except CamplanError:
+                if dist is None:
+                    raise
+                layout, said, warns = usecases.settings_layout(
+                    path, uncalibrated=uncalibrated, image_hint=""
+                )
+                notes.append(f"the robot distribution ({dist.source}) does not fit the file's "
+                             "field: scored on a uniform distribution")  # fmt: skip
+        except CamplanError as e:
+            self.win.show_error(str(e))
+            return False
+        self._remember_folder("settings", path)
+        self.win.doc.open_layout(layout)
+        self.win.doc.path = None
+        self.show_plan_options(count_only=True)
+        self.win._title()
+        notes = said + [f"warning: {w}" for w in warns] + notes
+        self.win.import_notes = notes
+        n = len(layout.ids)
+        head = (f"Imported {n} camera{'s' if n != 1 else ''} of {path} (ssl-vision ids "
+                + ", ".join(str(i) for i in layout.ids) + ")")  # fmt: skip
+        if notes:
+            self.win.show_error(head + ":\n" + "\n".join(notes))
+        else:
+            self.win.statusBar().showMessage(head, 15000)
+        return True
+
     def last_plan(self) -> str | None:
         """The plan file last opened or saved, if it is still there."""
         v = self.win.settings.value("plan/last")

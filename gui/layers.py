@@ -24,7 +24,7 @@ if TYPE_CHECKING:
 __all__ = ["LAYERS", "LAYER_KEYS", "LOG_FLOOR", "LOSS_CELL_MM", "FieldLayers"]
 
 #: The layers by name, in the chooser's order (the names of ``camplan gui --layer``).
-LAYER_KEYS = ("distribution", "risk", "coverage", "pixels", "loss")
+LAYER_KEYS = ("distribution", "risk", "coverage", "pixels", "loss", "calibration")
 #: What the chooser says of each.
 LAYERS = (
     "Robot distribution P_R",
@@ -32,6 +32,7 @@ LAYERS = (
     "Coverage: cameras seeing each point",
     "Pixel size (mm per pixel)",
     "Replay: where the ball was lost",
+    "ssl-vision calibration: tiles, usable lines, seams",
 )
 
 
@@ -100,7 +101,20 @@ class FieldLayers:
         d = self.doc
         key = self.key()
         keep = self.levels.get(key) if cams is not None else None
-        if key == "loss":
+        if key != "calibration" and self.view.overlays.calibration_shown is not None:
+            self.view.overlays.setCalibration(None)
+        if key == "calibration":
+            # the coverage under ssl-vision's tiles, lines and seams (of the plan; during a
+            # drag they stay where the plan has them until the camera is dropped)
+            rep = d.report if len(d.cameras) else None
+            counts = rep.counts.astype(float) if rep is not None else np.zeros(sc.raster.shape)
+            levels = self.view.setLayer(counts, sc.raster,
+                                        f"cameras seeing each point (k = {d.coverage_k} required)",
+                                        discrete=max(len(d.cameras), 1))  # fmt: skip
+            if cams is None:
+                sv = d.ssl_vision()
+                self.view.overlays.setCalibration(sv, d.plan.min_seam_mm)
+        elif key == "loss":
             layer, _ = loss_layer(self.loss_map, sc.raster)
             levels = self.view.setLayer(layer.grid, sc.raster, layer.label, vmax=layer.vmax)
         elif key in ("coverage", "pixels"):

@@ -63,6 +63,7 @@ class MainWindow(QMainWindow):
         self.worker: Worker | None = None
         self.job: str | None = None
         self.last_error: str | None = None
+        self.import_notes: list = []  # what the last import of ssl-vision settings said
         self.log_paths: list = []
         self._preview = None
         self._drag_token = 0
@@ -194,6 +195,7 @@ class MainWindow(QMainWindow):
             a.setToolTip(t["description"])
             a.triggered.connect(lambda _=False, k=t["key"]: self.files.new_from_template(k))
         self.recent_menu = m.addMenu("Open &recent")
+        act(m, "&Import ssl-vision settings…", self.files.import_settings_dialog)
         m.addSeparator()
         act(m, "&Save layout", self.files.save_layout, QKeySequence.StandardKey.Save)
         act(m, "Save &distribution…", self.jobs.save_distribution_dialog)
@@ -418,6 +420,11 @@ class MainWindow(QMainWindow):
             more = f" (+{len(bad) - 1} more)" if len(bad) > 1 else ""
             text += f"   NOT MET: {bad[0]}{more}"
             tip.append("Constraints not met:\n" + "\n".join(bad))
+        calib = self.doc.calibration_unmet()
+        if calib:  # ssl-vision's requirements the plan asks for and misses
+            more = f" (+{len(calib) - 1} more)" if len(calib) > 1 else ""
+            text += f"   {calib[0].split(':', 1)[0]}{more}"
+            tip.append("ssl-vision's requirements not met:\n" + "\n".join(calib))
         notes = list(self.doc.fixed_notes)
         if notes:  # said, not hidden: where the venue has them, they are not judged
             text += f"   note: fixed camera(s) outside the constraints ({len(notes)})"
@@ -428,7 +435,8 @@ class MainWindow(QMainWindow):
             text += "   note: the distribution holds one team's robots"
             tip.append("Robot distribution: " + held)
         count = f"{n} cameras" if shown is None else f"{shown} of {n} cameras"
-        self._set_header(f"{text}   ({count}{note})", warn or bool(bad), "\n".join(tip))
+        self._set_header(f"{text}   ({count}{note})", warn or bool(bad) or bool(calib),
+                         "\n".join(tip))  # fmt: skip
 
     def _set_header(self, text: str, warn: bool, tip: str) -> None:
         label = self.value_label  # an ElidedLabel: text() is the whole text, always

@@ -617,7 +617,7 @@ def test_the_sheet_and_csv_say_what_ssl_vision_needs(qapp, tmp_path):
     path = tmp_path / "sheet.pdf"
     export_crew_sheet(lay, path, "ssl-vision")
     text = " ".join(pdf_text(path))
-    for cid, sid, tz in zip(lay.ids, sv.ids, sv.tz):
+    for sid in sv.ids:
         assert f"ssl-vision: Thread {sid}, camera id {sid}; calibrate it on its tile" in text
     assert f"Type in tz = {sv.tz[1]:.0f} mm (its height above the floor: measure it)" in text
     # a tilted camera's tz is not its height, and the sheet says so

@@ -322,7 +322,7 @@ def _gui_command(sub: argparse._SubParsersAction) -> None:
     )
     g.add_argument(
         "--layer",
-        choices=["distribution", "risk", "coverage", "pixels"],
+        choices=["distribution", "risk", "coverage", "pixels", "calibration"],
         default="distribution",
         help="what the field view shows first (default distribution)",
     )

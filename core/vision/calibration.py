@@ -149,6 +149,12 @@ class Feasibility:
     intersections: int
     verdict: str  # "ok", "weak" or "fails"
     why: str
+    #: what the window draws: the control points (x, y, in the image), and per usable
+    #: line the stretch of it the camera sees (x1, y1, x2, y2: its first and last sample
+    #: kept); the centre circle's samples kept (M, 2)
+    control_points: tuple = ()
+    segments: tuple = ()
+    circle_points: np.ndarray | None = None
 
     def to_dict(self) -> dict:
         return {
@@ -160,6 +166,10 @@ class Feasibility:
             "intersections": self.intersections,
             "verdict": self.verdict,
             "why": self.why,
+            "control_points": [
+                {"field": [float(x), float(y)], "in_image": bool(ok)}
+                for x, y, ok in self.control_points
+            ],  # fmt: skip
         }
 
 
@@ -175,13 +185,17 @@ def _usable(cam: SSLCamera, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def feasibility(cam: SSLCamera, tile: Tile, field) -> Feasibility:
     """Whether ``cam`` (with its image size) can be calibrated on ``tile`` of ``field``."""
     corners = np.array([[x, y, 0.0] for x, y in tile.corners])
-    cps = int(_usable(cam, corners)[0].sum())
+    cp_ok = _usable(cam, corners)[0]
+    cps = int(cp_ok.sum())
+    cp_list = tuple((float(x), float(y), bool(k)) for (x, y, _), k in zip(corners, cp_ok))
     lines = field_lines(field)
     seen_lines = []
     usable = []
+    segments = []
     half = cam.image[1] / 2.0
     for line in lines:
-        ok, px = _usable(cam, line_samples(line))
+        pts = line_samples(line)
+        ok, px = _usable(cam, pts)
         n = int(ok.sum())
         if n == 0:
             continue
@@ -190,7 +204,11 @@ def feasibility(cam: SSLCamera, tile: Tile, field) -> Feasibility:
         seen_lines.append(rec)
         if n > 2:
             usable.append(line)
-    ok, _ = _usable(cam, circle_samples(field.center_circle_radius))
+            kept = pts[ok]
+            segments.append((float(kept[0, 0]), float(kept[0, 1]), float(kept[-1, 0]),
+                             float(kept[-1, 1])))  # fmt: skip
+    cpts = circle_samples(field.center_circle_radius)
+    ok, _ = _usable(cam, cpts)
     circle = int(ok.sum())
     crossings = np.array([[x, y, 0.0] for x, y in intersections(lines)])
     n_cross = int(_usable(cam, crossings)[0].sum()) if len(crossings) else 0
@@ -224,7 +242,8 @@ def feasibility(cam: SSLCamera, tile: Tile, field) -> Feasibility:
             f"all 4 control points, {plural_lines(n_usable)} (along and across the field) "
             f"and {n_cross} intersections in the image")  # fmt: skip
     return Feasibility(tile.camera_id, tile.rect, cps, seen_lines, circle, n_cross, verdict,
-                       why)  # fmt: skip
+                       why, cp_list, tuple(segments),
+                       cpts[ok][:, :2] if circle > 3 else None)  # fmt: skip
 
 
 def plural_lines(n: int) -> str:
@@ -292,40 +311,49 @@ def view_outline(cam: SSLCamera, z: float, per_side: int = 48) -> np.ndarray:
 
 
 def _crossings(poly: np.ndarray, p: np.ndarray, n: np.ndarray) -> np.ndarray:
-    """The s (sorted) at which the line p + s n crosses the closed polygon's edges."""
+    """(P, E): the s at which the lines p + s n (``p`` (P, 2), one direction ``n``) cross
+    the closed polygon's E edges, sorted along each line, +inf where an edge is missed."""
     a, b = poly, np.roll(poly, -1, axis=0)
-    d = b - a
-    den = n[0] * d[:, 1] - n[1] * d[:, 0]
-    ok = np.abs(den) > 1e-12
-    rel = a - p
+    d = b - a  # (E, 2)
+    den = n[0] * d[:, 1] - n[1] * d[:, 0]  # (E,)
+    rel = a[None, :, :] - p[:, None, :]  # (P, E, 2)
     with np.errstate(divide="ignore", invalid="ignore"):
-        s = (rel[:, 0] * d[:, 1] - rel[:, 1] * d[:, 0]) / den
-        u = (rel[:, 0] * n[1] - rel[:, 1] * n[0]) / den
-    hit = ok & (u >= 0) & (u < 1)
-    return np.sort(s[hit])
+        s = (rel[..., 0] * d[:, 1] - rel[..., 1] * d[:, 0]) / den
+        u = (rel[..., 0] * n[1] - rel[..., 1] * n[0]) / den
+    hit = (np.abs(den) > 1e-12) & (u >= 0) & (u < 1)
+    return np.sort(np.where(hit, s, np.inf), axis=1)
 
 
-def _reach(poly: np.ndarray, p: np.ndarray, n: np.ndarray) -> float:
-    """How far (mm) beyond ``p`` along ``n`` the view ``poly`` reaches, its own side
-    being -n: the end of the stretch of the line inside the view that is nearest ``p`` on
-    that side (negative: it stops short of ``p``); -SEAM_REACH_MM when none of that side
-    is in view."""
+def _reach(poly: np.ndarray, p: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """(P,): how far (mm) beyond each of ``p`` (P, 2) along ``n`` the view ``poly``
+    reaches, its own side being -n: the end of the stretch of the line inside the view
+    that is nearest the point on that side (negative: it stops short of it);
+    -SEAM_REACH_MM when none of that side is in view."""
     s = _crossings(poly, p, n)
-    spans = [(s[k], s[k + 1]) for k in range(0, len(s) - 1, 2)]  # inside between pairs
-    own = [(lo, hi) for lo, hi in spans if lo <= 0.0]
-    if not own:
-        return -SEAM_REACH_MM
-    return float(max(own, key=lambda sp: sp[0])[1])
+    out = np.full(len(p), -SEAM_REACH_MM)
+    best_lo = np.full(len(p), -np.inf)
+    for k in range(0, s.shape[1] - 1, 2):  # the line is inside between pairs of crossings
+        lo, hi = s[:, k], s[:, k + 1]
+        own = np.isfinite(hi) & (lo <= 0.0) & (lo > best_lo)
+        out = np.where(own, hi, out)
+        best_lo = np.where(own, lo, best_lo)
+        if not np.isfinite(hi).any():
+            break
+    return out
 
 
-def _edge_distance(poly: np.ndarray, p: np.ndarray) -> float:
-    """The distance (mm) from ``p`` to the view's edge ``poly`` (0 when outside it)."""
+def _edge_distance(poly: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """(P,): the distance (mm) from each of ``p`` (P, 2) to the view's edge ``poly`` (0
+    for a point outside it)."""
     a, b = poly, np.roll(poly, -1, axis=0)
     d = b - a
-    t = np.clip(((p - a) * d).sum(1) / np.maximum((d * d).sum(1), 1e-12), 0.0, 1.0)
-    dist = float(np.min(np.hypot(*(a + t[:, None] * d - p).T)))
-    inside = int((_crossings(poly, p, np.array([1.0, 0.0])) > 0).sum()) % 2 == 1
-    return dist if inside else 0.0
+    rel = p[:, None, :] - a[None, :, :]  # (P, E, 2)
+    t = np.clip((rel * d).sum(-1) / np.maximum((d * d).sum(1), 1e-12), 0.0, 1.0)
+    near = a[None] + t[..., None] * d[None] - p[:, None, :]
+    dist = np.hypot(near[..., 0], near[..., 1]).min(axis=1)
+    s = _crossings(poly, p, np.array([1.0, 0.0]))
+    inside = ((s > 0) & np.isfinite(s)).sum(axis=1) % 2 == 1
+    return np.where(inside, dist, 0.0)
 
 
 def seam(cams: dict, a: int, b: int, edge: tuple, z_top: float, z_ball: float) -> Seam:
@@ -338,19 +366,17 @@ def seam(cams: dict, a: int, b: int, edge: tuple, z_top: float, z_ball: float) -
     m = max(2, int(math.ceil(length / SEAM_STEP_MM)) + 1)
     ts = np.linspace(0.0, 1.0, m)
     ca, cb = cams[a], cams[b]
+    p = np.column_stack([x1 + ts * (x2 - x1), y1 + ts * (y2 - y1)])
     top_a, top_b = view_outline(ca, z_top), view_outline(cb, z_top)
     ball_a, ball_b = view_outline(ca, z_ball), view_outline(cb, z_ball)
-    overlap, margin, jump = math.inf, math.inf, 0.0
-    for t in ts:
-        p = np.array([x1 + t * (x2 - x1), y1 + t * (y2 - y1)])
-        ov = _reach(top_a, p, n) + _reach(top_b, p, -n)
-        overlap = min(overlap, ov)
-        margin = min(margin, _edge_distance(ball_a, p), _edge_distance(ball_b, p))
-        for c in (ca, cb):  # a ball at p seen with this camera's height 50 mm off
-            pos = c.position
-            d = math.hypot(p[0] - pos[0], p[1] - pos[1])
-            if pos[2] > z_ball:
-                jump = max(jump, d * HEIGHT_ERROR_MM / (pos[2] - z_ball))
+    overlap = float((_reach(top_a, p, n) + _reach(top_b, p, -n)).min())
+    margin = float(np.minimum(_edge_distance(ball_a, p), _edge_distance(ball_b, p)).min())
+    jump = 0.0
+    for c in (ca, cb):  # a ball on the edge seen with this camera's height 50 mm off
+        pos = c.position
+        if pos[2] > z_ball:
+            d = np.hypot(p[:, 0] - pos[0], p[:, 1] - pos[1])
+            jump = max(jump, float(d.max()) * HEIGHT_ERROR_MM / (pos[2] - z_ball))
     return Seam(a, b, edge, overlap, margin, jump)
 
 

@@ -26,7 +26,7 @@ from camplan.gui.panels._widgets import compact_rows, spin
 class CamerasPanel(QWidget):
     """The cameras as an editable table, bound both ways to the markers."""
 
-    COLS = ["id", "x (mm)", "y (mm)", "z (mm)", "fixed", "lens"]
+    COLS = ["id", "x (mm)", "y (mm)", "z (mm)", "fixed", "lens", "ssl-vision"]
     sigError = Signal(str)
 
     def __init__(self, doc, parent=None):
@@ -59,6 +59,8 @@ class CamerasPanel(QWidget):
         self.add.clicked.connect(self._add)
         self.remove.clicked.connect(self._remove)
         doc.sigCamerasChanged.connect(self.refresh)
+        if hasattr(doc, "sigScoreChanged"):  # ssl-vision's ids come with the score
+            doc.sigScoreChanged.connect(self.refresh)
         doc.sigScenarioChanged.connect(self._show_height)
         self.refresh()
         self._show_height()
@@ -116,7 +118,25 @@ class CamerasPanel(QWidget):
             lens_item = QTableWidgetItem(text)
             lens_item.setFlags(lens_item.flags() & ~Qt.ItemFlag.ItemIsEditable)
             self.table.setItem(i, 5, lens_item)
+            words, why = self._ssl_words(i, len(cams))
+            sv_item = QTableWidgetItem(words)
+            sv_item.setToolTip(why)
+            sv_item.setFlags(sv_item.flags() & ~Qt.ItemFlag.ItemIsEditable)
+            self.table.setItem(i, 6, sv_item)
         self._updating = False
+
+    def _ssl_words(self, i: int, n: int) -> tuple[str, str]:
+        """Camera i's ssl-vision id and verdict ("0: ok") and why, once scored; "-" for
+        a count ssl-vision cannot tile, "" while it is being scored."""
+        sv = self.doc.ssl_vision() if hasattr(self.doc, "ssl_vision") else None
+        if sv is None or len(sv.ids) != n or i >= n:
+            return "", ""
+        sid, f = sv.ids[i], sv.feasibility[i]
+        if sid is None:
+            return "-", sv.note
+        if f is None:
+            return f"{sid}", "no lens: nothing to calibrate"
+        return f"{sid}: {f.verdict}", f.why
 
     def _edited(self, item: QTableWidgetItem) -> None:
         if self._updating:

@@ -113,6 +113,20 @@ class MountPanel(QWidget):
             "given above, or a quarter turn on) unless this is checked"
         )
         cform.addRow(self.keep)
+        self.calib = QCheckBox("Every camera calibratable in ssl-vision")
+        self.calib.setToolTip(
+            'Optimise keeps every camera "ok" to calibrate in ssl-vision (all four control '
+            "points of its tile in its image, field lines along and across, four "
+            "intersections), as it keeps coverage; a result that misses it is NOT MET"
+        )
+        cform.addRow(self.calib)
+        self.seam_on = QCheckBox("Seams overlap at least")
+        self.seam_on.setToolTip(
+            "Neighbouring cameras' views overlap at least this much across their tiles' "
+            "edge, at robot-top height (ssl-vision's seams)"
+        )
+        self.seam = spin(-2000, 5000, 200, 50, tip="The least overlap across each seam (mm)")
+        cform.addRow(self.seam_on, self.seam)
         self.info = QLabel()
         self.info.setWordWrap(True)
         cform.addRow(self.info)
@@ -161,6 +175,9 @@ class MountPanel(QWidget):
         self.heights.toggled.connect(self._apply_constraints)
         self.aim.toggled.connect(self._apply_aim)
         self.keep.toggled.connect(self._apply_keep)
+        self.calib.toggled.connect(self._apply_ssl)
+        self.seam_on.toggled.connect(self._apply_ssl)
+        self.seam.editingFinished.connect(self._apply_ssl)
         self.aim_limit.editingFinished.connect(self._apply_aim)
         doc.sigPlanChanged.connect(self.refresh_aim)
         for w in (self.zmin, self.zmax, self.spacing, self.snap, self.margin):
@@ -276,16 +293,30 @@ class MountPanel(QWidget):
         if not self.doc.revise(text, keep_orientation=bool(on)):
             self.refresh_aim()
 
+    def _apply_ssl(self, *_) -> None:
+        """The plan's ssl-vision requirements: every camera "ok", the least seam."""
+        seam = float(self.seam.value()) if self.seam_on.isChecked() else None
+        if not self.doc.revise(
+            "ssl-vision requirements", require_calibration=self.calib.isChecked(), min_seam_mm=seam
+        ):
+            self.refresh_aim()
+
     def refresh_aim(self, *_):
-        options = self.doc.plan.options
+        plan = self.doc.plan
+        options = plan.options
         pose = options.pose
-        for w in (self.aim, self.aim_limit, self.keep):
+        boxes = (self.aim, self.aim_limit, self.keep, self.calib, self.seam_on, self.seam)
+        for w in boxes:
             w.blockSignals(True)
         self.aim.setChecked(pose is not None)
         if pose is not None:
             self.aim_limit.setValue(max(abs(pose.pitch_range[0]), abs(pose.pitch_range[1])))
         self.keep.setChecked(options.keep_orientation)
-        for w in (self.aim, self.aim_limit, self.keep):
+        self.calib.setChecked(plan.require_calibration)
+        self.seam_on.setChecked(plan.min_seam_mm is not None)
+        if plan.min_seam_mm is not None:
+            self.seam.setValue(plan.min_seam_mm)
+        for w in boxes:
             w.blockSignals(False)
 
     def _apply_constraints(self, *_):
