@@ -357,6 +357,6 @@ def standard_streams() -> None:
     import sys
 
     if sys.stdout is None:
-        sys.stdout = ClosedStream("standard output")  # type: ignore[assignment]
+        sys.stdout = ClosedStream("standard output")
     if sys.stderr is None:
-        sys.stderr = ClosedStream("standard error")  # type: ignore[assignment]
+        sys.stderr = ClosedStream("standard error")

@@ -206,8 +206,8 @@ def _calibrated_candidate(plan, result, optics, fixed_ids, options, layout) -> L
         "words": f"restart {k + 1}'s layout, the best that meets ssl-vision's requirements "
         f"(the best objective, {layout.report.objective:.4f} mm, misses them)",
     }
-    for key in ("active_constraints", "violations", "snapped"):
-        info.pop(key, None)
+    for name in ("active_constraints", "violations", "snapped"):
+        info.pop(name, None)
     return Layout.of(lay.plan, solver=info, report=lay.report)
 
 

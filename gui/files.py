@@ -91,8 +91,8 @@ class PlanFiles:
         the plan's distribution where it fits that field, else a uniform one, said); the
         cameras left out and the file's warnings are said in one message. A file that
         cannot be read leaves the current plan as it was."""
-        dist = self.win.doc.scenario.distribution
-        dist = None if dist.source == "uniform" else dist
+        current = self.win.doc.scenario.distribution
+        dist = None if current.source == "uniform" else current
         notes: list = []
         try:
             try:
