@@ -610,6 +610,29 @@ class Plan:
             r.fail("cameras", str(e))
 
 
+def _cut_short(text: str, pos: int) -> bool:
+    """Whether JSON ``text`` that fails at ``pos`` was cut short: it fails in its last 64
+    characters and ends with brackets (or a string) still open."""
+    if len(text.rstrip()) - pos > 64:
+        return False
+    depth, in_string, escaped = 0, False, False
+    for ch in text:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif ch == "\\":
+                escaped = True
+            elif ch == '"':
+                in_string = False
+        elif ch == '"':
+            in_string = True
+        elif ch in "[{":
+            depth += 1
+        elif ch in "]}":
+            depth -= 1
+    return in_string or depth > 0
+
+
 def _known_ids(pairs, ids) -> tuple:
     """The (camera id, ssl-vision id) pairs of a plan, checked against its camera ids."""
     out = []
@@ -652,9 +675,9 @@ def read_json(path) -> dict:
         _check_text(data, path)
         return data
     except json.JSONDecodeError as e:
-        # nothing but white space after where it failed, or a string left open to the end
-        open_string = e.msg.startswith("Unterminated string") and '"' not in text[e.pos + 1 :]
-        if e.pos >= len(text.rstrip()) or open_string:
+        # nothing but white space after where it failed, or the text stops inside its
+        # last value with brackets left open (a file cut short mid-number or mid-string)
+        if e.pos >= len(text.rstrip()) or _cut_short(text, e.pos):
             raise FileFormatError(
                 path,
                 f"the file ends early, at line {e.lineno}, column {e.colno} (byte "

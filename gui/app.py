@@ -140,7 +140,15 @@ def run(args) -> int:
             settings = QSettings(os.path.join(tmp, "settings.ini"), QSettings.Format.IniFormat)
             win = make_window(args, settings)
             win.prompts = ScriptedPrompts(discard="discard", save_distribution=False)
-            return run_headless(win, args, size)
+            try:
+                return run_headless(win, args, size)
+            finally:
+                # the background threads end before Python does, whatever ended the run
+                # (a bad flag while the first plan was scored crashed at exit)
+                if win.worker is not None:
+                    win.worker.stop_and_wait()
+                win.doc.close()
+                _destroy(win)
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
     win = make_window(args)
@@ -158,6 +166,20 @@ def run(args) -> int:
 
         QTimer.singleShot(1500, write)
     return app.exec()
+
+
+def _destroy(win) -> None:
+    """Destroy the window while the application lives: left to Python's shutdown (an
+    error's traceback holding it), its widgets and the application went in any order,
+    and the process crashed after saying the error."""
+    import shiboken6
+    from PySide6.QtWidgets import QApplication
+
+    win.doc.undo_stack.setClean()  # nothing to ask about: a headless run saves or writes
+    win.close()
+    QApplication.processEvents()
+    if shiboken6.isValid(win):
+        shiboken6.delete(win)
 
 
 def _wait_for_job(win) -> None:

@@ -32,7 +32,7 @@ LAYERS = (
     "Coverage: cameras seeing each point",
     "Pixel size (mm per pixel)",
     "Replay: where the ball was lost",
-    "ssl-vision calibration: tiles, usable lines, seams",
+    "ssl-vision calibration",
 )
 
 

@@ -86,7 +86,7 @@ def test_more_cameras_than_fit_continue_on_the_next_pages(qapp, tmp_path):
 
     with warnings.catch_warnings(record=True) as said:
         warnings.simplefilter("always")
-        short = export_crew_sheet(tilted_layout(2), tmp_path / "many.png")
+        short = export_crew_sheet(tilted_layout(1), tmp_path / "many.png")
     assert short == [tmp_path / "many.png"]
     assert len(files) > 2  # pages 2 .. n were there
     assert {p.name for p in tmp_path.glob("many*.png")} == {"many.png", stranger.name}

@@ -617,13 +617,15 @@ def test_the_sheet_and_csv_say_what_ssl_vision_needs(qapp, tmp_path):
     path = tmp_path / "sheet.pdf"
     export_crew_sheet(lay, path, "ssl-vision")
     text = " ".join(pdf_text(path))
-    for sid in sv.ids:
-        assert f"ssl-vision: Thread {sid}, camera id {sid}; calibrate it on its tile" in text
-    assert f"Type in tz = {sv.tz[1]:.0f} mm (its height above the floor: measure it)" in text
+    for sid, f in zip(sv.ids, sv.feasibility):
+        x1, y1, x2, y2 = f.tile
+        assert (f"ssl-vision Thread {sid} (camera id {sid}), calibrated on its tile x "
+                f"{x1:g}..{x2:g}, y {y1:g}..{y2:g} mm") in text
+    assert f"type in tz = {sv.tz[1]:.0f} mm (its height above the floor: measure it)" in text
     # a tilted camera's tz is not its height, and the sheet says so
     tilted = [k for k, o in enumerate(lay.optics) if o.orientation.pitch or o.orientation.roll]
-    assert tilted and f"Type in tz = {sv.tz[tilted[0]]:.0f} mm (not its height" in text
-    assert text.count("Calibration ok:") == 4
+    assert tilted and f"type in tz = {sv.tz[tilted[0]]:.0f} mm (not its height" in text
+    assert text.count("calibration ok;") == 4
     for s in sv.seams:
         assert f"Seam {s.a}|{s.b}: overlap {s.min_overlap_mm:.0f} mm at robot-top height" in text
         tol = 10 * 50 / s.jump_mm
@@ -677,3 +679,40 @@ def test_venue_ids_stay_with_the_cameras_through_edits(tmp_path):
     assert list(back.ssl_vision.ids) == [1, 2] and back.plan.ssl_vision_total == 4
     one = Layout.of(lay.plan.replace(cameras=lay.cameras[:1]))
     assert one.plan.ssl_vision_known == ()
+
+
+def test_into_the_venues_own_settings_keeps_the_rest(tmp_path):
+    """--into: the plan's cameras written into the venue's file (its ``Camera i`` lists,
+    a decimal comma), what else it holds kept; read back, the plan's cameras."""
+    q0, t0 = _real_camera((0.0, 0.0, 4500.0))
+    venue = [_field_config(L=12000.0, W=9000.0, total=4)]
+    for i in range(4):
+        th = _thread(f"Camera {i}", 1000.0, (960.0, 540.0), 0.0, q0, t0)
+        th[2].append(("Color Threshold", "list", [("LUT size", "int", 7 + i)]))
+        venue.append(th)
+    base = tmp_path / "venue.xml"
+    base.write_text(varxml(venue, comma=True))
+    lay = _quadrants()
+    out = tmp_path / "robocup-ssl.xml"
+    code, _, err = run_calibration(lay, "--out", out, "--into", base, tmp=tmp_path)
+    assert code == 0, err
+    root = ET.parse(out).getroot()
+    names = [v.get("name") for v in root.findall("Var")]
+    assert names == ["Global", "Camera 0", "Camera 1", "Camera 2", "Camera 3"]
+    for i in range(4):
+        th = _var(root, f"Camera {i}")
+        assert int(_var(_var(th, "Color Threshold"), "LUT size").text) == 7 + i
+        assert _var(th, "Global") is not None
+    s = sslxml.read_settings(out)
+    sv = lay.ssl_vision
+    for c, sid in zip(lay.cameras, sv.ids):
+        cal = s.raw[sid]
+        np.testing.assert_allclose(-rotation(cal.q).T @ np.array(cal.t), c, atol=0.05)
+    assert (s.field.length, s.field.width) == (12000.0, 9000.0)
+    # --into alone, or a base that is no settings file: one line, nothing written
+    code, _, err = run_calibration(lay, "--into", base, tmp=tmp_path)
+    assert code == 2 and "--into VENUE.xml goes with --out" in err
+    junk = tmp_path / "junk.xml"
+    junk.write_text("<html/>")
+    code, _, err = run_calibration(lay, "--out", tmp_path / "n.xml", "--into", junk, tmp=tmp_path)
+    assert code == 2 and "not <VarXML>" in err and not (tmp_path / "n.xml").exists()

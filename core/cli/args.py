@@ -268,7 +268,7 @@ def constraint_changes(args) -> dict:
 #: The options that name files a command writes, and those that name files it reads.
 OUTPUT_OPTIONS = ("out", "csv", "png", "save", "screenshot")
 INPUT_OPTIONS = ("plan", "layout", "layouts", "logs", "log", "distribution", "replay_log",
-                 "cameras_from_log", "cameras_from_ssl_vision")  # fmt: skip
+                 "cameras_from_log", "cameras_from_ssl_vision", "into")  # fmt: skip
 #: the inputs that are plans (layout files): the files they name are inputs too
 PLAN_OPTIONS = ("plan", "layout", "layouts")
 

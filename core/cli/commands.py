@@ -366,8 +366,12 @@ def cmd_calibration(args, out, err) -> int:
     for w in layout.extra.get("warnings", []):
         err.write(f"camplan: warning: {w}\n")
     planned = sslxml.planned_cameras(layout)  # one line, exit 2, for a plan it cannot take
+    if args.into and not args.out:
+        raise UsageError("--into VENUE.xml goes with --out FILE (the merged settings)")
     if args.out:
-        atomic_write_text(args.out, sslxml.settings_xml(layout))
+        text = (sslxml.merged_settings_xml(layout, args.into) if args.into
+                else sslxml.settings_xml(layout))  # fmt: skip
+        atomic_write_text(args.out, text)
     if args.json:
         d = layout.to_dict()
         doc = {

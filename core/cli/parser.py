@@ -739,6 +739,12 @@ def _calibration_command(sub: argparse._SubParsersAction) -> None:
         help="write ssl-vision's settings file (its Field Configuration, and per camera a "
         "Thread with its Camera Parameters and control points)",
     )
+    c.add_argument(
+        "--into",
+        metavar="VENUE.xml",
+        help="with --out: write the plan's cameras into (a copy of) the venue's own settings "
+        "file, keeping everything else it holds (colour thresholds, capture, plugins)",
+    )
     c.add_argument("--json", action="store_true", help="print the calibration as JSON")
     c.set_defaults(func=_Command("cmd_calibration"))
 

@@ -42,10 +42,14 @@ def calibration_text(layout: Layout, planned: list, settings: str | None) -> str
     lines.extend(ssl_vision_lines(layout))
     for c in planned:
         m = c.camera
+        lens = layout.optics[layout.ids.index(c.plan_id)].lens
+        source = getattr(lens, "distortion_source", "") or (
+            "no calibration of this lens known to camplan: ssl-vision's full calibration "
+            "fits it")  # fmt: skip
         lines.append(
             f"Thread {c.ssl_vision_id} (camera {c.plan_id}): focal length {m.focal_length:.3f} "
             f"px, principal point ({m.principal_point[0]:g}, {m.principal_point[1]:g}), "
-            f"distortion {m.distortion:g}, image {m.image[0]} x {m.image[1]} px"
+            f"distortion {m.distortion:g} ({source}), image {m.image[0]} x {m.image[1]} px"
         )
         for j, ((fx, fy), (u, v)) in enumerate(c.control_points):
             where = ("not in its image" if j in c.outside

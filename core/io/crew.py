@@ -337,30 +337,25 @@ def camera_sheets(
 
 
 def _ssl_card(sid, feas, tz, height: float, required: bool) -> tuple[tuple, tuple]:
-    """The card's ssl-vision lines of one camera, and those of them that warn."""
+    """The card's ssl-vision lines of one camera (one when it calibrates "ok"), and
+    those of them that warn."""
     if sid is None:
         return (), ()
-    words = []
-    warn = []
     if feas is None:
         return (f"ssl-vision: camera id {sid} (no lens: nothing to calibrate)",), ()
     x1, y1, x2, y2 = feas.tile
-    words.append(f"ssl-vision: Thread {sid}, camera id {sid}; calibrate it on its tile "
-                 f"x {x1:g}..{x2:g}, y {y1:g}..{y2:g} mm (its control points are the "
-                 "tile's corners)")  # fmt: skip
-    tz_words = f"Type in tz = {tz:.0f} mm"
     if abs(tz - height) > 0.5:
-        tz_words += (f" (not its height {height:.0f} mm: it is tilted, and ssl-vision's tz is "
-                     "along its optical axis)")  # fmt: skip
+        tz_words = (f"type in tz = {tz:.0f} mm (not its height {height:.0f} mm: it is tilted, "
+                    "and ssl-vision's tz is along its optical axis)")  # fmt: skip
     else:
-        tz_words += " (its height above the floor: measure it)"
-    words.append(tz_words)
-    line = f"Calibration {feas.verdict}: {feas.why}"
-    if feas.verdict != "ok":
-        line = ("NOT MET: " if required else "") + line
-        warn.append(line)
-    words.append(line)
-    return tuple(words), tuple(warn)
+        tz_words = f"type in tz = {tz:.0f} mm (its height above the floor: measure it)"
+    head = (f"ssl-vision Thread {sid} (camera id {sid}), calibrated on its tile x "
+            f"{x1:g}..{x2:g}, y {y1:g}..{y2:g} mm, its corners the control points: "
+            f"calibration {feas.verdict}; {tz_words}")  # fmt: skip
+    if feas.verdict == "ok":
+        return (head,), ()
+    line = ("NOT MET: " if required else "") + f"Calibration {feas.verdict}: {feas.why}"
+    return (head, line), (line,)
 
 
 #: The jump of a ball at a seam the sheet's height advice keeps under (mm).

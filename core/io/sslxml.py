@@ -203,6 +203,58 @@ def settings_xml(layout) -> str:
     return w.text()
 
 
+def merged_settings_xml(layout, base_path) -> str:
+    """The venue's own settings file ``base_path`` with the plan's cameras written into
+    it: the Field Configuration's field and camera counts, and under each camera's
+    ``Thread i`` (or the older ``Camera i``) its Camera Parameters, control points,
+    camera index and image size; everything else the file holds (colour thresholds,
+    capture settings, other plugins) kept as it was. A FileFormatError for a base that
+    is not a settings file."""
+    import xml.etree.ElementTree as ET
+
+    read_settings(base_path)  # one line naming the file and the element, if it is not one
+    name = os.fspath(base_path)
+    data = read_limited(name, MAX_SETTINGS_BYTES)
+    root = ET.fromstring(data)
+    mine = ET.fromstring(settings_xml(layout).encode("utf-8"))
+
+    def child(node, var):
+        for c in node.findall("Var"):
+            if c.get("name") == var:
+                return c
+        return None
+
+    def merge(into, new) -> None:
+        """``new``'s Vars into ``into``: values replaced, lists merged, the missing added."""
+        for n in new.findall("Var"):
+            have = child(into, n.get("name"))
+            if have is None:
+                into.append(n)
+            elif n.get("type") == "list":
+                merge(have, n)
+            else:
+                have.text = n.text
+                for k in ("type", "minval", "maxval"):
+                    if n.get(k) is not None and have.get(k) is None:
+                        have.set(k, n.get(k))
+
+    old_names = {c.get("name") for c in root.findall("Var")}
+    for n in mine.findall("Var"):
+        nm = n.get("name", "")
+        if nm.startswith("Thread ") and nm not in old_names:
+            older = "Camera " + nm.split(" ", 1)[1]  # an ssl-vision of before 2015
+            if older in old_names:
+                n.set("name", older)
+        have = child(root, n.get("name"))
+        if have is None:
+            root.append(n)
+        else:
+            merge(have, n)
+    ET.indent(root, space="\t")
+    return ('<?xml version="1.0" encoding="utf-8"?>\n'
+            + ET.tostring(root, encoding="unicode") + "\n")  # fmt: skip
+
+
 # -- reading -------------------------------------------------------------------------------
 
 

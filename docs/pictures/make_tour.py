@@ -7,8 +7,8 @@ side; not real data) and written as an SSL log named SIMULATED-...; then, as an 
 would, with the `camplan` command: both teams' distribution (and its picture), a
 4-camera plan with the league's camera and a 4.5 mm lens on two trusses along the touch
 lines (300 mm outside them, over the margins) with a forbidden strip over the halfway
-line, the window on that plan (distribution and coverage layers) and the first page of
-its crew sheet. The pictures land in docs/pictures/, the files they were drawn from in
+line, the window on that plan (distribution, coverage and ssl-vision calibration layers),
+the first page of its crew sheet, and ssl-vision's settings file for it. The pictures land in docs/pictures/, the files they were drawn from in
 build/tour/.
 """
 
@@ -50,13 +50,14 @@ def main() -> None:
         "--camera", "BFS-U3-51S5C-C-f4.5", "--truss=-6000,-4800,6000,-4800",
         "--truss=-6000,4800,6000,4800", "--forbid=-1000,-4800,1000,4800",
         "--distribution", str(dist), "--out", str(plan), "--quiet")  # fmt: skip
-    for layer in ("distribution", "coverage"):
+    for layer in ("distribution", "coverage", "calibration"):
         picture = OUT / f"tour_window_{layer}.png"
         run("gui", "--layout", str(plan), "--distribution", str(dist), "--layer", layer,
             "--size", "1280x720", "--screenshot", str(picture))  # fmt: skip
     sheet = tmp / "sheet.png"
     run("sheet", str(plan), "--distribution", str(dist), "--out", str(sheet))
     shutil.copy(sheet, OUT / "tour_crew_sheet.png")
+    run("calibration", str(plan), "--out", str(tmp / "robocup-ssl.xml"))
 
 
 if __name__ == "__main__":
