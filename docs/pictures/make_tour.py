@@ -8,8 +8,8 @@ would, with the `camplan` command: both teams' distribution (and its picture), a
 4-camera plan with the league's camera and a 4.5 mm lens on two trusses along the touch
 lines (300 mm outside them, over the margins) with a forbidden strip over the halfway
 line, the window on that plan (distribution, coverage and ssl-vision calibration layers),
-the first page of its crew sheet, and ssl-vision's settings file for it. The pictures land in docs/pictures/, the files they were drawn from in
-build/tour/.
+the first page of its crew sheet, and ssl-vision's settings file for it. The pictures
+land in docs/pictures/, the files they were drawn from in build/tour/.
 """
 
 from __future__ import annotations
