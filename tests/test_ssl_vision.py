@@ -619,8 +619,10 @@ def test_the_sheet_and_csv_say_what_ssl_vision_needs(qapp, tmp_path):
     text = " ".join(pdf_text(path))
     for sid, f in zip(sv.ids, sv.feasibility):
         x1, y1, x2, y2 = f.tile
-        assert (f"ssl-vision Thread {sid} (camera id {sid}), calibrated on its tile x "
-                f"{x1:g}..{x2:g}, y {y1:g}..{y2:g} mm") in text
+        assert (
+            f"ssl-vision Thread {sid} (camera id {sid}), calibrated on its tile x "
+            f"{x1:g}..{x2:g}, y {y1:g}..{y2:g} mm"
+        ) in text
     assert f"type in tz = {sv.tz[1]:.0f} mm (its height above the floor: measure it)" in text
     # a tilted camera's tz is not its height, and the sheet says so
     tilted = [k for k, o in enumerate(lay.optics) if o.orientation.pitch or o.orientation.roll]
