@@ -71,3 +71,28 @@ def pytest_report_header(config):
     if not (config.getoption("--slow") or config.getoption("-m")):
         return "slow tests left out (give --slow to run them too, as CI does)"
     return None
+
+
+# -- the window, as the window tests open it --------------------------------------------------
+@pytest.fixture
+def window_settings(tmp_path):
+    from PySide6.QtCore import QSettings
+
+    return QSettings(str(tmp_path / "settings.ini"), QSettings.Format.IniFormat)
+
+
+@pytest.fixture
+def window(qtbot, window_settings):
+    """camplan's window at 1280 x 720, shown, on settings of its own, answering its
+    questions by script; its worker stopped at the end."""
+    from camplan.gui.app import make_window
+    from camplan.gui.window import ScriptedPrompts
+
+    w = make_window(None, window_settings)
+    w.prompts = ScriptedPrompts()
+    qtbot.addWidget(w)
+    w.resize(1280, 720)
+    w.show()
+    yield w
+    if w.worker is not None:
+        w.worker.stop_and_wait()

@@ -7,27 +7,11 @@ import json
 
 import numpy as np
 import pytest
-from PySide6.QtCore import QSettings
 
 from camplan.core import usecases
 from camplan.core.cli import main
 from camplan.core.io.layout import Layout
-from camplan.gui.window import ScriptedPrompts
 from tests.test_ssl_vision import _field_config, _quadrants, _real_camera, _thread, varxml
-
-
-@pytest.fixture
-def window(qtbot, tmp_path):
-    from camplan.gui.app import make_window
-
-    w = make_window(None, QSettings(str(tmp_path / "s.ini"), QSettings.Format.IniFormat))
-    w.prompts = ScriptedPrompts()
-    qtbot.addWidget(w)
-    w.resize(1280, 720)
-    w.show()
-    yield w
-    if w.worker is not None:
-        w.worker.stop_and_wait()
 
 
 def _open(qtbot, w, lay, tmp_path, name="p.json"):

@@ -7,31 +7,10 @@ import json
 
 import numpy as np
 import pytest
-from PySide6.QtCore import QSettings
 
 from camplan.core import usecases
 from camplan.core.cli import main
 from camplan.core.model.field import VENUES
-from camplan.gui.window import ScriptedPrompts
-
-
-@pytest.fixture
-def settings(tmp_path):
-    return QSettings(str(tmp_path / "settings.ini"), QSettings.Format.IniFormat)
-
-
-@pytest.fixture
-def window(qtbot, settings):
-    from camplan.gui.app import make_window
-
-    w = make_window(None, settings)
-    w.prompts = ScriptedPrompts()
-    qtbot.addWidget(w)
-    w.resize(1280, 720)
-    w.show()
-    yield w
-    if w.worker is not None:
-        w.worker.stop_and_wait()
 
 
 def _optimise(qtbot, w):

@@ -107,7 +107,7 @@ def test_the_default_rotation_and_position():
     cam = SSLCamera(500.0, (390.0, 290.0), 0.0, (0.7, -0.7, 0.0, 0.0), (0.0, 1250.0, 3500.0))
     np.testing.assert_allclose(cam.position, [1250.0, 0.0, 3500.0], atol=1e-9)
     assert cam.never_calibrated
-    with pytest.raises(ParameterError, match="zero quaternion"):
+    with pytest.raises(ParameterError, match="has no direction"):
         rotation((0.0, 0.0, 0.0, 0.0))
 
 

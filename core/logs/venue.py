@@ -176,16 +176,13 @@ def quaternion_rotation(q) -> np.ndarray:
     """The rotation matrix of ssl-vision's quaternion (q0, q1, q2 the vector part, q3 the
     scalar), normalised first; a quaternion of length zero (or not numbers) is no
     rotation (ValueError)."""
-    x, y, z, w = (float(v) for v in q)
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    if not (math.isfinite(n) and n > 1e-9):
-        raise ValueError(f"the quaternion {tuple(q)} has no direction")
-    x, y, z, w = x / n, y / n, z / n, w / n
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])  # fmt: skip
+    from camplan.core.errors import ParameterError
+    from camplan.core.vision.sslcam import rotation
+
+    try:
+        return rotation(q)
+    except ParameterError:
+        raise ValueError(f"the quaternion {tuple(q)} has no direction") from None
 
 
 def orientation_of(u, v, a) -> Orientation:

@@ -51,8 +51,9 @@ def rotation(q) -> np.ndarray:
     """R (3, 3) of the quaternion q0..q3 (x, y, z, then the scalar w), normalised."""
     x, y, z, w = (float(v) for v in q)
     n = math.sqrt(x * x + y * y + z * z + w * w)
-    if not n > 0:
-        raise ParameterError("q", "a zero quaternion is no rotation (never calibrated?)")
+    if not (math.isfinite(n) and n > 1e-9):
+        raise ParameterError("q", f"the quaternion {tuple(q)} has no direction (a zero one: "
+                             "never calibrated?)")  # fmt: skip
     x, y, z, w = x / n, y / n, z / n, w / n
     return np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
