@@ -114,6 +114,8 @@ class FieldLayers:
             if cams is None:
                 sv = d.ssl_vision()
                 self.view.overlays.setCalibration(sv, d.plan.min_seam_mm)
+                if sv is not None and sv.note:  # a count it cannot tile, a lensless camera
+                    d.sigNote.emit("ssl-vision: " + sv.note)
         elif key == "loss":
             layer, _ = loss_layer(self.loss_map, sc.raster)
             levels = self.view.setLayer(layer.grid, sc.raster, layer.label, vmax=layer.vmax)

@@ -176,3 +176,21 @@ def test_the_solve_with_the_requirement_is_the_cores(qtbot, window, tmp_path):
     got = Layout.of(w.doc.plan)
     assert np.allclose(w.doc.cameras, solved.layout.cameras, atol=1e-3)
     assert got.calibration_unmet == solved.layout.calibration_unmet
+
+
+def test_a_count_ssl_vision_cannot_tile_is_said_on_the_layer(qtbot, window, tmp_path):
+    from camplan.core import Scenario
+    from camplan.core.model.camera import Orientation, lens_by_name
+    from camplan.core.vision.views import Optic
+
+    w = window
+    lens = lens_by_name("BFS-U3-51S5C-C-f5")
+    lay = Layout(Scenario.of_venue("ssl-div-a"), np.array([[-4000, 0, 6000], [0, 0, 6000],
+                                                          [4000, 0, 6000]], float),
+                 optics=[Optic(lens, Orientation())] * 3)  # fmt: skip
+    _open(qtbot, w, lay, tmp_path)
+    w.layers.show("calibration")
+    assert _table_ssl(w) == ["-", "-", "-"]
+    assert "ssl-vision splits a field among 1, 2, 4, 6, 8 cameras only" in (
+        w.statusBar().currentMessage())  # fmt: skip
+    assert not w.view.overlays.items["calibration"]
