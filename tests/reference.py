@@ -169,7 +169,7 @@ def smoothstep_reference(z):
     return u**3 * (6 * u**2 - 15 * u + 10)
 
 
-def view_margin_reference(cams, U, V, AX, TU, TV, LIM, ball, ok, r_B):
+def view_margin_reference(cams, U, V, AX, TU, TV, K, LIM, ball, ok, r_B):
     """(N, S) how far inside each camera's view the ball lies (mm at its height), sample
     by sample from the kernels' own point test: (1 - s) (z_c - r_B) min(TU, TV); +inf for
     a camera without a lens, -inf behind a camera or for an unknown ball."""
@@ -184,7 +184,7 @@ def view_margin_reference(cams, U, V, AX, TU, TV, LIM, ball, ok, r_B):
                 out[c, k] = np.inf
                 continue
             _g, si, _u, _v, depth = _kernels._view(ball[k, 0], ball[k, 1], r_B, c, cx, cy, cz,
-                                                   U, V, AX, TU, TV, LIM)  # fmt: skip
+                                                   U, V, AX, TU, TV, K, LIM)  # fmt: skip
             if depth > 0:
                 out[c, k] = (1.0 - si) * (cz[c] - r_B) * min(TU[c], TV[c])
     return out
@@ -222,6 +222,48 @@ def smooth_lost_reference(cams, margins, ball, counted, robots, nrob, r_R, r_B, 
     return total / k if k else total
 
 
+# -- ssl-vision's radial distortion -------------------------------------------------------------
+def distorted_radius_reference(r_u, k):
+    """r_d with r_u = r_d (1 + k r_d^2) (ssl-vision's legacy model, in focal lengths): the
+    root of k r^3 + r - r_u nearest r_u among the real non-negative ones, from numpy's
+    polynomial roots (the companion matrix, not the kernels' Newton); NaN where there is
+    none on the branch through 0 (k < 0 beyond its fold at r_d = 1 / sqrt(-3k))."""
+    if k == 0 or r_u == 0:
+        return float(r_u)
+    roots = np.roots([k, 0.0, 1.0, -r_u])
+    real = roots[np.abs(roots.imag) < 1e-9 * max(1.0, r_u)].real
+    real = real[real >= 0]
+    if k < 0:
+        real = real[real <= 1 / np.sqrt(-3 * k)]
+    if real.size == 0:
+        return np.nan
+    return float(real[np.argmin(np.abs(real - r_u))])
+
+
+def ds_dimage_reference(xu, xv, tu, tv, k):
+    """(ds/dxu, ds/dxv) of s = max(|xd| / tu, |yd| / tv) for the distorted image point
+    (xd, yd) = rho (xu, xv), rho = r_d / r_u: rho times the deciding coordinate's sign
+    over its tangent, plus that coordinate's share times rho's change along the radius
+    (from r_u = r_d (1 + k r_d^2): dr_d / dr_u = 1 / (1 + 3 k r_d^2)). Beyond the largest
+    undistorted radius of the image's points rho is held at its value there."""
+    r = float(np.hypot(xu, xv))
+    if abs(xu) / tu >= abs(xv) / tv:
+        own, share = ((1.0 if xu > 0 else -1.0) / tu, 0.0), abs(xu) / tu
+    else:
+        own, share = (0.0, (1.0 if xv > 0 else -1.0) / tv), abs(xv) / tv
+    if k == 0 or r == 0:
+        return own
+    R = np.hypot(tu, tv)  # the image's corners, the furthest image points
+    r_max = R * (1 + k * R * R) if 1 + 3 * k * R * R > 0 else 2 / (3 * np.sqrt(-3 * k))
+    if r >= r_max:  # held at its value there (outside the image whatever it is)
+        rd = distorted_radius_reference(r_max * (1 - 1e-15), k)
+        return ((rd / r_max) * own[0], (rd / r_max) * own[1])
+    rd = distorted_radius_reference(r, k)
+    rho = rd / r
+    drho = (1.0 / (1.0 + 3.0 * k * rd * rd) - rho) / r
+    return (rho * own[0] + share * drho * xu / r, rho * own[1] + share * drho * xv / r)
+
+
 # -- the limited-view objective, point by point ------------------------------------------------
 # The point test itself is the kernels' (compiled): at a view's edge its last bit decides,
 # and Python's arithmetic may round the other way.
@@ -230,7 +272,29 @@ OUTSIDE = _kernels.OUTSIDE
 
 
 def fov_objective_reference(
-    xr, yr, PT, RW, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM, h, k_req, hole, lam, want_grad
+    xr,
+    yr,
+    PT,
+    RW,
+    cx,
+    cy,
+    cz,
+    A,
+    B,
+    dA,
+    dB,
+    U,
+    V,
+    AX,
+    TU,
+    TV,
+    K,
+    LIM,
+    h,
+    k_req,
+    hole,
+    lam,
+    want_grad,
 ):
     """The limited-view objective point by point and camera by camera (plain Python; the
     transcription the numba kernel had before it was split by rows): E''' with limited
@@ -271,7 +335,7 @@ def fov_objective_reference(
             ng = 0  # how many of the smallest outside-distances are kept in gs
             need = k_req if rw > 0.0 else 0
             for c in range(n):
-                g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+                g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM)
                 dx = x - cx[c]
                 dy = y - cy[c]
                 u = np.sqrt(dx * dx + dy * dy)
@@ -325,28 +389,22 @@ def fov_objective_reference(
                 if not want_grad or g >= OUTSIDE:
                     continue
                 c = gi[q]
-                g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+                g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM)
                 tmin = min(TU[c], TV[c])
-                # ds/dC through the image coordinate deciding s; dxu/dC = (-u + xu a) / depth
-                if abs(xu) / TU[c] >= abs(xv) / TV[c]:
-                    sg = (1.0 if xu > 0 else -1.0) / TU[c]
-                    e0 = (-U[c, 0] + xu * AX[c, 0]) / depth
-                    e1 = (-U[c, 1] + xu * AX[c, 1]) / depth
-                    e2 = (-U[c, 2] + xu * AX[c, 2]) / depth
-                else:
-                    sg = (1.0 if xv > 0 else -1.0) / TV[c]
-                    e0 = (-V[c, 0] + xv * AX[c, 0]) / depth
-                    e1 = (-V[c, 1] + xv * AX[c, 1]) / depth
-                    e2 = (-V[c, 2] + xv * AX[c, 2]) / depth
+                # ds/dC through the image point; dxu/dC = (-u + xu a) / depth
+                eu = (-U[c] + xu * AX[c]) / depth
+                ev = (-V[c] + xv * AX[c]) / depth
+                su, sv = ds_dimage_reference(xu, xv, TU[c], TV[c], K[c])
                 f = rw * lam * tmin
                 hz = cz[c] - h
-                gx[c] += f * hz * sg * e0
-                gy[c] += f * hz * sg * e1
-                gz[c] += f * (hz * sg * e2 + (s - 1.0))
+                e = su * eu + sv * ev
+                gx[c] += f * hz * e[0]
+                gy[c] += f * hz * e[1]
+                gz[c] += f * (hz * e[2] + (s - 1.0))
     return risk, risk + penalty, gx, gy, gz, short
 
 
-def view_maps_reference(xr, yr, cx, cy, cz, U, V, AX, TU, TV, LIM, h, PIX):
+def view_maps_reference(xr, yr, cx, cy, cz, U, V, AX, TU, TV, K, LIM, h, PIX):
     """Per raster point (ny, nx): how many cameras see it, and the best mm per pixel.
 
     PIX[c] is 1 / focal length in pixels of camera c (the coarser of width and height).
@@ -366,7 +424,7 @@ def view_maps_reference(xr, yr, cx, cy, cz, U, V, AX, TU, TV, LIM, h, PIX):
             k = 0
             best = np.inf
             for c in range(n):
-                g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+                g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM)
                 if g == 0.0:
                     k += 1
                     if LIM[c]:
@@ -377,6 +435,11 @@ def view_maps_reference(xr, yr, cx, cy, cz, U, V, AX, TU, TV, LIM, h, PIX):
                         cos_phi = depth / r  # ray against the optical axis
                         cos_theta = abs(wz) / r  # ray against the floor's normal
                         size = r * PIX[c] * np.sqrt(cos_phi**3 / cos_theta)
+                        if K[c] != 0.0:
+                            # a distorted pixel: (1 + 3 k r_d^2) the pinhole's along the
+                            # radius, (1 + k r_d^2) across it
+                            rd = distorted_radius_reference(np.hypot(xu, xv), K[c])
+                            size *= np.sqrt((1 + 3 * K[c] * rd**2) * (1 + K[c] * rd**2))
                         if size < best:
                             best = size
             count[j, i] = k
@@ -385,7 +448,7 @@ def view_maps_reference(xr, yr, cx, cy, cz, U, V, AX, TU, TV, LIM, h, PIX):
     return count, mmpx
 
 
-def risk_fov_map_reference(xr, yr, cx, cy, cz, A, B, U, V, AX, TU, TV, LIM, h):
+def risk_fov_map_reference(xr, yr, cx, cy, cz, A, B, U, V, AX, TU, TV, K, LIM, h):
     """Per raster point (ny, nx): min of max(0, d) over the cameras that see it; NaN if none."""
     n = cx.size
     out = np.full((yr.size, xr.size), np.nan)
@@ -395,7 +458,7 @@ def risk_fov_map_reference(xr, yr, cx, cy, cz, A, B, U, V, AX, TU, TV, LIM, h):
             x = xr[i]
             best = np.inf
             for c in range(n):
-                g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+                g, s, xu, xv, depth = _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM)
                 if g == 0.0:
                     dx = x - cx[c]
                     dy = y - cy[c]

@@ -149,7 +149,9 @@ def test_a_replay_that_counts_nothing_has_no_share(corpus, tmp_path):
     """Before: "ball lost 0.00 % of the time" of 0 samples; --all-time ignored."""
     path, log = corpus["larc"]
     code, out, err = run("replay", "--venue", "--log", path, "--json", "--quiet")
-    assert code == 3 and ": COVERAGE NOT MET: 59.9 %" in err, err  # two of four cameras
+    # two of four cameras (seen through their own distortion: 59.9 % with the old
+    # conservative rectangle, whose edges were undistorted at their midpoints only)
+    assert code == 3 and ": COVERAGE NOT MET: 60.4 %" in err, err
     row = json.loads(out)["layouts"][0]
     assert row["lost_share"] is None and row["counted_samples"] == 0
     assert "TIMEOUT_YELLOW" in row["not_counted_because"]
@@ -236,9 +238,9 @@ def _inside(poly, pt) -> bool:
 def test_a_tilted_venue_camera_sees_what_ssl_vision_says(which):
     """The corpus' tilted 2016 cameras (distortion 0.2): the optical axis meets the floor
     where ssl-vision's model (the corpus' own image_to_floor) maps the principal point;
-    camplan's footprint passes through the points the image's edge midpoints map to; the
-    image's corners lie outside it (barrel distortion: the rectangle camplan scores is
-    inside what the camera sees)."""
+    camplan's footprint, the image's boundary through the lens' own distortion, passes
+    through the points the image's corners, its edges' midpoints and the points between
+    map to, and a point a little inside an edge is inside it."""
     cal = lc.larc_like_cameras()[which]
     w, h = 780, 580
     mine = CameraCalibration(cal.camera_id, cal.focal_length, cal.principal_point,
@@ -251,12 +253,17 @@ def test_a_tilted_venue_camera_sees_what_ssl_vision_says(which):
     u, v, a = orient.axes()
     np.testing.assert_allclose(pos[:2] - pos[2] / a[2] * a[:2],
                                lc.image_to_floor(cal, *cal.principal_point), atol=0.5)  # fmt: skip
+    assert lens.distortion == cal.distortion  # its own k, not folded into the view
     poly = footprint(pos, lens, orient, 0.0)
-    for px, py in [(0, h / 2), (w, h / 2), (w / 2, 0), (w / 2, h)]:
-        assert _to_boundary(poly, lc.image_to_floor(cal, px, py)) < 1.0
-    for px, py in [(0, 0), (w, 0), (w, h), (0, h)]:
-        q = lc.image_to_floor(cal, px, py)
-        assert not _inside(poly, q) and _to_boundary(poly, q) > 50
+    edge = [(0, h / 2), (w, h / 2), (w / 2, 0), (w / 2, h), (0, 0), (w, 0), (w, h), (0, h),
+            (w / 4, 0), (w, 3 * h / 4), (w / 8, h)]  # fmt: skip
+    for px, py in edge:
+        assert _to_boundary(poly, lc.image_to_floor(cal, px, py)) < 2.0, (px, py)
+    # the old pinhole rectangle through the edge midpoints missed the corners by far more
+    corner = lc.image_to_floor(cal, 0, 0)
+    assert min(np.hypot(*(poly - corner).T)) < 1.0
+    inner = lc.image_to_floor(cal, w / 2, 12)  # 12 px inside the top edge
+    assert 50 < _to_boundary(poly, inner)
 
 
 def test_an_off_centre_principal_point_turns_the_view():
@@ -284,7 +291,7 @@ def test_evaluate_scores_the_venue_cameras_as_calibrated(corpus):
     default-calibrated cameras scored as if they hung at 3.5 m."""
     path, _ = corpus["larc"]
     code, out, err = run("evaluate", "--cameras-from-log", path, "--json")
-    assert code == 3 and "camplan: COVERAGE NOT MET: 59.9 %" in err, err  # two of four
+    assert code == 3 and "camplan: COVERAGE NOT MET: 60.4 %" in err, err  # two of four
     doc = json.loads(out)
     cams = doc["cameras"]
     assert [c["id"] for c in cams] == [0, 1]
@@ -299,12 +306,18 @@ def test_evaluate_scores_the_venue_cameras_as_calibrated(corpus):
     assert not doc["coverage"]["met"]  # two cameras over one half: said, not hidden
     code, out, err = run("evaluate", "--cameras-from-log", path, "--json", "--uncalibrated")
     assert [c["id"] for c in json.loads(out)["cameras"]] == [0, 1, 2, 3]
-    # --camera: the catalogue camera's image size where the log gives none
+    # --camera: the catalogue camera's image size where the log gives none; with its
+    # distortion (k 0.2) centred on the principal point (390, 290), the part of the
+    # 1280 x 1024 image centred there is scored, and the lens says so
     code, out, err = run("evaluate", "--cameras-from-log", path, "--json", "--camera",
                          "1/1.8in-1280x1024-f4")  # fmt: skip
-    assert code == 0, err
-    assert json.loads(out)["cameras"][0]["lens"]["resolution"] == [1280, 1024]
-    assert "principal point" not in err
+    assert code == 3, err
+    lens = json.loads(out)["cameras"][0]["lens"]
+    assert lens["resolution"] == [780, 580] and lens["distortion"] == pytest.approx(0.2)
+    assert (
+        "of its 1280 x 1024 px image centred on its principal point" in (lens["distortion_source"])
+    )
+    assert "twice the principal point" not in err
     code, _, err = run("evaluate", "--uncalibrated", "--preset", "ssl-div-b")
     assert code == 2 and "--uncalibrated goes with --cameras-from-log" in err
 

@@ -126,7 +126,9 @@ def test_coverage_of_a_tiling():
     )
 
 
-def _case(rng):
+def _case(rng, k: float = 0.0):
+    """Three random cameras with lenses (tilted, turned, uneven heights) over a random
+    distribution; ``k`` the lenses' distortion (ssl-vision's)."""
     raster = Raster(-1500, 1500, -1000, 1000, 100)
     p = rng.random(raster.shape)
     sc = Scenario.from_preset(
@@ -138,7 +140,7 @@ def _case(rng):
     )
     optics = [
         Optic(
-            Lens(rng.uniform(30, 70), rng.uniform(25, 60), (800, 600)),
+            Lens(rng.uniform(30, 70), rng.uniform(25, 60), (800, 600), distortion=k),
             Orientation(rng.uniform(-15, 15), rng.uniform(0, 360), rng.uniform(-15, 15)),
         )
         for _ in range(n)
@@ -175,11 +177,14 @@ def test_limited_view_kernel_against_reference():
         np.testing.assert_array_equal(rep.counts, seen.sum(axis=0))
 
 
-def test_limited_view_gradient_against_finite_differences():
+@pytest.mark.parametrize("dist", [0.0, 0.3, -0.08])
+def test_limited_view_gradient_against_finite_differences(dist):
+    """The objective's gradient by x, y and z against central differences, for lenses
+    with and without distortion (ssl-vision's k)."""
     rng = np.random.default_rng(8)
     checked = 0
     for _ in range(10):
-        sc, cams, optics = _case(rng)
+        sc, cams, optics = _case(rng, dist)
         obj = ViewObjective(sc, optics, 1, None)
         _, f, gx, gy, gz, _ = obj(cams)
         g = np.column_stack([gx, gy, gz])
@@ -192,16 +197,17 @@ def test_limited_view_gradient_against_finite_differences():
     assert checked >= 5
 
 
-def test_orientation_gradient_against_finite_differences():
+@pytest.mark.parametrize("dist", [0.0, 0.3, -0.08])
+def test_orientation_gradient_against_finite_differences(dist):
     """Issue 14: the objective's gradient by pitch, yaw and roll, through the projection
     (the kernel's gradient by the axes u, v, a times the axes' Jacobian), against
-    central differences of the objective in the angles."""
+    central differences of the objective in the angles; with distortion too."""
     from camplan.core.vision.views import kernel_arrays
 
     rng = np.random.default_rng(14)
     checked = 0
     for _ in range(12):
-        sc, cams, optics = _case(rng)
+        sc, cams, optics = _case(rng, dist)
         for k in (1, 2):
             obj = ViewObjective(sc, optics, k, None)
             U, V, AX = obj.arrays[:3]
@@ -418,6 +424,7 @@ def test_row_split_kernel_equals_the_point_by_point_transcription(k):
 
     rng = np.random.default_rng(40 + k)
     cases = [_case(rng) for _ in range(6)]
+    cases += [_case(rng, dist) for dist in (0.3, -0.08, 0.9, 0.05)]  # lenses with distortion
     sc, cams, optics = _case(rng)
     optics[1] = Optic()  # a camera without a lens sees everything
     cases.append((sc, cams, optics))
@@ -430,10 +437,10 @@ def test_row_split_kernel_equals_the_point_by_point_transcription(k):
     cases.append((sc, cams, [Optic(lens)] * len(cams)))
     for sc, cams, optics in cases:
         obj = ViewObjective(sc, optics, k)
-        U, V, AX, TU, TV, LIM, _ = obj.arrays
+        U, V, AX, TU, TV, LIM, _, K = obj.arrays
         A, B, dA = sc.model.coefficients(cams[:, 2])
         args = (sc.kernel.xr, sc.kernel.yr, sc.kernel.PT, obj.RW, *(np.ascontiguousarray(
-            cams[:, q]) for q in range(3)), A, B, dA, dA * sc.model.r_R, U, V, AX, TU, TV, LIM,
+            cams[:, q]) for q in range(3)), A, B, dA, dA * sc.model.r_R, U, V, AX, TU, TV, K, LIM,
             obj.h, obj.k, obj.hole, obj.lam, True)  # fmt: skip
         want = fov_objective_reference(*args)
         got = obj(cams)
@@ -447,20 +454,21 @@ def test_view_maps_and_risk_map_equal_the_point_by_point_transcriptions():
 
     rng = np.random.default_rng(77)
     cases = [_case(rng) for _ in range(5)]
+    cases += [_case(rng, dist) for dist in (0.3, -0.08, 0.9)]  # lenses with distortion
     sc, cams, optics = _case(rng)
     optics[0] = Optic()
     cases.append((sc, cams, optics))
     for sc, cams, optics in cases:
-        U, V, AX, TU, TV, LIM, PIX = kernel_arrays(optics)
+        U, V, AX, TU, TV, LIM, PIX, K = kernel_arrays(optics)
         cols = [np.ascontiguousarray(cams[:, q]) for q in range(3)]
         k, h = sc.kernel, sc.model.r_B
-        count, mmpx = view_maps_reference(k.xr, k.yr, *cols, U, V, AX, TU, TV, LIM, h, PIX)
+        count, mmpx = view_maps_reference(k.xr, k.yr, *cols, U, V, AX, TU, TV, K, LIM, h, PIX)
         rep = view_report(sc, cams, optics)
         nx = k.nx
         np.testing.assert_array_equal(rep.counts, count[:, :nx].T)
         np.testing.assert_allclose(rep.mm_per_px, mmpx[:, :nx].T, rtol=1e-12, equal_nan=True)
         A, B, _ = sc.model.coefficients(cams[:, 2])
-        ref = risk_fov_map_reference(k.xr, k.yr, *cols, A, B, U, V, AX, TU, TV, LIM, h)
+        ref = risk_fov_map_reference(k.xr, k.yr, *cols, A, B, U, V, AX, TU, TV, K, LIM, h)
         np.testing.assert_allclose(
             risk_map_views(sc, cams, optics), ref[:, :nx].T, rtol=1e-12, equal_nan=True
         )

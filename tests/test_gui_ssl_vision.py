@@ -168,11 +168,15 @@ def test_the_solve_with_the_requirement_is_the_cores(qtbot, window, tmp_path):
     plan = lay.plan.replace(require_calibration=True)
     plan = usecases.revise(plan, restarts=2, seed=3)
     _open(qtbot, w, Layout.of(plan), tmp_path)
+    shown = w.doc.plan  # the plan the window solves (the solve may turn its sensors)
     w.jobs.start_optimise()
     assert w.worker is not None, w.last_error
     qtbot.waitUntil(lambda: w.worker is None, timeout=300_000)
     w.doc.settle()
-    solved = usecases.solve(w.doc.plan.replace(cameras=lay.cameras))
+    solved = usecases.solve(shown)
+    assert [o.orientation for o in w.doc.plan.optics] == [
+        o.orientation for o in solved.layout.optics
+    ]
     got = Layout.of(w.doc.plan)
     assert np.allclose(w.doc.cameras, solved.layout.cameras, atol=1e-3)
     assert got.calibration_unmet == solved.layout.calibration_unmet

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from camplan.core import Scenario
-from camplan.core.model.camera import Lens
+from camplan.core.model.camera import Lens, Orientation
 from camplan.core.records import CompassPass, GridSearched, Ranked, SearchStage
 from camplan.core.replay import ReplayData, rank_and_polish, replay, replay_steps, seen_matrix
 from camplan.core.solver import optimize, run
@@ -653,8 +653,8 @@ def test_the_smoothed_kernel_against_the_numpy_reference(match_data):
     optics = [None, Optic(Lens(60, 45))]
     shape = RobotShape()
     counted = part.running & part.ball_ok & ~in_robot(sc, part, shape)
-    _c, _o, _cols, (U, V, AX, TU, TV, LIM, _p) = camera_inputs(sc, cams, optics)
-    margins = view_margin_reference(cams, U, V, AX, TU, TV, LIM, part.ball, part.ball_ok,
+    _c, _o, _cols, (U, V, AX, TU, TV, LIM, _p, K) = camera_inputs(sc, cams, optics)
+    margins = view_margin_reference(cams, U, V, AX, TU, TV, K, LIM, part.ball, part.ball_ok,
                                     sc.model.r_B)  # fmt: skip
     widths = (200.0, 25.0, 3.0)
     want = smooth_lost_reference(cams, margins, part.ball, counted, part.robots, part.nrob,
@@ -666,11 +666,13 @@ def test_the_smoothed_kernel_against_the_numpy_reference(match_data):
     assert 0 < want[0] < want[-1] < 1
 
 
-def test_the_view_factor_against_the_reference_and_its_gradient(match_data):
+@pytest.mark.parametrize("k", [0.0, 0.25, -0.06])
+def test_the_view_factor_against_the_reference_and_its_gradient(match_data, k):
     """The view's edge smoothed: the factor is the step of the margin the kernels' own
     point test gives (sample by sample), it tends to the replay's view test as the width
     goes to 0, and the smoothed share's gradient with lenses (through the view's edge as
-    well as the robots) matches finite differences in x, y and z."""
+    well as the robots) matches finite differences in x, y and z; with lenses that carry
+    ssl-vision's distortion k too."""
     from camplan.core.replay import in_view, smoothed_lost, view_factor
     from camplan.core.vision.views import camera_inputs
     from tests.reference import smoothstep_reference, view_margin_reference
@@ -678,9 +680,10 @@ def test_the_view_factor_against_the_reference_and_its_gradient(match_data):
     sc = Scenario.from_preset("ssl-div-b")
     d = match_data
     cams = np.array([[2500.0, 800.0, 3000.0], [3500.0, -900.0, 2500.0], [0.0, 0.0, 4000.0]])
-    optics = [Optic(Lens(60, 45)), Optic(Lens(70, 50)), None]
-    _c, _o, _cols, (U, V, AX, TU, TV, LIM, _p) = camera_inputs(sc, cams, optics)
-    margins = view_margin_reference(cams, U, V, AX, TU, TV, LIM, d.ball, d.ball_ok,
+    optics = [Optic(Lens(60, 45, distortion=k)), Optic(Lens(70, 50, distortion=k)), None]
+    _c, _o, _cols, (U, V, AX, TU, TV, LIM, _p, K) = camera_inputs(sc, cams, optics)
+    assert list(K) == [k, k, 0.0]
+    margins = view_margin_reference(cams, U, V, AX, TU, TV, K, LIM, d.ball, d.ball_ok,
                                     sc.model.r_B)  # fmt: skip
     for width in (150.0, 10.0):
         vf, gl = view_factor(sc, cams, optics, d, width)
@@ -1336,7 +1339,11 @@ def test_the_replay_objective_keeps_to_the_mounting_grid(tmp_path, method):
     data = run(replay_steps([log], OccupancyOptions(rate_hz=60.0)))
     sc = Scenario.from_preset("ssl-div-b")
     info = doc["solver"]["replay"]
-    assert replay(sc, cams, None, data).lost_share == pytest.approx(info["lost_share"])
+    # the preset's catalogue lens, with its distortion (a k < 0 shrinks its view a little)
+    optics = [Optic(Lens.from_dict(c["lens"]), Orientation(**c["orientation"]))
+              for c in doc["cameras"]]  # fmt: skip
+    assert optics[0].lens.distortion == pytest.approx(-0.0045)
+    assert replay(sc, cams, optics, data).lost_share == pytest.approx(info["lost_share"])
     assert doc["feasible"] is True and doc["solver"]["snapped"]["grid_mm"] == 250.0
     assert doc["solver"]["violations"] == [] and "active_constraints" in doc["solver"]
     assert info["polish"]["snapped_mm"] == 250.0  # the search had left the grid

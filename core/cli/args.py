@@ -215,6 +215,18 @@ def lens_and_orientation(args):
         lens = Lens(h, v, res)
     elif args.resolution:
         raise UsageError("--resolution needs --fov")
+    k = getattr(args, "distortion", None)
+    if k is not None:
+        import dataclasses
+
+        if lens is KEEP or lens is None:
+            raise UsageError("--distortion needs a lens: --camera NAME or --fov H,V")
+        value = floats(k, "--distortion", (1,))[0]
+        try:
+            lens = dataclasses.replace(lens, distortion=value,
+                                       distortion_source="given with --distortion")  # fmt: skip
+        except ParameterError as e:
+            raise UsageError(f"--distortion {k}: {e._made_with[1]}") from None
     ori = None
     if args.orientation:
         ori = Orientation(*floats(args.orientation, "--orientation", (3,)))

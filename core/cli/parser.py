@@ -142,6 +142,12 @@ def add_solve_args(p: argparse.ArgumentParser, sweep: bool = False) -> None:
     c.add_argument("--fov", metavar="H,V", help="lens field of view in degrees (full angles)")
     c.add_argument("--resolution", metavar="W,H", help="image size in pixels (with --fov)")
     c.add_argument(
+        "--distortion",
+        metavar="K",
+        help="the lens' radial distortion, ssl-vision's k (r_u = r_d (1 + k r_d^2), from -1 "
+        "to 2; with --fov, default 0; with --camera, in place of the catalogue's)",
+    )
+    c.add_argument(
         "--orientation",
         metavar="PITCH,YAW,ROLL",
         help="orientation of the optimised cameras in degrees (default the venue's; "

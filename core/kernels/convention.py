@@ -78,8 +78,9 @@ class Columns(NamedTuple):
 class Views(NamedTuple):
     """Optics as the kernels take them, per camera: the image axes ``U``, ``V`` and the
     optical axis ``AX`` (N, 3), the tangents ``TU``, ``TV`` of the half fields of view
-    (N,), ``LIM`` whether it has a lens (a limited view) and ``PIX`` the angle of one
-    pixel (1 / the focal length in pixels; NaN without a lens)."""
+    (N,), ``LIM`` whether it has a lens (a limited view), ``PIX`` the angle of one
+    pixel (1 / the focal length in pixels; NaN without a lens) and ``K`` the lens'
+    radial distortion, ssl-vision's k (0: none; see :func:`.occlusion._rho`)."""
 
     U: np.ndarray
     V: np.ndarray
@@ -88,6 +89,7 @@ class Views(NamedTuple):
     TV: np.ndarray
     LIM: np.ndarray
     PIX: np.ndarray
+    K: np.ndarray
 
 
 class Shadows(NamedTuple):
@@ -146,6 +148,7 @@ def optics_arrays(optics) -> Views:
     TV = np.ones(n)
     LIM = np.zeros(n, np.bool_)
     PIX = np.full(n, np.nan)
+    K = np.zeros(n)
     for c, o in enumerate(optics):
         U[c], V[c], AX[c] = o.orientation.axes()
         if o.lens is not None:
@@ -153,4 +156,5 @@ def optics_arrays(optics) -> Views:
             LIM[c] = True
             w, h = o.lens.resolution
             PIX[c] = max(2 * TU[c] / w, 2 * TV[c] / h)
-    return Views(U, V, AX, TU, TV, LIM, PIX)
+            K[c] = o.lens.distortion
+    return Views(U, V, AX, TU, TV, LIM, PIX, K)

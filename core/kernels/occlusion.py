@@ -302,14 +302,96 @@ def _image(x, y, h, c, cx, cy, cz, U, V, AX):
 
 
 @njit(**EXACT_FLAGS)
-def _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
+def _rho_of(r, k):
+    """(rho, drho): rho = r_d / r_u for a point r = r_u off the optical axis (in focal
+    lengths: the tangent of its angle) through ssl-vision's radial distortion k, where
+    r_u = r_d (1 + k r_d^2), and its derivative by r. k 0 (no distortion) or r 0: (1, 0).
+    r_d is the root of k r_d^3 + r_d - r = 0 (for k > 0 the one real root, which
+    ssl-vision's radialDistortion gives in closed form; for k < 0 the branch through 0),
+    by Newton. For k < 0 the model folds
+    back at r_d = 1 / sqrt(-3 k): a point beyond r = 2 / (3 sqrt(-3 k)) has no image point,
+    and rho is inf there."""
+    if k == 0.0 or r == 0.0:
+        return 1.0, 0.0
+    if k < 0.0 and r >= 2.0 / (3.0 * np.sqrt(-3.0 * k)):
+        return np.inf, 0.0
+    p = k * r * r
+    # r_d / r = x with x = 1 - p x^3: its series 1 - p + 3 p^2 - 12 p^3 to start where p
+    # is small (within 55 p^4), else r / (1 + p) for k > 0 (below the root: Newton
+    # overshoots once, then falls to it) and r for k < 0 (below it: monotone); then
+    # Newton to the last bit (two steps for a small p)
+    if abs(p) < 0.1:
+        rd = r * (1.0 - p * (1.0 - p * (3.0 - 12.0 * p)))
+    else:
+        rd = r / (1.0 + p) if k > 0.0 else r
+    for _ in range(80):
+        d = 3.0 * k * rd * rd + 1.0
+        step = (k * rd * rd * rd + rd - r) / d
+        rd -= step
+        if abs(step) <= 1e-15 * max(1.0, rd):
+            break
+    # drho/dr = (dr_d/dr - rho) / r with dr_d/dr = 1 / (1 + 3 k r_d^2) and rho = 1 / (1 +
+    # k r_d^2), written without the difference of two numbers near 1
+    q = k * rd * rd
+    return rd / r, -2.0 * q / (r * (1.0 + 3.0 * q) * (1.0 + q))
+
+
+@njit(**EXACT_FLAGS)
+def _rho_cap(tu, tv, k):
+    """(r_max, rho_max): the largest undistorted radius of any point of an image of
+    half-angle tangents ``tu``, ``tv`` through distortion k (its corners', r_d^2 = tu^2 +
+    tv^2, or the fold's for a k < 0 that folds before them), and rho there."""
+    q = k * (tu * tu + tv * tv)
+    if k < 0.0 and 1.0 + 3.0 * q <= 0.0:
+        return 2.0 / (3.0 * np.sqrt(-3.0 * k)), 1.5
+    return np.sqrt(tu * tu + tv * tv) * (1.0 + q), 1.0 / (1.0 + q)
+
+
+@njit(**EXACT_FLAGS)
+def _rho_in(r, tu, tv, k):
+    """(rho, drho) of :func:`_rho_of` for a camera whose image has half-angle tangents
+    ``tu``, ``tv``: beyond the largest undistorted radius of any of its image points
+    (:func:`_rho_cap`) rho is held at its value there (such a point is outside the image
+    whatever rho is, and stays so: its s is above 1), which keeps the outside-distance of
+    far points finite and cheap."""
+    if k == 0.0:
+        return 1.0, 0.0
+    r_max, rho_max = _rho_cap(tu, tv, k)
+    if r >= r_max:
+        return rho_max, 0.0
+    return _rho_of(r, k)
+
+
+@njit(**EXACT_FLAGS)
+def rho_many(r, tu, tv, k):
+    """(rho, drho) of :func:`_rho_in` for each of the radii ``r`` (1-D)."""
+    rho = np.empty(r.size)
+    drho = np.empty(r.size)
+    for i in range(r.size):
+        rho[i], drho[i] = _rho_in(r[i], tu, tv, k)
+    return rho, drho
+
+
+@njit(**EXACT_FLAGS)
+def _rho(xu, xv, tu, tv, k):
+    """rho of :func:`_rho_in` at the undistorted image point (xu, xv): the distorted image
+    point is rho (xu, xv)."""
+    if k == 0.0:
+        return 1.0
+    return _rho_in(np.sqrt(xu * xu + xv * xv), tu, tv, k)[0]
+
+
+@njit(**EXACT_FLAGS)
+def _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM):
     """(g, s, xu, xv, depth): outside-distance and image coordinates of (x, y, h) in camera c."""
     if not LIM[c]:
         return 0.0, 0.0, 0.0, 0.0, 1.0
     xu, xv, depth = _image(x, y, h, c, cx, cy, cz, U, V, AX)
     if depth <= 0.0:
         return OUTSIDE, 2.0, 0.0, 0.0, depth
-    s = max(abs(xu) / TU[c], abs(xv) / TV[c])
+    s = max(abs(xu) / TU[c], abs(xv) / TV[c]) * _rho(xu, xv, TU[c], TV[c], K[c])
+    if s == np.inf:
+        return OUTSIDE, s, xu, xv, depth
     if s <= 1.0:
         return 0.0, s, xu, xv, depth
     return (s - 1.0) * (cz[c] - h) * min(TU[c], TV[c]), s, xu, xv, depth
@@ -318,7 +400,9 @@ def _view(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
 @njit(**EXACT_FLAGS)
 def _image_s(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV):
     """s of :func:`_view` (the larger image coordinate over its half field of view; the
-    camera sees the point when s <= 1) for a camera with a lens; inf behind it."""
+    camera sees the point when s <= 1) for a camera with a lens without distortion; inf
+    behind it. (The distorted test is :func:`_image_s_k`: the two are apart so that
+    the pinhole's, in every loop of the kernels, stays as small as it was.)"""
     xu, xv, depth = _image(x, y, h, c, cx, cy, cz, U, V, AX)
     if depth <= 0.0:
         return np.inf
@@ -326,8 +410,53 @@ def _image_s(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV):
 
 
 @njit(**EXACT_FLAGS)
+def _distorted_s(nu, nv, depth, tu, tv, k):
+    """s of the point (nu, nv, depth) of a camera's frame (depth > 0) in the image of a
+    lens of half-angle tangents tu, tv and distortion k: the undistorted s times
+    :func:`_rho`. (Scalars only: a call the kernels' loops can afford.)"""
+    xu = nu / depth
+    xv = nv / depth
+    return max(abs(xu) / tu, abs(xv) / tv) * _rho(xu, xv, tu, tv, k)
+
+
+@njit(**EXACT_FLAGS)
+def _sees_distorted(nu, nv, depth, tu, tv, k):
+    """Whether a lens of distortion k sees the point (nu, nv, depth) of its frame (depth
+    > 0): :func:`_distorted_s` <= 1. The pinhole rectangles that hold the view and that
+    it holds (:func:`_distorted_bounds`) settle most points without the distortion's
+    root or a division: rho < 1 for k > 0 and rho > 1 for k < 0 off the axis, so the
+    pinhole's image coordinates decide outside the band between them (a millionth wider
+    on each side, where the exact s decides)."""
+    grow, shrink = _distorted_bounds(tu, tv, k)
+    sure = 1.0 if k > 0.0 else shrink
+    maybe = grow if k > 0.0 else 1.0
+    au = abs(nu)
+    av = abs(nv)
+    du = tu * depth
+    dv = tv * depth
+    lo = sure * (1.0 - 1e-6)
+    if au <= lo * du and av <= lo * dv:
+        return True
+    hi = maybe * (1.0 + 1e-6)
+    if au > hi * du or av > hi * dv:
+        return False
+    return _distorted_s(nu, nv, depth, tu, tv, k) <= 1.0
+
+
+@njit(**EXACT_FLAGS)
+def _image_s_k(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K):
+    """s of :func:`_view` for a camera with a lens of any distortion K[c]: in the
+    distorted image, the undistorted s times :func:`_rho`; inf behind the camera."""
+    nu, nv, depth = _camera_frame(x, y, h, c, cx, cy, cz, U, V, AX)
+    if depth <= 0.0:
+        return np.inf
+    return _distorted_s(nu, nv, depth, TU[c], TV[c], K[c])
+
+
+@njit(**EXACT_FLAGS)
 def _outside(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV):
-    """g of :func:`_view` for a camera with a lens that does not see (x, y, h)."""
+    """g of :func:`_view` for a camera with a lens without distortion that does not see
+    (x, y, h)."""
     s = _image_s(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV)
     if s == np.inf:
         return OUTSIDE
@@ -335,25 +464,40 @@ def _outside(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV):
 
 
 @njit(**EXACT_FLAGS)
+def _outside_k(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K):
+    """:func:`_outside` for a lens of any distortion."""
+    s = _image_s_k(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K)
+    if s == np.inf:
+        return OUTSIDE
+    return (s - 1.0) * (cz[c] - h) * min(TU[c], TV[c])
+
+
+@njit(**EXACT_FLAGS)
 def _sees(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
-    """Whether camera c sees (x, y, h): the exact test of :func:`_view`, value only."""
+    """Whether camera c, without distortion, sees (x, y, h): the exact test of
+    :func:`_view`, value only."""
     if not LIM[c]:
         return True
     return _image_s(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV) <= 1.0
 
 
-@njit(**FLAGS)
-def _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
-    """First and last index i < nx of the raster row at ``y`` that camera c sees.
-
-    On the plane z = h a camera's view is convex (the intersection of five half-planes:
-    in front of it, and within the four edges of its image), so on one row it is an
-    interval of x. The interval is found from the half-planes, then its two ends are
-    settled with the exact per-point test, so that the result is the point test's to
-    the last bit. Returns (lo, hi) with hi < lo when the camera sees none of the row.
-    """
+@njit(**EXACT_FLAGS)
+def _sees_k(x, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM):
+    """:func:`_sees` for a lens of any distortion (:func:`_sees_distorted`)."""
     if not LIM[c]:
-        return 0, nx - 1
+        return True
+    nu, nv, depth = _camera_frame(x, y, h, c, cx, cy, cz, U, V, AX)
+    if depth <= 0.0:
+        return False
+    return _sees_distorted(nu, nv, depth, TU[c], TV[c], K[c])
+
+
+@njit(**FLAGS)
+def _half_planes(xr, nx, y, h, c, cx, cy, cz, U, V, AX, tu, tv):
+    """The index interval (lo, hi) of the raster row at ``y`` within camera c's pinhole
+    view of half-angle tangents ``tu``, ``tv`` on the plane z = h: the intersection of
+    five half-planes (in front of it, and within the four edges of its image), with one
+    raster step of slack on each side; (1, 0) when the row misses it clearly."""
     lo_x = -np.inf
     hi_x = np.inf
     by = y - cy[c]
@@ -366,7 +510,7 @@ def _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
             alpha, beta = -a0, -ka
         else:
             e = U if q <= 2 else V
-            t = TU[c] if q <= 2 else TV[c]
+            t = tu if q <= 2 else tv
             sgn = 1.0 if q % 2 == 1 else -1.0
             e0 = e[c, 0]
             ke = -cx[c] * e0 + by * e[c, 1] + bz * e[c, 2]
@@ -383,13 +527,55 @@ def _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
             return 1, 0
     x0 = xr[0]
     step = xr[1] - xr[0] if nx > 1 else 1.0
-    # One raster step of slack on each side; the exact test below trims it.
     f_lo = (lo_x - x0) / step - 1.0
     f_hi = (hi_x - x0) / step + 1.0
     if not f_lo <= f_hi:
         return 1, 0
     lo = 0 if f_lo < 0.0 else (nx if f_lo > nx else int(np.ceil(f_lo)))
     hi = nx - 1 if f_hi > nx - 1 else (-1 if f_hi < 0.0 else int(np.floor(f_hi)))
+    return lo, hi
+
+
+@njit(**EXACT_FLAGS)
+def _distorted_bounds(tu, tv, k):
+    """(outer, inner): factors of the tangents of the pinhole rectangles that hold a
+    lens' distorted view and that it holds, for distortion k. The distorted image point
+    at r_d is the undistorted one at r_d (1 + k r_d^2), the image's corners furthest out
+    (r_d^2 = tu^2 + tv^2): with k > 0 the view holds the pinhole's rectangle and lies
+    within it stretched by 1 + k r_d^2; with k < 0 the reverse (0 inner: none, when the
+    corners are past the model's fold)."""
+    q = k * (tu * tu + tv * tv)
+    if k > 0.0:
+        return 1.0 + q, 1.0
+    if 1.0 + 3.0 * q <= 0.0:
+        return 1.0, 0.0
+    return 1.0, 1.0 + q
+
+
+@njit(**FLAGS)
+def _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM):
+    """First and last index i < nx of the raster row at ``y`` that camera c sees.
+
+    On the plane z = h a camera's view is convex (the intersection of five half-planes:
+    in front of it, and within the four edges of its image), so on one row it is an
+    interval of x. The interval is found from the half-planes (:func:`_half_planes`),
+    then its two ends are settled with the exact per-point test, so that the result is
+    the point test's to the last bit. Returns (lo, hi) with hi < lo when the camera sees
+    none of the row.
+
+    A lens with distortion (K != 0) sees a view that need not be convex (with k > 0 its
+    edges bow inward between the corners): its half-planes are those of the smallest
+    undistorted rectangle that holds it (:func:`_distorted_bounds`), the ends are settled
+    with the exact test as above, and the points between them the callers test with
+    :func:`_row_seen`.
+    """
+    if not LIM[c]:
+        return 0, nx - 1
+    if K[c] != 0.0:
+        return _row_span_k(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM)
+    lo, hi = _half_planes(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU[c], TV[c])
+    if hi < lo:
+        return 1, 0
     # settle the ends with the exact test (rounding can move an end by a point)
     while lo > 0 and _sees(xr[lo - 1], y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
         lo -= 1
@@ -403,7 +589,74 @@ def _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
 
 
 @njit(**FLAGS)
-def _nearest_outside(xr, y, h, k_req, slo, shi, cx, cy, cz, U, V, AX, TU, TV, LIM,
+def _row_span_k(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM):
+    """:func:`_row_span` of a camera with distortion: the half-planes of the pinhole
+    rectangle that holds its view, the ends settled with its exact test."""
+    grow = _distorted_bounds(TU[c], TV[c], K[c])[0]
+    lo, hi = _half_planes(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU[c] * grow, TV[c] * grow)
+    if hi < lo:
+        return 1, 0
+    while lo > 0 and _sees_k(xr[lo - 1], y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM):
+        lo -= 1
+    while lo <= hi and not _sees_k(xr[lo], y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM):
+        lo += 1
+    while hi < nx - 1 and _sees_k(xr[hi + 1], y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM):
+        hi += 1
+    while hi >= lo and not _sees_k(xr[hi], y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM):
+        hi -= 1
+    return lo, hi
+
+
+@njit(**FLAGS)
+def _row_seen(xr, lo, hi, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM, out):
+    """out[i] = camera c sees the point i of the row at ``y``, for lo <= i <= hi (for a
+    camera without distortion every point of its span). With distortion the pinhole's s
+    of every point first, in a loop that vectorises; it settles the points outside the
+    band between the pinhole rectangles that hold the view and that it holds
+    (:func:`_distorted_bounds`, as in :func:`_sees_k`), and the band's points get the
+    exact test."""
+    if K[c] == 0.0:
+        for i in range(lo, hi + 1):
+            out[i] = True
+        return
+    k = K[c]
+    grow, shrink = _distorted_bounds(TU[c], TV[c], k)
+    # s <= sure: seen; s > maybe: not seen; between: the exact test
+    sure = 1.0 if k > 0.0 else shrink
+    maybe = grow if k > 0.0 else 1.0
+    wy = y - cy[c]
+    wz = h - cz[c]
+    a0 = AX[c, 0]
+    kd = wy * AX[c, 1] + wz * AX[c, 2]
+    u0 = U[c, 0]
+    ku = wy * U[c, 1] + wz * U[c, 2]
+    v0 = V[c, 0]
+    kv = wy * V[c, 1] + wz * V[c, 2]
+    itu = 1.0 / TU[c]
+    itv = 1.0 / TV[c]
+    band = False
+    for i in range(lo, hi + 1):
+        wx = xr[i] - cx[c]
+        depth = wx * a0 + kd
+        su = max(abs(wx * u0 + ku) * itu, abs(wx * v0 + kv) * itv)
+        # scaled by the depth (no division): within a millionth of the bounds, the exact test
+        seen = (depth > 0.0) & (su <= sure * depth * (1.0 - 1e-6))
+        out[i] = seen
+        band = band | ((depth > 0.0) & ~seen & (su <= maybe * depth * (1.0 + 1e-6)))
+    if not band:
+        return
+    for i in range(lo, hi + 1):
+        if out[i]:
+            continue
+        wx = xr[i] - cx[c]
+        depth = wx * a0 + kd
+        su = max(abs(wx * u0 + ku) * itu, abs(wx * v0 + kv) * itv)
+        if depth > 0.0 and su <= maybe * depth * (1.0 + 1e-6):
+            out[i] = _sees_k(xr[i], y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM)
+
+
+@njit(**FLAGS)
+def _nearest_outside(xr, y, h, k_req, slo, shi, vis, cx, cy, cz, U, V, AX, TU, TV, K, LIM,
                      g1, g2, i1, i2):  # fmt: skip
     """The smallest (and, for k_req 2, second smallest) outside-distance g of the cameras
     that do not see each point of the row at ``y``, and which cameras they are (-1: none).
@@ -411,6 +664,8 @@ def _nearest_outside(xr, y, h, k_req, slo, shi, cx, cy, cz, U, V, AX, TU, TV, LI
     g as in :func:`_outside`, in the same order of operations except the division by
     depth, which comes after the larger image coordinate is chosen (within rounding of
     it, never negative); ties go to the lower camera index, as in the point-by-point path.
+    A camera with distortion is tested point by point (:func:`_outside`; ``vis[c]`` says
+    which points of its span it sees).
     """
     nx = xr.size
     g1[:] = np.inf
@@ -436,6 +691,34 @@ def _nearest_outside(xr, y, h, k_req, slo, shi, cx, cy, cz, U, V, AX, TU, TV, LI
         if hi < lo:
             lo = nx
             hi = nx - 1
+        if K[c] != 0.0:
+            # beyond the largest undistorted radius of the image rho is a constant
+            # (:func:`_rho_in`): the far points' g without the distortion's root
+            r_max, rho_max = _rho_cap(TU[c], TV[c], K[c])
+            r_max2 = r_max * r_max
+            for i in range(nx):
+                if lo <= i <= hi and vis[c, i]:
+                    continue
+                wx = xr[i] - cx[c]
+                depth = wx * a0 + kd
+                if depth <= 0.0:
+                    g = OUTSIDE
+                else:
+                    nu = wx * u0 + ku
+                    nv = wx * v0 + kv
+                    if (nu * nu + nv * nv) >= r_max2 * depth * depth:
+                        s = max(abs(nu) * itu, abs(nv) * itv) / depth * rho_max
+                        g = max((s - 1.0) * scale, 0.0)
+                    else:
+                        g = max(_outside_k(xr[i], y, h, c, cx, cy, cz, U, V, AX, TU, TV, K), 0.0)
+                first = g < g1[i]
+                second = k_req > 1 and g < g2[i]
+                if k_req > 1:
+                    g2[i] = g1[i] if first else (g if second else g2[i])
+                    i2[i] = i1[i] if first else (c if second else i2[i])
+                g1[i] = g if first else g1[i]
+                i1[i] = c if first else i1[i]
+            continue
         for part in range(2):
             a, b = (0, lo) if part == 0 else (hi + 1, nx)
             if k_req == 1:
@@ -462,7 +745,7 @@ def _nearest_outside(xr, y, h, k_req, slo, shi, cx, cy, cz, U, V, AX, TU, TV, LI
 
 
 @njit(**FLAGS)
-def _fov_row(j, xr, yr, PT, RW, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM, h, k_req,
+def _fov_row(j, xr, yr, PT, RW, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, K, LIM, h, k_req,
              hole, lam, want_grad, gx, gy, gz, ga):  # fmt: skip
     """Row j of :func:`risk_fov_value_grad`: returns (risk, penalty, short) of the row and
     adds the row's gradient to gx, gy, gz and, by the camera axes u, v, a, to ga (n, 9)."""
@@ -490,12 +773,17 @@ def _fov_row(j, xr, yr, PT, RW, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM,
     hv2 = np.zeros(n)
     hs = np.zeros(n)
     hw = np.zeros((n, 8))  # per camera: the point-dependent sums of the gradient by the axes
+    # which points of its span a camera with distortion sees (its view need not be convex)
+    distorted = False
+    for c in range(n):
+        distorted = distorted or (LIM[c] and K[c] != 0.0)
+    vis = np.zeros((n, nx if distorted else 0), np.bool_)
     y = yr[j]
     best[:] = np.inf
     bc[:] = -1
     m[:] = 0
     for c in range(n):
-        lo, hi = _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+        lo, hi = _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM)
         slo[c] = lo
         shi[c] = hi
         dy = y - cy[c]
@@ -503,6 +791,22 @@ def _fov_row(j, xr, yr, PT, RW, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM,
         a = A[c]
         b = B[c]
         xc = cx[c]
+        if LIM[c] and K[c] != 0.0:
+            # a view that need not be convex: the points of the span it sees, as a mask
+            # (no branch in the loop, which vectorises as the one below)
+            _row_seen(xr, lo, hi, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM, vis[c])
+            for i in range(lo, hi + 1):
+                dx = xr[i] - xc
+                u = np.sqrt(dx * dx + dy2)
+                d = a * u + b
+                d = d if d > 0.0 else 0.0
+                sv = vis[c, i]
+                m[i] += 1 if sv else 0
+                better = sv & (d < best[i])
+                best[i] = d if better else best[i]
+                bc[i] = c if better else bc[i]
+                bu[i] = u if better else bu[i]
+            continue
         for i in range(lo, hi + 1):
             dx = xr[i] - xc
             u = np.sqrt(dx * dx + dy2)
@@ -524,8 +828,8 @@ def _fov_row(j, xr, yr, PT, RW, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM,
                 nshort += 1
         rowwise = 8 * nshort > nx
     if rowwise:
-        _nearest_outside(xr, y, h, k_req, slo, shi, cx, cy, cz, U, V, AX, TU, TV, LIM,
-                         g1, g2, i1, i2)  # fmt: skip
+        _nearest_outside(xr, y, h, k_req, slo, shi, vis, cx, cy, cz, U, V, AX, TU, TV, K,
+                         LIM, g1, g2, i1, i2)  # fmt: skip
     for i in range(nx):
         w = PT[j, i]
         rw = RW[j, i]
@@ -574,9 +878,12 @@ def _fov_row(j, xr, yr, PT, RW, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM,
                     gi[1] = i2[i]
                     ng = 2
         for q in range(0 if not rowwise else n, n):
-            if slo[q] <= i <= shi[q]:
+            if slo[q] <= i <= shi[q] and (not LIM[q] or K[q] == 0.0 or vis[q, i]):
                 continue  # camera q sees the point
-            g = _outside(x, y, h, q, cx, cy, cz, U, V, AX, TU, TV)
+            if K[q] != 0.0:
+                g = _outside_k(x, y, h, q, cx, cy, cz, U, V, AX, TU, TV, K)
+            else:
+                g = _outside(x, y, h, q, cx, cy, cz, U, V, AX, TU, TV)
             if ng < need:
                 ng += 1
             elif g >= gs[ng - 1]:
@@ -609,7 +916,41 @@ def _fov_row(j, xr, yr, PT, RW, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, LIM,
             au = abs(nu) / TU[c]
             av = abs(nv) / TV[c]
             f = rw * lam * min(TU[c], TV[c])
-            if au >= av:
+            if K[c] != 0.0:
+                # s = rho(r) max(|x_u| / t_u, |x_v| / t_v) with x = n / D, r = |x|: by the
+                # image point, ds/dx = rho sign / t (the deciding coordinate's) + max
+                # rho'(r) x / r; summed as the straight case is, both coordinates at once
+                xu = nu * t
+                xv = nv * t
+                r = np.sqrt(xu * xu + xv * xv)
+                rho, drho = _rho_in(r, TU[c], TV[c], K[c])
+                if au >= av:
+                    mx = au * t
+                    cu = rho * (1.0 if nu > 0 else -1.0) / TU[c]
+                    cv = 0.0
+                else:
+                    mx = av * t
+                    cu = 0.0
+                    cv = rho * (1.0 if nv > 0 else -1.0) / TV[c]
+                if r > 0.0:
+                    cu += mx * drho * xu / r
+                    cv += mx * drho * xv / r
+                fu = f * cu * t
+                fv = f * cv * t
+                hu1[c] += fu
+                hu2[c] += fu * xu
+                hv1[c] += fv
+                hv2[c] += fv * xv
+                hs[c] += f * (mx * rho - 1.0)
+                hw[c, 0] += fu * wx
+                hw[c, 1] += fu * wy
+                hw[c, 2] += fu * xu * wx
+                hw[c, 3] += fu * xu * wy
+                hw[c, 4] += fv * wx
+                hw[c, 5] += fv * wy
+                hw[c, 6] += fv * xv * wx
+                hw[c, 7] += fv * xv * wy
+            elif au >= av:
                 fs = f * (1.0 if nu > 0 else -1.0) / TU[c] * t
                 hu1[c] += fs
                 hu2[c] += fs * nu * t
@@ -674,6 +1015,7 @@ def risk_fov_value_grad(xr, yr, PT, cams, shadow, views, h, cover, want_grad):
     cx, cy, cz = cams.x, cams.y, cams.z
     A, B, dA, dB = shadow.A, shadow.B, shadow.dA, shadow.dB
     U, V, AX, TU, TV, LIM = views.U, views.V, views.AX, views.TU, views.TV, views.LIM
+    K = views.K
     RW, k_req, hole, lam = cover.RW, cover.k, cover.hole, cover.lam
     n = cx.size
     ny = yr.size
@@ -686,7 +1028,7 @@ def risk_fov_value_grad(xr, yr, PT, cams, shadow, views, h, cover, want_grad):
     GA = np.zeros((ny, n, 9))
     for j in range(ny):  # row by row; each writes only its own row of R, P, S, G
         R[j], P[j], S[j] = _fov_row(j, xr, yr, PT, RW, cx, cy, cz, A, B, dA, dB, U, V, AX,
-                                    TU, TV, LIM, h, k_req, hole, lam, want_grad, GX[j],
+                                    TU, TV, K, LIM, h, k_req, hole, lam, want_grad, GX[j],
                                     GY[j], GZ[j], GA[j])  # fmt: skip
     # Sums in a fixed order: the same result whatever the number of threads.
     risk = 0.0
@@ -721,32 +1063,111 @@ def view_maps(xr, yr, cams, views, h):
     (the geometric mean of its two sides; constant, (z - h) / f, for a straight-down
     camera). NaN where no camera with a lens sees the point. Row by row over the x
     interval each camera sees (:func:`_row_span`).
+
+    A lens with distortion k maps the undistorted image point at r_d (1 + k r_d^2) from
+    the centre to the distorted one at r_d, so a pixel there spans (1 + 3 k r_d^2) times
+    the pinhole's angle along the radius and (1 + k r_d^2) across it: its size is the
+    pinhole's times the geometric mean of the two.
     """
     cx, cy, cz = cams.x, cams.y, cams.z
-    U, V, AX, TU, TV, LIM, PIX = views
+    U, V, AX, TU, TV, LIM, PIX = (
+        views.U,
+        views.V,
+        views.AX,
+        views.TU,
+        views.TV,
+        views.LIM,
+        views.PIX,
+    )
+    K = views.K
     n = cx.size
     nx = xr.size
     count = np.zeros((yr.size, nx), np.int64)
     mmpx = np.full((yr.size, nx), np.nan)
+    vis = np.zeros(nx, np.bool_)
     for j in range(yr.size):  # row by row, each writing only its own row
         y = yr[j]
         best = np.full(nx, np.inf)
         for c in range(n):
-            lo, hi = _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
-            for i in range(lo, hi + 1):
-                count[j, i] += 1
+            lo, hi = _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM)
+            check = LIM[c] and K[c] != 0.0
+            if check:
+                _row_seen(xr, lo, hi, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM, vis)
+            if check:
+                for i in range(lo, hi + 1):
+                    count[j, i] += 1 if vis[i] else 0
+            else:
+                for i in range(lo, hi + 1):
+                    count[j, i] += 1
             if not LIM[c]:
                 continue
             wy = y - cy[c]
             wz = h - cz[c]
             a0, a1, a2 = AX[c, 0], AX[c, 1], AX[c, 2]
             pix = PIX[c] / np.sqrt(abs(wz))
+            k = K[c]
+            if not check:
+                for i in range(lo, hi + 1):
+                    wx = xr[i] - cx[c]
+                    depth = wx * a0 + wy * a1 + wz * a2
+                    # r sqrt(cos_phi^3 / cos_theta), cos_phi = depth / r, cos_theta =
+                    # |wz| / r, is sqrt(depth^3 / |wz|)
+                    size = pix * depth * np.sqrt(depth)
+                    if size < best[i]:
+                        best[i] = size
+                continue
+            # the distortion's stretch at r_d: (1 + 3 q) along the radius and (1 + q)
+            # across it, q = k r_d^2, which solves q (1 + q)^2 = p = k r_u^2. A lens whose
+            # |p| stays within 0.01 over its whole image (r_u up to :func:`_rho_cap`'s)
+            # takes q's series to p^8 (within 1.3e-11 q: the size within 1e-13), in a
+            # loop without branches; others the exact root.
+            r_max = _rho_cap(TU[c], TV[c], k)[0]
+            u0, u1, u2 = U[c, 0], U[c, 1], U[c, 2]
+            v0, v1, v2 = V[c, 0], V[c, 1], V[c, 2]
+            if abs(k) * r_max * r_max <= 0.01:
+                for i in range(lo, hi + 1):
+                    wx = xr[i] - cx[c]
+                    depth = wx * a0 + wy * a1 + wz * a2
+                    nu = wx * u0 + wy * u1 + wz * u2
+                    nv = wx * v0 + wy * v1 + wz * v2
+                    p = k * (nu * nu + nv * nv) / (depth * depth)
+                    q = p * (1.0 + p * (-2.0 + p * (7.0 + p * (-30.0 + p * (143.0 + p * (
+                        -728.0 + p * (3876.0 - 21318.0 * p)))))))  # fmt: skip
+                    size = pix * depth * np.sqrt(depth) * np.sqrt((1.0 + 3.0 * q) * (1.0 + q))
+                    if vis[i] and size < best[i]:
+                        best[i] = size
+                continue
+            if (k > 0.0 and k * r_max * r_max <= 0.25) or (k < 0.0 and -k * r_max * r_max <= 0.1):
+                # r_d: for k > 0 from r_d / r_u's series to p^3 (within 55 p^4), for k < 0
+                # from r_u (below the root: monotone), then four Newton steps, within
+                # 3e-16 of the root for p up to 0.25 (k > 0) or down to -0.1 (k < 0;
+                # the fold is at -0.148), in a loop without branches
+                for i in range(lo, hi + 1):
+                    wx = xr[i] - cx[c]
+                    depth = wx * a0 + wy * a1 + wz * a2
+                    nu = wx * u0 + wy * u1 + wz * u2
+                    nv = wx * v0 + wy * v1 + wz * v2
+                    ru = np.sqrt(nu * nu + nv * nv) / depth
+                    p = k * ru * ru
+                    rd = ru * (1.0 - p * (1.0 - p * (3.0 - 12.0 * p))) if k > 0.0 else ru
+                    for _ in range(4):
+                        rd -= (k * rd * rd * rd + rd - ru) / (3.0 * k * rd * rd + 1.0)
+                    q = k * rd * rd
+                    size = pix * depth * np.sqrt(depth) * np.sqrt((1.0 + 3.0 * q) * (1.0 + q))
+                    if vis[i] and size < best[i]:
+                        best[i] = size
+                continue
             for i in range(lo, hi + 1):
+                if not vis[i]:
+                    continue
                 wx = xr[i] - cx[c]
                 depth = wx * a0 + wy * a1 + wz * a2
-                # r sqrt(cos_phi^3 / cos_theta), cos_phi = depth / r, cos_theta = |wz| / r,
-                # is sqrt(depth^3 / |wz|)
                 size = pix * depth * np.sqrt(depth)
+                xu = (wx * u0 + wy * u1 + wz * u2) / depth
+                xv = (wx * v0 + wy * v1 + wz * v2) / depth
+                rd = _rho(xu, xv, TU[c], TV[c], k) * np.sqrt(xu * xu + xv * xv)
+                q = k * rd * rd
+                size *= np.sqrt((1.0 + 3.0 * q) * (1.0 + q))
                 if size < best[i]:
                     best[i] = size
         for i in range(nx):
@@ -762,25 +1183,30 @@ def risk_fov_map(xr, yr, cams, A, B, views, h):
     camera sees (:func:`_row_span`)."""
     cx, cy, cz = cams.x, cams.y, cams.z
     U, V, AX, TU, TV, LIM = views.U, views.V, views.AX, views.TU, views.TV, views.LIM
+    K = views.K
     n = cx.size
     nx = xr.size
     out = np.full((yr.size, nx), np.nan)
+    vis = np.zeros(nx, np.bool_)
     for j in range(yr.size):  # row by row, each writing only its own row
         y = yr[j]
         best = np.full(nx, np.inf)
         for c in range(n):
-            lo, hi = _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
+            lo, hi = _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM)
             dy = y - cy[c]
             dy2 = dy * dy
             a = A[c]
             b = B[c]
             xc = cx[c]
+            check = LIM[c] and K[c] != 0.0
+            if check:
+                _row_seen(xr, lo, hi, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM, vis)
             for i in range(lo, hi + 1):
                 dx = xr[i] - xc
                 d = a * np.sqrt(dx * dx + dy2) + b
                 d = d if d > 0.0 else 0.0
-                if d < best[i]:
-                    best[i] = d
+                better = (not check or vis[i]) and d < best[i]
+                best[i] = d if better else best[i]
         for i in range(nx):
             if best[i] < np.inf:
                 out[j, i] = best[i]
@@ -886,10 +1312,12 @@ def replay_seen(cams, views, ball, ok, crowd, r_B, out):
     samples, then the robots only where a camera has the ball in view. The view test is
     the kernels' one (:func:`_camera_frame`), compared multiplied out (|n_u| <= t_u depth
     instead of |n_u| / depth <= t_u: no division, a loop that vectorises): it can differ
-    from :func:`_sees` only for a ball within rounding of a view's edge.
+    from :func:`_sees` only for a ball within rounding of a view's edge. A lens with
+    distortion takes :func:`_sees` itself.
     """
     cx, cy, cz = cams.x, cams.y, cams.z
     U, V, AX, TU, TV, LIM = views.U, views.V, views.AX, views.TU, views.TV, views.LIM
+    K = views.K
     robots, nrob, r_R, front, h_team = (
         crowd.xyz,
         crowd.present,
@@ -915,9 +1343,13 @@ def replay_seen(cams, views, ball, ok, crowd, r_B, out):
                 continue
             tu = TU[c]
             tv = TV[c]
-            for t in range(s1 - s0):
-                nu, nv, depth = _camera_frame(bx[t], by[t], r_B, c, cx, cy, cz, U, V, AX)
-                vis[t] = (depth > 0.0) & (abs(nu) <= tu * depth) & (abs(nv) <= tv * depth)
+            if K[c] != 0.0:
+                for t in range(s1 - s0):
+                    vis[t] = _sees_k(bx[t], by[t], r_B, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM)
+            else:
+                for t in range(s1 - s0):
+                    nu, nv, depth = _camera_frame(bx[t], by[t], r_B, c, cx, cy, cz, U, V, AX)
+                    vis[t] = (depth > 0.0) & (abs(nu) <= tu * depth) & (abs(nv) <= tv * depth)
             out[c, s0:s1] = vis & ok[s0:s1]
         for s in range(s0, s1):
             if nrob[s] == 0:

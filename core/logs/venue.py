@@ -10,8 +10,7 @@ normalised image point ((p - principal point) / focal length), whose distance r_
 the centre is undistorted to r_u = r_d (1 + distortion r_d^2) (ssl-vision's radial
 model). :func:`view_of` turns this into camplan's camera: the orientation (pitch, yaw,
 roll, see :mod:`camplan.core.model.camera`) and a lens whose field of view the image spans
-(its edges' midpoints undistorted, so the rectangle camplan scores lies inside what the
-camera sees), turned toward the image's centre where the principal point is off it.
+and which carries the camera's own distortion (camplan's views use the distorted mapping).
 """
 
 from __future__ import annotations
@@ -206,18 +205,20 @@ def orientation_of(u, v, a) -> Orientation:
     return Orientation(pitch, yaw, roll)
 
 
-def _undistort(rd: float, k: float) -> float:
-    return rd * (1.0 + k * rd * rd)
-
-
 def view_of(cal: CameraCalibration, image: tuple[int, int] | None = None):
     """(Orientation, Lens, where the image size came from) of a calibrated camera.
 
     The image size is the log's (pixel_image_width/height) where it has one, else
     ``image`` (a lens' resolution), else twice the principal point (ssl-vision puts it
-    near the image's centre). Each edge's angle from the optical axis is that of its
-    midpoint, undistorted; the view is the one between the edges, centred on them (the
-    axis turned by half their difference where the principal point is off centre).
+    near the image's centre).
+
+    Without distortion each edge's angle from the optical axis is that of its midpoint;
+    the view is the one between the edges, centred on them (the axis turned by half
+    their difference where the principal point is off centre). With distortion the lens
+    carries the camera's own k, which is centred on the principal point: the view is
+    the image's part centred there (as wide as the principal point's nearer edge allows
+    on each axis: all of it when the point is at the image's centre), its edges at
+    their distorted tangents, so that camplan scores the distorted mapping itself.
     """
     size, source = (cal.image, "log") if cal.image else (
         (image, "lens") if image else (
@@ -229,28 +230,39 @@ def view_of(cal: CameraCalibration, image: tuple[int, int] | None = None):
         from camplan.core.errors import ParameterError
 
         raise ParameterError("focal_length", f"no view: focal length {f:g} px, image {w} x {h}")
-    k = max(cal.distortion, 0.0)
+    k = cal.distortion
     cx, cy = cal.principal_point
-    # angles of the image's edges from the optical axis, along its columns (x) and rows (y)
-    left, right = math.atan(_undistort(cx / f, k)), math.atan(_undistort((w - cx) / f, k))
-    top, bottom = math.atan(_undistort(cy / f, k)), math.atan(_undistort((h - cy) / f, k))
-    hfov, vfov = math.degrees(left + right), math.degrees(top + bottom)
-    turn_x, turn_y = (right - left) / 2, (bottom - top) / 2
     rot = cal.rotation()
     cam_x, cam_y, cam_z = rot[0], rot[1], rot[2]  # the camera's axes in the field
+    if k != 0.0:
+        half_w, half_h = min(cx, w - cx), min(cy, h - cy)
+        if not (half_w > 0 and half_h > 0):
+            from camplan.core.errors import ParameterError
+
+            raise ParameterError("principal_point", f"({cx:g}, {cy:g}) px is outside the "
+                                 f"image of {w} x {h} px")  # fmt: skip
+        hfov = math.degrees(2 * math.atan(half_w / f))
+        vfov = math.degrees(2 * math.atan(half_h / f))
+        size_scored = (max(1, round(2 * half_w)), max(1, round(2 * half_h)))
+        said = "the venue's calibration"
+        if size_scored != (int(w), int(h)):
+            said += (f"; scored on the {size_scored[0]} x {size_scored[1]} px of its "
+                     f"{int(w)} x {int(h)} px image centred on its principal point "
+                     f"({cx:g}, {cy:g}), where the distortion is centred")  # fmt: skip
+        lens = Lens(hfov, vfov, size_scored, distortion=k, distortion_source=said)
+        return orientation_of(cam_x, -cam_y, cam_z), lens, source
+    # angles of the image's edges from the optical axis, along its columns (x) and rows (y)
+    left, right = math.atan(cx / f), math.atan((w - cx) / f)
+    top, bottom = math.atan(cy / f), math.atan((h - cy) / f)
+    hfov, vfov = math.degrees(left + right), math.degrees(top + bottom)
+    turn_x, turn_y = (right - left) / 2, (bottom - top) / 2
     # the axis through the middle of the view, and the image's width and "up" about it
     a = cam_z + math.tan(turn_x) * cam_x + math.tan(turn_y) * cam_y
     a = a / np.linalg.norm(a)
     u = cam_x - (cam_x @ a) * a
     u = u / np.linalg.norm(u)
     v = np.cross(u, a)  # camplan's v is "up" in the image: u x v = -a
-    # a k > 0 is in the view already (its edges undistorted above): not applied again; a
-    # k <= 0 (which ssl-vision's field to image skips) the lens carries
-    folded = cal.distortion > 0
-    lens = Lens(hfov, vfov, (int(w), int(h)), distortion=0.0 if folded else cal.distortion,
-                distortion_source=(f"the venue's calibration (its k {cal.distortion:g} is in "
-                                   "this view)" if folded else
-                                   "the venue's calibration"))  # fmt: skip
+    lens = Lens(hfov, vfov, (int(w), int(h)), distortion_source="the venue's calibration")
     return orientation_of(u, v, a), lens, source
 
 

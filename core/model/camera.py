@@ -31,8 +31,9 @@ from camplan.core.validate import number, whole
 class Lens:
     """Field of view (degrees, full angles) and image size (pixels); ``distortion``:
     ssl-vision's one radial distortion k (r_u = r_d (1 + k r_d^2) on normalised image
-    coordinates; 0 for none), which the ssl-vision settings, the calibration checks and
-    the seams use (``distortion_source``: where the catalogue's figure comes from)."""
+    coordinates; 0 for none): the views (coverage, risk, pixel size, footprints), the
+    ssl-vision settings, the calibration checks and the seams use the distorted mapping
+    (``distortion_source``: where the catalogue's figure comes from)."""
 
     hfov_deg: float
     vfov_deg: float
@@ -221,19 +222,40 @@ def footprint(
     height: float = 0.0,
     max_range: float = 1e6,
 ) -> np.ndarray:
-    """Corners (4, 2) of what the camera sees on the plane z = ``height``, counter-clockwise.
+    """The outline (M, 2) of what the camera sees on the plane z = ``height``,
+    counter-clockwise: the image's boundary projected through the lens.
 
-    Each corner is where the ray through an image corner meets the plane. A corner ray
-    that does not reach the plane (tilted above the horizon) is cut at ``max_range``.
+    Without distortion it is the 4 corners, each where the ray through an image corner
+    meets the plane. A lens with distortion (ssl-vision's k, r_u = r_d (1 + k r_d^2))
+    bends the image's edges: each edge is :data:`EDGE_POINTS` points, each undistorted
+    before its ray is cast (past the fold of a k < 0, at the fold). A ray that does not
+    reach the plane (tilted above the horizon) is cut at ``max_range``.
     """
     c = np.asarray(position, dtype=float)
     if c[2] <= height:
         raise ParameterError("z", f"camera at {c[2]:g} mm is not above the plane z = {height:g}")
     u, v, a = orientation.axes()
     tu, tv = lens.tan_half
+    k = lens.distortion
+    if k == 0.0:
+        image = [(-tu, -tv), (tu, -tv), (tu, tv), (-tu, tv)]
+    else:
+        image = []
+        t = np.linspace(-1.0, 1.0, EDGE_POINTS + 1)[:-1]
+        for (x0, y0), (x1, y1) in (((-1, -1), (1, -1)), ((1, -1), (1, 1)), ((1, 1), (-1, 1)),
+                                   ((-1, 1), (-1, -1))):  # fmt: skip
+            for f in (t + 1.0) / 2.0:
+                xd = tu * (x0 + f * (x1 - x0))
+                yd = tv * (y0 + f * (y1 - y0))
+                rd2 = xd * xd + yd * yd
+                if k < 0:
+                    rd2 = min(rd2, 1.0 / (-3.0 * k))  # the fold: no image point beyond it
+                    scale_in = math.sqrt(rd2 / max(xd * xd + yd * yd, 1e-300))
+                    xd, yd = xd * scale_in, yd * scale_in
+                image.append((xd * (1.0 + k * rd2), yd * (1.0 + k * rd2)))
     out = []
-    for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
-        d = a + su * tu * u + sv * tv * v
+    for xu, yu in image:
+        d = a + xu * u + yu * v
         if d[2] < -1e-12:
             t = (height - c[2]) / d[2]
             p = c + t * d
@@ -245,6 +267,10 @@ def footprint(
     # counter-clockwise in the field's x-y plane
     area = 0.5 * np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1])
     return pts if area > 0 else pts[::-1]
+
+
+#: Points per image edge of a footprint whose lens has distortion (its edges are curves).
+EDGE_POINTS = 16
 
 
 # -- the catalogue ----------------------------------------------------------------------------

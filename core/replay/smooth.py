@@ -74,9 +74,11 @@ def view_factor(sc: Scenario, cameras, optics, data: ReplayData, width_mm: float
     The factor is sigma(m / width), sigma the smoothed share's step (0 at -width, 1 at
     +width), so it tends to the replay's hard test as the width goes to 0. A camera
     without a lens sees every known ball (factor 1); a ball behind a camera, or not
-    known, has factor 0.
+    known, has factor 0. A lens with distortion k scores the distorted image point: s is
+    rho (the distorted radius over the undistorted one, ssl-vision's model) times the
+    pinhole's, and its gradient carries rho's change along the radius.
     """
-    cams, _, _cols, (U, V, AX, TU, TV, LIM, _) = camera_inputs(sc, cameras, optics)
+    cams, _, _cols, (U, V, AX, TU, TV, LIM, _, K) = camera_inputs(sc, cameras, optics)
     n, S = len(cams), data.samples
     ok = data.ball_ok.astype(float)
     vf = np.tile(ok, (n, 1))
@@ -92,15 +94,30 @@ def view_factor(sc: Scenario, cameras, optics, data: ReplayData, width_mm: float
         su, sv = np.abs(nu) / (TU[c] * dd), np.abs(nv) / (TV[c] * dd)
         on_u = su >= sv
         s = np.where(on_u, su, sv)
-        t = min(TU[c], TV[c])
-        lever = (cams[c, 2] - rb) * t
-        m = (1.0 - s) * lever
-        sig, dsig = _smoothstep_array(m / width_mm)
         # ds/dw of the chosen image coordinate; the camera moves w by -1
         sign = np.where(on_u, np.sign(nu) / TU[c], np.sign(nv) / TV[c])
         axis = np.where(on_u[:, None], U[c], V[c])
         nn = np.where(on_u, nu, nv)
         ds_dw = sign[:, None] * (axis * dd[:, None] - nn[:, None] * AX[c]) / (dd**2)[:, None]
+        if K[c] != 0.0:
+            xu, xv = nu / dd, nv / dd
+            r = np.hypot(xu, xv)
+            rho, drho = _rho_arrays(r, float(TU[c]), float(TV[c]), float(K[c]))
+            front &= np.isfinite(rho)
+            rho = np.where(np.isfinite(rho), rho, 1.0)
+            # s = rho(r) s_pinhole: ds = rho ds_pinhole + s_pinhole rho' dr, with
+            # dr/dw = (x_u dx_u/dw + x_v dx_v/dw) / r and dx/dw = (axis - x a) / depth
+            dxu = (U[c] - xu[:, None] * AX[c]) / dd[:, None]
+            dxv = (V[c] - xv[:, None] * AX[c]) / dd[:, None]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                along = (xu[:, None] * dxu + xv[:, None] * dxv) / r[:, None]
+            dr = np.where((r > 0)[:, None], along, 0.0)
+            ds_dw = rho[:, None] * ds_dw + (s * drho)[:, None] * dr
+            s = s * rho
+        t = min(TU[c], TV[c])
+        lever = (cams[c, 2] - rb) * t
+        m = (1.0 - s) * lever
+        sig, dsig = _smoothstep_array(m / width_mm)
         dm = lever * ds_dw  # dm/dc = -lever ds/dc = lever ds/dw ...
         dm[:, 2] += (1.0 - s) * t  # ... plus the lever's own change with z_c
         keep = front & (sig > 0) & data.ball_ok
@@ -108,6 +125,13 @@ def view_factor(sc: Scenario, cameras, optics, data: ReplayData, width_mm: float
         f = np.where(keep, dsig / np.where(keep, sig, 1.0) / width_mm, 0.0)
         gl[c] = f[:, None] * dm
     return vf, gl
+
+
+def _rho_arrays(r: np.ndarray, tu: float, tv: float, k: float) -> tuple[np.ndarray, np.ndarray]:
+    """The kernels' distortion ratio r_d / r_u and its derivative by r_u for a camera of
+    half-angle tangents tu, tv (:func:`camplan.core.kernels.occlusion._rho_in`) over an
+    array."""
+    return _kernels.rho_many(np.ascontiguousarray(r, dtype=np.float64), tu, tv, k)
 
 
 def _smoothstep_array(z):

@@ -19,6 +19,14 @@ from camplan.core.errors import CamplanError
 from camplan.core.words import coverage_lines
 from camplan.gui.panels._widgets import ispin, spin
 
+#: What the lens' k box holds (its tooltip; the lens' own source is added below it).
+DISTORTION_TIP = (
+    "The lens' radial distortion, ssl-vision's k: r_u = r_d (1 + k r_d^2) on the image "
+    "normalised by the focal length (0: none; from -1 to 2). Coverage, the footprints, "
+    "the pixel size and the risk use the distorted view. A catalogue lens carries what "
+    "real calibrations of it gave; type one in for a custom lens."
+)
+
 
 class MountPanel(QWidget):
     """Lens and orientation of the cameras, coverage, heights and where cameras may hang."""
@@ -58,10 +66,12 @@ class MountPanel(QWidget):
         row.addWidget(self.hfov)
         row.addWidget(self.vfov)
         form.addRow("FOV h, v", row)
+        self.lens_k = spin(-1.0, 2.0, 0.0, 0.001, 4, "", tip=DISTORTION_TIP)
         row = QHBoxLayout()
         row.addWidget(self.res_w)
         row.addWidget(self.res_h)
-        form.addRow("Pixels w, h", row)
+        row.addWidget(self.lens_k)
+        form.addRow("Pixels w, h; distortion", row)
         self.pitch = spin(-88, 88, 0, 1, 1, " deg")
         self.yaw = spin(-360, 360, 0, 5, 1, " deg")
         self.roll = spin(-88, 88, 0, 1, 1, " deg")
@@ -198,17 +208,17 @@ class MountPanel(QWidget):
         name = self.lens.currentText()
         if name in self.catalogue:
             return Optic(self.catalogue[name], ori)
-        return Optic(
-            Lens(self.hfov.value(), self.vfov.value(), (self.res_w.value(), self.res_h.value())),
-            ori,
-        )
+        lens = Lens(self.hfov.value(), self.vfov.value(), (self.res_w.value(), self.res_h.value()),
+                    distortion=self.lens_k.value(),
+                    distortion_source="typed in" if self.lens_k.value() else "")  # fmt: skip
+        return Optic(lens, ori)
 
     def show_optic(self, optic) -> None:
         """Show ``optic`` (the lens and orientation of the selected cameras, or of the
         plan's cameras); the plan changes only when Apply is pressed."""
         if optic is None:
             return
-        widgets = (self.lens, self.hfov, self.vfov, self.res_w, self.res_h)
+        widgets = (self.lens, self.hfov, self.vfov, self.res_w, self.res_h, self.lens_k)
         for w in (*widgets, self.pitch, self.yaw, self.roll):
             w.blockSignals(True)
         lens = optic.lens
@@ -219,10 +229,7 @@ class MountPanel(QWidget):
         else:
             self.lens.setCurrentText("custom")
         if lens is not None:
-            self.hfov.setValue(lens.hfov_deg)
-            self.vfov.setValue(lens.vfov_deg)
-            self.res_w.setValue(lens.resolution[0])
-            self.res_h.setValue(lens.resolution[1])
+            self._show_lens(lens)
         o = optic.orientation
         self.pitch.setValue(o.pitch)
         self.yaw.setValue(o.yaw)
@@ -230,20 +237,31 @@ class MountPanel(QWidget):
         for w in (*widgets, self.pitch, self.yaw, self.roll):
             w.blockSignals(False)
         custom = self.lens.currentText() == "custom"
-        for w in (self.hfov, self.vfov, self.res_w, self.res_h):
+        for w in (self.hfov, self.vfov, self.res_w, self.res_h, self.lens_k):
             w.setEnabled(custom)
+
+    def _show_lens(self, lens) -> None:
+        """The lens' fields of view, image and distortion in the boxes; the distortion's
+        source (or that none is known) in the k box's tooltip."""
+        self.hfov.setValue(lens.hfov_deg)
+        self.vfov.setValue(lens.vfov_deg)
+        self.res_w.setValue(lens.resolution[0])
+        self.res_h.setValue(lens.resolution[1])
+        self.lens_k.setValue(lens.distortion)
+        source = lens.distortion_source or (
+            "no calibration of this lens is known to camplan: k 0 (the pinhole)"
+            if not lens.distortion else "")  # fmt: skip
+        self.lens_k.setToolTip(DISTORTION_TIP + (f"\n\nThis lens: {source}" if source else ""))
 
     def _lens_chosen(self, *_):
         name = self.lens.currentText()
         custom = name == "custom"
-        for w in (self.hfov, self.vfov, self.res_w, self.res_h):
+        for w in (self.hfov, self.vfov, self.res_w, self.res_h, self.lens_k):
             w.setEnabled(custom)
         if name in self.catalogue:
-            lens = self.catalogue[name]
-            self.hfov.setValue(lens.hfov_deg)
-            self.vfov.setValue(lens.vfov_deg)
-            self.res_w.setValue(lens.resolution[0])
-            self.res_h.setValue(lens.resolution[1])
+            self._show_lens(self.catalogue[name])
+        elif custom:
+            self.lens_k.setToolTip(DISTORTION_TIP)
 
     def _apply_lens(self, selected: bool = False):
         try:
