@@ -1344,8 +1344,25 @@ def replay_seen(cams, views, ball, ok, crowd, r_B, out):
             tu = TU[c]
             tv = TV[c]
             if K[c] != 0.0:
+                # the pinhole rectangles that hold the view and that it holds settle most
+                # samples in a loop that vectorises (as _sees_distorted does); the band
+                # between them gets the exact test
+                grow, shrink = _distorted_bounds(tu, tv, K[c])
+                sure = (1.0 if K[c] > 0.0 else shrink) * (1.0 - 1e-6)
+                maybe = (grow if K[c] > 0.0 else 1.0) * (1.0 + 1e-6)
+                band = False
                 for t in range(s1 - s0):
-                    vis[t] = _sees_k(bx[t], by[t], r_B, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM)
+                    nu, nv, depth = _camera_frame(bx[t], by[t], r_B, c, cx, cy, cz, U, V, AX)
+                    au = abs(nu)
+                    av = abs(nv)
+                    vis[t] = (depth > 0.0) & (au <= sure * tu * depth) & (av <= sure * tv * depth)
+                    band |= (depth > 0.0) & ~vis[t] & (au <= maybe * tu * depth) & (
+                        av <= maybe * tv * depth)  # fmt: skip
+                if band:
+                    for t in range(s1 - s0):
+                        if not vis[t]:
+                            vis[t] = _sees_k(bx[t], by[t], r_B, c, cx, cy, cz, U, V, AX, TU,
+                                             TV, K, LIM)  # fmt: skip
             else:
                 for t in range(s1 - s0):
                     nu, nv, depth = _camera_frame(bx[t], by[t], r_B, c, cx, cy, cz, U, V, AX)
