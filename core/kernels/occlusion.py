@@ -1134,8 +1134,8 @@ def view_maps(xr, yr, cams, views, h):
                     q = p * (1.0 + p * (-2.0 + p * (7.0 + p * (-30.0 + p * (143.0 + p * (
                         -728.0 + p * (3876.0 - 21318.0 * p)))))))  # fmt: skip
                     size = pix * depth * np.sqrt(depth) * np.sqrt((1.0 + 3.0 * q) * (1.0 + q))
-                    if vis[i] and size < best[i]:
-                        best[i] = size
+                    better = vis[i] & (size < best[i])
+                    best[i] = size if better else best[i]
                 continue
             if (k > 0.0 and k * r_max * r_max <= 0.25) or (k < 0.0 and -k * r_max * r_max <= 0.1):
                 # r_d: for k > 0 from r_d / r_u's series to p^3 (within 55 p^4), for k < 0
@@ -1154,8 +1154,8 @@ def view_maps(xr, yr, cams, views, h):
                         rd -= (k * rd * rd * rd + rd - ru) / (3.0 * k * rd * rd + 1.0)
                     q = k * rd * rd
                     size = pix * depth * np.sqrt(depth) * np.sqrt((1.0 + 3.0 * q) * (1.0 + q))
-                    if vis[i] and size < best[i]:
-                        best[i] = size
+                    better = vis[i] & (size < best[i])
+                    best[i] = size if better else best[i]
                 continue
             for i in range(lo, hi + 1):
                 if not vis[i]:
