@@ -20,10 +20,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import statistics
 import time
 
 import numpy as np
+from bench_views import median_s  # this folder's: the same medians
 
 from camplan.core import Scenario
 from camplan.core.kernels import occlusion as _kernels
@@ -32,16 +32,6 @@ from camplan.core.model.camera import Orientation, lens_by_name
 from camplan.core.vision.views import Optic, ViewObjective
 
 KS = (0.0, -0.0045, 0.1, 0.3)
-
-
-def median_s(fn, repeat: int) -> float:
-    fn()
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def figures(sc, cams, lens, ori, repeat):

@@ -427,18 +427,14 @@ def _sees_distorted(nu, nv, depth, tu, tv, k):
     root or a division: rho < 1 for k > 0 and rho > 1 for k < 0 off the axis, so the
     pinhole's image coordinates decide outside the band between them (a millionth wider
     on each side, where the exact s decides)."""
-    grow, shrink = _distorted_bounds(tu, tv, k)
-    sure = 1.0 if k > 0.0 else shrink
-    maybe = grow if k > 0.0 else 1.0
+    sure, maybe = _band(tu, tv, k)
     au = abs(nu)
     av = abs(nv)
     du = tu * depth
     dv = tv * depth
-    lo = sure * (1.0 - 1e-6)
-    if au <= lo * du and av <= lo * dv:
+    if au <= sure * du and av <= sure * dv:
         return True
-    hi = maybe * (1.0 + 1e-6)
-    if au > hi * du or av > hi * dv:
+    if au > maybe * du or av > maybe * dv:
         return False
     return _distorted_s(nu, nv, depth, tu, tv, k) <= 1.0
 
@@ -552,6 +548,30 @@ def _distorted_bounds(tu, tv, k):
     return 1.0, 1.0 + q
 
 
+@njit(**EXACT_FLAGS)
+def _band(tu, tv, k):
+    """(sure, maybe): a lens of distortion k sees a point whose pinhole s (the larger
+    image coordinate over its half field of view, undistorted) is at most ``sure``, and
+    not one whose s is above ``maybe`` (:func:`_distorted_bounds`: rho < 1 for k > 0 and
+    rho > 1 for k < 0 off the axis); between them the distortion's root decides. Both a
+    millionth further in, and out, so that rounding never settles a point wrongly."""
+    grow, shrink = _distorted_bounds(tu, tv, k)
+    sure = 1.0 if k > 0.0 else shrink
+    maybe = grow if k > 0.0 else 1.0
+    return sure * (1.0 - 1e-6), maybe * (1.0 + 1e-6)
+
+
+@njit(**FLAGS)
+def _row_frame(y, h, c, cy, cz, U, V, AX, TU, TV):
+    """The constants of camera c's frame along the raster row at ``y`` (z = h): a point at
+    x has depth x' a0 + kd, image coordinates x' u0 + ku and x' v0 + kv (x' = x - cx),
+    and itu, itv are 1 over the half-angle tangents."""
+    wy = y - cy[c]
+    wz = h - cz[c]
+    return (AX[c, 0], wy * AX[c, 1] + wz * AX[c, 2], U[c, 0], wy * U[c, 1] + wz * U[c, 2],
+            V[c, 0], wy * V[c, 1] + wz * V[c, 2], 1.0 / TU[c], 1.0 / TV[c])  # fmt: skip
+
+
 @njit(**FLAGS)
 def _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM):
     """First and last index i < nx of the raster row at ``y`` that camera c sees.
@@ -619,30 +639,18 @@ def _row_seen(xr, lo, hi, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM, out):
         for i in range(lo, hi + 1):
             out[i] = True
         return
-    k = K[c]
-    grow, shrink = _distorted_bounds(TU[c], TV[c], k)
     # s <= sure: seen; s > maybe: not seen; between: the exact test
-    sure = 1.0 if k > 0.0 else shrink
-    maybe = grow if k > 0.0 else 1.0
-    wy = y - cy[c]
-    wz = h - cz[c]
-    a0 = AX[c, 0]
-    kd = wy * AX[c, 1] + wz * AX[c, 2]
-    u0 = U[c, 0]
-    ku = wy * U[c, 1] + wz * U[c, 2]
-    v0 = V[c, 0]
-    kv = wy * V[c, 1] + wz * V[c, 2]
-    itu = 1.0 / TU[c]
-    itv = 1.0 / TV[c]
+    sure, maybe = _band(TU[c], TV[c], K[c])
+    a0, kd, u0, ku, v0, kv, itu, itv = _row_frame(y, h, c, cy, cz, U, V, AX, TU, TV)
     band = False
     for i in range(lo, hi + 1):
         wx = xr[i] - cx[c]
         depth = wx * a0 + kd
+        # s times the depth (no division)
         su = max(abs(wx * u0 + ku) * itu, abs(wx * v0 + kv) * itv)
-        # scaled by the depth (no division): within a millionth of the bounds, the exact test
-        seen = (depth > 0.0) & (su <= sure * depth * (1.0 - 1e-6))
+        seen = (depth > 0.0) & (su <= sure * depth)
         out[i] = seen
-        band = band | ((depth > 0.0) & ~seen & (su <= maybe * depth * (1.0 + 1e-6)))
+        band = band | ((depth > 0.0) & ~seen & (su <= maybe * depth))
     if not band:
         return
     for i in range(lo, hi + 1):
@@ -651,7 +659,7 @@ def _row_seen(xr, lo, hi, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM, out):
         wx = xr[i] - cx[c]
         depth = wx * a0 + kd
         su = max(abs(wx * u0 + ku) * itu, abs(wx * v0 + kv) * itv)
-        if depth > 0.0 and su <= maybe * depth * (1.0 + 1e-6):
+        if depth > 0.0 and su <= maybe * depth:
             out[i] = _sees_k(xr[i], y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM)
 
 
@@ -675,16 +683,7 @@ def _nearest_outside(xr, y, h, k_req, slo, shi, vis, cx, cy, cz, U, V, AX, TU, T
     for c in range(cx.size):
         if not LIM[c]:
             continue  # sees every point
-        wy = y - cy[c]
-        wz = h - cz[c]
-        a0 = AX[c, 0]
-        kd = wy * AX[c, 1] + wz * AX[c, 2]
-        u0 = U[c, 0]
-        ku = wy * U[c, 1] + wz * U[c, 2]
-        v0 = V[c, 0]
-        kv = wy * V[c, 1] + wz * V[c, 2]
-        itu = 1.0 / TU[c]
-        itv = 1.0 / TV[c]
+        a0, kd, u0, ku, v0, kv, itu, itv = _row_frame(y, h, c, cy, cz, U, V, AX, TU, TV)
         scale = (cz[c] - h) * min(TU[c], TV[c])
         lo = slo[c]
         hi = shi[c]
@@ -1347,9 +1346,7 @@ def replay_seen(cams, views, ball, ok, crowd, r_B, out):
                 # the pinhole rectangles that hold the view and that it holds settle most
                 # samples in a loop that vectorises (as _sees_distorted does); the band
                 # between them gets the exact test
-                grow, shrink = _distorted_bounds(tu, tv, K[c])
-                sure = (1.0 if K[c] > 0.0 else shrink) * (1.0 - 1e-6)
-                maybe = (grow if K[c] > 0.0 else 1.0) * (1.0 + 1e-6)
+                sure, maybe = _band(tu, tv, K[c])
                 band = False
                 for t in range(s1 - s0):
                     nu, nv, depth = _camera_frame(bx[t], by[t], r_B, c, cx, cy, cz, U, V, AX)
