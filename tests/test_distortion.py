@@ -334,6 +334,9 @@ def test_the_window_types_in_a_lens_distortion_and_scores_through_it(qtbot, wind
     plan = w.doc.plan
     assert all(o.lens.distortion == pytest.approx(0.15) for o in plan.optics)
     assert all(o.lens.distortion_source == "typed in" for o in plan.optics)
+    col = w.cameras.COLS.index("lens")
+    tip = w.cameras.table.item(0, col).toolTip()
+    assert "85.0 x 70.0 deg" in tip and "distortion k 0.15 (typed in)" in tip
     core = usecases.score(plan).report
     assert w.doc.report.value == pytest.approx(core.value, rel=1e-12)
     np.testing.assert_array_equal(w.doc.report.counts, core.counts)

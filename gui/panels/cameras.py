@@ -117,6 +117,14 @@ class CamerasPanel(QWidget):
                     text += f", p/y/r {o.pitch:g}/{o.yaw:g}/{o.roll:g}"
             lens_item = QTableWidgetItem(text)
             lens_item.setFlags(lens_item.flags() & ~Qt.ItemFlag.ItemIsEditable)
+            if optic is not None and optic.lens is not None:
+                ln = optic.lens
+                source = ln.distortion_source or (
+                    "none known to camplan: the pinhole" if not ln.distortion else "typed in")
+                lens_item.setToolTip(
+                    f"{ln.hfov_deg:.1f} x {ln.vfov_deg:.1f} deg, {ln.resolution[0]} x "
+                    f"{ln.resolution[1]} px; distortion k {ln.distortion:g} ({source})"
+                )
             self.table.setItem(i, 5, lens_item)
             words, why = self._ssl_words(i, len(cams))
             sv_item = QTableWidgetItem(words)
