@@ -120,7 +120,8 @@ class CamerasPanel(QWidget):
             if optic is not None and optic.lens is not None:
                 ln = optic.lens
                 source = ln.distortion_source or (
-                    "none known to camplan: the pinhole" if not ln.distortion else "typed in")
+                    "none known to camplan: the pinhole" if not ln.distortion else "typed in"
+                )
                 lens_item.setToolTip(
                     f"{ln.hfov_deg:.1f} x {ln.vfov_deg:.1f} deg, {ln.resolution[0]} x "
                     f"{ln.resolution[1]} px; distortion k {ln.distortion:g} ({source})"
