@@ -308,9 +308,8 @@ def _rho_of(r, k):
     r_u = r_d (1 + k r_d^2), and its derivative by r. k 0 (no distortion) or r 0: (1, 0).
     r_d is the root of k r_d^3 + r_d - r = 0 (for k > 0 the one real root, which
     ssl-vision's radialDistortion gives in closed form; for k < 0 the branch through 0),
-    by Newton. For k < 0 the model folds
-    back at r_d = 1 / sqrt(-3 k): a point beyond r = 2 / (3 sqrt(-3 k)) has no image point,
-    and rho is inf there."""
+    by Newton. For k < 0 the model folds back at r_d = 1 / sqrt(-3 k): a point beyond
+    r = 2 / (3 sqrt(-3 k)) has no image point, and rho is inf there."""
     if k == 0.0 or r == 0.0:
         return 1.0, 0.0
     if k < 0.0 and r >= 2.0 / (3.0 * np.sqrt(-3.0 * k)):
