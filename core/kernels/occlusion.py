@@ -572,7 +572,7 @@ def _row_frame(y, h, c, cy, cz, U, V, AX, TU, TV):
 
 
 @njit(**FLAGS)
-def _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM):
+def _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM):
     """First and last index i < nx of the raster row at ``y`` that camera c sees.
 
     On the plane z = h a camera's view is convex (the intersection of five half-planes:
@@ -582,16 +582,11 @@ def _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM):
     the point test's to the last bit. Returns (lo, hi) with hi < lo when the camera sees
     none of the row.
 
-    A lens with distortion (K != 0) sees a view that need not be convex (with k > 0 its
-    edges bow inward between the corners): its half-planes are those of the smallest
-    undistorted rectangle that holds it (:func:`_distorted_bounds`), the ends are settled
-    with the exact test as above, and the points between them the callers test with
-    :func:`_row_seen`.
+    A lens with distortion (K != 0) takes :func:`_row_span_k` instead (the callers
+    choose: this one stays as small as the pinhole's test, which keeps it inlined).
     """
     if not LIM[c]:
         return 0, nx - 1
-    if K[c] != 0.0:
-        return _row_span_k(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM)
     lo, hi = _half_planes(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU[c], TV[c])
     if hi < lo:
         return 1, 0
@@ -609,8 +604,12 @@ def _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM):
 
 @njit(**FLAGS)
 def _row_span_k(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM):
-    """:func:`_row_span` of a camera with distortion: the half-planes of the pinhole
-    rectangle that holds its view, the ends settled with its exact test."""
+    """:func:`_row_span` of a camera with distortion, whose view need not be convex (with
+    k > 0 its edges bow inward between the corners): the half-planes of the smallest
+    pinhole rectangle that holds it (:func:`_distorted_bounds`), the ends settled with its
+    exact test; the points between them the callers test with :func:`_row_seen`."""
+    if not LIM[c]:
+        return 0, nx - 1
     grow = _distorted_bounds(TU[c], TV[c], K[c])[0]
     lo, hi = _half_planes(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU[c] * grow, TV[c] * grow)
     if hi < lo:
@@ -781,7 +780,10 @@ def _fov_row(j, xr, yr, PT, RW, cx, cy, cz, A, B, dA, dB, U, V, AX, TU, TV, K, L
     bc[:] = -1
     m[:] = 0
     for c in range(n):
-        lo, hi = _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM)
+        if LIM[c] and K[c] != 0.0:
+            lo, hi = _row_span_k(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM)
+        else:
+            lo, hi = _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
         slo[c] = lo
         shi[c] = hi
         dy = y - cy[c]
@@ -1087,10 +1089,12 @@ def view_maps(xr, yr, cams, views, h):
         y = yr[j]
         best = np.full(nx, np.inf)
         for c in range(n):
-            lo, hi = _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM)
             check = LIM[c] and K[c] != 0.0
             if check:
+                lo, hi = _row_span_k(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM)
                 _row_seen(xr, lo, hi, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM, vis)
+            else:
+                lo, hi = _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
             if check:
                 for i in range(lo, hi + 1):
                     count[j, i] += 1 if vis[i] else 0
@@ -1190,7 +1194,6 @@ def risk_fov_map(xr, yr, cams, A, B, views, h):
         y = yr[j]
         best = np.full(nx, np.inf)
         for c in range(n):
-            lo, hi = _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM)
             dy = y - cy[c]
             dy2 = dy * dy
             a = A[c]
@@ -1198,7 +1201,10 @@ def risk_fov_map(xr, yr, cams, A, B, views, h):
             xc = cx[c]
             check = LIM[c] and K[c] != 0.0
             if check:
+                lo, hi = _row_span_k(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM)
                 _row_seen(xr, lo, hi, y, h, c, cx, cy, cz, U, V, AX, TU, TV, K, LIM, vis)
+            else:
+                lo, hi = _row_span(xr, nx, y, h, c, cx, cy, cz, U, V, AX, TU, TV, LIM)
             for i in range(lo, hi + 1):
                 dx = xr[i] - xc
                 d = a * np.sqrt(dx * dx + dy2) + b
