@@ -11,6 +11,7 @@ from PySide6.QtGui import (
     QBrush,
     QColor,
     QFont,
+    QImage,
     QPainter,
     QPainterPath,
     QPen,
@@ -58,6 +59,46 @@ def _elided_titles(head: str, key: str) -> list:
         else:
             out.append(start + "\u2026" + key)
     return out
+
+
+#: how much of a layer's colour is drawn over the field (the rest is the field's green)
+LAYER_OPACITY = 0.85
+
+
+class LayerImage(pg.ImageItem):
+    """The layer's picture: an ImageItem whose colours are made here, opaque, with the
+    layer's opacity mixed in over the field's green (:data:`LAYER_OPACITY`).
+
+    pyqtgraph's own draws an indexed image through the item's opacity, which Qt converts
+    and blends at every paint: 3 ms of each frame of a drag on a 1280 x 720 window. An
+    opaque 32-bit image is drawn as it is (0.6 ms). The item's data, levels and lookup
+    table are pyqtgraph's (the colour bar sets them), and so is its colour for a value:
+    the lookup table's entry (value - low) * entries / (high - low), clipped."""
+
+    def render(self) -> None:
+        self._unrenderable = True
+        img = self.image
+        if img is None or img.size == 0 or img.ndim != 2 or self.lut is None:
+            super().render()  # (not a layer: pyqtgraph's own way)
+            return
+        lut = self.lut(img, 256) if callable(self.lut) else self.lut
+        lut = np.asarray(lut, dtype=float)[:, :3]
+        lo, hi = (float(v) for v in self.levels)
+        n = lut.shape[0]
+        scale = n / (hi - lo) if hi > lo else 0.0
+        with np.errstate(invalid="ignore"):
+            at = np.clip((img.T - lo) * scale, 0, n - 1)
+        at = np.nan_to_num(at, nan=0.0).astype(np.intp)
+        ground = np.array([FIELD_GREEN.red(), FIELD_GREEN.green(), FIELD_GREEN.blue()], float)
+        mixed = np.rint(LAYER_OPACITY * lut + (1.0 - LAYER_OPACITY) * ground).astype(np.uint32)
+        table = (0xFF000000 | (mixed[:, 0] << 16) | (mixed[:, 1] << 8) | mixed[:, 2]).astype(
+            np.uint32
+        )
+        self._layer_pixels = np.ascontiguousarray(table[at])  # kept: the QImage's memory
+        h, w = self._layer_pixels.shape
+        self.qimage = QImage(self._layer_pixels.data, w, h, 4 * w, QImage.Format.Format_RGB32)
+        self._renderRequired = False
+        self._unrenderable = False
 
 
 class FieldItem(pg.GraphicsObject):
@@ -240,9 +281,8 @@ class FieldView(pg.PlotWidget):
         self.background_rect.setPen(QPen(Qt.PenStyle.NoPen))
         self.background_rect.setZValue(-30)
         self.addItem(self.background_rect)
-        self.image = pg.ImageItem(axisOrder="col-major")
+        self.image = LayerImage(axisOrder="col-major")
         self.image.setZValue(-20)
-        self.image.setOpacity(0.85)
         self.addItem(self.image)
         self.colorbar = pg.ColorBarItem(
             colorMap=pg.colormap.get("viridis"), interactive=False, width=14

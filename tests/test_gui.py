@@ -1317,6 +1317,32 @@ def test_layers_scales_and_legend(qtbot, win, monkeypatch):
         assert name in shown
 
 
+def test_the_layer_is_drawn_in_the_colour_bars_colours_over_the_field(qtbot, win):
+    """Each raster cell of the layer's picture is the colour bar's colour for its value,
+    mixed over the field's green at the layer's opacity."""
+    from PySide6.QtGui import QColor
+
+    from camplan.gui.field_view import FIELD_GREEN, LAYER_OPACITY
+
+    win.layer.setCurrentIndex(1)
+    item = win.view.image
+    item.render()
+    grid = item.image  # (nx, ny) as given
+    lo, hi = item.levels
+    lut = np.asarray(item.lut, float)
+    n = len(lut)
+    q = item.qimage
+    assert (q.width(), q.height()) == grid.shape
+    ground = np.array([FIELD_GREEN.red(), FIELD_GREEN.green(), FIELD_GREEN.blue()], float)
+    for i, j in [(0, 0), (grid.shape[0] // 2, grid.shape[1] // 3), (grid.shape[0] - 1, 5)]:
+        at = int(np.clip((grid[i, j] - lo) * n / (hi - lo), 0, n - 1))
+        want = np.rint(LAYER_OPACITY * lut[at, :3] + (1 - LAYER_OPACITY) * ground)
+        got = QColor(q.pixel(i, j))
+        assert (got.red(), got.green(), got.blue()) == tuple(int(v) for v in want)
+        assert got.alpha() == 255  # drawn opaque: the opacity is in the colour
+    assert item.opacity() == 1.0
+
+
 def test_the_colour_bar_title_fits_the_bar_and_its_tooltip_is_whole(qtbot, win):
     # Before: at 1280x720 the distribution's title was longer than the bar and ran over
     # the tick labels at both ends.

@@ -238,39 +238,48 @@ def footprint(
     tu, tv = lens.tan_half
     k = lens.distortion
     if k == 0.0:
-        image = [(-tu, -tv), (tu, -tv), (tu, tv), (-tu, tv)]
+        xu = np.array([-tu, tu, tu, -tu])
+        yu = np.array([-tv, -tv, tv, tv])
     else:
-        image = []
-        t = np.linspace(-1.0, 1.0, EDGE_POINTS + 1)[:-1]
-        for (x0, y0), (x1, y1) in (((-1, -1), (1, -1)), ((1, -1), (1, 1)), ((1, 1), (-1, 1)),
-                                   ((-1, 1), (-1, -1))):  # fmt: skip
-            for f in (t + 1.0) / 2.0:
-                xd = tu * (x0 + f * (x1 - x0))
-                yd = tv * (y0 + f * (y1 - y0))
-                rd2 = xd * xd + yd * yd
-                if k < 0:
-                    rd2 = min(rd2, 1.0 / (-3.0 * k))  # the fold: no image point beyond it
-                    scale_in = math.sqrt(rd2 / max(xd * xd + yd * yd, 1e-300))
-                    xd, yd = xd * scale_in, yd * scale_in
-                image.append((xd * (1.0 + k * rd2), yd * (1.0 + k * rd2)))
-    out = []
-    for xu, yu in image:
-        d = a + xu * u + yu * v
-        if d[2] < -1e-12:
-            t = (height - c[2]) / d[2]
-            p = c + t * d
-        else:
-            horiz = d[:2] / max(float(np.linalg.norm(d[:2])), 1e-12)
-            p = np.array([c[0] + horiz[0] * max_range, c[1] + horiz[1] * max_range])
-        out.append(p[:2])
-    pts = np.array(out)
+        # the image's edges, counter-clockwise from (-1, -1), EDGE_POINTS points each
+        xd, yd = tu * _EDGES[0], tv * _EDGES[1]
+        rd2 = xd * xd + yd * yd
+        if k < 0:
+            r2 = rd2
+            rd2 = np.minimum(r2, 1.0 / (-3.0 * k))  # the fold: no image point beyond it
+            scale_in = np.sqrt(rd2 / np.maximum(r2, 1e-300))
+            xd, yd = xd * scale_in, yd * scale_in
+        xu, yu = xd * (1.0 + k * rd2), yd * (1.0 + k * rd2)
+    d = a + xu[:, None] * u + yu[:, None] * v  # each image point's ray
+    pts = np.empty((xu.size, 2))
+    down = d[:, 2] < -1e-12
+    t = (height - c[2]) / d[down, 2]
+    pts[down] = (c + t[:, None] * d[down])[:, :2]
+    if not down.all():  # rays at or above the horizon are cut at max_range
+        h = d[~down, :2]
+        h = h / np.maximum(np.sqrt(np.sum(h * h, axis=1)), 1e-12)[:, None]
+        pts[~down] = c[:2] + h * max_range
     # counter-clockwise in the field's x-y plane
-    area = 0.5 * np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1])
-    return pts if area > 0 else pts[::-1]
+    x, y = pts[:, 0], pts[:, 1]
+    twice_area = x[:-1] @ y[1:] - x[1:] @ y[:-1] + x[-1] * y[0] - x[0] * y[-1]
+    return pts if twice_area > 0 else pts[::-1]
 
 
 #: Points per image edge of a footprint whose lens has distortion (its edges are curves).
 EDGE_POINTS = 16
+
+
+def _edge_points() -> np.ndarray:
+    """(2, 4 EDGE_POINTS): the image's boundary in units of its half sizes,
+    counter-clockwise from the corner (-1, -1), EDGE_POINTS points per edge."""
+    f = (np.linspace(-1.0, 1.0, EDGE_POINTS + 1)[:-1] + 1.0) / 2.0
+    corners = np.array([(-1, -1), (1, -1), (1, 1), (-1, 1), (-1, -1)], dtype=float)
+    x0, y0 = corners[:-1, 0, None], corners[:-1, 1, None]
+    x1, y1 = corners[1:, 0, None], corners[1:, 1, None]
+    return np.array([(x0 + f * (x1 - x0)).ravel(), (y0 + f * (y1 - y0)).ravel()])
+
+
+_EDGES = _edge_points()
 
 
 # -- the catalogue ----------------------------------------------------------------------------
