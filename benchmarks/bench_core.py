@@ -1,6 +1,9 @@
 """Benchmark of the core engine (issue: core engine). Prints figures; asserts nothing.
 
-    .venv/bin/python benchmarks/bench_core.py [--quick]
+    .venv/bin/python benchmarks/bench_core.py [--quick] [--evaluate-only] [--busy N]
+
+``--busy N`` starts N busy processes (a loop each) for the measurement, as a user's
+machine that does other things; they are stopped at the end.
 
 1. E''' for N = 9 on the paper raster (111 x 81): median time per call of the numba
    kernel and of a vectorised NumPy version, and their ratio, in the same run.
@@ -49,6 +52,27 @@ def numpy_risk_direct(xr, yr, P, cx, cy, zc, r_R, z_R, r_B):
     return float((d.min(axis=0) * P).sum())
 
 
+def loop_peak(sc, cx, cy, reps=200):
+    """Seconds per evaluation of the kernel's nearest-camera loop alone (every row of the
+    raster, the kernel's own function, called from compiled code, reps times over)."""
+    from numba import njit
+
+    @njit(cache=False, nogil=True)
+    def rows(dx2, dy2, reps):
+        nx = dx2.shape[1]
+        m0 = np.empty(nx, np.float32)
+        m1 = np.empty(nx, np.float32)
+        s = 0
+        for _ in range(reps):
+            for j in range(dy2.shape[1]):
+                s += _kernels._nearest_row(dx2, dy2, j, m0, m1)
+        return s
+
+    dx2, dy2 = _kernels._squares(sc.kernel.xr, sc.kernel.yr, cx, cy)
+    rows(dx2, dy2, 1)
+    return median_call(lambda: rows(dx2, dy2, reps), 5) / reps
+
+
 def median_call(fn, number, repeat=15):
     return statistics.median(timeit.repeat(fn, number=number, repeat=repeat)) / number
 
@@ -80,7 +104,19 @@ def compile_times():
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="fewer repeats (smoke test)")
+    ap.add_argument("--evaluate-only", action="store_true", help="part 1 only")
+    ap.add_argument("--busy", type=int, default=0, help="busy background processes")
     args = ap.parse_args()
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
+            for _ in range(args.busy)]  # fmt: skip
+    try:
+        run(args)
+    finally:
+        for p in busy:
+            p.kill()
+
+
+def run(args):
     n_best = 30 if args.quick else 300
 
     cold, warm = compile_times()
@@ -110,18 +146,29 @@ def main():
     t_direct = median_call(
         lambda: numpy_risk_direct(xr, yr, P, cx, cy, zc, m.r_R, m.z_R, m.r_B), 20
     )
+    v_api = evaluate(sc, cams)
+    pairs = 9 * sc.kernel.xr.size * sc.kernel.yr.size
+    t_loop = loop_peak(sc, cx, cy)
     print(f"\n1. E''' for N = 9 on the {sc.raster.nx} x {sc.raster.ny} raster (median of 15)")
-    print(f"   numba kernel      {t_kernel * 1e6:8.1f} us per evaluation")
-    print(f"   evaluate() API    {t_api * 1e6:8.1f} us (input checks included)")
+    print(f"   evaluate() API    {t_api * 1e6:8.1f} us per public call (input checks included)")
+    print(f"   numba kernel      {t_kernel * 1e6:8.1f} us per evaluation, "
+          f"{t_kernel * 1e9 / pairs:.3f} ns per camera-point pair")  # fmt: skip
+    print(f"   its nearest-camera loop alone, rows resident in cache (the loop's peak): "
+          f"{t_loop * 1e9 / pairs:.3f} ns per pair")  # fmt: skip
     print(
         f"   NumPy, Eqs. 3-11 vectorised as written (d per camera, then min): "
-        f"{t_direct * 1e6:.1f} us, ratio {t_direct / t_kernel:.1f}x"
+        f"{t_direct * 1e6:.1f} us; evaluate() {t_direct / t_api:.1f}x faster"
     )
+    print(f"   evaluate() {v_api!r} mm, NumPy (float64) {direct!r} mm: apart by "
+          f"{abs(v_api - direct):.2g} mm, {abs(v_api - direct) / direct:.2g} of it (the "
+          "kernel compares squared distances in float32)")  # fmt: skip
     print(
         f"   NumPy with the kernel's shortcut (nearest camera, one sqrt per point): "
-        f"{t_numpy * 1e6:.1f} us, ratio {t_numpy / t_kernel:.1f}x"
+        f"{t_numpy * 1e6:.1f} us; evaluate() {t_numpy / t_api:.1f}x faster"
     )
 
+    if args.evaluate_only:
+        return
     optimize(sc, 9, seed=0, restarts=1)  # compiled already; warm the caches
     times, values = [], []
     for seed in range(5):

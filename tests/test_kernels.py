@@ -1,5 +1,7 @@
 """The numba kernels against the NumPy reference written from the equations."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -94,3 +96,58 @@ def test_one_camera_in_the_centre_by_hand():
     A = (150 - 43) / (4000 - 150)
     assert evaluate(sc, [[0, 0]]) == pytest.approx(A * (2000 + 90) - 21.5, rel=1e-9)
     assert evaluate(sc, [[-2000, 0]]) == 0.0
+
+
+@pytest.mark.parametrize("same_height", [True, False])
+def test_evaluate_of_an_array_is_the_value_of_the_same_cameras_as_a_list(same_height):
+    """An (N, 2) or (N, 3) float array is checked and priced in the kernel's own call; the
+    value is the one of the same cameras given any other way, to the last bit."""
+    rng = np.random.default_rng(21 if same_height else 22)
+    for _ in range(20):
+        sc, cams, model = _random_case(rng, same_height)
+        arrays = [cams, np.asfortranarray(cams)]
+        if same_height:
+            arrays.append(np.ascontiguousarray(cams[:, :2]))
+        for a in arrays:
+            assert evaluate(sc, a) == evaluate(sc, a.tolist())
+            assert type(evaluate(sc, a)) is float
+        ref = E_reference(sc.raster.x, sc.raster.y, sc.distribution.p, cams, **model)
+        assert evaluate(sc, cams) == pytest.approx(ref, rel=1e-6, abs=1e-6)
+
+
+@pytest.mark.parametrize(
+    "cams, said",
+    [
+        ([[0.0, 0.0, 100.0]], "cameras[1].z: 100 mm is not above the robot height"),
+        ([[0.0, 0.0, 4000.0], [0.0, 0.0, 60_000.0]], "cameras[2].z: 60000 mm: a camera at most"),
+        ([[np.nan, 0.0]], "camera 1 has a non-finite coordinate"),
+        ([[0.0, np.inf, 4000.0]], "camera 1 has a non-finite coordinate"),
+        ([[3e5, 0.0]], "a coordinate is absurdly far from the field"),
+    ],
+)
+def test_evaluate_of_an_array_says_what_is_wrong_with_a_camera(cams, said):
+    from camplan.core.errors import ParameterError
+
+    sc = Scenario.from_preset("f180-2006")
+    for given in (np.array(cams), cams):
+        with pytest.raises(ParameterError, match=re.escape(said)):
+            evaluate(sc, given)
+
+
+def test_the_kernels_checks_and_prices_are_the_models():
+    """risk_value_of: NaN for a camera that fails a check, else risk_value with the
+    shadow coefficients Model.coefficients makes, bit for bit."""
+    from camplan.core.kernels import occlusion as K
+
+    sc = Scenario.from_preset("ssl-div-a")
+    k, m = sc.kernel, sc.kernel_model
+    rng = np.random.default_rng(5)
+    for n in (1, 2, 3, 8, 9, 17):
+        c = np.column_stack([rng.uniform(-6000, 6000, (n, 2)), rng.uniform(2000, 9000, n)])
+        A, B, _ = sc.model.coefficients(c[:, 2])
+        want = K.risk_value(k.xr, k.yr, k.PT, c[:, 0].copy(), c[:, 1].copy(), A, B)
+        assert K.risk_value_of(k.xr, k.yr, k.PT, c, m) == want
+        for bad in ([0, 2, 150.0], [0, 2, 50_001.0], [0, 0, np.nan], [0, 1, -2e5 - 1]):
+            b = c.copy()
+            b[bad[0], int(bad[1])] = bad[2]
+            assert np.isnan(K.risk_value_of(k.xr, k.yr, k.PT, b, m))

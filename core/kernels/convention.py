@@ -57,6 +57,21 @@ def raster_inputs(x: np.ndarray, y: np.ndarray, p: np.ndarray) -> RasterInputs:
     return RasterInputs(xr, np.ascontiguousarray(y, dtype=np.float64), to_kernel(p, pad), x.size)
 
 
+#: Where each of the occlusion model's numbers lies in :func:`model_inputs`' array.
+Z_C, Z_R, R_R, R_B, Z_MAX, FAR = range(6)
+
+
+def model_inputs(model, z_max: float, far: float) -> np.ndarray:
+    """The occlusion model as the public kernels take it, made once per scenario: the
+    default camera height z_C, the robot's height z_R and radius r_R, the ball's radius
+    r_B (indices :data:`Z_C` ...), and the checks a camera must pass: at most ``z_max``
+    high, no coordinate beyond ``far``. (An array, not a named tuple: numba reads an
+    array's type at each call in a fraction of the time a tuple's takes, which is most
+    of a public call to E''' of a few cameras.)"""
+    return np.array([model.camera_height, model.z_R, model.r_R, model.r_B, z_max, far],
+                    dtype=np.float64)  # fmt: skip
+
+
 def to_kernel(grid: np.ndarray, pad: int) -> np.ndarray:
     """(nx, ny) -> (ny, nx + pad), contiguous, zero (or False) in the padding."""
     return np.ascontiguousarray(np.pad(np.asarray(grid).T, ((0, 0), (0, pad))))

@@ -27,7 +27,15 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from camplan.core.kernels.convention import PAD  # noqa: F401  (the kernels' row padding)
+from camplan.core.kernels.convention import (
+    FAR,
+    PAD,  # noqa: F401  (the kernels' row padding)
+    R_B,
+    R_R,
+    Z_C,
+    Z_MAX,
+    Z_R,
+)
 
 #: The one place where the kernels' compiler flags are set. nogil: the GUI calls
 #: these from a worker thread; cache: the second start does not compile again.
@@ -80,44 +88,87 @@ def _same_height(A, B):
 
 
 @njit(**FLAGS)
-def _nearest_row(dx2, dy2, j, m):
-    """m[i] = min over cameras of the squared distance to raster point (i, j)."""
+def _nearest_row(dx2, dy2, j, m0, m1):
+    """The squared distance to the nearest camera of each raster point of row j, left in
+    m0 or m1 (nx,): returns which (0 or 1).
+
+    Two cameras a pass, each pass writing the minimum so far into the other of m0, m1
+    than the one it reads. (Written back in place, ``m[i] = s if s < m[i] else m[i]``
+    is compiled to a masked store, which AMD's Zen cores run several times slower than
+    this plain minimum and store: 0.75 against 0.14 ns per camera-point pair. Returning
+    the index rather than the array, and this loop's form, are measured choices too.)"""
     n, nx = dx2.shape
     d0 = dy2[0, j]
-    r0 = dx2[0]
-    for i in range(nx):
-        m[i] = r0[i] + d0
-    for c in range(1, n):
-        dc = dy2[c, j]
-        rc = dx2[c]
+    if n >= 2:
+        d1 = dy2[1, j]
         for i in range(nx):
-            s = rc[i] + dc
-            m[i] = s if s < m[i] else m[i]
+            s0 = dx2[0, i] + d0
+            s1 = dx2[1, i] + d1
+            m0[i] = s1 if s1 < s0 else s0
+        c = 2
+    else:
+        for i in range(nx):
+            m0[i] = dx2[0, i] + d0
+        c = 1
+    cur = 0
+    while c < n:
+        src = m0 if cur == 0 else m1
+        dst = m1 if cur == 0 else m0
+        if c + 1 < n:
+            da = dy2[c, j]
+            db = dy2[c + 1, j]
+            for i in range(nx):
+                sa = dx2[c, i] + da
+                sb = dx2[c + 1, i] + db
+                t = sb if sb < sa else sa
+                p = src[i]
+                dst[i] = t if t < p else p
+            c += 2
+        else:
+            da = dy2[c, j]
+            for i in range(nx):
+                sa = dx2[c, i] + da
+                p = src[i]
+                dst[i] = sa if sa < p else p
+            c += 1
+        cur = 1 - cur
+    return cur
 
 
 @njit(**FLAGS)
-def _nearest_row_arg(dx2, dy2, j, m, am):
-    """As :func:`_nearest_row`, and am[i] = the nearest camera."""
+def _nearest_row_arg(dx2, dy2, j, buf, arg):
+    """As :func:`_nearest_row`, with the nearest camera of each point (the first of equal
+    ones) in a row of ``arg`` (2, nx): returns (squared distances, cameras)."""
     n, nx = dx2.shape
     d0 = dy2[0, j]
     r0 = dx2[0]
+    m = buf[0]
+    am = arg[0]
     for i in range(nx):
         m[i] = r0[i] + d0
         am[i] = 0
     for c in range(1, n):
         dc = dy2[c, j]
         rc = dx2[c]
+        src, dst = buf[(c - 1) & 1], buf[c & 1]
+        asrc, adst = arg[(c - 1) & 1], arg[c & 1]
         for i in range(nx):
             s = rc[i] + dc
-            if s < m[i]:
-                m[i] = s
-                am[i] = c
+            p = src[i]
+            closer = s < p
+            dst[i] = s if closer else p
+            adst[i] = c if closer else asrc[i]
+    return buf[(n - 1) & 1], arg[(n - 1) & 1]
 
 
 @njit(**FLAGS)
-def _best_row(dx2, dy2, j, A, B, dmin, umin, am):
-    """Cameras at different heights: dmin[i] = min_c d_c (unclamped), u of that camera, and c."""
+def _best_row(dx2, dy2, j, A, B, dbuf, ubuf, abuf):
+    """Cameras at different heights: per point of row j, min_c d_c (unclamped), u of that
+    camera and the camera (the first of equal ones), each a row of its ``buf`` (2, nx),
+    written camera by camera into the other row than the one read (see
+    :func:`_nearest_row`); returns (d, u, camera)."""
     n, nx = dx2.shape
+    dmin, umin, am = dbuf[0], ubuf[0], abuf[0]
     for i in range(nx):
         u = np.sqrt(np.float64(dx2[0, i] + dy2[0, j]))
         dmin[i] = A[0] * u + B[0]
@@ -127,62 +178,133 @@ def _best_row(dx2, dy2, j, A, B, dmin, umin, am):
         dc = dy2[c, j]
         a = A[c]
         b = B[c]
+        r, w = (c - 1) & 1, c & 1
+        dsrc, ddst = dbuf[r], dbuf[w]
+        usrc, udst = ubuf[r], ubuf[w]
+        asrc, adst = abuf[r], abuf[w]
         for i in range(nx):
             u = np.sqrt(np.float64(dx2[c, i] + dc))
             d = a * u + b
-            if d < dmin[i]:
-                dmin[i] = d
-                umin[i] = u
-                am[i] = c
+            better = d < dsrc[i]
+            ddst[i] = d if better else dsrc[i]
+            udst[i] = u if better else usrc[i]
+            adst[i] = c if better else asrc[i]
+    last = (n - 1) & 1
+    return dbuf[last], ubuf[last], abuf[last]
 
 
 @njit(**FLAGS)
-def _d_row(dx2, dy2, j, A, B, same, m, d, u, am):
-    """Per point of row j: d = min_i d_i (unclamped), u of the best camera, and that camera."""
+def _d_row(dx2, dy2, j, A, B, same, rows):
+    """Per point of row j: d = min_i d_i (unclamped), u of the best camera, and that camera;
+    ``rows``: the scratch rows of :func:`_row_buffers`."""
+    mbuf, dbuf, ubuf, abuf = rows
     if same:
-        _nearest_row_arg(dx2, dy2, j, m, am)
+        m, am = _nearest_row_arg(dx2, dy2, j, mbuf, abuf)
         a = A[0]
         b = B[0]
+        d = dbuf[0]
+        u = ubuf[0]
         for i in range(d.size):
             ui = np.float64(np.sqrt(m[i]))
             u[i] = ui
             d[i] = a * ui + b
-    else:
-        _best_row(dx2, dy2, j, A, B, d, u, am)
+        return d, u, am
+    return _best_row(dx2, dy2, j, A, B, dbuf, ubuf, abuf)
+
+
+@njit(**FLAGS)
+def _row_buffers(nx):
+    """The scratch rows of :func:`_d_row` for rows of nx points: (squared distances,
+    d, u, cameras), two rows each."""
+    return (np.empty((2, nx), np.float32), np.empty((2, nx)), np.empty((2, nx)),
+            np.empty((2, nx), np.int64))  # fmt: skip
 
 
 @njit(**FLAGS)
 def risk_value(xr, yr, PT, cx, cy, A, B):
     """E''' = sum_p P(p) max(0, min_i d_i(p))  (Eq. 11)."""
     dx2, dy2 = _squares(xr, yr, cx, cy)
-    nx = xr.size
-    total = 0.0
     if _same_height(A, B):
-        a = A[0]
-        b = B[0]
-        m = np.empty(nx, np.float32)
-        for j in range(yr.size):
-            _nearest_row(dx2, dy2, j, m)
-            pj = PT[j]
-            row = 0.0
-            for i in range(nx):
-                d = a * np.float64(np.sqrt(m[i])) + b
-                d = d if d > 0.0 else 0.0
-                row += d * pj[i]
-            total += row
-    else:
-        d = np.empty(nx)
-        u = np.empty(nx)
-        am = np.empty(nx, np.int64)
-        for j in range(yr.size):
-            _best_row(dx2, dy2, j, A, B, d, u, am)
-            pj = PT[j]
-            row = 0.0
-            for i in range(nx):
-                di = d[i] if d[i] > 0.0 else 0.0
-                row += di * pj[i]
-            total += row
+        return _risk_value_same(dx2, dy2, PT, A[0], B[0])
+    return _risk_value_mixed(dx2, dy2, PT, A, B)
+
+
+@njit(**FLAGS)
+def _risk_value_same(dx2, dy2, PT, a, b):
+    """:func:`risk_value` of cameras at one height (one a, b): the nearest camera of each
+    point is the one whose d is smallest, so only squared distances are compared, and
+    one square root is taken per point."""
+    nx = dx2.shape[1]
+    m0 = np.empty(nx, np.float32)
+    m1 = np.empty(nx, np.float32)
+    total = 0.0
+    for j in range(dy2.shape[1]):
+        m = m0 if _nearest_row(dx2, dy2, j, m0, m1) == 0 else m1
+        pj = PT[j]
+        row = 0.0
+        for i in range(nx):
+            d = a * np.float64(np.sqrt(m[i])) + b
+            d = d if d > 0.0 else 0.0
+            row += d * pj[i]
+        total += row
     return total
+
+
+@njit(**FLAGS)
+def _risk_value_mixed(dx2, dy2, PT, A, B):
+    """:func:`risk_value` of cameras at different heights: d of every camera compared."""
+    nx = dx2.shape[1]
+    rows = _row_buffers(nx)
+    total = 0.0
+    for j in range(dy2.shape[1]):
+        d = _best_row(dx2, dy2, j, A, B, rows[1], rows[2], rows[3])[0]
+        pj = PT[j]
+        row = 0.0
+        for i in range(nx):
+            di = d[i] if d[i] > 0.0 else 0.0
+            row += di * pj[i]
+        total += row
+    return total
+
+
+@njit(**EXACT_FLAGS)
+def _checked_columns(cams, model):
+    """(ok, x, y, A, B) of cameras (N, 2) or (N, 3) mm as a public call gives them: the
+    default height where none is given, and the shadow coefficients of each camera's
+    height, as :meth:`~camplan.core.model.parameters.Model.coefficients` makes them
+    (compiled without fastmath, so the same bits). ``ok`` False: a camera is not finite,
+    not above the robots, higher than the model allows or absurdly far (the caller says
+    which, in Python)."""
+    n = cams.shape[0]
+    cx = np.empty(n)
+    cy = np.empty(n)
+    A = np.empty(n)
+    B = np.empty(n)
+    z_R, far = model[Z_R], model[FAR]
+    for c in range(n):
+        x = cams[c, 0]
+        y = cams[c, 1]
+        z = cams[c, 2] if cams.shape[1] == 3 else model[Z_C]
+        if not (abs(x) <= far and abs(y) <= far and z > z_R and z <= model[Z_MAX]
+                and z <= far):  # fmt: skip
+            return False, cx, cy, A, B
+        cx[c] = x
+        cy[c] = y
+        a = (z_R - 2 * model[R_B]) / (z - z_R)
+        A[c] = a
+        B[c] = a * model[R_R] - model[R_B]
+    return True, cx, cy, A, B
+
+
+@njit(**FLAGS)
+def risk_value_of(xr, yr, PT, cams, model):
+    """:func:`risk_value` of cameras (N, 2) or (N, 3) as given, checked and priced here
+    (:func:`_checked_columns`, ``model`` of :func:`.convention.model_inputs`); NaN when
+    a camera fails the checks."""
+    ok, cx, cy, A, B = _checked_columns(cams, model)
+    if not ok:
+        return np.nan
+    return risk_value(xr, yr, PT, cx, cy, A, B)
 
 
 @njit(**FLAGS)
@@ -190,8 +312,7 @@ def risk_value_grad(xr, yr, PT, cx, cy, A, B, dA, dB):
     """E''' and its gradient with respect to every camera's x, y and z.
 
     Only raster points whose best camera is i and whose d is positive
-    contribute to camera i's gradient. Per row, each camera's sums are taken
-    with a mask over the whole row (vectorises) rather than by scattering.
+    contribute to camera i's gradient.
     """
     dx2, dy2 = _squares(xr, yr, cx, cy)
     n = cx.size
@@ -204,14 +325,11 @@ def risk_value_grad(xr, yr, PT, cx, cy, A, B, dA, dB):
     S_ky = np.zeros(n)
     S_wu = np.zeros(n)
     S_w = np.zeros(n)
-    m = np.empty(nx, np.float32)
-    d = np.empty(nx)
-    u = np.empty(nx)
-    am = np.empty(nx, np.int64)
+    rows = _row_buffers(nx)
     same = _same_height(A, B)
     total = 0.0
     for j in range(yr.size):
-        _d_row(dx2, dy2, j, A, B, same, m, d, u, am)
+        d, u, am = _d_row(dx2, dy2, j, A, B, same, rows)
         pj = PT[j]
         y = yr[j]
         for i in range(nx):
@@ -242,13 +360,10 @@ def risk_map(xr, yr, cx, cy, A, B):
     ny = yr.size
     out = np.empty((ny, nx))
     best = np.empty((ny, nx), np.int64)
-    m = np.empty(nx, np.float32)
-    d = np.empty(nx)
-    u = np.empty(nx)
-    am = np.empty(nx, np.int64)
+    rows = _row_buffers(nx)
     same = _same_height(A, B)
     for j in range(ny):
-        _d_row(dx2, dy2, j, A, B, same, m, d, u, am)
+        d, _, am = _d_row(dx2, dy2, j, A, B, same, rows)
         for i in range(nx):
             out[j, i] = d[i] if d[i] > 0.0 else 0.0
             best[j, i] = am[i]

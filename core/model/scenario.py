@@ -8,16 +8,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from camplan.core.errors import ParameterError
-from camplan.core.kernels.convention import raster_inputs
+from camplan.core.kernels.convention import model_inputs, raster_inputs
 from camplan.core.model.distribution import Distribution
 from camplan.core.model.field import Field, preset, venue
 from camplan.core.model.parameters import (
+    MAX_CAMERA_HEIGHT_MM,
     MAX_CAMERAS,
     Model,
     Raster,
     check_camera_height,
     check_number,
 )
+
+#: No camera coordinate lies farther than this from the field's centre (mm).
+FAR_MM = 200_000.0
 
 _FIELD_KEYS = {f.name for f in dataclasses.fields(Field)} - {"name"}
 _MODEL_KEYS = {f.name for f in dataclasses.fields(Model)}
@@ -89,6 +93,7 @@ class Scenario:
         self.search_range = search_range
         # Kernel inputs, computed once: see camplan.core.kernels.convention.
         self.kernel = raster_inputs(raster.x, raster.y, distribution.p)
+        self.kernel_model = model_inputs(model, MAX_CAMERA_HEIGHT_MM, FAR_MM)
 
     @classmethod
     def from_preset(
@@ -194,7 +199,7 @@ class Scenario:
             c = np.column_stack([c, np.full(n, self.model.camera_height)])
         for i in range(n):
             check_camera_height(f"{where}[{i + 1}].z", c[i, 2], self.model)
-        if np.any(np.abs(c) > 200_000):
+        if np.any(np.abs(c) > FAR_MM):
             raise ParameterError(where, "a coordinate is absurdly far from the field")
         return c
 

@@ -6,6 +6,7 @@ import numpy as np
 
 from camplan.core.kernels import occlusion as _kernels
 from camplan.core.kernels.convention import columns, from_kernel
+from camplan.core.model.parameters import MAX_CAMERAS
 from camplan.core.model.scenario import Scenario
 
 
@@ -16,6 +17,21 @@ def _coefficients(sc: Scenario, c: np.ndarray):
 
 def evaluate(sc: Scenario, cameras) -> float:
     """E''' in mm of ``cameras`` ((N, 2) or (N, 3) array, mm) in scenario ``sc``."""
+    if (
+        type(cameras) is np.ndarray
+        and cameras.dtype == np.float64
+        and cameras.ndim == 2
+        and cameras.shape[1] in (2, 3)
+        and 1 <= cameras.shape[0] <= MAX_CAMERAS
+        and cameras.flags.c_contiguous
+    ):
+        # the form the solver and scripts give: checked and priced in the kernel's call
+        # (what a scenario fixes was prepared with it); a camera that fails the checks
+        # is said by cameras_array below
+        k = sc.kernel
+        v = _kernels.risk_value_of(k.xr, k.yr, k.PT, cameras, sc.kernel_model)
+        if v == v:
+            return v
     c = sc.cameras_array(cameras)
     A, B, _, _ = _coefficients(sc, c)
     return float(
