@@ -136,39 +136,44 @@ def _nearest_row(dx2, dy2, j, m0, m1):
 
 
 @njit(**FLAGS)
-def _nearest_row_arg(dx2, dy2, j, buf, arg):
-    """As :func:`_nearest_row`, with the nearest camera of each point (the first of equal
-    ones) in a row of ``arg`` (2, nx): returns (squared distances, cameras)."""
+def _nearest_row_arg(dx2, dy2, j, m0, m1, a0, a1):
+    """As :func:`_nearest_row` one camera a pass, with the nearest camera of each point
+    (the first of equal ones) beside it: m0, a0 or m1, a1 hold the result; returns which
+    (0 or 1). The cameras are int32, the width of the float32 distances, so that one
+    comparison selects both (int64 made it 1.6x slower)."""
     n, nx = dx2.shape
     d0 = dy2[0, j]
-    r0 = dx2[0]
-    m = buf[0]
-    am = arg[0]
     for i in range(nx):
-        m[i] = r0[i] + d0
-        am[i] = 0
-    for c in range(1, n):
+        m0[i] = dx2[0, i] + d0
+        a0[i] = 0
+    c = 1
+    cur = 0
+    while c < n:
         dc = dy2[c, j]
-        rc = dx2[c]
-        src, dst = buf[(c - 1) & 1], buf[c & 1]
-        asrc, adst = arg[(c - 1) & 1], arg[c & 1]
-        for i in range(nx):
-            s = rc[i] + dc
-            p = src[i]
-            closer = s < p
-            dst[i] = s if closer else p
-            adst[i] = c if closer else asrc[i]
-    return buf[(n - 1) & 1], arg[(n - 1) & 1]
+        cc = np.int32(c)
+        if cur == 0:
+            for i in range(nx):
+                s = dx2[c, i] + dc
+                p = m0[i]
+                closer = s < p
+                m1[i] = s if closer else p
+                a1[i] = cc if closer else a0[i]
+        else:
+            for i in range(nx):
+                s = dx2[c, i] + dc
+                p = m1[i]
+                closer = s < p
+                m0[i] = s if closer else p
+                a0[i] = cc if closer else a1[i]
+        cur = 1 - cur
+        c += 1
+    return cur
 
 
 @njit(**FLAGS)
-def _best_row(dx2, dy2, j, A, B, dbuf, ubuf, abuf):
-    """Cameras at different heights: per point of row j, min_c d_c (unclamped), u of that
-    camera and the camera (the first of equal ones), each a row of its ``buf`` (2, nx),
-    written camera by camera into the other row than the one read (see
-    :func:`_nearest_row`); returns (d, u, camera)."""
+def _best_row(dx2, dy2, j, A, B, dmin, umin, am):
+    """Cameras at different heights: dmin[i] = min_c d_c (unclamped), u of that camera, and c."""
     n, nx = dx2.shape
-    dmin, umin, am = dbuf[0], ubuf[0], abuf[0]
     for i in range(nx):
         u = np.sqrt(np.float64(dx2[0, i] + dy2[0, j]))
         dmin[i] = A[0] * u + B[0]
@@ -178,46 +183,41 @@ def _best_row(dx2, dy2, j, A, B, dbuf, ubuf, abuf):
         dc = dy2[c, j]
         a = A[c]
         b = B[c]
-        r, w = (c - 1) & 1, c & 1
-        dsrc, ddst = dbuf[r], dbuf[w]
-        usrc, udst = ubuf[r], ubuf[w]
-        asrc, adst = abuf[r], abuf[w]
         for i in range(nx):
             u = np.sqrt(np.float64(dx2[c, i] + dc))
             d = a * u + b
-            better = d < dsrc[i]
-            ddst[i] = d if better else dsrc[i]
-            udst[i] = u if better else usrc[i]
-            adst[i] = c if better else asrc[i]
-    last = (n - 1) & 1
-    return dbuf[last], ubuf[last], abuf[last]
+            if d < dmin[i]:
+                dmin[i] = d
+                umin[i] = u
+                am[i] = c
 
 
 @njit(**FLAGS)
-def _d_row(dx2, dy2, j, A, B, same, rows):
-    """Per point of row j: d = min_i d_i (unclamped), u of the best camera, and that camera;
-    ``rows``: the scratch rows of :func:`_row_buffers`."""
-    mbuf, dbuf, ubuf, abuf = rows
+def _d_row(dx2, dy2, j, A, B, same, rows, d, u, am):
+    """Per point of row j: d = min_i d_i (unclamped), u of the best camera, and that
+    camera (into d, u, am); ``rows``: scratch (m0, m1, a0, a1) of
+    :func:`_nearest_row_arg`."""
     if same:
-        m, am = _nearest_row_arg(dx2, dy2, j, mbuf, abuf)
+        m0, m1, a0, a1 = rows
+        k = _nearest_row_arg(dx2, dy2, j, m0, m1, a0, a1)
+        m = m0 if k == 0 else m1
+        best = a0 if k == 0 else a1
         a = A[0]
         b = B[0]
-        d = dbuf[0]
-        u = ubuf[0]
         for i in range(d.size):
             ui = np.float64(np.sqrt(m[i]))
             u[i] = ui
             d[i] = a * ui + b
-        return d, u, am
-    return _best_row(dx2, dy2, j, A, B, dbuf, ubuf, abuf)
+            am[i] = best[i]
+    else:
+        _best_row(dx2, dy2, j, A, B, d, u, am)
 
 
 @njit(**FLAGS)
-def _row_buffers(nx):
-    """The scratch rows of :func:`_d_row` for rows of nx points: (squared distances,
-    d, u, cameras), two rows each."""
-    return (np.empty((2, nx), np.float32), np.empty((2, nx)), np.empty((2, nx)),
-            np.empty((2, nx), np.int64))  # fmt: skip
+def _arg_rows(nx):
+    """The scratch rows of :func:`_nearest_row_arg` for rows of nx points."""
+    return (np.empty(nx, np.float32), np.empty(nx, np.float32), np.empty(nx, np.int32),
+            np.empty(nx, np.int32))  # fmt: skip
 
 
 @njit(**FLAGS)
@@ -254,10 +254,12 @@ def _risk_value_same(dx2, dy2, PT, a, b):
 def _risk_value_mixed(dx2, dy2, PT, A, B):
     """:func:`risk_value` of cameras at different heights: d of every camera compared."""
     nx = dx2.shape[1]
-    rows = _row_buffers(nx)
+    d = np.empty(nx)
+    u = np.empty(nx)
+    am = np.empty(nx, np.int64)
     total = 0.0
     for j in range(dy2.shape[1]):
-        d = _best_row(dx2, dy2, j, A, B, rows[1], rows[2], rows[3])[0]
+        _best_row(dx2, dy2, j, A, B, d, u, am)
         pj = PT[j]
         row = 0.0
         for i in range(nx):
@@ -312,7 +314,8 @@ def risk_value_grad(xr, yr, PT, cx, cy, A, B, dA, dB):
     """E''' and its gradient with respect to every camera's x, y and z.
 
     Only raster points whose best camera is i and whose d is positive
-    contribute to camera i's gradient.
+    contribute to camera i's gradient. Per row, each camera's sums are taken
+    with a mask over the whole row (vectorises) rather than by scattering.
     """
     dx2, dy2 = _squares(xr, yr, cx, cy)
     n = cx.size
@@ -325,11 +328,14 @@ def risk_value_grad(xr, yr, PT, cx, cy, A, B, dA, dB):
     S_ky = np.zeros(n)
     S_wu = np.zeros(n)
     S_w = np.zeros(n)
-    rows = _row_buffers(nx)
+    rows = _arg_rows(nx)
+    d = np.empty(nx)
+    u = np.empty(nx)
+    am = np.empty(nx, np.int64)
     same = _same_height(A, B)
     total = 0.0
     for j in range(yr.size):
-        d, u, am = _d_row(dx2, dy2, j, A, B, same, rows)
+        _d_row(dx2, dy2, j, A, B, same, rows, d, u, am)
         pj = PT[j]
         y = yr[j]
         for i in range(nx):
@@ -360,10 +366,13 @@ def risk_map(xr, yr, cx, cy, A, B):
     ny = yr.size
     out = np.empty((ny, nx))
     best = np.empty((ny, nx), np.int64)
-    rows = _row_buffers(nx)
+    rows = _arg_rows(nx)
+    d = np.empty(nx)
+    u = np.empty(nx)
+    am = np.empty(nx, np.int64)
     same = _same_height(A, B)
     for j in range(ny):
-        d, _, am = _d_row(dx2, dy2, j, A, B, same, rows)
+        _d_row(dx2, dy2, j, A, B, same, rows, d, u, am)
         for i in range(nx):
             out[j, i] = d[i] if d[i] > 0.0 else 0.0
             best[j, i] = am[i]
