@@ -271,17 +271,23 @@ def test_ctrl_c_waits_until_the_kernel_is_loaded():
 
     from camplan.core._io import interrupts_deferred
 
-    reached = False
-    with pytest.raises(KeyboardInterrupt):
-        with interrupts_deferred():
-            os.kill(os.getpid(), signal.SIGINT)
-            for _ in range(1000):  # the handler has run by now: nothing was raised here
-                pass
-            reached = True
-    assert reached
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
-    with interrupts_deferred():  # no interrupt: nothing raised
-        pass
+    # Python's own Ctrl-C handler, whatever the process was started with (a shell's
+    # background job starts with SIGINT ignored, which the block rightly keeps)
+    started_with = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        reached = False
+        with pytest.raises(KeyboardInterrupt):
+            with interrupts_deferred():
+                os.kill(os.getpid(), signal.SIGINT)
+                for _ in range(1000):  # the handler has run by now: nothing was raised here
+                    pass
+                reached = True
+        assert reached
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        with interrupts_deferred():  # no interrupt: nothing raised
+            pass
+    finally:
+        signal.signal(signal.SIGINT, started_with)
 
 
 def test_run_ends_on_times_that_go_back():
