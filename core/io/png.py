@@ -7,8 +7,6 @@ import zlib
 
 import numpy as np
 
-from camplan.core._io import atomic_write_bytes
-
 # Colour ramp for heatmaps, from low to high: dark blue, teal, green, yellow.
 RAMP = np.array(
     [
@@ -52,10 +50,3 @@ def encode_png(rgb: np.ndarray) -> bytes:
         + chunk(b"IDAT", zlib.compress(raw, 6))
         + chunk(b"IEND", b"")
     )
-
-
-def write_heatmap(path, grid: np.ndarray, scale: int = 4) -> None:
-    """Write a (nx, ny) grid as a PNG, +x to the right and +y up, ``scale`` pixels per cell."""
-    img = colourise(np.asarray(grid).T[::-1])  # rows from +y down to -y
-    img = np.repeat(np.repeat(img, scale, axis=0), scale, axis=1)
-    atomic_write_bytes(path, encode_png(img))

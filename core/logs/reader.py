@@ -36,7 +36,7 @@ from typing import NamedTuple
 import numpy as np
 
 from camplan.core._io import input_kind_problem, interrupts_deferred
-from camplan.core.errors import CamplanWarning, FileFormatError
+from camplan.core.errors import FileFormatError
 
 MAGIC = b"SSL_LOG_FILE"
 SUPPORTED_VERSIONS = (1,)
@@ -208,10 +208,6 @@ MAX_UNDECODABLE_RUN = 50
 
 class LogError(FileFormatError):
     """The file cannot be an SSL log at all (empty, wrong magic or version, unreadable)."""
-
-
-class LogWarning(CamplanWarning):
-    """Part of a log could not be read; the message names the byte offset."""
 
 
 class LogMessage(NamedTuple):
