@@ -269,7 +269,7 @@ def test_a_solve_closed_early_leaves_no_thread_running(monkeypatch, sc):
 
 def test_a_failing_restart_fails_the_solve(monkeypatch, sc):
     """An error in a restart's thread reaches the caller as itself, and the others stop."""
-    from camplan.core.search import descent
+    from camplan.core.kernels import descent  # the lensless solve's compiled restart
 
     monkeypatch.setenv("CAMPLAN_THREADS", "2")
     real = descent.fletcher_reeves
@@ -365,3 +365,61 @@ def test_every_progress_and_result_record_is_frozen_and_has_its_own_kind():
     st = records.CompassPass(step_mm=100.0, lost_share=0.1, evaluations=3, max_evaluations=9)
     with pytest.raises(dataclasses.FrozenInstanceError):
         st.lost_share = 0.0
+
+
+@pytest.mark.parametrize("preset, n, fixed", [("f180-2006", 5, 0), ("f180-2006", 9, 2),
+                                              ("ssl-div-a", 4, 1)])  # fmt: skip
+def test_the_compiled_restart_is_the_python_descent(preset, n, fixed):
+    """The lensless solve's restart compiled whole (kernels/descent.py) takes the steps of
+    the Python Fletcher-Reeves (search/descent.py) on the same objective: the same values
+    after every iteration, the same evaluations, the same points to rounding."""
+    from camplan.core.kernels import descent as compiled
+    from camplan.core.search import descent
+    from camplan.core.solver.lensless import LINE_EVALS, _Objective
+
+    sc = Scenario.from_preset(preset)
+    sr = sc.search_range
+    n_free = n - fixed
+    lo, hi = np.tile(sr.lower, n_free), np.tile(sr.upper, n_free)
+    base = np.column_stack([np.zeros((n, 2)), np.full(n, sc.model.camera_height)])
+    for i in range(fixed):
+        base[i, :2] = 500.0 * (i + 1), -300.0 * i
+    free = np.arange(n) >= fixed
+    move = 0.1 * min(sr.xmax - sr.xmin, sr.ymax - sr.ymin)
+    for r in range(4):
+        v0 = np.random.default_rng([7, r]).uniform(lo, hi)
+        if r == 3:
+            v0[:2] = lo[:2]  # a camera on the search range's corner: its bounds active
+        fun = _Objective(sc, base, free)
+        steps, gen = [], descent.fletcher_reeves(fun, v0, lo, hi, 1e-6, 200, move, project=None,
+                                                 line_evals=LINE_EVALS)  # fmt: skip
+        try:
+            while True:
+                steps.append(next(gen))
+        except StopIteration as stop:
+            f_py, v_py, it_py = stop.value
+        f, v, it, evaluations, fs, vs = compiled.fletcher_reeves(
+            fun.problem(), v0, lo, hi, 1e-6, 200, move, LINE_EVALS
+        )
+        assert it == it_py == len(steps) == fs.size and it > 3
+        assert evaluations == fun.evaluations
+        assert f == pytest.approx(f_py, rel=1e-12)
+        np.testing.assert_allclose(fs, [s.value for s in steps], rtol=1e-12)
+        np.testing.assert_allclose(vs, [s.point for s in steps], rtol=0, atol=1e-6)
+        np.testing.assert_allclose(v, v_py, rtol=0, atol=1e-6)
+        assert np.all((lo <= v) & (v <= hi))
+
+
+def test_a_large_raster_solves_with_the_python_descent_and_the_same_steps(monkeypatch):
+    """Above COMPILED_PAIRS a restart is the Python descent (a cancel is seen every
+    iteration): the same result as the compiled restart."""
+    from camplan.core.solver import lensless
+
+    sc = Scenario.from_preset("f180-2006")
+    compiled = optimize(sc, 4, seed=2, restarts=3)
+    monkeypatch.setattr(lensless, "COMPILED_PAIRS", 0)
+    stepped = optimize(sc, 4, seed=2, restarts=3)
+    assert stepped.value == pytest.approx(compiled.value, rel=1e-12)
+    assert stepped.evaluations == compiled.evaluations
+    assert [h[:2] for h in stepped.history] == [h[:2] for h in compiled.history]
+    np.testing.assert_allclose(stepped.cameras, compiled.cameras, atol=1e-6)

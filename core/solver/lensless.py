@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 
+from camplan.core.kernels import descent as _descent
 from camplan.core.kernels import occlusion as _kernels
 from camplan.core.kernels.convention import columns
 from camplan.core.model.scenario import Scenario
@@ -15,6 +16,9 @@ from camplan.core.search import descent
 from camplan.core.solver.numbering import _canonical_order
 from camplan.core.solver.records import Result
 from camplan.core.solver.restarts import _drive, _merge, _progress_of, solver_threads
+
+#: Evaluations per line search (as :func:`camplan.core.search.descent.fletcher_reeves`).
+LINE_EVALS = 25
 
 
 class _Objective:
@@ -51,6 +55,19 @@ class _Objective:
         g = np.column_stack([gx, gy])[self.free].ravel()
         return f, g
 
+    def problem(self) -> tuple:
+        """The objective as the compiled descent takes it (:mod:`.kernels.descent`)."""
+        sc, c = self.sc, self.cameras
+        return (sc.kernel.xr, sc.kernel.yr, sc.kernel.PT, np.ascontiguousarray(c[:, 0]),
+                np.ascontiguousarray(c[:, 1]), np.flatnonzero(self.free), self.A, self.B,
+                self.dA, self.dB)  # fmt: skip
+
+
+#: A restart is compiled whole (no Python step per iteration) up to this many camera-point
+#: pairs per evaluation: a cancel is then seen when the restart ends, a few tenths of a
+#: second at most; above it, the descent is the Python one, which sees it every iteration.
+COMPILED_PAIRS = 2_000_000
+
 
 def _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cancel):
     k = fixed_c.shape[0]
@@ -64,6 +81,7 @@ def _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cancel):
     )
     free = np.arange(n_cameras) >= k
     fun = _Objective(sc, base, free)
+    compiled = sc.kernel.xr.size * sc.kernel.yr.size * n_cameras <= COMPILED_PAIRS
     # A camera's first move in a restart: a tenth of the search range's shorter side.
     initial_move = 0.1 * max(min(sr.xmax - sr.xmin, sr.ymax - sr.ymin), 1.0)
 
@@ -76,7 +94,19 @@ def _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cancel):
         history_r: list = []
         cancelled = False
         it = 0
-        if n_free:
+        if n_free and compiled:
+            # the whole descent in one compiled call; its iterates reported after it
+            f, v, _, evaluations, fs, vs = _descent.fletcher_reeves(
+                fun_r.problem(), v0, lo, hi, rtol, max_iter, initial_move, LINE_EVALS
+            )
+            fun_r.evaluations += int(evaluations)
+            for it in range(fs.size):
+                history_r.append((r, it + 1, float(fs[it])))
+                if local is None or fs[it] < local[0]:
+                    local = (float(fs[it]), vs[it].copy(), None, False)
+                yield (r, it + 1, float(fs[it]), fun_r.full(vs[it]), local, fun_r.evaluations)
+            f = float(f)
+        elif n_free:
             gen = descent.fletcher_reeves(fun_r, v0, lo, hi, rtol, max_iter, initial_move)
             try:
                 while True:
