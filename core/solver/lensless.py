@@ -8,7 +8,6 @@ import time
 
 import numpy as np
 
-from camplan.core.kernels import descent as _descent
 from camplan.core.kernels import occlusion as _kernels
 from camplan.core.kernels.convention import columns
 from camplan.core.model.scenario import Scenario
@@ -56,7 +55,8 @@ class _Objective:
         return f, g
 
     def problem(self) -> tuple:
-        """The objective as the compiled descent takes it (:mod:`.kernels.descent`)."""
+        """The objective as the compiled restart takes it
+        (:func:`camplan.core.kernels.occlusion.fletcher_reeves_restart`)."""
         sc, c = self.sc, self.cameras
         return (sc.kernel.xr, sc.kernel.yr, sc.kernel.PT, np.ascontiguousarray(c[:, 0]),
                 np.ascontiguousarray(c[:, 1]), np.flatnonzero(self.free), self.A, self.B,
@@ -96,7 +96,7 @@ def _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cancel):
         it = 0
         if n_free and compiled:
             # the whole descent in one compiled call; its iterates reported after it
-            f, v, _, evaluations, fs, vs = _descent.fletcher_reeves(
+            f, v, _, evaluations, fs, vs = _kernels.fletcher_reeves_restart(
                 fun_r.problem(), v0, lo, hi, rtol, max_iter, initial_move, LINE_EVALS
             )
             fun_r.evaluations += int(evaluations)
