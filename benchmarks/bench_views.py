@@ -146,7 +146,8 @@ def _solve(argv_plan, seed):
 
 def solves(seeds: int) -> None:
     """The solves of the issue: the real cases against the lensless ones, in one process."""
-    div_a = ["--preset", "ssl-div-a", "--height", "6000"]
+    div_a = ["--preset", "ssl-div-a", "--height", "6000", "--grid-step", "50"]
+    plain = ["--camera", "none"]  # no lens: the default camera is the catalogue's
     lens4 = ["--camera", "2/3in-2448x2048-f6", "--orientation", "0,90,0"]
     real8 = [
         "--fov", "70,55", "--resolution", "1920,1200", "--coverage", "2",
@@ -154,9 +155,9 @@ def solves(seeds: int) -> None:
         "--truss=-6000,-2500,6000,-2500,5000", "--truss=-6000,2500,6000,2500,5000",
     ]  # fmt: skip
     cases = [
-        ("4 cameras, no lens", [*div_a, "--cameras", "4"]),
+        ("4 cameras, no lens", [*div_a, "--cameras", "4", *plain]),
         ("4 cameras, 2/3in-2448x2048-f6, yaw 90", [*div_a, "--cameras", "4", *lens4]),
-        ("8 cameras, no lens", [*div_a, "--cameras", "8"]),
+        ("8 cameras, no lens", [*div_a, "--cameras", "8", *plain]),
         ("8 cameras, fov 70x55, k 2, heights 3.5-6 m, trusses at 5 m",
          [*div_a, "--cameras", "8", *real8]),
     ]  # fmt: skip
