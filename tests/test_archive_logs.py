@@ -1,4 +1,4 @@
-"""Issue 26: the league's logs as the archives hold them, read right.
+"""The league's logs as the archives hold them, read right.
 
 Every log here is written by tests/logcorpus.py, byte by byte from the published message
 definitions (its own protobuf encoder and framing, not camplan's): the legacy 2010

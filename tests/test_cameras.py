@@ -199,7 +199,7 @@ def test_limited_view_gradient_against_finite_differences(dist):
 
 @pytest.mark.parametrize("dist", [0.0, 0.3, -0.08])
 def test_orientation_gradient_against_finite_differences(dist):
-    """Issue 14: the objective's gradient by pitch, yaw and roll, through the projection
+    """The objective's gradient by pitch, yaw and roll, through the projection
     (the kernel's gradient by the axes u, v, a times the axes' Jacobian), against
     central differences of the objective in the angles; with distortion too."""
     from camplan.core.vision.views import kernel_arrays
@@ -507,8 +507,8 @@ def test_pixel_size_of_a_tilted_camera_by_projecting_one_pixel(pitch, yaw, roll)
 
 
 def test_constraint_findings_carry_the_cameras_they_name():
-    """Issue 28: findings were prose parsed back with regexes to renumber them (solver) and
-    to mark the cameras (window); now each carries its cameras as data."""
+    """Each finding carries its cameras as data: the solver renumbers them and the window
+    marks them without parsing prose."""
     import pickle
 
     from camplan.core.model.constraints import Finding

@@ -277,8 +277,8 @@ def _interrupt_after_progress(argv, tmp_path, marker):
 
 @pytest.mark.slow
 def test_ctrl_c_during_optimize_keeps_the_best_layout(tmp_path):
-    """Issue 16: the interrupt surfaced inside a numba kernel as a SystemError (exit 1,
-    nothing written)."""
+    """Ctrl-C during a solve, even inside a numba kernel, exits 130 with the best layout so
+    far written and no traceback."""
     out = tmp_path / "x.json"
     argv = ["optimize", "--preset", "f180-2006", "--cameras", "9", "--grid-step", "20",
             "--restarts", "500",

@@ -160,7 +160,7 @@ def test_several_logs_in_forked_workers_give_the_same_distribution(tmp_path, sta
 
 @pytest.mark.slow
 def test_several_logs_in_parallel_give_the_same_distribution(tmp_path):
-    """Issue 15: --jobs N reads the logs in N processes; the distribution is the same
+    """--jobs N reads the logs in N processes; the distribution is the same
     cell by cell (and its record of the sources), progress comes from every file."""
     import threading
 

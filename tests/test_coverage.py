@@ -101,8 +101,7 @@ def test_a_distribution_with_zeros_cannot_buy_holes():
 
 @pytest.mark.slow
 def test_coverage_is_not_traded_for_risk_with_aiming():
-    """Issue 25's second case on a 150 mm raster: two f6 cameras turned by the solver
-    ended at 99.7 % coverage (13 points short) before; the requirement now holds."""
+    """Two f6 cameras turned by the solver on a 150 mm raster meet the coverage requirement."""
     sc = Scenario.from_preset("ssl-div-a", grid_step=150, camera_height=6000)
     r = optimize(sc, 2, seed=0, restarts=8, optics=[Optic(lens_by_name(F6))] * 2,
                  pose=PoseOptions())  # fmt: skip

@@ -1,4 +1,4 @@
-"""Issue 14: aiming the cameras, single failures, mounting tolerances."""
+"""Aiming the cameras, single failures, mounting tolerances."""
 
 import io
 import json
@@ -265,7 +265,7 @@ def test_tolerances_are_found_by_bisection_and_reproducible(tmp_path):
 
 
 def test_a_camera_without_slack_is_at_its_limit_and_says_why():
-    """Issue 25, item 3: four cameras whose views just tile the playing area: any move
+    """Four cameras whose views just tile the playing area: any move
     opens a hole, so every camera is "at its limit" with where, never "±0 mm"."""
     from camplan.core import Scenario
     from camplan.core.failures import camera_limits

@@ -1,4 +1,4 @@
-"""Issue 16: a bounded, seeded campaign against every file camplan reads besides logs
+"""A bounded, seeded campaign against every file camplan reads besides logs
 (those are in test_fuzz_logs.py) and the `.npz` bit flips (test_robust_inputs.py):
 plan/layout JSON, position CSVs, the camera catalogue, and the window's Open. Only the
 program's own errors come out, the JSON printed is strict, nothing is half written.

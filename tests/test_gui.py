@@ -236,7 +236,7 @@ def test_logs_load_through_the_worker(qtbot, tmp_path, win):
 def test_the_window_builds_from_cached_samples_after_another_choice(
     qtbot, tmp_path, win, monkeypatch
 ):
-    """Issue 15: the window reads two logs in processes and keeps their samples; building
+    """The window reads two logs in processes and keeps their samples; building
     again with another team or mirroring reads no log, and every build is the core's
     distribution for the same options (also after the options change back)."""
     from camplan.core.logs.occupancy import OccupancyOptions, distribution_steps
@@ -1213,7 +1213,7 @@ def test_headless_window_run_equals_the_command_line(tmp_path, div_a_plan):
 
 
 def test_a_log_on_another_field_warns_in_the_window(qtbot, win, tmp_path):
-    """Issue 10: the CLI warned, the window did not."""
+    """A log of another field warns in the window as on the command line."""
     from camplan.core.model.field import PRESETS
 
     log = SimGame().write(tmp_path / "game.log")  # its geometry is the f180-2006 field
@@ -1681,7 +1681,7 @@ def _fine(qtbot, win, div_a_plan):
 def test_fine_raster_rescoring_runs_in_the_background_coalesced(
     qtbot, win, div_a_plan, tmp_path, monkeypatch
 ):
-    """Issue 11: a rescoring longer than a frame runs off the window's thread; edits that
+    """A rescoring longer than a frame runs off the window's thread; edits that
     come while it runs replace each other (only the latest plan is scored); every state
     between (after the edits, after undo, at a save) ends with the plan's own score."""
     import threading
@@ -1784,7 +1784,7 @@ def test_many_holes_are_drawn_one_per_coarser_cell():
 
 
 def test_failures_panel_equals_the_core_and_shows_the_map(qtbot, win):
-    """Issue 14: the window's failure table is the core's; a picked failure shows the
+    """The window's failure table is the core's; a picked failure shows the
     field without that camera; an edit (and its undo) leaves no stale table."""
     from camplan.core import usecases
     from camplan.core.failures import failures, without
@@ -1834,7 +1834,7 @@ def test_failures_panel_equals_the_core_and_shows_the_map(qtbot, win):
 
 
 def test_aim_checkbox_and_the_window_optimise_equal_the_core(qtbot, win):
-    """Issue 14: the mounting panel's check box sets the plan's pose option (undoable);
+    """The mounting panel's check box sets the plan's pose option (undoable);
     the window's optimise turns the cameras exactly as the core does for that plan."""
     from camplan.core import usecases
 
@@ -1956,7 +1956,7 @@ def test_cycles_are_collected_in_the_gui_thread_while_a_window_is_open(qtbot, se
 
 @pytest.mark.slow
 def test_the_header_shows_what_was_minimised_and_coverage_not_met(qtbot, win):
-    """Issue 25, item 2: the header's first figure is the objective the solver lowers
+    """The header's first figure is the objective the solver lowers
     (E''' + the price of holes), E''' beside it, then coverage; in warning colour when
     coverage is not met; after an optimise the objective never appears to rise; the
     states between actions (an edit, undo, redo) show the plan's own figures."""
@@ -2000,7 +2000,7 @@ def test_the_header_shows_what_was_minimised_and_coverage_not_met(qtbot, win):
 
 
 def test_the_required_area_is_a_plan_setting_in_the_window(qtbot, win, div_a_plan):
-    """Issue 25, item 1: coverage is required over the playing area by default, or the
+    """Coverage is required over the playing area by default, or the
     whole raster area; the choice is undoable and scores as the core scores the plan."""
     from camplan.core import usecases
 
@@ -2029,7 +2029,7 @@ def test_the_required_area_is_a_plan_setting_in_the_window(qtbot, win, div_a_pla
 
 @pytest.mark.slow
 def test_the_placement_error_check_in_the_window_equals_the_core(qtbot, win):
-    """Issue 25, item 3: the Failures tab's placement-error check gives what the core
+    """The Failures tab's placement-error check gives what the core
     gives for the same plan, errors, draws, seed and loss; an edit clears it."""
     from camplan.core import usecases
     from camplan.core.io.crew import tolerance_words
@@ -2071,7 +2071,7 @@ def test_the_placement_error_check_in_the_window_equals_the_core(qtbot, win):
 
 @pytest.mark.slow
 def test_a_layout_that_replays_worse_is_asked_about_before_it_is_applied(qtbot, tmp_path, win):
-    """Issue 25, item 4: the plan's layout is not on the truss the plan now has, so it
+    """The plan's layout is not on the truss the plan now has, so it
     cannot be ranked and the search's layout replays worse: the window asks, shows both
     figures side by side, and keeps the plan's layout when told to (and applies it when
     told to), as the core's choice says."""
@@ -2123,7 +2123,7 @@ def test_a_layout_that_replays_worse_is_asked_about_before_it_is_applied(qtbot, 
 
 
 def test_a_distribution_is_resampled_not_dropped_and_another_one_is_named(qtbot, win, tmp_path):
-    """Issue 25, item 5: a new raster step resamples the plan's distribution by area (said
+    """A new raster step resamples the plan's distribution by area (said
     in the status bar), undo brings the old back; a distribution file with another grid
     than the plan's, chosen when the plan's is missing, is named, and the plan is marked
     unsaved; the question is asked in the window's words."""
@@ -2181,7 +2181,7 @@ def test_a_distribution_is_resampled_not_dropped_and_another_one_is_named(qtbot,
 
 
 def test_error_boxes_do_not_pile_up(qtbot, win):
-    """Issue 25, item 6: one message box at a time; newer messages go into it."""
+    """One message box at a time; newer messages go into it."""
     from PySide6.QtWidgets import QMessageBox
 
     for k in range(5):
@@ -2201,7 +2201,7 @@ def test_error_boxes_do_not_pile_up(qtbot, win):
 
 
 def test_a_drag_moves_the_footprints_without_rebuilding_the_legend(qtbot, win):
-    """Issue 25, item 8: while a camera with a lens is dragged, its footprints move (the
+    """While a camera with a lens is dragged, its footprints move (the
     same curves, new data: the footprint of the dragged position) and the legend is not
     rebuilt; the header's preview is the core's score of the dragged layout."""
     from camplan.core import usecases

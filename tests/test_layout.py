@@ -151,9 +151,8 @@ def test_saved_files_keep_the_mode_or_follow_the_umask(tmp_path, layout):
 
 
 def test_a_solved_layout_is_scored_once_and_as_its_plan_would_be(monkeypatch):
-    """Issue 28: a solve's result was scored by the solver and again inside Layout. The
-    layout now takes the solver's report (computed on the cameras in the order written);
-    it is what scoring the layout's plan afresh gives, figure for figure."""
+    """A solved layout takes the solver's report (computed on the cameras in the order
+    written): it is what scoring the layout's plan afresh gives, figure for figure."""
     from camplan.core import usecases
     from camplan.core.model.camera import lens_by_name
     from camplan.core.model.constraints import Constraints, Truss

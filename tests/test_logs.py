@@ -181,7 +181,7 @@ def test_sha256_covers_the_whole_file(sim_log):
 
 @pytest.mark.parametrize("cut", ["whole", "truncated", "flipped"])
 def test_the_fast_inflater_reads_what_zlib_reads(tmp_path, sim_log, monkeypatch, cut):
-    """Issue 15: .log.gz is inflated with python-isal where it is installed (2.4x the
+    """.log.gz is inflated with python-isal where it is installed (2.4x the
     standard module's speed, measured), zlib otherwise; both through one incremental
     reader, so that whole, truncated and damaged files give the same messages and
     warnings whichever is used."""

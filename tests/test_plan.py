@@ -48,7 +48,7 @@ def test_truss_pieces_inside_regions_and_infeasible_trusses():
 
 
 def test_solver_keeps_truss_cameras_out_of_a_zone_that_cuts_the_truss():
-    """Issue 10: cameras 1 and 2 ended inside the forbidden strip."""
+    """Cameras on a truss that a forbidden zone cuts stay on the truss and out of the zone."""
     sc = Scenario.from_preset("ssl-div-a", grid_step=200, camera_height=6000)
     optic = Optic(lens_by_name(LENS), Orientation(0, 90, 0))
     cons = div_a_constraints()
@@ -312,7 +312,7 @@ def test_the_documented_plan_api(tmp_path):
 
 
 def test_a_distribution_is_resampled_by_area_onto_another_raster():
-    """Issue 25, item 5: each old cell gives each new cell the share their squares
+    """Each old cell gives each new cell the share their squares
     overlap (checked by hand), counts too; revise(resample=True) does it on a raster
     change that would otherwise be refused."""
     from camplan.core import Distribution, usecases

@@ -345,7 +345,7 @@ def test_replay_takes_several_logs_after_one_flag(tmp_path, sim):
 
 
 def test_the_flat_front_hides_from_behind_and_shows_from_the_front():
-    """Issue 13: a robot is its disc cut by the flat front at front_mm, turned by its
+    """A robot is its disc cut by the flat front at front_mm, turned by its
     orientation. A ball at 90 mm in front of a robot facing +x touches the full disc:
     the round model hid it from every low camera in front; with the cut it is visible
     from the front, still hidden from behind, and not inside the robot."""
@@ -504,7 +504,7 @@ def match_data(tmp_path_factory):
 
 @pytest.mark.slow
 def test_the_smoothed_lost_share_gradient_against_finite_differences(match_data):
-    """Issue 13, item 6: the smoothed lost share's analytic gradient in each camera's x,
+    """The smoothed lost share's analytic gradient in each camera's x,
     y and z (through the clearance of the segment from each robot's cut disc, including
     the bounds that move with the camera: the robot's top and its flat front)."""
     from camplan.core.replay import smoothed_lost
@@ -549,7 +549,7 @@ def test_the_loss_descent_keeps_constraints_and_never_returns_worse(match_data):
 
 @pytest.mark.slow
 def test_replay_reads_several_logs_in_parallel_to_the_same_samples(tmp_path):
-    """Issue 15: replay --jobs reads the logs in processes: the same samples, in order."""
+    """`replay --jobs` reads the logs in processes: the same samples, in order."""
     from camplan.core.logs.options import OccupancyOptions
 
     a = SimGame(duration_s=4.0).write(tmp_path / "a.log")
@@ -589,7 +589,7 @@ def test_the_smoothed_lost_share_has_no_jumps(match_data):
 
 @pytest.mark.slow
 def test_the_clearance_is_negative_exactly_where_the_robot_blocks():
-    """Issue 13, item 6: the clearance's sign is the exact replay's test, robot by robot
+    """The clearance's sign is the exact replay's test, robot by robot
     (random geometry: cut discs, heights, headings, cameras low and high)."""
     from camplan.core.kernels import occlusion as _kernels
 
@@ -1500,7 +1500,7 @@ def test_the_command_line_turns_the_mirrored_search_off(tmp_path):
 
 @pytest.mark.slow
 def test_the_plans_layout_is_ranked_and_a_layout_that_replays_worse_is_said(tmp_path):
-    """Issue 25, item 4: the ranking holds the plan's layout as the user has it; searched
+    """The ranking holds the plan's layout as the user has it; searched
     without mirroring, the choice never replays worse than it; when it does (the plan's
     layout breaks a mounting constraint, so it cannot be ranked), the choice says both
     figures and why, the command line says it even with --quiet, and the JSON records it."""
@@ -1550,7 +1550,7 @@ def test_the_plans_layout_is_ranked_and_a_layout_that_replays_worse_is_said(tmp_
 
 
 def test_the_one_smooth_step_against_the_numpy_quintic():
-    """Issue 28: one smooth step (the kernels'), used by the replay's smoothed view edge
+    """One smooth step (the kernels'), used by the replay's smoothed view edge
     too; checked against the quintic written out in NumPy."""
     from camplan.core.kernels import occlusion as _kernels
     from camplan.core.replay.smooth import _smoothstep_array

@@ -1,4 +1,4 @@
-"""Issue 16: what a file can do to camplan -- clocks that jump, zero-filled logs, ..."""
+"""What a file can do to camplan -- clocks that jump, zero-filled logs, ..."""
 
 import struct
 

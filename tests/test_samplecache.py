@@ -323,8 +323,8 @@ def test_a_bound_that_is_not_a_number_is_an_error(monkeypatch, tmp_path, value, 
 
 
 def test_a_log_read_before_is_not_hashed_again_while_it_is_unchanged(tmp_path, game, monkeypatch):
-    """Issue 27: the second build hashed the whole log again (most of its time); the
-    sha256 is kept with the file's identity (device, inode, size, mtime, ctime)."""
+    """A second build does not hash the log again: its sha256 is kept with the file's
+    identity (device, inode, size, mtime, ctime)."""
     import hashlib
 
     log = tmp_path / "log.log"

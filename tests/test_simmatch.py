@@ -1,4 +1,4 @@
-"""Issue 13: the plausible simulated match (tests/simgame.py, SimMatch) behaves as its
+"""The plausible simulated match (tests/simgame.py, SimMatch) behaves as its
 docstring says, and its log reads as a match."""
 
 import math

@@ -162,9 +162,9 @@ def _real_eight(seed=0):
 
 @pytest.mark.slow
 def test_the_real_eight_camera_case_reaches_the_best_known_basin():
-    """Issue 11: the 8-camera real case (coverage 2, trusses) with the default options.
-    Before the compass polish the three seeds ended at 20.64-21.15 mm (the descent stops
-    where holes on both sides hold a camera); 160 restarts with the polish find 18.76."""
+    """The 8-camera real case (coverage 2, trusses) with the default options ends within
+    0.5 % of the best known 18.76 mm (160 restarts with the polish), its two best
+    restarts polished by the compass search."""
     solved = _real_eight(0)
     rep = solved.layout.report
     pol = solved.result.polish
@@ -228,7 +228,7 @@ def test_a_line_search_never_exceeds_its_budget():
 
 @pytest.mark.parametrize("case", ["paper", "lens, coverage 2, truss"])
 def test_the_result_does_not_depend_on_the_number_of_threads(monkeypatch, case):
-    """Issue 27: restarts run on threads (CAMPLAN_THREADS, default the cores); the
+    """Restarts run on threads (CAMPLAN_THREADS, default the cores); the
     layout, every restart's value, the history and the counts are the same on 1, 2 and 3
     threads (the restarts are merged in their own order, and a restart's pruning looks
     only at restarts PRUNE_LAG places before it)."""
@@ -288,7 +288,7 @@ def test_a_failing_restart_fails_the_solve(monkeypatch, sc):
 
 
 def test_the_one_compass_search():
-    """Issue 28: one compass search serves the solver's polish, the replay search and the
+    """One compass search serves the solver's polish, the replay search and the
     grid search (core/search/compass.py). On a separable bowl it walks to the minimum a step at a
     time, halving its steps; it says every move and every pass; the budget and a stop
     end it where they say."""
@@ -346,7 +346,7 @@ def test_the_one_compass_search():
 
 
 def test_every_progress_and_result_record_is_frozen_and_has_its_own_kind():
-    """Issue 28: the front ends dispatch on a record's type; each is a frozen dataclass
+    """The front ends dispatch on a record's type; each is a frozen dataclass
     with a kind of its own, never a dict or a tuple whose keys are guessed."""
     import dataclasses
 
