@@ -287,8 +287,8 @@ def test_an_off_centre_principal_point_turns_the_view():
 
 
 def test_evaluate_scores_the_venue_cameras_as_calibrated(corpus):
-    """Before: positions only (straight down, the whole raster), and the two
-    default-calibrated cameras scored as if they hung at 3.5 m."""
+    """The venue's cameras are scored where and as they were calibrated: their heights and
+    aims, their views; default-calibrated cameras are left out and said."""
     path, _ = corpus["larc"]
     code, out, err = run("evaluate", "--cameras-from-log", path, "--json")
     assert code == 3 and "camplan: COVERAGE NOT MET: 60.4 %" in err, err  # two of four

@@ -429,8 +429,8 @@ def test_the_polish_line_gives_the_objective_of_the_result_as_written(tmp_path):
 
 
 def test_no_output_writes_over_the_distribution_a_plan_names(tmp_path):
-    """Before: `optimize --plan p.json --out D.npz` (D.npz the plan's distribution)
-    replaced it with the layout, and the plan could not be read again."""
+    """No output replaces the distribution a plan names (`optimize --plan p.json --out
+    D.npz`, D.npz the plan's): the command refuses, and the plan stays readable."""
     import numpy as np
 
     from camplan.core import Distribution, Scenario

@@ -291,9 +291,9 @@ def test_the_runner_balances_tasks_and_names_a_worker_that_dies(monkeypatch, sta
 
 @pytest.mark.slow
 def test_ctrl_c_while_workers_start_or_read_stops_cleanly(tmp_path):
-    """Before: Ctrl-C while the --jobs workers were starting gave 'can only join a started
-    process' (exit 1) and every worker printed 'Fatal Python error'. Now: exit 130 with
-    one line, no output written, no worker left (or, if it came too late, a finished run)."""
+    """Ctrl-C while the --jobs workers start or read: exit 130 with one line, no output
+    written, no worker left and no worker's 'Fatal Python error' (or, if it came too
+    late, a finished run)."""
     import os
     import signal
     import subprocess
@@ -326,8 +326,8 @@ def test_ctrl_c_while_workers_start_or_read_stops_cleanly(tmp_path):
 
 
 def test_every_input_error_pickles_whole():
-    """Before: a FileFormatError raised in a --jobs worker could not be unpickled in the
-    parent (its two arguments were one message then): a traceback, exit 1."""
+    """Every input error raised in a --jobs worker reaches the parent whole (it pickles
+    and unpickles with its message), so the command says it in one line."""
     import pickle
 
     from camplan.core.errors import CamplanError, FileFormatError, ParameterError, UsageError
@@ -388,8 +388,8 @@ def test_a_file_that_is_no_log_among_several_read_in_workers_is_one_line(tmp_pat
 
 
 def test_a_saved_grid_or_positions_file_given_twice_counts_once(sim, tmp_path):
-    """Before: the same grid twice, or a grid and the log it was built from, doubled the
-    weight without a word (a log twice was already counted once)."""
+    """The same grid twice, or a grid and the log it was built from, counts once, and it
+    is said (as a log given twice is)."""
     log, _ = sim
     grid = tmp_path / "g.npz"
     code, out, err = run("distribution", str(log), "--preset", "f180-2006", "--out", str(grid),

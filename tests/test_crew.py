@@ -63,7 +63,8 @@ def test_camera_records_and_csv():
 
 
 def test_angles_are_printed_as_the_crew_reads_them():
-    """Before: an optimised pitch of -1.28682e-08 deg was printed as such (CSV, sheet)."""
+    """Angles are printed as the crew reads them: an optimised pitch of -1.28682e-08 deg
+    is 0 in the CSV and on the sheet."""
     from camplan.core.words import deg
 
     assert [deg(v) for v in (-1.28682e-08, -0.0, 12.34567, -3.0004, 90)] == [

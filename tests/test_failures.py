@@ -140,9 +140,9 @@ def test_every_failure_row_equals_scoring_without_that_camera(tmp_path):
 
 
 def test_a_failures_lost_share_is_what_replay_gives_that_layout(tmp_path, monkeypatch):
-    """Before: evaluate --failures --log sampled the log at 10 Hz, replay at 60 Hz (6.85 %
-    against 6.63 %); the intact row had no figure; and where no sample counted, every row
-    said 0.00 %."""
+    """evaluate --failures --log samples the log as replay does, so each row's lost share
+    is replay's for that layout; the intact row has its figure; where no sample counted
+    the rows say so rather than 0.00 %."""
     from camplan.core import failures as failures_module
 
     plan, path, log, out = _failures_with_log(tmp_path)

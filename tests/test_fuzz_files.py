@@ -172,9 +172,8 @@ def test_mutated_camera_catalogues_only_give_our_errors():
 
 @pytest.mark.slow
 def test_the_windows_open_shows_a_message_for_every_bad_file(qtbot, tmp_path, plans, settings):
-    """Before: File > Open of some malformed plans showed no message (the exception
-    escaped the slot). Each bad file: Open returns False with a message, and the plan
-    the window had is untouched."""
+    """File > Open of each malformed plan returns False with a message, and the plan the
+    window had is untouched."""
     from camplan.gui.app import make_window
     from camplan.gui.window import ScriptedPrompts
 

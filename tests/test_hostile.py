@@ -54,7 +54,8 @@ def plan_file(tmp_path_factory):
 
 @pytest.mark.slow
 def test_the_sheet_on_a_full_disk_keeps_the_old_sheet(tmp_path, plan_file):
-    """Before: the PDF was replaced by an empty file, 'wrote ...' printed, exit 0."""
+    """On a full disk the sheet keeps the old PDF or PNG, says the file cannot be written,
+    leaves no temporary file, and exits 2."""
     for name in ("sheet.pdf", "sheet.png"):
         out = tmp_path / name
         out.write_bytes(b"the old sheet")
@@ -67,7 +68,8 @@ def test_the_sheet_on_a_full_disk_keeps_the_old_sheet(tmp_path, plan_file):
 
 @pytest.mark.slow
 def test_a_symlink_planted_at_the_old_temporary_name_is_not_followed(tmp_path, plan_file):
-    """Before: the sheet wrote through '.NAME.tmp' (a fixed name) into the link's target."""
+    """A symlink planted at the name a temporary file once had (.NAME.tmp) is not
+    followed: the sheet is written, the link's target untouched."""
     victim = tmp_path / "victim.txt"
     victim.write_text("mine")
     out = tmp_path / "sheet.pdf"
@@ -80,7 +82,7 @@ def test_a_symlink_planted_at_the_old_temporary_name_is_not_followed(tmp_path, p
 
 @pytest.mark.slow
 def test_the_sheets_file_modes_are_kept_or_the_umasks(tmp_path, plan_file):
-    """Before: a new PNG was 0600, an existing 0644 PNG became 0600, a 0640 PDF 0644."""
+    """A sheet written again keeps its file's mode; a new one gets the umask's."""
     old = os.umask(0o022)
     try:
         png = tmp_path / "new.png"
@@ -106,7 +108,7 @@ def _npz(tmp_path, name="u.npz"):
 
 
 def test_a_zip_too_new_for_python_is_our_error(tmp_path):
-    """Before: NotImplementedError ('zip file version 9.9'), a traceback."""
+    """A zip too new for Python's zipfile is camplan's one-line error, not a traceback."""
     b = bytearray(_npz(tmp_path).read_bytes())
     i = b.find(b"PK\x01\x02")
     while i >= 0:
@@ -121,7 +123,7 @@ def test_a_zip_too_new_for_python_is_our_error(tmp_path):
 
 
 def test_huge_values_that_overflow_their_sum_are_refused(tmp_path):
-    """Before: the sum overflowed to inf, the grid became zeros, E''' = 0.0, exit 0."""
+    """Values so large their sum overflows are refused with a message naming them."""
     sc = Scenario.from_preset("f180-2006", grid_step=200)
     x, y = sc.raster.x, sc.raster.y
     np.savez(tmp_path / "huge.npz", x_mm=x, y_mm=y, p=np.full((x.size, y.size), 1e308))
@@ -131,9 +133,9 @@ def test_huge_values_that_overflow_their_sum_are_refused(tmp_path):
 
 
 def test_the_npz_budget_is_for_the_whole_file(tmp_path):
-    """Before: four members, each under the 256 MB cap, were inflated (1.6 GB) before the
-    file was refused; now the sizes the zip's directory gives are added up first, and a
-    file whose members would take more than MAX_NPZ_TOTAL_BYTES is refused unread."""
+    """The .npz budget is for the whole file: the sizes the zip's directory gives are added
+    up first, and a file whose members would take more than MAX_NPZ_TOTAL_BYTES is
+    refused unread."""
     import struct
 
     from camplan.core.model.distribution import MAX_NPZ_TOTAL_BYTES
@@ -154,7 +156,7 @@ def test_the_npz_budget_is_for_the_whole_file(tmp_path):
 
 
 def test_a_npy_header_too_long_is_one_line(tmp_path):
-    """Before: numpy's three lines advising allow_pickle=True."""
+    """A .npy header too long to read is one line of camplan's, not numpy's advice."""
     path = tmp_path / "h.npz"
     header = b"{'descr': '<f8', 'fortran_order': False, 'shape': (2,), " + b" " * (2 << 20) + b"}\n"
     npy = b"\x93NUMPY\x02\x00" + len(header).to_bytes(4, "little") + header + bytes(16)
@@ -174,13 +176,13 @@ def test_a_npy_header_too_long_is_one_line(tmp_path):
      "--yaw-range=", "--grid-step=0"],
 )  # fmt: skip
 def test_empty_values_and_a_zero_step_are_refused(option):
-    """Before: silently ignored (exit 0), and --grid-step 0 became 50 mm."""
+    """Empty values and --grid-step 0 are refused by name (exit 2)."""
     code, out, err = run("optimize", "--cameras", "2", option, "--quiet")
     assert code == 2 and option.split("=")[0] in err and out == ""
 
 
 def test_a_gzip_log_whose_trailer_is_damaged_keeps_its_messages(tmp_path):
-    """Before: the last 8 % of the messages were dropped though they inflated cleanly."""
+    """A gzip log whose trailer is damaged keeps every message that inflated cleanly."""
     import gzip
 
     from camplan.core.logs.reader import LogReader
@@ -207,7 +209,7 @@ def test_a_gzip_log_whose_trailer_is_damaged_keeps_its_messages(tmp_path):
 
 
 def test_a_symlink_loop_as_output_is_refused(tmp_path):
-    """Before: the loop was replaced by a regular file."""
+    """A symlink loop given as an output is refused, left as it was."""
     a, b = tmp_path / "a.json", tmp_path / "b.json"
     a.symlink_to(b)
     b.symlink_to(a)
@@ -219,7 +221,8 @@ def test_a_symlink_loop_as_output_is_refused(tmp_path):
 
 @pytest.mark.slow
 def test_several_outputs_are_written_all_or_nothing(tmp_path):
-    """Before: on a full disk, d.npz was written, then the CSV failed."""
+    """Several outputs of one command are written all or nothing: on a full disk neither
+    the .npz nor the CSV is written."""
     log = SimGame(duration_s=2.0).write(tmp_path / "g.log")
     npz, csv = tmp_path / "d.npz", tmp_path / "d.csv"
     npz.write_bytes(b"old")
@@ -281,7 +284,7 @@ for _ in run_parallel(slow, [("a",), ("b",), ("c",)], 2):
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
 def test_worker_processes_die_with_their_parent(sig):
-    """Before: SIGTERM to `distribution --jobs 2` left the worker running under init."""
+    """SIGTERM to `distribution --jobs 2` stops its workers too: none is left running."""
     p = subprocess.Popen([sys.executable, "-c", SLOW_WORKERS], stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True)  # fmt: skip
     kids: list = []
@@ -302,8 +305,8 @@ def test_worker_processes_die_with_their_parent(sig):
 
 @pytest.mark.slow
 def test_sigterm_keeps_the_best_layout_and_the_counts_solved(tmp_path):
-    """Before: SIGTERM mid-optimize or mid-sweep kept nothing (exit 143, no file, no
-    message); now as Ctrl-C: the best so far written, exit 143 with one line."""
+    """SIGTERM mid-optimize or mid-sweep keeps what Ctrl-C keeps: the best so far written,
+    exit 143 with one line."""
     e = dict(os.environ, QT_QPA_PLATFORM="offscreen")
     out = tmp_path / "best.json"
     for cmd, said in (
@@ -396,7 +399,8 @@ def test_more_messages_that_misled(tmp_path, plan_file):
 
 
 def test_no_robot_positions_says_why(tmp_path):
-    """Before: only 'no robot positions were counted'."""
+    """No robot positions counted: the message says why (the game was halted: --all-time;
+    times never go forward; a tracker gave too few: --source vision)."""
     from camplan.core.errors import CamplanError
     from camplan.core.logs.occupancy import _why_nothing
     from camplan.core.logs.options import LogSummary, OccupancyOptions
@@ -437,8 +441,8 @@ def test_random_damage_to_a_distribution_file_gives_only_our_error(tmp_path):
 
 
 def test_auto_does_not_pick_a_tracker_without_positions(tmp_path):
-    """Before: --source auto took the tracker whenever the log had its packets, and a
-    tracker whose positions are NaN gave 'no robot positions were counted'."""
+    """--source auto takes the tracker only where it has positions; a tracker whose
+    positions are NaN is passed over for the vision frames."""
     import struct
 
     from camplan.resources import ssl_tracker_pb2
@@ -469,8 +473,8 @@ def test_auto_does_not_pick_a_tracker_without_positions(tmp_path):
 
 
 def test_a_permission_error_on_a_distribution_is_named(tmp_path, monkeypatch):
-    """Before: 'not a .npz (zip) archive' (tests run as root, who may read anything: the
-    error is made the way the OS gives it)."""
+    """A distribution that cannot be read for its permissions says so (tests run as root,
+    who may read anything: the error is made the way the OS gives it)."""
     import camplan.core.model.distribution as distribution
 
     path = _npz(tmp_path)
@@ -484,8 +488,8 @@ def test_a_permission_error_on_a_distribution_is_named(tmp_path, monkeypatch):
 
 
 def test_a_logs_geometry_that_gives_no_field_names_the_log(tmp_path):
-    """Before: --preset from-log with geometry camplan cannot use gave the Field's error
-    ('defense_width: ...') without naming the log."""
+    """--preset from-log with geometry camplan cannot use names the log beside the field's
+    error."""
     from camplan.core.logs.reader import VISION_2014, LogWriter
     from camplan.resources import ssl_vision_pb2
 

@@ -118,8 +118,8 @@ def test_distribution_defines_the_scenario_raster():
 
 
 def test_a_distribution_with_the_notes_of_thousands_of_logs_is_read_back(tmp_path):
-    """Before: the notes of about 150 logs (7 kB each as numpy text) went over the 1 MB
-    that the reader allows: `distribution` wrote a file that camplan then refused."""
+    """A distribution with the notes of thousands of logs is read back: what `distribution`
+    writes, camplan reads."""
     import warnings
 
     from camplan.core.errors import CamplanWarning

@@ -41,8 +41,8 @@ def _ts(data, off):
 
 
 def test_a_zero_first_timestamp_no_longer_makes_every_reader_tick_across_the_gap(tmp_path, game):
-    """Before: the sampler ticked every 0.1 s from t = 0 to the real timestamps (1.7e10
-    ticks): logs info, distribution and replay hung, replay grew until out of memory."""
+    """A zero first timestamp does not make the sampler tick across the gap to the real
+    ones: logs info, distribution and replay end at once, in bounded memory."""
     path, data, offsets = game
     bad = tmp_path / "zero.log"
     bad.write_bytes(_with_ts(data, offsets, {0: 0}))
@@ -60,8 +60,8 @@ def test_a_zero_first_timestamp_no_longer_makes_every_reader_tick_across_the_gap
 
 
 def test_a_single_flipped_timestamp_costs_a_moment_not_the_rest_of_the_game(tmp_path, game):
-    """Before: one message far in the future put the sampling clock there; every later
-    sample was lost (or the duration inflated)."""
+    """One message far in the future costs a moment of sampling, not the rest of the game,
+    and does not inflate the duration."""
     path, data, offsets = game
     k = len(offsets) // 2
     far = _ts(data, offsets[k]) + (1 << 50)  # a high bit flipped: 13 days later
@@ -80,7 +80,7 @@ def test_a_single_flipped_timestamp_costs_a_moment_not_the_rest_of_the_game(tmp_
 
 @pytest.mark.slow
 def test_a_zero_filled_tail_is_skipped_in_one_step_and_named(tmp_path, game):
-    """Before: a zero-filled tail parsed as millions of blank messages, silently."""
+    """A zero-filled tail is skipped in one step and named, not parsed as blank messages."""
     path, data, offsets = game
     bad = tmp_path / "tail.log"
     bad.write_bytes(data + bytes(64 << 20))
@@ -129,9 +129,8 @@ def _dist_file(tmp_path):
 
 
 def test_damaged_distributions_give_our_error_or_the_same_grid(tmp_path):
-    """Before: of 5,962 single-bit flips, 1,411 raised zlib.error, TokenError,
-    NotImplementedError, RuntimeError or MemoryError; one loaded with p changed by 0.05
-    (the zip's CRC was not checked). Now: FileFormatError, or the very same grid."""
+    """Every single-bit flip of a distribution file gives camplan's FileFormatError or the
+    very same grid (the zip's CRC is checked)."""
     from camplan.core.errors import FileFormatError
     from camplan.core.model.distribution import Distribution
 
@@ -160,9 +159,9 @@ def test_damaged_distributions_give_our_error_or_the_same_grid(tmp_path):
 
 @pytest.mark.slow
 def test_distribution_files_that_would_take_memory_or_are_not_ours(tmp_path):
-    """Before: a 3 MB zip bomb used 3.1 GB (every member loaded before any check), a
-    header claiming 80 GB raised MemoryError, a .npy named .npz, a string x_mm, a wrong
-    shape of counts, a deep meta: tracebacks."""
+    """Distribution files that would take memory or are not camplan's (a zip bomb, a
+    header claiming 80 GB, a .npy named .npz, a string x_mm, a wrong shape of counts, a
+    deep meta) are refused with one line, before anything large is loaded."""
     import io
     import os
     import tracemalloc
@@ -227,8 +226,8 @@ def test_distribution_files_that_would_take_memory_or_are_not_ours(tmp_path):
 
 @pytest.mark.slow
 def test_special_files_and_non_strict_json_are_refused_with_a_message(tmp_path):
-    """Before: every reader hung on a FIFO without a writer; a layout or CSV that is a
-    symlink to /dev/zero was read until MemoryError; NaN passed through a plan file."""
+    """Special files and non-strict JSON are refused with a message: a FIFO without a
+    writer, a symlink to /dev/zero, NaN in a plan file."""
     import os
     import subprocess
     import sys
@@ -341,10 +340,8 @@ def test_a_full_disk_is_reported_on_the_output_and_leaves_no_temporary_file(tmp_
 
 
 def test_counts_and_sizes_from_flags_are_checked_before_anything_is_made(game):
-    """Before: sweep --cameras 1-1000000000 and cover --cameras 1000000000 reached 15 GB;
-    sweep --cameras 1-100 solved N = 1..64 for 13 s before rejecting 65; --rate 1e-300,
-    --sigma 1e6 (191 GiB) and --sigma 1e308 raised tracebacks; cover --height inf printed
-    Infinity in --json."""
+    """Counts and sizes from flags are checked before anything is made: huge camera counts,
+    --rate 1e-300, --sigma 1e6 and 1e308, cover --height inf are each refused by name."""
     import tracemalloc
 
     path, _, _ = game
@@ -383,9 +380,8 @@ def test_the_widest_smoothing_keeps_the_raster(tmp_path, game):
 
 
 def test_json_from_log_data_is_always_strict(tmp_path):
-    """Before: a tracker uuid with invalid UTF-8 made distribution (always; no .npz
-    written) and logs info --json fail; a NaN calibration printed NaN in logs info
-    --json. Now every --json output parses as strict JSON and the .npz is written."""
+    """Every --json output parses as strict JSON and the .npz is written, whatever the log
+    holds (a tracker uuid of invalid UTF-8, a NaN calibration)."""
     import json
 
     from camplan.core.logs.reader import TRACKER, VISION_2014, LogWriter
@@ -436,8 +432,8 @@ def test_json_from_log_data_is_always_strict(tmp_path):
 
 
 def test_a_frame_of_thousands_of_robots_does_not_make_every_sample_carry_them(tmp_path):
-    """Before: one 10,000-robot frame made the replay hold 10,000 robots per sample
-    (1.5 GB). Ids beyond 31 are ignored, counted and named."""
+    """A frame of thousands of robots does not make every sample carry them: ids beyond 31
+    are ignored, counted and named."""
     from camplan.core.logs.reader import VISION_2014, LogWriter
     from camplan.resources import ssl_vision_pb2
     from tests.simgame import T0
@@ -491,7 +487,7 @@ def test_a_field_of_view_given_as_text_is_refused(tmp_path):
 
 
 def test_python_warnings_become_one_line_camplan_warnings(monkeypatch):
-    """Before: numpy's RuntimeWarnings leaked onto stderr in Python's format."""
+    """Python's warnings (numpy's RuntimeWarnings) become one-line camplan warnings."""
     import warnings
 
     from camplan.core.vision import views
@@ -513,9 +509,8 @@ def test_python_warnings_become_one_line_camplan_warnings(monkeypatch):
 
 
 def test_the_window_checks_qts_platform_plugin_before_qt_aborts(monkeypatch):
-    """Before: on an X display without libxcb-icccm4 and libxcb-keysyms1 the first
-    command aborted (exit 134) with Qt's hint about xcb-cursor0; QT_QPA_PLATFORM=bogus
-    aborted too. Now: exit 2 naming the Debian/Ubuntu packages or the plugins there are."""
+    """The window checks Qt's platform plugin before Qt could abort: exit 2 naming the
+    Debian/Ubuntu packages missing, or the plugins there are."""
     from camplan.core.errors import CamplanError
     from camplan.gui import platform_check as pc
 
@@ -569,7 +564,7 @@ def test_ldd_output_is_read_for_the_libraries_not_found(monkeypatch):
 
 @pytest.mark.slow
 def test_a_screenshot_leaves_nothing_in_the_temporary_folder(tmp_path):
-    """Before: every camplan gui --screenshot left a camplan-shot-* folder behind."""
+    """`camplan gui --screenshot` leaves nothing in the temporary folder."""
     import os
     import subprocess
     import sys
