@@ -42,26 +42,25 @@ def draw_picture(picture) -> bytes:
 
 
 def main(argv=None) -> int:
-    if getattr(sys, "frozen", False):
-        # The packaged app reads several logs in worker processes (spawn): a worker is
-        # this executable started again, which must run the worker, not the command.
-        import multiprocessing
+    try:  # Ctrl-C from the first moment on (a loaded machine starts slowly): one line
+        if getattr(sys, "frozen", False):
+            # The packaged app reads several logs in worker processes (spawn): a worker is
+            # this executable started again, which must run the worker, not the command.
+            import multiprocessing
 
-        multiprocessing.freeze_support()
-    _frozen_numba_cache()
-    from camplan.core._io import standard_streams
+            multiprocessing.freeze_support()
+        _frozen_numba_cache()
+        from camplan.core._io import interrupts_deferred, standard_streams
 
-    standard_streams()  # started without standard output or error (`>&-`): still works
-    try:
-        from camplan.core._io import interrupts_deferred
-
+        standard_streams()  # started without standard output or error (`>&-`): still works
         # Ctrl-C during the imports is raised once they are done: one that lands inside a
         # module's finaliser (numba has one) would otherwise be swallowed and printed
         with interrupts_deferred():
             from camplan.core.cli import main as cli_main
     except KeyboardInterrupt:  # Ctrl-C while the program starts
         sys.unraisablehook = lambda unraisable: None  # a half-imported module's complaints
-        sys.stderr.write("camplan: interrupted\n")
+        if sys.stderr is not None:
+            sys.stderr.write("camplan: interrupted\n")
         return 130
     code = cli_main(argv, gui=run_window, pictures=draw_picture)
     if argv is None:  # the program itself (not a call from Python, which goes on)

@@ -21,7 +21,7 @@ import camplan.core._io as _camplan_io  # noqa: E402
 
 # The tests write their logs a moment before they read them: in this process a file's
 # identity is trusted at once (camplan keeps nothing by it for SETTLE_NS after a write,
-# 3 s; tests/test_buildcache.py tests that with the real value).
+# 3 s; tests/test_samplecache.py tests that with the real value).
 _camplan_io.SETTLE_NS = 0
 
 

@@ -71,25 +71,6 @@ def planted(tmp_path, monkeypatch):
     return plant, victim
 
 
-def test_a_cache_record_never_follows_a_planted_link(tmp_path, planted):
-    from camplan.core.logs.buildcache import BuildCache
-
-    plant, victim = planted
-    cache = BuildCache(tmp_path / "builds")
-    key = {"k": 1}
-    record = cache.record_path(key)
-    plant(record.parent, f".{record.name}.")
-    os.symlink(victim, record)  # and a link at the record's own name
-    assert cache.put(key, {"doc": {}, "warnings": [], "read": []}, b"npz")
-    assert victim.read_text() == "what the user had"
-    assert not record.is_symlink() and record.stat().st_size > 3  # replaced, not followed
-    # the predictable name of the versions before: a link there is not used either
-    old = record.with_name(f".{record.name}.{os.getpid()}.tmp")
-    os.symlink(victim, old)
-    assert cache.put(key, {"doc": {}, "warnings": [], "read": []}, b"npz2")
-    assert victim.read_text() == "what the user had"
-
-
 def test_sample_cache_entries_and_memos_never_follow_a_planted_link(tmp_path, planted):
     import numpy as np
 

@@ -538,3 +538,74 @@ def test_a_kept_sha256_that_is_not_the_files_own_is_not_trusted(tmp_path, game):
         f"{game['sim']}: the sample cache's record of this file's sha256 did not match the "
         "file (another size): hashed again"
     )
+
+
+def test_the_sample_cache_keeps_what_it_read_in_memory_as_copies(tmp_path, game):
+    cache = SampleCache(tmp_path / "c")
+    opts = OccupancyOptions(source="vision")
+    first = run(sample_log_steps(game["sim"], opts, cache=cache))
+    entry = next((tmp_path / "c").glob(f"*{SUFFIX}"))
+    a = cache.get(first.summary["sha256"], {"source": "vision", "rate_hz": 10.0,
+                                            "staleness_s": opts.staleness_s})  # fmt: skip
+    assert a is not None
+    a.summary["warnings"].append("changed by its user")
+    a.summary["path"] = "elsewhere"
+    b = run(sample_log_steps(game["sim"], opts, cache=cache))
+    assert b.summary == first.summary and b.summary["path"] == str(game["sim"])
+    np.testing.assert_array_equal(b.xy, first.xy)
+    entry.write_bytes(entry.read_bytes()[:-1])  # damaged on disk: read and checked again
+    c = run(sample_log_steps(game["sim"], opts, cache=cache))
+    assert any("not used" in w for w in c.summary["warnings"])
+    np.testing.assert_array_equal(c.xy, first.xy)
+
+
+def test_a_log_written_a_moment_ago_is_not_known_by_its_identity(tmp_path, game, monkeypatch):
+    """On a file system whose clock ticks in seconds (ext2, HFS+, FAT) a file rewritten
+    within the tick keeps its identity: its sha256 is not kept by it until SETTLE_NS
+    has passed."""
+    import time
+
+    import camplan.core._io as camplan_io
+
+    monkeypatch.setattr(camplan_io, "SETTLE_NS", 3 * 10**9)
+    log = tmp_path / "new.log"
+    log.write_bytes(game["sim"].read_bytes())
+    cache = SampleCache(tmp_path / "c")
+    ident = cache.identity(log)
+    cache.remember_sha256(log, "a" * 64, ident)
+    assert cache.known_sha256(log) is None  # written a moment ago: not kept
+    real = time.time_ns
+    monkeypatch.setattr(time, "time_ns", lambda: real() + 4 * 10**9)  # 4 s later
+    cache.remember_sha256(log, "a" * 64, ident)
+    assert cache.known_sha256(log) == "a" * 64
+    log.write_bytes(game["sim"].read_bytes() + b"\0")  # written to: its identity moves
+    assert cache.known_sha256(log) is None
+
+
+def test_temporary_files_a_killed_process_left_are_removed(tmp_path):
+    samples = SampleCache(tmp_path / "s")
+    samples.root.mkdir()
+    left = samples.root / ".entry.x.tmp"  # (as versions before named them)
+    now = samples.root / f".abc{SUFFIX}.x.tmp"
+    fresh = samples.root / f".def{SUFFIX}.y.tmp"
+    for p in (left, now, fresh):
+        p.write_bytes(b"half an entry")
+    for p in (left, now):
+        os.utime(p, ns=(1, 1))
+    samples.evict()
+    assert not left.exists() and not now.exists() and fresh.exists()  # a write under way
+
+
+def test_the_builds_versions_before_kept_are_removed(tmp_path, game, monkeypatch):
+    """Versions of camplan before kept whole builds beside the samples (builds/); none are
+    made now, and the folder goes when the sample cache is next tidied."""
+    home = tmp_path / "home"
+    monkeypatch.setenv("XDG_CACHE_HOME", str(home))
+    old = home / "camplan" / "builds"
+    old.mkdir(parents=True)
+    (old / "abc.build").write_bytes(b"an old record")
+    code, _, err = _cli("distribution", str(game["sim"]), "--preset", "f180-2006", "--source",
+                        "vision", "--out", str(tmp_path / "d.npz"))  # fmt: skip
+    assert code == 0, err
+    assert not old.exists()
+    assert list((home / "camplan" / "samples").glob(f"*{SUFFIX}"))

@@ -109,15 +109,6 @@ def main(argv=None, stdout=None, stderr=None, gui=None, pictures=None) -> int:
         return 0
     args.pictures = pictures
     try:
-        if str(getattr(args, "command", "")) == "distribution":
-            # the same build as an earlier one (its inputs unchanged): served from the
-            # record it left, before numpy or the commands are imported
-            from camplan.core.cli.kept import serve
-
-            if from_command_line:
-                terminate_as_interrupt()
-            if serve(args, out, err):
-                return 0
         # What the command needs is imported here, Ctrl-C held back until it is (an
         # interrupt that lands in a module's finaliser, numba has one, would be swallowed);
         # the rest stays unimported (a command that reads logs starts without the solver).

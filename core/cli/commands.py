@@ -28,6 +28,7 @@ from camplan.core.cli.args import (
 from camplan.core.cli.reports import (
     ProgressPrinter,
     cover_text,
+    distribution_text,
     failures_text,
     layout_text,
     logs_text,
@@ -652,12 +653,10 @@ def cmd_distribution(args, out, err) -> int:
     if args.csv:
         files.append((args.csv, grid_csv(dist).encode("utf-8")))
     atomic_write_files(files)
-    from camplan.core.cli.kept import say
-
-    printed = _printed(dist, result.warnings, read)
-    say(args, out, err, printed["warnings"], printed["doc"])
-    if not caught:  # (a Python warning is not in the record: such a build is not kept)
-        _keep_builds(args, opts, raster, fld, cache, result, payload, printed, read, err)
+    for w in result.warnings:
+        err.write(f"camplan: warning: {w}\n")
+    doc = {"out": args.out, **_summary(dist)}
+    out.write(strict_json(doc) + "\n" if args.json else distribution_text(doc, len(args.logs)))
     return 0
 
 
@@ -702,87 +701,14 @@ def _build_distribution(args, opts, raster, fld, err, quiet, read, jobs, cache):
     return dist, result
 
 
-def _printed(dist, warnings: list, read: list) -> dict:
-    """What ``camplan distribution`` prints of a build, as its record keeps it: the
-    summary (``doc``, without where the output went), the warnings, and the files read
-    with their messages (``read``)."""
-    doc = {
+def _summary(dist) -> dict:
+    """What ``camplan distribution`` says of its build (without where it went)."""
+    return {
         "shape": list(dist.p.shape),
         "sha256": dist.sha256,
         "samples": int(dist.counts.sum()),
         **{k: dist.meta[k] for k in ("sources", "team", "options", "warnings")},
     }
-    return {"doc": doc, "warnings": list(warnings), "read": [entry[:2] for entry in read]}
-
-
-def _keep_builds(args, opts, raster, fld, cache, result, payload, printed, read, err) -> None:
-    """Keep the build (:mod:`camplan.core.logs.buildcache`) when its inputs did not change
-    while it was made, and, when it read a log (not its cached samples) and the sample
-    cache now holds every log's samples, the same build for the other colour choices of
-    ``--team``, binned from the samples in memory. Never an error."""
-    key = getattr(args, "build_key", None)
-    if key is None or cache is None:
-        return
-    try:
-        _keep(args, opts, raster, fld, cache, result, payload, printed, read, err, key)
-    except KeyboardInterrupt:
-        # Ctrl-C or SIGTERM once the build is written and said: what it asked for is
-        # done, and the command ends as done (nothing half-kept: records are atomic)
-        return
-
-
-def _keep(args, opts, raster, fld, cache, result, payload, printed, read, err, key) -> None:
-    import copy
-
-    from camplan.core._io import settled
-    from camplan.core.logs.buildcache import COLOURS, BuildCache, inputs_identity
-    from camplan.core.logs.options import sampling_key
-    from camplan.core.logs.samplecache import is_cache_note
-
-    if inputs_identity(args.logs) != key["inputs"]:
-        return  # an input was written to while it was read: its build is not kept
-    if not all(settled(i["file"]) for i in key["inputs"]):
-        return  # written a moment ago: it may be written again without its identity moving
-    if any(is_cache_note(w) for w in result.warnings):
-        return  # what the sample cache said of itself this once is not the build's
-    builds = BuildCache()
-    out = os.path.realpath(args.out)
-
-    def over_the_output(k) -> bool:  # (--out where a record would go: the output stays)
-        return os.path.realpath(builds.record_path(k)) == out
-
-    if over_the_output(key) or not builds.put(key, printed, payload):
-        return
-    if not any(messages and not cached for _, messages, cached in read):
-        # every log's samples came from the sample cache: this build took a fraction of a
-        # second, and so would another colour's; keeping them would add a third to it
-        return
-    samples = sampling_key(opts)
-    if not all(cache.holds(s.sha256, samples) for s in result.summaries):
-        return  # a log whose samples were not kept: another team would read it again
-    for team in COLOURS:
-        other = {**key, "options": {**key["options"], "team": team}}
-        if team == opts.team or builds.record_path(other).exists() or over_the_output(other):
-            continue
-        read_other: list = []
-        team_args = copy.copy(args)
-        team_args.team = team
-        team_opts = dataclasses.replace(opts, team=team)
-        said: list = []
-        try:
-            with _recording_warnings(said):
-                dist, res = _build_distribution(
-                    team_args, team_opts, raster, fld, err, True, read_other, 1, cache
-                )
-                other_payload = dist.to_bytes()
-        except (CamplanError, OSError):  # the build asked for is written: never its failure
-            return
-        if said:
-            continue  # (not said: the build asked for did not raise it)
-        if inputs_identity(args.logs) != key["inputs"]:
-            return
-        if not builds.put(other, _printed(dist, res.warnings, read_other), other_payload):
-            return
 
 
 def _replay_data(logs, args, err, z_R, field=None):

@@ -13,8 +13,8 @@ from camplan.core.validate import DEFAULT_RESTARTS
 
 class _Command:
     """A command's function in :mod:`camplan.core.cli.commands`, imported when it runs:
-    parsing the options imports neither the commands nor numpy (``camplan distribution``
-    serves a build kept from before without either)."""
+    parsing the options imports neither the commands nor numpy (``--help`` and a bad
+    option answer at once)."""
 
     def __init__(self, name: str):
         self.name = name
@@ -286,8 +286,7 @@ def add_cache_arg(p: argparse.ArgumentParser) -> None:
         "--no-cache",
         action="store_true",
         help="read every log again, without the samples kept in "
-        "$XDG_CACHE_HOME/camplan/samples/ (and, for distribution, without the builds "
-        "kept in $XDG_CACHE_HOME/camplan/builds/), and keep none",
+        "$XDG_CACHE_HOME/camplan/samples/, and keep none",
     )
 
 

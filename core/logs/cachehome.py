@@ -1,6 +1,5 @@
 """Where camplan's caches live (``$XDG_CACHE_HOME/camplan/``, ``~/.cache/camplan/``
-without it) and the sample cache's bound (``CAMPLAN_CACHE_MAX_MB``). No numpy: a build
-served from :mod:`camplan.core.logs.buildcache` checks the bound as a build does."""
+without it) and the sample cache's bound (``CAMPLAN_CACHE_MAX_MB``)."""
 
 from __future__ import annotations
 

@@ -25,6 +25,7 @@ import hashlib
 import io
 import json
 import os
+import shutil
 import stat
 import struct
 from dataclasses import dataclass
@@ -227,6 +228,14 @@ def _copied(samples: LogSamples) -> LogSamples:
                                options=dict(samples.options))  # fmt: skip
 
 
+def remove_old_builds(folder: Path) -> None:
+    """The builds that versions of camplan before kept beside the samples (``builds/``;
+    none are made or served now: a build from cached samples takes a fraction of a
+    second): removed when the sample cache is next tidied. A link there is left."""
+    if folder.is_dir() and not folder.is_symlink():
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 def default_root() -> Path:
     return cache_folder("samples")
 
@@ -427,6 +436,8 @@ class SampleCache:
         return out
 
     def evict(self, keep=None) -> None:
+        if self.root == default_root():
+            remove_old_builds(cache_folder("builds"))
         remove_stale_temporaries(self.root, f".*{SUFFIX}.*.tmp")
         remove_stale_temporaries(self.root, ".entry.*.tmp")  # (as versions before named them)
         items = self.entries()
