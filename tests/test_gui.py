@@ -899,7 +899,7 @@ def test_a_cancelled_optimise_on_the_replay_applies_the_best_so_far(qtbot, tmp_p
 
     monkeypatch.setattr(usecases, "_replay_read", cancelled_while_reading)
     run_job(qtbot, win, win.jobs.start_replay)  # the plain replay, cancelled: no error, no row
-    assert win.last_error is None or "no sample" not in win.last_error
+    assert win.last_error is None  # a cancel is not an error
     assert "Cancelled before any sample was read." in win.replay_panel.note.text()
     plan = win.doc.plan
     run_job(qtbot, win, win.jobs.start_replay_optimise)

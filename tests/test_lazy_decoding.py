@@ -54,7 +54,8 @@ def test_same_counts_and_summary_as_decoding_every_frame(games, game, opts):
     raster = Scenario.from_preset("ssl-div-b" if game == "match" else "f180-2006").raster
     (lazy_s, lazy), (full_s, full) = _both(games[game], raster, **opts)
     named = opts.get("team") == "Alpha" and game == "match"  # SimMatch's teams are others
-    assert lazy.counts.sum() > 0 or opts["source"] == "tracker" or named
+    untracked = opts["source"] == "tracker" and game in ("vision", "match")  # no tracker
+    assert (lazy.counts.sum() == 0) == (named or untracked)
     np.testing.assert_array_equal(lazy.counts, full.counts)
     assert lazy.summary == full.summary
     # and it did leave frames undecoded
