@@ -830,8 +830,10 @@ def _nearest_outside(xr, y, h, k_req, slo, shi, vis, cx, cy, cz, U, V, AX, TU, T
                     if (nu * nu + nv * nv) >= r_max2 * depth * depth:
                         s = max(abs(nu) * itu, abs(nv) * itv) / depth * rho_max
                         g = max((s - 1.0) * scale, 0.0)
-                    else:
-                        g = max(_outside_k(xr[i], y, h, c, cx, cy, cz, U, V, AX, TU, TV, K), 0.0)
+                    else:  # from the row's frame, as the pinhole's below (a call with
+                        # the camera arrays here cost most of a drag's score)
+                        s = _distorted_s(nu, nv, depth, TU[c], TV[c], K[c])
+                        g = max((s - 1.0) * scale, 0.0)
                 first = g < g1[i]
                 second = k_req > 1 and g < g2[i]
                 if k_req > 1:
