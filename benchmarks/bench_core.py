@@ -26,6 +26,7 @@ import time
 import timeit
 
 import numpy as np
+from busy import busy_processes  # benchmarks/busy.py (run as a script, its folder is on the path)
 
 from camplan.core import Scenario, evaluate
 from camplan.core.kernels import occlusion as _kernels
@@ -107,13 +108,8 @@ def main():
     ap.add_argument("--evaluate-only", action="store_true", help="part 1 only")
     ap.add_argument("--busy", type=int, default=0, help="busy background processes")
     args = ap.parse_args()
-    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
-            for _ in range(args.busy)]  # fmt: skip
-    try:
+    with busy_processes(args.busy):
         run(args)
-    finally:
-        for p in busy:
-            p.kill()
 
 
 def run(args):

@@ -18,10 +18,10 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
-import subprocess
-import sys
 import tempfile
 import time
+
+from busy import busy_processes  # benchmarks/busy.py (run as a script, its folder is on the path)
 
 os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 
@@ -38,13 +38,8 @@ def main():
     ap.add_argument("--latency-only", action="store_true",
                     help="only the latency from a move to the field painted")  # fmt: skip
     args = ap.parse_args()
-    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
-            for _ in range(args.busy)]  # fmt: skip
-    try:
+    with busy_processes(args.busy):
         run(args)
-    finally:
-        for p in busy:
-            p.kill()
 
 
 def run(args):

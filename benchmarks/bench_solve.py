@@ -16,11 +16,10 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import subprocess
-import sys
 import time
 
 import numpy as np
+from busy import busy_processes  # benchmarks/busy.py (run as a script, its folder is on the path)
 
 from camplan.core import Scenario, optimize, value_and_gradient
 
@@ -54,13 +53,8 @@ def main():
     ap.add_argument("--runs", type=int, default=5, help="seeds (pairs) per N")
     ap.add_argument("--busy", type=int, default=0, help="busy background processes")
     args = ap.parse_args()
-    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
-            for _ in range(args.busy)]  # fmt: skip
-    try:
+    with busy_processes(args.busy):
         run(args)
-    finally:
-        for p in busy:
-            p.kill()
 
 
 def run(args):
