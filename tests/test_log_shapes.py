@@ -1,0 +1,127 @@
+"""Every log shape of tests/logshapes.py read right, and alike by the kernel's fast path
+and by the sampler in Python: 1, 2, 4 and 8 cameras; every optional field present and
+only the required ones; geometry alone and inside a detection wrapper; the legacy + 2014
+double stream; tracker packets; vision restarts; robots seen twice; fields in reverse
+order. The truth is what the writer wrote (it shares no code with the reader)."""
+
+import numpy as np
+import pytest
+
+from camplan.core.logs.options import OccupancyOptions
+from camplan.core.logs.reader import LogReader
+from camplan.core.logs.sampling import _read
+from camplan.core.solver import run
+from tests import logshapes as ls
+
+SHAPES = {s.name: s for s in ls.SHAPES}
+NO_ID = ls.Shape("4 cameras, required fields without robot_id", every_field=False,
+                 robot_id=False)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory):
+    d = tmp_path_factory.mktemp("shapes")
+    out = {}
+    for k, shape in enumerate([*ls.SHAPES, NO_ID]):
+        path = d / f"shape{k}.log"
+        out[shape.name] = (str(path), ls.write(shape, path, 1.5, block_s=4.0), shape)
+    return out
+
+
+def _read_both(path, **opts):
+    o = OccupancyOptions(**opts)
+    got = []
+    for kernel in (True, False):
+        reader = LogReader(path)
+        try:
+            got.append((run(_read(reader, o, 0, 1, 4096, None, False, kernel)),
+                        dict(reader.undecodable)))  # fmt: skip
+        finally:
+            reader.close()
+    return got
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
+@pytest.mark.parametrize("source", ["auto", "vision"])
+def test_every_shape_reads_alike_in_the_kernel_and_in_python(written, name, source):
+    path, truth, shape = written[name]
+    (ks, ku), (ps, pu) = _read_both(path, source=source)
+    assert ks.summary == ps.summary and ku == pu == {}
+    assert ks.decoded == ps.decoded and ks.states == ps.states
+    np.testing.assert_array_equal(ks.group_n, ps.group_n)
+    np.testing.assert_array_equal(ks.group_colour, ps.group_colour)
+    np.testing.assert_array_equal(ks.xy, ps.xy)
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
+def test_every_shape_gives_what_was_written(written, name):
+    path, truth, shape = written[name]
+    (ks, _), _ = _read_both(path, source="vision")
+    s = ks.summary
+    assert s["warnings"] == []
+    assert s["messages"]["total"] == truth["messages"]
+    frames = {c["id"]: c["frames"] for c in s["cameras"]}
+    per_camera = truth["vision_frames"] // shape.cameras  # each frame once, of one stream
+    assert frames == {cam: per_camera for cam in range(shape.cameras)}
+    assert set(s["vision_streams"]["used"].values()) == {"vision-2014"}
+    assert s["vision_streams"]["duplicates"] == (truth["vision_frames"] if shape.double else 0)
+    g = s["field_geometry"]
+    assert (g["field_length"], g["field_width"], g["boundary_width"]) == ls.FIELD[:3]
+    assert [c.get("position_mm", [])[:2] for c in s["cameras"]] == [
+        [round(cx, 1), round(cy, 1)] for cx, cy, _, _ in ls.tiles(shape.cameras)
+    ]
+    # every robot is on a camera's tile at all times: each sample holds all 11 of a
+    # team (a robot seen twice in a frame, or by two cameras, is one robot)
+    n = ks.group_n[ks.group_n > 0]
+    assert len(n) > 100 and set(n.tolist()) == {shape.robots_per_team}
+    # the robots' positions lie on their paths: within the field the writer uses
+    assert np.all(np.abs(ks.xy[:, 0]) <= 5400.0 + 40.0 + 1e-3)
+    assert np.all(np.abs(ks.xy[:, 1]) <= 4000.0 + 1e-3)
+
+
+@pytest.mark.parametrize("source", ["auto", "vision"])
+def test_robots_without_ids_are_all_robot_0(written, source):
+    # robot_id is optional: a writer that leaves it out sends robot 0 every time (the
+    # proto2 default), and the reader takes them as one robot a team, as the runtime does
+    path, truth, shape = written[NO_ID.name]
+    (ks, ku), (ps, pu) = _read_both(path, source=source)
+    assert ks.summary == ps.summary and ku == pu == {}
+    np.testing.assert_array_equal(ks.xy, ps.xy)
+    n = ks.group_n[ks.group_n > 0]
+    assert set(n.tolist()) == {1}
+
+
+def test_the_tracker_is_taken_where_it_is_and_gives_every_robot(written):
+    path, truth, shape = written["4 cameras, tracker packets"]
+    (ks, _), _ = _read_both(path, source="auto")
+    assert ks.summary["source_used"] == "tracker"
+    n = ks.group_n[ks.group_n > 0]
+    assert set(n.tolist()) == {shape.robots_per_team}
+
+
+def test_the_writer_moves_every_time_on_when_it_writes_a_block_again(tmp_path):
+    # the corpus itself: a second block is the first with its times and frame numbers
+    # moved on by a block (read back with protobuf's runtime, camplan's schema aside)
+    from camplan.resources import ssl_vision_pb2
+
+    path = tmp_path / "two.log"
+    truth = ls.write(ls.SHAPES[0], path, 0.0, block_s=1.0)
+    assert truth["blocks"] == 1
+    truth = ls.write(ls.SHAPES[0], path, 0.2, block_s=1.0)
+    data = path.read_bytes()
+    pos, frames = 16, []
+    while pos < len(data):
+        t, mt, size = ls._HEAD.unpack_from(data, pos)
+        if mt == 4:
+            pkt = ssl_vision_pb2.SSL_WrapperPacket.FromString(data[pos + 16 : pos + 16 + size])
+            if pkt.HasField("detection"):
+                d = pkt.detection
+                frames.append((t, d.frame_number, d.t_capture, d.t_capture_camera))
+        pos += 16 + size
+    f = np.array([r[2:] for r in frames])
+    t_ns = np.array([r[0] for r in frames], np.int64)
+    assert truth["blocks"] >= 2 and len(f) == 60 * truth["blocks"]
+    assert set(np.diff([r[1] for r in frames]).tolist()) == {1}
+    np.testing.assert_allclose(np.diff(t_ns), 1e9 / 60, atol=1)
+    np.testing.assert_allclose(np.diff(f[:, 0]), 1 / 60, atol=1e-6)
+    np.testing.assert_allclose(np.diff(f[:, 1]), 1 / 60, atol=1e-6)
