@@ -153,16 +153,19 @@ def geometry(tiles, height: float, legacy: bool = False) -> bytes:
     return body
 
 
-# Referee (2013): packet_timestamp 1 u64, stage 2, command 4, command_counter 5,
-# command_timestamp 6, yellow 7 / blue 8 (TeamInfo: name 1, score 2, red_cards 3,
-# yellow_cards 5, timeouts 6, timeout_time 7, goalkeeper 8), blue_team_on_positive_half 10.
-def referee(t_us: int, command: int, counter: int) -> bytes:
+# Referee (2013): packet_timestamp 1 u64, stage 2, stage_time_left 3 sint64,
+# command 4, command_counter 5, command_timestamp 6, yellow 7 / blue 8 (TeamInfo: name 1,
+# score 2, red_cards 3, yellow_cards 5, timeouts 6, timeout_time 7, goalkeeper 8),
+# blue_team_on_positive_half 10. Like a game controller's, every message differs from
+# the one before in its time and the stage's time left.
+def referee(t_us: int, command: int, counter: int, command_us: int, left_us: int) -> bytes:
     def team(name, keeper):
         return (_len(1, name.encode()) + _vint(2, 0) + _vint(3, 0) + _vint(5, 0)
                 + _vint(6, 4) + _vint(7, 300_000_000) + _vint(8, keeper))  # fmt: skip
 
-    return (_vint(1, t_us) + _vint(2, 1) + _vint(4, command) + _vint(5, counter)
-            + _vint(6, t_us - 1000) + _len(7, team("Shape Yellow", 0))
+    zigzag = left_us << 1 if left_us >= 0 else (-left_us << 1) - 1
+    return (_vint(1, t_us) + _vint(2, 1) + _vint(3, zigzag) + _vint(4, command)
+            + _vint(5, counter) + _vint(6, command_us) + _len(7, team("Shape Yellow", 0))
             + _len(8, team("Shape Blue", 1)) + _vint(10, 1))  # fmt: skip
 
 
@@ -279,9 +282,12 @@ def messages(shape: Shape, seconds: float):
             next_restart += shape.restart_every_s
             restarts += 1
         if k % round(shape.rate_hz / 10) == 0:
+            # STOP, then NORMAL_START half a second on (each block: a new kick-off)
             t_us = t_ns // 1000
-            ref = referee(t_us, 2 if t >= 0.5 else 1, 1 if t >= 0.5 else 0)
-            out.append((t_ns, 3, ref, [("us", _vint(1, t_us)), ("us", _vint(6, t_us - 1000))]))
+            command, counter = (2, 1) if t >= 0.5 else (1, 0)
+            command_us = T0_NS // 1000 + (500_000 if t >= 0.5 else 0)
+            ref = referee(t_us, command, counter, command_us, 300_000_000 - round(t * 1e6))
+            out.append((t_ns, 3, ref, [("us", _vint(1, t_us)), ("us", _vint(6, command_us))]))
         geometry_now = k % round(shape.rate_hz) == 0
         if geometry_now and not shape.geometry_in_frame:
             for s in streams:

@@ -59,7 +59,8 @@ def _agree(kernel, reference):
 
 
 def test_constants_agree_with_the_reader():
-    assert (_framing.NOT_VISION, _framing.ASK) == (logs.NOT_VISION, logs.ASK)
+    assert (_framing.NOT_VISION, _framing.ASK, _framing.LEGACY0) == (
+        logs.NOT_VISION, logs.ASK, logs.LEGACY0)  # fmt: skip
     assert _framing.VISION_2014 == logs.VISION_2014
     assert (_framing.FIRST_TYPE, _framing.LAST_TYPE) == (logs.UNKNOWN, logs.TRACKER)
 
@@ -93,6 +94,25 @@ def test_kernel_equals_the_reference_on_the_test_games(game_bytes, name):
         _framing.ASK,
         _framing.NOT_VISION,
     }
+
+
+def test_the_legacy_streams_frames_get_their_camera_too(tmp_path):
+    # the double stream of 2014-2017 (tests/logshapes.py): each frame as a type 2 and a
+    # type 4 message; the kernel gives the type 2 copy's camera as LEGACY0 - camera
+    from tests import logshapes
+
+    shape = logshapes.Shape("double", cameras=4, double=True)
+    logshapes.write(shape, tmp_path / "double.log", 0.3, block_s=1.0)
+    data = (tmp_path / "double.log").read_bytes()
+    kernel, reference = _kernel(data, 16), _reference(data, 16)
+    _agree(kernel, reference)
+    n, pos, ts, mtype, start, size, cam, run_end = kernel
+    legacy = [c for t, c in zip(mtype, cam, strict=True) if t == logs.VISION_2010]
+    new = [c for t, c in zip(mtype, cam, strict=True) if t == logs.VISION_2014]
+    plain = [c for c in new if c >= 0]  # (geometry packets are ASK)
+    assert len(plain) >= 4 * 60 and sorted({_framing.LEGACY0 - c for c in legacy if c <= -3}) == [
+        0, 1, 2, 3]  # fmt: skip
+    assert sorted(_framing.LEGACY0 - c for c in legacy if c <= -3) == sorted(plain)
 
 
 @pytest.mark.parametrize("name", ["sim", "match"])

@@ -4,15 +4,16 @@
 :func:`frame_buffer` frames the messages that lie whole in a buffer in one call (the
 16-byte headers, big-endian: int64 timestamp, int32 type, int32 size) and stops where
 the careful path of the reader must take over (the end of the buffer, a type outside
-1..5, a negative or absurd size or timestamp). For each vision-2014 message it also reads
+1..5, a negative or absurd size or timestamp). For each vision message it also reads
 the one thing the sampling needs before it decodes a frame: the camera of a detection
-frame. That is a walk over the protobuf wire format (tags and lengths) of the wrapper
-and of the detection frame, the same structure the protobuf runtime parses when it
-reads camplan's envelope schema (``resources/ssl_envelope.proto``). The kernel gives a
-camera id only for the plain case: one detection frame, no geometry, one ``camera_id``
-(field 4, a varint under 2**32), every field well formed. Anything else -- geometry,
-damage, a field twice, groups, long varints -- is :data:`ASK`: the reader decodes that
-envelope with the protobuf runtime, as before. :func:`frame_reference` is the same in
+frame (of a legacy, type 2, message given as ``LEGACY0 - camera``). That is a walk over
+the protobuf wire format (tags and lengths) of the wrapper and of the detection frame,
+the same structure the protobuf runtime parses when it reads camplan's envelope schema
+(``resources/ssl_envelope.proto``). The kernel gives a camera id only for the plain
+case: one detection frame, no geometry, one ``camera_id`` (field 4, a varint under
+2**32), every field well formed. Anything else -- geometry, damage, a field twice,
+groups, long varints -- is :data:`ASK`: the reader decodes that envelope with the
+protobuf runtime, as before. :func:`frame_reference` is the same in
 plain Python (and the runtime), for the tests.
 
 The second part of the module is the cameras' side of sampling for a read that keeps no
@@ -40,8 +41,10 @@ FLAGS: dict[str, Any] = {"cache": True, "nogil": True, "boundscheck": False}
 NOT_VISION = -1
 #: ``cam`` of a vision-2014 message whose envelope the runtime must read.
 ASK = -2
+#: ``cam`` of a plain legacy (2010 stream) detection frame of camera c: LEGACY0 - c.
+LEGACY0 = -3
 #: Message types framed by the kernel (unknown 1 to tracker 5, ssl-go-tools numbering).
-FIRST_TYPE, LAST_TYPE, VISION_2014 = 1, 5, 4
+FIRST_TYPE, LAST_TYPE, VISION_2010, VISION_2014 = 1, 5, 2, 4
 _U32 = 0xFFFFFFFF
 
 
@@ -190,7 +193,12 @@ def frame_buffer(buf, pos, end, max_payload, ts, mtype, start, size, cam, run_en
         mtype[n] = ty
         start[n] = pos
         size[n] = sz
-        cam[n] = vision_camera(buf, pos + 16, nxt) if ty == VISION_2014 else NOT_VISION
+        c = NOT_VISION
+        if ty == VISION_2014 or ty == VISION_2010:
+            c = vision_camera(buf, pos + 16, nxt)  # (the legacy wrapper numbers it alike)
+            if ty == VISION_2010 and c >= 0:
+                c = LEGACY0 - c
+        cam[n] = c
         n += 1
         pos = nxt
     run_ends(ts, cam, n, run_end)
@@ -215,7 +223,7 @@ def frame_reference(buf: bytes, pos: int, end: int, max_payload: int, cap: int, 
         if nxt > end:
             break
         c = NOT_VISION
-        if ty == VISION_2014:
+        if ty in (VISION_2014, VISION_2010):
             c = ASK
             try:
                 pkt = head(bytes(buf[pos + 16 : nxt]))
@@ -224,6 +232,8 @@ def frame_reference(buf: bytes, pos: int, end: int, max_payload: int, cap: int, 
             else:
                 if pkt.HasField("detection") and not pkt.HasField("geometry"):
                     c = pkt.detection.camera_id
+                    if ty == VISION_2010:
+                        c = LEGACY0 - c
         for lst, v in zip(out, (t, ty, pos, sz, c), strict=True):
             lst.append(v)
         pos = nxt
@@ -777,8 +787,11 @@ L_PREV, L_NEXT, L_SEGEND, L_LAST, L_N, L_TICKS = 0, 1, 2, 3, 4, 5
 L_PERIOD, L_STALE, L_IDLE, L_MAXJUMP, L_SNAP, L_NEXTSID = 6, 7, 8, 9, 10, 11
 L_BACKS, L_MAXBACK = 12, 13
 LOOP = 16
-#: The referee's message type (ssl-go-tools numbering).
-REFEREE_TYPE = 3
+#: The referee's and the tracker's message types (ssl-go-tools numbering).
+REFEREE_TYPE, TRACKER_TYPE = 3, 5
+#: ``ref_snap`` of a tracker packet whose envelope the caller decoded: the loop counts it
+#: and goes on (the caller takes the packets it passed over when it stops).
+TRACKER_AHEAD = -2
 #: The loop takes messages stamped up to this (2**62 ns: the year 2116 on the Unix clock);
 #: later ones go to the Python loop, whose integers do not overflow when the next sample
 #: time passes 2**63 (a damaged or odd log's clock can end there).
@@ -790,17 +803,19 @@ def sample_run(buf, start, size, ts, offset, cam, mtype, k, m, cam_slot, slots, 
                carry, pre, rep_t, rep_xy, lat_t, lat_xy, lat_ord, und, pts, grp, meta, loop,
                ref_snap, snap_key, key_sid, snap_ticks):  # fmt: skip
     """The sampler's loop (camplan.core.logs.sampling) over messages k.. of a framed
-    block: plain detection frames are counted and kept
-    pending, referee messages (decoded before by the caller: ``ref_snap[i]``, the game
-    state after message i as a snapshot index, -1 for any other message) change the
-    state, and at a sample time the pending frames are resolved and the samples taken,
-    as the loop does in Python. A sample time in snapshot j counts in ``snap_ticks[j]``
-    and takes the state id ``key_sid[snap_key[j]]`` (given here, from L_NEXTSID, when
-    the state has none yet). Stops (returns the message) where the loop must go on in
+    block: plain detection frames (of either stream; a copy of a frame the other stream
+    gives is counted as a duplicate) are counted and kept pending; referee messages
+    (decoded before by the caller: ``ref_snap[i]``, the game state after message i as a
+    snapshot index, -1 for any other message) change the state; tracker packets whose
+    envelopes the caller decoded (``ref_snap[i]`` TRACKER_AHEAD) are counted and passed
+    over; at a sample time the pending frames are resolved and the samples taken, as the
+    loop does in Python. A sample time in snapshot j counts in ``snap_ticks[j]`` and
+    takes the state id ``key_sid[snap_key[j]]`` (given here, from L_NEXTSID, when the
+    state has none yet). Stops (returns the message) where the loop must go on in
     Python: another message, a clock jump (forward or back), a gap after which samples
-    may be skipped, a
-    sample time while the tracker has something to sample, a frame the runtime must
-    decode, undecodable frames found (the caller reports them), a full table. Returns m
+    may be skipped, a sample time while the tracker has something to sample, a frame the
+    runtime must decode, undecodable frames found (the caller reports them), a full
+    table. Returns m
     at the block's end."""
     prev = loop[L_PREV]
     next_t = loop[L_NEXT]
@@ -813,20 +828,30 @@ def sample_run(buf, start, size, ts, offset, cam, mtype, k, m, cam_slot, slots, 
         if prev - t > loop[L_MAXBACK] or t - prev > loop[L_MAXJUMP] or t > LATEST_T:
             break  # a jump of the clock, or a time near the end of int64
         s = np.int64(-1)
-        legacy = False
-        if c < 0:
-            if mtype[i] != REFEREE_TYPE or ref_snap[i] < 0:
+        dup = False
+        ty = VISION_2014
+        tracker = False
+        if NOT_VISION >= c > LEGACY0:
+            if mtype[i] == TRACKER_TYPE and ref_snap[i] == TRACKER_AHEAD:
+                tracker = True
+            elif mtype[i] != REFEREE_TYPE or ref_snap[i] < 0:
                 break
         else:
+            if c <= LEGACY0:  # a plain frame of the 2010 stream
+                c = LEGACY0 - c
+                ty = VISION_2010
             if c >= CAM_MAP:
                 break
             s = cam_slot[c]
             if s < 0:
                 break  # a new camera: its slot is made by the caller
-            legacy = slots[s, S_LEGACY] != 0
-            if not legacy and (
-                meta[M_NPF] >= pf.shape[0] or meta[M_CARRY] + size[i] > carry.shape[0]
-            ):
+            # the camera's frames come from one stream: S_LEGACY 0 the 2014 one, 1 the
+            # 2010 one, 2 neither (a 2010 camera that the 2014 stream has since sent)
+            if ty == VISION_2014:
+                dup = slots[s, S_LEGACY] != 0
+            else:
+                dup = slots[s, S_LEGACY] != 1
+            if not dup and (meta[M_NPF] >= pf.shape[0] or meta[M_CARRY] + size[i] > carry.shape[0]):
                 break
         if t >= next_t:
             if loop[L_IDLE] == 0 or t - next_t > stale + period:
@@ -851,13 +876,15 @@ def sample_run(buf, start, size, ts, offset, cam, mtype, k, m, cam_slot, slots, 
                 snap_ticks[j] += 1
                 loop[L_TICKS] += 1
                 next_t += period
-        if s < 0:
+        if tracker:
+            loop[L_IDLE] = 0  # the tracker has a packet pending: a sample time stops here
+        elif s < 0:
             loop[L_SNAP] = ref_snap[i]
-        elif legacy:
+        elif dup:
             meta[M_DUP] += 1
         else:
-            _add_pending(buf, start[i], size[i], t, offset[i], VISION_2014, s, slots, order, pf,
-                         carry, meta)  # fmt: skip
+            _add_pending(buf, start[i], size[i], t, offset[i], ty, s, slots, order, pf, carry,
+                         meta)  # fmt: skip
         loop[L_N] += 1
         if t < prev:
             loop[L_BACKS] += 1  # a little back: kept (a late packet), counted

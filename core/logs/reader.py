@@ -195,9 +195,10 @@ TYPE_NAMES = {
 }
 #: Messages framed per kernel call at most (a buffer of 256 kB holds about a thousand).
 FRAMES_PER_CALL = 2048
-#: ``FrameBlock.cam`` of a message that is not vision-2014, and of one whose envelope the
-#: protobuf runtime must read (geometry, damage, anything unusual).
-NOT_VISION, ASK = -1, -2
+#: ``FrameBlock.cam`` of a message that is not vision, and of one whose envelope the
+#: protobuf runtime must read (geometry, damage, anything unusual); a plain detection
+#: frame of the legacy (2010) stream from camera c is ``LEGACY0 - c``.
+NOT_VISION, ASK, LEGACY0 = -1, -2, -3
 #: Largest payload read into memory; a real message is a few kB. Larger ones are damage.
 MAX_PAYLOAD = 64 << 20
 #: Message types above this are taken as garbage, not as a newer type to skip.
@@ -220,7 +221,8 @@ class LogMessage(NamedTuple):
 class FrameBlock:
     """Messages framed from one buffer, as parallel lists: ``ts``, ``type``, ``offset``
     (of the message in the stream), ``cam`` (the camera of a plain vision-2014 detection
-    frame, else :data:`ASK` or :data:`NOT_VISION`: see :mod:`camplan.core.kernels.framing`),
+    frame, ``LEGACY0 - camera`` of a plain legacy one, else :data:`ASK` or
+    :data:`NOT_VISION`: see :mod:`camplan.core.kernels.framing`),
     ``run_end`` (where the run of plain detection frames with timestamps that never go back
     that starts at a message ends). A payload is sliced from the buffer only when asked for
     (:meth:`frame`)."""

@@ -70,18 +70,31 @@ class GameState:
         self.names = [None, None]  # yellow, blue
         self.blue_positive = None  # None: unknown
 
-    def update(self, ref) -> None:
-        self.seen = True
+    def values(self) -> tuple:
+        """(seen, command, stage, yellow name, blue name, blue on the positive half)."""
+        return (self.seen, self.command, self.stage, *self.names, self.blue_positive)
+
+    @staticmethod
+    def after(values: tuple, ref) -> tuple:
+        """The :meth:`values` of a state with ``values`` after referee packet ``ref``."""
+        _, command, stage, yellow, blue, blue_positive = values
         if ref.HasField("command"):
-            self.command = ref.command
+            command = ref.command
         if ref.HasField("stage"):
-            self.stage = ref.stage
+            stage = ref.stage
         if ref.HasField("yellow") and ref.yellow.HasField("name"):
-            self.names[YELLOW] = text(ref.yellow.name)
+            yellow = text(ref.yellow.name)
         if ref.HasField("blue") and ref.blue.HasField("name"):
-            self.names[BLUE] = text(ref.blue.name)
+            blue = text(ref.blue.name)
         if ref.HasField("blue_team_on_positive_half"):
-            self.blue_positive = ref.blue_team_on_positive_half
+            blue_positive = ref.blue_team_on_positive_half
+        return True, command, stage, yellow, blue, blue_positive
+
+    def update(self, ref) -> None:
+        seen, command, stage, yellow, blue, blue_positive = self.after(self.values(), ref)
+        self.seen, self.command, self.stage = seen, command, stage
+        self.names = [yellow, blue]
+        self.blue_positive = blue_positive
 
     def copy(self) -> GameState:
         out = GameState()

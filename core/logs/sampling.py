@@ -55,6 +55,7 @@ from camplan.core.logs.options import (
     sampling_key,
 )
 from camplan.core.logs.reader import (
+    LEGACY0,
     REFEREE,
     TRACKER,
     VISION_2010,
@@ -250,18 +251,19 @@ def _referee_ahead(block, state: GameState, referee):
     from camplan.core.logs.messages import DecodeError  # loaded (by _read_log) when reading
 
     cur = state
-    seen = (cur.seen, cur.command, cur.stage, *cur.names, cur.blue_positive)
+    seen = cur.values()
+    after = GameState.after
     for i in where:
         try:
             pkt = referee(block.frame(i)[3])
         except DecodeError:
             continue
         packets[i] = pkt
-        nxt = cur.copy()
-        nxt.update(pkt)
-        now = (nxt.seen, nxt.command, nxt.stage, *nxt.names, nxt.blue_positive)
+        now = after(seen, pkt)  # (most messages change nothing of it: no copy made)
         if now != seen:
-            cur, seen = nxt, now
+            cur = cur.copy()
+            cur.update(pkt)
+            seen = now
             snaps.append(cur)
             keys.append(cur.key())
         ref_snap[i] = len(snaps) - 1
@@ -323,6 +325,31 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
             if keep:
                 _apply_tracker(tracker, frames)
 
+    def take_tracker(pkt, block, here):
+        """A tracker packet (its envelope ``pkt``): pending, if of the source taken."""
+        nonlocal tracker_id
+        src = text(pkt.uuid) or text(pkt.source_name) or "?"
+        if src not in tracker_ids:
+            tracker_ids.append(src)
+            if tracker_id is None:
+                tracker_id = src
+        if src != tracker_id:
+            tracker.stats["other tracker source ignored"] += 1
+            return
+        tracker.packets += 1
+        trk_pending.frames[0].append((block, here))
+
+    def take_legacy(c, block, here):
+        """A detection frame of camera c from the 2010 stream: taken, or 1 if its 2014
+        copy is taken (the camera is seen there)."""
+        if c in seen_2014:
+            return 1
+        if c not in legacy_cams:
+            legacy_cams.add(c)
+            vision.mark_legacy(c)
+        vision.append(block, here, c)
+        return 0
+
     def current_state():
         nonlocal state_id
         if state_id is None:
@@ -367,6 +394,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
             L_STALE,
             LATEST_T,
             LOOP,
+            TRACKER_AHEAD,
         )
 
         loop = np.zeros(LOOP, np.int64)
@@ -385,8 +413,12 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
     for block in reader.frame_blocks():
         times, cams, ends = block.ts, block.cam, block.run_end
         seen_2014.update(cams)
+        if legacy_cams:
+            for c in legacy_cams & seen_2014:
+                vision.mark_both(c)  # (its frames of either stream: duplicates from now)
         k, m = 0, len(times)
         pre_referee = {}
+        trk_heads = {}
         if kernel_run is not None and block.arrays is not None:
             # The block's referee messages decoded ahead, and the game state after each
             # (a snapshot; snapshot 0 is the state now), for the kernel's loop.
@@ -395,6 +427,16 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
             key_sid = np.array([states.get(key, -1) for key in rows], np.int64)
             snap_key = np.array([rows.index(key) for key in snap_keys], np.int64)
             snap_ticks = np.zeros(len(snaps), np.int64)
+            # and its tracker packets' envelopes: those that decode the kernel's loop
+            # passes over (taken below when it stops), the others stop it
+            trk_heads = {}
+            for i in np.flatnonzero(block.type_array == TRACKER).tolist():
+                try:
+                    trk_heads[i] = tracker_head(block.frame(i)[3])
+                except DecodeError:
+                    continue
+                ref_snap[i] = TRACKER_AHEAD
+            trk_at = list(trk_heads)
             ref_at = ref_snap.tolist()
             block_ref = (ref_snap, snap_key, key_sid, snap_ticks)
             snap_now = 0
@@ -404,7 +446,11 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
             cam = cams[k]
             if (
                 kernel_run is not None
-                and (cam >= 0 or (block.arrays is not None and ref_at[k] >= 0))
+                and (
+                    cam >= 0
+                    or cam <= LEGACY0
+                    or (block.arrays is not None and (ref_at[k] >= 0 or ref_at[k] == TRACKER_AHEAD))
+                )
                 and first_t is not None
                 and not und.run
                 and next_t <= LATEST_T  # (and so is prev: the kernel's numbers are int64)
@@ -423,7 +469,11 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
                 loop[L_IDLE] = not (
                     tracker.latest[0] or tracker.latest[1] or any(trk_pending.frames.values())
                 )
-                i = kernel_run(block, k, m, loop, und, block_ref)
+                i, dup = kernel_run(block, k, m, loop, und, block_ref)
+                duplicates += dup
+                if trk_at and i > k:  # the tracker packets it passed over, in order
+                    for j in trk_at[bisect_left(trk_at, k) : bisect_left(trk_at, i)]:
+                        take_tracker(trk_heads[j], block, j)
                 if i > k:
                     prev, next_t, seg_end, last_t, n, ticks = loop[:6].tolist()
                     backs = int(loop[L_BACKS])
@@ -471,7 +521,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
             # Each message's envelope only (its camera, its tracker source); the robots
             # are decoded when a sample needs them (see _Pending).
             try:
-                if cam >= 0:
+                if cam >= 0 or cam <= LEGACY0:
                     pkt = None  # its camera is known
                 elif mtype == VISION_2014 or mtype in VISION_TYPES:
                     pkt = vision_head(payload)
@@ -480,7 +530,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
                     if pkt is None:
                         pkt = referee(payload)
                 elif mtype == TRACKER:
-                    pkt = tracker_head(payload)
+                    pkt = trk_heads.get(here) or tracker_head(payload)
                 else:
                     continue
             except DecodeError:
@@ -555,18 +605,11 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
                 if kernel_run is not None and block.arrays is not None:
                     snap_now = ref_at[here]  # (the state is that snapshot's now)
             elif mtype == TRACKER:
-                src = text(pkt.uuid) or text(pkt.source_name) or "?"
-                if src not in tracker_ids:
-                    tracker_ids.append(src)
-                    if tracker_id is None:
-                        tracker_id = src
-                if src != tracker_id:
-                    tracker.stats["other tracker source ignored"] += 1
-                    continue
-                tracker.packets += 1
-                trk_pending.frames[0].append((block, here))
+                take_tracker(pkt, block, here)
             elif pkt is None:
-                if cam in legacy_cams:
+                if cam <= LEGACY0:  # a plain frame of the 2010 stream
+                    duplicates += take_legacy(LEGACY0 - cam, block, here)
+                elif cam in legacy_cams:
                     duplicates += 1
                 else:
                     vision.append(block, here, cam)
@@ -574,13 +617,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
                 if pkt.HasField("detection"):
                     c = pkt.detection.camera_id
                     if mtype == VISION_2010:
-                        if c in seen_2014:
-                            duplicates += 1  # its 2014 copy is taken
-                        else:
-                            if c not in legacy_cams:
-                                legacy_cams.add(c)
-                                vision.mark_legacy(c)
-                            vision.append(block, here, c)
+                        duplicates += take_legacy(c, block, here)
                     elif c in legacy_cams:
                         duplicates += 1
                     else:

@@ -69,6 +69,9 @@ class PythonVision:
     def mark_legacy(self, cam: int) -> None:
         """(``self.legacy`` is the reader's set: nothing to do.)"""
 
+    def mark_both(self, cam: int) -> None:
+        """(The reader's sets say it: nothing to do.)"""
+
     def any_pending(self) -> bool:
         return any(self.frames.values())
 
@@ -237,11 +240,13 @@ class KernelVision:
         """The sampler's loop over block[k:m] in the kernel
         (:func:`~camplan.core.kernels.framing.sample_run`: ``loop`` holds its variables,
         ``referee`` the block's referee states: ref_snap, snap_key, key_sid, snap_ticks);
-        returns where it stopped. Undecodable frames it found are reported to ``und``."""
+        returns where it stopped and how many frames it found duplicates (of a frame the
+        other stream gives). Undecodable frames it found are reported to ``und``."""
+        dup0 = int(self.meta[self.k.M_DUP])
         i = self._call(self.k.OP_RUN, block.view, block, k, m, loop, referee)
         if self.meta[self.k.M_NUND]:
             self._report(und)
-        return i
+        return i, int(self.meta[self.k.M_DUP]) - dup0
 
     def _report(self, und) -> None:
         kern, meta = self.k, self.meta
@@ -260,6 +265,11 @@ class KernelVision:
         """Camera ``cam``'s frames come from the 2010 stream: its 2014 frames in a run are
         duplicates."""
         self.slots[self._slot(cam), self.k.S_LEGACY] = 1
+
+    def mark_both(self, cam: int) -> None:
+        """Camera ``cam``, whose frames came from the 2010 stream, is seen in the 2014
+        one too: its frames of either stream are duplicates from now on."""
+        self.slots[self._slot(cam), self.k.S_LEGACY] = 2
 
     def any_pending(self) -> bool:
         return bool(self.meta[self.k.M_NPF])
