@@ -125,3 +125,23 @@ def test_the_writer_moves_every_time_on_when_it_writes_a_block_again(tmp_path):
     np.testing.assert_allclose(np.diff(t_ns), 1e9 / 60, atol=1)
     np.testing.assert_allclose(np.diff(f[:, 0]), 1 / 60, atol=1e-6)
     np.testing.assert_allclose(np.diff(f[:, 1]), 1 / 60, atol=1e-6)
+
+
+def test_a_geometry_is_keyed_by_its_own_bytes_where_it_can_be():
+    # a packet that repeats the geometry beside a new detection frame is the same
+    # geometry (not read again); anything unusual keys on the whole packet
+    from camplan.core.logs.sampling import _geometry_bytes
+
+    def field(number, body):
+        return bytes([number << 3 | 2, len(body)]) + body
+
+    geo = b"\x0a\x04\x08\x01\x10\x02"
+    assert _geometry_bytes(field(1, b"\x08\x07") + field(2, geo)) == ("geometry", geo)
+    assert _geometry_bytes(field(2, geo) + field(1, b"\x08\x09")) == ("geometry", geo)
+    assert _geometry_bytes(field(2, geo)) == ("geometry", geo)
+    for odd in (field(2, geo) + field(2, geo),  # twice: merged by the runtime
+                field(1, b"\x08\x07"),  # no geometry
+                field(2, geo) + b"\x18\x01",  # another field
+                field(2, geo)[:-1],  # cut short
+                b"\x12\xff\xff\xff\xff\xff\xff"):  # a length that never ends  # fmt: skip
+        assert _geometry_bytes(odd) == ("packet", odd)

@@ -186,6 +186,33 @@ def _as_read_from(samples: LogSamples, path: str) -> LogSamples:
     return samples
 
 
+def _geometry_bytes(payload):
+    """A key of a vision wrapper's geometry: ("geometry", its bytes) where it is one field
+    beside a detection frame or alone, as writers send it; else ("packet", the payload),
+    which still tells two geometries apart (the wrapper as a whole)."""
+    p, end, geo = 0, len(payload), None
+    while p < end:
+        tag = payload[p]
+        if tag not in (0x0A, 0x12):  # detection 1 or geometry 2, length-delimited
+            return "packet", payload
+        n, shift, p = 0, 0, p + 1
+        while p < end and shift < 35:
+            c = payload[p]
+            n |= (c & 0x7F) << shift
+            p += 1
+            shift += 7
+            if c < 0x80:
+                break
+        else:
+            return "packet", payload
+        if tag == 0x12:
+            if geo is not None:
+                return "packet", payload  # twice: the runtime merges them
+            geo = payload[p : p + n]
+        p += n
+    return ("packet", payload) if geo is None or p != end else ("geometry", geo)
+
+
 def _geometry(payload, calib, und, msg, raw=None):
     """The field size of a vision packet with geometry (either stream: a legacy packet's
     is converted; its calibrations go to ``calib`` and, whole, to ``raw``), or None; an
@@ -408,7 +435,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
     duplicates = 0
     field_2014 = field_2010 = None
     raw_calib: dict = {}  # camera id -> CameraCalibration (whole)
-    last_geometry = None  # (type, payload) of the last geometry packet taken, if it decoded
+    last_geometry = None  # (type, geometry) of the last geometry packet taken, if it decoded
     pre_referee: dict  # message index -> its referee packet, decoded ahead (kernel)
     for block in reader.frame_blocks():
         times, cams, ends = block.ts, block.cam, block.run_end
@@ -623,7 +650,8 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
                     else:
                         seen_2014.add(c)
                         vision.append(block, here, c)
-                if pkt.HasField("geometry") and (mtype, payload) != last_geometry:
+                geo_key = (mtype, *_geometry_bytes(payload)) if pkt.HasField("geometry") else None
+                if geo_key is not None and geo_key != last_geometry:
                     # (a packet the same as the geometry packet taken just before it, of
                     # the same stream, changes nothing: a log repeats its geometry)
                     got = _geometry(payload, calib, und, msg, raw_calib)
@@ -632,7 +660,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
                     elif got is not None:
                         field_2014 = got
                     field_size = merged_field(field_2014, field_2010) or field_size
-                    last_geometry = (mtype, payload) if got is not None else None
+                    last_geometry = geo_key if got is not None else None
         if stop:
             break
         if n >= next_report:
