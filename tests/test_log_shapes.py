@@ -145,3 +145,81 @@ def test_a_geometry_is_keyed_by_its_own_bytes_where_it_can_be():
                 field(2, geo)[:-1],  # cut short
                 b"\x12\xff\xff\xff\xff\xff\xff"):  # a length that never ends  # fmt: skip
         assert _geometry_bytes(odd) == ("packet", odd)
+
+
+def _tracked_by_runtime(payload):
+    from collections import Counter
+
+    from camplan.core.logs.frames import _tracker_frame
+
+    got = _tracker_frame(Counter(), packets=True)(payload, 7)
+    return None if got is None else got[:2]
+
+
+def _tracked_by_kernel(payload):
+    from camplan.core.kernels import framing
+
+    b = np.frombuffer(payload, np.uint8)
+    ids = np.zeros((2, framing.NID), np.int64)
+    xy = np.zeros((2, framing.NID, 2))
+    n = np.zeros(2, np.int64)
+    u8 = np.zeros(4, np.uint8)
+    st = framing.decode_tracked(b, 0, len(b), ids, xy, n, u8.view(np.uint32), u8.view(np.float32))
+    got = tuple({int(ids[c, k]): (7, *xy[c, k].tolist()) for k in range(n[c])} for c in (0, 1))
+    return st, got
+
+
+def _tracked_payloads():
+    def robot(rid, colour, x, y, extra=b""):
+        r = ls._len(1, ls._vint(1, rid) + ls._vint(2, colour))
+        return r + ls._len(2, ls._f32(1, x) + ls._f32(2, y)) + ls._f32(3, 0.5) + extra
+
+    def frame(*robots, head=b"", frame_extra=b""):
+        f = ls._vint(1, 9) + ls._f64(2, 1.5) + frame_extra
+        f += b"".join(ls._len(4, r) for r in robots)
+        return head + ls._len(1, b"uuid") + ls._len(3, f)
+
+    plain = frame(robot(1, 1, 0.5, -1.25), robot(2, 2, 3.0, 4.0), robot(1, 1, 0.75, 0.0))
+    return {
+        "plain": plain,
+        "shape": ls.tracked(5, 1.5, (100.0, 200.0), ls.players(3.0, 11)),
+        "no robots": frame(),
+        "no frame": ls._len(1, b"uuid"),
+        "unknown colour": frame(robot(3, 0, 1.0, 1.0), robot(4, 1, 1.0, 2.0)),
+        "no pos": frame(ls._len(1, ls._vint(1, 5) + ls._vint(2, 2))),
+        "nan": frame(robot(6, 2, float("nan"), 1.0)),
+        "id above 31": frame(robot(40, 1, 1.0, 1.0)),
+        "team colour 7": frame(robot(4, 7, 1.0, 1.0)),
+        "negative colour": frame(robot(4, -1, 1.0, 1.0)),
+        "robot_id twice": frame(ls._len(1, ls._vint(1, 2)) + ls._len(1, ls._vint(2, 1))),
+        "frame twice": plain + ls._len(3, ls._vint(1, 3)),
+        "a ball": frame(frame_extra=ls._len(3, ls._len(1, ls._f32(1, 1.0)) + ls._f32(3, 1.0))),
+        "a bad ball": frame(frame_extra=ls._len(3, ls._len(1, b"\x0d\x00"))),
+        "vel": frame(robot(7, 1, 1.0, 1.0, ls._len(4, ls._f32(1, 0.1)))),
+        "bad vel": frame(robot(7, 1, 1.0, 1.0, ls._len(4, b"\x0d"))),
+        "unknown field": frame(frame_extra=ls._vint(9, 1)),
+        "name not ascii": ls._len(2, "Tür".encode()) + frame(),
+        "name not utf-8": ls._len(2, b"\xff\xfe") + frame(),
+        "cut short": plain[:-3],
+        "garbage": bytes(range(200, 256)) * 2,
+        "long id varint": frame(
+            ls._len(1, b"\x08\x81\x80\x80\x80\x80\x00" + ls._vint(2, 1))
+        ),  # id 1 in six bytes: the runtime takes it, the kernel leaves it
+    }
+
+
+@pytest.mark.parametrize("name", list(_tracked_payloads()))
+def test_the_kernel_reads_a_tracker_packet_as_the_runtime_or_leaves_it(name):
+    from camplan.core.kernels import framing
+
+    payload = _tracked_payloads()[name]
+    st, got = _tracked_by_kernel(payload)
+    want = _tracked_by_runtime(payload)
+    if st == framing.OK:
+        assert want is not None
+        assert [list(d) for d in got] == [list(d) for d in want]  # the dicts' order too
+        for g, w in zip(got, want, strict=True):
+            np.testing.assert_array_equal(np.array(list(g.values())), np.array(list(w.values())))
+    plain = {"plain", "shape", "no robots", "no frame", "unknown colour", "no pos", "nan",
+             "a ball", "vel"}  # fmt: skip
+    assert (st == framing.OK) == (name in plain)

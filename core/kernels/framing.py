@@ -414,6 +414,162 @@ def decode_robots(b, p, end, ids, xy, n, u32, f32):
 
 
 @njit(**FLAGS)
+def _ascii(b, p, end):
+    for q in range(p, end):
+        if b[q] >= 0x80:
+            return False
+    return True
+
+
+@njit(**FLAGS)
+def _sub(b, p, end, wt):
+    """(start, end) of the length-delimited value at p; (-1, -1) if not one or cut."""
+    if wt != 2:
+        return _NO, _NO
+    ln, q = _small_varint(b, p, end)
+    if ln < 0 or q + ln > end:
+        return _NO, _NO
+    return q, q + ln
+
+
+#: Vector2 (x 1, y 2) and Vector3 (x 1, y 2, z 3): floats.
+_VEC2 = (1 << 1) | (1 << 2)
+_VEC3 = _VEC2 | (1 << 3)
+
+
+@njit(**FLAGS)
+def _tracked_robot(b, p, end, u32, f32):
+    """(colour 0 yellow / 1 blue / -1 neither, id, x mm, y mm) of a TrackedRobot; id -1
+    if not plain (or above NID - 1)."""
+    rid = np.int64(0)
+    colour = np.int64(0)
+    x = 0.0
+    y = 0.0
+    have_id = False
+    have_pos = False
+    while p < end:
+        field, wt, p = _tag(b, p, end)
+        if field == 1 or field == 2 or field == 4:  # robot_id, pos, vel
+            q, qe = _sub(b, p, end, wt)
+            if q < 0:
+                return _NO, _NO, 0.0, 0.0
+            if field == 1:
+                if have_id:
+                    return _NO, _NO, 0.0, 0.0  # twice: the runtime merges them
+                have_id = True
+                while q < qe:  # RobotId: id 1 (uint32), team_color 2 (int32)
+                    f2, w2, q = _tag(b, q, qe)
+                    if (f2 != 1 and f2 != 2) or w2 != 0:
+                        return _NO, _NO, 0.0, 0.0
+                    v, q = _small_varint(b, q, qe)
+                    if v < 0 or v > _U32:
+                        return _NO, _NO, 0.0, 0.0
+                    if f2 == 1:
+                        rid = v
+                    else:
+                        colour = v
+            elif field == 2:
+                if have_pos:
+                    return _NO, _NO, 0.0, 0.0
+                have_pos = True
+                while q < qe:  # Vector2
+                    f2, w2, q = _tag(b, q, qe)
+                    if (f2 != 1 and f2 != 2) or w2 != 5 or q + 4 > qe:
+                        return _NO, _NO, 0.0, 0.0
+                    if f2 == 1:
+                        x = _f32(b, q, u32, f32) * 1000.0
+                    else:
+                        y = _f32(b, q, u32, f32) * 1000.0
+                    q += 4
+            elif not _plain_message(b, q, qe, _VEC2, 0, 0):
+                return _NO, _NO, 0.0, 0.0
+            p = qe
+        elif field == 3 or field == 5 or field == 6:  # orientation, vel_angular, visibility
+            if wt != 5 or p + 4 > end:
+                return _NO, _NO, 0.0, 0.0
+            p += 4
+        else:
+            return _NO, _NO, 0.0, 0.0  # unknown: the runtime decides
+    if rid >= NID or colour > 2:
+        return _NO, _NO, 0.0, 0.0  # (ids above 31 are counted by the runtime's path)
+    return colour - 1, rid, x, y
+
+
+@njit(**FLAGS)
+def decode_tracked(b, p, end, ids, xy, n, u32, f32):
+    """The robots of the TrackerWrapperPacket in ``b[p:end]`` as the runtime gives them
+    (camplan's schema, resources/ssl_tracker.proto), into ``ids[c, :n[c]]`` and
+    ``xy[c, :n[c]]`` (mm) per colour (team_color 1 yellow, 2 blue; others left out): an
+    id reported twice keeps its first place and its last report. Returns OK, or FAIL
+    where the runtime must decide (anything not plain, a name not ASCII, an id above
+    NID - 1)."""
+    n[0] = 0
+    n[1] = 0
+    frame = np.int64(-1)
+    frame_end = np.int64(-1)
+    while p < end:  # uuid 1, source_name 2 (strings), tracked_frame 3
+        field, wt, p = _tag(b, p, end)
+        q, qe = _sub(b, p, end, wt)
+        if q < 0 or field < 1 or field > 3:
+            return FAIL
+        if field == 3:
+            if frame >= 0:
+                return FAIL  # twice: merged by the runtime
+            frame, frame_end = q, qe
+        elif not _ascii(b, q, qe):
+            return FAIL
+        p = qe
+    if frame < 0:
+        return OK
+    p = frame
+    while p < frame_end:  # frame_number 1, timestamp 2, balls 3, robots 4
+        field, wt, p = _tag(b, p, frame_end)
+        if field == 1:
+            if wt != 0:
+                return FAIL
+            p = _skip(b, p, frame_end, 0)
+        elif field == 2:
+            if wt != 1 or p + 8 > frame_end:
+                return FAIL
+            p += 8
+        elif field == 3 or field == 4:
+            q, qe = _sub(b, p, frame_end, wt)
+            if q < 0:
+                return FAIL
+            if field == 3:  # TrackedBall: pos 1, vel 2 (Vector3), visibility 3 (float)
+                while q < qe:
+                    f2, w2, q = _tag(b, q, qe)
+                    if f2 == 1 or f2 == 2:
+                        r, re = _sub(b, q, qe, w2)
+                        if r < 0 or not _plain_message(b, r, re, _VEC3, 0, 0):
+                            return FAIL
+                        q = re
+                    elif f2 == 3 and w2 == 5 and q + 4 <= qe:
+                        q += 4
+                    else:
+                        return FAIL
+            else:
+                c, rid, x, y = _tracked_robot(b, q, qe, u32, f32)
+                if rid < 0:
+                    return FAIL
+                if c >= 0:
+                    k = 0
+                    while k < n[c] and ids[c, k] != rid:
+                        k += 1
+                    if k == n[c]:
+                        ids[c, k] = rid
+                        n[c] += 1
+                    xy[c, k, 0] = x
+                    xy[c, k, 1] = y
+            p = qe
+        else:
+            return FAIL
+        if p < 0:
+            return FAIL
+    return OK
+
+
+@njit(**FLAGS)
 def _frame_robots(f, pf, carry, pre, ids, xy, n, u32, f32):
     """The robots of pending frame f into ids/xy/n: OK, FAIL (not plain) or BAD."""
     kind = pf[f, P_KIND]

@@ -268,14 +268,38 @@ def _vision_frame(bad_ids):
     return decode
 
 
-def _tracker_frame(bad_ids):
+def _tracker_frame(bad_ids, packets: bool = True):
+    """payload, ts -> (yellow, blue, packet) of a tracker packet (per colour: robot id ->
+    (ts, x mm, y mm)), or None if undecodable. Without ``packets`` (a read that keeps
+    none) the robots are read from the wire format by the framing kernel where it can
+    (:func:`~camplan.core.kernels.framing.decode_tracked`), the packet None; the
+    protobuf runtime reads the rest."""
     from google.protobuf.message import DecodeError  # protobuf: only when a log is read
 
     from camplan.resources import ssl_tracker_pb2
 
     tracker = ssl_tracker_pb2.TrackerWrapperPacket.FromString
+    if not packets:
+        import numpy as np
+
+        from camplan.core.kernels.framing import NID, OK, decode_tracked
+
+        ids = np.zeros((2, NID), np.int64)
+        xy = np.zeros((2, NID, 2))
+        n = np.zeros(2, np.int64)
+        u8 = np.zeros(4, np.uint8)
+        u32, f32 = u8.view(np.uint32), u8.view(np.float32)
 
     def decode(payload, ts):
+        if not packets:
+            b = np.frombuffer(payload, np.uint8)
+            if decode_tracked(b, 0, len(b), ids, xy, n, u32, f32) == OK:
+                ys, bs = (
+                    {rid: (ts, x, y) for rid, (x, y) in
+                     zip(ids[c, : n[c]].tolist(), xy[c, : n[c]].tolist(), strict=True)}
+                    for c in (0, 1)
+                )  # fmt: skip
+                return ys, bs, None
         try:
             pkt = tracker(payload)
         except DecodeError:

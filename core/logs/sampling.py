@@ -322,7 +322,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
     else:
         # nothing kept: the cameras' frames pending, their robots and the samples in arrays
         vision = KernelVision(stale_ns, bad_ids)
-    trk_pending = _Pending(_tracker_frame(bad_ids), eager, stale_ns)
+    trk_pending = _Pending(_tracker_frame(bad_ids, packets=eager or not kernel), eager, stale_ns)
     und = Undecodable(reader)
     state = GameState()
     states: dict = {}  # (seen, running, yellow name, blue name, blue_positive) -> id
