@@ -236,7 +236,7 @@ class KernelVision:
             k = i
         return int(self.meta[kern.M_DUP]) - dup0
 
-    def run(self, block, k: int, m: int, loop: np.ndarray, und, referee) -> int:
+    def run(self, block, k: int, m: int, loop: np.ndarray, und, referee) -> tuple[int, int]:
         """The sampler's loop over block[k:m] in the kernel
         (:func:`~camplan.core.kernels.framing.sample_run`: ``loop`` holds its variables,
         ``referee`` the block's referee states: ref_snap, snap_key, key_sid, snap_ticks);
