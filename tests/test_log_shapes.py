@@ -223,3 +223,79 @@ def test_the_kernel_reads_a_tracker_packet_as_the_runtime_or_leaves_it(name):
     plain = {"plain", "shape", "no robots", "no frame", "unknown colour", "no pos", "nan",
              "a ball", "vel"}  # fmt: skip
     assert (st == framing.OK) == (name in plain)
+
+
+def _referee_sequence():
+    """Referee payloads in a row, each with whether it gives the state what the one
+    before gave (the kernel may skip decoding it)."""
+    v, ln = ls._vint, ls._len
+
+    def team(name=b"Y", extra=b""):
+        return ln(1, name) + v(2, 0) + extra + v(8, 1)
+
+    plain_yellow, plain_blue = team(), team(b"B")
+
+    def ref(t, stage=1, command=2, yellow=plain_yellow, blue=plain_blue, half=1, extra=b""):
+        body = v(1, t) + (v(2, stage) if stage is not None else b"") + v(3, 2 * t)
+        body += v(4, command) if command is not None else b""
+        body += v(5, 1) + v(6, 99) + extra
+        body += (ln(7, yellow) if yellow is not None else b"") + ln(8, blue)
+        return body + (v(10, half) if half is not None else b"")
+
+    return [
+        (ref(1), False),  # the first: decoded
+        (ref(2), True),  # only the clocks changed
+        (ref(3), True),
+        (ref(4, command=3), False),  # a new command
+        (ref(5, command=3), True),
+        (ref(6, command=3, yellow=team(b"Z")), False),  # a new name
+        (ref(7, command=3, yellow=team(b"Z", v(5, 2))), True),  # TeamInfo's unknown field
+        (ref(8, command=3, yellow=None), False),  # no yellow: absent is not the same
+        (ref(9, command=3, yellow=None), True),
+        (ref(10, command=3, yellow=team(b"Z"), half=None), False),
+        (ref(11, command=3, yellow=team(b"Z"), half=None), True),
+        (ref(12, command=3, yellow=team(b"Z"), half=None, extra=ln(9, b"\x0d\0\0\0\0")), True),
+        (ref(13, command=3, yellow=team(b"Z"), half=None) + ln(7, team(b"Q")), False),  # twice
+        (ref(14, command=3, yellow=team(b"Z"), half=None), False),  # after one not plain
+        (ref(15, command=3, yellow=team(b"Z"), half=None)[:-1], False),  # cut short
+        (ref(16, command=3, yellow=team(b"Z"), half=None), False),
+        (ref(17, command=3, yellow=team(b"Z"), half=None, extra=v(2, 2**40)), False),
+        (ref(18, stage=None, command=None), False),
+        (ref(19, stage=None, command=None), True),
+        (ref(20, command=1, yellow=team(b"\xff\xfe")), False),  # a name not UTF-8
+        (ref(21, command=1, yellow=team(b"\xff\xfe")), True),
+    ]
+
+
+def test_a_referee_message_that_gives_the_state_nothing_new_is_found_so():
+    from camplan.core.kernels import framing
+    from camplan.core.logs.messages import DecodeError
+    from camplan.core.logs.referee import GameState
+    from camplan.resources import ssl_referee_pb2
+
+    seq = _referee_sequence()
+    buf = b"".join(p for p, _ in seq)
+    start, pos = [], 0
+    for p, _ in seq:
+        start.append(pos)
+        pos += len(p)
+    n = len(seq)
+    same = np.empty(n + 1, np.int64)
+    types = np.array([3] * n + [4], np.int64)  # (a vision message after them: not referee)
+    framing.referee_repeats(np.frombuffer(buf + b"\0", np.uint8),
+                            np.array(start + [pos], np.int64),
+                            np.array([len(p) for p, _ in seq] + [1], np.int64), types,
+                            same)  # fmt: skip
+    assert same.tolist() == [int(want) for _, want in seq] + [0]
+    # and where it says so, the runtime's state after the message is the one before it
+    values = GameState().values()
+    for k, (p, _) in enumerate(seq):
+        try:
+            pkt = ssl_referee_pb2.Referee.FromString(p)
+        except DecodeError:
+            assert not same[k]
+            continue
+        after = GameState.after(values, pkt)
+        if same[k]:
+            assert after == values
+        values = after

@@ -570,6 +570,97 @@ def decode_tracked(b, p, end, ids, xy, n, u32, f32):
 
 
 @njit(**FLAGS)
+def _referee_fields(b, p, end, out):
+    """What a game state takes from the Referee in ``b[p:end]`` (camplan's schema,
+    resources/ssl_referee.proto) into ``out``: stage, command, blue_team_on_positive_half
+    (-1 where absent), and the yellow and blue names as (start, length) (-1, -1 where
+    absent). False where the runtime must decide (anything not plain)."""
+    out[:] = -1
+    have = np.zeros(2, np.bool_)
+    while p < end:
+        field, wt, p = _tag(b, p, end)
+        if field < 0:
+            return False
+        if field == 1 or field == 5 or field == 6:  # timestamps, the counter
+            if wt != 0:
+                return False
+            q = _skip(b, p, end, 0)
+            if q < 0 or q - p > 9:
+                return False
+            p = q
+        elif field == 2 or field == 4 or field == 10:  # stage, command, blue's half
+            if wt != 0:
+                return False
+            v, p = _small_varint(b, p, end)
+            if v < 0 or v >= 1 << 31 or (field == 10 and v > 1):
+                return False
+            out[0 if field == 2 else (1 if field == 4 else 2)] = v
+        elif field == 7 or field == 8:  # TeamInfo: name 1, score 2, goalkeeper 8
+            c = field - 7
+            q, qe = _sub(b, p, end, wt)
+            if q < 0 or have[c]:
+                return False  # (twice: the runtime merges them)
+            have[c] = True
+            while q < qe:
+                f2, w2, q = _tag(b, q, qe)
+                if f2 < 0:
+                    return False
+                if f2 == 1:
+                    r, re = _sub(b, q, qe, w2)
+                    if r < 0:
+                        return False
+                    out[3 + 2 * c] = r
+                    out[4 + 2 * c] = re - r
+                    q = re
+                else:
+                    if (f2 == 2 or f2 == 8) and w2 != 0:
+                        return False
+                    q = _skip(b, q, qe, w2)
+                    if q < 0:
+                        return False
+            p = qe
+        else:
+            p = _skip(b, p, end, wt)  # unknown to the schema: skipped, if well formed
+            if p < 0:
+                return False
+    return True
+
+
+@njit(**FLAGS)
+def referee_repeats(buf, start, size, mtype, same):
+    """``same[i]`` 1 where referee message i of a framed block gives a game state what
+    the referee message before it in the block gave (its stage, command, blue's half and
+    team names, each present or absent alike; both plain), else 0: a state the packet
+    before it left, it leaves as it is (a state's update is idempotent)."""
+    prev = np.full(7, -1, np.int64)
+    cur = np.full(7, -1, np.int64)
+    have_prev = False
+    for i in range(start.shape[0]):
+        same[i] = 0
+        if mtype[i] != REFEREE_TYPE:
+            continue
+        if not _referee_fields(buf, start[i], start[i] + size[i], cur):
+            have_prev = False
+            continue
+        eq = have_prev
+        for k in range(3):
+            if cur[k] != prev[k]:
+                eq = False
+        for k in (3, 5):
+            if eq and cur[k + 1] != prev[k + 1]:
+                eq = False
+            if eq and cur[k] >= 0:
+                for q in range(cur[k + 1]):
+                    if buf[cur[k] + q] != buf[prev[k] + q]:
+                        eq = False
+                        break
+        if eq:
+            same[i] = 1
+        prev[:] = cur
+        have_prev = True
+
+
+@njit(**FLAGS)
 def _frame_robots(f, pf, carry, pre, ids, xy, n, u32, f32):
     """The robots of pending frame f into ids/xy/n: OK, FAIL (not plain) or BAD."""
     kind = pf[f, P_KIND]

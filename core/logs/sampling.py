@@ -275,17 +275,29 @@ def _referee_ahead(block, state: GameState, referee):
     where = np.flatnonzero(block.type_array == REFEREE).tolist()
     if not where:
         return snaps, keys, ref_snap, packets
+    from camplan.core.kernels.framing import referee_repeats
     from camplan.core.logs.messages import DecodeError  # loaded (by _read_log) when reading
 
+    # a referee sends the same state ten times a second, with its clocks changed: a
+    # message that gives the state what the one before it gave is not decoded again
+    same = np.empty(len(block), np.int64)
+    referee_repeats(block.view, block.arrays[0], block.arrays[1], block.type_array, same)
+    same_at = same.tolist()
     cur = state
     seen = cur.values()
     after = GameState.after
+    last = None
     for i in where:
+        if same_at[i] and last is not None:
+            packets[i] = last
+            ref_snap[i] = len(snaps) - 1
+            continue
         try:
             pkt = referee(block.frame(i)[3])
         except DecodeError:
+            last = None
             continue
-        packets[i] = pkt
+        last = packets[i] = pkt
         now = after(seen, pkt)  # (most messages change nothing of it: no copy made)
         if now != seen:
             cur = cur.copy()
