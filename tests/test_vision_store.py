@@ -381,7 +381,10 @@ def test_a_distribution_reads_with_the_kernel(logs, monkeypatch):
         s = run(_read(reader, OccupancyOptions(source="vision"), 0, 1, 4096))
     finally:
         reader.close()
-    assert len(made) == 1 and 0 < made[0].decoded <= s.decoded  # (s's: the tracker's too)
+    # the cameras' tables and, beside them, the tracker's
+    assert [type(m).__name__ for m in made] == ["KernelVision", "KernelTracker"]
+    assert made[0].tracker is made[1]
+    assert 0 < made[0].decoded and made[0].decoded + made[1].decoded == s.decoded
 
 
 def test_the_referee_log_has_damaged_referee_messages_and_many_states(logs):

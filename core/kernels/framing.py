@@ -678,6 +678,8 @@ def _frame_robots(f, pf, carry, pre, ids, xy, n, u32, f32):
             n[c] += 1
         return OK
     s = pf[f, P_START]
+    if pf[f, P_TYPE] == TRACKER_TYPE:
+        return decode_tracked(carry, s, s + pf[f, P_SIZE], ids, xy, n, u32, f32)
     return decode_robots(carry, s, s + pf[f, P_SIZE], ids, xy, n, u32, f32)
 
 
@@ -1028,17 +1030,18 @@ def sample_latest(lat_t, lat_xy, lat_ord, t, stale, sid, pts, grp, meta):
 #: stretch of the clock, the last time seen, messages counted, sample times taken, the
 #: current referee state (a snapshot index), the next state id to give and the messages
 #: stamped a little before the one before them; and, read only, the period, the
-#: staleness window, whether the tracker has nothing to sample (1) and the largest steps
-#: of the clock forward and back that are not jumps.
+#: staleness window and the largest steps of the clock forward and back that are not
+#: jumps. (8 is free.)
 L_PREV, L_NEXT, L_SEGEND, L_LAST, L_N, L_TICKS = 0, 1, 2, 3, 4, 5
-L_PERIOD, L_STALE, L_IDLE, L_MAXJUMP, L_SNAP, L_NEXTSID = 6, 7, 8, 9, 10, 11
+L_PERIOD, L_STALE, L_MAXJUMP, L_SNAP, L_NEXTSID = 6, 7, 9, 10, 11
 L_BACKS, L_MAXBACK = 12, 13
 LOOP = 16
 #: The referee's and the tracker's message types (ssl-go-tools numbering).
 REFEREE_TYPE, TRACKER_TYPE = 3, 5
-#: ``ref_snap`` of a tracker packet whose envelope the caller decoded: the loop counts it
-#: and goes on (the caller takes the packets it passed over when it stops).
-TRACKER_AHEAD = -2
+#: ``ref_snap`` of a tracker packet whose envelope the caller decoded, of the source taken
+#: (the loop keeps it pending in the tracker's tables) or of another (the loop counts it);
+#: the caller counts the packets the loop passed over when it stops.
+TRACKER_AHEAD, TRACKER_OTHER = -2, -3
 #: The loop takes messages stamped up to this (2**62 ns: the year 2116 on the Unix clock);
 #: later ones go to the Python loop, whose integers do not overflow when the next sample
 #: time passes 2**63 (a damaged or odd log's clock can end there).
@@ -1048,26 +1051,29 @@ LATEST_T = 1 << 62
 @njit(**FLAGS)
 def sample_run(buf, start, size, ts, offset, cam, mtype, k, m, cam_slot, slots, order, pf,
                carry, pre, rep_t, rep_xy, lat_t, lat_xy, lat_ord, und, pts, grp, meta, loop,
-               ref_snap, snap_key, key_sid, snap_ticks):  # fmt: skip
+               ref_snap, snap_key, key_sid, snap_ticks, trk):  # fmt: skip
     """The sampler's loop (camplan.core.logs.sampling) over messages k.. of a framed
     block: plain detection frames (of either stream; a copy of a frame the other stream
     gives is counted as a duplicate) are counted and kept pending; referee messages
     (decoded before by the caller: ``ref_snap[i]``, the game state after message i as a
     snapshot index, -1 for any other message) change the state; tracker packets whose
-    envelopes the caller decoded (``ref_snap[i]`` TRACKER_AHEAD) are counted and passed
-    over; at a sample time the pending frames are resolved and the samples taken, as the
-    loop does in Python. A sample time in snapshot j counts in ``snap_ticks[j]`` and
-    takes the state id ``key_sid[snap_key[j]]`` (given here, from L_NEXTSID, when the
-    state has none yet). Stops (returns the message) where the loop must go on in
-    Python: another message, a clock jump (forward or back), a gap after which samples
-    may be skipped, a sample time while the tracker has something to sample, a frame the
+    envelopes the caller decoded (``ref_snap[i]`` TRACKER_AHEAD: of the source taken,
+    kept pending in the tracker's tables ``trk``, the cameras' tables' 14 after cam_slot
+    in their order; TRACKER_OTHER: counted); at a sample time the pending frames of both
+    are resolved and the samples of both taken, as the loop does in Python. A sample
+    time in snapshot j counts in ``snap_ticks[j]`` and takes the state id
+    ``key_sid[snap_key[j]]`` (given here, from L_NEXTSID, when the state has none yet).
+    Stops (returns the message) where the loop must go on in Python: another message, a
+    clock jump (forward or back), a gap after which samples may be skipped, a frame the
     runtime must decode, undecodable frames found (the caller reports them), a full
-    table. Returns m
-    at the block's end."""
+    table. Returns m at the block's end."""
     prev = loop[L_PREV]
     next_t = loop[L_NEXT]
     period = loop[L_PERIOD]
     stale = loop[L_STALE]
+    # the tracker's tables, as the cameras' (its source is slot 0)
+    (t_slots, t_order, t_pf, t_carry, t_pre, t_rep_t, t_rep_xy, t_lat_t, t_lat_xy, t_lat_ord,
+     t_und, t_pts, t_grp, t_meta) = trk  # fmt: skip
     i = k
     while i < m:
         c = cam[i]
@@ -1077,10 +1083,14 @@ def sample_run(buf, start, size, ts, offset, cam, mtype, k, m, cam_slot, slots, 
         s = np.int64(-1)
         dup = False
         ty = VISION_2014
-        tracker = False
+        tracker = 0  # 1 a tracker packet taken, 2 one of another source
         if NOT_VISION >= c > LEGACY0:
             if mtype[i] == TRACKER_TYPE and ref_snap[i] == TRACKER_AHEAD:
-                tracker = True
+                tracker = 1
+                if t_meta[M_NPF] >= t_pf.shape[0] or t_meta[M_CARRY] + size[i] > t_carry.shape[0]:
+                    break
+            elif mtype[i] == TRACKER_TYPE and ref_snap[i] == TRACKER_OTHER:
+                tracker = 2
             elif mtype[i] != REFEREE_TYPE or ref_snap[i] < 0:
                 break
         else:
@@ -1101,16 +1111,25 @@ def sample_run(buf, start, size, ts, offset, cam, mtype, k, m, cam_slot, slots, 
             if not dup and (meta[M_NPF] >= pf.shape[0] or meta[M_CARRY] + size[i] > carry.shape[0]):
                 break
         if t >= next_t:
-            if loop[L_IDLE] == 0 or t - next_t > stale + period:
+            if t - next_t > stale + period:
                 break
             ticks = (t - next_t) // period + 1
             if meta[M_NPTS] + ticks * 2 * NID > pts.shape[0]:
                 break
             if meta[M_NGRP] + 2 * ticks > grp.shape[0]:
                 break
+            if t_meta[M_NPTS] + ticks * 2 * NID > t_pts.shape[0]:
+                break
+            if t_meta[M_NGRP] + 2 * ticks > t_grp.shape[0]:
+                break
             if meta[M_NPF]:
                 if resolve_pending(meta, slots, order, pf, carry, pre, rep_t, rep_xy, lat_t,
                                    lat_xy, lat_ord, und, stale) == FAIL:  # fmt: skip
+                    break
+            if t_meta[M_NPF]:
+                if resolve_pending(t_meta, t_slots, t_order, t_pf, t_carry, t_pre, t_rep_t,
+                                   t_rep_xy, t_lat_t, t_lat_xy, t_lat_ord, t_und,
+                                   stale) == FAIL:  # fmt: skip
                     break
             j = loop[L_SNAP]
             key = snap_key[j]
@@ -1120,11 +1139,16 @@ def sample_run(buf, start, size, ts, offset, cam, mtype, k, m, cam_slot, slots, 
             sid = key_sid[key]
             while next_t <= t:
                 sample_latest(lat_t, lat_xy, lat_ord, next_t, stale, sid, pts, grp, meta)
+                sample_latest(t_lat_t, t_lat_xy, t_lat_ord, next_t, stale, sid, t_pts, t_grp,
+                              t_meta)  # fmt: skip
                 snap_ticks[j] += 1
                 loop[L_TICKS] += 1
                 next_t += period
-        if tracker:
-            loop[L_IDLE] = 0  # the tracker has a packet pending: a sample time stops here
+        if tracker == 1:
+            _add_pending(buf, start[i], size[i], t, offset[i], TRACKER_TYPE, 0, t_slots, t_order,
+                         t_pf, t_carry, t_meta)  # fmt: skip
+        elif tracker == 2:
+            pass  # (counted by the caller)
         elif s < 0:
             loop[L_SNAP] = ref_snap[i]
         elif dup:
@@ -1141,7 +1165,7 @@ def sample_run(buf, start, size, ts, offset, cam, mtype, k, m, cam_slot, slots, 
             if t > loop[L_LAST]:
                 loop[L_LAST] = t
         i += 1
-        if meta[M_NUND]:
+        if meta[M_NUND] or t_meta[M_NUND]:
             break  # undecodable frames found by the resolution: the caller reports them
     loop[L_PREV] = prev
     loop[L_NEXT] = next_t
@@ -1155,7 +1179,7 @@ OP_RUN, OP_APPEND_RUN, OP_APPEND_FRAME, OP_RESOLVE, OP_SAMPLE = 0, 1, 2, 3, 4
 @njit(**FLAGS)
 def store(op, buf, start, size, ts, offset, cam, mtype, k, m, cam_slot, slots, order, pf,
           carry, pre, rep_t, rep_xy, lat_t, lat_xy, lat_ord, und, pts, grp, meta, loop,
-          ref_snap, snap_key, key_sid, snap_ticks, args):  # fmt: skip
+          ref_snap, snap_key, key_sid, snap_ticks, trk, args):  # fmt: skip
     """The one entry point of the cameras' tables (camplan.core.logs.store.KernelVision):
     numba loads a cached function on its first call, at a cost that grows with each entry
     point, so the operations share one. ``op``: OP_RUN (:func:`sample_run` over messages
@@ -1167,7 +1191,7 @@ def store(op, buf, start, size, ts, offset, cam, mtype, k, m, cam_slot, slots, o
         return sample_run(buf, start, size, ts, offset, cam, mtype, k, m, cam_slot, slots,
                           order, pf, carry, pre, rep_t, rep_xy, lat_t, lat_xy, lat_ord, und,
                           pts, grp, meta, loop, ref_snap, snap_key, key_sid,
-                          snap_ticks)  # fmt: skip
+                          snap_ticks, trk)  # fmt: skip
     if op == OP_APPEND_RUN:
         return append_run(buf, start, size, ts, offset, cam, k, m, cam_slot, slots, order, pf,
                           carry, meta)  # fmt: skip

@@ -43,9 +43,6 @@ from camplan.core.logs.frames import (
     _apply_tracker,
     _apply_vision,
     _finite_points,
-    _Pending,
-    _Sampler,
-    _tracker_frame,
 )
 from camplan.core.logs.options import (
     LoadProgress,
@@ -74,7 +71,7 @@ from camplan.core.logs.referee import (  # noqa: F401
     text,
 )
 from camplan.core.logs.samplecache import LogSamples, SampleCache, samples_problem
-from camplan.core.logs.store import KernelVision, PythonVision
+from camplan.core.logs.store import KernelTracker, KernelVision, PythonTracker, PythonVision
 from camplan.core.logs.venue import geometry_of, merged_field
 from camplan.core.model.parameters import Raster
 
@@ -324,17 +321,19 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
     period_ns = int(round(1e9 / opts.rate_hz))
     stale_ns = int(round(opts.staleness_s * 1e9))
     record = collect is None
-    tracker = _Sampler(record)
     bad_ids: Counter = Counter()  # robot ids beyond MAX_ROBOT_ID, ignored
     eager = collect is not None or decode_all  # decode_all: every frame (for comparisons)
     legacy_cams: set = set()  # cameras whose frames are taken from the 2010 stream
     vision: PythonVision | KernelVision
+    tracker: PythonTracker | KernelTracker
     if eager or not kernel:
         vision = PythonVision(record, eager, stale_ns, bad_ids, legacy_cams)
+        tracker = PythonTracker(record, eager, stale_ns, bad_ids)
     else:
-        # nothing kept: the cameras' frames pending, their robots and the samples in arrays
+        # nothing kept: the frames and packets pending, their robots and the samples in
+        # arrays, the tracker's beside the cameras'
         vision = KernelVision(stale_ns, bad_ids)
-    trk_pending = _Pending(_tracker_frame(bad_ids, packets=eager or not kernel), eager, stale_ns)
+        tracker = vision.tracker = KernelTracker(stale_ns, bad_ids)
     und = Undecodable(reader)
     state = GameState()
     states: dict = {}  # (seen, running, yellow name, blue name, blue_positive) -> id
@@ -359,13 +358,14 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
             frames = vision.resolve(und, keep)
             if keep:
                 _apply_vision(vision.sampler, frames)
-        if any(trk_pending.frames.values()):
-            frames = trk_pending.resolve(und, tracker.latest, keep)
+        if tracker.any_pending():
+            frames = tracker.resolve(und, keep)
             if keep:
-                _apply_tracker(tracker, frames)
+                _apply_tracker(tracker.sampler, frames)
 
-    def take_tracker(pkt, block, here):
-        """A tracker packet (its envelope ``pkt``): pending, if of the source taken."""
+    def take_tracker(pkt, block, here, kept=False):
+        """A tracker packet (its envelope ``pkt``): pending, if of the source taken
+        (``kept``: the kernel's loop made it so)."""
         nonlocal tracker_id
         src = text(pkt.uuid) or text(pkt.source_name) or "?"
         if src not in tracker_ids:
@@ -376,7 +376,8 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
             tracker.stats["other tracker source ignored"] += 1
             return
         tracker.packets += 1
-        trk_pending.frames[0].append((block, here))
+        if not kept:
+            tracker.append(block, here)
 
     def take_legacy(c, block, here):
         """A detection frame of camera c from the 2010 stream: taken, or 1 if its 2014
@@ -405,7 +406,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
         ticked[sid] += 1
         referee_ticks[(state.stage, state.command) if state.seen else None] += 1
         if collect is not None:
-            collect(t, state.running() if state.seen else None, vision.sampler, tracker)
+            collect(t, state.running() if state.seen else None, vision.sampler, tracker.sampler)
         vision.sample(t, stale_ns, sid)
         tracker.sample(t, stale_ns, sid)
 
@@ -424,7 +425,6 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
     if kernel_run is not None:
         from camplan.core.kernels.framing import (
             L_BACKS,
-            L_IDLE,
             L_MAXBACK,
             L_MAXJUMP,
             L_NEXTSID,
@@ -434,6 +434,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
             LATEST_T,
             LOOP,
             TRACKER_AHEAD,
+            TRACKER_OTHER,
         )
 
         loop = np.zeros(LOOP, np.int64)
@@ -467,14 +468,19 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
             snap_key = np.array([rows.index(key) for key in snap_keys], np.int64)
             snap_ticks = np.zeros(len(snaps), np.int64)
             # and its tracker packets' envelopes: those that decode the kernel's loop
-            # passes over (taken below when it stops), the others stop it
+            # keeps pending (of the source taken: the first source, if none is yet) or
+            # passes over (of another), the others stop it; each is counted when passed
             trk_heads = {}
+            taken = tracker_id
             for i in np.flatnonzero(block.type_array == TRACKER).tolist():
                 try:
-                    trk_heads[i] = tracker_head(block.frame(i)[3])
+                    head = trk_heads[i] = tracker_head(block.frame(i)[3])
                 except DecodeError:
                     continue
-                ref_snap[i] = TRACKER_AHEAD
+                src = text(head.uuid) or text(head.source_name) or "?"
+                if taken is None:
+                    taken = src
+                ref_snap[i] = TRACKER_AHEAD if src == taken else TRACKER_OTHER
             trk_at = list(trk_heads)
             ref_at = ref_snap.tolist()
             block_ref = (ref_snap, snap_key, key_sid, snap_ticks)
@@ -488,7 +494,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
                 and (
                     cam >= 0
                     or cam <= LEGACY0
-                    or (block.arrays is not None and (ref_at[k] >= 0 or ref_at[k] == TRACKER_AHEAD))
+                    or (block.arrays is not None and (ref_at[k] >= 0 or k in trk_heads))
                 )
                 and first_t is not None
                 and not und.run
@@ -505,14 +511,11 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
                 loop[L_SNAP] = snap_now
                 loop[L_BACKS] = backs
                 loop[L_NEXTSID] = len(states)
-                loop[L_IDLE] = not (
-                    tracker.latest[0] or tracker.latest[1] or any(trk_pending.frames.values())
-                )
                 i, dup = kernel_run(block, k, m, loop, und, block_ref)
                 duplicates += dup
                 if trk_at and i > k:  # the tracker packets it passed over, in order
                     for j in trk_at[bisect_left(trk_at, k) : bisect_left(trk_at, i)]:
-                        take_tracker(trk_heads[j], block, j)
+                        take_tracker(trk_heads[j], block, j, kept=True)
                 if i > k:
                     prev, next_t, seg_end, last_t, n, ticks = loop[:6].tolist()
                     backs = int(loop[L_BACKS])
@@ -602,9 +605,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
                 seg_start = seg_end = ts
                 next_t = ts
                 vision.reset()
-                tracker.latest = ({}, {})
-                tracker.ball = None
-                trk_pending.clear()
+                tracker.reset()
             prev = ts
             if ts > seg_end:
                 seg_end = ts
@@ -621,7 +622,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
                             t
                             for t in (
                                 vision.newest(),
-                                *(t for d in tracker.latest for (t, _, _) in d.values()),
+                                tracker.newest(),
                             )
                             if t is not None
                         ),
@@ -813,5 +814,5 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
         group_n=groups[:, 2].astype(np.int32),
         xy=used.points.array(),
         reader_warnings=len(reader.warnings),
-        decoded=vision.decoded + trk_pending.decoded,
+        decoded=vision.decoded + tracker.decoded,
     )

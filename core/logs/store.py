@@ -1,9 +1,11 @@
-"""The cameras' side of sampling, in two forms with one interface: :class:`PythonVision`
+"""The cameras' (and the tracker's) side of sampling, in two forms with one interface:
+:class:`PythonVision` and :class:`PythonTracker`
 (:class:`~camplan.core.logs.frames._Sampler` and
 :class:`~camplan.core.logs.frames._Pending`, which decode with the protobuf runtime and
-can keep the decoded packets, as the replay needs) and :class:`KernelVision` (the same
-in arrays, with the framing kernel's numba functions: for a read that keeps no packets,
-as a distribution or ``logs info``). The sampler of
+can keep the decoded packets, as the replay needs) and :class:`KernelVision` and
+:class:`KernelTracker` (the same in arrays, with the framing kernel's numba functions:
+for a read that keeps no packets, as a distribution or ``logs info``; the kernel's loop
+fills both). The sampler of
 :mod:`~camplan.core.logs.sampling` calls them alike; the tests hold the two to the same
 samples, the same frames decoded and the same undecodable payloads.
 
@@ -157,6 +159,14 @@ class KernelVision:
         self.stats: Counter = Counter()
         self.packets = 0
         self.ball = None
+        #: the tracker's tables, which the loop (:meth:`run`) fills beside these
+        self.tracker: KernelTracker | None = None
+
+    def tables(self) -> tuple:
+        """The tables after ``cam_slot``, as the kernel's loop takes the tracker's."""
+        return (self.slots, self.order, self.pf, self.carry, self.pre, self.rep_t,
+                self.rep_xy, self.lat_t, self.lat_xy, self.lat_ord, self.und, self.pts,
+                self.grp, self.meta)  # fmt: skip
 
     def _call(self, op, buf=None, block=None, k=0, m=0, loop=None, referee=None) -> int:
         """:func:`~camplan.core.kernels.framing.store` with the tables as they are now."""
@@ -167,11 +177,12 @@ class KernelVision:
         else:
             start = size = ts = offset = cam = types = none
         ref = referee if referee is not None else (none, none, none, none)
+        mine = self.tables()
+        trk = self.tracker.tables() if self.tracker is not None else mine
         return self.k.store(op, self._nobuf if buf is None else buf, start, size, ts, offset,
-                            cam, types, k, m, self.cam_slot, self.slots, self.order, self.pf,
-                            self.carry, self.pre, self.rep_t, self.rep_xy, self.lat_t,
-                            self.lat_xy, self.lat_ord, self.und, self.pts, self.grp, self.meta,
-                            self.loop if loop is None else loop, *ref, self.args)  # fmt: skip
+                            cam, types, k, m, self.cam_slot, *mine,
+                            self.loop if loop is None else loop, *ref, trk,
+                            self.args)  # fmt: skip
 
     @property
     def decoded(self) -> int:
@@ -243,9 +254,14 @@ class KernelVision:
         returns where it stopped and how many frames it found duplicates (of a frame the
         other stream gives). Undecodable frames it found are reported to ``und``."""
         dup0 = int(self.meta[self.k.M_DUP])
+        trk = self.tracker
+        if trk is not None:
+            trk.room(block, k, m)
         i = self._call(self.k.OP_RUN, block.view, block, k, m, loop, referee)
         if self.meta[self.k.M_NUND]:
             self._report(und)
+        if trk is not None and trk.meta[self.k.M_NUND]:
+            trk._report(und)
         return i, int(self.meta[self.k.M_DUP]) - dup0
 
     def _report(self, und) -> None:
@@ -333,3 +349,84 @@ class KernelVision:
         return Counter(
             {int(c): int(m) for c, m in self.slots[:n, [kern.S_CAM, kern.S_COUNT]].tolist() if m}
         )
+
+
+class KernelTracker(KernelVision):
+    """The tracker's packets pending, their robots and the samples, in the kernel's tables
+    (one slot: the source taken), filled by the cameras' loop beside theirs
+    (``KernelVision.tracker``) and by the Python loop through the same interface as
+    :class:`PythonTracker`. A packet's robots are read by
+    :func:`~camplan.core.kernels.framing.decode_tracked`, or the runtime."""
+
+    def __init__(self, stale_ns: int, bad_ids: Counter):
+        from camplan.core.logs.frames import _tracker_frame
+
+        super().__init__(stale_ns, bad_ids)
+        self.runtime = _tracker_frame(bad_ids)
+        self._slot(0)
+
+    def room(self, block, k: int, m: int) -> None:
+        """Room in the tables for what a loop over block[k:m] may add: the block's
+        tracker packets pending, a sample a message."""
+        kern, meta = self.k, self.meta
+        types = block.type_array[k:m]
+        tracked = types == kern.TRACKER_TYPE
+        n = int(tracked.sum())
+        if n:
+            size = int(block.arrays[1][k:m][tracked].sum())
+            if meta[kern.M_NPF] + n > len(self.pf):
+                self.pf = _grown(self.pf, int(meta[kern.M_NPF]) + n)
+                self.und = _grown(self.und, len(self.pf))
+            if meta[kern.M_CARRY] + size > len(self.carry):
+                self.carry = _grown(self.carry, int(meta[kern.M_CARRY]) + size)
+
+    def append(self, block, k: int, cam: int = 0) -> None:
+        super().append(block, k, 0)
+
+    @property
+    def latest(self):
+        """(Not kept as dicts: the kernel's loop samples it.)"""
+        return None
+
+
+class PythonTracker:
+    """The tracker's packets pending (:class:`~camplan.core.logs.frames._Pending`, one
+    source) and the samples (:class:`~camplan.core.logs.frames._Sampler`), in Python: for
+    the replay, which keeps the packets, and for comparisons."""
+
+    def __init__(self, record: bool, eager: bool, stale_ns: int, bad_ids: Counter):
+        from camplan.core.logs.frames import _tracker_frame
+
+        self.sampler = _Sampler(record)
+        self.pending = _Pending(_tracker_frame(bad_ids), eager, stale_ns)
+        self.points = self.sampler.points
+        self.stats = self.sampler.stats
+        self.packets = 0
+
+    @property
+    def decoded(self) -> int:
+        return self.pending.decoded
+
+    @property
+    def ball(self):
+        return self.sampler.ball
+
+    def append(self, block, k: int, cam: int = 0) -> None:
+        self.pending.frames[0].append((block, k))
+
+    def any_pending(self) -> bool:
+        return bool(self.pending.frames[0])
+
+    def resolve(self, und, keep: bool) -> list:
+        return self.pending.resolve(und, self.sampler.latest, keep)
+
+    def sample(self, t_ns: int, stale_ns: int, state_id: int) -> None:
+        self.sampler.sample(t_ns, stale_ns, state_id)
+
+    def newest(self):
+        return max((t for d in self.sampler.latest for (t, _, _) in d.values()), default=None)
+
+    def reset(self) -> None:
+        self.sampler.latest = ({}, {})
+        self.sampler.ball = None
+        self.pending.clear()
