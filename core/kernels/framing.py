@@ -350,6 +350,20 @@ def _robot(b, p, end, u32, f32):
 
 
 @njit(**FLAGS)
+def _put_report(ids, xy, n, c, rid, x, y):
+    """Robot ``rid`` of colour c at (x, y) in a frame's reports: an id reported before in
+    the frame keeps its first place and takes the last report, as a dict filled in order."""
+    k = 0
+    while k < n[c] and ids[c, k] != rid:
+        k += 1
+    if k == n[c]:
+        ids[c, k] = rid
+        n[c] += 1
+    xy[c, k, 0] = x
+    xy[c, k, 1] = y
+
+
+@njit(**FLAGS)
 def decode_robots(b, p, end, ids, xy, n, u32, f32):
     """The robots of the SSL_WrapperPacket in ``b[p:end]`` as the runtime gives them,
     into ``ids[c, :n[c]]`` and ``xy[c, :n[c]]`` per colour (0 yellow, 1 blue): an id
@@ -396,15 +410,7 @@ def decode_robots(b, p, end, ids, xy, n, u32, f32):
                 rid, x, y = _robot(b, q, q + ln, u32, f32)
                 if rid < 0:
                     return FAIL
-                c = field - 6
-                k = 0
-                while k < n[c] and ids[c, k] != rid:
-                    k += 1
-                if k == n[c]:
-                    ids[c, k] = rid
-                    n[c] += 1
-                xy[c, k, 0] = x
-                xy[c, k, 1] = y
+                _put_report(ids, xy, n, field - 6, rid, x, y)
             p = q + ln
             continue
         p = _skip(b, p, det_end, wt)
@@ -553,14 +559,7 @@ def decode_tracked(b, p, end, ids, xy, n, u32, f32):
                 if rid < 0:
                     return FAIL
                 if c >= 0:
-                    k = 0
-                    while k < n[c] and ids[c, k] != rid:
-                        k += 1
-                    if k == n[c]:
-                        ids[c, k] = rid
-                        n[c] += 1
-                    xy[c, k, 0] = x
-                    xy[c, k, 1] = y
+                    _put_report(ids, xy, n, c, rid, x, y)
             p = qe
         else:
             return FAIL

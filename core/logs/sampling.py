@@ -259,6 +259,11 @@ def _fewer_collections():
                 gc.set_threshold(*_GC_STATE["saved"])
 
 
+def _source(head) -> str:
+    """A tracker packet's source: its uuid, else its source name, else "?"."""
+    return text(head.uuid) or text(head.source_name) or "?"
+
+
 def _referee_ahead(block, state: GameState, referee):
     """The referee messages of ``block``, decoded: (snapshots, their state keys, the
     snapshot after each message as an int64 array (-1: not a referee message, or one the
@@ -367,7 +372,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
         """A tracker packet (its envelope ``pkt``): pending, if of the source taken
         (``kept``: the kernel's loop made it so)."""
         nonlocal tracker_id
-        src = text(pkt.uuid) or text(pkt.source_name) or "?"
+        src = _source(pkt)
         if src not in tracker_ids:
             tracker_ids.append(src)
             if tracker_id is None:
@@ -477,7 +482,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
                     head = trk_heads[i] = tracker_head(block.frame(i)[3])
                 except DecodeError:
                     continue
-                src = text(head.uuid) or text(head.source_name) or "?"
+                src = _source(head)
                 if taken is None:
                     taken = src
                 ref_snap[i] = TRACKER_AHEAD if src == taken else TRACKER_OTHER
@@ -572,7 +577,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
                     if pkt is None:
                         pkt = referee(payload)
                 elif mtype == TRACKER:
-                    pkt = trk_heads.get(here) or tracker_head(payload)
+                    pkt = trk_heads[here] if here in trk_heads else tracker_head(payload)
                 else:
                     continue
             except DecodeError:

@@ -24,16 +24,13 @@ import numpy as np
 from camplan.core.logs.frames import MAX_ROBOT_ID, _Pending, _Sampler, _vision_frame
 
 
-class PythonVision:
-    """The cameras' frames pending, their robots and the samples, in Python."""
+class _PythonSource:
+    """One source's frames (or packets) pending (:class:`_Pending`, decoded by
+    ``decode``) and its samples (:class:`_Sampler`), in Python."""
 
-    run = None  # (no loop of its own: see KernelVision.run)
-
-    def __init__(self, record: bool, eager: bool, stale_ns: int, bad_ids: Counter,
-                 legacy: set):  # fmt: skip
+    def __init__(self, record: bool, eager: bool, stale_ns: int, decode):
         self.sampler = _Sampler(record)
-        self.pending = _Pending(_vision_frame(bad_ids), eager, stale_ns)
-        self.legacy = legacy  # cameras whose frames come from the 2010 stream
+        self.pending = _Pending(decode, eager, stale_ns)
         self.frames = self.pending.frames
         self.points = self.sampler.points
         self.stats = self.sampler.stats
@@ -46,6 +43,33 @@ class PythonVision:
     @property
     def ball(self):
         return self.sampler.ball
+
+    def resolve(self, und, keep: bool) -> list:
+        return self.pending.resolve(und, self.sampler.latest, keep)
+
+    def sample(self, t_ns: int, stale_ns: int, state_id: int) -> None:
+        self.sampler.sample(t_ns, stale_ns, state_id)
+
+    def newest(self):
+        """The newest report's time, or None."""
+        return max((t for d in self.sampler.latest for (t, _, _) in d.values()), default=None)
+
+    def reset(self) -> None:
+        """A clock jump: what was seen before is forgotten."""
+        self.sampler.latest = ({}, {})
+        self.sampler.ball = None
+        self.pending.clear()
+
+
+class PythonVision(_PythonSource):
+    """The cameras' frames pending, their robots and the samples, in Python."""
+
+    run = None  # (no loop of its own: see KernelVision.run)
+
+    def __init__(self, record: bool, eager: bool, stale_ns: int, bad_ids: Counter,
+                 legacy: set):  # fmt: skip
+        super().__init__(record, eager, stale_ns, _vision_frame(bad_ids))
+        self.legacy = legacy  # cameras whose frames come from the 2010 stream
 
     def append_run(self, block, k: int, j: int) -> int:
         """The plain detection frames k..j-1 of ``block``; returns how many were duplicates
@@ -76,22 +100,6 @@ class PythonVision:
 
     def any_pending(self) -> bool:
         return any(self.frames.values())
-
-    def resolve(self, und, keep: bool) -> list:
-        return self.pending.resolve(und, self.sampler.latest, keep)
-
-    def sample(self, t_ns: int, stale_ns: int, state_id: int) -> None:
-        self.sampler.sample(t_ns, stale_ns, state_id)
-
-    def newest(self):
-        """The newest report's time, or None."""
-        return max((t for d in self.sampler.latest for (t, _, _) in d.values()), default=None)
-
-    def reset(self) -> None:
-        """A clock jump: what was seen before is forgotten."""
-        self.sampler.latest = ({}, {})
-        self.sampler.ball = None
-        self.pending.clear()
 
     def count(self) -> Counter:
         return self.pending.count()
@@ -254,9 +262,7 @@ class KernelVision:
         returns where it stopped and how many frames it found duplicates (of a frame the
         other stream gives). Undecodable frames it found are reported to ``und``."""
         dup0 = int(self.meta[self.k.M_DUP])
-        trk = self.tracker
-        if trk is not None:
-            trk.room(block, k, m)
+        trk = self.tracker  # (its tables full, the loop stops: the Python loop makes room)
         i = self._call(self.k.OP_RUN, block.view, block, k, m, loop, referee)
         if self.meta[self.k.M_NUND]:
             self._report(und)
@@ -365,21 +371,6 @@ class KernelTracker(KernelVision):
         self.runtime = _tracker_frame(bad_ids)
         self._slot(0)
 
-    def room(self, block, k: int, m: int) -> None:
-        """Room in the tables for what a loop over block[k:m] may add: the block's
-        tracker packets pending, a sample a message."""
-        kern, meta = self.k, self.meta
-        types = block.type_array[k:m]
-        tracked = types == kern.TRACKER_TYPE
-        n = int(tracked.sum())
-        if n:
-            size = int(block.arrays[1][k:m][tracked].sum())
-            if meta[kern.M_NPF] + n > len(self.pf):
-                self.pf = _grown(self.pf, int(meta[kern.M_NPF]) + n)
-                self.und = _grown(self.und, len(self.pf))
-            if meta[kern.M_CARRY] + size > len(self.carry):
-                self.carry = _grown(self.carry, int(meta[kern.M_CARRY]) + size)
-
     def append(self, block, k: int, cam: int = 0) -> None:
         super().append(block, k, 0)
 
@@ -389,44 +380,17 @@ class KernelTracker(KernelVision):
         return None
 
 
-class PythonTracker:
-    """The tracker's packets pending (:class:`~camplan.core.logs.frames._Pending`, one
-    source) and the samples (:class:`~camplan.core.logs.frames._Sampler`), in Python: for
+class PythonTracker(_PythonSource):
+    """The tracker's packets pending (one source, key 0) and the samples, in Python: for
     the replay, which keeps the packets, and for comparisons."""
 
     def __init__(self, record: bool, eager: bool, stale_ns: int, bad_ids: Counter):
         from camplan.core.logs.frames import _tracker_frame
 
-        self.sampler = _Sampler(record)
-        self.pending = _Pending(_tracker_frame(bad_ids), eager, stale_ns)
-        self.points = self.sampler.points
-        self.stats = self.sampler.stats
-        self.packets = 0
-
-    @property
-    def decoded(self) -> int:
-        return self.pending.decoded
-
-    @property
-    def ball(self):
-        return self.sampler.ball
+        super().__init__(record, eager, stale_ns, _tracker_frame(bad_ids))
 
     def append(self, block, k: int, cam: int = 0) -> None:
-        self.pending.frames[0].append((block, k))
+        self.frames[0].append((block, k))
 
     def any_pending(self) -> bool:
-        return bool(self.pending.frames[0])
-
-    def resolve(self, und, keep: bool) -> list:
-        return self.pending.resolve(und, self.sampler.latest, keep)
-
-    def sample(self, t_ns: int, stale_ns: int, state_id: int) -> None:
-        self.sampler.sample(t_ns, stale_ns, state_id)
-
-    def newest(self):
-        return max((t for d in self.sampler.latest for (t, _, _) in d.values()), default=None)
-
-    def reset(self) -> None:
-        self.sampler.latest = ({}, {})
-        self.sampler.ball = None
-        self.pending.clear()
+        return bool(self.frames[0])
