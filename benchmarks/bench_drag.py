@@ -52,7 +52,7 @@ def run(args):
     app = QApplication.instance() or QApplication([])
     tmp = tempfile.mkdtemp()
     win = make_window(None, QSettings(os.path.join(tmp, "s.ini"), QSettings.Format.IniFormat))
-    win.prompts = ScriptedPrompts()
+    win.messages.prompts = ScriptedPrompts()
     win.resize(1280, 720)
     win.show()
     app.processEvents()

@@ -139,14 +139,14 @@ def run(args) -> int:
         try:
             settings = QSettings(os.path.join(tmp, "settings.ini"), QSettings.Format.IniFormat)
             win = make_window(args, settings)
-            win.prompts = ScriptedPrompts(discard="discard", save_distribution=False)
+            win.messages.prompts = ScriptedPrompts(discard="discard", save_distribution=False)
             try:
                 return run_headless(win, args, size)
             finally:
                 # the background threads end before Python does, whatever ended the run
                 # (a bad flag while the first plan was scored crashed at exit)
-                if win.worker is not None:
-                    win.worker.stop_and_wait()
+                if win.runner.worker is not None:
+                    win.runner.worker.stop_and_wait()
                 win.doc.close()
                 _destroy(win)
         finally:
@@ -185,10 +185,10 @@ def _destroy(win) -> None:
 def _wait_for_job(win) -> None:
     from PySide6.QtCore import QEventLoop, QTimer
 
-    if win.worker is None:
+    if win.runner.worker is None:
         return
     loop = QEventLoop()
-    win.worker.finished.connect(loop.quit)
+    win.runner.worker.finished.connect(loop.quit)
     QTimer.singleShot(600_000, loop.quit)
     loop.exec()
     # The worker's done signal is queued: let the window take the result.
@@ -216,8 +216,8 @@ def run_headless(win, args, size=(1500, 950)) -> int:
         if hit:  # the second: at once
             raise SystemExit(128 + signum)
         hit.append(signum)
-        if win.worker is not None:
-            win.jobs.cancel_job()
+        if win.runner.worker is not None:
+            win.runner.cancel()
 
     old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
     tick = QTimer()  # Python's signal handlers run only when Python runs: every 100 ms
@@ -261,28 +261,28 @@ def _headless_steps(win, args, size, hit: list) -> int:
         win.sweep.restarts.setValue(r)
     if getattr(args, "optimize", None) is not None:
         win.optimise.n.setValue(whole("optimize", args.optimize, 1, MAX_CAMERAS))
-        win.jobs.start_optimise()
+        win.optimise_job.start()
         _wait_for_job(win)
-        if win.last_error and win.worker is None and win.last_solved is None:
-            raise CamplanError(win.last_error)
+        if win.messages.last_error and win.runner.worker is None and win.results.solved is None:
+            raise CamplanError(win.messages.last_error)
     sweep = getattr(args, "sweep", None)
     if sweep and not hit:
         ns = parse_counts(sweep, "--sweep")
         win.sweep.n_from.setValue(min(ns))
         win.sweep.n_to.setValue(max(ns))
-        win.jobs.start_sweep()
+        win.sweep_job.start()
         _wait_for_job(win)
-        if win.jobs.swept is None:
-            raise CamplanError(win.last_error or "the sweep did not finish")
+        if win.results.swept is None:
+            raise CamplanError(win.messages.last_error or "the sweep did not finish")
         if getattr(args, "apply", None) is not None:
-            win.jobs.apply_sweep_n(args.apply)
+            win.sweep_job.apply_n(args.apply)
     elif getattr(args, "apply", None) is not None and not sweep:
         raise CamplanError("--apply N needs --sweep A-B")
     code = 0
     if getattr(args, "save", None):
-        win.last_error = None
+        win.messages.last_error = None
         if not win.files.save_layout_to(args.save):
-            raise CamplanError(win.last_error or f"{args.save}: could not save")
+            raise CamplanError(win.messages.last_error or f"{args.save}: could not save")
     if getattr(args, "screenshot", None):
         code = write_screenshot(win, args.screenshot, size, None)
     else:
@@ -299,7 +299,7 @@ def write_screenshot(win, path: str, size=(1500, 950), optimize_n=None) -> int:
     QApplication.processEvents()
     if optimize_n:
         win.optimise.n.setValue(optimize_n)
-        win.jobs.start_optimise()
+        win.optimise_job.start()
         _wait_for_job(win)
     for _ in range(3):
         QApplication.processEvents()

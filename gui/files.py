@@ -4,13 +4,11 @@ settings, and the questions asked before discarding work."""
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
 
-from PySide6.QtWidgets import (
-    QFileDialog,
-    QMessageBox,
-)
+from PySide6.QtCore import QObject, QSettings, Signal
+from PySide6.QtWidgets import QFileDialog, QMenu, QMessageBox, QWidget
 
 from camplan.core import Distribution, usecases
 from camplan.core.errors import CamplanError
@@ -18,9 +16,9 @@ from camplan.core.io.layout import Layout
 from camplan.core.model.field import DEFAULT_PRESET, venue
 from camplan.core.plan import DistributionMissing
 from camplan.gui.crew_sheet import export_crew_sheet
-
-if TYPE_CHECKING:
-    from camplan.gui.window import MainWindow
+from camplan.gui.document import Document
+from camplan.gui.messages import Messages
+from camplan.gui.panels import OptimisePanel
 
 MAX_RECENT = 8
 #: The plan a first start opens, and File > New: the default venue's template, the plan
@@ -28,23 +26,47 @@ MAX_RECENT = 8
 DEFAULT_TEMPLATE = venue(DEFAULT_PRESET).template
 
 
-class PlanFiles:
-    """The window's files: an object the window owns (``window.files``), acting on the
-    window's document and asking through its prompts or dialogs."""
+class PlanFiles(QObject):
+    """The window's files and their dialogs: an object the window owns (``window.files``),
+    acting on the document and asking through ``messages``' prompts or dialogs (parented
+    to ``parent``); ``settings`` keeps the folders, the recent files and the Optimise
+    panel's settings; ``grab_view`` gives the field view's picture for its export.
 
-    def __init__(self, win: MainWindow):
-        self.win = win
+    Signals
+    -------
+    sigPathChanged() : the plan's file changed (opened, saved, a new plan): the title.
+    sigPlanOpened(bool) : another plan is open (True: a template's or an import's, which
+        gives only its camera count).
+    """
+
+    sigPathChanged = Signal()
+    sigPlanOpened = Signal(bool)
+
+    def __init__(self, doc: Document, messages: Messages, settings: QSettings,
+                 parent: QWidget, optimise: OptimisePanel, recent_menu: QMenu | None = None,
+                 grab_view: Callable | None = None):  # fmt: skip
+        super().__init__(parent)
+        self.doc = doc
+        self.messages = messages
+        self.settings = settings
+        self.dialog_parent = parent
+        self.optimise = optimise
+        self.recent_menu = recent_menu
+        self.grab_view = grab_view
+        #: the logs the window reads, as (path, what it is): never written over
+        self.log_inputs: Callable[[], list] = lambda: []
+        self.import_notes: list = []  # what the last import of ssl-vision settings said
 
     # -- files -------------------------------------------------------------------------------
     def confirm_discard(self) -> bool:
         """True when the current plan may be replaced: saved, or the user says so."""
-        if not self.win.doc.is_dirty():
+        if not self.doc.is_dirty():
             return True
-        if self.win.prompts is not None:
-            choice = self.win.prompts.discard()
+        if self.messages.prompts is not None:
+            choice = self.messages.prompts.discard()
             return self.save_layout() if choice == "save" else choice == "discard"
         answer = QMessageBox.question(
-            self.win,
+            self.dialog_parent,
             "camplan",
             "The plan has unsaved changes. Save them first?",
             QMessageBox.StandardButton.Save
@@ -67,12 +89,12 @@ class PlanFiles:
         try:
             layout = usecases.from_template(key)
         except CamplanError as e:
-            self.win.show_error(str(e))
+            self.messages.error(str(e))
             return False
-        self.win.doc.open_layout(layout)
-        self.win.doc.path = None
+        self.doc.open_layout(layout)
+        self.doc.path = None
         self.show_plan_options(count_only=True)
-        self.win._title()
+        self.sigPathChanged.emit()
         return True
 
     def import_settings_dialog(self) -> None:
@@ -80,7 +102,7 @@ class PlanFiles:
         if not self.confirm_discard():
             return
         path, _ = QFileDialog.getOpenFileName(
-            self.win, "Import ssl-vision settings", self._folder("settings"),
+            self.dialog_parent, "Import ssl-vision settings", self._folder("settings"),
             "ssl-vision settings (*.xml);;All (*)")  # fmt: skip
         if path:
             self.import_settings(path)
@@ -91,7 +113,7 @@ class PlanFiles:
         the plan's distribution where it fits that field, else a uniform one, said); the
         cameras left out and the file's warnings are said in one message. A file that
         cannot be read leaves the current plan as it was."""
-        current = self.win.doc.scenario.distribution
+        current = self.doc.scenario.distribution
         dist = None if current.source == "uniform" else current
         notes: list = []
         try:
@@ -108,34 +130,34 @@ class PlanFiles:
                 notes.append(f"the robot distribution ({dist.source}) does not fit the file's "
                              "field: scored on a uniform distribution")  # fmt: skip
         except CamplanError as e:
-            self.win.show_error(str(e))
+            self.messages.error(str(e))
             return False
         self._remember_folder("settings", path)
-        self.win.doc.open_layout(layout)
-        self.win.doc.path = None
+        self.doc.open_layout(layout)
+        self.doc.path = None
         self.show_plan_options(count_only=True)
-        self.win._title()
+        self.sigPathChanged.emit()
         notes = said + [f"warning: {w}" for w in warns] + notes
-        self.win.import_notes = notes
+        self.import_notes = notes
         n = len(layout.ids)
         head = (f"Imported {n} camera{'s' if n != 1 else ''} of {path} (ssl-vision ids "
                 + ", ".join(str(i) for i in layout.ids) + ")")  # fmt: skip
         if notes:
-            self.win.show_error(head + ":\n" + "\n".join(notes))
+            self.messages.error(head + ":\n" + "\n".join(notes))
         else:
-            self.win.statusBar().showMessage(head, 15000)
+            self.messages.note(head, 15000)
         return True
 
     def last_plan(self) -> str | None:
         """The plan file last opened or saved, if it is still there."""
-        v = self.win.settings.value("plan/last")
+        v = self.settings.value("plan/last")
         return str(v) if v and Path(str(v)).is_file() else None
 
     def open_layout_dialog(self) -> None:
         if not self.confirm_discard():
             return
         path, _ = QFileDialog.getOpenFileName(
-            self.win, "Open layout", self._folder("layout"), "Layouts (*.json);;All (*)"
+            self.dialog_parent, "Open layout", self._folder("layout"), "Layouts (*.json);;All (*)"
         )
         if path:
             self.open_layout_file(path)
@@ -143,18 +165,18 @@ class PlanFiles:
     def ask_distribution(self, error) -> tuple[str, str | None]:
         """A plan's distribution is missing: ("file", path), ("uniform", None) or
         ("cancel", None)."""
-        if self.win.prompts is not None:
-            return self.win.prompts.distribution(error)
+        if self.messages.prompts is not None:
+            return self.messages.prompts.distribution(error)
         text = error.window_text() if isinstance(error, DistributionMissing) else str(error)
-        box = QMessageBox(QMessageBox.Icon.Warning, "camplan", text, parent=self.win)
+        box = QMessageBox(QMessageBox.Icon.Warning, "camplan", text, parent=self.dialog_parent)
         choose = box.addButton("Choose the file…", QMessageBox.ButtonRole.AcceptRole)
         uniform = box.addButton("Use a uniform distribution", QMessageBox.ButtonRole.ActionRole)
         box.addButton(QMessageBox.StandardButton.Cancel)
         box.exec()
         if box.clickedButton() is choose:
             path, _ = QFileDialog.getOpenFileName(
-                self.win, "Distribution", self._folder("distribution"), "Distributions (*.npz)"
-            )
+                self.dialog_parent, "Distribution", self._folder("distribution"),
+                "Distributions (*.npz)")  # fmt: skip
             return ("file", path) if path else ("cancel", None)
         if box.clickedButton() is uniform:
             return ("uniform", None)
@@ -172,7 +194,7 @@ class PlanFiles:
                 break
             except DistributionMissing as e:
                 if quiet:
-                    self.win.last_error = str(e)
+                    self.messages.failed_quietly(str(e))
                     return False
                 kind, dpath = self.ask_distribution(e)
                 asked = e
@@ -183,75 +205,67 @@ class PlanFiles:
                     try:
                         dist = Distribution.load(dpath)
                     except CamplanError as e2:
-                        self.win.show_error(str(e2))
+                        self.messages.error(str(e2))
                         return False
             except CamplanError as e:
                 if quiet:
-                    self.win.last_error = str(e)
+                    self.messages.failed_quietly(str(e))
                 else:
-                    self.win.show_error(str(e))  # the current work is untouched
+                    self.messages.error(str(e))  # the current work is untouched
                 return False
             except (RecursionError, MemoryError, ValueError) as e:
-                self.win.last_error = f"{path}: cannot be read ({type(e).__name__})"
-                if not quiet:
-                    self.win.show_error(self.win.last_error)
+                said = f"{path}: cannot be read ({type(e).__name__})"
+                if quiet:
+                    self.messages.failed_quietly(said)
+                else:
+                    self.messages.error(said)
                 return False
         self._remember_folder("layout", path)
-        self.win.doc.open_layout(layout, path)
+        self.doc.open_layout(layout, path)
         if asked is not None:  # scored on another distribution than the file names: unsaved
-            self.win.doc.undo_stack.resetClean()
+            self.doc.undo_stack.resetClean()
             d = layout.scenario.distribution
             if dist is not None and asked.sha256 and d.sha256 != asked.sha256:
-                self.win.show_error(
+                self.messages.error(
                     f"The distribution chosen, {dist.source}, is not the one the plan was made "
                     f"with: its grid differs (sha256 {d.sha256[:12]}..., the plan's "
                     f"{asked.sha256[:12]}...). The plan is scored on it and marked unsaved."
                 )
             else:
-                self.win.statusBar().showMessage(
+                self.messages.note(
                     "The plan is scored on "
                     + ("a uniform distribution" if dist is None else dist.source)
                     + " instead of the one it names: marked unsaved.", 15000)  # fmt: skip
         self.show_plan_options()
         self._add_recent(path)
-        self.win.settings.setValue("plan/last", str(Path(path).resolve()))
-        self.win._title()
+        self.settings.setValue("plan/last", str(Path(path).resolve()))
+        self.sigPathChanged.emit()
         for w in layout.extra.get("warnings", []):
-            self.win.statusBar().showMessage(w, 8000)
+            self.messages.note(w, 8000)
         return True
 
     def show_plan_options(self, count_only: bool = False) -> None:
-        """The Optimise panel takes the plan's camera count, seed and restarts (a template
-        gives only its count: the user's own solver settings stay)."""
-        plan = self.win.doc.plan
-        self.win.optimise.n.setValue(max(1, plan.n_cameras))
-        # another plan: the last optimise's chart and lines were of the plan before
-        if self.win.worker is None:
-            self.win.optimise.reset_plot()
-            self.win.optimise.progress.setValue(0)
-            self.win.optimise.best.setText("Best objective: –")
-        if count_only:
-            return
-        self.win.optimise.seed.setValue(plan.options.seed)
-        self.win.optimise.restarts.setValue(plan.options.restarts)
+        """Say that another plan is open (``count_only``: a template's or an import's, whose
+        camera count alone the Optimise panel takes: the user's own solver settings stay)."""
+        self.sigPlanOpened.emit(count_only)
 
     def save_layout(self) -> bool:
-        if not self.win.doc.path:
+        if not self.doc.path:
             return self.save_layout_as()
-        return self.save_layout_to(self.win.doc.path)
+        return self.save_layout_to(self.doc.path)
 
     def save_layout_as(self) -> bool:
         path, _ = QFileDialog.getSaveFileName(
-            self.win, "Save layout", self._folder("layout"), "Layouts (*.json)"
+            self.dialog_parent, "Save layout", self._folder("layout"), "Layouts (*.json)"
         )
         return bool(path) and self.save_layout_to(path)
 
     def ask_save_distribution(self, suggested: str) -> bool:
         """The distribution was built here and is in no file: save it beside the plan?"""
-        if self.win.prompts is not None:
-            return self.win.prompts.save_distribution(suggested)
+        if self.messages.prompts is not None:
+            return self.messages.prompts.save_distribution(suggested)
         answer = QMessageBox.question(
-            self.win,
+            self.dialog_parent,
             "camplan",
             "The plan's robot distribution was built in this window and is not saved. "
             f"Save it beside the plan as {Path(suggested).name}? (Without it the plan "
@@ -266,78 +280,73 @@ class PlanFiles:
         would replace a file the plan is read from: the open plan (but for saving the
         layout), its robot distribution (but for saving the distribution), the logs. If
         so it says so, and the caller writes nothing: camplan never writes over an input."""
-        d = self.win.doc
+        d = self.doc
         inputs = []
         if writes != "layout" and d.path:
             inputs.append((d.path, "the open plan"))
         if writes != "distribution" and d.plan.distribution_file:
             inputs.append((d.plan.distribution_file, "the plan's robot distribution"))
-        inputs += [(p, "a log the distribution is built from") for p in self.win.log_paths]
-        inputs += [(p, "a log of the replay") for p in self.win.replay_logs]
+        inputs += self.log_inputs()
         real = os.path.realpath(path)
         for f, what in inputs:
             if os.path.realpath(f) == real:
-                self.win.show_error(
+                self.messages.error(
                     f"{path} is {what}: camplan never writes over an input. Choose another file."
                 )
                 return True
         return False
 
     def save_layout_to(self, path: str) -> bool:
-        d = self.win.doc
+        d = self.doc
         if self.writes_over_input(path, "layout"):
             return False
         if d.scenario.distribution.source != "uniform" and d.plan.distribution_file is None:
             beside = str(Path(path).with_suffix("")) + ".distribution.npz"
             if d.scenario.distribution.meta.get("asked_to_save") is None:
                 d.scenario.distribution.meta["asked_to_save"] = True  # asked once
-                if self.ask_save_distribution(beside) and not self.win.jobs.save_distribution_to(
-                    beside
-                ):
+                if self.ask_save_distribution(beside) and not self.save_distribution_to(beside):
                     return False
         try:
             layout = d.layout()
             if not layout.feasible:
-                self.win.statusBar().showMessage(
+                self.messages.note(
                     "Saved with constraints not met: " + "; ".join(layout.violations), 8000
                 )
             layout.save(path)
         except (CamplanError, OSError, ValueError) as e:
-            self.win.show_error(f"{path}: could not save ({e})")
+            self.messages.error(f"{path}: could not save ({e})")
             return False
         d.path = path
         d.undo_stack.setClean()
-        self.win.settings.setValue("plan/last", str(Path(path).resolve()))
+        self.settings.setValue("plan/last", str(Path(path).resolve()))
         self._remember_folder("layout", path)
         self._add_recent(path)
-        self.win._title()
+        self.sigPathChanged.emit()
         if layout.feasible:
-            self.win.statusBar().showMessage(f"Saved {path}", 4000)
+            self.messages.note(f"Saved {path}", 4000)
         return True
 
     def export_csv_dialog(self) -> None:
         path, _ = QFileDialog.getSaveFileName(
-            self.win, "Export CSV", self._folder("export"), "CSV (*.csv)"
+            self.dialog_parent, "Export CSV", self._folder("export"), "CSV (*.csv)"
         )
         if path:
-            self._export(lambda: self.win.doc.layout().save_csv(path), path)
+            self._export(lambda: self.doc.layout().save_csv(path), path)
 
     def export_sheet_dialog(self) -> None:
         path, _ = QFileDialog.getSaveFileName(
-            self.win, "Export crew sheet", self._folder("export"), "PDF (*.pdf);;PNG (*.png)"
-        )
+            self.dialog_parent, "Export crew sheet", self._folder("export"),
+            "PDF (*.pdf);;PNG (*.png)")  # fmt: skip
         if path:
             self._export(lambda: self.export_sheet(path), path)
 
     def export_sheet(self, path: str) -> None:
-        title = (
-            f"camplan: {len(self.win.doc.cameras)} cameras over {self.win.doc.scenario.field.name}"
-        )
-        export_crew_sheet(self.win.doc.layout(), path, title)
+        title = f"camplan: {len(self.doc.cameras)} cameras over {self.doc.scenario.field.name}"
+        export_crew_sheet(self.doc.layout(), path, title)
 
     def export_view_dialog(self) -> None:
         path, _ = QFileDialog.getSaveFileName(
-            self.win, "Export field view", self._folder("export"), "PNG (*.png)"
+            self.dialog_parent, "Export field view", self._folder("export"), "PNG (*.png)"
         )
         if path:
             self._export(lambda: self.export_view(path), path)
@@ -345,7 +354,9 @@ class PlanFiles:
     def export_view(self, path: str) -> None:
         from camplan.gui.images import write_image
 
-        write_image(self.win.view.grab(), path)
+        if self.grab_view is None:
+            raise CamplanError("no field view to export")
+        write_image(self.grab_view(), path)
 
     def _export(self, fn, path) -> None:
         if self.writes_over_input(path, "export"):
@@ -353,20 +364,20 @@ class PlanFiles:
         try:
             fn()
         except (CamplanError, OSError) as e:
-            self.win.show_error(f"{path}: {e}")
+            self.messages.error(f"{path}: {e}")
             return
         self._remember_folder("export", path)
-        self.win.statusBar().showMessage(f"Wrote {path}", 4000)
+        self.messages.note(f"Wrote {path}", 4000)
 
     # -- settings ----------------------------------------------------------------------------
     def _folder(self, kind: str) -> str:
-        return str(self.win.settings.value(f"folders/{kind}", str(Path.home())))
+        return str(self.settings.value(f"folders/{kind}", str(Path.home())))
 
     def _remember_folder(self, kind: str, path: str) -> None:
-        self.win.settings.setValue(f"folders/{kind}", str(Path(path).parent))
+        self.settings.setValue(f"folders/{kind}", str(Path(path).parent))
 
     def recent_files(self) -> list:
-        v = self.win.settings.value("recent", [])
+        v = self.settings.value("recent", [])
         if isinstance(v, str):  # QSettings gives one entry back as a plain string
             return [v]
         return [str(p) for p in v] if isinstance(v, (list, tuple)) else []
@@ -374,44 +385,96 @@ class PlanFiles:
     def _add_recent(self, path: str) -> None:
         path = str(Path(path).resolve())
         recent = [p for p in self.recent_files() if p != path]
-        self.win.settings.setValue("recent", [path, *recent][:MAX_RECENT])
+        self.settings.setValue("recent", [path, *recent][:MAX_RECENT])
         self.fill_recent()
 
     def fill_recent(self) -> None:
-        self.win.recent_menu.clear()
+        menu = self.recent_menu
+        if menu is None:
+            return
+        menu.clear()
         for p in self.recent_files():
-            a = self.win.recent_menu.addAction(p)
+            a = menu.addAction(p)
             a.triggered.connect(lambda _=False, p=p: self.open_layout_file(p))
-        self.win.recent_menu.setEnabled(bool(self.recent_files()))
+        menu.setEnabled(bool(self.recent_files()))
 
     def save_params(self) -> None:
-        s = self.win.settings
-        s.setValue("params/cameras", self.win.optimise.n.value())
-        s.setValue("params/restarts", self.win.optimise.restarts.value())
-        s.setValue("params/seed", self.win.optimise.seed.value())
+        s = self.settings
+        n, seed, restarts = self.optimise.asked()
+        s.setValue("params/cameras", n)
+        s.setValue("params/restarts", restarts)
+        s.setValue("params/seed", seed)
 
-    def restore_settings(self) -> None:
-        s = self.win.settings
-        geo = s.value("window/geometry")
-        if geo is not None:
-            self.win.restoreGeometry(geo)
-        else:
-            self.win.fit_screen()  # a first start: a size from the screen it opens on
-        state = s.value("window/state")
-        if state is not None:
-            self.win.restoreState(state)
-        for key, widget in (
-            ("cameras", self.win.optimise.n),
-            ("restarts", self.win.optimise.restarts),
-            ("seed", self.win.optimise.seed),
-        ):
-            v = s.value(f"params/{key}")
+    def restore_params(self) -> None:
+        """The Optimise panel's settings and the recent files, as the last session left them."""
+        got = {}
+        for key in ("cameras", "restarts", "seed"):
+            v = self.settings.value(f"params/{key}")
             if v is not None:
                 try:
-                    widget.setValue(int(v))
+                    got[key] = int(v)
                 except (TypeError, ValueError):
                     pass
+        n, seed, restarts = self.optimise.asked()
+        self.optimise.take_options(got.get("cameras", n), got.get("seed", seed),
+                                   got.get("restarts", restarts))  # fmt: skip
         self.fill_recent()
+
+    # -- the robot distribution's files and the logs -----------------------------------------
+    def ask_logs(self, title: str) -> list:
+        """Logs chosen in a dialog (none: cancelled)."""
+        paths, _ = QFileDialog.getOpenFileNames(
+            self.dialog_parent, title, self._folder("logs"),
+            "SSL logs (*.log *.log.gz *.gz);;All (*)")  # fmt: skip
+        if paths:
+            self._remember_folder("logs", paths[0])
+        return list(paths)
+
+    def load_grid_dialog(self) -> None:
+        path, _ = QFileDialog.getOpenFileName(
+            self.dialog_parent, "Distribution", self._folder("distribution"),
+            "Distributions (*.npz *.csv);;All (*)")  # fmt: skip
+        if path:
+            self._remember_folder("distribution", path)
+            self.load_distribution_file(path)
+
+    def load_distribution_file(self, path: str) -> bool:
+        """The plan's distribution from a grid (.npz) or from a CSV of robot positions."""
+        try:
+            if path.lower().endswith(".csv"):
+                from camplan.core.solver import run
+
+                result = run(usecases.distribution_steps([path], self.doc.plan))
+                self.doc.set_distribution(result.distribution)
+            else:
+                self.doc.set_distribution(Distribution.load(path), path)
+        except CamplanError as e:
+            self.messages.error(str(e))
+            return False
+        return True
+
+    def save_distribution_dialog(self) -> bool:
+        if self.doc.scenario.distribution.source == "uniform":
+            self.messages.error("the plan's distribution is uniform: there is no grid to save")
+            return False
+        path, _ = QFileDialog.getSaveFileName(
+            self.dialog_parent, "Save distribution", self._folder("distribution"),
+            "Distributions (*.npz)")  # fmt: skip
+        return bool(path) and self.save_distribution_to(path)
+
+    def save_distribution_to(self, path: str) -> bool:
+        """Write the plan's distribution grid; the plan then refers to that file."""
+        if self.writes_over_input(path, "distribution"):
+            return False
+        try:
+            self.doc.scenario.distribution.save(path)
+        except (CamplanError, OSError) as e:
+            self.messages.error(f"{path}: could not save ({e})")
+            return False
+        self.doc.mark_distribution_saved(path)
+        self._remember_folder("distribution", path)
+        self.messages.note(f"Saved {path}", 4000)
+        return True
 
 
 class ScriptedPrompts:

@@ -171,6 +171,51 @@ class FieldLayers:
         if cams is None:
             self.levels[key] = levels
 
+    # -- what the presenters draw -----------------------------------------------------------
+    def show_plan(self) -> None:
+        """The plan's own cameras, their footprints and the layer (after a job drew others)."""
+        d = self.doc
+        self.view.setCameras(d.cameras, d.fixed, d.ids)
+        self.view.setViolations(d.violating_cameras())
+        self.refresh_views()
+        self.refresh_layer()
+
+    def show_cameras(self, cams, optics=None, footprints: bool = True) -> None:
+        """Cameras other than the plan's (a solve's best so far, a search's place), numbered
+        from 1 in order with the plan's fixed cameras first; ``footprints``: theirs too
+        (with ``optics``, default the plan's)."""
+        d = self.doc
+        n_fixed = int(d.fixed.sum()) if len(d.fixed) else 0
+        flags = np.arange(len(cams)) < n_fixed
+        self.view.setCameras(cams, flags, list(range(1, len(cams) + 1)))
+        if footprints:
+            self.refresh_views(cams, optics)
+
+    def show_loss(self, loss_map: np.ndarray) -> None:
+        """A replay's loss map, in the loss layer (shown)."""
+        self.loss_map = loss_map
+        self.show("loss")
+        self.refresh_layer()
+
+    def clear_loss(self) -> bool:
+        """The replay no longer describes the layout: its map goes, and the venue's
+        cameras it drew. False (and nothing drawn again) when there was no map."""
+        if self.loss_map is None:
+            return False
+        self.loss_map = None
+        self.view.overlays.setVenueCameras(None)
+        if self.key() == "loss":
+            self.refresh_layer()
+        return True
+
+    def select(self, indices: list) -> None:
+        """Mark the cameras ``indices`` (0-based) as selected on the field."""
+        self.view.setSelected(indices)
+
+    def show_venue_cameras(self, cams, optics=None) -> None:
+        """The venue's own cameras a replay read from its log (None: none)."""
+        self.view.overlays.setVenueCameras(cams, optics)
+
     def loss_grid(self) -> tuple[np.ndarray, float]:
         """The replay's loss map summed over cells of about 250 mm (readable at any
         raster step), spread back onto the raster for display; and the cell size (see

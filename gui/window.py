@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any
 
@@ -25,13 +24,13 @@ from PySide6.QtWidgets import (
 
 from camplan.core import __version__, usecases
 from camplan.core.vision.views import risk_map_views
-from camplan.core.words import Headline, mm
 from camplan.gui.collector import MainThreadCollection
 from camplan.gui.document import Document
 from camplan.gui.field_view import FieldView
 from camplan.gui.files import PlanFiles, ScriptedPrompts  # noqa: F401 (ScriptedPrompts: public)
-from camplan.gui.jobs import WindowJobs
+from camplan.gui.header import Header
 from camplan.gui.layers import LAYERS, FieldLayers
+from camplan.gui.messages import Messages
 from camplan.gui.panels import (
     CamerasPanel,
     DistributionPanel,
@@ -44,11 +43,23 @@ from camplan.gui.panels import (
     SweepPanel,
 )
 from camplan.gui.panels._widgets import ElidedLabel
-from camplan.gui.worker import Worker
+from camplan.gui.presenters import (
+    DistributionPresenter,
+    FailuresPresenter,
+    JobRunner,
+    OptimisePresenter,
+    ReplayPresenter,
+    SweepPresenter,
+)
+from camplan.gui.results import Results
 
 
 class MainWindow(QMainWindow):
-    """The field in the middle, the plan's panels around it; the document holds the plan."""
+    """The field in the middle, the plan's panels around it; the document holds the plan,
+    ``results`` what its jobs computed, a presenter per job (``optimise_job``,
+    ``sweep_job``, ``replay_job``, ``failures_job``, ``distribution_job``) runs it
+    through ``runner`` and shows it on its panel; ``files`` opens and saves, ``messages``
+    says and asks. The window composes them and keeps only the drag and the hover."""
 
     def __init__(self, settings: QSettings | None = None):
         super().__init__()
@@ -58,24 +69,12 @@ class MainWindow(QMainWindow):
         self._collection.hold()
         self.settings = settings or QSettings("camplan", "camplan")
         self.doc = Document(self)
-        self.files = PlanFiles(self)  # new, open, save, exports, recent files, settings
-        self.jobs = WindowJobs(self)  # optimise, sweep, replay, logs, distributions, failures
-        self.worker: Worker | None = None
-        self.job: str | None = None
-        self.last_error: str | None = None
-        self.import_notes: list = []  # what the last import of ssl-vision settings said
-        self.log_paths: list = []
+        self.results = Results()  # what the jobs computed last, beside the document
+        self.messages = Messages(self, self.statusBar())
         self._preview = None
         self._drag_token = 0
         self.last_preview = None  # (cameras, E''') of the last drag picture from the background
         self.setWindowTitle("camplan")
-        # Answers to the questions the window asks (unsaved changes, a missing distribution);
-        # None: ask with dialogs. Scripts and tests give an object with discard(),
-        # distribution(error) and save_distribution(path).
-        self.prompts = None
-        self.error_log: list = []  # every message shown, oldest first
-        self._error_box: QMessageBox | None = None  # the message box open, if any
-        self._error_shown = 0
 
         # centre: the header (the objective, E''', coverage) on a line of its own, a strip
         # with the layer choice, then the field
@@ -87,6 +86,7 @@ class MainWindow(QMainWindow):
         f.setPointSizeF(f.pointSizeF() * 1.2)
         f.setBold(True)
         self.value_label.setFont(f)
+        self.header = Header(self.doc, self.value_label)
         v.addWidget(self.value_label)
         strip = QHBoxLayout()
         strip.addWidget(QLabel("Show"))
@@ -111,18 +111,7 @@ class MainWindow(QMainWindow):
         self.sweep = SweepPanel()
         self.replay_panel = ReplayPanel()
         self.failures_panel = FailuresPanel()
-        self.last_failures: tuple | None = None  # (plan, rows) of the last failures scored
-        self.last_tolerance: tuple | None = None  # (plan, Tolerance) of the last check
-        self.failure_shown: tuple | None = None  # (index, plan without that camera, report)
-        self.replay_logs: list = []
-        self.last_replay = None
-        self.last_replay_choice = None  # the last optimise on the replay (ReplayChoice)
-        self.last_replay_warnings: list = []  # what reading the replay's logs warned of
-        self._solve_history: tuple | None = None  # the E''' chart's lists while solved
-        self.last_result = None  # the last optimise's solver Result
-        self.last_solved = None  # the last optimise's Solved (its layout and result)
-        self.last_distribution_warnings: list = []  # what the last build warned of
-        self._search_warnings: list = []  # what reading warned of, while the search runs
+        self._compose()
         tabs = QTabWidget()
         # Every panel scrolls, so that the window fits a 1280 x 720 screen.
         tabs.addTab(_scrolling(self.optimise), "Optimise")
@@ -169,10 +158,51 @@ class MainWindow(QMainWindow):
         self.status_pos = QLabel()
         self.statusBar().addPermanentWidget(self.status_pos)
         self._make_menus()
+        self.files.recent_menu = self.recent_menu
         self._connect()
-        self.files.restore_settings()
+        self._restore_geometry()
+        self.files.restore_params()
         self.on_scenario_changed()
-        self.on_cameras_changed()
+        self.layers.show_plan()
+
+    def _compose(self) -> None:
+        """The window's parts: its files, the job runner and a presenter per job."""
+        d, r, m = self.doc, self.results, self.messages
+        self.files = PlanFiles(d, m, self.settings, self, self.optimise,
+                               grab_view=self.view.grab)  # fmt: skip
+        busy = (self.optimise, self.sweep, self.distribution, self.replay_panel,
+                self.failures_panel)  # fmt: skip
+        self.runner = JobRunner(self, m, busy, restore=self._restore_after_failure)
+        keep = self.files.save_params  # a run keeps the Optimise panel's settings
+        self.optimise_job = OptimisePresenter(d, self.optimise, self.runner, r, self.layers,
+                                              self.header, m, before_run=keep)  # fmt: skip
+        self.sweep_job = SweepPresenter(d, self.sweep, self.optimise, self.runner, r, m)
+        self.replay_job = ReplayPresenter(d, self.replay_panel, self.optimise_job, self.runner,
+                                          r, self.layers, self.header, m,
+                                          before_run=keep)  # fmt: skip
+        self.failures_job = FailuresPresenter(d, self.failures_panel, self.runner, r,
+                                              self.layers, self.header, m)  # fmt: skip
+        self.distribution_job = DistributionPresenter(d, self.distribution, self.runner, r,
+                                                      self.layers, m)  # fmt: skip
+        self.files.log_inputs = lambda: (
+            [(p, "a log the distribution is built from") for p in self.distribution_job.paths]
+            + [(p, "a log of the replay") for p in self.replay_job.logs])  # fmt: skip
+
+    def _restore_after_failure(self) -> None:
+        """A job failed: the plan's cameras and header again (it may have drawn others)."""
+        self.layers.show_plan()
+        self.header.show()
+
+    def _restore_geometry(self) -> None:
+        s = self.settings
+        geo = s.value("window/geometry")
+        if geo is not None:
+            self.restoreGeometry(geo)
+        else:
+            self.fit_screen()  # a first start: a size from the screen it opens on
+        state = s.value("window/state")
+        if state is not None:
+            self.restoreState(state)
 
     # -- wiring ------------------------------------------------------------------------------
     def _make_menus(self) -> None:
@@ -198,7 +228,7 @@ class MainWindow(QMainWindow):
         act(m, "&Import ssl-vision settings…", self.files.import_settings_dialog)
         m.addSeparator()
         act(m, "&Save layout", self.files.save_layout, QKeySequence.StandardKey.Save)
-        act(m, "Save &distribution…", self.jobs.save_distribution_dialog)
+        act(m, "Save &distribution…", self.files.save_distribution_dialog)
         act(m, "Save layout &as…", self.files.save_layout_as, QKeySequence.StandardKey.SaveAs)
         act(m, "Export &CSV for the crew…", self.files.export_csv_dialog)
         act(m, "Export crew &sheet (PNG or PDF)…", self.files.export_sheet_dialog)
@@ -213,10 +243,9 @@ class MainWindow(QMainWindow):
         e.addAction(undo)
         e.addAction(redo)
         pm = self.menuBar().addMenu("&Plan")
-        self.act_optimise = act(pm, "&Optimise", self.jobs.start_optimise, QKeySequence("Ctrl+R"))
-        self.act_cancel = act(
-            pm, "&Cancel the running job", self.jobs.cancel_job, QKeySequence("Esc")
-        )
+        self.act_optimise = act(pm, "&Optimise", self.optimise_job.start, QKeySequence("Ctrl+R"))
+        self.act_cancel = act(pm, "&Cancel the running job", self.runner.cancel,
+                              QKeySequence("Esc"))  # fmt: skip
         self.act_delete = act(
             pm,
             "&Delete the selected cameras",
@@ -231,7 +260,7 @@ class MainWindow(QMainWindow):
     def _connect(self) -> None:
         d = self.doc
         d.sigScenarioChanged.connect(self.on_scenario_changed)
-        d.sigCamerasChanged.connect(self.on_cameras_changed)
+        d.sigCamerasChanged.connect(self.layers.show_plan)
         d.sigValueChanged.connect(self.on_value_changed)
         d.sigScoreChanged.connect(self.on_score_changed)
         d.scorer().sigDone.connect(self._preview_done)
@@ -241,27 +270,28 @@ class MainWindow(QMainWindow):
         self.view.sigCameraDragged.connect(self.on_drag)
         self.view.sigCameraDropped.connect(self.on_drop)
         self.view.sigHover.connect(self.on_hover)
-        self.optimise.sigOptimise.connect(self.jobs.start_optimise)
-        self.optimise.sigCancel.connect(self.jobs.cancel_job)
-        self.sweep.sigRun.connect(self.jobs.start_sweep)
-        self.sweep.sigCancel.connect(self.jobs.cancel_job)
-        self.sweep.sigApply.connect(self.jobs.apply_sweep_n)
+        f = self.files
+        f.sigPathChanged.connect(self._title)
+        f.sigPlanOpened.connect(self.optimise_job.plan_opened)
+        self.optimise.sigOptimise.connect(self.optimise_job.start)
+        self.sweep.sigRun.connect(self.sweep_job.start)
+        self.sweep.sigApply.connect(self.sweep_job.apply_n)
         self.distribution.sigUniform.connect(lambda: self.doc.set_distribution(None))
-        self.distribution.sigLoadLogs.connect(self.jobs.choose_logs_dialog)
-        self.distribution.sigLoadGrid.connect(self.jobs.load_grid_dialog)
-        self.distribution.sigBuild.connect(self.jobs.build_distribution)
-        self.distribution.sigCancel.connect(self.jobs.cancel_job)
-        self.replay_panel.sigChoose.connect(self.jobs.choose_replay_logs_dialog)
-        self.replay_panel.sigRun.connect(self.jobs.start_replay)
-        self.replay_panel.sigOptimise.connect(self.jobs.start_replay_optimise)
-        self.replay_panel.sigCancel.connect(self.jobs.cancel_job)
-        d.sigNote.connect(lambda text: self.statusBar().showMessage(text, 20000))
-        self.failures_panel.sigRun.connect(self.jobs.start_failures)
-        self.failures_panel.sigTolerance.connect(self.jobs.start_tolerance)
-        self.failures_panel.sigShow.connect(self.show_failure)
-        d.sigPlanChanged.connect(self._plan_changed_failures)
+        self.distribution.sigLoadLogs.connect(self._choose_logs)
+        self.distribution.sigLoadGrid.connect(f.load_grid_dialog)
+        self.distribution.sigBuild.connect(self.distribution_job.build)
+        self.replay_panel.sigChoose.connect(self._choose_replay_logs)
+        self.replay_panel.sigRun.connect(self.replay_job.start)
+        self.replay_panel.sigOptimise.connect(self.replay_job.start_optimise)
+        for panel in (self.optimise, self.sweep, self.distribution, self.replay_panel):
+            panel.sigCancel.connect(self.runner.cancel)
+        d.sigNote.connect(lambda text: self.messages.note(text, 20000))
+        self.failures_panel.sigRun.connect(self.failures_job.start)
+        self.failures_panel.sigTolerance.connect(self.failures_job.start_tolerance)
+        self.failures_panel.sigShow.connect(self.failures_job.show)
+        d.sigPlanChanged.connect(self.failures_job.plan_changed)
         for p in (self.field_panel, self.model_panel, self.cameras, self.mount, self.doc):
-            p.sigError.connect(self.show_error)
+            p.sigError.connect(self.messages.error)
         d.sigConstraintsChanged.connect(self.on_constraints_changed)
         self.mount.sigApplyOptics.connect(lambda o: self.doc.set_optics(o, text="Set lens"))
         self.mount.sigApplySelected.connect(self.apply_optics_to_selected)
@@ -271,20 +301,23 @@ class MainWindow(QMainWindow):
             lambda: self.view.setSelected(self.cameras.selected_rows())
         )
         self.view.sigCameraClicked.connect(lambda i: self.cameras.select_rows([i]))
-        d.sigCamerasChanged.connect(self.jobs.clear_replay)
+        d.sigCamerasChanged.connect(self.replay_job.clear)
         d.sigCamerasChanged.connect(self.show_selected_optic)
         self.view.sigClicked.connect(self.on_field_clicked)
+
+    def _choose_logs(self) -> None:
+        paths = self.files.ask_logs("Game logs")
+        if paths:
+            self.distribution_job.scan_logs(paths)
+
+    def _choose_replay_logs(self) -> None:
+        paths = self.files.ask_logs("Logs to replay")
+        if paths:
+            self.replay_job.set_logs(paths)
 
     # -- observing the document --------------------------------------------------------------
     def on_scenario_changed(self) -> None:
         self.view.setField(self.doc.scenario.field)
-        self.layers.refresh_layer()
-
-    def on_cameras_changed(self) -> None:
-        d = self.doc
-        self.view.setCameras(d.cameras, d.fixed, d.ids)
-        self.view.setViolations(d.violating_cameras())
-        self.layers.refresh_views()
         self.layers.refresh_layer()
 
     def on_score_changed(self) -> None:
@@ -292,40 +325,6 @@ class MainWindow(QMainWindow):
         self.view.setViolations(self.doc.violating_cameras())
         self.layers.refresh_views()
         self.layers.refresh_layer()
-
-    def _plan_changed_failures(self) -> None:
-        """A changed plan: the failure table and a failure shown no longer describe it."""
-        self.failures_panel.clear()
-        self.last_failures = None
-        self.last_tolerance = None
-        if self.failure_shown is not None:
-            self.failure_shown = None
-            self.layers.refresh_views()
-            self.layers.refresh_layer()
-
-    def show_failure(self, index: int) -> None:
-        """The field as it is when camera ``index`` (0-based) has failed: the layer and the
-        footprints without it (-1: the intact plan again)."""
-        from camplan.core.failures import without
-
-        d = self.doc
-        if index < 0 or index >= len(d.cameras):
-            self.failure_shown = None
-            self.view.setSelected([])
-            self.layers.refresh_views()
-            self.layers.refresh_layer()
-            self.show_value()
-            return
-        rest = without(d.plan, index)
-        layout = usecases.score(rest)
-        risk = risk_map_views(rest.scenario, rest.cameras, rest.optics, rest.coverage_margin)
-        self.failure_shown = (index, rest, layout.report)
-        self.view.setSelected([index])
-        self.layers.refresh_views(rest.cameras, rest.optics, holes=layout.report.holes)
-        if self.layers.key() in ("risk", "coverage", "pixels"):
-            self.layers.refresh_layer(cams=rest.cameras, rep=layout.report, risk=risk)
-        self.show_value(layout.headline, f": camera {d.ids[index]} failed",
-                        shown=len(rest.cameras))  # fmt: skip
 
     def on_constraints_changed(self) -> None:
         self.view.overlays.setConstraints(self.doc.constraints)
@@ -343,7 +342,7 @@ class MainWindow(QMainWindow):
     def apply_optics_to_selected(self, optic) -> None:
         rows = sorted({i.row() for i in self.cameras.table.selectedIndexes()})
         if not rows:
-            self.show_error("select cameras in the Cameras table first")
+            self.messages.error("select cameras in the Cameras table first")
             return
         self.doc.set_optics(optic, rows, text="Set lens of selected cameras")
 
@@ -354,7 +353,7 @@ class MainWindow(QMainWindow):
     def start_placing(self, kind: str) -> None:
         self._placing = (kind, None)
         what = self.SHAPE_WORDS.get(kind, kind)
-        self.statusBar().showMessage(f"Click the first point of the {what} on the field", 8000)
+        self.messages.note(f"Click the first point of the {what} on the field", 8000)
 
     def on_field_clicked(self, x: float, y: float) -> None:
         if self._placing is None:
@@ -364,7 +363,7 @@ class MainWindow(QMainWindow):
             self._placing = (kind, (x, y))
             self.view.overlays.setPending((x, y))
             what = self.SHAPE_WORDS.get(kind, kind)
-            self.statusBar().showMessage(f"Click the second point of the {what}", 8000)
+            self.messages.note(f"Click the second point of the {what}", 8000)
             return
         self._placing = None
         self.view.overlays.setPending(None)
@@ -378,74 +377,12 @@ class MainWindow(QMainWindow):
         self.mount.add_shape(kind, values)
         # the prompt to click is over: say what was placed instead of leaving it up
         what = self.SHAPE_WORDS.get(kind, kind)
-        self.statusBar().showMessage(
+        self.messages.note(
             f"Placed the {what}: " + ", ".join(f"{v:g}" for v in values) + " mm", 8000
         )
 
     def on_value_changed(self, value: float) -> None:
-        self.show_value()
-
-    def show_value(
-        self, value: Headline | float | None = None, note: str = "", shown: int | None = None
-    ) -> None:
-        """The header: ``value`` is a layout's :class:`Headline` (the objective minimised,
-        E''' beside it, coverage), an objective alone (while the solver runs: its best so
-        far), or None for the plan's own; ``shown``: the figures are of that many of the
-        plan's cameras (a failure). In warning colour when coverage or a mounting
-        constraint is not met; a text too long for the window is elided, whole in the
-        tooltip."""
-        n = len(self.doc.cameras)
-        if self.doc.scoring and not note:
-            self._set_header(f"Objective: scoring...   ({n} cameras)", False,
-                             "The changed plan is being scored in the background.")  # fmt: skip
-            return
-        head = self.doc.headline if value is None else value
-        bad = list(self.doc.violations)
-        tip = [
-            "Objective: what the solver minimises, E''' + the price of coverage holes (by "
-            "the area they leave unseen; none when coverage is met). E''': the paper's risk, "
-            "the sum over raster points of the occlusion length min_i d_i weighted by the "
-            "robot distribution (mm)."
-        ]
-        if isinstance(head, Headline):
-            text = head.text()
-            warn = not head.met
-            if head.holes_words:
-                tip.append("Coverage not met: " + head.holes_words)
-        elif head is None or not math.isfinite(float(head)):
-            text, warn = "Objective –", False
-        else:
-            text, warn = f"Objective {mm(float(head))}", False
-        if bad:
-            more = f" (+{len(bad) - 1} more)" if len(bad) > 1 else ""
-            text += f"   NOT MET: {bad[0]}{more}"
-            tip.append("Constraints not met:\n" + "\n".join(bad))
-        calib = self.doc.calibration_unmet()
-        if calib:  # ssl-vision's requirements the plan asks for and misses
-            more = f" (+{len(calib) - 1} more)" if len(calib) > 1 else ""
-            text += f"   {calib[0].split(':', 1)[0]}{more}"
-            tip.append("ssl-vision's requirements not met:\n" + "\n".join(calib))
-        notes = list(self.doc.fixed_notes)
-        if notes:  # said, not hidden: where the venue has them, they are not judged
-            text += f"   note: fixed camera(s) outside the constraints ({len(notes)})"
-            tip.append("Fixed cameras, not judged (where the venue has them):\n"
-                       + "\n".join(notes))  # fmt: skip
-        held = self.doc.plan.distribution_note
-        if held:  # a plan on one team's robots guards the ball against half of them
-            text += "   note: the distribution holds one team's robots"
-            tip.append("Robot distribution: " + held)
-        count = f"{n} cameras" if shown is None else f"{shown} of {n} cameras"
-        self._set_header(f"{text}   ({count}{note})", warn or bool(bad) or bool(calib),
-                         "\n".join(tip))  # fmt: skip
-
-    def _set_header(self, text: str, warn: bool, tip: str) -> None:
-        label = self.value_label  # an ElidedLabel: text() is the whole text, always
-        if text != label.text():
-            label.setText(text)
-        style = "color: rgb(215, 25, 28);" if warn else ""
-        if style != label.styleSheet():  # (a style set again restyles the label: 0.3 ms)
-            label.setStyleSheet(style)
-        label.setToolTip(text + "\n\n" + tip)
+        self.header.show()
 
     # -- dragging and hovering ---------------------------------------------------------------
     def on_drag(self, index: int, x: float, y: float) -> None:
@@ -474,7 +411,7 @@ class MainWindow(QMainWindow):
         else:
             rep = self.doc.report_of(cams)  # once: the header's, and the layer's
             # (where the holes lie is named in the tooltip once the camera is dropped)
-            self.show_value(self.doc.headline_of(rep, regions=False), ", dragging")
+            self.header.show(self.doc.headline_of(rep, regions=False), ", dragging")
             if self.layers.key() != "distribution":
                 self.layers.refresh_layer(cams=cams, rep=rep)
         if self.doc.has_lenses():
@@ -486,7 +423,7 @@ class MainWindow(QMainWindow):
             return  # an older position, or the drag has ended
         cams, rep, risk = result
         self.last_preview = (cams, rep.value)
-        self.show_value(self.doc.headline_of(rep), ", dragging")
+        self.header.show(self.doc.headline_of(rep), ", dragging")
         if self.layers.key() != "distribution":
             self.layers.refresh_layer(cams=cams, rep=rep, risk=risk)
             if risk is not None:
@@ -526,29 +463,8 @@ class MainWindow(QMainWindow):
         self.view.setToolTip(text)
 
     def show_error(self, message: str) -> None:
-        """One message box at a time: while one is open a newer message replaces its text
-        and the earlier ones are in its details (``error_log`` keeps them all)."""
-        self.last_error = message
-        self.error_log.append(message)
-        first = message.splitlines()[0] if len(message) < 400 else message[:400]
-        box = self._error_box
-        if box is None:
-            box = QMessageBox(QMessageBox.Icon.Warning, "camplan", first, parent=self)
-            box.setAttribute(Qt.WidgetAttribute.WA_DeleteOnClose)
-            box.finished.connect(self._error_box_closed)
-            self._error_box, self._error_shown = box, len(self.error_log) - 1
-            if "\n" in message:
-                box.setDetailedText(message)
-            box.open()
-        else:
-            box.setText(first)
-            n = len(self.error_log) - self._error_shown
-            box.setInformativeText(f"({n} messages since this box opened; all in the details)")
-            box.setDetailedText("\n\n".join(self.error_log[self._error_shown :]))
-        self.statusBar().showMessage(message.splitlines()[-1] if message else "", 8000)
-
-    def _error_box_closed(self, *_):
-        self._error_box = None
+        """Say ``message`` in the window's message box (:meth:`Messages.error`)."""
+        self.messages.error(message)
 
     def about(self) -> None:
         QMessageBox.about(
@@ -601,10 +517,7 @@ class MainWindow(QMainWindow):
         if not self.files.confirm_discard():
             event.ignore()
             return
-        if self.worker is not None:
-            w = self.worker
-            w.stop_and_wait()
-            self.worker = None
+        self.runner.stop_and_wait()
         self.doc.close()
         s = self.settings
         s.setValue("window/geometry", self.saveGeometry())

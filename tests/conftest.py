@@ -89,10 +89,46 @@ def window(qtbot, window_settings):
     from camplan.gui.window import ScriptedPrompts
 
     w = make_window(None, window_settings)
-    w.prompts = ScriptedPrompts()
+    w.messages.prompts = ScriptedPrompts()
     qtbot.addWidget(w)
     w.resize(1280, 720)
     w.show()
     yield w
-    if w.worker is not None:
-        w.worker.stop_and_wait()
+    if w.runner.worker is not None:
+        w.runner.worker.stop_and_wait()
+
+
+@pytest.fixture
+def settings(window_settings):
+    """The window tests' settings file (the same as ``window_settings``)."""
+    return window_settings
+
+
+@pytest.fixture
+def win(qtbot, settings):
+    """camplan's window on the paper's case (fast: no lenses, a 50 mm raster), shown at
+    1300 x 850 on settings of its own, answering its questions by script."""
+    from camplan.gui.app import make_window
+    from camplan.gui.window import ScriptedPrompts
+
+    w = make_window(None, settings)
+    w.messages.prompts = ScriptedPrompts()
+    assert w.files.new_from_template("paper-f180-2006")
+    qtbot.addWidget(w)
+    w.resize(1300, 850)
+    w.show()
+    yield w
+    if w.runner.worker is not None:
+        w.runner.worker.stop_and_wait()
+
+
+@pytest.fixture
+def div_a_plan(tmp_path):
+    """A 4-camera Division A plan of the command line: a catalogue lens, two trusses and
+    a forbidden zone (``tests.guikit.DIV_A_ARGS``)."""
+    from camplan.core.cli import main
+    from tests.guikit import DIV_A_ARGS
+
+    path = tmp_path / "plan.json"
+    assert main(["optimize", "--cameras", "4", *DIV_A_ARGS, "--out", str(path)]) == 0
+    return path

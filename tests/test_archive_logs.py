@@ -393,17 +393,17 @@ def test_the_window_draws_the_venue_cameras_views_as_the_core_computes_them(qtbo
     from camplan.core import usecases
     from camplan.gui.app import make_window
     from camplan.gui.window import ScriptedPrompts
-    from tests.test_gui import run_job
+    from tests.guikit import run_job
 
     w = make_window(None, QSettings(str(tmp_path / "s.ini"), QSettings.Format.IniFormat))
-    w.prompts = ScriptedPrompts()
+    w.messages.prompts = ScriptedPrompts()
     assert w.files.new_from_template("ssl-div-b")
     qtbot.addWidget(w)
     w.show()
     try:
         path, _ = corpus["larc"]
-        w.jobs.set_replay_logs([path])
-        run_job(qtbot, w, w.jobs.start_replay)
+        w.replay_job.set_logs([path])
+        run_job(qtbot, w, w.replay_job.start)
         ov = w.view.overlays
         assert "venue camera's view, as calibrated" in ov.shown
         scan = scan_geometry(path)
@@ -416,13 +416,13 @@ def test_the_window_draws_the_venue_cameras_views_as_the_core_computes_them(qtbo
         assert "camera 2: ssl-vision's default calibration" in note
         core = run_steps(usecases.replay_steps([("this layout", w.doc.plan)], [path],
                                                venue=True))  # fmt: skip
-        got = [(r.name, r.counted_samples, r.lost_share) for _, r, _ in w.last_replay.rows]
+        got = [(r.name, r.counted_samples, r.lost_share) for _, r, _ in w.results.replay.rows]
         want = [(r.name, r.counted_samples, r.lost_share) for _, r, _ in core.rows]
         assert got == want
         # and with the uncalibrated ones asked for, four cameras are drawn
         w.replay_panel.uncalibrated.setChecked(True)
-        run_job(qtbot, w, w.jobs.start_replay)
+        run_job(qtbot, w, w.replay_job.start)
         assert [k for k, _ in ov.venue_footprints] == [0, 1, 2, 3]
     finally:
-        if w.worker is not None:
-            w.worker.stop_and_wait()
+        if w.runner.worker is not None:
+            w.runner.worker.stop_and_wait()

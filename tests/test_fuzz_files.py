@@ -178,7 +178,7 @@ def test_the_windows_open_shows_a_message_for_every_bad_file(qtbot, tmp_path, pl
     from camplan.gui.window import ScriptedPrompts
 
     win = make_window(None, settings)
-    win.prompts = ScriptedPrompts()
+    win.messages.prompts = ScriptedPrompts()
     qtbot.addWidget(win)
     before = win.doc.plan
     rng = random.Random(1604)
@@ -194,14 +194,14 @@ def test_the_windows_open_shows_a_message_for_every_bad_file(qtbot, tmp_path, pl
         f.write_text(json.dumps(_mutate(rng.choice(plans), rng)))
         files.append(f)
     for f in files:
-        win.last_error = None
+        win.messages.last_error = None
         ok = win.files.open_layout_file(str(f))
         if ok:
             opened += 1
             win.doc.reset(before)
             continue
         refused += 1
-        assert win.last_error and str(f) in win.last_error
+        assert win.messages.last_error and str(f) in win.messages.last_error
         assert win.doc.plan is before
     assert refused >= 6 and opened > 0
 
@@ -225,7 +225,7 @@ def test_the_windows_load_grid_shows_a_message_for_every_bad_distribution(
     from camplan.gui.window import ScriptedPrompts
 
     win = make_window(None, settings)
-    win.prompts = ScriptedPrompts()
+    win.messages.prompts = ScriptedPrompts()
     qtbot.addWidget(win)
     sc = win.doc.scenario
     rng = np.random.default_rng(1605)
@@ -240,12 +240,12 @@ def test_the_windows_load_grid_shows_a_message_for_every_bad_distribution(
         b[bit // 8] ^= 1 << (bit % 8)
         bad.write_bytes(bytes(b))
         before = win.doc.scenario.distribution
-        win.last_error = None
-        if win.jobs.load_distribution_file(str(bad)):
+        win.messages.last_error = None
+        if win.files.load_distribution_file(str(bad)):
             assert np.array_equal(win.doc.scenario.distribution.p, ref.p)
             win.doc.undo_stack.undo()
         else:
             refused += 1
-            assert win.last_error and str(bad) in win.last_error
+            assert win.messages.last_error and str(bad) in win.messages.last_error
             assert win.doc.scenario.distribution is before
     assert refused > 10

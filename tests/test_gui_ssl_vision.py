@@ -17,7 +17,7 @@ from tests.test_ssl_vision import _field_config, _quadrants, _real_camera, _thre
 def _open(qtbot, w, lay, tmp_path, name="p.json"):
     path = tmp_path / name
     lay.save(path)
-    assert w.files.open_layout_file(str(path)), w.last_error
+    assert w.files.open_layout_file(str(path)), w.messages.last_error
     w.doc.settle()
     return path
 
@@ -91,7 +91,7 @@ def test_the_requirement_switch_is_the_plans_and_says_not_met(qtbot, window, tmp
     assert "CALIBRATION NOT MET" not in w.value_label.text()
     w.mount.calib.setChecked(True)
     w.doc.settle()
-    w.show_value()
+    w.header.show()
     assert w.doc.plan.require_calibration
     core = Layout.of(w.doc.plan).calibration_unmet
     assert core and w.doc.calibration_unmet() == core
@@ -102,7 +102,7 @@ def test_the_requirement_switch_is_the_plans_and_says_not_met(qtbot, window, tmp
     w.doc.undo_stack.undo()
     w.doc.undo_stack.undo()
     w.doc.settle()
-    w.show_value()
+    w.header.show()
     assert not w.doc.plan.require_calibration and w.doc.plan.min_seam_mm is None
     assert not w.mount.calib.isChecked() and not w.mount.seam_on.isChecked()
     assert "CALIBRATION NOT MET" not in w.value_label.text()
@@ -127,7 +127,7 @@ def test_importing_settings_is_the_command_lines_evaluate(qtbot, window, tmp_pat
                     (0.0, 1250.0, 3500.0), index=0)]  # fmt: skip
     path = tmp_path / "robocup-ssl.xml"
     path.write_text(varxml(tree, comma=True))
-    assert w.files.import_settings(str(path)), w.last_error
+    assert w.files.import_settings(str(path)), w.messages.last_error
     w.doc.settle()
     out, err = io.StringIO(), io.StringIO()
     code = main(["evaluate", "--cameras-from-ssl-vision", str(path), "--json"], stdout=out,
@@ -141,7 +141,7 @@ def test_importing_settings_is_the_command_lines_evaluate(qtbot, window, tmp_pat
     assert list(_core(w).ids) == [c["ssl_vision_id"] for c in doc["cameras"]] == [1, 2]
     assert d.path is None  # a new plan, not saved yet
     # the camera left out is said, as the command line says it
-    assert any("camera 0: ssl-vision's default calibration" in n for n in w.import_notes)
+    assert any("camera 0: ssl-vision's default calibration" in n for n in w.files.import_notes)
     assert "camera 0: ssl-vision's default calibration" in err.getvalue()
     # and with the uncalibrated one
     assert w.files.import_settings(str(path), uncalibrated=True)
@@ -157,7 +157,10 @@ def test_a_damaged_settings_file_leaves_the_plan(qtbot, window, tmp_path):
     bad.write_text("<VarXML><Var name='Thread 0' type='list'>")
     assert not w.files.import_settings(str(bad))
     assert w.doc.plan is before
-    assert str(bad) in w.last_error and "not well-formed XML at line 1" in w.last_error
+    assert (
+        str(bad) in w.messages.last_error
+        and "not well-formed XML at line 1" in w.messages.last_error
+    )
 
 
 def test_the_solve_with_the_requirement_is_the_cores(qtbot, window, tmp_path):
@@ -169,9 +172,9 @@ def test_the_solve_with_the_requirement_is_the_cores(qtbot, window, tmp_path):
     plan = usecases.revise(plan, restarts=2, seed=3)
     _open(qtbot, w, Layout.of(plan), tmp_path)
     shown = w.doc.plan  # the plan the window solves (the solve may turn its sensors)
-    w.jobs.start_optimise()
-    assert w.worker is not None, w.last_error
-    qtbot.waitUntil(lambda: w.worker is None, timeout=300_000)
+    w.optimise_job.start()
+    assert w.runner.worker is not None, w.messages.last_error
+    qtbot.waitUntil(lambda: w.runner.worker is None, timeout=300_000)
     w.doc.settle()
     solved = usecases.solve(shown)
     assert [o.orientation for o in w.doc.plan.optics] == [

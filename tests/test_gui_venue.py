@@ -14,9 +14,9 @@ from camplan.core.model.field import VENUES
 
 
 def _optimise(qtbot, w):
-    w.jobs.start_optimise()
-    assert w.worker is not None, w.last_error
-    qtbot.waitUntil(lambda: w.worker is None, timeout=120_000)
+    w.optimise_job.start()
+    assert w.runner.worker is not None, w.messages.last_error
+    qtbot.waitUntil(lambda: w.runner.worker is None, timeout=120_000)
 
 
 @pytest.mark.slow
@@ -62,7 +62,7 @@ def test_a_distribution_of_one_team_is_said_in_the_window(qtbot, window, tmp_pat
                  str(dist), "--quiet"], stdout=out, stderr=err) == 0  # fmt: skip
     assert window.files.new_from_template("paper-f180-2006")
     assert "note:" not in window.value_label.text()
-    assert window.jobs.load_distribution_file(str(dist))
+    assert window.files.load_distribution_file(str(dist))
     d = window.doc
     note = d.plan.distribution_note
     assert note.startswith(f"the robot distribution '{dist}' holds only the blue team's robots")

@@ -119,6 +119,24 @@ class DistributionPanel(QWidget):
             "source": self.src.currentText(),
         }
 
+    def sigma_mm(self) -> float:
+        return self.sigma.value()
+
+    def show_logs(self, names: list) -> None:
+        """The logs chosen, while what they hold is read."""
+        self.files.setText("\n".join(names) if names else "no logs chosen")
+        self.summary.setPlainText("Reading…")
+
+    def show_progress(self, permille: int) -> None:
+        self.progress.setValue(permille)
+
+    def show_summary(self, text: str, can_build: bool | None = None) -> None:
+        """What the logs hold (and what a build made of them); the bar full."""
+        self.progress.setValue(1000)
+        self.summary.setPlainText(text)
+        if can_build is not None:
+            self.build.setEnabled(can_build)
+
     def busy(self, on: bool) -> None:
         self.cancel.setEnabled(on)
         for b in (self.uniform, self.logs, self.grid):

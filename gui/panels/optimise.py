@@ -87,6 +87,37 @@ class OptimisePanel(QWidget):
         self.curve.setData(x, values)
         self.best_curve.setData(x, best)
 
+    # -- what a presenter asks and shows ---------------------------------------------------
+    def asked(self) -> tuple[int, int, int]:
+        """The cameras, the seed and the restarts asked for."""
+        return self.n.value(), self.seed.value(), self.restarts.value()
+
+    def take_options(self, n: int, seed: int | None = None, restarts: int | None = None) -> None:
+        """Show a plan's camera count (and its seed and restarts, when given)."""
+        self.n.setValue(n)
+        if seed is not None:
+            self.seed.setValue(seed)
+        if restarts is not None:
+            self.restarts.setValue(restarts)
+
+    def clear(self) -> None:
+        """No run shown: no chart, no progress, no result."""
+        self.reset_plot()
+        self.progress.setValue(0)
+        self.best.setText("Best objective: –")
+
+    def show_progress(self, permille: int, text: str | None = None) -> None:
+        """The progress bar at ``permille`` of 1000, and the result line's ``text``."""
+        self.progress.setValue(permille)
+        if text is not None:
+            self.best.setText(text)
+
+    def show_result(self, text: str | None = None) -> None:
+        """A run ended: the bar full and its result in words (None: the line as it is)."""
+        self.progress.setValue(1000)
+        if text is not None:
+            self.best.setText(text)
+
     def busy(self, on: bool) -> None:
         self.run.setEnabled(not on)
         self.cancel.setEnabled(on)

@@ -139,6 +139,36 @@ class ReplayPanel(QWidget):
                 if (h.lensed and not h.met) or broken:  # never shown as if it were fine
                     cell.setForeground(QColor(200, 30, 30))
 
+    # -- what a presenter asks and shows ---------------------------------------------------
+    def venue_asked(self) -> tuple[bool, bool]:
+        """Replay the venue's cameras too; and the uncalibrated ones among them."""
+        venue = self.venue.isChecked()
+        return venue, venue and self.uncalibrated.isChecked()
+
+    def search_asked(self) -> tuple[str, bool]:
+        """The polish's method and whether it searches on the samples mirrored."""
+        return self.method.currentData(), self.mirror.isChecked()
+
+    def show_logs(self, names: list, idle: bool) -> None:
+        """The logs chosen (``idle``: no job runs, so they can be replayed now)."""
+        self.files.setText("\n".join(names) if names else "no logs chosen")
+        self.run.setEnabled(bool(names) and idle)
+        self.optimise.setEnabled(bool(names) and idle)
+
+    def show_note(self, text: str) -> None:
+        self.note.setText(text)
+
+    def note_text(self) -> str:
+        return self.note.text()
+
+    def show_progress(self, permille: int) -> None:
+        self.progress.setValue(permille)
+
+    def show_stopped(self, message: str) -> None:
+        """The job failed: its first line, the bar empty."""
+        self.note.setText(f"Stopped: {message.splitlines()[0]}")
+        self.progress.setValue(0)
+
     def busy(self, on: bool) -> None:
         self.cancel.setEnabled(on)
         self.choose.setEnabled(not on)

@@ -81,6 +81,8 @@ class SweepPanel(QWidget):
         self.apply.clicked.connect(lambda: self.sigApply.emit(self.apply_n.value()))
 
     def show_table(self, table) -> None:
+        """A sweep's table: its points, the fit and the counts that miss a requirement."""
+        self.progress.setValue(1000)
         self.table = table
         ns = [r.n for r in table.rows]
         vs = [r.value for r in table.rows]
@@ -119,6 +121,17 @@ class SweepPanel(QWidget):
         self.apply.setEnabled(bool(ns))
         if ns:
             self.apply_n.setRange(min(ns), max(ns))
+
+    def asked(self) -> tuple[int, int, int]:
+        """The camera counts from and to, and the restarts of each."""
+        return self.n_from.value(), self.n_to.value(), self.restarts.value()
+
+    def show_progress(self, permille: int) -> None:
+        self.progress.setValue(permille)
+
+    def verdict(self) -> str:
+        """The fit and what is not met, on one line."""
+        return self.fit.text().replace("\n", "; ")
 
     def busy(self, on: bool) -> None:
         self.run.setEnabled(not on)
