@@ -113,6 +113,6 @@ class DescentStage(SearchStage):
         return self.exact
 
     def record(self) -> dict:
-        """The stage as the result's ``polish["stages"]`` keeps it (and the layout file)."""
+        """The stage as the result's ``polish.stages`` keeps it (and the layout file)."""
         return {"width_mm": self.width_mm, "smoothed": self.smoothed, "exact": self.exact,
                 "iterations": self.iterations, "coverage_holes": self.coverage_holes}  # fmt: skip

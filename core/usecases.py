@@ -679,7 +679,7 @@ def replay_objective_search(
         "lost_share": choice.lost_share,
         "before": choice.before,
         "ranked": choice.ranked,
-        "polish": choice.polish,
+        "polish": choice.polish.to_dict(),
         "warnings": list(data.warnings),
         "current": choice.current,
     }

@@ -150,7 +150,7 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
         "samples. Polishing it…"
     )
     last = [p for p in stages if isinstance(p, DescentStage)][-1]  # the last always arrives
-    assert last.record() == choice.polish["stages"][-1]
+    assert last.record() == choice.polish.stages[-1]
     assert last.width_mm == SMOOTH_WIDTHS_MM[-1] == 25.0
     assert (last.step, last.steps) == (4, 4) and search_note(last)[0] == 1.0
     # the header gives the drawn layout's share, saying when it is the mirrored samples'
@@ -172,7 +172,7 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     np.testing.assert_allclose(d.cameras, want.cameras)
     assert d.value == pytest.approx(want.value, rel=1e-9)
     got = win.results.replay_choice
-    assert got.polish["method"] == "descent" and got.lost_share == choice.lost_share
+    assert got.polish.method == "descent" and got.lost_share == choice.lost_share
     assert got.ranked == choice.ranked and len(got.ranked) == 4  # 3 restarts, the plan's
     assert [r["restart"] for r in got.ranked].count("plan") == 1
     _feasible_on_trusses(d)
@@ -204,11 +204,11 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     want, choice, data = run(usecases.replay_objective_steps(plan, [log], 4, "compass", seed=1,
                                                        restarts=3))  # fmt: skip
     np.testing.assert_allclose(d.cameras, want.cameras)
-    assert win.results.replay_choice.polish["method"] == "compass"
+    assert win.results.replay_choice.polish.method == "compass"
     assert win.results.replay_choice.lost_share == choice.lost_share
     assert "compass search (" in win.replay_panel.note.text()
     passes = [p for p in seen if isinstance(p, CompassPass)]
-    assert passes and passes[-1].evaluations == choice.polish["evaluations"]
+    assert passes and passes[-1].evaluations == choice.polish.evaluations
     assert passes[-1].max_evaluations == 300
     assert any(f"Compass search: {100 * passes[-1].lost_share:.2f} % lost after "
                f"{passes[-1].evaluations} replays" in t for t in notes)  # fmt: skip
@@ -216,7 +216,7 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     _feasible_on_trusses(d)
     # the search with the samples mirrored (the default, as in the core), then without
     assert passes[-1].mirrored is True and "(samples mirrored)…" in search_note(passes[-1])[1]
-    assert win.results.replay_choice.polish["searched"] == choice.polish["searched"]
+    assert win.results.replay_choice.polish.searched == choice.polish.searched
     assert "searched with the samples mirrored (" in win.replay_panel.note.text()
     win.replay_panel.mirror.setChecked(False)
     seen.clear()
@@ -227,8 +227,8 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
                                                        mirror=False))  # fmt: skip
     np.testing.assert_allclose(d.cameras, want.cameras)
     got = win.results.replay_choice
-    assert got.polish["mirrored"] is False and got.lost_share == choice.lost_share
-    assert got.polish["evaluations"] == choice.polish["evaluations"]
+    assert got.polish.mirrored is False and got.lost_share == choice.lost_share
+    assert got.polish.evaluations == choice.polish.evaluations
     assert "mirrored" not in win.replay_panel.note.text()
     assert all(not p.mirrored for p in seen if isinstance(p, SearchStage))
     _feasible_on_trusses(d)
@@ -361,8 +361,8 @@ def test_a_cancelled_optimise_on_the_replay_applies_the_best_so_far(qtbot, tmp_p
     win.optimise.restarts.setValue(3)
     run_job(qtbot, win, win.replay_job.start_optimise)
     got = win.results.replay_choice
-    assert got.polish["cancelled"] is True and len(got.ranked) == 1
-    assert got.polish["evaluations"] == 0
+    assert got.polish.cancelled is True and len(got.ranked) == 1
+    assert got.polish.evaluations == 0
     assert "(cancelled: best so far)" in win.replay_panel.note.text()
     assert win.replay_panel.results[0][0].lost_share == got.lost_share
     np.testing.assert_allclose(win.doc.cameras, got.cameras)

@@ -233,7 +233,7 @@ def test_second_objective_ranks_and_polishes(sim):
     shares = [c["lost_share"] for c in choice.ranked]
     assert shares == sorted(shares)
     assert choice.lost_share <= shares[0] <= choice.before["lost_share"] + 1e-12
-    assert choice.polish["evaluations"] <= 60
+    assert choice.polish.evaluations <= 60
     r = replay(sc, choice.cameras, None, data)
     assert r.lost_share == pytest.approx(choice.lost_share)
     code, out, err = cli(
@@ -711,13 +711,13 @@ def test_ranking_then_the_descent_polishes_the_best_restart(match_data):
     res = optimize(sc, 2, restarts=4, seed=1)
     got = rank_and_polish(sc, res, match_data, polish="descent")
     comp = rank_and_polish(sc, res, match_data, max_evals=5)
-    assert got.ranked == comp.ranked and got.polish["method"] == "descent"
-    assert got.lost_share <= got.ranked[0]["lost_share"] == got.polish["lost_share_before"]
+    assert got.ranked == comp.ranked and got.polish.method == "descent"
+    assert got.lost_share <= got.ranked[0]["lost_share"] == got.polish.lost_share_before
     assert got.lost_share == pytest.approx(replay(sc, got.cameras, None, match_data).lost_share)
     first = res.candidates[got.ranked[0]["restart"]][1]
     assert np.all(np.abs(got.cameras - first) <= TRUST_MM + 1e-6)
-    assert comp.polish["method"] == "compass"
-    assert comp.polish["evaluations"] == 5  # the budget is a hard cap (it ran one over)
+    assert comp.polish.method == "compass"
+    assert comp.polish.evaluations == 5  # the budget is a hard cap (it ran one over)
     with pytest.raises(ParameterError, match="compass or descent"):
         rank_and_polish(sc, res, match_data, polish="gradient")
 
@@ -737,10 +737,10 @@ def test_a_cancelled_replay_objective_keeps_the_best_so_far(match_data, monkeypa
     cancel.set()
     for polish in ("compass", "descent"):
         got = rank_and_polish(sc, res, match_data, polish=polish, cancel=cancel)
-        assert len(got.ranked) == 1 and got.polish["cancelled"] is True
+        assert len(got.ranked) == 1 and got.polish.cancelled is True
         assert np.allclose(got.cameras, res.candidates[0][1])
         assert got.lost_share == pytest.approx(replay(sc, got.cameras, None, match_data).lost_share)
-    assert rank_and_polish(sc, res, match_data, max_evals=3).polish["cancelled"] is False
+    assert rank_and_polish(sc, res, match_data, max_evals=3).polish.cancelled is False
     # cancelled after the first evaluation of the smoothed share
     import camplan.core.replay as replay_module
 
@@ -957,7 +957,7 @@ def test_the_replay_searches_report_their_progress(match_data):
     passes = seen[1:]
     assert passes and all(isinstance(p, CompassPass) for p in passes)
     assert passes[-1].lost_share == comp.lost_share
-    assert passes[-1].evaluations == comp.polish["evaluations"]
+    assert passes[-1].evaluations == comp.polish.evaluations
     shares = [p.lost_share for p in passes]
     assert shares == sorted(shares, reverse=True)
     before = [seen[0].lost_share] + shares[:-1]  # the share each pass started from
@@ -970,7 +970,7 @@ def test_the_replay_searches_report_their_progress(match_data):
                           mirror=False)  # fmt: skip
     assert all(len(p.optics) == 2 for p in seen)
     assert isinstance(seen[0], Ranked)
-    assert [p.record() for p in seen[1:]] == got.polish["stages"]
+    assert [p.record() for p in seen[1:]] == got.polish.stages
     for p in seen[1:]:
         assert replay(sc, p.cameras, None, match_data).lost_share == p.exact
 
@@ -1016,9 +1016,9 @@ def test_the_replay_objective_never_opens_a_coverage_hole(tmp_path):
                 assert min(abs(x - e) for e in (-6000.0, -4000.0, -2000.0, 6000.0)) < 1.0, a
         assert layout.solver["replay"]["warnings"] == []
         if method == "descent":  # the best stage among those without holes, or the start
-            kept = [s["exact"] for s in choice.polish["stages"] if s["coverage_holes"] == 0]
-            searched = choice.polish["searched"]  # the stages' shares: the mirrored samples'
-            assert searched["lost_share_after"] == min(kept + [searched["lost_share_before"]])
+            kept = [s["exact"] for s in choice.polish.stages if s["coverage_holes"] == 0]
+            searched = choice.polish.searched  # the stages' shares: the mirrored samples'
+            assert searched.lost_share_after == min(kept + [searched.lost_share_before])
 
 
 @pytest.mark.slow
@@ -1048,10 +1048,10 @@ def test_the_replay_objective_steps_report_the_search_as_it_goes(tmp_path):
     assert kinds[0] == "searching" and kinds[1] == "ranked" and set(kinds[2:]) == {"compass"}
     assert isinstance(items[0], Progress)
     passes = [p for p in items if isinstance(p, CompassPass)]
-    assert passes[-1].evaluations == choice.polish["evaluations"]
+    assert passes[-1].evaluations == choice.polish.evaluations
     # the passes' shares are of the samples searched (mirrored, as each stage says)
     assert all(p.mirrored is True for p in passes)
-    assert passes[-1].lost_share == choice.polish["searched"]["lost_share_after"]
+    assert passes[-1].lost_share == choice.polish.searched.lost_share_after
     solved = usecases.solve(plan, 2, seed=0, restarts=3)
     want, wchoice = usecases.replay_objective(plan, solved, data, [log], "compass")
     np.testing.assert_array_equal(layout.cameras, want.cameras)
@@ -1294,10 +1294,11 @@ def test_the_search_on_the_grid_ends_where_no_grid_step_helps(match_data):
                               max_evals=40, on_stage=seen.append)  # fmt: skip
         assert np.allclose(got.cameras[:, :2] / 250.0, np.round(got.cameras[:, :2] / 250.0))
         assert got.lost_share == replay(sc, got.cameras, None, match_data).lost_share
-        grid = got.polish.get("grid_search")
+        grid = got.polish.grid_search
+        grid = None if grid is None else grid.to_dict()
         if grid is None:  # the search ended on the grid: nothing to take back
             continue
-        after = got.polish["searched"]["lost_share_after"]
+        after = got.polish.searched.lost_share_after
         assert grid["lost_share_after"] == after <= grid["lost_share_snapped"]
         told = seen[-1]  # the last stage reported: the search on the grid
         assert isinstance(told, GridSearched) and told.grid_mm == 250.0
@@ -1430,21 +1431,21 @@ def test_the_searches_search_on_mirrored_samples_and_report_the_logs_own(match_d
     seen: list = []
     got = rank_and_polish(sc, res, match_data, max_evals=40, on_stage=seen.append)
     rec = got.polish
-    assert rec["mirrored"] is True
+    assert rec.mirrored is True
     ranked_best = res.candidates[got.ranked[0]["restart"]][1]
     assert got.ranked[0]["lost_share"] == replay(sc, ranked_best, None, match_data).lost_share
-    assert rec["lost_share_before"] == got.ranked[0]["lost_share"]
-    assert rec["searched"]["lost_share_before"] == replay(sc, ranked_best, None, srch).lost_share
-    assert rec["lost_share_after"] == got.lost_share
+    assert rec.lost_share_before == got.ranked[0]["lost_share"]
+    assert rec.searched.lost_share_before == replay(sc, ranked_best, None, srch).lost_share
+    assert rec.lost_share_after == got.lost_share
     assert got.lost_share == replay(sc, got.cameras, None, match_data).lost_share
     passes = [p for p in seen if isinstance(p, CompassPass)]
     for p in passes:
         assert p.lost_share == replay(sc, p.cameras, None, srch).lost_share
-    assert passes[-1].lost_share == rec["searched"]["lost_share_after"]
-    assert rec["searched"]["lost_share_after"] <= rec["searched"]["lost_share_before"]
+    assert passes[-1].lost_share == rec.searched.lost_share_after
+    assert rec.searched.lost_share_after <= rec.searched.lost_share_before
     plain = rank_and_polish(sc, res, match_data, max_evals=40, mirror=False)
-    assert plain.polish["mirrored"] is False and "searched" not in plain.polish
-    assert plain.polish["lost_share_after"] == plain.lost_share
+    assert plain.polish.mirrored is False and plain.polish.searched is None
+    assert plain.polish.lost_share_after == plain.lost_share
     # the descent: fitted on the 15 Hz samples mirrored in turn, judged on all mirrored
     fitted = []
     real = rp.smoothed_lost

@@ -218,7 +218,7 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, int]:
     how = (
         f"the smoothed share's descent ({descent_words(choice.polish, data.period_s)})"
         if method == "descent"
-        else f"polishing ({choice.polish['evaluations']} replays)"
+        else f"polishing ({choice.polish.evaluations} replays)"
     )
     printer.done(
         f"replay: lost share {100 * choice.before['lost_share']:.2f} % for the best E''' "

@@ -11,12 +11,14 @@ ball is lost when no camera sees it.
 The package, from the bottom up: :mod:`.data` (reading the logs into samples; thinning
 and mirroring them), :mod:`.exact` (the exact replay), :mod:`.smooth` (the smoothed lost
 share and its descent), :mod:`.search` (the replay as the objective: ranking and
-polishing) and :mod:`.words` (how the searches are said). The names below are the
+polishing; what it chose and how, in :mod:`.choice`) and :mod:`.words` (how the searches
+are said). The names below are the
 package's interface.
 """
 
 from __future__ import annotations
 
+from camplan.core.replay.choice import GridSearch, ReplayChoice, ReplayPolish, Shares
 from camplan.core.replay.data import (
     BLOCK,
     MIRRORS,
@@ -44,7 +46,6 @@ from camplan.core.replay.search import (
     GRID_MAX_EVALS,
     RANKED_KEYS,
     REPLAY_METHODS,
-    ReplayChoice,
     rank_and_polish,
     rank_and_polish_steps,
 )
@@ -81,6 +82,9 @@ __all__ = [
     "REPLAY_METHODS",
     "REPLAY_RATE_HZ",
     "ReplayChoice",
+    "ReplayPolish",
+    "GridSearch",
+    "Shares",
     "ReplayData",
     "ReplayResult",
     "RobotShape",

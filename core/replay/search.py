@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Generator
-from dataclasses import dataclass, field
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -17,47 +17,13 @@ from camplan.core.errors import ParameterError
 from camplan.core.model.constraints import Constraints, Parametrisation, step_scale
 from camplan.core.model.scenario import Scenario
 from camplan.core.records import CompassPass, GridSearched, Ranked, SearchStage
+from camplan.core.replay.choice import GridSearch, ReplayChoice, ReplayPolish, Shares
 from camplan.core.replay.data import ReplayData, mirrored
 from camplan.core.replay.exact import replay
 from camplan.core.replay.smooth import optimize_loss_steps
 from camplan.core.replay.words import CURRENT, _why_worse, ranked_words
 from camplan.core.search.compass import Pass, compass_search, halving
 from camplan.core.vision.views import optics_list, view_report
-
-
-# -- the replayed lost share as a second objective --------------------------------------------
-@dataclass
-class ReplayChoice:
-    """What :func:`rank_and_polish` chose and how (the ``solver.replay`` record)."""
-
-    cameras: np.ndarray  # in the solver's order (fixed first, then by x and y)
-    value: float  # E''' of the chosen layout
-    lost_share: float  # the exact replayed lost share of ``cameras``
-    before: dict  # the gradient solver's best by E''': {"value", "lost_share", "coverage_holes"}
-    ranked: list  # per restart candidate, best first: RANKED_KEYS
-    # {"method", "lost_share_before", "lost_share_after", "elapsed_s", "cancelled",
-    # "mirrored"}, and "evaluations" (compass) or "stages" (descent); "snapped_mm" when
-    # snapped; "searched" ({"lost_share_before", "lost_share_after"} of the mirrored
-    # samples searched) when mirrored
-    polish: dict
-    active: list = field(default_factory=list)  # constraints that bind at ``cameras``
-    # per camera of ``cameras``: the lens and orientation it was scored with (the chosen
-    # restart's own, in a run that turns the cameras)
-    optics: list | None = None
-    # with a mounting grid: {"grid_mm", "objective_before", "objective_after"} (the E'''
-    # objective off and on the grid), as the solver records its own snapping
-    snapped: dict | None = None
-    # the plan's layout before the search, as given (``current``): {"value",
-    # "coverage_holes", "lost_share", "ranked" (whether it took part in the ranking),
-    # "why_not_ranked", "worse" (the chosen layout replays worse than it: more coverage
-    # holes, or as many and a higher lost share), "why" (in words, when worse)}
-    current: dict | None = None
-
-    @property
-    def worse_than_current(self) -> bool:
-        """The chosen layout replays worse than the plan's current one (coverage first)."""
-        return bool(self.current and self.current.get("worse"))
-
 
 #: Replays the search on the mounting grid may spend after snapping (see
 #: :func:`_grid_search`).
@@ -164,7 +130,7 @@ def rank_and_polish_steps(
     polishes the best instead by :func:`optimize_loss` (the smoothed share's gradient
     descent, within its trust region of the ranked layout). ``cancel`` (a
     threading.Event), once set, stops the ranking and the polish at the next replay or
-    iteration: the best layout so far is returned, ``polish["cancelled"]`` True.
+    iteration: the best layout so far is returned, ``polish.cancelled`` True.
     A generator: it yields a record of :mod:`camplan.core.records` as the search goes
     (its ``cameras`` and ``optics``: the layout it is at, in the ranked restart's order)
     and returns the :class:`ReplayChoice`: a :class:`~camplan.core.records.Ranked` once
@@ -265,7 +231,7 @@ def rank_and_polish_steps(
     if best["truss_of"] is not None and cons.trusses:
         assignment = [best["truss_of"][i] for i in np.flatnonzero(free)]
 
-    def finish(cams, lost, record):
+    def finish(cams, lost, record: ReplayPolish):
         """The chosen cameras as the solver hands out its own: snapped to the mounting
         grid (then searched on it, :func:`_grid_search`), fixed cameras first then by x
         and y, with the constraints that bind there. The lost share and E''' are those of
@@ -287,11 +253,11 @@ def rank_and_polish_steps(
                 cams, after, evals = _grid_search(param, snapped, cur, lambda c: score(c, opt_best),
                                                   cons.snap, GRID_MAX_EVALS, stopped)  # fmt: skip
                 lost = after[1]
-                record["snapped_mm"] = float(cons.snap)
-                record["lost_share_after"] = float(lost)
-                record["grid_search"] = {"evaluations": evals, "lost_share_snapped": float(cur[1]),
-                                         "lost_share_after": float(lost)}  # fmt: skip
-                yield GridSearched(grid_mm=float(cons.snap), **record["grid_search"],
+                gs = GridSearch(evaluations=evals, lost_share_snapped=float(cur[1]),
+                                lost_share_after=float(lost))  # fmt: skip
+                record = replace(record, snapped_mm=float(cons.snap),
+                                 lost_share_after=float(lost), grid_search=gs)  # fmt: skip
+                yield GridSearched(grid_mm=float(cons.snap), **gs.to_dict(),
                                    cameras=cams.copy(), optics=tuple(opt_best))  # fmt: skip
         active = param.active(param.variables(cams))
         order = _order(cams, int((~free).sum()))
@@ -301,12 +267,13 @@ def rank_and_polish_steps(
         rep = view_report(sc, cams, written, coverage_k, coverage_area, margin=coverage_margin)
         if grid is not None:
             grid["objective_after"] = float(rep.objective)
-        record["mirrored"] = bool(mirror)
+        record = replace(record, mirrored=bool(mirror))
         if mirror:  # the searched samples' shares apart; the logs' own ones in the record
-            record["searched"] = {k: record[k] for k in ("lost_share_before", "lost_share_after")}
+            searched = Shares(record.lost_share_before, record.lost_share_after)
             lost = replay(sc, cams, written, data).lost_share
-            record["lost_share_before"] = float(best["lost_share"])
-            record["lost_share_after"] = float(lost)
+            record = replace(record, searched=searched,
+                             lost_share_before=float(best["lost_share"]),
+                             lost_share_after=float(lost))  # fmt: skip
         if mine is not None:
             chosen = (len(rep.holes), float(lost))
             mine["chosen_coverage_holes"] = len(rep.holes)
@@ -333,15 +300,10 @@ def rank_and_polish_steps(
             sc, base, data, opt_best, cons, fixed=~free, truss_of=best["truss_of"],
             cancel=cancel, coverage_k=coverage_k, mirror=mirror, coverage_area=coverage_area,
             coverage_margin=coverage_margin)  # fmt: skip
-        return (yield from finish(got.cameras, got.lost_share, {
-            "method": "descent",
-            "lost_share_before": float(got.before),
-            "lost_share_after": float(got.lost_share),
-            "stages": got.stages,
-            "fitted_every": got.every,
-            "elapsed_s": got.elapsed_s,
-            "cancelled": stopped(),
-        }))  # fmt: skip
+        return (yield from finish(got.cameras, got.lost_share, ReplayPolish(
+            method="descent", lost_share_before=float(got.before),
+            lost_share_after=float(got.lost_share), stages=got.stages, fitted_every=got.every,
+            elapsed_s=got.elapsed_s, cancelled=stopped())))  # fmt: skip
     t0 = time.perf_counter()
     param = Parametrisation(base, free, cons, sc.search_range, assignment)
     v = param.variables(base)
@@ -368,11 +330,7 @@ def rank_and_polish_steps(
             yield CompassPass(step_mm=float(step), lost_share=float(at_score[1]),
                               evaluations=int(n_evals), max_evaluations=int(max_evals),
                               cameras=param.cameras(at), optics=tuple(opt_best))  # fmt: skip
-    return (yield from finish(param.cameras(v), cur[1], {
-        "method": "compass",
-        "cancelled": stopped(),
-        "evaluations": evals,
-        "lost_share_before": float(start[1]),
-        "lost_share_after": float(cur[1]),
-        "elapsed_s": time.perf_counter() - t0,
-    }))  # fmt: skip
+    return (yield from finish(param.cameras(v), cur[1], ReplayPolish(
+        method="compass", cancelled=stopped(), evaluations=evals,
+        lost_share_before=float(start[1]), lost_share_after=float(cur[1]),
+        elapsed_s=time.perf_counter() - t0)))  # fmt: skip

@@ -220,8 +220,8 @@ class ReplayPresenter:
         else:
             polish = choice.polish
             how = (
-                f"the compass search ({polish['evaluations']} replays)"
-                if polish["method"] == "compass"
+                f"the compass search ({polish.evaluations} replays)"
+                if polish.method == "compass"
                 else f"the smoothed descent ({descent_words(polish, replayed.data.period_s)})"
             )
             applied = not choice.worse_than_current or self._apply_worse(choice)
@@ -232,7 +232,7 @@ class ReplayPresenter:
                 f"Lost share {100 * choice.before['lost_share']:.2f} % for the best E''', "
                 f"{100 * choice.lost_share:.2f} % after ranking {ranked_words(choice.ranked)} "
                 f"and {how}{grid_words(polish)}{mirror_words(polish)}"
-                + (" (cancelled: best so far)" if polish.get("cancelled") else "")
+                + (" (cancelled: best so far)" if polish.cancelled else "")
                 + "."
                 + (
                     ""
