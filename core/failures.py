@@ -29,6 +29,7 @@ from camplan.core.io.layout import Layout
 from camplan.core.model.camera import Orientation
 from camplan.core.plan import Plan
 from camplan.core.replay import replay
+from camplan.core.steps import run
 from camplan.core.validate import number, whole
 from camplan.core.vision.views import (
     FAILURE_WEIGHT,
@@ -168,12 +169,7 @@ def tolerance(
     loss: float = TOLERANCE_LOSS,
 ) -> Tolerance:
     """:func:`tolerance_steps` run to its end."""
-    gen = tolerance_steps(plan, position_mm, angle_deg, draws, seed, keep_share, loss)
-    while True:
-        try:
-            next(gen)
-        except StopIteration as stop:
-            return stop.value
+    return run(tolerance_steps(plan, position_mm, angle_deg, draws, seed, keep_share, loss))
 
 
 def tolerance_steps(

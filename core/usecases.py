@@ -43,6 +43,7 @@ from camplan.core.replay import replay_steps as _replay_read
 from camplan.core.solver import Progress, Result, SweepProgress, SweepTable, run
 from camplan.core.solver import solve as _solve
 from camplan.core.solver import sweep_steps as _sweep_steps
+from camplan.core.steps import mapped
 from camplan.core.validate import whole
 from camplan.core.vision.views import Optic
 
@@ -749,15 +750,8 @@ def replay_objective_steps(
     search = replay_objective_search(plan, solved, data, logs, method, cancel=cancel,
                                      mirror=mirror)  # fmt: skip
     try:
-        while True:
-            try:
-                st = next(search)
-            except StopIteration as stop:
-                layout, choice = stop.value
-                break
-            yield dataclasses.replace(
-                st, warnings=warned, mirrored=bool(mirror) and not isinstance(st, Ranked)
-            )
+        layout, choice = yield from mapped(search, lambda st: dataclasses.replace(
+            st, warnings=warned, mirrored=bool(mirror) and not isinstance(st, Ranked)))  # fmt: skip
     finally:
         search.close()
     return layout, choice, data

@@ -17,6 +17,7 @@ import warnings
 from PySide6.QtCore import QThread, Signal
 
 from camplan.core.errors import CamplanError
+from camplan.core.steps import run as drive
 
 
 class Worker(QThread):
@@ -39,43 +40,42 @@ class Worker(QThread):
         self.cancel_event = threading.Event()
         self.interval_s = interval_s
         self.result = None
+        self._pending = None
+        self._last = 0.0
 
     def cancel(self) -> None:
         self.cancel_event.set()
         self.requestInterruption()
 
     def run(self) -> None:
-        pending = None
+        self._pending = None  # the latest record the throttle held back
+        self._last = 0.0
         try:
-            gen = self._make(self.cancel_event)
-            last = 0.0
-            while True:
-                try:
-                    p = next(gen)
-                except StopIteration as stop:
-                    self.result = stop.value
-                    break
-                pending = p
-                now = time.monotonic()
-                if now - last >= self.interval_s:
-                    self.sigProgress.emit(p)
-                    pending = None
-                    last = now
-            if pending is not None:
-                self.sigProgress.emit(pending)
+            self.result = drive(self._make(self.cancel_event), self._forward)
+            self._flush()
             self.sigDone.emit(self.result)
         except CamplanError as e:
-            self._flush(pending)
+            self._flush()
             self.sigFailed.emit(str(e))
         except Exception:  # a bug: show it rather than lose it in a thread
-            self._flush(pending)
+            self._flush()
             self.sigFailed.emit(traceback.format_exc())
 
-    def _flush(self, pending) -> None:
-        """The last progress record held back by the throttle, before a failure is told
-        (so that the window shows where the job was when it failed)."""
-        if pending is not None:
-            self.sigProgress.emit(pending)
+    def _forward(self, p) -> None:
+        """A record to the window, at most one per ``interval_s`` (the latest wins)."""
+        self._pending = p
+        now = time.monotonic()
+        if now - self._last >= self.interval_s:
+            self.sigProgress.emit(p)
+            self._pending = None
+            self._last = now
+
+    def _flush(self) -> None:
+        """The last progress record held back by the throttle, before the end or a failure
+        is told (so that the window shows where the job was when it ended or failed)."""
+        if self._pending is not None:
+            self.sigProgress.emit(self._pending)
+            self._pending = None
 
     def stop_and_wait(self, timeout_ms: int = 5000) -> bool:
         """Cancel, wait for the thread to end, then disconnect it (used on close)."""

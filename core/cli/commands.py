@@ -41,6 +41,7 @@ from camplan.core.errors import CamplanError
 from camplan.core.model.distribution import Distribution, grid_csv
 from camplan.core.model.field import DEFAULT_PRESET
 from camplan.core.model.scenario import Scenario
+from camplan.core.steps import run
 from camplan.core.words import COVERAGE_HINT, mm, not_met_lines, plural, search_line
 
 if TYPE_CHECKING:  # imported where used: a command that reads logs starts without them
@@ -80,14 +81,9 @@ def _drive(gen, on_progress, cancel):
     """Run a solver generator to its end; returns (its result, the signal that stopped it
     or 0: see :func:`_ctrl_c_cancels`)."""
     with _ctrl_c_cancels(cancel) as hit:
-        try:
-            while True:
-                p = next(gen)
-                on_progress(p)
-        except StopIteration as stop:
-            return stop.value, (hit[0] if hit else 0)
-        finally:
-            gen.close()  # after an error too: the solve's threads stop, none is left behind
+        # closed after an error too: the solve's threads stop, none is left behind
+        got = run(gen, on_progress)
+        return got, (hit[0] if hit else 0)
 
 
 def _slack_mm() -> float:
@@ -513,18 +509,14 @@ def _read_with_progress(gen, err, quiet, read: list | None = None):
     shown = None
     start = time.monotonic()
     per_file: dict = {}  # index -> (bytes read, bytes)
-    while True:
-        try:
-            p = next(gen)
-        except StopIteration as stop:
-            if tty and not quiet:
-                err.write("\r\033[K")
-            return stop.value
+
+    def show(p) -> None:
+        nonlocal last, shown
         frac = p.bytes_read / p.total_bytes if p.total_bytes else 1.0
         if read is not None and frac >= 1.0 and (not read or read[-1][0] != p.path):
             read.append([p.path, p.messages, bool(p.cached)])
         if quiet:
-            continue
+            return
         per_file[p.index] = (p.bytes_read, p.total_bytes)
         if tty:
             now = time.monotonic()
@@ -545,6 +537,11 @@ def _read_with_progress(gen, err, quiet, read: list | None = None):
             kept = " (the samples kept from an earlier read)" if p.cached else ""
             err.write(f"read {p.path}: {p.messages} messages{kept}\n")
             shown = p.path
+
+    result = run(gen, show)
+    if tty and not quiet:
+        err.write("\r\033[K")
+    return result
 
 
 def _cache(args):

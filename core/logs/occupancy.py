@@ -32,6 +32,7 @@ from camplan.core.logs.venue import (  # noqa: F401
 from camplan.core.logs.workers import report_all, run_parallel
 from camplan.core.model.distribution import Distribution
 from camplan.core.model.parameters import Raster
+from camplan.core.steps import until
 
 
 # -- several logs into one distribution --------------------------------------------------------
@@ -178,16 +179,8 @@ def distribution_steps(
             occ = done[i]
         else:
             gen = read_log_steps(p, raster, opts, i, len(paths), cache=cache)
-            try:
-                while True:
-                    prog = next(gen)
-                    yield prog
-                    if cancel is not None and cancel.is_set():
-                        gen.close()
-                        raise _Cancelled
-            except StopIteration as stop:
-                occ = stop.value
-            except _Cancelled:
+            stopped, occ = yield from until(gen, lambda: cancel is not None and cancel.is_set())
+            if stopped:
                 warnings.append(f"{p}: cancelled while reading: this log was left out")
                 break
         first = next((src["path"] for src in sources if src.get("sha256") == occ.summary.sha256
@@ -245,10 +238,6 @@ def distribution_steps(
     label = paths[0].name if len(paths) == 1 else f"{len(paths)} inputs"
     dist = Distribution(raster.x, raster.y, p, counts=total, source=label, meta=meta)
     return OccupancyResult(dist, summaries, calib, field_size, warnings)
-
-
-class _Cancelled(Exception):
-    pass
 
 
 def robots_warnings(dist: Distribution, fld) -> list:

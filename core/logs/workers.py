@@ -7,6 +7,8 @@ from __future__ import annotations
 import pickle
 import threading
 
+from camplan.core.steps import run
+
 # -- reading several logs at once, each in a process -------------------------------------------
 _PROGRESS = None  # in a worker process: the queue its progress records go to
 
@@ -20,11 +22,7 @@ def report(progress) -> None:
 def report_all(gen):
     """In a worker process: drive a reading generator, sending its progress to the parent
     (:func:`report`); returns its result."""
-    try:
-        while True:
-            report(next(gen))
-    except StopIteration as stop:
-        return stop.value
+    return run(gen, report)
 
 
 def _take(counter, n: int):

@@ -15,6 +15,7 @@ from camplan.core.errors import CamplanError, ParameterError
 from camplan.core.logs.options import LoadProgress, LogSummary, OccupancyOptions
 from camplan.core.logs.referee import BLUE, YELLOW
 from camplan.core.logs.sampling import read_log_steps
+from camplan.core.steps import until
 
 
 @dataclass
@@ -118,14 +119,9 @@ def _read_replay_log(p, opts, z_R, i, files, cancel=None, every=4096):
     blocks, the log's summary), or None when cancelled."""
     col = _Collector(int(round(opts.staleness_s * 1e9)), z_R)
     gen = read_log_steps(p, None, opts, i, files, every=every, collect=col)
-    try:
-        while True:
-            yield next(gen)
-            if cancel is not None and cancel.is_set():
-                gen.close()
-                return None
-    except StopIteration as stop:
-        occ = stop.value
+    stopped, occ = yield from until(gen, lambda: cancel is not None and cancel.is_set())
+    if stopped:
+        return None
     used = opts.source
     if used == "auto":
         used = "tracker" if col.rows["tracker"].any_ball else "vision"

@@ -23,6 +23,7 @@ from camplan.core.replay.exact import replay
 from camplan.core.replay.smooth import optimize_loss_steps
 from camplan.core.replay.words import CURRENT, _why_worse, ranked_words
 from camplan.core.search.compass import Pass, compass_search, halving
+from camplan.core.steps import mapped
 from camplan.core.vision.views import optics_list, view_report
 
 #: Replays the search on the mounting grid may spend after snapping (see
@@ -319,17 +320,16 @@ def rank_and_polish_steps(
 
     search = compass_search(v, cur, len(v), trial, lambda s, c: s < c,
                             halving(step_mm, min_step_mm), max_evals, stopped)  # fmt: skip
-    while True:  # every pass over the coordinates is said as the search goes
-        try:
-            event = next(search)
-        except StopIteration as stop:
-            cur, v, evals = stop.value
-            break
-        if isinstance(event, Pass):
-            step, n_evals, at_score, at = event
-            yield CompassPass(step_mm=float(step), lost_share=float(at_score[1]),
-                              evaluations=int(n_evals), max_evaluations=int(max_evals),
-                              cameras=param.cameras(at), optics=tuple(opt_best))  # fmt: skip
+
+    def said(event):  # every pass over the coordinates is said as the search goes
+        if not isinstance(event, Pass):
+            return None
+        step, n_evals, at_score, at = event
+        return CompassPass(step_mm=float(step), lost_share=float(at_score[1]),
+                           evaluations=int(n_evals), max_evaluations=int(max_evals),
+                           cameras=param.cameras(at), optics=tuple(opt_best))  # fmt: skip
+
+    cur, v, evals = yield from mapped(search, said)
     return (yield from finish(param.cameras(v), cur[1], ReplayPolish(
         method="compass", cancelled=stopped(), evaluations=evals,
         lost_share_before=float(start[1]), lost_share_after=float(cur[1]),

@@ -28,6 +28,7 @@ from camplan.core.solver.restarts import (
     _progress_of,
     solver_threads,
 )
+from camplan.core.steps import mapped
 from camplan.core.vision.risk import _value_and_gradient
 from camplan.core.vision.views import (
     COVERAGE_WEIGHTS,
@@ -530,13 +531,7 @@ def _compass(value, param, v, f, steps_mm, max_evals, cancel):
         v, f, len(v), trial, lambda s, cur: s < cur - 1e-12 * max(abs(cur), 1.0), steps_mm,
         max_evals, None if cancel is None else cancel.is_set,
     )  # fmt: skip
-    while True:
-        try:
-            event = next(search)
-        except StopIteration as done:
-            return done.value
-        if isinstance(event, Move):
-            yield event
+    return (yield from mapped(search, lambda event: event if isinstance(event, Move) else None))
 
 
 def _nearest_pieces(cons, xy):

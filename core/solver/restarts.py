@@ -7,12 +7,12 @@ from __future__ import annotations
 
 import dataclasses
 import threading
-from collections.abc import Generator
 from dataclasses import dataclass
-from typing import Any, NamedTuple, TypeVar
+from typing import Any, NamedTuple
 
 from camplan.core import _pool
 from camplan.core.solver.records import Progress
+from camplan.core.steps import run  # noqa: F401 (the solver's interface: solver.run)
 
 
 def _better(holes: bool, f: float, best) -> bool:
@@ -244,22 +244,3 @@ def _progress_of(drive, restarts: int, evals: dict, full=None):
             yield p
     finally:
         drive.close()
-
-
-_R = TypeVar("_R")
-
-
-def run(gen: Generator[Any, None, _R], on_progress=None) -> _R:
-    """Drive a solver generator to its end, calling ``on_progress(progress)`` for each
-    record. If ``on_progress`` raises (a closed pipe, Ctrl-C), the generator is closed
-    before the error goes on: its threads stop and its ``finally`` blocks run."""
-    try:
-        while True:
-            try:
-                p = next(gen)
-            except StopIteration as stop:
-                return stop.value
-            if on_progress is not None:
-                on_progress(p)
-    finally:
-        gen.close()

@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import threading
 from collections.abc import Generator, Iterable
@@ -17,6 +18,7 @@ from camplan.core.model.scenario import Scenario
 from camplan.core.solver.multistart import solve
 from camplan.core.solver.records import Progress, Result
 from camplan.core.solver.restarts import run
+from camplan.core.steps import mapped
 from camplan.core.validate import DEFAULT_RESTARTS
 
 
@@ -125,13 +127,7 @@ def sweep_steps(
         if optics_for is not None:
             kwargs["optics"] = optics_for(n)
         gen = solve(sc, n, seed=seed, restarts=restarts, fixed=fixed, cancel=cancel, **kwargs)
-        while True:
-            try:
-                p = next(gen)
-            except StopIteration as stop:
-                result = stop.value
-                break
-            yield SweepProgress(n, idx, len(ns), p)
+        result = yield from mapped(gen, functools.partial(SweepProgress, n, idx, len(ns)))
         rows.append(SweepRow(n, result))
         if result.cancelled:
             cancelled = True

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from camplan.core.solver import Progress
+from camplan.core.steps import mapped
 
 #: why a result is not applied: the plan it was solved for is no longer the open one
 STALE = ("The plan changed while {what} (another plan was opened, or its field, model, "
@@ -54,20 +55,16 @@ def with_history(gen):
     """
     values: list = []
     best: list = []
-    while True:
-        try:
-            p = next(gen)
-        except StopIteration as stop:
-            return stop.value
+
+    def chart(p):
         if not isinstance(p, Progress):
-            yield p
-            continue
-        if p.ended:  # not an iteration: the bar and the text, no point on the curve
-            yield Charted(p, values, best)
-            continue
-        values.append(p.value)
-        best.append(p.best_value)
-        yield Charted(p, values, best)
+            return p
+        if not p.ended:  # an iteration: a point on the curve (else the bar and the text)
+            values.append(p.value)
+            best.append(p.best_value)
+        return Charted(p, values, best)
+
+    return mapped(gen, chart)
 
 
 def cores() -> int:
