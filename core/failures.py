@@ -23,7 +23,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from camplan.core import _pool
+from camplan.core import pool
 from camplan.core.errors import ParameterError
 from camplan.core.io.layout import Layout
 from camplan.core.model.camera import Orientation
@@ -237,7 +237,7 @@ def tolerance_steps(
 
     values, shares, objectives, met = [], [], [], []
     # The draws, and below the cameras' limits, are scored side by side on threads.
-    for value, share, objective, ok in _pool.ordered(scored, drawn, stop=stopped):
+    for value, share, objective, ok in pool.ordered(scored, drawn, stop=stopped):
         values.append(value)
         shares.append(share)
         objectives.append(objective)
@@ -246,7 +246,7 @@ def tolerance_steps(
         if stopped():
             return None
     per_camera = []
-    limits = _pool.ordered(
+    limits = pool.ordered(
         lambda i: camera_limits(plan, keep_share, loss, cameras=[i]),
         range(plan.n_cameras),
         stop=stopped,

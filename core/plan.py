@@ -27,7 +27,6 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from camplan.core._io import input_kind_problem, read_limited
 from camplan.core.errors import CamplanError, FileFormatError, ParameterError
 from camplan.core.model.camera import DOWN, Lens, Orientation
 from camplan.core.model.constraints import Constraints
@@ -36,6 +35,7 @@ from camplan.core.model.field import Field
 from camplan.core.model.parameters import MAX_CAMERAS, Model, Raster
 from camplan.core.model.scenario import Scenario, SearchRange
 from camplan.core.solver import ROBUST, PoseOptions
+from camplan.core.system import input_kind_problem, read_limited
 from camplan.core.validate import (
     DEFAULT_RESTARTS,
     MAX_RESTARTS,

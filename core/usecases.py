@@ -28,7 +28,7 @@ from camplan.core.model.constraints import Constraints
 from camplan.core.model.field import Field, venue
 from camplan.core.model.field import preset as field_preset
 from camplan.core.model.parameters import MAX_CAMERAS, Model, Raster
-from camplan.core.model.scenario import _FIELD_KEYS, _MODEL_KEYS, Scenario
+from camplan.core.model.scenario import FIELD_KEYS, MODEL_KEYS, Scenario
 from camplan.core.plan import Plan, SolverOptions
 from camplan.core.records import Ranked, Searching, SearchStage
 from camplan.core.replay import (
@@ -421,13 +421,13 @@ def revise(
     base = plan if plan is not None else Plan(Scenario.from_preset("f180-2006"))
     sc = base.scenario
     settings = dict(settings or {})
-    unknown = set(settings) - _FIELD_KEYS - _MODEL_KEYS
+    unknown = set(settings) - FIELD_KEYS - MODEL_KEYS
     if unknown:
         raise ParameterError(
             sorted(unknown)[0], "is neither a field dimension nor a model parameter"
         )
-    fset = {k: v for k, v in settings.items() if k in _FIELD_KEYS}
-    mset = {k: v for k, v in settings.items() if k in _MODEL_KEYS}
+    fset = {k: v for k, v in settings.items() if k in FIELD_KEYS}
+    mset = {k: v for k, v in settings.items() if k in MODEL_KEYS}
     fld = field if field is not None else field_preset(preset) if preset else sc.field
     if fset:
         fld = fld.replace(**fset)

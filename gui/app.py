@@ -109,13 +109,13 @@ def run(args) -> int:
             "the command-line tools (`camplan --help`)"
         )
     size = _parse_size(getattr(args, "size", "1500x950") or "1500x950")
-    from camplan.gui.platform_check import check_platform
+    from camplan.gui.platform_check import check_platform, quiet_qt
 
     check_platform()  # before Qt, which aborts the process when its plugin cannot load
     from PySide6.QtCore import QSettings
     from PySide6.QtWidgets import QApplication
 
-    _quiet_qt()
+    quiet_qt()
     app = QApplication.instance() or QApplication(sys.argv[:1])
     app.setApplicationName("camplan")
     app.setOrganizationName("camplan")
@@ -312,20 +312,3 @@ def write_screenshot(win, path: str, size=(1500, 950), optimize_n=None) -> int:
 
 
 #: Qt messages that say nothing to a user (the offscreen platform has no window manager).
-_HARMLESS_QT = ("This plugin does not support propagateSizeHints()",
-                "This plugin does not support raise()")  # fmt: skip
-
-
-def _quiet_qt() -> None:
-    """Qt's own warnings as camplan's one-line warnings, the harmless ones dropped (they
-    would otherwise add lines before a command's one-line error)."""
-    from PySide6.QtCore import QtMsgType, qInstallMessageHandler
-
-    def handler(kind, context, message):
-        if any(m in message for m in _HARMLESS_QT):
-            return
-        if kind in (QtMsgType.QtDebugMsg, QtMsgType.QtInfoMsg):
-            return
-        sys.stderr.write(f"camplan: warning: Qt: {message.splitlines()[0] if message else ''}\n")
-
-    qInstallMessageHandler(handler)

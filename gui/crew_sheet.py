@@ -228,9 +228,9 @@ def _draw_plan(sh: _Sheet, box: QRectF, layout, records) -> tuple[list, list]:
     # per coarser cell when there are many, as the window draws them)
     holes = layout.report.holes
     if len(holes):
-        from camplan.gui.field_view import _thin_holes
+        from camplan.gui.field_view import thin_holes
 
-        marks = _thin_holes(np.asarray(holes, float))
+        marks = thin_holes(np.asarray(holes, float))
         step = (
             sc.raster.step
             if len(marks) == len(holes)
@@ -603,7 +603,7 @@ def export_crew_sheet(layout, path, title: str = "Camera layout", limits="auto",
 
     Every file is written to a temporary file and renamed.
     """
-    from camplan.core._io import OutputError, atomic_write_files, output_target
+    from camplan.core.system import OutputError, atomic_write_files, output_target
 
     if isinstance(limits, str):
         limits = sheet_limits(layout)

@@ -1016,7 +1016,7 @@ class Overlays:
         self._clear("holes")
         if holes is not None and len(holes):
             if self._hole_marks is None or self._hole_marks[0] is not holes:
-                self._hole_marks = (holes, _thin_holes(np.asarray(holes, float)))
+                self._hole_marks = (holes, thin_holes(np.asarray(holes, float)))
             marks = self._hole_marks[1]
             sp = pg.ScatterPlotItem(
                 marks[:, 0],
@@ -1088,7 +1088,7 @@ class Overlays:
             self._add("pending", sp, 7)
 
 
-def _thin_holes(holes: np.ndarray, limit: int | None = None) -> np.ndarray:
+def thin_holes(holes: np.ndarray, limit: int | None = None) -> np.ndarray:
     """At most ``limit`` (default :data:`MAX_HOLE_MARKS`) marks for ``holes`` (M, 2): the
     points themselves when few enough, else the centres of the cells of a square grid
     (doubling from 50 mm) that hold at least one."""

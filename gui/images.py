@@ -7,10 +7,10 @@ from camplan.core.errors import CamplanError
 
 def write_image(img, path) -> None:
     """Save a QImage or QPixmap as PNG through the core's atomic writer (see
-    :func:`camplan.core._io.atomic_write_files`)."""
+    :func:`camplan.core.system.atomic_write_files`)."""
     from PySide6.QtCore import QBuffer, QByteArray, QIODevice
 
-    from camplan.core._io import OutputError, atomic_write_files
+    from camplan.core.system import OutputError, atomic_write_files
 
     data = QByteArray()
     buf = QBuffer(data)

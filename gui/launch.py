@@ -50,7 +50,7 @@ def main(argv=None) -> int:
 
             multiprocessing.freeze_support()
         _frozen_numba_cache()
-        from camplan.core._io import interrupts_deferred, standard_streams
+        from camplan.core.system import interrupts_deferred, standard_streams
 
         standard_streams()  # started without standard output or error (`>&-`): still works
         # Ctrl-C during the imports is raised once they are done: one that lands inside a

@@ -16,9 +16,9 @@ def render(picture, size=(1400, 1000)) -> bytes:
     from camplan.gui.platform_check import check_platform
 
     check_platform()
-    from camplan.gui.app import _quiet_qt
+    from camplan.gui.platform_check import quiet_qt
 
-    _quiet_qt()
+    quiet_qt()
     from PySide6.QtCore import QBuffer, QByteArray, QIODevice
     from PySide6.QtGui import QFont
     from PySide6.QtWidgets import QApplication, QLabel, QVBoxLayout, QWidget

@@ -154,3 +154,22 @@ def check_platform() -> None:
             "(or run without a window: camplan gui --screenshot PATH, or the command-line "
             "tools)"
         )
+
+
+HARMLESS_QT = ("This plugin does not support propagateSizeHints()",
+                "This plugin does not support raise()")  # fmt: skip
+
+
+def quiet_qt() -> None:
+    """Qt's own warnings as camplan's one-line warnings, the harmless ones dropped (they
+    would otherwise add lines before a command's one-line error)."""
+    from PySide6.QtCore import QtMsgType, qInstallMessageHandler
+
+    def handler(kind, context, message):
+        if any(m in message for m in HARMLESS_QT):
+            return
+        if kind in (QtMsgType.QtDebugMsg, QtMsgType.QtInfoMsg):
+            return
+        sys.stderr.write(f"camplan: warning: Qt: {message.splitlines()[0] if message else ''}\n")
+
+    qInstallMessageHandler(handler)

@@ -17,7 +17,7 @@ import gc  # noqa: E402
 
 import pytest  # noqa: E402
 
-import camplan.core._io as _camplan_io  # noqa: E402
+import camplan.core.system as _camplan_io  # noqa: E402
 
 # The tests write their logs a moment before they read them: in this process a file's
 # identity is trusted at once (camplan keeps nothing by it for SETTLE_NS after a write,

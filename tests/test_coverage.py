@@ -9,7 +9,7 @@ import pytest
 
 from camplan.core import Distribution, Scenario
 from camplan.core.model.camera import lens_by_name
-from camplan.core.solver import PoseOptions, _better, optimize
+from camplan.core.solver import PoseOptions, better_than, optimize
 from camplan.core.vision.views import (
     FAILURE_WEIGHT,
     HOLE_MM,
@@ -79,10 +79,10 @@ def test_the_price_is_linear_in_the_weight():
 
 
 def test_a_layout_without_holes_beats_any_with_holes():
-    assert _better(False, 50.0, (10.0, None, None, True))
-    assert not _better(True, 10.0, (50.0, None, None, False))
-    assert _better(True, 10.0, (50.0, None, None, True))
-    assert _better(False, 1.0, None)
+    assert better_than(False, 50.0, (10.0, None, None, True))
+    assert not better_than(True, 10.0, (50.0, None, None, False))
+    assert better_than(True, 10.0, (50.0, None, None, True))
+    assert better_than(False, 1.0, None)
 
 
 def test_a_distribution_with_zeros_cannot_buy_holes():

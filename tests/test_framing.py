@@ -289,7 +289,7 @@ def test_ctrl_c_waits_until_the_kernel_is_loaded():
     import os
     import signal
 
-    from camplan.core._io import interrupts_deferred
+    from camplan.core.system import interrupts_deferred
 
     # Python's own Ctrl-C handler, whatever the process was started with (a shell's
     # background job starts with SIGINT ignored, which the block rightly keeps)

@@ -435,13 +435,13 @@ def test_fine_raster_drag_is_computed_in_the_background(qtbot, win, div_a_plan):
 
 
 def test_many_holes_are_drawn_one_per_coarser_cell():
-    from camplan.gui.field_view import _thin_holes
+    from camplan.gui.field_view import thin_holes
 
     xs = np.arange(-995.0, 1000.0, 10.0)  # a 2 m square of holes on a 10 mm raster
     holes = np.array([[x, y] for x in xs for y in xs[:100]])  # 200 x 100 = 20,000
     few = holes[:50]
-    assert _thin_holes(few) is few  # few enough: drawn as they are
-    marks = _thin_holes(holes, limit=1000)
+    assert thin_holes(few) is few  # few enough: drawn as they are
+    marks = thin_holes(holes, limit=1000)
     assert len(marks) <= 1000
     cell = 50.0  # the first grid tried: 40 x 20 cells of 50 mm hold the 20,000 holes
     assert len(marks) == 40 * 20
@@ -450,7 +450,7 @@ def test_many_holes_are_drawn_one_per_coarser_cell():
     mk = {tuple(k) for k in np.floor(marks / cell).astype(int)}
     assert keys == mk
     assert np.allclose((marks / cell) % 1.0, 0.5)
-    assert len(_thin_holes(holes, limit=300)) <= 300  # doubled to 100 mm cells: 200
+    assert len(thin_holes(holes, limit=300)) <= 300  # doubled to 100 mm cells: 200
 
 
 def test_a_drag_moves_the_footprints_without_rebuilding_the_legend(qtbot, win):

@@ -268,7 +268,7 @@ def _alive(pid: int) -> bool:
 
 SLOW_WORKERS = """
 import sys, time
-from camplan.core._io import terminate_as_interrupt
+from camplan.core.system import terminate_as_interrupt
 from camplan.core.logs.workers import run_parallel, set_worker_start
 
 def slow(task):

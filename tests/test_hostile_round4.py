@@ -98,7 +98,7 @@ def test_sample_cache_entries_and_memos_never_follow_a_planted_link(tmp_path, pl
 
 
 def test_outputs_never_follow_a_planted_temporary_link(tmp_path, planted):
-    from camplan.core._io import atomic_write_files
+    from camplan.core.system import atomic_write_files
 
     plant, victim = planted
     target = tmp_path / "out" / "plan.json"
@@ -232,7 +232,7 @@ def test_a_full_standard_output_is_named(tmp_path):
 
 
 def test_streams_the_process_was_started_without_are_stood_in_for():
-    from camplan.core._io import ClosedStream, NamedStream, OutputError
+    from camplan.core.system import ClosedStream, NamedStream, OutputError
 
     s = ClosedStream("standard output")
     assert s.write("x") == 1 and s.lost and not s.isatty()
@@ -258,12 +258,12 @@ def test_camplan_threads_is_checked_like_a_flag(value):
 
 
 def test_camplan_threads_that_is_whole_is_used():
-    from camplan.core import _pool
+    from camplan.core import pool
 
     for value, want in (("1", 1), ("2", 2), (" 3 ", 3)):
         os.environ["CAMPLAN_THREADS"] = value
         try:
-            assert _pool.threads() == want and _pool.threads(units=1) == 1
+            assert pool.threads() == want and pool.threads(units=1) == 1
         finally:
             del os.environ["CAMPLAN_THREADS"]
 

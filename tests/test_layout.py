@@ -103,12 +103,12 @@ def test_atomic_save_keeps_old_file_on_failure(tmp_path, layout, monkeypatch):
     before = path.read_text()
     import errno
 
-    from camplan.core import _io
+    from camplan.core import system
 
     def fails(fd):
         raise OSError(errno.EIO, "Input/output error")
 
-    monkeypatch.setattr(_io.os, "fsync", fails)  # the write fails inside the atomic block
+    monkeypatch.setattr(system.os, "fsync", fails)  # the write fails inside the atomic block
     with pytest.raises(OSError, match="l.json: cannot be written"):
         layout.save(path)
     assert path.read_text() == before

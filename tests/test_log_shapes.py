@@ -150,9 +150,9 @@ def test_a_geometry_is_keyed_by_its_own_bytes_where_it_can_be():
 def _tracked_by_runtime(payload):
     from collections import Counter
 
-    from camplan.core.logs.frames import _tracker_frame
+    from camplan.core.logs.frames import tracker_frame
 
-    got = _tracker_frame(Counter(), packets=True)(payload, 7)
+    got = tracker_frame(Counter(), packets=True)(payload, 7)
     return None if got is None else got[:2]
 
 

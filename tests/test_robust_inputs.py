@@ -318,16 +318,16 @@ def test_a_full_disk_is_reported_on_the_output_and_leaves_no_temporary_file(tmp_
     import errno
     import os
 
-    from camplan.core import _io
+    from camplan.core import system
 
     def full(fd):
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(_io.os, "fsync", full)
+    monkeypatch.setattr(system.os, "fsync", full)
     target = tmp_path / "plan.json"
     target.write_text("what the user had")
-    with pytest.raises(_io.OutputError) as e:
-        _io.atomic_write_text(target, "x" * 1000)
+    with pytest.raises(system.OutputError) as e:
+        system.atomic_write_text(target, "x" * 1000)
     assert str(e.value) == f"{target}: cannot be written (No space left on device)"
     assert target.read_text() == "what the user had"
     assert os.listdir(tmp_path) == ["plan.json"]

@@ -565,7 +565,7 @@ def test_a_log_written_a_moment_ago_is_not_known_by_its_identity(tmp_path, game,
     has passed."""
     import time
 
-    import camplan.core._io as camplan_io
+    import camplan.core.system as camplan_io
 
     monkeypatch.setattr(camplan_io, "SETTLE_NS", 3 * 10**9)
     log = tmp_path / "new.log"

@@ -181,7 +181,7 @@ def test_the_real_eight_camera_case_reaches_the_best_known_basin():
 
 def test_compass_keeps_bounds_and_only_improves():
     from camplan.core.model.constraints import Constraints, Parametrisation
-    from camplan.core.solver import _compass
+    from camplan.core.solver import compass_polish
 
     sc = Scenario.from_preset("f180-2006", grid_step=100)
     cams = np.array([[100.0, 50.0, 4000.0], [-900.0, 300.0, 4000.0]])
@@ -192,7 +192,7 @@ def test_compass_keeps_bounds_and_only_improves():
         return float(np.sum((v - target) ** 2))
 
     v0 = param.variables(cams)
-    gen = _compass(value, param, v0, value(v0), (400.0, 200.0, 100.0, 50.0, 25.0), 1000, None)
+    gen = compass_polish(value, param, v0, value(v0), (400.0, 200.0, 100.0, 50.0, 25.0), 1000, None)
     seen = []
     try:
         while True:

@@ -1,4 +1,4 @@
-"""Coarse work on threads (core/_pool.py): whole units side by side, results in the units'
+"""Coarse work on threads (core/pool.py): whole units side by side, results in the units'
 order, so that every figure is the same on one thread and on several (issue 27)."""
 
 import os
@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from camplan.core import Scenario, _pool, usecases
+from camplan.core import Scenario, pool, usecases
 from camplan.core.replay import rank_and_polish, replay_steps
 from camplan.core.solver import optimize, run
 from tests.simgame import SimGame
@@ -20,14 +20,14 @@ def _no_workers_left() -> bool:
 
 def test_ordered_keeps_the_items_order_whatever_ends_first():
     # the later items end first: each sleeps less than the one before
-    got = list(_pool.ordered(lambda i: (time.sleep(0.02 * (5 - i)), i)[1], range(6), 3))
+    got = list(pool.ordered(lambda i: (time.sleep(0.02 * (5 - i)), i)[1], range(6), 3))
     assert got == [0, 1, 2, 3, 4, 5]
     assert _no_workers_left()
 
 
 def test_ordered_on_one_thread_runs_on_the_callers_thread():
     me = threading.get_ident()
-    assert list(_pool.ordered(lambda i: threading.get_ident() == me, range(4), 1)) == [True] * 4
+    assert list(pool.ordered(lambda i: threading.get_ident() == me, range(4), 1)) == [True] * 4
 
 
 def test_ordered_stop_starts_no_further_item_and_finishes_those_started():
@@ -40,7 +40,7 @@ def test_ordered_stop_starts_no_further_item_and_finishes_those_started():
             halt.set()
         return i
 
-    got = list(_pool.ordered(fn, range(100), 2, stop=halt.is_set))
+    got = list(pool.ordered(fn, range(100), 2, stop=halt.is_set))
     # the window holds at most 2 * threads items: those started are all yielded, in order
     assert got == list(range(len(got))) and 2 <= len(got) <= 5
     assert sorted(started) == got
@@ -55,14 +55,14 @@ def test_ordered_raises_at_the_failing_items_place():
 
     seen = []
     with pytest.raises(ValueError, match="item 3"):
-        for x in _pool.ordered(fn, range(8), 2):
+        for x in pool.ordered(fn, range(8), 2):
             seen.append(x)
     assert seen == [0, 1, 2]
     assert _no_workers_left()
 
 
 def test_ordered_closed_early_waits_for_its_workers():
-    gen = _pool.ordered(lambda i: (time.sleep(0.01), i)[1], range(50), 2)
+    gen = pool.ordered(lambda i: (time.sleep(0.01), i)[1], range(50), 2)
     assert next(gen) == 0
     gen.close()
     assert _no_workers_left()
@@ -76,11 +76,11 @@ def test_threads_follow_camplan_threads(monkeypatch, raw, want):
     monkeypatch.setenv("CAMPLAN_THREADS", raw)
     if want == "refused":  # named as a flag is (issue 42), never silently the cores
         with pytest.raises(ValueError, match="CAMPLAN_THREADS: must be a whole number"):
-            _pool.threads()
+            pool.threads()
         return
     cores = len(os.sched_getaffinity(0))
-    assert _pool.threads() == (want if want is not None else cores)
-    assert _pool.threads(1) == 1  # never more than the units
+    assert pool.threads() == (want if want is not None else cores)
+    assert pool.threads(1) == 1  # never more than the units
 
 
 def test_tolerance_study_is_the_same_on_one_thread_and_on_two(monkeypatch):

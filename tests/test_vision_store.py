@@ -1,6 +1,6 @@
 """The cameras' side of sampling in arrays (``KernelVision``, the framing kernel's
 robots decoder and its resolution of the pending frames) against the same in Python
-(``PythonVision``: ``_Pending`` and the protobuf runtime): the robots of a frame as the
+(``PythonVision``: ``Pending`` and the protobuf runtime): the robots of a frame as the
 runtime reads them, and whole reads giving the same samples, the same frames decoded and
 the same undecodable payloads on clean, damaged and odd logs."""
 
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from camplan.core.kernels import framing as kern
-from camplan.core.logs.frames import _vision_frame
+from camplan.core.logs.frames import vision_frame
 from camplan.core.logs.options import OccupancyOptions
 from camplan.core.logs.reader import (
     REFEREE,
@@ -46,7 +46,7 @@ def _kernel_robots(payload: bytes):
 def _runtime_robots(payload: bytes):
     """None (undecodable) or ([(id, x, y)] yellow, [(id, x, y)] blue), from the runtime,
     in the order of its dicts (ids above 31 dropped)."""
-    got = _vision_frame(Counter())(payload, 0)
+    got = vision_frame(Counter())(payload, 0)
     if got is None:
         return None
     return tuple([(rid, x, y) for rid, (_, x, y) in d.items()] for d in got[:2])

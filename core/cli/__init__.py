@@ -15,19 +15,10 @@ import os
 import sys
 import warnings
 
-from camplan.core._pool import serial_blas
+from camplan.core.pool import serial_blas
 
 serial_blas()  # before numpy is imported (``python -m camplan.core.cli`` comes here first)
 
-from camplan.core._io import (  # noqa: E402
-    ClosedStream,
-    NamedStream,
-    OutputError,
-    Terminated,
-    interrupts_deferred,
-    standard_streams,
-    terminate_as_interrupt,
-)
 from camplan.core.cli.args import (  # noqa: E402
     EXIT_BAD_INPUT,
     UsageError,
@@ -37,6 +28,15 @@ from camplan.core.cli.args import (  # noqa: E402
 )
 from camplan.core.cli.parser import COMMANDS, build_parser  # noqa: E402
 from camplan.core.errors import CamplanError  # noqa: E402
+from camplan.core.system import (  # noqa: E402
+    ClosedStream,
+    NamedStream,
+    OutputError,
+    Terminated,
+    interrupts_deferred,
+    standard_streams,
+    terminate_as_interrupt,
+)
 
 __all__ = ["EXIT_BAD_INPUT", "UsageError", "build_parser", "main", "parse_counts"]
 

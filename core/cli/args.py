@@ -289,7 +289,7 @@ def check_outputs(args) -> None:
     """Before a command does any work: every output it was asked for can be written (its
     folder exists, it is not a device, FIFO or directory), no two outputs are the same
     file, and none is one of its inputs. A command that fails here writes nothing."""
-    from camplan.core._io import OutputError, output_target
+    from camplan.core.system import OutputError, output_target
 
     outputs = []
     for name in OUTPUT_OPTIONS:
@@ -335,7 +335,7 @@ def check_outputs(args) -> None:
 def check_environment() -> None:
     """The environment variables camplan reads, checked as flags are: a bad value is
     refused with one line naming the variable (UsageError), before any work."""
-    from camplan.core._pool import thread_setting
+    from camplan.core.pool import thread_setting
     from camplan.core.logs.cachehome import sample_cache_max_bytes
 
     try:

@@ -16,7 +16,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from camplan.core._io import Terminated, strict_json
 from camplan.core.cli.args import (
     UsageError,
     floats,
@@ -42,6 +41,7 @@ from camplan.core.model.distribution import Distribution, grid_csv
 from camplan.core.model.field import DEFAULT_PRESET
 from camplan.core.model.scenario import Scenario
 from camplan.core.steps import run
+from camplan.core.system import Terminated, strict_json
 from camplan.core.words import COVERAGE_HINT, mm, not_met_lines, plural, search_line
 
 if TYPE_CHECKING:  # imported where used: a command that reads logs starts without them
@@ -258,7 +258,7 @@ def _write_outputs(layout: Layout, args, out, extra_text: str = "") -> None:
     if getattr(args, "csv", None):
         files.append((args.csv, layout.to_csv().encode("utf-8")))
     if files:
-        from camplan.core._io import atomic_write_files
+        from camplan.core.system import atomic_write_files
 
         atomic_write_files(files)
     if args.json:
@@ -354,10 +354,10 @@ def cmd_evaluate(args, out, err) -> int:
 
 def cmd_calibration(args, out, err) -> int:
     """ssl-vision's calibration of a plan, and its settings file (--out)."""
-    from camplan.core._io import atomic_write_text
     from camplan.core.cli.reports import calibration_text
     from camplan.core.io import sslxml
     from camplan.core.io.layout import Layout
+    from camplan.core.system import atomic_write_text
 
     layout = Layout.load(args.plan)
     for w in layout.extra.get("warnings", []):
@@ -639,7 +639,7 @@ def cmd_distribution(args, out, err) -> int:
         payload = dist.to_bytes()
     for w in caught:  # said as every command's Python warnings are (camplan.core.cli.main)
         warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-    from camplan.core._io import atomic_write_files
+    from camplan.core.system import atomic_write_files
 
     files = [(args.out, payload)]  # all or nothing
     if args.png:
@@ -787,9 +787,9 @@ def replay_picture_paths(png: str, count: int) -> list:
 def _replay_pictures(args, err, plans, replayed, venue_sc) -> None:
     """``replay --png``: a picture of every layout replayed (the venue's cameras too), each
     with its plan's trusses and zones; written all or none, and said when more than one."""
-    from camplan.core._io import atomic_write_files
     from camplan.core.io.pictures import replay_picture
     from camplan.core.plan import Plan
+    from camplan.core.system import atomic_write_files
 
     paths = replay_picture_paths(args.png, len(replayed.rows))
     given = {os.path.realpath(p) for p in [*args.layouts, *args.log]}
@@ -906,7 +906,7 @@ def cmd_sweep(args, out, err) -> int:
             + '); nothing written (--allow-violations writes them, marked "feasible": false)'
         )
     if args.out:
-        from camplan.core._io import atomic_write_text
+        from camplan.core.system import atomic_write_text
 
         atomic_write_text(args.out, strict_json(doc) + "\n")
     out.write(strict_json(doc) + "\n" if args.json else sweep_text(table))

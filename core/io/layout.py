@@ -32,7 +32,6 @@ from __future__ import annotations
 from datetime import datetime, timezone
 from pathlib import Path
 
-from camplan.core._io import atomic_write_text, strict_json
 from camplan.core._version import __version__
 from camplan.core.errors import CamplanError, FileFormatError
 from camplan.core.io.crew import crew_csv
@@ -40,6 +39,7 @@ from camplan.core.model.constraints import Constraints
 from camplan.core.model.distribution import Distribution
 from camplan.core.model.scenario import Scenario
 from camplan.core.plan import FORMAT, VERSION, Plan, PlanParts, SolverOptions, read_json
+from camplan.core.system import atomic_write_text, strict_json
 from camplan.core.vision.calibration import VenueCalibration, venue_calibration
 from camplan.core.vision.risk import evaluate
 from camplan.core.vision.views import ViewReport, optics_list, view_report

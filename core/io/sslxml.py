@@ -34,10 +34,10 @@ from pathlib import Path
 
 import numpy as np
 
-from camplan.core._io import read_limited
 from camplan.core.errors import CamplanError, FileFormatError
 from camplan.core.logs.venue import DEFAULT_Q, DEFAULT_T, CameraCalibration
 from camplan.core.model.field import Field
+from camplan.core.system import read_limited
 from camplan.core.vision.sslcam import MAX_TZ_MM, SSLCamera
 from camplan.core.vision.tiles import tiles, unsupported_words
 
@@ -438,7 +438,7 @@ def _external(root: _Node) -> _Node | None:
     return None
 
 
-_FIELD_KEYS = {
+FIELD_KEYS = {
     "Field Length": "length",
     "Field Width": "width",
     "Goal Width": "goal_width",
@@ -458,7 +458,7 @@ def _field(path, root: _Node, warnings: list) -> tuple[Field | None, int | None]
     if fc is None:
         return None, None
     got: dict = {}
-    for key, attr in _FIELD_KEYS.items():
+    for key, attr in FIELD_KEYS.items():
         n = fc.child(key)
         if n is not None:
             got[attr] = _number(path, n)

@@ -20,7 +20,7 @@ The second part of the module is the cameras' side of sampling for a read that k
 packets (a distribution, ``logs info``): a detection frame's robots read from the wire
 format (:func:`decode_robots`, only where the runtime would read them alike; anything
 else is left to the runtime), the frames pending since the last sample time and their
-resolution (:func:`resolve_pending`, ``_Pending.resolve`` in arrays), the samples
+resolution (:func:`resolve_pending`, ``Pending.resolve`` in arrays), the samples
 (:func:`sample_latest`) and the sampler's loop over a block of messages
 (:func:`sample_run`), behind one entry point (:func:`store`). They live here because
 numba's cache does not see a change in a function another module defines.
@@ -242,11 +242,11 @@ def frame_reference(buf: bytes, pos: int, end: int, max_payload: int, cap: int, 
 
 # -- the robots of detection frames, and the sampling of the cameras' newest reports ----
 #
-# camplan.core.logs.frames._Pending in numba, for a read that keeps no packets (a
+# camplan.core.logs.frames.Pending in numba, for a read that keeps no packets (a
 # distribution, ``logs info``): the frames pending since the last sample time, the robots
 # every camera reported lately, the latest report of every robot and the samples taken
 # from them, as arrays (see camplan.core.logs.store.KernelVision, which owns them and is
-# tested against _Pending). A detection frame's robots are read from the wire format here
+# tested against Pending). A detection frame's robots are read from the wire format here
 # only when the protobuf runtime would read them the same way: every field well formed,
 # every known field of its declared wire type, robot ids up to MAX_ROBOT_ID. Anything
 # else is FAIL: the state is restored as it was and the caller decodes that frame with
@@ -734,7 +734,7 @@ def _restore(saved, rows, meta, slots, rep_t, rep_xy, lat_t, lat_xy, lat_ord):
 @njit(**FLAGS)
 def resolve_pending(meta, slots, order, pf, carry, pre, rep_t, rep_xy, lat_t, lat_xy, lat_ord,
                     und, stale):  # fmt: skip
-    """:meth:`camplan.core.logs.frames._Pending.resolve` (not eager, nothing kept) over the
+    """:meth:`camplan.core.logs.frames.Pending.resolve` (not eager, nothing kept) over the
     arrays. Returns OK (the pending table is then empty; the frames found undecodable,
     in the order they were, are ``und[:meta[M_NUND]]``), or FAIL with every array as it
     was and the frame to decode with the runtime in ``meta[M_FAIL]``."""
@@ -1002,7 +1002,7 @@ def append_run(buf, start, size, ts, offset, cam, k, j, cam_slot, slots, order, 
 
 @njit(**FLAGS)
 def sample_latest(lat_t, lat_xy, lat_ord, t, stale, sid, pts, grp, meta):
-    """:meth:`camplan.core.logs.frames._Sampler.sample`: the robots reported within the
+    """:meth:`camplan.core.logs.frames.Sampler.sample`: the robots reported within the
     staleness window, per colour in the order they were first reported, as one group each
     (sample state, colour, how many) and their x, y. The caller makes room first."""
     oldest = t - stale

@@ -55,7 +55,7 @@ EXACT_FLAGS: dict[str, Any] = {**FLAGS, "fastmath": False}
 #: The kernels that loop over rows or chunks of samples (once numba ``prange`` regions) are
 #: serial too: each call runs on the thread that makes it. camplan's parallel work is
 #: coarse (whole restarts of a solve, layouts of a ranking, draws of a tolerance study and
-#: cameras' limits: see core/_pool.py), because a parallel region per kernel call
+#: cameras' limits: see core/pool.py), because a parallel region per kernel call
 #: waits for every one of its threads to be scheduled, and on a busy machine that cost
 #: more than the work (2-2.7x one thread with two busy processes on two cores).
 #: Serial kernels are nogil and keep no state, so any number of threads may call them at

@@ -21,7 +21,7 @@ from camplan.core.logs.referee import (
 MAX_ROBOT_ID = 31
 
 
-class _Sampler:
+class Sampler:
     """The latest report of every robot from one source, and the samples taken from it.
 
     With ``record``, every sample time's fresh robots are kept as groups (the sample time's
@@ -53,7 +53,7 @@ class _Sampler:
                     self.points.add(state_id, colour, xy)
 
 
-def _finite_points(sampler) -> int:
+def finite_points(sampler) -> int:
     """How many finite robot positions ``sampler``'s samples hold."""
     xy = sampler.points.array()
     return int(np.isfinite(xy).all(axis=1).sum()) if len(xy) else 0
@@ -79,7 +79,7 @@ class _Points:
         return np.frombuffer(self.groups, dtype=np.int64).reshape(-1, 3)
 
 
-class _Pending:
+class Pending:
     """Detection frames (or tracker packets) not decoded yet, per camera (or source).
 
     A robot's report counts at a sample time when it is that robot's latest. Of the frames
@@ -239,7 +239,7 @@ class _Pending:
         return kept
 
 
-def _vision_frame(bad_ids):
+def vision_frame(bad_ids):
     from google.protobuf.message import DecodeError  # protobuf: only when a log is read
 
     from camplan.resources import ssl_vision_pb2
@@ -268,7 +268,7 @@ def _vision_frame(bad_ids):
     return decode
 
 
-def _tracker_frame(bad_ids, packets: bool = True):
+def tracker_frame(bad_ids, packets: bool = True):
     """payload, ts -> (yellow, blue, packet) of a tracker packet (per colour: robot id ->
     (ts, x mm, y mm)), or None if undecodable. Without ``packets`` (a read that keeps
     none) the robots are read from the wire format by the framing kernel where it can
@@ -321,7 +321,7 @@ def _tracker_frame(bad_ids, packets: bool = True):
     return decode
 
 
-def _apply_vision(smp, frames) -> None:
+def apply_vision(smp, frames) -> None:
     """The replay's extras (heights, orientations, the ball) from decoded frames."""
     for _, ts, pkt in frames:
         det = pkt.detection
@@ -342,7 +342,7 @@ def _apply_vision(smp, frames) -> None:
             smp.ball = (ts, b.x, b.y)
 
 
-def _apply_tracker(smp, frames) -> None:
+def apply_tracker(smp, frames) -> None:
     """The replay's extras (orientations, the ball) from decoded tracker packets."""
     for _, ts, pkt in frames:
         frame = pkt.tracked_frame

@@ -31,7 +31,7 @@ from camplan.resources import (
 
 _VISION = ssl_vision_pb2.SSL_WrapperPacket.FromString
 _VISION_LEGACY = ssl_vision_legacy_pb2.SSL_WrapperPacket.FromString
-_REFEREE = ssl_referee_pb2.Referee.FromString
+REFEREE_MESSAGE = ssl_referee_pb2.Referee.FromString
 _TRACKER = ssl_tracker_pb2.TrackerWrapperPacket.FromString
 
 
@@ -80,7 +80,7 @@ _DECODERS = {
     UNKNOWN: _VISION,
     VISION_2010: vision_2010,
     VISION_2014: _VISION,
-    REFEREE: _REFEREE,
+    REFEREE: REFEREE_MESSAGE,
     TRACKER: _TRACKER,
 }
 

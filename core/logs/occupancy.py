@@ -16,7 +16,6 @@ from pathlib import Path
 
 import numpy as np
 
-from camplan.core._io import input_kind_problem
 from camplan.core.errors import CamplanError, FileFormatError, ParameterError
 from camplan.core.logs.binning import Grid
 from camplan.core.logs.options import LoadProgress, OccupancyOptions
@@ -33,6 +32,7 @@ from camplan.core.logs.workers import report_all, run_parallel
 from camplan.core.model.distribution import Distribution
 from camplan.core.model.parameters import Raster
 from camplan.core.steps import until
+from camplan.core.system import input_kind_problem
 
 
 # -- several logs into one distribution --------------------------------------------------------

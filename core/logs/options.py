@@ -108,7 +108,7 @@ class LogOccupancy:
     robots: dict = field(default_factory=dict)
 
 
-_SUMMARY_TYPES: dict[str, Any] = {
+SUMMARY_TYPES: dict[str, Any] = {
     "path": str,
     "sha256": str,
     "bytes": int,

@@ -35,8 +35,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from camplan.core._io import input_kind_problem, interrupts_deferred
 from camplan.core.errors import FileFormatError
+from camplan.core.system import input_kind_problem, interrupts_deferred
 
 MAGIC = b"SSL_LOG_FILE"
 SUPPORTED_VERSIONS = (1,)

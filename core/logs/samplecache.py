@@ -33,13 +33,13 @@ from pathlib import Path
 
 import numpy as np
 
-from camplan.core._io import atomic_open, file_identity, settled
 from camplan.core.logs.cachehome import (
     cache_folder,
     remove_stale_temporaries,
     sample_cache_max_bytes,
 )
-from camplan.core.logs.options import _SUMMARY_TYPES, MIN_RATE_HZ
+from camplan.core.logs.options import MIN_RATE_HZ, SUMMARY_TYPES
+from camplan.core.system import atomic_open, file_identity, settled
 
 #: Bumped whenever what the samples contain or mean changes: older entries are not read.
 # 2: the 2010 stream read with its own geometry, each frame once; summaries name the
@@ -481,9 +481,9 @@ def samples_problem(s: LogSamples, sha256: str) -> str | None:
     """What in cached samples is not what this version writes (checked before they are
     used: an entry that passes its checksum can still come from another version)."""
     d = s.summary
-    if set(d) != set(_SUMMARY_TYPES):
+    if set(d) != set(SUMMARY_TYPES):
         return "its summary has other fields"
-    for k, t in _SUMMARY_TYPES.items():
+    for k, t in SUMMARY_TYPES.items():
         if not isinstance(d[k], t) or (t is int and isinstance(d[k], bool)):
             return f"its summary's {k} is not what camplan writes"
     if d["sha256"] != sha256 or d["source_used"] not in ("vision", "tracker"):

@@ -17,7 +17,7 @@ Reading is two steps: :func:`sample_log_steps` reads a log into its samples
 (:class:`~camplan.core.logs.samplecache.LogSamples`: the fresh robots of every
 sample time with the game state; what the sample cache keeps), and
 :func:`bin_samples` applies the team, mirroring, running-time and raster options.
-Only the frames a sample needs are decoded (see :class:`_Pending`). A read that keeps no
+Only the frames a sample needs are decoded (see :class:`Pending`). A read that keeps no
 packets (no replay) runs the cameras' side and the loop over plain detection frames,
 referee messages and sample times in the framing kernel
 (:class:`~camplan.core.logs.store.KernelVision`,
@@ -40,9 +40,9 @@ import numpy as np
 from camplan.core.logs.binning import bin_samples
 from camplan.core.logs.frames import (
     MAX_ROBOT_ID,
-    _apply_tracker,
-    _apply_vision,
-    _finite_points,
+    apply_tracker,
+    apply_vision,
+    finite_points,
 )
 from camplan.core.logs.options import (
     LoadProgress,
@@ -362,11 +362,11 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
         if vision.any_pending():
             frames = vision.resolve(und, keep)
             if keep:
-                _apply_vision(vision.sampler, frames)
+                apply_vision(vision.sampler, frames)
         if tracker.any_pending():
             frames = tracker.resolve(und, keep)
             if keep:
-                _apply_tracker(tracker.sampler, frames)
+                apply_tracker(tracker.sampler, frames)
 
     def take_tracker(pkt, block, here, kept=False):
         """A tracker packet (its envelope ``pkt``): pending, if of the source taken
@@ -421,9 +421,9 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
     jumps = 0
     backs = 0  # messages stamped before the one before them (a clock going back)
     # protobuf is loaded only now, when a log is read (not for samples from the cache)
-    from camplan.core.logs.messages import _REFEREE, TRACKER_HEAD, VISION_HEAD, DecodeError
+    from camplan.core.logs.messages import REFEREE_MESSAGE, TRACKER_HEAD, VISION_HEAD, DecodeError
 
-    vision_head, tracker_head, referee = VISION_HEAD, TRACKER_HEAD, _REFEREE
+    vision_head, tracker_head, referee = VISION_HEAD, TRACKER_HEAD, REFEREE_MESSAGE
     stop = False
     next_report = every
     kernel_run = vision.run
@@ -566,7 +566,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
             msg = block.frame(here)
             _, mtype, offset, payload = msg
             # Each message's envelope only (its camera, its tracker source); the robots
-            # are decoded when a sample needs them (see _Pending).
+            # are decoded when a sample needs them (see Pending).
             try:
                 if cam >= 0 or cam <= LEGACY0:
                     pkt = None  # its camera is known
@@ -698,7 +698,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
         used = tracker
     else:
         used = tracker if tracker.packets else vision
-        if used is tracker and not _finite_points(tracker) and _finite_points(vision):
+        if used is tracker and not finite_points(tracker) and finite_points(vision):
             # the tracker's packets gave no position camplan can use (none, or not numbers):
             # the cameras' own are taken instead, and it is said
             used = vision

@@ -1,7 +1,7 @@
 """The cameras' (and the tracker's) side of sampling, in two forms with one interface:
 :class:`PythonVision` and :class:`PythonTracker`
-(:class:`~camplan.core.logs.frames._Sampler` and
-:class:`~camplan.core.logs.frames._Pending`, which decode with the protobuf runtime and
+(:class:`~camplan.core.logs.frames.Sampler` and
+:class:`~camplan.core.logs.frames.Pending`, which decode with the protobuf runtime and
 can keep the decoded packets, as the replay needs) and :class:`KernelVision` and
 :class:`KernelTracker` (the same in arrays, with the framing kernel's numba functions:
 for a read that keeps no packets, as a distribution or ``logs info``; the kernel's loop
@@ -21,16 +21,16 @@ from collections import Counter
 
 import numpy as np
 
-from camplan.core.logs.frames import MAX_ROBOT_ID, _Pending, _Sampler, _vision_frame
+from camplan.core.logs.frames import MAX_ROBOT_ID, Pending, Sampler, vision_frame
 
 
 class _PythonSource:
-    """One source's frames (or packets) pending (:class:`_Pending`, decoded by
-    ``decode``) and its samples (:class:`_Sampler`), in Python."""
+    """One source's frames (or packets) pending (:class:`Pending`, decoded by
+    ``decode``) and its samples (:class:`Sampler`), in Python."""
 
     def __init__(self, record: bool, eager: bool, stale_ns: int, decode):
-        self.sampler = _Sampler(record)
-        self.pending = _Pending(decode, eager, stale_ns)
+        self.sampler = Sampler(record)
+        self.pending = Pending(decode, eager, stale_ns)
         self.frames = self.pending.frames
         self.points = self.sampler.points
         self.stats = self.sampler.stats
@@ -68,7 +68,7 @@ class PythonVision(_PythonSource):
 
     def __init__(self, record: bool, eager: bool, stale_ns: int, bad_ids: Counter,
                  legacy: set):  # fmt: skip
-        super().__init__(record, eager, stale_ns, _vision_frame(bad_ids))
+        super().__init__(record, eager, stale_ns, vision_frame(bad_ids))
         self.legacy = legacy  # cameras whose frames come from the 2010 stream
 
     def append_run(self, block, k: int, j: int) -> int:
@@ -142,7 +142,7 @@ class KernelVision:
         assert k.NID == MAX_ROBOT_ID + 1
         self.k = k
         self.stale_ns = stale_ns
-        self.runtime = _vision_frame(bad_ids)  # a frame the kernel leaves to the runtime
+        self.runtime = vision_frame(bad_ids)  # a frame the kernel leaves to the runtime
         self.meta = np.zeros(k.META, np.int64)
         self.slots = np.zeros((_SLOTS, k.SLOT_COLUMNS), np.int64)
         self.order = np.zeros(_SLOTS, np.int64)
@@ -365,10 +365,10 @@ class KernelTracker(KernelVision):
     :func:`~camplan.core.kernels.framing.decode_tracked`, or the runtime."""
 
     def __init__(self, stale_ns: int, bad_ids: Counter):
-        from camplan.core.logs.frames import _tracker_frame
+        from camplan.core.logs.frames import tracker_frame
 
         super().__init__(stale_ns, bad_ids)
-        self.runtime = _tracker_frame(bad_ids)
+        self.runtime = tracker_frame(bad_ids)
         self._slot(0)
 
     def append(self, block, k: int, cam: int = 0) -> None:
@@ -385,9 +385,9 @@ class PythonTracker(_PythonSource):
     the replay, which keeps the packets, and for comparisons."""
 
     def __init__(self, record: bool, eager: bool, stale_ns: int, bad_ids: Counter):
-        from camplan.core.logs.frames import _tracker_frame
+        from camplan.core.logs.frames import tracker_frame
 
-        super().__init__(record, eager, stale_ns, _tracker_frame(bad_ids))
+        super().__init__(record, eager, stale_ns, tracker_frame(bad_ids))
 
     def append(self, block, k: int, cam: int = 0) -> None:
         self.frames[0].append((block, k))

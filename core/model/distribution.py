@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from camplan.core._io import atomic_write_bytes, input_kind_problem
 from camplan.core.errors import CamplanWarning, FileFormatError, ParameterError
 from camplan.core.model.parameters import Raster
+from camplan.core.system import atomic_write_bytes, input_kind_problem
 
 
 def normalise(p, where: str = "distribution") -> np.ndarray:

@@ -23,8 +23,8 @@ from camplan.core.model.parameters import (
 #: No camera coordinate lies farther than this from the field's centre (mm).
 FAR_MM = 200_000.0
 
-_FIELD_KEYS = {f.name for f in dataclasses.fields(Field)} - {"name"}
-_MODEL_KEYS = {f.name for f in dataclasses.fields(Model)}
+FIELD_KEYS = {f.name for f in dataclasses.fields(Field)} - {"name"}
+MODEL_KEYS = {f.name for f in dataclasses.fields(Model)}
 
 
 @dataclass(frozen=True)
@@ -124,13 +124,13 @@ class Scenario:
             Any field dimension (``length``, ``width``, ``margin_touch``...) or model
             parameter (``r_R``, ``z_R``, ``r_B``, ``camera_height``).
         """
-        unknown = set(overrides) - _FIELD_KEYS - _MODEL_KEYS
+        unknown = set(overrides) - FIELD_KEYS - MODEL_KEYS
         if unknown:
             raise ParameterError(
                 sorted(unknown)[0], "is neither a field dimension nor a model parameter"
             )
-        field = preset(name, **{k: v for k, v in overrides.items() if k in _FIELD_KEYS})
-        model = Model(**{k: v for k, v in overrides.items() if k in _MODEL_KEYS})
+        field = preset(name, **{k: v for k, v in overrides.items() if k in FIELD_KEYS})
+        model = Model(**{k: v for k, v in overrides.items() if k in MODEL_KEYS})
         if distribution is not None:
             raster = distribution.raster
         else:

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from camplan.core import _pool
+from camplan.core import pool
 from camplan.core.errors import ParameterError
 from camplan.core.model.constraints import Constraints, Parametrisation, step_scale
 from camplan.core.model.scenario import Scenario
@@ -21,7 +21,7 @@ from camplan.core.replay.choice import GridSearch, ReplayChoice, ReplayPolish, S
 from camplan.core.replay.data import ReplayData, mirrored
 from camplan.core.replay.exact import replay
 from camplan.core.replay.smooth import optimize_loss_steps
-from camplan.core.replay.words import CURRENT, _why_worse, ranked_words
+from camplan.core.replay.words import CURRENT, ranked_words, why_worse
 from camplan.core.search.compass import Pass, compass_search, halving
 from camplan.core.steps import mapped
 from camplan.core.vision.views import optics_list, view_report
@@ -219,7 +219,7 @@ def rank_and_polish_steps(
         return asked[0] > 1 and stopped()
 
     # The layouts are replayed side by side on threads, in their order.
-    ranked: list[dict] = list(_pool.ordered(ranked_one, layouts, stop=no_more))
+    ranked: list[dict] = list(pool.ordered(ranked_one, layouts, stop=no_more))
     ranked.sort(key=lambda c: (c["coverage_holes"], c["lost_share"], c["objective"]))
     best = ranked[0]
     yield Ranked(layouts=len(ranked), lost_share=float(best["lost_share"]),
@@ -237,7 +237,7 @@ def rank_and_polish_steps(
         grid (then searched on it, :func:`_grid_search`), fixed cameras first then by x
         and y, with the constraints that bind there. The lost share and E''' are those of
         these cameras. A generator (the grid search's stage), returning the choice."""
-        from camplan.core.solver import _order, _renumber
+        from camplan.core.solver import camera_order, renumber
 
         param = Parametrisation(cams, free, cons, sc.search_range, assignment)
         grid = None
@@ -261,7 +261,7 @@ def rank_and_polish_steps(
                 yield GridSearched(grid_mm=float(cons.snap), **gs.to_dict(),
                                    cameras=cams.copy(), optics=tuple(opt_best))  # fmt: skip
         active = param.active(param.variables(cams))
-        order = _order(cams, int((~free).sum()))
+        order = camera_order(cams, int((~free).sum()))
         remap = {int(old): new for new, old in enumerate(order)}
         cams = cams[order]
         written = [opt_best[i] for i in order]
@@ -279,7 +279,7 @@ def rank_and_polish_steps(
             chosen = (len(rep.holes), float(lost))
             mine["chosen_coverage_holes"] = len(rep.holes)
             mine["worse"] = chosen > (mine["coverage_holes"], mine["lost_share"])
-            mine["why"] = _why_worse(mine, chosen, record) if mine["worse"] else None
+            mine["why"] = why_worse(mine, chosen, record) if mine["worse"] else None
         return ReplayChoice(
             cameras=cams,
             value=float(rep.value),
@@ -290,7 +290,7 @@ def rank_and_polish_steps(
             ),
             ranked=[{k: c[k] for k in RANKED_KEYS} for c in ranked],
             polish=record,
-            active=[_renumber(a, remap) for a in active],
+            active=[renumber(a, remap) for a in active],
             optics=written,
             snapped=grid,
             current=mine,

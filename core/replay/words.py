@@ -8,7 +8,7 @@ if TYPE_CHECKING:
     from camplan.core.replay.choice import ReplayChoice, ReplayPolish
 
 
-def _why_worse(cur: dict, chosen: tuple, record: ReplayPolish) -> str:
+def why_worse(cur: dict, chosen: tuple, record: ReplayPolish) -> str:
     """Why the layout chosen replays worse than the plan's current one, coverage first."""
     holes, _ = chosen
     if holes < cur["coverage_holes"]:

@@ -13,7 +13,7 @@ a line search along steepest descent finds no decrease, or after ``max_iter``
 iterations.
 
 The package: :mod:`.records` (progress and result records), :mod:`.restarts` (restarts
-side by side, merged in order; the generator driver :func:`run`), :mod:`.numbering`
+side by side, merged in order; :func:`run` is :func:`camplan.core.steps.run`), :mod:`.numbering`
 (how cameras are numbered), :mod:`.lensless` (the paper's problem), :mod:`.general`
 (real cameras, constraints, orientations, robust figures), :mod:`.multistart`
 (:func:`solve`, which picks one of the two, and :func:`optimize`) and :mod:`.sweeping`.
@@ -30,7 +30,7 @@ from camplan.core.solver.general import (
     ROBUST,
     WORST_TEMPERATURE,
     PoseOptions,
-    _compass,
+    compass_polish,
 )
 from camplan.core.solver.multistart import (
     DEFAULT_MAX_ITER,
@@ -39,9 +39,8 @@ from camplan.core.solver.multistart import (
     solve,
 )
 from camplan.core.solver.numbering import (
-    _order,
-    _renumber,
     camera_order,
+    renumber,
 )
 from camplan.core.solver.records import (
     Polish,
@@ -52,7 +51,7 @@ from camplan.core.solver.records import (
 )
 from camplan.core.solver.restarts import (
     PRUNE_LAG,
-    _better,
+    better_than,
     run,
     solver_threads,
 )
@@ -86,11 +85,10 @@ __all__ = [
     "SweepRow",
     "SweepTable",
     "WORST_TEMPERATURE",
-    "_better",
-    "_compass",
-    "_order",
-    "_renumber",
+    "better_than",
+    "compass_polish",
     "camera_order",
+    "renumber",
     "fit_exponential",
     "optimize",
     "run",

@@ -18,18 +18,18 @@ from camplan.core.model.camera import Orientation
 from camplan.core.model.constraints import Finding, Parametrisation, step_scale
 from camplan.core.search import descent
 from camplan.core.search.compass import Move, compass_search
-from camplan.core.solver.numbering import _order, _renumber
+from camplan.core.solver.numbering import camera_order, renumber
 from camplan.core.solver.records import Polish, Progress, Result, Robust, Snapped
 from camplan.core.solver.restarts import (
-    _better,
-    _drive,
-    _merge,
-    _optics_of,
-    _progress_of,
+    better_than,
+    drive_restarts,
+    merge_restarts,
+    progress_of,
+    restart_optics,
     solver_threads,
 )
 from camplan.core.steps import mapped
-from camplan.core.vision.risk import _value_and_gradient
+from camplan.core.vision.risk import checked_value_and_gradient
 from camplan.core.vision.views import (
     COVERAGE_WEIGHTS,
     REQUIRED_WEIGHT,
@@ -41,7 +41,7 @@ from camplan.core.vision.views import (
     view_report,
 )
 
-#: With real views, the best restarts are polished by a compass search (see :func:`_compass`).
+#: With real views, the best restarts are polished by a compass search (see :func:`compass_polish`).
 POLISH_CANDIDATES = 2
 
 
@@ -316,7 +316,7 @@ class _GeneralObjective:
     def chosen_optics(self, v):
         """The optics at ``v``: those the pose gives, or those a restart chose
         (:class:`_Lie`), else None (the solve's own)."""
-        return _optics_of(self.param, v)
+        return restart_optics(self.param, v)
 
     def _one(self, q, cams, optics, want_grad):
         """(objective, gradient (n, 3), gradient by the axes (n, 9), E''', short)."""
@@ -327,7 +327,7 @@ class _GeneralObjective:
         g = np.zeros((n, 3))
         ga = np.zeros((n, 9))
         if view is None:
-            f, gs = _value_and_gradient(self.sc, sub)
+            f, gs = checked_value_and_gradient(self.sc, sub)
             g[keep] = gs
             return float(f), g, ga, float(f), 0.0
         if optics is None:
@@ -508,7 +508,7 @@ def _tiled_start(rng, sc, n: int, k: int = 1) -> tuple[np.ndarray, tuple[float, 
     return centres[pick] + jitter, (tw, th)
 
 
-def _compass(value, param, v, f, steps_mm, max_evals, cancel):
+def compass_polish(value, param, v, f, steps_mm, max_evals, cancel):
     """Compass search from v (objective f): tries +-step on every variable in turn (in the
     parametrisation's own variables, so trusses, regions and spacing hold; a truss
     coordinate moves by step mm along its truss), keeps the first move that lowers the
@@ -551,7 +551,7 @@ def _nearest_pieces(cons, xy):
     return out
 
 
-def _solve_general(
+def solve_general(
     sc,
     n_cameras,
     seed,
@@ -650,7 +650,7 @@ def _solve_general(
                         f, holes = fun.final(v)
                         it_r += 1
                         history_r.append((r, it_r, f))
-                        if _better(holes, f, local):
+                        if better_than(holes, f, local):
                             local = (f, v.copy(), param, holes)
                         yield (r, it_r, f, param.cameras(v), local, evals + fun.evaluations)
                         if halt.is_set():
@@ -666,11 +666,11 @@ def _solve_general(
                 break
             if robust is None:
                 ref = book.before(r)
-                if local is not None and _better(local[3], local[0], ref):
+                if local is not None and better_than(local[3], local[0], ref):
                     ref = local
                 if ref is not None and not ref[3] and fun.risk(v) >= ref[0]:
                     break  # its E''' alone, holes unseen, is no better than a layout without
-        if not cancelled and _better(holes, f, local):
+        if not cancelled and better_than(holes, f, local):
             local = (f, v.copy(), param, holes)
         if local is None:
             local = (f, v.copy(), param, holes)
@@ -685,9 +685,9 @@ def _solve_general(
     threads = solver_threads(n_restarts)
     best = None  # (f, v, param, holes): the best so far, as shown while solving
     shown_evals: dict = {}
-    book = yield from _progress_of(_drive(one, n_restarts, cancel, threads), restarts,
+    book = yield from progress_of(drive_restarts(one, n_restarts, cancel, threads), restarts,
                                    shown_evals)  # fmt: skip
-    merged = _merge(book)
+    merged = merge_restarts(book)
     history, iterations, evaluations = merged.history, merged.iterations, merged.evaluations
     best = merged.best
     restart_values = [out["f"] for out in merged.ended]
@@ -718,14 +718,14 @@ def _solve_general(
             # From a layout without holes the search stays without them (a barrier).
             pfun = _GeneralObjective(sc, pp, pview, robust, start_optics, coverage,
                                      coverage_area, barrier=not restart_holes[ci])  # fmt: skip
-            gen = _compass(pfun.value, pp, pp.variables(cams0), f0, POLISH_STEPS_MM,
+            gen = compass_polish(pfun.value, pp, pp.variables(cams0), f0, POLISH_STEPS_MM,
                            POLISH_MAX_EVALS, cancel)  # fmt: skip
             holes = restart_holes[ci]
             try:
                 while True:
                     e, f, v = next(gen)
                     f, holes = pfun.final(v)
-                    if _better(holes, f, best):
+                    if better_than(holes, f, best):
                         best = (f, v.copy(), pp, holes)
                     yield Progress(
                         restarts - 1,
@@ -736,14 +736,14 @@ def _solve_general(
                         pp.cameras(v),
                         best[2].cameras(best[1]),
                         evaluations + polish["evaluations"] + e,
-                        _optics_of(best[2], best[1]),
+                        restart_optics(best[2], best[1]),
                         done,
                     )
             except StopIteration as stop:
                 f, v, e = stop.value
                 if e:
                     f, holes = pfun.final(v)
-            if _better(holes, f, best):
+            if better_than(holes, f, best):
                 best = (f, v.copy(), pp, holes)
             polish["candidates"] += 1
             polish["evaluations"] += e
@@ -755,7 +755,7 @@ def _solve_general(
     f_best, v_best, param, _ = best
     cams = param.cameras(v_best)
     active = param.active(v_best)
-    final_optics = _optics_of(param, v_best) or optics
+    final_optics = restart_optics(param, v_best) or optics
     snapped_before = None
     if constraints.snap > 0:
         snapped_before = float(f_best)
@@ -775,7 +775,7 @@ def _solve_general(
             param.variables(cams))  # fmt: skip
         rfun.value(v_end)
         robust_value = _robust_figure(rfun.parts, robust)
-        order0 = _order(cams, k)
+        order0 = camera_order(cams, k)
         robust_info = Robust(
             mode=robust,
             value=float(robust_value),
@@ -783,14 +783,14 @@ def _solve_general(
             # the objective with camera i (in the layout's order) removed
             failures=tuple(float(rfun.parts[1 + int(old)]) for old in order0),
         )
-    order = _order(cams, k)
+    order = camera_order(cams, k)
     cams = cams[order]
     written_optics = [final_optics[i] for i in order]
     # scored once, in the order written: the layout made of this result takes this report
     rep = view_report(sc, cams, written_optics, coverage, coverage_area, margin=margin)
     truss_of = [param.truss_of[i] for i in order]
     remap = {int(old): new for new, old in enumerate(order)}
-    active = [_renumber(a, remap) for a in active]
+    active = [renumber(a, remap) for a in active]
     violations = constraints.violations(cams, truss_of, free=free[order])
     snapped = None
     if snapped_before is not None:

@@ -12,9 +12,9 @@ from camplan.core.kernels import occlusion as _kernels
 from camplan.core.kernels.convention import columns
 from camplan.core.model.scenario import Scenario
 from camplan.core.search import descent
-from camplan.core.solver.numbering import _canonical_order
+from camplan.core.solver.numbering import canonical_order
 from camplan.core.solver.records import Result
-from camplan.core.solver.restarts import _drive, _merge, _progress_of, solver_threads
+from camplan.core.solver.restarts import drive_restarts, merge_restarts, progress_of, solver_threads
 
 #: Evaluations per line search (as :func:`camplan.core.search.descent.fletcher_reeves`).
 LINE_EVALS = 25
@@ -69,7 +69,7 @@ class _Objective:
 COMPILED_PAIRS = 2_000_000
 
 
-def _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cancel):
+def solve_lensless(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cancel):
     k = fixed_c.shape[0]
     t0 = time.perf_counter()
     sr = sc.search_range
@@ -129,22 +129,22 @@ def _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cancel):
             f = fun_r(v)[0]
         if not cancelled and (local is None or f < local[0]):
             local = (f, v.copy(), None, False)
-        cams = _canonical_order(fun_r.full(v), k)
+        cams = canonical_order(fun_r.full(v), k)
         return {"cancelled": cancelled, "best": local, "history": history_r,
                 "iterations": len(history_r), "evaluations": fun_r.evaluations,
                 "f": float(f), "candidate": (float(f), cams, None)}  # fmt: skip
 
     n_restarts = restarts if n_free else 1
-    book = yield from _progress_of(_drive(one, n_restarts, cancel, solver_threads(n_restarts)),
-                                   restarts, {}, full=fun.full)  # fmt: skip
-    merged = _merge(book)
+    drive = drive_restarts(one, n_restarts, cancel, solver_threads(n_restarts))
+    book = yield from progress_of(drive, restarts, {}, full=fun.full)
+    merged = merge_restarts(book)
     history, iterations, evaluations = merged.history, merged.iterations, merged.evaluations
     best_f, best_v = merged.best[0], merged.best[1]
     restart_values = [out["f"] for out in merged.ended]
     candidates = [out["candidate"] for out in merged.ended]
     done = len(merged.ended)
     cancelled = merged.cancelled or (cancel is not None and cancel.is_set())
-    cameras = _canonical_order(fun.full(best_v), k)
+    cameras = canonical_order(fun.full(best_v), k)
     return Result(
         cameras=cameras,
         value=float(best_f),

@@ -21,8 +21,8 @@ from camplan.core.errors import ParameterError
 from camplan.core.model.constraints import Constraints
 from camplan.core.model.parameters import MAX_CAMERAS, check_camera_height
 from camplan.core.model.scenario import Scenario
-from camplan.core.solver.general import ROBUST, PoseOptions, _solve_general
-from camplan.core.solver.lensless import _solve
+from camplan.core.solver.general import ROBUST, PoseOptions, solve_general
+from camplan.core.solver.lensless import solve_lensless
 from camplan.core.solver.records import Progress, Result
 from camplan.core.solver.restarts import run
 from camplan.core.validate import DEFAULT_RESTARTS, MAX_RESTARTS, MAX_SEED, coverage_k, whole
@@ -161,8 +161,8 @@ def solve(
         raise ParameterError("robust", "needs at least 2 cameras (a failure leaves one)")
     # Inputs are checked above, when solve() is called, not at the first next().
     if cons.empty and not any(o.limited for o in opt) and robust is None:
-        return _solve(sc, n_cameras, seed, restarts, fixed_c, rtol, int(max_iter), cancel)
-    return _solve_general(
+        return solve_lensless(sc, n_cameras, seed, restarts, fixed_c, rtol, int(max_iter), cancel)
+    return solve_general(
         sc,
         n_cameras,
         seed,

@@ -18,16 +18,13 @@ def camera_order(cameras, n_fixed):
     return np.concatenate([np.arange(n_fixed), free[o]]).astype(int)
 
 
-_order = camera_order
-
-
-def _renumber(finding: Finding, remap) -> Finding:
+def renumber(finding: Finding, remap) -> Finding:
     """A finding of the solve about its cameras, after they were put in the layout's order
     (``remap``: old index -> new, 0-based)."""
     return finding.renumbered(remap)
 
 
-def _canonical_order(cameras: np.ndarray, n_fixed: int) -> np.ndarray:
+def canonical_order(cameras: np.ndarray, n_fixed: int) -> np.ndarray:
     """Fixed cameras first as given, then the free ones by x, then y (as SSL-Vision numbers)."""
     free = cameras[n_fixed:]
     order = np.lexsort((free[:, 1], free[:, 0]))

@@ -10,18 +10,18 @@ import threading
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
-from camplan.core import _pool
+from camplan.core import pool
 from camplan.core.solver.records import Progress
 from camplan.core.steps import run  # noqa: F401 (the solver's interface: solver.run)
 
 
-def _better(holes: bool, f: float, best) -> bool:
+def better_than(holes: bool, f: float, best) -> bool:
     """Whether (holes, f) beats ``best`` (f, v, param, holes): a layout without coverage
     holes beats every layout with holes (coverage is a requirement), then the objective."""
     return best is None or (holes, f) < (best[3], best[0])
 
 
-def _optics_of(param, v):
+def restart_optics(param, v):
     """The optics at variables ``v`` of a parametrisation that turns the cameras (its
     ``optics_of``); None for one that only moves them."""
     of = getattr(param, "optics_of", None)
@@ -37,12 +37,12 @@ PRUNE_LAG = 3
 
 
 def solver_threads(restarts: int | None = None) -> int:
-    """Threads for the restarts of a solve (see :func:`camplan.core._pool.threads`):
+    """Threads for the restarts of a solve (see :func:`camplan.core.pool.threads`):
     ``CAMPLAN_THREADS`` where set (1: one at a time), else the cores this process may
     use; never more than the restarts. Each thread runs whole restarts (seconds of work,
     not a parallel region per kernel call), so a busy machine slows them as it slows one
     thread; the result does not depend on the count."""
-    return _pool.threads(restarts)
+    return pool.threads(restarts)
 
 
 class _Halt:
@@ -57,7 +57,7 @@ class _Halt:
         """Nobody will read the restarts' events any more: the solve was closed, or the
         program is ending (its main thread has finished, and the interpreter would wait
         for these threads before it collects an unclosed solve)."""
-        return self.own.is_set() or _pool.exiting()
+        return self.own.is_set() or pool.exiting()
 
     def is_set(self) -> bool:
         return self.abandoned() or (self.cancel is not None and self.cancel.is_set())
@@ -84,7 +84,7 @@ class _Restarts:
                 if self.halt.is_set():
                     return best
             got = self.outcomes[q] and self.outcomes[q]["best"]
-            if got and _better(got[3], got[0], best):
+            if got and better_than(got[3], got[0], best):
                 best = got
         return best
 
@@ -99,7 +99,7 @@ def _ran_out(out) -> bool:
     return out is not None and not out["cancelled"]
 
 
-def _drive(one, n: int, cancel, threads: int):
+def drive_restarts(one, n: int, cancel, threads: int):
     """Run the restarts ``one(r, restarts, halt)`` (generators of per-iteration events
     (r, event), returning the restart's outcome) for r in range(n): in order on this
     thread when ``threads`` is 1, else on a pool of that many threads, their events passed
@@ -151,10 +151,10 @@ def _drive(one, n: int, cancel, threads: int):
         finally:
             put(("ended", r))
 
-    pool = _pool.executor(threads, "camplan-restart")
+    ex = pool.executor(threads, "camplan-restart")
     try:
         for r in range(n):
-            pool.submit(task, r)
+            ex.submit(task, r)
         ended = 0
         while ended < n:
             kind, what = events.get()
@@ -169,7 +169,7 @@ def _drive(one, n: int, cancel, threads: int):
                     yield _Done(what)
     finally:
         halt.own.set()  # a solve closed early: its restarts stop at their next iteration
-        pool.shutdown(wait=True)
+        ex.shutdown(wait=True)
     return book
 
 
@@ -177,7 +177,7 @@ def _drive(one, n: int, cancel, threads: int):
 class _Merged:
     """The outcomes of a solve's restarts merged in the restarts' order (so the same on
     any number of threads): every restart's iterates, the counts, the best layout
-    (:func:`_better`), the outcomes of the restarts that ran to their end, and whether
+    (:func:`better_than`), the outcomes of the restarts that ran to their end, and whether
     any did not."""
 
     history: list
@@ -188,7 +188,7 @@ class _Merged:
     cancelled: bool
 
 
-def _merge(book: _Restarts) -> _Merged:
+def merge_restarts(book: _Restarts) -> _Merged:
     m = _Merged([], 0, 0, None, [], False)
     for out in book.outcomes:
         if out is None:  # never started (cancelled, or the solve was closed)
@@ -197,7 +197,7 @@ def _merge(book: _Restarts) -> _Merged:
         m.history.extend(out["history"])
         m.iterations += out["iterations"]
         m.evaluations += out["evaluations"]
-        if _better(out["best"][3], out["best"][0], m.best):
+        if better_than(out["best"][3], out["best"][0], m.best):
             m.best = out["best"]
         if out["cancelled"]:
             m.cancelled = True
@@ -206,7 +206,7 @@ def _merge(book: _Restarts) -> _Merged:
     return m
 
 
-def _progress_of(drive, restarts: int, evals: dict, full=None):
+def progress_of(drive, restarts: int, evals: dict, full=None):
     """The restarts' events as Progress records (the best so far over the events seen,
     for the eye: the result is merged in the restarts' order); returns drive's value.
     ``full``: the cameras of a best (f, v, None, False) of the lensless solve."""
@@ -230,7 +230,7 @@ def _progress_of(drive, restarts: int, evals: dict, full=None):
                 continue
             r, it_r, f, cams, local, ev_r = item
             evals[r] = ev_r
-            if local is not None and _better(local[3], local[0], best):
+            if local is not None and better_than(local[3], local[0], best):
                 best = local
             assert best is not None
             if full is not None:
@@ -238,7 +238,7 @@ def _progress_of(drive, restarts: int, evals: dict, full=None):
                              sum(evals.values()), completed=completed)  # fmt: skip
             else:
                 p = Progress(r, restarts, it_r, f, best[0], cams, best[2].cameras(best[1]),
-                             sum(evals.values()), _optics_of(best[2], best[1]),
+                             sum(evals.values()), restart_optics(best[2], best[1]),
                              completed)  # fmt: skip
             last[r] = latest = p
             yield p

@@ -48,10 +48,10 @@ def evaluate(sc: Scenario, cameras) -> float:
 
 def value_and_gradient(sc: Scenario, cameras) -> tuple[float, np.ndarray]:
     """E''' and dE'''/d(x, y, z) of every camera, shape (N, 3)."""
-    return _value_and_gradient(sc, sc.cameras_array(cameras))
+    return checked_value_and_gradient(sc, sc.cameras_array(cameras))
 
 
-def _value_and_gradient(sc: Scenario, c: np.ndarray) -> tuple[float, np.ndarray]:
+def checked_value_and_gradient(sc: Scenario, c: np.ndarray) -> tuple[float, np.ndarray]:
     """As :func:`value_and_gradient` for cameras already checked, (N, 3) (solver loops)."""
     A, B, dA, dB = _coefficients(sc, c)
     v, gx, gy, gz = _kernels.risk_value_grad(
