@@ -335,8 +335,8 @@ def check_outputs(args) -> None:
 def check_environment() -> None:
     """The environment variables camplan reads, checked as flags are: a bad value is
     refused with one line naming the variable (UsageError), before any work."""
-    from camplan.core.pool import thread_setting
     from camplan.core.logs.cachehome import sample_cache_max_bytes
+    from camplan.core.pool import thread_setting
 
     try:
         thread_setting()
