@@ -19,7 +19,6 @@ import dataclasses as dc
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import ClassVar
 
 import numpy as np
 
@@ -151,8 +150,6 @@ def _turned(optic: Optic, dpitch: float, dyaw: float) -> Optic:
 class ToleranceProgress:
     """How far :func:`tolerance_steps` is: ``stage`` "draws" (``done`` of ``total``
     random draws) or "limits" (``done`` of ``total`` cameras bisected)."""
-
-    kind: ClassVar[str] = "tolerance"
 
     stage: str
     done: int

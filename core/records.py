@@ -15,7 +15,7 @@ lost share of the layout drawn, where the stage has one.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 
@@ -24,7 +24,6 @@ import numpy as np
 class SearchStage:
     """What every stage of the search on the replay carries."""
 
-    kind: ClassVar[str] = "stage"
     cameras: np.ndarray | None = field(default=None, compare=False, repr=False)
     optics: tuple[Any, ...] | None = field(default=None, compare=False, repr=False)
     warnings: tuple[str, ...] = ()
@@ -41,7 +40,6 @@ class Searching(SearchStage):
     """The logs are read and the search begins: ``method`` (compass or descent) on
     ``samples`` sample times."""
 
-    kind: ClassVar[str] = "searching"
     method: str
     samples: int
 
@@ -51,7 +49,6 @@ class Ranked(SearchStage):
     """The restarts' layouts are ranked: ``layouts`` of them, the best losing
     ``lost_share``; ``words`` is :func:`camplan.core.replay.ranked_words` of them."""
 
-    kind: ClassVar[str] = "ranked"
     layouts: int
     lost_share: float
     words: str
@@ -66,7 +63,6 @@ class CompassPass(SearchStage):
     """A pass of the compass search over the coordinates, at step ``step_mm``: the share
     after it and the replays spent of ``max_evaluations``."""
 
-    kind: ClassVar[str] = "compass"
     step_mm: float
     lost_share: float
     evaluations: int
@@ -82,7 +78,6 @@ class GridSearched(SearchStage):
     """The search on the ``grid_mm`` mounting grid ended: the share once snapped, the
     share after the search, and the replays it took."""
 
-    kind: ClassVar[str] = "grid"
     grid_mm: float
     evaluations: int
     lost_share_snapped: float
@@ -99,7 +94,6 @@ class DescentStage(SearchStage):
     exact lost share there, its iterations and coverage holes; ``step`` of ``steps`` is
     the stage's place among the widths of its start."""
 
-    kind: ClassVar[str] = "descent"
     width_mm: float
     smoothed: float
     exact: float

@@ -65,8 +65,8 @@ def _info(path):
 # -- 1. the legacy wrapper, its own geometry, each frame once ----------------------------------
 @pytest.mark.parametrize("shape", ["2010", "2014", "both", "gz"])
 def test_every_stream_gives_the_field_and_each_frame_once(corpus, shape):
-    """Before: the 2010 geometry read with the 2014 numbers ("10 x 9000 mm, boundary
-    425 mm"), and every frame of a two-stream log counted twice."""
+    """A 2010 log's geometry is read with the 2010 field numbers (not the 2014 ones, which
+    gave "10 x 9000 mm, boundary 425 mm"), and a two-stream log's frames count once."""
     path, log = corpus[shape]
     info, err = _info(path)
     assert info["warnings"] == [] and "warning" not in err
@@ -112,8 +112,9 @@ def test_the_streams_give_the_same_robot_counts(corpus):
 
 
 @pytest.mark.slow
-def test_commands_that_failed_on_the_legacy_geometry_now_work(corpus, tmp_path):
-    """Before: "defense_width: the defense areas do not fit on the field"."""
+def test_the_legacy_geometry_serves_evaluate_and_a_distribution_of_its_field(corpus, tmp_path):
+    """The 2010 log's legacy geometry serves evaluate --cameras-from-log and distribution
+    --preset from-log: its defense areas fit its field."""
     path = corpus["2010"][0]
     code, out, err = run("evaluate", "--cameras-from-log", path)
     assert code == 0, err
@@ -146,7 +147,8 @@ def test_a_log_with_no_running_time_says_so(corpus, shape, state, tmp_path):
 
 @pytest.mark.slow
 def test_a_replay_that_counts_nothing_has_no_share(corpus, tmp_path):
-    """Before: "ball lost 0.00 % of the time" of 0 samples; --all-time ignored."""
+    """A replay with no sample counted says so instead of "ball lost 0.00 %", and
+    --all-time counts every sample."""
     path, log = corpus["larc"]
     code, out, err = run("replay", "--venue", "--log", path, "--json", "--quiet")
     # two of four cameras (seen through their own distortion: 59.9 % with the old

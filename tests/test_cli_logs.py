@@ -438,7 +438,7 @@ def test_a_saved_grid_or_positions_file_given_twice_counts_once(sim, tmp_path):
 
 
 def test_from_log_needs_a_log_first(sim, tmp_path):
-    """Before: a CSV first gave "pos.csv: not an SSL log" (CSVs are inputs camplan reads)."""
+    """A CSV of positions is read as the input it is, never refused as "not an SSL log"."""
     log, _ = sim
     pos = tmp_path / "pos.csv"
     pos.write_text("x_mm,y_mm\n0,0\n")

@@ -349,9 +349,9 @@ def _saved(tmp_path, name, preset, step=100.0, p=None):
 
 
 def test_a_distribution_of_another_field_is_refused_where_a_plan_is_made(tmp_path):
-    """Before: a distribution's raster replaced the field's without a word, and coverage
-    was checked on it alone: 100 % "met" on Division A with a 9 x 6 m field's grid, and a
-    hole in the (+x, -y) corner seen only when scored on the field's own raster."""
+    """A distribution on another raster is resampled onto the field's, said, and coverage
+    is checked on the field's own raster: a 9 x 6 m field's grid on Division A does not
+    hide the hole in the (+x, -y) corner behind a 100 % "met"."""
     from camplan.core import usecases
     from camplan.core.errors import ParameterError
     from camplan.core.plan import Plan

@@ -248,8 +248,8 @@ def test_tolerances_are_found_by_bisection_and_reproducible(tmp_path):
     assert "hang within ±" in out and "aim within ±" in out and "+-" not in out
     code, _, err = run("evaluate", str(path), "--tolerance", "100")
     assert code == 2 and "--tolerance" in err
-    # Before: --keep-coverage 0 reported "coverage intact 0.00 %" (the share asked to be
-    # kept, not the plan's): the intact figure is the plan's, the kept one is asked
+    # --keep-coverage 0: the intact figure is the plan's own coverage, not the share asked
+    # to be kept; the kept one is asked
     code, out, err = run("evaluate", str(path), "--tolerance", "100,1", "--draws", "20",
                          "--keep-coverage", "0", "--json")  # fmt: skip
     assert code == 0, err
@@ -424,9 +424,9 @@ def test_a_hole_across_the_field_is_not_named_after_one_goal_mouth():
 
 
 def test_a_robust_plan_moved_by_hand_says_its_objective_is_not_the_robust_one(tmp_path):
-    """Before: a robust plan opened with "Objective 58.66 mm" (the mean over failures);
-    after a small drag the header read "Objective 19.49 mm" (plain E''') under the same
-    name: a threefold gain that was not one."""
+    """A robust plan's header names what it shows: the robust objective (the mean over
+    failures) when the plan opens, and plain E''' under its own name after a drag, never
+    the two under one name (which read as a threefold gain)."""
     from camplan.core import usecases
     from camplan.core.cli import main
     from camplan.core.io.layout import Layout

@@ -121,8 +121,7 @@ def test_distribution_round_trip_through_the_window(qtbot, win, tmp_path):
 
 
 def test_the_window_refuses_a_distribution_of_another_field(qtbot, win, tmp_path, settings):
-    # Before: its raster replaced the field's, and the header said coverage met where the
-    # raster did not reach.
+    # its raster is resampled onto the field's: coverage is judged where the field is
     import argparse
 
     from camplan.core import Distribution
@@ -169,7 +168,7 @@ def test_the_window_refuses_a_distribution_of_another_field(qtbot, win, tmp_path
 
 
 def test_a_csv_of_positions_loads_in_the_window_as_the_core_builds_it(qtbot, win, tmp_path):
-    # Before: Load grid / CSV with a CSV crashed (no sampling options were passed on).
+    # Load grid / CSV with a CSV builds with the default sampling options
     from camplan.core import usecases
     from camplan.core.solver import run as drive
 
@@ -204,8 +203,8 @@ def test_a_built_distribution_is_saved_beside_the_plan(qtbot, win, tmp_path):
     assert json.loads((tmp_path / "p.json").read_text())["distribution"]["path"] == (
         "p.distribution.npz"
     )
-    # Before: undo past "Set distribution" and redo brought back a plan that named no file;
-    # saved again without a question, it could not be opened. Now it keeps the file.
+    # undo past "Set distribution" and redo bring back the plan with the file it names, so
+    # that it saves and opens again
     for _ in range(2):
         win.doc.undo_stack.undo()
     assert win.doc.scenario.distribution.source != "built from logs"

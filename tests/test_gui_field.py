@@ -47,8 +47,8 @@ def test_fixed_marker_does_not_move(win):
 
 
 def test_a_robust_plan_dragged_says_its_objective_is_not_the_robust_one(qtbot, win, tmp_path):
-    # Before: the header went from the mean over failures (58.66 mm) to plain E" (19.49
-    # mm) after a small drag, both called "Objective".
+    # the header says which figure it shows: the mean over failures, or plain E''' during a
+    # drag, never both under the name "Objective"
     from camplan.core.cli import main
     from camplan.core.words import mm
 
@@ -178,8 +178,7 @@ def test_the_layer_is_drawn_in_the_colour_bars_colours_over_the_field(qtbot, win
 
 
 def test_the_colour_bar_title_fits_the_bar_and_its_tooltip_is_whole(qtbot, win):
-    # Before: at 1280x720 the distribution's title was longer than the bar and ran over
-    # the tick labels at both ends.
+    # at 1280x720 the distribution's title fits the bar, clear of its tick labels
     axis = win.view.colorbar.axis
     win.layer.setCurrentIndex(0)
     full = win.view.bar_label
@@ -220,8 +219,7 @@ def test_the_colour_bar_title_fits_the_bar_and_its_tooltip_is_whole(qtbot, win):
 
 
 def test_the_legend_moves_off_a_camera_and_stays_where_the_user_drags_it(qtbot, win):
-    # Before: the legend sat in the bottom left whatever lay under it (a truss's end, a
-    # camera at 1280 x 720).
+    # the legend moves off what lies under it (a truss's end, a camera at 1280 x 720)
     from PySide6.QtCore import QPointF
 
     ov = _legend_shown(qtbot, win)
@@ -262,8 +260,8 @@ def test_the_legend_moves_off_a_camera_and_stays_where_the_user_drags_it(qtbot, 
 
 
 def test_a_legend_that_must_lie_over_a_camera_lets_it_show_through(qtbot, win):
-    # Before: where every place of the legend hid a camera (an 8-camera plan at 1280 x 720),
-    # it stayed on a tie, over a camera that could then not be seen.
+    # where every place of the legend hides a camera (an 8-camera plan at 1280 x 720), the
+    # camera shows through it
     from PySide6.QtCore import QPointF
 
     ov = _legend_shown(qtbot, win)

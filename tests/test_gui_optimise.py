@@ -72,8 +72,8 @@ def test_cancel_keeps_the_best_so_far(qtbot, win):
 
 
 def test_a_result_for_a_plan_no_longer_open_is_not_applied(qtbot, win):
-    # Before: a plan opened while another was optimised received that plan's result
-    # (its trusses, distribution and lens), and Save wrote it into the opened file.
+    # a plan opened while another is optimised never receives that plan's result (its
+    # trusses, distribution and lens), so Save cannot write it into the opened file
     win.optimise.n.setValue(3)
     win.optimise.restarts.setValue(4)
     win.optimise_job.start()

@@ -141,8 +141,8 @@ def test_undo_covers_the_plan_and_unsaved_changes_are_marked(qtbot, win, tmp_pat
 
 
 def test_the_window_never_writes_over_the_plans_own_files(qtbot, win, tmp_path):
-    # Before: File > Save as (or an export) onto the plan's distribution replaced it, and
-    # the plan could not be scored again.
+    # File > Save as (or an export) onto the plan's distribution is refused: the plan can
+    # always be scored again
     from camplan.core import Distribution
     from camplan.core.cli import main
 

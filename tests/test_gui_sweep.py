@@ -21,8 +21,8 @@ def test_sweep_and_apply_n(qtbot, win):
     win.sweep_job.apply_n(4)  # another count of the same sweep: the same problem
     assert len(win.doc.cameras) == 4
     assert win.doc.value == pytest.approx(t.rows[2].value)
-    # Before: a zone added after the sweep vanished when a count was applied (and after
-    # Open, the whole swept plan replaced the opened one). Now the sweep is stale.
+    # an edit after the sweep (a zone added, another plan opened) makes the sweep stale:
+    # applying a count neither drops the zone nor replaces the opened plan
     errors = len(win.messages.log)
     win.mount.add_shape("forbidden", [-200, 800, 200, 1000])
     plan = win.doc.plan

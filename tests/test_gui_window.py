@@ -164,8 +164,8 @@ def test_window_fits_1280_by_720(qtbot, win):
 
 
 def test_a_long_header_takes_a_second_line_before_it_is_cut(qtbot):
-    # Before: at 1280 px a plan's header read "... NOT MET: c…", the constraint it breaks
-    # cut off (the whole text was in its tooltip only).
+    # at 1280 px the header names the constraint a plan breaks, whole, on a second line if
+    # need be (not cut to "... NOT MET: c…")
     from camplan.gui.panels._widgets import ElidedLabel
 
     label = ElidedLabel(lines=2)
@@ -279,8 +279,8 @@ def test_every_plan_panel_fits_its_dock_whole(qtbot, win):
 
 
 def test_long_table_headers_take_two_lines_and_keep_their_text(qtbot):
-    # Before: at 1280 x 720 the Failures tab's headers read "th hole penal" and "ster points
-    # sh" (stretched columns narrower than their one-line headers).
+    # at 1280 x 720 the Failures tab's headers are whole (two lines where a column is
+    # narrower than its header)
     from camplan.gui.panels._widgets import result_table, two_lines
 
     assert two_lines("coverage") == "coverage"

@@ -300,8 +300,8 @@ def _warned(out: str, words: str) -> list:
 
 @pytest.mark.parametrize("order", [0, 1])
 def test_every_log_is_compared_with_the_field_and_named(tmp_path, two_fields, order):
-    # Before: only the last log's field was compared, and the warning named no log: with
-    # the larger field's log first, its robots fell off a smaller preset without a word.
+    # every log's field is compared and the warning names the log: the larger field's
+    # log first, its robots off a smaller preset, is said
     small, big = two_fields
     logs = [big, small] if order == 0 else [small, big]
     rc, out, err = _cli("distribution", *logs, "--preset", "f180-2006", "--out",
@@ -330,7 +330,7 @@ def test_every_log_is_compared_with_the_field_and_named(tmp_path, two_fields, or
 
 
 def test_from_log_compares_every_other_log_with_the_first(tmp_path, two_fields):
-    # Before: the first log's field was taken and the others' differences never said.
+    # the logs' fields differ: each difference is said
     small, big = two_fields
     rc, out, _ = _cli("distribution", small, big, "--preset", "from-log", "--out",
                       tmp_path / "d.npz", "--quiet", "--no-cache", "--json")  # fmt: skip
@@ -370,7 +370,7 @@ def test_the_same_log_twice_is_counted_once_and_said(tmp_path, logs):
 
 
 def test_a_team_the_log_does_not_name_is_the_reason_given(tmp_path, logs):
-    # Before: the error blamed the tracker's packets, the real cause in parentheses.
+    # the error names the real cause first, not the tracker's packets
     rc, _, err = _cli("distribution", logs["sim"], "--team", "Gamma", "--out",
                       tmp_path / "g.npz", "--quiet", "--no-cache")  # fmt: skip
     assert rc == 2
@@ -389,8 +389,7 @@ def read_summary_teams(path):
 
 
 def test_set_is_refused_with_from_log_and_named_with_a_preset(tmp_path, logs):
-    # Before: --preset from-log ignored --set without a word, and a field changed by
-    # --set was named as the preset itself.
+    # --preset from-log takes --set, and a field changed by --set is named as changed
     rc, _, err = _cli("distribution", logs["sim"], "--preset", "from-log", "--set",
                       "width=3000", "--out", tmp_path / "a.npz", "--quiet")  # fmt: skip
     assert rc == 2 and not (tmp_path / "a.npz").exists()

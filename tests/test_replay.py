@@ -8,7 +8,7 @@ import pytest
 
 from camplan.core import Scenario
 from camplan.core.model.camera import Lens, Orientation
-from camplan.core.records import CompassPass, GridSearched, Ranked, SearchStage
+from camplan.core.records import CompassPass, GridSearched, Ranked, Searching, SearchStage
 from camplan.core.replay import ReplayData, rank_and_polish, replay, replay_steps, seen_matrix
 from camplan.core.solver import optimize, run
 from camplan.core.vision.views import Optic
@@ -1044,8 +1044,8 @@ def test_the_replay_objective_steps_report_the_search_as_it_goes(tmp_path):
         except StopIteration as stop:
             layout, choice, data = stop.value
             break
-    kinds = [p.kind for p in items if isinstance(p, SearchStage)]
-    assert kinds[0] == "searching" and kinds[1] == "ranked" and set(kinds[2:]) == {"compass"}
+    kinds = [type(p) for p in items if isinstance(p, SearchStage)]
+    assert kinds[:2] == [Searching, Ranked] and set(kinds[2:]) == {CompassPass}
     assert isinstance(items[0], Progress)
     passes = [p for p in items if isinstance(p, CompassPass)]
     assert passes[-1].evaluations == choice.polish.evaluations

@@ -40,7 +40,7 @@ def _ts(data, off):
     return struct.unpack(">q", data[off : off + 8])[0]
 
 
-def test_a_zero_first_timestamp_no_longer_makes_every_reader_tick_across_the_gap(tmp_path, game):
+def test_a_zero_first_timestamp_does_not_make_the_readers_tick_across_the_gap(tmp_path, game):
     """A zero first timestamp does not make the sampler tick across the gap to the real
     ones: logs info, distribution and replay end at once, in bounded memory."""
     path, data, offsets = game
@@ -277,9 +277,9 @@ def _cli(*argv):
 
 
 def test_outputs_resolve_their_target_and_never_replace_a_device_or_an_input(tmp_path, game):
-    """Before: --out, --csv, --png renamed a temporary file over a symlink, /dev/null or
-    a device; --out equal to the input log overwrote the log; distribution --out ok.npz
-    --png bad/x.png exited 2 but wrote ok.npz; gui --screenshot "" hung."""
+    """--out, --csv and --png never rename a temporary file over a symlink, /dev/null or a
+    device; --out equal to the input log is refused; distribution --out ok.npz --png
+    bad/x.png writes nothing when it exits 2; gui --screenshot "" is refused at once."""
     import os
     import stat
 
@@ -459,8 +459,8 @@ def test_a_frame_of_thousands_of_robots_does_not_make_every_sample_carry_them(tm
 
 @pytest.mark.slow
 def test_impossible_constraints_exit_2_before_solving():
-    """Before: K above the camera count, a region outside the field, a zone covering
-    everything: exit 0 with "NOT MET" after the solve."""
+    """K above the camera count, a region outside the field, a zone covering everything:
+    refused before the solve, not exit 0 with "NOT MET" after it."""
     for extra, words in (
         (["--coverage", "3", "--fov", "60,50"], "only 2"),
         (["--region=9000,9000,10000,10000"], "no camera can hang anywhere"),

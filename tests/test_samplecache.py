@@ -221,8 +221,8 @@ def _entry_of(cache, log, opts=None):
 
 @pytest.mark.parametrize("kind", ["fifo", "device", "folder"])
 def test_only_a_regular_file_is_read_as_an_entry(tmp_path, game, kind):
-    # Before: a FIFO in place of an entry hung the build; a link to /dev/zero read
-    # without end (6 GB in 4 s); a folder with an entry's name gave a wrong warning.
+    # a FIFO in place of an entry, a link to /dev/zero and a folder with an entry's name
+    # are skipped with the right warning: the build neither hangs nor reads without end
     cache = SampleCache(tmp_path / "c")
     entry = _entry_of(cache, game["sim"])
     entry.unlink()
@@ -281,7 +281,7 @@ def _forge(entry, change):
     ],
 )
 def test_an_entry_from_another_version_is_not_trusted(tmp_path, game, change):
-    # Before: a valid checksum over another header crashed every build (TypeError).
+    # a valid checksum over another header is a damaged entry, not a crash
     cache = SampleCache(tmp_path / "c")
     raster = Scenario.from_preset("f180-2006").raster
     o = OccupancyOptions(source="vision")
@@ -296,7 +296,7 @@ def test_an_entry_from_another_version_is_not_trusted(tmp_path, game, change):
 
 
 def test_a_hit_names_the_file_that_was_asked_for(tmp_path, game):
-    # Before: the same bytes under another name were reported with the first name.
+    # the same bytes under another name are reported with that name
     cache = SampleCache(tmp_path / "c")
     damaged = tmp_path / "first.log"
     data = game["sim"].read_bytes()
@@ -516,8 +516,8 @@ def test_the_cache_knows_every_number_of_a_field_size_by_its_protobuf_type():
 def test_a_kept_sha256_that_is_not_the_files_own_is_not_trusted(tmp_path, game):
     """The sha256 kept for a file (its record in ``hashes/``) pointing at another log's
     samples, a damaged record: the entry's size is not the file's, so the file is hashed
-    again and its own samples are used, with a warning. Before: the other log's samples
-    were used as this file's."""
+    again and its own samples are used, with a warning; the other log's samples never
+    stand for this file's."""
     import json
 
     cache = SampleCache(tmp_path / "c")

@@ -78,8 +78,8 @@ def test_more_cameras_than_fit_continue_on_the_next_pages(qapp, tmp_path):
     assert len(files) == len(pages) and files[1].name == "many-2.png"
     img = QImage(str(files[0]))
     assert (img.width(), img.height()) == (1754, 1240)
-    # Before: a shorter sheet written there later left the longer one's later pages, of
-    # another plan, beside it. Now they go; a file that is no page of a sheet stays.
+    # a shorter sheet written there later takes the longer one's later pages (of another
+    # plan) away; a file that is no page of a sheet stays
     stranger = tmp_path / f"many-{len(files) + 1}.png"
     QImage(20, 20, QImage.Format.Format_RGB32).save(str(stranger))
     import warnings
@@ -176,8 +176,8 @@ def test_a_camera_that_breaks_a_constraint_says_so_on_its_card():
 
 def test_the_plans_names_keep_clear_of_the_cameras(qapp):
     """The names on the plan (goals, trusses, zones) go where they cover no camera and
-    no other name. Before: a camera on a truss's first end hid "truss 1", a camera in
-    a small zone its name, and a camera by the goal "goal at -x"."""
+    no other name: a camera on a truss's first end, in a small zone or by the goal
+    leaves "truss 1", the zone's name and "goal at -x" readable."""
     from PySide6.QtCore import QRectF
     from PySide6.QtGui import QPainter
 

@@ -345,9 +345,9 @@ def test_the_one_compass_search():
     assert len(tried) == 3 and isinstance(said[-1], Pass) and said[-1].evaluations == 3
 
 
-def test_every_progress_and_result_record_is_frozen_and_has_its_own_kind():
-    """The front ends dispatch on a record's type; each is a frozen dataclass
-    with a kind of its own, never a dict or a tuple whose keys are guessed."""
+def test_every_progress_and_result_record_is_a_frozen_dataclass_of_its_own():
+    """The front ends dispatch on a record's type; each is a frozen dataclass of its
+    own, never a dict or a tuple whose keys are guessed."""
     import dataclasses
 
     from camplan.core import records
@@ -358,8 +358,7 @@ def test_every_progress_and_result_record_is_frozen_and_has_its_own_kind():
     classes = [Progress, SweepProgress, LoadProgress, ToleranceProgress, Polish, Robust,
                Snapped, records.Searching, records.Ranked, records.CompassPass,
                records.GridSearched, records.DescentStage]  # fmt: skip
-    kinds = [c.kind for c in classes]
-    assert all(kinds) and len(set(kinds)) == len(kinds)
+    assert len(set(classes)) == len(classes)
     for c in classes:
         assert dataclasses.is_dataclass(c) and c.__dataclass_params__.frozen, c
     st = records.CompassPass(step_mm=100.0, lost_share=0.1, evaluations=3, max_evaluations=9)

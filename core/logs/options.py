@@ -5,7 +5,7 @@ and a log's summary and occupancy.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 
@@ -48,8 +48,6 @@ class OccupancyOptions:
 @dataclass(frozen=True)
 class LoadProgress:
     """Reading progress: file ``index`` of ``files``, bytes of the file on disk read."""
-
-    kind: ClassVar[str] = "reading"
 
     path: str
     index: int

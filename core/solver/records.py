@@ -5,7 +5,7 @@ its polish, robust figure and snapping.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 
@@ -13,8 +13,6 @@ import numpy as np
 @dataclass(frozen=True)
 class Progress:
     """One solver iteration, as reported to whoever drives :func:`solve`."""
-
-    kind: ClassVar[str] = "solve-iteration"
 
     restart: int  # 0-based index of the current restart
     restarts: int
@@ -37,7 +35,6 @@ class Polish:
     """The compass polish of the best restarts (real views): how many were polished, the
     evaluations it spent and the objective (mm) before and after."""
 
-    kind: ClassVar[str] = "polish"
     candidates: int
     evaluations: int
     before: float
@@ -54,7 +51,6 @@ class Robust:
     intact layout's objective and, per camera in the layout's order, the objective with
     that camera failed (mm)."""
 
-    kind: ClassVar[str] = "robust"
     mode: str
     value: float
     intact: float
@@ -70,7 +66,6 @@ class Snapped:
     """The result rounded to the ``grid_mm`` mounting grid: the objective (mm) before
     and after."""
 
-    kind: ClassVar[str] = "snapped"
     grid_mm: float
     objective_before: float
     objective_after: float

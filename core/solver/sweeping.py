@@ -9,7 +9,6 @@ import math
 import threading
 from collections.abc import Generator, Iterable
 from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 
@@ -95,7 +94,6 @@ class SweepProgress:
     """A sweep's progress: the solve of ``n`` cameras (``index`` of ``count`` counts)
     and that solve's own progress record."""
 
-    kind: ClassVar[str] = "sweep-count"
     n: int
     index: int  # position of n in the sweep
     count: int

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from typing import ClassVar
 
 from camplan.core.solver import Progress
 from camplan.core.steps import mapped
@@ -38,8 +37,6 @@ def read_with_warnings(warnings: list) -> str:
 class Charted:
     """A solver's progress record with the chart so far: every iteration's objective and
     the best so far (lists that only grow; the window reads a prefix of them)."""
-
-    kind: ClassVar[str] = "chart"
 
     progress: Progress
     values: list
