@@ -1,6 +1,6 @@
 """The words both front ends use for a scored layout: one headline (the objective the
-solver minimised, E''' beside it, and coverage) and the coverage lines; and the
-stages of the search on the replay (:func:`search_note`, :func:`search_line`).
+solver minimised, E''' beside it, and coverage), the coverage lines and the verdicts;
+how a running job and its result are said is :mod:`camplan.core.app.narration`.
 
 The command line's summary, the window's header, the crew sheet and the JSON all take
 their figures from :func:`headline`, so that a number the optimiser lowered is the one
@@ -13,9 +13,7 @@ import os
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:  # the command line's start-up loads neither the kernels nor the records
-    from camplan.core.records import SearchStage
-    from camplan.core.solver.records import Progress
+if TYPE_CHECKING:  # the command line's start-up loads neither the kernels nor the views
     from camplan.core.vision.views import HoleRegion, ViewReport
 
 #: How many hole regions a line names before "and N more".
@@ -263,90 +261,6 @@ def _area_words(area) -> str:
     from camplan.core.vision.views import area_words
 
     return area_words(area)
-
-
-# -- the search on the replay, as it goes ------------------------------------------------------
-def search_note(st: SearchStage) -> tuple[float | None, str]:
-    """What the window says of one stage of the search on the replay: (the progress bar's
-    fraction, or None where the stage gives none; the note)."""
-    from camplan.core.records import Searching
-
-    if isinstance(st, Searching):
-        how = "compass search" if st.method == "compass" else "smoothed descent"
-        on = " on them mirrored" if st.mirrored else ""
-        return 0.0, f"Ranking the restarts on {st.samples} samples, then the {how}{on}…"
-    frac, text = _stage_note(st)
-    if st.mirrored and text.endswith("…"):
-        text = text[:-1] + " (samples mirrored)…"
-    return frac, text
-
-
-def _stage_note(st: SearchStage) -> tuple[float | None, str]:
-    from camplan.core.records import CompassPass, DescentStage, GridSearched, Ranked
-
-    if isinstance(st, Ranked):
-        return 0.0, (
-            f"Ranked {st.words}: the best loses {100 * st.lost_share:.2f} % of samples. "
-            "Polishing it…"
-        )
-    if isinstance(st, CompassPass):
-        return min(1.0, st.evaluations / max(st.max_evaluations, 1)), (
-            f"Compass search: {100 * st.lost_share:.2f} % lost after {st.evaluations} "
-            f"replays (step {st.step_mm:g} mm)…"
-        )
-    if isinstance(st, GridSearched):
-        return 1.0, (
-            f"On the {st.grid_mm:g} mm mounting grid: {100 * st.lost_share_snapped:.2f} % "
-            f"lost once snapped, {100 * st.lost_share_after:.2f} % after "
-            f"{st.evaluations} replays on it…"
-        )
-    if isinstance(st, DescentStage):
-        holes = f", {st.coverage_holes} coverage holes" if st.coverage_holes else ""
-        its = f"{st.iterations} iteration" + ("" if st.iterations == 1 else "s")
-        return st.step / max(st.steps, 1), (
-            f"Smoothed descent: {100 * st.exact:.2f} % lost at width {st.width_mm:g} mm "
-            f"({its}{holes})…"
-        )
-    return None, "Searching on the replay…"
-
-
-def search_line(st: SearchStage, mirror: bool = False) -> str:
-    """The command line's line for one stage of the search on the replay (on stderr);
-    ``mirror``: the search after the ranking is on the mirrored samples."""
-    from camplan.core.records import CompassPass, DescentStage, GridSearched, Ranked, Searching
-
-    if isinstance(st, Ranked):
-        line = f"replay: {st.words} ranked, the best loses {100 * st.lost_share:.2f} %"
-        if mirror:
-            line += ("; the search goes on with the samples mirrored (the shares of its "
-                     "steps are of those)")  # fmt: skip
-        return line
-    if isinstance(st, GridSearched):
-        return (f"replay grid: {100 * st.lost_share_snapped:.2f} % lost once snapped to the "
-                f"{st.grid_mm:g} mm grid, {100 * st.lost_share_after:.2f} % after "
-                f"{st.evaluations} replays on it")  # fmt: skip
-    if isinstance(st, CompassPass):
-        return (f"replay compass: step {st.step_mm:g} mm, lost share "
-                f"{100 * st.lost_share:.2f} % ({st.evaluations} replays)")  # fmt: skip
-    if isinstance(st, DescentStage):
-        return (f"replay descent: width {st.width_mm:g} mm, smoothed share "
-                f"{100 * st.smoothed:.2f} %, exact {100 * st.exact:.2f} % "
-                f"({st.iterations} iterations)")  # fmt: skip
-    if isinstance(st, Searching):
-        return f"replay: searching with the {st.method} on {st.samples} samples"
-    return "replay: searching"
-
-
-# -- a solve, as it goes -----------------------------------------------------------------------
-def restarts_done(p: Progress) -> str:
-    """'3 of 16 restarts done': how far a solve is (restarts run side by side: the count
-    is of those that ended)."""
-    return f"{p.completed} of {p.restarts} restarts done"
-
-
-def solve_progress(p: Progress) -> str:
-    """A solve's progress in one line, as both front ends say it."""
-    return f"{restarts_done(p)}, best so far {mm(p.best_value)}"
 
 
 #: The exit status of a command that wrote its outputs but whose result misses a

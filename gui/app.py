@@ -28,7 +28,8 @@ def make_window(args=None, settings=None):
     Without a layout it opens the plan last saved or opened (when it can still be read),
     else the Division A template (a fresh machine).
     """
-    from camplan.core import Distribution, usecases
+    from camplan.core import Distribution
+    from camplan.core.app import usecases
     from camplan.core.io.layout import Layout
     from camplan.gui.files import DEFAULT_TEMPLATE
     from camplan.gui.layers import LAYER_KEYS

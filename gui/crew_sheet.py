@@ -590,7 +590,7 @@ def paint_pages(painter: QPainter, page: QRectF, layout, title: str, new_page, l
 def sheet_limits(layout, loss: float | None = None):
     """The placement limits the sheet prints: per camera the errors that keep the
     coverage requirement and the objective within ``loss`` (default 5 %)."""
-    from camplan.core import usecases
+    from camplan.core.app import usecases
 
     kw = {} if loss is None else {"loss": loss}
     return usecases.camera_limits(layout.plan, **kw)

@@ -22,7 +22,8 @@ import numpy as np
 from PySide6.QtCore import QObject, Signal
 from PySide6.QtGui import QUndoCommand, QUndoStack
 
-from camplan.core import Distribution, Scenario, usecases
+from camplan.core import Distribution, Scenario
+from camplan.core.app import usecases
 from camplan.core.errors import CamplanError, ParameterError
 from camplan.core.io.layout import Layout
 from camplan.core.model.field import Field
@@ -267,7 +268,7 @@ class Document(PlanParts, QObject):
 
     # -- constraints -------------------------------------------------------------------------
     def revise(self, text: str, **changes) -> bool:
-        """Change parts of the plan through :func:`camplan.core.usecases.revise`, as one
+        """Change parts of the plan through :func:`camplan.core.app.usecases.revise`, as one
         undoable step; nothing when nothing changes. A bad value is reported on
         ``sigError`` and changes nothing (returns False)."""
         try:

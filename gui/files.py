@@ -10,7 +10,8 @@ from pathlib import Path
 from PySide6.QtCore import QObject, QSettings, Signal
 from PySide6.QtWidgets import QFileDialog, QMenu, QMessageBox, QWidget
 
-from camplan.core import Distribution, usecases
+from camplan.core import Distribution
+from camplan.core.app import usecases
 from camplan.core.errors import CamplanError
 from camplan.core.io.layout import Layout
 from camplan.core.model.field import DEFAULT_PRESET, venue

@@ -22,7 +22,8 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from camplan.core import __version__, usecases
+from camplan.core import __version__
+from camplan.core.app import usecases
 from camplan.core.vision.views import risk_map_views
 from camplan.gui.collector import MainThreadCollection
 from camplan.gui.document import Document

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from camplan.core import usecases
+from camplan.core.app.failures import _keeps_angle, _keeps_position, failures, tolerance, without
 from camplan.core.cli import main
-from camplan.core.failures import _keeps_angle, _keeps_position, failures, tolerance, without
 from camplan.core.io.layout import Layout
 from camplan.core.vision.views import FAILURE_WEIGHT
 from tests.simgame import SimGame
@@ -143,7 +143,7 @@ def test_a_failures_lost_share_is_what_replay_gives_that_layout(tmp_path, monkey
     """evaluate --failures --log samples the log as replay does, so each row's lost share
     is replay's for that layout; the intact row has its figure; where no sample counted
     the rows say so rather than 0.00 %."""
-    from camplan.core import failures as failures_module
+    from camplan.core.app import failures as failures_module
 
     plan, path, log, out = _failures_with_log(tmp_path)
     doc = json.loads(out)
@@ -268,7 +268,7 @@ def test_a_camera_without_slack_is_at_its_limit_and_says_why():
     """Four cameras whose views just tile the playing area: any move
     opens a hole, so every camera is "at its limit" with where, never "±0 mm"."""
     from camplan.core import Scenario
-    from camplan.core.failures import camera_limits
+    from camplan.core.app.failures import camera_limits
     from camplan.core.io.crew import tolerance_words
     from camplan.core.model.camera import Lens
     from camplan.core.plan import Plan
@@ -293,7 +293,7 @@ def test_the_objective_bounds_a_tolerance_and_the_loss_is_a_setting():
     """Without lenses every camera sees everything: the objective alone bounds where a
     camera may hang, and a larger --tolerance-loss allows more."""
     from camplan.core import Scenario, evaluate
-    from camplan.core.failures import camera_limits
+    from camplan.core.app.failures import camera_limits
     from camplan.core.plan import Plan
 
     sc = Scenario.from_preset("f180-2006", grid_step=100)
@@ -331,7 +331,7 @@ def test_the_objective_bounds_a_tolerance_and_the_loss_is_a_setting():
 def _broken_by_report(base, cams, optics):
     """What breaks, as the full :func:`view_report` of ``cams`` says (the reference for the
     tolerance's quicker look: coverage first, the plan's scoring made once)."""
-    from camplan.core.failures import _shares
+    from camplan.core.app.failures import _shares
     from camplan.core.vision.views import view_report
 
     plan = base.plan
@@ -358,7 +358,7 @@ def _broken_by_report(base, cams, optics):
 def test_a_tolerance_probe_says_what_the_full_report_says(case):
     """Each move and turn the bisection tries is judged as the whole view report judges
     it, whichever part breaks first, after turns (new views) and back (the plan's)."""
-    from camplan.core.failures import _Base, _turned
+    from camplan.core.app.failures import _Base, _turned
 
     plan = usecases.from_template("ssl-div-a").plan
     keep = None
@@ -388,7 +388,7 @@ def test_a_tolerance_probe_says_what_the_full_report_says(case):
 
 
 def test_shares_that_round_alike_get_the_decimals_that_tell_them_apart():
-    from camplan.core.failures import _shares
+    from camplan.core.app.failures import _shares
 
     assert _shares(0.2636, 0.2644) == ("26.36", "26.44")
     assert _shares(0.975, 0.5) == ("97.5", "50.0")

@@ -10,7 +10,7 @@ def test_failures_panel_equals_the_core_and_shows_the_map(qtbot, win):
     """The window's failure table is the core's; a picked failure shows the
     field without that camera; an edit (and its undo) leaves no stale table."""
     from camplan.core import usecases
-    from camplan.core.failures import failures, without
+    from camplan.core.app.failures import failures, without
 
     assert win.files.new_from_template("ssl-div-a")
     d = win.doc

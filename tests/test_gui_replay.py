@@ -96,10 +96,10 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     from dataclasses import replace
 
     from camplan.core import usecases
-    from camplan.core.records import CompassPass, DescentStage, Ranked, SearchStage
+    from camplan.core.app.narration import search_note
     from camplan.core.replay import SMOOTH_WIDTHS_MM
+    from camplan.core.replay.stages import CompassPass, DescentStage, Ranked, SearchStage
     from camplan.core.solver import run
-    from camplan.core.words import search_note
     from camplan.gui.presenters.common import Charted
     from tests.simgame import MatchParams, SimMatch
 
@@ -241,7 +241,7 @@ def test_the_search_on_the_replay_moves_the_cameras_live_and_a_failure_puts_them
     a stage leaves the plan's cameras drawn (and the plan unchanged), not the stage's."""
     from camplan.core import usecases
     from camplan.core.errors import CamplanError
-    from camplan.core.records import Ranked, SearchStage
+    from camplan.core.replay.stages import Ranked, SearchStage
     from camplan.core.solver import camera_order
     from tests.simgame import SimMatch
 
@@ -293,7 +293,7 @@ def test_the_replay_tab_says_what_reading_warned_of_and_when_a_job_stopped(qtbot
     a log that cannot be replayed is refused before any restart is solved, and the tab
     says it stopped instead of showing the last progress."""
     from camplan.core import usecases
-    from camplan.core.records import SearchStage
+    from camplan.core.replay.stages import SearchStage
     from tests.simgame import SimMatch
 
     log = str(SimMatch(duration_s=5.0, seed=2).write(tmp_path / "b.log"))
@@ -414,7 +414,8 @@ def test_the_search_stage_notes_name_their_figures():
     from the one wording module both front ends use."""
     from dataclasses import replace
 
-    from camplan.core.records import (
+    from camplan.core.app.narration import search_line, search_note
+    from camplan.core.replay.stages import (
         CompassPass,
         DescentStage,
         GridSearched,
@@ -422,7 +423,6 @@ def test_the_search_stage_notes_name_their_figures():
         Searching,
         SearchStage,
     )
-    from camplan.core.words import search_line, search_note
 
     grid = GridSearched(grid_mm=250.0, evaluations=21, lost_share_snapped=0.00391,
                         lost_share_after=0.00349)  # fmt: skip

@@ -8,8 +8,8 @@ import pytest
 
 from camplan.core import Scenario
 from camplan.core.model.camera import Lens, Orientation
-from camplan.core.records import CompassPass, GridSearched, Ranked, Searching, SearchStage
 from camplan.core.replay import ReplayData, rank_and_polish, replay, replay_steps, seen_matrix
+from camplan.core.replay.stages import CompassPass, GridSearched, Ranked, Searching, SearchStage
 from camplan.core.solver import optimize, run
 from camplan.core.vision.views import Optic
 from tests.reference import central_differences, replay_seen_reference
@@ -1506,9 +1506,9 @@ def test_the_plans_layout_is_ranked_and_a_layout_that_replays_worse_is_said(tmp_
     layout breaks a mounting constraint, so it cannot be ranked), the choice says both
     figures and why, the command line says it even with --quiet, and the JSON records it."""
     from camplan.core import usecases
+    from camplan.core.app.narration import current_words
     from camplan.core.model.constraints import Constraints, Truss
     from camplan.core.plan import Plan
-    from camplan.core.replay import current_words
     from tests.simgame import SimMatch
 
     log = SimMatch(duration_s=20.0, seed=6).write(tmp_path / "m.log")

@@ -119,7 +119,7 @@ def qapp():
 @pytest.mark.slow
 def test_the_sheet_prints_each_cameras_placement_limits(qapp, tmp_path):
     """Every camera's card says "hang within +-X mm, aim within +-Y deg", the bisected
-    limits of :func:`camplan.core.failures.camera_limits`."""
+    limits of :func:`camplan.core.app.failures.camera_limits`."""
     from camplan.core import usecases
     from camplan.core.io.crew import tolerance_words
 

@@ -350,9 +350,9 @@ def test_every_progress_and_result_record_is_a_frozen_dataclass_of_its_own():
     own, never a dict or a tuple whose keys are guessed."""
     import dataclasses
 
-    from camplan.core import records
-    from camplan.core.failures import ToleranceProgress
+    from camplan.core.app.failures import ToleranceProgress
     from camplan.core.logs.options import LoadProgress
+    from camplan.core.replay import stages as records
     from camplan.core.solver import Polish, Progress, Robust, Snapped, SweepProgress
 
     classes = [Progress, SweepProgress, LoadProgress, ToleranceProgress, Polish, Robust,

@@ -3,7 +3,7 @@
 Bad input exits with status 2 and one line on stderr naming what is wrong;
 progress goes to stderr; ``--json`` prints exactly one JSON document on stdout.
 The package: :mod:`.parser` (the options), :mod:`.args` (options to a plan),
-:mod:`.commands` (one function per command, over :mod:`camplan.core.usecases`) and
+:mod:`.commands` (one function per command, over :mod:`camplan.core.app.usecases`) and
 :mod:`.reports` (what is printed).
 """
 
@@ -41,7 +41,7 @@ from camplan.core.system import (  # noqa: E402
 __all__ = ["EXIT_BAD_INPUT", "UsageError", "build_parser", "main", "parse_counts"]
 
 #: The modules a command needs (imported before it runs: see :func:`main`).
-_SOLVING = ("camplan.core.usecases",)
+_SOLVING = ("camplan.core.app.usecases",)
 _MODULES = {
     "distribution": ("camplan.core.logs.occupancy",),
     "logs": ("camplan.core.logs.occupancy",),

@@ -1,6 +1,6 @@
 """From command-line options to a plan: the parsing helpers and the one function that
 turns the options of ``optimize`` and ``sweep`` into a :class:`~camplan.core.plan.Plan`
-(through :func:`camplan.core.usecases.revise`)."""
+(through :func:`camplan.core.app.usecases.revise`)."""
 
 from __future__ import annotations
 
@@ -93,7 +93,7 @@ def plan_from_args(args, err, with_mounting: bool = True):
 
     Returns (plan, the optic for cameras the solver adds, or None for the plan's own).
     """
-    from camplan.core import usecases
+    from camplan.core.app import usecases
     from camplan.core.io.layout import Layout
     from camplan.core.model.distribution import Distribution
     from camplan.core.vision.views import Optic
@@ -196,8 +196,8 @@ def fixed_cameras(args) -> list[list[float]]:
 
 def lens_and_orientation(args):
     """The lens (KEEP when no lens option is given) and orientation (None) the options name."""
+    from camplan.core.app.usecases import KEEP
     from camplan.core.model.camera import Lens, Orientation, lens_by_name
-    from camplan.core.usecases import KEEP
 
     lens = KEEP
     if args.camera and (args.fov or args.resolution):

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from camplan.core.app.narration import search_line
 from camplan.core.cli.args import (
     UsageError,
     floats,
@@ -42,7 +43,7 @@ from camplan.core.model.field import DEFAULT_PRESET
 from camplan.core.model.scenario import Scenario
 from camplan.core.steps import run
 from camplan.core.system import Terminated, strict_json
-from camplan.core.words import COVERAGE_HINT, mm, not_met_lines, plural, search_line
+from camplan.core.words import COVERAGE_HINT, mm, not_met_lines, plural
 
 if TYPE_CHECKING:  # imported where used: a command that reads logs starts without them
     from camplan.core.io.layout import Layout
@@ -98,7 +99,7 @@ def _stopped_words(signum: int) -> str:
 
 # -- commands -------------------------------------------------------------------------------
 def cmd_optimize(args, out, err) -> int:
-    from camplan.core import usecases
+    from camplan.core.app import usecases
 
     if args.replay_method is not None and not args.replay_log:
         raise UsageError("--replay-method needs --replay-log LOG (the logs to replay)")
@@ -158,7 +159,7 @@ def cmd_optimize(args, out, err) -> int:
         )
     extra_text = ""
     if layout.plan.options.robust is not None and layout.plan.n_cameras >= 2:
-        from camplan.core.failures import failures
+        from camplan.core.app.failures import failures
 
         rows = failures(layout.plan)
         layout.extra["failures"] = rows
@@ -183,14 +184,14 @@ def _replay_objective(args, err, plan, solved, printer) -> tuple[Layout, int]:
     by the compass search or by the smoothed share's descent (--replay-method). Returns
     (the layout, whether Ctrl-C stopped it): stopped while the logs are read, the E'''
     layout is kept; stopped while ranking or polishing, the best layout so far."""
-    from camplan.core import usecases
-    from camplan.core.replay import (
+    from camplan.core.app import usecases
+    from camplan.core.app.narration import (
         current_words,
         descent_words,
         grid_words,
         mirror_words,
-        ranked_words,
     )
+    from camplan.core.replay import ranked_words
 
     try:
         data = _replay_data(args.replay_log, args, err, plan.scenario.model.z_R,
@@ -302,7 +303,7 @@ def cmd_evaluate(args, out, err) -> int:
     if args.log and args.failures is None:
         raise UsageError("--log goes with --failures 1 (the replay of each failure)")
     if args.failures is not None:
-        from camplan.core import usecases
+        from camplan.core.app import usecases
 
         if args.failures != 1:
             raise UsageError(f"--failures {args.failures}: only 1 (single failures) is supported")
@@ -314,7 +315,7 @@ def cmd_evaluate(args, out, err) -> int:
         )
         intact = None
         if data is not None:
-            from camplan.core.failures import lost_share_of
+            from camplan.core.app.failures import lost_share_of
 
             for w in data.warnings:
                 err.write(f"camplan: warning: {w}\n")
@@ -329,7 +330,7 @@ def cmd_evaluate(args, out, err) -> int:
             if value is not None:  # before: --draws, --seed, --keep-coverage were ignored
                 raise UsageError(f"{flag} needs --tolerance POS_MM,ANGLE_DEG")
     if args.tolerance is not None:
-        from camplan.core import usecases
+        from camplan.core.app import usecases
 
         pos, ang = floats(args.tolerance, "--tolerance", (2,))
         tol = usecases.tolerance(
@@ -441,7 +442,7 @@ def _layout_from_log(args, dist, err) -> Layout:
 
 def _layout_from_settings(args, dist, err) -> Layout:
     """The venue's own cameras, from ssl-vision's settings file (robocup-ssl.xml)."""
-    from camplan.core import usecases
+    from camplan.core.app import usecases
 
     layout, notes, warns = usecases.settings_layout(
         args.cameras_from_ssl_vision, args.preset, dist, _venue_image(args), args.uncalibrated
@@ -455,9 +456,9 @@ def _layout_from_settings(args, dist, err) -> Layout:
 
 def _venue_layout(args, err, source, sc, venue_cams, warnings_, extra, whose, height_key,
                   total):  # fmt: skip
-    """The layout of a venue's cameras (see :func:`camplan.core.usecases.venue_layout`),
+    """The layout of a venue's cameras (see :func:`camplan.core.app.usecases.venue_layout`),
     its notes and warnings said on ``err``."""
-    from camplan.core import usecases
+    from camplan.core.app import usecases
 
     layout, notes = usecases.venue_layout(source, sc, venue_cams, extra, total, whose,
                                           height_key, args.uncalibrated)  # fmt: skip
@@ -727,7 +728,7 @@ def _replay_data(logs, args, err, z_R, field=None):
 
 
 def cmd_replay(args, out, err) -> int:
-    from camplan.core import usecases
+    from camplan.core.app import usecases
     from camplan.core.io.layout import Layout
     from camplan.core.logs.options import OccupancyOptions
 
@@ -864,7 +865,7 @@ def cmd_cover(args, out, err) -> int:
 
 
 def cmd_sweep(args, out, err) -> int:
-    from camplan.core import usecases
+    from camplan.core.app import usecases
 
     plan, new_optic = plan_from_args(args, err)
     if not args.cameras:

@@ -7,6 +7,7 @@ import math
 import time
 from typing import TYPE_CHECKING
 
+from camplan.core.app.narration import solve_progress
 from camplan.core.words import (  # noqa: F401  (say_unmet: the commands' verdicts)
     EXIT_UNMET,
     coverage_lines,
@@ -15,7 +16,6 @@ from camplan.core.words import (  # noqa: F401  (say_unmet: the commands' verdic
     not_met_lines,
     plural,
     say_unmet,
-    solve_progress,
 )
 
 if TYPE_CHECKING:  # (not imported at start-up: see cli/__init__.py)

@@ -167,7 +167,7 @@ def _mm(v) -> str:
 
 def _mounted_words(limit: dict) -> tuple[str, bool]:
     """A camera's position limits as its mounting allows them (see the ``directions`` of
-    :func:`camplan.core.failures.camera_limits`), in words, and whether they are too tight
+    :func:`camplan.core.app.failures.camera_limits`), in words, and whether they are too tight
     to keep. On a truss: along it each way, and up or down; else the radius of what
     coverage and the objective allow, with every direction the mounting stops sooner."""
     dirs = limit["directions"]
@@ -239,7 +239,7 @@ POSITION_STEP_MM_SHEET = 5.0
 
 
 def tolerance_words(limit: dict | None) -> str:
-    """A camera's placement limits (see :func:`camplan.core.failures.camera_limits`) in
+    """A camera's placement limits (see :func:`camplan.core.app.failures.camera_limits`) in
     the crew's words: how far it may be off and what a larger error breaks; a camera with
     no slack is "at its limit", with why, never "within ±0 mm"."""
     if not limit:
@@ -290,7 +290,7 @@ def camera_sheets(
     layout: Layout, tol_mm: float = 1.0, limits: list | None = None
 ) -> list[CameraSheet]:
     """The crew's record of every camera of ``layout``; ``limits``: per camera the
-    placement limits of :func:`camplan.core.failures.camera_limits` (None: not printed)."""
+    placement limits of :func:`camplan.core.app.failures.camera_limits` (None: not printed)."""
     field = layout.scenario.field
     trusses = layout.constraints.trusses
     sv = layout.ssl_vision

@@ -18,7 +18,14 @@ package's interface.
 
 from __future__ import annotations
 
-from camplan.core.replay.choice import GridSearch, ReplayChoice, ReplayPolish, Shares
+from camplan.core.replay.choice import (
+    CURRENT,
+    GridSearch,
+    ReplayChoice,
+    ReplayPolish,
+    Shares,
+    ranked_words,
+)
 from camplan.core.replay.data import (
     BLOCK,
     MIRRORS,
@@ -61,14 +68,6 @@ from camplan.core.replay.smooth import (
     smoothed_lost,
     view_factor,
 )
-from camplan.core.replay.words import (
-    CURRENT,
-    current_words,
-    descent_words,
-    grid_words,
-    mirror_words,
-    ranked_words,
-)
 
 __all__ = [
     "BLOCK",
@@ -94,13 +93,9 @@ __all__ = [
     "SMOOTH_WIDTHS_MM",
     "TRUST_MM",
     "check_logs",
-    "current_words",
-    "descent_words",
-    "grid_words",
     "in_robot",
     "in_view",
     "lost_runs",
-    "mirror_words",
     "mirrored",
     "optimize_loss",
     "optimize_loss_steps",

@@ -110,3 +110,35 @@ class ReplayChoice:
     def worse_than_current(self) -> bool:
         """The chosen layout replays worse than the plan's current one (coverage first)."""
         return bool(self.current and self.current.get("worse"))
+
+
+#: ``ranked[].restart`` of the plan's current layout.
+CURRENT = "plan"
+
+
+def ranked_words(ranked: list) -> str:
+    """'6 restart layouts' (and '(and the solver's own)', '(and the plan's current
+    layout)' when those were ranked too)."""
+    restarts = sum(isinstance(r["restart"], int) for r in ranked)
+    extra = [w for key, w in ((None, "the solver's own"), (CURRENT, "the plan's current layout"))
+             if any(r["restart"] == key for r in ranked)]  # fmt: skip
+    return f"{restarts} restart layouts" + (f" (and {' and '.join(extra)})" if extra else "")
+
+
+def why_worse(cur: dict, chosen: tuple, record: ReplayPolish) -> str:
+    """Why the layout chosen replays worse than the plan's current one, coverage first."""
+    holes, _ = chosen
+    if holes < cur["coverage_holes"]:
+        return (f"the current layout leaves {cur['coverage_holes']} coverage holes and the "
+                f"chosen {holes}: coverage comes first")  # fmt: skip
+    if not cur["ranked"]:
+        return f"the current layout was not ranked: {cur['why_not_ranked']}"
+    why = []
+    if record.snapped_mm:
+        why.append(f"snapping to the {record.snapped_mm:g} mm mounting grid moved it")
+    if record.mirrored:
+        got = None if record.searched is None else record.searched.lost_share_after
+        there = f" ({100 * got:.2f} % lost there)" if got is not None else ""
+        why.append("the search lowered the share of the samples mirrored" + there
+                   + ", not of the logs as they are")  # fmt: skip
+    return "; ".join(why) or "the search ended there (the descent fits on samples thinned to 15 Hz)"

@@ -16,12 +16,19 @@ from camplan.core import pool
 from camplan.core.errors import ParameterError
 from camplan.core.model.constraints import Constraints, Parametrisation, step_scale
 from camplan.core.model.scenario import Scenario
-from camplan.core.records import CompassPass, GridSearched, Ranked, SearchStage
-from camplan.core.replay.choice import GridSearch, ReplayChoice, ReplayPolish, Shares
+from camplan.core.replay.choice import (
+    CURRENT,
+    GridSearch,
+    ReplayChoice,
+    ReplayPolish,
+    Shares,
+    ranked_words,
+    why_worse,
+)
 from camplan.core.replay.data import ReplayData, mirrored
 from camplan.core.replay.exact import replay
 from camplan.core.replay.smooth import optimize_loss_steps
-from camplan.core.replay.words import CURRENT, ranked_words, why_worse
+from camplan.core.replay.stages import CompassPass, GridSearched, Ranked, SearchStage
 from camplan.core.search.compass import Pass, compass_search, halving
 from camplan.core.steps import mapped
 from camplan.core.vision.views import optics_list, view_report
@@ -132,14 +139,14 @@ def rank_and_polish_steps(
     descent, within its trust region of the ranked layout). ``cancel`` (a
     threading.Event), once set, stops the ranking and the polish at the next replay or
     iteration: the best layout so far is returned, ``polish.cancelled`` True.
-    A generator: it yields a record of :mod:`camplan.core.records` as the search goes
+    A generator: it yields a record of :mod:`camplan.core.replay.stages` as the search goes
     (its ``cameras`` and ``optics``: the layout it is at, in the ranked restart's order)
-    and returns the :class:`ReplayChoice`: a :class:`~camplan.core.records.Ranked` once
+    and returns the :class:`ReplayChoice`: a :class:`~camplan.core.replay.stages.Ranked` once
     the restarts are ranked, a
-    :class:`~camplan.core.records.CompassPass` after every pass of the compass search over
-    the coordinates, a :class:`~camplan.core.records.DescentStage` as each stage of the
+    :class:`~camplan.core.replay.stages.CompassPass` after every pass of the compass search over
+    the coordinates, a :class:`~camplan.core.replay.stages.DescentStage` as each stage of the
     descent ends, and with a mounting grid a
-    :class:`~camplan.core.records.GridSearched` once the search on it ends.
+    :class:`~camplan.core.replay.stages.GridSearched` once the search on it ends.
 
     ``mirror`` (default): the restarts are ranked on ``data``, and the polish (compass,
     descent, the grid's search) searches on its :func:`mirrored` samples, so that what a

@@ -13,9 +13,9 @@ import numpy as np
 from camplan.core.kernels import occlusion as _kernels
 from camplan.core.model.constraints import Constraints, Parametrisation, step_scale
 from camplan.core.model.scenario import Scenario
-from camplan.core.records import DescentStage
 from camplan.core.replay.data import ReplayData, mirrored, thinned
 from camplan.core.replay.exact import RobotShape, in_robot, replay, team_heights
+from camplan.core.replay.stages import DescentStage
 from camplan.core.vision.views import camera_inputs, optics_list, view_report
 
 # -- the smoothed lost share: the replay's loss with a gradient --------------------------------
@@ -225,7 +225,7 @@ def optimize_loss_steps(
     camera (the solver's ``Result.truss_of``), else they are dealt out in turn.
     ``cancel`` (a threading.Event), once set, ends the descent at its next iteration
     with the best layout so far. A generator: it yields each stage as it ends (a
-    :class:`~camplan.core.records.DescentStage`, with the cameras where it ended) and
+    :class:`~camplan.core.replay.stages.DescentStage`, with the cameras where it ended) and
     returns the :class:`LossChoice`. A
     start that loses no sample is returned as it is (nothing to descend). Each line
     search evaluates the smoothed share at most ``line_evals`` times. A stage's layout

@@ -94,7 +94,7 @@ class FailuresPanel(QWidget):
         self.table.itemSelectionChanged.connect(self._selected)
 
     def tolerance_args(self) -> dict:
-        """The placement errors set: keywords of :func:`camplan.core.usecases.tolerance`."""
+        """The placement errors set: keywords of :func:`camplan.core.app.usecases.tolerance`."""
         return {
             "position_mm": self.position.value(),
             "angle_deg": self.angle.value(),
@@ -104,7 +104,7 @@ class FailuresPanel(QWidget):
 
     def show_rows(self, intact, rows: list) -> None:
         """``intact``: the plan's own layout; ``rows``: those of
-        :func:`camplan.core.failures.failures`."""
+        :func:`camplan.core.app.failures.failures`."""
         self.rows = list(rows)
         self.table.blockSignals(True)
         self.table.clearSelection()
@@ -148,12 +148,12 @@ class FailuresPanel(QWidget):
         self.note.setStyleSheet("color: rgb(200, 30, 30);" if broken else "")
 
     def show_progress(self, p) -> None:
-        """A :class:`camplan.core.failures.ToleranceProgress`."""
+        """A :class:`camplan.core.app.failures.ToleranceProgress`."""
         what = "random draws" if p.stage == "draws" else "cameras' limits"
         self.tol_note.setText(f"Checking placement errors: {p.done} of {p.total} {what}…")
 
     def show_tolerance(self, tol) -> None:
-        """A :class:`camplan.core.failures.Tolerance` (None: cancelled)."""
+        """A :class:`camplan.core.app.failures.Tolerance` (None: cancelled)."""
         self.tolerance = tol
         if tol is None:
             self.tol_note.setText("Placement errors: cancelled.")

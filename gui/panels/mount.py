@@ -273,7 +273,7 @@ class MountPanel(QWidget):
 
     def current_changes(self, **changes) -> dict:
         """The panel's spacing, snap, heights and coverage as changes to the plan (for
-        :func:`camplan.core.usecases.revise`), with ``changes`` on top."""
+        :func:`camplan.core.app.usecases.revise`), with ``changes`` on top."""
         values = {
             "min_spacing": self.spacing.value(),
             "snap": self.snap.value(),

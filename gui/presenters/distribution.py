@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from camplan.core import usecases
+from camplan.core.app import usecases
 from camplan.core.errors import CamplanError
 from camplan.core.logs.options import OccupancyOptions
 from camplan.core.logs.samplecache import SampleCache

@@ -3,8 +3,8 @@ placement errors checked; a failure shown on the field."""
 
 from __future__ import annotations
 
-from camplan.core import usecases
-from camplan.core.failures import without
+from camplan.core.app import usecases
+from camplan.core.app.failures import without
 from camplan.core.vision.views import risk_map_views
 from camplan.gui.document import Document
 from camplan.gui.header import Header

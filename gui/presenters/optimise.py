@@ -5,8 +5,9 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from camplan.core import usecases
-from camplan.core.words import mm, restarts_done
+from camplan.core.app import usecases
+from camplan.core.app.narration import restarts_done
+from camplan.core.words import mm
 from camplan.gui.document import Document
 from camplan.gui.header import Header
 from camplan.gui.layers import FieldLayers

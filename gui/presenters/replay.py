@@ -9,19 +9,21 @@ from pathlib import Path
 
 import numpy as np
 
-from camplan.core import usecases
-from camplan.core.errors import CamplanError
-from camplan.core.logs.options import LoadProgress
-from camplan.core.records import SearchStage
-from camplan.core.replay import (
+from camplan.core.app import usecases
+from camplan.core.app.narration import (
     current_words,
     descent_words,
     grid_words,
     mirror_words,
-    ranked_words,
+    search_note,
+    solve_progress,
 )
+from camplan.core.errors import CamplanError
+from camplan.core.logs.options import LoadProgress
+from camplan.core.replay import ranked_words
+from camplan.core.replay.stages import SearchStage
 from camplan.core.solver import camera_order
-from camplan.core.words import mm, search_note, solve_progress
+from camplan.core.words import mm
 from camplan.gui.document import Document
 from camplan.gui.header import Header
 from camplan.gui.layers import FieldLayers

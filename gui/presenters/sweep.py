@@ -3,7 +3,7 @@ and apply one count's layout while the sweep still describes the plan."""
 
 from __future__ import annotations
 
-from camplan.core import usecases
+from camplan.core.app import usecases
 from camplan.core.errors import CamplanError
 from camplan.gui.document import Document
 from camplan.gui.messages import Messages

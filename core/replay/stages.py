@@ -1,7 +1,7 @@
 """The records the search on the replay reports as it goes: one frozen type per stage.
 
 The replay's searches (:func:`camplan.core.replay.rank_and_polish`) and the use case that
-runs them (:func:`camplan.core.usecases.replay_objective_steps`) hand these to their
+runs them (:func:`camplan.core.app.usecases.replay_objective_steps`) hand these to their
 callers. The front ends dispatch on the type, never on a record's keys; what a record
 says in words is :mod:`camplan.core.words` (``search_note`` for the window,
 ``search_line`` for the command line).
