@@ -29,7 +29,7 @@ import numpy as np
 from busy import busy_processes  # benchmarks/busy.py (run as a script, its folder is on the path)
 
 from camplan.core import Scenario, evaluate
-from camplan.core.kernels import occlusion as _kernels
+from camplan.core.kernels import risk as risk_kernels
 from camplan.core.solver import DEFAULT_RESTARTS, optimize, sweep
 
 
@@ -66,10 +66,10 @@ def loop_peak(sc, cx, cy, reps=200):
         s = 0
         for _ in range(reps):
             for j in range(dy2.shape[1]):
-                s += _kernels._nearest_row(dx2, dy2, j, m0, m1)
+                s += risk_kernels._nearest_row(dx2, dy2, j, m0, m1)
         return s
 
-    dx2, dy2 = _kernels._squares(sc.kernel.xr, sc.kernel.yr, cx, cy)
+    dx2, dy2 = risk_kernels._squares(sc.kernel.xr, sc.kernel.yr, cx, cy)
     rows(dx2, dy2, 1)
     return median_call(lambda: rows(dx2, dy2, reps), 5) / reps
 
@@ -128,10 +128,11 @@ def run(args):
     A, B, _ = sc.model.coefficients(np.full(9, sc.model.camera_height))
     xr, yr, P = sc.raster.x, sc.raster.y, sc.distribution.p
     ref = numpy_risk(xr, yr, P, cx, cy, A[0], B[0])
-    got = _kernels.risk_value(sc.kernel.xr, sc.kernel.yr, sc.kernel.PT, cx, cy, A, B)
+    got = risk_kernels.risk_value(sc.kernel.xr, sc.kernel.yr, sc.kernel.PT, cx, cy, A, B)
     assert abs(got - ref) <= 1e-6 * ref, (got, ref)
     t_kernel = median_call(
-        lambda: _kernels.risk_value(sc.kernel.xr, sc.kernel.yr, sc.kernel.PT, cx, cy, A, B), 2000
+        lambda: risk_kernels.risk_value(sc.kernel.xr, sc.kernel.yr, sc.kernel.PT, cx, cy, A, B),
+        2000,
     )
     t_api = median_call(lambda: evaluate(sc, cams), 2000)
     t_numpy = median_call(lambda: numpy_risk(xr, yr, P, cx, cy, A[0], B[0]), 50)

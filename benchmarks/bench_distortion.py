@@ -26,7 +26,8 @@ import numpy as np
 from bench_views import median_s  # this folder's: the same medians
 
 from camplan.core import Scenario
-from camplan.core.kernels import occlusion as _kernels
+from camplan.core.kernels import replay as replay_kernels
+from camplan.core.kernels import views as view_kernels
 from camplan.core.kernels.convention import Robots, columns
 from camplan.core.model.camera import Orientation, lens_by_name
 from camplan.core.vision.views import Optic, ViewObjective
@@ -47,9 +48,11 @@ def figures(sc, cams, lens, ori, repeat):
     cols = columns(cams)
     return (
         median_s(lambda: obj(cams), repeat),
-        median_s(lambda: _kernels.view_maps(k.xr, k.yr, cols, obj.arrays, obj.h), repeat),
+        median_s(lambda: view_kernels.view_maps(k.xr, k.yr, cols, obj.arrays, obj.h), repeat),
         median_s(
-            lambda: _kernels.replay_seen(cols, obj.arrays, ball, ok, crowd, sc.model.r_B, out),
+            lambda: replay_kernels.replay_seen(
+                cols, obj.arrays, ball, ok, crowd, sc.model.r_B, out
+            ),
             repeat,
         ),
     )

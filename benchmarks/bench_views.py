@@ -23,7 +23,9 @@ import time
 import numpy as np
 
 from camplan.core import Scenario
-from camplan.core.kernels import occlusion as _kernels
+from camplan.core.kernels import replay as replay_kernels
+from camplan.core.kernels import risk as risk_kernels
+from camplan.core.kernels import views as view_kernels
 from camplan.core.kernels.convention import Robots, columns
 from camplan.core.model.camera import Orientation, lens_by_name
 from camplan.core.vision.views import Optic, ViewObjective, risk_map_views, view_report
@@ -67,7 +69,7 @@ def main() -> None:
     cx, cy, cz = columns(cams)
 
     def paper():
-        _kernels.risk_value_grad(k.xr, k.yr, k.PT, cx, cy, A, B, dA, dA * sc.model.r_R)
+        risk_kernels.risk_value_grad(k.xr, k.yr, k.PT, cx, cy, A, B, dA, dA * sc.model.r_R)
 
     t_paper = median_s(paper, args.repeat)
     print(f"paper kernel (value + gradient):     {1e9 * t_paper / pairs:7.2f} ns per pair")
@@ -96,7 +98,7 @@ def main() -> None:
         if name == "yaw 90":
 
             def maps(views=obj.arrays, h=obj.h):
-                _kernels.view_maps(k.xr, k.yr, columns(cams), views, h)
+                view_kernels.view_maps(k.xr, k.yr, columns(cams), views, h)
 
             rows.append(("coverage and pixel maps (view_maps)", median_s(maps, args.repeat)))
             t_rep = median_s(lambda o=optics: view_report(sc, cams, o), args.repeat)
@@ -127,7 +129,7 @@ def replay_view(sc, cams, obj, repeat: int) -> float:
     cols, crowd = columns(cams), Robots.absent(S)
 
     def run():
-        _kernels.replay_seen(cols, obj.arrays, ball, ok, crowd, sc.model.r_B, out)
+        replay_kernels.replay_seen(cols, obj.arrays, ball, ok, crowd, sc.model.r_B, out)
 
     return median_s(run, repeat)
 

@@ -1,6 +1,6 @@
 """Coarse work on threads: whole units (a restart, a tolerance draw, a ranked layout).
 
-The kernels are serial and release the GIL (see ``kernels.occlusion.PARALLEL_FLAGS``), so units
+The kernels are serial and release the GIL (see ``kernels.flags.PARALLEL_FLAGS``), so units
 that each take milliseconds or more run side by side on threads. A parallel region per
 kernel call would wait for all of its threads to be scheduled at every call; a unit of
 this size waits once. Results come back in the units' order, so they do not depend on

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from camplan.core.kernels import occlusion as _kernels
+from camplan.core.kernels import views as view_kernels
 
 
 def d_reference(x, y, cameras, r_R=90.0, z_R=150.0, r_B=21.5):
@@ -183,7 +183,7 @@ def view_margin_reference(cams, U, V, AX, TU, TV, K, LIM, ball, ok, r_B):
             if not LIM[c]:
                 out[c, k] = np.inf
                 continue
-            _g, si, _u, _v, depth = _kernels._view(ball[k, 0], ball[k, 1], r_B, c, cx, cy, cz,
+            _g, si, _u, _v, depth = view_kernels._view(ball[k, 0], ball[k, 1], r_B, c, cx, cy, cz,
                                                    U, V, AX, TU, TV, K, LIM)  # fmt: skip
             if depth > 0:
                 out[c, k] = (1.0 - si) * (cz[c] - r_B) * min(TU[c], TV[c])
@@ -267,8 +267,8 @@ def ds_dimage_reference(xu, xv, tu, tv, k):
 # -- the limited-view objective, point by point ------------------------------------------------
 # The point test itself is the kernels' (compiled): at a view's edge its last bit decides,
 # and Python's arithmetic may round the other way.
-_view = _kernels._view
-OUTSIDE = _kernels.OUTSIDE
+_view = view_kernels._view
+OUTSIDE = view_kernels.OUTSIDE
 
 
 def fov_objective_reference(

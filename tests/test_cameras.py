@@ -74,7 +74,7 @@ def test_tilted_footprint_matches_a_direct_projection(pitch, yaw, roll):
     got = {tuple(np.round(p, 6)) for p in fp}
     assert got == {tuple(np.round(p, 6)) for p in corners}
     # The polygon and the kernels' one view test agree on points around it.
-    from camplan.core.kernels import occlusion as _kernels
+    from camplan.core.kernels import views as view_kernels
     from camplan.core.kernels.convention import columns, optics_arrays
     from camplan.core.vision.views import Optic
 
@@ -83,7 +83,7 @@ def test_tilted_footprint_matches_a_direct_projection(pitch, yaw, roll):
     inside = np.array([_in_convex(fp, p) for p in pts])
     cx, cy, cz = columns(cam[None, :])
     v = optics_arrays([Optic(lens, ori)])
-    seen = [_kernels._sees(x, y, 21.5, 0, cx, cy, cz, v.U, v.V, v.AX, v.TU, v.TV, v.LIM)
+    seen = [view_kernels._sees(x, y, 21.5, 0, cx, cy, cz, v.U, v.V, v.AX, v.TU, v.TV, v.LIM)
             for x, y in pts]  # fmt: skip
     assert inside.any() and not inside.all()
     np.testing.assert_array_equal(seen, inside)

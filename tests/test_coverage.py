@@ -260,7 +260,7 @@ def test_the_json_and_the_summary_say_what_was_minimised_and_whether_coverage_is
 
 
 def test_the_hole_labelling_kernel_against_a_plain_search():
-    from camplan.core.kernels import occlusion as _kernels
+    from camplan.core.kernels import labels as label_kernels
     from camplan.core.vision.views import _components
     from tests.reference import components_reference
 
@@ -268,12 +268,12 @@ def test_the_hole_labelling_kernel_against_a_plain_search():
     for density in (0.1, 0.4, 0.6, 0.9):
         mask = rng.random((37, 23)) < density
         want = components_reference(mask)
-        labels, count = _kernels.label_components(mask)
+        labels, count = label_kernels.label_components(mask)
         assert count == len(want)
         got = [set(map(tuple, c)) for c in _components(mask)]
         assert got == want  # the same patches, in the order of their first point
         assert ((labels >= 0) == mask).all()
-    labels, count = _kernels.label_components(np.zeros((4, 5), bool))
+    labels, count = label_kernels.label_components(np.zeros((4, 5), bool))
     assert count == 0 and (labels == -1).all()
 
 

@@ -11,7 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from camplan.core.kernels import occlusion as _kernels
+from camplan.core.kernels import replay as replay_kernels
+from camplan.core.kernels import views as view_kernels
 from camplan.core.kernels.convention import columns, optics_arrays
 from camplan.core.model.camera import EDGE_POINTS, Lens, Orientation, footprint
 from camplan.core.vision.views import Optic, view_report
@@ -28,7 +29,7 @@ from tests.reference import (
 @pytest.mark.parametrize("k", [0.0, 0.02, 0.3, 1.5, -0.05, -0.2, -1.0])
 def test_the_distortion_ratio_against_polynomial_roots_and_ssl_visions_closed_form(k):
     for r in (0.0, 1e-7, 0.05, 0.3, 0.6, 0.85, 1.2, 2.5):
-        rho, drho = _kernels._rho_of(r, k)
+        rho, drho = view_kernels._rho_of(r, k)
         want = distorted_radius_reference(r, k)
         if np.isnan(want):  # a k < 0 folds back: no image point
             assert k < 0 and rho == np.inf
@@ -122,7 +123,7 @@ def test_the_view_test_is_ssl_visions_image_with_its_distortion(k):
         px, (w, h), *_ = _pixels(pts, cam, ori, lens)
         v = optics_arrays([Optic(lens, ori)])
         cx, cy, cz = columns(cam[None, :])
-        got = np.array([_kernels._sees_k(x, y, z, 0, cx, cy, cz, v.U, v.V, v.AX, v.TU, v.TV,
+        got = np.array([view_kernels.sees_k(x, y, z, 0, cx, cy, cz, v.U, v.V, v.AX, v.TU, v.TV,
                                        v.K, v.LIM) for x, y, z in pts])  # fmt: skip
         with np.errstate(invalid="ignore"):
             inside = (px[:, 0] >= 0) & (px[:, 0] <= w) & (px[:, 1] >= 0) & (px[:, 1] <= h)
@@ -133,7 +134,7 @@ def test_the_view_test_is_ssl_visions_image_with_its_distortion(k):
         assert 0.05 < inside.mean() < 0.95
         if k != 0:  # the distortion moves the view's edge: the pinhole's answer differs
             v0 = v._replace(K=np.zeros(1))
-            pin = np.array([_kernels._sees_k(x, y, z, 0, cx, cy, cz, v0.U, v0.V, v0.AX, v0.TU,
+            pin = np.array([view_kernels.sees_k(x, y, z, 0, cx, cy, cz, v0.U, v0.V, v0.AX, v0.TU,
                                            v0.TV, v0.K, v0.LIM) for x, y, z in pts])  # fmt: skip
             assert (pin != got).sum() > 0
             # k > 0 sees more than the pinhole (barrel: the corners reach further)
@@ -215,7 +216,7 @@ def test_the_replay_sees_the_ball_through_the_distorted_view(k):
     ok = np.ones(len(ball), bool)
     out = np.zeros((1, len(ball)), bool)
     v = optics_arrays([Optic(lens, ori)])
-    _kernels.replay_seen(columns(cams), v, ball, ok, Robots.absent(len(ball)), 21.5, out)
+    replay_kernels.replay_seen(columns(cams), v, ball, ok, Robots.absent(len(ball)), 21.5, out)
     px, (w, h), *_ = _pixels(np.column_stack([ball, np.full(len(ball), 21.5)]), cams[0], ori,
                              lens)  # fmt: skip
     with np.errstate(invalid="ignore"):
@@ -246,7 +247,7 @@ def test_a_venue_camera_keeps_its_own_distortion(k):
         assert "venue's calibration" in lens.distortion_source
         v = optics_arrays([Optic(lens, o)])
         cx, cy, cz = columns(cam[None, :])
-        got = np.array([_kernels._sees_k(x, y, z, 0, cx, cy, cz, v.U, v.V, v.AX, v.TU, v.TV,
+        got = np.array([view_kernels.sees_k(x, y, z, 0, cx, cy, cz, v.U, v.V, v.AX, v.TU, v.TV,
                                        v.K, v.LIM) for x, y, z in pts])  # fmt: skip
         px = _project(pts, f, pp[0], pp[1], k, q, t)
         with np.errstate(invalid="ignore"):

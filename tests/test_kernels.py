@@ -137,7 +137,7 @@ def test_evaluate_of_an_array_says_what_is_wrong_with_a_camera(cams, said):
 def test_the_kernels_checks_and_prices_are_the_models():
     """risk_value_of: NaN for a camera that fails a check, else risk_value with the
     shadow coefficients Model.coefficients makes, bit for bit."""
-    from camplan.core.kernels import occlusion as K
+    from camplan.core.kernels import risk as risk_kernels
 
     sc = Scenario.from_preset("ssl-div-a")
     k, m = sc.kernel, sc.kernel_model
@@ -145,9 +145,9 @@ def test_the_kernels_checks_and_prices_are_the_models():
     for n in (1, 2, 3, 8, 9, 17):
         c = np.column_stack([rng.uniform(-6000, 6000, (n, 2)), rng.uniform(2000, 9000, n)])
         A, B, _ = sc.model.coefficients(c[:, 2])
-        want = K.risk_value(k.xr, k.yr, k.PT, c[:, 0].copy(), c[:, 1].copy(), A, B)
-        assert K.risk_value_of(k.xr, k.yr, k.PT, c, m) == want
+        want = risk_kernels.risk_value(k.xr, k.yr, k.PT, c[:, 0].copy(), c[:, 1].copy(), A, B)
+        assert risk_kernels.risk_value_of(k.xr, k.yr, k.PT, c, m) == want
         for bad in ([0, 2, 150.0], [0, 2, 50_001.0], [0, 0, np.nan], [0, 1, -2e5 - 1]):
             b = c.copy()
             b[bad[0], int(bad[1])] = bad[2]
-            assert np.isnan(K.risk_value_of(k.xr, k.yr, k.PT, b, m))
+            assert np.isnan(risk_kernels.risk_value_of(k.xr, k.yr, k.PT, b, m))

@@ -591,7 +591,8 @@ def test_the_smoothed_lost_share_has_no_jumps(match_data):
 def test_the_clearance_is_negative_exactly_where_the_robot_blocks():
     """The clearance's sign is the exact replay's test, robot by robot
     (random geometry: cut discs, heights, headings, cameras low and high)."""
-    from camplan.core.kernels import occlusion as _kernels
+    from camplan.core.kernels import replay as replay_kernels
+    from camplan.core.kernels import smooth as smooth_kernels
 
     rng = np.random.default_rng(7)
     r_R, r_B, front = 90.0, 21.5, 55.0
@@ -603,9 +604,9 @@ def test_the_clearance_is_negative_exactly_where_the_robot_blocks():
         robot = np.array([[*(ball + rng.uniform(-400, 400, 2)), rng.uniform(30, 160),
                            rng.uniform(-np.pi, np.pi), 0.0]])  # fmt: skip
         robots = robot[None, :, :]
-        b = _kernels._blocked(*cam, *ball, top, robots, np.array([1]), 0, r_R, front,
+        b = replay_kernels._blocked(*cam, *ball, top, robots, np.array([1]), 0, r_R, front,
                               np.array([140.0, 140.0]))  # fmt: skip
-        cl, *_ = _kernels._clearance(*cam, *ball, top, robot[0, 0], robot[0, 1], robot[0, 2],
+        cl, *_ = smooth_kernels._clearance(*cam, *ball, top, robot[0, 0], robot[0, 1], robot[0, 2],
                                      robot[0, 3], r_R, front, np.inf)  # fmt: skip
         agree += (cl <= 0) == b
         blocked += b
@@ -617,7 +618,8 @@ def test_the_clearance_kernel_against_the_numpy_reference():
     """The clearance (an exact minimum over the segment from its candidates) equals the
     reference's ternary search, on random cameras, balls and robots with cut discs; and
     where the kernel skips a robot as farther than ``skip``, it really is."""
-    from camplan.core.kernels import occlusion as _kernels
+
+    from camplan.core.kernels import smooth as smooth_kernels
     from tests.reference import clearance_reference
 
     rng = np.random.default_rng(11)
@@ -629,10 +631,10 @@ def test_the_clearance_kernel_against_the_numpy_reference():
         robot = np.array([*(ball + rng.uniform(-500, 500, 2)), rng.uniform(50, 160),
                           rng.choice([np.nan, rng.uniform(-np.pi, np.pi)])])  # fmt: skip
         want, want_end = clearance_reference(cam, (*ball, top), robot, r_R, front)
-        cl, _, _, _, end = _kernels._clearance(*cam, *ball, top, *robot, r_R, front, np.inf)
+        cl, _, _, _, end = smooth_kernels._clearance(*cam, *ball, top, *robot, r_R, front, np.inf)
         assert cl == pytest.approx(want, abs=1e-6) and end == pytest.approx(want_end, abs=1e-9)
         skip = rng.uniform(5, 300)
-        cs, *_ = _kernels._clearance(*cam, *ball, top, *robot, r_R, front, skip)
+        cs, *_ = smooth_kernels._clearance(*cam, *ball, top, *robot, r_R, front, skip)
         assert cs == cl or (cs == np.inf and want > skip)
 
 
@@ -1553,14 +1555,15 @@ def test_the_plans_layout_is_ranked_and_a_layout_that_replays_worse_is_said(tmp_
 def test_the_one_smooth_step_against_the_numpy_quintic():
     """One smooth step (the kernels'), used by the replay's smoothed view edge
     too; checked against the quintic written out in NumPy."""
-    from camplan.core.kernels import occlusion as _kernels
+
+    from camplan.core.kernels import smooth as smooth_kernels
     from camplan.core.replay.smooth import _smoothstep_array
 
     z = np.concatenate([np.linspace(-1.5, 1.5, 301), [-1.0, 1.0, 0.0, -1e-12, 1e-12]])
     u = np.clip(0.5 * (z + 1.0), 0.0, 1.0)
     want = 6 * u**5 - 15 * u**4 + 10 * u**3
     dwant = 30 * (u**4 - 2 * u**3 + u**2) / 2  # d/dz = d/du * 1/2
-    got, dgot = _kernels.smoothstep_many(z)
+    got, dgot = smooth_kernels.smoothstep_many(z)
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-14)
     np.testing.assert_allclose(dgot, dwant, rtol=0, atol=1e-13)
     assert got[z <= -1].max() == 0.0 and got[z >= 1].min() == 1.0

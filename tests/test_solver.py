@@ -269,10 +269,10 @@ def test_a_solve_closed_early_leaves_no_thread_running(monkeypatch, sc):
 
 def test_a_failing_restart_fails_the_solve(monkeypatch, sc):
     """An error in a restart's thread reaches the caller as itself, and the others stop."""
-    from camplan.core.kernels import occlusion as descent  # the lensless solve's restart
+    from camplan.core.kernels import restart as restart_kernels  # the lensless solve's restart
 
     monkeypatch.setenv("CAMPLAN_THREADS", "2")
-    real = descent.fletcher_reeves_restart
+    real = restart_kernels.fletcher_reeves_restart
     calls = []
 
     def failing(*a, **k):
@@ -281,7 +281,7 @@ def test_a_failing_restart_fails_the_solve(monkeypatch, sc):
             raise RuntimeError("restart 3 broke")
         return real(*a, **k)
 
-    monkeypatch.setattr(descent, "fletcher_reeves_restart", failing)
+    monkeypatch.setattr(restart_kernels, "fletcher_reeves_restart", failing)
     with pytest.raises(RuntimeError, match="restart 3 broke"):
         optimize(sc, 3, seed=0, restarts=8)
     assert not [t for t in threading.enumerate() if t.name.startswith("camplan-restart")]
@@ -369,10 +369,10 @@ def test_every_progress_and_result_record_is_a_frozen_dataclass_of_its_own():
 @pytest.mark.parametrize("preset, n, fixed", [("f180-2006", 5, 0), ("f180-2006", 9, 2),
                                               ("ssl-div-a", 4, 1)])  # fmt: skip
 def test_the_compiled_restart_is_the_python_descent(preset, n, fixed):
-    """The lensless solve's restart compiled whole (kernels/occlusion.py) takes the steps of
+    """The lensless solve's restart compiled whole (kernels/restart.py) takes the steps of
     the Python Fletcher-Reeves (search/descent.py) on the same objective: the same values
     after every iteration, the same evaluations, the same points to rounding."""
-    from camplan.core.kernels import occlusion as compiled
+    from camplan.core.kernels import restart as compiled
     from camplan.core.search import descent
     from camplan.core.solver.lensless import LINE_EVALS, _Objective
 

@@ -1,6 +1,6 @@
 """The kernels' calling convention, in one place.
 
-The numba kernels in :mod:`camplan.core.kernels.occlusion` take plain contiguous arrays:
+The numba kernels in the kernel modules of :mod:`camplan.core.kernels` take plain contiguous arrays:
 
 - the raster as its x axis padded to a multiple of :data:`PAD` points (the padding
   repeats the last x, and the padded points carry no probability), and its y axis;
@@ -95,7 +95,7 @@ class Views(NamedTuple):
     optical axis ``AX`` (N, 3), the tangents ``TU``, ``TV`` of the half fields of view
     (N,), ``LIM`` whether it has a lens (a limited view), ``PIX`` the angle of one
     pixel (1 / the focal length in pixels; NaN without a lens) and ``K`` the lens'
-    radial distortion, ssl-vision's k (0: none; see :func:`.occlusion._rho`)."""
+    radial distortion, ssl-vision's k (0: none; see :func:`.views._rho`)."""
 
     U: np.ndarray
     V: np.ndarray

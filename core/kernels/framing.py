@@ -34,8 +34,10 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from camplan.core.kernels.flags import CACHED
+
 #: Integer work only: no fastmath. cache: the second start does not compile again.
-FLAGS: dict[str, Any] = {"cache": True, "nogil": True, "boundscheck": False}
+FLAGS: dict[str, Any] = {"cache": CACHED, "nogil": True, "boundscheck": False}
 
 #: ``cam`` of a message that is not vision-2014.
 NOT_VISION = -1

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from camplan.core.errors import ParameterError
-from camplan.core.kernels import occlusion as _kernels
+from camplan.core.kernels import replay as replay_kernels
 from camplan.core.kernels.convention import Robots
 from camplan.core.logs.referee import BLUE, YELLOW, no_running_time
 from camplan.core.model.scenario import Scenario
@@ -104,7 +104,7 @@ def in_robot(sc: Scenario, data: ReplayData, shape: RobotShape | None = None) ->
     in a dribbler that the shape does not model)."""
     shape = shape or RobotShape()
     out = np.zeros(data.samples, np.bool_)
-    _kernels.ball_in_robot(
+    replay_kernels.ball_in_robot(
         np.ascontiguousarray(data.ball),
         data.ball_ok,
         np.ascontiguousarray(data.robots),
@@ -125,7 +125,7 @@ def seen_matrix(
     out = np.zeros((len(cams), data.samples), np.bool_)
     robots = np.ascontiguousarray(data.robots)  # as read: no copy per layout
     crowd = Robots(robots, data.nrob, sc.model.r_R, shape.front_mm, team_heights(sc, shape))
-    _kernels.replay_seen(cols, views, np.ascontiguousarray(data.ball), data.ball_ok, crowd,
+    replay_kernels.replay_seen(cols, views, np.ascontiguousarray(data.ball), data.ball_ok, crowd,
                          sc.model.r_B, out)  # fmt: skip
     return out.T
 
@@ -268,6 +268,6 @@ def in_view(sc: Scenario, cameras, optics, data: ReplayData) -> np.ndarray:
     """(N, S) bool: the ball (known) lies in each camera's view, robots aside."""
     cams, _, cols, views = camera_inputs(sc, cameras, optics)
     out = np.zeros((len(cams), data.samples), np.bool_)
-    _kernels.replay_seen(cols, views, np.ascontiguousarray(data.ball), data.ball_ok,
+    replay_kernels.replay_seen(cols, views, np.ascontiguousarray(data.ball), data.ball_ok,
                          Robots.absent(data.samples), sc.model.r_B, out)  # fmt: skip
     return out

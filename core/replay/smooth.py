@@ -10,7 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from camplan.core.kernels import occlusion as _kernels
+from camplan.core.kernels import smooth as smooth_kernels
+from camplan.core.kernels import views as view_kernels
 from camplan.core.model.constraints import Constraints, Parametrisation, step_scale
 from camplan.core.model.scenario import Scenario
 from camplan.core.replay.data import ReplayData, mirrored, thinned
@@ -129,16 +130,16 @@ def view_factor(sc: Scenario, cameras, optics, data: ReplayData, width_mm: float
 
 def _rho_arrays(r: np.ndarray, tu: float, tv: float, k: float) -> tuple[np.ndarray, np.ndarray]:
     """The kernels' distortion ratio r_d / r_u and its derivative by r_u for a camera of
-    half-angle tangents tu, tv (:func:`camplan.core.kernels.occlusion._rho_in`) over an
+    half-angle tangents tu, tv (:func:`camplan.core.kernels.views._rho_in`) over an
     array."""
-    return _kernels.rho_many(np.ascontiguousarray(r, dtype=np.float64), tu, tv, k)
+    return view_kernels.rho_many(np.ascontiguousarray(r, dtype=np.float64), tu, tv, k)
 
 
 def _smoothstep_array(z):
     """The kernels' smooth step (0 at z <= -1, 1 at z >= 1, a C2 quintic) and its
-    derivative, over an array of any shape (:func:`_kernels.smoothstep_many`)."""
+    derivative, over an array of any shape (:func:`smooth_kernels.smoothstep_many`)."""
     z = np.asarray(z, float)
-    out, der = _kernels.smoothstep_many(np.ascontiguousarray(z.ravel()))
+    out, der = smooth_kernels.smoothstep_many(np.ascontiguousarray(z.ravel()))
     return out.reshape(z.shape), der.reshape(z.shape)
 
 
@@ -163,7 +164,7 @@ def smoothed_lost(
     if counted is None:
         counted = data.running & data.ball_ok & ~in_robot(sc, data, shape)
     vf, gl = view_factor(sc, cams, opt, data, width_mm)
-    value, gx, gy, gz = _kernels.smooth_lost(
+    value, gx, gy, gz = smooth_kernels.smooth_lost(
         *(np.ascontiguousarray(cams[:, q]) for q in range(3)), vf, gl,
         np.ascontiguousarray(data.ball), counted, np.ascontiguousarray(data.robots),
         data.nrob, sc.model.r_R, sc.model.r_B, shape.front_mm, team_heights(sc, shape),

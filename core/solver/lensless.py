@@ -8,7 +8,8 @@ import time
 
 import numpy as np
 
-from camplan.core.kernels import occlusion as _kernels
+from camplan.core.kernels import restart as restart_kernels
+from camplan.core.kernels import risk as risk_kernels
 from camplan.core.kernels.convention import columns
 from camplan.core.model.scenario import Scenario
 from camplan.core.search import descent
@@ -41,7 +42,7 @@ class _Objective:
         self.evaluations += 1
         c = self.full(v)
         sc = self.sc
-        f, gx, gy, _ = _kernels.risk_value_grad(
+        f, gx, gy, _ = risk_kernels.risk_value_grad(
             sc.kernel.xr,
             sc.kernel.yr,
             sc.kernel.PT,
@@ -56,7 +57,7 @@ class _Objective:
 
     def problem(self) -> tuple:
         """The objective as the compiled restart takes it
-        (:func:`camplan.core.kernels.occlusion.fletcher_reeves_restart`)."""
+        (:func:`camplan.core.kernels.restart.fletcher_reeves_restart`)."""
         sc, c = self.sc, self.cameras
         return (sc.kernel.xr, sc.kernel.yr, sc.kernel.PT, np.ascontiguousarray(c[:, 0]),
                 np.ascontiguousarray(c[:, 1]), np.flatnonzero(self.free), self.A, self.B,
@@ -96,7 +97,7 @@ def solve_lensless(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cance
         it = 0
         if n_free and compiled:
             # the whole descent in one compiled call; its iterates reported after it
-            f, v, _, evaluations, fs, vs = _kernels.fletcher_reeves_restart(
+            f, v, _, evaluations, fs, vs = restart_kernels.fletcher_reeves_restart(
                 fun_r.problem(), v0, lo, hi, rtol, max_iter, initial_move, LINE_EVALS
             )
             fun_r.evaluations += int(evaluations)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from camplan.core.kernels import occlusion as _kernels
+from camplan.core.kernels import risk as risk_kernels
 from camplan.core.kernels.convention import columns, from_kernel
 from camplan.core.model.parameters import MAX_CAMERAS
 from camplan.core.model.scenario import Scenario
@@ -29,13 +29,13 @@ def evaluate(sc: Scenario, cameras) -> float:
         # (what a scenario fixes was prepared with it); a camera that fails the checks
         # is said by cameras_array below
         k = sc.kernel
-        v = _kernels.risk_value_of(k.xr, k.yr, k.PT, cameras, sc.kernel_model)
+        v = risk_kernels.risk_value_of(k.xr, k.yr, k.PT, cameras, sc.kernel_model)
         if v == v:
             return v
     c = sc.cameras_array(cameras)
     A, B, _, _ = _coefficients(sc, c)
     return float(
-        _kernels.risk_value(
+        risk_kernels.risk_value(
             sc.kernel.xr,
             sc.kernel.yr,
             sc.kernel.PT,
@@ -54,7 +54,7 @@ def value_and_gradient(sc: Scenario, cameras) -> tuple[float, np.ndarray]:
 def checked_value_and_gradient(sc: Scenario, c: np.ndarray) -> tuple[float, np.ndarray]:
     """As :func:`value_and_gradient` for cameras already checked, (N, 3) (solver loops)."""
     A, B, dA, dB = _coefficients(sc, c)
-    v, gx, gy, gz = _kernels.risk_value_grad(
+    v, gx, gy, gz = risk_kernels.risk_value_grad(
         sc.kernel.xr,
         sc.kernel.yr,
         sc.kernel.PT,
@@ -74,5 +74,5 @@ def risk_map(sc: Scenario, cameras) -> tuple[np.ndarray, np.ndarray]:
     """
     c = sc.cameras_array(cameras)
     A, B, _, _ = _coefficients(sc, c)
-    d, best = _kernels.risk_map(sc.kernel.xr, sc.kernel.yr, *columns(c)[:2], A, B)
+    d, best = risk_kernels.risk_map(sc.kernel.xr, sc.kernel.yr, *columns(c)[:2], A, B)
     return from_kernel(d, sc.kernel.nx), from_kernel(best, sc.kernel.nx)

@@ -32,7 +32,8 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from camplan.core.errors import ParameterError
-from camplan.core.kernels import occlusion as _kernels
+from camplan.core.kernels import labels as label_kernels
+from camplan.core.kernels import views as view_kernels
 from camplan.core.kernels.convention import (
     Coverage,
     Shadows,
@@ -324,7 +325,7 @@ class ViewObjective:
         points seen by at least k cameras (1.0: coverage met)."""
         sc, views = self.sc, self.arrays
         TU, TV = margin_tangents(views.TU, views.TV, views.LIM, cams[:, 2], self.h, self.margin)
-        count, mmpx = _kernels.view_maps(
+        count, mmpx = view_kernels.view_maps(
             sc.kernel.xr, sc.kernel.yr, columns(cams), views._replace(TU=TU, TV=TV), self.h
         )
         count = from_kernel(count, sc.kernel.nx)
@@ -371,7 +372,7 @@ class ViewObjective:
         TU, TV = margin_tangents(v.TU, v.TV, v.LIM, cams[:, 2], self.h, self.margin)
         sc = self.sc
         A, B, dA = sc.model.coefficients(cams[:, 2])
-        return TurnedValue(*_kernels.risk_fov_value_grad(
+        return TurnedValue(*view_kernels.risk_fov_value_grad(
             sc.kernel.xr,
             sc.kernel.yr,
             sc.kernel.PT,
@@ -419,7 +420,7 @@ class HoleRegion:
 def _components(mask: np.ndarray) -> list[np.ndarray]:
     """The 4-connected components of a boolean (nx, ny) mask, each as (M, 2) indices, in
     the order of their first point (the kernel's labels)."""
-    labels, count = _kernels.label_components(np.ascontiguousarray(mask, dtype=np.bool_))
+    labels, count = label_kernels.label_components(np.ascontiguousarray(mask, dtype=np.bool_))
     ii, jj = np.nonzero(labels >= 0)
     lab = labels[ii, jj]
     order = np.argsort(lab, kind="stable")
@@ -621,7 +622,9 @@ def coverage_share(
     views = optics_arrays(optics_list(optics, len(cams)))
     TU, TV = margin_tangents(views.TU, views.TV, views.LIM, cams[:, 2], sc.model.r_B, margin)
     views = views._replace(TU=TU, TV=TV)
-    count, _ = _kernels.view_maps(sc.kernel.xr, sc.kernel.yr, columns(cams), views, sc.model.r_B)
+    count, _ = view_kernels.view_maps(
+        sc.kernel.xr, sc.kernel.yr, columns(cams), views, sc.model.r_B
+    )
     count = from_kernel(count, sc.kernel.nx)
     req = required_mask(sc, area)
     return float(np.mean(count[req] >= coverage_k(k))) if req.any() else 1.0
@@ -672,7 +675,7 @@ def risk_map_views(sc: Scenario, cameras, optics, margin: float = 0.0) -> np.nda
         return risk_map(sc, cams)[0]
     TU, TV = margin_tangents(views.TU, views.TV, views.LIM, cams[:, 2], sc.model.r_B, margin)
     A, B, _ = sc.model.coefficients(cams[:, 2])
-    m = _kernels.risk_fov_map(
+    m = view_kernels.risk_fov_map(
         sc.kernel.xr, sc.kernel.yr, cols, A, B, views._replace(TU=TU, TV=TV), sc.model.r_B
     )
     return from_kernel(m, sc.kernel.nx)
