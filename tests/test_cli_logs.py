@@ -360,10 +360,9 @@ def test_every_input_error_pickles_whole():
 @pytest.mark.slow
 @pytest.mark.parametrize("bad_first", [False, True])
 def test_a_file_that_is_no_log_among_several_read_in_workers_is_one_line(tmp_path, bad_first):
-    """Before (the default --jobs, 2 on two cores): a file that is not a log among several
-    gave a 32-line traceback and exit 1 (the worker's error did not unpickle); first in
-    line, the right line but after a worker's traceback (stopped before its own SIGTERM
-    handler was set)."""
+    """With the default --jobs (2 on two cores), a file that is not a log among several
+    gives one line and exit 2, first in line or not: the worker's error reaches the
+    parent whole, and no worker prints a traceback."""
     import subprocess
     import sys
 

@@ -79,16 +79,21 @@ def test_the_price_is_linear_in_the_weight():
 
 
 def test_a_layout_without_holes_beats_any_with_holes():
-    assert better_than(False, 50.0, (10.0, None, None, True))
-    assert not better_than(True, 10.0, (50.0, None, None, False))
-    assert better_than(True, 10.0, (50.0, None, None, True))
+    from camplan.core.solver.restarts import RestartBest
+
+    def best(f, holes):
+        return RestartBest(f, np.zeros(2), None, holes)
+
+    assert better_than(False, 50.0, best(10.0, True))
+    assert not better_than(True, 10.0, best(50.0, False))
+    assert better_than(True, 10.0, best(50.0, True))
     assert better_than(False, 1.0, None)
 
 
 def test_a_distribution_with_zeros_cannot_buy_holes():
-    """Before, the hole penalty was weighted by P_R: on this one-team distribution the
-    solve ended with 630 of 2745 playing-area points unseen (77 % coverage) and a
-    penalised objective equal to E'''."""
+    """The hole penalty is weighted by the required area, never by P_R: on this one-team
+    distribution (zeros where the other team stood) the solve still sees the playing
+    area, and its penalised objective is E''' alone only because no hole is left."""
     sc = Scenario.from_preset(
         "ssl-div-a", grid_step=200, camera_height=6000, distribution=_one_team(200)
     )

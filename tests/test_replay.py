@@ -569,9 +569,9 @@ def test_replay_reads_several_logs_in_parallel_to_the_same_samples(tmp_path):
 
 def test_the_smoothed_lost_share_has_no_jumps(match_data):
     """The clearance is a minimum over the whole segment, so the smoothed share is
-    continuous in the cameras. Before, a robot whose part of the segment behind its flat
-    front (or under its top) vanished jumped to 'cannot block': steps 100-200 times the
-    smooth change between neighbouring positions, and the descent stalled on them."""
+    continuous in the cameras: a robot whose part of the segment behind its flat front
+    (or under its top) vanishes changes it smoothly, with no step of 100-200 times the
+    change between neighbouring positions for the descent to stall on."""
     from camplan.core.replay import smoothed_lost
 
     sc = Scenario.from_preset("ssl-div-b")

@@ -21,7 +21,10 @@ from camplan.core.search.compass import Move, compass_search
 from camplan.core.solver.numbering import camera_order, renumber
 from camplan.core.solver.records import Polish, Progress, Result, Robust, Snapped
 from camplan.core.solver.restarts import (
+    RestartBest,
+    RestartOutcome,
     better_than,
+    descend,
     drive_restarts,
     merge_restarts,
     progress_of,
@@ -616,7 +619,7 @@ def solve_general(
             v0 = param.random(rng) if n_free else np.empty(0)
         r_view = view if view is None or r_optics is optics else view.with_optics(r_optics)
         v = v0
-        local = None  # (f, v, param, holes): the best of this restart's layouts
+        local: RestartBest | None = None  # the best of this restart's layouts
         history_r: list = []
         it_r = evals = 0  # iterations and evaluations of this restart, over its stages
         cancelled = False
@@ -644,42 +647,45 @@ def solve_general(
                     move,
                     project=param.project if constraints.projects else None,
                 )
-                try:
-                    while True:
-                        _, _, v = next(gen)
-                        f, holes = fun.final(v)
-                        it_r += 1
-                        history_r.append((r, it_r, f))
-                        if better_than(holes, f, local):
-                            local = (f, v.copy(), param, holes)
-                        yield (r, it_r, f, param.cameras(v), local, evals + fun.evaluations)
-                        if halt.is_set():
-                            cancelled = True
-                            break
-                except StopIteration as stop:
-                    v = stop.value[1]
-                    f, holes = fun.final(v)
-                else:
-                    gen.close()
+
+                def step(item, fun=fun):  # every figure at the requirement's own price
+                    f, holes = fun.final(item.point)
+                    return f, item.point, holes
+
+                def end(value, fun=fun):
+                    f, holes = fun.final(value[1])
+                    return f, value[1], holes
+
+                f, v, holes, it_r, local, cancelled = yield from descend(
+                    gen,
+                    r,
+                    it_r,
+                    local,
+                    param,
+                    history_r,
+                    halt,
+                    step,
+                    end,
+                    param.cameras,
+                    lambda fun=fun, spent=evals: spent + fun.evaluations,
+                )
             evals += fun.evaluations
             if cancelled or not holes:
                 break
             if robust is None:
                 ref = book.before(r)
-                if local is not None and better_than(local[3], local[0], ref):
+                if local is not None and better_than(local.holes, local.f, ref):
                     ref = local
-                if ref is not None and not ref[3] and fun.risk(v) >= ref[0]:
+                if ref is not None and not ref.holes and fun.risk(v) >= ref.f:
                     break  # its E''' alone, holes unseen, is no better than a layout without
         if not cancelled and better_than(holes, f, local):
-            local = (f, v.copy(), param, holes)
+            local = RestartBest(f, v.copy(), param, holes)
         if local is None:
-            local = (f, v.copy(), param, holes)
-        return {
-            "cancelled": cancelled, "best": local, "history": history_r, "iterations": it_r,
-            "evaluations": evals, "f": float(f), "holes": bool(holes),
-            "candidate": (float(f), param.cameras(v), list(param.truss_of)),
-            "optics": fun.chosen_optics(v) if fun is not None else None,
-        }  # fmt: skip
+            local = RestartBest(f, v.copy(), param, holes)
+        return RestartOutcome(
+            cancelled, local, history_r, it_r, evals, float(f),
+            (float(f), param.cameras(v), list(param.truss_of)), holes=bool(holes),
+            optics=fun.chosen_optics(v) if fun is not None else None)  # fmt: skip
 
     n_restarts = restarts if n_free else 1
     threads = solver_threads(n_restarts)
@@ -690,15 +696,15 @@ def solve_general(
     merged = merge_restarts(book)
     history, iterations, evaluations = merged.history, merged.iterations, merged.evaluations
     best = merged.best
-    restart_values = [out["f"] for out in merged.ended]
-    restart_holes = [out["holes"] for out in merged.ended]  # whether it has coverage holes
-    candidates = [out["candidate"] for out in merged.ended]
-    cand_optics = [out["optics"] for out in merged.ended]  # with pose: each one's optics
+    restart_values = [out.f for out in merged.ended]
+    restart_holes = [out.holes for out in merged.ended]  # whether it has coverage holes
+    candidates = [out.candidate for out in merged.ended]
+    cand_optics = [out.optics for out in merged.ended]  # with pose: each one's optics
     done = len(merged.ended)
     cancelled = merged.cancelled or (cancel is not None and cancel.is_set())
     polish = None
     if (view is not None or robust is not None) and n_free and not cancelled and candidates:
-        polish = {"candidates": 0, "evaluations": 0, "before": float(best[0])}
+        polish = {"candidates": 0, "evaluations": 0, "before": float(best.f)}
         # Layouts without holes first (coverage is a requirement), then by objective.
         top = sorted(range(len(candidates)),
                      key=lambda i: (restart_holes[i], candidates[i][0]))  # fmt: skip
@@ -726,17 +732,17 @@ def solve_general(
                     e, f, v = next(gen)
                     f, holes = pfun.final(v)
                     if better_than(holes, f, best):
-                        best = (f, v.copy(), pp, holes)
+                        best = RestartBest(f, v.copy(), pp, holes)
                     yield Progress(
                         restarts - 1,
                         restarts,
                         e,
                         f,
-                        best[0],
+                        best.f,
                         pp.cameras(v),
-                        best[2].cameras(best[1]),
+                        best.param.cameras(best.v),
                         evaluations + polish["evaluations"] + e,
-                        restart_optics(best[2], best[1]),
+                        restart_optics(best.param, best.v),
                         done,
                     )
             except StopIteration as stop:
@@ -744,14 +750,14 @@ def solve_general(
                 if e:
                     f, holes = pfun.final(v)
             if better_than(holes, f, best):
-                best = (f, v.copy(), pp, holes)
+                best = RestartBest(f, v.copy(), pp, holes)
             polish["candidates"] += 1
             polish["evaluations"] += e
             if cancel is not None and cancel.is_set():
                 cancelled = True
                 break
         evaluations += polish["evaluations"]
-        polish["after"] = float(best[0])
+        polish["after"] = float(best.f)
     f_best, v_best, param, _ = best
     cams = param.cameras(v_best)
     active = param.active(v_best)

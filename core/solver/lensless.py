@@ -15,7 +15,16 @@ from camplan.core.model.scenario import Scenario
 from camplan.core.search import descent
 from camplan.core.solver.numbering import canonical_order
 from camplan.core.solver.records import Result
-from camplan.core.solver.restarts import drive_restarts, merge_restarts, progress_of, solver_threads
+from camplan.core.solver.restarts import (
+    RestartBest,
+    RestartOutcome,
+    RestartStep,
+    descend,
+    drive_restarts,
+    merge_restarts,
+    progress_of,
+    solver_threads,
+)
 
 #: Evaluations per line search (as :func:`camplan.core.search.descent.fletcher_reeves`).
 LINE_EVALS = 25
@@ -91,10 +100,9 @@ def solve_lensless(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cance
         fun_r = _Objective(sc, base, free)
         rng = np.random.default_rng([seed, r])
         v0 = rng.uniform(lo, hi) if n_free else np.empty(0)
-        local = None  # (f, v, None, False): the best of this restart's iterates
+        local: RestartBest | None = None  # the best of this restart's iterates
         history_r: list = []
         cancelled = False
-        it = 0
         if n_free and compiled:
             # the whole descent in one compiled call; its iterates reported after it
             f, v, _, evaluations, fs, vs = restart_kernels.fletcher_reeves_restart(
@@ -103,46 +111,38 @@ def solve_lensless(sc, n_cameras, seed, restarts, fixed_c, rtol, max_iter, cance
             fun_r.evaluations += int(evaluations)
             for it in range(fs.size):
                 history_r.append((r, it + 1, float(fs[it])))
-                if local is None or fs[it] < local[0]:
-                    local = (float(fs[it]), vs[it].copy(), None, False)
-                yield (r, it + 1, float(fs[it]), fun_r.full(vs[it]), local, fun_r.evaluations)
+                if local is None or fs[it] < local.f:
+                    local = RestartBest(float(fs[it]), vs[it].copy(), None, False)
+                yield RestartStep(r, it + 1, float(fs[it]), fun_r.full(vs[it]), local,
+                                  fun_r.evaluations)  # fmt: skip
             f = float(f)
         elif n_free:
             gen = descent.fletcher_reeves(fun_r, v0, lo, hi, rtol, max_iter, initial_move)
-            try:
-                while True:
-                    it, f, v = next(gen)
-                    history_r.append((r, it, f))
-                    if local is None or f < local[0]:
-                        local = (f, v.copy(), None, False)
-                    yield (r, it, f, fun_r.full(v), local, fun_r.evaluations)
-                    if halt.is_set():
-                        cancelled = True
-                        break
-            except StopIteration as stop:
-                f, v, _ = stop.value
-            else:
-                gen.close()
+            f, v, _, _, local, cancelled = yield from descend(
+                gen, r, 0, local, None, history_r, halt,
+                step=lambda item: (item.value, item.point, False),
+                end=lambda value: (value[0], value[1], False), cameras=fun_r.full,
+                evaluations=lambda: fun_r.evaluations)  # fmt: skip
             if cancelled and local is None:
-                local = (fun_r(v0)[0], v0.copy(), None, False)
+                local = RestartBest(fun_r(v0)[0], v0.copy(), None, False)
         else:
             v = v0
             f = fun_r(v)[0]
-        if not cancelled and (local is None or f < local[0]):
-            local = (f, v.copy(), None, False)
+        if not cancelled and (local is None or f < local.f):
+            local = RestartBest(f, v.copy(), None, False)
+        assert local is not None
         cams = canonical_order(fun_r.full(v), k)
-        return {"cancelled": cancelled, "best": local, "history": history_r,
-                "iterations": len(history_r), "evaluations": fun_r.evaluations,
-                "f": float(f), "candidate": (float(f), cams, None)}  # fmt: skip
+        return RestartOutcome(cancelled, local, history_r, len(history_r), fun_r.evaluations,
+                              float(f), (float(f), cams, None))  # fmt: skip
 
     n_restarts = restarts if n_free else 1
     drive = drive_restarts(one, n_restarts, cancel, solver_threads(n_restarts))
     book = yield from progress_of(drive, restarts, {}, full=fun.full)
     merged = merge_restarts(book)
     history, iterations, evaluations = merged.history, merged.iterations, merged.evaluations
-    best_f, best_v = merged.best[0], merged.best[1]
-    restart_values = [out["f"] for out in merged.ended]
-    candidates = [out["candidate"] for out in merged.ended]
+    best_f, best_v = merged.best.f, merged.best.v
+    restart_values = [out.f for out in merged.ended]
+    candidates = [out.candidate for out in merged.ended]
     done = len(merged.ended)
     cancelled = merged.cancelled or (cancel is not None and cancel.is_set())
     cameras = canonical_order(fun.full(best_v), k)

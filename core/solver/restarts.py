@@ -7,18 +7,87 @@ from __future__ import annotations
 
 import dataclasses
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, NamedTuple
+
+import numpy as np
 
 from camplan.core import pool
 from camplan.core.solver.records import Progress
 from camplan.core.steps import run  # noqa: F401 (the solver's interface: solver.run)
 
 
-def better_than(holes: bool, f: float, best) -> bool:
-    """Whether (holes, f) beats ``best`` (f, v, param, holes): a layout without coverage
-    holes beats every layout with holes (coverage is a requirement), then the objective."""
-    return best is None or (holes, f) < (best[3], best[0])
+class RestartBest(NamedTuple):
+    """The best layout a restart reached: its objective ``f``, its variables ``v``, the
+    parametrisation they are of (None in the lensless solve, whose variables are the free
+    cameras' x, y) and whether it leaves coverage holes."""
+
+    f: float
+    v: np.ndarray
+    param: Any
+    holes: bool
+
+
+class RestartStep(NamedTuple):
+    """One iteration of restart ``r`` as it reports it: its objective ``f`` and cameras,
+    the restart's best so far and the evaluations it has spent."""
+
+    r: int
+    iteration: int
+    f: float
+    cameras: np.ndarray
+    best: RestartBest | None
+    evaluations: int
+
+
+@dataclass
+class RestartOutcome:
+    """A restart's end: whether it was cancelled, its best layout, its iterates
+    ``history`` ((r, iteration, f) each), the iterations and evaluations it spent, the
+    objective where it ended ``f`` and whether that layout has coverage holes, and its
+    ``candidate`` for the polish and the replay ((f, cameras, truss of each camera or
+    None)) with the optics it chose (a solve that turns the cameras)."""
+
+    cancelled: bool
+    best: RestartBest
+    history: list
+    iterations: int
+    evaluations: int
+    f: float
+    candidate: tuple
+    holes: bool = False
+    optics: list | None = field(default=None)
+
+
+def better_than(holes: bool, f: float, best: RestartBest | None) -> bool:
+    """Whether (holes, f) beats ``best``: a layout without coverage holes beats every
+    layout with holes (coverage is a requirement), then the objective."""
+    return best is None or (holes, f) < (best.holes, best.f)
+
+
+def descend(gen, r: int, it: int, best: RestartBest | None, param, history: list, halt,
+            step, end, cameras, evaluations):  # fmt: skip
+    """Restart ``r``'s descent ``gen`` driven to its end or to a halt: each iterate
+    ``step(item)`` -> (f, v, holes) is counted from ``it``, kept in ``history``, taken as
+    the restart's best (on ``param``) when :func:`better_than` it, and yielded as a
+    :class:`RestartStep` (``cameras(v)``, ``evaluations()``); ``end(value)`` -> (f, v,
+    holes) of the descent's result. Returns (f, v, holes, it, best, cancelled): at a halt,
+    the last iterate's."""
+    while True:
+        try:
+            item = next(gen)
+        except StopIteration as stop:
+            f, v, holes = end(stop.value)
+            return f, v, holes, it, best, False
+        f, v, holes = step(item)
+        it += 1
+        history.append((r, it, f))
+        if better_than(holes, f, best):
+            best = RestartBest(f, v.copy(), param, holes)
+        yield RestartStep(r, it, f, cameras(v), best, evaluations())
+        if halt.is_set():
+            gen.close()
+            return f, v, holes, it, best, True
 
 
 def restart_optics(param, v):
@@ -83,8 +152,8 @@ class _Restarts:
             while not self.done[q].wait(0.05):
                 if self.halt.is_set():
                     return best
-            got = self.outcomes[q] and self.outcomes[q]["best"]
-            if got and better_than(got[3], got[0], best):
+            got = self.outcomes[q] and self.outcomes[q].best
+            if got and better_than(got.holes, got.f, best):
                 best = got
         return best
 
@@ -95,8 +164,8 @@ class _Done(NamedTuple):
     r: int
 
 
-def _ran_out(out) -> bool:
-    return out is not None and not out["cancelled"]
+def _ran_out(out: RestartOutcome | None) -> bool:
+    return out is not None and not out.cancelled
 
 
 def drive_restarts(one, n: int, cancel, threads: int):
@@ -194,12 +263,12 @@ def merge_restarts(book: _Restarts) -> _Merged:
         if out is None:  # never started (cancelled, or the solve was closed)
             m.cancelled = True
             continue
-        m.history.extend(out["history"])
-        m.iterations += out["iterations"]
-        m.evaluations += out["evaluations"]
-        if better_than(out["best"][3], out["best"][0], m.best):
-            m.best = out["best"]
-        if out["cancelled"]:
+        m.history.extend(out.history)
+        m.iterations += out.iterations
+        m.evaluations += out.evaluations
+        if better_than(out.best.holes, out.best.f, m.best):
+            m.best = out.best
+        if out.cancelled:
             m.cancelled = True
             continue
         m.ended.append(out)
@@ -209,7 +278,7 @@ def merge_restarts(book: _Restarts) -> _Merged:
 def progress_of(drive, restarts: int, evals: dict, full=None):
     """The restarts' events as Progress records (the best so far over the events seen,
     for the eye: the result is merged in the restarts' order); returns drive's value.
-    ``full``: the cameras of a best (f, v, None, False) of the lensless solve."""
+    ``full``: the cameras of a best of the lensless solve (its variables)."""
     best = None
     completed = 0
     last: dict = {}  # restart -> its last record
@@ -228,17 +297,17 @@ def progress_of(drive, restarts: int, evals: dict, full=None):
                                               value=own.value, cameras=own.cameras,
                                               completed=completed, ended=True)  # fmt: skip
                 continue
-            r, it_r, f, cams, local, ev_r = item
+            r, it_r, f, cams, local, ev_r = item  # a RestartStep
             evals[r] = ev_r
-            if local is not None and better_than(local[3], local[0], best):
+            if local is not None and better_than(local.holes, local.f, best):
                 best = local
             assert best is not None
             if full is not None:
-                p = Progress(r, restarts, it_r, f, best[0], cams, full(best[1]),
+                p = Progress(r, restarts, it_r, f, best.f, cams, full(best.v),
                              sum(evals.values()), completed=completed)  # fmt: skip
             else:
-                p = Progress(r, restarts, it_r, f, best[0], cams, best[2].cameras(best[1]),
-                             sum(evals.values()), restart_optics(best[2], best[1]),
+                p = Progress(r, restarts, it_r, f, best.f, cams, best.param.cameras(best.v),
+                             sum(evals.values()), restart_optics(best.param, best.v),
                              completed)  # fmt: skip
             last[r] = latest = p
             yield p
