@@ -255,14 +255,14 @@ def _headless_steps(win, args, size, hit: list) -> int:
     # values are checked first, as the command line checks them.
     spin_max = 2**31 - 1
     if getattr(args, "seed", None) is not None:
-        win.optimise.seed.setValue(whole("seed", args.seed, 0, spin_max))
+        win.optimize.seed.setValue(whole("seed", args.seed, 0, spin_max))
     if getattr(args, "restarts", None) is not None:
         r = whole("restarts", args.restarts, 1, MAX_RESTARTS)  # the command line's cap
-        win.optimise.restarts.setValue(r)
+        win.optimize.restarts.setValue(r)
         win.sweep.restarts.setValue(r)
     if getattr(args, "optimize", None) is not None:
-        win.optimise.n.setValue(whole("optimize", args.optimize, 1, MAX_CAMERAS))
-        win.optimise_job.start()
+        win.optimize.n.setValue(whole("optimize", args.optimize, 1, MAX_CAMERAS))
+        win.optimize_job.start()
         _wait_for_job(win)
         if win.messages.last_error and win.runner.worker is None and win.results.solved is None:
             raise CamplanError(win.messages.last_error)
@@ -299,8 +299,8 @@ def write_screenshot(win, path: str, size=(1500, 950), optimize_n=None) -> int:
     win.show()
     QApplication.processEvents()
     if optimize_n:
-        win.optimise.n.setValue(optimize_n)
-        win.optimise_job.start()
+        win.optimize.n.setValue(optimize_n)
+        win.optimize_job.start()
         _wait_for_job(win)
     for _ in range(3):
         QApplication.processEvents()

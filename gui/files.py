@@ -19,7 +19,7 @@ from camplan.core.plan import DistributionMissing
 from camplan.gui.crew_sheet import export_crew_sheet
 from camplan.gui.document import Document
 from camplan.gui.messages import Messages
-from camplan.gui.panels import OptimisePanel
+from camplan.gui.panels import OptimizePanel
 
 MAX_RECENT = 8
 #: The plan a first start opens, and File > New: the default venue's template, the plan
@@ -44,14 +44,14 @@ class PlanFiles(QObject):
     sigPlanOpened = Signal(bool)
 
     def __init__(self, doc: Document, messages: Messages, settings: QSettings,
-                 parent: QWidget, optimise: OptimisePanel, recent_menu: QMenu | None = None,
+                 parent: QWidget, optimise: OptimizePanel, recent_menu: QMenu | None = None,
                  grab_view: Callable | None = None):  # fmt: skip
         super().__init__(parent)
         self.doc = doc
         self.messages = messages
         self.settings = settings
         self.dialog_parent = parent
-        self.optimise = optimise
+        self.optimize = optimise
         self.recent_menu = recent_menu
         self.grab_view = grab_view
         #: the logs the window reads, as (path, what it is): never written over
@@ -401,7 +401,7 @@ class PlanFiles(QObject):
 
     def save_params(self) -> None:
         s = self.settings
-        n, seed, restarts = self.optimise.asked()
+        n, seed, restarts = self.optimize.asked()
         s.setValue("params/cameras", n)
         s.setValue("params/restarts", restarts)
         s.setValue("params/seed", seed)
@@ -416,8 +416,8 @@ class PlanFiles(QObject):
                     got[key] = int(v)
                 except (TypeError, ValueError):
                     pass
-        n, seed, restarts = self.optimise.asked()
-        self.optimise.take_options(got.get("cameras", n), got.get("seed", seed),
+        n, seed, restarts = self.optimize.asked()
+        self.optimize.take_options(got.get("cameras", n), got.get("seed", seed),
                                    got.get("restarts", restarts))  # fmt: skip
         self.fill_recent()
 

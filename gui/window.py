@@ -39,7 +39,7 @@ from camplan.gui.panels import (
     FieldPanel,
     ModelPanel,
     MountPanel,
-    OptimisePanel,
+    OptimizePanel,
     ReplayPanel,
     SweepPanel,
 )
@@ -48,7 +48,7 @@ from camplan.gui.presenters import (
     DistributionPresenter,
     FailuresPresenter,
     JobRunner,
-    OptimisePresenter,
+    OptimizePresenter,
     ReplayPresenter,
     SweepPresenter,
 )
@@ -57,7 +57,7 @@ from camplan.gui.results import Results
 
 class MainWindow(QMainWindow):
     """The field in the middle, the plan's panels around it; the document holds the plan,
-    ``results`` what its jobs computed, a presenter per job (``optimise_job``,
+    ``results`` what its jobs computed, a presenter per job (``optimize_job``,
     ``sweep_job``, ``replay_job``, ``failures_job``, ``distribution_job``) runs it
     through ``runner`` and shows it on its panel; ``files`` opens and saves, ``messages``
     says and asks. The window composes them and keeps only the drag and the hover."""
@@ -102,7 +102,7 @@ class MainWindow(QMainWindow):
         self.setCentralWidget(centre)
 
         # panels
-        self.optimise = OptimisePanel()
+        self.optimize = OptimizePanel()
         self.distribution = DistributionPanel(self.doc)
         self.field_panel = FieldPanel(self.doc)
         self.model_panel = ModelPanel(self.doc)
@@ -115,7 +115,7 @@ class MainWindow(QMainWindow):
         self._compose()
         tabs = QTabWidget()
         # Every panel scrolls, so that the window fits a 1280 x 720 screen.
-        tabs.addTab(_scrolling(self.optimise), "Optimise")
+        tabs.addTab(_scrolling(self.optimize), "Optimise")
         tabs.addTab(_scrolling(self.mount), "Lenses && mounting")
         tabs.addTab(_scrolling(self.distribution), "Distribution")
         tabs.addTab(_scrolling(self.field_panel), "Field")
@@ -146,7 +146,7 @@ class MainWindow(QMainWindow):
         # The plan dock shows all its tabs, and every panel at its narrowest whole (the
         # Lenses & mounting panel's coverage words were cut off on the right), with room
         # for a vertical scroll bar; the window never squeezes it below that.
-        panels = (self.optimise, self.mount, self.distribution, self.field_panel,
+        panels = (self.optimize, self.mount, self.distribution, self.field_panel,
                   self.model_panel)  # fmt: skip
         widest = max(pn.minimumSizeHint().width() for pn in panels)
         bar = self.style().pixelMetric(QStyle.PixelMetric.PM_ScrollBarExtent)
@@ -169,16 +169,16 @@ class MainWindow(QMainWindow):
     def _compose(self) -> None:
         """The window's parts: its files, the job runner and a presenter per job."""
         d, r, m = self.doc, self.results, self.messages
-        self.files = PlanFiles(d, m, self.settings, self, self.optimise,
+        self.files = PlanFiles(d, m, self.settings, self, self.optimize,
                                grab_view=self.view.grab)  # fmt: skip
-        busy = (self.optimise, self.sweep, self.distribution, self.replay_panel,
+        busy = (self.optimize, self.sweep, self.distribution, self.replay_panel,
                 self.failures_panel)  # fmt: skip
         self.runner = JobRunner(self, m, busy, restore=self._restore_after_failure)
         keep = self.files.save_params  # a run keeps the Optimise panel's settings
-        self.optimise_job = OptimisePresenter(d, self.optimise, self.runner, r, self.layers,
+        self.optimize_job = OptimizePresenter(d, self.optimize, self.runner, r, self.layers,
                                               self.header, m, before_run=keep)  # fmt: skip
-        self.sweep_job = SweepPresenter(d, self.sweep, self.optimise, self.runner, r, m)
-        self.replay_job = ReplayPresenter(d, self.replay_panel, self.optimise_job, self.runner,
+        self.sweep_job = SweepPresenter(d, self.sweep, self.optimize, self.runner, r, m)
+        self.replay_job = ReplayPresenter(d, self.replay_panel, self.optimize_job, self.runner,
                                           r, self.layers, self.header, m,
                                           before_run=keep)  # fmt: skip
         self.failures_job = FailuresPresenter(d, self.failures_panel, self.runner, r,
@@ -244,7 +244,7 @@ class MainWindow(QMainWindow):
         e.addAction(undo)
         e.addAction(redo)
         pm = self.menuBar().addMenu("&Plan")
-        self.act_optimise = act(pm, "&Optimise", self.optimise_job.start, QKeySequence("Ctrl+R"))
+        self.act_optimize = act(pm, "&Optimise", self.optimize_job.start, QKeySequence("Ctrl+R"))
         self.act_cancel = act(pm, "&Cancel the running job", self.runner.cancel,
                               QKeySequence("Esc"))  # fmt: skip
         self.act_delete = act(
@@ -273,8 +273,8 @@ class MainWindow(QMainWindow):
         self.view.sigHover.connect(self.on_hover)
         f = self.files
         f.sigPathChanged.connect(self._title)
-        f.sigPlanOpened.connect(self.optimise_job.plan_opened)
-        self.optimise.sigOptimise.connect(self.optimise_job.start)
+        f.sigPlanOpened.connect(self.optimize_job.plan_opened)
+        self.optimize.sigOptimise.connect(self.optimize_job.start)
         self.sweep.sigRun.connect(self.sweep_job.start)
         self.sweep.sigApply.connect(self.sweep_job.apply_n)
         self.distribution.sigUniform.connect(lambda: self.doc.set_distribution(None))
@@ -283,8 +283,8 @@ class MainWindow(QMainWindow):
         self.distribution.sigBuild.connect(self.distribution_job.build)
         self.replay_panel.sigChoose.connect(self._choose_replay_logs)
         self.replay_panel.sigRun.connect(self.replay_job.start)
-        self.replay_panel.sigOptimise.connect(self.replay_job.start_optimise)
-        for panel in (self.optimise, self.sweep, self.distribution, self.replay_panel):
+        self.replay_panel.sigOptimise.connect(self.replay_job.start_optimize)
+        for panel in (self.optimize, self.sweep, self.distribution, self.replay_panel):
             panel.sigCancel.connect(self.runner.cancel)
         d.sigNote.connect(lambda text: self.messages.note(text, 20000))
         self.failures_panel.sigRun.connect(self.failures_job.start)

@@ -99,9 +99,9 @@ def test_lenses_and_mounting_in_the_window(qtbot, win):
     assert len(d.constraints.forbidden) == 0
     d.undo_stack.redo()
     # optimise on the truss through the worker
-    win.optimise.n.setValue(2)
-    win.optimise.restarts.setValue(2)
-    run_job(qtbot, win, win.optimise_job.start)
+    win.optimize.n.setValue(2)
+    win.optimize.restarts.setValue(2)
+    run_job(qtbot, win, win.optimize_job.start)
     assert np.allclose(d.cameras[:, 1], 1000.0)
     assert all(o.lens is not None for o in d.optics)
     for layer in (2, 3):
@@ -213,7 +213,7 @@ def test_selection_shortcuts_and_camera_height(qtbot, win):
     assert win.cameras.selected_rows() == [2] and win.view.markers[2].selected
     win.cameras.table.selectRow(4)
     assert win.view.markers[4].selected and not win.view.markers[2].selected
-    keys = {a.shortcut().toString() for a in (win.act_optimise, win.act_cancel, win.act_fit)}
+    keys = {a.shortcut().toString() for a in (win.act_optimize, win.act_cancel, win.act_fit)}
     assert keys == {"Ctrl+R", "Esc", "Ctrl+0"}
     assert not win.act_delete.shortcut().isEmpty()
     n = len(d.cameras)

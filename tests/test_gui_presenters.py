@@ -16,7 +16,7 @@ from camplan.gui.messages import Messages
 from camplan.gui.presenters import (
     FailuresPresenter,
     JobRunner,
-    OptimisePresenter,
+    OptimizePresenter,
     SweepPresenter,
 )
 from camplan.gui.results import Results
@@ -73,7 +73,7 @@ def test_the_optimise_presenter_shows_the_cores_solve_through_the_panels_methods
     layers = Recorder("show_cameras", "show_plan")
     header = Recorder("show", "say")
     runner = JobRunner(host, messages, [panel])
-    p = OptimisePresenter(doc, panel, runner, results, layers, header, messages)
+    p = OptimizePresenter(doc, panel, runner, results, layers, header, messages)
     p.start()
     _wait(qtbot, runner)
     want = run(usecases.solve_steps(doc.plan, 3, seed=7, restarts=2))
@@ -94,9 +94,9 @@ def test_the_sweep_presenter_applies_a_count_while_the_sweep_describes_the_plan(
     doc, messages, results = parts
     panel = Recorder("asked", "show_progress", "show_table", "verdict",
                      answers={"asked": (2, 3, 2), "verdict": "fit: ..."})  # fmt: skip
-    optimise_panel = Recorder("asked", "take_options", answers={"asked": (9, 5, 16)})
+    optimize_panel = Recorder("asked", "take_options", answers={"asked": (9, 5, 16)})
     runner = JobRunner(host, messages, [panel])
-    p = SweepPresenter(doc, panel, optimise_panel, runner, results, messages)
+    p = SweepPresenter(doc, panel, optimize_panel, runner, results, messages)
     p.start()
     _wait(qtbot, runner)
     want = run(usecases.sweep_steps(doc.plan, [2, 3], seed=5, restarts=2))
@@ -104,7 +104,7 @@ def test_the_sweep_presenter_applies_a_count_while_the_sweep_describes_the_plan(
     assert [r.value for r in table.rows] == [r.value for r in want.table.rows]
     p.apply_n(3)
     np.testing.assert_array_equal(doc.cameras, want.layout(3).cameras)
-    assert optimise_panel.called("take_options") == [((3,), {})]
+    assert optimize_panel.called("take_options") == [((3,), {})]
     before = doc.cameras.copy()
     model = doc.scenario.model  # an edit of the problem: the sweep no longer describes it
     doc.set_model(dataclasses.replace(model, r_R=model.r_R + 10))

@@ -108,32 +108,32 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     assert win.files.open_layout_file(str(div_a_plan))
     d = win.doc
     opened = d.cameras.copy()
-    assert not win.replay_panel.optimise.isEnabled()
+    assert not win.replay_panel.optimize.isEnabled()
     win.replay_job.set_logs([log])
-    assert win.replay_panel.optimise.isEnabled()
-    win.optimise.n.setValue(4)
-    win.optimise.seed.setValue(1)
-    win.optimise.restarts.setValue(3)
+    assert win.replay_panel.optimize.isEnabled()
+    win.optimize.n.setValue(4)
+    win.optimize.seed.setValue(1)
+    win.optimize.restarts.setValue(3)
     win.replay_panel.method.setCurrentIndex(1)
-    seen, notes, bests, show = [], [], [], win.replay_job._optimise_progress
+    seen, notes, bests, show = [], [], [], win.replay_job._optimize_progress
     headers = []
 
     def follow(p):  # what the window was told as the job went, and what it said
         seen.append(p)
         show(p)
         notes.append(win.replay_panel.note.text())
-        bests.append(win.optimise.best.text())
+        bests.append(win.optimize.best.text())
         if isinstance(p, SearchStage) and p.cameras is not None:
             headers.append((p, win.value_label.text()))
 
-    win.replay_job._optimise_progress = follow
-    run_job(qtbot, win, win.replay_job.start_optimise, timeout=120_000)
+    win.replay_job._optimize_progress = follow
+    run_job(qtbot, win, win.replay_job.start_optimize, timeout=120_000)
     plan = Layout.load(div_a_plan).plan
     want, choice, data = run(usecases.replay_objective_steps(plan, [log], 4, "descent", seed=1,
                                                        restarts=3))  # fmt: skip
     # live: the E''' solve's chart, then the ranking and the descent's stages as they end
     solve_items = [p for p in seen if isinstance(p, Charted)]
-    assert solve_items and len(win.optimise.curve.getData()[0]) == len(solve_items[-1].values)
+    assert solve_items and len(win.optimize.curve.getData()[0]) == len(solve_items[-1].values)
     stages = [p for p in seen if isinstance(p, SearchStage)]
     ranked = Ranked(
         layouts=4,  # the 3 restarts and the plan's own layout
@@ -163,7 +163,7 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     assert any(f"Smoothed descent: {100 * last.exact:.2f} % lost at width 25 mm" in t
                for t in notes)  # fmt: skip
     # the solve's end: its bar full and its best said, before the search's end
-    assert win.optimise.progress.value() == 1000
+    assert win.optimize.progress.value() == 1000
     best_solved = min(solve_items[-1].best)
     assert f"Best objective: {best_solved:.4f} mm; now the search on the replay (Replay tab)" in (
         bests
@@ -179,7 +179,7 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     note = win.replay_panel.note.text()
     assert f"{100 * choice.lost_share:.2f} % after ranking 3 restart layouts" in note
     assert re.search(r"smoothed descent \(4 stages, [0-9.]+ s, fitted at 15 Hz\)", note), note
-    assert f"E''': {want.value:.4f} mm for the layout optimised" in win.optimise.best.text()
+    assert f"E''': {want.value:.4f} mm for the layout optimised" in win.optimize.best.text()
     head = d.headline  # the header: the plan's objective, E''' and coverage, not the search's
     assert win.value_label.text().startswith(head.text())
     # the chosen layout's replay is shown at once, beside the plan's before: the rows, the
@@ -200,7 +200,7 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     np.testing.assert_allclose(d.cameras, opened)
     assert win.replay_panel.table.rowCount() == 0 and win.layers.loss_map is None  # stale: cleared
     win.replay_panel.method.setCurrentIndex(0)
-    run_job(qtbot, win, win.replay_job.start_optimise, timeout=120_000)
+    run_job(qtbot, win, win.replay_job.start_optimize, timeout=120_000)
     want, choice, data = run(usecases.replay_objective_steps(plan, [log], 4, "compass", seed=1,
                                                        restarts=3))  # fmt: skip
     np.testing.assert_allclose(d.cameras, want.cameras)
@@ -221,7 +221,7 @@ def test_optimise_on_the_replay_equals_the_core_then_undo_and_the_other_method(
     win.replay_panel.mirror.setChecked(False)
     seen.clear()
     plan_now = d.plan  # the compass search's layout is the plan's now (it is ranked too)
-    run_job(qtbot, win, win.replay_job.start_optimise, timeout=120_000)
+    run_job(qtbot, win, win.replay_job.start_optimize, timeout=120_000)
     want, choice, data = run(usecases.replay_objective_steps(plan_now, [log], 4, "compass",
                                                        seed=1, restarts=3,
                                                        mirror=False))  # fmt: skip
@@ -259,11 +259,11 @@ def test_the_search_on_the_replay_moves_the_cameras_live_and_a_failure_puts_them
 
     monkeypatch.setattr(usecases, "replay_objective_search", failing)
     win.replay_job.set_logs([log])
-    win.optimise.n.setValue(2)
-    win.optimise.restarts.setValue(3)
+    win.optimize.n.setValue(2)
+    win.optimize.restarts.setValue(3)
     before = win.doc.cameras.copy()
     shown = []
-    show = win.replay_job._optimise_progress
+    show = win.replay_job._optimize_progress
 
     headers = []
 
@@ -273,8 +273,8 @@ def test_the_search_on_the_replay_moves_the_cameras_live_and_a_failure_puts_them
             shown.append([(m.pos().x(), m.pos().y()) for m in win.view.markers])
             headers.append(win.value_label.text())
 
-    win.replay_job._optimise_progress = follow
-    run_job(qtbot, win, win.replay_job.start_optimise)
+    win.replay_job._optimize_progress = follow
+    run_job(qtbot, win, win.replay_job.start_optimize)
     assert "the search broke after the ranking" in win.messages.last_error
     n_fixed = int(win.doc.fixed.sum()) if len(win.doc.fixed) else 0
     live = drawn[-1][camera_order(drawn[-1], n_fixed)]  # numbered as the result would be
@@ -308,32 +308,32 @@ def test_the_replay_tab_says_what_reading_warned_of_and_when_a_job_stopped(qtbot
     assert note == f"Read with {len(want)} warning(s): " + "; ".join(want)
     assert win.replay_panel.table.rowCount() == len(win.results.replay.rows) >= 1
     # optimising on it: every stage's note says the warning too, not only the last
-    notes, show = [], win.replay_job._optimise_progress
+    notes, show = [], win.replay_job._optimize_progress
 
     def follow(p):
         show(p)
         if isinstance(p, SearchStage):
             notes.append(win.replay_panel.note.text())
 
-    win.replay_job._optimise_progress = follow
-    win.optimise.n.setValue(2)
-    win.optimise.restarts.setValue(2)
-    run_job(qtbot, win, win.replay_job.start_optimise)
+    win.replay_job._optimize_progress = follow
+    win.optimize.n.setValue(2)
+    win.optimize.restarts.setValue(2)
+    run_job(qtbot, win, win.replay_job.start_optimize)
     read = core.data.warnings  # the optimise replays the layouts only, not the venue's
     line = f"Read with {len(read)} warning(s): " + "; ".join(read)
     assert notes and all(t.endswith("\n" + line) for t in notes), notes
     assert win.replay_panel.note.text().endswith("\n" + line)
-    win.replay_job._optimise_progress = show
+    win.replay_job._optimize_progress = show
     bad = tmp_path / "text.log"
     bad.write_text("not a log at all")
     win.replay_job.set_logs([log, str(bad)])
-    win.optimise.n.setValue(2)
+    win.optimize.n.setValue(2)
     before = win.doc.cameras.copy()
-    run_job(qtbot, win, win.replay_job.start_optimise)
+    run_job(qtbot, win, win.replay_job.start_optimize)
     assert "text.log" in win.messages.last_error and "not an SSL log" in win.messages.last_error
     assert win.replay_panel.note.text().startswith("Stopped: ")
     assert "not an SSL log" in win.replay_panel.note.text()
-    assert len(win.optimise.curve.getData()[0] or []) == 0  # no restart was solved
+    assert len(win.optimize.curve.getData()[0] or []) == 0  # no restart was solved
     np.testing.assert_array_equal(win.doc.cameras, before)
 
 
@@ -357,9 +357,9 @@ def test_a_cancelled_optimise_on_the_replay_applies_the_best_so_far(qtbot, tmp_p
 
     monkeypatch.setattr(usecases, "replay_objective_search", cancelled_at_once)
     win.replay_job.set_logs([log])
-    win.optimise.n.setValue(2)
-    win.optimise.restarts.setValue(3)
-    run_job(qtbot, win, win.replay_job.start_optimise)
+    win.optimize.n.setValue(2)
+    win.optimize.restarts.setValue(3)
+    run_job(qtbot, win, win.replay_job.start_optimize)
     got = win.results.replay_choice
     assert got.polish.cancelled is True and len(got.ranked) == 1
     assert got.polish.evaluations == 0
@@ -377,10 +377,10 @@ def test_a_cancelled_optimise_on_the_replay_applies_the_best_so_far(qtbot, tmp_p
     assert win.messages.last_error is None  # a cancel is not an error
     assert "Cancelled before any sample was read." in win.replay_panel.note.text()
     plan = win.doc.plan
-    run_job(qtbot, win, win.replay_job.start_optimise)
+    run_job(qtbot, win, win.replay_job.start_optimize)
     assert win.results.replay_choice is None, win.messages.last_error
     assert "Cancelled before the replay" in win.replay_panel.note.text()
-    want = usecases.solve(plan, 2, seed=win.optimise.seed.value(), restarts=3)
+    want = usecases.solve(plan, 2, seed=win.optimize.seed.value(), restarts=3)
     np.testing.assert_allclose(win.doc.cameras, want.layout.cameras)
     assert win.replay_panel.table.rowCount() == 0  # the first layout's replay was cleared
 
@@ -482,14 +482,14 @@ def test_a_layout_that_replays_worse_is_asked_about_before_it_is_applied(qtbot, 
     assert win.files.open_layout_file(str(path))
     d = win.doc
     win.replay_job.logs = [str(log)]
-    win.optimise.n.setValue(2)
-    win.optimise.restarts.setValue(2)
-    win.optimise.seed.setValue(1)
+    win.optimize.n.setValue(2)
+    win.optimize.restarts.setValue(2)
+    win.optimize.seed.setValue(1)
     win.replay_panel.method.setCurrentIndex(0)  # compass
     for answer in (False, True):  # kept the first time: the same plan the second
         win.messages.prompts = ScriptedPrompts(apply_worse=answer)
         before, plan_now = d.cameras.copy(), d.plan
-        run_job(qtbot, win, win.replay_job.start_optimise, timeout=120_000)
+        run_job(qtbot, win, win.replay_job.start_optimize, timeout=120_000)
         choice = win.results.replay_choice
         _, want, _ = run(usecases.replay_objective_steps(plan_now, [str(log)], 2, "compass",
                                                          seed=1, restarts=2))  # fmt: skip

@@ -172,7 +172,7 @@ def test_the_solve_with_the_requirement_is_the_cores(qtbot, window, tmp_path):
     plan = usecases.revise(plan, restarts=2, seed=3)
     _open(qtbot, w, Layout.of(plan), tmp_path)
     shown = w.doc.plan  # the plan the window solves (the solve may turn its sensors)
-    w.optimise_job.start()
+    w.optimize_job.start()
     assert w.runner.worker is not None, w.messages.last_error
     qtbot.waitUntil(lambda: w.runner.worker is None, timeout=300_000)
     w.doc.settle()

@@ -78,7 +78,7 @@ def test_the_sweep_marks_the_counts_that_do_not_meet_coverage(qtbot, win):
     win.sweep.n_to.setValue(3)
     win.sweep.restarts.setValue(2)
     run_job(qtbot, win, win.sweep_job.start)
-    core = run(usecases.sweep_steps(d.plan, [1, 2, 3], restarts=2, seed=win.optimise.seed.value()))
+    core = run(usecases.sweep_steps(d.plan, [1, 2, 3], restarts=2, seed=win.optimize.seed.value()))
     short = [r.n for r in core.table.rows if not r.result.coverage["met"]]
     assert short and short[0] == 1  # one camera does not see the F180 field from 4 m
     xs, _ = win.sweep.not_met.getData()
@@ -91,7 +91,7 @@ def test_the_sweep_marks_the_counts_that_do_not_meet_coverage(qtbot, win):
     assert d.revise("Fence", regions=[Zone.rect(-500.0, -500.0, 500.0, 500.0)], min_spacing=3000.0)
     win.sweep.n_from.setValue(2)
     run_job(qtbot, win, win.sweep_job.start)
-    core = run(usecases.sweep_steps(d.plan, [2, 3], restarts=2, seed=win.optimise.seed.value()))
+    core = run(usecases.sweep_steps(d.plan, [2, 3], restarts=2, seed=win.optimize.seed.value()))
     broken = [r for r in core.table.rows if r.result.violations]
     assert [r.n for r in broken] == [2, 3]
     shown = [r.result.violations for r in win.sweep.table.rows]

@@ -14,7 +14,7 @@ from camplan.core.model.field import VENUES
 
 
 def _optimise(qtbot, w):
-    w.optimise_job.start()
+    w.optimize_job.start()
     assert w.runner.worker is not None, w.messages.last_error
     qtbot.waitUntil(lambda: w.runner.worker is None, timeout=120_000)
 
@@ -77,9 +77,9 @@ def test_a_distribution_of_one_team_is_said_in_the_window(qtbot, window, tmp_pat
 
 def test_opening_another_plan_resets_the_chart_to_no_run(qtbot, window):
     assert window.files.new_from_template("paper-f180-2006")
-    window.optimise.restarts.setValue(2)
+    window.optimize.restarts.setValue(2)
     _optimise(qtbot, window)
-    box = window.optimise.plot.getViewBox()
+    box = window.optimize.plot.getViewBox()
     (x0, x1), _ = box.viewRange()
     assert x1 > 10  # the run's iterations
     assert window.files.new_from_template("ssl-div-b")
@@ -87,7 +87,7 @@ def test_opening_another_plan_resets_the_chart_to_no_run(qtbot, window):
     assert (x0, x1, y0, y1) == pytest.approx((0.0, 1.0, 0.0, 1.0), abs=0.05)
     assert all(box.autoRangeEnabled())  # the next run's points are followed again
     assert (
-        window.optimise.curve.getData()[0] is None or len(window.optimise.curve.getData()[0]) == 0
+        window.optimize.curve.getData()[0] is None or len(window.optimize.curve.getData()[0]) == 0
     )
 
 
@@ -172,7 +172,7 @@ def pg_rect(xmin, xmax, ymin, ymax):
 
 
 def test_the_optimise_panels_lines_wrap_within_the_dock(qtbot, window):
-    panel = window.optimise
+    panel = window.optimize
     long = "WORSE than the plan's layout before (21.4581 mm): Edit > Undo brings it back; " * 3
     panel.best.setText(long)
     qtbot.wait(10)

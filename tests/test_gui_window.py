@@ -53,17 +53,17 @@ def test_close_mid_run_stops_the_worker(qtbot, settings):
     w = make_window(None, settings)
     qtbot.addWidget(w)
     w.show()
-    w.optimise.restarts.setValue(5000)
-    w.optimise_job.start()
+    w.optimize.restarts.setValue(5000)
+    w.optimize_job.start()
     worker = w.runner.worker
     seen: list = []  # (not qtbot.waitSignal: see test_cancel_keeps_the_best_so_far)
     worker.sigProgress.connect(lambda item: seen.append(1))
     qtbot.waitUntil(lambda: bool(seen), timeout=30_000)
     before = w.doc.cameras.copy()
-    w.optimise.seed.setValue(77)  # changed while the job runs: saved by the close itself
+    w.optimize.seed.setValue(77)  # changed while the job runs: saved by the close itself
     w.close()
     assert worker.isFinished() and w.runner.worker is None
-    assert int(settings.value("params/seed")) == 77  # (start_optimise saved the old one)
+    assert int(settings.value("params/seed")) == 77  # (start_optimize saved the old one)
     assert np.array_equal(w.doc.cameras, before)  # the stopped solve was not applied
 
 
@@ -72,12 +72,12 @@ def test_settings_survive_a_restart(qtbot, settings):
 
     a = make_window(None, settings)
     qtbot.addWidget(a)
-    a.optimise.n.setValue(6)
-    a.optimise.seed.setValue(42)
+    a.optimize.n.setValue(6)
+    a.optimize.seed.setValue(42)
     a.close()
     b = make_window(None, settings)
     qtbot.addWidget(b)
-    assert b.optimise.seed.value() == 42
+    assert b.optimize.seed.value() == 42
     assert b.settings.value("window/geometry") is not None
 
 
@@ -331,9 +331,9 @@ def test_the_header_shows_what_was_minimised_and_coverage_not_met(qtbot, win):
     qtbot.wait(20)
     assert win.width() <= 900 and win.value_label.elided()
     before = head.objective
-    win.optimise.n.setValue(9)
-    win.optimise.restarts.setValue(2)
-    run_job(qtbot, win, win.optimise_job.start)
+    win.optimize.n.setValue(9)
+    win.optimize.restarts.setValue(2)
+    run_job(qtbot, win, win.optimize_job.start)
     after = d.headline
     core = usecases.solve(d.plan.replace(cameras=want.cameras), 9, seed=d.plan.options.seed,
                           restarts=2)  # fmt: skip

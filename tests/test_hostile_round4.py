@@ -139,14 +139,14 @@ def test_the_sheet_and_the_windows_screenshot_refuse_it_too(tmp_path):
 def test_one_restart_cap_for_the_window_and_the_command_line(qtbot):
     from camplan.core.plan import SolverOptions
     from camplan.core.validate import MAX_RESTARTS
-    from camplan.gui.panels.optimise import OptimisePanel
+    from camplan.gui.panels.optimize import OptimizePanel
     from camplan.gui.panels.sweep import SweepPanel
 
     code, _, err = run("optimize", *PAPER, "--cameras", 2, "--restarts", MAX_RESTARTS + 1)
     assert code == 2 and "restarts" in err
     with pytest.raises(Exception, match="restarts"):  # a plan file's, as the flag
         SolverOptions(restarts=MAX_RESTARTS + 1)
-    panels = [OptimisePanel(), SweepPanel()]
+    panels = [OptimizePanel(), SweepPanel()]
     for p in panels:
         qtbot.addWidget(p)
     # (before: the sweep's box and the headless run stopped at 10 000, the CLI at 100 000)

@@ -6,7 +6,7 @@ from camplan.gui.panels.failures import FailuresPanel
 from camplan.gui.panels.field import FieldPanel
 from camplan.gui.panels.model import ModelPanel
 from camplan.gui.panels.mount import MountPanel
-from camplan.gui.panels.optimise import OptimisePanel
+from camplan.gui.panels.optimize import OptimizePanel
 from camplan.gui.panels.replay import ReplayPanel
 from camplan.gui.panels.sweep import SweepPanel
 
@@ -17,7 +17,7 @@ __all__ = [
     "FieldPanel",
     "ModelPanel",
     "MountPanel",
-    "OptimisePanel",
+    "OptimizePanel",
     "ReplayPanel",
     "SweepPanel",
 ]

@@ -56,9 +56,9 @@ class ReplayPanel(QWidget):
         # Optimise on the logs: the Optimise panel's cameras, seed and restarts, the
         # restarts ranked by these logs' replay and the best polished (optimize --replay-log)
         orow = QHBoxLayout()
-        self.optimise = QPushButton("Optimise on these logs")
-        self.optimise.setEnabled(False)
-        self.optimise.setToolTip(
+        self.optimize = QPushButton("Optimise on these logs")
+        self.optimize.setEnabled(False)
+        self.optimize.setToolTip(
             "Optimise E''' with the Optimise panel's settings, rank the restart layouts by "
             "their replayed lost share on these logs, and polish the best"
         )
@@ -69,7 +69,7 @@ class ReplayPanel(QWidget):
             "How the best ranked layout is polished: a compass search on the exact lost "
             "share, or the smoothed lost share's gradient descent"
         )
-        orow.addWidget(self.optimise)
+        orow.addWidget(self.optimize)
         orow.addWidget(self.method)
         self.mirror = QCheckBox("Search with the samples mirrored")
         self.mirror.setChecked(True)
@@ -97,7 +97,7 @@ class ReplayPanel(QWidget):
         lay.addWidget(self.table, 2)
         self.choose.clicked.connect(self.sigChoose)
         self.run.clicked.connect(self.sigRun)
-        self.optimise.clicked.connect(self.sigOptimise)
+        self.optimize.clicked.connect(self.sigOptimise)
         self.cancel.clicked.connect(self.sigCancel)
         self.results = []
 
@@ -153,7 +153,7 @@ class ReplayPanel(QWidget):
         """The logs chosen (``idle``: no job runs, so they can be replayed now)."""
         self.files.setText("\n".join(names) if names else "no logs chosen")
         self.run.setEnabled(bool(names) and idle)
-        self.optimise.setEnabled(bool(names) and idle)
+        self.optimize.setEnabled(bool(names) and idle)
 
     def show_note(self, text: str) -> None:
         self.note.setText(text)
@@ -174,6 +174,6 @@ class ReplayPanel(QWidget):
         self.choose.setEnabled(not on)
         chosen = self.files.text() != "no logs chosen"
         self.run.setEnabled(not on and chosen)
-        self.optimise.setEnabled(not on and chosen)
+        self.optimize.setEnabled(not on and chosen)
         self.method.setEnabled(not on)
         self.mirror.setEnabled(not on)

@@ -5,7 +5,7 @@ one :class:`~camplan.gui.presenters.runner.JobRunner`; none of them knows the wi
 
 from camplan.gui.presenters.distribution import DistributionPresenter
 from camplan.gui.presenters.failures import FailuresPresenter
-from camplan.gui.presenters.optimise import OptimisePresenter
+from camplan.gui.presenters.optimize import OptimizePresenter
 from camplan.gui.presenters.replay import ReplayPresenter
 from camplan.gui.presenters.runner import JobRunner
 from camplan.gui.presenters.sweep import SweepPresenter
@@ -14,7 +14,7 @@ __all__ = [
     "DistributionPresenter",
     "FailuresPresenter",
     "JobRunner",
-    "OptimisePresenter",
+    "OptimizePresenter",
     "ReplayPresenter",
     "SweepPresenter",
 ]

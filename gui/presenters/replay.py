@@ -28,7 +28,7 @@ from camplan.gui.document import Document
 from camplan.gui.header import Header
 from camplan.gui.layers import FieldLayers
 from camplan.gui.messages import Messages
-from camplan.gui.panels import OptimisePanel, ReplayPanel
+from camplan.gui.panels import OptimizePanel, ReplayPanel
 from camplan.gui.presenters.common import (
     Charted,
     cores,
@@ -36,22 +36,22 @@ from camplan.gui.presenters.common import (
     read_with_warnings,
     with_history,
 )
-from camplan.gui.presenters.optimise import OptimisePresenter
+from camplan.gui.presenters.optimize import OptimizePresenter
 from camplan.gui.presenters.runner import JobRunner
 from camplan.gui.results import Results
 
 
 class ReplayPresenter:
     """Replays and the optimise on the replay; the E''' solve of the latter is drawn by
-    ``optimise`` (its panel, its chart, its cameras live)."""
+    ``optimize`` (its panel, its chart, its cameras live)."""
 
-    def __init__(self, doc: Document, panel: ReplayPanel, optimise: OptimisePresenter,
+    def __init__(self, doc: Document, panel: ReplayPanel, optimize: OptimizePresenter,
                  runner: JobRunner, results: Results, layers: FieldLayers, header: Header,
                  messages: Messages, before_run: Callable[[], None] = lambda: None):  # fmt: skip
         self.doc = doc
         self.panel = panel
-        self.optimise = optimise
-        self.optimise_panel: OptimisePanel = optimise.panel
+        self.optimize = optimize
+        self.optimize_panel: OptimizePanel = optimize.panel
         self.runner = runner
         self.results = results
         self.layers = layers
@@ -125,19 +125,19 @@ class ReplayPresenter:
         self.panel.show_note("The layout changed: replay again for its figures.")
 
     # -- optimising on the replay ------------------------------------------------------------
-    def start_optimise(self) -> None:
+    def start_optimize(self) -> None:
         """Optimise the document's plan with the Optimise panel's cameras, seed and
         restarts, rank the restarts by their replay of the chosen logs and polish the best
         (the panel's method): ``camplan optimize --replay-log``, in the worker."""
-        n = self.optimise.cameras_asked()
+        n = self.optimize.cameras_asked()
         if not self.logs or n is None:
             return
         plan, logs = self.doc.plan, list(self.logs)
-        _, seed, restarts = self.optimise_panel.asked()
+        _, seed, restarts = self.optimize_panel.asked()
         method, mirror = self.panel.search_asked()
         self.panel.show_note("Optimising E''' first…")
         self.messages.note("Optimising E''' first…")
-        self.optimise_panel.clear()
+        self.optimize_panel.clear()
         self._solve_history = None
         self._search_warnings = []
 
@@ -159,12 +159,12 @@ class ReplayPresenter:
             return layout, choice, replayed
 
         self.before_run()
-        self.runner.start("replay-optimise", make, self._optimise_progress,
-                          self._optimise_done, self._failed)  # fmt: skip
+        self.runner.start("replay-optimise", make, self._optimize_progress,
+                          self._optimize_done, self._failed)  # fmt: skip
 
-    def _optimise_progress(self, p) -> None:
+    def _optimize_progress(self, p) -> None:
         if isinstance(p, Charted):  # the E''' solve: its chart and live cameras, as Optimise's
-            self.optimise.show_progress(p)
+            self.optimize.show_progress(p)
             self._solve_history = (p.values, p.best)
             self.panel.show_note(f"Optimising E''': {solve_progress(p.progress)}")
             self.messages.note(self.panel.note_text())
@@ -206,12 +206,12 @@ class ReplayPresenter:
             k = min(len(values), len(best))
             text = (f"Best objective: {mm(best[k - 1])}; now the search on "
                     "the replay (Replay tab)") if k else ""  # fmt: skip
-            self.optimise.show_chart(values, best, text)
+            self.optimize.show_chart(values, best, text)
 
-    def _optimise_done(self, got) -> None:
+    def _optimize_done(self, got) -> None:
         self._draw_solve_history()
         layout, choice, replayed = got
-        self.optimise_panel.show_result(
+        self.optimize_panel.show_result(
             f"E''': {layout.value:.4f} mm for the layout optimised on the replay (Replay tab)"
         )
         if choice is None:
@@ -254,7 +254,7 @@ class ReplayPresenter:
         self.results.replay_choice = choice
         self.header.show()  # the header said what the drawn layout lost
         self.messages.note(self.panel.note_text().replace("\n", " "), 15000)
-        self.optimise.say_if_infeasible(layout)
+        self.optimize.say_if_infeasible(layout)
 
     def _apply_worse(self, choice) -> bool:
         """Ask before applying a layout that replays worse than the plan's own: both side

@@ -7,7 +7,7 @@ from camplan.core.app import usecases
 from camplan.core.errors import CamplanError
 from camplan.gui.document import Document
 from camplan.gui.messages import Messages
-from camplan.gui.panels import OptimisePanel, SweepPanel
+from camplan.gui.panels import OptimizePanel, SweepPanel
 from camplan.gui.presenters.common import STALE
 from camplan.gui.presenters.runner import JobRunner
 from camplan.gui.results import Results
@@ -16,11 +16,11 @@ from camplan.gui.results import Results
 class SweepPresenter:
     """The sweep, with the Optimise panel's seed; its result on ``results``."""
 
-    def __init__(self, doc: Document, panel: SweepPanel, optimise_panel: OptimisePanel,
+    def __init__(self, doc: Document, panel: SweepPanel, optimize_panel: OptimizePanel,
                  runner: JobRunner, results: Results, messages: Messages):  # fmt: skip
         self.doc = doc
         self.panel = panel
-        self.optimise_panel = optimise_panel
+        self.optimize_panel = optimize_panel
         self.runner = runner
         self.results = results
         self.messages = messages
@@ -33,7 +33,7 @@ class SweepPresenter:
             self.messages.error("Camera count: 'to N' is smaller than 'from N'")
             return
         plan = self.doc.plan
-        seed = self.optimise_panel.asked()[1]
+        seed = self.optimize_panel.asked()[1]
         ns = list(range(a, b + 1))
         self._key = self.doc.problem_key()
 
@@ -70,5 +70,5 @@ class SweepPresenter:
         except CamplanError as e:
             self.messages.error(str(e))
             return
-        self.optimise_panel.take_options(n)
+        self.optimize_panel.take_options(n)
         self.doc.apply_layout(layout, f"Apply sweep N = {n}")

@@ -10,22 +10,22 @@ from tests.guikit import _feasible_on_trusses, run_job
 
 
 def test_optimise_through_the_worker(qtbot, win):
-    win.optimise.n.setValue(4)
-    win.optimise.restarts.setValue(3)
-    run_job(qtbot, win, win.optimise_job.start)
+    win.optimize.n.setValue(4)
+    win.optimize.restarts.setValue(3)
+    run_job(qtbot, win, win.optimize_job.start)
     r = win.results.result
     assert not r.cancelled and r.restarts == 3
     d = win.doc
     assert len(d.cameras) == 4 and np.allclose(d.cameras, r.cameras)
     assert d.value == pytest.approx(evaluate(d.scenario, d.cameras))
-    assert win.optimise.curve.getData()[0] is not None
-    assert len(win.optimise.curve.getData()[1]) == r.iterations
-    assert win.optimise.best.text().startswith("Objective ")
+    assert win.optimize.curve.getData()[0] is not None
+    assert len(win.optimize.curve.getData()[1]) == r.iterations
+    assert win.optimize.best.text().startswith("Objective ")
     # another plan opened: the chart and the lines of this one's optimise are gone
     assert win.files.new_from_template("ssl-div-a")
-    assert win.optimise.best.text() == "Best objective: –"
-    assert win.optimise.progress.value() == 0
-    data = win.optimise.curve.getData()
+    assert win.optimize.best.text() == "Best objective: –"
+    assert win.optimize.progress.value() == 0
+    data = win.optimize.curve.getData()
     assert data[0] is None or len(data[0]) == 0
 
 
@@ -35,7 +35,7 @@ def test_the_window_jobs_handlers_run_on_the_window_thread(qtbot, win, monkeypat
     (a widget touched from another thread corrupts Qt)."""
     import threading
 
-    jobs = win.optimise_job
+    jobs = win.optimize_job
     where = []
     for name in ("show_progress", "_done"):
         real = getattr(jobs, name)
@@ -45,8 +45,8 @@ def test_the_window_jobs_handlers_run_on_the_window_thread(qtbot, win, monkeypat
             return real(item)
 
         monkeypatch.setattr(jobs, name, spy)
-    win.optimise.n.setValue(3)
-    win.optimise.restarts.setValue(2)
+    win.optimize.n.setValue(3)
+    win.optimize.restarts.setValue(2)
     run_job(qtbot, win, jobs.start)
     assert {n for n, _ in where} == {"show_progress", "_done"}
     assert all(on_main for _, on_main in where)
@@ -54,9 +54,9 @@ def test_the_window_jobs_handlers_run_on_the_window_thread(qtbot, win, monkeypat
 
 
 def test_cancel_keeps_the_best_so_far(qtbot, win):
-    win.optimise.n.setValue(9)
-    win.optimise.restarts.setValue(5000)
-    win.optimise_job.start()
+    win.optimize.n.setValue(9)
+    win.optimize.restarts.setValue(5000)
+    win.optimize_job.start()
     w = win.runner.worker
     ended = []
     w.sigProgress.connect(lambda item: ended.append(item.progress.completed))
@@ -74,9 +74,9 @@ def test_cancel_keeps_the_best_so_far(qtbot, win):
 def test_a_result_for_a_plan_no_longer_open_is_not_applied(qtbot, win):
     # a plan opened while another is optimised never receives that plan's result (its
     # trusses, distribution and lens), so Save cannot write it into the opened file
-    win.optimise.n.setValue(3)
-    win.optimise.restarts.setValue(4)
-    win.optimise_job.start()
+    win.optimize.n.setValue(3)
+    win.optimize.restarts.setValue(4)
+    win.optimize_job.start()
     assert win.runner.worker is not None
     # (the job's end is handled on this thread: it cannot land before these lines)
     assert win.files.new_from_template("ssl-div-a")
@@ -90,8 +90,8 @@ def test_a_result_for_a_plan_no_longer_open_is_not_applied(qtbot, win):
         (float(c[0]), float(c[1])) for c in opened.cameras
     ]
     # a drag while it runs changes no part of the problem: the result is applied
-    win.optimise.n.setValue(3)
-    win.optimise_job.start()
+    win.optimize.n.setValue(3)
+    win.optimize_job.start()
     win.on_drop(0, 100.0, 100.0)
     qtbot.waitUntil(lambda: win.runner.worker is None, timeout=60_000)
     assert len(win.doc.cameras) == 3 and win.doc.solver_info is not None
@@ -108,9 +108,9 @@ def test_open_then_optimise_keeps_lenses_and_constraints(qtbot, win, div_a_plan)
     assert win.mount.yaw.value() == 90
     # A lens picked but never applied is not used.
     win.mount.lens.setCurrentIndex(0)
-    win.optimise.n.setValue(4)
-    win.optimise.seed.setValue(1)
-    run_job(qtbot, win, win.optimise_job.start)
+    win.optimize.n.setValue(4)
+    win.optimize.seed.setValue(1)
+    run_job(qtbot, win, win.optimize_job.start)
     _feasible_on_trusses(d)
     core = usecases.solve(Layout.load(div_a_plan).plan, 4, seed=1, restarts=3)
     assert d.value == pytest.approx(core.layout.value, rel=1e-9)
@@ -134,10 +134,10 @@ def test_aim_checkbox_and_the_window_optimise_equal_the_core(qtbot, win):
     d.undo_stack.redo()
     assert win.mount.aim.isChecked()
     plan = d.plan
-    win.optimise.n.setValue(2)
-    win.optimise.restarts.setValue(2)
-    win.optimise.seed.setValue(1)
-    run_job(qtbot, win, win.optimise_job.start)
+    win.optimize.n.setValue(2)
+    win.optimize.restarts.setValue(2)
+    win.optimize.seed.setValue(1)
+    run_job(qtbot, win, win.optimize_job.start)
     core = usecases.solve(plan, 2, seed=1, restarts=2).layout
     assert np.allclose(d.cameras, core.cameras)
     assert [o.orientation for o in d.optics] == [o.orientation for o in core.optics]
@@ -162,16 +162,16 @@ def test_an_optimise_that_ends_worse_than_the_plan_says_so(qtbot, win):
                  > before * (1 + 1e-9)), None)  # fmt: skip
     assert seed is not None  # one restart from some seed ends above 8 restarts' best
     want = usecases.solve(d.plan, 2, seed=seed, restarts=1).layout
-    win.optimise.n.setValue(2)
-    win.optimise.restarts.setValue(1)
-    win.optimise.seed.setValue(seed)
-    run_job(qtbot, win, win.optimise_job.start)
+    win.optimize.n.setValue(2)
+    win.optimize.restarts.setValue(1)
+    win.optimize.seed.setValue(seed)
+    run_job(qtbot, win, win.optimize_job.start)
     np.testing.assert_allclose(d.cameras, want.cameras)
-    text = win.optimise.best.text()
+    text = win.optimize.best.text()
     assert f"WORSE than the plan's layout before ({mm(before)}): Edit > Undo" in text
     d.undo_stack.undo()
     assert d.headline.objective == pytest.approx(before)
-    win.optimise.restarts.setValue(8)
-    win.optimise.seed.setValue(0)
-    run_job(qtbot, win, win.optimise_job.start)  # the same best again: not worse
-    assert "WORSE" not in win.optimise.best.text()
+    win.optimize.restarts.setValue(8)
+    win.optimize.seed.setValue(0)
+    run_job(qtbot, win, win.optimize_job.start)  # the same best again: not worse
+    assert "WORSE" not in win.optimize.best.text()

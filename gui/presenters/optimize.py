@@ -12,18 +12,18 @@ from camplan.gui.document import Document
 from camplan.gui.header import Header
 from camplan.gui.layers import FieldLayers
 from camplan.gui.messages import Messages
-from camplan.gui.panels import OptimisePanel
+from camplan.gui.panels import OptimizePanel
 from camplan.gui.presenters.common import STALE, Charted, restarts_permille, with_history
 from camplan.gui.presenters.runner import JobRunner
 from camplan.gui.results import Results
 
 
-class OptimisePresenter:
+class OptimizePresenter:
     """Optimise: the document's plan (its lenses, constraints, coverage, fixed cameras)
     with the panel's cameras, seed and restarts; ``before_run`` keeps the panel's
     settings for the next start."""
 
-    def __init__(self, doc: Document, panel: OptimisePanel, runner: JobRunner,
+    def __init__(self, doc: Document, panel: OptimizePanel, runner: JobRunner,
                  results: Results, layers: FieldLayers, header: Header, messages: Messages,
                  before_run: Callable[[], None] = lambda: None):  # fmt: skip
         self.doc = doc

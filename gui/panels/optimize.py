@@ -20,7 +20,7 @@ from camplan.core.validate import MAX_RESTARTS
 from camplan.gui.panels._widgets import ispin
 
 
-class OptimisePanel(QWidget):
+class OptimizePanel(QWidget):
     """Number of cameras, restarts, seed; run, cancel, progress, convergence plot."""
 
     sigOptimise = Signal()
