@@ -27,7 +27,7 @@ from camplan.core.logs.venue import scan_geometry
 from camplan.core.model.constraints import Constraints
 from camplan.core.model.field import Field, venue
 from camplan.core.model.field import preset as field_preset
-from camplan.core.model.parameters import MAX_CAMERAS, Model, Raster
+from camplan.core.model.parameters import Model, Raster
 from camplan.core.model.scenario import FIELD_KEYS, MODEL_KEYS, Scenario
 from camplan.core.plan import Plan, SolverOptions
 from camplan.core.replay import (
@@ -41,10 +41,7 @@ from camplan.core.replay import replay as _replay
 from camplan.core.replay import replay_steps as _replay_read
 from camplan.core.replay.stages import Ranked, Searching, SearchStage
 from camplan.core.solver import Progress, Result, SweepProgress, SweepTable, run
-from camplan.core.solver import solve as _solve
-from camplan.core.solver import sweep_steps as _sweep_steps
 from camplan.core.steps import mapped
-from camplan.core.validate import whole
 from camplan.core.vision.views import Optic
 
 
@@ -62,23 +59,6 @@ class Solved:
     @property
     def feasible(self) -> bool:
         return self.layout.feasible
-
-
-def _problem(plan: Plan, n_cameras: int | None, new_optic: Optic | None):
-    """The solver's inputs for ``plan``: count, fixed cameras, per-camera optics."""
-    n = plan.n_cameras if n_cameras is None else n_cameras
-    n = whole("n_cameras", n, 1, MAX_CAMERAS)
-    fixed = plan.fixed
-    n_fixed = int(fixed.sum())
-    if n_fixed > n:
-        raise ParameterError("cameras", f"{n_fixed} cameras are fixed, more than the {n} asked for")
-    fixed_cams = plan.cameras[fixed]
-    fixed_optics = [o for o, f in zip(plan.optics, fixed) if f]
-    free_optics = [o for o, f in zip(plan.optics, fixed) if not f]
-    extra = new_optic if new_optic is not None else plan.shared_optic()
-    free_optics = (free_optics + [extra] * n)[: n - n_fixed]
-    fixed_ids = [i for i, f in zip(plan.ids, fixed) if f]
-    return n, fixed_cams, fixed_optics + free_optics, fixed_ids
 
 
 def _options(plan: Plan, seed, restarts, pose=None, robust=None, keep=None) -> SolverOptions:
@@ -150,25 +130,11 @@ def solve_steps(
     and the number of restarts default to the plan's options. Cancelling returns the best
     layout so far.
     """
-    n, fixed_cams, optics, fixed_ids = _problem(plan, n_cameras, new_optic)
+    problem = plan.problem(n_cameras, new_optic)
     options = _options(plan, seed, restarts)
-    gen = _solve(
-        plan.scenario,
-        n,
-        seed=options.seed,
-        restarts=options.restarts,
-        fixed=fixed_cams,
-        cancel=cancel,
-        optics=optics,
-        coverage=plan.coverage_k,
-        coverage_area=plan.coverage_area,
-        coverage_margin=plan.coverage_margin,
-        constraints=plan.constraints,
-        pose=options.pose,
-        robust=options.robust,
-        turns=not options.keep_orientation,
-    )
-    result = yield from gen
+    optics, fixed_ids = list(problem.optics), list(problem.fixed_ids)
+    result = yield from problem.solve_steps(len(optics), seed=options.seed,
+                                            restarts=options.restarts, cancel=cancel)  # fmt: skip
     layout = _solved_layout(plan, result, optics, fixed_ids, options, solver_info(result))
     if layout.calibration_unmet and not result.cancelled:
         layout = _calibrated_candidate(plan, result, optics, fixed_ids, options, layout)
@@ -232,10 +198,10 @@ class Swept:
         row = next((r for r in self.table.rows if r.n == n), None)
         if row is None:
             raise ParameterError("cameras", f"the sweep has no result for N = {n}")
-        _, _, optics, fixed_ids = _problem(self.plan, n, self.new_optic)
-        return _solved_layout(
-            self.plan, row.result, optics, fixed_ids, self.options, solver_info(row.result)
-        )
+        problem = self.plan.problem(n, self.new_optic)
+        return _solved_layout(self.plan, row.result, list(problem.optics),
+                              list(problem.fixed_ids), self.options,
+                              solver_info(row.result))  # fmt: skip
 
 
 def sweep_steps(
@@ -253,32 +219,15 @@ def sweep_steps(
     if not ns:
         raise ParameterError("cameras", "the sweep needs at least one camera count")
     # One optic per camera slot: the largest N's list; a smaller N uses its prefix.
-    _, fixed_cams, optics, _ = _problem(plan, max(ns), new_optic)
-    n_fixed = len(fixed_cams)
+    problem = plan.problem(max(ns), new_optic)
+    n_fixed = len(problem.fixed)
     if min(ns) < max(n_fixed, 1):
         raise ParameterError(
             "cameras", f"N = {min(ns)} is fewer than the {n_fixed} fixed cameras of the plan"
         )
     options = _options(plan, seed, restarts)
-
-    def per_n(n):
-        return optics[:n]
-
-    table = yield from _sweep_steps(
-        plan.scenario,
-        ns,
-        seed=options.seed,
-        restarts=options.restarts,
-        fixed=fixed_cams,
-        cancel=cancel,
-        optics_for=per_n,
-        coverage=plan.coverage_k,
-        coverage_area=plan.coverage_area,
-        coverage_margin=plan.coverage_margin,
-        constraints=plan.constraints,
-        pose=options.pose,
-        turns=not options.keep_orientation,
-    )
+    table = yield from problem.sweep_steps(ns, seed=options.seed, restarts=options.restarts,
+                                           cancel=cancel)  # fmt: skip
     return Swept(table, plan, options, new_optic)
 
 
@@ -663,10 +612,9 @@ def replay_objective_search(
     from camplan.core.replay import rank_and_polish_steps
 
     layout = solved.layout
+    problem = plan.problem(len(layout.cameras)).with_optics(layout.optics)
     choice = yield from rank_and_polish_steps(
-        plan.scenario, solved.result, data, layout.optics, plan.constraints, polish=method,
-        cancel=cancel, coverage_k=plan.coverage_k, mirror=mirror,
-        coverage_area=plan.coverage_area, coverage_margin=plan.coverage_margin,
+        problem, solved.result, data, polish=method, cancel=cancel, mirror=mirror,
         current=(plan.cameras, plan.optics) if plan.n_cameras else None,
     )  # fmt: skip
     solver = dict(layout.solver or {})

@@ -31,6 +31,7 @@ from camplan.core.plan.reader import (
     rounded,
 )
 from camplan.core.solver import ROBUST, PoseOptions
+from camplan.core.solver.problem import Problem
 from camplan.core.validate import (
     DEFAULT_RESTARTS,
     MAX_RESTARTS,
@@ -301,6 +302,38 @@ class Plan:
         if len(own) < n:
             own += [self.shared_optic()] * (n - len(own))
         return tuple(own)
+
+    def problem(self, n_cameras: int | None = None, new_optic: Optic | None = None) -> Problem:
+        """What a solve of this plan for ``n_cameras`` (default its own count, fixed
+        cameras included) is asked: its scenario, its fixed cameras, every slot's optic
+        (each camera keeps its own; added cameras get ``new_optic``, or the one the free
+        cameras share: :meth:`shared_optic`), its constraints and requirements, and its
+        solver options' pose, robust objective and turns."""
+        n = self.n_cameras if n_cameras is None else n_cameras
+        n = whole("n_cameras", n, 1, MAX_CAMERAS)
+        fixed = self.fixed
+        n_fixed = int(fixed.sum())
+        if n_fixed > n:
+            more = f"{n_fixed} cameras are fixed, more than the {n} asked for"
+            raise ParameterError("cameras", more)
+        fixed_optics = [o for o, f in zip(self.optics, fixed) if f]
+        free_optics = [o for o, f in zip(self.optics, fixed) if not f]
+        extra = new_optic if new_optic is not None else self.shared_optic()
+        free_optics = (free_optics + [extra] * n)[: n - n_fixed]
+        o = self.options
+        return Problem(
+            scenario=self.scenario,
+            fixed=self.cameras[fixed],
+            optics=tuple(fixed_optics + free_optics),
+            fixed_ids=tuple(i for i, f in zip(self.ids, fixed) if f),
+            constraints=self.constraints,
+            coverage=self.coverage_k,
+            coverage_area=self.coverage_area,
+            coverage_margin=self.coverage_margin,
+            pose=o.pose,
+            robust=o.robust,
+            turns=not o.keep_orientation,
+        )
 
     def shared_optic(self) -> Optic:
         """The optic of the plan's free cameras: the one they share, else the most common."""

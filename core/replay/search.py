@@ -30,6 +30,7 @@ from camplan.core.replay.exact import replay
 from camplan.core.replay.smooth import optimize_loss_steps
 from camplan.core.replay.stages import CompassPass, GridSearched, Ranked, SearchStage
 from camplan.core.search.compass import Pass, compass_search, halving
+from camplan.core.solver.problem import Problem
 from camplan.core.steps import mapped
 from camplan.core.vision.views import optics_list, view_report
 
@@ -104,7 +105,7 @@ def rank_and_polish(*args, on_stage=None, **kwargs) -> ReplayChoice:
 
 
 def rank_and_polish_steps(
-    sc: Scenario,
+    sc: Scenario | Problem,
     result,
     data: ReplayData,
     optics=None,
@@ -154,9 +155,18 @@ def rank_and_polish_steps(
     shares are of those samples. The result's ``lost_share`` and the polish record's
     ``lost_share_before``/``_after`` are of ``data`` as it is; the record says
     ``"mirrored"``, and gives the searched samples' shares under ``"searched"``.
+
+    ``sc`` may be the solve's :class:`~camplan.core.solver.problem.Problem` (with the
+    layout's optics): its scenario, optics, constraints and coverage requirement are then
+    the search's, and those keywords are not given.
     """
     if polish not in REPLAY_METHODS:
         raise ParameterError("replay-method", f"{polish!r}: choose compass or descent")
+    if isinstance(sc, Problem):
+        problem = sc
+        sc, optics, constraints = problem.scenario, list(problem.optics), problem.constraints
+        coverage_k, coverage_area = problem.coverage, problem.coverage_area
+        coverage_margin = problem.coverage_margin
 
     cons = constraints if constraints is not None else Constraints()
     n = len(result.cameras)

@@ -42,6 +42,7 @@ from camplan.core.solver.numbering import (
     camera_order,
     renumber,
 )
+from camplan.core.solver.problem import Problem
 from camplan.core.solver.records import (
     Polish,
     Progress,
@@ -75,6 +76,7 @@ __all__ = [
     "POLISH_STEPS_MM",
     "PRUNE_LAG",
     "Polish",
+    "Problem",
     "PoseOptions",
     "Progress",
     "ROBUST",
