@@ -196,8 +196,7 @@ SMOOTH_CHUNK = 512
 
 
 @njit(**PARALLEL_FLAGS)
-def smooth_lost(cx, cy, cz, vf, gl, ball, counted, robots, nrob, r_R, r_B, front, h_team,
-                width, want_grad):  # fmt: skip
+def smooth_lost(cams, vf, gl, ball, counted, crowd, r_B, width, want_grad):
     """The smoothed lost share and its gradient by the cameras' x, y, z.
 
     Camera c sees the ball of sample s with v = prod over robots of sigma(clearance /
@@ -211,8 +210,11 @@ def smooth_lost(cx, cy, cz, vf, gl, ball, counted, robots, nrob, r_R, r_B, front
     A robot farther than ``width`` from the segment has no effect at all, and is skipped
     early. It is continuous in the cameras' positions, and as width goes to 0 it is the
     replay's lost share. Chunk by chunk of samples (summed in a fixed order). Returns
-    (share, gx, gy, gz).
+    (share, gx, gy, gz). ``cams``: the cameras' columns (convention.Columns); ``crowd``:
+    the robots (convention.Robots).
     """
+    cx, cy, cz = cams
+    robots, nrob, r_R, front, h_team = crowd
     n = cx.size
     S = ball.shape[0]
     top = 2.0 * r_B

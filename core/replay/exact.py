@@ -126,7 +126,7 @@ def seen_matrix(
     robots = np.ascontiguousarray(data.robots)  # as read: no copy per layout
     crowd = Robots(robots, data.nrob, sc.model.r_R, shape.front_mm, team_heights(sc, shape))
     replay_kernels.replay_seen(cols, views, np.ascontiguousarray(data.ball), data.ball_ok, crowd,
-                         sc.model.r_B, out)  # fmt: skip
+                               sc.model.r_B, out)  # fmt: skip
     return out.T
 
 

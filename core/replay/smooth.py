@@ -12,6 +12,7 @@ import numpy as np
 
 from camplan.core.kernels import smooth as smooth_kernels
 from camplan.core.kernels import views as view_kernels
+from camplan.core.kernels.convention import Robots, columns
 from camplan.core.model.constraints import Constraints, Parametrisation, step_scale
 from camplan.core.model.scenario import Scenario
 from camplan.core.replay.data import ReplayData, mirrored, thinned
@@ -164,12 +165,11 @@ def smoothed_lost(
     if counted is None:
         counted = data.running & data.ball_ok & ~in_robot(sc, data, shape)
     vf, gl = view_factor(sc, cams, opt, data, width_mm)
+    crowd = Robots(np.ascontiguousarray(data.robots), data.nrob, sc.model.r_R, shape.front_mm,
+                   team_heights(sc, shape))  # fmt: skip
     value, gx, gy, gz = smooth_kernels.smooth_lost(
-        *(np.ascontiguousarray(cams[:, q]) for q in range(3)), vf, gl,
-        np.ascontiguousarray(data.ball), counted, np.ascontiguousarray(data.robots),
-        data.nrob, sc.model.r_R, sc.model.r_B, shape.front_mm, team_heights(sc, shape),
-        float(width_mm), want_grad,
-    )  # fmt: skip
+        columns(cams), vf, gl, np.ascontiguousarray(data.ball), counted, crowd, sc.model.r_B,
+        float(width_mm), want_grad)  # fmt: skip
     return float(value), np.column_stack([gx, gy, gz])
 
 
