@@ -168,40 +168,82 @@ def rank_and_polish_steps(
         coverage_k, coverage_area = problem.coverage, problem.coverage_area
         coverage_margin = problem.coverage_margin
 
-    cons = constraints if constraints is not None else Constraints()
-    n = len(result.cameras)
-    opt = optics_list(result.optics if result.optics is not None else optics, n)
+    search = _Search(sc, result, data, optics, constraints, coverage_k, coverage_area,
+                     coverage_margin, mirror, cancel)  # fmt: skip
+    layouts = search.layouts()
+    mine = search.current(current, layouts)
+    ranked = search.rank(layouts)
+    best = ranked[0]
+    yield Ranked(layouts=len(ranked), lost_share=float(best["lost_share"]),
+                 words=ranked_words(ranked), cameras=best["cameras"].copy(),
+                 optics=tuple(best["optics"]))  # fmt: skip
+    if polish == "descent":
+        cams, lost, record = yield from search.descent(best)
+    else:
+        cams, lost, record = yield from search.compass(best, max_evals, step_mm, min_step_mm)
+    return (yield from search.finish(best, ranked, mine, cams, lost, record))
 
-    searched = mirrored(data) if mirror else data
 
-    def score(cams, o, on=searched):
+class _Search:
+    """One search on the replay (:func:`rank_and_polish_steps`): what it is asked, how a
+    layout scores, and its steps: the layouts to rank, the plan's current one, the
+    ranking, the compass search or the descent from the best, and the choice."""
+
+    def __init__(self, sc, result, data, optics, constraints, coverage_k, coverage_area,
+                 coverage_margin, mirror, cancel):  # fmt: skip
+        self.sc, self.result, self.data = sc, result, data
+        self.cons = constraints if constraints is not None else Constraints()
+        self.n = n = len(result.cameras)
+        self.opt = optics_list(result.optics if result.optics is not None else optics, n)
+        self.coverage_k, self.coverage_area = coverage_k, coverage_area
+        self.coverage_margin = coverage_margin
+        self.mirror, self.cancel = mirror, cancel
+        self.searched = mirrored(data) if mirror else data
+        self.free = (~np.asarray(result.fixed, bool) if len(result.fixed) == n
+                     else np.ones(n, bool))  # fmt: skip
+
+    def report(self, cams, o):
+        return view_report(self.sc, cams, o, self.coverage_k, self.coverage_area,
+                           margin=self.coverage_margin)  # fmt: skip
+
+    def score(self, cams, o, on=None):
         """(coverage holes, lost share, E''' objective) of ``cams`` with optics ``o`` (the
         lost share of the samples searched, or of ``on``): lower is better, in that order."""
-        rep = view_report(sc, cams, o, coverage_k, coverage_area, margin=coverage_margin)
-        return len(rep.holes), replay(sc, cams, o, on).lost_share, rep.objective
+        rep = self.report(cams, o)
+        on = self.searched if on is None else on
+        return len(rep.holes), replay(self.sc, cams, o, on).lost_share, rep.objective
 
-    def stopped():
-        return cancel is not None and cancel.is_set()
+    def stopped(self) -> bool:
+        return self.cancel is not None and self.cancel.is_set()
 
-    # each restart's cameras with its own optics (in its cameras' order: the result's are
-    # in the written layout's order, and in a run that turns the cameras, the best's)
-    own = list(getattr(result, "candidate_optics", None) or [])
-    layouts: list[tuple[int | str | None, Any, Any, list]] = [
-        (k, cams, truss_of, optics_list(own[k], n) if k < len(own) and own[k] else opt)
-        for k, (_f, cams, truss_of) in enumerate(result.candidates or [])
-    ]
-    # the solver's own result, when its polish (or its grid) moved it off every restart's
-    # layout: what plain optimize writes is ranked too (restart None)
-    if not any(_same_layout(cams, result.cameras) for _, cams, _, _ in layouts):
-        layouts.append((None, result.cameras, result.truss_of, opt))
-    mine: dict[str, Any] | None = None
-    if current is not None:
+    def layouts(self) -> list:
+        """The layouts to rank: each restart's cameras with its own optics (in its
+        cameras' order: the result's are in the written layout's order, and in a run that
+        turns the cameras, the best's), and the solver's own result when its polish (or
+        its grid) moved it off every restart's layout: what plain optimize writes is
+        ranked too (restart None)."""
+        result, n, opt = self.result, self.n, self.opt
+        own = list(getattr(result, "candidate_optics", None) or [])
+        layouts: list[tuple[int | str | None, Any, Any, list]] = [
+            (k, cams, truss_of, optics_list(own[k], n) if k < len(own) and own[k] else opt)
+            for k, (_f, cams, truss_of) in enumerate(result.candidates or [])
+        ]
+        if not any(_same_layout(cams, result.cameras) for _, cams, _, _ in layouts):
+            layouts.append((None, result.cameras, result.truss_of, opt))
+        return layouts
+
+    def current(self, current, layouts: list) -> dict | None:
+        """The plan's layout as the user has it (``current``: cameras, optics), recorded,
+        and ranked too (appended to ``layouts``) where it can be."""
+        if current is None:
+            return None
+        sc, result, n, cons = self.sc, self.result, self.n, self.cons
         cur_cams = sc.cameras_array(current[0])
         cur_opt = optics_list(list(current[1]), len(cur_cams))
-        rep = view_report(sc, cur_cams, cur_opt, coverage_k, coverage_area, margin=coverage_margin)
-        mine = {"value": float(rep.value), "coverage_holes": len(rep.holes),
-               "lost_share": replay(sc, cur_cams, cur_opt, data).lost_share, "ranked": False,
-               "why_not_ranked": None}  # fmt: skip
+        rep = self.report(cur_cams, cur_opt)
+        mine: dict[str, Any] = {"value": float(rep.value), "coverage_holes": len(rep.holes),
+               "lost_share": replay(sc, cur_cams, cur_opt, self.data).lost_share,
+               "ranked": False, "why_not_ranked": None}  # fmt: skip
         fixed_now = np.asarray(result.fixed, bool)
         if len(cur_cams) != n:
             mine["why_not_ranked"] = f"it has {len(cur_cams)} cameras, the solve {n}"
@@ -214,62 +256,112 @@ def rank_and_polish_steps(
             elif not any(_same_layout(c, cur_cams) for _, c, _, _ in layouts):
                 mine["ranked"] = True
                 layouts.append((CURRENT, cur_cams, _truss_of(cons, cur_cams), cur_opt))
+        return mine
 
-    def ranked_one(layout) -> dict:
-        k, cams, truss_of, o = layout
-        rep = view_report(sc, cams, o, coverage_k, coverage_area, margin=coverage_margin)
-        return {
-            "restart": k,
-            "value": float(rep.value),
-            "coverage_holes": len(rep.holes),
-            "lost_share": replay(sc, cams, o, data).lost_share,
-            "objective": float(rep.objective),
-            "cameras": cams,
-            "truss_of": truss_of,
-            "optics": o,
-        }
+    def rank(self, layouts: list) -> list[dict]:
+        """The layouts replayed side by side on threads, in their order, then ranked:
+        fewer coverage holes first, then the lost share, then the objective. A cancel
+        starts no further layout; the first is always ranked."""
+        sc, data = self.sc, self.data
 
-    asked = [0]
+        def ranked_one(layout) -> dict:
+            k, cams, truss_of, o = layout
+            rep = self.report(cams, o)
+            return {
+                "restart": k,
+                "value": float(rep.value),
+                "coverage_holes": len(rep.holes),
+                "lost_share": replay(sc, cams, o, data).lost_share,
+                "objective": float(rep.objective),
+                "cameras": cams,
+                "truss_of": truss_of,
+                "optics": o,
+            }
 
-    def no_more() -> bool:  # a cancel starts no further layout; the first is always ranked
-        asked[0] += 1
-        return asked[0] > 1 and stopped()
+        asked = [0]
 
-    # The layouts are replayed side by side on threads, in their order.
-    ranked: list[dict] = list(pool.ordered(ranked_one, layouts, stop=no_more))
-    ranked.sort(key=lambda c: (c["coverage_holes"], c["lost_share"], c["objective"]))
-    best = ranked[0]
-    yield Ranked(layouts=len(ranked), lost_share=float(best["lost_share"]),
-                 words=ranked_words(ranked), cameras=best["cameras"].copy(),
-                 optics=tuple(best["optics"]))  # fmt: skip
-    base = best["cameras"].copy()
-    opt_best = best["optics"]
-    free = ~np.asarray(result.fixed, bool) if len(result.fixed) == n else np.ones(n, bool)
-    assignment = None
-    if best["truss_of"] is not None and cons.trusses:
-        assignment = [best["truss_of"][i] for i in np.flatnonzero(free)]
+        def no_more() -> bool:
+            asked[0] += 1
+            return asked[0] > 1 and self.stopped()
 
-    def finish(cams, lost, record: ReplayPolish):
+        ranked: list[dict] = list(pool.ordered(ranked_one, layouts, stop=no_more))
+        ranked.sort(key=lambda c: (c["coverage_holes"], c["lost_share"], c["objective"]))
+        return ranked
+
+    def assignment(self, best) -> list | None:
+        """The truss each free camera of the best ranked layout hangs on (None without)."""
+        if best["truss_of"] is not None and self.cons.trusses:
+            return [best["truss_of"][i] for i in np.flatnonzero(self.free)]
+        return None
+
+    def descent(self, best):
+        """The smoothed share's descent from the best ranked layout (a generator of its
+        stages, returning (cameras, lost share, the polish record))."""
+        got = yield from optimize_loss_steps(
+            self.sc, best["cameras"].copy(), self.data, best["optics"], self.cons,
+            fixed=~self.free, truss_of=best["truss_of"], cancel=self.cancel,
+            coverage_k=self.coverage_k, mirror=self.mirror, coverage_area=self.coverage_area,
+            coverage_margin=self.coverage_margin)  # fmt: skip
+        return got.cameras, got.lost_share, ReplayPolish(
+            method="descent", lost_share_before=float(got.before),
+            lost_share_after=float(got.lost_share), stages=got.stages, fitted_every=got.every,
+            elapsed_s=got.elapsed_s, cancelled=self.stopped())  # fmt: skip
+
+    def compass(self, best, max_evals: int, step_mm: float, min_step_mm: float):
+        """The compass search on the exact lost share from the best ranked layout (a
+        generator of its passes, returning (cameras, lost share, the polish record))."""
+        t0 = time.perf_counter()
+        base, opt_best = best["cameras"].copy(), best["optics"]
+        param = Parametrisation(base, self.free, self.cons, self.sc.search_range,
+                                self.assignment(best))  # fmt: skip
+        v = param.variables(base)
+        cur = self.score(param.cameras(v), opt_best)
+        start = cur
+        scale = step_scale(param)
+
+        def trial(at, q, sign, step):
+            t = at.copy()
+            t[q] += sign * step * scale[q]
+            t = param.project(t)
+            return t, self.score(param.cameras(t), opt_best)
+
+        search = compass_search(v, cur, len(v), trial, lambda s, c: s < c,
+                                halving(step_mm, min_step_mm), max_evals,
+                                self.stopped)  # fmt: skip
+
+        def said(event):  # every pass over the coordinates is said as the search goes
+            if not isinstance(event, Pass):
+                return None
+            step, n_evals, at_score, at = event
+            return CompassPass(step_mm=float(step), lost_share=float(at_score[1]),
+                               evaluations=int(n_evals), max_evaluations=int(max_evals),
+                               cameras=param.cameras(at), optics=tuple(opt_best))  # fmt: skip
+
+        cur, v, evals = yield from mapped(search, said)
+        return param.cameras(v), cur[1], ReplayPolish(
+            method="compass", cancelled=self.stopped(), evaluations=evals,
+            lost_share_before=float(start[1]), lost_share_after=float(cur[1]),
+            elapsed_s=time.perf_counter() - t0)  # fmt: skip
+
+    def finish(self, best, ranked, mine, cams, lost, record: ReplayPolish):
         """The chosen cameras as the solver hands out its own: snapped to the mounting
         grid (then searched on it, :func:`_grid_search`), fixed cameras first then by x
         and y, with the constraints that bind there. The lost share and E''' are those of
         these cameras. A generator (the grid search's stage), returning the choice."""
         from camplan.core.solver import camera_order, renumber
 
-        param = Parametrisation(cams, free, cons, sc.search_range, assignment)
+        sc, cons, free, opt_best = self.sc, self.cons, self.free, best["optics"]
+        param = Parametrisation(cams, free, cons, sc.search_range, self.assignment(best))
         grid = None
         if cons.snap > 0:
             snapped = param.snap(cams)
-            off_grid = float(
-                view_report(
-                    sc, cams, opt_best, coverage_k, coverage_area, margin=coverage_margin
-                ).objective
-            )
-            grid = {"grid_mm": float(cons.snap), "objective_before": off_grid}
+            grid = {"grid_mm": float(cons.snap),
+                    "objective_before": float(self.report(cams, opt_best).objective)}  # fmt: skip
             if not np.array_equal(snapped, cams):
-                cur = score(snapped, opt_best)
-                cams, after, evals = _grid_search(param, snapped, cur, lambda c: score(c, opt_best),
-                                                  cons.snap, GRID_MAX_EVALS, stopped)  # fmt: skip
+                cur = self.score(snapped, opt_best)
+                cams, after, evals = _grid_search(param, snapped, cur,
+                                                  lambda c: self.score(c, opt_best), cons.snap,
+                                                  GRID_MAX_EVALS, self.stopped)  # fmt: skip
                 lost = after[1]
                 gs = GridSearch(evaluations=evals, lost_share_snapped=float(cur[1]),
                                 lost_share_after=float(lost))  # fmt: skip
@@ -282,13 +374,13 @@ def rank_and_polish_steps(
         remap = {int(old): new for new, old in enumerate(order)}
         cams = cams[order]
         written = [opt_best[i] for i in order]
-        rep = view_report(sc, cams, written, coverage_k, coverage_area, margin=coverage_margin)
+        rep = self.report(cams, written)
         if grid is not None:
             grid["objective_after"] = float(rep.objective)
-        record = replace(record, mirrored=bool(mirror))
-        if mirror:  # the searched samples' shares apart; the logs' own ones in the record
+        record = replace(record, mirrored=bool(self.mirror))
+        if self.mirror:  # the searched samples' shares apart; the logs' own ones in the record
             searched = Shares(record.lost_share_before, record.lost_share_after)
-            lost = replay(sc, cams, written, data).lost_share
+            lost = replay(sc, cams, written, self.data).lost_share
             record = replace(record, searched=searched,
                              lost_share_before=float(best["lost_share"]),
                              lost_share_after=float(lost))  # fmt: skip
@@ -297,14 +389,13 @@ def rank_and_polish_steps(
             mine["chosen_coverage_holes"] = len(rep.holes)
             mine["worse"] = chosen > (mine["coverage_holes"], mine["lost_share"])
             mine["why"] = why_worse(mine, chosen, record) if mine["worse"] else None
+        result = self.result
+        before = self.score(result.cameras, self.opt, self.data)[:2]
         return ReplayChoice(
             cameras=cams,
             value=float(rep.value),
             lost_share=float(lost),
-            before=dict(
-                zip(("coverage_holes", "lost_share"), score(result.cameras, opt, data)[:2]),
-                value=float(result.value),
-            ),
+            before=dict(zip(("coverage_holes", "lost_share"), before), value=float(result.value)),
             ranked=[{k: c[k] for k in RANKED_KEYS} for c in ranked],
             polish=record,
             active=[renumber(a, remap) for a in active],
@@ -312,42 +403,3 @@ def rank_and_polish_steps(
             snapped=grid,
             current=mine,
         )
-
-    if polish == "descent":
-        got = yield from optimize_loss_steps(
-            sc, base, data, opt_best, cons, fixed=~free, truss_of=best["truss_of"],
-            cancel=cancel, coverage_k=coverage_k, mirror=mirror, coverage_area=coverage_area,
-            coverage_margin=coverage_margin)  # fmt: skip
-        return (yield from finish(got.cameras, got.lost_share, ReplayPolish(
-            method="descent", lost_share_before=float(got.before),
-            lost_share_after=float(got.lost_share), stages=got.stages, fitted_every=got.every,
-            elapsed_s=got.elapsed_s, cancelled=stopped())))  # fmt: skip
-    t0 = time.perf_counter()
-    param = Parametrisation(base, free, cons, sc.search_range, assignment)
-    v = param.variables(base)
-    cur = score(param.cameras(v), opt_best)
-    start = cur
-    scale = step_scale(param)
-
-    def trial(at, q, sign, step):
-        t = at.copy()
-        t[q] += sign * step * scale[q]
-        t = param.project(t)
-        return t, score(param.cameras(t), opt_best)
-
-    search = compass_search(v, cur, len(v), trial, lambda s, c: s < c,
-                            halving(step_mm, min_step_mm), max_evals, stopped)  # fmt: skip
-
-    def said(event):  # every pass over the coordinates is said as the search goes
-        if not isinstance(event, Pass):
-            return None
-        step, n_evals, at_score, at = event
-        return CompassPass(step_mm=float(step), lost_share=float(at_score[1]),
-                           evaluations=int(n_evals), max_evaluations=int(max_evals),
-                           cameras=param.cameras(at), optics=tuple(opt_best))  # fmt: skip
-
-    cur, v, evals = yield from mapped(search, said)
-    return (yield from finish(param.cameras(v), cur[1], ReplayPolish(
-        method="compass", cancelled=stopped(), evaluations=evals,
-        lost_share_before=float(start[1]), lost_share_after=float(cur[1]),
-        elapsed_s=time.perf_counter() - t0)))  # fmt: skip
