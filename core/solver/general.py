@@ -9,6 +9,7 @@ import math
 import time
 from collections import OrderedDict
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -573,23 +574,54 @@ def solve_general(
     turns=False,
 ):
 
-    k = fixed_c.shape[0]
     t0 = time.perf_counter()
-    sr = sc.search_range
-    n_free = n_cameras - k
-    zdef = sc.model.camera_height
-    if constraints.height_range:
-        zdef = float(np.clip(zdef, *constraints.height_range))
-    base = np.vstack([fixed_c, np.column_stack([np.zeros((n_free, 2)), np.full(n_free, zdef)])])
-    free = np.arange(n_cameras) >= k
-    view = None
-    if any_limited(optics):  # a little further inside than asked: see SOLVER_SLACK_MM
-        view = ViewObjective(sc, optics, coverage, coverage_area, margin=margin + SOLVER_SLACK_MM)
-    initial_move = 0.1 * max(min(sr.xmax - sr.xmin, sr.ymax - sr.ymin), 1.0)
-    stages = COVERAGE_WEIGHTS if view is not None else (REQUIRED_WEIGHT,)
+    solve = _GeneralSolve(sc, n_cameras, seed, fixed_c, rtol, max_iter, optics, coverage,
+                          constraints, coverage_area, pose, robust, margin, turns)  # fmt: skip
+    n_restarts = restarts if solve.n_free else 1
+    drive = drive_restarts(solve.restart, n_restarts, cancel, solver_threads(n_restarts))
+    book = yield from progress_of(drive, restarts, {})
+    merged = merge_restarts(book)
+    cancelled = merged.cancelled or (cancel is not None and cancel.is_set())
+    best, polish, cancelled = yield from solve.polish(merged, restarts, cancel, cancelled)
+    return solve.result(merged, best, polish, cancelled, t0)
 
-    def one(r, book, halt):
-        """Restart r: yields (r, event) per iteration; returns its outcome (a dict)."""
+
+class _GeneralSolve:
+    """A solve with real cameras (views, constraints, orientations, robust figures): its
+    fields are what it is asked and what follows from it (the base layout, the free
+    cameras, the view objective, the coverage stages); its methods are its steps, a
+    restart (:meth:`restart`), the polish of the best restarts (:meth:`polish`) and the
+    result (:meth:`result`)."""
+
+    def __init__(self, sc, n_cameras, seed, fixed_c, rtol, max_iter, optics, coverage,
+                 constraints, coverage_area, pose, robust, margin, turns):  # fmt: skip
+        self.sc, self.seed, self.rtol, self.max_iter = sc, seed, rtol, max_iter
+        self.optics, self.coverage, self.constraints = optics, coverage, constraints
+        self.coverage_area, self.pose, self.robust = coverage_area, pose, robust
+        self.margin, self.turns = margin, turns
+        self.k = k = fixed_c.shape[0]
+        self.sr = sr = sc.search_range
+        self.n_free = n_free = n_cameras - k
+        zdef = sc.model.camera_height
+        if constraints.height_range:
+            zdef = float(np.clip(zdef, *constraints.height_range))
+        self.base = np.vstack([fixed_c, np.column_stack([np.zeros((n_free, 2)),
+                                                          np.full(n_free, zdef)])])  # fmt: skip
+        self.free = np.arange(n_cameras) >= k
+        self.view = None
+        if any_limited(optics):  # a little further inside than asked: see SOLVER_SLACK_MM
+            self.view = ViewObjective(sc, optics, coverage, coverage_area,
+                                      margin=margin + SOLVER_SLACK_MM)  # fmt: skip
+        self.initial_move = 0.1 * max(min(sr.xmax - sr.xmin, sr.ymax - sr.ymin), 1.0)
+        self.stages = COVERAGE_WEIGHTS if self.view is not None else (REQUIRED_WEIGHT,)
+
+    def restart(self, r, book, halt):
+        """Restart r: yields a RestartStep per iteration; returns its RestartOutcome."""
+        sc, n_free, optics, free, pose = self.sc, self.n_free, self.optics, self.free, self.pose
+        turns, view, base, constraints = self.turns, self.view, self.base, self.constraints
+        sr, stages, robust, coverage = self.sr, self.stages, self.robust, self.coverage
+        coverage_area, rtol, max_iter = self.coverage_area, self.rtol, self.max_iter
+        initial_move, seed = self.initial_move, self.seed
         rng = np.random.default_rng([seed, r])
 
         def with_lie(param, tile=None):
@@ -687,23 +719,22 @@ def solve_general(
             (float(f), param.cameras(v), list(param.truss_of)), holes=bool(holes),
             optics=fun.chosen_optics(v) if fun is not None else None)  # fmt: skip
 
-    n_restarts = restarts if n_free else 1
-    threads = solver_threads(n_restarts)
-    best = None  # (f, v, param, holes): the best so far, as shown while solving
-    shown_evals: dict = {}
-    book = yield from progress_of(drive_restarts(one, n_restarts, cancel, threads), restarts,
-                                   shown_evals)  # fmt: skip
-    merged = merge_restarts(book)
-    history, iterations, evaluations = merged.history, merged.iterations, merged.evaluations
-    best = merged.best
-    restart_values = [out.f for out in merged.ended]
-    restart_holes = [out.holes for out in merged.ended]  # whether it has coverage holes
-    candidates = [out.candidate for out in merged.ended]
-    cand_optics = [out.optics for out in merged.ended]  # with pose: each one's optics
-    done = len(merged.ended)
-    cancelled = merged.cancelled or (cancel is not None and cancel.is_set())
-    polish = None
-    if (view is not None or robust is not None) and n_free and not cancelled and candidates:
+    def polish(self, merged, restarts: int, cancel, cancelled: bool):
+        """The compass polish of the best restarts (real views, or a robust objective): a
+        generator of its progress, returning (the best, the polish record or None,
+        whether it was cancelled)."""
+        sc, n_free, optics, free, pose = self.sc, self.n_free, self.optics, self.free, self.pose
+        view, constraints, sr, robust = self.view, self.constraints, self.sr, self.robust
+        coverage, coverage_area = self.coverage, self.coverage_area
+        best = merged.best
+        evaluations, done = merged.evaluations, len(merged.ended)
+        candidates = [out.candidate for out in merged.ended]
+        restart_holes = [out.holes for out in merged.ended]
+        cand_optics = [out.optics for out in merged.ended]
+        polish = None
+        if not ((view is not None or robust is not None) and n_free and not cancelled
+                and candidates):  # fmt: skip
+            return best, polish, cancelled
         polish = {"candidates": 0, "evaluations": 0, "before": float(best.f)}
         # Layouts without holes first (coverage is a requirement), then by objective.
         top = sorted(range(len(candidates)),
@@ -713,7 +744,7 @@ def solve_general(
             assignment = None
             if constraints.trusses:
                 assignment = [truss0[i] for i in np.flatnonzero(free)]
-            pp = Parametrisation(cams0, free, constraints, sr, assignment)
+            pp: Any = Parametrisation(cams0, free, constraints, sr, assignment)
             start_optics = cand_optics[ci] or optics
             pview = view
             if pose is not None:
@@ -756,81 +787,94 @@ def solve_general(
             if cancel is not None and cancel.is_set():
                 cancelled = True
                 break
-        evaluations += polish["evaluations"]
         polish["after"] = float(best.f)
-    f_best, v_best, param, _ = best
-    cams = param.cameras(v_best)
-    active = param.active(v_best)
-    final_optics = restart_optics(param, v_best) or optics
-    snapped_before = None
-    if constraints.snap > 0:
-        snapped_before = float(f_best)
-        cams = param.snap(cams)
-        if isinstance(param, _PoseParam):
-            active = param.active(param.variables(cams, final_optics))
-        else:
-            active = param.active(param.variables(cams))
-    robust_info = None
-    if robust is not None:
-        # reported at the plan's own margin, as the result is scored (no solver slack)
-        shown = None if view is None else ViewObjective(sc, final_optics, coverage,
-                                                        coverage_area, margin=margin)  # fmt: skip
-        rfun = _GeneralObjective(sc, param, shown, robust, final_optics, coverage,
-                                 coverage_area)  # fmt: skip
-        v_end = param.variables(cams, final_optics) if isinstance(param, _PoseParam) else (
-            param.variables(cams))  # fmt: skip
-        rfun.value(v_end)
-        robust_value = _robust_figure(rfun.parts, robust)
-        order0 = camera_order(cams, k)
-        robust_info = Robust(
-            mode=robust,
-            value=float(robust_value),
-            intact=float(rfun.parts[0]),
-            # the objective with camera i (in the layout's order) removed
-            failures=tuple(float(rfun.parts[1 + int(old)]) for old in order0),
+        return best, polish, cancelled
+
+    def result(self, merged, best, polish, cancelled: bool, t0: float) -> Result:
+        """The solve's Result: the best layout snapped, ordered as written, scored once."""
+        sc, optics, free, view = self.sc, self.optics, self.free, self.view
+        constraints, robust, coverage = self.constraints, self.robust, self.coverage
+        coverage_area, seed, k, margin = self.coverage_area, self.seed, self.k, self.margin
+        history, iterations = merged.history, merged.iterations
+        evaluations = merged.evaluations + (polish["evaluations"] if polish else 0)
+        restart_values = [out.f for out in merged.ended]
+        restart_holes = [out.holes for out in merged.ended]
+        candidates = [out.candidate for out in merged.ended]
+        cand_optics = [out.optics for out in merged.ended]
+        done = len(merged.ended)
+        f_best, v_best, param, _ = best
+        cams = param.cameras(v_best)
+        active = param.active(v_best)
+        final_optics = restart_optics(param, v_best) or optics
+        snapped_before = None
+        if constraints.snap > 0:
+            snapped_before = float(f_best)
+            cams = param.snap(cams)
+            if isinstance(param, _PoseParam):
+                active = param.active(param.variables(cams, final_optics))
+            else:
+                active = param.active(param.variables(cams))
+        robust_info = None
+        if robust is not None:
+            # reported at the plan's own margin, as the result is scored (no solver slack)
+            shown = None if view is None else ViewObjective(
+                sc, final_optics, coverage, coverage_area, margin=margin)  # fmt: skip
+            rfun = _GeneralObjective(sc, param, shown, robust, final_optics, coverage,
+                                     coverage_area)  # fmt: skip
+            v_end = param.variables(cams, final_optics) if isinstance(param, _PoseParam) else (
+                param.variables(cams))  # fmt: skip
+            rfun.value(v_end)
+            robust_value = _robust_figure(rfun.parts, robust)
+            order0 = camera_order(cams, k)
+            robust_info = Robust(
+                mode=robust,
+                value=float(robust_value),
+                intact=float(rfun.parts[0]),
+                # the objective with camera i (in the layout's order) removed
+                failures=tuple(float(rfun.parts[1 + int(old)]) for old in order0),
+            )
+        order = camera_order(cams, k)
+        cams = cams[order]
+        written_optics = [final_optics[i] for i in order]
+        # scored once, in the order written: the layout made of this result takes this report
+        rep = view_report(sc, cams, written_optics, coverage, coverage_area, margin=margin)
+        truss_of = [param.truss_of[i] for i in order]
+        remap = {int(old): new for new, old in enumerate(order)}
+        active = [renumber(a, remap) for a in active]
+        violations = constraints.violations(cams, truss_of, free=free[order])
+        snapped = None
+        if snapped_before is not None:
+            snapped = Snapped(float(constraints.snap), snapped_before, float(rep.objective))
+        return Result(
+            cameras=cams,
+            value=float(rep.value),
+            fixed=~free,
+            seed=int(seed),
+            restarts=done,
+            iterations=iterations,
+            evaluations=evaluations,
+            elapsed_s=time.perf_counter() - t0,
+            history=history,
+            restart_values=restart_values,
+            candidates=candidates,
+            candidate_optics=[co if co is not None else optics for co in cand_optics],
+            cancelled=cancelled,
+            objective=float(rep.objective),
+            active=active,
+            violations=violations,
+            truss_of=truss_of,
+            snapped=snapped,
+            optics=written_optics,
+            polish=None if polish is None else Polish(**polish),
+            robust=robust_info,
+            restart_holes=restart_holes if view is not None else [],
+            coverage=None
+            if view is None
+            else {
+                "k": int(coverage),
+                "share": float(rep.share),
+                "met": bool(rep.met),
+                "hole_count": int(len(rep.holes)),
+            },  # fmt: skip
+            report=rep,
         )
-    order = camera_order(cams, k)
-    cams = cams[order]
-    written_optics = [final_optics[i] for i in order]
-    # scored once, in the order written: the layout made of this result takes this report
-    rep = view_report(sc, cams, written_optics, coverage, coverage_area, margin=margin)
-    truss_of = [param.truss_of[i] for i in order]
-    remap = {int(old): new for new, old in enumerate(order)}
-    active = [renumber(a, remap) for a in active]
-    violations = constraints.violations(cams, truss_of, free=free[order])
-    snapped = None
-    if snapped_before is not None:
-        snapped = Snapped(float(constraints.snap), snapped_before, float(rep.objective))
-    return Result(
-        cameras=cams,
-        value=float(rep.value),
-        fixed=~free,
-        seed=int(seed),
-        restarts=done,
-        iterations=iterations,
-        evaluations=evaluations,
-        elapsed_s=time.perf_counter() - t0,
-        history=history,
-        restart_values=restart_values,
-        candidates=candidates,
-        candidate_optics=[co if co is not None else optics for co in cand_optics],
-        cancelled=cancelled,
-        objective=float(rep.objective),
-        active=active,
-        violations=violations,
-        truss_of=truss_of,
-        snapped=snapped,
-        optics=written_optics,
-        polish=None if polish is None else Polish(**polish),
-        robust=robust_info,
-        restart_holes=restart_holes if view is not None else [],
-        coverage=None
-        if view is None
-        else {
-            "k": int(coverage),
-            "share": float(rep.share),
-            "met": bool(rep.met),
-            "hole_count": int(len(rep.holes)),
-        },  # fmt: skip
-        report=rep,
-    )
