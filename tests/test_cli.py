@@ -311,19 +311,21 @@ def test_sweep_of_one_count_prints_strict_json():
     assert json.loads(out)["fit"] == {"a": None, "b": None, "model": "E''' = a exp(-b N)"}
 
 
-def test_ctrl_c_while_the_options_are_read_is_one_line(monkeypatch):
-    """A Ctrl-C that lands while the parser is being built (a slow start) is the same one
-    line and exit 130 as later ones, not a traceback (seen once in CI's wheel run)."""
+@pytest.mark.parametrize("where", ["build_parser", "check_outputs", "check_environment"])
+def test_ctrl_c_while_the_options_are_read_is_one_line(monkeypatch, where):
+    """A Ctrl-C that lands while the parser is being built or the outputs and the
+    environment are checked (a slow start) is the same one line and exit 130 as later
+    ones, not a traceback."""
     import io
     import sys
 
     import camplan.core.cli as cli_pkg
 
-    def interrupted(command=None):
+    def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(sys, "unraisablehook", sys.unraisablehook)  # restored afterwards
-    monkeypatch.setattr(cli_pkg, "build_parser", interrupted)
+    monkeypatch.setattr(cli_pkg, where, interrupted)
     out, err = io.StringIO(), io.StringIO()
     assert cli_pkg.main(["optimize", "--cameras", "1"], out, err) == 130
     assert err.getvalue() == "camplan: interrupted\n" and out.getvalue() == ""

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from camplan.core.kernels import framing as kern
+from camplan.core.kernels import tables as kern
 from camplan.core.logs.frames import vision_frame
 from camplan.core.logs.options import OccupancyOptions
 from camplan.core.logs.reader import (

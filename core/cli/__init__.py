@@ -92,6 +92,8 @@ def main(argv=None, stdout=None, stderr=None, gui=None, pictures=None) -> int:
     except CamplanError as e:
         err.write(f"camplan: error: {e}\n")
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:  # Ctrl-C while the outputs and the environment are checked
+        return _interrupted(err)
     if getattr(args, "gui", False):
         if gui is None:
             err.write(

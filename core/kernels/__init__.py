@@ -10,8 +10,10 @@ module per idea.
 - :mod:`~camplan.core.kernels.smooth`: the smoothed lost share and its gradient;
 - :mod:`~camplan.core.kernels.labels`: the coverage holes' components;
 - :mod:`~camplan.core.kernels.restart`: the lensless solve's restart, compiled whole;
-- :mod:`~camplan.core.kernels.framing`: the framing of a log's messages, and the cameras'
-  side of sampling them;
+- :mod:`~camplan.core.kernels.framing`: the framing of a log's messages and their wire
+  format (a frame's camera and robots, a tracker packet's robots, the referee's repeats);
+- :mod:`~camplan.core.kernels.tables`: the cameras' side of sampling a log, in the
+  tables the sampler keeps (the frames pending, the latest reports, the samples);
 - :mod:`~camplan.core.kernels.flags`: the compiler flags, and numba's cache folder keyed
   on the fingerprint of every kernel's source (so that kernels may call each other
   across modules);

@@ -26,7 +26,7 @@ from typing import Any
 import numba
 
 #: The kernel modules whose sources key the cache (every one that defines a kernel).
-KERNEL_MODULES = ("risk", "views", "replay", "smooth", "labels", "restart", "framing")
+KERNEL_MODULES = ("risk", "views", "replay", "smooth", "labels", "restart", "framing", "tables")
 #: Folders of other fingerprints are removed when they are older than this (s).
 STALE_S = 7 * 24 * 3600
 

@@ -21,7 +21,7 @@ Only the frames a sample needs are decoded (see :class:`Pending`). A read that k
 packets (no replay) runs the cameras' side and the loop over plain detection frames,
 referee messages and sample times in the framing kernel
 (:class:`~camplan.core.logs.store.KernelVision`,
-:func:`~camplan.core.kernels.framing.sample_run`), which hands back to the loop here for
+:func:`~camplan.core.kernels.tables.sample_run`), which hands back to the loop here for
 anything else; ``_read(..., kernel=False)`` reads the same in Python, and the tests hold
 the two to the same samples.
 """
@@ -428,7 +428,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
     next_report = every
     kernel_run = vision.run
     if kernel_run is not None:
-        from camplan.core.kernels.framing import (
+        from camplan.core.kernels.tables import (
             L_BACKS,
             L_MAXBACK,
             L_MAXJUMP,
@@ -511,7 +511,7 @@ def _read_log(reader, opts, index, files, every, collect, decode_all, kernel):
                         if key_sid[q] < 0:
                             key_sid[q] = states.get(key, -1)
                 # The kernel's loop: plain detection frames, referee messages and their
-                # sample times, until something the loop below must do (framing.sample_run).
+                # sample times, until something the loop below must do (tables.sample_run).
                 loop[:6] = prev, next_t, seg_end, last_t, n, 0
                 loop[L_SNAP] = snap_now
                 loop[L_BACKS] = backs

@@ -133,11 +133,11 @@ class _Points:
 
 
 class KernelVision:
-    """:class:`PythonVision` (not eager, keeping nothing) in the framing kernel's arrays,
-    through its one entry point :func:`~camplan.core.kernels.framing.store`."""
+    """:class:`PythonVision` (not eager, keeping nothing) in the sampler's kernel tables,
+    through its one entry point :func:`~camplan.core.kernels.tables.store`."""
 
     def __init__(self, stale_ns: int, bad_ids: Counter):
-        from camplan.core.kernels import framing as k
+        from camplan.core.kernels import tables as k
 
         assert k.NID == MAX_ROBOT_ID + 1
         self.k = k
@@ -177,7 +177,7 @@ class KernelVision:
                 self.grp, self.meta)  # fmt: skip
 
     def _call(self, op, buf=None, block=None, k=0, m=0, loop=None, referee=None) -> int:
-        """:func:`~camplan.core.kernels.framing.store` with the tables as they are now."""
+        """:func:`~camplan.core.kernels.tables.store` with the tables as they are now."""
         none = self._none
         if block is not None:
             start, size, ts, offset, cam = block.arrays
@@ -257,7 +257,7 @@ class KernelVision:
 
     def run(self, block, k: int, m: int, loop: np.ndarray, und, referee) -> tuple[int, int]:
         """The sampler's loop over block[k:m] in the kernel
-        (:func:`~camplan.core.kernels.framing.sample_run`: ``loop`` holds its variables,
+        (:func:`~camplan.core.kernels.tables.sample_run`: ``loop`` holds its variables,
         ``referee`` the block's referee states: ref_snap, snap_key, key_sid, snap_ticks);
         returns where it stopped and how many frames it found duplicates (of a frame the
         other stream gives). Undecodable frames it found are reported to ``und``."""
