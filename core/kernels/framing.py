@@ -240,6 +240,7 @@ def frame_reference(buf: bytes, pos: int, end: int, max_payload: int, cap: int, 
         pos = nxt
     return (len(out[0]), pos, *out)
 
+
 #: Robot ids kept (camplan.core.logs.frames.MAX_ROBOT_ID + 1).
 NID = 32
 #: Results.
