@@ -18,6 +18,7 @@ from camplan.core.model.scenario import Scenario
 from camplan.core.replay.data import ReplayData, mirrored, thinned
 from camplan.core.replay.exact import RobotShape, in_robot, replay, team_heights
 from camplan.core.replay.stages import DescentStage
+from camplan.core.steps import run, until
 from camplan.core.vision.views import camera_inputs, optics_list, view_report
 
 # -- the smoothed lost share: the replay's loss with a gradient --------------------------------
@@ -190,8 +191,6 @@ class LossChoice:
 
 def optimize_loss(*args, on_stage=None, **kwargs) -> LossChoice:
     """:func:`optimize_loss_steps` run to its end, each stage handed to ``on_stage``."""
-    from camplan.core.solver import run
-
     return run(optimize_loss_steps(*args, **kwargs), on_stage)
 
 
@@ -305,14 +304,13 @@ def _anneal(param, v, lo, hi, widths, max_iter, rtol, cons, exact, stages, smoot
         gen = descent.fletcher_reeves(fun, v, lo, hi, rtol, max_iter, 0.5 * w,
                                project=param.project if cons.projects else None,
                                line_evals=line_evals)  # fmt: skip
-        its, f = 0, float("nan")
-        try:
-            while True:
-                its, f, v = next(gen)
-                if cancel is not None and cancel.is_set():
-                    break  # v: the last iterate, as good as any before it
-        except StopIteration as stop:
-            f, v, its = stop.value
+        last: list = []
+        stopped, got = run(until(gen, lambda: cancel is not None and cancel.is_set()),
+                           last.append)  # fmt: skip
+        if stopped:
+            its, f, v = last[-1]  # the last iterate, as good as any before it
+        else:
+            f, v, its = got
         c = param.cameras(v)
         holes, lost = exact(c)
         stage = DescentStage(width_mm=w, smoothed=float(f), exact=lost, iterations=its,

@@ -758,28 +758,22 @@ class _GeneralSolve:
             gen = compass_polish(pfun.value, pp, pp.variables(cams0), f0, POLISH_STEPS_MM,
                            POLISH_MAX_EVALS, cancel)  # fmt: skip
             holes = restart_holes[ci]
-            try:
-                while True:
-                    e, f, v = next(gen)
-                    f, holes = pfun.final(v)
-                    if better_than(holes, f, best):
-                        best = RestartBest(f, v.copy(), pp, holes)
-                    yield Progress(
-                        restarts - 1,
-                        restarts,
-                        e,
-                        f,
-                        best.f,
-                        pp.cameras(v),
-                        best.param.cameras(best.v),
-                        evaluations + polish["evaluations"] + e,
-                        restart_optics(best.param, best.v),
-                        done,
-                    )
-            except StopIteration as stop:
-                f, v, e = stop.value
-                if e:
-                    f, holes = pfun.final(v)
+
+            def moved(item, pp=pp, pfun=pfun):
+                """A move of the compass search: the best kept, said as Progress."""
+                nonlocal best, holes
+                e, f, v = item
+                f, holes = pfun.final(v)
+                if better_than(holes, f, best):
+                    best = RestartBest(f, v.copy(), pp, holes)
+                return Progress(restarts - 1, restarts, e, f, best.f, pp.cameras(v),
+                                best.param.cameras(best.v),
+                                evaluations + polish["evaluations"] + e,
+                                restart_optics(best.param, best.v), done)  # fmt: skip
+
+            f, v, e = yield from mapped(gen, moved)
+            if e:
+                f, holes = pfun.final(v)
             if better_than(holes, f, best):
                 best = RestartBest(f, v.copy(), pp, holes)
             polish["candidates"] += 1

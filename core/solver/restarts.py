@@ -14,7 +14,10 @@ import numpy as np
 
 from camplan.core import pool
 from camplan.core.solver.records import Progress
-from camplan.core.steps import run  # noqa: F401 (the solver's interface: solver.run)
+from camplan.core.steps import (
+    mapped,
+    run,  # noqa: F401 (the solver's interface: solver.run)
+)
 
 
 class RestartBest(NamedTuple):
@@ -279,37 +282,34 @@ def progress_of(drive, restarts: int, evals: dict, full=None):
     """The restarts' events as Progress records (the best so far over the events seen,
     for the eye: the result is merged in the restarts' order); returns drive's value.
     ``full``: the cameras of a best of the lensless solve (its variables)."""
-    best = None
+    best: RestartBest | None = None
     completed = 0
     last: dict = {}  # restart -> its last record
     latest: Progress | None = None  # the last record (the best so far)
-    try:
-        while True:
-            try:
-                item = next(drive)
-            except StopIteration as stop:
-                return stop.value
-            if isinstance(item, _Done):
-                completed += 1
-                if item.r in last and latest is not None:  # its last iterate, the best so far
-                    own = last[item.r]
-                    yield dataclasses.replace(latest, restart=own.restart, iteration=own.iteration,
-                                              value=own.value, cameras=own.cameras,
-                                              completed=completed, ended=True)  # fmt: skip
-                continue
-            r, it_r, f, cams, local, ev_r = item  # a RestartStep
-            evals[r] = ev_r
-            if local is not None and better_than(local.holes, local.f, best):
-                best = local
-            assert best is not None
-            if full is not None:
-                p = Progress(r, restarts, it_r, f, best.f, cams, full(best.v),
-                             sum(evals.values()), completed=completed)  # fmt: skip
-            else:
-                p = Progress(r, restarts, it_r, f, best.f, cams, best.param.cameras(best.v),
-                             sum(evals.values()), restart_optics(best.param, best.v),
-                             completed)  # fmt: skip
-            last[r] = latest = p
-            yield p
-    finally:
-        drive.close()
+
+    def record(item):
+        nonlocal best, completed, latest
+        if isinstance(item, _Done):
+            completed += 1
+            if item.r in last and latest is not None:  # its last iterate, the best so far
+                own = last[item.r]
+                return dataclasses.replace(latest, restart=own.restart, iteration=own.iteration,
+                                           value=own.value, cameras=own.cameras,
+                                           completed=completed, ended=True)  # fmt: skip
+            return None
+        r, it_r, f, cams, local, ev_r = item  # a RestartStep
+        evals[r] = ev_r
+        if local is not None and better_than(local.holes, local.f, best):
+            best = local
+        assert best is not None
+        if full is not None:
+            p = Progress(r, restarts, it_r, f, best.f, cams, full(best.v),
+                         sum(evals.values()), completed=completed)  # fmt: skip
+        else:
+            p = Progress(r, restarts, it_r, f, best.f, cams, best.param.cameras(best.v),
+                         sum(evals.values()), restart_optics(best.param, best.v),
+                         completed)  # fmt: skip
+        last[r] = latest = p
+        return p
+
+    return (yield from mapped(drive, record))
